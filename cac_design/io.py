@@ -1,0 +1,56 @@
+"""Safe output: atomic writes and output directories that are not silently clobbered."""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from .errors import InputError
+
+
+def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
+    """Write ``data`` to a temporary file beside ``path`` and rename it into place."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+    return path
+
+
+def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
+    """Atomically write UTF-8 text (see :func:`atomic_write_bytes`)."""
+    return atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def atomic_write_json(path: str | os.PathLike, obj: Any) -> Path:
+    """Atomically write ``obj`` as indented, key-sorted JSON with a trailing newline."""
+    return atomic_write_text(path, json.dumps(obj, indent=2, sort_keys=True) + "\n")
+
+
+def prepare_out_dir(path: str | os.PathLike, names: list[str] | tuple[str, ...], force: bool) -> Path:
+    """Create the output directory ``path``; refuse if any of ``names`` already exists there.
+
+    Existing results are never silently clobbered: unless ``force`` is true, an
+    :class:`InputError` naming ``--out`` is raised before anything is written.
+    """
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise InputError("--out", str(out), "exists and is not a directory")
+    if not force:
+        clash = sorted(n for n in names if (out / n).exists())
+        if clash:
+            raise InputError("--out", str(out), f"already holds {', '.join(clash)}; pass --force to overwrite")
+    out.mkdir(parents=True, exist_ok=True)
+    return out
