@@ -1,0 +1,310 @@
+"""Robot descriptions: typed, validated, hashable specs of serial revolute arms.
+
+A :class:`RobotSpec` is a chain of :class:`LinkSpec` objects joined by revolute joints.
+Today the chain is planar (``kind="planar"``: every joint axis is the plane normal, the arm
+moves in the vertical x-y plane), which covers the paper's 2-DOF model (point masses at the
+link ends) and arms with distributed links.  The spec is laid out so that spatial chains
+drop in without reshaping it: each link carries its own joint description (``joint``) and
+inertial description (``mass``, ``com``, ``inertia``), and the derivation consumes a chain
+through per-link velocity Jacobians, not through planar formulas spread over the code.
+
+Specs are frozen keyword-only dataclasses: they are hashable (they key caches), are varied
+with :func:`dataclasses.replace`, and are validated on construction with errors that name
+the field and the value (:class:`cac_design.errors.InputError`).
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any
+
+from ..errors import InputError
+
+_NAME_OK = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-.")
+
+
+def _check_number(field_name: str, value: Any, *, positive: bool = False, nonneg: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise InputError(field_name, value, "must be a number")
+    v = float(value)
+    if not math.isfinite(v):
+        raise InputError(field_name, value, "must be finite")
+    if positive and v <= 0:
+        raise InputError(field_name, value, "must be > 0")
+    if nonneg and v < 0:
+        raise InputError(field_name, value, "must be >= 0")
+    return v
+
+
+@dataclass(frozen=True, kw_only=True)
+class LinkSpec:
+    """One rigid link and the revolute joint that drives it.
+
+    Parameters
+    ----------
+    length
+        Distance from this link's joint to the next joint (or the end effector), m, > 0.
+    mass
+        Link mass, kg, > 0.
+    com
+        Distance of the centre of mass from the link's joint along the link, m, in
+        ``[0, length]``; ``None`` means a point mass at the link end (``com = length``),
+        the paper's model.
+    inertia
+        Moment of inertia about the centre of mass, about the joint axis, kg m², >= 0;
+        0 for a point mass.
+    joint
+        Joint type; only ``"revolute"`` today.
+    """
+
+    length: float
+    mass: float
+    com: float | None = None
+    inertia: float = 0.0
+    joint: str = "revolute"
+
+    def validate(self, where: str) -> None:
+        _check_number(f"{where}.length", self.length, positive=True)
+        _check_number(f"{where}.mass", self.mass, positive=True)
+        if self.com is not None:
+            c = _check_number(f"{where}.com", self.com, nonneg=True)
+            if c > float(self.length) * (1 + 1e-12):
+                raise InputError(f"{where}.com", self.com, f"must lie on the link, <= length {self.length}")
+        _check_number(f"{where}.inertia", self.inertia, nonneg=True)
+        if self.joint != "revolute":
+            raise InputError(f"{where}.joint", self.joint, "only 'revolute' joints are supported")
+
+    @property
+    def is_point_mass(self) -> bool:
+        """True for the paper's model: all mass at the link end, no rotational inertia."""
+        return self.com is None and self.inertia == 0.0
+
+
+@dataclass(frozen=True, kw_only=True)
+class RobotSpec:
+    """A serial arm of revolute joints.
+
+    Parameters
+    ----------
+    name
+        Identifier (letters, digits, ``_-.``).
+    links
+        The links from the base outwards; at least one.
+    gravity
+        Gravity magnitude g, m/s², >= 0.
+    gravity_direction
+        Unit direction of gravity in the base frame (planar: a 2-vector); the default
+        ``(0, -1)`` gives the paper's G with cos q1 terms (joint angles from the x axis, y up).
+    kind
+        ``"planar"``; reserved for ``"dh"``/``"urdf"`` chains.
+    parameterization
+        Optional user parameter vector θ: names and expressions in the physical
+        parameters (``m1, l1, c1, I1, m2, …``), as strings parsed by the toolkit's restricted
+        expression parser (never ``eval``).  ``None`` asks for the automatic base set.
+    """
+
+    name: str
+    links: tuple[LinkSpec, ...]
+    gravity: float = 9.81
+    gravity_direction: tuple[float, ...] = (0.0, -1.0)
+    kind: str = "planar"
+    parameterization: tuple[tuple[str, str], ...] | None = None
+    description: str = ""
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name or not set(self.name) <= _NAME_OK:
+            raise InputError("name", self.name, "must be a non-empty identifier of letters, digits, '_', '-', '.'")
+        if not isinstance(self.links, tuple):
+            object.__setattr__(self, "links", tuple(self.links))
+        if len(self.links) == 0:
+            raise InputError("links", self.links, "at least one link is needed")
+        for i, link in enumerate(self.links):
+            if not isinstance(link, LinkSpec):
+                raise InputError(f"links[{i}]", link, "must be a LinkSpec")
+            link.validate(f"links[{i}]")
+        _check_number("gravity", self.gravity, nonneg=True)
+        gd = tuple(float(_check_number(f"gravity_direction[{k}]", v)) for k, v in enumerate(self.gravity_direction))
+        if self.kind != "planar":
+            raise InputError("kind", self.kind, "only 'planar' chains are supported")
+        if len(gd) != 2:
+            raise InputError("gravity_direction", self.gravity_direction, "a planar arm needs a 2-vector")
+        norm = math.hypot(*gd)
+        if abs(norm - 1.0) > 1e-9:
+            raise InputError("gravity_direction", self.gravity_direction, "must be a unit vector")
+        object.__setattr__(self, "gravity_direction", gd)
+        if self.parameterization is not None:
+            par = tuple(tuple(p) for p in self.parameterization)
+            names = [p[0] for p in par]
+            for k, p in enumerate(par):
+                if len(p) != 2 or not all(isinstance(s, str) and s for s in p):
+                    raise InputError(f"parameterization[{k}]", p, "must be a (name, expression) pair of strings")
+            if len(set(names)) != len(names):
+                raise InputError("parameterization", names, "names must be distinct")
+            object.__setattr__(self, "parameterization", par)
+
+    @property
+    def dof(self) -> int:
+        return len(self.links)
+
+    def canonical(self) -> dict:
+        """A plain, order-preserving dict of the spec (for hashing and documents)."""
+        return {
+            "name": self.name,
+            "kind": self.kind,
+            "gravity": float(self.gravity),
+            "gravity_direction": list(self.gravity_direction),
+            "links": [
+                {
+                    "length": float(l.length),
+                    "mass": float(l.mass),
+                    "com": None if l.com is None else float(l.com),
+                    "inertia": float(l.inertia),
+                    "joint": l.joint,
+                }
+                for l in self.links
+            ],
+            "parameterization": None if self.parameterization is None else [list(p) for p in self.parameterization],
+        }
+
+
+# ----------------------------------------------------------------------------- presets
+
+#: The paper's θ (Section 5), in its order, with θ₂ corrected to l₁l₂m₂ (the paper prints θ₂ as a
+#: copy of θ₁; the printed M and C need l₁l₂m₂).  Expressions in the physical parameters.
+PAPER_PARAMETERIZATION: tuple[tuple[str, str], ...] = (
+    ("theta1", "l2^2*m2 + l1^2*(m1 + m2)"),
+    ("theta2", "l1*l2*m2"),
+    ("theta3", "l2^2*m2"),
+    ("theta4", "l2*m2"),
+    ("theta5", "l1*(m1 + m2)"),
+)
+
+
+def _paper_arm(name: str, m1: float, m2: float, description: str) -> RobotSpec:
+    return RobotSpec(
+        name=name,
+        links=(LinkSpec(length=0.5, mass=m1), LinkSpec(length=0.3, mass=m2)),
+        gravity=9.81,
+        parameterization=PAPER_PARAMETERIZATION,
+        description=description,
+    )
+
+
+PRESETS: dict[str, RobotSpec] = {
+    "paper-master": _paper_arm(
+        "paper-master", 1.5, 0.75, "The paper's master: 2-link planar arm, point masses m1=1.5, m2=0.75 kg, l1=0.5, l2=0.3 m"
+    ),
+    "paper-slave": _paper_arm(
+        "paper-slave", 2.5, 1.5, "The paper's slave: 2-link planar arm, point masses m1=2.5, m2=1.5 kg, l1=0.5, l2=0.3 m"
+    ),
+}
+
+
+# ----------------------------------------------------------------------------- TOML
+
+_TOP_KEYS = {"name", "kind", "gravity", "gravity_direction", "links", "parameterization", "description"}
+_LINK_KEYS = {f.name for f in fields(LinkSpec)}
+
+
+def spec_from_dict(data: dict, *, source: str = "spec") -> RobotSpec:
+    """Build a :class:`RobotSpec` from a parsed TOML/JSON mapping, naming any bad key.
+
+    The expected layout::
+
+        name = "arm3"
+        gravity = 9.81
+        [[links]]
+        length = 0.5
+        mass = 1.0
+        com = 0.25        # optional: omitted = point mass at the link end
+        inertia = 0.02    # optional
+        [parameterization]  # optional, ordered: name = "expression"
+        theta1 = "l1^2*m1"
+    """
+    if not isinstance(data, dict):
+        raise InputError(source, data, "must be a table")
+    unknown = sorted(set(data) - _TOP_KEYS)
+    if unknown:
+        raise InputError(unknown[0], data[unknown[0]], f"unknown key in {source} (allowed: {', '.join(sorted(_TOP_KEYS))})")
+    for key in ("name", "links"):
+        if key not in data:
+            raise InputError(key, None, f"missing in {source}")
+    raw_links = data["links"]
+    if not isinstance(raw_links, list):
+        raise InputError("links", raw_links, "must be an array of tables ([[links]])")
+    links = []
+    for i, raw in enumerate(raw_links):
+        if not isinstance(raw, dict):
+            raise InputError(f"links[{i}]", raw, "must be a table")
+        bad = sorted(set(raw) - _LINK_KEYS)
+        if bad:
+            raise InputError(f"links[{i}].{bad[0]}", raw[bad[0]], f"unknown key (allowed: {', '.join(sorted(_LINK_KEYS))})")
+        for key in ("length", "mass"):
+            if key not in raw:
+                raise InputError(f"links[{i}].{key}", None, "missing")
+        links.append(LinkSpec(**raw))
+    kwargs = {k: data[k] for k in ("name", "kind", "gravity", "description") if k in data}
+    for k in ("name", "kind", "description"):
+        if k in kwargs and not isinstance(kwargs[k], str):
+            raise InputError(k, kwargs[k], "must be a string")
+    if "gravity_direction" in data:
+        gd = data["gravity_direction"]
+        if not isinstance(gd, list):
+            raise InputError("gravity_direction", gd, "must be an array of numbers")
+        kwargs["gravity_direction"] = tuple(gd)
+    if "parameterization" in data:
+        par = data["parameterization"]
+        if not isinstance(par, dict):
+            raise InputError("parameterization", par, "must be a table of name = \"expression\"")
+        for k, v in par.items():
+            if not isinstance(v, str):
+                raise InputError(f"parameterization.{k}", v, "must be a string expression")
+        kwargs["parameterization"] = tuple(par.items())
+    return RobotSpec(links=tuple(links), **kwargs)
+
+
+def load_robot(robot: str | Path | RobotSpec) -> RobotSpec:
+    """A preset name (``paper-master``, ``paper-slave``), a TOML file path, or a spec as is."""
+    if isinstance(robot, RobotSpec):
+        return robot
+    key = str(robot)
+    if key in PRESETS:
+        return PRESETS[key]
+    path = Path(key)
+    if not path.is_file():
+        raise InputError("ROBOT", key, f"neither a built-in robot ({', '.join(PRESETS)}) nor a spec file")
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError("ROBOT", key, f"is not valid TOML: {exc}") from None
+    except UnicodeDecodeError:
+        raise InputError("ROBOT", key, "is not a UTF-8 text file") from None
+    return spec_from_dict(data, source=path.name)
+
+
+def spec_to_toml(spec: RobotSpec) -> str:
+    """The spec as TOML that :func:`load_robot` reads back."""
+    import tomli_w
+
+    d: dict[str, Any] = {"name": spec.name, "kind": spec.kind, "gravity": float(spec.gravity),
+                         "gravity_direction": list(spec.gravity_direction)}
+    if spec.description:
+        d["description"] = spec.description
+    links = []
+    for l in spec.links:
+        row = {"length": float(l.length), "mass": float(l.mass)}
+        if l.com is not None:
+            row["com"] = float(l.com)
+        if l.inertia:
+            row["inertia"] = float(l.inertia)
+        links.append(row)
+    d["links"] = links
+    if spec.parameterization is not None:
+        d["parameterization"] = dict(spec.parameterization)
+    return tomli_w.dumps(d)
+
+
+__all__ = ["LinkSpec", "RobotSpec", "PRESETS", "PAPER_PARAMETERIZATION", "load_robot", "spec_from_dict", "spec_to_toml"]
