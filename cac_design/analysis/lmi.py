@@ -1,0 +1,204 @@
+"""The LMI of the Theorem (Π, eq. (LMI_PI)) and of the Proposition (Ξ) at one point: verdict, margin, certificate.
+
+Entry point: :func:`check_lmi`.  The margin is t* = min over R_m, R_s ⪰ εI of λ_max(Π) (negative ⇔ strictly
+feasible).  Three paths (:class:`Method`): the SDP (cvxpy + Clarabel, certificate checked with numpy), the
+exact closed form of :mod:`cac_design.analysis.closed_form`, or both (closed-form margin, SDP certificate,
+verdicts compared).  A solve that is not ``optimal``, or whose numpy check does not confirm it, is never
+reported as feasible: see :class:`LmiStatus`.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+
+import numpy as np
+
+from .certificate import Certificate, dual_bound, primal_check
+from .closed_form import CF_TOL, EPS_R, margin_closed_form
+from .lmi_inputs import ERRATA, Form, LmiInputs, build_pi  # noqa: F401  (re-exported)
+
+__all__ = ["ERRATA", "Form", "LmiInputs", "LmiResult", "LmiStatus", "Method", "build_pi", "check_lmi"]
+
+
+class Method(enum.Enum):
+    """How the margin is obtained."""
+
+    SDP = "sdp"
+    CLOSED_FORM = "closed-form"
+    BOTH = "both"
+
+
+class LmiStatus(enum.Enum):
+    """Outcome of a check; only ``FEASIBLE`` means the LMI is (certified) strictly feasible."""
+
+    FEASIBLE = "feasible"          #: margin < −tolerance and the numpy certificate confirms it
+    INFEASIBLE = "infeasible"      #: margin > tolerance (certified by the dual, or exact closed form)
+    BOUNDARY = "boundary"          #: |margin| ≤ tolerance: not decidable at this accuracy
+    INACCURATE = "inaccurate"      #: solver returned optimal_inaccurate; no verdict
+    SOLVER_FAILED = "solver_failed"  #: solver error or status other than optimal; no verdict
+    CHECK_FAILED = "check_failed"  #: the numpy check (or the other path) contradicts the solver; no verdict
+
+
+@dataclass(frozen=True, kw_only=True)
+class LmiResult:
+    """Result of :func:`check_lmi`.
+
+    Attributes
+    ----------
+    status
+        :class:`LmiStatus`; ``feasible`` is ``status is LmiStatus.FEASIBLE``.
+    margin
+        t* (closed form for ``closed-form``/``both``, SDP optimum for ``sdp``); ``None`` if the solve failed.
+    R_m, R_s
+        Certificate matrices (the SDP's for ``sdp``/``both``, r_i* I for ``closed-form``).
+    certificate
+        The numpy check, :class:`~cac_design.analysis.certificate.Certificate`.
+    method, solver, solver_status, tolerance
+        Path, solver name (``None`` for the closed form), its raw status, and the decision tolerance on |t*|.
+    margin_sdp, margin_closed_form
+        Both margins when available (``both`` has the two).
+    detail
+        Human-readable explanation of a non-feasible status.
+    """
+
+    status: LmiStatus
+    margin: float | None
+    R_m: np.ndarray | None
+    R_s: np.ndarray | None
+    certificate: Certificate | None
+    inputs: LmiInputs
+    method: Method
+    solver: str | None
+    solver_status: str | None
+    tolerance: float
+    margin_sdp: float | None = None
+    margin_closed_form: float | None = None
+    solve_time: float | None = None
+    detail: str = ""
+
+    @property
+    def feasible(self) -> bool:
+        return self.status is LmiStatus.FEASIBLE
+
+    def as_dict(self) -> dict:
+        """JSON-ready dict with the contract fields of ``cac-design lmi --json``."""
+        mat = (lambda R: None if R is None else [[float(x) for x in row] for row in np.asarray(R)])
+        return {
+            "feasible": self.feasible, "status": self.status.value, "margin": self.margin,
+            "R_m": mat(self.R_m), "R_s": mat(self.R_s),
+            "certificate": None if self.certificate is None else self.certificate.as_dict(),
+            "inputs": self.inputs.as_dict(), "method": self.method.value, "solver": self.solver,
+            "solver_status": self.solver_status, "tolerance": self.tolerance,
+            "margin_sdp": self.margin_sdp, "margin_closed_form": self.margin_closed_form,
+            "eps_R": EPS_R, "detail": self.detail,
+        }
+
+
+def _verdict(t: float, tol: float) -> LmiStatus:
+    if t < -tol:
+        return LmiStatus.FEASIBLE
+    if t > tol:
+        return LmiStatus.INFEASIBLE
+    return LmiStatus.BOUNDARY
+
+
+def _closed_form(inputs: LmiInputs) -> LmiResult:
+    t, r_m, r_s, _ = margin_closed_form(inputs.h_m, inputs.h_s, inputs.alpha_m, inputs.alpha_s)
+    t, r_m, r_s = float(t[0]), float(r_m[0]), float(r_s[0])
+    eye = np.eye(inputs.dof)
+    R_m, R_s = r_m * eye, r_s * eye
+    max_eig, min_r = primal_check(inputs, R_m, R_s)
+    status = _verdict(t, CF_TOL)
+    agrees = abs(max_eig - t) <= 1e-9 * (1.0 + abs(t))
+    if status is LmiStatus.FEASIBLE:
+        verified = agrees and max_eig < 0.0 and min_r > 0.0
+        basis = "numpy λ_max(Π(r* I)) < 0 at the closed-form minimiser"
+    else:
+        verified = agrees
+        basis = "numpy λ_max(Π(r* I)) reproduces the closed-form margin; optimality by the closed-form theorem"
+    detail = ""
+    if not verified:
+        status, detail = LmiStatus.CHECK_FAILED, f"numpy λ_max(Π) = {max_eig:.3e} vs closed form {t:.3e}"
+    cert = Certificate(max_eig=max_eig, min_eig_R=min_r, verified=verified, basis=basis)
+    return LmiResult(status=status, margin=t, R_m=R_m, R_s=R_s, certificate=cert, inputs=inputs,
+                     method=Method.CLOSED_FORM, solver=None, solver_status=None, tolerance=CF_TOL,
+                     margin_closed_form=t, detail=detail)
+
+
+def _sdp(inputs: LmiInputs) -> LmiResult:
+    from .sdp import SDP_TOL, SOLVER_NAME, get_sdp
+
+    sol = get_sdp(inputs.dof).solve(inputs)
+    common = dict(inputs=inputs, method=Method.SDP, solver=SOLVER_NAME, solver_status=sol.status,
+                  tolerance=SDP_TOL, solve_time=sol.solve_time)
+    if sol.t is None or sol.status not in ("optimal", "optimal_inaccurate"):
+        return LmiResult(status=LmiStatus.SOLVER_FAILED, margin=None, R_m=None, R_s=None, certificate=None,
+                         detail=f"solver status {sol.status}", **common)
+    max_eig, min_r = primal_check(inputs, sol.R_m, sol.R_s)
+    claim = _verdict(sol.t, SDP_TOL)
+    db = None
+    detail = ""
+    if claim is LmiStatus.FEASIBLE:
+        verified = max_eig < 0.0 and min_r > 0.0
+        basis = "numpy λ_max(Π(R)) < 0 and R_i ≻ 0 for the returned R"
+    elif claim is LmiStatus.INFEASIBLE:
+        db = dual_bound(inputs, sol.Z) if sol.Z is not None else -np.inf
+        verified = db >= 0.0
+        basis = "dual bound ⟨Z, Π(R)⟩ ≥ 0 for every R ≻ 0 with Π(R) ⪯ 0 (numpy, from the solver's Z)"
+    else:
+        verified = False
+        basis = "|margin| within the SDP tolerance: no verdict to certify"
+    primal_ok = abs(max_eig - sol.t) <= SDP_TOL * (1.0 + abs(sol.t))  # the returned R really attains t
+    status = claim
+    if sol.status == "optimal_inaccurate":
+        status, detail = LmiStatus.INACCURATE, "solver status optimal_inaccurate"
+    elif claim is not LmiStatus.BOUNDARY and not (verified and primal_ok):
+        status = LmiStatus.CHECK_FAILED
+        detail = (f"numpy check does not confirm '{claim.value}': λ_max(Π(R)) = {max_eig:.6e}, "
+                  f"solver t = {sol.t:.6e}, min eig R = {min_r:.3e}, dual bound = {db}")
+    cert = Certificate(max_eig=max_eig, min_eig_R=min_r, verified=bool(verified and primal_ok), dual_bound=db, basis=basis)
+    return LmiResult(status=status, margin=sol.t, R_m=sol.R_m, R_s=sol.R_s, certificate=cert,
+                     margin_sdp=sol.t, detail=detail, **common)
+
+
+def check_lmi(inputs: LmiInputs, method: Method | str = Method.BOTH) -> LmiResult:
+    """Decide strict feasibility of Π ≺ 0 (eq. (LMI_PI)) or Ξ ≺ 0 (Proposition) at one point.
+
+    Parameters
+    ----------
+    inputs
+        Validated :class:`LmiInputs` (``inputs.form`` chooses Π or Ξ).
+    method
+        ``"sdp"``, ``"closed-form"`` or ``"both"`` (default: closed-form margin, SDP certificate; any
+        disagreement beyond the SDP tolerance gives :attr:`LmiStatus.CHECK_FAILED`).
+
+    Returns
+    -------
+    LmiResult
+
+    Examples
+    --------
+    >>> from cac_design.analysis import LmiInputs, check_lmi
+    >>> x = LmiInputs(h_m=0.6, h_s=1.2, d_m=0.9, d_s=0.95, lam_m=0.5, lam_s=0.5,
+    ...               K_m=100.0, K_s=100.0, rho_m=0.89419233, rho_s=1.6694597)
+    >>> check_lmi(x, "closed-form").feasible
+    True
+    """
+    method = Method(method)
+    if method is Method.CLOSED_FORM:
+        return _closed_form(inputs)
+    sdp = _sdp(inputs)
+    if method is Method.SDP:
+        return sdp
+    cf = _closed_form(inputs)
+    status, detail = sdp.status, sdp.detail
+    if sdp.margin is not None and abs(sdp.margin - cf.margin) > sdp.tolerance * (1.0 + abs(cf.margin)):
+        status = LmiStatus.CHECK_FAILED
+        detail = f"SDP margin {sdp.margin:.9e} disagrees with the closed form {cf.margin:.9e}"
+    elif status is LmiStatus.BOUNDARY and cf.status is not LmiStatus.BOUNDARY:
+        detail = f"SDP cannot decide (|t| ≤ {sdp.tolerance:g}); closed form says {cf.status.value}"
+    return LmiResult(status=status, margin=cf.margin, R_m=sdp.R_m, R_s=sdp.R_s, certificate=sdp.certificate,
+                     inputs=inputs, method=Method.BOTH, solver=sdp.solver, solver_status=sdp.solver_status,
+                     tolerance=sdp.tolerance, margin_sdp=sdp.margin, margin_closed_form=cf.margin,
+                     solve_time=sdp.solve_time, detail=detail)

@@ -1,0 +1,122 @@
+"""Delay margin: the largest delay bound keeping Π ≺ 0 (eq. (LMI_PI)) or Ξ ≺ 0 feasible at given gains and d."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+from ..errors import InputError, SolverError
+from .closed_form import delay_margin_closed_form
+from .lmi_inputs import LmiInputs
+
+#: Bracket width at which the SDP bisection stops (the brief asks for 1e-6).
+BISECT_TOL = 1e-7
+
+
+@dataclass(frozen=True, kw_only=True)
+class DelayMargin:
+    """Largest h_m (with h_s = ratio · h_m) for which the LMI is strictly feasible (a supremum, not attained).
+
+    Attributes
+    ----------
+    h_max
+        The bound on h_m; ``h_s_max = ratio * h_max``.  From the closed form when available, else the SDP.
+    ratio
+        h_s/h_m along which the bound is taken (1: equal delay bounds).
+    closed_form, sdp
+        The closed-form value √(α_m α_s)/(1 + ratio) and the SDP bisection midpoint (``None`` if not run).
+    sdp_bracket
+        (lo, hi): SDP feasible at lo (or lo = 0), infeasible at hi.
+    method, tolerance, n_solves
+        Path of ``h_max``, its accuracy, number of SDP solves.
+    """
+
+    h_max: float
+    ratio: float
+    method: str
+    tolerance: float
+    closed_form: float | None = None
+    sdp: float | None = None
+    sdp_bracket: tuple[float, float] | None = None
+    n_solves: int = 0
+
+    @property
+    def h_s_max(self) -> float:
+        return self.ratio * self.h_max
+
+    def as_dict(self) -> dict:
+        return {"h_m": self.h_max, "h_s": self.h_s_max, "ratio": self.ratio, "method": self.method,
+                "tolerance": self.tolerance, "closed_form": self.closed_form, "sdp": self.sdp,
+                "sdp_bracket": None if self.sdp_bracket is None else list(self.sdp_bracket),
+                "n_solves": self.n_solves}
+
+
+def _sdp_margin(inputs: LmiInputs, h: float, ratio: float) -> float:
+    from .sdp import get_sdp
+
+    sol = get_sdp(inputs.dof).solve(dataclasses.replace(inputs, h_m=h, h_s=ratio * h))
+    if sol.status != "optimal" or sol.t is None:
+        raise SolverError(f"SDP status {sol.status} at h_m = {h!r} during the delay-margin bisection")
+    return sol.t
+
+
+def _bisect_sdp(inputs: LmiInputs, ratio: float, tol: float) -> tuple[float, float, int]:
+    n = 0
+    lo, hi = 0.0, 1e-6
+    n += 1
+    if _sdp_margin(inputs, hi, ratio) >= 0.0:
+        return 0.0, hi, n
+    lo, hi = hi, 1.0
+    while True:
+        n += 1
+        if _sdp_margin(inputs, hi, ratio) >= 0.0:
+            break
+        lo, hi = hi, 2.0 * hi
+        if hi > 1e6:
+            raise SolverError("delay-margin bisection found no infeasible h_m below 1e6")
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        n += 1
+        if _sdp_margin(inputs, mid, ratio) < 0.0:
+            lo = mid
+        else:
+            hi = mid
+    return lo, hi, n
+
+
+def delay_margin(inputs: LmiInputs, ratio: float | None = None, method: str = "both",
+                 tol: float = BISECT_TOL) -> DelayMargin:
+    """Largest delay bound keeping the LMI of ``inputs.form`` strictly feasible (the h_i of ``inputs`` are ignored).
+
+    Parameters
+    ----------
+    inputs
+        Gains, λ_i, d_i, ρ_i^M and the form; h_m, h_s are replaced along the ray.
+    ratio
+        h_s/h_m (> 0); ``None`` means h_m = h_s.
+    method
+        ``"closed-form"`` (exact: h_m^max = √(α_m α_s)/(1 + ratio), see
+        :func:`cac_design.analysis.closed_form.delay_margin_closed_form`), ``"sdp"`` (bisection on the sign of
+        the SDP margin, to ``tol``) or ``"both"`` (closed-form value, SDP bisection as cross-check; a
+        disagreement beyond the bracket raises :class:`~cac_design.errors.SolverError`).
+    tol
+        Bracket width of the bisection.
+    """
+    r = 1.0 if ratio is None else float(ratio)
+    if not math.isfinite(r) or r <= 0.0:
+        raise InputError("ratio", ratio, "must be a finite number > 0")
+    if method not in ("closed-form", "sdp", "both"):
+        raise InputError("method", method, "must be 'sdp', 'closed-form' or 'both'")
+    cf = None if method == "sdp" else float(delay_margin_closed_form(inputs.alpha_m, inputs.alpha_s, r))
+    if method == "closed-form":
+        return DelayMargin(h_max=cf, ratio=r, method="closed-form", tolerance=1e-12 * max(1.0, cf), closed_form=cf)
+    lo, hi, n = _bisect_sdp(inputs, r, tol)
+    mid = 0.5 * (lo + hi)
+    if method == "sdp":
+        return DelayMargin(h_max=mid, ratio=r, method="sdp", tolerance=hi - lo, sdp=mid, sdp_bracket=(lo, hi), n_solves=n)
+    slack = 10.0 * tol
+    if not (lo - slack <= cf <= hi + slack):
+        raise SolverError(f"SDP delay-margin bracket [{lo:.9g}, {hi:.9g}] excludes the closed form {cf:.9g}")
+    return DelayMargin(h_max=cf, ratio=r, method="both", tolerance=1e-12 * max(1.0, cf), closed_form=cf,
+                       sdp=mid, sdp_bracket=(lo, hi), n_solves=n)
