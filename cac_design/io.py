@@ -39,12 +39,8 @@ def atomic_write_json(path: str | os.PathLike, obj: Any) -> Path:
     return atomic_write_text(path, json.dumps(obj, indent=2, sort_keys=True) + "\n")
 
 
-def prepare_out_dir(path: str | os.PathLike, names: list[str] | tuple[str, ...], force: bool) -> Path:
-    """Create the output directory ``path``; refuse if any of ``names`` already exists there.
-
-    Existing results are never silently clobbered: unless ``force`` is true, an
-    :class:`InputError` naming ``--out`` is raised before anything is written.
-    """
+def check_out_dir(path: str | os.PathLike, names: list[str] | tuple[str, ...], force: bool) -> Path:
+    """Refuse (``InputError`` naming ``--out``) if any of ``names`` exists in ``path``; create nothing."""
     out = Path(path)
     if out.exists() and not out.is_dir():
         raise InputError("--out", str(out), "exists and is not a directory")
@@ -52,5 +48,15 @@ def prepare_out_dir(path: str | os.PathLike, names: list[str] | tuple[str, ...],
         clash = sorted(n for n in names if (out / n).exists())
         if clash:
             raise InputError("--out", str(out), f"already holds {', '.join(clash)}; pass --force to overwrite")
+    return out
+
+
+def prepare_out_dir(path: str | os.PathLike, names: list[str] | tuple[str, ...], force: bool) -> Path:
+    """Create the output directory ``path``; refuse if any of ``names`` already exists there.
+
+    Existing results are never silently clobbered: unless ``force`` is true, an
+    :class:`InputError` naming ``--out`` is raised before anything is written.
+    """
+    out = check_out_dir(path, names, force)
     out.mkdir(parents=True, exist_ok=True)
     return out

@@ -1,0 +1,58 @@
+"""Property tests over random planar robots (2–4 links): P1, P2, P4 and CasADi == SymPy."""
+
+from __future__ import annotations
+
+import numpy as np
+import sympy as sp
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from cac_design.codegen.generate import casadi_functions
+from cac_design.spec import LinkSpec, RobotSpec
+from cac_design.symbolic.certify import structural_certificates
+from cac_design.symbolic.model import derive
+
+length = st.floats(0.1, 1.0)
+mass = st.floats(0.1, 5.0)
+
+
+@st.composite
+def links(draw):
+    l = draw(length)
+    if draw(st.booleans()):
+        return LinkSpec(length=l, mass=draw(mass))
+    return LinkSpec(length=l, mass=draw(mass), com=draw(st.floats(0.05, 1.0)) * l, inertia=draw(st.floats(0.0, 0.05)))
+
+
+robots = st.builds(lambda ls: RobotSpec(name="random", links=tuple(ls)), st.lists(links(), min_size=2, max_size=4))
+
+SETTINGS = settings(max_examples=6, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+
+
+@SETTINGS
+@given(robots, st.integers(0, 2**31 - 1))
+def test_structure_and_codegen_agree(spec, seed):
+    model = derive(spec)
+    certs = {c.name: c.holds for c in structural_certificates(model)}
+    assert all(certs.values()), certs
+    rng = np.random.default_rng(seed)
+    n = spec.dof
+    funcs = casadi_functions(model)
+    M_sym = sp.lambdify(model.q, model.numeric(model.M), "numpy")
+    tau_sym = sp.lambdify(model.q + model.dq + model.ddq, model.numeric(model.tau), "numpy")
+    theta = np.array(model.theta_values)
+    for _ in range(5):
+        q, dq, ddq = rng.uniform(-np.pi, np.pi, n), rng.normal(size=n), rng.normal(size=n)
+        M = np.array(M_sym(*q), dtype=float)
+        assert np.allclose(M, M.T)
+        assert np.linalg.eigvalsh(M)[0] > 0  # P1 at this state
+        tau = np.array(tau_sym(*q, *dq, *ddq), dtype=float).ravel()
+        Yo = np.array(funcs["Yo"](q, dq, ddq))
+        np.testing.assert_allclose(Yo @ theta, tau, rtol=1e-12, atol=1e-12 * max(1, np.abs(tau).max()))
+        np.testing.assert_allclose(np.array(funcs["M"](q)), M, rtol=1e-12, atol=1e-14)
+        # P2 numerically: xᵀ(Ṁ − 2C)x = 0 with Ṁ by central differences of the CasADi M along dq
+        h = 1e-6
+        Mdot = (np.array(funcs["M"](q + h * dq)) - np.array(funcs["M"](q - h * dq))) / (2 * h)
+        N = Mdot - 2 * np.array(funcs["C"](q, dq))
+        x = rng.normal(size=n)
+        assert abs(x @ N @ x) < 1e-6 * (1 + np.abs(Mdot).max())
