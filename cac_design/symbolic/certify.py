@@ -160,15 +160,30 @@ def inertia_bounds(model: DerivedModel, *, grid: int | None = None, rel_tol: flo
     lips = np.array([np.sqrt(sum(_abs_coeff_sum(sp.expand(e)) ** 2 for e in Mnum.diff(ang))) for ang in angles])
     val, attained, boxes, evals = _branch_and_bound(ev, lips, "min", grid=grid, rel_tol=rel_tol, max_evals=max_evals)
     names = ", ".join(map(str, angles))
-    if val > 0:
+    # A configuration-free floor: T ≥ ½ Σ_k I_k φ̇_k² = ½ q̇ᵀ Sᵀ diag(I) S q̇ (S lower-triangular ones),
+    # positive definite when every link has rotational inertia.
+    inertias = [float(model.values[p]) if p in model.values else 0.0 for p in _link_inertias(model)]
+    n = model.dof
+    S = np.tril(np.ones((n, n)))
+    floor = float(np.linalg.eigvalsh(S.T @ np.diag(inertias) @ S)[0])
+    if val > 0 and val >= floor:
         lo = Bound(value=float(val), exact=False, guaranteed=True, attained=float(attained),
                    method=(f"guaranteed: branch and bound over {names} with the Lipschitz margin of Weyl's inequality "
                            f"({boxes} boxes, gap {abs(attained - val):.2g} to the smallest value attained)"))
+    elif floor > 1e-12:
+        lo = Bound(value=floor, exact=False, guaranteed=True, attained=float(attained),
+                   method=(f"guaranteed but conservative: lambda_min(S^T diag(I) S) from the links' rotational inertia "
+                           f"(smallest value attained over {names}: {attained:.6g})"))
     else:
         lo = Bound(value=float(attained), exact=False, guaranteed=False, attained=float(attained),
                    method=(f"NOT guaranteed: smallest value attained by branch and bound over {names} "
                            f"({evals} evaluations) - the Lipschitz margin was too wide to certify a positive bound"))
     return lo, hi
+
+
+def _link_inertias(model: DerivedModel) -> list:
+    table = {p.name: p for p in model.params}
+    return [table.get(f"I{k}") for k in range(1, model.dof + 1)]
 
 
 def _branch_and_bound(ev, lips: np.ndarray, side: str, *, grid: int | None, rel_tol: float,
