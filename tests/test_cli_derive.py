@@ -87,3 +87,15 @@ def test_user_spec_file_derives(capsys, tmp_path):
     code, out, _ = _run(capsys, "derive", str(path), "--json")
     d = json.loads(out)
     assert code == 0 and d["theta"]["parameterization"] == "automatic" and d["dof"] == 2
+
+
+@pytest.mark.needs_latex
+def test_derivation_latex_compiles(capsys, tmp_path):
+    from cac_design.reporting.tables import compile_pdf, have_pdflatex
+
+    if not have_pdflatex():
+        pytest.skip("pdflatex not installed (install texlive-latex-base and texlive-latex-recommended)")
+    assert main(["derive", "paper-master", "--out", str(tmp_path)]) == 0
+    capsys.readouterr()
+    pdf = compile_pdf(tmp_path / "paper-master.tex")
+    assert pdf.stat().st_size > 10_000 and pdf.read_bytes().startswith(b"%PDF")
