@@ -28,6 +28,17 @@ SOLVER_TOL = 1e-8  # 1e-9 gives optimal_inaccurate near the boundary
 #: |t*| below this is not decided by the SDP path (solver accuracy and the ε of R ⪰ εI).
 SDP_TOL = 1e-6
 SOLVER_NAME = "CLARABEL"
+#: Clarabel settings tried in turn until one returns ``optimal`` (each a complete solve, checked by numpy
+#: afterwards like any other).  First: the cached solver updated in place (fast re-solve) without chordal
+#: decomposition (our PSD blocks are only 2n×2n, and splitting them often stalls at AlmostSolved);
+#: then fresh solvers, with chordal decomposition, and without static regularisation.  Measured on grids
+#: of 10^4 points, the first setting alone leaves about 1-2 % optimal_inaccurate; the ladder none so far.
+SETTINGS_LADDER: tuple[dict, ...] = (
+    {"warm_start": True, "chordal_decomposition_enable": False},
+    {"warm_start": False, "chordal_decomposition_enable": True},
+    {"warm_start": False, "chordal_decomposition_enable": False, "static_regularization_enable": False},
+    {"warm_start": False, "chordal_decomposition_enable": False},
+)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -40,6 +51,7 @@ class SdpSolution:
     R_s: np.ndarray | None
     Z: np.ndarray | None  # dual of Π ⪯ tI in the paper's 4n×4n layout
     solve_time: float
+    attempts: int = 1  # solves of SETTINGS_LADDER used (the last one's status counts)
 
 
 class LmiSdp:
@@ -90,19 +102,24 @@ class LmiSdp:
         for k, v in vals.items():
             self._p[k].value = v
         t0 = time.perf_counter()
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")  # cvxpy warns on optimal_inaccurate; the status says it
-                self.problem.solve(solver=SOLVER_NAME, tol_gap_abs=SOLVER_TOL, tol_gap_rel=SOLVER_TOL,
-                                   tol_feas=SOLVER_TOL, max_iter=200)
-            status = str(self.problem.status)
-        except cp.error.SolverError as exc:
-            status = f"solver_error: {exc}".splitlines()[0]
+        status, attempts = "not_solved", 0
+        for opts in SETTINGS_LADDER:
+            attempts += 1
+            try:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")  # cvxpy warns on optimal_inaccurate; the status says it
+                    self.problem.solve(solver=SOLVER_NAME, tol_gap_abs=SOLVER_TOL, tol_gap_rel=SOLVER_TOL,
+                                       tol_feas=SOLVER_TOL, max_iter=200, **opts)
+                status = str(self.problem.status)
+            except cp.error.SolverError as exc:
+                status = f"solver_error: {exc}".splitlines()[0]
+            if status == "optimal":
+                break
         dt = time.perf_counter() - t0
         if self.t.value is None or self.R_m.value is None:
-            return SdpSolution(status=status, t=None, R_m=None, R_s=None, Z=None, solve_time=dt)
+            return SdpSolution(status=status, t=None, R_m=None, R_s=None, Z=None, solve_time=dt, attempts=attempts)
         return SdpSolution(status=status, t=float(self.t.value), R_m=np.array(self.R_m.value),
-                           R_s=np.array(self.R_s.value), Z=self._dual_full(), solve_time=dt)
+                           R_s=np.array(self.R_s.value), Z=self._dual_full(), solve_time=dt, attempts=attempts)
 
     def _dual_full(self) -> np.ndarray | None:
         za, zb = self._con_a.dual_value, self._con_b.dual_value

@@ -1,0 +1,250 @@
+"""Sweeps of the LMI margin over grids of h_i, d_i, k_i, λ_i, ρ_i^M: closed form (vectorised) and/or SDP (2 processes)."""
+
+from __future__ import annotations
+
+import math
+import multiprocessing as mp
+import os
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import InputError
+from .closed_form import CF_TOL, margin_closed_form
+from .lmi_inputs import LmiInputs, nu_term
+
+#: sweep axis name → the input columns it sets (``h`` sets both channels, like ``--h``).
+AXES: dict[str, tuple[str, ...]] = {
+    "h": ("h_m", "h_s"), "hm": ("h_m",), "hs": ("h_s",),
+    "d": ("d_m", "d_s"), "dm": ("d_m",), "ds": ("d_s",),
+    "k": ("k_m", "k_s"), "km": ("k_m",), "ks": ("k_s",),
+    "lam": ("lam_m", "lam_s"), "lam_m": ("lam_m",), "lam_s": ("lam_s",),
+    "rho_m": ("rho_m",), "rho_s": ("rho_s",),
+}
+_ALIASES = {"lam-m": "lam_m", "lamm": "lam_m", "lam-s": "lam_s", "lams": "lam_s", "rho-m": "rho_m", "rho-s": "rho_s"}
+#: the columns that define a point, in CSV order
+POINT_COLUMNS = ("h_m", "h_s", "d_m", "d_s", "lam_m", "lam_s", "k_m", "k_s", "rho_m", "rho_s")
+MAX_POINTS = 50_000_000
+
+
+def _parse_float(spec: str, tok: str) -> float:
+    try:
+        v = float(tok)
+    except ValueError:
+        raise InputError("--sweep", spec, f"{tok!r} is not a number") from None
+    if not math.isfinite(v):
+        raise InputError("--sweep", spec, f"{tok!r} is not finite")
+    return v
+
+
+def parse_axis(spec: str) -> tuple[str, np.ndarray]:
+    """Parse ``NAME=start:stop:num`` (inclusive linspace) or ``NAME=v1,v2,...`` (no eval of any kind).
+
+    Raises
+    ------
+    InputError
+        Naming ``--sweep`` and the offending spec.
+    """
+    name, sep, grid = spec.partition("=")
+    name = _ALIASES.get(name.strip().lower(), name.strip().lower())
+    if not sep or name not in AXES:
+        raise InputError("--sweep", spec, f"expected NAME=start:stop:num or NAME=v1,v2,... with NAME in {', '.join(AXES)}")
+    grid = grid.strip()
+    if ":" in grid:
+        parts = grid.split(":")
+        if len(parts) != 3:
+            raise InputError("--sweep", spec, "a range is start:stop:num")
+        start, stop = _parse_float(spec, parts[0]), _parse_float(spec, parts[1])
+        try:
+            num = int(parts[2])
+        except ValueError:
+            raise InputError("--sweep", spec, f"num {parts[2]!r} is not an integer") from None
+        if num < 1:
+            raise InputError("--sweep", spec, "num must be >= 1")
+        values = np.linspace(start, stop, num)
+    else:
+        toks = [t for t in grid.split(",") if t.strip()]
+        if not toks:
+            raise InputError("--sweep", spec, "no values")
+        values = np.array([_parse_float(spec, t.strip()) for t in toks])
+    return name, values
+
+
+def _check_axis(name: str, values: np.ndarray) -> None:
+    field_ = f"--sweep {name}"
+    bad = None
+    if name in ("d", "dm", "ds"):
+        bad = values[(values < 0) | (values >= 1)]
+        reason = "must lie in [0, 1) (Assumption 1)"
+    else:
+        bad = values[values <= 0]
+        reason = "must be > 0"
+    if bad.size:
+        raise InputError(field_, float(bad[0]), reason)
+
+
+@dataclass(frozen=True, kw_only=True)
+class SweepResult:
+    """A sweep: ``columns`` holds one array per quantity, points in C order of ``shape`` over ``axes``."""
+
+    axes: tuple[tuple[str, np.ndarray], ...]
+    shape: tuple[int, ...]
+    method: str
+    form: str
+    columns: dict[str, np.ndarray]
+    base: dict
+    meta: dict = field(default_factory=dict)
+
+    @property
+    def n_points(self) -> int:
+        return int(np.prod(self.shape))
+
+    def margin(self) -> np.ndarray:
+        """The margin used for maps: closed form when computed, else the SDP's."""
+        key = "margin_closed_form" if "margin_closed_form" in self.columns else "margin_sdp"
+        return self.columns[key]
+
+    def counts(self) -> dict[str, int]:
+        vals, cnt = np.unique(self.columns["status"], return_counts=True)
+        return {str(v): int(c) for v, c in zip(vals, cnt)}
+
+
+def _grid(base: LmiInputs, axes: Sequence[tuple[str, np.ndarray]]) -> tuple[dict[str, np.ndarray], tuple[int, ...]]:
+    seen: dict[str, str] = {}
+    for name, values in axes:
+        _check_axis(name, values)
+        for col in AXES[name]:
+            if col in seen:
+                raise InputError("--sweep", name, f"sets {col}, already swept by '{seen[col]}'")
+            seen[col] = name
+    shape = tuple(len(v) for _, v in axes)
+    n = int(np.prod(shape)) if shape else 1
+    if n > MAX_POINTS:
+        raise InputError("--sweep", n, f"too many points (limit {MAX_POINTS})")
+    mesh = np.meshgrid(*[v for _, v in axes], indexing="ij") if axes else []
+    scalars = {"h_m": base.h_m, "h_s": base.h_s, "d_m": base.d_m, "d_s": base.d_s, "lam_m": base.lam_m,
+               "lam_s": base.lam_s, "k_m": base.k_m, "k_s": base.k_s, "rho_m": base.rho_m, "rho_s": base.rho_s}
+    cols = {c: np.full(n, v, dtype=float) for c, v in scalars.items()}
+    for (name, _), m in zip(axes, mesh):
+        for col in AXES[name]:
+            cols[col] = m.ravel().astype(float)
+    return cols, shape
+
+
+def _sdp_rows(args):
+    rows, dof, form = args
+    from .lmi import check_lmi  # noqa: PLC0415  (worker side)
+
+    out = []
+    for r in rows:
+        kw = dict(zip(POINT_COLUMNS, (float(v) for v in r)))
+        kw["K_m"], kw["K_s"] = kw.pop("k_m"), kw.pop("k_s")  # K_i = k_i I
+        res = check_lmi(LmiInputs(**kw, form=form, dof=dof), "sdp")
+        c = res.certificate
+        out.append((res.status.value, np.nan if res.margin is None else res.margin,
+                    np.nan if c is None else c.max_eig, bool(c is not None and c.verified),
+                    np.nan if c is None or c.dual_bound is None else c.dual_bound))
+    return len(rows), out
+
+
+def _init_worker(dof: int) -> None:
+    from .sdp import get_sdp
+
+    get_sdp(dof)  # compile the parametric problem once per process
+
+
+def _run_sdp(cols: dict[str, np.ndarray], dof: int, form: str, jobs: int,
+             progress: Callable[[int], None] | None) -> dict[str, np.ndarray]:
+    n = len(cols["h_m"])
+    table = np.column_stack([cols[c] for c in POINT_COLUMNS])
+    jobs = max(1, min(int(jobs), os.cpu_count() or 1, n))
+    chunk = max(1, min(250, n // (jobs * 20) or 1))
+    tasks = [(table[i:i + chunk], dof, form) for i in range(0, n, chunk)]
+    results: list = []
+    if jobs == 1:
+        _init_worker(dof)
+        it = map(_sdp_rows, tasks)
+        for k, out in it:
+            results.extend(out)
+            if progress:
+                progress(k)
+    else:
+        ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else mp.get_context()
+        with ctx.Pool(jobs, initializer=_init_worker, initargs=(dof,)) as pool:
+            for k, out in pool.imap(_sdp_rows, tasks):
+                results.extend(out)
+                if progress:
+                    progress(k)
+    status, margin, max_eig, verified, dual = zip(*results) if results else ((),) * 5
+    return {"status_sdp": np.array(status, dtype=object), "margin_sdp": np.array(margin, dtype=float),
+            "max_eig": np.array(max_eig, dtype=float), "verified": np.array(verified, dtype=bool),
+            "dual_bound": np.array(dual, dtype=float)}
+
+
+def run_sweep(base: LmiInputs, axes: Sequence[tuple[str, np.ndarray]], method: str = "both", jobs: int = 2,
+              progress: Callable[[int], None] | None = None) -> SweepResult:
+    """Evaluate the margin of Π (or Ξ, by ``base.form``) over the Cartesian product of ``axes``.
+
+    Parameters
+    ----------
+    base
+        The point whose values are used for every quantity not swept.
+    axes
+        ``(name, values)`` pairs from :func:`parse_axis`; names in :data:`AXES`.  K_i = k_i I.
+    method
+        ``"closed-form"`` (exact, vectorised), ``"sdp"`` (one Clarabel solve per point, numpy-certified) or
+        ``"both"`` (closed form everywhere, SDP certification everywhere; the point's status is the SDP's,
+        or ``check_failed`` when the two margins differ by more than the SDP tolerance).
+    jobs
+        Processes for the SDP path (the problem is compiled once per process).
+    progress
+        Called with the number of points just finished (the CLI passes a tqdm ``update``).
+    """
+    from .lmi import LmiStatus
+
+    if method not in ("closed-form", "sdp", "both"):
+        raise InputError("--method", method, "must be 'sdp', 'closed-form' or 'both'")
+    cols, shape = _grid(base, axes)
+    c = base.form.nu_factor
+    cols["nu_m"] = nu_term(cols["lam_s"], cols["rho_s"], cols["d_m"], cols["k_s"], c)
+    cols["nu_s"] = nu_term(cols["lam_m"], cols["rho_m"], cols["d_s"], cols["k_m"], c)
+    cols["alpha_m"] = 1.0 / cols["lam_m"] - cols["nu_m"]
+    cols["alpha_s"] = 1.0 / cols["lam_s"] - cols["nu_s"]
+    meta: dict = {"eps_R": None}
+    if method in ("closed-form", "both"):
+        t, r_m, r_s, face = margin_closed_form(cols["h_m"], cols["h_s"], cols["alpha_m"], cols["alpha_s"])
+        cols.update(margin_closed_form=t, r_m=r_m, r_s=r_s, on_eps_face=face)
+        st = np.where(t < -CF_TOL, LmiStatus.FEASIBLE.value, np.where(t > CF_TOL, LmiStatus.INFEASIBLE.value, LmiStatus.BOUNDARY.value))
+        cols["status_closed_form"] = st.astype(object)
+        if method == "closed-form" and progress:
+            progress(len(t))
+    if method in ("sdp", "both"):
+        from .sdp import SDP_TOL, SOLVER_NAME, SOLVER_TOL
+
+        cols.update(_run_sdp(cols, base.dof, base.form.value, jobs, progress))
+        meta.update(solver=SOLVER_NAME, solver_tol=SOLVER_TOL, sdp_tol=SDP_TOL, jobs=jobs)
+        status = cols["status_sdp"].copy()
+        if method == "both":
+            tol = SDP_TOL * (1.0 + np.abs(cols["margin_closed_form"]))
+            bad = ~(np.abs(cols["margin_sdp"] - cols["margin_closed_form"]) <= tol)
+            status[bad] = LmiStatus.CHECK_FAILED.value
+        cols["status"] = status
+    else:
+        cols["status"] = cols["status_closed_form"]
+    from .closed_form import EPS_R
+
+    meta.update(eps_R=EPS_R, cf_tol=CF_TOL)
+    cols["feasible"] = cols["status"] == LmiStatus.FEASIBLE.value
+    return SweepResult(axes=tuple((n, np.asarray(v)) for n, v in axes), shape=shape, method=method,
+                       form=base.form.value, columns=cols, base=base.as_dict(), meta=meta)
+
+
+def iter_points(result: SweepResult):
+    """Yield dicts, one per point (for CSV/JSON writers)."""
+    keys = list(result.columns)
+    for i in range(result.n_points):
+        yield {k: result.columns[k][i] for k in keys}
+
+
+__all__ = ["AXES", "POINT_COLUMNS", "SweepResult", "iter_points", "parse_axis", "run_sweep"]
