@@ -18,7 +18,7 @@ _LAZY = {
     "LmiInputs": "lmi_inputs", "Form": "lmi_inputs", "ERRATA": "lmi_inputs", "PAPER_POINT": "lmi_inputs",
     "PAPER_RHO_MAX": "lmi_inputs", "build_pi": "lmi_inputs",
     "check_lmi": "lmi", "LmiResult": "lmi", "LmiStatus": "lmi", "Method": "lmi",
-    "Certificate": "certificate",
+    "Certificate": "certificate", "certify": "certificate",
     "margin_closed_form": "closed_form", "feasible_closed_form": "closed_form",
     "delay_margin_closed_form": "closed_form",
     "delay_margin": "margin", "DelayMargin": "margin",

@@ -79,3 +79,10 @@ def dual_bound(inputs: LmiInputs, Z) -> float:
     neg_m = float(np.sum(np.minimum(np.linalg.eigvalsh(0.5 * (C_m + C_m.T)), 0.0)))
     neg_s = float(np.sum(np.minimum(np.linalg.eigvalsh(0.5 * (C_s + C_s.T)), 0.0)))
     return base + inputs.alpha_m / inputs.h_m * neg_m + inputs.alpha_s / inputs.h_s * neg_s
+
+
+def certify(inputs: LmiInputs, R_m, R_s) -> Certificate:
+    """Check a candidate (R_m, R_s) for strict feasibility of Π ≺ 0 with numpy alone (any source of R)."""
+    max_eig, min_r = primal_check(inputs, R_m, R_s)
+    return Certificate(max_eig=max_eig, min_eig_R=min_r, verified=bool(max_eig < 0.0 and min_r > 0.0),
+                       basis="numpy λ_max(Π(R)) < 0 and R_i ≻ 0 for the given R")

@@ -95,6 +95,10 @@ class LmiResult:
         }
 
 
+def _norm(inputs: LmiInputs, R_m, R_s) -> float:
+    return float(np.linalg.norm(build_pi(inputs, R_m, R_s), 2))
+
+
 def _verdict(t: float, tol: float) -> LmiStatus:
     if t < -tol:
         return LmiStatus.FEASIBLE
@@ -110,7 +114,8 @@ def _closed_form(inputs: LmiInputs) -> LmiResult:
     R_m, R_s = r_m * eye, r_s * eye
     max_eig, min_r = primal_check(inputs, R_m, R_s)
     status = _verdict(t, CF_TOL)
-    agrees = abs(max_eig - t) <= 1e-9 * (1.0 + abs(t))
+    # eigvalsh is backward stable: its error is a small multiple of eps·‖Π‖ (‖Π‖ grows like 1/h as h → 0)
+    agrees = abs(max_eig - t) <= 1e-12 * (1.0 + abs(t)) + 1e-13 * _norm(inputs, R_m, R_s)
     if status is LmiStatus.FEASIBLE:
         verified = agrees and max_eig < 0.0 and min_r > 0.0
         basis = "numpy λ_max(Π(r* I)) < 0 at the closed-form minimiser"
@@ -149,7 +154,8 @@ def _sdp(inputs: LmiInputs) -> LmiResult:
     else:
         verified = False
         basis = "|margin| within the SDP tolerance: no verdict to certify"
-    primal_ok = abs(max_eig - sol.t) <= SDP_TOL * (1.0 + abs(sol.t))  # the returned R really attains t
+    # the returned R really attains t (up to the solver's tolerance, relative to the size of Π)
+    primal_ok = abs(max_eig - sol.t) <= SDP_TOL * (1.0 + abs(sol.t)) + 1e-9 * _norm(inputs, sol.R_m, sol.R_s)
     status = claim
     if sol.status == "optimal_inaccurate":
         status, detail = LmiStatus.INACCURATE, "solver status optimal_inaccurate"
