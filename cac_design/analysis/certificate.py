@@ -37,8 +37,13 @@ class Certificate:
     basis: str = ""
 
     def as_dict(self) -> dict:
+        db = self.dual_bound
+        basis = self.basis
+        if db is not None and not np.isfinite(db):  # JSON has no infinity
+            basis += "; some α_i ≤ 0, so Π₁ or Π₂ ⪰ 0 for every R ≻ 0 (dual bound +∞)" if db > 0 else ""
+            db = None
         return {"max_eig": self.max_eig, "verified": self.verified, "min_eig_R": self.min_eig_R,
-                "dual_bound": self.dual_bound, "basis": self.basis}
+                "dual_bound": db, "basis": basis}
 
 
 def primal_check(inputs: LmiInputs, R_m, R_s) -> tuple[float, float]:

@@ -32,8 +32,8 @@ w = h_m/H) shows that such (U, V) exist iff P, Q > 0 and P Q ≥ H².  Hence, ov
 
 attained uniquely at r_m* = (α_m + t*(1 − h_m h_s))/H, r_s* = (α_s + t*(1 − h_m h_s))/H.  If t* ≤ 0 then
 r_i* = P/H − t* h_i > 0, so a strictly feasible LMI always has its optimum inside {R ≻ 0}.  When t* > 0 and
-some r_i* < ε the optimum over R ⪰ εI lies on a face r_i = ε and is found by a monotone scalar bisection
-(λ_max(A) decreases and λ_max(B) increases along the face), to machine precision.
+some r_i* < ε the optimum over R ⪰ εI lies on a face r_i = ε, where it is the root of a convex decreasing scalar
+function (see :func:`_face`), found by monotone Newton iteration to machine precision.
 
 Feasibility condition (necessary and sufficient)
 ------------------------------------------------
@@ -60,7 +60,7 @@ import numpy as np
 EPS_R = 1e-6
 #: |t*| below this is reported as on the boundary by the closed-form path (floating point of the formula).
 CF_TOL = 1e-12
-_BISECT_ITERS = 120
+_NEWTON_ITERS = 100
 
 
 def lam2(a, c):
@@ -93,30 +93,38 @@ def _unconstrained(h_m, h_s, alpha_m, alpha_s):
     return t, (alpha_m + t * g) / H, (alpha_s + t * g) / H
 
 
-def _face(h_m, h_s, alpha_m, alpha_s, eps, fixed: str):
-    """Minimum of max(λ_A, λ_B) on the face r_fixed = ε, the other r ≥ ε (monotone bisection)."""
-    def lams(x):
-        return block_eigs(h_m, h_s, alpha_m, alpha_s, eps, x) if fixed == "m" else block_eigs(h_m, h_s, alpha_m, alpha_s, x, eps)
+def _face(h_m, h_s, alpha_m, alpha_s, eps, fixed: str, t_lo):
+    """Minimum of max(λ_A, λ_B) on the face r_fixed = ε (the other r ≥ ε), exactly.
 
-    la, lb = lams(np.full_like(h_m, eps))
-    # along the face: for fixed r_m, λ_A decreases and λ_B increases in r_s; for fixed r_s the converse
-    dec, inc = (la, lb) if fixed == "m" else (lb, la)
-    at_eps = inc >= dec  # the increasing one already dominates: optimum at the corner
-    gain = h_s if fixed == "m" else h_m
-    alpha = alpha_s if fixed == "m" else alpha_m
-    lo = np.full_like(h_m, eps)
-    hi = eps + (np.maximum(dec, inc) + np.abs(alpha)) / gain + 1.0
-    for _ in range(_BISECT_ITERS):
-        mid = 0.5 * (lo + hi)
-        la, lb = lams(mid)
-        d, i = (la, lb) if fixed == "m" else (lb, la)
-        up = d > i
-        lo = np.where(up, mid, lo)
-        hi = np.where(up, hi, mid)
-    x = np.where(at_eps, eps, 0.5 * (lo + hi))
-    la, lb = lams(x)
-    t = np.maximum(la, lb)
-    return (t, np.full_like(x, eps), x) if fixed == "m" else (t, x, np.full_like(x, eps))
+    On the face r_m = ε both blocks are active at the optimum: (t − a)(t − c_A) = 1 and (t − b)(t − c_B) = 1 with
+    a = h_m ε − α_m, c_B = −ε/h_m fixed.  Eliminating r_s gives g(t) = h_s²/(t − a) + 1/(t − c_B) − (1 + h_s²) t
+    − α_s = 0, with g strictly decreasing and convex on t > max(a, c_B): Newton from a point left of the root
+    (the unconstrained optimum ``t_lo`` ≤ face optimum) converges monotonically.  Then r_s = h_s(1/(t − a) − t);
+    if r_s < ε the optimum is the corner r_m = r_s = ε.  The face r_s = ε is the mirror image.
+    """
+    if fixed == "m":
+        a, c, h, alpha, g_var = h_m * eps - alpha_m, -eps / h_m, h_s, alpha_s, h_s
+    else:
+        a, c, h, alpha, g_var = h_s * eps - alpha_s, -eps / h_s, h_m, alpha_m, h_m
+    t0 = np.maximum(a, c)
+    t = np.maximum(t_lo, t0 + 1e-9 * (1.0 + np.abs(t0)))
+    for _ in range(_NEWTON_ITERS):
+        pa, pc = t - a, t - c
+        g = h * h / pa + 1.0 / pc - (1.0 + h * h) * t - alpha
+        dg = -h * h / pa**2 - 1.0 / pc**2 - (1.0 + h * h)
+        step = -g / dg
+        t_new = np.maximum(t + step, 0.5 * (t + t0))  # stay inside the domain (only if g < 0 at the start)
+        done = np.abs(t_new - t) <= 4e-16 * (1.0 + np.abs(t))
+        t = t_new
+        if np.all(done):
+            break
+    x = g_var * (1.0 / (t - a) - t)
+    corner = x < eps
+    x = np.where(corner, eps, x)
+    r_m, r_s = (np.full_like(x, eps), x) if fixed == "m" else (x, np.full_like(x, eps))
+    la, lb = block_eigs(h_m, h_s, alpha_m, alpha_s, r_m, r_s)
+    t = np.where(corner, np.maximum(la, lb), t)
+    return t, r_m, r_s
 
 
 def margin_closed_form(h_m, h_s, alpha_m, alpha_s, eps: float = EPS_R):
@@ -147,8 +155,8 @@ def margin_closed_form(h_m, h_s, alpha_m, alpha_s, eps: float = EPS_R):
     if np.any(on_face):
         idx = np.nonzero(on_face)
         args = (h_m[idx], h_s[idx], alpha_m[idx], alpha_s[idx])
-        tm, rmm, rsm = _face(*args, eps, "m")
-        ts, rms, rss = _face(*args, eps, "s")
+        tm, rmm, rsm = _face(*args, eps, "m", t[idx])
+        ts, rms, rss = _face(*args, eps, "s", t[idx])
         use_m = tm <= ts
         t = t.copy(); r_m = r_m.copy(); r_s = r_s.copy()
         t[idx] = np.where(use_m, tm, ts)

@@ -166,7 +166,7 @@ def _run_point(args, inputs, src) -> int:
         write_lmi_report(args.out, out, src, hm)
         atomic_write_json(Path(args.out) / "result.json", out)
     if args.json:
-        print(json.dumps(out, indent=2, default=float))
+        print(json.dumps(out, indent=2, allow_nan=False))
     else:
         print(_readable(out, hm))
     if res.status in (LmiStatus.SOLVER_FAILED, LmiStatus.CHECK_FAILED, LmiStatus.INACCURATE):
@@ -276,7 +276,7 @@ def _cell(v):
 def sweep_json(sweep) -> dict:
     """JSON-ready dict of a sweep: metadata, axes, and one list per column."""
     def col(a):
-        return [None if isinstance(x, float) and math.isnan(x) else x for x in a.tolist()]
+        return [None if isinstance(x, float) and not math.isfinite(x) else x for x in a.tolist()]
 
     return {"method": sweep.method, "form": sweep.form, "n_points": sweep.n_points, "shape": list(sweep.shape),
             "axes": {n: [float(x) for x in v] for n, v in sweep.axes}, "base": sweep.base, "meta": sweep.meta,

@@ -18,7 +18,9 @@ CONDITION = ("Exact condition (closed form, derived from the 2n×2n block struct
 
 def _how(res: dict) -> str:
     """How the margin of ``res`` (an :meth:`LmiResult.as_dict`) was obtained."""
-    sdp = f"SDP, {res.get('solver')} (gap/feas tol 1e-8), decision tolerance |t| > {res.get('tolerance'):g}"
+    from ..analysis.sdp import SOLVER_TOL  # no cvxpy import at module level there
+
+    sdp = f"SDP, {res.get('solver')} (gap/feas tol {SOLVER_TOL:g}), decision tolerance |t| > {res.get('tolerance'):g}"
     return {
         "closed-form": "closed form (exact formula, floating point)",
         "sdp": sdp,
