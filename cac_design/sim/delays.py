@@ -1,0 +1,232 @@
+"""Communication delay profiles T(t) and their check against Assumption 1 (eqs. (BoundofDelay), (BoundofDelaysderivative))."""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from scipy.interpolate import PchipInterpolator
+from scipy.optimize import minimize_scalar
+
+from ..errors import InputError
+
+
+@dataclass(frozen=True, kw_only=True)
+class DelayBounds:
+    """Measured bounds of a delay profile over ``[0, horizon]``.
+
+    ``h`` = max T, ``d`` = max |Ṫ|, ``t_min`` = min T; ``h_global`` and ``d_global`` are
+    bounds valid for all t ≥ 0 (for sinusoid sums: offset + Σ|a|, Σ|a ω|).
+    """
+
+    h: float
+    d: float
+    t_min: float
+    h_global: float
+    d_global: float
+    method: str
+
+    def as_dict(self) -> dict:
+        return {"h": self.h, "d": self.d, "T_min": self.t_min, "h_global_bound": self.h_global,
+                "d_global_bound": self.d_global, "method": self.method}
+
+
+class DelayProfile:
+    """Base class: a delay T(t) ≥ 0 with derivative; vectorised in t."""
+
+    kind: str = ""
+
+    def value(self, t):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def rate(self, t):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def rate2(self, t):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def bounds(self, horizon: float) -> DelayBounds:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def check(self, horizon: float, field_name: str) -> DelayBounds:
+        """Measure h, d on ``[0, horizon]`` and enforce Assumption 1: 0 ≤ T ≤ h and |Ṫ| ≤ d < 1.
+
+        Raises
+        ------
+        InputError
+            naming ``field_name`` when T < 0 somewhere (non-causal channel) or d ≥ 1
+            (the delayed time t − T(t) would stop advancing or run backwards).
+        """
+        b = self.bounds(horizon)
+        if b.t_min < -1e-12:
+            raise InputError(field_name, round(b.t_min, 6), "delay must satisfy T(t) >= 0 (Assumption 1)")
+        if b.d >= 1.0:
+            raise InputError(field_name, round(b.d, 6), "delay rate must satisfy max|dT/dt| = d < 1 (Assumption 1)")
+        return b
+
+
+@dataclass(frozen=True, kw_only=True)
+class SinusoidDelay(DelayProfile):
+    """T(t) = offset + Σ_k a_k sin(ω_k t + φ_k); with no terms, a constant delay.
+
+    The paper's profiles are ``paper_master()`` (T_m = 0.3 + 0.2 sin 2t + 0.1 sin 5t) and
+    ``paper_slave()`` (T_s = 0.8 + 0.3 sin 1.5t + 0.1 sin 5t).
+    """
+
+    offset: float
+    amplitudes: tuple[float, ...] = ()
+    frequencies: tuple[float, ...] = ()
+    phases: tuple[float, ...] = ()
+    kind: str = field(default="sinusoids", init=False)
+
+    def __post_init__(self):
+        if not (len(self.amplitudes) == len(self.frequencies) == len(self.phases)):
+            raise InputError("delays.amplitudes", (len(self.amplitudes), len(self.frequencies), len(self.phases)),
+                             "amplitudes, frequencies and phases must have the same length")
+        object.__setattr__(self, "_a", np.asarray(self.amplitudes, float))
+        object.__setattr__(self, "_w", np.asarray(self.frequencies, float))
+        object.__setattr__(self, "_p", np.asarray(self.phases, float))
+
+    def _arg(self, t):
+        t = np.asarray(t, float)
+        return np.multiply.outer(t, self._w) + self._p
+
+    def value(self, t):
+        return self.offset + np.sin(self._arg(t)) @ self._a
+
+    def rate(self, t):
+        return np.cos(self._arg(t)) @ (self._a * self._w)
+
+    def rate2(self, t):
+        return -np.sin(self._arg(t)) @ (self._a * self._w**2)
+
+    def bounds(self, horizon: float) -> DelayBounds:
+        """Dense evaluation (≥ 40 points per shortest period) and local refinement of every grid extremum."""
+        h_glob = self.offset + float(np.abs(self._a).sum())
+        d_glob = float(np.abs(self._a * self._w).sum())
+        if self._a.size == 0:
+            return DelayBounds(h=self.offset, d=0.0, t_min=self.offset, h_global=h_glob, d_global=0.0,
+                               method="constant")
+        wmax = float(np.abs(self._w).max()) or 1.0
+        n = int(np.ceil(horizon * wmax / (2 * np.pi) * 40)) + 41
+        tg = np.linspace(0.0, horizon, n)
+
+        def extreme(fun, sign):
+            y = sign * fun(tg)
+            best_t, best = float(tg[np.argmax(y)]), float(y.max())
+            idx = np.where((y[1:-1] >= y[:-2]) & (y[1:-1] >= y[2:]))[0] + 1
+            for i in idx:
+                r = minimize_scalar(lambda s: -sign * float(fun(s)), bounds=(tg[i - 1], tg[i + 1]),
+                                    method="bounded", options={"xatol": 1e-12})
+                if -r.fun > best:
+                    best, best_t = float(-r.fun), float(r.x)
+            return sign * best
+
+        h = extreme(self.value, 1.0)
+        tmin = extreme(self.value, -1.0)
+        d = max(extreme(self.rate, 1.0), -extreme(self.rate, -1.0))
+        return DelayBounds(h=h, d=d, t_min=tmin, h_global=h_glob, d_global=d_glob,
+                           method="dense grid + bounded local refinement")
+
+    def to_dict(self) -> dict:
+        if not self.amplitudes:
+            return {"kind": "constant", "value": self.offset}
+        return {"kind": "sinusoids", "offset": self.offset, "amplitudes": list(self.amplitudes),
+                "frequencies": list(self.frequencies), "phases": list(self.phases)}
+
+
+def paper_master() -> SinusoidDelay:
+    """T_m(t) = 0.3 + 0.2 sin 2t + 0.1 sin 5t (Section Simulations)."""
+    return SinusoidDelay(offset=0.3, amplitudes=(0.2, 0.1), frequencies=(2.0, 5.0), phases=(0.0, 0.0))
+
+
+def paper_slave() -> SinusoidDelay:
+    """T_s(t) = 0.8 + 0.3 sin 1.5t + 0.1 sin 5t (Section Simulations)."""
+    return SinusoidDelay(offset=0.8, amplitudes=(0.3, 0.1), frequencies=(1.5, 5.0), phases=(0.0, 0.0))
+
+
+@dataclass(frozen=True, kw_only=True)
+class RecordedDelay(DelayProfile):
+    """A recorded delay trace (CSV with columns t, T) interpolated by a monotone cubic (PCHIP).
+
+    PCHIP is C¹, never overshoots the data (so 0 ≤ T ≤ max data holds for the interpolant) and
+    its derivative is a quadratic per interval, so h and d are measured exactly. Outside the
+    recorded span the end values are held (Ṫ = 0).
+    """
+
+    times: tuple[float, ...]
+    values: tuple[float, ...]
+    source: str = ""
+    kind: str = field(default="recorded", init=False)
+
+    def __post_init__(self):
+        t = np.asarray(self.times, float)
+        v = np.asarray(self.values, float)
+        if t.ndim != 1 or t.size < 2 or t.size != v.size:
+            raise InputError("delays.file", self.source, "needs at least two rows of (t, T)")
+        if np.any(np.diff(t) <= 0):
+            raise InputError("delays.file", self.source, "times must be strictly increasing")
+        if not np.all(np.isfinite(v)):
+            raise InputError("delays.file", self.source, "delay values must be finite")
+        object.__setattr__(self, "_pp", PchipInterpolator(t, v, extrapolate=True))
+        object.__setattr__(self, "_d1", self._pp.derivative())
+        object.__setattr__(self, "_d2", self._pp.derivative(2))
+        object.__setattr__(self, "_t", t)
+
+    def _clip(self, t):
+        return np.clip(np.asarray(t, float), self._t[0], self._t[-1])
+
+    def _inside(self, t):
+        t = np.asarray(t, float)
+        return (t >= self._t[0]) & (t <= self._t[-1])
+
+    def value(self, t):
+        return self._pp(self._clip(t))
+
+    def rate(self, t):
+        return np.where(self._inside(t), self._d1(self._clip(t)), 0.0)
+
+    def rate2(self, t):
+        return np.where(self._inside(t), self._d2(self._clip(t)), 0.0)
+
+    def bounds(self, horizon: float) -> DelayBounds:
+        t = self._t
+        v = np.asarray(self.values, float)
+        h = float(v.max())
+        tmin = float(v.min())
+        # |Ṫ| on each interval: quadratic, extremum at the ends or at the vertex
+        c = self._pp.c  # (4, m): T = c0 s^3 + c1 s^2 + c2 s + c3
+        a3, a2, a1 = c[0], c[1], c[2]
+        dx = np.diff(t)
+        cand = [np.abs(a1), np.abs(3 * a3 * dx**2 + 2 * a2 * dx + a1)]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            sv = np.where(a3 != 0, -a2 / (3 * a3), -1.0)
+        ok = (sv > 0) & (sv < dx)
+        cand.append(np.where(ok, np.abs(3 * a3 * sv**2 + 2 * a2 * sv + a1), 0.0))
+        d = float(np.max(np.concatenate(cand)))
+        return DelayBounds(h=h, d=d, t_min=tmin, h_global=h, d_global=d, method="exact per PCHIP interval")
+
+    def to_dict(self) -> dict:
+        return {"kind": "recorded", "file": self.source}
+
+
+def load_delay_csv(path: str | Path, field_name: str = "delays.file") -> RecordedDelay:
+    """Read a CSV of (t, T) rows (an optional header line is skipped)."""
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(field_name, str(path), "file not found")
+    ts, vs = [], []
+    with p.open(newline="") as fh:
+        for i, row in enumerate(csv.reader(fh)):
+            if not row or row[0].strip().startswith("#"):
+                continue
+            try:
+                ts.append(float(row[0]))
+                vs.append(float(row[1]))
+            except (ValueError, IndexError):
+                if i == 0:
+                    continue  # header
+                raise InputError(field_name, str(path), f"row {i + 1} is not two numbers") from None
+    return RecordedDelay(times=tuple(ts), values=tuple(vs), source=str(path))

@@ -1,0 +1,204 @@
+"""The operator's hand force F_h(t) at the master end effector and the slave's environment (free or a stiff wall).
+
+Forces are Cartesian (task space, w = 2 for planar arms); the simulator applies the joint torques
+J_mᵀ F_h and J_sᵀ F_e (Section Simulations).  Piecewise profiles expose their breakpoints so that
+the integrator steps exactly onto every jump or kink.
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from scipy.interpolate import PchipInterpolator
+
+from ..errors import InputError
+
+
+class ForceProfile:
+    """Base class: F_h(t) = direction · f(t), vectorised in t.
+
+    ``value(t, ref)`` evaluates the scalar profile on the smooth piece that contains ``ref``
+    (the midpoint of the current step), so a step ending exactly on a jump uses the left limit.
+    """
+
+    kind = ""
+
+    def scalar(self, t, ref=None):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def scalar_rate(self, t, ref=None):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def breakpoints(self) -> tuple[float, ...]:
+        return ()
+
+
+def _piece(t, ref):
+    return np.asarray(t if ref is None else ref, float)
+
+
+@dataclass(frozen=True, kw_only=True)
+class PulseForce(ForceProfile):
+    """Rectangle pulse: ``amplitude`` on [onset, onset + duration), 0 elsewhere (the paper's Fig. fhy_free)."""
+
+    amplitude: float
+    onset: float
+    duration: float
+    kind: str = field(default="pulse", init=False)
+
+    def __post_init__(self):
+        if self.duration <= 0:
+            raise InputError("operator.duration", self.duration, "must be > 0")
+        if self.onset < 0:
+            raise InputError("operator.onset", self.onset, "must be >= 0")
+
+    def scalar(self, t, ref=None):
+        r = _piece(t, ref)
+        on = (r >= self.onset) & (r < self.onset + self.duration)
+        return np.where(on, self.amplitude, 0.0) + 0.0 * np.asarray(t, float)
+
+    def scalar_rate(self, t, ref=None):
+        return 0.0 * np.asarray(t, float)
+
+    def breakpoints(self):
+        return (self.onset, self.onset + self.duration)
+
+
+@dataclass(frozen=True, kw_only=True)
+class StepForce(ForceProfile):
+    """Step of ``amplitude`` at ``onset``."""
+
+    amplitude: float
+    onset: float = 0.0
+    kind: str = field(default="step", init=False)
+
+    def scalar(self, t, ref=None):
+        return np.where(_piece(t, ref) >= self.onset, self.amplitude, 0.0) + 0.0 * np.asarray(t, float)
+
+    def scalar_rate(self, t, ref=None):
+        return 0.0 * np.asarray(t, float)
+
+    def breakpoints(self):
+        return (self.onset,)
+
+
+@dataclass(frozen=True, kw_only=True)
+class RampForce(ForceProfile):
+    """Linear rise from 0 at ``onset`` to ``amplitude`` at ``onset + rise_time``, then held."""
+
+    amplitude: float
+    onset: float = 0.0
+    rise_time: float = 1.0
+    kind: str = field(default="ramp", init=False)
+
+    def __post_init__(self):
+        if self.rise_time <= 0:
+            raise InputError("operator.rise_time", self.rise_time, "must be > 0")
+
+    def scalar(self, t, ref=None):
+        t = np.asarray(t, float)
+        r = _piece(t, ref)
+        lin = self.amplitude * (t - self.onset) / self.rise_time
+        return np.where(r < self.onset, 0.0, np.where(r < self.onset + self.rise_time, lin, self.amplitude))
+
+    def scalar_rate(self, t, ref=None):
+        r = _piece(t, ref)
+        on = (r >= self.onset) & (r < self.onset + self.rise_time)
+        return np.where(on, self.amplitude / self.rise_time, 0.0) + 0.0 * np.asarray(t, float)
+
+    def breakpoints(self):
+        return (self.onset, self.onset + self.rise_time)
+
+
+@dataclass(frozen=True, kw_only=True)
+class SineForce(ForceProfile):
+    """amplitude · sin(2π frequency (t − onset) + phase) for t ≥ onset, 0 before."""
+
+    amplitude: float
+    frequency: float
+    phase: float = 0.0
+    onset: float = 0.0
+    kind: str = field(default="sine", init=False)
+
+    def scalar(self, t, ref=None):
+        t = np.asarray(t, float)
+        w = 2 * np.pi * self.frequency
+        return np.where(_piece(t, ref) >= self.onset, self.amplitude * np.sin(w * (t - self.onset) + self.phase), 0.0)
+
+    def scalar_rate(self, t, ref=None):
+        t = np.asarray(t, float)
+        w = 2 * np.pi * self.frequency
+        return np.where(_piece(t, ref) >= self.onset, self.amplitude * w * np.cos(w * (t - self.onset) + self.phase), 0.0)
+
+    def breakpoints(self):
+        return (self.onset,) if self.onset > 0 or self.phase != 0 else ()
+
+
+@dataclass(frozen=True, kw_only=True)
+class RecordedForce(ForceProfile):
+    """Recorded scalar force (CSV of t, F) interpolated by PCHIP (C¹, no overshoot); 0 outside the record."""
+
+    times: tuple[float, ...]
+    values: tuple[float, ...]
+    source: str = ""
+    kind: str = field(default="recorded", init=False)
+
+    def __post_init__(self):
+        t = np.asarray(self.times, float)
+        if t.size < 2 or t.size != len(self.values) or np.any(np.diff(t) <= 0):
+            raise InputError("operator.file", self.source, "needs >= 2 rows with strictly increasing t")
+        pp = PchipInterpolator(t, np.asarray(self.values, float), extrapolate=False)
+        object.__setattr__(self, "_pp", pp)
+        object.__setattr__(self, "_dpp", pp.derivative())
+
+    def scalar(self, t, ref=None):
+        return np.nan_to_num(self._pp(np.asarray(t, float)), nan=0.0)
+
+    def scalar_rate(self, t, ref=None):
+        return np.nan_to_num(self._dpp(np.asarray(t, float)), nan=0.0)
+
+    def breakpoints(self):
+        return (float(self.times[0]), float(self.times[-1]))
+
+
+def load_force_csv(path: str | Path) -> RecordedForce:
+    """Read a CSV of (t, F) rows; an optional header line is skipped."""
+    p = Path(path)
+    if not p.is_file():
+        raise InputError("operator.file", str(path), "file not found")
+    ts, vs = [], []
+    with p.open(newline="") as fh:
+        for i, row in enumerate(csv.reader(fh)):
+            if not row or row[0].strip().startswith("#"):
+                continue
+            try:
+                ts.append(float(row[0]))
+                vs.append(float(row[1]))
+            except (ValueError, IndexError):
+                if i == 0:
+                    continue
+                raise InputError("operator.file", str(path), f"row {i + 1} is not two numbers") from None
+    return RecordedForce(times=tuple(ts), values=tuple(vs), source=str(path))
+
+
+@dataclass(frozen=True, kw_only=True)
+class Wall:
+    """A stiff wall: F_e = −stiffness · (x_axis − position) along ``axis`` when the slave's end effector is beyond it.
+
+    Scenario B: ``position`` = 0.6 m, ``stiffness`` = 10⁴ N/m, axis y.  The contact switch is a
+    located event (the integrator steps exactly onto y = position), so the right-hand side is
+    smooth inside every step.
+    """
+
+    position: float = 0.6
+    stiffness: float = 1.0e4
+    axis: int = 1
+
+    def __post_init__(self):
+        if self.stiffness < 0:
+            raise InputError("environment.stiffness", self.stiffness, "must be >= 0")
+        if self.axis not in (0, 1):
+            raise InputError("environment.axis", self.axis, "must be 'x' or 'y'")

@@ -1,0 +1,35 @@
+"""Write a :class:`~cac_design.sim.run.SimResult` to a directory: trajectory.csv/.npz, summary.json, figures."""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+
+import numpy as np
+
+from ..io import atomic_write_bytes, atomic_write_json, atomic_write_text, prepare_out_dir
+
+OUTPUT_NAMES = ("trajectory.csv", "trajectory.npz", "summary.json")
+
+
+def write_outputs(result, out_dir, force: bool = False, *, figures: bool = True) -> list[Path]:
+    """Write the run into ``out_dir`` (refusing to overwrite existing results unless ``force``).
+
+    Files: ``trajectory.csv`` (DESIGN.md columns, then extras), ``trajectory.npz`` (same data,
+    arrays ``t``, ``data``, ``columns``), ``summary.json``, and PNG figures (``figures=True``).
+    """
+    from ..reporting.figures import FIGURE_NAMES, make_figures
+
+    names = list(OUTPUT_NAMES) + (list(FIGURE_NAMES) if figures else [])
+    out = prepare_out_dir(out_dir, names, force)
+    buf = io.StringIO()
+    buf.write(",".join(result.columns) + "\n")
+    np.savetxt(buf, result.data, delimiter=",", fmt="%.10g")
+    written = [atomic_write_text(out / "trajectory.csv", buf.getvalue())]
+    bb = io.BytesIO()
+    np.savez_compressed(bb, t=result.t, data=result.data, columns=np.array(result.columns))
+    written.append(atomic_write_bytes(out / "trajectory.npz", bb.getvalue()))
+    written.append(atomic_write_json(out / "summary.json", result.summary))
+    if figures:
+        written += make_figures(result, out)
+    return written

@@ -1,0 +1,419 @@
+"""Simulation scenarios: frozen, validated configuration of the delayed master–slave loop (Section Simulations).
+
+Every setting the paper leaves open is chosen here, once, as a field default with its reason in
+the field's ``metadata["reason"]`` (collected by :func:`open_choices`).  Scenarios A (free motion)
+and B (wall at y = 0.6 m) are the presets :data:`PRESETS`.  Files are TOML:
+:func:`load_scenario` reads one, :func:`scenario_to_toml` writes one that reads back identically.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import tomli_w
+
+from ..errors import InputError
+
+
+def _why(default, reason: str):
+    return field(default=default, metadata={"reason": reason})
+
+
+def _pos(name, v, strict=True):
+    vals = v if isinstance(v, tuple) else (v,)
+    for x in vals:
+        if not math.isfinite(x) or (x <= 0 if strict else x < 0):
+            raise InputError(name, v, "must be > 0" if strict else "must be >= 0")
+
+
+@dataclass(frozen=True, kw_only=True)
+class DelaySpec:
+    """One channel's delay: ``sinusoids`` T = offset + Σ a sin(ω t + φ), ``constant`` T = value, ``recorded`` CSV (t, T)."""
+
+    kind: str = "sinusoids"
+    offset: float = 0.0
+    amplitudes: tuple[float, ...] = ()
+    frequencies: tuple[float, ...] = ()
+    phases: tuple[float, ...] = ()
+    value: float = 0.0
+    file: str = ""
+
+    def __post_init__(self):
+        if self.kind not in ("sinusoids", "constant", "recorded"):
+            raise InputError("kind", self.kind, "must be 'sinusoids', 'constant' or 'recorded'")
+        if self.kind == "sinusoids":
+            n = len(self.amplitudes)
+            if len(self.frequencies) != n:
+                raise InputError("frequencies", list(self.frequencies), f"needs {n} entries like amplitudes")
+            if self.phases and len(self.phases) != n:
+                raise InputError("phases", list(self.phases), f"needs {n} entries like amplitudes (or none)")
+        if self.kind == "constant":
+            _pos("value", self.value, strict=False)
+        if self.kind == "recorded" and not self.file:
+            raise InputError("file", self.file, "a recorded delay needs a CSV file of (t, T)")
+
+    def profile(self, base_dir: Path | None = None):
+        """The :class:`~cac_design.sim.delays.DelayProfile` this spec describes."""
+        from ..sim import delays
+
+        if self.kind == "constant":
+            return delays.SinusoidDelay(offset=self.value)
+        if self.kind == "sinusoids":
+            ph = self.phases or (0.0,) * len(self.amplitudes)
+            return delays.SinusoidDelay(offset=self.offset, amplitudes=self.amplitudes,
+                                        frequencies=self.frequencies, phases=ph)
+        path = Path(self.file)
+        if not path.is_absolute() and base_dir is not None:
+            path = base_dir / path
+        return delays.load_delay_csv(path, "file")
+
+
+@dataclass(frozen=True, kw_only=True)
+class OperatorSpec:
+    """The human force F_h = direction · f(t) at the master end effector (N)."""
+
+    kind: str = _why("pulse", "the paper's Fig. fhy_free: a rectangle pulse in y")
+    amplitude: float = _why(10.0, "not given by the paper; 10 N moves the master ~0.1-0.3 m against K = 100 I")
+    onset: float = _why(2.0, "the paper: estimates converge 'after t = 2 s, when the human force starts'")
+    duration: float = _why(4.0, "not given; 4 s (2-6 s) leaves 14 s of free convergence in a 20 s run")
+    direction: tuple[float, ...] = _why((0.0, 1.0), "the paper: F_h = [0, 1]ᵀ F_hy")
+    frequency: float = 0.5
+    phase: float = 0.0
+    rise_time: float = 1.0
+    file: str = ""
+
+    def __post_init__(self):
+        if self.kind not in ("pulse", "step", "ramp", "sine", "recorded", "none"):
+            raise InputError("kind", self.kind, "must be one of pulse, step, ramp, sine, recorded, none")
+        if self.kind == "pulse":
+            _pos("duration", self.duration)
+        _pos("onset", self.onset, strict=False)
+        if self.kind == "ramp":
+            _pos("rise_time", self.rise_time)
+        if self.kind == "sine":
+            _pos("frequency", self.frequency)
+        if self.kind == "recorded" and not self.file:
+            raise InputError("file", self.file, "a recorded force needs a CSV file of (t, F)")
+
+    def profile(self, base_dir: Path | None = None):
+        from ..sim import forces
+
+        if self.kind == "pulse":
+            return forces.PulseForce(amplitude=self.amplitude, onset=self.onset, duration=self.duration)
+        if self.kind == "step":
+            return forces.StepForce(amplitude=self.amplitude, onset=self.onset)
+        if self.kind == "ramp":
+            return forces.RampForce(amplitude=self.amplitude, onset=self.onset, rise_time=self.rise_time)
+        if self.kind == "sine":
+            return forces.SineForce(amplitude=self.amplitude, frequency=self.frequency, phase=self.phase,
+                                    onset=self.onset)
+        if self.kind == "none":
+            return forces.StepForce(amplitude=0.0, onset=0.0)
+        path = Path(self.file)
+        if not path.is_absolute() and base_dir is not None:
+            path = base_dir / path
+        return forces.load_force_csv(path)
+
+
+@dataclass(frozen=True, kw_only=True)
+class EnvironmentSpec:
+    """The slave's environment: ``free`` motion (Scenario A) or a ``wall`` (Scenario B)."""
+
+    kind: str = "free"
+    position: float = _why(0.6, "the paper: a wall at y = 0.6 m")
+    stiffness: float = _why(1.0e4, "the paper: interaction force 10,000 (y - 0.6) N")
+    axis: str = "y"
+
+    def __post_init__(self):
+        if self.kind not in ("free", "wall"):
+            raise InputError("kind", self.kind, "must be 'free' or 'wall'")
+        if self.axis not in ("x", "y"):
+            raise InputError("axis", self.axis, "must be 'x' or 'y'")
+        _pos("stiffness", self.stiffness, strict=False)
+
+
+@dataclass(frozen=True, kw_only=True)
+class InitialSpec:
+    """Initial state (the paper: zero initial conditions) and initial estimates."""
+
+    qm: tuple[float, ...] = (0.0, 0.0)
+    dqm: tuple[float, ...] = (0.0, 0.0)
+    qs: tuple[float, ...] = (0.0, 0.0)
+    dqs: tuple[float, ...] = (0.0, 0.0)
+    theta_hat_m: tuple[float, ...] = (0.4, 0.1, 0.2, 0.32, 0.7)
+    theta_hat_s: tuple[float, ...] = (0.7, 0.2, 0.3, 0.5, 1.7)
+    history: str = _why("rest", "the paper: zero initial conditions; before t = 0 the robots rest at q(0), dq = 0")
+
+    def __post_init__(self):
+        if self.history != "rest":
+            raise InputError("history", self.history, "only 'rest' (x(t) = x(0), dq = 0 for t < 0) is supported")
+        for k in ("dqm", "dqs"):
+            if any(v != 0.0 for v in getattr(self, k)):
+                raise InputError(k, list(getattr(self, k)), "must be zero: the 'rest' history and the filtered "
+                                 "regressor of the Remark assume dq(0) = 0")
+
+
+@dataclass(frozen=True, kw_only=True)
+class CacGains:
+    """Gains of one side of the proposed controller, eqs. (taum)-(update_lambda)."""
+
+    K: tuple[float, ...] | float = _why(100.0, "the paper: K_m = K_s = 100 I")
+    lam: float = _why(0.5, "the paper: lambda_m = lambda_s = 0.5")
+    Gamma: tuple[float, ...] | float = _why(1.0, "not given; Gamma = I (DESIGN.md's measured baseline)")
+    delta: float = _why(1.0, "not given; delta = 1")
+    alpha: float = _why(1.0, "not given; alpha = 1")
+    mu0: float = _why(1.0, "not given; maximum forgetting rate 1 1/s (memory of ~1 s)")
+    kappa0: float = _why(0.1, "not given; kappa0 = 0.1 <= lambda_min(P0) so that mu >= 0")
+    P0: tuple[float, ...] | float = _why(1.0, "not given; P0 = I (lambda_min(P0) = 1 >= kappa0)")
+
+    def __post_init__(self):
+        for k in ("K", "lam", "delta", "alpha", "mu0", "kappa0", "P0"):
+            _pos(k, getattr(self, k))
+        _pos("Gamma", self.Gamma, strict=False)
+        p0 = min(self.P0) if isinstance(self.P0, tuple) else self.P0
+        if p0 < self.kappa0:
+            raise InputError("P0", self.P0, f"lambda_min(P0) = {p0} < kappa0 = {self.kappa0}: eq. (update_lambda) "
+                             "would give mu < 0 and P >= kappa0 I fails")
+
+
+@dataclass(frozen=True, kw_only=True)
+class BaselineGains:
+    """Gains of one side of the baseline (reconstruction of Sarras-Nuno-Basanez 2014)."""
+
+    K: tuple[float, ...] | float = _why(100.0, "same as the proposed controller, as in the paper's comparison")
+    lam: float = _why(0.5, "same as the proposed controller")
+    Gamma: tuple[float, ...] | float = _why(1.0, "not given; Gamma = I like the proposed controller")
+
+    def __post_init__(self):
+        _pos("K", self.K)
+        _pos("lam", self.lam)
+        _pos("Gamma", self.Gamma, strict=False)
+
+
+@dataclass(frozen=True, kw_only=True)
+class CacSpec:
+    """Options of the proposed controller and its two sides."""
+
+    variant: str = _why("printed", "the paper as printed: z(0) = 0 with P(0) = P0 (see docs: 'exact' restores z = P_d theta~)")
+    prediction: str = _why("ideal", "the paper's eq. (predictionerror_m): y = tau + F with the model's acceleration")
+    norm: str = _why("spectral", "||P^-1|| in eq. (update_lambda): induced 2-norm = 1/lambda_min(P), the natural reading")
+    filter_pole: float = _why(20.0, "not given; W(s) = a/(s + a) with a = 20 1/s: faster than the motion (< 1 Hz), "
+                              "slower than the closed loop's stiff modes")
+    master: CacGains = field(default_factory=CacGains)
+    slave: CacGains = field(default_factory=CacGains)
+
+    def __post_init__(self):
+        if self.variant not in ("printed", "exact"):
+            raise InputError("variant", self.variant, "must be 'printed' or 'exact'")
+        if self.prediction not in ("ideal", "filtered"):
+            raise InputError("prediction", self.prediction, "must be 'ideal' or 'filtered'")
+        if self.norm not in ("spectral", "frobenius"):
+            raise InputError("norm", self.norm, "must be 'spectral' or 'frobenius'")
+        _pos("filter_pole", self.filter_pole)
+
+
+@dataclass(frozen=True, kw_only=True)
+class BaselineSpec:
+    master: BaselineGains = field(default_factory=BaselineGains)
+    slave: BaselineGains = field(default_factory=BaselineGains)
+
+
+@dataclass(frozen=True, kw_only=True)
+class IntegratorSpec:
+    """The integrator: RODAS4 (Rosenbrock, order 4(3), L-stable) with each step's dense output as history."""
+
+    method: str = _why("rodas4", "stiff loop (rates ~1e4 1/s): L-stable linearly implicit, exact Jacobian, no Newton loop")
+    rtol: float = _why(1e-7, "q error <= 1e-6 against a tight reference on Scenario A (measured)")
+    atol: float = _why(1e-9, "states are O(1e-3..1e4); absolute floor well below the q accuracy target")
+    h0: float = 1e-4
+    hmax: float = _why(0.05, "resolves the fastest delay harmonic (5 rad/s) and the 1 ms output grid interpolation")
+    max_steps: int = 500000
+    compile: bool = _why(True, "generated C compiled with gcc (cached by content hash); falls back to CasADi SX")
+
+    def __post_init__(self):
+        if self.method not in ("rodas4", "scipy-bdf", "scipy-radau"):
+            raise InputError("method", self.method, "must be 'rodas4', 'scipy-bdf' or 'scipy-radau'")
+        for k in ("rtol", "atol", "h0", "hmax"):
+            _pos(k, getattr(self, k))
+        if self.max_steps <= 0:
+            raise InputError("max_steps", self.max_steps, "must be > 0")
+
+
+@dataclass(frozen=True, kw_only=True)
+class OutputSpec:
+    dt: float = _why(0.005, "trajectory.csv sampled every 5 ms from the dense output (4,001 rows for 20 s)")
+    metrics_dt: float = _why(1e-3, "Delta_J by the trapezoidal rule on a 1 ms uniform grid of the dense output")
+    convergence_threshold: float = _why(0.05, "||theta~||/||theta|| below 5 % (and staying there) counts as converged")
+    figures: bool = True
+
+    def __post_init__(self):
+        for k in ("dt", "metrics_dt", "convergence_threshold"):
+            _pos(k, getattr(self, k))
+
+
+@dataclass(frozen=True, kw_only=True)
+class Scenario:
+    """A complete, resolved simulation scenario (Section Simulations)."""
+
+    name: str = "custom"
+    description: str = ""
+    master: str = "paper-master"
+    slave: str = "paper-slave"
+    horizon: float = _why(20.0, "not given; 20 s shows the paper's synchronisation 'around t = 10 s' and the decay")
+    controller: str = "cac"
+    force_scale: float = _why(1.0, "the paper drives its baseline in Scenario B with 10 F_h (use --force-scale 10)")
+    delay_master: DelaySpec = field(default_factory=lambda: DelaySpec(
+        kind="sinusoids", offset=0.3, amplitudes=(0.2, 0.1), frequencies=(2.0, 5.0), phases=(0.0, 0.0)))
+    delay_slave: DelaySpec = field(default_factory=lambda: DelaySpec(
+        kind="sinusoids", offset=0.8, amplitudes=(0.3, 0.1), frequencies=(1.5, 5.0), phases=(0.0, 0.0)))
+    operator: OperatorSpec = field(default_factory=OperatorSpec)
+    environment: EnvironmentSpec = field(default_factory=EnvironmentSpec)
+    initial: InitialSpec = field(default_factory=InitialSpec)
+    cac: CacSpec = field(default_factory=CacSpec)
+    baseline: BaselineSpec = field(default_factory=BaselineSpec)
+    integrator: IntegratorSpec = field(default_factory=IntegratorSpec)
+    output: OutputSpec = field(default_factory=OutputSpec)
+
+    def __post_init__(self):
+        _pos("horizon", self.horizon)
+        _pos("force_scale", self.force_scale, strict=False)
+        if self.controller not in ("cac", "baseline"):
+            raise InputError("controller", self.controller, "must be 'cac' or 'baseline'")
+        for key in ("delay_master", "delay_slave"):  # Assumption 1 (recorded traces: checked when loaded)
+            spec = getattr(self, key)
+            if spec.kind != "recorded":
+                try:
+                    spec.profile().check(self.horizon, key)
+                except InputError as e:
+                    raise InputError(key, e.value, e.reason) from None
+
+
+# ----------------------------------------------------------------------------------------------
+# dict / TOML conversion with key-naming validation
+
+def _convert(tp, v, key):
+    origin = typing.get_origin(tp)
+    if origin in (typing.Union, types.UnionType):
+        errs = None
+        for alt in typing.get_args(tp):
+            try:
+                return _convert(alt, v, key)
+            except InputError as e:
+                errs = e
+        raise errs
+    if dataclasses.is_dataclass(tp):
+        if not isinstance(v, dict):
+            raise InputError(key, v, "must be a table")
+        return from_dict(tp, v, key)
+    if origin is tuple:
+        if not isinstance(v, (list, tuple)):
+            raise InputError(key, v, "must be a list of numbers")
+        return tuple(_convert(float, x, f"{key}[{i}]") for i, x in enumerate(v))
+    if tp is float:
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise InputError(key, v, "must be a number")
+        return float(v)
+    if tp is int:
+        if isinstance(v, bool) or not isinstance(v, int):
+            raise InputError(key, v, "must be an integer")
+        return v
+    if tp is bool:
+        if not isinstance(v, bool):
+            raise InputError(key, v, "must be true or false")
+        return v
+    if tp is str:
+        if not isinstance(v, str):
+            raise InputError(key, v, "must be a string")
+        return v
+    raise TypeError(tp)  # pragma: no cover
+
+
+def from_dict(cls, d: dict, prefix: str = ""):
+    """Build dataclass ``cls`` from a (TOML) dict; unknown keys, wrong types and bad values name their key."""
+    hints = typing.get_type_hints(cls)
+    names = {f.name for f in dataclasses.fields(cls) if f.init}
+    kwargs = {}
+    for k, v in d.items():
+        key = f"{prefix}.{k}" if prefix else k
+        if k not in names:
+            raise InputError(key, v, f"unknown key (allowed: {', '.join(sorted(names))})")
+        kwargs[k] = _convert(hints[k], v, key)
+    try:
+        return cls(**kwargs)
+    except InputError as e:
+        if prefix and not e.field.startswith(prefix):
+            raise InputError(f"{prefix}.{e.field}", e.value, e.reason) from None
+        raise
+
+
+def to_dict(obj) -> dict:
+    """Plain dict of a scenario (tuples as lists), the inverse of :func:`from_dict`."""
+    out = {}
+    for f in dataclasses.fields(obj):
+        v = getattr(obj, f.name)
+        if dataclasses.is_dataclass(v):
+            out[f.name] = to_dict(v)
+        elif isinstance(v, tuple):
+            out[f.name] = list(v)
+        else:
+            out[f.name] = v
+    return out
+
+
+def scenario_to_toml(sc: Scenario) -> str:
+    """TOML text that :func:`load_scenario` reads back into an equal :class:`Scenario`."""
+    head = f"# cac-design scenario '{sc.name}' (complete, resolved configuration)\n"
+    return head + tomli_w.dumps(to_dict(sc))
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read a scenario TOML file. Keys not given take the defaults of :class:`Scenario`."""
+    p = Path(path)
+    try:
+        data = tomllib.loads(p.read_text())
+    except FileNotFoundError:
+        raise InputError("--config", str(path), "file not found") from None
+    except tomllib.TOMLDecodeError as e:
+        raise InputError("--config", str(path), f"not valid TOML: {e}") from None
+    return from_dict(Scenario, data)
+
+
+def open_choices() -> dict[str, Any]:
+    """Every setting the paper leaves open: ``{key: {"value": default, "reason": why}}``."""
+    out: dict[str, Any] = {}
+
+    def walk(cls, prefix):
+        for f in dataclasses.fields(cls):
+            key = f"{prefix}{f.name}"
+            if "reason" in f.metadata:
+                out[key] = {"value": f.default if not isinstance(f.default, tuple) else list(f.default),
+                            "reason": f.metadata["reason"]}
+            if f.default_factory is not dataclasses.MISSING:
+                sub = f.default_factory()
+                if dataclasses.is_dataclass(sub):
+                    walk(type(sub), key + ".")
+
+    walk(Scenario, "")
+    return out
+
+
+SCENARIO_A = Scenario(name="A", description="Scenario A: slave in free motion (Section Simulations)")
+SCENARIO_B = Scenario(name="B", description="Scenario B: stiff wall at y = 0.6 m on the slave side",
+                      environment=EnvironmentSpec(kind="wall"))
+
+#: built-in presets by name
+PRESETS: dict[str, Scenario] = {"A": SCENARIO_A, "B": SCENARIO_B}
+
+
+def get_scenario(name: str) -> Scenario:
+    try:
+        return PRESETS[name]
+    except KeyError:
+        raise InputError("--scenario", name, f"unknown preset (available: {', '.join(PRESETS)})") from None
