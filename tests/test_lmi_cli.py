@@ -117,3 +117,16 @@ def test_default_rho_comes_from_the_robot_models(capsys):
     assert d["inputs"]["rho_m"] == pytest.approx(0.89419233, rel=1e-7)
     assert d["inputs"]["rho_s"] == pytest.approx(1.6694597, rel=1e-7)
     assert "build_model" in d["sources"]["rho_m"]
+
+
+def test_one_axis_sweep_and_map_axes(capsys, tmp_path):
+    out = tmp_path / "one"
+    assert main(["lmi", *RHO, "--sweep", "k=2:200:12", "--method", "closed-form", "--out", str(out), "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["n_points"] == 12 and (out / "map.png").stat().st_size > 1000
+    out2 = tmp_path / "two"
+    argv = ["lmi", *RHO, "--sweep", "hm=0.1:2:4", "--sweep", "lam=0.2,0.5", "--sweep", "ds=0,0.9",
+            "--map-axes", "lam,hm", "--method", "closed-form", "--out", str(out2)]
+    assert main(argv) == 0 and (out2 / "map.pdf").exists()
+    assert main([*argv[:-2], "--map-axes", "hm,zz"]) == 2
+    assert "--map-axes" in capsys.readouterr().err

@@ -121,3 +121,58 @@ def test_delay_margin_zero_when_gains_too_low():
     assert x.alpha_m < 0
     assert delay_margin(x, method="closed-form").h_max == 0.0
     assert delay_margin(x, method="sdp").h_max <= 1e-6
+
+
+class _FakeSdp:
+    """Stands in for the compiled problem and returns a chosen (wrong) solution."""
+
+    def __init__(self, **sol):
+        from cac_design.analysis.sdp import SdpSolution
+
+        self.sol = SdpSolution(**{"Z": None, "solve_time": 0.0, **sol})
+
+    def solve(self, inputs):
+        return self.sol
+
+
+@pytest.mark.parametrize("sol,status", [
+    # the solver claims feasible, but this R does not make Π negative definite: numpy must refuse it
+    ({"status": "optimal", "t": -0.1, "R_m": 10 * np.eye(2), "R_s": np.eye(2)}, LmiStatus.CHECK_FAILED),
+    # the solver claims infeasible without a dual certificate
+    ({"status": "optimal", "t": 0.3, "R_m": np.eye(2), "R_s": np.eye(2)}, LmiStatus.CHECK_FAILED),
+    ({"status": "optimal_inaccurate", "t": -0.104315763, "R_m": 1.0943 * np.eye(2), "R_s": 1.0945 * np.eye(2)},
+     LmiStatus.INACCURATE),
+    ({"status": "infeasible", "t": None, "R_m": None, "R_s": None}, LmiStatus.SOLVER_FAILED),
+    ({"status": "solver_error: boom", "t": None, "R_m": None, "R_s": None}, LmiStatus.SOLVER_FAILED),
+])
+def test_untrustworthy_solves_are_never_feasible(monkeypatch, sol, status):
+    import cac_design.analysis.sdp as sdp_mod
+
+    monkeypatch.setattr(sdp_mod, "get_sdp", lambda dof, eps=None: _FakeSdp(**sol))
+    for method in ("sdp", "both"):
+        res = check_lmi(paper(), method)
+        assert res.status is status and not res.feasible
+        if res.certificate is not None:
+            assert not res.certificate.verified or status is LmiStatus.INACCURATE
+
+
+def test_cli_exit_1_when_no_verdict(monkeypatch, capsys):
+    import json
+
+    import cac_design.analysis.sdp as sdp_mod
+    from cac_design.cli import main
+
+    monkeypatch.setattr(sdp_mod, "get_sdp", lambda dof, eps=None: _FakeSdp(
+        status="optimal", t=-0.1, R_m=10 * np.eye(2), R_s=np.eye(2)))
+    code = main(["lmi", "--rho-m", "0.89419233", "--rho-s", "1.6694597", "--json", "--method", "sdp"])
+    d = json.loads(capsys.readouterr().out)
+    assert code == 1 and d["feasible"] is False and d["status"] == "check_failed" and d["certificate"]["verified"] is False
+
+
+def test_package_import_is_light():
+    import subprocess
+    import sys
+
+    code = "import sys, cac_design.analysis as a; a.LmiInputs; a.margin_closed_form; print('cvxpy' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
+    assert out == "False"
