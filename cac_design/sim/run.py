@@ -50,6 +50,10 @@ class SimResult:
     data: np.ndarray
     summary: dict
     loop_meta: dict = field(default_factory=dict)
+    states: np.ndarray | None = None  # full loop state on ``t`` (columns ``state_names``)
+    state_names: tuple[str, ...] = ()
+    history: object = None  # the dense history (query delayed values at any time)
+    slices: dict = field(default_factory=dict)  # state name -> slice into ``states``
 
     def column(self, name: str) -> np.ndarray:
         return self.data[:, self.columns.index(name)]
@@ -290,4 +294,5 @@ def simulate(scenario: Scenario, *, controller: str | None = None, variant: str 
                    "real_time_factor": (t_final / t_int) if t_int > 0 else None},
     }
     return SimResult(status=status, message=message, t=tg, columns=columns, data=data, summary=summary,
-                     loop_meta=dict(loop.meta))
+                     loop_meta=dict(loop.meta), states=X, state_names=loop.state_names, history=hist,
+                     slices=dict(loop.slices))

@@ -1,0 +1,68 @@
+"""``cac-design simulate``: run the delayed master-slave loop of a scenario and write its outputs."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from ..errors import InputError
+
+
+def add_parser(p):
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--scenario", metavar="NAME", help="built-in scenario preset (A: free motion, B: wall)")
+    src.add_argument("--config", metavar="FILE", help="scenario TOML file (see 'cac-design scenario show A')")
+    p.add_argument("--controller", choices=("cac", "baseline"), default=None,
+                   help="proposed composite adaptive controller (cac) or the baseline reconstruction")
+    p.add_argument("--variant", choices=("printed", "exact"), default=None,
+                   help="z-law as printed in the paper, or the exact variant (z = P_d theta~)")
+    p.add_argument("--prediction", choices=("ideal", "filtered"), default=None,
+                   help="prediction error from accelerations (ideal) or the Remark's filtered regressor")
+    p.add_argument("--force-scale", type=float, default=None, metavar="S",
+                   help="scale the operator force (the paper drives its baseline in B with 10 F_h)")
+    p.add_argument("--no-compile", action="store_true", help="evaluate CasADi SX instead of compiled C")
+    p.add_argument("--cache-dir", default=None, help="directory for compiled code (default $CAC_DESIGN_CACHE "
+                   "or the user cache directory)")
+    p.add_argument("--no-figures", action="store_true", help="do not write PNG figures")
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    p.add_argument("--force", action="store_true", help="overwrite existing results in --out")
+
+
+def run(args) -> int:
+    from ..io import prepare_out_dir
+    from ..sim import SimStatus, simulate, write_outputs
+    from ..sim.output import OUTPUT_NAMES
+    from ..spec.scenario import get_scenario, load_scenario
+
+    base = None
+    if args.config:
+        sc = load_scenario(args.config)
+        base = Path(args.config).resolve().parent
+    else:
+        sc = get_scenario(args.scenario)
+    if args.force_scale is not None and args.force_scale < 0:
+        raise InputError("--force-scale", args.force_scale, "must be >= 0")
+    prepare_out_dir(args.out, list(OUTPUT_NAMES), args.force)  # refuse early, before computing
+    bar = None
+    progress = None
+    if sys.stderr.isatty():
+        from tqdm import tqdm
+
+        bar = tqdm(total=round(sc.horizon, 3), unit="s", file=sys.stderr, desc="simulate", leave=False)
+
+        def progress(t):
+            bar.n = round(t, 3)
+            bar.refresh()
+
+    try:
+        res = simulate(sc, controller=args.controller, variant=args.variant, prediction=args.prediction,
+                       force_scale=args.force_scale, compile=False if args.no_compile else None,
+                       cache_dir=args.cache_dir, progress=progress, base_dir=base)
+    finally:
+        if bar is not None:
+            bar.close()
+    write_outputs(res, args.out, True, figures=not args.no_figures and sc.output.figures)
+    if res.status is not SimStatus.OK:
+        print(f"cac-design simulate: solver failure: {res.message} (partial results in {args.out})", file=sys.stderr)
+        return 1
+    return 0
