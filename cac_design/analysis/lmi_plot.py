@@ -12,6 +12,8 @@ from .sweep import SweepResult
 #: the paper's value on each axis (None: the two channels differ there, nothing to mark)
 PAPER_AXIS_VALUE = {"hm": 0.6, "hs": 1.2, "dm": 0.9, "ds": 0.95, "k": 100.0, "km": 100.0, "ks": 100.0,
                     "lam": 0.5, "lam_m": 0.5, "lam_s": 0.5, "h": None, "d": None, "rho_m": None, "rho_s": None}
+_COLUMN_OF = {"h": "h_m", "hm": "h_m", "hs": "h_s", "d": "d_m", "dm": "d_m", "ds": "d_s", "k": "k_m", "km": "k_m",
+              "ks": "k_s", "lam": "lam_m", "lam_m": "lam_m", "lam_s": "lam_s", "rho_m": "rho_m", "rho_s": "rho_s"}
 AXIS_LABEL = {"h": r"$h_m = h_s$", "hm": r"$h_m$", "hs": r"$h_s$", "d": r"$d_m = d_s$", "dm": r"$d_m$",
               "ds": r"$d_s$", "k": r"$k_m = k_s$", "km": r"$k_m$", "ks": r"$k_s$", "lam": r"$\lambda_m = \lambda_s$",
               "lam_m": r"$\lambda_m$", "lam_s": r"$\lambda_s$", "rho_m": r"$\rho_m^M$", "rho_s": r"$\rho_s^M$"}
@@ -49,7 +51,8 @@ def plot_map(result: SweepResult, out_base: str | Path, x_axis: str | None = Non
     if y_axis is None and len(names) > 1:
         y_axis = next(n for n in names if n != x_axis)
     field, reduced = map_field(result, x_axis, y_axis)
-    src = "closed form" if "margin_closed_form" in result.columns else "SDP (Clarabel)"
+    src = {"closed-form": "closed form", "sdp": "SDP (Clarabel)",
+           "both": "closed form, SDP-certified at every point"}[result.method]
     fig, ax = plt.subplots(figsize=(6.0, 4.4), constrained_layout=True)
     px = PAPER_AXIS_VALUE.get(x_axis)
     if y_axis is None or len(vals[y_axis]) < 2 or len(vals[x_axis]) < 2:
@@ -70,6 +73,12 @@ def plot_map(result: SweepResult, out_base: str | Path, x_axis: str | None = Non
         fig.colorbar(cs, ax=ax, label=r"margin $t^*$ (< 0: feasible)")
         if lo < 0.0 < hi:
             ax.contour(X, Y, field, levels=[0.0], colors="k", linewidths=1.6)
+        bad = np.isin(result.columns["status"], ["check_failed", "solver_failed", "inaccurate"])
+        if bad.any():  # points without a trustworthy verdict, shown where they are
+            cx = result.columns[_COLUMN_OF[x_axis]][bad]
+            cy = result.columns[_COLUMN_OF[y_axis]][bad]
+            ax.plot(cx, cy, "x", color="m", ms=5, ls="none", label=f"no verdict ({int(bad.sum())} points)")
+            ax.legend(loc="best", fontsize=8)
         py = PAPER_AXIS_VALUE.get(y_axis)
         if px is not None and py is not None:
             ax.plot([px], [py], marker="*", ms=13, color="gold", mec="k", ls="none", label="paper operating point")

@@ -139,7 +139,7 @@ def run(args) -> int:
     vals, src = _resolve(args)
     inputs = _inputs(args, vals)
     if axes:
-        return _run_sweep(args, inputs, axes)
+        return _run_sweep(args, inputs, axes, src)
     _precheck_out(args, SINGLE_FILES)
     return _run_point(args, inputs, src)
 
@@ -200,7 +200,7 @@ def _readable(out: dict, hm: dict | None) -> str:
     return "\n".join(lines)
 
 
-def _run_sweep(args, inputs, axes) -> int:
+def _run_sweep(args, inputs, axes, src) -> int:
     from ..analysis.sweep import run_sweep
 
     names = [n for n, _ in axes]
@@ -231,7 +231,7 @@ def _run_sweep(args, inputs, axes) -> int:
         atomic_write_text(out / "sweep.csv", sweep_csv(sweep))
         atomic_write_json(out / "sweep.json", sweep_json(sweep))
         plot_map(sweep, out / "map", *(map_axes or []))
-        write_sweep_report(out, sweep)
+        write_sweep_report(out, sweep, sources=src)
     summary = {"n_points": sweep.n_points, "counts": sweep.counts(), "method": sweep.method, "form": sweep.form,
                "axes": {n: [float(v[0]), float(v[-1]), len(v)] for n, v in axes}, "out": args.out}
     if args.json:

@@ -111,8 +111,12 @@ def write_lmi_report(out_dir: str | Path, res: dict, sources: dict[str, str] | N
     return [atomic_write_text(out / "report.md", md), atomic_write_text(out / "report.tex", tex)]
 
 
-def sweep_report_text(sweep, figure: str | None = "map") -> tuple[str, str]:
+def sweep_report_text(sweep, figure: str | None = "map", sources: dict[str, str] | None = None) -> tuple[str, str]:
     """(Markdown, LaTeX) of a :class:`~cac_design.analysis.sweep.SweepResult`; ``figure`` is the map's base name."""
+    from ..analysis.sweep import AXES
+
+    sources = sources or {}
+    swept = {c for n, _ in sweep.axes for c in AXES[n]}
     axes_rows = [[n, len(v), fmt(float(np.min(v))), fmt(float(np.max(v)))] for n, v in sweep.axes]
     counts = sweep.counts()
     n = sweep.n_points
@@ -123,7 +127,8 @@ def sweep_report_text(sweep, figure: str | None = "map") -> tuple[str, str]:
     count_rows = [[k, v, fmt(100.0 * v / n, 4)] for k, v in sorted(counts.items())]
     margin = sweep.margin()
     base = sweep.base
-    fixed = [[k, base[k]] for k in ("h_m", "h_s", "d_m", "d_s", "lam_m", "lam_s", "k_m", "k_s", "rho_m", "rho_s")]
+    fixed = [[k, base[k], sources.get(k, "given")] for k in ("h_m", "h_s", "d_m", "d_s", "lam_m", "lam_s", "k_m", "k_s", "rho_m", "rho_s")
+             if k not in swept]
     summary = [["points", n, ""], ["margin min", float(np.nanmin(margin)), "closed form" if "margin_closed_form" in sweep.columns else "SDP"],
                ["margin max", float(np.nanmax(margin)), ""]]
     if "margin_sdp" in sweep.columns and "margin_closed_form" in sweep.columns:
@@ -134,7 +139,7 @@ def sweep_report_text(sweep, figure: str | None = "map") -> tuple[str, str]:
     form = _FORM_NAME[sweep.form]
     md = [f"# LMI sweep: {form}", "", f"Method: {method}. ε = {meta.get('eps_R')} in R_i ⪰ εI.", "",
           "## Swept axes", "", markdown_table(["axis", "points", "min", "max"], axes_rows, "lrrr"), "",
-          "## Fixed values (where not swept)", "", markdown_table(["quantity", "value"], fixed), "",
+          "## Fixed values (where not swept)", "", markdown_table(["quantity", "value", "source"], fixed), "",
           "## Verdicts", "", markdown_table(["status", "points", "%"], count_rows, "lrr"), "",
           markdown_table(["quantity", "value", "how obtained"], summary), "", CONDITION, ""]
     if figure:
@@ -142,7 +147,8 @@ def sweep_report_text(sweep, figure: str | None = "map") -> tuple[str, str]:
     md += ["## Errata of the paper's stability section", ""] + [f"- {e}" for e in ERRATA] + [""]
     tex = [f"\\section*{{{latex_escape('LMI sweep: ' + form)}}}", latex_escape(f"Method: {method}."), "",
            booktabs_table(["axis", "points", "min", "max"], axes_rows, caption="Swept axes.", label="tab:sweep-axes", align="lrrr"),
-           booktabs_table(["quantity", "value"], fixed, caption="Fixed values where not swept.", label="tab:sweep-fixed", align="lr"),
+           booktabs_table(["quantity", "value", "source"], fixed, caption="Fixed values where not swept.", label="tab:sweep-fixed",
+                          align="lrp{7cm}"),
            booktabs_table(["status", "points", "%"], count_rows, caption="Verdicts.", label="tab:sweep-verdicts", align="lrr"),
            booktabs_table(["quantity", "value", "how obtained"], summary, caption="Summary.", label="tab:sweep-summary", align="lrl"),
            latex_escape(CONDITION), ""]
@@ -154,8 +160,9 @@ def sweep_report_text(sweep, figure: str | None = "map") -> tuple[str, str]:
     return "\n".join(md), latex_document("\n".join(tex), title="cac-design: LMI sweep")
 
 
-def write_sweep_report(out_dir: str | Path, sweep, figure: str | None = "map") -> list[Path]:
+def write_sweep_report(out_dir: str | Path, sweep, figure: str | None = "map",
+                       sources: dict[str, str] | None = None) -> list[Path]:
     """Write ``report.md`` and ``report.tex`` of a sweep into ``out_dir`` (the map written separately)."""
-    md, tex = sweep_report_text(sweep, figure)
+    md, tex = sweep_report_text(sweep, figure, sources)
     out = Path(out_dir)
     return [atomic_write_text(out / "report.md", md), atomic_write_text(out / "report.tex", tex)]
