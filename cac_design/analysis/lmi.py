@@ -18,7 +18,7 @@ from .certificate import Certificate, dual_bound, primal_check
 from .closed_form import CF_TOL, EPS_R, margin_closed_form
 from .lmi_inputs import ERRATA, Form, LmiInputs, build_pi  # noqa: F401  (re-exported)
 
-__all__ = ["ERRATA", "Form", "LmiInputs", "LmiResult", "LmiStatus", "Method", "build_pi", "check_lmi"]
+__all__ = ["ERRATA", "Form", "LmiInputs", "LmiResult", "LmiStatus", "Method", "build_pi", "check_lmi", "lmi_record"]
 
 
 class Method(enum.Enum):
@@ -208,3 +208,25 @@ def check_lmi(inputs: LmiInputs, method: Method | str = Method.BOTH) -> LmiResul
                      inputs=inputs, method=Method.BOTH, solver=sdp.solver, solver_status=sdp.solver_status,
                      tolerance=sdp.tolerance, margin_sdp=sdp.margin, margin_closed_form=cf.margin,
                      solve_time=sdp.solve_time, detail=detail)
+
+
+def lmi_record(inputs: LmiInputs, method: Method | str = Method.BOTH, ratio: float | None = None,
+               max_delay: bool = True, sources: dict[str, str] | None = None) -> dict:
+    """One check as the JSON-ready record of ``cac-design lmi --json`` (and ``result.json``).
+
+    Keys: ``feasible``, ``status``, ``margin``, ``R_m``, ``R_s``, ``certificate`` {``max_eig``, ``verified``, …},
+    ``inputs``, ``method``, ``solver``, ``tolerance``, …; with ``max_delay`` also ``h_max`` (the largest h_m, with
+    h_s = ratio·h_m, see :func:`cac_design.analysis.margin.delay_margin`) and ``h_max_detail``; ``sources``
+    (where each input came from) and ``errata``.
+    """
+    from .margin import delay_margin
+
+    method = Method(method)
+    out = check_lmi(inputs, method).as_dict()
+    if max_delay:
+        hm = delay_margin(inputs, ratio=ratio, method=method.value).as_dict()
+        out["h_max"] = hm["h_m"]
+        out["h_max_detail"] = hm
+    out["sources"] = dict(sources or {})
+    out["errata"] = list(ERRATA)
+    return out

@@ -3,21 +3,18 @@
 from __future__ import annotations
 
 import argparse
-import csv
-import io
 import json
 import math
 import sys
 from pathlib import Path
 
+from ..analysis.lmi_inputs import PAPER_POINT as _DEFAULTS  # numpy only
 from ..errors import CacError, InputError
-
-_DEFAULTS = {"h_m": 0.6, "h_s": 1.2, "d_m": 0.9, "d_s": 0.95, "lam_m": 0.5, "lam_s": 0.5, "k_m": 100.0, "k_s": 100.0}
 #: input field -> (per-channel flag, both-channel flag)
 _FLAGS = {"h_m": ("hm", "h"), "h_s": ("hs", "h"), "d_m": ("dm", "d"), "d_s": ("ds", "d"),
           "lam_m": ("lam_m", "lam"), "lam_s": ("lam_s", "lam"), "k_m": ("km", "k"), "k_s": ("ks", "k"),
           "rho_m": ("rho_m", None), "rho_s": ("rho_s", None)}
-SINGLE_FILES = ("report.md", "report.tex", "result.json")
+SINGLE_FILES = ("report.md", "report.tex", "result.json")  # as in cac_design.reporting.lmi_report
 SWEEP_FILES = ("sweep.csv", "sweep.json", "map.png", "map.pdf", "report.md", "report.tex")
 
 
@@ -145,33 +142,26 @@ def run(args) -> int:
 
 
 def _run_point(args, inputs, src) -> int:
-    from ..analysis.lmi import LmiStatus, check_lmi
-    from ..analysis.margin import delay_margin
+    from ..analysis.lmi import lmi_record
 
-    res = check_lmi(inputs, args.method)
-    hm = delay_margin(inputs, ratio=args.ratio, method=args.method).as_dict() if (args.max_delay or not args.json) else None
-    out = res.as_dict()
-    if args.max_delay:
-        out["h_max"] = hm["h_m"]
-        out["h_max_detail"] = hm
-    out["sources"] = src
-    from ..analysis.lmi_inputs import ERRATA
-
-    out["errata"] = list(ERRATA)
+    want_hmax = args.max_delay or not args.json  # the readable verdict always shows the largest delay
+    out = lmi_record(inputs, args.method, ratio=args.ratio, max_delay=want_hmax, sources=src)
+    if not args.max_delay:
+        hm = out.pop("h_max_detail", None)
+        out.pop("h_max", None)
+    else:
+        hm = out["h_max_detail"]
     if args.out:
-        from ..io import atomic_write_json, prepare_out_dir
-        from ..reporting.lmi_report import write_lmi_report
+        from ..reporting.lmi_report import write_lmi_check
 
-        prepare_out_dir(args.out, SINGLE_FILES, args.force)
-        write_lmi_report(args.out, out, src, hm)
-        atomic_write_json(Path(args.out) / "result.json", out)
+        write_lmi_check(args.out, {**out, "h_max_detail": hm} if hm else out, args.force)
     if args.json:
         print(json.dumps(out, indent=2, allow_nan=False))
     else:
         print(_readable(out, hm))
-    if res.status in (LmiStatus.SOLVER_FAILED, LmiStatus.CHECK_FAILED, LmiStatus.INACCURATE):
+    if out["status"] in ("solver_failed", "check_failed", "inaccurate"):
         return 1
-    return 3 if (args.check and not res.feasible) else 0
+    return 3 if (args.check and not out["feasible"]) else 0
 
 
 def _readable(out: dict, hm: dict | None) -> str:
@@ -223,15 +213,9 @@ def _run_sweep(args, inputs, axes, src) -> int:
         if bar:
             bar.close()
     if args.out:
-        from ..analysis.lmi_plot import plot_map
-        from ..io import atomic_write_json, atomic_write_text, prepare_out_dir
-        from ..reporting.lmi_report import write_sweep_report
+        from ..reporting.lmi_report import write_sweep
 
-        out = prepare_out_dir(args.out, SWEEP_FILES, args.force)
-        atomic_write_text(out / "sweep.csv", sweep_csv(sweep))
-        atomic_write_json(out / "sweep.json", sweep_json(sweep))
-        plot_map(sweep, out / "map", *(map_axes or []))
-        write_sweep_report(out, sweep, sources=src)
+        write_sweep(args.out, sweep, map_axes or (), sources=src, force=args.force)
     summary = {"n_points": sweep.n_points, "counts": sweep.counts(), "method": sweep.method, "form": sweep.form,
                "axes": {n: [float(v[0]), float(v[-1]), len(v)] for n, v in axes}, "out": args.out}
     if args.json:
@@ -251,33 +235,3 @@ def _progress(total: int):
     from tqdm import tqdm
 
     return tqdm(total=total, unit="pt", file=sys.stderr, desc="lmi sweep")
-
-
-def sweep_csv(sweep) -> str:
-    """CSV text of a sweep: one row per point, the point's columns first."""
-    buf = io.StringIO()
-    keys = list(sweep.columns)
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(keys)
-    cols = [sweep.columns[k] for k in keys]
-    for i in range(sweep.n_points):
-        w.writerow([_cell(c[i]) for c in cols])
-    return buf.getvalue()
-
-
-def _cell(v):
-    if isinstance(v, (bool,)) or type(v).__name__ == "bool_":
-        return "true" if v else "false"
-    if isinstance(v, float) or type(v).__name__.startswith("float"):
-        return repr(float(v))
-    return str(v)
-
-
-def sweep_json(sweep) -> dict:
-    """JSON-ready dict of a sweep: metadata, axes, and one list per column."""
-    def col(a):
-        return [None if isinstance(x, float) and not math.isfinite(x) else x for x in a.tolist()]
-
-    return {"method": sweep.method, "form": sweep.form, "n_points": sweep.n_points, "shape": list(sweep.shape),
-            "axes": {n: [float(x) for x in v] for n, v in sweep.axes}, "base": sweep.base, "meta": sweep.meta,
-            "counts": sweep.counts(), "columns": {k: col(v) for k, v in sweep.columns.items()}}

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import csv
+import io
+import math
 from pathlib import Path
 
 import numpy as np
 
 from ..analysis.lmi_inputs import ERRATA
-from ..io import atomic_write_text
+from ..io import atomic_write_json, atomic_write_text, prepare_out_dir
 from .tables import booktabs_table, fmt, latex_document, latex_escape, markdown_table
 
 _FORM_NAME = {"theorem": "Theorem (free motion), LMI Π of eq. (LMI_PI)",
@@ -166,3 +169,53 @@ def write_sweep_report(out_dir: str | Path, sweep, figure: str | None = "map",
     md, tex = sweep_report_text(sweep, figure, sources)
     out = Path(out_dir)
     return [atomic_write_text(out / "report.md", md), atomic_write_text(out / "report.tex", tex)]
+
+
+SINGLE_FILES = ("report.md", "report.tex", "result.json")
+SWEEP_FILES = ("sweep.csv", "sweep.json", "map.png", "map.pdf", "report.md", "report.tex")
+
+
+def write_lmi_check(out_dir: str | Path, record: dict, force: bool = False) -> list[Path]:
+    """Write ``result.json``, ``report.md``, ``report.tex`` of a :func:`cac_design.analysis.lmi.lmi_record`.
+
+    Refuses (``InputError`` naming ``--out``) to overwrite existing files unless ``force``.
+    """
+    out = prepare_out_dir(out_dir, SINGLE_FILES, force)
+    paths = write_lmi_report(out, record, record.get("sources"), record.get("h_max_detail"))
+    return paths + [atomic_write_json(out / "result.json", record)]
+
+
+def sweep_csv(sweep) -> str:
+    """CSV text of a sweep: one row per point, the point's inputs first, then margins and statuses."""
+    buf = io.StringIO()
+    keys = list(sweep.columns)
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(keys)
+    cols = [sweep.columns[k].tolist() for k in keys]
+    for row in zip(*cols):
+        w.writerow(["true" if v is True else "false" if v is False else repr(v) if isinstance(v, float) else v for v in row])
+    return buf.getvalue()
+
+
+def sweep_json(sweep) -> dict:
+    """JSON-ready dict of a sweep: metadata, axes, counts and one list per column (non-finite → null)."""
+    def col(a):
+        return [None if isinstance(x, float) and not math.isfinite(x) else x for x in a.tolist()]
+
+    return {"method": sweep.method, "form": sweep.form, "n_points": sweep.n_points, "shape": list(sweep.shape),
+            "axes": {n: [float(x) for x in v] for n, v in sweep.axes}, "base": sweep.base, "meta": sweep.meta,
+            "counts": sweep.counts(), "errata": list(ERRATA), "columns": {k: col(v) for k, v in sweep.columns.items()}}
+
+
+def write_sweep(out_dir: str | Path, sweep, map_axes: tuple[str, ...] | list[str] = (),
+                sources: dict[str, str] | None = None, force: bool = False) -> list[Path]:
+    """Write ``sweep.csv``, ``sweep.json``, ``map.png``/``map.pdf`` and ``report.md``/``report.tex``.
+
+    ``map_axes``: one or two swept axes for the map (default: the first two).
+    """
+    from ..analysis.lmi_plot import plot_map
+
+    out = prepare_out_dir(out_dir, SWEEP_FILES, force)
+    paths = [atomic_write_text(out / "sweep.csv", sweep_csv(sweep)), atomic_write_json(out / "sweep.json", sweep_json(sweep))]
+    paths += plot_map(sweep, out / "map", *map_axes)
+    return paths + write_sweep_report(out, sweep, sources=sources)
