@@ -76,7 +76,10 @@ def block_eigs(h_m, h_s, alpha_m, alpha_s, r_m, r_s):
 
 
 def feasible_closed_form(h_m, h_s, alpha_m, alpha_s):
-    """The exact strict-feasibility test α_m > 0, α_s > 0, (h_m + h_s)² < α_m α_s (vectorised)."""
+    """The exact strict-feasibility test of Π ≺ 0, eq. (LMI_PI) (or Ξ ≺ 0), vectorised.
+
+    Necessary and sufficient: α_m > 0, α_s > 0 and (h_m + h_s)² < α_m α_s, α_i = 1/λ_i − ν_i (module docstring).
+    """
     h_m, h_s, alpha_m, alpha_s = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in (h_m, h_s, alpha_m, alpha_s)))
     return (alpha_m > 0) & (alpha_s > 0) & ((h_m + h_s) ** 2 < alpha_m * alpha_s)
 

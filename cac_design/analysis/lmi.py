@@ -183,6 +183,17 @@ def check_lmi(inputs: LmiInputs, method: Method | str = Method.BOTH) -> LmiResul
     -------
     LmiResult
 
+    Notes
+    -----
+    The margin is t* = min over R_m, R_s ⪰ εI of λ_max(Π(R_m, R_s)), Π of eq. (LMI_PI) (Ξ: ν-terms doubled).
+    Exact result (derived in :mod:`cac_design.analysis.closed_form`): the LMI is strictly feasible if and only if
+
+        1/λ_m > ν_m,  1/λ_s > ν_s  and  (h_m + h_s)² < (1/λ_m − ν_m)(1/λ_s − ν_s),
+
+    ν_m = c λ_s (ρ_s^M)² d_m² / ((1 − d_m) k_s²), ν_s = c λ_m (ρ_m^M)² d_s² / ((1 − d_s) k_m²), c = 1 (Theorem) or
+    2 (Proposition), k_i = λ_min(K_i); the optimum is attained at R_i = r_i* I.  The SDP path does not use this
+    result; ``"both"`` compares the two.
+
     Examples
     --------
     >>> from cac_design.analysis import LmiInputs, check_lmi
