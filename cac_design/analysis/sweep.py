@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputError
-from .closed_form import CF_TOL, margin_closed_form
+from .closed_form import CF_TOL, delay_margin_closed_form, margin_closed_form
 from .lmi_inputs import LmiInputs, nu_term
 
 #: sweep axis name → the input columns it sets (``h`` sets both channels, like ``--h``).
@@ -195,7 +195,8 @@ def run_sweep(base: LmiInputs, axes: Sequence[tuple[str, np.ndarray]], method: s
     method
         ``"closed-form"`` (exact, vectorised), ``"sdp"`` (one Clarabel solve per point, numpy-certified) or
         ``"both"`` (closed form everywhere, SDP certification everywhere; the point's status is the SDP's,
-        or ``check_failed`` when the two margins differ by more than the SDP tolerance).
+        or ``check_failed`` when the two margins differ by more than the SDP tolerance).  The closed-form
+        paths also give ``h_max_equal``, the largest h_m = h_s at the point's gains and d_i.
     jobs
         Processes for the SDP path (the problem is compiled once per process).
     progress
@@ -214,7 +215,8 @@ def run_sweep(base: LmiInputs, axes: Sequence[tuple[str, np.ndarray]], method: s
     meta: dict = {"eps_R": None}
     if method in ("closed-form", "both"):
         t, r_m, r_s, face = margin_closed_form(cols["h_m"], cols["h_s"], cols["alpha_m"], cols["alpha_s"])
-        cols.update(margin_closed_form=t, r_m=r_m, r_s=r_s, on_eps_face=face)
+        cols.update(margin_closed_form=t, r_m=r_m, r_s=r_s, on_eps_face=face,
+                    h_max_equal=delay_margin_closed_form(cols["alpha_m"], cols["alpha_s"], 1.0))
         st = np.where(t < -CF_TOL, LmiStatus.FEASIBLE.value, np.where(t > CF_TOL, LmiStatus.INFEASIBLE.value, LmiStatus.BOUNDARY.value))
         cols["status_closed_form"] = st.astype(object)
         if method == "closed-form" and progress:
