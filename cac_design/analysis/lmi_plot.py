@@ -54,7 +54,11 @@ def plot_map(result: SweepResult, out_base: str | Path, x_axis: str | None = Non
     src = {"closed-form": "closed form", "sdp": "SDP (Clarabel)",
            "both": "closed form, SDP-certified at every point"}[result.method]
     fig, ax = plt.subplots(figsize=(6.0, 4.4), constrained_layout=True)
+    def inside(axis, v):  # mark the paper's value only inside the swept range (never stretch the axes)
+        return v is not None and float(np.min(vals[axis])) <= v <= float(np.max(vals[axis]))
+
     px = PAPER_AXIS_VALUE.get(x_axis)
+    px = px if inside(x_axis, px) else None
     if y_axis is None or len(vals[y_axis]) < 2 or len(vals[x_axis]) < 2:
         ax.plot(vals[x_axis], field if y_axis is None else field.ravel(), "-o", ms=2.5, color="C0")
         ax.axhline(0.0, color="k", lw=1.2, label="margin = 0")
@@ -80,6 +84,7 @@ def plot_map(result: SweepResult, out_base: str | Path, x_axis: str | None = Non
             ax.plot(cx, cy, "x", color="m", ms=5, ls="none", label=f"no verdict ({int(bad.sum())} points)")
             ax.legend(loc="best", fontsize=8)
         py = PAPER_AXIS_VALUE.get(y_axis)
+        py = py if inside(y_axis, py) else None
         if px is not None and py is not None:
             ax.plot([px], [py], marker="*", ms=13, color="gold", mec="k", ls="none", label="paper operating point")
             ax.legend(loc="best", fontsize=8)
