@@ -65,3 +65,18 @@ def test_sdp_monotone_in_h(x, a):
     assert small.margin <= big.margin + 1e-6 * (1 + abs(big.margin))
     if big.feasible:
         assert small.feasible
+
+
+@FAST
+@given(points(), st.floats(min_value=0.1, max_value=10.0))
+def test_delay_margin_is_the_boundary_everywhere(x, ratio):
+    from cac_design.analysis.margin import delay_margin
+
+    h = delay_margin(x, ratio=ratio, method="closed-form").h_max
+    if h == 0.0:  # gains too low: no delay bound at all is feasible
+        assert min(x.alpha_m, x.alpha_s) <= 0
+        assert not check_lmi(dataclasses.replace(x, h_m=1e-9, h_s=ratio * 1e-9), "closed-form").feasible
+        return
+    below = check_lmi(dataclasses.replace(x, h_m=h * (1 - 1e-6), h_s=ratio * h * (1 - 1e-6)), "closed-form")
+    above = check_lmi(dataclasses.replace(x, h_m=h * (1 + 1e-6), h_s=ratio * h * (1 + 1e-6)), "closed-form")
+    assert below.feasible and above.status.value == "infeasible"

@@ -29,6 +29,8 @@ ERRATA: tuple[str, ...] = (
     "Π splits into two 2n×2n blocks sharing R_m, R_s; the LMI is strictly feasible iff 1/λ_i > ν_i and "
     "(h_m + h_s)² < (1/λ_m − ν_m)(1/λ_s − ν_s): the paper states no such condition (derived here, "
     "see cac_design.analysis.closed_form).",
+    "Theorem proof, Jensen step for V₃: '(1/h_i) L_i R_i L_i' lacks a transpose: (1/h_i) L_iᵀ R_i L_i.",
+    "Theorem proof: ξ = col(q̇_m, q̇_s, L_m, L_s) reuses the symbol of the adaptive coefficient ξ_i = α_i‖Y_iᵀη_i‖/κ_i0.",
     "Proposition proof: integrating eq. (dbarV) gives a sum over i of (4/(k_i²λ_i))∫‖F_i‖², printed as "
     "4/(k_iλ_i) without the sum.",
 )
