@@ -86,6 +86,7 @@ def test_sweep_writes_all_files(capsys, tmp_path):
     out = tmp_path / "sw"
     code = main(["lmi", *RHO, "--sweep", "hm=0.1:2:5", "--sweep", "dm=0,0.5,0.95", "--out", str(out), "--jobs", "2"])
     assert code == 0
+    assert capsys.readouterr().err == ""  # no progress bar when stderr is not a terminal
     assert sorted(p.name for p in out.iterdir()) == sorted(
         ["sweep.csv", "sweep.json", "map.png", "map.pdf", "report.md", "report.tex"])
     d = json.loads((out / "sweep.json").read_text())
