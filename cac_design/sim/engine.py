@@ -136,9 +136,12 @@ def integrate(step_fn, loop, inputs: LoopInputs, hist: DenseHistory, *, t_end: f
         return EngineResult(status=SimStatus.FAILED, message=text, t_final=t, stats=stats,
                             wall_time=time.perf_counter() - wall_t0, contact_events=tuple(events))
 
+    x_prev = x.copy()
     while t < t_end:
         if stats["steps"] >= max_steps:
-            return fail(f"too many steps ({max_steps}) before t = {t:.6g} s (integrator.max_steps)")
+            rate = np.abs(x - x_prev) / (atol + rtol * np.abs(x))
+            return fail(f"too many steps ({max_steps}) before t = {t:.6g} s (integrator.max_steps); fastest-changing "
+                        f"signal '{names[int(np.argmax(rate))]}' (h = {h:.3g} s)")
         while ib < len(bps) and bps[ib] <= t + 1e-13:
             ib += 1
         tb = bps[ib] if ib < len(bps) else t_end
@@ -238,7 +241,7 @@ def integrate(step_fn, loop, inputs: LoopInputs, hist: DenseHistory, *, t_end: f
         if reject:
             hnew = min(hnew, h)
         reject = False
-        t, x = t_new, x1
+        t, x, x_prev = t_new, x1, x
         if land and ib < len(bps) - 1:
             ib += 1
         h = hnew

@@ -1,0 +1,178 @@
+"""The closed loop against independent truth: tolerance convergence, a second method, z-identity, passivity, events."""
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from cac_design.cli import main
+from cac_design.codegen import build_model
+from cac_design.sim import SimStatus, simulate
+from cac_design.sim.symlinalg import unpack_sym_np
+from cac_design.spec.scenario import (PRESETS, BaselineGains, BaselineSpec, CacGains, CacSpec, EnvironmentSpec,
+                                      IntegratorSpec, OutputSpec, scenario_to_toml)
+
+
+@pytest.fixture(scope="module")
+def models():
+    return build_model("paper-master"), build_model("paper-slave")
+
+
+def _sc(base="A", **kw):
+    return dataclasses.replace(PRESETS[base], **kw)
+
+
+def _rel(a, b, floor=1e-3):
+    return float(np.max(np.abs(a - b) / (np.abs(b) + floor)))
+
+
+@pytest.mark.slow
+def test_tolerance_tightening_converges(models):
+    # 10 s: the force pulse and the T_m dip to ~7 ms near t = 8.5 s (delayed time inside the step)
+    out = {}
+    for rtol in (1e-6, 1e-7):
+        sc = _sc(horizon=10.0, integrator=IntegratorSpec(rtol=rtol, atol=rtol * 1e-2))
+        r = simulate(sc, models=models, compile=False)
+        assert r.status is SimStatus.OK
+        out[rtol] = r
+    a, b = out[1e-6], out[1e-7]
+    assert a.summary["delays"]["master"]["T_min"] < 0.01  # the run crosses the ~7 ms dip of T_m
+    xa, xb = a.states[-1], b.states[-1]
+    assert _rel(xa, xb) < 1e-4
+    for key in ("Delta_p", "robust_position"):
+        assert _rel(np.array(a.summary["Delta_J"][key]), np.array(b.summary["Delta_J"][key]), 0) < 1e-4
+
+
+def test_second_method_scipy_bdf_agrees(models):
+    g = BaselineGains()
+    for ctl, horizon in (("baseline", 8.0), ("cac", 3.0)):
+        res = {}
+        for method in ("rodas4", "scipy-bdf"):
+            sc = _sc(horizon=horizon, controller=ctl, integrator=IntegratorSpec(method=method, rtol=1e-8, atol=1e-10))
+            r = simulate(sc, models=models, compile=False)
+            assert r.status is SimStatus.OK, r.message
+            res[method] = r
+        a, b = res["rodas4"], res["scipy-bdf"]
+        q = [c for c in a.columns if c[:2] in ("qm", "qs")]
+        qa = np.array([a.column(c)[-1] for c in q])
+        qb = np.array([b.column(c)[-1] for c in q])
+        assert np.max(np.abs(qa - qb)) < 1e-6 * max(1.0, np.abs(qb).max()) + 1e-8, (ctl, qa - qb)
+
+
+def _z_gap(r, tag, variant, th_true, P0=1.0):
+    sl = r.slices
+    X = r.states
+    th = X[:, sl[f"th_{tag}"]]
+    z = X[:, sl[f"z_{tag}"]]
+    p = th.shape[1]
+    Pd = unpack_sym_np(X[:, sl[f"Pd_{tag}"]], p)
+    s = X[:, sl[f"s_{tag}"]][:, 0]
+    tt = th_true[None, :] - th
+    if variant == "exact":
+        return z - np.einsum("kij,kj->ki", Pd, tt), None
+    P = Pd + s[:, None, None] * np.eye(p) * P0
+    closed = -s[:, None] * P0 * (th_true - th[0])[None, :]
+    return z - np.einsum("kij,kj->ki", P, tt), closed
+
+
+def test_z_identity_exact_and_printed_violation(models):
+    for variant in ("exact", "printed"):
+        sc = _sc(horizon=3.0, integrator=IntegratorSpec(rtol=1e-8, atol=1e-10))
+        r = simulate(sc, models=models, compile=False, variant=variant)
+        assert r.status is SimStatus.OK
+        for tag, mf in (("m", models[0]), ("s", models[1])):
+            gap, closed = _z_gap(r, tag, variant, mf.theta)
+            scale = np.abs(r.states[:, r.slices[f"z_{tag}"]]).max() + 1.0
+            if variant == "exact":
+                assert np.abs(gap).max() < 1e-6 * scale  # z = P_d theta~ along the run
+            else:
+                assert np.abs(closed).max() > 1e-2  # the printed law really violates z = P theta~
+                assert np.abs(gap - closed).max() < 1e-6 * scale  # ... exactly by -exp(-int mu) P0 theta~(0)
+
+
+def test_baseline_energy_balance_true_parameters(models):
+    # theta_hat = theta, Gamma = 0: M eps' + C eps + K eps = F, hence d/dt(1/2 eps^T M eps) = -eps^T K eps + eps^T F
+    mm, ms = models
+    g = BaselineGains(Gamma=0.0)
+    sc = _sc(horizon=4.0, controller="baseline", baseline=BaselineSpec(master=g, slave=g),
+             initial=dataclasses.replace(PRESETS["A"].initial, theta_hat_m=tuple(mm.theta), theta_hat_s=tuple(ms.theta)),
+             operator=dataclasses.replace(PRESETS["A"].operator, kind="sine", amplitude=10.0, frequency=0.5),
+             integrator=IntegratorSpec(rtol=1e-9, atol=1e-11), output=OutputSpec(dt=2e-4))
+    r = simulate(sc, models=models, compile=False)
+    assert r.status is SimStatus.OK
+    t = r.t
+    hist = r.history
+    from cac_design.sim import delays
+
+    Tm, Ts = delays.paper_master(), delays.paper_slave()
+    for tag, mf, remote_idx, T in (("m", mm, slice(4, 6), Ts), ("s", ms, slice(0, 2), Tm)):
+        X = r.states
+        q, dq = X[:, r.slices[f"q_{tag}"]], X[:, r.slices[f"dq_{tag}"]]
+        rem = hist.evaluate(t - T.value(t))
+        other = "s" if tag == "m" else "m"
+        qr = rem[:, r.slices[f"q_{other}"]]
+        eps = dq + 0.5 * (q - qr)
+        M = np.array([np.array(mf.M(qq)) for qq in q])
+        E = 0.5 * np.einsum("ki,kij,kj->k", eps, M, eps)
+        F = r.columns_like("Fm" if tag == "m" else "Fs")
+        power = -100.0 * np.einsum("ki,ki->k", eps, eps) + np.einsum("ki,ki->k", eps, F)
+        integral = np.concatenate([[0], np.cumsum(0.5 * (power[1:] + power[:-1]) * np.diff(t))])
+        scale = np.abs(integral).max() + np.abs(E).max()
+        assert np.abs(E - E[0] - integral).max() < 1e-5 * scale + 1e-14
+
+
+def test_wall_contact_is_located(models):
+    sc = _sc("B", horizon=6.0, controller="baseline", force_scale=10.0,
+             environment=EnvironmentSpec(kind="wall", position=0.05))
+    r = simulate(sc, models=models, compile=False)
+    assert r.status is SimStatus.OK
+    ev = r.summary["contact_events"]
+    assert ev and ev[0][1] == "contact"
+    gap = r.column("wall_gap")
+    # once in contact the penetration is small (10^4 N/m against ~tens of N)
+    assert 0 < gap.max() < 0.02
+    i = np.searchsorted(r.t, ev[0][0])
+    assert abs(np.interp(ev[0][0], r.t, gap)) < 1e-4
+    assert r.summary["Delta_J"]["Delta_f"] is not None
+
+
+def test_divergence_is_reported(models, tmp_path):
+    g = BaselineGains(Gamma=1e9)
+    sc = _sc(horizon=2.0, controller="baseline", baseline=BaselineSpec(master=g, slave=g),
+             integrator=IntegratorSpec(max_steps=300))
+    r = simulate(sc, models=models, compile=False)
+    assert r.status is SimStatus.FAILED
+    assert "t = " in r.message and "'" in r.message  # names the time and the signal
+    assert r.t.size >= 1 and r.summary["status"] == "failed"
+    f = tmp_path / "bad.toml"
+    f.write_text(scenario_to_toml(sc))
+    out = tmp_path / "o"
+    assert main(["simulate", "--config", str(f), "--out", str(out), "--no-compile", "--no-figures"]) == 1
+    assert json.loads((out / "summary.json").read_text())["status"] == "failed"
+
+
+def test_cli_columns_exit_codes_and_no_clobber(tmp_path, capsys):
+    sc = _sc(horizon=1.0, controller="baseline", output=OutputSpec(dt=0.01))
+    f = tmp_path / "s.toml"
+    f.write_text(scenario_to_toml(sc))
+    out = tmp_path / "run"
+    assert main(["simulate", "--config", str(f), "--out", str(out), "--no-compile"]) == 0
+    header = (out / "trajectory.csv").read_text().splitlines()[0].split(",")
+    n, p = 2, 5
+    design = (["t"] + [f"qm{i}" for i in range(1, n + 1)] + [f"dqm{i}" for i in range(1, n + 1)]
+              + [f"qs{i}" for i in range(1, n + 1)] + [f"dqs{i}" for i in range(1, n + 1)]
+              + [f"taum{i}" for i in range(1, n + 1)] + [f"taus{i}" for i in range(1, n + 1)]
+              + [f"Fm{i}" for i in range(1, n + 1)] + [f"Fs{i}" for i in range(1, n + 1)]
+              + [f"thm{i}" for i in range(1, p + 1)] + [f"ths{i}" for i in range(1, p + 1)] + ["Tm", "Ts"])
+    assert header[: len(design)] == design
+    data = np.load(out / "trajectory.npz")
+    assert list(data["columns"]) == header
+    summ = json.loads((out / "summary.json").read_text())
+    assert summ["status"] == "ok" and summ["delays"]["master"]["d"] == pytest.approx(0.9)
+    assert (out / "joints.png").exists()
+    before = (out / "trajectory.csv").read_text()
+    assert main(["simulate", "--config", str(f), "--out", str(out), "--no-compile"]) == 2
+    assert "--force" in capsys.readouterr().err
+    assert (out / "trajectory.csv").read_text() == before
+    assert main(["simulate", "--scenario", "Z", "--out", str(tmp_path / "z")]) == 2
