@@ -7,33 +7,51 @@ import pytest
 from cac_design.errors import InputError
 from cac_design.sim import delays, rodas
 from cac_design.sim.history import DenseHistory
-from cac_design.sim.symlinalg import inv_norm, lambda_min, pack_sym_np, unpack_sym
+from cac_design.sim.symlinalg import (inv_norm, jacobi_eig_min, lambda_min_grad_packed, pack_sym_np, tri_indices,
+                                      unpack_sym)
 
 
 @pytest.fixture(scope="module")
 def lmin_fun():
     v = ca.SX.sym("v", 15)
     A = unpack_sym(v, 5)
-    lm = lambda_min(A, 5)
-    return ca.Function("f", [v], [lm, ca.gradient(lm, v), inv_norm(A, 5, "frobenius")])
+    lm, vec = jacobi_eig_min(A, 5)
+    lm_only, _ = jacobi_eig_min(A, 5, vectors=False)
+    return ca.Function("f", [v], [lm, vec, lambda_min_grad_packed(vec, 5), lm_only, inv_norm(A, 5, "frobenius")])
 
 
-@pytest.mark.parametrize("kind", ["equal", "spread", "triple", "near-double"])
+@pytest.mark.parametrize("kind", ["equal", "diagonal", "spread", "triple", "near-double"])
 def test_lambda_min_against_lapack(lmin_fun, kind):
     rng = np.random.default_rng(1)
-    for _ in range(50):
+    for _ in range(60):
         b = rng.uniform(0.1, 2)
-        ev = {"equal": np.full(5, b), "spread": 10 ** rng.uniform(-1, 4, 5),
+        ev = {"equal": np.full(5, b), "diagonal": rng.uniform(0.1, 3, 5), "spread": 10 ** rng.uniform(-1, 4, 5),
               "triple": np.r_[b, b, b, 10 ** rng.uniform(0, 4, 2)],
               "near-double": np.r_[b, b * (1 + 1e-6), 10 ** rng.uniform(0, 4, 3)]}[kind]
-        Q, _ = np.linalg.qr(rng.normal(size=(5, 5)))
+        Q = np.eye(5) if kind == "diagonal" else np.linalg.qr(rng.normal(size=(5, 5)))[0]
         M = (Q * ev) @ Q.T
         M = (M + M.T) / 2
-        val, g, fro = lmin_fun(pack_sym_np(M))
+        val, vec, grad, val2, fro = (np.array(r).ravel() for r in lmin_fun(pack_sym_np(M)))
         w = np.linalg.eigvalsh(M)
-        assert abs(float(val) - w[0]) / w[0] < 5e-9
-        assert np.all(np.isfinite(np.array(g)))
-        assert float(fro) == pytest.approx(np.linalg.norm(np.linalg.inv(M)), rel=1e-10)
+        # backward-stable accuracy: |error| <= few eps * ||M||
+        assert abs(val[0] - w[0]) <= 50 * np.finfo(float).eps * w[-1]
+        assert val2[0] == val[0]
+        assert np.linalg.norm(M @ vec - val[0] * vec) <= 50 * np.finfo(float).eps * w[-1]
+        assert np.linalg.norm(vec) == pytest.approx(1.0, abs=1e-12)
+        assert fro[0] == pytest.approx(np.linalg.norm(np.linalg.inv(M)), rel=1e-10)
+        if w[1] - w[0] > 1e-3 * w[0]:  # simple eigenvalue: the analytic gradient equals a finite difference
+            k = 3
+            e = np.zeros(15)
+            e[k] = 1e-4 * min(w[0], w[1] - w[0])
+            fd = (np.linalg.eigvalsh(unpack_sym_np_(pack_sym_np(M) + e))[0]
+                  - np.linalg.eigvalsh(unpack_sym_np_(pack_sym_np(M) - e))[0]) / (2 * e[k])
+            assert grad[k] == pytest.approx(fd, rel=1e-6, abs=1e-9)
+
+
+def unpack_sym_np_(v):
+    from cac_design.sim.symlinalg import unpack_sym_np
+
+    return unpack_sym_np(v, 5)
 
 
 def test_rodas4_is_fourth_order():

@@ -35,8 +35,27 @@ def have_compiler() -> bool:
     return shutil.which(os.environ.get("CC", "gcc")) is not None
 
 
-def compile_function(fun: ca.Function, *, cache_dir=None) -> tuple[ca.Function, dict]:
+def cached_library(name: str, key: str, *, cache_dir=None) -> Path | None:
+    """The cached library for a configuration key, if it was built before."""
+    lib = cache_root(cache_dir) / f"{name}-{key}.so"
+    return lib if lib.exists() else None
+
+
+def config_key(*parts) -> str:
+    """Stable key of a configuration: SHA-256 of the parts' text plus the compiler and CasADi version."""
+    h = hashlib.sha256()
+    for p in parts + (os.environ.get("CC", "gcc"), " ".join(CFLAGS), ca.__version__):
+        h.update(str(p).encode())
+        h.update(b"\0")
+    return h.hexdigest()[:24]
+
+
+def compile_function(fun: ca.Function, *, cache_dir=None, key: str | None = None) -> tuple[ca.Function, dict]:
     """Return an equivalent Function backed by compiled C (``ca.external``), and build info.
+
+    ``key`` names the library (e.g. a :func:`config_key` of everything the Function depends
+    on, so that a later run can load it without rebuilding the expression graph); by default
+    the key is the hash of the generated C source.
 
     Raises
     ------
@@ -60,7 +79,8 @@ def compile_function(fun: ca.Function, *, cache_dir=None) -> tuple[ca.Function, 
             os.chdir(cwd)
         src = Path(tmp) / cname
         text = src.read_bytes()
-        key = hashlib.sha256(text + " ".join((cc,) + CFLAGS).encode() + ca.__version__.encode()).hexdigest()[:24]
+        if key is None:
+            key = hashlib.sha256(text + " ".join((cc,) + CFLAGS).encode() + ca.__version__.encode()).hexdigest()[:24]
         lib = root / f"{fun.name()}-{key}.so"
         info = {"library": str(lib), "key": key, "cached": lib.exists()}
         if not lib.exists():

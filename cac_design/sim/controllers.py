@@ -39,7 +39,7 @@ import numpy as np
 
 from ..codegen.functions import ModelFunctions
 from ..spec.scenario import BaselineGains, CacGains, CacSpec
-from .symlinalg import inv_norm, tri_size, unpack_sym
+from .symlinalg import inv_norm, jacobi_eig_min, lambda_min_grad_packed, tri_size, unpack_sym
 
 #: ‖Yᵀη‖ is evaluated as sqrt(‖Yᵀη‖² + ε²) − ε: exact to ε, smooth at Yᵀη = 0 (e.g. t = 0)
 NORM_EPS = 1e-10
@@ -69,6 +69,7 @@ class LoopModel:
     outputs: ca.SX  # in terms of x and u only
     aux: ca.SX  # μ_m, μ_s of eq. (update_lambda) (empty for the baseline)
     aux_expr: ca.SX  # their values as functions of x
+    aux_jac: ca.SX  # ∂aux/∂x (analytic for the spectral norm: λ_min is not differentiated by AD)
     output_names: tuple[str, ...]
     state_names: tuple[str, ...]
     x0: np.ndarray
@@ -100,6 +101,14 @@ class LoopModel:
 
     def function(self) -> ca.Function:
         return ca.Function("loop_rhs", [self.x, self.u], [self.xdot_full()], ["x", "u"], ["xdot"])
+
+    def jacobian_x(self) -> ca.SX:
+        """∂ẋ/∂x by the chain rule ∂f/∂x|_aux + ∂f/∂aux · ∂aux/∂x (aux substituted)."""
+        J = ca.jacobian(self.xdot, self.x)
+        if self.aux.numel():
+            J = J + ca.mtimes(ca.jacobian(self.xdot, self.aux), self.aux_jac)
+            J = ca.substitute(J, self.aux, self.aux_expr)
+        return J
 
     def output_function(self) -> ca.Function:
         return ca.Function("loop_out", [self.x, self.u], [self.outputs], ["x", "u"], ["y"])
@@ -144,6 +153,15 @@ def _cac_side(mf: ModelFunctions, g: CacGains, spec: CacSpec, tag: str, Fext, qr
     kap = float(g.kappa0)
     mu_expr = float(g.mu0) * (1 - kap * inv_norm(P, p, spec.norm))
     mu = ca.SX.sym(f"mu_{tag}")  # auxiliary symbol: the engine differentiates mu_expr separately
+    if spec.norm == "spectral":
+        # ∂μ/∂x analytically: μ = μ0 (1 − κ0/λ), ∂λ/∂P = v vᵀ (simple eigenvalue), P = P_d + s P0
+        lam_min, vmin = jacobi_eig_min(P, p)
+        dmu_dlam = float(g.mu0) * kap / (lam_min * lam_min)
+        grad_pd = dmu_dlam * lambda_min_grad_packed(vmin, p)
+        grad_s = dmu_dlam * ca.mtimes(vmin.T, ca.mtimes(P0, vmin))
+        mu_grad = {"Pd": grad_pd, "s": grad_s}
+    else:
+        mu_grad = {"Pd": ca.gradient(mu_expr, pd), "s": ca.gradient(mu_expr, s)}
     Yte = ca.mtimes(Y.T, eta)
     xi = float(g.alpha) * (ca.sqrt(ca.sumsqr(Yte) + NORM_EPS**2) - NORM_EPS) / kap
     thdot = ca.mtimes(Gam, Yte + (xi + float(g.delta)) * z)
@@ -154,7 +172,8 @@ def _cac_side(mf: ModelFunctions, g: CacGains, spec: CacSpec, tag: str, Fext, qr
     sdot = -mu * s
     xdot = ca.vertcat(dq, ddq, thdot, zdot, pddot, sdot, *fdot)
     x = ca.vertcat(*[syms[k] for k, _ in parts])
-    return dict(x=x, xdot=xdot, parts=parts, tau=tau, F=F, mu=mu, mu_expr=mu_expr, xi=xi, q=q)
+    grad = ca.vertcat(*[mu_grad[k] if k in mu_grad else ca.SX(m, 1) for k, m in parts]).T
+    return dict(x=x, xdot=xdot, parts=parts, tau=tau, F=F, mu=mu, mu_expr=mu_expr, mu_grad=grad, xi=xi, q=q)
 
 
 def _baseline_side(mf: ModelFunctions, g: BaselineGains, tag: str, Fext, qr, dqr, Tdot_r):
@@ -242,11 +261,13 @@ def build_loop(master: ModelFunctions, slave: ModelFunctions, *, controller: str
     if controller == "cac":
         aux = ca.vertcat(sm["mu"], ss["mu"])
         aux_expr = ca.vertcat(sm["mu_expr"], ss["mu_expr"])
+        aux_jac = ca.diagcat(sm["mu_grad"], ss["mu_grad"])
         outs += [sm["mu_expr"], ss["mu_expr"], sm["xi"], ss["xi"]]
         onames += ["mum", "mus", "xim", "xis"]
     else:
         aux = ca.SX.sym("aux", 0)
         aux_expr = ca.SX.sym("aux", 0)
+        aux_jac = ca.SX(0, sm["x"].numel() + ss["x"].numel())
     x0 = np.zeros(off)
     x0[slices["q_m"]] = np.zeros(n) if q0_m is None else q0_m
     x0[slices["q_s"]] = np.zeros(n) if q0_s is None else q0_s
@@ -262,5 +283,5 @@ def build_loop(master: ModelFunctions, slave: ModelFunctions, *, controller: str
     if controller == "cac":
         meta.update(variant=cac.variant, prediction=cac.prediction, norm=cac.norm)
     return LoopModel(controller=controller, n=n, p_m=master.n_params, p_s=slave.n_params, w=w, x=x, u=u,
-                     xdot=xdot, outputs=ca.vertcat(*outs), aux=aux, aux_expr=aux_expr, output_names=tuple(onames), state_names=tuple(names),
+                     xdot=xdot, outputs=ca.vertcat(*outs), aux=aux, aux_expr=aux_expr, aux_jac=aux_jac, output_names=tuple(onames), state_names=tuple(names),
                      x0=x0, tx_m=tx_m, tx_s=tx_s, slices=slices, meta=meta)

@@ -38,6 +38,10 @@ class DelayProfile:
 
     kind: str = ""
 
+    def eval3(self, t):
+        """(T, Ṫ, T̈) at t."""
+        return self.value(t), self.rate(t), self.rate2(t)
+
     def value(self, t):  # pragma: no cover - abstract
         raise NotImplementedError
 
@@ -101,6 +105,12 @@ class SinusoidDelay(DelayProfile):
 
     def rate2(self, t):
         return -np.sin(self._arg(t)) @ (self._a * self._w**2)
+
+    def eval3(self, t):
+        """(T, Ṫ, T̈) at t from one evaluation of sin and cos."""
+        arg = self._arg(t)
+        sn, cs = np.sin(arg), np.cos(arg)
+        return self.offset + sn @ self._a, cs @ (self._a * self._w), -(sn @ (self._a * self._w**2))
 
     def bounds(self, horizon: float) -> DelayBounds:
         """Dense evaluation (≥ 40 points per shortest period) and local refinement of every grid extremum."""

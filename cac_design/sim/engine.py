@@ -55,13 +55,23 @@ class LoopInputs:
         self.i_tdm, self.i_tds = lay["Tdot_m"].start, lay["Tdot_s"].start
         self.i_fh, self.i_c = lay["Fh"], lay["contact"].start
 
+    def _delayed(self, ts):
+        """[x_s(t−T_s); x_m(t−T_m)] transmitted components and their d/ds at the delayed times."""
+        tau_s = ts - self.Ts.value(ts)
+        tau_m = ts - self.Tm.value(ts)
+        k = ts.size
+        if getattr(self.hist, "tx_split", None) is not None:
+            v, d = self.hist.query_tx(np.concatenate([tau_s, tau_m]))
+            a = self.hist.tx_split
+            return tau_s, tau_m, v[:k, a:], d[:k, a:], v[k:, :a], d[k:, :a]
+        vs, ds = self.hist.query(tau_s, self.loop.tx_s)
+        vm, dm = self.hist.query(tau_m, self.loop.tx_m)
+        return tau_s, tau_m, vs, ds, vm, dm
+
     def stage(self, ts: np.ndarray, ref: float, contact: float, t0: float):
         """U (nu × len(ts)) and whether a delayed time falls after t0 (inside the current step)."""
         U = np.empty((self.loop.nu, ts.size))
-        tau_s = ts - self.Ts.value(ts)
-        tau_m = ts - self.Tm.value(ts)
-        vs, _ = self.hist.query(tau_s, self.loop.tx_s)
-        vm, _ = self.hist.query(tau_m, self.loop.tx_m)
+        tau_s, tau_m, vs, _, vm, _ = self._delayed(ts)
         U[self.i_s] = vs.T
         U[self.i_m] = vm.T
         U[self.i_tdm] = self.Tm.rate(ts)
@@ -71,13 +81,37 @@ class LoopInputs:
         inside = bool((tau_s > t0).any() or (tau_m > t0).any())
         return U, inside
 
+    def stage_and_rates(self, ts: np.ndarray, ref: float, contact: float, t0: float):
+        """:meth:`stage` and :meth:`rates` (at ts[0] = t0) in one pass over the history (the hot path)."""
+        Tm, dTm, ddTm = self.Tm.eval3(ts)
+        Ts, dTs, ddTs = self.Ts.eval3(ts)
+        tau_s = ts - Ts
+        tau_m = ts - Tm
+        k = ts.size
+        v, d = self.hist.query_tx(np.concatenate([tau_s, tau_m]))
+        a = self.hist.tx_split
+        U = np.empty((self.loop.nu, k))
+        U[self.i_s] = v[:k, a:].T
+        U[self.i_m] = v[k:, :a].T
+        U[self.i_tdm] = dTm
+        U[self.i_tds] = dTs
+        U[self.i_fh] = np.outer(self.dirv, self.force.scalar(ts, ref))
+        U[self.i_c] = contact
+        ud = np.zeros(self.loop.nu)
+        ud[self.i_s] = d[0, a:] * (1 - dTs[0])
+        ud[self.i_m] = d[k, :a] * (1 - dTm[0])
+        ud[self.i_tdm] = ddTm[0]
+        ud[self.i_tds] = ddTs[0]
+        ud[self.i_fh] = self.dirv * float(self.force.scalar_rate(ts[:1], ref)[0])
+        inside = bool(tau_s.max() > t0 or tau_m.max() > t0)
+        return U, ud, inside
+
     def rates(self, t: float, ref: float):
         """du/dt at t: d/dt x_j(t − T(t)) = ẋ_j(t − T)(1 − Ṫ), T̈, Ḟ_h; the contact flag is constant."""
         ud = np.zeros(self.loop.nu)
         tt = np.array([t])
         tdm, tds = float(self.Tm.rate(tt)[0]), float(self.Ts.rate(tt)[0])
-        _, ds = self.hist.query(tt - self.Ts.value(tt), self.loop.tx_s)
-        _, dm = self.hist.query(tt - self.Tm.value(tt), self.loop.tx_m)
+        _, _, _, ds, _, dm = self._delayed(tt)
         ud[self.i_s] = ds[0] * (1 - tds)
         ud[self.i_m] = dm[0] * (1 - tdm)
         ud[self.i_tdm] = float(self.Tm.rate2(tt)[0])
@@ -117,6 +151,9 @@ def integrate(step_fn, loop, inputs: LoopInputs, hist: DenseHistory, *, t_end: f
     FAILED and a message naming the time and the signal, keeping everything computed so far.
     """
     wall_t0 = time.perf_counter()
+    if not isinstance(step_fn, StepCaller):
+        step_fn = StepCaller(step_fn)
+    fast = getattr(hist, "tx_split", None) is not None
     x = hist.x_rest.copy()
     t = 0.0
     h = min(h0, hmax)
@@ -151,17 +188,23 @@ def integrate(step_fn, loop, inputs: LoopInputs, hist: DenseHistory, *, t_end: f
             h = tb - t
         ref = t + 0.5 * h
         ts = t + rodas.C * h
-        U, inside = inputs.stage(ts, ref, contact, t)
-        udot = inputs.rates(t, ref)
         hist.set_provisional(None)
+        if fast:
+            U, udot, inside = inputs.stage_and_rates(ts, ref, contact, t)
+        else:
+            U, inside = inputs.stage(ts, ref, contact, t)
+            udot = inputs.rates(t, ref)
         x1, err, c3, c4, ev = _call(step_fn, x, h, U, udot, rtol, atol)
         stats["step_calls"] += 1
         if inside and np.isfinite(err):
             ok = False
             for _ in range(MAX_DELAY_ITERS):
                 hist.set_provisional((t, h, x, x1, c3, c4))
-                U, _ = inputs.stage(ts, ref, contact, t)
-                udot = inputs.rates(t, ref)
+                if fast:
+                    U, udot, _ = inputs.stage_and_rates(ts, ref, contact, t)
+                else:
+                    U, _ = inputs.stage(ts, ref, contact, t)
+                    udot = inputs.rates(t, ref)
                 x1n, err, c3, c4, ev = _call(step_fn, x, h, U, udot, rtol, atol)
                 stats["step_calls"] += 1
                 stats["delay_iterations"] += 1
@@ -252,7 +295,45 @@ def integrate(step_fn, loop, inputs: LoopInputs, hist: DenseHistory, *, t_end: f
                         wall_time=time.perf_counter() - wall_t0, contact_events=tuple(events))
 
 
+class StepCaller:
+    """Low-overhead numeric evaluation of the step Function through CasADi's FunctionBuffer.
+
+    Arguments and results live in preallocated NumPy arrays (matrices column-major), which
+    removes the ~50 µs of per-call conversion that a plain ``Function.__call__`` costs.
+    """
+
+    def __init__(self, fun):
+        self.fun = fun
+        nx = fun.size1_in(0)
+        nu = fun.size1_in(2)
+        self.x0 = np.zeros(nx)
+        self.h = np.zeros(1)
+        self.U = np.zeros((5, nu))  # C-order (5, nu) == column-major (nu, 5)
+        self.ud = np.zeros(nu)
+        self.rtol = np.zeros(1)
+        self.atol = np.zeros(1)
+        self.out = [np.zeros(fun.nnz_out(i)) for i in range(fun.n_out())]
+        self.buf, self.ev = fun.buffer()
+        for i, a in enumerate((self.x0, self.h, self.U, self.ud, self.rtol, self.atol)):
+            self.buf.set_arg(i, memoryview(a))
+        for i, o in enumerate(self.out):
+            self.buf.set_res(i, memoryview(o))
+
+    def __call__(self, x, h, U, udot, rtol, atol):
+        self.x0[:] = x
+        self.h[0] = h
+        self.U[:] = U.T
+        self.ud[:] = udot
+        self.rtol[0] = rtol
+        self.atol[0] = atol
+        self.ev()
+        o = self.out
+        return o[0].copy(), float(o[1][0]), o[2].copy(), o[3].copy(), (float(o[4][0]) if len(o) > 4 else 0.0)
+
+
 def _call(step_fn, x, h, U, udot, rtol, atol):
+    if isinstance(step_fn, StepCaller):
+        return step_fn(x, h, U, udot, rtol, atol)
     r = step_fn(x, h, U, udot, rtol, atol)
     x1 = np.asarray(r[0]).ravel()
     err = float(r[1])

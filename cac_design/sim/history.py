@@ -16,9 +16,10 @@ class DenseHistory:
     inside the step being computed (T(t) shorter than the step) use that step's own polynomial.
     """
 
-    def __init__(self, x_rest: np.ndarray, capacity: int = 4096):
+    def __init__(self, x_rest: np.ndarray, capacity: int = 4096, tx: np.ndarray | None = None):
         self.nx = x_rest.size
         self.x_rest = np.asarray(x_rest, float).copy()
+        self.tx = np.arange(self.nx) if tx is None else np.asarray(tx, int)  # components queried during integration
         self._alloc(capacity)
         self.n = 0
         self.prov = None  # (t0, h, x0, x1, c3, c4) of the step being computed
@@ -27,15 +28,17 @@ class DenseHistory:
         self.t = np.empty(cap)
         self.h = np.empty(cap)
         self.coef = np.empty((cap, 4, self.nx))
+        self.coef_tx = np.empty((cap, 4, self.tx.size))
 
     def append(self, t0, h, x0, x1, c3, c4):
         if self.n == self.t.size:
-            t, hh, co = self.t, self.h, self.coef
+            t, hh, co, ct = self.t, self.h, self.coef, self.coef_tx
             self._alloc(2 * t.size)
-            self.t[: self.n], self.h[: self.n], self.coef[: self.n] = t, hh, co
+            self.t[: self.n], self.h[: self.n], self.coef[: self.n], self.coef_tx[: self.n] = t, hh, co, ct
         k = self.n
         self.t[k], self.h[k] = t0, h
         self.coef[k, 0], self.coef[k, 1], self.coef[k, 2], self.coef[k, 3] = x0, x1, c3, c4
+        self.coef_tx[k] = self.coef[k][:, self.tx]
         self.n += 1
 
     def set_provisional(self, step):
@@ -92,6 +95,32 @@ class DenseHistory:
         val[post] = vi
         der[post] = di
         return val, der
+
+    def query_tx(self, tau: np.ndarray):
+        """Fast path used during integration: values and d/dt of the ``tx`` components at ``tau``.
+
+        Same semantics as :meth:`query` (rest state before 0, provisional/extrapolated step after
+        the accepted history), without generic index handling.
+        """
+        tau = np.asarray(tau, float)
+        n = self.n
+        if n == 0:
+            if self.prov is None:
+                return np.broadcast_to(self.x_rest[self.tx], (tau.size, self.tx.size)).copy(), \
+                    np.zeros((tau.size, self.tx.size))
+        tend = self.t[n - 1] + self.h[n - 1] if n else 0.0
+        if n and (tau.max() <= tend or self.prov is None) and tau.min() > 0.0:
+            k = np.searchsorted(self.t[:n], tau, side="right") - 1
+            np.clip(k, 0, n - 1, out=k)
+            h = self.h[k][:, None]
+            sv = (tau[:, None] - self.t[k][:, None]) / h
+            c = self.coef_tx[k]
+            c0, c1, c2, c3 = c[:, 0], c[:, 1], c[:, 2], c[:, 3]
+            s1 = 1.0 - sv
+            val = c0 * s1 + sv * (c1 + s1 * (c2 + sv * c3))
+            der = (c1 - c0 + (1 - 2 * sv) * c2 + (2 * sv - 3 * sv * sv) * c3) / h
+            return val, der
+        return self.query(tau, self.tx)
 
     def evaluate(self, tgrid: np.ndarray) -> np.ndarray:
         """Full state on a grid (for outputs); t < 0 gives the rest state."""

@@ -53,7 +53,7 @@ def integrate_scipy(loop, inputs, hist: ScipyHistory, *, t_end: float, rtol: flo
                     method: str = "BDF", wall: bool = False, max_step: float = np.inf, fun=None, jac=None):
     """Integrate with SciPy; returns (status_ok, message, stats, wall_time)."""
     f = fun or loop.function()
-    J = jac or ca.Function("loop_jac", [loop.x, loop.u], [ca.densify(ca.jacobian(loop.xdot_full(), loop.x))])
+    J = jac or ca.Function("loop_jac", [loop.x, loop.u], [ca.densify(loop.jacobian_x())])
     gap = ca.Function("gap", [loop.x], [loop.outputs[4 * loop.n]]) if wall else None
     lay = loop.u_layout()
     ic = lay["contact"].start

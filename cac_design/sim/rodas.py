@@ -108,13 +108,14 @@ def _lu_functions(sp: ca.Sparsity):
 
 
 def build_step(x: ca.SX, u: ca.SX, xdot: ca.SX, *, aux: ca.SX | None = None, aux_expr: ca.SX | None = None,
-               extra_out: ca.SX | None = None) -> ca.Function:
+               aux_jac: ca.SX | None = None, extra_out: ca.SX | None = None) -> ca.Function:
     """The RODAS4 step Function (an MX graph calling SX sub-Functions, so each part is generated once).
 
     ``xdot`` may depend on auxiliary symbols ``aux`` whose values are ``aux_expr(x)`` (here the
     forgetting factors μ of eq. (update_lambda)); the Jacobian is then assembled by the chain
-    rule J = ∂f/∂x|_aux + ∂f/∂aux · ∂aux/∂x with ∂aux/∂x by reverse-mode AD, which is far cheaper
-    than differentiating the λ_min iteration inside every entry.
+    rule J = ∂f/∂x|_aux + ∂f/∂aux · ∂aux/∂x, with ∂aux/∂x given (``aux_jac``; analytic for
+    λ_min) or by reverse-mode AD — far cheaper than differentiating an eigenvalue iteration
+    inside every entry.
 
     Inputs: ``x0`` (nx), ``h``, ``U`` (nu × 5: u at t + C·h), ``udot`` (nu, du/dt at t),
     ``rtol``, ``atol``.  Outputs: ``x1``, ``err`` (RMS of the embedded error scaled by
@@ -132,7 +133,10 @@ def build_step(x: ca.SX, u: ca.SX, xdot: ca.SX, *, aux: ca.SX | None = None, aux
     Ja = ca.jacobian(xdot, aux)
     Ju = ca.jacobian(xdot, u)
     jparts = ca.Function("jparts", [x, u, aux], [Jd, Ja, Ju])
-    Ga = ca.vertcat(*[ca.gradient(aux_expr[i], x).T for i in range(na)]) if na else ca.SX(0, nx)
+    if aux_jac is not None:
+        Ga = aux_jac
+    else:
+        Ga = ca.vertcat(*[ca.gradient(aux_expr[i], x).T for i in range(na)]) if na else ca.SX(0, nx)
     ga = ca.Function("gaux", [x], [Ga])
     Jsp = (Jd + (ca.mtimes(Ja, ca.SX.sym("g", Ga.sparsity())) if na else 0)).sparsity()
     Asp = Jsp + ca.Sparsity.diag(nx)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -14,13 +15,14 @@ from ..analysis import metrics
 from ..errors import InputError
 from ..spec.scenario import Scenario, open_choices, to_dict
 from . import rodas
-from .compile import compile_function
+from .compile import cached_library, compile_function, config_key
 from .controllers import build_loop
 from .engine import LoopInputs, SimStatus, integrate, propagated_breakpoints
 from .history import DenseHistory
 from .symlinalg import unpack_sym_np
 
 _STEP_CACHE: dict = {}
+_LOOP_CACHE: dict = {}
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -71,21 +73,43 @@ def _models(sc: Scenario, models):
     return build_model(sc.master), build_model(sc.slave)
 
 
+def _model_fingerprint(mf) -> str:
+    """Everything of a robot model the generated step depends on (its Functions, serialised)."""
+    return "|".join([mf.name, mf.cache_key, repr(list(mf.theta))] +
+                    [mf.functions()[k].serialize() for k in mf.FUNCTION_NAMES])
+
+
+def _source_fingerprint() -> str:
+    here = Path(__file__).parent
+    return hashlib.sha256(b"".join((here / f).read_bytes() for f in
+                                   ("controllers.py", "rodas.py", "symlinalg.py"))).hexdigest()
+
+
 def _step_function(sc: Scenario, loop, controller, master, slave, want_compile, cache_dir):
-    key = (master.name, master.cache_key, slave.name, slave.cache_key, controller,
-           sc.cac if controller == "cac" else sc.baseline, sc.environment, want_compile, str(cache_dir))
+    spec = sc.cac if controller == "cac" else sc.baseline
+    key = (master.name, master.cache_key, slave.name, slave.cache_key, controller, spec, sc.environment,
+           want_compile, str(cache_dir))
     if key in _STEP_CACHE:
         return _STEP_CACHE[key]
     t0 = time.perf_counter()
-    fun = rodas.build_step(loop.x, loop.u, loop.xdot, aux=loop.aux, aux_expr=loop.aux_expr,
-                           extra_out=loop.outputs[4 * loop.n])
     info = {"backend": "casadi-sx", "build_s": 0.0}
+    fun = None
     if want_compile:
-        try:
-            fun, cinfo = compile_function(fun, cache_dir=cache_dir)
-            info = {"backend": "compiled-c", **cinfo}
-        except RuntimeError as exc:
-            info = {"backend": "casadi-sx", "compile_error": str(exc)}
+        ckey = config_key(_model_fingerprint(master), _model_fingerprint(slave), controller, repr(spec),
+                          repr(sc.environment), _source_fingerprint())
+        lib = cached_library("rodas4_step", ckey, cache_dir=cache_dir)
+        if lib is not None:
+            fun = ca.external("rodas4_step", str(lib))
+            info = {"backend": "compiled-c", "library": str(lib), "key": ckey, "cached": True}
+    if fun is None:
+        fun = rodas.build_step(loop.x, loop.u, loop.xdot, aux=loop.aux, aux_expr=loop.aux_expr,
+                               aux_jac=loop.aux_jac, extra_out=loop.outputs[4 * loop.n])
+        if want_compile:
+            try:
+                fun, cinfo = compile_function(fun, cache_dir=cache_dir, key=ckey)
+                info = {"backend": "compiled-c", **cinfo}
+            except RuntimeError as exc:
+                info = {"backend": "casadi-sx", "compile_error": str(exc)}
     info["build_s"] = time.perf_counter() - t0
     _STEP_CACHE[key] = (fun, info)
     return fun, info
@@ -152,11 +176,20 @@ def simulate(scenario: Scenario, *, controller: str | None = None, variant: str 
         raise InputError("operator.direction", list(sc.operator.direction), f"needs {master.task_dim} entries")
     wall = sc.environment.kind == "wall"
     axis = {"x": 0, "y": 1}[sc.environment.axis]
-    loop = build_loop(master, slave, controller=ctl, cac=sc.cac, baseline_master=sc.baseline.master,
-                      baseline_slave=sc.baseline.slave, wall_position=sc.environment.position,
-                      wall_stiffness=sc.environment.stiffness if wall else 0.0, wall_axis=axis,
-                      q0_m=np.array(ini.qm), q0_s=np.array(ini.qs), th0_m=np.array(ini.theta_hat_m),
-                      th0_s=np.array(ini.theta_hat_s))
+    lkey = (master.name, master.cache_key, slave.name, slave.cache_key, ctl,
+            sc.cac if ctl == "cac" else sc.baseline, sc.environment, ini)
+    if lkey not in _LOOP_CACHE:
+        loop = build_loop(master, slave, controller=ctl, cac=sc.cac, baseline_master=sc.baseline.master,
+                          baseline_slave=sc.baseline.slave, wall_position=sc.environment.position,
+                          wall_stiffness=sc.environment.stiffness if wall else 0.0, wall_axis=axis,
+                          q0_m=np.array(ini.qm), q0_s=np.array(ini.qs), th0_m=np.array(ini.theta_hat_m),
+                          th0_s=np.array(ini.theta_hat_s))
+        light = ca.Function("o_forces", [loop.x, loop.u], [loop.outputs[2 * n: 4 * n + 1]])  # Fm, Fs, gap
+        keep = [i for i, nm in enumerate(loop.output_names) if nm not in ("mum", "mus")]  # μ: from LAPACK below
+        full = ca.Function("o_full", [loop.x, loop.u], [loop.outputs[keep]])
+        gap = ca.Function("gap", [loop.x], [loop.outputs[4 * n]])
+        _LOOP_CACHE[lkey] = (loop, light, full, gap)
+    loop, out_light, out_full, gap_fn = _LOOP_CACHE[lkey]
     want_compile = sc.integrator.compile if compile is None else compile
     t_build0 = time.perf_counter()
     if sc.integrator.method == "rodas4":
@@ -164,8 +197,8 @@ def simulate(scenario: Scenario, *, controller: str | None = None, variant: str 
     else:
         step, binfo = None, {"backend": "casadi-sx"}
     t_build = time.perf_counter() - t_build0
-    gap_fn = ca.Function("gap", [loop.x], [loop.outputs[4 * n]])
-    hist = DenseHistory(loop.x0)
+    hist = DenseHistory(loop.x0, tx=np.concatenate([loop.tx_m, loop.tx_s]))
+    hist.tx_split = loop.tx_m.size
     inputs = LoopInputs(loop, hist, Tm, Ts, force, sc.operator.direction, sc.force_scale)
     bps = propagated_breakpoints(force.breakpoints(), Tm, Ts, sc.horizon)
     it = sc.integrator
@@ -197,13 +230,13 @@ def simulate(scenario: Scenario, *, controller: str | None = None, variant: str 
     X = hist.evaluate(tg)
     contact = (np.asarray(gap_fn.map(tg.size)(X.T)).ravel() > 0).astype(float) if wall else np.zeros(tg.size)
     U = inputs.grid(tg, contact)
-    Y = np.asarray(ca.Function("o", [loop.x, loop.u], [loop.outputs]).map(tg.size)(X.T, U)).T
+    Y = np.asarray(out_full.map(tg.size)(X.T, U)).T
     sl = loop.slices
     cols = (["t"] + [f"qm{i+1}" for i in range(n)] + [f"dqm{i+1}" for i in range(n)] + [f"qs{i+1}" for i in range(n)]
             + [f"dqs{i+1}" for i in range(n)] + [f"taum{i+1}" for i in range(n)] + [f"taus{i+1}" for i in range(n)]
             + [f"Fm{i+1}" for i in range(n)] + [f"Fs{i+1}" for i in range(n)] + [f"thm{i+1}" for i in range(pm)]
             + [f"ths{i+1}" for i in range(ps)] + ["Tm", "Ts"])
-    on = list(loop.output_names)
+    on = [nm for nm in loop.output_names if nm not in ("mum", "mus")]
     blocks = [tg[:, None], X[:, sl["q_m"]], X[:, sl["dq_m"]], X[:, sl["q_s"]], X[:, sl["dq_s"]],
               Y[:, on.index("taum1"):on.index("taum1") + n], Y[:, on.index("taus1"):on.index("taus1") + n],
               Y[:, on.index("Fm1"):on.index("Fm1") + n], Y[:, on.index("Fs1"):on.index("Fs1") + n],
@@ -219,7 +252,11 @@ def simulate(scenario: Scenario, *, controller: str | None = None, variant: str 
             lmin, lmax = metrics.eig_extremes(P)
             lam[tag] = (lmin, lmax)
             extra_names += [f"lminP{tag}", f"lmaxP{tag}", f"mu{tag}", f"xi{tag}"]
-            extra += [lmin[:, None], lmax[:, None], Y[:, on.index(f"mu{tag}")][:, None], Y[:, on.index(f"xi{tag}")][:, None]]
+            if sc.cac.norm == "spectral":
+                mu = g.mu0 * (1 - g.kappa0 / lmin)
+            else:
+                mu = g.mu0 * (1 - g.kappa0 * np.linalg.norm(np.linalg.inv(P), axis=(1, 2)))
+            extra += [lmin[:, None], lmax[:, None], mu[:, None], Y[:, on.index(f"xi{tag}")][:, None]]
     data = np.hstack(blocks + extra)
     columns = tuple(cols + extra_names)
     # ---- measures on a fine grid
@@ -230,17 +267,19 @@ def simulate(scenario: Scenario, *, controller: str | None = None, variant: str 
     qm_del = hist.query(tf - Tm.value(tf), loop.tx_m[:n], deriv=False)[0]
     qs_f = Xf[:, sl["q_s"]]
     dp = metrics.delta_p(qm_del, qs_f)
-    cf = (np.asarray(gap_fn.map(tf.size)(Xf.T)).ravel() > 0).astype(float) if wall else np.zeros(tf.size)
-    Uf = inputs.grid(tf, cf)
-    ofun = ca.Function("o", [loop.x, loop.u], [loop.outputs]).map(tf.size)
-    Yf = np.asarray(ofun(Xf.T, Uf)).T
-    Fm_f = Yf[:, on.index("Fm1"):on.index("Fm1") + n]
-    tau_s = tf - Ts.value(tf)
-    Xd = hist.evaluate(tau_s)
-    cd = (np.asarray(gap_fn.map(tf.size)(Xd.T)).ravel() > 0).astype(float) if wall else np.zeros(tf.size)
-    Yd = np.asarray(ofun(Xd.T, inputs.grid(np.maximum(tau_s, 0.0), cd))).T
-    Fs_del = Yd[:, on.index("Fs1"):on.index("Fs1") + n]
-    Fs_del[tau_s <= 0] = 0.0
+    if wall:  # forces on the metrics grid (only the wall makes Delta_f defined)
+        cf = (np.asarray(gap_fn.map(tf.size)(Xf.T)).ravel() > 0).astype(float)
+        Uf = inputs.grid(tf, cf)
+        ofun = out_light.map(tf.size)
+        Fm_f = np.asarray(ofun(Xf.T, Uf)).T[:, 0:n]
+        tau_s = tf - Ts.value(tf)
+        Xd = hist.evaluate(tau_s)
+        cd = (np.asarray(gap_fn.map(tf.size)(Xd.T)).ravel() > 0).astype(float)
+        Fs_del = np.asarray(ofun(Xd.T, inputs.grid(np.maximum(tau_s, 0.0), cd))).T[:, n:2 * n]
+        Fs_del[tau_s <= 0] = 0.0
+    else:
+        Fm_f = np.zeros((tf.size, n))
+        Fs_del = np.zeros((tf.size, n))
     df = metrics.delta_f(Fm_f, Fs_del)
     dfr = metrics.ratio(Fm_f + Fs_del, Fs_del)
     thm_true, ths_true = master.theta, slave.theta

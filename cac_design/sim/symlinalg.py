@@ -1,4 +1,4 @@
-"""Small symmetric-matrix algebra as CasADi SX expressions: packed storage, LDLᵀ, λ_min, ‖P⁻¹‖.
+"""Small symmetric-matrix algebra as CasADi SX expressions: packed storage, LDLᵀ inverse, Jacobi λ_min, ‖P⁻¹‖.
 
 Everything here is straight-line SX (no branches), so it differentiates exactly and compiles to C.
 """
@@ -7,14 +7,6 @@ from __future__ import annotations
 
 import casadi as ca
 import numpy as np
-
-#: regularisation of the Laguerre square root at coincident eigenvalues (relative to S1²)
-LAGUERRE_SQRT_EPS = 1e-16
-#: relative gap kept below λ_min by every iterate (so the LDLᵀ factors stay well conditioned)
-LAGUERRE_GAP = 1e-10
-#: number of Laguerre iterations (linear rate ≤ 0.375 per iteration for an exactly repeated λ_min, cubic otherwise)
-LAGUERRE_ITERS = 20
-
 
 def tri_size(p: int) -> int:
     return p * (p + 1) // 2
@@ -95,43 +87,68 @@ def inverse_traces(a, p: int):
     return s1, s2
 
 
-def lambda_min(a, p: int, iters: int = LAGUERRE_ITERS):
-    """Smallest eigenvalue of a symmetric positive-definite SX matrix by damped Laguerre iteration.
-
-    Notes
-    -----
-    Laguerre's iteration for det(A − xI) from x₀ = 0 (left of every eigenvalue) moves
-    monotonically towards λ_min; it is exact in one step when all eigenvalues coincide and
-    cubically convergent otherwise.  With S1 = Σ 1/(λ_k − x), S2 = Σ 1/(λ_k − x)²::
-
-        L = p / (S1 + sqrt((p − 1)(p S2 − S1²) + ε S1²)),   x ← x + max(L − γ x, 0)
-
-    Laguerre's step never passes λ_min; γ = 1e-10 keeps every iterate at a relative distance
-    ≥ γ below it, so the LDLᵀ factors stay well conditioned and the expression differentiates
-    cleanly (the value is thereby low by at most γ relative).  For an exactly repeated λ_min of
-    multiplicity m (P = s P₀ + rank-deficient data, P₀ = p₀ I) the iteration is linear with rate
-    ≤ 0.375 (p = 5), so 20 iterations give ≤ 3e-9 relative; otherwise it is cubic.  ε = 1e-16
-    regularises the square root where all eigenvalues coincide (p S2 = S1², e.g. P₀ = I at
-    t = 0, where λ_min is not differentiable and any element of the subdifferential is
-    acceptable to Newton).  Tested against LAPACK in tests/test_sim_linalg.py.
-    """
-    if p == 1:
-        return a[0, 0]
-    x = ca.SX(0)
-    eye = ca.SX.eye(p)
-    for _ in range(iters):
-        s1, s2 = inverse_traces(a - x * eye, p)
-        disc = ca.fmax((p - 1) * (p * s2 - s1 * s1), 0) + LAGUERRE_SQRT_EPS * s1 * s1
-        step = p / (s1 + ca.sqrt(disc))
-        x = x + ca.fmax(step - LAGUERRE_GAP * x, 0)
-    return x
-
-
 def inv_norm(a, p: int, norm: str):
-    """‖A⁻¹‖ for symmetric positive-definite A: ``"spectral"`` = 1/λ_min(A), ``"frobenius"`` = sqrt(tr A⁻²)."""
+    """‖A⁻¹‖ for symmetric positive-definite A: ``"spectral"`` = 1/λ_min(A) (Jacobi), ``"frobenius"`` = sqrt(tr A⁻²)."""
     if norm == "spectral":
-        return 1.0 / lambda_min(a, p)
+        return 1.0 / jacobi_eig_min(a, p, vectors=False)[0]
     if norm == "frobenius":
         _, s2 = inverse_traces(a, p)
         return ca.sqrt(s2)
     raise ValueError(norm)
+
+
+#: cyclic Jacobi sweeps for :func:`jacobi_eig_min` (quadratic convergence; 6 sweeps reach
+#: rounding level for p ≤ 6, tested against LAPACK)
+JACOBI_SWEEPS = 6
+
+
+def jacobi_eig_min(a, p: int, sweeps: int = JACOBI_SWEEPS, vectors: bool = True):
+    """Smallest eigenvalue and a unit eigenvector of a symmetric SX matrix by cyclic Jacobi rotations.
+
+    Notes
+    -----
+    Each rotation annihilates a_pq with t = 2 a_pq sgn(d) / (|d| + sqrt(d² + 4 a_pq²) + 10⁻³⁰⁰),
+    d = a_qq − a_pp, sgn(0) = +1 (an inner rotation, |φ| ≤ π/4; t = 0 when a_pq = 0, so
+    exactly diagonal matrices such as P₀ = I pass through unchanged).  The expression is branch-free
+    and is *not* meant to be differentiated by AD (its derivative at coincident eigenvalues is
+    undefined); the derivative of λ_min is supplied analytically as v vᵀ (:func:`lambda_min_grad`).
+    The eigenvector is the column of the accumulated rotations belonging to the smallest diagonal.
+    """
+    A = [[a[i, j] for j in range(p)] for i in range(p)]
+    V = [[ca.SX(1.0) if i == j else ca.SX(0.0) for j in range(p)] for i in range(p)]
+    for _ in range(sweeps):
+        for pi in range(p - 1):
+            for qi in range(pi + 1, p):
+                apq = A[pi][qi]
+                d = A[qi][qi] - A[pi][pi]
+                sgn = 2 * (d >= 0) - 1
+                t = 2 * apq * sgn / (ca.fabs(d) + ca.sqrt(d * d + 4 * apq * apq) + 1e-300)
+                c = 1 / ca.sqrt(1 + t * t)
+                s = t * c
+                tau = s / (1 + c)
+                app, aqq = A[pi][pi] - t * apq, A[qi][qi] + t * apq
+                for r in range(p):
+                    if r in (pi, qi):
+                        continue
+                    arp, arq = A[r][pi], A[r][qi]
+                    A[r][pi] = A[pi][r] = arp - s * (arq + tau * arp)
+                    A[r][qi] = A[qi][r] = arq + s * (arp - tau * arq)
+                A[pi][pi], A[qi][qi] = app, aqq
+                A[pi][qi] = A[qi][pi] = ca.SX(0.0)
+                for r in range(p if vectors else 0):
+                    vrp, vrq = V[r][pi], V[r][qi]
+                    V[r][pi] = vrp - s * (vrq + tau * vrp)
+                    V[r][qi] = vrq + s * (vrp - tau * vrq)
+    best = A[0][0]
+    v = [V[r][0] for r in range(p)]
+    for k in range(1, p):
+        if vectors:
+            cond = A[k][k] < best
+            v = [ca.if_else(cond, V[r][k], v[r]) for r in range(p)]
+        best = ca.fmin(best, A[k][k])
+    return best, (ca.vertcat(*v) if vectors else None)
+
+
+def lambda_min_grad_packed(v, p: int):
+    """∂λ_min/∂(packed upper triangle) = (2 − δ_ij) v_i v_j for a simple eigenvalue with unit eigenvector v."""
+    return ca.vertcat(*[(1 if i == j else 2) * v[i] * v[j] for (i, j) in tri_indices(p)])

@@ -230,8 +230,9 @@ class IntegratorSpec:
     """The integrator: RODAS4 (Rosenbrock, order 4(3), L-stable) with each step's dense output as history."""
 
     method: str = _why("rodas4", "stiff loop (rates ~1e4 1/s): L-stable linearly implicit, exact Jacobian, no Newton loop")
-    rtol: float = _why(1e-7, "q error <= 1e-6 against a tight reference on Scenario A (measured)")
-    atol: float = _why(1e-9, "states are O(1e-3..1e4); absolute floor well below the q accuracy target")
+    rtol: float = _why(1e-6, "measured on Scenario A against rtol 1e-10: q error 2.5e-10, Delta_J 1.2e-6 relative, "
+                       "final states 1.5e-7 relative (Delta_p amplifies errors near q_m = 0, so not looser)")
+    atol: float = _why(1e-8, "states are O(1e-3..1e4); absolute floor well below the q accuracy target")
     h0: float = 1e-4
     hmax: float = _why(0.05, "resolves the fastest delay harmonic (5 rad/s) and the 1 ms output grid interpolation")
     max_steps: int = 500000
