@@ -1,0 +1,40 @@
+"""``cac-design reproduce --out DIR``: the whole paper, end to end."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+from ..io import check_out_dir
+
+
+def add_parser(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", metavar="DIR", required=True, help="output directory (report.md, report.tex/.pdf, results.json, "
+                   "figures/, derivations/, runs/)")
+    p.add_argument("--force", action="store_true", help="overwrite an existing reproduction in DIR")
+    p.add_argument("--no-pdf", action="store_true", help="do not compile report.tex even where pdflatex is available")
+    p.add_argument("--quiet", action="store_true", help="no progress messages on stderr")
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..reproduce import reproduce
+
+    out = check_out_dir(args.out, ["results.json", "report.md", "report.tex"], args.force)
+    t0 = time.perf_counter()
+    show = not args.quiet
+
+    def progress(msg: str) -> None:
+        if show:
+            print(f"[{time.perf_counter() - t0:6.1f} s] {msg}", file=sys.stderr, flush=True)
+
+    out.mkdir(parents=True, exist_ok=True)
+    results = reproduce(out, progress=progress, compile_pdf=not args.no_pdf)
+    verdicts = [c["verdict"] for c in results["claims"]]
+    print(f"reproduction written to {out}: {verdicts.count('reproduced')} of {len(verdicts)} claims reproduced "
+          f"({time.perf_counter() - t0:.0f} s)")
+    failed = [r for r, v in results["runs"].items() if v["status"] != "ok"]
+    if failed:
+        print(f"cac-design reproduce: simulation(s) failed: {', '.join(failed)}", file=sys.stderr)
+        return 1
+    return 0
