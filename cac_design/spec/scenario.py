@@ -406,8 +406,17 @@ def open_choices() -> dict[str, Any]:
 
 
 SCENARIO_A = Scenario(name="A", description="Scenario A: slave in free motion (Section Simulations)")
-SCENARIO_B = Scenario(name="B", description="Scenario B: stiff wall at y = 0.6 m on the slave side",
-                      environment=EnvironmentSpec(kind="wall"))
+#: Scenario B's operator amplitude (the paper gives none).  Measured with the default gains: with
+#: Scenario A's 10 N the slave's end effector stays below y = 0.003 m and never meets the wall;
+#: with 100 N the proposed controller reaches y = 0.6 m (contact at t ≈ 6.5 s) while the
+#: baseline stays near y = 0.13 m, the qualitative situation the paper describes (its baseline
+#: needs 10 F_h, i.e. ``--force-scale 10``).
+SCENARIO_B_FORCE = 100.0
+
+SCENARIO_B = Scenario(name="B", description="Scenario B: stiff wall at y = 0.6 m on the slave side "
+                      f"(operator pulse {SCENARIO_B_FORCE:g} N: with 10 N the wall is never reached)",
+                      environment=EnvironmentSpec(kind="wall"),
+                      operator=OperatorSpec(amplitude=SCENARIO_B_FORCE))
 
 #: built-in presets by name
 PRESETS: dict[str, Scenario] = {"A": SCENARIO_A, "B": SCENARIO_B}
