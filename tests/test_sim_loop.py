@@ -123,7 +123,7 @@ def test_baseline_energy_balance_true_parameters(models):
 
 
 def test_wall_contact_is_located(models):
-    sc = _sc("B", horizon=6.0, controller="baseline", force_scale=10.0,
+    sc = _sc("B", horizon=6.0, controller="baseline", force_scale=1.0,
              environment=EnvironmentSpec(kind="wall", position=0.05))
     r = simulate(sc, models=models, compile=False)
     assert r.status is SimStatus.OK
@@ -176,3 +176,16 @@ def test_cli_columns_exit_codes_and_no_clobber(tmp_path, capsys):
     assert "--force" in capsys.readouterr().err
     assert (out / "trajectory.csv").read_text() == before
     assert main(["simulate", "--scenario", "Z", "--out", str(tmp_path / "z")]) == 2
+
+
+@pytest.mark.slow
+def test_wall_event_location_agrees_with_switching_bdf(models):
+    # RODAS4 steps onto y = wall (located event); SciPy BDF switches the wall force inside the RHS.
+    sc = _sc("B", horizon=6.0, controller="baseline", environment=EnvironmentSpec(kind="wall", position=0.05))
+    ra = simulate(dataclasses.replace(sc, integrator=IntegratorSpec(rtol=1e-9, atol=1e-11)), models=models,
+                  compile=False)
+    rb = simulate(dataclasses.replace(sc, integrator=IntegratorSpec(method="scipy-bdf", rtol=1e-8, atol=1e-10)),
+                  models=models, compile=False)
+    assert ra.summary["contact_events"] and ra.status is SimStatus.OK and rb.status is SimStatus.OK
+    for c in ("qm1", "qm2", "qs1", "qs2"):
+        assert np.abs(ra.column(c) - rb.column(c)).max() < 1e-7
