@@ -29,15 +29,16 @@ def _rel(a, b, floor=1e-3):
 
 @pytest.mark.slow
 def test_tolerance_tightening_converges(models):
-    # 10 s: the force pulse and the T_m dip to ~7 ms near t = 8.5 s (delayed time inside the step)
+    # the full horizon: the force pulse and the T_m dips to ~7 ms (delayed time inside the step)
     out = {}
     for rtol in (1e-6, 1e-7):
-        sc = _sc(horizon=10.0, integrator=IntegratorSpec(rtol=rtol, atol=rtol * 1e-2))
+        sc = _sc(horizon=20.0, integrator=IntegratorSpec(rtol=rtol, atol=rtol * 1e-2))
         r = simulate(sc, models=models, compile=False)
         assert r.status is SimStatus.OK
         out[rtol] = r
     a, b = out[1e-6], out[1e-7]
     assert a.summary["delays"]["master"]["T_min"] < 0.01  # the run crosses the ~7 ms dip of T_m
+    assert a.summary["integrator"]["delay_iterations"] > 0  # ... and a delayed time fell inside a step
     xa, xb = a.states[-1], b.states[-1]
     assert _rel(xa, xb) < 1e-4
     for key in ("Delta_p", "robust_position"):
@@ -189,3 +190,40 @@ def test_wall_event_location_agrees_with_switching_bdf(models):
     assert ra.summary["contact_events"] and ra.status is SimStatus.OK and rb.status is SimStatus.OK
     for c in ("qm1", "qm2", "qs1", "qs2"):
         assert np.abs(ra.column(c) - rb.column(c)).max() < 1e-7
+
+
+def test_filtered_regressor_identity_along_a_run(models):
+    # The Remark: W[tau + F] = (a Y_Mdq - a W[Y_Mdq] - W[Y_CtG]) theta with the true theta, so the filtered
+    # prediction error evaluated with theta (not theta_hat) must vanish along the trajectory.
+    sc = _sc(horizon=4.0, integrator=IntegratorSpec(rtol=1e-9, atol=1e-11),
+             cac=dataclasses.replace(PRESETS["A"].cac, prediction="filtered"))
+    r = simulate(sc, models=models, compile=False)
+    assert r.status is SimStatus.OK
+    a = sc.cac.filter_pole
+    for tag, mf in (("m", models[0]), ("s", models[1])):
+        X = r.states
+        q, dq = X[:, r.slices[f"q_{tag}"]], X[:, r.slices[f"dq_{tag}"]]
+        yw = X[:, r.slices[f"yw_{tag}"]]
+        Wm = X[:, r.slices[f"Wm_{tag}"]].reshape(-1, 5, 2).transpose(0, 2, 1)  # column-major n x p
+        Wc = X[:, r.slices[f"Wc_{tag}"]].reshape(-1, 5, 2).transpose(0, 2, 1)
+        Ym = np.array([np.array(mf.Y_Mdq(a_, b_)) for a_, b_ in zip(q, dq)])
+        Yw = a * Ym - a * Wm - Wc
+        res = yw - Yw @ mf.theta
+        assert np.abs(yw).max() > 1.0  # the filter carries the gravity load
+        assert np.abs(res).max() < 1e-6 * np.abs(yw).max()
+
+
+@pytest.mark.needs_compiler
+def test_compiled_step_matches_casadi_sx(models, tmp_path):
+    from cac_design.sim.compile import have_compiler
+
+    if not have_compiler():
+        pytest.skip("no C compiler")
+    sc = _sc(horizon=3.0, controller="baseline")
+    rc = simulate(sc, models=models, compile=True, cache_dir=tmp_path)
+    rs = simulate(sc, models=models, compile=False)
+    assert rc.summary["integrator"]["backend"] == "compiled-c"
+    assert any(tmp_path.iterdir())
+    assert np.abs(rc.data - rs.data).max() < 1e-9 * (1 + np.abs(rs.data).max())
+    rc2 = simulate(sc, models=models, compile=True, cache_dir=tmp_path)  # in-process cache
+    assert np.array_equal(rc2.data, rc.data)

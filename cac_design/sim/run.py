@@ -115,6 +115,28 @@ def _step_function(sc: Scenario, loop, controller, master, slave, want_compile, 
     return fun, info
 
 
+def _lmi_check(sc, ctl, bm, bs, master, slave, wall) -> dict:
+    """The LMI of the Theorem (free motion) or the Proposition (wall) at this run's measured h, d and gains."""
+    try:
+        from ..analysis import LmiInputs, check_lmi
+
+        g = sc.cac if ctl == "cac" else sc.baseline
+
+        def k(v):
+            return float(v) if not isinstance(v, tuple) else np.diag(np.broadcast_to(np.asarray(v, float), (master.dof,)))
+
+        form = "proposition" if wall or sc.operator.kind != "none" else "theorem"
+        x = LmiInputs(h_m=bm.h, h_s=bs.h, d_m=bm.d, d_s=bs.d, lam_m=g.master.lam, lam_s=g.slave.lam,
+                      K_m=k(g.master.K), K_s=k(g.slave.K), rho_m=master.rho_max, rho_s=slave.rho_max, form=form)
+        r = check_lmi(x, method="closed-form")
+        return {"form": form, "status": r.status.value, "feasible": r.status.value == "feasible",
+                "margin": r.margin, "h_m": bm.h, "h_s": bs.h, "d_m": bm.d, "d_s": bs.d,
+                "rho_m": master.rho_max, "rho_s": slave.rho_max,
+                "note": "the LMI was derived for the proposed controller; for the baseline it is informative only"}
+    except Exception as exc:  # the analysis stage is optional for a simulation; report, never hide
+        return {"status": "not-checked", "error": f"{type(exc).__name__}: {exc}"}
+
+
 def simulate(scenario: Scenario, *, controller: str | None = None, variant: str | None = None,
              prediction: str | None = None, force_scale: float | None = None, models=None,
              compile: bool | None = None, cache_dir=None, progress=None, base_dir: Path | None = None) -> SimResult:
@@ -288,6 +310,7 @@ def simulate(scenario: Scenario, *, controller: str | None = None, variant: str 
     thr = sc.output.convergence_threshold
     xfin = Xf[-1]
     summary = {
+        "lmi": _lmi_check(sc, ctl, bm, bs, master, slave, wall),
         "status": status.value,
         "message": message,
         "controller": ctl,
