@@ -62,6 +62,11 @@ def run(args) -> int:
         if bar is not None:
             bar.close()
     write_outputs(res, args.out, True, figures=not args.no_figures and sc.output.figures)
+    sm = res.summary
+    dj = ", ".join(f"{v:.4g}" for v in sm["Delta_J"]["Delta_p"])
+    print(f"{sm['status']}: scenario {sc.name}, controller {sm['controller']}, t = {sm['t_final']:.6g} s, "
+          f"Delta_J_p = [{dj}], {sm['integrator'].get('steps', 0)} steps in {sm['timing']['integration_s']:.3f} s; "
+          f"wrote {args.out}")
     if res.status is not SimStatus.OK:
         print(f"cac-design simulate: solver failure: {res.message} (partial results in {args.out})", file=sys.stderr)
         return 1
