@@ -112,3 +112,22 @@ def test_recorded_delay_and_assumption_1(tmp_path):
     g.write_text("0,0.1\n0.1,0.3\n")  # slope 2 > 1
     with pytest.raises(InputError, match="d < 1"):
         delays.load_delay_csv(g).check(1.0, "delay_master")
+
+
+def test_fast_history_path_matches_generic():
+    rng = np.random.default_rng(5)
+    nx = 6
+    tx = np.array([4, 1, 2])
+    hist = DenseHistory(rng.normal(size=nx), tx=tx)
+    t = 0.0
+    for _ in range(30):
+        h = rng.uniform(0.01, 0.1)
+        hist.append(t, h, rng.normal(size=nx), rng.normal(size=nx), rng.normal(size=nx), rng.normal(size=nx))
+        t += h
+    tau = np.concatenate([rng.uniform(-0.5, t + 0.05, 40), [0.0, t, t + 0.01]])
+    for prov in (None, (t, 0.05, *[rng.normal(size=nx) for _ in range(4)])):
+        hist.set_provisional(prov)
+        v1, d1 = hist.query_tx(tau)
+        v2, d2 = hist.query(tau, tx)
+        np.testing.assert_allclose(v1, v2, rtol=1e-13, atol=1e-13)
+        np.testing.assert_allclose(d1, d2, rtol=1e-13, atol=1e-13)

@@ -54,6 +54,20 @@ class LoopInputs:
         self.i_m = slice(lay["qm_d"].start, lay["dqm_d"].stop)
         self.i_tdm, self.i_tds = lay["Tdot_m"].start, lay["Tdot_s"].start
         self.i_fh, self.i_c = lay["Fh"], lay["contact"].start
+        self._Ubuf = np.empty((5, loop.nu))
+        from .delays import SinusoidDelay
+
+        self._sin = None
+        if isinstance(delay_m, SinusoidDelay) and isinstance(delay_s, SinusoidDelay):
+            am, wm, pm = delay_m._a, delay_m._w, delay_m._p
+            as_, ws, ps = delay_s._a, delay_s._w, delay_s._p
+            W = np.concatenate([wm, ws])
+            Ph = np.concatenate([pm, ps])
+            Av = np.zeros((W.size, 2))
+            Av[: wm.size, 0], Av[wm.size:, 1] = am, as_
+            Ar = Av * W[:, None]
+            Ar2 = -Av * (W**2)[:, None]
+            self._sin = (W, Ph, Av, Ar, Ar2, np.array([delay_m.offset, delay_s.offset]))
 
     def _delayed(self, ts):
         """[x_s(t−T_s); x_m(t−T_m)] transmitted components and their d/ds at the delayed times."""
@@ -81,29 +95,48 @@ class LoopInputs:
         inside = bool((tau_s > t0).any() or (tau_m > t0).any())
         return U, inside
 
+    def _pair3(self, ts):
+        """(T_m, Ṫ_m, T̈_m, T_s, Ṫ_s, T̈_s) at ts; one sin/cos evaluation when both are sinusoid sums."""
+        if self._sin is None:
+            return (*self.Tm.eval3(ts), *self.Ts.eval3(ts))
+        W, Ph, Av, Ar, Ar2, off = self._sin
+        arg = np.multiply.outer(ts, W)
+        arg += Ph
+        sn, cs = np.sin(arg), np.cos(arg)
+        v = sn @ Av
+        v += off
+        r = cs @ Ar
+        r2 = sn @ Ar2
+        return v[:, 0], r[:, 0], r2[:, 0], v[:, 1], r[:, 1], r2[:, 1]
+
     def stage_and_rates(self, ts: np.ndarray, ref: float, contact: float, t0: float):
-        """:meth:`stage` and :meth:`rates` (at ts[0] = t0) in one pass over the history (the hot path)."""
-        Tm, dTm, ddTm = self.Tm.eval3(ts)
-        Ts, dTs, ddTs = self.Ts.eval3(ts)
-        tau_s = ts - Ts
-        tau_m = ts - Tm
+        """:meth:`stage` and :meth:`rates` (at ts[0] = t0) in one pass over the history (the hot path).
+
+        Returns U as a (len(ts), nu) array (row k = u at ts[k]), udot and the in-step flag.
+        """
+        Tm, dTm, ddTm, Ts, dTs, ddTs = self._pair3(ts)
         k = ts.size
-        v, d = self.hist.query_tx(np.concatenate([tau_s, tau_m]))
+        tau = np.empty(2 * k)
+        np.subtract(ts, Ts, out=tau[:k])
+        np.subtract(ts, Tm, out=tau[k:])
+        v, d = self.hist.query_tx(tau)
         a = self.hist.tx_split
-        U = np.empty((self.loop.nu, k))
-        U[self.i_s] = v[:k, a:].T
-        U[self.i_m] = v[k:, :a].T
-        U[self.i_tdm] = dTm
-        U[self.i_tds] = dTs
-        U[self.i_fh] = np.outer(self.dirv, self.force.scalar(ts, ref))
-        U[self.i_c] = contact
+        U = self._Ubuf if self._Ubuf.shape[0] == k else np.empty((k, self.loop.nu))
+        U[:, self.i_s] = v[:k, a:]
+        U[:, self.i_m] = v[k:, :a]
+        U[:, self.i_tdm] = dTm
+        U[:, self.i_tds] = dTs
+        U[:, self.i_fh] = np.multiply.outer(self.force.scalar(ts, ref), self.dirv)
+        U[:, self.i_c] = contact
         ud = np.zeros(self.loop.nu)
         ud[self.i_s] = d[0, a:] * (1 - dTs[0])
         ud[self.i_m] = d[k, :a] * (1 - dTm[0])
         ud[self.i_tdm] = ddTm[0]
         ud[self.i_tds] = ddTs[0]
-        ud[self.i_fh] = self.dirv * float(self.force.scalar_rate(ts[:1], ref)[0])
-        inside = bool(tau_s.max() > t0 or tau_m.max() > t0)
+        fr = self.force.scalar_rate(ts[:1], ref)[0]
+        if fr != 0.0:
+            ud[self.i_fh] = self.dirv * fr
+        inside = bool(tau.max() > t0)
         return U, ud, inside
 
     def rates(self, t: float, ref: float):
@@ -322,7 +355,10 @@ class StepCaller:
     def __call__(self, x, h, U, udot, rtol, atol):
         self.x0[:] = x
         self.h[0] = h
-        self.U[:] = U.T
+        if U.shape == self.U.shape:
+            self.U[:] = U  # rows = stage times
+        else:
+            self.U[:] = U.T
         self.ud[:] = udot
         self.rtol[0] = rtol
         self.atol[0] = atol
@@ -334,6 +370,8 @@ class StepCaller:
 def _call(step_fn, x, h, U, udot, rtol, atol):
     if isinstance(step_fn, StepCaller):
         return step_fn(x, h, U, udot, rtol, atol)
+    if U.shape[0] == 5 and U.shape[1] != 5:
+        U = U.T
     r = step_fn(x, h, U, udot, rtol, atol)
     x1 = np.asarray(r[0]).ravel()
     err = float(r[1])

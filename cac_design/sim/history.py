@@ -99,28 +99,36 @@ class DenseHistory:
     def query_tx(self, tau: np.ndarray):
         """Fast path used during integration: values and d/dt of the ``tx`` components at ``tau``.
 
-        Same semantics as :meth:`query` (rest state before 0, provisional/extrapolated step after
-        the accepted history), without generic index handling.
+        Same semantics as :meth:`query`: the rest state before 0, the accepted steps, then the
+        provisional step if set (else the last accepted step's polynomial, extrapolated).
         """
         tau = np.asarray(tau, float)
         n = self.n
         if n == 0:
-            if self.prov is None:
-                return np.broadcast_to(self.x_rest[self.tx], (tau.size, self.tx.size)).copy(), \
-                    np.zeros((tau.size, self.tx.size))
-        tend = self.t[n - 1] + self.h[n - 1] if n else 0.0
-        if n and (tau.max() <= tend or self.prov is None) and tau.min() > 0.0:
-            k = np.searchsorted(self.t[:n], tau, side="right") - 1
-            np.clip(k, 0, n - 1, out=k)
-            h = self.h[k][:, None]
-            sv = (tau[:, None] - self.t[k][:, None]) / h
-            c = self.coef_tx[k]
-            c0, c1, c2, c3 = c[:, 0], c[:, 1], c[:, 2], c[:, 3]
-            s1 = 1.0 - sv
-            val = c0 * s1 + sv * (c1 + s1 * (c2 + sv * c3))
-            der = (c1 - c0 + (1 - 2 * sv) * c2 + (2 * sv - 3 * sv * sv) * c3) / h
-            return val, der
-        return self.query(tau, self.tx)
+            return self.query(tau, self.tx)
+        k = np.searchsorted(self.t[:n], tau, side="right") - 1
+        np.clip(k, 0, n - 1, out=k)
+        h = self.h[k][:, None]
+        sv = (tau[:, None] - self.t[k][:, None]) / h
+        c = self.coef_tx[k]
+        c0, c1, c2, c3 = c[:, 0], c[:, 1], c[:, 2], c[:, 3]
+        s1 = 1.0 - sv
+        val = c0 * s1 + sv * (c1 + s1 * (c2 + sv * c3))
+        der = (c1 - c0 + (1 - 2 * sv) * c2 + (2 * sv - 3 * sv * sv) * c3) / h
+        if tau.min() <= 0.0:
+            pre = tau <= 0.0
+            val[pre] = self.x_rest[self.tx]
+            der[pre] = 0.0
+        if self.prov is not None:
+            tend = self.t[n - 1] + self.h[n - 1]
+            ins = tau > tend
+            if ins.any():
+                t0, hp, x0, x1, p3, p4 = self.prov
+                tx = self.tx
+                sp = ((tau[ins] - t0) / hp)[:, None]
+                val[ins] = dense_eval(x0[tx], x1[tx], p3[tx], p4[tx], sp)
+                der[ins] = dense_deriv(x0[tx], x1[tx], p3[tx], p4[tx], sp, hp)
+        return val, der
 
     def evaluate(self, tgrid: np.ndarray) -> np.ndarray:
         """Full state on a grid (for outputs); t < 0 gives the rest state."""
