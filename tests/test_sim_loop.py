@@ -10,7 +10,7 @@ from cac_design.cli import main
 from cac_design.codegen import build_model
 from cac_design.sim import SimStatus, simulate
 from cac_design.sim.symlinalg import unpack_sym_np
-from cac_design.spec.scenario import (PRESETS, BaselineGains, BaselineSpec, CacGains, CacSpec, EnvironmentSpec,
+from cac_design.spec.scenario import (PRESETS, BaselineGains, BaselineSpec, EnvironmentSpec,
                                       IntegratorSpec, OutputSpec, scenario_to_toml)
 
 

@@ -7,7 +7,7 @@ import pytest
 from cac_design.errors import InputError
 from cac_design.sim import delays, rodas
 from cac_design.sim.history import DenseHistory
-from cac_design.sim.symlinalg import (inv_norm, jacobi_eig_min, lambda_min_grad_packed, pack_sym_np, tri_indices,
+from cac_design.sim.symlinalg import (inv_norm, jacobi_eig_min, lambda_min_grad_packed, pack_sym_np,
                                       unpack_sym)
 
 

@@ -19,7 +19,8 @@ from .compile import cached_library, compile_function, config_key
 from .controllers import build_loop
 from .engine import LoopInputs, SimStatus, integrate, propagated_breakpoints
 from .history import DenseHistory
-from .symlinalg import unpack_sym_np
+from .controllers import NORM_EPS
+from .symlinalg import JACOBI_SWEEPS, unpack_sym_np
 
 _STEP_CACHE: dict = {}
 _LOOP_CACHE: dict = {}
@@ -351,6 +352,9 @@ def simulate(scenario: Scenario, *, controller: str | None = None, variant: str 
         "contact_events": events,
         "integrator": {"method": it.method, "rtol": it.rtol, "atol": it.atol, "hmax": it.hmax, **stats, **binfo,
                        "breakpoints": bps, "delay_in_step": "fixed-point iteration on the step's own dense output",
+                       "history": "each accepted step's RODAS4 continuous extension (order 3)",
+                       "norm_Y_eta": f"sqrt(|Y^T eta|^2 + eps^2) - eps, eps = {NORM_EPS:g}",
+                       "lambda_min_P": f"cyclic Jacobi, {JACOBI_SWEEPS} sweeps; derivative v v^T (analytic)",
                        "wall": "contact located as an event on the dense output (the step is retaken to end on it)"},
         "timing": {"integration_s": t_int, "setup_s": t_build, "total_s": time.perf_counter() - t_wall0,
                    "real_time_factor": (t_final / t_int) if t_int > 0 else None},
