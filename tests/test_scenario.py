@@ -84,3 +84,38 @@ def test_gains_are_frozen_and_replaceable():
     with pytest.raises(dataclasses.FrozenInstanceError):
         g.K = 1.0
     assert dataclasses.replace(g, K=50.0).K == 50.0
+
+
+from hypothesis import given, settings, strategies as st  # noqa: E402
+
+_pos = st.floats(min_value=1e-3, max_value=1e3, allow_nan=False)
+
+
+@settings(derandomize=True, max_examples=40, deadline=None)
+@given(K=_pos, lam=_pos, Gamma=st.lists(_pos, min_size=5, max_size=5), kappa0=st.floats(1e-3, 1.0),
+       horizon=st.floats(0.5, 100.0), amp=st.floats(-50, 50))
+def test_toml_round_trip_property(K, lam, Gamma, kappa0, horizon, amp):
+    g = CacGains(K=K, lam=lam, Gamma=tuple(Gamma), kappa0=kappa0, P0=1.0)
+    sc = dataclasses.replace(PRESETS["A"], horizon=horizon, operator=dataclasses.replace(PRESETS["A"].operator,
+                             amplitude=amp), cac=dataclasses.replace(PRESETS["A"].cac, master=g))
+    assert from_dict(Scenario, tomllib.loads(scenario_to_toml(sc))) == sc
+
+
+def test_recorded_profiles_through_the_cli(tmp_path):
+    (tmp_path / "d.csv").write_text("t,T\n0,0.2\n0.5,0.3\n1.0,0.25\n2.0,0.2\n")
+    (tmp_path / "f.csv").write_text("t,F\n0,0\n0.2,5\n0.8,5\n1.0,0\n")
+    cfg = tmp_path / "rec.toml"
+    cfg.write_text('horizon = 1.0\ncontroller = "baseline"\n'
+                   '[delay_master]\nkind = "recorded"\nfile = "d.csv"\n'
+                   '[operator]\nkind = "recorded"\nfile = "f.csv"\n'
+                   '[output]\nfigures = false\n')
+    out = tmp_path / "o"
+    assert main(["simulate", "--config", str(cfg), "--out", str(out), "--no-compile"]) == 0
+    import json
+
+    s = json.loads((out / "summary.json").read_text())
+    assert s["delays"]["master"]["method"] == "exact per PCHIP interval"
+    assert s["delays"]["master"]["h"] == pytest.approx(0.3)
+    (tmp_path / "bad.csv").write_text("0,0.1\n0.1,0.3\n")  # slope 2: violates d < 1
+    cfg.write_text('horizon = 1.0\n[delay_master]\nkind = "recorded"\nfile = "bad.csv"\n')
+    assert main(["simulate", "--config", str(cfg), "--out", str(tmp_path / "o2"), "--no-compile"]) == 2
