@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import time
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -22,8 +23,18 @@ from .history import DenseHistory
 from .controllers import NORM_EPS
 from .symlinalg import JACOBI_SWEEPS, unpack_sym_np
 
-_STEP_CACHE: dict = {}
-_LOOP_CACHE: dict = {}
+#: in-process caches (bounded, least recently used first out): step Functions and symbolic loops
+_CACHE_SIZE = 16
+_STEP_CACHE: OrderedDict = OrderedDict()
+_LOOP_CACHE: OrderedDict = OrderedDict()
+
+
+def _remember(cache: OrderedDict, key, value):
+    cache[key] = value
+    cache.move_to_end(key)
+    while len(cache) > _CACHE_SIZE:
+        cache.popitem(last=False)
+    return value
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -91,6 +102,7 @@ def _step_function(sc: Scenario, loop, controller, master, slave, want_compile, 
     key = (master.name, master.cache_key, slave.name, slave.cache_key, controller, spec, sc.environment,
            want_compile, str(cache_dir))
     if key in _STEP_CACHE:
+        _STEP_CACHE.move_to_end(key)
         return _STEP_CACHE[key]
     t0 = time.perf_counter()
     info = {"backend": "casadi-sx", "build_s": 0.0}
@@ -112,8 +124,7 @@ def _step_function(sc: Scenario, loop, controller, master, slave, want_compile, 
             except RuntimeError as exc:
                 info = {"backend": "casadi-sx", "compile_error": str(exc)}
     info["build_s"] = time.perf_counter() - t0
-    _STEP_CACHE[key] = (fun, info)
-    return fun, info
+    return _remember(_STEP_CACHE, key, (fun, info))
 
 
 def _lmi_check(sc, ctl, bm, bs, master, slave, wall) -> dict:
@@ -211,7 +222,8 @@ def simulate(scenario: Scenario, *, controller: str | None = None, variant: str 
         keep = [i for i, nm in enumerate(loop.output_names) if nm not in ("mum", "mus")]  # μ: from LAPACK below
         full = ca.Function("o_full", [loop.x, loop.u], [loop.outputs[keep]])
         gap = ca.Function("gap", [loop.x], [loop.outputs[4 * n]])
-        _LOOP_CACHE[lkey] = (loop, light, full, gap)
+        _remember(_LOOP_CACHE, lkey, (loop, light, full, gap))
+    _LOOP_CACHE.move_to_end(lkey)
     loop, out_light, out_full, gap_fn = _LOOP_CACHE[lkey]
     want_compile = sc.integrator.compile if compile is None else compile
     t_build0 = time.perf_counter()
