@@ -69,7 +69,6 @@ def _derivations(out: Path, progress: Progress) -> dict:
     res = {}
     for robot in ("paper-master", "paper-slave"):
         progress(f"deriving {robot}")
-        t0 = time.perf_counter()
         model = derive(robot)
         cert = certify(model)
         errata = paper_errata(model)
@@ -86,7 +85,6 @@ def _derivations(out: Path, progress: Progress) -> dict:
             "bounds": payload["bounds"],
             "certificates": {c["name"]: c["holds"] for c in payload["certificates"]},
             "errata": payload["errata"],
-            "seconds": time.perf_counter() - t0,
         }
     return res
 
@@ -172,6 +170,10 @@ SYNC_TOL = 0.01  # rad: |q_m - q_s| below this for good counts as synchronised
 CONV_TOL = 0.05  # relative parameter error below this for good counts as converged
 
 
+#: integrator statistics carried into the results (no wall times or cache paths: results are reproducible)
+_INTEGRATOR_KEYS = ("method", "rtol", "atol", "hmax", "steps", "rejected", "step_calls", "backend")
+
+
 def _settle_time(t: np.ndarray, err: np.ndarray, tol: float) -> float | None:
     """First time after which ``err`` stays below ``tol`` (None if it never settles)."""
     bad = np.nonzero(err >= tol)[0]
@@ -212,7 +214,7 @@ def _run_metrics(result, run: Run, models) -> tuple[dict, dict]:
         "lambda_min_P_final": {k: v.get("lambda_min_P_final") for k, v in exc.items()} if exc else {},
         "lambda_max_P_final": {k: v.get("lambda_max_P_final") for k, v in exc.items()} if exc else {},
         "final_q_error": s.get("final", {}).get("q_error"),
-        "integrator": {k: v for k, v in s.get("integrator", {}).items() if isinstance(v, (int, float, str))},
+        "integrator": {k: s.get("integrator", {}).get(k) for k in _INTEGRATOR_KEYS},
         "dir": f"runs/{run.id}",
     }
     it = metrics["integrator"]

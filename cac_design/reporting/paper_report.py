@@ -6,7 +6,6 @@ builds and writes as ``results.json``; nothing is computed in the renderer but f
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
@@ -260,7 +259,7 @@ def latex(results: dict) -> str:
     def tab(headers, rows, caption):
         return booktabs_table(headers, rows, caption=caption)
 
-    L = [r"\documentclass[10pt]{article}", r"\usepackage[margin=1.6cm,landscape]{geometry}",
+    L = [r"\ifdefined\pdftrailerid\pdftrailerid{}\fi", r"\documentclass[10pt]{article}", r"\usepackage[margin=1.6cm,landscape]{geometry}",
          r"\usepackage{booktabs,graphicx,amsmath,amssymb}", r"\usepackage[T1]{fontenc}", r"\usepackage[utf8]{inputenc}",
          r"\title{Reproduction: composite adaptive control for bilateral teleoperation with time-varying delays}", r"\date{}",
          r"\begin{document}", r"\maketitle",
@@ -300,6 +299,4 @@ def write(out: Path, results: dict, *, compile_pdf: bool = True) -> None:
         from .tables import compile_pdf as _compile, have_pdflatex
 
         if have_pdflatex():
-            os.environ.setdefault("SOURCE_DATE_EPOCH", "0")
-            os.environ.setdefault("FORCE_SOURCE_DATE", "1")
             _compile(out / "report.tex")

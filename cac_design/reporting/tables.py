@@ -113,7 +113,9 @@ def compile_pdf(tex_path: str | Path, timeout: float = 120.0, out_dir: str | Pat
     if exe is None:
         raise CacError("pdflatex not found on PATH")
     dest = Path(out_dir) if out_dir else tex_path.parent
-    env = {"TEXINPUTS": f"{tex_path.parent}//:", "PATH": str(Path(exe).parent) + ":/usr/bin:/bin", "HOME": tempfile.gettempdir()}
+    env = {"TEXINPUTS": f"{tex_path.parent}//:", "PATH": str(Path(exe).parent) + ":/usr/bin:/bin", "HOME": tempfile.gettempdir(),
+           # reproducible PDFs: fixed dates (pdfTeX honours these) so that a rerun gives the same bytes
+           "SOURCE_DATE_EPOCH": "0", "FORCE_SOURCE_DATE": "1"}
     with tempfile.TemporaryDirectory(prefix="cac-latex-") as tmp:
         for _ in range(2):
             try:
