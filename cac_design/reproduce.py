@@ -137,6 +137,7 @@ def reproduce(out_dir: str | Path, *, progress: Progress | None = None, runs: tu
     results["lmi"] = _lmi(results["derivations"], results["delays"], say)
     results["runs"], trajs = _simulations(out, runs, say)
     results["table"] = _table(results["runs"])
+    results["sim_method"], results["definitions"] = _method_notes(results["runs"])
     results["claims"] = _claims(results)
     results["settings"] = _settings()
     results["errata"] = _errata(results)
@@ -276,6 +277,22 @@ def _table(runs: dict) -> dict:
 
 def _t(x: float | None) -> str:
     return "never" if x is None else f"t = {x:.3g} s"
+
+
+def _method_notes(runs: dict) -> tuple[str, str]:
+    it = next(iter(runs.values()))["integrator"]
+    method = (f"Integrator: {it['method']} (6-stage L-stable Rosenbrock, order 4, exact CasADi Jacobian, one compiled "
+              f"step Function; backend {it['backend']}), rtol {it['rtol']:g}, atol {it['atol']:g}, hmax {it['hmax']:g} s; "
+              "delayed signals from each accepted step's own dense output (robots at rest at q(0) before t = 0); "
+              "force jumps and their arrivals through each channel are breakpoints; wall contact located as an event. "
+              "Accuracy (tests/test_sim_loop.py, tests/bench_sim.py): tightening rtol 10x changes final states and Delta_J "
+              "by < 1e-4 relative; SciPy BDF with a dense history agrees to 1e-6.")
+    defs = (f"Sync time: first t after which max_i |q_m^i(t) - q_s^i(t)| < {SYNC_TOL} rad for good. "
+            f"Convergence time: first t after which ||theta~(t)|| / ||theta|| < {CONV_TOL} for good ('–': never). "
+            "Robust measure: integral |q_m(t - T_m) - q_s| dt / integral |q_m(t - T_m)| dt per joint (does not explode near "
+            "q_m = 0, unlike the paper's Delta_p). lambda_min(P) at the kappa_0 = 0.1 floor means that direction was never "
+            "excited: the composite term's convergence guarantee needs excitation that the paper's 'no PE needed' understates.")
+    return method, defs
 
 
 def _verdict(ok: bool | None) -> str:

@@ -80,7 +80,10 @@ class OperatorSpec:
     """The human force F_h = direction · f(t) at the master end effector (N)."""
 
     kind: str = _why("pulse", "the paper's Fig. fhy_free: a rectangle pulse in y")
-    amplitude: float = _why(10.0, "not given by the paper; 10 N moves the master ~0.1-0.3 m against K = 100 I")
+    amplitude: float = _why(100.0, "not given by the paper, which uses one F_h (Fig. fhy_free) in both scenarios; "
+                            "measured: 100 N is the smallest round amplitude with which the proposed controller's slave "
+                            "reaches the wall y = 0.6 m in Scenario B (10 N: 0.11 m, 80 N: 0.59 m) while the baseline "
+                            "with F_h stays far below it, as the paper describes")
     onset: float = _why(2.0, "the paper: estimates converge 'after t = 2 s, when the human force starts'")
     duration: float = _why(4.0, "not given; 4 s (2-6 s) leaves 14 s of free convergence in a 20 s run")
     direction: tuple[float, ...] = _why((0.0, 1.0), "the paper: F_h = [0, 1]ᵀ F_hy")
@@ -406,17 +409,8 @@ def open_choices() -> dict[str, Any]:
 
 
 SCENARIO_A = Scenario(name="A", description="Scenario A: slave in free motion (Section Simulations)")
-#: Scenario B's operator amplitude (the paper gives none).  Measured with the default gains: with
-#: Scenario A's 10 N the slave's end effector stays below y = 0.003 m and never meets the wall;
-#: with 100 N the proposed controller reaches y = 0.6 m (contact at t ≈ 6.5 s) while the
-#: baseline stays near y = 0.13 m, the qualitative situation the paper describes (its baseline
-#: needs 10 F_h, i.e. ``--force-scale 10``).
-SCENARIO_B_FORCE = 100.0
-
-SCENARIO_B = Scenario(name="B", description="Scenario B: stiff wall at y = 0.6 m on the slave side "
-                      f"(operator pulse {SCENARIO_B_FORCE:g} N: with 10 N the wall is never reached)",
-                      environment=EnvironmentSpec(kind="wall"),
-                      operator=OperatorSpec(amplitude=SCENARIO_B_FORCE))
+SCENARIO_B = Scenario(name="B", description="Scenario B: stiff wall at y = 0.6 m on the slave side",
+                      environment=EnvironmentSpec(kind="wall"))
 
 #: built-in presets by name
 PRESETS: dict[str, Scenario] = {"A": SCENARIO_A, "B": SCENARIO_B}
