@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import json
 import os
 import tempfile
@@ -60,3 +61,26 @@ def prepare_out_dir(path: str | os.PathLike, names: list[str] | tuple[str, ...],
     out = check_out_dir(path, names, force)
     out.mkdir(parents=True, exist_ok=True)
     return out
+
+
+def read_two_column_csv(path: str | os.PathLike, field: str) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """Rows (t, value) of a CSV file; a header line and ``#`` comment lines are skipped.
+
+    Raises :class:`InputError` naming ``field`` for a missing file or a row that is not two numbers.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(field, str(path), "file not found")
+    ts, vs = [], []
+    with p.open(newline="") as fh:
+        for i, row in enumerate(csv.reader(fh)):
+            if not row or row[0].strip().startswith("#"):
+                continue
+            try:
+                ts.append(float(row[0]))
+                vs.append(float(row[1]))
+            except (ValueError, IndexError):
+                if i == 0:
+                    continue  # header
+                raise InputError(field, str(path), f"row {i + 1} is not two numbers") from None
+    return tuple(ts), tuple(vs)

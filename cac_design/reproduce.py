@@ -372,7 +372,6 @@ def _errata(results: dict) -> list[dict]:
     seen = set()
     for robot in ("paper-master", "paper-slave"):
         for e in results["derivations"][robot]["errata"]:
-            key = (e["item"], e["printed"] if robot == "paper-master" else "")
             if e["item"] in seen:
                 continue
             seen.add(e["item"])

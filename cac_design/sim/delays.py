@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -11,6 +10,7 @@ from scipy.interpolate import PchipInterpolator
 from scipy.optimize import minimize_scalar
 
 from ..errors import InputError
+from ..io import read_two_column_csv
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -224,19 +224,5 @@ class RecordedDelay(DelayProfile):
 
 def load_delay_csv(path: str | Path, field_name: str = "delays.file") -> RecordedDelay:
     """Read a CSV of (t, T) rows (an optional header line is skipped)."""
-    p = Path(path)
-    if not p.is_file():
-        raise InputError(field_name, str(path), "file not found")
-    ts, vs = [], []
-    with p.open(newline="") as fh:
-        for i, row in enumerate(csv.reader(fh)):
-            if not row or row[0].strip().startswith("#"):
-                continue
-            try:
-                ts.append(float(row[0]))
-                vs.append(float(row[1]))
-            except (ValueError, IndexError):
-                if i == 0:
-                    continue  # header
-                raise InputError(field_name, str(path), f"row {i + 1} is not two numbers") from None
-    return RecordedDelay(times=tuple(ts), values=tuple(vs), source=str(path))
+    ts, vs = read_two_column_csv(path, field_name)
+    return RecordedDelay(times=ts, values=vs, source=str(path))

@@ -7,7 +7,6 @@ the integrator steps exactly onto every jump or kink.
 
 from __future__ import annotations
 
-import csv
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -15,6 +14,7 @@ import numpy as np
 from scipy.interpolate import PchipInterpolator
 
 from ..errors import InputError
+from ..io import read_two_column_csv
 
 
 class ForceProfile:
@@ -166,22 +166,8 @@ class RecordedForce(ForceProfile):
 
 def load_force_csv(path: str | Path) -> RecordedForce:
     """Read a CSV of (t, F) rows; an optional header line is skipped."""
-    p = Path(path)
-    if not p.is_file():
-        raise InputError("operator.file", str(path), "file not found")
-    ts, vs = [], []
-    with p.open(newline="") as fh:
-        for i, row in enumerate(csv.reader(fh)):
-            if not row or row[0].strip().startswith("#"):
-                continue
-            try:
-                ts.append(float(row[0]))
-                vs.append(float(row[1]))
-            except (ValueError, IndexError):
-                if i == 0:
-                    continue
-                raise InputError("operator.file", str(path), f"row {i + 1} is not two numbers") from None
-    return RecordedForce(times=tuple(ts), values=tuple(vs), source=str(path))
+    ts, vs = read_two_column_csv(path, "operator.file")
+    return RecordedForce(times=ts, values=vs, source=str(path))
 
 
 @dataclass(frozen=True, kw_only=True)

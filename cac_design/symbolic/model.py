@@ -93,7 +93,7 @@ def derive(robot: str | RobotSpec) -> DerivedModel:
 
     t0 = time.perf_counter()
     n = spec.dof
-    qv, dqv, ddqv = sp.Matrix(s.q), sp.Matrix(s.dq), sp.Matrix(s.ddq)
+    dqv, ddqv = sp.Matrix(s.dq), sp.Matrix(s.ddq)
     tau = (dyn.M * ddqv + dyn.C * dqv + dyn.G).applyfunc(sp.expand)
     base = base_parameters(tau, s.params, s.q + s.dq + s.ddq, {s.g: s.values[s.g]})
     Yb = base.project(tau, "M ddq + C dq + G")
