@@ -8,8 +8,9 @@ report shows — every number of the report comes from it, and it is written as
 2. measure h_i, d_i of the paper's delay profiles (Assumption 1);
 3. the LMI of the Theorem and of the Proposition at the paper's operating point (K = 100 I,
    λ = 0.5, ρ^M from the derivation), by SDP and closed form, and the delay margins;
-4. the simulations: Scenarios A and B with the proposed controller (law as printed, and the
-   exact variant) and with the baseline (Scenario B with the paper's 10 F_h, and with F_h);
+4. the simulations: Scenarios A and B with the proposed controller (law as printed, the
+   exact variant, and in A the filtered prediction error) and with the baseline (Scenario B with the
+   paper's 10 F_h, and with F_h);
 5. the paper's Table of Δ_J side by side with ours, and each claim of the paper with a verdict.
 """
 
@@ -44,6 +45,7 @@ class Run:
     scenario: str  # "A" or "B"
     controller: str  # "cac" or "baseline"
     variant: str = "printed"  # composite law: "printed" or "exact"
+    prediction: str = "ideal"  # prediction error from accelerations ("ideal") or the Remark's filter ("filtered")
     force_scale: float = 1.0
     label: str = ""
 
@@ -51,6 +53,8 @@ class Run:
 RUNS: tuple[Run, ...] = (
     Run(id="A-cac", scenario="A", controller="cac", label="proposed (law as printed), Scenario A"),
     Run(id="A-cac-exact", scenario="A", controller="cac", variant="exact", label="proposed (exact variant), Scenario A"),
+    Run(id="A-cac-filtered", scenario="A", controller="cac", prediction="filtered",
+        label="proposed (law as printed, filtered prediction error of the Remark), Scenario A"),
     Run(id="A-baseline", scenario="A", controller="baseline", label="baseline (reconstruction), Scenario A"),
     Run(id="B-cac", scenario="B", controller="cac", label="proposed (law as printed), Scenario B"),
     Run(id="B-cac-exact", scenario="B", controller="cac", variant="exact", label="proposed (exact variant), Scenario B"),
@@ -202,7 +206,7 @@ def _run_metrics(result, run: Run, models) -> tuple[dict, dict]:
     f_y = result.columns_like("Fm")
     metrics = {
         "id": run.id, "label": run.label, "scenario": run.scenario, "controller": run.controller, "variant": run.variant,
-        "force_scale": run.force_scale, "status": s.get("status", "failed"), "message": s.get("message", ""),
+        "force_scale": run.force_scale, "prediction": run.prediction, "status": s.get("status", "failed"), "message": s.get("message", ""),
         "delta_J": {"dp": dj.get("Delta_p"), "df": dj.get("Delta_f"), "robust_position": dj.get("robust_position"),
                     "quadrature": dj.get("quadrature"), "forces": dj.get("forces"), "notes": dj.get("notes")},
         "robust": {f"q{i + 1}": v for i, v in enumerate(dj.get("robust_position") or [])},
@@ -238,8 +242,9 @@ def _simulations(out: Path, runs, say) -> tuple[dict, dict]:
     for k, run in enumerate(runs, 1):
         say(f"simulation {k}/{len(runs)}: {run.label}")
         sc = get_scenario(run.scenario)
-        result = simulate(sc, controller=run.controller, variant=run.variant if run.controller == "cac" else None,
-                          force_scale=run.force_scale, models=models)
+        cac = run.controller == "cac"
+        result = simulate(sc, controller=run.controller, variant=run.variant if cac else None,
+                          prediction=run.prediction if cac else None, force_scale=run.force_scale, models=models)
         write_outputs(result, out / "runs" / run.id, force=True, figures=False)
         res[run.id], trajs[run.id] = _run_metrics(result, run, models)
         if k == 1:
@@ -319,7 +324,8 @@ def _claims(results: dict) -> list[dict]:
                 "verdict": _verdict(tcm is not None),
                 "evidence": f"law as printed: ||theta~_m||/||theta_m|| = {a['theta_err_final']['m']:.3g} at the end, stays below "
                             f"{CONV_TOL} from {_t(tcm)}; exact variant: {runs['A-cac-exact']['theta_err_final']['m']:.3g} "
-                            f"(from {_t(runs['A-cac-exact']['t_conv']['m'])})"})
+                            f"(from {_t(runs['A-cac-exact']['t_conv']['m'])}); filtered prediction error: "
+                            f"{runs['A-cac-filtered']['theta_err_final']['m']:.3g} (from {_t(runs['A-cac-filtered']['t_conv']['m'])})"})
     tcs = a["t_conv"]["s"]
     out.append({"claim": "Scenario A: the slave's estimates converge to the true values",
                 "verdict": _verdict(tcs is not None),

@@ -98,14 +98,17 @@ def figures(out: Path, results: dict, traj: dict[str, dict[str, np.ndarray]]) ->
         made[name] = _save(fig, out, name)
 
     def thetas(rids, side, name, title):
-        fig, axs = plt.subplots(1, len(rids), figsize=(5 * len(rids), 3.4), sharey=True)
+        fig, axs = plt.subplots(1, len(rids), figsize=(4.6 * len(rids), 3.4), sharey=False)
         for ax, rid in zip(np.atleast_1d(axs), rids):
             tr = traj[rid]
             est = _cols(tr, f"th{side}")
             for k, e in enumerate(est):
                 line, = ax.plot(tr["t"], e, label=f"$\\hat\\theta_{{{k + 1}}}$")
                 ax.axhline(theta[side][k], color=line.get_color(), ls=":", lw=1)
-            ax.set_title(runs[rid]["label"], fontsize=8); ax.set_xlabel("t [s]")
+            r = runs[rid]
+            short = ("baseline" + (f", {r['force_scale']:g} F_h" if r["force_scale"] != 1 else "") if r["controller"] == "baseline"
+                     else f"proposed: {r['variant']} law" + (", filtered e_o" if r["prediction"] == "filtered" else ""))
+            ax.set_title(f"{rid} ({short})", fontsize=8); ax.set_xlabel("t [s]")
         np.atleast_1d(axs)[0].set_ylabel(f"$\\theta_{side}$ (dotted: true)")
         np.atleast_1d(axs)[0].legend(fontsize=7, ncol=2)
         fig.suptitle(title)
@@ -134,7 +137,7 @@ def figures(out: Path, results: dict, traj: dict[str, dict[str, np.ndarray]]) ->
         endeff("A-baseline", "A_baseline_endeffector", "Scenario A: end-effector positions (baseline)")
     for scen in ("A", "B"):
         base = f"{scen}-baseline-10Fh" if scen == "B" else f"{scen}-baseline"
-        rids = [r for r in (f"{scen}-cac", f"{scen}-cac-exact", base) if r in traj]
+        rids = [r for r in (f"{scen}-cac", f"{scen}-cac-exact", f"{scen}-cac-filtered", base) if r in traj]
         for side, who in (("m", "master"), ("s", "slave")):
             thetas(rids, side, f"{scen}_theta_{side}", f"Scenario {scen}: {who} parameters and estimates")
         excitation([r for r in rids if runs[r]["controller"] == "cac"], f"{scen}_excitation",
