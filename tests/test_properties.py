@@ -56,3 +56,24 @@ def test_structure_and_codegen_agree(spec, seed):
         N = Mdot - 2 * np.array(funcs["C"](q, dq))
         x = rng.normal(size=n)
         assert abs(x @ N @ x) < 1e-6 * (1 + np.abs(Mdot).max())
+
+
+@SETTINGS
+@given(robots, st.integers(0, 2**31 - 1))
+def test_inertia_bounds_hold_at_random_states(spec, seed):
+    from cac_design.symbolic.certify import chain_inertia_floor, inertia_bounds
+
+    model = derive(spec)
+    lo, hi = inertia_bounds(model)
+    floor, _ = chain_inertia_floor(model)
+    assert lo.guaranteed and lo.value > 0 and floor > 0
+    M = sp.lambdify(model.q, model.numeric(model.M), "numpy")
+    rng = np.random.default_rng(seed)
+    ev = np.array([np.linalg.eigvalsh(np.array(M(*rng.uniform(-np.pi, np.pi, spec.dof)), dtype=float)) for _ in range(300)])
+    assert floor <= ev[:, 0].min() * (1 + 1e-12)
+    assert lo.value <= ev[:, 0].min() * (1 + 1e-12)
+    assert ev[:, -1].max() <= hi.value * (1 + 1e-12)
+    # ρ^M is attained (exact): at one of the stretched/folded poses
+    folds = [np.linalg.eigvalsh(np.array(M(0.0, *np.array(bits) * np.pi), dtype=float))[-1]
+             for bits in np.ndindex(*(2,) * (spec.dof - 1))]
+    assert max(folds) == __import__("pytest").approx(hi.value, rel=1e-12)

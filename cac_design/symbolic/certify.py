@@ -6,11 +6,13 @@ Each certificate is computed, not assumed:
 - the regressor identities (P4, eq. (linearparametrization), the Remark's pieces) are
   exact identities in the physical parameters;
 - the bounds ρ^m ≤ λ(M(q)) ≤ ρ^M (P1) and ‖C(q, x)y‖ ≤ c‖x‖‖y‖ (P3) are numbers that hold
-  for *all* q.  Where M depends on one joint angle only, through cos, M is affine in that
-  cosine, λ_max is convex and λ_min concave in it, so both extremes sit at cos = ±1: the
-  bounds are exact.  Otherwise a grid over the relative angles plus a Lipschitz margin from
-  Weyl's inequality, |λ(M(q)) − λ(M(q'))| ≤ Σ_k |q_k − q'_k| max‖∂M/∂q_k‖₂, gives guaranteed
-  (conservative) bounds; the grid's own extreme values are reported beside them.
+  for *all* q.  ρ^M is exact for planar chains: the kinetic energy is largest at one of the
+  2^(n−1) stretched/folded poses (see :func:`inertia_bounds`).  Where M depends on one joint
+  angle only, through cos, M is affine in that cosine and λ_min concave in it, so ρ^m sits at
+  cos = ±1: exact.  Otherwise ρ^m is the better of a branch and bound over the relative angles
+  with the Lipschitz margin of Weyl's inequality, |λ(M(q)) − λ(M(q'))| ≤ Σ_k |q_k − q'_k|
+  max‖∂M/∂q_k‖₂, and the configuration-free floor of :func:`chain_inertia_floor`; both are
+  guaranteed, and the smallest value attained is reported beside them.
   For P3 the certified number is max_q ‖Γ(q)‖_F with Γ_kji the Christoffel tensor
   (C(q, x)y = Σ_ij c_ijk x_i y_j, Cauchy–Schwarz), which bounds the tight constant; a sampled
   estimate of the tight constant is reported beside it.
@@ -160,19 +162,14 @@ def inertia_bounds(model: DerivedModel, *, grid: int | None = None, rel_tol: flo
     lips = np.array([np.sqrt(sum(_abs_coeff_sum(sp.expand(e)) ** 2 for e in Mnum.diff(ang))) for ang in angles])
     val, attained, boxes, evals = _branch_and_bound(ev, lips, "min", grid=grid, rel_tol=rel_tol, max_evals=max_evals)
     names = ", ".join(map(str, angles))
-    # A configuration-free floor: T ≥ ½ Σ_k I_k φ̇_k² = ½ q̇ᵀ Sᵀ diag(I) S q̇ (S lower-triangular ones),
-    # positive definite when every link has rotational inertia.
-    inertias = [float(model.values[p]) if p in model.values else 0.0 for p in _link_inertias(model)]
-    n = model.dof
-    S = np.tril(np.ones((n, n)))
-    floor = float(np.linalg.eigvalsh(S.T @ np.diag(inertias) @ S)[0])
+    floor, floor_method = chain_inertia_floor(model)
     if val > 0 and val >= floor:
         lo = Bound(value=float(val), exact=False, guaranteed=True, attained=float(attained),
                    method=(f"guaranteed: branch and bound over {names} with the Lipschitz margin of Weyl's inequality "
                            f"({boxes} boxes, gap {abs(attained - val):.2g} to the smallest value attained)"))
     elif floor > 1e-12:
         lo = Bound(value=floor, exact=False, guaranteed=True, attained=float(attained),
-                   method=(f"guaranteed but conservative: lambda_min(S^T diag(I) S) from the links' rotational inertia "
+                   method=(f"guaranteed, configuration-free: {floor_method} "
                            f"(smallest value attained over {names}: {attained:.6g})"))
     else:
         lo = Bound(value=float(attained), exact=False, guaranteed=False, attained=float(attained),
@@ -181,9 +178,33 @@ def inertia_bounds(model: DerivedModel, *, grid: int | None = None, rel_tol: flo
     return lo, hi
 
 
-def _link_inertias(model: DerivedModel) -> list:
-    table = {p.name: p for p in model.params}
-    return [table.get(f"I{k}") for k in range(1, model.dof + 1)]
+def chain_inertia_floor(model: DerivedModel) -> tuple[float, str]:
+    """A lower bound on λ_min(M(q)) valid for every q (planar chain, centres of mass on the link axes).
+
+    With u_k = l_k φ̇_k e⊥(φ_k) (so |u_k| = l_k|φ̇_k|), the centre-of-mass velocities are
+    v_k = Σ_{i<k} u_i + (c_k/l_k) u_k = (L_c u)_k, L_c lower-triangular with ones below the diagonal
+    and c_k/l_k on it.  Hence
+
+        q̇ᵀMq̇ = Σ m_k|v_k|² + Σ I_k φ̇_k² = uᵀ(L_cᵀ diag(m) L_c + diag(I_k/l_k²))u ≥ λ_min(A) Σ l_k² φ̇_k²
+              = λ_min(A) q̇ᵀ Sᵀ diag(l²) S q̇ ≥ λ_min(A) λ_min(Sᵀ diag(l²) S) |q̇|²,
+
+    with S lower-triangular ones (φ̇ = S q̇).  For the paper's master this gives 0.0268 against
+    the exact 0.0283.  The rotational floor λ_min(Sᵀ diag(I) S) is used when it is larger.
+    """
+    n = model.dof
+    vals = {p.name: float(model.values[p]) for p in model.params}
+    m = np.array([vals[f"m{k}"] for k in range(1, n + 1)])
+    l = np.array([vals[f"l{k}"] for k in range(1, n + 1)])
+    c = np.array([vals.get(f"c{k}", vals[f"l{k}"]) for k in range(1, n + 1)])
+    inertia = np.array([vals.get(f"I{k}", 0.0) for k in range(1, n + 1)])
+    S = np.tril(np.ones((n, n)))
+    Lc = np.tril(np.ones((n, n)), -1) + np.diag(c / l)
+    A = Lc.T @ np.diag(m) @ Lc + np.diag(inertia / l**2)
+    kinetic = float(np.linalg.eigvalsh(A)[0] * np.linalg.eigvalsh(S.T @ np.diag(l**2) @ S)[0])
+    rotational = float(np.linalg.eigvalsh(S.T @ np.diag(inertia) @ S)[0])
+    if rotational > kinetic:
+        return rotational, "lambda_min(S^T diag(I) S) from the links' rotational inertia"
+    return kinetic, "lambda_min(L_c^T diag(m) L_c + diag(I/l^2)) * lambda_min(S^T diag(l^2) S) (chain_inertia_floor)"
 
 
 def _branch_and_bound(ev, lips: np.ndarray, side: str, *, grid: int | None, rel_tol: float,
