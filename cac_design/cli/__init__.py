@@ -32,7 +32,8 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser(only: str | None = None) -> argparse.ArgumentParser:
-    parser = _Parser(prog="cac-design", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="cac-design", description="Design and verify composite adaptive bilateral teleoperation "
+                     "controllers over networks with time-varying delays.")
     parser.add_argument("--version", action="version", version=f"cac-design {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name, (modname, help_) in COMMANDS.items():
