@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+import unicodedata
 import shutil
 import subprocess
 import tempfile
@@ -29,10 +30,19 @@ _UNICODE = {
 }
 
 
+_ACCENTS = {"\u0307": "dot", "\u0303": "tilde", "\u0302": "hat", "\u0308": "ddot", "\u0301": "acute", "\u0300": "grave"}
+
+
 def latex_escape(text: object) -> str:
     """Escape text for LaTeX text mode (special characters and the Unicode used in our messages)."""
     out = []
-    for ch in str(text):
+    text = "".join(ch if ch in _UNICODE or ord(ch) < 128 else unicodedata.normalize("NFD", ch) for ch in str(text))
+    for ch in text:
+        if ch in _ACCENTS:  # combining accent: applied to the previous character, in math mode
+            base = out.pop() if out else ""
+            inner = base[1:-1] if base.startswith("$") and base.endswith("$") else base
+            out.append(f"$\\{_ACCENTS[ch]}{{{inner}}}$")
+            continue
         if ch in _LATEX_SPECIAL:
             out.append(_LATEX_SPECIAL[ch])
         elif ch in _UNICODE:
