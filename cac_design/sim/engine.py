@@ -174,6 +174,14 @@ def propagated_breakpoints(base, Tm, Ts, t_end) -> list[float]:
     return sorted(out)
 
 
+
+def _stage_inputs(inputs, fast: bool, ts, ref, contact, t):
+    """Delayed inputs at the stage times ``ts`` and their rates; ``inside``: a delayed time falls in the step."""
+    if fast:
+        return inputs.stage_and_rates(ts, ref, contact, t)
+    U, inside = inputs.stage(ts, ref, contact, t)
+    return U, inputs.rates(t, ref), inside
+
 def integrate(step_fn, loop, inputs: LoopInputs, hist: DenseHistory, *, t_end: float, rtol: float, atol: float,
               h0: float, hmax: float, max_steps: int, breakpoints=(), wall: bool = False, gap_fn=None,
               progress=None) -> EngineResult:
@@ -222,22 +230,14 @@ def integrate(step_fn, loop, inputs: LoopInputs, hist: DenseHistory, *, t_end: f
         ref = t + 0.5 * h
         ts = t + rodas.C * h
         hist.set_provisional(None)
-        if fast:
-            U, udot, inside = inputs.stage_and_rates(ts, ref, contact, t)
-        else:
-            U, inside = inputs.stage(ts, ref, contact, t)
-            udot = inputs.rates(t, ref)
+        U, udot, inside = _stage_inputs(inputs, fast, ts, ref, contact, t)
         x1, err, c3, c4, ev = _call(step_fn, x, h, U, udot, rtol, atol)
         stats["step_calls"] += 1
         if inside and np.isfinite(err):
             ok = False
             for _ in range(MAX_DELAY_ITERS):
                 hist.set_provisional((t, h, x, x1, c3, c4))
-                if fast:
-                    U, udot, _ = inputs.stage_and_rates(ts, ref, contact, t)
-                else:
-                    U, _ = inputs.stage(ts, ref, contact, t)
-                    udot = inputs.rates(t, ref)
+                U, udot, _ = _stage_inputs(inputs, fast, ts, ref, contact, t)
                 x1n, err, c3, c4, ev = _call(step_fn, x, h, U, udot, rtol, atol)
                 stats["step_calls"] += 1
                 stats["delay_iterations"] += 1
