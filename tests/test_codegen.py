@@ -103,3 +103,12 @@ def test_cache_location_from_environment(tmp_path, monkeypatch):
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
     assert cache_root() == tmp_path / "xdg" / "cac-design"
     assert os.getcwd() not in str(cache_root())
+
+
+def test_corrupt_cache_entry_is_rebuilt(tmp_path):
+    mf = build_model("paper-master", cache_dir=tmp_path)
+    entry = tmp_path / "models" / mf.cache_key
+    (entry / "M.casadi").write_text("not a casadi function")
+    again = build_model("paper-master", cache_dir=tmp_path)
+    np.testing.assert_allclose(np.array(again.M([0.1, 0.2])), np.array(mf.M([0.1, 0.2])), rtol=1e-15)
+    assert sorted(p.name for p in (tmp_path / "models").iterdir()) == [mf.cache_key]

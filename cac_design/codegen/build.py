@@ -91,11 +91,12 @@ def build_model(
     spec = load_robot(robot)
     key = cache_key(spec, backend)
     final = cache_root(cache_dir) / "models" / key
-    if use_cache and (final / "model.json").is_file():
+    corrupt = False
+    if use_cache and final.exists():
         try:
             return _load_entry(final, key)
-        except Exception:  # a corrupt entry (e.g. foreign files): rebuild it below
-            pass
+        except Exception:  # a corrupt or incomplete entry: rebuild it below and swap it out
+            corrupt = True
     if not use_cache:
         with tempfile.TemporaryDirectory(prefix="cac-design-") as tmp:
             _write_entry(spec, Path(tmp), key, backend)
@@ -104,6 +105,13 @@ def build_model(
     tmp = Path(tempfile.mkdtemp(prefix=f".{key}.", dir=final.parent))
     try:
         _write_entry(spec, tmp, key, backend)
+        if corrupt:
+            trash = final.parent / f".{key}.corrupt-{os.getpid()}"
+            try:
+                os.rename(final, trash)
+            except OSError:  # another run already swapped it out
+                pass
+            shutil.rmtree(trash, ignore_errors=True)
         try:
             os.rename(tmp, final)
         except OSError:  # another run won the race; its entry is complete
