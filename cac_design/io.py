@@ -84,3 +84,21 @@ def read_two_column_csv(path: str | os.PathLike, field: str) -> tuple[tuple[floa
                     continue  # header
                 raise InputError(field, str(path), f"row {i + 1} is not two numbers") from None
     return tuple(ts), tuple(vs)
+
+
+def check_trace(times, values, field: str, source: str, what: str = "values") -> tuple:
+    """Validate a recorded trace (≥ 2 rows, strictly increasing finite times, finite values).
+
+    Returns ``(t, v)`` as float arrays; raises :class:`InputError` naming ``field`` otherwise.
+    """
+    import numpy as np
+
+    t = np.asarray(times, float)
+    v = np.asarray(values, float)
+    if t.ndim != 1 or t.size < 2 or t.size != v.size:
+        raise InputError(field, source, "needs at least two rows of (t, value)")
+    if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+        raise InputError(field, source, "times must be finite and strictly increasing")
+    if not np.all(np.isfinite(v)):
+        raise InputError(field, source, f"{what} must be finite")
+    return t, v

@@ -119,3 +119,17 @@ def test_recorded_profiles_through_the_cli(tmp_path):
     (tmp_path / "bad.csv").write_text("0,0.1\n0.1,0.3\n")  # slope 2: violates d < 1
     cfg.write_text('horizon = 1.0\n[delay_master]\nkind = "recorded"\nfile = "bad.csv"\n')
     assert main(["simulate", "--config", str(cfg), "--out", str(tmp_path / "o2"), "--no-compile"]) == 2
+
+
+@pytest.mark.parametrize("kind", ["force", "delay"])
+def test_recorded_traces_reject_non_finite_and_unordered_rows(kind):
+    from cac_design.errors import InputError
+    from cac_design.sim.delays import RecordedDelay
+    from cac_design.sim.forces import RecordedForce
+
+    cls, field = (RecordedForce, "operator.file") if kind == "force" else (RecordedDelay, "delays.file")
+    for times, values in (((0.0, 1.0, 2.0), (0.1, float("nan"), 0.2)), ((0.0, 2.0, 1.0), (0.1, 0.2, 0.3)),
+                          ((0.0,), (0.1,))):
+        with pytest.raises(InputError) as exc:
+            cls(times=times, values=values, source="trace.csv")
+        assert exc.value.field == field

@@ -10,7 +10,7 @@ from scipy.interpolate import PchipInterpolator
 from scipy.optimize import minimize_scalar
 
 from ..errors import InputError
-from ..io import read_two_column_csv
+from ..io import check_trace, read_two_column_csv
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -125,13 +125,13 @@ class SinusoidDelay(DelayProfile):
 
         def extreme(fun, sign):
             y = sign * fun(tg)
-            best_t, best = float(tg[np.argmax(y)]), float(y.max())
+            best = float(y.max())
             idx = np.where((y[1:-1] >= y[:-2]) & (y[1:-1] >= y[2:]))[0] + 1
             for i in idx:
                 r = minimize_scalar(lambda s: -sign * float(fun(s)), bounds=(tg[i - 1], tg[i + 1]),
                                     method="bounded", options={"xatol": 1e-12})
                 if -r.fun > best:
-                    best, best_t = float(-r.fun), float(r.x)
+                    best = float(-r.fun)
             return sign * best
 
         h = extreme(self.value, 1.0)
@@ -172,14 +172,7 @@ class RecordedDelay(DelayProfile):
     kind: str = field(default="recorded", init=False)
 
     def __post_init__(self):
-        t = np.asarray(self.times, float)
-        v = np.asarray(self.values, float)
-        if t.ndim != 1 or t.size < 2 or t.size != v.size:
-            raise InputError("delays.file", self.source, "needs at least two rows of (t, T)")
-        if np.any(np.diff(t) <= 0):
-            raise InputError("delays.file", self.source, "times must be strictly increasing")
-        if not np.all(np.isfinite(v)):
-            raise InputError("delays.file", self.source, "delay values must be finite")
+        t, v = check_trace(self.times, self.values, "delays.file", self.source, "delay values")
         object.__setattr__(self, "_pp", PchipInterpolator(t, v, extrapolate=True))
         object.__setattr__(self, "_d1", self._pp.derivative())
         object.__setattr__(self, "_d2", self._pp.derivative(2))

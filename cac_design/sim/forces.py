@@ -14,7 +14,7 @@ import numpy as np
 from scipy.interpolate import PchipInterpolator
 
 from ..errors import InputError
-from ..io import read_two_column_csv
+from ..io import check_trace, read_two_column_csv
 
 
 class ForceProfile:
@@ -147,10 +147,8 @@ class RecordedForce(ForceProfile):
     kind: str = field(default="recorded", init=False)
 
     def __post_init__(self):
-        t = np.asarray(self.times, float)
-        if t.size < 2 or t.size != len(self.values) or np.any(np.diff(t) <= 0):
-            raise InputError("operator.file", self.source, "needs >= 2 rows with strictly increasing t")
-        pp = PchipInterpolator(t, np.asarray(self.values, float), extrapolate=False)
+        t, v = check_trace(self.times, self.values, "operator.file", self.source, "force values")
+        pp = PchipInterpolator(t, v, extrapolate=False)
         object.__setattr__(self, "_pp", pp)
         object.__setattr__(self, "_dpp", pp.derivative())
 
