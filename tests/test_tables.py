@@ -19,3 +19,11 @@ def test_specials_are_escaped_and_unknown_glyphs_do_not_break_latex():
 def test_markdown_table_escapes_pipes():
     t = markdown_table(["a", "b"], [["x|y", 1.23456789]])
     assert "x\\|y" in t and "1.23457" in t
+
+
+def test_booktabs_fit_wraps_only_the_tabular():
+    from cac_design.reporting.tables import booktabs_table
+
+    t = booktabs_table(["a"], [[1]], caption="c", fit=True)
+    assert "\\resizebox{\\linewidth}{!}{\\begin{tabular}{l}" in t and "\\end{tabular}}\n\\end{table}" in t
+    assert "resizebox" not in booktabs_table(["a"], [[1]])

@@ -264,11 +264,7 @@ def _md_figures(results: dict) -> list[str]:
 def latex(results: dict) -> str:
     """The same report as a stand-alone LaTeX document (booktabs tables, figures)."""
     def tab(headers, rows, caption, align=None, fit=False):
-        t = booktabs_table(headers, rows, caption=caption, align=align)
-        if fit:  # scale a wide tabular to the text width
-            t = t.replace("\\begin{tabular}", "\\resizebox{\\linewidth}{!}{\\begin{tabular}").replace(
-                "\\end{tabular}", "\\end{tabular}}")
-        return t
+        return booktabs_table(headers, rows, caption=caption, align=align, fit=fit)
 
     L = [r"\ifdefined\pdftrailerid\pdftrailerid{}\fi", r"\documentclass[10pt]{article}", r"\usepackage[margin=1.6cm,landscape]{geometry}",
          r"\usepackage{booktabs,longtable,graphicx,amsmath,amssymb}", r"\usepackage[T1]{fontenc}", r"\usepackage[utf8]{inputenc}",

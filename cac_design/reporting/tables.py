@@ -80,10 +80,11 @@ def markdown_table(headers: Sequence[str], rows: Sequence[Sequence[object]], ali
 
 
 def booktabs_table(headers: Sequence[str], rows: Sequence[Sequence[object]], caption: str = "", label: str = "",
-                   align: str | None = None, escape: bool = True) -> str:
+                   align: str | None = None, escape: bool = True, fit: bool = False) -> str:
     """A ``table`` environment with a booktabs ``tabular`` (needs ``\\usepackage{booktabs}``).
 
-    Cells are escaped unless ``escape`` is false (then they must already be LaTeX).
+    Cells are escaped unless ``escape`` is false (then they must already be LaTeX).  ``fit`` scales
+    the tabular to the text width (``\\resizebox``, needs graphicx) for wide tables.
     """
     align = align or "l" * len(headers)
     cell = (lambda c: latex_escape(fmt(c))) if escape else (lambda c: fmt(c))
@@ -93,9 +94,10 @@ def booktabs_table(headers: Sequence[str], rows: Sequence[Sequence[object]], cap
         body.append(f"\\caption{{{latex_escape(caption) if escape else caption}}}")
     if label:
         body.append(f"\\label{{{label}}}")
-    body += [f"\\begin{{tabular}}{{{align}}}", "\\toprule", " & ".join(head(h) for h in headers) + r" \\", "\\midrule"]
+    body += [("\\resizebox{\\linewidth}{!}{" if fit else "") + f"\\begin{{tabular}}{{{align}}}", "\\toprule",
+             " & ".join(head(h) for h in headers) + r" \\", "\\midrule"]
     body += [" & ".join(cell(c) for c in row) + r" \\" for row in rows]
-    body += ["\\bottomrule", "\\end{tabular}", "\\end{table}"]
+    body += ["\\bottomrule", "\\end{tabular}" + ("}" if fit else ""), "\\end{table}"]
     return "\n".join(body) + "\n"
 
 
