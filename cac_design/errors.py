@@ -1,4 +1,4 @@
-"""Error types shared by every stage; the CLI maps them to exit codes."""
+"""Error types shared by every stage; the CLI maps them to exit codes (and library fields to its flags)."""
 
 from __future__ import annotations
 
@@ -10,14 +10,25 @@ class CacError(Exception):
 class InputError(CacError, ValueError):
     """Bad user input: the CLI prints the one-line message and exits with code 2.
 
+    Library code names the field in its own vocabulary (``"h_m"``, ``"sweep axis hm"``,
+    ``"scenario.delay_master"``, ``"out"``); the command line maps such names to its flags.
+
     Parameters
     ----------
     field
-        Name of the offending field, key or option (e.g. ``"links[1].mass"``, ``"--d"``).
+        Name of the offending field, key or argument (e.g. ``"links[1].mass"``, ``"d_m"``).
     value
         The value that was given.
     reason
         What is wrong with it, e.g. ``"must be > 0"``.
+
+    Examples
+    --------
+    >>> err = InputError("h_m", -1.0, "must be > 0")
+    >>> str(err)
+    'h_m: must be > 0 (got -1.0)'
+    >>> str(err.with_field("--hm"))
+    '--hm: must be > 0 (got -1.0)'
     """
 
     def __init__(self, field: str, value: object, reason: str):
@@ -25,6 +36,13 @@ class InputError(CacError, ValueError):
         self.value = value
         self.reason = reason
         super().__init__(f"{field}: {reason} (got {value!r})")
+
+    def with_field(self, field: str) -> InputError:
+        """The same error naming ``field`` instead (e.g. a library field renamed to a CLI flag)."""
+        return InputError(field, self.value, self.reason)
+
+    def __reduce__(self):  # picklable across processes (the default would call InputError(message))
+        return (type(self), (self.field, self.value, self.reason))
 
 
 class SolverError(CacError, RuntimeError):

@@ -1,14 +1,19 @@
 """The ``cac-design`` command line: parse, build a config, call the library, render.
 
 Each sub-command lives in its own module of this package and provides
-``add_parser(subparsers)`` and ``run(args) -> int``.  Exit codes: 0 done, 1 unexpected
-failure, 2 bad input (one line naming the field), 3 a ``--check`` that failed.
+``add_parser(subparsers)`` and ``run(args) -> int``, and optionally ``flag_for(args, field)``,
+which names the flag behind a library field (``"h_m"`` → ``"--hm"``).  The library raises
+:class:`~cac_design.errors.InputError` in its own vocabulary; :func:`main` renames the field
+to the command's flag (its ``flag_for``, else :data:`GENERIC_FLAGS`) and prints one line.
+Exit codes: 0 done, 1 unexpected failure, 2 bad input (one line naming the field), 3 a
+``--check`` that failed.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from collections.abc import Sequence
 
@@ -25,10 +30,30 @@ COMMANDS: dict[str, tuple[str, str]] = {
 }
 
 
+#: library field -> (flag, {library wording: CLI wording}) shared by every command
+GENERIC_FLAGS: dict[str, tuple[str, dict[str, str]]] = {
+    "out": ("--out", {"force=True": "--force"}),
+    "cache_dir": ("--cache-dir", {}),
+}
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str):  # one line, exit code 2
         self.exit(2, f"{self.prog}: error: {message}\n")
 
+
+def as_cli_error(ns: argparse.Namespace, exc: InputError) -> InputError:
+    """``exc`` with its library field renamed to the flag of the command in ``ns`` (unchanged if none)."""
+    flag_for = getattr(ns, "_flag_for", None)
+    flag = flag_for(ns, exc.field) if flag_for is not None else None
+    generic = GENERIC_FLAGS.get(exc.field)
+    if flag is None and generic is None:
+        return exc
+    reason = exc.reason
+    if generic is not None:
+        for lib, cli in generic[1].items():
+            reason = reason.replace(lib, cli)
+    return InputError(flag or generic[0], exc.value, reason)
 
 
 def build_parser(only: str | None = None) -> argparse.ArgumentParser:
@@ -47,7 +72,7 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
             continue
         p = sub.add_parser(name, help=help_, description=help_)
         mod.add_parser(p)
-        p.set_defaults(_run=mod.run)
+        p.set_defaults(_run=mod.run, _flag_for=getattr(mod, "flag_for", None))
     return parser
 
 
@@ -66,7 +91,7 @@ def main(args: Sequence[str] | None = None) -> int:
     try:
         return int(ns._run(ns) or 0)
     except InputError as exc:
-        print(f"cac-design {ns.command}: error: {exc}", file=sys.stderr)
+        print(f"cac-design {ns.command}: error: {as_cli_error(ns, exc)}", file=sys.stderr)
         return 2
     except SolverError as exc:
         print(f"cac-design {ns.command}: solver failure: {exc}", file=sys.stderr)
@@ -76,6 +101,9 @@ def main(args: Sequence[str] | None = None) -> int:
         return 1
     except KeyboardInterrupt:
         return 130
+    except BrokenPipeError:  # stdout closed early (e.g. piped into head): not an error of ours
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
 
 
 if __name__ == "__main__":  # pragma: no cover
