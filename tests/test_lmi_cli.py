@@ -110,14 +110,18 @@ def test_readable_output(capsys):
     assert "FEASIBLE" in out and "margin" in out and "largest delay" in out and "certificate" in out
 
 
-def test_default_rho_comes_from_the_robot_models(capsys):
-    pytest.importorskip("cac_design.codegen")
+def test_default_rho_is_the_paper_robots(capsys):
     code = main(["lmi", "--json", "--method", "closed-form"])
     d = json.loads(capsys.readouterr().out)
     assert code == 0
     assert d["inputs"]["rho_m"] == pytest.approx(0.89419233, rel=1e-7)
     assert d["inputs"]["rho_s"] == pytest.approx(1.6694597, rel=1e-7)
-    assert "build_model" in d["sources"]["rho_m"]
+    assert "paper-master" in d["sources"]["rho_m"] and "tabulated" in d["sources"]["rho_m"]
+    pytest.importorskip("cac_design.codegen")
+    code = main(["lmi", "--json", "--method", "closed-form", "--master", "paper-master", "--slave", "paper-slave"])
+    e = json.loads(capsys.readouterr().out)
+    assert "build_model" in e["sources"]["rho_m"] and e["robots"]["master"] == "paper-master"
+    assert e["margin"] == pytest.approx(d["margin"], rel=1e-12)  # the tabulated ρ^M are the models'
 
 
 def test_one_axis_sweep_and_map_axes(capsys, tmp_path):

@@ -28,7 +28,7 @@ def test_parse_axis():
     for bad in ("hm", "hm=", "hm=1:2", "hm=1:2:x", "hm=1:2:0", "foo=1", "hm=1,2,__import__", "hm=inf"):
         with pytest.raises(InputError) as ei:
             parse_axis(bad)
-        assert ei.value.field == "--sweep"
+        assert ei.value.field == "sweep"  # the library field; the CLI prints --sweep
 
 
 def test_sweep_both_paths_agree_and_map_reduces_worst_case(tmp_path):

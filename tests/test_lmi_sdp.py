@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from cac_design.analysis.certificate import certify, dual_bound
+from cac_design.analysis.certificate import certify_lmi, dual_bound
 from cac_design.analysis.closed_form import margin_closed_form
 from cac_design.analysis.lmi import LmiStatus, check_lmi
 from cac_design.analysis.lmi_inputs import LmiInputs
@@ -66,11 +66,11 @@ def test_paper_operating_point_all_methods():
 def test_certificate_can_fail():
     x = paper()
     good = check_lmi(x, "sdp")
-    assert certify(x, good.R_m, good.R_s).verified
+    assert certify_lmi(x, good.R_m, good.R_s).verified
     for Rm, Rs in [(10 * np.eye(2), np.eye(2)), (1e-3 * np.eye(2), 1e-3 * np.eye(2)), (np.eye(2), -np.eye(2))]:
-        c = certify(x, Rm, Rs)
+        c = certify_lmi(x, Rm, Rs)
         assert not c.verified
-    assert certify(x, 1e-3 * np.eye(2), 1e-3 * np.eye(2)).max_eig > 0
+    assert certify_lmi(x, 1e-3 * np.eye(2), 1e-3 * np.eye(2)).max_eig > 0
 
 
 def test_dual_bound_is_sound_and_certifies_infeasibility():

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any, Literal
 
 import numpy as np
 
@@ -28,6 +29,10 @@ class Certificate:
         ≥ 0 proves that no R ≻ 0 makes Π ≺ 0.
     basis
         One sentence saying which of the checks above was applied.
+    kind
+        Which certificate it is: ``"primal"`` (an R making the matrix negative definite: proves
+        feasibility), ``"dual"`` (a Z refuting it: proves infeasibility), ``"closed-form"`` (infeasibility
+        by the exact closed form, whose margin numpy reproduces) or ``"none"`` (no verdict to certify).
     """
 
     max_eig: float
@@ -35,18 +40,26 @@ class Certificate:
     verified: bool
     dual_bound: float | None = None
     basis: str = ""
+    kind: Literal["primal", "dual", "closed-form", "none"] = "primal"
 
-    def as_dict(self) -> dict:
+    @property
+    def proves(self) -> Literal["feasibility", "infeasibility"] | None:
+        """What a verified certificate of this kind establishes (``None`` if unverified or ``kind="none"``)."""
+        if not self.verified or self.kind == "none":
+            return None
+        return "feasibility" if self.kind == "primal" else "infeasibility"
+
+    def as_dict(self) -> dict[str, Any]:
         db = self.dual_bound
         basis = self.basis
         if db is not None and not np.isfinite(db):  # JSON has no infinity
             basis += "; some α_i ≤ 0, so Π₁ or Π₂ ⪰ 0 for every R ≻ 0 (dual bound +∞)" if db > 0 else ""
             db = None
         return {"max_eig": self.max_eig, "verified": self.verified, "min_eig_R": self.min_eig_R,
-                "dual_bound": db, "basis": basis}
+                "dual_bound": db, "basis": basis, "kind": self.kind, "proves": self.proves}
 
 
-def primal_check(inputs: LmiInputs, R_m, R_s) -> tuple[float, float]:
+def primal_check(inputs: LmiInputs, R_m: Any, R_s: Any) -> tuple[float, float]:
     """(λ_max(Π(R)), min λ_min(R_i)) with numpy eigvalsh on the symmetrised matrices."""
     R_m = np.asarray(R_m, dtype=float)
     R_s = np.asarray(R_s, dtype=float)
@@ -57,7 +70,7 @@ def primal_check(inputs: LmiInputs, R_m, R_s) -> tuple[float, float]:
     return max_eig, min_r
 
 
-def dual_bound(inputs: LmiInputs, Z) -> float:
+def dual_bound(inputs: LmiInputs, Z: Any) -> float:
     """Rigorous refutation bound from any symmetric Z (projected onto Z ⪰ 0, trace 1).
 
     If Π(R) ≺ 0 for some R ≻ 0 then Π₁ ≺ 0 gives 0 ≺ R_i ≺ (α_i/h_i) I (impossible if α_i ≤ 0), and
@@ -86,8 +99,19 @@ def dual_bound(inputs: LmiInputs, Z) -> float:
     return base + inputs.alpha_m / inputs.h_m * neg_m + inputs.alpha_s / inputs.h_s * neg_s
 
 
-def certify(inputs: LmiInputs, R_m, R_s) -> Certificate:
-    """Check a candidate (R_m, R_s) for strict feasibility of Π ≺ 0 with numpy alone (any source of R)."""
+def certify_lmi(inputs: LmiInputs, R_m: Any, R_s: Any) -> Certificate:
+    """Check a candidate (R_m, R_s) for strict feasibility of Π ≺ 0 (or Ξ ≺ 0) with numpy alone (any source of R).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from cac_design.analysis import LmiInputs
+    >>> x = LmiInputs(h_m=0.6, h_s=1.2, d_m=0.9, d_s=0.95, lam_m=0.5, lam_s=0.5, rho_m=0.894, rho_s=1.669)
+    >>> certify_lmi(x, 1.0 * np.eye(2), 1.0 * np.eye(2)).verified
+    True
+    >>> certify_lmi(x, 5.0 * np.eye(2), 1.0 * np.eye(2)).verified   # h_m R_m ⪯ α_m I fails
+    False
+    """
     max_eig, min_r = primal_check(inputs, R_m, R_s)
     return Certificate(max_eig=max_eig, min_eig_R=min_r, verified=bool(max_eig < 0.0 and min_r > 0.0),
-                       basis="numpy λ_max(Π(R)) < 0 and R_i ≻ 0 for the given R")
+                       basis=f"numpy λ_max({inputs.form.matrix}(R)) < 0 and R_i ≻ 0 for the given R", kind="primal")

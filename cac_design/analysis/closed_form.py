@@ -79,6 +79,11 @@ def feasible_closed_form(h_m, h_s, alpha_m, alpha_s):
     """The exact strict-feasibility test of Π ≺ 0, eq. (LMI_PI) (or Ξ ≺ 0), vectorised.
 
     Necessary and sufficient: α_m > 0, α_s > 0 and (h_m + h_s)² < α_m α_s, α_i = 1/λ_i − ν_i (module docstring).
+
+    Examples
+    --------
+    >>> feasible_closed_form([0.6, 1.5], 1.2, 2.0, 2.0)      # (0.6 + 1.2)² < 4, (1.5 + 1.2)² > 4
+    array([ True, False])
     """
     h_m, h_s, alpha_m, alpha_s = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in (h_m, h_s, alpha_m, alpha_s)))
     return (alpha_m > 0) & (alpha_s > 0) & ((h_m + h_s) ** 2 < alpha_m * alpha_s)
@@ -150,6 +155,15 @@ def margin_closed_form(h_m, h_s, alpha_m, alpha_s, eps: float = EPS_R):
     Notes
     -----
     See the module docstring for the derivation; t* < 0 ⇔ (h_m + h_s)² < α_m α_s with α_i > 0.
+
+    Examples
+    --------
+    At λ = 0.5 and d = 0 (α_i = 2), h_m = h_s = 0.5 is feasible and h_m = h_s = 1.2 is not; for h = 0.5 the
+    quadratic is 1.5625 t² + 5 t + 3 = 0, whose larger root is −0.8:
+
+    >>> t, r_m, r_s, on_face = margin_closed_form([0.5, 1.2], [0.5, 1.2], 2.0, 2.0)
+    >>> t.round(6), bool(on_face.any())
+    (array([-0.8     ,  0.163934]), False)
     """
     h_m, h_s, alpha_m, alpha_s = np.broadcast_arrays(
         *(np.atleast_1d(np.asarray(x, dtype=float)) for x in (h_m, h_s, alpha_m, alpha_s)))
@@ -172,6 +186,13 @@ def delay_margin_closed_form(alpha_m, alpha_s, ratio=1.0):
     """Largest h_m with h_s = ratio · h_m keeping the LMI strictly feasible: √(α_m α_s)/(1 + ratio).
 
     The supremum is not attained (at h_m^max the margin is exactly 0); 0 when some α_i ≤ 0.
+
+    Examples
+    --------
+    >>> float(delay_margin_closed_form(2.0, 2.0))          # d = 0, λ = 0.5: h_m = h_s < 1
+    1.0
+    >>> float(delay_margin_closed_form(2.0, -0.1))         # the gains alone already fail
+    0.0
     """
     alpha_m, alpha_s, ratio = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in (alpha_m, alpha_s, ratio)))
     ok = (alpha_m > 0) & (alpha_s > 0)

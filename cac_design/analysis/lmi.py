@@ -10,11 +10,14 @@ reported as feasible: see :class:`LmiStatus`.
 from __future__ import annotations
 
 import enum
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from .certificate import Certificate, dual_bound, primal_check
+from ..errors import InputError
 from .closed_form import CF_TOL, EPS_R, margin_closed_form
 from .lmi_inputs import ERRATA, Form, LmiInputs, build_pi  # noqa: F401  (re-exported)
 
@@ -79,13 +82,17 @@ class LmiResult:
 
     @property
     def feasible(self) -> bool:
+        """``True`` only for a certified strictly feasible LMI (``status is LmiStatus.FEASIBLE``)."""
         return self.status is LmiStatus.FEASIBLE
 
-    def as_dict(self) -> dict:
-        """JSON-ready dict with the contract fields of ``cac-design lmi --json``."""
-        mat = (lambda R: None if R is None else [[float(x) for x in row] for row in np.asarray(R)])
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready dict with the contract fields of ``cac-design lmi --json`` (plus ``matrix``, ``equation``)."""
+        def mat(R: np.ndarray | None) -> list[list[float]] | None:
+            return None if R is None else [[float(x) for x in row] for row in np.asarray(R)]
+
         return {
             "feasible": self.feasible, "status": self.status.value, "margin": self.margin,
+            "matrix": self.inputs.form.matrix, "equation": self.inputs.form.label,
             "R_m": mat(self.R_m), "R_s": mat(self.R_s),
             "certificate": None if self.certificate is None else self.certificate.as_dict(),
             "inputs": self.inputs.as_dict(), "method": self.method.value, "solver": self.solver,
@@ -95,7 +102,7 @@ class LmiResult:
         }
 
 
-def _norm(inputs: LmiInputs, R_m, R_s) -> float:
+def _norm(inputs: LmiInputs, R_m: np.ndarray, R_s: np.ndarray) -> float:
     return float(np.linalg.norm(build_pi(inputs, R_m, R_s), 2))
 
 
@@ -114,18 +121,24 @@ def _closed_form(inputs: LmiInputs) -> LmiResult:
     R_m, R_s = r_m * eye, r_s * eye
     max_eig, min_r = primal_check(inputs, R_m, R_s)
     status = _verdict(t, CF_TOL)
+    X = inputs.form.matrix
     # eigvalsh is backward stable: its error is a small multiple of eps·‖Π‖ (‖Π‖ grows like 1/h as h → 0)
     agrees = abs(max_eig - t) <= 1e-12 * (1.0 + abs(t)) + 1e-13 * _norm(inputs, R_m, R_s)
+    kind: Any
     if status is LmiStatus.FEASIBLE:
         verified = agrees and max_eig < 0.0 and min_r > 0.0
-        basis = "numpy λ_max(Π(r* I)) < 0 at the closed-form minimiser"
+        basis, kind = f"numpy λ_max({X}(r* I)) < 0 at the closed-form minimiser", "primal"
+    elif status is LmiStatus.INFEASIBLE:
+        verified = agrees
+        basis = f"numpy λ_max({X}(r* I)) reproduces the closed-form margin t* > 0; optimality by the closed-form theorem"
+        kind = "closed-form"
     else:
         verified = agrees
-        basis = "numpy λ_max(Π(r* I)) reproduces the closed-form margin; optimality by the closed-form theorem"
+        basis, kind = f"numpy λ_max({X}(r* I)) reproduces the closed-form margin; |t*| within the tolerance", "none"
     detail = ""
     if not verified:
-        status, detail = LmiStatus.CHECK_FAILED, f"numpy λ_max(Π) = {max_eig:.3e} vs closed form {t:.3e}"
-    cert = Certificate(max_eig=max_eig, min_eig_R=min_r, verified=verified, basis=basis)
+        status, detail = LmiStatus.CHECK_FAILED, f"numpy λ_max({X}) = {max_eig:.3e} vs closed form {t:.3e}"
+    cert = Certificate(max_eig=max_eig, min_eig_R=min_r, verified=verified, basis=basis, kind=kind)
     return LmiResult(status=status, margin=t, R_m=R_m, R_s=R_s, certificate=cert, inputs=inputs,
                      method=Method.CLOSED_FORM, solver=None, solver_status=None, tolerance=CF_TOL,
                      margin_closed_form=t, detail=detail)
@@ -135,25 +148,28 @@ def _sdp(inputs: LmiInputs) -> LmiResult:
     from .sdp import SDP_TOL, SOLVER_NAME, get_sdp
 
     sol = get_sdp(inputs.dof).solve(inputs)
-    common = dict(inputs=inputs, method=Method.SDP, solver=SOLVER_NAME, solver_status=sol.status,
-                  tolerance=SDP_TOL, solve_time=sol.solve_time)
-    if sol.t is None or sol.status not in ("optimal", "optimal_inaccurate"):
+    common: dict[str, Any] = dict(inputs=inputs, method=Method.SDP, solver=SOLVER_NAME, solver_status=sol.status,
+                                  tolerance=SDP_TOL, solve_time=sol.solve_time)
+    if sol.t is None or sol.R_m is None or sol.R_s is None or sol.status not in ("optimal", "optimal_inaccurate"):
         return LmiResult(status=LmiStatus.SOLVER_FAILED, margin=None, R_m=None, R_s=None, certificate=None,
                          detail=f"solver status {sol.status}", **common)
     max_eig, min_r = primal_check(inputs, sol.R_m, sol.R_s)
     claim = _verdict(sol.t, SDP_TOL)
+    X = inputs.form.matrix
     db = None
     detail = ""
+    kind: Any
     if claim is LmiStatus.FEASIBLE:
         verified = max_eig < 0.0 and min_r > 0.0
-        basis = "numpy λ_max(Π(R)) < 0 and R_i ≻ 0 for the returned R"
+        basis, kind = f"numpy λ_max({X}(R)) < 0 and R_i ≻ 0 for the returned R", "primal"
     elif claim is LmiStatus.INFEASIBLE:
         db = dual_bound(inputs, sol.Z) if sol.Z is not None else -np.inf
         verified = db >= 0.0
-        basis = "dual bound ⟨Z, Π(R)⟩ ≥ 0 for every R ≻ 0 with Π(R) ⪯ 0 (numpy, from the solver's Z)"
+        basis = f"dual bound ⟨Z, {X}(R)⟩ ≥ 0 for every R ≻ 0 with {X}(R) ⪯ 0 (numpy, from the solver's Z)"
+        kind = "dual"
     else:
         verified = False
-        basis = "|margin| within the SDP tolerance: no verdict to certify"
+        basis, kind = "|margin| within the SDP tolerance: no verdict to certify", "none"
     # the returned R really attains t (up to the solver's tolerance, relative to the size of Π)
     primal_ok = abs(max_eig - sol.t) <= SDP_TOL * (1.0 + abs(sol.t)) + 1e-9 * _norm(inputs, sol.R_m, sol.R_s)
     status = claim
@@ -163,7 +179,8 @@ def _sdp(inputs: LmiInputs) -> LmiResult:
         status = LmiStatus.CHECK_FAILED
         detail = (f"numpy check does not confirm '{claim.value}': λ_max(Π(R)) = {max_eig:.6e}, "
                   f"solver t = {sol.t:.6e}, min eig R = {min_r:.3e}, dual bound = {db}")
-    cert = Certificate(max_eig=max_eig, min_eig_R=min_r, verified=bool(verified and primal_ok), dual_bound=db, basis=basis)
+    cert = Certificate(max_eig=max_eig, min_eig_R=min_r, verified=bool(verified and primal_ok), dual_bound=db,
+                       basis=basis, kind=kind)
     return LmiResult(status=status, margin=sol.t, R_m=sol.R_m, R_s=sol.R_s, certificate=cert,
                      margin_sdp=sol.t, detail=detail, **common)
 
@@ -202,13 +219,17 @@ def check_lmi(inputs: LmiInputs, method: Method | str = Method.BOTH) -> LmiResul
     >>> check_lmi(x, "closed-form").feasible
     True
     """
-    method = Method(method)
+    try:
+        method = Method(method)
+    except ValueError:
+        raise InputError("method", method, "must be 'sdp', 'closed-form' or 'both'") from None
     if method is Method.CLOSED_FORM:
         return _closed_form(inputs)
     sdp = _sdp(inputs)
     if method is Method.SDP:
         return sdp
     cf = _closed_form(inputs)
+    assert cf.margin is not None  # the closed form always has a margin
     status, detail = sdp.status, sdp.detail
     if sdp.margin is not None and abs(sdp.margin - cf.margin) > sdp.tolerance * (1.0 + abs(cf.margin)):
         status = LmiStatus.CHECK_FAILED
@@ -222,13 +243,25 @@ def check_lmi(inputs: LmiInputs, method: Method | str = Method.BOTH) -> LmiResul
 
 
 def lmi_record(inputs: LmiInputs, method: Method | str = Method.BOTH, ratio: float | None = None,
-               max_delay: bool = True, sources: dict[str, str] | None = None) -> dict:
+               max_delay: bool = True, sources: Mapping[str, str] | None = None,
+               provenance: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """One check as the JSON-ready record of ``cac-design lmi --json`` (and ``result.json``).
 
-    Keys: ``feasible``, ``status``, ``margin``, ``R_m``, ``R_s``, ``certificate`` {``max_eig``, ``verified``, …},
-    ``inputs``, ``method``, ``solver``, ``tolerance``, …; with ``max_delay`` also ``h_max`` (the largest h_m, with
-    h_s = ratio·h_m, see :func:`cac_design.analysis.margin.delay_margin`) and ``h_max_detail``; ``sources``
-    (where each input came from) and ``errata``.
+    Keys: ``feasible``, ``status``, ``margin``, ``matrix`` (Π or Ξ), ``equation``, ``R_m``, ``R_s``,
+    ``certificate`` {``max_eig``, ``verified``, ``kind``, ``proves``, …}, ``inputs``, ``method``, ``solver``,
+    ``tolerance``, …; with ``max_delay`` also ``h_max`` (the largest h_m, with h_s = ratio·h_m, see
+    :func:`cac_design.analysis.margin.delay_margin`) and ``h_max_detail``; ``sources`` (where each input came
+    from), the entries of ``provenance`` (e.g. :meth:`ResolvedLmiInputs.provenance
+    <cac_design.analysis.resolve.ResolvedLmiInputs.provenance>`: ``robots``, ``scenario``, ``delay_bounds``)
+    and ``errata``.
+
+    Examples
+    --------
+    >>> from cac_design.analysis import LmiInputs
+    >>> x = LmiInputs(h_m=0.6, h_s=1.2, d_m=0.9, d_s=0.95, lam_m=0.5, lam_s=0.5, rho_m=0.894, rho_s=1.669)
+    >>> rec = lmi_record(x, "closed-form")
+    >>> rec["feasible"], rec["matrix"], rec["certificate"]["proves"], round(rec["h_max"], 4)
+    (True, 'Π', 'feasibility', 0.9995)
     """
     from .margin import delay_margin
 
@@ -239,5 +272,6 @@ def lmi_record(inputs: LmiInputs, method: Method | str = Method.BOTH, ratio: flo
         out["h_max"] = hm["h_m"]
         out["h_max_detail"] = hm
     out["sources"] = dict(sources or {})
+    out.update(provenance or {})
     out["errata"] = list(ERRATA)
     return out

@@ -5,6 +5,7 @@ from __future__ import annotations
 import enum
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -12,8 +13,11 @@ from ..errors import InputError
 
 #: The paper's measured operating point (delay profiles of the simulation section) and gains.
 PAPER_POINT = {"h_m": 0.6, "h_s": 1.2, "d_m": 0.9, "d_s": 0.95, "lam_m": 0.5, "lam_s": 0.5, "k_m": 100.0, "k_s": 100.0}
-#: λ_max(M) of the paper robots at q2 = 0 (l1 = 0.5, l2 = 0.3; masses 1.5/0.75 and 2.5/1.5), property P1.
-PAPER_RHO_MAX = {"paper-master": 0.89419233, "paper-slave": 1.6694597}
+#: ρ^M = λ_max(M) of the paper robots at q2 = 0 (l1 = 0.5, l2 = 0.3; point masses 1.5/0.75 and 2.5/1.5),
+#: property P1: the largest eigenvalue of [[θ1 + 2θ2, θ3 + θ2], [θ3 + θ2, θ3]] in full double precision
+#: (equal to ``build_model(name).rho_max`` to rounding, tested), so that the LMI needs no model when no
+#: robot is named.
+PAPER_RHO_MAX = {"paper-master": 0.8941923316101117, "paper-slave": 1.6694596963407133}
 PAPER_DOF = 2
 
 #: Things the paper prints wrongly or leaves open in its stability section; reports carry these.
@@ -47,8 +51,18 @@ class Form(enum.Enum):
         """Factor on the ν-terms: 1 in Π, eq. (LMI_PI); 2 in Ξ (Proposition)."""
         return 1.0 if self is Form.THEOREM else 2.0
 
+    @property
+    def matrix(self) -> str:
+        """The symbol of the matrix whose negative definiteness is tested: ``"Π"`` or ``"Ξ"``."""
+        return "Π" if self is Form.THEOREM else "Ξ"
 
-def _finite(field_: str, value) -> float:
+    @property
+    def label(self) -> str:
+        """Equation label: ``"LMI_PI"`` (the paper's) or ``"LMI_XI"`` (the paper reuses LMI_PI for Ξ)."""
+        return "LMI_PI" if self is Form.THEOREM else "LMI_XI"
+
+
+def _finite(field_: str, value: Any) -> float:
     try:
         v = float(value)
     except (TypeError, ValueError):
@@ -58,7 +72,7 @@ def _finite(field_: str, value) -> float:
     return v
 
 
-def _gain_matrix(field_: str, value, dof: int) -> tuple[tuple[float, ...], ...]:
+def _gain_matrix(field_: str, value: Any, dof: int) -> tuple[tuple[float, ...], ...]:
     arr = np.asarray(value, dtype=float) if not np.isscalar(value) else float(value) * np.eye(dof)
     if arr.ndim != 2 or arr.shape[0] != arr.shape[1] or arr.shape[0] < 1:
         raise InputError(field_, value, "must be a scalar or a square matrix")
@@ -98,6 +112,21 @@ class LmiInputs:
     ------
     cac_design.errors.InputError
         Naming the field, for anything outside Assumption 1 or the Theorem's hypotheses.
+
+    See Also
+    --------
+    cac_design.analysis.resolve.lmi_inputs_for : the inputs of a scenario and/or robots.
+
+    Examples
+    --------
+    >>> x = LmiInputs(h_m=0.6, h_s=1.2, d_m=0.9, d_s=0.95, lam_m=0.5, lam_s=0.5, K_m=[[100, 0], [0, 80]],
+    ...               rho_m=0.894, rho_s=1.669, form="proposition")
+    >>> x.k_m, x.form.matrix, round(x.alpha_m, 4)        # k_m = λ_min(K_m); Ξ doubles the ν-terms
+    (80.0, 'Ξ', 1.9977)
+    >>> LmiInputs(h_m=0.6, h_s=1.2, d_m=1.0, d_s=0.95, lam_m=0.5, lam_s=0.5, rho_m=0.894, rho_s=1.669)
+    Traceback (most recent call last):
+    ...
+    cac_design.errors.InputError: d_m: must lie in [0, 1) (Assumption 1) (got 1.0)
     """
 
     h_m: float
@@ -184,17 +213,24 @@ class LmiInputs:
         }
 
 
-def nu_term(lam_j, rho_j, d_i, k_j, factor=1.0):
+def nu_term(lam_j: Any, rho_j: Any, d_i: Any, k_j: Any, factor: float = 1.0) -> Any:
     """ν_i = factor · λ_j (ρ_j^M)² d_i² / ((1 − d_i) k_j²), j ≠ i (vectorised; proof of the Theorem)."""
     return factor * lam_j * rho_j**2 * d_i**2 / ((1.0 - d_i) * k_j**2)
 
 
-def build_pi(inputs: LmiInputs, R_m, R_s) -> np.ndarray:
+def build_pi(inputs: LmiInputs, R_m: Any, R_s: Any) -> np.ndarray:
     """Π of eq. (LMI_PI) (or Ξ, by ``inputs.form``) as a dense 4n×4n numpy array, in the paper's layout.
 
     Ordering of ξ = col(q̇_m, q̇_s, L_m, L_s) (proof of the Theorem):
     Π = [[Π₁, 0, 0, −I], [0, Π₂, −I, 0], [0, −I, −R_m/h_m, 0], [−I, 0, 0, −R_s/h_s]],
     Π₁ = −I/λ_m + h_m R_m + ν_m I, Π₂ = −I/λ_s + h_s R_s + ν_s I.
+
+    Examples
+    --------
+    >>> x = LmiInputs(h_m=0.6, h_s=1.2, d_m=0.9, d_s=0.95, lam_m=0.5, lam_s=0.5, rho_m=0.894, rho_s=1.669)
+    >>> P = build_pi(x, np.eye(2), np.eye(2))
+    >>> P.shape, bool(np.allclose(P, P.T)), bool(np.linalg.eigvalsh(P)[-1] < 0)   # R_i = I already works
+    ((8, 8), True, True)
     """
     n = inputs.dof
     R_m = np.asarray(R_m, dtype=float).reshape(n, n)

@@ -102,6 +102,28 @@ def delay_margin(inputs: LmiInputs, ratio: float | None = None, method: str = "b
         disagreement beyond the bracket raises :class:`~cac_design.errors.SolverError`).
     tol
         Bracket width of the bisection.
+
+    Returns
+    -------
+    DelayMargin
+
+    Raises
+    ------
+    cac_design.errors.InputError
+        For ``ratio`` ≤ 0 or an unknown ``method``.
+    cac_design.errors.SolverError
+        When an SDP solve fails or the SDP bracket excludes the closed form (``"both"``).
+
+    Examples
+    --------
+    >>> from cac_design.analysis import LmiInputs
+    >>> x = LmiInputs(h_m=0.6, h_s=1.2, d_m=0.9, d_s=0.95, lam_m=0.5, lam_s=0.5,
+    ...               rho_m=0.8941923316101117, rho_s=1.6694596963407133)
+    >>> m = delay_margin(x, method="closed-form")        # h_m = h_s < √(α_m α_s)/2
+    >>> round(m.h_max, 6)
+    0.999537
+    >>> round(delay_margin(x, ratio=2.0, method="closed-form").h_s_max, 6)   # h_s = 2 h_m
+    1.332717
     """
     r = 1.0 if ratio is None else float(ratio)
     if not math.isfinite(r) or r <= 0.0:

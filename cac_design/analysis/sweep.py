@@ -32,9 +32,9 @@ def _parse_float(spec: str, tok: str) -> float:
     try:
         v = float(tok)
     except ValueError:
-        raise InputError("--sweep", spec, f"{tok!r} is not a number") from None
+        raise InputError("sweep", spec, f"{tok!r} is not a number") from None
     if not math.isfinite(v):
-        raise InputError("--sweep", spec, f"{tok!r} is not finite")
+        raise InputError("sweep", spec, f"{tok!r} is not finite")
     return v
 
 
@@ -44,35 +44,43 @@ def parse_axis(spec: str) -> tuple[str, np.ndarray]:
     Raises
     ------
     InputError
-        Naming ``--sweep`` and the offending spec.
+        Naming ``sweep`` (the CLI's ``--sweep``) and the offending spec.
+
+    Examples
+    --------
+    >>> name, values = parse_axis("hm=0.25:1.0:4")
+    >>> name, values.tolist()
+    ('hm', [0.25, 0.5, 0.75, 1.0])
+    >>> parse_axis("lam-m=0.5,1")[0]
+    'lam_m'
     """
     name, sep, grid = spec.partition("=")
     name = _ALIASES.get(name.strip().lower(), name.strip().lower())
     if not sep or name not in AXES:
-        raise InputError("--sweep", spec, f"expected NAME=start:stop:num or NAME=v1,v2,... with NAME in {', '.join(AXES)}")
+        raise InputError("sweep", spec, f"expected NAME=start:stop:num or NAME=v1,v2,... with NAME in {', '.join(AXES)}")
     grid = grid.strip()
     if ":" in grid:
         parts = grid.split(":")
         if len(parts) != 3:
-            raise InputError("--sweep", spec, "a range is start:stop:num")
+            raise InputError("sweep", spec, "a range is start:stop:num")
         start, stop = _parse_float(spec, parts[0]), _parse_float(spec, parts[1])
         try:
             num = int(parts[2])
         except ValueError:
-            raise InputError("--sweep", spec, f"num {parts[2]!r} is not an integer") from None
+            raise InputError("sweep", spec, f"num {parts[2]!r} is not an integer") from None
         if num < 1:
-            raise InputError("--sweep", spec, "num must be >= 1")
+            raise InputError("sweep", spec, "num must be >= 1")
         values = np.linspace(start, stop, num)
     else:
         toks = [t for t in grid.split(",") if t.strip()]
         if not toks:
-            raise InputError("--sweep", spec, "no values")
+            raise InputError("sweep", spec, "no values")
         values = np.array([_parse_float(spec, t.strip()) for t in toks])
     return name, values
 
 
 def _check_axis(name: str, values: np.ndarray) -> None:
-    field_ = f"--sweep {name}"
+    field_ = f"sweep axis {name}"
     bad = None
     if name in ("d", "dm", "ds"):
         bad = values[(values < 0) | (values >= 1)]
@@ -113,15 +121,17 @@ class SweepResult:
 def _grid(base: LmiInputs, axes: Sequence[tuple[str, np.ndarray]]) -> tuple[dict[str, np.ndarray], tuple[int, ...]]:
     seen: dict[str, str] = {}
     for name, values in axes:
+        if name not in AXES:
+            raise InputError(f"sweep axis {name}", name, f"unknown axis (allowed: {', '.join(AXES)})")
         _check_axis(name, values)
         for col in AXES[name]:
             if col in seen:
-                raise InputError("--sweep", name, f"sets {col}, already swept by '{seen[col]}'")
+                raise InputError(f"sweep axis {name}", name, f"sets {col}, already swept by '{seen[col]}'")
             seen[col] = name
     shape = tuple(len(v) for _, v in axes)
     n = int(np.prod(shape)) if shape else 1
     if n > MAX_POINTS:
-        raise InputError("--sweep", n, f"too many points (limit {MAX_POINTS})")
+        raise InputError("sweep", n, f"too many points (limit {MAX_POINTS})")
     mesh = np.meshgrid(*[v for _, v in axes], indexing="ij") if axes else []
     scalars = {"h_m": base.h_m, "h_s": base.h_s, "d_m": base.d_m, "d_s": base.d_s, "lam_m": base.lam_m,
                "lam_s": base.lam_s, "k_m": base.k_m, "k_s": base.k_s, "rho_m": base.rho_m, "rho_s": base.rho_s}
@@ -201,11 +211,32 @@ def run_sweep(base: LmiInputs, axes: Sequence[tuple[str, np.ndarray]], method: s
         Processes for the SDP path (the problem is compiled once per process).
     progress
         Called with the number of points just finished (the CLI passes a tqdm ``update``).
+
+    Returns
+    -------
+    SweepResult
+
+    Raises
+    ------
+    cac_design.errors.InputError
+        Naming ``sweep axis NAME`` for a value outside its range or an axis swept twice, ``method`` for an
+        unknown method.
+
+    Examples
+    --------
+    >>> from cac_design.analysis import LmiInputs
+    >>> base = LmiInputs(h_m=0.6, h_s=1.2, d_m=0.9, d_s=0.95, lam_m=0.5, lam_s=0.5,
+    ...                  rho_m=0.8941923316101117, rho_s=1.6694596963407133)
+    >>> sw = run_sweep(base, [parse_axis("h=0.5,0.9,1.1")], method="closed-form")
+    >>> sw.columns["status"].tolist()
+    ['feasible', 'feasible', 'infeasible']
+    >>> sw.counts()
+    {'feasible': 2, 'infeasible': 1}
     """
     from .lmi import LmiStatus
 
     if method not in ("closed-form", "sdp", "both"):
-        raise InputError("--method", method, "must be 'sdp', 'closed-form' or 'both'")
+        raise InputError("method", method, "must be 'sdp', 'closed-form' or 'both'")
     cols, shape = _grid(base, axes)
     c = base.form.nu_factor
     cols["nu_m"] = nu_term(cols["lam_s"], cols["rho_s"], cols["d_m"], cols["k_s"], c)

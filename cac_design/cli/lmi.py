@@ -1,19 +1,29 @@
-"""``cac-design lmi``: the LMI of the Theorem / Proposition at a point, the delay margin, sweeps and reports."""
+"""``cac-design lmi``: the LMI of the Theorem / Proposition at a point, the delay margin, sweeps and reports.
+
+Inputs come from :func:`cac_design.analysis.resolve.resolve_lmi_inputs` (robots, a scenario, explicit flags,
+the paper's defaults); library fields in its errors are mapped back to the flags here (:func:`flag_for`).
+"""
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
 from pathlib import Path
+from typing import Any
 
-from ..analysis.lmi_inputs import PAPER_POINT as _DEFAULTS  # numpy only
-from ..errors import CacError, InputError
+from ..errors import InputError
+
 #: input field -> (per-channel flag, both-channel flag)
 _FLAGS = {"h_m": ("hm", "h"), "h_s": ("hs", "h"), "d_m": ("dm", "d"), "d_s": ("ds", "d"),
           "lam_m": ("lam_m", "lam"), "lam_s": ("lam_s", "lam"), "k_m": ("km", "k"), "k_s": ("ks", "k"),
           "rho_m": ("rho_m", None), "rho_s": ("rho_s", None)}
+#: library field -> flag, for the fields that are not channel quantities
+_STATIC_FLAGS = {"dof": "--dof", "form": "--form", "method": "--method", "ratio": "--ratio", "sweep": "--sweep",
+                 "jobs": "--jobs", "out": "--out", "master": "--master", "slave": "--slave", "scenario": "--scenario",
+                 "controller": "--controller", "delay_bounds": "--delay-bounds"}
 SINGLE_FILES = ("report.md", "report.tex", "result.json")  # as in cac_design.reporting.lmi_report
 SWEEP_FILES = ("sweep.csv", "sweep.json", "map.png", "map.pdf", "report.md", "report.tex")
 
@@ -29,8 +39,19 @@ def _num(text: str) -> float:
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:
-    """Options of ``cac-design lmi`` (contract: DESIGN.md)."""
-    g = p.add_argument_group("point (paper defaults: h_m=0.6, h_s=1.2, d_m=0.9, d_s=0.95, λ=0.5, K=100 I)")
+    """Options of ``cac-design lmi`` (contract: the README's tour)."""
+    r = p.add_argument_group("robots and scenario (default: the paper's robots and operating point)")
+    r.add_argument("--master", metavar="ROBOT", help="master robot (built-in name or robot spec file): gives ρ_m^M and n")
+    r.add_argument("--slave", metavar="ROBOT", help="slave robot (built-in name or robot spec file): gives ρ_s^M and n")
+    r.add_argument("--scenario", metavar="NAME|FILE", help="scenario preset (A, B) or TOML file: gives the robots, the "
+                   "gains K_i, λ_i, the delay bounds of its delay profiles and the form (Ξ with a wall or operator force)")
+    r.add_argument("--controller", choices=("cac", "baseline"), default=None,
+                   help="whose gains to take from --scenario (default: the scenario's controller)")
+    r.add_argument("--delay-bounds", choices=("global", "horizon"), default="global",
+                   help="delay bounds from --scenario: valid for all t >= 0 (global, default, as the Theorem needs) "
+                        "or measured on the scenario's horizon")
+    g = p.add_argument_group("point (explicit flags override robots and scenario; paper defaults: h_m=0.6, h_s=1.2, "
+                             "d_m=0.9, d_s=0.95, λ=0.5, K=100 I)")
     g.add_argument("--h", type=_num, help="delay bound h for both channels (per-channel flags override)")
     g.add_argument("--hm", type=_num, help="master-to-slave delay bound h_m, eq. (BoundofDelay)")
     g.add_argument("--hs", type=_num, help="slave-to-master delay bound h_s")
@@ -43,15 +64,18 @@ def add_parser(p: argparse.ArgumentParser) -> None:
     g.add_argument("--k", type=_num, help="K = k I for both robots")
     g.add_argument("--km", type=_num, help="K_m = k_m I")
     g.add_argument("--ks", type=_num, help="K_s = k_s I")
-    g.add_argument("--rho-m", dest="rho_m", type=_num, help="ρ_m^M (default: the paper-master model's bound)")
-    g.add_argument("--rho-s", dest="rho_s", type=_num, help="ρ_s^M (default: the paper-slave model's bound)")
-    g.add_argument("--dof", type=int, default=None, help="n, size of R_i and K_i (default: the robots' dof, 2)")
-    g.add_argument("--form", choices=("theorem", "proposition"), default="theorem",
-                   help="Π of the Theorem (free motion) or Ξ of the Proposition (external forces)")
+    g.add_argument("--rho-m", dest="rho_m", type=_num, help="ρ_m^M (default: the master model's bound)")
+    g.add_argument("--rho-s", dest="rho_s", type=_num, help="ρ_s^M (default: the slave model's bound)")
+    g.add_argument("--dof", type=int, default=None, help="n, size of R_i and K_i, when no robot is named (then give "
+                   "--rho-m and --rho-s unless n = 2, the paper's robots)")
+    g.add_argument("--form", choices=("theorem", "proposition"), default=None,
+                   help="Π of the Theorem (free motion) or Ξ of the Proposition (external forces); default: from "
+                        "--scenario, else theorem")
     a = p.add_argument_group("analysis")
     a.add_argument("--method", choices=("sdp", "closed-form", "both"), default="both",
                    help="SDP (Clarabel), exact closed form, or both (closed form + SDP certification; default)")
-    a.add_argument("--max-delay", action="store_true", help="also compute the largest delay bound h_max")
+    a.add_argument("--max-delay", action="store_true", help="also put the largest delay bound h_max into --json "
+                   "(the readable output always shows it)")
     a.add_argument("--ratio", type=_num, default=None, help="h_s/h_m along which h_max is taken (default: h_m = h_s)")
     a.add_argument("--sweep", action="append", default=[], metavar="NAME=GRID",
                    help="sweep an axis (h, hm, hs, d, dm, ds, k, km, ks, lam, lam_m, lam_s, rho_m, rho_s) over "
@@ -66,86 +90,72 @@ def add_parser(p: argparse.ArgumentParser) -> None:
     o.add_argument("--force", action="store_true", help="overwrite existing files in --out")
 
 
-def _flag_of(args, field: str) -> str:
+def _flag_of(args: argparse.Namespace, field: str) -> str:
     one, both = _FLAGS.get(field, (field, None))
     if getattr(args, one, None) is None and both and getattr(args, both, None) is not None:
         return "--" + both
     return "--" + one.replace("_", "-")
 
 
-def _resolve(args) -> tuple[dict, dict[str, str]]:
-    vals, src = {}, {}
+def flag_for(args: argparse.Namespace, field: str) -> str | None:
+    """The flag behind a library field of :class:`~cac_design.errors.InputError` (``None``: keep the field)."""
+    field = {"K_m": "k_m", "K_s": "k_s"}.get(field, field)
+    if field in _FLAGS:
+        return _flag_of(args, field)
+    if field.startswith("sweep axis "):
+        return "--sweep " + field.removeprefix("sweep axis ")
+    return _STATIC_FLAGS.get(field)
+
+
+def _resolve(args: argparse.Namespace) -> Any:
+    """The :class:`~cac_design.analysis.resolve.ResolvedLmiInputs` of the flags, with flags as sources."""
+    from ..analysis.resolve import resolve_lmi_inputs, sources_as
+
+    given: dict[str, Any] = {}
     for field, (one, both) in _FLAGS.items():
         v = getattr(args, one, None)
+        if v is None and both:
+            v = getattr(args, both, None)
         if v is not None:
-            vals[field], src[field] = v, f"--{one.replace('_', '-')}"
-        elif both and getattr(args, both, None) is not None:
-            vals[field], src[field] = getattr(args, both), f"--{both}"
-        elif field in _DEFAULTS:
-            vals[field], src[field] = _DEFAULTS[field], "paper default"
-    dof = args.dof
-    if dof is not None and dof < 1:
-        raise InputError("--dof", dof, "must be a positive integer")
-    for field, robot in (("rho_m", "paper-master"), ("rho_s", "paper-slave")):
-        if field not in vals:
-            model = _model(robot)
-            vals[field], src[field] = float(model.rho_max), f"robot model {robot} (build_model().rho_max)"
-            dof = dof if dof is not None else int(model.dof)
-    vals["dof"] = dof if dof is not None else 2
-    src["dof"] = "--dof" if args.dof is not None else "robots' dof"
-    return vals, src
+            given["K_" + field[2:] if field.startswith("k_") else field] = v
+    res = resolve_lmi_inputs(args.scenario, master=args.master, slave=args.slave, controller=args.controller,
+                             form=args.form, delay_bounds=args.delay_bounds, dof=args.dof, **given)
+    flags = {f: _flag_of(args, f) for f in _FLAGS}
+    flags.update(dof="--dof", form="--form")
+    return dataclasses.replace(res, sources=sources_as(res.sources, flags))
 
 
-def _model(robot: str):
-    try:
-        from ..codegen import build_model
-    except ImportError as exc:  # pragma: no cover - depends on the installation
-        raise CacError(f"cannot load the robot model {robot} ({exc}); pass --rho-m and --rho-s") from None
-    return build_model(robot)
-
-
-def _inputs(args, vals: dict):
-    from ..analysis.lmi_inputs import LmiInputs
-
-    kw = {k: vals[k] for k in ("h_m", "h_s", "d_m", "d_s", "lam_m", "lam_s", "rho_m", "rho_s")}
-    try:
-        return LmiInputs(**kw, K_m=vals["k_m"], K_s=vals["k_s"], form=args.form, dof=vals["dof"])
-    except InputError as exc:
-        field = {"K_m": "k_m", "K_s": "k_s"}.get(exc.field, exc.field)
-        raise InputError(_flag_of(args, field), exc.value, exc.reason) from None
-
-
-def _precheck_out(args, names) -> None:
+def _precheck_out(args: argparse.Namespace, names: tuple[str, ...]) -> None:
     if args.out and Path(args.out).exists():
         from ..io import prepare_out_dir
 
         prepare_out_dir(args.out, names, args.force)
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     """Run ``cac-design lmi``; returns the exit code (0 result, 1 no verdict, 3 failed ``--check``)."""
     if args.jobs < 1:
-        raise InputError("--jobs", args.jobs, "must be >= 1")
+        raise InputError("jobs", args.jobs, "must be >= 1")
     if args.ratio is not None and args.ratio <= 0:
-        raise InputError("--ratio", args.ratio, "must be > 0")
+        raise InputError("ratio", args.ratio, "must be > 0")
     axes = []
     if args.sweep:
         from ..analysis.sweep import parse_axis
 
         axes = [parse_axis(s) for s in args.sweep]
-    vals, src = _resolve(args)
-    inputs = _inputs(args, vals)
+    res = _resolve(args)
     if axes:
-        return _run_sweep(args, inputs, axes, src)
+        return _run_sweep(args, res.inputs, axes, res.sources)
     _precheck_out(args, SINGLE_FILES)
-    return _run_point(args, inputs, src)
+    return _run_point(args, res)
 
 
-def _run_point(args, inputs, src) -> int:
+def _run_point(args: argparse.Namespace, res: Any) -> int:
     from ..analysis.lmi import lmi_record
 
     want_hmax = args.max_delay or not args.json  # the readable verdict always shows the largest delay
-    out = lmi_record(inputs, args.method, ratio=args.ratio, max_delay=want_hmax, sources=src)
+    out = lmi_record(res.inputs, args.method, ratio=args.ratio, max_delay=want_hmax, sources=res.sources,
+                     provenance=res.provenance())
     if not args.max_delay:
         hm = out.pop("h_max_detail", None)
         out.pop("h_max", None)
@@ -164,33 +174,65 @@ def _run_point(args, inputs, src) -> int:
     return 3 if (args.check and not out["feasible"]) else 0
 
 
-def _readable(out: dict, hm: dict | None) -> str:
+def _certificate_line(out: dict[str, Any]) -> str:
+    """What the numpy certificate establishes, in words (never a bare ``verified = True``)."""
+    c, X = out["certificate"], out["matrix"]
+    if not c:
+        return "  certificate: none (no solution to check)"
+    state = "verified" if c["verified"] else "NOT verified"
+    if c["kind"] == "primal":
+        return (f"  certificate of feasibility (primal: R_m, R_s ≻ 0 with {X}(R) ≺ 0): {state}; numpy "
+                f"λ_max({X}(R)) = {c['max_eig']:.9g}, min eig R = {c['min_eig_R']:.3g}")
+    if c["kind"] == "dual":
+        bound = (f"dual bound = {c['dual_bound']:.6g} ≥ 0" if c.get("dual_bound") is not None
+                 else "α_m or α_s ≤ 0, so no R makes it negative definite")
+        return (f"  certificate of infeasibility (dual: Z ⪰ 0 with ⟨Z, {X}(R)⟩ ≥ 0 for every R ≻ 0): {state}; "
+                f"numpy {bound}")
+    if c["kind"] == "closed-form":
+        return (f"  certificate of infeasibility (exact closed form): {state}; numpy λ_max({X}(r* I)) = "
+                f"{c['max_eig']:.9g} reproduces t* > 0 at the minimiser")
+    return f"  certificate: none (|t*| within the decision tolerance: no verdict to certify); numpy λ_max = {c['max_eig']:.3g}"
+
+
+def _readable(out: dict[str, Any], hm: dict[str, Any] | None) -> str:
     x = out["inputs"]
-    c = out["certificate"] or {}
-    lines = [
-        f"LMI of the {x['form']} ({'Π, eq. (LMI_PI)' if x['form'] == 'theorem' else 'Ξ, ν-terms doubled'}), n = {x['dof']}",
+    X = out["matrix"]
+    head = (f"LMI of the Theorem: Π ≺ 0, eq. (LMI_PI), n = {x['dof']}" if x["form"] == "theorem" else
+            f"LMI of the Proposition: Ξ ≺ 0 (Π of eq. (LMI_PI) with the ν-terms doubled), n = {x['dof']}")
+    lines = [head]
+    origin = []
+    if out.get("scenario"):
+        origin.append(f"scenario {out['scenario']} (gains of the {out['controller']} controller)")
+    if out.get("robots"):
+        origin.append(f"robots {out['robots']['master']}, {out['robots']['slave']}")
+    if out.get("delay_bounds"):
+        origin.append("delay bounds valid for all t ≥ 0 (global)" if out["delay_bounds"]["choice"] == "global"
+                      else "delay bounds measured on the scenario's horizon")
+    if origin:
+        lines.append("  from " + "; ".join(origin))
+    lines += [
         f"  h_m = {x['h_m']:g}, h_s = {x['h_s']:g}, d_m = {x['d_m']:g}, d_s = {x['d_s']:g}, "
         f"λ_m = {x['lam_m']:g}, λ_s = {x['lam_s']:g}, k_m = {x['k_m']:g}, k_s = {x['k_s']:g}, "
         f"ρ_m^M = {x['rho_m']:.8g}, ρ_s^M = {x['rho_s']:.8g}",
         f"  ν_m = {x['nu_m']:.6g}, ν_s = {x['nu_s']:.6g}, α_m = {x['alpha_m']:.6g}, α_s = {x['alpha_s']:.6g}",
         f"verdict: {out['status'].upper()}" + (f" ({out['detail']})" if out.get("detail") else ""),
-        f"  margin t* = min_R λ_max(Π) = {out['margin']:.9g}  [{out['method']}"
-        + (f", {out['solver']}, decision tol {out['tolerance']:g}]" if out["solver"] else "]"),
     ]
+    margin = "none" if out["margin"] is None else f"{out['margin']:.9g}"
+    lines.append(f"  margin t* = min_R λ_max({X}) = {margin}  [{out['method']}"
+                 + (f", {out['solver']}, decision tol {out['tolerance']:g}]" if out["solver"] else "]"))
     if out.get("margin_sdp") is not None and out["method"] == "both":
         lines.append(f"  SDP margin = {out['margin_sdp']:.9g}, closed form = {out['margin_closed_form']:.9g}")
-    if c:
-        lines.append(f"  certificate: λ_max(Π(R)) = {c['max_eig']:.9g} (numpy), min eig R = {c['min_eig_R']:.3g}, "
-                     f"verified = {c['verified']}" + (f", dual bound = {c['dual_bound']:.6g}" if c.get("dual_bound") is not None else ""))
+    lines.append(_certificate_line(out))
     if hm:
         lines.append(f"largest delay at these gains: h_m < {hm['h_m']:.9g} with h_s = {hm['ratio']:g}·h_m "
                      f"(< {hm['h_s']:.9g})  [{hm['method']}]")
     lines.append("condition: feasible ⇔ α_m, α_s > 0 and (h_m + h_s)² < α_m α_s: "
                  f"{(x['h_m'] + x['h_s']) ** 2:.6g} vs {x['alpha_m'] * x['alpha_s']:.6g}")
+    lines += [f"note: {n}" for n in out.get("notes", [])]
     return "\n".join(lines)
 
 
-def _run_sweep(args, inputs, axes, src) -> int:
+def _run_sweep(args: argparse.Namespace, inputs: Any, axes: list[Any], src: dict[str, str]) -> int:
     from ..analysis.sweep import run_sweep
 
     names = [n for n, _ in axes]
@@ -229,7 +271,7 @@ def _run_sweep(args, inputs, axes, src) -> int:
     return 3 if (args.check and sweep.counts().get("feasible", 0) != sweep.n_points) else 0
 
 
-def _progress(total: int):
+def _progress(total: int) -> Any:
     if not sys.stderr.isatty():
         return None
     from tqdm import tqdm
