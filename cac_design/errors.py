@@ -41,7 +41,8 @@ class InputError(CacError, ValueError):
         """The same error naming ``field`` instead (e.g. a library field renamed to a CLI flag)."""
         return InputError(field, self.value, self.reason)
 
-    def __reduce__(self):  # picklable across processes (the default would call InputError(message))
+    def __reduce__(self) -> tuple[type[InputError], tuple[str, object, str]]:
+        # picklable across processes (the default would call InputError(message))
         return (type(self), (self.field, self.value, self.reason))
 
 

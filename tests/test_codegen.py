@@ -14,7 +14,8 @@ from cac_design.codegen.generate import compiler
 from cac_design.spec import PRESETS, LinkSpec, RobotSpec
 
 ARM3 = RobotSpec(name="arm3", links=(LinkSpec(length=0.4, mass=1.2, com=0.2, inertia=0.01),
-                                     LinkSpec(length=0.3, mass=0.8), LinkSpec(length=0.2, mass=0.3, com=0.1, inertia=0.001)))
+                                     LinkSpec(length=0.3, mass=0.8),
+                                         LinkSpec(length=0.2, mass=0.3, com=0.1, inertia=0.001)))
 
 
 def _sympy_reference(model):
@@ -68,7 +69,8 @@ def test_cache_key_follows_content():
     m = PRESETS["paper-master"]
     assert cache_key(m, "sx") == cache_key(RobotSpec(**{f: getattr(m, f) for f in m.__dataclass_fields__}), "sx")
     assert cache_key(m, "sx") != cache_key(m, "compiled")
-    heavier = RobotSpec(name=m.name, links=(LinkSpec(length=0.5, mass=1.6), m.links[1]), parameterization=m.parameterization)
+    heavier = RobotSpec(name=m.name, links=(LinkSpec(length=0.5, mass=1.6), m.links[1]),
+                        parameterization=m.parameterization)
     assert cache_key(m, "sx") != cache_key(heavier, "sx")
 
 

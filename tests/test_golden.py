@@ -42,4 +42,5 @@ def test_golden_quantities_match(pair):
         f_old, f_new = sp.lambdify(syms, old, "numpy"), sp.lambdify(syms, new, "numpy")
         for _ in range(3):
             x = rng.uniform(0.1, 2.0, len(syms))
-            np.testing.assert_allclose(np.array(f_new(*x), dtype=float), np.array(f_old(*x), dtype=float), rtol=1e-12, atol=1e-12)
+            np.testing.assert_allclose(np.array(f_new(*x), dtype=float), np.array(f_old(*x), dtype=float),
+                                       rtol=1e-12, atol=1e-12)

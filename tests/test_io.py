@@ -11,8 +11,14 @@ import pytest
 
 from cac_design.cli import as_cli_error, main
 from cac_design.errors import InputError
-from cac_design.io import (atomic_write_bytes, atomic_write_json, atomic_write_text, check_out_dir, current_umask,
-                           prepare_out_dir)
+from cac_design.io import (
+    atomic_write_bytes,
+    atomic_write_json,
+    atomic_write_text,
+    check_out_dir,
+    current_umask,
+    prepare_out_dir,
+)
 
 
 def _mode(p) -> int:

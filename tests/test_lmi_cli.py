@@ -37,9 +37,11 @@ def test_h_max_only_when_asked(capsys):
 
 
 def test_flags_set_channels(capsys):
-    _, d = run_json(capsys, "--h", "0.3", "--hs", "0.4", "--d", "0.5", "--lam", "0.7", "--k", "50", "--method", "closed-form")
+    _, d = run_json(capsys, "--h", "0.3", "--hs", "0.4", "--d", "0.5", "--lam", "0.7",
+                    "--k", "50", "--method", "closed-form")
     x = d["inputs"]
-    assert (x["h_m"], x["h_s"], x["d_m"], x["d_s"], x["lam_m"], x["lam_s"], x["k_m"], x["k_s"]) == (0.3, 0.4, 0.5, 0.5, 0.7, 0.7, 50, 50)
+    assert ((x["h_m"], x["h_s"], x["d_m"], x["d_s"], x["lam_m"], x["lam_s"], x["k_m"], x["k_s"])
+            == (0.3, 0.4, 0.5, 0.5, 0.7, 0.7, 50, 50))
     _, d = run_json(capsys, "--form", "proposition", "--ratio", "2", "--max-delay", "--method", "closed-form")
     assert d["inputs"]["form"] == "proposition" and d["h_max_detail"]["ratio"] == 2.0
 

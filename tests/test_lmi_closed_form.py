@@ -9,7 +9,12 @@ import pytest
 from scipy.optimize import minimize
 
 from cac_design.analysis.closed_form import (
-    EPS_R, block_eigs, delay_margin_closed_form, feasible_closed_form, margin_closed_form)
+    EPS_R,
+    block_eigs,
+    delay_margin_closed_form,
+    feasible_closed_form,
+    margin_closed_form,
+)
 from cac_design.analysis.lmi_inputs import ERRATA, Form, LmiInputs, build_pi
 from cac_design.errors import InputError
 
@@ -54,7 +59,8 @@ def test_pi_layout_matches_the_paper():
     assert np.allclose(blk(1, 1), -np.eye(n) / 0.5 + 1.2 * Rs + x.nu_s * np.eye(n))
     assert np.allclose(blk(2, 2), -Rm / 0.6) and np.allclose(blk(3, 3), -Rs / 1.2)
     assert np.allclose(blk(0, 3), -np.eye(n)) and np.allclose(blk(1, 2), -np.eye(n))
-    assert np.allclose(blk(0, 1), 0) and np.allclose(blk(0, 2), 0) and np.allclose(blk(1, 3), 0) and np.allclose(blk(2, 3), 0)
+    assert (np.allclose(blk(0, 1), 0) and np.allclose(blk(0, 2), 0)
+            and np.allclose(blk(1, 3), 0) and np.allclose(blk(2, 3), 0))
 
 
 def test_block_eigs_are_the_eigenvalues_of_pi():

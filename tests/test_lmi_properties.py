@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from hypothesis import given, settings
-from hypothesis import strategies as st
+from hypothesis import given, settings, strategies as st
 
 from cac_design.analysis.lmi import check_lmi
 from cac_design.analysis.lmi_inputs import LmiInputs

@@ -221,10 +221,12 @@ def test_cli_scenario_json(capsys):
         assert key in d
     assert d["matrix"] == "Ξ" and d["equation"] == "LMI_XI" and d["inputs"]["form"] == "proposition"
     assert d["scenario"] == "B" and d["robots"] == {"master": "paper-master", "slave": "paper-slave"}
-    assert d["delay_bounds"]["choice"] == "global" and d["delay_bounds"]["master"]["h_global_bound"] == d["inputs"]["h_m"]
+    assert (d["delay_bounds"]["choice"] == "global"
+            and d["delay_bounds"]["master"]["h_global_bound"] == d["inputs"]["h_m"])
     x = resolve_lmi_inputs("B").inputs
     assert d["margin"] == check_lmi(x, "closed-form").margin
-    code, d = _json(capsys, "--scenario", "B", "--hm", "0.2", "--k", "50", "--form", "theorem", "--method", "closed-form")
+    code, d = _json(capsys, "--scenario", "B", "--hm", "0.2", "--k", "50",
+                    "--form", "theorem", "--method", "closed-form")
     assert d["inputs"]["h_m"] == 0.2 and d["inputs"]["k_s"] == 50.0 and d["matrix"] == "Π"
     assert d["sources"]["h_m"] == "--hm" and d["sources"]["k_s"] == "--k" and d["sources"]["form"] == "--form"
 

@@ -113,7 +113,8 @@ def test_delay_margin_is_the_boundary(ratio):
     for h, ok in ((dm.h_max - 1e-6, True), (dm.h_max + 1e-6, False)):
         res = check_lmi(dataclasses.replace(x, h_m=h, h_s=r * h), "sdp")
         assert (res.margin < 0) is ok
-        assert res.margin == pytest.approx(check_lmi(dataclasses.replace(x, h_m=h, h_s=r * h), "closed-form").margin, abs=1e-7)
+        assert res.margin == pytest.approx(check_lmi(dataclasses.replace(x, h_m=h, h_s=r * h), "closed-form").margin,
+                                           abs=1e-7)
 
 
 def test_delay_margin_zero_when_gains_too_low():
@@ -166,7 +167,8 @@ def test_cli_exit_1_when_no_verdict(monkeypatch, capsys):
         status="optimal", t=-0.1, R_m=10 * np.eye(2), R_s=np.eye(2)))
     code = main(["lmi", "--rho-m", "0.89419233", "--rho-s", "1.6694597", "--json", "--method", "sdp"])
     d = json.loads(capsys.readouterr().out)
-    assert code == 1 and d["feasible"] is False and d["status"] == "check_failed" and d["certificate"]["verified"] is False
+    assert (code == 1 and d["feasible"] is False and d["status"] == "check_failed"
+            and d["certificate"]["verified"] is False)
 
 
 def test_package_import_is_light():

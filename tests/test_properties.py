@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import sympy as sp
-from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
+from hypothesis import HealthCheck, given, settings, strategies as st
 
 from cac_design.codegen.generate import casadi_functions
 from cac_design.spec import LinkSpec, RobotSpec
@@ -69,7 +68,8 @@ def test_inertia_bounds_hold_at_random_states(spec, seed):
     assert lo.guaranteed and lo.value > 0 and floor > 0
     M = sp.lambdify(model.q, model.numeric(model.M), "numpy")
     rng = np.random.default_rng(seed)
-    ev = np.array([np.linalg.eigvalsh(np.array(M(*rng.uniform(-np.pi, np.pi, spec.dof)), dtype=float)) for _ in range(300)])
+    ev = np.array([np.linalg.eigvalsh(np.array(M(*rng.uniform(-np.pi, np.pi, spec.dof)), dtype=float))
+                   for _ in range(300)])
     assert floor <= ev[:, 0].min() * (1 + 1e-12)
     assert lo.value <= ev[:, 0].min() * (1 + 1e-12)
     assert ev[:, -1].max() <= hi.value * (1 + 1e-12)

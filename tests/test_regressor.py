@@ -66,7 +66,8 @@ def test_user_theta_with_a_parameter_that_does_not_act_is_not_a_base():
 
 
 def test_user_theta_may_be_any_invertible_recombination():
-    pairs = [("a", "l1^2*(m1+m2) + l2^2*m2 + l1*l2*m2"), ("b", "l1*l2*m2"), ("c", "l2^2*m2"), ("d", "l2*m2 - l1*(m1+m2)"), ("e", "l1*(m1+m2)")]
+    pairs = [("a", "l1^2*(m1+m2) + l2^2*m2 + l1*l2*m2"), ("b", "l1*l2*m2"), ("c", "l2^2*m2"),
+             ("d", "l2*m2 - l1*(m1+m2)"), ("e", "l1*(m1+m2)")]
     model = derive(_with_theta(pairs))
     residual = (model.Yo * sp.Matrix(model.theta) - model.tau).applyfunc(sp.expand)
     assert all(e == 0 for e in residual)

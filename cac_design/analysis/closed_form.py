@@ -55,6 +55,7 @@ h_m < h_m^max = √(α_m α_s)/(1 + ρ) (and never if some α_i ≤ 0); for h_m 
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 #: Lower bound ε in R_i ⪰ εI (shared with the SDP so that the margins are the same quantity).
 EPS_R = 1e-6
@@ -63,19 +64,22 @@ CF_TOL = 1e-12
 _NEWTON_ITERS = 100
 
 
-def lam2(a, c):
+def lam2(a: ArrayLike, c: ArrayLike) -> np.ndarray:
     """λ_max([[a, −1], [−1, c]]) = (a + c)/2 + √(((a − c)/2)² + 1), vectorised."""
+    a, c = np.asarray(a, dtype=float), np.asarray(c, dtype=float)
     return 0.5 * (a + c) + np.hypot(0.5 * (a - c), 1.0)
 
 
-def block_eigs(h_m, h_s, alpha_m, alpha_s, r_m, r_s):
+def block_eigs(h_m: ArrayLike, h_s: ArrayLike, alpha_m: ArrayLike, alpha_s: ArrayLike, r_m: ArrayLike,
+               r_s: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """λ_max of the two 2×2 blocks A (q̇_m, L_s) and B (q̇_s, L_m) of Π at R_i = r_i I."""
+    h_m, h_s, alpha_m, alpha_s, r_m, r_s = (np.asarray(x, dtype=float) for x in (h_m, h_s, alpha_m, alpha_s, r_m, r_s))
     lam_a = lam2(h_m * r_m - alpha_m, -r_s / h_s)
     lam_b = lam2(h_s * r_s - alpha_s, -r_m / h_m)
     return lam_a, lam_b
 
 
-def feasible_closed_form(h_m, h_s, alpha_m, alpha_s):
+def feasible_closed_form(h_m: ArrayLike, h_s: ArrayLike, alpha_m: ArrayLike, alpha_s: ArrayLike) -> np.ndarray:
     """The exact strict-feasibility test of Π ≺ 0, eq. (LMI_PI) (or Ξ ≺ 0), vectorised.
 
     Necessary and sufficient: α_m > 0, α_s > 0 and (h_m + h_s)² < α_m α_s, α_i = 1/λ_i − ν_i (module docstring).
@@ -85,11 +89,13 @@ def feasible_closed_form(h_m, h_s, alpha_m, alpha_s):
     >>> feasible_closed_form([0.6, 1.5], 1.2, 2.0, 2.0)      # (0.6 + 1.2)² < 4, (1.5 + 1.2)² > 4
     array([ True, False])
     """
-    h_m, h_s, alpha_m, alpha_s = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in (h_m, h_s, alpha_m, alpha_s)))
+    h_m, h_s, alpha_m, alpha_s = np.broadcast_arrays(
+        *(np.asarray(x, dtype=float) for x in (h_m, h_s, alpha_m, alpha_s)))
     return (alpha_m > 0) & (alpha_s > 0) & ((h_m + h_s) ** 2 < alpha_m * alpha_s)
 
 
-def _unconstrained(h_m, h_s, alpha_m, alpha_s):
+def _unconstrained(h_m: np.ndarray, h_s: np.ndarray, alpha_m: np.ndarray,
+                   alpha_s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     a1, a2, H = 1.0 + h_m**2, 1.0 + h_s**2, h_m + h_s
     b = alpha_m * a2 + alpha_s * a1
     c = alpha_m * alpha_s - H**2
@@ -101,7 +107,8 @@ def _unconstrained(h_m, h_s, alpha_m, alpha_s):
     return t, (alpha_m + t * g) / H, (alpha_s + t * g) / H
 
 
-def _face(h_m, h_s, alpha_m, alpha_s, eps, fixed: str, t_lo):
+def _face(h_m: np.ndarray, h_s: np.ndarray, alpha_m: np.ndarray, alpha_s: np.ndarray, eps: float, fixed: str,
+          t_lo: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Minimum of max(λ_A, λ_B) on the face r_fixed = ε (the other r ≥ ε), exactly.
 
     On the face r_m = ε both blocks are active at the optimum: (t − a)(t − c_A) = 1 and (t − b)(t − c_B) = 1 with
@@ -135,7 +142,8 @@ def _face(h_m, h_s, alpha_m, alpha_s, eps, fixed: str, t_lo):
     return t, r_m, r_s
 
 
-def margin_closed_form(h_m, h_s, alpha_m, alpha_s, eps: float = EPS_R):
+def margin_closed_form(h_m: ArrayLike, h_s: ArrayLike, alpha_m: ArrayLike, alpha_s: ArrayLike,
+                       eps: float = EPS_R) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Exact optimal margin t* = min over R_i ⪰ εI of λ_max(Π) and its minimiser R_i = r_i I (vectorised).
 
     Parameters
@@ -175,14 +183,14 @@ def margin_closed_form(h_m, h_s, alpha_m, alpha_s, eps: float = EPS_R):
         tm, rmm, rsm = _face(*args, eps, "m", t[idx])
         ts, rms, rss = _face(*args, eps, "s", t[idx])
         use_m = tm <= ts
-        t = t.copy(); r_m = r_m.copy(); r_s = r_s.copy()
+        t, r_m, r_s = t.copy(), r_m.copy(), r_s.copy()
         t[idx] = np.where(use_m, tm, ts)
         r_m[idx] = np.where(use_m, rmm, rms)
         r_s[idx] = np.where(use_m, rsm, rss)
     return t, r_m, r_s, on_face
 
 
-def delay_margin_closed_form(alpha_m, alpha_s, ratio=1.0):
+def delay_margin_closed_form(alpha_m: ArrayLike, alpha_s: ArrayLike, ratio: ArrayLike = 1.0) -> np.ndarray:
     """Largest h_m with h_s = ratio · h_m keeping the LMI strictly feasible: √(α_m α_s)/(1 + ratio).
 
     The supremum is not attained (at h_m^max the margin is exactly 0); 0 when some α_i ≤ 0.

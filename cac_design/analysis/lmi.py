@@ -16,8 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from .certificate import Certificate, dual_bound, primal_check
 from ..errors import InputError
+from .certificate import Certificate, dual_bound, primal_check
 from .closed_form import CF_TOL, EPS_R, margin_closed_form
 from .lmi_inputs import ERRATA, Form, LmiInputs, build_pi  # noqa: F401  (re-exported)
 
@@ -115,22 +115,23 @@ def _verdict(t: float, tol: float) -> LmiStatus:
 
 
 def _closed_form(inputs: LmiInputs) -> LmiResult:
-    t, r_m, r_s, _ = margin_closed_form(inputs.h_m, inputs.h_s, inputs.alpha_m, inputs.alpha_s)
-    t, r_m, r_s = float(t[0]), float(r_m[0]), float(r_s[0])
+    ts, r_ms, r_ss, _ = margin_closed_form(inputs.h_m, inputs.h_s, inputs.alpha_m, inputs.alpha_s)
+    t, r_m, r_s = float(ts[0]), float(r_ms[0]), float(r_ss[0])
     eye = np.eye(inputs.dof)
     R_m, R_s = r_m * eye, r_s * eye
     max_eig, min_r = primal_check(inputs, R_m, R_s)
     status = _verdict(t, CF_TOL)
     X = inputs.form.matrix
     # eigvalsh is backward stable: its error is a small multiple of eps·‖Π‖ (‖Π‖ grows like 1/h as h → 0)
-    agrees = abs(max_eig - t) <= 1e-12 * (1.0 + abs(t)) + 1e-13 * _norm(inputs, R_m, R_s)
+    agrees = bool(abs(max_eig - t) <= 1e-12 * (1.0 + abs(t)) + 1e-13 * _norm(inputs, R_m, R_s))
     kind: Any
     if status is LmiStatus.FEASIBLE:
         verified = agrees and max_eig < 0.0 and min_r > 0.0
         basis, kind = f"numpy λ_max({X}(r* I)) < 0 at the closed-form minimiser", "primal"
     elif status is LmiStatus.INFEASIBLE:
         verified = agrees
-        basis = f"numpy λ_max({X}(r* I)) reproduces the closed-form margin t* > 0; optimality by the closed-form theorem"
+        basis = (f"numpy λ_max({X}(r* I)) reproduces the closed-form margin t* > 0; "
+                 "optimality by the closed-form theorem")
         kind = "closed-form"
     else:
         verified = agrees

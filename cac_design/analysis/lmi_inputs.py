@@ -73,7 +73,9 @@ def _finite(field_: str, value: Any) -> float:
 
 
 def _gain_matrix(field_: str, value: Any, dof: int) -> tuple[tuple[float, ...], ...]:
-    arr = np.asarray(value, dtype=float) if not np.isscalar(value) else float(value) * np.eye(dof)
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:  # a scalar k means k I
+        arr = float(arr) * np.eye(dof)
     if arr.ndim != 2 or arr.shape[0] != arr.shape[1] or arr.shape[0] < 1:
         raise InputError(field_, value, "must be a scalar or a square matrix")
     if not np.all(np.isfinite(arr)):
@@ -135,15 +137,15 @@ class LmiInputs:
     d_s: float
     lam_m: float
     lam_s: float
-    K_m: object = 100.0
-    K_s: object = 100.0
+    K_m: Any = 100.0
+    K_s: Any = 100.0
     rho_m: float
     rho_s: float
     form: Form = Form.THEOREM
     dof: int = PAPER_DOF
     _k: tuple[float, float] = field(init=False, repr=False, compare=False)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         set_ = object.__setattr__
         for name in ("h_m", "h_s", "lam_m", "lam_s", "rho_m", "rho_s"):
             v = _finite(name, getattr(self, name))
@@ -201,7 +203,7 @@ class LmiInputs:
         """α_s = 1/λ_s − ν_s, so that Π₂ = h_s R_s − α_s I."""
         return 1.0 / self.lam_s - self.nu_s
 
-    def as_dict(self) -> dict:
+    def as_dict(self) -> dict[str, Any]:
         """JSON-ready description, with the derived k_i, ν_i, α_i."""
         return {
             "h_m": self.h_m, "h_s": self.h_s, "d_m": self.d_m, "d_s": self.d_s,

@@ -19,7 +19,7 @@ AXIS_LABEL = {"h": r"$h_m = h_s$", "hm": r"$h_m$", "hs": r"$h_s$", "d": r"$d_m =
               "lam_m": r"$\lambda_m$", "lam_s": r"$\lambda_s$", "rho_m": r"$\rho_m^M$", "rho_s": r"$\rho_s^M$"}
 
 
-def map_field(result: SweepResult, x_axis: str, y_axis: str | None):
+def map_field(result: SweepResult, x_axis: str, y_axis: str | None) -> tuple[np.ndarray, list[str]]:
     """Margin reduced to the plotted axes: the worst case (maximum) over every other swept axis."""
     names = [n for n, _ in result.axes]
     keep = [names.index(x_axis)] + ([names.index(y_axis)] if y_axis else [])
@@ -54,7 +54,9 @@ def plot_map(result: SweepResult, out_base: str | Path, x_axis: str | None = Non
     src = {"closed-form": "closed form", "sdp": "SDP (Clarabel)",
            "both": "closed form, SDP-certified at every point"}[result.method]
     fig, ax = plt.subplots(figsize=(6.0, 4.4), constrained_layout=True)
-    def inside(axis, v):  # mark the paper's value only inside the swept range (never stretch the axes)
+
+    def inside(axis: str, v: float | None) -> bool:
+        # mark the paper's value only inside the swept range (never stretch the axes)
         return v is not None and float(np.min(vals[axis])) <= v <= float(np.max(vals[axis]))
 
     px = PAPER_AXIS_VALUE.get(x_axis)

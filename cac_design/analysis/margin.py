@@ -130,13 +130,16 @@ def delay_margin(inputs: LmiInputs, ratio: float | None = None, method: str = "b
         raise InputError("ratio", ratio, "must be a finite number > 0")
     if method not in ("closed-form", "sdp", "both"):
         raise InputError("method", method, "must be 'sdp', 'closed-form' or 'both'")
-    cf = None if method == "sdp" else float(delay_margin_closed_form(inputs.alpha_m, inputs.alpha_s, r))
+    if method == "sdp":
+        lo, hi, n = _bisect_sdp(inputs, r, tol)
+        mid = 0.5 * (lo + hi)
+        return DelayMargin(h_max=mid, ratio=r, method="sdp", tolerance=hi - lo, sdp=mid, sdp_bracket=(lo, hi),
+                           n_solves=n)
+    cf = float(delay_margin_closed_form(inputs.alpha_m, inputs.alpha_s, r))
     if method == "closed-form":
         return DelayMargin(h_max=cf, ratio=r, method="closed-form", tolerance=1e-12 * max(1.0, cf), closed_form=cf)
     lo, hi, n = _bisect_sdp(inputs, r, tol)
     mid = 0.5 * (lo + hi)
-    if method == "sdp":
-        return DelayMargin(h_max=mid, ratio=r, method="sdp", tolerance=hi - lo, sdp=mid, sdp_bracket=(lo, hi), n_solves=n)
     slack = 10.0 * tol
     if not (lo - slack <= cf <= hi + slack):
         raise SolverError(f"SDP delay-margin bracket [{lo:.9g}, {hi:.9g}] excludes the closed form {cf:.9g}")

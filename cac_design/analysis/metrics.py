@@ -46,7 +46,7 @@ def trapezoid(t: np.ndarray, y: np.ndarray) -> np.ndarray:
     return (0.5 * (y[1:] + y[:-1]) * dt.reshape((-1,) + (1,) * (y.ndim - 1))).sum(axis=0)
 
 
-def robust_tracking(t, qm_delayed, qs) -> np.ndarray:
+def robust_tracking(t: np.ndarray, qm_delayed: np.ndarray, qs: np.ndarray) -> np.ndarray:
     """R_pⁱ = ∫|q_mⁱ(t−T_m) − q_sⁱ| dt / ∫|q_mⁱ(t−T_m)| dt (NaN if the master never moves)."""
     num = trapezoid(t, np.abs(np.asarray(qm_delayed) - np.asarray(qs)))
     den = trapezoid(t, np.abs(qm_delayed))

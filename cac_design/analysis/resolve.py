@@ -308,7 +308,8 @@ def resolve_lmi_inputs(
                 if refs[i] is None:
                     refs[i], fields_[i] = _robot_ref(getattr(sc, side), base), f"scenario.{side}"
         if refs[0] is not None or refs[1] is not None:
-            refs = [refs[0] if refs[0] is not None else "paper-master", refs[1] if refs[1] is not None else "paper-slave"]
+            refs = [refs[0] if refs[0] is not None else "paper-master",
+                    refs[1] if refs[1] is not None else "paper-slave"]
             robot_field = (fields_[0], fields_[1])
             built = (_build(refs[0], robot_field[0]), _build(refs[1], robot_field[1]))
             robots = (_robot_name(built[0]), _robot_name(built[1]))
@@ -360,8 +361,12 @@ def resolve_lmi_inputs(
             if k in given and np.ndim(given[k]) == 2 and np.shape(given[k]) != (n, n):
                 raise InputError(k, given[k], f"must be {n}x{n} for the robots' n = {n}")
 
+    form_value: Form
     if form is not None:
-        form_value, src["form"] = form, "given"
+        try:
+            form_value, src["form"] = Form(form), "given"
+        except ValueError:
+            raise InputError("form", form, "must be 'theorem' or 'proposition'") from None
     elif sc is not None:
         why = []
         if sc.environment.kind == "wall":

@@ -84,12 +84,12 @@ class LmiSdp:
         self._con_b = self.t * eye2 - blk_b >> 0
         cons = [self._con_a, self._con_b, self.R_m >> eps * eye, self.R_s >> eps * eye]
         self.problem = cp.Problem(cp.Minimize(self.t), cons)
-        if not self.problem.is_dcp(dpp=True):  # pragma: no cover - guarded by a test
+        if not self.problem.is_dcp(dpp=True):  # type: ignore[call-arg]  # pragma: no cover - guarded by a test
             raise RuntimeError("margin SDP is not DPP")
 
     @property
     def is_dpp(self) -> bool:
-        return self.problem.is_dcp(dpp=True)
+        return bool(self.problem.is_dcp(dpp=True))  # type: ignore[call-arg]
 
     def solve(self, inputs: LmiInputs) -> SdpSolution:
         """Solve for ``inputs`` (same dof); never raises on solver trouble, the status says it."""

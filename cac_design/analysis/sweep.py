@@ -1,18 +1,19 @@
-"""Sweeps of the LMI margin over grids of h_i, d_i, k_i, λ_i, ρ_i^M: closed form (vectorised) and/or SDP (2 processes)."""
+"""Sweeps of the LMI margin over grids of h_i, d_i, k_i, λ_i, ρ_i^M: closed form (vectorised) and/or SDP (parallel)."""
 
 from __future__ import annotations
 
 import math
 import multiprocessing as mp
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from ..errors import InputError
 from .closed_form import CF_TOL, delay_margin_closed_form, margin_closed_form
-from .lmi_inputs import LmiInputs, nu_term
+from .lmi_inputs import Form, LmiInputs, nu_term
 
 #: sweep axis name → the input columns it sets (``h`` sets both channels, like ``--h``).
 AXES: dict[str, tuple[str, ...]] = {
@@ -57,7 +58,8 @@ def parse_axis(spec: str) -> tuple[str, np.ndarray]:
     name, sep, grid = spec.partition("=")
     name = _ALIASES.get(name.strip().lower(), name.strip().lower())
     if not sep or name not in AXES:
-        raise InputError("sweep", spec, f"expected NAME=start:stop:num or NAME=v1,v2,... with NAME in {', '.join(AXES)}")
+        raise InputError("sweep", spec,
+                         f"expected NAME=start:stop:num or NAME=v1,v2,... with NAME in {', '.join(AXES)}")
     grid = grid.strip()
     if ":" in grid:
         parts = grid.split(":")
@@ -142,15 +144,15 @@ def _grid(base: LmiInputs, axes: Sequence[tuple[str, np.ndarray]]) -> tuple[dict
     return cols, shape
 
 
-def _sdp_rows(args):
+def _sdp_rows(args: tuple[np.ndarray, int, str]) -> tuple[int, list[tuple[Any, ...]]]:
     rows, dof, form = args
-    from .lmi import check_lmi  # noqa: PLC0415  (worker side)
+    from .lmi import check_lmi  # worker side
 
     out = []
     for r in rows:
         kw = dict(zip(POINT_COLUMNS, (float(v) for v in r)))
         kw["K_m"], kw["K_s"] = kw.pop("k_m"), kw.pop("k_s")  # K_i = k_i I
-        res = check_lmi(LmiInputs(**kw, form=form, dof=dof), "sdp")
+        res = check_lmi(LmiInputs(**kw, form=Form(form), dof=dof), "sdp")
         c = res.certificate
         out.append((res.status.value, np.nan if res.margin is None else res.margin,
                     np.nan if c is None else c.max_eig, bool(c is not None and c.verified),
@@ -248,7 +250,8 @@ def run_sweep(base: LmiInputs, axes: Sequence[tuple[str, np.ndarray]], method: s
         t, r_m, r_s, face = margin_closed_form(cols["h_m"], cols["h_s"], cols["alpha_m"], cols["alpha_s"])
         cols.update(margin_closed_form=t, r_m=r_m, r_s=r_s, on_eps_face=face,
                     h_max_equal=delay_margin_closed_form(cols["alpha_m"], cols["alpha_s"], 1.0))
-        st = np.where(t < -CF_TOL, LmiStatus.FEASIBLE.value, np.where(t > CF_TOL, LmiStatus.INFEASIBLE.value, LmiStatus.BOUNDARY.value))
+        st = np.where(t < -CF_TOL, LmiStatus.FEASIBLE.value,
+                      np.where(t > CF_TOL, LmiStatus.INFEASIBLE.value, LmiStatus.BOUNDARY.value))
         cols["status_closed_form"] = st.astype(object)
         if method == "closed-form" and progress:
             progress(len(t))
@@ -273,7 +276,7 @@ def run_sweep(base: LmiInputs, axes: Sequence[tuple[str, np.ndarray]], method: s
                        form=base.form.value, columns=cols, base=base.as_dict(), meta=meta)
 
 
-def iter_points(result: SweepResult):
+def iter_points(result: SweepResult) -> Iterator[dict[str, Any]]:
     """Yield dicts, one per point (for CSV/JSON writers)."""
     keys = list(result.columns)
     for i in range(result.n_points):

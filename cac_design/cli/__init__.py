@@ -46,14 +46,14 @@ def as_cli_error(ns: argparse.Namespace, exc: InputError) -> InputError:
     """``exc`` with its library field renamed to the flag of the command in ``ns`` (unchanged if none)."""
     flag_for = getattr(ns, "_flag_for", None)
     flag = flag_for(ns, exc.field) if flag_for is not None else None
-    generic = GENERIC_FLAGS.get(exc.field)
-    if flag is None and generic is None:
+    generic_flag, wording = GENERIC_FLAGS.get(exc.field, (None, {}))
+    flag = flag or generic_flag
+    if flag is None:
         return exc
     reason = exc.reason
-    if generic is not None:
-        for lib, cli in generic[1].items():
-            reason = reason.replace(lib, cli)
-    return InputError(flag or generic[0], exc.value, reason)
+    for lib, cli in wording.items():
+        reason = reason.replace(lib, cli)
+    return InputError(flag, exc.value, reason)
 
 
 def build_parser(only: str | None = None) -> argparse.ArgumentParser:

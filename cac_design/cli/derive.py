@@ -11,7 +11,8 @@ from ..io import atomic_write_json, atomic_write_text, check_out_dir, prepare_ou
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:
-    p.add_argument("robot", metavar="ROBOT", help="built-in robot (paper-master, paper-slave) or a robot spec TOML file")
+    p.add_argument("robot", metavar="ROBOT",
+                   help="built-in robot (paper-master, paper-slave) or a robot spec TOML file")
     p.add_argument("--out", metavar="DIR", help="write ROBOT.md, ROBOT.tex and ROBOT.json into DIR")
     p.add_argument("--json", action="store_true", help="print the derivation as JSON on stdout")
     p.add_argument("--codegen", choices=("none", "sx", "compiled"), default="none",
@@ -53,9 +54,11 @@ def run(args: argparse.Namespace) -> int:
     else:
         ok = all(c.holds for c in cert.certificates)
         lines = [f"{spec.name}: {spec.dof} DOF, {len(model.theta)} parameters ({model.parameterization})",
-                 "  theta = " + ", ".join(f"{n} = {e} = {v:.6g}" for n, e, v in zip(model.theta_names, model.theta, model.theta_values)),
+                 "  theta = " + ", ".join(f"{n} = {e} = {v:.6g}"
+                                          for n, e, v in zip(model.theta_names, model.theta, model.theta_values)),
                  f"  rho_min = {cert.rho_min.value:.6g}, rho_max = {cert.rho_max.value:.6g}, c = {cert.c.value:.6g}",
-                 f"  certificates: {'all hold' if ok else 'FAILED: ' + ', '.join(c.name for c in cert.certificates if not c.holds)}",
+                 "  certificates: " + ("all hold" if ok else
+                                       "FAILED: " + ", ".join(c.name for c in cert.certificates if not c.holds)),
                  f"  errata against the paper: {len(errata)}",
                  f"  derived in {t_derive:.2f} s" + (f"; written to {out}" if out else "")]
         print("\n".join(lines))

@@ -41,10 +41,14 @@ def _num(text: str) -> float:
 def add_parser(p: argparse.ArgumentParser) -> None:
     """Options of ``cac-design lmi`` (contract: the README's tour)."""
     r = p.add_argument_group("robots and scenario (default: the paper's robots and operating point)")
-    r.add_argument("--master", metavar="ROBOT", help="master robot (built-in name or robot spec file): gives ρ_m^M and n")
-    r.add_argument("--slave", metavar="ROBOT", help="slave robot (built-in name or robot spec file): gives ρ_s^M and n")
-    r.add_argument("--scenario", metavar="NAME|FILE", help="scenario preset (A, B) or TOML file: gives the robots, the "
-                   "gains K_i, λ_i, the delay bounds of its delay profiles and the form (Ξ with a wall or operator force)")
+    r.add_argument("--master", metavar="ROBOT",
+                   help="master robot (built-in name or robot spec file): gives ρ_m^M and n")
+    r.add_argument("--slave", metavar="ROBOT",
+                   help="slave robot (built-in name or robot spec file): gives ρ_s^M and n")
+    r.add_argument("--scenario", metavar="NAME|FILE",
+                   help="scenario preset (A, B) or TOML file: gives the robots, the "
+                        "gains K_i, λ_i, the delay bounds of its delay profiles and the form (Ξ with a wall or "
+                        "operator force)")
     r.add_argument("--controller", choices=("cac", "baseline"), default=None,
                    help="whose gains to take from --scenario (default: the scenario's controller)")
     r.add_argument("--delay-bounds", choices=("global", "horizon"), default="global",
@@ -191,7 +195,8 @@ def _certificate_line(out: dict[str, Any]) -> str:
     if c["kind"] == "closed-form":
         return (f"  certificate of infeasibility (exact closed form): {state}; numpy λ_max({X}(r* I)) = "
                 f"{c['max_eig']:.9g} reproduces t* > 0 at the minimiser")
-    return f"  certificate: none (|t*| within the decision tolerance: no verdict to certify); numpy λ_max = {c['max_eig']:.3g}"
+    return (f"  certificate: none (|t*| within the decision tolerance: no verdict to certify); "
+            f"numpy λ_max = {c['max_eig']:.3g}")
 
 
 def _readable(out: dict[str, Any], hm: dict[str, Any] | None) -> str:
@@ -243,7 +248,8 @@ def _run_sweep(args: argparse.Namespace, inputs: Any, axes: list[Any], src: dict
 
         map_axes = [_ALIASES.get(a, a) for a in map_axes]
         if len(map_axes) not in (1, 2) or any(a not in names for a in map_axes) or len(set(map_axes)) != len(map_axes):
-            raise InputError("--map-axes", args.map_axes, f"must name one or two distinct swept axes ({', '.join(names)})")
+            raise InputError("--map-axes", args.map_axes,
+                             f"must name one or two distinct swept axes ({', '.join(names)})")
     _precheck_out(args, SWEEP_FILES)
     n_points = 1
     for _, v in axes:
@@ -263,7 +269,8 @@ def _run_sweep(args: argparse.Namespace, inputs: Any, axes: list[Any], src: dict
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
-        print(f"swept {sweep.n_points} points ({sweep.method}): " + ", ".join(f"{k} {v}" for k, v in sorted(sweep.counts().items()))
+        counts = ", ".join(f"{k} {v}" for k, v in sorted(sweep.counts().items()))
+        print(f"swept {sweep.n_points} points ({sweep.method}): {counts}"
               + (f"; wrote {args.out}" if args.out else ""))
     bad = {"solver_failed", "check_failed", "inaccurate"} & set(sweep.counts())
     if bad:

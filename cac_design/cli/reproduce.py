@@ -10,7 +10,8 @@ from ..io import check_out_dir
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--out", metavar="DIR", required=True, help="output directory (report.md, report.tex/.pdf, results.json, "
+    p.add_argument("--out", metavar="DIR", required=True,
+                   help="output directory (report.md, report.tex/.pdf, results.json, "
                    "figures/, derivations/, runs/)")
     p.add_argument("--force", action="store_true", help="overwrite an existing reproduction in DIR")
     p.add_argument("--no-pdf", action="store_true", help="do not compile report.tex even where pdflatex is available")

@@ -20,7 +20,8 @@ def _save(fig, path: Path) -> Path:
 
 
 def _fk2(q, l1=0.5, l2=0.3):
-    return (l1 * np.cos(q[:, 0]) + l2 * np.cos(q[:, 0] + q[:, 1]), l1 * np.sin(q[:, 0]) + l2 * np.sin(q[:, 0] + q[:, 1]))
+    return (l1 * np.cos(q[:, 0]) + l2 * np.cos(q[:, 0] + q[:, 1]),
+            l1 * np.sin(q[:, 0]) + l2 * np.sin(q[:, 0] + q[:, 1]))
 
 
 def make_figures(result, out: Path) -> list[Path]:

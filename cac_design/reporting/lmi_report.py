@@ -15,6 +15,8 @@ from .tables import booktabs_table, fmt, latex_document, latex_escape, markdown_
 
 _FORM_NAME = {"theorem": "Theorem (free motion), LMI Π of eq. (LMI_PI)",
               "proposition": "Proposition (external forces), LMI Ξ (ν-terms doubled)"}
+MAP_CAPTION = ("Margin t* = min_R λ_max(Π); black curve: margin = 0 (boundary of the feasible region); star: the "
+               "paper operating point when on these axes.")
 CONDITION = ("Exact condition (closed form, derived from the 2n×2n block structure of Π): strictly feasible "
              "⇔ α_m > 0, α_s > 0 and (h_m + h_s)² < α_m α_s, with α_i = 1/λ_i − ν_i.")
 
@@ -96,9 +98,11 @@ def lmi_report_text(res: dict, sources: dict[str, str] | None = None, h_max: dic
            latex_escape(f"Verdict: {res['status']} (margin {fmt(res['margin'])}; {how})."), ""]
     if res.get("detail"):
         tex += [latex_escape("Note: " + res["detail"]), ""]
-    tex += [booktabs_table(["quantity", "value", "source"], in_rows, caption="Inputs of the LMI.", label="tab:lmi-inputs",
+    tex += [booktabs_table(["quantity", "value", "source"], in_rows, caption="Inputs of the LMI.",
+                           label="tab:lmi-inputs",
                            align="llp{8cm}"),
-            booktabs_table(["quantity", "value", "how obtained"], out_rows, caption="Result and how each number was obtained.",
+            booktabs_table(["quantity", "value", "how obtained"], out_rows,
+                           caption="Result and how each number was obtained.",
                            label="tab:lmi-result", align="llp{8cm}"),
             latex_escape(f"R_m = {_matrix(res['R_m'])}, R_s = {_matrix(res['R_s'])}."), "",
             latex_escape(cond), "", "\\subsection*{Errata}", "\\begin{itemize}"]
@@ -125,14 +129,19 @@ def sweep_report_text(sweep, figure: str | None = "map", sources: dict[str, str]
     n = sweep.n_points
     meta = sweep.meta
     method = {"closed-form": "closed form (exact, vectorised)",
-              "sdp": f"SDP ({meta.get('solver')}, tol {meta.get('solver_tol')}, decision |t| > {meta.get('sdp_tol')}), numpy-certified",
-              "both": f"closed form everywhere; SDP certification ({meta.get('solver')}, decision |t| > {meta.get('sdp_tol')})"}[sweep.method]
+              "sdp": f"SDP ({meta.get('solver')}, tol {meta.get('solver_tol')}, "
+                     f"decision |t| > {meta.get('sdp_tol')}), numpy-certified",
+              "both": f"closed form everywhere; SDP certification ({meta.get('solver')}, "
+                      f"decision |t| > {meta.get('sdp_tol')})"}[sweep.method]
     count_rows = [[k, v, fmt(100.0 * v / n, 4)] for k, v in sorted(counts.items())]
     margin = sweep.margin()
     base = sweep.base
-    fixed = [[k, base[k], sources.get(k, "given")] for k in ("h_m", "h_s", "d_m", "d_s", "lam_m", "lam_s", "k_m", "k_s", "rho_m", "rho_s")
+    fixed = [[k, base[k], sources.get(k, "given")]
+             for k in ("h_m", "h_s", "d_m", "d_s", "lam_m", "lam_s", "k_m", "k_s", "rho_m", "rho_s")
              if k not in swept]
-    summary = [["points", n, ""], ["margin min", float(np.nanmin(margin)), "closed form" if "margin_closed_form" in sweep.columns else "SDP"],
+    summary = [["points", n, ""],
+               ["margin min", float(np.nanmin(margin)),
+                "closed form" if "margin_closed_form" in sweep.columns else "SDP"],
                ["margin max", float(np.nanmax(margin)), ""]]
     if "margin_sdp" in sweep.columns and "margin_closed_form" in sweep.columns:
         diff = np.abs(sweep.columns["margin_sdp"] - sweep.columns["margin_closed_form"])
@@ -149,17 +158,22 @@ def sweep_report_text(sweep, figure: str | None = "map", sources: dict[str, str]
         md += [f"![feasibility map]({figure}.png)", ""]
     md += ["## Errata of the paper's stability section", ""] + [f"- {e}" for e in ERRATA] + [""]
     tex = [f"\\section*{{{latex_escape('LMI sweep: ' + form)}}}", latex_escape(f"Method: {method}."), "",
-           booktabs_table(["axis", "points", "min", "max"], axes_rows, caption="Swept axes.", label="tab:sweep-axes", align="lrrr"),
-           booktabs_table(["quantity", "value", "source"], fixed, caption="Fixed values where not swept.", label="tab:sweep-fixed",
+           booktabs_table(["axis", "points", "min", "max"], axes_rows, caption="Swept axes.",
+                          label="tab:sweep-axes", align="lrrr"),
+           booktabs_table(["quantity", "value", "source"], fixed, caption="Fixed values where not swept.",
+                          label="tab:sweep-fixed",
                           align="lrp{7cm}"),
-           booktabs_table(["status", "points", "%"], count_rows, caption="Verdicts.", label="tab:sweep-verdicts", align="lrr"),
-           booktabs_table(["quantity", "value", "how obtained"], summary, caption="Summary.", label="tab:sweep-summary", align="lrl"),
+           booktabs_table(["status", "points", "%"], count_rows, caption="Verdicts.",
+                          label="tab:sweep-verdicts", align="lrr"),
+           booktabs_table(["quantity", "value", "how obtained"], summary, caption="Summary.",
+                          label="tab:sweep-summary", align="lrl"),
            latex_escape(CONDITION), ""]
     if figure:
         tex += ["\\begin{figure}[htbp]", "\\centering", f"\\includegraphics[width=0.85\\linewidth]{{{figure}.pdf}}",
-                f"\\caption{{{latex_escape('Margin t* = min_R λ_max(Π); black curve: margin = 0 (boundary of the feasible region); star: the paper operating point when on these axes.')}}}",
+                f"\\caption{{{latex_escape(MAP_CAPTION)}}}",
                 "\\label{fig:lmi-map}", "\\end{figure}"]
-    tex += ["\\subsection*{Errata}", "\\begin{itemize}"] + [f"\\item {latex_escape(e)}" for e in ERRATA] + ["\\end{itemize}"]
+    tex += (["\\subsection*{Errata}", "\\begin{itemize}"] + [f"\\item {latex_escape(e)}" for e in ERRATA]
+            + ["\\end{itemize}"])
     return "\n".join(md), latex_document("\n".join(tex), title="cac-design: LMI sweep")
 
 
@@ -193,7 +207,8 @@ def sweep_csv(sweep) -> str:
     w.writerow(keys)
     cols = [sweep.columns[k].tolist() for k in keys]
     for row in zip(*cols):
-        w.writerow(["true" if v is True else "false" if v is False else repr(v) if isinstance(v, float) else v for v in row])
+        w.writerow(["true" if v is True else "false" if v is False else
+                    repr(v) if isinstance(v, float) else v for v in row])
     return buf.getvalue()
 
 
@@ -216,6 +231,7 @@ def write_sweep(out_dir: str | Path, sweep, map_axes: tuple[str, ...] | list[str
     from ..analysis.lmi_plot import plot_map
 
     out = prepare_out_dir(out_dir, SWEEP_FILES, force)
-    paths = [atomic_write_text(out / "sweep.csv", sweep_csv(sweep)), atomic_write_json(out / "sweep.json", sweep_json(sweep))]
+    paths = [atomic_write_text(out / "sweep.csv", sweep_csv(sweep)),
+             atomic_write_json(out / "sweep.json", sweep_json(sweep))]
     paths += plot_map(sweep, out / "map", *map_axes)
     return paths + write_sweep_report(out, sweep, sources=sources)

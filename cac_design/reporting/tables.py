@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import re
-import unicodedata
 import shutil
 import subprocess
 import tempfile
+import unicodedata
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -25,7 +25,7 @@ _UNICODE = {
     "₃": r"$_3$", "₄": r"$_4$", "̇": "", "∫": r"$\int$", "‖": r"$\|$", "…": r"\ldots{}", "⇔": r"$\Leftrightarrow$",
     "⇒": r"$\Rightarrow$", "→": r"$\to$", "∈": r"$\in$", "∞": r"$\infty$", "±": r"$\pm$", "≈": r"$\approx$",
     "ₘ": r"$_m$", "ₛ": r"$_s$", "ᵢ": r"$_i$", "θ": r"$\theta$", "η": r"$\eta$", "μ": r"$\mu$", "κ": r"$\kappa$",
-    "δ": r"$\delta$", "Γ": r"$\Gamma$", "Δ": r"$\Delta$", "τ": r"$\tau$", "→": r"$\to$", "“": "``", "”": "''",
+    "δ": r"$\delta$", "Γ": r"$\Gamma$", "Δ": r"$\Delta$", "τ": r"$\tau$", "“": "``", "”": "''",
     "‘": "`", "’": "'", "–": "--", "—": "---",
 }
 
@@ -35,7 +35,7 @@ _ACCENTS = {"\u0307": "dot", "\u0303": "tilde", "\u0302": "hat", "\u0308": "ddot
 
 def latex_escape(text: object) -> str:
     """Escape text for LaTeX text mode (special characters and the Unicode used in our messages)."""
-    out = []
+    out: list[str] = []
     text = "".join(ch if ch in _UNICODE or ord(ch) < 128 else unicodedata.normalize("NFD", ch) for ch in str(text))
     for ch in text:
         if ch in _ACCENTS:  # combining accent: applied to the previous character, in math mode
@@ -72,7 +72,10 @@ def markdown_table(headers: Sequence[str], rows: Sequence[Sequence[object]], ali
     """A GitHub-flavoured Markdown table; ``align`` is a string of ``l``/``r``/``c`` per column."""
     align = align or "l" * len(headers)
     rule = {"l": ":---", "r": "---:", "c": ":---:"}
-    esc = (lambda s: str(s).replace("|", r"\|").replace("\n", " "))
+
+    def esc(s: object) -> str:
+        return str(s).replace("|", r"\|").replace("\n", " ")
+
     lines = ["| " + " | ".join(esc(h) for h in headers) + " |",
              "| " + " | ".join(rule[a] for a in align) + " |"]
     lines += ["| " + " | ".join(esc(fmt(c)) for c in row) + " |" for row in rows]
@@ -106,7 +109,8 @@ def latex_document(body: str, title: str = "", packages: Sequence[str] = ("bookt
     pre = ["\\documentclass[11pt]{article}", "\\usepackage[utf8]{inputenc}", "\\usepackage[T1]{fontenc}",
            "\\usepackage[margin=2.2cm]{geometry}"]
     pre += [f"\\usepackage{{{p}}}" for p in packages]
-    head = [f"\\title{{{latex_escape(title)}}}", "\\date{}", "\\begin{document}", "\\maketitle"] if title else ["\\begin{document}"]
+    head = ([f"\\title{{{latex_escape(title)}}}", "\\date{}", "\\begin{document}", "\\maketitle"] if title
+            else ["\\begin{document}"])
     return "\n".join(pre + head) + "\n" + body + "\n\\end{document}\n"
 
 
@@ -125,7 +129,8 @@ def compile_pdf(tex_path: str | Path, timeout: float = 120.0, out_dir: str | Pat
     if exe is None:
         raise CacError("pdflatex not found on PATH")
     dest = Path(out_dir) if out_dir else tex_path.parent
-    env = {"TEXINPUTS": f"{tex_path.parent}//:", "PATH": str(Path(exe).parent) + ":/usr/bin:/bin", "HOME": tempfile.gettempdir(),
+    env = {"TEXINPUTS": f"{tex_path.parent}//:", "PATH": str(Path(exe).parent) + ":/usr/bin:/bin",
+           "HOME": tempfile.gettempdir(),
            # reproducible PDFs: fixed dates (pdfTeX honours these) so that a rerun gives the same bytes
            "SOURCE_DATE_EPOCH": "0", "FORCE_SOURCE_DATE": "1"}
     with tempfile.TemporaryDirectory(prefix="cac-latex-") as tmp:

@@ -195,10 +195,12 @@ def _paper_arm(name: str, m1: float, m2: float, description: str) -> RobotSpec:
 
 PRESETS: dict[str, RobotSpec] = {
     "paper-master": _paper_arm(
-        "paper-master", 1.5, 0.75, "The paper's master: 2-link planar arm, point masses m1=1.5, m2=0.75 kg, l1=0.5, l2=0.3 m"
+        "paper-master", 1.5, 0.75,
+        "The paper's master: 2-link planar arm, point masses m1=1.5, m2=0.75 kg, l1=0.5, l2=0.3 m"
     ),
     "paper-slave": _paper_arm(
-        "paper-slave", 2.5, 1.5, "The paper's slave: 2-link planar arm, point masses m1=2.5, m2=1.5 kg, l1=0.5, l2=0.3 m"
+        "paper-slave", 2.5, 1.5,
+        "The paper's slave: 2-link planar arm, point masses m1=2.5, m2=1.5 kg, l1=0.5, l2=0.3 m"
     ),
 }
 
@@ -228,7 +230,8 @@ def spec_from_dict(data: dict, *, source: str = "spec") -> RobotSpec:
         raise InputError(source, data, "must be a table")
     unknown = sorted(set(data) - _TOP_KEYS)
     if unknown:
-        raise InputError(unknown[0], data[unknown[0]], f"unknown key in {source} (allowed: {', '.join(sorted(_TOP_KEYS))})")
+        raise InputError(unknown[0], data[unknown[0]],
+                         f"unknown key in {source} (allowed: {', '.join(sorted(_TOP_KEYS))})")
     for key in ("name", "links"):
         if key not in data:
             raise InputError(key, None, f"missing in {source}")
@@ -241,7 +244,8 @@ def spec_from_dict(data: dict, *, source: str = "spec") -> RobotSpec:
             raise InputError(f"links[{i}]", raw, "must be a table")
         bad = sorted(set(raw) - _LINK_KEYS)
         if bad:
-            raise InputError(f"links[{i}].{bad[0]}", raw[bad[0]], f"unknown key (allowed: {', '.join(sorted(_LINK_KEYS))})")
+            raise InputError(f"links[{i}].{bad[0]}", raw[bad[0]],
+                             f"unknown key (allowed: {', '.join(sorted(_LINK_KEYS))})")
         for key in ("length", "mass"):
             if key not in raw:
                 raise InputError(f"links[{i}].{key}", None, "missing")

@@ -83,12 +83,14 @@ def structural_certificates(model: DerivedModel) -> list[Certificate]:
     th = sp.Matrix(model.theta)
     checks = [
         ("Yo theta = M ddq + C dq + G (P4)", model.Yo * th - model.tau),
-        ("Y theta = M a + C b - G (eq. linearparametrization)", model.Y * th - (model.M * sp.Matrix(model.a) + C * sp.Matrix(model.b) - model.G)),
+        ("Y theta = M a + C b - G (eq. linearparametrization)",
+         model.Y * th - (model.M * sp.Matrix(model.a) + C * sp.Matrix(model.b) - model.G)),
         ("Y_Mdq theta = M dq", model.Y_Mdq * th - M * sp.Matrix(dq)),
         ("Y_CtG theta = C^T dq - G", model.Y_CtG * th - (C.T * sp.Matrix(dq) - model.G)),
     ]
     for name, diff in checks:
-        out.append(Certificate(name=name, holds=_is_zero_matrix(diff), method="exact: difference expands to 0 in the physical parameters"))
+        out.append(Certificate(name=name, holds=_is_zero_matrix(diff),
+                               method="exact: difference expands to 0 in the physical parameters"))
     ncols = model.Yo.shape[1]
     out.append(
         Certificate(
@@ -142,13 +144,14 @@ def inertia_bounds(model: DerivedModel, *, grid: int | None = None, rel_tol: flo
         return (Bound(value=float(ev[0]), exact=True, method="constant M"),
                 Bound(value=float(ev[-1]), exact=True, method="constant M"))
     if _affine_single_cos(Mnum, angles):
-        lo, hi = [], []
+        lows, highs = [], []
         for cval in (1, -1):
             ev = np.linalg.eigvalsh(np.array(Mnum.subs(sp.cos(angles[0]), cval), dtype=float))
-            lo.append(ev[0]); hi.append(ev[-1])
+            lows.append(ev[0])
+            highs.append(ev[-1])
         method = f"exact: M affine in cos({angles[0]}), extremes at cos = ±1 (convexity of lambda_max)"
-        return (Bound(value=float(min(lo)), exact=True, method=method, attained=float(min(lo))),
-                Bound(value=float(max(hi)), exact=True, method=method, attained=float(max(hi))))
+        return (Bound(value=float(min(lows)), exact=True, method=method, attained=float(min(lows))),
+                Bound(value=float(max(highs)), exact=True, method=method, attained=float(max(highs))))
     ev = _matrix_evaluator(Mnum, angles)
     # ρ^M exactly: for a planar chain with centres of mass on the link axes,
     # q̇ᵀM(q)q̇ = Σ_k m_k |Σ_a r_a φ̇_a e⊥(φ_a)|² + Σ_k I_k φ̇_k² ≤ Σ_k m_k (Σ_a r_a |φ̇_a|)² + Σ_k I_k φ̇_k²,
@@ -158,7 +161,8 @@ def inertia_bounds(model: DerivedModel, *, grid: int | None = None, rel_tol: flo
     folds = np.array(list(itertools.product((0.0, np.pi), repeat=len(angles))))
     rho_max = float(np.linalg.eigvalsh(ev(folds))[:, -1].max())
     hi = Bound(value=rho_max, exact=True, method=f"exact: max over the {len(folds)} stretched/folded poses "
-               "(q_k in {0, pi}), where the kinetic energy bound |sum r_a phidot_a e(phi_a)| <= sum r_a |phidot_a| is attained")
+               "(q_k in {0, pi}), where the kinetic energy bound |sum r_a phidot_a e(phi_a)| <= sum r_a |phidot_a| "
+               "is attained")
     lips = np.array([np.sqrt(sum(_abs_coeff_sum(sp.expand(e)) ** 2 for e in Mnum.diff(ang))) for ang in angles])
     val, attained, boxes, evals = _branch_and_bound(ev, lips, "min", grid=grid, rel_tol=rel_tol, max_evals=max_evals)
     names = ", ".join(map(str, angles))
@@ -263,7 +267,8 @@ def _abs_coeff_sum(e: sp.Expr) -> float:
 def coriolis_bound(model: DerivedModel, *, samples: int = 4000, seed: int = 7) -> Bound:
     """Property P3: c with ‖C(q, x)y‖ ≤ c‖x‖‖y‖ for all q (module docstring)."""
     n = model.dof
-    gam = sp.Matrix(n * n * n, 1, [model.numeric(model.christoffel[i][j][k]) for k in range(n) for j in range(n) for i in range(n)])
+    gam = sp.Matrix(n * n * n, 1, [model.numeric(model.christoffel[i][j][k])
+                                   for k in range(n) for j in range(n) for i in range(n)])
     angles = _angles(model, gam) if any(e != 0 for e in gam) else []
     fro2 = sp.expand(sum(e**2 for e in gam))
     if not angles:
@@ -276,8 +281,10 @@ def coriolis_bound(model: DerivedModel, *, samples: int = 4000, seed: int = 7) -
     for _ in range(min(samples, 400)):
         qv = rng.uniform(-np.pi, np.pi, n)
         T = np.array(f_gam(*qv), dtype=float).reshape(n, n, n)  # T[k, j, i]
-        x = rng.normal(size=n); x /= np.linalg.norm(x)
-        y = rng.normal(size=n); y /= np.linalg.norm(y)
+        x = rng.normal(size=n)
+        x /= np.linalg.norm(x)
+        y = rng.normal(size=n)
+        y /= np.linalg.norm(y)
         for _it in range(30):
             B = np.einsum("kji,i->kj", T, x)  # output k, input y_j
             u, s, vt = np.linalg.svd(B)
@@ -293,11 +300,14 @@ def coriolis_bound(model: DerivedModel, *, samples: int = 4000, seed: int = 7) -
         crit = [float(r) for r in sp.solve(sp.diff(fro2, ang), ang) if r.is_real]
         cand = [0.0, np.pi / 2, np.pi, -np.pi / 2] + crit
         val = float(np.sqrt(max(float(fnum(c)) for c in cand)))
-        return Bound(value=val, exact=False, method=f"max over {ang} of the Christoffel tensor's Frobenius norm (exact critical points); tight constant sampled {best_tight:.6g}", attained=best_tight)
+        return Bound(value=val, exact=False, method=f"max over {ang} of the Christoffel tensor's Frobenius norm (exact "
+                     f"critical points); tight constant sampled {best_tight:.6g}", attained=best_tight)
     bound = float(np.sqrt(sum(_abs_coeff_sum(sp.expand(e)) ** 2 for e in gam)))
-    return Bound(value=bound, exact=False, method=f"Frobenius norm with |sin|,|cos| <= 1 termwise; tight constant sampled {best_tight:.6g}", attained=best_tight)
+    return Bound(value=bound, exact=False, method="Frobenius norm with |sin|,|cos| <= 1 termwise; tight constant "
+                 f"sampled {best_tight:.6g}", attained=best_tight)
 
 
 def certify(model: DerivedModel) -> Certification:
     rmin, rmax = inertia_bounds(model)
-    return Certification(certificates=tuple(structural_certificates(model)), rho_min=rmin, rho_max=rmax, c=coriolis_bound(model))
+    return Certification(certificates=tuple(structural_certificates(model)), rho_min=rmin, rho_max=rmax,
+                         c=coriolis_bound(model))

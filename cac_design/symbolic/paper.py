@@ -76,7 +76,8 @@ def paper_errata(model: DerivedModel) -> list[Erratum]:
                 note = f"printed {key} disagrees with the Lagrangian derivation"
                 if _same(pr[key][idx].subs(model.g, 1), mat[idx].subs(model.g, 1)):
                     note += "; a term lacks the factor g"
-                out.append(Erratum(item=label, printed=str(sp.simplify(pr[key][idx])), corrected=str(sp.factor(mat[idx])),
+                out.append(Erratum(item=label, printed=str(sp.simplify(pr[key][idx])),
+                                   corrected=str(sp.factor(mat[idx])),
                                    note=note))
     # θ: compare entry by entry with the derived θ (same order as the paper when the preset
     # carries the paper's parameterization).
@@ -98,8 +99,11 @@ def paper_errata(model: DerivedModel) -> list[Erratum]:
     if any(e != 0 for e in resid):
         out.append(Erratum(item="Yo*theta (printed)", printed="Yo*theta = M ddq + C dq + G",
                            corrected=f"residual {[str(sp.factor(e)) for e in resid]}",
-                           note="with the printed theta the regression identity (P4) fails; with theta_2 = l1*l2*m2 it holds"))
+                           note="with the printed theta the regression identity (P4) fails; "
+                                "with theta_2 = l1*l2*m2 it holds"))
     out.append(Erratum(item="Y (eq. linearparametrization)", printed="not printed",
-                       corrected=f"Y = {[[str(e) for e in row] for row in model.Y.tolist()]} with a = lambda*e_v, b = lambda*e",
-                       note="derived: Y theta = M a + C(q, dq) b - G; e_v needs the remote velocity, so velocities travel through the channel"))
+                       corrected=f"Y = {[[str(e) for e in row] for row in model.Y.tolist()]} "
+                                 "with a = lambda*e_v, b = lambda*e",
+                       note="derived: Y theta = M a + C(q, dq) b - G; e_v needs the remote velocity, "
+                            "so velocities travel through the channel"))
     return out

@@ -21,7 +21,11 @@ import sympy as sp
 
 from ..errors import InputError
 
-_TOKEN = re.compile(r"\s*(?:(\d+\.\d*(?:[eE][-+]?\d+)?|\.\d+(?:[eE][-+]?\d+)?|\d+(?:[eE][-+]?\d+)?)|([A-Za-z_][A-Za-z_0-9]*)|(\*\*|[-+*/^()]))")
+_TOKEN = re.compile(
+    r"\s*(?:(\d+\.\d*(?:[eE][-+]?\d+)?|\.\d+(?:[eE][-+]?\d+)?|\d+(?:[eE][-+]?\d+)?)"  # number
+    r"|([A-Za-z_][A-Za-z_0-9]*)"  # name
+    r"|(\*\*|[-+*/^()]))"  # operator
+)
 _FUNCS = {"sin": sp.sin, "cos": sp.cos, "sqrt": sp.sqrt}
 
 

@@ -87,13 +87,15 @@ class BaseParameters:
         full = [[sp.Integer(0)] * n for _ in self.monomials]
         for m, col in zip(order, cols):
             if m not in index:
-                raise DerivationError(f"{what} contains the parameter monomial {m}, which the equations of motion do not")
+                raise DerivationError(
+                    f"{what} contains the parameter monomial {m}, which the equations of motion do not")
             full[index[m]] = col
         for d, combo in self.combos:
             for row in range(n):
                 diff = sp.expand(full[d][row] - sum(a * full[k][row] for k, a in combo))
                 if diff != 0:
-                    raise DerivationError(f"{what} does not depend on the base parameters only (column {self.monomials[d]})")
+                    raise DerivationError(
+                        f"{what} does not depend on the base parameters only (column {self.monomials[d]})")
         Y = sp.Matrix(n, len(self.kept), lambda r, c: full[self.kept[c]][r])
         return Y
 
@@ -227,7 +229,8 @@ def reparameterization(base: BaseParameters, theta: list[sp.Expr], names: list[s
         unused = [names[j] for j in range(len(theta)) if all(A[i, j] == 0 for i in range(A.rows))]
         detail = f" ({', '.join(unused)} do(es) not affect the dynamics)" if unused else ""
         raise DerivationError(
-            f"not a base: θ has {len(theta)} entries but the dynamics identify only {len(base.beta)} combinations" + detail,
+            f"not a base: θ has {len(theta)} entries but the dynamics identify only {len(base.beta)} combinations"
+            + detail,
             names,
         )
     return A
