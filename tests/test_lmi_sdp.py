@@ -178,3 +178,33 @@ def test_package_import_is_light():
     code = "import sys, cac_design.analysis as a; a.LmiInputs; a.margin_closed_form; print('cvxpy' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
     assert out == "False"
+
+
+def test_delay_margin_bisection_uses_numpy_certificates_for_inaccurate_solves(monkeypatch):
+    """Near the boundary Clarabel may return optimal_inaccurate: such a point counts only when numpy certifies it,
+    and an undecided midpoint ends the bisection with the bracket actually reached (still holding the closed form)."""
+    import cac_design.analysis.sdp as sdp_mod
+
+    x = paper(dof=3, rho_m=0.7432952632324845, rho_s=0.7432952632324845)
+    cf = delay_margin(x, method="closed-form").h_max
+    real = sdp_mod.get_sdp(3)
+
+    class Flaky:
+        def __init__(self, band):
+            self.band = band
+
+        def solve(self, inputs):
+            sol = real.solve(inputs)
+            if abs(inputs.h_m - cf) < self.band:  # certified or not, the solver says 'inaccurate' here
+                sol = dataclasses.replace(sol, status="optimal_inaccurate")
+                if self.band < 1e-3:  # and very near the boundary its answer is useless
+                    sol = dataclasses.replace(sol, R_m=1e-9 * np.eye(3), R_s=1e-9 * np.eye(3), Z=None)
+            return sol
+
+    monkeypatch.setattr(sdp_mod, "get_sdp", lambda dof, eps=None: Flaky(0.2))
+    m = delay_margin(x, method="both")  # every solve within 0.2 of the margin is 'inaccurate' but certified
+    assert m.sdp_bracket[0] <= cf <= m.sdp_bracket[1] and m.sdp_bracket[1] - m.sdp_bracket[0] <= 1e-7
+    monkeypatch.setattr(sdp_mod, "get_sdp", lambda dof, eps=None: Flaky(5e-4))
+    m = delay_margin(x, method="sdp")
+    lo, hi = m.sdp_bracket
+    assert lo <= cf <= hi and 1e-7 < hi - lo <= 4e-3 and m.tolerance == hi - lo  # honest, coarser accuracy

@@ -52,36 +52,86 @@ class DelayMargin:
                 "n_solves": self.n_solves}
 
 
-def _sdp_margin(inputs: LmiInputs, h: float, ratio: float) -> float:
+def _sdp_feasible(inputs: LmiInputs, h: float, ratio: float) -> bool | None:
+    """Is the LMI strictly feasible at h_m = h, h_s = ratio·h by the SDP (``None``: the solve cannot tell)?
+
+    An ``optimal`` solve decides by the sign of its margin.  An ``optimal_inaccurate`` one (Clarabel near the
+    boundary, mostly for n > 2) decides only when numpy certifies it: λ_max(Π(R)) < 0 for the returned R
+    (feasible) or a non-negative dual bound from its Z (infeasible); otherwise the point lies within the
+    solver's accuracy of the boundary and is undecided.
+    """
+    from .certificate import dual_bound, primal_check
     from .sdp import get_sdp
 
-    sol = get_sdp(inputs.dof).solve(dataclasses.replace(inputs, h_m=h, h_s=ratio * h))
-    if sol.status != "optimal" or sol.t is None:
-        raise SolverError(f"SDP status {sol.status} at h_m = {h!r} during the delay-margin bisection")
-    return sol.t
+    x = dataclasses.replace(inputs, h_m=h, h_s=ratio * h)
+    sol = get_sdp(inputs.dof).solve(x)
+    if sol.t is not None and sol.status == "optimal":
+        return sol.t < 0.0
+    if sol.t is not None and sol.status == "optimal_inaccurate" and sol.R_m is not None and sol.R_s is not None:
+        max_eig, min_r = primal_check(x, sol.R_m, sol.R_s)
+        if max_eig < 0.0 and min_r > 0.0:
+            return True
+        if sol.Z is not None and dual_bound(x, sol.Z) >= 0.0:
+            return False
+        return None
+    raise SolverError(f"SDP status {sol.status} at h_m = {h!r} during the delay-margin bisection")
+
+
+def _decided(inputs: LmiInputs, h: float, ratio: float) -> bool:
+    """:func:`_sdp_feasible`, where an undecided answer is a failure."""
+    ok = _sdp_feasible(inputs, h, ratio)
+    if ok is None:
+        raise SolverError(f"SDP cannot decide feasibility at h_m = {h!r} (inaccurate solve, no numpy certificate)")
+    return ok
 
 
 def _bisect_sdp(inputs: LmiInputs, ratio: float, tol: float) -> tuple[float, float, int]:
-    n = 0
+    """Bracket [lo, hi] of the delay margin: feasible at lo (or lo = 0), infeasible at hi.
+
+    Where midpoints are undecided (within the SDP's accuracy of the boundary) the bracket is shrunk from both
+    sides onto that undecided band instead, and its width is then the accuracy actually reached (> ``tol``).
+    """
+    n = 1
     lo, hi = 0.0, 1e-6
-    n += 1
-    if _sdp_margin(inputs, hi, ratio) >= 0.0:
+    if not _decided(inputs, hi, ratio):
         return 0.0, hi, n
     lo, hi = hi, 1.0
-    while True:
+    while True:  # double until a decided infeasible point; an undecided probe only moves on
         n += 1
-        if _sdp_margin(inputs, hi, ratio) >= 0.0:
+        ok = _sdp_feasible(inputs, hi, ratio)
+        if ok is False:
             break
-        lo, hi = hi, 2.0 * hi
+        if ok:
+            lo = hi
+        hi = 2.0 * hi
         if hi > 1e6:
             raise SolverError("delay-margin bisection found no infeasible h_m below 1e6")
-    while hi - lo > tol:
-        mid = 0.5 * (lo + hi)
-        n += 1
-        if _sdp_margin(inputs, mid, ratio) < 0.0:
-            lo = mid
-        else:
-            hi = mid
+    band: list[float] | None = None  # [u_lo, u_hi]: undecided points seen inside (lo, hi)
+    while True:
+        if band is None:
+            if hi - lo <= tol:
+                break
+            probes = [0.5 * (lo + hi)]
+        else:  # shrink (lo, u_lo) and (u_hi, hi): the bracket ends as tight as the SDP's accuracy allows
+            probes = [p for p, w in ((0.5 * (lo + band[0]), band[0] - lo), (0.5 * (band[1] + hi), hi - band[1]))
+                      if w > tol]
+            if not probes:
+                break
+        for h in probes:
+            if not lo < h < hi:
+                continue
+            n += 1
+            ok = _sdp_feasible(inputs, h, ratio)
+            if ok is None:
+                band = [min(h, band[0]), max(h, band[1])] if band else [h, h]
+                continue
+            if ok:
+                lo = h
+            else:
+                hi = h
+            if band is not None and not (lo < band[0] and band[1] < hi):
+                band = [u for u in band if lo < u < hi] or None
+                band = None if band is None else [min(band), max(band)]
     return lo, hi, n
 
 
