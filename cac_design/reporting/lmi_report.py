@@ -192,7 +192,7 @@ SWEEP_FILES = ("sweep.csv", "sweep.json", "map.png", "map.pdf", "report.md", "re
 def write_lmi_check(out_dir: str | Path, record: dict, force: bool = False) -> list[Path]:
     """Write ``result.json``, ``report.md``, ``report.tex`` of a :func:`cac_design.analysis.lmi.lmi_record`.
 
-    Refuses (``InputError`` naming ``--out``) to overwrite existing files unless ``force``.
+    Refuses (``InputError`` naming ``out``) to overwrite existing files unless ``force``.
     """
     out = prepare_out_dir(out_dir, SINGLE_FILES, force)
     paths = write_lmi_report(out, record, record.get("sources"), record.get("h_max_detail"))
