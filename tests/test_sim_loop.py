@@ -1,4 +1,5 @@
-"""The closed loop against independent truth: tolerance convergence, a second method, z-identity, passivity, events."""
+"""The closed loop against independent truth: tolerance convergence, a second method, z-identity, passivity, events,
+and the compiled engine against the Python reference engine."""
 
 import dataclasses
 import json
@@ -8,10 +9,13 @@ import pytest
 
 from cac_design.cli import main
 from cac_design.codegen import build_model
+from cac_design.codegen.compiler import have_compiler
 from cac_design.sim import SimStatus, simulate
-from cac_design.sim.symlinalg import unpack_sym_np
+from cac_design.sim.controllers import unpack_sym_np
 from cac_design.spec.scenario import (PRESETS, BaselineGains, BaselineSpec, EnvironmentSpec,
                                       IntegratorSpec, OutputSpec, scenario_to_toml)
+
+needs_cc = pytest.mark.skipif(not have_compiler(), reason="no C compiler")
 
 
 @pytest.fixture(scope="module")
@@ -33,7 +37,7 @@ def test_tolerance_tightening_converges(models):
     out = {}
     for rtol in (1e-6, 1e-7):
         sc = _sc(horizon=20.0, integrator=IntegratorSpec(rtol=rtol, atol=rtol * 1e-2))
-        r = simulate(sc, models=models, compile=False)
+        r = simulate(sc, models=models)
         assert r.status is SimStatus.OK
         out[rtol] = r
     a, b = out[1e-6], out[1e-7]
@@ -46,19 +50,35 @@ def test_tolerance_tightening_converges(models):
 
 
 def test_second_method_scipy_bdf_agrees(models):
-    g = BaselineGains()
     for ctl, horizon in (("baseline", 8.0), ("cac", 3.0)):
         res = {}
         for method in ("rodas4", "scipy-bdf"):
             sc = _sc(horizon=horizon, controller=ctl, integrator=IntegratorSpec(method=method, rtol=1e-8, atol=1e-10))
-            r = simulate(sc, models=models, compile=False)
+            r = simulate(sc, models=models)
             assert r.status is SimStatus.OK, r.message
             res[method] = r
         a, b = res["rodas4"], res["scipy-bdf"]
-        q = [c for c in a.columns if c[:2] in ("qm", "qs")]
+        q = [c for c in a.columns if c[:2] in ("qm", "qs") and c[2:].isdigit()]
         qa = np.array([a.column(c)[-1] for c in q])
         qb = np.array([b.column(c)[-1] for c in q])
         assert np.max(np.abs(qa - qb)) < 1e-6 * max(1.0, np.abs(qb).max()) + 1e-8, (ctl, qa - qb)
+
+
+@needs_cc
+@pytest.mark.parametrize("ctl,kw", [("cac", {}), ("cac", {"variant": "exact", "prediction": "filtered"}),
+                                    ("baseline", {})])
+def test_compiled_engine_matches_python_engine(models, ctl, kw):
+    # same scenario, same tolerance: the structured C linear algebra (Schur complement, Gram assembly,
+    # Sherman-Morrison for mu) against dense AD Jacobians and LAPACK in the Python engine
+    sc = _sc("B", horizon=3.0, controller=ctl, environment=EnvironmentSpec(kind="wall", position=0.01),
+             integrator=IntegratorSpec(rtol=1e-7, atol=1e-9))
+    rc = simulate(sc, models=models, compile=True, **kw)
+    rp = simulate(sc, models=models, compile=False, **kw)
+    assert rc.summary["integrator"]["engine"] == "compiled" and rp.summary["integrator"]["engine"] == "python"
+    # the same algorithm: the step sequences agree up to a rounding-level decision (err ≈ 1, a retaken event step)
+    assert abs(rc.summary["integrator"]["steps"] - rp.summary["integrator"]["steps"]) <= 3
+    assert rc.summary["contact_events"] and len(rc.summary["contact_events"]) == len(rp.summary["contact_events"])
+    assert np.abs(rc.data - rp.data).max() < 1e-7 * (1 + np.abs(rp.data).max())
 
 
 def _z_gap(r, tag, variant, th_true, P0=1.0):
@@ -80,7 +100,7 @@ def _z_gap(r, tag, variant, th_true, P0=1.0):
 def test_z_identity_exact_and_printed_violation(models):
     for variant in ("exact", "printed"):
         sc = _sc(horizon=3.0, integrator=IntegratorSpec(rtol=1e-8, atol=1e-10))
-        r = simulate(sc, models=models, compile=False, variant=variant)
+        r = simulate(sc, models=models, variant=variant)
         assert r.status is SimStatus.OK
         for tag, mf in (("m", models[0]), ("s", models[1])):
             gap, closed = _z_gap(r, tag, variant, mf.theta)
@@ -100,14 +120,14 @@ def test_baseline_energy_balance_true_parameters(models):
              initial=dataclasses.replace(PRESETS["A"].initial, theta_hat_m=tuple(mm.theta), theta_hat_s=tuple(ms.theta)),
              operator=dataclasses.replace(PRESETS["A"].operator, kind="sine", amplitude=10.0, frequency=0.5),
              integrator=IntegratorSpec(rtol=1e-9, atol=1e-11), output=OutputSpec(dt=2e-4))
-    r = simulate(sc, models=models, compile=False)
+    r = simulate(sc, models=models)
     assert r.status is SimStatus.OK
     t = r.t
     hist = r.history
     from cac_design.sim import delays
 
     Tm, Ts = delays.paper_master(), delays.paper_slave()
-    for tag, mf, remote_idx, T in (("m", mm, slice(4, 6), Ts), ("s", ms, slice(0, 2), Tm)):
+    for tag, mf, T in (("m", mm, Ts), ("s", ms, Tm)):
         X = r.states
         q, dq = X[:, r.slices[f"q_{tag}"]], X[:, r.slices[f"dq_{tag}"]]
         rem = hist.evaluate(t - T.value(t))
@@ -126,14 +146,13 @@ def test_baseline_energy_balance_true_parameters(models):
 def test_wall_contact_is_located(models):
     sc = _sc("B", horizon=6.0, controller="baseline", force_scale=1.0,
              environment=EnvironmentSpec(kind="wall", position=0.05))
-    r = simulate(sc, models=models, compile=False)
+    r = simulate(sc, models=models)
     assert r.status is SimStatus.OK
     ev = r.summary["contact_events"]
     assert ev and ev[0][1] == "contact"
     gap = r.column("wall_gap")
     # once in contact the penetration is small (10^4 N/m against ~tens of N)
     assert 0 < gap.max() < 0.02
-    i = np.searchsorted(r.t, ev[0][0])
     assert abs(np.interp(ev[0][0], r.t, gap)) < 1e-4
     assert r.summary["Delta_J"]["Delta_f"] is not None
 
@@ -142,14 +161,14 @@ def test_divergence_is_reported(models, tmp_path):
     g = BaselineGains(Gamma=1e9)
     sc = _sc(horizon=2.0, controller="baseline", baseline=BaselineSpec(master=g, slave=g),
              integrator=IntegratorSpec(max_steps=300))
-    r = simulate(sc, models=models, compile=False)
+    r = simulate(sc, models=models)
     assert r.status is SimStatus.FAILED
     assert "t = " in r.message and "'" in r.message  # names the time and the signal
     assert r.t.size >= 1 and r.summary["status"] == "failed"
     f = tmp_path / "bad.toml"
     f.write_text(scenario_to_toml(sc))
     out = tmp_path / "o"
-    assert main(["simulate", "--config", str(f), "--out", str(out), "--no-compile", "--no-figures"]) == 1
+    assert main(["simulate", "--config", str(f), "--out", str(out), "--no-figures"]) == 1
     assert json.loads((out / "summary.json").read_text())["status"] == "failed"
 
 
@@ -158,7 +177,7 @@ def test_cli_columns_exit_codes_and_no_clobber(tmp_path, capsys):
     f = tmp_path / "s.toml"
     f.write_text(scenario_to_toml(sc))
     out = tmp_path / "run"
-    assert main(["simulate", "--config", str(f), "--out", str(out), "--no-compile"]) == 0
+    assert main(["simulate", "--config", str(f), "--out", str(out)]) == 0
     header = (out / "trajectory.csv").read_text().splitlines()[0].split(",")
     n, p = 2, 5
     design = (["t"] + [f"qm{i}" for i in range(1, n + 1)] + [f"dqm{i}" for i in range(1, n + 1)]
@@ -173,57 +192,39 @@ def test_cli_columns_exit_codes_and_no_clobber(tmp_path, capsys):
     assert summ["status"] == "ok" and summ["delays"]["master"]["d"] == pytest.approx(0.9)
     assert (out / "joints.png").exists()
     before = (out / "trajectory.csv").read_text()
-    assert main(["simulate", "--config", str(f), "--out", str(out), "--no-compile"]) == 2
+    assert main(["simulate", "--config", str(f), "--out", str(out)]) == 2
     assert "--force" in capsys.readouterr().err
     assert (out / "trajectory.csv").read_text() == before
     assert main(["simulate", "--scenario", "Z", "--out", str(tmp_path / "z")]) == 2
+    assert "--scenario" in capsys.readouterr().err
 
 
 @pytest.mark.slow
 def test_wall_event_location_agrees_with_switching_bdf(models):
     # RODAS4 steps onto y = wall (located event); SciPy BDF switches the wall force inside the RHS.
     sc = _sc("B", horizon=6.0, controller="baseline", environment=EnvironmentSpec(kind="wall", position=0.05))
-    ra = simulate(dataclasses.replace(sc, integrator=IntegratorSpec(rtol=1e-9, atol=1e-11)), models=models,
-                  compile=False)
+    ra = simulate(dataclasses.replace(sc, integrator=IntegratorSpec(rtol=1e-9, atol=1e-11)), models=models)
     rb = simulate(dataclasses.replace(sc, integrator=IntegratorSpec(method="scipy-bdf", rtol=1e-8, atol=1e-10)),
-                  models=models, compile=False)
+                  models=models)
     assert ra.summary["contact_events"] and ra.status is SimStatus.OK and rb.status is SimStatus.OK
     for c in ("qm1", "qm2", "qs1", "qs2"):
         assert np.abs(ra.column(c) - rb.column(c)).max() < 1e-7
 
 
 def test_filtered_regressor_identity_along_a_run(models):
-    # The Remark: W[tau + F] = (a Y_Mdq - a W[Y_Mdq] - W[Y_CtG]) theta with the true theta, so the filtered
-    # prediction error evaluated with theta (not theta_hat) must vanish along the trajectory.
+    # The Remark: W[tau + F] = (a Y_Mdq - a W[Y_Mdq] - W[Y_CtG]) theta = (a Y_Mdq - V) theta with the true theta,
+    # V = W[a Y_Mdq + Y_CtG]: the filtered prediction error evaluated with theta (not theta_hat) must vanish.
     sc = _sc(horizon=4.0, integrator=IntegratorSpec(rtol=1e-9, atol=1e-11),
              cac=dataclasses.replace(PRESETS["A"].cac, prediction="filtered"))
-    r = simulate(sc, models=models, compile=False)
+    r = simulate(sc, models=models)
     assert r.status is SimStatus.OK
     a = sc.cac.filter_pole
     for tag, mf in (("m", models[0]), ("s", models[1])):
         X = r.states
         q, dq = X[:, r.slices[f"q_{tag}"]], X[:, r.slices[f"dq_{tag}"]]
         yw = X[:, r.slices[f"yw_{tag}"]]
-        Wm = X[:, r.slices[f"Wm_{tag}"]].reshape(-1, 5, 2).transpose(0, 2, 1)  # column-major n x p
-        Wc = X[:, r.slices[f"Wc_{tag}"]].reshape(-1, 5, 2).transpose(0, 2, 1)
+        V = X[:, r.slices[f"V_{tag}"]].reshape(-1, 5, 2).transpose(0, 2, 1)  # column-major n x p
         Ym = np.array([np.array(mf.Y_Mdq(a_, b_)) for a_, b_ in zip(q, dq)])
-        Yw = a * Ym - a * Wm - Wc
-        res = yw - Yw @ mf.theta
+        res = yw - (a * Ym - V) @ mf.theta
         assert np.abs(yw).max() > 1.0  # the filter carries the gravity load
         assert np.abs(res).max() < 1e-6 * np.abs(yw).max()
-
-
-@pytest.mark.needs_compiler
-def test_compiled_step_matches_casadi_sx(models, tmp_path):
-    from cac_design.sim.compile import have_compiler
-
-    if not have_compiler():
-        pytest.skip("no C compiler")
-    sc = _sc(horizon=3.0, controller="baseline")
-    rc = simulate(sc, models=models, compile=True, cache_dir=tmp_path)
-    rs = simulate(sc, models=models, compile=False)
-    assert rc.summary["integrator"]["backend"] == "compiled-c"
-    assert any(tmp_path.iterdir())
-    assert np.abs(rc.data - rs.data).max() < 1e-9 * (1 + np.abs(rs.data).max())
-    rc2 = simulate(sc, models=models, compile=True, cache_dir=tmp_path)  # in-process cache
-    assert np.array_equal(rc2.data, rc.data)

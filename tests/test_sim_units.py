@@ -1,91 +1,189 @@
-"""Units of the simulator: λ_min iteration vs LAPACK, RODAS4 order, dense history with T shorter than a step, delays."""
+"""Units of the simulator: the engine's forgetting factor against LAPACK, the block structure the engine relies on,
+signals against the profiles they encode, the dense history with T shorter than a step, delay bounds."""
 
 import casadi as ca
 import numpy as np
 import pytest
+from scipy.interpolate import PchipInterpolator
 
+from cac_design.codegen import build_model
+from cac_design.codegen.compiler import have_compiler
 from cac_design.errors import InputError
-from cac_design.sim import delays, rodas
-from cac_design.sim.history import DenseHistory
-from cac_design.sim.symlinalg import (inv_norm, jacobi_eig_min, lambda_min_grad_packed, pack_sym_np,
-                                      unpack_sym)
+from cac_design.sim import delays, forces
+from cac_design.sim.blocks import AuxLayout, BlockStructure, ParamBuilder, build_libraries, kernels
+from cac_design.sim.controllers import ProposedController, pack_sym_np, tri_indices, unpack_sym_np
+from cac_design.sim.engine_py import forgetting_factor
+from cac_design.sim.history import DenseHistory, dense_eval
+from cac_design.sim.system import BlockInstance, DelaySystem
+
+needs_cc = pytest.mark.skipif(not have_compiler(), reason="no C compiler")
 
 
-@pytest.fixture(scope="module")
-def lmin_fun():
-    v = ca.SX.sym("v", 15)
-    A = unpack_sym(v, 5)
-    lm, vec = jacobi_eig_min(A, 5)
-    lm_only, _ = jacobi_eig_min(A, 5, vectors=False)
-    return ca.Function("f", [v], [lm, vec, lambda_min_grad_packed(vec, 5), lm_only, inv_norm(A, 5, "frobenius")])
+def _aux_block(p: int, compiled: bool):
+    """A block whose tail is (P_d, s) and whose core is a dummy state: exposes the engine's mu(x)."""
+    nt = p * (p + 1) // 2
+    y = ca.SX.sym("y", 1)
+    w = ca.SX.sym("w", nt + 1)
+    pb = ParamBuilder("t")
+    mu0, kap, P0 = pb.add("mu0"), pb.add("kappa0"), pb.add("P0", p)
+    mu = ca.SX.sym("mu")
+    x = ca.vertcat(y, w)
+    lay = pb.layout()
+    bs = BlockStructure(key=("aux-test", p), x=x, u=ca.SX(0, 1), p=pb.vector(), aux=mu,
+                        xdot=ca.vertcat(-y + 0 * (mu0 + kap + ca.sum1(P0)), -mu * w), ny=1,
+                        aux_layout=AuxLayout(p=p, pd_offset=1, s_index=1 + nt, par_mu0=lay.index("mu0"),
+                                             par_kappa0=lay.index("kappa0"), par_P0=lay.index("P0")),
+                        params=lay, state_names=tuple(f"x{i}" for i in range(x.numel())))
+    (lib,) = build_libraries([(bs.key, lambda: bs, "aux test")], compiled=compiled)
+    return lib, lay
 
 
+def _spd(rng, p, kind):
+    b = rng.uniform(0.1, 2)
+    ev = {"equal": np.full(p, b), "diagonal": rng.uniform(0.1, 3, p), "spread": 10 ** rng.uniform(-1, 4, p),
+          "triple": np.r_[b, b, b, 10 ** rng.uniform(0, 4, p - 3)],
+          "near-double": np.r_[b, b * (1 + 1e-6), 10 ** rng.uniform(0, 4, p - 2)]}[kind]
+    Q = np.eye(p) if kind == "diagonal" else np.linalg.qr(rng.normal(size=(p, p)))[0]
+    M = (Q * ev) @ Q.T
+    return (M + M.T) / 2
+
+
+@needs_cc
+@pytest.mark.parametrize("p", [5, 27])
 @pytest.mark.parametrize("kind", ["equal", "diagonal", "spread", "triple", "near-double"])
-def test_lambda_min_against_lapack(lmin_fun, kind):
-    rng = np.random.default_rng(1)
-    for _ in range(60):
-        b = rng.uniform(0.1, 2)
-        ev = {"equal": np.full(5, b), "diagonal": rng.uniform(0.1, 3, 5), "spread": 10 ** rng.uniform(-1, 4, 5),
-              "triple": np.r_[b, b, b, 10 ** rng.uniform(0, 4, 2)],
-              "near-double": np.r_[b, b * (1 + 1e-6), 10 ** rng.uniform(0, 4, 3)]}[kind]
-        Q = np.eye(5) if kind == "diagonal" else np.linalg.qr(rng.normal(size=(5, 5)))[0]
-        M = (Q * ev) @ Q.T
-        M = (M + M.T) / 2
-        val, vec, grad, val2, fro = (np.array(r).ravel() for r in lmin_fun(pack_sym_np(M)))
+@pytest.mark.parametrize("norm", ["spectral", "frobenius"])
+def test_engine_forgetting_factor_against_lapack(p, kind, norm):
+    from cac_design.sim.engine_c import CEngine
+    from cac_design.sim.tableau import RODAS4, StepControl
+
+    lib, lay = _aux_block(p, compiled=True)
+    rng = np.random.default_rng(p)
+    P0 = rng.uniform(0.2, 1.0, p)
+    par = lay.pack({"mu0": 1.3, "kappa0": 0.1, "P0": P0})
+    nx = 1 + p * (p + 1) // 2 + 1
+    blk = BlockInstance(name="t", lib=lib, par=par, x0=np.zeros(nx), slots=(), aux_kind=norm)
+    eng = CEngine(DelaySystem(blocks=(blk,)), RODAS4, StepControl(), rtol=1e-6, atol=1e-8, h0=1e-3, hmax=1.0,
+                  t_end=1.0, max_steps=10)
+    layout = {"p": p, "pd_offset": 1, "s_index": nx - 1, "par_mu0": lay.index("mu0"),
+              "par_kappa0": lay.index("kappa0"), "par_P0": lay.index("P0")}
+    eps = np.finfo(float).eps
+    for _ in range(8):
+        M = _spd(rng, p, kind)
+        s = rng.uniform(0.0, 0.5)
+        x = np.r_[0.3, pack_sym_np(M - s * np.diag(P0)), s]  # P = unpack(P_d) + s diag(P0) = M
+        mu, g = eng.aux(0, x)
+        mu_np, g_np = forgetting_factor(x, par, layout, norm, grad=True)
         w = np.linalg.eigvalsh(M)
-        # backward-stable accuracy: |error| <= few eps * ||M||
-        assert abs(val[0] - w[0]) <= 50 * np.finfo(float).eps * w[-1]
-        assert val2[0] == val[0]
-        assert np.linalg.norm(M @ vec - val[0] * vec) <= 50 * np.finfo(float).eps * w[-1]
-        assert np.linalg.norm(vec) == pytest.approx(1.0, abs=1e-12)
-        assert fro[0] == pytest.approx(np.linalg.norm(np.linalg.inv(M)), rel=1e-10)
-        if w[1] - w[0] > 1e-3 * w[0]:  # simple eigenvalue: the analytic gradient equals a finite difference
-            k = 3
-            e = np.zeros(15)
-            e[k] = 1e-4 * min(w[0], w[1] - w[0])
-            fd = (np.linalg.eigvalsh(unpack_sym_np_(pack_sym_np(M) + e))[0]
-                  - np.linalg.eigvalsh(unpack_sym_np_(pack_sym_np(M) - e))[0]) / (2 * e[k])
-            assert grad[k] == pytest.approx(fd, rel=1e-6, abs=1e-9)
+        nrm = 1 / w[0] if norm == "spectral" else np.linalg.norm(np.linalg.inv(M))
+        assert mu == pytest.approx(1.3 * (1 - 0.1 * nrm), rel=1e-12, abs=200 * eps * nrm * (w[-1] / w[0]))
+        assert mu == pytest.approx(mu_np, rel=1e-10, abs=1e-10 * abs(nrm))
+        if norm == "frobenius" or w[1] - w[0] > 1e-3 * w[0]:  # the gradient exists (simple eigenvalue)
+            np.testing.assert_allclose(g, g_np, rtol=1e-7, atol=1e-9 * np.abs(g_np).max())
+            k = 1 + 3  # a finite difference in one packed entry of P_d
+            h = 1e-4 * min(w[0], w[1] - w[0] if norm == "spectral" else w[0])  # above the rounding noise of λ (ε‖P‖)
+            xp, xm = x.copy(), x.copy()
+            xp[k] += h
+            xm[k] -= h
+            fd = (eng.aux(0, xp)[0] - eng.aux(0, xm)[0]) / (2 * h)
+            # the difference quotient's own error: rounding of mu (relative ~ eps cond(P) of its kappa-term) / h
+            noise = 100 * eps * (w[-1] / w[0]) * 1.3 * 0.1 * nrm / h
+            assert g[k] == pytest.approx(fd, rel=1e-5, abs=noise + 1e-8 * abs(g).max())
+        else:  # degenerate λ_min: any unit vector of its eigenspace; the gradient is then v vᵀ-shaped
+            G = unpack_sym_np(g[1:-1], p)
+            G[np.triu_indices(p, 1)] /= 2
+            G = np.triu(G) + np.triu(G, 1).T
+            c = 1.3 * 0.1 / w[0] ** 2
+            assert np.trace(G) == pytest.approx(c, rel=1e-6)  # ∂λ/∂P = v vᵀ has trace 1
+    eng.close()
 
 
-def unpack_sym_np_(v):
-    from cac_design.sim.symlinalg import unpack_sym_np
+def test_gram_tail_is_what_the_engine_assumes():
+    # the compiled engine forms ∂ẇ/∂y from G and dG/dy (pack(GᵀdG + dGᵀG)); check it against AD of the
+    # whole right-hand side at random states of the paper robot's proposed-controller block
+    mf = build_model("paper-master")
+    for variant, prediction in (("printed", "ideal"), ("exact", "filtered")):
+        bs = ProposedController(variant=variant, prediction=prediction).build_side(mf, "m")
+        funs, meta = kernels(bs)
+        jfull = ca.Function("jf", [bs.x, bs.u, bs.p, bs.aux], [ca.jacobian(bs.xdot, bs.x)])
+        rng = np.random.default_rng(2)
+        ny, nx, p = meta["ny"], meta["nx"], mf.n_params
+        for _ in range(3):
+            x, u, par = rng.normal(size=nx), rng.normal(size=meta["nu"]), rng.uniform(0.2, 2, meta["np"])
+            J = np.array(jfull(x, u, par, 0.4))
+            out = funs["jac"](x, u, par, 0.4, np.zeros(meta["nu"]))
+            G = np.array(out[6]).reshape(meta["pg"], meta["ng"]).T
+            col, row = meta["dg"]
+            dGv = np.array(out[7]).ravel()
+            Jwy = np.zeros((nx - ny, ny))
+            for c in range(ny):
+                dGc = np.zeros(meta["ng"] * meta["pg"])
+                dGc[row[col[c]:col[c + 1]]] = dGv[col[c]:col[c + 1]]
+                H = G.T @ dGc.reshape(meta["pg"], meta["ng"]).T
+                Jwy[:-1, c] = [H[a, b] + H[b, a] for a, b in tri_indices(p)]
+            np.testing.assert_allclose(Jwy, J[ny:, :ny], rtol=1e-12, atol=1e-12 * np.abs(J).max())
+            dww = J[ny:, ny:]
+            assert np.allclose(dww, np.diag(np.diag(dww)))  # diagonal tail, as the engine requires
 
-    return unpack_sym_np(v, 5)
+
+def test_sinusoid_signal_is_the_closed_form():
+    d = delays.paper_master()
+    t = np.linspace(-1, 25, 1001)
+    np.testing.assert_allclose(d.value(t), 0.3 + 0.2 * np.sin(2 * t) + 0.1 * np.sin(5 * t), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(d.rate(t), 0.4 * np.cos(2 * t) + 0.5 * np.cos(5 * t), rtol=0, atol=1e-14)
+    np.testing.assert_allclose(d.rate2(t), -0.8 * np.sin(2 * t) - 2.5 * np.sin(5 * t), rtol=0, atol=1e-14)
 
 
-def test_rodas4_is_fourth_order():
-    x = ca.SX.sym("x", 2)
-    u = ca.SX.sym("u", 1)
-    st = rodas.build_step(x, u, ca.vertcat(x[1], -ca.sin(x[0]) + 0.3 * ca.cos(u[0])))
+def test_force_pieces_follow_the_step_midpoint():
+    f = forces.PulseForce(amplitude=100.0, onset=2.0, duration=4.0)
+    # a step ending exactly on the onset uses the left limit; grids are right-continuous
+    assert f.scalar(np.array([2.0]), ref=1.9)[0] == 0.0
+    assert f.scalar(np.array([2.0]))[0] == 100.0
+    assert f.scalar(np.array([6.0]), ref=5.99)[0] == 100.0 and f.scalar(np.array([6.0]))[0] == 0.0
+    s = forces.SineForce(amplitude=3.0, frequency=0.5, phase=0.2, onset=1.0)
+    t = np.linspace(0, 5, 101)
+    np.testing.assert_allclose(s.scalar(t), np.where(t >= 1, 3 * np.sin(np.pi * (t - 1) + 0.2), 0.0), atol=1e-15)
+    r = forces.RampForce(amplitude=10.0, onset=1.0, rise_time=2.0)
+    np.testing.assert_allclose(r.scalar(t), np.clip((t - 1) * 5.0, 0, 10), atol=1e-14)
 
-    def run(N, T=2.0):
-        h, xx, t = T / N, np.array([1.0, 0.0]), 0.0
-        for _ in range(N):
-            xx = np.array(st(xx, h, (t + rodas.C * h)[None, :], np.array([1.0]), 1e-6, 1e-9)[0]).ravel()
-            t += h
-        return xx
 
-    ref = run(4000)
-    e = [np.abs(run(N) - ref).max() for N in (20, 40, 80)]
-    rates = np.log2(np.array(e[:-1]) / np.array(e[1:]))
-    assert np.all(rates > 3.8)
+def test_recorded_traces_are_pchip(tmp_path):
+    f = tmp_path / "d.csv"
+    f.write_text("t,T\n0,0.1\n1,0.3\n2,0.2\n3,0.25\n")
+    d = delays.load_delay_csv(f)
+    pp = PchipInterpolator([0, 1, 2, 3], [0.1, 0.3, 0.2, 0.25])
+    t = np.linspace(0, 3, 301)
+    np.testing.assert_allclose(d.value(t), pp(t), atol=1e-15)
+    np.testing.assert_allclose(d.rate(t[1:-1]), pp.derivative()(t[1:-1]), atol=1e-13)
+    assert d.value(np.array([-1.0, 5.0])).tolist() == [0.1, 0.25] and d.rate(np.array([5.0]))[0] == 0.0
+    b = d.check(3.0, "delay_master")
+    tt = np.linspace(0, 3, 300001)
+    assert b.d == pytest.approx(np.abs(d.rate(tt)).max(), rel=1e-6)
+    assert b.h == pytest.approx(0.3)
+    g = tmp_path / "g.csv"
+    g.write_text("0,0.1\n0.1,0.3\n")  # slope 2 > 1
+    with pytest.raises(InputError, match="d < 1"):
+        delays.load_delay_csv(g).check(1.0, "delay_master")
+    ff = tmp_path / "f.csv"
+    ff.write_text("t,F\n1,0\n2,5\n3,0\n")
+    fr = forces.load_force_csv(ff)
+    assert fr.scalar(np.array([0.5, 3.5]), ref=None).tolist() == [0.0, 0.0]
+    assert fr.scalar(np.array([2.0]))[0] == pytest.approx(5.0)
 
 
 def test_history_uses_current_step_when_delay_shorter_than_step():
     hist = DenseHistory(np.array([0.0]))
     # accepted step [0, 0.1] of x = t exactly: x0 = 0, x1 = 0.1, c3 = c4 = 0
-    hist.append(0.0, 0.1, np.array([0.0]), np.array([0.1]), np.array([0.0]), np.array([0.0]))
-    # provisional step [0.1, 0.3] of x = t^2-like polynomial
-    x0, x1, c3, c4 = np.array([0.1]), np.array([0.5]), np.array([0.2]), np.array([0.05])
-    hist.set_provisional((0.1, 0.2, x0, x1, c3, c4))
+    hist.append(0.0, 0.1, np.array([[0.0], [0.1], [0.0], [0.0]]))
+    # provisional step [0.1, 0.3]
+    c = np.array([[0.1], [0.5], [0.2], [0.05]])
+    hist.prov = (0.1, 0.2, c)
     tau = np.array([-0.5, 0.05, 0.1 + 0.2 * 0.3])  # before 0, in the accepted step, inside the current step
     v, d = hist.query(tau, np.array([0]))
     assert v[0, 0] == 0.0 and d[0, 0] == 0.0
     assert v[1, 0] == pytest.approx(0.05)
     assert d[1, 0] == pytest.approx(1.0)
-    assert v[2, 0] == pytest.approx(rodas.dense_eval(x0, x1, c3, c4, 0.3)[0])
-    hist.set_provisional(None)  # without it: extrapolation of the last accepted step
+    assert v[2, 0] == pytest.approx(dense_eval(c[0], c[1], c[2], c[3], 0.3)[0])
+    hist.prov = None  # without it: extrapolation of the last accepted step
     v, _ = hist.query(np.array([0.16]), np.array([0]))
     assert v[0, 0] == pytest.approx(0.16)
 
@@ -98,36 +196,4 @@ def test_paper_delay_bounds():
     assert bm.t_min == pytest.approx(0.0074448, abs=1e-6)  # the ~7 ms dip near t = 8.5 s
     t = np.linspace(0, 20, 400001)
     assert bs.h == pytest.approx(delays.paper_slave().value(t).max(), abs=1e-9)
-
-
-def test_recorded_delay_and_assumption_1(tmp_path):
-    f = tmp_path / "d.csv"
-    f.write_text("t,T\n0,0.1\n1,0.3\n2,0.2\n3,0.25\n")
-    d = delays.load_delay_csv(f)
-    b = d.check(3.0, "delay_master")
-    tt = np.linspace(0, 3, 300001)
-    assert b.d == pytest.approx(np.abs(d.rate(tt)).max(), rel=1e-6)
-    assert b.h == pytest.approx(0.3)
-    g = tmp_path / "g.csv"
-    g.write_text("0,0.1\n0.1,0.3\n")  # slope 2 > 1
-    with pytest.raises(InputError, match="d < 1"):
-        delays.load_delay_csv(g).check(1.0, "delay_master")
-
-
-def test_fast_history_path_matches_generic():
-    rng = np.random.default_rng(5)
-    nx = 6
-    tx = np.array([4, 1, 2])
-    hist = DenseHistory(rng.normal(size=nx), tx=tx)
-    t = 0.0
-    for _ in range(30):
-        h = rng.uniform(0.01, 0.1)
-        hist.append(t, h, rng.normal(size=nx), rng.normal(size=nx), rng.normal(size=nx), rng.normal(size=nx))
-        t += h
-    tau = np.concatenate([rng.uniform(-0.5, t + 0.05, 40), [0.0, t, t + 0.01]])
-    for prov in (None, (t, 0.05, *[rng.normal(size=nx) for _ in range(4)])):
-        hist.set_provisional(prov)
-        v1, d1 = hist.query_tx(tau)
-        v2, d2 = hist.query(tau, tx)
-        np.testing.assert_allclose(v1, v2, rtol=1e-13, atol=1e-13)
-        np.testing.assert_allclose(d1, d2, rtol=1e-13, atol=1e-13)
+    assert bs.h >= delays.paper_slave().value(t).max() - 1e-15  # refined, never below the dense sample

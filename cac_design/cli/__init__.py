@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import logging
 import os
 import sys
 from collections.abc import Sequence
@@ -76,6 +77,25 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     return parser
 
 
+class _StderrHandler(logging.Handler):
+    """The library's log (e.g. "building ... / built ... in 12 s") on the current stderr, one line each."""
+
+    def __init__(self, command: str):
+        super().__init__(logging.INFO)
+        self.command = command
+
+    def emit(self, record: logging.LogRecord) -> None:
+        print(f"cac-design {self.command}: {record.getMessage()}", file=sys.stderr, flush=True)
+
+
+def _log_to_stderr(command: str) -> logging.Handler:
+    log = logging.getLogger("cac_design")
+    handler = _StderrHandler(command)
+    log.addHandler(handler)
+    log.setLevel(logging.INFO)
+    return handler
+
+
 def main(args: Sequence[str] | None = None) -> int:
     """Entry point of ``cac-design``; returns the exit code (also callable from tests)."""
     argv = list(sys.argv[1:] if args is None else args)
@@ -88,6 +108,7 @@ def main(args: Sequence[str] | None = None) -> int:
     if getattr(ns, "_run", None) is None:
         parser.print_help(sys.stderr)
         return 2
+    handler = _log_to_stderr(ns.command)
     try:
         return int(ns._run(ns) or 0)
     except InputError as exc:
@@ -104,6 +125,8 @@ def main(args: Sequence[str] | None = None) -> int:
     except BrokenPipeError:  # stdout closed early (e.g. piped into head): not an error of ours
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141
+    finally:
+        logging.getLogger("cac_design").removeHandler(handler)
 
 
 if __name__ == "__main__":  # pragma: no cover

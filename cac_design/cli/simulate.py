@@ -5,13 +5,12 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ..errors import InputError
-
 
 def add_parser(p):
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--scenario", metavar="NAME", help="built-in scenario preset (A: free motion, B: wall)")
-    src.add_argument("--config", metavar="FILE", help="scenario TOML file (see 'cac-design scenario show A')")
+    src.add_argument("--config", metavar="FILE", help="scenario TOML file (see 'cac-design scenario show A'); its "
+                     "master/slave may name robot files, found beside it")
     p.add_argument("--controller", choices=("cac", "baseline"), default=None,
                    help="proposed composite adaptive controller (cac) or the baseline reconstruction")
     p.add_argument("--variant", choices=("printed", "exact"), default=None,
@@ -20,7 +19,10 @@ def add_parser(p):
                    help="prediction error from accelerations (ideal) or the Remark's filtered regressor")
     p.add_argument("--force-scale", type=float, default=None, metavar="S",
                    help="scale the operator force (the paper drives its baseline in B with 10 F_h)")
-    p.add_argument("--no-compile", action="store_true", help="evaluate CasADi SX instead of compiled C")
+    p.add_argument("--rtol", type=float, default=None, metavar="TOL",
+                   help="integrator tolerance (default: the scenario's, chosen from a measured accuracy study)")
+    p.add_argument("--no-compile", action="store_true",
+                   help="evaluate CasADi SX in the Python engine instead of compiled C (slow; for checks)")
     p.add_argument("--cache-dir", default=None, help="directory for compiled code (default $CAC_DESIGN_CACHE "
                    "or the user cache directory)")
     p.add_argument("--no-figures", action="store_true", help="do not write PNG figures")
@@ -28,10 +30,26 @@ def add_parser(p):
     p.add_argument("--force", action="store_true", help="overwrite existing results in --out")
 
 
+def flag_for(ns, field: str) -> str | None:
+    """The flag that carried a library field (scenario errors name the scenario file or preset)."""
+    if field == "scenario":
+        return "--config" if getattr(ns, "config", None) else "--scenario"
+    if field == "force_scale":
+        return "--force-scale"
+    if field == "integrator.rtol":
+        return "--rtol"
+    if field.startswith("scenario.") and getattr(ns, "config", None):
+        return f"{ns.config}: {field[len('scenario.'):]}"
+    return None
+
+
 def run(args) -> int:
+    import dataclasses
+
+    from ..errors import InputError
     from ..io import prepare_out_dir
     from ..sim import SimStatus, simulate, write_outputs
-    from ..sim.output import OUTPUT_NAMES
+    from ..sim.output import output_names
     from ..spec.scenario import get_scenario, load_scenario
 
     base = None
@@ -40,9 +58,14 @@ def run(args) -> int:
         base = Path(args.config).resolve().parent
     else:
         sc = get_scenario(args.scenario)
-    if args.force_scale is not None and args.force_scale < 0:
-        raise InputError("--force-scale", args.force_scale, "must be >= 0")
-    prepare_out_dir(args.out, list(OUTPUT_NAMES), args.force)  # refuse early, before computing
+    if args.rtol is not None:
+        try:
+            sc = dataclasses.replace(sc, integrator=dataclasses.replace(sc.integrator, rtol=args.rtol,
+                                                                         atol=args.rtol * 1e-2))
+        except InputError as e:
+            raise InputError("integrator.rtol", args.rtol, e.reason) from None
+    figures = not args.no_figures and sc.output.figures
+    prepare_out_dir(args.out, output_names(figures), args.force)  # refuse early, before computing
     bar = None
     progress = None
     if sys.stderr.isatty():
@@ -61,7 +84,7 @@ def run(args) -> int:
     finally:
         if bar is not None:
             bar.close()
-    write_outputs(res, args.out, True, figures=not args.no_figures and sc.output.figures)
+    write_outputs(res, args.out, True, figures=figures)
     sm = res.summary
     dj = ", ".join(f"{v:.4g}" for v in sm["Delta_J"]["Delta_p"])
     print(f"{sm['status']}: scenario {sc.name}, controller {sm['controller']}, t = {sm['t_final']:.6g} s, "

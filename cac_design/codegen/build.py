@@ -1,46 +1,37 @@
 """Build (or load from the on-disk cache) the CasADi Functions of a robot.
 
-Cache layout: ``<cache root>/models/<key>/`` with ``model.json`` (θ, names, bounds, options),
-one serialized CasADi Function per quantity (``<name>.casadi``) and, for the compiled
-backend, ``lib<key>.c`` and ``lib<key>.so``.  The key is the SHA-256 of the canonical spec,
-the code-generation options and the versions of cac-design, CasADi and SymPy.  A cache hit
-imports neither SymPy nor the compiler.  Entries are built in a temporary directory next to
-their final place and renamed into it, so two concurrent runs never see a half-written entry
-(the loser of the race discards its own copy).
-
-The cache root is, in order: the ``cache_dir`` argument, the ``CAC_DESIGN_CACHE``
-environment variable, or the user cache directory (``$XDG_CACHE_HOME/cac-design`` or
-``~/.cache/cac-design``) — never the package or the current directory.
+Cache entry ``<cache root>/models/<key>/`` (see :mod:`.cache`: one root, one key scheme, a manifest
+that detects corrupt or incomplete entries, atomic renames) with ``model.json`` (θ, names, bounds,
+options), one serialized CasADi Function per quantity (``<name>.casadi``) and, for the compiled
+backend, ``lib<key>.c`` and ``lib<key>.so``.  The key hashes the canonical spec, the backend, the
+source of the modules that derive and generate models, and the versions of CasADi and SymPy (and the
+compiler for the compiled backend).  A cache hit imports neither SymPy nor the compiler.
 """
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
-import shutil
-import tempfile
 from importlib import metadata
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
-from .. import __version__
 from ..spec.robot import RobotSpec, load_robot
+from . import cache as cc
+from .cache import cache_root
 from .functions import ModelFunctions
 
-_FORMAT = 1  # bump when the cache layout or the generated functions change meaning
+_FORMAT = 2  # bump when the cache layout or the generated functions change meaning
 
+#: package sources a model entry depends on (part of its key)
+MODEL_SOURCES = ("spec/robot.py", "symbolic", "codegen/generate.py", "codegen/translate.py", "codegen/functions.py",
+                 "codegen/build.py")
 
-def cache_root(cache_dir: str | os.PathLike | None = None) -> Path:
-    if cache_dir is not None:
-        return Path(cache_dir)
-    env = os.environ.get("CAC_DESIGN_CACHE")
-    if env:
-        return Path(env)
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "cac-design"
+__all__ = ["build_model", "cache_key", "cache_root"]
+
+_MEMO: dict[tuple[str, str], ModelFunctions] = {}
 
 
 def _version(pkg: str) -> str:
@@ -51,16 +42,14 @@ def _version(pkg: str) -> str:
 
 
 def cache_key(spec: RobotSpec, backend: str) -> str:
-    blob = json.dumps(
-        {
-            "spec": spec.canonical(),
-            "backend": backend,
-            "format": _FORMAT,
-            "versions": {"cac_design": __version__, "casadi": ca.__version__, "sympy": _version("sympy")},
-        },
-        sort_keys=True,
-    )
-    return hashlib.sha256(blob.encode()).hexdigest()[:24]
+    """The cache key of a robot's model Functions (content, backend, generating source, versions)."""
+    parts = [json.dumps(spec.canonical(), sort_keys=True), backend, _FORMAT, cc.source_hash(*MODEL_SOURCES),
+             "sympy", _version("sympy")]
+    if backend == "compiled":
+        from .compiler import compiler_id
+
+        parts.append(compiler_id())
+    return cc.entry_key("model", *parts)
 
 
 def build_model(
@@ -81,8 +70,15 @@ def build_model(
         compiled with the system C compiler into a shared library and loaded back with
         :func:`casadi.external`.
     cache_dir, use_cache
-        Cache location (see module docstring); ``use_cache=False`` derives afresh and
-        writes nothing.
+        Cache location (see :mod:`.cache`); ``use_cache=False`` derives afresh and writes nothing
+        to the cache.
+
+    Examples
+    --------
+    >>> from cac_design.codegen import build_model
+    >>> mf = build_model("paper-master")
+    >>> mf.dof, mf.n_params, round(mf.rho_max, 6)
+    (2, 5, 0.894192)
     """
     if backend not in ("sx", "compiled"):
         from ..errors import InputError
@@ -90,36 +86,16 @@ def build_model(
         raise InputError("backend", backend, "must be 'sx' or 'compiled'")
     spec = load_robot(robot)
     key = cache_key(spec, backend)
-    final = cache_root(cache_dir) / "models" / key
-    corrupt = False
-    if use_cache and final.exists():
-        try:
-            return _load_entry(final, key)
-        except Exception:  # a corrupt or incomplete entry: rebuild it below and swap it out
-            corrupt = True
-    if not use_cache:
-        with tempfile.TemporaryDirectory(prefix="cac-design-") as tmp:
-            _write_entry(spec, Path(tmp), key, backend)
-            return _load_entry(Path(tmp), key)  # a compiled library stays mapped after the directory goes
-    final.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{key}.", dir=final.parent))
-    try:
-        _write_entry(spec, tmp, key, backend)
-        if corrupt:
-            trash = final.parent / f".{key}.corrupt-{os.getpid()}"
-            try:
-                os.rename(final, trash)
-            except OSError:  # another run already swapped it out
-                pass
-            shutil.rmtree(trash, ignore_errors=True)
-        try:
-            os.rename(tmp, final)
-        except OSError:  # another run won the race; its entry is complete
-            shutil.rmtree(tmp, ignore_errors=True)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return _load_entry(final, key)
+    memo = (key, str(cache_root(cache_dir)))
+    if use_cache and memo in _MEMO:
+        return _MEMO[memo]
+    path, _ = cc.get_or_build("models", key, lambda tmp: _write_entry(spec, tmp, key, backend),
+                              what=f"the model of {spec.name} ({spec.dof} joints)", cache_dir=cache_dir,
+                              use_cache=use_cache)
+    mf = _load_entry(path, key)
+    if use_cache:
+        _MEMO[memo] = mf
+    return mf
 
 
 def _write_entry(spec: RobotSpec, where: Path, key: str, backend: str) -> None:

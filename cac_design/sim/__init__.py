@@ -5,11 +5,23 @@ Public API: :func:`simulate` (scenario → :class:`SimResult`), :func:`write_out
 :class:`~cac_design.codegen.ModelFunctions`.
 """
 
-from .engine import SimStatus
-from .output import write_outputs
-from .run import SimResult, simulate
-
 __all__ = ["simulate", "write_outputs", "SimResult", "SimStatus"]
+
+
+def __getattr__(name):  # lazy: importing a sub-module must not build the whole simulator
+    if name in ("simulate", "SimResult"):
+        from . import run
+
+        return getattr(run, name)
+    if name == "SimStatus":
+        from .solver import SimStatus
+
+        return SimStatus
+    if name == "write_outputs":
+        from .output import write_outputs
+
+        return write_outputs
+    raise AttributeError(name)
 
 #: What the paper's controller and measures leave open or get wrong (carried by every report).
 ERRATA: tuple[str, ...] = (

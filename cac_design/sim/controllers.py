@@ -1,12 +1,19 @@
-"""The closed loop's right-hand side ẋ = f(x, u) for the proposed controller and the baseline, as CasADi SX.
+"""The two controllers of the comparison, each building one side of the loop as a :class:`~.blocks.BlockStructure`.
 
-``x`` stacks the master's then the slave's states; ``u`` carries what arrives from outside the
-robots at the evaluation time t (the engine fills it from the delayed history and the profiles)::
+Every side (master or slave, own index i, remote index j) receives through its channel the remote
+position and velocity and the rate of the channel's delay, and from outside the operator force
+signal and its contact mode::
 
-    u = [q_s(t−T_s), q̇_s(t−T_s), q_m(t−T_m), q̇_m(t−T_m), Ṫ_m(t), Ṫ_s(t), F_h(t) (w), contact]
+    u = [q_j(t − T_j), q̇_j(t − T_j), Ṫ_j(t), f_h(t), contact]
 
-Proposed controller (per side i, remote j), eqs. (taum)/(taus), (updatelaw_m), (updatelaw_z),
-(update_P), (update_lambda)::
+Both sides carry the same external-force model, so that a master and a slave of the same
+kinematics share one compiled block: F = J(q)ᵀ (d f_h(t) − contact · k (nᵀ fk(q) − c) n), with the
+force direction d (scaled), the wall normal n, position c and stiffness k as parameters (the master
+has k = 0, the slave d = 0).  The plant is rebuilt from the regressor and the true parameters θ
+(a parameter too): M(q) = ∂(Y_o(q, 0, a) θ)/∂a, C(q, q̇)q̇ + G(q) = Y_o(q, q̇, 0) θ, so the
+robots' inertial numbers never enter the generated code.
+
+Proposed controller (eqs. (taum)/(taus), (updatelaw_m), (updatelaw_z), (update_P), (update_lambda))::
 
     e = q − q_j(t−T_j), e_v = q̇ − q̇_j(t−T_j), η = q̇ + λe,   Yθ = M λe_v + C λe − G
     τ = −Y θ̂ − K η
@@ -18,11 +25,12 @@ P is stored as its data part P_d (packed upper triangle, P_d(0) = 0) and the sca
 (s(0) = 1), so P = P_d + s P₀ solves eq. (update_P) with P(0) = P₀ exactly.  ``variant="printed"``
 uses P♯ = P (the paper; then z − Pθ̃ = −s P₀ θ̃(0)); ``variant="exact"`` uses P♯ = P_d, which with
 z(0) = 0 = P_d(0) θ̃(0) gives z ≡ P_d θ̃ for all t (proof: d/dt(P_d θ̃) obeys the same linear ODE).
+The core of the block is (q, q̇, θ̂, z) and the tail (P_d, s): the structure the engine exploits.
 
 Prediction error: ``"ideal"`` e_o = τ + F − Y_o(q, q̇, q̈) θ̂ with q̈ from the plant (no algebraic
-loop: τ depends on θ̂, q, q̇ and the delayed signals only, so τ and then q̈ are computed in
-order); ``"filtered"`` (the Remark) e_w = W[τ + F] − Y_w θ̂ with W(s) = a/(s + a) and
-Y_w = a Y_Mdq − a W[Y_Mdq] − W[Y_CtG], three filter states per side.
+loop: τ depends on θ̂, q, q̇ and the delayed signals only); ``"filtered"`` (the Remark)
+e_w = W[τ + F] − Y_w θ̂ with W(s) = a/(s + a) and Y_w = a Y_Mdq − V, V = W[a Y_Mdq + Y_CtG]
+(= a W[Y_Mdq] + W[Y_CtG]), filter states y_w (n) and V (n·p, column-major) in the core.
 
 Baseline (a reconstruction of Sarras, Nuño, Basañez 2014, see DESIGN.md)::
 
@@ -32,256 +40,285 @@ Baseline (a reconstruction of Sarras, Nuño, Basañez 2014, see DESIGN.md)::
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
 from ..codegen.functions import ModelFunctions
-from ..spec.scenario import BaselineGains, CacGains, CacSpec
-from .symlinalg import inv_norm, jacobi_eig_min, lambda_min_grad_packed, tri_size, unpack_sym
+from .blocks import AuxLayout, BlockStructure, ParamBuilder
 
 #: ‖Yᵀη‖ is evaluated as sqrt(‖Yᵀη‖² + ε²) − ε: exact to ε, smooth at Yᵀη = 0 (e.g. t = 0)
 NORM_EPS = 1e-10
 
-
-def _diag(v, n, name):
-    a = np.atleast_1d(np.asarray(v, float))
-    if a.size == 1:
-        a = np.full(n, float(a[0]))
-    if a.size != n:
-        raise ValueError(f"{name}: needs 1 or {n} entries, got {a.size}")
-    return a
+#: the model Functions a block is built from (its structure fingerprint)
+STRUCTURE_FUNCTIONS = ("Yo", "Y", "Y_Mdq", "Y_CtG", "fk", "J")
 
 
-@dataclass(frozen=True, kw_only=True, eq=False)
-class LoopModel:
-    """The closed loop: symbolic RHS, state layout and what travels through the channel."""
+def tri_size(p: int) -> int:
+    return p * (p + 1) // 2
 
-    controller: str
+
+def tri_indices(p: int) -> list[tuple[int, int]]:
+    """Row-major upper triangle (i ≤ j): the packed order of P_d in the state."""
+    return [(i, j) for i in range(p) for j in range(i, p)]
+
+
+def unpack_sym(v, p: int):
+    """Symmetric p×p SX matrix from its packed upper triangle."""
+    m = ca.SX.zeros(p, p)
+    for k, (i, j) in enumerate(tri_indices(p)):
+        m[i, j] = v[k]
+        m[j, i] = v[k]
+    return m
+
+
+def unpack_sym_np(v: np.ndarray, p: int) -> np.ndarray:
+    """Numeric unpacking; ``v`` may carry leading batch dimensions."""
+    v = np.asarray(v, float)
+    out = np.zeros(v.shape[:-1] + (p, p))
+    for k, (i, j) in enumerate(tri_indices(p)):
+        out[..., i, j] = v[..., k]
+        out[..., j, i] = v[..., k]
+    return out
+
+
+def pack_sym_np(m: np.ndarray) -> np.ndarray:
+    p = m.shape[-1]
+    return np.stack([m[..., i, j] for (i, j) in tri_indices(p)], axis=-1)
+
+
+def model_fingerprint(mf: ModelFunctions) -> str:
+    """What of a robot model the generated block depends on: its parameter-free Functions, serialised
+    (kinematics and g are inside them; the inertial numbers θ are not)."""
+    import hashlib
+
+    fn = mf.functions()
+    h = hashlib.sha256()
+    for k in STRUCTURE_FUNCTIONS:
+        h.update(k.encode())
+        h.update(fn[k].serialize().encode())
+    return f"{mf.dof}x{mf.n_params}x{mf.task_dim}:{h.hexdigest()[:32]}"
+
+
+@dataclass(frozen=True)
+class _Side:
+    """Symbolic pieces shared by both controllers."""
+
     n: int
-    p_m: int
-    p_s: int
+    p: int
     w: int
-    x: ca.SX
     u: ca.SX
-    xdot: ca.SX  # in terms of x, u and the auxiliary symbols ``aux``
-    outputs: ca.SX  # in terms of x and u only
-    aux: ca.SX  # μ_m, μ_s of eq. (update_lambda) (empty for the baseline)
-    aux_expr: ca.SX  # their values as functions of x
-    aux_jac: ca.SX  # ∂aux/∂x (analytic for the spectral norm: λ_min is not differentiated by AD)
-    output_names: tuple[str, ...]
-    state_names: tuple[str, ...]
-    x0: np.ndarray
-    tx_m: np.ndarray  # indices of [q_m, q̇_m] in x (sent to the slave)
-    tx_s: np.ndarray  # indices of [q_s, q̇_s] in x (sent to the master)
-    slices: dict = field(default_factory=dict)  # name -> slice into x
-    meta: dict = field(default_factory=dict)
-
-    @property
-    def nx(self) -> int:
-        return int(self.x.numel())
-
-    @property
-    def nu(self) -> int:
-        return int(self.u.numel())
-
-    def u_layout(self) -> dict[str, slice]:
-        n, w = self.n, self.w
-        return {"qs_d": slice(0, n), "dqs_d": slice(n, 2 * n), "qm_d": slice(2 * n, 3 * n),
-                "dqm_d": slice(3 * n, 4 * n), "Tdot_m": slice(4 * n, 4 * n + 1),
-                "Tdot_s": slice(4 * n + 1, 4 * n + 2), "Fh": slice(4 * n + 2, 4 * n + 2 + w),
-                "contact": slice(4 * n + 2 + w, 4 * n + 3 + w)}
-
-    def xdot_full(self) -> ca.SX:
-        """ẋ(x, u) with the auxiliary symbols substituted."""
-        if self.aux.numel() == 0:
-            return self.xdot
-        return ca.substitute(self.xdot, self.aux, self.aux_expr)
-
-    def function(self) -> ca.Function:
-        return ca.Function("loop_rhs", [self.x, self.u], [self.xdot_full()], ["x", "u"], ["xdot"])
-
-    def jacobian_x(self) -> ca.SX:
-        """∂ẋ/∂x by the chain rule ∂f/∂x|_aux + ∂f/∂aux · ∂aux/∂x (aux substituted)."""
-        J = ca.jacobian(self.xdot, self.x)
-        if self.aux.numel():
-            J = J + ca.mtimes(ca.jacobian(self.xdot, self.aux), self.aux_jac)
-            J = ca.substitute(J, self.aux, self.aux_expr)
-        return J
-
-    def output_function(self) -> ca.Function:
-        return ca.Function("loop_out", [self.x, self.u], [self.outputs], ["x", "u"], ["y"])
+    qr: ca.SX
+    dqr: ca.SX
+    Tdot: ca.SX
+    fsig: ca.SX
+    contact: ca.SX
 
 
-def _cac_side(mf: ModelFunctions, g: CacGains, spec: CacSpec, tag: str, Fext, qr, dqr):
-    n, p = mf.dof, mf.n_params
-    nt = tri_size(p)
-    filt = spec.prediction == "filtered"
-    parts = [("q", n), ("dq", n), ("th", p), ("z", p), ("Pd", nt), ("s", 1)]
-    if filt:
-        parts += [("yw", n), ("Wm", n * p), ("Wc", n * p)]
-    syms = {k: ca.SX.sym(f"{k}_{tag}", m) for k, m in parts}
-    q, dq, th, z, pd, s = (syms[k] for k in ("q", "dq", "th", "z", "Pd", "s"))
-    lam = float(g.lam)
-    K = ca.diag(_diag(g.K, n, "K"))
-    Gam = ca.diag(_diag(g.Gamma, p, "Gamma"))
-    P0 = ca.diag(_diag(g.P0, p, "P0"))
-    e, ev = q - qr, dq - dqr
-    eta = dq + lam * e
-    Y = mf.Y(q, dq, lam * ev, lam * e)
-    tau = -ca.mtimes(Y, th) - ca.mtimes(K, eta)
-    F = Fext(q)
-    M, C, G = mf.M(q), mf.C(q, dq), mf.G(q)
-    ddq = ca.solve(M, tau + F - ca.mtimes(C, dq) - G)
-    if not filt:
-        Yo = mf.Yo(q, dq, ddq)
-        yv = tau + F
-        fdot = []
-    else:
-        a = float(spec.filter_pole)
-        yw = syms["yw"]
-        Wm = ca.reshape(syms["Wm"], n, p)
-        Wc = ca.reshape(syms["Wc"], n, p)
-        Ymdq, Yctg = mf.Y_Mdq(q, dq), mf.Y_CtG(q, dq)
-        Yo = a * Ymdq - a * Wm - Wc
-        yv = yw
-        fdot = [a * (tau + F - yw), ca.vec(a * (Ymdq - Wm)), ca.vec(a * (Yctg - Wc))]
-    eo = yv - ca.mtimes(Yo, th)
-    Pd = unpack_sym(pd, p)
-    P = Pd + s * P0
-    kap = float(g.kappa0)
-    mu_expr = float(g.mu0) * (1 - kap * inv_norm(P, p, spec.norm))
-    mu = ca.SX.sym(f"mu_{tag}")  # auxiliary symbol: the engine differentiates mu_expr separately
-    if spec.norm == "spectral":
-        # ∂μ/∂x analytically: μ = μ0 (1 − κ0/λ), ∂λ/∂P = v vᵀ (simple eigenvalue), P = P_d + s P0
-        lam_min, vmin = jacobi_eig_min(P, p)
-        dmu_dlam = float(g.mu0) * kap / (lam_min * lam_min)
-        grad_pd = dmu_dlam * lambda_min_grad_packed(vmin, p)
-        grad_s = dmu_dlam * ca.mtimes(vmin.T, ca.mtimes(P0, vmin))
-        mu_grad = {"Pd": grad_pd, "s": grad_s}
-    else:
-        mu_grad = {"Pd": ca.gradient(mu_expr, pd), "s": ca.gradient(mu_expr, s)}
-    Yte = ca.mtimes(Y.T, eta)
-    xi = float(g.alpha) * (ca.sqrt(ca.sumsqr(Yte) + NORM_EPS**2) - NORM_EPS) / kap
-    thdot = ca.mtimes(Gam, Yte + (xi + float(g.delta)) * z)
-    Psharp = P if spec.variant == "printed" else Pd
-    zdot = -mu * z + ca.mtimes(Yo.T, eo) - ca.mtimes(Psharp, thdot)
-    Pddot = -mu * Pd + ca.mtimes(Yo.T, Yo)
-    pddot = ca.vertcat(*[Pddot[i, j] for i in range(p) for j in range(i, p)])
-    sdot = -mu * s
-    xdot = ca.vertcat(dq, ddq, thdot, zdot, pddot, sdot, *fdot)
-    x = ca.vertcat(*[syms[k] for k, _ in parts])
-    grad = ca.vertcat(*[mu_grad[k] if k in mu_grad else ca.SX(m, 1) for k, m in parts]).T
-    return dict(x=x, xdot=xdot, parts=parts, tau=tau, F=F, mu=mu, mu_expr=mu_expr, mu_grad=grad, xi=xi, q=q)
+def _inputs(n: int, tag: str) -> tuple[ca.SX, dict]:
+    u = ca.SX.sym(f"u_{tag}", 2 * n + 3)
+    return u, {"qr": u[0:n], "dqr": u[n:2 * n], "Tdot": u[2 * n], "fsig": u[2 * n + 1], "contact": u[2 * n + 2]}
 
 
-def _baseline_side(mf: ModelFunctions, g: BaselineGains, tag: str, Fext, qr, dqr, Tdot_r):
-    n, p = mf.dof, mf.n_params
-    parts = [("q", n), ("dq", n), ("th", p)]
-    syms = {k: ca.SX.sym(f"{k}_{tag}", m) for k, m in parts}
-    q, dq, th = syms["q"], syms["dq"], syms["th"]
-    lam = float(g.lam)
-    K = ca.diag(_diag(g.K, n, "K"))
-    Gam = ca.diag(_diag(g.Gamma, p, "Gamma"))
-    e = q - qr
-    edot = dq - (1 - Tdot_r) * dqr  # eqs. (dem)/(des)
-    eps = dq + lam * e
-    Y = mf.Y(q, dq, lam * edot, lam * e)
-    tau = -ca.mtimes(Y, th) - ca.mtimes(K, eps)
-    F = Fext(q)
-    ddq = ca.solve(mf.M(q), tau + F - ca.mtimes(mf.C(q, dq), dq) - mf.G(q))
-    thdot = ca.mtimes(Gam, ca.mtimes(Y.T, eps))
-    x = ca.vertcat(q, dq, th)
-    return dict(x=x, xdot=ca.vertcat(dq, ddq, thdot), parts=parts, tau=tau, F=F, q=q)
+U_NAMES = ("q_remote", "dq_remote", "Tdot_remote", "force_signal", "contact")
 
 
-def build_loop(master: ModelFunctions, slave: ModelFunctions, *, controller: str, cac: CacSpec | None = None,
-               baseline_master: BaselineGains | None = None, baseline_slave: BaselineGains | None = None,
-               wall_position: float = 0.6, wall_stiffness: float = 0.0, wall_axis: int = 1,
-               q0_m=None, q0_s=None, th0_m=None, th0_s=None) -> LoopModel:
-    """Assemble the symbolic closed loop of the master, the slave and the chosen controller.
+def _plant_and_force(mf: ModelFunctions, pb: ParamBuilder, q, dq, uu, tau_fn):
+    """Parameters θ, d, n, c, k; the external joint torque F(q); q̈ of the plant for the torque τ."""
+    n, w = mf.dof, mf.task_dim
+    theta = pb.add("theta", mf.n_params)
+    fdir = pb.add("force_dir", w)
+    normal = pb.add("wall_normal", w)
+    wpos = pb.add("wall_position")
+    wk = pb.add("wall_stiffness")
+    gap = ca.dot(normal, mf.fk(q)) - wpos
+    fext = fdir * uu["fsig"] - uu["contact"] * wk * gap * normal
+    F = ca.mtimes(mf.J(q).T, fext)
+    a = ca.SX.sym("a", n)
+    zero = ca.SX.zeros(n)
+    M = ca.substitute(ca.jacobian(ca.mtimes(mf.Yo(q, zero, a), theta), a), a, zero)
+    h = ca.mtimes(mf.Yo(q, dq, zero), theta)  # C(q, q̇) q̇ + G(q)
+    return theta, F, gap, M, h
 
-    Parameters
-    ----------
-    master, slave
-        The robots (:class:`~cac_design.codegen.ModelFunctions`), true parameters inside.
-    controller
-        ``"cac"`` (the proposed composite adaptive controller) or ``"baseline"``.
-    cac
-        Options and gains of the proposed controller (variant, prediction, norm, filter pole).
-    wall_position, wall_stiffness, wall_axis
-        The slave's wall (stiffness 0 = free motion); its force is switched by ``u["contact"]``.
-    q0_m, q0_s, th0_m, th0_s
-        Initial joint positions and estimates (velocities start at zero).
-    """
-    if master.dof != slave.dof:
-        raise ValueError("master and slave must have the same number of joints")
-    n, w = master.dof, master.task_dim
-    u = ca.SX.sym("u", 4 * n + 3 + w)
-    qs_d, dqs_d, qm_d, dqm_d = u[0:n], u[n:2 * n], u[2 * n:3 * n], u[3 * n:4 * n]
-    Tdot_m, Tdot_s = u[4 * n], u[4 * n + 1]
-    Fh = u[4 * n + 2:4 * n + 2 + w]
-    contact = u[4 * n + 2 + w]
 
-    def f_master(q):
-        return ca.mtimes(master.J(q).T, Fh)
+class Controller(ABC):
+    """One controller law: builds a side of the loop and fills its parameters from a scenario."""
 
-    def wall_force(q):
-        pos = slave.fk(q)[wall_axis]
-        fe = ca.SX.zeros(w)
-        fe[wall_axis] = -contact * wall_stiffness * (pos - wall_position)
-        return fe
+    kind: str
+    label: str
 
-    def f_slave(q):
-        return ca.mtimes(slave.J(q).T, wall_force(q))
+    @abstractmethod
+    def structure(self, mf: ModelFunctions) -> tuple:
+        """Hashable key of everything that changes the form of the side's equations."""
 
-    if controller == "cac":
-        cac = cac or CacSpec()
-        sm = _cac_side(master, cac.master, cac, "m", f_master, qs_d, dqs_d)
-        ss = _cac_side(slave, cac.slave, cac, "s", f_slave, qm_d, dqm_d)
-    elif controller == "baseline":
-        sm = _baseline_side(master, baseline_master or BaselineGains(), "m", f_master, qs_d, dqs_d, Tdot_s)
-        ss = _baseline_side(slave, baseline_slave or BaselineGains(), "s", f_slave, qm_d, dqm_d, Tdot_m)
-    else:
-        raise ValueError(controller)
+    @abstractmethod
+    def build_side(self, mf: ModelFunctions, tag: str) -> BlockStructure:
+        """The side as a block (symbolic; parameters as symbols)."""
 
-    x = ca.vertcat(sm["x"], ss["x"])
-    xdot = ca.vertcat(sm["xdot"], ss["xdot"])
-    slices, names, off = {}, [], 0
-    for side, tag, mf in ((sm, "m", master), (ss, "s", slave)):
-        for k, m in side["parts"]:
-            slices[f"{k}_{tag}"] = slice(off, off + m)
+    @abstractmethod
+    def parameters(self, gains, mf: ModelFunctions) -> dict:
+        """Controller parameter values of one side by name (the plant, force and wall are added by the caller)."""
+
+    @abstractmethod
+    def initial_state(self, bs_meta: dict, q0, theta_hat0) -> np.ndarray:
+        """x(0) of the side (velocities zero, the rest history)."""
+
+    aux_kind: str = "none"
+
+
+def _diag(v, m: int) -> np.ndarray:
+    a = np.atleast_1d(np.asarray(v, float))
+    return np.full(m, float(a[0])) if a.size == 1 else a
+
+
+class ProposedController(Controller):
+    """The paper's composite adaptive controller (eqs. (taum)–(update_lambda)); see the module docstring."""
+
+    kind = "cac"
+    label = "proposed composite adaptive controller (eqs. taum-update_lambda)"
+
+    def __init__(self, *, variant: str = "printed", prediction: str = "ideal", norm: str = "spectral"):
+        self.variant, self.prediction, self.norm = variant, prediction, norm
+        self.aux_kind = norm
+
+    def structure(self, mf):
+        return ("cac", self.variant, self.prediction, model_fingerprint(mf))
+
+    def build_side(self, mf: ModelFunctions, tag: str) -> BlockStructure:
+        n, p, w = mf.dof, mf.n_params, mf.task_dim
+        nt = tri_size(p)
+        filt = self.prediction == "filtered"
+        core = [("q", n), ("dq", n), ("th", p), ("z", p)] + ([("yw", n), ("V", n * p)] if filt else [])
+        parts = core + [("Pd", nt), ("s", 1)]
+        syms = {k: ca.SX.sym(f"{k}_{tag}", m) for k, m in parts}
+        q, dq, th, z, pd, s = (syms[k] for k in ("q", "dq", "th", "z", "Pd", "s"))
+        u, uu = _inputs(n, tag)
+        pb = ParamBuilder(tag)
+        theta, F, gap, M, hh = _plant_and_force(mf, pb, q, dq, uu, None)
+        K = pb.add("K", n)
+        lam = pb.add("lambda")
+        Gam = pb.add("Gamma", p)
+        delta = pb.add("delta")
+        alpha = pb.add("alpha")
+        mu0 = pb.add("mu0")
+        kap = pb.add("kappa0")
+        P0 = pb.add("P0", p)
+        fpole = pb.add("filter_pole")
+        mu = ca.SX.sym(f"mu_{tag}")
+        e, ev = q - uu["qr"], dq - uu["dqr"]
+        eta = dq + lam * e
+        Y = mf.Y(q, dq, lam * ev, lam * e)
+        tau = -ca.mtimes(Y, th) - K * eta
+        ddq = ca.solve(M, tau + F - hh)
+        if not filt:
+            Yo = mf.Yo(q, dq, ddq)
+            yv = tau + F
+            fdot = []
+        else:
+            a = fpole
+            yw, V = syms["yw"], ca.reshape(syms["V"], n, p)
+            Ymdq = mf.Y_Mdq(q, dq)
+            Yo = a * Ymdq - V
+            yv = yw
+            fdot = [a * (tau + F - yw), ca.vec(a * (a * Ymdq + mf.Y_CtG(q, dq) - V))]
+        eo = yv - ca.mtimes(Yo, th)
+        P = unpack_sym(pd, p) + s * ca.diag(P0)
+        Yte = ca.mtimes(Y.T, eta)
+        xi = alpha * (ca.sqrt(ca.sumsqr(Yte) + NORM_EPS**2) - NORM_EPS) / kap
+        thdot = Gam * (Yte + (xi + delta) * z)
+        Psharp = P if self.variant == "printed" else unpack_sym(pd, p)
+        zdot = -mu * z + ca.mtimes(Yo.T, eo) - ca.mtimes(Psharp, thdot)
+        YtY = ca.mtimes(Yo.T, Yo)
+        pddot = -mu * pd + ca.vertcat(*[YtY[i, j] for (i, j) in tri_indices(p)])
+        xdot = ca.vertcat(dq, ddq, thdot, zdot, *fdot, pddot, -mu * s)
+        x = ca.vertcat(*[syms[k] for k, _ in parts])
+        slices, names, off = {}, [], 0
+        for k, m in parts:
+            slices[k] = slice(off, off + m)
             names += [f"{k}{tag}{i + 1}" for i in range(m)]
             off += m
-    gap = slave.fk(ss["q"])[wall_axis] - wall_position
-    outs = [sm["tau"], ss["tau"], sm["F"], ss["F"], gap]
-    onames = [f"taum{i + 1}" for i in range(n)] + [f"taus{i + 1}" for i in range(n)] + \
-             [f"Fm{i + 1}" for i in range(n)] + [f"Fs{i + 1}" for i in range(n)] + ["wall_gap"]
-    if controller == "cac":
-        aux = ca.vertcat(sm["mu"], ss["mu"])
-        aux_expr = ca.vertcat(sm["mu_expr"], ss["mu_expr"])
-        aux_jac = ca.diagcat(sm["mu_grad"], ss["mu_grad"])
-        outs += [sm["mu_expr"], ss["mu_expr"], sm["xi"], ss["xi"]]
-        onames += ["mum", "mus", "xim", "xis"]
-    else:
-        aux = ca.SX.sym("aux", 0)
-        aux_expr = ca.SX.sym("aux", 0)
-        aux_jac = ca.SX(0, sm["x"].numel() + ss["x"].numel())
-    x0 = np.zeros(off)
-    x0[slices["q_m"]] = np.zeros(n) if q0_m is None else q0_m
-    x0[slices["q_s"]] = np.zeros(n) if q0_s is None else q0_s
-    x0[slices["th_m"]] = master.theta if th0_m is None else th0_m
-    x0[slices["th_s"]] = slave.theta if th0_s is None else th0_s
-    if controller == "cac":
-        x0[slices["s_m"]] = 1.0
-        x0[slices["s_s"]] = 1.0
-    idx = np.arange(off)
-    tx_m = np.concatenate([idx[slices["q_m"]], idx[slices["dq_m"]]])
-    tx_s = np.concatenate([idx[slices["q_s"]], idx[slices["dq_s"]]])
-    meta = {"controller": controller}
-    if controller == "cac":
-        meta.update(variant=cac.variant, prediction=cac.prediction, norm=cac.norm)
-    return LoopModel(controller=controller, n=n, p_m=master.n_params, p_s=slave.n_params, w=w, x=x, u=u,
-                     xdot=xdot, outputs=ca.vertcat(*outs), aux=aux, aux_expr=aux_expr, aux_jac=aux_jac, output_names=tuple(onames), state_names=tuple(names),
-                     x0=x0, tx_m=tx_m, tx_s=tx_s, slices=slices, meta=meta)
+        ny = sum(m for _, m in core)
+        lay = pb.layout()
+        aux = AuxLayout(p=p, pd_offset=slices["Pd"].start, s_index=slices["s"].start, par_mu0=lay.index("mu0"),
+                        par_kappa0=lay.index("kappa0"), par_P0=lay.index("P0"))
+        outs = ca.vertcat(tau, F, gap, xi)
+        onames = tuple([f"tau{i + 1}" for i in range(n)] + [f"F{i + 1}" for i in range(n)] + ["gap", "xi"])
+        return BlockStructure(key=self.structure(mf), x=x, u=u, p=pb.vector(), aux=mu, xdot=xdot, ny=ny,
+                              gram=Yo, gram_pairs=tuple(tri_indices(p)) + ((-1, -1),), aux_layout=aux, event=gap,
+                              outputs=outs, output_names=onames, state_names=tuple(names), slices=slices,
+                              params=lay, u_names=U_NAMES)
+
+    def parameters(self, g, mf):
+        n, p = mf.dof, mf.n_params
+        return {"K": _diag(g.K, n), "lambda": g.lam, "Gamma": _diag(g.Gamma, p), "delta": g.delta,
+                "alpha": g.alpha, "mu0": g.mu0, "kappa0": g.kappa0, "P0": _diag(g.P0, p)}
+
+    def initial_state(self, meta, q0, theta_hat0):
+        x0 = np.zeros(meta["nx"])
+        sl = {k: slice(*v) for k, v in meta["slices"].items()}
+        x0[sl["q"]] = q0
+        x0[sl["th"]] = theta_hat0
+        x0[sl["s"]] = 1.0
+        return x0
+
+
+class BaselineController(Controller):
+    """The baseline of the paper's comparison, reconstructed (see the module docstring and DESIGN.md)."""
+
+    kind = "baseline"
+    label = "baseline: RECONSTRUCTION of Sarras-Nuno-Basanez 2014 (see DESIGN.md), not the original code"
+
+    def structure(self, mf):
+        return ("baseline", model_fingerprint(mf))
+
+    def build_side(self, mf: ModelFunctions, tag: str) -> BlockStructure:
+        n, p = mf.dof, mf.n_params
+        parts = [("q", n), ("dq", n), ("th", p)]
+        syms = {k: ca.SX.sym(f"{k}_{tag}", m) for k, m in parts}
+        q, dq, th = syms["q"], syms["dq"], syms["th"]
+        u, uu = _inputs(n, tag)
+        pb = ParamBuilder(tag)
+        theta, F, gap, M, hh = _plant_and_force(mf, pb, q, dq, uu, None)
+        K = pb.add("K", n)
+        lam = pb.add("lambda")
+        Gam = pb.add("Gamma", p)
+        e = q - uu["qr"]
+        edot = dq - (1 - uu["Tdot"]) * uu["dqr"]  # eqs. (dem)/(des)
+        eps = dq + lam * e
+        Y = mf.Y(q, dq, lam * edot, lam * e)
+        tau = -ca.mtimes(Y, th) - K * eps
+        ddq = ca.solve(M, tau + F - hh)
+        thdot = Gam * ca.mtimes(Y.T, eps)
+        x = ca.vertcat(q, dq, th)
+        slices, names, off = {}, [], 0
+        for k, m in parts:
+            slices[k] = slice(off, off + m)
+            names += [f"{k}{tag}{i + 1}" for i in range(m)]
+            off += m
+        outs = ca.vertcat(tau, F, gap)
+        onames = tuple([f"tau{i + 1}" for i in range(n)] + [f"F{i + 1}" for i in range(n)] + ["gap"])
+        return BlockStructure(key=self.structure(mf), x=x, u=u, p=pb.vector(), aux=ca.SX(0, 1),
+                              xdot=ca.vertcat(dq, ddq, thdot), ny=x.numel(), event=gap, outputs=outs,
+                              output_names=onames, state_names=tuple(names), slices=slices, params=pb.layout(),
+                              u_names=U_NAMES)
+
+    def parameters(self, g, mf):
+        return {"K": _diag(g.K, mf.dof), "lambda": g.lam, "Gamma": _diag(g.Gamma, mf.n_params)}
+
+    def initial_state(self, meta, q0, theta_hat0):
+        x0 = np.zeros(meta["nx"])
+        sl = {k: slice(*v) for k, v in meta["slices"].items()}
+        x0[sl["q"]] = q0
+        x0[sl["th"]] = theta_hat0
+        return x0
+
+
+def make_controller(kind: str, cac_spec=None) -> Controller:
+    """The controller of a scenario: ``"cac"`` (with the variant, prediction and norm of ``cac_spec``) or ``"baseline"``."""
+    if kind == "cac":
+        return ProposedController(variant=cac_spec.variant, prediction=cac_spec.prediction, norm=cac_spec.norm)
+    if kind == "baseline":
+        return BaselineController()
+    raise ValueError(kind)

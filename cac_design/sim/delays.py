@@ -2,15 +2,15 @@
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from scipy.interpolate import PchipInterpolator
-from scipy.optimize import minimize_scalar
 
 from ..errors import InputError
 from ..io import check_trace, read_two_column_csv
+from .signals import PiecewiseSignal
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -34,22 +34,27 @@ class DelayBounds:
 
 
 class DelayProfile:
-    """Base class: a delay T(t) ≥ 0 with derivative; vectorised in t."""
+    """Base class: a delay T(t) ≥ 0 with derivatives, vectorised in t, evaluated through its
+    :class:`~cac_design.sim.signals.PiecewiseSignal` (the same numbers the compiled engine uses)."""
 
     kind: str = ""
 
+    def signal(self) -> PiecewiseSignal:
+        """T(t) as a piecewise signal (chosen by t itself, no reference time)."""
+        return self._signal  # type: ignore[attr-defined]
+
     def eval3(self, t):
         """(T, Ṫ, T̈) at t."""
-        return self.value(t), self.rate(t), self.rate2(t)
+        return self._signal.eval(t)
 
-    def value(self, t):  # pragma: no cover - abstract
-        raise NotImplementedError
+    def value(self, t):
+        return self._signal.eval(t)[0]
 
-    def rate(self, t):  # pragma: no cover - abstract
-        raise NotImplementedError
+    def rate(self, t):
+        return self._signal.eval(t)[1]
 
-    def rate2(self, t):  # pragma: no cover - abstract
-        raise NotImplementedError
+    def rate2(self, t):
+        return self._signal.eval(t)[2]
 
     def bounds(self, horizon: float) -> DelayBounds:  # pragma: no cover - abstract
         raise NotImplementedError
@@ -92,59 +97,53 @@ class SinusoidDelay(DelayProfile):
         object.__setattr__(self, "_a", np.asarray(self.amplitudes, float))
         object.__setattr__(self, "_w", np.asarray(self.frequencies, float))
         object.__setattr__(self, "_p", np.asarray(self.phases, float))
+        sins = list(zip(self.amplitudes, self.frequencies, self.phases))
+        object.__setattr__(self, "_signal", PiecewiseSignal.build([(-np.inf, 0.0, (self.offset,), sins)]))
 
-    def _arg(self, t):
-        t = np.asarray(t, float)
-        return np.multiply.outer(t, self._w) + self._p
-
-    def value(self, t):
-        return self.offset + np.sin(self._arg(t)) @ self._a
-
-    def rate(self, t):
-        return np.cos(self._arg(t)) @ (self._a * self._w)
-
-    def rate2(self, t):
-        return -np.sin(self._arg(t)) @ (self._a * self._w**2)
-
-    def eval3(self, t):
-        """(T, Ṫ, T̈) at t from one evaluation of sin and cos."""
-        arg = self._arg(t)
-        sn, cs = np.sin(arg), np.cos(arg)
-        return self.offset + sn @ self._a, cs @ (self._a * self._w), -(sn @ (self._a * self._w**2))
+    def _deriv(self, t, k: int):
+        """k-th derivative of T at t (k = 0 … 3) straight from the sinusoids."""
+        arg = np.multiply.outer(np.asarray(t, float), self._w) + self._p
+        trig = (np.sin, np.cos, lambda x: -np.sin(x), lambda x: -np.cos(x))[k % 4]
+        return (self.offset if k == 0 else 0.0) + trig(arg) @ (self._a * self._w**k)
 
     def bounds(self, horizon: float) -> DelayBounds:
-        """Dense evaluation (≥ 40 points per shortest period) and local refinement of every grid extremum."""
-        h_glob = self.offset + float(np.abs(self._a).sum())
-        d_glob = float(np.abs(self._a * self._w).sum())
-        if self._a.size == 0:
-            return DelayBounds(h=self.offset, d=0.0, t_min=self.offset, h_global=h_glob, d_global=0.0,
-                               method="constant")
-        wmax = float(np.abs(self._w).max()) or 1.0
-        n = int(np.ceil(horizon * wmax / (2 * np.pi) * 40)) + 41
-        tg = np.linspace(0.0, horizon, n)
-
-        def extreme(fun, sign):
-            y = sign * fun(tg)
-            best = float(y.max())
-            idx = np.where((y[1:-1] >= y[:-2]) & (y[1:-1] >= y[2:]))[0] + 1
-            for i in idx:
-                r = minimize_scalar(lambda s: -sign * float(fun(s)), bounds=(tg[i - 1], tg[i + 1]),
-                                    method="bounded", options={"xatol": 1e-12})
-                if -r.fun > best:
-                    best = float(-r.fun)
-            return sign * best
-
-        h = extreme(self.value, 1.0)
-        tmin = extreme(self.value, -1.0)
-        d = max(extreme(self.rate, 1.0), -extreme(self.rate, -1.0))
-        return DelayBounds(h=h, d=d, t_min=tmin, h_global=h_glob, d_global=d_glob,
-                           method="dense grid + bounded local refinement")
+        """Dense evaluation (≥ 40 points per shortest period), then Newton's method on every grid extremum."""
+        return _sinusoid_bounds(self, float(horizon))
 
     def to_dict(self) -> dict:
         if not self.amplitudes:
             return {"kind": "constant", "value": self.offset}
         return {"kind": "sinusoids", "offset": self.offset, "amplitudes": list(self.amplitudes),
                 "frequencies": list(self.frequencies), "phases": list(self.phases)}
+
+
+@functools.lru_cache(maxsize=256)
+def _sinusoid_bounds(d: SinusoidDelay, horizon: float) -> DelayBounds:
+    h_glob = d.offset + float(np.abs(d._a).sum())
+    d_glob = float(np.abs(d._a * d._w).sum())
+    if d._a.size == 0:
+        return DelayBounds(h=d.offset, d=0.0, t_min=d.offset, h_global=h_glob, d_global=0.0, method="constant")
+    wmax = float(np.abs(d._w).max()) or 1.0
+    n = int(np.ceil(horizon * wmax / (2 * np.pi) * 40)) + 41
+    tg = np.linspace(0.0, horizon, n)
+
+    def extreme(k: int, sign: float) -> float:
+        """max over [0, horizon] of sign·T^(k): grid maxima refined by Newton on the derivative, kept in their cell."""
+        y = sign * d._deriv(tg, k)
+        best = float(y.max())
+        i = np.where((y[1:-1] >= y[:-2]) & (y[1:-1] >= y[2:]))[0] + 1
+        if i.size:
+            lo, hi, t = tg[i - 1], tg[i + 1], tg[i].copy()
+            for _ in range(30):
+                step = d._deriv(t, k + 1) / d._deriv(t, k + 2)
+                t = np.clip(t - step, lo, hi)
+                if np.all(np.abs(step) <= 1e-15 * (1.0 + np.abs(t))):
+                    break
+            best = max(best, float((sign * d._deriv(t, k)).max()))
+        return sign * best
+
+    return DelayBounds(h=extreme(0, 1.0), d=max(extreme(1, 1.0), -extreme(1, -1.0)), t_min=extreme(0, -1.0),
+                       h_global=h_glob, d_global=d_glob, method="dense grid + Newton refinement of every extremum")
 
 
 def paper_master() -> SinusoidDelay:
@@ -173,26 +172,16 @@ class RecordedDelay(DelayProfile):
 
     def __post_init__(self):
         t, v = check_trace(self.times, self.values, "delays.file", self.source, "delay values")
-        object.__setattr__(self, "_pp", PchipInterpolator(t, v, extrapolate=True))
-        object.__setattr__(self, "_d1", self._pp.derivative())
-        object.__setattr__(self, "_d2", self._pp.derivative(2))
+        from scipy.interpolate import PchipInterpolator
+
+        pp = PchipInterpolator(t, v, extrapolate=True)
+        object.__setattr__(self, "_pp", pp)
         object.__setattr__(self, "_t", t)
-
-    def _clip(self, t):
-        return np.clip(np.asarray(t, float), self._t[0], self._t[-1])
-
-    def _inside(self, t):
-        t = np.asarray(t, float)
-        return (t >= self._t[0]) & (t <= self._t[-1])
-
-    def value(self, t):
-        return self._pp(self._clip(t))
-
-    def rate(self, t):
-        return np.where(self._inside(t), self._d1(self._clip(t)), 0.0)
-
-    def rate2(self, t):
-        return np.where(self._inside(t), self._d2(self._clip(t)), 0.0)
+        # held before the first and after the last sample (Ṫ = 0 there)
+        pieces = [(-np.inf, t[0], (v[0],), [])]
+        pieces += [(t[k], t[k], tuple(pp.c[::-1, k]), []) for k in range(t.size - 1)]
+        pieces.append((t[-1], t[-1], (v[-1],), []))
+        object.__setattr__(self, "_signal", PiecewiseSignal.build(pieces))
 
     def bounds(self, horizon: float) -> DelayBounds:
         t = self._t

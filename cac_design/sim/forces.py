@@ -11,33 +11,42 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from scipy.interpolate import PchipInterpolator
 
 from ..errors import InputError
 from ..io import check_trace, read_two_column_csv
+from .signals import PiecewiseSignal
 
 
 class ForceProfile:
-    """Base class: F_h(t) = direction · f(t), vectorised in t.
+    """Base class: F_h(t) = direction · f(t), vectorised in t, evaluated through its
+    :class:`~cac_design.sim.signals.PiecewiseSignal` (the same numbers the compiled engine uses).
 
-    ``value(t, ref)`` evaluates the scalar profile on the smooth piece that contains ``ref``
-    (the midpoint of the current step), so a step ending exactly on a jump uses the left limit.
+    ``scalar(t, ref)`` evaluates the scalar profile on the smooth piece that contains ``ref``
+    (the midpoint of the current step), so a step ending exactly on a jump uses the left limit;
+    without ``ref`` the right-continuous branch is used.
     """
 
     kind = ""
 
-    def scalar(self, t, ref=None):  # pragma: no cover - abstract
+    def signal(self) -> PiecewiseSignal:
+        """f(t) as a piecewise signal with a reference time (see :mod:`.signals`)."""
+        sig = self.__dict__.get("_signal")
+        if sig is None:
+            sig = self._build_signal()
+            object.__setattr__(self, "_signal", sig)
+        return sig
+
+    def _build_signal(self) -> PiecewiseSignal:  # pragma: no cover - abstract
         raise NotImplementedError
 
-    def scalar_rate(self, t, ref=None):  # pragma: no cover - abstract
-        raise NotImplementedError
+    def scalar(self, t, ref=None):
+        return self.signal().eval(t, ref)[0]
+
+    def scalar_rate(self, t, ref=None):
+        return self.signal().eval(t, ref)[1]
 
     def breakpoints(self) -> tuple[float, ...]:
         return ()
-
-
-def _piece(t, ref):
-    return np.asarray(t if ref is None else ref, float)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -55,13 +64,9 @@ class PulseForce(ForceProfile):
         if self.onset < 0:
             raise InputError("operator.onset", self.onset, "must be >= 0")
 
-    def scalar(self, t, ref=None):
-        r = _piece(t, ref)
-        on = (r >= self.onset) & (r < self.onset + self.duration)
-        return np.where(on, self.amplitude, 0.0) + 0.0 * np.asarray(t, float)
-
-    def scalar_rate(self, t, ref=None):
-        return 0.0 * np.asarray(t, float)
+    def _build_signal(self):
+        return PiecewiseSignal.build([(-np.inf, 0.0, (0.0,), []), (self.onset, self.onset, (self.amplitude,), []),
+                                      (self.onset + self.duration, 0.0, (0.0,), [])], use_ref=True)
 
     def breakpoints(self):
         return (self.onset, self.onset + self.duration)
@@ -75,11 +80,9 @@ class StepForce(ForceProfile):
     onset: float = 0.0
     kind: str = field(default="step", init=False)
 
-    def scalar(self, t, ref=None):
-        return np.where(_piece(t, ref) >= self.onset, self.amplitude, 0.0) + 0.0 * np.asarray(t, float)
-
-    def scalar_rate(self, t, ref=None):
-        return 0.0 * np.asarray(t, float)
+    def _build_signal(self):
+        return PiecewiseSignal.build([(-np.inf, 0.0, (0.0,), []), (self.onset, self.onset, (self.amplitude,), [])],
+                                     use_ref=True)
 
     def breakpoints(self):
         return (self.onset,)
@@ -98,16 +101,10 @@ class RampForce(ForceProfile):
         if self.rise_time <= 0:
             raise InputError("operator.rise_time", self.rise_time, "must be > 0")
 
-    def scalar(self, t, ref=None):
-        t = np.asarray(t, float)
-        r = _piece(t, ref)
-        lin = self.amplitude * (t - self.onset) / self.rise_time
-        return np.where(r < self.onset, 0.0, np.where(r < self.onset + self.rise_time, lin, self.amplitude))
-
-    def scalar_rate(self, t, ref=None):
-        r = _piece(t, ref)
-        on = (r >= self.onset) & (r < self.onset + self.rise_time)
-        return np.where(on, self.amplitude / self.rise_time, 0.0) + 0.0 * np.asarray(t, float)
+    def _build_signal(self):
+        return PiecewiseSignal.build([(-np.inf, 0.0, (0.0,), []),
+                                      (self.onset, self.onset, (0.0, self.amplitude / self.rise_time), []),
+                                      (self.onset + self.rise_time, 0.0, (self.amplitude,), [])], use_ref=True)
 
     def breakpoints(self):
         return (self.onset, self.onset + self.rise_time)
@@ -123,15 +120,11 @@ class SineForce(ForceProfile):
     onset: float = 0.0
     kind: str = field(default="sine", init=False)
 
-    def scalar(self, t, ref=None):
-        t = np.asarray(t, float)
+    def _build_signal(self):
         w = 2 * np.pi * self.frequency
-        return np.where(_piece(t, ref) >= self.onset, self.amplitude * np.sin(w * (t - self.onset) + self.phase), 0.0)
-
-    def scalar_rate(self, t, ref=None):
-        t = np.asarray(t, float)
-        w = 2 * np.pi * self.frequency
-        return np.where(_piece(t, ref) >= self.onset, self.amplitude * w * np.cos(w * (t - self.onset) + self.phase), 0.0)
+        return PiecewiseSignal.build([(-np.inf, 0.0, (0.0,), []),
+                                      (self.onset, self.onset, (0.0,), [(self.amplitude, w, self.phase)])],
+                                     use_ref=True)
 
     def breakpoints(self):
         return (self.onset,) if self.onset > 0 or self.phase != 0 else ()
@@ -148,15 +141,14 @@ class RecordedForce(ForceProfile):
 
     def __post_init__(self):
         t, v = check_trace(self.times, self.values, "operator.file", self.source, "force values")
+        from scipy.interpolate import PchipInterpolator
+
         pp = PchipInterpolator(t, v, extrapolate=False)
         object.__setattr__(self, "_pp", pp)
-        object.__setattr__(self, "_dpp", pp.derivative())
-
-    def scalar(self, t, ref=None):
-        return np.nan_to_num(self._pp(np.asarray(t, float)), nan=0.0)
-
-    def scalar_rate(self, t, ref=None):
-        return np.nan_to_num(self._dpp(np.asarray(t, float)), nan=0.0)
+        pieces = [(-np.inf, 0.0, (0.0,), [])]
+        pieces += [(t[k], t[k], tuple(pp.c[::-1, k]), []) for k in range(t.size - 1)]
+        pieces.append((t[-1], 0.0, (0.0,), []))  # 0 outside the record
+        object.__setattr__(self, "_signal", PiecewiseSignal.build(pieces, use_ref=True))
 
     def breakpoints(self):
         return (float(self.times[0]), float(self.times[-1]))

@@ -12,16 +12,22 @@ from ..io import atomic_write_bytes, atomic_write_json, atomic_write_text, prepa
 OUTPUT_NAMES = ("trajectory.csv", "trajectory.npz", "summary.json")
 
 
+def output_names(figures: bool) -> list[str]:
+    """Every file :func:`write_outputs` writes (checked for collisions before a run starts)."""
+    if not figures:
+        return list(OUTPUT_NAMES)
+    from ..reporting.figures import FIGURE_NAMES
+
+    return list(OUTPUT_NAMES) + list(FIGURE_NAMES)
+
+
 def write_outputs(result, out_dir, force: bool = False, *, figures: bool = True) -> list[Path]:
     """Write the run into ``out_dir`` (refusing to overwrite existing results unless ``force``).
 
     Files: ``trajectory.csv`` (DESIGN.md columns, then extras), ``trajectory.npz`` (same data,
     arrays ``t``, ``data``, ``columns``), ``summary.json``, and PNG figures (``figures=True``).
     """
-    from ..reporting.figures import FIGURE_NAMES, make_figures
-
-    names = list(OUTPUT_NAMES) + (list(FIGURE_NAMES) if figures else [])
-    out = prepare_out_dir(out_dir, names, force)
+    out = prepare_out_dir(out_dir, output_names(figures), force)
     buf = io.StringIO()
     buf.write(",".join(result.columns) + "\n")
     np.savetxt(buf, result.data, delimiter=",", fmt="%.10g")
@@ -29,7 +35,10 @@ def write_outputs(result, out_dir, force: bool = False, *, figures: bool = True)
     bb = io.BytesIO()
     np.savez_compressed(bb, t=result.t, data=result.data, columns=np.array(result.columns))
     written.append(atomic_write_bytes(out / "trajectory.npz", bb.getvalue()))
-    written.append(atomic_write_json(out / "summary.json", result.summary))
+    summ = result.summary
+    written.append(atomic_write_json(out / "summary.json", summ.to_dict() if hasattr(summ, "to_dict") else summ))
     if figures:
+        from ..reporting.figures import make_figures
+
         written += make_figures(result, out)
     return written

@@ -86,7 +86,8 @@ class OperatorSpec:
                             "with F_h stays far below it, as the paper describes")
     onset: float = _why(2.0, "the paper: estimates converge 'after t = 2 s, when the human force starts'")
     duration: float = _why(4.0, "not given; 4 s (2-6 s) leaves 14 s of free convergence in a 20 s run")
-    direction: tuple[float, ...] = _why((0.0, 1.0), "the paper: F_h = [0, 1]ᵀ F_hy")
+    direction: tuple[float, ...] = _why((), "the paper: F_h = [0, 1]ᵀ F_hy, along y; empty = the y axis of the "
+                                        "master's task space ([0, 1] planar, [0, 1, 0] spatial)")
     frequency: float = 0.5
     phase: float = 0.0
     rise_time: float = 1.0
@@ -127,40 +128,91 @@ class OperatorSpec:
 
 @dataclass(frozen=True, kw_only=True)
 class EnvironmentSpec:
-    """The slave's environment: ``free`` motion (Scenario A) or a ``wall`` (Scenario B)."""
+    """The slave's environment: ``free`` motion (Scenario A) or a ``wall`` (Scenario B).
+
+    The wall is the plane nᵀp = ``position`` with unit normal n (``normal``, or the ``axis``); beyond it
+    (nᵀp > position) it pushes back with −``stiffness``·(nᵀp − position)·n.
+    """
 
     kind: str = "free"
     position: float = _why(0.6, "the paper: a wall at y = 0.6 m")
     stiffness: float = _why(1.0e4, "the paper: interaction force 10,000 (y - 0.6) N")
     axis: str = "y"
+    normal: tuple[float, ...] = ()
 
     def __post_init__(self):
         if self.kind not in ("free", "wall"):
             raise InputError("kind", self.kind, "must be 'free' or 'wall'")
-        if self.axis not in ("x", "y"):
-            raise InputError("axis", self.axis, "must be 'x' or 'y'")
+        if self.axis not in ("x", "y", "z"):
+            raise InputError("axis", self.axis, "must be 'x', 'y' or 'z'")
         _pos("stiffness", self.stiffness, strict=False)
+        if not math.isfinite(self.position):
+            raise InputError("position", self.position, "must be finite")
+        if self.normal:
+            if not all(math.isfinite(v) for v in self.normal) or math.hypot(*self.normal) == 0.0:
+                raise InputError("normal", list(self.normal), "must be a finite nonzero vector")
+
+    def normal_vector(self, w: int) -> tuple[float, ...]:
+        """The unit normal in a task space of dimension w (2 planar, 3 spatial)."""
+        if self.normal:
+            if len(self.normal) != w:
+                raise InputError("normal", list(self.normal), f"needs {w} entries (the slave's task space)")
+            nrm = math.hypot(*self.normal)
+            return tuple(v / nrm for v in self.normal)
+        k = "xyz".index(self.axis)
+        if k >= w:
+            raise InputError("axis", self.axis, f"a planar slave's wall normal must be 'x' or 'y'")
+        return tuple(1.0 if i == k else 0.0 for i in range(w))
 
 
 @dataclass(frozen=True, kw_only=True)
 class InitialSpec:
-    """Initial state (the paper: zero initial conditions) and initial estimates."""
+    """Initial state and initial estimates; an empty entry is derived from the robot models.
 
-    qm: tuple[float, ...] = (0.0, 0.0)
-    dqm: tuple[float, ...] = (0.0, 0.0)
-    qs: tuple[float, ...] = (0.0, 0.0)
-    dqs: tuple[float, ...] = (0.0, 0.0)
-    theta_hat_m: tuple[float, ...] = (0.4, 0.1, 0.2, 0.32, 0.7)
-    theta_hat_s: tuple[float, ...] = (0.7, 0.2, 0.3, 0.5, 1.7)
+    Derived values (stated in the resolved configuration): q(0) = 0 (the paper's zero initial
+    conditions, moved into the joint limits where 0 lies outside them), q̇(0) = 0, and θ̂(0) = 0 (no
+    prior knowledge of the parameters).
+    """
+
+    qm: tuple[float, ...] = ()
+    dqm: tuple[float, ...] = ()
+    qs: tuple[float, ...] = ()
+    dqs: tuple[float, ...] = ()
+    theta_hat_m: tuple[float, ...] = ()
+    theta_hat_s: tuple[float, ...] = ()
     history: str = _why("rest", "the paper: zero initial conditions; before t = 0 the robots rest at q(0), dq = 0")
 
     def __post_init__(self):
         if self.history != "rest":
             raise InputError("history", self.history, "only 'rest' (x(t) = x(0), dq = 0 for t < 0) is supported")
+        for k in ("qm", "qs", "theta_hat_m", "theta_hat_s"):
+            if not all(math.isfinite(v) for v in getattr(self, k)):
+                raise InputError(k, list(getattr(self, k)), "must be finite")
         for k in ("dqm", "dqs"):
             if any(v != 0.0 for v in getattr(self, k)):
                 raise InputError(k, list(getattr(self, k)), "must be zero: the 'rest' history and the filtered "
                                  "regressor of the Remark assume dq(0) = 0")
+
+
+#: the paper's initial conditions (Section Simulations): zero states, its initial estimates
+PAPER_INITIAL = InitialSpec(qm=(0.0, 0.0), dqm=(0.0, 0.0), qs=(0.0, 0.0), dqs=(0.0, 0.0),
+                            theta_hat_m=(0.4, 0.1, 0.2, 0.32, 0.7), theta_hat_s=(0.7, 0.2, 0.3, 0.5, 1.7))
+
+
+@dataclass(frozen=True, kw_only=True)
+class PlantSpec:
+    """The true robots' base parameters θ, when they differ from the models' (model error, Monte-Carlo).
+
+    Empty: the robot models' own θ.  Only numbers change: the simulator is not rebuilt.
+    """
+
+    theta_master: tuple[float, ...] = ()
+    theta_slave: tuple[float, ...] = ()
+
+    def __post_init__(self):
+        for k in ("theta_master", "theta_slave"):
+            if not all(math.isfinite(v) for v in getattr(self, k)):
+                raise InputError(k, list(getattr(self, k)), "must be finite")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -233,9 +285,11 @@ class IntegratorSpec:
     """The integrator: RODAS4 (Rosenbrock, order 4(3), L-stable) with each step's dense output as history."""
 
     method: str = _why("rodas4", "stiff loop (rates ~1e4 1/s): L-stable linearly implicit, exact Jacobian, no Newton loop")
-    rtol: float = _why(1e-6, "measured on Scenario A against rtol 1e-10: q error 2.5e-10, Delta_J 1.2e-6 relative, "
-                       "final states 1.5e-7 relative (Delta_p amplifies errors near q_m = 0, so not looser)")
-    atol: float = _why(1e-8, "states are O(1e-3..1e4); absolute floor well below the q accuracy target")
+    rtol: float = _why(1e-4, "the loosest tolerance with max |q - q_ref| <= 1e-6 against rtol 1e-10 on Scenarios A and B "
+                       "with margin for both controllers (measured by tests/bench_sim.py --accuracy: proposed 1.9e-7, "
+                       "baseline 5.7e-7 at 1e-4; 1e-3 gives 5.3e-7 and 1.8e-6). Delta_p converges more slowly "
+                       "(baseline 1.8e-3 relative at 1e-4): the reproduction integrates at 1e-6")
+    atol: float = _why(1e-6, "rtol * 1e-2: states are O(1e-3..1e4); the absolute floor stays below the q accuracy target")
     h0: float = 1e-4
     hmax: float = _why(0.05, "resolves the fastest delay harmonic (5 rad/s) and the 1 ms output grid interpolation")
     max_steps: int = 500000
@@ -280,6 +334,7 @@ class Scenario:
     operator: OperatorSpec = field(default_factory=OperatorSpec)
     environment: EnvironmentSpec = field(default_factory=EnvironmentSpec)
     initial: InitialSpec = field(default_factory=InitialSpec)
+    plant: PlantSpec = field(default_factory=PlantSpec)
     cac: CacSpec = field(default_factory=CacSpec)
     baseline: BaselineSpec = field(default_factory=BaselineSpec)
     integrator: IntegratorSpec = field(default_factory=IntegratorSpec)
@@ -381,11 +436,15 @@ def load_scenario(path: str | Path) -> Scenario:
     """Read a scenario TOML file. Keys not given take the defaults of :class:`Scenario`."""
     p = Path(path)
     try:
-        data = tomllib.loads(p.read_text())
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
     except FileNotFoundError:
-        raise InputError("--config", str(path), "file not found") from None
+        raise InputError("scenario", str(path), "file not found") from None
+    except IsADirectoryError:
+        raise InputError("scenario", str(path), "is a directory, not a scenario file") from None
+    except UnicodeDecodeError:
+        raise InputError("scenario", str(path), "is not UTF-8 text") from None
     except tomllib.TOMLDecodeError as e:
-        raise InputError("--config", str(path), f"not valid TOML: {e}") from None
+        raise InputError("scenario", str(path), f"not valid TOML: {e}") from None
     return from_dict(Scenario, data)
 
 
@@ -408,9 +467,10 @@ def open_choices() -> dict[str, Any]:
     return out
 
 
-SCENARIO_A = Scenario(name="A", description="Scenario A: slave in free motion (Section Simulations)")
+SCENARIO_A = Scenario(name="A", description="Scenario A: slave in free motion (Section Simulations)",
+                      initial=PAPER_INITIAL)
 SCENARIO_B = Scenario(name="B", description="Scenario B: stiff wall at y = 0.6 m on the slave side",
-                      environment=EnvironmentSpec(kind="wall"))
+                      environment=EnvironmentSpec(kind="wall"), initial=PAPER_INITIAL)
 
 #: built-in presets by name
 PRESETS: dict[str, Scenario] = {"A": SCENARIO_A, "B": SCENARIO_B}
@@ -420,4 +480,4 @@ def get_scenario(name: str) -> Scenario:
     try:
         return PRESETS[name]
     except KeyError:
-        raise InputError("--scenario", name, f"unknown preset (available: {', '.join(PRESETS)})") from None
+        raise InputError("scenario", name, f"unknown preset (available: {', '.join(PRESETS)})") from None

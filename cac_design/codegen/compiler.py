@@ -1,0 +1,79 @@
+"""The C compiler: one search, one set of flags, parallel builds of shared libraries."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+from ..errors import CacError
+
+#: flags of every shared library the toolkit builds; generated straight-line code compiles much faster at
+#: -O1 and runs within ~20 % of -O3 (measured on the simulator kernels), hand-written loops get -O2
+COMMON_FLAGS = ("-fPIC", "-shared", "-fno-math-errno")
+OPT_GENERATED = "-O1"
+OPT_HANDWRITTEN = "-O2"
+
+
+def compiler() -> str | None:
+    """The C compiler to use: ``$CC`` or the first of cc, gcc, clang on PATH (None if there is none)."""
+    cand = [os.environ["CC"]] if os.environ.get("CC") else ["cc", "gcc", "clang"]
+    for c in cand:
+        path = shutil.which(c)
+        if path:
+            return path
+    return None
+
+
+def have_compiler() -> bool:
+    return compiler() is not None
+
+
+def extra_flags() -> tuple[str, ...]:
+    """Additional flags from ``$CAC_DESIGN_CFLAGS`` (e.g. ``-g -O0`` to debug generated code)."""
+    return tuple(os.environ.get("CAC_DESIGN_CFLAGS", "").split())
+
+
+def compiler_id() -> str:
+    """What identifies the compiler in cache keys (path and version line)."""
+    cc = compiler()
+    if cc is None:
+        return "none"
+    try:
+        ver = subprocess.run([cc, "--version"], capture_output=True, text=True, timeout=30).stdout.splitlines()[0]
+    except (OSError, subprocess.SubprocessError, IndexError):
+        ver = "?"
+    return f"{os.path.basename(cc)}|{ver}|{' '.join(COMMON_FLAGS)}|{OPT_GENERATED}|{OPT_HANDWRITTEN}|{' '.join(extra_flags())}"
+
+
+def compile_shared(jobs: list[tuple[list[Path], Path, str]]) -> None:
+    """Compile each job ``(sources, output .so, optimisation flag)``, up to ``os.cpu_count()`` at once.
+
+    Raises
+    ------
+    CacError
+        if there is no compiler or a compilation fails (the message carries the compiler's first lines).
+    """
+    cc = compiler()
+    if cc is None:
+        raise CacError("no C compiler found (set CC or install gcc)")
+    limit = max(1, os.cpu_count() or 1)
+    running: list[tuple[subprocess.Popen, Path]] = []
+    errors: list[str] = []
+
+    def reap(p, out):
+        _, err = p.communicate()
+        if p.returncode != 0:
+            errors.append(f"{out.name}: {err.strip()[:800]}")
+
+    for sources, out, opt in jobs:
+        while len(running) >= limit:
+            p, o = running.pop(0)
+            reap(p, o)
+        cmd = [cc, opt, *COMMON_FLAGS, *extra_flags(), *map(str, sources), "-o", str(out), "-lm"]
+        running.append((subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True), out))
+    for p, o in running:
+        reap(p, o)
+    if errors:
+        raise CacError("C compilation failed: " + "; ".join(errors))

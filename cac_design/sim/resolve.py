@@ -1,0 +1,230 @@
+"""Stage 1 of a simulation: resolve a scenario against its robots into everything the run needs, or say what is wrong.
+
+:func:`resolve` applies the overrides, builds (or loads) the robot models, sizes every vector from
+them (initial state, estimates, gains, force direction, wall normal), loads recorded traces, checks
+Assumption 1 on both channels, and returns a :class:`ResolvedRun`.  Everything that
+:func:`~cac_design.sim.run.simulate` would reject is rejected here, with an
+:class:`~cac_design.errors.InputError` naming the scenario field — so ``cac-design scenario validate``
+runs exactly this.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from ..spec.scenario import Scenario
+from .controllers import Controller, make_controller
+
+#: limits on what a scenario may ask for (work and memory are bounded before anything is built)
+MAX_HORIZON_STEPS = 5e7  # horizon / output.dt and horizon / metrics_dt must stay below this
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class ResolvedRun:
+    """A scenario resolved against its robots (the input of :func:`~cac_design.sim.run.build`).
+
+    Attributes
+    ----------
+    scenario
+        The scenario with the overrides applied and every derived vector filled in (its TOML is the
+        complete configuration of the run).
+    models
+        ``(master, slave)`` :class:`~cac_design.codegen.ModelFunctions`.
+    controller
+        The controller law (:class:`~.controllers.ProposedController` or :class:`~.controllers.BaselineController`).
+    delays, bounds
+        The two channels' delay profiles (master → slave first) and their measured bounds.
+    force
+        The operator force profile (scalar; direction and scale separately).
+    plant_theta
+        The true robots' parameters (the models' θ unless the scenario's ``plant`` overrides them).
+    derived
+        Which entries were derived from the models, and how (stated in the run's summary).
+    """
+
+    scenario: Scenario
+    models: tuple
+    controller: Controller
+    delays: tuple
+    bounds: tuple
+    force: object
+    plant_theta: tuple[np.ndarray, np.ndarray]
+    derived: dict = field(default_factory=dict)
+    base_dir: Path | None = None
+
+    @property
+    def wall(self) -> bool:
+        return self.scenario.environment.kind == "wall"
+
+
+def _models(sc: Scenario, models, base_dir):
+    if models is not None:
+        return tuple(models)
+    from ..codegen import build_model
+
+    out = []
+    for key in ("master", "slave"):
+        ref = getattr(sc, key)
+        p = Path(ref)
+        if base_dir is not None and not p.is_absolute() and (base_dir / p).is_file():
+            ref = str(base_dir / p)
+        try:
+            out.append(build_model(ref))
+        except InputError as e:
+            raise InputError(f"scenario.{key}", e.value, f"{e.field}: {e.reason}") from None
+    return tuple(out)
+
+
+def _vector(key: str, v, m: int, what: str) -> tuple[float, ...]:
+    if len(v) != m:
+        raise InputError(key, list(v), f"needs {m} entries ({what})")
+    return tuple(float(x) for x in v)
+
+
+def _gain(key: str, v, m: int, what: str):
+    if isinstance(v, tuple) and len(v) not in (1, m):
+        raise InputError(key, list(v), f"needs 1 or {m} entries ({what})")
+    return v
+
+
+def _q0(mf) -> tuple[float, ...]:
+    """q(0) = 0, moved to the middle of the joint range where 0 lies outside it."""
+    lim = (mf.meta or {}).get("joint_limits")
+    q = np.zeros(mf.dof)
+    if lim:
+        for i, (lo, hi) in enumerate(lim):
+            if lo is not None and hi is not None and not lo <= 0.0 <= hi:
+                q[i] = 0.5 * (lo + hi)
+    return tuple(float(v) for v in q)
+
+
+def resolve(scenario: Scenario, *, controller: str | None = None, variant: str | None = None,
+            prediction: str | None = None, force_scale: float | None = None, models=None,
+            base_dir: str | Path | None = None) -> ResolvedRun:
+    """Resolve ``scenario`` (with optional overrides) against its robots; raises InputError for bad input.
+
+    Parameters
+    ----------
+    scenario
+        The :class:`~cac_design.spec.scenario.Scenario`.
+    controller, variant, prediction, force_scale
+        Override ``scenario.controller``, ``scenario.cac.variant``/``prediction`` and ``scenario.force_scale``.
+    models
+        Optional ``(master, slave)`` models (default: built from ``scenario.master``/``slave``).
+    base_dir
+        Directory against which the scenario's relative file names (robots, recorded traces) are resolved.
+
+    Examples
+    --------
+    >>> from cac_design.sim.resolve import resolve
+    >>> from cac_design.spec.scenario import PRESETS
+    >>> r = resolve(PRESETS["A"])
+    >>> r.models[0].dof, r.scenario.initial.theta_hat_m, round(r.bounds[0].d, 6)
+    (2, (0.4, 0.1, 0.2, 0.32, 0.7), 0.9)
+    """
+    sc = scenario
+    base = Path(base_dir) if base_dir is not None else None
+    repl, cac_repl = {}, {}
+    if controller is not None:
+        repl["controller"] = controller
+    if force_scale is not None:
+        if not (isinstance(force_scale, (int, float)) and math.isfinite(force_scale) and force_scale >= 0):
+            raise InputError("force_scale", force_scale, "must be a finite number >= 0")
+        repl["force_scale"] = float(force_scale)
+    if variant is not None:
+        cac_repl["variant"] = variant
+    if prediction is not None:
+        cac_repl["prediction"] = prediction
+    try:
+        if cac_repl:
+            repl["cac"] = dataclasses.replace(sc.cac, **cac_repl)
+        if repl:
+            sc = dataclasses.replace(sc, **repl)
+    except InputError as e:
+        raise InputError(f"scenario.{e.field}", e.value, e.reason) from None
+    h = sc.horizon
+    for key, dt in (("output.dt", sc.output.dt), ("output.metrics_dt", sc.output.metrics_dt)):
+        if h / dt > MAX_HORIZON_STEPS:
+            raise InputError(f"scenario.{key}", dt, f"gives {h / dt:.3g} samples over the horizon {h:g} s "
+                             f"(limit {MAX_HORIZON_STEPS:.0e}); use a coarser grid or a shorter horizon")
+    mm, ms = _models(sc, models, base)
+    if mm.dof != ms.dof:
+        raise InputError("scenario.slave", sc.slave, f"has {ms.dof} joints, the master {mm.dof}: a teleoperator pairs "
+                         "robots with the same number of joints")
+    if mm.task_dim != ms.task_dim:
+        raise InputError("scenario.slave", sc.slave, f"task space of dimension {ms.task_dim}, the master's "
+                         f"{mm.task_dim}")
+    n, pm, ps, w = mm.dof, mm.n_params, ms.n_params, mm.task_dim
+    ini, derived = sc.initial, {}
+
+    what = {"qm": "the master's joints", "qs": "the slave's joints", "dqm": "the master's joints",
+            "dqs": "the slave's joints", "theta_hat_m": "the master's parameters", "theta_hat_s": "the slave's parameters"}
+
+    def fill(key, v, m, default, why):
+        if len(v) == 0:
+            derived[f"initial.{key}"] = why
+            return tuple(default)
+        return _vector(f"scenario.initial.{key}", v, m, what[key])
+
+    qm = fill("qm", ini.qm, n, _q0(mm), "q_m(0) = 0 (inside the joint limits)")
+    qs = fill("qs", ini.qs, n, _q0(ms), "q_s(0) = 0 (inside the joint limits)")
+    dqm = fill("dqm", ini.dqm, n, (0.0,) * n, "dq_m(0) = 0 (the rest history)")
+    dqs = fill("dqs", ini.dqs, n, (0.0,) * n, "dq_s(0) = 0 (the rest history)")
+    thm = fill("theta_hat_m", ini.theta_hat_m, pm, (0.0,) * pm, "theta_hat_m(0) = 0 (no prior knowledge)")
+    ths = fill("theta_hat_s", ini.theta_hat_s, ps, (0.0,) * ps, "theta_hat_s(0) = 0 (no prior knowledge)")
+    initial = dataclasses.replace(ini, qm=qm, qs=qs, dqm=dqm, dqs=dqs, theta_hat_m=thm, theta_hat_s=ths)
+    # gains sized for the robots
+    for side, mf in (("master", mm), ("slave", ms)):
+        g = getattr(sc.cac, side)
+        _gain(f"scenario.cac.{side}.K", g.K, mf.dof, "the joints")
+        _gain(f"scenario.cac.{side}.Gamma", g.Gamma, mf.n_params, "the parameters")
+        _gain(f"scenario.cac.{side}.P0", g.P0, mf.n_params, "the parameters")
+        b = getattr(sc.baseline, side)
+        _gain(f"scenario.baseline.{side}.K", b.K, mf.dof, "the joints")
+        _gain(f"scenario.baseline.{side}.Gamma", b.Gamma, mf.n_params, "the parameters")
+    op = sc.operator
+    if op.direction:
+        direction = _vector("scenario.operator.direction", op.direction, w, "the master's task space")
+        if not all(math.isfinite(v) for v in direction):
+            raise InputError("scenario.operator.direction", list(direction), "must be finite")
+    else:
+        direction = tuple(1.0 if i == 1 else 0.0 for i in range(w))
+        derived["operator.direction"] = "the y axis of the task space (the paper's F_h = [0, 1]^T F_hy)"
+    op = dataclasses.replace(op, direction=direction)
+    env = sc.environment
+    try:
+        normal = env.normal_vector(w)
+    except InputError as e:
+        raise InputError(f"scenario.environment.{e.field}", e.value, e.reason) from None
+    if not env.normal:
+        derived["environment.normal"] = f"the {env.axis} axis"
+    env = dataclasses.replace(env, normal=normal)
+    plant = sc.plant
+    tm = np.asarray(_vector("scenario.plant.theta_master", plant.theta_master, pm, "the master's parameters")
+                    if plant.theta_master else mm.theta, float)
+    ts = np.asarray(_vector("scenario.plant.theta_slave", plant.theta_slave, ps, "the slave's parameters")
+                    if plant.theta_slave else ms.theta, float)
+    # channels and the operator (recorded traces loaded and checked here)
+    profiles, bounds = [], []
+    for key in ("delay_master", "delay_slave"):
+        try:
+            prof = getattr(sc, key).profile(base)
+            bounds.append(prof.check(sc.horizon, key))
+        except InputError as e:
+            raise InputError(f"scenario.{key}", e.value, e.reason if e.field == key else f"{e.field}: {e.reason}") \
+                from None
+        profiles.append(prof)
+    try:
+        force = op.profile(base)
+    except InputError as e:
+        raise InputError("scenario.operator", e.value, f"{e.field}: {e.reason}") from None
+    sc = dataclasses.replace(sc, initial=initial, operator=op, environment=env)
+    ctl = make_controller(sc.controller, sc.cac)
+    return ResolvedRun(scenario=sc, models=(mm, ms), controller=ctl, delays=tuple(profiles), bounds=tuple(bounds),
+                       force=force, plant_theta=(tm, ts), derived=derived, base_dir=base)
