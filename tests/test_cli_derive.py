@@ -52,7 +52,7 @@ def test_documents_are_written_and_not_clobbered(capsys, tmp_path):
     code, out, _ = _run(capsys, "derive", "paper-slave", "--out", str(tmp_path))
     assert code == 0 and "certificates: all hold" in out
     md = (tmp_path / "paper-slave.md").read_text()
-    assert "## Errata" in md and "l1*l2*m2" in md and "## Certificates" in md
+    assert "## Errata" in md and "l_{1} l_{2} m_{2}" in md and "## Certificates" in md  # θ₂ = l₁l₂m₂, typeset
     assert (tmp_path / "paper-slave.tex").read_text().startswith("\\documentclass")
     before = (tmp_path / "paper-slave.md").read_text()
     code, _, err = _run(capsys, "derive", "paper-slave", "--out", str(tmp_path))

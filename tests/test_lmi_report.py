@@ -50,7 +50,7 @@ def test_tables():
     md = markdown_table(["a", "b|c"], [[1.0, "x"], [True, None]])
     assert md.splitlines()[0] == r"| a | b\|c |" and "| yes | — |" in md
     tex = booktabs_table(["q", "v"], [["λ_m & 50%", 0.5]], caption="c_1", label="tab:x")
-    assert r"\toprule" in tex and r"\bottomrule" in tex and r"$\lambda$\_m \& 50\%" in tex
+    assert r"\toprule" in tex and r"\bottomrule" in tex and r"$\lambda_{m}$ \& 50\%" in tex
     assert latex_escape("ξᵀΠξ") == r"$\xi^{T}\Pi\xi$" and latex_escape("#$") == r"\#\$"
 
 
