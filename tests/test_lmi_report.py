@@ -72,7 +72,9 @@ def test_reports_say_how_numbers_were_obtained(tmp_path):
     single, swd = _reports(tmp_path)
     md = (single / "report.md").read_text()
     assert "CLARABEL" in md and "numpy eigvalsh" in md and "closed form" in md and "Errata" in md
-    assert "(h_m + h_s)² = 3.24" in md
+    assert "(hₘ + hₛ)² = 3.24" in md and "eq. (BoundofDelay)" in md and "N m s/rad" in md
+    tex = (single / "report.tex").read_text()
+    assert r"$(h_{m} + h_{s})^{2} = 3.24$" in tex and r"eq.~(\texttt{LMI\_PI})" in tex
     smd = (swd / "report.md").read_text()
     assert "closed form (exact, vectorised)" in smd and "map.png" in smd
     assert r"\includegraphics" in (swd / "report.tex").read_text()
@@ -82,7 +84,10 @@ def test_reports_say_how_numbers_were_obtained(tmp_path):
 def test_latex_reports_compile(tmp_path):
     if shutil.which("pdflatex") is None:
         pytest.skip("pdflatex not on PATH: LaTeX compilation not tested")
+    from doccheck import check_document
+
     single, swd = _reports(tmp_path)
     for d in (single, swd):
         pdf = compile_pdf(d / "report.tex", timeout=120)
         assert pdf.exists() and pdf.read_bytes()[:4] == b"%PDF"
+        check_document(d / "report.tex")  # layout, page size, margins, no ASCII stand-ins

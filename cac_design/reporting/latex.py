@@ -60,14 +60,20 @@ def document(body: str, *, title: str = "", packages: Sequence[str] = ()) -> str
     return preamble(title=title, packages=packages) + body.rstrip() + "\n\\end{document}\n"
 
 
-def figure(path: str, caption: str, *, label: str = "", width: str = "page", placement: str = "tbp") -> str:
+def figure(path: str, caption: str, *, label: str = "", width: str = "page", placement: str = "!htbp") -> str:
     """A ``figure`` including ``path`` (a vector PDF) at its natural two-column size.
 
     ``width="column"`` includes it :data:`~cac_design.reporting.style.COLUMN_WIDTH` wide,
-    ``"page"`` at the text width; ``caption`` is LaTeX.
+    ``"page"`` at the text width, ``"natural"`` at the size it was drawn (never wider than the text);
+    ``caption`` is LaTeX.
     """
-    w = {"column": f"{COLUMN_WIDTH}in", "page": r"\linewidth"}[width]
-    lines = [rf"\begin{{figure}}[{placement}]", r"\centering", rf"\includegraphics[width={w}]{{{path}}}",
+    if width == "natural":  # as drawn, scaled down only if wider than the text
+        inc = (rf"\sbox0{{\includegraphics{{{path}}}}}"
+               r"\ifdim\wd0>\linewidth\resizebox{\linewidth}{!}{\usebox0}\else\usebox0\fi")
+    else:
+        w = {"column": f"{COLUMN_WIDTH}in", "page": r"\linewidth"}[width]
+        inc = rf"\includegraphics[width={w}]{{{path}}}"
+    lines = [rf"\begin{{figure}}[{placement}]", r"\centering", inc,
              rf"\caption{{{caption}}}"]
     if label:
         lines.append(rf"\label{{{label}}}")

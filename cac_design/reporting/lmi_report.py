@@ -9,14 +9,29 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import __version__
 from ..analysis.lmi_inputs import ERRATA
 from ..io import atomic_write_json, atomic_write_text, prepare_out_dir
-from .tables import booktabs_table, fmt, latex_document, latex_escape, markdown_table
+from .prose import to_latex, to_unicode
+from .tables import fmt
 
 _FORM_NAME = {"theorem": "Theorem (free motion), LMI Π of eq. (LMI_PI)",
-              "proposition": "Proposition (external forces), LMI Ξ (ν-terms doubled)"}
+              "proposition": "Proposition (external forces), LMI Ξ of eq. (LMI_XI) (ν-terms doubled)"}
 CONDITION = ("Exact condition (closed form, derived from the 2n×2n block structure of Π): strictly feasible "
              "⇔ α_m > 0, α_s > 0 and (h_m + h_s)² < α_m α_s, with α_i = 1/λ_i − ν_i.")
+
+#: (symbol as running text, key of the inputs, unit, where the paper defines it)
+_INPUTS = (
+    ("h_m", "h_m", "s", "bound of T_m, eq. (BoundofDelay)"), ("h_s", "h_s", "s", "bound of T_s, eq. (BoundofDelay)"),
+    ("d_m", "d_m", "", "bound of |Ṫ_m|, eq. (BoundofDelaysderivative)"),
+    ("d_s", "d_s", "", "bound of |Ṫ_s|, eq. (BoundofDelaysderivative)"),
+    ("λ_m", "lam_m", "1/s", "error gain, eq. (eta_m)"), ("λ_s", "lam_s", "1/s", "error gain, eq. (eta_s)"),
+    ("k_m = λ_min(K_m)", "k_m", "N m s/rad", "damping gain, eq. (taum)"),
+    ("k_s = λ_min(K_s)", "k_s", "N m s/rad", "damping gain, eq. (taus)"),
+    ("ρ_m^M", "rho_m", "kg m²", "λ_max(M_m) ≤ ρ_m^M, property P1"),
+    ("ρ_s^M", "rho_s", "kg m²", "λ_max(M_s) ≤ ρ_s^M, property P1"),
+    ("n", "dof", "", "degrees of freedom"),
+)
 
 
 def _how(res: dict) -> str:
@@ -31,14 +46,18 @@ def _how(res: dict) -> str:
     }[res["method"]]
 
 
+def _unit(u: str):
+    from .prose import unit_latex
+
+    return (unit_latex(u), u) if u else ("–", "–")
+
+
 def _input_rows(inputs: dict, sources: dict[str, str]) -> list[list]:
-    keys = [("h_m", "h_m"), ("h_s", "h_s"), ("d_m", "d_m"), ("d_s", "d_s"), ("λ_m", "lam_m"), ("λ_s", "lam_s"),
-            ("k_m = λ_min(K_m)", "k_m"), ("k_s = λ_min(K_s)", "k_s"), ("ρ_m^M", "rho_m"), ("ρ_s^M", "rho_s"),
-            ("n (dof)", "dof")]
-    rows = [[label, inputs[k], sources.get(k, "given")] for label, k in keys]
-    rows += [["ν_m", inputs["nu_m"], "derived: c λ_s (ρ_s^M)² d_m² / ((1 − d_m) k_s²)"],
-             ["ν_s", inputs["nu_s"], "derived: c λ_m (ρ_m^M)² d_s² / ((1 − d_s) k_m²)"],
-             ["α_m", inputs["alpha_m"], "derived: 1/λ_m − ν_m"], ["α_s", inputs["alpha_s"], "derived: 1/λ_s − ν_s"]]
+    rows = [[label, inputs[k], _unit(unit), what, sources.get(k, "given")] for label, k, unit, what in _INPUTS]
+    rows += [["ν_m", inputs["nu_m"], _unit("s"), "c λ_s (ρ_s^M)² d_m² / ((1 − d_m) k_s²), c = 1 (Π) or 2 (Ξ)", "derived"],
+             ["ν_s", inputs["nu_s"], _unit("s"), "c λ_m (ρ_m^M)² d_s² / ((1 − d_s) k_m²)", "derived"],
+             ["α_m", inputs["alpha_m"], _unit("s"), "1/λ_m − ν_m", "derived"],
+             ["α_s", inputs["alpha_s"], _unit("s"), "1/λ_s − ν_s", "derived"]]
     return rows
 
 
@@ -51,17 +70,17 @@ def _result_rows(res: dict, how: str, h_max: dict | None) -> list[list]:
         rows.append(["margin (SDP)", res["margin_sdp"], f"{res['solver']}, status {res['solver_status']}"])
     if res.get("margin_closed_form") is not None:
         rows.append(["margin (closed form)", res["margin_closed_form"], "exact formula"])
-    rows += [["certificate max eig Π(R)", cert.get("max_eig"), "numpy eigvalsh of Π rebuilt from the returned R"],
+    rows += [["certificate λ_max(Π(R))", cert.get("max_eig"), "numpy eigvalsh of Π rebuilt from the returned R"],
              ["certificate min eig R_i", cert.get("min_eig_R"), "numpy eigvalsh"],
              ["certificate verified", cert.get("verified"), cert.get("basis", "")]]
     if cert.get("dual_bound") is not None:
         rows.append(["dual bound", cert["dual_bound"], "numpy, from the solver's dual Z (≥ 0 refutes Π ≺ 0)"])
     if h_max:
-        rows.append([f"largest h_m (h_s = {fmt(h_max['ratio'])} h_m)", h_max["h_m"], _hmax_how(h_max)])
-        rows.append(["corresponding h_s", h_max["h_s"], "ratio × h_m"])
+        rows.append([f"largest h_m (h_s = {fmt(h_max['ratio'])} h_m), s", h_max["h_m"], _hmax_how(h_max)])
+        rows.append(["corresponding h_s, s", h_max["h_s"], "ratio × h_m"])
         if h_max.get("sdp_bracket"):
             lo, hi = h_max["sdp_bracket"]
-            rows.append(["SDP bisection bracket", f"[{fmt(lo, 9)}, {fmt(hi, 9)}]", f"{h_max['n_solves']} SDP solves"])
+            rows.append(["SDP bisection bracket, s", f"[{fmt(lo, 9)}, {fmt(hi, 9)}]", f"{h_max['n_solves']} SDP solves"])
     return rows
 
 
@@ -76,34 +95,57 @@ def _matrix(R) -> str:
     return "—" if R is None else "[" + "; ".join(" ".join(fmt(x, 6) for x in row) for row in R) + "]"
 
 
-def lmi_report_text(res: dict, sources: dict[str, str] | None = None, h_max: dict | None = None) -> tuple[str, str]:
-    """(Markdown, LaTeX) of one check; ``res`` is :meth:`LmiResult.as_dict` (plus optional ``h_max``)."""
-    sources = sources or {}
+def _matrix_display(name: str, R):
+    """(LaTeX, Markdown) of an LMI variable R as a bmatrix."""
+    if R is None:
+        return "", ""
+    body = r"\begin{bmatrix}" + r" \\ ".join(" & ".join(_num(x) for x in row) for row in R) + r"\end{bmatrix}"
+    return rf"{name} = {body}", rf"{name} = {body}"
+
+
+def _num(x: float) -> str:
+    from .prose import to_latex_math
+
+    return to_latex_math(fmt(x, 6))
+
+
+def _errata(doc) -> None:
+    doc.section("Errata of the paper's stability section")
+    doc.items(list(ERRATA))
+
+
+def _check_doc(res: dict, sources: dict[str, str], h_max: dict | None):
+    from .doc import Doc
+
     inputs = res["inputs"]
     how = _how(res)
     form = _FORM_NAME[inputs["form"]]
-    in_rows, out_rows = _input_rows(inputs, sources), _result_rows(res, how, h_max)
     lhs, rhs = (inputs["h_m"] + inputs["h_s"]) ** 2, inputs["alpha_m"] * inputs["alpha_s"]
-    cond = f"{CONDITION} Here (h_m + h_s)² = {fmt(lhs)} and α_m α_s = {fmt(rhs)}."
-    md = [f"# LMI check: {form}", "", f"Verdict: **{res['status']}** (margin {fmt(res['margin'])}; {how}).", ""]
+    doc = Doc(title=f"LMI check: {form}")
+    doc.text(f"Verdict: {res['status']} (margin {fmt(res['margin'])}; {how}). Generated by cac-design lmi "
+             f"(cac-design {__version__}).")
     if res.get("detail"):
-        md += [f"Note: {res['detail']}", ""]
-    md += ["## Inputs", "", markdown_table(["quantity", "value", "source"], in_rows), "",
-           "## Result", "", markdown_table(["quantity", "value", "how obtained"], out_rows), "",
-           f"R_m = {_matrix(res['R_m'])}, R_s = {_matrix(res['R_s'])} (ε = {fmt(res.get('eps_R'))} in R_i ⪰ εI).", "",
-           cond, "", "## Errata of the paper's stability section", ""] + [f"- {e}" for e in ERRATA] + [""]
-    tex = [f"\\section*{{{latex_escape('LMI check: ' + form)}}}",
-           latex_escape(f"Verdict: {res['status']} (margin {fmt(res['margin'])}; {how})."), ""]
-    if res.get("detail"):
-        tex += [latex_escape("Note: " + res["detail"]), ""]
-    tex += [booktabs_table(["quantity", "value", "source"], in_rows, caption="Inputs of the LMI.", label="tab:lmi-inputs",
-                           align="llp{8cm}"),
-            booktabs_table(["quantity", "value", "how obtained"], out_rows, caption="Result and how each number was obtained.",
-                           label="tab:lmi-result", align="llp{8cm}"),
-            latex_escape(f"R_m = {_matrix(res['R_m'])}, R_s = {_matrix(res['R_s'])}."), "",
-            latex_escape(cond), "", "\\subsection*{Errata}", "\\begin{itemize}"]
-    tex += [f"\\item {latex_escape(e)}" for e in ERRATA] + ["\\end{itemize}"]
-    return "\n".join(md), latex_document("\n".join(tex), title="cac-design: LMI stability check")
+        doc.text(f"Note: {res['detail']}")
+    doc.section("Inputs")
+    doc.table(["quantity", "value", "unit", "meaning", "source"], _input_rows(inputs, sources),
+              caption="Inputs of the LMI, with the paper's definitions.", align="lrlL{5.2cm}L{2.6cm}")
+    doc.section("Result")
+    doc.table(["quantity", "value", "how obtained"], _result_rows(res, how, h_max),
+              caption="Result and how each number was obtained.", align="L{4.4cm}lL{8.2cm}")
+    rm, rs = _matrix_display("R_m", res["R_m"]), _matrix_display("R_s", res["R_s"])
+    if rm[0]:
+        eps = f" (ε = {fmt(res.get('eps_R'))} in R_i ⪰ εI)"
+        doc.raw(rf"\noindent The LMI variables{to_latex(eps)}:" + "\n" + rf"\[ {rm[0]}, \qquad {rs[0]} \]" + "\n",
+                f"The LMI variables{to_unicode(eps, markdown=True)}:\n\n$$ {rm[1]}, \\qquad {rs[1]} $$\n")
+    doc.text(f"{CONDITION} Here (h_m + h_s)² = {fmt(lhs)} and α_m α_s = {fmt(rhs)}.")
+    _errata(doc)
+    return doc
+
+
+def lmi_report_text(res: dict, sources: dict[str, str] | None = None, h_max: dict | None = None) -> tuple[str, str]:
+    """(Markdown, LaTeX) of one check; ``res`` is :meth:`LmiResult.as_dict` (plus optional ``h_max``)."""
+    doc = _check_doc(res, sources or {}, h_max)
+    return doc.render_markdown(), doc.render_latex()
 
 
 def write_lmi_report(out_dir: str | Path, res: dict, sources: dict[str, str] | None = None,
@@ -114,13 +156,24 @@ def write_lmi_report(out_dir: str | Path, res: dict, sources: dict[str, str] | N
     return [atomic_write_text(out / "report.md", md), atomic_write_text(out / "report.tex", tex)]
 
 
-def sweep_report_text(sweep, figure: str | None = "map", sources: dict[str, str] | None = None) -> tuple[str, str]:
-    """(Markdown, LaTeX) of a :class:`~cac_design.analysis.sweep.SweepResult`; ``figure`` is the map's base name."""
-    from ..analysis.sweep import AXES
+_AXIS_TEXT = {"h": "h_m = h_s", "hm": "h_m", "hs": "h_s", "d": "d_m = d_s", "dm": "d_m", "ds": "d_s", "k": "k_m = k_s",
+              "km": "k_m", "ks": "k_s", "lam": "λ_m = λ_s", "lam_m": "λ_m", "lam_s": "λ_s", "rho_m": "ρ_m^M",
+              "rho_s": "ρ_s^M"}
+_AXIS_UNIT = {"h": "s", "hm": "s", "hs": "s", "d": "", "dm": "", "ds": "", "k": "N m s/rad", "km": "N m s/rad",
+              "ks": "N m s/rad", "lam": "1/s", "lam_m": "1/s", "lam_s": "1/s", "rho_m": "kg m²", "rho_s": "kg m²"}
+_BASE_UNIT = {"h_m": "s", "h_s": "s", "d_m": "", "d_s": "", "lam_m": "1/s", "lam_s": "1/s", "k_m": "N m s/rad",
+              "k_s": "N m s/rad", "rho_m": "kg m²", "rho_s": "kg m²"}
+_BASE_TEXT = {"h_m": "h_m", "h_s": "h_s", "d_m": "d_m", "d_s": "d_s", "lam_m": "λ_m", "lam_s": "λ_s", "k_m": "k_m",
+              "k_s": "k_s", "rho_m": "ρ_m^M", "rho_s": "ρ_s^M"}
 
-    sources = sources or {}
+
+def _sweep_doc(sweep, figure: str | None, sources: dict[str, str]):
+    from ..analysis.sweep import AXES
+    from .doc import Doc
+
     swept = {c for n, _ in sweep.axes for c in AXES[n]}
-    axes_rows = [[n, len(v), fmt(float(np.min(v))), fmt(float(np.max(v)))] for n, v in sweep.axes]
+    axes_rows = [[_AXIS_TEXT.get(n, n), _unit(_AXIS_UNIT.get(n, "")), len(v), fmt(float(np.min(v))),
+                  fmt(float(np.max(v)))] for n, v in sweep.axes]
     counts = sweep.counts()
     n = sweep.n_points
     meta = sweep.meta
@@ -130,8 +183,8 @@ def sweep_report_text(sweep, figure: str | None = "map", sources: dict[str, str]
     count_rows = [[k, v, fmt(100.0 * v / n, 4)] for k, v in sorted(counts.items())]
     margin = sweep.margin()
     base = sweep.base
-    fixed = [[k, base[k], sources.get(k, "given")] for k in ("h_m", "h_s", "d_m", "d_s", "lam_m", "lam_s", "k_m", "k_s", "rho_m", "rho_s")
-             if k not in swept]
+    fixed = [[_BASE_TEXT[k], base[k], _unit(_BASE_UNIT[k]), sources.get(k, "given")]
+             for k in ("h_m", "h_s", "d_m", "d_s", "lam_m", "lam_s", "k_m", "k_s", "rho_m", "rho_s") if k not in swept]
     summary = [["points", n, ""], ["margin min", float(np.nanmin(margin)), "closed form" if "margin_closed_form" in sweep.columns else "SDP"],
                ["margin max", float(np.nanmax(margin)), ""]]
     if "margin_sdp" in sweep.columns and "margin_closed_form" in sweep.columns:
@@ -140,27 +193,34 @@ def sweep_report_text(sweep, figure: str | None = "map", sources: dict[str, str]
     if "verified" in sweep.columns:
         summary.append(["certificates verified", int(np.sum(sweep.columns["verified"])), "numpy check per point"])
     form = _FORM_NAME[sweep.form]
-    md = [f"# LMI sweep: {form}", "", f"Method: {method}. ε = {meta.get('eps_R')} in R_i ⪰ εI.", "",
-          "## Swept axes", "", markdown_table(["axis", "points", "min", "max"], axes_rows, "lrrr"), "",
-          "## Fixed values (where not swept)", "", markdown_table(["quantity", "value", "source"], fixed), "",
-          "## Verdicts", "", markdown_table(["status", "points", "%"], count_rows, "lrr"), "",
-          markdown_table(["quantity", "value", "how obtained"], summary), "", CONDITION, ""]
+    doc = Doc(title=f"LMI sweep: {form}")
+    doc.text(f"Method: {method}. ε = {meta.get('eps_R')} in R_i ⪰ εI. Generated by cac-design lmi --sweep "
+             f"(cac-design {__version__}).")
+    doc.section("Swept axes")
+    doc.table(["axis", "unit", "points", "min", "max"], axes_rows, caption="Swept axes.", align="llrrr")
+    if fixed:
+        doc.section("Fixed values")
+        doc.table(["quantity", "value", "unit", "source"], fixed, caption="Values that are not swept.",
+                  align="lrlL{6cm}")
+    doc.section("Verdicts")
+    doc.table(["status", "points", "%"], count_rows, caption="Verdicts over the grid.", align="lrr")
+    doc.table(["quantity", "value", "how obtained"], summary, caption="Summary of the margin t* = min_R λ_max(Π).",
+              align="lrL{7cm}")
+    doc.text(CONDITION)
     if figure:
-        md += [f"![feasibility map]({figure}.png)", ""]
-    md += ["## Errata of the paper's stability section", ""] + [f"- {e}" for e in ERRATA] + [""]
-    tex = [f"\\section*{{{latex_escape('LMI sweep: ' + form)}}}", latex_escape(f"Method: {method}."), "",
-           booktabs_table(["axis", "points", "min", "max"], axes_rows, caption="Swept axes.", label="tab:sweep-axes", align="lrrr"),
-           booktabs_table(["quantity", "value", "source"], fixed, caption="Fixed values where not swept.", label="tab:sweep-fixed",
-                          align="lrp{7cm}"),
-           booktabs_table(["status", "points", "%"], count_rows, caption="Verdicts.", label="tab:sweep-verdicts", align="lrr"),
-           booktabs_table(["quantity", "value", "how obtained"], summary, caption="Summary.", label="tab:sweep-summary", align="lrl"),
-           latex_escape(CONDITION), ""]
-    if figure:
-        tex += ["\\begin{figure}[htbp]", "\\centering", f"\\includegraphics[width=0.85\\linewidth]{{{figure}.pdf}}",
-                f"\\caption{{{latex_escape('Margin t* = min_R λ_max(Π); black curve: margin = 0 (boundary of the feasible region); star: the paper operating point when on these axes.')}}}",
-                "\\label{fig:lmi-map}", "\\end{figure}"]
-    tex += ["\\subsection*{Errata}", "\\begin{itemize}"] + [f"\\item {latex_escape(e)}" for e in ERRATA] + ["\\end{itemize}"]
-    return "\n".join(md), latex_document("\n".join(tex), title="cac-design: LMI sweep")
+        names = [nm for nm, _ in sweep.axes]
+        on = " and ".join(_AXIS_TEXT.get(nm, nm) for nm in names[:2])
+        doc.figure(figure, f"LMI margin t* = min_R λ_max(Π) over {on} ({form}; {method}); black curve: margin = 0, "
+                           "the boundary of the feasible region (margin < 0); star: the paper's operating point where it "
+                           "lies on these axes.", width="natural")
+    _errata(doc)
+    return doc
+
+
+def sweep_report_text(sweep, figure: str | None = "map", sources: dict[str, str] | None = None) -> tuple[str, str]:
+    """(Markdown, LaTeX) of a :class:`~cac_design.analysis.sweep.SweepResult`; ``figure`` is the map's base name."""
+    doc = _sweep_doc(sweep, figure, sources or {})
+    return doc.render_markdown(), doc.render_latex()
 
 
 def write_sweep_report(out_dir: str | Path, sweep, figure: str | None = "map",
