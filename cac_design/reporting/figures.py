@@ -1,105 +1,167 @@
-"""Figures of a simulated run like the paper's (joint positions, end-effector x/y, θ̂ vs θ, forces, delays, λ_min(P))."""
+"""Figures of a simulated run (joint positions, end effector, θ̂, forces, delays, λ_min(P)) in the shared style.
+
+The ``plot_*`` functions draw one kind of panel from plain arrays and are shared by
+:func:`make_figures` (the figures ``cac-design simulate`` writes) and the reproduction report
+(:mod:`.paper_report`): the same quantity looks the same everywhere — master solid in the
+master's colour, slave dashed in the slave's, units on every axis (:mod:`.style`).
+"""
 
 from __future__ import annotations
 
-import io
 from pathlib import Path
 
 import numpy as np
 
-from ..io import atomic_write_bytes
+from .notation import column_symbol
+from .style import COLORS, LINESTYLES, PARAMETER_COLORS, axis_label, figure_style, new_figure, save_figure
 
 FIGURE_NAMES = ("joints.png", "endeffector.png", "theta_m.png", "theta_s.png", "forces.png", "delays.png",
                 "excitation.png")
 
-
-def _save(fig, path: Path) -> Path:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
-    return atomic_write_bytes(path, buf.getvalue())
+_T_LABEL = axis_label("$t$", "s")
 
 
-def _fk2(q, l1=0.5, l2=0.3):
-    return (l1 * np.cos(q[:, 0]) + l2 * np.cos(q[:, 0] + q[:, 1]), l1 * np.sin(q[:, 0]) + l2 * np.sin(q[:, 0] + q[:, 1]))
+def plot_joints(axes, t, qm: np.ndarray, qs: np.ndarray) -> None:
+    """One panel per joint: q_m,i (master, solid) and q_s,i (slave, dashed), in rad."""
+    for i, ax in enumerate(axes):
+        lm, ls = column_symbol(f"qm{i + 1}")[0], column_symbol(f"qs{i + 1}")[0]
+        ax.plot(t, qm[:, i], color=COLORS["master"], ls=LINESTYLES["master"], label=f"${lm}$")
+        ax.plot(t, qs[:, i], color=COLORS["slave"], ls=LINESTYLES["slave"], label=f"${ls}$")
+        ax.set_ylabel(axis_label(f"joint {i + 1}", "rad"))
+        ax.set_xlabel(_T_LABEL)
+        ax.legend(loc="best")
 
 
-def make_figures(result, out: Path) -> list[Path]:
-    """Write the PNG figures of ``result`` into ``out`` (matplotlib, Agg backend)."""
-    import matplotlib
+def plot_endeffector(axes, t, pm: np.ndarray, ps: np.ndarray, *, wall: tuple[int, float] | None = None) -> None:
+    """End-effector x and y of master (solid) and slave (dashed), in m; the wall dotted where there is one."""
+    for k, (ax, c) in enumerate(zip(axes, "xyz")):
+        ax.plot(t, pm[:, k], color=COLORS["master"], ls=LINESTYLES["master"], label=f"master ${c}_m$")
+        ax.plot(t, ps[:, k], color=COLORS["slave"], ls=LINESTYLES["slave"], label=f"slave ${c}_s$")
+        if wall is not None and wall[0] == k:
+            ax.axhline(wall[1], color=COLORS["wall"], lw=0.9, ls=":", label=f"wall ${c} = {wall[1]:g}$ m")
+        ax.set_ylabel(axis_label(f"${c}$", "m"))
+        ax.set_xlabel(_T_LABEL)
+        ax.legend(loc="best")
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
+def plot_estimates(ax, t, theta_hat: np.ndarray, theta: np.ndarray, *, side: str, legend: bool = True) -> None:
+    """θ̂_k/θ_k for every parameter (true value: 1, dotted), dimensionless so all entries share one axis."""
+    theta = np.asarray(theta, dtype=float)
+    for k in range(theta_hat.shape[1]):
+        color = PARAMETER_COLORS[k % len(PARAMETER_COLORS)]
+        ax.plot(t, theta_hat[:, k] / theta[k], color=color, label=rf"$\hat\theta_{{{side}{k + 1}}}/\theta_{{{side}{k + 1}}}$")
+    ax.axhline(1.0, color=COLORS["true_value"], ls=":", lw=0.9)
+    ax.set_ylabel(axis_label(rf"$\hat\theta_{{{side}k}}/\theta_{{{side}k}}$", ""))
+    ax.set_xlabel(_T_LABEL)
+    if legend:
+        ax.legend(loc="best", ncol=min(3, theta_hat.shape[1]), fontsize=6.5)
+
+
+def plot_excitation(ax, t, curves: list[tuple[np.ndarray, str, str, str]], *, floor: float | None = None) -> None:
+    """λ_min(P) (log scale): ``curves`` of (values, label, colour, line style); the κ₀ floor dotted."""
+    for y, label, color, ls in curves:
+        ax.semilogy(t, np.maximum(y, 1e-16), color=color, ls=ls, label=label)
+    if floor is not None:
+        ax.axhline(floor, color=COLORS["true_value"], ls=":", lw=0.9, label=rf"$\kappa_0 = {floor:g}$")
+    ax.set_ylabel(axis_label(r"$\lambda_{\min}(P)$", "SI"))
+    ax.set_xlabel(_T_LABEL)
+    ax.legend(loc="best", fontsize=6.5)
+
+
+def plot_delays(ax, t, Tm: np.ndarray, Ts: np.ndarray) -> None:
+    """T_m (master → slave) and T_s (slave → master), in s."""
+    ax.plot(t, Tm, color=COLORS["master"], ls=LINESTYLES["master"], label=r"$T_m$")
+    ax.plot(t, Ts, color=COLORS["slave"], ls=LINESTYLES["slave"], label=r"$T_s$")
+    ax.set_ylabel(axis_label("delay", "s"))
+    ax.set_xlabel(_T_LABEL)
+    ax.legend(loc="best")
+
+
+def plot_force(ax, t, f: np.ndarray, *, label: str = r"$F_{h,y}$") -> None:
+    """An operator force component, in N."""
+    ax.plot(t, f, color=COLORS["operator_force"], label=label)
+    ax.set_ylabel(axis_label(label, "N"))
+    ax.set_xlabel(_T_LABEL)
+
+
+def _grid(n: int, width: str = "page"):
+    """Panels for n joints: two per row at page width (one panel: a column figure)."""
+    if n == 1:
+        fig, axes = new_figure("column")
+        return fig, [axes[0, 0]]
+    rows = (n + 1) // 2
+    fig, axes = new_figure(width, nrows=rows, ncols=2, sharex=True)
+    flat = list(axes.ravel())
+    for ax in flat[n:]:
+        ax.set_visible(False)
+    return fig, flat[:n]
+
+
+def make_figures(result, out: Path, *, formats: tuple[str, ...] = ("png",)) -> list[Path]:
+    """Write the figures of ``result`` into ``out`` (``FIGURE_NAMES``; ``formats`` png and/or pdf)."""
+    from .animation import run_title
+    from .kinematics import link_positions_function
+    from .prose import to_mathtext
+
+    out = Path(out)
     t = result.t
     s = result.summary
-    label = s.get("controller", "")
+    sc = s.get("scenario", {})
+    title = to_mathtext(run_title(s))
     qm, qs = result.columns_like("qm"), result.columns_like("qs")
     n = qm.shape[1]
-    written = []
-    fig, axs = plt.subplots(n, 1, figsize=(7, 2.4 * n), sharex=True)
-    for i, ax in enumerate(np.atleast_1d(axs)):
-        ax.plot(t, qm[:, i], label=f"q_m{i+1}")
-        ax.plot(t, qs[:, i], "--", label=f"q_s{i+1}")
-        ax.set_ylabel("rad")
-        ax.legend(loc="best")
-    np.atleast_1d(axs)[-1].set_xlabel("t (s)")
-    fig.suptitle(f"Joint positions ({label})")
-    written.append(_save(fig, out / "joints.png"))
-    plt.close(fig)
-    fig, axs = plt.subplots(2, 1, figsize=(7, 4.8), sharex=True)
-    if n == 2:
-        pm, ps = _fk2(qm), _fk2(qs)
-        for k, (ax, nm) in enumerate(zip(axs, "xy")):
-            ax.plot(t, pm[k], label=f"{nm}_m")
-            ax.plot(t, ps[k], "--", label=f"{nm}_s")
-            ax.set_ylabel(f"{nm} (m)")
+    written: list[Path] = []
+    with figure_style():
+        fig, axes = _grid(n)
+        plot_joints(axes, t, qm, qs)
+        fig.suptitle(title)
+        written += save_figure(fig, out / "joints", formats)
+
+        env = sc.get("environment", {})
+        wall = ({"x": 0, "y": 1, "z": 2}[env.get("axis", "y")], float(env["position"])) if env.get("kind") == "wall" else None
+        try:
+            pm = link_positions_function(sc.get("master", "paper-master"))(qm)[:, :, -1]
+            ps = link_positions_function(sc.get("slave", "paper-slave"))(qs)[:, :, -1]
+        except Exception:  # a robot without planar link lengths: no end-effector figure from joint data
+            pm = ps = None
+        fig, axes = new_figure("page", ncols=2)
+        if pm is not None:
+            plot_endeffector(list(axes[0]), t, pm, ps, wall=wall)
+        fig.suptitle(title)
+        written += save_figure(fig, out / "endeffector", formats)
+
+        for tag, key in (("m", "master"), ("s", "slave")):
+            th = result.columns_like(f"th{tag}")
+            fig, axes = new_figure("column")
+            plot_estimates(axes[0, 0], t, th, s["models"][key]["theta"], side=tag)
+            axes[0, 0].set_title(f"{key}: estimates relative to the true parameters", fontsize=8)
+            written += save_figure(fig, out / f"theta_{tag}", formats)
+
+        fig, axes = new_figure("page", ncols=2)
+        for ax, pre, who in zip(axes[0], ("Fm", "Fs"), ("master: $J_m^T F_h$", "slave: $J_s^T F_e$")):
+            F = result.columns_like(pre)
+            for j in range(F.shape[1]):
+                ax.plot(t, F[:, j], color=PARAMETER_COLORS[j % len(PARAMETER_COLORS)],
+                        label=f"${column_symbol(f'{pre}{j + 1}')[0]}$")
+            ax.set_ylabel(axis_label("external torque", "N m"))
+            ax.set_xlabel(_T_LABEL)
+            ax.set_title(who, fontsize=8)
             ax.legend(loc="best")
-        if s.get("scenario", {}).get("environment", {}).get("kind") == "wall":
-            axs[1].axhline(s["scenario"]["environment"]["position"], color="k", lw=0.8, ls=":")
-    axs[-1].set_xlabel("t (s)")
-    fig.suptitle("End-effector positions (paper's link lengths 0.5 m, 0.3 m)")
-    written.append(_save(fig, out / "endeffector.png"))
-    plt.close(fig)
-    for tag, key in (("m", "master"), ("s", "slave")):
-        th = result.columns_like(f"th{tag}")
-        true = s["models"][key]["theta"]
-        fig, ax = plt.subplots(figsize=(7, 3.6))
-        for j in range(th.shape[1]):
-            line, = ax.plot(t, th[:, j], label=f"θ̂{j+1}")
-            ax.axhline(true[j], color=line.get_color(), ls=":", lw=1)
-        ax.set_xlabel("t (s)")
-        ax.legend(loc="best", ncol=3)
-        ax.set_title(f"θ̂_{tag} (solid) and θ_{tag} (dotted), {label}")
-        written.append(_save(fig, out / f"theta_{tag}.png"))
-        plt.close(fig)
-    fig, axs = plt.subplots(2, 1, figsize=(7, 4.8), sharex=True)
-    for ax, pre in zip(axs, ("Fm", "Fs")):
-        F = result.columns_like(pre)
-        for j in range(F.shape[1]):
-            ax.plot(t, F[:, j], label=f"{pre}{j+1}")
-        ax.set_ylabel("N m")
-        ax.legend(loc="best")
-    axs[-1].set_xlabel("t (s)")
-    fig.suptitle("External joint torques J_mᵀF_h, J_sᵀF_e")
-    written.append(_save(fig, out / "forces.png"))
-    plt.close(fig)
-    fig, ax = plt.subplots(figsize=(7, 3))
-    ax.plot(t, result.column("Tm"), label="T_m")
-    ax.plot(t, result.column("Ts"), label="T_s")
-    ax.set_xlabel("t (s)")
-    ax.set_ylabel("s")
-    ax.legend()
-    written.append(_save(fig, out / "delays.png"))
-    plt.close(fig)
-    fig, ax = plt.subplots(figsize=(7, 3))
-    if "lminPm" in result.columns:
-        for tag in "ms":
-            ax.semilogy(t, result.column(f"lminP{tag}"), label=f"λ_min(P_{tag})")
-            ax.semilogy(t, result.column(f"lmaxP{tag}"), "--", label=f"λ_max(P_{tag})")
-        ax.legend()
-    else:
-        ax.text(0.5, 0.5, "no P (baseline controller)", ha="center", transform=ax.transAxes)
-    ax.set_xlabel("t (s)")
-    written.append(_save(fig, out / "excitation.png"))
-    plt.close(fig)
+        written += save_figure(fig, out / "forces", formats)
+
+        fig, axes = new_figure("column")
+        plot_delays(axes[0, 0], t, result.column("Tm"), result.column("Ts"))
+        written += save_figure(fig, out / "delays", formats)
+
+        fig, axes = new_figure("column")
+        ax = axes[0, 0]
+        if "lminPm" in result.columns:
+            curves = [(result.column(f"lminP{tag}"), f"{who}", COLORS[who], LINESTYLES[who])
+                      for tag, who in (("m", "master"), ("s", "slave"))]
+            kappa = sc.get("cac", {}).get("master", {}).get("kappa0")
+            plot_excitation(ax, t, curves, floor=kappa)
+        else:
+            ax.text(0.5, 0.5, "no P (baseline controller)", ha="center", transform=ax.transAxes)
+            ax.set_xlabel(_T_LABEL)
+        written += save_figure(fig, out / "excitation", formats)
     return written

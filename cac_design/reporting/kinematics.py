@@ -1,0 +1,72 @@
+"""Where the links are: joint positions of a robot for drawing (planar chains from the spec's link lengths).
+
+The drawing code (figures, :mod:`.animation`) needs, per frame, the positions of the base, every
+joint and the tip: an array ``(w, n + 1)`` (w = 2 planar, 3 spatial).  :func:`link_positions_function`
+gives a function ``q (F, n) → (F, w, n + 1)`` for a robot; planar chains are computed from the
+link lengths of the robot spec (joint angles from the x axis, each relative to the previous link,
+as in :mod:`cac_design.symbolic.chain`).  A spatial arm plugs in its own function with the same
+signature (e.g. from its forward kinematics per joint).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from ..errors import InputError
+
+LinkPositions = Callable[[np.ndarray], np.ndarray]
+
+
+def planar_link_positions(lengths: Sequence[float], q: np.ndarray) -> np.ndarray:
+    """Base, joints and tip of a planar chain: ``q`` (F, n) → (F, 2, n + 1), base at the origin."""
+    q = np.atleast_2d(np.asarray(q, dtype=float))
+    lengths = np.asarray(lengths, dtype=float)
+    if q.shape[1] != lengths.size:
+        raise InputError("q", q.shape, f"needs {lengths.size} joint angles per row")
+    phi = np.cumsum(q, axis=1)  # absolute link angles
+    seg = np.stack([lengths * np.cos(phi), lengths * np.sin(phi)], axis=1)  # (F, 2, n)
+    out = np.zeros((q.shape[0], 2, lengths.size + 1))
+    out[:, :, 1:] = np.cumsum(seg, axis=2)
+    return out
+
+
+def planar_jacobian(lengths: Sequence[float], q: np.ndarray) -> np.ndarray:
+    """Tip position Jacobian of a planar chain: ``q`` (F, n) → (F, 2, n)."""
+    q = np.atleast_2d(np.asarray(q, dtype=float))
+    lengths = np.asarray(lengths, dtype=float)
+    phi = np.cumsum(q, axis=1)
+    dx = -lengths * np.sin(phi)
+    dy = lengths * np.cos(phi)
+    # column j: sum over links k >= j
+    jx = np.cumsum(dx[:, ::-1], axis=1)[:, ::-1]
+    jy = np.cumsum(dy[:, ::-1], axis=1)[:, ::-1]
+    return np.stack([jx, jy], axis=1)
+
+
+def robot_lengths(robot) -> tuple[float, ...]:
+    """Link lengths of a planar robot (a preset name, spec file or :class:`~cac_design.spec.RobotSpec`)."""
+    from ..spec.robot import load_robot
+
+    spec = load_robot(robot)
+    if getattr(spec, "kind", "planar") != "planar":
+        raise InputError("robot", spec.name, "is not a planar chain: pass link_positions= (a function q -> positions)")
+    return tuple(float(link.length) for link in spec.links)
+
+
+def link_positions_function(robot) -> LinkPositions:
+    """``q (F, n) → (F, w, n + 1)`` for ``robot`` (planar chains from their link lengths)."""
+    lengths = robot_lengths(robot)
+    return lambda q: planar_link_positions(lengths, q)
+
+
+def tip_force_scalar(jac: np.ndarray, direction: np.ndarray, joint_torque: np.ndarray) -> np.ndarray:
+    """Magnitude f of a tip force F = f·d from the joint torques τ = Jᵀ F it produces (least squares).
+
+    ``jac`` (F, w, n), ``direction`` (w,), ``joint_torque`` (F, n) → f (F,); 0 where Jᵀd vanishes.
+    """
+    g = np.einsum("fwn,w->fn", jac, np.asarray(direction, dtype=float))  # Jᵀ d, (F, n)
+    nn = np.einsum("fn,fn->f", g, g)
+    num = np.einsum("fn,fn->f", g, joint_torque)
+    return np.where(nn > 1e-12, num / np.where(nn > 1e-12, nn, 1.0), 0.0)
