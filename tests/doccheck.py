@@ -26,8 +26,16 @@ def pdf_text(pdf: Path) -> str:
                           check=True, timeout=60).stdout
 
 
+#: code a document shows as code (dotted configuration keys, module paths, file names): not mathematics
+CODE = re.compile(r"\b[A-Za-z_][\w-]*(?:\.[A-Za-z_][\w-]*)+\b")
+
+
 def stand_ins(text: str, *, allow: tuple[str, ...] = ()) -> list[str]:
-    """The stand-in patterns found in ``text`` (with a little context), except those in ``allow``."""
+    """The stand-in patterns found in ``text`` (with a little context), except those in ``allow``.
+
+    Dotted names (``cac.master.kappa0``, ``cac_design.analysis``) are code and are not searched.
+    """
+    text = CODE.sub("<code>", text)
     found = []
     for name, pat in STAND_INS.items():
         if name in allow:

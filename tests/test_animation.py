@@ -184,8 +184,8 @@ def test_simulate_figures_in_the_shared_style(tmp_path):
     assert {p.name for p in paths} == set(FIGURE_NAMES) | {n.replace(".png", ".pdf") for n in FIGURE_NAMES}
     from PIL import Image
 
-    with Image.open(tmp_path / "delays.png") as im:  # a column figure: 3.5 in at 300 dpi
-        assert im.size[0] == 1050
+    with Image.open(tmp_path / "delays.png") as im:  # a column figure: 3.5 in at 200 dpi
+        assert im.size[0] == 700
     with Image.open(tmp_path / "joints.png") as im:  # a page figure: 6.5 in
-        assert im.size[0] == 1950
+        assert im.size[0] == 1300
     assert (tmp_path / "joints.pdf").read_bytes()[:4] == b"%PDF"

@@ -69,9 +69,10 @@ def test_unicode_scripts_fall_back_where_none_exists():
     ("joint torques J^T F are used", r"joint torques $J^{T} F$ are used"),
     ("sqrt(x^2 + eps^2) - eps with eps = 1e-10",
      r"$\sqrt{x^{2} + \varepsilon^{2}} - \varepsilon$ with $\varepsilon = 10^{-10}$"),
-    ("the label eq:LMI_PI, here eq. (LMI_XI)", r"the label \texttt{eq:LMI\_PI}, here eq.~(\texttt{LMI\_XI})"),
+    ("the label eq:LMI_PI, here eq. (LMI_XI)", r"the label \texttt{eq:LMI\_\allowbreak{}PI}, here eq.~(\texttt{LMI\_XI})"),
     ("eqs. (taum)-(update_lambda)", r"eqs.~(\texttt{taum})--(\texttt{update\_lambda})"),
-    ("see cac_design.analysis.closed_form", r"see \texttt{cac\_design.analysis.closed\_form}"),
+    ("see cac_design.analysis.closed_form",
+     r"see \texttt{cac\_\allowbreak{}design.\allowbreak{}analysis.\allowbreak{}closed\_\allowbreak{}form}"),
     ("with 10 F_h 0.6181 m", r"with $10 F_{h}$ 0.6181 m"),
     ("Scenario A dp1: 3.9 vs 152", r"Scenario A $\Delta_p^{1}$: 3.9 vs 152"),
     ("a robust measure in a 20 s run", "a robust measure in a 20 s run"),
@@ -123,7 +124,7 @@ def test_errata_of_the_toolkit_leave_no_stand_ins():
     except ImportError:  # the simulator's errata may move: the LMI and settings texts still count
         pass
     for t in texts:
-        out = re.sub(r"\\texttt\{[^}]*\}", "", to_latex(t))  # code stays code
+        out = re.sub(r"\\texttt\{(?:[^{}]|\{\})*\}", "", to_latex(t))  # code stays code
         prose = re.sub(r"(?<!\\)\$[^$]*(?<!\\)\$", "", out)  # what is left outside the formulas
         assert not STAND_INS.search(prose), (t, prose)
         assert not re.search(r"\b(?:theta|lambda|kappa|Delta|alpha|xi|mu|eps)\b|\\_", prose), (t, prose)

@@ -17,6 +17,35 @@ from .prose import to_latex, to_unicode
 from .tables import booktabs_table, markdown_table
 
 
+def column_kinds(spec: str) -> list[str]:
+    """The column letters of a ``tabular`` specification: ``"lL{3cm}r@{}c"`` → ``['l', 'L', 'r', 'c']``."""
+    out, i = [], 0
+    while i < len(spec):
+        ch = spec[i]
+        if ch in "@>!<":  # inter-column material and array-package decorations: skip their argument
+            i = _skip_group(spec, i + 1)
+            continue
+        if ch in "lrcpLmb":
+            out.append(ch)
+            i += 1
+            if i < len(spec) and spec[i] == "{":
+                i = _skip_group(spec, i)
+            continue
+        i += 1
+    return out
+
+
+def _skip_group(spec: str, i: int) -> int:
+    if i >= len(spec) or spec[i] != "{":
+        return i
+    depth = 0
+    for j in range(i, len(spec)):
+        depth += (spec[j] == "{") - (spec[j] == "}")
+        if depth == 0:
+            return j + 1
+    return len(spec)
+
+
 @dataclass
 class Doc:
     """Blocks of a document; :meth:`render_latex` and :meth:`render_markdown` write it out."""
@@ -66,8 +95,7 @@ class Doc:
         tex = booktabs_table(headers, rows, caption=caption, label=label, align=align, groups=groups, size=size,
                              notes=notes, long=long, placement=placement)
         if md_align is None:
-            cols = [c for c in align.replace("@{}", "") if c in "lrcpLm"]
-            md_align = "".join("r" if c == "r" else "c" if c == "c" else "l" for c in cols)
+            md_align = "".join("r" if c == "r" else "c" if c == "c" else "l" for c in column_kinds(align))
         heads = list(md_headers or headers)
         if groups and md_headers is None:  # Markdown has no spanning header row: prefix the group titles
             flat = []

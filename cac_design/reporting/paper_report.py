@@ -1,20 +1,38 @@
-"""The reproduction report (``reports/paper``): figures, Markdown and LaTeX from the results dict.
+"""The reproduction report (``reports/paper``): figures, animations, Markdown and LaTeX from the results dict.
 
 Every number printed here is read from the ``results`` dict that :func:`cac_design.reproduce.reproduce`
-builds and writes as ``results.json``; nothing is computed in the renderer but formatting.
+builds and writes as ``results.json``; nothing is computed in the renderer but formatting (and the
+drawing of what the trajectories show).  The LaTeX document is laid out for a journal: portrait
+A4, booktabs tables with units, vector figures at the two-column sizes of :mod:`.style` with
+captions that say what is shown (scenario, controller, settings), the paper's notation and
+equation labels (:mod:`.notation`).
 """
 
 from __future__ import annotations
 
+import re
+import shutil
+import subprocess
 from pathlib import Path
 
 import numpy as np
 
 from .. import __version__
-from ..io import atomic_write_text
-from .tables import booktabs_table, latex_escape, markdown_table
+from ..io import atomic_write_bytes, atomic_write_text
+from .doc import Doc
+from .figures import plot_delays, plot_endeffector, plot_estimates, plot_excitation, plot_force, plot_joints
+from .prose import code_latex, to_latex, to_unicode
+from .style import COLORS, VARIANT_LINESTYLES, figure_style, new_figure, save_figure
+from .tables import fmt
 
-_FIG_META = {"Software": None}  # no version/time stamps in PNGs: bit-for-bit reruns
+#: animations the reproduction writes (run id → file), one per scenario
+ANIMATIONS = {"A-cac": "animations/A.gif", "B-cac": "animations/B.gif"}
+#: frames per second and resolution of those animations (20 s of motion: 201 frames, about 1 MB each)
+ANIMATION_FPS = 10
+ANIMATION_DPI = 100
+#: the page of report.pdf shown in the README, and its resolution
+README_PAGE = 1
+README_PAGE_DPI = 90
 
 
 def _cols(tr: dict, prefix: str) -> list[np.ndarray]:
@@ -26,123 +44,255 @@ def _cols(tr: dict, prefix: str) -> list[np.ndarray]:
     return out
 
 
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    plt.rcParams.update({"figure.dpi": 110, "font.size": 9, "axes.grid": True, "grid.alpha": 0.3,
-                         "svg.hashsalt": "cac-design", "pdf.compression": 6})
-    return plt
+def _stack(tr: dict, prefix: str) -> np.ndarray:
+    return np.stack(_cols(tr, prefix), axis=1)
 
 
-def _save(fig, out: Path, name: str) -> str:
-    from ..io import atomic_write_bytes
-    import io as _io
-
-    rel = f"figures/{name}.png"
-    buf = _io.BytesIO()
-    fig.savefig(buf, format="png", metadata=_FIG_META, bbox_inches="tight")
-    atomic_write_bytes(out / rel, buf.getvalue())
-    import matplotlib.pyplot as plt
-
-    plt.close(fig)
-    return rel
+def _setting(results: dict, key: str, default=None):
+    v = results.get("settings", {}).get(key, {})
+    return v.get("value", default) if isinstance(v, dict) else default
 
 
-def figures(out: Path, results: dict, traj: dict[str, dict[str, np.ndarray]]) -> dict[str, str]:
-    """All figures of the report (the paper's and more); returns name → path relative to ``out``.
+def _run_short(r: dict) -> str:
+    """A run in a few words (running text)."""
+    if r["controller"] == "baseline":
+        return "baseline" + (f", {r['force_scale']:g} F_h" if r["force_scale"] != 1 else "")
+    s = f"proposed, law {r['variant']}"
+    return s + (", filtered e_o" if r.get("prediction") == "filtered" else "")
+
+
+# ----------------------------------------------------------------------------- captions
+
+def _op_phrase(results: dict) -> str:
+    amp, on, dur = (_setting(results, k) for k in ("operator.amplitude", "operator.onset", "operator.duration"))
+    if amp is None:
+        return "operator force of the scenario"
+    return f"operator force F_h: {amp:g} N pulse in y from {on:g} s to {on + dur:g} s"
+
+
+def _cac_phrase(results: dict) -> str:
+    g = {k: _setting(results, f"cac.master.{k}") for k in ("K", "lam", "Gamma", "delta", "alpha", "mu0", "kappa0", "P0")}
+    if g["K"] is None:
+        return "gains of the scenario"
+    return (f"K = {g['K']:g} I, λ = {g['lam']:g}, Γ = {g['Gamma']:g} I, δ = {g['delta']:g}, α = {g['alpha']:g}, "
+            f"μ_0 = {g['mu0']:g} 1/s, κ_0 = {g['kappa0']:g}, P_0 = {g['P0']:g} I")
+
+
+def _scenario_phrase(results: dict, scen: str) -> str:
+    if scen == "B":
+        pos, k = _setting(results, "environment.position", 0.6), _setting(results, "environment.stiffness", 1e4)
+        return f"Scenario B (slave against a wall at y = {pos:g} m of stiffness {k:.0f} N/m)"
+    return "Scenario A (slave in free motion)"
+
+
+def _controller_phrase(results: dict, rid: str) -> str:
+    r = results["runs"][rid]
+    if r["controller"] == "baseline":
+        scale = f", driven with {r['force_scale']:g} F_h" if r["force_scale"] != 1 else ""
+        return f"the baseline (reconstruction of Sarras et al., K = {_setting(results, 'baseline.master.K', 100):g} I, " \
+               f"λ = {_setting(results, 'baseline.master.lam', 0.5):g}, Γ = {_setting(results, 'baseline.master.Gamma', 1):g} I{scale})"
+    law = {"printed": "law as printed", "exact": "exact variant of the z-law"}.get(r["variant"], r["variant"])
+    pred = ", filtered prediction error of the Remark" if r.get("prediction") == "filtered" else ""
+    return f"the proposed controller (eqs. (taum)-(update_lambda), {law}{pred}; {_cac_phrase(results)})"
+
+
+def captions(results: dict) -> dict[str, str]:
+    """Figure name → caption (running text): what is shown, scenario, controller, settings."""
+    op = _op_phrase(results)
+    delays = "delays T_m, T_s of Section 5"
+    c = {
+        "force_delays": f"Inputs of both scenarios. Left: the {op} (the paper's Fig. fhy_free leaves amplitude and "
+                        f"timing open). Right: the communication delays T_m (master to slave) and T_s (slave to master) "
+                        "of Section 5, with h_m = 0.6 s, h_s = 1.2 s, d_m = 0.9, d_s = 0.95.",
+        "B_snapshot": "",
+    }
+    for scen in ("A", "B"):
+        sp = _scenario_phrase(results, scen)
+        rid = f"{scen}-cac"
+        if rid in results["runs"]:
+            ctl = _controller_phrase(results, rid)
+            c[f"{scen}_joints"] = (f"{sp}: joint positions of the master, q_m (solid), and of the slave, q_s (dashed), "
+                                   f"under {ctl}; {op}; {delays}.")
+            c[f"{scen}_endeffector"] = (f"{sp}: end-effector positions x and y of the master (solid) and the slave "
+                                        f"(dashed) under {ctl}; {op}.")
+        side_rids = [r for r in (f"{scen}-cac", f"{scen}-cac-exact", f"{scen}-cac-filtered",
+                                 f"{scen}-baseline-10Fh" if scen == "B" else f"{scen}-baseline") if r in results["runs"]]
+        for side, who in (("m", "master"), ("s", "slave")):
+            c[f"{scen}_theta_{side}"] = (
+                f"{sp}: the {who}'s parameter estimates relative to the true values, θ̂_{side}k/θ_{side}k (1 = converged), "
+                f"one panel per run: " + "; ".join(f"({chr(97 + k)}) {_controller_phrase(results, r)}"
+                                                   for k, r in enumerate(side_rids)) + f"; {op}.")
+        c[f"{scen}_excitation"] = (f"{sp}: excitation of the composite law, λ_min(P_m) (master) and λ_min(P_s) (slave) "
+                                   "of eq. (update_P), for the law as printed (solid), the exact variant (dashed)"
+                                   + (" and the filtered prediction error (dash-dotted)" if scen == "A" else "")
+                                   + f"; dotted: the floor κ_0 = {_setting(results, 'cac.master.kappa0', 0.1):g} that "
+                                   "λ_min(P) keeps where a parameter direction is never excited.")
+    if "B-baseline" in results["runs"]:
+        c["B_baseline_Fh_endeffector"] = (f"{_scenario_phrase(results, 'B')}: end-effector positions under "
+                                          f"{_controller_phrase(results, 'B-baseline')} with the same {op} as the "
+                                          "proposed controller: the slave stays far from the wall (the paper's "
+                                          "Fig. noparaconverge_pos_y_free).")
+    if "A-baseline" in results["runs"]:
+        c["A_baseline_endeffector"] = (f"{_scenario_phrase(results, 'A')}: end-effector positions under "
+                                       f"{_controller_phrase(results, 'A-baseline')}; {op}.")
+    if "B-cac" in results["runs"]:
+        ts = _snapshot_times(results)
+        c["B_snapshot"] = (f"{_scenario_phrase(results, 'B')}, proposed controller (law as printed), at "
+                           f"t = {ts['B_snapshot']:g} s, while the operator pushes: master (left) with the operator force "
+                           "F_h, slave (right) and, dotted, the master's configuration at t − T_m(t) that the slave "
+                           "receives as its reference. A frame of animations/B.gif.")
+        c["B_snapshot_release"] = (f"As the previous figure, at t = {ts['B_snapshot_release']:g} s, one second after the "
+                                   "operator lets go: the slave at the wall with the wall force F_e.")
+    return c
+
+
+def _snapshot_times(results: dict) -> dict[str, float]:
+    """Times of the two stills of Scenario B: during the push, and one second after the operator lets go."""
+    on = float(_setting(results, "operator.onset", 2.0))
+    dur = float(_setting(results, "operator.duration", 4.0))
+    return {"B_snapshot": on + 0.75 * dur, "B_snapshot_release": on + dur + 1.0}
+
+
+# ----------------------------------------------------------------------------- figures
+
+def figures(out: Path, results: dict, traj: dict[str, dict[str, np.ndarray]], *, animations: bool = True) -> dict[str, str]:
+    """All figures of the report (PNG for Markdown, PDF for LaTeX) and the animations; name → PNG path.
 
     ``traj`` maps a run id to its arrays on the output grid (``t``, ``qm1``…, ``qs1``…, ``thm1``…,
-    ``ths1``…, ``pm_x``, ``pm_y``, ``ps_x``, ``ps_y``, ``Tm``, ``Ts``, ``lminPm``, ``lminPs``).
+    ``ths1``…, ``pm_x``, ``pm_y``, ``ps_x``, ``ps_y``, ``Tm``, ``Ts``, ``lminPm``, ``lminPs``; the first
+    run also ``F_h_y`` on a uniform grid of the horizon).  Animations of ``ANIMATIONS`` are written
+    under ``animations/`` when ``animations`` is true.
     """
-    plt = _plt()
+    out = Path(out)
     runs = results["runs"]
     made: dict[str, str] = {}
     theta = {"m": results["derivations"]["paper-master"]["theta"], "s": results["derivations"]["paper-slave"]["theta"]}
 
-    # human force (the paper's Figure 1) and the delays
-    if "A-cac" in traj:
-        tr = traj["A-cac"]
-        fig, ax = plt.subplots(1, 2, figsize=(9, 2.8))
-        if "F_h_y" in tr:
-            ax[0].plot(np.linspace(0.0, tr["t"][-1], tr["F_h_y"].size), tr["F_h_y"], color="k")
-            ax[0].set_ylabel("$F_{h,y}$ [N]")
-        ax[0].set_xlabel("t [s]"); ax[0].set_title("human force (y direction)")
-        ax[1].plot(tr["t"], tr["Tm"], label="$T_m$"); ax[1].plot(tr["t"], tr["Ts"], label="$T_s$")
-        ax[1].set_xlabel("t [s]"); ax[1].set_ylabel("delay [s]"); ax[1].legend(); ax[1].set_title("communication delays")
-        made["force_delays"] = _save(fig, out, "force_delays")
+    def save(fig, name):
+        save_figure(fig, out / "figures" / name, ("png", "pdf"))
+        made[name] = f"figures/{name}.png"
 
-    def joints(rid, name, title):
-        tr = traj[rid]
-        qm, qs = _cols(tr, "qm"), _cols(tr, "qs")
-        fig, axs = plt.subplots(len(qm), 1, figsize=(7, 2.3 * len(qm)), sharex=True)
-        for i, ax in enumerate(np.atleast_1d(axs)):
-            ax.plot(tr["t"], qm[i], label=f"$q_{{m{i + 1}}}$"); ax.plot(tr["t"], qs[i], "--", label=f"$q_{{s{i + 1}}}$")
-            ax.set_ylabel(f"joint {i + 1} [rad]"); ax.legend(loc="best")
-        np.atleast_1d(axs)[-1].set_xlabel("t [s]")
-        fig.suptitle(title)
-        made[name] = _save(fig, out, name)
+    with figure_style():
+        first = traj.get("A-cac") or next(iter(traj.values()), None)
+        if first is not None:
+            fig, axes = new_figure("page", ncols=2)
+            if "F_h_y" in first:
+                plot_force(axes[0, 0], np.linspace(0.0, first["t"][-1], first["F_h_y"].size), first["F_h_y"])
+            plot_delays(axes[0, 1], first["t"], first["Tm"], first["Ts"])
+            save(fig, "force_delays")
 
-    def endeff(rid, name, title):
-        tr = traj[rid]
-        fig, axs = plt.subplots(2, 1, figsize=(7, 4.6), sharex=True)
-        for ax, c in zip(axs, ("x", "y")):
-            ax.plot(tr["t"], tr[f"pm_{c}"], label=f"master {c}"); ax.plot(tr["t"], tr[f"ps_{c}"], "--", label=f"slave {c}")
-            if c == "y" and runs[rid]["scenario"] == "B":
-                ax.axhline(0.6, color="r", lw=0.8, label="wall y = 0.6 m")
-            ax.set_ylabel(f"{c} [m]"); ax.legend(loc="best")
-        axs[-1].set_xlabel("t [s]")
-        fig.suptitle(title)
-        made[name] = _save(fig, out, name)
+        for scen in ("A", "B"):
+            rid = f"{scen}-cac"
+            if rid in traj:
+                tr = traj[rid]
+                fig, axes = new_figure("page", ncols=2)
+                plot_joints(list(axes[0]), tr["t"], _stack(tr, "qm"), _stack(tr, "qs"))
+                save(fig, f"{scen}_joints")
+                save(_endeffector_figure(tr, scen, results), f"{scen}_endeffector")
+        for rid, name in (("B-baseline", "B_baseline_Fh_endeffector"), ("A-baseline", "A_baseline_endeffector")):
+            if rid in traj:
+                save(_endeffector_figure(traj[rid], runs[rid]["scenario"], results), name)
 
-    def thetas(rids, side, name, title):
-        fig, axs = plt.subplots(1, len(rids), figsize=(4.6 * len(rids), 3.4), sharey=False)
-        for ax, rid in zip(np.atleast_1d(axs), rids):
-            tr = traj[rid]
-            est = _cols(tr, f"th{side}")
-            for k, e in enumerate(est):
-                line, = ax.plot(tr["t"], e, label=f"$\\hat\\theta_{{{k + 1}}}$")
-                ax.axhline(theta[side][k], color=line.get_color(), ls=":", lw=1)
-            r = runs[rid]
-            short = ("baseline" + (f", {r['force_scale']:g} F_h" if r["force_scale"] != 1 else "") if r["controller"] == "baseline"
-                     else f"proposed: {r['variant']} law" + (", filtered e_o" if r["prediction"] == "filtered" else ""))
-            ax.set_title(f"{rid} ({short})", fontsize=8); ax.set_xlabel("t [s]")
-        np.atleast_1d(axs)[0].set_ylabel(f"$\\theta_{side}$ (dotted: true)")
-        np.atleast_1d(axs)[0].legend(fontsize=7, ncol=2)
-        fig.suptitle(title)
-        made[name] = _save(fig, out, name)
-
-    def excitation(rids, name, title):
-        fig, ax = plt.subplots(figsize=(7, 3))
-        for rid in rids:
-            tr = traj[rid]
+        for scen in ("A", "B"):
+            base = f"{scen}-baseline-10Fh" if scen == "B" else f"{scen}-baseline"
+            rids = [r for r in (f"{scen}-cac", f"{scen}-cac-exact", f"{scen}-cac-filtered", base) if r in traj]
             for side in ("m", "s"):
-                key = f"lminP{side}"
-                if key in tr:
-                    ax.semilogy(tr["t"], np.maximum(tr[key], 1e-16), label=f"{runs[rid]['label'].split(',')[0]}: $\\lambda_{{min}}(P_{side})$")
-        ax.set_xlabel("t [s]"); ax.legend(fontsize=7); ax.set_title(title)
-        made[name] = _save(fig, out, name)
+                if rids:
+                    save(_theta_figure(traj, runs, rids, side, theta[side]), f"{scen}_theta_{side}")
+            cac = [r for r in rids if runs[r]["controller"] == "cac"]
+            if cac:
+                fig, axes = new_figure("column", aspect=0.7)
+                curves = []
+                for r in cac:
+                    ls = VARIANT_LINESTYLES["filtered" if runs[r].get("prediction") == "filtered" else runs[r]["variant"]]
+                    for side, who in (("m", "master"), ("s", "slave")):
+                        if f"lminP{side}" in traj[r]:
+                            curves.append((traj[r][f"lminP{side}"], f"{who}, {_run_short(runs[r]).split(', ', 1)[1]}",
+                                           COLORS[who], ls))
+                plot_excitation(axes[0, 0], traj[cac[0]]["t"], curves, floor=_setting(results, "cac.master.kappa0"))
+                save(fig, f"{scen}_excitation")
 
-    if "A-cac" in traj:
-        joints("A-cac", "A_joints", "Scenario A: joint positions (proposed controller)")
-        endeff("A-cac", "A_endeffector", "Scenario A: end-effector positions (proposed controller)")
-    if "B-cac" in traj:
-        joints("B-cac", "B_joints", "Scenario B: joint positions (proposed controller)")
-        endeff("B-cac", "B_endeffector", "Scenario B: end-effector positions (proposed controller)")
-    if "B-baseline" in traj:
-        endeff("B-baseline", "B_baseline_Fh_endeffector", "Scenario B: baseline with F_h (does it reach the wall?)")
-    if "A-baseline" in traj:
-        endeff("A-baseline", "A_baseline_endeffector", "Scenario A: end-effector positions (baseline)")
-    for scen in ("A", "B"):
-        base = f"{scen}-baseline-10Fh" if scen == "B" else f"{scen}-baseline"
-        rids = [r for r in (f"{scen}-cac", f"{scen}-cac-exact", f"{scen}-cac-filtered", base) if r in traj]
-        for side, who in (("m", "master"), ("s", "slave")):
-            thetas(rids, side, f"{scen}_theta_{side}", f"Scenario {scen}: {who} parameters and estimates")
-        excitation([r for r in rids if runs[r]["controller"] == "cac"], f"{scen}_excitation",
-                   f"Scenario {scen}: excitation of the composite law")
+    scene_b = _scene(traj, runs, "B-cac", results) if "B-cac" in traj else None
+    if scene_b is not None:
+        from .animation import render_frame
+
+        for name, when in _snapshot_times(results).items():
+            base = out / "figures" / name
+            for ext in ("png", "pdf"):
+                render_frame(scene_b, f"{base}.{ext}", t=when, dpi=200)
+            made[name] = f"figures/{name}.png"
+    if animations:
+        from .animation import render_animation
+
+        for rid, rel in ANIMATIONS.items():
+            sc = scene_b if rid == "B-cac" and scene_b is not None else (_scene(traj, runs, rid, results) if rid in traj else None)
+            if sc is not None:
+                render_animation(sc, out / rel, fps=ANIMATION_FPS, dpi=ANIMATION_DPI)
     return made
+
+
+def _endeffector_figure(tr: dict, scen: str, results: dict):
+    fig, axes = new_figure("page", ncols=2)
+    pm = np.stack([tr["pm_x"], tr["pm_y"]], axis=1)
+    ps = np.stack([tr["ps_x"], tr["ps_y"]], axis=1)
+    wall = (1, float(_setting(results, "environment.position", 0.6))) if scen == "B" else None
+    plot_endeffector(list(axes[0]), tr["t"], pm, ps, wall=wall)
+    return fig
+
+
+def _theta_figure(traj, runs, rids, side, theta):
+    n = len(rids)
+    ncols = 2 if n > 1 else 1
+    nrows = (n + 1) // 2
+    fig, axes = new_figure("page" if n > 1 else "column", nrows=nrows, ncols=ncols, sharex=True)
+    flat = list(axes.ravel())
+    for k, (ax, rid) in enumerate(zip(flat, rids)):
+        tr = traj[rid]
+        plot_estimates(ax, tr["t"], _stack(tr, f"th{side}"), theta, side=side, legend=(k == 0))
+        ax.set_title(f"({chr(97 + k)}) {to_mathtext_short(_run_short(runs[rid]))}", fontsize=8)
+        if k < n - ncols:
+            ax.set_xlabel("")
+    for ax in flat[n:]:
+        ax.set_visible(False)
+    return fig
+
+
+def to_mathtext_short(text: str) -> str:
+    from .prose import to_mathtext
+
+    return to_mathtext(text)
+
+
+def _scene(traj, runs, rid, results):
+    """The animation scene of a reproduction run, from its trajectory arrays and the scenario settings."""
+    from .animation import scene_from_trajectory
+    from .kinematics import link_positions_function
+
+    tr = traj[rid]
+    r = runs[rid]
+    t = tr["t"]
+    qm, qs = _stack(tr, "qm"), _stack(tr, "qs")
+    direction = np.asarray(_setting(results, "operator.direction", [0.0, 1.0]), dtype=float)
+    fh_src = next((v for v in traj.values() if "F_h_y" in v), None)
+    force_h = None
+    if fh_src is not None and r.get("force_scale") is not None:
+        f = np.interp(t, np.linspace(0.0, fh_src["t"][-1], fh_src["F_h_y"].size), fh_src["F_h_y"])
+        scale0 = runs[next(k for k, v in traj.items() if "F_h_y" in v)]["force_scale"] or 1.0
+        force_h = (f * r["force_scale"] / scale0)[:, None] * (direction / max(np.linalg.norm(direction), 1e-300))[None, :]
+    wall = None
+    force_e = None
+    if r["scenario"] == "B":
+        pos = float(_setting(results, "environment.position", 0.6))
+        k = float(_setting(results, "environment.stiffness", 1e4))
+        wall = (1, pos)
+        gap = tr["ps_y"] - pos
+        force_e = np.stack([np.zeros_like(t), np.where(gap > 0, -k * gap, 0.0)], axis=1)
+    title = (f"{_scenario_phrase(results, r['scenario'])}: " +
+             ("proposed controller, law as printed" if r["controller"] == "cac" and r["variant"] == "printed"
+              else _run_short(r)))
+    return scene_from_trajectory(t, qm, qs, master=link_positions_function("paper-master"),
+                                 slave=link_positions_function("paper-slave"), Tm=tr["Tm"], Ts=tr["Ts"], force_h=force_h,
+                                 force_e=force_e, wall=wall, title=title, fps=ANIMATION_FPS)
 
 
 # ----------------------------------------------------------------------------- text
@@ -160,158 +310,282 @@ def _f(x, digits=4):
     return f"{x:.{digits}g}"
 
 
-def _table_rows(results: dict) -> tuple[list[str], list[list[str]]]:
+def _delta_tables(doc: Doc, results: dict) -> None:
     t = results["table"]
-    head = ["measure", "paper: proposed A", "ours A", "ratio", "paper: proposed B", "ours B", "ratio",
-            "paper: baseline A", "ours A", "ratio", "paper: baseline B (10 F_h)", "ours B (10 F_h)", "ratio", "ours B (F_h)"]
+    labels = (("dp1", "Δ_p^1"), ("dp2", "Δ_p^2"), ("df1", "Δ_f^1"), ("df2", "Δ_f^2"))
+
+    def cells(ctrl, scen, key):
+        cell = t[ctrl][scen].get(key)
+        if cell is None:
+            return ["–", "–", "–"]
+        return [_f(cell["paper"], 6), _f(cell["ours"], 6), _f(cell["ratio"], 3)]
+
+    rows = [[lab] + cells("cac", "A", k) + cells("cac", "B", k) for k, lab in labels]
+    head = ["measure", "paper", "ours", "ratio", "paper", "ours", "ratio"]
+    doc.table(head, rows, caption="Δ_J of the proposed controller (law as printed): the paper's Table against this "
+              "reproduction (ratio = ours / paper).", align="lrrrrrr",
+              groups=[("", 1), ("Scenario A", 3), ("Scenario B", 3)])
+    like = t.get("baseline_Fh", {}).get("B", {})
+    rows = [[lab] + cells("baseline", "A", k) + cells("baseline", "B", k) + [_f(like[k]["ours"], 6) if k in like else "–"]
+            for k, lab in labels]
+    doc.table(head + ["ours"], rows, caption="Δ_J of the baseline (reconstruction): the paper's Table, whose Scenario B "
+              "column is driven with 10 F_h, against this reproduction; last column: Scenario B driven with F_h like the "
+              "proposed controller.", align="lrrrrrrr",
+              groups=[("", 1), ("Scenario A", 3), ("Scenario B, 10 F_h", 3), ("B, F_h", 1)])
+    doc.text(f"Δ_J in seconds (the time integral of the dimensionless Δ_p, Δ_f of Section 4). {t['method']}")
+
+
+def _model_table(doc: Doc, results: dict) -> None:
+    d = results["derivations"]
+    m, s = d["paper-master"], d["paper-slave"]
     rows = []
-    for key, label in (("dp1", "Δ_p^1"), ("dp2", "Δ_p^2"), ("df1", "Δ_f^1"), ("df2", "Δ_f^2")):
-        r = [label]
-        for ctrl, scen in (("cac", "A"), ("cac", "B"), ("baseline", "A"), ("baseline", "B")):
-            cell = t[ctrl][scen].get(key)
-            if cell is None:
-                r += ["–", "–", "–"]
-            else:
-                r += [_f(cell["paper"], 6), _f(cell["ours"], 6), _f(cell["ratio"], 3)]
-        like = t["baseline_Fh"]["B"].get(key)
-        r.append(_f(like["ours"], 6) if like else "–")
-        rows.append(r)
-    return head, rows
+    for k, (name, expr) in enumerate(zip(m["theta_names"], m["theta_expressions"])):
+        rows.append([name, m["theta"][k], s["theta"][k], _theta_unit(expr), expr.replace("**", "^")])
+    for key, lab, what in (("rho_min", "ρ^m", "λ_min(M(q)) ≥ ρ^m, property P1"),
+                           ("rho_max", "ρ^M", "λ_max(M(q)) ≤ ρ^M, property P1"),
+                           ("c", "c", "||C(q, x) y|| ≤ c ||x|| ||y||, property P3")):
+        rows.append([lab, m["bounds"][key], s["bounds"][key], "kg m²", what])
+    rows.append(["certificates", "all hold" if all(m["certificates"].values()) else "FAIL",
+                 "all hold" if all(s["certificates"].values()) else "FAIL", "", "P2, P4, minimality (derivations/)"])
+    doc.table(["quantity", "master", "slave", "unit", "definition"], rows,
+              caption="The derived models: θ in the paper's order (with θ_2 = l_1 l_2 m_2) and the bounds of P1 and P3.",
+              align="lrrlL{7cm}")
+
+
+def _theta_unit(expr: str) -> str:
+    """SI unit of a θ entry from its expression in m_i (kg), l_i, c_i (m) and I_i (kg m²)."""
+    import sympy as sp
+
+    try:
+        e = sp.expand(sp.sympify(expr))
+    except (sp.SympifyError, SyntaxError, TypeError):
+        return "mixed"
+    dims = {}
+    for x in e.free_symbols:
+        kind = re.match(r"[A-Za-z]+", x.name).group(0)
+        dims[x] = {"m": (1, 0), "l": (0, 1), "c": (0, 1), "I": (1, 2)}.get(kind)
+    if not dims or any(v is None for v in dims.values()):
+        return "mixed"
+    syms = list(dims)
+    seen = {tuple(sum(k * dims[x][j] for k, x in zip(mono, syms)) for j in (0, 1))
+            for mono in sp.Poly(e, *syms).monoms()}
+    if len(seen) != 1:
+        return "mixed"
+    a, b = seen.pop()
+    parts = [("kg" + ("" if a == 1 else f"^{a}")) if a else "", ("m" + {1: "", 2: "²", 3: "³"}.get(b, f"^{b}")) if b else ""]
+    return " ".join(p for p in parts if p) or "1"
+
+
+def _lmi_tables(doc: Doc, results: dict) -> None:
+    dl, lmi = results["delays"], results["lmi"]
+    doc.text(f"Delays measured from the paper's profiles: T_m ∈ [{_f(dl['master']['T_min'])}, {_f(dl['master']['h'])}] s "
+             f"over the horizon (bound for all t: h_m = {_f(dl['master']['h_global_bound'])} s), |Ṫ_m| ≤ d_m = "
+             f"{_f(dl['master']['d'])}; T_s ∈ [{_f(dl['slave']['T_min'])}, {_f(dl['slave']['h'])}] s (h_s = "
+             f"{_f(dl['slave']['h_global_bound'])} s), d_s = {_f(dl['slave']['d'])}. The LMIs use the bounds valid for "
+             "all t (Assumption 1, eqs. (BoundofDelay)-(BoundofDelaysderivative)), K = 100 I, λ = 0.5 and ρ^M from the "
+             "derivation.")
+    th, pr = lmi["theorem"], lmi["proposition"]
+    rows = []
+    for lab, get, how in (
+            ("feasible", lambda x: _f(x["result"]["feasible"]), "status feasible and certificate verified"),
+            ("margin t* (closed form)", lambda x: _f(x["result"]["margin_closed_form"], 8), "exact optimum of the two 2n×2n blocks"),
+            ("margin t* (SDP)", lambda x: _f(x["result"]["margin_sdp"], 8),
+             f"{th['result']['solver']} via cvxpy, decision tolerance {th['result']['tolerance']:g}"),
+            ("λ_max(Π(R))", lambda x: _f((x["result"]["certificate"] or {}).get("max_eig"), 8), "numpy, Π rebuilt from R"),
+            ("certificate verified", lambda x: _f((x["result"]["certificate"] or {}).get("verified")), "numpy eigenvalues"),
+            ("largest h_m = h_s (s)", lambda x: _f(x["delay_margin_equal"]["h_m"], 8), "closed form, SDP bisection agrees"),
+            ("largest h_m, h_s at h_s = 2 h_m (s)",
+             lambda x: f"{_f(x['delay_margin_paper_ratio']['h_m'], 6)}, {_f(x['delay_margin_paper_ratio']['h_s'], 6)}",
+             "along the paper's ratio h_s/h_m")):
+        rows.append([lab, get(th), get(pr), how])
+    doc.table(["quantity", "Theorem, Π", "Proposition, Ξ", "how obtained"], rows,
+              caption="The LMIs at the paper's operating point: Π of eq. (LMI_PI) (free motion) and Ξ of eq. (LMI_XI) "
+              "(external forces). Margins t* = min_R λ_max (negative: strictly feasible).", align="L{3.9cm}rrL{5.6cm}")
+
+
+def _run_tables(doc: Doc, results: dict) -> None:
+    runs = results["runs"]
+    rows = [[(code_latex(rid), f"`{rid}`"), r["label"], r["status"], r["integrator_summary"]]
+            for rid, r in runs.items()]
+    doc.table(["run", "what", "status", "integrator"], rows, caption="The simulations of the reproduction.",
+              align="lL{7.2cm}lL{3.6cm}")
+    rows = []
+    for rid, r in runs.items():
+        lam = r.get("lambda_min_P_final", {}) or {}
+        rob = r.get("robust", {}) or {}
+        rows.append([(code_latex(rid), f"`{rid}`"), _f(r.get("t_sync")), _f(r["theta_err_final"]["m"], 3),
+                     _f(r["theta_err_final"]["s"], 3), _f(r["t_conv"]["m"]), _f(r["t_conv"]["s"]), _f(lam.get("m"), 3),
+                     _f(lam.get("s"), 3), _f(r["max_y_slave"], 4), _f(rob.get("q1"), 3), _f(rob.get("q2"), 3)])
+    doc.table(["run", "sync (s)", "m", "s", "m", "s", "m", "s", "max y_s (m)", "q_1", "q_2"], rows,
+              caption="Tracking and estimation: synchronisation time, final relative parameter errors ||θ̃||/||θ||, "
+              "convergence times (s), final λ_min(P), the slave's highest end-effector y and the robust tracking measure "
+              "per joint.", align="lrrrrrrrrrr", size="footnotesize",
+              groups=[("", 2), ("||θ̃||/||θ||", 2), ("conv. time (s)", 2), ("λ_min(P)", 2), ("", 1), ("robust Δ", 2)])
+    doc.text(results.get("definitions", ""))
+
+
+def _figures(doc: Doc, results: dict) -> None:
+    caps = captions(results)
+    order = ["force_delays", "A_joints", "A_endeffector", "A_baseline_endeffector", "A_theta_m", "A_theta_s",
+             "A_excitation", "B_joints", "B_endeffector", "B_snapshot", "B_snapshot_release", "B_baseline_Fh_endeffector", "B_theta_m",
+             "B_theta_s", "B_excitation"]
+    figs = results.get("figures", {})
+    names = [n for n in order if n in figs] + [n for n in figs if n not in order]
+    refs_tex = ", ".join(rf"\ref{{fig:{n}}}" for n in names)
+    doc.both(rf"Figures {refs_tex} show the runs; each caption names the scenario, the controller and its settings. "
+             r"Animations of both scenarios: \texttt{animations/A.gif} and \texttt{animations/B.gif}.",
+             "Each caption names the scenario, the controller and its settings. Animations of both scenarios: "
+             "[animations/A.gif](animations/A.gif), [animations/B.gif](animations/B.gif).")
+    for n in names:
+        rel = figs[n]
+        base = rel[:-4] if rel.endswith(".png") else rel
+        width = "column" if n.endswith("excitation") else "page"
+        doc.figure(base, caps.get(n) or n.replace("_", " "), width=width, label=f"fig:{n}")
+    doc.raw(r"\clearpage" + "\n", "")
+
+
+def _model_erratum(e: dict) -> tuple[str, str]:
+    """(LaTeX, Markdown) of a model erratum, its expressions typeset from their SymPy strings."""
+    import sympy as sp
+
+    from .notation import symbol_latex, symbol_unicode
+
+    def ex(s: str) -> tuple[str, str] | None:
+        try:
+            if s.startswith("["):
+                return None
+            e_ = sp.sympify(s)
+        except (sp.SympifyError, SyntaxError, TypeError):
+            return None
+        if not isinstance(e_, sp.Expr) or not e_.free_symbols:
+            return None
+        names = {x: symbol_latex(x.name) for x in e_.free_symbols}
+        un = str(e_)
+        for x in sorted(e_.free_symbols, key=lambda y: -len(y.name)):
+            un = re.sub(rf"\b{x.name}\b", symbol_unicode(x.name), un)
+        return "$" + sp.latex(e_, symbol_names=names, fold_func_brackets=True) + "$", to_unicode(un.replace("**", "^"))
+
+    p, c = ex(e["printed"]), ex(e["corrected"])
+    head_l, head_u = to_latex(f"model: {e['item']}"), to_unicode(f"model: {e['item']}", markdown=True)
+    note_l, note_u = to_latex(e["note"]), to_unicode(e["note"], markdown=True)
+    if p and c:
+        return (rf"\textbf{{{head_l}}} --- {note_l}: printed \[ {p[0][1:-1]} \] derived \[ {c[0][1:-1]} \]",
+                f"**{head_u}** — {note_u}: printed {p[1]}; derived {c[1]}.")
+    m = re.fullmatch(r"(\w+) = (\[.*\]) with (.*)", e["corrected"], flags=re.S)
+    if m:
+        return (rf"\textbf{{{head_l}}} --- {to_latex(e['printed'])}; derived in the derivation documents "
+                rf"(\texttt{{derivations/}}), with {to_latex(m.group(3))} ({note_l}).",
+                f"**{head_u}** — {to_unicode(e['printed'], markdown=True)}; derived in the derivation documents "
+                f"(`derivations/`), with {to_unicode(m.group(3), markdown=True)} ({note_u}).")
+    if e["corrected"].startswith("residual"):
+        return (rf"\textbf{{{head_l}}} --- {to_latex(e['printed'])} fails: the residual is non-zero (see the derivation "
+                rf"documents) ({note_l}).",
+                f"**{head_u}** — {to_unicode(e['printed'], markdown=True)} fails: the residual is non-zero (see the "
+                f"derivation documents) ({note_u}).")
+    return (rf"\textbf{{{head_l}}} --- printed {to_latex(e['printed'])}; derived {to_latex(e['corrected'])} ({note_l}).",
+            f"**{head_u}** — printed {to_unicode(e['printed'], markdown=True)}; derived "
+            f"{to_unicode(e['corrected'], markdown=True)} ({note_u}).")
+
+
+def _errata(doc: Doc, results: dict) -> None:
+    doc.text("What the paper gets wrong or leaves open, as found by this reproduction:")
+    seen, tex, md = set(), [], []
+    for robot in ("paper-master", "paper-slave"):
+        for e in results["derivations"][robot]["errata"]:
+            if e["item"] in seen:
+                continue
+            seen.add(e["item"])
+            lx, mk = _model_erratum(e)
+            tex.append(lx)
+            md.append(mk)
+    for e in results["errata"]:
+        if e["item"].startswith("model: ") and e["item"][7:] in seen:
+            continue
+        tex.append(rf"\textbf{{{to_latex(e['item'])}}} --- {to_latex(e['text'])}")
+        md.append(f"**{to_unicode(e['item'], markdown=True)}** — {to_unicode(e['text'], markdown=True)}")
+    doc.raw(r"\begin{enumerate}" + "\n" + "\n".join(rf"\item {x}" for x in tex) + "\n" + r"\end{enumerate}" + "\n",
+            "\n".join(f"{k}. {x}" for k, x in enumerate(md, 1)) + "\n")
+
+
+#: units of the open settings (by the last part of their key)
+_SETTING_UNITS = {"horizon": "s", "amplitude": "N", "onset": "s", "duration": "s", "position": "m",
+                  "stiffness": "N/m", "filter_pole": "1/s", "K": "N m s/rad", "lam": "1/s", "mu0": "1/s", "hmax": "s",
+                  "dt": "s", "metrics_dt": "s"}
+
+
+def _settings(doc: Doc, results: dict) -> None:
+    rows = []
+    for k, v in results["settings"].items():
+        val = v["value"]
+        val_s = ", ".join(fmt(x) for x in val) if isinstance(val, list) else fmt(val)
+        unit = _SETTING_UNITS.get(k.rsplit(".", 1)[-1])
+        if unit and isinstance(val, (int, float)) and not isinstance(val, bool):
+            val_s = f"{val_s} {unit}"
+        rows.append([(code_latex(k), f"`{k}`"), val_s, v["reason"]])
+    doc.table(["setting", "value", "reason"], rows, caption="Every setting the paper leaves open, chosen once "
+              "(cac_design/spec/scenario.py) with its reason.", align="L{3.4cm}L{1.7cm}L{9.9cm}", long=True)
+
+
+def document(results: dict) -> Doc:
+    """The report as a :class:`~.doc.Doc` (rendered to LaTeX and Markdown by :func:`write`)."""
+    doc = Doc(title="Reproduction: composite adaptive control for bilateral teleoperation with time-varying delays")
+    doc.text(f"Generated by `cac-design reproduce` (cac-design {__version__}) from the paper by Li, Yin, Zhang, Dong and "
+             "Johansson, Composite adaptive control for bilateral teleoperation systems without persistency of excitation "
+             "(J. Franklin Inst.). Every number below is in results.json; derivation documents are in derivations/, each "
+             "simulation's trajectory, summary and figures in runs/<id>/. Symbols and equation labels are the paper's.")
+    doc.section("The paper's claims")
+    rows = [[c["claim"], c["verdict"], c["evidence"]] for c in results["claims"]]
+    doc.table(["claim", "verdict", "evidence"], rows, caption="Each claim of the paper with this reproduction's verdict "
+              "and the numbers it rests on.", align="L{4.3cm}L{1.9cm}L{9.0cm}", long=True)
+    doc.section("Models")
+    doc.text("Derived from the Lagrangian (derivations/); θ in the paper's order.")
+    _model_table(doc, results)
+    doc.section("Stability conditions (LMIs)")
+    _lmi_tables(doc, results)
+    doc.section("Δ_J: the paper's Table against this reproduction")
+    _delta_tables(doc, results)
+    doc.section("Simulations")
+    doc.text(results.get("sim_method", ""))
+    _run_tables(doc, results)
+    doc.section("Figures")
+    _figures(doc, results)
+    doc.section("Errata")
+    _errata(doc, results)
+    doc.section("Settings chosen where the paper is silent")
+    _settings(doc, results)
+    return doc
 
 
 def markdown(results: dict) -> str:
-    L = ["# Reproduction: composite adaptive control for bilateral teleoperation with time-varying delays", "",
-         f"Generated by `cac-design reproduce` (cac-design {__version__}); every number below is in `results.json`. "
-         "Derivation documents are in `derivations/`, each simulation's trajectory, summary and figures in `runs/<id>/`.", ""]
-    L += ["## The paper's claims", "", markdown_table(["claim", "verdict", "evidence"],
-          [[c["claim"], f"**{c['verdict']}**", c["evidence"]] for c in results["claims"]]), ""]
-    L += _md_models(results) + _md_lmi(results) + _md_table(results) + _md_runs(results) + _md_figures(results)
-    L += ["## Errata", "", "What the paper gets wrong or leaves open, as found by this reproduction:", ""]
-    L += [f"{k}. **{e['item']}** — {e['text']}" for k, e in enumerate(results["errata"], 1)] + [""]
-    L += ["## Settings chosen where the paper is silent", "",
-          markdown_table(["setting", "value", "reason"], [[k, f"`{v['value']}`", v["reason"]] for k, v in results["settings"].items()]), ""]
-    return "\n".join(L)
-
-
-def _md_models(results: dict) -> list[str]:
-    d = results["derivations"]
-    rows = []
-    for robot in ("paper-master", "paper-slave"):
-        r = d[robot]
-        rows.append([robot] + [_f(v, 6) for v in r["theta"]] + [_f(r["bounds"]["rho_min"], 6), _f(r["bounds"]["rho_max"], 6),
-                                                                 _f(r["bounds"]["c"], 6), "all hold" if all(r["certificates"].values()) else "FAIL"])
-    names = d["paper-master"]["theta_names"]
-    return ["## Models", "", "Derived from the Lagrangian (`derivations/`); θ in the paper's order with θ₂ = l₁l₂m₂.", "",
-            markdown_table(["robot"] + names + ["ρ^m", "ρ^M", "c", "certificates"], rows), ""]
-
-
-def _md_lmi(results: dict) -> list[str]:
-    dl, lmi = results["delays"], results["lmi"]
-    L = ["## Stability conditions (LMIs)", "",
-         f"Delays measured from the paper's profiles: T_m ∈ [{_f(dl['master']['T_min'])}, {_f(dl['master']['h'])}] s over the horizon "
-         f"(bound for all t: h_m = {_f(dl['master']['h_global_bound'])}), |Ṫ_m| ≤ d_m = {_f(dl['master']['d'])}; "
-         f"T_s ∈ [{_f(dl['slave']['T_min'])}, {_f(dl['slave']['h'])}] s (h_s = {_f(dl['slave']['h_global_bound'])}), "
-         f"d_s = {_f(dl['slave']['d'])}. The LMIs use the bounds valid for all t.", ""]
-    rows = []
-    for form in ("theorem", "proposition"):
-        r = lmi[form]["result"]
-        dm, dr = lmi[form]["delay_margin_equal"], lmi[form]["delay_margin_paper_ratio"]
-        rows.append([form, _f(r["feasible"]), _f(r["margin_closed_form"], 8), _f(r["margin_sdp"], 8),
-                     _f(r["certificate"]["max_eig"] if r["certificate"] else None, 8),
-                     _f(r["certificate"]["verified"] if r["certificate"] else None),
-                     _f(dm["h_m"], 8), f"{_f(dr['h_m'], 8)} / {_f(dr['h_s'], 8)}"])
-    r0 = lmi["theorem"]["result"]
-    L += [markdown_table(["LMI", "feasible", "margin t* (closed form)", "margin t* (SDP)", "λ_max(Π(R)) numpy check", "certificate verified",
-                          "delay margin h_m = h_s", "delay margin h_m / h_s at the paper's ratio"], rows), "",
-          f"Solver: {r0['solver']} via cvxpy ({r0['solver_status']}), decision tolerance {r0['tolerance']:g} on |t*|; "
-          "closed form: the exact optimum of the two 2n×2n blocks (see `cac_design.analysis.closed_form`). "
-          "Margins are min over R of λ_max (negative ⇔ strictly feasible).", ""]
-    return L
-
-
-def _md_table(results: dict) -> list[str]:
-    head, rows = _table_rows(results)
-    meta = results["table"]["method"]
-    return ["## Δ_J: the paper's Table against this reproduction", "", markdown_table(head, rows), "",
-            f"Ratio = ours / paper. {meta}", ""]
-
-
-def _runs_table(results: dict) -> tuple[list[str], list[list[str]]]:
-    rows = []
-    for rid, r in results["runs"].items():
-        lam = r.get("lambda_min_P_final", {})
-        rows.append([rid, r["label"], r["status"], _f(r.get("t_sync")), _f(r["theta_err_final"]["m"], 3), _f(r["theta_err_final"]["s"], 3),
-                     _f(r["t_conv"]["m"]), _f(r["t_conv"]["s"]), _f(lam.get("m"), 3), _f(lam.get("s"), 3), _f(r["max_y_slave"], 4),
-                     _f(r.get("robust", {}).get("q1"), 4), _f(r.get("robust", {}).get("q2"), 4), r["integrator_summary"]])
-    head = ["run", "what", "status", "sync time [s]", "‖θ̃_m‖/‖θ_m‖ final", "‖θ̃_s‖/‖θ_s‖ final", "θ_m conv. time [s]",
-            "θ_s conv. time [s]", "λ_min(P_m) final", "λ_min(P_s) final", "max slave y [m]", "robust Δ q1", "robust Δ q2", "integrator"]
-    return head, rows
-
-
-def _md_runs(results: dict) -> list[str]:
-    head, rows = _runs_table(results)
-    return ["## Simulations", "", results.get("sim_method", ""), "", markdown_table(head, rows), "",
-            results.get("definitions", ""), ""]
-
-
-def _md_figures(results: dict) -> list[str]:
-    L = ["## Figures", ""]
-    for name, rel in results["figures"].items():
-        L += [f"![{name}]({rel})", ""]
-    return L
+    return document(results).render_markdown()
 
 
 def latex(results: dict) -> str:
-    """The same report as a stand-alone LaTeX document (booktabs tables, figures)."""
-    def tab(headers, rows, caption, align=None, fit=False):
-        return booktabs_table(headers, rows, caption=caption, align=align, fit=fit)
-
-    L = [r"\ifdefined\pdftrailerid\pdftrailerid{}\fi", r"\documentclass[10pt]{article}", r"\usepackage[margin=1.6cm,landscape]{geometry}",
-         r"\usepackage{booktabs,longtable,graphicx,amsmath,amssymb}", r"\usepackage[T1]{fontenc}", r"\usepackage[utf8]{inputenc}",
-         r"\title{Reproduction: composite adaptive control for bilateral teleoperation with time-varying delays}", r"\date{}",
-         r"\begin{document}", r"\maketitle",
-         latex_escape(f"Generated by cac-design reproduce (cac-design {__version__}); every number is in results.json."),
-         r"\section*{Claims}",
-         tab(["claim", "verdict", "evidence"], [[c["claim"], c["verdict"], c["evidence"]] for c in results["claims"]],
-             "The paper's claims", align="p{6.5cm}p{2.8cm}p{14.5cm}"),
-         r"\section*{Table $\Delta_J$}"]
-    head, rows = _table_rows(results)
-    L.append(tab(head, rows, "Delta_J: paper vs. this reproduction (ratio = ours / paper)", fit=True))
-    L.append(latex_escape(results["table"]["method"]))
-    L.append(r"\section*{Simulations}")
-    L.append(latex_escape(results.get("sim_method", "")))
-    head, rows = _runs_table(results)
-    L.append(tab(head, rows, "Simulations", fit=True))
-    L.append(latex_escape(results.get("definitions", "")))
-    L.append(r"\section*{LMIs}")
-    lmi = results["lmi"]
-    lrows = []
-    for form in ("theorem", "proposition"):
-        r = lmi[form]["result"]
-        lrows.append([form, _f(r["feasible"]), _f(r["margin_closed_form"], 8), _f(r["margin_sdp"], 8),
-                      _f(lmi[form]["delay_margin_equal"]["h_m"], 8), _f(lmi[form]["delay_margin_paper_ratio"]["h_m"], 8)])
-    L.append(tab(["LMI", "feasible", "t* closed form", "t* SDP", "delay margin (h_m=h_s)", "delay margin h_m (paper ratio)"], lrows, "LMI margins"))
-    L.append(r"\section*{Figures}")
-    for name, rel in results["figures"].items():
-        L += [r"\begin{figure}[h]\centering", rf"\includegraphics[width=0.8\linewidth,height=0.42\textheight,keepaspectratio]{{{rel}}}",
-              rf"\caption{{{latex_escape(name)}}}\end{{figure}}", r"\clearpage" if name.endswith("excitation") else ""]
-    L.append(r"\section*{Errata}")
-    L.append(r"\begin{enumerate}")
-    L += [rf"\item \textbf{{{latex_escape(e['item'])}}} --- {latex_escape(e['text'])}" for e in results["errata"]]
-    L.append(r"\end{enumerate}")
-    L.append(r"\section*{Settings chosen where the paper is silent}")
-    L += [r"{\small\begin{longtable}{p{4.5cm}p{3cm}p{16cm}}", r"\toprule", r"setting & value & reason \\", r"\midrule", r"\endhead"]
-    L += [f"{latex_escape(k)} & {latex_escape(v['value'])} & {latex_escape(v['reason'])} \\\\" for k, v in results["settings"].items()]
-    L += [r"\bottomrule", r"\end{longtable}}"]
-    L += [r"\end{document}", ""]
-    return "\n".join(L)
+    """The same report as a stand-alone LaTeX document (booktabs tables, vector figures)."""
+    return document(results).render_latex()
 
 
 def write(out: Path, results: dict, *, compile_pdf: bool = True) -> None:
+    """Write ``report.md`` and ``report.tex`` (and ``report.pdf`` plus its first page as PNG where pdflatex exists)."""
+    out = Path(out)
     atomic_write_text(out / "report.md", markdown(results))
     atomic_write_text(out / "report.tex", latex(results))
     if compile_pdf:
-        from .tables import compile_pdf as _compile, have_pdflatex
+        from .latex import compile_pdf as _compile, have_pdflatex
 
         if have_pdflatex():
-            _compile(out / "report.tex")
+            pdf = _compile(out / "report.tex")
+            page_image(pdf, out / "report-page1.png", page=README_PAGE, dpi=README_PAGE_DPI)
+
+
+def page_image(pdf: Path, png: Path, *, page: int = 1, dpi: int = README_PAGE_DPI) -> Path | None:
+    """One page of ``pdf`` as a PNG (pdftoppm; None where poppler is missing), written atomically."""
+    import tempfile
+
+    exe = shutil.which("pdftoppm")
+    if exe is None:
+        return None
+    with tempfile.TemporaryDirectory(prefix="cac-page-") as tmp:
+        subprocess.run([exe, "-f", str(page), "-l", str(page), "-r", str(dpi), "-png", "-singlefile", str(pdf),
+                        str(Path(tmp) / "page")], capture_output=True, timeout=120, check=True)
+        return atomic_write_bytes(png, (Path(tmp) / "page.png").read_bytes())

@@ -118,9 +118,11 @@ _SPECIAL = [
     ("text", re.compile(r"(?:e\.g\.|i\.e\.|cf\.|vs\.|etc\.)")),
     ("text", re.compile(r"Scenarios?\s+[AB](?![\w])")),
     ("text", re.compile(r"P[1-4](?![\w])")),
+    ("text", re.compile(r"[A-Z]\.(?=\s[A-Z][a-z])")),  # an initial: "J. Franklin Inst."
     ("code", re.compile(r"--[a-z][a-z0-9-]*")),
     ("code", re.compile(r"(?:[A-Za-z_][\w.-]*/)+[\w.<>-]*\.(?:py|json|csv|md|tex|toml|npz|png|pdf|gif|mp4)(?![\w])"
-                        r"|(?:[A-Za-z_][\w.<>-]*/)+(?:<[\w-]+>/?)[\w./<>-]*|[A-Za-z_][\w-]*/$")),
+                        r"|(?:[A-Za-z_][\w.<>-]*/)+(?:<[\w-]+>/?)(?:[\w/<>-]|\.(?=\w))*"
+                        r"|(?:[A-Za-z_][\w-]*/)+(?=[\s),;:]|\.(?!\w)|$)")),
     ("code", re.compile(r"[A-Za-z_][\w-]*\.(?:py|json|csv|md|tex|toml|npz|png|pdf|gif|mp4)(?![\w])")),
     ("code", re.compile(r"[a-z_][a-z0-9_]+(?:\.[a-z_][a-z0-9_]+)+(?![\w(])")),
     ("mult", re.compile(r"(?P<n>\d+)x(?![\w])")),
@@ -310,6 +312,16 @@ def _special(kind: str, m: re.Match) -> list[_Tok]:
 
 def _tt(s: str) -> str:
     return "".join(_TEXT_SPECIAL.get(c, c) for c in s)
+
+
+def code_latex(s: str) -> str:
+    """Code in ``\\texttt``, breakable after ``.``, ``_`` and ``/`` (long names in narrow columns)."""
+    out = []
+    for k, c in enumerate(s):
+        out.append(_TEXT_SPECIAL.get(c, c))
+        if c in "._/" and 0 < k < len(s) - 1:
+            out.append(r"\allowbreak{}")
+    return r"\texttt{" + "".join(out) + "}"
 
 
 # ----------------------------------------------------------------------------- spans
@@ -720,7 +732,7 @@ def _text_latex(toks: list[_Tok], state: dict) -> str:
     out = []
     for t in toks:
         if t.kind == "code":
-            out.append(r"\texttt{" + _tt(t.text) + "}")
+            out.append(code_latex(t.text))
         elif t.kind == "ref":
             out.append(t.latex)
         elif t.kind == "unit":

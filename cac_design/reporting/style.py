@@ -85,7 +85,7 @@ RC: dict[str, object] = {
     "legend.handlelength": 2.2,
     "axes.prop_cycle": cycler(color=list(PARAMETER_COLORS)),
     "figure.dpi": 100,
-    "savefig.dpi": 300,
+    "savefig.dpi": 200,
     "figure.constrained_layout.use": True,
     "figure.constrained_layout.h_pad": 0.02,
     "figure.constrained_layout.w_pad": 0.02,
@@ -97,12 +97,24 @@ RC: dict[str, object] = {
 
 @contextlib.contextmanager
 def figure_style() -> Iterator[None]:
-    """Context in which matplotlib draws in the toolkit's style (Agg backend, :data:`RC`)."""
+    """Context in which matplotlib draws in the toolkit's style (Agg backend, :data:`RC`).
+
+    Library code never prints: fontTools' warnings about the embedded fonts' (fixed, reproducible)
+    timestamps are silenced while the context is open.
+    """
+    import logging
+
     import matplotlib
 
     matplotlib.use("Agg")
-    with matplotlib.rc_context(RC):
-        yield
+    ft = logging.getLogger("fontTools")
+    level = ft.level
+    ft.setLevel(logging.ERROR)
+    try:
+        with matplotlib.rc_context(RC):
+            yield
+    finally:
+        ft.setLevel(level)
 
 
 def figure_size(width: str | float = "column", *, rows: int = 1, aspect: float = ASPECT,
