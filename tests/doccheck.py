@@ -94,4 +94,6 @@ def check_document(tex: Path, *, allow: tuple[str, ...] = ()) -> Path:
     found = stand_ins(text, allow=allow)
     assert not found, f"{tex.name}: ASCII stand-ins in the compiled text: {found[:5]}"
     assert r"\left[\begin{bmatrix}" not in tex.read_text(), f"{tex.name}: doubled matrix brackets"
+    raw = res.pdf.read_bytes()
+    assert b"PTEX.FileName" not in raw and str(tex.parent).encode() not in raw, f"{tex.name}: file paths in the PDF"
     return res.pdf

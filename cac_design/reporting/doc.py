@@ -120,4 +120,4 @@ class Doc:
 
     def render_markdown(self) -> str:
         """The Markdown document."""
-        return "\n".join([f"# {to_unicode(self.title)}", ""] + [b[1] for b in self.blocks if b[1]])
+        return "\n".join([f"# {to_unicode(self.title, markdown=True)}", ""] + [b[1] for b in self.blocks if b[1]])

@@ -40,6 +40,7 @@ def preamble(*, title: str = "", packages: Sequence[str] = ()) -> str:
     lines = [
         r"\documentclass[10pt,a4paper]{article}",
         r"\ifdefined\pdftrailerid\pdftrailerid{}\fi",  # reproducible PDFs (with SOURCE_DATE_EPOCH)
+        r"\ifdefined\pdfsuppressptexinfo\pdfsuppressptexinfo=-1\fi",  # no file paths of included figures
         rf"\usepackage[a4paper,textwidth={TEXT_WIDTH_IN}in,top=25mm,bottom=28mm,heightrounded]{{geometry}}",
         *[rf"\usepackage{{{p}}}" for p in pk],
         r"\captionsetup{font=small,labelfont=bf,format=plain}",
