@@ -1,13 +1,71 @@
 """cac-design: composite adaptive bilateral teleoperation, derived, analysed and simulated.
 
-Public API (stable):
+The workflow, from one import (``import cac_design as cd``; every name loads lazily, so importing the
+package loads neither SymPy nor cvxpy nor matplotlib)::
 
-- :mod:`cac_design.spec` — robot descriptions (:class:`RobotSpec`) and presets;
-- :mod:`cac_design.symbolic` — SymPy derivation (:func:`derive`) into a :class:`DerivedModel`;
-- :mod:`cac_design.codegen` — CasADi Functions (:func:`build_model`) into a :class:`ModelFunctions`;
-- :mod:`cac_design.analysis` — the LMI conditions of the paper's Theorem and Proposition;
-- :mod:`cac_design.sim` — the delayed master–slave loop;
-- :mod:`cac_design.reporting` — Markdown/LaTeX reports.
+    master = cd.build_model("paper-master")          # or a TOML spec, or cd.RobotSpec(...) built in code
+    sc = cd.scenario("A")                            # a preset, a scenario file, or cd.Scenario(...) in code
+    lmi = cd.check_lmi(cd.lmi_inputs(sc))            # the Theorem/Proposition LMI at the scenario's gains and delays
+    margin = cd.delay_margin(cd.lmi_inputs(sc))      # the largest delay bound those gains tolerate
+    run = cd.simulate(sc)                            # the delayed loop: run.t, run.data, run.column("qm1"), run.summary
+
+Robots: :func:`build_model` (→ :class:`ModelFunctions`: numpy-friendly ``M(q)``, ``C(q, dq)``, ``G(q)``,
+``J(q)``, ``Yo(q, dq, ddq)`` …), :func:`derive` (the SymPy derivation), :class:`RobotSpec`,
+:class:`LinkSpec`, :func:`load_robot`.  Scenarios: :func:`scenario`, :class:`Scenario`,
+:func:`load_scenario`, :func:`scenario_to_toml`.  Stability: :func:`lmi_inputs`, :func:`check_lmi`,
+:func:`delay_margin`, :class:`LmiInputs`, :class:`LmiResult`.  Simulation: :func:`simulate`,
+:func:`write_run`, :class:`SimResult`, :class:`SimStatus`.  Documents: :func:`reproduce`, :func:`animate`.
+Errors: :class:`InputError` (bad input, naming the field), :class:`SolverError`.
+
+Everything else (``cac_design.sim.blocks``, ``cac_design.codegen.cache`` …) is internal: it may change
+between releases.
 """
 
-__version__ = "0.1.0"
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+__version__ = "0.2.0"
+
+#: public name -> (module, attribute)
+_FACE = {
+    "build_model": ("cac_design.codegen", "build_model"),
+    "ModelFunctions": ("cac_design.codegen", "ModelFunctions"),
+    "derive": ("cac_design.symbolic.model", "derive"),
+    "RobotSpec": ("cac_design.spec.robot", "RobotSpec"),
+    "LinkSpec": ("cac_design.spec.robot", "LinkSpec"),
+    "load_robot": ("cac_design.spec.robot", "load_robot"),
+    "scenario": ("cac_design.api", "scenario"),
+    "Scenario": ("cac_design.spec.scenario", "Scenario"),
+    "load_scenario": ("cac_design.spec.scenario", "load_scenario"),
+    "scenario_to_toml": ("cac_design.spec.scenario", "scenario_to_toml"),
+    "lmi_inputs": ("cac_design.analysis.resolve", "lmi_inputs_for"),
+    "LmiInputs": ("cac_design.analysis.lmi_inputs", "LmiInputs"),
+    "check_lmi": ("cac_design.analysis.lmi", "check_lmi"),
+    "LmiResult": ("cac_design.analysis.lmi", "LmiResult"),
+    "delay_margin": ("cac_design.analysis.margin", "delay_margin"),
+    "simulate": ("cac_design.sim.run", "simulate"),
+    "SimResult": ("cac_design.sim.run", "SimResult"),
+    "SimStatus": ("cac_design.sim.solver", "SimStatus"),
+    "write_run": ("cac_design.api", "write_run"),
+    "reproduce": ("cac_design.reproduce", "reproduce"),
+    "animate": ("cac_design.reporting.animation", "animate"),
+    "InputError": ("cac_design.errors", "InputError"),
+    "SolverError": ("cac_design.errors", "SolverError"),
+}
+
+__all__ = sorted(_FACE) + ["__version__"]
+
+
+def __getattr__(name: str) -> Any:
+    if name in _FACE:
+        mod, attr = _FACE[name]
+        value = getattr(importlib.import_module(mod), attr)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'cac_design' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_FACE))

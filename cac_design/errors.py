@@ -47,4 +47,14 @@ class InputError(CacError, ValueError):
 
 
 class SolverError(CacError, RuntimeError):
-    """A numerical method failed (inaccurate SDP, integrator failure, NaN); never a success."""
+    """A numerical method failed (inaccurate SDP, integrator failure, NaN); never a success.
+
+    Examples
+    --------
+    >>> from cac_design.errors import SolverError
+    >>> try:
+    ...     raise SolverError("SDP inaccurate at h_m = 0.9")
+    ... except RuntimeError as e:
+    ...     print(type(e).__name__, e)
+    SolverError SDP inaccurate at h_m = 0.9
+    """

@@ -126,7 +126,15 @@ def reproduce(out_dir: str | Path, *, progress: Progress | None = None, runs: tu
               compile_pdf: bool = True) -> dict:
     """Run the whole reproduction into ``out_dir`` (which the caller has checked/created).
 
-    Returns the results dict (also written to ``out_dir/results.json``).
+    Returns the results dict (also written to ``out_dir/results.json``); ``cac-design reproduce --out DIR``
+    is this call plus the output-directory checks.  It derives both robots, checks the LMIs and their delay
+    margins, and runs the simulations of :data:`RUNS` (about a minute).
+
+    Examples
+    --------
+    >>> from cac_design.reproduce import RUNS
+    >>> [r.id for r in RUNS][:4]
+    ['A-cac', 'A-cac-exact', 'A-cac-filtered', 'A-baseline']
     """
     from .reporting import paper_report
     from .spec.scenario import get_scenario

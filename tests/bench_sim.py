@@ -47,8 +47,8 @@ def planar_pair(n: int, where: Path) -> Path:
             lines += ["[[links]]", f"length = {length:.6g}", f"mass = {mass:.6g}", f"com = {length / 2:.6g}",
                       f"inertia = {mass * length * length / 12:.6g}"]
         (where / f"planar{n}-{side}.toml").write_text("\n".join(lines) + "\n")
-    (where / f"pair{n}.toml").write_text(f'name = "planar{n}"\nmaster = "planar{n}-m.toml"\nslave = "planar{n}-s.toml"\n'
-                                         "[output]\nfigures = false\n")
+    (where / f"pair{n}.toml").write_text(f'name = "planar{n}"\nmaster = "planar{n}-m.toml"\n'
+                                         f'slave = "planar{n}-s.toml"\n[output]\nfigures = false\n')
     return where / f"pair{n}.toml"
 
 
@@ -148,7 +148,8 @@ def accuracy(ns) -> None:
     from cac_design.spec.scenario import PRESETS, IntegratorSpec
 
     print("max |q - q_ref| on the 5 ms grid and max relative Delta_p error against rtol 1e-10 (atol = rtol/100)")
-    print(f"{'scenario':>8} {'controller':>10} {'rtol':>7} {'steps':>6} {'integ s':>8} {'q err':>9} {'Delta_p err':>11}")
+    print(f"{'scenario':>8} {'controller':>10} {'rtol':>7} {'steps':>6} {'integ s':>8} {'q err':>9} "
+          f"{'Delta_p err':>11}")
     for scen in ("A", "B"):
         for ctl in ("cac", "baseline"):
             base = PRESETS[scen]

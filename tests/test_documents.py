@@ -14,7 +14,6 @@ import shutil
 from pathlib import Path
 
 import pytest
-
 from doccheck import STAND_INS, check_document, stand_ins
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -15,7 +15,7 @@ from cac_design.errors import InputError
 from cac_design.sim import SimStatus, blocks, simulate
 from cac_design.sim.resolve import resolve
 from cac_design.spec.robot import PRESETS as ROBOTS
-from cac_design.spec.scenario import PRESETS, CacGains, CacSpec, IntegratorSpec, PlantSpec, scenario_to_toml
+from cac_design.spec.scenario import PRESETS, CacGains, CacSpec, PlantSpec
 
 needs_cc = pytest.mark.skipif(not have_compiler(), reason="no C compiler")
 

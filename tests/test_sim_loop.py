@@ -12,8 +12,15 @@ from cac_design.codegen import build_model
 from cac_design.codegen.compiler import have_compiler
 from cac_design.sim import SimStatus, simulate
 from cac_design.sim.controllers import unpack_sym_np
-from cac_design.spec.scenario import (PRESETS, BaselineGains, BaselineSpec, EnvironmentSpec,
-                                      IntegratorSpec, OutputSpec, scenario_to_toml)
+from cac_design.spec.scenario import (
+    PRESETS,
+    BaselineGains,
+    BaselineSpec,
+    EnvironmentSpec,
+    IntegratorSpec,
+    OutputSpec,
+    scenario_to_toml,
+)
 
 needs_cc = pytest.mark.skipif(not have_compiler(), reason="no C compiler")
 

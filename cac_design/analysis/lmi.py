@@ -63,6 +63,13 @@ class LmiResult:
         Both margins when available (``both`` has the two).
     detail
         Human-readable explanation of a non-feasible status.
+
+    Examples
+    --------
+    >>> from cac_design.analysis import check_lmi, lmi_inputs_for
+    >>> r = check_lmi(lmi_inputs_for("A"), "closed-form")
+    >>> r.status.value, r.feasible, round(r.margin, 4), r.R_m.shape
+    ('feasible', True, -0.1038, (2, 2))
     """
 
     status: LmiStatus

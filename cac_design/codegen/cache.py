@@ -129,7 +129,8 @@ class Notice:
         return False
 
 
-def begin(kind: str, key: str, *, cache_dir: str | os.PathLike | None = None, use_cache: bool = True) -> tuple[Path, bool]:
+def begin(kind: str, key: str, *, cache_dir: str | os.PathLike | None = None,
+          use_cache: bool = True) -> tuple[Path, bool]:
     """A fresh directory to build entry ``kind/key`` in: ``(path, cached)``.
 
     ``cached`` is False when the cache is not used (``use_cache=False``) or not usable (a read-only or

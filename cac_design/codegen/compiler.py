@@ -44,7 +44,8 @@ def compiler_id() -> str:
         ver = subprocess.run([cc, "--version"], capture_output=True, text=True, timeout=30).stdout.splitlines()[0]
     except (OSError, subprocess.SubprocessError, IndexError):
         ver = "?"
-    return f"{os.path.basename(cc)}|{ver}|{' '.join(COMMON_FLAGS)}|{OPT_GENERATED}|{OPT_HANDWRITTEN}|{' '.join(extra_flags())}"
+    flags = " ".join((*COMMON_FLAGS, OPT_GENERATED, OPT_HANDWRITTEN, *extra_flags()))
+    return f"{os.path.basename(cc)}|{ver}|{flags}"
 
 
 def compile_shared(jobs: list[tuple[list[Path], Path, str]]) -> None:

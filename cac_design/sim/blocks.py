@@ -28,8 +28,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from ..codegen import cache as cc
-from ..codegen import compiler
+from ..codegen import cache as cc, compiler
 
 log = logging.getLogger("cac_design")
 

@@ -316,7 +316,8 @@ class BaselineController(Controller):
 
 
 def make_controller(kind: str, cac_spec=None) -> Controller:
-    """The controller of a scenario: ``"cac"`` (with the variant, prediction and norm of ``cac_spec``) or ``"baseline"``."""
+    """The controller of a scenario: ``"cac"`` (with the variant, prediction and norm of ``cac_spec``) or
+    ``"baseline"``."""
     if kind == "cac":
         return ProposedController(variant=cac_spec.variant, prediction=cac_spec.prediction, norm=cac_spec.norm)
     if kind == "baseline":

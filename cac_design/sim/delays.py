@@ -1,4 +1,7 @@
-"""Communication delay profiles T(t) and their check against Assumption 1 (eqs. (BoundofDelay), (BoundofDelaysderivative))."""
+"""Communication delay profiles T(t) and their check against Assumption 1.
+
+Eqs. (BoundofDelay), (BoundofDelaysderivative): 0 ≤ T_i(t) ≤ h_i and |Ṫ_i(t)| ≤ d_i < 1.
+"""
 
 from __future__ import annotations
 

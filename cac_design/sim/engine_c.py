@@ -1,4 +1,4 @@
-"""The compiled engine (``csrc/rosenbrock_engine.c``): built once per machine into the code cache, driven through ctypes.
+"""The compiled engine (``csrc/rosenbrock_engine.c``): built once per machine into the code cache, driven by ctypes.
 
 The engine library links nothing but libm (its few dense factorisations are written out in the C file).
 """
@@ -10,8 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..codegen import cache as cc
-from ..codegen import compiler
+from ..codegen import cache as cc, compiler
 from .system import AUX_KINDS, DelaySystem
 from .tableau import RosenbrockTableau, StepControl
 

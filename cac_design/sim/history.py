@@ -63,7 +63,8 @@ class DenseHistory:
         provisional step if set, else extrapolate the last accepted step's polynomial.
         """
         tau = np.asarray(tau, float).ravel()
-        idx = np.arange(self.nx) if idx is None else np.asarray(idx, int)
+        full = idx is None
+        idx = np.arange(self.nx) if full else np.asarray(idx, int)
         val = np.empty((tau.size, idx.size))
         der = np.zeros((tau.size, idx.size)) if deriv else None
         pre = tau <= 0.0
@@ -82,7 +83,9 @@ class DenseHistory:
                 k = np.clip(np.searchsorted(self.t[: self.n], tq, side="right") - 1, 0, self.n - 1)
                 h = self.h[k][:, None]
                 s = (tq - self.t[k])[:, None] / h
-                c = self.coef[k][:, :, idx]
+                # one gather of the needed coefficients (no full (m, 4, nx) intermediate for a few components)
+                c = self.coef[k] if full else \
+                    self.coef[k[:, None, None], np.arange(4)[None, :, None], idx[None, None, :]]
                 vi[acc] = dense_eval(c[:, 0], c[:, 1], c[:, 2], c[:, 3], s)
                 if deriv:
                     di[acc] = dense_deriv(c[:, 0], c[:, 1], c[:, 2], c[:, 3], s, h)

@@ -1,4 +1,4 @@
-"""Stage 4 of a simulation: trajectories on uniform grids from the dense histories, the paper's measures, the summary."""
+"""Stage 4 of a simulation: trajectories on uniform grids from the dense histories, the measures, the summary."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from ..analysis import metrics
 from ..spec.scenario import open_choices, to_dict
 from .controllers import NORM_EPS, unpack_sym_np
 from .inputs import InputAssembler
-from .solver import SimStatus, Solution
+from .solver import Solution
 from .summary import Convergence, FinalState, SimSummary, Timing, TrackingMeasures
 
 
@@ -40,8 +40,20 @@ class LoopHistory:
         return self.query(tgrid, idx)[0]
 
 
+_MAPS: dict = {}
+
+
 def _mapped(fun, n):
-    return fun.map(n) if n > 1 else fun
+    """``fun.map(n)``, built once per Function and length (building a map of a large kernel costs ~0.1 s)."""
+    if n <= 1:
+        return fun
+    key = (id(fun), n)
+    hit = _MAPS.get(key)
+    if hit is None or hit[0] is not fun:
+        if len(_MAPS) > 64:
+            _MAPS.clear()
+        hit = _MAPS[key] = (fun, fun.map(n))
+    return hit[1]
 
 
 def _outputs(built, b: int, X: np.ndarray, U: np.ndarray) -> np.ndarray:

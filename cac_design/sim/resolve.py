@@ -71,9 +71,10 @@ def _models(sc: Scenario, models, base_dir):
     out = []
     for key in ("master", "slave"):
         ref = getattr(sc, key)
-        p = Path(ref)
-        if base_dir is not None and not p.is_absolute() and (base_dir / p).is_file():
-            ref = str(base_dir / p)
+        if isinstance(ref, str):
+            p = Path(ref)
+            if base_dir is not None and not p.is_absolute() and (base_dir / p).is_file():
+                ref = str(base_dir / p)
         try:
             out.append(build_model(ref))
         except InputError as e:
@@ -164,7 +165,8 @@ def resolve(scenario: Scenario, *, controller: str | None = None, variant: str |
     ini, derived = sc.initial, {}
 
     what = {"qm": "the master's joints", "qs": "the slave's joints", "dqm": "the master's joints",
-            "dqs": "the slave's joints", "theta_hat_m": "the master's parameters", "theta_hat_s": "the slave's parameters"}
+            "dqs": "the slave's joints", "theta_hat_m": "the master's parameters",
+            "theta_hat_s": "the slave's parameters"}
 
     def fill(key, v, m, default, why):
         if len(v) == 0:

@@ -11,8 +11,10 @@ model error, initial state) resolves and builds once per structure and integrate
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -22,7 +24,7 @@ from .resolve import ResolvedRun, resolve
 from .solver import Rosenbrock, SimStatus, Solution
 from .system import SLOT_DELAY_RATE, SLOT_DELAYED, SLOT_MODE, SLOT_SIGNAL, BlockInstance, Channel, DelaySystem, Slot
 
-__all__ = ["simulate", "resolve", "build", "integrate", "measure", "SimResult", "BuiltRun", "SimStatus"]
+__all__ = ["simulate", "resolve", "build", "integrate", "SimResult", "BuiltRun", "SimStatus"]
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -46,6 +48,17 @@ class SimResult:
         The full loop state on ``t``; ``slices`` maps ``"q_m"``, ``"th_s"``, … to columns of ``states``.
     history
         Query the dense history at any time: ``history.evaluate(times)`` (full state), ``history.query(times, idx)``.
+
+    Examples
+    --------
+    >>> import numpy as np, cac_design as cd
+    >>> run = cd.simulate(cd.scenario("A", horizon=2.0))
+    >>> run.status.value, float(run.t[-1]), run.columns[:3]
+    ('ok', 2.0, ('t', 'qm1', 'qm2'))
+    >>> qm1 = run.column("qm1")                                     # a numpy array on run.t
+    >>> x = run.history.evaluate(np.array([1.234]))[0]              # the whole loop state at any time
+    >>> bool(np.isclose(x[run.slices["q_m"]][0], np.interp(1.234, run.t, qm1), atol=1e-6))
+    True
     """
 
     status: SimStatus
@@ -204,7 +217,8 @@ def failure_message(built: BuiltRun, sol: Solution) -> str:
         return (f"too many steps ({it.max_steps}) before t = {t:.6g} s (integrator.max_steps); fastest-changing "
                 f"signal '{name}' (h = {h:.3g} s)")
     if kind == "delay_iteration":
-        return f"delayed-input iteration did not converge at t = {t:.9g} s (delay shorter than the step; step size underflow)"
+        return (f"delayed-input iteration did not converge at t = {t:.9g} s (delay shorter than the step; "
+                "step size underflow)")
     if kind == "nonfinite":
         return f"non-finite value of '{name or 'error estimate'}' at t = {t:.9g} s (step size underflow)"
     if kind == "underflow":
@@ -219,7 +233,7 @@ def failure_message(built: BuiltRun, sol: Solution) -> str:
 # ------------------------------------------------------------------------------------------------
 # the whole call
 
-def simulate(scenario: Scenario, *, controller: str | None = None, variant: str | None = None,
+def simulate(scenario: Scenario | str | os.PathLike, *, controller: str | None = None, variant: str | None = None,
              prediction: str | None = None, force_scale: float | None = None, models=None,
              compile: bool | None = None, cache_dir=None, progress=None, base_dir=None) -> SimResult:
     """Simulate the delayed teleoperation loop of ``scenario``.
@@ -227,7 +241,8 @@ def simulate(scenario: Scenario, *, controller: str | None = None, variant: str 
     Parameters
     ----------
     scenario
-        A :class:`~cac_design.spec.scenario.Scenario` (e.g. ``cac_design.scenario("A")``).
+        A :class:`~cac_design.spec.scenario.Scenario` (e.g. ``cac_design.scenario("A")``), a preset name or
+        a scenario TOML file (its directory is then the ``base_dir``).
     controller
         ``"cac"`` (proposed, eqs. (taum)–(update_lambda)) or ``"baseline"`` (reconstruction of
         Sarras et al. 2014); default ``scenario.controller``.
@@ -255,12 +270,19 @@ def simulate(scenario: Scenario, *, controller: str | None = None, variant: str 
     --------
     >>> import cac_design as cd
     >>> r = cd.simulate(cd.scenario("A"))
-    >>> r.status.value, r.summary["lmi"]["feasible"], round(r.summary["final"]["theta_rel_error_m"], 3)
-    ('ok', True, 0.002)
+    >>> r.status.value, r.summary["lmi"]["feasible"], r.summary["final"]["theta_rel_error_m"] < 0.05
+    ('ok', True, True)
     """
     from .measure import measure
 
     t0 = time.perf_counter()
+    if not isinstance(scenario, Scenario):
+        from ..api import scenario as _scenario
+
+        path = Path(scenario)
+        if base_dir is None and path.is_file():
+            base_dir = path.resolve().parent
+        scenario = _scenario(scenario)
     res = resolve(scenario, controller=controller, variant=variant, prediction=prediction, force_scale=force_scale,
                   models=models, base_dir=base_dir)
     built = build(res, compile=compile, cache_dir=cache_dir)

@@ -21,7 +21,14 @@ from .tableau import RODAS4, RosenbrockTableau, StepControl
 
 
 class SimStatus(enum.Enum):
-    """Outcome of an integration (and of a simulation run)."""
+    """Outcome of an integration (and of a simulation run): ``OK`` or ``FAILED`` (the run keeps what it computed).
+
+    Examples
+    --------
+    >>> from cac_design.sim.solver import SimStatus
+    >>> SimStatus("ok") is SimStatus.OK, SimStatus.FAILED.value
+    (True, 'failed')
+    """
 
     OK = "ok"
     FAILED = "failed"

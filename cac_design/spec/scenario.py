@@ -20,6 +20,7 @@ from typing import Any
 import tomli_w
 
 from ..errors import InputError
+from .robot import RobotSpec, spec_from_dict, spec_to_toml
 
 
 def _why(default, reason: str):
@@ -35,7 +36,8 @@ def _pos(name, v, strict=True):
 
 @dataclass(frozen=True, kw_only=True)
 class DelaySpec:
-    """One channel's delay: ``sinusoids`` T = offset + Σ a sin(ω t + φ), ``constant`` T = value, ``recorded`` CSV (t, T)."""
+    """One channel's delay: ``sinusoids`` T = offset + Σ a sin(ω t + φ), ``constant`` T = value, ``recorded``
+    CSV of (t, T)."""
 
     kind: str = "sinusoids"
     offset: float = 0.0
@@ -81,7 +83,8 @@ class OperatorSpec:
 
     kind: str = _why("pulse", "the paper's Fig. fhy_free: a rectangle pulse in y")
     amplitude: float = _why(100.0, "not given by the paper, which uses one F_h (Fig. fhy_free) in both scenarios; "
-                            "measured: 100 N is the smallest round amplitude with which the proposed controller's slave "
+                            "measured: 100 N is the smallest round amplitude with which the proposed "
+                            "controller's slave "
                             "reaches the wall y = 0.6 m in Scenario B (10 N: 0.11 m, 80 N: 0.59 m) while the baseline "
                             "with F_h stays far below it, as the paper describes")
     onset: float = _why(2.0, "the paper: estimates converge 'after t = 2 s, when the human force starts'")
@@ -161,7 +164,7 @@ class EnvironmentSpec:
             return tuple(v / nrm for v in self.normal)
         k = "xyz".index(self.axis)
         if k >= w:
-            raise InputError("axis", self.axis, f"a planar slave's wall normal must be 'x' or 'y'")
+            raise InputError("axis", self.axis, "a planar slave's wall normal must be 'x' or 'y'")
         return tuple(1.0 if i == k else 0.0 for i in range(w))
 
 
@@ -318,12 +321,30 @@ class OutputSpec:
 
 @dataclass(frozen=True, kw_only=True)
 class Scenario:
-    """A complete, resolved simulation scenario (Section Simulations)."""
+    """A complete simulation scenario (Section Simulations): robots, delays, operator, environment, gains, integrator.
+
+    Frozen and validated on construction (errors name the field); vary it with ``dataclasses.replace`` or
+    :func:`cac_design.scenario`.  Entries left empty (initial state, force direction, wall normal) are
+    derived from the robots when the scenario is resolved.
+
+    Examples
+    --------
+    >>> import dataclasses
+    >>> from cac_design.spec.scenario import Scenario, CacGains, CacSpec
+    >>> sc = Scenario(name="stiff", horizon=5.0, cac=CacSpec(master=CacGains(K=150.0), slave=CacGains(K=150.0)))
+    >>> sc.cac.master.K, sc.delay_master.offset, dataclasses.replace(sc, horizon=8.0).horizon
+    (150.0, 0.3, 8.0)
+    >>> Scenario(horizon=-1.0)
+    Traceback (most recent call last):
+    ...
+    cac_design.errors.InputError: horizon: must be > 0 (got -1.0)
+    """
 
     name: str = "custom"
     description: str = ""
-    master: str = "paper-master"
-    slave: str = "paper-slave"
+    # a built-in robot, a robot spec file (relative to the scenario file), or the robot inline (a TOML table)
+    master: str | RobotSpec = "paper-master"
+    slave: str | RobotSpec = "paper-slave"
     horizon: float = _why(20.0, "not given; 20 s shows the paper's synchronisation 'around t = 10 s' and the decay")
     controller: str = "cac"
     force_scale: float = _why(1.0, "the paper drives its baseline in Scenario B with 10 F_h (use --force-scale 10)")
@@ -367,6 +388,15 @@ def _convert(tp, v, key):
             except InputError as e:
                 errs = e
         raise errs
+    if tp is RobotSpec:
+        if isinstance(v, RobotSpec):
+            return v
+        if not isinstance(v, dict):
+            raise InputError(key, v, "must be a robot name, a spec file or a robot table")
+        try:
+            return spec_from_dict(v, source=key)
+        except InputError as e:
+            raise InputError(f"{key}.{e.field}", e.value, e.reason) from None
     if dataclasses.is_dataclass(tp):
         if not isinstance(v, dict):
             raise InputError(key, v, "must be a table")
@@ -417,7 +447,9 @@ def to_dict(obj) -> dict:
     out = {}
     for f in dataclasses.fields(obj):
         v = getattr(obj, f.name)
-        if dataclasses.is_dataclass(v):
+        if isinstance(v, RobotSpec):  # inline robot: its own TOML form
+            out[f.name] = tomllib.loads(spec_to_toml(v))
+        elif dataclasses.is_dataclass(v):
             out[f.name] = to_dict(v)
         elif isinstance(v, tuple):
             out[f.name] = list(v)
@@ -427,13 +459,46 @@ def to_dict(obj) -> dict:
 
 
 def scenario_to_toml(sc: Scenario) -> str:
-    """TOML text that :func:`load_scenario` reads back into an equal :class:`Scenario`."""
+    """TOML text that :func:`load_scenario` reads back into an equal :class:`Scenario`.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> from cac_design.spec.scenario import PRESETS, load_scenario, scenario_to_toml
+    >>> text = scenario_to_toml(PRESETS["B"])
+    >>> "[environment]" in text and 'kind = "wall"' in text
+    True
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     f = pathlib.Path(d, "b.toml"); _ = f.write_text(text)
+    ...     load_scenario(f) == PRESETS["B"]
+    True
+    """
     head = f"# cac-design scenario '{sc.name}' (complete, resolved configuration)\n"
     return head + tomli_w.dumps(to_dict(sc))
 
 
 def load_scenario(path: str | Path) -> Scenario:
-    """Read a scenario TOML file. Keys not given take the defaults of :class:`Scenario`."""
+    r"""Read a scenario TOML file. Keys not given take the defaults of :class:`Scenario`.
+
+    Unknown keys, wrong types and bad values raise :class:`~cac_design.errors.InputError` naming the key.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> from cac_design.spec.scenario import load_scenario
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     f = pathlib.Path(d, "s.toml")
+    ...     _ = f.write_text('horizon = 5.0\n[cac.master]\nK = 150.0\n')
+    ...     sc = load_scenario(f)
+    ...     _ = f.write_text('[cac.master]\nKK = 1\n')
+    ...     try:
+    ...         load_scenario(f)
+    ...     except Exception as e:
+    ...         print(e)
+    cac.master.KK: unknown key (allowed: Gamma, K, P0, alpha, delta, kappa0, lam, mu0) (got 1)
+    >>> sc.horizon, sc.cac.master.K
+    (5.0, 150.0)
+    """
     p = Path(path)
     try:
         data = tomllib.loads(p.read_text(encoding="utf-8"))
