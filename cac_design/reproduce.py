@@ -240,16 +240,24 @@ def _run_metrics(result, run: Run, models) -> tuple[dict, dict]:
     return metrics, traj
 
 
+#: the reproduction integrates tighter than the simulator's default (rtol 1e-4, chosen for q to 1e-6): the Table's
+#: Delta_p of the baseline converges only as 1.8e-3 relative at 1e-4 and 4e-5 at 1e-6 (tests/bench_sim.py accuracy)
+REPRO_RTOL = 1e-6
+
+
 def _simulations(out: Path, runs, say) -> tuple[dict, dict]:
+    import dataclasses
+
     from .codegen import build_model
     from .sim import simulate, write_outputs
-    from .spec.scenario import get_scenario
+    from .spec.scenario import IntegratorSpec, get_scenario
 
     models = (build_model("paper-master"), build_model("paper-slave"))
     res, trajs = {}, {}
     for k, run in enumerate(runs, 1):
         say(f"simulation {k}/{len(runs)}: {run.label}")
         sc = get_scenario(run.scenario)
+        sc = dataclasses.replace(sc, integrator=IntegratorSpec(rtol=REPRO_RTOL, atol=REPRO_RTOL * 1e-2))
         cac = run.controller == "cac"
         result = simulate(sc, controller=run.controller, variant=run.variant if cac else None,
                           prediction=run.prediction if cac else None, force_scale=run.force_scale, models=models)
@@ -294,8 +302,9 @@ def _t(x: float | None) -> str:
 
 def _method_notes(runs: dict) -> tuple[str, str]:
     it = next(iter(runs.values()))["integrator"]
-    method = (f"Integrator: {it['method']} (6-stage L-stable Rosenbrock, order 4, exact CasADi Jacobian, one compiled "
-              f"step Function; backend {it['backend']}), rtol {it['rtol']:g}, atol {it['atol']:g}, hmax {it['hmax']:g} s; "
+    method = (f"Integrator: {it['method']} (6-stage L-stable Rosenbrock, order 4, exact Jacobian from CasADi kernels "
+              f"compiled once per structure, structured linear algebra in the compiled engine; backend {it['backend']}), "
+              f"rtol {it['rtol']:g}, atol {it['atol']:g}, hmax {it['hmax']:g} s; "
               "delayed signals from each accepted step's own dense output (robots at rest at q(0) before t = 0); "
               "force jumps and their arrivals through each channel are breakpoints; wall contact located as an event. "
               "Accuracy (tests/test_sim_loop.py, tests/bench_sim.py): tightening rtol 10x changes final states and Delta_J "
@@ -375,7 +384,13 @@ def _claims(results: dict) -> list[dict]:
 def _settings() -> dict:
     from .spec.scenario import open_choices
 
-    return open_choices()
+    out = open_choices()
+    out["integrator.rtol"] = {"value": REPRO_RTOL, "reason": "the reproduction's tolerance (atol = rtol/100), tighter "
+                              "than the simulator's default: the Table's Delta_p of the baseline converges only as "
+                              "1.8e-3 relative at rtol 1e-4 and 4e-5 at 1e-6 against rtol 1e-10 (tests/bench_sim.py "
+                              "accuracy)"}
+    out["integrator.atol"] = {"value": REPRO_RTOL * 1e-2, "reason": "rtol/100"}
+    return out
 
 
 def _errata(results: dict) -> list[dict]:

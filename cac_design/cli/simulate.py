@@ -26,6 +26,12 @@ def add_parser(p):
     p.add_argument("--cache-dir", default=None, help="directory for compiled code (default $CAC_DESIGN_CACHE "
                    "or the user cache directory)")
     p.add_argument("--no-figures", action="store_true", help="do not write PNG figures")
+    p.add_argument("--animate", nargs="?", const="animation.gif", default=None, metavar="FILE",
+                   help="also write an animation of both arms into --out (default animation.gif; .mp4 where "
+                        "ffmpeg exists)")
+    p.add_argument("--fps", type=float, default=20.0, help="frames per second of the animation (default 20)")
+    p.add_argument("--duration", type=float, default=None, metavar="S",
+                   help="length of the animation in seconds (default: real time)")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p.add_argument("--force", action="store_true", help="overwrite existing results in --out")
 
@@ -65,7 +71,15 @@ def run(args) -> int:
         except InputError as e:
             raise InputError("integrator.rtol", args.rtol, e.reason) from None
     figures = not args.no_figures and sc.output.figures
-    prepare_out_dir(args.out, output_names(figures), args.force)  # refuse early, before computing
+    names = output_names(figures) + ([args.animate] if args.animate else [])
+    if args.animate:
+        if Path(args.animate).name != args.animate or Path(args.animate).suffix.lower() not in (".gif", ".mp4"):
+            raise InputError("--animate", args.animate, "must be a file name ending in .gif or .mp4 (written into --out)")
+        if not (args.fps > 0 and args.fps <= 120):
+            raise InputError("--fps", args.fps, "must be in (0, 120]")
+        if args.duration is not None and not args.duration > 0:
+            raise InputError("--duration", args.duration, "must be > 0")
+    prepare_out_dir(args.out, names, args.force)  # refuse early, before computing
     bar = None
     progress = None
     if sys.stderr.isatty():
@@ -85,6 +99,10 @@ def run(args) -> int:
         if bar is not None:
             bar.close()
     write_outputs(res, args.out, True, figures=figures)
+    if args.animate:
+        from ..reporting.animation import animate
+
+        animate(res, Path(args.out) / args.animate, fps=args.fps, duration=args.duration)
     sm = res.summary
     dj = ", ".join(f"{v:.4g}" for v in sm["Delta_J"]["Delta_p"])
     print(f"{sm['status']}: scenario {sc.name}, controller {sm['controller']}, t = {sm['t_final']:.6g} s, "

@@ -141,7 +141,11 @@ def begin(kind: str, key: str, *, cache_dir: str | os.PathLike | None = None,
         parent = cache_root(cache_dir) / kind
         try:
             parent.mkdir(parents=True, exist_ok=True)
-            return Path(tempfile.mkdtemp(prefix=f".build-{key}-", dir=parent)), True
+            tmp = Path(tempfile.mkdtemp(prefix=f".build-{key}-", dir=parent))
+            from ..io import current_umask
+
+            os.chmod(tmp, 0o777 & ~current_umask())  # a shared cache stays readable (mkdtemp gives 0700)
+            return tmp, True
         except OSError as exc:
             log.warning("cache %s is not usable (%s); working uncached", cache_root(cache_dir), exc.strerror or exc)
     tmp = Path(tempfile.mkdtemp(prefix=f"cac-design-{kind}-"))

@@ -498,6 +498,9 @@ def render_animation(scene: ArmScene, path: str | Path, *, layout: str = "side-b
             _write_gif(fr, idx, tmp, fps)
         else:
             _write_mp4(fr, idx, tmp, fps)
+        from ..io import _file_mode
+
+        os.chmod(tmp, _file_mode(path))  # the mode a plain open() would give (the umask), not mkstemp's 0600
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
@@ -594,7 +597,12 @@ def animate(result, path: str | Path, *, fps: float = FPS, duration: float | Non
 
     Examples
     --------
-    >>> animate(simulate(get_scenario("B")), "runB/animation.gif", fps=15, duration=10)  # doctest: +SKIP
+    >>> import tempfile, pathlib, cac_design as cd
+    >>> run = cd.simulate(cd.scenario("B", horizon=1.0))
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     gif = cd.animate(run, pathlib.Path(d) / "b.gif", fps=5)
+    ...     gif.name, gif.stat().st_size > 1000
+    ('b.gif', True)
     """
     scene = scene_from_result(result, fps=fps, duration=duration, t_range=t_range, link_positions=link_positions)
     return render_animation(scene, path, layout=layout, fps=fps, dpi=dpi)
