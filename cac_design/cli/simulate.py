@@ -49,6 +49,19 @@ def flag_for(ns, field: str) -> str | None:
     return None
 
 
+def _preload_matplotlib() -> None:
+    """Import matplotlib in the background while the run is set up and integrated (the engine releases the GIL)."""
+    import threading
+
+    def load():
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot  # noqa: F401
+
+    threading.Thread(target=load, daemon=True).start()
+
+
 def run(args) -> int:
     import dataclasses
 
@@ -74,12 +87,15 @@ def run(args) -> int:
     names = output_names(figures) + ([args.animate] if args.animate else [])
     if args.animate:
         if Path(args.animate).name != args.animate or Path(args.animate).suffix.lower() not in (".gif", ".mp4"):
-            raise InputError("--animate", args.animate, "must be a file name ending in .gif or .mp4 (written into --out)")
+            raise InputError("--animate", args.animate,
+                             "must be a file name ending in .gif or .mp4 (written into --out)")
         if not (args.fps > 0 and args.fps <= 120):
             raise InputError("--fps", args.fps, "must be in (0, 120]")
         if args.duration is not None and not args.duration > 0:
             raise InputError("--duration", args.duration, "must be > 0")
     prepare_out_dir(args.out, names, args.force)  # refuse early, before computing
+    if figures or args.animate:
+        _preload_matplotlib()
     bar = None
     progress = None
     if sys.stderr.isatty():

@@ -97,8 +97,12 @@ def _grid(n: int, width: str = "page"):
     return fig, flat[:n]
 
 
-def make_figures(result, out: Path, *, formats: tuple[str, ...] = ("png",)) -> list[Path]:
-    """Write the figures of ``result`` into ``out`` (``FIGURE_NAMES``; ``formats`` png and/or pdf)."""
+def make_figures(result, out: Path, *, formats: tuple[str, ...] = ("png",), quick: bool = False) -> list[Path]:
+    """Write the figures of ``result`` into ``out`` (``FIGURE_NAMES``; ``formats`` png and/or pdf).
+
+    ``quick``: previews (fixed margins, screen resolution; see :data:`~.style.QUICK_RC`), as ``cac-design
+    simulate`` writes them; documents use the full style.
+    """
     from .animation import run_title
     from .kinematics import link_positions_function
     from .prose import to_mathtext
@@ -111,7 +115,7 @@ def make_figures(result, out: Path, *, formats: tuple[str, ...] = ("png",)) -> l
     qm, qs = result.columns_like("qm"), result.columns_like("qs")
     n = qm.shape[1]
     written: list[Path] = []
-    with figure_style():
+    with figure_style(quick=quick):
         fig, axes = _grid(n)
         plot_joints(axes, t, qm, qs)
         fig.suptitle(title)

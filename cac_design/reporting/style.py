@@ -95,9 +95,25 @@ RC: dict[str, object] = {
 }
 
 
+#: the quick variant for previews (``cac-design simulate``'s PNGs): the same look, fixed margins instead of the
+#: constrained-layout solver (which measures every text several times: ~0.5 s for a run's seven figures) and a
+#: screen resolution
+QUICK_RC: dict[str, object] = {"figure.constrained_layout.use": False, "savefig.dpi": 110}
+
+
+def _fixed_margins(fig) -> None:
+    """Margins in inches (room for tick labels, an axis label and a suptitle) for figures drawn without layout."""
+    w, h = fig.get_size_inches()
+    titled = any(ax.get_title() for ax in fig.axes if ax.get_visible())
+    top = (0.3 if fig._suptitle is not None else 0.1) + (0.18 if titled else 0.0)
+    fig.subplots_adjust(left=min(0.4, 0.62 / w), right=1 - 0.08 / w, bottom=min(0.4, 0.42 / h),
+                        top=max(0.55, 1 - top / h), wspace=0.5, hspace=0.55)
+
+
 @contextlib.contextmanager
-def figure_style() -> Iterator[None]:
-    """Context in which matplotlib draws in the toolkit's style (Agg backend, :data:`RC`).
+def figure_style(quick: bool = False) -> Iterator[None]:
+    """Context in which matplotlib draws in the toolkit's style (Agg backend, :data:`RC`; ``quick``: :data:`QUICK_RC`
+    on top, for previews).
 
     Library code never prints: fontTools' warnings about the embedded fonts' (fixed, reproducible)
     timestamps are silenced while the context is open.
@@ -111,7 +127,7 @@ def figure_style() -> Iterator[None]:
     level = ft.level
     ft.setLevel(logging.ERROR)
     try:
-        with matplotlib.rc_context(RC):
+        with matplotlib.rc_context({**RC, **(QUICK_RC if quick else {})}):
             yield
     finally:
         ft.setLevel(level)
@@ -144,6 +160,7 @@ def new_figure(width: str | float = "column", *, nrows: int = 1, ncols: int = 1,
 
     kw.setdefault("squeeze", False)
     fig, axes = plt.subplots(nrows, ncols, figsize=figure_size(width, rows=nrows, aspect=aspect, height=height), **kw)
+    fig._cac_quick = not plt.rcParams["figure.constrained_layout.use"]
     return fig, axes
 
 
@@ -170,6 +187,8 @@ def save_figure(fig, base: str | Path, formats: Sequence[str] = ("png", "pdf")) 
 
     meta = {"png": {"Software": None}, "pdf": {"Creator": None, "Producer": None, "CreationDate": None},
             "svg": {"Date": None, "Creator": None}}
+    if getattr(fig, "_cac_quick", False):
+        _fixed_margins(fig)
     paths = []
     for ext in formats:
         buf = io.BytesIO()

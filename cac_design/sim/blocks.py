@@ -275,7 +275,7 @@ def build_libraries(items: list[tuple[tuple, callable, str]], *, compiled: bool,
     root = cc.cache_root(cache_dir) / "blocks"
     libs: dict[str, BlockLibrary] = {}
     todo: dict[str, tuple] = {}
-    for key, (skey, make, what) in zip(keys, items):
+    for key, (_skey, make, what) in zip(keys, items):
         if key in libs or key in todo:
             continue
         memo = (key, str(root))

@@ -187,7 +187,7 @@ class ProposedController(Controller):
         return ("cac", self.variant, self.prediction, model_fingerprint(mf))
 
     def build_side(self, mf: ModelFunctions, tag: str) -> BlockStructure:
-        n, p, w = mf.dof, mf.n_params, mf.task_dim
+        n, p = mf.dof, mf.n_params
         nt = tri_size(p)
         filt = self.prediction == "filtered"
         core = [("q", n), ("dq", n), ("th", p), ("z", p)] + ([("yw", n), ("V", n * p)] if filt else [])
@@ -202,7 +202,7 @@ class ProposedController(Controller):
         Gam = pb.add("Gamma", p)
         delta = pb.add("delta")
         alpha = pb.add("alpha")
-        mu0 = pb.add("mu0")
+        pb.add("mu0")  # read by the engine, which computes mu (eq. (update_lambda)) from the tail
         kap = pb.add("kappa0")
         P0 = pb.add("P0", p)
         fpole = pb.add("filter_pole")

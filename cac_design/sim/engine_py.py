@@ -251,7 +251,7 @@ class PyEngine:
                 g1[i] = self._gap(i, x1[sl])
                 crossing = (self.modes[i] == 0 and g1[i] > 0.0) or (self.modes[i] == 1 and g1[i] < 0.0)
                 if crossing and h > 1e-12:
-                    def gs(sv, sl=sl, i=i):
+                    def gs(sv, sl=sl, i=i, x1=x1, c3=c3, c4=c4):
                         return self._gap(i, dense_eval(self.x[sl], x1[sl], c3[sl], c4[sl], sv))
                     g0 = gs(0.0)
                     if g0 * g1[i] < 0:

@@ -40,5 +40,5 @@ def write_outputs(result, out_dir, force: bool = False, *, figures: bool = True)
     if figures:
         from ..reporting.figures import make_figures
 
-        written += make_figures(result, out)
+        written += make_figures(result, out, quick=True)
     return written

@@ -151,9 +151,8 @@ class EnvironmentSpec:
         _pos("stiffness", self.stiffness, strict=False)
         if not math.isfinite(self.position):
             raise InputError("position", self.position, "must be finite")
-        if self.normal:
-            if not all(math.isfinite(v) for v in self.normal) or math.hypot(*self.normal) == 0.0:
-                raise InputError("normal", list(self.normal), "must be a finite nonzero vector")
+        if self.normal and (not all(math.isfinite(v) for v in self.normal) or math.hypot(*self.normal) == 0.0):
+            raise InputError("normal", list(self.normal), "must be a finite nonzero vector")
 
     def normal_vector(self, w: int) -> tuple[float, ...]:
         """The unit normal in a task space of dimension w (2 planar, 3 spatial)."""
@@ -259,9 +258,11 @@ class BaselineGains:
 class CacSpec:
     """Options of the proposed controller and its two sides."""
 
-    variant: str = _why("printed", "the paper as printed: z(0) = 0 with P(0) = P0 (see docs: 'exact' restores z = P_d theta~)")
+    variant: str = _why("printed", "the paper as printed: z(0) = 0 with P(0) = P0 (see docs: 'exact' restores "
+                        "z = P_d theta~)")
     prediction: str = _why("ideal", "the paper's eq. (predictionerror_m): y = tau + F with the model's acceleration")
-    norm: str = _why("spectral", "||P^-1|| in eq. (update_lambda): induced 2-norm = 1/lambda_min(P), the natural reading")
+    norm: str = _why("spectral", "||P^-1|| in eq. (update_lambda): induced 2-norm = 1/lambda_min(P), the natural "
+                     "reading")
     filter_pole: float = _why(20.0, "not given; W(s) = a/(s + a) with a = 20 1/s: faster than the motion (< 1 Hz), "
                               "slower than the closed loop's stiff modes")
     master: CacGains = field(default_factory=CacGains)
@@ -287,12 +288,14 @@ class BaselineSpec:
 class IntegratorSpec:
     """The integrator: RODAS4 (Rosenbrock, order 4(3), L-stable) with each step's dense output as history."""
 
-    method: str = _why("rodas4", "stiff loop (rates ~1e4 1/s): L-stable linearly implicit, exact Jacobian, no Newton loop")
-    rtol: float = _why(1e-4, "the loosest tolerance with max |q - q_ref| <= 1e-6 against rtol 1e-10 on Scenarios A and B "
-                       "with margin for both controllers (measured by tests/bench_sim.py --accuracy: proposed 1.9e-7, "
-                       "baseline 5.7e-7 at 1e-4; 1e-3 gives 5.3e-7 and 1.8e-6). Delta_p converges more slowly "
-                       "(baseline 1.8e-3 relative at 1e-4): the reproduction integrates at 1e-6")
-    atol: float = _why(1e-6, "rtol * 1e-2: states are O(1e-3..1e4); the absolute floor stays below the q accuracy target")
+    method: str = _why("rodas4", "stiff loop (rates ~1e4 1/s): L-stable linearly implicit, exact Jacobian, no "
+                       "Newton loop")
+    rtol: float = _why(1e-4, "the loosest tolerance with max |q - q_ref| <= 1e-6 against rtol 1e-10 on Scenarios A "
+                       "and B with margin for both controllers (measured by tests/bench_sim.py accuracy: proposed "
+                       "1.9e-7, baseline 5.7e-7 at 1e-4; 1e-3 gives 5.3e-7 and 1.8e-6). Delta_p converges more "
+                       "slowly (baseline 1.8e-3 relative at 1e-4): the reproduction integrates at 1e-6")
+    atol: float = _why(1e-6, "rtol * 1e-2: states are O(1e-3..1e4); the absolute floor stays below the q accuracy "
+                       "target")
     h0: float = 1e-4
     hmax: float = _why(0.05, "resolves the fastest delay harmonic (5 rad/s) and the 1 ms output grid interpolation")
     max_steps: int = 500000
