@@ -200,7 +200,8 @@ def paper(ns) -> None:
                 rows.append(("jitcdde, jumps stepped onto", rtol, res["integrate_s"], res["total_s"], -1, res["qerr"]))
     print("Scenario A, 20 s, proposed controller; q error against the compiled engine at rtol 1e-10 "
           f"({ref.summary['integrator']['steps']} steps); 'whole' = simulate() (or jitcdde's build + run)")
-    print(f"{'method':30s} {'rtol':>6s} {'integrate s':>12s} {'whole s':>8s} {'x real':>7s} {'steps':>7s} {'q err':>9s}")
+    print(f"{'method':30s} {'rtol':>6s} {'integrate s':>12s} {'whole s':>8s} {'x real':>7s} {'steps':>7s} "
+          f"{'q err':>9s}")
     for name, rtol, ti, tt, steps, e in rows:
         print(f"{name:30s} {rtol:6.0e} {ti:12.4f} {tt:8.3f} {20.0 / ti:7.0f} {steps:7d} {e:9.1e}")
 

@@ -62,8 +62,9 @@ def test_gain_and_parameter_sweep_builds_once(tmp_path, count_builds):
     finals = {tuple(np.round(r.states[-1], 12)) for r in results}
     assert len(finals) == len(results)
     # a heavier robot (new derivation, other masses) still uses the same kernels
-    heavy = dataclasses.replace(ROBOTS["paper-master"], name="heavy-master",
-                                links=tuple(dataclasses.replace(li, mass=li.mass * 1.3) for li in ROBOTS["paper-master"].links))
+    base = ROBOTS["paper-master"]
+    heavy = dataclasses.replace(base, name="heavy-master",
+                                links=tuple(dataclasses.replace(li, mass=li.mass * 1.3) for li in base.links))
     r = simulate(A, models=(build_model(heavy), ms), cache_dir=tmp_path)
     assert r.status is SimStatus.OK and count_builds["kernels"] == 1
 
@@ -169,7 +170,8 @@ def test_a_long_build_says_so_on_a_non_terminal_stderr(tmp_path):
     assert p.returncode == 0, p.stderr
     lines = p.stderr.splitlines()
     assert any(line.startswith("cac-design simulate: building simulator kernels") for line in lines)
-    assert any(line.startswith("cac-design simulate: built simulator kernels") and line.endswith(" s") for line in lines)
+    assert any(line.startswith("cac-design simulate: built simulator kernels") and line.endswith(" s")
+               for line in lines)
     p2 = subprocess.run([sys.executable, "-m", "cac_design.cli", "simulate", "--scenario", "A", "--out",
                          str(tmp_path / "o"), "--no-figures", "--force"], capture_output=True, text=True, env=env,
                         timeout=600)

@@ -124,7 +124,8 @@ def test_baseline_energy_balance_true_parameters(models):
     mm, ms = models
     g = BaselineGains(Gamma=0.0)
     sc = _sc(horizon=4.0, controller="baseline", baseline=BaselineSpec(master=g, slave=g),
-             initial=dataclasses.replace(PRESETS["A"].initial, theta_hat_m=tuple(mm.theta), theta_hat_s=tuple(ms.theta)),
+             initial=dataclasses.replace(PRESETS["A"].initial, theta_hat_m=tuple(mm.theta),
+                                         theta_hat_s=tuple(ms.theta)),
              operator=dataclasses.replace(PRESETS["A"].operator, kind="sine", amplitude=10.0, frequency=0.5),
              integrator=IntegratorSpec(rtol=1e-9, atol=1e-11), output=OutputSpec(dt=2e-4))
     r = simulate(sc, models=models)

@@ -68,10 +68,14 @@ def source_hash(*parts: str) -> str:
 
 def entry_key(*parts: object) -> str:
     """Key of a cache entry: SHA-256 of the parts' text (plus the CasADi version), 24 hex digits."""
-    import casadi as ca
+    from importlib import metadata
 
+    try:
+        casadi_version = metadata.version("casadi")
+    except metadata.PackageNotFoundError:  # pragma: no cover
+        casadi_version = "unknown"
     h = hashlib.sha256()
-    for p in (*parts, "casadi", ca.__version__):
+    for p in (*parts, "casadi", casadi_version):
         h.update(str(p).encode())
         h.update(b"\0")
     return h.hexdigest()[:24]
