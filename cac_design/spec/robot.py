@@ -266,22 +266,163 @@ def spec_from_dict(data: dict, *, source: str = "spec") -> RobotSpec:
     return RobotSpec(links=tuple(links), **kwargs)
 
 
-def load_robot(robot: str | Path | RobotSpec) -> RobotSpec:
-    """A preset name (``paper-master``, ``paper-slave``), a TOML file path, or a spec as is."""
-    if isinstance(robot, RobotSpec):
+#: Built-in spatial arms: URDF package data (``cac_design/data/robots``) and their default chain.
+BUILTIN_URDF: dict[str, tuple[str, dict]] = {
+    "ur5": ("ur5.urdf", {"base": "base_link", "tip": "tool0",
+                         "description": "Universal Robots UR5 (ur_description), base_link to the tool0 flange"}),
+    "panda": ("panda.urdf", {"base": "panda_link0", "tip": "panda_hand_tcp",
+                             "description": "Franka Emika Panda (franka_description), link0 to the hand's TCP; fingers locked at 0"}),
+    "so101": ("so101.urdf", {"base": "base_link", "tip": "gripper_frame_link",
+                             "description": "SO-101 arm (SO-ARM100): its five arm joints, gripper jaw locked at 0"}),
+    "scara": ("scara.urdf", {"base": "base", "tip": "tool",
+                             "description": "A SCARA arm (RRPR) with a prismatic quill, written for cac-design"}),
+}
+
+
+def builtin_urdf_path(name: str) -> Path:
+    """The packaged URDF file of a built-in spatial robot."""
+    from importlib import resources
+
+    return Path(str(resources.files("cac_design") / "data" / "robots" / BUILTIN_URDF[name][0]))
+
+
+def robot_names() -> list[str]:
+    """Every built-in robot name (planar presets, then spatial arms)."""
+    return list(PRESETS) + list(BUILTIN_URDF)
+
+
+def _builtin(name: str, *, base=None, tip=None, **extra):
+    from .urdf import load_urdf
+
+    fname, defaults = BUILTIN_URDF[name]
+    kw = dict(defaults)
+    if base is not None:
+        kw["base"] = base
+    if tip is not None:
+        kw["tip"] = tip
+    kw.update(extra)
+    kw.setdefault("name", name)
+    return load_urdf(builtin_urdf_path(name), source=f"{fname} (built-in {name})", **kw)
+
+
+_URDF_TOML_KEYS = {"name", "kind", "urdf", "base", "tip", "gravity", "friction_width", "joints", "parameterization",
+                   "description"}
+
+
+def _spec_from_urdf_toml(data: dict, where: Path):
+    """A TOML wrapper around a URDF file: chain ends, gravity, armature and friction (``kind = "urdf"``).
+
+    ::
+
+        kind = "urdf"
+        urdf = "ur5"            # a built-in robot's URDF, or a file path relative to this file
+        base = "base_link"      # optional
+        tip = "tool0"           # optional
+        gravity = [0, 0, -9.81] # optional
+        [joints.shoulder_pan_joint]
+        armature = 0.1          # kg m^2
+        viscous = 0.5           # N m s/rad (replaces the URDF's damping)
+        coulomb = 1.0           # N m (replaces the URDF's friction)
+    """
+    from .spatial import _vec
+    from .urdf import load_urdf
+
+    unknown = sorted(set(data) - _URDF_TOML_KEYS)
+    if unknown:
+        raise InputError(unknown[0], data[unknown[0]], f"unknown key (allowed: {', '.join(sorted(_URDF_TOML_KEYS))})")
+    if "urdf" not in data or not isinstance(data["urdf"], str):
+        raise InputError("urdf", data.get("urdf"), "must name a URDF file or a built-in robot")
+    kw: dict[str, Any] = {}
+    for k in ("name", "base", "tip", "description"):
+        if k in data:
+            if not isinstance(data[k], str):
+                raise InputError(k, data[k], "must be a string")
+            kw[k] = data[k]
+    if "gravity" in data:
+        kw["gravity"] = _vec("gravity", data["gravity"], 3)
+    if "friction_width" in data:
+        kw["friction_width"] = data["friction_width"]
+    joints = data.get("joints", {})
+    if not isinstance(joints, dict):
+        raise InputError("joints", joints, "must be a table of [joints.NAME] tables")
+    overrides = {}
+    for jn, tab in joints.items():
+        if not isinstance(tab, dict) or set(tab) - {"armature", "viscous", "coulomb"}:
+            raise InputError(f"joints.{jn}", tab, "must be a table of armature, viscous, coulomb")
+        for k, v in tab.items():
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+                raise InputError(f"joints.{jn}.{k}", v, "must be a number >= 0")
+        overrides[jn] = tab
+    kw["joint_overrides"] = overrides
+    if "parameterization" in data:
+        par = data["parameterization"]
+        if not isinstance(par, dict) or not all(isinstance(v, str) for v in par.values()):
+            raise InputError("parameterization", par, "must be a table of name = \"expression\"")
+        kw["parameterization"] = tuple(par.items())
+    ref = data["urdf"]
+    if ref in BUILTIN_URDF:
+        return _builtin(ref, **kw)
+    path = (where.parent / ref) if not Path(ref).is_absolute() else Path(ref)
+    if not path.is_file():
+        raise InputError("urdf", ref, f"neither a built-in robot ({', '.join(BUILTIN_URDF)}) nor a file next to {where.name}")
+    return load_urdf(path, **kw)
+
+
+def load_robot(robot, *, base: str | None = None, tip: str | None = None):
+    """A robot spec from a name, a file, or a spec.
+
+    Parameters
+    ----------
+    robot
+        A planar preset (``paper-master``, ``paper-slave``), a built-in spatial arm (``ur5``,
+        ``panda``, ``so101``, ``scara``), a URDF file (``*.urdf``), a TOML spec file
+        (planar; ``kind = "dh"``/``"dh-modified"`` DH table; ``kind = "urdf"`` URDF wrapper),
+        or a :class:`RobotSpec`/:class:`~cac_design.spec.spatial.SpatialRobotSpec` as is.
+    base, tip
+        Link names choosing the chain of a URDF robot (built-in or file); default: the root
+        link and the end of the longest chain (:mod:`cac_design.spec.urdf`).
+    """
+    from .spatial import SpatialRobotSpec
+
+    if isinstance(robot, (RobotSpec, SpatialRobotSpec)):
+        if base is not None or tip is not None:
+            raise InputError("base" if base is not None else "tip", base or tip, "applies to URDF robots named by file or built-in name only")
         return robot
     key = str(robot)
     if key in PRESETS:
+        if base is not None or tip is not None:
+            raise InputError("base" if base is not None else "tip", base or tip, f"{key} is a planar preset without links to choose")
         return PRESETS[key]
+    if key in BUILTIN_URDF:
+        return _builtin(key, base=base, tip=tip)
     path = Path(key)
     if not path.is_file():
-        raise InputError("ROBOT", key, f"neither a built-in robot ({', '.join(PRESETS)}) nor a spec file")
+        raise InputError("ROBOT", key, f"neither a built-in robot ({', '.join(robot_names())}) nor a spec file")
+    if path.suffix.lower() == ".urdf":
+        from .urdf import load_urdf
+
+        return load_urdf(path, base=base, tip=tip)
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise InputError("ROBOT", key, f"is not valid TOML: {exc}") from None
     except UnicodeDecodeError:
         raise InputError("ROBOT", key, "is not a UTF-8 text file") from None
+    kind = data.get("kind", "planar") if isinstance(data, dict) else "planar"
+    if kind in ("dh", "dh-modified"):
+        if base is not None or tip is not None:
+            raise InputError("base" if base is not None else "tip", base or tip, "a DH table has no links to choose")
+        from .dh import spec_from_dh_dict
+
+        return spec_from_dh_dict(data, source=path.name)
+    if kind == "urdf":
+        if base is not None:
+            data = {**data, "base": base}
+        if tip is not None:
+            data = {**data, "tip": tip}
+        return _spec_from_urdf_toml(data, path)
+    if base is not None or tip is not None:
+        raise InputError("base" if base is not None else "tip", base or tip, "a planar spec has no links to choose")
     return spec_from_dict(data, source=path.name)
 
 
@@ -307,4 +448,5 @@ def spec_to_toml(spec: RobotSpec) -> str:
     return tomli_w.dumps(d)
 
 
-__all__ = ["LinkSpec", "RobotSpec", "PRESETS", "PAPER_PARAMETERIZATION", "load_robot", "spec_from_dict", "spec_to_toml"]
+__all__ = ["BUILTIN_URDF", "LinkSpec", "RobotSpec", "PRESETS", "PAPER_PARAMETERIZATION", "builtin_urdf_path", "load_robot",
+           "robot_names", "spec_from_dict", "spec_to_toml"]
