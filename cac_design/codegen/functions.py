@@ -27,7 +27,25 @@ class ModelFunctions:
     ``Y``       ``q, dq, a, b``              ``Y`` n×p  Y θ = M a + C(q, dq) b − G, eq. (linearparametrization)
     ``Y_Mdq``   ``q, dq``                    ``Y`` n×p  Y θ = M(q) dq          (filtered prediction error)
     ``Y_CtG``   ``q, dq``                    ``Y`` n×p  Y θ = Cᵀ(q, dq) dq − G  (filtered prediction error)
+    ``J6``      ``q``                        ``J`` 6×n  geometric Jacobian of the tip, world-aligned,
+                                                        rows (v_x, v_y, v_z, ω_x, ω_y, ω_z)
+    ``fk_links`` ``q``                       ``p`` w×(n+1) origins of joints 1…n, then the tip
+    ``ID``      ``q, dq, ddq``               ``tau`` n×1 M ddq + C dq + G (+ friction): inverse dynamics
     ==========  ===========================  =========  ==========================================
+
+    When joint friction is modelled (spatial arms with viscous or Coulomb coefficients),
+    D(dq) = F_v dq + F_c tanh(dq/ε) joins the identities: Yo θ = M ddq + C dq + G + D,
+    Y θ = M a + C b − G − D, Y_CtG θ = Cᵀ dq − G − D (so the closed loop eq. (closeddynamics)
+    keeps its form); the armature is part of M.  The sign convention is
+    M q̈ + C q̇ + G (+ D) = τ + J_wᵀ F, as Pinocchio's ``rnea`` without friction.
+
+    ``M``, ``C``, ``G``, ``ID`` carry the robot's numbers; ``Yo``, ``Y``, ``Y_Mdq``, ``Y_CtG``,
+    ``fk``, ``J``, ``J6``, ``fk_links`` carry only kinematic constants and gravity, so the
+    plant can be rebuilt from them with θ as a run-time input.
+
+    Timing: one call of a Function from Python costs about 15 µs of CasADi overhead whatever
+    the robot; evaluate many states at once with ``f.map(N)`` (about 1 µs per state or less
+    for a 6-DOF arm with the compiled backend), or embed the Functions in a larger graph.
 
     The two last ones give the acceleration-free filtered regressor of the paper's Remark:
     with W(s) = α/(s+α), W[τ + F] = (α Y_Mdq − α W[Y_Mdq] − W[Y_CtG]) θ for q̇(0) = 0,
@@ -54,6 +72,9 @@ class ModelFunctions:
     Y: ca.Function
     Y_Mdq: ca.Function
     Y_CtG: ca.Function
+    J6: ca.Function | None = None
+    fk_links: ca.Function | None = None
+    ID: ca.Function | None = None
     backend: str = "sx"  # "sx" (CasADi expression graphs) or "compiled" (generated C, shared library)
     cache_key: str = ""
     meta: dict = field(default_factory=dict)
@@ -63,7 +84,24 @@ class ModelFunctions:
         return int(self.theta.shape[0])
 
     FUNCTION_NAMES = ("M", "C", "G", "fk", "J", "Yo", "Y", "Y_Mdq", "Y_CtG")
+    #: Functions added later; a cache entry written before them may lack them.
+    EXTRA_FUNCTION_NAMES = ("J6", "fk_links", "ID")
 
     def functions(self) -> dict[str, ca.Function]:
-        """The CasADi Functions by name, in a fixed order."""
-        return {k: getattr(self, k) for k in self.FUNCTION_NAMES}
+        """The CasADi Functions by name, in a fixed order (the extra ones when present)."""
+        out = {k: getattr(self, k) for k in self.FUNCTION_NAMES}
+        out.update({k: getattr(self, k) for k in self.EXTRA_FUNCTION_NAMES if getattr(self, k) is not None})
+        return out
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """Joint names from the robot description (``q1``… for planar chains)."""
+        return tuple(self.meta.get("joint_names") or (f"q{k + 1}" for k in range(self.dof)))
+
+    @property
+    def joint_limits(self) -> np.ndarray:
+        """(n, 2) lower and upper limits; ±inf where a joint has none (planar, continuous)."""
+        lim = self.meta.get("joint_limits")
+        if not lim:
+            return np.tile([-np.inf, np.inf], (self.dof, 1))
+        return np.array([[-np.inf if lo is None else lo, np.inf if hi is None else hi] for lo, hi in lim], dtype=float)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
@@ -72,23 +73,33 @@ class DerivedModel:
         return self.M * sp.Matrix(self.ddq) + self.C * sp.Matrix(self.dq) + self.G
 
 
-def derive(robot: str | RobotSpec) -> DerivedModel:
+def derive(robot):
     """Derive M, C, G, J, the base parameters and all regressors of ``robot``.
 
     Parameters
     ----------
     robot
-        A preset name, a spec file path, or a :class:`~cac_design.spec.RobotSpec`.
+        A preset name, a spec file path, or a spec.  Planar chains give a
+        :class:`DerivedModel` (Lagrangian, exact SymPy expressions); spatial arms (URDF, DH)
+        a :class:`~cac_design.symbolic.spatial_model.SpatialModel` (recursive Newton–Euler).
         If the spec carries a ``parameterization``, θ is that vector and the regressors are
         derived for it (or a :class:`~cac_design.errors.InputError` explains why none
         exists); otherwise θ is the automatic base set.
     """
     spec = load_robot(robot)
+    from ..spec.spatial import SpatialRobotSpec
+
+    if isinstance(spec, SpatialRobotSpec):
+        from .spatial_model import derive_spatial
+
+        return derive_spatial(spec)
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     chain = make_chain(spec)
     s = chain.sym
     dyn = derive_dynamics(chain)
+    if spec.gravity == 0:  # a horizontal arm: no gravity terms, so no gravity-only parameter columns
+        dyn = dataclasses.replace(dyn, G=sp.zeros(*dyn.G.shape))
     timings["dynamics"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
