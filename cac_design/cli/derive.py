@@ -11,55 +11,102 @@ from ..io import atomic_write_json, atomic_write_text, check_out_dir, prepare_ou
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:
-    p.add_argument("robot", metavar="ROBOT", help="built-in robot (paper-master, paper-slave) or a robot spec TOML file")
+    p.add_argument("robot", metavar="ROBOT",
+                   help="built-in robot (paper-master, paper-slave, ur5, panda, so101, scara), a URDF file, or a robot "
+                        "spec TOML file (planar links, a DH table with kind = \"dh\"/\"dh-modified\", or kind = \"urdf\")")
+    p.add_argument("--base", metavar="LINK", help="URDF robots: the base link of the chain (default: the root link)")
+    p.add_argument("--tip", metavar="LINK",
+                   help="URDF robots: the tip link where the end-effector force acts (default: end of the longest chain)")
     p.add_argument("--out", metavar="DIR", help="write ROBOT.md, ROBOT.tex and ROBOT.json into DIR")
     p.add_argument("--json", action="store_true", help="print the derivation as JSON on stdout")
+    p.add_argument("--expressions", action="store_true",
+                   help="spatial arms: include M, C, G, J, fk, J6, fk_links, Yo, Y, Y_Mdq, Y_CtG as SymPy strings in the "
+                        "JSON (off by default: for 6-7 joints they run to megabytes and take a while; planar robots always "
+                        "include them)")
     p.add_argument("--codegen", choices=("none", "sx", "compiled"), default="none",
                    help="also build the CasADi Functions (sx) or compiled C (compiled) into the cache")
     p.add_argument("--cache-dir", metavar="DIR", help="code cache (default: $CAC_DESIGN_CACHE or the user cache dir)")
     p.add_argument("--force", action="store_true", help="overwrite existing files in --out")
 
 
+def _verdict(cert) -> str:
+    if cert.all_hold:
+        return "all hold"
+    failed = [c.name for c in cert.certificates if not c.holds]
+    if not (cert.rho_min.guaranteed and cert.rho_min.value > 0) and not any("positive definite for all" in f for f in failed):
+        failed.append("rho_min > 0 not proven")
+    return "FAILED: " + ", ".join(failed)
+
+
 def run(args: argparse.Namespace) -> int:
-    from ..reporting.derivation import json_payload, latex, markdown
     from ..spec.robot import load_robot
+    from ..spec.spatial import SpatialRobotSpec
     from ..symbolic.certify import certify
     from ..symbolic.model import derive
-    from ..symbolic.paper import paper_errata
 
-    spec = load_robot(args.robot)
+    spec = load_robot(args.robot, base=args.base, tip=args.tip)
+    spatial = isinstance(spec, SpatialRobotSpec)
     names = [f"{spec.name}.md", f"{spec.name}.tex", f"{spec.name}.json"]
     out = check_out_dir(args.out, names, args.force) if args.out else None
     t0 = time.perf_counter()
     model = derive(spec)
-    cert = certify(model)
-    errata = paper_errata(model)
-    payload = json_payload(model, cert, errata)
     t_derive = time.perf_counter() - t0
+    cert = certify(model)
+    t_cert = time.perf_counter() - t0 - t_derive
+    chain = ""
+    if spatial:
+        from ..symbolic.describe import spatial_payload
+
+        payload = spatial_payload(model, cert, expressions=args.expressions)
+        errata: list = []
+        chain = f" {spec.base_link} -> {spec.tip_link},"
+    else:
+        from ..reporting.derivation import json_payload
+        from ..symbolic.paper import paper_errata
+
+        errata = paper_errata(model)
+        payload = json_payload(model, cert, errata)
+        payload["all_hold"] = cert.all_hold
     if args.codegen != "none":
         from ..codegen import build_model
 
         t1 = time.perf_counter()
         mf = build_model(spec, backend=args.codegen, cache_dir=args.cache_dir)
         payload["codegen"] = {"backend": mf.backend, "cache_key": mf.cache_key, "seconds": time.perf_counter() - t1}
-    command = f"cac-design derive {args.robot}" if args.robot == spec.name else f"cac-design derive {spec.name}"
+    command = f"cac-design derive {spec.name}" if not spatial or args.robot == spec.name else f"cac-design derive {args.robot}"
     if out is not None:
         prepare_out_dir(out, names, args.force)
-        atomic_write_text(out / names[0], markdown(model, cert, errata, command))
-        atomic_write_text(out / names[1], latex(model, cert, errata, command))
+        if spatial:
+            from ..reporting.structure import structure_latex, structure_markdown
+
+            md, tex = structure_markdown(payload, command), structure_latex(payload, command)
+        else:
+            from ..reporting.derivation import latex, markdown
+
+            md, tex = markdown(model, cert, errata, command), latex(model, cert, errata, command)
+        atomic_write_text(out / names[0], md)
+        atomic_write_text(out / names[1], tex)
         atomic_write_json(out / names[2], payload)
     if args.json:
         print(json.dumps(payload, indent=2))
     else:
-        ok = all(c.holds for c in cert.certificates)
-        lines = [f"{spec.name}: {spec.dof} DOF, {len(model.theta)} parameters ({model.parameterization})",
-                 "  theta = " + ", ".join(f"{n} = {e} = {v:.6g}" for n, e, v in zip(model.theta_names, model.theta, model.theta_values)),
-                 f"  rho_min = {cert.rho_min.value:.6g}, rho_max = {cert.rho_max.value:.6g}, c = {cert.c.value:.6g}",
-                 f"  certificates: {'all hold' if ok else 'FAILED: ' + ', '.join(c.name for c in cert.certificates if not c.holds)}",
-                 f"  errata against the paper: {len(errata)}",
-                 f"  derived in {t_derive:.2f} s" + (f"; written to {out}" if out else "")]
+        def b(x):
+            return f"{x.value:.6g}" + ("" if x.guaranteed else " (sampled, NOT guaranteed)")
+
+        lines = [f"{spec.name}: {spec.dof} DOF,{chain} {len(model.theta)} parameters ({model.parameterization})"]
+        if spatial:
+            lines.append(f"  joints: {', '.join(f'{j.name} ({j.type})' for j in (bb.joint for bb in spec.bodies))}")
+            lines.append(f"  {len(model.param_names)} physical parameters, {len(model.base.dependent)} dropped directions")
+            lines.append("  theta = " + ", ".join(f"{n} = {v:.6g}" for n, v in zip(model.theta_names, model.theta_values)))
+        else:
+            lines.append("  theta = " + ", ".join(f"{n} = {e} = {v:.6g}" for n, e, v in
+                                                  zip(model.theta_names, model.theta, model.theta_values)))
+        lines += [f"  rho_min = {b(cert.rho_min)}, rho_max = {b(cert.rho_max)}, c = {b(cert.c)}",
+                  f"  certificates: {_verdict(cert)}",
+                  f"  errata against the paper: {len(errata)}",
+                  f"  derived in {t_derive:.2f} s, certified in {t_cert:.2f} s" + (f"; written to {out}" if out else "")]
         print("\n".join(lines))
-    if not all(c.holds for c in cert.certificates):
-        print(f"cac-design derive: a structural certificate failed for {spec.name}", file=sys.stderr)
+    if not cert.all_hold:
+        print(f"cac-design derive: a structural certificate failed or rho_min > 0 is not proven for {spec.name}", file=sys.stderr)
         return 1
     return 0

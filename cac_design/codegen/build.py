@@ -122,7 +122,7 @@ def build_model(
     return _load_entry(final, key)
 
 
-def _write_entry(spec: RobotSpec, where: Path, key: str, backend: str) -> None:
+def _write_entry(spec, where: Path, key: str, backend: str) -> None:
     from ..symbolic.certify import certify
     from ..symbolic.model import derive
     from .generate import casadi_functions, compile_library
@@ -137,27 +137,56 @@ def _write_entry(spec: RobotSpec, where: Path, key: str, backend: str) -> None:
     meta = {
         "name": spec.name,
         "dof": spec.dof,
-        "task_dim": int(model.fk.shape[0]),
+        "task_dim": int(funcs["fk"].size1_out(0)),
         "backend": backend,
-        "theta": model.theta_values,
+        "functions": list(funcs),
+        "theta": [float(v) for v in model.theta_values],
         "theta_names": list(model.theta_names),
         "theta_expressions": [str(t) for t in model.theta],
+        "parameterization": model.parameterization,
         "rho_min": cert.rho_min.value,
         "rho_max": cert.rho_max.value,
         "c_bound": cert.c.value,
         "bounds_method": {"rho_min": cert.rho_min.method, "rho_max": cert.rho_max.method, "c": cert.c.method},
+        "bounds_attained": {"rho_min": cert.rho_min.attained, "rho_max": cert.rho_max.attained, "c": cert.c.attained},
         "rho_min_guaranteed": cert.rho_min.guaranteed,
+        "bounds_guaranteed": {"rho_min": cert.rho_min.guaranteed, "rho_max": cert.rho_max.guaranteed, "c": cert.c.guaranteed},
         "certificates": {c.name: c.holds for c in cert.certificates},
+        "all_hold": cert.all_hold,
         "spec": spec.canonical(),
     }
+    meta.update(_structure_meta(model))
     (where / "model.json").write_text(json.dumps(meta, indent=2, sort_keys=True) + "\n", encoding="utf-8")
+
+
+def _structure_meta(model) -> dict:
+    """Joint names and limits, and for spatial arms the physical and base parameters."""
+    from ..symbolic.spatial_model import SpatialModel
+
+    if not isinstance(model, SpatialModel):
+        return {"kind": "planar", "joint_names": [f"q{k + 1}" for k in range(model.dof)], "joint_limits": None}
+    base = model.base
+    return {
+        "kind": "spatial",
+        "joint_names": list(model.spec.joint_names),
+        "joint_types": [b.joint.type for b in model.spec.bodies],
+        "joint_limits": [[b.joint.lower, b.joint.upper] for b in model.spec.bodies],
+        "gravity": list(model.spec.gravity),
+        "friction_width": model.spec.friction_width,
+        "physical_parameters": {"names": list(model.param_names), "values": list(model.param_values)},
+        "base_parameters": {"kept": [model.param_names[k] for k in base.kept],
+                            "T": base.T.tolist(), "dropped": [model.param_names[k] for k in base.dependent]},
+        "theta_map": model.A.tolist(),
+    }
 
 
 def _load_entry(where: Path, key: str) -> ModelFunctions:
     meta = json.loads((where / "model.json").read_text(encoding="utf-8"))
     backend = meta["backend"]
+    names = list(ModelFunctions.FUNCTION_NAMES) + [n for n in ModelFunctions.EXTRA_FUNCTION_NAMES
+                                                   if n in meta.get("functions", ())]
     funcs = {}
-    for name in ModelFunctions.FUNCTION_NAMES:
+    for name in names:
         if backend == "compiled":
             funcs[name] = ca.external(name, str(where / f"lib{key}.so"))
         else:

@@ -62,8 +62,7 @@ def casadi_functions(model) -> dict[str, ca.Function]:
         phi = phi + q[k]
         pts.append(pts[-1] + lengths[k] * ca.vertcat(ca.cos(phi), ca.sin(phi)))
     J = tr(model.J)
-    J6 = ca.vertcat(J, ca.SX.zeros(3, n))
-    J6[5, :] = 1.0
+    J6 = ca.vertcat(J, ca.SX.zeros(3, n), ca.SX.ones(1, n))  # plane x-y: v_z = ω_x = ω_y = 0, ω_z = Σ dq
     tau = tr(model.M) @ ddq + tr(model.C) @ dq + tr(model.G)
     out["J6"] = ca.Function("J6", [q], [J6], ["q"], ["J"])
     out["fk_links"] = ca.Function("fk_links", [q], [ca.horzcat(*pts)], ["q"], ["p"])

@@ -298,6 +298,21 @@ def coriolis_bound(model: DerivedModel, *, samples: int = 4000, seed: int = 7) -
     return Bound(value=bound, exact=False, method=f"Frobenius norm with |sin|,|cos| <= 1 termwise; tight constant sampled {best_tight:.6g}", attained=best_tight)
 
 
-def certify(model: DerivedModel) -> Certification:
+def certify(model) -> Certification:
+    """Structural certificates and bounds of a derived model (planar or spatial).
+
+    :attr:`Certification.all_hold` is the verdict: every identity holds *and* ρ^m > 0 is
+    proven (a singular M — a link with neither mass offset nor inertia — fails it).
+    """
+    from .spatial_model import SpatialModel
+
+    if isinstance(model, SpatialModel):
+        from .spatial_certify import certify_spatial
+
+        return certify_spatial(model)
     rmin, rmax = inertia_bounds(model)
-    return Certification(certificates=tuple(structural_certificates(model)), rho_min=rmin, rho_max=rmax, c=coriolis_bound(model))
+    certs = structural_certificates(model)
+    certs.append(Certificate(name="M positive definite for all q (P1)", holds=bool(rmin.guaranteed and rmin.value > 0),
+                             method="guaranteed lower bound rho_min > 0",
+                             detail=f"rho_min = {rmin.value:.6g}" + ("" if rmin.guaranteed else " (sampled only, not proven)")))
+    return Certification(certificates=tuple(certs), rho_min=rmin, rho_max=rmax, c=coriolis_bound(model))

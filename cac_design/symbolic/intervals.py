@@ -1,0 +1,127 @@
+"""Interval arithmetic over numpy arrays (one interval per box), with outward rounding.
+
+Every operation returns an interval that contains the exact result for all real numbers in
+its operands: endpoints computed in floating point are moved one ulp outwards
+(``numpy.nextafter``), which covers the round-to-nearest error of +, −, ×.  ``sin`` and
+``cos`` are exact ranges (extrema located by the multiples of π/2 inside the interval)
+widened by 2·10⁻¹⁵ for the error of the library's sin and cos and of the argument shift
+sin t = cos(t − π/2) (a few ulps of 1 for |t| ≤ 2π).  The class
+is a scalar backend of :mod:`.newton_euler` (with :data:`INTERVAL_OPS`), also under
+:class:`~.dual.Dual` numbers for derivative enclosures.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .newton_euler import Ops
+
+_TRIG_PAD = 2e-15
+_INF = np.inf
+
+
+def _down(x):
+    return np.nextafter(x, -_INF)
+
+
+def _up(x):
+    return np.nextafter(x, _INF)
+
+
+class Interval:
+    """[lo, hi] elementwise over arrays (or floats)."""
+
+    __slots__ = ("lo", "hi")
+    __array_ufunc__ = None
+
+    def __init__(self, lo, hi=None):
+        self.lo = np.asarray(lo, dtype=float)
+        self.hi = self.lo if hi is None else np.asarray(hi, dtype=float)
+
+    @staticmethod
+    def _coerce(o):
+        return o if isinstance(o, Interval) else Interval(o, o)
+
+    def __add__(self, o):
+        o = self._coerce(o)
+        return Interval(_down(self.lo + o.lo), _up(self.hi + o.hi))
+
+    __radd__ = __add__
+
+    def __sub__(self, o):
+        o = self._coerce(o)
+        return Interval(_down(self.lo - o.hi), _up(self.hi - o.lo))
+
+    def __rsub__(self, o):
+        return self._coerce(o) - self
+
+    def __neg__(self):
+        return Interval(-self.hi, -self.lo)
+
+    def __mul__(self, o):
+        if not isinstance(o, Interval):
+            c = float(o)
+            if c >= 0:
+                return Interval(_down(self.lo * c), _up(self.hi * c))
+            return Interval(_down(self.hi * c), _up(self.lo * c))
+        p = (self.lo * o.lo, self.lo * o.hi, self.hi * o.lo, self.hi * o.hi)
+        return Interval(_down(np.minimum(np.minimum(p[0], p[1]), np.minimum(p[2], p[3]))),
+                        _up(np.maximum(np.maximum(p[0], p[1]), np.maximum(p[2], p[3]))))
+
+    __rmul__ = __mul__
+
+    @property
+    def mid(self):
+        return 0.5 * (self.lo + self.hi)
+
+    @property
+    def rad(self):
+        """An upper bound of the radius: every point of the interval is within it of :attr:`mid`."""
+        m = self.mid
+        return _up(np.maximum(self.hi - m, m - self.lo))
+
+    @property
+    def mag(self):
+        return np.maximum(np.abs(self.lo), np.abs(self.hi))
+
+
+def _cos_range(lo, hi):
+    lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+    two_pi = 2 * math.pi
+    full = (hi - lo) >= two_pi
+    clo, chi = np.cos(lo), np.cos(hi)
+    low = np.minimum(clo, chi)
+    high = np.maximum(clo, chi)
+    # a maximum (cos = 1) at 2πk, a minimum (cos = −1) at 2πk + π inside [lo, hi]
+    k = np.ceil(lo / two_pi - 1e-15)
+    has_max = two_pi * k <= hi + 1e-15
+    k2 = np.ceil((lo - math.pi) / two_pi - 1e-15)
+    has_min = two_pi * k2 + math.pi <= hi + 1e-15
+    high = np.where(has_max | full, 1.0, high + _TRIG_PAD)
+    low = np.where(has_min | full, -1.0, low - _TRIG_PAD)
+    return Interval(np.maximum(low, -1.0), np.minimum(high, 1.0))
+
+
+def isin(x):
+    if not isinstance(x, Interval):
+        return math.sin(x) if np.ndim(x) == 0 else np.sin(x)
+    return _cos_range(x.lo - math.pi / 2, x.hi - math.pi / 2)  # sin t = cos(t − π/2)
+
+
+def icos(x):
+    if not isinstance(x, Interval):
+        return math.cos(x) if np.ndim(x) == 0 else np.cos(x)
+    return _cos_range(x.lo, x.hi)
+
+
+def itanh(x):
+    if not isinstance(x, Interval):
+        return np.tanh(x)
+    return Interval(np.tanh(x.lo) - 4e-16, np.tanh(x.hi) + 4e-16)
+
+
+INTERVAL_OPS = Ops(sin=isin, cos=icos, tanh=itanh)
+
+__all__ = ["INTERVAL_OPS", "Interval"]
