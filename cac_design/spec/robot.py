@@ -291,10 +291,11 @@ def robot_names() -> list[str]:
     return list(PRESETS) + list(BUILTIN_URDF)
 
 
-def _builtin(name: str, *, base=None, tip=None, **extra):
+def _builtin(builtin: str, *, base=None, tip=None, **extra):
     from .urdf import load_urdf
 
-    fname, defaults = BUILTIN_URDF[name]
+    name = builtin
+    fname, defaults = BUILTIN_URDF[builtin]
     kw = dict(defaults)
     if base is not None:
         kw["base"] = base
@@ -302,7 +303,7 @@ def _builtin(name: str, *, base=None, tip=None, **extra):
         kw["tip"] = tip
     kw.update(extra)
     kw.setdefault("name", name)
-    return load_urdf(builtin_urdf_path(name), source=f"{fname} (built-in {name})", **kw)
+    return load_urdf(builtin_urdf_path(builtin), source=f"{fname} (built-in {builtin})", **kw)
 
 
 _URDF_TOML_KEYS = {"name", "kind", "urdf", "base", "tip", "gravity", "friction_width", "joints", "parameterization",
