@@ -409,5 +409,29 @@ class SpatialRobotSpec:
         }
 
 
-__all__ = ["BodySpec", "DHRow", "Inertial", "JointSpec", "SpatialRobotSpec", "combine_inertials", "inertia_matrix",
+def planar_as_spatial(spec) -> SpatialRobotSpec:
+    """The same planar chain as a :class:`SpatialRobotSpec` (joints about z, links along x).
+
+    Link k's frame turns with q_k at joint k; the next joint sits at (l_k, 0, 0), the centre
+    of mass at (c_k, 0, 0), the inertia I_k about z (and I_k/2 about x and y, which planar
+    motion never excites); gravity is g·(ĝ_x, ĝ_y, 0).  The dynamics M, C, G are those of
+    the planar model exactly, so the spatial tools (bounds, Pinocchio) apply to planar arms.
+    """
+    bodies = []
+    prev_len = 0.0
+    for k, link in enumerate(spec.links):
+        c = float(link.length if link.com is None else link.com)
+        I = float(link.inertia)
+        joint = JointSpec(name=f"q{k + 1}", type="continuous", origin_xyz=(prev_len, 0.0, 0.0), axis=(0.0, 0.0, 1.0))
+        bodies.append(BodySpec(name=f"link{k + 1}", joint=joint,
+                               inertial=Inertial(mass=float(link.mass), com=(c, 0.0, 0.0), inertia=(I / 2, 0.0, 0.0, I / 2, 0.0, I))))
+        prev_len = float(link.length)
+    g = float(spec.gravity)
+    gd = spec.gravity_direction
+    return SpatialRobotSpec(name=spec.name, bodies=tuple(bodies), tip_xyz=(prev_len, 0.0, 0.0),
+                            gravity=(g * gd[0], g * gd[1], 0.0), kind="urdf", source=f"planar spec {spec.name}",
+                            base_link="base", tip_link="tip", description=spec.description)
+
+
+__all__ = ["BodySpec", "DHRow", "Inertial", "JointSpec", "SpatialRobotSpec", "combine_inertials", "inertia_matrix", "planar_as_spatial",
            "rotation_axis_angle", "rotation_rpy", "JOINT_TYPES", "DEFAULT_FRICTION_WIDTH"]

@@ -11,8 +11,10 @@ Each certificate is computed, not assumed:
   angle only, through cos, M is affine in that cosine and λ_min concave in it, so ρ^m sits at
   cos = ±1: exact.  Otherwise ρ^m is the better of a branch and bound over the relative angles
   with the Lipschitz margin of Weyl's inequality, |λ(M(q)) − λ(M(q'))| ≤ Σ_k |q_k − q'_k|
-  max‖∂M/∂q_k‖₂, and the configuration-free floor of :func:`chain_inertia_floor`; both are
-  guaranteed, and the smallest value attained is reported beside them.
+  max‖∂M/∂q_k‖₂, the configuration-free floor of :func:`chain_inertia_floor` and, for M
+  depending on up to two angles (n ≤ 3), the interval branch and bound of
+  :mod:`.spatial_bounds` on the same chain (tighter: 0.97 against 0.83 for a distributed
+  3-link arm); all are guaranteed, and the smallest value attained is reported beside them.
   For P3 the certified number is max_q ‖Γ(q)‖_F with Γ_kji the Christoffel tensor
   (C(q, x)y = Σ_ij c_ijk x_i y_j, Cauchy–Schwarz), which bounds the tight constant; a sampled
   estimate of the tight constant is reported beside it.
@@ -163,7 +165,11 @@ def inertia_bounds(model: DerivedModel, *, grid: int | None = None, rel_tol: flo
     val, attained, boxes, evals = _branch_and_bound(ev, lips, "min", grid=grid, rel_tol=rel_tol, max_evals=max_evals)
     names = ", ".join(map(str, angles))
     floor, floor_method = chain_inertia_floor(model)
-    if val > 0 and val >= floor:
+    spatial = _spatial_floor(model) if len(angles) <= SPATIAL_BB_MAX_ANGLES else None
+    if spatial is not None and spatial.guaranteed and spatial.value >= max(val, floor):
+        lo = Bound(value=float(spatial.value), exact=False, guaranteed=True, attained=float(min(attained, spatial.attained)),
+                   method=spatial.method + " (the planar chain as a spatial one, joints about z)")
+    elif val > 0 and val >= floor:
         lo = Bound(value=float(val), exact=False, guaranteed=True, attained=float(attained),
                    method=(f"guaranteed: branch and bound over {names} with the Lipschitz margin of Weyl's inequality "
                            f"({boxes} boxes, gap {abs(attained - val):.2g} to the smallest value attained)"))
@@ -176,6 +182,21 @@ def inertia_bounds(model: DerivedModel, *, grid: int | None = None, rel_tol: flo
                    method=(f"NOT guaranteed: smallest value attained by branch and bound over {names} "
                            f"({evals} evaluations) - the Lipschitz margin was too wide to certify a positive bound"))
     return lo, hi
+
+
+#: Planar chains whose M depends on at most this many angles also get the spatial branch and
+#: bound (:mod:`.spatial_bounds`), which is much tighter than the configuration-free floor
+#: but grows quickly with the dimension.
+SPATIAL_BB_MAX_ANGLES = 2
+
+
+def _spatial_floor(model: DerivedModel):
+    """The guaranteed ρ^m of :mod:`.spatial_bounds` for the planar chain."""
+    from ..spec.spatial import planar_as_spatial
+    from .spatial_bounds import eigenvalue_bound
+    from .spatial_model import derive_spatial
+
+    return eigenvalue_bound(derive_spatial(planar_as_spatial(model.spec)), "min")
 
 
 def chain_inertia_floor(model: DerivedModel) -> tuple[float, str]:

@@ -190,14 +190,22 @@ def _box_test(Mm, Rc, Gm, Gr, H, w, t, side: str):
             slack += second
             tk[:, j] += 0.5 * second
             tk[:, k] += 0.5 * second
-        worst = np.full(idx.size, np.inf)
-        for signs in itertools.product((-1.0, 1.0), repeat=len(active)):
-            F = np.broadcast_to(I, (idx.size, n, n)).copy()
-            for s_, k in zip(signs, active):
-                F += (s_ * w[idx, k])[:, None, None] * G[k]
-            worst = np.minimum(worst, np.linalg.eigvalsh(F)[:, 0])
         scale = 1.0 + tk.sum(axis=1)
-        passes[idx] = worst - slack - 16 * n * _EPS * scale > 1e-12
+        margin = slack + 16 * n * _EPS * scale + 1e-12
+        first = np.zeros(idx.size)
+        for k in active:
+            first += w[idx, k] * _sym_norm(G[k])
+        ok = 1.0 - first > margin  # Weyl: enough without looking at the vertices
+        todo = np.flatnonzero(~ok)
+        if todo.size:
+            worst = np.full(todo.size, np.inf)
+            for signs in itertools.product((-1.0, 1.0), repeat=len(active)):
+                F = np.broadcast_to(I, (todo.size, n, n)).copy()
+                for s_, k in zip(signs, active):
+                    F += (s_ * w[idx[todo], k])[:, None, None] * G[k][todo]
+                worst = np.minimum(worst, np.linalg.eigvalsh(F)[:, 0])
+            ok[todo] = worst > margin[todo]
+        passes[idx] = ok
         terms[idx] = tk
     lam = np.linalg.eigvalsh(Mm)
     return passes, terms, (lam[:, 0] if side == "min" else lam[:, -1])
@@ -248,7 +256,7 @@ def _split(lo, hi, k):
     return np.concatenate([lo1, lo2]), np.concatenate([hi1, hi2])
 
 
-def _certify_boxes(ev: _Evaluator, lo, hi, side: str, steps: int = 6):
+def _certify_boxes(ev: _Evaluator, lo, hi, side: str, steps: int = 5):
     """Per box: the best certified bound (bisection over the margin) and the splitting scores."""
     c = 0.5 * (lo + hi)
     w = np.nextafter(0.5 * (hi - lo), np.inf)
@@ -257,8 +265,7 @@ def _certify_boxes(ev: _Evaluator, lo, hi, side: str, steps: int = 6):
     lam_all = np.linalg.eigvalsh(Mm)
     lam = lam_all[:, 0] if side == "min" else lam_all[:, -1]
     sign = 1.0 if side == "min" else -1.0
-    good = np.zeros(len(lam))  # largest margin fraction that certified (0: none)
-    lo_m, hi_m = np.zeros(len(lam)), np.ones(len(lam))
+    lo_m, hi_m = np.zeros(len(lam)), np.full(len(lam), 0.5)  # margins above 1/2 are not worth certifying
     terms = None
     for _ in range(steps):
         m = 0.5 * (lo_m + hi_m)
@@ -267,10 +274,9 @@ def _certify_boxes(ev: _Evaluator, lo, hi, side: str, steps: int = 6):
             terms = np.where(np.isfinite(tk), tk, 0.0)
         hi_m = np.where(passes, m, hi_m)
         lo_m = np.where(passes, lo_m, m)
-        good = np.where(passes, m, np.where(good > 0, good, 0.0))
     # the smallest margin that certified, checked last (hi_m): certify it once more to be exact
     passes, _, _ = _box_test(Mm, Rc, Gm, Gr, H, w, lam * (1 - sign * hi_m), side)
-    ok = passes & (hi_m < 1.0)
+    ok = passes
     if side == "min":
         value = np.where(ok, lam * (1 - hi_m), -np.inf)
     else:
@@ -297,7 +303,14 @@ def eigenvalue_bound(model, side: str, *, budget: int = BUDGET, time_limit: floa
     ev = _Evaluator(model)
     ranges = model.joint_ranges()
     n = model.dof
-    attained, _ = _sample_extreme(ev, ranges, side, samples=samples, seed=seed)
+    attained, q_at = _sample_extreme(ev, ranges, side, samples=samples, seed=seed)
+    if side == "min":
+        top = float(np.linalg.eigvalsh(ev.point(q_at[None, :]))[0, -1])
+        if attained <= 1e-12 * top:
+            return BoundResult(value=float("nan"), attained=float(attained), guaranteed=False, boxes=0,
+                               seconds=time.perf_counter() - t0,
+                               method=(f"NOT guaranteed: M is singular (lambda_min = {attained:.3g} at q = "
+                                       f"{np.round(q_at, 4).tolist()}): a joint moves neither mass offset nor inertia"))
     dims = list(range(1, n))  # q1 does not enter M
     lo, hi = _initial_boxes(ranges, dims)
     value, lam, split = _certify_boxes(ev, lo, hi, side)
