@@ -112,3 +112,50 @@ def test_corrupt_cache_entry_is_rebuilt(tmp_path):
     again = build_model("paper-master", cache_dir=tmp_path)
     np.testing.assert_allclose(np.array(again.M([0.1, 0.2])), np.array(mf.M([0.1, 0.2])), rtol=1e-15)
     assert sorted(p.name for p in (tmp_path / "models").iterdir()) == [mf.cache_key]
+
+
+def test_planar_extras_joint_origins_geometric_jacobian_inverse_dynamics(tmp_path):
+    mf = build_model("paper-master", cache_dir=tmp_path)
+    q, dq, ddq = np.array([0.3, -0.7]), np.array([0.2, 0.5]), np.array([-1.0, 0.4])
+    pts = np.array(mf.fk_links(q))
+    assert pts.shape == (2, 3)
+    np.testing.assert_allclose(pts[:, 0], [0, 0])
+    np.testing.assert_allclose(pts[:, 1], 0.5 * np.array([np.cos(0.3), np.sin(0.3)]), atol=1e-15)
+    np.testing.assert_allclose(pts[:, 2], np.array(mf.fk(q)).ravel(), atol=1e-15)
+    J6 = np.array(mf.J6(q))
+    np.testing.assert_allclose(J6[:2], np.array(mf.J(q)))
+    np.testing.assert_allclose(J6[2:5], 0) and np.testing.assert_allclose(J6[5], [1, 1])
+    tau = np.array(mf.M(q)) @ ddq + np.array(mf.C(q, dq)) @ dq + np.array(mf.G(q)).ravel()
+    np.testing.assert_allclose(np.array(mf.ID(q, dq, ddq)).ravel(), tau, rtol=1e-14)
+    np.testing.assert_allclose(np.array(mf.Yo(q, dq, ddq)) @ mf.theta, tau, rtol=1e-12)
+
+
+@pytest.mark.needs_compiler
+def test_spatial_compiled_code_equals_the_sx_graphs(tmp_path):
+    import casadi as ca
+
+    from cac_design.codegen.generate import casadi_functions, compile_library
+    from cac_design.symbolic.model import derive
+
+    if compiler() is None:
+        pytest.skip("no C compiler on PATH")
+    funcs = casadi_functions(derive("panda"))
+    so = compile_library(funcs, tmp_path, "libpanda")
+    rng = np.random.default_rng(5)
+    for name, f in funcs.items():
+        ext = ca.external(name, str(so))
+        for _ in range(5):
+            args = [rng.uniform(-2, 2, f.size1_in(i)) for i in range(f.n_in())]
+            np.testing.assert_allclose(np.array(ext(*args)), np.array(f(*args)), rtol=1e-13, atol=1e-14, err_msg=name)
+
+
+def test_spatial_cache_entry_round_trip(tmp_path):
+    mf = build_model("scara", cache_dir=tmp_path)
+    again = build_model("scara", cache_dir=tmp_path)
+    assert mf.cache_key == again.cache_key and again.J6 is not None and again.fk_links is not None and again.ID is not None
+    assert again.joint_names == ("shoulder", "elbow", "quill", "roll") and again.task_dim == 3
+    assert np.isinf(again.joint_limits[3]).all() and again.joint_limits[2].tolist() == [0.0, 0.2]
+    assert again.meta["kind"] == "spatial" and again.meta["all_hold"]
+    q, dq, ddq = np.array([0.1, -0.4, 0.05, 2.0]), np.array([0.3, 0.1, -0.2, 1.0]), np.array([1.0, -1.0, 0.5, 0.2])
+    np.testing.assert_allclose(np.array(again.Yo(q, dq, ddq)) @ again.theta, np.array(again.ID(q, dq, ddq)).ravel(), rtol=1e-12)
+    assert np.array(again.fk_links(q)).shape == (3, 5) and np.array(again.J6(q)).shape == (6, 4)

@@ -77,3 +77,52 @@ def test_inertia_bounds_hold_at_random_states(spec, seed):
     folds = [np.linalg.eigvalsh(np.array(M(0.0, *np.array(bits) * np.pi), dtype=float))[-1]
              for bits in np.ndindex(*(2,) * (spec.dof - 1))]
     assert max(folds) == __import__("pytest").approx(hi.value, rel=1e-12)
+
+
+# ----------------------------------------------------------------------------- spatial chains
+
+@st.composite
+def dh_chains(draw):
+    """Random DH arms of 2-4 joints (revolute and prismatic), with random full inertials."""
+    from cac_design.spec.dh import spec_from_dh_dict
+
+    n = draw(st.integers(2, 4))
+    links = []
+    for k in range(n):
+        prismatic = draw(st.booleans()) and k > 0
+        lo, hi = (-0.3, 0.3) if prismatic else (-3.0, 3.0)
+        mass = draw(st.floats(0.2, 3.0))
+        a, b, c = (draw(st.floats(0.005, 0.05)) for _ in range(3))
+        links.append({"joint": "prismatic" if prismatic else "revolute", "a": draw(st.floats(-0.4, 0.4)),
+                      "alpha": draw(st.sampled_from([0.0, 1.5707963267948966, -1.5707963267948966, 0.4])),
+                      "d": draw(st.floats(-0.3, 0.3)), "theta": draw(st.floats(-1, 1)), "limits": [lo, hi], "mass": mass,
+                      "com": [draw(st.floats(-0.1, 0.1)) for _ in range(3)],
+                      "inertia": {"xx": b + c, "yy": a + c, "zz": a + b, "xy": 0.1 * a, "xz": 0.0, "yz": -0.1 * b},
+                      "viscous": draw(st.sampled_from([0.0, 0.3])), "coulomb": draw(st.sampled_from([0.0, 0.2]))})
+    g = draw(st.sampled_from([[0.0, 0.0, -9.81], [0.0, 0.0, 0.0], [1.0, -2.0, -9.0]]))
+    return spec_from_dh_dict({"name": "random-dh", "kind": draw(st.sampled_from(["dh", "dh-modified"])), "links": links,
+                              "gravity": g})
+
+
+@SETTINGS
+@given(dh_chains(), st.integers(0, 2**31 - 1))
+def test_spatial_identities_and_codegen_agree(spec, seed):
+    from cac_design.symbolic.spatial_certify import structural_certificates as spatial_certificates
+
+    model = derive(spec)
+    certs = {c.name: c.holds for c in spatial_certificates(model, states=50)}
+    assert all(certs.values()), certs
+    funcs = casadi_functions(model)
+    rng = np.random.default_rng(seed)
+    R = model.joint_ranges()
+    Q = rng.uniform(R[:, 0], R[:, 1], (5, spec.dof))
+    DQ, DDQ = rng.normal(size=Q.shape), rng.normal(size=Q.shape)
+    bt = model.batch(Q, DQ, DDQ)
+    C = model.coriolis_batch(Q, DQ)
+    for s in range(5):
+        np.testing.assert_allclose(np.array(funcs["M"](Q[s])), bt["M"][s], rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(np.array(funcs["C"](Q[s], DQ[s])), C[s], rtol=1e-12, atol=1e-13)
+        np.testing.assert_allclose(np.array(funcs["Yo"](Q[s], DQ[s], DDQ[s])), bt["Yo"][s], rtol=1e-12, atol=1e-13)
+        tau = np.array(funcs["ID"](Q[s], DQ[s], DDQ[s])).ravel()
+        np.testing.assert_allclose(np.array(funcs["Yo"](Q[s], DQ[s], DDQ[s])) @ model.theta_vector, tau, rtol=1e-10,
+                                   atol=1e-11 * max(1, np.abs(tau).max()))

@@ -23,6 +23,9 @@ def add_parser(p: argparse.ArgumentParser) -> None:
                    help="spatial arms: include M, C, G, J, fk, J6, fk_links, Yo, Y, Y_Mdq, Y_CtG as SymPy strings in the "
                         "JSON (off by default: for 6-7 joints they run to megabytes and take a while; planar robots always "
                         "include them)")
+    p.add_argument("--bound-seconds", type=float, default=None, metavar="S",
+                   help="spatial arms: time for each guaranteed bound's branch and bound (default 10 s); a bound that does "
+                        "not close in time is reported as sampled, not guaranteed")
     p.add_argument("--codegen", choices=("none", "sx", "compiled"), default="none",
                    help="also build the CasADi Functions (sx) or compiled C (compiled) into the cache")
     p.add_argument("--cache-dir", metavar="DIR", help="code cache (default: $CAC_DESIGN_CACHE or the user cache dir)")
@@ -44,6 +47,10 @@ def run(args: argparse.Namespace) -> int:
     from ..symbolic.certify import certify
     from ..symbolic.model import derive
 
+    if args.bound_seconds is not None and not args.bound_seconds > 0:
+        from ..errors import InputError
+
+        raise InputError("--bound-seconds", args.bound_seconds, "must be > 0")
     spec = load_robot(args.robot, base=args.base, tip=args.tip)
     spatial = isinstance(spec, SpatialRobotSpec)
     names = [f"{spec.name}.md", f"{spec.name}.tex", f"{spec.name}.json"]
@@ -51,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     model = derive(spec)
     t_derive = time.perf_counter() - t0
-    cert = certify(model)
+    cert = certify(model, time_limit=args.bound_seconds)
     t_cert = time.perf_counter() - t0 - t_derive
     chain = ""
     if spatial:

@@ -319,8 +319,11 @@ def coriolis_bound(model: DerivedModel, *, samples: int = 4000, seed: int = 7) -
     return Bound(value=bound, exact=False, method=f"Frobenius norm with |sin|,|cos| <= 1 termwise; tight constant sampled {best_tight:.6g}", attained=best_tight)
 
 
-def certify(model) -> Certification:
+def certify(model, *, time_limit: float | None = None) -> Certification:
     """Structural certificates and bounds of a derived model (planar or spatial).
+
+    ``time_limit`` (seconds per bound) caps the branch and bound of spatial arms; a bound
+    that does not close in time is reported as not guaranteed (with its sampled value).
 
     :attr:`Certification.all_hold` is the verdict: every identity holds *and* ρ^m > 0 is
     proven (a singular M — a link with neither mass offset nor inertia — fails it).
@@ -330,7 +333,7 @@ def certify(model) -> Certification:
     if isinstance(model, SpatialModel):
         from .spatial_certify import certify_spatial
 
-        return certify_spatial(model)
+        return certify_spatial(model, time_limit=time_limit)
     rmin, rmax = inertia_bounds(model)
     certs = structural_certificates(model)
     certs.append(Certificate(name="M positive definite for all q (P1)", holds=bool(rmin.guaranteed and rmin.value > 0),
