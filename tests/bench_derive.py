@@ -1,10 +1,16 @@
 """Benchmark: derivation + certification + code generation (``python tests/bench_derive.py``).
 
-Prints, for the paper's 2-DOF master and a planar 6-link arm with distributed links, the
-median over several runs (fresh process state, no cache) of each stage and of the total.
-Stages: dynamics (M, C, G, J), base parameters (numerical rank + exact verification),
+Prints, side by side, the median over several runs (no cache) of each stage and of the
+total for the planar path (the paper's 2-DOF master and a planar 6-link arm with
+distributed links: Lagrangian in SymPy) and the spatial path (UR5, Panda, SO-101: recursive
+Newton–Euler, base parameters by QR, Functions built on CasADi SX).
+
+Planar stages: dynamics (M, C, G, J), base parameters (numerical rank + exact verification),
 regressors (Y_o, Y, Y_Mdq, Y_CtG), certificates (exact identities), bounds (ρ^m, ρ^M, c),
-CasADi Functions, C generation + gcc compilation.
+CasADi Functions, C generation + gcc compilation.  Spatial stages: base parameters
+(sampling, QR, grouping, θ), CasADi Functions, C generation + gcc compilation; then, not in
+"total" (they are the guaranteed bounds, capped at 10 s each), certificates (numerical
+identities at 200 states) and bounds.
 """
 
 from __future__ import annotations
@@ -24,6 +30,29 @@ from cac_design.symbolic.model import derive
 def six_link() -> RobotSpec:
     return RobotSpec(name="arm6", links=tuple(LinkSpec(length=0.3 + 0.05 * k, mass=1.0 + 0.2 * k, com=0.15, inertia=0.01)
                                               for k in range(6)))
+
+
+def one_run_spatial(spec) -> dict[str, float]:
+    from cac_design.symbolic.spatial_certify import certify_spatial
+
+    t = {}
+    t0 = time.perf_counter()
+    model = derive(spec)
+    t.update(model.timings)
+    t1 = time.perf_counter()
+    funcs = casadi_functions(model)
+    t["casadi"] = time.perf_counter() - t1
+    if compiler():
+        t1 = time.perf_counter()
+        with tempfile.TemporaryDirectory() as tmp:
+            compile_library(funcs, Path(tmp), "libbench")
+        t["compile_c"] = time.perf_counter() - t1
+    t["total"] = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    cert = certify_spatial(model)
+    t["certify+bounds"] = time.perf_counter() - t1
+    t["(all_hold)"] = float(cert.all_hold)
+    return t
 
 
 def one_run(spec) -> dict[str, float]:
@@ -53,11 +82,15 @@ def one_run(spec) -> dict[str, float]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("--spatial", nargs="*", default=["ur5", "panda", "so101"], help="spatial robots to time")
+    ap.add_argument("--no-planar", action="store_true")
     args = ap.parse_args()
-    from cac_design.spec import PRESETS
+    from cac_design.spec import PRESETS, load_robot
 
-    for spec in (PRESETS["paper-master"], six_link()):
-        runs = [one_run(spec) for _ in range(args.runs)]
+    jobs = [] if args.no_planar else [(one_run, PRESETS["paper-master"]), (one_run, six_link())]
+    jobs += [(one_run_spatial, load_robot(r)) for r in args.spatial]
+    for fn, spec in jobs:
+        runs = [fn(spec) for _ in range(args.runs)]
         med = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
         print(f"{spec.name} ({spec.dof} DOF), median of {args.runs} runs:")
         for k, v in med.items():
