@@ -11,6 +11,8 @@ from sympy.parsing.sympy_parser import parse_expr
 
 from cac_design.cli import main
 
+pytestmark = pytest.mark.slow  # each derive certifies (branch and bound, seconds)
+
 
 def _run(capsys, *args):
     code = main(list(args))

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 pin = pytest.importorskip("pinocchio")
+pytestmark = pytest.mark.slow
 
 from cac_design.codegen.generate import casadi_functions  # noqa: E402
 from cac_design.spec import load_robot  # noqa: E402

@@ -335,8 +335,5 @@ def certify(model, *, time_limit: float | None = None) -> Certification:
 
         return certify_spatial(model, time_limit=time_limit)
     rmin, rmax = inertia_bounds(model)
-    certs = structural_certificates(model)
-    certs.append(Certificate(name="M positive definite for all q (P1)", holds=bool(rmin.guaranteed and rmin.value > 0),
-                             method="guaranteed lower bound rho_min > 0",
-                             detail=f"rho_min = {rmin.value:.6g}" + ("" if rmin.guaranteed else " (sampled only, not proven)")))
-    return Certification(certificates=tuple(certs), rho_min=rmin, rho_max=rmax, c=coriolis_bound(model))
+    # (ρ^m > 0 proven is part of all_hold, not a listed certificate: the planar lists stay as the reproduction records them)
+    return Certification(certificates=tuple(structural_certificates(model)), rho_min=rmin, rho_max=rmax, c=coriolis_bound(model))
