@@ -23,7 +23,7 @@ def _rows(m: sp.Matrix) -> list:
 
 def _bound(b) -> dict:
     d = {"value": b.value, "guaranteed": b.guaranteed, "exact": b.exact, "attained": b.attained, "method": b.method}
-    if b.attained not in (None, 0) and b.value:
+    if b.guaranteed and b.attained not in (None, 0) and b.value:
         r = b.attained / b.value
         d["tightness"] = float(min(r, 1 / r)) if r > 0 else 0.0
     return d
