@@ -11,8 +11,10 @@ Each certificate is computed, not assumed:
   angle only, through cos, M is affine in that cosine and λ_min concave in it, so ρ^m sits at
   cos = ±1: exact.  Otherwise ρ^m is the better of a branch and bound over the relative angles
   with the Lipschitz margin of Weyl's inequality, |λ(M(q)) − λ(M(q'))| ≤ Σ_k |q_k − q'_k|
-  max‖∂M/∂q_k‖₂, and the configuration-free floor of :func:`chain_inertia_floor`; both are
-  guaranteed, and the smallest value attained is reported beside them.
+  max‖∂M/∂q_k‖₂, the configuration-free floor of :func:`chain_inertia_floor` and, for M
+  depending on up to two angles (n ≤ 3), the interval branch and bound of
+  :mod:`.spatial_bounds` on the same chain (tighter: 0.97 against 0.83 for a distributed
+  3-link arm); all are guaranteed, and the smallest value attained is reported beside them.
   For P3 the certified number is max_q ‖Γ(q)‖_F with Γ_kji the Christoffel tensor
   (C(q, x)y = Σ_ij c_ijk x_i y_j, Cauchy–Schwarz), which bounds the tight constant; a sampled
   estimate of the tight constant is reported beside it.
@@ -83,14 +85,12 @@ def structural_certificates(model: DerivedModel) -> list[Certificate]:
     th = sp.Matrix(model.theta)
     checks = [
         ("Yo theta = M ddq + C dq + G (P4)", model.Yo * th - model.tau),
-        ("Y theta = M a + C b - G (eq. linearparametrization)",
-         model.Y * th - (model.M * sp.Matrix(model.a) + C * sp.Matrix(model.b) - model.G)),
+        ("Y theta = M a + C b - G (eq. linearparametrization)", model.Y * th - (model.M * sp.Matrix(model.a) + C * sp.Matrix(model.b) - model.G)),
         ("Y_Mdq theta = M dq", model.Y_Mdq * th - M * sp.Matrix(dq)),
         ("Y_CtG theta = C^T dq - G", model.Y_CtG * th - (C.T * sp.Matrix(dq) - model.G)),
     ]
     for name, diff in checks:
-        out.append(Certificate(name=name, holds=_is_zero_matrix(diff),
-                               method="exact: difference expands to 0 in the physical parameters"))
+        out.append(Certificate(name=name, holds=_is_zero_matrix(diff), method="exact: difference expands to 0 in the physical parameters"))
     ncols = model.Yo.shape[1]
     out.append(
         Certificate(
@@ -144,14 +144,13 @@ def inertia_bounds(model: DerivedModel, *, grid: int | None = None, rel_tol: flo
         return (Bound(value=float(ev[0]), exact=True, method="constant M"),
                 Bound(value=float(ev[-1]), exact=True, method="constant M"))
     if _affine_single_cos(Mnum, angles):
-        lows, highs = [], []
+        lo, hi = [], []
         for cval in (1, -1):
             ev = np.linalg.eigvalsh(np.array(Mnum.subs(sp.cos(angles[0]), cval), dtype=float))
-            lows.append(ev[0])
-            highs.append(ev[-1])
+            lo.append(ev[0]); hi.append(ev[-1])
         method = f"exact: M affine in cos({angles[0]}), extremes at cos = ±1 (convexity of lambda_max)"
-        return (Bound(value=float(min(lows)), exact=True, method=method, attained=float(min(lows))),
-                Bound(value=float(max(highs)), exact=True, method=method, attained=float(max(highs))))
+        return (Bound(value=float(min(lo)), exact=True, method=method, attained=float(min(lo))),
+                Bound(value=float(max(hi)), exact=True, method=method, attained=float(max(hi))))
     ev = _matrix_evaluator(Mnum, angles)
     # ρ^M exactly: for a planar chain with centres of mass on the link axes,
     # q̇ᵀM(q)q̇ = Σ_k m_k |Σ_a r_a φ̇_a e⊥(φ_a)|² + Σ_k I_k φ̇_k² ≤ Σ_k m_k (Σ_a r_a |φ̇_a|)² + Σ_k I_k φ̇_k²,
@@ -161,13 +160,16 @@ def inertia_bounds(model: DerivedModel, *, grid: int | None = None, rel_tol: flo
     folds = np.array(list(itertools.product((0.0, np.pi), repeat=len(angles))))
     rho_max = float(np.linalg.eigvalsh(ev(folds))[:, -1].max())
     hi = Bound(value=rho_max, exact=True, method=f"exact: max over the {len(folds)} stretched/folded poses "
-               "(q_k in {0, pi}), where the kinetic energy bound |sum r_a phidot_a e(phi_a)| <= sum r_a |phidot_a| "
-               "is attained")
+               "(q_k in {0, pi}), where the kinetic energy bound |sum r_a phidot_a e(phi_a)| <= sum r_a |phidot_a| is attained")
     lips = np.array([np.sqrt(sum(_abs_coeff_sum(sp.expand(e)) ** 2 for e in Mnum.diff(ang))) for ang in angles])
     val, attained, boxes, evals = _branch_and_bound(ev, lips, "min", grid=grid, rel_tol=rel_tol, max_evals=max_evals)
     names = ", ".join(map(str, angles))
     floor, floor_method = chain_inertia_floor(model)
-    if val > 0 and val >= floor:
+    spatial = _spatial_floor(model) if len(angles) <= SPATIAL_BB_MAX_ANGLES else None
+    if spatial is not None and spatial.guaranteed and spatial.value >= max(val, floor):
+        lo = Bound(value=float(spatial.value), exact=False, guaranteed=True, attained=float(min(attained, spatial.attained)),
+                   method=spatial.method + " (the planar chain as a spatial one, joints about z)")
+    elif val > 0 and val >= floor:
         lo = Bound(value=float(val), exact=False, guaranteed=True, attained=float(attained),
                    method=(f"guaranteed: branch and bound over {names} with the Lipschitz margin of Weyl's inequality "
                            f"({boxes} boxes, gap {abs(attained - val):.2g} to the smallest value attained)"))
@@ -180,6 +182,21 @@ def inertia_bounds(model: DerivedModel, *, grid: int | None = None, rel_tol: flo
                    method=(f"NOT guaranteed: smallest value attained by branch and bound over {names} "
                            f"({evals} evaluations) - the Lipschitz margin was too wide to certify a positive bound"))
     return lo, hi
+
+
+#: Planar chains whose M depends on at most this many angles also get the spatial branch and
+#: bound (:mod:`.spatial_bounds`), which is much tighter than the configuration-free floor
+#: but grows quickly with the dimension.
+SPATIAL_BB_MAX_ANGLES = 2
+
+
+def _spatial_floor(model: DerivedModel):
+    """The guaranteed ρ^m of :mod:`.spatial_bounds` for the planar chain."""
+    from ..spec.spatial import planar_as_spatial
+    from .spatial_bounds import eigenvalue_bound
+    from .spatial_model import derive_spatial
+
+    return eigenvalue_bound(derive_spatial(planar_as_spatial(model.spec)), "min")
 
 
 def chain_inertia_floor(model: DerivedModel) -> tuple[float, str]:
@@ -267,8 +284,7 @@ def _abs_coeff_sum(e: sp.Expr) -> float:
 def coriolis_bound(model: DerivedModel, *, samples: int = 4000, seed: int = 7) -> Bound:
     """Property P3: c with ‖C(q, x)y‖ ≤ c‖x‖‖y‖ for all q (module docstring)."""
     n = model.dof
-    gam = sp.Matrix(n * n * n, 1, [model.numeric(model.christoffel[i][j][k])
-                                   for k in range(n) for j in range(n) for i in range(n)])
+    gam = sp.Matrix(n * n * n, 1, [model.numeric(model.christoffel[i][j][k]) for k in range(n) for j in range(n) for i in range(n)])
     angles = _angles(model, gam) if any(e != 0 for e in gam) else []
     fro2 = sp.expand(sum(e**2 for e in gam))
     if not angles:
@@ -281,10 +297,8 @@ def coriolis_bound(model: DerivedModel, *, samples: int = 4000, seed: int = 7) -
     for _ in range(min(samples, 400)):
         qv = rng.uniform(-np.pi, np.pi, n)
         T = np.array(f_gam(*qv), dtype=float).reshape(n, n, n)  # T[k, j, i]
-        x = rng.normal(size=n)
-        x /= np.linalg.norm(x)
-        y = rng.normal(size=n)
-        y /= np.linalg.norm(y)
+        x = rng.normal(size=n); x /= np.linalg.norm(x)
+        y = rng.normal(size=n); y /= np.linalg.norm(y)
         for _it in range(30):
             B = np.einsum("kji,i->kj", T, x)  # output k, input y_j
             u, s, vt = np.linalg.svd(B)
@@ -300,14 +314,26 @@ def coriolis_bound(model: DerivedModel, *, samples: int = 4000, seed: int = 7) -
         crit = [float(r) for r in sp.solve(sp.diff(fro2, ang), ang) if r.is_real]
         cand = [0.0, np.pi / 2, np.pi, -np.pi / 2] + crit
         val = float(np.sqrt(max(float(fnum(c)) for c in cand)))
-        return Bound(value=val, exact=False, method=f"max over {ang} of the Christoffel tensor's Frobenius norm (exact "
-                     f"critical points); tight constant sampled {best_tight:.6g}", attained=best_tight)
+        return Bound(value=val, exact=False, method=f"max over {ang} of the Christoffel tensor's Frobenius norm (exact critical points); tight constant sampled {best_tight:.6g}", attained=best_tight)
     bound = float(np.sqrt(sum(_abs_coeff_sum(sp.expand(e)) ** 2 for e in gam)))
-    return Bound(value=bound, exact=False, method="Frobenius norm with |sin|,|cos| <= 1 termwise; tight constant "
-                 f"sampled {best_tight:.6g}", attained=best_tight)
+    return Bound(value=bound, exact=False, method=f"Frobenius norm with |sin|,|cos| <= 1 termwise; tight constant sampled {best_tight:.6g}", attained=best_tight)
 
 
-def certify(model: DerivedModel) -> Certification:
+def certify(model, *, time_limit: float | None = None) -> Certification:
+    """Structural certificates and bounds of a derived model (planar or spatial).
+
+    ``time_limit`` (seconds per bound) caps the branch and bound of spatial arms; a bound
+    that does not close in time is reported as not guaranteed (with its sampled value).
+
+    :attr:`Certification.all_hold` is the verdict: every identity holds *and* ρ^m > 0 is
+    proven (a singular M — a link with neither mass offset nor inertia — fails it).
+    """
+    from .spatial_model import SpatialModel
+
+    if isinstance(model, SpatialModel):
+        from .spatial_certify import certify_spatial
+
+        return certify_spatial(model, time_limit=time_limit)
     rmin, rmax = inertia_bounds(model)
-    return Certification(certificates=tuple(structural_certificates(model)), rho_min=rmin, rho_max=rmax,
-                         c=coriolis_bound(model))
+    # (ρ^m > 0 proven is part of all_hold, not a listed certificate: the planar lists stay as the reproduction records them)
+    return Certification(certificates=tuple(structural_certificates(model)), rho_min=rmin, rho_max=rmax, c=coriolis_bound(model))
