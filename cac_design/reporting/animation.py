@@ -24,7 +24,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import CacError, InputError
-from .kinematics import LinkPositions, link_positions_function, planar_jacobian, robot_lengths, tip_force_scalar
+from .kinematics import (LinkPositions, link_positions_function, model_kinematics, planar_jacobian, robot_lengths,
+                         tip_force_scalar)
 from .style import COLORS, LINESTYLES, PAGE_WIDTH, figure_style
 
 #: frames per second of animations unless asked otherwise
@@ -160,10 +161,14 @@ def scene_from_result(result, *, fps: float = FPS, duration: float | None = None
     qm, qs = _columns(result, "qm"), _columns(result, "qs")
     if link_positions is None:
         mname, sname = sc.get("master", "paper-master"), sc.get("slave", "paper-slave")
-        lm, ls = robot_lengths(mname), robot_lengths(sname)
-        fm_pos, fs_pos = link_positions_function(mname), link_positions_function(sname)
-        jm = planar_jacobian(lm, qm)
-        js = planar_jacobian(ls, qs)
+        try:
+            lm, ls = robot_lengths(mname), robot_lengths(sname)
+            fm_pos, fs_pos = link_positions_function(mname), link_positions_function(sname)
+            jm = planar_jacobian(lm, qm)
+            js = planar_jacobian(ls, qs)
+        except InputError:  # spatial arms: their models' joint positions and tip Jacobians
+            (fm_pos, jfm), (fs_pos, jfs) = model_kinematics(mname), model_kinematics(sname)
+            jm, js = jfm(qm), jfs(qs)
     else:
         fm_pos, fs_pos = link_positions
         jm = js = None
@@ -186,6 +191,8 @@ def scene_from_result(result, *, fps: float = FPS, duration: float | None = None
         if js is not None and "Fs1" in result.columns:
             e = np.zeros(w)
             e[axis] = 1.0
+            if env.get("normal") and len(env["normal"]) == w:
+                e = np.asarray(env["normal"], dtype=float)
             f = tip_force_scalar(js, e, _columns(result, "Fs"))
             force_e = f[:, None] * e[None, :]
     title = run_title(s)

@@ -56,9 +56,36 @@ def robot_lengths(robot) -> tuple[float, ...]:
 
 
 def link_positions_function(robot) -> LinkPositions:
-    """``q (F, n) → (F, w, n + 1)`` for ``robot`` (planar chains from their link lengths)."""
-    lengths = robot_lengths(robot)
+    """``q (F, n) → (F, w, n + 1)`` for ``robot`` (planar chains from their link lengths, others from their model)."""
+    try:
+        lengths = robot_lengths(robot)
+    except InputError:
+        return model_kinematics(robot)[0]
     return lambda q: planar_link_positions(lengths, q)
+
+
+def model_kinematics(robot) -> tuple[LinkPositions, Callable[[np.ndarray], np.ndarray]]:
+    """Joint positions ``q (F, n) → (F, w, n + 1)`` and the tip Jacobian ``q → (F, w, n)`` of any robot, from its
+    model's ``fk_links`` and ``J`` (evaluated for all frames at once with CasADi's ``map``).
+
+    ``robot``: a built-in name, a spec or URDF file, a :class:`~cac_design.spec.robot.RobotSpec`, or a robot
+    table as a scenario's summary holds it.
+    """
+    from ..codegen import build_model
+
+    if isinstance(robot, dict):
+        from ..spec.robot import spec_from_dict
+
+        robot = spec_from_dict(robot, source="robot")
+    mf = build_model(robot)
+    n, w = mf.dof, mf.task_dim
+
+    def batch(fun, q, cols):
+        q = np.atleast_2d(np.asarray(q, dtype=float))
+        out = np.asarray(fun.map(q.shape[0])(q.T))  # (w, cols * F)
+        return out.reshape(w, q.shape[0], cols).transpose(1, 0, 2) if out.ndim == 2 else out
+
+    return (lambda q: batch(mf.fk_links, q, n + 1)), (lambda q: batch(mf.J, q, n))
 
 
 def tip_force_scalar(jac: np.ndarray, direction: np.ndarray, joint_torque: np.ndarray) -> np.ndarray:
