@@ -34,27 +34,43 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 
 
-def planar_pair(n: int, where: Path) -> Path:
-    """Spec files of an n-link planar pair (the slave 1.5x heavier) and a Scenario-A-like scenario file."""
+THETA_HAT_FACTOR = 0.8  # initial estimates of the n >= 3 pairs: 80 % of the true θ (as tests/jitcdde_loop.py)
+
+
+def planar_specs(n: int):
+    """(master, slave) of an n-link pair: the paper's for n = 2, else distributed links (the robots of
+    tests/jitcdde_loop.py: link k of length 0.3 + 0.05 k m, mass (1.0 + 0.2 k) kg, the slave 1.6x heavier)."""
+    from cac_design.spec import PRESETS, LinkSpec, RobotSpec
+
     if n == 2:
-        (where / "pair2.toml").write_text('name = "paper"\n[output]\nfigures = false\n'
-                                          + _paper_initial())
-        return where / "pair2.toml"
-    for side, scale in (("m", 1.0), ("s", 1.5)):
-        lines = [f'name = "planar{n}-{side}"', "gravity = 9.81"]
-        for i in range(n):
-            length, mass = 0.4 * 0.8**i, scale * 1.2 * 0.7**i
-            lines += ["[[links]]", f"length = {length:.6g}", f"mass = {mass:.6g}", f"com = {length / 2:.6g}",
-                      f"inertia = {mass * length * length / 12:.6g}"]
-        (where / f"planar{n}-{side}.toml").write_text("\n".join(lines) + "\n")
-    (where / f"pair{n}.toml").write_text(f'name = "planar{n}"\nmaster = "planar{n}-m.toml"\n'
-                                         f'slave = "planar{n}-s.toml"\n[output]\nfigures = false\n')
-    return where / f"pair{n}.toml"
+        return PRESETS["paper-master"], PRESETS["paper-slave"]
+
+    def arm(name, scale):
+        return RobotSpec(name=name, links=tuple(
+            LinkSpec(length=0.3 + 0.05 * k, mass=scale * (1.0 + 0.2 * k), com=(0.3 + 0.05 * k) / 2, inertia=0.01)
+            for k in range(n)))
+
+    return arm(f"arm{n}-master", 1.0), arm(f"arm{n}-slave", 1.6)
 
 
-def _paper_initial() -> str:
-    return ("[initial]\nqm = [0.0, 0.0]\nqs = [0.0, 0.0]\ntheta_hat_m = [0.4, 0.1, 0.2, 0.32, 0.7]\n"
-            "theta_hat_s = [0.7, 0.2, 0.3, 0.5, 1.7]\n")
+def planar_pair(n: int, where: Path) -> Path:
+    """A Scenario-A file for the n-link pair (robots inline; initial estimates 0.8 θ for n >= 3)."""
+    import cac_design as cd
+    from cac_design.spec.scenario import OutputSpec, scenario_to_toml
+
+    if n == 2:
+        sc = cd.scenario("A", output=OutputSpec(figures=False))
+    else:
+        m, s = planar_specs(n)
+        tm, ts = cd.build_model(m).theta, cd.build_model(s).theta
+        ini = cd.Scenario().initial
+        import dataclasses
+
+        ini = dataclasses.replace(ini, theta_hat_m=tuple(THETA_HAT_FACTOR * tm), theta_hat_s=tuple(THETA_HAT_FACTOR * ts))
+        sc = cd.scenario("A", name=f"planar{n}", master=m, slave=s, initial=ini, output=OutputSpec(figures=False))
+    path = where / f"pair{n}.toml"
+    path.write_text(scenario_to_toml(sc))
+    return path
 
 
 _CHILD = r"""
@@ -131,16 +147,21 @@ def table(ns) -> None:
               f"{r['qerr']:>9.1e} {jit:>28}")
 
 
-def _jitcdde_row(n, scen, ref) -> str:
+def _jitcdde_row(n, scen, ref, rtol=1e-6) -> str:
+    """jitcdde on the same loop (tests/jitcdde_loop.py; force jumps stepped onto): build, integration, q error."""
     try:
-        import jitcdde_loop  # noqa: F401  (tests/jitcdde_loop.py, needs jitcdde installed)
+        import jitcdde_loop
     except ImportError:
         return "jitcdde not installed"
-    try:
-        res = jitcdde_loop.run_for_scenario(scen, ref, rtol=1e-6)
-    except Exception as exc:  # noqa: BLE001 - report why the peer could not run
-        return f"could not run ({type(exc).__name__})"
-    return f"build {res['build_s']:.0f} s, run {res['integrate_s']:.2f} s, err {res['qerr']:.1e}"
+    if n > 3:
+        return "not built (> 20 min: quadratic helpers)"
+    from cac_design.spec.scenario import load_scenario
+
+    m, s = planar_specs(n)
+    row = jitcdde_loop.benchmark(m, s, rtols=(rtol,), repeats=1, scenario=load_scenario(scen))[0]
+    cols = [c for c in ref.columns if c[:2] in ("qm", "qs") and c[2:].isdigit()]
+    err = jitcdde_loop.max_q_error(row["t"], row["q"], ref.t, np.column_stack([ref.column(c) for c in cols]))
+    return f"build {row['build_s']:.0f} s, run {row['integrate_s']:.2f} s, err {err:.1e}"
 
 
 def accuracy(ns) -> None:
@@ -195,9 +216,11 @@ def paper(ns) -> None:
         except ImportError:
             print("jitcdde (tests/jitcdde_loop.py) not available: skipped")
         else:
-            for rtol in (1e-4, 1e-6, 1e-8):
-                res = jitcdde_loop.run_for_scenario(None, ref, rtol=rtol, repeats=max(1, ns.repeats // 2))
-                rows.append(("jitcdde, jumps stepped onto", rtol, res["integrate_s"], res["total_s"], -1, res["qerr"]))
+            cols = [c for c in ref.columns if c[:2] in ("qm", "qs") and c[2:].isdigit()]
+            qref = np.column_stack([ref.column(c) for c in cols])
+            for row in jitcdde_loop.benchmark(rtols=(1e-4, 1e-6, 1e-8), repeats=max(1, ns.repeats // 2), scenario=A):
+                err = jitcdde_loop.max_q_error(row["t"], row["q"], ref.t, qref)
+                rows.append(("jitcdde, jumps stepped onto", row["rtol"], row["integrate_s"], row["whole_s"], -1, err))
     print("Scenario A, 20 s, proposed controller; q error against the compiled engine at rtol 1e-10 "
           f"({ref.summary['integrator']['steps']} steps); 'whole' = simulate() (or jitcdde's build + run)")
     print(f"{'method':30s} {'rtol':>6s} {'integrate s':>12s} {'whole s':>8s} {'x real':>7s} {'steps':>7s} "

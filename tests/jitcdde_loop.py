@@ -336,7 +336,8 @@ def loop_equations(master: RobotExpressions, slave: RobotExpressions, scenario, 
     if master.n != slave.n or master.w != slave.w:
         raise ValueError("master and slave need the same number of joints and task dimension")
     n = master.n
-    if len(sc.operator.direction) != master.w:
+    direction = sc.operator.direction or tuple(1.0 if i == 1 else 0.0 for i in range(master.w))  # as resolve() does
+    if len(direction) != master.w:
         raise ValueError(f"operator.direction needs {master.w} entries")
 
     def pick(given, preset, default):
@@ -352,7 +353,7 @@ def loop_equations(master: RobotExpressions, slave: RobotExpressions, scenario, 
     Tm, hm = _delay_expr(sc.delay_master)
     Ts, hs = _delay_expr(sc.delay_slave)
     fpar = se.Symbol("force_profile")
-    dirv = [float(v) * float(sc.force_scale) for v in sc.operator.direction]
+    dirv = [float(v) * float(sc.force_scale) for v in direction]
 
     def operator_torque(rb, q):
         Jq = [[rb.J[r][j].xreplace(dict(zip(rb.symbols["q"], q))) for j in range(rb.n)] for r in range(rb.w)]

@@ -14,8 +14,8 @@ import jitcdde_loop as jl  # noqa: E402  (tests/ is on sys.path under pytest)
 from jitcdde import t as T_SYM, y  # noqa: E402
 
 from cac_design.codegen import build_model  # noqa: E402
-from cac_design.sim.controllers import build_loop  # noqa: E402
-from cac_design.sim.symlinalg import pack_sym_np  # noqa: E402
+from cac_design.sim.controllers import ProposedController, pack_sym_np  # noqa: E402
+from cac_design.sim.engine_py import forgetting_factor  # noqa: E402
 from cac_design.spec.scenario import PRESETS, IntegratorSpec  # noqa: E402
 from cac_design.symbolic.model import derive  # noqa: E402
 
@@ -41,6 +41,47 @@ def _evaluate(eq, x, delayed, t, force):
     return np.array(out)
 
 
+class _Loop:
+    """The engine's two blocks (the proposed controller's kernels, parameters as the simulator sets them)."""
+
+    def __init__(self, mm, ms, sc):
+        from cac_design.sim.blocks import kernels
+
+        ctl = ProposedController(variant=sc.cac.variant, prediction=sc.cac.prediction, norm=sc.cac.norm)
+        self.sides = []
+        off, names, slices = 0, [], {}
+        for mf, tag, gains in ((mm, "m", sc.cac.master), (ms, "s", sc.cac.slave)):
+            bs = ctl.build_side(mf, tag)
+            funs, meta = kernels(bs)
+            vals = ctl.parameters(gains, mf)
+            w = mf.task_dim
+            direction = np.asarray(sc.operator.direction or [0.0, 1.0], float) * sc.force_scale
+            vals.update(theta=mf.theta, force_dir=direction if tag == "m" else np.zeros(w),
+                        wall_normal=np.eye(w)[1], wall_position=0.6, wall_stiffness=0.0,
+                        filter_pole=sc.cac.filter_pole)
+            self.sides.append((funs, meta, bs.params.pack(vals), off, bs.nx))
+            names += list(bs.state_names)
+            slices.update({f"{k}_{tag}": slice(v.start + off, v.stop + off) for k, v in bs.slices.items()})
+            th0 = np.asarray(sc.initial.theta_hat_m if tag == "m" else sc.initial.theta_hat_s, float)
+            th0 = th0 if th0.size == mf.n_params else jl.THETA_HAT_FACTOR * mf.theta
+            x0 = ctl.initial_state(meta, np.zeros(mf.dof), th0)
+            self.sides[-1] = (*self.sides[-1], x0)
+            off += bs.nx
+        self.nx, self.state_names, self.slices = off, tuple(names), slices
+        self.x0 = np.concatenate([s[-1] for s in self.sides])
+        self.norm = sc.cac.norm
+
+    def rhs(self, x, delayed, dT, prof):
+        out = []
+        for (funs, meta, par, off, nx, _), tag in zip(self.sides, ("m", "s")):
+            xb = x[off:off + nx]
+            remote = delayed["s"] if tag == "m" else delayed["m"]
+            u = np.concatenate([remote, [dT["s" if tag == "m" else "m"], prof if tag == "m" else 0.0, 0.0]])
+            mu, _ = forgetting_factor(xb, par, meta["aux_layout"], self.norm)
+            out.append(np.asarray(funs["rhs"](xb, u, par, mu)).ravel())
+        return np.concatenate(out)
+
+
 def _random_state(loop, eq, rng):
     x = np.zeros(loop.nx)
     for tag, p in (("m", eq.p_m), ("s", eq.p_s)):
@@ -62,19 +103,15 @@ def test_rhs_matches_the_engine_loop(n):
     ms, ss = jl.planar_pair(n)
     dm, ds = derive(ms), derive(ss)
     eq = jl.loop_equations(jl.robot_expressions(dm), jl.robot_expressions(ds), sc)
-    mm, mf = build_model(ms), build_model(ss)
-    loop = build_loop(mm, mf, controller="cac", cac=sc.cac, wall_stiffness=0.0)
+    loop = _Loop(build_model(ms), build_model(ss), sc)
     assert eq.names == loop.state_names
-    f = loop.function()
     rng = np.random.default_rng(7)
     for _ in range(3):
         x = _random_state(loop, eq, rng)
         dl = {"s": rng.uniform(-1, 1, 2 * n), "m": rng.uniform(-1, 1, 2 * n)}
         t, prof = float(rng.uniform(0, 20)), 100.0
-        dTm = float(sc.delay_master.profile().rate(t))
-        dTs = float(sc.delay_slave.profile().rate(t))
-        u = np.concatenate([dl["s"], dl["m"], [dTm, dTs], np.asarray(sc.operator.direction) * prof, [0.0]])
-        ref = np.asarray(f(x, u)).ravel()
+        dT = {"m": float(sc.delay_master.profile().rate(t)), "s": float(sc.delay_slave.profile().rate(t))}
+        ref = loop.rhs(x, dl, dT, prof)
         got = _evaluate(eq, x, dl, t, prof)
         np.testing.assert_allclose(got, ref, rtol=1e-9, atol=1e-9 * (1 + np.abs(ref).max()))
 
@@ -82,8 +119,7 @@ def test_rhs_matches_the_engine_loop(n):
 def test_state_layout_and_initial_values():
     sc = PRESETS["A"]
     eq = jl.loop_equations(*(jl.robot_expressions(derive(r)) for r in ("paper-master", "paper-slave")), sc)
-    loop = build_loop(build_model("paper-master"), build_model("paper-slave"), controller="cac", cac=sc.cac,
-                      th0_m=np.array(sc.initial.theta_hat_m), th0_s=np.array(sc.initial.theta_hat_s))
+    loop = _Loop(build_model("paper-master"), build_model("paper-slave"), sc)
     assert eq.x0.size == loop.nx == 60
     np.testing.assert_array_equal(eq.x0, loop.x0)
     assert list(eq.q_index) == [0, 1, 30, 31]
@@ -116,19 +152,15 @@ def test_engine_scenario_fits_other_robots():
     assert (sc.master, sc.slave) == ("arm3-master", "arm3-slave")
 
 
-@pytest.mark.parametrize("p", [5, 9])
-def test_numpy_jacobi_mirrors_the_engine(p):
-    """The NumPy mirror used for the λ_min diagnostic is the engine's Jacobi (6 sweeps) to rounding."""
-    import casadi as ca
-
-    from cac_design.sim.symlinalg import jacobi_eig_min
-
-    rng = np.random.default_rng(p)
-    Q, _ = np.linalg.qr(rng.normal(size=(p, p)))
-    P = (Q * np.logspace(-1, 3, p)) @ Q.T
-    a = ca.SX.sym("a", p, p)
-    lam = ca.Function("lam", [a], [jacobi_eig_min(a, p, vectors=False)[0]])
-    assert jl.jacobi_lambda_min_np(P) == pytest.approx(float(lam(P)), rel=1e-9)
+def test_the_peers_jacobi_is_exact_for_the_paper_pair():
+    """The peer's λ_min(P) is 6 cyclic Jacobi sweeps (the engine computes it to rounding with Householder + QL):
+    for the paper pair's p = 5 that is rounding-level too, so both model the same μ."""
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        Q, _ = np.linalg.qr(rng.normal(size=(5, 5)))
+        P = (Q * np.logspace(-1, 3.6, 5)) @ Q.T
+        P = (P + P.T) / 2
+        assert jl.jacobi_lambda_min_np(P) == pytest.approx(np.linalg.eigvalsh(P)[0], rel=1e-9)
 
 
 def test_helpers_come_in_dependency_order():
