@@ -5,6 +5,7 @@ Run (each prints a table; medians over ``--repeats`` runs; quiet machine recomme
     python tests/bench_sim.py table [--n 2 3 4 6] [--repeats 3] [--jitcdde]
     python tests/bench_sim.py accuracy
     python tests/bench_sim.py paper [--repeats 5] [--jitcdde]
+    python tests/bench_sim.py robots [--scenarios so101 ur5]
 
 ``table``: planar master/slave pairs with distributed links (n = 2 is the paper's pair), Scenario A's settings.
 "derive" is the models' symbolic derivation from an empty cache, "build" the simulator's (kernels and engine:
@@ -229,6 +230,27 @@ def paper(ns) -> None:
         print(f"{name:30s} {rtol:6.0e} {ti:12.4f} {tt:8.3f} {20.0 / ti:7.0f} {steps:7d} {e:9.1e}")
 
 
+def robots(ns) -> None:
+    """The built-in real-robot pairs (UR5, SO-101): integration at the default tolerance against rtol 1e-10."""
+    from cac_design.sim import simulate
+    from cac_design.spec.scenario import PRESETS, IntegratorSpec
+
+    print("built-in robot pairs, 20 s; default rtol; medians of", ns.repeats, "runs; q error against rtol 1e-10")
+    print(f"{'scenario':>9} {'n':>2} {'p':>3} {'states':>6} {'integ s':>8} {'x real':>7} {'steps':>6} {'q err':>9}")
+    for name in ns.scenarios:
+        sc = PRESETS[name]
+        r = simulate(sc)
+        integ = []
+        for _ in range(ns.repeats):
+            r = simulate(sc)
+            integ.append(r.summary["timing"]["integration_s"])
+        ref = simulate(dataclasses.replace(sc, integrator=IntegratorSpec(rtol=1e-10, atol=1e-12)))
+        ti = statistics.median(integ)
+        n = len(r.summary["final"]["qm"])
+        print(f"{name:>9} {n:>2} {len(r.summary['models']['master']['theta']):>3} {r.states.shape[1]:>6} "
+              f"{ti:>8.3f} {20.0 / ti:>7.1f} {r.summary['integrator']['steps']:>6} {_qerr(r, ref):>9.1e}")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="what", required=True)
@@ -237,11 +259,14 @@ def main():
     t.add_argument("--repeats", type=int, default=3)
     t.add_argument("--jitcdde", action="store_true")
     sub.add_parser("accuracy")
+    rb = sub.add_parser("robots")
+    rb.add_argument("--scenarios", nargs="+", default=["so101", "ur5"])
+    rb.add_argument("--repeats", type=int, default=3)
     p = sub.add_parser("paper")
     p.add_argument("--repeats", type=int, default=5)
     p.add_argument("--jitcdde", action="store_true")
     ns = ap.parse_args()
-    {"table": table, "accuracy": accuracy, "paper": paper}[ns.what](ns)
+    {"table": table, "accuracy": accuracy, "paper": paper, "robots": robots}[ns.what](ns)
 
 
 if __name__ == "__main__":

@@ -176,3 +176,18 @@ def test_a_long_build_says_so_on_a_non_terminal_stderr(tmp_path):
                          str(tmp_path / "o"), "--no-figures", "--force"], capture_output=True, text=True, env=env,
                         timeout=600)
     assert p2.returncode == 0 and p2.stderr == ""  # warm: nothing is built, nothing is said
+
+
+@pytest.mark.slow
+@needs_cc
+def test_so101_pair_end_to_end(tmp_path, capsys):
+    # a spatial 5-joint pair: 3D force at the tip, a wall plane, the LMI from the robots, contact while pushing
+    assert main(["simulate", "--scenario", "so101", "--out", str(tmp_path / "r"), "--no-figures"]) == 0
+    import json
+
+    s = json.loads((tmp_path / "r" / "summary.json").read_text())
+    assert s["status"] == "ok" and s["lmi"]["feasible"] and s["lmi"]["matrix"] == "Ξ"
+    (t_contact, what), *_ = s["contact_events"]
+    assert what == "contact" and 2.0 < t_contact < 6.0  # while the operator pushes (2 s to 6 s)
+    assert len(s["scenario"]["operator"]["direction"]) == 3 and s["scenario"]["environment"]["normal"] == [0.0, 1.0, 0.0]
+    assert len(s["scenario"]["initial"]["theta_hat_m"]) == len(s["models"]["master"]["theta"]) == 31

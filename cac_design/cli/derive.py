@@ -18,6 +18,8 @@ def add_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("--tip", metavar="LINK",
                    help="URDF robots: the tip link where the end-effector force acts (default: end of the longest chain)")
     p.add_argument("--out", metavar="DIR", help="write ROBOT.md, ROBOT.tex and ROBOT.json into DIR")
+    p.add_argument("--check", action="store_true",
+                   help="exit 3 unless every certificate holds and every bound is guaranteed")
     p.add_argument("--json", action="store_true", help="print the derivation as JSON on stdout")
     p.add_argument("--expressions", action="store_true",
                    help="spatial arms: include M, C, G, J, fk, J6, fk_links, Yo, Y, Y_Mdq, Y_CtG as SymPy strings in the "
@@ -35,10 +37,11 @@ def add_parser(p: argparse.ArgumentParser) -> None:
 def _verdict(cert) -> str:
     if cert.all_hold:
         return "all hold"
-    failed = [c.name for c in cert.certificates if not c.holds]
-    if not (cert.rho_min.guaranteed and cert.rho_min.value > 0) and not any("positive definite for all" in f for f in failed):
-        failed.append("rho_min > 0 not proven")
-    return "FAILED: " + ", ".join(failed)
+    failed = [c.name for c in cert.certificates if not c.holds and "not proven" not in (c.detail or "")]
+    unproven = not (cert.rho_min.guaranteed and cert.rho_min.value > 0)
+    if not failed:  # every identity holds; only the guaranteed inertia floor is missing
+        return "identities hold; rho_min > 0 NOT PROVEN (the value above is sampled, not guaranteed)"
+    return "FAILED: " + ", ".join(failed + (["rho_min > 0 not proven"] if unproven else []))
 
 
 def run(args: argparse.Namespace) -> int:
@@ -114,6 +117,11 @@ def run(args: argparse.Namespace) -> int:
                   f"  derived in {t_derive:.2f} s, certified in {t_cert:.2f} s" + (f"; written to {out}" if out else "")]
         print("\n".join(lines))
     if not cert.all_hold:
-        print(f"cac-design derive: a structural certificate failed or rho_min > 0 is not proven for {spec.name}", file=sys.stderr)
-        return 1
+        failed = [c.name for c in cert.certificates if not c.holds and "not proven" not in (c.detail or "")]
+        if failed:  # an identity the theory needs is false for this model: the derivation itself is wrong
+            print(f"cac-design derive: certificate failed for {spec.name}: {', '.join(failed)}", file=sys.stderr)
+            return 1
+        print(f"cac-design derive: warning: rho_min > 0 is not proven for {spec.name} (sampled value reported)",
+              file=sys.stderr)
+        return 3 if args.check else 0
     return 0

@@ -178,8 +178,10 @@ def resolve(scenario: Scenario, *, controller: str | None = None, variant: str |
     qs = fill("qs", ini.qs, n, _q0(ms), "q_s(0) = 0 (inside the joint limits)")
     dqm = fill("dqm", ini.dqm, n, (0.0,) * n, "dq_m(0) = 0 (the rest history)")
     dqs = fill("dqs", ini.dqs, n, (0.0,) * n, "dq_s(0) = 0 (the rest history)")
-    thm = fill("theta_hat_m", ini.theta_hat_m, pm, (0.0,) * pm, "theta_hat_m(0) = 0 (no prior knowledge)")
-    ths = fill("theta_hat_s", ini.theta_hat_s, ps, (0.0,) * ps, "theta_hat_s(0) = 0 (no prior knowledge)")
+    fac = ini.theta_hat_factor
+    why = "0 (no prior knowledge)" if fac == 0 else f"{fac:g} theta of the model"
+    thm = fill("theta_hat_m", ini.theta_hat_m, pm, tuple(fac * mm.theta), f"theta_hat_m(0) = {why}")
+    ths = fill("theta_hat_s", ini.theta_hat_s, ps, tuple(fac * ms.theta), f"theta_hat_s(0) = {why}")
     initial = dataclasses.replace(ini, qm=qm, qs=qs, dqm=dqm, dqs=dqs, theta_hat_m=thm, theta_hat_s=ths)
     # gains sized for the robots
     for side, mf in (("master", mm), ("slave", ms)):

@@ -172,8 +172,8 @@ class InitialSpec:
     """Initial state and initial estimates; an empty entry is derived from the robot models.
 
     Derived values (stated in the resolved configuration): q(0) = 0 (the paper's zero initial
-    conditions, moved into the joint limits where 0 lies outside them), q̇(0) = 0, and θ̂(0) = 0 (no
-    prior knowledge of the parameters).
+    conditions, moved into the joint limits where 0 lies outside them), q̇(0) = 0, and
+    θ̂(0) = ``theta_hat_factor`` · θ of the robot model (0: no prior knowledge of the parameters).
     """
 
     qm: tuple[float, ...] = ()
@@ -182,6 +182,7 @@ class InitialSpec:
     dqs: tuple[float, ...] = ()
     theta_hat_m: tuple[float, ...] = ()
     theta_hat_s: tuple[float, ...] = ()
+    theta_hat_factor: float = 0.0
     history: str = _why("rest", "the paper: zero initial conditions; before t = 0 the robots rest at q(0), dq = 0")
 
     def __post_init__(self):
@@ -190,6 +191,8 @@ class InitialSpec:
         for k in ("qm", "qs", "theta_hat_m", "theta_hat_s"):
             if not all(math.isfinite(v) for v in getattr(self, k)):
                 raise InputError(k, list(getattr(self, k)), "must be finite")
+        if not math.isfinite(self.theta_hat_factor):
+            raise InputError("theta_hat_factor", self.theta_hat_factor, "must be finite")
         for k in ("dqm", "dqs"):
             if any(v != 0.0 for v in getattr(self, k)):
                 raise InputError(k, list(getattr(self, k)), "must be zero: the 'rest' history and the filtered "
@@ -540,8 +543,30 @@ SCENARIO_A = Scenario(name="A", description="Scenario A: slave in free motion (S
 SCENARIO_B = Scenario(name="B", description="Scenario B: stiff wall at y = 0.6 m on the slave side",
                       environment=EnvironmentSpec(kind="wall"), initial=PAPER_INITIAL)
 
+#: the UR5 in its home pose (shoulder lifted, elbow bent, wrist down): away from singularities and joint limits
+UR5_HOME = (0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, 0.0)
+SCENARIO_UR5 = Scenario(
+    name="ur5", master="ur5", slave="ur5",
+    description="UR5 leader/follower pair (Scenario B in 3D): 20 N at the leader's tip along y from 2 s to 6 s, a "
+                "wall 5 cm ahead of the follower's tip (y = 0.16 m, 10^4 N/m), the paper's delays and gains, "
+                "initial estimates 80 % of the true parameters; contact comes at 5.6 s, while the operator pushes",
+    operator=OperatorSpec(amplitude=20.0),
+    environment=EnvironmentSpec(kind="wall", axis="y", position=0.16, stiffness=1.0e4),
+    initial=InitialSpec(qm=UR5_HOME, qs=UR5_HOME, theta_hat_factor=0.8))
+SCENARIO_SO101 = Scenario(
+    name="so101", master="so101", slave="so101",
+    description="SO-101 leader/follower pair (its five arm joints, gripper fixed; Scenario B in 3D): 1 N at the "
+                "leader's tip along y from 2 s to 6 s, a wall 3 cm beside the follower's tip (2000 N/m), K = 2 I "
+                "(the arm's inertia is ~1e-4 to 2e-2 kg m^2), initial estimates 80 % of the true parameters; "
+                "contact comes at 4.2 s, while the operator pushes",
+    operator=OperatorSpec(amplitude=1.0),
+    environment=EnvironmentSpec(kind="wall", axis="y", position=0.03, stiffness=2.0e3),
+    cac=CacSpec(master=CacGains(K=2.0), slave=CacGains(K=2.0)),
+    baseline=BaselineSpec(master=BaselineGains(K=2.0), slave=BaselineGains(K=2.0)),
+    initial=InitialSpec(theta_hat_factor=0.8))
+
 #: built-in presets by name
-PRESETS: dict[str, Scenario] = {"A": SCENARIO_A, "B": SCENARIO_B}
+PRESETS: dict[str, Scenario] = {"A": SCENARIO_A, "B": SCENARIO_B, "ur5": SCENARIO_UR5, "so101": SCENARIO_SO101}
 
 
 def get_scenario(name: str) -> Scenario:
