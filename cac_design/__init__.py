@@ -14,7 +14,7 @@ Robots: :func:`build_model` (→ :class:`ModelFunctions`: numpy-friendly ``M(q)`
 :class:`LinkSpec`, :func:`load_robot`.  Scenarios: :func:`scenario`, :class:`Scenario`,
 :func:`load_scenario`, :func:`scenario_to_toml`.  Stability: :func:`lmi_inputs`, :func:`check_lmi`,
 :func:`delay_margin`, :class:`LmiInputs`, :class:`LmiResult`.  Simulation: :func:`simulate`,
-:func:`write_run`, :class:`SimResult`, :class:`SimStatus`.  Documents: :func:`reproduce`, :func:`animate`.
+:func:`write_run`, :class:`SimResult`, :class:`SimStatus`.  Documents: :func:`reproduce_paper`, :func:`animate`.
 Errors: :class:`InputError` (bad input, naming the field), :class:`SolverError`.
 
 Everything else (``cac_design.sim.blocks``, ``cac_design.codegen.cache`` …) is internal: it may change
@@ -49,7 +49,7 @@ _FACE = {
     "SimResult": ("cac_design.sim.run", "SimResult"),
     "SimStatus": ("cac_design.sim.solver", "SimStatus"),
     "write_run": ("cac_design.api", "write_run"),
-    "reproduce": ("cac_design.reproduce", "reproduce"),
+    "reproduce_paper": ("cac_design.reproduce", "reproduce"),
     "animate": ("cac_design.reporting.animation", "animate"),
     "InputError": ("cac_design.errors", "InputError"),
     "SolverError": ("cac_design.errors", "SolverError"),

@@ -10,6 +10,7 @@ compiler for the compiled backend).  A cache hit imports neither SymPy nor the c
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 from importlib import metadata
@@ -34,7 +35,8 @@ __all__ = ["build_model", "cache_key", "cache_root"]
 _MEMO: dict[tuple[str, str], ModelFunctions] = {}
 
 
-def _version(pkg: str) -> str:
+@functools.lru_cache(maxsize=None)
+def _version(pkg: str) -> str:  # importlib.metadata scans every installed distribution: ~0.1 s a call
     try:
         return metadata.version(pkg)
     except metadata.PackageNotFoundError:  # pragma: no cover

@@ -15,6 +15,7 @@ build, a truncated library, a foreign file) is rebuilt and swapped out.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import logging
@@ -66,16 +67,17 @@ def source_hash(*parts: str) -> str:
     return _SRC_MEMO[key]
 
 
+@functools.lru_cache(maxsize=None)
+def _casadi_version() -> str:
+    import casadi as ca
+
+    return str(getattr(ca, "__version__", "unknown"))
+
+
 def entry_key(*parts: object) -> str:
     """Key of a cache entry: SHA-256 of the parts' text (plus the CasADi version), 24 hex digits."""
-    from importlib import metadata
-
-    try:
-        casadi_version = metadata.version("casadi")
-    except metadata.PackageNotFoundError:  # pragma: no cover
-        casadi_version = "unknown"
     h = hashlib.sha256()
-    for p in (*parts, "casadi", casadi_version):
+    for p in (*parts, "casadi", _casadi_version()):
         h.update(str(p).encode())
         h.update(b"\0")
     return h.hexdigest()[:24]

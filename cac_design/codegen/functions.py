@@ -53,6 +53,18 @@ class ModelFunctions:
 
     Every Function accepts numeric (DM/numpy) or symbolic (SX/MX) arguments, so the
     simulator can embed them in one right-hand side with exact Jacobians.
+    
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from cac_design.codegen import build_model
+    >>> mf = build_model("paper-master")
+    >>> M = np.asarray(mf.M([0.1, 0.2]))                          # 2 x 2, symmetric positive definite
+    >>> bool(np.allclose(M, M.T)), mf.task_dim, np.asarray(mf.J([0.1, 0.2])).shape
+    (True, 2, (2, 2))
+    >>> tau = np.asarray(mf.Yo([0.1, 0.2], [0, 0], [0.3, 0.1])) @ mf.theta   # Y_o θ = M q̈ + C q̇ + G
+    >>> bool(np.allclose(tau, M @ [0.3, 0.1] + np.asarray(mf.G([0.1, 0.2])).ravel()))
+    True
     """
 
     name: str

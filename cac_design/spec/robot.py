@@ -58,6 +58,17 @@ class LinkSpec:
         0 for a point mass.
     joint
         Joint type; only ``"revolute"`` today.
+    
+    Examples
+    --------
+    >>> from cac_design.spec.robot import LinkSpec
+    >>> LinkSpec(length=0.4, mass=1.2, com=0.2, inertia=0.01).is_point_mass, LinkSpec(length=0.3, mass=0.8).is_point_mass
+    (False, True)
+    >>> from cac_design.spec.robot import RobotSpec       # links are checked where they form an arm
+    >>> RobotSpec(name="x", links=(LinkSpec(length=0.3, mass=-1.0),))
+    Traceback (most recent call last):
+    ...
+    cac_design.errors.InputError: links[0].mass: must be > 0 (got -1.0)
     """
 
     length: float
@@ -104,6 +115,13 @@ class RobotSpec:
         Optional user parameter vector θ: names and expressions in the physical
         parameters (``m1, l1, c1, I1, m2, …``), as strings parsed by the toolkit's restricted
         expression parser (never ``eval``).  ``None`` asks for the automatic base set.
+    
+    Examples
+    --------
+    >>> from cac_design.spec.robot import LinkSpec, RobotSpec
+    >>> arm = RobotSpec(name="arm2", links=(LinkSpec(length=0.5, mass=1.5), LinkSpec(length=0.3, mass=0.75)))
+    >>> arm.dof, arm.kind, arm.gravity
+    (2, 'planar', 9.81)
     """
 
     name: str
@@ -386,6 +404,15 @@ def load_robot(robot, *, base: str | None = None, tip: str | None = None):
     base, tip
         Link names choosing the chain of a URDF robot (built-in or file); default: the root
         link and the end of the longest chain (:mod:`cac_design.spec.urdf`).
+    
+    Examples
+    --------
+    >>> from cac_design.spec.robot import load_robot
+    >>> load_robot("paper-master").links[1].mass
+    0.75
+    >>> ur5 = load_robot("ur5")
+    >>> ur5.dof, ur5.bodies[0].joint.name
+    (6, 'shoulder_pan_joint')
     """
     from .spatial import SpatialRobotSpec
 

@@ -85,6 +85,13 @@ def derive(robot):
         If the spec carries a ``parameterization``, θ is that vector and the regressors are
         derived for it (or a :class:`~cac_design.errors.InputError` explains why none
         exists); otherwise θ is the automatic base set.
+    
+    Examples
+    --------
+    >>> from cac_design.symbolic.model import derive
+    >>> m = derive("paper-master")
+    >>> m.theta_names[:2], m.theta[1], m.M[1, 1]
+    (('theta1', 'theta2'), l1*l2*m2, l2**2*m2)
     """
     spec = load_robot(robot)
     from ..spec.spatial import SpatialRobotSpec
