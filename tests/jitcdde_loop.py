@@ -373,7 +373,7 @@ def loop_equations(master: RobotExpressions, slave: RobotExpressions, scenario, 
         x0[off + lay["s"][0]] = 1.0
     names = []
     for tag, lay in (("m", lay_m), ("s", lay_s)):
-        for k, (o, m) in lay.items():
+        for k, (_o, m) in lay.items():
             names += [f"{k}{tag}{i + 1}" for i in range(m)]
     qi = np.concatenate([np.arange(n) + lay_m["q"][0], nm + np.arange(n) + lay_s["q"][0]])
     return LoopEquations(f=f, helpers=H.items, force_par=fpar, delays=[Tm, Ts], max_delay=max(hm, hs), x0=x0,

@@ -107,7 +107,7 @@ def test_dh_dynamics_equal_pinocchio_on_an_independent_urdf(modified, tmp_path):
     types = ["revolute", "revolute", "prismatic", "revolute"]
     inertials = []
     links = []
-    for k, ((a, al, d, th), jt) in enumerate(zip(rows, types)):
+    for _k, ((a, al, d, th), jt) in enumerate(zip(rows, types)):
         m = float(rng.uniform(0.5, 3.0))
         c = [float(x) for x in rng.uniform(-0.1, 0.1, 3)]
         I = {"xx": 0.02, "yy": 0.025, "zz": 0.03, "xy": 0.001, "xz": -0.002, "yz": 0.0015}

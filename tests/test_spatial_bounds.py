@@ -8,8 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
+from hypothesis import given, settings, strategies as st
 
 from cac_design.spec import LinkSpec, RobotSpec, load_robot
 from cac_design.spec.urdf import spec_from_urdf_text

@@ -100,4 +100,4 @@ def test_planar_chain_through_the_spatial_recursion_equals_the_lagrangian():
 def test_horizontal_planar_arm_with_zero_gravity():
     spec = RobotSpec(name="flat", links=(LinkSpec(length=0.5, mass=1.0), LinkSpec(length=0.3, mass=0.5)), gravity=0.0)
     model = derive(spec)
-    assert model.G == sp.zeros(2, 1) and len(model.theta) == 3
+    assert sp.zeros(2, 1) == model.G and len(model.theta) == 3

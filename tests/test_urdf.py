@@ -29,7 +29,7 @@ def test_builtin_robots_and_their_chains():
 
 
 def test_shipped_files_name_source_and_licence():
-    for name, (fname, _) in BUILTIN_URDF.items():
+    for name, (_fname, _) in BUILTIN_URDF.items():
         head = builtin_urdf_path(name).read_text(encoding="utf-8")[:800]
         assert "Licence:" in head and ("Source:" in head or "Written for cac-design" in head), name
 

@@ -35,7 +35,7 @@ __all__ = ["build_model", "cache_key", "cache_root"]
 _MEMO: dict[tuple[str, str], ModelFunctions] = {}
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _version(pkg: str) -> str:  # importlib.metadata scans every installed distribution: ~0.1 s a call
     try:
         return metadata.version(pkg)

@@ -67,7 +67,7 @@ def source_hash(*parts: str) -> str:
     return _SRC_MEMO[key]
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _casadi_version() -> str:
     import casadi as ca
 

@@ -53,7 +53,7 @@ class ModelFunctions:
 
     Every Function accepts numeric (DM/numpy) or symbolic (SX/MX) arguments, so the
     simulator can embed them in one right-hand side with exact Jacobians.
-    
+
     Examples
     --------
     >>> import numpy as np

@@ -24,8 +24,14 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import CacError, InputError
-from .kinematics import (LinkPositions, link_positions_function, model_kinematics, planar_jacobian, robot_lengths,
-                         tip_force_scalar)
+from .kinematics import (
+    LinkPositions,
+    link_positions_function,
+    model_kinematics,
+    planar_jacobian,
+    robot_lengths,
+    tip_force_scalar,
+)
 from .style import COLORS, LINESTYLES, PAGE_WIDTH, figure_style
 
 #: frames per second of animations unless asked otherwise

@@ -133,7 +133,7 @@ def theta_unit(model: DerivedModel, expr) -> str:
     """
     dims = _dims(model)
     expr = sp.expand(sp.sympify(expr))
-    syms = [s for s in expr.free_symbols]
+    syms = list(expr.free_symbols)
     if any(s not in dims for s in syms):
         return "mixed"
     if not syms:
@@ -183,7 +183,6 @@ def _erratum_expr(text: str, model: DerivedModel):
 def _document(model: DerivedModel, cert: Certification, errata: list[Erratum], command: str,
               expressions: bool | None) -> Doc:
     s = model.spec
-    n = model.dof
     names = _names(model)
     show = _show(model, expressions)
     doc = Doc(title=f"Derivation: `{s.name}`")

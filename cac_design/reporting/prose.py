@@ -80,7 +80,7 @@ _TEXT_UNICODE_LATEX = {
     "√": r"\ensuremath{\surd}", "∞": r"\ensuremath{\infty}", "✓": "yes", "✗": "no", "≡": r"\ensuremath{\equiv}",
     "∂": r"\ensuremath{\partial}", "∈": r"\ensuremath{\in}", "≠": r"\ensuremath{\ne}", "⪰": r"\ensuremath{\succeq}",
     "⪯": r"\ensuremath{\preceq}", "≺": r"\ensuremath{\prec}", "≻": r"\ensuremath{\succ}", "‖": r"\ensuremath{\|}",
-    "∫": r"\ensuremath{\int}", "×": r"\ensuremath{\times}", "²": r"\textsuperscript{2}",
+    "∫": r"\ensuremath{\int}", "²": r"\textsuperscript{2}",
 }
 _TEXT_SPECIAL = {"\\": r"\textbackslash{}", "&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#", "_": r"\_", "{": r"\{",
                  "}": r"\}", "~": r"\textasciitilde{}", "^": r"\textasciicircum{}", "<": r"\textless{}",
@@ -274,9 +274,8 @@ def _special(kind: str, m: re.Match) -> list[_Tok]:
     g = m.group(0)
     if kind == "ref":
         labels = [m["l1"]] + re.findall(r"\(([A-Za-z][A-Za-z0-9_]*)\)", m["more"] or "")
-        if not all(lb in PAPER_LABELS for lb in labels):
-            if kind == "ref" and "(" not in g:  # "eq. something" that is no label: plain words
-                return [_Tok("word", g.split()[0]), _Tok("ws", " ")] + _tokenize(" ".join(g.split()[1:]))
+        if not all(lb in PAPER_LABELS for lb in labels) and "(" not in g:  # "eq. something" that is no label
+            return [_Tok("word", g.split()[0]), _Tok("ws", " ")] + _tokenize(" ".join(g.split()[1:]))
         prefix = "eqs." if len(labels) > 1 else "eq."
         if g[:1] == "E":
             prefix = prefix.capitalize()
@@ -439,9 +438,7 @@ def _emit_numbers(run: list[_Tok], out: list) -> None:
             continue
         if t.kind == "op" and t.text == "-" and k > 0 and run[k - 1].kind == "num" and nxt is not None and nxt.kind == "num":
             out.append(("text", [_Tok("dash", "-")]))
-        elif t.kind == "num" and re.search(r"[eE]", t.text):
-            out.append(("math", [t]))
-        elif t.kind in ("sup", "sub") and k > 0:
+        elif t.kind == "num" and re.search(r"[eE]", t.text) or t.kind in ("sup", "sub") and k > 0:
             out.append(("math", [t]))
         else:
             out.append(("text", [t]))
@@ -699,9 +696,7 @@ def _math_unicode(run: list[_Tok]) -> str:
             if t.text == "*":
                 if prev is not None and prev.kind in ("ident", "close") and (nxt is None or nxt.kind in ("ws", "op", "close", "punct")):
                     out.append("*")
-                elif prev is not None and prev.kind == "num" and nxt is not None and nxt.kind == "num":
-                    out.append("·")
-                elif nxt is not None and nxt.kind in ("open", "num", "func"):
+                elif prev is not None and prev.kind == "num" and nxt is not None and nxt.kind == "num" or nxt is not None and nxt.kind in ("open", "num", "func"):
                     out.append("·")
             elif t.text in ("**", "^") and nxt is not None and nxt.kind in ("num", "ident"):
                 out.append(unicode_sup(nxt.text) if nxt.kind == "num" else "^" + _ident_unicode(nxt))
@@ -793,7 +788,7 @@ def escape_text(text: str) -> str:
         elif ch in _TEXT_UNICODE_LATEX:
             out.append(_TEXT_UNICODE_LATEX[ch])
         elif ch in _GREEK_LATEX:
-            out.append(r"\ensuremath{\%s}" % _GREEK_LATEX[ch])
+            out.append(rf"\ensuremath{{\{_GREEK_LATEX[ch]}}}")
         elif ch in _SUP_UNI:
             out.append(r"\textsuperscript{" + _SUP_UNI[ch] + "}")
         elif ch in _SUB_UNI:

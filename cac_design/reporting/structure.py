@@ -10,8 +10,7 @@ from __future__ import annotations
 
 from .derivation import _provenance
 from .latex import document
-from .prose import escape_text as _tex_escape
-from .prose import to_latex, to_unicode
+from .prose import escape_text as _tex_escape, to_latex, to_unicode
 
 
 def _fmt(x) -> str:

@@ -1,8 +1,17 @@
 """Specifications: robot descriptions (:mod:`.robot` planar, :mod:`.spatial` spatial arms from
 :mod:`.urdf` files and :mod:`.dh` tables) and simulation scenarios (:mod:`.scenario`)."""
 
-from .robot import (BUILTIN_URDF, PAPER_PARAMETERIZATION, PRESETS, LinkSpec, RobotSpec, load_robot, robot_names,
-                    spec_from_dict, spec_to_toml)
+from .robot import (
+                    BUILTIN_URDF,
+                    PAPER_PARAMETERIZATION,
+                    PRESETS,
+                    LinkSpec,
+                    RobotSpec,
+                    load_robot,
+                    robot_names,
+                    spec_from_dict,
+                    spec_to_toml,
+)
 from .spatial import BodySpec, DHRow, Inertial, JointSpec, SpatialRobotSpec
 from .urdf import load_urdf
 

@@ -40,8 +40,19 @@ import math
 import numpy as np
 
 from ..errors import InputError
-from .spatial import (DEFAULT_FRICTION_WIDTH, BodySpec, DHRow, Inertial, JointSpec, SpatialRobotSpec, _clean, _num, _vec,
-                      combine_inertials, rotation_rpy)
+from .spatial import (
+    DEFAULT_FRICTION_WIDTH,
+    BodySpec,
+    DHRow,
+    Inertial,
+    JointSpec,
+    SpatialRobotSpec,
+    _clean,
+    _num,
+    _vec,
+    combine_inertials,
+    rotation_rpy,
+)
 
 _LINK_KEYS = {"joint", "name", "a", "alpha", "d", "theta", "limits", "mass", "com", "inertia", "armature", "viscous",
               "coulomb", "velocity", "effort"}

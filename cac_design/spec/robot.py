@@ -58,7 +58,7 @@ class LinkSpec:
         0 for a point mass.
     joint
         Joint type; only ``"revolute"`` today.
-    
+
     Examples
     --------
     >>> from cac_design.spec.robot import LinkSpec
@@ -115,7 +115,7 @@ class RobotSpec:
         Optional user parameter vector θ: names and expressions in the physical
         parameters (``m1, l1, c1, I1, m2, …``), as strings parsed by the toolkit's restricted
         expression parser (never ``eval``).  ``None`` asks for the automatic base set.
-    
+
     Examples
     --------
     >>> from cac_design.spec.robot import LinkSpec, RobotSpec
@@ -404,7 +404,7 @@ def load_robot(robot, *, base: str | None = None, tip: str | None = None):
     base, tip
         Link names choosing the chain of a URDF robot (built-in or file); default: the root
         link and the end of the longest chain (:mod:`cac_design.spec.urdf`).
-    
+
     Examples
     --------
     >>> from cac_design.spec.robot import load_robot

@@ -147,7 +147,8 @@ def inertia_bounds(model: DerivedModel, *, grid: int | None = None, rel_tol: flo
         lo, hi = [], []
         for cval in (1, -1):
             ev = np.linalg.eigvalsh(np.array(Mnum.subs(sp.cos(angles[0]), cval), dtype=float))
-            lo.append(ev[0]); hi.append(ev[-1])
+            lo.append(ev[0])
+            hi.append(ev[-1])
         method = f"exact: M affine in cos({angles[0]}), extremes at cos = ±1 (convexity of lambda_max)"
         return (Bound(value=float(min(lo)), exact=True, method=method, attained=float(min(lo))),
                 Bound(value=float(max(hi)), exact=True, method=method, attained=float(max(hi))))
@@ -297,8 +298,10 @@ def coriolis_bound(model: DerivedModel, *, samples: int = 4000, seed: int = 7) -
     for _ in range(min(samples, 400)):
         qv = rng.uniform(-np.pi, np.pi, n)
         T = np.array(f_gam(*qv), dtype=float).reshape(n, n, n)  # T[k, j, i]
-        x = rng.normal(size=n); x /= np.linalg.norm(x)
-        y = rng.normal(size=n); y /= np.linalg.norm(y)
+        x = rng.normal(size=n)
+        x /= np.linalg.norm(x)
+        y = rng.normal(size=n)
+        y /= np.linalg.norm(y)
         for _it in range(30):
             B = np.einsum("kji,i->kj", T, x)  # output k, input y_j
             u, s, vt = np.linalg.svd(B)

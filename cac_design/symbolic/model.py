@@ -85,7 +85,7 @@ def derive(robot):
         If the spec carries a ``parameterization``, θ is that vector and the regressors are
         derived for it (or a :class:`~cac_design.errors.InputError` explains why none
         exists); otherwise θ is the automatic base set.
-    
+
     Examples
     --------
     >>> from cac_design.symbolic.model import derive

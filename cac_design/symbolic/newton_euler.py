@@ -30,8 +30,9 @@ row by row without a backward pass (:func:`regressor`).
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -203,7 +204,7 @@ def joint_parameter_flags(spec) -> tuple[tuple[bool, bool, bool], ...]:
 def parameter_names(spec) -> tuple[str, ...]:
     """The full parameter vector π: ten inertial parameters per body, then its joint terms."""
     out = []
-    for k, (b, flags) in enumerate(zip(spec.bodies, joint_parameter_flags(spec)), start=1):
+    for k, (_b, flags) in enumerate(zip(spec.bodies, joint_parameter_flags(spec)), start=1):
         out += [f"{nm}{k}" for nm in INERTIAL_NAMES]
         out += [f"{nm}{k}" for nm, on in zip(JOINT_PARAM_NAMES, flags) if on]
     return tuple(out)
