@@ -39,19 +39,11 @@ THETA_HAT_FACTOR = 0.8  # initial estimates of the n >= 3 pairs: 80 % of the tru
 
 
 def planar_specs(n: int):
-    """(master, slave) of an n-link pair: the paper's for n = 2, else distributed links (the robots of
-    tests/jitcdde_loop.py: link k of length 0.3 + 0.05 k m, mass (1.0 + 0.2 k) kg, the slave 1.6x heavier)."""
-    from cac_design.spec import PRESETS, LinkSpec, RobotSpec
+    """(master, slave) of an n-link pair: the robots of the jitcdde peer (``tests/jitcdde_loop.py``; importing it
+    needs no jitcdde), so that both engines integrate the same loop."""
+    from jitcdde_loop import planar_pair
 
-    if n == 2:
-        return PRESETS["paper-master"], PRESETS["paper-slave"]
-
-    def arm(name, scale):
-        return RobotSpec(name=name, links=tuple(
-            LinkSpec(length=0.3 + 0.05 * k, mass=scale * (1.0 + 0.2 * k), com=(0.3 + 0.05 * k) / 2, inertia=0.01)
-            for k in range(n)))
-
-    return arm(f"arm{n}-master", 1.0), arm(f"arm{n}-slave", 1.6)
+    return planar_pair(n)
 
 
 def planar_pair(n: int, where: Path) -> Path:

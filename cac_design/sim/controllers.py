@@ -125,8 +125,27 @@ def _inputs(n: int, tag: str) -> tuple[ca.SX, dict]:
 U_NAMES = ("q_remote", "dq_remote", "Tdot_remote", "force_signal", "contact")
 
 
-def _plant_and_force(mf: ModelFunctions, pb: ParamBuilder, q, dq, uu, tau_fn):
-    """Parameters θ, d, n, c, k; the external joint torque F(q); q̈ of the plant for the torque τ."""
+def _side(mf: ModelFunctions, tag: str, parts: list[tuple[str, int]]):
+    """State symbols of ``parts``, the inputs, the parameter builder and the plant/force pieces of one side."""
+    syms = {k: ca.SX.sym(f"{k}_{tag}", m) for k, m in parts}
+    u, uu = _inputs(mf.dof, tag)
+    pb = ParamBuilder(tag)
+    plant = _plant_and_force(mf, pb, syms["q"], syms["dq"], uu)
+    return syms, u, uu, pb, plant
+
+
+def _layout(parts, tag):
+    """Slices and state names of a side's parts, in order."""
+    slices, names, off = {}, [], 0
+    for k, m in parts:
+        slices[k] = slice(off, off + m)
+        names += [f"{k}{tag}{i + 1}" for i in range(m)]
+        off += m
+    return slices, names
+
+
+def _plant_and_force(mf: ModelFunctions, pb: ParamBuilder, q, dq, uu):
+    """Parameters θ, d, n, c, k; the external joint torque F(q); M(q) and C(q, q̇)q̇ + G(q) of the plant."""
     n, w = mf.dof, mf.task_dim
     theta = pb.add("theta", mf.n_params)
     fdir = pb.add("force_dir", w)
@@ -192,11 +211,8 @@ class ProposedController(Controller):
         filt = self.prediction == "filtered"
         core = [("q", n), ("dq", n), ("th", p), ("z", p)] + ([("yw", n), ("V", n * p)] if filt else [])
         parts = core + [("Pd", nt), ("s", 1)]
-        syms = {k: ca.SX.sym(f"{k}_{tag}", m) for k, m in parts}
+        syms, u, uu, pb, (theta, F, gap, M, hh) = _side(mf, tag, parts)
         q, dq, th, z, pd, s = (syms[k] for k in ("q", "dq", "th", "z", "Pd", "s"))
-        u, uu = _inputs(n, tag)
-        pb = ParamBuilder(tag)
-        theta, F, gap, M, hh = _plant_and_force(mf, pb, q, dq, uu, None)
         K = pb.add("K", n)
         lam = pb.add("lambda")
         Gam = pb.add("Gamma", p)
@@ -234,11 +250,7 @@ class ProposedController(Controller):
         pddot = -mu * pd + ca.vertcat(*[YtY[i, j] for (i, j) in tri_indices(p)])
         xdot = ca.vertcat(dq, ddq, thdot, zdot, *fdot, pddot, -mu * s)
         x = ca.vertcat(*[syms[k] for k, _ in parts])
-        slices, names, off = {}, [], 0
-        for k, m in parts:
-            slices[k] = slice(off, off + m)
-            names += [f"{k}{tag}{i + 1}" for i in range(m)]
-            off += m
+        slices, names = _layout(parts, tag)
         ny = sum(m for _, m in core)
         lay = pb.layout()
         aux = AuxLayout(p=p, pd_offset=slices["Pd"].start, s_index=slices["s"].start, par_mu0=lay.index("mu0"),
@@ -276,11 +288,8 @@ class BaselineController(Controller):
     def build_side(self, mf: ModelFunctions, tag: str) -> BlockStructure:
         n, p = mf.dof, mf.n_params
         parts = [("q", n), ("dq", n), ("th", p)]
-        syms = {k: ca.SX.sym(f"{k}_{tag}", m) for k, m in parts}
+        syms, u, uu, pb, (theta, F, gap, M, hh) = _side(mf, tag, parts)
         q, dq, th = syms["q"], syms["dq"], syms["th"]
-        u, uu = _inputs(n, tag)
-        pb = ParamBuilder(tag)
-        theta, F, gap, M, hh = _plant_and_force(mf, pb, q, dq, uu, None)
         K = pb.add("K", n)
         lam = pb.add("lambda")
         Gam = pb.add("Gamma", p)
@@ -292,11 +301,7 @@ class BaselineController(Controller):
         ddq = ca.solve(M, tau + F - hh)
         thdot = Gam * ca.mtimes(Y.T, eps)
         x = ca.vertcat(q, dq, th)
-        slices, names, off = {}, [], 0
-        for k, m in parts:
-            slices[k] = slice(off, off + m)
-            names += [f"{k}{tag}{i + 1}" for i in range(m)]
-            off += m
+        slices, names = _layout(parts, tag)
         outs = ca.vertcat(tau, F, gap)
         onames = tuple([f"tau{i + 1}" for i in range(n)] + [f"F{i + 1}" for i in range(n)] + ["gap"])
         return BlockStructure(key=self.structure(mf), x=x, u=u, p=pb.vector(), aux=ca.SX(0, 1),

@@ -146,26 +146,21 @@ class _Keep:
     def __init__(self):
         self.items = []
 
-    def d(self, a):
-        a = np.ascontiguousarray(np.asarray(a, np.float64).ravel())
-        if a.size == 0:
-            a = np.zeros(1)
+    def _keep(self, a, dtype, ptr):
+        a = np.ascontiguousarray(np.asarray(a, dtype).ravel())
+        if a.size == 0:  # a valid pointer for empty arrays
+            a = np.zeros(1, dtype)
         self.items.append(a)
-        return a.ctypes.data_as(_dp)
+        return a.ctypes.data_as(ptr)
+
+    def d(self, a):
+        return self._keep(a, np.float64, _dp)
 
     def i(self, a):
-        a = np.ascontiguousarray(np.asarray(a, np.int32).ravel())
-        if a.size == 0:
-            a = np.zeros(1, np.int32)
-        self.items.append(a)
-        return a.ctypes.data_as(_ip)
+        return self._keep(a, np.int32, _ip)
 
     def c(self, a):
-        a = np.ascontiguousarray(np.asarray(a, np.int64).ravel())
-        if a.size == 0:
-            a = np.zeros(1, np.int64)
-        self.items.append(a)
-        return a.ctypes.data_as(_cp)
+        return self._keep(a, np.int64, _cp)
 
 
 class CEngine:
