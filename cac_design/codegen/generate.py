@@ -55,7 +55,8 @@ def casadi_functions(model) -> dict[str, ca.Function]:
     # extras from the numbers of the chain: joint origins, geometric Jacobian, inverse dynamics
     vals = {str(k): float(v) for k, v in model.values.items()}
     lengths = [vals[f"l{k + 1}"] for k in range(n)]
-    phi, pts = 0.0, [ca.SX.zeros(2, 1)]
+    phi: float | ca.SX = 0.0
+    pts = [ca.SX.zeros(2, 1)]
     for k in range(n):
         phi = phi + q[k]
         pts.append(pts[-1] + lengths[k] * ca.vertcat(ca.cos(phi), ca.sin(phi)))
@@ -66,12 +67,6 @@ def casadi_functions(model) -> dict[str, ca.Function]:
     out["fk_links"] = ca.Function("fk_links", [q], [ca.horzcat(*pts)], ["q"], ["p"])
     out["ID"] = ca.Function("ID", [q, dq, ddq], [tau], ["q", "dq", "ddq"], ["tau"])
     return out
-
-
-class _SXOps:
-    sin = staticmethod(ca.sin)
-    cos = staticmethod(ca.cos)
-    tanh = staticmethod(ca.tanh)
 
 
 def _mat(rows) -> ca.SX:
@@ -95,7 +90,7 @@ def spatial_functions(model) -> dict[str, ca.Function]:
 
     n = model.dof
     q, dq, ddq, a, b = (ca.SX.sym(name, n) for name in ("q", "dq", "ddq", "a", "b"))
-    ops = _SXOps()
+    ops = ne.Ops(ca.sin, ca.cos, ca.tanh)
     qs, dqs, ddqs, as_, bs = ([v[k] for k in range(n)] for v in (q, dq, ddq, a, b))
     zero = [0.0] * n
     kin = ne.kinematics(model.data, qs, ops)

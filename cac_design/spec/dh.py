@@ -140,6 +140,8 @@ def spec_from_dh_dict(data: dict, *, source: str = "spec") -> SpatialRobotSpec:
         if "mass" not in raw:
             raise InputError(f"{where}.mass", None, "missing")
         lim = raw.get("limits")
+        lo: float | None
+        hi: float | None
         if lim is not None:
             lo, hi = _vec(f"{where}.limits", lim, 2)
         elif jt == "prismatic":

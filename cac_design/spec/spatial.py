@@ -123,8 +123,8 @@ class Inertial:
     """
 
     mass: float
-    com: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    inertia: tuple[float, float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    com: tuple[float, ...] = (0.0, 0.0, 0.0)  # 3 values (validate)
+    inertia: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)  # 6 values (validate)
 
     def validate(self, where: str) -> None:
         _num(f"{where}.mass", self.mass, nonneg=True)
@@ -212,7 +212,7 @@ class JointSpec:
 
     name: str
     type: str
-    origin_xyz: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    origin_xyz: tuple[float, ...] = (0.0, 0.0, 0.0)  # 3 values (validate)
     origin_rotation: tuple[float, ...] = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
     axis: tuple[float, float, float] = (0.0, 0.0, 1.0)
     lower: float | None = None
@@ -256,6 +256,8 @@ class JointSpec:
         """The interval of q the bounds are taken over: the limits, or one full turn for revolute joints."""
         if self.type == "continuous":
             return (-math.pi, math.pi)
+        # validate(): a revolute or prismatic joint has both limits
+        assert self.lower is not None and self.upper is not None, f"joint {self.name} has no limits"
         lo, hi = float(self.lower), float(self.upper)
         if self.is_revolute and hi - lo >= 2 * math.pi:
             return (-math.pi, math.pi)  # the dynamics are 2π-periodic in a revolute angle
@@ -323,9 +325,9 @@ class SpatialRobotSpec:
 
     name: str
     bodies: tuple[BodySpec, ...]
-    tip_xyz: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    tip_xyz: tuple[float, ...] = (0.0, 0.0, 0.0)  # 3 values (__post_init__)
     tip_rotation: tuple[float, ...] = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
-    gravity: tuple[float, float, float] = (0.0, 0.0, -9.81)
+    gravity: tuple[float, ...] = (0.0, 0.0, -9.81)  # 3 values (__post_init__)
     friction_width: float = DEFAULT_FRICTION_WIDTH
     kind: str = "urdf"
     source: str = ""

@@ -28,11 +28,21 @@ import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import overload
 
 import numpy as np
 
 from ..errors import InputError
-from .spatial import BodySpec, Inertial, JointSpec, SpatialRobotSpec, _clean, combine_inertials, rotation_rpy
+from .spatial import (
+    DEFAULT_FRICTION_WIDTH,
+    BodySpec,
+    Inertial,
+    JointSpec,
+    SpatialRobotSpec,
+    _clean,
+    combine_inertials,
+    rotation_rpy,
+)
 
 _MOVING = {"revolute", "continuous", "prismatic"}
 _KNOWN = _MOVING | {"fixed", "floating", "planar"}
@@ -79,7 +89,15 @@ def _floats(elem, attr: str, n: int, where: str, default=None) -> np.ndarray:
     return np.array(vals)
 
 
-def _scalar(elem, attr: str, where: str, default=None) -> float | None:
+@overload
+def _scalar(elem, attr: str, where: str, default: float) -> float: ...
+
+
+@overload
+def _scalar(elem, attr: str, where: str, default: None = None) -> float | None: ...
+
+
+def _scalar(elem, attr: str, where: str, default: float | None = None) -> float | None:
     if elem is None or elem.get(attr) is None:
         return default
     return float(_floats(elem, attr, 1, where)[0])
@@ -137,9 +155,11 @@ def parse_urdf_text(text: str, *, source: str = "URDF") -> tuple[str, dict[str, 
         if jtype not in _KNOWN:
             raise InputError(f"{where}.type", jtype, f"must be one of {', '.join(sorted(_KNOWN))}")
         par, chi = el.find("parent"), el.find("child")
-        if par is None or chi is None or not par.get("link") or not chi.get("link"):
+        parent = None if par is None else par.get("link")
+        child = None if chi is None else chi.get("link")
+        if not parent or not child:
             raise InputError(where, name, "needs <parent link=...> and <child link=...>")
-        for role, ln in (("parent", par.get("link")), ("child", chi.get("link"))):
+        for role, ln in (("parent", parent), ("child", child)):
             if ln not in links:
                 raise InputError(f"{where}.{role}", ln, "names no <link> of this robot")
         R, p = _origin(el, where)
@@ -166,7 +186,7 @@ def parse_urdf_text(text: str, *, source: str = "URDF") -> tuple[str, dict[str, 
                 raise InputError(f"{where}.dynamics.{key}", v, "must be >= 0")
         mim = el.find("mimic")
         joints[name] = _Joint(
-            name=name, type=jtype, parent=par.get("link"), child=chi.get("link"), R=R, p=p, axis=axis, lower=lower,
+            name=name, type=jtype, parent=parent, child=child, R=R, p=p, axis=axis, lower=lower,
             upper=upper, velocity=_scalar(lim, "velocity", f"{where}.limit"), effort=_scalar(lim, "effort", f"{where}.limit"),
             damping=damping, friction=friction, mimic=None if mim is None else mim.get("joint"))
     return root.get("name") or "robot", links, joints
@@ -345,7 +365,7 @@ def spec_from_urdf_text(text: str, *, name: str | None = None, base: str | None 
         name=name or _valid_name(robot_name), bodies=tuple(bodies), tip_xyz=tuple(map(float, tipp)),
         tip_rotation=tuple(map(float, tipR.ravel())), gravity=tuple(gravity), kind="urdf", source=source,
         base_link=base, tip_link=tip, locked=tuple(locked), parameterization=parameterization,
-        description=description, **({} if friction_width is None else {"friction_width": friction_width}))
+        description=description, friction_width=DEFAULT_FRICTION_WIDTH if friction_width is None else friction_width)
 
 
 def _valid_name(text: str) -> str:

@@ -144,14 +144,14 @@ def inertia_bounds(model: DerivedModel, *, grid: int | None = None, rel_tol: flo
         return (Bound(value=float(ev[0]), exact=True, method="constant M"),
                 Bound(value=float(ev[-1]), exact=True, method="constant M"))
     if _affine_single_cos(Mnum, angles):
-        lo, hi = [], []
+        lows, highs = [], []
         for cval in (1, -1):
             ev = np.linalg.eigvalsh(np.array(Mnum.subs(sp.cos(angles[0]), cval), dtype=float))
-            lo.append(ev[0])
-            hi.append(ev[-1])
+            lows.append(ev[0])
+            highs.append(ev[-1])
         method = f"exact: M affine in cos({angles[0]}), extremes at cos = ±1 (convexity of lambda_max)"
-        return (Bound(value=float(min(lo)), exact=True, method=method, attained=float(min(lo))),
-                Bound(value=float(max(hi)), exact=True, method=method, attained=float(max(hi))))
+        return (Bound(value=float(min(lows)), exact=True, method=method, attained=float(min(lows))),
+                Bound(value=float(max(highs)), exact=True, method=method, attained=float(max(highs))))
     ev = _matrix_evaluator(Mnum, angles)
     # ρ^M exactly: for a planar chain with centres of mass on the link axes,
     # q̇ᵀM(q)q̇ = Σ_k m_k |Σ_a r_a φ̇_a e⊥(φ_a)|² + Σ_k I_k φ̇_k² ≤ Σ_k m_k (Σ_a r_a |φ̇_a|)² + Σ_k I_k φ̇_k²,

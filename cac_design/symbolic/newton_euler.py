@@ -174,7 +174,7 @@ class ChainData:
     prismatic: tuple[bool, ...]
     R_tip: tuple
     p_tip: tuple
-    gravity: tuple[float, float, float]
+    gravity: tuple[float, ...]  # 3 values
     friction_width: float
 
     @property
@@ -451,7 +451,7 @@ def mass_matrix(kin: Kinematics, values, flags) -> list[list]:
     d = kin.data
     bodies_pi, joints_pi = split_parameters(values, flags)
     n = d.n
-    comp = [None] * n
+    comp: list[tuple[Any, Any, Any] | None] = [None] * n  # composite (m, h, I) of body k and all outboard
     nxt = None
     for k in range(n - 1, -1, -1):
         m, h, I = _unpack(bodies_pi[k])
@@ -479,7 +479,9 @@ def mass_matrix(kin: Kinematics, values, flags) -> list[list]:
         nxt = comp[k]
     M = [[0.0] * n for _ in range(n)]
     for k in range(n):
-        m, h, I = comp[k]
+        ck = comp[k]
+        assert ck is not None  # the loop above set every body's
+        m, h, I = ck
         a = d.axis[k]
         if d.prismatic[k]:
             F = (vscale(m, a), cross(h, a))

@@ -18,6 +18,8 @@ Tolerance: 1e-9 relative to the size of each quantity over the states.  The boun
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from .certify import Bound, Certificate, Certification
@@ -86,7 +88,7 @@ def _bound(res, what: str) -> Bound:
 
 def certify_spatial(model, *, budget: int | None = None, time_limit: float | None = None) -> Certification:
     """Structural certificates and the bounds ρ^m, ρ^M, c of a spatial arm (effort per bound as given)."""
-    kw = {} if budget is None else {"budget": budget}
+    kw: dict[str, Any] = {} if budget is None else {"budget": budget}  # effort keywords of the bounds
     if time_limit is not None:
         kw["time_limit"] = time_limit
     rmin = _bound(eigenvalue_bound(model, "min", **kw), "rho_min")

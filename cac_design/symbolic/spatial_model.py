@@ -228,7 +228,7 @@ class SpatialModel:
         h = sp.Matrix(ne.inverse_dynamics(kin, self.dq, zero, vals, fl, SYMPY_OPS, gravity=False, friction=False))
         C = h.jacobian(sp.Matrix(self.dq)) / 2
         G = sp.Matrix(ne.inverse_dynamics(kin, zero, zero, vals, fl, SYMPY_OPS, friction=False))
-        S = sp.Matrix(self.S.shape[0], self.S.shape[1], lambda i, j: _num(self.S[i, j]))
+        S = sp.Matrix(self.S.shape[0], self.S.shape[1], lambda i, j: _num(float(self.S[i, j])))
 
         def reg(v, acc, gravity, friction=False):
             return sp.Matrix(ne.regressor(kin, v, acc, fl, SYMPY_OPS, gravity=gravity, friction=friction))
