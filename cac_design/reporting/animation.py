@@ -20,6 +20,7 @@ import shutil
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
@@ -33,6 +34,9 @@ from .kinematics import (
     tip_force_scalar,
 )
 from .style import COLORS, LINESTYLES, PAGE_WIDTH, figure_style
+
+if TYPE_CHECKING:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
 
 #: frames per second of animations unless asked otherwise
 FPS = 20
@@ -165,6 +169,8 @@ def scene_from_result(result, *, fps: float = FPS, duration: float | None = None
     if t.size < 2:
         raise InputError("result", t.size, "has fewer than two output times: nothing to animate")
     qm, qs = _columns(result, "qm"), _columns(result, "qs")
+    jm: np.ndarray | None  # tip Jacobians, known for built-in kinematics only
+    js: np.ndarray | None
     if link_positions is None:
         mname, sname = sc.get("master", "paper-master"), sc.get("slave", "paper-slave")
         try:
@@ -377,11 +383,10 @@ class _Drawing:
         self.scene = scene
         panels = 2 if layout == "side-by-side" else 1
         height = 3.1 if panels == 2 else 3.6
-        kw = {"subplot_kw": {"projection": "3d"}} if scene.spatial else {}
-        fig, axes = plt.subplots(1, panels, figsize=(width if panels == 2 else width * 0.62, height), squeeze=False,
-                                 **kw)
+        fig, grid = plt.subplots(1, panels, figsize=(width if panels == 2 else width * 0.62, height), squeeze=False,
+                                 subplot_kw={"projection": "3d"} if scene.spatial else None)
         self.fig = fig
-        axes = list(axes[0])
+        axes = list(grid[0])
         lim = _limits(scene)
         scale = _arrow_scale(scene)
         views = [_View(ax, scene, lim, arrows_scale=scale) for ax in axes]
@@ -451,7 +456,8 @@ class _Frames:
         self._rc.__enter__()
         try:
             self.d = _Drawing(scene, layout)
-            canvas = self.d.fig.canvas
+            # figure_style() selects the Agg backend, whose canvas blits; Figure.canvas is typed as the base class
+            canvas = cast("FigureCanvasAgg", self.d.fig.canvas)
             canvas.draw()
             self.background = canvas.copy_from_bbox(self.d.fig.bbox)
         except BaseException:
@@ -464,7 +470,7 @@ class _Frames:
         from PIL import Image
 
         fig = self.d.fig
-        canvas = fig.canvas
+        canvas = cast("FigureCanvasAgg", fig.canvas)  # the Agg canvas (see __init__)
         canvas.restore_region(self.background)
         self.d.update(k)
         for a in self.d.artists():
@@ -539,11 +545,15 @@ def _write_mp4(fr: _Frames, idx: list[int], tmp: str, fps: float) -> None:
 
     im = fr.image(idx[0])
     w, h = im.size
-    cmd = [shutil.which("ffmpeg"), "-loglevel", "error", "-y", "-f", "rawvideo", "-pix_fmt", "rgb24", "-s", f"{w}x{h}",
+    ffmpeg = shutil.which("ffmpeg")
+    if ffmpeg is None:  # render_animation checked have_ffmpeg(); PATH changed since
+        raise CacError("ffmpeg not found on PATH: cannot write MP4 (write a .gif instead)")
+    cmd = [ffmpeg, "-loglevel", "error", "-y", "-f", "rawvideo", "-pix_fmt", "rgb24", "-s", f"{w}x{h}",
            "-r", f"{fps:g}", "-i", "-", "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2:color=white", "-c:v", "libx264",
            "-pix_fmt", "yuv420p", "-threads", "1", "-bitexact", "-map_metadata", "-1", "-f", "mp4", tmp]
     proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stderr=subprocess.PIPE)
     try:
+        assert proc.stdin is not None and proc.stderr is not None  # both opened as pipes
         proc.stdin.write(im.tobytes())
         for k in idx[1:]:
             proc.stdin.write(fr.image(k).tobytes())

@@ -123,13 +123,15 @@ def make_figures(result, out: Path, *, formats: tuple[str, ...] = ("png",), quic
 
         env = sc.get("environment", {})
         wall = ({"x": 0, "y": 1, "z": 2}[env.get("axis", "y")], float(env["position"])) if env.get("kind") == "wall" else None
+        pm: np.ndarray | None  # tip positions of master and slave, both or neither
+        ps: np.ndarray | None
         try:
             pm = link_positions_function(sc.get("master", "paper-master"))(qm)[:, :, -1]
             ps = link_positions_function(sc.get("slave", "paper-slave"))(qs)[:, :, -1]
         except Exception:  # a robot without planar link lengths: no end-effector figure from joint data
             pm = ps = None
         fig, axes = new_figure("page", ncols=2)
-        if pm is not None:
+        if pm is not None and ps is not None:
             plot_endeffector(list(axes[0]), t, pm, ps, wall=wall)
         fig.suptitle(title)
         written += save_figure(fig, out / "endeffector", formats)

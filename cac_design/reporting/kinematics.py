@@ -22,12 +22,12 @@ LinkPositions = Callable[[np.ndarray], np.ndarray]
 def planar_link_positions(lengths: Sequence[float], q: np.ndarray) -> np.ndarray:
     """Base, joints and tip of a planar chain: ``q`` (F, n) → (F, 2, n + 1), base at the origin."""
     q = np.atleast_2d(np.asarray(q, dtype=float))
-    lengths = np.asarray(lengths, dtype=float)
-    if q.shape[1] != lengths.size:
-        raise InputError("q", q.shape, f"needs {lengths.size} joint angles per row")
+    lens = np.asarray(lengths, dtype=float)
+    if q.shape[1] != lens.size:
+        raise InputError("q", q.shape, f"needs {lens.size} joint angles per row")
     phi = np.cumsum(q, axis=1)  # absolute link angles
-    seg = np.stack([lengths * np.cos(phi), lengths * np.sin(phi)], axis=1)  # (F, 2, n)
-    out = np.zeros((q.shape[0], 2, lengths.size + 1))
+    seg = np.stack([lens * np.cos(phi), lens * np.sin(phi)], axis=1)  # (F, 2, n)
+    out = np.zeros((q.shape[0], 2, lens.size + 1))
     out[:, :, 1:] = np.cumsum(seg, axis=2)
     return out
 
@@ -35,10 +35,10 @@ def planar_link_positions(lengths: Sequence[float], q: np.ndarray) -> np.ndarray
 def planar_jacobian(lengths: Sequence[float], q: np.ndarray) -> np.ndarray:
     """Tip position Jacobian of a planar chain: ``q`` (F, n) → (F, 2, n)."""
     q = np.atleast_2d(np.asarray(q, dtype=float))
-    lengths = np.asarray(lengths, dtype=float)
+    lens = np.asarray(lengths, dtype=float)
     phi = np.cumsum(q, axis=1)
-    dx = -lengths * np.sin(phi)
-    dy = lengths * np.cos(phi)
+    dx = -lens * np.sin(phi)
+    dy = lens * np.cos(phi)
     # column j: sum over links k >= j
     jx = np.cumsum(dx[:, ::-1], axis=1)[:, ::-1]
     jy = np.cumsum(dy[:, ::-1], axis=1)[:, ::-1]

@@ -148,6 +148,7 @@ def unicode_sup(text: str) -> str:
 def _attach(latex: str, sub: str) -> str:
     """Append subscript ``sub`` to a LaTeX symbol that may already carry ``_x`` or ``^X``."""
     m = re.fullmatch(r"(.*?)(?:_\{?([^{}^]*)\}?)?(\^\{?[^{}]*\}?)?", latex)
+    assert m is not None  # every group is optional or ``.*?``: any one-line symbol matches
     base, old, sup = m.group(1), m.group(2), m.group(3) or ""
     inner = (old or "") + sub
     return f"{base}_{{{inner}}}{sup}"

@@ -135,7 +135,14 @@ _OPS = sorted(["...", "||", "<=>", "<=", ">=", "!=", "->", "=>", "..", "**", "="
                "^", "~", "…", "∞", "≡", "∂", "∇", "⊂", "∉", "≪", "≫", "∝"], key=len, reverse=True)
 
 
-def _classify_ident(m: re.Match) -> _Tok:
+def _ident_match(text: str) -> re.Match[str]:
+    """The ``_IDENT`` match of an ident or func token's text (the tokenizer makes those from ``_IDENT`` matches)."""
+    m = _IDENT.fullmatch(text)
+    assert m is not None, f"not an identifier: {text!r}"
+    return m
+
+
+def _classify_ident(m: re.Match[str]) -> _Tok:
     base, digits, suf = m["base"], m["digits"], m["suf"]
     text = m.group(0)
     if base in GREEK or (len(base) == 1 and base in _GREEK_LATEX):
@@ -214,6 +221,7 @@ def _tokenize(text: str) -> list[_Tok]:
         if ch.isalpha() and ch.isascii() or ch in _GREEK_LATEX:
             w = _WORD.match(text, i) if ch.isascii() else None
             m = _IDENT.match(text, i)
+            assert m is not None  # ch is an ASCII letter or a Greek letter, which _IDENT's base matches
             tok = _classify_ident(m)
             if w and tok.kind == "word" and w.end() > m.end():  # hyphenated or possessive word: prose
                 toks.append(_Tok("word", w.group(0)))
@@ -361,7 +369,7 @@ def _process(run: list[_Tok], out: list) -> None:
                                                    and run[1].kind in ("num", "ident", "func", "open", "atom", "op"))
                     )):
         lead.append(run.pop(0))
-    tail = []
+    tail: list[_Tok] = []
     while run and (run[-1].kind in ("ws", "punct", "open") or _is_binary_op(run[-1])):
         tail.insert(0, run.pop())
     for t in lead:
@@ -416,7 +424,7 @@ def _emit(run: list[_Tok], out: list) -> None:
         return
     if len(core) == 1:
         t = core[0]
-        if t.kind == "func" and not _IDENT.fullmatch(t.text)["suf"]:
+        if t.kind == "func" and not _ident_match(t.text)["suf"]:
             out.append(("text", run))
             return
         if t.kind == "ident" and not _math_alone(t):
@@ -509,12 +517,12 @@ def _ident_parts(t: _Tok) -> tuple[str, str, list[str], list[str]]:
         return lx, un, subs, sups
     try:
         lx, un, _unit = column_symbol(t.text)
-        if t.kind == "ident" and not _IDENT.fullmatch(t.text)["suf"] and len(_IDENT.fullmatch(t.text)["base"]) > 1 \
-                and t.text not in GREEK and _IDENT.fullmatch(t.text)["base"] not in ("dq", "ddq"):
+        if t.kind == "ident" and not _ident_match(t.text)["suf"] and len(_ident_match(t.text)["base"]) > 1 \
+                and t.text not in GREEK and _ident_match(t.text)["base"] not in ("dq", "ddq"):
             return lx, un, [], []
     except KeyError:
         pass
-    m = _IDENT.fullmatch(t.text)
+    m = _ident_match(t.text)
     base = m["base"]
     if base in GREEK:
         name = "varepsilon" if base in ("eps", "epsilon") else base
@@ -605,7 +613,7 @@ def _math_latex(run: list[_Tok]) -> str:
         elif t.kind == "ident":
             out.append(_ident_latex(t))
         elif t.kind == "func":
-            m = _IDENT.fullmatch(t.text)
+            m = _ident_match(t.text)
             base = m["base"]
             if base == "sqrt" and nxt is not None and nxt.kind == "open":
                 end = _match_close(run, k + 1)
@@ -675,7 +683,7 @@ def _math_unicode(run: list[_Tok]) -> str:
         elif t.kind == "ident":
             out.append(_ident_unicode(t))
         elif t.kind == "func":
-            m = _IDENT.fullmatch(t.text)
+            m = _ident_match(t.text)
             base = m["base"]
             s = _FUNC_UNICODE.get(base, base)
             subs = [v for kind, v in _split_suffix(m["suf"]) if kind == "sub"]

@@ -127,7 +127,8 @@ def figure_style(quick: bool = False) -> Iterator[None]:
     level = ft.level
     ft.setLevel(logging.ERROR)
     try:
-        with matplotlib.rc_context({**RC, **(QUICK_RC if quick else {})}):
+        # matplotlib's stubs type the keys as a Literal of its rcParams names; RC's are plain str
+        with matplotlib.rc_context({**RC, **(QUICK_RC if quick else {})}):  # type: ignore[dict-item]
             yield
     finally:
         ft.setLevel(level)
