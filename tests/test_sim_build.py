@@ -87,7 +87,10 @@ def test_corrupt_kernel_library_is_rebuilt(tmp_path, count_builds):
     blocks._LOADED.clear()
     (entry,) = [p for p in (tmp_path / "blocks").iterdir() if not p.name.startswith(".")]
     (so,) = entry.glob("kernels-*.so")
-    so.write_bytes(so.read_bytes()[: so.stat().st_size // 3])  # a truncated library
+    # a truncated library on disk (written beside and renamed over it: the copy mapped into this process stays valid)
+    cut = so.with_suffix(".cut")
+    cut.write_bytes(so.read_bytes()[: so.stat().st_size // 3])
+    os.replace(cut, so)
     r2 = simulate(A, cache_dir=tmp_path)
     assert count_builds["kernels"] == 2 and cache.verify(entry)
     np.testing.assert_array_equal(r1.data, r2.data)
@@ -164,7 +167,8 @@ def test_wrong_sizes_are_input_errors_at_validate(tmp_path, capsys):
 @pytest.mark.slow
 @needs_cc
 def test_a_long_build_says_so_on_a_non_terminal_stderr(tmp_path):
-    env = dict(os.environ, CAC_DESIGN_CACHE=str(tmp_path / "cache"))
+    # the notice threshold is 1 s; 0 here so that the test does not depend on how fast this machine compiles
+    env = dict(os.environ, CAC_DESIGN_CACHE=str(tmp_path / "cache"), CAC_DESIGN_NOTICE_AFTER="0")
     p = subprocess.run([sys.executable, "-m", "cac_design.cli", "simulate", "--scenario", "A", "--out",
                         str(tmp_path / "o"), "--no-figures"], capture_output=True, text=True, env=env, timeout=600)
     assert p.returncode == 0, p.stderr

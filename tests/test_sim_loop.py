@@ -82,8 +82,10 @@ def test_compiled_engine_matches_python_engine(models, ctl, kw):
     rc = simulate(sc, models=models, compile=True, **kw)
     rp = simulate(sc, models=models, compile=False, **kw)
     assert rc.summary["integrator"]["engine"] == "compiled" and rp.summary["integrator"]["engine"] == "python"
-    # the same algorithm: the step sequences agree up to a rounding-level decision (err ≈ 1, a retaken event step)
-    assert abs(rc.summary["integrator"]["steps"] - rp.summary["integrator"]["steps"]) <= 3
+    # the same algorithm: the step sequences agree up to rounding-level decisions (an error estimate ≈ 1 that
+    # one engine accepts and the other retakes), so the counts agree to a fraction of a percent, not exactly
+    ic, ip = rc.summary["integrator"], rp.summary["integrator"]
+    assert abs(ic["steps"] - ip["steps"]) <= max(3, 0.005 * ip["steps"]), (ic, ip)
     assert rc.summary["contact_events"] and len(rc.summary["contact_events"]) == len(rp.summary["contact_events"])
     assert np.abs(rc.data - rp.data).max() < 1e-7 * (1 + np.abs(rp.data).max())
 

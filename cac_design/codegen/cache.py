@@ -30,8 +30,16 @@ from pathlib import Path
 log = logging.getLogger("cac_design")
 
 MANIFEST = "manifest.json"
-#: a build that takes longer than this says so (what is being built, then how long it took)
+#: a build that takes longer than this says so (what is being built, then how long it took);
+#: ``$CAC_DESIGN_NOTICE_AFTER`` (seconds) overrides it, e.g. 0 to log every build
 NOTICE_AFTER_S = 1.0
+
+
+def _notice_after() -> float:
+    try:
+        return float(os.environ.get("CAC_DESIGN_NOTICE_AFTER", NOTICE_AFTER_S))
+    except ValueError:
+        return NOTICE_AFTER_S
 
 _PKG = Path(__file__).resolve().parent.parent
 
@@ -114,7 +122,8 @@ class Notice:
         self.what = what
         self.t0 = time.perf_counter()
         self.said = False
-        self.timer = threading.Timer(NOTICE_AFTER_S, self._say)
+        self.after = _notice_after()
+        self.timer = threading.Timer(self.after, self._say)
         self.timer.daemon = True
 
     def _say(self):
@@ -128,7 +137,7 @@ class Notice:
     def __exit__(self, *exc):
         self.timer.cancel()
         dt = time.perf_counter() - self.t0
-        if self.said or dt > NOTICE_AFTER_S:
+        if self.said or dt > self.after:
             if not self.said:
                 log.info("building %s ...", self.what)
             log.info("built %s in %.1f s", self.what, dt)

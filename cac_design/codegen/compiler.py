@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import os
 import shutil
 import subprocess
@@ -36,7 +37,12 @@ def extra_flags() -> tuple[str, ...]:
 
 
 def compiler_id() -> str:
-    """What identifies the compiler in cache keys (path and version line)."""
+    """What identifies the compiler in cache keys (path and version line); one ``--version`` call per process."""
+    return _compiler_id(os.environ.get("CC", ""), os.environ.get("PATH", ""), extra_flags())
+
+
+@functools.lru_cache(maxsize=8)
+def _compiler_id(_cc_env: str, _path: str, _extra: tuple[str, ...]) -> str:
     cc = compiler()
     if cc is None:
         return "none"

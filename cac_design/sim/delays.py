@@ -138,7 +138,8 @@ def _sinusoid_bounds(d: SinusoidDelay, horizon: float) -> DelayBounds:
         if i.size:
             lo, hi, t = tg[i - 1], tg[i + 1], tg[i].copy()
             for _ in range(30):
-                step = d._deriv(t, k + 1) / d._deriv(t, k + 2)
+                num, den = d._deriv(t, k + 1), d._deriv(t, k + 2)
+                step = np.divide(num, den, out=np.zeros_like(num), where=den != 0)
                 t = np.clip(t - step, lo, hi)
                 if np.all(np.abs(step) <= 1e-15 * (1.0 + np.abs(t))):
                     break

@@ -106,18 +106,28 @@ def propagated_breakpoints(base, Tm, Ts, t_end) -> list[float]:
     for b in list(out):
         for T in (Tm, Ts):
             def g(t, T=T, b=b):
-                return t - float(T.value(np.array([t]))[0]) - b
+                v, d, _ = T.eval3(np.array([t]))
+                return float(t - v[0] - b), float(1.0 - d[0])
             lo, hi = b, b + 2.0 + float(T.value(np.array([b]))[0]) * 4
-            if g(lo) < 0 < g(hi):
-                while hi - lo > 1e-13 * max(1.0, hi):
-                    mid = 0.5 * (lo + hi)
-                    if g(mid) < 0:
-                        lo = mid
-                    else:
-                        hi = mid
-                tb = 0.5 * (lo + hi)
-                if tb < t_end:
-                    out.add(tb)
+            if not (g(lo)[0] < 0 < g(hi)[0]):
+                continue
+            t = b + float(T.value(np.array([b]))[0])  # Newton from the arrival at a frozen delay, kept in [lo, hi]
+            for _ in range(60):
+                f, df = g(t)
+                if f < 0:
+                    lo = t
+                else:
+                    hi = t
+                step = f / df if df > 0 else np.inf
+                t_new = t - step
+                if not lo < t_new < hi:  # bisect where Newton would leave the bracket
+                    t_new = 0.5 * (lo + hi)
+                if abs(t_new - t) <= 1e-14 * max(1.0, abs(t)) or hi - lo <= 1e-13 * max(1.0, hi):
+                    t = t_new
+                    break
+                t = t_new
+            if t < t_end:
+                out.add(t)
     return sorted(out)
 
 
