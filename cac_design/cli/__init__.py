@@ -28,6 +28,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "simulate": ("cac_design.cli.simulate", "simulate the delayed master-slave loop"),
     "scenario": ("cac_design.cli.scenario", "show or validate simulation scenarios"),
     "reproduce": ("cac_design.cli.reproduce", "reproduce the paper end to end"),
+    "batch": ("cac_design.cli.batch", "Monte-Carlo batches, worst-case delays, certified-vs-observed maps (Dask)"),
 }
 
 

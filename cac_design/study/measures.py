@@ -1,0 +1,251 @@
+"""What one run of a study reports: its measures (a table row) and its observed behaviour.
+
+The measures are those of a single simulation (:mod:`cac_design.sim.measure`, the same formulas from
+:mod:`cac_design.analysis.metrics` on the same 1 ms grid of the dense output, so a batch's Δ_p equals
+``simulate(...).summary["Delta_J"]["Delta_p"]`` exactly), computed without the output grids a
+trajectory file needs.  The observed behaviour classifies the end of the run against the Theorem's
+limit (q_m − q_s → 0, q̇_m, q̇_s → 0):
+
+- ``settled``: in the second half of the quiet window (after the operator's force and its delayed echo
+  have ended) the synchronisation error ‖q_m − q_s‖∞ and the velocities ‖q̇_i‖∞ stay below
+  :attr:`ObservedCriteria.settle_q` and :attr:`ObservedCriteria.settle_v`;
+- ``growing``: the envelope of the synchronisation error or of the velocities over the second half of the
+  quiet window exceeds that over the first half by more than :attr:`ObservedCriteria.growth`: an
+  instability in progress, caught within the horizon;
+- ``bounded``: neither (still moving at the horizon, but not growing);
+- ``diverged``: the integrator stopped on a blow-up (a state beyond 10⁸) or a non-finite value;
+- ``failed``: the integrator stopped for a numerical reason (too many steps, step-size underflow, a
+  delayed-input iteration that did not converge): no verdict on the loop.
+
+Observed *unstable* means ``growing`` or ``diverged``; *stable* means ``settled``.  A finite horizon can
+only ever give evidence: a ``bounded`` run may settle later, and a slowly growing one may look bounded.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..analysis import metrics
+
+
+class Behaviour(enum.Enum):
+    """Observed behaviour of a run at the end of its horizon (see the module docstring).
+
+    Examples
+    --------
+    >>> Behaviour("growing").unstable, Behaviour.SETTLED.unstable, Behaviour.FAILED.decided
+    (True, False, False)
+    """
+
+    SETTLED = "settled"
+    BOUNDED = "bounded"
+    GROWING = "growing"
+    DIVERGED = "diverged"
+    FAILED = "failed"
+
+    @property
+    def unstable(self) -> bool:
+        return self in (Behaviour.GROWING, Behaviour.DIVERGED)
+
+    @property
+    def decided(self) -> bool:
+        """Whether the run says anything about the loop (a numerical failure does not)."""
+        return self is not Behaviour.FAILED
+
+    @property
+    def severity(self) -> int:
+        """Order of the verdicts for "the worst behaviour observed": settled < bounded < growing < diverged."""
+        return {"failed": -1, "settled": 0, "bounded": 1, "growing": 2, "diverged": 3}[self.value]
+
+
+def _why(default: Any, reason: str) -> Any:
+    return field(default=default, metadata={"reason": reason})
+
+
+@dataclass(frozen=True, kw_only=True)
+class ObservedCriteria:
+    """Thresholds of the observed behaviour and of the synchronisation time (each with its reason).
+
+    Examples
+    --------
+    >>> ObservedCriteria().growth, ObservedCriteria(settle_q=1e-4).settle_q
+    (1.5, 0.0001)
+    """
+
+    sync_tol: float = _why(1e-2, "synchronised when |q_m - q_s| <= 0.01 rad (0.57 deg) on every joint, and staying so")
+    settle_q: float = _why(1e-3, "settled: |q_m - q_s| <= 1e-3 rad at the end, two orders below the motion "
+                           "(~0.1-1 rad)")
+    settle_v: float = _why(1e-3, "settled: |dq| <= 1e-3 rad/s at the end")
+    growth: float = _why(1.5, "growing: the envelope rises by > 50 % from one half of the quiet window to the next; "
+                         "a decaying or steady oscillation stays below, an exponential instability above within "
+                         "a few periods")
+    floor: float = _why(1e-6, "envelopes are compared as (B + floor)/(A + floor): below the integrator's atol "
+                        "(1e-6) differences are noise")
+
+    def __post_init__(self) -> None:
+        from ..errors import InputError
+
+        for name in ("sync_tol", "settle_q", "settle_v", "floor"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise InputError(f"criteria.{name}", v, "must be a finite number > 0")
+        if not (math.isfinite(self.growth) and self.growth > 1.0):
+            raise InputError("criteria.growth", self.growth, "must be a finite number > 1")
+
+    def as_dict(self) -> dict:
+        import dataclasses
+
+        return {f.name: {"value": getattr(self, f.name), "reason": f.metadata.get("reason", "")}
+                for f in dataclasses.fields(self)}
+
+
+#: integrator failures that mean the loop's states ran away (the others are numerical)
+DIVERGENCE_KINDS = ("blowup", "nonfinite")
+
+
+def quiet_time(resolved) -> float:
+    """When the operator's force and its echo through the slower channel have ended (s); H/2 if it never ends."""
+    sc = resolved.scenario
+    H = sc.horizon
+    op = sc.operator
+    end = None
+    if op.kind == "pulse":
+        end = op.onset + op.duration
+    elif op.kind == "none" or sc.force_scale == 0.0 or op.amplitude == 0.0:
+        end = 0.0
+    elif op.kind == "recorded":
+        end = float(resolved.force.times[-1])
+    if end is None:
+        return 0.5 * H
+    echo = max(b.h for b in resolved.bounds)
+    t_q = end + echo
+    return t_q if t_q <= 0.75 * H else 0.5 * H
+
+
+def _envelope(tf: np.ndarray, y: np.ndarray, lo: float, hi: float) -> float:
+    m = (tf >= lo) & (tf <= hi)
+    return float(np.max(y[m])) if m.any() else math.nan
+
+
+def run_measures(built, sol, criteria: ObservedCriteria | None = None, *, dt: float | None = None) -> dict[str, Any]:
+    """The measures of an integrated run (a flat dict: one table row) and its :class:`Behaviour`.
+
+    Columns: ``status``, ``behaviour``, ``message``, ``t_final``, ``steps``; per joint ``Delta_p_i`` (the
+    paper's Δ_J, position part) and ``robust_i`` (the relative L¹ tracking error); ``rms_tracking`` (rad,
+    RMS over [0, H] of ‖q_m(t − T_m) − q_s(t)‖); ``max_sync_error`` (max over t and joints of
+    |q_m − q_s|); ``t_sync``; ``t_conv_m``, ``t_conv_s`` (‖θ̃‖/‖θ‖ below ``output.convergence_threshold``
+    for good); ``theta_err_m``, ``theta_err_s`` (final relative errors); ``lmin_Pd_m``, ``lmin_Pd_s``
+    (λ_min of the data part P_d at the end; proposed controller); ``growth`` (log of the larger envelope
+    ratio of the quiet window's halves; +inf when diverged); ``final_sync_error``, ``final_velocity``.
+    Integrals over a run that stopped early are NaN (they would cover a shorter horizon).  ``dt`` is the
+    grid (default ``output.metrics_dt``, the grid of :func:`cac_design.sim.measure.measure`; a coarser one
+    serves searches, which only rank runs).
+
+    Examples
+    --------
+    >>> import cac_design as cd
+    >>> from cac_design.sim.run import resolve, build, integrate
+    >>> b = build(resolve(cd.scenario("A")))
+    >>> row = run_measures(b, integrate(b))
+    >>> dj = cd.simulate(cd.scenario("A")).summary["Delta_J"]["Delta_p"]     # the same numbers as simulate()
+    >>> row["behaviour"], row["status"], row["Delta_p_1"] == dj[0]
+    ('settled', 'ok', True)
+    """
+    from ..sim.controllers import unpack_sym_np
+    from ..sim.run import failure_message
+
+    cr = criteria or ObservedCriteria()
+    r = built.resolved
+    sc = r.scenario
+    mm, ms = r.models
+    n = mm.dof
+    sl = built.slices
+    offs = built.system.offsets()
+    Tm, _ = r.delays
+    t_final = float(sol.t_final)
+    H = sc.horizon
+    ok = sol.status.value == "ok"
+    kind = sol.failure[0] if sol.failure is not None else None
+    # the same grid and formulas as cac_design.sim.measure
+    tf = np.arange(0.0, t_final + 1e-12, sc.output.metrics_dt if dt is None else dt)
+    if tf.size < 2:
+        tf = np.array([0.0, max(t_final, 1e-12)])
+    qi = np.arange(n)
+    h0, h1 = sol.histories
+    # one query per block (q, dq, θ̂ of each side: both blocks start with q, dq, then θ̂), one for the delayed q_m
+    th = np.arange(sl["th_m"].start, sl["th_m"].stop)
+    ths = np.arange(sl["th_s"].start - offs[1], sl["th_s"].stop - offs[1])
+    Xm = h0.evaluate(tf, np.r_[np.arange(2 * n), th])
+    Xs = h1.evaluate(tf, np.r_[np.arange(2 * n), ths])
+    qm_del = h0.evaluate(tf - Tm.value(tf), qi)
+    qm_f, qs_f = Xm[:, :n], Xs[:, :n]
+    dp = metrics.trapezoid(tf, metrics.delta_p(qm_del, qs_f))
+    rob = metrics.robust_tracking(tf, qm_del, qs_f)
+    track = float(np.sqrt(metrics.trapezoid(tf, np.sum((qm_del - qs_f) ** 2, axis=1)) / max(tf[-1], 1e-300)))
+    esync = np.max(np.abs(qm_f - qs_f), axis=1)
+    vel = np.maximum(np.max(np.abs(Xm[:, n:2 * n]), axis=1), np.max(np.abs(Xs[:, n:2 * n]), axis=1))
+    thm_true, ths_true = r.plant_theta
+    em = metrics.parameter_error(Xm[:, 2 * n:], thm_true) / np.linalg.norm(thm_true)
+    es = metrics.parameter_error(Xs[:, 2 * n:], ths_true) / np.linalg.norm(ths_true)
+    thr = sc.output.convergence_threshold
+    row: dict[str, Any] = {"status": sol.status.value, "message": failure_message(built, sol), "t_final": t_final,
+                           "steps": int(sol.stats["steps"])}
+    for tag, b in zip(("m", "s"), r.bounds):  # the delays' bounds measured on the horizon
+        row[f"h_{tag}_run"], row[f"d_{tag}_run"], row[f"T_min_{tag}_run"] = float(b.h), float(b.d), float(b.t_min)
+    nan = math.nan
+    for i in range(n):
+        row[f"Delta_p_{i + 1}"] = float(dp[i]) if ok else nan
+        row[f"robust_{i + 1}"] = float(rob[i]) if ok else nan
+    row["rms_tracking"] = track if ok else nan
+    row["max_sync_error"] = float(np.max(esync))
+    tsync = metrics.convergence_time(tf, esync, cr.sync_tol)
+    tcm = metrics.convergence_time(tf, em, thr)
+    tcs = metrics.convergence_time(tf, es, thr)
+    row["t_sync"] = tsync if (ok and tsync is not None) else nan
+    row["t_conv_m"] = tcm if (ok and tcm is not None) else nan
+    row["t_conv_s"] = tcs if (ok and tcs is not None) else nan
+    row["theta_err_m"] = float(em[-1])
+    row["theta_err_s"] = float(es[-1])
+    if r.controller.kind == "cac":
+        xm = h0.evaluate(np.array([t_final]))[0]
+        xs = h1.evaluate(np.array([t_final]))[0]
+        pm, ps = mm.n_params, ms.n_params
+        row["lmin_Pd_m"] = float(np.linalg.eigvalsh(unpack_sym_np(xm[sl["Pd_m"]][None, :], pm)[0])[0])
+        xs_pd = xs[sl["Pd_s"].start - offs[1]:sl["Pd_s"].stop - offs[1]]
+        row["lmin_Pd_s"] = float(np.linalg.eigvalsh(unpack_sym_np(xs_pd[None, :], ps)[0])[0])
+    else:
+        row["lmin_Pd_m"] = row["lmin_Pd_s"] = nan
+    # behaviour
+    t_q = quiet_time(r)
+    mid = 0.5 * (t_q + H)
+    a_e, b_e = _envelope(tf, esync, t_q, mid), _envelope(tf, esync, mid, H)
+    a_v, b_v = _envelope(tf, vel, t_q, mid), _envelope(tf, vel, mid, H)
+    row["final_sync_error"] = b_e if ok else nan
+    row["final_velocity"] = b_v if ok else nan
+    if ok:
+        f = cr.floor
+        ratios = [(b + f) / (a + f) for a, b in ((a_e, b_e), (a_v, b_v))]
+        growth = float(math.log(max(ratios)))
+        growing = any(rt > cr.growth and b > tol for rt, b, tol in
+                      zip(ratios, (b_e, b_v), (cr.settle_q, cr.settle_v)))
+        if b_e <= cr.settle_q and b_v <= cr.settle_v:
+            beh = Behaviour.SETTLED
+        elif growing:
+            beh = Behaviour.GROWING
+        else:
+            beh = Behaviour.BOUNDED
+    elif kind in DIVERGENCE_KINDS:
+        beh, growth = Behaviour.DIVERGED, math.inf
+    else:
+        beh, growth = Behaviour.FAILED, nan
+    row["growth"] = growth
+    row["behaviour"] = beh.value
+    return row
+
+
+__all__ = ["Behaviour", "DIVERGENCE_KINDS", "ObservedCriteria", "quiet_time", "run_measures"]

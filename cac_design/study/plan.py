@@ -1,0 +1,299 @@
+"""Drawing a batch: every run's complete scenario, decided before anything is integrated.
+
+The plan is made in the calling process, from the :class:`~.spec.BatchSpec` alone: sample i draws its delays,
+model error and force from ``default_rng([seed, i, aspect])`` (aspects: 0 the master's channel, 1 the
+slave's, 2 the parameters, 3 the force), so it is the same draw at every point of the gain grid and
+whatever the number of runs, the chunking or the executor.  A run is a :class:`RunRecipe`: a complete
+:class:`~cac_design.spec.scenario.Scenario` (its TOML replays the run with ``cac-design simulate``; a
+recorded channel names the CSV file written beside it) plus the data of its recorded traces and the
+table columns known before it runs (gains, measured delay bounds, parameter factors, force settings,
+the LMI's verdict at the run's delays and gains).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError
+from ..spec.scenario import DelaySpec, OperatorSpec, PlantSpec, Scenario
+from .profiles import DelayBox, default_bounds, random_smooth_delay, resample_trace
+from .spec import GAIN_AXES, BatchSpec, ParameterVariation, draw, grid_points
+
+CHANNELS = (("delay_master", "m"), ("delay_slave", "s"))
+#: aspects of a sample's random streams
+ASPECT_DELAY_M, ASPECT_DELAY_S, ASPECT_PARAMS, ASPECT_FORCE = 0, 1, 2, 3
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class RunRecipe:
+    """One run of a batch: its scenario, its recorded traces' data, its table columns known in advance."""
+
+    run: int
+    point: int
+    sample: int
+    scenario: Scenario
+    traces: dict[str, tuple[tuple[float, ...], tuple[float, ...]]] = field(default_factory=dict)
+    info: dict[str, Any] = field(default_factory=dict)
+
+
+def trace_file(key: str) -> str:
+    """The file name a run's recorded channel refers to (written beside its scenario on export)."""
+    return f"{key}.csv"
+
+
+def apply_gains(sc: Scenario, point: dict[str, float]) -> Scenario:
+    """The scenario with the gains of a grid point set on its controller's sides."""
+    if not point:
+        return sc
+    which = "cac" if sc.controller == "cac" else "baseline"
+    spec = getattr(sc, which)
+    sides = {"master": {}, "slave": {}}  # type: dict[str, dict[str, float]]
+    for name, value in point.items():
+        fld, on = GAIN_AXES[name]
+        for side in on:
+            sides[side][fld] = value
+    try:
+        new = dataclasses.replace(spec, **{side: dataclasses.replace(getattr(spec, side), **vals)
+                                           for side, vals in sides.items() if vals})
+    except InputError as e:
+        raise InputError("grid", point, f"{e.field}: {e.reason}") from None
+    return dataclasses.replace(sc, **{which: new})
+
+
+# ------------------------------------------------------------------------------------------------
+# model error
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class ThetaSampler:
+    """Draws one side's true θ: physical parameters perturbed and θ re-evaluated, or θ perturbed directly."""
+
+    mode: str
+    spread: float
+    nominal: np.ndarray
+    names: tuple[str, ...]  # perturbed quantities (physical parameter names, or θ names)
+    values: np.ndarray  # their nominal values
+    fixed: dict[str, float] = field(default_factory=dict)  # physical parameters that are not perturbed
+    theta_fn: Any = None  # physical: θ(**params)
+
+    def sample(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        """(θ, factors): factors ~ U(1 − spread, 1 + spread), one per perturbed quantity."""
+        f = rng.uniform(1.0 - self.spread, 1.0 + self.spread, len(self.names))
+        if self.mode == "theta":
+            return self.nominal * f, f
+        vals = dict(self.fixed)
+        vals.update({n: float(v) for n, v in zip(self.names, self.values * f)})
+        return np.asarray(self.theta_fn(**vals), float).ravel(), f
+
+
+def _robot_ref(sc: Scenario, key: str, base_dir: Path | None) -> Any:
+    ref = getattr(sc, key)
+    if isinstance(ref, str) and base_dir is not None and not Path(ref).is_absolute() and (base_dir / ref).is_file():
+        return str(base_dir / ref)
+    return ref
+
+
+def theta_sampler(sc: Scenario, key: str, model: Any, var: ParameterVariation, base_dir: Path | None) -> ThetaSampler:
+    """The sampler of one side (``key`` = ``"master"`` or ``"slave"``); physical mode derives the robot once."""
+    nominal = np.asarray(model.theta, float)
+    if var.mode == "theta":
+        return ThetaSampler(mode="theta", spread=var.spread, nominal=nominal, names=tuple(model.theta_names),
+                            values=nominal)
+    import sympy as sp
+
+    from ..symbolic.model import derive
+
+    try:
+        dm = derive(_robot_ref(sc, key, base_dir))
+    except Exception as exc:  # a robot without a symbolic description of its physical parameters
+        raise InputError("parameters.mode", "physical", f"the {key}'s physical parameters are not available "
+                         f"({type(exc).__name__}: {exc}); use mode 'theta'") from None
+    kin = set().union(*(e.free_symbols for e in (dm.fk, dm.J)))
+    params = list(dm.params)
+    free = [p for p in params if p not in kin]
+    if not free:
+        raise InputError("parameters.mode", "physical", f"every physical parameter of the {key} enters its "
+                         "kinematics (compiled into the simulator); use mode 'theta'")
+    fn = sp.lambdify(params, [sp.sympify(t).subs(dm.g, dm.values[dm.g]) for t in dm.theta], "math")
+
+    def theta_fn(**kw: float) -> list[float]:
+        return fn(*[kw[p.name] for p in params])
+
+    fixed = {p.name: float(dm.values[p]) for p in params if p in kin}
+    vals = np.array([float(dm.values[p]) for p in free])
+    th0 = np.asarray(theta_fn(**fixed, **{p.name: float(v) for p, v in zip(free, vals)}), float)
+    if th0.shape != nominal.shape or not np.allclose(th0, nominal, rtol=1e-9, atol=1e-12):
+        raise InputError("parameters.mode", "physical", f"the {key}'s θ re-evaluated from its physical parameters "
+                         f"({th0.tolist()}) differs from its model's ({nominal.tolist()}); use mode 'theta'")
+    return ThetaSampler(mode="physical", spread=var.spread, nominal=nominal, names=tuple(p.name for p in free),
+                        values=vals, fixed=fixed, theta_fn=theta_fn)
+
+
+# ------------------------------------------------------------------------------------------------
+# the plan
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class Plan:
+    """A drawn batch: the recipes in run order and what they were drawn from."""
+
+    spec: BatchSpec
+    recipes: tuple[RunRecipe, ...]
+    points: tuple[dict[str, float], ...]
+    boxes: tuple[DelayBox, DelayBox] | None
+    point_lmi: tuple[dict[str, Any], ...]  # the LMI for the box (h_i, d_i) at each grid point's gains
+    base_bounds: tuple[Any, Any]
+    samplers: dict[str, ThetaSampler]
+
+
+def _read_trace(path: str, base_dir: Path | None) -> tuple[np.ndarray, np.ndarray, str]:
+    from ..io import check_trace, read_two_column_csv
+
+    p = Path(path)
+    if not p.is_absolute() and base_dir is not None:
+        p = base_dir / p
+    t, v = read_two_column_csv(p, "delays.traces")
+    ta, va = check_trace(t, v, "delays.traces", str(p), "delay values")
+    if np.any(va < 0):
+        raise InputError("delays.traces", str(p), "delay values must be >= 0")
+    return ta, va, str(p)
+
+
+def _lmi(inputs: Any, **kw: Any) -> dict[str, Any]:
+    from ..analysis import check_lmi
+
+    x = dataclasses.replace(inputs, **kw)
+    res = check_lmi(x, "closed-form")
+    return {"lmi_feasible": res.status.value == "feasible", "lmi_margin": float(res.margin)}
+
+
+def make_plan(spec: BatchSpec) -> Plan:
+    """Draw every run of ``spec`` (raises :class:`~cac_design.errors.InputError` for bad input, before any run).
+
+    Examples
+    --------
+    >>> import cac_design as cd
+    >>> from cac_design.study.spec import BatchSpec
+    >>> plan = make_plan(BatchSpec(scenario=cd.scenario("A", horizon=5.0), runs=3, seed=4))
+    >>> len(plan.recipes), plan.recipes[1].scenario.delay_master.kind, round(plan.boxes[1].h, 12)
+    (3, 'sinusoids', 1.2)
+    """
+    from ..analysis import lmi_inputs_for
+    from ..sim.resolve import resolve
+
+    base_dir = Path(spec.base_dir) if spec.base_dir else None
+    base = resolve(spec.scenario, base_dir=base_dir)
+    sc0 = spec.scenario
+    H = sc0.horizon
+    models = base.models
+    dv, pv, fv = spec.delays, spec.parameters, spec.force
+    boxes = None
+    traces: list[tuple[np.ndarray, np.ndarray, str]] = []
+    if dv is not None and dv.kind != "scenario":
+        (hm, dm), (hs, ds) = (default_bounds(b) for b in base.bounds)
+        try:
+            boxes = (DelayBox(h=dv.h_m if dv.h_m is not None else hm, d=dv.d_m if dv.d_m is not None else dm,
+                              floor=dv.floor),
+                     DelayBox(h=dv.h_s if dv.h_s is not None else hs, d=dv.d_s if dv.d_s is not None else ds,
+                              floor=dv.floor))
+        except InputError as e:
+            raise InputError(f"delays.{e.field}", e.value, e.reason) from None
+        if dv.kind == "recorded":
+            traces = [_read_trace(p, base_dir) for p in dv.traces]
+            if len(traces) == 1:
+                traces = traces * 2
+    samplers: dict[str, ThetaSampler] = {}
+    if pv is not None:
+        for key, mf in zip(("master", "slave"), models):
+            if pv.sides in ("both", key):
+                samplers[key] = theta_sampler(sc0, key, mf, pv, base_dir)
+    points = grid_points(spec.gains)
+    point_scenarios = [apply_gains(sc0, pt) for pt in points]
+    lmi_base = [lmi_inputs_for(s, models=models, base_dir=base_dir) for s in point_scenarios]
+    point_lmi = []
+    for x in lmi_base:
+        if boxes is None:
+            bm, bs = base.bounds
+            point_lmi.append(_lmi(x, h_m=bm.h_global, h_s=bs.h_global, d_m=bm.d_global, d_s=bs.d_global))
+        else:
+            point_lmi.append(_lmi(x, h_m=boxes[0].h, h_s=boxes[1].h, d_m=boxes[0].d, d_s=boxes[1].d))
+    # the samples (drawn once, shared by every grid point)
+    samples = []
+    for i in range(spec.runs):
+        repl: dict[str, Any] = {}
+        tr: dict[str, tuple[tuple[float, ...], tuple[float, ...]]] = {}
+        info: dict[str, Any] = {}
+        bounds = list(base.bounds)
+        if boxes is not None and dv is not None:
+            for k, ((key, tag), box) in enumerate(zip(CHANNELS, boxes)):
+                rng = np.random.default_rng([spec.seed, i, k])
+                if dv.kind == "smooth":
+                    prof = random_smooth_delay(rng, box, H, harmonics=dv.harmonics, band=dv.band)
+                    repl[key] = DelaySpec(kind="sinusoids", offset=prof.offset, amplitudes=prof.amplitudes,
+                                          frequencies=prof.frequencies, phases=prof.phases) \
+                        if prof.amplitudes else DelaySpec(kind="constant", value=prof.offset)
+                    bounds[k] = prof.bounds(H)
+                else:
+                    t, v, src = traces[k]
+                    rs = resample_trace(rng, t, v, box, H, source=src)
+                    tr[key] = (rs.profile.times, rs.profile.values)
+                    repl[key] = DelaySpec(kind="recorded", file=trace_file(key))
+                    bounds[k] = rs.profile.bounds(H)
+                    info[f"trace_start_{tag}"] = rs.start
+                    info[f"trace_scale_{tag}"] = rs.scale
+        for (_, tag), b in zip(CHANNELS, bounds):
+            info[f"h_{tag}_run"] = float(b.h)
+            info[f"d_{tag}_run"] = float(b.d)
+            info[f"T_min_{tag}_run"] = float(b.t_min)
+        if samplers:
+            rng = np.random.default_rng([spec.seed, i, ASPECT_PARAMS])
+            plant = {}
+            for key, smp in samplers.items():
+                th, f = smp.sample(rng)
+                tag = key[0]
+                plant[f"theta_{key}"] = tuple(float(x) for x in th)
+                for name, fac in zip(smp.names, f):
+                    info[f"factor_{tag}_{name}"] = float(fac)
+                for j, x in enumerate(th):
+                    info[f"theta_{tag}_{j + 1}"] = float(x)
+            repl["plant"] = PlantSpec(**plant)
+        if fv is not None:
+            rng = np.random.default_rng([spec.seed, i, ASPECT_FORCE])
+            op = sc0.operator
+            kind = fv.kind or op.kind
+            if kind not in ("pulse", "step", "ramp", "sine"):
+                raise InputError("force.kind", kind, "the scenario's force is not a pulse, step, ramp or sine: "
+                                 "give the kind to draw")
+            vals: dict[str, Any] = {name: draw(rng, getattr(fv, name), getattr(op, name))
+                    for name in ("amplitude", "onset", "duration", "frequency", "phase", "rise_time")}
+            try:
+                repl["operator"] = OperatorSpec(kind=kind, direction=op.direction, **vals)
+            except InputError as e:
+                raise InputError(f"force.{e.field}", e.value, e.reason) from None
+            used = {"pulse": ("amplitude", "onset", "duration"), "step": ("amplitude", "onset"),
+                    "ramp": ("amplitude", "onset", "rise_time"), "sine": ("amplitude", "onset", "frequency", "phase")}
+            for name in used[kind]:
+                info[f"force_{name}"] = vals[name]
+        samples.append((repl, tr, info, bounds))
+    recipes = []
+    for g, (pt, scg, x) in enumerate(zip(points, point_scenarios, lmi_base)):
+        for i, (repl, tr, info, bounds) in enumerate(samples):
+            run = g * spec.runs + i
+            try:
+                sc = dataclasses.replace(scg, **repl, name=f"{sc0.name}-run{run:05d}") if repl else \
+                    dataclasses.replace(scg, name=f"{sc0.name}-run{run:05d}")
+            except InputError as e:  # pragma: no cover - every drawn profile is admissible by construction
+                raise InputError(f"run {run}.{e.field}", e.value, e.reason) from None
+            row = {"run": run, "point": g, "sample": i, **pt, **info}
+            bm, bs = bounds
+            hm, hs = max(bm.h, 1e-12), max(bs.h, 1e-12)  # the LMI needs h_i > 0
+            row.update(_lmi(x, h_m=hm, h_s=hs, d_m=bm.d, d_s=bs.d))
+            recipes.append(RunRecipe(run=run, point=g, sample=i, scenario=sc, traces=tr, info=row))
+    return Plan(spec=spec, recipes=tuple(recipes), points=tuple(points), boxes=boxes, point_lmi=tuple(point_lmi),
+                base_bounds=tuple(base.bounds), samplers=samplers)
+
+
+__all__ = ["Plan", "RunRecipe", "ThetaSampler", "apply_gains", "make_plan", "theta_sampler", "trace_file"]
