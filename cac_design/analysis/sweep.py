@@ -1,10 +1,8 @@
-"""Sweeps of the LMI margin over grids of h_i, d_i, k_i, λ_i, ρ_i^M: closed form (vectorised) and/or SDP (parallel)."""
+"""Sweeps of the LMI margin over grids of h_i, d_i, k_i, λ_i, ρ_i^M: closed form (vectorised) and/or SDP (on Dask)."""
 
 from __future__ import annotations
 
 import math
-import multiprocessing as mp
-import os
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -144,10 +142,32 @@ def _grid(base: LmiInputs, axes: Sequence[tuple[str, np.ndarray]]) -> tuple[dict
     return cols, shape
 
 
-def _sdp_rows(args: tuple[np.ndarray, int, str]) -> tuple[int, list[tuple[Any, ...]]]:
-    rows, dof, form = args
-    from .lmi import check_lmi  # worker side
+#: SDP points per task: the sweep is cut into the same chunks whatever computes it (see :func:`_sdp_rows`)
+CHUNK_MAX = 250
+#: smallest SDP sweep worth a Dask LocalCluster (~3 s to start; a warm SDP solve takes ~2 ms): smaller sweeps
+#: run in this process, with the same chunks and so the same numbers
+PARALLEL_MIN_POINTS = 2000
 
+
+def _chunk_size(n: int) -> int:
+    """Points per task: a function of the sweep's size only (never of the number of workers)."""
+    return max(1, min(CHUNK_MAX, -(-n // 64)))
+
+
+def _sdp_rows(rows: np.ndarray, dof: int, form: str) -> tuple[int, list[tuple[Any, ...]]]:
+    """Solve one chunk of points.
+
+    Clarabel reuses the solver it set up for the first solve of a process (cvxpy's warm start keeps its
+    equilibration), so a point's SDP margin depends on that first point at the 1e-8 level.  Each chunk starts
+    from a fresh solver, so the chunk's numbers depend on the chunk alone: a sweep gives the same numbers in
+    this process and on any number of Dask workers.
+    """
+    from .lmi import check_lmi  # worker side
+    from .sdp import get_sdp
+
+    cache = getattr(get_sdp(dof).problem, "_solver_cache", None)  # compiled once per process, then re-solved
+    if isinstance(cache, dict):
+        cache.clear()
     out = []
     for r in rows:
         kw = dict(zip(POINT_COLUMNS, (float(v) for v in r)))
@@ -160,34 +180,26 @@ def _sdp_rows(args: tuple[np.ndarray, int, str]) -> tuple[int, list[tuple[Any, .
     return len(rows), out
 
 
-def _init_worker(dof: int) -> None:
-    from .sdp import get_sdp
-
-    get_sdp(dof)  # compile the parametric problem once per process
-
-
 def _run_sdp(cols: dict[str, np.ndarray], dof: int, form: str, jobs: int,
-             progress: Callable[[int], None] | None) -> dict[str, np.ndarray]:
+             progress: Callable[[int], None] | None, scheduler: str | None = None) -> dict[str, np.ndarray]:
     n = len(cols["h_m"])
     table = np.column_stack([cols[c] for c in POINT_COLUMNS])
-    jobs = max(1, min(int(jobs), os.cpu_count() or 1, n))
-    chunk = max(1, min(250, n // (jobs * 20) or 1))
+    chunk = _chunk_size(n)
     tasks = [(table[i:i + chunk], dof, form) for i in range(0, n, chunk)]
     results: list = []
-    if jobs == 1:
-        _init_worker(dof)
-        it = map(_sdp_rows, tasks)
-        for k, out in it:
+    parallel = scheduler is not None or (jobs > 1 and n >= PARALLEL_MIN_POINTS)
+    if not parallel:
+        for task in tasks:
+            k, out = _sdp_rows(*task)
             results.extend(out)
             if progress:
                 progress(k)
     else:
-        ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else mp.get_context()
-        with ctx.Pool(jobs, initializer=_init_worker, initargs=(dof,)) as pool:
-            for k, out in pool.imap(_sdp_rows, tasks):
+        from ..study.executors import DaskExecutor
+
+        with DaskExecutor(workers=jobs, scheduler=scheduler) as ex:
+            for _, out in ex.map(_sdp_rows, tasks, weights=[len(t[0]) for t in tasks], progress=progress):
                 results.extend(out)
-                if progress:
-                    progress(k)
     status, margin, max_eig, verified, dual = zip(*results) if results else ((),) * 5
     return {"status_sdp": np.array(status, dtype=object), "margin_sdp": np.array(margin, dtype=float),
             "max_eig": np.array(max_eig, dtype=float), "verified": np.array(verified, dtype=bool),
@@ -195,7 +207,7 @@ def _run_sdp(cols: dict[str, np.ndarray], dof: int, form: str, jobs: int,
 
 
 def run_sweep(base: LmiInputs, axes: Sequence[tuple[str, np.ndarray]], method: str = "both", jobs: int = 2,
-              progress: Callable[[int], None] | None = None) -> SweepResult:
+              progress: Callable[[int], None] | None = None, scheduler: str | None = None) -> SweepResult:
     """Evaluate the margin of Π (or Ξ, by ``base.form``) over the Cartesian product of ``axes``.
 
     Parameters
@@ -210,7 +222,11 @@ def run_sweep(base: LmiInputs, axes: Sequence[tuple[str, np.ndarray]], method: s
         or ``check_failed`` when the two margins differ by more than the SDP tolerance).  The closed-form
         paths also give ``h_max_equal``, the largest h_m = h_s at the point's gains and d_i.
     jobs
-        Processes for the SDP path (the problem is compiled once per process).
+        Worker processes of a Dask LocalCluster for the SDP path of sweeps of at least
+        :data:`PARALLEL_MIN_POINTS` points (smaller ones are faster in this process); the problem is compiled
+        once per process.  The numbers do not depend on ``jobs``.
+    scheduler
+        Address of a running Dask scheduler (``tcp://host:8786``) for the SDP path, instead of a LocalCluster.
     progress
         Called with the number of points just finished (the CLI passes a tqdm ``update``).
 
@@ -258,8 +274,10 @@ def run_sweep(base: LmiInputs, axes: Sequence[tuple[str, np.ndarray]], method: s
     if method in ("sdp", "both"):
         from .sdp import SDP_TOL, SOLVER_NAME, SOLVER_TOL
 
-        cols.update(_run_sdp(cols, base.dof, base.form.value, jobs, progress))
+        cols.update(_run_sdp(cols, base.dof, base.form.value, jobs, progress, scheduler))
         meta.update(solver=SOLVER_NAME, solver_tol=SOLVER_TOL, sdp_tol=SDP_TOL, jobs=jobs)
+        if scheduler is not None:
+            meta["scheduler"] = scheduler
         status = cols["status_sdp"].copy()
         if method == "both":
             tol = SDP_TOL * (1.0 + np.abs(cols["margin_closed_form"]))
@@ -283,4 +301,4 @@ def iter_points(result: SweepResult) -> Iterator[dict[str, Any]]:
         yield {k: result.columns[k][i] for k in keys}
 
 
-__all__ = ["AXES", "POINT_COLUMNS", "SweepResult", "iter_points", "parse_axis", "run_sweep"]
+__all__ = ["AXES", "PARALLEL_MIN_POINTS", "POINT_COLUMNS", "SweepResult", "iter_points", "parse_axis", "run_sweep"]

@@ -23,7 +23,8 @@ _FLAGS = {"h_m": ("hm", "h"), "h_s": ("hs", "h"), "d_m": ("dm", "d"), "d_s": ("d
 #: library field -> flag, for the fields that are not channel quantities
 _STATIC_FLAGS = {"dof": "--dof", "form": "--form", "method": "--method", "ratio": "--ratio", "sweep": "--sweep",
                  "jobs": "--jobs", "out": "--out", "master": "--master", "slave": "--slave", "scenario": "--scenario",
-                 "controller": "--controller", "delay_bounds": "--delay-bounds"}
+                 "controller": "--controller", "delay_bounds": "--delay-bounds", "scheduler": "--scheduler",
+                 "workers": "--jobs"}
 SINGLE_FILES = ("report.md", "report.tex", "result.json")  # as in cac_design.reporting.lmi_report
 SWEEP_FILES = ("sweep.csv", "sweep.json", "map.png", "map.pdf", "report.md", "report.tex")
 
@@ -85,7 +86,10 @@ def add_parser(p: argparse.ArgumentParser) -> None:
                    help="sweep an axis (h, hm, hs, d, dm, ds, k, km, ks, lam, lam_m, lam_s, rho_m, rho_s) over "
                         "start:stop:num or v1,v2,...; repeat for more axes")
     a.add_argument("--map-axes", default=None, metavar="X,Y", help="the two swept axes of the map (default: first two)")
-    a.add_argument("--jobs", type=int, default=2, help="processes for SDP sweeps (default 2)")
+    a.add_argument("--jobs", type=int, default=2, help="worker processes (a Dask LocalCluster) for SDP sweeps of "
+                   "2000 points or more (default 2; smaller sweeps run in this process, with the same numbers)")
+    a.add_argument("--scheduler", default=None, metavar="ADDR",
+                   help="address of a running Dask scheduler (tcp://host:8786) for the SDP path of sweeps")
     o = p.add_argument_group("output")
     o.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
     o.add_argument("--check", action="store_true", help="exit 3 unless the LMI is certified feasible (every point)")
@@ -256,7 +260,8 @@ def _run_sweep(args: argparse.Namespace, inputs: Any, axes: list[Any], src: dict
         n_points *= len(v)
     bar = _progress(n_points)
     try:
-        sweep = run_sweep(inputs, axes, method=args.method, jobs=args.jobs, progress=bar.update if bar else None)
+        sweep = run_sweep(inputs, axes, method=args.method, jobs=args.jobs, progress=bar.update if bar else None,
+                          scheduler=args.scheduler)
     finally:
         if bar:
             bar.close()

@@ -26,7 +26,7 @@ CSV_COLUMNS = ("index", "h_m", "h_s", "d_m", "d_s", "lmi_feasible", "lmi_margin"
                "witness", "category", "best_score", "evaluations", "failed_evaluations")
 #: marker and colour per observed behaviour
 MARKERS = {"settled": ("o", "#009E73"), "bounded": ("s", "#7F7F7F"), "growing": ("^", "#E69F00"),
-           "diverged": ("X", "#D55E00"), "failed": ("P", "#000000")}
+           "diverged": ("X", "#D55E00"), "failed": ("P", "#000000"), "undecided": ("P", "#000000")}
 _AXIS_TEXT = {"h": "h_m = h_s", "hm": "h_m", "hs": "h_s", "d": "d_m = d_s", "dm": "d_m", "ds": "d_s"}
 _AXIS_UNIT = {"h": "s", "hm": "s", "hs": "s", "d": "", "dm": "", "ds": ""}
 

@@ -43,6 +43,11 @@ def package_fingerprint() -> str:
     >>> fp.split(":")[0] == __import__("cac_design").__version__, len(fp.split(":")[1])
     (True, 64)
     """
+    return _fingerprint()
+
+
+def _fingerprint() -> str:
+    # what a worker reports (module-level, so that Dask sends it by reference and the worker's own package answers)
     from .. import __version__
     from ..codegen.cache import source_hash
 
@@ -94,6 +99,8 @@ class DaskExecutor:
         ``dask-kubernetes``, ``dask-cloudprovider``, ``dask-mpi``): any route that yields a scheduler address.
     threads_per_worker
         Threads per LocalCluster worker (1: the engine is single-threaded and holds the GIL while it runs).
+    timeout
+        Seconds to wait for the scheduler.
 
     Examples
     --------
@@ -104,7 +111,8 @@ class DaskExecutor:
 
     name = "dask"
 
-    def __init__(self, workers: int | None = None, scheduler: str | None = None, threads_per_worker: int = 1):
+    def __init__(self, workers: int | None = None, scheduler: str | None = None, threads_per_worker: int = 1,
+                 timeout: float = 20.0):
         if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
             raise InputError("workers", workers, "must be an integer >= 1")
         if scheduler is not None and (not isinstance(scheduler, str) or "://" not in scheduler):
@@ -112,6 +120,7 @@ class DaskExecutor:
         self.workers = workers if workers is not None else (os.cpu_count() or 1)
         self.scheduler = scheduler
         self.threads_per_worker = threads_per_worker
+        self.timeout = timeout
         self._client: Any = None
         self._cluster: Any = None
 
@@ -127,7 +136,7 @@ class DaskExecutor:
             self._client = Client(self._cluster)
         else:
             try:
-                self._client = Client(self.scheduler, timeout="20s")
+                self._client = Client(self.scheduler, timeout=f"{self.timeout}s")
             except (OSError, TimeoutError) as exc:
                 raise InputError("scheduler", self.scheduler, f"cannot connect ({exc})") from None
             n = len(self._client.scheduler_info().get("workers", {}))
@@ -144,7 +153,7 @@ class DaskExecutor:
 
     def _check_workers(self) -> None:
         mine = package_fingerprint()
-        theirs = self._client.run(package_fingerprint)
+        theirs = self._client.run(_fingerprint)
         bad = {w: fp for w, fp in theirs.items() if fp != mine}
         if bad:
             w, fp = next(iter(bad.items()))

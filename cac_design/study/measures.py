@@ -15,7 +15,13 @@ limit (q_m − q_s → 0, q̇_m, q̇_s → 0):
 - ``bounded``: neither (still moving at the horizon, but not growing);
 - ``diverged``: the integrator stopped on a blow-up (a state beyond 10⁸) or a non-finite value;
 - ``failed``: the integrator stopped for a numerical reason (too many steps, step-size underflow, a
-  delayed-input iteration that did not converge): no verdict on the loop.
+  delayed-input iteration that did not converge): no verdict on the loop;
+- ``undecided``: the horizon leaves no quiet window (the operator's force, or its echo through the slower
+  channel, lasts into the horizon's last quarter): no verdict either.
+
+The quiet window starts when a pulse (or a recorded force) has ended and its echo has crossed both
+channels; a force that never ends (step, ramp, sine) is judged over the second half of the horizon, under
+the force.
 
 Observed *unstable* means ``growing`` or ``diverged``; *stable* means ``settled``.  A finite horizon can
 only ever give evidence: a ``bounded`` run may settle later, and a slowly growing one may look bounded.
@@ -47,6 +53,7 @@ class Behaviour(enum.Enum):
     GROWING = "growing"
     DIVERGED = "diverged"
     FAILED = "failed"
+    UNDECIDED = "undecided"
 
     @property
     def unstable(self) -> bool:
@@ -54,13 +61,13 @@ class Behaviour(enum.Enum):
 
     @property
     def decided(self) -> bool:
-        """Whether the run says anything about the loop (a numerical failure does not)."""
-        return self is not Behaviour.FAILED
+        """Whether the run says anything about the loop (a numerical failure or a missing quiet window does not)."""
+        return self not in (Behaviour.FAILED, Behaviour.UNDECIDED)
 
     @property
     def severity(self) -> int:
         """Order of the verdicts for "the worst behaviour observed": settled < bounded < growing < diverged."""
-        return {"failed": -1, "settled": 0, "bounded": 1, "growing": 2, "diverged": 3}[self.value]
+        return {"failed": -1, "undecided": -1, "settled": 0, "bounded": 1, "growing": 2, "diverged": 3}[self.value]
 
 
 def _why(default: Any, reason: str) -> Any:
@@ -108,28 +115,90 @@ class ObservedCriteria:
 DIVERGENCE_KINDS = ("blowup", "nonfinite")
 
 
-def quiet_time(resolved) -> float:
-    """When the operator's force and its echo through the slower channel have ended (s); H/2 if it never ends."""
-    sc = resolved.scenario
-    H = sc.horizon
-    op = sc.operator
-    end = None
+#: the quiet window must be at least this fraction of the horizon
+QUIET_FRACTION = 0.25
+
+
+def force_end(scenario, force=None) -> float | None:
+    """When the operator's force ends for good (s): 0 without a force, None if it never ends (step, ramp, sine)."""
+    op = scenario.operator
+    if op.kind == "none" or scenario.force_scale == 0.0 or (op.kind != "recorded" and op.amplitude == 0.0):
+        return 0.0
     if op.kind == "pulse":
-        end = op.onset + op.duration
-    elif op.kind == "none" or sc.force_scale == 0.0 or op.amplitude == 0.0:
-        end = 0.0
-    elif op.kind == "recorded":
-        end = float(resolved.force.times[-1])
+        return op.onset + op.duration
+    if op.kind == "recorded":
+        return float(force.times[-1]) if force is not None else None
+    return None
+
+
+def quiet_time(scenario, h_max: float, force=None) -> float | None:
+    """Start of the quiet window: the force's end plus its echo ``h_max``; H/2 for a force that never ends;
+    None when fewer than :data:`QUIET_FRACTION` of the horizon would remain (no verdict possible)."""
+    H = scenario.horizon
+    end = force_end(scenario, force)
     if end is None:
         return 0.5 * H
-    echo = max(b.h for b in resolved.bounds)
-    t_q = end + echo
-    return t_q if t_q <= 0.75 * H else 0.5 * H
+    t_q = end + h_max
+    return t_q if t_q <= (1.0 - QUIET_FRACTION) * H else None
+
+
+def require_quiet_window(scenario, h_max: float, force=None) -> None:
+    """Raise :class:`~cac_design.errors.InputError` (naming ``scenario.horizon``) if no verdict is possible."""
+    if quiet_time(scenario, h_max, force) is None:
+        from ..errors import InputError
+
+        end = force_end(scenario, force) or 0.0
+        need = (end + h_max) / (1.0 - QUIET_FRACTION)
+        raise InputError("scenario.horizon", scenario.horizon,
+                         f"leaves no quiet window to judge the loop: the operator's force ends at {end:g} s and its "
+                         f"echo arrives by {end + h_max:g} s, so the horizon must be at least {need:.4g} s")
 
 
 def _envelope(tf: np.ndarray, y: np.ndarray, lo: float, hi: float) -> float:
     m = (tf >= lo) & (tf <= hi)
     return float(np.max(y[m])) if m.any() else math.nan
+
+
+def classify(t: np.ndarray, esync: np.ndarray, vel: np.ndarray, t_quiet: float | None, horizon: float,
+             criteria: ObservedCriteria, *, ok: bool = True,
+             failure: str | None = None) -> tuple[Behaviour, float, float, float]:
+    """The observed behaviour from the synchronisation error ‖q_m − q_s‖∞ and the speed max_i ‖q̇_i‖∞ on ``t``.
+
+    Returns (behaviour, growth, B_e, B_v): B_x is the envelope (maximum) of x over the second half of the quiet
+    window [t_quiet, horizon], A_x over its first half, and growth = log max_x (B_x + floor)/(A_x + floor)
+    (+∞ for a divergence, NaN for a numerical failure); ``t_quiet`` None means no quiet window (``undecided``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.linspace(0.0, 20.0, 2001)
+    >>> osc = np.abs(np.sin(3 * t))
+    >>> classify(t, 1e-2 * np.exp(0.3 * t) * osc, 0 * t, 6.0, 20.0, ObservedCriteria())[0].value
+    'growing'
+    >>> classify(t, 1e-2 * np.exp(-0.9 * t) * osc, 1e-3 * np.exp(-t), 6.0, 20.0, ObservedCriteria())[0].value
+    'settled'
+    >>> classify(t, 1e-2 * osc, 0 * t, 6.0, 20.0, ObservedCriteria())[0].value      # a steady oscillation
+    'bounded'
+    >>> classify(t, osc, osc, 6.0, 20.0, ObservedCriteria(), ok=False, failure="blowup")[0].value
+    'diverged'
+    """
+    if not ok:
+        if failure in DIVERGENCE_KINDS:
+            return Behaviour.DIVERGED, math.inf, math.nan, math.nan
+        return Behaviour.FAILED, math.nan, math.nan, math.nan
+    if t_quiet is None:
+        return Behaviour.UNDECIDED, math.nan, math.nan, math.nan
+    cr = criteria
+    mid = 0.5 * (t_quiet + horizon)
+    a_e, b_e = _envelope(t, esync, t_quiet, mid), _envelope(t, esync, mid, horizon)
+    a_v, b_v = _envelope(t, vel, t_quiet, mid), _envelope(t, vel, mid, horizon)
+    f = cr.floor
+    ratios = [(b + f) / (a + f) for a, b in ((a_e, b_e), (a_v, b_v))]
+    growth = float(math.log(max(ratios)))
+    growing = any(rt > cr.growth and b > tol for rt, b, tol in zip(ratios, (b_e, b_v), (cr.settle_q, cr.settle_v)))
+    if b_e <= cr.settle_q and b_v <= cr.settle_v:
+        return Behaviour.SETTLED, growth, b_e, b_v
+    return (Behaviour.GROWING if growing else Behaviour.BOUNDED), growth, b_e, b_v
 
 
 def run_measures(built, sol, criteria: ObservedCriteria | None = None, *, dt: float | None = None) -> dict[str, Any]:
@@ -221,31 +290,14 @@ def run_measures(built, sol, criteria: ObservedCriteria | None = None, *, dt: fl
     else:
         row["lmin_Pd_m"] = row["lmin_Pd_s"] = nan
     # behaviour
-    t_q = quiet_time(r)
-    mid = 0.5 * (t_q + H)
-    a_e, b_e = _envelope(tf, esync, t_q, mid), _envelope(tf, esync, mid, H)
-    a_v, b_v = _envelope(tf, vel, t_q, mid), _envelope(tf, vel, mid, H)
+    t_q = quiet_time(sc, max(b.h for b in r.bounds), r.force)
+    beh, growth, b_e, b_v = classify(tf, esync, vel, t_q, H, cr, ok=ok, failure=kind)
     row["final_sync_error"] = b_e if ok else nan
     row["final_velocity"] = b_v if ok else nan
-    if ok:
-        f = cr.floor
-        ratios = [(b + f) / (a + f) for a, b in ((a_e, b_e), (a_v, b_v))]
-        growth = float(math.log(max(ratios)))
-        growing = any(rt > cr.growth and b > tol for rt, b, tol in
-                      zip(ratios, (b_e, b_v), (cr.settle_q, cr.settle_v)))
-        if b_e <= cr.settle_q and b_v <= cr.settle_v:
-            beh = Behaviour.SETTLED
-        elif growing:
-            beh = Behaviour.GROWING
-        else:
-            beh = Behaviour.BOUNDED
-    elif kind in DIVERGENCE_KINDS:
-        beh, growth = Behaviour.DIVERGED, math.inf
-    else:
-        beh, growth = Behaviour.FAILED, nan
     row["growth"] = growth
     row["behaviour"] = beh.value
     return row
 
 
-__all__ = ["Behaviour", "DIVERGENCE_KINDS", "ObservedCriteria", "quiet_time", "run_measures"]
+__all__ = ["Behaviour", "DIVERGENCE_KINDS", "ObservedCriteria", "QUIET_FRACTION", "classify", "force_end",
+           "quiet_time", "require_quiet_window", "run_measures"]

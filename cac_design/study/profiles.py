@@ -151,13 +151,14 @@ def harmonic_delay(box: DelayBox, horizon: float, *, frequencies, phases, weight
         raise InputError("fill", fill, "must lie in [0, 1]")
     if not 0.0 <= level <= 1.0:
         raise InputError("level", level, "must lie in [0, 1]")
-    w = tuple(float(x) for x in weights)
-    om = tuple(float(x) for x in frequencies)
-    ph = tuple(float(x) for x in phases)
+    terms = [(float(a), float(o), float(p)) for a, o, p in zip(weights, frequencies, phases) if a != 0.0]
+    w, om, ph = (tuple(x) for x in zip(*terms)) if terms else ((), (), ())
     raw = SinusoidDelay(offset=0.0, amplitudes=w, frequencies=om, phases=ph)
     b = raw.bounds(horizon)
     s, c = _fit(b.t_min, b.h, b.d, box, fill, level)
-    if s == 0.0:  # a constant delay (no zero-amplitude terms: their bounds would be 0/0 in Newton's step)
+    if not w or s * max(abs(a) for a in w) < 1e-12 * box.h:
+        # a constant delay: a variation below 1e-12 h is none (and zero or denormal amplitudes would make the
+        # Newton steps of the bounds 0/0)
         prof = SinusoidDelay(offset=c)
     else:
         prof = SinusoidDelay(offset=c, amplitudes=tuple(s * a for a in w), frequencies=om, phases=ph)
@@ -233,8 +234,9 @@ def resample_trace(rng: np.random.Generator, times, values, box: DelayBox, horiz
                    source: str = "") -> Resampled:
     """A random window of length ``horizon`` of a recorded delay trace, fitted into ``box`` where needed.
 
-    The window starts at a knot drawn uniformly among those that leave a full window (the trace is
-    continued by reflection when it is shorter); its times are shifted to start at 0.  If the window
+    The window starts at a knot of the recording drawn uniformly (any but the last); where the recording
+    ends before the window does, it continues by reflection (forwards, backwards, …), which keeps it
+    continuous.  Its times are shifted to start at 0.  If the window
     leaves the box (PCHIP's exact bounds), its variation about its minimum is scaled by the largest
     s ≤ 1 that fits the rate d and the room h − floor, and the whole window shifted by the least amount
     that brings it inside; ``scale`` and ``shift`` record what was done (1 and 0 when nothing).
@@ -252,11 +254,10 @@ def resample_trace(rng: np.random.Generator, times, values, box: DelayBox, horiz
     if t.ndim != 1 or t.size < 2 or t.size != v.size or np.any(np.diff(t) <= 0) or not np.all(np.isfinite(v)):
         raise InputError("trace", source or "trace", "needs >= 2 rows of finite (t, T) with increasing t")
     tt, vv = _mirror_tile(t, v, horizon + (t[-1] - t[0]))
-    last_start = tt[-1] - horizon
-    starts = np.flatnonzero(tt <= last_start + 1e-12)
-    k = int(starts[rng.integers(starts.size)])
-    j = int(np.searchsorted(tt, tt[k] + horizon - 1e-12, side="left"))
-    j = min(j, tt.size - 1)
+    k = int(rng.integers(t.size - 1))  # the tiling spans the recording plus a horizon: every window is whole
+    j = min(int(np.searchsorted(tt, tt[k] + horizon, side="left")), tt.size - 1)
+    while j < tt.size - 1 and tt[j] - tt[k] < horizon:  # the shifted window covers [0, horizon] despite rounding
+        j += 1
     wt, wv = tt[k:j + 1] - tt[k], vv[k:j + 1].copy()
     prof, scale, shift = fit_trace(wt, wv, box, horizon, source=source)
     return Resampled(profile=prof, start=float(tt[k]), scale=scale, shift=shift)

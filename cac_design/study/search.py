@@ -181,7 +181,7 @@ def score(row: dict[str, Any], objective: str) -> float:
     beh = row.get("behaviour")
     if beh == Behaviour.DIVERGED.value:
         return math.inf
-    if beh == Behaviour.FAILED.value:
+    if beh is None or not Behaviour(beh).decided:
         return -math.inf
     v = row.get("growth" if objective == "growth" else "rms_tracking", math.nan)
     return float(v) if math.isfinite(v) else -math.inf

@@ -26,7 +26,7 @@ import numpy as np
 from ..errors import InputError
 from ..spec.scenario import Scenario
 from .executors import DaskExecutor, SerialExecutor
-from .measures import Behaviour, ObservedCriteria
+from .measures import Behaviour, ObservedCriteria, require_quiet_window
 from .profiles import DelayBox, default_bounds
 from .search import Design, SearchSettings, best_of, built_for, search_sequential, worst_behaviour
 from .worker import RunContext
@@ -65,7 +65,7 @@ def parse_map_axis(spec: str) -> tuple[str, tuple[float, ...]]:
 def category(lmi_feasible: bool, behaviour: str) -> str:
     """The map's verdict of a point (see :data:`CATEGORIES`)."""
     b = Behaviour(behaviour)
-    if b is Behaviour.FAILED:
+    if not b.decided:
         return "failed"
     if lmi_feasible:
         return "counterexample" if b.unstable else ("certified, stable" if b is Behaviour.SETTLED else
@@ -179,7 +179,7 @@ def stability_map(scenario: Scenario, axes: list[tuple[str, tuple[float, ...]]] 
     >>> import cac_design as cd
     >>> from cac_design.study import stability_map
     >>> from cac_design.study.search import SearchSettings
-    >>> m = stability_map(cd.scenario("A", horizon=8.0), [("h", (0.5, 3.0))],
+    >>> m = stability_map(cd.scenario("A", horizon=12.0), [("h", (0.5, 3.0))],
     ...                   settings=SearchSettings(restarts=2, local=1, local_starts=1, harmonics=1))
     >>> [bool(v) for v in m.column("lmi_feasible")], m.shape
     ([True, False], (2,))
@@ -216,6 +216,7 @@ def stability_map(scenario: Scenario, axes: list[tuple[str, tuple[float, ...]]] 
             for f_ in MAP_AXES[name]:
                 vals[f_] = float(m.ravel()[k])
         boxes_vals.append(vals)
+    require_quiet_window(base.scenario, max(max(v["h_m"], v["h_s"]) for v in boxes_vals), base.force)
     designs = []
     for k, v in enumerate(boxes_vals):
         try:

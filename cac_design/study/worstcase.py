@@ -20,7 +20,7 @@ import numpy as np
 from ..errors import InputError
 from ..spec.scenario import DelaySpec, Scenario
 from .executors import DaskExecutor, SerialExecutor, chunks
-from .measures import ObservedCriteria
+from .measures import ObservedCriteria, require_quiet_window
 from .plan import RunRecipe, trace_file
 from .profiles import DelayBox, default_bounds, fit_trace
 from .search import (
@@ -174,7 +174,7 @@ def worst_case_delays(scenario: Scenario, *, h_m: float | None = None, h_s: floa
     >>> import cac_design as cd
     >>> from cac_design.study import worst_case_delays
     >>> from cac_design.study.search import SearchSettings
-    >>> wc = worst_case_delays(cd.scenario("A", horizon=8.0), settings=SearchSettings(restarts=3, local=2))
+    >>> wc = worst_case_delays(cd.scenario("A", horizon=10.0), settings=SearchSettings(restarts=3, local=2))
     >>> len(wc.evaluations), wc.best["score"] >= max(e["score"] for e in wc.evaluations)
     (7, True)
     >>> wc.recorded_scenario.delay_master.kind, wc.replay["status"]
@@ -190,6 +190,7 @@ def worst_case_delays(scenario: Scenario, *, h_m: float | None = None, h_s: floa
     bdir = Path(base_dir) if base_dir else None
     base = resolve(scenario, base_dir=bdir)
     boxes = boxes_for(scenario, base.bounds, h_m=h_m, h_s=h_s, d_m=d_m, d_s=d_s, floor=floor)
+    require_quiet_window(base.scenario, max(b.h for b in boxes), base.force)
     ctx = RunContext(base_dir=base_dir, compile=compile, cache_dir=cache_dir, criteria=cr)
     design = Design(scenario=scenario, boxes=boxes, harmonics=st.harmonics, band=st.band, objective=st.objective,
                     criteria=cr)
