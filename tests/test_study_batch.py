@@ -109,7 +109,8 @@ def test_light_measures_equal_the_simulators(scenario):
 
 def test_recorded_traces_are_resampled_and_replayed(scenario, tmp_path):
     t = np.linspace(0.0, 4.0, 81)
-    (tmp_path / "net.csv").write_text("t,T\n" + "".join(f"{float(a)!r},{float(0.25 + 0.15 * np.sin(2 * a))!r}\n" for a in t))
+    v = 0.25 + 0.15 * np.sin(2 * t)
+    (tmp_path / "net.csv").write_text("t,T\n" + "".join(f"{float(a)!r},{float(b)!r}\n" for a, b in zip(t, v)))
     res = run_batch(scenario, runs=3, seed=2, delays=DelayVariation(kind="recorded", traces=("net.csv",)),
                     base_dir=str(tmp_path))
     assert set(res.column("status")) == {"ok"}

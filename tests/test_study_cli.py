@@ -11,7 +11,6 @@ import cac_design as cd
 from cac_design.cli import main
 
 
-
 @pytest.fixture()
 def config(tmp_path):
     """Scenario A with the operator's pulse on [1, 3] s (an 8 s horizon leaves a quiet window)."""

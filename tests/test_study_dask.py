@@ -91,9 +91,8 @@ def test_workers_of_another_build_are_refused(cluster, monkeypatch):
     from cac_design.study import executors
 
     monkeypatch.setattr(executors, "package_fingerprint", lambda: "0.0.0:" + "0" * 64)
-    with pytest.raises(InputError) as e:
-        with DaskExecutor(scheduler=cluster._cluster.scheduler_address):
-            pass
+    with pytest.raises(InputError) as e, DaskExecutor(scheduler=cluster._cluster.scheduler_address):
+        pass
     assert e.value.field == "scheduler" and "same version" in e.value.reason
 
 
@@ -104,7 +103,6 @@ def test_bad_executor_input_names_its_field():
     with pytest.raises(InputError) as e:
         DaskExecutor(scheduler="localhost")
     assert e.value.field == "scheduler"
-    with pytest.raises(InputError) as e:
-        with DaskExecutor(scheduler="tcp://127.0.0.1:9", timeout=1.0):
-            pass
+    with pytest.raises(InputError) as e, DaskExecutor(scheduler="tcp://127.0.0.1:9", timeout=1.0):
+        pass
     assert e.value.field == "scheduler" and "cannot connect" in e.value.reason

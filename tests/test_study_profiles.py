@@ -4,13 +4,19 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
+from hypothesis import given, settings, strategies as st
 
 from cac_design.errors import InputError
 from cac_design.sim.delays import RecordedDelay
-from cac_design.study.profiles import (DelayBox, HarmonicFamily, default_bounds, fit_trace, harmonic_delay,
-                                       random_smooth_delay, resample_trace)
+from cac_design.study.profiles import (
+    DelayBox,
+    HarmonicFamily,
+    default_bounds,
+    fit_trace,
+    harmonic_delay,
+    random_smooth_delay,
+    resample_trace,
+)
 
 H = 20.0
 #: an independent check: T and dT/dt on a 0.2 ms grid, compared with the box (rounding slack only)

@@ -218,8 +218,8 @@ def batch_doc(result, figures: bool = True):
                      + f" (margin {fmt(lmi['lmi_margin'], 3)})"])
     doc.table(heads, rows, caption="Observed behaviour of the runs per grid point.", align="rlrrrrrrrrl",
               notes="stable = the fraction that settled; LMI (box) = the closed-form verdict of the LMI for every "
-                    "delay in the box (h_i, d_i) at the point's gains. Errors (exceptions) count as failed; undecided: the "
-                    "horizon leaves no quiet window after the force.")
+                    "delay in the box (h_i, d_i) at the point's gains. Errors (exceptions) count as failed; "
+                    "undecided: the horizon leaves no quiet window after the force.")
     doc.section("Measures")
     for s in stats:
         if len(stats) > 1:
