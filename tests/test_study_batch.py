@@ -134,7 +134,7 @@ def test_failures_and_divergences_are_outcomes(scenario, monkeypatch):
     recipes = [plan.recipes[0], dataclasses.replace(plan.recipes[1], scenario=bad), plan.recipes[2]]
     rows = worker.simulate_chunk(recipes, worker.RunContext())
     assert [r["status"] for r in rows] == ["ok", "failed", "ok"]
-    assert rows[1]["behaviour"] == "diverged" and rows[0]["behaviour"] in ("settled", "bounded")
+    assert rows[1]["behaviour"] == "diverged" and rows[0]["behaviour"] in ("settled", "decaying", "bounded")
     assert rows[1]["status"] == "failed" and "blow-up" in rows[1]["message"] and math.isnan(rows[1]["Delta_p_1"])
     # an integrator limit is a numerical failure (no verdict on the loop)
     tight = dataclasses.replace(scenario, integrator=dataclasses.replace(scenario.integrator, max_steps=40))
@@ -161,7 +161,8 @@ def test_statistics_match_the_table(batch):
     assert [s["point"] for s in stats] == [0, 1]
     for s in stats:
         assert sum(s["behaviour"].values()) == s["runs"] == 5
-        assert s["fraction_stable"] == s["behaviour"]["settled"] / 5
+        assert s["fraction_stable"] == (s["behaviour"]["settled"] + s["behaviour"]["decaying"]) / 5
+        assert s["fraction_settled"] == s["behaviour"]["settled"] / 5
         pts = batch.column("point") == s["point"]
         x = batch.column("robust_1")[pts]
         assert s["measures"]["robust_1"]["median"] == pytest.approx(float(np.median(x)), rel=1e-15)

@@ -140,3 +140,21 @@ def test_batch_runs_on_a_local_cluster_match_serial(tmp_path, config):
     assert main(common + ["--serial", "--out", str(a)]) == 0
     assert main(common + ["--workers", "2", "--out", str(b)]) == 0
     assert (a / "runs.csv").read_text() == (b / "runs.csv").read_text()
+
+
+def test_the_readme_batch_tour_parses():
+    import re
+    import shlex
+    from pathlib import Path
+
+    from cac_design.cli import build_parser
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    start = readme.index("### `cac-design batch`")
+    block = re.search(r"```bash\n(.*?)```", readme[start:], re.S).group(1)
+    lines = [ln.split("#")[0].strip() for ln in block.splitlines() if ln.strip().startswith("cac-design")]
+    assert len(lines) >= 6
+    for ln in lines:
+        argv = shlex.split(ln)[1:]
+        ns = build_parser(only=argv[0]).parse_args(argv)
+        assert ns.command == argv[0]

@@ -25,7 +25,7 @@ FILES = ("map.csv", "map.json", "map.png", "map.pdf", "report.md", "report.tex")
 CSV_COLUMNS = ("index", "h_m", "h_s", "d_m", "d_s", "lmi_feasible", "lmi_margin", "own_behaviour", "behaviour",
                "witness", "category", "best_score", "evaluations", "failed_evaluations")
 #: marker and colour per observed behaviour
-MARKERS = {"settled": ("o", "#009E73"), "bounded": ("s", "#7F7F7F"), "growing": ("^", "#E69F00"),
+MARKERS = {"settled": ("o", "#009E73"), "decaying": ("D", "#56B4E9"), "bounded": ("s", "#7F7F7F"), "growing": ("^", "#E69F00"),
            "diverged": ("X", "#D55E00"), "failed": ("P", "#000000"), "undecided": ("P", "#000000")}
 _AXIS_TEXT = {"h": "h_m = h_s", "hm": "h_m", "hs": "h_s", "d": "d_m = d_s", "dm": "d_m", "ds": "d_s"}
 _AXIS_UNIT = {"h": "s", "hm": "s", "hs": "s", "d": "", "dm": "", "ds": ""}
@@ -147,20 +147,21 @@ def map_doc(m, figures: bool = True):
     n = len(m.points)
     doc.table(["category", "points", "%"], [[c, k, fmt(100.0 * k / n, 4)] for c, k in counts.items()],
               caption="Points by the LMI's verdict and the observed behaviour.", align="lrr",
-              notes="stable = settled by the horizon (|q_m − q_s| and |dq| below their tolerances); bounded = still "
-                    "moving but not growing; unstable = growing or diverged. A counterexample (certified, yet "
-                    "unstable) would contradict the Theorem.")
+              notes="stable = settled by the horizon (|q_m − q_s| and |dq| below their tolerances) or decaying "
+                    "(the envelopes falling by the growth factor); bounded = still moving, neither decaying nor "
+                    "growing; unstable = growing or diverged. A counterexample (certified, yet unstable) would "
+                    "contradict the Theorem.")
     cons = m.conservatism()
     if cons:
         other = [nm for nm, _ in m.axes[1:]]
         heads = [_AXIS_TEXT[o] for o in other] + [f"largest certified {_AXIS_TEXT[names[0]]}",
-                                                  f"settled up to {_AXIS_TEXT[names[0]]}",
-                                                  f"first unstable {_AXIS_TEXT[names[0]]}"]
-        rows = [[c[o] for o in other] + [c["certified_up_to"], c["settled_up_to"], c["first_unstable"]] for c in cons]
+                                                  "stable up to", "settled up to", "first unstable"]
+        rows = [[c[o] for o in other] + [c["certified_up_to"], c["stable_up_to"], c["settled_up_to"],
+                                         c["first_unstable"]] for c in cons]
         doc.table(heads, rows, caption=f"Conservatism along {_AXIS_TEXT[names[0]]}: the certificate against the "
                                        "observed behaviour.", align="r" * len(heads),
-                  notes="— : none on the grid. 'settled up to' is the largest value up to which every point of the "
-                        "line settled.")
+                  notes="— : none on the grid. 'stable up to' ('settled up to') is the largest value up to which "
+                        "every point of the line was observed stable (settled).")
     if figures:
         doc.figure("map", "The LMI's certified region (shaded, boundary: margin = 0) and the behaviour observed "
                           "under the worst delays found at every grid point (open markers: inherited from a smaller "
@@ -170,7 +171,7 @@ def map_doc(m, figures: bool = True):
     doc.items([f"settled: |q_m − q_s| ≤ {cr.settle_q:g} rad and |dq| ≤ {cr.settle_v:g} rad/s in the second half of "
                "the quiet window (after the operator's force and its echo)",
                f"growing: the envelope of |q_m − q_s| or |dq| rises by a factor > {cr.growth:g} from the first half "
-               "of the quiet window to the second",
+               "of the quiet window to the second; decaying: both fall by more than that factor",
                "diverged: the integrator stopped on a blow-up or a non-finite state; failed: it stopped for a "
                "numerical reason (no verdict)"])
     return doc

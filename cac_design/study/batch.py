@@ -62,7 +62,8 @@ class BatchResult:
         """Per grid point: its gains, run counts by status and behaviour, the fraction stable, the measures' quantiles.
 
         Quantiles are over the runs that reached the horizon (status ``ok``); ``fraction_stable`` is the
-        fraction of all runs that settled, ``fraction_unstable`` of those that grew or diverged.
+        fraction of all runs observed stable (settled or decaying), ``fraction_settled`` of those that settled,
+        ``fraction_unstable`` of those that grew or diverged.
         """
         pts = np.asarray([r["point"] for r in self.rows])
         out = []
@@ -83,7 +84,9 @@ class BatchResult:
                     stats[name] = _describe(x, int(ok.sum()))
             out.append({"point": g, "gains": dict(gains), "runs": n, "ok": int(ok.sum()),
                         "status": {s: int(np.sum(m & (status == s))) for s in sorted(set(status[m]))},
-                        "behaviour": counts, "fraction_stable": counts["settled"] / n if n else math.nan,
+                        "behaviour": counts,
+                        "fraction_stable": (counts["settled"] + counts["decaying"]) / n if n else math.nan,
+                        "fraction_settled": counts["settled"] / n if n else math.nan,
                         "fraction_unstable": (counts["growing"] + counts["diverged"]) / n if n else math.nan,
                         "lmi_box": self.plan.point_lmi[g], "measures": stats})
         return out

@@ -9,10 +9,13 @@ limit (q_m − q_s → 0, q̇_m, q̇_s → 0):
 - ``settled``: in the second half of the quiet window (after the operator's force and its delayed echo
   have ended) the synchronisation error ‖q_m − q_s‖∞ and the velocities ‖q̇_i‖∞ stay below
   :attr:`ObservedCriteria.settle_q` and :attr:`ObservedCriteria.settle_v`;
+- ``decaying``: not settled, but each envelope (the synchronisation error's and the velocities') that is
+  not yet below its tolerance is, over the second half of the quiet window, below its value over the first
+  half divided by :attr:`ObservedCriteria.growth`: converging, more slowly than the horizon shows;
 - ``growing``: the envelope of the synchronisation error or of the velocities over the second half of the
   quiet window exceeds that over the first half by more than :attr:`ObservedCriteria.growth`: an
   instability in progress, caught within the horizon;
-- ``bounded``: neither (still moving at the horizon, but not growing);
+- ``bounded``: none of these (still moving at the horizon, neither clearly decaying nor growing);
 - ``diverged``: the integrator stopped on a blow-up (a state beyond 10⁸) or a non-finite value;
 - ``failed``: the integrator stopped for a numerical reason (too many steps, step-size underflow, a
   delayed-input iteration that did not converge): no verdict on the loop;
@@ -23,7 +26,7 @@ The quiet window starts when a pulse (or a recorded force) has ended and its ech
 channels; a force that never ends (step, ramp, sine) is judged over the second half of the horizon, under
 the force.
 
-Observed *unstable* means ``growing`` or ``diverged``; *stable* means ``settled``.  A finite horizon can
+Observed *unstable* means ``growing`` or ``diverged``; *stable* means ``settled`` or ``decaying``.  A finite horizon can
 only ever give evidence: a ``bounded`` run may settle later, and a slowly growing one may look bounded.
 """
 
@@ -44,11 +47,12 @@ class Behaviour(enum.Enum):
 
     Examples
     --------
-    >>> Behaviour("growing").unstable, Behaviour.SETTLED.unstable, Behaviour.FAILED.decided
-    (True, False, False)
+    >>> Behaviour("growing").unstable, Behaviour.SETTLED.unstable, Behaviour.DECAYING.stable, Behaviour.FAILED.decided
+    (True, False, True, False)
     """
 
     SETTLED = "settled"
+    DECAYING = "decaying"
     BOUNDED = "bounded"
     GROWING = "growing"
     DIVERGED = "diverged"
@@ -60,14 +64,20 @@ class Behaviour(enum.Enum):
         return self in (Behaviour.GROWING, Behaviour.DIVERGED)
 
     @property
+    def stable(self) -> bool:
+        """Observed stable: settled, or decaying towards the Theorem's limit."""
+        return self in (Behaviour.SETTLED, Behaviour.DECAYING)
+
+    @property
     def decided(self) -> bool:
         """Whether the run says anything about the loop (a numerical failure or a missing quiet window does not)."""
         return self not in (Behaviour.FAILED, Behaviour.UNDECIDED)
 
     @property
     def severity(self) -> int:
-        """Order of the verdicts for "the worst behaviour observed": settled < bounded < growing < diverged."""
-        return {"failed": -1, "undecided": -1, "settled": 0, "bounded": 1, "growing": 2, "diverged": 3}[self.value]
+        """Order of the verdicts for "the worst behaviour observed": settled < decaying < bounded < growing < diverged."""
+        return {"failed": -1, "undecided": -1, "settled": 0, "decaying": 1, "bounded": 2, "growing": 3,
+                "diverged": 4}[self.value]
 
 
 def _why(default: Any, reason: str) -> Any:
@@ -88,9 +98,9 @@ class ObservedCriteria:
     settle_q: float = _why(1e-3, "settled: |q_m - q_s| <= 1e-3 rad at the end, two orders below the motion "
                            "(~0.1-1 rad)")
     settle_v: float = _why(1e-3, "settled: |dq| <= 1e-3 rad/s at the end")
-    growth: float = _why(1.5, "growing: the envelope rises by > 50 % from one half of the quiet window to the next; "
-                         "a decaying or steady oscillation stays below, an exponential instability above within "
-                         "a few periods")
+    growth: float = _why(1.5, "growing: the envelope rises by > 50 % from one half of the quiet window to the next "
+                         "(decaying: it falls by more than this factor); a steady oscillation stays within, an "
+                         "exponential instability rises above within a few periods")
     floor: float = _why(1e-6, "envelopes are compared as (B + floor)/(A + floor): below the integrator's atol "
                         "(1e-6) differences are noise")
 
@@ -177,6 +187,8 @@ def classify(t: np.ndarray, esync: np.ndarray, vel: np.ndarray, t_quiet: float |
     'growing'
     >>> classify(t, 1e-2 * np.exp(-0.9 * t) * osc, 1e-3 * np.exp(-t), 6.0, 20.0, ObservedCriteria())[0].value
     'settled'
+    >>> classify(t, 1e-1 * np.exp(-0.2 * t) * osc, 0 * t, 6.0, 20.0, ObservedCriteria())[0].value   # slower
+    'decaying'
     >>> classify(t, 1e-2 * osc, 0 * t, 6.0, 20.0, ObservedCriteria())[0].value      # a steady oscillation
     'bounded'
     >>> classify(t, osc, osc, 6.0, 20.0, ObservedCriteria(), ok=False, failure="blowup")[0].value
@@ -198,7 +210,11 @@ def classify(t: np.ndarray, esync: np.ndarray, vel: np.ndarray, t_quiet: float |
     growing = any(rt > cr.growth and b > tol for rt, b, tol in zip(ratios, (b_e, b_v), (cr.settle_q, cr.settle_v)))
     if b_e <= cr.settle_q and b_v <= cr.settle_v:
         return Behaviour.SETTLED, growth, b_e, b_v
-    return (Behaviour.GROWING if growing else Behaviour.BOUNDED), growth, b_e, b_v
+    if growing:
+        return Behaviour.GROWING, growth, b_e, b_v
+    if all(b <= tol or rt < 1.0 / cr.growth for rt, b, tol in zip(ratios, (b_e, b_v), (cr.settle_q, cr.settle_v))):
+        return Behaviour.DECAYING, growth, b_e, b_v
+    return Behaviour.BOUNDED, growth, b_e, b_v
 
 
 def run_measures(built, sol, criteria: ObservedCriteria | None = None, *, dt: float | None = None) -> dict[str, Any]:

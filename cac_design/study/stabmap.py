@@ -68,11 +68,10 @@ def category(lmi_feasible: bool, behaviour: str) -> str:
     if not b.decided:
         return "failed"
     if lmi_feasible:
-        return "counterexample" if b.unstable else ("certified, stable" if b is Behaviour.SETTLED else
-                                                    "certified, bounded")
+        return "counterexample" if b.unstable else ("certified, stable" if b.stable else "certified, bounded")
     if b.unstable:
         return "unstable, not certified"
-    return "stable beyond the certificate" if b is Behaviour.SETTLED else "bounded, not certified"
+    return "stable beyond the certificate" if b.stable else "bounded, not certified"
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -106,22 +105,26 @@ class StabilityMap:
         return {c: cats.count(c) for c in CATEGORIES}
 
     def conservatism(self) -> list[dict[str, Any]]:
-        """Along the first axis, for each value of the others: the largest certified value and the largest value
-        up to which every point settled, beside the smallest with an observed instability."""
+        """Along the first axis, for each value of the others: the largest certified value, the largest values up to
+        which every point was observed stable (settled or decaying) and settled, the smallest observed unstable."""
         a0 = self.axes[0][1]
         grid = np.arange(len(self.points)).reshape(self.shape)
         out = []
         for idx in np.ndindex(*self.shape[1:]):
             line = [self.points[int(k)] for k in grid[(slice(None),) + idx]]
             cert = [v for v, p in zip(a0, line) if p["lmi_feasible"]]
-            settled_upto = None
-            for v, p in zip(a0, line):
-                if p["behaviour"] != Behaviour.SETTLED.value:
-                    break
-                settled_upto = v
+            def up_to(ok) -> float | None:
+                last = None
+                for v, p in zip(a0, line):
+                    if not ok(Behaviour(p["behaviour"])):
+                        break
+                    last = float(v)
+                return last
             unstable = [v for v, p in zip(a0, line) if Behaviour(p["behaviour"]).unstable]
             rec: dict[str, Any] = {name: float(vals[i]) for (name, vals), i in zip(self.axes[1:], idx)}
-            rec.update(certified_up_to=max(cert) if cert else None, settled_up_to=settled_upto,
+            rec.update(certified_up_to=max(cert) if cert else None,
+                       stable_up_to=up_to(lambda b: b.stable),
+                       settled_up_to=up_to(lambda b: b is Behaviour.SETTLED),
                        first_unstable=min(unstable) if unstable else None)
             out.append(rec)
         return out
