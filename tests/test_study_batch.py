@@ -209,3 +209,15 @@ def test_bad_variations_name_their_field(scenario):
         with pytest.raises(InputError) as e:
             make()
         assert e.value.field == field, (field, e.value)
+
+
+def test_history_values_are_the_histories_own_numbers(scenario):
+    from cac_design.sim.run import build, integrate, resolve
+    from cac_design.study.measures import history_values
+
+    sol = integrate(build(resolve(scenario)))
+    rng = np.random.default_rng(0)
+    for hist in sol.histories:
+        tau = np.r_[-0.5, 0.0, rng.uniform(-1.0, H + 0.5, 3000), sol.t_final]  # before 0, inside, beyond the end
+        idx = rng.choice(hist.nx, 7, replace=False)
+        np.testing.assert_array_equal(history_values(hist, tau, idx), hist.evaluate(tau, idx))

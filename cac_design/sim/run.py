@@ -130,24 +130,31 @@ def _want_compiled(sc: Scenario, compile: bool | None) -> bool:
     return bool(want) and have_compiler()
 
 
-def build(resolved: ResolvedRun, *, compile: bool | None = None, cache_dir=None) -> BuiltRun:
+def build(resolved: ResolvedRun, *, compile: bool | None = None, cache_dir=None,
+          libraries: tuple[BlockLibrary, BlockLibrary] | None = None) -> BuiltRun:
     """Load (or generate and compile, once per structure) the two sides' kernels and set the system's numbers.
 
     The kernels depend on the robots' kinematics and the controller's form only; gains, θ, the wall,
     the force and the delays are numbers of the returned system (a change of them never recompiles).
+    ``libraries``: the kernels of an earlier ``build`` of the same structure (a study's many runs), reused
+    without looking them up again.
     """
     t0 = time.perf_counter()
     r, sc = resolved, resolved.scenario
     mm, ms = r.models
     ctl = r.controller
-    compiled = _want_compiled(sc, compile)
-    if compiled:
-        from .engine_c import prebuild
+    if libraries is not None:
+        libs = tuple(libraries)
+        compiled = all(lib.compiled for lib in libs)
+    else:
+        compiled = _want_compiled(sc, compile)
+        if compiled:
+            from .engine_c import prebuild
 
-        prebuild(cache_dir)  # the engine compiles (once per machine) while the kernels are generated
-    items = [(ctl.structure(mf), (lambda mf=mf, tag=tag: ctl.build_side(mf, tag)), f"{mf.name} {ctl.kind}")
-             for mf, tag in ((mm, "m"), (ms, "s"))]
-    libs = tuple(build_libraries(items, compiled=compiled, cache_dir=cache_dir))
+            prebuild(cache_dir)  # the engine compiles (once per machine) while the kernels are generated
+        items = [(ctl.structure(mf), (lambda mf=mf, tag=tag: ctl.build_side(mf, tag)), f"{mf.name} {ctl.kind}")
+                 for mf, tag in ((mm, "m"), (ms, "s"))]
+        libs = tuple(build_libraries(items, compiled=compiled, cache_dir=cache_dir))
     env, op = sc.environment, sc.operator
     gains = sc.cac if ctl.kind == "cac" else sc.baseline
     w = mm.task_dim

@@ -75,7 +75,7 @@ class Behaviour(enum.Enum):
 
     @property
     def severity(self) -> int:
-        """Order of the verdicts for "the worst behaviour observed": settled < decaying < bounded < growing < diverged."""
+        """Order for "the worst behaviour observed": settled < decaying < bounded < growing < diverged."""
         return {"failed": -1, "undecided": -1, "settled": 0, "decaying": 1, "bounded": 2, "growing": 3,
                 "diverged": 4}[self.value]
 
@@ -217,19 +217,50 @@ def classify(t: np.ndarray, esync: np.ndarray, vel: np.ndarray, t_quiet: float |
     return Behaviour.BOUNDED, growth, b_e, b_v
 
 
+def history_values(hist, tau: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """Components ``idx`` of a finished :class:`~cac_design.sim.history.DenseHistory` at the times ``tau``.
+
+    The numbers of ``hist.evaluate(tau, idx)``, bit for bit (the same step lookup and continuous extension,
+    :func:`~cac_design.sim.history.dense_eval`), gathering the few components first: twice as fast on long grids.
+    """
+    from ..sim.history import dense_eval
+
+    tau = np.asarray(tau, float).ravel()
+    idx = np.asarray(idx, int)
+    n = hist.n
+    val = np.empty((tau.size, idx.size))
+    pre = tau <= 0.0
+    if n == 0:
+        pre[:] = True
+    val[pre] = hist.x_rest[idx]
+    post = ~pre
+    if post.any():
+        tq = tau[post]
+        k = np.clip(np.searchsorted(hist.t[:n], tq, side="right") - 1, 0, n - 1)
+        h = hist.h[k][:, None]
+        s = (tq - hist.t[k])[:, None] / h
+        c = hist.coef[:n][:, :, idx][k]
+        val[post] = dense_eval(c[:, 0], c[:, 1], c[:, 2], c[:, 3], s)
+    return val
+
+
 def run_measures(built, sol, criteria: ObservedCriteria | None = None, *, dt: float | None = None) -> dict[str, Any]:
     """The measures of an integrated run (a flat dict: one table row) and its :class:`Behaviour`.
 
     Columns: ``status``, ``behaviour``, ``message``, ``t_final``, ``steps``; per joint ``Delta_p_i`` (the
     paper's Δ_J, position part) and ``robust_i`` (the relative L¹ tracking error); ``rms_tracking`` (rad,
-    RMS over [0, H] of ‖q_m(t − T_m) − q_s(t)‖); ``max_sync_error`` (max over t and joints of
-    |q_m − q_s|); ``t_sync``; ``t_conv_m``, ``t_conv_s`` (‖θ̃‖/‖θ‖ below ``output.convergence_threshold``
-    for good); ``theta_err_m``, ``theta_err_s`` (final relative errors); ``lmin_Pd_m``, ``lmin_Pd_s``
-    (λ_min of the data part P_d at the end; proposed controller); ``growth`` (log of the larger envelope
-    ratio of the quiet window's halves; +inf when diverged); ``final_sync_error``, ``final_velocity``.
-    Integrals over a run that stopped early are NaN (they would cover a shorter horizon).  ``dt`` is the
-    grid (default ``output.metrics_dt``, the grid of :func:`cac_design.sim.measure.measure`; a coarser one
-    serves searches, which only rank runs).
+    RMS over [0, H] of ‖q_m(t − T_m) − q_s(t)‖); ``max_sync_error`` (max over t and joints of |q_m − q_s|);
+    ``t_sync``; ``h_m_run``, ``d_m_run``, ``T_min_m_run`` (and ``_s_``: the delays' bounds on the horizon);
+    ``t_conv_m``, ``t_conv_s`` (‖θ̃‖/‖θ‖ below ``output.convergence_threshold`` for good); ``theta_err_m``,
+    ``theta_err_s`` (final relative errors); ``lmin_Pd_m``, ``lmin_Pd_s`` (λ_min of the data part P_d at the
+    end; proposed controller); ``growth`` (log of the larger envelope ratio of the quiet window's halves; +inf
+    when diverged); ``final_sync_error``, ``final_velocity``.  Integrals over a run that stopped early are NaN
+    (they would cover a shorter horizon).
+
+    ``dt`` is the grid of the integrals and convergence times (default ``output.metrics_dt``, the grid of
+    :func:`cac_design.sim.measure.measure`; searches, which only rank runs, pass a coarser one); the
+    synchronisation error, the speed, ``t_sync`` and the behaviour are read on the output grid
+    (``output.dt``, or ``dt`` if coarser).
 
     Examples
     --------
@@ -262,21 +293,28 @@ def run_measures(built, sol, criteria: ObservedCriteria | None = None, *, dt: fl
         tf = np.array([0.0, max(t_final, 1e-12)])
     qi = np.arange(n)
     h0, h1 = sol.histories
-    # one query per block (q, dq, θ̂ of each side: both blocks start with q, dq, then θ̂), one for the delayed q_m
     th = np.arange(sl["th_m"].start, sl["th_m"].stop)
     ths = np.arange(sl["th_s"].start - offs[1], sl["th_s"].stop - offs[1])
-    Xm = h0.evaluate(tf, np.r_[np.arange(2 * n), th])
-    Xs = h1.evaluate(tf, np.r_[np.arange(2 * n), ths])
-    qm_del = h0.evaluate(tf - Tm.value(tf), qi)
-    qm_f, qs_f = Xm[:, :n], Xs[:, :n]
+    # the measures' grid: q_m(t − T_m), q_s and the estimates (Δ_p, R_p, convergence times as simulate computes them)
+    qm_del = history_values(h0, tf - Tm.value(tf), qi)
+    Xs = history_values(h1, tf, np.r_[qi, ths])
+    thm = history_values(h0, tf, th)
+    qs_f = Xs[:, :n]
     dp = metrics.trapezoid(tf, metrics.delta_p(qm_del, qs_f))
     rob = metrics.robust_tracking(tf, qm_del, qs_f)
     track = float(np.sqrt(metrics.trapezoid(tf, np.sum((qm_del - qs_f) ** 2, axis=1)) / max(tf[-1], 1e-300)))
-    esync = np.max(np.abs(qm_f - qs_f), axis=1)
-    vel = np.maximum(np.max(np.abs(Xm[:, n:2 * n]), axis=1), np.max(np.abs(Xs[:, n:2 * n]), axis=1))
     thm_true, ths_true = r.plant_theta
-    em = metrics.parameter_error(Xm[:, 2 * n:], thm_true) / np.linalg.norm(thm_true)
-    es = metrics.parameter_error(Xs[:, 2 * n:], ths_true) / np.linalg.norm(ths_true)
+    em = metrics.parameter_error(thm, thm_true) / np.linalg.norm(thm_true)
+    es = metrics.parameter_error(Xs[:, n:], ths_true) / np.linalg.norm(ths_true)
+    del Xs, thm
+    # synchronisation and speed on the output grid (both blocks start with q, dq)
+    tc = np.arange(0.0, t_final + 1e-12, max(sc.output.dt, tf[1] - tf[0]))
+    if tc.size < 2:
+        tc = tf
+    qdm = history_values(h0, tc, np.arange(2 * n))
+    qds = history_values(h1, tc, np.arange(2 * n))
+    esync = np.max(np.abs(qdm[:, :n] - qds[:, :n]), axis=1)
+    vel = np.maximum(np.max(np.abs(qdm[:, n:]), axis=1), np.max(np.abs(qds[:, n:]), axis=1))
     thr = sc.output.convergence_threshold
     row: dict[str, Any] = {"status": sol.status.value, "message": failure_message(built, sol), "t_final": t_final,
                            "steps": int(sol.stats["steps"])}
@@ -288,7 +326,7 @@ def run_measures(built, sol, criteria: ObservedCriteria | None = None, *, dt: fl
         row[f"robust_{i + 1}"] = float(rob[i]) if ok else nan
     row["rms_tracking"] = track if ok else nan
     row["max_sync_error"] = float(np.max(esync))
-    tsync = metrics.convergence_time(tf, esync, cr.sync_tol)
+    tsync = metrics.convergence_time(tc, esync, cr.sync_tol)
     tcm = metrics.convergence_time(tf, em, thr)
     tcs = metrics.convergence_time(tf, es, thr)
     row["t_sync"] = tsync if (ok and tsync is not None) else nan
@@ -297,8 +335,8 @@ def run_measures(built, sol, criteria: ObservedCriteria | None = None, *, dt: fl
     row["theta_err_m"] = float(em[-1])
     row["theta_err_s"] = float(es[-1])
     if r.controller.kind == "cac":
-        xm = h0.evaluate(np.array([t_final]))[0]
-        xs = h1.evaluate(np.array([t_final]))[0]
+        xm = history_values(h0, np.array([t_final]), np.arange(h0.nx))[0]
+        xs = history_values(h1, np.array([t_final]), np.arange(h1.nx))[0]
         pm, ps = mm.n_params, ms.n_params
         row["lmin_Pd_m"] = float(np.linalg.eigvalsh(unpack_sym_np(xm[sl["Pd_m"]][None, :], pm)[0])[0])
         xs_pd = xs[sl["Pd_s"].start - offs[1]:sl["Pd_s"].stop - offs[1]]
@@ -307,7 +345,7 @@ def run_measures(built, sol, criteria: ObservedCriteria | None = None, *, dt: fl
         row["lmin_Pd_m"] = row["lmin_Pd_s"] = nan
     # behaviour
     t_q = quiet_time(sc, max(b.h for b in r.bounds), r.force)
-    beh, growth, b_e, b_v = classify(tf, esync, vel, t_q, H, cr, ok=ok, failure=kind)
+    beh, growth, b_e, b_v = classify(tc, esync, vel, t_q, H, cr, ok=ok, failure=kind)
     row["final_sync_error"] = b_e if ok else nan
     row["final_velocity"] = b_v if ok else nan
     row["growth"] = growth
@@ -316,4 +354,5 @@ def run_measures(built, sol, criteria: ObservedCriteria | None = None, *, dt: fl
 
 
 __all__ = ["Behaviour", "DIVERGENCE_KINDS", "ObservedCriteria", "QUIET_FRACTION", "classify", "force_end",
+           "history_values",
            "quiet_time", "require_quiet_window", "run_measures"]

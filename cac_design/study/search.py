@@ -148,14 +148,13 @@ def built_for(design: Design, ctx: RunContext) -> Any:
     key = design.key(ctx)
     hit = _BUILT.get(key)
     if hit is None:
-        from ..sim.run import build
         from .plan import RunRecipe
-        from .worker import resolve_recipe
+        from .worker import build_recipe, resolve_recipe
 
         if len(_BUILT) > 32:
             _BUILT.clear()
-        hit = _BUILT[key] = build(resolve_recipe(RunRecipe(run=0, point=0, sample=0, scenario=design.scenario), ctx),
-                                  compile=ctx.compile, cache_dir=ctx.cache_dir)
+        hit = _BUILT[key] = build_recipe(resolve_recipe(RunRecipe(run=0, point=0, sample=0,
+                                                                  scenario=design.scenario), ctx), ctx)
     return hit
 
 

@@ -113,7 +113,7 @@ class StabilityMap:
         for idx in np.ndindex(*self.shape[1:]):
             line = [self.points[int(k)] for k in grid[(slice(None),) + idx]]
             cert = [v for v, p in zip(a0, line) if p["lmi_feasible"]]
-            def up_to(ok) -> float | None:
+            def up_to(ok, line=line) -> float | None:
                 last = None
                 for v, p in zip(a0, line):
                     if not ok(Behaviour(p["behaviour"])):

@@ -20,6 +20,7 @@ from .measures import ObservedCriteria, run_measures
 from .plan import CHANNELS, RunRecipe
 
 _MODELS: dict[tuple, tuple] = {}
+_LIBRARIES: dict[tuple, tuple] = {}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -73,13 +74,25 @@ def resolve_recipe(recipe: RunRecipe, ctx: RunContext) -> Any:
     return dataclasses.replace(r, scenario=scen, delays=tuple(profiles), bounds=tuple(bounds))
 
 
+def build_recipe(resolved: Any, ctx: RunContext) -> Any:
+    """:func:`cac_design.sim.run.build`, reusing the kernels this process loaded for the same structure."""
+    from ..sim.run import build
+
+    sc, (mm, ms), ctl = resolved.scenario, resolved.models, resolved.controller
+    key = (ctl.structure(mm), ctl.structure(ms), ctx.compile, ctx.cache_dir, sc.integrator.method,
+           sc.integrator.compile)
+    built = build(resolved, compile=ctx.compile, cache_dir=ctx.cache_dir, libraries=_LIBRARIES.get(key))
+    _LIBRARIES.setdefault(key, built.libraries)
+    return built
+
+
 def simulate_recipe(recipe: RunRecipe, ctx: RunContext) -> dict[str, Any]:
     """Simulate one recipe and return its table row (``info`` columns first, then the measures)."""
-    from ..sim.run import build, integrate
+    from ..sim.run import integrate
 
     row = dict(recipe.info)
     try:
-        built = build(resolve_recipe(recipe, ctx), compile=ctx.compile, cache_dir=ctx.cache_dir)
+        built = build_recipe(resolve_recipe(recipe, ctx), ctx)
         sol = integrate(built, cache_dir=ctx.cache_dir)
         row.update(run_measures(built, sol, ctx.criteria))
         if ctx.measures == "full":
@@ -100,4 +113,4 @@ def simulate_chunk(recipes: list[RunRecipe], ctx: RunContext) -> list[dict[str, 
     return [simulate_recipe(r, ctx) for r in recipes]
 
 
-__all__ = ["RunContext", "models_for", "resolve_recipe", "simulate_chunk", "simulate_recipe"]
+__all__ = ["RunContext", "build_recipe", "models_for", "resolve_recipe", "simulate_chunk", "simulate_recipe"]
