@@ -218,9 +218,9 @@ def batch_doc(result, figures: bool = True):
                      ("certified" if lmi["lmi_feasible"] else "not certified")
                      + f" (margin {fmt(lmi['lmi_margin'], 3)})"])
     doc.table(heads, rows, caption="Observed behaviour of the runs per grid point.", align="rlrrrrrrrrrl",
-              notes="stable = the fraction that settled or was decaying; LMI (box) = the closed-form verdict of the LMI for every "
-                    "delay in the box (h_i, d_i) at the point's gains. Errors (exceptions) count as failed; "
-                    "undecided: the horizon leaves no quiet window after the force.")
+              notes="stable = the fraction that settled or was decaying; LMI (box) = the closed-form verdict of "
+                    "the LMI for every delay in the box (h_i, d_i) at the point's gains. Errors (exceptions) count "
+                    "as failed; undecided: the horizon leaves no quiet window after the force.")
     doc.section("Measures")
     for s in stats:
         if len(stats) > 1:
@@ -252,7 +252,17 @@ def batch_doc(result, figures: bool = True):
 
 
 def write_batch(out: str | Path, result, *, force: bool = False, figures: bool = True) -> list[Path]:
-    """Write the batch's files into ``out`` (refuses to overwrite existing ones unless ``force``)."""
+    """Write the batch's files into ``out`` (refuses to overwrite existing ones unless ``force``).
+
+    Examples
+    --------
+    >>> import tempfile, cac_design as cd
+    >>> from cac_design.study import run_batch
+    >>> res = run_batch(cd.scenario("A"), runs=2)
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     sorted(p.name for p in write_batch(d, res, figures=False))
+    ['batch.json', 'report.md', 'report.tex', 'runs.csv']
+    """
     outp = prepare_out_dir(out, FILES, force)
     paths = [atomic_write_text(outp / "runs.csv", batch_csv(result)),
              atomic_write_json(outp / "batch.json", batch_json(result))]

@@ -25,8 +25,9 @@ FILES = ("map.csv", "map.json", "map.png", "map.pdf", "report.md", "report.tex")
 CSV_COLUMNS = ("index", "h_m", "h_s", "d_m", "d_s", "lmi_feasible", "lmi_margin", "own_behaviour", "behaviour",
                "witness", "category", "best_score", "evaluations", "failed_evaluations")
 #: marker and colour per observed behaviour
-MARKERS = {"settled": ("o", "#009E73"), "decaying": ("D", "#56B4E9"), "bounded": ("s", "#7F7F7F"), "growing": ("^", "#E69F00"),
-           "diverged": ("X", "#D55E00"), "failed": ("P", "#000000"), "undecided": ("P", "#000000")}
+MARKERS = {"settled": ("o", "#009E73"), "decaying": ("D", "#56B4E9"), "bounded": ("s", "#7F7F7F"),
+           "growing": ("^", "#E69F00"), "diverged": ("X", "#D55E00"), "failed": ("P", "#000000"),
+           "undecided": ("P", "#000000")}
 _AXIS_TEXT = {"h": "h_m = h_s", "hm": "h_m", "hs": "h_s", "d": "d_m = d_s", "dm": "d_m", "ds": "d_s"}
 _AXIS_UNIT = {"h": "s", "hm": "s", "hs": "s", "d": "", "dm": "", "ds": ""}
 
@@ -178,7 +179,18 @@ def map_doc(m, figures: bool = True):
 
 
 def write_stability_map(out: str | Path, m, *, force: bool = False, figures: bool = True) -> list[Path]:
-    """Write the map's files into ``out`` (refuses to overwrite existing ones unless ``force``)."""
+    """Write the map's files into ``out`` (refuses to overwrite existing ones unless ``force``).
+
+    Examples
+    --------
+    >>> import tempfile, cac_design as cd
+    >>> from cac_design.study import stability_map
+    >>> from cac_design.study.search import SearchSettings
+    >>> m = stability_map(cd.scenario("A"), [("h", (0.5, 2.0))], settings=SearchSettings(restarts=1, local=0))
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     sorted(p.name for p in write_stability_map(d, m, figures=False))
+    ['map.csv', 'map.json', 'report.md', 'report.tex']
+    """
     outp = prepare_out_dir(out, FILES, force)
     paths = [atomic_write_text(outp / "map.csv", map_csv(m)), atomic_write_json(outp / "map.json", map_json(m))]
     if figures:

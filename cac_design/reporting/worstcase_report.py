@@ -152,7 +152,18 @@ def worst_doc(result, figures: bool = True):
 
 
 def write_worst_case(out: str | Path, result, *, force: bool = False, figures: bool = True) -> list[Path]:
-    """Write the worst case's files into ``out`` (refuses to overwrite existing ones unless ``force``)."""
+    """Write the worst case's files into ``out`` (refuses to overwrite existing ones unless ``force``).
+
+    Examples
+    --------
+    >>> import tempfile, cac_design as cd
+    >>> from cac_design.study import worst_case_delays
+    >>> from cac_design.study.search import SearchSettings
+    >>> wc = worst_case_delays(cd.scenario("A"), settings=SearchSettings(restarts=1, local=0))
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     sorted(p.name for p in write_worst_case(d, wc, figures=False))[:4]
+    ['delay_master.csv', 'delay_slave.csv', 'evaluations.csv', 'report.md']
+    """
     from ..spec.scenario import scenario_to_toml
     from ..study.batch import export_run
     from ..study.plan import RunRecipe

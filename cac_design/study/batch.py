@@ -41,6 +41,16 @@ class BatchResult:
 
     ``columns`` are the table's names in order; :meth:`column` returns one as an array (floats; text
     columns as objects).  Timing lives in ``meta`` only, so the table is the same on every executor.
+
+    Examples
+    --------
+    >>> import cac_design as cd
+    >>> res = run_batch(cd.scenario("A"), runs=3, seed=5)
+    >>> res.columns[:5], res.column("behaviour").tolist()
+    (('run', 'point', 'sample', 'status', 'behaviour'), ['settled', 'settled', 'settled'])
+    >>> st = res.statistics()[0]
+    >>> st["fraction_stable"], st["measures"]["t_sync"]["n"]
+    (1.0, 3)
     """
 
     spec: BatchSpec
@@ -198,7 +208,16 @@ def run_batch(spec: BatchSpec | Any = None, *, executor: SerialExecutor | DaskEx
 
 
 def prepare(recipe: RunRecipe, ctx: RunContext) -> dict[str, Any]:
-    """Build (or load from the cache) what a run of this structure needs: the models and the kernels."""
+    """Build (or load from the cache) what a run of this structure needs: the models and the kernels.
+
+    Examples
+    --------
+    >>> import cac_design as cd
+    >>> from cac_design.study.plan import make_plan
+    >>> info = prepare(make_plan(BatchSpec(scenario=cd.scenario("A"), runs=1)).recipes[0], RunContext())
+    >>> info["shared_kernels"]          # the paper's master and slave share one kinematic structure
+    True
+    """
     from ..sim.run import build
     from .worker import resolve_recipe
 
@@ -210,7 +229,16 @@ def prepare(recipe: RunRecipe, ctx: RunContext) -> dict[str, Any]:
 # replay
 
 def run_scenario(spec: BatchSpec, run: int):
-    """The complete scenario of run ``run`` of ``spec`` (drawn again: the same for the same spec and seed)."""
+    """The complete scenario of run ``run`` of ``spec`` (drawn again: the same for the same spec and seed).
+
+    Examples
+    --------
+    >>> import cac_design as cd
+    >>> spec = BatchSpec(scenario=cd.scenario("A"), runs=4, seed=2)
+    >>> sc = run_scenario(spec, 3)
+    >>> sc.name, sc.delay_master.kind, sc == run_scenario(spec, 3)
+    ('A-run00003', 'sinusoids', True)
+    """
     plan = make_plan(spec)
     if not 0 <= run < len(plan.recipes):
         raise InputError("run", run, f"must lie in [0, {len(plan.recipes) - 1}]")
@@ -221,6 +249,18 @@ def export_run(recipe: RunRecipe, out: str | Path, *, base_dir: str | None = Non
     """Write ``scenario.toml`` and the run's recorded traces into ``out``; ``simulate --config`` replays the run.
 
     Robots named by relative files are written as absolute paths (the scenario must find them from ``out``).
+    Refuses (:class:`~cac_design.errors.InputError` naming ``out``) to overwrite files unless ``force``.
+
+    Examples
+    --------
+    >>> import tempfile, cac_design as cd
+    >>> from cac_design.study.plan import make_plan
+    >>> plan = make_plan(BatchSpec(scenario=cd.scenario("A"), runs=2, seed=2))
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     paths = export_run(plan.recipes[1], d)
+    ...     replayed = cd.load_scenario(paths[-1])
+    >>> [p.name for p in paths], replayed == plan.recipes[1].scenario
+    (['scenario.toml'], True)
     """
     import dataclasses
 

@@ -130,7 +130,15 @@ QUIET_FRACTION = 0.25
 
 
 def force_end(scenario, force=None) -> float | None:
-    """When the operator's force ends for good (s): 0 without a force, None if it never ends (step, ramp, sine)."""
+    """When the operator's force ends for good (s): 0 without a force, None if it never ends (step, ramp, sine).
+
+    Examples
+    --------
+    >>> import cac_design as cd
+    >>> from cac_design.spec.scenario import OperatorSpec
+    >>> force_end(cd.scenario("A")), force_end(cd.scenario("A", operator=OperatorSpec(kind="step")))
+    (6.0, None)
+    """
     op = scenario.operator
     if op.kind == "none" or scenario.force_scale == 0.0 or (op.kind != "recorded" and op.amplitude == 0.0):
         return 0.0
@@ -143,7 +151,14 @@ def force_end(scenario, force=None) -> float | None:
 
 def quiet_time(scenario, h_max: float, force=None) -> float | None:
     """Start of the quiet window: the force's end plus its echo ``h_max``; H/2 for a force that never ends;
-    None when fewer than :data:`QUIET_FRACTION` of the horizon would remain (no verdict possible)."""
+    None when fewer than :data:`QUIET_FRACTION` of the horizon would remain (no verdict possible).
+
+    Examples
+    --------
+    >>> import cac_design as cd
+    >>> quiet_time(cd.scenario("A"), 1.2), quiet_time(cd.scenario("A", horizon=8.0), 1.2)   # pulse on [2, 6] s
+    (7.2, None)
+    """
     H = scenario.horizon
     end = force_end(scenario, force)
     if end is None:
@@ -153,7 +168,18 @@ def quiet_time(scenario, h_max: float, force=None) -> float | None:
 
 
 def require_quiet_window(scenario, h_max: float, force=None) -> None:
-    """Raise :class:`~cac_design.errors.InputError` (naming ``scenario.horizon``) if no verdict is possible."""
+    """Raise :class:`~cac_design.errors.InputError` (naming ``scenario.horizon``) if no verdict is possible.
+
+    Examples
+    --------
+    >>> import cac_design as cd
+    >>> from cac_design.errors import InputError
+    >>> try:
+    ...     require_quiet_window(cd.scenario("A", horizon=8.0), 1.2)     # the pulse ends at 6 s, its echo at 7.2 s
+    ... except InputError as e:
+    ...     print(e.field, "|", e.reason.split(", so ")[1])
+    scenario.horizon | the horizon must be at least 9.6 s
+    """
     if quiet_time(scenario, h_max, force) is None:
         from ..errors import InputError
 
@@ -222,6 +248,15 @@ def history_values(hist, tau: np.ndarray, idx: np.ndarray) -> np.ndarray:
 
     The numbers of ``hist.evaluate(tau, idx)``, bit for bit (the same step lookup and continuous extension,
     :func:`~cac_design.sim.history.dense_eval`), gathering the few components first: twice as fast on long grids.
+
+    Examples
+    --------
+    >>> import numpy as np, cac_design as cd
+    >>> from cac_design.sim.run import resolve, build, integrate
+    >>> h = integrate(build(resolve(cd.scenario("A", horizon=2.0)))).histories[0]
+    >>> tau = np.linspace(-0.5, 2.0, 1001)
+    >>> bool(np.array_equal(history_values(h, tau, np.array([0, 1])), h.evaluate(tau, np.array([0, 1]))))
+    True
     """
     from ..sim.history import dense_eval
 

@@ -82,6 +82,15 @@ class StabilityMap:
     ``lmi_margin``, the behaviour found by its own search (``own_behaviour``, ``best_score``,
     ``evaluations``) and the map's ``behaviour`` with its ``witness`` (the point whose search found it),
     and ``category``.
+
+    Examples
+    --------
+    >>> import cac_design as cd
+    >>> from cac_design.study.search import SearchSettings
+    >>> m = stability_map(cd.scenario("A"), [("h", (0.5,)), ("d", (0.2, 0.9))],
+    ...                   settings=SearchSettings(restarts=1, local=0, harmonics=1))
+    >>> m.shape, m.counts()["certified, stable"], m.conservatism()[0]["certified_up_to"]
+    ((1, 2), 2, 0.5)
     """
 
     scenario: Scenario

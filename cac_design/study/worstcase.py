@@ -67,6 +67,14 @@ class WorstCaseResult:
         Every evaluation of the search, in order (restarts, then each local search).
     lmi
         The LMI's verdict for the boxes at the design's gains (closed form).
+
+    Examples
+    --------
+    >>> import cac_design as cd
+    >>> from cac_design.study.search import SearchSettings
+    >>> wc = worst_case_delays(cd.scenario("A"), settings=SearchSettings(restarts=2, local=0))
+    >>> wc.behaviour, wc.lmi["feasible"], [T.kind for T in wc.recorded]
+    ('settled', True, ['recorded', 'recorded'])
     """
 
     scenario: Scenario
