@@ -14,7 +14,9 @@ Robots: :func:`build_model` (→ :class:`ModelFunctions`: numpy-friendly ``M(q)`
 :class:`LinkSpec`, :func:`load_robot`.  Scenarios: :func:`scenario`, :class:`Scenario`,
 :func:`load_scenario`, :func:`scenario_to_toml`.  Stability: :func:`lmi_inputs`, :func:`check_lmi`,
 :func:`delay_margin`, :class:`LmiInputs`, :class:`LmiResult`.  Simulation: :func:`simulate`,
-:func:`write_run`, :class:`SimResult`, :class:`SimStatus`.  Documents: :func:`reproduce`, :func:`animate`.
+:func:`write_run`, :class:`SimResult`, :class:`SimStatus`.  Studies (Monte-Carlo, worst cases, maps; on Dask
+through :mod:`cac_design.study`): :func:`run_batch`, :func:`worst_case_delays`, :func:`stability_map`.
+Documents: :func:`reproduce`, :func:`animate`.
 Errors: :class:`InputError` (bad input, naming the field), :class:`SolverError`.
 
 Everything else (``cac_design.sim.blocks``, ``cac_design.codegen.cache`` …) is internal: it may change
@@ -51,6 +53,10 @@ _FACE = {
     "write_run": ("cac_design.api", "write_run"),
     "reproduce": ("cac_design.reproduce", "reproduce"),
     "animate": ("cac_design.reporting.animation", "animate"),
+    # studies over many runs (cac_design.study): batches, worst-case delays, certified-versus-observed maps
+    "run_batch": ("cac_design.study.batch", "run_batch"),
+    "worst_case_delays": ("cac_design.study.worstcase", "worst_case_delays"),
+    "stability_map": ("cac_design.study.stabmap", "stability_map"),
     "InputError": ("cac_design.errors", "InputError"),
     "SolverError": ("cac_design.errors", "SolverError"),
 }

@@ -205,22 +205,21 @@ def batch_doc(result, figures: bool = True):
     doc.section("Variations")
     doc.table(["aspect", "how"], _variation_rows(result), caption="What varies from run to run.", align="lL{11cm}")
     doc.section("Outcomes")
-    heads = ["point", "gains", "runs", "settled", "decaying", "bounded", "growing", "diverged", "failed", "undecided",
-             "stable", "LMI (box)"]
+    heads = ["point", "gains", "runs", "settled", "decaying", "bounded", "growing", "diverged", "no verdict",
+             "stable", "LMI"]
     rows = []
     for s in stats:
         b = s["behaviour"]
         gains = ", ".join(f"{k} = {fmt(v, 4)}" for k, v in s["gains"].items()) or "scenario"
         lmi = s["lmi_box"]
         rows.append([s["point"], gains, s["runs"], b["settled"], b["decaying"], b["bounded"], b["growing"],
-                     b["diverged"],
-                     b["failed"], b["undecided"], f"{100 * s['fraction_stable']:.1f} %",
-                     ("certified" if lmi["lmi_feasible"] else "not certified")
-                     + f" (margin {fmt(lmi['lmi_margin'], 3)})"])
-    doc.table(heads, rows, caption="Observed behaviour of the runs per grid point.", align="rlrrrrrrrrrl",
-              notes="stable = the fraction that settled or was decaying; LMI (box) = the closed-form verdict of "
-                    "the LMI for every delay in the box (h_i, d_i) at the point's gains. Errors (exceptions) count "
-                    "as failed; undecided: the horizon leaves no quiet window after the force.")
+                     b["diverged"], b["failed"] + b["undecided"], f"{100 * s['fraction_stable']:.1f} %",
+                     f"{'yes' if lmi['lmi_feasible'] else 'no'} ({fmt(lmi['lmi_margin'], 3)})"])
+    doc.table(heads, rows, caption="Observed behaviour of the runs per grid point.", align="rlrrrrrrrrl",
+              groups=[("", 3), ("observed behaviour (runs)", 6), ("", 2)], size="footnotesize",
+              notes="stable = the fraction that settled or was decaying; no verdict = failed numerically, raised an "
+                    "error, or undecided (no quiet window after the force); LMI = certified for every delay in the "
+                    "box (h_i, d_i) at the point's gains (closed form; its margin t* in brackets).")
     doc.section("Measures")
     for s in stats:
         if len(stats) > 1:

@@ -84,10 +84,15 @@ def plot_worst(result, base: str | Path, worst_run: Any, nominal_run: Any) -> li
         ax.set_ylabel(axis_label("delay", "s"))
         ax.legend(loc="upper right", ncol=2)
         ax = axes[1, 0]
+        low = np.inf
         for run, color, label in ((worst_run, COLORS["baseline"], "worst delays"),
                                   (nominal_run, COLORS["proposed"], "scenario's delays")):
             e = np.max(np.abs(run.columns_like("qm") - run.columns_like("qs")), axis=1)
             ax.semilogy(run.t, np.maximum(e, 1e-12), color=color, label=label)
+            late = e[(run.t > 1.0) & (e > 0)]
+            low = min(low, float(late.min()) if late.size else np.inf)
+        if np.isfinite(low):
+            ax.set_ylim(bottom=low / 3.0)  # the start from rest (error 0) does not squash the plot
         ax.set_xlabel(axis_label("$t$", "s"))
         ax.set_ylabel(axis_label(r"$\max_i |q_m^i - q_s^i|$", "rad"))
         ax.legend(loc="upper right")
