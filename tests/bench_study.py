@@ -63,7 +63,33 @@ def bench_batch(a: argparse.Namespace) -> None:
           f"median {statistics.median(walls):.2f} s wall over {len(walls)} (goal <= 30 s)")
 
 
+def burn(seconds: float) -> int:
+    """Spin for ``seconds`` of CPU time (a calibration task)."""
+    t, x = time.process_time(), 0
+    while time.process_time() - t < seconds:
+        x += 1
+    return x
+
+
+def calibrate(workers: list[int]) -> dict[int, float]:
+    """Wall time of 8 tasks of 0.5 s CPU on each number of workers: what the machine gives right now (a quiet
+    2-core machine: 4 s on one worker, 2 s on two)."""
+    from cac_design.study.executors import DaskExecutor
+
+    out = {}
+    for w in workers:
+        with DaskExecutor(workers=w) as ex:
+            ex.map(burn, [(0.01,)] * 4)
+            t0 = time.perf_counter()
+            ex.map(burn, [(0.5,)] * 8)
+            out[w] = time.perf_counter() - t0
+    return out
+
+
 def bench_scaling(a: argparse.Namespace) -> None:
+    cal = calibrate(list(a.workers))
+    print("calibration (8 tasks x 0.5 s CPU): " + ", ".join(f"{w} worker(s) {t:.2f} s" for w, t in cal.items()),
+          flush=True)
     with tempfile.TemporaryDirectory() as cache:
         with tempfile.TemporaryDirectory() as out:  # warm the cache once
             run_cli(batch_args(4, out, None), cache)
