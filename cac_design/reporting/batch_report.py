@@ -89,6 +89,8 @@ def batch_json(result) -> dict[str, Any]:
 def plot_measures(result, base: str | Path) -> list[Path]:
     """Distributions over the runs that reached the horizon: tracking, synchronisation and convergence times,
     the largest synchronisation error (one panel each; joints or sides overlaid)."""
+    from matplotlib.ticker import MaxNLocator
+
     from .style import COLORS, PARAMETER_COLORS, axis_label, figure_style, new_figure, save_figure
 
     ok = result.column("status") == "ok"
@@ -116,6 +118,7 @@ def plot_measures(result, base: str | Path) -> list[Path]:
                 ax.legend(loc="best")
             ax.set_xlabel(xlabel)
             ax.set_ylabel("runs")
+            ax.yaxis.set_major_locator(MaxNLocator(integer=True))
         return save_figure(fig, base)
 
 
