@@ -13,7 +13,8 @@ source hash) as this process — a different build could give different numbers.
 
 What a worker needs: the package installed (the same version: ``pip install cac-design`` or the same
 checkout, installed with ``pip install -e .``), a C compiler for the compiled engine (else the slower
-Python engine is used, with identical equations but not identical rounding), and a code cache
+Python engine is used, with identical equations but not identical rounding; bit-identical numbers across
+machines need the same compiler and C math library on all of them), and a code cache
 (``$CAC_DESIGN_CACHE``, default ``~/.cache/cac-design``).  A worker builds each robot pair's kernels at most
 once (a cache shared between machines, or filled beforehand, means it builds nothing); builds are atomic,
 so workers sharing a cache never see a half-written entry.
