@@ -1,22 +1,27 @@
-"""Reproduce the paper end to end: derivations, LMIs, delay margins, Scenarios A and B, claims.
+"""Reproduce the paper end to end: derivations, LMIs, delay margins, Scenarios A and B, claims, sensitivity.
 
-:func:`reproduce` runs everything from nothing and returns the ``results`` dict that the
-report shows — every number of the report comes from it, and it is written as
-``results.json``.  The steps, in order:
+:func:`reproduce` runs everything from nothing and returns the ``results`` dict that the report shows —
+every number of the report comes from it, and it is written as ``results.json``.  The steps, in order:
 
 1. derive both paper robots (documents under ``derivations/``; θ, bounds, errata);
 2. measure h_i, d_i of the paper's delay profiles (Assumption 1);
-3. the LMI of the Theorem and of the Proposition at the paper's operating point (K = 100 I,
-   λ = 0.5, ρ^M from the derivation), by SDP and closed form, and the delay margins;
-4. the simulations: Scenarios A and B with the proposed controller (law as printed, the
-   exact variant, and in A the filtered prediction error) and with the baseline (Scenario B with the
-   paper's 10 F_h, and with F_h);
-5. the paper's Table of Δ_J side by side with ours, and each claim of the paper with a verdict.
+3. the LMI of the Theorem and of the Proposition at the paper's operating point (K = 100 I, λ = 0.5, ρ^M
+   from the derivation), by SDP and closed form, and the delay margins;
+4. the simulations of :data:`RUNS` at the settings :data:`~cac_design.reproduction.runs.NOMINAL` (chosen
+   from the paper's text, with their reasons), their evidence, the paper's Δ_J analysed for integrability
+   and convergence, and the same runs at rtol/10 (how many digits the evidence has);
+5. each claim of the paper judged by its criterion (:mod:`cac_design.reproduction.claims`);
+6. the sensitivity study of every verdict over the settings the paper leaves open
+   (:mod:`cac_design.reproduction.sensitivity`);
+7. figures, the report (Markdown, LaTeX, PDF where pdflatex exists) and ``results.json``.
+
+Wall times go to ``timings.json`` only: every other file regenerates byte for byte.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import json
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -24,6 +29,9 @@ from pathlib import Path
 import numpy as np
 
 from .io import atomic_write_json, atomic_write_text
+from .reproduction.runs import NOMINAL, REASONS, REPRO_RTOL, RUNS, Run
+
+__all__ = ["reproduce", "RUNS", "Run", "REPRO_RTOL", "PAPER_TABLE", "PAPER_GAINS"]
 
 #: The paper's Table (Δ_J): proposed method and the baseline, Scenarios A and B.
 PAPER_TABLE = {
@@ -34,34 +42,10 @@ PAPER_TABLE = {
 #: The paper's operating point for the LMI: K = 100 I, λ = 0.5 (Section 5.2).
 PAPER_GAINS = {"k": 100.0, "lam": 0.5}
 
+#: worker processes of the sensitivity study where the caller does not say (results do not depend on it)
+DEFAULT_WORKERS = 1
+
 Progress = Callable[[str], None]
-
-
-@dataclasses.dataclass(frozen=True, kw_only=True)
-class Run:
-    """One simulation of the reproduction."""
-
-    id: str
-    scenario: str  # "A" or "B"
-    controller: str  # "cac" or "baseline"
-    variant: str = "printed"  # composite law: "printed" or "exact"
-    prediction: str = "ideal"  # prediction error from accelerations ("ideal") or the Remark's filter ("filtered")
-    force_scale: float = 1.0
-    label: str = ""
-
-
-RUNS: tuple[Run, ...] = (
-    Run(id="A-cac", scenario="A", controller="cac", label="proposed (law as printed), Scenario A"),
-    Run(id="A-cac-exact", scenario="A", controller="cac", variant="exact", label="proposed (exact variant), Scenario A"),
-    Run(id="A-cac-filtered", scenario="A", controller="cac", prediction="filtered",
-        label="proposed (law as printed, filtered prediction error of the Remark), Scenario A"),
-    Run(id="A-baseline", scenario="A", controller="baseline", label="baseline (reconstruction), Scenario A"),
-    Run(id="B-cac", scenario="B", controller="cac", label="proposed (law as printed), Scenario B"),
-    Run(id="B-cac-exact", scenario="B", controller="cac", variant="exact", label="proposed (exact variant), Scenario B"),
-    Run(id="B-baseline-10Fh", scenario="B", controller="baseline", force_scale=10.0,
-        label="baseline (reconstruction), Scenario B, 10 F_h as in the paper"),
-    Run(id="B-baseline", scenario="B", controller="baseline", label="baseline (reconstruction), Scenario B, F_h (like for like)"),
-)
 
 
 def _derivations(out: Path, progress: Progress) -> dict:
@@ -123,12 +107,15 @@ def _lmi(derivs: dict, delay_bounds: dict, progress: Progress) -> dict:
 
 
 def reproduce(out_dir: str | Path, *, progress: Progress | None = None, runs: tuple[Run, ...] = RUNS,
-              compile_pdf: bool = True) -> dict:
+              compile_pdf: bool = True, workers: int = DEFAULT_WORKERS, study: bool = True) -> dict:
     """Run the whole reproduction into ``out_dir`` (which the caller has checked/created).
 
     Returns the results dict (also written to ``out_dir/results.json``); ``cac-design reproduce --out DIR``
     is this call plus the output-directory checks.  It derives both robots, checks the LMIs and their delay
-    margins, and runs the simulations of :data:`RUNS` (about a minute).
+    margins, runs the simulations of :data:`RUNS`, judges every claim, and (``study``) runs the sensitivity
+    study on ``workers`` processes (the numbers do not depend on ``workers``; with more than one, a script that
+    calls this needs the ``if __name__ == "__main__":`` guard of :mod:`multiprocessing`).  Wall times are
+    written to ``timings.json`` and nowhere else.
 
     Examples
     --------
@@ -137,31 +124,76 @@ def reproduce(out_dir: str | Path, *, progress: Progress | None = None, runs: tu
     ['A-cac', 'A-cac-exact', 'A-cac-filtered', 'A-baseline']
     """
     from .reporting import paper_report
-    from .spec.scenario import get_scenario
+    from .reporting.latex import have_pdflatex
 
     out = Path(out_dir)
     say = progress or (lambda _msg: None)
-    t0 = time.perf_counter()
+    clock: dict[str, float] = {}
+    t_start = time.perf_counter()
+
+    def lap(name: str, since: float) -> float:
+        now = time.perf_counter()
+        clock[name] = now - since
+        return now
+
+    t = t_start
     results: dict = {"paper_table": PAPER_TABLE, "gains": PAPER_GAINS}
     results["derivations"] = _derivations(out, say)
-    horizon = get_scenario("A").horizon
+    t = lap("derivations_s", t)
+    horizon = _horizon()
     results["delays"] = _delays(horizon)
     results["lmi"] = _lmi(results["derivations"], results["delays"], say)
-    results["runs"], trajs = _simulations(out, runs, say)
-    results["table"] = _table(results["runs"])
+    t = lap("lmi_s", t)
+    results["runs"], trajs, evidence, results["delta_j"], clock["runs"] = _simulations(out, runs, say)
+    t = lap("simulations_s", t)
+    results["tolerance"] = _tolerance_check(runs, evidence, say)
+    t = lap("tolerance_check_s", t)
+    results["table"] = _table(results["runs"], results["delta_j"])
+    results["delta_j_cases"] = [list(c) for c in DELTA_J_CASES if c[0] in results["delta_j"]]
+    from .reproduction.sensitivity import AXES, run_study
+
+    if study and all(rid in evidence for ax in AXES for rid in ax.runs):
+        results["sensitivity"] = run_study(evidence, workers=workers, progress=say)
+        t = lap("sensitivity_s", t)
+    results["claims"] = _claims(results, evidence)
+    results["diagnostics"] = _diagnostics(results, evidence)
     results["sim_method"], results["definitions"] = _method_notes(results["runs"])
-    results["claims"] = _claims(results)
     results["settings"] = _settings()
     results["errata"] = _errata(results)
+    pdf = ("compiled" if have_pdflatex() else "pdflatex not found") if compile_pdf else "not requested (--no-pdf)"
+    results["report"] = {"pdf": pdf, "lacks": _lacks(pdf)}
     say("figures")
     results["figures"] = paper_report.figures(out, results, trajs)
+    t = lap("figures_s", t)
     say("report")
-    paper_report.write(out, results, compile_pdf=compile_pdf)
+    paper_report.write(out, results, compile_pdf=compile_pdf and pdf == "compiled")
+    lap("report_s", t)
     atomic_write_json(out / "results.json", _jsonable(results))
-    say(f"done in {time.perf_counter() - t0:.1f} s")
+    clock["total_s"] = time.perf_counter() - t_start
+    atomic_write_json(out / "timings.json", {"note": "wall times of this reproduction (the only file that differs "
+                                             "between two runs)", **clock})
+    say(f"done in {clock['total_s']:.1f} s")
     return results
 
 
+def _horizon() -> float:
+    from .reproduction.runs import scenario_for
+
+    return scenario_for(RUNS[0]).horizon
+
+
+def _lacks(pdf: str) -> list[str]:
+    """What the report cannot give, said in the report itself."""
+    out = []
+    if pdf != "compiled":
+        out.append(f"report.pdf and report-page1.png were not written ({pdf}); report.tex is complete and compiles "
+                   "with pdflatex")
+    out += ["the paper's figures are not available (its source has empty \\includegraphics): the criteria are "
+            "read from its text",
+            "the baseline is a reconstruction of Sarras et al. (2014), not its authors' code",
+            "the paper's Delta_J is not a finite number for these runs (not integrable): no ratio to the paper's "
+            "Table can be quoted; the verdicts rest on the weighted measures"]
+    return out
 def _jsonable(obj):
     if isinstance(obj, dict):
         return {str(k): _jsonable(v) for k, v in obj.items()}
@@ -178,121 +210,188 @@ def _jsonable(obj):
     return obj
 
 
-#: Tolerances of the claim verdicts (stated in the report next to each verdict).
-SYNC_TOL = 0.01  # rad: |q_m - q_s| below this for good counts as synchronised
-CONV_TOL = 0.05  # relative parameter error below this for good counts as converged
 
+
+#: the cases whose Δ_J is analysed in full (truncations, trapezoid on finer grids) and shown: (run, measure, joint,
+#: label); every other run gets integrability, singularities and the weighted measures
+DELTA_J_CASES = (("A-cac", "position", 0, "A, proposed, Delta_p^1"), ("A-cac", "position", 1, "A, proposed, Delta_p^2"),
+                 ("A-baseline", "position", 0, "A, baseline, Delta_p^1"), ("B-cac", "force", 0, "B, proposed, Delta_f^1"),
+                 ("B-cac", "force", 1, "B, proposed, Delta_f^2"))
 
 #: integrator statistics carried into the results (no wall times or cache paths: results are reproducible)
 _INTEGRATOR_KEYS = ("method", "rtol", "atol", "hmax", "steps", "rejected", "step_calls", "backend")
+#: summary keys that hold wall times (kept out of runs/<id>/summary.json, written to timings.json)
+_WALL_TIME_KEYS = ("timing",)
 
 
-def _settle_time(t: np.ndarray, err: np.ndarray, tol: float) -> float | None:
-    """First time after which ``err`` stays below ``tol`` (None if it never settles)."""
-    bad = np.nonzero(err >= tol)[0]
-    if bad.size == 0:
-        return float(t[0])
-    if bad[-1] == len(t) - 1:
-        return None
-    return float(t[bad[-1] + 1])
+def _deterministic(result):
+    """The run with its summary stripped of wall times (``timing``, ``integrator.build_s``)."""
+    d = json.loads(json.dumps(result.summary.to_dict()))
+    for k in _WALL_TIME_KEYS:
+        d.pop(k, None)
+    d.get("integrator", {}).pop("build_s", None)
+    return dataclasses.replace(result, summary=d)
 
 
-def _run_metrics(result, run: Run, models) -> tuple[dict, dict]:
-    """Per-run numbers for the report (from the dense output grid of ``result``) and plot arrays."""
-    master, slave = models
+def _run_metrics(result, run: Run, ev: dict) -> tuple[dict, dict]:
+    """Per-run numbers for the report (the evidence, Δ_J on the 1 ms grid, statistics) and plot arrays."""
+    master, slave = _models()
     t = result.t
     qm, qs = result.columns_like("qm"), result.columns_like("qs")
-    thm, ths = result.columns_like("thm"), result.columns_like("ths")
-    err_m = np.linalg.norm(thm - master.theta, axis=1) / np.linalg.norm(master.theta)
-    err_s = np.linalg.norm(ths - slave.theta, axis=1) / np.linalg.norm(slave.theta)
-    sync = np.abs(qm - qs).max(axis=1)
     pm = np.asarray(master.fk.map(t.size)(qm.T)).T
     ps = np.asarray(slave.fk.map(t.size)(qs.T)).T
     s = result.summary
     dj = s.get("Delta_J", {})
-    exc = s.get("excitation", {})
-    f_y = result.columns_like("Fm")
+    exc = ev.get("excitation") or {}
     metrics = {
         "id": run.id, "label": run.label, "scenario": run.scenario, "controller": run.controller, "variant": run.variant,
-        "force_scale": run.force_scale, "prediction": run.prediction, "status": s.get("status", "failed"), "message": s.get("message", ""),
-        "delta_J": {"dp": dj.get("Delta_p"), "df": dj.get("Delta_f"), "robust_position": dj.get("robust_position"),
-                    "quadrature": dj.get("quadrature"), "forces": dj.get("forces"), "notes": dj.get("notes")},
-        "robust": {f"q{i + 1}": v for i, v in enumerate(dj.get("robust_position") or [])},
-        "t_sync": _settle_time(t, sync, SYNC_TOL),
-        "theta_err_final": {"m": float(err_m[-1]), "s": float(err_s[-1])},
-        "theta_err_min": {"m": float(err_m.min()), "s": float(err_s.min())},
-        "t_conv": {"m": _settle_time(t, err_m, CONV_TOL), "s": _settle_time(t, err_s, CONV_TOL)},
-        "max_y_slave": float(ps[:, 1].max()),
-        "max_y_master": float(pm[:, 1].max()),
-        "lambda_min_P_final": {k: v.get("lambda_min_P_final") for k, v in exc.items()} if exc else {},
-        "lambda_max_P_final": {k: v.get("lambda_max_P_final") for k, v in exc.items()} if exc else {},
+        "force_scale": run.force_scale, "prediction": run.prediction, "status": s.get("status", "failed"),
+        "message": s.get("message", ""),
+        "delta_J": {"dp": dj.get("Delta_p"), "df": dj.get("Delta_f"), "df_reflection": dj.get("Delta_f_reflection"),
+                    "quadrature": dj.get("quadrature"), "forces": dj.get("forces")},
+        "robust": ev["robust"],
+        **{k: ev[k] for k in ("t_sync", "sync_error_final", "t_conv", "theta_err_final", "theta_err_min",
+                              "theta_err_mean", "max_y_slave", "wall", "first_contact", "release")},
+        "excitation": exc,
+        "lambda_min_P_final": {k: v["lambda_min_P_final"] for k, v in exc.items()},
         "final_q_error": s.get("final", {}).get("q_error"),
         "integrator": {k: s.get("integrator", {}).get(k) for k in _INTEGRATOR_KEYS},
         "dir": f"runs/{run.id}",
     }
     it = metrics["integrator"]
     metrics["integrator_summary"] = f"{it.get('method', '?')} rtol {it.get('rtol', '?')}, {it.get('steps', '?')} steps"
+    f_y = result.columns_like("Fm")
     traj = {"t": t, "pm_x": pm[:, 0], "pm_y": pm[:, 1], "ps_x": ps[:, 0], "ps_y": ps[:, 1], "Tm": result.column("Tm"),
             "Ts": result.column("Ts"), "Fm_norm": np.linalg.norm(f_y, axis=1)}
     for name in result.columns:
-        if name[:2] in ("qm", "qs", "th") or name.startswith("lminP"):
+        if name[:2] in ("qm", "qs", "th") or name.startswith(("lminP", "gram", "decay", "bias")):
             traj[name] = result.column(name)
     return metrics, traj
 
 
-#: the reproduction integrates tighter than the simulator's default (rtol 1e-4, chosen for q to 1e-6): the Table's
-#: Delta_p of the baseline converges only as 1.8e-3 relative at 1e-4 and 4e-5 at 1e-6 (tests/bench_sim.py accuracy)
-REPRO_RTOL = 1e-6
+def _models():
+    from .reproduction.sensitivity import _models as models
+
+    return models()
 
 
-def _simulations(out: Path, runs, say) -> tuple[dict, dict]:
-    import dataclasses
+def _simulations(out: Path, runs, say) -> tuple[dict, dict, dict, dict, dict]:
+    """The runs at the nominal settings: their outputs under ``runs/<id>/``, metrics, plot arrays, evidence,
+    the full Δ_J analysis, and their wall times."""
+    from .reproduction.runs import scenario_for
+    from .reproduction.sensitivity import simulate_evidence
+    from .sim.measure import LoopSignals, measure, tracking_measures
+    from .sim.output import write_outputs
 
-    from .codegen import build_model
-    from .sim import simulate, write_outputs
-    from .spec.scenario import IntegratorSpec, get_scenario
-
-    models = (build_model("paper-master"), build_model("paper-slave"))
-    res, trajs = {}, {}
+    res, trajs, evidence, analyses, timing = {}, {}, {}, {}, {}
     for k, run in enumerate(runs, 1):
         say(f"simulation {k}/{len(runs)}: {run.label}")
-        sc = get_scenario(run.scenario)
-        sc = dataclasses.replace(sc, integrator=IntegratorSpec(rtol=REPRO_RTOL, atol=REPRO_RTOL * 1e-2))
-        cac = run.controller == "cac"
-        result = simulate(sc, controller=run.controller, variant=run.variant if cac else None,
-                          prediction=run.prediction if cac else None, force_scale=run.force_scale, models=models)
-        write_outputs(result, out / "runs" / run.id, force=True, figures=False)
-        res[run.id], trajs[run.id] = _run_metrics(result, run, models)
+        ev, built, sol = simulate_evidence(run.id, NOMINAL, keep=True, diagnostics=True)
+        result = measure(built, sol)
+        series = ev.pop("series", None)
+        an = tracking_measures(LoopSignals(built, sol), full=any(c[0] == run.id for c in DELTA_J_CASES))
+        analyses[run.id] = {key: None if v is None else [m.as_dict() for m in v] for key, v in an.items()}
+        write_outputs(_deterministic(result), out / "runs" / run.id, force=True, figures=False)
+        timing[run.id] = dict(result.summary["timing"])
+        res[run.id], trajs[run.id] = _run_metrics(result, run, ev)
+        if series is not None:
+            trajs[run.id]["series"] = series
+        evidence[run.id] = ev
         if k == 1:
-            op = sc.operator.profile()
+            sc = scenario_for(run)
             tt = np.linspace(0.0, sc.horizon, 4001)
-            trajs[run.id]["F_h_y"] = np.asarray(op.scalar(tt), dtype=float) * run.force_scale
-    return res, trajs
+            trajs[run.id]["F_h_y"] = np.asarray(sc.operator.profile().scalar(tt), dtype=float) * run.force_scale
+    return res, trajs, evidence, analyses, timing
 
 
-def _table(runs: dict) -> dict:
-    """The paper's Table side by side with ours (ratio = ours / paper)."""
+#: the tolerance check integrates again at rtol / TOLERANCE_FACTOR
+TOLERANCE_FACTOR = 10.0
+
+
+def _rel(a, b) -> float | None:
+    if a is None or b is None:
+        return None if (a is None) == (b is None) else float("inf")
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    return float(np.max(np.abs(a - b) / np.maximum(np.abs(b), 1e-300)))
+
+
+def _tolerance_check(runs, evidence: dict, say) -> dict:
+    """How much the evidence moves when the integrator's tolerance is tightened 10×: its converged digits."""
+    from .reproduction.sensitivity import simulate_evidence
+
+    say(f"tolerance check: the runs again at rtol {REPRO_RTOL / TOLERANCE_FACTOR:g}")
+    per_run, worst = {}, {"robust": 0.0, "theta_err_final": 0.0, "t_sync_s": 0.0, "t_conv_s": 0.0, "max_y_slave": 0.0}
+    for run in runs:
+        fine = simulate_evidence(run.id, NOMINAL, rtol=REPRO_RTOL / TOLERANCE_FACTOR, excitation_final=False)
+        ev = evidence[run.id]
+        d = {}
+        for key in ("position", "force", "force_reflection"):
+            a, b = ev["robust"][key], fine["robust"][key]
+            if a is not None and b is not None and None not in a["value"] and None not in b["value"]:
+                d[f"robust_{key}"] = _rel(a["value"], b["value"])
+                worst["robust"] = max(worst["robust"], d[f"robust_{key}"])
+        d["theta_err_final"] = max(_rel(ev["theta_err_final"][s], fine["theta_err_final"][s]) for s in ("m", "s"))
+        d["max_y_slave"] = _rel(ev["max_y_slave"], fine["max_y_slave"])
+        for key, get in (("t_sync_s", lambda e: e["t_sync"]), ("t_conv_s", lambda e: e["t_conv"]["m"])):
+            a, b = get(ev), get(fine)
+            d[key] = None if (a is None or b is None) else abs(a - b)
+            if d[key] is not None:
+                worst[key] = max(worst[key], d[key])
+        worst["theta_err_final"] = max(worst["theta_err_final"], d["theta_err_final"])
+        worst["max_y_slave"] = max(worst["max_y_slave"], d["max_y_slave"])
+        per_run[run.id] = d
+    return {"rtol": REPRO_RTOL, "rtol_check": REPRO_RTOL / TOLERANCE_FACTOR, "runs": per_run, "worst": worst,
+            "digits_robust": significant_digits(worst["robust"]),
+            "note": "relative changes (times: absolute, s) of the evidence between rtol 1e-6 and 1e-7; the times are "
+                    "read on the 1 ms evidence grid"}
+
+
+def significant_digits(rel_change: float | None, *, most: int = 4) -> int:
+    """Significant digits a number has converged to, given its relative change under refinement.
+
+    Examples
+    --------
+    >>> significant_digits(3e-6), significant_digits(2e-3), significant_digits(0.3)
+    (4, 2, 1)
+    """
+    if rel_change is None or rel_change <= 0:
+        return most
+    return int(min(most, max(1, np.floor(-np.log10(2.0 * rel_change)))))
+
+
+def _table(runs: dict, analyses: dict) -> dict:
+    """The paper's Table beside ours: the 1 ms trapezoid (what a grid gives), whether Δ_J is integrable at all,
+    and the weighted measure R; a ratio to the paper only where Δ_J is integrable."""
     def cells(run_id, ctrl, scen):
         r = runs.get(run_id)
+        an = analyses.get(run_id, {})
         out = {}
-        for key in ("dp1", "dp2", "df1", "df2"):
+        for key in ("dp1", "dp2", "df1", "df2", "dfr1", "dfr2"):
             paper = PAPER_TABLE[ctrl][scen].get(key)
-            vals = None if r is None else r["delta_J"]["dp" if key.startswith("dp") else "df"]
-            ours = None if vals is None else float(vals[int(key[-1]) - 1])
-            if paper is None and ours is None:
+            kind = {"dp": "position", "df": "force", "dfr": "force_reflection"}[key[:-1]]
+            j = int(key[-1]) - 1
+            trap = None if r is None else r["delta_J"]["dp" if kind == "position" else
+                                                      ("df" if kind == "force" else "df_reflection")]
+            a = (an.get(kind) or [None, None])[j] if an else None
+            if paper is None and (trap is None or a is None):
                 continue
-            out[key] = {"paper": paper, "ours": ours, "ratio": None if (paper is None or ours is None) else ours / paper}
+            integrable = None if a is None else a["integrable"]
+            value = None if a is None else a["value"]
+            out[key] = {"paper": paper, "ours": None if trap is None else float(trap[j]),
+                        "integrable": integrable, "value": value,
+                        "weighted": None if a is None else a["weighted"],
+                        "ratio": None if (paper is None or not integrable or value is None) else value / paper}
         return out
 
-    first = next(iter(runs.values()), {})
-    dj = first.get("delta_J", {})
     return {
         "cac": {"A": cells("A-cac", "cac", "A"), "B": cells("B-cac", "cac", "B")},
         "cac_exact": {"A": cells("A-cac-exact", "cac", "A"), "B": cells("B-cac-exact", "cac", "B")},
         "baseline": {"A": cells("A-baseline", "baseline", "A"), "B": cells("B-baseline-10Fh", "baseline", "B")},
         "baseline_Fh": {"B": cells("B-baseline", "baseline", "B")},
-        "method": (f"Delta_J = integral over the horizon of the paper's Delta_p, Delta_f (Section 4) with the delays; "
-                   f"quadrature: {dj.get('quadrature')}; forces: {dj.get('forces')}."),
+        "method": ("'ours': the paper's Delta_J by the composite trapezoidal rule on a uniform 1 ms grid of the dense "
+                   "output (a grid-dependent number where Delta_J is not integrable); 'integrable': whether the "
+                   "integral exists (event-located quadrature, see the convergence table); R: the weighted measure "
+                   "int_{den != 0} |num| dt / int |den| dt; forces: joint torques F_m = J_m^T F_h, F_s = J_s^T F_e."),
     }
 
 
@@ -301,101 +400,163 @@ def _t(x: float | None) -> str:
 
 
 def _method_notes(runs: dict) -> tuple[str, str]:
+    from .analysis.quadrature import GAUSS_NODES
+    from .reproduction.evidence import CONV_TOL, EVIDENCE_DT, SYNC_TOL
+    from .sim.measure import MEASURE_STEP
+
     it = next(iter(runs.values()))["integrator"]
     method = (f"Integrator: {it['method']} (6-stage L-stable Rosenbrock, order 4, exact Jacobian from CasADi kernels "
               f"compiled once per structure, structured linear algebra in the compiled engine; backend {it['backend']}), "
               f"rtol {it['rtol']:g}, atol {it['atol']:g}, hmax {it['hmax']:g} s; "
               "delayed signals from each accepted step's own dense output (robots at rest at q(0) before t = 0); "
               "force jumps and their arrivals through each channel are breakpoints; wall contact located as an event. "
-              "Accuracy (tests/test_sim_loop.py, tests/bench_sim.py): tightening rtol 10x changes final states and Delta_J "
-              "by < 1e-4 relative; SciPy BDF with a dense history agrees to 1e-6.")
+              f"Evidence (times, errors, maxima) on a uniform {EVIDENCE_DT * 1e3:g} ms grid of the dense output; the "
+              f"weighted measures and Delta_J by {GAUSS_NODES}-point Gauss-Legendre on panels of at most "
+              f"{MEASURE_STEP * 1e3:g} ms that end on every located zero of numerator and denominator, on the force "
+              "jumps and (graded geometrically) towards every singularity; quadrature errors from halving every panel. "
+              f"Every run is repeated at rtol {REPRO_RTOL / TOLERANCE_FACTOR:g}: the tolerance check gives the digits "
+              "the evidence has.")
     defs = (f"Sync time: first t after which max_i |q_m^i(t) - q_s^i(t)| < {SYNC_TOL} rad for good. "
-            f"Convergence time: first t after which ||theta~(t)|| / ||theta|| < {CONV_TOL} for good ('–': never). "
-            "Robust measure: integral |q_m(t - T_m) - q_s| dt / integral |q_m(t - T_m)| dt per joint (does not explode near "
-            "q_m = 0, unlike the paper's Delta_p). lambda_min(P) at the kappa_0 = 0.1 floor means that direction was never "
-            "excited: the composite term's convergence guarantee needs excitation that the paper's 'no PE needed' understates.")
+            f"Convergence time: first t after which ||theta~(t)|| / ||theta|| < {CONV_TOL} for good ('never': not by "
+            "the end). Weighted measures: R_p^i = int_{q_m != 0} |q_m^i(t - T_m) - q_s^i| dt / int |q_m^i(t - T_m)| dt "
+            "and R_f^i likewise with F_m^i + F_s^i(t - T_s) over F_s^i(t - T_s): the |den|-weighted time averages of "
+            "Delta_p and Delta_f (force reflection), finite where the paper's Delta_J is not. lambda_min(P) ends at "
+            "kappa_0 on both sides: there mu = 0 and forgetting stops - it is not a measure of excitation; the Gram "
+            "matrix int Y_o^T Y_o dt (no forgetting) and lambda_min(P_d) are.")
     return method, defs
 
 
-def _verdict(ok: bool | None) -> str:
-    return "not evaluated" if ok is None else ("reproduced" if ok else "not reproduced")
-
-
-def _claims(results: dict) -> list[dict]:
-    runs, lmi, tab = results["runs"], results["lmi"], results["table"]
-    out = []
+def _lmi_claim(results: dict) -> dict:
+    lmi = results["lmi"]
     th, pr = lmi["theorem"]["result"], lmi["proposition"]["result"]
-    out.append({"claim": "The LMIs are feasible at the paper's settings (K = 100 I, lambda = 0.5, delays of Section 5)",
-                "verdict": _verdict(th["feasible"] and pr["feasible"]),
-                "evidence": f"Theorem margin t* = {th['margin']:.6g}, Proposition t* = {pr['margin']:.6g} "
-                            f"(closed form; SDP {th['margin_sdp']:.6g} / {pr['margin_sdp']:.6g}, certificates verified: "
-                            f"{th['certificate']['verified']} / {pr['certificate']['verified']})"})
-    a = runs["A-cac"]
-    ts = a["t_sync"]
-    out.append({"claim": "Scenario A: master and slave synchronise around t = 10 s",
-                "verdict": _verdict(ts is not None and ts <= 13.0),
-                "evidence": f"max_i |q_m^i - q_s^i| stays below {SYNC_TOL} rad from {_t(ts)} "
-                            "(criterion: by t = 13 s)"})
-    tcm = a["t_conv"]["m"]
-    out.append({"claim": "Scenario A: the master's estimates converge to the true values after t = 2 s (force onset)",
-                "verdict": _verdict(tcm is not None),
-                "evidence": f"law as printed: ||theta~_m||/||theta_m|| = {a['theta_err_final']['m']:.3g} at the end, stays below "
-                            f"{CONV_TOL} from {_t(tcm)}; exact variant: {runs['A-cac-exact']['theta_err_final']['m']:.3g} "
-                            f"(from {_t(runs['A-cac-exact']['t_conv']['m'])}); filtered prediction error: "
-                            f"{runs['A-cac-filtered']['theta_err_final']['m']:.3g} (from {_t(runs['A-cac-filtered']['t_conv']['m'])})"})
-    tcs = a["t_conv"]["s"]
-    out.append({"claim": "Scenario A: the slave's estimates converge to the true values",
-                "verdict": _verdict(tcs is not None),
-                "evidence": f"law as printed: ||theta~_s||/||theta_s|| = {a['theta_err_final']['s']:.3g} at the end (below {CONV_TOL} "
-                            f"from: {_t(tcs)}); exact variant: {runs['A-cac-exact']['theta_err_final']['s']:.3g} "
-                            f"(from: {_t(runs['A-cac-exact']['t_conv']['s'])})"})
-    b = runs["A-baseline"]
-    out.append({"claim": "Scenario A: the baseline's estimates do not converge",
-                "verdict": _verdict(b["t_conv"]["m"] is None and b["t_conv"]["s"] is None),
-                "evidence": f"baseline final relative errors: master {b['theta_err_final']['m']:.3g}, slave {b['theta_err_final']['s']:.3g}"})
-    bf = runs["B-baseline"]
-    out.append({"claim": "Scenario B: the baseline driven with F_h does not reach the wall at y = 0.6 m",
-                "verdict": _verdict(bf["max_y_slave"] < 0.6),
-                "evidence": f"max slave end-effector y = {bf['max_y_slave']:.4f} m with F_h; with 10 F_h "
-                            f"{runs['B-baseline-10Fh']['max_y_slave']:.4f} m; proposed with F_h {runs['B-cac']['max_y_slave']:.4f} m"})
-    comps = []
-    smaller = True
-    for scen in ("A", "B"):
-        for key, cell in tab["cac"][scen].items():
-            base = tab["baseline"][scen].get(key)
-            if base is None or cell["ours"] is None or base["ours"] is None:
-                continue
-            if cell["ours"] == 0 and base["ours"] == 0:
-                comps.append(f"{scen} {key}: 0 for both (no contact force)")
-                continue
-            comps.append(f"{scen} {key}: {cell['ours']:.4g} vs {base['ours']:.4g}")
-            smaller &= cell["ours"] < base["ours"]
-    out.append({"claim": "The proposed method's Delta_J is smaller than the baseline's (Table)",
-                "verdict": _verdict(smaller) if comps else "not evaluated",
-                "evidence": "proposed vs baseline (B: baseline with 10 F_h as in the paper): " + "; ".join(comps)})
-    pa = tab["cac"]["B"].get("dp2", {}).get("paper")
-    pb = tab["baseline"]["B"].get("dp2", {}).get("paper")
-    out.append({"claim": "(the paper's own Table) proposed Delta_p^2 < baseline Delta_p^2 in Scenario B",
-                "verdict": "contradicted by the paper's own numbers" if (pa and pb and pa > pb) else "consistent",
-                "evidence": f"the Table prints {pa} (proposed) against {pb} (baseline, driven with 10 F_h)"})
+    ok = bool(th["feasible"] and pr["feasible"])
+    return {"id": "lmi", "claim": "The LMIs are feasible at the paper's settings (K = 100 I, lambda = 0.5, delays of "
+            "Section 5)", "quote": "with K_m = K_s = 100 I, lambda_m = lambda_s = 0.5 (5.2)",
+            "criterion": "Pi < 0 and Xi < 0 for some R_m, R_s > 0 (closed form and SDP with a verified certificate)",
+            "verdict": "reproduced" if ok else "not reproduced",
+            "evidence": f"Theorem margin t* = {th['margin']:.6g}, Proposition t* = {pr['margin']:.6g} (closed form; SDP "
+                        f"{th['margin_sdp']:.4g} / {pr['margin_sdp']:.4g} to its tolerance {th['tolerance']:g}, "
+                        f"certificates verified: {th['certificate']['verified']} / {pr['certificate']['verified']})",
+            "sensitivity": "independent of the open settings (Gamma_i, mu_i0, the filter pole and the force do not "
+                           "enter Pi or Xi)", "robust": True, "depends_on": []}
+
+
+def _claims(results: dict, evidence: dict) -> list[dict]:
+    """Every claim with its verdict at the nominal settings and its sensitivity to the open ones."""
+    from .reproduction.claims import CLAIMS
+
+    sens = (results.get("sensitivity") or {}).get("claims", {})
+    out = [_lmi_claim(results)]
+    for c in CLAIMS:
+        v, txt = c.judge(evidence)
+        cl = sens.get(c.id)
+        out.append({"id": c.id, "claim": c.text, "quote": c.quote, "criterion": c.criterion, "verdict": v.value,
+                    "evidence": txt, "sensitivity": cl["summary"] if cl else "not studied",
+                    "robust": cl["robust"] if cl else None, "depends_on": cl["depends_on"] if cl else []})
+    tab = results["paper_table"]
+    pa, pb = tab["cac"]["B"]["dp2"], tab["baseline"]["B"]["dp2"]
+    out.append({"id": "table_self", "claim": "(the paper's own Table) proposed Delta_p^2 < baseline Delta_p^2 in "
+                "Scenario B", "quote": "our method still has advantage (5.3)",
+                "criterion": "the printed numbers themselves", "verdict": "contradicted by the paper's own numbers"
+                if pa > pb else "consistent", "evidence": f"the Table prints {pa} (proposed) against {pb} (baseline, "
+                "driven with 10 F_h)", "sensitivity": "printed numbers", "robust": True, "depends_on": []})
+    return out
+
+
+def _diagnostics(results: dict, evidence: dict) -> dict:
+    """Why each side converges or not: the numbers of the report's explanation."""
+    out: dict = {}
+    for rid in ("A-cac", "A-cac-exact", "B-cac"):
+        ev = evidence.get(rid)
+        if ev and ev.get("excitation"):
+            out[rid] = {"theta_err_final": ev["theta_err_final"], "t_conv": ev["t_conv"], **{
+                f"{k}_{tag}": e[k] for tag, e in ev["excitation"].items()
+                for k in ("lambda_min_P_final", "lambda_min_Pd_final", "gram_eigenvalues_final", "decay_final",
+                          "bias_final", "gram_rel_error")}}
+    pts = (results.get("sensitivity") or {}).get("points", {}).get("gains")
+    if pts:
+        rows = []
+        for p in pts:
+            g, mu0 = p["values"]
+            row = {"gamma": g, "mu0": mu0}
+            for rid, tag in (("A-cac", "printed"), ("A-cac-exact", "exact")):
+                e = p["evidence"][rid]
+                row[tag] = {"err_s": e["theta_err_final"]["s"], "err_m": e["theta_err_final"]["m"],
+                            "t_conv_s": e["t_conv"]["s"], "t_conv_m": e["t_conv"]["m"],
+                            "bias_s": (e.get("bias_final") or {}).get("s"),
+                            "lambda_min_Pd_s": (e.get("lambda_min_Pd_final") or {}).get("s")}
+            rows.append(row)
+        out["gains"] = rows
+        pr = [r["printed"] for r in rows]
+        out["printed_slave_error_range"] = [min(r["err_s"] for r in pr), max(r["err_s"] for r in pr)]
+        # the estimates settle on the bias once the adaptation has had time to (Gamma_i >= I within 20 s)
+        out["printed_bias_mismatch"] = max(abs(p["printed"]["err_s"] - p["printed"]["bias_s"]) / p["printed"]["err_s"]
+                                           for p in rows if p["printed"]["bias_s"] is not None and p["gamma"] >= 1.0)
+        out["printed_bias_mismatch_all"] = max(abs(r["err_s"] - r["bias_s"]) / r["err_s"] for r in pr
+                                               if r["bias_s"] is not None)
+        ex = [r for r in rows if r["exact"]["t_conv_s"] is not None]
+        out["exact_slave_converges_at"] = [[r["gamma"], r["mu0"], r["exact"]["t_conv_s"], r["exact"]["err_s"]]
+                                           for r in ex]
     return out
 
 
 def _settings() -> dict:
+    """Every open setting: the scenario defaults, overridden where the reproduction chooses its own."""
+    from .reproduction.evidence import CONV_TOL, EVIDENCE_DT, SYNC_TOL
+    from .reproduction.sensitivity import FILTER_POLES, FORCE_AMPLITUDES, FORCE_DURATIONS, GAMMAS, MU0S
+    from .sim.measure import MEASURE_STEP
     from .spec.scenario import open_choices
 
     out = open_choices()
-    out["integrator.rtol"] = {"value": REPRO_RTOL, "reason": "the reproduction's tolerance (atol = rtol/100), tighter "
-                              "than the simulator's default: the Table's Delta_p of the baseline converges only as "
-                              "1.8e-3 relative at rtol 1e-4 and 4e-5 at 1e-6 against rtol 1e-10 (tests/bench_sim.py "
-                              "accuracy)"}
-    out["integrator.atol"] = {"value": REPRO_RTOL * 1e-2, "reason": "rtol/100"}
+    n = NOMINAL
+
+    def rng(vals, unit=""):
+        return f"studied over {min(vals):g}-{max(vals):g}{(' ' + unit) if unit else ''}"
+
+    def put(key, value, reason, studied=None):
+        out[key] = {"value": value, "reason": reason + (f" ({studied})" if studied else "")}
+
+    put("operator.amplitude", n.amplitude, REASONS["operator.amplitude"], rng(FORCE_AMPLITUDES, "N"))
+    put("operator.onset", n.onset, REASONS["operator.onset"])
+    put("operator.duration", n.duration, REASONS["operator.duration"], rng(FORCE_DURATIONS, "s"))
+    for side in ("master", "slave"):
+        put(f"cac.{side}.Gamma", n.gamma, REASONS["cac.Gamma"], rng(GAMMAS) + ", both sides alike")
+        put(f"cac.{side}.mu0", n.mu0, REASONS["cac.mu0"], rng(MU0S, "1/s") + ", both sides alike")
+        put(f"baseline.{side}.Gamma", n.gamma_baseline, REASONS["baseline.Gamma"], rng(GAMMAS) + ", both sides alike")
+    put("cac.filter_pole", n.filter_pole, REASONS["cac.filter_pole"], rng(FILTER_POLES, "1/s"))
+    put("integrator.rtol", REPRO_RTOL, "the reproduction's tolerance (atol = rtol/100), tighter than the simulator's "
+        "default; every run is repeated at rtol/10 and the evidence's change is reported (the tolerance check)")
+    put("integrator.atol", REPRO_RTOL * 1e-2, "rtol/100")
+    put("evidence.dt", EVIDENCE_DT, "grid of the time-domain evidence (sync and convergence times, maxima)")
+    put("measures.step", MEASURE_STEP, "panels of the event-located quadrature of Delta_J and the weighted measures "
+        "(every zero is located and ends a panel; errors from halving every panel)")
+    put("criteria.sync_tol", SYNC_TOL, "synchronised: max_i |q_m^i - q_s^i| below this for good (rad)")
+    put("criteria.conv_tol", CONV_TOL, "converged: ||theta~||/||theta|| below this for good")
     return out
 
 
+#: slips in the paper's text beyond its model and its measures (found by re-deriving its proof and notation)
+PAPER_TEXT_ERRATA: tuple[tuple[str, str], ...] = (
+    ("notation", "'lambda_min(M) and lambda_max(M) denote the maximum and the minimum eigenvalue': the two are "
+     "swapped (lambda_min is the minimum)"),
+    ("proof of the Theorem, Claim 1", "'dot theta~_i = -Gamma_i(Y_i^T eta_i + (xi_i + delta_i) Pi theta~_i)': 'Pi' "
+     "stands for P_i (not the LMI matrix Pi)"),
+    ("proof of the Theorem, Claim 2", "the derivative of V_theta drops a factor 2: the time derivative of "
+     "theta~^T Gamma^-1 theta~ is twice theta~^T Gamma^-1 times the derivative of theta~"),
+    ("proof of the Theorem, Claim 2", "'if ||theta_i|| >= 1/alpha_i' (and '||theta|| >= sqrt(2)/alpha'): the bound "
+     "is on the estimation error, ||theta~_i|| >= 1/alpha_i"),
+    ("simulation setup, C_i", "the printed C entries write sin(q_{2_i}), dq_{1_i}, dq_{2_i}: the indices are swapped "
+     "against q_{i_2}, dq_{i_1}, dq_{i_2} everywhere else (the entries are right once read so)"),
+    ("simulation setup, F_h", "the text calls the operator force 'a step signal', the caption of Fig. fhy_free 'the "
+     "rectangle human input force'; Scenario B's description (contact while pushing, then release) needs the "
+     "rectangle, which is simulated"),
+)
+
+
 def _errata(results: dict) -> list[dict]:
-    """All errata: the derivation's (printed model), the LMI section's, the simulator's, the report's."""
+    """All errata: the derivation's (printed model), the LMI section's, the text's, the simulator's, the report's."""
     from .analysis import ERRATA as LMI_ERRATA
+    from .sim import ERRATA as SIM_ERRATA
 
     out = []
     seen = set()
@@ -407,16 +568,15 @@ def _errata(results: dict) -> list[dict]:
             out.append({"item": f"model: {e['item']}", "text": f"printed {e['printed']}; derived {e['corrected']} ({e['note']})"})
     for text in LMI_ERRATA:
         out.append({"item": "stability analysis", "text": text})
-    try:
-        from .sim import ERRATA as SIM_ERRATA
-    except ImportError:
-        SIM_ERRATA = ()
+    for item, text in PAPER_TEXT_ERRATA:
+        out.append({"item": item, "text": text})
     for text in SIM_ERRATA:
         out.append({"item": "controller / measures", "text": text})
     out += [{"item": "delay bounds", "text": "the paper gives T_m, T_s but not h_i, d_i; from the profiles: h_m = 0.6, "
              "h_s = 1.2 (sup over t), d_m = 0.9, d_s = 0.95 (max |dT/dt|, at t = 0)"},
-            {"item": "Table, Scenario B", "text": "the printed Delta_p^2 (80.34 proposed vs 31.75 baseline) contradicts the text's "
-             "claim that the proposed method tracks better, and the baseline in B is driven with 10 F_h"},
-            {"item": "not given", "text": "force amplitude, onset and duration; Gamma_i, delta_i, alpha_i, mu_i0, kappa_i0, P_i0; "
-             "the filter pole; g; the horizon; the history before t = 0; the integrator and step (see the settings table)"}]
+            {"item": "Table, Scenario B", "text": "the printed Delta_p^2 (80.34 proposed vs 31.75 baseline) contradicts the "
+             "text's claim that the proposed method tracks better, and the baseline in B is driven with 10 F_h"},
+            {"item": "not given", "text": "force amplitude, onset and duration; Gamma_i, delta_i, alpha_i, mu_i0, kappa_i0, "
+             "P_i0; the filter pole; g; the horizon; the history before t = 0; the integrator and step (see the "
+             "settings table and the sensitivity study)"}]
     return out

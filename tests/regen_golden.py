@@ -3,7 +3,8 @@
 Each file stores the derived quantities as ``srepr`` (canonical SymPy trees).  The script
 reports, per quantity, whether the new derivation is *symbolically* equal to the stored one,
 so a change of printing or term order shows as "same" and a real change as "CHANGED";
-``git diff tests/golden`` then shows the text.
+``git diff tests/golden`` then shows the text.  The paper robots' files are written only if they agree
+with the independent source, the paper's printed model with its errata applied (``golden_paper.py``).
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import sympy as sp
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from golden_robots import QUANTITIES, ROBOTS  # noqa: E402
+from test_golden import PAPER_ROBOTS, paper_mismatches  # noqa: E402
 
 from cac_design.symbolic.model import derive  # noqa: E402
 
@@ -32,9 +34,16 @@ def snapshot(model) -> dict:
 
 def main() -> int:
     HERE.mkdir(exist_ok=True)
+    refused = []
     for name, spec in ROBOTS.items():
         path = HERE / f"{name}.json"
         new = snapshot(derive(spec))
+        if name in PAPER_ROBOTS:
+            bad = paper_mismatches(new)
+            if bad:
+                print(f"{name}: NOT written, disagrees with the paper's printed model (errata applied): {bad}")
+                refused.append(name)
+                continue
         if path.exists():
             old = json.loads(path.read_text())
             for key in new:
@@ -49,7 +58,7 @@ def main() -> int:
                         status = "same" if same else "CHANGED"
                 print(f"{name}.{key}: {status}")
         path.write_text(json.dumps(new, indent=1, sort_keys=True) + "\n")
-    return 0
+    return 1 if refused else 0
 
 
 if __name__ == "__main__":

@@ -1,33 +1,52 @@
-"""The committed reproduction (reports/paper) against what the code produces now."""
+"""The reproduction: committed results against the code, each verdict against its criterion, the study's mechanics.
+
+Numbers are compared where they are determined: the derivations, the closed-form LMI margins and the simulations
+to tight tolerances; the SDP's R_m, R_s are not unique at the optimum (the solver's path, hence what was solved
+earlier in the process, moves them by ~1e-5), so SDP results are checked by what they certify — a margin within
+the solver's tolerance of the exact closed form, a verified certificate, a delay margin bracketed — not by value.
+"""
 
 from __future__ import annotations
 
+import copy
+import importlib
 import json
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from cac_design import reproduce as rep
+import cac_design
+from cac_design.reproduction import claims as cl, sensitivity as sens
+
+rep = importlib.import_module("cac_design.reproduce")
+# Importing the submodule rebinds the package attribute ``cac_design.reproduce`` from the public function (the
+# package face) to the module, whatever the test order; give the face back its function.
+cac_design.reproduce = rep.reproduce
 
 COMMITTED = Path(__file__).resolve().parent.parent / "reports" / "paper"
 REL = 1e-6  # simulations: adaptive step control on another machine may move the last digits
 
+#: keys whose values depend on the SDP solver's path (checked by what they certify, see _check_sdp)
+SDP_PATH_KEYS = {"R_m", "R_s", "margin_sdp", "max_eig", "min_eig_R", "sdp", "sdp_bracket", "n_solves"}
 
-def _diff(a, b, path="", rel=REL, out=None):
-    """Every place where two JSON trees differ (numbers compared to ``rel``)."""
+
+def _diff(a, b, path="", rel=REL, out=None, skip=frozenset()):
+    """Every place where two JSON trees differ (numbers compared to ``rel``), ignoring keys in ``skip``."""
     out = [] if out is None else out
     if isinstance(a, dict) and isinstance(b, dict):
         for k in sorted(set(a) | set(b)):
+            if k in skip:
+                continue
             if k not in a or k not in b:
                 out.append(f"{path}.{k}: only in {'committed' if k in a else 'new'}")
             else:
-                _diff(a[k], b[k], f"{path}.{k}", rel, out)
+                _diff(a[k], b[k], f"{path}.{k}", rel, out, skip)
     elif isinstance(a, list) and isinstance(b, list):
         if len(a) != len(b):
             out.append(f"{path}: length {len(a)} != {len(b)}")
         for i, (x, y) in enumerate(zip(a, b)):
-            _diff(x, y, f"{path}[{i}]", rel, out)
+            _diff(x, y, f"{path}[{i}]", rel, out, skip)
     elif isinstance(a, (int, float)) and isinstance(b, (int, float)) and not isinstance(a, bool):
         if not np.isclose(a, b, rtol=rel, atol=1e-12):
             out.append(f"{path}: {a!r} != {b!r}")
@@ -47,6 +66,25 @@ def _same_numbers_in_text(a: str, b: str, rel: float) -> bool:
                for x, y in zip(re.findall(num, a), re.findall(num, b)))
 
 
+def _check_sdp(lmi: dict) -> list[str]:
+    """What an SDP result certifies, whichever optimal R the solver returned."""
+    bad = []
+    for form, entry in lmi.items():
+        r = entry["result"]
+        if abs(r["margin_sdp"] - r["margin_closed_form"]) > 10 * r["tolerance"]:
+            bad.append(f"{form}: SDP margin {r['margin_sdp']} vs closed form {r['margin_closed_form']}")
+        if r["feasible"] and not r["certificate"]["verified"]:
+            bad.append(f"{form}: certificate not verified")
+        if r["feasible"] and not r["certificate"]["max_eig"] < 0:
+            bad.append(f"{form}: lambda_max(Pi(R)) = {r['certificate']['max_eig']} is not negative")
+        for key in ("delay_margin_equal", "delay_margin_paper_ratio"):
+            dm = entry[key]
+            lo, hi = dm["sdp_bracket"]
+            if not (lo - 1e-9 <= dm["closed_form"] <= hi + 1e-9):
+                bad.append(f"{form} {key}: closed form {dm['closed_form']} outside the SDP bracket [{lo}, {hi}]")
+    return bad
+
+
 @pytest.fixture(scope="module")
 def committed():
     path = COMMITTED / "results.json"
@@ -57,13 +95,26 @@ def committed():
 
 def test_committed_report_carries_every_section(committed):
     md = (COMMITTED / "report.md").read_text()
-    for heading in ("## The paper's claims", "## Δ_J", "## Stability conditions", "## Errata", "## Settings chosen"):
+    for heading in ("## The paper's claims", "## Settings that follow the paper's text", "## Sensitivity of the verdicts",
+                    "## Δ_J", "## Excitation and the convergence", "## Stability conditions", "## Errata",
+                    "## Settings chosen"):
         assert heading in md
     assert set(committed["runs"]) == {r.id for r in rep.RUNS}
     for fig in committed["figures"].values():
         assert (COMMITTED / fig).is_file()
+    for name in ("verdicts_force", "verdicts_gains", "delta_j_convergence", "A_diagnostics", "gain_sensitivity"):
+        assert name in committed["figures"]
+    allowed = {v.value for v in cl.Verdict}
     for c in committed["claims"]:
-        assert c["verdict"] in {"reproduced", "not reproduced", "not evaluated", "contradicted by the paper's own numbers", "consistent"}
+        assert c["verdict"] in allowed
+    assert {c["id"] for c in committed["claims"]} >= {c.id for c in cl.CLAIMS}
+
+
+def test_committed_files_claimed_identical_carry_no_wall_times(committed):
+    text = (COMMITTED / "results.json").read_text()
+    for key in ("integration_s", "setup_s", "total_s", "build_s", "real_time_factor"):
+        assert f'"{key}"' not in text
+    assert not (COMMITTED / "timings.json").exists() or "wall times" in (COMMITTED / "timings.json").read_text()
 
 
 def test_committed_derivations_and_lmi_match_the_code(committed, tmp_path):
@@ -72,23 +123,207 @@ def test_committed_derivations_and_lmi_match_the_code(committed, tmp_path):
     lmi = rep._lmi(derivs, delays, lambda _m: None)
     new = rep._jsonable({"derivations": derivs, "delays": delays, "lmi": lmi})
     old = {"derivations": committed["derivations"], "delays": committed["delays"], "lmi": committed["lmi"]}
-    problems = _diff(old, new, rel=1e-7)
+    problems = _diff(old, new, rel=1e-9, skip=SDP_PATH_KEYS)
     assert not problems, problems[:10]
+    assert not _check_sdp(committed["lmi"]) and not _check_sdp(new["lmi"])
+
+
+def test_sdp_check_fails_when_a_certificate_does_not_hold(committed):
+    lmi = copy.deepcopy(committed["lmi"])
+    lmi["theorem"]["result"]["margin_sdp"] += 1e-3
+    lmi["proposition"]["result"]["certificate"]["verified"] = False
+    assert len(_check_sdp(lmi)) == 2
 
 
 def test_committed_scenario_A_run_matches_the_code(committed, tmp_path):
-    runs, _traj = rep._simulations(tmp_path, (rep.RUNS[0],), lambda _m: None)
+    runs, _traj, _ev, analyses, _timing = rep._simulations(tmp_path, (rep.RUNS[0],), lambda _m: None)
     new = rep._jsonable(runs["A-cac"])
     problems = _diff(committed["runs"]["A-cac"], new)
     assert not problems, problems[:10]
+    problems = _diff(committed["delta_j"]["A-cac"], rep._jsonable(analyses["A-cac"]))
+    assert not problems, problems[:10]
+    summary = json.loads((tmp_path / "runs" / "A-cac" / "summary.json").read_text())
+    assert "timing" not in summary and "build_s" not in summary["integrator"]
+
+
+def test_committed_sensitivity_classification_follows_from_its_points(committed):
+    s = committed["sensitivity"]
+    assert sens.classify(s["points"]) == s["claims"]
+    nominal = {c["id"]: c["verdict"] for c in committed["claims"]}
+    for ax in s["axes"]:
+        (row,) = [r for r in s["points"][ax["key"]] if r["values"] == ax["nominal"]]
+        assert all(nominal[k] == v for k, v in row["verdicts"].items()), ax["key"]
+
+
+# ------------------------------------------------------------------------------------------------
+# every verdict flips when its evidence crosses the criterion
+
+@pytest.fixture()
+def evidence(committed):
+    """The nominal evidence by run id, as the committed results carry it."""
+    keys = ("status", "t_sync", "sync_error_final", "t_conv", "theta_err_final", "theta_err_mean", "max_y_slave",
+            "first_contact", "release", "robust", "wall")
+    return {rid: {k: copy.deepcopy(r.get(k)) for k in keys} for rid, r in committed["runs"].items()}
+
+
+def _set(ev, rid, path, value):
+    d = ev[rid]
+    for k in path[:-1]:
+        d = d[k]
+    d[path[-1]] = value
+
+
+#: claim id -> (run, evidence path, a value on the 'reproduced' side, a value on the other side)
+FLIPS = {
+    "sync_10s": [("A-cac", ("t_sync",), 10.0, 12.5), ("A-cac", ("t_sync",), 8.0, 7.9), ("A-cac", ("t_sync",), 9.0, None)],
+    "master_A": [("A-cac", ("t_conv", "m"), 2.01, 4.2), ("A-cac", ("t_conv", "m"), 3.9, 1.5)],
+    "master_B": [("B-cac", ("t_conv", "m"), 2.5, 5.0)],
+    "slave_A": [("A-cac", ("t_conv", "s"), 14.0, None), ("A-cac", ("t_conv", "s"), 3.0, 16.0)],
+    "filtered": [("A-cac-filtered", ("t_conv", "m"), 10.0, None)],
+    "baseline_no_conv": [("A-baseline", ("t_conv", "m"), None, 12.0), ("A-baseline", ("t_conv", "s"), None, 3.0)],
+    "baseline_no_wall": [("B-baseline", ("max_y_slave",), 0.59, 0.61)],
+    "baseline_10_wall": [("B-baseline-10Fh", ("first_contact",), 4.0, None)],
+    "contact_release": [("B-cac", ("first_contact",), 7.9, 8.1), ("B-cac", ("sync_error_final",), 0.005, 0.02)],
+    "slave_better": [("A-cac", ("theta_err_mean", "s"), 0.1, 0.5), ("B-cac", ("theta_err_mean", "s"), 0.1, 5.0)],
+}
+
+
+@pytest.mark.parametrize("claim_id", sorted(FLIPS))
+def test_each_verdict_flips_when_its_evidence_does(evidence, claim_id):
+    claim = next(c for c in cl.CLAIMS if c.id == claim_id)
+    for rid, path, good, bad in FLIPS[claim_id]:
+        ev = copy.deepcopy(evidence)
+        if claim_id == "contact_release":  # a valid contact time and a settled end, then vary one of them
+            _set(ev, "B-cac", ("release",), 8.0)
+            _set(ev, "B-cac", ("first_contact",), 6.5)
+            _set(ev, "B-cac", ("sync_error_final",), 0.001)
+        if claim_id == "slave_better":
+            for r, v in (("A-cac", 0.1), ("A-baseline", 0.2), ("B-cac", 0.1), ("B-baseline-10Fh", 0.2)):
+                _set(ev, r, ("theta_err_mean", "s"), v)
+        _set(ev, rid, path, good)
+        assert claim.judge(ev)[0] is cl.Verdict.REPRODUCED, (rid, path, good)
+        _set(ev, rid, path, bad)
+        assert claim.judge(ev)[0] is cl.Verdict.NOT_REPRODUCED, (rid, path, bad)
+
+
+@pytest.mark.parametrize("claim_id,scen,base,keys", [("table_A", "A", "A-baseline", ("position",)),
+                                                     ("table_B", "B", "B-baseline-10Fh", ("position", "force_reflection"))])
+def test_table_verdicts_flip_with_each_weighted_measure(evidence, claim_id, scen, base, keys):
+    claim = next(c for c in cl.CLAIMS if c.id == claim_id)
+    ev = copy.deepcopy(evidence)
+    for k in keys:
+        ev[f"{scen}-cac"]["robust"][k] = {"value": [0.1, 0.1], "error": [0, 0], "integrable": [False, False]}
+        ev[base]["robust"][k] = {"value": [0.2, 0.2], "error": [0, 0], "integrable": [False, False]}
+    assert claim.judge(ev)[0] is cl.Verdict.REPRODUCED
+    for k in keys:
+        for j in (0, 1):
+            worse = copy.deepcopy(ev)
+            worse[f"{scen}-cac"]["robust"][k]["value"][j] = 0.3
+            assert claim.judge(worse)[0] is cl.Verdict.NOT_REPRODUCED, (k, j)
+    if "force_reflection" in keys:  # no contact: no force measure, no verdict
+        none = copy.deepcopy(ev)
+        none[base]["robust"]["force_reflection"]["value"] = [None, None]
+        assert claim.judge(none)[0] is cl.Verdict.NOT_EVALUATED
+
+
+def test_a_failed_run_is_not_evaluated(evidence):
+    ev = copy.deepcopy(evidence)
+    ev["A-cac"]["status"] = "failed"
+    assert cl.judge_sync(ev)[0] is cl.Verdict.NOT_EVALUATED
+
+
+def test_every_claim_with_runs_has_a_flip_test():
+    assert {c.id for c in cl.CLAIMS} == set(FLIPS) | {"table_A", "table_B"}
+
+
+# ------------------------------------------------------------------------------------------------
+# the study's mechanics
+
+def test_windows_are_closed_intervals():
+    assert cl.SYNC_WINDOW.contains(8.0) and cl.SYNC_WINDOW.contains(12.0) and not cl.SYNC_WINDOW.contains(12.01)
+    assert not cl.SYNC_WINDOW.contains(None) and cl.SLAVE_WINDOW.contains(0.0)
+
+
+def test_classify_reports_robust_and_dependent_claims():
+    ax = sens.Axis(key="filter_pole", label="pole", params=("filter_pole",), units=("1/s",), grid=((5.0,), (20.0,)),
+                   runs=("A-cac-filtered",))
+    rows = [{"values": [5.0], "verdicts": {"filtered": "reproduced"}},
+            {"values": [20.0], "verdicts": {"filtered": "not reproduced"}}]
+    out = sens.classify({"filter_pole": rows}, (ax,))
+    assert out["filtered"]["robust"] is False and out["filtered"]["depends_on"] == ["filter_pole"]
+    assert out["filtered"]["axes"]["filter_pole"]["holds_at"] == [[5.0]]
+    rows[1]["verdicts"]["filtered"] = "reproduced"
+    assert sens.classify({"filter_pole": rows}, (ax,))["filtered"]["robust"] is True
+
+
+@pytest.mark.needs_compiler
+def test_study_on_a_process_pool_equals_the_serial_study(committed):
+    """Two points of one axis, serially and on two processes: identical results."""
+    from cac_design.reproduction.runs import NOMINAL, RUNS_BY_ID
+
+    ax = sens.Axis(key="filter_pole", label="pole", params=("filter_pole",), units=("1/s",),
+                   grid=((10.0,), (20.0,), (40.0,)), runs=("A-cac-filtered",))
+    nominal = {rid: sens.simulate_evidence(rid, NOMINAL) for rid in RUNS_BY_ID}
+    serial = sens.run_study(nominal, axes=(ax,), workers=1)
+    pooled = sens.run_study(nominal, axes=(ax,), workers=2)
+    assert json.dumps(serial, sort_keys=True) == json.dumps(pooled, sort_keys=True)
+
+
+def test_significant_digits():
+    assert rep.significant_digits(None) == 4 and rep.significant_digits(1e-12) == 4
+    assert rep.significant_digits(4e-4) == 3 and rep.significant_digits(0.04) == 1
+
+
+def test_report_says_what_it_lacks_without_pdflatex(committed):
+    from cac_design.reporting import paper_report
+
+    res = copy.deepcopy(committed)
+    res["report"] = {"pdf": "pdflatex not found", "lacks": rep._lacks("pdflatex not found")}
+    md = paper_report.markdown(res)
+    assert "`report.pdf` and `report-page1.png` were not written (pdflatex not found)" in md
+    assert "were not written" not in paper_report.markdown(committed)
+
+
+def test_cli_warns_on_stderr_without_pdflatex(monkeypatch, tmp_path, capsys):
+    from cac_design.cli import main
+
+    def fake(out, **kw):
+        return {"claims": [], "runs": {}, "report": {"pdf": "pdflatex not found"}}
+
+    monkeypatch.setattr(rep, "reproduce", fake)
+    assert main(["reproduce", "--out", str(tmp_path / "r"), "--quiet"]) == 0
+    assert "pdflatex not found" in capsys.readouterr().err
 
 
 @pytest.mark.slow
 def test_full_reproduction_regenerates_the_committed_numbers(committed, tmp_path):
-    results = rep.reproduce(tmp_path, compile_pdf=False)
+    results = rep.reproduce(tmp_path, compile_pdf=False, workers=2)
     new = json.loads((tmp_path / "results.json").read_text())
-    problems = _diff(committed, new)
+    old = copy.deepcopy(committed)
+    for d in (old, new):  # differences of two integrations (1e-9 relative) are not reproducible to 1e-6
+        d["tolerance"] = {k: v for k, v in d["tolerance"].items() if k not in ("runs", "worst")}
+    problems = _diff(old, new, skip=SDP_PATH_KEYS | {"report"})
     assert not problems, problems[:20]
+    assert not _check_sdp(new["lmi"])
     assert results["claims"] == new["claims"]
-    if new == committed:  # bit-for-bit numbers (same platform): the rendered report is identical too
-        assert (tmp_path / "report.md").read_text() == (COMMITTED / "report.md").read_text()
+
+
+def test_readme_reproduction_section_quotes_the_committed_numbers(committed):
+    """The README's summary of the reproduction states what results.json holds (not last version's numbers)."""
+    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text(encoding="utf-8")
+    sec = readme[readme.index("### `cac-design reproduce --out DIR`"):readme.index("**About the baseline.**")]
+    runs, diag = committed["runs"], committed["diagnostics"]
+    a = diag["A-cac"]
+    lo, hi = diag["printed_slave_error_range"]
+    expect = [f"{runs['B-cac']['first_contact']:.3g} s", f"{runs['A-cac']['t_sync']:.2g} s",
+              f"{a['gram_eigenvalues_final_s'][0]:.2g} against {a['gram_eigenvalues_final_m'][0]:.2g}",
+              f"{lo:.2f}–{hi:.2f}", f"{100 * diag['printed_bias_mismatch']:.1f} %",
+              f"{a['decay_final_s']:.1f} once"]
+    g100 = [x for x in diag["exact_slave_converges_at"] if x[0] == 100.0 and x[1] == 1.0]
+    if g100:
+        expect.append(f"{g100[0][3]:.2g} from {g100[0][2]:.2g} s")
+    missing = [e for e in expect if e not in sec]
+    assert not missing, missing
+    verdicts = {c["id"]: c["verdict"] for c in committed["claims"]}
+    assert verdicts["slave_A"] == "not reproduced" and "the slave's do not with the law as printed" in sec
+    assert verdicts["table_B"] == "not reproduced" and "but not position and force in B" in sec

@@ -86,7 +86,12 @@ def test_corrupt_kernel_library_is_rebuilt(tmp_path, count_builds):
     blocks._LOADED.clear()
     (entry,) = [p for p in (tmp_path / "blocks").iterdir() if not p.name.startswith(".")]
     (so,) = entry.glob("kernels-*.so")
-    so.write_bytes(so.read_bytes()[: so.stat().st_size // 3])  # a truncated library
+    # a truncated library on disk; written beside and renamed into place, as a crashed writer would leave it: the
+    # copy this process has loaded stays mapped intact (truncating the mapped file in place would make any later
+    # use or destruction of its Functions, e.g. a cache eviction, die of SIGBUS)
+    bad = so.with_name(so.name + ".truncated")
+    bad.write_bytes(so.read_bytes()[: so.stat().st_size // 3])
+    os.replace(bad, so)
     r2 = simulate(A, cache_dir=tmp_path)
     assert count_builds["kernels"] == 2 and cache.verify(entry)
     np.testing.assert_array_equal(r1.data, r2.data)

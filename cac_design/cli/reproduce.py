@@ -16,6 +16,8 @@ def add_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("--force", action="store_true", help="overwrite an existing reproduction in DIR")
     p.add_argument("--no-pdf", action="store_true", help="do not compile report.tex even where pdflatex is available")
     p.add_argument("--quiet", action="store_true", help="no progress messages on stderr")
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="processes of the sensitivity study (default: min(2, CPUs)); the results do not depend on it")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -29,8 +31,19 @@ def run(args: argparse.Namespace) -> int:
         if show:
             print(f"[{time.perf_counter() - t0:6.1f} s] {msg}", file=sys.stderr, flush=True)
 
+    import os
+
+    from ..errors import InputError
+
+    workers = args.workers if args.workers is not None else min(2, os.cpu_count() or 1)
+    if workers < 1:
+        raise InputError("--workers", workers, "must be >= 1")
     out.mkdir(parents=True, exist_ok=True)
-    results = reproduce(out, progress=progress, compile_pdf=not args.no_pdf)
+    results = reproduce(out, progress=progress, compile_pdf=not args.no_pdf, workers=workers)
+    pdf = results.get("report", {}).get("pdf")
+    if pdf == "pdflatex not found":
+        print("cac-design reproduce: pdflatex not found: report.pdf not written (report.tex, report.md and the "
+              "report's own note say so)", file=sys.stderr)
     verdicts = [c["verdict"] for c in results["claims"]]
     print(f"reproduction written to {out}: {verdicts.count('reproduced')} of {len(verdicts)} claims reproduced "
           f"({time.perf_counter() - t0:.0f} s)")

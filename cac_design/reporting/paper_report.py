@@ -122,11 +122,12 @@ def captions(results: dict) -> dict[str, str]:
                 f"{sp}: the {who}'s parameter estimates relative to the true values, θ̂_{side}k/θ_{side}k (1 = converged), "
                 f"one panel per run: " + "; ".join(f"({chr(97 + k)}) {_controller_phrase(results, r)}"
                                                    for k, r in enumerate(side_rids)) + f"; {op}.")
-        c[f"{scen}_excitation"] = (f"{sp}: excitation of the composite law, λ_min(P_m) (master) and λ_min(P_s) (slave) "
-                                   "of eq. (update_P), for the law as printed (solid), the exact variant (dashed)"
+        c[f"{scen}_excitation"] = (f"{sp}: λ_min(P_m) (master) and λ_min(P_s) (slave) of eq. (update_P), for the law "
+                                   "as printed (solid), the exact variant (dashed)"
                                    + (" and the filtered prediction error (dash-dotted)" if scen == "A" else "")
-                                   + f"; dotted: the floor κ_0 = {_setting(results, 'cac.master.kappa0', 0.1):g} that "
-                                   "λ_min(P) keeps where a parameter direction is never excited.")
+                                   + f"; dotted: κ_0 = {_setting(results, 'cac.master.kappa0', 0.1):g}. Both sides settle "
+                                   "at κ_0, where μ = 0 and forgetting stops: λ_min(P) is not a measure of excitation "
+                                   "(the Gram matrix is: Fig. A_diagnostics).")
     if "B-baseline" in results["runs"]:
         c["B_baseline_Fh_endeffector"] = (f"{_scenario_phrase(results, 'B')}: end-effector positions under "
                                           f"{_controller_phrase(results, 'B-baseline')} with the same {op} as the "
@@ -143,6 +144,9 @@ def captions(results: dict) -> dict[str, str]:
                            "receives as its reference. A frame of animations/B.gif.")
         c["B_snapshot_release"] = (f"As the previous figure, at t = {ts['B_snapshot_release']:g} s, one second after the "
                                    "operator lets go: the slave at the wall with the wall force F_e.")
+    from .verdict_report import judgement_captions
+
+    c.update(judgement_captions(results))
     return c
 
 
@@ -212,14 +216,19 @@ def figures(out: Path, results: dict, traj: dict[str, dict[str, np.ndarray]], *,
                 plot_excitation(axes[0, 0], traj[cac[0]]["t"], curves, floor=_setting(results, "cac.master.kappa0"))
                 save(fig, f"{scen}_excitation")
 
+        from .verdict_report import judgement_figures
+
+        for name, fig in judgement_figures(results, traj):
+            save(fig, name)
+
     scene_b = _scene(traj, runs, "B-cac", results) if "B-cac" in traj else None
     if scene_b is not None:
         from .animation import render_frame
 
         for name, when in _snapshot_times(results).items():
-            base = out / "figures" / name
+            still = out / "figures" / name
             for ext in ("png", "pdf"):
-                render_frame(scene_b, f"{base}.{ext}", t=when, dpi=200)
+                render_frame(scene_b, f"{still}.{ext}", t=when, dpi=200)
             made[name] = f"figures/{name}.png"
     if animations:
         from .animation import render_animation
@@ -272,7 +281,8 @@ def _scene(traj, runs, rid, results):
     r = runs[rid]
     t = tr["t"]
     qm, qs = _stack(tr, "qm"), _stack(tr, "qs")
-    direction = np.asarray(_setting(results, "operator.direction", [0.0, 1.0]), dtype=float)
+    # the operator pushes along the task space's y axis (the scenario's empty default is resolved to it)
+    direction = np.asarray(_setting(results, "operator.direction", None) or [0.0, 1.0], dtype=float)
     fh_src = next((v for v in traj.values() if "F_h_y" in v), None)
     force_h = None
     if fh_src is not None and r.get("force_scale") is not None:
@@ -310,31 +320,6 @@ def _f(x, digits=4):
     return f"{x:.{digits}g}"
 
 
-def _delta_tables(doc: Doc, results: dict) -> None:
-    t = results["table"]
-    labels = (("dp1", "Δ_p^1"), ("dp2", "Δ_p^2"), ("df1", "Δ_f^1"), ("df2", "Δ_f^2"))
-
-    def cells(ctrl, scen, key):
-        cell = t[ctrl][scen].get(key)
-        if cell is None:
-            return ["–", "–", "–"]
-        return [_f(cell["paper"], 6), _f(cell["ours"], 6), _f(cell["ratio"], 3)]
-
-    rows = [[lab] + cells("cac", "A", k) + cells("cac", "B", k) for k, lab in labels]
-    head = ["measure", "paper", "ours", "ratio", "paper", "ours", "ratio"]
-    doc.table(head, rows, caption="Δ_J of the proposed controller (law as printed): the paper's Table against this "
-              "reproduction (ratio = ours / paper).", align="lrrrrrr",
-              groups=[("", 1), ("Scenario A", 3), ("Scenario B", 3)])
-    like = t.get("baseline_Fh", {}).get("B", {})
-    rows = [[lab] + cells("baseline", "A", k) + cells("baseline", "B", k) + [_f(like[k]["ours"], 6) if k in like else "–"]
-            for k, lab in labels]
-    doc.table(head + ["ours"], rows, caption="Δ_J of the baseline (reconstruction): the paper's Table, whose Scenario B "
-              "column is driven with 10 F_h, against this reproduction; last column: Scenario B driven with F_h like the "
-              "proposed controller.", align="lrrrrrrr",
-              groups=[("", 1), ("Scenario A", 3), ("Scenario B, 10 F_h", 3), ("B, F_h", 1)])
-    doc.text(f"Δ_J in seconds (the time integral of the dimensionless Δ_p, Δ_f of Section 4). {t['method']}")
-
-
 def _model_table(doc: Doc, results: dict) -> None:
     d = results["derivations"]
     m, s = d["paper-master"], d["paper-slave"]
@@ -360,11 +345,14 @@ def _theta_unit(expr: str) -> str:
         e = sp.expand(sp.sympify(expr))
     except (sp.SympifyError, SyntaxError, TypeError):
         return "mixed"
-    dims = {}
+    dims: dict = {}
     for x in e.free_symbols:
-        kind = re.match(r"[A-Za-z]+", x.name).group(0)
-        dims[x] = {"m": (1, 0), "l": (0, 1), "c": (0, 1), "I": (1, 2)}.get(kind)
-    if not dims or any(v is None for v in dims.values()):
+        m = re.match(r"[A-Za-z]+", x.name)
+        unit = {"m": (1, 0), "l": (0, 1), "c": (0, 1), "I": (1, 2)}.get(m.group(0)) if m else None
+        if unit is None:
+            return "mixed"
+        dims[x] = unit
+    if not dims:
         return "mixed"
     syms = list(dims)
     seen = {tuple(sum(k * dims[x][j] for k, x in zip(mono, syms)) for j in (0, 1))
@@ -409,18 +397,19 @@ def _run_tables(doc: Doc, results: dict) -> None:
             for rid, r in runs.items()]
     doc.table(["run", "what", "status", "integrator"], rows, caption="The simulations of the reproduction.",
               align="lL{7.2cm}lL{3.6cm}")
+    nd = int((results.get("tolerance") or {}).get("digits_robust", 3))
     rows = []
     for rid, r in runs.items():
         lam = r.get("lambda_min_P_final", {}) or {}
-        rob = r.get("robust", {}) or {}
+        rob = (r.get("robust") or {}).get("position") or {"value": [None, None]}
         rows.append([(code_latex(rid), f"`{rid}`"), _f(r.get("t_sync")), _f(r["theta_err_final"]["m"], 3),
                      _f(r["theta_err_final"]["s"], 3), _f(r["t_conv"]["m"]), _f(r["t_conv"]["s"]), _f(lam.get("m"), 3),
-                     _f(lam.get("s"), 3), _f(r["max_y_slave"], 4), _f(rob.get("q1"), 3), _f(rob.get("q2"), 3)])
+                     _f(lam.get("s"), 3), _f(r["max_y_slave"], 4), _f(rob["value"][0], nd), _f(rob["value"][1], nd)])
     doc.table(["run", "sync (s)", "m", "s", "m", "s", "m", "s", "max y_s (m)", "q_1", "q_2"], rows,
               caption="Tracking and estimation: synchronisation time, final relative parameter errors ||θ̃||/||θ||, "
-              "convergence times (s), final λ_min(P), the slave's highest end-effector y and the robust tracking measure "
-              "per joint.", align="lrrrrrrrrrr", size="footnotesize",
-              groups=[("", 2), ("||θ̃||/||θ||", 2), ("conv. time (s)", 2), ("λ_min(P)", 2), ("", 1), ("robust Δ", 2)])
+              "convergence times (s), final λ_min(P), the slave's highest end-effector y and the weighted position "
+              "measure R_p per joint.", align="lrrrrrrrrrr", size="footnotesize",
+              groups=[("", 2), ("||θ̃||/||θ||", 2), ("conv. time (s)", 2), ("λ_min(P)", 2), ("", 1), ("R_p", 2)])
     doc.text(results.get("definitions", ""))
 
 
@@ -429,8 +418,9 @@ def _figures(doc: Doc, results: dict) -> None:
     order = ["force_delays", "A_joints", "A_endeffector", "A_baseline_endeffector", "A_theta_m", "A_theta_s",
              "A_excitation", "B_joints", "B_endeffector", "B_snapshot", "B_snapshot_release", "B_baseline_Fh_endeffector", "B_theta_m",
              "B_theta_s", "B_excitation"]
+    judgement = ("verdicts_force", "verdicts_gains", "delta_j_convergence", "A_diagnostics", "gain_sensitivity")
     figs = results.get("figures", {})
-    names = [n for n in order if n in figs] + [n for n in figs if n not in order]
+    names = [n for n in order if n in figs] + [n for n in figs if n not in order and n not in judgement]
     refs_tex = ", ".join(rf"\ref{{fig:{n}}}" for n in names)
     doc.both(rf"Figures {refs_tex} show the runs; each caption names the scenario, the controller and its settings. "
              r"Animations of both scenarios: \texttt{animations/A.gif} and \texttt{animations/B.gif}.",
@@ -522,30 +512,52 @@ def _settings(doc: Doc, results: dict) -> None:
         if unit and isinstance(val, (int, float)) and not isinstance(val, bool):
             val_s = f"{val_s} {unit}"
         rows.append([(code_latex(k), f"`{k}`"), val_s, v["reason"]])
-    doc.table(["setting", "value", "reason"], rows, caption="Every setting the paper leaves open, chosen once "
-              "(cac_design/spec/scenario.py) with its reason.", align="L{3.4cm}L{1.7cm}L{9.9cm}", long=True)
+    doc.table(["setting", "value", "reason"], rows, caption="Every setting the paper leaves open, with its reason "
+              "(cac_design/spec/scenario.py; the reproduction's own choices in cac_design/reproduction/runs.py).",
+              align="L{3.4cm}L{1.7cm}L{9.9cm}", long=True)
+
+
+def _judgement_figure(doc: Doc, results: dict, name: str, width: str = "page") -> None:
+    figs = results.get("figures", {})
+    if name in figs:
+        rel = figs[name]
+        doc.figure(rel[:-4] if rel.endswith(".png") else rel, captions(results).get(name, name), width=width,
+                   label=f"fig:{name}")
 
 
 def document(results: dict) -> Doc:
     """The report as a :class:`~.doc.Doc` (rendered to LaTeX and Markdown by :func:`write`)."""
+    from . import verdict_report as vr
+
     doc = Doc(title="Reproduction: composite adaptive control for bilateral teleoperation with time-varying delays")
     doc.text(f"Generated by `cac-design reproduce` (cac-design {__version__}) from the paper by Li, Yin, Zhang, Dong and "
              "Johansson, Composite adaptive control for bilateral teleoperation systems without persistency of excitation "
              "(J. Franklin Inst.). Every number below is in results.json; derivation documents are in derivations/, each "
-             "simulation's trajectory, summary and figures in runs/<id>/. Symbols and equation labels are the paper's.")
+             "simulation's trajectory and summary in runs/<id>/. Symbols and equation labels are the paper's.")
+    vr.lacks(doc, results)
     doc.section("The paper's claims")
-    rows = [[c["claim"], c["verdict"], c["evidence"]] for c in results["claims"]]
-    doc.table(["claim", "verdict", "evidence"], rows, caption="Each claim of the paper with this reproduction's verdict "
-              "and the numbers it rests on.", align="L{4.3cm}L{1.9cm}L{9.0cm}", long=True)
+    vr.claims(doc, results)
+    doc.section("Settings that follow the paper's text")
+    vr.settings_text(doc, results)
+    doc.section("Sensitivity of the verdicts to the open settings")
+    vr.sensitivity(doc, results)
+    _judgement_figure(doc, results, "verdicts_force")
+    _judgement_figure(doc, results, "verdicts_gains")
     doc.section("Models")
     doc.text("Derived from the Lagrangian (derivations/); θ in the paper's order.")
     _model_table(doc, results)
     doc.section("Stability conditions (LMIs)")
     _lmi_tables(doc, results)
     doc.section("Δ_J: the paper's Table against this reproduction")
-    _delta_tables(doc, results)
+    vr.delta_j(doc, results)
+    _judgement_figure(doc, results, "delta_j_convergence")
+    doc.section("Excitation and the convergence of the estimates")
+    vr.diagnostics(doc, results)
+    _judgement_figure(doc, results, "A_diagnostics")
+    _judgement_figure(doc, results, "gain_sensitivity")
     doc.section("Simulations")
     doc.text(results.get("sim_method", ""))
+    vr.tolerance(doc, results)
     _run_tables(doc, results)
     doc.section("Figures")
     _figures(doc, results)

@@ -7,6 +7,7 @@ import time
 import numpy as np
 
 from ..analysis import metrics
+from ..analysis.quadrature import GAUSS_NODES
 from ..spec.scenario import open_choices, to_dict
 from .controllers import NORM_EPS, unpack_sym_np
 from .inputs import InputAssembler
@@ -69,6 +70,177 @@ def _gap(built, b: int, X: np.ndarray) -> np.ndarray:
     return np.asarray(_mapped(blk.lib.functions["event"], X.shape[0])(X.T, blk.par)).ravel()
 
 
+class LoopSignals:
+    """The signals of the paper's measures at any times, read from a run's dense histories (vectorised).
+
+    ``positions(t)`` gives (q_m(t − T_m(t)), q_s(t)) of Δ_p; ``forces(t)`` gives (F_m(t), F_s(t − T_s(t))) of
+    Δ_f, the joint torques F_m = J_mᵀF_h and F_s = J_sᵀF_e of the plant (eqs. (master), (slave)):
+    F_h = d·f(t) (direction, scale and profile of the operator), F_e = −k (nᵀp_s − c) n while the slave's tip
+    p_s is beyond the wall, as in the simulated plant.  ``breaks`` are the jumps of F_h and their arrivals
+    through both channels (the system's breakpoints).
+    """
+
+    def __init__(self, built, sol: Solution):
+        r = built.resolved
+        self.models = r.models
+        self.n = r.models[0].dof
+        self.hist = sol.histories
+        self.Tm, self.Ts = r.delays
+        sc = r.scenario
+        self.force = r.force
+        self.direction = np.asarray(sc.operator.direction, float) * sc.force_scale
+        self.wall = r.wall
+        env = sc.environment
+        self.normal = np.asarray(env.normal_vector(r.models[1].task_dim), float)
+        self.wall_position, self.stiffness = env.position, env.stiffness
+        self.t_end = sol.t_final
+        self.breaks = tuple(float(b) for b in built.system.breakpoints)
+        self._maps: dict = {}  # this instance's Function maps (kept out of the module-wide cache)
+
+    def _call(self, fun, X: np.ndarray) -> np.ndarray:
+        """``fun`` at every row of X through ``fun.map(N)``, N rounded up to a power of two (few maps per run)."""
+        n = X.shape[0]
+        size = max(64, 1 << (n - 1).bit_length())
+        m = self._maps.get((id(fun), size))
+        if m is None:
+            m = self._maps[(id(fun), size)] = (fun, fun.map(size))
+        Xp = np.concatenate([X, np.repeat(X[-1:], size - n, axis=0)]) if size > n else X
+        out = np.asarray(m[1](Xp.T), float)
+        return out.reshape(out.shape[0], size, -1)[:, :n, :] if out.shape[1] != size else out[:, :n]
+
+    def positions(self, t):
+        t = np.asarray(t, float)
+        idx = np.arange(self.n)
+        return (self.hist[0].evaluate(t - self.Tm.value(t), idx), self.hist[1].evaluate(t, idx))
+
+    def _jacobian_t(self, mf, q):
+        J = self._call(mf.J, q)  # (w, N, n)
+        return J.transpose(1, 0, 2)  # (N, w, n)
+
+    def master_force(self, t):
+        t = np.asarray(t, float)
+        q = self.hist[0].evaluate(t, np.arange(self.n))
+        f = np.asarray(self.force.scalar(t), float)
+        return np.einsum("kwi,w->ki", self._jacobian_t(self.models[0], q), self.direction) * f[:, None]
+
+    def slave_force(self, tau):
+        """F_s = J_sᵀF_e at the times ``tau`` (zero before t = 0 and out of contact)."""
+        tau = np.asarray(tau, float)
+        out = np.zeros((tau.size, self.n))
+        if not self.wall or self.stiffness == 0.0:
+            return out
+        q = self.hist[1].evaluate(np.maximum(tau, 0.0), np.arange(self.n))
+        mf = self.models[1]
+        tip = self._call(mf.fk, q).T  # (N, w)
+        gap = tip @ self.normal - self.wall_position
+        on = (gap > 0) & (tau > 0)
+        if on.any():
+            fe = -(self.stiffness * gap[on])[:, None] * self.normal[None, :]
+            out[on] = np.einsum("kwi,kw->ki", self._jacobian_t(mf, q[on]), fe)
+        return out
+
+    def forces(self, t):
+        t = np.asarray(t, float)
+        return self.master_force(t), self.slave_force(t - self.Ts.value(t))
+
+
+#: grid step of the event location and of the panels of the Δ_J quadrature (s)
+MEASURE_STEP = 5e-3
+#: trapezoid grids at which the paper's Δ_J is evaluated too, to show its grid dependence (s)
+TRAPEZOID_STEPS = (1e-3, 5e-4, 2.5e-4, 1.25e-4, 6.25e-5)
+#: numerator below which a zero of the denominator counts as removable (the q accuracy of the integrator,
+#: DESIGN.md: 1e-6 rad at rtol 1e-4; in N m for the forces, with the wall at 1e4 N/m that is 1e-2 N m of 1 um)
+NUM_TOL = {"position": 1e-6, "force": 1e-2}
+
+
+def tracking_measures(signals: LoopSignals, *, full: bool = True, h: float = MEASURE_STEP, refine: bool = True) -> dict:
+    """The paper's Δ_J per joint, analysed by event-located quadrature, and the weighted measures beside it.
+
+    Returns ``{"position": [RatioMeasures per joint], "force": [...] | None, "force_reflection": [...] | None}``:
+    Δ_p with num = q_m(t − T_m) − q_s, den = q_m(t − T_m); Δ_f with num = F_m − F_s(t − T_s) (as printed)
+    or F_m + F_s(t − T_s) (force reflection), den = F_s(t − T_s).  ``full=False`` computes only the weighted
+    measures and the integrability (no truncations, no trapezoid table); ``refine=False`` skips the error
+    estimate (panel halving): what a sensitivity study needs.
+    """
+    t0, t1 = 0.0, signals.t_end
+    kw = dict(h=h, breaks=signals.breaks, weighted_only=not full, refine=refine,
+              trapezoid_steps=TRAPEZOID_STEPS if full else ())
+
+    def pos(t):
+        u, qs = signals.positions(t)
+        return u - qs, u
+
+    out = {"position": metrics.ratio_measures(pos, t0, t1, num_tol=NUM_TOL["position"], **kw),
+           "force": None, "force_reflection": None}
+    if signals.wall:
+        n = signals.n
+
+        def frc(t):  # columns: the printed Delta_f's numerator F_m - F_s, then the reflection's F_m + F_s
+            fm, fs = signals.forces(t)
+            return np.concatenate([fm - fs, fm + fs], axis=1), np.concatenate([fs, fs], axis=1)
+
+        both = metrics.ratio_measures(frc, t0, t1, num_tol=NUM_TOL["force"], **kw)
+        out["force"], out["force_reflection"] = both[:n], both[n:]
+    return out
+
+
+def excitation(built, sol: Solution, t: np.ndarray, *, check_grid: bool = False, series: bool = True) -> dict:
+    """Excitation diagnostics of the composite law on the grid ``t`` (proposed controller only).
+
+    Per side ``"m"``/``"s"``: λ_min(P), λ_max(P) and μ of eqs. (update_P), (update_lambda); λ_min(P_d) of the
+    data part P_d = P − exp(−∫μ) P₀ (the matrix of the exact variant's z = P_d θ̃); the decay s = exp(−∫μ);
+    the eigenvalues (ascending) of the Gram matrix ∫₀ᵗ Y_oᵀY_o dτ without forgetting
+    (:func:`~cac_design.analysis.metrics.gram_matrix`, from P_d and μ); and the printed law's bias
+    ‖s P⁻¹P₀θ̃(0)‖/‖θ‖, the θ̃ at which its composite term vanishes (z − Pθ̃ = −s P₀θ̃(0), erratum of
+    eq. (updatelaw_z)).  ``gram_rel_error``: change of the final Gram eigenvalues when ``t``'s spacing is halved
+    (with ``check_grid``).  ``series=False`` keeps only the last row of λ_min(P_d), the Gram eigenvalues and the
+    bias (their eigenvalue problems are the cost).
+    """
+    r = built.resolved
+    sc = r.scenario
+    if r.controller.kind != "cac":
+        return {}
+    sl = built.slices
+    offs = built.system.offsets()
+    out = {}
+    for b, tag in enumerate(("m", "s")):
+        g = getattr(sc.cac, "master" if tag == "m" else "slave")
+        p = r.models[b].n_params
+        P0 = np.diag(np.broadcast_to(np.asarray(g.P0, float), (p,)))
+        theta = np.asarray(r.plant_theta[b], float)
+        th0 = np.asarray(sc.initial.theta_hat_m if tag == "m" else sc.initial.theta_hat_s, float)
+
+        def states(tt, b=b, tag=tag, p=p, P0=P0, g=g):
+            pd = sol.histories[b].evaluate(tt, np.arange(sl[f"Pd_{tag}"].start, sl[f"Pd_{tag}"].stop) - offs[b])
+            s = sol.histories[b].evaluate(tt, [sl[f"s_{tag}"].start - offs[b]])[:, 0]
+            Pd = unpack_sym_np(pd, p)
+            P = Pd + s[:, None, None] * P0
+            w = np.linalg.eigvalsh(P)
+            if sc.cac.norm == "spectral":
+                mu = g.mu0 * (1 - g.kappa0 / w[:, 0])
+            else:
+                mu = g.mu0 * (1 - g.kappa0 * np.linalg.norm(np.linalg.inv(P), axis=(1, 2)))
+            return Pd, P, s, w, mu
+
+        Pd, P, s, w, mu = states(t)
+        G = metrics.gram_matrix(t, Pd, mu)
+        keep = slice(None) if series else slice(-1, None)
+        gev = np.linalg.eigvalsh(G[keep])
+        rel = None
+        if check_grid and t.size > 2:
+            t2 = np.union1d(t, 0.5 * (t[1:] + t[:-1]))
+            Pd2, _, _, _, mu2 = states(t2)
+            g2 = np.linalg.eigvalsh(metrics.gram_matrix(t2, Pd2, mu2)[-1])
+            rel = float(np.max(np.abs(g2 - gev[-1]) / np.abs(g2)))
+        Pk, sk = P[keep], s[keep]
+        rhs = np.broadcast_to((P0 @ (theta - th0))[None, :, None], (Pk.shape[0], p, 1))
+        bias = np.linalg.norm(sk[:, None] * np.linalg.solve(Pk, rhs)[..., 0], axis=1) / np.linalg.norm(theta)
+        out[tag] = {"lambda_min_P": w[:, 0], "lambda_max_P": w[:, -1], "mu": mu,
+                    "lambda_min_Pd": np.linalg.eigvalsh(Pd[keep])[:, 0], "decay": s, "gram": gev, "bias": bias,
+                    "gram_rel_error": rel}
+    return out
+
+
 def _lmi_check(built, bounds) -> dict:
     """The LMI of the Theorem or the Proposition at this run's measured h, d and its gains (closed form)."""
     try:
@@ -128,24 +300,24 @@ def measure(built, sol: Solution, *, setup_s: float = 0.0, t_start: float | None
               X[:, sl["th_m"]], X[:, sl["th_s"]], Tm.value(tg)[:, None], Ts.value(tg)[:, None]]
     extra_names = ["wall_gap", "contact"]
     extra = [Yb[1][:, 2 * n][:, None], contact[:, None]]
-    lam = {}
+    # ---- measures on a fine grid
+    tf = np.arange(0.0, t_final + 1e-12, sc.output.metrics_dt)
+    if tf.size < 2:
+        tf = np.array([0.0, max(t_final, 1e-12)])
+    exc = {}
     if ctl.kind == "cac":
-        g_of = {"m": sc.cac.master, "s": sc.cac.slave}
+        tu = np.union1d(tf, tg)
+        exc = excitation(built, sol, tu)
+        at_g = np.searchsorted(tu, tg)
         for b, (tag, p) in enumerate((("m", pm), ("s", ps))):
-            g = g_of[tag]
-            P0 = np.diag(np.broadcast_to(np.asarray(g.P0, float), (p,)))
-            P = unpack_sym_np(X[:, sl[f"Pd_{tag}"]], p) + X[:, sl[f"s_{tag}"]][:, :, None] * P0
-            lmin, lmax = metrics.eig_extremes(P)
-            lam[tag] = (lmin, lmax)
-            if sc.cac.norm == "spectral":
-                mu = g.mu0 * (1 - g.kappa0 / lmin)
-            else:
-                mu = g.mu0 * (1 - g.kappa0 * np.linalg.norm(np.linalg.inv(P), axis=(1, 2)))
-            extra_names += [f"lminP{tag}", f"lmaxP{tag}", f"mu{tag}", f"xi{tag}"]
-            extra += [lmin[:, None], lmax[:, None], mu[:, None], Yb[b][:, 2 * n + 1][:, None]]
+            e = exc[tag]
+            extra_names += [f"lminP{tag}", f"lmaxP{tag}", f"mu{tag}", f"xi{tag}", f"lminPd{tag}", f"decay{tag}",
+                            f"bias{tag}"] + [f"gram{tag}{k + 1}" for k in range(p)]
+            extra += [e["lambda_min_P"][at_g, None], e["lambda_max_P"][at_g, None], e["mu"][at_g, None],
+                      Yb[b][:, 2 * n + 1][:, None], e["lambda_min_Pd"][at_g, None], e["decay"][at_g, None],
+                      e["bias"][at_g, None], e["gram"][at_g]]
     data = np.hstack(blocks + extra)
     columns = tuple(cols + extra_names)
-    # ---- measures on a fine grid
     tf = np.arange(0.0, t_final + 1e-12, sc.output.metrics_dt)
     if tf.size < 2:
         tf = np.array([0.0, max(t_final, 1e-12)])
@@ -167,6 +339,13 @@ def measure(built, sol: Solution, *, setup_s: float = 0.0, t_start: float | None
         Fs_del = np.zeros((tf.size, n))
     df = metrics.delta_f(Fm_f, Fs_del)
     dfr = metrics.ratio(Fm_f + Fs_del, Fs_del)
+    tm = tracking_measures(LoopSignals(built, sol), full=False)
+
+    def _w(key):
+        return None if tm[key] is None else [m.weighted for m in tm[key]]
+
+    def _we(key):
+        return None if tm[key] is None else [m.weighted_error for m in tm[key]]
     thm_true, ths_true = r.plant_theta
     thf_m = sol.histories[0].evaluate(tf, np.arange(sl["th_m"].start, sl["th_m"].stop))
     thf_s = sol.histories[1].evaluate(tf, np.arange(sl["th_s"].start - offs[1], sl["th_s"].stop - offs[1]))
@@ -205,14 +384,26 @@ def measure(built, sol: Solution, *, setup_s: float = 0.0, t_start: float | None
             Delta_p=list(map(float, metrics.trapezoid(tf, dp))),
             Delta_f=list(map(float, metrics.trapezoid(tf, df))) if wall else None,
             Delta_f_reflection=list(map(float, metrics.trapezoid(tf, dfr))) if wall else None,
-            robust_position=list(map(float, metrics.robust_tracking(tf, qm_del, qs_f))),
-            quadrature=f"composite trapezoid on a uniform {sc.output.metrics_dt:g} s grid of the dense output",
+            robust_position=_w("position"),
+            quadrature=f"composite trapezoid on a uniform {sc.output.metrics_dt:g} s grid of the dense output "
+                       "(grid-dependent where the measure is not integrable: see 'integrable')",
             forces="joint torques F_m = J_m^T F_h, F_s = J_s^T F_e",
             notes=["Delta_p = 0 where q_m(t - T_m) = 0 (the paper's second branch misprints '!= 0')",
-                   "Delta_p is not integrable across sign changes of q_m(t - T_m); robust_position = "
-                   "int|q_m(t-T_m) - q_s| / int|q_m(t-T_m)| is finite",
+                   "Delta_p, Delta_f are not integrable where their denominator has a zero at which the numerator "
+                   "does not vanish (Delta ~ 1/|t - t0|): 'integrable' and 'singularities' say where",
+                   "robust_* = int_{den != 0} |num| dt / int |den| dt (the |den|-weighted time average of Delta), "
+                   "by event-located composite Gauss-Legendre quadrature; robust_errors from halving every panel",
                    "Delta_f_reflection uses |F_m + F_s(t-T_s)|: with both forces acting on the robots, "
-                   "ideal force reflection is F_m = -F_s"]),
+                   "ideal force reflection is F_m = -F_s"],
+            robust_force=_w("force"),
+            robust_force_reflection=_w("force_reflection"),
+            robust_errors={"position": _we("position"), "force": _we("force"),
+                           "force_reflection": _we("force_reflection")},
+            integrable={k: None if v is None else [m.integrable for m in v] for k, v in tm.items()},
+            singularities={k: None if v is None else [[x.as_dict() for x in m.singularities] for m in v]
+                           for k, v in tm.items()},
+            robust_quadrature=f"{GAUSS_NODES}-point Gauss-Legendre on panels of {MEASURE_STEP:g} s split at the "
+                              "located zeros of numerator and denominator and at the force jumps"),
         final=FinalState(q_error=list(map(float, xfin[sl["q_m"]] - xfin[sl["q_s"]])),
                          qm=list(map(float, xfin[sl["q_m"]])), qs=list(map(float, xfin[sl["q_s"]])),
                          theta_hat_m=list(map(float, xfin[sl["th_m"]])), theta_hat_s=list(map(float, xfin[sl["th_s"]])),
@@ -221,9 +412,16 @@ def measure(built, sol: Solution, *, setup_s: float = 0.0, t_start: float | None
                                 definition="first t after which ||theta~||/||theta|| stays below threshold",
                                 t_master=metrics.convergence_time(tf, em, thr),
                                 t_slave=metrics.convergence_time(tf, es, thr)),
-        excitation=({tag: {"lambda_min_P_final": float(lam[tag][0][-1]), "lambda_max_P_final": float(lam[tag][1][-1]),
-                           "lambda_min_P_min": float(lam[tag][0].min()), "lambda_max_P_max": float(lam[tag][1].max())}
-                     for tag in lam} if lam else None),
+        excitation=({tag: {"lambda_min_P_final": float(e["lambda_min_P"][-1]),
+                           "lambda_max_P_final": float(e["lambda_max_P"][-1]),
+                           "lambda_min_P_min": float(e["lambda_min_P"].min()),
+                           "lambda_max_P_max": float(e["lambda_max_P"].max()),
+                           "lambda_min_Pd_final": float(e["lambda_min_Pd"][-1]),
+                           "decay_final": float(e["decay"][-1]),
+                           "bias_final": float(e["bias"][-1]),
+                           "gram_eigenvalues_final": list(map(float, e["gram"][-1])),
+                           "gram_rel_error": e["gram_rel_error"]}
+                     for tag, e in exc.items()} if exc else None),
         contact_events=[[float(t), "contact" if m else "release"] for t, b, m in sol.events],
         integrator={"method": it.method, "rtol": it.rtol, "atol": it.atol, "hmax": it.hmax, **stats, **built.info,
                     "engine": sol.backend, "breakpoints": list(system.breakpoints),

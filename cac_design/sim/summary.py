@@ -18,6 +18,12 @@ class TrackingMeasures:
     quadrature: str
     forces: str
     notes: list[str]
+    robust_force: list[float] | None = None
+    robust_force_reflection: list[float] | None = None
+    robust_errors: dict = field(default_factory=dict)
+    integrable: dict = field(default_factory=dict)
+    singularities: dict = field(default_factory=dict)
+    robust_quadrature: str = ""
 
 
 @dataclass(frozen=True, kw_only=True)

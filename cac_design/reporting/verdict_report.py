@@ -1,0 +1,357 @@
+"""The reproduction report's judgement: the claims with their criteria and sensitivity, the settings read from
+the paper's text, the sensitivity study, the integrability and convergence of Δ_J, and the excitation
+diagnostics.  Every number is read from the ``results`` dict of :func:`cac_design.reproduce.reproduce`.
+"""
+
+from __future__ import annotations
+
+from .doc import Doc
+from .prose import code_latex
+
+# ----------------------------------------------------------------------------- numbers
+
+
+def _f(x, digits: int = 4) -> str:
+    if x is None:
+        return "–"
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    x = float(x)
+    return f"{x:.{digits}g}"
+
+
+def _t(x) -> str:
+    return "never" if x is None else f"{x:.3g} s"
+
+
+def _code(name: str):
+    return (code_latex(name), f"`{name}`")
+
+
+def _digits(results: dict) -> int:
+    return int((results.get("tolerance") or {}).get("digits_robust", 3))
+
+
+# ----------------------------------------------------------------------------- captions and figures
+
+def _cases(results: dict) -> list[tuple[str, str, int, str]]:
+    """The Δ_J cases analysed in full (results' ``delta_j_cases``: run, measure, joint, label)."""
+    return [tuple(c) for c in results.get("delta_j_cases", [])]
+
+
+def judgement_captions(results: dict) -> dict[str, str]:
+    sens = results.get("sensitivity") or {}
+    c = {}
+    axes = {a["key"]: a for a in sens.get("axes", [])}
+    if "force" in axes:
+        a = axes["force"]
+        amps = sorted({v[0] for v in a["grid"]})
+        durs = sorted({v[1] for v in a["grid"]})
+        c["verdicts_force"] = (
+            f"Scenarios A and B: the verdict of every claim over the operator force: amplitude "
+            f"{amps[0]:g}-{amps[-1]:g} N (rows) and duration {durs[0]:g}-{durs[-1]:g} s of the rectangle from t = 2 s "
+            "(columns); all other settings nominal. Outlined: the reproduction's setting (100 N, 6 s). Dots: the "
+            "settings at which Scenario B shows what the paper describes (contact while the operator pushes, then "
+            "release and the master converging to the slave). Grey: not evaluated (e.g. no contact, so no force "
+            "measure).")
+    if "gains" in axes:
+        c["verdicts_gains"] = ("Scenarios A and B: the verdict of the claims that the proposed controller's gains can "
+                               "change, over "
+                               "Gamma_i = gamma I (rows) and mu_i0 (columns), both sides alike, at the nominal force; "
+                               "outlined: the reproduction's setting (gamma = 1, mu_i0 = 1 1/s).")
+    if results.get("delta_j"):
+        c["delta_j_convergence"] = ("Scenarios A and B, nominal settings: the paper's Delta_J is not integrable. "
+                                    "(a) The composite trapezoidal rule on "
+                                    "uniform grids of 1 ms to 0.0625 ms: no convergence. (b) The integral of Delta "
+                                    "where |den| >= eps (event-located, converged for each eps: errors below 1e-6 "
+                                    "relative) grows without bound as eps -> 0 - logarithmically at a simple zero of "
+                                    "the denominator (Delta_f at the delayed contact onset), like eps^{-1/2} where "
+                                    "q_m(t - T_m) leaves 0 from rest (Delta_p, where t - T_m(t) = 0).")
+    if "A-cac" in results.get("runs", {}):
+        k0 = (results.get("settings", {}).get("cac.master.kappa0") or {}).get("value", 0.1)
+        c["A_diagnostics"] = ("Scenario A, proposed controller: why each side converges or not. (a, b) Eigenvalues of "
+                              "the Gram matrix, the integral of Y_o^T Y_o over [0, t] (no forgetting), of master and "
+                              "slave: the slave's "
+                              "smallest grows far less (weak excitation, not none). (c) lambda_min(P) (solid) settles "
+                              f"at kappa_0 = {k0:g} on both sides; lambda_min(P_d) (dashed), the exact variant's "
+                              "matrix, "
+                              "is not bounded below by kappa_0. (d) ||theta~||/||theta|| of the law as printed (solid) "
+                              "and of the exact variant (dashed), with the printed law's bias "
+                              "s ||P^-1 P0 theta~(0)|| / ||theta|| (dotted) on which its error settles.")
+    if (results.get("diagnostics") or {}).get("gains"):
+        c["gain_sensitivity"] = ("Final ||theta~||/||theta|| in Scenario A against Gamma_i = gamma I, for mu_i0 = "
+                                 "0.3, 1, 3 1/s: law as printed (solid; crosses: its bias s ||P^-1 P0 theta~(0)||/"
+                                 "||theta||) and exact variant (dashed); dotted: the 5 % convergence threshold. The "
+                                 "printed law's slave error is its bias whatever gamma; the exact variant converges "
+                                 "once gamma is large enough.")
+    return c
+
+
+def judgement_figures(results: dict, traj: dict):
+    """(name, figure) of the judgement figures whose data the results hold (call inside ``figure_style``)."""
+    from . import verdict_figures as vf
+
+    out = []
+    sens = results.get("sensitivity") or {}
+    axes = {a["key"]: a for a in sens.get("axes", [])}
+    for key, desc in (("force", "contact_release"), ("gains", None)):
+        if key in axes:
+            rows = sens["points"][key]
+            ids = list(rows[0]["verdicts"])
+            out.append((f"verdicts_{key}", vf.verdict_map(axes[key], rows, ids, description=desc)))
+    an = results.get("delta_j") or {}
+    cases = [c for c in _cases(results) if c[0] in an and an[c[0]].get(c[1])]
+    if cases:
+        out.append(("delta_j_convergence", vf.delta_j_convergence(an, cases)))
+    a, e = traj.get("A-cac", {}), traj.get("A-cac-exact", {})
+    if "series" in a and "series" in e:
+        k0 = (results.get("settings", {}).get("cac.master.kappa0") or {}).get("value", 0.1)
+        out.append(("A_diagnostics", vf.excitation_diagnostics(a["series"], e["series"], k0)))
+    rows = (results.get("diagnostics") or {}).get("gains")
+    if rows:
+        out.append(("gain_sensitivity", vf.gain_sensitivity(rows)))
+    return out
+
+
+# ----------------------------------------------------------------------------- sections
+
+def lacks(doc: Doc, results: dict) -> None:
+    items = (results.get("report") or {}).get("lacks") or []
+    if items:
+        doc.text("What this report does not have:")
+        doc.items(items)
+
+
+def claims(doc: Doc, results: dict) -> None:
+    rows = [[c["claim"], c["verdict"], c.get("sensitivity", ""), c["evidence"]] for c in results["claims"]]
+
+    doc.table(["claim", "verdict", "over the open settings", "evidence"], rows,
+              caption="Each claim of the paper with this reproduction's verdict at its settings, how the verdict "
+              "behaves over the settings the paper leaves open (the sensitivity study), and the numbers it rests on.",
+              align="L{3.1cm}L{1.8cm}L{2.8cm}L{6.8cm}", long=True, size="footnotesize")
+    rows = [[c["claim"], c.get("quote", ""), c.get("criterion", "")] for c in results["claims"]]
+    doc.table(["claim", "the paper's words (section)", "criterion"], rows,
+              caption="The criteria: each window or threshold is read from the paper's text (its figures are not "
+              "available), and a test shows each verdict flip when its evidence crosses the criterion "
+              "(tests/test_reproduce.py).", align="L{3.2cm}L{5.5cm}L{6.0cm}", long=True, size="footnotesize")
+
+
+def settings_text(doc: Doc, results: dict) -> None:
+    s = results["settings"]
+    doc.text("The paper gives no amplitude, onset or duration for the operator force, and no Gamma_i, mu_i0 or filter "
+             "pole. Where its text says something, the settings follow it; where it says nothing, the sensitivity "
+             "study below reports every verdict over a range.")
+    b = results.get("runs", {}).get("B-cac", {})
+    measured = (f" Measured (Scenario B, proposed controller): first contact at {b['first_contact']:.3g} s, release at "
+                f"{b['release']:.3g} s." if b.get("first_contact") is not None and b.get("release") is not None else "")
+    doc.items([f"Force profile: a rectangle in y from {s['operator.onset']['value']:g} s to "
+               f"{s['operator.onset']['value'] + s['operator.duration']['value']:g} s. Onset: "
+               f"{s['operator.onset']['reason']}. Duration: {s['operator.duration']['reason']}.{measured}",
+               f"Amplitude {s['operator.amplitude']['value']:g} N: {s['operator.amplitude']['reason']}.",
+               f"Gamma_i = {s['cac.master.Gamma']['value']:g} I, mu_i0 = {s['cac.master.mu0']['value']:g} 1/s, filter "
+               f"pole {s['cac.filter_pole']['value']:g} 1/s, baseline Gamma_i = "
+               f"{s['baseline.master.Gamma']['value']:g} "
+               "I: not given by the paper (the settings table gives each reason and the range studied)."])
+
+
+def _axis_summary(ax: dict) -> str:
+    def rng(i):
+        vals = sorted({v[i] for v in ax["grid"]})
+        u = ax["units"][i]
+        return f"{ax['params'][i].replace('_', ' ')} {', '.join(f'{v:g}' for v in vals)}{(' ' + u) if u else ''}"
+
+    return "; ".join(rng(i) for i in range(len(ax["params"])))
+
+
+def sensitivity(doc: Doc, results: dict) -> None:
+    sens = results.get("sensitivity")
+    if not sens:
+        doc.text("The sensitivity study was not run.")
+        return
+    axes = sens["axes"]
+    n_sim = sum(len(a["grid"]) - 1 for a in axes for _ in a["runs"])
+    doc.text(f"Each axis varies the settings it names around the reproduction's own and simulates again the runs "
+             f"they enter ({n_sim} simulations; the nominal point of each axis is the reproduction's own runs); every "
+             "claim is judged at every point by the same criterion. A claim is robust on an axis when its verdict is "
+             "the same at every point.")
+    doc.items([f"{a['label']}: {_axis_summary(a)} (runs {', '.join(a['runs'])})" for a in axes])
+    keys = [a["key"] for a in axes]
+    heads = ["claim"] + [a["label"] for a in axes]
+    rows = []
+    for c in results["claims"]:
+        cl = sens["claims"].get(c["id"])
+        if cl is None:
+            continue
+        cells = []
+        for k in keys:
+            x = cl["axes"].get(k)
+            cells.append("–" if x is None else (f"robust: {x['verdict']}" if x["robust"] else x["summary"]))
+        rows.append([c["claim"]] + cells)
+    doc.table(heads, rows, caption="Robustness of each verdict over each axis of the study ('–': the claim's runs do "
+              "not depend on that setting).", align="L{3.4cm}" + "L{2.6cm}" * len(keys), long=True, size="footnotesize")
+    force = sens["points"].get("force")
+    if force:
+        ok = [p for p in force if p["verdicts"].get("contact_release") == "reproduced"]
+        doc.text(f"Settings consistent with the paper's description of Scenario B (contact while the operator pushes, "
+                 f"then release and convergence of the master to the slave): {len(ok)} of {len(force)} force settings "
+                 "(dots in the force map). Within them:")
+        items = []
+        for c in results["claims"]:
+            if c["id"] in ("contact_release", "lmi", "table_self") or c["id"] not in force[0]["verdicts"]:
+                continue
+            vs = [p["verdicts"][c["id"]] for p in ok]
+            items.append(f"{c['claim']}: {vs.count('reproduced')} of {len(vs)} reproduced")
+        doc.items(items)
+    for key in ("filter_pole", "baseline_gamma"):
+        pts = sens["points"].get(key)
+        ax = next((a for a in axes if a["key"] == key), None)
+        if not pts or ax is None:
+            continue
+        ids = list(pts[0]["verdicts"])
+        names = {c["id"]: c["claim"] for c in results["claims"]}
+        mark = {"reproduced": "yes", "not reproduced": "no", "not evaluated": "–"}
+        rows = [[names[i]] + [mark.get(p["verdicts"][i], p["verdicts"][i]) for p in pts] for i in ids]
+        unit = ax["units"][0]
+        doc.table(["claim"] + [f"{p['values'][0]:g}" for p in pts], rows,
+                  caption=f"Verdicts over the {ax['label']} (columns: {ax['params'][0].replace('_', ' ')}"
+                  f"{(' in ' + unit) if unit else ''}; yes: reproduced, no: not reproduced, –: not evaluated).",
+                  align="L{6.5cm}" + "c" * len(pts), size="footnotesize")
+
+
+def delta_j(doc: Doc, results: dict) -> None:
+    t = results["table"]
+    an = results.get("delta_j") or {}
+    nd = _digits(results)
+    doc.text("The paper's Delta_J, the integral of |Delta(t)| over the run (Section 4), is an integral of a ratio "
+             "whose denominator, q_m^i(t - T_m) or F_s^i(t - T_s), has zeros at which the numerator does not vanish: "
+             "there Delta grows like |t - t0|^{-p} with p >= 1, and the integral is infinite. This happens in every "
+             "run: q_m(t - T_m) "
+             "leaves 0 from rest where t - T_m(t) = 0 (p = 2, while the slave has already moved), it changes sign "
+             "(p = 1), and the contact force F_s(t - T_s) leaves 0 while the operator still pushes (p = 1). A grid "
+             "gives a finite number that depends on the grid; the event-located quadrature instead shows the "
+             "divergence (below), so no ratio to the paper's Table is quoted, and the verdicts rest on the weighted "
+             "measures R = int |num| dt / int |den| dt (the first integral where den != 0), the |den|-weighted time "
+             "averages of Delta, which are finite.")
+    labels = (("dp1", "Delta_p^1"), ("dp2", "Delta_p^2"), ("df1", "Delta_f^1"), ("df2", "Delta_f^2"),
+              ("dfr1", "Delta_f^1, reflection"), ("dfr2", "Delta_f^2, reflection"))
+
+    def cells(ctrl, scen, key):
+        cell = t.get(ctrl, {}).get(scen, {}).get(key)
+        if cell is None:
+            return ["–", "–", "–", "–"]
+        integ = cell["integrable"]
+        word = "yes" if integ else ("no (infinite)" if integ is False else "–")
+        return [_f(cell["paper"], 6), _f(cell["ours"], 4), word, _f(cell["weighted"], nd)]
+
+    for ctrl, title, cols in (("cac", "proposed controller (law as printed)",
+                               (("A", "Scenario A"), ("B", "Scenario B"))),
+                              ("baseline", "baseline (reconstruction; Scenario B driven with 10 F_h as in the paper)",
+                               (("A", "Scenario A"), ("B", "Scenario B, 10 F_h")))):
+        rows = [[lab] + cells(ctrl, cols[0][0], k) + cells(ctrl, cols[1][0], k) for k, lab in labels
+                if any(k in t.get(ctrl, {}).get(sc, {}) for sc, _ in cols)]
+        doc.table(["measure"] + ["paper", "1 ms grid", "integrable", "R"] * 2, rows,
+                  caption=f"Delta_J of the {title}: the paper's Table, the same measure on a 1 ms grid (a grid-"
+                  "dependent number where it is not integrable), whether it is integrable, and the weighted measure R "
+                  f"(dimensionless; {nd} significant digits, from the tolerance check). 'Reflection': Delta_f with "
+                  "|F_m + F_s(t - T_s)|, which vanishes under ideal force reflection (the printed |F_m - F_s| equals 2 "
+                  "there); the verdicts use it.", align="lrrlrrrlr",
+                  groups=[("", 1), (cols[0][1], 4), (cols[1][1], 4)], size="footnotesize")
+    doc.text(t["method"])
+    # the convergence tables
+    rows = []
+    cases = _cases(results)
+    for rid, key, j, lab in cases:
+        m = ((an.get(rid) or {}).get(key) or [None, None])[j]
+        if m is None:
+            continue
+        trap = ", ".join(_f(v, 4) for _, v in m["trapezoid"])
+        trunc = ", ".join(_f(v, 4) for _, v, _e in m["truncated"])
+        err = max(e for _, _, e in m["truncated"]) if m["truncated"] else None
+        rows.append([lab, trap, trunc, f"{err:.0e}" if err is not None else "–",
+                     f"{_f(m['weighted'], nd)} ± {m['weighted_error']:.0e}"])
+    if rows:
+        first = an[cases[0][0]][cases[0][1]][cases[0][2]]
+        steps, epss = first["trapezoid"], first["truncated"]
+        doc.table(["measure", "trapezoid at h = " + ", ".join(f"{h * 1e3:g}" for h, _ in steps) + " ms",
+                   "int over |den| >= eps, eps = " + ", ".join(f"{e:g}" for e, _, _ in epss), "its error", "R"], rows,
+                  caption="Convergence of the paper's Delta_J: on uniform grids (no convergence), and truncated to "
+                  "|den| >= eps by event location (each value converged, error from halving every panel; the values "
+                  "grow without bound as eps -> 0: not integrable); R with its quadrature error.",
+                  align="L{2.3cm}L{3.6cm}L{4.4cm}rL{2.2cm}", size="footnotesize")
+    sing = []
+    for rid in ("A-cac", "B-cac"):
+        for key in ("position", "force"):
+            for j, m in enumerate((an.get(rid) or {}).get(key) or []):
+                for sg in m["singularities"]:
+                    if sg["divergent"]:
+                        sing.append(f"{rid} {'Delta_p' if key == 'position' else 'Delta_f'}^{j + 1}: {sg['kind']} at "
+                                    f"t = {sg['t']:.4g} s, numerator {sg['numerator']:.3g}, order {sg['order']:.2g}")
+    if sing:
+        doc.text("Where the denominators vanish with a non-zero numerator (kind, time, numerator there, order p of "
+                 "the zero of the denominator):")
+        doc.items(sing)
+
+
+def diagnostics(doc: Doc, results: dict) -> None:
+    d = results.get("diagnostics") or {}
+    a, e = d.get("A-cac"), d.get("A-cac-exact")
+    if not a:
+        return
+    gm, gs = a["gram_eigenvalues_final_m"], a["gram_eigenvalues_final_s"]
+    doc.text("The convergence of the estimates needs excitation, and the composite law's own lambda_min(P) does not "
+             "measure it: mu = mu_0 (1 - kappa_0 / lambda_min(P)) vanishes when lambda_min(P) reaches kappa_0, so P "
+             f"settles at the kappa_0 floor on both sides (at the end: master {a['lambda_min_P_final_m']:.4g}, slave "
+             f"{a['lambda_min_P_final_s']:.4g}) although the master converges. The excitation is the Gram matrix, the "
+             "integral of Y_o^T Y_o over [0, t] without forgetting, obtained from the simulation's own data part P_d "
+             "of P: P_d(0) = 0 and P_d changes at the rate -mu P_d + Y_o^T Y_o, hence the Gram matrix is P_d(t) plus "
+             "the integral of mu P_d over [0, t], taken by the trapezoidal rule on the 1 ms grid (halving the grid "
+             "changes the final eigenvalues by "
+             f"{max(a['gram_rel_error_m'] or 0, a['gram_rel_error_s'] or 0):.1e} relative; tests/test_metrics.py "
+             "checks the identity against a direct quadrature of Y_o^T Y_o), and lambda_min(P_d), the matrix of the "
+             "exact variant's z = P_d theta~.")
+    rows = [["master", ", ".join(f"{x:.3g}" for x in gm), _f(a["lambda_min_Pd_final_m"], 3), _f(a["decay_final_m"], 3),
+             _f(a["bias_final_m"], 3), _f(a["theta_err_final"]["m"], 3),
+             _f(e["theta_err_final"]["m"], 3) if e else "–"],
+            ["slave", ", ".join(f"{x:.3g}" for x in gs), _f(a["lambda_min_Pd_final_s"], 3), _f(a["decay_final_s"], 3),
+             _f(a["bias_final_s"], 3), _f(a["theta_err_final"]["s"], 3),
+             _f(e["theta_err_final"]["s"], 3) if e else "–"]]
+    doc.table(["side", "Gram eigenvalues at 20 s", "lambda_min(P_d)", "s = exp(-int mu)", "bias (printed)",
+               "||theta~||/||theta|| printed", "exact"], rows,
+              caption="Scenario A, nominal settings, at the end of the run: excitation and the two laws' errors.",
+              align="lL{4.2cm}rrrrr", size="footnotesize")
+    lo, hi = d.get("printed_slave_error_range", [None, None])
+    conv = d.get("exact_slave_converges_at") or []
+    conv_txt = "; ".join(f"gamma {g:g}, mu_0 {m:g}: from {t:.3g} s ({err:.2g})" for g, m, t, err in conv[:6])
+    doc.text(f"The slave's excitation is weak, not missing: its Gram matrix's smallest eigenvalue is {gs[0]:.3g} "
+             f"against {gm[0]:.3g} for the master. The law as printed stops at the bias of erratum eq. (updatelaw_z): "
+             "z - P theta~ = -s P0 theta~(0) with s = exp(-int mu), so its composite term vanishes at "
+             "theta~ = s P^-1 P0 theta~(0); s freezes where mu = 0. The slave's s stays at "
+             f"{a['decay_final_s']:.3g} and its error equals the bias ({a['theta_err_final']['s']:.3g} against "
+             f"{a['bias_final_s']:.3g}); the master's s decays to {a['decay_final_m']:.3g} before its mu vanishes, so "
+             "its bias is small and it converges. Over the gain study (Gamma_i from 0.1 I to 100 I, mu_i0 from 0.1 to "
+             f"10 1/s) the printed law's final slave error stays between {lo:.3g} and {hi:.3g}; wherever the "
+             "adaptation is fast enough to settle within the run (Gamma_i >= I) it matches the bias to "
+             f"{d.get('printed_bias_mismatch', 0):.1e} relative (at Gamma_i < I it is still approaching it: "
+             f"{d.get('printed_bias_mismatch_all', 0):.1e}). No gain removes it: the cause is the z(0) = 0 bias, not "
+             "a lack of excitation. The exact variant (z = P_d theta~) has no bias; it converges at a rate set by "
+             "Gamma delta lambda_min(P_d), small on the slave, and its slave converges where Gamma is large enough"
+             + (f" ({conv_txt})." if conv_txt else " (not within the studied gains)."))
+    doc.text("The exact variant lies outside the Theorem's hypotheses: the proof bounds V_dot by -delta kappa_0 "
+             "|theta~|^2 using z = P theta~ with P >= kappa_0 I, whereas the exact variant has z = P_d theta~ and "
+             "P_d = P - s P0 is not bounded below by kappa_0 I (P_d(0) = 0; at the end lambda_min(P_d) is "
+             f"{a['lambda_min_Pd_final_s']:.3g} on the slave). It is composite learning, which converges under "
+             "interval excitation (lambda_min of int Y_o^T Y_o > 0 over an interval), not without excitation. No "
+             "implementable law satisfies both z = P theta~ and P >= kappa_0 I, since z(0) = P0 theta~(0) needs the "
+             "unknown theta.")
+
+
+def tolerance(doc: Doc, results: dict) -> None:
+    tol = results.get("tolerance")
+    if not tol:
+        return
+    w = tol["worst"]
+    doc.text(f"Tolerance check: every run was integrated again at rtol {tol['rtol_check']:g}. The largest changes: "
+             f"weighted measures {w['robust']:.1e} relative (so {tol['digits_robust']} significant digits are "
+             f"quoted), final parameter errors {w['theta_err_final']:.1e} relative, highest slave tip "
+             f"{w['max_y_slave']:.1e} relative, synchronisation times {w['t_sync_s']:.3g} s and convergence times "
+             f"{w['t_conv_s']:.3g} s (on the 1 ms evidence grid).")
