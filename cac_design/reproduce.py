@@ -539,10 +539,11 @@ def _settings() -> dict:
 PAPER_TEXT_ERRATA: tuple[tuple[str, str], ...] = (
     ("notation", "'lambda_min(M) and lambda_max(M) denote the maximum and the minimum eigenvalue': the two are "
      "swapped (lambda_min is the minimum)"),
-    ("proof of the Theorem, Claim 1", "'dot theta~_i = -Gamma_i(Y_i^T eta_i + (xi_i + delta_i) Pi theta~_i)': 'Pi' "
-     "stands for P_i (not the LMI matrix Pi)"),
-    ("proof of the Theorem, Claim 2", "the derivative of V_theta drops a factor 2: the time derivative of "
-     "theta~^T Gamma^-1 theta~ is twice theta~^T Gamma^-1 times the derivative of theta~"),
+    ("proof of the Theorem, Claim 1", "in the derivative of theta~_i, -Gamma_i(Y_i^T eta_i + (xi_i + delta_i) P_i "
+     "theta~_i), the paper's source types P_i as the two letters P and i (the subscript is lost); P_i of "
+     "eq. (update_P) is meant"),
+    ("proof of the Theorem, Claim 2", "the derivative of the Lyapunov function of Claim 2 drops a factor 2: the "
+     "time derivative of theta~^T Gamma^-1 theta~ is twice theta~^T Gamma^-1 times the derivative of theta~"),
     ("proof of the Theorem, Claim 2", "'if ||theta_i|| >= 1/alpha_i' (and '||theta|| >= sqrt(2)/alpha'): the bound "
      "is on the estimation error, ||theta~_i|| >= 1/alpha_i"),
     ("simulation setup, C_i", "the printed C entries write sin(q_{2_i}), dq_{1_i}, dq_{2_i}: the indices are swapped "
