@@ -39,9 +39,8 @@ class Window:
         return (self.lo is None or x >= self.lo) and (self.hi is None or x <= self.hi)
 
     def text(self, unit: str = "s") -> str:
-        if self.lo is not None and self.hi is not None:
-            return f"[{self.lo:g} {unit}, {self.hi:g} {unit}]"
-        return f"<= {self.hi:g} {unit}" if self.lo is None else f">= {self.lo:g} {unit}"
+        lo = 0.0 if self.lo is None else self.lo  # times of a run start at 0
+        return f"[{lo:g} {unit}, {self.hi:g} {unit}]" if self.hi is not None else f"from {lo:g} {unit} on"
 
 
 #: "The master and the slave achieve synchronization around the time t = 10 s" (Section 5.2)
@@ -259,12 +258,12 @@ CLAIMS: tuple[Claim, ...] = (
     Claim(id="slave_A", text="Scenario A: the slave's estimates converge to the true values",
           quote="Similarly, Figure ... reveals the convergence of the slave's dynamic parameters to their true "
           "values (5.2)", runs=("A-cac",),
-          criterion=f"the slave's convergence time {SLAVE_WINDOW.text()} ({SLAVE_WINDOW.reading})",
+          criterion=f"the slave's convergence time in {SLAVE_WINDOW.text()} ({SLAVE_WINDOW.reading})",
           judge=judge_slave_A, settings=FORCE + GAINS),
     Claim(id="filtered", text="Remark: the filtered prediction error can replace e_o (master still converges)",
           quote="the adaptive law ... with filtered torques and filtered regressor Y_iw could be used (the Remark "
           "after eq. update_lambda)", runs=("A-cac-filtered",),
-          criterion=f"the master's convergence time {FILTERED_WINDOW.text()} with the filtered e_w",
+          criterion=f"the master's convergence time in {FILTERED_WINDOW.text()} with the filtered e_w",
           judge=judge_filtered, settings=FORCE + GAINS + POLE),
     Claim(id="baseline_no_conv", text="Scenario A: the baseline's estimates do not converge",
           quote="the estimates in [Sarras] diverge from the true values almost all the time (5.3)",
