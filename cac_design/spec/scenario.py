@@ -83,12 +83,13 @@ class OperatorSpec:
 
     kind: str = _why("pulse", "the paper's Fig. fhy_free: a rectangle pulse in y")
     amplitude: float = _why(100.0, "not given by the paper, which uses one F_h (Fig. fhy_free) in both scenarios; "
-                            "measured: 100 N is the smallest round amplitude with which the proposed "
-                            "controller's slave "
-                            "reaches the wall y = 0.6 m in Scenario B (10 N: 0.11 m, 80 N: 0.59 m) while the baseline "
-                            "with F_h stays far below it, as the paper describes")
+                            "100 N was picked as the smallest round amplitude at which the proposed controller's "
+                            "slave reaches the wall y = 0.6 m in Scenario B - a choice made with the outcome in "
+                            "view; the reproduction reports every verdict over a range of amplitudes")
     onset: float = _why(2.0, "the paper: estimates converge 'after t = 2 s, when the human force starts'")
-    duration: float = _why(4.0, "not given; 4 s (2-6 s) leaves 14 s of free convergence in a 20 s run")
+    duration: float = _why(6.0, "not given; Scenario B as the paper describes it (5.2): contact while the operator "
+                           "pushes, then release - a 6 s push (2-8 s) brings the slave to the wall before the "
+                           "release and leaves 12 s of a 20 s run after it")
     direction: tuple[float, ...] = _why((), "the paper: F_h = [0, 1]ᵀ F_hy, along y; empty = the y axis of the "
                                         "master's task space ([0, 1] planar, [0, 1, 0] spatial)")
     frequency: float = 0.5
