@@ -26,8 +26,9 @@ def add_parser(p: argparse.ArgumentParser) -> None:
                         "JSON (off by default: for 6-7 joints they run to megabytes and take a while; planar robots always "
                         "include them)")
     p.add_argument("--bound-seconds", type=float, default=None, metavar="S",
-                   help="spatial arms: time for each guaranteed bound's branch and bound (default 10 s); a bound that does "
-                        "not close in time is reported as sampled, not guaranteed")
+                   help="spatial arms: a wall-clock cap on each guaranteed bound's branch and bound (default: none; the "
+                        "effort is a count of boxes, so that a bound is the same number on every machine); a bound "
+                        "stopped by the cap says so, one that does not close is reported as sampled, not guaranteed")
     p.add_argument("--codegen", choices=("none", "sx", "compiled"), default="none",
                    help="also build the CasADi Functions (sx) or compiled C (compiled) into the cache")
     p.add_argument("--cache-dir", metavar="DIR", help="code cache (default: $CAC_DESIGN_CACHE or the user cache dir)")

@@ -285,13 +285,24 @@ def _certify_boxes(ev: _Evaluator, lo, hi, side: str, steps: int = 5):
     return value, lam, np.argmax(score, axis=1)
 
 
-#: Default effort of one bound: boxes and seconds (whichever ends first); the result is guaranteed
-#: whenever every box of the final partition certified a value.
-BUDGET = 200_000
-TIME_LIMIT = 10.0
+#: Default effort of one bound, in boxes evaluated (about 10 s each for a 6-joint arm on one core).  The
+#: effort is counted, not timed, so that a bound (and everything built on it: the LMI's ρ^m, c) is the
+#: same number on every machine; a wall-clock ``time_limit`` can be added, and a bound it stopped says so.
+#: The result is guaranteed whenever every box of the final partition certified a value.
+EIGEN_BUDGET = 6_000
+CORIOLIS_BUDGET = 20_000
+BUDGET = CORIOLIS_BUDGET  # kept for callers that name one budget
 
 
-def eigenvalue_bound(model, side: str, *, budget: int = BUDGET, time_limit: float = TIME_LIMIT, goal: float = 0.97,
+def _timed_out(t0: float, time_limit: float | None) -> bool:
+    return time_limit is not None and time.perf_counter() - t0 > time_limit
+
+
+def _stopped_note(stopped: bool) -> str:
+    return "; stopped by the time limit, so the box count depends on the machine" if stopped else ""
+
+
+def eigenvalue_bound(model, side: str, *, budget: int = EIGEN_BUDGET, time_limit: float | None = None, goal: float = 0.97,
                      seed: int = 11, samples: int = 20_000) -> BoundResult:
     """Guaranteed min_q λ_min(M(q)) (``side="min"``) or max_q λ_max(M(q)) (``"max"``) over the ranges.
 
@@ -315,11 +326,13 @@ def eigenvalue_bound(model, side: str, *, budget: int = BUDGET, time_limit: floa
     lo, hi = _initial_boxes(ranges, dims)
     value, lam, split = _certify_boxes(ev, lo, hi, side)
     evaluated = lo.shape[0]
+    stopped = False
     while True:
         attained = float(min(attained, lam.min())) if side == "min" else float(max(attained, lam.max()))
         glob = float(value.min()) if side == "min" else float(value.max())
         ratio = (glob / attained) if side == "min" else (attained / glob if glob > 0 else 0.0)
-        if ratio >= goal or evaluated >= budget or not dims or time.perf_counter() - t0 > time_limit:
+        stopped = _timed_out(t0, time_limit)
+        if ratio >= goal or evaluated >= budget or not dims or stopped:
             break
         order = np.argsort(value) if side == "min" else np.argsort(-value)
         take = order[: min(1024, max(1, len(order) // 4), budget - evaluated)]
@@ -341,10 +354,10 @@ def eigenvalue_bound(model, side: str, *, budget: int = BUDGET, time_limit: floa
     if not guaranteed:
         return BoundResult(value=float("nan"), attained=float(attained), guaranteed=False, boxes=evaluated, seconds=seconds,
                            method=(f"NOT guaranteed: branch and bound over the joint ranges did not certify a positive bound on "
-                                   f"{what}(M) within {evaluated} boxes; sampled extreme {attained:.6g}"))
+                                   f"{what}(M) within {evaluated} boxes; sampled extreme {attained:.6g}{_stopped_note(stopped)}"))
     return BoundResult(value=glob, attained=float(attained), guaranteed=True, boxes=evaluated, seconds=seconds,
                        method=(f"guaranteed: branch and bound over the joint ranges with interval enclosures of M and dM/dq "
-                               f"and a congruence test ({evaluated} boxes); {what} sampled {attained:.6g}"))
+                               f"and a congruence test ({evaluated} boxes); {what} sampled {attained:.6g}{_stopped_note(stopped)}"))
 
 
 def kinetic_energy_ceiling(model) -> tuple[float, str]:
@@ -442,7 +455,8 @@ def _c_boxes(ev: _Evaluator, lo, hi, rng):
     return bound, tight
 
 
-def coriolis_bound(model, *, budget: int = BUDGET, time_limit: float = TIME_LIMIT, seed: int = 13, samples: int = 4_000,
+def coriolis_bound(model, *, budget: int = CORIOLIS_BUDGET, time_limit: float | None = None, seed: int = 13,
+                   samples: int = 4_000,
                    goal: float = 0.9) -> BoundResult:
     """Guaranteed c of property P3 over the ranges (module docstring), with the sampled tight constant.
 
@@ -461,10 +475,12 @@ def coriolis_bound(model, *, budget: int = BUDGET, time_limit: float = TIME_LIMI
     lo, hi = _initial_boxes(ranges, dims)
     bound, tb = _c_boxes(ev, lo, hi, rng)
     evaluated = lo.shape[0]
+    stopped = False
     while dims:
         tight = max(tight, float(tb.max()))
         glob = float(bound.max())
-        if tight >= goal * glob or evaluated >= budget or time.perf_counter() - t0 > time_limit:
+        stopped = _timed_out(t0, time_limit)
+        if tight >= goal * glob or evaluated >= budget or stopped:
             break
         order = np.argsort(-bound)
         take = order[: min(512, max(1, len(order) // 4))]
@@ -481,7 +497,7 @@ def coriolis_bound(model, *, budget: int = BUDGET, time_limit: float = TIME_LIMI
     upper = float(bound.max())
     return BoundResult(value=upper, attained=tight, guaranteed=True, boxes=evaluated, seconds=seconds,
                        method=(f"guaranteed: max over q of the Christoffel tensor's unfolding norms, branch and bound with interval "
-                               f"enclosures ({evaluated} boxes); tight constant sampled {tight:.6g}"))
+                               f"enclosures ({evaluated} boxes); tight constant sampled {tight:.6g}{_stopped_note(stopped)}"))
 
 
 __all__ = ["BoundResult", "coriolis_bound", "eigenvalue_bound"]
