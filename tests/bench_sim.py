@@ -6,6 +6,7 @@ Run (each prints a table; medians over ``--repeats`` runs; quiet machine recomme
     python tests/bench_sim.py accuracy
     python tests/bench_sim.py paper [--repeats 5] [--jitcdde]
     python tests/bench_sim.py robots [--scenarios so101 ur5]
+    python tests/bench_sim.py command [--repeats 5]
 
 ``table``: planar master/slave pairs with distributed links (n = 2 is the paper's pair), Scenario A's settings.
 "derive" is the models' symbolic derivation from an empty cache, "build" the simulator's (kernels and engine:
@@ -15,6 +16,8 @@ is the whole ``simulate()`` call with everything cached; "integrate" the engine 
 ``accuracy``: max q error and Δ_p against rtol 1e-10 over a range of tolerances, Scenarios A and B, both
 controllers — the study behind the default ``integrator.rtol``.
 ``paper``: the paper pair at several tolerances: the compiled engine, SciPy BDF on the same system, jitcdde.
+``command``: the whole ``cac-design simulate --scenario A`` process, wall clock: from an empty cache (models,
+kernels, engine), warm with ``--no-figures``, warm with figures.
 """
 
 from __future__ import annotations
@@ -243,6 +246,35 @@ def robots(ns) -> None:
               f"{ti:>8.3f} {20.0 / ti:>7.1f} {r.summary['integrator']['steps']:>6} {_qerr(r, ref):>9.1e}")
 
 
+def command(ns) -> None:
+    """Wall clock of the whole CLI process (interpreter start, imports, build or cache look-up, run, outputs)."""
+    exe = Path(sys.executable).with_name("cac-design")
+    argv = [str(exe)] if exe.exists() else [sys.executable, "-m", "cac_design.cli"]
+
+    def run(cache: Path, out: Path, *extra: str) -> float:
+        env = dict(os.environ, CAC_DESIGN_CACHE=str(cache))
+        t0 = time.perf_counter()
+        p = subprocess.run([*argv, "simulate", "--scenario", "A", "--out", str(out), "--force", *extra],
+                           capture_output=True, text=True, env=env, timeout=1800)
+        wall = time.perf_counter() - t0
+        if p.returncode:
+            raise RuntimeError(p.stderr[-2000:])
+        return wall
+
+    with tempfile.TemporaryDirectory() as d:
+        d = Path(d)
+        cold = [run(d / f"cache{i}", d / "out", "--no-figures") for i in range(ns.repeats)]
+        warm_cache = d / "cache0"
+        run(warm_cache, d / "out", "--no-figures")  # byte-code and page cache warm
+        warm = [run(warm_cache, d / "out", "--no-figures") for _ in range(ns.repeats)]
+        figs = [run(warm_cache, d / "out") for _ in range(ns.repeats)]
+    med = statistics.median
+    print(f"cac-design simulate --scenario A --out DIR, medians of {ns.repeats} (min-max):")
+    for what, xs in (("empty cache, --no-figures", cold), ("warm, --no-figures", warm), ("warm, with figures", figs)):
+        print(f"  {what:28s} {med(xs):6.2f} s  ({min(xs):.2f}-{max(xs):.2f})")
+    print(f"  figures add {med(figs) - med(warm):.2f} s")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="what", required=True)
@@ -257,8 +289,10 @@ def main():
     p = sub.add_parser("paper")
     p.add_argument("--repeats", type=int, default=5)
     p.add_argument("--jitcdde", action="store_true")
+    c = sub.add_parser("command")
+    c.add_argument("--repeats", type=int, default=5)
     ns = ap.parse_args()
-    {"table": table, "accuracy": accuracy, "paper": paper, "robots": robots}[ns.what](ns)
+    {"table": table, "accuracy": accuracy, "paper": paper, "robots": robots, "command": command}[ns.what](ns)
 
 
 if __name__ == "__main__":

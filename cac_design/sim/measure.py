@@ -184,7 +184,8 @@ def tracking_measures(signals: LoopSignals, *, full: bool = True, h: float = MEA
     return out
 
 
-def excitation(built, sol: Solution, t: np.ndarray, *, check_grid: bool = False, series: bool = True) -> dict:
+def excitation(built, sol: Solution, t: np.ndarray, *, check_grid: bool = False, series: bool = True,
+               rows: np.ndarray | None = None) -> dict:
     """Excitation diagnostics of the composite law on the grid ``t`` (proposed controller only).
 
     Per side ``"m"``/``"s"``: λ_min(P), λ_max(P) and μ of eqs. (update_P), (update_lambda); λ_min(P_d) of the
@@ -194,7 +195,8 @@ def excitation(built, sol: Solution, t: np.ndarray, *, check_grid: bool = False,
     ‖s P⁻¹P₀θ̃(0)‖/‖θ‖, the θ̃ at which its composite term vanishes (z − Pθ̃ = −s P₀θ̃(0), erratum of
     eq. (updatelaw_z)).  ``gram_rel_error``: change of the final Gram eigenvalues when ``t``'s spacing is halved
     (with ``check_grid``).  ``series=False`` keeps only the last row of λ_min(P_d), the Gram eigenvalues and the
-    bias (their eigenvalue problems are the cost).
+    bias (their eigenvalue problems are the cost); ``rows`` (indices into ``t``) keeps those rows of them instead
+    (the output grid inside the finer grid that the Gram integral needs).
     """
     r = built.resolved
     sc = r.scenario
@@ -224,7 +226,9 @@ def excitation(built, sol: Solution, t: np.ndarray, *, check_grid: bool = False,
 
         Pd, P, s, w, mu = states(t)
         G = metrics.gram_matrix(t, Pd, mu)
-        keep = slice(None) if series else slice(-1, None)
+        keep: slice | np.ndarray = slice(None) if series else slice(-1, None)
+        if rows is not None:
+            keep = np.asarray(rows)
         gev = np.linalg.eigvalsh(G[keep])
         rel = None
         if check_grid and t.size > 2:
@@ -307,15 +311,15 @@ def measure(built, sol: Solution, *, setup_s: float = 0.0, t_start: float | None
     exc = {}
     if ctl.kind == "cac":
         tu = np.union1d(tf, tg)
-        exc = excitation(built, sol, tu)
         at_g = np.searchsorted(tu, tg)
+        exc = excitation(built, sol, tu, rows=at_g)
         for b, (tag, p) in enumerate((("m", pm), ("s", ps))):
             e = exc[tag]
             extra_names += [f"lminP{tag}", f"lmaxP{tag}", f"mu{tag}", f"xi{tag}", f"lminPd{tag}", f"decay{tag}",
                             f"bias{tag}"] + [f"gram{tag}{k + 1}" for k in range(p)]
             extra += [e["lambda_min_P"][at_g, None], e["lambda_max_P"][at_g, None], e["mu"][at_g, None],
-                      Yb[b][:, 2 * n + 1][:, None], e["lambda_min_Pd"][at_g, None], e["decay"][at_g, None],
-                      e["bias"][at_g, None], e["gram"][at_g]]
+                      Yb[b][:, 2 * n + 1][:, None], e["lambda_min_Pd"][:, None], e["decay"][at_g, None],
+                      e["bias"][:, None], e["gram"]]
     data = np.hstack(blocks + extra)
     columns = tuple(cols + extra_names)
     tf = np.arange(0.0, t_final + 1e-12, sc.output.metrics_dt)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -28,13 +29,19 @@ def write_outputs(result, out_dir, force: bool = False, *, figures: bool = True)
     arrays ``t``, ``data``, ``columns``), ``summary.json``, and PNG figures (``figures=True``).
     """
     out = prepare_out_dir(out_dir, output_names(figures), force)
-    buf = io.StringIO()
-    buf.write(",".join(result.columns) + "\n")
-    np.savetxt(buf, result.data, delimiter=",", fmt="%.10g")
-    written = [atomic_write_text(out / "trajectory.csv", buf.getvalue())]
-    bb = io.BytesIO()
-    np.savez_compressed(bb, t=result.t, data=result.data, columns=np.array(result.columns))
-    written.append(atomic_write_bytes(out / "trajectory.npz", bb.getvalue()))
+
+    def npz() -> bytes:
+        bb = io.BytesIO()
+        np.savez_compressed(bb, t=result.t, data=result.data, columns=np.array(result.columns))
+        return bb.getvalue()
+
+    with ThreadPoolExecutor(max_workers=1) as pool:  # zlib releases the GIL: compress while the CSV is formatted
+        packed = pool.submit(npz)
+        buf = io.StringIO()
+        buf.write(",".join(result.columns) + "\n")
+        np.savetxt(buf, result.data, delimiter=",", fmt="%.10g")
+        written = [atomic_write_text(out / "trajectory.csv", buf.getvalue())]
+        written.append(atomic_write_bytes(out / "trajectory.npz", packed.result()))
     summ = result.summary
     written.append(atomic_write_json(out / "summary.json", summ.to_dict() if hasattr(summ, "to_dict") else summ))
     if figures:
