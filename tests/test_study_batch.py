@@ -85,7 +85,8 @@ def test_runs_replay_exactly_with_simulate(batch, tmp_path):
     sim = cd.simulate(tmp_path / "r7" / "scenario.toml")
     s = sim.summary
     assert s["Delta_J"]["Delta_p"] == [row["Delta_p_1"], row["Delta_p_2"]]
-    assert s["Delta_J"]["robust_position"] == [row["robust_1"], row["robust_2"]]
+    # the same quadrature; simulate() also halves every panel for an error estimate, the batch does not
+    assert s["Delta_J"]["robust_position"] == pytest.approx([row["robust_1"], row["robust_2"]], rel=1e-8)
     assert s["convergence"]["t_master"] == row["t_conv_m"]
     assert s["integrator"]["steps"] == row["steps"]
 
@@ -100,7 +101,7 @@ def test_light_measures_equal_the_simulators(scenario):
     row = run_measures(b, sol)
     s = measure(b, sol).summary
     assert [row["Delta_p_1"], row["Delta_p_2"]] == s["Delta_J"]["Delta_p"]
-    assert [row["robust_1"], row["robust_2"]] == s["Delta_J"]["robust_position"]
+    assert [row["robust_1"], row["robust_2"]] == pytest.approx(s["Delta_J"]["robust_position"], rel=1e-8)
     assert row["t_conv_m"] == s["convergence"]["t_master"]
     assert row["theta_err_m"] == pytest.approx(s["final"]["theta_rel_error_m"], rel=1e-12)
     Pd = s["excitation"]["m"]["lambda_min_P_final"]  # λ_min(P) ≥ λ_min(P_d): P = P_d + s P0 with s > 0

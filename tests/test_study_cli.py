@@ -55,7 +55,9 @@ def test_batch_replay_draws_the_run_again(tmp_path, config, capsys):
                  "--out", str(out), "--no-figures"]) == 0
     assert main(["batch", "replay", str(out), "--run", "2", "--out", str(tmp_path / "r")]) == 0
     sim = cd.simulate(tmp_path / "r" / "scenario.toml")
-    assert sim.summary["Delta_J"]["robust_position"][1] == float(rows(out / "runs.csv")[2]["robust_2"])
+    # the same quadrature as the table's; simulate() adds its error estimate (panel halving)
+    assert sim.summary["Delta_J"]["robust_position"][1] == pytest.approx(float(rows(out / "runs.csv")[2]["robust_2"]),
+                                                                        rel=1e-8)
     assert main(["batch", "replay", str(out), "--run", "2", "--out", str(tmp_path / "r")]) == 2  # not clobbered
     assert "--out" in capsys.readouterr().err
 

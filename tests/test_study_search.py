@@ -134,8 +134,8 @@ def test_a_small_map_end_to_end(tmp_path):
 def test_no_quiet_window_means_no_verdict():
     from cac_design.study.measures import quiet_time
 
-    sc = cd.scenario("A", horizon=8.0)  # the pulse ends at 6 s, its echo at 7.2 s: less than 2 s of quiet remain
-    assert quiet_time(sc, 1.2) is None and quiet_time(cd.scenario("A"), 1.2) == pytest.approx(7.2)
+    sc = cd.scenario("A", horizon=10.0)  # the pulse ends at 8 s, its echo at 9.2 s: less than 2 s of quiet remain
+    assert quiet_time(sc, 1.2) is None and quiet_time(cd.scenario("A"), 1.2) == pytest.approx(9.2)
     from cac_design.study import run_batch
 
     res = run_batch(sc, runs=2, seed=0)
@@ -157,7 +157,7 @@ def test_category_table():
     (lambda: stability_map(cd.scenario("A"), [("h", (0.5,)), ("hm", (0.5,))]), "axis"),
     (lambda: stability_map(cd.scenario("A"), [("d", (0.5, 1.0))]), "axis"),
     (lambda: worst_case_delays(cd.scenario("A"), d_m=1.0), "d_m"),
-    (lambda: worst_case_delays(cd.scenario("A", horizon=8.0)), "scenario.horizon"),  # force + echo end at 7.2 s
+    (lambda: worst_case_delays(cd.scenario("A", horizon=10.0)), "scenario.horizon"),  # force + echo end at 9.2 s
 ])
 def test_bad_search_input_names_its_field(make, field):
     with pytest.raises(InputError) as e:

@@ -137,7 +137,7 @@ def force_end(scenario, force=None) -> float | None:
     >>> import cac_design as cd
     >>> from cac_design.spec.scenario import OperatorSpec
     >>> force_end(cd.scenario("A")), force_end(cd.scenario("A", operator=OperatorSpec(kind="step")))
-    (6.0, None)
+    (8.0, None)
     """
     op = scenario.operator
     if op.kind == "none" or scenario.force_scale == 0.0 or (op.kind != "recorded" and op.amplitude == 0.0):
@@ -156,8 +156,8 @@ def quiet_time(scenario, h_max: float, force=None) -> float | None:
     Examples
     --------
     >>> import cac_design as cd
-    >>> quiet_time(cd.scenario("A"), 1.2), quiet_time(cd.scenario("A", horizon=8.0), 1.2)   # pulse on [2, 6] s
-    (7.2, None)
+    >>> quiet_time(cd.scenario("A"), 1.2), quiet_time(cd.scenario("A", horizon=10.0), 1.2)   # pulse on [2, 8] s
+    (9.2, None)
     """
     H = scenario.horizon
     end = force_end(scenario, force)
@@ -175,10 +175,10 @@ def require_quiet_window(scenario, h_max: float, force=None) -> None:
     >>> import cac_design as cd
     >>> from cac_design.errors import InputError
     >>> try:
-    ...     require_quiet_window(cd.scenario("A", horizon=8.0), 1.2)     # the pulse ends at 6 s, its echo at 7.2 s
+    ...     require_quiet_window(cd.scenario("A", horizon=10.0), 1.2)    # the pulse ends at 8 s, its echo at 9.2 s
     ... except InputError as e:
     ...     print(e.field, "|", e.reason.split(", so ")[1])
-    scenario.horizon | the horizon must be at least 9.6 s
+    scenario.horizon | the horizon must be at least 12.27 s
     """
     if quiet_time(scenario, h_max, force) is None:
         from ..errors import InputError
@@ -283,7 +283,7 @@ def run_measures(built, sol, criteria: ObservedCriteria | None = None, *, dt: fl
     """The measures of an integrated run (a flat dict: one table row) and its :class:`Behaviour`.
 
     Columns: ``status``, ``behaviour``, ``message``, ``t_final``, ``steps``; per joint ``Delta_p_i`` (the
-    paper's Δ_J, position part) and ``robust_i`` (the relative L¹ tracking error); ``rms_tracking`` (rad,
+    paper's Δ_J, position part) and ``robust_i`` (the relative L¹ tracking error, by the simulator's quadrature without its error estimate); ``rms_tracking`` (rad,
     RMS over [0, H] of ‖q_m(t − T_m) − q_s(t)‖); ``max_sync_error`` (max over t and joints of |q_m − q_s|);
     ``t_sync``; ``h_m_run``, ``d_m_run``, ``T_min_m_run`` (and ``_s_``: the delays' bounds on the horizon);
     ``t_conv_m``, ``t_conv_s`` (‖θ̃‖/‖θ‖ below ``output.convergence_threshold`` for good); ``theta_err_m``,
@@ -336,7 +336,11 @@ def run_measures(built, sol, criteria: ObservedCriteria | None = None, *, dt: fl
     thm = history_values(h0, tf, th)
     qs_f = Xs[:, :n]
     dp = metrics.trapezoid(tf, metrics.delta_p(qm_del, qs_f))
-    rob = metrics.robust_tracking(tf, qm_del, qs_f)
+    if ok:  # the simulator's robust measure (event-located Gauss-Legendre), without its error estimate
+        from ..sim.measure import LoopSignals, tracking_measures
+        rob = [m.weighted for m in tracking_measures(LoopSignals(built, sol), full=False, refine=False)["position"]]
+    else:
+        rob = [math.nan] * n
     track = float(np.sqrt(metrics.trapezoid(tf, np.sum((qm_del - qs_f) ** 2, axis=1)) / max(tf[-1], 1e-300)))
     thm_true, ths_true = r.plant_theta
     em = metrics.parameter_error(thm, thm_true) / np.linalg.norm(thm_true)

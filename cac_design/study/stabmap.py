@@ -191,7 +191,7 @@ def stability_map(scenario: Scenario, axes: list[tuple[str, tuple[float, ...]]] 
     >>> import cac_design as cd
     >>> from cac_design.study import stability_map
     >>> from cac_design.study.search import SearchSettings
-    >>> m = stability_map(cd.scenario("A", horizon=12.0), [("h", (0.5, 3.0))],
+    >>> m = stability_map(cd.scenario("A", horizon=15.0), [("h", (0.5, 3.0))],
     ...                   settings=SearchSettings(restarts=2, local=1, local_starts=1, harmonics=1))
     >>> [bool(v) for v in m.column("lmi_feasible")], m.shape
     ([True, False], (2,))

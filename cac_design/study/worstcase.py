@@ -182,7 +182,7 @@ def worst_case_delays(scenario: Scenario, *, h_m: float | None = None, h_s: floa
     >>> import cac_design as cd
     >>> from cac_design.study import worst_case_delays
     >>> from cac_design.study.search import SearchSettings
-    >>> wc = worst_case_delays(cd.scenario("A", horizon=10.0), settings=SearchSettings(restarts=3, local=2))
+    >>> wc = worst_case_delays(cd.scenario("A", horizon=12.5), settings=SearchSettings(restarts=3, local=2))
     >>> len(wc.evaluations), wc.best["score"] >= max(e["score"] for e in wc.evaluations)
     (7, True)
     >>> wc.recorded_scenario.delay_master.kind, wc.replay["status"]
