@@ -2,6 +2,21 @@
 
 from __future__ import annotations
 
+#: characters of the offending value quoted in a message (a long expression or list is cut, so the message
+#: stays one readable line)
+VALUE_REPR_LIMIT = 200
+
+
+def _short_repr(value: object) -> str:
+    try:
+        text = repr(value)
+    except Exception:  # a value whose repr fails (or exceeds Python's int-to-str limit)
+        text = f"<{type(value).__name__}>"
+    text = " ".join(text.splitlines())
+    if len(text) > VALUE_REPR_LIMIT:
+        text = text[: VALUE_REPR_LIMIT - 1] + "…"
+    return text
+
 
 class CacError(Exception):
     """Base class of the toolkit's own errors."""
@@ -35,7 +50,7 @@ class InputError(CacError, ValueError):
         self.field = field
         self.value = value
         self.reason = reason
-        super().__init__(f"{field}: {reason} (got {value!r})")
+        super().__init__(f"{field}: {reason} (got {_short_repr(value)})")
 
     def with_field(self, field: str) -> InputError:
         """The same error naming ``field`` instead (e.g. a library field renamed to a CLI flag)."""

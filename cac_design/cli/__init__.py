@@ -6,7 +6,9 @@ which names the flag behind a library field (``"h_m"`` → ``"--hm"``).  The lib
 :class:`~cac_design.errors.InputError` in its own vocabulary; :func:`main` renames the field
 to the command's flag (its ``flag_for``, else :data:`GENERIC_FLAGS`) and prints one line.
 Exit codes: 0 done, 1 unexpected failure, 2 bad input (one line naming the field), 3 a
-``--check`` that failed.
+``--check`` that failed.  Nothing escapes :func:`main` as a traceback: an unexpected exception is one
+line ``internal error: ...`` (exit 1; ``CAC_DESIGN_DEBUG=1`` adds the traceback), running out of memory
+is one line too, and Python warnings are printed one line each.
 """
 
 from __future__ import annotations
@@ -16,7 +18,10 @@ import importlib
 import logging
 import os
 import sys
-from collections.abc import Sequence
+import traceback
+import warnings
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 
 from .. import __version__
 from ..errors import CacError, InputError, SolverError
@@ -97,37 +102,97 @@ def _log_to_stderr(command: str) -> logging.Handler:
     return handler
 
 
+def _one_line(text: object, limit: int = 1000) -> str:
+    """``text`` on one line (line breaks folded into spaces), at most ``limit`` characters."""
+    line = " ".join(str(text).splitlines()).strip()
+    return line if len(line) <= limit else line[: limit - 1] + "…"
+
+
+def debug() -> bool:
+    """``$CAC_DESIGN_DEBUG`` set to a true value: unexpected errors also print their traceback."""
+    return os.environ.get("CAC_DESIGN_DEBUG", "").strip().lower() not in ("", "0", "false", "no")
+
+
+@contextmanager
+def _warnings_one_line(command: str) -> Iterator[None]:
+    """Python warnings (e.g. numpy's RuntimeWarning) as one line each on stderr, each text once."""
+    seen: set[str] = set()
+
+    def show(message, category, filename, lineno, file=None, line=None):  # noqa: ANN001
+        text = _one_line(f"{category.__name__}: {message}", 200)
+        if text not in seen:
+            seen.add(text)
+            print(f"cac-design {command}: warning: {text}", file=sys.stderr, flush=True)
+
+    old = warnings.showwarning
+    warnings.showwarning = show
+    try:
+        yield
+    finally:
+        warnings.showwarning = old
+
+
 def main(args: Sequence[str] | None = None) -> int:
     """Entry point of ``cac-design``; returns the exit code (also callable from tests)."""
     argv = list(sys.argv[1:] if args is None else args)
     first = next((a for a in argv if not a.startswith("-")), None)
-    parser = build_parser(only=first if first in COMMANDS else None)
+    command = first if first in COMMANDS else None
     try:
-        ns = parser.parse_args(argv)
-    except SystemExit as exc:  # argparse: --help (0) or usage error (2)
-        return int(exc.code or 0)
+        parser = build_parser(only=command)
+        try:
+            ns = parser.parse_args(argv)
+        except SystemExit as exc:  # argparse: --help (0) or usage error (2)
+            return int(exc.code or 0) if isinstance(exc.code, (int, type(None))) else 2
+    except Exception as exc:  # pragma: no cover - an import of the package itself failed
+        return _internal(command or "", exc)
     if getattr(ns, "_run", None) is None:
         parser.print_help(sys.stderr)
         return 2
     handler = _log_to_stderr(ns.command)
     try:
-        return int(ns._run(ns) or 0)
+        with _warnings_one_line(ns.command):
+            return int(ns._run(ns) or 0)
     except InputError as exc:
-        print(f"cac-design {ns.command}: error: {as_cli_error(ns, exc)}", file=sys.stderr)
+        print(f"cac-design {ns.command}: error: {_one_line(as_cli_error(ns, exc))}", file=sys.stderr)
         return 2
     except SolverError as exc:
-        print(f"cac-design {ns.command}: solver failure: {exc}", file=sys.stderr)
+        print(f"cac-design {ns.command}: solver failure: {_one_line(exc)}", file=sys.stderr)
         return 1
     except CacError as exc:
-        print(f"cac-design {ns.command}: error: {exc}", file=sys.stderr)
+        print(f"cac-design {ns.command}: error: {_one_line(exc)}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         return 130
     except BrokenPipeError:  # stdout closed early (e.g. piped into head): not an error of ours
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        try:
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        except (OSError, ValueError):
+            pass
         return 141
+    except MemoryError:
+        print(f"cac-design {ns.command}: error: out of memory (the input asks for more than this machine has; "
+              "see the README's limits)", file=sys.stderr)
+        return 1
+    except OSError as exc:  # a file operation no check anticipated (e.g. a disk that filled up)
+        where = f" ({exc.filename})" if getattr(exc, "filename", None) else ""
+        print(f"cac-design {ns.command}: error: {_one_line(exc.strerror or exc)}{where}", file=sys.stderr)
+        if debug():
+            traceback.print_exc()
+        return 1
+    except Exception as exc:
+        return _internal(ns.command, exc)
     finally:
         logging.getLogger("cac_design").removeHandler(handler)
+
+
+def _internal(command: str, exc: BaseException) -> int:
+    """One line for an exception nothing anticipated (exit 1); the traceback only with ``CAC_DESIGN_DEBUG=1``."""
+    prog = f"cac-design {command}".rstrip()
+    print(f"{prog}: internal error: {type(exc).__name__}: {_one_line(exc, 300)} (please report it; "
+          "CAC_DESIGN_DEBUG=1 shows the traceback)", file=sys.stderr)
+    if debug():
+        traceback.print_exception(exc)
+    return 1
 
 
 if __name__ == "__main__":  # pragma: no cover
