@@ -255,14 +255,13 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run_batch(args: argparse.Namespace) -> int:
-    from ..io import check_out_dir
-    from ..reporting.batch_report import FILES, write_batch
-    from ..study.batch import export_run, run_batch
+    from ..io import OutputSet
+    from ..reporting.batch_report import FILES, batch_files
+    from ..study.batch import export_files, run_batch
     from ..study.spec import BatchSpec, DelayVariation, ForceVariation, ParameterVariation, parse_grid
 
     sc, base = _scenario(args)
     box = _box(args)
-    check_out_dir(args.out, FILES, args.force)  # refuse early, before computing
     delays = None if args.delays == "scenario" else DelayVariation(
         kind=args.delays, floor=args.floor, harmonics=args.harmonics, traces=tuple(str(Path(t).resolve())
                                                                                    for t in args.trace),
@@ -281,16 +280,22 @@ def _run_batch(args: argparse.Namespace) -> int:
             from ..errors import InputError
 
             raise InputError("--export", k, f"must lie in [0, {spec.n_runs - 1}]")
-    ex = _executor(args)
-    bar, progress = _progress(spec.n_runs, "runs")
-    try:
-        res = run_batch(spec, executor=ex, progress=progress)
-    finally:
-        if bar is not None:
-            bar.close()
-    write_batch(args.out, res, force=True, figures=not args.no_figures)
-    for k in args.export:
-        export_run(res.plan.recipes[k], Path(args.out) / "runs" / f"{k:05d}", base_dir=base, force=args.force)
+    names = list(FILES) + [f"runs/{k:05d}" for k in args.export]
+    with OutputSet(args.out, names, args.force) as oset:  # refuse early, before computing
+        ex = _executor(args)
+        bar, progress = _progress(spec.n_runs, "runs")
+        try:
+            res = run_batch(spec, executor=ex, progress=progress)
+        finally:
+            if bar is not None:
+                bar.close()
+
+        def write(d: Path) -> None:
+            batch_files(d, res, figures=not args.no_figures)
+            for k in args.export:
+                export_files(res.plan.recipes[k], d / "runs" / f"{k:05d}", base_dir=base)
+
+        oset.commit(write)
     stats = res.statistics()
     summary = {"runs": spec.n_runs, "points": spec.n_points, "out": args.out,
                "behaviour": {b: sum(s["behaviour"][b] for s in stats) for b in stats[0]["behaviour"]},
@@ -325,24 +330,24 @@ def _settings(args: argparse.Namespace) -> Any:
 
 
 def _run_worst(args: argparse.Namespace) -> int:
-    from ..io import check_out_dir
-    from ..reporting.worstcase_report import FILES
+    from ..io import OutputSet
+    from ..reporting.worstcase_report import FILES, worst_case_files
     from ..study.worstcase import TRACE_DT, worst_case_delays
 
     sc, base = _scenario(args)
     box = _box(args)
     st = _settings(args)
-    check_out_dir(args.out, FILES, args.force)
-    ex = _executor(args)
-    bar, progress = _progress(st.restarts + st.local_starts * st.local, "worst-case")
-    try:
-        wc = worst_case_delays(sc, floor=args.floor, settings=st, executor=ex, progress=progress, base_dir=base,
-                               compile=False if args.no_compile else None, cache_dir=args.cache_dir,
-                               trace_dt=args.trace_dt if args.trace_dt is not None else TRACE_DT, **box)
-    finally:
-        if bar is not None:
-            bar.close()
-    wc.write(args.out, force=True, figures=not args.no_figures)
+    with OutputSet(args.out, FILES, args.force) as oset:  # refuse early, before computing
+        ex = _executor(args)
+        bar, progress = _progress(st.restarts + st.local_starts * st.local, "worst-case")
+        try:
+            wc = worst_case_delays(sc, floor=args.floor, settings=st, executor=ex, progress=progress, base_dir=base,
+                                   compile=False if args.no_compile else None, cache_dir=args.cache_dir,
+                                   trace_dt=args.trace_dt if args.trace_dt is not None else TRACE_DT, **box)
+        finally:
+            if bar is not None:
+                bar.close()
+        oset.commit(lambda d: worst_case_files(d, wc, figures=not args.no_figures))
     summary = {"behaviour": wc.behaviour, "objective": st.objective, "score": wc.best["score"],
                "replay": {k: wc.replay.get(k) for k in ("behaviour", "growth", "rms_tracking", "max_sync_error")},
                "nominal": {k: wc.nominal.get(k) for k in ("behaviour", "growth", "rms_tracking", "max_sync_error")},
@@ -359,26 +364,26 @@ def _run_worst(args: argparse.Namespace) -> int:
 
 
 def _run_map(args: argparse.Namespace) -> int:
-    from ..io import check_out_dir
-    from ..reporting.stabmap_report import FILES
+    from ..io import OutputSet
+    from ..reporting.stabmap_report import FILES, stability_map_files
     from ..study.stabmap import parse_map_axis, stability_map
 
     sc, base = _scenario(args)
     axes = [parse_map_axis(s) for s in args.sweep]
     st = _settings(args)
-    check_out_dir(args.out, FILES, args.force)
-    ex = _executor(args)
     n = 1
     for _, v in axes:
         n *= len(v)
-    bar, progress = _progress(n, "map")
-    try:
-        m = stability_map(sc, axes, settings=st, executor=ex, progress=progress, floor=args.floor, base_dir=base,
-                          compile=False if args.no_compile else None, cache_dir=args.cache_dir)
-    finally:
-        if bar is not None:
-            bar.close()
-    m.write(args.out, force=True, figures=not args.no_figures)
+    with OutputSet(args.out, FILES, args.force) as oset:  # refuse early, before computing
+        ex = _executor(args)
+        bar, progress = _progress(n, "map")
+        try:
+            m = stability_map(sc, axes, settings=st, executor=ex, progress=progress, floor=args.floor,
+                              base_dir=base, compile=False if args.no_compile else None, cache_dir=args.cache_dir)
+        finally:
+            if bar is not None:
+                bar.close()
+        oset.commit(lambda d: stability_map_files(d, m, figures=not args.no_figures))
     counts = m.counts()
     summary = {"points": len(m.points), "counts": counts, "evaluations": m.meta["evaluations"], "out": args.out,
                "seconds": m.meta["timing_s"]["total"]}
@@ -396,18 +401,20 @@ def _run_map(args: argparse.Namespace) -> int:
 
 def _run_replay(args: argparse.Namespace) -> int:
     from ..errors import InputError
+    from ..io import read_text_input
     from ..study.batch import export_run
     from ..study.plan import make_plan
     from ..study.spec import spec_from_dict
 
     path = Path(args.batch) / "batch.json"
+    if not path.exists() and not path.is_symlink():
+        raise InputError("batch.json", str(path), "not found: DIR must be the output of cac-design batch runs")
     try:
-        d = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise InputError("batch.json", str(path), "not found: DIR must be the output of cac-design batch runs") \
-            from None
-    except json.JSONDecodeError as e:
+        d = json.loads(read_text_input(path, "batch.json"))
+    except (json.JSONDecodeError, RecursionError) as e:
         raise InputError("batch.json", str(path), f"not JSON ({e})") from None
+    if not isinstance(d, dict):
+        raise InputError("batch.json", str(path), "not a batch specification (not a JSON object)")
     spec = spec_from_dict(d.get("spec", d))
     if not 0 <= args.run < spec.n_runs:
         raise InputError("run", args.run, f"must lie in [0, {spec.n_runs - 1}]")

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
 import time
+from pathlib import Path
 
-from ..io import atomic_write_json, atomic_write_text, check_out_dir, prepare_out_dir
+from ..io import OutputSet, atomic_write_json, atomic_write_text
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:
@@ -45,19 +47,24 @@ def _verdict(cert) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..limits import MAX_BOUND_SECONDS, check_number
     from ..spec.robot import load_robot
     from ..spec.spatial import SpatialRobotSpec
-    from ..symbolic.certify import certify
-    from ..symbolic.model import derive
 
-    if args.bound_seconds is not None and not args.bound_seconds > 0:
-        from ..errors import InputError
-
-        raise InputError("--bound-seconds", args.bound_seconds, "must be > 0")
+    if args.bound_seconds is not None:
+        check_number("--bound-seconds", args.bound_seconds, positive=True, limit=MAX_BOUND_SECONDS)
     spec = load_robot(args.robot, base=args.base, tip=args.tip)
     spatial = isinstance(spec, SpatialRobotSpec)
     names = [f"{spec.name}.md", f"{spec.name}.tex", f"{spec.name}.json"]
-    out = check_out_dir(args.out, names, args.force) if args.out else None
+    out = Path(args.out) if args.out else None
+    with OutputSet(out, names, args.force) if out is not None else contextlib.nullcontext() as oset:
+        return _derive(args, spec, spatial, names, out, oset)
+
+
+def _derive(args: argparse.Namespace, spec, spatial: bool, names: list[str], out, oset) -> int:
+    from ..symbolic.certify import certify
+    from ..symbolic.model import derive
+
     t0 = time.perf_counter()
     model = derive(spec)
     t_derive = time.perf_counter() - t0
@@ -84,8 +91,7 @@ def run(args: argparse.Namespace) -> int:
         mf = build_model(spec, backend=args.codegen, cache_dir=args.cache_dir)
         payload["codegen"] = {"backend": mf.backend, "cache_key": mf.cache_key, "seconds": time.perf_counter() - t1}
     command = f"cac-design derive {spec.name}" if not spatial or args.robot == spec.name else f"cac-design derive {args.robot}"
-    if out is not None:
-        prepare_out_dir(out, names, args.force)
+    if oset is not None:
         if spatial:
             from ..reporting.structure import structure_latex, structure_markdown
 
@@ -94,9 +100,13 @@ def run(args: argparse.Namespace) -> int:
             from ..reporting.derivation import latex, markdown
 
             md, tex = markdown(model, cert, errata, command), latex(model, cert, errata, command)
-        atomic_write_text(out / names[0], md)
-        atomic_write_text(out / names[1], tex)
-        atomic_write_json(out / names[2], payload)
+
+        def write(d: Path) -> None:
+            atomic_write_text(d / names[0], md)
+            atomic_write_text(d / names[1], tex)
+            atomic_write_json(d / names[2], payload)
+
+        oset.commit(write)
     if args.json:
         print(json.dumps(payload, indent=2))
     else:

@@ -7,11 +7,11 @@ the paper's defaults); library fields in its errors are mapped back to the flags
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import json
 import math
 import sys
-from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
@@ -133,17 +133,23 @@ def _resolve(args: argparse.Namespace) -> Any:
     return dataclasses.replace(res, sources=sources_as(res.sources, flags))
 
 
-def _precheck_out(args: argparse.Namespace, names: tuple[str, ...]) -> None:
-    if args.out and Path(args.out).exists():
-        from ..io import prepare_out_dir
+def _output_set(args: argparse.Namespace, names: tuple[str, ...]) -> Any:
+    """The :class:`~cac_design.io.OutputSet` of ``--out`` (checked now, before any work), or a null context."""
+    if not args.out:
+        return contextlib.nullcontext(None)
+    from ..io import OutputSet
 
-        prepare_out_dir(args.out, names, args.force)
+    return OutputSet(args.out, names, args.force)
 
 
 def run(args: argparse.Namespace) -> int:
     """Run ``cac-design lmi``; returns the exit code (0 result, 1 no verdict, 3 failed ``--check``)."""
+    from ..limits import MAX_WORKERS
+
     if args.jobs < 1:
         raise InputError("jobs", args.jobs, "must be >= 1")
+    if args.jobs > MAX_WORKERS:
+        raise InputError("jobs", args.jobs, f"too many worker processes (limit {MAX_WORKERS})")
     if args.ratio is not None and args.ratio <= 0:
         raise InputError("ratio", args.ratio, "must be > 0")
     axes = []
@@ -154,11 +160,11 @@ def run(args: argparse.Namespace) -> int:
     res = _resolve(args)
     if axes:
         return _run_sweep(args, res.inputs, axes, res.sources)
-    _precheck_out(args, SINGLE_FILES)
-    return _run_point(args, res)
+    with _output_set(args, SINGLE_FILES) as oset:
+        return _run_point(args, res, oset)
 
 
-def _run_point(args: argparse.Namespace, res: Any) -> int:
+def _run_point(args: argparse.Namespace, res: Any, oset: Any = None) -> int:
     from ..analysis.lmi import lmi_record
 
     want_hmax = args.max_delay or not args.json  # the readable verdict always shows the largest delay
@@ -169,15 +175,18 @@ def _run_point(args: argparse.Namespace, res: Any) -> int:
         out.pop("h_max", None)
     else:
         hm = out["h_max_detail"]
-    if args.out:
-        from ..reporting.lmi_report import write_lmi_check
+    if oset is not None:
+        from ..reporting.lmi_report import lmi_check_files
 
-        write_lmi_check(args.out, {**out, "h_max_detail": hm} if hm else out, args.force)
+        record = {**out, "h_max_detail": hm} if hm else out
+        oset.commit(lambda d: lmi_check_files(d, record))
     if args.json:
         print(json.dumps(out, indent=2, allow_nan=False))
     else:
         print(_readable(out, hm))
     if out["status"] in ("solver_failed", "check_failed", "inaccurate"):
+        print(f"cac-design lmi: solver failure: no verdict ({out['status']}"
+              + (f": {out['detail']}" if out.get("detail") else "") + ")", file=sys.stderr)
         return 1
     return 3 if (args.check and not out["feasible"]) else 0
 
@@ -188,7 +197,7 @@ def _certificate_line(out: dict[str, Any]) -> str:
     if not c:
         return "  certificate: none (no solution to check)"
     state = "verified" if c["verified"] else "NOT verified"
-    if c["kind"] == "primal":
+    if c["kind"] == "primal" and c["max_eig"] is not None:
         return (f"  certificate of feasibility (primal: R_m, R_s ≻ 0 with {X}(R) ≺ 0): {state}; numpy "
                 f"λ_max({X}(R)) = {c['max_eig']:.9g}, min eig R = {c['min_eig_R']:.3g}")
     if c["kind"] == "dual":
@@ -197,10 +206,12 @@ def _certificate_line(out: dict[str, Any]) -> str:
         return (f"  certificate of infeasibility (dual: Z ⪰ 0 with ⟨Z, {X}(R)⟩ ≥ 0 for every R ≻ 0): {state}; "
                 f"numpy {bound}")
     if c["kind"] == "closed-form":
+        if c["max_eig"] is None or not c["basis"].startswith("numpy"):  # an extreme scale: the exact condition
+            return f"  certificate of infeasibility (exact closed form): {state}; {c['basis']}"
         return (f"  certificate of infeasibility (exact closed form): {state}; numpy λ_max({X}(r* I)) = "
                 f"{c['max_eig']:.9g} reproduces t* > 0 at the minimiser")
-    return (f"  certificate: none (|t*| within the decision tolerance: no verdict to certify); "
-            f"numpy λ_max = {c['max_eig']:.3g}")
+    eig = "none" if c["max_eig"] is None else f"{c['max_eig']:.3g}"
+    return f"  certificate: none (|t*| within the decision tolerance: no verdict to certify); numpy λ_max = {eig}"
 
 
 def _readable(out: dict[str, Any], hm: dict[str, Any] | None) -> str:
@@ -254,21 +265,21 @@ def _run_sweep(args: argparse.Namespace, inputs: Any, axes: list[Any], src: dict
         if len(map_axes) not in (1, 2) or any(a not in names for a in map_axes) or len(set(map_axes)) != len(map_axes):
             raise InputError("--map-axes", args.map_axes,
                              f"must name one or two distinct swept axes ({', '.join(names)})")
-    _precheck_out(args, SWEEP_FILES)
     n_points = 1
     for _, v in axes:
         n_points *= len(v)
-    bar = _progress(n_points)
-    try:
-        sweep = run_sweep(inputs, axes, method=args.method, jobs=args.jobs, progress=bar.update if bar else None,
-                          scheduler=args.scheduler)
-    finally:
-        if bar:
-            bar.close()
-    if args.out:
-        from ..reporting.lmi_report import write_sweep
+    with _output_set(args, SWEEP_FILES) as oset:
+        bar = _progress(n_points)
+        try:
+            sweep = run_sweep(inputs, axes, method=args.method, jobs=args.jobs,
+                              progress=bar.update if bar else None, scheduler=args.scheduler)
+        finally:
+            if bar:
+                bar.close()
+        if oset is not None:
+            from ..reporting.lmi_report import sweep_files
 
-        write_sweep(args.out, sweep, map_axes or (), sources=src, force=args.force)
+            oset.commit(lambda d: sweep_files(d, sweep, map_axes or (), sources=src))
     summary = {"n_points": sweep.n_points, "counts": sweep.counts(), "method": sweep.method, "form": sweep.form,
                "axes": {n: [float(v[0]), float(v[-1]), len(v)] for n, v in axes}, "out": args.out}
     if args.json:
@@ -279,6 +290,9 @@ def _run_sweep(args: argparse.Namespace, inputs: Any, axes: list[Any], src: dict
               + (f"; wrote {args.out}" if args.out else ""))
     bad = {"solver_failed", "check_failed", "inaccurate"} & set(sweep.counts())
     if bad:
+        counts = sweep.counts()
+        print("cac-design lmi: solver failure: no verdict at " + ", ".join(f"{counts[b]} point(s) ({b})"
+                                                                         for b in sorted(bad)), file=sys.stderr)
         return 1
     return 3 if (args.check and sweep.counts().get("feasible", 0) != sweep.n_points) else 0
 

@@ -6,7 +6,11 @@ import argparse
 import sys
 import time
 
-from ..io import check_out_dir
+from ..io import OutputSet
+
+#: what a reproduction writes at the top of its directory (each checked before the work starts)
+NAMES = ("results.json", "report.md", "report.tex", "report.pdf", "report-page1.png", "figures", "animations",
+         "derivations", "runs")
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:
@@ -21,7 +25,6 @@ def add_parser(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from ..reproduce import reproduce
 
-    out = check_out_dir(args.out, ["results.json", "report.md", "report.tex"], args.force)
     t0 = time.perf_counter()
     show = not args.quiet
 
@@ -29,8 +32,9 @@ def run(args: argparse.Namespace) -> int:
         if show:
             print(f"[{time.perf_counter() - t0:6.1f} s] {msg}", file=sys.stderr, flush=True)
 
-    out.mkdir(parents=True, exist_ok=True)
-    results = reproduce(out, progress=progress, compile_pdf=not args.no_pdf)
+    out = args.out
+    with OutputSet(out, NAMES, args.force) as oset:  # refuse early, before computing
+        results = oset.commit(lambda d: reproduce(d, progress=progress, compile_pdf=not args.no_pdf))
     verdicts = [c["verdict"] for c in results["claims"]]
     print(f"reproduction written to {out}: {verdicts.count('reproduced')} of {len(verdicts)} claims reproduced "
           f"({time.perf_counter() - t0:.0f} s)")

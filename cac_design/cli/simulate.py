@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import sys
 from pathlib import Path
 
@@ -62,13 +63,38 @@ def _preload_matplotlib() -> None:
     threading.Thread(target=load, daemon=True).start()
 
 
+def _simulate(args, sc, base, figures: bool):
+    from ..sim import simulate
+
+    if figures or args.animate:
+        _preload_matplotlib()
+    bar = None
+    progress = None
+    if sys.stderr.isatty():
+        from tqdm import tqdm
+
+        bar = tqdm(total=round(sc.horizon, 3), unit="s", file=sys.stderr, desc="simulate", leave=False)
+
+        def progress(t):
+            bar.n = round(t, 3)
+            bar.refresh()
+
+    try:
+        return simulate(sc, controller=args.controller, variant=args.variant, prediction=args.prediction,
+                        force_scale=args.force_scale, compile=False if args.no_compile else None,
+                        cache_dir=args.cache_dir, progress=progress, base_dir=base)
+    finally:
+        if bar is not None:
+            bar.close()
+
+
 def run(args) -> int:
     import dataclasses
 
     from ..errors import InputError
-    from ..io import prepare_out_dir
-    from ..sim import SimStatus, simulate, write_outputs
-    from ..sim.output import output_names
+    from ..io import OutputSet
+    from ..sim import SimStatus
+    from ..sim.output import output_names, write_files
     from ..spec.scenario import get_scenario, load_scenario
 
     base = None
@@ -91,34 +117,26 @@ def run(args) -> int:
                              "must be a file name ending in .gif or .mp4 (written into --out)")
         if not (args.fps > 0 and args.fps <= 120):
             raise InputError("--fps", args.fps, "must be in (0, 120]")
-        if args.duration is not None and not args.duration > 0:
-            raise InputError("--duration", args.duration, "must be > 0")
-    prepare_out_dir(args.out, names, args.force)  # refuse early, before computing
-    if figures or args.animate:
-        _preload_matplotlib()
-    bar = None
-    progress = None
-    if sys.stderr.isatty():
-        from tqdm import tqdm
+        if args.duration is not None and not (args.duration > 0 and math.isfinite(args.duration)):
+            raise InputError("--duration", args.duration, "must be a positive number of seconds")
+        from ..limits import MAX_FRAMES
 
-        bar = tqdm(total=round(sc.horizon, 3), unit="s", file=sys.stderr, desc="simulate", leave=False)
+        frames = (args.duration if args.duration is not None else sc.horizon) * args.fps
+        if frames > MAX_FRAMES:  # checked before the run, not after it
+            raise InputError("--duration" if args.duration is not None else "--fps",
+                             args.duration if args.duration is not None else args.fps,
+                             f"gives {frames:.3g} frames (limit {MAX_FRAMES})")
+    with OutputSet(args.out, names, args.force) as oset:  # refuse early, before computing
+        res = _simulate(args, sc, base, figures)
 
-        def progress(t):
-            bar.n = round(t, 3)
-            bar.refresh()
+        def write(d: Path) -> None:
+            write_files(res, d, figures=figures)
+            if args.animate:
+                from ..reporting.animation import animate
 
-    try:
-        res = simulate(sc, controller=args.controller, variant=args.variant, prediction=args.prediction,
-                       force_scale=args.force_scale, compile=False if args.no_compile else None,
-                       cache_dir=args.cache_dir, progress=progress, base_dir=base)
-    finally:
-        if bar is not None:
-            bar.close()
-    write_outputs(res, args.out, True, figures=figures)
-    if args.animate:
-        from ..reporting.animation import animate
+                animate(res, d / args.animate, fps=args.fps, duration=args.duration)
 
-        animate(res, Path(args.out) / args.animate, fps=args.fps, duration=args.duration)
+        oset.commit(write)
     sm = res.summary
     dj = ", ".join(f"{v:.4g}" for v in sm["Delta_J"]["Delta_p"])
     print(f"{sm['status']}: scenario {sc.name}, controller {sm['controller']}, t = {sm['t_final']:.6g} s, "

@@ -107,8 +107,14 @@ def frame_times(t0: float, t1: float, *, fps: float = FPS, duration: float | Non
         raise InputError("duration", duration, "must be a positive number of seconds")
     if not t1 > t0:
         raise InputError("t", (t0, t1), "the run has no time span to animate")
+    from ..limits import MAX_FRAMES
+
     video = (t1 - t0) if duration is None else float(duration)
-    n = max(2, int(round(video * fps)) + 1)
+    frames = video * fps
+    if not frames <= MAX_FRAMES:
+        raise InputError("duration" if duration is not None else "fps", duration if duration is not None else fps,
+                         f"gives {frames:.3g} frames (limit {MAX_FRAMES})")
+    n = max(2, int(round(frames)) + 1)
     return np.linspace(t0, t1, n)
 
 

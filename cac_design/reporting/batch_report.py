@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from .. import __version__
-from ..io import atomic_write_json, atomic_write_text, prepare_out_dir
+from ..io import atomic_write_json, atomic_write_text, write_output_set
 from .tables import fmt
 
 FILES = ("runs.csv", "batch.json", "report.md", "report.tex", "measures.png", "measures.pdf", "grid.png", "grid.pdf")
@@ -265,7 +265,11 @@ def write_batch(out: str | Path, result, *, force: bool = False, figures: bool =
     ...     sorted(p.name for p in write_batch(d, res, figures=False))
     ['batch.json', 'report.md', 'report.tex', 'runs.csv']
     """
-    outp = prepare_out_dir(out, FILES, force)
+    return write_output_set(out, FILES, force, lambda d: batch_files(d, result, figures=figures))
+
+
+def batch_files(outp: Path, result, *, figures: bool = True) -> list[Path]:
+    """The files of :func:`write_batch`, written into ``outp`` without collision checks (an output set's stage)."""
     paths = [atomic_write_text(outp / "runs.csv", batch_csv(result)),
              atomic_write_json(outp / "batch.json", batch_json(result))]
     if figures:
@@ -278,4 +282,5 @@ def write_batch(out: str | Path, result, *, force: bool = False, figures: bool =
     return paths
 
 
-__all__ = ["FILES", "MEASURES", "batch_csv", "batch_doc", "batch_json", "plot_grid", "plot_measures", "write_batch"]
+__all__ = ["FILES", "MEASURES", "batch_csv", "batch_doc", "batch_json", "plot_grid", "plot_measures", "write_batch",
+           "batch_files"]

@@ -11,7 +11,7 @@ import numpy as np
 
 from .. import __version__
 from ..analysis.lmi_inputs import ERRATA
-from ..io import atomic_write_json, atomic_write_text, prepare_out_dir
+from ..io import atomic_write_json, atomic_write_text, write_output_set
 from .prose import to_latex, to_unicode
 from .tables import fmt
 
@@ -238,9 +238,14 @@ SWEEP_FILES = ("sweep.csv", "sweep.json", "map.png", "map.pdf", "report.md", "re
 def write_lmi_check(out_dir: str | Path, record: dict, force: bool = False) -> list[Path]:
     """Write ``result.json``, ``report.md``, ``report.tex`` of a :func:`cac_design.analysis.lmi.lmi_record`.
 
-    Refuses (``InputError`` naming ``--out``) to overwrite existing files unless ``force``.
+    Refuses (``InputError`` naming ``--out``) to overwrite existing files unless ``force``; the files are one
+    output set (:class:`~cac_design.io.OutputSet`).
     """
-    out = prepare_out_dir(out_dir, SINGLE_FILES, force)
+    return write_output_set(out_dir, SINGLE_FILES, force, lambda out: lmi_check_files(out, record))
+
+
+def lmi_check_files(out: Path, record: dict) -> list[Path]:
+    """The files of :func:`write_lmi_check`, written into ``out`` without collision checks (an output set's stage)."""
     paths = write_lmi_report(out, record, record.get("sources"), record.get("h_max_detail"))
     return paths + [atomic_write_json(out / "result.json", record)]
 
@@ -271,11 +276,17 @@ def write_sweep(out_dir: str | Path, sweep, map_axes: tuple[str, ...] | list[str
                 sources: dict[str, str] | None = None, force: bool = False) -> list[Path]:
     """Write ``sweep.csv``, ``sweep.json``, ``map.png``/``map.pdf`` and ``report.md``/``report.tex``.
 
-    ``map_axes``: one or two swept axes for the map (default: the first two).
+    ``map_axes``: one or two swept axes for the map (default: the first two).  One output set
+    (:class:`~cac_design.io.OutputSet`).
     """
+    return write_output_set(out_dir, SWEEP_FILES, force, lambda out: sweep_files(out, sweep, map_axes, sources))
+
+
+def sweep_files(out: Path, sweep, map_axes: tuple[str, ...] | list[str] = (),
+                sources: dict[str, str] | None = None) -> list[Path]:
+    """The files of :func:`write_sweep`, written into ``out`` without collision checks (an output set's stage)."""
     from ..analysis.lmi_plot import plot_map
 
-    out = prepare_out_dir(out_dir, SWEEP_FILES, force)
     paths = [atomic_write_text(out / "sweep.csv", sweep_csv(sweep)), atomic_write_json(out / "sweep.json", sweep_json(sweep))]
     paths += plot_map(sweep, out / "map", *map_axes)
     return paths + write_sweep_report(out, sweep, sources=sources)

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from .. import __version__
-from ..io import atomic_write_json, atomic_write_text, prepare_out_dir
+from ..io import atomic_write_json, atomic_write_text, write_output_set
 from .batch_report import _cell, _clean
 from .tables import fmt
 
@@ -191,7 +191,12 @@ def write_stability_map(out: str | Path, m, *, force: bool = False, figures: boo
     ...     sorted(p.name for p in write_stability_map(d, m, figures=False))
     ['map.csv', 'map.json', 'report.md', 'report.tex']
     """
-    outp = prepare_out_dir(out, FILES, force)
+    return write_output_set(out, FILES, force, lambda d: stability_map_files(d, m, figures=figures))
+
+
+def stability_map_files(outp: Path, m, *, figures: bool = True) -> list[Path]:
+    """The files of :func:`write_stability_map`, written into ``outp`` without collision checks (an output
+    set's stage)."""
     paths = [atomic_write_text(outp / "map.csv", map_csv(m)), atomic_write_json(outp / "map.json", map_json(m))]
     if figures:
         paths += plot_map(m, outp / "map")
@@ -201,4 +206,4 @@ def write_stability_map(out: str | Path, m, *, force: bool = False, figures: boo
     return paths
 
 
-__all__ = ["FILES", "map_csv", "map_doc", "map_json", "plot_map", "write_stability_map"]
+__all__ = ["FILES", "map_csv", "map_doc", "map_json", "plot_map", "stability_map_files", "write_stability_map"]

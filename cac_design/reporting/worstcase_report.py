@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from .. import __version__
-from ..io import atomic_write_json, atomic_write_text, prepare_out_dir
+from ..io import atomic_write_json, atomic_write_text, write_output_set
 from .batch_report import _cell, _clean
 from .tables import fmt
 
@@ -169,13 +169,18 @@ def write_worst_case(out: str | Path, result, *, force: bool = False, figures: b
     ...     sorted(p.name for p in write_worst_case(d, wc, figures=False))[:4]
     ['delay_master.csv', 'delay_slave.csv', 'evaluations.csv', 'report.md']
     """
+    return write_output_set(out, FILES, force, lambda d: worst_case_files(d, result, figures=figures))
+
+
+def worst_case_files(outp: Path, result, *, figures: bool = True) -> list[Path]:
+    """The files of :func:`write_worst_case`, written into ``outp`` without collision checks (an output set's
+    stage)."""
     from ..spec.scenario import scenario_to_toml
-    from ..study.batch import export_run
+    from ..study.batch import export_files
     from ..study.plan import RunRecipe
 
-    outp = prepare_out_dir(out, FILES, force)
     rec = RunRecipe(run=0, point=0, sample=0, scenario=result.recorded_scenario, traces=result.traces())
-    paths = export_run(rec, outp, base_dir=result.base_dir, force=True)
+    paths = export_files(rec, outp, base_dir=result.base_dir)
     harm = RunRecipe(run=0, point=0, sample=0, scenario=result.harmonic_scenario)
     sc_h = _absolute_robots(harm.scenario, result.base_dir)
     paths.append(atomic_write_text(outp / "scenario_harmonic.toml", scenario_to_toml(sc_h)))
@@ -204,4 +209,4 @@ def _absolute_robots(sc: Any, base_dir: str | None) -> Any:
     return dataclasses.replace(sc, **repl) if repl else sc
 
 
-__all__ = ["FILES", "evaluations_csv", "plot_worst", "worst_doc", "worst_json", "write_worst_case"]
+__all__ = ["FILES", "evaluations_csv", "plot_worst", "worst_case_files", "worst_doc", "worst_json", "write_worst_case"]

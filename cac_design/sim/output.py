@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..io import atomic_write_bytes, atomic_write_json, atomic_write_text, prepare_out_dir
+from ..io import atomic_write_bytes, atomic_write_json, atomic_write_text, write_output_set
 
 OUTPUT_NAMES = ("trajectory.csv", "trajectory.npz", "summary.json")
 
@@ -22,12 +22,18 @@ def output_names(figures: bool) -> list[str]:
 
 
 def write_outputs(result, out_dir, force: bool = False, *, figures: bool = True) -> list[Path]:
-    """Write the run into ``out_dir`` (refusing to overwrite existing results unless ``force``).
+    """Write the run into ``out_dir`` as one output set (refusing to overwrite existing results unless ``force``).
 
     Files: ``trajectory.csv`` (DESIGN.md columns, then extras), ``trajectory.npz`` (same data,
-    arrays ``t``, ``data``, ``columns``), ``summary.json``, and PNG figures (``figures=True``).
+    arrays ``t``, ``data``, ``columns``), ``summary.json``, and PNG figures (``figures=True``); see
+    :class:`~cac_design.io.OutputSet` for how they are checked and committed.
     """
-    out = prepare_out_dir(out_dir, output_names(figures), force)
+    return write_output_set(out_dir, output_names(figures), force, lambda d: write_files(result, d, figures=figures))
+
+
+def write_files(result, out: Path, *, figures: bool = True) -> list[Path]:
+    """Write the run's files into the (staging) directory ``out``, without any collision check."""
+    out = Path(out)
     buf = io.StringIO()
     buf.write(",".join(result.columns) + "\n")
     np.savetxt(buf, result.data, delimiter=",", fmt="%.10g")

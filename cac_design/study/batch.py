@@ -262,13 +262,24 @@ def export_run(recipe: RunRecipe, out: str | Path, *, base_dir: str | None = Non
     >>> [p.name for p in paths], replayed == plan.recipes[1].scenario
     (['scenario.toml'], True)
     """
+    from ..io import write_output_set
+
+    return write_output_set(out, export_names(recipe), force, lambda d: export_files(recipe, d, base_dir=base_dir))
+
+
+def export_names(recipe: Any) -> list[str]:
+    """The files :func:`export_run` writes for ``recipe``."""
+    return ["scenario.toml"] + [getattr(recipe.scenario, k).file for k in recipe.traces]
+
+
+def export_files(recipe: Any, outp: Path, *, base_dir: str | None = None) -> list[Path]:
+    """The files of :func:`export_run`, written into ``outp`` without collision checks (an output set's stage)."""
     import dataclasses
 
-    from ..io import atomic_write_text, prepare_out_dir
+    from ..io import atomic_write_text
     from ..spec.scenario import scenario_to_toml
 
-    names = ["scenario.toml"] + [recipe.scenario.__getattribute__(k).file for k in recipe.traces]
-    outp = prepare_out_dir(out, names, force)
+    outp = Path(outp)
     sc = recipe.scenario
     if base_dir is not None:
         repl: dict[str, Any] = {}
@@ -286,4 +297,5 @@ def export_run(recipe: RunRecipe, out: str | Path, *, base_dir: str | None = Non
     return paths
 
 
-__all__ = ["BatchResult", "QUANTILES", "STAT_MEASURES", "export_run", "prepare", "run_batch", "run_scenario"]
+__all__ = ["BatchResult", "QUANTILES", "STAT_MEASURES", "export_files", "export_names", "export_run", "prepare", "run_batch",
+           "run_scenario"]
