@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
+from ..limits import MAX_AXIS_POINTS, MAX_MAGNITUDE, MAX_SDP_SWEEP_POINTS, MAX_SWEEP_POINTS, MIN_POSITIVE
 from .closed_form import CF_TOL, delay_margin_closed_form, margin_closed_form
 from .lmi_inputs import Form, LmiInputs, nu_term
 
@@ -24,7 +25,7 @@ AXES: dict[str, tuple[str, ...]] = {
 _ALIASES = {"lam-m": "lam_m", "lamm": "lam_m", "lam-s": "lam_s", "lams": "lam_s", "rho-m": "rho_m", "rho-s": "rho_s"}
 #: the columns that define a point, in CSV order
 POINT_COLUMNS = ("h_m", "h_s", "d_m", "d_s", "lam_m", "lam_s", "k_m", "k_s", "rho_m", "rho_s")
-MAX_POINTS = 50_000_000
+MAX_POINTS = MAX_SWEEP_POINTS  # the former name
 
 
 def _parse_float(spec: str, tok: str) -> float:
@@ -64,17 +65,23 @@ def parse_axis(spec: str) -> tuple[str, np.ndarray]:
         if len(parts) != 3:
             raise InputError("sweep", spec, "a range is start:stop:num")
         start, stop = _parse_float(spec, parts[0]), _parse_float(spec, parts[1])
-        try:
-            num = int(parts[2])
-        except ValueError:
-            raise InputError("sweep", spec, f"num {parts[2]!r} is not an integer") from None
+        num_text = parts[2].strip()
+        if not num_text.isdigit() or len(num_text) > 12:
+            if len(num_text) > 12 and num_text.isdigit():
+                raise InputError("sweep", spec, f"num is beyond the limit of {MAX_AXIS_POINTS} values per axis")
+            raise InputError("sweep", spec, f"num {parts[2]!r} is not an integer")
+        num = int(num_text)
         if num < 1:
             raise InputError("sweep", spec, "num must be >= 1")
+        if num > MAX_AXIS_POINTS:  # before anything of that size is allocated
+            raise InputError("sweep", spec, f"num {num} is beyond the limit of {MAX_AXIS_POINTS} values per axis")
         values = np.linspace(start, stop, num)
     else:
         toks = [t for t in grid.split(",") if t.strip()]
         if not toks:
             raise InputError("sweep", spec, "no values")
+        if len(toks) > MAX_AXIS_POINTS:
+            raise InputError("sweep", spec, f"{len(toks)} values are beyond the limit of {MAX_AXIS_POINTS} per axis")
         values = np.array([_parse_float(spec, t.strip()) for t in toks])
     return name, values
 
@@ -88,6 +95,9 @@ def _check_axis(name: str, values: np.ndarray) -> None:
     else:
         bad = values[values <= 0]
         reason = "must be > 0"
+        if not bad.size:
+            bad = values[(values < MIN_POSITIVE) | (values > MAX_MAGNITUDE)]
+            reason = f"must lie in [{MIN_POSITIVE:g}, {MAX_MAGNITUDE:g}] (limit)"
     if bad.size:
         raise InputError(field_, float(bad[0]), reason)
 
@@ -118,7 +128,8 @@ class SweepResult:
         return {str(v): int(c) for v, c in zip(vals, cnt)}
 
 
-def _grid(base: LmiInputs, axes: Sequence[tuple[str, np.ndarray]]) -> tuple[dict[str, np.ndarray], tuple[int, ...]]:
+def _grid(base: LmiInputs, axes: Sequence[tuple[str, np.ndarray]], limit: int = MAX_SWEEP_POINTS,
+          what: str = "") -> tuple[dict[str, np.ndarray], tuple[int, ...]]:
     seen: dict[str, str] = {}
     for name, values in axes:
         if name not in AXES:
@@ -129,9 +140,9 @@ def _grid(base: LmiInputs, axes: Sequence[tuple[str, np.ndarray]]) -> tuple[dict
                 raise InputError(f"sweep axis {name}", name, f"sets {col}, already swept by '{seen[col]}'")
             seen[col] = name
     shape = tuple(len(v) for _, v in axes)
-    n = int(np.prod(shape)) if shape else 1
-    if n > MAX_POINTS:
-        raise InputError("sweep", n, f"too many points (limit {MAX_POINTS})")
+    n = math.prod(shape)  # Python integers: no overflow, checked before the grid is allocated
+    if n > limit:
+        raise InputError("sweep", n, f"too many points (limit {limit}{what})")
     mesh = np.meshgrid(*[v for _, v in axes], indexing="ij") if axes else []
     scalars = {"h_m": base.h_m, "h_s": base.h_s, "d_m": base.d_m, "d_s": base.d_s, "lam_m": base.lam_m,
                "lam_s": base.lam_s, "k_m": base.k_m, "k_s": base.k_s, "rho_m": base.rho_m, "rho_s": base.rho_s}
@@ -255,7 +266,11 @@ def run_sweep(base: LmiInputs, axes: Sequence[tuple[str, np.ndarray]], method: s
 
     if method not in ("closed-form", "sdp", "both"):
         raise InputError("method", method, "must be 'sdp', 'closed-form' or 'both'")
-    cols, shape = _grid(base, axes)
+    if method == "closed-form":
+        cols, shape = _grid(base, axes)
+    else:
+        cols, shape = _grid(base, axes, MAX_SDP_SWEEP_POINTS, " with the SDP; the closed form takes up to "
+                            f"{MAX_SWEEP_POINTS}")
     c = base.form.nu_factor
     cols["nu_m"] = nu_term(cols["lam_s"], cols["rho_s"], cols["d_m"], cols["k_s"], c)
     cols["nu_s"] = nu_term(cols["lam_m"], cols["rho_m"], cols["d_s"], cols["k_m"], c)
@@ -268,6 +283,7 @@ def run_sweep(base: LmiInputs, axes: Sequence[tuple[str, np.ndarray]], method: s
                     h_max_equal=delay_margin_closed_form(cols["alpha_m"], cols["alpha_s"], 1.0))
         st = np.where(t < -CF_TOL, LmiStatus.FEASIBLE.value,
                       np.where(t > CF_TOL, LmiStatus.INFEASIBLE.value, LmiStatus.BOUNDARY.value))
+        st = np.where(_condition_infeasible(cols), LmiStatus.INFEASIBLE.value, st)  # robust at any scale
         cols["status_closed_form"] = st.astype(object)
         if method == "closed-form" and progress:
             progress(len(t))
@@ -279,10 +295,15 @@ def run_sweep(base: LmiInputs, axes: Sequence[tuple[str, np.ndarray]], method: s
         if scheduler is not None:
             meta["scheduler"] = scheduler
         status = cols["status_sdp"].copy()
-        if method == "both":
+        if method == "both":  # as check_lmi(..., "both"): an infeasible point is a verdict at any scale
             tol = SDP_TOL * (1.0 + np.abs(cols["margin_closed_form"]))
             bad = ~(np.abs(cols["margin_sdp"] - cols["margin_closed_form"]) <= tol)
-            status[bad] = LmiStatus.CHECK_FAILED.value
+            cf_inf = cols["status_closed_form"] == LmiStatus.INFEASIBLE.value
+            trouble = np.isin(status, [LmiStatus.SOLVER_FAILED.value, LmiStatus.INACCURATE.value,
+                                       LmiStatus.CHECK_FAILED.value])
+            both_inf = cf_inf & (status == LmiStatus.INFEASIBLE.value)
+            status[bad & ~both_inf] = LmiStatus.CHECK_FAILED.value
+            status[cf_inf & trouble] = LmiStatus.INFEASIBLE.value
         cols["status"] = status
     else:
         cols["status"] = cols["status_closed_form"]
@@ -292,6 +313,17 @@ def run_sweep(base: LmiInputs, axes: Sequence[tuple[str, np.ndarray]], method: s
     cols["feasible"] = cols["status"] == LmiStatus.FEASIBLE.value
     return SweepResult(axes=tuple((n, np.asarray(v)) for n, v in axes), shape=shape, method=method,
                        form=base.form.value, columns=cols, base=base.as_dict(), meta=meta)
+
+
+def _condition_infeasible(cols: dict[str, np.ndarray]) -> np.ndarray:
+    """Vectorised :func:`cac_design.analysis.lmi.condition_infeasible`: infeasible by α_i ≤ 0 or by the exact
+    condition h_m + h_s ≥ √α_m √α_s with a clear relative gap."""
+    from .lmi import CONDITION_RTOL
+
+    a_m, a_s = cols["alpha_m"], cols["alpha_s"]
+    with np.errstate(invalid="ignore"):
+        G = np.sqrt(np.maximum(a_m, 0.0)) * np.sqrt(np.maximum(a_s, 0.0))
+    return (a_m <= 0) | (a_s <= 0) | (cols["h_m"] + cols["h_s"] >= G * (1.0 + CONDITION_RTOL))
 
 
 def iter_points(result: SweepResult) -> Iterator[dict[str, Any]]:

@@ -21,8 +21,24 @@ from ..errors import InputError
 from ..spec.scenario import Scenario
 from .controllers import Controller, make_controller
 
-#: limits on what a scenario may ask for (work and memory are bounded before anything is built)
-MAX_HORIZON_STEPS = 5e7  # horizon / output.dt and horizon / metrics_dt must stay below this
+
+def state_width(n: int, p: int) -> int:
+    """An upper estimate of one side's loop state: q, q̇, θ̂, z, P (symmetric), the exact variant's Q and the
+    filtered regressor's states (78 states for the paper's pair, both sides; estimated 84)."""
+    return 4 * n + 3 * p + p * (p + 1) // 2
+
+
+def check_grid_memory(sc: Scenario, n: int, pm: int, ps: int) -> None:
+    """Refuse a run whose histories on its output or metrics grid would exceed MAX_GRID_VALUES values."""
+    from ..limits import MAX_GRID_VALUES, samples
+
+    width = state_width(n, pm) + state_width(n, ps) + 4 * n + pm + ps + 8  # states, then the output columns
+    for key, dt in (("output.dt", sc.output.dt), ("output.metrics_dt", sc.output.metrics_dt)):
+        values = samples(sc.horizon, dt) * width
+        if values > MAX_GRID_VALUES:
+            raise InputError(f"scenario.{key}", dt, f"gives {values:.3g} values of the {width}-wide loop state over "
+                             f"the horizon {sc.horizon:g} s (limit {MAX_GRID_VALUES:.3g}); use a coarser grid or "
+                             "a shorter horizon")
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -149,11 +165,6 @@ def resolve(scenario: Scenario, *, controller: str | None = None, variant: str |
             sc = dataclasses.replace(sc, **repl)
     except InputError as e:
         raise InputError(f"scenario.{e.field}", e.value, e.reason) from None
-    h = sc.horizon
-    for key, dt in (("output.dt", sc.output.dt), ("output.metrics_dt", sc.output.metrics_dt)):
-        if h / dt > MAX_HORIZON_STEPS:
-            raise InputError(f"scenario.{key}", dt, f"gives {h / dt:.3g} samples over the horizon {h:g} s "
-                             f"(limit {MAX_HORIZON_STEPS:.0e}); use a coarser grid or a shorter horizon")
     mm, ms = _models(sc, models, base)
     if mm.dof != ms.dof:
         raise InputError("scenario.slave", sc.slave, f"has {ms.dof} joints, the master {mm.dof}: a teleoperator pairs "
@@ -162,6 +173,7 @@ def resolve(scenario: Scenario, *, controller: str | None = None, variant: str |
         raise InputError("scenario.slave", sc.slave, f"task space of dimension {ms.task_dim}, the master's "
                          f"{mm.task_dim}")
     n, pm, ps, w = mm.dof, mm.n_params, ms.n_params, mm.task_dim
+    check_grid_memory(sc, n, pm, ps)
     ini, derived = sc.initial, {}
 
     what = {"qm": "the master's joints", "qs": "the slave's joints", "dqm": "the master's joints",

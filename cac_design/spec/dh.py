@@ -123,6 +123,9 @@ def spec_from_dh_dict(data: dict, *, source: str = "spec") -> SpatialRobotSpec:
     rows = data["links"]
     if not isinstance(rows, list) or not rows:
         raise InputError("links", rows, "must be a non-empty array of tables ([[links]])")
+    from ..limits import MAX_DOF, check_count
+
+    check_count("links", len(rows), MAX_DOF, "rows")
     tables: list[DHRow] = []
     fixed: list[np.ndarray] = []
     joints: list[dict] = []

@@ -16,12 +16,12 @@ the field and the value (:class:`cac_design.errors.InputError`).
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
+from ..limits import MAX_DOF, MAX_NAME_LENGTH, MAX_THETA, check_count, check_number
 
 _NAME_OK = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-.")
 
@@ -29,14 +29,32 @@ _NAME_OK = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-
 def _check_number(field_name: str, value: Any, *, positive: bool = False, nonneg: bool = False) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise InputError(field_name, value, "must be a number")
-    v = float(value)
-    if not math.isfinite(v):
-        raise InputError(field_name, value, "must be finite")
-    if positive and v <= 0:
-        raise InputError(field_name, value, "must be > 0")
-    if nonneg and v < 0:
-        raise InputError(field_name, value, "must be >= 0")
-    return v
+    return check_number(field_name, value, positive=positive, nonneg=nonneg)
+
+
+def check_robot_name(name: Any) -> None:
+    """A robot's name: a non-empty identifier of letters, digits, '_-.' of at most MAX_NAME_LENGTH characters."""
+    if not isinstance(name, str) or not name or not set(name) <= _NAME_OK or name in (".", ".."):
+        raise InputError("name", name, "must be a non-empty identifier of letters, digits, '_', '-', '.'")
+    if len(name) > MAX_NAME_LENGTH:
+        raise InputError("name", name, f"is {len(name)} characters long (limit {MAX_NAME_LENGTH})")
+
+
+def check_parameterization(par: Any) -> tuple[tuple[str, str], ...]:
+    """A user parameterization: at most MAX_THETA distinct (name, expression) string pairs."""
+    if isinstance(par, (str, bytes)) or not hasattr(par, "__len__"):
+        raise InputError("parameterization", par, "must be (name, expression) pairs")
+    check_count("parameterization", len(par), MAX_THETA, "entries")
+    out = []
+    for k, p in enumerate(par):
+        p = tuple(p) if isinstance(p, (list, tuple)) else (p,)
+        if len(p) != 2 or not all(isinstance(s, str) and s for s in p):
+            raise InputError(f"parameterization[{k}]", p, "must be a (name, expression) pair of strings")
+        out.append(p)
+    names = [p[0] for p in out]
+    if len(set(names)) != len(names):
+        raise InputError("parameterization", names, "names must be distinct")
+    return tuple(out)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -133,12 +151,12 @@ class RobotSpec:
     description: str = ""
 
     def __post_init__(self) -> None:
-        if not isinstance(self.name, str) or not self.name or not set(self.name) <= _NAME_OK:
-            raise InputError("name", self.name, "must be a non-empty identifier of letters, digits, '_', '-', '.'")
+        check_robot_name(self.name)
         if not isinstance(self.links, tuple):
             object.__setattr__(self, "links", tuple(self.links))
         if len(self.links) == 0:
             raise InputError("links", self.links, "at least one link is needed")
+        check_count("links", len(self.links), MAX_DOF, "links")
         for i, link in enumerate(self.links):
             if not isinstance(link, LinkSpec):
                 raise InputError(f"links[{i}]", link, "must be a LinkSpec")
@@ -154,14 +172,7 @@ class RobotSpec:
             raise InputError("gravity_direction", self.gravity_direction, "must be a unit vector")
         object.__setattr__(self, "gravity_direction", gd)
         if self.parameterization is not None:
-            par = tuple(tuple(p) for p in self.parameterization)
-            names = [p[0] for p in par]
-            for k, p in enumerate(par):
-                if len(p) != 2 or not all(isinstance(s, str) and s for s in p):
-                    raise InputError(f"parameterization[{k}]", p, "must be a (name, expression) pair of strings")
-            if len(set(names)) != len(names):
-                raise InputError("parameterization", names, "names must be distinct")
-            object.__setattr__(self, "parameterization", par)
+            object.__setattr__(self, "parameterization", check_parameterization(self.parameterization))
 
     @property
     def dof(self) -> int:
@@ -256,6 +267,7 @@ def spec_from_dict(data: dict, *, source: str = "spec") -> RobotSpec:
     raw_links = data["links"]
     if not isinstance(raw_links, list):
         raise InputError("links", raw_links, "must be an array of tables ([[links]])")
+    check_count("links", len(raw_links), MAX_DOF, "links")
     links = []
     for i, raw in enumerate(raw_links):
         if not isinstance(raw, dict):
@@ -428,18 +440,17 @@ def load_robot(robot, *, base: str | None = None, tip: str | None = None):
     if key in BUILTIN_URDF:
         return _builtin(key, base=base, tip=tip)
     path = Path(key)
+    if path.is_dir():
+        raise InputError("ROBOT", key, "is a directory, not a robot spec file")
     if not path.is_file():
         raise InputError("ROBOT", key, f"neither a built-in robot ({', '.join(robot_names())}) nor a spec file")
     if path.suffix.lower() == ".urdf":
         from .urdf import load_urdf
 
         return load_urdf(path, base=base, tip=tip)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError("ROBOT", key, f"is not valid TOML: {exc}") from None
-    except UnicodeDecodeError:
-        raise InputError("ROBOT", key, "is not a UTF-8 text file") from None
+    from ..io import load_toml
+
+    data = load_toml(path, "ROBOT", what="robot spec file")
     kind = data.get("kind", "planar") if isinstance(data, dict) else "planar"
     if kind in ("dh", "dh-modified"):
         if base is not None or tip is not None:

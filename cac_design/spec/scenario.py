@@ -20,6 +20,16 @@ from typing import Any
 import tomli_w
 
 from ..errors import InputError
+from ..limits import (
+    MAX_FREQUENCY,
+    MAX_HARMONICS,
+    MAX_HORIZON,
+    MAX_MAGNITUDE,
+    MAX_STEPS,
+    MIN_POSITIVE,
+    check_count,
+    check_samples,
+)
 from .robot import RobotSpec, spec_from_dict, spec_to_toml
 
 
@@ -32,6 +42,27 @@ def _pos(name, v, strict=True):
     for x in vals:
         if not math.isfinite(x) or (x <= 0 if strict else x < 0):
             raise InputError(name, v, "must be > 0" if strict else "must be >= 0")
+        if strict and x < MIN_POSITIVE:
+            raise InputError(name, v, f"must be >= {MIN_POSITIVE:g}")
+
+
+def _numbers(obj) -> None:
+    """Every number of a scenario dataclass (scalars and vectors) finite and within ±MAX_MAGNITUDE.
+
+    One check for every field, so that no NaN or infinity reaches the integrator from any section of a
+    scenario (delays, force, wall, initial values, gains, plant, integrator, output).
+    """
+    for f in dataclasses.fields(obj):
+        v = getattr(obj, f.name)
+        vals = v if isinstance(v, tuple) else (v,)
+        for x in vals:
+            if isinstance(x, bool) or not isinstance(x, (int, float)):
+                continue
+            if not math.isfinite(x):
+                raise InputError(f.name, list(v) if isinstance(v, tuple) else v, "must be finite")
+            if abs(x) > MAX_MAGNITUDE:
+                raise InputError(f.name, list(v) if isinstance(v, tuple) else v,
+                                 f"must lie within ±{MAX_MAGNITUDE:g}")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -48,8 +79,12 @@ class DelaySpec:
     file: str = ""
 
     def __post_init__(self):
+        _numbers(self)
         if self.kind not in ("sinusoids", "constant", "recorded"):
             raise InputError("kind", self.kind, "must be 'sinusoids', 'constant' or 'recorded'")
+        check_count("amplitudes", len(self.amplitudes), MAX_HARMONICS, "sinusoids")
+        if any(abs(w) > MAX_FREQUENCY for w in self.frequencies):
+            raise InputError("frequencies", list(self.frequencies), f"must lie within ±{MAX_FREQUENCY:g} rad/s")
         if self.kind == "sinusoids":
             n = len(self.amplitudes)
             if len(self.frequencies) != n:
@@ -97,6 +132,9 @@ class OperatorSpec:
     file: str = ""
 
     def __post_init__(self):
+        _numbers(self)
+        if abs(self.frequency) > MAX_FREQUENCY:
+            raise InputError("frequency", self.frequency, f"must lie within ±{MAX_FREQUENCY:g}")
         if self.kind not in ("pulse", "step", "ramp", "sine", "recorded", "none"):
             raise InputError("kind", self.kind, "must be one of pulse, step, ramp, sine, recorded, none")
         if self.kind == "pulse":
@@ -144,6 +182,7 @@ class EnvironmentSpec:
     normal: tuple[float, ...] = ()
 
     def __post_init__(self):
+        _numbers(self)
         if self.kind not in ("free", "wall"):
             raise InputError("kind", self.kind, "must be 'free' or 'wall'")
         if self.axis not in ("x", "y", "z"):
@@ -186,6 +225,7 @@ class InitialSpec:
     history: str = _why("rest", "the paper: zero initial conditions; before t = 0 the robots rest at q(0), dq = 0")
 
     def __post_init__(self):
+        _numbers(self)
         if self.history != "rest":
             raise InputError("history", self.history, "only 'rest' (x(t) = x(0), dq = 0 for t < 0) is supported")
         for k in ("qm", "qs", "theta_hat_m", "theta_hat_s"):
@@ -215,6 +255,7 @@ class PlantSpec:
     theta_slave: tuple[float, ...] = ()
 
     def __post_init__(self):
+        _numbers(self)
         for k in ("theta_master", "theta_slave"):
             if not all(math.isfinite(v) for v in getattr(self, k)):
                 raise InputError(k, list(getattr(self, k)), "must be finite")
@@ -234,6 +275,7 @@ class CacGains:
     P0: tuple[float, ...] | float = _why(1.0, "not given; P0 = I (lambda_min(P0) = 1 >= kappa0)")
 
     def __post_init__(self):
+        _numbers(self)
         for k in ("K", "lam", "delta", "alpha", "mu0", "kappa0", "P0"):
             _pos(k, getattr(self, k))
         _pos("Gamma", self.Gamma, strict=False)
@@ -252,6 +294,7 @@ class BaselineGains:
     Gamma: tuple[float, ...] | float = _why(1.0, "not given; Gamma = I like the proposed controller")
 
     def __post_init__(self):
+        _numbers(self)
         _pos("K", self.K)
         _pos("lam", self.lam)
         _pos("Gamma", self.Gamma, strict=False)
@@ -272,6 +315,7 @@ class CacSpec:
     slave: CacGains = field(default_factory=CacGains)
 
     def __post_init__(self):
+        _numbers(self)
         if self.variant not in ("printed", "exact"):
             raise InputError("variant", self.variant, "must be 'printed' or 'exact'")
         if self.prediction not in ("ideal", "filtered"):
@@ -307,10 +351,12 @@ class IntegratorSpec:
     def __post_init__(self):
         if self.method not in ("rodas4", "scipy-bdf", "scipy-radau"):
             raise InputError("method", self.method, "must be 'rodas4', 'scipy-bdf' or 'scipy-radau'")
+        _numbers(self)
         for k in ("rtol", "atol", "h0", "hmax"):
             _pos(k, getattr(self, k))
-        if self.max_steps <= 0:
-            raise InputError("max_steps", self.max_steps, "must be > 0")
+        if self.rtol > 1.0:
+            raise InputError("rtol", self.rtol, "must be <= 1 (a relative tolerance)")
+        check_count("max_steps", self.max_steps, MAX_STEPS, "steps", minimum=1)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -321,6 +367,7 @@ class OutputSpec:
     figures: bool = True
 
     def __post_init__(self):
+        _numbers(self)
         for k in ("dt", "metrics_dt", "convergence_threshold"):
             _pos(k, getattr(self, k))
 
@@ -368,10 +415,23 @@ class Scenario:
     output: OutputSpec = field(default_factory=OutputSpec)
 
     def __post_init__(self):
+        _numbers(self)
         _pos("horizon", self.horizon)
+        if self.horizon > MAX_HORIZON:
+            raise InputError("horizon", self.horizon, f"must be at most {MAX_HORIZON:g} s (limit)")
         _pos("force_scale", self.force_scale, strict=False)
         if self.controller not in ("cac", "baseline"):
             raise InputError("controller", self.controller, "must be 'cac' or 'baseline'")
+        # every time grid is bounded before anything is allocated or integrated
+        for key, dt in (("output.dt", self.output.dt), ("output.metrics_dt", self.output.metrics_dt)):
+            check_samples(key, dt, self.horizon, dt)
+        for key in ("delay_master", "delay_slave"):
+            spec = getattr(self, key)
+            if spec.kind == "sinusoids" and spec.frequencies:
+                wmax = max(abs(w) for w in spec.frequencies)
+                if wmax > 0:  # the delay bounds are measured on a grid of 40 points per shortest period
+                    check_samples(f"{key}.frequencies", list(spec.frequencies), self.horizon,
+                                  2 * math.pi / (40 * wmax), "delay-bound grid points")
         for key in ("delay_master", "delay_slave"):  # Assumption 1 (recorded traces: checked when loaded)
             spec = getattr(self, key)
             if spec.kind != "recorded":
@@ -410,14 +470,21 @@ def _convert(tp, v, key):
     if origin is tuple:
         if not isinstance(v, (list, tuple)):
             raise InputError(key, v, "must be a list of numbers")
+        check_count(key, len(v), 10_000, "entries")
         return tuple(_convert(float, x, f"{key}[{i}]") for i, x in enumerate(v))
     if tp is float:
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             raise InputError(key, v, "must be a number")
+        if not math.isfinite(v):  # TOML has nan and inf literals
+            raise InputError(key, v, "must be finite")
+        if abs(v) > MAX_MAGNITUDE:
+            raise InputError(key, v, f"must lie within ±{MAX_MAGNITUDE:g}")
         return float(v)
     if tp is int:
         if isinstance(v, bool) or not isinstance(v, int):
             raise InputError(key, v, "must be an integer")
+        if abs(v) > MAX_MAGNITUDE:
+            raise InputError(key, v, f"must lie within ±{MAX_MAGNITUDE:g}")
         return v
     if tp is bool:
         if not isinstance(v, bool):
@@ -505,17 +572,9 @@ def load_scenario(path: str | Path) -> Scenario:
     >>> sc.horizon, sc.cac.master.K
     (5.0, 150.0)
     """
-    p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError("scenario", str(path), "file not found") from None
-    except IsADirectoryError:
-        raise InputError("scenario", str(path), "is a directory, not a scenario file") from None
-    except UnicodeDecodeError:
-        raise InputError("scenario", str(path), "is not UTF-8 text") from None
-    except tomllib.TOMLDecodeError as e:
-        raise InputError("scenario", str(path), f"not valid TOML: {e}") from None
+    from ..io import load_toml
+
+    data = load_toml(path, "scenario", what="scenario file")
     return from_dict(Scenario, data)
 
 

@@ -40,16 +40,11 @@ _INERTIA_RTOL = 1e-6
 
 
 def _num(field: str, value: Any, *, nonneg: bool = False, positive: bool = False) -> float:
+    from ..limits import check_number
+
     if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
         raise InputError(field, value, "must be a number")
-    v = float(value)
-    if not math.isfinite(v):
-        raise InputError(field, value, "must be finite")
-    if nonneg and v < 0:
-        raise InputError(field, value, "must be >= 0")
-    if positive and v <= 0:
-        raise InputError(field, value, "must be > 0")
-    return v
+    return check_number(field, value, nonneg=nonneg, positive=positive)
 
 
 def _vec(field: str, value: Any, n: int) -> tuple[float, ...]:
@@ -339,14 +334,15 @@ class SpatialRobotSpec:
     description: str = ""
 
     def __post_init__(self) -> None:
-        from .robot import _NAME_OK
+        from ..limits import MAX_DOF, check_count
+        from .robot import check_parameterization, check_robot_name
 
-        if not isinstance(self.name, str) or not self.name or not set(self.name) <= _NAME_OK:
-            raise InputError("name", self.name, "must be a non-empty identifier of letters, digits, '_', '-', '.'")
+        check_robot_name(self.name)
         if not isinstance(self.bodies, tuple):
             object.__setattr__(self, "bodies", tuple(self.bodies))
         if not self.bodies:
             raise InputError("bodies", self.bodies, "the chain has no moving joint")
+        check_count("joints", len(self.bodies), MAX_DOF, "moving joints in the chain")
         for k, b in enumerate(self.bodies):
             where = f"joints.{b.joint.name}" if isinstance(b, BodySpec) else f"bodies[{k}]"
             if not isinstance(b, BodySpec):
@@ -374,14 +370,7 @@ class SpatialRobotSpec:
             raise InputError(f"links.{b.name}.inertial", b.inertial.mass,
                              f"no mass or inertia beyond joint {b.joint.name}: M would be singular (give the link an <inertial>)")
         if self.parameterization is not None:
-            par = tuple(tuple(p) for p in self.parameterization)
-            for k, p in enumerate(par):
-                if len(p) != 2 or not all(isinstance(s, str) and s for s in p):
-                    raise InputError(f"parameterization[{k}]", p, "must be a (name, expression) pair of strings")
-            pnames = [p[0] for p in par]
-            if len(set(pnames)) != len(pnames):
-                raise InputError("parameterization", pnames, "names must be distinct")
-            object.__setattr__(self, "parameterization", par)
+            object.__setattr__(self, "parameterization", check_parameterization(self.parameterization))
 
     @property
     def dof(self) -> int:

@@ -86,6 +86,10 @@ def _floats(elem, attr: str, n: int, where: str, default=None) -> np.ndarray:
         raise InputError(f"{where}.{attr}", text, "must be numbers separated by spaces") from None
     if len(vals) != n or not all(math.isfinite(v) for v in vals):
         raise InputError(f"{where}.{attr}", text, f"must be {n} finite numbers")
+    from ..limits import MAX_MAGNITUDE
+
+    if any(abs(v) > MAX_MAGNITUDE for v in vals):
+        raise InputError(f"{where}.{attr}", text, f"must lie within ±{MAX_MAGNITUDE:g}")
     return np.array(vals)
 
 
@@ -120,6 +124,10 @@ def parse_urdf_text(text: str, *, source: str = "URDF") -> tuple[str, dict[str, 
         raise InputError(source, str(exc), "is not well-formed XML") from None
     if root.tag != "robot":
         raise InputError(source, root.tag, "the root element must be <robot>")
+    from ..limits import MAX_URDF_ELEMENTS, check_count
+
+    check_count(source, len(root.findall("link")) + len(root.findall("joint")), MAX_URDF_ELEMENTS,
+                "links and joints")
     links: dict[str, _Link] = {}
     for el in root.findall("link"):
         name = el.get("name")
@@ -376,13 +384,10 @@ def _valid_name(text: str) -> str:
 
 def load_urdf(path: str | Path, **kwargs) -> SpatialRobotSpec:
     """Read a URDF file; keyword arguments as in :func:`spec_from_urdf_text`."""
+    from ..io import read_text_input
+
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError("ROBOT", str(path), "no such URDF file") from None
-    except UnicodeDecodeError:
-        raise InputError("ROBOT", str(path), "is not a UTF-8 text file") from None
+    text = read_text_input(path, "ROBOT", what="URDF file")
     kwargs.setdefault("source", path.name)
     return spec_from_urdf_text(text, **kwargs)
 

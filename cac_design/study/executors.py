@@ -116,6 +116,10 @@ class DaskExecutor:
                  timeout: float = 20.0):
         if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
             raise InputError("workers", workers, "must be an integer >= 1")
+        from ..limits import MAX_WORKERS
+
+        if workers is not None and workers > MAX_WORKERS:
+            raise InputError("workers", workers, f"too many worker processes (limit {MAX_WORKERS})")
         if scheduler is not None and (not isinstance(scheduler, str) or "://" not in scheduler):
             raise InputError("scheduler", scheduler, "must be an address like tcp://host:8786")
         self.workers = workers if workers is not None else (os.cpu_count() or 1)

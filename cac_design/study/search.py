@@ -86,6 +86,14 @@ class SearchSettings:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < lo:
                 raise InputError(name, v, f"must be an integer >= {lo}")
+        from ..limits import MAX_HARMONICS, MAX_RUNS, check_count
+
+        check_count("harmonics", self.harmonics, MAX_HARMONICS, "sinusoids", minimum=1)
+        for name in ("restarts", "local", "local_starts"):
+            check_count(name, getattr(self, name), MAX_RUNS, "runs")
+        if self.restarts + self.local_starts * self.local > MAX_RUNS:
+            raise InputError("restarts", self.restarts, f"restarts + local_starts x local = "
+                             f"{self.restarts + self.local_starts * self.local} runs (limit {MAX_RUNS})")
         lo_b, hi_b = self.band
         if not (0 < lo_b <= hi_b and math.isfinite(hi_b)):
             raise InputError("band", list(self.band), "must be 0 < low <= high (rad/s)")

@@ -110,6 +110,9 @@ class DelayVariation:
                 raise InputError("delays.floor", v, "must be >= 0")
         if isinstance(self.harmonics, bool) or not isinstance(self.harmonics, int) or self.harmonics < 1:
             raise InputError("delays.harmonics", self.harmonics, "must be an integer >= 1")
+        from ..limits import MAX_HARMONICS, check_count
+
+        check_count("delays.harmonics", self.harmonics, MAX_HARMONICS, "sinusoids", minimum=1)
         lo, hi = self.band
         if not (0 < lo <= hi and math.isfinite(hi)):
             raise InputError("delays.band", list(self.band), "must be 0 < low <= high (rad/s)")
@@ -233,12 +236,16 @@ def parse_grid(spec: str) -> tuple[str, tuple[float, ...]]:
         parts = grid.split(":")
         if len(parts) != 3:
             raise InputError("grid", spec, "a range is start:stop:num")
-        try:
-            count = int(parts[2])
-        except ValueError:
-            raise InputError("grid", spec, f"num {parts[2]!r} is not an integer") from None
+        from ..limits import MAX_AXIS_POINTS
+
+        text = parts[2].strip()
+        if not text.isdigit():
+            raise InputError("grid", spec, f"num {parts[2]!r} is not an integer")
+        count = int(text) if len(text) <= 12 else MAX_AXIS_POINTS + 1
         if count < 1:
             raise InputError("grid", spec, "num must be >= 1")
+        if count > MAX_AXIS_POINTS:  # before anything of that size is allocated
+            raise InputError("grid", spec, f"num is beyond the limit of {MAX_AXIS_POINTS} values per axis")
         values = tuple(float(x) for x in np.linspace(num(parts[0]), num(parts[1]), count))
     else:
         toks = [t.strip() for t in grid.split(",") if t.strip()]
@@ -332,12 +339,14 @@ class BatchSpec:
                                  f"(it has {', '.join(BASELINE_GAINS)})")
             gains.append((name, tuple(float(v) for v in values)))
         object.__setattr__(self, "gains", tuple(gains))
-        if self.n_runs > 10_000_000:
-            raise InputError("runs", self.n_runs, "too many runs in total (limit 1e7)")
+        from ..limits import MAX_RUNS
+
+        if self.n_runs > MAX_RUNS:
+            raise InputError("runs", self.n_runs, f"too many runs in total (limit {MAX_RUNS})")
 
     @property
     def n_points(self) -> int:
-        return int(np.prod([len(v) for _, v in self.gains])) if self.gains else 1
+        return math.prod(len(v) for _, v in self.gains)  # Python integers: no overflow
 
     @property
     def n_runs(self) -> int:

@@ -16,6 +16,7 @@ observed instability would contradict the Theorem (or the simulation) and is rep
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -220,6 +221,12 @@ def stability_map(scenario: Scenario, axes: list[tuple[str, tuple[float, ...]]] 
     (hm, dm), (hs, ds) = (default_bounds(b) for b in base.bounds)
     fixed = {"h_m": hm, "h_s": hs, "d_m": dm, "d_s": ds}
     shape = tuple(len(v) for _, v in axes)
+    from ..limits import MAX_RUNS
+
+    per_point = st.restarts + st.local_starts * st.local
+    if math.prod(shape) * per_point > MAX_RUNS:  # Python integers, before any grid is allocated
+        raise InputError("axis", list(shape), f"{math.prod(shape)} points x {per_point} runs each is beyond the "
+                         f"limit of {MAX_RUNS} runs")
     mesh = np.meshgrid(*[np.asarray(v) for _, v in axes], indexing="ij")
     boxes_vals = []
     for k in range(int(np.prod(shape))):

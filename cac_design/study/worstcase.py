@@ -195,6 +195,9 @@ def worst_case_delays(scenario: Scenario, *, h_m: float | None = None, h_s: floa
     cr = criteria or ObservedCriteria()
     if not (isinstance(trace_dt, (int, float)) and 0 < trace_dt <= scenario.horizon / 10):
         raise InputError("trace_dt", trace_dt, "must lie in (0, horizon/10]")
+    from ..limits import check_samples
+
+    check_samples("trace_dt", trace_dt, scenario.horizon, trace_dt, "trace samples")
     bdir = Path(base_dir) if base_dir else None
     base = resolve(scenario, base_dir=bdir)
     boxes = boxes_for(scenario, base.bounds, h_m=h_m, h_s=h_s, d_m=d_m, d_s=d_s, floor=floor)
