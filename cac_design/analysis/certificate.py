@@ -55,7 +55,10 @@ class Certificate:
         if db is not None and not np.isfinite(db):  # JSON has no infinity
             basis += "; some α_i ≤ 0, so Π₁ or Π₂ ⪰ 0 for every R ≻ 0 (dual bound +∞)" if db > 0 else ""
             db = None
-        return {"max_eig": self.max_eig, "verified": self.verified, "min_eig_R": self.min_eig_R,
+        def num(x: float) -> float | None:
+            return float(x) if np.isfinite(x) else None
+
+        return {"max_eig": num(self.max_eig), "verified": self.verified, "min_eig_R": num(self.min_eig_R),
                 "dual_bound": db, "basis": basis, "kind": self.kind, "proves": self.proves}
 
 

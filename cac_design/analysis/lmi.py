@@ -10,6 +10,7 @@ reported as feasible: see :class:`LmiStatus`.
 from __future__ import annotations
 
 import enum
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -97,14 +98,17 @@ class LmiResult:
         def mat(R: np.ndarray | None) -> list[list[float]] | None:
             return None if R is None else [[float(x) for x in row] for row in np.asarray(R)]
 
+        def num(x: float | None) -> float | None:  # JSON has no NaN or infinity
+            return None if x is None or not math.isfinite(x) else x
+
         return {
-            "feasible": self.feasible, "status": self.status.value, "margin": self.margin,
+            "feasible": self.feasible, "status": self.status.value, "margin": num(self.margin),
             "matrix": self.inputs.form.matrix, "equation": self.inputs.form.label,
             "R_m": mat(self.R_m), "R_s": mat(self.R_s),
             "certificate": None if self.certificate is None else self.certificate.as_dict(),
             "inputs": self.inputs.as_dict(), "method": self.method.value, "solver": self.solver,
             "solver_status": self.solver_status, "tolerance": self.tolerance,
-            "margin_sdp": self.margin_sdp, "margin_closed_form": self.margin_closed_form,
+            "margin_sdp": num(self.margin_sdp), "margin_closed_form": num(self.margin_closed_form),
             "eps_R": EPS_R, "detail": self.detail,
         }
 
@@ -121,24 +125,57 @@ def _verdict(t: float, tol: float) -> LmiStatus:
     return LmiStatus.BOUNDARY
 
 
+#: relative gap by which the exact condition (h_m + h_s)² < α_m α_s must fail for an infeasible verdict that
+#: stands on the condition alone (when floating point cannot reproduce the margin at an extreme scale)
+CONDITION_RTOL = 1e-9
+
+
+def condition_infeasible(inputs: LmiInputs) -> str | None:
+    """Why the LMI is infeasible by the exact condition, robustly at any scale (``None``: it is not, clearly).
+
+    α_i ≤ 0 makes the diagonal block h_i R_i − α_i I ⪰ 0 for every R_i ≻ 0 (no R can make the matrix negative
+    definite: elementary); otherwise infeasibility is (h_m + h_s)² ≥ α_m α_s of the closed-form theorem,
+    compared as h_m + h_s ≥ √α_m √α_s (no overflow) with a relative gap above :data:`CONDITION_RTOL`.
+    """
+    a_m, a_s = inputs.alpha_m, inputs.alpha_s
+    if a_m <= 0.0 or a_s <= 0.0:
+        which = "α_m" if a_m <= 0.0 else "α_s"
+        return f"{which} ≤ 0, so {inputs.form.matrix}'s diagonal block h_i R_i − α_i I ⪰ 0 for every R_i ≻ 0"
+    H, G = inputs.h_m + inputs.h_s, math.sqrt(a_m) * math.sqrt(a_s)
+    if H >= G * (1.0 + CONDITION_RTOL):
+        return f"h_m + h_s = {H:.9g} ≥ √(α_m α_s) = {G:.9g} (the exact condition of the closed form)"
+    return None
+
+
 def _closed_form(inputs: LmiInputs) -> LmiResult:
-    ts, r_ms, r_ss, _ = margin_closed_form(inputs.h_m, inputs.h_s, inputs.alpha_m, inputs.alpha_s)
+    with np.errstate(all="ignore"):  # extreme scales: the verdict rests on the condition, not on warnings
+        ts, r_ms, r_ss, _ = margin_closed_form(inputs.h_m, inputs.h_s, inputs.alpha_m, inputs.alpha_s)
     t, r_m, r_s = float(ts[0]), float(r_ms[0]), float(r_ss[0])
     eye = np.eye(inputs.dof)
     R_m, R_s = r_m * eye, r_s * eye
-    max_eig, min_r = primal_check(inputs, R_m, R_s)
-    status = _verdict(t, CF_TOL)
+    try:
+        max_eig, min_r = primal_check(inputs, R_m, R_s)
+    except (np.linalg.LinAlgError, ValueError):
+        max_eig, min_r = math.nan, math.nan
+    status = _verdict(t, CF_TOL) if math.isfinite(t) else LmiStatus.BOUNDARY
     X = inputs.form.matrix
     # eigvalsh is backward stable: its error is a small multiple of eps·‖Π‖ (‖Π‖ grows like 1/h as h → 0)
-    agrees = bool(abs(max_eig - t) <= 1e-12 * (1.0 + abs(t)) + 1e-13 * _norm(inputs, R_m, R_s))
+    with np.errstate(all="ignore"):
+        agrees = bool(abs(max_eig - t) <= 1e-12 * (1.0 + abs(t)) + 1e-13 * _norm(inputs, R_m, R_s))
+    by_condition = condition_infeasible(inputs)
+    if by_condition is not None and status is not LmiStatus.INFEASIBLE:
+        status = LmiStatus.INFEASIBLE  # the margin lost its sign in floating point; the condition did not
     kind: Any
     if status is LmiStatus.FEASIBLE:
         verified = agrees and max_eig < 0.0 and min_r > 0.0
         basis, kind = f"numpy λ_max({X}(r* I)) < 0 at the closed-form minimiser", "primal"
     elif status is LmiStatus.INFEASIBLE:
-        verified = agrees
-        basis = (f"numpy λ_max({X}(r* I)) reproduces the closed-form margin t* > 0; "
-                 "optimality by the closed-form theorem")
+        verified = agrees or by_condition is not None
+        if agrees:
+            basis = (f"numpy λ_max({X}(r* I)) reproduces the closed-form margin t* > 0; "
+                     "optimality by the closed-form theorem")
+        else:
+            basis = f"{by_condition}; numpy cannot reproduce the margin at this scale"
         kind = "closed-form"
     else:
         verified = agrees
@@ -159,6 +196,8 @@ def _sdp(inputs: LmiInputs) -> LmiResult:
     common: dict[str, Any] = dict(inputs=inputs, method=Method.SDP, solver=SOLVER_NAME, solver_status=sol.status,
                                   tolerance=SDP_TOL, solve_time=sol.solve_time)
     if sol.t is None or sol.R_m is None or sol.R_s is None or sol.status not in ("optimal", "optimal_inaccurate"):
+        if inputs.alpha_m <= 0.0 or inputs.alpha_s <= 0.0:  # infeasible without any solve: a verdict at any scale
+            return _elementary_infeasible(inputs, common, f"solver status {sol.status}")
         return LmiResult(status=LmiStatus.SOLVER_FAILED, margin=None, R_m=None, R_s=None, certificate=None,
                          detail=f"solver status {sol.status}", **common)
     max_eig, min_r = primal_check(inputs, sol.R_m, sol.R_s)
@@ -187,10 +226,28 @@ def _sdp(inputs: LmiInputs) -> LmiResult:
         status = LmiStatus.CHECK_FAILED
         detail = (f"numpy check does not confirm '{claim.value}': λ_max(Π(R)) = {max_eig:.6e}, "
                   f"solver t = {sol.t:.6e}, min eig R = {min_r:.3e}, dual bound = {db}")
+    if status in (LmiStatus.CHECK_FAILED, LmiStatus.INACCURATE) and claim is not LmiStatus.FEASIBLE and (
+            inputs.alpha_m <= 0.0 or inputs.alpha_s <= 0.0):
+        return _elementary_infeasible(inputs, common, detail, margin=sol.t)
     cert = Certificate(max_eig=max_eig, min_eig_R=min_r, verified=bool(verified and primal_ok), dual_bound=db,
                        basis=basis, kind=kind)
     return LmiResult(status=status, margin=sol.t, R_m=sol.R_m, R_s=sol.R_s, certificate=cert,
                      margin_sdp=sol.t, detail=detail, **common)
+
+
+def _elementary_infeasible(inputs: LmiInputs, common: dict[str, Any], trouble: str,
+                           margin: float | None = None) -> LmiResult:
+    """Infeasible because some α_i ≤ 0 (the diagonal block h_i R_i − α_i I ⪰ 0 for every R_i ≻ 0): no solver needed.
+
+    The SDP path's verdict when the solver itself cannot cope with the scale (``trouble`` says how it failed).
+    """
+    X = inputs.form.matrix
+    which = "α_m" if inputs.alpha_m <= 0.0 else "α_s"
+    cert = Certificate(max_eig=math.nan, min_eig_R=math.nan, verified=True, dual_bound=math.inf,
+                       basis=f"{which} ≤ 0: {X}'s diagonal block h_i R_i − α_i I ⪰ 0 for every R_i ≻ 0", kind="dual")
+    return LmiResult(status=LmiStatus.INFEASIBLE, margin=margin, R_m=None, R_s=None, certificate=cert,
+                     detail=f"infeasible by {which} ≤ 0 (the SDP solve did not settle it: {trouble})",
+                     margin_sdp=margin, **common)
 
 
 def check_lmi(inputs: LmiInputs, method: Method | str = Method.BOTH) -> LmiResult:
@@ -239,12 +296,29 @@ def check_lmi(inputs: LmiInputs, method: Method | str = Method.BOTH) -> LmiResul
     cf = _closed_form(inputs)
     assert cf.margin is not None  # the closed form always has a margin
     status, detail = sdp.status, sdp.detail
-    if sdp.margin is not None and abs(sdp.margin - cf.margin) > sdp.tolerance * (1.0 + abs(cf.margin)):
-        status = LmiStatus.CHECK_FAILED
-        detail = f"SDP margin {sdp.margin:.9e} disagrees with the closed form {cf.margin:.9e}"
+    cert, R_m, R_s = sdp.certificate, sdp.R_m, sdp.R_s
+    disagree = sdp.margin is not None and not abs(sdp.margin - cf.margin) <= sdp.tolerance * (1.0 + abs(cf.margin))
+    certified = {LmiStatus.FEASIBLE, LmiStatus.INFEASIBLE}
+    if cf.status in certified and sdp.status in certified and sdp.status is not cf.status:
+        status = LmiStatus.CHECK_FAILED  # two certified verdicts that contradict each other
+        detail = f"SDP says {sdp.status.value}, the closed form {cf.status.value}"
+    elif cf.status is LmiStatus.INFEASIBLE and cf.certificate is not None and cf.certificate.verified and \
+            sdp.status in (LmiStatus.SOLVER_FAILED, LmiStatus.INACCURATE, LmiStatus.CHECK_FAILED):
+        # an infeasible point is a verdict at any scale: the SDP could not settle it (a failed, inaccurate or
+        # unconfirmed solve, typically at an extreme scale) and does not contradict the exact closed form, whose
+        # certificate gives the verdict.  Feasibility still needs the SDP's own primal certificate.
+        status, cert, R_m, R_s = cf.status, cf.certificate, cf.R_m, cf.R_s
+        detail = (f"{cf.status.value} by the closed form (its certificate checked with numpy); the SDP did not "
+                  f"settle it: {sdp.detail or sdp.status.value}")
+    elif disagree:
+        if status in certified and status is cf.status:  # the same certified verdict, margins apart at this scale
+            detail = f"SDP margin {sdp.margin:.9e} differs from the closed form {cf.margin:.9e}; verdicts agree"
+        else:
+            status = LmiStatus.CHECK_FAILED
+            detail = f"SDP margin {sdp.margin:.9e} disagrees with the closed form {cf.margin:.9e}"
     elif status is LmiStatus.BOUNDARY and cf.status is not LmiStatus.BOUNDARY:
         detail = f"SDP cannot decide (|t| ≤ {sdp.tolerance:g}); closed form says {cf.status.value}"
-    return LmiResult(status=status, margin=cf.margin, R_m=sdp.R_m, R_s=sdp.R_s, certificate=sdp.certificate,
+    return LmiResult(status=status, margin=cf.margin, R_m=R_m, R_s=R_s, certificate=cert,
                      inputs=inputs, method=Method.BOTH, solver=sdp.solver, solver_status=sdp.solver_status,
                      tolerance=sdp.tolerance, margin_sdp=sdp.margin, margin_closed_form=cf.margin,
                      solve_time=sdp.solve_time, detail=detail)

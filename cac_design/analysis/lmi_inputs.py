@@ -65,26 +65,50 @@ class Form(enum.Enum):
 def _finite(field_: str, value: Any) -> float:
     try:
         v = float(value)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise InputError(field_, value, "must be a real number") from None
     if not math.isfinite(v):
         raise InputError(field_, value, "must be finite")
     return v
 
 
+def _scalar(field_: str, value: Any) -> float:
+    """A positive LMI scalar (h_i, λ_i, ρ_i^M) within the documented range [MIN_POSITIVE, MAX_MAGNITUDE]."""
+    from ..limits import MAX_MAGNITUDE, MIN_POSITIVE
+
+    v = _finite(field_, value)
+    if v <= 0.0:
+        raise InputError(field_, value, "must be > 0")
+    if not MIN_POSITIVE <= v <= MAX_MAGNITUDE:
+        raise InputError(field_, value, f"must lie in [{MIN_POSITIVE:g}, {MAX_MAGNITUDE:g}] (limit)")
+    return v
+
+
 def _gain_matrix(field_: str, value: Any, dof: int) -> tuple[tuple[float, ...], ...]:
-    arr = np.asarray(value, dtype=float)
+    from ..limits import MAX_DOF, MAX_MAGNITUDE, MIN_POSITIVE
+
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        raise InputError(field_, value, "must be a scalar or a square matrix of numbers") from None
     if arr.ndim == 0:  # a scalar k means k I
         arr = float(arr) * np.eye(dof)
     if arr.ndim != 2 or arr.shape[0] != arr.shape[1] or arr.shape[0] < 1:
         raise InputError(field_, value, "must be a scalar or a square matrix")
+    if arr.shape[0] > MAX_DOF:
+        raise InputError(field_, value, f"is {arr.shape[0]}x{arr.shape[0]}: too many joints (limit {MAX_DOF})")
     if not np.all(np.isfinite(arr)):
         raise InputError(field_, value, "must be finite")
+    if np.abs(arr).max() > MAX_MAGNITUDE:
+        raise InputError(field_, value, f"entries must lie within ±{MAX_MAGNITUDE:g} (limit)")
     scale = max(1.0, float(np.max(np.abs(arr))))
     if not np.allclose(arr, arr.T, rtol=0.0, atol=1e-12 * scale):
         raise InputError(field_, value, "must be symmetric")
-    if float(np.linalg.eigvalsh(arr)[0]) <= 0.0:
+    kmin = float(np.linalg.eigvalsh(arr)[0])
+    if kmin <= 0.0:
         raise InputError(field_, value, "must be positive definite")
+    if kmin < MIN_POSITIVE:
+        raise InputError(field_, value, f"λ_min must be >= {MIN_POSITIVE:g} (limit)")
     return tuple(tuple(float(x) for x in row) for row in arr)
 
 
@@ -148,10 +172,7 @@ class LmiInputs:
     def __post_init__(self) -> None:
         set_ = object.__setattr__
         for name in ("h_m", "h_s", "lam_m", "lam_s", "rho_m", "rho_s"):
-            v = _finite(name, getattr(self, name))
-            if v <= 0.0:
-                raise InputError(name, getattr(self, name), "must be > 0")
-            set_(self, name, v)
+            set_(self, name, _scalar(name, getattr(self, name)))
         for name in ("d_m", "d_s"):
             v = _finite(name, getattr(self, name))
             if not 0.0 <= v < 1.0:
@@ -159,6 +180,10 @@ class LmiInputs:
             set_(self, name, v)
         if isinstance(self.dof, bool) or not isinstance(self.dof, (int, np.integer)) or self.dof < 1:
             raise InputError("dof", self.dof, "must be a positive integer")
+        from ..limits import MAX_DOF
+
+        if self.dof > MAX_DOF:
+            raise InputError("dof", self.dof, f"too many joints (limit {MAX_DOF})")
         try:
             set_(self, "form", Form(self.form))
         except ValueError:

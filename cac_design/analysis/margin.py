@@ -30,6 +30,8 @@ class DelayMargin:
         (lo, hi): SDP feasible at lo (or lo = 0), infeasible at hi.
     method, tolerance, n_solves
         Path of ``h_max``, its accuracy, number of SDP solves.
+    detail
+        Why the SDP cross-check is missing, when it could not be carried out (``""`` otherwise).
     """
 
     h_max: float
@@ -40,6 +42,7 @@ class DelayMargin:
     sdp: float | None = None
     sdp_bracket: tuple[float, float] | None = None
     n_solves: int = 0
+    detail: str = ""
 
     @property
     def h_s_max(self) -> float:
@@ -49,7 +52,7 @@ class DelayMargin:
         return {"h_m": self.h_max, "h_s": self.h_s_max, "ratio": self.ratio, "method": self.method,
                 "tolerance": self.tolerance, "closed_form": self.closed_form, "sdp": self.sdp,
                 "sdp_bracket": None if self.sdp_bracket is None else list(self.sdp_bracket),
-                "n_solves": self.n_solves}
+                "n_solves": self.n_solves, "detail": self.detail}
 
 
 def _sdp_feasible(inputs: LmiInputs, h: float, ratio: float) -> bool | None:
@@ -175,11 +178,20 @@ def delay_margin(inputs: LmiInputs, ratio: float | None = None, method: str = "b
     >>> round(delay_margin(x, ratio=2.0, method="closed-form").h_s_max, 6)   # h_s = 2 h_m
     1.332717
     """
+    from ..limits import MAX_MAGNITUDE, MIN_POSITIVE
+
     r = 1.0 if ratio is None else float(ratio)
     if not math.isfinite(r) or r <= 0.0:
         raise InputError("ratio", ratio, "must be a finite number > 0")
+    if not MIN_POSITIVE <= r <= MAX_MAGNITUDE:
+        raise InputError("ratio", ratio, f"must lie in [{MIN_POSITIVE:g}, {MAX_MAGNITUDE:g}] (limit)")
     if method not in ("closed-form", "sdp", "both"):
         raise InputError("method", method, "must be 'sdp', 'closed-form' or 'both'")
+    if method != "closed-form" and (inputs.alpha_m <= 0.0 or inputs.alpha_s <= 0.0):
+        # infeasible at every delay bound (the diagonal block h_i R_i − α_i I ⪰ 0): no bisection needed
+        return DelayMargin(h_max=0.0, ratio=r, method=method, tolerance=0.0, closed_form=0.0 if method == "both"
+                           else None, sdp=0.0, sdp_bracket=(0.0, 0.0),
+                           detail="α_m or α_s ≤ 0: infeasible for every delay bound")
     if method == "sdp":
         lo, hi, n = _bisect_sdp(inputs, r, tol)
         mid = 0.5 * (lo + hi)
@@ -188,7 +200,11 @@ def delay_margin(inputs: LmiInputs, ratio: float | None = None, method: str = "b
     cf = float(delay_margin_closed_form(inputs.alpha_m, inputs.alpha_s, r))
     if method == "closed-form":
         return DelayMargin(h_max=cf, ratio=r, method="closed-form", tolerance=1e-12 * max(1.0, cf), closed_form=cf)
-    lo, hi, n = _bisect_sdp(inputs, r, tol)
+    try:
+        lo, hi, n = _bisect_sdp(inputs, r, tol)
+    except SolverError as exc:  # the SDP cannot cope with this scale; the exact value stands, said so
+        return DelayMargin(h_max=cf, ratio=r, method="both", tolerance=1e-12 * max(1.0, cf), closed_form=cf,
+                           detail=f"SDP cross-check not carried out: {exc}")
     mid = 0.5 * (lo + hi)
     slack = 10.0 * tol
     if not (lo - slack <= cf <= hi + slack):
