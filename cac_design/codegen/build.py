@@ -96,10 +96,10 @@ def build_model(
     memo = (key, str(cache_root(cache_dir)))
     if use_cache and memo in _MEMO:
         return _MEMO[memo]
-    path, _ = cc.get_or_build("models", key, lambda tmp: _write_entry(spec, tmp, key, backend),
+    mf, _, _ = cc.get_or_load("models", key, lambda tmp: _write_entry(spec, tmp, key, backend),
+                              lambda path: _load_entry(path, key),
                               what=f"the model of {spec.name} ({spec.dof} joints)", cache_dir=cache_dir,
                               use_cache=use_cache)
-    mf = _load_entry(path, key)
     if use_cache:
         _MEMO[memo] = mf
     return mf

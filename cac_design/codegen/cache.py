@@ -9,12 +9,21 @@ Keys (:func:`entry_key`) hash the entry's content description together with the 
 package modules that produce it (:func:`source_hash`), the CasADi version and the compiler, so a
 code change never serves a stale entry.  An entry is built in a temporary sibling directory and
 renamed into place, so two concurrent runs never see a half-written entry (the loser of a race
-discards its copy).  An entry whose manifest is missing or whose files do not match it (a killed
-build, a truncated library, a foreign file) is rebuilt and swapped out.
+discards its copy).  An entry whose manifest is missing, names another entry, or whose files do not
+match it in size and SHA-256 (a killed build, a truncated library, a foreign file) is rebuilt and
+swapped out; so is one whose files match but do not load (:func:`get_or_load`: e.g. a library built
+for another machine).  Files are never rewritten in place (a library mapped by a running process
+keeps its pages): a rebuilt entry is a new directory renamed over the old one.
+
+Leftovers of killed builds (``.build-*`` whose owner is gone, ``.trash-*``) are removed when the next
+build of that kind starts.  A cache root that cannot be written (read-only, not a directory, below a
+file) is reported once per process on the log and the work goes on uncached, in a private
+temporary directory.
 """
 
 from __future__ import annotations
 
+import errno
 import functools
 import hashlib
 import json
@@ -26,6 +35,7 @@ import threading
 import time
 from collections.abc import Callable, Iterable
 from pathlib import Path
+from typing import TypeVar
 
 log = logging.getLogger("cac_design")
 
@@ -37,9 +47,10 @@ NOTICE_AFTER_S = 1.0
 
 def _notice_after() -> float:
     try:
-        return float(os.environ.get("CAC_DESIGN_NOTICE_AFTER", NOTICE_AFTER_S))
+        v = float(os.environ.get("CAC_DESIGN_NOTICE_AFTER", NOTICE_AFTER_S))
     except ValueError:
         return NOTICE_AFTER_S
+    return v if 0.0 <= v <= 1e6 else NOTICE_AFTER_S  # nan, inf or negative: the default
 
 _PKG = Path(__file__).resolve().parent.parent
 
@@ -99,19 +110,36 @@ def _file_hash(path: Path) -> str:
     return h.hexdigest()
 
 
-def write_manifest(where: Path, meta: dict | None = None) -> None:
-    """Record the SHA-256 of every file in ``where`` (written last: its presence marks a complete entry)."""
-    files = {f.name: _file_hash(f) for f in sorted(where.iterdir()) if f.is_file() and f.name != MANIFEST}
-    (where / MANIFEST).write_text(json.dumps({"files": files, "meta": meta or {}}, indent=1, sort_keys=True))
+#: files of a build directory that are not part of the entry
+_BOOKKEEPING = (MANIFEST, ".owner")
 
 
-def verify(where: Path) -> bool:
-    """True if ``where`` holds a complete entry whose files match its manifest."""
+def write_manifest(where: Path, meta: dict | None = None, *, kind: str | None = None, key: str | None = None) -> None:
+    """Record the size and SHA-256 of every file in ``where`` and the entry's kind and key (written last: its
+    presence marks a complete entry)."""
+    entries = [f for f in sorted(where.iterdir()) if f.is_file() and f.name not in _BOOKKEEPING]
+    files = {f.name: _file_hash(f) for f in entries}
+    sizes = {f.name: f.stat().st_size for f in entries}
+    man = {"files": files, "sizes": sizes, "meta": meta or {}, "kind": kind, "key": key}
+    (where / MANIFEST).write_text(json.dumps(man, indent=1, sort_keys=True))
+
+
+def verify(where: Path, *, key: str | None = None) -> bool:
+    """True if ``where`` holds a complete entry whose files match its manifest (sizes, then SHA-256) and, when
+    ``key`` is given and the manifest records one, whose manifest is that entry's (not a foreign copy)."""
     try:
         man = json.loads((where / MANIFEST).read_text())
         files = man["files"]
-        return bool(files) and all(_file_hash(where / name) == digest for name, digest in files.items())
-    except (OSError, ValueError, KeyError, TypeError):
+        if not isinstance(files, dict) or not files:
+            return False
+        if key is not None and man.get("key") not in (None, key):
+            return False
+        sizes = man.get("sizes") or {}
+        for name, size in sizes.items():
+            if (where / name).stat().st_size != size:
+                return False
+        return all(_file_hash(where / name) == digest for name, digest in files.items())
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
         return False
 
 
@@ -144,57 +172,112 @@ class Notice:
         return False
 
 
+_WARNED: set[str] = set()
+_WARN_LOCK = threading.Lock()
+
+
+def warn_unusable(root: Path, reason: object) -> None:
+    """Say once per process and root that the cache cannot be written and the work goes on uncached."""
+    with _WARN_LOCK:
+        if str(root) in _WARNED:
+            return
+        _WARNED.add(str(root))
+    log.warning("cache %s is not usable (%s); working uncached", root, reason)
+
+
 def begin(kind: str, key: str, *, cache_dir: str | os.PathLike | None = None,
           use_cache: bool = True) -> tuple[Path, bool]:
     """A fresh directory to build entry ``kind/key`` in: ``(path, cached)``.
 
     ``cached`` is False when the cache is not used (``use_cache=False``) or not usable (a read-only or
-    invalid root, with a warning): the entry then lives in a private temporary directory until the
-    process exits and :func:`commit` leaves it there.
+    invalid root, with a warning once per process): the entry then lives in a private temporary directory
+    until the process exits and :func:`commit` leaves it there.  The build directory holds its owner's lock
+    (:func:`cac_design.io.hold_owner_lock`), so that :func:`clean_stale` can tell a killed build from a
+    running one.
     """
     if use_cache:
-        parent = cache_root(cache_dir) / kind
+        root = cache_root(cache_dir)
+        parent = root / kind
         try:
+            if root.exists() and not root.is_dir():
+                raise NotADirectoryError(errno.ENOTDIR, "not a directory", str(root))
             parent.mkdir(parents=True, exist_ok=True)
-            tmp = Path(tempfile.mkdtemp(prefix=f".build-{key}-", dir=parent))
-            from ..io import current_umask
+            clean_stale(parent)
+            from ..io import current_umask, hold_owner_lock, host_tag
 
+            tmp = Path(tempfile.mkdtemp(prefix=f".build-{key}-{host_tag()}-{os.getpid()}-", dir=parent))
+            fd = hold_owner_lock(tmp)
+            if fd is not None:
+                _OWNER_FDS[str(tmp)] = fd
             os.chmod(tmp, 0o777 & ~current_umask())  # a shared cache stays readable (mkdtemp gives 0700)
             return tmp, True
         except OSError as exc:
-            log.warning("cache %s is not usable (%s); working uncached", cache_root(cache_dir), exc.strerror or exc)
+            warn_unusable(root, exc.strerror or exc)
     tmp = Path(tempfile.mkdtemp(prefix=f"cac-design-{kind}-"))
     _TEMP_DIRS.append(tmp)
     return tmp, False
 
 
+#: lock files held by this process's build directories (released when the entry is committed or aborted)
+_OWNER_FDS: dict[str, int] = {}
+
+
+def _release(tmp: Path) -> None:
+    fd = _OWNER_FDS.pop(str(tmp), None)
+    if fd is not None:
+        try:
+            os.close(fd)
+        except OSError:
+            pass
+    try:
+        (tmp / ".owner").unlink()
+    except OSError:
+        pass
+
+
 def commit(tmp: Path, kind: str, key: str, *, cached: bool, cache_dir: str | os.PathLike | None = None,
-           meta: dict | None = None) -> Path:
-    """Write the manifest of a built entry and rename it into place (swapping out a corrupt one)."""
-    write_manifest(tmp, meta)
+           meta: dict | None = None, replace: bool = False) -> Path:
+    """Write the manifest of a built entry and rename it into place (swapping out a corrupt one).
+
+    ``replace``: the entry in place is known to be bad (it verified but did not load): swap it out even
+    though its files match its manifest.
+    """
+    _release(tmp)
+    write_manifest(tmp, meta, kind=kind, key=key)
     if not cached:
         return tmp
     final = cache_root(cache_dir) / kind / key
-    if final.exists():  # a corrupt or incomplete entry (or a race already won): swap it out
-        if verify(final):
+    if final.exists() or final.is_symlink():  # a corrupt or incomplete entry (or a race already won): swap it out
+        if not replace and verify(final, key=key):
             shutil.rmtree(tmp, ignore_errors=True)
             return final
         trash = final.parent / f".trash-{key}-{os.getpid()}-{time.monotonic_ns()}"
         try:
-            os.rename(final, trash)
+            os.rename(final, trash)  # never rewritten in place: a process that mapped its library keeps it
         except OSError:
             pass
-        shutil.rmtree(trash, ignore_errors=True)
+        _remove(trash)
     try:
         os.rename(tmp, final)
     except OSError:  # another run won the race; its entry is complete
         shutil.rmtree(tmp, ignore_errors=True)
-        if not verify(final):
+        if not verify(final, key=key):
             raise
     return final
 
 
+def _remove(p: Path) -> None:
+    if p.is_dir() and not p.is_symlink():
+        shutil.rmtree(p, ignore_errors=True)
+    else:
+        try:
+            p.unlink()
+        except OSError:
+            pass
+
+
 def abort(tmp: Path) -> None:
+    _release(tmp)
     shutil.rmtree(tmp, ignore_errors=True)
 
 
@@ -206,16 +289,53 @@ def get_or_build(kind: str, key: str, build: Callable[[Path], dict | None], *, w
     may return metadata for the manifest.
     """
     final = cache_root(cache_dir) / kind / key
-    if use_cache and verify(final):
+    if use_cache and verify(final, key=key):
         return final, False
+    return _build(kind, key, build, what=what, cache_dir=cache_dir, use_cache=use_cache), True
+
+
+def _build(kind: str, key: str, build: Callable[[Path], dict | None], *, what: str,
+           cache_dir: str | os.PathLike | None, use_cache: bool, replace: bool = False) -> Path:
     with Notice(what):
         tmp, cached = begin(kind, key, cache_dir=cache_dir, use_cache=use_cache)
         try:
             meta = build(tmp)
-            return commit(tmp, kind, key, cached=cached, cache_dir=cache_dir, meta=meta), True
+            return commit(tmp, kind, key, cached=cached, cache_dir=cache_dir, meta=meta, replace=replace)
         except BaseException:
             abort(tmp)
             raise
+
+
+T = TypeVar("T")
+
+
+def get_or_load(kind: str, key: str, build: Callable[[Path], dict | None], load: Callable[[Path], T], *,
+                what: str, cache_dir: str | os.PathLike | None = None, use_cache: bool = True) -> tuple[T, Path, bool]:
+    """:func:`get_or_build`, then ``load(path)``; an entry that verifies but does not load is rebuilt once.
+
+    Returns ``(loaded, path, built)``.  A load that fails again after the rebuild raises
+    :class:`~cac_design.errors.CacError` naming the entry.
+    """
+    path, built = get_or_build(kind, key, build, what=what, cache_dir=cache_dir, use_cache=use_cache)
+    try:
+        return load(path), path, built
+    except Exception as exc:
+        if built:
+            raise load_error(kind, key, exc) from None
+        log.warning("cache entry %s/%s does not load (%s: %s); rebuilding it", kind, key, type(exc).__name__,
+                    " ".join(str(exc).split())[:200])
+    path = _build(kind, key, build, what=what, cache_dir=cache_dir, use_cache=use_cache, replace=True)
+    try:
+        return load(path), path, True
+    except Exception as exc:
+        raise load_error(kind, key, exc) from None
+
+
+def load_error(kind: str, key: str, exc: Exception) -> Exception:
+    from ..errors import CacError
+
+    return CacError(f"cache entry {kind}/{key} does not load even when freshly built ({type(exc).__name__}: "
+                    f"{' '.join(str(exc).split())[:200]})")
 
 
 _TEMP_DIRS: list[Path] = []
@@ -232,7 +352,14 @@ atexit.register(_cleanup_temp_dirs)
 
 
 def clean_stale(kind_dir: Path, older_than_s: float = 3600.0, prefixes: Iterable[str] = (".build-", ".trash-")) -> int:
-    """Remove leftovers of killed builds (temporary siblings older than ``older_than_s``); returns the count."""
+    """Remove leftovers of killed builds; returns the count.
+
+    A ``.build-*`` directory goes when its owner is gone (:func:`cac_design.io.owner_is_dead`: its lock is
+    free, or its PID is dead on this host) or it is older than ``older_than_s``; a ``.trash-*`` one (an
+    entry being swapped out) when it is older than a minute or its owner is gone.
+    """
+    from ..io import owner_is_dead
+
     n = 0
     try:
         items = list(kind_dir.iterdir())
@@ -240,11 +367,17 @@ def clean_stale(kind_dir: Path, older_than_s: float = 3600.0, prefixes: Iterable
         return 0
     now = time.time()
     for p in items:
-        if any(p.name.startswith(pre) for pre in prefixes):
-            try:
-                if now - p.stat().st_mtime > older_than_s:
-                    shutil.rmtree(p, ignore_errors=True)
-                    n += 1
-            except OSError:
-                pass
+        if not any(p.name.startswith(pre) for pre in prefixes):
+            continue
+        try:
+            age = now - p.stat().st_mtime
+        except OSError:
+            continue
+        if p.name.startswith(".build-"):
+            stale = age > older_than_s or (age > 1.0 and owner_is_dead(p, ".build-"))
+        else:
+            stale = age > min(60.0, older_than_s)
+        if stale:
+            _remove(p)
+            n += 1
     return n

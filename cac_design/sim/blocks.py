@@ -275,14 +275,21 @@ def build_libraries(items: list[tuple[tuple, callable, str]], *, compiled: bool,
     root = cc.cache_root(cache_dir) / "blocks"
     libs: dict[str, BlockLibrary] = {}
     todo: dict[str, tuple] = {}
+    bad: set[str] = set()  # entries that verify but do not load (e.g. built elsewhere): rebuilt and swapped out
     for key, (_skey, make, what) in zip(keys, items):
         if key in libs or key in todo:
             continue
         memo = (key, str(root))
         if use_cache and memo in _LOADED:
             libs[key] = _LOADED[memo]
-        elif use_cache and cc.verify(root / key):
-            libs[key] = _LOADED[memo] = _load(root / key, key, compiled)
+        elif use_cache and cc.verify(root / key, key=key):
+            try:
+                libs[key] = _LOADED[memo] = _load(root / key, key, compiled)
+            except Exception as exc:
+                cc.log.warning("cache entry blocks/%s does not load (%s: %s); rebuilding it", key,
+                               type(exc).__name__, " ".join(str(exc).split())[:200])
+                todo[key] = (make, what)
+                bad.add(key)
         else:
             todo[key] = (make, what)
     if todo:
@@ -313,8 +320,11 @@ def build_libraries(items: list[tuple[tuple, callable, str]], *, compiled: bool,
                 raise
             for key, (tmp, cached) in staged.items():
                 path = cc.commit(tmp, "blocks", key, cached=cached, cache_dir=cache_dir,
-                                 meta={"structure": repr(structures[key].key)})
-                lib = _load(path, key, compiled)
+                                 meta={"structure": repr(structures[key].key)}, replace=key in bad)
+                try:
+                    lib = _load(path, key, compiled)
+                except Exception as exc:
+                    raise cc.load_error("blocks", key, exc) from None
                 libs[key] = BlockLibrary(key=key, meta=lib.meta, functions=lib.functions, lib=lib.lib, path=path,
                                          structure=structures[key])
                 if cached:

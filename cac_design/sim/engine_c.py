@@ -93,19 +93,33 @@ def prebuild(cache_dir=None) -> None:
     t.start()
 
 
+def _engine_key() -> str:
+    return cc.entry_key("engine", ABI, cc.source_hash("sim/csrc/rosenbrock_engine.c"), compiler.compiler_id())
+
+
+def _build_engine(tmp: Path):
+    import os
+
+    name = f"engine-{os.urandom(6).hex()}.so"  # a fresh name per build (see blocks.build_libraries)
+    compiler.compile_shared([([SOURCE], tmp / name, compiler.OPT_HANDWRITTEN)])
+    (tmp / "engine.json").write_text(f'{{"abi": {ABI}, "library": "{name}"}}')
+    return {"abi": ABI}
+
+
 def _engine_path(cache_dir=None) -> Path:
-    key = cc.entry_key("engine", ABI, cc.source_hash("sim/csrc/rosenbrock_engine.c"), compiler.compiler_id())
-
-    def build(tmp: Path):
-        import os
-
-        name = f"engine-{os.urandom(6).hex()}.so"  # a fresh name per build (see blocks.build_libraries)
-        compiler.compile_shared([([SOURCE], tmp / name, compiler.OPT_HANDWRITTEN)])
-        (tmp / "engine.json").write_text(f'{{"abi": {ABI}, "library": "{name}"}}')
-        return {"abi": ABI}
-
-    path, _ = cc.get_or_build("engine", key, build, what="the integration engine", cache_dir=cache_dir)
+    path, _ = cc.get_or_build("engine", _engine_key(), _build_engine, what="the integration engine",
+                              cache_dir=cache_dir)
     return path
+
+
+def _load_engine(path: Path) -> C.CDLL:
+    """Load the engine library of a cache entry and check its ABI (a foreign or damaged library fails here)."""
+    import json
+
+    lib = C.CDLL(str(path / json.loads((path / "engine.json").read_text())["library"]))
+    if lib.cac_engine_abi() != ABI:
+        raise RuntimeError("engine library ABI mismatch")
+    return lib
 
 
 def engine_library(cache_dir=None) -> C.CDLL:
@@ -117,12 +131,8 @@ def engine_library(cache_dir=None) -> C.CDLL:
     if th is not None:
         th.join()
     _BUILDING.pop("error", None)  # a failed background build is retried (and raises) here
-    import json
-
-    path = _engine_path(cache_dir)
-    lib = C.CDLL(str(path / json.loads((path / "engine.json").read_text())["library"]))
-    if lib.cac_engine_abi() != ABI:  # pragma: no cover - a mismatched library would be a cache-key bug
-        raise RuntimeError("engine library ABI mismatch")
+    lib, _, _ = cc.get_or_load("engine", _engine_key(), _build_engine, _load_engine, what="the integration engine",
+                               cache_dir=cache_dir)
     lib.cac_engine_new.restype = C.c_void_p
     lib.cac_engine_new.argtypes = [C.c_int, C.POINTER(BlockDesc), C.c_int, C.POINTER(ChanDesc), C.c_int,
                                    C.POINTER(SigDesc), C.c_int, _dp, C.POINTER(Tableau), C.POINTER(Options)]
