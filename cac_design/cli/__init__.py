@@ -45,8 +45,20 @@ GENERIC_FLAGS: dict[str, tuple[str, dict[str, str]]] = {
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message: str):  # one line, exit code 2
-        self.exit(2, f"{self.prog}: error: {message}\n")
+    def error(self, message: str):  # one line naming the argument, exit code 2
+        self.exit(2, f"{self.prog}: error: {_usage_message(message)}\n")
+
+
+def _usage_message(message: str) -> str:
+    """argparse's usage errors with the offending argument first, like every other error (``FIELD: reason``)."""
+    message = " ".join(message.splitlines())
+    for head, reason in (("unrecognized arguments: ", "not an argument of this command"),
+                         ("the following arguments are required: ", "required")):
+        if message.startswith(head):
+            return f"{message[len(head):]}: {reason}"
+    if message.startswith("one of the arguments ") and message.endswith(" is required"):
+        return f"{message[len('one of the arguments '):-len(' is required')]}: one of them is required"
+    return message
 
 
 def as_cli_error(ns: argparse.Namespace, exc: InputError) -> InputError:
@@ -146,7 +158,8 @@ def main(args: Sequence[str] | None = None) -> int:
     except Exception as exc:  # pragma: no cover - an import of the package itself failed
         return _internal(command or "", exc)
     if getattr(ns, "_run", None) is None:
-        parser.print_help(sys.stderr)
+        print(f"cac-design: error: COMMAND: required, one of {', '.join(COMMANDS)} (cac-design --help describes "
+              "them)", file=sys.stderr)
         return 2
     handler = _log_to_stderr(ns.command)
     try:

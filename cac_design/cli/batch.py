@@ -415,7 +415,12 @@ def _run_replay(args: argparse.Namespace) -> int:
         raise InputError("batch.json", str(path), f"not JSON ({e})") from None
     if not isinstance(d, dict):
         raise InputError("batch.json", str(path), "not a batch specification (not a JSON object)")
-    spec = spec_from_dict(d.get("spec", d))
+    try:
+        spec = spec_from_dict(d.get("spec", d))
+    except InputError as e:  # a field of the file, not a flag of this command
+        if e.field == "batch.json":
+            raise
+        raise InputError("batch.json", e.value, f"{e.field}: {e.reason}") from None
     if not 0 <= args.run < spec.n_runs:
         raise InputError("run", args.run, f"must lie in [0, {spec.n_runs - 1}]")
     plan = make_plan(spec)

@@ -42,15 +42,8 @@ log = logging.getLogger("cac_design")
 MANIFEST = "manifest.json"
 #: a build that takes longer than this says so (what is being built, then how long it took);
 #: ``$CAC_DESIGN_NOTICE_AFTER`` (seconds) overrides it, e.g. 0 to log every build
-NOTICE_AFTER_S = 1.0
-
-
-def _notice_after() -> float:
-    try:
-        v = float(os.environ.get("CAC_DESIGN_NOTICE_AFTER", NOTICE_AFTER_S))
-    except ValueError:
-        return NOTICE_AFTER_S
-    return v if 0.0 <= v <= 1e6 else NOTICE_AFTER_S  # nan, inf or negative: the default
+from ..progress import NOTICE_AFTER_S  # noqa: E402,F401  (re-exported)
+from ..progress import notice_after as _notice_after  # noqa: E402
 
 _PKG = Path(__file__).resolve().parent.parent
 

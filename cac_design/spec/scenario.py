@@ -447,13 +447,16 @@ class Scenario:
 def _convert(tp, v, key):
     origin = typing.get_origin(tp)
     if origin in (typing.Union, types.UnionType):
-        errs = None
+        errs = []
         for alt in typing.get_args(tp):
             try:
                 return _convert(alt, v, key)
             except InputError as e:
-                errs = e
-        raise errs
+                errs.append((alt, e))
+        for alt, e in errs:  # the alternative of the value's own kind says best what is wrong (a list: its entry)
+            if isinstance(v, (list, tuple)) and typing.get_origin(alt) is tuple:
+                raise e
+        raise errs[-1][1]
     if tp is RobotSpec:
         if isinstance(v, RobotSpec):
             return v

@@ -390,6 +390,8 @@ def spec_from_dict(d: dict[str, Any], *, cache_dir: str | None = None) -> BatchS
     def var(cls: Any, v: Any) -> Any:
         return None if v is None else cls(**{k: tup(x) for k, x in v.items()})
 
+    if not isinstance(d, dict):
+        raise InputError("batch.json", type(d).__name__, "not a batch specification (not a table)")
     try:
         crit = ObservedCriteria(**{k: v["value"] for k, v in d.get("criteria", {}).items()})
         return BatchSpec(scenario=from_dict(Scenario, d["scenario"]), runs=d["runs"], seed=d["seed"],
@@ -399,7 +401,9 @@ def spec_from_dict(d: dict[str, Any], *, cache_dir: str | None = None) -> BatchS
                          gains=tuple((n, tuple(v)) for n, v in d.get("gains", [])), criteria=crit,
                          measures=d.get("measures", "light"), base_dir=d.get("base_dir"), compile=d.get("compile"),
                          cache_dir=cache_dir)
-    except (KeyError, TypeError) as exc:
+    except (KeyError, TypeError, AttributeError, ValueError) as exc:
+        if isinstance(exc, InputError):
+            raise
         raise InputError("batch.json", type(exc).__name__, f"not a batch specification ({exc})") from None
 
 

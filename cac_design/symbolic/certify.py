@@ -337,6 +337,14 @@ def certify(model, *, time_limit: float | None = None) -> Certification:
         from .spatial_certify import certify_spatial
 
         return certify_spatial(model, time_limit=time_limit)
-    rmin, rmax = inertia_bounds(model)
+    from ..progress import Stages
+
+    with Stages(f"certifying {model.spec.name} ({model.spec.dof} joints)") as st:
+        st.stage("inertia bounds")
+        rmin, rmax = inertia_bounds(model)
+        st.stage("structural certificates")
+        certs = tuple(structural_certificates(model))
+        st.stage("Coriolis bound")
+        c = coriolis_bound(model)
     # (ρ^m > 0 proven is part of all_hold, not a listed certificate: the planar lists stay as the reproduction records them)
-    return Certification(certificates=tuple(structural_certificates(model)), rho_min=rmin, rho_max=rmax, c=coriolis_bound(model))
+    return Certification(certificates=certs, rho_min=rmin, rho_max=rmax, c=c)

@@ -100,16 +100,30 @@ def derive(robot):
         from .spatial_model import derive_spatial
 
         return derive_spatial(spec)
+    from ..progress import Stages
+
+    with Stages(f"deriving {spec.name} ({spec.dof} joints)") as st:
+        return _derive_planar(spec, st)
+
+
+def _derive_planar(spec, st) -> DerivedModel:
+    st.stage("dynamics")
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     chain = make_chain(spec)
     s = chain.sym
+    user_theta = None
+    if spec.parameterization is not None:  # parsed first: a bad expression costs no derivation
+        symtab = {p.name: p for p in s.params}
+        user_theta = tuple(parse_expression(expr, symtab, field=f"parameterization.{name}")
+                           for name, expr in spec.parameterization)
     dyn = derive_dynamics(chain)
     if spec.gravity == 0:  # a horizontal arm: no gravity terms, so no gravity-only parameter columns
         dyn = dataclasses.replace(dyn, G=sp.zeros(*dyn.G.shape))
     timings["dynamics"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
+    st.stage("base parameters")
     n = spec.dof
     dqv, ddqv = sp.Matrix(s.dq), sp.Matrix(s.ddq)
     tau = (dyn.M * ddqv + dyn.C * dqv + dyn.G).applyfunc(sp.expand)
@@ -118,6 +132,7 @@ def derive(robot):
     timings["base_parameters"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
+    st.stage("parameterization")
     if spec.parameterization is None:
         names = tuple(f"theta{k + 1}" for k in range(len(base.beta)))
         theta = tuple(base.beta)
@@ -125,15 +140,13 @@ def derive(robot):
         kind = "automatic"
     else:
         names = tuple(p[0] for p in spec.parameterization)
-        symtab = {p.name: p for p in s.params}
-        theta = tuple(
-            parse_expression(expr, symtab, field=f"parameterization.{name}") for name, expr in spec.parameterization
-        )
+        theta = user_theta
         A = reparameterization(base, list(theta), list(names))
         kind = "user"
     timings["parameterization"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
+    st.stage("regressors")
     a = sp.symbols(f"a1:{n + 1}", real=True)
     b = sp.symbols(f"b1:{n + 1}", real=True)
     E_Y = dyn.M * sp.Matrix(a) + dyn.C * sp.Matrix(b) - dyn.G

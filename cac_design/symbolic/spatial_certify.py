@@ -91,8 +91,18 @@ def certify_spatial(model, *, budget: int | None = None, time_limit: float | Non
     kw: dict[str, Any] = {} if budget is None else {"budget": budget}  # effort keywords of the bounds
     if time_limit is not None:
         kw["time_limit"] = time_limit
-    rmin = _bound(eigenvalue_bound(model, "min", **kw), "rho_min")
-    rmax_bb = eigenvalue_bound(model, "max", **kw)
+    from ..progress import Stages
+
+    with Stages(f"certifying {model.spec.name} ({model.spec.dof} joints)") as st:
+        st.stage("rho_min by branch and bound")
+        rmin = _bound(eigenvalue_bound(model, "min", **kw), "rho_min")
+        st.stage("rho_max by branch and bound")
+        rmax_bb = eigenvalue_bound(model, "max", **kw)
+        st.stage("Coriolis bound and structural certificates")
+        return _certification(model, kw, rmin, rmax_bb)
+
+
+def _certification(model, kw: dict[str, Any], rmin: Bound, rmax_bb: Any) -> Certification:
     ceiling, how = kinetic_energy_ceiling(model)
     if rmax_bb.guaranteed and rmax_bb.value <= ceiling:
         rmax = _bound(rmax_bb, "rho_max")

@@ -275,10 +275,16 @@ def _linear_rows(exprs, symbols, names, where_prefix: str) -> np.ndarray:
     return out
 
 
-def _user_theta(base: BaseParameterSet, symbols, spec) -> tuple[tuple, tuple, np.ndarray]:
-    names = tuple(p[0] for p in spec.parameterization)
+def _parse_theta(symbols, spec) -> tuple:
+    """The user's θ expressions, parsed (bounded, before any derivation work)."""
     table = {s.name: s for s in symbols}
-    theta = tuple(parse_expression(e, table, field=f"parameterization.{nm}") for nm, e in spec.parameterization)
+    return tuple(parse_expression(e, table, field=f"parameterization.{nm}") for nm, e in spec.parameterization)
+
+
+def _user_theta(base: BaseParameterSet, symbols, spec, theta=None) -> tuple[tuple, tuple, np.ndarray]:
+    names = tuple(p[0] for p in spec.parameterization)
+    if theta is None:
+        theta = _parse_theta(symbols, spec)
     Theta = _linear_rows(theta, symbols, names, "parameterization")
     r, s = base.T.shape[0], len(theta)
     # β = A θ for every π  ⇔  T = A Θ
@@ -315,6 +321,7 @@ def derive_spatial(spec: SpatialRobotSpec, *, seed: int = 20260101) -> SpatialMo
     symbols = tuple(sp.Symbol(nm, real=True) for nm in names)
     ranges = np.array([b.joint.range for b in spec.bodies], dtype=float)
     n = spec.dof
+    user_theta = _parse_theta(symbols, spec) if spec.parameterization is not None else None
 
     def sample(rng, N):
         Q = rng.uniform(ranges[:, 0], ranges[:, 1], (N, n))
@@ -335,7 +342,7 @@ def derive_spatial(spec: SpatialRobotSpec, *, seed: int = 20260101) -> SpatialMo
         A = np.eye(r)
         kind = "automatic"
     else:
-        theta_names, theta, A = _user_theta(base, symbols, spec)
+        theta_names, theta, A = _user_theta(base, symbols, spec, user_theta)
         kind = "user"
     return SpatialModel(spec=spec, data=data, flags=flags, param_names=names, params=symbols, param_values=values,
                         base=base, theta_names=theta_names, theta=tuple(theta), A=A, S=E @ A, parameterization=kind,

@@ -1,0 +1,89 @@
+"""Progress of long work on the log (stderr in the command line): quiet for quick work, stage by stage for slow.
+
+:class:`Stages` says nothing while a computation is quick; once it has run for longer than
+:func:`notice_after` seconds (1 s by default, ``$CAC_DESIGN_NOTICE_AFTER`` overrides it) it says which
+stage it is in, and then every later stage as it starts, with the time so far.  A derivation of a
+12-joint robot (minutes) thus shows where it is, while one of the paper's robots (a second) stays silent.
+
+Examples
+--------
+>>> with Stages("deriving arm") as st:
+...     st.stage("dynamics")
+...     st.stage("base parameters")
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import threading
+import time
+
+log = logging.getLogger("cac_design")
+
+#: work that takes longer than this (seconds) says so; ``$CAC_DESIGN_NOTICE_AFTER`` overrides it
+NOTICE_AFTER_S = 1.0
+
+
+def notice_after() -> float:
+    """Seconds after which long work reports progress (``$CAC_DESIGN_NOTICE_AFTER``; nan, inf, < 0: the default)."""
+    try:
+        v = float(os.environ.get("CAC_DESIGN_NOTICE_AFTER", NOTICE_AFTER_S))
+    except ValueError:
+        return NOTICE_AFTER_S
+    return v if 0.0 <= v <= 1e6 else NOTICE_AFTER_S
+
+
+class Stages:
+    """Report the stages of ``what`` on the log once it has taken longer than :func:`notice_after`."""
+
+    def __init__(self, what: str):
+        self.what = what
+        self.t0 = time.perf_counter()
+        self.after = notice_after()
+        self.current = ""
+        self.loud = False
+        self._timer: threading.Timer | None = None
+        self._lock = threading.Lock()
+
+    def _say(self, name: str) -> None:
+        with self._lock:
+            if name != self.current:
+                return
+            self.loud = True
+        log.info("%s: %s ... (%.0f s so far)", self.what, name, time.perf_counter() - self.t0)
+
+    def stage(self, name: str) -> None:
+        """Enter stage ``name``: said now if the work is already slow, else when (and if) it becomes slow."""
+        self._cancel()
+        with self._lock:
+            self.current = name
+        elapsed = time.perf_counter() - self.t0
+        if self.loud or elapsed >= self.after:
+            self._say(name)
+        else:
+            self._timer = threading.Timer(self.after - elapsed, self._say, args=(name,))
+            self._timer.daemon = True
+            self._timer.start()
+
+    def _cancel(self) -> None:
+        if self._timer is not None:
+            self._timer.cancel()
+            self._timer = None
+
+    def done(self) -> None:
+        """Stop reporting; a slow computation says how long it took."""
+        self._cancel()
+        with self._lock:
+            self.current = ""
+        if self.loud:
+            log.info("%s: done in %.1f s", self.what, time.perf_counter() - self.t0)
+
+    def __enter__(self) -> Stages:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.done()
+
+
+__all__ = ["NOTICE_AFTER_S", "Stages", "notice_after"]
