@@ -6,7 +6,11 @@ import argparse
 import sys
 import time
 
-from ..io import check_out_dir
+from ..io import OutputSet
+
+#: what a reproduction writes at the top of its directory (each checked before the work starts)
+NAMES = ("results.json", "timings.json", "report.md", "report.tex", "report.pdf", "report-page1.png", "figures",
+         "animations", "derivations", "runs")
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:
@@ -23,7 +27,6 @@ def add_parser(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from ..reproduce import reproduce
 
-    out = check_out_dir(args.out, ["results.json", "report.md", "report.tex"], args.force)
     t0 = time.perf_counter()
     show = not args.quiet
 
@@ -38,8 +41,9 @@ def run(args: argparse.Namespace) -> int:
     workers = args.workers if args.workers is not None else min(2, os.cpu_count() or 1)
     if workers < 1:
         raise InputError("--workers", workers, "must be >= 1")
-    out.mkdir(parents=True, exist_ok=True)
-    results = reproduce(out, progress=progress, compile_pdf=not args.no_pdf, workers=workers)
+    out = args.out
+    with OutputSet(out, NAMES, args.force) as oset:  # refuse early, before computing
+        results = oset.commit(lambda d: reproduce(d, progress=progress, compile_pdf=not args.no_pdf, workers=workers))
     pdf = results.get("report", {}).get("pdf")
     if pdf == "pdflatex not found":
         print("cac-design reproduce: pdflatex not found: report.pdf not written (report.tex, report.md and the "

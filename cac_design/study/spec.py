@@ -110,6 +110,9 @@ class DelayVariation:
                 raise InputError("delays.floor", v, "must be >= 0")
         if isinstance(self.harmonics, bool) or not isinstance(self.harmonics, int) or self.harmonics < 1:
             raise InputError("delays.harmonics", self.harmonics, "must be an integer >= 1")
+        from ..limits import MAX_HARMONICS, check_count
+
+        check_count("delays.harmonics", self.harmonics, MAX_HARMONICS, "sinusoids", minimum=1)
         lo, hi = self.band
         if not (0 < lo <= hi and math.isfinite(hi)):
             raise InputError("delays.band", list(self.band), "must be 0 < low <= high (rad/s)")
@@ -233,12 +236,16 @@ def parse_grid(spec: str) -> tuple[str, tuple[float, ...]]:
         parts = grid.split(":")
         if len(parts) != 3:
             raise InputError("grid", spec, "a range is start:stop:num")
-        try:
-            count = int(parts[2])
-        except ValueError:
-            raise InputError("grid", spec, f"num {parts[2]!r} is not an integer") from None
+        from ..limits import MAX_AXIS_POINTS
+
+        text = parts[2].strip()
+        if not text.isdigit():
+            raise InputError("grid", spec, f"num {parts[2]!r} is not an integer")
+        count = int(text) if len(text) <= 12 else MAX_AXIS_POINTS + 1
         if count < 1:
             raise InputError("grid", spec, "num must be >= 1")
+        if count > MAX_AXIS_POINTS:  # before anything of that size is allocated
+            raise InputError("grid", spec, f"num is beyond the limit of {MAX_AXIS_POINTS} values per axis")
         values = tuple(float(x) for x in np.linspace(num(parts[0]), num(parts[1]), count))
     else:
         toks = [t.strip() for t in grid.split(",") if t.strip()]
@@ -332,12 +339,14 @@ class BatchSpec:
                                  f"(it has {', '.join(BASELINE_GAINS)})")
             gains.append((name, tuple(float(v) for v in values)))
         object.__setattr__(self, "gains", tuple(gains))
-        if self.n_runs > 10_000_000:
-            raise InputError("runs", self.n_runs, "too many runs in total (limit 1e7)")
+        from ..limits import MAX_RUNS
+
+        if self.n_runs > MAX_RUNS:
+            raise InputError("runs", self.n_runs, f"too many runs in total (limit {MAX_RUNS})")
 
     @property
     def n_points(self) -> int:
-        return int(np.prod([len(v) for _, v in self.gains])) if self.gains else 1
+        return math.prod(len(v) for _, v in self.gains)  # Python integers: no overflow
 
     @property
     def n_runs(self) -> int:
@@ -381,6 +390,8 @@ def spec_from_dict(d: dict[str, Any], *, cache_dir: str | None = None) -> BatchS
     def var(cls: Any, v: Any) -> Any:
         return None if v is None else cls(**{k: tup(x) for k, x in v.items()})
 
+    if not isinstance(d, dict):
+        raise InputError("batch.json", type(d).__name__, "not a batch specification (not a table)")
     try:
         crit = ObservedCriteria(**{k: v["value"] for k, v in d.get("criteria", {}).items()})
         return BatchSpec(scenario=from_dict(Scenario, d["scenario"]), runs=d["runs"], seed=d["seed"],
@@ -390,7 +401,9 @@ def spec_from_dict(d: dict[str, Any], *, cache_dir: str | None = None) -> BatchS
                          gains=tuple((n, tuple(v)) for n, v in d.get("gains", [])), criteria=crit,
                          measures=d.get("measures", "light"), base_dir=d.get("base_dir"), compile=d.get("compile"),
                          cache_dir=cache_dir)
-    except (KeyError, TypeError) as exc:
+    except (KeyError, TypeError, AttributeError, ValueError) as exc:
+        if isinstance(exc, InputError):
+            raise
         raise InputError("batch.json", type(exc).__name__, f"not a batch specification ({exc})") from None
 
 
