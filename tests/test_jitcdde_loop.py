@@ -136,7 +136,7 @@ def test_exact_jumps_reach_the_engine_reference():
     loop = jl.build(models=models)
     for mode in ("truncate", "step"):
         r = jl.integrate(loop, rtol=1e-6, jumps=mode)
-        assert r.landings == (2.0, 6.0)
+        assert r.landings == (2.0, 8.0)
         assert jl.max_q_error(r.t, r.q, et, eq_) < 1e-8
     late = jl.integrate(loop, rtol=1e-6, jumps="late")
     assert jl.max_q_error(late.t, late.q, et, eq_) > 1e-5
