@@ -197,7 +197,8 @@ def check_samples(field: str, value: Any, span: float, dt: float, what: str = "s
     """Refuse a grid of step ``dt`` over ``span`` with more than :data:`MAX_SAMPLES` points (names ``field``)."""
     n = samples(span, dt)
     if n > MAX_SAMPLES:
-        raise InputError(field, value, f"gives {n:.3g} {what} over {span:g} s (limit {MAX_SAMPLES}); "
+        shown = str(n) if n < 10**9 else f"{n:.3g}"  # exact near the limit: 1000001 is not "1e+06"
+        raise InputError(field, value, f"gives {shown} {what} over {span:g} s (limit {MAX_SAMPLES}); "
                          "use a coarser step or a shorter horizon")
     return n
 

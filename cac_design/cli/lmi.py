@@ -144,8 +144,10 @@ def _output_set(args: argparse.Namespace, names: tuple[str, ...]) -> Any:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``cac-design lmi``; returns the exit code (0 result, 1 no verdict, 3 failed ``--check``)."""
-    from ..limits import MAX_WORKERS
+    from ..limits import MAX_DOF, MAX_WORKERS
 
+    if args.dof is not None and args.dof > MAX_DOF:  # before the inputs that n asks for (--rho-m, --rho-s)
+        raise InputError("dof", args.dof, f"too many joints (limit {MAX_DOF})")
     if args.jobs < 1:
         raise InputError("jobs", args.jobs, "must be >= 1")
     if args.jobs > MAX_WORKERS:

@@ -123,20 +123,33 @@ def write_manifest(where: Path, meta: dict | None = None, *, kind: str | None = 
 def verify(where: Path, *, key: str | None = None) -> bool:
     """True if ``where`` holds a complete entry whose files match its manifest (sizes, then SHA-256) and, when
     ``key`` is given and the manifest records one, whose manifest is that entry's (not a foreign copy)."""
+    return entry_problem(where, key=key) is None
+
+
+def entry_problem(where: Path, *, key: str | None = None) -> str | None:
+    """Why ``where`` is not a usable entry (the first check that fails, in the order :func:`verify` applies
+    them: ``manifest`` missing or unreadable, ``key`` of another entry, ``size`` of a file, ``hash`` of a
+    file), or None for an entry that verifies."""
     try:
         man = json.loads((where / MANIFEST).read_text())
         files = man["files"]
         if not isinstance(files, dict) or not files:
-            return False
+            return "manifest: lists no files"
+    except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
+        return f"manifest: missing or unreadable ({type(exc).__name__})"
+    try:
         if key is not None and man.get("key") not in (None, key):
-            return False
+            return f"key: the manifest is that of entry {man.get('key')!r}"
         sizes = man.get("sizes") or {}
         for name, size in sizes.items():
             if (where / name).stat().st_size != size:
-                return False
-        return all(_file_hash(where / name) == digest for name, digest in files.items())
-    except (OSError, ValueError, KeyError, TypeError, AttributeError):
-        return False
+                return f"size: {name}"
+        for name, digest in files.items():
+            if _file_hash(where / name) != digest:
+                return f"hash: {name}"
+    except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
+        return f"manifest: names files that cannot be read ({type(exc).__name__})"
+    return None
 
 
 class Notice:
@@ -199,13 +212,14 @@ def begin(kind: str, key: str, *, cache_dir: str | os.PathLike | None = None,
                 raise NotADirectoryError(errno.ENOTDIR, "not a directory", str(root))
             parent.mkdir(parents=True, exist_ok=True)
             clean_stale(parent)
-            from ..io import current_umask, hold_owner_lock, host_tag
+            from ..io import current_umask, fault_pause, hold_owner_lock, host_tag
 
             tmp = Path(tempfile.mkdtemp(prefix=f".build-{key}-{host_tag()}-{os.getpid()}-", dir=parent))
             fd = hold_owner_lock(tmp)
             if fd is not None:
                 _OWNER_FDS[str(tmp)] = fd
             os.chmod(tmp, 0o777 & ~current_umask())  # a shared cache stays readable (mkdtemp gives 0700)
+            fault_pause(_BUILD_PAUSE_ENV)
             return tmp, True
         except OSError as exc:
             warn_unusable(root, exc.strerror or exc)
@@ -214,21 +228,26 @@ def begin(kind: str, key: str, *, cache_dir: str | os.PathLike | None = None,
     return tmp, False
 
 
+#: test hook (:func:`cac_design.io.fault_pause`): seconds to sleep once a build directory exists (kill a build)
+_BUILD_PAUSE_ENV = "CAC_DESIGN_TEST_BUILD_PAUSE"
+
 #: lock files held by this process's build directories (released when the entry is committed or aborted)
 _OWNER_FDS: dict[str, int] = {}
 
 
 def _release(tmp: Path) -> None:
+    # the lock file goes first, then its lock: an unlocked .owner would tell clean_stale (in another process)
+    # that this live build's owner is gone; without one, the owner is asked by its PID
+    try:
+        (tmp / ".owner").unlink()
+    except OSError:
+        pass
     fd = _OWNER_FDS.pop(str(tmp), None)
     if fd is not None:
         try:
             os.close(fd)
         except OSError:
             pass
-    try:
-        (tmp / ".owner").unlink()
-    except OSError:
-        pass
 
 
 def commit(tmp: Path, kind: str, key: str, *, cached: bool, cache_dir: str | os.PathLike | None = None,
