@@ -561,7 +561,7 @@ def write_output_set(path: str | os.PathLike[str], names: Sequence[str], force: 
 
 def read_text_input(path: str | os.PathLike[str], field: str, *, what: str = "file",
                     max_bytes: int = MAX_INPUT_BYTES) -> str:
-    """The UTF-8 text of a user's file, or an :class:`InputError` naming ``field`` (never an ``OSError``).
+    r"""The UTF-8 text of a user's file, or an :class:`InputError` naming ``field`` (never an ``OSError``).
 
     Refused: a missing file, a directory or other non-regular file, more than ``max_bytes`` bytes, bytes
     that are not UTF-8, a file that cannot be read.
