@@ -141,7 +141,8 @@ class _FakeSdp:
     ({"status": "optimal", "t": -0.1, "R_m": 10 * np.eye(2), "R_s": np.eye(2)}, LmiStatus.CHECK_FAILED),
     # the solver claims infeasible without a dual certificate
     ({"status": "optimal", "t": 0.3, "R_m": np.eye(2), "R_s": np.eye(2)}, LmiStatus.CHECK_FAILED),
-    ({"status": "optimal_inaccurate", "t": -0.104315763, "R_m": 1.0943 * np.eye(2), "R_s": 1.0945 * np.eye(2)},
+    # an inaccurate solve whose R numpy does not confirm: no verdict
+    ({"status": "optimal_inaccurate", "t": -0.104315763, "R_m": 10 * np.eye(2), "R_s": np.eye(2)},
      LmiStatus.INACCURATE),
     ({"status": "infeasible", "t": None, "R_m": None, "R_s": None}, LmiStatus.SOLVER_FAILED),
     ({"status": "solver_error: boom", "t": None, "R_m": None, "R_s": None}, LmiStatus.SOLVER_FAILED),
@@ -155,6 +156,23 @@ def test_untrustworthy_solves_are_never_feasible(monkeypatch, sol, status):
         assert res.status is status and not res.feasible
         if res.certificate is not None:
             assert not res.certificate.verified or status is LmiStatus.INACCURATE
+
+
+def test_an_inaccurate_solve_with_a_checked_certificate_is_a_verdict(monkeypatch):
+    """optimal_inaccurate (Clarabel at n = 12, say) with an R that numpy confirms: the certificate proves it."""
+    import cac_design.analysis.sdp as sdp_mod
+
+    monkeypatch.setattr(sdp_mod, "get_sdp", lambda dof, eps=None: _FakeSdp(
+        status="optimal_inaccurate", t=-0.104315763, R_m=1.0943 * np.eye(2), R_s=1.0945 * np.eye(2)))
+    for method in ("sdp", "both"):
+        res = check_lmi(paper(), method)
+        assert res.status is LmiStatus.FEASIBLE and res.feasible and res.certificate.verified
+        assert res.certificate.max_eig < 0 and "optimal_inaccurate" in res.detail and res.solver_status == \
+            "optimal_inaccurate"
+    # the same solve with an R that is not a certificate is no verdict
+    monkeypatch.setattr(sdp_mod, "get_sdp", lambda dof, eps=None: _FakeSdp(
+        status="optimal_inaccurate", t=-0.104315763, R_m=-1.0943 * np.eye(2), R_s=1.0945 * np.eye(2)))
+    assert check_lmi(paper(), "sdp").status is LmiStatus.INACCURATE
 
 
 def test_cli_exit_1_when_no_verdict(monkeypatch, capsys):

@@ -39,7 +39,7 @@ class LmiStatus(enum.Enum):
     FEASIBLE = "feasible"          #: margin < −tolerance and the numpy certificate confirms it
     INFEASIBLE = "infeasible"      #: margin > tolerance (certified by the dual, or exact closed form)
     BOUNDARY = "boundary"          #: |margin| ≤ tolerance: not decidable at this accuracy
-    INACCURATE = "inaccurate"      #: solver returned optimal_inaccurate; no verdict
+    INACCURATE = "inaccurate"      #: solver returned optimal_inaccurate and no checked certificate settles it
     SOLVER_FAILED = "solver_failed"  #: solver error or status other than optimal; no verdict
     CHECK_FAILED = "check_failed"  #: the numpy check (or the other path) contradicts the solver; no verdict
 
@@ -220,8 +220,17 @@ def _sdp(inputs: LmiInputs) -> LmiResult:
     # the returned R really attains t (up to the solver's tolerance, relative to the size of Π)
     primal_ok = abs(max_eig - sol.t) <= SDP_TOL * (1.0 + abs(sol.t)) + 1e-9 * _norm(inputs, sol.R_m, sol.R_s)
     status = claim
+    proof = bool(verified and primal_ok)
     if sol.status == "optimal_inaccurate":
-        status, detail = LmiStatus.INACCURATE, "solver status optimal_inaccurate"
+        robust = claim is LmiStatus.INFEASIBLE or max_eig < -1e-9 * _norm(inputs, sol.R_m, sol.R_s)
+        if claim in (LmiStatus.FEASIBLE, LmiStatus.INFEASIBLE) and verified and robust:
+            # the certificate is checked with numpy and proves the verdict whatever the solver's accuracy
+            # (typically a large n): the verdict stands, its margin is the inaccurate solver's
+            detail = (f"solver status optimal_inaccurate; the verdict rests on the numpy-checked {kind} certificate; "
+                      "the margin is the solver's, inaccurate")
+            proof = True  # a proof of the verdict; the solver's t need not be attained by this R
+        else:
+            status, detail = LmiStatus.INACCURATE, "solver status optimal_inaccurate"
     elif claim is not LmiStatus.BOUNDARY and not (verified and primal_ok):
         status = LmiStatus.CHECK_FAILED
         detail = (f"numpy check does not confirm '{claim.value}': λ_max(Π(R)) = {max_eig:.6e}, "
@@ -229,7 +238,7 @@ def _sdp(inputs: LmiInputs) -> LmiResult:
     if status in (LmiStatus.CHECK_FAILED, LmiStatus.INACCURATE) and claim is not LmiStatus.FEASIBLE and (
             inputs.alpha_m <= 0.0 or inputs.alpha_s <= 0.0):
         return _elementary_infeasible(inputs, common, detail, margin=sol.t)
-    cert = Certificate(max_eig=max_eig, min_eig_R=min_r, verified=bool(verified and primal_ok), dual_bound=db,
+    cert = Certificate(max_eig=max_eig, min_eig_R=min_r, verified=proof, dual_bound=db,
                        basis=basis, kind=kind)
     return LmiResult(status=status, margin=sol.t, R_m=sol.R_m, R_s=sol.R_s, certificate=cert,
                      margin_sdp=sol.t, detail=detail, **common)
