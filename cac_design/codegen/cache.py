@@ -366,6 +366,17 @@ import atexit  # noqa: E402
 atexit.register(_cleanup_temp_dirs)
 
 
+def _trash_owner_alive(name: str) -> bool:
+    """Whether the process that named a ``.trash-*`` entry still runs (unknown: assumed alive)."""
+    from ..io import _pid_alive
+
+    parts = name.rsplit("-", 2)
+    try:
+        return _pid_alive(int(parts[-2]))
+    except (ValueError, IndexError):
+        return True
+
+
 def clean_stale(kind_dir: Path, older_than_s: float = 3600.0, prefixes: Iterable[str] = (".build-", ".trash-")) -> int:
     """Remove leftovers of killed builds; returns the count.
 
@@ -390,8 +401,8 @@ def clean_stale(kind_dir: Path, older_than_s: float = 3600.0, prefixes: Iterable
             continue
         if p.name.startswith(".build-"):
             stale = age > older_than_s or (age > 1.0 and owner_is_dead(p, ".build-"))
-        else:
-            stale = age > min(60.0, older_than_s)
+        else:  # .trash-{key}-{pid}-{ns}: its owner is the process that swapped the entry out
+            stale = age > min(60.0, older_than_s) or not _trash_owner_alive(p.name)
         if stale:
             _remove(p)
             n += 1
