@@ -96,9 +96,10 @@ RC: dict[str, object] = {
 
 
 #: the quick variant for previews (``cac-design simulate``'s PNGs): the same look, fixed margins instead of the
-#: constrained-layout solver (which measures every text several times: ~0.5 s for a run's seven figures) and a
-#: screen resolution
-QUICK_RC: dict[str, object] = {"figure.constrained_layout.use": False, "savefig.dpi": 110}
+#: constrained-layout solver (which measures every text several times: ~0.5 s for a run's seven figures), a
+#: screen resolution, and tick labels as plain text (mathtext parses each one: ~0.3 s for seven figures)
+QUICK_RC: dict[str, object] = {"figure.constrained_layout.use": False, "savefig.dpi": 110,
+                              "axes.formatter.use_mathtext": False}
 
 
 def _fixed_margins(fig) -> None:
@@ -119,6 +120,7 @@ def figure_style(quick: bool = False) -> Iterator[None]:
     timestamps are silenced while the context is open.
     """
     import logging
+    import warnings
 
     import matplotlib
 
@@ -128,7 +130,11 @@ def figure_style(quick: bool = False) -> Iterator[None]:
     ft.setLevel(logging.ERROR)
     try:
         # matplotlib's stubs type the keys as a Literal of its rcParams names; RC's are plain str
-        with matplotlib.rc_context({**RC, **(QUICK_RC if quick else {})}):  # type: ignore[dict-item]
+        rc = {**RC, **(QUICK_RC if quick else {})}
+        with matplotlib.rc_context(rc), warnings.catch_warnings():  # type: ignore[arg-type]
+            # quick previews print tick labels with an ASCII hyphen instead of mathtext's minus (a third of
+            # their drawing time); matplotlib warns that cmr10 then lacks the minus glyph, which is the point
+            warnings.filterwarnings("ignore", message="cmr10 font should ideally be used with mathtext")
             yield
     finally:
         ft.setLevel(level)
