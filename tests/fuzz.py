@@ -17,7 +17,7 @@ stderr captured) and checks the README's promises:
 
     python tests/fuzz.py --cases 10000          # prints, per class: cases, exit 0/1/2/3, failures
 
-(about an hour on the 2-core reference machine; ``--classes lmi,scenario`` restricts it).
+(about 9 minutes on the 2-core reference machine; ``--classes lmi,scenario`` restricts it).
 """
 
 from __future__ import annotations
@@ -688,7 +688,7 @@ def run_profile(cases: int, classes: list[str], seed: int | None, report: Callab
     root = Path(tempfile.mkdtemp(prefix="cac-fuzz-"))
     os.environ.setdefault("CAC_DESIGN_CACHE", str(root / "cache"))
     warm_cache()
-    per = max(1, cases // len(classes))
+    per = max(1, -(-cases // len(classes)))  # at least ``cases`` in all
     counts: dict[str, Counter] = {c: Counter() for c in classes}
     examples: list[str] = []
     t0 = time.perf_counter()
@@ -733,7 +733,7 @@ def _profile_case(name: str, per: int, seed: int | None, root: Path, counts: dic
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description="The long fuzz profile: counts per input class.")
-    ap.add_argument("--cases", type=int, default=10_000, help="cases in all (spread evenly over the classes)")
+    ap.add_argument("--cases", type=int, default=10_000, help="cases in all, at least (spread evenly over the classes)")
     ap.add_argument("--classes", default=",".join(CLASSES), help="comma-separated classes (default: all)")
     ap.add_argument("--seed", type=int, default=None, help="random cases (default: derandomized, reproducible)")
     ns = ap.parse_args(argv)
