@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
 import sys
 from pathlib import Path
@@ -50,24 +51,9 @@ def flag_for(ns, field: str) -> str | None:
     return None
 
 
-def _preload_matplotlib() -> None:
-    """Import matplotlib in the background while the run is set up and integrated (the engine releases the GIL)."""
-    import threading
-
-    def load():
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot  # noqa: F401
-
-    threading.Thread(target=load, daemon=True).start()
-
-
 def _simulate(args, sc, base, figures: bool):
     from ..sim import simulate
 
-    if figures or args.animate:
-        _preload_matplotlib()
     bar = None
     progress = None
     if sys.stderr.isatty():
@@ -126,11 +112,19 @@ def run(args) -> int:
             raise InputError("--duration" if args.duration is not None else "--fps",
                              args.duration if args.duration is not None else args.fps,
                              f"gives {frames:.3g} frames (limit {MAX_FRAMES})")
-    with OutputSet(args.out, names, args.force) as oset:  # refuse early, before computing
+    workers = None
+    if figures:  # forked before any lock or file is open: they import matplotlib while the run computes, then draw
+        from ..reporting.figure_workers import FigureWorkers
+
+        workers = FigureWorkers()
+    with contextlib.ExitStack() as stack:
+        if workers is not None:
+            stack.callback(workers.close)
+        oset = stack.enter_context(OutputSet(args.out, names, args.force))  # refuse early, before computing
         res = _simulate(args, sc, base, figures)
 
         def write(d: Path) -> None:
-            write_files(res, d, figures=figures)
+            write_files(res, d, figures=figures, draw=workers.draw if workers is not None else None)
             if args.animate:
                 from ..reporting.animation import animate
 

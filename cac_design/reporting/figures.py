@@ -8,6 +8,7 @@ master's colour, slave dashed in the slave's, units on every axis (:mod:`.style`
 
 from __future__ import annotations
 
+from collections.abc import Collection
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +18,8 @@ from .style import COLORS, LINESTYLES, PARAMETER_COLORS, axis_label, figure_styl
 
 FIGURE_NAMES = ("joints.png", "endeffector.png", "theta_m.png", "theta_s.png", "forces.png", "delays.png",
                 "excitation.png")
+#: the figures by stem, in the order :func:`make_figures` draws them
+FIGURE_STEMS = tuple(n.rsplit(".", 1)[0] for n in FIGURE_NAMES)
 
 _T_LABEL = axis_label("$t$", "s")
 
@@ -97,12 +100,18 @@ def _grid(n: int, width: str = "page"):
     return fig, flat[:n]
 
 
-def make_figures(result, out: Path, *, formats: tuple[str, ...] = ("png",), quick: bool = False) -> list[Path]:
+def make_figures(result, out: Path, *, formats: tuple[str, ...] = ("png",), quick: bool = False,
+                 only: Collection[str] | None = None) -> list[Path]:
     """Write the figures of ``result`` into ``out`` (``FIGURE_NAMES``; ``formats`` png and/or pdf).
 
     ``quick``: previews (fixed margins, screen resolution; see :data:`~.style.QUICK_RC`), as ``cac-design
-    simulate`` writes them; documents use the full style.
+    simulate`` writes them; documents use the full style.  ``only``: the figures to draw, by stem
+    (``"joints"``, ``"theta_m"`` …; default all), in their usual order.
     """
+    want = set(FIGURE_STEMS if only is None else only)
+    unknown = want - set(FIGURE_STEMS)
+    if unknown:
+        raise ValueError(f"unknown figures {sorted(unknown)} (known: {', '.join(FIGURE_STEMS)})")
     from .animation import run_title
     from .kinematics import link_positions_function
     from .prose import to_mathtext
@@ -116,58 +125,66 @@ def make_figures(result, out: Path, *, formats: tuple[str, ...] = ("png",), quic
     n = qm.shape[1]
     written: list[Path] = []
     with figure_style(quick=quick):
-        fig, axes = _grid(n)
-        plot_joints(axes, t, qm, qs)
-        fig.suptitle(title)
-        written += save_figure(fig, out / "joints", formats)
+        if "joints" in want:
+            fig, axes = _grid(n)
+            plot_joints(axes, t, qm, qs)
+            fig.suptitle(title)
+            written += save_figure(fig, out / "joints", formats)
 
-        env = sc.get("environment", {})
-        wall = ({"x": 0, "y": 1, "z": 2}[env.get("axis", "y")], float(env["position"])) if env.get("kind") == "wall" else None
-        pm: np.ndarray | None  # tip positions of master and slave, both or neither
-        ps: np.ndarray | None
-        try:
-            pm = link_positions_function(sc.get("master", "paper-master"))(qm)[:, :, -1]
-            ps = link_positions_function(sc.get("slave", "paper-slave"))(qs)[:, :, -1]
-        except Exception:  # a robot without planar link lengths: no end-effector figure from joint data
-            pm = ps = None
-        fig, axes = new_figure("page", ncols=2)
-        if pm is not None and ps is not None:
-            plot_endeffector(list(axes[0]), t, pm, ps, wall=wall)
-        fig.suptitle(title)
-        written += save_figure(fig, out / "endeffector", formats)
+        if "endeffector" in want:
+            env = sc.get("environment", {})
+            wall = (({"x": 0, "y": 1, "z": 2}[env.get("axis", "y")], float(env["position"]))
+                    if env.get("kind") == "wall" else None)
+            pm: np.ndarray | None  # tip positions of master and slave, both or neither
+            ps: np.ndarray | None
+            try:
+                pm = link_positions_function(sc.get("master", "paper-master"))(qm)[:, :, -1]
+                ps = link_positions_function(sc.get("slave", "paper-slave"))(qs)[:, :, -1]
+            except Exception:  # a robot without planar link lengths: no end-effector figure from joint data
+                pm = ps = None
+            fig, axes = new_figure("page", ncols=2)
+            if pm is not None and ps is not None:
+                plot_endeffector(list(axes[0]), t, pm, ps, wall=wall)
+            fig.suptitle(title)
+            written += save_figure(fig, out / "endeffector", formats)
 
         for tag, key in (("m", "master"), ("s", "slave")):
+            if f"theta_{tag}" not in want:
+                continue
             th = result.columns_like(f"th{tag}")
             fig, axes = new_figure("column")
             plot_estimates(axes[0, 0], t, th, s["models"][key]["theta"], side=tag)
             axes[0, 0].set_title(f"{key}: estimates relative to the true parameters", fontsize=8)
             written += save_figure(fig, out / f"theta_{tag}", formats)
 
-        fig, axes = new_figure("page", ncols=2)
-        for ax, pre, who in zip(axes[0], ("Fm", "Fs"), ("master: $J_m^T F_h$", "slave: $J_s^T F_e$")):
-            F = result.columns_like(pre)
-            for j in range(F.shape[1]):
-                ax.plot(t, F[:, j], color=PARAMETER_COLORS[j % len(PARAMETER_COLORS)],
-                        label=f"${column_symbol(f'{pre}{j + 1}')[0]}$")
-            ax.set_ylabel(axis_label("external torque", "N m"))
-            ax.set_xlabel(_T_LABEL)
-            ax.set_title(who, fontsize=8)
-            ax.legend(loc="best")
-        written += save_figure(fig, out / "forces", formats)
+        if "forces" in want:
+            fig, axes = new_figure("page", ncols=2)
+            for ax, pre, who in zip(axes[0], ("Fm", "Fs"), ("master: $J_m^T F_h$", "slave: $J_s^T F_e$")):
+                F = result.columns_like(pre)
+                for j in range(F.shape[1]):
+                    ax.plot(t, F[:, j], color=PARAMETER_COLORS[j % len(PARAMETER_COLORS)],
+                            label=f"${column_symbol(f'{pre}{j + 1}')[0]}$")
+                ax.set_ylabel(axis_label("external torque", "N m"))
+                ax.set_xlabel(_T_LABEL)
+                ax.set_title(who, fontsize=8)
+                ax.legend(loc="best")
+            written += save_figure(fig, out / "forces", formats)
 
-        fig, axes = new_figure("column")
-        plot_delays(axes[0, 0], t, result.column("Tm"), result.column("Ts"))
-        written += save_figure(fig, out / "delays", formats)
+        if "delays" in want:
+            fig, axes = new_figure("column")
+            plot_delays(axes[0, 0], t, result.column("Tm"), result.column("Ts"))
+            written += save_figure(fig, out / "delays", formats)
 
-        fig, axes = new_figure("column")
-        ax = axes[0, 0]
-        if "lminPm" in result.columns:
-            curves = [(result.column(f"lminP{tag}"), f"{who}", COLORS[who], LINESTYLES[who])
-                      for tag, who in (("m", "master"), ("s", "slave"))]
-            kappa = sc.get("cac", {}).get("master", {}).get("kappa0")
-            plot_excitation(ax, t, curves, floor=kappa)
-        else:
-            ax.text(0.5, 0.5, "no P (baseline controller)", ha="center", transform=ax.transAxes)
-            ax.set_xlabel(_T_LABEL)
-        written += save_figure(fig, out / "excitation", formats)
+        if "excitation" in want:
+            fig, axes = new_figure("column")
+            ax = axes[0, 0]
+            if "lminPm" in result.columns:
+                curves = [(result.column(f"lminP{tag}"), f"{who}", COLORS[who], LINESTYLES[who])
+                          for tag, who in (("m", "master"), ("s", "slave"))]
+                kappa = sc.get("cac", {}).get("master", {}).get("kappa0")
+                plot_excitation(ax, t, curves, floor=kappa)
+            else:
+                ax.text(0.5, 0.5, "no P (baseline controller)", ha="center", transform=ax.transAxes)
+                ax.set_xlabel(_T_LABEL)
+            written += save_figure(fig, out / "excitation", formats)
     return written

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import io
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -32,8 +34,13 @@ def write_outputs(result, out_dir, force: bool = False, *, figures: bool = True)
     return write_output_set(out_dir, output_names(figures), force, lambda d: write_files(result, d, figures=figures))
 
 
-def write_files(result, out: Path, *, figures: bool = True) -> list[Path]:
-    """Write the run's files into the (staging) directory ``out``, without any collision check."""
+def write_files(result, out: Path, *, figures: bool = True,
+                draw: Callable[[Any, Path], list[Path]] | None = None) -> list[Path]:
+    """Write the run's files into the (staging) directory ``out``, without any collision check.
+
+    ``draw(result, out)`` draws the preview figures (default: ``make_figures(..., quick=True)`` in this
+    process; ``cac-design simulate`` passes :meth:`~cac_design.reporting.figure_workers.FigureWorkers.draw`).
+    """
     out = Path(out)
 
     def npz() -> bytes:
@@ -51,7 +58,10 @@ def write_files(result, out: Path, *, figures: bool = True) -> list[Path]:
     summ = result.summary
     written.append(atomic_write_json(out / "summary.json", summ.to_dict() if hasattr(summ, "to_dict") else summ))
     if figures:
-        from ..reporting.figures import make_figures
+        if draw is None:
+            from ..reporting.figures import make_figures
 
-        written += make_figures(result, out, quick=True)
+            written += make_figures(result, out, quick=True)
+        else:
+            written += draw(result, out)
     return written

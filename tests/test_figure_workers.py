@@ -1,0 +1,144 @@
+"""Preview figures drawn by forked workers are the files make_figures writes, whatever goes wrong."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+
+import pytest
+
+import cac_design as cd
+from cac_design.reporting import figure_workers as fw
+from cac_design.reporting.figures import FIGURE_NAMES, FIGURE_STEMS, make_figures
+
+pytestmark = pytest.mark.skipif(not hasattr(os, "fork") or not os.path.isdir("/proc"), reason="needs os.fork and /proc")
+
+
+@pytest.fixture(scope="module")
+def run():
+    return cd.simulate(cd.scenario("B", horizon=3.0))
+
+
+@pytest.fixture(scope="module")
+def serial(run, tmp_path_factory):
+    d = tmp_path_factory.mktemp("serial")
+    make_figures(run, d, quick=True)
+    return {n: (d / n).read_bytes() for n in FIGURE_NAMES}
+
+
+def _files(d):
+    return {n: (d / n).read_bytes() for n in FIGURE_NAMES}
+
+
+def _children():
+    """PIDs whose parent is this process (zombies included: an unreaped worker counts)."""
+    me, kids = os.getpid(), set()
+    for d in os.listdir("/proc"):
+        if d.isdigit():
+            try:
+                with open(f"/proc/{d}/stat") as f:
+                    fields = f.read().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == me:
+                kids.add(int(d))
+    return kids
+
+
+def test_shares_cover_every_figure_once():
+    for n in range(1, len(FIGURE_STEMS) + 1):
+        shares = fw.split(FIGURE_STEMS, n)
+        flat = [s for sh in shares for s in sh]
+        assert sorted(flat) == sorted(FIGURE_STEMS) and len(shares) == n
+        assert all(sh == sorted(sh, key=FIGURE_STEMS.index) for sh in shares)
+
+
+@pytest.mark.parametrize("n", [0, 1, 2, 3])
+def test_workers_write_the_serial_files(run, serial, tmp_path, n):
+    before = _children()
+    with fw.FigureWorkers(n) as w:
+        assert len(w.workers) == (n if fw.can_fork() else 0)
+        paths = w.draw(run, tmp_path)
+        assert w.drawn_here == ([] if w.workers else list(FIGURE_STEMS))
+    assert [p.name for p in paths] == list(FIGURE_NAMES)
+    assert _files(tmp_path) == serial
+    assert _children() <= before  # every worker reaped
+    assert not [p for p in tmp_path.iterdir() if p.name not in FIGURE_NAMES]  # no temporary files left
+
+
+def test_a_dead_worker_is_replaced_by_drawing_here(run, serial, tmp_path):
+    with fw.FigureWorkers(2) as w:
+        if not w.workers:
+            pytest.skip("no workers here (one CPU, or other threads in this process)")
+        os.kill(w.workers[0][0], signal.SIGKILL)
+        os.waitpid(w.workers[0][0], 0)
+        w.draw(run, tmp_path)
+        assert w.drawn_here == fw.split(FIGURE_STEMS, 2)[0]  # the dead worker's share, and only it
+    assert _files(tmp_path) == serial
+
+
+def test_a_failing_worker_is_replaced_by_drawing_here(run, serial, tmp_path, monkeypatch):
+    import cac_design.reporting.figures as figs
+
+    parent = os.getpid()
+    real = figs.make_figures
+
+    def broken_in_children(*a, **k):
+        if os.getpid() != parent:
+            raise RuntimeError("no figures here")
+        return real(*a, **k)
+
+    monkeypatch.setattr(figs, "make_figures", broken_in_children)  # inherited by the forked workers
+    with fw.FigureWorkers(2) as w:
+        if not w.workers:
+            pytest.skip("no workers here (one CPU, or other threads in this process)")
+        w.draw(run, tmp_path)
+        assert w.drawn_here == list(FIGURE_STEMS)  # every worker reported its error: all drawn here
+    assert _files(tmp_path) == serial
+
+
+def test_no_fork_while_another_thread_runs():
+    import threading
+
+    stop = threading.Event()
+    t = threading.Thread(target=stop.wait)
+    t.start()
+    try:
+        assert not fw.can_fork()
+        with fw.FigureWorkers(2) as w:
+            assert w.workers == []
+    finally:
+        stop.set()
+        t.join()
+
+
+def test_idle_workers_are_stopped_at_once():
+    import time
+
+    before = _children()
+    t0 = time.monotonic()
+    with fw.FigureWorkers(2):
+        pass
+    assert time.monotonic() - t0 < 1.0 and _children() <= before
+
+
+def test_the_command_writes_the_same_figures_with_and_without_workers(tmp_path):
+    exe = [sys.executable, "-m", "cac_design.cli", "simulate", "--scenario", "A", "--rtol", "1e-4"]
+    sets = {}
+    for n in ("0", "2"):
+        out = tmp_path / f"w{n}"
+        p = subprocess.run(exe + ["--out", str(out)], capture_output=True, text=True, timeout=300,
+                           env={**os.environ, fw.WORKERS_ENV: n})
+        assert p.returncode == 0, p.stderr
+        assert p.stderr.strip() == "" or "Building" in p.stderr or "built" in p.stderr, p.stderr
+        sets[n] = _files(out)
+    assert sets["0"] == sets["2"]
+
+
+def test_the_module_example_runs():
+    import doctest
+
+    res = doctest.testmod(fw, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    assert res.attempted > 0 and res.failed == 0
