@@ -200,6 +200,8 @@ def test_bad_variations_name_their_field(scenario):
              (lambda: ForceVariation(kind="chirp"), "force.kind"),
              (lambda: DelayVariation(kind="recorded"), "delays.traces"),
              (lambda: parse_grid("k=1:2"), "grid"),
+             (lambda: parse_grid("k=" + ",".join(["1"] * 1_000_001)), "grid"),  # a list beyond MAX_AXIS_POINTS
+             (lambda: parse_grid("k=1:2:x"), "grid"),
              (lambda: BatchSpec(scenario=cd.scenario("A", controller="baseline"), gains=(parse_grid("mu0=1,2"),)),
               "grid"),
              (lambda: make_plan(BatchSpec(scenario=scenario, delays=DelayVariation(kind="recorded",

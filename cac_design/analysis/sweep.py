@@ -28,14 +28,51 @@ POINT_COLUMNS = ("h_m", "h_s", "d_m", "d_s", "lam_m", "lam_s", "k_m", "k_s", "rh
 MAX_POINTS = MAX_SWEEP_POINTS  # the former name
 
 
-def _parse_float(spec: str, tok: str) -> float:
+def _parse_float(spec: str, tok: str, field: str = "sweep") -> float:
     try:
         v = float(tok)
     except ValueError:
-        raise InputError("sweep", spec, f"{tok!r} is not a number") from None
+        raise InputError(field, spec, f"{tok!r} is not a number") from None
     if not math.isfinite(v):
-        raise InputError("sweep", spec, f"{tok!r} is not finite")
+        raise InputError(field, spec, f"{tok!r} is not finite")
     return v
+
+
+def parse_values(grid: str, spec: str, field: str = "sweep") -> np.ndarray:
+    """The values of an axis: ``start:stop:num`` (inclusive linspace) or ``v1,v2,...``; never eval.
+
+    ``spec`` (the whole ``NAME=...`` text) and ``field`` go into the :class:`InputError`; the count is checked
+    against :data:`~cac_design.limits.MAX_AXIS_POINTS` before anything of that size is allocated.  Shared by
+    LMI sweep axes (:func:`parse_axis`) and gain grids (:func:`cac_design.study.spec.parse_grid`).
+
+    Examples
+    --------
+    >>> parse_values("0.25:1.0:4", "hm=0.25:1.0:4").tolist(), parse_values(" 1, 2 ", "k=1,2").tolist()
+    ([0.25, 0.5, 0.75, 1.0], [1.0, 2.0])
+    """
+    grid = grid.strip()
+    if ":" in grid:
+        parts = grid.split(":")
+        if len(parts) != 3:
+            raise InputError(field, spec, "a range is start:stop:num")
+        start, stop = _parse_float(spec, parts[0], field), _parse_float(spec, parts[1], field)
+        num_text = parts[2].strip()
+        if not num_text.isdigit() or len(num_text) > 12:
+            if len(num_text) > 12 and num_text.isdigit():
+                raise InputError(field, spec, f"num is beyond the limit of {MAX_AXIS_POINTS} values per axis")
+            raise InputError(field, spec, f"num {parts[2]!r} is not an integer")
+        num = int(num_text)
+        if num < 1:
+            raise InputError(field, spec, "num must be >= 1")
+        if num > MAX_AXIS_POINTS:  # before anything of that size is allocated
+            raise InputError(field, spec, f"num {num} is beyond the limit of {MAX_AXIS_POINTS} values per axis")
+        return np.linspace(start, stop, num)
+    toks = [t for t in grid.split(",") if t.strip()]
+    if not toks:
+        raise InputError(field, spec, "no values")
+    if len(toks) > MAX_AXIS_POINTS:
+        raise InputError(field, spec, f"{len(toks)} values are beyond the limit of {MAX_AXIS_POINTS} per axis")
+    return np.array([_parse_float(spec, t.strip(), field) for t in toks])
 
 
 def parse_axis(spec: str) -> tuple[str, np.ndarray]:
@@ -59,30 +96,7 @@ def parse_axis(spec: str) -> tuple[str, np.ndarray]:
     if not sep or name not in AXES:
         raise InputError("sweep", spec,
                          f"expected NAME=start:stop:num or NAME=v1,v2,... with NAME in {', '.join(AXES)}")
-    grid = grid.strip()
-    if ":" in grid:
-        parts = grid.split(":")
-        if len(parts) != 3:
-            raise InputError("sweep", spec, "a range is start:stop:num")
-        start, stop = _parse_float(spec, parts[0]), _parse_float(spec, parts[1])
-        num_text = parts[2].strip()
-        if not num_text.isdigit() or len(num_text) > 12:
-            if len(num_text) > 12 and num_text.isdigit():
-                raise InputError("sweep", spec, f"num is beyond the limit of {MAX_AXIS_POINTS} values per axis")
-            raise InputError("sweep", spec, f"num {parts[2]!r} is not an integer")
-        num = int(num_text)
-        if num < 1:
-            raise InputError("sweep", spec, "num must be >= 1")
-        if num > MAX_AXIS_POINTS:  # before anything of that size is allocated
-            raise InputError("sweep", spec, f"num {num} is beyond the limit of {MAX_AXIS_POINTS} values per axis")
-        values = np.linspace(start, stop, num)
-    else:
-        toks = [t for t in grid.split(",") if t.strip()]
-        if not toks:
-            raise InputError("sweep", spec, "no values")
-        if len(toks) > MAX_AXIS_POINTS:
-            raise InputError("sweep", spec, f"{len(toks)} values are beyond the limit of {MAX_AXIS_POINTS} per axis")
-        values = np.array([_parse_float(spec, t.strip()) for t in toks])
+    values = parse_values(grid, spec)
     return name, values
 
 

@@ -221,37 +221,9 @@ def parse_grid(spec: str) -> tuple[str, tuple[float, ...]]:
     if not sep or name not in GAIN_AXES:
         raise InputError("grid", spec, f"expected NAME=start:stop:num or NAME=v1,v2,... with NAME in "
                          f"{', '.join(GAIN_AXES)}")
-    grid = grid.strip()
+    from ..analysis.sweep import parse_values
 
-    def num(tok: str) -> float:
-        try:
-            v = float(tok)
-        except ValueError:
-            raise InputError("grid", spec, f"{tok!r} is not a number") from None
-        if not math.isfinite(v):
-            raise InputError("grid", spec, f"{tok!r} is not finite")
-        return v
-
-    if ":" in grid:
-        parts = grid.split(":")
-        if len(parts) != 3:
-            raise InputError("grid", spec, "a range is start:stop:num")
-        from ..limits import MAX_AXIS_POINTS
-
-        text = parts[2].strip()
-        if not text.isdigit():
-            raise InputError("grid", spec, f"num {parts[2]!r} is not an integer")
-        count = int(text) if len(text) <= 12 else MAX_AXIS_POINTS + 1
-        if count < 1:
-            raise InputError("grid", spec, "num must be >= 1")
-        if count > MAX_AXIS_POINTS:  # before anything of that size is allocated
-            raise InputError("grid", spec, f"num is beyond the limit of {MAX_AXIS_POINTS} values per axis")
-        values = tuple(float(x) for x in np.linspace(num(parts[0]), num(parts[1]), count))
-    else:
-        toks = [t.strip() for t in grid.split(",") if t.strip()]
-        if not toks:
-            raise InputError("grid", spec, "no values")
-        values = tuple(num(t) for t in toks)
+    values = tuple(float(x) for x in parse_values(grid, spec, "grid"))
     return name, values
 
 
