@@ -534,11 +534,13 @@ def test_a_cache_root_that_is_not_a_directory(work, tmp_path, where):
 
 
 def test_trash_of_a_dead_process_goes_at_once_and_a_live_ones_stays(tmp_path):
-    """A swapped-out entry (``.trash-{key}-{pid}-{ns}``) whose process is gone is removed by the next clean-up."""
+    """A swapped-out entry (``.trash-{key}-{host}-{pid}-{ns}``) whose process is gone is removed by the next clean-up."""
     p = subprocess.Popen([sys.executable, "-c", "pass"])
     p.wait()
-    dead = tmp_path / f".trash-abc-{p.pid}-1"
-    live = tmp_path / f".trash-abc-{os.getpid()}-2"
+    from cac_design.io import host_tag
+
+    dead = tmp_path / f".trash-abc-{host_tag()}-{p.pid}-1"
+    live = tmp_path / f".trash-abc-{host_tag()}-{os.getpid()}-2"
     for d in (dead, live):
         d.mkdir()
         (d / "lib.so").write_bytes(b"x")

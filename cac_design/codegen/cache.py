@@ -266,7 +266,10 @@ def commit(tmp: Path, kind: str, key: str, *, cached: bool, cache_dir: str | os.
         if not replace and verify(final, key=key):
             shutil.rmtree(tmp, ignore_errors=True)
             return final
-        trash = final.parent / f".trash-{key}-{os.getpid()}-{time.monotonic_ns()}"
+        from ..io import host_tag
+
+        # named like a build directory (PREFIX-KEY-HOST-PID-…), so that io.owner_is_dead can ask for its owner
+        trash = final.parent / f".trash-{key}-{host_tag()}-{os.getpid()}-{time.monotonic_ns()}"
         try:
             os.rename(final, trash)  # never rewritten in place: a process that mapped its library keeps it
         except OSError:
@@ -366,17 +369,6 @@ import atexit  # noqa: E402
 atexit.register(_cleanup_temp_dirs)
 
 
-def _trash_owner_alive(name: str) -> bool:
-    """Whether the process that named a ``.trash-*`` entry still runs (unknown: assumed alive)."""
-    from ..io import _pid_alive
-
-    parts = name.rsplit("-", 2)
-    try:
-        return _pid_alive(int(parts[-2]))
-    except (ValueError, IndexError):
-        return True
-
-
 def clean_stale(kind_dir: Path, older_than_s: float = 3600.0, prefixes: Iterable[str] = (".build-", ".trash-")) -> int:
     """Remove leftovers of killed builds; returns the count.
 
@@ -401,8 +393,8 @@ def clean_stale(kind_dir: Path, older_than_s: float = 3600.0, prefixes: Iterable
             continue
         if p.name.startswith(".build-"):
             stale = age > older_than_s or (age > 1.0 and owner_is_dead(p, ".build-"))
-        else:  # .trash-{key}-{pid}-{ns}: its owner is the process that swapped the entry out
-            stale = age > min(60.0, older_than_s) or not _trash_owner_alive(p.name)
+        else:  # its owner is the process that swapped the entry out
+            stale = age > min(60.0, older_than_s) or owner_is_dead(p, ".trash-")
         if stale:
             _remove(p)
             n += 1
