@@ -23,8 +23,8 @@ import dataclasses
 import os
 import pickle
 import signal
-import struct
 import sys
+from multiprocessing.connection import Connection, Pipe
 from pathlib import Path
 
 from .figures import FIGURE_NAMES, FIGURE_STEMS
@@ -40,35 +40,7 @@ TIMEOUT_S = 120.0
 CLOSE_GRACE_S = 2.0
 
 
-def _send(fd: int, obj: object) -> None:
-    data = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
-    view = memoryview(struct.pack("<Q", len(data)) + data)
-    while view:
-        n = os.write(fd, view)
-        view = view[n:]
-
-
-def _recv(fd: int, timeout: float | None = None) -> object:
-    """One message from ``fd``; EOFError when the writer closed it or ``timeout`` passed."""
-    import select
-
-    def exactly(n: int) -> bytes:
-        chunks, got = [], 0
-        while got < n:
-            if timeout is not None and not select.select([fd], [], [], timeout)[0]:
-                raise EOFError("timed out")
-            b = os.read(fd, min(n - got, 1 << 20))
-            if not b:
-                raise EOFError("closed")
-            chunks.append(b)
-            got += len(b)
-        return b"".join(chunks)
-
-    (size,) = struct.unpack("<Q", exactly(8))
-    return pickle.loads(exactly(size))
-
-
-def _worker(jobs: int, replies: int) -> None:  # pragma: no cover - runs in the forked child
+def _worker(jobs: Connection, replies: Connection) -> None:  # pragma: no cover - runs in the forked child
     """The child: import and warm matplotlib, then draw one job; never returns."""
     code = 0
     try:
@@ -86,13 +58,13 @@ def _worker(jobs: int, replies: int) -> None:  # pragma: no cover - runs in the 
             import matplotlib.pyplot as plt
 
             plt.close(fig)
-        job = _recv(jobs)
+        job = jobs.recv()
         try:
             assert isinstance(job, tuple) and len(job) == 3  # (light SimResult, out, stems) from draw()
             paths = make_figures(job[0], Path(job[1]), quick=True, only=job[2])
-            _send(replies, ("ok", [str(p) for p in paths]))
+            replies.send(("ok", [str(p) for p in paths]))
         except BaseException as exc:  # reported, then drawn by the parent
-            _send(replies, ("error", f"{type(exc).__name__}: {exc}"))
+            replies.send(("error", f"{type(exc).__name__}: {exc}"))
     except BaseException:  # EOF (the parent is done or gone), Ctrl-C, anything else
         code = 1
     finally:
@@ -141,7 +113,7 @@ class FigureWorkers:
                 n = 2
         if not can_fork():
             n = 0
-        self.workers: list[tuple[int, int, int]] = []  # (pid, job fd, reply fd)
+        self.workers: list[tuple[int, Connection, Connection]] = []  # (pid, jobs to it, its replies)
         self.used = False
         #: the figures the last :meth:`draw` drew in this process (all of them without workers)
         self.drawn_here: list[str] = []
@@ -149,27 +121,26 @@ class FigureWorkers:
             self._fork()
 
     def _fork(self) -> None:
-        jr, jw = os.pipe()
-        rr, rw = os.pipe()
+        job_r, job_w = Pipe(duplex=False)
+        reply_r, reply_w = Pipe(duplex=False)
         sys.stdout.flush()
         sys.stderr.flush()
         try:
             pid = os.fork()
         except OSError:
-            for fd in (jr, jw, rr, rw):
-                os.close(fd)
+            for c in (job_r, job_w, reply_r, reply_w):
+                c.close()
             return
         if pid == 0:  # pragma: no cover - the child
-            os.close(jw)
-            os.close(rr)
+            job_w.close()
+            reply_r.close()
             for _pid, j, r in self.workers:  # the siblings' pipes are not ours
-                for fd in (j, r):
-                    with contextlib.suppress(OSError):
-                        os.close(fd)
-            _worker(jr, rw)
-        os.close(jr)
-        os.close(rw)
-        self.workers.append((pid, jw, rr))
+                j.close()
+                r.close()
+            _worker(job_r, reply_w)
+        job_r.close()
+        reply_w.close()
+        self.workers.append((pid, job_w, reply_r))
 
     def draw(self, result, out: Path) -> list[Path]:
         """Draw the preview figures of ``result`` into ``out`` (as ``make_figures(..., quick=True)``); the paths
@@ -183,17 +154,17 @@ class FigureWorkers:
         self.used = True
         light = dataclasses.replace(result, states=None, history=None, loop_meta={}, slices={})
         shares = split(FIGURE_STEMS, len(self.workers))
-        sent: list[tuple[tuple[int, int, int], list[str]]] = []
+        sent: list[tuple[tuple[int, Connection, Connection], list[str]]] = []
         left: list[str] = []
         for w, share in zip(self.workers, shares):
             try:
-                _send(w[1], (light, str(out), share))
+                w[1].send((light, str(out), share))
                 sent.append((w, share))
             except OSError:  # the worker is gone
                 left += share
         for w, share in sent:
             try:
-                msg = _recv(w[2], timeout=TIMEOUT_S)
+                msg = w[2].recv() if w[2].poll(TIMEOUT_S) else None
                 ok = (isinstance(msg, tuple) and msg[0] == "ok"
                       and all((out / f"{s}.png").is_file() for s in share))
             except (EOFError, OSError, pickle.UnpicklingError, ValueError):
@@ -210,9 +181,8 @@ class FigureWorkers:
     def close(self) -> None:
         """Close the pipes and reap every worker (one that never got a job is killed: it holds nothing)."""
         for _pid, j, r in self.workers:
-            for fd in (j, r):
-                with contextlib.suppress(OSError):
-                    os.close(fd)
+            j.close()
+            r.close()
         import time
 
         # workers that never got a job hold nothing (they only import): stopped at once, so that a refused or
