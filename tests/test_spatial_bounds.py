@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 import sys
 from pathlib import Path
@@ -15,8 +16,19 @@ from cac_design.spec.urdf import spec_from_urdf_text
 from cac_design.symbolic.certify import certify, inertia_bounds
 from cac_design.symbolic.intervals import INTERVAL_OPS, Interval
 from cac_design.symbolic.model import derive
-from cac_design.symbolic.spatial_bounds import coriolis_bound, eigenvalue_bound, kinetic_energy_ceiling
+from cac_design.symbolic.spatial_bounds import (
+    _box_test,
+    _c_boxes,
+    _christoffel_from,
+    _Evaluator,
+    _Layout,
+    _tight_at,
+    coriolis_bound,
+    eigenvalue_bound,
+    kinetic_energy_ceiling,
+)
 from cac_design.symbolic.spatial_certify import certify_spatial
+from cac_design.symbolic.trig_poly import TrigPolyM
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from golden_robots import ROBOTS  # noqa: E402
@@ -111,3 +123,83 @@ def test_builtin_certification_reports_what_it_proves():
     cert = certify(derive("scara"))
     assert cert.all_hold and cert.rho_min.guaranteed and cert.rho_max.guaranteed
     assert load_robot("scara").dof == 4
+
+
+def _box_samples(model, lo, hi, per, seed):
+    rng = np.random.default_rng(seed)
+    out = []
+    for a, b in zip(lo, hi):
+        pts = rng.uniform(a, b, (per, len(a)))
+        corners = np.array([[(b if bit else a)[i] for i, bit in enumerate(bits)]
+                            for bits in itertools.product((0, 1), repeat=len(a))])[: per // 2]
+        out.append(np.concatenate([pts, corners]))
+    return np.array(out)
+
+
+@pytest.mark.parametrize("robot", ["so101", "scara"])
+@pytest.mark.parametrize("side", ["min", "max"])
+def test_a_box_certificate_is_never_contradicted_by_a_state_in_the_box(robot, side):
+    # the independent check of the proof: boxes of many widths, targets on both sides of the
+    # sampled extreme; a pass claims lambda(M(q)) beyond t for every q in the box
+    model = derive(robot)
+    tp = TrigPolyM(model)
+    lay = _Layout(tp)
+    ev = _Evaluator(model)
+    rng = np.random.default_rng(21)
+    R = model.joint_ranges()
+    C = rng.uniform(R[:, 0], R[:, 1], (120, model.dof))
+    W = rng.choice([0.02, 0.1, 0.3, 0.6], (120, 1)) * np.ones((1, model.dof))
+    lo, hi = np.maximum(C - W, R[:, 0]), np.minimum(C + W, R[:, 1])
+    S = _box_samples(model, lo, hi, 48, 22)
+    lam = np.linalg.eigvalsh(ev.point(S.reshape(-1, model.dof))).reshape(S.shape[0], S.shape[1], -1)
+    ext = lam[:, :, 0].min(axis=1) if side == "min" else lam[:, :, -1].max(axis=1)
+    passed_below = 0
+    for f in (0.9, 0.99, 1.0005, 1.05):
+        t = ext * f if side == "min" else ext / f
+        ok, _ = _box_test(tp, lay, lo, hi, t, side)
+        if f > 1:
+            assert not ok.any(), f"a box passed at a target beyond a value attained in it ({f})"
+        else:
+            passed_below += int(ok.sum())
+    assert passed_below > 20  # and the test is not vacuous: most narrow boxes pass
+
+
+def test_coriolis_box_bounds_hold_at_states_in_the_box():
+    model = derive("so101")
+    gp = TrigPolyM(model).christoffel()
+    lay = _Layout(gp, "split")
+    rng = np.random.default_rng(31)
+    R = model.joint_ranges()
+    C = rng.uniform(R[:, 0], R[:, 1], (40, model.dof))
+    W = rng.choice([0.05, 0.2, 0.5], (40, 1)) * np.ones((1, model.dof))
+    lo, hi = np.maximum(C - W, R[:, 0]), np.minimum(C + W, R[:, 1])
+    bound, centre, _ = _c_boxes(gp, lay, lo, hi)
+    S = _box_samples(model, lo, hi, 24, 32)
+    Dm, Dr = _Evaluator(model).derivatives(S.reshape(-1, model.dof), S.reshape(-1, model.dof))
+    tight = _tight_at(_christoffel_from(Dm, Dr)[0], rng).reshape(S.shape[0], -1).max(axis=1)
+    assert np.all(tight <= bound) and np.all(centre <= bound)
+    assert np.median(tight / bound) > 0.5  # not vacuous
+
+
+@pytest.mark.slow
+def test_so101_bounds_are_guaranteed_tight_and_hold():
+    model = derive("so101")
+    lo, hi, c = eigenvalue_bound(model, "min"), eigenvalue_bound(model, "max"), coriolis_bound(model)
+    assert lo.guaranteed and hi.guaranteed and c.guaranteed
+    assert min(lo.tightness, hi.tightness, c.tightness) >= 0.8
+    ev = _sampled(model, 3000)
+    assert lo.value <= ev[:, 0].min() and ev[:, -1].max() <= hi.value
+
+
+def test_planar_four_link_rho_min_uses_the_spatial_bound():
+    model = derive(RobotSpec(name="arm4", links=tuple(LinkSpec(length=0.4 - 0.05 * k, mass=1.2 - 0.15 * k, com=0.15,
+                                                                inertia=0.01) for k in range(4))))
+    lo, _ = inertia_bounds(model)
+    assert lo.guaranteed and lo.value >= 0.9 * lo.attained
+    assert lo.value <= _sampled_planar(model).min()
+
+
+def _sampled_planar(model, N=300):
+    Q = np.random.default_rng(3).uniform(-np.pi, np.pi, (N, model.dof))
+    return np.array([np.linalg.eigvalsh(np.array(model.numeric(model.M).subs(dict(zip(model.q, q))), dtype=float))[0]
+                     for q in Q])

@@ -12,9 +12,9 @@ Each certificate is computed, not assumed:
   cos = ±1: exact.  Otherwise ρ^m is the better of a branch and bound over the relative angles
   with the Lipschitz margin of Weyl's inequality, |λ(M(q)) − λ(M(q'))| ≤ Σ_k |q_k − q'_k|
   max‖∂M/∂q_k‖₂, the configuration-free floor of :func:`chain_inertia_floor` and, for M
-  depending on up to two angles (n ≤ 3), the interval branch and bound of
-  :mod:`.spatial_bounds` on the same chain (tighter: 0.97 against 0.83 for a distributed
-  3-link arm); all are guaranteed, and the smallest value attained is reported beside them.
+  depending on up to three angles (n ≤ 4), the branch and bound of :mod:`.spatial_bounds` on
+  the same chain (0.97 of the sampled minimum, against 0.83–0.95 for the floor); all are
+  guaranteed, and the smallest value attained is reported beside them.
   For P3 the certified number is max_q ‖Γ(q)‖_F with Γ_kji the Christoffel tensor
   (C(q, x)y = Σ_ij c_ijk x_i y_j, Cauchy–Schwarz), which bounds the tight constant; a sampled
   estimate of the tight constant is reported beside it.
@@ -186,9 +186,10 @@ def inertia_bounds(model: DerivedModel, *, grid: int | None = None, rel_tol: flo
 
 
 #: Planar chains whose M depends on at most this many angles also get the spatial branch and
-#: bound (:mod:`.spatial_bounds`), which is much tighter than the configuration-free floor
-#: but grows quickly with the dimension.
-SPATIAL_BB_MAX_ANGLES = 2
+#: bound (:mod:`.spatial_bounds`), which is tighter than the configuration-free floor but grows
+#: quickly with the dimension (measured, ``tests/bench_bounds.py``: three angles about 1 s; four
+#: angles over full turns need more than the default budget, and the floor is 0.85–0.95 there).
+SPATIAL_BB_MAX_ANGLES = 3
 
 
 def _spatial_floor(model: DerivedModel):

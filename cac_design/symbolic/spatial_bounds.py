@@ -1,34 +1,41 @@
 """Guaranteed bounds ρ^m ≤ λ(M(q)) ≤ ρ^M (P1) and ‖C(q, x)y‖ ≤ c‖x‖‖y‖ (P3) over the joint ranges.
 
 Method: branch and bound over boxes of q (joint limits; one turn for revolute joints, whose
-dynamics are 2π-periodic; q₁ never enters M, which the composite-rigid-body algorithm shows
-structurally), with a test per box that is a proof:
+dynamics are 2π-periodic; q₁ never enters M) on the *exact* expansion of M of
+:mod:`.trig_poly` — a trigonometric polynomial of degree ≤ 2 per revolute joint (a polynomial
+of degree ≤ 2 per prismatic one) whose fitting error is enclosed by interval arithmetic — with
+a test per box that is a proof.  About a box centre c with half-widths w,
 
-- the CRBA is evaluated in interval arithmetic with outward rounding
-  (:mod:`.intervals`) at the box centre c, and under dual numbers over the whole box, which
-  encloses every derivative ∂M/∂q_k on the box in an interval matrix D_k = D̄_k ± R_k;
-- by the mean-value theorem M(q) = M(c) + Σ_k δ_k Δ_k with δ = q − c, |δ_k| ≤ w_k and
-  Δ_k ∈ D_k, so with X = L⁻¹ for the Cholesky factor L Lᵀ = M̄(c) − tI and G_k = X D̄_k Xᵀ,
+    M(c + δ) = Σ_γ B'_γ Π_i g_{γ_i}(δ_i),   g = (1, s, v, sv, v²),  s = sin δ ∈ [−sin w, sin w],
+                                             v = 1 − cos δ ∈ [0, 1 − cos w].
 
-      λ_min(X(M(q) − tI)Xᵀ) ≥ min_{δ_k = ±w_k} λ_min(1 + Σ_k δ_k G_k) − ‖X(M̄(c) − tI)Xᵀ − 1‖_F
-                              − ‖|X| R_c |X|ᵀ‖₂ − Σ_k w_k ‖|X| R_k |X|ᵀ‖₂ − γ
+Eigenvalue bounds (:func:`_box_test`).  With X = L⁻¹ for L Lᵀ = M(c) − tI (tI − M(c) for
+ρ^M) the congruence X(M(c + δ) − tI)Xᵀ is split into
 
-  (λ_min of an affine matrix function is concave, so the vertices give the minimum of the
-  first-order part; R_c is the enclosure radius of M(c); γ covers the rounding of the
-  products), and a positive right side proves M(q) − tI ≻ 0 on the box (congruence keeps
-  inertia).  The congruence measures the perturbation in the metric of M(c) − tI itself,
-  so a box far from the minimiser passes even when M varies a lot in directions that do
-  not change λ_min — which a Weyl bound Σ L_k w_k cannot see;
-- boxes that fail are bisected along the coordinate with the largest term;  the target t
-  starts 2 % below the smallest eigenvalue found by sampling and local minimisation and is
-  lowered in steps when the budget runs out; a box whose centre lies below t lowers the
-  sampled value and with it t.
+- the terms built from 1, s and v alone: multi-affine in the independent variables (s_i, v_i),
+  so λ_min over the box is attained at one of its 4^d vertices (λ_min is concave along each
+  coordinate), and positive definiteness is proven there by a floating-point Cholesky with
+  Rump's margin; for a large support the s-terms and the v-terms take 2^d vertices each
+  instead (``JOINT_VERTEX_WORK``);
+- the rest (sv, v², …: third order and higher), bounded by Σ_α ‖X B_α Xᵀ‖ times an exact
+  majorant of its weights, the low-order terms taken one by one;
+- the fitting error and all rounding, bounded entrywise and carried through |X|.
 
-ρ^M is the same with tI − M(q).  For c, the Christoffel symbols Γ_kij = ½(∂_iM_kj + ∂_jM_ki −
-∂_kM_ij) come out of the same enclosures; C(q, x)y = Γ(x, y) and ‖Γ(x, y)‖ ≤ ‖U‖₂‖x‖‖y‖ for
-the unfolding U (n × n², rows k) and ≤ ‖V‖₂‖x‖‖y‖ for V (n² × n, columns i), so the box bound
-is min(‖Ū‖ + ‖R_U‖, ‖V̄‖ + ‖R_V‖); the sampled value beside it is the largest ‖Γ(x, y)‖ found
-with unit x, y (alternating maximisation), a lower bound of the tight constant.
+Congruence keeps inertia, so a pass proves M(q) ≻ tI on the box.  Measuring the perturbation
+in the metric of M(c) − tI lets a box far from the minimiser pass although M varies a lot in
+directions that do not change λ_min — which a Weyl bound Σ L_k w_k cannot see — and the
+vertex enumeration keeps the first- and second-order terms exact, so boxes stay wide.  The
+target t is a fraction (:data:`LEVELS`) of the extreme found by sampling and local
+minimisation; when the budget cannot finish it, the open boxes are retried lower.
+
+Coriolis bound (:func:`_c_boxes`).  The Christoffel symbols Γ_kij = ½(∂_iM_kj + ∂_jM_ki − ∂_kM_ij)
+are a polynomial of the same kind; C(q, x)y = Γ(x, y) and ‖Γ(x, y)‖ ≤ ‖U‖₂‖x‖‖y‖ for the
+unfolding U (n × n², rows k) and ≤ ‖V‖₂‖x‖‖y‖ for V (n² × n, columns i).  Both norms are convex,
+so over the multi-affine part their maxima are at vertices; the rest is bounded in the
+Frobenius norm.  The sampled value beside it is the largest ‖Γ(x, y)‖ found with unit x, y
+(alternating maximisation), a lower bound of the tight constant; the unfolding norms
+themselves exceed the tight constant by 10–20 % on the example robots, which no splitting
+removes.
 """
 
 from __future__ import annotations
@@ -42,18 +49,10 @@ import numpy as np
 from . import newton_euler as ne
 from .dual import Dual, dual_ops
 from .intervals import INTERVAL_OPS, Interval
+from .trig_poly import TrigPolyM
 
 _EPS = np.finfo(float).eps
 _DUAL_INTERVAL = dual_ops(INTERVAL_OPS)
-_HYPER = dual_ops(_DUAL_INTERVAL)
-
-
-def _bb(e):
-    """The mixed second-derivative part of a nested dual number (0 where it vanished structurally)."""
-    if not isinstance(e, Dual):
-        return 0.0
-    b = e.b
-    return b.b if isinstance(b, Dual) else 0.0
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -77,7 +76,7 @@ class BoundResult:
 
 
 class _Evaluator:
-    """Batched M(c) enclosures and derivative enclosures over boxes for one model."""
+    """M and ∂M/∂q at sampled points, straight from the recursions (the values the bounds are compared with)."""
 
     def __init__(self, model):
         self.model = model
@@ -90,47 +89,8 @@ class _Evaluator:
         N = Q.shape[0]
         return np.moveaxis(np.array([[np.broadcast_to(np.asarray(e, float), (N,)) for e in r] for r in M]), -1, 0)
 
-    def _grid(self, rows, N):
-        lo = np.empty((N, self.n, self.n))
-        hi = np.empty((N, self.n, self.n))
-        for i, r in enumerate(rows):
-            for j, e in enumerate(r):
-                if isinstance(e, Interval):
-                    lo[:, i, j], hi[:, i, j] = np.broadcast_to(e.lo, (N,)), np.broadcast_to(e.hi, (N,))
-                else:
-                    lo[:, i, j] = hi[:, i, j] = float(e)
-        return lo, hi
-
-    def center(self, C: np.ndarray):
-        """Enclosure of M at the points C: (mid, rad) arrays (N, n, n)."""
-        N = C.shape[0]
-        q = [Interval(C[:, i]) for i in range(self.n)]
-        kin = ne.kinematics(self.data, q, INTERVAL_OPS)
-        lo, hi = self._grid(ne.mass_matrix(kin, self.vals, self.flags), N)
-        mid = 0.5 * (lo + hi)
-        return mid, np.nextafter(np.maximum(hi - mid, mid - lo), np.inf)
-
-    def center_derivatives(self, C: np.ndarray):
-        """Enclosures of M and ∂M/∂q_k at the points C (degenerate boxes): ((mid, rad), (mids, rads))."""
-        return self.center(C), self.derivatives(C, C)
-
-    def hessians(self, lo: np.ndarray, hi: np.ndarray) -> dict:
-        """Magnitude bounds of ∂²M/∂q_j∂q_k over the boxes, {(j, k): (N, n, n)} for 1 ≤ j ≤ k < n."""
-        N = lo.shape[0]
-        qI = [Interval(lo[:, i], hi[:, i]) for i in range(self.n)]
-        out = {}
-        for j in range(1, self.n):
-            for k in range(j, self.n):
-                qd = [Dual(Dual(qI[i], 1.0 if i == j else 0.0), 1.0 if i == k else 0.0) for i in range(self.n)]
-                kin = ne.kinematics(self.data, qd, _HYPER)
-                Md = ne.mass_matrix(kin, self.vals, self.flags)
-                rows = [[_bb(e) for e in r] for r in Md]
-                l, h = self._grid(rows, N)
-                out[(j, k)] = np.nextafter(np.maximum(np.abs(l), np.abs(h)), np.inf)
-        return out
-
     def derivatives(self, lo: np.ndarray, hi: np.ndarray):
-        """Enclosures of ∂M/∂q_k over the boxes [lo, hi]: (mid, rad) arrays (n, N, n, n); k = 0 is zero."""
+        """Enclosures of ∂M/∂q_k over the boxes [lo, hi] (points when lo = hi): (mid, rad) arrays (n, N, n, n)."""
         N = lo.shape[0]
         qI = [Interval(lo[:, i], hi[:, i]) for i in range(self.n)]
         mids = np.zeros((self.n, N, self.n, self.n))
@@ -139,9 +99,16 @@ class _Evaluator:
             qd = [Dual(qI[i], 1.0 if i == k else 0.0) for i in range(self.n)]
             kin = ne.kinematics(self.data, qd, _DUAL_INTERVAL)
             Md = ne.mass_matrix(kin, self.vals, self.flags)
-            l, h = self._grid([[e.b if isinstance(e, Dual) else 0.0 for e in r] for r in Md], N)
-            m = 0.5 * (l + h)
-            mids[k], rads[k] = m, np.nextafter(np.maximum(h - m, m - l), np.inf)
+            lo_, hi_ = np.empty((N, self.n, self.n)), np.empty((N, self.n, self.n))
+            for i, r in enumerate(Md):
+                for j, e in enumerate(r):
+                    e = e.b if isinstance(e, Dual) else 0.0
+                    if isinstance(e, Interval):
+                        lo_[:, i, j], hi_[:, i, j] = np.broadcast_to(e.lo, (N,)), np.broadcast_to(e.hi, (N,))
+                    else:
+                        lo_[:, i, j] = hi_[:, i, j] = float(e)
+            m = 0.5 * (lo_ + hi_)
+            mids[k], rads[k] = m, np.nextafter(np.maximum(hi_ - m, m - lo_), np.inf)
         return mids, rads
 
 
@@ -151,64 +118,250 @@ def _sym_norm(A: np.ndarray) -> np.ndarray:
     return np.abs(ev).max(axis=-1) * (1 + 64 * _EPS) + 1e-300
 
 
-def _box_test(Mm, Rc, Gm, Gr, H, w, t, side: str):
-    """The module docstring's certificate for every box: (passes, per-coordinate terms, λ at centre).
+def _positive_definite(A: np.ndarray, shift: np.ndarray) -> np.ndarray:
+    """Whether A − shift·I ≻ 0 for a batch of symmetric A (..., n, n), proven by floating Cholesky.
 
-    ``Gm, Gr``: enclosure (mid, rad) of ∂M/∂q_k at the centre, (n, N, n, n); ``H``: magnitude
-    bounds of ∂²M/∂q_j∂q_k over the box.  The first-order part is exact at the vertices
-    (λ_min(1 + Σ_k δ_k G_k) is concave in δ), the second-order remainder ½ Σ δ_j δ_k H_jk and
-    all rounding are bounded by norms.
+    A floating-point Cholesky factorisation that runs to completion on A − cI with
+    c ≥ γ_{n+1}·tr(A)·2 proves A ≻ 0 up to the tiny underflow term (Rump, *Verification of positive
+    definiteness*, BIT 46, 2006, Thm 2.3); the margin is added to ``shift``.  Vectorised over
+    the batch, column by column.
     """
-    N, n, _ = Mm.shape
-    I = np.eye(n)
+    n = A.shape[-1]
+    diag = np.einsum("...ii->...i", A)
+    gamma = (n + 1) * _EPS / (1 - (n + 1) * _EPS)
+    c = shift + 2 * gamma * np.abs(diag).sum(axis=-1) + 1e-290
+    B = A - c[..., None, None] * np.eye(n)
+    L = np.zeros_like(B)
+    ok = np.ones(B.shape[:-2], dtype=bool)
+    for j in range(n):
+        d = B[..., j, j] - (L[..., j, :j] ** 2).sum(axis=-1)
+        ok &= d > 0
+        r = np.sqrt(np.where(d > 0, d, 1.0))
+        L[..., j, j] = r
+        if j + 1 < n:
+            L[..., j + 1:, j] = (B[..., j + 1:, j] - np.einsum("...ik,...k->...i", L[..., j + 1:, :j], L[..., j, :j])) / r[..., None]
+    return ok
+
+
+class _Layout:
+    """Vertex sets and local-basis selectors of one expansion (see :func:`_box_test`)."""
+
+    def __init__(self, tp: TrigPolyM, mode: str | None = None):
+        d = len(tp.dims)
+        self.d = d
+        self.sizes = tp.sizes
+        self.bits = np.array(list(itertools.product((0, 1), repeat=d)), dtype=int).reshape(-1, d)
+        #: joint vertices over (s, v) on every axis when affordable (4^d vertices), else s and v apart
+        if mode is None:
+            mode = "joint" if 3 ** d * len(tp.Bs) <= JOINT_VERTEX_WORK else "split"
+        self.mode = mode
+        self.joint = mode == "joint"
+        # the rest's terms of order 3 and 4 (s = δ: 1, v = δ²: 2, sv: 3, v²: 4), kept exactly
+        grid = np.array(list(itertools.product(*[range(p) for p in tp.sizes])), dtype=int).reshape(-1, d)
+        order = grid.sum(axis=1)
+        if mode == "joint":
+            inside = np.all(grid <= 2, axis=1)
+        elif mode == "split":
+            inside = np.all(grid <= 1, axis=1) | np.all((grid == 0) | (grid == 2), axis=1)
+        else:  # "s": vertices over s only
+            inside = np.all(grid <= 1, axis=1)
+        self.explicit = grid[~inside & (order <= 4)]
+
+    def triangle(self, tp: TrigPolyM, W: np.ndarray) -> list[np.ndarray]:
+        """Per axis (N, 3, 2): the (s, v) vertices of a triangle that contains the box's arc.
+
+        Revolute, w ≤ π/3: the arc {(sin δ, 1 − cos δ) : |δ| ≤ w} is convex, so it lies above its
+        tangents at δ = ±w, which meet at (0, −v̄/cos w), and below v = v̄: the triangle
+        (0, −v̄/cos w), (±s̄, v̄).  Wider (w > π/3): a triangle around the rectangle
+        [−s̄, s̄] × [0, v̄], (0, −v̄), (±2s̄, v̄).  Prismatic: the parabola (δ, δ²) in
+        (0, −w²), (±w, w²).  Coordinates rounded outwards.
+        """
+        out = []
+        for i, pri in zip(tp.dims, tp.prismatic):
+            w = W[:, i]
+            if pri:
+                sb, vb, apex = w, w * w, -w * w
+            else:
+                sb = np.sin(np.minimum(w, np.pi / 2))
+                vb = 1 - np.cos(np.minimum(w, np.pi))
+                narrow = w <= np.pi / 3
+                apex = np.where(narrow, -vb / np.cos(np.minimum(w, np.pi / 3)), -vb)
+                sb = np.where(narrow, sb, 2 * sb)
+            up = 1 + 16 * _EPS
+            sb, vb, apex = np.nextafter(sb * up, np.inf), np.nextafter(vb * up, np.inf), np.nextafter(apex * up, -np.inf)
+            V = np.zeros((len(w), 3, 2))
+            V[:, 0, 1] = apex
+            V[:, 1, 0], V[:, 1, 1] = sb, vb
+            V[:, 2, 0], V[:, 2, 1] = -sb, vb
+            out.append(V)
+        return out
+
+    def joint_vertices(self, tp: TrigPolyM, mp, tri: list[np.ndarray], Kf: np.ndarray) -> np.ndarray:
+        """Σ_α K_α Π_i (A_i g_i)[α_i] over the terms of 1, s, v at all 3^d triangle vertices, (M, 3^d, X).
+
+        That part is affine in (s_i, v_i) on each axis (no s_i v_i product: sv is in the rest),
+        so it is fixed by its 3^d coefficients of Π_i {1, s_i, v_i}, computed over the support;
+        the vertex values follow by the per-axis map (1, s, v) of :meth:`triangle` (C order, the
+        first axis slowest).
+        """
+        d = self.d
+        M = tri[0].shape[0] if tri else 1
+        trits = np.array(list(itertools.product(range(3), repeat=d)), dtype=int).reshape(-1, d)
+        vecs = []
+        for k, p in enumerate(self.sizes):
+            vec = np.zeros((M, len(trits), p))
+            for c in range(3):
+                vec[:, trits[:, k] == c, c] = 1.0
+            vecs.append(vec)
+        T = (tp.weights(mp, vecs) @ Kf).reshape((M,) + (3,) * d + (Kf.shape[-1],))
+        for k, V in enumerate(tri):
+            Vmap = np.concatenate([np.ones((M, 3, 1)), V], axis=2)  # rows: vertex q → (1, s_q, v_q)
+            T = np.moveaxis(T, 1 + k, -1)
+            T = T @ np.swapaxes(Vmap, 1, 2).reshape((M,) + (1,) * (T.ndim - 3) + (3, 3))
+            T = np.moveaxis(T, -1, 1 + k)
+        return T.reshape(M, 3 ** d, Kf.shape[-1])
+
+    def vertex_vectors(self, gb: list[np.ndarray], which: int, signed: bool) -> list[np.ndarray]:
+        """Per axis (N, V, p): the local vectors e₀ + x e_which at every vertex of the box.
+
+        ``signed``: x = ±ḡ (s or δ, a symmetric range); otherwise x ∈ {0, ḡ} (v or δ², nonnegative).
+        """
+        out = []
+        for k, (g, p) in enumerate(zip(gb, self.sizes)):
+            N = g.shape[0]
+            bit = self.bits[:, k]
+            x = (2.0 * bit - 1.0)[None, :] * g[:, which:which + 1] if signed else bit[None, :] * g[:, which:which + 1]
+            vec = np.zeros((N, len(bit), p))
+            vec[:, :, 0] = 1.0
+            vec[:, :, which] = x
+            out.append(vec)
+        return out
+
+    def constant(self, N: int) -> list[np.ndarray]:
+        """The local vector e₀ (the function 1) on every axis, (N, 1, p)."""
+        out = []
+        for p in self.sizes:
+            e = np.zeros((N, 1, p))
+            e[:, :, 0] = 1.0
+            out.append(e)
+        return out
+
+    @staticmethod
+    def masked(gb: list[np.ndarray], keep: tuple[int, ...]) -> list[np.ndarray]:
+        """ḡ with the local functions outside ``keep`` set to 0, as (N, 1, p) vectors."""
+        out = []
+        for g in gb:
+            m = np.zeros_like(g)
+            m[:, list(keep)] = g[:, list(keep)]
+            out.append(m[:, None, :])
+        return out
+
+
+def _explicit_saving(tp: TrigPolyM, lay: _Layout, mp, gb, Kf: np.ndarray, Knorm: np.ndarray) -> np.ndarray:
+    """How much the rest's majorant Σ_α ‖K_α‖ Π|A|ḡ overstates its low-order terms (``lay.explicit``), taken
+    term by term as ḡ_γ ‖Σ_α K_α Π A‖ (Frobenius); ``Kf`` (M, S, X) may be shared by all boxes (S, X)."""
+    if not len(lay.explicit):
+        return np.zeros(gb[0].shape[0])
+    Wt = Wa = None
+    for (A, Aa), col, gk in zip(mp, tp.alpha.T, lay.explicit.T):
+        f, fa = A[:, col][:, :, gk], Aa[:, col][:, :, gk]  # (M, S, E)
+        Wt, Wa = (f, fa) if Wt is None or Wa is None else (Wt * f, Wa * fa)
+    assert Wt is not None and Wa is not None  # the support has at least one axis here
+    gbar_e = np.ones((gb[0].shape[0], len(lay.explicit)))
+    for k, g in enumerate(gb):
+        gbar_e = gbar_e * g[:, lay.explicit[:, k]]
+    Ke = np.einsum("mse,msx->mex", Wt, Kf) if Kf.ndim == 3 else np.einsum("mse,sx->mex", Wt, Kf)
+    exact = gbar_e * np.sqrt((Ke * Ke).sum(axis=2)) * (1 + 4 * Ke.shape[2] * _EPS)
+    majorant = gbar_e * (np.einsum("mse,ms->me", Wa, Knorm) if Knorm.ndim == 2 else np.einsum("mse,s->me", Wa, Knorm))
+    return (majorant - exact).sum(axis=1) * (1 - 1e-10)
+
+
+def _box_test(tp: TrigPolyM, lay: _Layout, lo: np.ndarray, hi: np.ndarray, t, side: str):
+    """The module docstring's certificate of sgn·(M(q) − tI) ≻ 0 on every box: (passes, splitting scores).
+
+    With X = L⁻¹ for L Lᵀ = sgn(M(c) − tI) and K_α = sgn X B_α Xᵀ, the congruence
+    X sgn(M(c+δ) − tI) Xᵀ = F_s(s) + G_v(v) + rest + X E Xᵀ where, in the local basis,
+    F_s collects the terms built from 1 and s only (multi-affine in s: its smallest
+    eigenvalue over the box is attained at a vertex s_i = ±sin w_i), G_v those built from v
+    only, without v² (multi-affine in v, zero at v = 0: vertices v_i ∈ {0, 1 − cos w_i}), and
+    the rest (any term with both kinds, or sv, or v²: third order and higher) is bounded by
+    Σ_α ‖K_α‖ times its weight majorant.  Prismatic axes use δ for s and δ² for v.
+    """
+    N, n = lo.shape[0], tp.n
+    C = 0.5 * (lo + hi)
+    W = np.nextafter(0.5 * (hi - lo), np.inf)
+    mp = tp.maps(C)
+    gb = tp.gbar(W)
     sgn = 1.0 if side == "min" else -1.0
     t = np.broadcast_to(np.asarray(t, dtype=float), (N,))
-    A = sgn * (Mm - t[:, None, None] * I)
-    ev = np.linalg.eigvalsh(A)
-    ok_center = ev[:, 0] > 0
+    I = np.eye(n)
+    S = len(tp.Bs)
+    w0 = tp.weights(mp, lay.constant(N))[:, 0]  # (N, S): M(c) = Σ_α w0_α B_α
+    A0 = sgn * (np.einsum("ns,sab->nab", w0, tp.Bs) - t[:, None, None] * I)
     passes = np.zeros(N, dtype=bool)
-    terms = np.full((N, n), np.inf)
-    idx = np.flatnonzero(ok_center)
-    if idx.size:
-        Ai = A[idx]
-        X = np.linalg.inv(np.linalg.cholesky(Ai))
-        Xa = np.abs(X)
-        XT, XaT = np.swapaxes(X, 1, 2), np.swapaxes(Xa, 1, 2)
-        P = X @ Ai @ XT - I
-        slack = np.sqrt((P * P).sum(axis=(1, 2)))
-        slack += 3 * n * _EPS * _sym_norm(Xa @ np.abs(Ai) @ XaT)
-        slack += _sym_norm(Xa @ Rc[idx] @ XaT)
-        active = [k for k in range(n) if np.any(Gm[k]) or np.any(Gr[k])]
-        G = {}
-        tk = np.zeros((idx.size, n))
-        for k in active:
-            G[k] = sgn * (X @ Gm[k][idx] @ XT)
-            slack += w[idx, k] * (_sym_norm(Xa @ Gr[k][idx] @ XaT) + 3 * n * _EPS * _sym_norm(Xa @ np.abs(Gm[k][idx]) @ XaT))
-            tk[:, k] = w[idx, k] * _sym_norm(G[k])
-        for (j, k), Hm in H.items():
-            second = (0.5 if j == k else 1.0) * w[idx, j] * w[idx, k] * _sym_norm(Xa @ Hm[idx] @ XaT)
-            slack += second
-            tk[:, j] += 0.5 * second
-            tk[:, k] += 0.5 * second
-        scale = 1.0 + tk.sum(axis=1)
-        margin = slack + 16 * n * _EPS * scale + 1e-12
-        first = np.zeros(idx.size)
-        for k in active:
-            first += w[idx, k] * _sym_norm(G[k])
-        ok = 1.0 - first > margin  # Weyl: enough without looking at the vertices
-        todo = np.flatnonzero(~ok)
-        if todo.size:
-            worst = np.full(todo.size, np.inf)
-            for signs in itertools.product((-1.0, 1.0), repeat=len(active)):
-                F = np.broadcast_to(I, (todo.size, n, n)).copy()
-                for s_, k in zip(signs, active):
-                    F += (s_ * w[idx[todo], k])[:, None, None] * G[k][todo]
-                worst = np.minimum(worst, np.linalg.eigvalsh(F)[:, 0])
-            ok[todo] = worst > margin[todo]
-        passes[idx] = ok
-        terms[idx] = tk
-    lam = np.linalg.eigvalsh(Mm)
-    return passes, terms, (lam[:, 0] if side == "min" else lam[:, -1])
+    scores = np.zeros((N, len(tp.dims)))
+    idx = np.flatnonzero(np.linalg.eigvalsh(A0)[:, 0] > 0)
+    if not idx.size:
+        return passes, scores
+    mp = [(A[idx], Aa[idx]) for A, Aa in mp]
+    gb = [g[idx] for g in gb]
+    A0i, ti = A0[idx], t[idx]
+    X = np.linalg.inv(np.linalg.cholesky(A0i))
+    XT, Xa = np.swapaxes(X, 1, 2), np.abs(X)
+    K = sgn * np.einsum("nab,sbc,ndc->nsad", X, tp.Bs, X, optimize=True)  # (M, S, n, n)
+    XXT = sgn * ti[:, None, None] * (X @ XT)
+    Kf = K.reshape(len(idx), S, n * n)
+
+    def combine(wts):  # (M, V, S) → (M, V, n, n)
+        return (wts @ Kf).reshape(wts.shape[0], wts.shape[1], n, n)
+
+    a_all = tp.weights(mp, [g[:, None, :] for g in gb], absolute=True)[:, 0]
+    if lay.joint:  # all terms of 1, s, v: multi-affine in (s, v) jointly, vertices 4^d
+        tri = lay.triangle(tp, W[idx])
+        Fs = lay.joint_vertices(tp, mp, tri, Kf).reshape(len(idx), -1, n, n) - XXT[:, None]
+        worst = None  # proven below by Cholesky at every vertex
+        rest_w = np.maximum(a_all - tp.weights(mp, lay.masked(gb, (0, 1, 2)), absolute=True)[:, 0], 0.0)
+        # the vertices reach |s| ≤ 2ḡ_s and |v| ≤ max(ḡ_v, |apex|): the rounding bound takes those
+        gr = [g.copy() for g in gb]
+        for g, V in zip(gr, tri):
+            g[:, 1] = np.abs(V[:, :, 0]).max(axis=1)
+            g[:, 2] = np.abs(V[:, :, 1]).max(axis=1)
+        a_round = tp.weights(mp, [g[:, None, :] for g in gr], absolute=True)[:, 0]
+    else:
+        Fs = combine(tp.weights(mp, lay.vertex_vectors(gb, 1, True))) - XXT[:, None]
+        wv = tp.weights(mp, lay.vertex_vectors(gb, 2, False)) - w0[idx][:, None, :]
+        worst = np.linalg.eigvalsh(Fs)[:, :, 0].min(axis=1)
+        worst += np.minimum(np.linalg.eigvalsh(combine(wv))[:, :, 0].min(axis=1), 0.0)
+        # the rest: Σ_α ‖K_α‖ Σ_{γ ∉ S-set ∪ V-set} Π|A||ḡ| by inclusion–exclusion over the per-axis sums
+        a_s = tp.weights(mp, lay.masked(gb, (0, 1)), absolute=True)[:, 0]
+        a_v = tp.weights(mp, lay.masked(gb, (0, 2)), absolute=True)[:, 0]
+        a_0 = tp.weights(mp, lay.masked(gb, (0,)), absolute=True)[:, 0]
+        rest_w = np.maximum(a_all - a_s - a_v + a_0, 0.0)
+    Knorm = np.sqrt((Kf * Kf).sum(axis=2)) * (1 + 4 * n * _EPS)
+    rest_w = rest_w + 4 * (len(tp.dims) + 2) * _EPS * a_all
+    rest = (rest_w * Knorm).sum(axis=1)
+    rest = rest - _explicit_saving(tp, lay, mp, gb, Kf, Knorm)
+    # fitting error of M and the rounding of everything above, in the metric of X
+    mag = np.einsum("ns,sab->nab", np.maximum(a_all, a_round) if lay.joint else a_all, np.abs(tp.Bs))
+    Err = tp.error + tp.kappa(2 * len(tp.dims) if lay.joint else 0) * _EPS * (mag + np.abs(ti)[:, None, None] * I)
+    slack = _sym_norm(Xa @ Err @ np.swapaxes(Xa, 1, 2))
+    P = X @ A0i @ XT - I  # X A0 Xᵀ is I up to rounding; its deviation is part of F_s already
+    scale = 1.0 + np.abs(Fs).max(axis=(1, 2, 3)) + np.sqrt((P * P).sum(axis=(1, 2)))
+    need = rest * (1 + 1e-12) + slack + 32 * n * _EPS * scale + 1e-12
+    if worst is None:
+        passes[idx] = _positive_definite(Fs, np.broadcast_to(need[:, None], Fs.shape[:2])).all(axis=1)
+    else:
+        passes[idx] = worst > need
+    # which axis to split: the first- and second-order sizes of each axis alone
+    for k in range(len(tp.dims)):
+        for which in (1, 2):
+            vec = lay.constant(len(idx))
+            e = np.zeros((len(idx), 1, tp.sizes[k]))
+            e[:, 0, which] = gb[k][:, which]
+            vec[k] = e
+            Gk = combine(tp.weights(mp, vec))[:, 0]
+            scores[idx, k] += np.sqrt((Gk * Gk).sum(axis=(1, 2)))
+    return passes, scores
 
 
 def _sample_extreme(ev: _Evaluator, ranges: np.ndarray, side: str, *, samples: int, seed: int) -> tuple[float, np.ndarray]:
@@ -234,12 +387,11 @@ def _sample_extreme(ev: _Evaluator, ranges: np.ndarray, side: str, *, samples: i
 
 
 def _initial_boxes(ranges: np.ndarray, dims: list[int], target: int = 256):
-    n = ranges.shape[0]
     per = max(1, int(round(target ** (1 / max(1, len(dims))))))
     edges = [np.linspace(ranges[d, 0], ranges[d, 1], per + 1) for d in dims]
     lo_list, hi_list = [], []
     for cell in itertools.product(range(per), repeat=len(dims)):
-        lo, hi = np.zeros(n), np.zeros(n)
+        lo, hi = ranges[:, 0].copy(), ranges[:, 1].copy()
         for e, d, c in zip(edges, dims, cell):
             lo[d], hi[d] = e[c], e[c + 1]
         lo_list.append(lo)
@@ -256,41 +408,23 @@ def _split(lo, hi, k):
     return np.concatenate([lo1, lo2]), np.concatenate([hi1, hi2])
 
 
-def _certify_boxes(ev: _Evaluator, lo, hi, side: str, steps: int = 5):
-    """Per box: the best certified bound (bisection over the margin) and the splitting scores."""
-    c = 0.5 * (lo + hi)
-    w = np.nextafter(0.5 * (hi - lo), np.inf)
-    (Mm, Rc), (Gm, Gr) = ev.center_derivatives(c)
-    H = ev.hessians(lo, hi)
-    lam_all = np.linalg.eigvalsh(Mm)
-    lam = lam_all[:, 0] if side == "min" else lam_all[:, -1]
-    sign = 1.0 if side == "min" else -1.0
-    lo_m, hi_m = np.zeros(len(lam)), np.full(len(lam), 0.5)  # margins above 1/2 are not worth certifying
-    terms = None
-    for _ in range(steps):
-        m = 0.5 * (lo_m + hi_m)
-        passes, tk, _ = _box_test(Mm, Rc, Gm, Gr, H, w, lam * (1 - sign * m), side)
-        if terms is None:
-            terms = np.where(np.isfinite(tk), tk, 0.0)
-        hi_m = np.where(passes, m, hi_m)
-        lo_m = np.where(passes, lo_m, m)
-    # the smallest margin that certified, checked last (hi_m): certify it once more to be exact
-    passes, _, _ = _box_test(Mm, Rc, Gm, Gr, H, w, lam * (1 - sign * hi_m), side)
-    ok = passes
-    if side == "min":
-        value = np.where(ok, lam * (1 - hi_m), -np.inf)
-    else:
-        value = np.where(ok, lam * (1 + hi_m), np.inf)
-    score = terms + 1e-12 * (hi - lo)
-    return value, lam, np.argmax(score, axis=1)
+#: Vertex enumeration over (s, v) jointly when 4^d × (support size) stays below this (UR5: 75,776).
+JOINT_VERTEX_WORK = 200_000
 
 
-#: Default effort of one bound, in boxes evaluated (about 10 s each for a 6-joint arm on one core).  The
-#: effort is counted, not timed, so that a bound (and everything built on it: the LMI's ρ^m, c) is the
+def _chunks(tp: TrigPolyM, lay: _Layout, N: int, elems: int = 4_000_000):
+    verts = 3 ** lay.d if lay.joint else 2 ** lay.d
+    per = max(1, elems // max(1, len(tp.Bs) * max(tp.n * tp.n * 2, verts, len(lay.explicit))))
+    return [(a, min(N, a + per)) for a in range(0, N, per)]
+
+
+#: Default effort of one bound, in boxes evaluated (measured with ``tests/bench_bounds.py``: a box costs
+#: about 0.5 ms for the SO-101's eigenvalue bounds, 1.5 ms for the UR5's and 5 ms for a Coriolis box of
+#: the UR5, so the UR5's three bounds take a few minutes, once per model build).  The effort is counted, not timed, so that a bound (and everything built on it: the LMI's ρ^m, c) is the
 #: same number on every machine; a wall-clock ``time_limit`` can be added, and a bound it stopped says so.
 #: The result is guaranteed whenever every box of the final partition certified a value.
-EIGEN_BUDGET = 6_000
-CORIOLIS_BUDGET = 20_000
+EIGEN_BUDGET = 40_000
+CORIOLIS_BUDGET = 8_000
 BUDGET = CORIOLIS_BUDGET  # kept for callers that name one budget
 
 
@@ -302,18 +436,26 @@ def _stopped_note(stopped: bool) -> str:
     return "; stopped by the time limit, so the box count depends on the machine" if stopped else ""
 
 
+#: Fractions of the sampled extreme tried as the target of the eigenvalue bounds, in order: the
+#: first is the goal; when the budget cannot finish a level, the boxes still open are tried at the next.
+LEVELS = (0.97, 0.95, 0.9, 0.85, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2, 0.1)
+
+
 def eigenvalue_bound(model, side: str, *, budget: int = EIGEN_BUDGET, time_limit: float | None = None, goal: float = 0.97,
                      seed: int = 11, samples: int = 20_000) -> BoundResult:
     """Guaranteed min_q λ_min(M(q)) (``side="min"``) or max_q λ_max(M(q)) (``"max"``) over the ranges.
 
-    Best-first branch and bound: every box carries the best bound it certifies (a bisection
-    over the margin below its centre value); the box with the worst bound is split until the
-    global bound reaches ``goal`` times the sampled extreme or ``budget`` boxes were evaluated.
+    Branch and bound towards a target: every open box is tested at t = level × the sampled
+    extreme (divided by it for ``"max"``, :func:`_box_test`); boxes that fail are bisected along
+    the axis with the largest first- and second-order terms.  When splitting them all would
+    pass ``budget`` box evaluations, the open boxes are retried at the next lower level of
+    :data:`LEVELS`.  A centre below the target lowers the sampled extreme and with it the
+    target; boxes already passed at a higher target stay valid.  The bound is guaranteed when
+    every box of the final partition passed.
     """
     t0 = time.perf_counter()
     ev = _Evaluator(model)
     ranges = model.joint_ranges()
-    n = model.dof
     attained, q_at = _sample_extreme(ev, ranges, side, samples=samples, seed=seed)
     if side == "min":
         top = float(np.linalg.eigvalsh(ev.point(q_at[None, :]))[0, -1])
@@ -322,42 +464,50 @@ def eigenvalue_bound(model, side: str, *, budget: int = EIGEN_BUDGET, time_limit
                                seconds=time.perf_counter() - t0,
                                method=(f"NOT guaranteed: M is singular (lambda_min = {attained:.3g} at q = "
                                        f"{np.round(q_at, 4).tolist()}): a joint moves neither mass offset nor inertia"))
-    dims = list(range(1, n))  # q1 does not enter M
+    tp = TrigPolyM(model)
+    lay = _Layout(tp)
+    dims = tp.dims
     lo, hi = _initial_boxes(ranges, dims)
-    value, lam, split = _certify_boxes(ev, lo, hi, side)
-    evaluated = lo.shape[0]
-    stopped = False
-    while True:
-        attained = float(min(attained, lam.min())) if side == "min" else float(max(attained, lam.max()))
-        glob = float(value.min()) if side == "min" else float(value.max())
-        ratio = (glob / attained) if side == "min" else (attained / glob if glob > 0 else 0.0)
-        stopped = _timed_out(t0, time_limit)
-        if ratio >= goal or evaluated >= budget or not dims or stopped:
-            break
-        order = np.argsort(value) if side == "min" else np.argsort(-value)
-        take = order[: min(1024, max(1, len(order) // 4), budget - evaluated)]
-        if side == "min":
-            take = take[value[take] < goal * attained] if np.any(value[take] < goal * attained) else take[:1]
-        else:
-            take = take[value[take] > attained / goal] if np.any(value[take] > attained / goal) else take[:1]
-        keep = np.ones(len(value), dtype=bool)
-        keep[take] = False
-        clo, chi = _split(lo[take], hi[take], split[take])
-        cv, cl, cs = _certify_boxes(ev, clo, chi, side)
-        evaluated += clo.shape[0]
-        lo, hi = np.concatenate([lo[keep], clo]), np.concatenate([hi[keep], chi])
-        value, lam, split = np.concatenate([value[keep], cv]), np.concatenate([lam[keep], cl]), np.concatenate([split[keep], cs])
-    seconds = time.perf_counter() - t0
-    glob = float(value.min()) if side == "min" else float(value.max())
-    guaranteed = bool(np.isfinite(glob)) and (glob > 0 if side == "min" else True)
+    levels = [goal] + [lv for lv in LEVELS if lv < goal]
+    li, evaluated, stopped = 0, 0, False
     what = "lambda_min" if side == "min" else "lambda_max"
-    if not guaranteed:
+
+    def target():
+        return levels[li] * attained if side == "min" else attained / levels[li]
+
+    while lo.shape[0]:
+        tgt = target()
+        passes = np.zeros(lo.shape[0], dtype=bool)
+        scores = np.zeros((lo.shape[0], len(dims)))
+        for a, b in _chunks(tp, lay, lo.shape[0]):
+            passes[a:b], scores[a:b] = _box_test(tp, lay, lo[a:b], hi[a:b], tgt, side)
+        evaluated += lo.shape[0]
+        lam = np.linalg.eigvalsh(ev.point(0.5 * (lo + hi)))
+        attained = float(min(attained, lam[:, 0].min())) if side == "min" else float(max(attained, lam[:, -1].max()))
+        lo, hi, scores = lo[~passes], hi[~passes], scores[~passes]
+        if not lo.shape[0]:
+            break
+        stopped = _timed_out(t0, time_limit)
+        if stopped:
+            break
+        if evaluated + 2 * lo.shape[0] <= budget and dims:
+            k = np.array(dims)[np.argmax(scores + 1e-12 * (hi - lo)[:, dims], axis=1)]
+            lo, hi = _split(lo, hi, k)
+        elif li + 1 < len(levels):
+            li += 1  # retry the open boxes at a lower target
+        else:
+            break
+    seconds = time.perf_counter() - t0
+    if lo.shape[0]:
         return BoundResult(value=float("nan"), attained=float(attained), guaranteed=False, boxes=evaluated, seconds=seconds,
-                           method=(f"NOT guaranteed: branch and bound over the joint ranges did not certify a positive bound on "
-                                   f"{what}(M) within {evaluated} boxes; sampled extreme {attained:.6g}{_stopped_note(stopped)}"))
-    return BoundResult(value=glob, attained=float(attained), guaranteed=True, boxes=evaluated, seconds=seconds,
-                       method=(f"guaranteed: branch and bound over the joint ranges with interval enclosures of M and dM/dq "
-                               f"and a congruence test ({evaluated} boxes); {what} sampled {attained:.6g}{_stopped_note(stopped)}"))
+                           method=(f"NOT guaranteed: branch and bound over the joint ranges left {lo.shape[0]} boxes open at "
+                                   f"{levels[li]:g} of the sampled {what}(M) = {attained:.6g} within {evaluated} boxes"
+                                   f"{_stopped_note(stopped)}"))
+    value = tgt
+    return BoundResult(value=float(value), attained=float(attained), guaranteed=True, boxes=evaluated, seconds=seconds,
+                       method=(f"guaranteed: branch and bound over the joint ranges on the exact trigonometric expansion of M "
+                               f"with vertex enumeration and a congruence test ({evaluated} boxes, target {levels[li]:g} of the "
+                               f"extreme); {what} sampled {attained:.6g}{_stopped_note(stopped)}"))
 
 
 def kinetic_energy_ceiling(model) -> tuple[float, str]:
@@ -414,18 +564,6 @@ def _christoffel_from(Dm, Dr):
     return mid, np.nextafter(rad * (1 + 8 * _EPS), np.inf)
 
 
-def _unfold_bound(mid, rad):
-    N, n = mid.shape[0], mid.shape[1]
-    U, RU = mid.reshape(N, n, n * n), rad.reshape(N, n, n * n)
-    V = np.transpose(mid, (0, 1, 3, 2)).reshape(N, n * n, n)  # rows (k, j), columns i
-    RV = np.transpose(rad, (0, 1, 3, 2)).reshape(N, n * n, n)
-
-    def norm2(A):
-        return np.linalg.norm(A, ord=2, axis=(1, 2)) * (1 + 64 * _EPS)
-
-    return np.minimum(norm2(U) + norm2(RU), norm2(V) + norm2(RV))
-
-
 def _tight_at(G: np.ndarray, rng, iters: int = 40) -> np.ndarray:
     """max ‖Γ(x, y)‖ over unit x, y by alternating maximisation, per point; G (N, k, i, j)."""
     N, n = G.shape[0], G.shape[1]
@@ -445,23 +583,81 @@ def _tight_at(G: np.ndarray, rng, iters: int = 40) -> np.ndarray:
     return best
 
 
-def _c_boxes(ev: _Evaluator, lo, hi, rng):
-    """Per box: a guaranteed bound of the unfolding norms, and the tight value sampled at its centre."""
-    Dm, Dr = ev.derivatives(lo, hi)
-    bound = _unfold_bound(*_christoffel_from(Dm, Dr))
-    c = 0.5 * (lo + hi)
-    Dc, Dcr = ev.derivatives(c, c)
-    tight = _tight_at(_christoffel_from(Dc, Dcr)[0], rng, iters=15)
-    return bound, tight
+def _unfold_norms(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Spectral norms of the two unfoldings of Γ (…, k, i, j), rounded up: U (rows k), V (rows (k, j))."""
+    GU = np.einsum("...kij,...lij->...kl", F, F)
+    GV = np.einsum("...kij,...kaj->...ia", F, F)
+    up = 1 + 64 * _EPS
+    return (np.sqrt(np.maximum(np.linalg.eigvalsh(GU)[..., -1], 0.0)) * up + 1e-300,
+            np.sqrt(np.maximum(np.linalg.eigvalsh(GV)[..., -1], 0.0)) * up + 1e-300)
+
+
+def _c_boxes(gp: TrigPolyM, lay: _Layout, lo: np.ndarray, hi: np.ndarray):
+    """Per box: a guaranteed bound of max_q ‖Γ(q)(x, y)‖ (unit x, y), the unfolding bound at the centre, scores.
+
+    Γ(c + δ) = Γ_s(s) + rest + E with Γ_s the terms of 1 and s (multi-affine in s); each unfolding
+    norm is convex, so its maximum over the box of Γ_s is at a vertex s_i = ±sin w_i; the rest is
+    bounded in the Frobenius norm (which dominates both unfoldings) like the eigenvalue test's.
+    """
+    N, n = lo.shape[0], gp.n
+    C = 0.5 * (lo + hi)
+    W = np.nextafter(0.5 * (hi - lo), np.inf)
+    mp, gb = gp.maps(C), gp.gbar(W)
+    Bf = gp.Bs.reshape(len(gp.Bs), -1)
+    w0 = gp.weights(mp, lay.constant(N))
+    a_all = gp.weights(mp, [g[:, None, :] for g in gb], absolute=True)[:, 0]
+    a_mag = a_all
+    if lay.joint:  # the terms of 1, s, v at the triangle vertices (see :func:`_box_test`)
+        tri = lay.triangle(gp, W)
+        Fs = lay.joint_vertices(gp, mp, tri, np.broadcast_to(Bf, (N,) + Bf.shape)).reshape(N, -1, n, n, n)
+        u, v = _unfold_norms(Fs)
+        u, v = u.max(axis=1), v.max(axis=1)
+        rest_w = np.maximum(a_all - gp.weights(mp, lay.masked(gb, (0, 1, 2)), absolute=True)[:, 0], 0.0)
+        gr = [g.copy() for g in gb]
+        for g, V in zip(gr, tri):
+            g[:, 1], g[:, 2] = np.abs(V[:, :, 0]).max(axis=1), np.abs(V[:, :, 1]).max(axis=1)
+        a_mag = np.maximum(a_all, gp.weights(mp, [g[:, None, :] for g in gr], absolute=True)[:, 0])
+    else:
+        Fs = (gp.weights(mp, lay.vertex_vectors(gb, 1, True)) @ Bf).reshape(N, -1, n, n, n)
+        u, v = _unfold_norms(Fs)
+        u, v = u.max(axis=1), v.max(axis=1)
+        a_s = gp.weights(mp, lay.masked(gb, (0, 1)), absolute=True)[:, 0]
+        # the terms of v alone at their own vertices v_i ∈ {0, 1 − cos w_i}
+        Fv = ((gp.weights(mp, lay.vertex_vectors(gb, 2, False)) - w0) @ Bf).reshape(N, -1, n, n, n)
+        uv, vv = _unfold_norms(Fv)
+        u, v = u + uv.max(axis=1), v + vv.max(axis=1)
+        a_v = gp.weights(mp, lay.masked(gb, (0, 2)), absolute=True)[:, 0]
+        a_0 = gp.weights(mp, lay.masked(gb, (0,)), absolute=True)[:, 0]
+        rest_w = np.maximum(a_all - a_s - a_v + a_0, 0.0)
+    head = np.minimum(u, v)
+    norms = np.sqrt((Bf * Bf).sum(axis=1)) * (1 + 4 * Bf.shape[1] * _EPS)
+    rest = (rest_w + 4 * (len(gp.dims) + 2) * _EPS * a_all) @ norms
+    rest = rest - _explicit_saving(gp, lay, mp, gb, Bf, norms)
+    mag = a_mag @ np.abs(Bf)
+    err = np.sqrt(((gp.error.reshape(-1)[None, :] + gp.kappa(2 * len(gp.dims)) * _EPS * mag) ** 2).sum(axis=1))
+    bound = head * (1 + 1e-12) + rest * (1 + 1e-12) + err
+    centre = (w0[:, 0] @ Bf).reshape(N, n, n, n)
+    uc, vc = _unfold_norms(centre)
+    scores = np.zeros((N, len(gp.dims)))
+    for k in range(len(gp.dims)):
+        for which in (1, 2):
+            vec = lay.constant(N)
+            e = np.zeros((N, 1, gp.sizes[k]))
+            e[:, 0, which] = gb[k][:, which]
+            vec[k] = e
+            Gk = gp.weights(mp, vec)[:, 0] @ Bf
+            scores[:, k] += np.sqrt((Gk * Gk).sum(axis=1))
+    return bound, np.minimum(uc, vc), scores
 
 
 def coriolis_bound(model, *, budget: int = CORIOLIS_BUDGET, time_limit: float | None = None, seed: int = 13,
-                   samples: int = 4_000,
-                   goal: float = 0.9) -> BoundResult:
-    """Guaranteed c of property P3 over the ranges (module docstring), with the sampled tight constant.
+                   samples: int = 4_000, goal: float = 0.9, plateau: float = 1.01) -> BoundResult:
+    """Guaranteed c of property P3 over the ranges (:func:`_c_boxes`), with the sampled tight constant.
 
-    Best-first: the box with the largest bound is split until the global bound is within
-    ``goal`` of the sampled tight constant, or the budget ends.
+    Best-first: the boxes with the largest bounds are split (along the axis with the largest
+    first- and second-order terms) until the global bound is within ``goal`` of the sampled
+    tight constant, or within ``plateau`` of the largest unfolding bound at a box centre (the
+    limit of the unfolding bound itself, which splitting cannot pass), or the budget ends.
     """
     t0 = time.perf_counter()
     ev = _Evaluator(model)
@@ -471,33 +667,49 @@ def coriolis_bound(model, *, budget: int = CORIOLIS_BUDGET, time_limit: float | 
     Q = rng.uniform(ranges[:, 0], ranges[:, 1], (samples, n))
     Dm, Dr = ev.derivatives(Q, Q)
     tight = float(_tight_at(_christoffel_from(Dm, Dr)[0], rng).max())
-    dims = list(range(1, n))
+    gp = TrigPolyM(model).christoffel()
+    lay = _Layout(gp, "joint" if len(gp.dims) <= 4 else "split")  # measured: the cheaper per bound
+    dims = gp.dims
+
+    def run(lo, hi):
+        out = [_c_boxes(gp, lay, lo[a:b], hi[a:b]) for a, b in _chunks(gp, lay, lo.shape[0])]
+        return tuple(np.concatenate([o[i] for o in out]) for i in range(3))
+
     lo, hi = _initial_boxes(ranges, dims)
-    bound, tb = _c_boxes(ev, lo, hi, rng)
+    bound, centre, scores = run(lo, hi)
     evaluated = lo.shape[0]
     stopped = False
     while dims:
-        tight = max(tight, float(tb.max()))
         glob = float(bound.max())
         stopped = _timed_out(t0, time_limit)
-        if tight >= goal * glob or evaluated >= budget or stopped:
+        if tight >= goal * glob or glob <= plateau * float(centre.max()) or evaluated >= budget or stopped:
             break
         order = np.argsort(-bound)
-        take = order[: min(512, max(1, len(order) // 4))]
-        take = take[bound[take] > tight / goal]
+        take = order[: min(512, max(1, len(order) // 4), max(1, (budget - evaluated) // 2))]
+        take = take[bound[take] > max(tight / goal, plateau * float(centre.max()))]
+        if not take.size:
+            break
         keep = np.ones(len(bound), dtype=bool)
         keep[take] = False
-        k = np.argmax(hi[take] - lo[take], axis=1)
+        k = np.array(dims)[np.argmax(scores[take], axis=1)]
         clo, chi = _split(lo[take], hi[take], k)
-        cb, ct = _c_boxes(ev, clo, chi, rng)
+        cb, cc, cs = run(clo, chi)
         evaluated += clo.shape[0]
         lo, hi = np.concatenate([lo[keep], clo]), np.concatenate([hi[keep], chi])
-        bound, tb = np.concatenate([bound[keep], cb]), np.concatenate([tb[keep], ct])
+        bound, centre, scores = (np.concatenate([bound[keep], cb]), np.concatenate([centre[keep], cc]),
+                                 np.concatenate([scores[keep], cs]))
+    # the centres are states too: the tight constant there is a value attained
+    best = np.argsort(-centre)[:64]
+    Cb = 0.5 * (lo[best] + hi[best])
+    Db, Dbr = ev.derivatives(Cb, Cb)
+    tight = max(tight, float(_tight_at(_christoffel_from(Db, Dbr)[0], rng).max()))
     seconds = time.perf_counter() - t0
     upper = float(bound.max())
     return BoundResult(value=upper, attained=tight, guaranteed=True, boxes=evaluated, seconds=seconds,
-                       method=(f"guaranteed: max over q of the Christoffel tensor's unfolding norms, branch and bound with interval "
-                               f"enclosures ({evaluated} boxes); tight constant sampled {tight:.6g}{_stopped_note(stopped)}"))
+                       method=(f"guaranteed: max over q of the Christoffel tensor's unfolding norms, branch and bound on its exact "
+                               f"trigonometric expansion with vertex enumeration ({evaluated} boxes; the unfolding bound reaches "
+                               f"{float(centre.max()):.6g} at a box centre); tight constant sampled {tight:.6g}"
+                               f"{_stopped_note(stopped)}"))
 
 
 __all__ = ["BoundResult", "coriolis_bound", "eigenvalue_bound"]
