@@ -9,8 +9,8 @@ Planar stages: dynamics (M, C, G, J), base parameters (numerical rank + exact ve
 regressors (Y_o, Y, Y_Mdq, Y_CtG), certificates (exact identities), bounds (ρ^m, ρ^M, c),
 CasADi Functions, C generation + gcc compilation.  Spatial stages: base parameters
 (sampling, QR, grouping, θ), CasADi Functions, C generation + gcc compilation; then, not in
-"total" (they are the guaranteed bounds, capped at 10 s each), certificates (numerical
-identities at 200 states) and bounds.
+"total" (they are the guaranteed bounds, capped here at 10 s each; their full cost is
+``tests/bench_bounds.py``'s), certificates (numerical identities at 200 states) and bounds.
 """
 
 from __future__ import annotations
@@ -50,7 +50,7 @@ def one_run_spatial(spec) -> dict[str, float]:
         t["compile_c"] = time.perf_counter() - t1
     t["total"] = time.perf_counter() - t0
     t1 = time.perf_counter()
-    cert = certify_spatial(model)
+    cert = certify_spatial(model, time_limit=10.0)  # the bounds themselves: tests/bench_bounds.py
     t["certify+bounds"] = time.perf_counter() - t1
     t["(all_hold)"] = float(cert.all_hold)
     return t

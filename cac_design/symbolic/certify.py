@@ -190,6 +190,9 @@ def inertia_bounds(model: DerivedModel, *, grid: int | None = None, rel_tol: flo
 #: quickly with the dimension (measured, ``tests/bench_bounds.py``: three angles about 1 s; four
 #: angles over full turns need more than the default budget, and the floor is 0.85–0.95 there).
 SPATIAL_BB_MAX_ANGLES = 3
+#: The same for the Coriolis bound c (the Christoffel tensor's unfolding norms against the termwise
+#: Frobenius bound, 0.64–0.75 of the sampled tight constant for 3–5 links): 0.9 in a few seconds.
+SPATIAL_C_MAX_ANGLES = 4
 
 
 def _spatial_floor(model: DerivedModel):
@@ -320,6 +323,15 @@ def coriolis_bound(model: DerivedModel, *, samples: int = 4000, seed: int = 7) -
         val = float(np.sqrt(max(float(fnum(c)) for c in cand)))
         return Bound(value=val, exact=False, method=f"max over {ang} of the Christoffel tensor's Frobenius norm (exact critical points); tight constant sampled {best_tight:.6g}", attained=best_tight)
     bound = float(np.sqrt(sum(_abs_coeff_sum(sp.expand(e)) ** 2 for e in gam)))
+    if len(angles) <= SPATIAL_C_MAX_ANGLES:
+        from ..spec.spatial import planar_as_spatial
+        from .spatial_bounds import coriolis_bound as spatial_coriolis_bound
+        from .spatial_model import derive_spatial
+
+        sc = spatial_coriolis_bound(derive_spatial(planar_as_spatial(model.spec)))
+        if sc.guaranteed and sc.value < bound:
+            return Bound(value=float(sc.value), exact=False, attained=float(max(best_tight, sc.attained)),
+                         method=sc.method + " (the planar chain as a spatial one, joints about z)")
     return Bound(value=bound, exact=False, method=f"Frobenius norm with |sin|,|cos| <= 1 termwise; tight constant sampled {best_tight:.6g}", attained=best_tight)
 
 

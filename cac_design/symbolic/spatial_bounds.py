@@ -423,9 +423,18 @@ def _chunks(tp: TrigPolyM, lay: _Layout, N: int, elems: int = 4_000_000):
 #: the UR5, so the UR5's three bounds take a few minutes, once per model build).  The effort is counted, not timed, so that a bound (and everything built on it: the LMI's ρ^m, c) is the
 #: same number on every machine; a wall-clock ``time_limit`` can be added, and a bound it stopped says so.
 #: The result is guaranteed whenever every box of the final partition certified a value.
-EIGEN_BUDGET = 40_000
-CORIOLIS_BUDGET = 8_000
+EIGEN_BUDGET = 150_000
+CORIOLIS_BUDGET = 20_000
 BUDGET = CORIOLIS_BUDGET  # kept for callers that name one budget
+#: The default box count is also capped by work: boxes × vertices per box × support size stays below this
+#: (UR5 eigenvalue bounds 243 × 74 per box: the 150,000 boxes; Panda 128 × 2295: 8,500).
+EIGEN_WORK = 2.5e9
+CORIOLIS_WORK = 2.0e8
+
+
+def _default_budget(boxes: int, work: float, lay: _Layout, support: int) -> int:
+    verts = 3 ** lay.d if lay.joint else 2 * 2 ** lay.d
+    return max(256, min(boxes, int(work // max(1, verts * support))))
 
 
 def _timed_out(t0: float, time_limit: float | None) -> bool:
@@ -441,10 +450,11 @@ def _stopped_note(stopped: bool) -> str:
 LEVELS = (0.97, 0.95, 0.9, 0.85, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2, 0.1)
 
 
-def eigenvalue_bound(model, side: str, *, budget: int = EIGEN_BUDGET, time_limit: float | None = None, goal: float = 0.97,
+def eigenvalue_bound(model, side: str, *, budget: int | None = None, time_limit: float | None = None, goal: float = 0.97,
                      seed: int = 11, samples: int = 20_000) -> BoundResult:
     """Guaranteed min_q λ_min(M(q)) (``side="min"``) or max_q λ_max(M(q)) (``"max"``) over the ranges.
 
+    ``budget`` counts box evaluations (default: :data:`EIGEN_BUDGET`, capped by :data:`EIGEN_WORK`).
     Branch and bound towards a target: every open box is tested at t = level × the sampled
     extreme (divided by it for ``"max"``, :func:`_box_test`); boxes that fail are bisected along
     the axis with the largest first- and second-order terms.  When splitting them all would
@@ -467,6 +477,8 @@ def eigenvalue_bound(model, side: str, *, budget: int = EIGEN_BUDGET, time_limit
     tp = TrigPolyM(model)
     lay = _Layout(tp)
     dims = tp.dims
+    if budget is None:
+        budget = _default_budget(EIGEN_BUDGET, EIGEN_WORK, lay, len(tp.Bs))
     lo, hi = _initial_boxes(ranges, dims)
     levels = [goal] + [lv for lv in LEVELS if lv < goal]
     li, evaluated, stopped = 0, 0, False
@@ -650,7 +662,7 @@ def _c_boxes(gp: TrigPolyM, lay: _Layout, lo: np.ndarray, hi: np.ndarray):
     return bound, np.minimum(uc, vc), scores
 
 
-def coriolis_bound(model, *, budget: int = CORIOLIS_BUDGET, time_limit: float | None = None, seed: int = 13,
+def coriolis_bound(model, *, budget: int | None = None, time_limit: float | None = None, seed: int = 13,
                    samples: int = 4_000, goal: float = 0.9, plateau: float = 1.01) -> BoundResult:
     """Guaranteed c of property P3 over the ranges (:func:`_c_boxes`), with the sampled tight constant.
 
@@ -670,6 +682,8 @@ def coriolis_bound(model, *, budget: int = CORIOLIS_BUDGET, time_limit: float | 
     gp = TrigPolyM(model).christoffel()
     lay = _Layout(gp, "joint" if len(gp.dims) <= 4 else "split")  # measured: the cheaper per bound
     dims = gp.dims
+    if budget is None:
+        budget = _default_budget(CORIOLIS_BUDGET, CORIOLIS_WORK, lay, len(gp.Bs))
 
     def run(lo, hi):
         out = [_c_boxes(gp, lay, lo[a:b], hi[a:b]) for a, b in _chunks(gp, lay, lo.shape[0])]
