@@ -203,3 +203,16 @@ def _sampled_planar(model, N=300):
     Q = np.random.default_rng(3).uniform(-np.pi, np.pi, (N, model.dof))
     return np.array([np.linalg.eigvalsh(np.array(model.numeric(model.M).subs(dict(zip(model.q, q))), dtype=float))[0]
                      for q in Q])
+
+
+def test_a_one_joint_arm_has_exact_bounds():
+    one = SINGULAR.replace('<link name="c"><inertial><mass value="0.5"/><origin xyz="0 0 0.1"/><inertia ixx="0" iyy="0" '
+                           'izz="0" ixy="0" ixz="0" iyz="0"/></inertial></link>', "")
+    one = one.replace('<joint name="j2" type="continuous"><parent link="b"/><child link="c"/><origin xyz="0.5 0 0"/>'
+                      '<axis xyz="0 0 1"/></joint>', "")
+    model = derive(spec_from_urdf_text(one))
+    assert model.dof == 1
+    cert = certify_spatial(model)
+    # M = m r² + I_zz = 2 · 0.3² + 0.01
+    assert cert.all_hold and cert.c.value == 0.0
+    assert cert.rho_min.value <= 0.19 <= cert.rho_max.value and cert.rho_max.value - cert.rho_min.value < 1e-11

@@ -49,7 +49,7 @@ import numpy as np
 from . import newton_euler as ne
 from .dual import Dual, dual_ops
 from .intervals import INTERVAL_OPS, Interval
-from .trig_poly import TrigPolyM
+from .trig_poly import TrigPolyM, product_grid
 
 _EPS = np.finfo(float).eps
 _DUAL_INTERVAL = dual_ops(INTERVAL_OPS)
@@ -150,14 +150,14 @@ class _Layout:
         d = len(tp.dims)
         self.d = d
         self.sizes = tp.sizes
-        self.bits = np.array(list(itertools.product((0, 1), repeat=d)), dtype=int).reshape(-1, d)
+        self.bits = product_grid([2] * d)
         #: joint vertices over (s, v) on every axis when affordable (4^d vertices), else s and v apart
         if mode is None:
             mode = "joint" if 3 ** d * len(tp.Bs) <= JOINT_VERTEX_WORK else "split"
         self.mode = mode
         self.joint = mode == "joint"
         # the rest's terms of order 3 and 4 (s = δ: 1, v = δ²: 2, sv: 3, v²: 4), kept exactly
-        grid = np.array(list(itertools.product(*[range(p) for p in tp.sizes])), dtype=int).reshape(-1, d)
+        grid = product_grid(tp.sizes)
         order = grid.sum(axis=1)
         if mode == "joint":
             inside = np.all(grid <= 2, axis=1)
@@ -206,7 +206,7 @@ class _Layout:
         """
         d = self.d
         M = tri[0].shape[0] if tri else 1
-        trits = np.array(list(itertools.product(range(3), repeat=d)), dtype=int).reshape(-1, d)
+        trits = product_grid([3] * d)
         vecs = []
         for k, p in enumerate(self.sizes):
             vec = np.zeros((M, len(trits), p))
@@ -474,6 +474,12 @@ def eigenvalue_bound(model, side: str, *, budget: int | None = None, time_limit:
                                seconds=time.perf_counter() - t0,
                                method=(f"NOT guaranteed: M is singular (lambda_min = {attained:.3g} at q = "
                                        f"{np.round(q_at, 4).tolist()}): a joint moves neither mass offset nor inertia"))
+    what = "lambda_min" if side == "min" else "lambda_max"
+    if model.dof == 1:  # M never depends on q1: a constant, whose eigenvalue is exact up to rounding
+        lam = np.linalg.eigvalsh(ev.point(q_at[None, :]))[0]
+        value = lam[0] * (1 - 1e-12) if side == "min" else lam[-1] * (1 + 1e-12)
+        return BoundResult(value=float(value), attained=float(attained), guaranteed=True, boxes=0,
+                           seconds=time.perf_counter() - t0, method=f"exact: M is constant (one joint); {what} up to rounding")
     tp = TrigPolyM(model)
     lay = _Layout(tp)
     dims = tp.dims
@@ -482,7 +488,6 @@ def eigenvalue_bound(model, side: str, *, budget: int | None = None, time_limit:
     lo, hi = _initial_boxes(ranges, dims)
     levels = [goal] + [lv for lv in LEVELS if lv < goal]
     li, evaluated, stopped = 0, 0, False
-    what = "lambda_min" if side == "min" else "lambda_max"
 
     def target():
         return levels[li] * attained if side == "min" else attained / levels[li]
@@ -679,6 +684,9 @@ def coriolis_bound(model, *, budget: int | None = None, time_limit: float | None
     Q = rng.uniform(ranges[:, 0], ranges[:, 1], (samples, n))
     Dm, Dr = ev.derivatives(Q, Q)
     tight = float(_tight_at(_christoffel_from(Dm, Dr)[0], rng).max())
+    if n == 1:  # M is constant: the Christoffel symbols vanish
+        return BoundResult(value=0.0, attained=0.0, guaranteed=True, boxes=0, seconds=time.perf_counter() - t0,
+                           method="exact: M is constant (one joint), so C = 0")
     gp = TrigPolyM(model).christoffel()
     lay = _Layout(gp, "joint" if len(gp.dims) <= 4 else "split")  # measured: the cheaper per bound
     dims = gp.dims

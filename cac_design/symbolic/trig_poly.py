@@ -59,6 +59,12 @@ def _harmonics(x: np.ndarray, prismatic: bool) -> np.ndarray:
     return np.stack([np.ones_like(x), np.cos(x), np.sin(x), np.cos(2 * x), np.sin(2 * x)], axis=-1)
 
 
+def product_grid(sizes) -> np.ndarray:
+    """All multi-indices of a tensor of the given axis sizes, C order, as (Π sizes, len(sizes)) (one empty row for none)."""
+    rows = list(itertools.product(*[range(p) for p in sizes]))
+    return np.array(rows, dtype=int).reshape(len(rows), len(sizes))
+
+
 def mode(T: np.ndarray, A: np.ndarray, k: int) -> np.ndarray:
     """Contract axis ``1 + k`` of T (N, p₁…p_d, …) with A (N, p_k, p'_k) (or (p_k, p'_k)) per batch entry."""
     T = np.moveaxis(T, 1 + k, -1)
@@ -136,7 +142,7 @@ class TrigPolyM:
 
     def _grid_hmax(self) -> tuple[np.ndarray, np.ndarray]:
         """All multi-indices α (C order) and max_q |Π_i h_{α_i}(q_i)| over the ranges for each."""
-        idx = np.array(list(itertools.product(*[range(p) for p in self.sizes])), dtype=int).reshape(-1, len(self.dims))
+        idx = product_grid(self.sizes)
         hmax = np.ones(len(idx))
         for k, (i, pri) in enumerate(zip(self.dims, self.prismatic)):
             if pri:
@@ -292,4 +298,4 @@ class TrigPolyM:
         out._compress()
         return out
 
-__all__ = ["FIRST", "TrigPolyM", "mode"]
+__all__ = ["FIRST", "TrigPolyM", "mode", "product_grid"]
