@@ -164,10 +164,11 @@ def test_a_box_certificate_is_never_contradicted_by_a_state_in_the_box(robot, si
     assert passed_below > 20  # and the test is not vacuous: most narrow boxes pass
 
 
-def test_coriolis_box_bounds_hold_at_states_in_the_box():
+@pytest.mark.parametrize("mode", ["joint", "split"])
+def test_coriolis_box_bounds_hold_at_states_in_the_box(mode):
     model = derive("so101")
     gp = TrigPolyM(model).christoffel()
-    lay = _Layout(gp, "split")
+    lay = _Layout(gp, mode)
     rng = np.random.default_rng(31)
     R = model.joint_ranges()
     C = rng.uniform(R[:, 0], R[:, 1], (40, model.dof))

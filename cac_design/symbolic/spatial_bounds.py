@@ -146,7 +146,7 @@ def _positive_definite(A: np.ndarray, shift: np.ndarray) -> np.ndarray:
 class _Layout:
     """Vertex sets and local-basis selectors of one expansion (see :func:`_box_test`)."""
 
-    def __init__(self, tp: TrigPolyM, mode: str | None = None):
+    def __init__(self, tp: TrigPolyM, mode: str | None = None, explicit_order: int = 4):
         d = len(tp.dims)
         self.d = d
         self.sizes = tp.sizes
@@ -165,7 +165,7 @@ class _Layout:
             inside = np.all(grid <= 1, axis=1) | np.all((grid == 0) | (grid == 2), axis=1)
         else:  # "s": vertices over s only
             inside = np.all(grid <= 1, axis=1)
-        self.explicit = grid[~inside & (order <= 4)]
+        self.explicit = grid[~inside & (order <= explicit_order)]
 
     def triangle(self, tp: TrigPolyM, W: np.ndarray) -> list[np.ndarray]:
         """Per axis (N, 3, 2): the (s, v) vertices of a triangle that contains the box's arc.
@@ -408,6 +408,9 @@ def _split(lo, hi, k):
     return np.concatenate([lo1, lo2]), np.concatenate([hi1, hi2])
 
 
+#: The Coriolis bound takes the triangle vertices up to this many angles (3^d unfolding norms per box), s and v
+#: apart beyond.
+JOINT_C_MAX_DIMS = 5
 #: Vertex enumeration over (s, v) jointly when 4^d × (support size) stays below this (UR5: 75,776).
 JOINT_VERTEX_WORK = 200_000
 
@@ -427,9 +430,10 @@ EIGEN_BUDGET = 150_000
 CORIOLIS_BUDGET = 20_000
 BUDGET = CORIOLIS_BUDGET  # kept for callers that name one budget
 #: The default box count is also capped by work: boxes × vertices per box × support size stays below this
-#: (UR5 eigenvalue bounds 243 × 74 per box: the 150,000 boxes; Panda 128 × 2295: 8,500).
+#: (UR5 eigenvalue bounds 243 × 74 per box: the 150,000 boxes; Panda 128 × 2295: 8,500; UR5 Coriolis 243 × 127:
+#: the 20,000; Panda 128 × 6800: 800).
 EIGEN_WORK = 2.5e9
-CORIOLIS_WORK = 2.0e8
+CORIOLIS_WORK = 7.0e8
 
 
 def _default_budget(boxes: int, work: float, lay: _Layout, support: int) -> int:
@@ -612,9 +616,11 @@ def _unfold_norms(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def _c_boxes(gp: TrigPolyM, lay: _Layout, lo: np.ndarray, hi: np.ndarray):
     """Per box: a guaranteed bound of max_q ‖Γ(q)(x, y)‖ (unit x, y), the unfolding bound at the centre, scores.
 
-    Γ(c + δ) = Γ_s(s) + rest + E with Γ_s the terms of 1 and s (multi-affine in s); each unfolding
-    norm is convex, so its maximum over the box of Γ_s is at a vertex s_i = ±sin w_i; the rest is
-    bounded in the Frobenius norm (which dominates both unfoldings) like the eigenvalue test's.
+    Γ(c + δ) = Γ_sv(s, v) + rest + E with Γ_sv the terms of 1, s and v (affine in (s_i, v_i) on
+    each axis); each unfolding norm is convex, so its maximum over the box is at a vertex of the
+    triangles of :meth:`_Layout.triangle` (``lay.joint``; otherwise the terms of s alone and of v
+    alone at their own 2^d vertices, their norms added).  The rest is bounded in the Frobenius
+    norm (which dominates both unfoldings) like the eigenvalue test's.
     """
     N, n = lo.shape[0], gp.n
     C = 0.5 * (lo + hi)
@@ -688,7 +694,7 @@ def coriolis_bound(model, *, budget: int | None = None, time_limit: float | None
         return BoundResult(value=0.0, attained=0.0, guaranteed=True, boxes=0, seconds=time.perf_counter() - t0,
                            method="exact: M is constant (one joint), so C = 0")
     gp = TrigPolyM(model).christoffel()
-    lay = _Layout(gp, "joint" if len(gp.dims) <= 4 else "split")  # measured: the cheaper per bound
+    lay = _Layout(gp, "joint" if len(gp.dims) <= JOINT_C_MAX_DIMS else "split")
     dims = gp.dims
     if budget is None:
         budget = _default_budget(CORIOLIS_BUDGET, CORIOLIS_WORK, lay, len(gp.Bs))
