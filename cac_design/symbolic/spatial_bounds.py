@@ -12,11 +12,12 @@ a test per box that is a proof.  About a box centre c with half-widths w,
 Eigenvalue bounds (:func:`_box_test`).  With X = L⁻¹ for L Lᵀ = M(c) − tI (tI − M(c) for
 ρ^M) the congruence X(M(c + δ) − tI)Xᵀ is split into
 
-- the terms built from 1, s and v alone: multi-affine in the independent variables (s_i, v_i),
-  so λ_min over the box is attained at one of its 4^d vertices (λ_min is concave along each
-  coordinate), and positive definiteness is proven there by a floating-point Cholesky with
-  Rump's margin; for a large support the s-terms and the v-terms take 2^d vertices each
-  instead (``JOINT_VERTEX_WORK``);
+- the terms built from 1, s and v alone: affine in (s_i, v_i) on each axis (sv is not among
+  them), so, with each (s_i, v_i) relaxed to a triangle that contains its arc
+  (:meth:`_Layout.triangle`), λ_min over the box is attained at one of the 3^d vertices of the
+  product of triangles (λ_min is concave along each axis' pair), and positive definiteness is
+  proven there by a floating-point Cholesky with Rump's margin; for a large support the
+  s-terms and the v-terms take 2^d vertices each instead (``JOINT_VERTEX_WORK``);
 - the rest (sv, v², …: third order and higher), bounded by Σ_α ‖X B_α Xᵀ‖ times an exact
   majorant of its weights, the low-order terms taken one by one;
 - the fitting error and all rounding, bounded entrywise and carried through |X|.
@@ -151,7 +152,7 @@ class _Layout:
         self.d = d
         self.sizes = tp.sizes
         self.bits = product_grid([2] * d)
-        #: joint vertices over (s, v) on every axis when affordable (4^d vertices), else s and v apart
+        #: triangle vertices over (s, v) on every axis when affordable (3^d of them), else s and v apart
         if mode is None:
             mode = "joint" if 3 ** d * len(tp.Bs) <= JOINT_VERTEX_WORK else "split"
         self.mode = mode
@@ -316,7 +317,7 @@ def _box_test(tp: TrigPolyM, lay: _Layout, lo: np.ndarray, hi: np.ndarray, t, si
         return (wts @ Kf).reshape(wts.shape[0], wts.shape[1], n, n)
 
     a_all = tp.weights(mp, [g[:, None, :] for g in gb], absolute=True)[:, 0]
-    if lay.joint:  # all terms of 1, s, v: multi-affine in (s, v) jointly, vertices 4^d
+    if lay.joint:  # all terms of 1, s, v: affine in (s_i, v_i) per axis, at the 3^d triangle vertices
         tri = lay.triangle(tp, W[idx])
         Fs = lay.joint_vertices(tp, mp, tri, Kf).reshape(len(idx), -1, n, n) - XXT[:, None]
         worst = None  # proven below by Cholesky at every vertex
@@ -411,7 +412,7 @@ def _split(lo, hi, k):
 #: The Coriolis bound takes the triangle vertices up to this many angles (3^d unfolding norms per box), s and v
 #: apart beyond.
 JOINT_C_MAX_DIMS = 5
-#: Vertex enumeration over (s, v) jointly when 4^d × (support size) stays below this (UR5: 75,776).
+#: Vertex enumeration over (s, v) jointly when 3^d × (support size) stays below this (UR5: 17,982).
 JOINT_VERTEX_WORK = 200_000
 
 
