@@ -89,9 +89,9 @@ class TrigPolyM:
         self.sizes = [3 if p else 5 for p in self.prismatic]
         nodes, vinv, lam = [], [], []
         for i, pri in zip(self.dims, self.prismatic):
-            if pri:
+            if pri:  # any three distinct nodes fit exactly; the error bound holds over the range through hmax
                 lo, hi = ranges[i]
-                x = np.array([lo, 0.5 * (lo + hi), hi])
+                x = np.array([lo, 0.5 * (lo + hi), hi]) if hi - lo > 1e-6 else np.array([lo - 0.5, lo, lo + 0.5])
             else:
                 x = 2 * np.pi * np.arange(5) / 5
             V = _harmonics(x, pri)  # V[j, α] = h_α(x_j)
