@@ -217,3 +217,15 @@ def test_a_one_joint_arm_has_exact_bounds():
     # M = m r² + I_zz = 2 · 0.3² + 0.01
     assert cert.all_hold and cert.c.value == 0.0
     assert cert.rho_min.value <= 0.19 <= cert.rho_max.value and cert.rho_max.value - cert.rho_min.value < 1e-11
+
+
+def test_a_prismatic_joint_locked_by_equal_limits_is_bounded():
+    import dataclasses
+
+    spec = load_robot("scara")
+    bodies = list(spec.bodies)
+    i = next(k for k, b in enumerate(bodies) if b.joint.type == "prismatic")
+    bodies[i] = dataclasses.replace(bodies[i], joint=dataclasses.replace(bodies[i].joint, lower=0.1, upper=0.1))
+    model = derive(dataclasses.replace(spec, bodies=tuple(bodies)))
+    cert = certify_spatial(model)
+    assert cert.all_hold and cert.rho_min.value <= _sampled(model, 500)[:, 0].min()
