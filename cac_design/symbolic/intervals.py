@@ -124,4 +124,22 @@ def itanh(x):
 
 INTERVAL_OPS = Ops(sin=isin, cos=icos, tanh=itanh)
 
-__all__ = ["INTERVAL_OPS", "Interval"]
+
+def matrix_enclosure(rows, N: int) -> tuple[np.ndarray, np.ndarray]:
+    """(mid, rad) arrays (N, m, k) of a matrix given as rows of intervals or constants over N boxes.
+
+    Every point of entry (i, j) of box b lies within rad[b, i, j] of mid[b, i, j].
+    """
+    m, k = len(rows), len(rows[0])
+    lo, hi = np.empty((N, m, k)), np.empty((N, m, k))
+    for i, r in enumerate(rows):
+        for j, e in enumerate(r):
+            if isinstance(e, Interval):
+                lo[:, i, j], hi[:, i, j] = np.broadcast_to(e.lo, (N,)), np.broadcast_to(e.hi, (N,))
+            else:
+                lo[:, i, j] = hi[:, i, j] = float(e)
+    mid = 0.5 * (lo + hi)
+    return mid, _up(np.maximum(hi - mid, mid - lo))
+
+
+__all__ = ["INTERVAL_OPS", "Interval", "matrix_enclosure"]

@@ -49,7 +49,7 @@ import numpy as np
 
 from . import newton_euler as ne
 from .dual import Dual, dual_ops
-from .intervals import INTERVAL_OPS, Interval
+from .intervals import INTERVAL_OPS, Interval, matrix_enclosure
 from .trig_poly import TrigPolyM, product_grid
 
 _EPS = np.finfo(float).eps
@@ -100,16 +100,7 @@ class _Evaluator:
             qd = [Dual(qI[i], 1.0 if i == k else 0.0) for i in range(self.n)]
             kin = ne.kinematics(self.data, qd, _DUAL_INTERVAL)
             Md = ne.mass_matrix(kin, self.vals, self.flags)
-            lo_, hi_ = np.empty((N, self.n, self.n)), np.empty((N, self.n, self.n))
-            for i, r in enumerate(Md):
-                for j, e in enumerate(r):
-                    e = e.b if isinstance(e, Dual) else 0.0
-                    if isinstance(e, Interval):
-                        lo_[:, i, j], hi_[:, i, j] = np.broadcast_to(e.lo, (N,)), np.broadcast_to(e.hi, (N,))
-                    else:
-                        lo_[:, i, j] = hi_[:, i, j] = float(e)
-            m = 0.5 * (lo_ + hi_)
-            mids[k], rads[k] = m, np.nextafter(np.maximum(hi_ - m, m - lo_), np.inf)
+            mids[k], rads[k] = matrix_enclosure([[e.b if isinstance(e, Dual) else 0.0 for e in r] for r in Md], N)
         return mids, rads
 
 
@@ -162,10 +153,8 @@ class _Layout:
         order = grid.sum(axis=1)
         if mode == "joint":
             inside = np.all(grid <= 2, axis=1)
-        elif mode == "split":
+        else:
             inside = np.all(grid <= 1, axis=1) | np.all((grid == 0) | (grid == 2), axis=1)
-        else:  # "s": vertices over s only
-            inside = np.all(grid <= 1, axis=1)
         self.explicit = grid[~inside & (order <= explicit_order)]
 
     def triangle(self, tp: TrigPolyM, W: np.ndarray) -> list[np.ndarray]:
@@ -247,6 +236,43 @@ class _Layout:
             out.append(e)
         return out
 
+    def rest_weights(self, tp: TrigPolyM, mp, gb: list[np.ndarray], tri: list[np.ndarray] | None):
+        """Weight majorants over the support, (M, S) each: all terms (a_all), the terms outside the vertex part
+        (the rest, by inclusion–exclusion over the per-axis sums, with its subtraction's rounding), and the
+        magnitude the rounding bound takes (the triangle vertices reach |s| ≤ 2ḡ_s, |v| ≤ max(ḡ_v, |apex|))."""
+        a_all = tp.weights(mp, [g[:, None, :] for g in gb], absolute=True)[:, 0]
+        if self.joint:
+            assert tri is not None
+            rest_w = np.maximum(a_all - tp.weights(mp, self.masked(gb, (0, 1, 2)), absolute=True)[:, 0], 0.0)
+            gr = [g.copy() for g in gb]
+            for g, V in zip(gr, tri):
+                g[:, 1], g[:, 2] = np.abs(V[:, :, 0]).max(axis=1), np.abs(V[:, :, 1]).max(axis=1)
+            a_mag = np.maximum(a_all, tp.weights(mp, [g[:, None, :] for g in gr], absolute=True)[:, 0])
+        else:
+            a_s = tp.weights(mp, self.masked(gb, (0, 1)), absolute=True)[:, 0]
+            a_v = tp.weights(mp, self.masked(gb, (0, 2)), absolute=True)[:, 0]
+            a_0 = tp.weights(mp, self.masked(gb, (0,)), absolute=True)[:, 0]
+            rest_w = np.maximum(a_all - a_s - a_v + a_0, 0.0)
+            a_mag = a_all
+        return a_all, rest_w + 4 * (self.d + 2) * _EPS * a_all, a_mag
+
+    def axis_scores(self, tp: TrigPolyM, mp, gb: list[np.ndarray], Kf: np.ndarray) -> np.ndarray:
+        """Which axis to split, (M, d): the Frobenius sizes of each axis' first- and second-order terms alone.
+
+        ``Kf``: the coefficients per box (M, S, X), or shared by all boxes (S, X)."""
+        M = gb[0].shape[0]
+        scores = np.zeros((M, self.d))
+        for k in range(self.d):
+            for which in (1, 2):
+                vec = self.constant(M)
+                e = np.zeros((M, 1, self.sizes[k]))
+                e[:, 0, which] = gb[k][:, which]
+                vec[k] = e
+                w = tp.weights(mp, vec)[:, 0]
+                Gk = np.einsum("ms,msx->mx", w, Kf) if Kf.ndim == 3 else w @ Kf
+                scores[:, k] += np.sqrt((Gk * Gk).sum(axis=1))
+        return scores
+
     @staticmethod
     def masked(gb: list[np.ndarray], keep: tuple[int, ...]) -> list[np.ndarray]:
         """ḡ with the local functions outside ``keep`` set to 0, as (N, 1, p) vectors."""
@@ -281,12 +307,13 @@ def _box_test(tp: TrigPolyM, lay: _Layout, lo: np.ndarray, hi: np.ndarray, t, si
     """The module docstring's certificate of sgn·(M(q) − tI) ≻ 0 on every box: (passes, splitting scores).
 
     With X = L⁻¹ for L Lᵀ = sgn(M(c) − tI) and K_α = sgn X B_α Xᵀ, the congruence
-    X sgn(M(c+δ) − tI) Xᵀ = F_s(s) + G_v(v) + rest + X E Xᵀ where, in the local basis,
-    F_s collects the terms built from 1 and s only (multi-affine in s: its smallest
-    eigenvalue over the box is attained at a vertex s_i = ±sin w_i), G_v those built from v
-    only, without v² (multi-affine in v, zero at v = 0: vertices v_i ∈ {0, 1 − cos w_i}), and
-    the rest (any term with both kinds, or sv, or v²: third order and higher) is bounded by
-    Σ_α ‖K_α‖ times its weight majorant.  Prismatic axes use δ for s and δ² for v.
+    X sgn(M(c+δ) − tI) Xᵀ is, in the local basis, a vertex part plus the rest plus X E Xᵀ.
+    ``lay.joint``: the vertex part is every term of 1, s and v (affine in (s_i, v_i) per axis),
+    proven positive definite at the 3^d triangle vertices by Cholesky.  Otherwise it is F_s(s) +
+    G_v(v): the terms of 1 and s (multi-affine in s, smallest eigenvalue at a vertex
+    s_i = ±sin w_i) and those of v alone without v² (multi-affine in v, zero at v = 0: vertices
+    v_i ∈ {0, 1 − cos w_i}).  The rest (sv, v² and mixed terms: third order and higher) is bounded
+    by Σ_α ‖K_α‖ times its weight majorant.  Prismatic axes use δ for s and δ² for v.
     """
     N, n = lo.shape[0], tp.n
     C = 0.5 * (lo + hi)
@@ -316,34 +343,21 @@ def _box_test(tp: TrigPolyM, lay: _Layout, lo: np.ndarray, hi: np.ndarray, t, si
     def combine(wts):  # (M, V, S) → (M, V, n, n)
         return (wts @ Kf).reshape(wts.shape[0], wts.shape[1], n, n)
 
-    a_all = tp.weights(mp, [g[:, None, :] for g in gb], absolute=True)[:, 0]
-    if lay.joint:  # all terms of 1, s, v: affine in (s_i, v_i) per axis, at the 3^d triangle vertices
-        tri = lay.triangle(tp, W[idx])
+    tri = lay.triangle(tp, W[idx]) if lay.joint else None
+    if tri is not None:  # all terms of 1, s, v: affine in (s_i, v_i) per axis, at the 3^d triangle vertices
         Fs = lay.joint_vertices(tp, mp, tri, Kf).reshape(len(idx), -1, n, n) - XXT[:, None]
         worst = None  # proven below by Cholesky at every vertex
-        rest_w = np.maximum(a_all - tp.weights(mp, lay.masked(gb, (0, 1, 2)), absolute=True)[:, 0], 0.0)
-        # the vertices reach |s| ≤ 2ḡ_s and |v| ≤ max(ḡ_v, |apex|): the rounding bound takes those
-        gr = [g.copy() for g in gb]
-        for g, V in zip(gr, tri):
-            g[:, 1] = np.abs(V[:, :, 0]).max(axis=1)
-            g[:, 2] = np.abs(V[:, :, 1]).max(axis=1)
-        a_round = tp.weights(mp, [g[:, None, :] for g in gr], absolute=True)[:, 0]
     else:
         Fs = combine(tp.weights(mp, lay.vertex_vectors(gb, 1, True))) - XXT[:, None]
         wv = tp.weights(mp, lay.vertex_vectors(gb, 2, False)) - w0[idx][:, None, :]
         worst = np.linalg.eigvalsh(Fs)[:, :, 0].min(axis=1)
         worst += np.minimum(np.linalg.eigvalsh(combine(wv))[:, :, 0].min(axis=1), 0.0)
-        # the rest: Σ_α ‖K_α‖ Σ_{γ ∉ S-set ∪ V-set} Π|A||ḡ| by inclusion–exclusion over the per-axis sums
-        a_s = tp.weights(mp, lay.masked(gb, (0, 1)), absolute=True)[:, 0]
-        a_v = tp.weights(mp, lay.masked(gb, (0, 2)), absolute=True)[:, 0]
-        a_0 = tp.weights(mp, lay.masked(gb, (0,)), absolute=True)[:, 0]
-        rest_w = np.maximum(a_all - a_s - a_v + a_0, 0.0)
+    _, rest_w, a_mag = lay.rest_weights(tp, mp, gb, tri)
     Knorm = np.sqrt((Kf * Kf).sum(axis=2)) * (1 + 4 * n * _EPS)
-    rest_w = rest_w + 4 * (len(tp.dims) + 2) * _EPS * a_all
     rest = (rest_w * Knorm).sum(axis=1)
     rest = rest - _explicit_saving(tp, lay, mp, gb, Kf, Knorm)
     # fitting error of M and the rounding of everything above, in the metric of X
-    mag = np.einsum("ns,sab->nab", np.maximum(a_all, a_round) if lay.joint else a_all, np.abs(tp.Bs))
+    mag = np.einsum("ns,sab->nab", a_mag, np.abs(tp.Bs))
     Err = tp.error + tp.kappa(2 * len(tp.dims) if lay.joint else 0) * _EPS * (mag + np.abs(ti)[:, None, None] * I)
     slack = _sym_norm(Xa @ Err @ np.swapaxes(Xa, 1, 2))
     P = X @ A0i @ XT - I  # X A0 Xᵀ is I up to rounding; its deviation is part of F_s already
@@ -353,15 +367,7 @@ def _box_test(tp: TrigPolyM, lay: _Layout, lo: np.ndarray, hi: np.ndarray, t, si
         passes[idx] = _positive_definite(Fs, np.broadcast_to(need[:, None], Fs.shape[:2])).all(axis=1)
     else:
         passes[idx] = worst > need
-    # which axis to split: the first- and second-order sizes of each axis alone
-    for k in range(len(tp.dims)):
-        for which in (1, 2):
-            vec = lay.constant(len(idx))
-            e = np.zeros((len(idx), 1, tp.sizes[k]))
-            e[:, 0, which] = gb[k][:, which]
-            vec[k] = e
-            Gk = combine(tp.weights(mp, vec))[:, 0]
-            scores[idx, k] += np.sqrt((Gk * Gk).sum(axis=(1, 2)))
+    scores[idx] = lay.axis_scores(tp, mp, gb, Kf)
     return passes, scores
 
 
@@ -629,48 +635,29 @@ def _c_boxes(gp: TrigPolyM, lay: _Layout, lo: np.ndarray, hi: np.ndarray):
     mp, gb = gp.maps(C), gp.gbar(W)
     Bf = gp.Bs.reshape(len(gp.Bs), -1)
     w0 = gp.weights(mp, lay.constant(N))
-    a_all = gp.weights(mp, [g[:, None, :] for g in gb], absolute=True)[:, 0]
-    a_mag = a_all
-    if lay.joint:  # the terms of 1, s, v at the triangle vertices (see :func:`_box_test`)
-        tri = lay.triangle(gp, W)
+    tri = lay.triangle(gp, W) if lay.joint else None
+    if tri is not None:  # the terms of 1, s, v at the triangle vertices (see :func:`_box_test`)
         Fs = lay.joint_vertices(gp, mp, tri, np.broadcast_to(Bf, (N,) + Bf.shape)).reshape(N, -1, n, n, n)
         u, v = _unfold_norms(Fs)
         u, v = u.max(axis=1), v.max(axis=1)
-        rest_w = np.maximum(a_all - gp.weights(mp, lay.masked(gb, (0, 1, 2)), absolute=True)[:, 0], 0.0)
-        gr = [g.copy() for g in gb]
-        for g, V in zip(gr, tri):
-            g[:, 1], g[:, 2] = np.abs(V[:, :, 0]).max(axis=1), np.abs(V[:, :, 1]).max(axis=1)
-        a_mag = np.maximum(a_all, gp.weights(mp, [g[:, None, :] for g in gr], absolute=True)[:, 0])
     else:
         Fs = (gp.weights(mp, lay.vertex_vectors(gb, 1, True)) @ Bf).reshape(N, -1, n, n, n)
         u, v = _unfold_norms(Fs)
-        u, v = u.max(axis=1), v.max(axis=1)
-        a_s = gp.weights(mp, lay.masked(gb, (0, 1)), absolute=True)[:, 0]
         # the terms of v alone at their own vertices v_i ∈ {0, 1 − cos w_i}
         Fv = ((gp.weights(mp, lay.vertex_vectors(gb, 2, False)) - w0) @ Bf).reshape(N, -1, n, n, n)
         uv, vv = _unfold_norms(Fv)
-        u, v = u + uv.max(axis=1), v + vv.max(axis=1)
-        a_v = gp.weights(mp, lay.masked(gb, (0, 2)), absolute=True)[:, 0]
-        a_0 = gp.weights(mp, lay.masked(gb, (0,)), absolute=True)[:, 0]
-        rest_w = np.maximum(a_all - a_s - a_v + a_0, 0.0)
+        u, v = u.max(axis=1) + uv.max(axis=1), v.max(axis=1) + vv.max(axis=1)
+    _, rest_w, a_mag = lay.rest_weights(gp, mp, gb, tri)
     head = np.minimum(u, v)
     norms = np.sqrt((Bf * Bf).sum(axis=1)) * (1 + 4 * Bf.shape[1] * _EPS)
-    rest = (rest_w + 4 * (len(gp.dims) + 2) * _EPS * a_all) @ norms
+    rest = rest_w @ norms
     rest = rest - _explicit_saving(gp, lay, mp, gb, Bf, norms)
     mag = a_mag @ np.abs(Bf)
     err = np.sqrt(((gp.error.reshape(-1)[None, :] + gp.kappa(2 * len(gp.dims)) * _EPS * mag) ** 2).sum(axis=1))
     bound = head * (1 + 1e-12) + rest * (1 + 1e-12) + err
     centre = (w0[:, 0] @ Bf).reshape(N, n, n, n)
     uc, vc = _unfold_norms(centre)
-    scores = np.zeros((N, len(gp.dims)))
-    for k in range(len(gp.dims)):
-        for which in (1, 2):
-            vec = lay.constant(N)
-            e = np.zeros((N, 1, gp.sizes[k]))
-            e[:, 0, which] = gb[k][:, which]
-            vec[k] = e
-            Gk = gp.weights(mp, vec)[:, 0] @ Bf
-            scores[:, k] += np.sqrt((Gk * Gk).sum(axis=1))
+    scores = lay.axis_scores(gp, mp, gb, Bf)
     return bound, np.minimum(uc, vc), scores
 
 

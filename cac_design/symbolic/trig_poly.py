@@ -22,12 +22,12 @@ About a centre c (q = c + δ) each axis' harmonics are a fixed linear map of the
 
     cos(c+δ) = cos c (1 − v) − sin c s,   cos 2(c+δ) = cos 2c (1 − 4v + 2v²) − sin 2c (2s − 2sv), …
 
-so M(c + δ) = Σ_γ B'_γ Π_i g_{γ_i}(δ_i) with B' = B ×_i A_i(c_i) (mode products).  On a box of
-half-widths w, |s| ≤ sin w, 0 ≤ v ≤ 1 − cos w: the constant term is M(c), the terms with one
-``s`` are first order, and every other term is of second order or higher with an explicit
-magnitude bound ḡ_γ = Π_i ḡ_{γ_i}.  Derivatives stay in the basis: d/dδ g = D g (s' = 1 − v,
-v' = s, (sv)' = 3v − 2v², (v²)' = 2sv), which gives ∂M/∂q_k and the Christoffel symbols the same
-expansion.
+so h(c + δ) = A_i(c_i) g(δ) per axis (:meth:`TrigPolyM.maps`) and M(c + δ) = Σ_α B_α Π_i
+(A_i g)_{α_i}: any combination of local functions is weighted over the support α alone
+(:meth:`TrigPolyM.weights`).  On a box of half-widths w, |s| ≤ sin w, 0 ≤ v ≤ 1 − cos w, so each
+local function has an explicit magnitude bound ḡ (:meth:`TrigPolyM.gbar`).  Derivatives are
+polynomials of the same kind — (cos q)' = −sin q, (cos 2q)' = −2 sin 2q, (q²)' = 2q — so ∂M/∂q_k
+and the Christoffel symbols get the same expansion, their error bounds carried from the fit.
 """
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ import itertools
 import numpy as np
 
 from . import newton_euler as ne
-from .intervals import INTERVAL_OPS, Interval
+from .intervals import INTERVAL_OPS, Interval, matrix_enclosure
 
 _EPS = np.finfo(float).eps
 
@@ -48,8 +48,6 @@ _T_REV = np.array([[1, 0, 0, 0, 0], [1, 0, -1, 0, 0], [0, 1, 0, 0, 0], [1, 0, -4
 _DH_REV = np.zeros((5, 5))
 _DH_REV[1, 2], _DH_REV[2, 1], _DH_REV[3, 4], _DH_REV[4, 3] = -1.0, 1.0, -2.0, 2.0
 _DH_PRI = np.array([[0, 0, 0], [1, 0, 0], [0, 2, 0]], dtype=float)
-#: Position of the first-order function (s, or δ) in either local basis.
-FIRST = 1
 
 
 def _harmonics(x: np.ndarray, prismatic: bool) -> np.ndarray:
@@ -87,7 +85,7 @@ class TrigPolyM:
         self.prismatic = [bool(self.data.prismatic[i]) for i in self.dims]
         self.ranges = ranges = model.joint_ranges()
         self.sizes = [3 if p else 5 for p in self.prismatic]
-        nodes, vinv, lam = [], [], []
+        nodes, vinv, lam = [], [], []  # per axis: the nodes, the inverse node matrix, its Lebesgue-type constant
         for i, pri in zip(self.dims, self.prismatic):
             if pri:  # any three distinct nodes fit exactly; the error bound holds over the range through hmax
                 lo, hi = ranges[i]
@@ -100,8 +98,7 @@ class TrigPolyM:
             lam.append(float((hmax[:, None] * np.abs(Vi)).sum()) * (1 + 1e-10))
             nodes.append(x)
             vinv.append(Vi)
-        self.nodes, self.vinv = nodes, vinv
-        self.lebesgue = float(np.prod(lam)) if lam else 1.0
+        lebesgue = float(np.prod(lam)) if lam else 1.0
         grid = np.array(list(itertools.product(*nodes))) if self.dims else np.zeros((1, 0))
         Q = np.zeros((grid.shape[0], n))
         Q[:, self.dims] = grid
@@ -123,7 +120,7 @@ class TrigPolyM:
         dev += 4 * (sum(self.sizes) + 2) * _EPS * Pabs[0]
         node_err = dev.reshape(-1, n, n).max(axis=0)
         #: Guaranteed entrywise bound of |M(q) − P(q)| over all q (the ranges for prismatic axes).
-        self.error = np.nextafter(self.lebesgue * node_err * (1 + 1e-12), np.inf)
+        self.error = np.nextafter(lebesgue * node_err * (1 + 1e-12), np.inf)
         # the derivative of E: |h'_α| ≤ α-order (revolute), ≤ 1, 2|q| (prismatic)
         dl = []
         for i, pri, Vi in zip(self.dims, self.prismatic, vinv):
@@ -163,31 +160,10 @@ class TrigPolyM:
         self.alpha = idx[keep]  # lexicographic, so equal prefixes are contiguous
         self.Bs = flat[keep]
         self._select = [np.eye(p)[:, col] for p, col in zip(self.sizes, self.alpha.T)]  # one-hot (p, S) per axis
-        # the prefix tree of the support, for vertex_sum: per axis (last first) the axis digits and group starts
-        self._levels = []
-        pre = self.alpha
-        for k in reversed(range(len(self.dims))):
-            digits = pre[:, k].copy()
-            head = pre[:, :k]
-            starts = np.flatnonzero(np.r_[True, np.any(head[1:] != head[:-1], axis=1)]) if len(head) else np.zeros(1, int)
-            self._levels.append((k, digits, starts))
-            pre = head[starts]
 
     def _enclose(self, Q: np.ndarray):
-        N = Q.shape[0]
-        q = [Interval(Q[:, i]) for i in range(self.n)]
-        kin = ne.kinematics(self.data, q, INTERVAL_OPS)
-        rows = ne.mass_matrix(kin, self.vals, self.flags)
-        lo = np.empty((N, self.n, self.n))
-        hi = np.empty((N, self.n, self.n))
-        for i, r in enumerate(rows):
-            for j, e in enumerate(r):
-                if isinstance(e, Interval):
-                    lo[:, i, j], hi[:, i, j] = np.broadcast_to(e.lo, (N,)), np.broadcast_to(e.hi, (N,))
-                else:
-                    lo[:, i, j] = hi[:, i, j] = float(e)
-        mid = 0.5 * (lo + hi)
-        return mid, np.nextafter(np.maximum(hi - mid, mid - lo), np.inf)
+        kin = ne.kinematics(self.data, [Interval(Q[:, i]) for i in range(self.n)], INTERVAL_OPS)
+        return matrix_enclosure(ne.mass_matrix(kin, self.vals, self.flags), Q.shape[0])
 
     def _check(self, samples: int = 64, seed: int = 3) -> None:
         """The structural claim behind (1), tried off the grid: a model outside the span is refused."""
@@ -269,7 +245,7 @@ class TrigPolyM:
     def christoffel(self) -> TrigPolyM:
         """Γ_kij = ½(∂_i M_kj + ∂_j M_ki − ∂_k M_ij) as a polynomial of the same kind, coefficients (…, n, n, n)."""
         n = self.n
-        D = [np.zeros_like(self.B)] + [self.derivative(j).B for j in range(1, n)]
+        D = [np.zeros_like(self.B)] + [self._derivative_coefficients(k) for k in range(len(self.dims))]
         E = [np.zeros((n, n))] + [self.derivative_error[k] for k in range(len(self.dims))]
         G = np.empty(self.B.shape[:len(self.dims)] + (n, n, n))
         err = np.empty((n, n, n))
@@ -289,13 +265,16 @@ class TrigPolyM:
 
     def derivative(self, j: int) -> TrigPolyM:
         """∂M/∂q_j as a polynomial of the same kind (coefficients B ×_k D_h, support and errors carried)."""
+        k = self.dims.index(j)
         out = object.__new__(TrigPolyM)
         out.__dict__.update(self.__dict__)
-        k = self.dims.index(j)
-        Dh = _DH_PRI if self.prismatic[k] else _DH_REV
-        out.B = mode(self.B[None], Dh, k)[0]
+        out.B = self._derivative_coefficients(k)
         out.error = self.derivative_error[k]
         out._compress()
         return out
 
-__all__ = ["FIRST", "TrigPolyM", "mode", "product_grid"]
+    def _derivative_coefficients(self, k: int) -> np.ndarray:
+        """The dense coefficients of ∂P/∂q along axis k (exact: the map multiplies by 0, ±1, ±2)."""
+        return mode(self.B[None], _DH_PRI if self.prismatic[k] else _DH_REV, k)[0]
+
+__all__ = ["TrigPolyM", "mode", "product_grid"]
