@@ -7,8 +7,9 @@ import pytest
 
 from cac_design.spec import LinkSpec, RobotSpec
 from cac_design.spec.spatial import planar_as_spatial
+from cac_design.symbolic.intervals import positive_definite as _positive_definite
 from cac_design.symbolic.model import derive
-from cac_design.symbolic.spatial_bounds import _Evaluator, _Layout, _positive_definite
+from cac_design.symbolic.spatial_bounds import _Evaluator, _Layout
 from cac_design.symbolic.spatial_model import derive_spatial
 from cac_design.symbolic.trig_poly import TrigPolyM
 

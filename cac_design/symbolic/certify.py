@@ -190,7 +190,7 @@ def inertia_bounds(model: DerivedModel, *, grid: int | None = None, rel_tol: flo
 #: quickly with the dimension (measured, ``tests/bench_bounds.py``: three angles about 1 s; four
 #: angles over full turns need more than the default budget, and the floor is 0.85–0.95 there).
 SPATIAL_BB_MAX_ANGLES = 3
-#: The same for the Coriolis bound c (the Christoffel tensor's unfolding norms against the termwise
+#: The same for the Coriolis bound c (the Christoffel tensor's norm bound of :func:`.spatial_bounds.coriolis_bound` against the termwise
 #: Frobenius bound, 0.64–0.75 of the sampled tight constant for 3–5 links): 0.9 in a few seconds.
 SPATIAL_C_MAX_ANGLES = 4
 

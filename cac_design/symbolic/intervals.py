@@ -18,6 +18,8 @@ import numpy as np
 
 from .newton_euler import Ops
 
+_EPS = np.finfo(float).eps
+
 _TRIG_PAD = 2e-15
 _INF = np.inf
 
@@ -142,4 +144,29 @@ def matrix_enclosure(rows, N: int) -> tuple[np.ndarray, np.ndarray]:
     return mid, _up(np.maximum(hi - mid, mid - lo))
 
 
-__all__ = ["INTERVAL_OPS", "Interval", "matrix_enclosure"]
+def positive_definite(A: np.ndarray, shift: np.ndarray) -> np.ndarray:
+    """Whether A − shift·I ≻ 0 for a batch of symmetric A (..., n, n), proven by floating Cholesky.
+
+    A floating-point Cholesky factorisation that runs to completion on A − cI with
+    c ≥ γ_{n+1}·tr(A)·2 proves A ≻ 0 up to the tiny underflow term (Rump, *Verification of positive
+    definiteness*, BIT 46, 2006, Thm 2.3); the margin is added to ``shift``.  Vectorised over
+    the batch, column by column.
+    """
+    n = A.shape[-1]
+    diag = np.einsum("...ii->...i", A)
+    gamma = (n + 1) * _EPS / (1 - (n + 1) * _EPS)
+    c = shift + 2 * gamma * np.abs(diag).sum(axis=-1) + 1e-290
+    B = A - c[..., None, None] * np.eye(n)
+    L = np.zeros_like(B)
+    ok = np.ones(B.shape[:-2], dtype=bool)
+    for j in range(n):
+        d = B[..., j, j] - (L[..., j, :j] ** 2).sum(axis=-1)
+        ok &= d > 0
+        r = np.sqrt(np.where(d > 0, d, 1.0))
+        L[..., j, j] = r
+        if j + 1 < n:
+            L[..., j + 1:, j] = (B[..., j + 1:, j] - np.einsum("...ik,...k->...i", L[..., j + 1:, :j], L[..., j, :j])) / r[..., None]
+    return ok
+
+
+__all__ = ["INTERVAL_OPS", "Interval", "matrix_enclosure", "positive_definite"]

@@ -33,10 +33,12 @@ Coriolis bound (:func:`_c_boxes`).  The Christoffel symbols Γ_kij = ½(∂_iM_k
 are a polynomial of the same kind; C(q, x)y = Γ(x, y) and ‖Γ(x, y)‖ ≤ ‖U‖₂‖x‖‖y‖ for the
 unfolding U (n × n², rows k) and ≤ ‖V‖₂‖x‖‖y‖ for V (n² × n, columns i).  Both norms are convex,
 so over the multi-affine part their maxima are at vertices; the rest is bounded in the
-Frobenius norm.  The sampled value beside it is the largest ‖Γ(x, y)‖ found with unit x, y
-(alternating maximisation), a lower bound of the tight constant; the unfolding norms
-themselves exceed the tight constant by 10–20 % on the example robots, which no splitting
-removes.
+Frobenius norm.  The unfolding norms exceed the tight constant by 10–20 % on the example robots,
+which no splitting removes; where that matters (the boxes still above the threshold) the head is
+the sum-of-squares bound of :mod:`.tensor_norm` instead, with a multiplier solved for at the box
+centre (inherited by the children) — exact at every configuration tried, and convex in Γ for a
+fixed multiplier, so again maximal at a vertex.  The sampled value beside it is the largest
+‖Γ(x, y)‖ found with unit x, y (alternating maximisation), a lower bound of the tight constant.
 """
 
 from __future__ import annotations
@@ -49,7 +51,8 @@ import numpy as np
 
 from . import newton_euler as ne
 from .dual import Dual, dual_ops
-from .intervals import INTERVAL_OPS, Interval, matrix_enclosure
+from .intervals import INTERVAL_OPS, Interval, matrix_enclosure, positive_definite as _positive_definite
+from .tensor_norm import QuarticNorm
 from .trig_poly import TrigPolyM, product_grid
 
 _EPS = np.finfo(float).eps
@@ -108,31 +111,6 @@ def _sym_norm(A: np.ndarray) -> np.ndarray:
     """Spectral norms of a batch of symmetric matrices, rounded up."""
     ev = np.linalg.eigvalsh(A)
     return np.abs(ev).max(axis=-1) * (1 + 64 * _EPS) + 1e-300
-
-
-def _positive_definite(A: np.ndarray, shift: np.ndarray) -> np.ndarray:
-    """Whether A − shift·I ≻ 0 for a batch of symmetric A (..., n, n), proven by floating Cholesky.
-
-    A floating-point Cholesky factorisation that runs to completion on A − cI with
-    c ≥ γ_{n+1}·tr(A)·2 proves A ≻ 0 up to the tiny underflow term (Rump, *Verification of positive
-    definiteness*, BIT 46, 2006, Thm 2.3); the margin is added to ``shift``.  Vectorised over
-    the batch, column by column.
-    """
-    n = A.shape[-1]
-    diag = np.einsum("...ii->...i", A)
-    gamma = (n + 1) * _EPS / (1 - (n + 1) * _EPS)
-    c = shift + 2 * gamma * np.abs(diag).sum(axis=-1) + 1e-290
-    B = A - c[..., None, None] * np.eye(n)
-    L = np.zeros_like(B)
-    ok = np.ones(B.shape[:-2], dtype=bool)
-    for j in range(n):
-        d = B[..., j, j] - (L[..., j, :j] ** 2).sum(axis=-1)
-        ok &= d > 0
-        r = np.sqrt(np.where(d > 0, d, 1.0))
-        L[..., j, j] = r
-        if j + 1 < n:
-            L[..., j + 1:, j] = (B[..., j + 1:, j] - np.einsum("...ik,...k->...i", L[..., j + 1:, :j], L[..., j, :j])) / r[..., None]
-    return ok
 
 
 class _Layout:
@@ -436,6 +414,10 @@ def _chunks(tp: TrigPolyM, lay: _Layout, N: int, elems: int = 4_000_000):
 EIGEN_BUDGET = 150_000
 CORIOLIS_BUDGET = 20_000
 BUDGET = CORIOLIS_BUDGET  # kept for callers that name one budget
+#: Multipliers of the sum-of-squares head (:mod:`.tensor_norm`) are solved for at most this many boxes per
+#: round, only where the rest and errors are below this share of the threshold (elsewhere the head is not what fails).
+SOS_PER_ROUND = 32
+SOS_REST_SHARE = 0.25
 #: The default box count is also capped by work: boxes × vertices per box × support size stays below this
 #: (UR5 eigenvalue bounds 243 × 74 per box: the 150,000 boxes; Panda 128 × 2295: 8,500; UR5 Coriolis 243 × 127:
 #: the 20,000; Panda 128 × 6800: 800).
@@ -620,14 +602,18 @@ def _unfold_norms(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             np.sqrt(np.maximum(np.linalg.eigvalsh(GV)[..., -1], 0.0)) * up + 1e-300)
 
 
-def _c_boxes(gp: TrigPolyM, lay: _Layout, lo: np.ndarray, hi: np.ndarray):
-    """Per box: a guaranteed bound of max_q ‖Γ(q)(x, y)‖ (unit x, y), the unfolding bound at the centre, scores.
+def _c_boxes(gp: TrigPolyM, lay: _Layout, lo: np.ndarray, hi: np.ndarray, sos=None):
+    """Per box: a guaranteed bound of max_q ‖Γ(q)(x, y)‖ (unit x, y), the bound at the centre, scores,
+    the centre's tensor (M, n, n, n) and the part of the bound outside the vertex head (rest and errors).
 
     Γ(c + δ) = Γ_sv(s, v) + rest + E with Γ_sv the terms of 1, s and v (affine in (s_i, v_i) on
-    each axis); each unfolding norm is convex, so its maximum over the box is at a vertex of the
+    each axis).  The head bounds ‖Γ_sv‖ over the box by a convex function at the vertices of the
     triangles of :meth:`_Layout.triangle` (``lay.joint``; otherwise the terms of s alone and of v
-    alone at their own 2^d vertices, their norms added).  The rest is bounded in the Frobenius
-    norm (which dominates both unfoldings) like the eigenvalue test's.
+    alone at their own 2^d vertices, their bounds added): the smaller unfolding norm, and with
+    ``sos = (qn, L, rho, use, thr)`` for the boxes ``use`` whose bound exceeds ``thr`` also the sum-of-squares bound of
+    :mod:`.tensor_norm` with the box's multiplier L (N, P, P) and its residual rho (N,) — convex in
+    Γ for a fixed L, so again maximal at a vertex.  The rest is bounded in the Frobenius norm (which
+    dominates every one of these) like the eigenvalue test's.
     """
     N, n = lo.shape[0], gp.n
     C = 0.5 * (lo + hi)
@@ -635,30 +621,42 @@ def _c_boxes(gp: TrigPolyM, lay: _Layout, lo: np.ndarray, hi: np.ndarray):
     mp, gb = gp.maps(C), gp.gbar(W)
     Bf = gp.Bs.reshape(len(gp.Bs), -1)
     w0 = gp.weights(mp, lay.constant(N))
+    centre = (w0[:, 0] @ Bf).reshape(N, n, n, n)
     tri = lay.triangle(gp, W) if lay.joint else None
     if tri is not None:  # the terms of 1, s, v at the triangle vertices (see :func:`_box_test`)
         Fs = lay.joint_vertices(gp, mp, tri, np.broadcast_to(Bf, (N,) + Bf.shape)).reshape(N, -1, n, n, n)
         u, v = _unfold_norms(Fs)
-        u, v = u.max(axis=1), v.max(axis=1)
+        head = np.minimum(u.max(axis=1), v.max(axis=1))
     else:
         Fs = (gp.weights(mp, lay.vertex_vectors(gb, 1, True)) @ Bf).reshape(N, -1, n, n, n)
         u, v = _unfold_norms(Fs)
         # the terms of v alone at their own vertices v_i ∈ {0, 1 − cos w_i}
         Fv = ((gp.weights(mp, lay.vertex_vectors(gb, 2, False)) - w0) @ Bf).reshape(N, -1, n, n, n)
         uv, vv = _unfold_norms(Fv)
-        u, v = u.max(axis=1) + uv.max(axis=1), v.max(axis=1) + vv.max(axis=1)
+        head = np.minimum(u.max(axis=1), v.max(axis=1))
+        head_v = np.minimum(uv.max(axis=1), vv.max(axis=1))
+    hv = head_v if tri is None else 0.0
+    uc, vc = _unfold_norms(centre)
+    at_centre = np.minimum(uc, vc)
     _, rest_w, a_mag = lay.rest_weights(gp, mp, gb, tri)
-    head = np.minimum(u, v)
     norms = np.sqrt((Bf * Bf).sum(axis=1)) * (1 + 4 * Bf.shape[1] * _EPS)
     rest = rest_w @ norms
     rest = rest - _explicit_saving(gp, lay, mp, gb, Bf, norms)
     mag = a_mag @ np.abs(Bf)
     err = np.sqrt(((gp.error.reshape(-1)[None, :] + gp.kappa(2 * len(gp.dims)) * _EPS * mag) ** 2).sum(axis=1))
-    bound = head * (1 + 1e-12) + rest * (1 + 1e-12) + err
-    centre = (w0[:, 0] @ Bf).reshape(N, n, n, n)
-    uc, vc = _unfold_norms(centre)
+    extra = rest * (1 + 1e-12) + err
+    if sos is not None:
+        qn, L, rho, use, thr = sos
+        idx = np.flatnonzero(use & ((head + hv) * (1 + 1e-12) + extra > thr))
+        for a in np.array_split(idx, max(1, -(-idx.size // 32))) if idx.size else []:
+            Q, dQ = qn.gram(Fs[a])
+            t = qn.bound_sq(Q, dQ, L[a][:, None], rho[a][:, None]).max(axis=1)
+            head[a] = np.minimum(head[a], np.sqrt(t) * (1 + 4 * _EPS))
+            Qc, dQc = qn.gram(centre[a])
+            at_centre[a] = np.minimum(at_centre[a], np.sqrt(qn.bound_sq(Qc, dQc, L[a], rho[a])) * (1 + 4 * _EPS))
+    bound = (head + hv) * (1 + 1e-12) + extra
     scores = lay.axis_scores(gp, mp, gb, Bf)
-    return bound, np.minimum(uc, vc), scores
+    return bound, at_centre, scores, centre, extra
 
 
 def coriolis_bound(model, *, budget: int | None = None, time_limit: float | None = None, seed: int = 13,
@@ -667,8 +665,10 @@ def coriolis_bound(model, *, budget: int | None = None, time_limit: float | None
 
     Best-first: the boxes with the largest bounds are split (along the axis with the largest
     first- and second-order terms) until the global bound is within ``goal`` of the sampled
-    tight constant, or within ``plateau`` of the largest unfolding bound at a box centre (the
-    limit of the unfolding bound itself, which splitting cannot pass), or the budget ends.
+    tight constant, or within ``plateau`` of the largest bound at a box centre (which splitting
+    cannot pass), or the budget ends.  Boxes above the threshold whose rest is small get their own
+    sum-of-squares multiplier (:data:`SOS_PER_ROUND` per round, each counted as a box evaluated);
+    their children inherit it.
     """
     t0 = time.perf_counter()
     ev = _Evaluator(model)
@@ -683,37 +683,72 @@ def coriolis_bound(model, *, budget: int | None = None, time_limit: float | None
                            method="exact: M is constant (one joint), so C = 0")
     gp = TrigPolyM(model).christoffel()
     lay = _Layout(gp, "joint" if len(gp.dims) <= JOINT_C_MAX_DIMS else "split")
+    qn = QuarticNorm(n) if lay.joint else None
     dims = gp.dims
     if budget is None:
         budget = _default_budget(CORIOLIS_BUDGET, CORIOLIS_WORK, lay, len(gp.Bs))
+    thr = tight / goal
+    P = qn.P if qn is not None else 1
+    bank = np.zeros((16, P, P))  # the multipliers, bank[lid]; their residuals in rbank
+    rbank = np.zeros(16)
+    nbank = 0
+    sdps = 0
 
-    def run(lo, hi):
-        out = [_c_boxes(gp, lay, lo[a:b], hi[a:b]) for a, b in _chunks(gp, lay, lo.shape[0])]
-        return tuple(np.concatenate([o[i] for o in out]) for i in range(3))
+    def run(lo, hi, lid):
+        L, rho = bank[np.maximum(lid, 0)], rbank[np.maximum(lid, 0)]
+        out = [_c_boxes(gp, lay, lo[a:b], hi[a:b], None if qn is None else (qn, L[a:b], rho[a:b], lid[a:b] >= 0, thr))
+               for a, b in _chunks(gp, lay, lo.shape[0])]
+        return [np.concatenate([o[i] for o in out]) for i in range(5)]
+
+    def refine(state, fresh):
+        """Own multipliers (an SDP at the centre) for the fresh boxes still above the threshold whose rest is
+        small enough for the head to matter, the largest bounds first; those boxes are evaluated again."""
+        nonlocal bank, rbank, nbank, sdps
+        bound, _, _, Fc, extra, lid, own = state[2:]
+        cand = fresh[(bound[fresh] > thr) & ~own[fresh] & (extra[fresh] < SOS_REST_SHARE * thr)]
+        cand = cand[np.argsort(-bound[cand])][:SOS_PER_ROUND]
+        if qn is None or not cand.size:
+            return 0
+        for i in cand:
+            L = qn.multiplier(qn.gram(Fc[i])[0])
+            if nbank == len(bank):
+                bank, rbank = np.concatenate([bank, np.zeros_like(bank)]), np.concatenate([rbank, np.zeros_like(rbank)])
+            bank[nbank], rbank[nbank] = L, qn.residual(L)
+            lid[i], own[i] = nbank, True
+            nbank += 1
+        sdps += cand.size
+        res = run(state[0][cand], state[1][cand], lid[cand])
+        for k in range(5):
+            state[2 + k][cand] = res[k]
+        return cand.size
 
     lo, hi = _initial_boxes(ranges, dims)
-    bound, centre, scores = run(lo, hi)
+    lid = np.full(lo.shape[0], -1)
+    state = [lo, hi, *run(lo, hi, lid), lid, np.zeros(lo.shape[0], dtype=bool)]
     evaluated = lo.shape[0]
+    evaluated += refine(state, np.arange(lo.shape[0]))
     stopped = False
     while dims:
+        lo, hi, bound, centre, scores = state[:5]
         glob = float(bound.max())
         stopped = _timed_out(t0, time_limit)
         if tight >= goal * glob or glob <= plateau * float(centre.max()) or evaluated >= budget or stopped:
             break
         order = np.argsort(-bound)
         take = order[: min(512, max(1, len(order) // 4), max(1, (budget - evaluated) // 2))]
-        take = take[bound[take] > max(tight / goal, plateau * float(centre.max()))]
+        take = take[bound[take] > max(thr, plateau * float(centre.max()))]
         if not take.size:
             break
         keep = np.ones(len(bound), dtype=bool)
         keep[take] = False
         k = np.array(dims)[np.argmax(scores[take], axis=1)]
         clo, chi = _split(lo[take], hi[take], k)
-        cb, cc, cs = run(clo, chi)
+        clid = np.concatenate([state[7][take], state[7][take]])  # children inherit the parent's multiplier
+        child = [clo, chi, *run(clo, chi, clid), clid, np.zeros(len(clid), dtype=bool)]
         evaluated += clo.shape[0]
-        lo, hi = np.concatenate([lo[keep], clo]), np.concatenate([hi[keep], chi])
-        bound, centre, scores = (np.concatenate([bound[keep], cb]), np.concatenate([centre[keep], cc]),
-                                 np.concatenate([scores[keep], cs]))
+        state = [np.concatenate([a[keep], b]) for a, b in zip(state, child)]
+        evaluated += refine(state, np.arange(int(keep.sum()), len(state[0])))
+    lo, hi, bound, centre = state[:4]
     # the centres are states too: the tight constant there is a value attained
     best = np.argsort(-centre)[:64]
     Cb = 0.5 * (lo[best] + hi[best])
@@ -722,9 +757,10 @@ def coriolis_bound(model, *, budget: int | None = None, time_limit: float | None
     seconds = time.perf_counter() - t0
     upper = float(bound.max())
     return BoundResult(value=upper, attained=tight, guaranteed=True, boxes=evaluated, seconds=seconds,
-                       method=(f"guaranteed: max over q of the Christoffel tensor's unfolding norms, branch and bound on its exact "
-                               f"trigonometric expansion with vertex enumeration ({evaluated} boxes; the unfolding bound reaches "
-                               f"{float(centre.max()):.6g} at a box centre); tight constant sampled {tight:.6g}"
+                       method=(f"guaranteed: max over q of the Christoffel tensor's norm (unfolding norms, and a sum-of-squares "
+                               f"certificate with {sdps} solved multipliers), branch and bound on its exact trigonometric expansion "
+                               f"with vertex enumeration ({evaluated} boxes; the largest bound at a box centre is "
+                               f"{float(centre.max()):.6g}); tight constant sampled {tight:.6g}"
                                f"{_stopped_note(stopped)}"))
 
 
