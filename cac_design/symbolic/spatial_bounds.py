@@ -170,7 +170,7 @@ class _Layout:
         That part is affine in (s_i, v_i) on each axis (no s_i v_i product: sv is in the rest),
         so it is fixed by its 3^d coefficients of Π_i {1, s_i, v_i}, computed over the support;
         the vertex values follow by the per-axis map (1, s, v) of :meth:`triangle` (C order, the
-        first axis slowest).
+        first axis slowest).  ``Kf``: the coefficients per box (M, S, X), or shared by all boxes (S, X).
         """
         d = self.d
         M = tri[0].shape[0] if tri else 1
@@ -181,7 +181,11 @@ class _Layout:
             for c in range(3):
                 vec[:, trits[:, k] == c, c] = 1.0
             vecs.append(vec)
-        T = (tp.weights(mp, vecs) @ Kf).reshape((M,) + (3,) * d + (Kf.shape[-1],))
+        Wt = tp.weights(mp, vecs)
+        if Kf.ndim == 2:  # coefficients shared by all boxes: one product
+            T = (Wt.reshape(-1, Wt.shape[-1]) @ Kf).reshape((M,) + (3,) * d + (Kf.shape[-1],))
+        else:
+            T = (Wt @ Kf).reshape((M,) + (3,) * d + (Kf.shape[-1],))
         for k, V in enumerate(tri):
             Vmap = np.concatenate([np.ones((M, 3, 1)), V], axis=2)  # rows: vertex q → (1, s_q, v_q)
             T = np.moveaxis(T, 1 + k, -1)
@@ -371,11 +375,26 @@ def _sample_extreme(ev: _Evaluator, ranges: np.ndarray, side: str, *, samples: i
     return (best if side == "min" else -best), best_q
 
 
-def _initial_boxes(ranges: np.ndarray, dims: list[int], target: int = 256):
-    per = max(1, int(round(target ** (1 / max(1, len(dims))))))
-    edges = [np.linspace(ranges[d, 0], ranges[d, 1], per + 1) for d in dims]
+def _initial_boxes(ranges: np.ndarray, dims: list[int], target: int = 256, width: float | None = None, cap: int = 0):
+    """A uniform grid of about ``target`` boxes over the ranges; with ``width``, an axis whose half-width would
+    exceed 1.5·width is cut into boxes of half-width ≤ width instead, as far as the grid stays within ``cap``
+    boxes (the axes refined in turn, the widest first)."""
+    per0 = max(1, int(round(target ** (1 / max(1, len(dims))))))
+    pers = [per0] * len(dims)
+    if width is not None:
+        span = [ranges[d, 1] - ranges[d, 0] for d in dims]
+        want = [per0 if r / (2 * per0) <= 1.5 * width else max(per0, int(np.ceil(r / (2 * width) - 1e-9))) for r in span]
+        while True:
+            grow = [k for k in range(len(dims)) if pers[k] < want[k]]
+            if not grow:
+                break
+            k = max(grow, key=lambda j: (ranges[dims[j], 1] - ranges[dims[j], 0]) / pers[j])
+            if int(np.prod(pers)) // pers[k] * (pers[k] + 1) > cap:
+                break
+            pers[k] += 1
+    edges = [np.linspace(ranges[d, 0], ranges[d, 1], per + 1) for d, per in zip(dims, pers)]
     lo_list, hi_list = [], []
-    for cell in itertools.product(range(per), repeat=len(dims)):
+    for cell in itertools.product(*[range(per) for per in pers]):
         lo, hi = ranges[:, 0].copy(), ranges[:, 1].copy()
         for e, d, c in zip(edges, dims, cell):
             lo[d], hi[d] = e[c], e[c + 1]
@@ -418,6 +437,10 @@ BUDGET = CORIOLIS_BUDGET  # kept for callers that name one budget
 #: round, only where the rest and errors are below this share of the threshold (elsewhere the head is not what fails).
 SOS_PER_ROUND = 32
 SOS_REST_SHARE = 0.25
+#: The Coriolis search cuts an axis whose initial half-width would exceed 1.5 times this (π/4) into boxes of half-width
+#: ≤ π/6, within half the budget: beyond that the triangles and the rest are poor (measured on the UR5, bound over its
+#: value at the centre: 4.3 at half-width 0.52, 27 at 0.79, 150 at 1.05).
+C_INITIAL_WIDTH = np.pi / 6
 #: The default box count is also capped by work: boxes × vertices per box × support size stays below this
 #: (UR5 eigenvalue bounds 243 × 74 per box: the 150,000 boxes; Panda 128 × 2295: 8,500; UR5 Coriolis 243 × 127:
 #: the 20,000; Panda 128 × 6800: 800).
@@ -595,9 +618,10 @@ def _tight_at(G: np.ndarray, rng, iters: int = 40) -> np.ndarray:
 
 def _unfold_norms(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Spectral norms of the two unfoldings of Γ (…, k, i, j), rounded up: U (rows k), V (rows (k, j))."""
-    GU = np.einsum("...kij,...lij->...kl", F, F)
-    GV = np.einsum("...kij,...kaj->...ia", F, F)
-    up = 1 + 64 * _EPS
+    GU = np.einsum("...kij,...lij->...kl", F, F, optimize=True)
+    GV = np.einsum("...kij,...kaj->...ia", F, F, optimize=True)
+    # the Gram matrices' rounding (n² terms per entry, ‖|F|‖ ≤ √n ‖F‖) and eigvalsh's, with room to spare
+    up = 1 + 1024 * _EPS
     return (np.sqrt(np.maximum(np.linalg.eigvalsh(GU)[..., -1], 0.0)) * up + 1e-300,
             np.sqrt(np.maximum(np.linalg.eigvalsh(GV)[..., -1], 0.0)) * up + 1e-300)
 
@@ -624,7 +648,7 @@ def _c_boxes(gp: TrigPolyM, lay: _Layout, lo: np.ndarray, hi: np.ndarray, sos=No
     centre = (w0[:, 0] @ Bf).reshape(N, n, n, n)
     tri = lay.triangle(gp, W) if lay.joint else None
     if tri is not None:  # the terms of 1, s, v at the triangle vertices (see :func:`_box_test`)
-        Fs = lay.joint_vertices(gp, mp, tri, np.broadcast_to(Bf, (N,) + Bf.shape)).reshape(N, -1, n, n, n)
+        Fs = lay.joint_vertices(gp, mp, tri, Bf).reshape(N, -1, n, n, n)
         u, v = _unfold_norms(Fs)
         head = np.minimum(u.max(axis=1), v.max(axis=1))
     else:
@@ -722,7 +746,7 @@ def coriolis_bound(model, *, budget: int | None = None, time_limit: float | None
             state[2 + k][cand] = res[k]
         return cand.size
 
-    lo, hi = _initial_boxes(ranges, dims)
+    lo, hi = _initial_boxes(ranges, dims, width=C_INITIAL_WIDTH, cap=budget // 2)
     lid = np.full(lo.shape[0], -1)
     state = [lo, hi, *run(lo, hi, lid), lid, np.zeros(lo.shape[0], dtype=bool)]
     evaluated = lo.shape[0]
