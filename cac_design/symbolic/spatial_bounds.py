@@ -781,7 +781,7 @@ def coriolis_bound(model, *, budget: int | None = None, time_limit: float | None
     seconds = time.perf_counter() - t0
     upper = float(bound.max())
     return BoundResult(value=upper, attained=tight, guaranteed=True, boxes=evaluated, seconds=seconds,
-                       method=(f"guaranteed: max over q of the Christoffel tensor's norm (unfolding norms, and a sum-of-squares "
+                       method=(f"guaranteed: max over q of the Christoffel tensor's norm (unfolding norms, and a sums-of-squares "
                                f"certificate with {sdps} solved multipliers), branch and bound on its exact trigonometric expansion "
                                f"with vertex enumeration ({evaluated} boxes; the largest bound at a box centre is "
                                f"{float(centre.max()):.6g}); tight constant sampled {tight:.6g}"
