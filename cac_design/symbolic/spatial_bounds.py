@@ -620,8 +620,9 @@ def _unfold_norms(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Spectral norms of the two unfoldings of Γ (…, k, i, j), rounded up: U (rows k), V (rows (k, j))."""
     GU = np.einsum("...kij,...lij->...kl", F, F, optimize=True)
     GV = np.einsum("...kij,...kaj->...ia", F, F, optimize=True)
-    # the Gram matrices' rounding (n² terms per entry, ‖|F|‖ ≤ √n ‖F‖) and eigvalsh's, with room to spare
-    up = 1 + 1024 * _EPS
+    # the Gram matrices' rounding (n² terms per entry, ‖|U|‖ ≤ √n ‖U‖: n³ε relative in λ) and eigvalsh's, doubled
+    n = F.shape[-1]
+    up = 1 + max(1024, 2 * n ** 3 + 64) * _EPS
     return (np.sqrt(np.maximum(np.linalg.eigvalsh(GU)[..., -1], 0.0)) * up + 1e-300,
             np.sqrt(np.maximum(np.linalg.eigvalsh(GV)[..., -1], 0.0)) * up + 1e-300)
 
