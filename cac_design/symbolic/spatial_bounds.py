@@ -673,7 +673,8 @@ def _c_boxes(gp: TrigPolyM, lay: _Layout, lo: np.ndarray, hi: np.ndarray, sos=No
     if sos is not None:
         qn, L, rho, use, thr = sos
         idx = np.flatnonzero(use & ((head + hv) * (1 + 1e-12) + extra > thr))
-        for a in np.array_split(idx, max(1, -(-idx.size // 32))) if idx.size else []:
+        for s0 in range(0, idx.size, 32):  # in batches of 32 boxes (each 3^d Gram matrices)
+            a = idx[s0:s0 + 32]
             Q, dQ = qn.gram(Fs[a])
             t = qn.bound_sq(Q, dQ, L[a][:, None], rho[a][:, None]).max(axis=1)
             head[a] = np.minimum(head[a], np.sqrt(t) * (1 + 4 * _EPS))

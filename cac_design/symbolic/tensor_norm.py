@@ -27,7 +27,7 @@ floating-point Cholesky factorisation of t D₀ − Q − L with Rump's margin, 
 to the margin, and the residual of the floating L (how far its entries fail to cancel exactly)
 added to t.  An inaccurate or failed solve therefore costs tightness, never soundness.
 
-The map L ↦ λ_max(D₀^{-1/2}(Q(Γ) + L)D₀^{-1/2}) is convex in Γ for a fixed L (Q(Γ) is a sum of
+The map Γ ↦ λ_max(D₀^{-1/2}(Q(Γ) + L)D₀^{-1/2}) is convex for a fixed L (Q(Γ) is a sum of
 squares of linear maps of Γ, convex in the Loewner order), so over a polytope of tensors its
 maximum is at a vertex: one multiplier serves a whole box of configurations
 (:func:`.spatial_bounds._c_boxes`).
@@ -80,7 +80,7 @@ class QuarticNorm:
         """Q (…, P, P) of p(x) = Σ_k (xᵀ F_k x)² from F (…, k, i, j) (the upper triangle in (i, j) is read),
         and a bound (…,) of the Frobenius norm of its rounding error."""
         i, j = self.iu
-        G = F[..., i, j] * np.where(i == j, 1.0, 2.0)  # (…, k, P): exact (a scaling by 1 or 2)
+        G = F[..., i, j] * self.d0  # (…, k, P): exact (a scaling by 1 or 2)
         Q = np.einsum("...ka,...kb->...ab", G, G)
         Qa = np.einsum("...ka,...kb->...ab", np.abs(G), np.abs(G))
         gamma = (self.n + 2) * _EPS / (1 - (self.n + 2) * _EPS)
@@ -95,12 +95,13 @@ class QuarticNorm:
 
             P = self.P
             col_of = {}
-            k = 0
             for c in range(P):
                 for r in range(c + 1):
-                    col_of[(r, c)] = k
-                    k += 1
-            self._svec_index = col_of
+                    col_of[(r, c)] = len(col_of)
+            k = len(col_of)
+            # the cone's entry order (upper triangle by columns) and its √2 on the off-diagonal entries
+            self._svec_r, self._svec_c = (np.array(x) for x in zip(*col_of))
+            self._svec_w = np.where(self._svec_r == self._svec_c, 1.0, np.sqrt(2.0))
             rows, cols, vals = [], [], []
             for a in range(P):  # column 0: t → −svec(D₀)
                 rows.append(col_of[(a, a)])
@@ -113,7 +114,6 @@ class QuarticNorm:
                     cols.append(1 + f)
                     vals.append(v * (1.0 if r == c else np.sqrt(2.0)))
             self._A = sparse.csc_matrix((vals, (rows, cols)), shape=(k, 1 + len(self.free)))
-            self._svec_rows = np.array([col_of[(min(r, c), max(r, c))] for r in range(P) for c in range(P)]).reshape(P, P)
         return self._A
 
     def multiplier(self, Q: np.ndarray) -> np.ndarray:
@@ -125,10 +125,7 @@ class QuarticNorm:
         P = self.P
         scale = max(float(np.abs(Q).max()), 1e-300)
         Qs = Q / scale
-        iu_r, iu_c = np.triu_indices(P)
-        order = np.argsort(self._svec_rows[iu_r, iu_c])
-        vals = Qs[iu_r, iu_c] * np.where(iu_r == iu_c, 1.0, np.sqrt(2.0))
-        b = -vals[order]
+        b = -(Qs[self._svec_r, self._svec_c] * self._svec_w)
         q = np.zeros(A.shape[1])
         q[0] = 1.0
         settings = clarabel.DefaultSettings()
