@@ -20,6 +20,7 @@ from cac_design.symbolic.spatial_bounds import (
     _box_test,
     _c_boxes,
     _christoffel_from,
+    _christoffel_hull,
     _Evaluator,
     _Layout,
     _tight_at,
@@ -165,17 +166,17 @@ def test_a_box_certificate_is_never_contradicted_by_a_state_in_the_box(robot, si
     assert passed_below > 20  # and the test is not vacuous: most narrow boxes pass
 
 
-@pytest.mark.parametrize("mode", ["joint", "split", "sos"])
+@pytest.mark.parametrize("mode", ["joint", "split", "sos", "hull"])
 def test_coriolis_box_bounds_hold_at_states_in_the_box(mode):
     model = derive("so101")
     gp = TrigPolyM(model).christoffel()
-    lay = _Layout(gp, "joint" if mode == "sos" else mode)
+    lay = _Layout(gp, "joint" if mode in ("sos", "hull") else mode)
     rng = np.random.default_rng(31)
     R = model.joint_ranges()
     C = rng.uniform(R[:, 0], R[:, 1], (40, model.dof))
     W = rng.choice([0.05, 0.2, 0.5], (40, 1)) * np.ones((1, model.dof))
     lo, hi = np.maximum(C - W, R[:, 0]), np.minimum(C + W, R[:, 1])
-    bound, centre, _, Fc, _ = _c_boxes(gp, lay, lo, hi)
+    bound, centre, _, Fc, _, _ = _c_boxes(gp, lay, lo, hi)
     if mode == "sos":  # the sum-of-squares head, a multiplier per box solved at its centre
         qn = QuarticNorm(model.dof)
         L = np.array([qn.multiplier(qn.gram(F)[0]) for F in Fc])
@@ -183,11 +184,17 @@ def test_coriolis_box_bounds_hold_at_states_in_the_box(mode):
         unfolding = bound
         bound, centre = _c_boxes(gp, lay, lo, hi, (qn, L, rho, np.ones(len(lo), dtype=bool), 0.0))[:2]
         assert np.all(bound <= unfolding) and np.any(bound < 0.95 * unfolding)
+    if mode == "hull":  # the wide boxes' head from the arc hull, far below the local expansion's there
+        local = bound
+        bound, centre = _c_boxes(gp, lay, lo, hi, hull=_christoffel_hull(gp))[:2]
+        wide = W[:, 0] == 0.5
+        narrow = W[:, 0] == 0.05
+        assert np.all(bound[narrow] == local[narrow]) and np.median(bound[wide] / local[wide]) < 0.7
     S = _box_samples(model, lo, hi, 24, 32)
     Dm, Dr = _Evaluator(model).derivatives(S.reshape(-1, model.dof), S.reshape(-1, model.dof))
     tight = _tight_at(_christoffel_from(Dm, Dr)[0], rng).reshape(S.shape[0], -1).max(axis=1)
     assert np.all(tight <= bound) and np.all(centre <= bound)
-    assert np.median(tight / bound) > (0.8 if mode == "sos" else 0.5)  # not vacuous
+    assert np.median(tight / bound) > {"sos": 0.8, "hull": 0.7}.get(mode, 0.5)  # not vacuous
     if mode == "sos":  # narrow boxes: the bound is close to the value attained in them
         narrow = W[:, 0] == 0.05
         assert np.median(tight[narrow] / bound[narrow]) > 0.93

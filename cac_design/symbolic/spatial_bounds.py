@@ -37,8 +37,13 @@ Frobenius norm.  The unfolding norms exceed the tight constant by 10–20 % on t
 which no splitting removes; where that matters (the boxes still above the threshold) the head is
 the sum-of-squares bound of :mod:`.tensor_norm` instead, with a multiplier solved for at the box
 centre (inherited by the children) — exact at every configuration tried, and convex in Γ for a
-fixed multiplier, so again maximal at a vertex.  The sampled value beside it is the largest
-‖Γ(x, y)‖ found with unit x, y (alternating maximisation), a lower bound of the tight constant.
+fixed multiplier, so again maximal at a vertex.  The local expansion's remainder grows fast with
+the width (on the UR5 its bound over the centre value is 4.0 at a half-width of 0.52 against 1.4 at
+0.26), so a box wider than :data:`HULL_MIN_WIDTH` takes its bound from the arc hull of
+:mod:`.arc_hull` instead: Γ over the whole box lies in the convex hull of a few vertex tensors
+(rational Bézier control points of each angle's harmonics), with no remainder (1.7 at 0.52).  The
+sampled value beside it is the largest ‖Γ(x, y)‖ found with unit x, y (alternating maximisation),
+a lower bound of the tight constant.
 """
 
 from __future__ import annotations
@@ -50,6 +55,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import newton_euler as ne
+from .arc_hull import ArcHull
 from .dual import Dual, dual_ops
 from .intervals import INTERVAL_OPS, Interval, matrix_enclosure, positive_definite as _positive_definite
 from .tensor_norm import QuarticNorm
@@ -627,7 +633,121 @@ def _unfold_norms(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             np.sqrt(np.maximum(np.linalg.eigvalsh(GV)[..., -1], 0.0)) * up + 1e-300)
 
 
-def _c_boxes(gp: TrigPolyM, lay: _Layout, lo: np.ndarray, hi: np.ndarray, sos=None):
+def _power_norm(U: np.ndarray) -> np.ndarray:
+    """Proven upper bounds of ‖U‖₂ for a batch U (…, r, X), by the power trace.
+
+    With G = U Uᵀ (r × r) and A = G/s for a power of two s ≥ tr G, λ_max(G) ≤ s tr(A¹⁶)^(1/16) =
+    s ‖A⁸‖_F^(1/8), A⁸ by three squarings (at most r^(1/16) above λ_max, and much closer when one
+    singular value dominates).  The rounding: ‖fl(G) − G‖₂ ≤ γ_X ‖U‖_F² = γ_X tr G, and the squarings'
+    errors bounded by f⁸ with f = ‖A‖_F (each squaring at most γ_r times its factors' Frobenius norms,
+    so 7.1 γ_r f⁸ in all).
+    """
+    X, r = U.shape[-1], U.shape[-2]
+    G = U @ np.swapaxes(U, -1, -2)
+    g_x = X * _EPS / (1 - X * _EPS)
+    tr = np.trace(G, axis1=-2, axis2=-1) * (1 + 2 * g_x)  # ≥ ‖U‖_F²: a sum of r·X squares, rounded
+    s = np.exp2(np.ceil(np.log2(np.maximum(tr, 1e-300))))  # a power of two ≥ tr G: A = G/s exact, |A| ≤ 1
+    A = G / s[..., None, None]
+    f = np.sqrt((A * A).sum(axis=(-2, -1)))
+    for _ in range(3):
+        A = A @ A
+    g_r = r * _EPS / (1 - r * _EPS)
+    top = np.sqrt((A * A).sum(axis=(-2, -1))) * (1 + 2 * r * r * _EPS) + 7.1 * g_r * f ** 8 * (1 + 1e-10)
+    lam = s * top ** 0.125 * (1 + 8 * _EPS)
+    return np.sqrt(lam + g_x * tr * (1 + 4 * _EPS)) * (1 + 4 * _EPS) + 1e-300
+
+
+#: The Coriolis bound takes a box's head from the arc hull (:mod:`.arc_hull`) when its widest half-width
+#: passes this (and the hull's vertices stay affordable); narrower boxes keep the local expansion.
+HULL_MIN_WIDTH = 0.2
+#: the most vertex tensors per box the hull may take (the UR5: 1,875)
+HULL_MAX_VERTICES = 4_000
+#: vertex-tensor entries per slice of boxes (16 MB)
+HULL_ENTRIES = 2_000_000
+
+
+def _christoffel_hull(gp: TrigPolyM):
+    """The arc hull of the Christoffel symbols on their entries with i ≤ j (Γ_kij = Γ_kji), or None when too large."""
+    n = gp.n
+    iu, ju = np.triu_indices(n)
+    cols = (np.arange(n)[:, None] * n * n + iu[None] * n + ju[None]).ravel()
+    # an off-diagonal entry stands for two: scaled by fl(√2) ≥ √2, the unfolding's norms bound the full tensor's
+    scale = np.tile(np.where(iu == ju, 1.0, np.nextafter(np.sqrt(2.0), np.inf)), n)
+    hull = ArcHull(gp, cols, scale)
+    return hull if hull.nvert <= HULL_MAX_VERTICES else None
+
+
+def _c_hull_bound(gp: TrigPolyM, hull: ArcHull, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """A guaranteed bound per box of max_q ‖Γ(q)(x, y)‖ (unit x, y) from the arc hull: the largest power-trace
+    bound of the unfolding U (rows k) over its vertex tensors, plus the Frobenius norm of the entrywise
+    distance to their convex hull (:meth:`.ArcHull.vertices`) — no remainder."""
+    N, n = lo.shape[0], gp.n
+    C = 0.5 * (lo + hi)
+    W = np.nextafter(np.maximum(hi - C, C - lo), np.inf)  # covers [lo, hi] about the rounded centre
+    bound = np.empty(N)
+    per = max(1, HULL_ENTRIES // (hull.nvert * len(hull.cols)))
+    for a in range(0, N, per):  # in slices of a few megabytes
+        F, err = hull.vertices(C[a:a + per], W[a:a + per])
+        head = _power_norm(F.reshape(F.shape[0], F.shape[1], n, -1)).max(axis=1)
+        bound[a:a + per] = head * (1 + 1e-12) + hull.frobenius(err)
+    return bound
+
+
+#: hull over local bound of a parent below which its children take the hull's bound alone (and above whose
+#: inverse the local one alone); in between both are computed and the smaller kept
+HULL_MARGIN = 0.8
+#: the factor a child's inherited ratio takes per split
+HULL_DRIFT = 1.2
+#: the ratio assumed for the initial boxes: the hull's bound alone, both on their children
+HULL_PRIOR = 0.7
+
+
+def _c_boxes(gp: TrigPolyM, lay: _Layout, lo: np.ndarray, hi: np.ndarray, sos=None, hull: ArcHull | None = None,
+             ratio: np.ndarray | None = None):
+    """Per box, as :func:`_c_local_boxes`, and the ratio of the hull's bound to the local one (NaN where not both
+    were computed).
+
+    With ``hull``, a box wider than :data:`HULL_MIN_WIDTH` on some angle also gets the arc hull's bound
+    (:func:`_c_hull_bound`) and keeps the smaller.  ``ratio`` (the parent's, NaN for unknown) spares one of
+    the two: below :data:`HULL_MARGIN` the hull's alone (measured in a 9,000-box run on the UR5, whose boxes all
+    stay wider than 0.5 rad on some angle: the hull's bound was the smaller on 99.6 % of them), above its
+    inverse the local one alone.  A box with the hull's
+    bound alone gets the local expansion's splitting scores, the value attained at its centre
+    (:func:`_tight_at`: narrower boxes with their multipliers can come close to it, so the plateau stop must
+    not take an upper bound there) and its rest +inf (no multiplier is solved for it)."""
+    N, n = lo.shape[0], gp.n
+    if hull is None:
+        return (*_c_local_boxes(gp, lay, lo, hi, sos), np.full(N, np.nan))
+    r = np.full(N, np.nan) if ratio is None else ratio
+    W = 0.5 * (hi - lo)[:, gp.dims]
+    wide = (W.max(axis=1) > HULL_MIN_WIDTH) & np.all(hull.max_width()[None, :] * (1 - 1e-9) > W, axis=1)
+    use_hull = wide & ~(r > 1 / HULL_MARGIN)
+    use_local = ~wide | ~(r < HULL_MARGIN)
+    bound, at_centre, scores, extra = np.full(N, np.inf), np.empty(N), np.empty((N, len(gp.dims))), np.full(N, np.inf)
+    centre = np.empty((N, n, n, n))
+    out_ratio = np.full(N, np.nan)
+    loc = np.flatnonzero(use_local)
+    if loc.size:
+        s = None if sos is None else (sos[0], sos[1][loc], sos[2][loc], sos[3][loc], sos[4])
+        bound[loc], at_centre[loc], scores[loc], centre[loc], extra[loc] = _c_local_boxes(gp, lay, lo[loc], hi[loc], s)
+    h = np.flatnonzero(use_hull)
+    if h.size:
+        hb = _c_hull_bound(gp, hull, lo[h], hi[h])
+        out_ratio[h] = np.where(use_local[h], hb / bound[h], r[h])
+        bound[h] = np.minimum(bound[h], hb)
+    out_ratio[loc] = np.where(use_hull[loc], out_ratio[loc], r[loc])
+    alone = np.flatnonzero(use_hull & ~use_local)
+    if alone.size:
+        C = 0.5 * (lo[alone] + hi[alone])
+        mp, gb = gp.maps(C), gp.gbar(np.nextafter(0.5 * (hi[alone] - lo[alone]), np.inf))
+        Bf = gp.Bs.reshape(len(gp.Bs), -1)
+        centre[alone] = (gp.weights(mp, lay.constant(len(alone)))[:, 0] @ Bf).reshape(-1, n, n, n)
+        at_centre[alone] = _tight_at(centre[alone], np.random.default_rng(0), iters=20)
+        scores[alone] = lay.axis_scores(gp, mp, gb, Bf)
+    return bound, at_centre, scores, centre, extra, out_ratio
+
+
+def _c_local_boxes(gp: TrigPolyM, lay: _Layout, lo: np.ndarray, hi: np.ndarray, sos=None):
     """Per box: a guaranteed bound of max_q ‖Γ(q)(x, y)‖ (unit x, y), the bound at the centre, scores,
     the centre's tensor (M, n, n, n) and the part of the bound outside the vertex head (rest and errors).
 
@@ -686,15 +806,17 @@ def _c_boxes(gp: TrigPolyM, lay: _Layout, lo: np.ndarray, hi: np.ndarray, sos=No
 
 
 def coriolis_bound(model, *, budget: int | None = None, time_limit: float | None = None, seed: int = 13,
-                   samples: int = 4_000, goal: float = 0.9, plateau: float = 1.01) -> BoundResult:
+                   samples: int = 4_000, goal: float = 0.9, plateau: float = 1.01, use_hull: bool = True) -> BoundResult:
     """Guaranteed c of property P3 over the ranges (:func:`_c_boxes`), with the sampled tight constant.
 
     Best-first: the boxes with the largest bounds are split (along the axis with the largest
     first- and second-order terms) until the global bound is within ``goal`` of the sampled
-    tight constant, or within ``plateau`` of the largest bound at a box centre (which splitting
-    cannot pass), or the budget ends.  Boxes above the threshold whose rest is small get their own
-    sum-of-squares multiplier (:data:`SOS_PER_ROUND` per round, each counted as a box evaluated);
-    their children inherit it.
+    tight constant, or within ``plateau`` of the largest figure at a box centre (a bound there, which splitting
+    cannot pass; the value attained there for a box bounded by its arc hull alone), or the budget ends.  Boxes
+    above the threshold whose rest is small get their own sum-of-squares multiplier (:data:`SOS_PER_ROUND` per
+    round, each counted as a box evaluated); their children inherit it, and the ratio of the hull's bound to
+    the local one that decides which of the two a box computes (:func:`_c_boxes`).  ``use_hull=False``: the
+    local expansion alone, as a second method.
     """
     t0 = time.perf_counter()
     ev = _Evaluator(model)
@@ -710,6 +832,7 @@ def coriolis_bound(model, *, budget: int | None = None, time_limit: float | None
     gp = TrigPolyM(model).christoffel()
     lay = _Layout(gp, "joint" if len(gp.dims) <= JOINT_C_MAX_DIMS else "split")
     qn = QuarticNorm(n) if lay.joint else None
+    hull = _christoffel_hull(gp) if lay.joint and use_hull else None
     dims = gp.dims
     if budget is None:
         budget = _default_budget(CORIOLIS_BUDGET, CORIOLIS_WORK, lay, len(gp.Bs))
@@ -720,17 +843,18 @@ def coriolis_bound(model, *, budget: int | None = None, time_limit: float | None
     nbank = 0
     sdps = 0
 
-    def run(lo, hi, lid):
+    def run(lo, hi, lid, ratio):
         L, rho = bank[np.maximum(lid, 0)], rbank[np.maximum(lid, 0)]
-        out = [_c_boxes(gp, lay, lo[a:b], hi[a:b], None if qn is None else (qn, L[a:b], rho[a:b], lid[a:b] >= 0, thr))
+        out = [_c_boxes(gp, lay, lo[a:b], hi[a:b], None if qn is None else (qn, L[a:b], rho[a:b], lid[a:b] >= 0, thr),
+                        hull, ratio[a:b])
                for a, b in _chunks(gp, lay, lo.shape[0])]
-        return [np.concatenate([o[i] for o in out]) for i in range(5)]
+        return [np.concatenate([o[i] for o in out]) for i in range(6)]
 
     def refine(state, fresh):
         """Own multipliers (an SDP at the centre) for the fresh boxes still above the threshold whose rest is
         small enough for the head to matter, the largest bounds first; those boxes are evaluated again."""
         nonlocal bank, rbank, nbank, sdps
-        bound, _, _, Fc, extra, lid, own = state[2:]
+        bound, _, _, Fc, extra, lid, own = state[2:9]
         cand = fresh[(bound[fresh] > thr) & ~own[fresh] & (extra[fresh] < SOS_REST_SHARE * thr)]
         cand = cand[np.argsort(-bound[cand])][:SOS_PER_ROUND]
         if qn is None or not cand.size:
@@ -743,14 +867,17 @@ def coriolis_bound(model, *, budget: int | None = None, time_limit: float | None
             lid[i], own[i] = nbank, True
             nbank += 1
         sdps += cand.size
-        res = run(state[0][cand], state[1][cand], lid[cand])
+        res = run(state[0][cand], state[1][cand], lid[cand], state[9][cand])
         for k in range(5):
             state[2 + k][cand] = res[k]
+        state[9][cand] = res[5]
         return cand.size
 
     lo, hi = _initial_boxes(ranges, dims, width=C_INITIAL_WIDTH, cap=budget // 2)
     lid = np.full(lo.shape[0], -1)
-    state = [lo, hi, *run(lo, hi, lid), lid, np.zeros(lo.shape[0], dtype=bool)]
+    res = run(lo, hi, lid, np.full(lo.shape[0], HULL_PRIOR))
+    # per box: lo, hi, bound, value at the centre, scores, centre tensor, rest, multiplier, own, hull/local ratio
+    state = [lo, hi, *res[:5], lid, np.zeros(lo.shape[0], dtype=bool), res[5]]
     evaluated = lo.shape[0]
     evaluated += refine(state, np.arange(lo.shape[0]))
     stopped = False
@@ -770,7 +897,10 @@ def coriolis_bound(model, *, budget: int | None = None, time_limit: float | None
         k = np.array(dims)[np.argmax(scores[take], axis=1)]
         clo, chi = _split(lo[take], hi[take], k)
         clid = np.concatenate([state[7][take], state[7][take]])  # children inherit the parent's multiplier
-        child = [clo, chi, *run(clo, chi, clid), clid, np.zeros(len(clid), dtype=bool)]
+        # and its ratio, drifted towards the local expansion (whose remainder shrinks faster with the width),
+        # so that a few splits on both are measured again
+        res = run(clo, chi, clid, np.concatenate([state[9][take], state[9][take]]) * HULL_DRIFT)
+        child = [clo, chi, *res[:5], clid, np.zeros(len(clid), dtype=bool), res[5]]
         evaluated += clo.shape[0]
         state = [np.concatenate([a[keep], b]) for a, b in zip(state, child)]
         evaluated += refine(state, np.arange(int(keep.sum()), len(state[0])))
@@ -783,10 +913,13 @@ def coriolis_bound(model, *, budget: int | None = None, time_limit: float | None
     seconds = time.perf_counter() - t0
     upper = float(bound.max())
     return BoundResult(value=upper, attained=tight, guaranteed=True, boxes=evaluated, seconds=seconds,
-                       method=(f"guaranteed: max over q of the Christoffel tensor's norm (unfolding norms, and a sums-of-squares "
-                               f"certificate with {sdps} solved multipliers), branch and bound on its exact trigonometric expansion "
-                               f"with vertex enumeration ({evaluated} boxes; the largest bound at a box centre is "
-                               f"{float(centre.max()):.6g}); tight constant sampled {tight:.6g}"
+                       method=(f"guaranteed: max over q of the Christoffel tensor's norm, branch and bound on its exact "
+                               f"trigonometric expansion ({evaluated} boxes): "
+                               + (f"boxes wider than {HULL_MIN_WIDTH} rad bounded at the vertex tensors of their arc hull "
+                                  f"(rational Bezier control points, power-trace norms), the others " if hull is not None else "")
+                               + f"by vertex enumeration with unfolding norms and a sums-of-squares certificate ({sdps} solved "
+                               f"multipliers); the largest figure at a box centre is {float(centre.max()):.6g}; tight constant "
+                               f"sampled {tight:.6g}"
                                f"{_stopped_note(stopped)}"))
 
 

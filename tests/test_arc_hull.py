@@ -1,0 +1,157 @@
+"""The arc hull: control points enclose the harmonics, their rounding is bounded, the vertex tensors enclose
+the expansion over a box, and the power-trace norm bounds the spectral norm from above."""
+
+from __future__ import annotations
+
+import math
+from fractions import Fraction
+
+import mpmath
+import numpy as np
+import pytest
+from scipy.optimize import linprog
+
+from cac_design.symbolic.arc_hull import _E4, _NUM, ArcHull, _bernstein_of_powers
+from cac_design.symbolic.model import derive
+from cac_design.symbolic.spatial_bounds import _christoffel_hull, _power_norm
+from cac_design.symbolic.trig_poly import TrigPolyM, _harmonics
+
+
+def _bernstein(j: int, deg: int, u):
+    return math.comb(deg, j) * u ** j * (1 - u) ** (deg - j)
+
+
+def test_bernstein_coefficients_reproduce_the_powers():
+    u = np.linspace(0, 1, 11)
+    for deg in (2, 4):
+        E = _bernstein_of_powers(deg)
+        for k in range(deg + 1):
+            val = sum(E[k, j] * _bernstein(j, deg, u) for j in range(deg + 1))
+            assert np.allclose(val, (2 * u - 1) ** k, atol=1e-14)
+
+
+def test_numerators_are_the_harmonics_times_the_rational_weight():
+    d = np.linspace(-1.4, 1.4, 29)
+    t = np.tan(d / 2)
+    num = _NUM @ np.stack([t ** k for k in range(5)])
+    h = _harmonics(d, False).T
+    assert np.allclose(num / (1 + t * t) ** 2, h, atol=1e-14)
+
+
+def _barycentric(V: np.ndarray, x: np.ndarray) -> np.ndarray | None:
+    """Nonnegative weights λ (Σ = 1) with λ V = x, or None (an LP)."""
+    r = V.shape[0]
+    A = np.vstack([V.T, np.ones((1, r))])
+    b = np.concatenate([x, [1.0]])
+    res = linprog(np.zeros(r), A_eq=A, b_eq=b, bounds=[(0, None)] * r, method="highs")
+    return res.x if res.status == 0 else None
+
+
+@pytest.mark.parametrize("kind", ["bezier", "arc", "arc2", "prismatic"])
+def test_axis_points_hold_the_harmonics_of_every_angle_in_the_box(kind):
+    hull = object.__new__(ArcHull)
+    hull.kinds = [kind]
+    rng = np.random.default_rng(5)
+    for w in (0.05, 0.3, 0.6, 1.1 if kind != "arc2" else 0.69):
+        c = rng.uniform(-3, 3, 4)
+        V, phi = ArcHull.axis_vertices(hull, 0, c, np.full(4, w))
+        for b in range(4):
+            for x in np.linspace(-w, w, 9):
+                q = c[b] + x
+                h = _harmonics(np.array([q]), kind == "prismatic")[0]
+                used = {"bezier": [0, 1, 2, 3, 4], "arc": [0, 1, 2], "arc2": [0, 3, 4], "prismatic": [0, 1, 2]}[kind]
+                lam = _barycentric(V[b][:, used], h[used])
+                assert lam is not None, (kind, w, x)
+        # and not much larger than needed: an angle a little beyond the box falls outside (Bézier: the tangent
+        # triangle's apex is further; checked where the hull is tight)
+        if kind == "arc" and w <= 0.6:
+            h = _harmonics(np.array([c[0] + 1.3 * w]), False)[0]
+            assert _barycentric(V[0][:, [0, 1, 2]], h[[0, 1, 2]]) is None
+
+
+def test_bezier_control_points_are_within_their_rounding_bound_of_the_exact_ones():
+    hull = object.__new__(ArcHull)
+    hull.kinds = ["bezier"]
+    rng = np.random.default_rng(8)
+    c, w = rng.uniform(-3, 3, 6), rng.uniform(0.01, 1.15, 6)
+    V, phi = ArcHull.axis_vertices(hull, 0, c, w)
+    E = [[Fraction(0)] * 5 for _ in range(5)]
+    for k in range(5):  # exact Bernstein coefficients of (2u − 1)^k
+        a = [Fraction(math.comb(k, m) * 2 ** m * (-1) ** (k - m)) for m in range(k + 1)] + [Fraction(0)] * (4 - k)
+        for j in range(5):
+            E[k][j] = sum(Fraction(math.comb(j, m), math.comb(4, m)) * a[m] for m in range(j + 1))
+    assert np.allclose(_E4, np.array([[float(x) for x in r] for r in E]), rtol=0, atol=1e-16)
+    with mpmath.workdps(50):
+        for b in range(6):
+            tau = mpmath.mpf(float(np.nextafter(np.tan(0.5 * w[b]) * (1 + 4 * np.finfo(float).eps), np.inf)))
+            assert tau >= mpmath.tan(mpmath.mpf(float(w[b])) / 2)
+            cb = mpmath.mpf(float(c[b]))
+            R = mpmath.zeros(5, 5)
+            R[0, 0] = 1
+            R[1, 1], R[1, 2], R[2, 1], R[2, 2] = mpmath.cos(cb), -mpmath.sin(cb), mpmath.sin(cb), mpmath.cos(cb)
+            R[3, 3], R[3, 4] = mpmath.cos(2 * cb), -mpmath.sin(2 * cb)
+            R[4, 3], R[4, 4] = mpmath.sin(2 * cb), mpmath.cos(2 * cb)
+            for j in range(5):
+                bj = [sum(int(_NUM[h, k]) * tau ** k * mpmath.mpf(E[k][j].numerator) / E[k][j].denominator
+                          for k in range(5)) for h in range(5)]
+                P = mpmath.matrix([x / bj[0] for x in bj])
+                exact = R * P
+                for a in range(5):
+                    assert abs(exact[a] - mpmath.mpf(float(V[b, j, a]))) <= mpmath.mpf(float(phi[b, a]))
+
+
+def test_vertex_tensors_enclose_the_expansion_over_the_box():
+    """Exact membership (an LP per state) for the SCARA's Christoffel symbols: 27 vertex tensors per box."""
+    model = derive("scara")
+    gp = TrigPolyM(model).christoffel()
+    hull = ArcHull(gp)
+    assert hull.kinds == ["arc", "prismatic", "arc"] and hull.nvert == 27
+    rng = np.random.default_rng(2)
+    R = model.joint_ranges()
+    C = rng.uniform(R[:, 0], R[:, 1], (6, model.dof))
+    W = np.minimum(0.5, 0.5 * (R[:, 1] - R[:, 0]))[None, :] * rng.uniform(0.2, 1.0, (6, 1))
+    F, err = hull.vertices(C, W)
+    assert F.shape == (6, 27, model.dof ** 3) and np.all(err >= gp.error.reshape(-1))
+    for b in range(6):
+        Q = C[b] + rng.uniform(-1, 1, (8, model.dof)) * W[b]
+        for Fq in gp.evaluate(Q).reshape(8, -1):
+            # Σ μ_v F_v − F(q) within err: variables μ (27) and slack-free bounds as inequalities
+            A = np.vstack([F[b].T, -F[b].T])
+            ub = np.concatenate([Fq + err[b] + 1e-15, -(Fq - err[b] - 1e-15)])
+            res = linprog(np.zeros(27), A_ub=A, b_ub=ub, A_eq=np.ones((1, 27)), b_eq=[1.0], bounds=[(0, None)] * 27,
+                          method="highs")
+            assert res.status == 0
+        # and the hull is not trivially large: far states are outside it
+        far = gp.evaluate(np.where(np.arange(model.dof) == 1, R[:, 1], C[b] + 2.5 * W[b])[None])[0].reshape(-1)
+        assert np.abs(F[b] - far).max() > 0
+
+
+def test_ur5_hull_is_sparse_contraction_of_the_dense_one():
+    model = derive("ur5")
+    gp = TrigPolyM(model).christoffel()
+    hull = _christoffel_hull(gp)
+    assert hull is not None and hull.kinds == ["bezier"] * 4 + ["arc2"] and hull.nvert == 1875
+    rng = np.random.default_rng(4)
+    C, W = rng.uniform(-3, 3, (2, 6)), np.full((2, 6), 0.4)
+    Vs = [hull.axis_vertices(k, C[:, i], W[:, i])[0] for k, i in enumerate(gp.dims)]
+    F = hull.contract(Vs)
+    # the same sum term by term over the support
+    ref = np.zeros_like(F)
+    grid = np.array(np.unravel_index(np.arange(hull.nvert), hull.counts)).T
+    for alpha, B in zip(gp.alpha, hull.Bs):
+        w = np.ones((2, hull.nvert))
+        for k in range(len(gp.dims)):
+            w = w * Vs[k][:, grid[:, k], alpha[k]]
+        ref += w[:, :, None] * B[None, None, :]
+    assert np.allclose(F, ref, rtol=1e-12, atol=1e-14 * np.abs(ref).max())
+
+
+def test_power_norm_bounds_the_spectral_norm_from_above_and_closely():
+    rng = np.random.default_rng(6)
+    U = rng.normal(size=(500, 6, 21)) * rng.uniform(1e-3, 1e3, (500, 1, 1))
+    U[:100] = rng.normal(size=(100, 6, 1)) * rng.normal(size=(100, 1, 21))  # rank one
+    exact = np.linalg.norm(U, ord=2, axis=(1, 2))
+    bound = _power_norm(U)
+    assert np.all(bound >= exact)
+    assert np.all(bound <= exact * 6 ** (1 / 32) * (1 + 1e-9))
+    assert np.all(bound[:100] <= exact[:100] * (1 + 1e-9))  # exact up to rounding for rank one
