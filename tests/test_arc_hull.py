@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from scipy.optimize import linprog
 
-from cac_design.symbolic.arc_hull import _E4, _NUM, ArcHull, _bernstein_of_powers
+from cac_design.symbolic.arc_hull import _E4, _NUM, ArcHull, _bernstein_of_powers, axis_points
 from cac_design.symbolic.model import derive
 from cac_design.symbolic.spatial_bounds import _christoffel_hull, _power_norm
 from cac_design.symbolic.trig_poly import TrigPolyM, _harmonics
@@ -49,12 +49,10 @@ def _barycentric(V: np.ndarray, x: np.ndarray) -> np.ndarray | None:
 
 @pytest.mark.parametrize("kind", ["bezier", "arc", "arc2", "prismatic"])
 def test_axis_points_hold_the_harmonics_of_every_angle_in_the_box(kind):
-    hull = object.__new__(ArcHull)
-    hull.kinds = [kind]
     rng = np.random.default_rng(5)
     for w in (0.05, 0.3, 0.6, 1.1 if kind != "arc2" else 0.69):
         c = rng.uniform(-3, 3, 4)
-        V, phi = ArcHull.axis_vertices(hull, 0, c, np.full(4, w))
+        V, phi = axis_points(kind, c, np.full(4, w))
         for b in range(4):
             for x in np.linspace(-w, w, 9):
                 q = c[b] + x
@@ -70,11 +68,9 @@ def test_axis_points_hold_the_harmonics_of_every_angle_in_the_box(kind):
 
 
 def test_bezier_control_points_are_within_their_rounding_bound_of_the_exact_ones():
-    hull = object.__new__(ArcHull)
-    hull.kinds = ["bezier"]
     rng = np.random.default_rng(8)
     c, w = rng.uniform(-3, 3, 6), rng.uniform(0.01, 1.15, 6)
-    V, phi = ArcHull.axis_vertices(hull, 0, c, w)
+    V, phi = axis_points("bezier", c, w)
     E = [[Fraction(0)] * 5 for _ in range(5)]
     for k in range(5):  # exact Bernstein coefficients of (2u − 1)^k
         a = [Fraction(math.comb(k, m) * 2 ** m * (-1) ** (k - m)) for m in range(k + 1)] + [Fraction(0)] * (4 - k)

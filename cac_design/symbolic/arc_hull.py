@@ -39,7 +39,7 @@ from math import comb
 
 import numpy as np
 
-from .trig_poly import TrigPolyM
+from .trig_poly import TrigPolyM, harmonic_rotation
 
 _EPS = np.finfo(float).eps
 
@@ -63,14 +63,57 @@ def _bernstein_of_powers(deg: int) -> np.ndarray:
 _E4 = _bernstein_of_powers(4)
 
 
-def _rotation(c: np.ndarray) -> np.ndarray:
-    """R(c) (N, 5, 5) with h(c + δ) = R(c) h̃(δ)."""
-    cc, sc, c2, s2 = np.cos(c), np.sin(c), np.cos(2 * c), np.sin(2 * c)
-    R = np.zeros((len(c), 5, 5))
-    R[:, 0, 0] = 1.0
-    R[:, 1, 1], R[:, 1, 2], R[:, 2, 1], R[:, 2, 2] = cc, -sc, sc, cc
-    R[:, 3, 3], R[:, 3, 4], R[:, 4, 3], R[:, 4, 4] = c2, -s2, s2, c2
-    return R
+def max_width(kind: str) -> float:
+    """The widest half-width an axis of this kind may have (the double-angle arcs need w < π/4)."""
+    return 0.7 if kind == "arc2" else MAX_HALF_WIDTH
+
+
+def axis_points(kind: str, c: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Points V (N, r, p) whose hull holds h(c + δ) for |δ| ≤ w on an axis of the given kind (see
+    :class:`ArcHull`), and a bound φ (N, p) of their rounding.
+
+    ``w`` must bound the half-width from above; the points are exact for that w up to φ."""
+    N = len(c)
+    if kind == "prismatic":  # (1, c + δ, c² + 2cδ + δ²): Bernstein coefficients on δ ∈ [−w, w] (degree 2)
+        one = np.ones_like(c)
+        V = np.stack([np.stack([one, c - w, c * c - 2 * c * w + w * w], -1),
+                      np.stack([one, c, c * c - w * w], -1),
+                      np.stack([one, c + w, c * c + 2 * c * w + w * w], -1)], axis=1)
+        big = np.abs(c) + w
+        phi = 8 * _EPS * np.stack([np.zeros_like(c), big, big * big + w * w], -1)
+        return V, np.nextafter(phi, np.inf)
+    if np.any(w > max_width(kind)):
+        raise ValueError(f"{kind} axis: half-width {float(w.max()):.3g} is beyond the hull's {max_width(kind)}")
+    if kind in ("arc", "arc2"):
+        phi_ang = 2 * w if kind == "arc2" else w
+        cw, sw = np.cos(phi_ang), np.sin(phi_ang)
+        H = np.zeros((N, 3, 5))
+        H[:, :, 0] = 1.0
+        a, b = (3, 4) if kind == "arc2" else (1, 2)
+        H[:, 0, a] = 1.0 / cw
+        H[:, 1, a], H[:, 1, b] = cw, sw
+        H[:, 2, a], H[:, 2, b] = cw, -sw
+        phiH = 4 * _EPS * np.abs(H)
+        phiH[:, :, 0] = 0.0
+    else:
+        tau = np.nextafter(np.tan(0.5 * w) * (1 + 4 * _EPS), np.inf)
+        pw = np.stack([tau ** e for e in range(5)], axis=-1)  # (N, 5): τ^k, each within k ulps
+        b = np.einsum("hk,nk,kj->njh", _NUM, pw, _E4)  # (N, control j, harmonic h)
+        babs = np.einsum("hk,nk,kj->njh", np.abs(_NUM), pw, np.abs(_E4))
+        e = 16 * _EPS * babs  # |b̂ − b|: 5 terms, τ^k and E rounded
+        den = b[:, :, 0] - e[:, :, 0]
+        if np.any(den <= 0):
+            raise ArithmeticError("the rational Bézier weights are not positive at this width")
+        H = b / b[:, :, :1]
+        phiH = (e + np.abs(H) * e[:, :, :1] * (1 + 2 * _EPS)) / den[:, :, None] + 2 * _EPS * np.abs(H)
+        H[:, :, 0] = 1.0
+        phiH[:, :, 0] = 0.0
+    R = harmonic_rotation(c)
+    Ra = np.abs(R)
+    V = np.einsum("nab,nvb->nva", R, H)
+    # |R̂ − R| ≤ 2ε|R̂| + ε (libm to an ulp), the products' rounding (5 terms), the points' own φ
+    phiV = np.einsum("nab,nvb->nva", Ra, phiH) + 16 * _EPS * np.einsum("nab,nvb->nva", Ra + _EPS, np.abs(H))
+    return V, np.nextafter(phiV.max(axis=1) * (1 + 1e-12), np.inf)
 
 
 class ArcHull:
@@ -114,63 +157,21 @@ class ArcHull:
         self.kappa = 4.0 * (sum(tp.sizes) + d + 5) * _EPS
         # per step the (parent, index) slots no key fills: zeroed instead of the whole scatter array
         self._empty: list[tuple[np.ndarray, ...]] = []
-        for parent, a, K in self._plan:
-            p = tp.sizes[len(self._plan) - 1 - len(self._empty)]
+        for step, (parent, a, K) in enumerate(self._plan):
+            p = tp.sizes[d - 1 - step]
             full = np.zeros((K, p), dtype=bool)
             full[parent, a] = True
             self._empty.append(np.nonzero(~full))
 
     def max_width(self) -> np.ndarray:
-        """The widest half-width per axis the hull accepts (the double-angle arcs need w < π/4)."""
-        return np.array([0.7 if kd == "arc2" else MAX_HALF_WIDTH for kd in self.kinds])
+        """The widest half-width per axis the hull accepts (:func:`max_width`)."""
+        return np.array([max_width(kd) for kd in self.kinds])
 
     # ------------------------------------------------------------------ per axis
 
     def axis_vertices(self, k: int, c: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Points V (N, r, p) whose hull holds h(c + δ) for |δ| ≤ w, and a bound φ (N, p) of their rounding.
-
-        ``w`` must bound the half-width from above; the points are exact for that w up to φ."""
-        kind, N = self.kinds[k], len(c)
-        if kind == "prismatic":  # (1, c + δ, c² + 2cδ + δ²): Bernstein coefficients on δ ∈ [−w, w] (degree 2)
-            one = np.ones_like(c)
-            V = np.stack([np.stack([one, c - w, c * c - 2 * c * w + w * w], -1),
-                          np.stack([one, c, c * c - w * w], -1),
-                          np.stack([one, c + w, c * c + 2 * c * w + w * w], -1)], axis=1)
-            big = np.abs(c) + w
-            phi = 8 * _EPS * np.stack([np.zeros_like(c), big, big * big + w * w], -1)
-            return V, np.nextafter(phi, np.inf)
-        if np.any(w > self.max_width()[k]):
-            raise ValueError(f"axis {k}: half-width {float(w.max()):.3g} is beyond the hull's {self.max_width()[k]}")
-        if kind in ("arc", "arc2"):
-            phi_ang = 2 * w if kind == "arc2" else w
-            cw, sw = np.cos(phi_ang), np.sin(phi_ang)
-            H = np.zeros((N, 3, 5))
-            H[:, :, 0] = 1.0
-            a, b = (3, 4) if kind == "arc2" else (1, 2)
-            H[:, 0, a] = 1.0 / cw
-            H[:, 1, a], H[:, 1, b] = cw, sw
-            H[:, 2, a], H[:, 2, b] = cw, -sw
-            phiH = 4 * _EPS * np.abs(H)
-            phiH[:, :, 0] = 0.0
-        else:
-            tau = np.nextafter(np.tan(0.5 * w) * (1 + 4 * _EPS), np.inf)
-            pw = np.stack([tau ** e for e in range(5)], axis=-1)  # (N, 5): τ^k, each within k ulps
-            b = np.einsum("hk,nk,kj->njh", _NUM, pw, _E4)  # (N, control j, harmonic h)
-            babs = np.einsum("hk,nk,kj->njh", np.abs(_NUM), pw, np.abs(_E4))
-            e = 16 * _EPS * babs  # |b̂ − b|: 5 terms, τ^k and E rounded
-            den = b[:, :, 0] - e[:, :, 0]
-            if np.any(den <= 0):
-                raise ArithmeticError("the rational Bézier weights are not positive at this width")
-            H = b / b[:, :, :1]
-            phiH = (e + np.abs(H) * e[:, :, :1] * (1 + 2 * _EPS)) / den[:, :, None] + 2 * _EPS * np.abs(H)
-            H[:, :, 0] = 1.0
-            phiH[:, :, 0] = 0.0
-        R = _rotation(c)
-        Ra = np.abs(R)
-        V = np.einsum("nab,nvb->nva", R, H)
-        # |R̂ − R| ≤ 2ε|R̂| + ε (libm to an ulp), the products' rounding (5 terms), the points' own φ
-        phiV = np.einsum("nab,nvb->nva", Ra, phiH) + 16 * _EPS * np.einsum("nab,nvb->nva", Ra + _EPS, np.abs(H))
-        return V, np.nextafter(phiV.max(axis=1) * (1 + 1e-12), np.inf)
+        """:func:`axis_points` of axis k."""
+        return axis_points(self.kinds[k], c, w)
 
     # ------------------------------------------------------------------ the contraction
 
@@ -229,4 +230,4 @@ class ArcHull:
         return np.sqrt((E * E).sum(axis=-1)) * (1 + 4 * len(self.cols) * _EPS) + 1e-300
 
 
-__all__ = ["ArcHull", "MAX_HALF_WIDTH"]
+__all__ = ["MAX_HALF_WIDTH", "ArcHull", "axis_points", "max_width"]

@@ -704,8 +704,8 @@ HULL_PRIOR = 0.7
 
 def _c_boxes(gp: TrigPolyM, lay: _Layout, lo: np.ndarray, hi: np.ndarray, sos=None, hull: ArcHull | None = None,
              ratio: np.ndarray | None = None):
-    """Per box, as :func:`_c_local_boxes`, and the ratio of the hull's bound to the local one (NaN where not both
-    were computed).
+    """Per box, as :func:`_c_local_boxes`, and the ratio of the hull's bound to the local one (where only one of
+    them was computed, the parent's ``ratio`` carried over).
 
     With ``hull``, a box wider than :data:`HULL_MIN_WIDTH` on some angle also gets the arc hull's bound
     (:func:`_c_hull_bound`) and keeps the smaller.  ``ratio`` (the parent's, NaN for unknown) spares one of

@@ -57,6 +57,16 @@ def _harmonics(x: np.ndarray, prismatic: bool) -> np.ndarray:
     return np.stack([np.ones_like(x), np.cos(x), np.sin(x), np.cos(2 * x), np.sin(2 * x)], axis=-1)
 
 
+def harmonic_rotation(c: np.ndarray) -> np.ndarray:
+    """R(c) (N, 5, 5) with h(c + δ) = R(c) h(δ) for the revolute harmonics h = (1, cos, sin, cos 2q, sin 2q)."""
+    cc, sc, c2, s2 = np.cos(c), np.sin(c), np.cos(2 * c), np.sin(2 * c)
+    R = np.zeros((len(c), 5, 5))
+    R[:, 0, 0] = 1.0
+    R[:, 1, 1], R[:, 1, 2], R[:, 2, 1], R[:, 2, 2] = cc, -sc, sc, cc
+    R[:, 3, 3], R[:, 3, 4], R[:, 4, 3], R[:, 4, 4] = c2, -s2, s2, c2
+    return R
+
+
 def product_grid(sizes) -> np.ndarray:
     """All multi-indices of a tensor of the given axis sizes, C order, as (Π sizes, len(sizes)) (one empty row for none)."""
     rows = list(itertools.product(*[range(p) for p in sizes]))
@@ -199,11 +209,7 @@ class TrigPolyM:
                 A[:, 2, 1] = 2 * c
                 Aabs = np.abs(A)
             else:
-                cc, sc, c2, s2 = np.cos(c), np.sin(c), np.cos(2 * c), np.sin(2 * c)
-                R = np.zeros((N, 5, 5))
-                R[:, 0, 0] = 1.0
-                R[:, 1, 1], R[:, 1, 2], R[:, 2, 1], R[:, 2, 2] = cc, -sc, sc, cc
-                R[:, 3, 3], R[:, 3, 4], R[:, 4, 3], R[:, 4, 4] = c2, -s2, s2, c2
+                R = harmonic_rotation(c)
                 A = R @ _T_REV
                 Aabs = np.abs(R) @ np.abs(_T_REV)
             out.append((A, np.nextafter(Aabs * (1 + 8 * _EPS), np.inf)))
@@ -277,4 +283,4 @@ class TrigPolyM:
         """The dense coefficients of ∂P/∂q along axis k (exact: the map multiplies by 0, ±1, ±2)."""
         return mode(self.B[None], _DH_PRI if self.prismatic[k] else _DH_REV, k)[0]
 
-__all__ = ["TrigPolyM", "mode", "product_grid"]
+__all__ = ["TrigPolyM", "harmonic_rotation", "mode", "product_grid"]
