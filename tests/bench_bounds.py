@@ -8,7 +8,7 @@ The box counts are deterministic; the seconds are this machine's.
 
     python tests/bench_bounds.py                   # so101 ur5 panda scara arm3 arm4
     python tests/bench_bounds.py ur5 --budget 200000
-    python tests/bench_bounds.py ur5 --only c --no-hull   # c without the arc hull, for comparison
+    python tests/bench_bounds.py ur5 --no-hull     # without the arc hulls, for comparison
 """
 
 from __future__ import annotations
@@ -39,7 +39,7 @@ def main(argv=None) -> int:
     ap.add_argument("robots", nargs="*", default=["so101", "ur5", "panda", "scara", "arm3", "arm4"])
     ap.add_argument("--budget", type=int, default=None, help="boxes per bound (default: the library's)")
     ap.add_argument("--only", choices=["min", "max", "c"], nargs="*", default=["min", "max", "c"])
-    ap.add_argument("--no-hull", action="store_true", help="c by the local expansion alone (no arc hull)")
+    ap.add_argument("--no-hull", action="store_true", help="the local expansion alone (no arc hull)")
     args = ap.parse_args(argv)
     kw = {} if args.budget is None else {"budget": args.budget}
     print("| robot | bound | certified | sampled | tightness | guaranteed | boxes | seconds |")
@@ -48,7 +48,7 @@ def main(argv=None) -> int:
         model = model_of(name)
         for what in args.only:
             t0 = time.perf_counter()
-            r = coriolis_bound(model, use_hull=not args.no_hull, **kw) if what == "c" else eigenvalue_bound(model, what, **kw)
+            r = coriolis_bound(model, use_hull=not args.no_hull, **kw) if what == "c" else eigenvalue_bound(model, what, use_hull=not args.no_hull, **kw)
             label = {"min": "rho_m", "max": "rho_M", "c": "c"}[what]
             print(f"| {name} | {label} | {r.value:.6g} | {r.attained:.6g} | {r.tightness:.3f} | {'yes' if r.guaranteed else 'NO'} "
                   f"| {r.boxes} | {time.perf_counter() - t0:.1f} |", flush=True)

@@ -14,7 +14,7 @@ from hypothesis import given, settings, strategies as st
 from cac_design.spec import LinkSpec, RobotSpec, load_robot
 from cac_design.spec.urdf import spec_from_urdf_text
 from cac_design.symbolic.certify import certify, inertia_bounds
-from cac_design.symbolic.intervals import INTERVAL_OPS, Interval
+from cac_design.symbolic.intervals import INTERVAL_OPS, Interval, positive_definite, positive_definite_packed
 from cac_design.symbolic.model import derive
 from cac_design.symbolic.spatial_bounds import (
     _box_test,
@@ -22,7 +22,9 @@ from cac_design.symbolic.spatial_bounds import (
     _christoffel_from,
     _christoffel_hull,
     _Evaluator,
+    _hull_box_test,
     _Layout,
+    _mass_hull,
     _tight_at,
     coriolis_bound,
     eigenvalue_bound,
@@ -138,14 +140,17 @@ def _box_samples(model, lo, hi, per, seed):
     return np.array(out)
 
 
+@pytest.mark.parametrize("method", ["local", "hull"])
 @pytest.mark.parametrize("robot", ["so101", "scara"])
 @pytest.mark.parametrize("side", ["min", "max"])
-def test_a_box_certificate_is_never_contradicted_by_a_state_in_the_box(robot, side):
+def test_a_box_certificate_is_never_contradicted_by_a_state_in_the_box(robot, side, method):
     # the independent check of the proof: boxes of many widths, targets on both sides of the
     # sampled extreme; a pass claims lambda(M(q)) beyond t for every q in the box
     model = derive(robot)
     tp = TrigPolyM(model)
     lay = _Layout(tp)
+    hull = _mass_hull(tp)
+    assert hull is not None
     ev = _Evaluator(model)
     rng = np.random.default_rng(21)
     R = model.joint_ranges()
@@ -156,14 +161,45 @@ def test_a_box_certificate_is_never_contradicted_by_a_state_in_the_box(robot, si
     lam = np.linalg.eigvalsh(ev.point(S.reshape(-1, model.dof))).reshape(S.shape[0], S.shape[1], -1)
     ext = lam[:, :, 0].min(axis=1) if side == "min" else lam[:, :, -1].max(axis=1)
     passed_below = 0
+    passed = {}
     for f in (0.9, 0.99, 1.0005, 1.05):
         t = ext * f if side == "min" else ext / f
-        ok, _ = _box_test(tp, lay, lo, hi, t, side)
+        ok, _ = (_box_test(tp, lay, lo, hi, t, side) if method == "local"
+                 else _hull_box_test(tp, lay, hull, lo, hi, t, side))
+        passed[f] = ok
         if f > 1:
             assert not ok.any(), f"a box passed at a target beyond a value attained in it ({f})"
         else:
             passed_below += int(ok.sum())
     assert passed_below > 20  # and the test is not vacuous: most narrow boxes pass
+    if method == "hull":  # no remainder: on the widest boxes it passes where the local expansion does not
+        wide = W[:, 0] == 0.6
+        local, _ = _box_test(tp, lay, lo, hi, ext * 0.9 if side == "min" else ext / 0.9, side)
+        assert passed[0.9][wide].sum() >= local[wide].sum()
+        if robot == "so101":  # (the SCARA's boxes all pass both)
+            assert passed[0.9][wide].sum() >= 0.4 * wide.sum() > 4 * local[wide].sum()
+
+
+@pytest.mark.parametrize("n", [1, 3, 7])
+def test_the_packed_cholesky_proves_what_the_generic_one_does(n):
+    # a second implementation of the same proof (Rump's margin), entry by entry instead of matrix by matrix:
+    # the same verdicts on matrices whose smallest eigenvalue sits just above or below the shift
+    rng = np.random.default_rng(n)
+    K = 4000
+    Q = np.linalg.qr(rng.normal(size=(K, n, n)))[0]
+    lam = rng.uniform(0.01, 3.0, (K, n))
+    shift = rng.uniform(0.0, 0.5, K)
+    lam[:, 0] = shift + rng.choice([-1e-9, 1e-9, -1e-3, 1e-3, 0.2], K)
+    A = np.einsum("kij,kj,klj->kil", Q, lam, Q)
+    A = 0.5 * (A + np.swapaxes(A, 1, 2))
+    iu, ju = np.triu_indices(n)
+    packed = positive_definite_packed(np.ascontiguousarray(A[:, iu, ju].T), n, shift)
+    generic = positive_definite(A, shift)
+    assert np.array_equal(packed, generic)
+    truth = np.linalg.eigvalsh(A)[:, 0] > shift
+    assert not np.any(packed & ~truth)  # never a pass below the shift
+    clear = np.abs(lam[:, 0] - shift) > 1e-4
+    assert np.array_equal(packed[clear], truth[clear])
 
 
 @pytest.mark.parametrize("mode", ["joint", "split", "sos", "hull"])

@@ -169,4 +169,30 @@ def positive_definite(A: np.ndarray, shift: np.ndarray) -> np.ndarray:
     return ok
 
 
-__all__ = ["INTERVAL_OPS", "Interval", "matrix_enclosure", "positive_definite"]
+def positive_definite_packed(P: np.ndarray, n: int, shift: np.ndarray) -> np.ndarray:
+    """:func:`positive_definite` for a batch stored by entries: P (n(n+1)/2, K) holds the entries i ≤ j of K
+    symmetric matrices in the order of ``numpy.triu_indices(n)``, one matrix per column; shift (K,).
+
+    The same floating-point Cholesky and Rump's margin, each step a vector operation over the whole batch
+    (the summation order differs, which the bound γ_{n+1} does not depend on)."""
+    iu, ju = np.triu_indices(n)
+    at = {(int(i), int(j)): k for k, (i, j) in enumerate(zip(iu, ju))}
+    gamma = (n + 1) * _EPS / (1 - (n + 1) * _EPS)
+    c = shift + 2 * gamma * sum(np.abs(P[at[j, j]]) for j in range(n)) + 1e-290
+    L: dict[tuple[int, int], np.ndarray] = {}
+    ok = np.ones(P.shape[1], dtype=bool)
+    for j in range(n):
+        d = P[at[j, j]] - c
+        for k in range(j):
+            d = d - L[j, k] * L[j, k]
+        ok &= d > 0
+        r = np.sqrt(np.where(d > 0, d, 1.0))
+        for i in range(j + 1, n):
+            x = P[at[j, i]]
+            for k in range(j):
+                x = x - L[i, k] * L[j, k]
+            L[i, j] = x / r
+    return ok
+
+
+__all__ = ["INTERVAL_OPS", "Interval", "matrix_enclosure", "positive_definite", "positive_definite_packed"]

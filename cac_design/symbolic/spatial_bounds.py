@@ -29,6 +29,12 @@ vertex enumeration keeps the first- and second-order terms exact, so boxes stay 
 target t is a fraction (:data:`LEVELS`) of the extreme found by sampling and local
 minimisation; when the budget cannot finish it, the open boxes are retried lower.
 
+Where M's arc hull (:mod:`.arc_hull`) is affordable, a box within its widths is tested on the hull's
+vertex matrices instead (:func:`_hull_box_test`): M over the box is a convex combination of them up to
+an entrywise error, so λ_min ≥ the smallest at a vertex, with no remainder at all.  That keeps the
+wide boxes: on the Panda at half-width 0.2 the local test proves nothing while the hull's is within 0.98
+of the box's sampled minimum (0.3: 0.97), and at 0.5 its λ_max is within 0.96 against 0.41.
+
 Coriolis bound (:func:`_c_boxes`).  The Christoffel symbols Γ_kij = ½(∂_iM_kj + ∂_jM_ki − ∂_kM_ij)
 are a polynomial of the same kind; C(q, x)y = Γ(x, y) and ‖Γ(x, y)‖ ≤ ‖U‖₂‖x‖‖y‖ for the
 unfolding U (n × n², rows k) and ≤ ‖V‖₂‖x‖‖y‖ for V (n² × n, columns i).  Both norms are convex,
@@ -57,7 +63,13 @@ import numpy as np
 from . import newton_euler as ne
 from .arc_hull import ArcHull
 from .dual import Dual, dual_ops
-from .intervals import INTERVAL_OPS, Interval, matrix_enclosure, positive_definite as _positive_definite
+from .intervals import (
+    INTERVAL_OPS,
+    Interval,
+    matrix_enclosure,
+    positive_definite as _positive_definite,
+    positive_definite_packed as _positive_definite_packed,
+)
 from .tensor_norm import QuarticNorm
 from .trig_poly import TrigPolyM, product_grid
 
@@ -359,6 +371,75 @@ def _box_test(tp: TrigPolyM, lay: _Layout, lo: np.ndarray, hi: np.ndarray, t, si
     return passes, scores
 
 
+#: The eigenvalue bounds take a box's test from the arc hull of M (:mod:`.arc_hull`) when its vertex matrices stay
+#: within this many entries per box (the Panda: 15,625 vertices × 28 entries) and the box within the hull's widths.
+MASS_HULL_ENTRIES = 500_000
+
+
+def _mass_hull(tp: TrigPolyM) -> ArcHull | None:
+    """The arc hull of M on its entries with i ≤ j, or None when its vertex matrices are too many."""
+    iu, ju = np.triu_indices(tp.n)
+    hull = ArcHull(tp, iu * tp.n + ju)
+    return hull if hull.nvert * len(hull.cols) <= MASS_HULL_ENTRIES else None
+
+
+def _centre_scores(tp: TrigPolyM, lay: _Layout, lo: np.ndarray, hi: np.ndarray, t: np.ndarray, side: str):
+    """Where sgn(M(c) − tI) ≻ 0 at the box centre (a box can pass only there), and the splitting scores of
+    :meth:`_Layout.axis_scores` in the metric of that matrix (as in :func:`_box_test`; zero elsewhere)."""
+    N, n = lo.shape[0], tp.n
+    C = 0.5 * (lo + hi)
+    mp = tp.maps(C)
+    gb = tp.gbar(np.nextafter(0.5 * (hi - lo), np.inf))
+    sgn = 1.0 if side == "min" else -1.0
+    w0 = tp.weights(mp, lay.constant(N))[:, 0]
+    A0 = sgn * (np.einsum("ns,sab->nab", w0, tp.Bs) - t[:, None, None] * np.eye(n))
+    ok = np.linalg.eigvalsh(A0)[:, 0] > 0
+    scores = np.zeros((N, len(tp.dims)))
+    idx = np.flatnonzero(ok)
+    if idx.size:
+        X = np.linalg.inv(np.linalg.cholesky(A0[idx]))
+        Kf = np.einsum("nab,sbc,ndc->nsad", X, tp.Bs, X, optimize=True).reshape(len(idx), len(tp.Bs), n * n)
+        scores[idx] = lay.axis_scores(tp, [(A[idx], Aa[idx]) for A, Aa in mp], [g[idx] for g in gb], Kf)
+    return ok, scores
+
+
+def _hull_box_test(tp: TrigPolyM, lay: _Layout, hull: ArcHull, lo: np.ndarray, hi: np.ndarray, t, side: str):
+    """sgn·(M(q) − tI) ≻ 0 on every box from the arc hull of M: (passes, splitting scores).
+
+    Over the box M(q) = Σ_v w_v M_v + E with w ≥ 0, Σ w = 1, the vertex matrices M_v of
+    :meth:`.ArcHull.vertices` and |E| ≤ e entrywise (fitting error, rounding), so ‖E‖₂ ≤ ‖e‖_F and
+    λ_min is concave (λ_max convex): the box passes when every sgn(M_v − tI) − ‖e‖_F I is proven
+    positive definite by Cholesky with Rump's margin (:func:`.intervals.positive_definite`).  No remainder:
+    wide boxes pass where the local expansion's does not (the Panda's λ_min at half-width 0.2: within 0.98
+    of the box's sampled minimum, against no pass at all).
+    """
+    N, n = lo.shape[0], tp.n
+    t = np.broadcast_to(np.asarray(t, dtype=float), (N,))
+    ok, scores = _centre_scores(tp, lay, lo, hi, t, side)
+    passes = np.zeros(N, dtype=bool)
+    idx = np.flatnonzero(ok)
+    if not idx.size:
+        return passes, scores
+    sgn = 1.0 if side == "min" else -1.0
+    iu, ju = np.triu_indices(n)
+    C = 0.5 * (lo[idx] + hi[idx])
+    W = np.nextafter(np.maximum(hi[idx] - C, C - lo[idx]), np.inf)  # covers [lo, hi] about the rounded centre
+    F, err = hull.vertices(C, W)
+    M, V, X = F.shape
+    P = np.ascontiguousarray(F.transpose(2, 0, 1)).reshape(X, M, V)  # entry by entry, vertices innermost
+    on_diag = np.flatnonzero(iu == ju)
+    top = np.abs(P[on_diag]).max(axis=(0, 2))
+    P[on_diag] -= t[idx][None, :, None]
+    if sgn < 0:
+        np.negative(P, out=P)
+    e2 = np.where(iu == ju, 1.0, 2.0) * err * err  # the full symmetric matrix of bounds, squared
+    # ‖E‖_F, rounded up, and the rounding of the diagonal's subtraction (ε|M_ii − t| ≤ ε(|M_ii| + |t|))
+    need = (np.sqrt(e2.sum(axis=1)) * (1 + 4 * X * _EPS) + 2 * _EPS * (top + np.abs(t[idx]))) * (1 + 1e-12) + 1e-300
+    ok_v = _positive_definite_packed(P.reshape(X, M * V), n, np.repeat(need, V))
+    passes[idx] = ok_v.reshape(M, V).all(axis=1)
+    return passes, scores
+
+
 def _sample_extreme(ev: _Evaluator, ranges: np.ndarray, side: str, *, samples: int, seed: int) -> tuple[float, np.ndarray]:
     from scipy.optimize import minimize
 
@@ -451,12 +532,41 @@ C_INITIAL_WIDTH = np.pi / 6
 #: (UR5 eigenvalue bounds 243 × 74 per box: the 150,000 boxes; Panda 128 × 2295: 8,500; UR5 Coriolis 243 × 127:
 #: the 20,000; Panda 128 × 6800: 800).
 EIGEN_WORK = 2.5e9
+#: a box of the arc hull counts its vertex-matrix entries as work, at this share of :data:`EIGEN_WORK`
+HULL_WORK_SHARE = 1.0
 CORIOLIS_WORK = 7.0e8
 
 
-def _default_budget(boxes: int, work: float, lay: _Layout, support: int) -> int:
+def _default_budget(boxes: int, work: float, lay: _Layout, support: int, hull: ArcHull | None = None) -> int:
     verts = 3 ** lay.d if lay.joint else 2 * 2 ** lay.d
+    if hull is not None:  # the arc hull's vertex matrices instead (UR5: 1,875 × 15 entries, Panda 15,625 × 28)
+        return max(256, min(boxes, int(work * HULL_WORK_SHARE // max(1, hull.nvert * len(hull.cols)))))
     return max(256, min(boxes, int(work // max(1, verts * support))))
+
+
+def _within(lo: np.ndarray, hi: np.ndarray, dims: list[int], hull: ArcHull | None) -> np.ndarray:
+    """Which boxes the hull takes: every angle's half-width within its limit."""
+    if hull is None:
+        return np.zeros(lo.shape[0], dtype=bool)
+    return np.all(0.5 * (hi - lo)[:, dims] < hull.max_width()[None, :] * (1 - 1e-9), axis=1)
+
+
+def _fit_widths(lo: np.ndarray, hi: np.ndarray, dims: list[int], limit: np.ndarray):
+    """The boxes bisected until every angle's half-width is within the hull's ``limit``."""
+    while True:
+        over = 0.5 * (hi - lo)[:, dims] >= limit[None, :] * (1 - 1e-9)
+        if not over.any():
+            return lo, hi
+        split = over.any(axis=1)
+        k = np.array(dims)[np.argmax(over[split], axis=1)]
+        clo, chi = _split(lo[split], hi[split], k)
+        lo, hi = np.concatenate([lo[~split], clo]), np.concatenate([hi[~split], chi])
+
+
+def _hull_chunks(hull: ArcHull, n: int, N: int, elems: int = 8_000_000):
+    """Slices of N boxes whose vertex matrices hold about ``elems`` entries (64 MB) each."""
+    per = max(1, elems // (hull.nvert * n * n))
+    return [(a, min(N, a + per)) for a in range(0, N, per)]
 
 
 def _timed_out(t0: float, time_limit: float | None) -> bool:
@@ -470,10 +580,13 @@ def _stopped_note(stopped: bool) -> str:
 #: Fractions of the sampled extreme tried as the target of the eigenvalue bounds, in order: the
 #: first is the goal; when the budget cannot finish a level, the boxes still open are tried at the next.
 LEVELS = (0.97, 0.95, 0.9, 0.85, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2, 0.1)
+#: the retries at lower levels stop once the evaluations would pass this multiple of the budget (each retry
+#: evaluates every open box again; without a cap the Panda's eleven retries took 5.4 times its budget)
+RETRY_SHARE = 3.0
 
 
 def eigenvalue_bound(model, side: str, *, budget: int | None = None, time_limit: float | None = None, goal: float = 0.97,
-                     seed: int = 11, samples: int = 20_000) -> BoundResult:
+                     seed: int = 11, samples: int = 20_000, use_hull: bool = True) -> BoundResult:
     """Guaranteed min_q λ_min(M(q)) (``side="min"``) or max_q λ_max(M(q)) (``"max"``) over the ranges.
 
     ``budget`` counts box evaluations (default: :data:`EIGEN_BUDGET`, capped by :data:`EIGEN_WORK`).
@@ -481,9 +594,11 @@ def eigenvalue_bound(model, side: str, *, budget: int | None = None, time_limit:
     extreme (divided by it for ``"max"``, :func:`_box_test`); boxes that fail are bisected along
     the axis with the largest first- and second-order terms.  When splitting them all would
     pass ``budget`` box evaluations, the open boxes are retried at the next lower level of
-    :data:`LEVELS`.  A centre below the target lowers the sampled extreme and with it the
+    :data:`LEVELS` (as long as the evaluations stay within :data:`RETRY_SHARE` × ``budget``).  A centre below the target lowers the sampled extreme and with it the
     target; boxes already passed at a higher target stay valid.  The bound is guaranteed when
-    every box of the final partition passed.
+    every box of the final partition passed.  A box within the widths of M's arc hull (:func:`_mass_hull`,
+    the initial boxes split to fit) is tested on its vertex matrices (:func:`_hull_box_test`), the others by the
+    local expansion; ``use_hull=False``: the local expansion alone, as a second method.
     """
     t0 = time.perf_counter()
     ev = _Evaluator(model)
@@ -505,11 +620,14 @@ def eigenvalue_bound(model, side: str, *, budget: int | None = None, time_limit:
     tp = TrigPolyM(model)
     lay = _Layout(tp)
     dims = tp.dims
+    hull = _mass_hull(tp) if use_hull and dims else None
     if budget is None:
-        budget = _default_budget(EIGEN_BUDGET, EIGEN_WORK, lay, len(tp.Bs))
+        budget = _default_budget(EIGEN_BUDGET, EIGEN_WORK, lay, len(tp.Bs), hull)
     lo, hi = _initial_boxes(ranges, dims)
+    if hull is not None:
+        lo, hi = _fit_widths(lo, hi, dims, hull.max_width())
     levels = [goal] + [lv for lv in LEVELS if lv < goal]
-    li, evaluated, stopped = 0, 0, False
+    li, evaluated, stopped, hulled = 0, 0, False, 0
 
     def target():
         return levels[li] * attained if side == "min" else attained / levels[li]
@@ -518,8 +636,13 @@ def eigenvalue_bound(model, side: str, *, budget: int | None = None, time_limit:
         tgt = target()
         passes = np.zeros(lo.shape[0], dtype=bool)
         scores = np.zeros((lo.shape[0], len(dims)))
-        for a, b in _chunks(tp, lay, lo.shape[0]):
-            passes[a:b], scores[a:b] = _box_test(tp, lay, lo[a:b], hi[a:b], tgt, side)
+        inside = _within(lo, hi, dims, hull)
+        hulled += int(inside.sum())
+        for sel, test in ((np.flatnonzero(~inside), None), (np.flatnonzero(inside), hull)):
+            for a, b in (_chunks(tp, lay, sel.size) if test is None else _hull_chunks(test, tp.n, sel.size)):
+                i = sel[a:b]
+                passes[i], scores[i] = (_box_test(tp, lay, lo[i], hi[i], tgt, side) if test is None
+                                        else _hull_box_test(tp, lay, test, lo[i], hi[i], tgt, side))
         evaluated += lo.shape[0]
         lam = np.linalg.eigvalsh(ev.point(0.5 * (lo + hi)))
         attained = float(min(attained, lam[:, 0].min())) if side == "min" else float(max(attained, lam[:, -1].max()))
@@ -532,7 +655,7 @@ def eigenvalue_bound(model, side: str, *, budget: int | None = None, time_limit:
         if evaluated + 2 * lo.shape[0] <= budget and dims:
             k = np.array(dims)[np.argmax(scores + 1e-12 * (hi - lo)[:, dims], axis=1)]
             lo, hi = _split(lo, hi, k)
-        elif li + 1 < len(levels):
+        elif li + 1 < len(levels) and evaluated + lo.shape[0] <= RETRY_SHARE * budget:
             li += 1  # retry the open boxes at a lower target
         else:
             break
@@ -544,8 +667,10 @@ def eigenvalue_bound(model, side: str, *, budget: int | None = None, time_limit:
                                    f"{_stopped_note(stopped)}"))
     value = tgt
     return BoundResult(value=float(value), attained=float(attained), guaranteed=True, boxes=evaluated, seconds=seconds,
-                       method=(f"guaranteed: branch and bound over the joint ranges on the exact trigonometric expansion of M "
-                               f"with vertex enumeration and a congruence test ({evaluated} boxes, target {levels[li]:g} of the "
+                       method=("guaranteed: branch and bound over the joint ranges on the exact trigonometric expansion of M "
+                               + (f"at the vertex matrices of its arc hull (rational Bezier control points; {hulled} of the boxes), "
+                                  f"the others " if hulled else "")
+                               + f"by vertex enumeration and a congruence test ({evaluated} boxes, target {levels[li]:g} of the "
                                f"extreme); {what} sampled {attained:.6g}{_stopped_note(stopped)}"))
 
 
