@@ -164,7 +164,8 @@ def test_horizon_sample_limits(capsys, tmp_path):
     assert not (tmp_path / "out").exists()  # refused before any output directory was made
     at = _scenario(tmp_path, "horizon = 1.0\n[output]\ndt = 1.000001e-6\n", "at.toml")  # 1,000,000 samples
     rc, lines = _cli(capsys, ["scenario", "validate", at])
-    assert rc == 0 and lines == []
+    # no complaint; progress lines of building and certifying the robots appear when no earlier test has cached them
+    assert rc == 0 and [line for line in lines if "error" in line or "warning" in line] == [], lines
     constant = '[delay_{0}]\nkind = "constant"\nvalue = 0.5\n'  # (the sinusoids' delay-bound grid has its limit)
     longest = _scenario(tmp_path, f"horizon = {limits.MAX_HORIZON}\n[output]\ndt = 0.2\nmetrics_dt = 0.2\n"
                         + constant.format("master") + constant.format("slave"), "longest.toml")
