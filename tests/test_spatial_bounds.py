@@ -23,6 +23,7 @@ from cac_design.symbolic.spatial_bounds import (
     _christoffel_hull,
     _Evaluator,
     _hull_box_test,
+    _hull_scores,
     _Layout,
     _mass_hull,
     _tight_at,
@@ -180,6 +181,49 @@ def test_a_box_certificate_is_never_contradicted_by_a_state_in_the_box(robot, si
             assert passed[0.9][wide].sum() >= 0.4 * wide.sum() > 4 * local[wide].sum()
 
 
+@pytest.mark.parametrize("robot", ["so101", "ur5", "scara"])  # Bézier axes; the UR5's and the SCARA's arcs, a prismatic axis
+@pytest.mark.parametrize("side", ["min", "max"])
+def test_a_hull_box_is_split_along_the_axis_whose_relaxation_fails(robot, side):
+    # boxes narrow on every axis but one: where the vertex matrices fail while M itself clears the target in
+    # the box, only the wide axis' control points are off the curve, so the split must be along it
+    model = derive(robot)
+    tp = TrigPolyM(model)
+    hull = _mass_hull(tp)
+    ev = _Evaluator(model)
+    rng = np.random.default_rng(41)
+    R = model.joint_ranges()
+    dims = np.array(tp.dims)
+    N = 60
+    axis = rng.choice(len(dims), N)
+    wide = dims[axis]
+    W = np.full((N, model.dof), 0.02)
+    W[np.arange(N), wide] = np.minimum(0.95 * hull.max_width()[axis], 0.45 * (R[wide, 1] - R[wide, 0]))
+    C = rng.uniform(R[:, 0] + W, R[:, 1] - W)
+    lo, hi = C - W, C + W
+    S = _box_samples(model, lo, hi, 48, 43)
+    lam = np.linalg.eigvalsh(ev.point(S.reshape(-1, model.dof))).reshape(S.shape[0], S.shape[1], -1)
+    ext = lam[:, :, 0].min(axis=1) if side == "min" else lam[:, :, -1].max(axis=1)
+    t = 0.995 * ext if side == "min" else ext / 0.995
+    ok, scores = _hull_box_test(tp, _Layout(tp), hull, lo, hi, t, side)
+    relaxed = ~ok & (scores.max(axis=1) > 0)
+    assert relaxed.sum() >= 10  # the case arises
+    assert np.array_equal(dims[np.argmax(scores[relaxed], axis=1)], wide[relaxed])
+
+
+def test_hull_split_scores_fall_back_to_the_local_ones_without_a_signal():
+    hull = _mass_hull(TrigPolyM(derive("so101")))
+    counts = tuple(hull.counts)
+    local = np.arange(2 * len(counts), dtype=float).reshape(2, -1)
+    fail = np.zeros((2,) + counts, dtype=bool)
+    fail[0] = True  # every vertex fails: no axis stands out
+    fail[1][(slice(None),) * 2 + (0,)] = True  # failures at an end point of the third axis only (M fails at a face)
+    assert np.array_equal(_hull_scores(hull, ~fail.reshape(2, -1), local), local)
+    fail[1] = False
+    fail[1][(slice(None),) + (2,)] = True  # the second axis' middle control point
+    out = _hull_scores(hull, ~fail.reshape(2, -1), local)
+    assert np.argmax(out[1]) == 1 and np.array_equal(out[0], local[0])
+
+
 @pytest.mark.parametrize("n", [1, 3, 7])
 def test_the_packed_cholesky_proves_what_the_generic_one_does(n):
     # a second implementation of the same proof (Rump's margin), entry by entry instead of matrix by matrix:
@@ -193,7 +237,7 @@ def test_the_packed_cholesky_proves_what_the_generic_one_does(n):
     A = np.einsum("kij,kj,klj->kil", Q, lam, Q)
     A = 0.5 * (A + np.swapaxes(A, 1, 2))
     iu, ju = np.triu_indices(n)
-    packed = positive_definite_packed(np.ascontiguousarray(A[:, iu, ju].T), n, shift)
+    packed = positive_definite_packed(A[:, iu, ju], n, shift, chunk=777)
     generic = positive_definite(A, shift)
     assert np.array_equal(packed, generic)
     truth = np.linalg.eigvalsh(A)[:, 0] > shift
@@ -244,6 +288,23 @@ def test_so101_bounds_are_guaranteed_tight_and_hold():
     assert min(lo.tightness, hi.tightness, c.tightness) >= 0.8
     ev = _sampled(model, 3000)
     assert lo.value <= ev[:, 0].min() and ev[:, -1].max() <= hi.value
+
+
+def test_a_budget_short_of_the_goal_still_gives_a_guaranteed_bound_at_the_floor_or_above():
+    # the SO-101's rho_m needs about 1,300 boxes at 0.97 of its sampled minimum: with less, the goal's third of the
+    # budget is spent, the open boxes are closed at 0.8 and the floor's part raised while a whole raise closes
+    # (with 2,500 up to the goal itself)
+    model = derive("so101")
+    ev = _sampled(model, 3000)[:, 0].min()
+    results = {b: eigenvalue_bound(model, "min", budget=b) for b in (900, 1500, 2500)}
+    for b, r in results.items():
+        assert r.guaranteed, (b, r.method)
+        assert r.value <= ev and r.value <= r.attained
+        assert r.tightness >= 0.8 - 1e-12
+    vals = [results[b].value for b in (900, 1500, 2500)]
+    assert vals == sorted(vals) and vals[0] < vals[-1]  # more budget, a higher floor
+    assert "target 0.8 of" in results[900].method and results[900].tightness < 0.85
+    assert "target 0.97 of" in results[2500].method  # raised from the floor up to the goal
 
 
 def test_planar_four_link_rho_min_uses_the_spatial_bound():

@@ -68,6 +68,12 @@ def max_width(kind: str) -> float:
     return 0.7 if kind == "arc2" else MAX_HALF_WIDTH
 
 
+def on_curve(kind: str) -> tuple[int, int]:
+    """The indices of the two points of :func:`axis_points` that lie on the curve (those of δ = ±w); the others
+    are off it (the triangle's apex first, the Bézier and Bernstein points in order along the arc)."""
+    return (1, 2) if kind in ("arc", "arc2") else (0, 2 if kind == "prismatic" else 4)
+
+
 def axis_points(kind: str, c: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Points V (N, r, p) whose hull holds h(c + δ) for |δ| ≤ w on an axis of the given kind (see
     :class:`ArcHull`), and a bound φ (N, p) of their rounding.
@@ -155,13 +161,6 @@ class ArcHull:
         # rounding of the contraction: per axis a sum of p products (and the products along the axes), doubled,
         # and the scaling of the coefficients
         self.kappa = 4.0 * (sum(tp.sizes) + d + 5) * _EPS
-        # per step the (parent, index) slots no key fills: zeroed instead of the whole scatter array
-        self._empty: list[tuple[np.ndarray, ...]] = []
-        for step, (parent, a, K) in enumerate(self._plan):
-            p = tp.sizes[d - 1 - step]
-            full = np.zeros((K, p), dtype=bool)
-            full[parent, a] = True
-            self._empty.append(np.nonzero(~full))
 
     def max_width(self) -> np.ndarray:
         """The widest half-width per axis the hull accepts (:func:`max_width`)."""
@@ -195,12 +194,10 @@ class ArcHull:
                 out = (V.reshape(N * nv, p) @ D.transpose(1, 0, 2).reshape(p, K * R)).reshape(N, nv, K, R)
                 T = out.transpose(0, 2, 1, 3).reshape(N, K, nv * R)
                 shared = False
-            else:
-                D = np.empty((N, K, p, R))
-                D[:, parent, a] = T
-                ek, ea = self._empty[step]
-                D[:, ek, ea] = 0.0
-                T = np.matmul(V[:, None], D).reshape(N, K, nv * R)
+            else:  # the keys into their (parent, index) slots, by one flat index; the empty slots stay zero
+                D = np.zeros((N, K * p, R))
+                D[:, parent * p + a] = T
+                T = np.matmul(V[:, None], D.reshape(N, K, p, R)).reshape(N, K, nv * R)
             R = nv * R
         return T.reshape(N, -1, self.Bs.shape[1] if B is None else B.shape[1])
 
@@ -230,4 +227,4 @@ class ArcHull:
         return np.sqrt((E * E).sum(axis=-1)) * (1 + 4 * len(self.cols) * _EPS) + 1e-300
 
 
-__all__ = ["MAX_HALF_WIDTH", "ArcHull", "axis_points", "max_width"]
+__all__ = ["MAX_HALF_WIDTH", "ArcHull", "axis_points", "max_width", "on_curve"]

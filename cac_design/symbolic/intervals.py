@@ -169,29 +169,35 @@ def positive_definite(A: np.ndarray, shift: np.ndarray) -> np.ndarray:
     return ok
 
 
-def positive_definite_packed(P: np.ndarray, n: int, shift: np.ndarray) -> np.ndarray:
-    """:func:`positive_definite` for a batch stored by entries: P (n(n+1)/2, K) holds the entries i ≤ j of K
-    symmetric matrices in the order of ``numpy.triu_indices(n)``, one matrix per column; shift (K,).
+def positive_definite_packed(P: np.ndarray, n: int, shift: np.ndarray, *, chunk: int = 2048) -> np.ndarray:
+    """:func:`positive_definite` for a batch stored by entries: P (K, n(n+1)/2) holds the entries i ≤ j of K
+    symmetric matrices in the order of ``numpy.triu_indices(n)``, one matrix per row; shift (K,).
 
-    The same floating-point Cholesky and Rump's margin, each step a vector operation over the whole batch
-    (the summation order differs, which the bound γ_{n+1} does not depend on)."""
+    The same floating-point Cholesky and Rump's margin, each step a vector operation over ``chunk``
+    matrices at a time (so that the entries stay in cache; the summation order differs, which the bound
+    γ_{n+1} does not depend on)."""
     iu, ju = np.triu_indices(n)
     at = {(int(i), int(j)): k for k, (i, j) in enumerate(zip(iu, ju))}
     gamma = (n + 1) * _EPS / (1 - (n + 1) * _EPS)
-    c = shift + 2 * gamma * sum(np.abs(P[at[j, j]]) for j in range(n)) + 1e-290
-    L: dict[tuple[int, int], np.ndarray] = {}
-    ok = np.ones(P.shape[1], dtype=bool)
-    for j in range(n):
-        d = P[at[j, j]] - c
-        for k in range(j):
-            d = d - L[j, k] * L[j, k]
-        ok &= d > 0
-        r = np.sqrt(np.where(d > 0, d, 1.0))
-        for i in range(j + 1, n):
-            x = P[at[j, i]]
+    K = P.shape[0]
+    ok = np.ones(K, dtype=bool)
+    for a in range(0, K, chunk):
+        B = P[a:a + chunk]
+        c = shift[a:a + chunk] + 2 * gamma * sum(np.abs(B[:, at[j, j]]) for j in range(n)) + 1e-290
+        L: dict[tuple[int, int], np.ndarray] = {}
+        good = ok[a:a + chunk]
+        for j in range(n):
+            d = B[:, at[j, j]] - c
             for k in range(j):
-                x = x - L[i, k] * L[j, k]
-            L[i, j] = x / r
+                d -= L[j, k] * L[j, k]
+            good &= d > 0
+            r = np.sqrt(np.where(d > 0, d, 1.0))
+            for i in range(j + 1, n):
+                x = B[:, at[j, i]].copy()
+                for k in range(j):
+                    x -= L[i, k] * L[j, k]
+                x /= r
+                L[i, j] = x
     return ok
 
 

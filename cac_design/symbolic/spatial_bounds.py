@@ -61,7 +61,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import newton_euler as ne
-from .arc_hull import ArcHull
+from .arc_hull import ArcHull, on_curve
 from .dual import Dual, dual_ops
 from .intervals import (
     INTERVAL_OPS,
@@ -316,40 +316,29 @@ def _box_test(tp: TrigPolyM, lay: _Layout, lo: np.ndarray, hi: np.ndarray, t, si
     by Σ_α ‖K_α‖ times its weight majorant.  Prismatic axes use δ for s and δ² for v.
     """
     N, n = lo.shape[0], tp.n
-    C = 0.5 * (lo + hi)
-    W = np.nextafter(0.5 * (hi - lo), np.inf)
-    mp = tp.maps(C)
-    gb = tp.gbar(W)
-    sgn = 1.0 if side == "min" else -1.0
     t = np.broadcast_to(np.asarray(t, dtype=float), (N,))
-    I = np.eye(n)
-    S = len(tp.Bs)
-    w0 = tp.weights(mp, lay.constant(N))[:, 0]  # (N, S): M(c) = Σ_α w0_α B_α
-    A0 = sgn * (np.einsum("ns,sab->nab", w0, tp.Bs) - t[:, None, None] * I)
     passes = np.zeros(N, dtype=bool)
     scores = np.zeros((N, len(tp.dims)))
-    idx = np.flatnonzero(np.linalg.eigvalsh(A0)[:, 0] > 0)
-    if not idx.size:
+    ce = _centre(tp, lay, lo, hi, t, side)
+    if ce is None:
         return passes, scores
-    mp = [(A[idx], Aa[idx]) for A, Aa in mp]
-    gb = [g[idx] for g in gb]
-    A0i, ti = A0[idx], t[idx]
-    X = np.linalg.inv(np.linalg.cholesky(A0i))
+    idx, mp, gb, X, Kf = ce.idx, ce.mp, ce.gb, ce.X, ce.Kf
+    sgn = 1.0 if side == "min" else -1.0
+    I = np.eye(n)
+    A0i, ti = ce.A0, t[idx]
     XT, Xa = np.swapaxes(X, 1, 2), np.abs(X)
-    K = sgn * np.einsum("nab,sbc,ndc->nsad", X, tp.Bs, X, optimize=True)  # (M, S, n, n)
     XXT = sgn * ti[:, None, None] * (X @ XT)
-    Kf = K.reshape(len(idx), S, n * n)
 
     def combine(wts):  # (M, V, S) → (M, V, n, n)
         return (wts @ Kf).reshape(wts.shape[0], wts.shape[1], n, n)
 
-    tri = lay.triangle(tp, W[idx]) if lay.joint else None
+    tri = lay.triangle(tp, ce.W) if lay.joint else None
     if tri is not None:  # all terms of 1, s, v: affine in (s_i, v_i) per axis, at the 3^d triangle vertices
         Fs = lay.joint_vertices(tp, mp, tri, Kf).reshape(len(idx), -1, n, n) - XXT[:, None]
         worst = None  # proven below by Cholesky at every vertex
     else:
         Fs = combine(tp.weights(mp, lay.vertex_vectors(gb, 1, True))) - XXT[:, None]
-        wv = tp.weights(mp, lay.vertex_vectors(gb, 2, False)) - w0[idx][:, None, :]
+        wv = tp.weights(mp, lay.vertex_vectors(gb, 2, False)) - ce.w0[:, None, :]
         worst = np.linalg.eigvalsh(Fs)[:, :, 0].min(axis=1)
         worst += np.minimum(np.linalg.eigvalsh(combine(wv))[:, :, 0].min(axis=1), 0.0)
     _, rest_w, a_mag = lay.rest_weights(tp, mp, gb, tri)
@@ -374,6 +363,8 @@ def _box_test(tp: TrigPolyM, lay: _Layout, lo: np.ndarray, hi: np.ndarray, t, si
 #: The eigenvalue bounds take a box's test from the arc hull of M (:mod:`.arc_hull`) when its vertex matrices stay
 #: within this many entries per box (the Panda: 15,625 vertices × 28 entries) and the box within the hull's widths.
 MASS_HULL_ENTRIES = 500_000
+#: vertex matrices per slice of the hull's Cholesky (2,048 Panda matrices: 460 kB)
+PD_CHUNK = 2048
 
 
 def _mass_hull(tp: TrigPolyM) -> ArcHull | None:
@@ -383,24 +374,38 @@ def _mass_hull(tp: TrigPolyM) -> ArcHull | None:
     return hull if hull.nvert * len(hull.cols) <= MASS_HULL_ENTRIES else None
 
 
-def _centre_scores(tp: TrigPolyM, lay: _Layout, lo: np.ndarray, hi: np.ndarray, t: np.ndarray, side: str):
-    """Where sgn(M(c) − tI) ≻ 0 at the box centre (a box can pass only there), and the splitting scores of
-    :meth:`_Layout.axis_scores` in the metric of that matrix (as in :func:`_box_test`; zero elsewhere)."""
+@dataclass
+class _Centre:
+    """What both eigenvalue box tests take from the centres c, for the boxes ``idx`` where
+    sgn(M(c) − tI) ≻ 0 (a box can pass only there); every other field is of those boxes only."""
+
+    idx: np.ndarray
+    W: np.ndarray  # half-widths, rounded up
+    mp: list  # the maps A_i about c (:meth:`.TrigPolyM.maps`)
+    gb: list  # the local basis' bounds ḡ
+    w0: np.ndarray  # M(c) = Σ_α w0_α B_α
+    A0: np.ndarray  # sgn(M(c) − tI)
+    X: np.ndarray  # L⁻¹ for L Lᵀ = A0
+    Kf: np.ndarray  # K_α = sgn X B_α Xᵀ, (M, S, n²)
+
+
+def _centre(tp: TrigPolyM, lay: _Layout, lo: np.ndarray, hi: np.ndarray, t: np.ndarray, side: str) -> _Centre | None:
+    """The centre part of :func:`_box_test` and :func:`_hull_box_test` (None when no centre clears t)."""
     N, n = lo.shape[0], tp.n
     C = 0.5 * (lo + hi)
+    W = np.nextafter(0.5 * (hi - lo), np.inf)
     mp = tp.maps(C)
-    gb = tp.gbar(np.nextafter(0.5 * (hi - lo), np.inf))
+    gb = tp.gbar(W)
     sgn = 1.0 if side == "min" else -1.0
     w0 = tp.weights(mp, lay.constant(N))[:, 0]
     A0 = sgn * (np.einsum("ns,sab->nab", w0, tp.Bs) - t[:, None, None] * np.eye(n))
-    ok = np.linalg.eigvalsh(A0)[:, 0] > 0
-    scores = np.zeros((N, len(tp.dims)))
-    idx = np.flatnonzero(ok)
-    if idx.size:
-        X = np.linalg.inv(np.linalg.cholesky(A0[idx]))
-        Kf = np.einsum("nab,sbc,ndc->nsad", X, tp.Bs, X, optimize=True).reshape(len(idx), len(tp.Bs), n * n)
-        scores[idx] = lay.axis_scores(tp, [(A[idx], Aa[idx]) for A, Aa in mp], [g[idx] for g in gb], Kf)
-    return ok, scores
+    idx = np.flatnonzero(np.linalg.eigvalsh(A0)[:, 0] > 0)
+    if not idx.size:
+        return None
+    X = np.linalg.inv(np.linalg.cholesky(A0[idx]))
+    K = sgn * np.einsum("nab,sbc,ndc->nsad", X, tp.Bs, X, optimize=True)  # (M, S, n, n)
+    return _Centre(idx=idx, W=W[idx], mp=[(A[idx], Aa[idx]) for A, Aa in mp], gb=[g[idx] for g in gb], w0=w0[idx],
+                   A0=A0[idx], X=X, Kf=K.reshape(len(idx), len(tp.Bs), n * n))
 
 
 def _hull_box_test(tp: TrigPolyM, lay: _Layout, hull: ArcHull, lo: np.ndarray, hi: np.ndarray, t, side: str):
@@ -415,29 +420,66 @@ def _hull_box_test(tp: TrigPolyM, lay: _Layout, hull: ArcHull, lo: np.ndarray, h
     """
     N, n = lo.shape[0], tp.n
     t = np.broadcast_to(np.asarray(t, dtype=float), (N,))
-    ok, scores = _centre_scores(tp, lay, lo, hi, t, side)
     passes = np.zeros(N, dtype=bool)
-    idx = np.flatnonzero(ok)
-    if not idx.size:
+    scores = np.zeros((N, len(tp.dims)))
+    ce = _centre(tp, lay, lo, hi, t, side)  # the splitting scores are the local expansion's, in the metric of X
+    if ce is None:
         return passes, scores
+    idx = ce.idx
+    scores[idx] = lay.axis_scores(tp, ce.mp, ce.gb, ce.Kf)
     sgn = 1.0 if side == "min" else -1.0
     iu, ju = np.triu_indices(n)
     C = 0.5 * (lo[idx] + hi[idx])
     W = np.nextafter(np.maximum(hi[idx] - C, C - lo[idx]), np.inf)  # covers [lo, hi] about the rounded centre
     F, err = hull.vertices(C, W)
     M, V, X = F.shape
-    P = np.ascontiguousarray(F.transpose(2, 0, 1)).reshape(X, M, V)  # entry by entry, vertices innermost
+    rows = F.reshape(M * V, X)  # one vertex matrix per row, its entries i ≤ j
     on_diag = np.flatnonzero(iu == ju)
-    top = np.abs(P[on_diag]).max(axis=(0, 2))
-    P[on_diag] -= t[idx][None, :, None]
-    if sgn < 0:
-        np.negative(P, out=P)
     e2 = np.where(iu == ju, 1.0, 2.0) * err * err  # the full symmetric matrix of bounds, squared
-    # ‖E‖_F, rounded up, and the rounding of the diagonal's subtraction (ε|M_ii − t| ≤ ε(|M_ii| + |t|))
-    need = (np.sqrt(e2.sum(axis=1)) * (1 + 4 * X * _EPS) + 2 * _EPS * (top + np.abs(t[idx]))) * (1 + 1e-12) + 1e-300
-    ok_v = _positive_definite_packed(P.reshape(X, M * V), n, np.repeat(need, V))
-    passes[idx] = ok_v.reshape(M, V).all(axis=1)
+    fro = np.repeat(np.sqrt(e2.sum(axis=1)) * (1 + 4 * X * _EPS), V)  # ‖E‖_F, rounded up
+    tr = np.repeat(t[idx], V)
+    ok_v = np.empty(M * V, dtype=bool)
+    for a in range(0, M * V, PD_CHUNK):  # in slices that stay in cache
+        b = min(M * V, a + PD_CHUNK)
+        B = rows[a:b]
+        D = B[:, on_diag]
+        # ‖E‖_F and the rounding of the diagonal's subtraction (ε|M_ii − t| ≤ ε(|M_ii| + |t|))
+        need = (fro[a:b] + 2 * _EPS * (np.abs(D).max(axis=1) + np.abs(tr[a:b]))) * (1 + 1e-12) + 1e-300
+        B[:, on_diag] = D - tr[a:b, None]
+        if sgn < 0:
+            np.negative(B, out=B)
+        ok_v[a:b] = _positive_definite_packed(B, n, need, chunk=b - a)
+    ok_v = ok_v.reshape(M, V)
+    passes[idx] = ok_v.all(axis=1)
+    scores[idx] = _hull_scores(hull, ok_v, scores[idx])
     return passes, scores
+
+
+#: a hull box is split along the axis whose interior control points fail most often beyond its end points, once
+#: that excess is at least this share of the box's failure rate (below it, along the local expansion's choice)
+HULL_GAP = 0.5
+
+
+def _hull_scores(hull: ArcHull, ok_v: np.ndarray, local: np.ndarray) -> np.ndarray:
+    """Splitting scores of hull boxes from where their vertex matrices fail (ok_v: (M, V)).
+
+    A vertex whose every index is an end point (:func:`.arc_hull.on_curve`) is M at a corner of the box; the
+    other control points lie off the arc.  Along an axis whose interior points fail more often than its end points, the hull's relaxation is
+    what fails: halving that axis shrinks its control polygon fourfold.  Where no axis shows such an excess
+    (:data:`HULL_GAP`; every vertex fails, or M fails near a face), the local expansion's scores stand.
+    """
+    M = ok_v.shape[0]
+    fail = (~ok_v).reshape((M,) + tuple(hull.counts)).astype(float)
+    d = len(hull.counts)
+    gap = np.empty((M, d))
+    for k, kind in enumerate(hull.kinds):
+        f = fail.mean(axis=tuple(a + 1 for a in range(d) if a != k))  # (M, count)
+        ends = list(on_curve(kind))
+        gap[:, k] = np.delete(f, ends, axis=1).mean(axis=1) - f[:, ends].mean(axis=1)
+    use = gap.max(axis=1) >= HULL_GAP * fail.reshape(M, -1).mean(axis=1)
+    out = local.copy()
+    out[use] = gap[use]
+    return out
 
 
 def _sample_extreme(ev: _Evaluator, ranges: np.ndarray, side: str, *, samples: int, seed: int) -> tuple[float, np.ndarray]:
@@ -532,8 +574,9 @@ C_INITIAL_WIDTH = np.pi / 6
 #: (UR5 eigenvalue bounds 243 × 74 per box: the 150,000 boxes; Panda 128 × 2295: 8,500; UR5 Coriolis 243 × 127:
 #: the 20,000; Panda 128 × 6800: 800).
 EIGEN_WORK = 2.5e9
-#: a box of the arc hull counts its vertex-matrix entries as work, at this share of :data:`EIGEN_WORK`
-HULL_WORK_SHARE = 1.0
+#: a box of the arc hull counts its vertex-matrix entries as work, at this multiple of :data:`EIGEN_WORK` (its
+#: entries are cheaper than the local expansion's: the Panda's 15,625 × 28 per box, 45,714 boxes)
+HULL_WORK_SHARE = 8.0
 CORIOLIS_WORK = 7.0e8
 
 
@@ -577,12 +620,18 @@ def _stopped_note(stopped: bool) -> str:
     return "; stopped by the time limit, so the box count depends on the machine" if stopped else ""
 
 
-#: Fractions of the sampled extreme tried as the target of the eigenvalue bounds, in order: the
-#: first is the goal; when the budget cannot finish a level, the boxes still open are tried at the next.
+#: Fractions of the sampled extreme tried as the target of the eigenvalue bounds: the first is the default goal,
+#: those below :data:`FLOOR_LEVEL` are retries when the floor does not close (:func:`eigenvalue_bound`).
 LEVELS = (0.97, 0.95, 0.9, 0.85, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2, 0.1)
 #: the retries at lower levels stop once the evaluations would pass this multiple of the budget (each retry
 #: evaluates every open box again; without a cap the Panda's eleven retries took 5.4 times its budget)
 RETRY_SHARE = 3.0
+#: the goal's share of the budget: beyond it the open boxes are closed at the floor level instead, and the floor's
+#: part of the partition is then raised level by level (the Panda's λ_min: no partition within 30,000 boxes at 0.97,
+#: one of 28,953 at 0.8; spending the budget at 0.97 first and then retrying lower levels closed none)
+GOAL_SHARE = 1 / 3
+#: the level the open boxes are closed at when the goal is beyond reach (the tightness the bounds promise)
+FLOOR_LEVEL = 0.8
 
 
 def eigenvalue_bound(model, side: str, *, budget: int | None = None, time_limit: float | None = None, goal: float = 0.97,
@@ -592,11 +641,15 @@ def eigenvalue_bound(model, side: str, *, budget: int | None = None, time_limit:
     ``budget`` counts box evaluations (default: :data:`EIGEN_BUDGET`, capped by :data:`EIGEN_WORK`).
     Branch and bound towards a target: every open box is tested at t = level × the sampled
     extreme (divided by it for ``"max"``, :func:`_box_test`); boxes that fail are bisected along
-    the axis with the largest first- and second-order terms.  When splitting them all would
-    pass ``budget`` box evaluations, the open boxes are retried at the next lower level of
-    :data:`LEVELS` (as long as the evaluations stay within :data:`RETRY_SHARE` × ``budget``).  A centre below the target lowers the sampled extreme and with it the
-    target; boxes already passed at a higher target stay valid.  The bound is guaranteed when
-    every box of the final partition passed.  A box within the widths of M's arc hull (:func:`_mass_hull`,
+    the axis with the largest first- and second-order terms (hull boxes: :func:`_hull_scores`).  The goal
+    level has :data:`GOAL_SHARE` of ``budget``; when splitting its open boxes would pass that, they are closed at
+    :data:`FLOOR_LEVEL` within the whole budget, and the part of the partition that passed there only is
+    raised through the levels of :data:`LEVELS` above the floor up to the goal, one at a time, as long as a
+    whole raise closes within the budget (one that does not is dropped: the floor's partition stands).  When the
+    floor does not close either, the open boxes are retried at the lower levels (while the evaluations stay
+    within :data:`RETRY_SHARE` × ``budget``).  A centre below the target lowers the sampled extreme and with
+    it the target; boxes already passed at a higher target stay valid, and the bound is the weakest target
+    any box of the final partition passed at.  It is guaranteed when every box of that partition passed.  A box within the widths of M's arc hull (:func:`_mass_hull`,
     the initial boxes split to fit) is tested on its vertex matrices (:func:`_hull_box_test`), the others by the
     local expansion; ``use_hull=False``: the local expansion alone, as a second method.
     """
@@ -626,52 +679,91 @@ def eigenvalue_bound(model, side: str, *, budget: int | None = None, time_limit:
     lo, hi = _initial_boxes(ranges, dims)
     if hull is not None:
         lo, hi = _fit_widths(lo, hi, dims, hull.max_width())
-    levels = [goal] + [lv for lv in LEVELS if lv < goal]
-    li, evaluated, stopped, hulled = 0, 0, False, 0
+    weakest = min if side == "min" else max  # of two targets, the one a bound proven at both holds at
+    evaluated, stopped, hulled = 0, False, 0
 
-    def target():
-        return levels[li] * attained if side == "min" else attained / levels[li]
-
-    while lo.shape[0]:
-        tgt = target()
-        passes = np.zeros(lo.shape[0], dtype=bool)
-        scores = np.zeros((lo.shape[0], len(dims)))
-        inside = _within(lo, hi, dims, hull)
-        hulled += int(inside.sum())
-        for sel, test in ((np.flatnonzero(~inside), None), (np.flatnonzero(inside), hull)):
-            for a, b in (_chunks(tp, lay, sel.size) if test is None else _hull_chunks(test, tp.n, sel.size)):
-                i = sel[a:b]
-                passes[i], scores[i] = (_box_test(tp, lay, lo[i], hi[i], tgt, side) if test is None
-                                        else _hull_box_test(tp, lay, test, lo[i], hi[i], tgt, side))
-        evaluated += lo.shape[0]
-        lam = np.linalg.eigvalsh(ev.point(0.5 * (lo + hi)))
-        attained = float(min(attained, lam[:, 0].min())) if side == "min" else float(max(attained, lam[:, -1].max()))
-        lo, hi, scores = lo[~passes], hi[~passes], scores[~passes]
-        if not lo.shape[0]:
-            break
-        stopped = _timed_out(t0, time_limit)
-        if stopped:
-            break
-        if evaluated + 2 * lo.shape[0] <= budget and dims:
+    def refine(lo, hi, level: float, cap: float):
+        """Test the boxes at t = level × the sampled extreme and split those that fail, while the evaluations stay
+        within ``cap``: the boxes passed, the boxes still open, and the weakest target any box passed at."""
+        nonlocal attained, evaluated, stopped, hulled
+        done, used = [], None
+        while lo.shape[0]:
+            tgt = level * attained if side == "min" else attained / level
+            passes = np.zeros(lo.shape[0], dtype=bool)
+            scores = np.zeros((lo.shape[0], len(dims)))
+            inside = _within(lo, hi, dims, hull)
+            hulled += int(inside.sum())
+            for sel, test in ((np.flatnonzero(~inside), None), (np.flatnonzero(inside), hull)):
+                for a, b in (_chunks(tp, lay, sel.size) if test is None else _hull_chunks(test, tp.n, sel.size)):
+                    i = sel[a:b]
+                    passes[i], scores[i] = (_box_test(tp, lay, lo[i], hi[i], tgt, side) if test is None
+                                            else _hull_box_test(tp, lay, test, lo[i], hi[i], tgt, side))
+            evaluated += lo.shape[0]
+            lam = np.linalg.eigvalsh(ev.point(0.5 * (lo + hi)))
+            attained = float(min(attained, lam[:, 0].min())) if side == "min" else float(max(attained, lam[:, -1].max()))
+            if passes.any():
+                done.append((lo[passes], hi[passes]))
+                used = tgt if used is None else weakest(used, tgt)
+            lo, hi, scores = lo[~passes], hi[~passes], scores[~passes]
+            stopped = _timed_out(t0, time_limit)
+            if not lo.shape[0] or stopped or not dims or evaluated + 2 * lo.shape[0] > cap:
+                break
             k = np.array(dims)[np.argmax(scores + 1e-12 * (hi - lo)[:, dims], axis=1)]
             lo, hi = _split(lo, hi, k)
-        elif li + 1 < len(levels) and evaluated + lo.shape[0] <= RETRY_SHARE * budget:
-            li += 1  # retry the open boxes at a lower target
+        passed = (np.concatenate([d[0] for d in done]), np.concatenate([d[1] for d in done])) if done else (lo[:0], hi[:0])
+        return passed, (lo, hi), used
+
+    below = [lv for lv in LEVELS if lv < goal]
+    floor = next((lv for lv in below if lv <= FLOOR_LEVEL), None) if goal > FLOOR_LEVEL else None
+    level = goal
+    _, (lo, hi), value = refine(lo, hi, goal, (GOAL_SHARE if floor is not None else 1.0) * budget)
+    if lo.shape[0] and floor is not None and not stopped:
+        # the goal is beyond the budget's share: close the open boxes at the floor, then raise the floor's part
+        # level by level for as long as a whole raise closes (a raise that does not leaves the floor standing)
+        kept, (lo, hi), at_floor = refine(lo, hi, floor, budget)
+        if not lo.shape[0]:
+            level = floor
+            for lv in [lv for lv in below if lv > floor][::-1] + [goal]:
+                if stopped or evaluated + kept[0].shape[0] > budget:  # no room to test the floor's part again
+                    break
+                raised, (rlo, rhi), at_lv = refine(kept[0], kept[1], lv, budget)
+                if rlo.shape[0]:
+                    break
+                kept, at_floor, level = raised, at_lv, lv
+            value = at_floor if value is None else weakest(value, at_floor)
         else:
+            level = floor
+            if at_floor is not None:
+                value = at_floor if value is None else weakest(value, at_floor)
+    for lv in [lv for lv in below if lv < level]:  # the budget is spent: retries of the open boxes at lower levels
+        if not lo.shape[0] or stopped or evaluated + lo.shape[0] > RETRY_SHARE * budget:
             break
+        level = lv
+        _, (lo, hi), at_lv = refine(lo, hi, lv, -1.0)
+        if at_lv is not None:
+            value = at_lv if value is None else weakest(value, at_lv)
     seconds = time.perf_counter() - t0
     if lo.shape[0]:
         return BoundResult(value=float("nan"), attained=float(attained), guaranteed=False, boxes=evaluated, seconds=seconds,
                            method=(f"NOT guaranteed: branch and bound over the joint ranges left {lo.shape[0]} boxes open at "
-                                   f"{levels[li]:g} of the sampled {what}(M) = {attained:.6g} within {evaluated} boxes"
+                                   f"{level:g} of the sampled {what}(M) = {attained:.6g} within {evaluated} boxes"
                                    f"{_stopped_note(stopped)}"))
-    value = tgt
     return BoundResult(value=float(value), attained=float(attained), guaranteed=True, boxes=evaluated, seconds=seconds,
                        method=("guaranteed: branch and bound over the joint ranges on the exact trigonometric expansion of M "
-                               + (f"at the vertex matrices of its arc hull (rational Bezier control points; {hulled} of the boxes), "
-                                  f"the others " if hulled else "")
-                               + f"by vertex enumeration and a congruence test ({evaluated} boxes, target {levels[li]:g} of the "
-                               f"extreme); {what} sampled {attained:.6g}{_stopped_note(stopped)}"))
+                               + _eigen_tests(hulled, evaluated, level)
+                               + f"; {what} sampled {attained:.6g}{_stopped_note(stopped)}"))
+
+
+def _eigen_tests(hulled: int, evaluated: int, level: float) -> str:
+    """How the boxes of an eigenvalue bound were tested, for its method text."""
+    hull = "at the vertex matrices of its arc hull (rational Bezier control points; "
+    local = "by vertex enumeration and a congruence test ("
+    target = f"target {level:g} of the extreme)"
+    if hulled >= evaluated:
+        return f"{hull}{evaluated} boxes, {target}"
+    if hulled:
+        return f"{hull}{hulled} of the {evaluated} boxes), the others {local}{target}"
+    return f"{local}{evaluated} boxes, {target}"
 
 
 def kinetic_energy_ceiling(model) -> tuple[float, str]:
