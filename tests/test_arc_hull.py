@@ -67,6 +67,55 @@ def test_axis_points_hold_the_harmonics_of_every_angle_in_the_box(kind):
             assert _barycentric(V[0][:, [0, 1, 2]], h[[0, 1, 2]]) is None
 
 
+def _in_hull_up_to(V: np.ndarray, x: np.ndarray, radius: np.ndarray) -> bool:
+    """Whether some convex combination of the rows of V lies within ``radius`` of x entrywise (an LP)."""
+    r = V.shape[0]
+    A = np.vstack([V.T, -V.T])
+    b = np.concatenate([x + radius, radius - x])
+    res = linprog(np.zeros(r), A_ub=A, b_ub=b, A_eq=np.ones((1, r)), b_eq=[1.0], bounds=[(0, None)] * r,
+                  method="highs")
+    return res.status == 0
+
+
+def test_arc_affine_points_hold_the_harmonics_up_to_their_box_and_need_it():
+    """Three points and a box for a Bézier axis: every angle of the box within them, and half the box too little."""
+    rng = np.random.default_rng(12)
+    for w in (0.05, 0.3, 0.6, 1.1, 1.2):
+        c = rng.uniform(-3, 3, 4)
+        V, phi = axis_points("arc_affine", c, np.full(4, w))
+        assert V.shape == (4, 3, 5)
+        for b in range(4):
+            X = c[b] + np.linspace(-w, w, 41)
+            H = _harmonics(X, False)
+            assert all(_in_hull_up_to(V[b], h, phi[b] + 1e-12) for h in H), (w, b)
+            if w >= 0.3:  # the double angle's box is attained (cos δ halfway between cos w and 1)
+                assert not all(_in_hull_up_to(V[b], h, 0.5 * phi[b]) for h in H), (w, b)
+
+
+def test_arc_affine_points_are_within_their_rounding_bound_of_the_exact_ones():
+    """The points against 50-digit ones for the same (float) centre and width; the rest of φ is the box."""
+    rng = np.random.default_rng(13)
+    c, w = rng.uniform(-3, 3, 8), rng.uniform(1e-6, 1.2, 8)
+    V, phi = axis_points("arc_affine", c, w)
+    with mpmath.workdps(50):
+        for b in range(8):
+            cb, wb = mpmath.mpf(float(c[b])), mpmath.mpf(float(w[b]))
+            cw, sw = mpmath.cos(wb), mpmath.sin(wb)
+            rho1 = (1 - cw) ** 2 / 4
+            box = [0, 0, 0, rho1, sw * (1 - cw)]
+            R = mpmath.zeros(5, 5)
+            R[0, 0] = 1
+            R[1, 1], R[1, 2], R[2, 1], R[2, 2] = mpmath.cos(cb), -mpmath.sin(cb), mpmath.sin(cb), mpmath.cos(cb)
+            R[3, 3], R[3, 4] = mpmath.cos(2 * cb), -mpmath.sin(2 * cb)
+            R[4, 3], R[4, 4] = mpmath.sin(2 * cb), mpmath.cos(2 * cb)
+            for j, (x, y) in enumerate([(1 / cw, 0), (cw, sw), (cw, -sw)]):
+                H = mpmath.matrix([1, x, y, -1 - 2 * cw + 2 * (1 + cw) * x - rho1, (1 + cw) * y])
+                exact = R * H
+                for a in range(5):
+                    reach = sum(abs(R[a, e]) * box[e] for e in range(5))  # the box, rotated
+                    assert abs(exact[a] - mpmath.mpf(float(V[b, j, a]))) + reach <= mpmath.mpf(float(phi[b, a]))
+
+
 def test_bezier_control_points_are_within_their_rounding_bound_of_the_exact_ones():
     rng = np.random.default_rng(8)
     c, w = rng.uniform(-3, 3, 6), rng.uniform(0.01, 1.15, 6)
@@ -151,3 +200,21 @@ def test_power_norm_bounds_the_spectral_norm_from_above_and_closely():
     assert np.all(bound >= exact)
     assert np.all(bound <= exact * 6 ** (1 / 32) * (1 + 1e-9))
     assert np.all(bound[:100] <= exact[:100] * (1 + 1e-9))  # exact up to rounding for rank one
+
+
+def test_the_panda_hull_takes_its_weak_last_axis_on_three_points_and_still_encloses_the_expansion():
+    """Five Bézier axes and q7 (4 % of the coefficients) as ``arc_affine``: 9,375 vertex tensors instead of 15,625,
+    and Γ(q) at states in a box is a convex combination of them up to the error bound (an LP per state)."""
+    model = derive("panda")
+    gp = TrigPolyM(model).christoffel()
+    hull = _christoffel_hull(gp)
+    assert hull is not None and hull.kinds == ["bezier"] * 5 + ["arc_affine"] and hull.nvert == 9375
+    rng = np.random.default_rng(14)
+    R = model.joint_ranges()
+    C = rng.uniform(R[:, 0], R[:, 1], (1, model.dof))
+    W = np.full((1, model.dof), 0.6)
+    F, err = hull.vertices(C, W)
+    Q = C[0] + rng.uniform(-1, 1, (2, model.dof)) * W[0]
+    Q[0, gp.dims[-1]] = C[0, gp.dims[-1]] + W[0, gp.dims[-1]]  # q7 at the edge, where its box is attained
+    for Fq in gp.evaluate(Q).reshape(2, -1)[:, hull.cols] * hull.scale:
+        assert _in_hull_up_to(F[0], Fq, err[0] + 1e-12)

@@ -19,6 +19,7 @@ from cac_design.symbolic.model import derive
 from cac_design.symbolic.spatial_bounds import (
     _box_test,
     _c_boxes,
+    _c_hull_bound,
     _christoffel_from,
     _christoffel_hull,
     _Evaluator,
@@ -27,6 +28,7 @@ from cac_design.symbolic.spatial_bounds import (
     _Layout,
     _mass_hull,
     _tight_at,
+    _v_unfolding,
     coriolis_bound,
     eigenvalue_bound,
     kinetic_energy_ceiling,
@@ -210,6 +212,46 @@ def test_a_hull_box_is_split_along_the_axis_whose_relaxation_fails(robot, side):
     assert np.array_equal(dims[np.argmax(scores[relaxed], axis=1)], wide[relaxed])
 
 
+def test_the_v_unfolding_is_gathered_from_the_hulls_packed_entries():
+    n = 5
+    rng = np.random.default_rng(3)
+    G = rng.normal(size=(n, n, n))
+    G = G + G.transpose(0, 2, 1)  # Γ_kij = Γ_kji
+    iu, ju = np.triu_indices(n)
+    scale = np.tile(np.where(iu == ju, 1.0, np.nextafter(np.sqrt(2.0), np.inf)), n)
+    packed = G[:, iu, ju].reshape(-1) * scale
+    vidx, voff = _v_unfolding(n)
+    div = np.where(voff, scale[vidx], 1.0)
+    V = G.transpose(1, 0, 2).reshape(n, n * n)  # rows i, columns (k, j)
+    assert np.allclose(packed[vidx] / div, V, rtol=4e-16, atol=0)
+    # and its norm is max_x ‖C(x)‖_F, C(x)_kj = Σ_i Γ_kij x_i
+    x = np.linalg.svd(V)[0][:, 0]
+    assert np.isclose(np.linalg.norm(np.einsum("kij,i->kj", G, x)), np.linalg.norm(V, 2))
+
+
+@pytest.mark.parametrize("robot", ["so101", "ur5"])
+def test_a_coriolis_hull_box_is_split_along_its_one_wide_axis(robot):
+    """Boxes narrow on every axis but one: the hull's head drops most when that axis keeps its faces only."""
+    model = derive(robot)
+    gp = TrigPolyM(model).christoffel()
+    hull = _christoffel_hull(gp)
+    rng = np.random.default_rng(42)
+    R = model.joint_ranges()
+    dims = np.array(gp.dims)
+    N = 40
+    axis = rng.choice(len(dims), N)
+    wide = dims[axis]
+    W = np.full((N, model.dof), 0.01)
+    W[np.arange(N), wide] = np.minimum(0.95 * hull.max_width()[axis], 0.45 * (R[wide, 1] - R[wide, 0]))
+    C = rng.uniform(R[:, 0] + W, R[:, 1] - W)
+    bound, scores = _c_hull_bound(gp, hull, C - W, C + W)
+    signal = scores.max(axis=1) > 1e-9 * bound
+    assert signal.sum() >= N // 2  # the head sits off the box's faces on most of them
+    assert np.array_equal(dims[np.argmax(scores[signal], axis=1)], wide[signal])
+    U_only = _c_hull_bound(gp, hull, C - W, C + W, thr=np.inf)[0]  # the second unfolding never computed
+    assert np.all(bound <= U_only) and np.any(bound < 0.99 * U_only)
+
+
 def test_hull_split_scores_fall_back_to_the_local_ones_without_a_signal():
     hull = _mass_hull(TrigPolyM(derive("so101")))
     counts = tuple(hull.counts)
@@ -246,17 +288,18 @@ def test_the_packed_cholesky_proves_what_the_generic_one_does(n):
     assert np.array_equal(packed[clear], truth[clear])
 
 
-@pytest.mark.parametrize("mode", ["joint", "split", "sos", "hull"])
+@pytest.mark.parametrize("mode", ["joint", "split", "sos", "hull", "reduced"])
 def test_coriolis_box_bounds_hold_at_states_in_the_box(mode):
     model = derive("so101")
     gp = TrigPolyM(model).christoffel()
-    lay = _Layout(gp, "joint" if mode in ("sos", "hull") else mode)
+    lay = _Layout(gp, "joint" if mode in ("sos", "hull") else "split" if mode == "reduced" else mode)
     rng = np.random.default_rng(31)
     R = model.joint_ranges()
     C = rng.uniform(R[:, 0], R[:, 1], (40, model.dof))
     W = rng.choice([0.05, 0.2, 0.5], (40, 1)) * np.ones((1, model.dof))
     lo, hi = np.maximum(C - W, R[:, 0]), np.minimum(C + W, R[:, 1])
     bound, centre, _, Fc, _, _ = _c_boxes(gp, lay, lo, hi)
+    bound_local = bound
     if mode == "sos":  # the sum-of-squares head, a multiplier per box solved at its centre
         qn = QuarticNorm(model.dof)
         L = np.array([qn.multiplier(qn.gram(F)[0]) for F in Fc])
@@ -270,11 +313,17 @@ def test_coriolis_box_bounds_hold_at_states_in_the_box(mode):
         wide = W[:, 0] == 0.5
         narrow = W[:, 0] == 0.05
         assert np.all(bound[narrow] == local[narrow]) and np.median(bound[wide] / local[wide]) < 0.7
+    if mode == "reduced":  # split vertices: the hull takes every box, its weak wrist roll on three points
+        full = _c_boxes(gp, lay, lo, hi, hull=_christoffel_hull(gp))[0]
+        hull = _christoffel_hull(gp, reduce=(3,))
+        assert hull.kinds == ["bezier"] * 3 + ["arc_affine"] and hull.nvert == 375
+        bound, centre = _c_boxes(gp, lay, lo, hi, hull=hull)[:2]
+        assert np.median(bound / bound_local) < 0.9 and np.median(bound / full) < 1.02
     S = _box_samples(model, lo, hi, 24, 32)
     Dm, Dr = _Evaluator(model).derivatives(S.reshape(-1, model.dof), S.reshape(-1, model.dof))
     tight = _tight_at(_christoffel_from(Dm, Dr)[0], rng).reshape(S.shape[0], -1).max(axis=1)
     assert np.all(tight <= bound) and np.all(centre <= bound)
-    assert np.median(tight / bound) > {"sos": 0.8, "hull": 0.7}.get(mode, 0.5)  # not vacuous
+    assert np.median(tight / bound) > {"sos": 0.8, "hull": 0.7, "reduced": 0.7}.get(mode, 0.5)  # not vacuous
     if mode == "sos":  # narrow boxes: the bound is close to the value attained in them
         narrow = W[:, 0] == 0.05
         assert np.median(tight[narrow] / bound[narrow]) > 0.93

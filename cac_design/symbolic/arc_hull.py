@@ -21,7 +21,12 @@ Per axis the points are (:meth:`ArcHull.axis_vertices`), with h(c + δ) = R(c) h
   h̃ = Σ_j (b_j0 B_j(u) / Σ_k b_k0 B_k(u)) (b_j / b_j0): a convex combination of the five control
   points b_j / b_j0 as long as every b_j0 > 0 (the Bernstein coefficients of (1 + t²)²; true for
   w < π/2 and checked);
-- prismatic: (1, q, q²) is quadratic in δ, so its three Bernstein control points on [−w, w].
+- prismatic: (1, q, q²) is quadratic in δ, so its three Bernstein control points on [−w, w];
+- ``arc_affine`` (an axis the expansion depends on weakly, taken so to spare vertices: three points instead of
+  five): the triangle of the arc for (1, cos δ, sin δ), and the double angle affine in it up to a box,
+  cos 2δ = −1 − 2 cos w + 2(1 + cos w) cos δ + 2(cos δ − 1)(cos δ − cos w) with the last term in
+  [−(1 − cos w)²/2, 0], and sin 2δ = (1 + cos w) sin δ + sin δ (2 cos δ − 1 − cos w) with the last term at most
+  sin w (1 − cos w) in size: the points enclose h̃ up to that box, which joins their rounding bound φ.
 
 The control points are floating-point numbers; their distance to the exact points (and that of the
 rotation R(c)) is bounded entrywise and carried, like the rounding of the contraction and the
@@ -63,6 +68,10 @@ def _bernstein_of_powers(deg: int) -> np.ndarray:
 _E4 = _bernstein_of_powers(4)
 
 
+#: the kinds of axis :func:`axis_points` knows, and their number of points
+POINTS = {"arc": 3, "arc2": 3, "prismatic": 3, "bezier": 5, "arc_affine": 3}
+
+
 def max_width(kind: str) -> float:
     """The widest half-width an axis of this kind may have (the double-angle arcs need w < π/4)."""
     return 0.7 if kind == "arc2" else MAX_HALF_WIDTH
@@ -70,8 +79,9 @@ def max_width(kind: str) -> float:
 
 def on_curve(kind: str) -> tuple[int, int]:
     """The indices of the two points of :func:`axis_points` that lie on the curve (those of δ = ±w); the others
-    are off it (the triangle's apex first, the Bézier and Bernstein points in order along the arc)."""
-    return (1, 2) if kind in ("arc", "arc2") else (0, 2 if kind == "prismatic" else 4)
+    are off it (the triangle's apex first, the Bézier and Bernstein points in order along the arc; the
+    ``arc_affine`` points of δ = ±w lie on it up to their box)."""
+    return (1, 2) if kind in ("arc", "arc2", "arc_affine") else (0, 2 if kind == "prismatic" else 4)
 
 
 def axis_points(kind: str, c: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -90,7 +100,24 @@ def axis_points(kind: str, c: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np
         return V, np.nextafter(phi, np.inf)
     if np.any(w > max_width(kind)):
         raise ValueError(f"{kind} axis: half-width {float(w.max()):.3g} is beyond the hull's {max_width(kind)}")
-    if kind in ("arc", "arc2"):
+    if kind == "arc_affine":
+        cw, sw = np.cos(w), np.sin(w)
+        H = np.zeros((N, 3, 5))
+        H[:, :, 0] = 1.0
+        H[:, 0, 1] = 1.0 / cw
+        H[:, 1, 1], H[:, 1, 2] = cw, sw
+        H[:, 2, 1], H[:, 2, 2] = cw, -sw
+        gap = (1.0 - cw) + _EPS  # ≥ 1 − cos w: cos w within an ulp (≤ ε/2 near 1), the subtraction exact
+        rho1 = 0.25 * gap * gap * (1 + 4 * _EPS)  # the double angle's box about the chord, shifted to its middle
+        H[:, :, 3] = (-1.0 - 2.0 * cw)[:, None] + (2.0 * (1.0 + cw))[:, None] * H[:, :, 1] - rho1[:, None]
+        H[:, :, 4] = (1.0 + cw)[:, None] * H[:, :, 2]
+        box = np.zeros((N, 5))
+        box[:, 3] = rho1
+        box[:, 4] = sw * gap * (1 + 4 * _EPS)
+        # the points' rounding (cos w, sin w and 1/cos w within an ulp or two, a few operations each) on the box
+        phiH = box[:, None, :] + 16 * _EPS * (np.abs(H) + 1.0)
+        phiH[:, :, 0] = 0.0
+    elif kind in ("arc", "arc2"):
         phi_ang = 2 * w if kind == "arc2" else w
         cw, sw = np.cos(phi_ang), np.sin(phi_ang)
         H = np.zeros((N, 3, 5))
@@ -128,10 +155,12 @@ class ArcHull:
     ``cols``: the tail entries (flat indices of the coefficient tensors' trailing axes) to compute;
     ``scale``: a factor per entry (default 1) the vertex tensors carry, e.g. ≥ √m for an entry that stands for m
     equal ones, so that norms of the scaled entries bound those of the full tensor; its rounding is in the
-    error bound.
+    error bound.  ``reduce``: axes (indices into ``tp.dims``) of the Bézier kind to take as ``arc_affine``
+    instead (three points, an error box that grows with the width).
     """
 
-    def __init__(self, tp: TrigPolyM, cols: np.ndarray | None = None, scale: np.ndarray | None = None):
+    def __init__(self, tp: TrigPolyM, cols: np.ndarray | None = None, scale: np.ndarray | None = None,
+                 reduce: tuple[int, ...] = ()):
         self.tp = tp
         Bf = tp.Bs.reshape(len(tp.Bs), -1)
         self.cols = np.arange(Bf.shape[1]) if cols is None else np.asarray(cols)
@@ -145,18 +174,27 @@ class ArcHull:
             used = set(np.unique(tp.alpha[:, k]).tolist()) if len(tp.alpha) else set()
             self.kinds.append("prismatic" if pri else "arc" if used <= {0, 1, 2} else "arc2" if used <= {0, 3, 4}
                               else "bezier")
-        self.counts = [3 if kd != "bezier" else 5 for kd in self.kinds]
+        for k in reduce:
+            if self.kinds[k] != "bezier":
+                raise ValueError(f"axis {k} is of the {self.kinds[k]} kind; only a Bezier axis is reduced")
+            self.kinds[k] = "arc_affine"
+        self.counts = [POINTS[kd] for kd in self.kinds]
         #: vertex tensors per box
         self.nvert = int(np.prod(self.counts)) if d else 1
         # the contraction plan, last axis first: per step the parent prefix of every key and its index on the axis
         self._plan = []
+        self._dense: list[bool] = []
         keys = tp.alpha
         for m in range(d, 0, -1):
             if m > 1:
                 uniq, parent = np.unique(keys[:, :m - 1], axis=0, return_inverse=True)
             else:
                 uniq, parent = np.zeros((1, 0), dtype=int), np.zeros(len(keys), dtype=int)
-            self._plan.append((np.asarray(parent).ravel(), keys[:, m - 1].copy(), len(uniq)))
+            parent = np.asarray(parent).ravel()
+            self._plan.append((parent, keys[:, m - 1].copy(), len(uniq)))
+            # a step whose keys fill every (parent, index) slot in order needs no scatter (the widest ones)
+            slots = parent * tp.sizes[m - 1] + keys[:, m - 1]
+            self._dense.append(len(slots) == len(uniq) * tp.sizes[m - 1] and np.array_equal(slots, np.arange(len(slots))))
             keys = uniq
         # rounding of the contraction: per axis a sum of p products (and the products along the axes), doubled,
         # and the scaling of the coefficients
@@ -194,6 +232,8 @@ class ArcHull:
                 out = (V.reshape(N * nv, p) @ D.transpose(1, 0, 2).reshape(p, K * R)).reshape(N, nv, K, R)
                 T = out.transpose(0, 2, 1, 3).reshape(N, K, nv * R)
                 shared = False
+            elif self._dense[step]:  # every slot filled, in order: the keys are the slots
+                T = np.matmul(V[:, None], T.reshape(N, K, p, R)).reshape(N, K, nv * R)
             else:  # the keys into their (parent, index) slots, by one flat index; the empty slots stay zero
                 D = np.zeros((N, K * p, R))
                 D[:, parent * p + a] = T
@@ -227,4 +267,4 @@ class ArcHull:
         return np.sqrt((E * E).sum(axis=-1)) * (1 + 4 * len(self.cols) * _EPS) + 1e-300
 
 
-__all__ = ["MAX_HALF_WIDTH", "ArcHull", "axis_points", "max_width", "on_curve"]
+__all__ = ["MAX_HALF_WIDTH", "POINTS", "ArcHull", "axis_points", "max_width", "on_curve"]

@@ -47,7 +47,11 @@ fixed multiplier, so again maximal at a vertex.  The local expansion's remainder
 the width (on the UR5 its bound over the centre value is 4.0 at a half-width of 0.52 against 1.4 at
 0.26), so a box wider than :data:`HULL_MIN_WIDTH` takes its bound from the arc hull of
 :mod:`.arc_hull` instead: Γ over the whole box lies in the convex hull of a few vertex tensors
-(rational Bézier control points of each angle's harmonics), with no remainder (1.7 at 0.52).  The
+(rational Bézier control points of each angle's harmonics), with no remainder (1.7 at 0.52).  Beyond five
+angles (the Panda) the vertices are enumerated for s and v apart, without a sums-of-squares head, and cost more
+than the hull, which then takes every box within its widths: its weakest angle on three points and an error box
+(:data:`HULL_WEAK_SHARE`), both unfoldings near the threshold, and the split along the angle whose off-curve
+control points carry the head (:func:`_c_hull_bound`).  The
 sampled value beside it is the largest ‖Γ(x, y)‖ found with unit x, y (alternating maximisation),
 a lower bound of the tight constant.
 """
@@ -578,12 +582,17 @@ EIGEN_WORK = 2.5e9
 #: entries are cheaper than the local expansion's: the Panda's 15,625 × 28 per box, 45,714 boxes)
 HULL_WORK_SHARE = 8.0
 CORIOLIS_WORK = 7.0e8
+#: where the Christoffel hull takes every box (split vertices: the Panda), its vertex-tensor entries count as
+#: work at this multiple of :data:`CORIOLIS_WORK` (the Panda's 9,375 × 196 per box: 6,095 boxes, about 0.25 s
+#: each; in a longer run its bound passed 0.8 of the sampled constant between 4,737 boxes, 0.782, and 5,761, 0.820)
+C_HULL_WORK_SHARE = 16.0
 
 
-def _default_budget(boxes: int, work: float, lay: _Layout, support: int, hull: ArcHull | None = None) -> int:
+def _default_budget(boxes: int, work: float, lay: _Layout, support: int, hull: ArcHull | None = None,
+                    share: float = HULL_WORK_SHARE) -> int:
     verts = 3 ** lay.d if lay.joint else 2 * 2 ** lay.d
     if hull is not None:  # the arc hull's vertex matrices instead (UR5: 1,875 × 15 entries, Panda 15,625 × 28)
-        return max(256, min(boxes, int(work * HULL_WORK_SHARE // max(1, hull.nvert * len(hull.cols)))))
+        return max(256, min(boxes, int(work * share // max(1, hull.nvert * len(hull.cols)))))
     return max(256, min(boxes, int(work // max(1, verts * support))))
 
 
@@ -877,37 +886,96 @@ def _power_norm(U: np.ndarray) -> np.ndarray:
 #: The Coriolis bound takes a box's head from the arc hull (:mod:`.arc_hull`) when its widest half-width
 #: passes this (and the hull's vertices stay affordable); narrower boxes keep the local expansion.
 HULL_MIN_WIDTH = 0.2
-#: the most vertex tensors per box the hull may take (the UR5: 1,875)
-HULL_MAX_VERTICES = 4_000
+#: the most vertex tensors per box the hull may take (the UR5: 1,875; the Panda: 9,375, one axis reduced)
+HULL_MAX_VERTICES = 10_000
+#: a Bézier axis carrying at most this share of the expansion's coefficients (in absolute value) may take
+#: three points instead of five (``arc_affine``, :mod:`.arc_hull`) when the hull would exceed
+#: :data:`HULL_MAX_VERTICES` (the Panda's q7: 4.3 %; its next weakest, q5, 46 %; on a box of half-width 0.4 about
+#: its sampled maximum the reduced axis adds 0.003 to a bound of 4.08)
+HULL_WEAK_SHARE = 0.1
 #: vertex-tensor entries per slice of boxes (16 MB)
 HULL_ENTRIES = 2_000_000
 
 
-def _christoffel_hull(gp: TrigPolyM):
-    """The arc hull of the Christoffel symbols on their entries with i ≤ j (Γ_kij = Γ_kji), or None when too large."""
+def _christoffel_hull(gp: TrigPolyM, reduce: tuple[int, ...] | None = None):
+    """The arc hull of the Christoffel symbols on their entries with i ≤ j (Γ_kij = Γ_kji), or None when too large.
+
+    Beyond :data:`HULL_MAX_VERTICES` vertex tensors, the weakest Bézier axes (by their share of the coefficients,
+    up to :data:`HULL_WEAK_SHARE`) take three points instead of five; ``reduce`` names those axes instead."""
     n = gp.n
     iu, ju = np.triu_indices(n)
     cols = (np.arange(n)[:, None] * n * n + iu[None] * n + ju[None]).ravel()
     # an off-diagonal entry stands for two: scaled by fl(√2) ≥ √2, the unfolding's norms bound the full tensor's
     scale = np.tile(np.where(iu == ju, 1.0, np.nextafter(np.sqrt(2.0), np.inf)), n)
-    hull = ArcHull(gp, cols, scale)
+    hull = ArcHull(gp, cols, scale, reduce=reduce or ())
+    if reduce is None and hull.nvert > HULL_MAX_VERTICES:  # the weakest Bézier axes on three points, while that is needed and allowed
+        B = np.abs(hull.Bs).sum(axis=1)
+        share = [float(B[gp.alpha[:, k] != 0].sum() / B.sum()) if kd == "bezier" else np.inf
+                 for k, kd in enumerate(hull.kinds)]
+        weak: list[int] = []
+        for k in np.argsort(share, kind="stable"):
+            if hull.nvert <= HULL_MAX_VERTICES or share[k] > HULL_WEAK_SHARE:
+                break
+            weak.append(int(k))
+            hull = ArcHull(gp, cols, scale, reduce=tuple(weak))
     return hull if hull.nvert <= HULL_MAX_VERTICES else None
 
 
-def _c_hull_bound(gp: TrigPolyM, hull: ArcHull, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """A guaranteed bound per box of max_q ‖Γ(q)(x, y)‖ (unit x, y) from the arc hull: the largest power-trace
-    bound of the unfolding U (rows k) over its vertex tensors, plus the Frobenius norm of the entrywise
-    distance to their convex hull (:meth:`.ArcHull.vertices`) — no remainder."""
+#: the hull's second unfolding is computed only for boxes whose first one exceeds the threshold by at most this
+#: factor: beyond it the second rarely brings a box below (at the Panda's largest U, 3.85, V is 3.54)
+HULL_V_REACH = 1.15
+
+
+def _v_unfolding(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Where the unfolding V (rows i, columns (k, j)) of Γ_kij finds its entries among the hull's (k, i ≤ j), and
+    which of them are off the diagonal (stored times fl(√2))."""
+    iu, ju = np.triu_indices(n)
+    pos = np.empty((n, n), dtype=int)
+    pos[iu, ju] = pos[ju, iu] = np.arange(len(iu))
+    i, k, j = np.meshgrid(np.arange(n), np.arange(n), np.arange(n), indexing="ij")
+    return (k * len(iu) + pos[i, j]).reshape(n, n * n), (i != j).reshape(n, n * n)
+
+
+def _c_hull_bound(gp: TrigPolyM, hull: ArcHull, lo: np.ndarray, hi: np.ndarray,
+                  thr: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """A guaranteed bound per box of max_q ‖Γ(q)(x, y)‖ (unit x, y) from the arc hull, and splitting scores.
+
+    The bound is the largest power-trace bound of an unfolding over the vertex tensors, plus the Frobenius norm
+    of the entrywise distance to their convex hull (:meth:`.ArcHull.vertices`) — no remainder: the unfolding U
+    (rows k) on every box, and where that exceeds ``thr`` by at most :data:`HULL_V_REACH` (default: everywhere)
+    also V (rows i, the bound of
+    max_x ‖C(q, x)‖_F; the hull's entries divided by their fl(√2), rounded, and the error's norm unchanged since
+    fl(√2) ≥ √2), the smaller kept — each is a convex function of the tensor, so its largest vertex value bounds
+    it over the hull, and the two maxima may sit at different vertices.
+
+    The score of an axis is how much the head drops when that axis keeps only its two points on the curve
+    (:func:`.arc_hull.on_curve`: the box's faces there): the relaxation's share of the bound that splitting
+    that axis removes first (zero everywhere when the head sits at a corner of the box)."""
     N, n = lo.shape[0], gp.n
     C = 0.5 * (lo + hi)
     W = np.nextafter(np.maximum(hi - C, C - lo), np.inf)  # covers [lo, hi] about the rounded centre
-    bound = np.empty(N)
+    bound, scores = np.empty(N), np.zeros((N, len(gp.dims)))
+    vidx, voff = _v_unfolding(n)
+    div = np.where(voff, hull.scale[vidx], 1.0)
     per = max(1, HULL_ENTRIES // (hull.nvert * len(hull.cols)))
     for a in range(0, N, per):  # in slices of a few megabytes
         F, err = hull.vertices(C[a:a + per], W[a:a + per])
-        head = _power_norm(F.reshape(F.shape[0], F.shape[1], n, -1)).max(axis=1)
-        bound[a:a + per] = head * (1 + 1e-12) + hull.frobenius(err)
-    return bound
+        e = hull.frobenius(err)
+        vals = _power_norm(F.reshape(F.shape[0], F.shape[1], n, -1))
+        b = vals.max(axis=1) * (1 + 1e-12) + e
+        more = np.ones(len(b), dtype=bool) if thr is None else (b > thr) & (b <= HULL_V_REACH * thr)
+        if more.any():
+            vv = _power_norm(F[more][:, :, vidx] / div) * (1 + 4 * n * _EPS)  # fl(F/s): ε/2 per entry
+            bv = vv.max(axis=1) * (1 + 1e-12) + e[more]
+            smaller = np.flatnonzero(more)[bv < b[more]]
+            vals[smaller] = vv[bv < b[more]]
+            b[more] = np.minimum(b[more], bv)
+        bound[a:a + per] = b
+        grid = vals.reshape((len(b),) + tuple(hull.counts))
+        top = vals.max(axis=1)
+        for k, kind in enumerate(hull.kinds):
+            scores[a:a + per, k] = top - np.take(grid, list(on_curve(kind)), axis=1 + k).reshape(len(b), -1).max(axis=1)
+    return bound, scores
 
 
 #: hull over local bound of a parent below which its children take the hull's bound alone (and above whose
@@ -920,7 +988,7 @@ HULL_PRIOR = 0.7
 
 
 def _c_boxes(gp: TrigPolyM, lay: _Layout, lo: np.ndarray, hi: np.ndarray, sos=None, hull: ArcHull | None = None,
-             ratio: np.ndarray | None = None):
+             ratio: np.ndarray | None = None, thr: float | None = None):
     """Per box, as :func:`_c_local_boxes`, and the ratio of the hull's bound to the local one (where only one of
     them was computed, the parent's ``ratio`` carried over).
 
@@ -928,8 +996,11 @@ def _c_boxes(gp: TrigPolyM, lay: _Layout, lo: np.ndarray, hi: np.ndarray, sos=No
     (:func:`_c_hull_bound`) and keeps the smaller.  ``ratio`` (the parent's, NaN for unknown) spares one of
     the two: below :data:`HULL_MARGIN` the hull's alone (measured in a 9,000-box run on the UR5, whose boxes all
     stay wider than 0.5 rad on some angle: the hull's bound was the smaller on 99.6 % of them), above its
-    inverse the local one alone.  A box with the hull's
-    bound alone gets the local expansion's splitting scores, the value attained at its centre
+    inverse the local one alone; with split vertices (``lay`` not joint: no sums-of-squares head, and dearer than the
+    hull) the hull takes every box within its widths, with its second unfolding where the first exceeds ``thr``
+    (the threshold the search splits above) by at most :data:`HULL_V_REACH`.  A box with the hull's
+    bound alone gets the local expansion's splitting scores (with split vertices the hull's, :func:`_c_hull_bound`,
+    where those are not all zero), the value attained at its centre
     (:func:`_tight_at`: narrower boxes with their multipliers can come close to it, so the plateau stop must
     not take an upper bound there) and its rest +inf (no multiplier is solved for it)."""
     N, n = lo.shape[0], gp.n
@@ -937,7 +1008,11 @@ def _c_boxes(gp: TrigPolyM, lay: _Layout, lo: np.ndarray, hi: np.ndarray, sos=No
         return (*_c_local_boxes(gp, lay, lo, hi, sos), np.full(N, np.nan))
     r = np.full(N, np.nan) if ratio is None else ratio
     W = 0.5 * (hi - lo)[:, gp.dims]
-    wide = (W.max(axis=1) > HULL_MIN_WIDTH) & np.all(hull.max_width()[None, :] * (1 - 1e-9) > W, axis=1)
+    within = np.all(hull.max_width()[None, :] * (1 - 1e-9) > W, axis=1)
+    if lay.joint:
+        wide = (W.max(axis=1) > HULL_MIN_WIDTH) & within
+    else:  # split vertices have no sums-of-squares head and cost more than the hull: the hull takes what it can
+        wide, r = within, np.zeros(N)
     use_hull = wide & ~(r > 1 / HULL_MARGIN)
     use_local = ~wide | ~(r < HULL_MARGIN)
     bound, at_centre, scores, extra = np.full(N, np.inf), np.empty(N), np.empty((N, len(gp.dims))), np.full(N, np.inf)
@@ -949,7 +1024,12 @@ def _c_boxes(gp: TrigPolyM, lay: _Layout, lo: np.ndarray, hi: np.ndarray, sos=No
         bound[loc], at_centre[loc], scores[loc], centre[loc], extra[loc] = _c_local_boxes(gp, lay, lo[loc], hi[loc], s)
     h = np.flatnonzero(use_hull)
     if h.size:
-        hb = _c_hull_bound(gp, hull, lo[h], hi[h])
+        # the second unfolding and the hull's scores where the hull takes every box (measured on the UR5 and the
+        # SO-101, whose narrow boxes go to the local expansion: c 0.830 instead of 0.826 in 3.3 times the time, and
+        # 0.908 instead of 0.910 in 1,601 boxes instead of 1,342)
+        hb, hs = _c_hull_bound(gp, hull, lo[h], hi[h], np.inf if lay.joint else thr)
+        hscores = np.zeros((N, len(gp.dims)))
+        hscores[h] = hs
         out_ratio[h] = np.where(use_local[h], hb / bound[h], r[h])
         bound[h] = np.minimum(bound[h], hb)
     out_ratio[loc] = np.where(use_hull[loc], out_ratio[loc], r[loc])
@@ -960,7 +1040,9 @@ def _c_boxes(gp: TrigPolyM, lay: _Layout, lo: np.ndarray, hi: np.ndarray, sos=No
         Bf = gp.Bs.reshape(len(gp.Bs), -1)
         centre[alone] = (gp.weights(mp, lay.constant(len(alone)))[:, 0] @ Bf).reshape(-1, n, n, n)
         at_centre[alone] = _tight_at(centre[alone], np.random.default_rng(0), iters=20)
-        scores[alone] = lay.axis_scores(gp, mp, gb, Bf)
+        local = lay.axis_scores(gp, mp, gb, Bf)
+        signal = hscores[alone].max(axis=1) > 1e-9 * bound[alone] if not lay.joint else np.zeros(len(alone), bool)
+        scores[alone] = np.where(signal[:, None], hscores[alone], local)
     return bound, at_centre, scores, centre, extra, out_ratio
 
 
@@ -1022,6 +1104,17 @@ def _c_local_boxes(gp: TrigPolyM, lay: _Layout, lo: np.ndarray, hi: np.ndarray, 
     return bound, at_centre, scores, centre, extra
 
 
+def _c_hull_text(hull: ArcHull, lay: _Layout) -> str:
+    if lay.joint:
+        return (f"boxes wider than {HULL_MIN_WIDTH} rad bounded at the vertex tensors of their arc hull "
+                f"(rational Bezier control points, power-trace norms), the others ")
+    reduced = sum(kd == "arc_affine" for kd in hull.kinds)
+    points = (f"rational Bezier control points, {reduced} weak angle{'s' if reduced > 1 else ''} on three points "
+              f"and an error box" if reduced else "rational Bezier control points")
+    return (f"boxes within the hull's widths bounded at the {hull.nvert} vertex tensors of their arc hull ({points}; "
+            f"power-trace norms of two unfoldings, split where the relaxation costs most), the others ")
+
+
 def coriolis_bound(model, *, budget: int | None = None, time_limit: float | None = None, seed: int = 13,
                    samples: int = 4_000, goal: float = 0.9, plateau: float = 1.01, use_hull: bool = True) -> BoundResult:
     """Guaranteed c of property P3 over the ranges (:func:`_c_boxes`), with the sampled tight constant.
@@ -1049,10 +1142,11 @@ def coriolis_bound(model, *, budget: int | None = None, time_limit: float | None
     gp = TrigPolyM(model).christoffel()
     lay = _Layout(gp, "joint" if len(gp.dims) <= JOINT_C_MAX_DIMS else "split")
     qn = QuarticNorm(n) if lay.joint else None
-    hull = _christoffel_hull(gp) if lay.joint and use_hull else None
+    hull = _christoffel_hull(gp) if use_hull else None
     dims = gp.dims
     if budget is None:
-        budget = _default_budget(CORIOLIS_BUDGET, CORIOLIS_WORK, lay, len(gp.Bs))
+        budget = _default_budget(CORIOLIS_BUDGET, CORIOLIS_WORK, lay, len(gp.Bs), None if lay.joint else hull,
+                                 C_HULL_WORK_SHARE)
     thr = tight / goal
     P = qn.P if qn is not None else 1
     bank = np.zeros((16, P, P))  # the multipliers, bank[lid]; their residuals in rbank
@@ -1063,7 +1157,7 @@ def coriolis_bound(model, *, budget: int | None = None, time_limit: float | None
     def run(lo, hi, lid, ratio):
         L, rho = bank[np.maximum(lid, 0)], rbank[np.maximum(lid, 0)]
         out = [_c_boxes(gp, lay, lo[a:b], hi[a:b], None if qn is None else (qn, L[a:b], rho[a:b], lid[a:b] >= 0, thr),
-                        hull, ratio[a:b])
+                        hull, ratio[a:b], thr)
                for a, b in _chunks(gp, lay, lo.shape[0])]
         return [np.concatenate([o[i] for o in out]) for i in range(6)]
 
@@ -1090,7 +1184,12 @@ def coriolis_bound(model, *, budget: int | None = None, time_limit: float | None
         state[9][cand] = res[5]
         return cand.size
 
-    lo, hi = _initial_boxes(ranges, dims, width=C_INITIAL_WIDTH, cap=budget // 2)
+    if hull is not None and not lay.joint:  # a coarse grid within the hull's widths (the split vertices are its
+        # fallback only; the hull needs no narrow start)
+        lo, hi = _initial_boxes(ranges, dims)
+        lo, hi = _fit_widths(lo, hi, dims, hull.max_width())
+    else:
+        lo, hi = _initial_boxes(ranges, dims, width=C_INITIAL_WIDTH, cap=budget // 2)
     lid = np.full(lo.shape[0], -1)
     res = run(lo, hi, lid, np.full(lo.shape[0], HULL_PRIOR))
     # per box: lo, hi, bound, value at the centre, scores, centre tensor, rest, multiplier, own, hull/local ratio
@@ -1132,10 +1231,10 @@ def coriolis_bound(model, *, budget: int | None = None, time_limit: float | None
     return BoundResult(value=upper, attained=tight, guaranteed=True, boxes=evaluated, seconds=seconds,
                        method=(f"guaranteed: max over q of the Christoffel tensor's norm, branch and bound on its exact "
                                f"trigonometric expansion ({evaluated} boxes): "
-                               + (f"boxes wider than {HULL_MIN_WIDTH} rad bounded at the vertex tensors of their arc hull "
-                                  f"(rational Bezier control points, power-trace norms), the others " if hull is not None else "")
-                               + f"by vertex enumeration with unfolding norms and a sums-of-squares certificate ({sdps} solved "
-                               f"multipliers); the largest figure at a box centre is {float(centre.max()):.6g}; tight constant "
+                               + (_c_hull_text(hull, lay) if hull is not None else "")
+                               + "by vertex enumeration with unfolding norms"
+                               + (f" and a sums-of-squares certificate ({sdps} solved multipliers)" if qn is not None else "")
+                               + f"; the largest figure at a box centre is {float(centre.max()):.6g}; tight constant "
                                f"sampled {tight:.6g}"
                                f"{_stopped_note(stopped)}"))
 
