@@ -339,6 +339,28 @@ def test_so101_bounds_are_guaranteed_tight_and_hold():
     assert lo.value <= ev[:, 0].min() and ev[:, -1].max() <= hi.value
 
 
+def test_with_split_vertices_the_coriolis_hull_takes_every_box_and_the_bound_holds(monkeypatch):
+    """The Panda's path (more angles than the joint vertices take) on the SO-101: its four angles as if they were too
+    many, so the hull takes every box, its weak wrist roll on three points (the vertex cap lowered to force it)."""
+    import cac_design.symbolic.spatial_bounds as sb
+
+    monkeypatch.setattr(sb, "JOINT_C_MAX_DIMS", 3)
+    monkeypatch.setattr(sb, "HULL_MAX_VERTICES", 400)
+    model = derive("so101")
+    c = coriolis_bound(model, budget=1200)
+    assert c.guaranteed and c.boxes <= 1200 + 2
+    assert "the 375 vertex tensors of their arc hull" in c.method and "1 weak angle on three points" in c.method
+    assert "sums-of-squares" not in c.method
+    local = coriolis_bound(model, budget=1200, use_hull=False)  # the local expansion alone (split vertices)
+    assert c.value < 0.7 * local.value  # the hull's bound is far the better one here (600 boxes: 0.0237, 0.0399)
+    rng = np.random.default_rng(77)
+    R = model.joint_ranges()
+    Q = rng.uniform(R[:, 0], R[:, 1], (3000, model.dof))
+    Dm, Dr = _Evaluator(model).derivatives(Q, Q)
+    sampled = float(_tight_at(_christoffel_from(Dm, Dr)[0], rng).max())
+    assert sampled <= c.value and c.tightness >= 0.8
+
+
 def test_a_budget_short_of_the_goal_still_gives_a_guaranteed_bound_at_the_floor_or_above():
     # the SO-101's rho_m needs about 1,300 boxes at 0.97 of its sampled minimum: with less, the goal's third of the
     # budget is spent, the open boxes are closed at 0.8 and the floor's part raised while a whole raise closes
