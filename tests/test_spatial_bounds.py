@@ -132,6 +132,19 @@ def test_builtin_certification_reports_what_it_proves():
     assert load_robot("scara").dof == 4
 
 
+def _one_wide_axis(model, dims: np.ndarray, hull, N: int, narrow: float, seed: int):
+    """N boxes of half-width ``narrow`` on every joint but one random angle of ``dims``, wide within the hull's
+    limit there: (lo, hi, the wide joint per box)."""
+    rng = np.random.default_rng(seed)
+    R = model.joint_ranges()
+    axis = rng.choice(len(dims), N)
+    wide = dims[axis]
+    W = np.full((N, model.dof), narrow)
+    W[np.arange(N), wide] = np.minimum(0.95 * hull.max_width()[axis], 0.45 * (R[wide, 1] - R[wide, 0]))
+    C = rng.uniform(R[:, 0] + W, R[:, 1] - W)
+    return C - W, C + W, wide
+
+
 def _box_samples(model, lo, hi, per, seed):
     rng = np.random.default_rng(seed)
     out = []
@@ -192,16 +205,8 @@ def test_a_hull_box_is_split_along_the_axis_whose_relaxation_fails(robot, side):
     tp = TrigPolyM(model)
     hull = _mass_hull(tp)
     ev = _Evaluator(model)
-    rng = np.random.default_rng(41)
-    R = model.joint_ranges()
     dims = np.array(tp.dims)
-    N = 60
-    axis = rng.choice(len(dims), N)
-    wide = dims[axis]
-    W = np.full((N, model.dof), 0.02)
-    W[np.arange(N), wide] = np.minimum(0.95 * hull.max_width()[axis], 0.45 * (R[wide, 1] - R[wide, 0]))
-    C = rng.uniform(R[:, 0] + W, R[:, 1] - W)
-    lo, hi = C - W, C + W
+    lo, hi, wide = _one_wide_axis(model, dims, hull, 60, 0.02, 41)
     S = _box_samples(model, lo, hi, 48, 43)
     lam = np.linalg.eigvalsh(ev.point(S.reshape(-1, model.dof))).reshape(S.shape[0], S.shape[1], -1)
     ext = lam[:, :, 0].min(axis=1) if side == "min" else lam[:, :, -1].max(axis=1)
@@ -235,20 +240,13 @@ def test_a_coriolis_hull_box_is_split_along_its_one_wide_axis(robot):
     model = derive(robot)
     gp = TrigPolyM(model).christoffel()
     hull = _christoffel_hull(gp)
-    rng = np.random.default_rng(42)
-    R = model.joint_ranges()
     dims = np.array(gp.dims)
-    N = 40
-    axis = rng.choice(len(dims), N)
-    wide = dims[axis]
-    W = np.full((N, model.dof), 0.01)
-    W[np.arange(N), wide] = np.minimum(0.95 * hull.max_width()[axis], 0.45 * (R[wide, 1] - R[wide, 0]))
-    C = rng.uniform(R[:, 0] + W, R[:, 1] - W)
-    bound, scores = _c_hull_bound(gp, hull, C - W, C + W)
+    lo, hi, wide = _one_wide_axis(model, dims, hull, 40, 0.01, 42)
+    bound, scores = _c_hull_bound(gp, hull, lo, hi)
     signal = scores.max(axis=1) > 1e-9 * bound
-    assert signal.sum() >= N // 2  # the head sits off the box's faces on most of them
+    assert signal.sum() >= len(lo) // 2  # the head sits off the box's faces on most of them
     assert np.array_equal(dims[np.argmax(scores[signal], axis=1)], wide[signal])
-    U_only = _c_hull_bound(gp, hull, C - W, C + W, thr=np.inf)[0]  # the second unfolding never computed
+    U_only = _c_hull_bound(gp, hull, lo, hi, thr=np.inf)[0]  # the second unfolding never computed
     assert np.all(bound <= U_only) and np.any(bound < 0.99 * U_only)
 
 
