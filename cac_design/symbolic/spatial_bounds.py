@@ -884,7 +884,8 @@ def _power_norm(U: np.ndarray) -> np.ndarray:
 
 
 #: The Coriolis bound takes a box's head from the arc hull (:mod:`.arc_hull`) when its widest half-width
-#: passes this (and the hull's vertices stay affordable); narrower boxes keep the local expansion.
+#: passes this (and the hull's vertices stay affordable); narrower boxes keep the local expansion (with joint
+#: vertices; with split ones the hull takes every box within its widths).
 HULL_MIN_WIDTH = 0.2
 #: the most vertex tensors per box the hull may take (the UR5: 1,875; the Panda: 9,375, one axis reduced)
 HULL_MAX_VERTICES = 10_000
