@@ -951,7 +951,8 @@ def _c_hull_bound(gp: TrigPolyM, hull: ArcHull, lo: np.ndarray, hi: np.ndarray,
 
     The score of an axis is how much the head drops when that axis keeps only its two points on the curve
     (:func:`.arc_hull.on_curve`: the box's faces there): the relaxation's share of the bound that splitting
-    that axis removes first (zero everywhere when the head sits at a corner of the box)."""
+    that axis removes first (zero everywhere when the head sits at a corner of the box; not computed, all zero,
+    when ``thr`` is infinite)."""
     N, n = lo.shape[0], gp.n
     C = 0.5 * (lo + hi)
     W = np.nextafter(np.maximum(hi - C, C - lo), np.inf)  # covers [lo, hi] about the rounded centre
@@ -972,6 +973,8 @@ def _c_hull_bound(gp: TrigPolyM, hull: ArcHull, lo: np.ndarray, hi: np.ndarray,
             vals[smaller] = vv[bv < b[more]]
             b[more] = np.minimum(b[more], bv)
         bound[a:a + per] = b
+        if thr is not None and np.isinf(thr):  # the joint layout: no second unfolding, and its own scores
+            continue
         grid = vals.reshape((len(b),) + tuple(hull.counts))
         top = vals.max(axis=1)
         for k, kind in enumerate(hull.kinds):
