@@ -34,6 +34,7 @@ __version__ = "0.2.0"
 _FACE = {
     "build_model": ("cac_design.codegen", "build_model"),
     "ModelFunctions": ("cac_design.codegen", "ModelFunctions"),
+    "certify_bounds": ("cac_design.codegen", "certify_bounds"),
     "derive": ("cac_design.symbolic.model", "derive"),
     "RobotSpec": ("cac_design.spec.robot", "RobotSpec"),
     "LinkSpec": ("cac_design.spec.robot", "LinkSpec"),

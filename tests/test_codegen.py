@@ -157,7 +157,7 @@ def test_spatial_cache_entry_round_trip(tmp_path):
     assert mf.cache_key == again.cache_key and again.J6 is not None and again.fk_links is not None and again.ID is not None
     assert again.joint_names == ("shoulder", "elbow", "quill", "roll") and again.task_dim == 3
     assert np.isinf(again.joint_limits[3]).all() and again.joint_limits[2].tolist() == [0.0, 0.2]
-    assert again.meta["kind"] == "spatial" and again.meta["all_hold"]
+    assert again.meta["kind"] == "spatial" and again.meta["identities_hold"]
     q, dq, ddq = np.array([0.1, -0.4, 0.05, 2.0]), np.array([0.3, 0.1, -0.2, 1.0]), np.array([1.0, -1.0, 0.5, 0.2])
     np.testing.assert_allclose(np.array(again.Yo(q, dq, ddq)) @ again.theta, np.array(again.ID(q, dq, ddq)).ravel(), rtol=1e-12)
     assert np.array(again.fk_links(q)).shape == (3, 5) and np.array(again.J6(q)).shape == (6, 4)

@@ -27,17 +27,27 @@ def add_parser(p: argparse.ArgumentParser) -> None:
                    help="spatial arms: include M, C, G, J, fk, J6, fk_links, Yo, Y, Y_Mdq, Y_CtG as SymPy strings in the "
                         "JSON (off by default: for 6-7 joints they run to megabytes and take a while; planar robots always "
                         "include them)")
+    p.add_argument("--bounds", choices=("guaranteed", "sampled", "none"), default="guaranteed",
+                   help="how the bounds rho_min, rho_max, c are obtained: guaranteed (branch and bound, cached beside the "
+                        "model; built-in arms ship theirs), sampled (extremes over random states: fast, NOT guaranteed) "
+                        "or none (default: guaranteed)")
     p.add_argument("--bound-seconds", type=float, default=None, metavar="S",
                    help="spatial arms: a wall-clock cap on each guaranteed bound's branch and bound (default: none; the "
                         "effort is a count of boxes, so that a bound is the same number on every machine); a bound "
                         "stopped by the cap says so, one that does not close is reported as sampled, not guaranteed")
+    p.add_argument("--bound-budget", type=int, default=None, metavar="BOXES",
+                   help="spatial arms: the effort of each guaranteed bound in boxes (default: the search's own)")
     p.add_argument("--codegen", choices=("none", "sx", "compiled"), default="none",
-                   help="also build the CasADi Functions (sx) or compiled C (compiled) into the cache")
+                   help="also build the compiled C (compiled) into the cache; the CasADi Functions (sx) are always "
+                        "built or read from the cache that build_model uses")
     p.add_argument("--cache-dir", metavar="DIR", help="code cache (default: $CAC_DESIGN_CACHE or the user cache dir)")
     p.add_argument("--force", action="store_true", help="overwrite existing files in --out")
 
 
-def _verdict(cert) -> str:
+def _verdict(cert, mode: str = "guaranteed") -> str:
+    if mode != "guaranteed":
+        failed = [c.name for c in cert.certificates if not c.holds]
+        return ("FAILED: " + ", ".join(failed)) if failed else f"identities hold; bounds {mode} (--bounds {mode}), not guaranteed"
     if cert.all_hold:
         return "all hold"
     failed = [c.name for c in cert.certificates if not c.holds and "not proven" not in (c.detail or "")]
@@ -54,6 +64,10 @@ def run(args: argparse.Namespace) -> int:
 
     if args.bound_seconds is not None:
         check_number("--bound-seconds", args.bound_seconds, positive=True, limit=MAX_BOUND_SECONDS)
+    if args.bound_budget is not None and args.bound_budget < 1:
+        from ..errors import InputError
+
+        raise InputError("--bound-budget", args.bound_budget, "must be a positive number of boxes")
     spec = load_robot(args.robot, base=args.base, tip=args.tip)
     spatial = isinstance(spec, SpatialRobotSpec)
     names = [f"{spec.name}.md", f"{spec.name}.tex", f"{spec.name}.json"]
@@ -62,14 +76,56 @@ def run(args: argparse.Namespace) -> int:
         return _derive(args, spec, spatial, names, out, oset)
 
 
+def _bounds(args: argparse.Namespace, mf, model, spatial: bool):
+    """The certificates (identities, and for spatial arms P1's M ≻ 0) and the three bounds, one after the other,
+    with a progress bar on a terminal (a start and an end line on the log otherwise)."""
+    import logging
+
+    from ..codegen import certify_bounds
+    from ..codegen.bounds import QUANTITIES
+    from ..codegen.build import structural_certificates
+    from ..symbolic.certify import Certification
+
+    log = logging.getLogger("cac_design")
+    certs = list(structural_certificates(model))
+    bounds = {}
+    bar = None
+    if args.bounds != "none" and sys.stderr.isatty():
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(QUANTITIES), unit="bound", file=sys.stderr, desc=f"bounds of {mf.name}", leave=False)
+    try:
+        for q in QUANTITIES:
+            t = time.perf_counter()
+            if bar is not None:
+                bar.set_postfix_str(q)
+            elif args.bounds == "guaranteed":
+                log.info("bounds of %s: %s ...", mf.name, q)
+            bounds[q] = certify_bounds(mf, q, mode=args.bounds, budget=args.bound_budget, time_limit=args.bound_seconds,
+                                       derived=model, cache_dir=args.cache_dir)[q]
+            if bar is not None:
+                bar.update(1)
+            elif args.bounds == "guaranteed":
+                log.info("bounds of %s: %s = %.6g in %.1f s", mf.name, q, bounds[q].value, time.perf_counter() - t)
+    finally:
+        if bar is not None:
+            bar.close()
+    if spatial:
+        from ..symbolic.spatial_certify import positive_definite_certificate
+
+        certs.append(positive_definite_certificate(bounds["rho_min"]))
+    return Certification(certificates=tuple(certs), rho_min=bounds["rho_min"], rho_max=bounds["rho_max"], c=bounds["c"])
+
+
 def _derive(args: argparse.Namespace, spec, spatial: bool, names: list[str], out, oset) -> int:
-    from ..symbolic.certify import certify
+    from ..codegen import build_model
     from ..symbolic.model import derive
 
     t0 = time.perf_counter()
     model = derive(spec)
+    mf = build_model(spec, cache_dir=args.cache_dir, derived=model)  # reads and fills build_model's cache
     t_derive = time.perf_counter() - t0
-    cert = certify(model, time_limit=args.bound_seconds)
+    cert = _bounds(args, mf, model, spatial)
     t_cert = time.perf_counter() - t0 - t_derive
     chain = ""
     if spatial:
@@ -85,12 +141,11 @@ def _derive(args: argparse.Namespace, spec, spatial: bool, names: list[str], out
         errata = paper_errata(model)
         payload = json_payload(model, cert, errata)
         payload["all_hold"] = cert.all_hold
+    payload["bounds"]["mode"] = args.bounds
     if args.codegen != "none":
-        from ..codegen import build_model
-
         t1 = time.perf_counter()
-        mf = build_model(spec, backend=args.codegen, cache_dir=args.cache_dir)
-        payload["codegen"] = {"backend": mf.backend, "cache_key": mf.cache_key, "seconds": time.perf_counter() - t1}
+        mfc = build_model(spec, backend=args.codegen, cache_dir=args.cache_dir, derived=model)
+        payload["codegen"] = {"backend": mfc.backend, "cache_key": mfc.cache_key, "seconds": time.perf_counter() - t1}
     command = f"cac-design derive {spec.name}" if not spatial or args.robot == spec.name else f"cac-design derive {args.robot}"
     if oset is not None:
         if spatial:
@@ -123,11 +178,13 @@ def _derive(args: argparse.Namespace, spec, spatial: bool, names: list[str], out
             lines.append("  theta = " + ", ".join(f"{n} = {e} = {v:.6g}" for n, e, v in
                                                   zip(model.theta_names, model.theta, model.theta_values)))
         lines += [f"  rho_min = {b(cert.rho_min)}, rho_max = {b(cert.rho_max)}, c = {b(cert.c)}",
-                  f"  certificates: {_verdict(cert)}",
+                  f"  certificates: {_verdict(cert, args.bounds)}",
                   f"  errata against the paper: {len(errata)}",
                   f"  derived in {t_derive:.2f} s, certified in {t_cert:.2f} s" + (f"; written to {out}" if out else "")]
         print("\n".join(lines))
     if not cert.all_hold:
+        if args.bounds != "guaranteed" and all(c.holds for c in cert.certificates if "not proven" not in (c.detail or "")):
+            return 3 if args.check else 0
         failed = [c.name for c in cert.certificates if not c.holds and "not proven" not in (c.detail or "")]
         if failed:  # an identity the theory needs is false for this model: the derivation itself is wrong
             print(f"cac-design derive: certificate failed for {spec.name}: {', '.join(failed)}", file=sys.stderr)

@@ -1,8 +1,8 @@
 """Build (or load from the on-disk cache) the CasADi Functions of a robot.
 
 Cache entry ``<cache root>/models/<key>/`` (see :mod:`.cache`: one root, one key scheme, a manifest
-that detects corrupt or incomplete entries, atomic renames) with ``model.json`` (θ, names, bounds,
-options), one serialized CasADi Function per quantity (``<name>.casadi``) and, for the compiled
+that detects corrupt or incomplete entries, atomic renames) with ``model.json`` (θ, names, the structural
+certificates, options; the bounds ρ^m, ρ^M, c are a stage of their own, :mod:`.bounds`), one serialized CasADi Function per quantity (``<name>.casadi``) and, for the compiled
 backend, ``lib<key>.c`` and ``lib<key>.so``.  The key hashes the canonical spec, the backend, the
 source of the modules that derive and generate models, and the versions of CasADi and SymPy (and the
 compiler for the compiled backend).  A cache hit imports neither SymPy nor the compiler.
@@ -24,13 +24,13 @@ from . import cache as cc
 from .cache import cache_root
 from .functions import ModelFunctions
 
-_FORMAT = 3  # bump when the cache layout or the generated functions change meaning
+_FORMAT = 4  # bump when the cache layout or the generated functions change meaning
 
 #: package sources a model entry depends on (part of its key)
 MODEL_SOURCES = ("spec/robot.py", "symbolic", "codegen/generate.py", "codegen/translate.py", "codegen/functions.py",
                  "codegen/build.py")
 
-__all__ = ["build_model", "cache_key", "cache_root"]
+__all__ = ["build_model", "cache_key", "cache_root", "structural_certificates"]
 
 _MEMO: dict[tuple[str, str], ModelFunctions] = {}
 
@@ -62,6 +62,7 @@ def build_model(
     backend: str = "sx",
     cache_dir: str | os.PathLike | None = None,
     use_cache: bool = True,
+    derived=None,
 ) -> ModelFunctions:
     """The :class:`ModelFunctions` of ``robot``, derived once and cached on disk.
 
@@ -79,6 +80,15 @@ def build_model(
     cache_dir, use_cache
         Cache location (see :mod:`.cache`); ``use_cache=False`` derives afresh and writes nothing
         to the cache.
+    derived
+        The symbolic derivation of ``robot`` when the caller already has it (``cac-design derive``), so that a
+        cache miss does not derive it again.
+
+    Notes
+    -----
+    Nothing expensive is certified here: the model's identities (P2, P4, the regressor pieces) are checked, the
+    bounds ρ^m, ρ^M, c are computed when first asked for (``mf.rho_max``, :meth:`ModelFunctions.bounds`,
+    :func:`~cac_design.codegen.certify_bounds`) and cached under their own keys; built-in arms ship theirs.
 
     Examples
     --------
@@ -96,8 +106,8 @@ def build_model(
     memo = (key, str(cache_root(cache_dir)))
     if use_cache and memo in _MEMO:
         return _MEMO[memo]
-    mf, _, _ = cc.get_or_load("models", key, lambda tmp: _write_entry(spec, tmp, key, backend),
-                              lambda path: _load_entry(path, key),
+    mf, _, _ = cc.get_or_load("models", key, lambda tmp: _write_entry(spec, tmp, key, backend, derived),
+                              lambda path: _load_entry(path, key, spec),
                               what=f"the model of {spec.name} ({spec.dof} joints)", cache_dir=cache_dir,
                               use_cache=use_cache)
     if use_cache:
@@ -105,13 +115,26 @@ def build_model(
     return mf
 
 
-def _write_entry(spec, where: Path, key: str, backend: str) -> None:
-    from ..symbolic.certify import certify
+def structural_certificates(model) -> list:
+    """The identities a model must satisfy (P2, P4, the regressor pieces, θ minimal): symbolic for planar chains,
+    at random states for spatial arms — cheap, unlike the bounds."""
+    from ..symbolic.spatial_model import SpatialModel
+
+    if isinstance(model, SpatialModel):
+        from ..symbolic.spatial_certify import structural_certificates as spatial
+
+        return spatial(model)
+    from ..symbolic.certify import structural_certificates as planar
+
+    return planar(model)
+
+
+def _write_entry(spec, where: Path, key: str, backend: str, derived=None) -> None:
     from ..symbolic.model import derive
     from .generate import casadi_functions, compile_library
 
-    model = derive(spec)
-    cert = certify(model)
+    model = derived if derived is not None else derive(spec)
+    certs = structural_certificates(model)
     funcs = casadi_functions(model)
     for name, f in funcs.items():
         f.save(str(where / f"{name}.casadi"))
@@ -127,15 +150,8 @@ def _write_entry(spec, where: Path, key: str, backend: str) -> None:
         "theta_names": list(model.theta_names),
         "theta_expressions": [str(t) for t in model.theta],
         "parameterization": model.parameterization,
-        "rho_min": cert.rho_min.value,
-        "rho_max": cert.rho_max.value,
-        "c_bound": cert.c.value,
-        "bounds_method": {"rho_min": cert.rho_min.method, "rho_max": cert.rho_max.method, "c": cert.c.method},
-        "bounds_attained": {"rho_min": cert.rho_min.attained, "rho_max": cert.rho_max.attained, "c": cert.c.attained},
-        "rho_min_guaranteed": cert.rho_min.guaranteed,
-        "bounds_guaranteed": {"rho_min": cert.rho_min.guaranteed, "rho_max": cert.rho_max.guaranteed, "c": cert.c.guaranteed},
-        "certificates": {c.name: c.holds for c in cert.certificates},
-        "all_hold": cert.all_hold,
+        "certificates": {c.name: c.holds for c in certs},
+        "identities_hold": all(c.holds for c in certs),
         "spec": spec.canonical(),
     }
     meta.update(_structure_meta(model))
@@ -163,7 +179,7 @@ def _structure_meta(model) -> dict:
     }
 
 
-def _load_entry(where: Path, key: str) -> ModelFunctions:
+def _load_entry(where: Path, key: str, spec=None) -> ModelFunctions:
     meta = json.loads((where / "model.json").read_text(encoding="utf-8"))
     backend = meta["backend"]
     names = list(ModelFunctions.FUNCTION_NAMES) + [n for n in ModelFunctions.EXTRA_FUNCTION_NAMES
@@ -180,11 +196,9 @@ def _load_entry(where: Path, key: str) -> ModelFunctions:
         task_dim=int(meta["task_dim"]),
         theta=np.array(meta["theta"], dtype=float),
         theta_names=tuple(meta["theta_names"]),
-        rho_min=float(meta["rho_min"]),
-        rho_max=float(meta["rho_max"]),
-        c_bound=float(meta["c_bound"]),
         backend=backend,
         cache_key=key,
         meta=meta,
+        spec=spec,
         **funcs,
     )

@@ -72,9 +72,6 @@ class ModelFunctions:
     task_dim: int
     theta: np.ndarray
     theta_names: tuple[str, ...]
-    rho_min: float
-    rho_max: float
-    c_bound: float
     M: ca.Function
     C: ca.Function
     G: ca.Function
@@ -90,10 +87,40 @@ class ModelFunctions:
     backend: str = "sx"  # "sx" (CasADi expression graphs) or "compiled" (generated C, shared library)
     cache_key: str = ""
     meta: dict = field(default_factory=dict)
+    #: the robot spec the model was built from (what its bounds are certified from)
+    spec: object | None = field(default=None, repr=False)
+    #: bounds computed so far, by (quantity, mode, budget, time limit) (:func:`.bounds.certify_bounds`)
+    bound_memo: dict = field(default_factory=dict, repr=False)
 
     @property
     def n_params(self) -> int:
         return int(self.theta.shape[0])
+
+    def bounds(self, which=None, **kw) -> dict:
+        """The bounds ``which`` (default ρ^m, ρ^M, c) as :class:`~cac_design.symbolic.certify.Bound`, computed on
+        first request and cached (:func:`cac_design.codegen.certify_bounds`, whose keywords ``kw`` are)."""
+        from .bounds import certify_bounds
+
+        return certify_bounds(self, which, **kw)
+
+    def bound(self, quantity: str, **kw):
+        """One bound: ``"rho_min"``, ``"rho_max"`` or ``"c"`` (:meth:`bounds`)."""
+        return self.bounds(quantity, **kw)[quantity]
+
+    @property
+    def rho_min(self) -> float:
+        """Guaranteed lower bound ρ^m of λ_min(M(q)) over the joint ranges, P1 (computed on first use)."""
+        return float(self.bound("rho_min").value)
+
+    @property
+    def rho_max(self) -> float:
+        """Guaranteed upper bound ρ^M of λ_max(M(q)) over the joint ranges, P1 (computed on first use)."""
+        return float(self.bound("rho_max").value)
+
+    @property
+    def c_bound(self) -> float:
+        """Guaranteed Coriolis bound c of P3, ‖C(q, x)y‖ ≤ c‖x‖‖y‖ (computed on first use)."""
+        return float(self.bound("c").value)
 
     FUNCTION_NAMES = ("M", "C", "G", "fk", "J", "Yo", "Y", "Y_Mdq", "Y_CtG")
     #: Functions added later; a cache entry written before them may lack them.

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 import sympy as sp
 
+from .bound import Bound
 from .dynamics import time_derivative
 from .model import DerivedModel
 
@@ -38,15 +39,6 @@ class Certificate:
     holds: bool
     method: str
     detail: str = ""
-
-
-@dataclass(frozen=True, kw_only=True)
-class Bound:
-    value: float
-    exact: bool
-    method: str
-    attained: float | None = None  # best value actually attained at a sampled/grid q
-    guaranteed: bool = True  # False: a sampled value only, not a proven bound
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -704,6 +704,8 @@ def eigenvalue_bound(model, side: str, *, budget: int | None = None, time_limit:
             hulled += int(inside.sum())
             for sel, test in ((np.flatnonzero(~inside), None), (np.flatnonzero(inside), hull)):
                 for a, b in (_chunks(tp, lay, sel.size) if test is None else _hull_chunks(test, tp.n, sel.size)):
+                    if _timed_out(t0, time_limit):  # the rest of the round stays open: the cap holds within a chunk
+                        break
                     i = sel[a:b]
                     passes[i], scores[i] = (_box_test(tp, lay, lo[i], hi[i], tgt, side) if test is None
                                             else _hull_box_test(tp, lay, test, lo[i], hi[i], tgt, side))
@@ -1159,10 +1161,14 @@ def coriolis_bound(model, *, budget: int | None = None, time_limit: float | None
     sdps = 0
 
     def run(lo, hi, lid, ratio):
+        """The six per-box outputs of :func:`_c_boxes`, or None when the time limit ends the evaluation first."""
         L, rho = bank[np.maximum(lid, 0)], rbank[np.maximum(lid, 0)]
-        out = [_c_boxes(gp, lay, lo[a:b], hi[a:b], None if qn is None else (qn, L[a:b], rho[a:b], lid[a:b] >= 0, thr),
-                        hull, ratio[a:b], thr)
-               for a, b in _chunks(gp, lay, lo.shape[0])]
+        out = []
+        for a, b in _chunks(gp, lay, lo.shape[0]):
+            if _timed_out(t0, time_limit):
+                return None
+            out.append(_c_boxes(gp, lay, lo[a:b], hi[a:b], None if qn is None else (qn, L[a:b], rho[a:b], lid[a:b] >= 0,
+                                                                                  thr), hull, ratio[a:b], thr))
         return [np.concatenate([o[i] for o in out]) for i in range(6)]
 
     def refine(state, fresh):
@@ -1175,6 +1181,9 @@ def coriolis_bound(model, *, budget: int | None = None, time_limit: float | None
         if qn is None or not cand.size:
             return 0
         for i in cand:
+            if _timed_out(t0, time_limit):  # the boxes without their own multiplier keep the bounds they have
+                cand = cand[:np.flatnonzero(cand == i)[0]]
+                break
             L = qn.multiplier(qn.gram(Fc[i])[0])
             if nbank == len(bank):
                 bank, rbank = np.concatenate([bank, np.zeros_like(bank)]), np.concatenate([rbank, np.zeros_like(rbank)])
@@ -1182,7 +1191,10 @@ def coriolis_bound(model, *, budget: int | None = None, time_limit: float | None
             lid[i], own[i] = nbank, True
             nbank += 1
         sdps += cand.size
-        res = run(state[0][cand], state[1][cand], lid[cand], state[9][cand])
+        res = run(state[0][cand], state[1][cand], lid[cand], state[9][cand]) if cand.size else None
+        if res is None:  # stopped: these boxes keep their bounds (valid without the multiplier), not re-evaluated
+            lid[cand], own[cand] = -1, False
+            return cand.size
         for k in range(5):
             state[2 + k][cand] = res[k]
         state[9][cand] = res[5]
@@ -1196,6 +1208,10 @@ def coriolis_bound(model, *, budget: int | None = None, time_limit: float | None
         lo, hi = _initial_boxes(ranges, dims, width=C_INITIAL_WIDTH, cap=budget // 2)
     lid = np.full(lo.shape[0], -1)
     res = run(lo, hi, lid, np.full(lo.shape[0], HULL_PRIOR))
+    if res is None:  # the cap ended the initial grid: no partition is bounded, so nothing is proven
+        return BoundResult(value=float("nan"), attained=tight, guaranteed=False, boxes=0, seconds=time.perf_counter() - t0,
+                           method=(f"NOT guaranteed: the time limit of {time_limit:g} s ended the initial grid of "
+                                   f"{lo.shape[0]} boxes; tight constant sampled {tight:.6g}"))
     # per box: lo, hi, bound, value at the centre, scores, centre tensor, rest, multiplier, own, hull/local ratio
     state = [lo, hi, *res[:5], lid, np.zeros(lo.shape[0], dtype=bool), res[5]]
     evaluated = lo.shape[0]
@@ -1220,6 +1236,9 @@ def coriolis_bound(model, *, budget: int | None = None, time_limit: float | None
         # and its ratio, drifted towards the local expansion (whose remainder shrinks faster with the width),
         # so that a few splits on both are measured again
         res = run(clo, chi, clid, np.concatenate([state[9][take], state[9][take]]) * HULL_DRIFT)
+        if res is None:  # stopped within the round: the parents stand (their bounds hold), the children are dropped
+            stopped = True
+            break
         child = [clo, chi, *res[:5], clid, np.zeros(len(clid), dtype=bool), res[5]]
         evaluated += clo.shape[0]
         state = [np.concatenate([a[keep], b]) for a, b in zip(state, child)]

@@ -86,36 +86,50 @@ def _bound(res, what: str) -> Bound:
     return Bound(value=float(res.attained), exact=False, method=res.method, attained=float(res.attained), guaranteed=False)
 
 
-def certify_spatial(model, *, budget: int | None = None, time_limit: float | None = None) -> Certification:
-    """Structural certificates and the bounds ρ^m, ρ^M, c of a spatial arm (effort per bound as given)."""
+def spatial_bound(model, quantity: str, *, budget: int | None = None, time_limit: float | None = None) -> Bound:
+    """One guaranteed bound of a spatial arm: ``"rho_min"``, ``"rho_max"`` or ``"c"`` (:mod:`.spatial_bounds`).
+
+    ρ^M falls back to the configuration-free kinetic-energy ceiling when its branch and bound does not close (or
+    closes above the ceiling); a ρ^m or c that does not close is reported sampled, not guaranteed.
+    """
     kw: dict[str, Any] = {} if budget is None else {"budget": budget}  # effort keywords of the bounds
     if time_limit is not None:
         kw["time_limit"] = time_limit
-    from ..progress import Stages
-
-    with Stages(f"certifying {model.spec.name} ({model.spec.dof} joints)") as st:
-        st.stage("rho_min by branch and bound")
-        rmin = _bound(eigenvalue_bound(model, "min", **kw), "rho_min")
-        st.stage("rho_max by branch and bound")
-        rmax_bb = eigenvalue_bound(model, "max", **kw)
-        st.stage("Coriolis bound and structural certificates")
-        return _certification(model, kw, rmin, rmax_bb)
-
-
-def _certification(model, kw: dict[str, Any], rmin: Bound, rmax_bb: Any) -> Certification:
+    if quantity == "rho_min":
+        return _bound(eigenvalue_bound(model, "min", **kw), "rho_min")
+    if quantity == "c":
+        return _bound(coriolis_bound(model, **kw), "c")
+    rmax_bb = eigenvalue_bound(model, "max", **kw)
     ceiling, how = kinetic_energy_ceiling(model)
     if rmax_bb.guaranteed and rmax_bb.value <= ceiling:
-        rmax = _bound(rmax_bb, "rho_max")
-    else:
-        rmax = Bound(value=ceiling, exact=False, attained=float(rmax_bb.attained), guaranteed=True,
-                     method=f"{how}; sampled {rmax_bb.attained:.6g} (branch and bound: {rmax_bb.method})")
-    c = _bound(coriolis_bound(model, **kw), "c")
-    certs = structural_certificates(model)
-    certs.append(Certificate(name="M positive definite for all q in the joint ranges (P1)",
-                             holds=rmin.guaranteed and rmin.value > 0,
-                             method="guaranteed lower bound rho_min > 0 by branch and bound",
-                             detail=f"rho_min = {rmin.value:.6g}" + ("" if rmin.guaranteed else " (sampled only, not proven)")))
+        return _bound(rmax_bb, "rho_max")
+    return Bound(value=ceiling, exact=False, attained=float(rmax_bb.attained), guaranteed=True,
+                 method=f"{how}; sampled {rmax_bb.attained:.6g} (branch and bound: {rmax_bb.method})")
+
+
+def positive_definite_certificate(rmin: Bound) -> Certificate:
+    """P1's "M ≻ 0 over the joint ranges" from a lower bound ρ^m (proven only when the bound is guaranteed)."""
+    return Certificate(name="M positive definite for all q in the joint ranges (P1)",
+                       holds=rmin.guaranteed and rmin.value > 0,
+                       method="guaranteed lower bound rho_min > 0 by branch and bound",
+                       detail=f"rho_min = {rmin.value:.6g}" + ("" if rmin.guaranteed else " (sampled only, not proven)"))
+
+
+def certify_spatial(model, *, budget: int | None = None, time_limit: float | None = None) -> Certification:
+    """Structural certificates and the bounds ρ^m, ρ^M, c of a spatial arm (effort per bound as given)."""
+    from ..progress import Stages
+
+    kw: dict[str, Any] = {"budget": budget, "time_limit": time_limit}
+    with Stages(f"certifying {model.spec.name} ({model.spec.dof} joints)") as st:
+        st.stage("rho_min by branch and bound")
+        rmin = spatial_bound(model, "rho_min", **kw)
+        st.stage("rho_max by branch and bound")
+        rmax = spatial_bound(model, "rho_max", **kw)
+        st.stage("Coriolis bound and structural certificates")
+        c = spatial_bound(model, "c", **kw)
+        certs = structural_certificates(model)
+    certs.append(positive_definite_certificate(rmin))
     return Certification(certificates=tuple(certs), rho_min=rmin, rho_max=rmax, c=c)
 
 
-__all__ = ["certify_spatial", "structural_certificates"]
+__all__ = ["certify_spatial", "positive_definite_certificate", "spatial_bound", "structural_certificates"]

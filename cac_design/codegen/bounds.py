@@ -1,0 +1,290 @@
+"""Bounds of a built model as a stage of their own: ρ^m, ρ^M (property P1) and c (P3), on demand, per quantity.
+
+:func:`~cac_design.codegen.build_model` derives and compiles a model and certifies nothing expensive.  A consumer
+asks for the bounds it uses — the LMI only ρ^M (through ν_i), the simulator and the studies none — with
+:func:`certify_bounds` or the model's own :meth:`~cac_design.codegen.ModelFunctions.bound`.  Each quantity is
+computed once and kept:
+
+1. in the process (memo of the model object);
+2. in the on-disk cache beside the model, under its own key (:func:`bound_key`: the model's key, the quantity,
+   the mode, the effort and the time cap, the source of the bounds code); an entry holds the :class:`Bound`
+   with the seconds it took and the package version;
+3. for the built-in arms, in the certificates shipped with the package (``data/bounds/ROBOT.json``, written by
+   ``python tests/regen_bounds.py``), used when the robot's canonical spec is the one they were computed for.
+
+Modes: ``"guaranteed"`` (the branch and bound of :mod:`~cac_design.symbolic.certify` and
+:mod:`~cac_design.symbolic.spatial_bounds`; a bound that does not close is reported as sampled and not guaranteed),
+``"sampled"`` (the extremes over random states of the joint ranges, from the model's CasADi Functions: a value
+attained, not a bound, in well under a second), ``"none"`` (nothing computed; the value is nan).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import os
+from collections.abc import Iterable
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from ..symbolic.bound import Bound
+from . import cache as cc
+
+QUANTITIES = ("rho_min", "rho_max", "c")
+MODES = ("guaranteed", "sampled", "none")
+_FORMAT = 1  # bump when a bound entry's layout or meaning changes
+
+#: package sources a bound depends on beyond its model (the search, its enclosures and its settings)
+BOUND_SOURCES = ("symbolic/certify.py", "symbolic/spatial_certify.py", "symbolic/spatial_bounds.py",
+                 "symbolic/arc_hull.py", "symbolic/trig_poly.py", "symbolic/tensor_norm.py", "symbolic/intervals.py",
+                 "codegen/bounds.py")
+#: random states of the sampled mode (and its seed): the extremes of λ(M) and of ‖C(q, x)‖ over them
+SAMPLED_STATES = 4_000
+SAMPLED_SEED = 3
+
+__all__ = ["MODES", "QUANTITIES", "bound_key", "certify_bounds", "shipped_bounds", "spec_digest"]
+
+
+def spec_digest(canonical: dict) -> str:
+    """SHA-256 of a canonical spec (the identity a shipped certificate is bound to)."""
+    return hashlib.sha256(json.dumps(canonical, sort_keys=True).encode()).hexdigest()
+
+
+def bound_key(model_key: str, quantity: str, mode: str, budget: int | None, time_limit: float | None) -> str:
+    """Cache key of one bound of the model whose (``sx``) cache key is ``model_key``."""
+    return cc.entry_key("bound", model_key, quantity, mode, budget, time_limit, _FORMAT, cc.source_hash(*BOUND_SOURCES))
+
+
+def _check(which: Iterable[str] | str | None, mode: str, budget, time_limit) -> tuple[str, ...]:
+    if which is None:
+        which = QUANTITIES
+    elif isinstance(which, str):
+        which = (which,)
+    which = tuple(which)
+    for q in which:
+        if q not in QUANTITIES:
+            raise InputError("which", q, f"must be one of {', '.join(QUANTITIES)}")
+    if mode not in MODES:
+        raise InputError("bounds", mode, f"must be one of {', '.join(MODES)}")
+    if budget is not None and (not isinstance(budget, int) or isinstance(budget, bool) or budget < 1):
+        raise InputError("budget", budget, "must be a positive whole number of boxes")
+    if time_limit is not None and not (isinstance(time_limit, int | float) and math.isfinite(time_limit) and time_limit > 0):
+        raise InputError("time_limit", time_limit, "must be a positive number of seconds")
+    return which
+
+
+def certify_bounds(mf, which: Iterable[str] | str | None = None, *, mode: str = "guaranteed", budget: int | None = None,
+                   time_limit: float | None = None, derived=None, cache_dir: str | os.PathLike | None = None,
+                   use_cache: bool = True) -> dict[str, Bound]:
+    """The bounds ``which`` (default all of :data:`QUANTITIES`) of the built model ``mf``.
+
+    Parameters
+    ----------
+    mf
+        A :class:`~cac_design.codegen.ModelFunctions` from :func:`~cac_design.codegen.build_model`.
+    which
+        ``"rho_min"`` (λ_min(M(q)) ≥ ρ^m), ``"rho_max"`` (λ_max(M(q)) ≤ ρ^M), ``"c"`` (‖C(q, x)y‖ ≤ c‖x‖‖y‖), or
+        several of them.
+    mode
+        ``"guaranteed"``, ``"sampled"`` or ``"none"`` (module docstring).
+    budget, time_limit
+        Effort of a guaranteed bound of a spatial arm: boxes (default: the search's own) and a wall-clock cap in
+        seconds per bound (a bound it stops is the best guaranteed value so far, or sampled and not guaranteed).
+    derived
+        The symbolic model of ``mf``'s spec if the caller has it (saves deriving it again).
+    cache_dir, use_cache
+        As for :func:`~cac_design.codegen.build_model`.
+
+    Returns
+    -------
+    dict
+        quantity → :class:`~cac_design.symbolic.certify.Bound`, in the order asked.
+
+    Examples
+    --------
+    >>> from cac_design.codegen import build_model, certify_bounds
+    >>> b = certify_bounds(build_model("paper-master"), "rho_max")
+    >>> round(b["rho_max"].value, 6), b["rho_max"].exact
+    (0.894192, True)
+    """
+    which = _check(which, mode, budget, time_limit)
+    out: dict[str, Bound] = {}
+    for q in which:
+        memo = (q, mode, budget, time_limit)
+        hit = mf.bound_memo.get(memo)
+        if hit is None and mode == "guaranteed" and budget is None:
+            hit = mf.bound_memo.get((q, mode, None, None))  # an uncapped bound serves a capped request
+        if hit is None:
+            hit = _one(mf, q, mode, budget, time_limit, derived, cache_dir, use_cache)
+            mf.bound_memo[memo] = hit
+        out[q] = hit
+    return out
+
+
+def _one(mf, q: str, mode: str, budget, time_limit, derived, cache_dir, use_cache: bool) -> Bound:
+    if mode == "none":
+        return Bound(value=float("nan"), exact=False, guaranteed=False, method="not computed (bounds: none)")
+    if mode == "sampled":
+        return sampled_bound(mf, q)
+    shipped = shipped_bounds(mf.meta.get("spec")) if budget is None else None
+    if shipped is not None and q in shipped and _consistent(mf, q, shipped[q]):
+        return shipped[q]
+    if mf.spec is None:
+        raise InputError("model", mf.name, "has no robot spec to certify its bounds from")
+    from .build import cache_key
+
+    key = bound_key(cache_key(mf.spec, "sx"), q, mode, budget, time_limit)
+    holder: dict[str, Bound] = {}
+
+    def build(tmp: Path) -> None:
+        b = _search(mf, q, budget, time_limit, derived)
+        holder["b"] = b
+        (tmp / "bound.json").write_text(json.dumps(_to_json(b, q), indent=1, sort_keys=True) + "\n", encoding="utf-8")
+
+    def load(path: Path) -> Bound:
+        return holder["b"] if "b" in holder else _from_json(json.loads((path / "bound.json").read_text(encoding="utf-8")))
+
+    b, _, _ = cc.get_or_load("bounds", key, build, load, what=f"the bound {q} of {mf.name} ({mf.dof} joints)",
+                             cache_dir=cache_dir, use_cache=use_cache)
+    return b
+
+
+_DERIVED: dict[str, object] = {}
+
+
+def _derived(mf, derived):
+    if derived is not None:
+        return derived
+    model = _DERIVED.get(mf.cache_key)
+    if model is None:
+        from ..symbolic.model import derive
+
+        model = derive(mf.spec)
+        _DERIVED.clear()  # keep one: a derived spatial model holds large recursions
+        _DERIVED[mf.cache_key] = model
+    return model
+
+
+def _search(mf, q: str, budget, time_limit, derived) -> Bound:
+    """The guaranteed bound ``q`` by the search of the symbolic layer (planar: :mod:`.certify`, spatial: the
+    branch and bound of :mod:`.spatial_bounds`)."""
+    from ..symbolic.spatial_model import SpatialModel
+
+    model = _derived(mf, derived)
+    if isinstance(model, SpatialModel):
+        from ..symbolic.spatial_certify import spatial_bound
+
+        return spatial_bound(model, q, budget=budget, time_limit=time_limit)
+    from ..symbolic.certify import coriolis_bound, inertia_bounds
+
+    if q == "c":
+        return coriolis_bound(model)
+    lo, hi = inertia_bounds(model)
+    mf.bound_memo[("rho_max" if q == "rho_min" else "rho_min", "guaranteed", budget, time_limit)] = \
+        hi if q == "rho_min" else lo  # one search gives both
+    return lo if q == "rho_min" else hi
+
+
+def _to_json(b: Bound, q: str) -> dict:
+    from .. import __version__
+
+    return {"quantity": q, **dataclasses.asdict(b), "version": __version__}
+
+
+def _from_json(d: dict) -> Bound:
+    return Bound(value=float(d["value"]), exact=bool(d["exact"]), method=str(d["method"]),
+                 attained=None if d.get("attained") is None else float(d["attained"]),
+                 guaranteed=bool(d["guaranteed"]))
+
+
+def _ranges(mf) -> np.ndarray:
+    lim = np.array(mf.joint_limits, dtype=float)
+    lo = np.where(np.isfinite(lim[:, 0]), lim[:, 0], -np.pi)
+    hi = np.where(np.isfinite(lim[:, 1]), lim[:, 1], np.pi)
+    return np.stack([lo, np.maximum(hi, lo)], axis=1)
+
+
+def sampled_bound(mf, q: str, *, states: int = SAMPLED_STATES, seed: int = SAMPLED_SEED) -> Bound:
+    """The extreme of ``q`` over random states of the joint ranges: a value attained, *not* a guaranteed bound.
+
+    ρ^m, ρ^M: the extreme eigenvalues of M(q); c: the largest σ_max(C(q, x)) over unit x (a few power steps from
+    random x at each state), a lower estimate of the tight constant of P3.
+    """
+    rng = np.random.default_rng(seed)
+    R = _ranges(mf)
+    n = mf.dof
+    Q = rng.uniform(R[:, 0], R[:, 1], (states, n))
+    if q in ("rho_min", "rho_max"):
+        Ms = np.asarray(mf.M.map(states)(Q.T)).reshape(n, n, states, order="F").transpose(2, 0, 1)
+        lam = np.linalg.eigvalsh(0.5 * (Ms + Ms.transpose(0, 2, 1)))
+        v = float(lam[:, 0].min()) if q == "rho_min" else float(lam[:, -1].max())
+        what = "lambda_min" if q == "rho_min" else "lambda_max"
+        return Bound(value=v, exact=False, guaranteed=False, attained=v,
+                     method=f"sampled, NOT guaranteed: extreme {what}(M(q)) over {states} random states of the joint "
+                            f"ranges (seed {seed})")
+    cmap = mf.C.map(states)
+    # C(q, x) is linear in x: T[s, i] = C(q_s, e_i), so C(q_s, x) y = Σ_i x_i T[s, i] y
+    T = np.stack([np.asarray(cmap(Q.T, np.tile(np.eye(n)[i], (states, 1)).T)).reshape(n, n, states, order="F")
+                  .transpose(2, 0, 1) for i in range(n)], axis=1)
+    X = rng.normal(size=(states, n))
+    X /= np.linalg.norm(X, axis=1, keepdims=True)
+    best = np.zeros(states)
+    for _ in range(20):  # alternating singular vectors of the bilinear map (x, y) ↦ C(q, x) y
+        _, s, vt = np.linalg.svd(np.einsum("si,sikj->skj", X, T))
+        Y = vt[:, 0, :]
+        _, s2, vt2 = np.linalg.svd(np.einsum("sikj,sj->ski", T, Y))
+        X = vt2[:, 0, :]
+        best = np.maximum(best, np.maximum(s[:, 0], s2[:, 0]))
+    v = float(best.max())
+    return Bound(value=v, exact=False, guaranteed=False, attained=v,
+                 method=f"sampled, NOT guaranteed: largest ||C(q, x) y|| over unit x, y at {states} random states of the "
+                        f"joint ranges (alternating singular vectors, seed {seed})")
+
+
+def _shipped_dir():
+    return resources.files("cac_design") / "data" / "bounds"
+
+
+_SHIPPED: dict[str, dict | None] = {}
+
+
+def shipped_bounds(canonical: dict | None) -> dict[str, Bound] | None:
+    """The certificates shipped for a built-in arm whose canonical spec is ``canonical`` (else None).
+
+    A shipped file (``data/bounds/NAME.json``) names the SHA-256 of the canonical spec it was computed for
+    (:func:`spec_digest`); another spec of the same name (edited masses, another tip, a URDF file) gets the search.
+    """
+    if not canonical:
+        return None
+    name = str(canonical.get("name", ""))
+    if name not in _SHIPPED:
+        f = _shipped_dir() / f"{name}.json"
+        _SHIPPED[name] = json.loads(f.read_text(encoding="utf-8")) if f.is_file() else None
+    data = _SHIPPED[name]
+    if data is None or data.get("spec_sha256") != spec_digest(canonical):
+        return None
+    return {q: _shipped_bound(d) for q, d in data["bounds"].items()}
+
+
+def _consistent(mf, q: str, b: Bound) -> bool:
+    """A shipped bound must hold at the sampled states (a check at load, not a proof: that is the search's, run
+    again by ``python tests/regen_bounds.py --check``); one that does not is not used, and the search runs."""
+    s = sampled_bound(mf, q, states=500)
+    ok = s.value >= b.value * (1 - 1e-9) if q == "rho_min" else s.value <= b.value * (1 + 1e-9)
+    if not ok:
+        import logging
+
+        logging.getLogger("cac_design").warning("the shipped bound %s = %.6g of %s fails at a sampled state (%.6g); "
+                                                "searching instead", q, b.value, mf.name, s.value)
+    return ok
+
+
+def _shipped_bound(d: dict) -> Bound:
+    b = _from_json(d)
+    how = f"shipped certificate, computed by cac-design {d.get('version')} with the {d.get('effort', 'default effort')}"
+    return dataclasses.replace(b, method=f"{b.method} [{how}]")
