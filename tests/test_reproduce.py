@@ -31,6 +31,22 @@ REL = 1e-6  # simulations: adaptive step control on another machine may move the
 SDP_PATH_KEYS = {"R_m", "R_s", "margin_sdp", "max_eig", "min_eig_R", "sdp", "sdp_bracket", "n_solves"}
 
 
+#: estimates of numerical error and counts of the integrator's work: they depend on the last bits of every
+#: floating-point operation (another BLAS, another CPU moves an estimate of 1.7e-7 in its fourth digit), so they are
+#: compared to their own scale: within a factor of DIAGNOSTIC_FACTOR of each other (and a count within 5 %)
+DIAGNOSTIC_KEYS = {"gram_rel_error", "gram_rel_error_m", "gram_rel_error_s"}
+COUNT_KEYS = {"steps", "n_steps", "evaluations"}
+DIAGNOSTIC_FACTOR = 2.0
+
+
+def _diagnostic_close(a: float, b: float) -> bool:
+    if a == b:
+        return True
+    if a <= 0 or b <= 0:
+        return max(abs(a), abs(b)) < 1e-12
+    return max(a / b, b / a) <= DIAGNOSTIC_FACTOR
+
+
 def _diff(a, b, path="", rel=REL, out=None, skip=frozenset()):
     """Every place where two JSON trees differ (numbers compared to ``rel``), ignoring keys in ``skip``."""
     out = [] if out is None else out
@@ -40,6 +56,12 @@ def _diff(a, b, path="", rel=REL, out=None, skip=frozenset()):
                 continue
             if k not in a or k not in b:
                 out.append(f"{path}.{k}: only in {'committed' if k in a else 'new'}")
+            elif k in DIAGNOSTIC_KEYS and isinstance(a[k], (int, float)) and isinstance(b[k], (int, float)):
+                if not _diagnostic_close(float(a[k]), float(b[k])):
+                    out.append(f"{path}.{k}: {a[k]!r} != {b[k]!r} (beyond a factor {DIAGNOSTIC_FACTOR:g})")
+            elif k in COUNT_KEYS and isinstance(a[k], int) and isinstance(b[k], int):
+                if abs(a[k] - b[k]) > 0.05 * max(abs(a[k]), abs(b[k])):
+                    out.append(f"{path}.{k}: {a[k]!r} != {b[k]!r} (beyond 5 %)")
             else:
                 _diff(a[k], b[k], f"{path}.{k}", rel, out, skip)
     elif isinstance(a, list) and isinstance(b, list):
@@ -267,6 +289,16 @@ def test_study_on_a_process_pool_equals_the_serial_study(committed):
     serial = sens.run_study(nominal, axes=(ax,), workers=1)
     pooled = sens.run_study(nominal, axes=(ax,), workers=2)
     assert json.dumps(serial, sort_keys=True) == json.dumps(pooled, sort_keys=True)
+
+
+def test_numerical_diagnostics_are_compared_to_their_own_scale():
+    """An error estimate that moved in its fourth digit on another machine is the same figure; one that moved by an
+    order of magnitude is not; a result beside it keeps the tight comparison."""
+    old = {"gram_rel_error": 1.7072877905007782e-07, "steps": 1500, "theta_err_final": 0.1}
+    assert not _diff(old, {"gram_rel_error": 1.7071951909428973e-07, "steps": 1512, "theta_err_final": 0.1})
+    assert _diff(old, {"gram_rel_error": 2.5e-06, "steps": 1500, "theta_err_final": 0.1})
+    assert _diff(old, {"gram_rel_error": 1.7e-07, "steps": 1700, "theta_err_final": 0.1})
+    assert _diff(old, {"gram_rel_error": 1.7e-07, "steps": 1500, "theta_err_final": 0.1 * (1 + 1e-5)})
 
 
 def test_significant_digits():

@@ -15,6 +15,9 @@ from ..errors import CacError
 COMMON_FLAGS = ("-fPIC", "-shared", "-fno-math-errno")
 OPT_GENERATED = "-O1"
 OPT_HANDWRITTEN = "-O2"
+#: the simulator's Jacobian kernel (nine tenths of its generated code, evaluated once per Jacobian update, not per
+#: step): the SO-101's compiles in 33 s at -O0 against 85 s at -O1
+OPT_JACOBIAN = "-O0"
 
 
 def compiler() -> str | None:
@@ -50,12 +53,19 @@ def _compiler_id(_cc_env: str, _path: str, _extra: tuple[str, ...]) -> str:
         ver = subprocess.run([cc, "--version"], capture_output=True, text=True, timeout=30).stdout.splitlines()[0]
     except (OSError, subprocess.SubprocessError, IndexError):
         ver = "?"
-    flags = " ".join((*COMMON_FLAGS, OPT_GENERATED, OPT_HANDWRITTEN, *extra_flags()))
+    flags = " ".join((*COMMON_FLAGS, OPT_GENERATED, OPT_HANDWRITTEN, OPT_JACOBIAN, *extra_flags()))
     return f"{os.path.basename(cc)}|{ver}|{flags}"
 
 
-def compile_shared(jobs: list[tuple[list[Path], Path, str]]) -> None:
-    """Compile each job ``(sources, output .so, optimisation flag)``, up to ``os.cpu_count()`` at once.
+Source = Path | tuple[Path, str]  # a source file, or a source file with its own optimisation flag
+
+
+def compile_shared(jobs: list[tuple[list[Source], Path, str]]) -> None:
+    """Compile each job ``(sources, output .so, optimisation flag)``, up to ``os.cpu_count()`` compilers at once.
+
+    A source given as ``(path, flag)`` is compiled with its own flag.  A job of several sources compiles each to
+    an object file (all of them in parallel, over every job) and links them, so that one large library of
+    generated code is built on every core.
 
     Raises
     ------
@@ -65,6 +75,30 @@ def compile_shared(jobs: list[tuple[list[Path], Path, str]]) -> None:
     cc = compiler()
     if cc is None:
         raise CacError("no C compiler found (set CC or install gcc)")
+    compile_cmds: list[tuple[list[str], Path]] = []
+    links: list[tuple[list[str], Path]] = []
+    for sources, out, opt in jobs:
+        items = [s if isinstance(s, tuple) else (s, opt) for s in sources]
+        if len(items) == 1:
+            src, flag = items[0]
+            compile_cmds.append(([cc, flag, *COMMON_FLAGS, *extra_flags(), str(src), "-o", str(out), "-lm"], out))
+            continue
+        objs = []
+        for src, flag in items:
+            obj = Path(src).with_suffix(".o")
+            objs.append(str(obj))
+            compile_cmds.append(([cc, flag, "-c", *[f for f in COMMON_FLAGS if f != "-shared"], *extra_flags(), str(src),
+                                  "-o", str(obj)], obj))
+        links.append(([cc, *COMMON_FLAGS, *extra_flags(), *objs, "-o", str(out), "-lm"], out))
+    _run_parallel(compile_cmds)
+    _run_parallel(links)
+    for cmd, _ in links:  # the object files were only a step
+        for obj in cmd:
+            if obj.endswith(".o"):
+                Path(obj).unlink(missing_ok=True)
+
+
+def _run_parallel(cmds: list[tuple[list[str], Path]]) -> None:
     limit = max(1, os.cpu_count() or 1)
     running: list[tuple[subprocess.Popen, Path]] = []
     errors: list[str] = []
@@ -74,11 +108,10 @@ def compile_shared(jobs: list[tuple[list[Path], Path, str]]) -> None:
         if p.returncode != 0:
             errors.append(f"{out.name}: {err.strip()[:800]}")
 
-    for sources, out, opt in jobs:
+    for cmd, out in cmds:
         while len(running) >= limit:
             p, o = running.pop(0)
             reap(p, o)
-        cmd = [cc, opt, *COMMON_FLAGS, *extra_flags(), *map(str, sources), "-o", str(out), "-lm"]
         running.append((subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True), out))
     for p, o in running:
         reap(p, o)
