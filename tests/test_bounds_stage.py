@@ -162,3 +162,20 @@ def test_the_shipped_scara_certificate_is_what_the_search_proves_today():
     from regen_bounds import main
 
     assert main(["scara", "--check"]) == 0
+
+
+def test_boxes_on_two_worker_processes_give_the_serial_numbers_bit_for_bit():
+    from cac_design.symbolic.spatial_bounds import coriolis_bound, eigenvalue_bound
+
+    model = derive("scara")
+    for run in (lambda w: eigenvalue_bound(model, "min", workers=w), lambda w: coriolis_bound(model, workers=w)):
+        serial, parallel = run(None), run(2)
+        assert serial.guaranteed and serial.boxes > 100
+        assert repr(dataclasses.replace(serial, seconds=0)) == repr(dataclasses.replace(parallel, seconds=0))
+
+
+def test_a_time_limit_during_the_first_grid_gives_no_guaranteed_coriolis_bound():
+    from cac_design.symbolic.spatial_bounds import coriolis_bound
+
+    res = coriolis_bound(derive("so101"), time_limit=1e-9)
+    assert not res.guaranteed and np.isnan(res.value) and "time limit" in res.method and res.attained > 0

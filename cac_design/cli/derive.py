@@ -35,6 +35,9 @@ def add_parser(p: argparse.ArgumentParser) -> None:
                    help="spatial arms: a wall-clock cap on each guaranteed bound's branch and bound (default: none; the "
                         "effort is a count of boxes, so that a bound is the same number on every machine); a bound "
                         "stopped by the cap says so, one that does not close is reported as sampled, not guaranteed")
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="spatial arms: processes that evaluate the boxes of the bounds' branch and bound (default: one; "
+                        "the numbers are the same)")
     p.add_argument("--bound-budget", type=int, default=None, metavar="BOXES",
                    help="spatial arms: the effort of each guaranteed bound in boxes (default: the search's own)")
     p.add_argument("--codegen", choices=("none", "sx", "compiled"), default="none",
@@ -102,7 +105,7 @@ def _bounds(args: argparse.Namespace, mf, model, spatial: bool):
             elif args.bounds == "guaranteed":
                 log.info("bounds of %s: %s ...", mf.name, q)
             bounds[q] = certify_bounds(mf, q, mode=args.bounds, budget=args.bound_budget, time_limit=args.bound_seconds,
-                                       derived=model, cache_dir=args.cache_dir)[q]
+                                       workers=args.workers, derived=model, cache_dir=args.cache_dir)[q]
             if bar is not None:
                 bar.update(1)
             elif args.bounds == "guaranteed":

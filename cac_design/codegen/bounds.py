@@ -60,7 +60,7 @@ def bound_key(model_key: str, quantity: str, mode: str, budget: int | None, time
     return cc.entry_key("bound", model_key, quantity, mode, budget, time_limit, _FORMAT, cc.source_hash(*BOUND_SOURCES))
 
 
-def _check(which: Iterable[str] | str | None, mode: str, budget, time_limit) -> tuple[str, ...]:
+def _check(which: Iterable[str] | str | None, mode: str, budget, time_limit, workers=None) -> tuple[str, ...]:
     if which is None:
         which = QUANTITIES
     elif isinstance(which, str):
@@ -75,12 +75,14 @@ def _check(which: Iterable[str] | str | None, mode: str, budget, time_limit) -> 
         raise InputError("budget", budget, "must be a positive whole number of boxes")
     if time_limit is not None and not (isinstance(time_limit, int | float) and math.isfinite(time_limit) and time_limit > 0):
         raise InputError("time_limit", time_limit, "must be a positive number of seconds")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= 256):
+        raise InputError("workers", workers, "must be a whole number of processes from 1 to 256")
     return which
 
 
 def certify_bounds(mf, which: Iterable[str] | str | None = None, *, mode: str = "guaranteed", budget: int | None = None,
-                   time_limit: float | None = None, derived=None, cache_dir: str | os.PathLike | None = None,
-                   use_cache: bool = True) -> dict[str, Bound]:
+                   time_limit: float | None = None, workers: int | None = None, derived=None,
+                   cache_dir: str | os.PathLike | None = None, use_cache: bool = True) -> dict[str, Bound]:
     """The bounds ``which`` (default all of :data:`QUANTITIES`) of the built model ``mf``.
 
     Parameters
@@ -95,6 +97,9 @@ def certify_bounds(mf, which: Iterable[str] | str | None = None, *, mode: str = 
     budget, time_limit
         Effort of a guaranteed bound of a spatial arm: boxes (default: the search's own) and a wall-clock cap in
         seconds per bound (a bound it stops is the best guaranteed value so far, or sampled and not guaranteed).
+    workers
+        Processes that evaluate a spatial search's boxes (default: serial); the numbers are the same either way, so
+        the cache does not key on it.
     derived
         The symbolic model of ``mf``'s spec if the caller has it (saves deriving it again).
     cache_dir, use_cache
@@ -112,7 +117,7 @@ def certify_bounds(mf, which: Iterable[str] | str | None = None, *, mode: str = 
     >>> round(b["rho_max"].value, 6), b["rho_max"].exact
     (0.894192, True)
     """
-    which = _check(which, mode, budget, time_limit)
+    which = _check(which, mode, budget, time_limit, workers)
     out: dict[str, Bound] = {}
     for q in which:
         memo = (q, mode, budget, time_limit)
@@ -120,13 +125,14 @@ def certify_bounds(mf, which: Iterable[str] | str | None = None, *, mode: str = 
         if hit is None and mode == "guaranteed" and budget is None:
             hit = mf.bound_memo.get((q, mode, None, None))  # an uncapped bound serves a capped request
         if hit is None:
-            hit = _one(mf, q, mode, budget, time_limit, derived, cache_dir, use_cache)
+            hit = _one(mf, q, mode, budget, time_limit, derived, cache_dir, use_cache, workers)
             mf.bound_memo[memo] = hit
         out[q] = hit
     return out
 
 
-def _one(mf, q: str, mode: str, budget, time_limit, derived, cache_dir, use_cache: bool) -> Bound:
+def _one(mf, q: str, mode: str, budget, time_limit, derived, cache_dir, use_cache: bool,
+         workers: int | None = None) -> Bound:
     if mode == "none":
         return Bound(value=float("nan"), exact=False, guaranteed=False, method="not computed (bounds: none)")
     if mode == "sampled":
@@ -142,7 +148,7 @@ def _one(mf, q: str, mode: str, budget, time_limit, derived, cache_dir, use_cach
     holder: dict[str, Bound] = {}
 
     def build(tmp: Path) -> None:
-        b = _search(mf, q, budget, time_limit, derived)
+        b = _search(mf, q, budget, time_limit, derived, workers)
         holder["b"] = b
         (tmp / "bound.json").write_text(json.dumps(_to_json(b, q), indent=1, sort_keys=True) + "\n", encoding="utf-8")
 
@@ -170,7 +176,7 @@ def _derived(mf, derived):
     return model
 
 
-def _search(mf, q: str, budget, time_limit, derived) -> Bound:
+def _search(mf, q: str, budget, time_limit, derived, workers: int | None = None) -> Bound:
     """The guaranteed bound ``q`` by the search of the symbolic layer (planar: :mod:`.certify`, spatial: the
     branch and bound of :mod:`.spatial_bounds`)."""
     from ..symbolic.spatial_model import SpatialModel
@@ -179,7 +185,7 @@ def _search(mf, q: str, budget, time_limit, derived) -> Bound:
     if isinstance(model, SpatialModel):
         from ..symbolic.spatial_certify import spatial_bound
 
-        return spatial_bound(model, q, budget=budget, time_limit=time_limit)
+        return spatial_bound(model, q, budget=budget, time_limit=time_limit, workers=workers)
     from ..symbolic.certify import coriolis_bound, inertia_bounds
 
     if q == "c":

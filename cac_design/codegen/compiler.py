@@ -93,9 +93,9 @@ def compile_shared(jobs: list[tuple[list[Source], Path, str]]) -> None:
     _run_parallel(compile_cmds)
     _run_parallel(links)
     for cmd, _ in links:  # the object files were only a step
-        for obj in cmd:
-            if obj.endswith(".o"):
-                Path(obj).unlink(missing_ok=True)
+        for arg in cmd:
+            if arg.endswith(".o"):
+                Path(arg).unlink(missing_ok=True)
 
 
 def _run_parallel(cmds: list[tuple[list[str], Path]]) -> None:

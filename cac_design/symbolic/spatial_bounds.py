@@ -66,6 +66,7 @@ import numpy as np
 
 from . import newton_euler as ne
 from .arc_hull import ArcHull, on_curve
+from .box_pool import BoxPool, check_workers
 from .dual import Dual, dual_ops
 from .intervals import (
     INTERVAL_OPS,
@@ -643,8 +644,15 @@ GOAL_SHARE = 1 / 3
 FLOOR_LEVEL = 0.8
 
 
-def eigenvalue_bound(model, side: str, *, budget: int | None = None, time_limit: float | None = None, goal: float = 0.97,
-                     seed: int = 11, samples: int = 20_000, use_hull: bool = True) -> BoundResult:
+def eigenvalue_bound(model, side: str, *, workers: int | None = None, **kw) -> BoundResult:
+    """Guaranteed min_q λ_min(M(q)) (``side="min"``) or max_q λ_max(M(q)) (``"max"``), boxes evaluated on ``workers``
+    processes (default: serial; the same numbers either way, :mod:`.box_pool`); keywords of :func:`_eigenvalue_bound`."""
+    with BoxPool(check_workers(workers)) as pool:
+        return _eigenvalue_bound(model, side, pool=pool, **kw)
+
+
+def _eigenvalue_bound(model, side: str, *, pool: BoxPool, budget: int | None = None, time_limit: float | None = None,
+                      goal: float = 0.97, seed: int = 11, samples: int = 20_000, use_hull: bool = True) -> BoundResult:
     """Guaranteed min_q λ_min(M(q)) (``side="min"``) or max_q λ_max(M(q)) (``"max"``) over the ranges.
 
     ``budget`` counts box evaluations (default: :data:`EIGEN_BUDGET`, capped by :data:`EIGEN_WORK`).
@@ -689,6 +697,8 @@ def eigenvalue_bound(model, side: str, *, budget: int | None = None, time_limit:
     if hull is not None:
         lo, hi = _fit_widths(lo, hi, dims, hull.max_width())
     weakest = min if side == "min" else max  # of two targets, the one a bound proven at both holds at
+    pool.bind({"local": _box_test, "hull": _hull_box_test}, {"local": (tp, lay), "hull": (tp, lay, hull)})
+    deadline = None if time_limit is None else t0 + time_limit
     evaluated, stopped, hulled = 0, False, 0
 
     def refine(lo, hi, level: float, cap: float):
@@ -703,12 +713,12 @@ def eigenvalue_bound(model, side: str, *, budget: int | None = None, time_limit:
             inside = _within(lo, hi, dims, hull)
             hulled += int(inside.sum())
             for sel, test in ((np.flatnonzero(~inside), None), (np.flatnonzero(inside), hull)):
-                for a, b in (_chunks(tp, lay, sel.size) if test is None else _hull_chunks(test, tp.n, sel.size)):
-                    if _timed_out(t0, time_limit):  # the rest of the round stays open: the cap holds within a chunk
-                        break
-                    i = sel[a:b]
-                    passes[i], scores[i] = (_box_test(tp, lay, lo[i], hi[i], tgt, side) if test is None
-                                            else _hull_box_test(tp, lay, test, lo[i], hi[i], tgt, side))
+                spans = pool.spans(_chunks(tp, lay, sel.size) if test is None else _hull_chunks(test, tp.n, sel.size))
+                # past the deadline the rest of the round stays open: the cap holds within a chunk
+                res = pool.run("local" if test is None else "hull",
+                               [(lo[sel[a:b]], hi[sel[a:b]], tgt, side) for a, b in spans], deadline)
+                for (a, b), (ok, sc) in zip(spans, res):
+                    passes[sel[a:b]], scores[sel[a:b]] = ok, sc
             evaluated += lo.shape[0]
             lam = np.linalg.eigvalsh(ev.point(0.5 * (lo + hi)))
             attained = float(min(attained, lam[:, 0].min())) if side == "min" else float(max(attained, lam[:, -1].max()))
@@ -1121,8 +1131,20 @@ def _c_hull_text(hull: ArcHull, lay: _Layout) -> str:
             f"power-trace norms of two unfoldings, split where the relaxation costs most), the others ")
 
 
-def coriolis_bound(model, *, budget: int | None = None, time_limit: float | None = None, seed: int = 13,
-                   samples: int = 4_000, goal: float = 0.9, plateau: float = 1.01, use_hull: bool = True) -> BoundResult:
+def coriolis_bound(model, *, workers: int | None = None, **kw) -> BoundResult:
+    """Guaranteed c of property P3, boxes evaluated on ``workers`` processes (default: serial; the same numbers
+    either way, :mod:`.box_pool`); keywords of :func:`_coriolis_bound`."""
+    with BoxPool(check_workers(workers)) as pool:
+        return _coriolis_bound(model, pool=pool, **kw)
+
+
+def _c_chunk(gp, lay, qn, hull, thr, lo, hi, sos, ratio):
+    """:func:`_c_boxes` of one chunk, its multipliers ``sos`` = (L, ρ, own) or None (a worker's call)."""
+    return _c_boxes(gp, lay, lo, hi, None if sos is None else (qn, *sos, thr), hull, ratio, thr)
+
+
+def _coriolis_bound(model, *, pool: BoxPool, budget: int | None = None, time_limit: float | None = None, seed: int = 13,
+                    samples: int = 4_000, goal: float = 0.9, plateau: float = 1.01, use_hull: bool = True) -> BoundResult:
     """Guaranteed c of property P3 over the ranges (:func:`_c_boxes`), with the sampled tight constant.
 
     Best-first: the boxes with the largest bounds are split (along the axis with the largest
@@ -1160,15 +1182,17 @@ def coriolis_bound(model, *, budget: int | None = None, time_limit: float | None
     nbank = 0
     sdps = 0
 
+    pool.bind({"c": _c_chunk}, {"c": (gp, lay, qn, hull, thr)})
+    deadline = None if time_limit is None else t0 + time_limit
+
     def run(lo, hi, lid, ratio):
         """The six per-box outputs of :func:`_c_boxes`, or None when the time limit ends the evaluation first."""
         L, rho = bank[np.maximum(lid, 0)], rbank[np.maximum(lid, 0)]
-        out = []
-        for a, b in _chunks(gp, lay, lo.shape[0]):
-            if _timed_out(t0, time_limit):
-                return None
-            out.append(_c_boxes(gp, lay, lo[a:b], hi[a:b], None if qn is None else (qn, L[a:b], rho[a:b], lid[a:b] >= 0,
-                                                                                  thr), hull, ratio[a:b], thr))
+        spans = pool.spans(_chunks(gp, lay, lo.shape[0]))
+        out = pool.run("c", [(lo[a:b], hi[a:b], None if qn is None else (L[a:b], rho[a:b], lid[a:b] >= 0), ratio[a:b])
+                             for a, b in spans], deadline)
+        if len(out) < len(spans):
+            return None
         return [np.concatenate([o[i] for o in out]) for i in range(6)]
 
     def refine(state, fresh):

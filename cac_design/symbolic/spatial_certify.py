@@ -86,13 +86,15 @@ def _bound(res, what: str) -> Bound:
     return Bound(value=float(res.attained), exact=False, method=res.method, attained=float(res.attained), guaranteed=False)
 
 
-def spatial_bound(model, quantity: str, *, budget: int | None = None, time_limit: float | None = None) -> Bound:
+def spatial_bound(model, quantity: str, *, budget: int | None = None, time_limit: float | None = None,
+                  workers: int | None = None) -> Bound:
     """One guaranteed bound of a spatial arm: ``"rho_min"``, ``"rho_max"`` or ``"c"`` (:mod:`.spatial_bounds`).
 
     ρ^M falls back to the configuration-free kinetic-energy ceiling when its branch and bound does not close (or
-    closes above the ceiling); a ρ^m or c that does not close is reported sampled, not guaranteed.
+    closes above the ceiling); a ρ^m or c that does not close is reported sampled, not guaranteed.  ``workers``:
+    processes that evaluate the boxes (the same numbers as serial).
     """
-    kw: dict[str, Any] = {} if budget is None else {"budget": budget}  # effort keywords of the bounds
+    kw: dict[str, Any] = {"workers": workers} if budget is None else {"budget": budget, "workers": workers}
     if time_limit is not None:
         kw["time_limit"] = time_limit
     if quantity == "rho_min":
