@@ -202,6 +202,7 @@ def test_power_norm_bounds_the_spectral_norm_from_above_and_closely():
     assert np.all(bound[:100] <= exact[:100] * (1 + 1e-9))  # exact up to rounding for rank one
 
 
+@pytest.mark.slow
 def test_the_panda_hull_takes_its_weak_last_axis_on_three_points_and_still_encloses_the_expansion():
     """Five Bézier axes and q7 (4 % of the coefficients) as ``arc_affine``: 9,375 vertex tensors instead of 15,625,
     and Γ(q) at states in a box is a convex combination of them up to the error bound (an LP per state)."""

@@ -223,6 +223,7 @@ def test_run_killed_during_its_commit_is_completed_by_the_next_command(work, tmp
     _same(out, work["refs"]["A"])
 
 
+@pytest.mark.slow
 def test_build_killed_in_the_cache_leaves_its_directory_and_the_next_run_removes_it(work, tmp_path, gate):
     cache = tmp_path / "cache"
     go, _ = gate
@@ -367,9 +368,16 @@ CORRUPTIONS = [
 ]
 
 
-@pytest.mark.parametrize("kind,pattern,corrupt,check", CORRUPTIONS,
-                         ids=[f"{k}-{p.split('-')[0].split('.')[0]}-{c.__name__.strip('_')}"
-                              for k, p, c, _ in CORRUPTIONS])
+#: one corruption of each kind of entry and of each check runs in the quick suite, the others with the slow tests
+QUICK_CORRUPTIONS = {("blocks", "kernels-*.so", "size"), ("engine", "engine-*.so", "load"),
+                     ("models", "manifest.json", "key"), ("blocks", "manifest.json", "manifest"),
+                     ("models", "M.casadi", "hash")}
+
+
+@pytest.mark.parametrize("kind,pattern,corrupt,check", [
+    pytest.param(k, p, c, ch, id=f"{k}-{p.split('-')[0].split('.')[0]}-{c.__name__.strip('_')}",
+                 marks=() if (k, p, ch) in QUICK_CORRUPTIONS else pytest.mark.slow)
+    for k, p, c, ch in CORRUPTIONS])
 def test_a_corrupt_cache_entry_is_detected_and_rebuilt(work, tmp_path, kind, pattern, corrupt, check):
     cache = tmp_path / "cache"
     for k, keys in work["entries_A"].items():  # the entries of Scenario A's run: one of each kind but models
@@ -399,6 +407,7 @@ def test_a_corrupt_cache_entry_is_detected_and_rebuilt(work, tmp_path, kind, pat
 
 # ------------------------------------------------------------------------------------------------ concurrent runs
 
+@pytest.mark.slow
 def test_two_runs_into_one_empty_cache(work, tmp_path):
     cache = tmp_path / "cache"
     env = {"CAC_DESIGN_NOTICE_AFTER": "0"}  # every build says so: shows that both runs built
@@ -448,6 +457,7 @@ def test_a_run_that_finds_its_files_written_meanwhile_writes_nothing(work, tmp_p
     _same(out, work["refs"]["B"])
 
 
+@pytest.mark.slow
 def test_two_forced_runs_into_one_out_leave_one_complete_set(work, tmp_path, gate):
     out = tmp_path / "out"
     _ok(_run(work["B"], out, work["cache"]))  # an old result, replaced below
@@ -497,7 +507,7 @@ def _one_warning(err: str, root: Path) -> None:
     assert f"cache {root} is not usable" in lines[0] and "working uncached" in lines[0], lines[0]
 
 
-@pytest.mark.parametrize("content", ["empty", "warm"])
+@pytest.mark.parametrize("content", [pytest.param("empty", marks=pytest.mark.slow), "warm"])
 def test_a_read_only_cache_root(work, tmp_path, content):
     root = tmp_path / "ro-cache"
     if content == "warm":
@@ -521,7 +531,7 @@ def test_a_read_only_cache_root(work, tmp_path, content):
         _one_warning(p.stderr, root)
 
 
-@pytest.mark.parametrize("where", ["is-a-file", "below-a-file"])
+@pytest.mark.parametrize("where", [pytest.param("is-a-file", marks=pytest.mark.slow), "below-a-file"])
 def test_a_cache_root_that_is_not_a_directory(work, tmp_path, where):
     f = tmp_path / "cache-file"
     f.write_text("not a directory")

@@ -68,6 +68,7 @@ def test_workers_write_the_serial_files(run, serial, tmp_path, n):
     assert not [p for p in tmp_path.iterdir() if p.name not in FIGURE_NAMES]  # no temporary files left
 
 
+@pytest.mark.slow
 def test_a_dead_worker_is_replaced_by_drawing_here(run, serial, tmp_path):
     with fw.FigureWorkers(2) as w:
         if not w.workers:
@@ -124,6 +125,7 @@ def test_idle_workers_are_stopped_at_once():
     assert time.monotonic() - t0 < 1.0 and _children() <= before
 
 
+@pytest.mark.slow
 def test_the_command_writes_the_same_figures_with_and_without_workers(tmp_path):
     exe = [sys.executable, "-m", "cac_design.cli", "simulate", "--scenario", "A", "--rtol", "1e-4"]
     sets = {}

@@ -36,7 +36,12 @@ def _check(case, root):
     assert not res.problems, f"{res.problems}\ncase: {case.describe()}\nexit {res.rc}\nstderr:\n{res.stderr[-2000:]}"
 
 
-@pytest.mark.parametrize("name", sorted(fuzz.CLASSES))
+#: the classes that run the whole derivation or many commands per case go with the slow tests
+SLOW_CLASSES = {"robots", "flags"}
+
+
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n in SLOW_CLASSES else n
+                                  for n in sorted(fuzz.CLASSES)])
 def test_fuzz_class(name, root):
     @PROFILE
     @given(fuzz.CLASSES[name])

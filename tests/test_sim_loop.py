@@ -56,6 +56,7 @@ def test_tolerance_tightening_converges(models):
         assert _rel(np.array(a.summary["Delta_J"][key]), np.array(b.summary["Delta_J"][key]), 0) < 1e-4
 
 
+@pytest.mark.slow
 def test_second_method_scipy_bdf_agrees(models):
     for ctl, horizon in (("baseline", 8.0), ("cac", 3.0)):
         res = {}

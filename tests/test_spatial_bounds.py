@@ -337,6 +337,7 @@ def test_so101_bounds_are_guaranteed_tight_and_hold():
     assert lo.value <= ev[:, 0].min() and ev[:, -1].max() <= hi.value
 
 
+@pytest.mark.slow
 def test_with_split_vertices_the_coriolis_hull_takes_every_box_and_the_bound_holds(monkeypatch):
     """The Panda's path (more angles than the joint vertices take) on the SO-101: its four angles as if they were too
     many, so the hull takes every box, its weak wrist roll on three points (the vertex cap lowered to force it)."""
@@ -359,6 +360,7 @@ def test_with_split_vertices_the_coriolis_hull_takes_every_box_and_the_bound_hol
     assert sampled <= c.value and c.tightness >= 0.8
 
 
+@pytest.mark.slow
 def test_a_budget_short_of_the_goal_still_gives_a_guaranteed_bound_at_the_floor_or_above():
     # the SO-101's rho_m needs about 1,300 boxes at 0.97 of its sampled minimum: with less, the goal's third of the
     # budget is spent, the open boxes are closed at 0.8 and the floor's part raised while a whole raise closes
@@ -376,6 +378,7 @@ def test_a_budget_short_of_the_goal_still_gives_a_guaranteed_bound_at_the_floor_
     assert "target 0.97 of" in results[2500].method  # raised from the floor up to the goal
 
 
+@pytest.mark.slow
 def test_planar_four_link_rho_min_uses_the_spatial_bound():
     model = derive(RobotSpec(name="arm4", links=tuple(LinkSpec(length=0.4 - 0.05 * k, mass=1.2 - 0.15 * k, com=0.15,
                                                                 inertia=0.01) for k in range(4))))
