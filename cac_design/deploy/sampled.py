@@ -1,0 +1,190 @@
+"""The sampled-data closed loop: exported controllers at their rate, the plant and the delays of the simulator.
+
+Between two samples each robot is integrated with its torque held (zero-order hold) by classical RK4 on
+sub-steps of at most ``substep`` seconds; the plant is the simulator's (M(q) = ∂(Y_o(q, 0, a) θ)/∂a,
+C q̇ + G = Y_o(q, q̇, 0) θ with the true θ, the operator force on the master, the wall on the slave).  Each side
+sends a packet ``(t_k, q(t_k), q̇(t_k))`` every period; at t_k the receiver gets the newest packet sent at or
+before t_k − T(t_k), T the channel's delay profile: the simulator's x(t − T(t)) up to the sender's sampling.
+Like the simulator's rest history, both sides are taken as at rest at their initial states before t = 0 (their
+packets stamped before 0 carry x(0)).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from ..errors import InputError
+from ..sim.resolve import ResolvedRun
+from .export import _resolved
+
+#: longest RK4 sub-step of the plant between two samples (s): the plant alone (torque held) is not stiff; at
+#: 2.5e-4 s its RK4 error is far below the sampling error (checked by halving it in tests/test_deploy.py)
+PLANT_SUBSTEP = 2.5e-4
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class SampledResult:
+    """The sampled loop on its sample times ``t``: states, torques, status bits and estimates of both sides."""
+
+    t: np.ndarray
+    q: tuple[np.ndarray, np.ndarray]        # (master, slave), each (K, n)
+    dq: tuple[np.ndarray, np.ndarray]
+    tau: tuple[np.ndarray, np.ndarray]
+    status: tuple[np.ndarray, np.ndarray]   # (K,) ints
+    theta_hat: tuple[np.ndarray, np.ndarray]
+    rate: float
+
+
+def _plant(mf):
+    """``acc(x, tau, fsig, par) → (ddq, F)`` and ``rk4(x, tau, f0, f1, f2, par, h) → x⁺`` of one robot."""
+    n, w = mf.dof, mf.task_dim
+    x, tau = ca.SX.sym("x", 2 * n), ca.SX.sym("tau", n)
+    par = ca.SX.sym("par", mf.n_params + 2 * w + 2)
+    theta, fdir, normal = par[:mf.n_params], par[mf.n_params:mf.n_params + w], par[mf.n_params + w:mf.n_params + 2 * w]
+    wpos, wk = par[-2], par[-1]
+
+    def rhs(xx, f):
+        q, dq = xx[:n], xx[n:]
+        a, zero = ca.SX.sym("a", n), ca.SX.zeros(n)
+        M = ca.substitute(ca.jacobian(ca.mtimes(mf.Yo(q, zero, a), theta), a), a, zero)
+        h = ca.mtimes(mf.Yo(q, dq, zero), theta)
+        gap = ca.dot(normal, mf.fk(q)) - wpos
+        fext = fdir * f - ca.if_else(gap > 0, wk * gap, 0) * normal
+        F = ca.mtimes(mf.J(q).T, fext)
+        return ca.vertcat(dq, ca.solve(M, tau + F - h)), F
+
+    f0, f1, f2, hs = ca.SX.sym("f0"), ca.SX.sym("f1"), ca.SX.sym("f2"), ca.SX.sym("h")
+    k1, F = rhs(x, f0)
+    acc = ca.Function("acc", [x, tau, f0, par], [k1[n:], F])
+    k2, _ = rhs(x + hs / 2 * k1, f1)
+    k3, _ = rhs(x + hs / 2 * k2, f1)
+    k4, _ = rhs(x + hs * k3, f2)
+    rk4 = ca.Function("rk4", [x, tau, f0, f1, f2, par, hs], [x + hs / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
+    return acc, rk4
+
+
+def _plant_params(r: ResolvedRun, i: int) -> np.ndarray:
+    sc, mf = r.scenario, r.models[i]
+    w = mf.task_dim
+    fdir = np.asarray(sc.operator.direction, float) * sc.force_scale if i == 0 else np.zeros(w)
+    wk = sc.environment.stiffness if (i == 1 and r.wall) else 0.0
+    return np.r_[r.plant_theta[i], fdir, np.asarray(sc.environment.normal, float), sc.environment.position, wk]
+
+
+def _controllers(controllers):
+    if isinstance(controllers, (str, Path)):
+        from .binding import load
+
+        return load(Path(controllers) / "master"), load(Path(controllers) / "slave")
+    if isinstance(controllers, dict):
+        from .binding import load
+
+        return tuple(c if not isinstance(c, (str, Path)) else load(c) for c in (controllers["master"],
+                                                                              controllers["slave"]))
+    return tuple(controllers)
+
+
+def _packet(hist: list, k_send: int, dt: float, n: int):
+    """The packet sent at sample ``k_send`` (before 0: the rest history x(0))."""
+    x = hist[max(k_send, 0)]
+    return (k_send * dt, x[:n], x[n:])
+
+
+def sampled_loop(scenario, controllers, *, horizon: float | None = None, substep: float = PLANT_SUBSTEP,
+                 reset: bool = True) -> SampledResult:
+    """Run the exported ``controllers`` (``(master, slave)`` :class:`~.binding.Controller`, or the directory of
+    :func:`~.export.export_controller`) in the sampled-data loop of ``scenario`` at their export rate.
+
+    Parameters
+    ----------
+    scenario
+        The scenario the controllers were exported from (a :class:`~cac_design.spec.scenario.Scenario`, a preset
+        name or file, or a resolved run): its plant, delays, operator force and wall.
+    horizon
+        End time (default: the scenario's horizon).
+    substep
+        Longest RK4 sub-step of the plant (s).
+    reset
+        Reset both controllers first.
+    """
+    r = _resolved(scenario)
+    cm, cs = _controllers(controllers)
+    rate = float(cm.meta["rate"])
+    if float(cs.meta["rate"]) != rate:
+        raise InputError("controllers", [rate, cs.meta["rate"]], "the two sides were exported at different rates")
+    if not (isinstance(substep, (int, float)) and 0 < substep <= 1.0):
+        raise InputError("substep", substep, "must be a number of seconds in (0, 1]")
+    T_end = r.scenario.horizon if horizon is None else float(horizon)
+    dt = 1.0 / rate
+    K = int(math.floor(T_end * rate + 1e-9)) + 1
+    n = r.models[0].dof
+    nsub = max(1, int(math.ceil(dt / substep - 1e-9)))
+    hs = dt / nsub
+    plants = [_plant(mf) for mf in r.models]
+    pars = [_plant_params(r, i) for i in (0, 1)]
+    sig = r.force.signal()
+    tk = np.arange(K) * dt
+    tsub = (np.arange(K * nsub)[:, None] * hs + np.array([0.0, hs / 2, hs])[None, :]).ravel()
+    # forces on each sub-step, each piece chosen at the sub-step's midpoint (the simulator's left limit at jumps)
+    fs = sig.value(tsub, ref=np.repeat(np.arange(K * nsub) * hs + hs / 2, 3)).reshape(K * nsub, 3)
+    fk = sig.value(tk)
+    delays = (r.delays[1], r.delays[0])  # the master receives with T_s, the slave with T_m
+    ksend = [np.floor((tk - d.value(tk)) * rate + 1e-9).astype(int) for d in delays]
+    ini = r.scenario.initial
+    x = [np.r_[ini.qm, ini.dqm].astype(float), np.r_[ini.qs, ini.dqs].astype(float)]
+    ctl = (cm, cs)
+    if reset:
+        for c in ctl:
+            c.reset()
+    hist: list[list[np.ndarray]] = [[], []]
+    out = {k: [np.zeros((K, n)), np.zeros((K, n))] for k in ("q", "dq", "tau")}
+    status = [np.zeros(K, int), np.zeros(K, int)]
+    th = [np.zeros((K, c.p)) for c in ctl]
+    tau_prev = [np.zeros(n), np.zeros(n)]
+    for k in range(K):
+        for i in (0, 1):
+            hist[i].append(x[i].copy())
+        for i in (0, 1):
+            acc, _ = plants[i]
+            ddq, F = acc(x[i], tau_prev[i], fk[k] if i == 0 else 0.0, pars[i])
+            pkt = _packet(hist[1 - i], int(ksend[i][k]), dt, n)
+            tau, st = ctl[i].step(tk[k], x[i][:n], x[i][n:], pkt, np.asarray(F).ravel(), np.asarray(ddq).ravel())
+            out["q"][i][k], out["dq"][i][k], out["tau"][i][k] = x[i][:n], x[i][n:], tau
+            status[i][k] = st
+            th[i][k] = ctl[i].estimates()["theta_hat"]
+            tau_prev[i] = tau
+        if k == K - 1:
+            break
+        for i in (0, 1):
+            _, rk4 = plants[i]
+            xi = ca.DM(x[i])
+            for j in range(nsub):
+                f = fs[k * nsub + j] if i == 0 else (0.0, 0.0, 0.0)
+                xi = rk4(xi, tau_prev[i], f[0], f[1], f[2], pars[i], hs)
+            x[i] = np.asarray(xi).ravel()
+            if not np.all(np.isfinite(x[i])) or np.max(np.abs(x[i])) > 1e8:
+                K = k + 1
+                break
+        else:
+            continue
+        break
+    cut = slice(0, K)
+    return SampledResult(t=tk[cut], q=tuple(a[cut] for a in out["q"]), dq=tuple(a[cut] for a in out["dq"]),
+                         tau=tuple(a[cut] for a in out["tau"]), status=tuple(s[cut] for s in status),
+                         theta_hat=tuple(a[cut] for a in th), rate=rate)
+
+
+def max_deviation(res: SampledResult, sim, *, t_max: float | None = None) -> float:
+    """max over both sides, all joints and the samples t ≤ ``t_max`` of |q_sampled − q_continuous|, the continuous
+    q from a :class:`~cac_design.sim.run.SimResult`'s dense history."""
+    t = res.t if t_max is None else res.t[res.t <= t_max + 1e-12]
+    X = sim.history.evaluate(t)
+    dev = 0.0
+    for i, key in enumerate(("q_m", "q_s")):
+        dev = max(dev, float(np.max(np.abs(res.q[i][: t.size] - X[:, sim.slices[key]]))))
+    return dev
