@@ -34,6 +34,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "scenario": ("cac_design.cli.scenario", "show or validate simulation scenarios"),
     "reproduce": ("cac_design.cli.reproduce", "reproduce the paper end to end"),
     "batch": ("cac_design.cli.batch", "Monte-Carlo batches, worst-case delays, certified-vs-observed maps (Dask)"),
+    "export": ("cac_design.cli.export", "export the proposed controller as self-contained C (per side, with a guard)"),
 }
 
 

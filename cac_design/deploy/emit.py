@@ -23,7 +23,7 @@ CSRC = Path(__file__).parent / "csrc"
 KERNEL_INT = "long long int"
 
 #: integrators of the adaptation by their code in ``params.integrator``
-INTEGRATORS = {"euler": 0, "ab2": 1}
+INTEGRATORS = {"euler": 0, "implicit": 1}
 
 #: flags the sources are checked with (and built with by build.sh)
 STRICT_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror")
@@ -52,7 +52,7 @@ def param_fields(n: int, p: int) -> list[tuple[str, int, str]]:
         ("rate_time_constant", 1, "time constant of the delay-rate filter (s)"),
         ("dt_nominal", 1, "the control period (s), used when t does not advance properly"),
         ("dt_max", 1, "longest period taken as measured (s)"),
-        ("integrator", 1, "integration of the adaptation: 0 forward Euler, 1 Adams-Bashforth 2"),
+        ("integrator", 1, "0: forward Euler; 1: (theta_hat, z) by linearly implicit Euler"),
         ("effort", n, "torque limits (N m); INFINITY: none"),
     ]
 

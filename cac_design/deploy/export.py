@@ -30,7 +30,7 @@ STATUS_BITS = {"NO_PACKET": 1, "DELAY_HIGH": 2, "RATE_HIGH": 4, "FALLBACK": 8, "
 GUARD_DEFAULTS = {"release_fraction": 0.9, "dwell": 0.2, "rate_time_constant": 0.02}
 
 #: the integrator of the adaptation that the export uses by default (see docs: chosen by measured accuracy)
-DEFAULT_INTEGRATOR = "euler"
+DEFAULT_INTEGRATOR = "implicit"
 
 #: export rates accepted (Hz): from LeRobot's loops to haptic devices
 MIN_RATE, MAX_RATE = 1.0, 1.0e5
@@ -40,11 +40,14 @@ def _resolved(scenario) -> ResolvedRun:
     if isinstance(scenario, ResolvedRun):
         return scenario
     if not isinstance(scenario, Scenario):
-        from ..api import scenario as make
+        from ..spec.scenario import PRESETS, get_scenario, load_scenario
 
+        if isinstance(scenario, str) and scenario in PRESETS:
+            return resolve(get_scenario(scenario))
         path = Path(str(scenario))
-        base = path.resolve().parent if path.is_file() else None
-        return resolve(make(scenario), base_dir=base)
+        if not path.is_file():
+            raise InputError("scenario", str(scenario), f"is neither a preset ({', '.join(PRESETS)}) nor a file")
+        return resolve(load_scenario(path), base_dir=path.resolve().parent)
     return resolve(scenario)
 
 
@@ -127,7 +130,8 @@ def export_controller(scenario, *, side: str = "both", rate: float = 1000.0, out
         Output directory; ``out/master`` and/or ``out/slave`` are written (refused if they hold files, unless
         ``force``).
     integrator
-        ``"euler"`` (forward Euler) or ``"ab2"`` (Adams-Bashforth 2) for the adaptation (run-time parameter).
+        ``"implicit"`` (the stiff pair (θ̂, z) by a linearly implicit Euler step, the rest by forward Euler) or
+        ``"euler"`` (forward Euler throughout); a run-time parameter.
 
     Returns
     -------

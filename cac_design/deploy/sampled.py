@@ -11,7 +11,10 @@ packets stamped before 0 carry x(0)).
 
 from __future__ import annotations
 
+import ctypes as C
 import math
+import shutil
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -66,6 +69,51 @@ def _plant(mf):
     k4, _ = rhs(x + hs * k3, f2)
     rk4 = ca.Function("rk4", [x, tau, f0, f1, f2, par, hs], [x + hs / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
     return acc, rk4
+
+
+class _Compiled:
+    """A CasADi Function compiled to C and called through ctypes on preallocated buffers (a few µs a call)."""
+
+    def __init__(self, lib: C.CDLL, f: ca.Function):
+        self.fn = getattr(lib, f.name())
+        self.fn.restype = C.c_int
+        self.ins = [np.zeros(f.nnz_in(k)) for k in range(f.n_in())]
+        self.outs = [np.zeros(f.nnz_out(k)) for k in range(f.n_out())]
+        self._arg = (C.c_void_p * max(1, f.sz_arg()))(*[a.ctypes.data for a in self.ins])
+        self._res = (C.c_void_p * max(1, f.sz_res()))(*[a.ctypes.data for a in self.outs])
+        self._iw = np.zeros(f.sz_iw() + 1, np.int64)
+        self._w = np.zeros(f.sz_w() + 1)
+        self._args = (self._arg, self._res, C.c_void_p(self._iw.ctypes.data), C.c_void_p(self._w.ctypes.data), 0)
+
+    def __call__(self, *args):
+        for buf, a in zip(self.ins, args):
+            buf[:] = a
+        if self.fn(*self._args):
+            raise RuntimeError("plant kernel failed")
+        return self.outs
+
+
+_PLANTS: dict[str, tuple] = {}
+
+
+def _compiled_plant(mf):
+    """The plant Functions of ``mf`` compiled once per process and model structure."""
+    from ..codegen.compiler import compile_shared
+    from ..sim.controllers import model_fingerprint
+
+    key = model_fingerprint(mf)
+    if key not in _PLANTS:
+        acc, rk4 = _plant(mf)
+        where = Path(tempfile.mkdtemp(prefix="cac-design-plant-"))
+        cg = ca.CodeGenerator("plant.c", {"with_header": False, "casadi_int": "long long int"})
+        cg.add(acc)
+        cg.add(rk4)
+        cg.generate(str(where) + "/")
+        compile_shared([([where / "plant.c"], where / "plant.so", "-O1")])
+        lib = C.CDLL(str(where / "plant.so"))
+        shutil.rmtree(where, ignore_errors=True)  # the library stays mapped
+        _PLANTS[key] = (_Compiled(lib, acc), _Compiled(lib, rk4), lib)
+    return _PLANTS[key][:2]
 
 
 def _plant_params(r: ResolvedRun, i: int) -> np.ndarray:
@@ -125,7 +173,7 @@ def sampled_loop(scenario, controllers, *, horizon: float | None = None, substep
     n = r.models[0].dof
     nsub = max(1, int(math.ceil(dt / substep - 1e-9)))
     hs = dt / nsub
-    plants = [_plant(mf) for mf in r.models]
+    plants = [_compiled_plant(mf) for mf in r.models]
     pars = [_plant_params(r, i) for i in (0, 1)]
     sig = r.force.signal()
     tk = np.arange(K) * dt
@@ -153,7 +201,7 @@ def sampled_loop(scenario, controllers, *, horizon: float | None = None, substep
             acc, _ = plants[i]
             ddq, F = acc(x[i], tau_prev[i], fk[k] if i == 0 else 0.0, pars[i])
             pkt = _packet(hist[1 - i], int(ksend[i][k]), dt, n)
-            tau, st = ctl[i].step(tk[k], x[i][:n], x[i][n:], pkt, np.asarray(F).ravel(), np.asarray(ddq).ravel())
+            tau, st = ctl[i].step(tk[k], x[i][:n], x[i][n:], pkt, F, ddq)
             out["q"][i][k], out["dq"][i][k], out["tau"][i][k] = x[i][:n], x[i][n:], tau
             status[i][k] = st
             th[i][k] = ctl[i].estimates()["theta_hat"]
@@ -162,11 +210,11 @@ def sampled_loop(scenario, controllers, *, horizon: float | None = None, substep
             break
         for i in (0, 1):
             _, rk4 = plants[i]
-            xi = ca.DM(x[i])
+            xi = x[i]
             for j in range(nsub):
                 f = fs[k * nsub + j] if i == 0 else (0.0, 0.0, 0.0)
-                xi = rk4(xi, tau_prev[i], f[0], f[1], f[2], pars[i], hs)
-            x[i] = np.asarray(xi).ravel()
+                xi = rk4(xi, tau_prev[i], f[0], f[1], f[2], pars[i], hs)[0]
+            x[i] = xi.copy()
             if not np.all(np.isfinite(x[i])) or np.max(np.abs(x[i])) > 1e8:
                 K = k + 1
                 break
