@@ -136,10 +136,9 @@ class Controller:
     def diagnostics(self) -> dict:
         """μ, λ_min(P), the measured delay and its filtered rate, ξ, s, the status bits (and their names)."""
         self._fn["get_diagnostics"](self._addr["_state"], self._addr["_diag"])
-        out = dict(zip(_DIAG_FIELDS, (float(v) for v in self._diag)))
-        out["status"] = int(out["status"])
-        out["fallback"] = bool(out["fallback"])
-        out["flags"] = self.flags(out["status"])
+        out: dict = dict(zip(_DIAG_FIELDS, (float(v) for v in self._diag)))
+        status = int(out["status"])
+        out.update(status=status, fallback=bool(out["fallback"]), flags=self.flags(status))
         return out
 
     def flags(self, status: int) -> list[str]:

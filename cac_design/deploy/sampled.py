@@ -35,11 +35,11 @@ class SampledResult:
     """The sampled loop on its sample times ``t``: states, torques, status bits and estimates of both sides."""
 
     t: np.ndarray
-    q: tuple[np.ndarray, np.ndarray]        # (master, slave), each (K, n)
-    dq: tuple[np.ndarray, np.ndarray]
-    tau: tuple[np.ndarray, np.ndarray]
-    status: tuple[np.ndarray, np.ndarray]   # (K,) ints
-    theta_hat: tuple[np.ndarray, np.ndarray]
+    q: tuple[np.ndarray, ...]  # (master, slave), each (K, n)
+    dq: tuple[np.ndarray, ...]
+    tau: tuple[np.ndarray, ...]
+    status: tuple[np.ndarray, ...]  # (K,) ints
+    theta_hat: tuple[np.ndarray, ...]
     rate: float
 
 
@@ -175,7 +175,7 @@ def sampled_loop(scenario, controllers, *, horizon: float | None = None, substep
     hs = dt / nsub
     plants = [_compiled_plant(mf) for mf in r.models]
     pars = [_plant_params(r, i) for i in (0, 1)]
-    sig = r.force.signal()
+    sig = r.force.signal()  # type: ignore[attr-defined]
     tk = np.arange(K) * dt
     tsub = (np.arange(K * nsub)[:, None] * hs + np.array([0.0, hs / 2, hs])[None, :]).ravel()
     # forces on each sub-step, each piece chosen at the sub-step's midpoint (the simulator's left limit at jumps)
