@@ -242,3 +242,31 @@ def test_cli_export(tmp_path, capsys):
     assert load(tmp_path / "slave").meta["rate"] == 500.0
     assert main(["export", "--scenario", "A", "--side", "slave", "--out", str(tmp_path)]) == 2
     assert "--force" in capsys.readouterr().err
+
+
+class _Checked:
+    """A controller whose every step compares its λ_min(P) with LAPACK's on the P it reports."""
+
+    def __init__(self, ctl):
+        self.ctl, self.p, self.meta, self.worst = ctl, ctl.p, ctl.meta, 0.0
+
+    def reset(self):
+        self.ctl.reset()
+
+    def estimates(self):
+        return self.ctl.estimates()
+
+    def diagnostics(self):
+        return self.ctl.diagnostics()
+
+    def step(self, *args):
+        out = self.ctl.step(*args)
+        exact = np.linalg.eigvalsh(self.ctl.estimates()["P"])[0]
+        self.worst = max(self.worst, abs(self.ctl.diagnostics()["lambda_min_P"] - exact) / exact)
+        return out
+
+
+def test_tracked_lambda_min_matches_lapack_along_a_run(exported):
+    ctls = [_Checked(load(exported[4000][s])) for s in ("master", "slave")]
+    sampled_loop(SHORT_A, ctls)
+    assert max(c.worst for c in ctls) < 1e-9

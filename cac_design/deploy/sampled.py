@@ -40,6 +40,8 @@ class SampledResult:
     tau: tuple[np.ndarray, ...]
     status: tuple[np.ndarray, ...]  # (K,) ints
     theta_hat: tuple[np.ndarray, ...]
+    mu: tuple[np.ndarray, ...]              # (K,) the forgetting factor of eq. (update_lambda)
+    lambda_min: tuple[np.ndarray, ...]      # (K,) lambda_min(P) as the controller computed it
     rate: float
 
 
@@ -193,6 +195,7 @@ def sampled_loop(scenario, controllers, *, horizon: float | None = None, substep
     out = {k: [np.zeros((K, n)), np.zeros((K, n))] for k in ("q", "dq", "tau")}
     status = [np.zeros(K, int), np.zeros(K, int)]
     th = [np.zeros((K, c.p)) for c in ctl]
+    diag = {k: [np.zeros(K), np.zeros(K)] for k in ("mu", "lambda_min_P")}
     tau_prev = [np.zeros(n), np.zeros(n)]
     for k in range(K):
         for i in (0, 1):
@@ -205,6 +208,8 @@ def sampled_loop(scenario, controllers, *, horizon: float | None = None, substep
             out["q"][i][k], out["dq"][i][k], out["tau"][i][k] = x[i][:n], x[i][n:], tau
             status[i][k] = st
             th[i][k] = ctl[i].estimates()["theta_hat"]
+            dg = ctl[i].diagnostics()
+            diag["mu"][i][k], diag["lambda_min_P"][i][k] = dg["mu"], dg["lambda_min_P"]
             tau_prev[i] = tau
         if k == K - 1:
             break
@@ -224,7 +229,8 @@ def sampled_loop(scenario, controllers, *, horizon: float | None = None, substep
     cut = slice(0, K)
     return SampledResult(t=tk[cut], q=tuple(a[cut] for a in out["q"]), dq=tuple(a[cut] for a in out["dq"]),
                          tau=tuple(a[cut] for a in out["tau"]), status=tuple(s[cut] for s in status),
-                         theta_hat=tuple(a[cut] for a in th), rate=rate)
+                         theta_hat=tuple(a[cut] for a in th), mu=tuple(a[cut] for a in diag["mu"]),
+                         lambda_min=tuple(a[cut] for a in diag["lambda_min_P"]), rate=rate)
 
 
 def max_deviation(res: SampledResult, sim, *, t_max: float | None = None) -> float:

@@ -1,0 +1,147 @@
+"""Exported-controller benchmarks: one step in a C loop (-O2) and through the Python binding; the sampled loop's
+deviation from the continuous-time simulation over the export rate.
+
+Run (each prints a table; medians over ``--repeats`` runs; quiet machine recommended)::
+
+    python tests/bench_export.py step [--scenarios A so101 ur5] [--repeats 5]
+    python tests/bench_export.py rates [--scenarios A B] [--rates 250 500 1000 2000 4000] [--horizon 4]
+
+``step``: each side is exported at 1 kHz and timed in a C loop of 20,000 steps (varying state, a new packet every
+step, so the delay-rate filter and the held packet are exercised), compiled with ``gcc -O2``; then
+``Controller.step`` through ctypes (20,000 calls, ``time.perf_counter``).  Targets (issue 25): paper pair ≤ 2 µs,
+SO-101 ≤ 15 µs, UR5 ≤ 20 µs per step in C; ≤ 30 µs through the binding for the UR5.
+``rates``: max |q_sampled − q_continuous| over both robots, to the horizon and before the operator's force
+(t < 2 s), and whether the sampled loop stayed bounded.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent))
+
+BENCH_C = r"""
+#define _POSIX_C_SOURCE 199309L
+#include <stdio.h>
+#include <time.h>
+#include "@P@.h"
+int main(void) {
+    @P@_params par; @P@_state st; @P@_packet pkt; double q[@U@_N], dq[@U@_N], tau[@U@_N], f[@U@_N] = {0};
+    struct timespec a, b, ca, cb; long k, steps = 20000; int i; double sink = 0.0;
+    @P@_default_params(&par);
+    if (@P@_init(&st, &par)) return 1;
+    clock_gettime(CLOCK_MONOTONIC, &a);
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ca);
+    for (k = 0; k < steps; ++k) {
+        double t = 1e-3 * (double)k;
+        for (i = 0; i < @U@_N; ++i) {
+            q[i] = 0.3 * sin(t + i); dq[i] = 0.3 * cos(t + i);
+            pkt.q[i] = 0.3 * sin(t - 0.3 + i); pkt.dq[i] = 0.3 * cos(t - 0.3 + i);
+        }
+        pkt.t_send = t - 0.3;
+        @P@_step(&st, t, q, dq, &pkt, f, NULL, tau);
+        sink += tau[0];
+    }
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &cb);
+    clock_gettime(CLOCK_MONOTONIC, &b);
+    printf("%.6f %.6f %g\n", ((b.tv_sec - a.tv_sec) * 1e9 + (b.tv_nsec - a.tv_nsec)) / (double)steps / 1e3,
+           ((cb.tv_sec - ca.tv_sec) * 1e9 + (cb.tv_nsec - ca.tv_nsec)) / (double)steps / 1e3, sink);
+    return 0;
+}
+"""
+
+
+def _c_step_us(d: Path, prefix: str, repeats: int) -> tuple[float, float]:
+    """Median wall-clock and process-CPU time of one step (µs)."""
+    src = d / "bench_step.c"
+    src.write_text(BENCH_C.replace("@P@", prefix).replace("@U@", prefix.upper()).replace(
+        "#include <time.h>", "#include <time.h>\n#include <math.h>"))
+    exe = d / "bench_step"
+    subprocess.run(["gcc", "-std=c99", "-O2", "-o", str(exe), str(src), str(d / f"{prefix}.c"),
+                    str(d / f"{prefix}_kernels.c"), "-lm"], check=True)
+    runs = [subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout.split()
+            for _ in range(repeats)]
+    return statistics.median(float(r[0]) for r in runs), statistics.median(float(r[1]) for r in runs)
+
+
+def _py_step_us(d: Path, repeats: int) -> float:
+    from cac_design.deploy import load
+
+    ctl = load(d)
+    n = ctl.n
+    out = []
+    for _ in range(repeats):
+        ctl.reset()
+        qs = [0.3 * np.sin(1e-3 * k + np.arange(n)) for k in range(20000)]
+        t0 = time.perf_counter()
+        for k, q in enumerate(qs):
+            ctl.step(1e-3 * k, q, q, (1e-3 * k - 0.3, q, q))
+        out.append((time.perf_counter() - t0) / len(qs) * 1e6)
+    return statistics.median(out)
+
+
+def step(args) -> None:
+    from cac_design.deploy import export_controller
+
+    print("| scenario | side | n | p | C step, wall (µs, -O2) | C step, CPU (µs) | Python binding step (µs) |")
+    print("|---|---|---|---|---|---|---|")
+    for name in args.scenarios:
+        with tempfile.TemporaryDirectory() as tmp:
+            dirs = export_controller(name, side=args.side, out=Path(tmp), rate=1000.0)
+            for side, d in dirs.items():
+                from cac_design.deploy import load
+
+                ctl = load(d)
+                wall, cpu = _c_step_us(d, f"cac_{side}", args.repeats)
+                py_us = _py_step_us(d, args.repeats)
+                print(f"| {name} | {side} | {ctl.n} | {ctl.p} | {wall:.2f} | {cpu:.2f} | {py_us:.1f} |", flush=True)
+
+
+def rates(args) -> None:
+    import cac_design as cd
+    from cac_design.deploy import export_controller, sampled_loop
+    from cac_design.deploy.sampled import max_deviation
+
+    print("| scenario | rate (Hz) | max dev, t < 2 s (rad) | max dev, to the horizon (rad) | bounded |")
+    print("|---|---|---|---|---|")
+    for name in args.scenarios:
+        sc = cd.scenario(name, horizon=args.horizon)
+        sim = cd.simulate(sc)
+        for rate in args.rates:
+            with tempfile.TemporaryDirectory() as tmp:
+                export_controller(sc, out=Path(tmp), rate=float(rate), integrator=args.integrator)
+                res = sampled_loop(sc, tmp)
+                ok = res.t[-1] >= sc.horizon - 1e-9
+                pre = max_deviation(res, sim, t_max=min(2.0, res.t[-1]))
+                full = max_deviation(res, sim) if ok else float("nan")
+                print(f"| {name} | {rate:g} | {pre:.3g} | {full:.3g} | {'yes' if ok else f'no (t = {res.t[-1]:.3f} s)'} |",
+                      flush=True)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    s = sub.add_parser("step")
+    s.add_argument("--scenarios", nargs="+", default=["A", "so101"])
+    s.add_argument("--side", default="slave")
+    s.add_argument("--repeats", type=int, default=5)
+    r = sub.add_parser("rates")
+    r.add_argument("--scenarios", nargs="+", default=["A", "B"])
+    r.add_argument("--rates", nargs="+", type=float, default=[250, 500, 1000, 2000, 4000])
+    r.add_argument("--horizon", type=float, default=4.0)
+    r.add_argument("--integrator", default="implicit")
+    args = ap.parse_args()
+    {"step": step, "rates": rates}[args.cmd](args)
+
+
+if __name__ == "__main__":
+    main()
