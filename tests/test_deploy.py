@@ -270,3 +270,18 @@ def test_tracked_lambda_min_matches_lapack_along_a_run(exported):
     ctls = [_Checked(load(exported[4000][s])) for s in ("master", "slave")]
     sampled_loop(SHORT_A, ctls)
     assert max(c.worst for c in ctls) < 1e-9
+
+
+def test_sampling_rate_floor_separates_stable_from_unstable_rates(tmp_path):
+    """The paper's gains (K = 100, λ_min(M) ≈ 0.028) need ≈ 1.77 kHz on the master: the sampled loop diverges at
+    1 kHz and follows the simulation at 2 kHz (the floor is a necessary condition, checked here on both sides)."""
+    from cac_design.deploy.export import sampling_rate_floor
+    from cac_design.sim.resolve import resolve
+
+    r = resolve(SHORT_A)
+    floors = [sampling_rate_floor(mf, 100.0, (0.0, 0.0)) for mf in r.models]
+    assert 1000 < max(floors) < 2000
+    sc = cd.scenario("A", horizon=0.3)
+    for rate, stable in ((1000.0, False), (2000.0, True)):
+        res = sampled_loop(sc, export_controller(sc, rate=rate, out=tmp_path / str(rate)))
+        assert (np.max(np.abs(res.q[0])) < 0.5) == stable

@@ -41,6 +41,14 @@ def run(args) -> int:
         scenario = args.config or args.scenario
     dirs = export_controller(scenario, side=args.side, rate=args.rate, out=args.out, force=args.force,
                              integrator=args.integrator)
+    import json
+    import sys
+
     for side, d in dirs.items():
+        meta = json.loads((d / f"cac_{side}.json").read_text())
         print(f"{side}: {d} (lib{'cac_' + side}.so, cac_{side}.h; build: {d / 'build.sh'})")
+        if args.rate < meta["sampling_rate_floor_hz"]:
+            print(f"cac-design export: note: {side}: {args.rate:g} Hz is below {meta['sampling_rate_floor_hz']:.4g} Hz, "
+                  "where the held damping torque alone destabilises the sampled loop (K / lambda_min(M) at q(0)); "
+                  "raise --rate or lower K", file=sys.stderr)
     return 0

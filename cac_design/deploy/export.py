@@ -8,9 +8,12 @@ where every default came from).
 from __future__ import annotations
 
 import json
+import logging
 import math
 import os
 from pathlib import Path
+
+import numpy as np
 
 from ..errors import InputError
 from ..io import OutputSet
@@ -18,6 +21,8 @@ from ..sim.resolve import ResolvedRun, resolve
 from ..spec.scenario import Scenario
 from .emit import INTEGRATORS, STRICT_FLAGS, emit_side, param_fields
 from .law import law_functions
+
+log = logging.getLogger("cac_design")
 
 SIDES = ("master", "slave")
 
@@ -83,6 +88,18 @@ def side_values(r: ResolvedRun, side: str, rate: float, integrator: str = DEFAUL
             "effort": _efforts(mf), "rate": rate}
 
 
+def sampling_rate_floor(mf, K, q0) -> float:
+    """The rate (Hz) below which the held damping torque −K q̇ alone destabilises the sampled loop at q(0).
+
+    With τ = −K q̇ held over a period Δt, q̇ is multiplied by I − Δt M(q)⁻¹K per period: stable only if
+    Δt λ_max(M⁻¹K) < 2, i.e. a rate above λ_max(M(q₀)⁻¹K)/2.  A necessary condition (the rest of the law and
+    other configurations can only ask for more), not a certificate.
+    """
+    M = np.asarray(mf.M(np.asarray(q0, float)), float)
+    Kd = np.diag(np.broadcast_to(np.asarray(K, float), (mf.dof,)))
+    return float(np.max(np.linalg.eigvals(np.linalg.solve(M, Kd)).real) / 2.0)
+
+
 def _build_shared(sources, so: Path) -> None:
     from ..codegen.compiler import compile_shared
 
@@ -100,13 +117,19 @@ def _export_side(r: ResolvedRun, side: str, rate: float, where: Path, integrator
     src = emit_side(law, prefix=prefix, values=values, where=where)
     so = where / f"lib{prefix}.so"
     _build_shared(src.sources, so)
+    ini = r.scenario.initial
+    floor = sampling_rate_floor(mf, values["K"], ini.qm if i == 0 else ini.qs)
+    if rate < floor:
+        log.warning("%s: %g Hz is below %.4g Hz, where the held damping torque -K dq alone destabilises the sampled "
+                    "loop at q(0) (K / lambda_min(M)); raise the rate or lower K", side, rate, floor)
     meta = {"prefix": prefix, "side": side, "n": mf.dof, "p": mf.n_params, "rate": rate,
             "variant": cac.variant, "prediction": cac.prediction, "norm": cac.norm,
             "robot": mf.name, "theta_names": list(mf.theta_names), "joint_names": list(mf.joint_names),
             "params": [[name, m] for name, m, _ in param_fields(mf.dof, mf.n_params)],
             "defaults": dict(values), "status_bits": STATUS_BITS,
             "integrators": INTEGRATORS, "library": so.name, "strict_flags": list(STRICT_FLAGS),
-            "scenario": r.scenario.name,
+            "scenario": r.scenario.name, "sampling_rate_floor_hz": floor,
+            "sampling_rate_floor": "lambda_max(M(q0)^-1 K) / 2: below it the held damping torque alone is unstable",
             "bounds_source": f"the {'slave' if i == 0 else 'master'} channel's delay profile "
                              f"(h_global, d_global over all t)"}
     (where / f"{prefix}.json").write_text(json.dumps(meta, indent=2) + "\n")
