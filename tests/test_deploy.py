@@ -285,3 +285,15 @@ def test_sampling_rate_floor_separates_stable_from_unstable_rates(tmp_path):
     for rate, stable in ((1000.0, False), (2000.0, True)):
         res = sampled_loop(sc, export_controller(sc, rate=rate, out=tmp_path / str(rate)))
         assert (np.max(np.abs(res.q[0])) < 0.5) == stable
+
+
+def test_cmake_builds_the_library_and_the_example(exported, tmp_path):
+    if shutil.which("cmake") is None:
+        pytest.skip("cmake not on PATH")
+    src = tmp_path / "src"
+    shutil.copytree(exported[2000]["slave"], src)
+    build = tmp_path / "build"
+    subprocess.run(["cmake", "-S", str(src), "-B", str(build)], check=True, capture_output=True)
+    subprocess.run(["cmake", "--build", str(build)], check=True, capture_output=True)
+    out = subprocess.run([str(build / "example_loop")], capture_output=True, text=True, check=True).stdout
+    assert "max |q - q_r|" in out
