@@ -65,7 +65,9 @@ class Controller:
         self._pkt = np.zeros(1 + 2 * self.n)
         self._tau = np.zeros(self.n)
         self._diag = np.zeros(len(_DIAG_FIELDS))
-        self._addr = {k: getattr(self, k).ctypes.data for k in ("_state", "_pkt", "_tau", "_diag")}
+        self._q, self._dq, self._fe, self._dd = (np.zeros(self.n) for _ in range(4))
+        self._addr = {k: getattr(self, k).ctypes.data for k in ("_state", "_pkt", "_tau", "_diag", "_q", "_dq", "_fe",
+                                                                 "_dd")}
         for k, v in self.meta["status_bits"].items():
             setattr(self, k, int(v))
 
@@ -77,20 +79,23 @@ class Controller:
         joint torque (default zero); ``ddq``: a measured acceleration for the ``ideal`` prediction error (default:
         a backward difference of ``dq``).
         """
-        q = np.ascontiguousarray(q, np.float64)
-        dq = np.ascontiguousarray(dq, np.float64)
-        pk = None
+        a = self._addr
+        self._q[:] = q
+        self._dq[:] = dq
+        pk = fe = dd = None
         if packet is not None:
             n = self.n
             self._pkt[0] = packet[0]
             self._pkt[1:1 + n] = packet[1]
             self._pkt[1 + n:] = packet[2]
-            pk = self._addr["_pkt"]
-        fe = None if f_ext is None else np.ascontiguousarray(f_ext, np.float64)
-        dd = None if ddq is None else np.ascontiguousarray(ddq, np.float64)
-        st = self._fn["step"](self._addr["_state"], float(t), q.ctypes.data, dq.ctypes.data, pk,
-                              None if fe is None else fe.ctypes.data, None if dd is None else dd.ctypes.data,
-                              self._addr["_tau"])
+            pk = a["_pkt"]
+        if f_ext is not None:
+            self._fe[:] = f_ext
+            fe = a["_fe"]
+        if ddq is not None:
+            self._dd[:] = ddq
+            dd = a["_dd"]
+        st = self._fn["step"](a["_state"], float(t), a["_q"], a["_dq"], pk, fe, dd, a["_tau"])
         return self._tau.copy(), int(st)
 
     def reset(self) -> None:
