@@ -4,6 +4,7 @@ against the continuous-time simulation."""
 
 from __future__ import annotations
 
+import dataclasses
 import re
 import shutil
 import subprocess
@@ -297,3 +298,16 @@ def test_cmake_builds_the_library_and_the_example(exported, tmp_path):
     subprocess.run(["cmake", "--build", str(build)], check=True, capture_output=True)
     out = subprocess.run([str(build / "example_loop")], capture_output=True, text=True, check=True).stdout
     assert "max |q - q_r|" in out
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("variant,prediction", [("exact", "filtered"), ("printed", "filtered"), ("exact", "ideal")])
+def test_other_laws_follow_the_simulation_at_first_order(tmp_path, variant, prediction):
+    """The exact z variant and the Remark's filtered prediction error (no acceleration) in the sampled loop, through
+    the operator's force (Scenario A to 3 s; the largest deviation follows the force's onset, where 2 kHz is not yet
+    in the asymptotic range for the exact variant: 2.2e-4, 1.45e-4, 8.4e-5, 4.5e-5 from 2 to 16 kHz)."""
+    sc = cd.scenario("A", horizon=3.0, cac=dataclasses.replace(SHORT_A.cac, variant=variant, prediction=prediction))
+    sim = cd.simulate(sc)
+    dev = {rate: max_deviation(sampled_loop(sc, export_controller(sc, rate=rate, out=tmp_path / str(rate))), sim)
+           for rate in (4000.0, 8000.0)}
+    assert dev[4000.0] < 2e-4 and 1.6 < dev[4000.0] / dev[8000.0] < 2.4, dev
