@@ -70,6 +70,8 @@ def __getattr__(name: str) -> Any:
         value = getattr(importlib.import_module(mod), attr)
         globals()[name] = value
         return value
+    if name == "deploy":  # the exported controllers: cd.deploy.export_controller, cd.deploy.load, cd.deploy.sampled_loop
+        return importlib.import_module("cac_design.deploy")
     raise AttributeError(f"module 'cac_design' has no attribute {name!r}")
 
 
