@@ -271,8 +271,10 @@ def test_tracked_lambda_min_matches_lapack_along_a_run(exported):
     """The controller certifies λ_min(P) to a relative 1e-6 (a Rayleigh quotient above it, a Cholesky factorisation
     of P − (1 − 1e-6) ρ I below it): LAPACK agrees along a run."""
     ctls = [_Checked(load(exported[4000][s])) for s in ("master", "slave")]
-    sampled_loop(SHORT_A, ctls)
+    res = sampled_loop(SHORT_A, ctls)
     assert max(c.worst for c in ctls) < 1e-6
+    # the QL method ran on the refreshes (every 1000 steps) and rarely otherwise
+    assert all(res.t.size / 1000 <= c.diagnostics()["full_eig_count"] < res.t.size / 20 for c in ctls)
 
 
 def test_sampling_rate_floor_separates_stable_from_unstable_rates(tmp_path):

@@ -11,7 +11,7 @@ import numpy as np
 
 from ..errors import InputError
 
-_DIAG_FIELDS = ("mu", "lambda_min_P", "delay", "delay_rate", "xi", "s", "status", "fallback")
+_DIAG_FIELDS = ("mu", "lambda_min_P", "delay", "delay_rate", "xi", "s", "status", "fallback", "full_eig_count")
 
 
 class Controller:
