@@ -145,6 +145,49 @@ def _packet(hist: list, k_send: int, dt: float, n: int):
     return (k_send * dt, x[:n], x[n:])
 
 
+@dataclass(frozen=True, kw_only=True, eq=False)
+class _Schedule:
+    """The sample times, the sub-steps, the forces on them and the packets each side receives."""
+
+    tk: np.ndarray
+    nsub: int
+    hs: float
+    fs: np.ndarray      # (K nsub, 3): the operator force at each sub-step's RK4 nodes
+    fk: np.ndarray      # (K,): the force at the samples
+    ksend: tuple        # per side: index of the newest packet received at each sample (negative: rest history)
+
+
+def _schedule(r: ResolvedRun, rate: float, K: int, substep: float) -> _Schedule:
+    dt = 1.0 / rate
+    nsub = max(1, int(math.ceil(dt / substep - 1e-9)))
+    hs = dt / nsub
+    sig = r.force.signal()  # type: ignore[attr-defined]
+    tk = np.arange(K) * dt
+    tsub = (np.arange(K * nsub)[:, None] * hs + np.array([0.0, hs / 2, hs])[None, :]).ravel()
+    # forces on each sub-step, each piece chosen at the sub-step's midpoint (the simulator's left limit at jumps)
+    fs = sig.value(tsub, ref=np.repeat(np.arange(K * nsub) * hs + hs / 2, 3)).reshape(K * nsub, 3)
+    delays = (r.delays[1], r.delays[0])  # the master receives with T_s, the slave with T_m
+    ksend = tuple(np.floor((tk - d.value(tk)) * rate + 1e-9).astype(int) for d in delays)
+    return _Schedule(tk=tk, nsub=nsub, hs=hs, fs=fs, fk=sig.value(tk), ksend=ksend)
+
+
+def _check(cm, cs, substep) -> float:
+    rate = float(cm.meta["rate"])
+    if float(cs.meta["rate"]) != rate:
+        raise InputError("controllers", [rate, cs.meta["rate"]], "the two sides were exported at different rates")
+    if not (isinstance(substep, (int, float)) and 0 < substep <= 1.0):
+        raise InputError("substep", substep, "must be a number of seconds in (0, 1]")
+    return rate
+
+
+def _hold(rk4, x, tau, sch: _Schedule, k: int, par, master: bool) -> np.ndarray:
+    """The plant over one period with the torque held (RK4 sub-steps)."""
+    for j in range(sch.nsub):
+        f = sch.fs[k * sch.nsub + j] if master else (0.0, 0.0, 0.0)
+        x = rk4(x, tau, f[0], f[1], f[2], par, sch.hs)[0]
+    return x.copy()
+
+
 def sampled_loop(scenario, controllers, *, horizon: float | None = None, substep: float = PLANT_SUBSTEP,
                  reset: bool = True) -> SampledResult:
     """Run the exported ``controllers`` (``(master, slave)`` :class:`~.binding.Controller`, or the directory of
@@ -161,76 +204,51 @@ def sampled_loop(scenario, controllers, *, horizon: float | None = None, substep
         Longest RK4 sub-step of the plant (s).
     reset
         Reset both controllers first.
+
+    Returns
+    -------
+    SampledResult
+        Up to the horizon, or up to the sample where a state left ±1e8 or became non-finite (a diverged loop).
     """
     r = _resolved(scenario)
-    cm, cs = _controllers(controllers)
-    rate = float(cm.meta["rate"])
-    if float(cs.meta["rate"]) != rate:
-        raise InputError("controllers", [rate, cs.meta["rate"]], "the two sides were exported at different rates")
-    if not (isinstance(substep, (int, float)) and 0 < substep <= 1.0):
-        raise InputError("substep", substep, "must be a number of seconds in (0, 1]")
-    T_end = r.scenario.horizon if horizon is None else float(horizon)
-    dt = 1.0 / rate
-    K = int(math.floor(T_end * rate + 1e-9)) + 1
-    n = r.models[0].dof
-    nsub = max(1, int(math.ceil(dt / substep - 1e-9)))
-    hs = dt / nsub
+    ctl = _controllers(controllers)
+    rate = _check(ctl[0], ctl[1], substep)
+    K = int(math.floor((r.scenario.horizon if horizon is None else float(horizon)) * rate + 1e-9)) + 1
+    n, dt = r.models[0].dof, 1.0 / rate
+    sch = _schedule(r, rate, K, substep)
     plants = [_compiled_plant(mf) for mf in r.models]
     pars = [_plant_params(r, i) for i in (0, 1)]
-    sig = r.force.signal()  # type: ignore[attr-defined]
-    tk = np.arange(K) * dt
-    tsub = (np.arange(K * nsub)[:, None] * hs + np.array([0.0, hs / 2, hs])[None, :]).ravel()
-    # forces on each sub-step, each piece chosen at the sub-step's midpoint (the simulator's left limit at jumps)
-    fs = sig.value(tsub, ref=np.repeat(np.arange(K * nsub) * hs + hs / 2, 3)).reshape(K * nsub, 3)
-    fk = sig.value(tk)
-    delays = (r.delays[1], r.delays[0])  # the master receives with T_s, the slave with T_m
-    ksend = [np.floor((tk - d.value(tk)) * rate + 1e-9).astype(int) for d in delays]
     ini = r.scenario.initial
     x = [np.r_[ini.qm, ini.dqm].astype(float), np.r_[ini.qs, ini.dqs].astype(float)]
-    ctl = (cm, cs)
     if reset:
         for c in ctl:
             c.reset()
     hist: list[list[np.ndarray]] = [[], []]
-    out = {k: [np.zeros((K, n)), np.zeros((K, n))] for k in ("q", "dq", "tau")}
-    status = [np.zeros(K, int), np.zeros(K, int)]
-    th = [np.zeros((K, c.p)) for c in ctl]
-    diag = {k: [np.zeros(K), np.zeros(K)] for k in ("mu", "lambda_min_P")}
+    rec = {k: [np.zeros((K, m)) for m in (n, n)] for k in ("q", "dq", "tau")}
+    rec.update(status=[np.zeros(K, int), np.zeros(K, int)],
+               th=[np.zeros((K, c.p)) for c in ctl], mu=[np.zeros(K), np.zeros(K)], lam=[np.zeros(K), np.zeros(K)])
     tau_prev = [np.zeros(n), np.zeros(n)]
     for k in range(K):
         for i in (0, 1):
             hist[i].append(x[i].copy())
         for i in (0, 1):
-            acc, _ = plants[i]
-            ddq, F = acc(x[i], tau_prev[i], fk[k] if i == 0 else 0.0, pars[i])
-            pkt = _packet(hist[1 - i], int(ksend[i][k]), dt, n)
-            tau, st = ctl[i].step(tk[k], x[i][:n], x[i][n:], pkt, F, ddq)
-            out["q"][i][k], out["dq"][i][k], out["tau"][i][k] = x[i][:n], x[i][n:], tau
-            status[i][k] = st
-            th[i][k] = ctl[i].estimates()["theta_hat"]
+            ddq, F = plants[i][0](x[i], tau_prev[i], sch.fk[k] if i == 0 else 0.0, pars[i])
+            pkt = _packet(hist[1 - i], int(sch.ksend[i][k]), dt, n)
+            tau, st = ctl[i].step(sch.tk[k], x[i][:n], x[i][n:], pkt, F, ddq)
             dg = ctl[i].diagnostics()
-            diag["mu"][i][k], diag["lambda_min_P"][i][k] = dg["mu"], dg["lambda_min_P"]
+            for key, v in (("q", x[i][:n]), ("dq", x[i][n:]), ("tau", tau), ("status", st), ("mu", dg["mu"]),
+                           ("th", ctl[i].estimates()["theta_hat"]), ("lam", dg["lambda_min_P"])):
+                rec[key][i][k] = v
             tau_prev[i] = tau
         if k == K - 1:
             break
-        for i in (0, 1):
-            _, rk4 = plants[i]
-            xi = x[i]
-            for j in range(nsub):
-                f = fs[k * nsub + j] if i == 0 else (0.0, 0.0, 0.0)
-                xi = rk4(xi, tau_prev[i], f[0], f[1], f[2], pars[i], hs)[0]
-            x[i] = xi.copy()
-            if not np.all(np.isfinite(x[i])) or np.max(np.abs(x[i])) > 1e8:
-                K = k + 1
-                break
-        else:
-            continue
-        break
-    cut = slice(0, K)
-    return SampledResult(t=tk[cut], q=tuple(a[cut] for a in out["q"]), dq=tuple(a[cut] for a in out["dq"]),
-                         tau=tuple(a[cut] for a in out["tau"]), status=tuple(s[cut] for s in status),
-                         theta_hat=tuple(a[cut] for a in th), mu=tuple(a[cut] for a in diag["mu"]),
-                         lambda_min=tuple(a[cut] for a in diag["lambda_min_P"]), rate=rate)
+        x = [_hold(plants[i][1], x[i], tau_prev[i], sch, k, pars[i], i == 0) for i in (0, 1)]
+        if not all(np.all(np.isfinite(xi)) and np.max(np.abs(xi)) <= 1e8 for xi in x):
+            K = k + 1
+            break
+    return SampledResult(t=sch.tk[:K], **{name: tuple(a[:K] for a in rec[key]) for name, key in
+                                          (("q", "q"), ("dq", "dq"), ("tau", "tau"), ("status", "status"),
+                                           ("theta_hat", "th"), ("mu", "mu"), ("lambda_min", "lam"))}, rate=rate)
 
 
 def max_deviation(res: SampledResult, sim, *, t_max: float | None = None) -> float:
