@@ -3,7 +3,7 @@ deviation from the continuous-time simulation over the export rate.
 
 Run (each prints a table; medians over ``--repeats`` runs; quiet machine recommended)::
 
-    python tests/bench_export.py step [--scenarios A so101 ur5] [--repeats 5] [--skip-bounds ur5]
+    python tests/bench_export.py step [--scenarios A so101 ur5] [--repeats 5]
     python tests/bench_export.py rates [--scenarios A B] [--rates 250 500 1000 2000 4000] [--horizon 4]
 
 ``step``: each side is exported at 1 kHz and timed in a C loop of 20,000 steps (varying state, a new packet every
@@ -89,32 +89,6 @@ def _py_step_us(d: Path, repeats: int) -> float:
     return statistics.median(out)
 
 
-def _models_without_bounds(robot: str):
-    """ModelFunctions derived without the certified bounds (the export needs none; the UR5's take minutes)."""
-    from cac_design.codegen.functions import ModelFunctions
-    from cac_design.codegen.generate import casadi_functions
-    from cac_design.spec.robot import load_robot
-    from cac_design.symbolic.model import derive
-
-    spec = load_robot(robot)
-    m = derive(spec)
-    f = casadi_functions(m)
-    return ModelFunctions(name=spec.name, dof=spec.dof, task_dim=int(f["fk"].size1_out(0)),
-                          theta=np.array([float(v) for v in m.theta_values]), theta_names=tuple(m.theta_names),
-                          rho_min=float("nan"), rho_max=float("nan"), c_bound=float("nan"),
-                          meta={"spec": spec.canonical()}, **f)
-
-
-def _source(name: str, skip_bounds: bool):
-    if not skip_bounds:
-        return name
-    import cac_design as cd
-    from cac_design.sim.resolve import resolve
-
-    sc = cd.scenario(name)
-    return resolve(sc, models=tuple(_models_without_bounds(r) for r in (sc.master, sc.slave)))
-
-
 def step(args) -> None:
     from cac_design.deploy import export_controller
 
@@ -122,7 +96,7 @@ def step(args) -> None:
     print("|---|---|---|---|---|---|---|")
     for name in args.scenarios:
         with tempfile.TemporaryDirectory() as tmp:
-            dirs = export_controller(_source(name, name in args.skip_bounds), side=args.side, out=Path(tmp),
+            dirs = export_controller(name, side=args.side, out=Path(tmp),
                                      rate=1000.0)
             for side, d in dirs.items():
                 from cac_design.deploy import load
@@ -161,8 +135,6 @@ def main() -> None:
     s.add_argument("--scenarios", nargs="+", default=["A", "so101", "ur5"])
     s.add_argument("--side", default="slave")
     s.add_argument("--repeats", type=int, default=5)
-    s.add_argument("--skip-bounds", nargs="*", default=["ur5"], metavar="SCENARIO",
-                   help="scenarios whose robots are derived without certified bounds (default: ur5)")
     r = sub.add_parser("rates")
     r.add_argument("--scenarios", nargs="+", default=["A", "B"])
     r.add_argument("--rates", nargs="+", type=float, default=[250, 500, 1000, 2000, 4000])
