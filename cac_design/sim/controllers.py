@@ -32,6 +32,12 @@ loop: τ depends on θ̂, q, q̇ and the delayed signals only); ``"filtered"`` (
 e_w = W[τ + F] − Y_w θ̂ with W(s) = a/(s + a) and Y_w = a Y_Mdq − V, V = W[a Y_Mdq + Y_CtG]
 (= a W[Y_Mdq] + W[Y_CtG]), filter states y_w (n) and V (n·p, column-major) in the core.
 
+Actuator saturation (optional, scenario ``[actuators]``): with ``saturate=True`` the plant receives
+τ_a = min(max(τ, −τ_max), τ_max) per joint (τ_max a parameter: the effort limits), and so does the
+prediction error (y = τ_a + F: the estimator is told the torque that acts).  The outputs then carry the
+applied τ_a first and the commanded τ appended at the end.  The Theorem does not cover a saturated loop.
+Without saturation the block is exactly the unsaturated one (same structure key, same kernels).
+
 Baseline (a reconstruction of Sarras, Nuño, Basañez 2014, see DESIGN.md)::
 
     ε = q̇ + λe,  ė = q̇ − (1 − Ṫ_j) q̇_j(t−T_j),  Yθ = λ M ė + λ C e − G
@@ -162,6 +168,14 @@ def _plant_and_force(mf: ModelFunctions, pb: ParamBuilder, q, dq, uu):
     return theta, F, gap, M, h
 
 
+def _saturated(pb: ParamBuilder, tau, n: int, on: bool):
+    """(applied torque, extra outputs): τ clipped at the parameter ``tau_max`` when ``on``, else τ itself."""
+    if not on:
+        return tau, []
+    tmax = pb.add("tau_max", n)
+    return ca.fmin(ca.fmax(tau, -tmax), tmax), [tau]
+
+
 class Controller(ABC):
     """One controller law: builds a side of the loop and fills its parameters from a scenario."""
 
@@ -198,12 +212,14 @@ class ProposedController(Controller):
     kind = "cac"
     label = "proposed composite adaptive controller (eqs. taum-update_lambda)"
 
-    def __init__(self, *, variant: str = "printed", prediction: str = "ideal", norm: str = "spectral"):
+    def __init__(self, *, variant: str = "printed", prediction: str = "ideal", norm: str = "spectral",
+                 saturate: bool = False):
         self.variant, self.prediction, self.norm = variant, prediction, norm
         self.aux_kind = norm
+        self.saturate = saturate
 
     def structure(self, mf):
-        return ("cac", self.variant, self.prediction, model_fingerprint(mf))
+        return ("cac", self.variant, self.prediction, model_fingerprint(mf)) + (("saturated",) if self.saturate else ())
 
     def build_side(self, mf: ModelFunctions, tag: str) -> BlockStructure:
         n, p = mf.dof, mf.n_params
@@ -226,7 +242,8 @@ class ProposedController(Controller):
         e, ev = q - uu["qr"], dq - uu["dqr"]
         eta = dq + lam * e
         Y = mf.Y(q, dq, lam * ev, lam * e)
-        tau = -ca.mtimes(Y, th) - K * eta
+        tau_cmd = -ca.mtimes(Y, th) - K * eta
+        tau, sat_out = _saturated(pb, tau_cmd, n, self.saturate)
         ddq = ca.solve(M, tau + F - hh)
         if not filt:
             Yo = mf.Yo(q, dq, ddq)
@@ -255,8 +272,9 @@ class ProposedController(Controller):
         lay = pb.layout()
         aux = AuxLayout(p=p, pd_offset=slices["Pd"].start, s_index=slices["s"].start, par_mu0=lay.index("mu0"),
                         par_kappa0=lay.index("kappa0"), par_P0=lay.index("P0"))
-        outs = ca.vertcat(tau, F, gap, xi)
-        onames = tuple([f"tau{i + 1}" for i in range(n)] + [f"F{i + 1}" for i in range(n)] + ["gap", "xi"])
+        outs = ca.vertcat(tau, F, gap, xi, *sat_out)
+        onames = tuple([f"tau{i + 1}" for i in range(n)] + [f"F{i + 1}" for i in range(n)] + ["gap", "xi"]
+                       + [f"tau_cmd{i + 1}" for i in range(n) if sat_out])
         return BlockStructure(key=self.structure(mf), x=x, u=u, p=pb.vector(), aux=mu, xdot=xdot, ny=ny,
                               gram=Yo, gram_pairs=tuple(tri_indices(p)) + ((-1, -1),), aux_layout=aux, event=gap,
                               outputs=outs, output_names=onames, state_names=tuple(names), slices=slices,
@@ -282,8 +300,11 @@ class BaselineController(Controller):
     kind = "baseline"
     label = "baseline: RECONSTRUCTION of Sarras-Nuno-Basanez 2014 (see DESIGN.md), not the original code"
 
+    def __init__(self, *, saturate: bool = False):
+        self.saturate = saturate
+
     def structure(self, mf):
-        return ("baseline", model_fingerprint(mf))
+        return ("baseline", model_fingerprint(mf)) + (("saturated",) if self.saturate else ())
 
     def build_side(self, mf: ModelFunctions, tag: str) -> BlockStructure:
         n, p = mf.dof, mf.n_params
@@ -297,13 +318,14 @@ class BaselineController(Controller):
         edot = dq - (1 - uu["Tdot"]) * uu["dqr"]  # eqs. (dem)/(des)
         eps = dq + lam * e
         Y = mf.Y(q, dq, lam * edot, lam * e)
-        tau = -ca.mtimes(Y, th) - K * eps
+        tau, sat_out = _saturated(pb, -ca.mtimes(Y, th) - K * eps, n, self.saturate)
         ddq = ca.solve(M, tau + F - hh)
         thdot = Gam * ca.mtimes(Y.T, eps)
         x = ca.vertcat(q, dq, th)
         slices, names = _layout(parts, tag)
-        outs = ca.vertcat(tau, F, gap)
-        onames = tuple([f"tau{i + 1}" for i in range(n)] + [f"F{i + 1}" for i in range(n)] + ["gap"])
+        outs = ca.vertcat(tau, F, gap, *sat_out)
+        onames = tuple([f"tau{i + 1}" for i in range(n)] + [f"F{i + 1}" for i in range(n)] + ["gap"]
+                       + [f"tau_cmd{i + 1}" for i in range(n) if sat_out])
         return BlockStructure(key=self.structure(mf), x=x, u=u, p=pb.vector(), aux=ca.SX(0, 1),
                               xdot=ca.vertcat(dq, ddq, thdot), ny=x.numel(), event=gap, outputs=outs,
                               output_names=onames, state_names=tuple(names), slices=slices, params=pb.layout(),
@@ -320,11 +342,12 @@ class BaselineController(Controller):
         return x0
 
 
-def make_controller(kind: str, cac_spec=None) -> Controller:
+def make_controller(kind: str, cac_spec=None, *, saturate: bool = False) -> Controller:
     """The controller of a scenario: ``"cac"`` (with the variant, prediction and norm of ``cac_spec``) or
-    ``"baseline"``."""
+    ``"baseline"``; ``saturate`` clips the applied torque at the parameter ``tau_max``."""
     if kind == "cac":
-        return ProposedController(variant=cac_spec.variant, prediction=cac_spec.prediction, norm=cac_spec.norm)
+        return ProposedController(variant=cac_spec.variant, prediction=cac_spec.prediction, norm=cac_spec.norm,
+                                  saturate=saturate)
     if kind == "baseline":
-        return BaselineController()
+        return BaselineController(saturate=saturate)
     raise ValueError(kind)

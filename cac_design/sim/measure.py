@@ -268,6 +268,40 @@ def _lmi_check(built, bounds) -> dict:
         return {"status": "not-checked", "error": f"{type(exc).__name__}: {exc}"}
 
 
+def commanded_torques(built, outputs: np.ndarray) -> np.ndarray:
+    """The commanded torque τ of a block's outputs (the applied one unless saturated: then appended last)."""
+    n = built.resolved.models[0].dof
+    return outputs[:, -n:] if built.resolved.scenario.actuators.saturate else outputs[:, 0:n]
+
+
+def actuator_report(built, t: np.ndarray, tau_cmd: tuple[np.ndarray, np.ndarray]) -> dict:
+    """Peak |τ| per joint and the time each joint's command lies beyond its effort limit, on the grid ``t``.
+
+    ``tau_cmd``: the commanded torques (master, slave) on ``t`` (rows).  The time beyond the limit is the
+    trapezoid integral of the indicator |τ_ij(t)| > effort_ij on the grid (0 without limits: None).
+    """
+    r = built.resolved
+    sat = r.scenario.actuators.saturate
+    out: dict = {"saturate": sat, "grid_s": float(t[1] - t[0]) if t.size > 1 else 0.0,
+                 "definition": "peak |tau| of the commanded torque on the output grid; saturated_time: time with "
+                               "|tau_ij| > effort_ij (trapezoid rule on the same grid)",
+                 "limits": {}, "peak_torque": {}, "saturated_time": {}, "within_limits": True}
+    if sat:
+        out["note"] = ("the applied torque is the command clipped at the effort limits: the Theorem (and its LMI "
+                       "certificate) does not cover a saturated loop")
+    for side, tau, lim in zip(("master", "slave"), tau_cmd, r.effort):
+        peak = np.max(np.abs(tau), axis=0) if tau.size else np.zeros(tau.shape[1])
+        out["peak_torque"][side] = [float(v) for v in peak]
+        out["limits"][side] = None if lim is None else [float(v) for v in lim]
+        if lim is None:
+            out["saturated_time"][side] = None
+            continue
+        over = (np.abs(tau) > lim[None, :]).astype(float)
+        out["saturated_time"][side] = [float(v) for v in metrics.trapezoid(t, over)] if t.size > 1 else [0.0] * len(lim)
+        out["within_limits"] = bool(out["within_limits"] and np.all(peak <= lim))
+    return out
+
+
 def measure(built, sol: Solution, *, setup_s: float = 0.0, t_start: float | None = None):
     """Trajectories, measures and summary of an integrated run (a :class:`~.run.SimResult`)."""
     from .run import SimResult, failure_message
@@ -437,6 +471,7 @@ def measure(built, sol: Solution, *, setup_s: float = 0.0, t_start: float | None
                     "linear_algebra": "per side: Schur complement onto the core (q, dq, theta_hat, z), the P_d/s tail "
                                       "eliminated exactly, the forgetting factor's rank-one term by Sherman-Morrison",
                     "wall": "contact located as an event on the dense output (the step is retaken to end on it)"},
+        actuators=actuator_report(built, tg, (commanded_torques(built, Yb[0]), commanded_torques(built, Yb[1]))),
         timing=Timing(integration_s=t_int, setup_s=setup_s,
                       total_s=(time.perf_counter() - t_start) if t_start is not None else t_int,
                       real_time_factor=(t_final / t_int) if t_int > 0 else None),

@@ -11,6 +11,7 @@ runs exactly this.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -73,6 +74,7 @@ class ResolvedRun:
     plant_theta: tuple[np.ndarray, np.ndarray]
     derived: dict = field(default_factory=dict)
     base_dir: Path | None = None
+    effort: tuple = (None, None)  # (master, slave) effort limits per joint (N m), None where none is known
 
     @property
     def wall(self) -> bool:
@@ -95,6 +97,57 @@ def _models(sc: Scenario, models, base_dir):
             out.append(build_model(ref))
         except InputError as e:
             raise InputError(f"scenario.{key}", e.value, f"{e.field}: {e.reason}") from None
+    return tuple(out)
+
+
+def robot_effort(ref, base_dir: Path | None = None) -> tuple[float, ...] | None:
+    """Effort limits per joint of a robot (URDF ``<limit effort>``, DH ``effort``), None when any is missing.
+
+    Examples
+    --------
+    >>> robot_effort("so101"), robot_effort("paper-master")
+    ((10.0, 10.0, 10.0, 10.0, 10.0), None)
+    """
+    if isinstance(ref, str):
+        p = Path(ref)
+        if base_dir is not None and not p.is_absolute() and (base_dir / p).is_file():
+            ref = str(base_dir / p)
+    return _effort_of(ref) if isinstance(ref, str) else _effort_of_spec(ref)
+
+
+@functools.lru_cache(maxsize=64)
+def _effort_of(ref: str) -> tuple[float, ...] | None:
+    from ..spec.robot import load_robot
+
+    return _effort_of_spec(load_robot(ref))
+
+
+def _effort_of_spec(spec) -> tuple[float, ...] | None:
+    bodies = getattr(spec, "bodies", None)
+    if not bodies:
+        return None
+    eff = [getattr(getattr(b, "joint", None), "effort", None) for b in bodies]
+    return None if any(e is None or not e > 0 for e in eff) else tuple(float(e) for e in eff)
+
+
+def _efforts(sc: Scenario, n: int, base: Path | None, derived: dict) -> tuple:
+    """The effort limits of both sides: the scenario's ``actuators`` entries, else the robots' own."""
+    out = []
+    for side, key in (("master", "effort_master"), ("slave", "effort_slave")):
+        given = getattr(sc.actuators, key)
+        if given:
+            v = _vector(f"scenario.actuators.{key}", given, n, "the joints") if len(given) != 1 else given * n
+            out.append(np.asarray(v, float))
+            continue
+        eff = robot_effort(getattr(sc, side), base)
+        if eff is not None and len(eff) == n:
+            derived[f"actuators.{key}"] = "the robot description's effort limits"
+            out.append(np.asarray(eff, float))
+        else:
+            out.append(None)
+        if sc.actuators.saturate and out[-1] is None:
+            raise InputError(f"scenario.actuators.{key}", [], "saturation needs effort limits: give them here or "
+                             "in the robot description (effort)")
     return tuple(out)
 
 
@@ -241,6 +294,7 @@ def resolve(scenario: Scenario, *, controller: str | None = None, variant: str |
     except InputError as e:
         raise InputError("scenario.operator", e.value, f"{e.field}: {e.reason}") from None
     sc = dataclasses.replace(sc, initial=initial, operator=op, environment=env)
-    ctl = make_controller(sc.controller, sc.cac)
+    effort = _efforts(sc, n, base, derived)
+    ctl = make_controller(sc.controller, sc.cac, saturate=sc.actuators.saturate)
     return ResolvedRun(scenario=sc, models=(mm, ms), controller=ctl, delays=tuple(profiles), bounds=tuple(bounds),
-                       force=force, plant_theta=(tm, ts), derived=derived, base_dir=base)
+                       force=force, plant_theta=(tm, ts), derived=derived, base_dir=base, effort=effort)

@@ -181,6 +181,8 @@ def build(resolved: ResolvedRun, *, compile: bool | None = None, cache_dir=None,
                     wall_stiffness=env.stiffness if (i == 1 and r.wall) else 0.0)
         if "filter_pole" in lay.names:
             vals["filter_pole"] = sc.cac.filter_pole
+        if "tau_max" in lay.names:  # the actuators' limits (resolve refuses saturation without them)
+            vals["tau_max"] = r.effort[i]
         ini = sc.initial
         x0 = ctl.initial_state(lib.meta, ini.qm if i == 0 else ini.qs, ini.theta_hat_m if i == 0 else ini.theta_hat_s)
         ch = 0 if i == 0 else 1  # the master receives the slave's signals through channel 0, and vice versa

@@ -79,6 +79,7 @@ class SimSummary:
     contact_events: list
     integrator: dict
     timing: Timing
+    actuators: dict = field(default_factory=dict)
     _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     def to_dict(self) -> dict[str, Any]:

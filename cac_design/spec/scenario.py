@@ -263,6 +263,28 @@ class PlantSpec:
 
 
 @dataclass(frozen=True, kw_only=True)
+class ActuatorSpec:
+    """The actuators' effort limits |τ_ij| ≤ effort_ij (N m) and whether the simulated torque saturates at them.
+
+    Empty limits: the robot description's (URDF/DH ``effort``; none for the paper's planar arms).  Every run
+    reports its peak torque per joint and the time each joint's command spends beyond its limit; with
+    ``saturate`` the plant receives the command clipped at the limits.  The Theorem (and so the LMI
+    certificate) does not cover a saturated loop.
+    """
+
+    saturate: bool = _why(False, "the paper's controllers act unsaturated (its Theorem assumes the commanded "
+                          "torque is applied)")
+    effort_master: tuple[float, ...] = ()
+    effort_slave: tuple[float, ...] = ()
+
+    def __post_init__(self):
+        _numbers(self)
+        for k in ("effort_master", "effort_slave"):
+            if getattr(self, k):
+                _pos(k, getattr(self, k))
+
+
+@dataclass(frozen=True, kw_only=True)
 class CacGains:
     """Gains of one side of the proposed controller, eqs. (taum)-(update_lambda)."""
 
@@ -414,6 +436,7 @@ class Scenario:
     baseline: BaselineSpec = field(default_factory=BaselineSpec)
     integrator: IntegratorSpec = field(default_factory=IntegratorSpec)
     output: OutputSpec = field(default_factory=OutputSpec)
+    actuators: ActuatorSpec = field(default_factory=ActuatorSpec)
 
     def __post_init__(self):
         _numbers(self)
