@@ -268,6 +268,21 @@ def _lmi_check(built, bounds) -> dict:
         return {"status": "not-checked", "error": f"{type(exc).__name__}: {exc}"}
 
 
+def output_grid(built, sol: Solution, inputs: InputAssembler | None = None):
+    """The output grid (step ``output.dt``, ending at t_final), each block's states and its outputs on it."""
+    sc = built.resolved.scenario
+    t_final = sol.t_final
+    tg = np.arange(0.0, t_final + 1e-12, sc.output.dt)
+    if tg.size == 0 or tg[-1] < t_final - 1e-9:
+        tg = np.append(tg, t_final)
+    inputs = inputs if inputs is not None else InputAssembler(built.system, list(sol.histories))
+    Xb = [h.evaluate(tg) for h in sol.histories]
+    contact = (_gap(built, 1, Xb[1]) > 0).astype(float) if built.resolved.wall else np.zeros(tg.size)
+    modes = [np.zeros(tg.size), contact]
+    Yb = [_outputs(built, b, Xb[b], inputs.at(b, tg, modes=modes)[0]) for b in range(2)]
+    return tg, Xb, Yb
+
+
 def commanded_torques(built, outputs: np.ndarray) -> np.ndarray:
     """The commanded torque τ of a block's outputs (the applied one unless saturated: then appended last)."""
     n = built.resolved.models[0].dof
@@ -320,15 +335,9 @@ def measure(built, sol: Solution, *, setup_s: float = 0.0, t_start: float | None
     wall = r.wall
     t_final = sol.t_final
     # ---- outputs on a uniform grid from the dense history
-    dt = sc.output.dt
-    tg = np.arange(0.0, t_final + 1e-12, dt)
-    if tg.size == 0 or tg[-1] < t_final - 1e-9:
-        tg = np.append(tg, t_final)
-    Xb = [h.evaluate(tg) for h in sol.histories]
+    tg, Xb, Yb = output_grid(built, sol, inputs)
     X = np.hstack(Xb)
     contact = (_gap(built, 1, Xb[1]) > 0).astype(float) if wall else np.zeros(tg.size)
-    modes = [np.zeros(tg.size), contact]
-    Yb = [_outputs(built, b, Xb[b], inputs.at(b, tg, modes=modes)[0]) for b in range(2)]
     cols = (["t"] + [f"qm{i+1}" for i in range(n)] + [f"dqm{i+1}" for i in range(n)] + [f"qs{i+1}" for i in range(n)]
             + [f"dqs{i+1}" for i in range(n)] + [f"taum{i+1}" for i in range(n)] + [f"taus{i+1}" for i in range(n)]
             + [f"Fm{i+1}" for i in range(n)] + [f"Fs{i+1}" for i in range(n)] + [f"thm{i+1}" for i in range(pm)]

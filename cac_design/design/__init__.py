@@ -1,0 +1,30 @@
+"""Gain design: the proposed controller's gains tuned through the delayed loop, certified, within the limits.
+
+:func:`design_gains` (CMA-ES over the free gains of :class:`GainSpace`, each candidate simulated on an ensemble
+of admissible delays, the LMI a hard constraint in closed form, the effort limits in every run) returns a
+:class:`DesignResult`.  Modules: :mod:`.space` (free gains), :mod:`.constraints` (LMI, effort),
+:mod:`.ensemble` (delay profiles, one run's measures), :mod:`.objective` (terms, score),
+:mod:`.optimizer` (the CMA-ES adapter), :mod:`.run` (the whole design).
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+_FACE = {
+    "design_gains": ("cac_design.design.run", "design_gains"),
+    "DesignResult": ("cac_design.design.run", "DesignResult"),
+    "GainSpace": ("cac_design.design.space", "GainSpace"),
+    "Weights": ("cac_design.design.objective", "Weights"),
+    "Budget": ("cac_design.design.optimizer", "Budget"),
+}
+
+__all__ = sorted(_FACE)
+
+
+def __getattr__(name: str) -> Any:
+    if name in _FACE:
+        mod, attr = _FACE[name]
+        return getattr(importlib.import_module(mod), attr)
+    raise AttributeError(f"module 'cac_design.design' has no attribute {name!r}")
