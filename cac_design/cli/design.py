@@ -1,0 +1,114 @@
+"""``cac-design design``: choose the proposed controller's gains through the delayed loop, certified, within limits."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+
+def add_parser(p):
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--scenario", metavar="NAME", help="built-in scenario preset (A, B, ur5, so101)")
+    src.add_argument("--config", metavar="FILE", help="scenario TOML file")
+    p.add_argument("--free", default="K,lam,gamma,mu0", metavar="LIST",
+                   help="free gains, comma-separated: K, lam, gamma, mu0 (both sides) or K_m, lam_s ... "
+                        "(default K,lam,gamma,mu0)")
+    p.add_argument("--per-joint", action="store_true", help="K_i per joint instead of K_i = k_i I")
+    p.add_argument("--bound", action="append", default=[], metavar="NAME=LO:HI",
+                   help="bounds of a gain (K=20:500, lam_s=0.1:1); repeatable")
+    p.add_argument("--max-torque", default=None, metavar="T[,T_SLAVE]",
+                   help="effort limit (N m) of every joint, or master,slave (default: the scenario's "
+                        "[actuators], else the robots' URDF/DH effort)")
+    p.add_argument("--popsize", type=int, default=8, help="CMA-ES population per generation (default 8)")
+    p.add_argument("--generations", type=int, default=12, help="CMA-ES generations (default 12)")
+    p.add_argument("--random-profiles", type=int, default=2, help="random delay profiles in the ensemble (default 2)")
+    p.add_argument("--no-worst-case", action="store_true", help="leave the worst-case delays out of the ensemble")
+    p.add_argument("--margin", type=float, default=0.01, help="LMI margin: lambda_max <= -margin (default 0.01)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the optimiser and of the random profiles")
+    p.add_argument("--resume", default=None, metavar="FILE", help="evaluations.jsonl of an earlier run to resume")
+    p.add_argument("--jobs", type=int, default=None, metavar="N", help="Dask LocalCluster workers (default serial)")
+    p.add_argument("--no-figures", action="store_true", help="do not write figures")
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    p.add_argument("--force", action="store_true", help="overwrite existing results in --out")
+
+
+def flag_for(ns, field: str) -> str | None:
+    if field == "scenario":
+        return "--config" if getattr(ns, "config", None) else "--scenario"
+    if field.startswith("max_torque"):
+        return "--max-torque"
+    if field == "free":
+        return "--free"
+    if field.startswith("bounds."):
+        return "--bound"
+    if field.startswith("budget."):
+        return "--" + field.split(".", 1)[1]
+    return {"resume": "--resume", "margin": "--margin", "workers": "--jobs"}.get(field)
+
+
+def _bounds(items: list[str]) -> dict[str, tuple[float, float]]:
+    from ..errors import InputError
+
+    out = {}
+    for it in items:
+        name, _, rng = it.partition("=")
+        lo, _, hi = rng.partition(":")
+        try:
+            out[name.strip()] = (float(lo), float(hi))
+        except ValueError:
+            raise InputError("bounds." + name.strip(), it, "must read NAME=LO:HI") from None
+    return out
+
+
+def _torque(text: str | None):
+    from ..errors import InputError
+
+    if text is None:
+        return None
+    try:
+        vals = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise InputError("max_torque", text, "must be a number or master,slave") from None
+    if len(vals) not in (1, 2):
+        raise InputError("max_torque", text, "must be a number or master,slave")
+    return vals[0] if len(vals) == 1 else (vals[0], vals[1])
+
+
+def run(args) -> int:
+    from ..api import scenario as load
+    from ..design import Budget, design_gains
+    from ..study.executors import make_executor
+
+    sc = load(args.scenario or args.config)
+    base = str(Path(args.config).resolve().parent) if args.config else None
+    resume = ()
+    if args.resume:
+        from ..reporting.design_report import load_evaluations
+
+        resume = load_evaluations(args.resume)
+    budget = Budget(popsize=args.popsize, generations=args.generations, seed=args.seed)
+    bar = None
+    if sys.stderr.isatty():
+        from tqdm import tqdm
+
+        bar = tqdm(total=budget.evaluations, unit="candidate", file=sys.stderr, desc="design", leave=False)
+    kw = {} if args.no_worst_case is False else {"worst_case": None}
+    try:
+        with make_executor(workers=args.jobs, serial=args.jobs is None) as ex:
+            res = design_gains(sc, free=[s.strip() for s in args.free.split(",") if s.strip()],
+                               per_joint=args.per_joint, bounds=_bounds(args.bound), max_torque=_torque(args.max_torque),
+                               budget=budget, random_profiles=args.random_profiles, margin=args.margin,
+                               executor=ex, resume=resume, progress=bar.update if bar else None, base_dir=base, **kw)
+    finally:
+        if bar is not None:
+            bar.close()
+    res.write(args.out, force=args.force, figures=not args.no_figures)
+    b, a = res.before, res.after
+    print(f"design {'found' if res.success else 'FAILED'}: {res.message or 'certified, within the limits'}")
+    for g in res.space.names:
+        print(f"  {g:10s} {b['gains'][g]:12.5g} -> {a['gains'][g]:12.5g}")
+    if a:
+        print(f"  RMS tracking (ensemble mean) {b['terms']['position']:.5g} -> {a['terms']['position']:.5g} rad; "
+              f"LMI margin {b['lmi_margin']:.4g} -> {a['lmi_margin']:.4g} (SDP: {res.certificate.get('status')})")
+    print(f"  {len(res.evaluations)} evaluations in {res.meta['timing_s']:.1f} s; written to {args.out}")
+    return 0 if res.success else 1
