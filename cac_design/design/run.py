@@ -26,7 +26,7 @@ from ..study.search import SearchSettings, delay_spec
 from ..study.worker import RunContext
 from .constraints import LMI_MARGIN, effort_limits, lmi_constraint
 from .ensemble import Member, make_ensemble
-from .objective import Problem, Weights, evaluate, evaluate_many
+from .objective import Problem, Weights, evaluate, evaluate_many, total
 from .optimizer import Budget, cma_minimise
 from .space import DEFAULT_FREE, GainSpace
 
@@ -177,9 +177,11 @@ def design_gains(scenario: Scenario, *, free: Sequence[str] = DEFAULT_FREE, per_
         fn = objective or evaluate
         u0 = space.unit(space.read(sc0))
         before = fn(prob, u0)
-        if objective is None and before.get("terms"):
+        if before.get("terms"):  # the terms' reference values: J(u0) = sum of the weights
             prob = dataclasses.replace(prob, reference={k: v for k, v in before["terms"].items() if math.isfinite(v)})
-            before = fn(prob, u0)
+            before["objective"] = total(before["terms"], prob.weights, prob.reference)
+            if before.get("feasible"):
+                before["f"] = before["objective"]
 
         def batch(pts: list[list[float]]) -> list[dict[str, Any]]:
             if objective is not None:
