@@ -81,7 +81,7 @@ def run(args) -> int:
 
     sc = load(args.scenario or args.config)
     base = str(Path(args.config).resolve().parent) if args.config else None
-    resume = ()
+    resume: list = []
     if args.resume:
         from ..reporting.design_report import load_evaluations
 

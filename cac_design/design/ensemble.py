@@ -79,7 +79,8 @@ def member_measures(sc: Scenario, ctx: RunContext) -> dict[str, Any]:
     out["force"] = math.nan
     if ok and r.wall:
         tm = tracking_measures(LoopSignals(built, sol), full=False, refine=False)
-        out["force"] = float(np.mean([m.weighted for m in tm["force_reflection"]]))
+        w = [m.weighted for m in tm["force_reflection"]]
+        out["force"] = math.nan if any(v is None for v in w) else float(np.mean(w))  # None: no contact at all
     if not ok:
         out["rms_tracking"] = math.nan
     return out

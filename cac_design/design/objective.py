@@ -10,7 +10,8 @@ their values at the initial gains u₀ (so the weights are relative and J(u₀) 
 - ``effort``: the RMS of τ_ij/τ̄_ij over time and joints.
 
 Constraints (:mod:`.constraints`) make a candidate infeasible: the closed-form LMI margin (checked first; an
-infeasible candidate is not simulated), the effort limits in every member, a failed run.  An infeasible
+infeasible candidate is not simulated), the effort limits in every member, a failed run, and (with a wall)
+a member in which the slave never touches the wall (its force measure is undefined).  An infeasible
 candidate scores ``PENALTY`` + its violation, so that every feasible one ranks before it and the infeasible
 ones rank by how far they are from feasibility.
 """
@@ -113,12 +114,17 @@ def evaluate(problem: Problem, u: Sequence[float]) -> dict[str, Any]:
     if v_lmi > 0:  # not simulated: the certificate fails already
         rec.update(feasible=False, violation={"lmi": v_lmi}, f=PENALTY * (2.0 + v_lmi), runs=[], terms={})
         return rec
-    runs = [dict(member_measures(m.on(sc), problem.ctx), member=m.name) for m in problem.members]
-    failed = sum(1 for r in runs if r["status"] != "ok" or not math.isfinite(r["rms_tracking"]))
+    runs: list[dict[str, Any]] = [dict(member_measures(m.on(sc), problem.ctx), member=m.name)
+                                  for m in problem.members]
+    failed = sum(1 for r in runs if r["status"] != "ok" or not math.isfinite(float(r["rms_tracking"])))
     rec["runs"] = runs
     if failed:
         rec.update(feasible=False, violation={"failed_runs": failed}, f=PENALTY * (1.0 + FAILED_VIOLATION * failed),
                    terms={})
+        return rec
+    lost = sum(1 for r in runs if not math.isfinite(float(r["force"]))) if problem.wall else 0
+    if lost:  # the slave never reached the wall: the force measure is undefined, the task not done
+        rec.update(feasible=False, violation={"no_contact": lost}, f=PENALTY * (1.0 + lost), terms={})
         return rec
     peaks = peaks_over(runs)
     v_eff = effort_violation(peaks, problem.limits)

@@ -172,10 +172,10 @@ def design_gains(scenario: Scenario, *, free: Sequence[str] = DEFAULT_FREE, per_
     try:
         worst, wc_info = (None, None) if worst_case is None else _worst_member(sc0, boxes, worst_case, ctx, ex)
         members = make_ensemble(sc0, boxes, random=random_profiles, seed=bud.seed, worst=worst)
-        prob = Problem(scenario=sc0, space=space, members=members, lmi=lmi, limits=limits,
+        prob = Problem(scenario=sc0, space=space, members=members, lmi=lmi, limits=(limits[0], limits[1]),
                        weights=weights or Weights(), ctx=ctx, wall=base.wall)
         fn = objective or evaluate
-        u0 = space.unit(space.read(sc0))
+        u0 = [float(v) for v in space.unit(space.read(sc0))]
         before = fn(prob, u0)
         if before.get("terms"):  # the terms' reference values: J(u0) = sum of the weights
             prob = dataclasses.replace(prob, reference={k: v for k, v in before["terms"].items() if math.isfinite(v)})
