@@ -141,3 +141,32 @@ def test_saturation_clips_the_applied_torque_and_reports_time_beyond():
 def test_saturation_without_limits_is_refused():
     with pytest.raises(cd.InputError, match="actuators.effort_master"):
         cd.simulate(cd.scenario("A", horizon=1.0, actuators=ActuatorSpec(saturate=True)))
+
+
+@pytest.mark.parametrize("args, flag", [(["--max-torque", "abc"], "--max-torque"), (["--free", "K_x"], "--free"),
+                                        (["--bound", "K=5"], "--bound"), (["--popsize", "1"], "--popsize")])
+def test_cli_bad_input_names_the_flag(tmp_path, capsys, args, flag):
+    from cac_design.cli import main
+
+    assert main(["design", "--scenario", "A", "--out", str(tmp_path / "o"), "--max-torque", "80,40", *args]) == 2
+    err = capsys.readouterr().err
+    assert flag in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "o").exists()
+
+
+def test_cli_without_limits_for_the_paper_arms_is_refused(tmp_path, capsys):
+    from cac_design.cli import main
+
+    assert main(["design", "--scenario", "A", "--out", str(tmp_path / "o")]) == 2
+    assert "--max-torque" in capsys.readouterr().err
+
+
+def test_examples_of_the_design_modules():
+    import doctest
+
+    import cac_design.design.space as space
+    import cac_design.sim.resolve as resolve_mod
+
+    for mod in (space, resolve_mod):
+        res = doctest.testmod(mod, optionflags=doctest.ELLIPSIS)
+        assert res.attempted > 0 and res.failed == 0

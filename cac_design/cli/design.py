@@ -108,7 +108,8 @@ def run(args) -> int:
     for g in res.space.names:
         print(f"  {g:10s} {b['gains'][g]:12.5g} -> {a['gains'][g]:12.5g}")
     if a:
-        print(f"  RMS tracking (ensemble mean) {b['terms']['position']:.5g} -> {a['terms']['position']:.5g} rad; "
+        print(f"  robust tracking (ensemble mean) {b['terms']['position']:.4g} -> {a['terms']['position']:.4g}; RMS "
+              f"{b['terms']['rms_tracking']:.4g} -> {a['terms']['rms_tracking']:.4g} rad; "
               f"LMI margin {b['lmi_margin']:.4g} -> {a['lmi_margin']:.4g} (SDP: {res.certificate.get('status')})")
     print(f"  {len(res.evaluations)} evaluations in {res.meta['timing_s']:.1f} s; written to {args.out}")
     return 0 if res.success else 1

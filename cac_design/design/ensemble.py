@@ -52,8 +52,10 @@ def make_ensemble(sc: Scenario, boxes: tuple[DelayBox, DelayBox], *, random: int
 def member_measures(sc: Scenario, ctx: RunContext) -> dict[str, Any]:
     """Simulate one scenario and measure what the design needs (never raises for a numerical failure).
 
-    ``rms_tracking`` (rad: RMS of ‖q_s(t) − q_m(t − T_m(t))‖ over [0, H], as ``batch`` reports it),
-    ``force`` (mean over joints of the robust force-reflection measure, where a wall acts), ``parameter``
+    ``position`` (mean over joints of the robust relative tracking measure
+    ∫|q_m(t − T_m) − q_s| / ∫|q_m(t − T_m)|, the summary's ``robust_position``), ``rms_tracking`` (rad: RMS of
+    ‖q_s(t) − q_m(t − T_m(t))‖ over [0, H], as ``batch`` reports it), ``motion`` (rad: RMS of ‖q_m(t)‖, to show
+    whether an error is small because the master hardly moves), ``force`` (mean over joints of the robust force-reflection measure, where a wall acts), ``parameter``
     (time average of ‖θ̃_i‖/‖θ_i‖ over both sides), ``effort`` (RMS of τ_ij/τ̄_ij), ``peak_torque`` and
     ``saturated_time`` (as the run's summary reports them, on the output grid).
     """
@@ -76,6 +78,9 @@ def member_measures(sc: Scenario, ctx: RunContext) -> dict[str, Any]:
     lims = [lim if lim is not None else np.ones(t.shape[1]) for lim, t in zip(r.effort, taus)]
     out["effort"] = float(np.sqrt(np.mean(np.concatenate([(t / lim) ** 2 for t, lim in zip(taus, lims)], axis=1))))
     out["parameter"] = _parameter_error(built, tg, Xb)
+    n = r.models[0].dof
+    out["position"] = float(np.mean([row[f"robust_{i + 1}"] for i in range(n)])) if ok else math.nan
+    out["motion"] = float(np.sqrt(np.mean(np.sum(Xb[0][:, :n] ** 2, axis=1))))
     out["force"] = math.nan
     if ok and r.wall:
         tm = tracking_measures(LoopSignals(built, sol), full=False, refine=False)

@@ -3,7 +3,10 @@
 J(u) = Σ_k w_k · T_k(u) / T_k(u₀), the terms T_k averaged over the ensemble's members and normalised by
 their values at the initial gains u₀ (so the weights are relative and J(u₀) = Σ w_k):
 
-- ``position``: RMS of ‖q_s(t) − q_m(t − T_m(t))‖ over [0, H] (rad), the tracking measure of ``batch``;
+- ``position``: the robust tracking measure ∫|q_m(t − T_m) − q_s| dt / ∫|q_m(t − T_m)| dt (mean over joints; the
+  summary's ``robust_position``).  Relative, so that a master that hardly moves under the operator's force
+  (a very stiff master makes the absolute error small) does not pass for good tracking; the absolute RMS of
+  q_s(t) − q_m(t − T_m(t)) (``rms_tracking``) and the master's motion (``motion``) are reported beside it;
 - ``force`` (only where a wall acts): the robust force-reflection measure ∫|F_m + F_s(t − T_s)| / ∫|F_s(t − T_s)|
   (mean over joints; Δ_f's weighted form, :func:`cac_design.sim.measure.tracking_measures`);
 - ``parameter``: the time average of the relative parameter errors ‖θ̃_i‖/‖θ_i‖ (both sides);
@@ -78,7 +81,9 @@ class Problem:
 
 def terms_of(runs: list[dict[str, Any]], wall: bool) -> dict[str, float]:
     """The ensemble means of the terms (``force`` only with a wall)."""
-    out = {"position": float(np.mean([r["rms_tracking"] for r in runs])),
+    out = {"position": float(np.mean([r["position"] for r in runs])),
+           "rms_tracking": float(np.mean([r["rms_tracking"] for r in runs])),
+           "motion": float(np.mean([r["motion"] for r in runs])),
            "parameter": float(np.mean([r["parameter"] for r in runs])),
            "effort": float(np.mean([r["effort"] for r in runs]))}
     out["force"] = float(np.mean([r["force"] for r in runs])) if wall else math.nan

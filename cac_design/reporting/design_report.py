@@ -32,7 +32,7 @@ FILES = ("scenario.toml", "design.json", "evaluations.jsonl", "report.md", "repo
 def _summary(rec: dict[str, Any]) -> dict[str, Any]:
     keys = ("gains", "lmi_margin", "terms", "objective", "f", "feasible", "violation", "peak_torque")
     out = {k: rec.get(k) for k in keys}
-    out["members"] = {r["member"]: {k: r.get(k) for k in ("rms_tracking", "force", "parameter", "effort",
+    out["members"] = {r["member"]: {k: r.get(k) for k in ("position", "rms_tracking", "motion", "force", "parameter", "effort",
                                                           "peak_torque", "saturated_time", "behaviour")}
                       for r in rec.get("runs", [])}
     return out
@@ -82,7 +82,9 @@ def load_evaluations(path: str | Path) -> list[dict[str, Any]]:
 def _rows(result) -> list[list[Any]]:
     b, a = result.before, result.after
     rows = [[g, fmt(result.before["gains"][g], 4), fmt(a["gains"][g], 4)] for g in result.space.names]
-    labels = {"position": "RMS of q_s(t) − q_m(t − T_m(t)) (rad, ensemble mean)",
+    labels = {"position": "robust tracking ∫|q_m(t − T_m) − q_s| / ∫|q_m(t − T_m)| (ensemble mean)",
+              "rms_tracking": "RMS of q_s(t) − q_m(t − T_m(t)) (rad, ensemble mean; reported, not weighted)",
+              "motion": "RMS of q_m(t) (rad, ensemble mean; reported)",
               "force": "force reflection (robust, ensemble mean)", "parameter": "mean ‖θ̃‖/‖θ‖",
               "effort": "RMS of τ/τ̄"}
     for k, lab in labels.items():
