@@ -23,6 +23,9 @@ def add_parser(p):
     p.add_argument("--generations", type=int, default=12, help="CMA-ES generations (default 12)")
     p.add_argument("--random-profiles", type=int, default=2, help="random delay profiles in the ensemble (default 2)")
     p.add_argument("--no-worst-case", action="store_true", help="leave the worst-case delays out of the ensemble")
+    p.add_argument("--params", type=float, default=None, metavar="SPREAD",
+                   help="model error: the random members' true robots drawn with every physical parameter x "
+                        "U(1 - SPREAD, 1 + SPREAD), as batch --params does (e.g. 0.2)")
     p.add_argument("--margin", type=float, default=0.01, help="LMI margin: lambda_max <= -margin (default 0.01)")
     p.add_argument("--seed", type=int, default=0, help="seed of the optimiser and of the random profiles")
     p.add_argument("--resume", default=None, metavar="FILE", help="evaluations.jsonl of an earlier run to resume")
@@ -43,6 +46,8 @@ def flag_for(ns, field: str) -> str | None:
         return "--bound"
     if field.startswith("budget."):
         return "--" + field.split(".", 1)[1]
+    if field.startswith("parameters."):
+        return "--params"
     return {"resume": "--resume", "margin": "--margin", "workers": "--jobs"}.get(field)
 
 
@@ -98,6 +103,7 @@ def run(args) -> int:
             res = design_gains(sc, free=[s.strip() for s in args.free.split(",") if s.strip()],
                                per_joint=args.per_joint, bounds=_bounds(args.bound), max_torque=_torque(args.max_torque),
                                budget=budget, random_profiles=args.random_profiles, margin=args.margin,
+                               params=args.params,
                                executor=ex, resume=resume, progress=bar.update if bar else None, base_dir=base, **kw)
     finally:
         if bar is not None:

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from ..spec.scenario import DelaySpec, Scenario
+from ..spec.scenario import DelaySpec, PlantSpec, Scenario
 from ..study.profiles import DelayBox, random_smooth_delay
 from ..study.search import delay_spec
 from ..study.worker import RunContext, build_recipe, models_for
@@ -29,24 +29,53 @@ class Member:
     name: str
     delay_master: DelaySpec
     delay_slave: DelaySpec
+    plant: PlantSpec | None = None  # the true robots' θ when they differ from the models' (model error)
 
     def on(self, sc: Scenario) -> Scenario:
-        return dataclasses.replace(sc, delay_master=self.delay_master, delay_slave=self.delay_slave)
+        repl: dict[str, Any] = {"delay_master": self.delay_master, "delay_slave": self.delay_slave}
+        if self.plant is not None:
+            repl["plant"] = self.plant
+        return dataclasses.replace(sc, **repl)
 
 
 def make_ensemble(sc: Scenario, boxes: tuple[DelayBox, DelayBox], *, random: int = 2, seed: int = 0,
-                  worst: Member | None = None) -> tuple[Member, ...]:
-    """nominal, constant at the bounds, ``random`` random smooth profiles (seeded), and ``worst`` if given."""
+                  worst: Member | None = None, params: Any = None, models: Any = None,
+                  base_dir: str | None = None) -> tuple[Member, ...]:
+    """nominal, constant at the bounds, ``random`` random smooth profiles (seeded), and ``worst`` if given.
+
+    ``params`` (a :class:`~cac_design.study.spec.ParameterVariation`): each random member's true robots are
+    drawn as ``batch`` draws them (the controllers keep the models' θ); the other members keep the models.
+    """
     rng = np.random.default_rng([seed, 24])
+    samplers = _samplers(sc, params, models, base_dir)
     out = [Member(name="nominal", delay_master=sc.delay_master, delay_slave=sc.delay_slave),
            Member(name="constant", delay_master=DelaySpec(kind="constant", value=boxes[0].h),
                   delay_slave=DelaySpec(kind="constant", value=boxes[1].h))]
     for k in range(random):
         Tm, Ts = (random_smooth_delay(rng, b, sc.horizon) for b in boxes)
-        out.append(Member(name=f"random {k + 1}", delay_master=delay_spec(Tm), delay_slave=delay_spec(Ts)))
+        plant = None
+        if samplers is not None:
+            th = [s.sample(rng)[0] if s is not None else np.asarray(mf.theta, float)
+                  for s, mf in zip(samplers, models)]
+            plant = PlantSpec(theta_master=tuple(map(float, th[0])), theta_slave=tuple(map(float, th[1])))
+        out.append(Member(name=f"random {k + 1}", delay_master=delay_spec(Tm), delay_slave=delay_spec(Ts),
+                          plant=plant))
     if worst is not None:
         out.append(worst)
     return tuple(out)
+
+
+def _samplers(sc: Scenario, params: Any, models: Any, base_dir: str | None) -> tuple | None:
+    """The θ samplers of both sides (None where a side is not perturbed), or None without model error."""
+    if params is None or params.spread == 0:
+        return None
+    from pathlib import Path
+
+    from ..study.plan import theta_sampler
+
+    base = Path(base_dir) if base_dir else None
+    return tuple(theta_sampler(sc, key, mf, params, base) if params.sides in ("both", key) else None
+                 for key, mf in zip(("master", "slave"), models))
 
 
 def member_measures(sc: Scenario, ctx: RunContext) -> dict[str, Any]:

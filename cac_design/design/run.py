@@ -96,6 +96,29 @@ def _worst_member(sc: Scenario, boxes: tuple[DelayBox, DelayBox], settings: Sear
     return Member(name="worst", delay_master=delay_spec(Tm), delay_slave=delay_spec(Ts)), info
 
 
+def fingerprint(problem: Problem, budget: Budget) -> str:
+    """Identifies a design problem and budget: the records of another one are never reused by ``resume``."""
+    import hashlib
+    import json
+
+    from ..spec.scenario import scenario_to_toml
+
+    text = json.dumps([scenario_to_toml(problem.scenario), problem.space.as_dict(), problem.lmi.as_dict(),
+                       [dataclasses.asdict(m) for m in problem.members], [list(map(float, v)) for v in problem.limits],
+                       problem.weights.as_dict(), dataclasses.asdict(budget)], sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _matching(resume: Sequence[dict[str, Any]], fp: str) -> list[dict[str, Any]]:
+    from ..errors import InputError
+
+    recs = [r for r in resume if r.get("problem", fp) == fp]
+    if resume and not recs:
+        raise InputError("resume", f"{len(resume)} records", "were written for another design problem (scenario, "
+                         "free gains, limits, ensemble, weights or budget differ)")
+    return recs
+
+
 def _certificate(problem: Problem, sc: Scenario) -> dict[str, Any]:
     from ..analysis import check_lmi
 
@@ -115,7 +138,7 @@ def design_gains(scenario: Scenario, *, free: Sequence[str] = DEFAULT_FREE, per_
                  bounds: dict[str, tuple[float, float]] | None = None, max_torque: Any = None,
                  weights: Weights | None = None, budget: Budget | None = None, random_profiles: int = 2,
                  worst_case: SearchSettings | None = WORST_CASE,
-                 margin: float = LMI_MARGIN, h_m: float | None = None, h_s: float | None = None,
+                 params: Any = None, margin: float = LMI_MARGIN, h_m: float | None = None, h_s: float | None = None,
                  d_m: float | None = None, d_s: float | None = None,
                  executor: SerialExecutor | DaskExecutor | None = None, resume: Sequence[dict[str, Any]] = (),
                  progress: Callable[[int], None] | None = None,
@@ -137,6 +160,9 @@ def design_gains(scenario: Scenario, *, free: Sequence[str] = DEFAULT_FREE, per_
         The objective's weights (:class:`~.objective.Weights`) and the optimiser's :class:`~.optimizer.Budget`.
     random_profiles, worst_case
         The ensemble: random smooth profiles per candidate; the worst-case search's settings (``None``: none).
+    params
+        Model error (:class:`~cac_design.study.spec.ParameterVariation`, or its spread): the random members'
+        true robots drawn as ``batch --params`` draws them.
     margin, h_m, h_s, d_m, d_s
         The LMI margin (t* ≤ −margin) and the design delay bounds (default: the scenario's delays' bounds).
     executor, resume, progress, on_generation
@@ -153,13 +179,15 @@ def design_gains(scenario: Scenario, *, free: Sequence[str] = DEFAULT_FREE, per_
 
     t0 = time.perf_counter()
     bud = budget or Budget()
+    if params is not None and not hasattr(params, "spread"):
+        from ..study.spec import ParameterVariation
+
+        params = ParameterVariation(spread=params)
     base = resolve(scenario, base_dir=Path(base_dir) if base_dir else None)
     n = base.models[0].dof
     boxes = _boxes(base, h_m, h_s, d_m, d_s)
-    given = max_torque
-    if given is None and (scenario.actuators.effort_master or scenario.actuators.effort_slave):
-        given = None  # resolve() already took the scenario's own limits into base.effort
-    limits = effort_limits(given, base.effort, n)
+    limits = effort_limits(max_torque, base.effort, n)  # base.effort: the scenario's [actuators], else the robots'
+
     sc0 = dataclasses.replace(scenario, actuators=ActuatorSpec(
         saturate=False, effort_master=tuple(map(float, limits[0])), effort_slave=tuple(map(float, limits[1]))))
     space = GainSpace.of(free, dof=n, per_joint=per_joint, bounds=bounds)
@@ -171,9 +199,12 @@ def design_gains(scenario: Scenario, *, free: Sequence[str] = DEFAULT_FREE, per_
         ex.__enter__()
     try:
         worst, wc_info = (None, None) if worst_case is None else _worst_member(sc0, boxes, worst_case, ctx, ex)
-        members = make_ensemble(sc0, boxes, random=random_profiles, seed=bud.seed, worst=worst)
+        members = make_ensemble(sc0, boxes, random=random_profiles, seed=bud.seed, worst=worst, params=params,
+                                models=base.models, base_dir=base_dir)
         prob = Problem(scenario=sc0, space=space, members=members, lmi=lmi, limits=(limits[0], limits[1]),
                        weights=weights or Weights(), ctx=ctx, wall=base.wall)
+        fp = fingerprint(prob, bud)
+        resume = _matching(resume, fp)
         fn = objective or evaluate
         u0 = [float(v) for v in space.unit(space.read(sc0))]
         before = fn(prob, u0)
@@ -191,6 +222,8 @@ def design_gains(scenario: Scenario, *, free: Sequence[str] = DEFAULT_FREE, per_
             return [r for part in res for r in part]
 
         records = cma_minimise(batch, u0, bud, resume=resume, progress=progress, on_generation=on_generation)
+        for r in records:
+            r["problem"] = fp
         result = _finish(prob, sc0, before, records, worst_case, boxes, ctx, ex, objective is None)
     finally:
         if opened:
