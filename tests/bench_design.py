@@ -6,7 +6,8 @@ ones, the robust force-reflection measure (B), the peak torques, the LMI margins
 
     PYTHONPATH=. python tests/bench_design.py [A B] [--so101]
 
-``--so101`` runs the SO-101 pair (its URDF effort limits) at a small budget: its first model build certifies
+``--force-weight`` adds Scenario B with the force term weighted 4 (the default weights trade the force measure
+for tracking).  ``--so101`` runs the SO-101 pair (its URDF effort limits) at a small budget: its first model build certifies
 bounds for minutes until bounds become their own stage.
 """
 
@@ -17,17 +18,17 @@ import sys
 import time
 
 import cac_design as cd
-from cac_design.design import Budget, design_gains
+from cac_design.design import Budget, Weights, design_gains
 
 
-def floor(name: str, budget: Budget | None = None, max_torque=(80.0, 40.0)) -> None:
+def floor(name: str, budget: Budget | None = None, max_torque=(80.0, 40.0), weights: Weights | None = None) -> None:
     t0 = time.perf_counter()
-    res = design_gains(cd.scenario(name), max_torque=max_torque, budget=budget)
+    res = design_gains(cd.scenario(name), max_torque=max_torque, budget=budget, weights=weights)
     dt = time.perf_counter() - t0
     b, a = res.before, res.after
     nb = next(r for r in b["runs"] if r["member"] == "nominal")
     na = next(r for r in a["runs"] if r["member"] == "nominal")
-    print(f"scenario {name}: {dt:.1f} s wall, {len(res.evaluations)} evaluations, load {os.getloadavg()[0]:.1f}")
+    print(f"scenario {name} (weights {res.problem.weights.as_dict()}): {dt:.1f} s wall, {len(res.evaluations)} evaluations, load {os.getloadavg()[0]:.1f}")
     print(f"  gains  {b['gains']}\n      -> {a['gains']}")
     print(f"  robust tracking at the paper's delays: {nb['position']:.4f} -> {na['position']:.4f}; master motion "
           f"RMS |q_m| {nb['motion']:.4f} -> {na['motion']:.4f} rad")
@@ -48,5 +49,7 @@ if __name__ == "__main__":
     names = [a for a in sys.argv[1:] if not a.startswith("--")] or ["A", "B"]
     for n in names:
         floor(n)
+    if "--force-weight" in sys.argv:  # Scenario B with the force term weighted 4x (see the README)
+        floor("B", weights=Weights(force=4.0))
     if "--so101" in sys.argv:
         floor("so101", budget=Budget(popsize=4, generations=3), max_torque=None)

@@ -170,3 +170,14 @@ def test_examples_of_the_design_modules():
     for mod in (space, resolve_mod):
         res = doctest.testmod(mod, optionflags=doctest.ELLIPSIS)
         assert res.attempted > 0 and res.failed == 0
+
+
+@pytest.mark.slow
+def test_dask_and_serial_give_the_same_design(small_design):
+    from cac_design.study.executors import DaskExecutor
+
+    with DaskExecutor(workers=2) as ex:
+        res = design_gains(cd.scenario("A", **SHORT), free=["K", "lam"], max_torque=(80.0, 40.0), budget=TINY,
+                           random_profiles=1, worst_case=WC, executor=ex)
+    assert [r["f"] for r in res.evaluations] == [r["f"] for r in small_design.evaluations]
+    assert res.after["u"] == small_design.after["u"]

@@ -19,6 +19,9 @@ def add_parser(p):
     p.add_argument("--max-torque", default=None, metavar="T[,T_SLAVE]",
                    help="effort limit (N m) of every joint, or master,slave (default: the scenario's "
                         "[actuators], else the robots' URDF/DH effort)")
+    p.add_argument("--weights", default=None, metavar="TERM=W,...",
+                   help="weights of the objective's terms position, force, parameter, effort (default "
+                        "position=1,force=1,parameter=0.1,effort=0.01; each term relative to the initial gains)")
     p.add_argument("--popsize", type=int, default=8, help="CMA-ES population per generation (default 8)")
     p.add_argument("--generations", type=int, default=12, help="CMA-ES generations (default 12)")
     p.add_argument("--random-profiles", type=int, default=2, help="random delay profiles in the ensemble (default 2)")
@@ -46,6 +49,8 @@ def flag_for(ns, field: str) -> str | None:
         return "--bound"
     if field.startswith("budget."):
         return "--" + field.split(".", 1)[1]
+    if field == "weights" or field.startswith("weights."):
+        return "--weights"
     if field.startswith("parameters."):
         return "--params"
     return {"resume": "--resume", "margin": "--margin", "workers": "--jobs"}.get(field)
@@ -63,6 +68,25 @@ def _bounds(items: list[str]) -> dict[str, tuple[float, float]]:
         except ValueError:
             raise InputError("bounds." + name.strip(), it, "must read NAME=LO:HI") from None
     return out
+
+
+def _weights(text: str | None):
+    from ..design import Weights
+    from ..errors import InputError
+
+    if text is None:
+        return None
+    kw = {}
+    for it in text.split(","):
+        k, _, v = it.partition("=")
+        try:
+            kw[k.strip()] = float(v)
+        except ValueError:
+            raise InputError("weights", it, "must read TERM=NUMBER") from None
+    unknown = set(kw) - {"position", "force", "parameter", "effort"}
+    if unknown:
+        raise InputError("weights", sorted(unknown)[0], "unknown term (position, force, parameter, effort)")
+    return Weights(**kw)
 
 
 def _torque(text: str | None):
@@ -103,6 +127,7 @@ def run(args) -> int:
             res = design_gains(sc, free=[s.strip() for s in args.free.split(",") if s.strip()],
                                per_joint=args.per_joint, bounds=_bounds(args.bound), max_torque=_torque(args.max_torque),
                                budget=budget, random_profiles=args.random_profiles, margin=args.margin,
+                               weights=_weights(args.weights),
                                params=args.params,
                                executor=ex, resume=resume, progress=bar.update if bar else None, base_dir=base, **kw)
     finally:
