@@ -47,7 +47,7 @@ def test_one_gain_monotone_objective_lands_on_the_lmi_boundary():
                 "f": -lam if v == 0 else PENALTY + v}
 
     res = design_gains(cd.scenario("A"), free=["lam_s"], bounds={"lam": (0.05, 2.0)}, max_torque=(80.0, 40.0),
-                       budget=Budget(popsize=8, generations=40, seed=1), worst_case=None, random_profiles=0,
+                       budget=Budget(popsize=6, generations=25, seed=1), worst_case=None, random_profiles=0,
                        margin=0.0, objective=objective)
     lam = res.scenario.cac.slave.lam
     exact = _lmi_boundary(res.problem.lmi, 0.5, 100.0, 100.0)

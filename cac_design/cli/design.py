@@ -137,7 +137,7 @@ def run(args) -> int:
     b, a = res.before, res.after
     print(f"design {'found' if res.success else 'FAILED'}: {res.message or 'certified, within the limits'}")
     for g in res.space.names:
-        print(f"  {g:10s} {b['gains'][g]:12.5g} -> {a['gains'][g]:12.5g}")
+        print(f"  {g:10s} {b['gains'][g]:12.5g} -> " + (f"{a['gains'][g]:12.5g}" if a else "-"))
     if a:
         print(f"  robust tracking (ensemble mean) {b['terms']['position']:.4g} -> {a['terms']['position']:.4g}; RMS "
               f"{b['terms']['rms_tracking']:.4g} -> {a['terms']['rms_tracking']:.4g} rad; "

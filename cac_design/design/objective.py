@@ -14,7 +14,8 @@ their values at the initial gains u₀ (so the weights are relative and J(u₀) 
 
 Constraints (:mod:`.constraints`) make a candidate infeasible: the closed-form LMI margin (checked first; an
 infeasible candidate is not simulated), the effort limits in every member, a failed run, and (with a wall)
-a member in which the slave never touches the wall (its force measure is undefined).  An infeasible
+a member in which the slave never touches the wall though it did with the initial gains (its force measure is
+then undefined); members without contact at the initial gains leave the force term out.  An infeasible
 candidate scores ``PENALTY`` + its violation, so that every feasible one ranks before it and the infeasible
 ones rank by how far they are from feasibility.
 """
@@ -74,6 +75,7 @@ class Problem:
     reference: dict[str, float] = field(default_factory=dict)
     ctx: RunContext = field(default_factory=RunContext)
     wall: bool = False
+    contact_members: tuple[str, ...] | None = None  # members in which the initial gains touch the wall
 
     def candidate(self, u: Sequence[float]) -> Scenario:
         return self.space.apply(self.scenario, u)
@@ -86,7 +88,8 @@ def terms_of(runs: list[dict[str, Any]], wall: bool) -> dict[str, float]:
            "motion": float(np.mean([r["motion"] for r in runs])),
            "parameter": float(np.mean([r["parameter"] for r in runs])),
            "effort": float(np.mean([r["effort"] for r in runs]))}
-    out["force"] = float(np.mean([r["force"] for r in runs])) if wall else math.nan
+    forces = [r["force"] for r in runs if math.isfinite(float(r["force"]))]
+    out["force"] = float(np.mean(forces)) if (wall and forces) else math.nan
     return out
 
 
@@ -127,8 +130,9 @@ def evaluate(problem: Problem, u: Sequence[float]) -> dict[str, Any]:
         rec.update(feasible=False, violation={"failed_runs": failed}, f=PENALTY * (1.0 + FAILED_VIOLATION * failed),
                    terms={})
         return rec
-    lost = sum(1 for r in runs if not math.isfinite(float(r["force"]))) if problem.wall else 0
-    if lost:  # the slave never reached the wall: the force measure is undefined, the task not done
+    lost = sum(1 for r in runs if not math.isfinite(float(r["force"])) and r["member"] in
+               (problem.contact_members or ())) if problem.wall else 0
+    if lost:  # the slave never reached the wall where the initial gains did: the force measure is undefined
         rec.update(feasible=False, violation={"no_contact": lost}, f=PENALTY * (1.0 + lost), terms={})
         return rec
     peaks = peaks_over(runs)

@@ -209,7 +209,9 @@ def design_gains(scenario: Scenario, *, free: Sequence[str] = DEFAULT_FREE, per_
         u0 = [float(v) for v in space.unit(space.read(sc0))]
         before = fn(prob, u0)
         if before.get("terms"):  # the terms' reference values: J(u0) = sum of the weights
-            prob = dataclasses.replace(prob, reference={k: v for k, v in before["terms"].items() if math.isfinite(v)})
+            touched = tuple(r["member"] for r in before["runs"] if math.isfinite(float(r["force"])))
+            prob = dataclasses.replace(prob, reference={k: v for k, v in before["terms"].items() if math.isfinite(v)},
+                                       contact_members=touched if prob.wall else None)
             before["objective"] = total(before["terms"], prob.weights, prob.reference)
             if before.get("feasible"):
                 before["f"] = before["objective"]

@@ -80,7 +80,9 @@ def load_evaluations(path: str | Path) -> list[dict[str, Any]]:
 
 
 def _rows(result) -> list[list[Any]]:
-    b, a = result.before, result.after
+    b = result.before
+    a = result.after or {"gains": {g: float("nan") for g in result.space.names}, "lmi_margin": float("nan"),
+                         "peak_torque": {"master": [], "slave": []}, "terms": {}}
     rows = [[g, fmt(result.before["gains"][g], 4), fmt(a["gains"][g], 4)] for g in result.space.names]
     labels = {"position": "robust tracking ∫|q_m(t − T_m) − q_s| / ∫|q_m(t − T_m)| (ensemble mean)",
               "rms_tracking": "RMS of q_s(t) − q_m(t − T_m(t)) (rad, ensemble mean; reported, not weighted)",
@@ -93,6 +95,8 @@ def _rows(result) -> list[list[Any]]:
             rows.append([lab, fmt(vb, 4), fmt(va, 4)])
     rows.append(["LMI margin t* (closed form, ≤ −margin)", fmt(b["lmi_margin"], 4), fmt(a["lmi_margin"], 4)])
     for side in ("master", "slave"):
+        if "peak_torque" not in b:
+            continue
         rows.append([f"peak |τ| {side} (N m, all members)", ", ".join(fmt(v, 4) for v in b["peak_torque"][side]),
                      ", ".join(fmt(v, 4) for v in a["peak_torque"][side])])
     return rows
@@ -160,11 +164,11 @@ def plot_design(result, base: Path) -> list[Path]:
         for lim in np.unique(np.concatenate(result.problem.limits)):
             ax[1, 0].axhline(lim, ls=":", color="k", lw=0.6)
             ax[1, 0].axhline(-lim, ls=":", color="k", lw=0.6)
-        ax[0, 0].set_ylabel("tracking (rad)")
+        ax[0, 0].set_ylabel(r"$q_s - q_m(t - T_m)$ (rad)")
         ax[1, 0].set_ylabel("torque (N m)")
         ax[2, 0].set_ylabel("param. error (1)")
         if rows == 4:
-            ax[3, 0].set_ylabel("F_m + F_s (N m)")
+            ax[3, 0].set_ylabel(r"$F_m + F_s(t - T_s)$ (N m)")
         ax[-1, 0].set_xlabel("t (s)")
         ax[0, 0].legend(fontsize=6, ncol=2)
         ax[2, 0].legend(fontsize=6, ncol=2)
