@@ -181,3 +181,13 @@ def test_dask_and_serial_give_the_same_design(small_design):
                            random_profiles=1, worst_case=WC, executor=ex)
     assert [r["f"] for r in res.evaluations] == [r["f"] for r in small_design.evaluations]
     assert res.after["u"] == small_design.after["u"]
+
+
+def test_default_bounds_are_relative_to_the_initial_gains():
+    from cac_design.design.space import GainSpace
+
+    sc = cd.scenario("so101")  # K = 2 I: outside the paper's decade around 100
+    sp = GainSpace.of(dof=5, initial=sc)
+    vals = sp.read(sc)
+    assert vals["K_m"] == 2.0 and [g.lo for g in sp.gains][:2] == pytest.approx([0.2, 0.2])
+    assert sp.values(sp.unit(vals)) == pytest.approx(list(vals.values()), rel=1e-12)

@@ -190,7 +190,7 @@ def design_gains(scenario: Scenario, *, free: Sequence[str] = DEFAULT_FREE, per_
 
     sc0 = dataclasses.replace(scenario, actuators=ActuatorSpec(
         saturate=False, effort_master=tuple(map(float, limits[0])), effort_slave=tuple(map(float, limits[1]))))
-    space = GainSpace.of(free, dof=n, per_joint=per_joint, bounds=bounds)
+    space = GainSpace.of(free, dof=n, per_joint=per_joint, bounds=bounds, initial=sc0)
     ctx = RunContext(base_dir=base_dir, compile=compile, cache_dir=cache_dir)
     lmi = lmi_constraint(sc0, base.models, boxes, margin, base_dir)
     ex = executor or SerialExecutor()

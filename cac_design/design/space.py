@@ -19,10 +19,13 @@ import numpy as np
 from ..errors import InputError
 from ..spec.scenario import Scenario
 
-#: default bounds of each gain (both sides): K around the paper's 100 by a decade each way, λ up to where the
-#: LMI always fails (1/λ < (h_m + h_s) once λ > 1/1.8 at the paper's bounds), γ and μ0 two decades around 1
-DEFAULT_BOUNDS: dict[str, tuple[float, float]] = {"K": (10.0, 1000.0), "lam": (0.02, 2.0), "gamma": (0.01, 100.0),
-                                                  "mu0": (0.05, 20.0)}
+#: default bounds of each gain as factors of its initial value (both sides): K a decade each way, λ from 1/25 to
+#: 4 times (0.02 to 2 around the paper's 0.5: beyond 2 the LMI fails at any K for the paper's delay bounds, whose
+#: sum 1.8 must stay below 1/λ), γ two decades each way, μ0 from 1/20 to 20 times
+DEFAULT_RANGE: dict[str, tuple[float, float]] = {"K": (0.1, 10.0), "lam": (0.04, 4.0), "gamma": (0.01, 100.0),
+                                                 "mu0": (0.05, 20.0)}
+#: the initial values the ranges apply to when none are given (the paper's gains, DESIGN.md's Γ and μ0)
+PAPER_GAINS = {"K": 100.0, "lam": 0.5, "gamma": 1.0, "mu0": 1.0}
 #: the gains free by default (each on both sides)
 DEFAULT_FREE = ("K", "lam", "gamma", "mu0")
 _SIDES = {"m": "master", "s": "slave"}
@@ -53,11 +56,23 @@ class FreeGain:
         return (v - self.lo) / (self.hi - self.lo)
 
 
-def _bounds_of(gain: str, name: str, bounds: Mapping[str, tuple[float, float]]) -> tuple[float, float]:
-    lo, hi = bounds.get(name, bounds.get(gain, DEFAULT_BOUNDS[gain]))
+def _bounds_of(gain: str, name: str, bounds: Mapping[str, tuple[float, float]], initial: float) -> tuple[float, float]:
+    if name in bounds or gain in bounds:
+        lo, hi = bounds.get(name, bounds.get(gain))  # type: ignore[misc]
+    else:
+        lo, hi = (initial * f for f in DEFAULT_RANGE[gain])
     if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi):
         raise InputError(f"bounds.{name}", [lo, hi], "must be 0 < low < high")
     return float(lo), float(hi)
+
+
+def _value(sc: Scenario, gain: str, side: str, joint: int | None) -> float:
+    """A scenario's value of one gain (Γ = γ I read as its smallest entry when given per parameter)."""
+    gains = getattr(sc.cac, _SIDES[side])
+    v: Any = {"K": gains.K, "lam": gains.lam, "gamma": gains.Gamma, "mu0": gains.mu0}[gain]
+    if isinstance(v, tuple):
+        v = v[(joint - 1) if (joint is not None and len(v) > 1) else 0] if gain == "K" else min(v)
+    return float(v)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -77,22 +92,26 @@ class GainSpace:
 
     @classmethod
     def of(cls, free: Sequence[str] = DEFAULT_FREE, *, dof: int, per_joint: bool = False,
-           bounds: Mapping[str, tuple[float, float]] | None = None) -> GainSpace:
+           bounds: Mapping[str, tuple[float, float]] | None = None,
+           initial: Scenario | None = None) -> GainSpace:
         """Free gains from names: a gain (``K``, ``lam``, ``gamma``, ``mu0``: both sides) or ``gain_side``
-        (``K_m``, ``lam_s``); K per joint (``K_m1``…) with ``per_joint``.  ``bounds`` by gain or by name."""
+        (``K_m``, ``lam_s``); K per joint (``K_m1``…) with ``per_joint``.  ``bounds`` by gain or by name
+        (absolute); the others are :data:`DEFAULT_RANGE` times the ``initial`` scenario's value of the gain (the
+        paper's gains without one)."""
         bnd = dict(bounds or {})
         out: list[FreeGain] = []
         for item in free:
             gain, _, side = item.partition("_")
-            if gain not in DEFAULT_BOUNDS:
-                raise InputError("free", item, f"unknown gain (allowed: {', '.join(DEFAULT_BOUNDS)}, with _m or _s)")
+            if gain not in DEFAULT_RANGE:
+                raise InputError("free", item, f"unknown gain (allowed: {', '.join(DEFAULT_RANGE)}, with _m or _s)")
             if side not in ("", "m", "s"):
                 raise InputError("free", item, "the side must be _m (master) or _s (slave)")
             for s in ((side,) if side else ("m", "s")):
                 joints: Sequence[int | None] = range(1, dof + 1) if (gain == "K" and per_joint) else (None,)
                 for j in joints:
                     name = f"{gain}_{s}" + (str(j) if j is not None else "")
-                    lo, hi = _bounds_of(gain, name, bnd)
+                    v0 = PAPER_GAINS[gain] if initial is None else _value(initial, gain, s, j)
+                    lo, hi = _bounds_of(gain, name, bnd, v0)
                     out.append(FreeGain(name=name, gain=gain, side=s, joint=j, lo=lo, hi=hi))
         names = [g.name for g in out]
         if len(set(names)) != len(names):
@@ -117,14 +136,7 @@ class GainSpace:
 
     def read(self, sc: Scenario) -> dict[str, float]:
         """The scenario's current value of every free gain (a per-joint K from a scalar or a tuple)."""
-        out = {}
-        for g in self.gains:
-            gains = getattr(sc.cac, _SIDES[g.side])
-            v: Any = {"K": gains.K, "lam": gains.lam, "gamma": gains.Gamma, "mu0": gains.mu0}[g.gain]
-            if isinstance(v, tuple):
-                v = v[(g.joint - 1) if (g.joint is not None and len(v) > 1) else 0] if g.gain == "K" else min(v)
-            out[g.name] = float(v)
-        return out
+        return {g.name: _value(sc, g.gain, g.side, g.joint) for g in self.gains}
 
     def apply(self, sc: Scenario, u: Sequence[float]) -> Scenario:
         """The scenario with the gains of the design vector u (other gains as they were)."""
@@ -151,4 +163,4 @@ class GainSpace:
         return [{"name": g.name, "bounds": [g.lo, g.hi], "scale": "log" if g.log else "linear"} for g in self.gains]
 
 
-__all__ = ["DEFAULT_BOUNDS", "DEFAULT_FREE", "FreeGain", "GainSpace"]
+__all__ = ["DEFAULT_RANGE", "DEFAULT_FREE", "FreeGain", "GainSpace"]
