@@ -128,6 +128,8 @@ def _certificate(problem: Problem, sc: Scenario) -> dict[str, Any]:
     return {"status": res.status.value, "feasible": res.status.value == "feasible",
             "margin": None if res.margin is None else float(res.margin),
             "closed_form_margin": problem.lmi.value(sc),
+            "R_m": None if res.R_m is None else np.asarray(res.R_m).tolist(),
+            "R_s": None if res.R_s is None else np.asarray(res.R_s).tolist(),
             "certificate": None if cert is None else {k: (float(v) if isinstance(v, (float, np.floating)) else v)
                                                       for k, v in dataclasses.asdict(cert).items()
                                                       if not isinstance(v, np.ndarray)},

@@ -44,10 +44,11 @@ class FreeGain:
     log: bool = True
 
     def value(self, u: float) -> float:
+        """The gain at coordinate u, rounded to 12 significant digits (so that the initial gains map back to
+        themselves exactly and a designed scenario file reads cleanly)."""
         u = min(max(float(u), 0.0), 1.0)
-        if self.log:
-            return float(self.lo * (self.hi / self.lo) ** u)
-        return float(self.lo + (self.hi - self.lo) * u)
+        v = self.lo * (self.hi / self.lo) ** u if self.log else self.lo + (self.hi - self.lo) * u
+        return float(f"{min(max(v, self.lo), self.hi):.12g}")
 
     def unit(self, v: float) -> float:
         v = min(max(float(v), self.lo), self.hi)
