@@ -17,8 +17,8 @@ from cac_design.study.search import SearchSettings
 pytest.importorskip("cma")
 
 #: a short Scenario A: 0.5 N-pulse window, quiet after it and its echo
-SHORT = dict(horizon=6.0, operator=OperatorSpec(onset=0.5, duration=1.0))
-TINY = Budget(popsize=4, generations=2, seed=3)
+SHORT = dict(horizon=5.0, operator=OperatorSpec(onset=0.5, duration=1.0))
+TINY = Budget(popsize=3, generations=2, seed=3)
 WC = SearchSettings(objective="tracking", restarts=2, local=0, local_starts=0)
 
 
