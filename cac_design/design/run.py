@@ -207,16 +207,8 @@ def design_gains(scenario: Scenario, *, free: Sequence[str] = DEFAULT_FREE, per_
                        weights=weights or Weights(), ctx=ctx, wall=base.wall)
         fp = fingerprint(prob, bud)
         resume = _matching(resume, fp)
-        fn = objective or evaluate
         u0 = [float(v) for v in space.unit(space.read(sc0))]
-        before = fn(prob, u0)
-        if before.get("terms"):  # the terms' reference values: J(u0) = sum of the weights
-            touched = tuple(r["member"] for r in before["runs"] if math.isfinite(float(r["force"])))
-            prob = dataclasses.replace(prob, reference={k: v for k, v in before["terms"].items() if math.isfinite(v)},
-                                       contact_members=touched if prob.wall else None)
-            before["objective"] = total(before["terms"], prob.weights, prob.reference)
-            if before.get("feasible"):
-                before["f"] = before["objective"]
+        prob, before = _initial(prob, u0, objective or evaluate)
 
         def batch(pts: list[list[float]]) -> list[dict[str, Any]]:
             if objective is not None:
@@ -237,6 +229,20 @@ def design_gains(scenario: Scenario, *, free: Sequence[str] = DEFAULT_FREE, per_
                        members=[{"name": m.name, "delay_master": dataclasses.asdict(m.delay_master),
                                  "delay_slave": dataclasses.asdict(m.delay_slave)} for m in members])
     return result
+
+
+def _initial(prob: Problem, u0: list[float], fn: Callable[[Problem, Sequence[float]], dict[str, Any]]):
+    """The initial gains evaluated; the problem with their terms as the reference (J(u0) = Σ w_k) and the members
+    in which they touch the wall."""
+    before = fn(prob, u0)
+    if before.get("terms"):
+        touched = tuple(r["member"] for r in before["runs"] if math.isfinite(float(r["force"])))
+        prob = dataclasses.replace(prob, reference={k: v for k, v in before["terms"].items() if math.isfinite(v)},
+                                   contact_members=touched if prob.wall else None)
+        before["objective"] = total(before["terms"], prob.weights, prob.reference)
+        if before.get("feasible"):
+            before["f"] = before["objective"]
+    return prob, before
 
 
 def _finish(prob: Problem, sc0: Scenario, before: dict[str, Any], records: list[dict[str, Any]],
