@@ -191,3 +191,17 @@ def test_default_bounds_are_relative_to_the_initial_gains():
     vals = sp.read(sc)
     assert vals["K_m"] == 2.0 and [g.lo for g in sp.gains][:2] == pytest.approx([0.2, 0.2])
     assert sp.values(sp.unit(vals)) == pytest.approx(list(vals.values()), rel=1e-12)
+
+
+def test_h_target_maximises_the_certified_delay_bound_within_the_tracking_budget():
+    sc = cd.scenario("A", **SHORT)
+    res = design_gains(sc, free=["K", "lam"], max_torque=(80.0, 40.0), budget=TINY, random_profiles=0,
+                       worst_case=None, h_target=0.5)
+    lmi = res.problem.lmi
+    a = res.after
+    assert a["feasible"] and a["terms"]["position"] <= 0.5
+    # the closed-form scale: at s* the LMI's margin is zero, just below it negative
+    s = a["delay_scale"]
+    assert s >= lmi.delay_scale(sc) and s == pytest.approx(lmi.delay_scale(res.scenario))
+    x = lmi.inputs(res.scenario)
+    assert (s * (x.h_m + x.h_s)) ** 2 == pytest.approx(x.alpha_m * x.alpha_s, rel=1e-12)

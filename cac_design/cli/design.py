@@ -22,6 +22,9 @@ def add_parser(p):
     p.add_argument("--weights", default=None, metavar="TERM=W,...",
                    help="weights of the objective's terms position, force, parameter, effort (default "
                         "position=1,force=1,parameter=0.1,effort=0.01; each term relative to the initial gains)")
+    p.add_argument("--h-target", type=float, default=None, metavar="BUDGET",
+                   help="maximise the certified delay bound (h_m, h_s scaled together) with the robust tracking "
+                        "measure (ensemble mean) at most BUDGET, instead of the weighted objective")
     p.add_argument("--popsize", type=int, default=8, help="CMA-ES population per generation (default 8)")
     p.add_argument("--generations", type=int, default=12, help="CMA-ES generations (default 12)")
     p.add_argument("--random-profiles", type=int, default=2, help="random delay profiles in the ensemble (default 2)")
@@ -53,6 +56,8 @@ def flag_for(ns, field: str) -> str | None:
         return "--weights"
     if field.startswith("parameters."):
         return "--params"
+    if field == "h_target":
+        return "--h-target"
     return {"resume": "--resume", "margin": "--margin", "workers": "--jobs"}.get(field)
 
 
@@ -127,7 +132,7 @@ def run(args) -> int:
             res = design_gains(sc, free=[s.strip() for s in args.free.split(",") if s.strip()],
                                per_joint=args.per_joint, bounds=_bounds(args.bound), max_torque=_torque(args.max_torque),
                                budget=budget, random_profiles=args.random_profiles, margin=args.margin,
-                               weights=_weights(args.weights),
+                               weights=_weights(args.weights), h_target=args.h_target,
                                params=args.params,
                                executor=ex, resume=resume, progress=bar.update if bar else None, base_dir=base, **kw)
     finally:
@@ -142,5 +147,10 @@ def run(args) -> int:
         print(f"  robust tracking (ensemble mean) {b['terms']['position']:.4g} -> {a['terms']['position']:.4g}; RMS "
               f"{b['terms']['rms_tracking']:.4g} -> {a['terms']['rms_tracking']:.4g} rad; "
               f"LMI margin {b['lmi_margin']:.4g} -> {a['lmi_margin']:.4g} (SDP: {res.certificate.get('status')})")
+    if a and "delay_scale" in a:
+        lmi = res.problem.lmi.base
+        s0, s1 = res.problem.lmi.delay_scale(res.initial), a["delay_scale"]
+        print(f"  certified delay bounds h_m, h_s: {s0 * lmi.h_m:.4g}, {s0 * lmi.h_s:.4g} -> {s1 * lmi.h_m:.4g}, "
+              f"{s1 * lmi.h_s:.4g} s")
     print(f"  {len(res.evaluations)} evaluations in {res.meta['timing_s']:.1f} s; written to {args.out}")
     return 0 if res.success else 1

@@ -50,6 +50,17 @@ class LmiConstraint:
         x = self.inputs(sc)
         return float(margin_closed_form(x.h_m, x.h_s, x.alpha_m, x.alpha_s)[0][0])
 
+    def delay_scale(self, sc: Scenario) -> float:
+        """The largest s with the LMI strictly feasible at (s h_m, s h_s) and the same rates: √(α_m α_s)/(h_m + h_s).
+
+        The ν_i do not depend on h (:mod:`cac_design.analysis.closed_form`, "Delay margin"), so s* h_i is the
+        certified delay bound of each channel along the design's ratio h_s/h_m; 0 when some α_i ≤ 0.
+        """
+        from ..analysis.closed_form import delay_margin_closed_form
+
+        x = self.inputs(sc)
+        return float(delay_margin_closed_form(x.alpha_m, x.alpha_s, x.h_s / x.h_m)) / x.h_m
+
     def violation(self, t_star: float) -> float:
         return max(0.0, t_star + self.margin)
 

@@ -12,6 +12,9 @@ their values at the initial gains u₀ (so the weights are relative and J(u₀) 
 - ``parameter``: the time average of the relative parameter errors ‖θ̃_i‖/‖θ_i‖ (both sides);
 - ``effort``: the RMS of τ_ij/τ̄_ij over time and joints.
 
+With a tracking budget (``h_target``) the objective is instead −s*, s* the certified delay scale (the LMI holds
+at (s h_m, s h_s) for every s < s*, in closed form), and the position term ≤ the budget is one more constraint.
+
 Constraints (:mod:`.constraints`) make a candidate infeasible: the closed-form LMI margin (checked first; an
 infeasible candidate is not simulated), the effort limits in every member, a failed run, and (with a wall)
 a member in which the slave never touches the wall though it did with the initial gains (its force measure is
@@ -76,6 +79,7 @@ class Problem:
     ctx: RunContext = field(default_factory=RunContext)
     wall: bool = False
     contact_members: tuple[str, ...] | None = None  # members in which the initial gains touch the wall
+    tracking_budget: float | None = None  # set: maximise the certified delay bound with position <= this budget
 
     def candidate(self, u: Sequence[float]) -> Scenario:
         return self.space.apply(self.scenario, u)
@@ -140,9 +144,16 @@ def evaluate(problem: Problem, u: Sequence[float]) -> dict[str, Any]:
     rec["peak_torque"] = peaks
     rec["terms"] = terms_of(runs, problem.wall)
     rec["objective"] = total(rec["terms"], problem.weights, problem.reference)
-    rec["feasible"] = v_eff == 0.0
-    rec["violation"] = {"effort": v_eff} if v_eff > 0 else {}
-    rec["f"] = rec["objective"] if v_eff == 0.0 else PENALTY * (1.0 + v_eff)
+    viol = {"effort": v_eff} if v_eff > 0 else {}
+    if problem.tracking_budget is not None:  # maximise the certified delay scale s* at a tracking budget
+        rec["delay_scale"] = problem.lmi.delay_scale(sc)
+        over = rec["terms"]["position"] / problem.tracking_budget - 1.0
+        if over > 0:
+            viol["tracking_budget"] = over
+        rec["objective"] = -rec["delay_scale"]
+    rec["feasible"] = not viol
+    rec["violation"] = viol
+    rec["f"] = rec["objective"] if not viol else PENALTY * (1.0 + sum(viol.values()))
     return rec
 
 

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import InputError
 from ..spec.scenario import ActuatorSpec, Scenario
 from ..study.executors import DaskExecutor, SerialExecutor, chunks
 from ..study.profiles import DelayBox
@@ -105,13 +106,12 @@ def fingerprint(problem: Problem, budget: Budget) -> str:
 
     text = json.dumps([scenario_to_toml(problem.scenario), problem.space.as_dict(), problem.lmi.as_dict(),
                        [dataclasses.asdict(m) for m in problem.members], [list(map(float, v)) for v in problem.limits],
-                       problem.weights.as_dict(), dataclasses.asdict(budget)], sort_keys=True, default=str)
+                       problem.weights.as_dict(), dataclasses.asdict(budget), problem.tracking_budget],
+                      sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 def _matching(resume: Sequence[dict[str, Any]], fp: str) -> list[dict[str, Any]]:
-    from ..errors import InputError
-
     recs = [r for r in resume if r.get("problem", fp) == fp]
     if resume and not recs:
         raise InputError("resume", f"{len(resume)} records", "were written for another design problem (scenario, "
@@ -140,7 +140,7 @@ def design_gains(scenario: Scenario, *, free: Sequence[str] = DEFAULT_FREE, per_
                  bounds: dict[str, tuple[float, float]] | None = None, max_torque: Any = None,
                  weights: Weights | None = None, budget: Budget | None = None, random_profiles: int = 2,
                  worst_case: SearchSettings | None = WORST_CASE,
-                 params: Any = None, margin: float = LMI_MARGIN, h_m: float | None = None, h_s: float | None = None,
+                 params: Any = None, h_target: float | None = None, margin: float = LMI_MARGIN, h_m: float | None = None, h_s: float | None = None,
                  d_m: float | None = None, d_s: float | None = None,
                  executor: SerialExecutor | DaskExecutor | None = None, resume: Sequence[dict[str, Any]] = (),
                  progress: Callable[[int], None] | None = None,
@@ -162,6 +162,9 @@ def design_gains(scenario: Scenario, *, free: Sequence[str] = DEFAULT_FREE, per_
         The objective's weights (:class:`~.objective.Weights`) and the optimiser's :class:`~.optimizer.Budget`.
     random_profiles, worst_case
         The ensemble: random smooth profiles per candidate; the worst-case search's settings (``None``: none).
+    h_target
+        A tracking budget (the position term, the robust relative measure averaged over the ensemble): maximise
+        the certified delay bound s* (h_m, h_s) at it instead of the weighted objective.
     params
         Model error (:class:`~cac_design.study.spec.ParameterVariation`, or its spread): the random members'
         true robots drawn as ``batch --params`` draws them.
@@ -181,6 +184,8 @@ def design_gains(scenario: Scenario, *, free: Sequence[str] = DEFAULT_FREE, per_
 
     t0 = time.perf_counter()
     bud = budget or Budget()
+    if h_target is not None and not (isinstance(h_target, (int, float)) and 0 < h_target < math.inf):
+        raise InputError("h_target", h_target, "must be a positive number (a budget of the robust tracking measure)")
     if params is not None and not hasattr(params, "spread"):
         from ..study.spec import ParameterVariation
 
@@ -204,7 +209,7 @@ def design_gains(scenario: Scenario, *, free: Sequence[str] = DEFAULT_FREE, per_
         members = make_ensemble(sc0, boxes, random=random_profiles, seed=bud.seed, worst=worst, params=params,
                                 models=base.models, base_dir=base_dir)
         prob = Problem(scenario=sc0, space=space, members=members, lmi=lmi, limits=(limits[0], limits[1]),
-                       weights=weights or Weights(), ctx=ctx, wall=base.wall)
+                       weights=weights or Weights(), ctx=ctx, wall=base.wall, tracking_budget=h_target)
         fp = fingerprint(prob, bud)
         resume = _matching(resume, fp)
         u0 = [float(v) for v in space.unit(space.read(sc0))]
@@ -239,9 +244,10 @@ def _initial(prob: Problem, u0: list[float], fn: Callable[[Problem, Sequence[flo
         touched = tuple(r["member"] for r in before["runs"] if math.isfinite(float(r["force"])))
         prob = dataclasses.replace(prob, reference={k: v for k, v in before["terms"].items() if math.isfinite(v)},
                                    contact_members=touched if prob.wall else None)
-        before["objective"] = total(before["terms"], prob.weights, prob.reference)
-        if before.get("feasible"):
-            before["f"] = before["objective"]
+        if prob.tracking_budget is None:
+            before["objective"] = total(before["terms"], prob.weights, prob.reference)
+            if before.get("feasible"):
+                before["f"] = before["objective"]
     return prob, before
 
 
