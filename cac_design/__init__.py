@@ -57,6 +57,8 @@ _FACE = {
     "run_batch": ("cac_design.study.batch", "run_batch"),
     "worst_case_delays": ("cac_design.study.worstcase", "worst_case_delays"),
     "stability_map": ("cac_design.study.stabmap", "stability_map"),
+    # gain design (cac_design.design): CMA-ES through the delayed loop, certified, within the effort limits
+    "design_gains": ("cac_design.design.run", "design_gains"),
     "InputError": ("cac_design.errors", "InputError"),
     "SolverError": ("cac_design.errors", "SolverError"),
 }

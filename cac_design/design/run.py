@@ -179,6 +179,17 @@ def design_gains(scenario: Scenario, *, free: Sequence[str] = DEFAULT_FREE, per_
     Returns
     -------
     DesignResult
+
+    Examples
+    --------
+    >>> import cac_design as cd
+    >>> from cac_design.design import Budget
+    >>> from cac_design.spec.scenario import OperatorSpec
+    >>> sc = cd.scenario("A", horizon=5.0, operator=OperatorSpec(onset=0.5, duration=1.0))
+    >>> res = cd.design_gains(sc, free=["K"], max_torque=(80.0, 40.0), budget=Budget(popsize=3, generations=1),
+    ...                       random_profiles=0, worst_case=None)
+    >>> res.success, res.after["feasible"], res.certificate["status"], res.space.names
+    (True, True, 'feasible', ('K_m', 'K_s'))
     """
     from ..sim.resolve import resolve
 
