@@ -16,6 +16,8 @@ Robots: :func:`build_model` (→ :class:`ModelFunctions`: numpy-friendly ``M(q)`
 :func:`delay_margin`, :class:`LmiInputs`, :class:`LmiResult`.  Simulation: :func:`simulate`,
 :func:`write_run`, :class:`SimResult`, :class:`SimStatus`.  Studies (Monte-Carlo, worst cases, maps; on Dask
 through :mod:`cac_design.study`): :func:`run_batch`, :func:`worst_case_delays`, :func:`stability_map`.
+Gain design (CMA-ES through the delayed loop, certified, within the effort limits; :mod:`cac_design.design`):
+:func:`design_gains`.
 Documents: :func:`reproduce_paper`, :func:`animate`.
 Errors: :class:`InputError` (bad input, naming the field), :class:`SolverError`.
 
