@@ -101,6 +101,9 @@ def test_the_designed_scenario_replays_to_the_reported_numbers(small_design, tmp
     b = build(resolve(sc))
     assert run_measures(b, integrate(b))["rms_tracking"] == nominal["rms_tracking"]
     assert cd.check_lmi(cd.lmi_inputs(sc)).feasible
+    from cac_design.cli import main
+
+    assert main(["lmi", "--scenario", str(tmp_path / "d" / "scenario.toml"), "--check"]) == 0
 
 
 def test_resume_reuses_the_recorded_generations(small_design):
