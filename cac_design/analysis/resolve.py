@@ -80,6 +80,10 @@ class ResolvedLmiInputs:
         :meth:`~cac_design.sim.delays.DelayBounds.as_dict`.
     notes
         Caveats, e.g. that the LMI is informative only for the baseline's gains.
+    ratio
+        The ray h_s/h_m along which the largest delay bound is sought
+        (:func:`~cac_design.analysis.margin.delay_margin`): with a scenario, its own ratio at the checked
+        point (h_s/h_m of :attr:`inputs`), else ``None`` (h_m = h_s).
     """
 
     inputs: LmiInputs
@@ -89,6 +93,7 @@ class ResolvedLmiInputs:
     controller: str | None = None
     delay_bounds: dict[str, Any] | None = None
     notes: tuple[str, ...] = field(default=())
+    ratio: float | None = None
 
     def provenance(self) -> dict[str, Any]:
         """JSON-ready ``robots``, ``scenario``, ``controller``, ``delay_bounds`` and ``notes``."""
@@ -384,8 +389,9 @@ def resolve_lmi_inputs(
     except InputError as exc:
         where, what = blame.get(exc.field, (exc.field, ""))
         raise InputError(where, exc.value, f"{what} {exc.reason}" if what else exc.reason) from None
+    ratio = x.h_s / x.h_m if sc is not None and x.h_m > 0 and x.h_s > 0 else None
     return ResolvedLmiInputs(inputs=x, sources=src, robots=robots, scenario=label,
-                             controller=ctl, delay_bounds=bounds_rec, notes=tuple(notes))
+                             controller=ctl, delay_bounds=bounds_rec, notes=tuple(notes), ratio=ratio)
 
 
 def lmi_inputs_for(

@@ -81,7 +81,8 @@ def add_parser(p: argparse.ArgumentParser) -> None:
                    help="SDP (Clarabel), exact closed form, or both (closed form + SDP certification; default)")
     a.add_argument("--max-delay", action="store_true", help="also put the largest delay bound h_max into --json "
                    "(the readable output always shows it)")
-    a.add_argument("--ratio", type=_num, default=None, help="h_s/h_m along which h_max is taken (default: h_m = h_s)")
+    a.add_argument("--ratio", type=_num, default=None, help="h_s/h_m along which h_max is taken (default: the scenario's own "
+                   "h_s/h_m with --scenario, else h_m = h_s)")
     a.add_argument("--sweep", action="append", default=[], metavar="NAME=GRID",
                    help="sweep an axis (h, hm, hs, d, dm, ds, k, km, ks, lam, lam_m, lam_s, rho_m, rho_s) over "
                         "start:stop:num or v1,v2,...; repeat for more axes")
@@ -170,7 +171,8 @@ def _run_point(args: argparse.Namespace, res: Any, oset: Any = None) -> int:
     from ..analysis.lmi import lmi_record
 
     want_hmax = args.max_delay or not args.json  # the readable verdict always shows the largest delay
-    out = lmi_record(res.inputs, args.method, ratio=args.ratio, max_delay=want_hmax, sources=res.sources,
+    ratio = args.ratio if args.ratio is not None else res.ratio  # a scenario's own h_s/h_m unless --ratio
+    out = lmi_record(res.inputs, args.method, ratio=ratio, max_delay=want_hmax, sources=res.sources,
                      provenance=res.provenance())
     if not args.max_delay:
         hm = out.pop("h_max_detail", None)

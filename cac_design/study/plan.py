@@ -103,6 +103,8 @@ def theta_sampler(sc: Scenario, key: str, model: Any, var: ParameterVariation, b
     if var.mode == "theta":
         return ThetaSampler(mode="theta", spread=var.spread, nominal=nominal, names=tuple(model.theta_names),
                             values=nominal)
+    if getattr(model, "meta", {}).get("kind") == "spatial":
+        return spatial_sampler(key, model, var)
     import sympy as sp
 
     from ..symbolic.model import derive
@@ -131,6 +133,72 @@ def theta_sampler(sc: Scenario, key: str, model: Any, var: ParameterVariation, b
                          f"({th0.tolist()}) differs from its model's ({nominal.tolist()}); use mode 'theta'")
     return ThetaSampler(mode="physical", spread=var.spread, nominal=nominal, names=tuple(p.name for p in free),
                         values=vals, fixed=fixed, theta_fn=theta_fn)
+
+
+#: one body's inertial parameters in the model's order (about the body origin, tensor entries)
+_BODY = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Ixz", "Iyy", "Iyz", "Izz")
+
+
+def _body_split(pi: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    """(m, c, I_c) of one body from (m, m c, I_o): the parallel-axis theorem I_o = I_c + m (cᵀc E − c cᵀ)."""
+    m = float(pi[0])
+    c = pi[1:4] / m if m > 0 else np.zeros(3)
+    ixx, ixy, ixz, iyy, iyz, izz = pi[4:10]
+    i_o = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]], float)
+    return m, c, i_o - m * (float(c @ c) * np.eye(3) - np.outer(c, c))
+
+
+def _body_join(m: float, c: np.ndarray, i_c: np.ndarray) -> list[float]:
+    """(m, m c, I_o) of one body from its mass, centre of mass and inertia about it (inverse of :func:`_body_split`)."""
+    i_o = i_c + m * (float(c @ c) * np.eye(3) - np.outer(c, c))
+    return [m, *(m * c), i_o[0, 0], i_o[0, 1], i_o[0, 2], i_o[1, 1], i_o[1, 2], i_o[2, 2]]
+
+
+def spatial_sampler(key: str, model: Any, var: ParameterVariation) -> ThetaSampler:
+    """The physical sampler of a spatial arm, from its model's numbers alone (no symbolic layer).
+
+    Every body's mass ``m<k>``, centre-of-mass coordinates ``cx<k>, cy<k>, cz<k>`` and the scale ``Ic<k>``
+    of its inertia about the centre of mass (nominal 1) are perturbed, and the joints' armature and
+    friction coefficients (``Ia<k>, Fv<k>, Fc<k>``) when modelled, so every draw is a physical body
+    (m > 0, I_c positive definite when it was).  θ is recomputed as θ = A⁻¹ T π with the base-parameter
+    map β = T π and β = A θ that the model carries (``meta['base_parameters']['T']``, ``meta['theta_map']``).
+    """
+    meta = model.meta
+    try:
+        names = list(meta["physical_parameters"]["names"])
+        pi0 = np.asarray(meta["physical_parameters"]["values"], float)
+        T = np.asarray(meta["base_parameters"]["T"], float)
+        A = np.asarray(meta["theta_map"], float)
+    except (KeyError, TypeError):
+        raise InputError("parameters.mode", "physical", f"the {key}'s model carries no physical parameters "
+                         "(a cache entry of an older version); use mode 'theta'") from None
+    index = {n: k for k, n in enumerate(names)}
+    bodies = sorted({int(n[1:]) for n in names if n.startswith("m") and n[1:].isdigit()})
+    pert: list[tuple[str, float]] = []
+    for b in bodies:
+        m, c, _ = _body_split(np.array([pi0[index[f"{s}{b}"]] for s in _BODY]))
+        pert += [(f"m{b}", m), (f"cx{b}", c[0]), (f"cy{b}", c[1]), (f"cz{b}", c[2]), (f"Ic{b}", 1.0)]
+    pert += [(n, float(pi0[k])) for n, k in index.items() if n.rstrip("0123456789") in ("Ia", "Fv", "Fc")]
+
+    def theta_fn(**kw: float) -> list[float]:
+        pi = pi0.copy()
+        for b in bodies:
+            cols = [index[f"{s}{b}"] for s in _BODY]
+            _, _, i_c = _body_split(pi0[cols])
+            c = np.array([kw[f"cx{b}"], kw[f"cy{b}"], kw[f"cz{b}"]])
+            pi[cols] = _body_join(kw[f"m{b}"], c, kw[f"Ic{b}"] * i_c)
+        for n, k in index.items():
+            if n in kw and n.rstrip("0123456789") in ("Ia", "Fv", "Fc"):
+                pi[k] = kw[n]
+        return [float(v) for v in np.linalg.solve(A, T @ pi)]
+
+    vals = np.array([v for _, v in pert])
+    th0 = np.asarray(theta_fn(**dict(pert)), float)
+    if th0.shape != np.shape(model.theta) or not np.allclose(th0, model.theta, rtol=1e-9, atol=1e-12):
+        raise InputError("parameters.mode", "physical", f"the {key}'s θ re-evaluated from its physical parameters "
+                         "differs from its model's; use mode 'theta'")
+    return ThetaSampler(mode="physical", spread=var.spread, nominal=np.asarray(model.theta, float),
+                        names=tuple(n for n, _ in pert), values=vals, theta_fn=theta_fn)
 
 
 # ------------------------------------------------------------------------------------------------
@@ -296,4 +364,5 @@ def make_plan(spec: BatchSpec) -> Plan:
                 base_bounds=tuple(base.bounds), samplers=samplers)
 
 
-__all__ = ["Plan", "RunRecipe", "ThetaSampler", "apply_gains", "make_plan", "theta_sampler", "trace_file"]
+__all__ = ["Plan", "RunRecipe", "ThetaSampler", "apply_gains", "make_plan", "spatial_sampler", "theta_sampler",
+           "trace_file"]
