@@ -2,7 +2,8 @@
 
 :class:`Stages` says nothing while a computation is quick; once it has run for longer than
 :func:`notice_after` seconds (1 s by default, ``$CAC_DESIGN_NOTICE_AFTER`` overrides it) it says which
-stage it is in, and then every later stage as it starts, with the time so far.  A derivation of a
+stage it is in, and then every later stage as it starts, with the time so far; at the end it says
+"done", or "interrupted" (Ctrl-C) or "failed" (an exception) with the stage it was in.  A derivation of a
 12-joint robot (minutes) thus shows where it is, while one of the paper's robots (a second) stays silent.
 
 Examples
@@ -71,19 +72,29 @@ class Stages:
             self._timer.cancel()
             self._timer = None
 
-    def done(self) -> None:
-        """Stop reporting; a slow computation says how long it took."""
+    def done(self, outcome: str = "done") -> None:
+        """Stop reporting; a slow computation says how it ended (``outcome``: done, interrupted, failed) and when."""
         self._cancel()
         with self._lock:
-            self.current = ""
-        if self.loud:
-            log.info("%s: done in %.1f s", self.what, time.perf_counter() - self.t0)
+            stage, self.current = self.current, ""
+        if not self.loud:
+            return
+        dt = time.perf_counter() - self.t0
+        if outcome == "done":
+            log.info("%s: done in %.1f s", self.what, dt)
+        else:
+            log.info("%s: %s after %.1f s%s", self.what, outcome, dt, f" (during {stage})" if stage else "")
 
     def __enter__(self) -> Stages:
         return self
 
-    def __exit__(self, *exc: object) -> None:
-        self.done()
+    def __exit__(self, exc_type: type[BaseException] | None, *exc: object) -> None:
+        if exc_type is None:
+            self.done()
+        elif issubclass(exc_type, KeyboardInterrupt):
+            self.done("interrupted")
+        else:
+            self.done("failed")
 
 
 __all__ = ["NOTICE_AFTER_S", "Stages", "notice_after"]

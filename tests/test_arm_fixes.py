@@ -77,3 +77,34 @@ def test_lmi_margin_along_the_scenarios_ratio(capsys):
     r = own["h_max_detail"]["ratio"]
     assert r == pytest.approx(2.0)
     assert own["h_max"] * (1 + r) == pytest.approx(equal["h_max"] * 2, rel=1e-6)
+
+
+# ------------------------------------------------------------------------------------------------
+# Ctrl-C: "interrupted", never "done", and exit code 130
+
+def test_interrupted_stage_says_so(monkeypatch, caplog, capsys):
+    import logging
+
+    from cac_design.cli import derive as derive_cli
+    from cac_design.progress import Stages
+
+    monkeypatch.setenv("CAC_DESIGN_NOTICE_AFTER", "0")
+
+    def run(args):
+        with Stages("certifying arm") as st:
+            st.stage("rho_max by branch and bound")
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(derive_cli, "run", run)
+    with caplog.at_level(logging.INFO, logger="cac_design"):
+        assert main(["derive", "paper-master"]) == 130
+    said = [r.getMessage() for r in caplog.records]
+    assert any("interrupted after" in m and "rho_max by branch and bound" in m for m in said), said
+    assert not any(": done in" in m for m in said)
+    assert "interrupted" in capsys.readouterr().err
+    with caplog.at_level(logging.INFO, logger="cac_design"):
+        caplog.clear()
+        with pytest.raises(ValueError), Stages("arm") as st:
+            st.stage("one")
+            raise ValueError("x")
+    assert any("failed after" in r.getMessage() for r in caplog.records)

@@ -175,6 +175,7 @@ def main(args: Sequence[str] | None = None) -> int:
         print(f"cac-design {ns.command}: error: {_one_line(exc)}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
+        print(f"cac-design {ns.command}: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:  # stdout closed early (e.g. piped into head): not an error of ours
         try:
