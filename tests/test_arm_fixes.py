@@ -108,3 +108,29 @@ def test_interrupted_stage_says_so(monkeypatch, caplog, capsys):
             st.stage("one")
             raise ValueError("x")
     assert any("failed after" in r.getMessage() for r in caplog.records)
+
+
+# ------------------------------------------------------------------------------------------------
+# divergences named in the paper's symbols, with a hint
+
+def test_packed_entries_match_the_controllers_layout():
+    from cac_design.sim.controllers import tri_indices
+    from cac_design.sim.names import describe_state
+
+    p = 7
+    for k, (i, j) in enumerate(tri_indices(p)):
+        assert describe_state(f"Pds{k + 1}", p).startswith(f"P_s[{i + 1},{j + 1}] ")
+    assert describe_state("thm3").startswith("θ̂_m[3]") and describe_state("gap") == "gap"
+
+
+def test_blow_up_message_speaks_the_papers_symbols():
+    from cac_design.spec.scenario import PlantSpec
+
+    sc = cd.scenario("A", horizon=1.0, plant=PlantSpec(theta_master=(-0.63, 0.1125, 0.0675, 0.225, 1.125)))
+    res = cd.simulate(sc)
+    msg = res.message
+    assert msg.startswith("blow-up: |") and "hint: " in msg and "cac-design lmi" in msg
+    head = msg.split("|")[1]
+    internal = head[head.index("[", head.index(")")) + 1:-1]  # the internal name, kept in brackets at the end
+    assert head.startswith(("P_m[", "q_m", "q̇_m", "θ̂_m", "z_m")) and internal.rstrip("0123456789") in (
+        "Pdm", "qm", "dqm", "thm", "zm")

@@ -20,6 +20,7 @@ import numpy as np
 
 from ..spec.scenario import Scenario
 from .blocks import BlockLibrary, build_libraries
+from .names import describe_state, state_hint
 from .resolve import ResolvedRun, resolve
 from .solver import Rosenbrock, SimStatus, Solution
 from .system import SLOT_DELAY_RATE, SLOT_DELAYED, SLOT_MODE, SLOT_SIGNAL, BlockInstance, Channel, DelaySystem, Slot
@@ -223,12 +224,26 @@ def integrate(built: BuiltRun, *, progress=None, cache_dir=None) -> Solution:
     return solver.integrate(built.system, sc.horizon, progress=progress, cache_dir=cache_dir)
 
 
+def _readable_state(built: BuiltRun, raw: str | None) -> str | None:
+    """A state's internal name in the paper's symbols, the internal name kept in brackets (e.g. ``[Pdm622]``)."""
+    if raw is None:
+        return None
+    tag = raw.rstrip("0123456789")[-1:]
+    pd = built.slices.get(f"Pd_{tag}")
+    p = None
+    if pd is not None:  # P_d holds p(p + 1)/2 entries
+        p = int(round((np.sqrt(8 * (pd.stop - pd.start) + 1) - 1) / 2))
+    text = describe_state(raw, p)
+    return raw if text == raw else f"{text} [{raw}]"
+
+
 def failure_message(built: BuiltRun, sol: Solution) -> str:
     """One sentence naming what failed, when and in which signal."""
     if sol.failure is None:
         return ""
     kind, t, h, idx = sol.failure
-    name = built.state_names[idx] if 0 <= idx < len(built.state_names) else None
+    raw = built.state_names[idx] if 0 <= idx < len(built.state_names) else None
+    name = _readable_state(built, raw)
     it = built.resolved.scenario.integrator
     if kind == "max_steps":
         return (f"too many steps ({it.max_steps}) before t = {t:.6g} s (integrator.max_steps); fastest-changing "
@@ -241,7 +256,8 @@ def failure_message(built: BuiltRun, sol: Solution) -> str:
     if kind == "underflow":
         return f"step size underflow at t = {t:.9g} s (h = {h:.3g} s); largest state '{name}'"
     if kind == "blowup":
-        return f"blow-up: |{name}| > {1e8:g} at t = {t:.9g} s"
+        hint = state_hint(raw or "")
+        return f"blow-up: |{name}| > {1e8:g} at t = {t:.9g} s" + (f"; {hint}" if hint else "")
     if kind == "scipy":
         return f"SciPy integrator failed at t = {t:.6g} s"
     return f"integration failed ({kind}) at t = {t:.6g} s"
