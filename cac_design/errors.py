@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+
 #: characters of the offending value quoted in a message (a long expression or list is cut, so the message
 #: stays one readable line)
 VALUE_REPR_LIMIT = 200
@@ -59,6 +61,24 @@ class InputError(CacError, ValueError):
     def __reduce__(self) -> tuple[type[InputError], tuple[str, object, str]]:
         # picklable across processes (the default would call InputError(message))
         return (type(self), (self.field, self.value, self.reason))
+
+
+def did_you_mean(word: object, choices: Iterable[str]) -> str:
+    """``"; did you mean 'horizon'?"`` for the choice nearest ``word`` (difflib), else ``""``.
+
+    Examples
+    --------
+    >>> did_you_mean("horizn", ["horizon", "controller"]), did_you_mean("zzz", ["horizon"])
+    ("; did you mean 'horizon'?", '')
+    """
+    import difflib
+
+    if not isinstance(word, str):
+        return ""
+    close = difflib.get_close_matches(word, list(choices), n=1, cutoff=0.6)
+    if not close:
+        close = [c for c in choices if c.lower() == word.lower()]
+    return f"; did you mean '{close[0]}'?" if close else ""
 
 
 class SolverError(CacError, RuntimeError):

@@ -134,3 +134,39 @@ def test_blow_up_message_speaks_the_papers_symbols():
     internal = head[head.index("[", head.index(")")) + 1:-1]  # the internal name, kept in brackets at the end
     assert head.startswith(("P_m[", "q_m", "q̇_m", "θ̂_m", "z_m")) and internal.rstrip("0123456789") in (
         "Pdm", "qm", "dqm", "thm", "zm")
+
+
+# ------------------------------------------------------------------------------------------------
+# scenario files: errors name the file and suggest the nearest key or robot
+
+def test_scenario_file_errors_name_the_file_and_suggest(tmp_path, capsys):
+    bad = tmp_path / "pair.toml"
+    bad.write_text("horizn = 5.0\n")
+    assert main(["scenario", "validate", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert "horizn" in err and "did you mean 'horizon'?" in err and str(bad) in err
+    bad.write_text("[cac.master]\nlamda = 0.5\n")
+    assert main(["simulate", "--config", str(bad), "--out", str(tmp_path / "o")]) == 2
+    assert "did you mean 'lam'?" in capsys.readouterr().err
+    bad.write_text('master = "ur55"\nslave = "ur5"\n')
+    assert main(["scenario", "validate", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert "pair.toml" in err and "did you mean 'ur5'?" in err
+    assert main(["simulate", "--scenario", "so10", "--out", str(tmp_path / "o")]) == 2
+    assert "did you mean 'so101'?" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------------------------------------
+# preset descriptions say what the settings do
+
+def test_preset_descriptions_follow_their_settings():
+    from cac_design.spec.scenario import PRESETS
+
+    for name in ("ur5", "so101"):
+        sc = PRESETS[name]
+        op, env = sc.operator, sc.environment
+        assert op.kind == "pulse"
+        assert f"from {op.onset:g} s to {op.onset + op.duration:g} s" in sc.description
+        assert f"{op.amplitude:g} N" in sc.description and f"{env.axis} = {env.position:g} m" in sc.description
+    assert "from 2 s to 8 s" in PRESETS["ur5"].description  # onset 2 + duration 6
+    assert f"y = {PRESETS['B'].environment.position:g} m" in PRESETS["B"].description

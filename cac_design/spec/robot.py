@@ -20,7 +20,7 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
-from ..errors import InputError
+from ..errors import InputError, did_you_mean
 from ..limits import MAX_DOF, MAX_NAME_LENGTH, MAX_THETA, check_count, check_number
 
 _NAME_OK = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-.")
@@ -443,7 +443,8 @@ def load_robot(robot, *, base: str | None = None, tip: str | None = None):
     if path.is_dir():
         raise InputError("ROBOT", key, "is a directory, not a robot spec file")
     if not path.is_file():
-        raise InputError("ROBOT", key, f"neither a built-in robot ({', '.join(robot_names())}) nor a spec file")
+        raise InputError("ROBOT", key, f"neither a built-in robot ({', '.join(robot_names())}) nor a spec file"
+                         + did_you_mean(key, robot_names()))
     if path.suffix.lower() == ".urdf":
         from .urdf import load_urdf
 

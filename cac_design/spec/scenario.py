@@ -19,7 +19,7 @@ from typing import Any
 
 import tomli_w
 
-from ..errors import InputError
+from ..errors import InputError, did_you_mean
 from ..limits import (
     MAX_FREQUENCY,
     MAX_HARMONICS,
@@ -30,6 +30,7 @@ from ..limits import (
     check_count,
     check_samples,
 )
+from .prose import environment_phrase, operator_phrase
 from .robot import RobotSpec, spec_from_dict, spec_to_toml
 
 
@@ -509,7 +510,7 @@ def from_dict(cls, d: dict, prefix: str = ""):
     for k, v in d.items():
         key = f"{prefix}.{k}" if prefix else k
         if k not in names:
-            raise InputError(key, v, f"unknown key (allowed: {', '.join(sorted(names))})")
+            raise InputError(key, v, f"unknown key{did_you_mean(k, sorted(names))} (allowed: {', '.join(sorted(names))})")
         kwargs[k] = _convert(hints[k], v, key)
     try:
         return cls(**kwargs)
@@ -571,15 +572,18 @@ def load_scenario(path: str | Path) -> Scenario:
     ...     try:
     ...         load_scenario(f)
     ...     except Exception as e:
-    ...         print(e)
-    cac.master.KK: unknown key (allowed: Gamma, K, P0, alpha, delta, kappa0, lam, mu0) (got 1)
+    ...         print(e)  # doctest: +ELLIPSIS
+    cac.master.KK: unknown key; did you mean 'K'? (allowed: Gamma, K, P0, alpha, delta, kappa0, lam, mu0) [in ...s.toml] (got 1)
     >>> sc.horizon, sc.cac.master.K
     (5.0, 150.0)
     """
     from ..io import load_toml
 
     data = load_toml(path, "scenario", what="scenario file")
-    return from_dict(Scenario, data)
+    try:
+        return from_dict(Scenario, data)
+    except InputError as e:  # the key stays the field (callers scope it); the file joins the reason
+        raise InputError(e.field, e.value, f"{e.reason} [in {path}]") from None
 
 
 def open_choices() -> dict[str, Any]:
@@ -603,27 +607,30 @@ def open_choices() -> dict[str, Any]:
 
 SCENARIO_A = Scenario(name="A", description="Scenario A: slave in free motion (Section Simulations)",
                       initial=PAPER_INITIAL)
-SCENARIO_B = Scenario(name="B", description="Scenario B: stiff wall at y = 0.6 m on the slave side",
-                      environment=EnvironmentSpec(kind="wall"), initial=PAPER_INITIAL)
+_WALL_B = EnvironmentSpec(kind="wall")
+SCENARIO_B = Scenario(name="B", description=f"Scenario B: {environment_phrase(_WALL_B)} on the slave side",
+                      environment=_WALL_B, initial=PAPER_INITIAL)
 
 #: the UR5 in its home pose (shoulder lifted, elbow bent, wrist down): away from singularities and joint limits
 UR5_HOME = (0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, 0.0)
+_OP_UR5 = OperatorSpec(amplitude=20.0)
+_WALL_UR5 = EnvironmentSpec(kind="wall", axis="y", position=0.16, stiffness=1.0e4)
 SCENARIO_UR5 = Scenario(
     name="ur5", master="ur5", slave="ur5",
-    description="UR5 leader/follower pair (Scenario B in 3D): 20 N at the leader's tip along y from 2 s to 6 s, a "
-                "wall 5 cm ahead of the follower's tip (y = 0.16 m, 10^4 N/m), the paper's delays and gains, "
+    description=f"UR5 leader/follower pair (Scenario B in 3D): {operator_phrase(_OP_UR5)} at the leader's tip, "
+                f"{environment_phrase(_WALL_UR5)} 5 cm ahead of the follower's tip, the paper's delays and gains, "
                 "initial estimates 80 % of the true parameters; contact comes at 5.6 s, while the operator pushes",
-    operator=OperatorSpec(amplitude=20.0),
-    environment=EnvironmentSpec(kind="wall", axis="y", position=0.16, stiffness=1.0e4),
+    operator=_OP_UR5, environment=_WALL_UR5,
     initial=InitialSpec(qm=UR5_HOME, qs=UR5_HOME, theta_hat_factor=0.8))
+_OP_SO101 = OperatorSpec(amplitude=1.0)
+_WALL_SO101 = EnvironmentSpec(kind="wall", axis="y", position=0.03, stiffness=2.0e3)
 SCENARIO_SO101 = Scenario(
     name="so101", master="so101", slave="so101",
-    description="SO-101 leader/follower pair (its five arm joints, gripper fixed; Scenario B in 3D): 1 N at the "
-                "leader's tip along y from 2 s to 6 s, a wall 3 cm beside the follower's tip (2000 N/m), K = 2 I "
-                "(the arm's inertia is ~1e-4 to 2e-2 kg m^2), initial estimates 80 % of the true parameters; "
-                "contact comes at 4.2 s, while the operator pushes",
-    operator=OperatorSpec(amplitude=1.0),
-    environment=EnvironmentSpec(kind="wall", axis="y", position=0.03, stiffness=2.0e3),
+    description=f"SO-101 leader/follower pair (its five arm joints, gripper fixed; Scenario B in 3D): "
+                f"{operator_phrase(_OP_SO101)} at the leader's tip, {environment_phrase(_WALL_SO101)} 3 cm beside "
+                "the follower's tip, K = 2 I (the arm's inertia is ~1e-4 to 2e-2 kg m^2), initial estimates 80 % of "
+                "the true parameters; contact comes at 4.2 s, while the operator pushes",
+    operator=_OP_SO101, environment=_WALL_SO101,
     cac=CacSpec(master=CacGains(K=2.0), slave=CacGains(K=2.0)),
     baseline=BaselineSpec(master=BaselineGains(K=2.0), slave=BaselineGains(K=2.0)),
     initial=InitialSpec(theta_hat_factor=0.8))
@@ -636,4 +643,5 @@ def get_scenario(name: str) -> Scenario:
     try:
         return PRESETS[name]
     except KeyError:
-        raise InputError("scenario", name, f"unknown preset (available: {', '.join(PRESETS)})") from None
+        raise InputError("scenario", name, f"unknown preset{did_you_mean(name, PRESETS)} "
+                         f"(available: {', '.join(PRESETS)})") from None
