@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -170,3 +172,25 @@ def test_preset_descriptions_follow_their_settings():
         assert f"{op.amplitude:g} N" in sc.description and f"{env.axis} = {env.position:g} m" in sc.description
     assert "from 2 s to 8 s" in PRESETS["ur5"].description  # onset 2 + duration 6
     assert f"y = {PRESETS['B'].environment.position:g} m" in PRESETS["B"].description
+
+
+# ------------------------------------------------------------------------------------------------
+# one version, single-sourced
+
+def test_the_version_has_one_source():
+    import tomllib
+    from pathlib import Path
+
+    setuptools_config = pytest.importorskip("setuptools.config.pyprojecttoml")
+    root = Path(cd.__file__).resolve().parent.parent
+    project = tomllib.loads((root / "pyproject.toml").read_text())["project"]
+    assert "version" not in project and "version" in project["dynamic"]
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        conf = setuptools_config.read_configuration(root / "pyproject.toml")
+    assert conf["project"]["version"] == cd.__version__
+    out = subprocess.run([sys.executable, "-m", "cac_design.cli", "--version"], capture_output=True, text=True,
+                         cwd=root)
+    assert out.stdout.strip() == f"cac-design {cd.__version__}"
