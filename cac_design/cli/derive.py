@@ -47,6 +47,21 @@ def _verdict(cert) -> str:
     return "FAILED: " + ", ".join(failed + (["rho_min > 0 not proven"] if unproven else []))
 
 
+#: a θ entry below this fraction of the largest is zero within the numerical grouping (QR noise, e.g. 1e-19)
+THETA_ZERO_REL = 1e-12
+
+
+def _theta_lines(names, values) -> list[str]:
+    """θ as wrapped lines of ``name = value`` (6 significant digits; entries within the grouping's noise: 0)."""
+    import textwrap
+
+    scale = max((abs(v) for v in values), default=0.0)
+    items = [f"{n}\0=\0{0.0 if abs(v) <= THETA_ZERO_REL * scale else v:.6g}" for n, v in zip(names, values)]
+    lines = textwrap.wrap(", ".join(items), width=110, initial_indent="  theta = ", subsequent_indent="          ",
+                          break_on_hyphens=False)
+    return [line.replace("\0", " ") for line in lines]
+
+
 def run(args: argparse.Namespace) -> int:
     from ..limits import MAX_BOUND_SECONDS, check_number
     from ..spec.robot import load_robot
@@ -118,7 +133,7 @@ def _derive(args: argparse.Namespace, spec, spatial: bool, names: list[str], out
         if spatial:
             lines.append(f"  joints: {', '.join(f'{j.name} ({j.type})' for j in (bb.joint for bb in spec.bodies))}")
             lines.append(f"  {len(model.param_names)} physical parameters, {len(model.base.dependent)} dropped directions")
-            lines.append("  theta = " + ", ".join(f"{n} = {v:.6g}" for n, v in zip(model.theta_names, model.theta_values)))
+            lines += _theta_lines(model.theta_names, model.theta_values)
         else:
             lines.append("  theta = " + ", ".join(f"{n} = {e} = {v:.6g}" for n, e, v in
                                                   zip(model.theta_names, model.theta, model.theta_values)))

@@ -15,6 +15,29 @@ import sympy as sp
 EXPRESSION_KEYS = ("M", "C", "G", "J", "fk", "J6", "fk_links", "Yo", "Y", "Y_Mdq", "Y_CtG")
 
 
+#: coefficients of the numerical grouping are printed to this relative precision (≈ √ε: the QR's noise,
+#: e.g. 0.999999999998289 or 2.5e-11·Iyy2, lies below it); smaller coefficients are dropped
+COEF_REL = 1e-8
+
+
+def at_precision(expr, rel: float = COEF_REL):
+    """``expr`` with each float coefficient rounded to the digits ``rel`` supports, those below ``rel`` dropped.
+
+    Examples
+    --------
+    >>> m, I = sp.symbols("m I")
+    >>> at_precision(9.6039999999e-5 * m + 2.5e-11 * I + 0.999999999998289 * I)
+    I + 9.604e-5*m
+    """
+    digits = max(1, int(round(-np.log10(rel))))
+    reps = {}
+    for f in expr.atoms(sp.Float):
+        v = float(f)
+        r = float(f"{v:.{digits}g}")
+        reps[f] = sp.Integer(0) if abs(v) < rel else sp.Integer(int(r)) if r == int(r) else sp.Float(r, digits)
+    return expr.xreplace(reps) if reps else expr
+
+
 def _rows(m: sp.Matrix) -> list:
     if m.cols == 1:
         return [str(e) for e in m]
@@ -64,13 +87,14 @@ def spatial_payload(model, cert, *, expressions: bool = False) -> dict:
             "method": "QR with column pivoting of the regressor at random states (rank), kept columns in a fixed order, "
                       "grouping verified at fresh states",
             "names": list(base.beta_names()),
-            "expressions": [str(e) for e in base.beta_expressions(syms)],
+            "expressions": [str(at_precision(e)) for e in base.beta_expressions(syms)],
+            "coefficient_precision": COEF_REL,
             "kept": [model.param_names[k] for k in base.kept],
             "dropped": [model.param_names[k] for k in base.dependent],
             "dropped_directions": [str(e) for e in base.dropped_expressions(syms)],
             "grouping_residual": base.grouping_residual,
         },
-        "theta": {"names": list(model.theta_names), "expressions": [str(t) for t in model.theta],
+        "theta": {"names": list(model.theta_names), "expressions": [str(at_precision(t)) for t in model.theta],
                   "values": model.theta_values, "parameterization": model.parameterization,
                   "beta_from_theta": np.asarray(model.A).tolist() if model.parameterization == "user" else None},
         "bounds": {"rho_min": cert.rho_min.value, "rho_max": cert.rho_max.value, "c": cert.c.value,
@@ -89,4 +113,4 @@ def spatial_payload(model, cert, *, expressions: bool = False) -> dict:
     return out
 
 
-__all__ = ["EXPRESSION_KEYS", "spatial_payload"]
+__all__ = ["COEF_REL", "EXPRESSION_KEYS", "at_precision", "spatial_payload"]
