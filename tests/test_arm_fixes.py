@@ -212,3 +212,18 @@ def test_grouping_coefficients_and_theta_at_their_precision():
     text = "\n".join(_theta_lines([f"theta{k}" for k in range(1, 37)], [0.5] * 30 + [-1.0842e-19] + [0.25] * 5))
     assert "theta31 = 0," in text and "e-19" not in text
     assert all(len(line) <= 110 for line in text.splitlines()) and text.count("theta") == 37
+
+
+# ------------------------------------------------------------------------------------------------
+# report figures: alt text is the caption's first sentence, Markdown has no LaTeX
+
+def test_figure_alt_text_and_markdown_without_latex():
+    from cac_design.reporting.doc import Doc
+
+    cap = ("Scenario B (slave against a wall at y = 0.6 m of stiffness 10000 N/m): λ_min(P_m) of eq. (update_P); "
+           "dotted: κ_0 = 0.1. Both sides settle at κ_0 (the Gram matrix is: Fig. A_diagnostics).")
+    md = Doc("t").figure("B_excitation", cap).render_markdown()
+    alt = md[md.index("![") + 2:md.index("](")]
+    assert alt.startswith("Scenario B (slave against a wall at y = 0.6 m of stiffness 10000 N/m)")
+    assert alt.endswith("κ₀ = 0.1") and "Both sides" not in alt
+    assert "\\_{" not in md and "$" not in md and "`A_diagnostics`" in md

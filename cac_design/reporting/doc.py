@@ -8,6 +8,7 @@ PDF, Unicode in Markdown); tables use booktabs in LaTeX.
 
 from __future__ import annotations
 
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -44,6 +45,26 @@ def _skip_group(spec: str, i: int) -> int:
         if depth == 0:
             return j + 1
     return len(spec)
+
+
+#: a sentence ends at a full stop followed by a capital (or the end), not after an abbreviation or inside a number
+_SENTENCE_END = re.compile(r"(?<!\bFig)(?<!\bFigs)(?<!\beq)(?<!\beqs)(?<!\be\.g)(?<!\bi\.e)(?<!\bcf)(?<!\bvs)"
+                           r"(?<!\bet al)\.(?=\s+[A-Z(]|\s*$)")
+
+
+def alt_text(caption: str) -> str:
+    """A figure's alternative text: the caption's first sentence, plain (brackets escaped for Markdown).
+
+    Examples
+    --------
+    >>> alt_text("Scenario B (slave against a wall at y = 0.6 m): positions. Dotted: the wall.")
+    'Scenario B (slave against a wall at y = 0.6 m): positions'
+    >>> alt_text("Inputs (the paper's Fig. fhy_free leaves them open). Right: delays")
+    "Inputs (the paper's Fig. fhy_free leaves them open)"
+    """
+    m = _SENTENCE_END.search(caption)
+    first = caption[:m.start()] if m else caption.rstrip(".")
+    return first.replace("[", "\\[").replace("]", "\\]").strip()
 
 
 @dataclass
@@ -110,7 +131,7 @@ class Doc:
     def figure(self, name: str, caption: str, *, width: str = "page", label: str = "") -> Doc:
         """A figure: ``name.pdf`` in LaTeX (vector), ``name.png`` in Markdown; ``caption`` is running text."""
         tex = ltx.figure(f"{name}.pdf", to_latex(caption), label=label, width=width)
-        md = f"![{to_unicode(caption).split('.')[0]}]({name}.png)\n\n*{to_unicode(caption, markdown=True)}*\n"
+        md = f"![{alt_text(to_unicode(caption))}]({name}.png)\n\n*{to_unicode(caption, markdown=True)}*\n"
         return self.raw(tex, md)
 
     def render_latex(self, *, preamble_title: str | None = None) -> str:

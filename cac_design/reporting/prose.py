@@ -112,7 +112,7 @@ _SPECIAL = [
                        r"\([A-Za-z][A-Za-z0-9_]*\))*)")),
     ("ref", re.compile(r"(?i:eqs?)\.\s+(?P<l1>[A-Za-z][A-Za-z0-9_]*)(?P<more>)")),
     ("code", re.compile(r"eq:[A-Za-z_][A-Za-z0-9_]*")),
-    ("figref", re.compile(r"Figs?\.\s+(?P<l1>[a-z][a-z0-9]*_[a-z0-9_]+)")),
+    ("figref", re.compile(r"Figs?\.\s+(?P<l1>[A-Za-z][A-Za-z0-9]*_[a-z][a-z0-9_]+)")),
     ("deriv", re.compile(r"d(?P<x>[A-Za-z])/dt(?![A-Za-z])")),
     ("partial", re.compile(r"d(?P<x>[A-Za-z])/d(?P<y>q(?:_[A-Za-z0-9]+|\d+)?)(?![A-Za-z0-9])")),
     ("text", re.compile(r"(?:e\.g\.|i\.e\.|cf\.|vs\.|etc\.)")),
