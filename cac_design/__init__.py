@@ -50,6 +50,7 @@ _FACE = {
     "simulate": ("cac_design.sim.run", "simulate"),
     "SimResult": ("cac_design.sim.run", "SimResult"),
     "SimStatus": ("cac_design.sim.solver", "SimStatus"),
+    "scenario_from_robots": ("cac_design.sim.template", "scenario_from_robots"),
     "write_run": ("cac_design.api", "write_run"),
     "reproduce_paper": ("cac_design.reproduce", "reproduce"),
     "animate": ("cac_design.reporting.animation", "animate"),

@@ -34,6 +34,9 @@ def add_parser(p):
     p.add_argument("--fps", type=float, default=20.0, help="frames per second of the animation (default 20)")
     p.add_argument("--duration", type=float, default=None, metavar="S",
                    help="length of the animation in seconds (default: real time)")
+    p.add_argument("--allow-outside-limits", "--allow", action="store_true", dest="allow_outside_limits",
+                   help="run from a start posture outside the joint limits (a warning instead of an error; the "
+                   "bounds are certified inside the limits only)")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p.add_argument("--force", action="store_true", help="overwrite existing results in --out")
 
@@ -68,7 +71,8 @@ def _simulate(args, sc, base, figures: bool):
     try:
         return simulate(sc, controller=args.controller, variant=args.variant, prediction=args.prediction,
                         force_scale=args.force_scale, compile=False if args.no_compile else None,
-                        cache_dir=args.cache_dir, progress=progress, base_dir=base)
+                        cache_dir=args.cache_dir, progress=progress, base_dir=base,
+                        allow_outside_limits=args.allow_outside_limits)
     finally:
         if bar is not None:
             bar.close()

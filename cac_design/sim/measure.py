@@ -11,6 +11,7 @@ from ..analysis.quadrature import GAUSS_NODES
 from ..spec.scenario import open_choices, to_dict
 from .controllers import NORM_EPS, unpack_sym_np
 from .inputs import InputAssembler
+from .joint_ranges import range_report
 from .solver import Solution
 from .summary import Convergence, FinalState, SimSummary, Timing, TrackingMeasures
 
@@ -440,6 +441,7 @@ def measure(built, sol: Solution, *, setup_s: float = 0.0, t_start: float | None
         timing=Timing(integration_s=t_int, setup_s=setup_s,
                       total_s=(time.perf_counter() - t_start) if t_start is not None else t_int,
                       real_time_factor=(t_final / t_int) if t_int > 0 else None),
+        joint_ranges=range_report(tg, X[:, sl["q_m"]], X[:, sl["q_s"]], (mm, ms)),
     )
     return SimResult(status=status, message=message, t=tg, columns=columns, data=data, summary=summary,
                      loop_meta={"controller": ctl.kind, **({"variant": sc.cac.variant, "prediction": sc.cac.prediction,

@@ -20,6 +20,7 @@ import numpy as np
 from ..errors import InputError
 from ..spec.scenario import Scenario
 from .controllers import Controller, make_controller
+from .joint_ranges import check_start
 
 
 def state_width(n: int, p: int) -> int:
@@ -123,7 +124,7 @@ def _q0(mf) -> tuple[float, ...]:
 
 def resolve(scenario: Scenario, *, controller: str | None = None, variant: str | None = None,
             prediction: str | None = None, force_scale: float | None = None, models=None,
-            base_dir: str | Path | None = None) -> ResolvedRun:
+            base_dir: str | Path | None = None, allow_outside_limits: bool = False) -> ResolvedRun:
     """Resolve ``scenario`` (with optional overrides) against its robots; raises InputError for bad input.
 
     Parameters
@@ -136,6 +137,9 @@ def resolve(scenario: Scenario, *, controller: str | None = None, variant: str |
         Optional ``(master, slave)`` models (default: built from ``scenario.master``/``slave``).
     base_dir
         Directory against which the scenario's relative file names (robots, recorded traces) are resolved.
+    allow_outside_limits
+        A start posture outside the robots' joint limits (over which their bounds are certified) is an
+        :class:`~cac_design.errors.InputError`; with ``True`` a :class:`~.joint_ranges.JointRangeWarning`.
 
     Examples
     --------
@@ -188,6 +192,8 @@ def resolve(scenario: Scenario, *, controller: str | None = None, variant: str |
 
     qm = fill("qm", ini.qm, n, _q0(mm), "q_m(0) = 0 (inside the joint limits)")
     qs = fill("qs", ini.qs, n, _q0(ms), "q_s(0) = 0 (inside the joint limits)")
+    check_start("scenario.initial.qm", qm, mm, allow=allow_outside_limits)
+    check_start("scenario.initial.qs", qs, ms, allow=allow_outside_limits)
     dqm = fill("dqm", ini.dqm, n, (0.0,) * n, "dq_m(0) = 0 (the rest history)")
     dqs = fill("dqs", ini.dqs, n, (0.0,) * n, "dq_s(0) = 0 (the rest history)")
     fac = ini.theta_hat_factor

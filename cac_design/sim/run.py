@@ -268,7 +268,8 @@ def failure_message(built: BuiltRun, sol: Solution) -> str:
 
 def simulate(scenario: Scenario | str | os.PathLike, *, controller: str | None = None, variant: str | None = None,
              prediction: str | None = None, force_scale: float | None = None, models=None,
-             compile: bool | None = None, cache_dir=None, progress=None, base_dir=None) -> SimResult:
+             compile: bool | None = None, cache_dir=None, progress=None, base_dir=None,
+             allow_outside_limits: bool = False) -> SimResult:
     """Simulate the delayed teleoperation loop of ``scenario``.
 
     Parameters
@@ -292,6 +293,9 @@ def simulate(scenario: Scenario | str | os.PathLike, *, controller: str | None =
         Optional callable ``progress(t)`` called during integration.
     base_dir
         Directory against which the scenario's relative file names are resolved.
+    allow_outside_limits
+        Run from a start posture outside the joint limits (a warning instead of an InputError).  Either way a
+        run that leaves the robots' certified joint ranges warns and says when in ``summary["joint_ranges"]``.
 
     Returns
     -------
@@ -317,7 +321,7 @@ def simulate(scenario: Scenario | str | os.PathLike, *, controller: str | None =
             base_dir = path.resolve().parent
         scenario = _scenario(scenario)
     res = resolve(scenario, controller=controller, variant=variant, prediction=prediction, force_scale=force_scale,
-                  models=models, base_dir=base_dir)
+                  models=models, base_dir=base_dir, allow_outside_limits=allow_outside_limits)
     built = build(res, compile=compile, cache_dir=cache_dir)
     setup = time.perf_counter() - t0
     sol = integrate(built, progress=progress, cache_dir=cache_dir)

@@ -79,6 +79,7 @@ class SimSummary:
     contact_events: list
     integrator: dict
     timing: Timing
+    joint_ranges: dict | None = None  # where the robots left their certified joint ranges (joint_ranges.range_report)
     _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     def to_dict(self) -> dict[str, Any]:
