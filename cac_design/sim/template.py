@@ -51,7 +51,7 @@ from ..spec.scenario import (
 )
 
 #: start postures tried (the middle of the limits first)
-CANDIDATES = 64
+CANDIDATES = 256
 #: K_i = K_PER_INERTIA · λ_max(M_i(q0)) I: the paper's K = 100 I against its slave's λ_max(M) = 1.67 at q = 0
 K_PER_INERTIA = 60.0
 #: the slave's tip reaches the wall this far into the push (sizing the force)
