@@ -165,7 +165,8 @@ def choose(mm: Any, ms: Any, *, direction: tuple[float, ...] = (), wall_ahead: f
     gain2 = max(float(np.sum((Js.T @ d) ** 2)), 1e-12)  # ‖J_sᵀ d‖²
     v = wall_ahead / (REACH_FRACTION * 0.3 * horizon)
     amp = 2.0 * k[1] * v / gain2
-    note = f"moves the slave's tip at {v:.3g} m/s through the damping K (reaches the wall a third into the push)"
+    note = (f"would move the slave's tip at {v:.3g} m/s through the damping K, reaching the wall a third into "
+            "the push (an estimate: gravity and the delays slow it)")
     tau = np.abs(Jm.T @ d)
     eff = _efforts(mm)
     cap = float(np.min(np.where(tau > 0, EFFORT_FRACTION * eff / np.maximum(tau, 1e-300), np.inf)))
