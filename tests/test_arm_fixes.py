@@ -227,3 +227,30 @@ def test_figure_alt_text_and_markdown_without_latex():
     assert alt.startswith("Scenario B (slave against a wall at y = 0.6 m of stiffness 10000 N/m)")
     assert alt.endswith("κ₀ = 0.1") and "Both sides" not in alt
     assert "\\_{" not in md and "$" not in md and "`A_diagnostics`" in md
+
+
+# ------------------------------------------------------------------------------------------------
+# measures read only the core of the state (not the p(p + 1)/2 entries of P_d per sample)
+
+def test_outputs_do_not_read_the_tail_of_the_state():
+    from cac_design.sim.measure import _on_core
+    from cac_design.sim.resolve import resolve
+    from cac_design.sim.run import build
+
+    built = build(resolve(cd.scenario("B")))
+    rng = np.random.default_rng(5)
+    for blk in built.system.blocks:
+        meta = blk.lib.meta
+        nx, ny = int(meta["nx"]), int(meta["ny"])
+        assert ny < nx  # the proposed controller's P_d and s
+        out, event = blk.lib.functions["out"], blk.lib.functions["event"]
+        x = np.asarray(blk.x0, float) + 0.1 * rng.standard_normal(nx)
+        u = rng.standard_normal(out.size1_in(1))
+        aux = np.zeros(out.size1_in(3))
+        x_other_tail = x.copy()
+        x_other_tail[ny:] = rng.standard_normal(nx - ny) * 10
+        full = np.asarray(out(x, u, blk.par, aux)).ravel()
+        assert np.array_equal(full, np.asarray(out(x_other_tail, u, blk.par, aux)).ravel())
+        core = np.asarray(_on_core(out, nx, ny)(x[:ny], u, blk.par, aux)).ravel()
+        assert np.array_equal(core, full)
+        assert float(_on_core(event, nx, ny)(x[:ny], blk.par)) == float(event(x, blk.par))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import time
 
+import casadi as ca
 import numpy as np
 
 from ..analysis import metrics
@@ -58,17 +59,42 @@ def _mapped(fun, n):
     return hit[1]
 
 
+_CORE: dict = {}
+
+
+def _on_core(fun, nx: int, ny: int):
+    """``fun`` with its state argument cut to the core (the first ``ny`` states), the tail (P_d, s) set to 0.
+
+    The outputs (τ, F, gap, ξ) and the wall's gap never read the tail, whose p(p + 1)/2 entries per sample
+    would otherwise dominate the cost of every call (the numpy → CasADi copy of the whole state), so the
+    measures cost in proportion to the output grid and the core, not to p² per sample.
+    """
+    if ny >= nx:
+        return fun
+    hit = _CORE.get(id(fun))
+    if hit is None or hit[0] is not fun:
+        xc = ca.MX.sym("xc", ny)
+        rest = [ca.MX.sym(fun.name_in(i), fun.sparsity_in(i)) for i in range(1, fun.n_in())]
+        x = ca.vertcat(xc, ca.MX.zeros(nx - ny))
+        hit = _CORE[id(fun)] = (fun, ca.Function(f"{fun.name()}_core", [xc, *rest], fun.call([x, *rest])))
+    return hit[1]
+
+
 def _outputs(built, b: int, X: np.ndarray, U: np.ndarray) -> np.ndarray:
-    """The block's output vector (τ, F, gap, ξ) at each row of X, U."""
+    """The block's output vector (τ, F, gap, ξ) at each row of X, U (only the core of X is read)."""
     blk = built.system.blocks[b]
-    f = blk.lib.functions["out"]
-    aux = np.zeros((blk.lib.meta["naux"], X.shape[0]))
-    return np.asarray(_mapped(f, X.shape[0])(X.T, U.T, blk.par, aux)).T.reshape(X.shape[0], -1)
+    meta = blk.lib.meta
+    f = _on_core(blk.lib.functions["out"], int(meta["nx"]), int(meta["ny"]))
+    aux = np.zeros((meta["naux"], X.shape[0]))
+    Xc = X[:, :f.size1_in(0)]
+    return np.asarray(_mapped(f, X.shape[0])(Xc.T, U.T, blk.par, aux)).T.reshape(X.shape[0], -1)
 
 
 def _gap(built, b: int, X: np.ndarray) -> np.ndarray:
     blk = built.system.blocks[b]
-    return np.asarray(_mapped(blk.lib.functions["event"], X.shape[0])(X.T, blk.par)).ravel()
+    meta = blk.lib.meta
+    f = _on_core(blk.lib.functions["event"], int(meta["nx"]), int(meta["ny"]))
+    return np.asarray(_mapped(f, X.shape[0])(X[:, :f.size1_in(0)].T, blk.par)).ravel()
 
 
 class LoopSignals:
