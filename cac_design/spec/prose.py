@@ -50,8 +50,9 @@ def environment_phrase(env: Any) -> str:
     """The slave's environment in words: free motion, or the wall's plane and stiffness."""
     if env.kind != "wall":
         return "free motion"
-    plane = f"{env.axis} = {env.position:g} m" if not env.normal else \
-        f"nᵀp = {env.position:g} m with n = {direction_phrase(env.normal)}"
+    axis = env.axis if not env.normal else direction_phrase(env.normal)
+    plane = f"{axis} = {env.position:g} m" if axis in ("x", "y", "z") else \
+        f"nᵀp = {env.position:g} m with n = {axis}"
     return f"a wall at {plane} ({env.stiffness:g} N/m)"
 
 
