@@ -254,3 +254,31 @@ def test_outputs_do_not_read_the_tail_of_the_state():
         core = np.asarray(_on_core(out, nx, ny)(x[:ny], u, blk.par, aux)).ravel()
         assert np.array_equal(core, full)
         assert float(_on_core(event, nx, ny)(x[:ny], blk.par)) == float(event(x, blk.par))
+
+
+def test_excitation_in_chunks_is_the_whole_grids(monkeypatch):
+    """The chunked Gram integral and eigenvalue series equal the one-pass computation exactly."""
+    from cac_design.analysis import metrics
+    from cac_design.sim import measure
+    from cac_design.sim.resolve import resolve
+    from cac_design.sim.run import build, integrate
+
+    built = build(resolve(cd.scenario("A", horizon=2.0)))
+    sol = integrate(built)
+    t = np.linspace(0.0, sol.t_final, 1001)
+    rows = np.arange(0, 1001, 10)
+    monkeypatch.setattr(measure, "EXCITATION_CHUNK", 10**6)
+    whole = measure.excitation(built, sol, t, rows=rows)
+    monkeypatch.setattr(measure, "EXCITATION_CHUNK", 37)
+    chunked = measure.excitation(built, sol, t, rows=rows)
+    for tag in ("m", "s"):
+        for key in ("lambda_min_P", "lambda_max_P", "mu", "lambda_min_Pd", "decay", "gram", "bias"):
+            assert np.array_equal(whole[tag][key], chunked[tag][key]), (tag, key)
+    # and the one pass is metrics.gram_matrix's cumulative trapezoid
+    sl, offs = built.slices, built.system.offsets()
+    from cac_design.sim.controllers import unpack_sym_np
+
+    p = built.resolved.models[0].n_params
+    pd = sol.histories[0].evaluate(t, np.arange(sl["Pd_m"].start, sl["Pd_m"].stop) - offs[0])
+    G = metrics.gram_matrix(t, unpack_sym_np(pd, p), whole["m"]["mu"])
+    assert np.array_equal(np.linalg.eigvalsh(G[rows]), whole["m"]["gram"])

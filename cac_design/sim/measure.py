@@ -211,6 +211,44 @@ def tracking_measures(signals: LoopSignals, *, full: bool = True, h: float = MEA
     return out
 
 
+#: samples of the excitation diagnostics held at once (each holds a few p×p matrices): memory bounded by the
+#: chunk, not by the grid
+EXCITATION_CHUNK = 1024
+
+
+def _chunked_states(states, t: np.ndarray, kept: np.ndarray):
+    """λ(P), μ and s on all of ``t``; P_d, P and the Gram matrix only at the rows ``kept`` (ascending).
+
+    The grid is taken in chunks of :data:`EXCITATION_CHUNK`; the cumulative trapezoid of μ P_d
+    (:func:`~cac_design.analysis.metrics.gram_matrix`) carries its running sum into each chunk's first term,
+    so the sums are the whole grid's, term by term.
+    """
+    N = t.size
+    ws, mus, ss, Pds, Ps, Gs = [], [], [], [], [], []
+    acc = None  # ∫ μ P_d up to the previous chunk's last sample
+    f_prev = None
+    for a in range(0, N, EXCITATION_CHUNK):
+        b = min(N, a + EXCITATION_CHUNK)
+        Pd, P, s, w, mu = states(t[a:b])
+        f = mu[:, None, None] * Pd
+        inc = np.zeros_like(f)  # inc[k]: the trapezoid from t[k-1] to t[k] (0 at t[0])
+        if b - a > 1:
+            inc[1:] = 0.5 * (f[1:] + f[:-1]) * np.diff(t[a:b])[:, None, None]
+        if a > 0:
+            inc[0] = acc + 0.5 * (f[0] + f_prev) * (t[a] - t[a - 1])
+        cum = np.cumsum(inc, axis=0)
+        acc, f_prev = cum[-1], f[-1]
+        sel = kept[(kept >= a) & (kept < b)] - a
+        ws.append(w)
+        mus.append(mu)
+        ss.append(s)
+        Pds.append(Pd[sel])
+        Ps.append(P[sel])
+        Gs.append(Pd[sel] + cum[sel])
+    return (np.concatenate(ws), np.concatenate(mus), np.concatenate(ss), np.concatenate(Pds), np.concatenate(Ps),
+            np.concatenate(Gs))
+
+
 def excitation(built, sol: Solution, t: np.ndarray, *, check_grid: bool = False, series: bool = True,
                rows: np.ndarray | None = None) -> dict:
     """Excitation diagnostics of the composite law on the grid ``t`` (proposed controller only).
@@ -251,23 +289,23 @@ def excitation(built, sol: Solution, t: np.ndarray, *, check_grid: bool = False,
                 mu = g.mu0 * (1 - g.kappa0 * np.linalg.norm(np.linalg.inv(P), axis=(1, 2)))
             return Pd, P, s, w, mu
 
-        Pd, P, s, w, mu = states(t)
-        G = metrics.gram_matrix(t, Pd, mu)
         keep: slice | np.ndarray = slice(None) if series else slice(-1, None)
         if rows is not None:
             keep = np.asarray(rows)
-        gev = np.linalg.eigvalsh(G[keep])
+        kept = np.arange(t.size)[keep]
+        w, mu, s, Pd, P, G = _chunked_states(states, t, kept)
+        gev = np.linalg.eigvalsh(G)
         rel = None
         if check_grid and t.size > 2:
             t2 = np.union1d(t, 0.5 * (t[1:] + t[:-1]))
             Pd2, _, _, _, mu2 = states(t2)
             g2 = np.linalg.eigvalsh(metrics.gram_matrix(t2, Pd2, mu2)[-1])
             rel = float(np.max(np.abs(g2 - gev[-1]) / np.abs(g2)))
-        Pk, sk = P[keep], s[keep]
+        Pk, sk = P, s[kept]
         rhs = np.broadcast_to((P0 @ (theta - th0))[None, :, None], (Pk.shape[0], p, 1))
         bias = np.linalg.norm(sk[:, None] * np.linalg.solve(Pk, rhs)[..., 0], axis=1) / np.linalg.norm(theta)
         out[tag] = {"lambda_min_P": w[:, 0], "lambda_max_P": w[:, -1], "mu": mu,
-                    "lambda_min_Pd": np.linalg.eigvalsh(Pd[keep])[:, 0], "decay": s, "gram": gev, "bias": bias,
+                    "lambda_min_Pd": np.linalg.eigvalsh(Pd)[:, 0], "decay": s, "gram": gev, "bias": bias,
                     "gram_rel_error": rel}
     return out
 
