@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,55 +15,59 @@ from cac_design.cli import main
 from cac_design.study.plan import spatial_sampler
 from cac_design.study.spec import ParameterVariation
 
+#: a three-link URDF arm (its model builds in seconds: no large arm's bounds to wait for)
+ARM = Path(__file__).parent / "data" / "arm3_vertical.urdf"
+
 
 @pytest.fixture(scope="module")
-def so101():
-    return cd.build_model("so101")
+def arm():
+    """The spatial arm of these tests: the three-link URDF."""
+    return cd.build_model(ARM)
 
 
 # ------------------------------------------------------------------------------------------------
 # batch --params on a spatial arm: physical draws from the model's own numbers
 
-def test_spatial_sampler_nominal_and_linear_in_the_masses(so101):
-    smp = spatial_sampler("master", so101, ParameterVariation(spread=0.2))
+def test_spatial_sampler_nominal_and_linear_in_the_masses(arm):
+    smp = spatial_sampler("master", arm, ParameterVariation(spread=0.2))
     nominal = dict(zip(smp.names, smp.values))
-    assert np.allclose(smp.theta_fn(**nominal), so101.theta, rtol=1e-12, atol=1e-14)
+    assert np.allclose(smp.theta_fn(**nominal), arm.theta, rtol=1e-12, atol=1e-14)
     # every mass, inertia scale and joint coefficient times f, centres of mass kept: π = f π0, so θ = f θ0
     f = 1.37
     scaled = {n: (v if n[:2] in ("cx", "cy", "cz") else f * v) for n, v in nominal.items()}
-    assert np.allclose(smp.theta_fn(**scaled), f * np.asarray(so101.theta), rtol=1e-12, atol=1e-14)
+    assert np.allclose(smp.theta_fn(**scaled), f * np.asarray(arm.theta), rtol=1e-12, atol=1e-14)
     # a centre of mass moved changes θ (it is perturbed, not dropped)
-    moved = dict(nominal, cx3=nominal["cx3"] + 0.01)
-    assert not np.allclose(smp.theta_fn(**moved), so101.theta)
+    moved = dict(nominal, cz3=nominal["cz3"] + 0.01)
+    assert not np.allclose(smp.theta_fn(**moved), arm.theta)
 
 
-def test_spatial_draws_are_physical_robots(so101):
+def test_spatial_draws_are_physical_robots(arm):
     """Each drawn θ gives a positive definite M at random postures (M q̈ = Yo(q, 0, q̈) θ − G)."""
-    smp = spatial_sampler("master", so101, ParameterVariation(spread=0.2))
+    smp = spatial_sampler("master", arm, ParameterVariation(spread=0.2))
     rng = np.random.default_rng(3)
-    n = so101.dof
-    lim = np.clip(so101.joint_limits, -np.pi, np.pi)
+    n = arm.dof
+    lim = np.clip(arm.joint_limits, -np.pi, np.pi)
     for _ in range(10):
         th, f = smp.sample(rng)
         assert np.all(np.abs(f - 1) <= 0.2)
         q = rng.uniform(lim[:, 0], lim[:, 1])
-        G = np.asarray(so101.Yo(q, np.zeros(n), np.zeros(n))) @ th
-        M = np.column_stack([np.asarray(so101.Yo(q, np.zeros(n), e)) @ th - G for e in np.eye(n)])
+        G = np.asarray(arm.Yo(q, np.zeros(n), np.zeros(n))) @ th
+        M = np.column_stack([np.asarray(arm.Yo(q, np.zeros(n), e)) @ th - G for e in np.eye(n)])
         assert np.allclose(M, M.T, atol=1e-10) and np.linalg.eigvalsh(M).min() > 0
 
 
 def test_batch_params_plan_on_a_spatial_arm():
-    """`batch runs --scenario so101 --params 0.2` drew nothing before (AttributeError in the plan)."""
+    """`batch runs --scenario so101 --params 0.2` (any URDF arm) drew nothing before (AttributeError in the plan)."""
     from cac_design.study import BatchSpec
     from cac_design.study.plan import make_plan
 
-    plan = make_plan(BatchSpec(scenario=cd.scenario("so101", horizon=0.5), runs=3, seed=1,
-                               parameters=ParameterVariation(spread=0.2)))
+    sc = cd.scenario_from_robots(str(ARM), str(ARM), horizon=0.5)
+    plan = make_plan(BatchSpec(scenario=sc, runs=3, seed=1, parameters=ParameterVariation(spread=0.2)))
     assert set(plan.samplers) == {"master", "slave"}
     thetas = [np.asarray(r.scenario.plant.theta_master) for r in plan.recipes]
     assert len({t.tobytes() for t in thetas}) == 3
     row = plan.recipes[0].info
-    assert 0.8 <= row["factor_m_m2"] <= 1.2 and 0.8 <= row["factor_s_Ic3"] <= 1.2
+    assert 0.8 <= row["factor_m_m2"] <= 1.2 and 0.8 <= row["factor_s_Ic3"] <= 1.2 and "factor_m_cz1" in row
 
 
 # ------------------------------------------------------------------------------------------------
