@@ -325,7 +325,11 @@ def simulate(scenario: Scenario | str | os.PathLike, *, controller: str | None =
     built = build(res, compile=compile, cache_dir=cache_dir)
     setup = time.perf_counter() - t0
     sol = integrate(built, progress=progress, cache_dir=cache_dir)
-    return measure(built, sol, setup_s=setup, t_start=t0)
+    from ..progress import Stages
+
+    with Stages(f"measuring the run of {scenario.name}") as st:  # says so when it takes more than a second
+        st.stage("trajectories, the paper's measures and the excitation diagnostics")
+        return measure(built, sol, setup_s=setup, t_start=t0)
 
 
 def __getattr__(name):
