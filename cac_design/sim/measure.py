@@ -62,6 +62,11 @@ def _mapped(fun, n):
 _CORE: dict = {}
 
 
+def _full(v) -> np.ndarray:
+    """A CasADi result as a float array in one copy (``DM.full()``; ``numpy.asarray`` reads it element by element)."""
+    return v.full() if isinstance(v, ca.DM) else np.asarray(v, float)
+
+
 def _on_core(fun, nx: int, ny: int):
     """``fun`` with its state argument cut to the core (the first ``ny`` states), the tail (P_d, s) set to 0.
 
@@ -87,14 +92,14 @@ def _outputs(built, b: int, X: np.ndarray, U: np.ndarray) -> np.ndarray:
     f = _on_core(blk.lib.functions["out"], int(meta["nx"]), int(meta["ny"]))
     aux = np.zeros((meta["naux"], X.shape[0]))
     Xc = X[:, :f.size1_in(0)]
-    return np.asarray(_mapped(f, X.shape[0])(Xc.T, U.T, blk.par, aux)).T.reshape(X.shape[0], -1)
+    return _full(_mapped(f, X.shape[0])(Xc.T, U.T, blk.par, aux)).T.reshape(X.shape[0], -1)
 
 
 def _gap(built, b: int, X: np.ndarray) -> np.ndarray:
     blk = built.system.blocks[b]
     meta = blk.lib.meta
     f = _on_core(blk.lib.functions["event"], int(meta["nx"]), int(meta["ny"]))
-    return np.asarray(_mapped(f, X.shape[0])(X[:, :f.size1_in(0)].T, blk.par)).ravel()
+    return _full(_mapped(f, X.shape[0])(X[:, :f.size1_in(0)].T, blk.par)).ravel()
 
 
 class LoopSignals:
@@ -132,7 +137,7 @@ class LoopSignals:
         if m is None:
             m = self._maps[(id(fun), size)] = (fun, fun.map(size))
         Xp = np.concatenate([X, np.repeat(X[-1:], size - n, axis=0)]) if size > n else X
-        out = np.asarray(m[1](Xp.T), float)
+        out = m[1](Xp.T).full()  # DM.full(): one copy (numpy's __array__ reads the DM element by element)
         return out.reshape(out.shape[0], size, -1)[:, :n, :] if out.shape[1] != size else out[:, :n]
 
     def positions(self, t):
