@@ -80,6 +80,7 @@ class SimSummary:
     integrator: dict
     timing: Timing
     actuators: dict = field(default_factory=dict)
+    joint_ranges: dict | None = None  # where the robots left their certified joint ranges (joint_ranges.range_report)
     _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     def to_dict(self) -> dict[str, Any]:
