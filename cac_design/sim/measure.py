@@ -130,9 +130,10 @@ class LoopSignals:
         self._maps: dict = {}  # this instance's Function maps (kept out of the module-wide cache)
 
     def _call(self, fun, X: np.ndarray) -> np.ndarray:
-        """``fun`` at every row of X through ``fun.map(N)``, N rounded up to a power of two (few maps per run)."""
+        """``fun`` at every row of X through ``fun.map(N)``, N rounded up to a power of two (a few maps per run, one per
+        size; each row is evaluated alone, so the padding never changes a value)."""
         n = X.shape[0]
-        size = max(64, 1 << (n - 1).bit_length())
+        size = 1 << (n - 1).bit_length()  # padding small calls to 64 rows cost more than the maps do
         m = self._maps.get((id(fun), size))
         if m is None:
             m = self._maps[(id(fun), size)] = (fun, fun.map(size))
