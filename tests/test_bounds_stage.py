@@ -179,3 +179,21 @@ def test_a_time_limit_during_the_first_grid_gives_no_guaranteed_coriolis_bound()
 
     res = coriolis_bound(derive("so101"), time_limit=1e-9)
     assert not res.guaranteed and np.isnan(res.value) and "time limit" in res.method and res.attained > 0
+
+
+def test_a_request_without_search_takes_only_what_is_at_hand(tmp_path, monkeypatch):
+    from pathlib import Path
+
+    urdf = Path(__file__).resolve().parent / "data" / "arm3_vertical.urdf"
+    mf = build_model(urdf, cache_dir=tmp_path)
+    real_search = bd._search
+    _no_search(monkeypatch)
+    b = mf.bound("rho_max", search=False, cache_dir=tmp_path)
+    assert np.isnan(b.value) and not b.guaranteed and "not computed" in b.method and not mf.bound_memo
+    monkeypatch.setattr(bd, "_search", real_search)
+    searched = mf.bound("rho_max", cache_dir=tmp_path)
+    assert searched.guaranteed
+    bld._MEMO.clear()
+    _no_search(monkeypatch)
+    again = build_model(urdf, cache_dir=tmp_path)  # another process: the cache entry is at hand
+    assert again.bound("rho_max", search=False, cache_dir=tmp_path) == searched

@@ -82,7 +82,8 @@ def _check(which: Iterable[str] | str | None, mode: str, budget, time_limit, wor
 
 def certify_bounds(mf, which: Iterable[str] | str | None = None, *, mode: str = "guaranteed", budget: int | None = None,
                    time_limit: float | None = None, workers: int | None = None, derived=None,
-                   cache_dir: str | os.PathLike | None = None, use_cache: bool = True) -> dict[str, Bound]:
+                   cache_dir: str | os.PathLike | None = None, use_cache: bool = True,
+                   search: bool = True) -> dict[str, Bound]:
     """The bounds ``which`` (default all of :data:`QUANTITIES`) of the built model ``mf``.
 
     Parameters
@@ -104,6 +105,10 @@ def certify_bounds(mf, which: Iterable[str] | str | None = None, *, mode: str = 
         The symbolic model of ``mf``'s spec if the caller has it (saves deriving it again).
     cache_dir, use_cache
         As for :func:`~cac_design.codegen.build_model`.
+    search
+        ``False``: only what is at hand (computed in this process, in the cache, shipped, or a planar chain's bound,
+        which takes a second); a spatial bound that would need its search is returned as not computed (nan) and
+        not remembered, so a later request with ``search=True`` runs it.
 
     Returns
     -------
@@ -125,14 +130,19 @@ def certify_bounds(mf, which: Iterable[str] | str | None = None, *, mode: str = 
         if hit is None and mode == "guaranteed" and budget is None:
             hit = mf.bound_memo.get((q, mode, None, None))  # an uncapped bound serves a capped request
         if hit is None:
-            hit = _one(mf, q, mode, budget, time_limit, derived, cache_dir, use_cache, workers)
+            hit = _one(mf, q, mode, budget, time_limit, derived, cache_dir, use_cache, workers, search)
+            if hit is None:  # not at hand and no search asked for
+                out[q] = Bound(value=float("nan"), exact=False, guaranteed=False,
+                               method=f"not computed yet (its search runs on request: cac-design derive {mf.name}, "
+                                      "cac-design lmi, or ModelFunctions.bound)")
+                continue
             mf.bound_memo[memo] = hit
         out[q] = hit
     return out
 
 
 def _one(mf, q: str, mode: str, budget, time_limit, derived, cache_dir, use_cache: bool,
-         workers: int | None = None) -> Bound:
+         workers: int | None = None, search: bool = True) -> Bound | None:
     if mode == "none":
         return Bound(value=float("nan"), exact=False, guaranteed=False, method="not computed (bounds: none)")
     if mode == "sampled":
@@ -145,6 +155,9 @@ def _one(mf, q: str, mode: str, budget, time_limit, derived, cache_dir, use_cach
     from .build import cache_key
 
     key = bound_key(cache_key(mf.spec, "sx"), q, mode, budget, time_limit)
+    if not search and mf.meta.get("kind") == "spatial" and not (
+            use_cache and cc.verify(cc.cache_root(cache_dir) / "bounds" / key, key=key)):
+        return None
     holder: dict[str, Bound] = {}
 
     def build(tmp: Path) -> None:

@@ -322,6 +322,11 @@ def _lmi_check(built, bounds) -> dict:
         from ..analysis import check_lmi, resolve_lmi_inputs
 
         r = built.resolved
+        # a simulation asks for no bound: the check runs where rho^M is at hand (shipped, cached, planar)
+        missing = [mf.name for mf in r.models if not np.isfinite(mf.bound("rho_max", search=False).value)]
+        if missing:
+            return {"status": "not-checked", "error": f"rho^M of {', '.join(missing)} not computed yet (cac-design lmi "
+                                                       "--scenario ... computes and caches it)"}
         rl = resolve_lmi_inputs(r.scenario, models=r.models, controller=r.controller.kind, delay_bounds="horizon",
                                 base_dir=r.base_dir)
         x = rl.inputs
