@@ -133,6 +133,9 @@ class LoopSignals:
         """``fun`` at every row of X through ``fun.map(N)``, N rounded up to a power of two (a few maps per run, one per
         size; each row is evaluated alone, so the padding never changes a value)."""
         n = X.shape[0]
+        if n > MAP_CHUNK:  # long calls in chunks of MAP_CHUNK rows: the padding stays below one chunk
+            parts = [self._call(fun, X[a:a + MAP_CHUNK]) for a in range(0, n, MAP_CHUNK)]
+            return np.concatenate(parts, axis=1)
         size = 1 << (n - 1).bit_length()  # padding small calls to 64 rows cost more than the maps do
         m = self._maps.get((id(fun), size))
         if m is None:
@@ -179,6 +182,8 @@ class LoopSignals:
 
 #: grid step of the event location and of the panels of the Δ_J quadrature (s)
 MEASURE_STEP = 5e-3
+#: the largest Function map of the measures (rows per call; longer calls go in chunks of it)
+MAP_CHUNK = 4096
 #: trapezoid grids at which the paper's Δ_J is evaluated too, to show its grid dependence (s)
 TRAPEZOID_STEPS = (1e-3, 5e-4, 2.5e-4, 1.25e-4, 6.25e-5)
 #: numerator below which a zero of the denominator counts as removable (the q accuracy of the integrator,
