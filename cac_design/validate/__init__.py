@@ -1,0 +1,17 @@
+"""Validation on an independent physics engine: MuJoCo arms driven by the controllers through a delayed channel.
+
+Public API: :func:`validate_mujoco` (scenario → :class:`ValidationResult`).  The pieces:
+:mod:`.mjcf` (MuJoCo models from the robot specs), :mod:`.channel` (the time-varying delay channel),
+:mod:`.controller` (the controller protocol and the Python reference law), :mod:`.plants` (MuJoCo and
+the toolkit's own model as plants), :mod:`.loop` (the sampled-data loop), :mod:`.run` (the comparison).
+"""
+
+__all__ = ["validate_mujoco", "ValidationResult"]
+
+
+def __getattr__(name):  # lazy: importing the package must not import MuJoCo
+    if name in __all__:
+        from . import run
+
+        return getattr(run, name)
+    raise AttributeError(name)

@@ -1,0 +1,56 @@
+"""The network between the two controllers: packets stamped at sending, delivered after the scenario's delay.
+
+MuJoCo delays an actuator by one constant; a time-varying network channel is ours.  A packet
+``(t_send, q, q̇)`` sent at t_send is deliverable at every t with t − T(t) ≥ t_send, T the channel's
+delay profile (:mod:`cac_design.sim.delays`: sinusoids, constants, recorded traces), which is the
+continuous-time simulator's x(t − T(t)) sampled at the sender's instants.  Under Assumption 1
+(|Ṫ| < 1) t − T(t) increases, so packets arrive in the order sent and a queue suffices; the receiver
+holds the newest packet delivered (:meth:`DelayChannel.receive`).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+
+Packet = tuple[float, np.ndarray, np.ndarray]
+
+
+class DelayChannel:
+    """One direction of the network, with the delay profile ``profile`` (``profile.value(t)`` = T(t)).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from cac_design.sim.delays import SinusoidDelay
+    >>> ch = DelayChannel(SinusoidDelay(offset=0.25))
+    >>> ch.send(0.0, np.zeros(2), np.zeros(2)); ch.send(0.1, np.ones(2), np.ones(2))
+    >>> ch.receive(0.2) is None, ch.receive(0.3)[0], ch.receive(0.35)[0]
+    (True, 0.0, 0.1)
+    """
+
+    def __init__(self, profile):
+        self.profile = profile
+        self._queue: deque[Packet] = deque()
+        self._last: Packet | None = None
+        self.sent = 0
+        self.delivered = 0
+
+    def send(self, t_send: float, q, dq) -> None:
+        """Queue a packet stamped ``t_send`` (its values are copied)."""
+        self._queue.append((float(t_send), np.array(q, float), np.array(dq, float)))
+        self.sent += 1
+
+    def receive(self, t: float) -> Packet | None:
+        """The newest packet delivered by time ``t`` (``None`` before the first arrives)."""
+        horizon = t - float(self.profile.value(t))
+        while self._queue and self._queue[0][0] <= horizon + 1e-12:
+            self._last = self._queue.popleft()
+            self.delivered += 1
+        return self._last
+
+    def reset(self) -> None:
+        self._queue.clear()
+        self._last = None
+        self.sent = self.delivered = 0

@@ -1,0 +1,92 @@
+"""The sampled-data teleoperation loop: two controllers at their rate, two delay channels, one plant.
+
+At every control instant t_k = k/rate::
+
+    each side samples (q, q̇) and sends (t_k, q, q̇) into its channel
+    each side takes the newest packet delivered by t_k (or None) and its external force
+    τ_m, status_m = master.step(t_k, q_m, q̇_m, packet_from_slave, F_h(t_k))
+    τ_s, status_s = slave.step(t_k, q_s, q̇_s, packet_from_master, F_e)
+    the plant advances one period with τ held
+
+The master receives the slave's packets through the channel with delay T_s and the slave the master's
+through T_m, as in the simulator (the paper's e_m = q_m − q_s(t − T_s), e_s = q_s − q_m(t − T_m)).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .channel import DelayChannel
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class LoopRecord:
+    """Everything sampled at the control instants (rows) of one run."""
+
+    plant: str
+    t: np.ndarray
+    qm: np.ndarray
+    dqm: np.ndarray
+    qs: np.ndarray
+    dqs: np.ndarray
+    taum: np.ndarray
+    taus: np.ndarray
+    fh: np.ndarray  # operator force at the master's tip (task space)
+    fe: np.ndarray  # contact force on the slave's tip (task space)
+    depth: np.ndarray  # the plant's own penetration (MuJoCo: contact depth; model: max(gap, 0))
+    gap: np.ndarray  # the slave tip's n^T p - c
+    status_m: np.ndarray
+    status_s: np.ndarray
+    thm: np.ndarray
+    ths: np.ndarray
+    Tm: np.ndarray  # age of the packet the slave used (t - t_send), nan before the first
+    Ts: np.ndarray
+    wall_s: float = 0.0
+    info: dict = field(default_factory=dict)
+
+
+def run_loop(plant, master, slave, delays, force, *, rate: float, horizon: float, q0: tuple, progress=None
+             ) -> LoopRecord:
+    """Run the loop for ``horizon`` seconds; ``force(t)`` the operator's Cartesian force, ``delays`` (T_m, T_s)."""
+    dt = 1.0 / float(rate)
+    steps = int(round(horizon * rate))
+    to_slave, to_master = DelayChannel(delays[0]), DelayChannel(delays[1])
+    plant.set_state(*q0)
+    master.reset()
+    slave.reset()
+    n = len(q0[0])
+    rows: dict[str, list] = {k: [] for k in ("t", "qm", "dqm", "qs", "dqs", "taum", "taus", "fh", "fe", "depth",
+                                             "gap", "status_m", "status_s", "thm", "ths", "Tm", "Ts")}
+    t0 = time.perf_counter()
+    ctl_s = 0.0
+    for k in range(steps + 1):
+        t = k * dt
+        qm, dqm, qs, dqs = plant.state()
+        to_slave.send(t, qm, dqm)
+        to_master.send(t, qs, dqs)
+        pm, ps = to_master.receive(t), to_slave.receive(t)
+        fh = np.asarray(force(t), float)
+        fe, depth, gap = plant.contact()
+        c0 = time.perf_counter()
+        tau_m, st_m = master.step(t, qm, dqm, pm, fh)
+        tau_s, st_s = slave.step(t, qs, dqs, ps, fe)
+        ctl_s += time.perf_counter() - c0
+        for key, v in (("t", t), ("qm", qm), ("dqm", dqm), ("qs", qs), ("dqs", dqs), ("taum", tau_m),
+                       ("taus", tau_s), ("fh", fh), ("fe", fe), ("depth", depth), ("gap", gap), ("status_m", st_m),
+                       ("status_s", st_s), ("thm", master.estimates()), ("ths", slave.estimates()),
+                       ("Tm", np.nan if ps is None else t - ps[0]), ("Ts", np.nan if pm is None else t - pm[0])):
+            rows[key].append(v)
+        if k < steps:
+            if not (np.all(np.isfinite(tau_m)) and np.all(np.isfinite(tau_s)) and np.all(np.isfinite(qs))):
+                break
+            plant.advance(t, np.asarray(tau_m, float), np.asarray(tau_s, float), force)
+        if progress is not None and k % 1000 == 0:
+            progress(t)
+    wall = time.perf_counter() - t0
+    arr = {k: np.asarray(v, float) for k, v in rows.items()}
+    info = {"wall_s": wall, "controller_s": ctl_s, "steps": len(arr["t"]), "rate_hz": float(rate),
+            "real_time_factor": (arr["t"][-1] / wall) if wall > 0 else float("inf"), "n": n}
+    return LoopRecord(plant=plant.name, info=info, **arr)

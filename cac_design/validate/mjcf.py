@@ -1,0 +1,215 @@
+"""MuJoCo models of a master–slave pair, written as MJCF from the same robot specs the toolkit derives its models from.
+
+Each arm becomes a chain of bodies, one per moving joint of its
+:class:`~cac_design.spec.spatial.SpatialRobotSpec` (planar specs through
+:func:`~cac_design.spec.spatial.planar_as_spatial`): the body frame is placed by the joint's
+``origin_xyz``/``origin_rotation`` in its parent, the joint (``hinge`` or ``slide``) sits at the body
+origin along ``axis`` with ``armature`` and ``damping`` (= the spec's viscous coefficient) and, where the
+spec has Coulomb friction, ``frictionloss``; the body's ``<inertial>`` is the spec's merged mass, centre
+of mass and inertia tensor, so ``inertiafromgeom="false"``: geometry never adds mass.
+
+Geometry is for contact and pictures only: the shipped URDFs have no ``<collision>`` elements, so each
+body gets a capsule from its origin to the next joint origin (to the tip for the last body) and a
+sphere of radius ``tip_radius`` marks the tip.  Only the slave's tip sphere and the wall collide
+(``contype``/``conaffinity`` masks): the toolkit's spring wall acts on the tip alone, and so does
+MuJoCo's.  The wall is a plane with normal −n placed ``tip_radius`` beyond the scenario's wall
+position, so the sphere touches it exactly when the tip point reaches nᵀp = position.
+
+Both arms live in one model, their bases ``separation`` apart along the world x axis (they never
+touch: no other geom pair collides), so one ``mj_step`` advances both and one camera sees both.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError
+from ..spec.spatial import SpatialRobotSpec, inertia_matrix, planar_as_spatial
+
+#: a body whose smallest principal moment lies below INERTIA_FLOOR·m·reach² (a point mass, the paper's arms)
+#: gets that much added about each axis: MuJoCo needs positive moments; M changes by about 1e-12 relative
+INERTIA_FLOOR = 1e-12
+
+
+@dataclass(frozen=True, kw_only=True)
+class ContactParams:
+    """MuJoCo contact parameters of the tip–wall pair (``solref``, ``solimp``, friction), as given to the geom.
+
+    ``solref = (-stiffness, -damping)`` is MuJoCo's direct form (reference acceleration
+    a_ref = −damping·v − stiffness·r in the contact's own space, per unit penetration r), and
+    ``solimp = (d, d, width, 0.5, 2)`` a constant impedance d.  In a static push these give the
+    tip a spring of k_eff = d·stiffness·m_eff/(1 − d) N/m with m_eff = 1/(nᵀ J M⁻¹ Jᵀ n) the
+    arm's effective mass along n (see :func:`matched_contact`).
+    """
+
+    stiffness: float
+    damping: float
+    impedance: float = 0.95
+    width: float = 0.001
+    friction: float = 0.0
+    source: str = ""
+
+    def __post_init__(self):
+        for k in ("stiffness", "damping"):
+            if not (np.isfinite(getattr(self, k)) and getattr(self, k) >= 0):
+                raise InputError(f"contact.{k}", getattr(self, k), "must be a finite number >= 0")
+        if not 0.0 < self.impedance < 1.0:
+            raise InputError("contact.impedance", self.impedance, "must lie in (0, 1)")
+
+    def solref(self) -> str:
+        return f"{-self.stiffness:.17g} {-self.damping:.17g}"
+
+    def solimp(self) -> str:
+        d = self.impedance
+        return f"{d:.17g} {d:.17g} {self.width:.17g} 0.5 2"
+
+
+def matched_contact(k_wall: float, m_eff: float, *, impedance: float = 0.95, damping_ratio: float = 1.0
+                    ) -> ContactParams:
+    """Contact parameters whose static spring equals the scenario's wall stiffness at effective mass ``m_eff``.
+
+    MuJoCo's soft contact obeys, along the normal, a₁ = (1 − d) a₀ + d a_ref with a₀ the
+    unconstrained acceleration; at rest a₁ = 0, so the penetration under a push F = m_eff a₀ is
+    r = (1 − d) F / (d k m_eff): stiffness k = k_wall (1 − d)/(d m_eff) gives F = k_wall r.  The
+    damping puts the contact's own oscillator (ω² = d k) at ``damping_ratio`` (MuJoCo's default 1):
+    our spring wall has none, which is one of the differences the comparison states.
+    """
+    if not (m_eff > 0 and np.isfinite(m_eff)):
+        raise InputError("contact.m_eff", m_eff, "must be a finite number > 0")
+    k = k_wall * (1.0 - impedance) / (impedance * m_eff)
+    b = 2.0 * damping_ratio * np.sqrt(impedance * k) / impedance if k > 0 else 0.0
+    return ContactParams(stiffness=float(k), damping=float(b), impedance=impedance,
+                         source=f"matched: static k_eff = {k_wall:g} N/m at m_eff = {m_eff:.6g} kg, "
+                                f"impedance {impedance:g}, damping ratio {damping_ratio:g}")
+
+
+@dataclass(frozen=True, kw_only=True)
+class WallGeom:
+    """The slave's wall in its base frame: unit normal ``normal`` (3), plane nᵀp = ``position``."""
+
+    normal: tuple[float, float, float]
+    position: float
+    contact: ContactParams
+
+
+def as_spatial(spec) -> SpatialRobotSpec:
+    """A spatial spec of ``spec`` (planar specs are embedded with joints about z, links along x)."""
+    return spec if isinstance(spec, SpatialRobotSpec) else planar_as_spatial(spec)
+
+
+def _f(v) -> str:
+    return " ".join(f"{float(x):.17g}" for x in v)
+
+
+def reach(spec: SpatialRobotSpec) -> float:
+    """Sum of the joint offsets and the tip offset (m): the arm's size, which scales its capsules."""
+    return float(sum(np.linalg.norm(b.joint.origin_xyz) for b in spec.bodies[1:]) + np.linalg.norm(spec.tip_xyz))
+
+
+def _body_xml(spec: SpatialRobotSpec, k: int, prefix: str, radius: float, tip: str, size: float) -> str:
+    b = spec.bodies[k]
+    j = b.joint
+    R = np.array(j.origin_rotation, float).reshape(3, 3)
+    nxt = np.array(spec.bodies[k + 1].joint.origin_xyz if k + 1 < spec.dof else spec.tip_xyz, float)
+    jtype = "slide" if j.type == "prismatic" else "hinge"
+    fl = f' frictionloss="{j.coulomb:.17g}"' if j.coulomb > 0 else ""
+    ine = b.inertial
+    I = np.array(ine.inertia, float)  # ixx ixy ixz iyy iyz izz -> MuJoCo fullinertia: ixx iyy izz ixy ixz iyz
+    floor = INERTIA_FLOOR * max(ine.mass, 1e-9) * size**2
+    if np.linalg.eigvalsh(inertia_matrix(I))[0] < floor:  # a point mass: MuJoCo needs positive moments
+        I[[0, 3, 5]] += floor
+    full = (I[0], I[3], I[5], I[1], I[2], I[4])
+    if np.linalg.norm(nxt) > 1e-9:
+        geom = (f'<geom name="{prefix}g{k + 1}" type="capsule" size="{radius:.6g}" fromto="0 0 0 {_f(nxt)}" '
+                f'contype="0" conaffinity="0" rgba="{"0.3 0.5 0.8 1" if prefix == "m_" else "0.8 0.5 0.3 1"}"/>')
+    else:
+        geom = (f'<geom name="{prefix}g{k + 1}" type="sphere" size="{1.2 * radius:.6g}" contype="0" '
+                f'conaffinity="0" rgba="0.5 0.5 0.5 1"/>')
+    inner = _body_xml(spec, k + 1, prefix, radius, tip, size) if k + 1 < spec.dof else tip
+    return (f'<body name="{prefix}b{k + 1}" pos="{_f(j.origin_xyz)}" xyaxes="{_f(R[:, 0])} {_f(R[:, 1])}">'
+            f'<joint name="{prefix}j{k + 1}" type="{jtype}" axis="{_f(j.axis)}" armature="{j.armature:.17g}" '
+            f'damping="{j.viscous:.17g}"{fl} limited="false"/>'
+            f'<inertial pos="{_f(ine.com)}" mass="{ine.mass:.17g}" fullinertia="{_f(full)}"/>'
+            f"{geom}{inner}</body>")
+
+
+def _tip_xml(spec: SpatialRobotSpec, prefix: str, radius: float, collide: bool) -> str:
+    R = np.array(spec.tip_rotation, float).reshape(3, 3)
+    ct = 'contype="1" conaffinity="0"' if collide else 'contype="0" conaffinity="0"'
+    return (f'<site name="{prefix}tip" pos="{_f(spec.tip_xyz)}" xyaxes="{_f(R[:, 0])} {_f(R[:, 1])}"/>'
+            f'<geom name="{prefix}tipgeom" type="sphere" size="{radius:.6g}" pos="{_f(spec.tip_xyz)}" {ct} '
+            f'condim="{3 if collide else 1}" rgba="0.9 0.2 0.2 1"/>')
+
+
+def _arm_xml(spec: SpatialRobotSpec, prefix: str, base: np.ndarray, radius: float, tip_radius: float,
+             collide: bool, size: float) -> str:
+    tip = _tip_xml(spec, prefix, tip_radius, collide)
+    return f'<body name="{prefix}base" pos="{_f(base)}">{_body_xml(spec, 0, prefix, radius, tip, size)}</body>'
+
+
+def pair_xml(master, slave, *, wall: WallGeom | None, timestep: float, integrator: str = "RK4",
+             tip_radius: float | None = None, separation: float | None = None) -> str:
+    """MJCF text of the master (joints ``m_j1…``) and slave (``s_j1…``) arms, with the slave's wall.
+
+    Parameters
+    ----------
+    master, slave
+        Robot specs (planar or spatial).
+    wall
+        The slave's wall in its base frame, or ``None`` (free motion).
+    timestep, integrator
+        MuJoCo's step (s) and integrator (``RK4``, ``implicitfast``, ``Euler`` …).
+    tip_radius, separation
+        Radius of the tip spheres (default 2 % of the slave's reach) and distance of the two bases along
+        world x (default 2.5 reaches).
+    """
+    ms, ss = as_spatial(master), as_spatial(slave)
+    if np.abs(np.subtract(ms.gravity, ss.gravity)).max() > 0:
+        raise InputError("slave.gravity", list(ss.gravity), f"differs from the master's {list(ms.gravity)}: one "
+                         "MuJoCo model has one gravity vector")
+    size = max(reach(ms), reach(ss), 1e-3)
+    r_tip = 0.02 * size if tip_radius is None else float(tip_radius)
+    sep = 2.5 * size if separation is None else float(separation)
+    bm, bs = np.array([-sep / 2, 0.0, 0.0]), np.array([sep / 2, 0.0, 0.0])
+    parts = [_arm_xml(ms, "m_", bm, 0.03 * size, r_tip, False, size),
+             _arm_xml(ss, "s_", bs, 0.03 * size, r_tip, True, size)]
+    if wall is not None:
+        n = np.asarray(wall.normal, float)
+        point = bs + (wall.position + r_tip) * n
+        c = wall.contact
+        parts.append(f'<geom name="wall" type="plane" size="{size:.6g} {size:.6g} 0.01" pos="{_f(point)}" '
+                     f'zaxis="{_f(-n)}" contype="0" conaffinity="1" condim="{3 if c.friction > 0 else 1}" '
+                     f'friction="{max(c.friction, 0.0):.17g} 0.005 0.0001" solref="{c.solref()}" '
+                     f'solimp="{c.solimp()}" rgba="0.6 0.6 0.6 0.5"/>')
+    cam = f'<camera name="overview" pos="0 {-3.2 * size:.6g} {1.2 * size:.6g}" xyaxes="1 0 0 0 0.35 1"/>'
+    return (f'<mujoco model="cac-validate-{ms.name}-{ss.name}">'
+            '<compiler angle="radian" inertiafromgeom="false" autolimits="true"/>'
+            f'<option timestep="{timestep:.17g}" integrator="{integrator}" gravity="{_f(ms.gravity)}"/>'
+            f'<visual><global offwidth="640" offheight="480"/></visual>'
+            f'<worldbody><light pos="0 0 {4 * size:.6g}" dir="0 0 -1"/>{cam}{"".join(parts)}</worldbody>'
+            "</mujoco>")
+
+
+def load_pair(xml: str):
+    """The compiled ``mujoco.MjModel`` of :func:`pair_xml` text (MuJoCo's own compiler errors become InputError)."""
+    import mujoco
+
+    try:
+        return mujoco.MjModel.from_xml_string(xml)
+    except ValueError as e:  # the MJCF compiler's message names the element
+        raise InputError("mujoco.model", str(e).splitlines()[0] if str(e) else "", "MuJoCo rejected the model") \
+            from None
+
+
+def full_mass_matrix(model, data) -> np.ndarray:
+    """MuJoCo's dense joint-space inertia matrix (``mj_fullM``; its signature changed between MuJoCo 3 and 4)."""
+    import mujoco
+
+    out = np.zeros((model.nv, model.nv))
+    try:
+        mujoco.mj_fullM(model, data, out)
+    except TypeError:  # MuJoCo 3: mj_fullM(m, dst, qM)
+        mujoco.mj_fullM(model, out, data.qM)
+    return out
