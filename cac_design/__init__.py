@@ -57,6 +57,8 @@ _FACE = {
     "run_batch": ("cac_design.study.batch", "run_batch"),
     "worst_case_delays": ("cac_design.study.worstcase", "worst_case_delays"),
     "stability_map": ("cac_design.study.stabmap", "stability_map"),
+    # validation on an independent physics engine (MuJoCo; the "mujoco" extra)
+    "validate_mujoco": ("cac_design.validate.run", "validate_mujoco"),
     "InputError": ("cac_design.errors", "InputError"),
     "SolverError": ("cac_design.errors", "SolverError"),
 }

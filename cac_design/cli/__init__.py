@@ -34,6 +34,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "scenario": ("cac_design.cli.scenario", "show or validate simulation scenarios"),
     "reproduce": ("cac_design.cli.reproduce", "reproduce the paper end to end"),
     "batch": ("cac_design.cli.batch", "Monte-Carlo batches, worst-case delays, certified-vs-observed maps (Dask)"),
+    "validate": ("cac_design.cli.validate", "run the controllers against MuJoCo arms through the delayed channel"),
 }
 
 

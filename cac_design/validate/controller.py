@@ -5,7 +5,7 @@ A controller is anything with the deployable controller's call (:class:`StepCont
     tau, status = ctl.step(t, q, dq, packet, f_ext=None)
 
 ``packet`` is ``None`` or the last packet received, ``(t_send, q_remote, dq_remote)``; ``f_ext`` the
-measured external force at the tip (task space, w = 2 planar, 3 spatial; ``None`` = none).  The
+measured external joint torque JᵀF (n; ``None`` = none).  The
 exported C controllers (``cac_design.deploy.load``) have this call; so has :class:`ReferenceController`,
 which evaluates the simulator's own side block (:meth:`~cac_design.sim.controllers.ProposedController.build_side`:
 the same CasADi expressions of eqs. (taum)–(update_lambda) the continuous-time engine integrates) at
@@ -105,6 +105,7 @@ class ReferenceController:
         self._remote0 = np.asarray(ini.qs if i == 0 else ini.qm, float)  # the rest history before any packet
         self._aux = {**asdict(bs.aux_layout)} if bs.aux_layout is not None else None
         self._norm = ctl.aux_kind
+        self._iu = np.triu_indices(mf.n_params)  # the packed order of P_d (row-major upper triangle)
         self.reset()
 
     def reset(self) -> None:
@@ -112,12 +113,17 @@ class ReferenceController:
         self._diag: dict = {"mu": 0.0, "T": float("nan"), "lambda_min_P": float("nan")}
 
     def _mu(self, x: np.ndarray) -> float:
-        from ..sim.engine_py import forgetting_factor
-
-        if self._aux is None:
+        a = self._aux
+        if a is None:
             return 0.0
-        mu, _ = forgetting_factor(x, self._par, self._aux, self._norm, strict=False)
-        return float(mu)
+        p = a["p"]
+        P = np.zeros((p, p))
+        P[self._iu] = x[a["pd_offset"]:a["pd_offset"] + self._iu[0].size]
+        P = P + np.triu(P, 1).T + np.diag(x[a["s_index"]] * self._par[a["par_P0"]:a["par_P0"] + p])
+        mu0, kap = self._par[a["par_mu0"]], self._par[a["par_kappa0"]]
+        if self._norm == "spectral":  # eq. (update_lambda), as the simulator's engine evaluates it
+            return float(mu0 * (1 - kap / np.linalg.eigvalsh(P)[0]))
+        return float(mu0 * (1 - kap * np.linalg.norm(np.linalg.inv(P))))
 
     def step(self, t: float, q, dq, packet, f_ext=None) -> tuple[np.ndarray, int]:
         """τ for the period starting at ``t``; the adaptation advances to t + period (status 0: no guard)."""
@@ -127,8 +133,9 @@ class ReferenceController:
         else:
             qr, dqr, T = np.asarray(packet[1], float), np.asarray(packet[2], float), t - float(packet[0])
         par = self._par.copy()
-        if f_ext is not None:
-            par[self._fslice] = np.asarray(f_ext, float)
+        if f_ext is not None:  # the block takes the Cartesian force: F from J^T F (exact where J has full rank)
+            J = np.asarray(self.mf.J(q), float)
+            par[self._fslice] = np.linalg.lstsq(J.T, np.asarray(f_ext, float), rcond=None)[0]
         u = np.concatenate([qr, dqr, [0.0, 1.0, 0.0]])  # Tdot (unused by the proposed law), force signal, contact
         x = np.concatenate([q, dq, self._xa])
         mu = self._mu(x)
@@ -143,3 +150,26 @@ class ReferenceController:
 
     def diagnostics(self) -> dict:
         return dict(self._diag)
+
+
+class ExportedController:
+    """An exported side (``cac_design.deploy.load``) in the loop, labelled by its directory."""
+
+    def __init__(self, directory):
+        from ..deploy import load
+
+        self.impl = load(directory)
+        self.directory = str(directory)
+        self.label = f"exported C controller ({self.impl.prefix})"
+
+    def step(self, t: float, q, dq, packet, f_ext=None) -> tuple[np.ndarray, int]:
+        return self.impl.step(t, q, dq, packet, f_ext)
+
+    def reset(self) -> None:
+        self.impl.reset()
+
+    def estimates(self) -> np.ndarray:
+        return np.asarray(self.impl.estimates()["theta_hat"], float)
+
+    def diagnostics(self) -> dict:
+        return self.impl.diagnostics()

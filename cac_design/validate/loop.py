@@ -36,6 +36,8 @@ class LoopRecord:
     taus: np.ndarray
     fh: np.ndarray  # operator force at the master's tip (task space)
     fe: np.ndarray  # contact force on the slave's tip (task space)
+    Fm: np.ndarray  # J_m^T F_h (joint torques handed to the master's controller)
+    Fs: np.ndarray  # J_s^T F_e
     depth: np.ndarray  # the plant's own penetration (MuJoCo: contact depth; model: max(gap, 0))
     gap: np.ndarray  # the slave tip's n^T p - c
     status_m: np.ndarray
@@ -48,6 +50,11 @@ class LoopRecord:
     info: dict = field(default_factory=dict)
 
 
+def _theta(ctl) -> np.ndarray:
+    est = ctl.estimates()
+    return np.asarray(est["theta_hat"] if isinstance(est, dict) else est, float)
+
+
 def run_loop(plant, master, slave, delays, force, *, rate: float, horizon: float, q0: tuple, progress=None
              ) -> LoopRecord:
     """Run the loop for ``horizon`` seconds; ``force(t)`` the operator's Cartesian force, ``delays`` (T_m, T_s)."""
@@ -58,8 +65,8 @@ def run_loop(plant, master, slave, delays, force, *, rate: float, horizon: float
     master.reset()
     slave.reset()
     n = len(q0[0])
-    rows: dict[str, list] = {k: [] for k in ("t", "qm", "dqm", "qs", "dqs", "taum", "taus", "fh", "fe", "depth",
-                                             "gap", "status_m", "status_s", "thm", "ths", "Tm", "Ts")}
+    rows: dict[str, list] = {k: [] for k in ("t", "qm", "dqm", "qs", "dqs", "taum", "taus", "fh", "fe", "Fm", "Fs",
+                                             "depth", "gap", "status_m", "status_s", "thm", "ths", "Tm", "Ts")}
     t0 = time.perf_counter()
     ctl_s = 0.0
     for k in range(steps + 1):
@@ -69,14 +76,14 @@ def run_loop(plant, master, slave, delays, force, *, rate: float, horizon: float
         to_master.send(t, qs, dqs)
         pm, ps = to_master.receive(t), to_slave.receive(t)
         fh = np.asarray(force(t), float)
-        fe, depth, gap = plant.contact()
+        ext_m, ext_s, fe, depth, gap = plant.external(fh)
         c0 = time.perf_counter()
-        tau_m, st_m = master.step(t, qm, dqm, pm, fh)
-        tau_s, st_s = slave.step(t, qs, dqs, ps, fe)
+        tau_m, st_m = master.step(t, qm, dqm, pm, ext_m)
+        tau_s, st_s = slave.step(t, qs, dqs, ps, ext_s)
         ctl_s += time.perf_counter() - c0
         for key, v in (("t", t), ("qm", qm), ("dqm", dqm), ("qs", qs), ("dqs", dqs), ("taum", tau_m),
-                       ("taus", tau_s), ("fh", fh), ("fe", fe), ("depth", depth), ("gap", gap), ("status_m", st_m),
-                       ("status_s", st_s), ("thm", master.estimates()), ("ths", slave.estimates()),
+                       ("taus", tau_s), ("fh", fh), ("fe", fe), ("Fm", ext_m), ("Fs", ext_s), ("depth", depth), ("gap", gap), ("status_m", st_m),
+                       ("status_s", st_s), ("thm", _theta(master)), ("ths", _theta(slave)),
                        ("Tm", np.nan if ps is None else t - ps[0]), ("Ts", np.nan if pm is None else t - pm[0])):
             rows[key].append(v)
         if k < steps:

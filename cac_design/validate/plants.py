@@ -62,6 +62,14 @@ class MujocoPlant:
             self._mj.mj_step(self.model, d)
         self._mj.mj_forward(self.model, d)
 
+    def external(self, fh) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, float]:
+        """(J_mᵀF_h, J_sᵀF_e, F_e, depth, gap) at the current state, with MuJoCo's own tip Jacobians."""
+        fe, depth, gap = self.contact()
+        jm = self._jac_tip_master().copy()
+        self._mj.mj_jacSite(self.model, self.data, self._jacp, None, self._site_s)
+        js = self._jacp[: self.w, self.n:]
+        return jm.T @ fh, js.T @ fe, fe, depth, gap
+
     def contact(self) -> tuple[np.ndarray, float, float]:
         """(Cartesian force on the slave's tip (w), MuJoCo's penetration depth ≥ 0, the tip's gap nᵀp − c)."""
         mj, m, d = self._mj, self.model, self.data
@@ -143,6 +151,13 @@ class ModelPlant:
         qs, dqs = (np.asarray(v, float).ravel() for v in self._step_s(qs, dqs, tau_s, self._zero, self._n, self._c,
                                                                        self._k, self.h))
         self._x = [qm, dqm, qs, dqs]
+
+    def external(self, fh) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, float]:
+        """(J_mᵀF_h, J_sᵀF_e, F_e, penetration, gap) at the current state (the model's Jacobians)."""
+        fe, pen, gap = self.contact()
+        jm = np.asarray(self.mm.J(self._x[0]), float)
+        js = np.asarray(self.ms.J(self._x[2]), float)
+        return jm.T @ fh, js.T @ fe, fe, pen, gap
 
     def contact(self) -> tuple[np.ndarray, float, float]:
         qs = self._x[2]

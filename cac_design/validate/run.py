@@ -1,0 +1,168 @@
+"""``validate_mujoco``: one scenario's controllers driving MuJoCo arms through the delayed channel, beside our model.
+
+The same loop (:func:`~.loop.run_loop`), the same controllers and the same channels run twice: on the
+MuJoCo pair (:class:`~.plants.MujocoPlant`: contact from MuJoCo) and on the toolkit's model with its
+spring wall (:class:`~.plants.ModelPlant`).  Before the first contact both integrate the same
+equations by the same method, so they must agree to rounding; in contact they differ by the contact
+model, which the summary measures: penetration, contact force, tracking and force transparency.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from .loop import LoopRecord, run_loop
+
+#: MuJoCo's step unless given: 0.5 ms, or the control period if that is shorter
+DEFAULT_TIMESTEP = 5e-4
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class ValidationResult:
+    """Both runs of a validation and their comparison (``summary``: JSON-ready)."""
+
+    mujoco: LoopRecord
+    model: LoopRecord
+    summary: dict
+    xml: str
+    controllers: str
+    scenario: object = None
+    info: dict = field(default_factory=dict)
+
+
+def _spec(ref, base_dir):
+    from ..spec.robot import load_robot
+
+    if isinstance(ref, str) and base_dir is not None and (Path(base_dir) / ref).is_file():
+        ref = str(Path(base_dir) / ref)
+    return load_robot(ref)
+
+
+def effective_mass(mf, q, normal) -> float:
+    """m_eff = 1/(nᵀ J M⁻¹ Jᵀ n): the arm's inertia felt at its tip along n."""
+    J = np.asarray(mf.J(q), float)
+    M = np.asarray(mf.M(q), float)
+    n = np.asarray(normal, float)
+    return float(1.0 / (n @ J @ np.linalg.solve(M, J.T) @ n))
+
+
+def _controllers(r, kind: str, rate: float, export_dir):
+    """(master, slave, label) of ``kind`` "exported" (exported here or loaded from ``export_dir``) or "reference"."""
+    from .controller import ExportedController, ReferenceController
+
+    if kind == "reference":
+        return ReferenceController(r, "master", rate), ReferenceController(r, "slave", rate), "reference"
+    if kind != "exported":
+        raise InputError("controllers", kind, "must be 'exported' or 'reference'")
+    if export_dir is None or not (Path(export_dir) / "master").is_dir():
+        from ..deploy import export_controller
+
+        export_dir = Path(export_dir) if export_dir is not None else Path(tempfile.mkdtemp(prefix="cac-validate-"))
+        export_controller(r, rate=rate, out=export_dir, force=True)
+    d = Path(export_dir)
+    return ExportedController(d / "master"), ExportedController(d / "slave"), "exported"
+
+
+def validate_mujoco(scenario, *, rate: float = 1000.0, timestep: float | None = None, controllers: str = "exported",
+                    export_dir=None, horizon: float | None = None, integrator: str = "RK4", impedance: float = 0.95,
+                    base_dir=None, progress=None) -> ValidationResult:
+    """Run ``scenario``'s controllers against MuJoCo arms and against our model, through the delayed channel.
+
+    Parameters
+    ----------
+    scenario
+        A :class:`~cac_design.spec.scenario.Scenario`, a preset name or a scenario TOML file.
+    rate
+        Control rate of both sides (Hz); packets are sent at every control instant.
+    timestep
+        MuJoCo's (and our model's) integration step (s), a divisor of the period; default 0.5 ms or the period.
+    controllers
+        ``"exported"``: the C controllers of ``cac_design.deploy`` (exported into ``export_dir``, or a
+        temporary directory, unless it already holds ``master``/``slave``); ``"reference"``: the Python
+        reference law of :mod:`.controller` (a stand-in, labelled so).
+    horizon
+        Override the scenario's horizon (s).
+    integrator, impedance
+        MuJoCo's integrator and the contact impedance d of :func:`~.mjcf.matched_contact`.
+
+    Returns
+    -------
+    ValidationResult
+    """
+    import dataclasses
+
+    from ..api import scenario as _scenario
+    from ..sim.resolve import resolve
+    from .mjcf import WallGeom, load_pair, matched_contact, pair_xml
+    from .plants import ModelPlant, MujocoPlant
+
+    if not (np.isfinite(rate) and 1.0 <= rate <= 1e5):
+        raise InputError("rate", rate, "must be a control rate in [1, 100000] Hz")
+    sc = _scenario(scenario)
+    if horizon is not None:
+        sc = dataclasses.replace(sc, horizon=float(horizon))
+    r = resolve(sc, base_dir=base_dir)
+    sc = r.scenario
+    mm, ms = r.models
+    period = 1.0 / rate
+    h = min(DEFAULT_TIMESTEP, period) if timestep is None else float(timestep)
+    sub = int(round(period / h))
+    if not (h > 0 and sub >= 1 and abs(sub * h - period) <= 1e-9 * period):
+        raise InputError("timestep", timestep, f"must divide the control period {period:g} s")
+    env, w = sc.environment, mm.task_dim
+    n3 = np.zeros(3)
+    n3[:w] = env.normal
+    m_eff = effective_mass(ms, np.asarray(sc.initial.qs, float), env.normal)
+    contact = matched_contact(env.stiffness, m_eff, impedance=impedance) if r.wall else None
+    wall = WallGeom(normal=tuple(n3), position=env.position, contact=contact) if contact is not None else None
+    xml = pair_xml(_spec(sc.master, base_dir), _spec(sc.slave, base_dir), wall=wall, timestep=h,
+                   integrator=integrator)
+    model = load_pair(xml)
+    direction = np.asarray(sc.operator.direction, float) * sc.force_scale
+
+    def force(t: float) -> np.ndarray:
+        return direction * float(r.force.scalar(t))
+
+    plants = (MujocoPlant(model, mm.dof, w, sub, wall_normal=env.normal, wall_position=env.position),
+              ModelPlant(mm, ms, h=h, substeps=sub, wall_normal=env.normal, wall_position=env.position,
+                         wall_stiffness=env.stiffness if r.wall else 0.0))
+    cm, cs, kind = _controllers(r, controllers, rate, export_dir)
+    q0 = (np.asarray(sc.initial.qm, float), np.asarray(sc.initial.qs, float))
+    recs = [run_loop(p, cm, cs, r.delays, force, rate=rate, horizon=sc.horizon, q0=q0, progress=progress)
+            for p in plants]
+    from .compare import compare
+
+    summary = compare(recs[0], recs[1], r, period=period)
+    summary.update(controllers={"kind": kind, "master": cm.label, "slave": cs.label,
+                                "stand_in": kind == "reference"},
+                   mujoco={"version": _mujoco_version(), "timestep": h, "integrator": integrator,
+                           "substeps_per_period": sub,
+                           "contact": None if contact is None else dataclasses.asdict(contact),
+                           "m_eff": m_eff},
+                   rate_hz=rate, scenario=sc.name, horizon=sc.horizon,
+                   sampled_stability=_sampled_stability(r, period))
+    return ValidationResult(mujoco=recs[0], model=recs[1], summary=summary, xml=xml, controllers=kind, scenario=sc,
+                            info={"export_dir": str(export_dir) if export_dir is not None else ""})
+
+
+def _mujoco_version() -> str:
+    import mujoco
+
+    return str(mujoco.__version__)
+
+
+def _sampled_stability(r, period: float) -> dict:
+    """K Δ / λ_min(M(q0)) of each side: the held damping torque −K q̇ is stable only below 2."""
+    out = {}
+    for side, mf, q0 in (("master", r.models[0], r.scenario.initial.qm), ("slave", r.models[1],
+                                                                         r.scenario.initial.qs)):
+        K = np.max(np.atleast_1d(np.asarray(getattr(r.scenario.cac, side).K, float)))
+        lam = float(np.linalg.eigvalsh(np.asarray(mf.M(np.asarray(q0, float)), float))[0])
+        out[side] = {"K_dt_over_lambda_min_M": float(K * period / lam), "lambda_min_M": lam,
+                     "limit": 2.0, "note": "zero-order hold of -K dq on the lightest mode: stable below 2"}
+    return out
