@@ -48,7 +48,7 @@ def measures(rec, delays, normal) -> dict:
             "contact_time_s": float(inside.sum() * (t[1] - t[0])) if t.size > 1 else 0.0,
             "effective_stiffness": float(np.median(fn[stiff] / rec.gap[stiff])) if stiff.any() else None,
             "final_theta_hat_m": rec.thm[-1].tolist(), "final_theta_hat_s": rec.ths[-1].tolist(),
-            "steps": int(t.size), "t_final": float(t[-1]), "wall_s": rec.info["wall_s"],
+            "steps": int(t.size), "t_final": float(t[-1]), "failure": rec.info.get("failure", ""), "wall_s": rec.info["wall_s"],
             "real_time_factor": float(rec.info["real_time_factor"])}
 
 

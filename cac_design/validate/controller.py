@@ -17,7 +17,7 @@ the tick) held.  It is labelled as a stand-in wherever it is used.
 from __future__ import annotations
 
 from dataclasses import asdict
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -48,12 +48,14 @@ def _tick_function(bs, n: int, substeps: int):
     import casadi as ca
 
     f = ca.Function("side", [bs.x, bs.u, bs.p, bs.aux], [bs.xdot, bs.outputs])
+    sym: Any = ca.MX.sym  # MX graphs (CasADi's stubs type Function inputs as SX)
     nx = bs.nx
-    q, dq = ca.MX.sym("q", n), ca.MX.sym("dq", n)
-    xa0 = ca.MX.sym("xa", nx - 2 * n)
-    u, p = ca.MX.sym("u", bs.nu), ca.MX.sym("p", bs.p.numel())
-    mu, h = ca.MX.sym("mu", bs.naux), ca.MX.sym("h")
-    xa, out0 = xa0, None
+    q, dq = sym("q", n), sym("dq", n)
+    xa0 = sym("xa", nx - 2 * n)
+    u, p = sym("u", bs.nu), sym("p", bs.p.numel())
+    mu, h = sym("mu", bs.naux), sym("h")
+    xa: Any = xa0
+    out0: Any = None
     for _ in range(substeps):
         xdot, out = f(ca.vertcat(q, dq, xa), u, p, mu)
         out0 = out if out0 is None else out0

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -90,10 +91,13 @@ def run_loop(plant, master, slave, delays, force, *, rate: float, horizon: float
             if not (np.all(np.isfinite(tau_m)) and np.all(np.isfinite(tau_s)) and np.all(np.isfinite(qs))):
                 break
             plant.advance(t, np.asarray(tau_m, float), np.asarray(tau_s, float), force)
+            if plant.failed:
+                break
         if progress is not None and k % 1000 == 0:
             progress(t)
     wall = time.perf_counter() - t0
-    arr = {k: np.asarray(v, float) for k, v in rows.items()}
+    arr: dict[str, Any] = {k: np.asarray(v, float) for k, v in rows.items()}
     info = {"wall_s": wall, "controller_s": ctl_s, "steps": len(arr["t"]), "rate_hz": float(rate),
-            "real_time_factor": (arr["t"][-1] / wall) if wall > 0 else float("inf"), "n": n}
+            "real_time_factor": (arr["t"][-1] / wall) if wall > 0 else float("inf"), "n": n,
+            "failure": plant.failed or ("" if len(arr["t"]) == steps + 1 else f"non-finite at t = {arr['t'][-1]:.6g} s")}
     return LoopRecord(plant=plant.name, info=info, **arr)

@@ -89,7 +89,7 @@ def matched_contact(k_wall: float, m_eff: float, *, impedance: float = 0.95, dam
 class WallGeom:
     """The slave's wall in its base frame: unit normal ``normal`` (3), plane nᵀp = ``position``."""
 
-    normal: tuple[float, float, float]
+    normal: tuple[float, ...]
     position: float
     contact: ContactParams
 

@@ -19,6 +19,7 @@ class MujocoPlant:
     """The pair in MuJoCo (:func:`~.mjcf.pair_xml`): master joints first, then the slave's."""
 
     name = "mujoco"
+    failed = ""
 
     def __init__(self, model, n: int, w: int, substeps: int, wall_normal=None, wall_position: float = 0.0):
         import mujoco
@@ -60,6 +61,9 @@ class MujocoPlant:
             d.qfrc_applied[:n] = tau_m + self._jac_tip_master().T @ fh
             d.qfrc_applied[n:] = tau_s
             self._mj.mj_step(self.model, d)
+            if d.warning[self._mj.mjtWarning.mjWARN_BADQACC].number > 0:  # MuJoCo resets such a state: stop
+                self.failed = f"MuJoCo: unstable (bad qacc) at t = {t + k * self.h:.6g} s"
+                return
         self._mj.mj_forward(self.model, d)
 
     def external(self, fh) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, float]:
@@ -127,6 +131,7 @@ class ModelPlant:
     """
 
     name = "model"
+    failed = ""
 
     def __init__(self, mm, ms, *, h: float, substeps: int, wall_normal, wall_position: float,
                  wall_stiffness: float):

@@ -12,6 +12,7 @@ from __future__ import annotations
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -124,9 +125,10 @@ def validate_mujoco(scenario, *, rate: float = 1000.0, timestep: float | None = 
                    integrator=integrator)
     model = load_pair(xml)
     direction = np.asarray(sc.operator.direction, float) * sc.force_scale
+    profile: Any = r.force
 
     def force(t: float) -> np.ndarray:
-        return direction * float(r.force.scalar(t))
+        return direction * float(profile.scalar(t))
 
     plants = (MujocoPlant(model, mm.dof, w, sub, wall_normal=env.normal, wall_position=env.position),
               ModelPlant(mm, ms, h=h, substeps=sub, wall_normal=env.normal, wall_position=env.position,
