@@ -86,6 +86,8 @@ def test_free_motion_mujoco_agrees_with_our_model_reference_law():
     assert np.abs(res.mujoco.qm[-1] - res.mujoco.qm[0]).max() > 1e-4  # the arms did move
 
 
+@pytest.mark.slow
+@pytest.mark.needs_compiler
 def test_free_motion_mujoco_agrees_with_our_model_exported(tmp_path):
     res = cd.validate_mujoco("A", rate=4000.0, horizon=0.4, controllers="exported", export_dir=tmp_path / "exp")
     s = res.summary
@@ -94,6 +96,7 @@ def test_free_motion_mujoco_agrees_with_our_model_exported(tmp_path):
     assert s["free_motion"]["max_abs_dq"] <= 1e-9
 
 
+@pytest.mark.slow
 def test_cli_writes_the_report(tmp_path):
     from cac_design.cli import main
 

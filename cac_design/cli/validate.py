@@ -45,6 +45,10 @@ def _scenario(args):
 
 def run(args) -> int:
     import contextlib
+    import os
+
+    if not os.environ.get("DISPLAY"):  # offscreen rendering without a display: EGL (MuJoCo reads this on import)
+        os.environ.setdefault("MUJOCO_GL", "egl")
 
     from ..io import OutputSet
     from ..reporting.validate_report import output_names, write_validation
