@@ -35,6 +35,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "reproduce": ("cac_design.cli.reproduce", "reproduce the paper end to end"),
     "batch": ("cac_design.cli.batch", "Monte-Carlo batches, worst-case delays, certified-vs-observed maps (Dask)"),
     "validate": ("cac_design.cli.validate", "run the controllers against MuJoCo arms through the delayed channel"),
+    "export": ("cac_design.cli.export", "export the proposed controller as self-contained C (per side, with a guard)"),
 }
 
 
