@@ -117,3 +117,75 @@ def test_cli_writes_the_report(tmp_path):
 def test_bad_rate_is_named():
     with pytest.raises(cd.InputError, match="rate"):
         cd.validate_mujoco("A", rate=-5.0)
+
+
+def test_recorded_delay_trace_through_the_loop(tmp_path):
+    """A recorded (t, T) trace drives the channel: every packet used is as old as the trace allows, no older."""
+    from scipy.interpolate import PchipInterpolator
+
+    from cac_design.spec.scenario import DelaySpec
+
+    rng = np.random.default_rng(3)
+    tt = np.arange(0.0, 0.32, 0.01)
+    TT = 0.05 + 0.02 * np.sin(20 * tt) + rng.uniform(-0.0005, 0.0005, tt.size)
+    f = tmp_path / "trace.csv"
+    f.write_text("t,T\n" + "".join(f"{a:.17g},{b:.17g}\n" for a, b in zip(tt, TT)))
+    sc = dataclasses.replace(cd.scenario("A"), delay_master=DelaySpec(kind="recorded", file=str(f)), horizon=0.2)
+    rate = 4000.0
+    res = cd.validate_mujoco(sc, rate=rate, controllers="reference")
+    s = res.summary
+    assert s["complete"] and s["free_motion"]["max_abs_dq"] <= 1e-9
+    rec = res.mujoco
+    ok = ~np.isnan(rec.Tm)
+    T = PchipInterpolator(tt, TT)(rec.t[ok])  # the trace, interpolated independently
+    assert ok.sum() > 0.8 * rec.t.size
+    assert np.all(rec.Tm[ok] >= T - 1e-9) and np.all(rec.Tm[ok] < T + 1.0 / rate + 1e-9)
+    assert np.all(rec.t[~ok] < PchipInterpolator(tt, TT)(rec.t[~ok]) + 1e-12)
+    assert np.ptp(rec.Tm[ok]) > 0.03  # the trace's variation reached the loop
+
+
+_URDF = """<robot name="syn">
+  <link name="base_link"><collision><geometry><mesh filename="base.stl"/></geometry></collision></link>
+  <joint name="j1" type="revolute"><parent link="base_link"/><child link="link1"/>
+    <origin xyz="0 0 0.1"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="10" velocity="3"/></joint>
+  <link name="link1"><inertial><origin xyz="0.2 0 0"/><mass value="1"/>
+      <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
+    <collision><origin xyz="0.2 0 0" rpy="0 1.5707963267948966 0"/>
+      <geometry><cylinder radius="0.02" length="0.4"/></geometry></collision></link>
+  <joint name="j2" type="revolute"><parent link="link1"/><child link="link2"/>
+    <origin xyz="0.4 0 0"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="10" velocity="3"/></joint>
+  <link name="link2"><inertial><origin xyz="0.15 0 0"/><mass value="0.5"/>
+      <inertia ixx="0.005" ixy="0" ixz="0" iyy="0.005" iyz="0" izz="0.005"/></inertial>
+    <collision><origin xyz="0.15 0 0"/><geometry><box size="0.3 0.04 0.04"/></geometry></collision>
+    <collision><geometry><mesh filename="link2.stl"/></geometry></collision></link>
+  <joint name="tipj" type="fixed"><parent link="link2"/><child link="tool"/><origin xyz="0.3 0 0"/></joint>
+  <link name="tool"><collision><geometry><sphere radius="0.03"/></geometry></collision></link>
+</robot>"""
+
+
+def test_urdf_collision_primitives_become_the_geoms():
+    from cac_design.spec.urdf import spec_from_urdf_text
+    from cac_design.validate.mjcf import collision_geoms
+
+    spec = spec_from_urdf_text(_URDF, tip="tool")
+    col = collision_geoms(_URDF, spec, "m_")
+    assert sorted(col.geoms) == [0, 1] and len(col.geoms[1]) == 2  # the tool's sphere merged into link2's body
+    assert any("link2: mesh" in x for x in col.skipped) and any("base_link" in x for x in col.skipped)
+    model = load_pair(pair_xml(spec, spec, wall=None, timestep=1e-3, collisions=(col, None)))
+    data = mujoco.MjData(model)
+    base = model.body("m_base").pos
+    cyl, box, sph = (model.geom(f"m_c_{nm}").id for nm in ("link1_0", "link2_0", "tool_0"))
+    assert np.allclose(model.geom_size[cyl][:2], [0.02, 0.2]) and np.allclose(model.geom_size[box], [0.15, 0.02, 0.02])
+    assert "s_c_link1_0" not in [model.geom(i).name for i in range(model.ngeom)]  # the slave keeps capsules
+    for q1, q2 in ((0.0, 0.0), (0.7, -1.1), (-2.0, 2.5)):
+        data.qpos[:2] = [q1, q2]
+        mujoco.mj_forward(model, data)
+        u1 = np.array([np.cos(q1), np.sin(q1), 0.0])
+        u12 = np.array([np.cos(q1 + q2), np.sin(q1 + q2), 0.0])
+        j2 = base + [0, 0, 0.1] + 0.4 * u1
+        assert np.allclose(data.geom_xpos[cyl], base + [0, 0, 0.1] + 0.2 * u1, atol=1e-12)
+        assert np.allclose(data.geom_xmat[cyl].reshape(3, 3)[:, 2], u1, atol=1e-12)  # the cylinder along link 1
+        assert np.allclose(data.geom_xpos[box], j2 + 0.15 * u12, atol=1e-12)
+        assert np.allclose(data.geom_xmat[box].reshape(3, 3)[:, 0], u12, atol=1e-12)
+        assert np.allclose(data.geom_xpos[sph], j2 + 0.3 * u12, atol=1e-12)
+        assert np.allclose(data.geom_xpos[sph], data.site_xpos[model.site("m_tip").id], atol=1e-12)

@@ -8,9 +8,11 @@ origin along ``axis`` with ``armature`` and ``damping`` (= the spec's viscous co
 spec has Coulomb friction, ``frictionloss``; the body's ``<inertial>`` is the spec's merged mass, centre
 of mass and inertia tensor, so ``inertiafromgeom="false"``: geometry never adds mass.
 
-Geometry is for contact and pictures only: the shipped URDFs have no ``<collision>`` elements, so each
-body gets a capsule from its origin to the next joint origin (to the tip for the last body) and a
-sphere of radius ``tip_radius`` marks the tip.  Only the slave's tip sphere and the wall collide
+Geometry is for contact and pictures only.  Where the URDF has ``<collision>`` primitives (box,
+cylinder, sphere, capsule; meshes are skipped) they become the body's geoms, placed in the body frame
+through the fixed (and locked) joints that merge their link into it (:func:`collision_geoms`);
+otherwise (the shipped URDFs have none) each body gets a capsule from its origin to the next joint
+origin (to the tip for the last body).  A sphere of radius ``tip_radius`` marks the tip.  Only the slave's tip sphere and the wall collide
 (``contype``/``conaffinity`` masks): the toolkit's spring wall acts on the tip alone, and so does
 MuJoCo's.  The wall is a plane with normal −n placed ``tip_radius`` beyond the scenario's wall
 position, so the sphere touches it exactly when the tip point reaches nᵀp = position.
@@ -108,7 +110,111 @@ def reach(spec: SpatialRobotSpec) -> float:
     return float(sum(np.linalg.norm(b.joint.origin_xyz) for b in spec.bodies[1:]) + np.linalg.norm(spec.tip_xyz))
 
 
-def _body_xml(spec: SpatialRobotSpec, k: int, prefix: str, radius: float, tip: str, size: float) -> str:
+@dataclass(frozen=True, kw_only=True)
+class Collisions:
+    """Collision primitives of one arm read from its URDF: body index → MJCF geom elements (body frame)."""
+
+    geoms: dict[int, tuple[str, ...]]
+    skipped: tuple[str, ...] = ()  # "link: mesh" entries that have no primitive
+
+
+def _origin_T(el) -> np.ndarray:
+    from ..spec.spatial import rotation_rpy
+
+    T = np.eye(4)
+    o = el.find("origin") if el is not None else None
+    if o is not None:
+        T[:3, 3] = [float(v) for v in (o.get("xyz") or "0 0 0").split()]
+        T[:3, :3] = rotation_rpy([float(v) for v in (o.get("rpy") or "0 0 0").split()])
+    return T
+
+
+def _joint_T(j, q: float) -> np.ndarray:
+    from ..spec.spatial import rotation_axis_angle
+
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = j.R, j.p
+    M = np.eye(4)
+    if j.type == "prismatic":
+        M[:3, 3] = np.asarray(j.axis, float) * q
+    elif j.type in ("revolute", "continuous"):
+        M[:3, :3] = rotation_axis_angle(j.axis, q)
+    return T @ M
+
+
+def _link_in_body(link: str, parent: dict, body_of: dict, locked: dict) -> tuple[int, np.ndarray] | None:
+    """(body index, transform body → link) of ``link``, or ``None`` for links fixed to the base."""
+    T = np.eye(4)
+    cur = link
+    while cur not in body_of:
+        j = parent.get(cur)
+        if j is None:
+            return None
+        T = _joint_T(j, locked.get(j.name, 0.0)) @ T
+        cur = j.parent
+    return body_of[cur], T
+
+
+_PRIMITIVES = {"box": ("size", 3, 0.5), "sphere": ("radius", 1, 1.0)}
+
+
+def _geom_size(g) -> str | None:
+    """MuJoCo ``type="…" size="…"`` of a URDF ``<geometry>`` child (None for meshes and unknown shapes)."""
+    if g.tag in _PRIMITIVES:
+        attr, n, scale = _PRIMITIVES[g.tag]
+        v = [float(x) * scale for x in (g.get(attr) or "").split()]
+        if len(v) != n or min(v) <= 0:
+            raise InputError(f"collision.{g.tag}.{attr}", g.get(attr), f"must be {n} number(s) > 0")
+        return f'type="{g.tag}" size="{_f(v)}"'
+    if g.tag in ("cylinder", "capsule"):
+        r, ln = float(g.get("radius", "nan")), float(g.get("length", "nan"))
+        if not (r > 0 and ln >= 0):
+            raise InputError(f"collision.{g.tag}", f"radius={g.get('radius')} length={g.get('length')}",
+                             "needs radius > 0 and length >= 0")
+        return f'type="{g.tag}" size="{r:.17g} {ln / 2:.17g}"'
+    return None
+
+
+def collision_geoms(urdf_text: str, spec: SpatialRobotSpec, prefix: str) -> Collisions:
+    """The ``<collision>`` primitives of ``urdf_text`` as MJCF geoms in the bodies of ``spec`` (its chain).
+
+    A link's primitive lands in the body its link is merged into (the spec's chain selection), placed
+    by the composed fixed and locked joints and the collision's ``<origin>``; links fixed to the base
+    are not moving bodies and are left out.  The geoms do not collide (``contype=0``): the toolkit's
+    wall acts on the tip alone, and so does MuJoCo's (module docstring).
+    """
+    import xml.etree.ElementTree as ET  # noqa: N817
+
+    from ..spec.urdf import parse_urdf_text
+
+    _, _, joints = parse_urdf_text(urdf_text, source=spec.source or "URDF")  # validates (no DTD, well-formed)
+    parent = {j.child: j for j in joints.values()}
+    body_of = {b.name: k for k, b in enumerate(spec.bodies)}
+    locked = dict(spec.locked)
+    geoms: dict[int, list[str]] = {}
+    skipped: list[str] = []
+    for el in ET.fromstring(urdf_text).findall("link"):
+        name = el.get("name", "")
+        for i, col in enumerate(el.findall("collision")):
+            where = _link_in_body(name, parent, body_of, locked)
+            g = col.find("geometry")
+            shape = _geom_size(g[0]) if g is not None and len(g) else None
+            if shape is None:
+                skipped.append(f"{name}: {g[0].tag if g is not None and len(g) else 'no geometry'}")
+                continue
+            if where is None:
+                skipped.append(f"{name}: fixed to the base")
+                continue
+            k, T = where
+            T = T @ _origin_T(col)
+            geoms.setdefault(k, []).append(
+                f'<geom name="{prefix}c_{name}_{i}" {shape} pos="{_f(T[:3, 3])}" '
+                f'xyaxes="{_f(T[:3, 0])} {_f(T[:3, 1])}" contype="0" conaffinity="0" rgba="0.5 0.6 0.7 1"/>')
+    return Collisions(geoms={k: tuple(v) for k, v in geoms.items()}, skipped=tuple(skipped))
+
+
+def _body_xml(spec: SpatialRobotSpec, k: int, prefix: str, radius: float, tip: str, size: float,
+              collisions: Collisions | None = None) -> str:
     b = spec.bodies[k]
     j = b.joint
     R = np.array(j.origin_rotation, float).reshape(3, 3)
@@ -121,13 +227,15 @@ def _body_xml(spec: SpatialRobotSpec, k: int, prefix: str, radius: float, tip: s
     if np.linalg.eigvalsh(inertia_matrix(I))[0] < floor:  # a point mass: MuJoCo needs positive moments
         I[[0, 3, 5]] += floor
     full = (I[0], I[3], I[5], I[1], I[2], I[4])
-    if np.linalg.norm(nxt) > 1e-9:
+    if collisions is not None and k in collisions.geoms:
+        geom = "".join(collisions.geoms[k])
+    elif np.linalg.norm(nxt) > 1e-9:
         geom = (f'<geom name="{prefix}g{k + 1}" type="capsule" size="{radius:.6g}" fromto="0 0 0 {_f(nxt)}" '
                 f'contype="0" conaffinity="0" rgba="{"0.3 0.5 0.8 1" if prefix == "m_" else "0.8 0.5 0.3 1"}"/>')
     else:
         geom = (f'<geom name="{prefix}g{k + 1}" type="sphere" size="{1.2 * radius:.6g}" contype="0" '
                 f'conaffinity="0" rgba="0.5 0.5 0.5 1"/>')
-    inner = _body_xml(spec, k + 1, prefix, radius, tip, size) if k + 1 < spec.dof else tip
+    inner = _body_xml(spec, k + 1, prefix, radius, tip, size, collisions) if k + 1 < spec.dof else tip
     return (f'<body name="{prefix}b{k + 1}" pos="{_f(j.origin_xyz)}" xyaxes="{_f(R[:, 0])} {_f(R[:, 1])}">'
             f'<joint name="{prefix}j{k + 1}" type="{jtype}" axis="{_f(j.axis)}" armature="{j.armature:.17g}" '
             f'damping="{j.viscous:.17g}"{fl} limited="false"/>'
@@ -144,13 +252,15 @@ def _tip_xml(spec: SpatialRobotSpec, prefix: str, radius: float, collide: bool) 
 
 
 def _arm_xml(spec: SpatialRobotSpec, prefix: str, base: np.ndarray, radius: float, tip_radius: float,
-             collide: bool, size: float) -> str:
+             collide: bool, size: float, collisions: Collisions | None = None) -> str:
     tip = _tip_xml(spec, prefix, tip_radius, collide)
-    return f'<body name="{prefix}base" pos="{_f(base)}">{_body_xml(spec, 0, prefix, radius, tip, size)}</body>'
+    body = _body_xml(spec, 0, prefix, radius, tip, size, collisions)
+    return f'<body name="{prefix}base" pos="{_f(base)}">{body}</body>'
 
 
 def pair_xml(master, slave, *, wall: WallGeom | None, timestep: float, integrator: str = "RK4",
-             tip_radius: float | None = None, separation: float | None = None) -> str:
+             tip_radius: float | None = None, separation: float | None = None,
+             collisions: tuple[Collisions | None, Collisions | None] = (None, None)) -> str:
     """MJCF text of the master (joints ``m_j1…``) and slave (``s_j1…``) arms, with the slave's wall.
 
     Parameters
@@ -164,6 +274,9 @@ def pair_xml(master, slave, *, wall: WallGeom | None, timestep: float, integrato
     tip_radius, separation
         Radius of the tip spheres (default 2 % of the slave's reach) and distance of the two bases along
         world x (default 2.5 reaches).
+    collisions
+        The master's and the slave's URDF collision primitives (:func:`collision_geoms`), or ``None``
+        each: capsules between joint origins.
     """
     ms, ss = as_spatial(master), as_spatial(slave)
     if np.abs(np.subtract(ms.gravity, ss.gravity)).max() > 0:
@@ -173,8 +286,8 @@ def pair_xml(master, slave, *, wall: WallGeom | None, timestep: float, integrato
     r_tip = 0.02 * size if tip_radius is None else float(tip_radius)
     sep = 2.5 * size if separation is None else float(separation)
     bm, bs = np.array([-sep / 2, 0.0, 0.0]), np.array([sep / 2, 0.0, 0.0])
-    parts = [_arm_xml(ms, "m_", bm, 0.03 * size, r_tip, False, size),
-             _arm_xml(ss, "s_", bs, 0.03 * size, r_tip, True, size)]
+    parts = [_arm_xml(ms, "m_", bm, 0.03 * size, r_tip, False, size, collisions[0]),
+             _arm_xml(ss, "s_", bs, 0.03 * size, r_tip, True, size, collisions[1])]
     if wall is not None:
         n = np.asarray(wall.normal, float)
         point = bs + (wall.position + r_tip) * n

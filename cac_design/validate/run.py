@@ -44,6 +44,38 @@ def _spec(ref, base_dir):
     return load_robot(ref)
 
 
+def urdf_text(ref, base_dir=None) -> str | None:
+    """The URDF document behind a robot reference (a ``*.urdf`` file, a built-in URDF arm, or a TOML wrapper)."""
+    from ..io import load_toml, read_text_input
+    from ..spec.robot import BUILTIN_URDF, builtin_urdf_path
+
+    if not isinstance(ref, str):
+        return None
+    if ref in BUILTIN_URDF:
+        return builtin_urdf_path(ref).read_text()
+    path = Path(base_dir) / ref if base_dir is not None and (Path(base_dir) / ref).is_file() else Path(ref)
+    if not path.is_file():
+        return None
+    if path.suffix.lower() == ".urdf":
+        return read_text_input(path, "ROBOT", what="URDF file")
+    if path.suffix.lower() == ".toml":
+        data = load_toml(path, "ROBOT", what="robot spec file")
+        if isinstance(data, dict) and data.get("kind") == "urdf" and isinstance(data.get("urdf"), str):
+            return urdf_text(data["urdf"], path.resolve().parent)
+    return None
+
+
+def _arm_collisions(ref, spec, prefix: str, base_dir):
+    """The URDF collision primitives of one arm, or ``None`` (no URDF, or none in it: capsules)."""
+    from .mjcf import as_spatial, collision_geoms
+
+    text = urdf_text(ref, base_dir)
+    if text is None or "<collision" not in text:
+        return None
+    col = collision_geoms(text, as_spatial(spec), prefix)
+    return col if col.geoms else None
+
+
 def effective_mass(mf, q, normal) -> float:
     """m_eff = 1/(nᵀ J M⁻¹ Jᵀ n): the arm's inertia felt at its tip along n."""
     J = np.asarray(mf.J(q), float)
@@ -121,8 +153,9 @@ def validate_mujoco(scenario, *, rate: float = 1000.0, timestep: float | None = 
     m_eff = effective_mass(ms, np.asarray(sc.initial.qs, float), env.normal)
     contact = matched_contact(env.stiffness, m_eff, impedance=impedance) if r.wall else None
     wall = WallGeom(normal=tuple(n3), position=env.position, contact=contact) if contact is not None else None
-    xml = pair_xml(_spec(sc.master, base_dir), _spec(sc.slave, base_dir), wall=wall, timestep=h,
-                   integrator=integrator)
+    specs = (_spec(sc.master, base_dir), _spec(sc.slave, base_dir))
+    cols = (_arm_collisions(sc.master, specs[0], "m_", base_dir), _arm_collisions(sc.slave, specs[1], "s_", base_dir))
+    xml = pair_xml(*specs, wall=wall, timestep=h, integrator=integrator, collisions=cols)
     model = load_pair(xml)
     direction = np.asarray(sc.operator.direction, float) * sc.force_scale
     profile: Any = r.force
@@ -145,7 +178,10 @@ def validate_mujoco(scenario, *, rate: float = 1000.0, timestep: float | None = 
                    mujoco={"version": _mujoco_version(), "timestep": h, "integrator": integrator,
                            "substeps_per_period": sub,
                            "contact": None if contact is None else dataclasses.asdict(contact),
-                           "m_eff": m_eff},
+                           "m_eff": m_eff,
+                           "geometry": {side: ("URDF collision primitives" if c is not None else
+                                               "capsules between joint origins")
+                                        for side, c in zip(("master", "slave"), cols)}},
                    rate_hz=rate, scenario=sc.name, horizon=sc.horizon,
                    sampled_stability=_sampled_stability(r, period))
     return ValidationResult(mujoco=recs[0], model=recs[1], summary=summary, xml=xml, controllers=kind, scenario=sc,
