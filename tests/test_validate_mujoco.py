@@ -189,3 +189,37 @@ def test_urdf_collision_primitives_become_the_geoms():
         assert np.allclose(data.geom_xmat[box].reshape(3, 3)[:, 0], u12, atol=1e-12)
         assert np.allclose(data.geom_xpos[sph], j2 + 0.3 * u12, atol=1e-12)
         assert np.allclose(data.geom_xpos[sph], data.site_xpos[model.site("m_tip").id], atol=1e-12)
+
+
+@pytest.mark.parametrize("q", [(0.4, 0.9), (1.2, -0.6)])
+def test_matched_contact_is_the_wall_stiffness_in_any_pose(q):
+    """A static push of F along n settles at penetration F / k_wall in MuJoCo, whatever the pose (the matching)."""
+    from cac_design.validate.mjcf import WallGeom, contact_inverse_weight, matched_contact
+
+    spec = load_robot("paper-slave")
+    mf = cd.build_model(spec)
+    q = np.asarray(q, float)
+    normal, k_wall, F = np.array([0.0, 1.0]), 1e4, 40.0
+    position = float(normal @ np.asarray(mf.fk(q), float).ravel())  # the tip just touches the wall at q
+    probe = load_pair(pair_xml(spec, spec, wall=None, timestep=5e-4))
+    contact = matched_contact(k_wall, contact_inverse_weight(probe))
+    model = load_pair(pair_xml(spec, spec, wall=WallGeom(normal=(0.0, 1.0, 0.0), position=position, contact=contact),
+                               timestep=5e-4))
+    data = mujoco.MjData(model)
+    n = mf.dof
+    data.qpos[:] = np.r_[q, q]
+    site, jac = model.site("s_tip").id, np.zeros((3, model.nv))
+    for _ in range(6000):  # gravity compensated, damped: the push alone presses the tip into the wall
+        mujoco.mj_forward(model, data)
+        mujoco.mj_jacSite(model, data, jac, None, site)
+        data.qfrc_applied[:] = data.qfrc_bias - 2.0 * data.qvel
+        data.qfrc_applied[n:] += jac[:2, n:].T @ (F * normal)
+        mujoco.mj_step(model, data)
+    mujoco.mj_forward(model, data)
+    assert np.abs(data.qvel).max() < 1e-6
+    gap = float(normal @ (data.site_xpos[site] - model.body("s_base").pos)[:2] - position)
+    assert gap == pytest.approx(F / k_wall, rel=2e-3)
+    assert data.ncon == 1
+    buf = np.zeros(6)
+    mujoco.mj_contactForce(model, data, 0, buf)
+    assert buf[0] == pytest.approx(F, rel=1e-6)

@@ -134,11 +134,26 @@ def report_doc(s: dict, *, figure: str, render_note: str) -> Doc:
     else:
         doc.text(f"MuJoCo's contact: {ct['source']}; solref = (-{ct['stiffness']:.4g}, -{ct['damping']:.4g}), "
                  f"impedance {ct['impedance']:g}. Ours is an undamped spring on the tip point (k = "
-                 f"{s['model_run'].get('effective_stiffness') or 0:.4g} N/m measured). MuJoCo's is a soft "
-                 "constraint: damped, its static stiffness matched only at the effective mass of the initial pose "
-                 "(the arm's inertia along n changes with the pose), and its force acts through the tip sphere's "
-                 "surface; so penetration and force differ in the transients and by the pose-dependence of the "
-                 "effective mass in steady contact.")
+                 f"{s['model_run'].get('effective_stiffness') or 0:.4g} N/m measured; MuJoCo's force / gap "
+                 f"{s['mujoco_run'].get('effective_stiffness') or 0:.4g} N/m). MuJoCo's is a soft constraint "
+                 "whose static stiffness is matched to ours in every pose, but it is damped (critically, by "
+                 "default) and its transient stiffness is not a spring's: the reference acceleration acts through "
+                 "the arm's true inertia along n, which changes with the pose, and its force acts through the "
+                 "tip sphere's surface. So the two agree where the push is quasi-static and differ in impacts "
+                 "and fast transients (MuJoCo's damping removes the bouncing our spring allows).")
+    cp = s.get("contact_phase")
+    if cp is not None:
+        rows = [["mean normal force (N)", _fmt(cp["mean_force_model"]), _fmt(cp["mean_force_mujoco"])],
+                ["mean gap (m)", _fmt(cp["mean_gap_model"]), _fmt(cp["mean_gap_mujoco"])]]
+        if "steady_force_model" in cp:
+            rows += [["quasi-static force (N)", _fmt(cp["steady_force_model"]), _fmt(cp["steady_force_mujoco"])],
+                     ["quasi-static gap (m)", _fmt(cp["steady_gap_model"]), _fmt(cp["steady_gap_mujoco"])]]
+        doc.table(["while both tips are in the wall", "model", "MuJoCo"], rows,
+                  caption=f"Contact phase, {cp['from_s']:.4g}–{cp['to_s']:.4g} s ({cp['samples']} samples, "
+                          f"{cp['steady_samples']} quasi-static).", align="lrr")
+        doc.text(f"Force difference MuJoCo − model: RMS {cp['rms_force_difference']:.3g} N, max "
+                 f"{cp['max_force_difference']:.3g} N; joint angles differ by up to {cp['max_abs_dq']:.3g} rad "
+                 "in contact.")
     doc.section("Guard")
     rows = [[plant, side, _fmt(g["fraction_nonzero"]), str(g["bits_seen"]), _fmt(g["first_nonzero_s"]),
              _fmt(g["last_nonzero_s"])] for plant, gs in s["guard"].items() for side, g in gs.items()]

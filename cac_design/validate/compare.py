@@ -49,7 +49,8 @@ def measures(rec, delays, normal) -> dict:
             "effective_stiffness": float(np.median(fn[stiff] / rec.gap[stiff])) if stiff.any() else None,
             "final_theta_hat_m": rec.thm[-1].tolist(), "final_theta_hat_s": rec.ths[-1].tolist(),
             "steps": int(t.size), "t_final": float(t[-1]), "failure": rec.info.get("failure", ""), "wall_s": rec.info["wall_s"],
-            "real_time_factor": float(rec.info["real_time_factor"])}
+            "real_time_factor": float(rec.info["real_time_factor"]), "cpu_s": rec.info.get("cpu_s"),
+            "real_time_factor_cpu": rec.info.get("real_time_factor_cpu")}
 
 
 def _guard(rec) -> dict:
@@ -61,6 +62,33 @@ def _guard(rec) -> dict:
         out[side] = {"fraction_nonzero": float(on.mean()) if s.size else 0.0, "bits_seen": bits,
                      "first_nonzero_s": _first(on, rec.t),
                      "last_nonzero_s": float(rec.t[np.flatnonzero(on)[-1]]) if on.any() else None}
+    return out
+
+
+def contact_phase(mj, mo, normal, k: int) -> dict | None:
+    """Side by side over the samples where both slave tips are in the wall (gap > 0); None without contact.
+
+    ``steady``: the samples whose contact force changed by less than 1 % of its peak per ms in both
+    runs (quasi-static pressing), where the two walls should give the same force at the same gap.
+    """
+    both = (mj.gap[:k] > 0) & (mo.gap[:k] > 0)
+    if not both.any():
+        return None
+    n = np.asarray(normal, float)
+    f1, f2 = -(mj.fe[:k] @ n), -(mo.fe[:k] @ n)
+    dt = float(mj.t[1] - mj.t[0]) if k > 1 else 1.0
+    peak = max(float(f1.max()), float(f2.max()), 1e-12)
+    quiet = (np.abs(np.gradient(f1, dt)) < 10 * peak) & (np.abs(np.gradient(f2, dt)) < 10 * peak) & both
+    dq = np.abs(np.concatenate([mj.qm[:k] - mo.qm[:k], mj.qs[:k] - mo.qs[:k]], axis=1)).max(axis=1)
+    out = {"samples": int(both.sum()), "from_s": float(mj.t[:k][both][0]), "to_s": float(mj.t[:k][both][-1]),
+           "mean_force_mujoco": float(f1[both].mean()), "mean_force_model": float(f2[both].mean()),
+           "rms_force_difference": float(np.sqrt(np.mean((f1 - f2)[both] ** 2))),
+           "max_force_difference": float(np.abs(f1 - f2)[both].max()),
+           "mean_gap_mujoco": float(mj.gap[:k][both].mean()), "mean_gap_model": float(mo.gap[:k][both].mean()),
+           "max_abs_dq": float(dq[both].max()), "steady_samples": int(quiet.sum())}
+    if quiet.any():
+        out.update(steady_force_mujoco=float(f1[quiet].mean()), steady_force_model=float(f2[quiet].mean()),
+                   steady_gap_mujoco=float(mj.gap[:k][quiet].mean()), steady_gap_model=float(mo.gap[:k][quiet].mean()))
     return out
 
 
@@ -78,7 +106,7 @@ def compare(mj, mo, r, *, period: float) -> dict:
     return {"free_motion": {"until_s": t_c if t_c is not None else float(mj.t[k - 1]),
                             "max_abs_dq": float(dq[free].max()) if free.any() else 0.0,
                             "first_contact_s": t_c},
-            "whole_run_max_abs_dq": dq_all, "mujoco_run": m1, "model_run": m2, "differences": diffs,
+            "whole_run_max_abs_dq": dq_all, "contact_phase": contact_phase(mj, mo, normal, k), "mujoco_run": m1, "model_run": m2, "differences": diffs,
             "guard": {"mujoco": _guard(mj), "model": _guard(mo)},
             "complete": bool(mj.t[-1] >= r.scenario.horizon - 0.5 * period
                              and mo.t[-1] >= r.scenario.horizon - 0.5 * period)}

@@ -68,7 +68,7 @@ def run_loop(plant, master, slave, delays, force, *, rate: float, horizon: float
     n = len(q0[0])
     rows: dict[str, list] = {k: [] for k in ("t", "qm", "dqm", "qs", "dqs", "taum", "taus", "fh", "fe", "Fm", "Fs",
                                              "depth", "gap", "status_m", "status_s", "thm", "ths", "Tm", "Ts")}
-    t0 = time.perf_counter()
+    t0, cpu0 = time.perf_counter(), time.process_time()
     ctl_s = 0.0
     for k in range(steps + 1):
         t = k * dt
@@ -95,9 +95,10 @@ def run_loop(plant, master, slave, delays, force, *, rate: float, horizon: float
                 break
         if progress is not None and k % 1000 == 0:
             progress(t)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - cpu0
     arr: dict[str, Any] = {k: np.asarray(v, float) for k, v in rows.items()}
-    info = {"wall_s": wall, "controller_s": ctl_s, "steps": len(arr["t"]), "rate_hz": float(rate),
-            "real_time_factor": (arr["t"][-1] / wall) if wall > 0 else float("inf"), "n": n,
+    info = {"wall_s": wall, "cpu_s": cpu, "controller_s": ctl_s, "steps": len(arr["t"]), "rate_hz": float(rate),
+            "real_time_factor": (arr["t"][-1] / wall) if wall > 0 else float("inf"),
+            "real_time_factor_cpu": (arr["t"][-1] / cpu) if cpu > 0 else float("inf"), "n": n,
             "failure": plant.failed or ("" if len(arr["t"]) == steps + 1 else f"non-finite at t = {arr['t'][-1]:.6g} s")}
     return LoopRecord(plant=plant.name, info=info, **arr)

@@ -39,11 +39,12 @@ INERTIA_FLOOR = 1e-12
 class ContactParams:
     """MuJoCo contact parameters of the tip–wall pair (``solref``, ``solimp``, friction), as given to the geom.
 
-    ``solref = (-stiffness, -damping)`` is MuJoCo's direct form (reference acceleration
-    a_ref = −damping·v − stiffness·r in the contact's own space, per unit penetration r), and
-    ``solimp = (d, d, width, 0.5, 2)`` a constant impedance d.  In a static push these give the
-    tip a spring of k_eff = d·stiffness·m_eff/(1 − d) N/m with m_eff = 1/(nᵀ J M⁻¹ Jᵀ n) the
-    arm's effective mass along n (see :func:`matched_contact`).
+    ``solref = (-stiffness, -damping)`` is MuJoCo's direct form and ``solimp = (d, d, width, 0.5, 2)``
+    a constant impedance d: the reference acceleration along the normal is
+    a_ref = −(damping/d)·v − (stiffness/d²)·d·r per penetration r (MuJoCo scales the direct form by
+    the impedance's maximum, here d).  In a static push the tip feels a spring of
+    k_eff = stiffness/((1 − d)·w) N/m, w MuJoCo's approximate inverse inertia of the contact (see
+    :func:`matched_contact`).
     """
 
     stiffness: float
@@ -68,23 +69,37 @@ class ContactParams:
         return f"{d:.17g} {d:.17g} {self.width:.17g} 0.5 2"
 
 
-def matched_contact(k_wall: float, m_eff: float, *, impedance: float = 0.95, damping_ratio: float = 1.0
+def matched_contact(k_wall: float, inverse_weight: float, *, impedance: float = 0.95, damping_ratio: float = 1.0
                     ) -> ContactParams:
-    """Contact parameters whose static spring equals the scenario's wall stiffness at effective mass ``m_eff``.
+    """Contact parameters whose static spring is the scenario's wall stiffness ``k_wall``, in every pose.
 
-    MuJoCo's soft contact obeys, along the normal, a₁ = (1 − d) a₀ + d a_ref with a₀ the
-    unconstrained acceleration; at rest a₁ = 0, so the penetration under a push F = m_eff a₀ is
-    r = (1 − d) F / (d k m_eff): stiffness k = k_wall (1 − d)/(d m_eff) gives F = k_wall r.  The
-    damping puts the contact's own oscillator (ω² = d k) at ``damping_ratio`` (MuJoCo's default 1):
-    our spring wall has none, which is one of the differences the comparison states.
+    MuJoCo regularises a soft contact by R = w (1 − d)/d with w its approximate inverse inertia of
+    the contact (``efc_diagApprox``: for a frictionless tip–world contact the translational
+    ``body_invweight0`` of the tip's body, a constant of the model, :func:`contact_inverse_weight`).
+    Its force is f = (A + R)⁻¹(a_ref − a₀) with A = nᵀ J M⁻¹ Jᵀ n the exact inverse inertia; at rest
+    (a₁ = a₀ + A f = 0) this gives R f = −a_ref = (stiffness/d)·r (:class:`ContactParams`), so
+    f = stiffness·r/(w (1 − d)) whatever the pose: stiffness = k_wall·w·(1 − d) gives f = k_wall r
+    (tested by a static push).  The damping puts the contact's own oscillator (a₁ ≈ (1 − d) a₀ + d a_ref:
+    ω² = stiffness/d, 2ζω = damping) at ``damping_ratio`` (MuJoCo's default 1): our spring wall has none,
+    which is one of the differences the comparison states.
     """
-    if not (m_eff > 0 and np.isfinite(m_eff)):
-        raise InputError("contact.m_eff", m_eff, "must be a finite number > 0")
-    k = k_wall * (1.0 - impedance) / (impedance * m_eff)
-    b = 2.0 * damping_ratio * np.sqrt(impedance * k) / impedance if k > 0 else 0.0
+    if not (inverse_weight > 0 and np.isfinite(inverse_weight)):
+        raise InputError("contact.inverse_weight", inverse_weight, "must be a finite number > 0")
+    k = k_wall * (1.0 - impedance) * inverse_weight
+    b = 2.0 * damping_ratio * np.sqrt(k / impedance) if k > 0 else 0.0
     return ContactParams(stiffness=float(k), damping=float(b), impedance=impedance,
-                         source=f"matched: static k_eff = {k_wall:g} N/m at m_eff = {m_eff:.6g} kg, "
-                                f"impedance {impedance:g}, damping ratio {damping_ratio:g}")
+                         source=f"matched: static k_eff = {k_wall:g} N/m (MuJoCo's inverse weight of the contact "
+                                f"{inverse_weight:.6g} 1/kg), impedance {impedance:g}, damping ratio {damping_ratio:g}")
+
+
+def contact_inverse_weight(model) -> float:
+    """MuJoCo's approximate inverse inertia of a frictionless tip–wall contact (its ``efc_diagApprox``).
+
+    The translational ``body_invweight0`` of the slave tip sphere's (welded) body plus the world's (0),
+    computed by MuJoCo's compiler at ``qpos0``; :func:`matched_contact` needs it.
+    """
+    b = int(model.body_weldid[model.geom_bodyid[model.geom("s_tipgeom").id]])
+    return float(model.body_invweight0[b, 0] + model.body_invweight0[0, 0])
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -131,7 +131,7 @@ def validate_mujoco(scenario, *, rate: float = 1000.0, timestep: float | None = 
 
     from ..api import scenario as _scenario
     from ..sim.resolve import resolve
-    from .mjcf import WallGeom, load_pair, matched_contact, pair_xml
+    from .mjcf import WallGeom, contact_inverse_weight, load_pair, matched_contact, pair_xml
     from .plants import ModelPlant, MujocoPlant
 
     if not (np.isfinite(rate) and 1.0 <= rate <= 1e5):
@@ -151,12 +151,15 @@ def validate_mujoco(scenario, *, rate: float = 1000.0, timestep: float | None = 
     n3 = np.zeros(3)
     n3[:w] = env.normal
     m_eff = effective_mass(ms, np.asarray(sc.initial.qs, float), env.normal)
-    contact = matched_contact(env.stiffness, m_eff, impedance=impedance) if r.wall else None
-    wall = WallGeom(normal=tuple(n3), position=env.position, contact=contact) if contact is not None else None
     specs = (_spec(sc.master, base_dir), _spec(sc.slave, base_dir))
     cols = (_arm_collisions(sc.master, specs[0], "m_", base_dir), _arm_collisions(sc.slave, specs[1], "s_", base_dir))
-    xml = pair_xml(*specs, wall=wall, timestep=h, integrator=integrator, collisions=cols)
+    xml = pair_xml(*specs, wall=None, timestep=h, integrator=integrator, collisions=cols)
     model = load_pair(xml)
+    contact = matched_contact(env.stiffness, contact_inverse_weight(model), impedance=impedance) if r.wall else None
+    if contact is not None:  # the wall adds no mass: the inverse weight of the model without it is the same
+        wall = WallGeom(normal=tuple(n3), position=env.position, contact=contact)
+        xml = pair_xml(*specs, wall=wall, timestep=h, integrator=integrator, collisions=cols)
+        model = load_pair(xml)
     direction = np.asarray(sc.operator.direction, float) * sc.force_scale
     profile: Any = r.force
 
@@ -178,7 +181,7 @@ def validate_mujoco(scenario, *, rate: float = 1000.0, timestep: float | None = 
                    mujoco={"version": _mujoco_version(), "timestep": h, "integrator": integrator,
                            "substeps_per_period": sub,
                            "contact": None if contact is None else dataclasses.asdict(contact),
-                           "m_eff": m_eff,
+                           "m_eff_initial": m_eff,
                            "geometry": {side: ("URDF collision primitives" if c is not None else
                                                "capsules between joint origins")
                                         for side, c in zip(("master", "slave"), cols)}},
