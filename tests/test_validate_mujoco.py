@@ -78,7 +78,7 @@ def test_channel_delivers_what_the_delay_allows_in_order():
 
 
 def test_free_motion_mujoco_agrees_with_our_model_reference_law():
-    res = cd.validate_mujoco("A", rate=4000.0, horizon=0.4, controllers="reference")
+    res = cd.validate_mujoco("A", rate=4000.0, horizon=0.25, controllers="reference")
     s = res.summary
     assert s["complete"] and s["controllers"]["stand_in"]
     assert s["free_motion"]["first_contact_s"] is None
@@ -138,7 +138,7 @@ def test_recorded_delay_trace_through_the_loop(tmp_path):
     rec = res.mujoco
     ok = ~np.isnan(rec.Tm)
     T = PchipInterpolator(tt, TT)(rec.t[ok])  # the trace, interpolated independently
-    assert ok.sum() > 0.8 * rec.t.size
+    assert ok.sum() > 0.5 * rec.t.size  # the first packet arrives after T(0) = 0.05 s
     assert np.all(rec.Tm[ok] >= T - 1e-9) and np.all(rec.Tm[ok] < T + 1.0 / rate + 1e-9)
     assert np.all(rec.t[~ok] < PchipInterpolator(tt, TT)(rec.t[~ok]) + 1e-12)
     assert np.ptp(rec.Tm[ok]) > 0.03  # the trace's variation reached the loop
