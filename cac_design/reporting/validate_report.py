@@ -154,6 +154,11 @@ def report_doc(s: dict, *, figure: str, render_note: str) -> Doc:
         doc.text(f"Force difference MuJoCo − model: RMS {cp['rms_force_difference']:.3g} N, max "
                  f"{cp['max_force_difference']:.3g} N; joint angles differ by up to {cp['max_abs_dq']:.3g} rad "
                  "in contact.")
+        if "mujoco_minus_spring_rms" in cp:
+            doc.text(f"Quasi-static samples: MuJoCo's force less the spring k·gap, RMS "
+                     f"{cp['mujoco_minus_spring_rms']:.3g} N; less its contact damping at rest too (c = "
+                     f"damping/(w(1 − d)) = {cp['c_mujoco']:.4g} N s/m times d gap/dt), RMS "
+                     f"{cp['mujoco_minus_spring_damper_rms']:.3g} N.")
     doc.section("Guard")
     rows = [[plant, side, _fmt(g["fraction_nonzero"]), str(g["bits_seen"]), _fmt(g["first_nonzero_s"]),
              _fmt(g["last_nonzero_s"])] for plant, gs in s["guard"].items() for side, g in gs.items()]

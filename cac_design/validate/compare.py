@@ -65,11 +65,14 @@ def _guard(rec) -> dict:
     return out
 
 
-def contact_phase(mj, mo, normal, k: int) -> dict | None:
+def contact_phase(mj, mo, normal, k: int, *, k_wall: float = 0.0, c_mujoco: float = 0.0) -> dict | None:
     """Side by side over the samples where both slave tips are in the wall (gap > 0); None without contact.
 
-    ``steady``: the samples whose contact force changed by less than 1 % of its peak per ms in both
+    ``steady``: the samples whose contact force changed by less than 0.1 % of its peak per ms in both
     runs (quasi-static pressing), where the two walls should give the same force at the same gap.
+    ``mujoco_minus_spring_rms``: MuJoCo's force less k_wall·gap over those samples;
+    ``mujoco_minus_spring_damper_rms``: less k_wall·gap + c·d(gap)/dt, c = ``c_mujoco`` its contact
+    damping felt at rest (N s/m).
     """
     both = (mj.gap[:k] > 0) & (mo.gap[:k] > 0)
     if not both.any():
@@ -78,7 +81,7 @@ def contact_phase(mj, mo, normal, k: int) -> dict | None:
     f1, f2 = -(mj.fe[:k] @ n), -(mo.fe[:k] @ n)
     dt = float(mj.t[1] - mj.t[0]) if k > 1 else 1.0
     peak = max(float(f1.max()), float(f2.max()), 1e-12)
-    quiet = (np.abs(np.gradient(f1, dt)) < 10 * peak) & (np.abs(np.gradient(f2, dt)) < 10 * peak) & both
+    quiet = (np.abs(np.gradient(f1, dt)) < peak) & (np.abs(np.gradient(f2, dt)) < peak) & both
     dq = np.abs(np.concatenate([mj.qm[:k] - mo.qm[:k], mj.qs[:k] - mo.qs[:k]], axis=1)).max(axis=1)
     out = {"samples": int(both.sum()), "from_s": float(mj.t[:k][both][0]), "to_s": float(mj.t[:k][both][-1]),
            "mean_force_mujoco": float(f1[both].mean()), "mean_force_model": float(f2[both].mean()),
@@ -86,13 +89,19 @@ def contact_phase(mj, mo, normal, k: int) -> dict | None:
            "max_force_difference": float(np.abs(f1 - f2)[both].max()),
            "mean_gap_mujoco": float(mj.gap[:k][both].mean()), "mean_gap_model": float(mo.gap[:k][both].mean()),
            "max_abs_dq": float(dq[both].max()), "steady_samples": int(quiet.sum())}
+    gap = mj.gap[:k]
+    spring = f1 - k_wall * gap
+    if quiet.any():
+        damper = spring - c_mujoco * np.gradient(gap, dt)
+        out.update(mujoco_minus_spring_rms=float(np.sqrt(np.mean(spring[quiet] ** 2))),
+                   mujoco_minus_spring_damper_rms=float(np.sqrt(np.mean(damper[quiet] ** 2))), c_mujoco=c_mujoco)
     if quiet.any():
         out.update(steady_force_mujoco=float(f1[quiet].mean()), steady_force_model=float(f2[quiet].mean()),
                    steady_gap_mujoco=float(mj.gap[:k][quiet].mean()), steady_gap_model=float(mo.gap[:k][quiet].mean()))
     return out
 
 
-def compare(mj, mo, r, *, period: float) -> dict:
+def compare(mj, mo, r, *, period: float, c_mujoco: float = 0.0) -> dict:
     """The summary: free-motion agreement, both runs' measures, their differences, the guard's status."""
     normal = np.asarray(r.scenario.environment.normal, float)
     k = min(mj.t.size, mo.t.size)
@@ -106,7 +115,8 @@ def compare(mj, mo, r, *, period: float) -> dict:
     return {"free_motion": {"until_s": t_c if t_c is not None else float(mj.t[k - 1]),
                             "max_abs_dq": float(dq[free].max()) if free.any() else 0.0,
                             "first_contact_s": t_c},
-            "whole_run_max_abs_dq": dq_all, "contact_phase": contact_phase(mj, mo, normal, k), "mujoco_run": m1, "model_run": m2, "differences": diffs,
+            "whole_run_max_abs_dq": dq_all, "contact_phase": contact_phase(mj, mo, normal, k, k_wall=float(r.scenario.environment.stiffness) if r.wall
+                                                         else 0.0, c_mujoco=c_mujoco), "mujoco_run": m1, "model_run": m2, "differences": diffs,
             "guard": {"mujoco": _guard(mj), "model": _guard(mo)},
             "complete": bool(mj.t[-1] >= r.scenario.horizon - 0.5 * period
                              and mo.t[-1] >= r.scenario.horizon - 0.5 * period)}

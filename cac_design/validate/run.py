@@ -175,13 +175,16 @@ def validate_mujoco(scenario, *, rate: float = 1000.0, timestep: float | None = 
             for p in plants]
     from .compare import compare
 
-    summary = compare(recs[0], recs[1], r, period=period)
+    w = contact_inverse_weight(model)
+    c_mj = contact.damping / (w * (1.0 - contact.impedance)) if contact is not None else 0.0
+    summary = compare(recs[0], recs[1], r, period=period, c_mujoco=c_mj)
     summary.update(controllers={"kind": kind, "master": cm.label, "slave": cs.label,
                                 "stand_in": kind == "reference"},
                    mujoco={"version": _mujoco_version(), "timestep": h, "integrator": integrator,
                            "substeps_per_period": sub,
                            "contact": None if contact is None else dataclasses.asdict(contact),
-                           "m_eff_initial": m_eff,
+                           "m_eff_initial": m_eff, "contact_inverse_weight": w,
+                           "contact_damping_at_rest": c_mj,
                            "geometry": {side: ("URDF collision primitives" if c is not None else
                                                "capsules between joint origins")
                                         for side, c in zip(("master", "slave"), cols)}},
