@@ -108,7 +108,8 @@ def test_cli_writes_the_report(tmp_path):
     assert s["controllers"]["stand_in"] and s["mujoco"]["contact"]["stiffness"] > 0
     md = (out / "report.md").read_text()
     assert "stand-in" in md and "Free motion" in md
-    assert (out / "report.tex").is_file() and (out / "validation.png").is_file()
+    assert (out / "report.tex").is_file() and (out / "validation.png").is_file() and (out / "validation.pdf").is_file()
+    assert "validation.pdf" in (out / "report.tex").read_text() and "(validation.png)" in md
     assert (out / "scene.gif").is_file() or "unavailable" in s["render"]
     rc = main(["validate", "--scenario", "B", "--horizon", "0.2", "--out", str(out)])
     assert rc == 2  # existing results are not clobbered without --force

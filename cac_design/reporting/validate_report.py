@@ -13,13 +13,14 @@ from ..io import atomic_write_bytes, atomic_write_json, atomic_write_text
 from .doc import Doc
 
 FIGURE = "validation.png"
+FIGURE_PDF = "validation.pdf"  # the LaTeX report's (vector) copy
 RENDER = "scene.gif"
 
 
 def output_names(render: bool = True) -> list[str]:
     """Every file :func:`write_validation` may write."""
     names = ["summary.json", "report.md", "report.tex", "mujoco_model.xml", "trajectory_mujoco.csv",
-             "trajectory_model.csv", FIGURE]
+             "trajectory_model.csv", FIGURE, FIGURE_PDF]
     return names + ([RENDER] if render else [])
 
 
@@ -60,6 +61,7 @@ def _figure(res, path: Path) -> None:
             a[k].set_xlabel("t (s)")
             a[k].legend(fontsize=6)
         fig.savefig(path, dpi=120)
+        fig.savefig(path.with_suffix(".pdf"))
         import matplotlib.pyplot as plt
 
         plt.close(fig)
@@ -185,10 +187,10 @@ def write_validation(res, out: str | os.PathLike, *, render: bool = True) -> lis
             written.append(d / RENDER)
     summary = dict(res.summary, render=note or RENDER)
     _figure(res, d / FIGURE)
-    doc = report_doc(summary, figure=FIGURE, render_note=note)
+    doc = report_doc(summary, figure=Path(FIGURE).stem, render_note=note)
     for name, text in (("report.md", doc.render_markdown()), ("report.tex", doc.render_latex()),
                        ("mujoco_model.xml", res.xml), ("trajectory_mujoco.csv", _csv(res.mujoco)),
                        ("trajectory_model.csv", _csv(res.model))):
         written.append(atomic_write_text(d / name, text))
     written.append(atomic_write_json(d / "summary.json", json.loads(json.dumps(summary, default=float))))
-    return written + [d / FIGURE]
+    return written + [d / FIGURE, d / FIGURE_PDF]

@@ -44,7 +44,10 @@ class DelayChannel:
 
     def receive(self, t: float) -> Packet | None:
         """The newest packet delivered by time ``t`` (``None`` before the first arrives)."""
-        horizon = t - float(self.profile.value(t))
+        return self.receive_sent_by(t - float(self.profile.value(t)))
+
+    def receive_sent_by(self, horizon: float) -> Packet | None:
+        """:meth:`receive` with t − T(t) = ``horizon`` given (the loop evaluates T on its whole time grid at once)."""
         while self._queue and self._queue[0][0] <= horizon + 1e-12:
             self._last = self._queue.popleft()
             self.delivered += 1

@@ -68,14 +68,17 @@ def run_loop(plant, master, slave, delays, force, *, rate: float, horizon: float
     n = len(q0[0])
     rows: dict[str, list] = {k: [] for k in ("t", "qm", "dqm", "qs", "dqs", "taum", "taus", "fh", "fe", "Fm", "Fs",
                                              "depth", "gap", "status_m", "status_s", "thm", "ths", "Tm", "Ts")}
+    grid = np.arange(steps + 1) * dt
+    sent_by_m = grid - np.asarray(delays[0].value(grid), float)  # t - T_m(t): what the slave may have received
+    sent_by_s = grid - np.asarray(delays[1].value(grid), float)
     t0, cpu0 = time.perf_counter(), time.process_time()
     ctl_s = 0.0
     for k in range(steps + 1):
-        t = k * dt
+        t = grid[k]
         qm, dqm, qs, dqs = plant.state()
         to_slave.send(t, qm, dqm)
         to_master.send(t, qs, dqs)
-        pm, ps = to_master.receive(t), to_slave.receive(t)
+        pm, ps = to_master.receive_sent_by(sent_by_s[k]), to_slave.receive_sent_by(sent_by_m[k])
         fh = np.asarray(force(t), float)
         ext_m, ext_s, fe, depth, gap = plant.external(fh)
         c0 = time.perf_counter()

@@ -92,10 +92,10 @@ def _controllers(r, kind: str, rate: float, export_dir):
         return ReferenceController(r, "master", rate), ReferenceController(r, "slave", rate), "reference"
     if kind != "exported":
         raise InputError("controllers", kind, "must be 'exported' or 'reference'")
-    if export_dir is None or not (Path(export_dir) / "master").is_dir():
+    if not (Path(export_dir) / "master").is_dir():
         from ..deploy import export_controller
 
-        export_dir = Path(export_dir) if export_dir is not None else Path(tempfile.mkdtemp(prefix="cac-validate-"))
+        export_dir = Path(export_dir)
         export_controller(r, rate=rate, out=export_dir, force=True)
     d = Path(export_dir)
     return ExportedController(d / "master"), ExportedController(d / "slave"), "exported"
@@ -162,17 +162,24 @@ def validate_mujoco(scenario, *, rate: float = 1000.0, timestep: float | None = 
         model = load_pair(xml)
     direction = np.asarray(sc.operator.direction, float) * sc.force_scale
     profile: Any = r.force
+    # the operator's force on the integration grid, evaluated at once (one call per step would dominate the loop)
+    grid = np.arange(int(round(sc.horizon / h)) + sub + 1) * h
+    table = np.outer(np.asarray(profile.scalar(grid), float), direction)
 
     def force(t: float) -> np.ndarray:
+        i = int(round(t / h))
+        if 0 <= i < grid.size and abs(grid[i] - t) <= 1e-9 * h:
+            return table[i]
         return direction * float(profile.scalar(t))
 
     plants = (MujocoPlant(model, mm.dof, w, sub, wall_normal=env.normal, wall_position=env.position),
               ModelPlant(mm, ms, h=h, substeps=sub, wall_normal=env.normal, wall_position=env.position,
                          wall_stiffness=env.stiffness if r.wall else 0.0))
-    cm, cs, kind = _controllers(r, controllers, rate, export_dir)
     q0 = (np.asarray(sc.initial.qm, float), np.asarray(sc.initial.qs, float))
-    recs = [run_loop(p, cm, cs, r.delays, force, rate=rate, horizon=sc.horizon, q0=q0, progress=progress)
-            for p in plants]
+    with tempfile.TemporaryDirectory(prefix="cac-validate-") as tmp:  # the export, unless export_dir is given
+        cm, cs, kind = _controllers(r, controllers, rate, export_dir if export_dir is not None else tmp)
+        recs = [run_loop(p, cm, cs, r.delays, force, rate=rate, horizon=sc.horizon, q0=q0, progress=progress)
+                for p in plants]
     from .compare import compare
 
     w = contact_inverse_weight(model)
