@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 
@@ -66,4 +67,8 @@ def run(args) -> int:
     print(f"validate: scenario {s['scenario']}, {s['controllers']['kind']} controllers at {s['rate_hz']:g} Hz, "
           f"MuJoCo {s['mujoco']['version']} step {s['mujoco']['timestep']:g} s; free motion until "
           f"{fm['until_s']:.4g} s: max |q_mujoco - q_model| = {fm['max_abs_dq']:.3g} rad; wrote {args.out}")
+    over = [k for k, v in s["sampled_stability"].items() if v["K_dt_over_lambda_min_M"] >= 2.0]
+    if over:
+        print(f"validate: warning: K dt / lambda_min(M) >= 2 on the {' and '.join(over)}: the sampled loop is "
+              f"unstable at {s['rate_hz']:g} Hz (raise --rate)", file=sys.stderr)
     return 0 if s["complete"] else 1

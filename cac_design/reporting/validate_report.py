@@ -170,6 +170,11 @@ def report_doc(s: dict, *, figure: str, render_note: str) -> Doc:
     doc.text("Sampled-data damping: K dt / lambda_min(M(q0)) = "
              + ", ".join(f"{k} {v['K_dt_over_lambda_min_M']:.3g}" for k, v in st.items())
              + " (the held -K dq on the lightest mode is stable below 2).")
+    over = [k for k, v in st.items() if v["K_dt_over_lambda_min_M"] >= 2.0]
+    if over:
+        doc.text(f"Above 2 on the {' and '.join(over)}: at {s['rate_hz']:g} Hz the sampled loop is unstable by "
+                 "this necessary condition whatever the plant (torques then ride their limits, the guard's "
+                 "TORQUE_LIMIT bit); the export's sampling-rate floor says which rate is needed.")
     doc.figure(figure, "Joint 1, contact force, tip gap and the guard's status: our model (solid) and MuJoCo "
                "(dashed).")
     doc.text(f"Rendering: {render_note or 'scene.gif (MuJoCo offscreen).'}")

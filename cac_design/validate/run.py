@@ -101,6 +101,42 @@ def _controllers(r, kind: str, rate: float, export_dir):
     return ExportedController(d / "master"), ExportedController(d / "slave"), "exported"
 
 
+def _pair_model(r, base_dir, h: float, integrator: str, impedance: float):
+    """(MJCF text, MjModel, contact parameters or None, collision primitives) of the resolved run's pair."""
+    from .mjcf import WallGeom, contact_inverse_weight, load_pair, matched_contact, pair_xml
+
+    sc = r.scenario
+    env = sc.environment
+    n3 = np.zeros(3)
+    n3[: r.models[0].task_dim] = env.normal
+    specs = (_spec(sc.master, base_dir), _spec(sc.slave, base_dir))
+    cols = (_arm_collisions(sc.master, specs[0], "m_", base_dir), _arm_collisions(sc.slave, specs[1], "s_", base_dir))
+    xml = pair_xml(*specs, wall=None, timestep=h, integrator=integrator, collisions=cols)
+    model = load_pair(xml)
+    contact = matched_contact(env.stiffness, contact_inverse_weight(model), impedance=impedance) if r.wall else None
+    if contact is not None:  # the wall adds no mass: the inverse weight of the model without it is the same
+        wall = WallGeom(normal=tuple(n3), position=env.position, contact=contact)
+        xml = pair_xml(*specs, wall=wall, timestep=h, integrator=integrator, collisions=cols)
+        model = load_pair(xml)
+    return xml, model, contact, cols
+
+
+def _force_table(sc, profile: Any, h: float, sub: int):
+    """The operator's force F(t) (task space), tabulated on the integration grid (one evaluation per step would
+    dominate the loop); off-grid times are evaluated directly."""
+    direction = np.asarray(sc.operator.direction, float) * sc.force_scale
+    grid = np.arange(int(round(sc.horizon / h)) + sub + 1) * h
+    table = np.outer(np.asarray(profile.scalar(grid), float), direction)
+
+    def force(t: float) -> np.ndarray:
+        i = int(round(t / h))
+        if 0 <= i < grid.size and abs(grid[i] - t) <= 1e-9 * h:
+            return table[i]
+        return direction * float(profile.scalar(t))
+
+    return force
+
+
 def validate_mujoco(scenario, *, rate: float = 1000.0, timestep: float | None = None, controllers: str = "exported",
                     export_dir=None, horizon: float | None = None, integrator: str = "RK4", impedance: float = 0.95,
                     base_dir=None, progress=None) -> ValidationResult:
@@ -131,7 +167,7 @@ def validate_mujoco(scenario, *, rate: float = 1000.0, timestep: float | None = 
 
     from ..api import scenario as _scenario
     from ..sim.resolve import resolve
-    from .mjcf import WallGeom, contact_inverse_weight, load_pair, matched_contact, pair_xml
+    from .mjcf import contact_inverse_weight
     from .plants import ModelPlant, MujocoPlant
 
     if not (np.isfinite(rate) and 1.0 <= rate <= 1e5):
@@ -148,30 +184,9 @@ def validate_mujoco(scenario, *, rate: float = 1000.0, timestep: float | None = 
     if not (h > 0 and sub >= 1 and abs(sub * h - period) <= 1e-9 * period):
         raise InputError("timestep", timestep, f"must divide the control period {period:g} s")
     env, w = sc.environment, mm.task_dim
-    n3 = np.zeros(3)
-    n3[:w] = env.normal
     m_eff = effective_mass(ms, np.asarray(sc.initial.qs, float), env.normal)
-    specs = (_spec(sc.master, base_dir), _spec(sc.slave, base_dir))
-    cols = (_arm_collisions(sc.master, specs[0], "m_", base_dir), _arm_collisions(sc.slave, specs[1], "s_", base_dir))
-    xml = pair_xml(*specs, wall=None, timestep=h, integrator=integrator, collisions=cols)
-    model = load_pair(xml)
-    contact = matched_contact(env.stiffness, contact_inverse_weight(model), impedance=impedance) if r.wall else None
-    if contact is not None:  # the wall adds no mass: the inverse weight of the model without it is the same
-        wall = WallGeom(normal=tuple(n3), position=env.position, contact=contact)
-        xml = pair_xml(*specs, wall=wall, timestep=h, integrator=integrator, collisions=cols)
-        model = load_pair(xml)
-    direction = np.asarray(sc.operator.direction, float) * sc.force_scale
-    profile: Any = r.force
-    # the operator's force on the integration grid, evaluated at once (one call per step would dominate the loop)
-    grid = np.arange(int(round(sc.horizon / h)) + sub + 1) * h
-    table = np.outer(np.asarray(profile.scalar(grid), float), direction)
-
-    def force(t: float) -> np.ndarray:
-        i = int(round(t / h))
-        if 0 <= i < grid.size and abs(grid[i] - t) <= 1e-9 * h:
-            return table[i]
-        return direction * float(profile.scalar(t))
-
+    xml, model, contact, cols = _pair_model(r, base_dir, h, integrator, impedance)
+    force = _force_table(sc, r.force, h, sub)
     plants = (MujocoPlant(model, mm.dof, w, sub, wall_normal=env.normal, wall_position=env.position),
               ModelPlant(mm, ms, h=h, substeps=sub, wall_normal=env.normal, wall_position=env.position,
                          wall_stiffness=env.stiffness if r.wall else 0.0))
@@ -182,15 +197,15 @@ def validate_mujoco(scenario, *, rate: float = 1000.0, timestep: float | None = 
                 for p in plants]
     from .compare import compare
 
-    w = contact_inverse_weight(model)
-    c_mj = contact.damping / (w * (1.0 - contact.impedance)) if contact is not None else 0.0
+    iw = contact_inverse_weight(model)
+    c_mj = contact.damping / (iw * (1.0 - contact.impedance)) if contact is not None else 0.0
     summary = compare(recs[0], recs[1], r, period=period, c_mujoco=c_mj)
     summary.update(controllers={"kind": kind, "master": cm.label, "slave": cs.label,
                                 "stand_in": kind == "reference"},
                    mujoco={"version": _mujoco_version(), "timestep": h, "integrator": integrator,
                            "substeps_per_period": sub,
                            "contact": None if contact is None else dataclasses.asdict(contact),
-                           "m_eff_initial": m_eff, "contact_inverse_weight": w,
+                           "m_eff_initial": m_eff, "contact_inverse_weight": iw,
                            "contact_damping_at_rest": c_mj,
                            "geometry": {side: ("URDF collision primitives" if c is not None else
                                                "capsules between joint origins")
