@@ -91,7 +91,7 @@ def run_loop(plant, master, slave, delays, force, *, rate: float, horizon: float
                        ("Tm", np.nan if ps is None else t - ps[0]), ("Ts", np.nan if pm is None else t - pm[0])):
             rows[key].append(v)
         if k < steps:
-            if not (np.all(np.isfinite(tau_m)) and np.all(np.isfinite(tau_s)) and np.all(np.isfinite(qs))):
+            if not np.isfinite(np.sum(tau_m) + np.sum(tau_s) + np.sum(qs)):  # one test: a nan or inf anywhere
                 break
             plant.advance(t, np.asarray(tau_m, float), np.asarray(tau_s, float), force)
             if plant.failed:

@@ -47,9 +47,11 @@ class MujocoPlant:
         d, n = self.data, self.n
         return d.qpos[:n].copy(), d.qvel[:n].copy(), d.qpos[n:].copy(), d.qvel[n:].copy()
 
-    def _jac_tip_master(self) -> np.ndarray:
-        self._mj.mj_kinematics(self.model, self.data)
-        self._mj.mj_comPos(self.model, self.data)
+    def _jac_tip_master(self, current: bool = False) -> np.ndarray:
+        """The master tip's Jacobian (w × n); ``current``: the kinematics are already at the state (mj_forward)."""
+        if not current:
+            self._mj.mj_kinematics(self.model, self.data)
+            self._mj.mj_comPos(self.model, self.data)
         self._mj.mj_jacSite(self.model, self.data, self._jacp, None, self._site_m)
         return self._jacp[: self.w, : self.n]
 
@@ -58,7 +60,7 @@ class MujocoPlant:
         d, n = self.data, self.n
         for k in range(self.substeps):
             fh = force(t + k * self.h)
-            d.qfrc_applied[:n] = tau_m + self._jac_tip_master().T @ fh
+            d.qfrc_applied[:n] = tau_m + self._jac_tip_master(current=k == 0).T @ fh
             d.qfrc_applied[n:] = tau_s
             self._mj.mj_step(self.model, d)
             if d.warning[self._mj.mjtWarning.mjWARN_BADQACC].number > 0:  # MuJoCo resets such a state: stop
@@ -69,7 +71,7 @@ class MujocoPlant:
     def external(self, fh) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, float]:
         """(J_mᵀF_h, J_sᵀF_e, F_e, depth, gap) at the current state, with MuJoCo's own tip Jacobians."""
         fe, depth, gap = self.contact()
-        jm = self._jac_tip_master().copy()
+        jm = self._jac_tip_master(current=True).copy()
         self._mj.mj_jacSite(self.model, self.data, self._jacp, None, self._site_s)
         js = self._jacp[: self.w, self.n:]
         return jm.T @ fh, js.T @ fe, fe, depth, gap
