@@ -51,15 +51,16 @@ def _figure(res, path: Path) -> None:
             a[0].plot(rec.t, rec.qm[:, 0], style, label=f"$q_{{m1}}$ {lab}")
             a[0].plot(rec.t, rec.qs[:, 0], style, label=f"$q_{{s1}}$ {lab}")
             a[1].plot(rec.t, -(rec.fe @ normal), style, label=lab)
-            a[2].plot(rec.t, rec.gap * 1e3, style, label=lab)
+            a[2].plot(rec.t, np.maximum(rec.gap, 0.0) * 1e3, style, label=lab)
             a[3].step(rec.t, rec.status_s, style, where="post", label=f"slave {lab}")
             a[3].step(rec.t, rec.status_m, style, where="post", label=f"master {lab}")
         for k, (yl, t) in enumerate((("rad", "joint 1: ours vs MuJoCo"), ("N", "contact force along -n"),
-                                     ("mm", "tip gap n^T p - c"), ("bits", "guard status"))):
+                                     ("mm", "penetration max($n^T p - c$, 0)"), ("bits", "guard status"))):
             a[k].set_ylabel(yl)
             a[k].set_title(t)
             a[k].set_xlabel("t (s)")
             a[k].legend(fontsize=6)
+        fig.tight_layout()
         fig.savefig(path, dpi=120)
         fig.savefig(path.with_suffix(".pdf"))
         import matplotlib.pyplot as plt
@@ -175,7 +176,7 @@ def report_doc(s: dict, *, figure: str, render_note: str) -> Doc:
         doc.text(f"Above 2 on the {' and '.join(over)}: at {s['rate_hz']:g} Hz the sampled loop is unstable by "
                  "this necessary condition whatever the plant (torques then ride their limits, the guard's "
                  "TORQUE_LIMIT bit); the export's sampling-rate floor says which rate is needed.")
-    doc.figure(figure, "Joint 1, contact force, tip gap and the guard's status: our model (solid) and MuJoCo "
+    doc.figure(figure, "Joint 1, contact force, penetration and the guard's status: our model (solid) and MuJoCo "
                "(dashed).")
     doc.text(f"Rendering: {render_note or 'scene.gif (MuJoCo offscreen).'}")
     return doc
