@@ -16,6 +16,8 @@ Robots: :func:`build_model` (→ :class:`ModelFunctions`: numpy-friendly ``M(q)`
 :func:`delay_margin`, :class:`LmiInputs`, :class:`LmiResult`.  Simulation: :func:`simulate`,
 :func:`write_run`, :class:`SimResult`, :class:`SimStatus`.  Studies (Monte-Carlo, worst cases, maps; on Dask
 through :mod:`cac_design.study`): :func:`run_batch`, :func:`worst_case_delays`, :func:`stability_map`.
+Gain design (CMA-ES through the delayed loop, certified, within the effort limits; :mod:`cac_design.design`):
+:func:`design_gains`.
 Documents: :func:`reproduce_paper`, :func:`animate`.
 Errors: :class:`InputError` (bad input, naming the field), :class:`SolverError`.
 
@@ -51,6 +53,7 @@ _FACE = {
     "simulate": ("cac_design.sim.run", "simulate"),
     "SimResult": ("cac_design.sim.run", "SimResult"),
     "SimStatus": ("cac_design.sim.solver", "SimStatus"),
+    "scenario_from_robots": ("cac_design.sim.template", "scenario_from_robots"),
     "write_run": ("cac_design.api", "write_run"),
     "reproduce_paper": ("cac_design.reproduce", "reproduce"),
     "animate": ("cac_design.reporting.animation", "animate"),
@@ -60,6 +63,8 @@ _FACE = {
     "stability_map": ("cac_design.study.stabmap", "stability_map"),
     # validation on an independent physics engine (MuJoCo; the "mujoco" extra)
     "validate_mujoco": ("cac_design.validate.run", "validate_mujoco"),
+    # gain design (cac_design.design): CMA-ES through the delayed loop, certified, within the effort limits
+    "design_gains": ("cac_design.design.run", "design_gains"),
     "InputError": ("cac_design.errors", "InputError"),
     "SolverError": ("cac_design.errors", "SolverError"),
 }

@@ -35,6 +35,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "reproduce": ("cac_design.cli.reproduce", "reproduce the paper end to end"),
     "batch": ("cac_design.cli.batch", "Monte-Carlo batches, worst-case delays, certified-vs-observed maps (Dask)"),
     "validate": ("cac_design.cli.validate", "run the controllers against MuJoCo arms through the delayed channel"),
+    "design": ("cac_design.cli.design", "design the gains through the delayed loop: certified, within the limits"),
     "export": ("cac_design.cli.export", "export the proposed controller as self-contained C (per side, with a guard)"),
 }
 
@@ -177,6 +178,7 @@ def main(args: Sequence[str] | None = None) -> int:
         print(f"cac-design {ns.command}: error: {_one_line(exc)}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
+        print(f"cac-design {ns.command}: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:  # stdout closed early (e.g. piped into head): not an error of ours
         try:

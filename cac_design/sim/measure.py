@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import time
 
+import casadi as ca
 import numpy as np
 
 from ..analysis import metrics
@@ -11,6 +12,7 @@ from ..analysis.quadrature import GAUSS_NODES
 from ..spec.scenario import open_choices, to_dict
 from .controllers import NORM_EPS, unpack_sym_np
 from .inputs import InputAssembler
+from .joint_ranges import range_report
 from .solver import Solution
 from .summary import Convergence, FinalState, SimSummary, Timing, TrackingMeasures
 
@@ -57,17 +59,47 @@ def _mapped(fun, n):
     return hit[1]
 
 
+_CORE: dict = {}
+
+
+def _full(v) -> np.ndarray:
+    """A CasADi result as a float array in one copy (``DM.full()``; ``numpy.asarray`` reads it element by element)."""
+    return v.full() if isinstance(v, ca.DM) else np.asarray(v, float)
+
+
+def _on_core(fun, nx: int, ny: int):
+    """``fun`` with its state argument cut to the core (the first ``ny`` states), the tail (P_d, s) set to 0.
+
+    The outputs (τ, F, gap, ξ) and the wall's gap never read the tail, whose p(p + 1)/2 entries per sample
+    would otherwise dominate the cost of every call (the numpy → CasADi copy of the whole state), so the
+    measures cost in proportion to the output grid and the core, not to p² per sample.
+    """
+    if ny >= nx:
+        return fun
+    hit = _CORE.get(id(fun))
+    if hit is None or hit[0] is not fun:
+        xc = ca.MX.sym("xc", ny)
+        rest = [ca.MX.sym(fun.name_in(i), fun.sparsity_in(i)) for i in range(1, fun.n_in())]
+        x = ca.vertcat(xc, ca.MX.zeros(nx - ny))
+        hit = _CORE[id(fun)] = (fun, ca.Function(f"{fun.name()}_core", [xc, *rest], fun.call([x, *rest])))
+    return hit[1]
+
+
 def _outputs(built, b: int, X: np.ndarray, U: np.ndarray) -> np.ndarray:
-    """The block's output vector (τ, F, gap, ξ) at each row of X, U."""
+    """The block's output vector (τ, F, gap, ξ) at each row of X, U (only the core of X is read)."""
     blk = built.system.blocks[b]
-    f = blk.lib.functions["out"]
-    aux = np.zeros((blk.lib.meta["naux"], X.shape[0]))
-    return np.asarray(_mapped(f, X.shape[0])(X.T, U.T, blk.par, aux)).T.reshape(X.shape[0], -1)
+    meta = blk.lib.meta
+    f = _on_core(blk.lib.functions["out"], int(meta["nx"]), int(meta["ny"]))
+    aux = np.zeros((meta["naux"], X.shape[0]))
+    Xc = X[:, :f.size1_in(0)]
+    return _full(_mapped(f, X.shape[0])(Xc.T, U.T, blk.par, aux)).T.reshape(X.shape[0], -1)
 
 
 def _gap(built, b: int, X: np.ndarray) -> np.ndarray:
     blk = built.system.blocks[b]
-    return np.asarray(_mapped(blk.lib.functions["event"], X.shape[0])(X.T, blk.par)).ravel()
+    meta = blk.lib.meta
+    f = _on_core(blk.lib.functions["event"], int(meta["nx"]), int(meta["ny"]))
+    return _full(_mapped(f, X.shape[0])(X[:, :f.size1_in(0)].T, blk.par)).ravel()
 
 
 class LoopSignals:
@@ -105,7 +137,7 @@ class LoopSignals:
         if m is None:
             m = self._maps[(id(fun), size)] = (fun, fun.map(size))
         Xp = np.concatenate([X, np.repeat(X[-1:], size - n, axis=0)]) if size > n else X
-        out = np.asarray(m[1](Xp.T), float)
+        out = m[1](Xp.T).full()  # DM.full(): one copy (numpy's __array__ reads the DM element by element)
         return out.reshape(out.shape[0], size, -1)[:, :n, :] if out.shape[1] != size else out[:, :n]
 
     def positions(self, t):
@@ -184,6 +216,44 @@ def tracking_measures(signals: LoopSignals, *, full: bool = True, h: float = MEA
     return out
 
 
+#: samples of the excitation diagnostics held at once (each holds a few p×p matrices): memory bounded by the
+#: chunk, not by the grid
+EXCITATION_CHUNK = 1024
+
+
+def _chunked_states(states, t: np.ndarray, kept: np.ndarray):
+    """λ(P), μ and s on all of ``t``; P_d, P and the Gram matrix only at the rows ``kept`` (ascending).
+
+    The grid is taken in chunks of :data:`EXCITATION_CHUNK`; the cumulative trapezoid of μ P_d
+    (:func:`~cac_design.analysis.metrics.gram_matrix`) carries its running sum into each chunk's first term,
+    so the sums are the whole grid's, term by term.
+    """
+    N = t.size
+    ws, mus, ss, Pds, Ps, Gs = [], [], [], [], [], []
+    acc = None  # ∫ μ P_d up to the previous chunk's last sample
+    f_prev = None
+    for a in range(0, N, EXCITATION_CHUNK):
+        b = min(N, a + EXCITATION_CHUNK)
+        Pd, P, s, w, mu = states(t[a:b])
+        f = mu[:, None, None] * Pd
+        inc = np.zeros_like(f)  # inc[k]: the trapezoid from t[k-1] to t[k] (0 at t[0])
+        if b - a > 1:
+            inc[1:] = 0.5 * (f[1:] + f[:-1]) * np.diff(t[a:b])[:, None, None]
+        if a > 0:
+            inc[0] = acc + 0.5 * (f[0] + f_prev) * (t[a] - t[a - 1])
+        cum = np.cumsum(inc, axis=0)
+        acc, f_prev = cum[-1], f[-1]
+        sel = kept[(kept >= a) & (kept < b)] - a
+        ws.append(w)
+        mus.append(mu)
+        ss.append(s)
+        Pds.append(Pd[sel])
+        Ps.append(P[sel])
+        Gs.append(Pd[sel] + cum[sel])
+    return (np.concatenate(ws), np.concatenate(mus), np.concatenate(ss), np.concatenate(Pds), np.concatenate(Ps),
+            np.concatenate(Gs))
+
+
 def excitation(built, sol: Solution, t: np.ndarray, *, check_grid: bool = False, series: bool = True,
                rows: np.ndarray | None = None) -> dict:
     """Excitation diagnostics of the composite law on the grid ``t`` (proposed controller only).
@@ -224,23 +294,23 @@ def excitation(built, sol: Solution, t: np.ndarray, *, check_grid: bool = False,
                 mu = g.mu0 * (1 - g.kappa0 * np.linalg.norm(np.linalg.inv(P), axis=(1, 2)))
             return Pd, P, s, w, mu
 
-        Pd, P, s, w, mu = states(t)
-        G = metrics.gram_matrix(t, Pd, mu)
         keep: slice | np.ndarray = slice(None) if series else slice(-1, None)
         if rows is not None:
             keep = np.asarray(rows)
-        gev = np.linalg.eigvalsh(G[keep])
+        kept = np.arange(t.size)[keep]
+        w, mu, s, Pd, P, G = _chunked_states(states, t, kept)
+        gev = np.linalg.eigvalsh(G)
         rel = None
         if check_grid and t.size > 2:
             t2 = np.union1d(t, 0.5 * (t[1:] + t[:-1]))
             Pd2, _, _, _, mu2 = states(t2)
             g2 = np.linalg.eigvalsh(metrics.gram_matrix(t2, Pd2, mu2)[-1])
             rel = float(np.max(np.abs(g2 - gev[-1]) / np.abs(g2)))
-        Pk, sk = P[keep], s[keep]
+        Pk, sk = P, s[kept]
         rhs = np.broadcast_to((P0 @ (theta - th0))[None, :, None], (Pk.shape[0], p, 1))
         bias = np.linalg.norm(sk[:, None] * np.linalg.solve(Pk, rhs)[..., 0], axis=1) / np.linalg.norm(theta)
         out[tag] = {"lambda_min_P": w[:, 0], "lambda_max_P": w[:, -1], "mu": mu,
-                    "lambda_min_Pd": np.linalg.eigvalsh(Pd[keep])[:, 0], "decay": s, "gram": gev, "bias": bias,
+                    "lambda_min_Pd": np.linalg.eigvalsh(Pd)[:, 0], "decay": s, "gram": gev, "bias": bias,
                     "gram_rel_error": rel}
     return out
 
@@ -268,6 +338,55 @@ def _lmi_check(built, bounds) -> dict:
         return {"status": "not-checked", "error": f"{type(exc).__name__}: {exc}"}
 
 
+def output_grid(built, sol: Solution, inputs: InputAssembler | None = None):
+    """The output grid (step ``output.dt``, ending at t_final), each block's states and its outputs on it."""
+    sc = built.resolved.scenario
+    t_final = sol.t_final
+    tg = np.arange(0.0, t_final + 1e-12, sc.output.dt)
+    if tg.size == 0 or tg[-1] < t_final - 1e-9:
+        tg = np.append(tg, t_final)
+    inputs = inputs if inputs is not None else InputAssembler(built.system, list(sol.histories))
+    Xb = [h.evaluate(tg) for h in sol.histories]
+    contact = (_gap(built, 1, Xb[1]) > 0).astype(float) if built.resolved.wall else np.zeros(tg.size)
+    modes = [np.zeros(tg.size), contact]
+    Yb = [_outputs(built, b, Xb[b], inputs.at(b, tg, modes=modes)[0]) for b in range(2)]
+    return tg, Xb, Yb
+
+
+def commanded_torques(built, outputs: np.ndarray) -> np.ndarray:
+    """The commanded torque τ of a block's outputs (the applied one unless saturated: then appended last)."""
+    n = built.resolved.models[0].dof
+    return outputs[:, -n:] if built.resolved.scenario.actuators.saturate else outputs[:, 0:n]
+
+
+def actuator_report(built, t: np.ndarray, tau_cmd: tuple[np.ndarray, np.ndarray]) -> dict:
+    """Peak |τ| per joint and the time each joint's command lies beyond its effort limit, on the grid ``t``.
+
+    ``tau_cmd``: the commanded torques (master, slave) on ``t`` (rows).  The time beyond the limit is the
+    trapezoid integral of the indicator |τ_ij(t)| > effort_ij on the grid (0 without limits: None).
+    """
+    r = built.resolved
+    sat = r.scenario.actuators.saturate
+    out: dict = {"saturate": sat, "grid_s": float(t[1] - t[0]) if t.size > 1 else 0.0,
+                 "definition": "peak |tau| of the commanded torque on the output grid; saturated_time: time with "
+                               "|tau_ij| > effort_ij (trapezoid rule on the same grid)",
+                 "limits": {}, "peak_torque": {}, "saturated_time": {}, "within_limits": True}
+    if sat:
+        out["note"] = ("the applied torque is the command clipped at the effort limits: the Theorem (and its LMI "
+                       "certificate) does not cover a saturated loop")
+    for side, tau, lim in zip(("master", "slave"), tau_cmd, r.effort):
+        peak = np.max(np.abs(tau), axis=0) if tau.size else np.zeros(tau.shape[1])
+        out["peak_torque"][side] = [float(v) for v in peak]
+        out["limits"][side] = None if lim is None else [float(v) for v in lim]
+        if lim is None:
+            out["saturated_time"][side] = None
+            continue
+        over = (np.abs(tau) > lim[None, :]).astype(float)
+        out["saturated_time"][side] = [float(v) for v in metrics.trapezoid(t, over)] if t.size > 1 else [0.0] * len(lim)
+        out["within_limits"] = bool(out["within_limits"] and np.all(peak <= lim))
+    return out
+
+
 def measure(built, sol: Solution, *, setup_s: float = 0.0, t_start: float | None = None):
     """Trajectories, measures and summary of an integrated run (a :class:`~.run.SimResult`)."""
     from .run import SimResult, failure_message
@@ -286,15 +405,9 @@ def measure(built, sol: Solution, *, setup_s: float = 0.0, t_start: float | None
     wall = r.wall
     t_final = sol.t_final
     # ---- outputs on a uniform grid from the dense history
-    dt = sc.output.dt
-    tg = np.arange(0.0, t_final + 1e-12, dt)
-    if tg.size == 0 or tg[-1] < t_final - 1e-9:
-        tg = np.append(tg, t_final)
-    Xb = [h.evaluate(tg) for h in sol.histories]
+    tg, Xb, Yb = output_grid(built, sol, inputs)
     X = np.hstack(Xb)
     contact = (_gap(built, 1, Xb[1]) > 0).astype(float) if wall else np.zeros(tg.size)
-    modes = [np.zeros(tg.size), contact]
-    Yb = [_outputs(built, b, Xb[b], inputs.at(b, tg, modes=modes)[0]) for b in range(2)]
     cols = (["t"] + [f"qm{i+1}" for i in range(n)] + [f"dqm{i+1}" for i in range(n)] + [f"qs{i+1}" for i in range(n)]
             + [f"dqs{i+1}" for i in range(n)] + [f"taum{i+1}" for i in range(n)] + [f"taus{i+1}" for i in range(n)]
             + [f"Fm{i+1}" for i in range(n)] + [f"Fs{i+1}" for i in range(n)] + [f"thm{i+1}" for i in range(pm)]
@@ -437,9 +550,11 @@ def measure(built, sol: Solution, *, setup_s: float = 0.0, t_start: float | None
                     "linear_algebra": "per side: Schur complement onto the core (q, dq, theta_hat, z), the P_d/s tail "
                                       "eliminated exactly, the forgetting factor's rank-one term by Sherman-Morrison",
                     "wall": "contact located as an event on the dense output (the step is retaken to end on it)"},
+        actuators=actuator_report(built, tg, (commanded_torques(built, Yb[0]), commanded_torques(built, Yb[1]))),
         timing=Timing(integration_s=t_int, setup_s=setup_s,
                       total_s=(time.perf_counter() - t_start) if t_start is not None else t_int,
                       real_time_factor=(t_final / t_int) if t_int > 0 else None),
+        joint_ranges=range_report(tg, X[:, sl["q_m"]], X[:, sl["q_s"]], (mm, ms)),
     )
     return SimResult(status=status, message=message, t=tg, columns=columns, data=data, summary=summary,
                      loop_meta={"controller": ctl.kind, **({"variant": sc.cac.variant, "prediction": sc.cac.prediction,
