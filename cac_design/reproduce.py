@@ -507,7 +507,8 @@ def _settings() -> dict:
     from .sim.measure import MEASURE_STEP
     from .spec.scenario import open_choices
 
-    out = open_choices()
+    # the paper's runs model no actuator: the optional [actuators] section (off by default) is not one of its settings
+    out = {k: v for k, v in open_choices().items() if not k.startswith("actuators.")}
     n = NOMINAL
 
     def rng(vals, unit=""):
