@@ -162,6 +162,16 @@ def validate_mujoco(scenario, *, rate: float = 1000.0, timestep: float | None = 
     Returns
     -------
     ValidationResult
+
+    Examples
+    --------
+    The first 50 ms of Scenario A at 4 kHz, with the Python reference law standing in for the exported C (which
+    compiles first): before any contact MuJoCo and our model move alike to rounding.
+
+    >>> import cac_design as cd
+    >>> res = cd.validate_mujoco("A", rate=4000, horizon=0.05, controllers="reference")
+    >>> res.summary["complete"], res.summary["free_motion"]["max_abs_dq"] < 1e-9
+    (True, True)
     """
     import dataclasses
 
