@@ -22,6 +22,20 @@ import time
 
 log = logging.getLogger("cac_design")
 
+
+def ensure_default_handler() -> None:
+    """Long work is seen in a plain Python session too: unless logging is configured (a handler on the
+    ``cac_design`` logger or on the root logger, as the command line and most applications install), the first
+    notice adds one that writes ``cac_design: ...`` lines to stderr at INFO.  ``$CAC_DESIGN_LOG=off`` (or any level
+    set on the logger) keeps it quiet."""
+    if log.handlers or logging.getLogger().handlers or os.environ.get("CAC_DESIGN_LOG", "").lower() == "off":
+        return
+    handler = logging.StreamHandler()
+    handler.setFormatter(logging.Formatter("cac_design: %(message)s"))
+    log.addHandler(handler)
+    if log.level == logging.NOTSET:
+        log.setLevel(logging.INFO)
+
 #: work that takes longer than this (seconds) says so; ``$CAC_DESIGN_NOTICE_AFTER`` overrides it
 NOTICE_AFTER_S = 1.0
 
@@ -52,6 +66,7 @@ class Stages:
             if name != self.current:
                 return
             self.loud = True
+        ensure_default_handler()
         log.info("%s: %s ... (%.0f s so far)", self.what, name, time.perf_counter() - self.t0)
 
     def stage(self, name: str) -> None:

@@ -197,3 +197,24 @@ def test_a_request_without_search_takes_only_what_is_at_hand(tmp_path, monkeypat
     _no_search(monkeypatch)
     again = build_model(urdf, cache_dir=tmp_path)  # another process: the cache entry is at hand
     assert again.bound("rho_max", search=False, cache_dir=tmp_path) == searched
+
+
+def test_a_plain_python_session_sees_long_work_on_stderr_unless_logging_is_configured(tmp_path):
+    """Without any logging set-up the first notice installs a stderr handler at INFO; the command line's own handler
+    (or any the application installed) and $CAC_DESIGN_LOG=off keep it out."""
+    import os
+    import subprocess
+    import sys
+
+    code = ("import time\nfrom cac_design.progress import Stages\n"
+            "with Stages('a long job') as st:\n    st.stage('first')\n    time.sleep(0.3)\n")
+    env = {**os.environ, "CAC_DESIGN_NOTICE_AFTER": "0.1"}
+    env.pop("CAC_DESIGN_LOG", None)
+    plain = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert "cac_design: a long job: first ..." in plain.stderr and "done in" in plain.stderr
+    off = subprocess.run([sys.executable, "-c", code], env={**env, "CAC_DESIGN_LOG": "off"}, capture_output=True,
+                         text=True)
+    assert off.stderr == ""
+    configured = subprocess.run([sys.executable, "-c", "import logging; logging.basicConfig(level=logging.WARNING)\n"
+                                 + code], env=env, capture_output=True, text=True)
+    assert configured.stderr == ""

@@ -39,6 +39,7 @@ from typing import TypeVar
 
 from ..progress import (
     NOTICE_AFTER_S,  # noqa: F401  (re-exported)
+    ensure_default_handler as _ensure_default_handler,
     notice_after as _notice_after,
 )
 
@@ -164,6 +165,7 @@ class Notice:
         self.timer.daemon = True
 
     def _say(self):
+        _ensure_default_handler()
         self.said = True
         log.info("building %s ...", self.what)
 
@@ -176,6 +178,7 @@ class Notice:
         dt = time.perf_counter() - self.t0
         if self.said or dt > self.after:
             if not self.said:
+                _ensure_default_handler()
                 log.info("building %s ...", self.what)
             log.info("built %s in %.1f s", self.what, dt)
         return False
