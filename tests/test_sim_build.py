@@ -181,7 +181,8 @@ def test_a_long_build_says_so_on_a_non_terminal_stderr(tmp_path):
     p2 = subprocess.run([sys.executable, "-m", "cac_design.cli", "simulate", "--scenario", "A", "--out",
                          str(tmp_path / "o"), "--no-figures", "--force"], capture_output=True, text=True, env=env,
                         timeout=600)
-    assert p2.returncode == 0 and p2.stderr == ""  # warm: nothing is built, nothing is said
+    # warm: nothing is built, so nothing is said of building (the measuring stage, a second or so, may say so)
+    assert p2.returncode == 0 and all("measuring the run of A" in line for line in p2.stderr.splitlines()), p2.stderr
 
 
 @pytest.mark.slow
