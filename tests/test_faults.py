@@ -232,6 +232,11 @@ def test_build_killed_in_the_cache_leaves_its_directory_and_the_next_run_removes
     _kill(proc)
     assert all(b.is_dir() for b in builds) and _leftovers(cache)
     assert not (tmp_path / "killed").exists() or not any((tmp_path / "killed" / n).exists() for n in NAMES)
+    # the next run comes later than the clean-up's one-second guard (a build directory younger than that is never
+    # taken for a dead one: its owner may not hold its lock yet); on an idle machine it could otherwise start sooner
+    back = time.time() - 5.0
+    for b in builds:
+        os.utime(b, (back, back))
 
     p = _run(work["A"], tmp_path / "out", cache)
     _ok(p)
