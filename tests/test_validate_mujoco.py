@@ -97,6 +97,28 @@ def test_free_motion_mujoco_agrees_with_our_model_exported(tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.needs_compiler
+def test_free_motion_on_mujoco_follows_the_continuous_simulation(tmp_path):
+    """MuJoCo with the exported controllers at 4 kHz against ``cd.simulate`` (the continuous-time engine, the law in
+    continuous time) over Scenario A's first 3 s, the operator's push from 2 s included, both with the simulator's
+    history before t = 0 (each side at rest at its start): the gap is the export's sampled-data error (6.7e-5 rad at
+    4 kHz), far inside its 1e-3 rad tolerance.  Without that history the controllers run their no-packet fallback
+    until the first packets arrive, and the runs part by 0.03 rad in the first second."""
+    sc = cd.scenario("A", horizon=3.0)
+    run = cd.simulate(sc)
+    gaps = {}
+    for pre in ("rest", "none"):
+        res = cd.validate_mujoco(sc, rate=4000.0, controllers="exported", export_dir=tmp_path / "exp", prehistory=pre)
+        assert res.summary["complete"] and res.summary["free_motion"]["first_contact_s"] is None
+        rec = res.mujoco
+        X = run.history.evaluate(rec.t)
+        gaps[pre] = max(float(np.abs(rec.qm - X[:, run.slices["q_m"]]).max()),
+                        float(np.abs(rec.qs - X[:, run.slices["q_s"]]).max()))
+        assert float(np.abs(rec.qm - rec.qm[0]).max()) > 0.1  # the arms did move
+    assert gaps["rest"] <= 1e-3 < gaps["none"], gaps
+
+
+@pytest.mark.slow
 def test_cli_writes_the_report(tmp_path):
     from cac_design.cli import main
 

@@ -30,8 +30,11 @@ class DelayChannel:
     (True, 0.0, 0.1)
     """
 
-    def __init__(self, profile):
+    def __init__(self, profile, rest=None):
+        """``rest``: the sender's state before t = 0 (its position, at rest), which the simulator assumes; then a
+        receiver asking before the first real packet arrives gets ``(t − T(t), rest, 0)``, else nothing (``None``)."""
         self.profile = profile
+        self.rest = None if rest is None else np.array(rest, float)
         self._queue: deque[Packet] = deque()
         self._last: Packet | None = None
         self.sent = 0
@@ -51,6 +54,8 @@ class DelayChannel:
         while self._queue and self._queue[0][0] <= horizon + 1e-12:
             self._last = self._queue.popleft()
             self.delivered += 1
+        if self._last is None and self.rest is not None and horizon < 0:
+            return (float(horizon), self.rest.copy(), np.zeros_like(self.rest))
         return self._last
 
     def reset(self) -> None:

@@ -56,12 +56,16 @@ def _theta(ctl) -> np.ndarray:
     return np.asarray(est["theta_hat"] if isinstance(est, dict) else est, float)
 
 
-def run_loop(plant, master, slave, delays, force, *, rate: float, horizon: float, q0: tuple, progress=None
-             ) -> LoopRecord:
+def run_loop(plant, master, slave, delays, force, *, rate: float, horizon: float, q0: tuple, progress=None,
+             prehistory: str = "none") -> LoopRecord:
     """Run the loop for ``horizon`` seconds; ``force(t)`` the operator's Cartesian force, ``delays`` (T_m, T_s)."""
     dt = 1.0 / float(rate)
     steps = int(round(horizon * rate))
-    to_slave, to_master = DelayChannel(delays[0]), DelayChannel(delays[1])
+    if prehistory not in ("none", "rest"):
+        raise ValueError(f"prehistory: {prehistory!r} must be 'none' or 'rest'")
+    rest = prehistory == "rest"  # the simulator's assumption: both sides sat at rest at q0 before t = 0
+    to_slave = DelayChannel(delays[0], rest=q0[0] if rest else None)
+    to_master = DelayChannel(delays[1], rest=q0[1] if rest else None)
     plant.set_state(*q0)
     master.reset()
     slave.reset()

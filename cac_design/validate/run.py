@@ -139,7 +139,7 @@ def _force_table(sc, profile: Any, h: float, sub: int):
 
 def validate_mujoco(scenario, *, rate: float = 1000.0, timestep: float | None = None, controllers: str = "exported",
                     export_dir=None, horizon: float | None = None, integrator: str = "RK4", impedance: float = 0.95,
-                    base_dir=None, progress=None) -> ValidationResult:
+                    base_dir=None, progress=None, prehistory: str = "none") -> ValidationResult:
     """Run ``scenario``'s controllers against MuJoCo arms and against our model, through the delayed channel.
 
     Parameters
@@ -158,6 +158,10 @@ def validate_mujoco(scenario, *, rate: float = 1000.0, timestep: float | None = 
         Override the scenario's horizon (s).
     integrator, impedance
         MuJoCo's integrator and the contact impedance d of :func:`~.mjcf.matched_contact`.
+    prehistory
+        What the channels carry before the first packet arrives: ``"none"`` (nothing: each controller runs its
+        no-packet fallback until then, as on a real network) or ``"rest"`` (the other side at rest at its start,
+        sent continuously before t = 0: the continuous-time simulator's assumption, for comparing with it).
 
     Returns
     -------
@@ -203,7 +207,8 @@ def validate_mujoco(scenario, *, rate: float = 1000.0, timestep: float | None = 
     q0 = (np.asarray(sc.initial.qm, float), np.asarray(sc.initial.qs, float))
     with tempfile.TemporaryDirectory(prefix="cac-validate-") as tmp:  # the export, unless export_dir is given
         cm, cs, kind = _controllers(r, controllers, rate, export_dir if export_dir is not None else tmp)
-        recs = [run_loop(p, cm, cs, r.delays, force, rate=rate, horizon=sc.horizon, q0=q0, progress=progress)
+        recs = [run_loop(p, cm, cs, r.delays, force, rate=rate, horizon=sc.horizon, q0=q0, progress=progress,
+                         prehistory=prehistory)
                 for p in plants]
     from .compare import compare
 
