@@ -7,29 +7,13 @@ import json
 
 import numpy as np
 import pytest
+from test_lmi_resolve import ARM3  # the README's three-link arm
 
 from cac_design.codegen import bounds as bd, build as bld, build_model, certify_bounds
 from cac_design.errors import InputError
 from cac_design.spec.robot import load_robot
 from cac_design.symbolic.certify import certify
 from cac_design.symbolic.model import derive
-
-ARM3 = """name = "arm3"
-gravity = 9.81
-[[links]]
-length = 0.4
-mass = 1.2
-com = 0.2
-inertia = 0.01
-[[links]]
-length = 0.3
-mass = 0.8
-com = 0.15
-inertia = 0.006
-[[links]]
-length = 0.2
-mass = 0.4
-"""
 
 
 @pytest.fixture
