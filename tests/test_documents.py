@@ -71,12 +71,14 @@ def test_committed_report_has_every_figure_as_vector_pdf_and_png():
     assert all(f"]({p.replace('.pdf', '.png')})" in md for p in included)
 
 
-def test_readme_shows_a_report_page_and_an_animation_frame():
-    readme = (ROOT / "README.md").read_text()
-    imgs = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", readme)
+def test_docs_show_a_report_page_and_an_animation_frame():
+    page = ROOT / "docs" / "howto" / "documents.md"
+    imgs = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", page.read_text())
     assert any("report-page" in p for p in imgs) and any("snapshot" in p for p in imgs), imgs
     for p in imgs:
-        assert (ROOT / p).is_file(), p
+        assert (page.parent / p).resolve().is_file(), p
+    readme = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", (ROOT / "README.md").read_text())
+    assert readme and all((ROOT / p).is_file() for p in readme), readme
 
 
 def test_stand_in_patterns_catch_what_the_issue_lists():

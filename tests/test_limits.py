@@ -1,4 +1,4 @@
-"""The documented limits: the README's table agrees with cac_design.limits, and the command line enforces them.
+"""The documented limits: the documentation's table agrees with cac_design.limits, and the command line enforces them.
 
 Each enforced limit is tried just over it (exit 2, one line on stderr that names the field and quotes the
 limit, in this process through ``cac_design.cli.main``) and, where that is cheap, just at or under it
@@ -18,16 +18,23 @@ from cac_design.cli import main
 from cac_design.errors import InputError
 from cac_design.symbolic.parse import parse_expression
 
-README = Path(__file__).resolve().parent.parent / "README.md"
-SECTION = "## Robustness: limits, exit codes, output sets, caches"
+DOCS = Path(__file__).resolve().parent.parent / "docs"
+PAGE = DOCS / "reference" / "limits.md"
 
 
-# ------------------------------------------------------------------------------------------------ README table
+# ------------------------------------------------------------------------------------------ documented table
 
 def _readme_rows() -> list[tuple[str, str, str]]:
-    text = README.read_text(encoding="utf-8")
-    assert SECTION in text, f"the README has no section {SECTION!r}"
-    body = text.split(SECTION, 1)[1].split("\n## ", 1)[0]
+    """The rows of the limits table as the documentation shows it (rendered from LIMITS when the docs are built)."""
+    import sys
+
+    assert "_generated/limits.md" in PAGE.read_text(encoding="utf-8"), f"{PAGE.name} does not show the table"
+    sys.path.insert(0, str(DOCS / "_ext"))
+    try:
+        import cacdocs
+    finally:
+        sys.path.remove(str(DOCS / "_ext"))
+    body = cacdocs.limits_table()
     rows = []
     for line in body.splitlines():
         m = re.match(r"^\|\s*`((?:MAX|MIN)_[A-Z_]+)`\s*\|\s*`?([^|`]+?)`?\s*\|\s*(.+?)\s*\|\s*$", line)
@@ -46,13 +53,13 @@ def test_every_limit_is_in_the_readme_table_with_its_value():
     assert len(names) == len(set(names)), "a limit is listed twice"
     table = {name: (value, what) for name, value, what in rows}
     for name, value, what in limits.LIMITS:
-        assert name in table, f"{name} is missing from the README's limits table"
+        assert name in table, f"{name} is missing from the documented limits table"
         assert getattr(limits, name) == value
         shown, described = table[name]
         assert _value(shown) == value, (name, shown, value)
         assert isinstance(value, float) or float(value).is_integer()
         assert described == what, (name, described, what)
-    assert set(table) == {name for name, _, _ in limits.LIMITS}, "the README lists a limit the code does not have"
+    assert set(table) == {name for name, _, _ in limits.LIMITS}, "the documentation lists a limit the code does not have"
 
 
 def test_limits_table_lists_every_module_level_limit():

@@ -341,9 +341,9 @@ def test_full_reproduction_regenerates_the_committed_numbers(committed, tmp_path
 
 
 def test_readme_reproduction_section_quotes_the_committed_numbers(committed):
-    """The README's summary of the reproduction states what results.json holds (not last version's numbers)."""
-    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text(encoding="utf-8")
-    sec = readme[readme.index("### `cac-design reproduce --out DIR`"):readme.index("**About the baseline.**")]
+    """The documentation's summary of the reproduction states what results.json holds (not last version's numbers)."""
+    page = (Path(__file__).resolve().parent.parent / "docs" / "howto" / "reproduce.md").read_text(encoding="utf-8")
+    sec = page[page.index("# `cac-design reproduce --out DIR`"):page.index("**About the baseline.**")]
     runs, diag = committed["runs"], committed["diagnostics"]
     a = diag["A-cac"]
     lo, hi = diag["printed_slave_error_range"]

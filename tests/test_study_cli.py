@@ -151,8 +151,8 @@ def test_the_readme_batch_tour_parses():
 
     from cac_design.cli import build_parser
 
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
-    start = readme.index("### `cac-design batch`")
+    readme = (Path(__file__).resolve().parents[1] / "docs" / "howto" / "batch.md").read_text(encoding="utf-8")
+    start = readme.index("# `cac-design batch`")
     block = re.search(r"```bash\n(.*?)```", readme[start:], re.S).group(1)
     lines = [ln.split("#")[0].strip() for ln in block.splitlines() if ln.strip().startswith("cac-design")]
     assert len(lines) >= 6
