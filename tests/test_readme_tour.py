@@ -98,3 +98,28 @@ def test_readme_set_up_commands_are_the_ci_ones():
     assert test_cmd in README and test_cmd in ci
     docs_cmd = re.search(r"## Documentation.*?```bash\n(.*?)\n```", README, re.S).group(1)
     assert docs_cmd in ci
+
+
+def _cacdocs():
+    import sys
+
+    sys.path.insert(0, str(DOCS / "_ext"))
+    try:
+        import cacdocs
+    finally:
+        sys.path.remove(str(DOCS / "_ext"))
+    return cacdocs
+
+
+def test_docs_scenario_table_has_every_field_with_unit_and_reason():
+    from cac_design.spec.scenario import open_choices
+
+    docs = _cacdocs()
+    assert docs.problems() == []
+    table = docs.scenario_fields_table()
+    rows = {ln.split("|")[1].strip().strip("`"): ln for ln in table.splitlines()[2:]}
+    for key, choice in open_choices().items():  # the code's own list of the settings the paper leaves open
+        if key in rows:  # a leaf field (sections with a reason, e.g. cac.master, are expanded into their fields)
+            assert choice["reason"].replace("|", "\\|") in rows[key], key
+    assert {"horizon", "cac.master.K", "integrator.rtol", "delay_slave.frequencies"} <= set(rows)
+    assert "_generated/scenario-fields.md" in _page("howto/scenario-file.md")
