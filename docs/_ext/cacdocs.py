@@ -165,21 +165,37 @@ def limits_table() -> str:
 API_MODULES = ("cac_design.analysis", "cac_design.study", "cac_design.deploy", "cac_design.errors", "cac_design.limits")
 
 
-def api_page() -> str:
-    """The API reference: every name of ``cac_design.__all__``, then :data:`API_MODULES`."""
+def _autodoc_entries(module, names) -> list[str]:
     import inspect
+
+    out = [f".. currentmodule:: {module.__name__}", ""]
+    for name in names:
+        obj = getattr(module, name)
+        kind = "autoclass" if inspect.isclass(obj) else "autofunction" if callable(obj) else "autodata"
+        out += [f".. {kind}:: {name}", ""]
+    return out
+
+
+def api_page() -> str:
+    """The API reference: every name of ``cac_design.__all__``, then those of :data:`API_MODULES` (each module's
+    ``__all__``; the packages load their names lazily, so they are listed one by one)."""
+    import importlib
 
     import cac_design
 
     head = "The package face (``import cac_design as cd``)"
-    out = [head, "-" * len(head), "", ".. currentmodule:: cac_design", ""]
-    for name in sorted(n for n in cac_design.__all__ if not n.startswith("__")):
-        obj = getattr(cac_design, name)
-        kind = "autoclass" if inspect.isclass(obj) else "autofunction"
-        out += [f".. {kind}:: {name}", ""]
-    for mod in API_MODULES:
-        head = f"``{mod}``"
-        out += [head, "-" * len(head), "", f".. automodule:: {mod}", "   :members:", ""]
+    out = [head, "-" * len(head), ""]
+    out += _autodoc_entries(cac_design, sorted(n for n in cac_design.__all__ if not n.startswith("__")))
+    face = [getattr(cac_design, n) for n in cac_design.__all__ if not n.startswith("__")]
+    for modname in API_MODULES:
+        mod = importlib.import_module(modname)
+        public = getattr(mod, "__all__", None) or [n for n, v in vars(mod).items() if not n.startswith("_")
+                                                   and getattr(v, "__module__", None) == modname]
+        names = [n for n in public if not (modname == "cac_design.limits" and n.isupper())]
+        names = [n for n in names if not any(getattr(mod, n) is f for f in face)]  # documented once, on the package face
+        head = f"``{modname}``"
+        out += [head, "-" * len(head), "", (mod.__doc__ or "").strip().split("\n\n")[0], ""]
+        out += _autodoc_entries(mod, names)
     return "\n".join(out)
 
 
