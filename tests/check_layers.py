@@ -30,7 +30,7 @@ ROOT = Path(__file__).resolve().parents[1] / "cac_design"
 
 #: layer rank of each top-level module or sub-package of ``cac_design`` (higher may import lower)
 RANK: dict[str, int] = {
-    "errors": 0, "limits": 0,
+    "errors": 0, "limits": 0, "_lazy": 0, "_version": 0,
     "io": 1, "progress": 1,
     "spec": 2,
     "symbolic": 3,
