@@ -27,10 +27,8 @@ between releases.
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
-
-__version__ = "0.2.0"
+from ._lazy import attach as _attach
+from ._version import __version__ as __version__
 
 #: public name -> (module, attribute)
 _FACE = {
@@ -69,19 +67,11 @@ _FACE = {
     "SolverError": ("cac_design.errors", "SolverError"),
 }
 
-__all__ = sorted(_FACE) + ["__version__"]
-
-
-def __getattr__(name: str) -> Any:
-    if name in _FACE:
-        mod, attr = _FACE[name]
-        value = getattr(importlib.import_module(mod), attr)
-        globals()[name] = value
-        return value
-    if name == "deploy":  # the exported controllers: cd.deploy.export_controller, cd.deploy.load, cd.deploy.sampled_loop
-        return importlib.import_module("cac_design.deploy")
-    raise AttributeError(f"module 'cac_design' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_FACE))
+__getattr__, __dir__, __all__ = _attach(
+    __name__,
+    {name: f"{mod}:{attr}" for name, (mod, attr) in _FACE.items()},
+    extra=("__version__",),
+    # the exported controllers: cd.deploy.export_controller, cd.deploy.load, cd.deploy.sampled_loop
+    submodules=("deploy",),
+)
+del _attach

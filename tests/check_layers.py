@@ -70,18 +70,6 @@ class Violation:
 
 #: upward imports still present, keyed by (importer, imported top-level unit) with the reason; shrink only
 KNOWN: dict[tuple[str, str], str] = {
-    # the version lives in the package face; importing it is harmless (the face is loaded first) but still upward
-    ("cli", "__init__"): "__version__ from the face",
-    ("codegen.bounds", "__init__"): "__version__ from the face",
-    ("reporting.batch_report", "__init__"): "__version__ from the face",
-    ("reporting.derivation", "__init__"): "__version__ from the face",
-    ("reporting.design_report", "__init__"): "__version__ from the face",
-    ("reporting.lmi_report", "__init__"): "__version__ from the face",
-    ("reporting.paper_report", "__init__"): "__version__ from the face",
-    ("reporting.stabmap_report", "__init__"): "__version__ from the face",
-    ("reporting.validate_report", "__init__"): "__version__ from the face",
-    ("reporting.worstcase_report", "__init__"): "__version__ from the face",
-    ("study.executors", "__init__"): "__version__ from the face",
     # a scenario given by name or file is resolved by api.scenario; the resolver belongs in spec
     ("sim.run", "api"): "api.scenario resolves a name or a file",
     ("validate.run", "api"): "api.scenario resolves a name or a file",

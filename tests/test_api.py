@@ -48,3 +48,11 @@ def test_example_script_runs(tmp_path):
     assert p.returncode == 0, p.stderr[-2000:]
     assert "LMI Ξ" in p.stdout and "simulation: ok" in p.stdout
     assert (tmp_path / "three_link.png").stat().st_size > 10_000
+
+
+def test_dir_lists_the_face_only():
+    """``dir(cd)`` shows the public names and the lazily loaded ``deploy``, not the loader's own helpers."""
+    code = "import cac_design as cd; print(' '.join(dir(cd)))"
+    names = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    assert set(names) == set(cd.__all__) | {"deploy"}
+    assert "deploy" not in cd.__all__ and cd.deploy.__name__ == "cac_design.deploy"

@@ -19,8 +19,7 @@ Every function raises :class:`~cac_design.errors.InputError` naming the offendin
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from .._lazy import attach as _attach
 
 _LAZY = {
     "LmiInputs": "lmi_inputs", "Form": "lmi_inputs", "ERRATA": "lmi_inputs", "PAPER_POINT": "lmi_inputs",
@@ -34,14 +33,5 @@ _LAZY = {
     "run_sweep": "sweep", "parse_axis": "sweep", "SweepResult": "sweep",
 }
 
-__all__ = sorted(_LAZY)
-
-
-def __getattr__(name: str) -> Any:
-    if name in _LAZY:
-        return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_LAZY))
+__getattr__, __dir__, __all__ = _attach(__name__, {name: f".{mod}" for name, mod in _LAZY.items()})
+del _attach

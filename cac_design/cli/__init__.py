@@ -23,7 +23,7 @@ import warnings
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 
-from .. import __version__
+from .._version import __version__
 from ..errors import CacError, InputError, SolverError
 
 #: sub-command name -> module (imported lazily so that ``cac-design lmi`` never loads SymPy)

@@ -210,7 +210,7 @@ def _search(mf, q: str, budget, time_limit, derived, workers: int | None = None)
 
 
 def _to_json(b: Bound, q: str) -> dict:
-    from .. import __version__
+    from .._version import __version__
 
     return {"quantity": q, **dataclasses.asdict(b), "version": __version__}
 

@@ -5,20 +5,11 @@ Public API: :func:`export_controller` (scenario → ``DIR/master``, ``DIR/slave`
 plant and delays), :data:`STATUS_BITS`.
 """
 
-__all__ = ["export_controller", "load", "Controller", "sampled_loop", "SampledResult", "STATUS_BITS"]
+from .._lazy import attach as _attach
 
-
-def __getattr__(name):  # lazy: importing the package must not load CasADi
-    if name in ("export_controller", "STATUS_BITS"):
-        from . import export
-
-        return getattr(export, name)
-    if name in ("load", "Controller"):
-        from . import binding
-
-        return getattr(binding, name)
-    if name in ("sampled_loop", "SampledResult"):
-        from . import sampled
-
-        return getattr(sampled, name)
-    raise AttributeError(name)
+# lazy: importing the package must not load CasADi
+__getattr__, __dir__, __all__ = _attach(__name__, {
+    "export_controller": ".export", "STATUS_BITS": ".export", "load": ".binding", "Controller": ".binding",
+    "sampled_loop": ".sampled", "SampledResult": ".sampled",
+})
+del _attach

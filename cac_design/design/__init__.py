@@ -9,8 +9,7 @@ of admissible delays, the LMI a hard constraint in closed form, the effort limit
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from .._lazy import attach as _attach
 
 _FACE = {
     "design_gains": ("cac_design.design.run", "design_gains"),
@@ -20,11 +19,5 @@ _FACE = {
     "Budget": ("cac_design.design.optimizer", "Budget"),
 }
 
-__all__ = sorted(_FACE)
-
-
-def __getattr__(name: str) -> Any:
-    if name in _FACE:
-        mod, attr = _FACE[name]
-        return getattr(importlib.import_module(mod), attr)
-    raise AttributeError(f"module 'cac_design.design' has no attribute {name!r}")
+__getattr__, __dir__, __all__ = _attach(__name__, {name: f"{mod}:{attr}" for name, (mod, attr) in _FACE.items()})
+del _attach

@@ -12,7 +12,7 @@ Public API (imported lazily, so that importing this package loads neither matplo
 
 from __future__ import annotations
 
-import importlib
+from .._lazy import attach as _attach
 
 _LAZY = {
     "animate": "animation", "scene_from_result": "animation", "scene_from_trajectory": "animation",
@@ -22,10 +22,5 @@ _LAZY = {
     "SYMBOLS": "notation", "compile_latex": "latex", "layout_problems": "latex",
 }
 
-__all__ = sorted(_LAZY)
-
-
-def __getattr__(name: str):
-    if name in _LAZY:
-        return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__, __dir__, __all__ = _attach(__name__, {name: f".{mod}" for name, mod in _LAZY.items()})
+del _attach

@@ -18,7 +18,7 @@ from importlib import metadata
 
 import sympy as sp
 
-from .. import __version__
+from .._version import __version__
 from ..symbolic.certify import Certification
 from ..symbolic.model import DerivedModel
 from ..symbolic.paper import Erratum

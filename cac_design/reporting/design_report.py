@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from .. import __version__
+from .._version import __version__
 from ..io import atomic_write_json, atomic_write_text, write_output_set
 from .batch_report import _clean
 from .tables import fmt

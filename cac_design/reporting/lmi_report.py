@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import __version__
+from .._version import __version__
 from ..analysis.lmi_inputs import ERRATA
 from ..io import atomic_write_json, atomic_write_text, write_output_set
 from .prose import to_latex, to_unicode

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import __version__
+from .._version import __version__
 from ..io import atomic_write_bytes, atomic_write_text
 from .doc import Doc
 from .figures import plot_delays, plot_endeffector, plot_estimates, plot_excitation, plot_force, plot_joints

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import __version__
+from .._version import __version__
 from ..io import atomic_write_bytes, atomic_write_json, atomic_write_text
 from .doc import Doc
 

@@ -5,23 +5,13 @@ Public API: :func:`simulate` (scenario → :class:`SimResult`), :func:`write_out
 :class:`~cac_design.codegen.ModelFunctions`.
 """
 
-__all__ = ["simulate", "write_outputs", "SimResult", "SimStatus"]
+from .._lazy import attach as _attach
 
-
-def __getattr__(name):  # lazy: importing a sub-module must not build the whole simulator
-    if name in ("simulate", "SimResult"):
-        from . import run
-
-        return getattr(run, name)
-    if name == "SimStatus":
-        from .solver import SimStatus
-
-        return SimStatus
-    if name == "write_outputs":
-        from .output import write_outputs
-
-        return write_outputs
-    raise AttributeError(name)
+# lazy: importing a sub-module must not build the whole simulator
+__getattr__, __dir__, __all__ = _attach(__name__, {
+    "simulate": ".run", "SimResult": ".run", "SimStatus": ".solver", "write_outputs": ".output",
+}, extra=("ERRATA",))
+del _attach
 
 #: What the paper's controller and measures leave open or get wrong (carried by every report).
 ERRATA: tuple[str, ...] = (

@@ -18,8 +18,7 @@ Public API (imported lazily: importing this package loads neither Dask nor SymPy
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from .._lazy import attach as _attach
 
 _LAZY = {
     "run_batch": "batch", "BatchSpec": "spec", "BatchResult": "batch", "DelayVariation": "spec",
@@ -33,14 +32,5 @@ _LAZY = {
     "resample_trace": "profiles", "harmonic_delay": "profiles",
 }
 
-__all__ = sorted(_LAZY)
-
-
-def __getattr__(name: str) -> Any:
-    if name in _LAZY:
-        return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_LAZY))
+__getattr__, __dir__, __all__ = _attach(__name__, {name: f".{mod}" for name, mod in _LAZY.items()})
+del _attach

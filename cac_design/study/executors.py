@@ -49,7 +49,7 @@ def package_fingerprint() -> str:
 
 def _fingerprint() -> str:
     # what a worker reports (module-level, so that Dask sends it by reference and the worker's own package answers)
-    from .. import __version__
+    from .._version import __version__
     from ..codegen.cache import source_hash
 
     return f"{__version__}:{source_hash('.')}"

@@ -6,12 +6,8 @@ Public API: :func:`validate_mujoco` (scenario → :class:`ValidationResult`).  T
 the toolkit's own model as plants), :mod:`.loop` (the sampled-data loop), :mod:`.run` (the comparison).
 """
 
-__all__ = ["validate_mujoco", "ValidationResult"]
+from .._lazy import attach as _attach
 
-
-def __getattr__(name):  # lazy: importing the package must not import MuJoCo
-    if name in __all__:
-        from . import run
-
-        return getattr(run, name)
-    raise AttributeError(name)
+# lazy: importing the package must not import MuJoCo
+__getattr__, __dir__, __all__ = _attach(__name__, {"validate_mujoco": ".run", "ValidationResult": ".run"})
+del _attach
