@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from .spec.scenario import PRESETS, Scenario, get_scenario, load_scenario
+from .spec.scenario import Scenario, as_scenario
 
 
 def scenario(source: str | os.PathLike | Scenario = "A", **changes) -> Scenario:
@@ -32,16 +32,7 @@ def scenario(source: str | os.PathLike | Scenario = "A", **changes) -> Scenario:
     >>> sc.name, sc.horizon, sc.environment.kind, sc.environment.position
     ('B', 10.0, 'wall', 0.6)
     """
-    import dataclasses
-
-    if isinstance(source, Scenario):
-        sc = source
-    elif isinstance(source, str) and source in PRESETS:
-        sc = get_scenario(source)
-    else:
-        path = Path(source)
-        sc = load_scenario(path) if path.suffix.lower() == ".toml" or path.exists() else get_scenario(str(source))
-    return dataclasses.replace(sc, **changes) if changes else sc
+    return as_scenario(source, **changes)
 
 
 def write_run(result, out: str | os.PathLike, *, force: bool = False, figures: bool = True) -> list[Path]:

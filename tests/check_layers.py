@@ -70,10 +70,6 @@ class Violation:
 
 #: upward imports still present, keyed by (importer, imported top-level unit) with the reason; shrink only
 KNOWN: dict[tuple[str, str], str] = {
-    # a scenario given by name or file is resolved by api.scenario; the resolver belongs in spec
-    ("sim.run", "api"): "api.scenario resolves a name or a file",
-    ("validate.run", "api"): "api.scenario resolves a name or a file",
-    ("cli.design", "api"): "api.scenario resolves a name or a file",
     # layers that write their own documents; the writing belongs to the caller (cli)
     ("design.run", "reporting"): "the design run writes its report",
     ("sim.output", "reporting"): "the simulation output writes its figures",

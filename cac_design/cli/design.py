@@ -109,8 +109,8 @@ def _torque(text: str | None):
 
 
 def run(args) -> int:
-    from ..api import scenario as load
     from ..design import Budget, design_gains
+    from ..spec.scenario import as_scenario as load
     from ..study.executors import make_executor
 
     sc = load(args.scenario or args.config)

@@ -316,7 +316,7 @@ def simulate(scenario: Scenario | str | os.PathLike, *, controller: str | None =
 
     t0 = time.perf_counter()
     if not isinstance(scenario, Scenario):
-        from ..api import scenario as _scenario
+        from ..spec.scenario import as_scenario as _scenario
 
         path = Path(scenario)
         if base_dir is None and path.is_file():

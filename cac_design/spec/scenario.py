@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import tomllib
 import types
 import typing
@@ -668,3 +669,19 @@ def get_scenario(name: str) -> Scenario:
     except KeyError:
         raise InputError("scenario", name, f"unknown preset{did_you_mean(name, PRESETS)} "
                          f"(available: {', '.join(PRESETS)})") from None
+
+
+def as_scenario(source: str | os.PathLike | Scenario = "A", **changes) -> Scenario:
+    """A preset name, a scenario file or a :class:`Scenario`, with ``changes`` applied (``cd.scenario``'s body).
+
+    A name that is a preset wins over a file of that name; a path ending in ``.toml`` or naming an existing file is
+    loaded; anything else is looked up as a preset (whose error lists the presets).
+    """
+    if isinstance(source, Scenario):
+        sc = source
+    elif isinstance(source, str) and source in PRESETS:
+        sc = get_scenario(source)
+    else:
+        path = Path(source)
+        sc = load_scenario(path) if path.suffix.lower() == ".toml" or path.exists() else get_scenario(str(source))
+    return dataclasses.replace(sc, **changes) if changes else sc

@@ -179,8 +179,8 @@ def validate_mujoco(scenario, *, rate: float = 1000.0, timestep: float | None = 
     """
     import dataclasses
 
-    from ..api import scenario as _scenario
     from ..sim.resolve import resolve
+    from ..spec.scenario import as_scenario as _scenario
     from .mjcf import contact_inverse_weight
     from .plants import ModelPlant, MujocoPlant
 
