@@ -1,7 +1,8 @@
 """Check the size of the package's functions: cyclomatic complexity ≤ 25 and ≤ 80 lines each.
 
 Complexity is radon's (McCabe's count per function or method, ``radon.complexity.cc_visit``); length counts the
-lines from the ``def`` to the function's last line, docstring included. Generated code and tests are not scanned.
+lines from the ``def`` to the function's last line, less its docstring (a numpydoc docstring with its Examples is
+documentation, not code to hold in the head). Generated code and tests are not scanned.
 
 Functions above either limit today are listed in ``known_complexity.json`` beside this script with their figures;
 the check fails on a function above a limit that is not listed, on a listed one that grew, and on a listed one that
@@ -17,6 +18,7 @@ is gone or back within the limits (so the list only shrinks). Run::
 from __future__ import annotations
 
 import argparse
+import ast
 import json
 import sys
 from pathlib import Path
@@ -43,14 +45,30 @@ def _functions(blocks: list) -> list[Function]:
     return out
 
 
+def _docstring_lines(text: str) -> dict[int, int]:
+    """``{line of the def: lines of its docstring}`` for every function of a module."""
+    out: dict[int, int] = {}
+    for node in ast.walk(ast.parse(text)):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and node.body:
+            first = node.body[0]
+            if isinstance(first, ast.Expr) and isinstance(first.value, ast.Constant) and isinstance(
+                first.value.value, str
+            ):
+                line = node.decorator_list[0].lineno if node.decorator_list else node.lineno
+                out[node.lineno] = out[line] = (first.end_lineno or first.lineno) - first.lineno + 1
+    return out
+
+
 def measure(root: Path = ROOT) -> dict[str, tuple[int, int]]:
     """``{"path:Class.function": (complexity, lines)}`` of every function above a limit."""
     out: dict[str, tuple[int, int]] = {}
     for path in sorted(root.rglob("*.py")):
         rel = path.relative_to(root.parent).as_posix()
-        for fn in _functions(cc_visit(path.read_text(encoding="utf-8"))):
+        text = path.read_text(encoding="utf-8")
+        doc = _docstring_lines(text)
+        for fn in _functions(cc_visit(text)):
             name = f"{fn.classname}.{fn.name}" if fn.classname else fn.name
-            lines = fn.endline - fn.lineno + 1
+            lines = fn.endline - fn.lineno + 1 - doc.get(fn.lineno, 0)
             if fn.complexity > MAX_CC or lines > MAX_LINES:
                 out[f"{rel}:{name}"] = (fn.complexity, lines)
     return out

@@ -247,6 +247,46 @@ def resolve_lmi_inputs(
     >>> r.delay_bounds["choice"], round(r.delay_bounds["master"]["h"], 4)   # measured on [0, 20 s] below h_m
     ('global', 0.5926)
     """
+    _check_arguments(delay_bounds, controller, dof, models, master, slave)
+    given: dict[str, Any] = {k: v for k, v in (("h_m", h_m), ("h_s", h_s), ("d_m", d_m), ("d_s", d_s),
+                                               ("lam_m", lam_m), ("lam_s", lam_s), ("K_m", K_m), ("K_s", K_s),
+                                               ("rho_m", rho_m), ("rho_s", rho_s)) if v is not None}
+    acc = _Record()
+    sc, base, label = (None, None, None) if scenario is None else _load_scenario(scenario, base_dir)
+    if controller is not None and sc is None:
+        raise InputError("controller", controller, "selects the gains of a scenario: give a scenario too")
+    ctl = None
+    bounds_rec: dict[str, Any] | None = None
+    scenario_K: dict[str, tuple[Any, str]] = {}
+    if sc is not None:
+        ctl = controller or sc.controller
+        bounds_rec, scenario_K = _from_scenario(sc, f"scenario {label}", base, ctl, delay_bounds, acc)
+    built, robots, robot_field = _robots(models, master, slave, sc, base)
+    n = _dof_and_inertia(built, robots, robot_field, models is None, given, dof, acc)
+    _gains(sc, given, n, scenario_K, built is not None, acc)
+    form_value = _form(form, sc, label, acc)
+    try:
+        x = LmiInputs(**acc.vals, form=form_value, dof=n)
+    except InputError as exc:
+        where, what = acc.blame.get(exc.field, (exc.field, ""))
+        raise InputError(where, exc.value, f"{what} {exc.reason}" if what else exc.reason) from None
+    ratio = x.h_s / x.h_m if sc is not None and x.h_m > 0 and x.h_s > 0 else None
+    return ResolvedLmiInputs(inputs=x, sources=acc.src, robots=robots, scenario=label,
+                             controller=ctl, delay_bounds=bounds_rec, notes=tuple(acc.notes), ratio=ratio)
+
+
+@dataclass
+class _Record:
+    """What :func:`resolve_lmi_inputs` gathers: the values, where each came from, whom to blame in an error."""
+
+    vals: dict[str, Any] = field(default_factory=dict)
+    src: dict[str, str] = field(default_factory=dict)
+    #: LmiInputs field -> (field to name in an error, what the value is)
+    blame: dict[str, tuple[str, str]] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+
+
+def _check_arguments(delay_bounds: Any, controller: Any, dof: Any, models: Any, master: Any, slave: Any) -> None:
     if delay_bounds not in ("global", "horizon"):
         raise InputError("delay_bounds", delay_bounds, "must be 'global' or 'horizon'")
     if controller is not None and controller not in ("cac", "baseline"):
@@ -255,70 +295,64 @@ def resolve_lmi_inputs(
         raise InputError("dof", dof, "must be a positive integer")
     if models is not None and (master is not None or slave is not None):
         raise InputError("models", "models and master/slave", "give built models or robots, not both")
-    given: dict[str, Any] = {k: v for k, v in (("h_m", h_m), ("h_s", h_s), ("d_m", d_m), ("d_s", d_s),
-                                               ("lam_m", lam_m), ("lam_s", lam_s), ("K_m", K_m), ("K_s", K_s),
-                                               ("rho_m", rho_m), ("rho_s", rho_s)) if v is not None}
-    vals: dict[str, Any] = {}
-    src: dict[str, str] = {}
-    blame: dict[str, tuple[str, str]] = {}  # LmiInputs field -> (field to name in an error, what the value is)
-    notes: list[str] = []
 
-    sc, base, label = (None, None, None) if scenario is None else _load_scenario(scenario, base_dir)
-    if controller is not None and sc is None:
-        raise InputError("controller", controller, "selects the gains of a scenario: give a scenario too")
-    ctl = None
-    bounds_rec: dict[str, Any] | None = None
+
+def _from_scenario(sc: Scenario, tag: str, base: Path | None, ctl: str, delay_bounds: str,
+                   acc: _Record) -> tuple[dict[str, Any], dict[str, tuple[Any, str]]]:
+    """The scenario's gains λ_i (K_i kept for later, once n is known) and delay bounds h_i, d_i."""
+    group = "cac" if ctl == "cac" else "baseline"
+    gains = sc.cac if ctl == "cac" else sc.baseline
+    if ctl == "baseline":
+        acc.notes.append(BASELINE_NOTE)
+    bounds_rec: dict[str, Any] = {"choice": delay_bounds, "note": DELAY_BOUNDS_NOTE[delay_bounds]}
     scenario_K: dict[str, tuple[Any, str]] = {}
-    if sc is not None:
-        tag = f"scenario {label}"
-        ctl = controller or sc.controller
-        group = "cac" if ctl == "cac" else "baseline"
-        gains = sc.cac if ctl == "cac" else sc.baseline
-        if ctl == "baseline":
-            notes.append(BASELINE_NOTE)
-        bounds_rec = {"choice": delay_bounds, "note": DELAY_BOUNDS_NOTE[delay_bounds]}
-        for s, side in _SIDES:
-            g = getattr(gains, side)
-            vals[f"lam_{s}"], src[f"lam_{s}"] = g.lam, f"{tag}: {group}.{side}.lam"
-            blame[f"lam_{s}"] = (f"scenario.{group}.{side}.lam", "")
-            scenario_K[s] = (g.K, f"scenario.{group}.{side}.K")
-            src[f"k_{s}"] = f"{tag}: {group}.{side}.K"
-            key = f"delay_{side}"
-            try:
-                b = getattr(sc, key).profile(base).check(sc.horizon, f"scenario.{key}")
-            except InputError as exc:
-                raise _scoped(exc, f"scenario.{key}") from None
-            bounds_rec[side] = b.as_dict()
-            h, d = (b.h_global, b.d_global) if delay_bounds == "global" else (b.h, b.d)
-            what = "global (all t ≥ 0)" if delay_bounds == "global" else f"[0, {sc.horizon:g} s]"
-            vals[f"h_{s}"], src[f"h_{s}"] = h, f"{tag}: {key}, {what} bound of T"
-            vals[f"d_{s}"], src[f"d_{s}"] = d, f"{tag}: {key}, {what} bound of |dT/dt|"
-            blame[f"h_{s}"] = (f"scenario.{key}", f"its {what} delay bound h")
-            blame[f"d_{s}"] = (f"scenario.{key}", f"its {what} delay-rate bound d")
+    for s, side in _SIDES:
+        g = getattr(gains, side)
+        acc.vals[f"lam_{s}"], acc.src[f"lam_{s}"] = g.lam, f"{tag}: {group}.{side}.lam"
+        acc.blame[f"lam_{s}"] = (f"scenario.{group}.{side}.lam", "")
+        scenario_K[s] = (g.K, f"scenario.{group}.{side}.K")
+        acc.src[f"k_{s}"] = f"{tag}: {group}.{side}.K"
+        key = f"delay_{side}"
+        try:
+            b = getattr(sc, key).profile(base).check(sc.horizon, f"scenario.{key}")
+        except InputError as exc:
+            raise _scoped(exc, f"scenario.{key}") from None
+        bounds_rec[side] = b.as_dict()
+        h, d = (b.h_global, b.d_global) if delay_bounds == "global" else (b.h, b.d)
+        what = "global (all t ≥ 0)" if delay_bounds == "global" else f"[0, {sc.horizon:g} s]"
+        acc.vals[f"h_{s}"], acc.src[f"h_{s}"] = h, f"{tag}: {key}, {what} bound of T"
+        acc.vals[f"d_{s}"], acc.src[f"d_{s}"] = d, f"{tag}: {key}, {what} bound of |dT/dt|"
+        acc.blame[f"h_{s}"] = (f"scenario.{key}", f"its {what} delay bound h")
+        acc.blame[f"d_{s}"] = (f"scenario.{key}", f"its {what} delay-rate bound d")
+    return bounds_rec, scenario_K
 
-    # robots: models, or named robots (keywords first, then the scenario's), or none
-    robots: tuple[str, str] | None = None
-    built: tuple[InertiaBounded, InertiaBounded] | None = None
+
+def _robots(models: Any, master: Any, slave: Any, sc: Scenario | None, base: Path | None
+            ) -> tuple[tuple[InertiaBounded, InertiaBounded] | None, tuple[str, str] | None, tuple[str, str]]:
+    """``(built, names, fields)``: the models, or the named robots (keywords first, then the scenario's), or none."""
     robot_field = ("models[0]", "models[1]")
     if models is not None:
         if len(models) != 2:
             raise InputError("models", models, "must be a (master, slave) pair")
-        built = (models[0], models[1])
-        robots = (_robot_name(models[0]), _robot_name(models[1]))
-    else:
-        refs = [master, slave]
-        fields_ = ["master", "slave"]
-        if sc is not None:
-            for i, side in enumerate(("master", "slave")):
-                if refs[i] is None:
-                    refs[i], fields_[i] = _robot_ref(getattr(sc, side), base), f"scenario.{side}"
-        if refs[0] is not None or refs[1] is not None:
-            refs = [refs[0] if refs[0] is not None else "paper-master",
-                    refs[1] if refs[1] is not None else "paper-slave"]
-            robot_field = (fields_[0], fields_[1])
-            built = (_build(refs[0], robot_field[0]), _build(refs[1], robot_field[1]))
-            robots = (_robot_name(built[0]), _robot_name(built[1]))
+        return (models[0], models[1]), (_robot_name(models[0]), _robot_name(models[1])), robot_field
+    refs = [master, slave]
+    fields_ = ["master", "slave"]
+    if sc is not None:
+        for i, side in enumerate(("master", "slave")):
+            if refs[i] is None:
+                refs[i], fields_[i] = _robot_ref(getattr(sc, side), base), f"scenario.{side}"
+    if refs[0] is None and refs[1] is None:
+        return None, None, robot_field
+    refs = [refs[0] if refs[0] is not None else "paper-master", refs[1] if refs[1] is not None else "paper-slave"]
+    robot_field = (fields_[0], fields_[1])
+    built = (_build(refs[0], robot_field[0]), _build(refs[1], robot_field[1]))
+    return built, (_robot_name(built[0]), _robot_name(built[1])), robot_field
 
+
+def _dof_and_inertia(built: tuple[InertiaBounded, InertiaBounded] | None, robots: tuple[str, str] | None,
+                     robot_field: tuple[str, str], named: bool, given: dict[str, Any], dof: int | None,
+                     acc: _Record) -> int:
+    """n and ρ_i^M (property P1): from the models, else from the given values or the paper robots' table."""
     if built is not None:
         n_m, n_s = int(built[0].dof), int(built[1].dof)
         if n_m != n_s:
@@ -326,72 +360,71 @@ def resolve_lmi_inputs(
                              "the LMI couples q̇_m with L_s, so both robots need the same n")
         if dof is not None and dof != n_m:
             raise InputError("dof", dof, f"the robots have n = {n_m}")
-        n, src["dof"] = n_m, f"robots {robots[0]}, {robots[1]}: dof" if robots else "models: dof"
+        acc.src["dof"] = f"robots {robots[0]}, {robots[1]}: dof" if robots else "models: dof"
         for i, (s, _) in enumerate(_SIDES):
-            vals[f"rho_{s}"] = float(built[i].rho_max)
-            src[f"rho_{s}"] = (f"robot {robots[i]}: build_model().rho_max" if models is None and robots
-                               else f"models[{i}].rho_max")
-            blame[f"rho_{s}"] = (robot_field[i], "its inertia bound rho_max")
-    else:
-        n_K = next((np.shape(given[k])[0] for k in ("K_m", "K_s") if k in given and np.ndim(given[k]) == 2), None)
-        n = dof if dof is not None else n_K if n_K is not None else PAPER_DOF
-        src["dof"] = "given" if dof is not None else "K_m/K_s size" if n_K is not None else "paper robots' dof"
-        for s, side in _SIDES:
-            if f"rho_{s}" in given:
-                continue
-            if n != PAPER_DOF:
-                raise InputError(f"rho_{s}", None, f"needed: no robot model gives ρ^M for n = {n}; "
-                                 "name the robots or give both inertia bounds")
-            name = f"paper-{side}"
-            vals[f"rho_{s}"] = PAPER_RHO_MAX[name]
-            src[f"rho_{s}"] = f"paper robot {name}: ρ^M = λ_max(M) at q2 = 0 (tabulated)"
+            acc.vals[f"rho_{s}"] = float(built[i].rho_max)
+            acc.src[f"rho_{s}"] = (f"robot {robots[i]}: build_model().rho_max" if named and robots
+                                   else f"models[{i}].rho_max")
+            acc.blame[f"rho_{s}"] = (robot_field[i], "its inertia bound rho_max")
+        return n_m
+    n_K = next((np.shape(given[k])[0] for k in ("K_m", "K_s") if k in given and np.ndim(given[k]) == 2), None)
+    n = dof if dof is not None else n_K if n_K is not None else PAPER_DOF
+    acc.src["dof"] = "given" if dof is not None else "K_m/K_s size" if n_K is not None else "paper robots' dof"
+    for s, side in _SIDES:
+        if f"rho_{s}" in given:
+            continue
+        if n != PAPER_DOF:
+            raise InputError(f"rho_{s}", None, f"needed: no robot model gives ρ^M for n = {n}; "
+                             "name the robots or give both inertia bounds")
+        name = f"paper-{side}"
+        acc.vals[f"rho_{s}"] = PAPER_RHO_MAX[name]
+        acc.src[f"rho_{s}"] = f"paper robot {name}: ρ^M = λ_max(M) at q2 = 0 (tabulated)"
+    return int(n)
 
+
+def _gains(sc: Scenario | None, given: dict[str, Any], n: int, scenario_K: dict[str, tuple[Any, str]],
+           have_models: bool, acc: _Record) -> None:
+    """The paper's operating point (no scenario) or the scenario's K_i, then the explicitly given values."""
     if sc is None:  # the paper's operating point for whatever is not given
         for k in ("h_m", "h_s", "d_m", "d_s", "lam_m", "lam_s"):
-            vals[k], src[k] = PAPER_POINT[k], "paper default"
+            acc.vals[k], acc.src[k] = PAPER_POINT[k], "paper default"
         for s, _ in _SIDES:
-            vals[f"K_{s}"], src[f"k_{s}"] = PAPER_POINT[f"k_{s}"], "paper default"
+            acc.vals[f"K_{s}"], acc.src[f"k_{s}"] = PAPER_POINT[f"k_{s}"], "paper default"
     else:
         for s, _ in _SIDES:
             if f"K_{s}" not in given:
                 K, where = scenario_K[s]
-                vals[f"K_{s}"] = _diag_gain(K, n, where)
-                blame[f"K_{s}"] = (where, "")
+                acc.vals[f"K_{s}"] = _diag_gain(K, n, where)
+                acc.blame[f"K_{s}"] = (where, "")
     for k, v in given.items():
-        vals[k] = v
-        src["k_" + k[2:] if k.startswith("K_") else k] = "given"
-        blame.pop(k, None)
-    if built is not None:
+        acc.vals[k] = v
+        acc.src["k_" + k[2:] if k.startswith("K_") else k] = "given"
+        acc.blame.pop(k, None)
+    if have_models:
         for k in ("K_m", "K_s"):
             if k in given and np.ndim(given[k]) == 2 and np.shape(given[k]) != (n, n):
                 raise InputError(k, given[k], f"must be {n}x{n} for the robots' n = {n}")
 
-    form_value: Form
+
+def _form(form: Any, sc: Scenario | None, label: str | None, acc: _Record) -> Form:
+    """Π (Theorem) or Ξ (Proposition): given, else Ξ when a wall or an operator force acts, else Π."""
     if form is not None:
         try:
-            form_value, src["form"] = Form(form), "given"
+            value, acc.src["form"] = Form(form), "given"
         except ValueError:
             raise InputError("form", form, "must be 'theorem' or 'proposition'") from None
-    elif sc is not None:
-        why = []
-        if sc.environment.kind == "wall":
-            why.append(f"wall at {sc.environment.axis} = {sc.environment.position:g} m")
-        if sc.operator.kind != "none" and sc.force_scale != 0.0:
-            why.append(f"operator force ({sc.operator.kind})")
-        form_value = Form.PROPOSITION if why else Form.THEOREM
-        src["form"] = (f"scenario {label}: {' and '.join(why)} ⇒ Proposition (Ξ)" if why
+        return value
+    if sc is None:
+        acc.src["form"] = "default: Theorem (free motion)"
+        return Form.THEOREM
+    why = []
+    if sc.environment.kind == "wall":
+        why.append(f"wall at {sc.environment.axis} = {sc.environment.position:g} m")
+    if sc.operator.kind != "none" and sc.force_scale != 0.0:
+        why.append(f"operator force ({sc.operator.kind})")
+    acc.src["form"] = (f"scenario {label}: {' and '.join(why)} ⇒ Proposition (Ξ)" if why
                        else f"scenario {label}: free motion, no operator force ⇒ Theorem (Π)")
-    else:
-        form_value, src["form"] = Form.THEOREM, "default: Theorem (free motion)"
-
-    try:
-        x = LmiInputs(**vals, form=form_value, dof=n)
-    except InputError as exc:
-        where, what = blame.get(exc.field, (exc.field, ""))
-        raise InputError(where, exc.value, f"{what} {exc.reason}" if what else exc.reason) from None
-    ratio = x.h_s / x.h_m if sc is not None and x.h_m > 0 and x.h_s > 0 else None
-    return ResolvedLmiInputs(inputs=x, sources=src, robots=robots, scenario=label,
-                             controller=ctl, delay_bounds=bounds_rec, notes=tuple(notes), ratio=ratio)
+    return Form.PROPOSITION if why else Form.THEOREM
 
 
 def lmi_inputs_for(
