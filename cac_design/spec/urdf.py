@@ -264,6 +264,27 @@ def spec_from_urdf_text(text: str, *, name: str | None = None, base: str | None 
     robot_name, links, joints = parse_urdf_text(text, source=source)
     root, parent_joint, children = _tree(links, joints)
     base = root if base is None else base
+    tip = _choose_tip(robot_name, links, parent_joint, children, base, tip)
+    path = _chain_path(parent_joint, base, tip)
+    on_path = {j.name for j in path}
+    overrides = dict(joint_overrides or {})
+    for jn in overrides:
+        if jn not in joints:
+            raise InputError(f"joints.{jn}", jn, "names no joint of this URDF")
+        if jn not in on_path or joints[jn].type not in _MOVING:
+            raise InputError(f"joints.{jn}", jn, "is not a moving joint of the chosen chain")
+    bodies, locked, T_tip = _ChainBodies(links, children, on_path, overrides).build(path)
+    # T_tip is the fixed transform from the last body to the tip link
+    tipR, tipp = _clean(T_tip[:3, :3]), T_tip[:3, 3]
+    return SpatialRobotSpec(
+        name=name or _valid_name(robot_name), bodies=tuple(bodies), tip_xyz=tuple(map(float, tipp)),
+        tip_rotation=tuple(map(float, tipR.ravel())), gravity=tuple(gravity), kind="urdf", source=source,
+        base_link=base, tip_link=tip, locked=tuple(locked), parameterization=parameterization,
+        description=description, friction_width=DEFAULT_FRICTION_WIDTH if friction_width is None else friction_width)
+
+
+def _choose_tip(robot_name: str, links: dict, parent_joint: dict, children: dict, base: str, tip: str | None) -> str:
+    """The tip link: given, or the end of the one longest moving chain below ``base``."""
     if base not in links:
         raise InputError("base", base, f"names no link of {robot_name} (links: {', '.join(links)})")
     depth = _moving_depth(base, children)
@@ -279,6 +300,11 @@ def spec_from_urdf_text(text: str, *, name: str | None = None, base: str | None 
         raise InputError("tip", tip, f"names no link of {robot_name} (links: {', '.join(links)})")
     if tip not in depth:
         raise InputError("tip", tip, f"is not below the base link {base}")
+    return tip
+
+
+def _chain_path(parent_joint: dict, base: str, tip: str) -> list[_Joint]:
+    """The joints from ``base`` down to ``tip``, checked to form a serial arm with a moving joint."""
     path: list[_Joint] = []
     cur = tip
     while cur != base:
@@ -293,87 +319,80 @@ def spec_from_urdf_text(text: str, *, name: str | None = None, base: str | None 
             raise InputError(f"joints.{j.name}.mimic", j.mimic, "a mimic joint on the chain is not an independent coordinate")
     if not any(j.type in _MOVING for j in path):
         raise InputError("tip", tip, f"no moving joint between {base} and {tip}")
-    on_path = {j.name for j in path}
-    overrides = dict(joint_overrides or {})
-    for jn in overrides:
-        if jn not in joints:
-            raise InputError(f"joints.{jn}", jn, "names no joint of this URDF")
-        if jn not in on_path or joints[jn].type not in _MOVING:
-            raise InputError(f"joints.{jn}", jn, "is not a moving joint of the chosen chain")
+    return path
 
-    locked: list[tuple[str, float]] = []
 
-    def attached(link: str, T_body: np.ndarray, parts: list, merged: list) -> None:
+class _ChainBodies:
+    """The bodies of a serial chain: one per moving joint, with every rigidly attached link merged into it."""
+
+    def __init__(self, links: dict, children: dict, on_path: set[str], overrides: dict):
+        self.links, self.children, self.on_path, self.overrides = links, children, on_path, overrides
+        self.locked: list[tuple[str, float]] = []
+        self.bodies: list[BodySpec] = []
+
+    def attached(self, link: str, T_body: np.ndarray, parts: list, merged: list) -> None:
         """Collect the inertials of ``link`` and of every off-chain link rigidly hanging from it."""
-        L = links[link]
+        L = self.links[link]
         if L.inertial is not None:
             Tin = T_body @ _T(L.inertial_R, L.inertial_p)
             parts.append((Tin[:3, :3], Tin[:3, 3], L.inertial))
         merged.append(link)
-        for j in children[link]:
-            if j.name in on_path:
+        for j in self.children[link]:
+            if j.name in self.on_path:
                 continue
             if j.type in ("floating", "planar"):
                 raise InputError(f"joints.{j.name}.type", j.type, "floating and planar joints are not supported in a serial arm")
             Tj = T_body @ _T(j.R, j.p)
             if j.type in _MOVING:
                 qlock = 0.0 if j.lower is None else min(max(0.0, j.lower), j.upper)
-                locked.append((j.name, qlock))
+                self.locked.append((j.name, qlock))
                 Tj = Tj @ _joint_motion(j, qlock)
-            attached(j.child, Tj, parts, merged)
+            self.attached(j.child, Tj, parts, merged)
 
-    bodies: list[BodySpec] = []
-    T_pending = np.eye(4)  # fixed transform accumulated since the last moving joint
-    body_link: str | None = None
-    body_parts: list = []
-    body_merged: list = []
-    pending_joint: _Joint | None = None
-    pending_origin = None
-
-    def close_body():
-        if pending_joint is None:
+    def close(self, j: _Joint | None, origin, link: str | None, parts: list, merged: list) -> None:
+        """Append the body of moving joint ``j`` (nothing before the first moving joint)."""
+        if j is None or link is None:
             return
-        j = pending_joint
-        ov = overrides.get(j.name, {})
-        if j.type == "continuous":
-            lower = upper = None
-        else:
-            lower, upper = j.lower, j.upper
-        R, p = pending_origin
+        ov = self.overrides.get(j.name, {})
+        ax = _clean(j.axis)
+        lower, upper = (None, None) if j.type == "continuous" else (j.lower, j.upper)
+        R, p = origin
         joint = JointSpec(name=j.name, type=j.type, origin_xyz=tuple(map(float, p)),
-                          origin_rotation=tuple(map(float, _clean(R).ravel())), axis=tuple(map(float, _clean(j.axis))),
+                          origin_rotation=tuple(map(float, _clean(R).ravel())),
+                          axis=(float(ax[0]), float(ax[1]), float(ax[2])),
                           lower=lower, upper=upper, velocity=j.velocity, effort=j.effort,
                           armature=float(ov.get("armature", 0.0)), viscous=float(ov.get("viscous", j.damping)),
                           coulomb=float(ov.get("coulomb", j.friction)))
-        inertial = combine_inertials(body_parts) if body_parts else Inertial(mass=0.0)
-        bodies.append(BodySpec(name=body_link, joint=joint, inertial=inertial, merged=tuple(body_merged)))
+        inertial = combine_inertials(parts) if parts else Inertial(mass=0.0)
+        self.bodies.append(BodySpec(name=link, joint=joint, inertial=inertial, merged=tuple(merged)))
 
-    for j in path:
-        T_pending = T_pending @ _T(j.R, j.p)
-        if j.type == "fixed":
-            if pending_joint is not None:
-                # the child is rigidly attached to the current body: merge it there
-                attached_T = T_pending
-                sub_parts: list = []
-                sub_merged: list = []
-                attached(j.child, attached_T, sub_parts, sub_merged)
-                body_parts += sub_parts
-                body_merged += sub_merged
-            continue
-        close_body()
-        pending_joint, pending_origin = j, (T_pending[:3, :3].copy(), T_pending[:3, 3].copy())
-        body_link = j.child
-        body_parts, body_merged = [], []
-        attached(j.child, np.eye(4), body_parts, body_merged)
-        T_pending = np.eye(4)
-    close_body()
-    # T_pending now is the fixed transform from the last body to the tip link
-    tipR, tipp = _clean(T_pending[:3, :3]), T_pending[:3, 3]
-    return SpatialRobotSpec(
-        name=name or _valid_name(robot_name), bodies=tuple(bodies), tip_xyz=tuple(map(float, tipp)),
-        tip_rotation=tuple(map(float, tipR.ravel())), gravity=tuple(gravity), kind="urdf", source=source,
-        base_link=base, tip_link=tip, locked=tuple(locked), parameterization=parameterization,
-        description=description, friction_width=DEFAULT_FRICTION_WIDTH if friction_width is None else friction_width)
+    def build(self, path: list[_Joint]) -> tuple[list[BodySpec], list[tuple[str, float]], np.ndarray]:
+        """``(bodies, locked joints, fixed transform from the last body to the tip)`` along ``path``."""
+        T_pending = np.eye(4)  # fixed transform accumulated since the last moving joint
+        link: str | None = None
+        parts: list = []
+        merged: list = []
+        pending: _Joint | None = None
+        origin = None
+        for j in path:
+            T_pending = T_pending @ _T(j.R, j.p)
+            if j.type == "fixed":
+                if pending is not None:
+                    # the child is rigidly attached to the current body: merge it there
+                    sub_parts: list = []
+                    sub_merged: list = []
+                    self.attached(j.child, T_pending, sub_parts, sub_merged)
+                    parts += sub_parts
+                    merged += sub_merged
+                continue
+            self.close(pending, origin, link, parts, merged)
+            pending, origin = j, (T_pending[:3, :3].copy(), T_pending[:3, 3].copy())
+            link = j.child
+            parts, merged = [], []
+            self.attached(j.child, np.eye(4), parts, merged)
+            T_pending = np.eye(4)
+        self.close(pending, origin, link, parts, merged)
+        return self.bodies, self.locked, T_pending
 
 
 def _valid_name(text: str) -> str:
