@@ -36,6 +36,7 @@ can always be placed at the end of a fixed transform).
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -130,80 +131,95 @@ def spec_from_dh_dict(data: dict, *, source: str = "spec") -> SpatialRobotSpec:
     fixed: list[np.ndarray] = []
     joints: list[dict] = []
     for i, raw in enumerate(rows):
-        where = f"links[{i}]"
-        if not isinstance(raw, dict):
-            raise InputError(where, raw, "must be a table")
-        bad = sorted(set(raw) - _LINK_KEYS)
-        if bad:
-            raise InputError(f"{where}.{bad[0]}", raw[bad[0]], f"unknown key (allowed: {', '.join(sorted(_LINK_KEYS))})")
-        jt = raw.get("joint", "revolute")
-        if jt not in ("revolute", "prismatic"):
-            raise InputError(f"{where}.joint", jt, "must be 'revolute' or 'prismatic'")
-        vals = {k: _num(f"{where}.{k}", raw.get(k, 0.0)) for k in ("a", "alpha", "d", "theta")}
-        if "mass" not in raw:
-            raise InputError(f"{where}.mass", None, "missing")
-        lim = raw.get("limits")
-        lo: float | None
-        hi: float | None
-        if lim is not None:
-            lo, hi = _vec(f"{where}.limits", lim, 2)
-        elif jt == "prismatic":
-            raise InputError(f"{where}.limits", None, "a prismatic joint needs limits = [lower, upper]")
-        else:
-            lo = hi = None
-        name = raw.get("name", f"joint{i + 1}")
-        if not isinstance(name, str) or not name:
-            raise InputError(f"{where}.name", name, "must be a non-empty string")
-        tables.append(DHRow(joint=jt, **vals))
-        fixed.append(dh_transform(vals["a"], vals["alpha"], vals["d"], vals["theta"], modified=modified))
-        inert = Inertial(mass=_num(f"{where}.mass", raw["mass"], nonneg=True),
-                         com=_vec(f"{where}.com", raw.get("com", [0.0, 0.0, 0.0]), 3),
-                         inertia=_inertia(f"{where}.inertia", raw.get("inertia")))
-        inert.validate(where)
-        joints.append(dict(name=name, type=("prismatic" if jt == "prismatic" else "revolute" if lo is not None else "continuous"),
-                           lower=lo, upper=hi, inertial=inert,
-                           **{k: _num(f"{where}.{k}", raw.get(k, 0.0), nonneg=True) for k in ("armature", "viscous", "coulomb")},
-                           **{k: (None if raw.get(k) is None else _num(f"{where}.{k}", raw[k], nonneg=True)) for k in ("velocity", "effort")}))
+        row, T, joint = _dh_row(i, raw, modified)
+        tables.append(row)
+        fixed.append(T)
+        joints.append(joint)
     tool = data.get("tool", {})
     if not isinstance(tool, dict) or set(tool) - {"xyz", "rpy"}:
         raise InputError("tool", tool, "must be a table with xyz and rpy")
     T_tool = _T(rotation_rpy(_vec("tool.rpy", tool.get("rpy", [0, 0, 0]), 3)), _vec("tool.xyz", tool.get("xyz", [0, 0, 0]), 3))
-    bodies = []
-    n = len(rows)
-    for i, jd in enumerate(joints):
-        if modified:
-            origin = fixed[i]  # joint motion after the row's fixed transform; body frame = DH frame i
-            to_body = np.eye(4)
-        else:
-            origin = fixed[i - 1] if i > 0 else np.eye(4)  # motion first, then the row's fixed part
-            to_body = fixed[i]  # DH frame i in the body frame
-        inert = jd.pop("inertial")
-        R, p = to_body[:3, :3], to_body[:3, 3]
-        body_inert = combine_inertials([(R, p, inert)]) if not np.allclose(to_body, np.eye(4)) else inert
-        joint = JointSpec(origin_xyz=tuple(map(float, origin[:3, 3])), origin_rotation=tuple(map(float, origin[:3, :3].ravel())),
-                          axis=(0.0, 0.0, 1.0), **jd)
-        bodies.append(BodySpec(name=f"link{i + 1}", joint=joint, inertial=body_inert))
-    T_tip = (np.eye(4) if modified else fixed[n - 1]) @ T_tool
+    bodies = [_dh_body(i, jd, fixed, modified) for i, jd in enumerate(joints)]
+    T_tip = (np.eye(4) if modified else fixed[len(rows) - 1]) @ T_tool
     T_tip = _trig_clean(T_tip)
     g = data.get("gravity", [0.0, 0.0, -9.81])
     name = data["name"]
     for k in ("name", "description"):
         if k in data and not isinstance(data[k], str):
             raise InputError(k, data[k], "must be a string")
-    par = data.get("parameterization")
-    if par is not None:
-        if not isinstance(par, dict):
-            raise InputError("parameterization", par, "must be a table of name = \"expression\"")
-        for k, v in par.items():
-            if not isinstance(v, str):
-                raise InputError(f"parameterization.{k}", v, "must be a string expression")
-        par = tuple(par.items())
     return SpatialRobotSpec(
         name=name, bodies=tuple(bodies), tip_xyz=tuple(map(float, T_tip[:3, 3])),
         tip_rotation=tuple(map(float, T_tip[:3, :3].ravel())), gravity=_vec("gravity", g, 3),
         friction_width=data.get("friction_width", DEFAULT_FRICTION_WIDTH), kind="dh-modified" if modified else "dh",
-        source=source, base_link="base", tip_link="tool", dh=tuple(tables), parameterization=par,
-        description=data.get("description", ""))
+        source=source, base_link="base", tip_link="tool", dh=tuple(tables),
+        parameterization=_parameterization(data.get("parameterization")), description=data.get("description", ""))
+
+
+def _dh_row(i: int, raw: Any, modified: bool) -> tuple[DHRow, np.ndarray, dict]:
+    """Row ``i`` of ``[[links]]``: its DH parameters, its fixed transform and its joint's fields (with the inertial)."""
+    where = f"links[{i}]"
+    if not isinstance(raw, dict):
+        raise InputError(where, raw, "must be a table")
+    bad = sorted(set(raw) - _LINK_KEYS)
+    if bad:
+        raise InputError(f"{where}.{bad[0]}", raw[bad[0]], f"unknown key (allowed: {', '.join(sorted(_LINK_KEYS))})")
+    jt = raw.get("joint", "revolute")
+    if jt not in ("revolute", "prismatic"):
+        raise InputError(f"{where}.joint", jt, "must be 'revolute' or 'prismatic'")
+    vals = {k: _num(f"{where}.{k}", raw.get(k, 0.0)) for k in ("a", "alpha", "d", "theta")}
+    if "mass" not in raw:
+        raise InputError(f"{where}.mass", None, "missing")
+    lim = raw.get("limits")
+    lo: float | None
+    hi: float | None
+    if lim is not None:
+        lo, hi = _vec(f"{where}.limits", lim, 2)
+    elif jt == "prismatic":
+        raise InputError(f"{where}.limits", None, "a prismatic joint needs limits = [lower, upper]")
+    else:
+        lo = hi = None
+    name = raw.get("name", f"joint{i + 1}")
+    if not isinstance(name, str) or not name:
+        raise InputError(f"{where}.name", name, "must be a non-empty string")
+    T = dh_transform(vals["a"], vals["alpha"], vals["d"], vals["theta"], modified=modified)
+    inert = Inertial(mass=_num(f"{where}.mass", raw["mass"], nonneg=True),
+                     com=_vec(f"{where}.com", raw.get("com", [0.0, 0.0, 0.0]), 3),
+                     inertia=_inertia(f"{where}.inertia", raw.get("inertia")))
+    inert.validate(where)
+    joint = dict(name=name, type=("prismatic" if jt == "prismatic" else "revolute" if lo is not None else "continuous"),
+                 lower=lo, upper=hi, inertial=inert,
+                 **{k: _num(f"{where}.{k}", raw.get(k, 0.0), nonneg=True) for k in ("armature", "viscous", "coulomb")},
+                 **{k: (None if raw.get(k) is None else _num(f"{where}.{k}", raw[k], nonneg=True)) for k in ("velocity", "effort")})
+    return DHRow(joint=jt, **vals), T, joint
+
+
+def _dh_body(i: int, jd: dict, fixed: list[np.ndarray], modified: bool) -> BodySpec:
+    """The body of row ``i``: its joint's origin and its inertial in the body frame."""
+    if modified:
+        origin = fixed[i]  # joint motion after the row's fixed transform; body frame = DH frame i
+        to_body = np.eye(4)
+    else:
+        origin = fixed[i - 1] if i > 0 else np.eye(4)  # motion first, then the row's fixed part
+        to_body = fixed[i]  # DH frame i in the body frame
+    jd = dict(jd)
+    inert = jd.pop("inertial")
+    R, p = to_body[:3, :3], to_body[:3, 3]
+    body_inert = combine_inertials([(R, p, inert)]) if not np.allclose(to_body, np.eye(4)) else inert
+    joint = JointSpec(origin_xyz=tuple(map(float, origin[:3, 3])), origin_rotation=tuple(map(float, origin[:3, :3].ravel())),
+                      axis=(0.0, 0.0, 1.0), **jd)
+    return BodySpec(name=f"link{i + 1}", joint=joint, inertial=body_inert)
+
+
+def _parameterization(par: Any) -> tuple | None:
+    """The ``[parameterization]`` table as ``((name, expression), …)``, each expression a string."""
+    if par is None:
+        return None
+    if not isinstance(par, dict):
+        raise InputError("parameterization", par, "must be a table of name = \"expression\"")
+    for k, v in par.items():
+        if not isinstance(v, str):
+            raise InputError(f"parameterization.{k}", v, "must be a string expression")
+    return tuple(par.items())
 
 
 __all__ = ["dh_transform", "spec_from_dh_dict"]
