@@ -130,74 +130,91 @@ def parse_urdf_text(text: str, *, source: str = "URDF") -> tuple[str, dict[str, 
                 "links and joints")
     links: dict[str, _Link] = {}
     for el in root.findall("link"):
-        name = el.get("name")
-        if not name:
-            raise InputError("link.name", None, "every <link> needs a name")
-        if name in links:
-            raise InputError(f"links.{name}", name, "is defined twice")
-        where = f"links.{name}.inertial"
-        inn = el.find("inertial")
-        if inn is None:
-            links[name] = _Link(name=name, inertial=None)
-            continue
-        mass_el = inn.find("mass")
-        mass = _scalar(mass_el, "value", f"{where}.mass", 0.0)
-        if mass < 0:
-            raise InputError(f"{where}.mass", mass, "must be >= 0")
-        ie = inn.find("inertia")
-        vals = [(_scalar(ie, k, f"{where}.inertia", 0.0)) for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")]
-        R, p = _origin(inn, where)
-        # the inertia is given about the centre of mass in the rotated inertial frame
-        inert = Inertial(mass=mass, com=(0.0, 0.0, 0.0), inertia=tuple(vals))
-        inert.validate(where)
-        links[name] = _Link(name=name, inertial=inert, inertial_R=R, inertial_p=p)
+        link = _parse_link(el, links)
+        links[link.name] = link
     joints: dict[str, _Joint] = {}
     for el in root.findall("joint"):
-        name = el.get("name")
-        if not name:
-            raise InputError("joint.name", None, "every <joint> needs a name")
-        where = f"joints.{name}"
-        if name in joints:
-            raise InputError(where, name, "is defined twice")
-        jtype = el.get("type")
-        if jtype not in _KNOWN:
-            raise InputError(f"{where}.type", jtype, f"must be one of {', '.join(sorted(_KNOWN))}")
-        par, chi = el.find("parent"), el.find("child")
-        parent = None if par is None else par.get("link")
-        child = None if chi is None else chi.get("link")
-        if not parent or not child:
-            raise InputError(where, name, "needs <parent link=...> and <child link=...>")
-        for role, ln in (("parent", parent), ("child", child)):
-            if ln not in links:
-                raise InputError(f"{where}.{role}", ln, "names no <link> of this robot")
-        R, p = _origin(el, where)
-        axis = _floats(el.find("axis"), "xyz", 3, f"{where}.axis", (1, 0, 0))
-        if jtype in _MOVING:
-            nrm = float(np.linalg.norm(axis))
-            if nrm == 0:
-                raise InputError(f"{where}.axis", list(axis), "must not be zero")
-            axis = axis / nrm
-        lim = el.find("limit")
-        lower = upper = None
-        if jtype in ("revolute", "prismatic"):
-            if lim is None:
-                raise InputError(f"{where}.limit", None, f"a {jtype} joint needs <limit lower upper>")
-            lower = _scalar(lim, "lower", f"{where}.limit", 0.0)
-            upper = _scalar(lim, "upper", f"{where}.limit", 0.0)
-            if upper < lower:
-                raise InputError(f"{where}.limit.upper", upper, f"must be >= lower ({lower})")
-        dyn = el.find("dynamics")
-        damping = _scalar(dyn, "damping", f"{where}.dynamics", 0.0)
-        friction = _scalar(dyn, "friction", f"{where}.dynamics", 0.0)
-        for key, v in (("damping", damping), ("friction", friction)):
-            if v < 0:
-                raise InputError(f"{where}.dynamics.{key}", v, "must be >= 0")
-        mim = el.find("mimic")
-        joints[name] = _Joint(
-            name=name, type=jtype, parent=parent, child=child, R=R, p=p, axis=axis, lower=lower,
-            upper=upper, velocity=_scalar(lim, "velocity", f"{where}.limit"), effort=_scalar(lim, "effort", f"{where}.limit"),
-            damping=damping, friction=friction, mimic=None if mim is None else mim.get("joint"))
+        joint = _parse_joint(el, links, joints)
+        joints[joint.name] = joint
     return root.get("name") or "robot", links, joints
+
+
+def _parse_link(el: ET.Element, links: dict[str, _Link]) -> _Link:
+    """One ``<link>``: its name and its inertial (mass, inertia about the centre of mass, the inertial frame)."""
+    name = el.get("name")
+    if not name:
+        raise InputError("link.name", None, "every <link> needs a name")
+    if name in links:
+        raise InputError(f"links.{name}", name, "is defined twice")
+    where = f"links.{name}.inertial"
+    inn = el.find("inertial")
+    if inn is None:
+        return _Link(name=name, inertial=None)
+    mass_el = inn.find("mass")
+    mass = _scalar(mass_el, "value", f"{where}.mass", 0.0)
+    if mass < 0:
+        raise InputError(f"{where}.mass", mass, "must be >= 0")
+    ie = inn.find("inertia")
+    vals = [(_scalar(ie, k, f"{where}.inertia", 0.0)) for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")]
+    R, p = _origin(inn, where)
+    # the inertia is given about the centre of mass in the rotated inertial frame
+    inert = Inertial(mass=mass, com=(0.0, 0.0, 0.0), inertia=tuple(vals))
+    inert.validate(where)
+    return _Link(name=name, inertial=inert, inertial_R=R, inertial_p=p)
+
+
+def _parse_joint(el: ET.Element, links: dict[str, _Link], joints: dict[str, _Joint]) -> _Joint:
+    """One ``<joint>``: type, parent and child links, origin, unit axis, limits, dynamics, mimic."""
+    name = el.get("name")
+    if not name:
+        raise InputError("joint.name", None, "every <joint> needs a name")
+    where = f"joints.{name}"
+    if name in joints:
+        raise InputError(where, name, "is defined twice")
+    jtype = el.get("type")
+    if jtype not in _KNOWN:
+        raise InputError(f"{where}.type", jtype, f"must be one of {', '.join(sorted(_KNOWN))}")
+    par, chi = el.find("parent"), el.find("child")
+    parent = None if par is None else par.get("link")
+    child = None if chi is None else chi.get("link")
+    if not parent or not child:
+        raise InputError(where, name, "needs <parent link=...> and <child link=...>")
+    for role, ln in (("parent", parent), ("child", child)):
+        if ln not in links:
+            raise InputError(f"{where}.{role}", ln, "names no <link> of this robot")
+    R, p = _origin(el, where)
+    axis = _floats(el.find("axis"), "xyz", 3, f"{where}.axis", (1, 0, 0))
+    if jtype in _MOVING:
+        nrm = float(np.linalg.norm(axis))
+        if nrm == 0:
+            raise InputError(f"{where}.axis", list(axis), "must not be zero")
+        axis = axis / nrm
+    lim = el.find("limit")
+    lower, upper = _joint_limits(lim, jtype, where)
+    dyn = el.find("dynamics")
+    damping = _scalar(dyn, "damping", f"{where}.dynamics", 0.0)
+    friction = _scalar(dyn, "friction", f"{where}.dynamics", 0.0)
+    for key, v in (("damping", damping), ("friction", friction)):
+        if v < 0:
+            raise InputError(f"{where}.dynamics.{key}", v, "must be >= 0")
+    mim = el.find("mimic")
+    return _Joint(
+        name=name, type=jtype, parent=parent, child=child, R=R, p=p, axis=axis, lower=lower,
+        upper=upper, velocity=_scalar(lim, "velocity", f"{where}.limit"), effort=_scalar(lim, "effort", f"{where}.limit"),
+        damping=damping, friction=friction, mimic=None if mim is None else mim.get("joint"))
+
+
+def _joint_limits(lim: ET.Element | None, jtype: str, where: str) -> tuple[float | None, float | None]:
+    """``(lower, upper)`` of a revolute or prismatic joint (required there), ``(None, None)`` otherwise."""
+    if jtype not in ("revolute", "prismatic"):
+        return None, None
+    if lim is None:
+        raise InputError(f"{where}.limit", None, f"a {jtype} joint needs <limit lower upper>")
+    lower = _scalar(lim, "lower", f"{where}.limit", 0.0)
+    upper = _scalar(lim, "upper", f"{where}.limit", 0.0)
+    if upper < lower:
+        raise InputError(f"{where}.limit.upper", upper, f"must be >= lower ({lower})")
+    return lower, upper
 
 
 def _tree(links, joints):
