@@ -429,13 +429,11 @@ def load_robot(robot, *, base: str | None = None, tip: str | None = None):
     from .spatial import SpatialRobotSpec
 
     if isinstance(robot, (RobotSpec, SpatialRobotSpec)):
-        if base is not None or tip is not None:
-            raise InputError("base" if base is not None else "tip", base or tip, "applies to URDF robots named by file or built-in name only")
+        _no_chain_choice(base, tip, "applies to URDF robots named by file or built-in name only")
         return robot
     key = str(robot)
     if key in PRESETS:
-        if base is not None or tip is not None:
-            raise InputError("base" if base is not None else "tip", base or tip, f"{key} is a planar preset without links to choose")
+        _no_chain_choice(base, tip, f"{key} is a planar preset without links to choose")
         return PRESETS[key]
     if key in BUILTIN_URDF:
         return _builtin(key, base=base, tip=tip)
@@ -449,13 +447,23 @@ def load_robot(robot, *, base: str | None = None, tip: str | None = None):
         from .urdf import load_urdf
 
         return load_urdf(path, base=base, tip=tip)
+    return _load_robot_toml(path, base, tip)
+
+
+def _no_chain_choice(base: str | None, tip: str | None, why: str) -> None:
+    """Reject ``base``/``tip`` for a robot whose chain cannot be chosen."""
+    if base is not None or tip is not None:
+        raise InputError("base" if base is not None else "tip", base or tip, why)
+
+
+def _load_robot_toml(path: Path, base: str | None, tip: str | None):
+    """A robot spec file: planar, a DH table (``kind = "dh"``/``"dh-modified"``) or a URDF wrapper."""
     from ..io import load_toml
 
     data = load_toml(path, "ROBOT", what="robot spec file")
     kind = data.get("kind", "planar") if isinstance(data, dict) else "planar"
     if kind in ("dh", "dh-modified"):
-        if base is not None or tip is not None:
-            raise InputError("base" if base is not None else "tip", base or tip, "a DH table has no links to choose")
+        _no_chain_choice(base, tip, "a DH table has no links to choose")
         from .dh import spec_from_dh_dict
 
         return spec_from_dh_dict(data, source=path.name)
@@ -465,8 +473,7 @@ def load_robot(robot, *, base: str | None = None, tip: str | None = None):
         if tip is not None:
             data = {**data, "tip": tip}
         return _spec_from_urdf_toml(data, path)
-    if base is not None or tip is not None:
-        raise InputError("base" if base is not None else "tip", base or tip, "a planar spec has no links to choose")
+    _no_chain_choice(base, tip, "a planar spec has no links to choose")
     return spec_from_dict(data, source=path.name)
 
 
