@@ -471,27 +471,12 @@ class Scenario:
 # dict / TOML conversion with key-naming validation
 
 def _convert(tp, v, key):
+    """``v`` (a TOML value) as type ``tp`` of a scenario field, or an :class:`InputError` naming ``key``."""
     origin = typing.get_origin(tp)
     if origin in (typing.Union, types.UnionType):
-        errs = []
-        for alt in typing.get_args(tp):
-            try:
-                return _convert(alt, v, key)
-            except InputError as e:
-                errs.append((alt, e))
-        for alt, e in errs:  # the alternative of the value's own kind says best what is wrong (a list: its entry)
-            if isinstance(v, (list, tuple)) and typing.get_origin(alt) is tuple:
-                raise e
-        raise errs[-1][1]
+        return _convert_union(tp, v, key)
     if tp is RobotSpec:
-        if isinstance(v, RobotSpec):
-            return v
-        if not isinstance(v, dict):
-            raise InputError(key, v, "must be a robot name, a spec file or a robot table")
-        try:
-            return spec_from_dict(v, source=key)
-        except InputError as e:
-            raise InputError(f"{key}.{e.field}", e.value, e.reason) from None
+        return _convert_robot(v, key)
     if dataclasses.is_dataclass(tp):
         if not isinstance(v, dict):
             raise InputError(key, v, "must be a table")
@@ -501,29 +486,67 @@ def _convert(tp, v, key):
             raise InputError(key, v, "must be a list of numbers")
         check_count(key, len(v), 10_000, "entries")
         return tuple(_convert(float, x, f"{key}[{i}]") for i, x in enumerate(v))
-    if tp is float:
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise InputError(key, v, "must be a number")
-        if not math.isfinite(v):  # TOML has nan and inf literals
-            raise InputError(key, v, "must be finite")
-        if abs(v) > MAX_MAGNITUDE:
-            raise InputError(key, v, f"must lie within ±{MAX_MAGNITUDE:g}")
-        return float(v)
-    if tp is int:
-        if isinstance(v, bool) or not isinstance(v, int):
-            raise InputError(key, v, "must be an integer")
-        if abs(v) > MAX_MAGNITUDE:
-            raise InputError(key, v, f"must lie within ±{MAX_MAGNITUDE:g}")
-        return v
-    if tp is bool:
-        if not isinstance(v, bool):
-            raise InputError(key, v, "must be true or false")
-        return v
-    if tp is str:
-        if not isinstance(v, str):
-            raise InputError(key, v, "must be a string")
-        return v
+    if tp in _SCALARS:
+        return _SCALARS[tp](v, key)
     raise TypeError(tp)  # pragma: no cover
+
+
+def _convert_union(tp, v, key):
+    errs = []
+    for alt in typing.get_args(tp):
+        try:
+            return _convert(alt, v, key)
+        except InputError as e:
+            errs.append((alt, e))
+    for alt, e in errs:  # the alternative of the value's own kind says best what is wrong (a list: its entry)
+        if isinstance(v, (list, tuple)) and typing.get_origin(alt) is tuple:
+            raise e
+    raise errs[-1][1]
+
+
+def _convert_robot(v, key):
+    if isinstance(v, RobotSpec):
+        return v
+    if not isinstance(v, dict):
+        raise InputError(key, v, "must be a robot name, a spec file or a robot table")
+    try:
+        return spec_from_dict(v, source=key)
+    except InputError as e:
+        raise InputError(f"{key}.{e.field}", e.value, e.reason) from None
+
+
+def _to_float(v, key) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise InputError(key, v, "must be a number")
+    if not math.isfinite(v):  # TOML has nan and inf literals
+        raise InputError(key, v, "must be finite")
+    if abs(v) > MAX_MAGNITUDE:
+        raise InputError(key, v, f"must lie within ±{MAX_MAGNITUDE:g}")
+    return float(v)
+
+
+def _to_int(v, key) -> int:
+    if isinstance(v, bool) or not isinstance(v, int):
+        raise InputError(key, v, "must be an integer")
+    if abs(v) > MAX_MAGNITUDE:
+        raise InputError(key, v, f"must lie within ±{MAX_MAGNITUDE:g}")
+    return v
+
+
+def _to_bool(v, key) -> bool:
+    if not isinstance(v, bool):
+        raise InputError(key, v, "must be true or false")
+    return v
+
+
+def _to_str(v, key) -> str:
+    if not isinstance(v, str):
+        raise InputError(key, v, "must be a string")
+    return v
+
+
+#: the scalar field types of a scenario and their checked conversions
+_SCALARS: dict[type, Any] = {float: _to_float, int: _to_int, bool: _to_bool, str: _to_str}
 
 
 def from_dict(cls, d: dict, prefix: str = ""):
