@@ -96,7 +96,7 @@ def member_measures(sc: Scenario, ctx: RunContext) -> dict[str, Any]:
     r = resolve(sc, models=models_for(sc, ctx.base_dir))
     built = build_recipe(r, ctx)
     sol = integrate(built, cache_dir=ctx.cache_dir)
-    row = run_measures(built, sol, ctx.criteria)
+    row = run_measures(built, sol, ctx.criteria, torques=False)  # its own actuator report below
     out: dict[str, Any] = {k: row[k] for k in ("status", "behaviour", "message", "rms_tracking", "theta_err_m",
                                                "theta_err_s")}
     ok = row["status"] == "ok"

@@ -31,7 +31,8 @@ from .worker import RunContext, simulate_chunk
 
 #: the measures summarised by :meth:`BatchResult.statistics` (per joint ones get their joint index appended)
 STAT_MEASURES = ("Delta_p", "robust", "rms_tracking", "max_sync_error", "t_sync", "t_conv_m", "t_conv_s",
-                 "theta_err_m", "theta_err_s", "lmin_Pd_m", "lmin_Pd_s", "growth")
+                 "theta_err_m", "theta_err_s", "lmin_Pd_m", "lmin_Pd_s", "growth", "peak_tau_m", "peak_tau_s",
+                 "sat_frac_m", "sat_frac_s")
 QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
 
 

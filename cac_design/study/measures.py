@@ -279,7 +279,50 @@ def history_values(hist, tau: np.ndarray, idx: np.ndarray) -> np.ndarray:
     return val
 
 
-def run_measures(built, sol, criteria: ObservedCriteria | None = None, *, dt: float | None = None) -> dict[str, Any]:
+def torque_columns(built, sol) -> dict[str, float]:
+    """The actuators' columns of a run's row: peak |τ| per side and per joint, the time at the effort limit.
+
+    On the output grid (``output.dt``, as :func:`cac_design.simulate` reports them in ``summary.actuators``):
+    ``peak_tau_m``, ``peak_tau_s`` (N m: max over the joints and over [0, t_final] of the commanded |τ_ij|) and
+    ``peak_tau_m_j``, ``peak_tau_s_j`` per joint j.  With ``[actuators] saturate`` on, also ``sat_frac_m_j``,
+    ``sat_frac_s_j`` (fraction of [0, t_final] during which joint j's command lies beyond its effort limit, so that
+    the plant receives the limit: the trapezoid integral of the indicator |τ_ij| > effort_ij over t_final) and
+    ``sat_frac_m``, ``sat_frac_s`` (the same for "some joint of the side is at its limit").  A run that stopped early
+    reports them over the part it computed.  The commanded torque is the controller's law, eqs. (taum), (taus);
+    saturated, the applied one is that command clipped at the limits (the Theorem does not cover that loop).
+
+    Examples
+    --------
+    >>> import cac_design as cd
+    >>> from cac_design.sim.run import resolve, build, integrate
+    >>> b = build(resolve(cd.scenario("A", horizon=2.0)))
+    >>> cols = torque_columns(b, integrate(b))
+    >>> sorted(cols)[:3], cols["peak_tau_m"] == max(cols["peak_tau_m_1"], cols["peak_tau_m_2"])
+    (['peak_tau_m', 'peak_tau_m_1', 'peak_tau_m_2'], True)
+    """
+    from ..sim.measure import actuator_report, commanded_torques, output_grid
+
+    tg, _, Yb = output_grid(built, sol)
+    taus = (commanded_torques(built, Yb[0]), commanded_torques(built, Yb[1]))
+    act = actuator_report(built, tg, taus)
+    out: dict[str, float] = {}
+    span = float(tg[-1] - tg[0]) if tg.size > 1 else 0.0
+    sat = built.resolved.scenario.actuators.saturate
+    for (side, tag), tau, lim in zip((("master", "m"), ("slave", "s")), taus, built.resolved.effort):
+        peaks = act["peak_torque"][side]
+        out[f"peak_tau_{tag}"] = float(max(peaks))
+        out.update({f"peak_tau_{tag}_{j + 1}": float(v) for j, v in enumerate(peaks)})
+        if not sat:
+            continue
+        frac = [v / span if span > 0 else 0.0 for v in act["saturated_time"][side]]
+        anyj = np.any(np.abs(tau) > np.asarray(lim)[None, :], axis=1).astype(float)
+        out[f"sat_frac_{tag}"] = float(metrics.trapezoid(tg, anyj) / span) if span > 0 else 0.0
+        out.update({f"sat_frac_{tag}_{j + 1}": float(v) for j, v in enumerate(frac)})
+    return out
+
+
+def run_measures(built, sol, criteria: ObservedCriteria | None = None, *, dt: float | None = None,
+                 torques: bool = True) -> dict[str, Any]:
     """The measures of an integrated run (a flat dict: one table row) and its :class:`Behaviour`.
 
     Columns: ``status``, ``behaviour``, ``message``, ``t_final``, ``steps``; per joint ``Delta_p_i`` (the
@@ -290,7 +333,10 @@ def run_measures(built, sol, criteria: ObservedCriteria | None = None, *, dt: fl
     ``theta_err_s`` (final relative errors); ``lmin_Pd_m``, ``lmin_Pd_s`` (λ_min of the data part P_d at the
     end; proposed controller); ``growth`` (log of the larger envelope ratio of the quiet window's halves; +inf
     when diverged); ``final_sync_error``, ``final_velocity``.  Integrals over a run that stopped early are NaN
-    (they would cover a shorter horizon).
+    (they would cover a shorter horizon).  With ``torques`` (the default) the actuators' columns of
+    :func:`torque_columns` follow: ``peak_tau_m``, ``peak_tau_s`` and per joint ``peak_tau_m_j``, ``peak_tau_s_j``
+    (N m), and with ``[actuators] saturate`` on the fractions of time at the effort limit ``sat_frac_m(_j)``,
+    ``sat_frac_s(_j)``.
 
     ``dt`` is the grid of the integrals and convergence times (default ``output.metrics_dt``, the grid of
     :func:`cac_design.sim.measure.measure`; searches, which only rank runs, pass a coarser one); the
@@ -389,9 +435,11 @@ def run_measures(built, sol, criteria: ObservedCriteria | None = None, *, dt: fl
     row["final_velocity"] = b_v if ok else nan
     row["growth"] = growth
     row["behaviour"] = beh.value
+    if torques:
+        row.update(torque_columns(built, sol))
     return row
 
 
 __all__ = ["Behaviour", "DIVERGENCE_KINDS", "ObservedCriteria", "QUIET_FRACTION", "classify", "force_end",
            "history_values",
-           "quiet_time", "require_quiet_window", "run_measures"]
+           "quiet_time", "require_quiet_window", "run_measures", "torque_columns"]

@@ -204,7 +204,7 @@ def evaluate(design: Design, ctx: RunContext, z) -> dict[str, Any]:
         b = rebind(built_for(design, ctx), Tm, Ts)
         sol = integrate(b, cache_dir=ctx.cache_dir)
         row.update(run_measures(b, sol, design.criteria,
-                                dt=design.dt if design.dt is not None else design.scenario.output.dt))
+                                dt=design.dt if design.dt is not None else design.scenario.output.dt, torques=False))
     except Exception as exc:  # an evaluation is an outcome, never the search's end
         row.update(status="error", behaviour=Behaviour.FAILED.value, message=f"{type(exc).__name__}: {exc}")
     row["score"] = score(row, design.objective)
