@@ -208,3 +208,17 @@ def test_h_target_maximises_the_certified_delay_bound_within_the_tracking_budget
     assert s >= lmi.delay_scale(sc) and s == pytest.approx(lmi.delay_scale(res.scenario))
     x = lmi.inputs(res.scenario)
     assert (s * (x.h_m + x.h_s)) ** 2 == pytest.approx(x.alpha_m * x.alpha_s, rel=1e-12)
+
+
+def test_pareto_front_of_a_simulated_design(small_design):
+    res = small_design
+    front = res.pareto(("position", "effort"))
+    feas = [(-1, res.before)] + [(i, r) for i, r in enumerate(res.evaluations)]
+    feas = [(i, (r["terms"]["position"], r["terms"]["effort"])) for i, r in feas if r["feasible"]]
+    on = {p["evaluation"] for p in front.points}
+    assert on and front.counts["feasible"] == len(feas)
+    for i, v in feas:
+        dominated = any(w[0] <= v[0] and w[1] <= v[1] and w != v for j, w in feas if j != i)
+        assert (i in on) == (not dominated)
+    best = next(i for i, r in enumerate(res.evaluations) if r is res.after) if res.after is not res.before else -1
+    assert best in on or any(p["position"] <= res.after["terms"]["position"] for p in front.points)

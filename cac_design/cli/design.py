@@ -25,6 +25,10 @@ def add_parser(p):
     p.add_argument("--h-target", type=float, default=None, metavar="BUDGET",
                    help="maximise the certified delay bound (h_m, h_s scaled together) with the robust tracking "
                         "measure (ensemble mean) at most BUDGET, instead of the weighted objective")
+    p.add_argument("--pareto", nargs="?", const="", default=None, metavar="A:B,...",
+                   help="also write the Pareto fronts of the feasible evaluations (tables pareto_A_B.csv/.json and "
+                        "a figure): pairs of position, rms_tracking, force, parameter, effort, delay_scale, "
+                        "lmi_margin (default position:effort,position:delay_scale)")
     p.add_argument("--popsize", type=int, default=8, help="CMA-ES population per generation (default 8)")
     p.add_argument("--generations", type=int, default=12, help="CMA-ES generations (default 12)")
     p.add_argument("--random-profiles", type=int, default=2, help="random delay profiles in the ensemble (default 2)")
@@ -58,6 +62,8 @@ def flag_for(ns, field: str) -> str | None:
         return "--params"
     if field == "h_target":
         return "--h-target"
+    if field == "pareto":
+        return "--pareto"
     return {"resume": "--resume", "margin": "--margin", "workers": "--jobs"}.get(field)
 
 
@@ -108,12 +114,30 @@ def _torque(text: str | None):
     return vals[0] if len(vals) == 1 else (vals[0], vals[1])
 
 
+def _write_fronts(res, pairs, args) -> None:
+    from ..reporting.design_pareto import front_stem, write_pareto
+
+    fronts = [res.pareto(p, verify=True) for p in pairs]
+    write_pareto(args.out, res, fronts, force=args.force, figures=not args.no_figures)
+    for f in fronts:
+        print(f"  Pareto front {':'.join(f.axes)}: {f.counts['front']} of {f.counts['feasible']} feasible "
+              f"evaluations ({f.counts['records']} in all) -> {front_stem(f.axes)}.csv")
+
+
 def run(args) -> int:
     from ..api import scenario as load
     from ..design import Budget, design_gains
     from ..study.executors import make_executor
 
     sc = load(args.scenario or args.config)
+    pairs = None
+    if args.pareto is not None:
+        from ..design.pareto import parse_pairs
+        from ..io import check_out_dir
+        from ..reporting.design_pareto import pareto_names
+
+        pairs = parse_pairs(args.pareto)
+        check_out_dir(args.out, pareto_names(pairs, not args.no_figures), args.force)  # refuse before the work
     base = str(Path(args.config).resolve().parent) if args.config else None
     resume: list = []
     if args.resume:
@@ -139,6 +163,8 @@ def run(args) -> int:
         if bar is not None:
             bar.close()
     res.write(args.out, force=args.force, figures=not args.no_figures)
+    if pairs is not None:
+        _write_fronts(res, pairs, args)
     b, a = res.before, res.after
     print(f"design {'found' if res.success else 'FAILED'}: {res.message or 'certified, within the limits'}")
     for g in res.space.names:

@@ -4,7 +4,8 @@
 of admissible delays, the LMI a hard constraint in closed form, the effort limits in every run) returns a
 :class:`DesignResult`.  Modules: :mod:`.space` (free gains), :mod:`.constraints` (LMI, effort),
 :mod:`.ensemble` (delay profiles, one run's measures), :mod:`.objective` (terms, score),
-:mod:`.optimizer` (the CMA-ES adapter), :mod:`.run` (the whole design).
+:mod:`.optimizer` (the CMA-ES adapter), :mod:`.run` (the whole design), :mod:`.pareto` (the fronts of its
+evaluations over the reported terms).
 """
 
 from __future__ import annotations
@@ -18,6 +19,8 @@ _FACE = {
     "GainSpace": ("cac_design.design.space", "GainSpace"),
     "Weights": ("cac_design.design.objective", "Weights"),
     "Budget": ("cac_design.design.optimizer", "Budget"),
+    "pareto_front": ("cac_design.design.pareto", "pareto_front"),
+    "ParetoFront": ("cac_design.design.pareto", "ParetoFront"),
 }
 
 __all__ = sorted(_FACE)

@@ -76,6 +76,13 @@ class DesignResult:
 
         return write_design(out, self, force=force, figures=figures)
 
+    def pareto(self, axes: Sequence[str] = ("position", "effort"), *, verify: bool = False):
+        """The non-dominated feasible evaluations over ``axes`` (:func:`~.pareto.pareto_front`), e.g.
+        ``("position", "effort")`` or ``("position", "delay_scale")``."""
+        from .pareto import pareto_front
+
+        return pareto_front(self, axes, verify=verify)
+
 
 def _boxes(base: Any, h_m: float | None, h_s: float | None, d_m: float | None, d_s: float | None):
     from ..study.worstcase import boxes_for
