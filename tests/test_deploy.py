@@ -277,6 +277,23 @@ def test_tracked_lambda_min_matches_lapack_along_a_run(exported):
     assert all(res.t.size / 1000 <= c.diagnostics()["full_eig_count"] < res.t.size / 20 for c in ctls)
 
 
+def test_clustered_smallest_eigenvalues_keep_the_fast_path(exported):
+    """A trajectory whose excitation leaves the smallest eigenvalues of P clustered (q = dq, the packet the
+    same): after the QL method the tracked eigenvector is refined by shifted solves, so the next steps certify
+    λ_min(P) by the fast path again (before that refinement, 467 of these 3000 steps took the QL method)."""
+    ctl = load(exported[2000]["slave"])
+    n, worst = ctl.n, 0.0
+    for k in range(3000):
+        t = 1e-3 * k
+        q = 0.3 * np.sin(t + np.arange(n))
+        ctl.step(t, q, q, (t - 0.3, q, q))
+        if k % 50 == 0:
+            exact = np.linalg.eigvalsh(ctl.estimates()["P"])[0]
+            worst = max(worst, abs(ctl.diagnostics()["lambda_min_P"] - exact) / exact)
+    assert worst < 1e-6
+    assert ctl.diagnostics()["full_eig_count"] <= 3000 / 1000 + 5   # the refreshes and a few more
+
+
 def test_sampling_rate_floor_separates_stable_from_unstable_rates(tmp_path):
     """The paper's gains (K = 100, λ_min(M) ≈ 0.028) need ≈ 1.77 kHz on the master: the sampled loop diverges at
     1 kHz and follows the simulation at 2 kHz (the floor is a necessary condition, checked here on both sides)."""
