@@ -66,7 +66,7 @@ def law_functions(mf: ModelFunctions, *, variant: str, prediction: str, name: st
     tau = -ca.mtimes(Y, th) - K * eta
     yte_out = ca.mtimes(Y.T, eta)
     torque = ca.Function(f"{name}_torque", [q, dq, qr, dqr, c, th, par], [tau, yte_out],
-                         ["q", "dq", "q_r", "dq_r", "c", "th", "par"], ["tau", "Yte"])
+                         ["q", "dq", "q_r", "dq_r", "c", "th", "par"], ["tau", "Yte"], {"cse": True})
     pd, s, yw, V, tau_y, fext, yte, mu = (ca.SX.sym(k, m) for k, m in
                                           (("pd", nt), ("s", 1), ("yw", n), ("V", n * p), ("tau_y", n),
                                            ("f_ext", n), ("Yte", p), ("mu", 1)))
@@ -92,6 +92,6 @@ def law_functions(mf: ModelFunctions, *, variant: str, prediction: str, name: st
     rates = ca.Function(f"{name}_rates", [q, dq, ddq, th, z, pd, s, yw, V, tau_y, fext, yte, mu, par],
                         [thdot, zdot, pddot, ywdot, Vdot, xi],
                         ["q", "dq", "ddq", "th", "z", "pd", "s", "yw", "V", "tau_y", "f_ext", "Yte", "mu", "par"],
-                        ["thdot", "zdot", "pddot", "ywdot", "Vdot", "xi"])
+                        ["thdot", "zdot", "pddot", "ywdot", "Vdot", "xi"], {"cse": True})
     return LawFunctions(torque=torque, rates=rates, params=pb.layout(), n=n, p=p, variant=variant,
                         prediction=prediction)
