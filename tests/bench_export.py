@@ -1,15 +1,18 @@
 """Exported-controller benchmarks: one step in a C loop (-O2) and through the Python binding; the sampled loop's
 deviation from the continuous-time simulation over the export rate.
 
-Run (each prints a table; medians over ``--repeats`` runs; quiet machine recommended)::
+Run (each prints a table; medians over ``--repeats`` runs, at least 5; quiet machine recommended)::
 
-    python tests/bench_export.py step [--scenarios A so101 ur5] [--repeats 5]
+    python tests/bench_export.py step [--scenarios A so101 ur5] [--repeats 5] [--opt -O2]
     python tests/bench_export.py rates [--scenarios A B] [--rates 250 500 1000 2000 4000] [--horizon 4]
 
 ``step``: each side is exported at 1 kHz and timed in a C loop of 20,000 steps (varying state, a new packet every
-step, so the delay-rate filter and the held packet are exercised), compiled with ``gcc -O2``; then
-``Controller.step`` through ctypes (20,000 calls, ``time.perf_counter``).  Targets (issue 25): paper pair ≤ 2 µs,
-SO-101 ≤ 15 µs, UR5 ≤ 20 µs per step in C; ≤ 30 µs through the binding for the UR5.
+step, so the delay-rate filter and the held packet are exercised), compiled with ``gcc -O2`` (``--opt``); then
+``Controller.step`` through ctypes on the same inputs (20,000 calls, precomputed arrays).  Each row gives the
+median (and the minimum) over the runs of the wall-clock and the process-CPU time per step, and the number of
+steps that took the QL method for λ_min(P) (the slow path); the load average is printed before and after, since
+on a shared machine the wall-clock time counts the time the process waited for a core.  Targets (issue 25):
+paper pair ≤ 2 µs, SO-101 ≤ 15 µs, UR5 ≤ 20 µs per step in C; ≤ 30 µs through the binding for the UR5.
 ``rates``: max |q_sampled − q_continuous| over both robots, to the horizon and before the operator's force
 (t < 2 s), and whether the sampled loop stayed bounded.
 """
@@ -17,6 +20,7 @@ SO-101 ≤ 15 µs, UR5 ≤ 20 µs per step in C; ≤ 30 µs through the binding 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import subprocess
 import sys
@@ -53,58 +57,89 @@ int main(void) {
     }
     clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &cb);
     clock_gettime(CLOCK_MONOTONIC, &b);
-    printf("%.6f %.6f %g\n", ((b.tv_sec - a.tv_sec) * 1e9 + (b.tv_nsec - a.tv_nsec)) / (double)steps / 1e3,
-           ((cb.tv_sec - ca.tv_sec) * 1e9 + (cb.tv_nsec - ca.tv_nsec)) / (double)steps / 1e3, sink);
+    {
+        @P@_diagnostics dg;
+        @P@_get_diagnostics(&st, &dg);
+        printf("%.6f %.6f %g %g\n", ((b.tv_sec - a.tv_sec) * 1e9 + (b.tv_nsec - a.tv_nsec)) / (double)steps / 1e3,
+               ((cb.tv_sec - ca.tv_sec) * 1e9 + (cb.tv_nsec - ca.tv_nsec)) / (double)steps / 1e3, sink,
+               dg.full_eig_count);
+    }
     return 0;
 }
 """
 
 
-def _c_step_us(d: Path, prefix: str, repeats: int) -> tuple[float, float]:
-    """Median wall-clock and process-CPU time of one step (µs)."""
+def _stats(xs: list[float]) -> tuple[float, float]:
+    return statistics.median(xs), min(xs)
+
+
+def _c_step_us(d: Path, prefix: str, repeats: int, opt: str = "-O2") -> dict:
+    """Wall-clock and process-CPU time of one step (µs: median, min over the runs) and the QL steps of a run."""
     src = d / "bench_step.c"
     src.write_text(BENCH_C.replace("@P@", prefix).replace("@U@", prefix.upper()).replace(
         "#include <time.h>", "#include <time.h>\n#include <math.h>"))
     exe = d / "bench_step"
-    subprocess.run(["gcc", "-std=c99", "-O2", "-o", str(exe), str(src), str(d / f"{prefix}.c"),
+    subprocess.run(["gcc", "-std=c99", opt, "-o", str(exe), str(src), str(d / f"{prefix}.c"),
                     str(d / f"{prefix}_kernels.c"), "-lm"], check=True)
     runs = [subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout.split()
             for _ in range(repeats)]
-    return statistics.median(float(r[0]) for r in runs), statistics.median(float(r[1]) for r in runs)
+    return {"wall": _stats([float(r[0]) for r in runs]), "cpu": _stats([float(r[1]) for r in runs]),
+            "ql": int(float(runs[0][3]))}
 
 
-def _py_step_us(d: Path, repeats: int) -> float:
+def _inputs(n: int, steps: int = 20000) -> list[tuple]:
+    """The C loop's inputs: q = 0.3 sin(t + i), dq = 0.3 cos(t + i), the packet of t - 0.3 s, sent at t - 0.3 s."""
+    out = []
+    i = np.arange(n)
+    for k in range(steps):
+        t = 1e-3 * k
+        out.append((t, 0.3 * np.sin(t + i), 0.3 * np.cos(t + i),
+                    (t - 0.3, 0.3 * np.sin(t - 0.3 + i), 0.3 * np.cos(t - 0.3 + i))))
+    return out
+
+
+def _py_step_us(d: Path, repeats: int) -> dict:
+    """``Controller.step`` on the C loop's inputs: wall-clock and process-CPU µs per call (median, min)."""
     from cac_design.deploy import load
 
     ctl = load(d)
-    n = ctl.n
-    out = []
+    inputs = _inputs(ctl.n)
+    wall, cpu = [], []
     for _ in range(repeats):
         ctl.reset()
-        qs = [0.3 * np.sin(1e-3 * k + np.arange(n)) for k in range(20000)]
-        t0 = time.perf_counter()
-        for k, q in enumerate(qs):
-            ctl.step(1e-3 * k, q, q, (1e-3 * k - 0.3, q, q))
-        out.append((time.perf_counter() - t0) / len(qs) * 1e6)
-    return statistics.median(out)
+        t0, c0 = time.perf_counter(), time.process_time()
+        for t, q, dq, pkt in inputs:
+            ctl.step(t, q, dq, pkt)
+        wall.append((time.perf_counter() - t0) / len(inputs) * 1e6)
+        cpu.append((time.process_time() - c0) / len(inputs) * 1e6)
+    return {"wall": _stats(wall), "cpu": _stats(cpu), "ql": int(ctl.diagnostics()["full_eig_count"])}
+
+
+def _load() -> str:
+    return " ".join(f"{v:.2f}" for v in os.getloadavg())
 
 
 def step(args) -> None:
-    from cac_design.deploy import export_controller
+    from cac_design.deploy import export_controller, load
 
-    print("| scenario | side | n | p | C step, wall (µs, -O2) | C step, CPU (µs) | Python binding step (µs) |")
-    print("|---|---|---|---|---|---|---|")
+    if args.repeats < 5:
+        raise SystemExit("--repeats: at least 5 (the table gives medians)")
+    print(f"load average (1, 5, 15 min) before: {_load()}; {os.cpu_count()} cores; C built with gcc {args.opt}; "
+          f"median (min) of {args.repeats} runs of 20,000 steps")
+    print("| scenario | side | n | p | C step, wall (µs) | C step, CPU (µs) | binding, wall (µs) | binding, CPU (µs) "
+          "| QL steps (C, binding) | load |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for name in args.scenarios:
         with tempfile.TemporaryDirectory() as tmp:
-            dirs = export_controller(name, side=args.side, out=Path(tmp),
-                                     rate=1000.0)
+            dirs = export_controller(name, side=args.side, out=Path(tmp), rate=1000.0)
             for side, d in dirs.items():
-                from cac_design.deploy import load
-
                 ctl = load(d)
-                wall, cpu = _c_step_us(d, f"cac_{side}", args.repeats)
-                py_us = _py_step_us(d, args.repeats)
-                print(f"| {name} | {side} | {ctl.n} | {ctl.p} | {wall:.2f} | {cpu:.2f} | {py_us:.1f} |", flush=True)
+                c = _c_step_us(d, f"cac_{side}", args.repeats, args.opt)
+                py = _py_step_us(d, args.repeats)
+                cells = [f"{v[0]:.2f} ({v[1]:.2f})" for v in (c["wall"], c["cpu"], py["wall"], py["cpu"])]
+                print(f"| {name} | {side} | {ctl.n} | {ctl.p} | {' | '.join(cells)} | {c['ql']}, {py['ql']} | "
+                      f"{_load()} |", flush=True)
+    print(f"load average after: {_load()}")
 
 
 def rates(args) -> None:
@@ -135,6 +170,7 @@ def main() -> None:
     s.add_argument("--scenarios", nargs="+", default=["A", "so101", "ur5"])
     s.add_argument("--side", default="slave")
     s.add_argument("--repeats", type=int, default=5)
+    s.add_argument("--opt", default="-O2", help="gcc optimisation flag of the C loop (default -O2)")
     r = sub.add_parser("rates")
     r.add_argument("--scenarios", nargs="+", default=["A", "B"])
     r.add_argument("--rates", nargs="+", type=float, default=[250, 500, 1000, 2000, 4000])
