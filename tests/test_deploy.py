@@ -155,6 +155,19 @@ def test_packet_hold_ignores_older_packets(exported):
     np.testing.assert_array_equal(t1, r1)
 
 
+def test_step_into_a_given_array_gives_the_same_torque(exported):
+    a, b = load(exported[2000]["slave"]), load(exported[2000]["slave"])
+    out = np.empty(2)
+    for k in range(5):
+        t = 1e-3 * k
+        q = np.array([0.1 * k, -0.2])
+        ta, sa = a.step(t, q, q, (t - 0.1, q + 0.01, q))
+        tb, sb = b.step(t, q, q, (t - 0.1, q + 0.01, q), out=out)
+        assert tb is out and sa == sb
+        np.testing.assert_array_equal(ta, tb)
+    assert ta is not a.step(0.01, q, q)[0]      # without out: a new array every call (the caller may keep it)
+
+
 def test_set_params_validates_and_reset_restores(exported):
     ctl = load(exported[2000]["master"])
     with pytest.raises(InputError):

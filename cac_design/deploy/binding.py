@@ -68,16 +68,19 @@ class Controller:
         self._q, self._dq, self._fe, self._dd = (np.zeros(self.n) for _ in range(4))
         self._addr = {k: getattr(self, k).ctypes.data for k in ("_state", "_pkt", "_tau", "_diag", "_q", "_dq", "_fe",
                                                                  "_dd")}
+        self._step = self._fn["step"]
         for k, v in self.meta["status_bits"].items():
             setattr(self, k, int(v))
 
     # -- the loop ------------------------------------------------------------------------------
-    def step(self, t: float, q, dq, packet=None, f_ext=None, ddq=None) -> tuple[np.ndarray, int]:
+    def step(self, t: float, q, dq, packet=None, f_ext=None, ddq=None, *, out=None) -> tuple[np.ndarray, int]:
         """One control step at time ``t``: ``(tau, status)``.
 
         ``packet``: ``None`` (nothing new) or ``(t_send, q_remote, dq_remote)``; ``f_ext``: the measured external
         joint torque (default zero); ``ddq``: a measured acceleration for the ``ideal`` prediction error (default:
-        a backward difference of ``dq``).
+        a backward difference of ``dq``); ``out``: an array of n doubles to receive τ (returned; default a new
+        array).  The inputs are copied into buffers allocated once, whose addresses the library receives (no
+        allocation and no ctypes object per call but the returned τ).
         """
         a = self._addr
         self._q[:] = q
@@ -85,9 +88,10 @@ class Controller:
         pk = fe = dd = None
         if packet is not None:
             n = self.n
-            self._pkt[0] = packet[0]
-            self._pkt[1:1 + n] = packet[1]
-            self._pkt[1 + n:] = packet[2]
+            buf = self._pkt
+            buf[0] = packet[0]
+            buf[1:1 + n] = packet[1]
+            buf[1 + n:] = packet[2]
             pk = a["_pkt"]
         if f_ext is not None:
             self._fe[:] = f_ext
@@ -95,8 +99,11 @@ class Controller:
         if ddq is not None:
             self._dd[:] = ddq
             dd = a["_dd"]
-        st = self._fn["step"](a["_state"], float(t), a["_q"], a["_dq"], pk, fe, dd, a["_tau"])
-        return self._tau.copy(), int(st)
+        st = self._step(a["_state"], t, a["_q"], a["_dq"], pk, fe, dd, a["_tau"])
+        if out is None:
+            return self._tau.copy(), st
+        out[:] = self._tau
+        return out, st
 
     def reset(self) -> None:
         """Estimates, P, z, the filters, the held packet and the guard back to their initial values."""
