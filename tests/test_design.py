@@ -167,10 +167,11 @@ def test_cli_without_limits_for_the_paper_arms_is_refused(tmp_path, capsys):
 def test_examples_of_the_design_modules():
     import doctest
 
+    import cac_design.design.pareto as pareto
     import cac_design.design.space as space
     import cac_design.sim.resolve as resolve_mod
 
-    for mod in (space, resolve_mod):
+    for mod in (space, resolve_mod, pareto):
         res = doctest.testmod(mod, optionflags=doctest.ELLIPSIS)
         assert res.attempted > 0 and res.failed == 0
 
