@@ -155,6 +155,19 @@ def test_packet_hold_ignores_older_packets(exported):
     np.testing.assert_array_equal(t1, r1)
 
 
+def test_step_into_a_given_array_gives_the_same_torque(exported):
+    a, b = load(exported[2000]["slave"]), load(exported[2000]["slave"])
+    out = np.empty(2)
+    for k in range(5):
+        t = 1e-3 * k
+        q = np.array([0.1 * k, -0.2])
+        ta, sa = a.step(t, q, q, (t - 0.1, q + 0.01, q))
+        tb, sb = b.step(t, q, q, (t - 0.1, q + 0.01, q), out=out)
+        assert tb is out and sa == sb
+        np.testing.assert_array_equal(ta, tb)
+    assert ta is not a.step(0.01, q, q)[0]      # without out: a new array every call (the caller may keep it)
+
+
 def test_set_params_validates_and_reset_restores(exported):
     ctl = load(exported[2000]["master"])
     with pytest.raises(InputError):
@@ -275,6 +288,23 @@ def test_tracked_lambda_min_matches_lapack_along_a_run(exported):
     assert max(c.worst for c in ctls) < 1e-6
     # the QL method ran on the refreshes (every 1000 steps) and rarely otherwise
     assert all(res.t.size / 1000 <= c.diagnostics()["full_eig_count"] < res.t.size / 20 for c in ctls)
+
+
+def test_clustered_smallest_eigenvalues_keep_the_fast_path(exported):
+    """A trajectory whose excitation leaves the smallest eigenvalues of P clustered (q = dq, the packet the
+    same): after the QL method the tracked eigenvector is refined by shifted solves, so the next steps certify
+    λ_min(P) by the fast path again (before that refinement, 467 of these 3000 steps took the QL method)."""
+    ctl = load(exported[2000]["slave"])
+    n, worst = ctl.n, 0.0
+    for k in range(3000):
+        t = 1e-3 * k
+        q = 0.3 * np.sin(t + np.arange(n))
+        ctl.step(t, q, q, (t - 0.3, q, q))
+        if k % 50 == 0:
+            exact = np.linalg.eigvalsh(ctl.estimates()["P"])[0]
+            worst = max(worst, abs(ctl.diagnostics()["lambda_min_P"] - exact) / exact)
+    assert worst < 1e-6
+    assert ctl.diagnostics()["full_eig_count"] <= 3000 / 1000 + 5   # the refreshes and a few more
 
 
 def test_sampling_rate_floor_separates_stable_from_unstable_rates(tmp_path):
