@@ -353,7 +353,6 @@ def run_measures(built, sol, criteria: ObservedCriteria | None = None, *, dt: fl
     >>> row["behaviour"], row["status"], row["Delta_p_1"] == dj[0]
     ('settled', 'ok', True)
     """
-    from ..sim.controllers import unpack_sym_np
     from ..sim.run import failure_message
 
     cr = criteria or ObservedCriteria()
@@ -419,15 +418,7 @@ def run_measures(built, sol, criteria: ObservedCriteria | None = None, *, dt: fl
     row["t_conv_s"] = tcs if (ok and tcs is not None) else nan
     row["theta_err_m"] = float(em[-1])
     row["theta_err_s"] = float(es[-1])
-    if r.controller.kind == "cac":
-        xm = history_values(h0, np.array([t_final]), np.arange(h0.nx))[0]
-        xs = history_values(h1, np.array([t_final]), np.arange(h1.nx))[0]
-        pm, ps = mm.n_params, ms.n_params
-        row["lmin_Pd_m"] = float(np.linalg.eigvalsh(unpack_sym_np(xm[sl["Pd_m"]][None, :], pm)[0])[0])
-        xs_pd = xs[sl["Pd_s"].start - offs[1]:sl["Pd_s"].stop - offs[1]]
-        row["lmin_Pd_s"] = float(np.linalg.eigvalsh(unpack_sym_np(xs_pd[None, :], ps)[0])[0])
-    else:
-        row["lmin_Pd_m"] = row["lmin_Pd_s"] = nan
+    row["lmin_Pd_m"], row["lmin_Pd_s"] = _lmin_pd(built, sol, t_final) if r.controller.kind == "cac" else (nan, nan)
     # behaviour
     t_q = quiet_time(sc, max(b.h for b in r.bounds), r.force)
     beh, growth, b_e, b_v = classify(tc, esync, vel, t_q, H, cr, ok=ok, failure=kind)
@@ -438,6 +429,20 @@ def run_measures(built, sol, criteria: ObservedCriteria | None = None, *, dt: fl
     if torques:
         row.update(torque_columns(built, sol))
     return row
+
+
+def _lmin_pd(built, sol, t_final: float) -> tuple[float, float]:
+    """λ_min of the data part P_d of P on each side at the end of the run (the excitation diagnostic)."""
+    from ..sim.controllers import unpack_sym_np
+
+    r, sl, offs = built.resolved, built.slices, built.system.offsets()
+    h0, h1 = sol.histories
+    xm = history_values(h0, np.array([t_final]), np.arange(h0.nx))[0]
+    xs = history_values(h1, np.array([t_final]), np.arange(h1.nx))[0]
+    pm, ps = r.models[0].n_params, r.models[1].n_params
+    lm = float(np.linalg.eigvalsh(unpack_sym_np(xm[sl["Pd_m"]][None, :], pm)[0])[0])
+    xs_pd = xs[sl["Pd_s"].start - offs[1]:sl["Pd_s"].stop - offs[1]]
+    return lm, float(np.linalg.eigvalsh(unpack_sym_np(xs_pd[None, :], ps)[0])[0])
 
 
 __all__ = ["Behaviour", "DIVERGENCE_KINDS", "ObservedCriteria", "QUIET_FRACTION", "classify", "force_end",
