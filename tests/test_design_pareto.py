@@ -126,6 +126,12 @@ def test_cli_writes_the_fronts(tmp_path, capsys, monkeypatch):
         head = (out / f"{stem}.csv").read_text().splitlines()
         assert len(head) == 1 + data["counts"]["front"] and head[0].startswith("evaluation,generation,position,")
         assert all(p["sdp_status"] == "feasible" for p in data["points"])
+    report = (out / "report.md").read_text()
+    for a, b in (("position", "effort"), ("position", "delay_scale")):   # each front a section of the report
+        sec = report.split(f"Pareto front: {a} against {b}")[1].split("Pareto front:")[0]
+        data = json.loads((out / f"pareto_{a}_{b}.json").read_text())
+        assert f"{data['counts']['front']} of {data['counts']['feasible']} feasible" in sec
+        assert sec.count("\n| ") >= 2 + data["counts"]["front"]     # header, rule, one row per point
     before = (out / "pareto_position_effort.json").read_bytes()
     assert main(args) == 2     # the fronts are not overwritten without --force, refused before any work
     err = capsys.readouterr().err

@@ -114,11 +114,9 @@ def _torque(text: str | None):
     return vals[0] if len(vals) == 1 else (vals[0], vals[1])
 
 
-def _write_fronts(res, pairs, args) -> None:
-    from ..reporting.design_pareto import front_stem, write_pareto
+def _print_fronts(fronts) -> None:
+    from ..reporting.design_pareto import front_stem
 
-    fronts = [res.pareto(p, verify=True) for p in pairs]
-    write_pareto(args.out, res, fronts, force=args.force, figures=not args.no_figures)
     for f in fronts:
         print(f"  Pareto front {':'.join(f.axes)}: {f.counts['front']} of {f.counts['feasible']} feasible "
               f"evaluations ({f.counts['records']} in all) -> {front_stem(f.axes)}.csv")
@@ -162,9 +160,11 @@ def run(args) -> int:
     finally:
         if bar is not None:
             bar.close()
-    res.write(args.out, force=args.force, figures=not args.no_figures)
-    if pairs is not None:
-        _write_fronts(res, pairs, args)
+    from ..reporting.design_report import write_design
+
+    fronts = tuple(res.pareto(p, verify=True) for p in pairs) if pairs is not None else ()
+    write_design(args.out, res, force=args.force, figures=not args.no_figures, fronts=fronts)
+    _print_fronts(fronts)
     b, a = res.before, res.after
     print(f"design {'found' if res.success else 'FAILED'}: {res.message or 'certified, within the limits'}")
     for g in res.space.names:

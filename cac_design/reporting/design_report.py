@@ -8,7 +8,9 @@
   certificate of the SDP re-verification, the ensemble, the worst case at the design, every evaluation;
 - ``evaluations.jsonl`` — every evaluation, one JSON line each (what ``--resume`` reads);
 - ``report.md``/``report.tex`` and ``design.png``/``.pdf`` (before/after: tracking error, torque against the
-  limits, parameter errors, and the force reflection where a wall acts).
+  limits, parameter errors, and the force reflection where a wall acts);
+- with ``fronts`` (``cac-design design --pareto``), per front ``pareto_A_B.csv``/``.json`` and its figure
+  (:mod:`.design_pareto`), each front also a section of the report: its table and its figure.
 """
 
 from __future__ import annotations
@@ -102,8 +104,8 @@ def _rows(result) -> list[list[Any]]:
     return rows
 
 
-def design_doc(result, figures: bool = True):
-    """The design report as a :class:`~.doc.Doc`."""
+def design_doc(result, figures: bool = True, fronts: tuple = ()):
+    """The design report as a :class:`~.doc.Doc` (with a section per Pareto front in ``fronts``)."""
     from .doc import Doc
 
     prob, lmi = result.problem, result.problem.lmi.as_dict()
@@ -131,7 +133,28 @@ def design_doc(result, figures: bool = True):
         doc.figure("design", "Initial (dashed) and designed (solid) gains at the scenario's delays: tracking error "
                              "q_s(t) − q_m(t − T_m(t)), torques against the limits (dotted), relative parameter "
                              "errors" + (", force reflection F_m + F_s(t − T_s)" if prob.wall else "") + ".")
+    for front in fronts:
+        _front_section(doc, front, figures)
     return doc
+
+
+def _front_section(doc, front, figures: bool) -> None:
+    """One Pareto front: what it holds, its table (axes, certificate, gains) and its figure."""
+    from .design_pareto import front_stem
+
+    axes = " against ".join(front.axes)
+    c = front.counts
+    doc.section(f"Pareto front: {axes}", level=2)
+    doc.text(f"The non-dominated set of the feasible evaluations over {axes}: {c['front']} of {c['feasible']} "
+             f"feasible evaluations ({c['records']} recorded; infeasible ones — LMI, effort limits, failed runs — "
+             "are not on it). Each point's LMI margin t* is the closed form's, the delay scale s* the factor on the "
+             "design's delay bounds that its gains certify; no point was simulated again.")
+    head, rows = front.table()
+    doc.table(head, [[fmt(v, 4) if isinstance(v, float) else ("" if v is None else v) for v in r] for r in rows],
+              caption=f"Pareto front {axes} (also {front_stem(front.axes)}.csv).", align="l" * len(head))
+    if figures and len(front.axes) == 2:
+        doc.figure(front_stem(front.axes), f"Feasible evaluations (grey), the front {axes} (connected), the "
+                   "initial and the designed gains (marked where they lie on the front).")
 
 
 def plot_design(result, base: Path) -> list[Path]:
@@ -175,12 +198,16 @@ def plot_design(result, base: Path) -> list[Path]:
         return save_figure(fig, base)
 
 
-def write_design(out: str | Path, result, *, force: bool = False, figures: bool = True) -> list[Path]:
-    """Write the design's files into ``out`` (refuses to overwrite existing ones unless ``force``)."""
-    return write_output_set(out, FILES, force, lambda d: design_files(d, result, figures=figures))
+def write_design(out: str | Path, result, *, force: bool = False, figures: bool = True,
+                 fronts: tuple = ()) -> list[Path]:
+    """Write the design's files (and those of ``fronts``) into ``out``; refuses to overwrite unless ``force``."""
+    from .design_pareto import pareto_names
+
+    names = (*FILES, *pareto_names([f.axes for f in fronts], figures))
+    return write_output_set(out, names, force, lambda d: design_files(d, result, figures=figures, fronts=fronts))
 
 
-def design_files(outp: Path, result, *, figures: bool = True) -> list[Path]:
+def design_files(outp: Path, result, *, figures: bool = True, fronts: tuple = ()) -> list[Path]:
     from ..spec.scenario import scenario_to_toml
 
     sc = dataclasses.replace(result.scenario, name=f"{result.initial.name}-designed",
@@ -190,7 +217,11 @@ def design_files(outp: Path, result, *, figures: bool = True) -> list[Path]:
              atomic_write_text(outp / "evaluations.jsonl", evaluations_jsonl(result))]
     if figures:
         paths += plot_design(result, outp / "design")
-    doc = design_doc(result, figures=figures)
+    if fronts:
+        from .design_pareto import pareto_files
+
+        paths += pareto_files(outp, result, fronts, figures=figures)
+    doc = design_doc(result, figures=figures, fronts=fronts)
     paths += [atomic_write_text(outp / "report.md", doc.render_markdown()),
               atomic_write_text(outp / "report.tex", doc.render_latex())]
     return paths
