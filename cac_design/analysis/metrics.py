@@ -205,12 +205,6 @@ def ratio_measures(pair: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], 
 
     breaks = tuple(breaks)
 
-    def den_f(t: np.ndarray) -> np.ndarray:
-        return pair(t)[1]
-
-    def num_f(t: np.ndarray) -> np.ndarray:
-        return pair(t)[0]
-
     def stacked(t: np.ndarray) -> np.ndarray:  # every signal whose zeros are panel edges, located in one pass
         num, den = pair(t)
         return np.concatenate([num, den] + [den - sg * e for e in cuts for sg in (1.0, -1.0)], axis=1)
@@ -243,36 +237,51 @@ def ratio_measures(pair: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], 
     else:
         val = integrate(integrands, edges).reshape(-1, k)
         err = np.full_like(val, np.nan)
-    sing: dict[int, list[Singularity]] = {c: [] for c in range(k)}
-    for r in den_roots:
-        num_at = float(np.abs(num_f(np.array([r.t])))[0, r.column])
-        div = num_at > num_tol
-        order = _local_order(den_f, r.t, r.kind, h, r.column) if div else float("nan")
-        sing[r.column].append(Singularity(t=r.t, kind=r.kind, numerator=num_at, order=order, divergent=div))
+    sing = _singularities(pair, den_roots, k, h, num_tol)
     traps = []
     for hs in trapezoid_steps if not weighted_only else ():
         tg = np.linspace(t0, t1, int(round((t1 - t0) / hs)) + 1)
         num, den = pair(tg)
         traps.append((hs, trapezoid(tg, ratio(num, den))))
-    out = []
-    for c in range(k):
-        integrable = not any(s.divergent for s in sing[c])
-        den_int = val[1, c]
-        weighted: float | None = None
-        w_err: float | None = None
-        if den_int > 0:
-            weighted = float(val[0, c] / den_int)
-            w_err = float((err[0, c] + weighted * err[1, c]) / den_int) if refine else None
-        out.append(RatioMeasures(
-            integrable=integrable,
-            value=float(val[2, c]) if (integrable and not weighted_only) else None,
-            error=float(err[2, c]) if (integrable and not weighted_only and refine) else None,
-            singularities=tuple(sing[c]),
-            truncated=tuple((float(e), float(val[3 + j, c]), float(err[3 + j, c]) if refine else None)
-                            for j, e in enumerate(levels[1:])),
-            trapezoid=tuple((float(hs), float(v[c])) for hs, v in traps),
-            weighted=weighted, weighted_error=w_err))
-    return out
+    return [_column_measures(c, val, err, sing[c], levels, traps, weighted_only, refine) for c in range(k)]
+
+
+def _singularities(pair: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], den_roots: list[Root], k: int,
+                   h: float, num_tol: float) -> dict[int, list[Singularity]]:
+    """Per column, the zeros of den with the numerator there, divergent where it exceeds ``num_tol``."""
+
+    def den_f(t: np.ndarray) -> np.ndarray:
+        return pair(t)[1]
+
+    sing: dict[int, list[Singularity]] = {c: [] for c in range(k)}
+    for r in den_roots:
+        num_at = float(np.abs(pair(np.array([r.t]))[0])[0, r.column])
+        div = num_at > num_tol
+        order = _local_order(den_f, r.t, r.kind, h, r.column) if div else float("nan")
+        sing[r.column].append(Singularity(t=r.t, kind=r.kind, numerator=num_at, order=order, divergent=div))
+    return sing
+
+
+def _column_measures(c: int, val: np.ndarray, err: np.ndarray, sing: list[Singularity], levels: list[float],
+                     traps: list, weighted_only: bool, refine: bool) -> RatioMeasures:
+    """Column ``c``'s measures from the integrals ``val`` (rows: ∫|num|, ∫|den|, Δ_J, Δ_J(ε) …) and their errors."""
+    integrable = not any(s.divergent for s in sing)
+    den_int = val[1, c]
+    weighted: float | None = None
+    w_err: float | None = None
+    if den_int > 0:
+        weighted = float(val[0, c] / den_int)
+        w_err = float((err[0, c] + weighted * err[1, c]) / den_int) if refine else None
+    full = integrable and not weighted_only
+    return RatioMeasures(
+        integrable=integrable,
+        value=float(val[2, c]) if full else None,
+        error=float(err[2, c]) if (full and refine) else None,
+        singularities=tuple(sing),
+        truncated=tuple((float(e), float(val[3 + j, c]), float(err[3 + j, c]) if refine else None)
+                        for j, e in enumerate(levels[1:])),
+        trapezoid=tuple((float(hs), float(v[c])) for hs, v in traps),
+        weighted=weighted, weighted_error=w_err)
 
 
 def gram_matrix(t: np.ndarray, Pd: np.ndarray, mu: np.ndarray) -> np.ndarray:
