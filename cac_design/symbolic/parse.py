@@ -127,128 +127,133 @@ def parse_expression(text: str, symbols: dict[str, sp.Symbol], *, field: str = "
         raise InputError(field, text, "must be a non-empty expression")
     if len(text) > MAX_EXPRESSION_LENGTH:
         raise InputError(field, text, f"is {len(text)} characters long (limit {MAX_EXPRESSION_LENGTH})")
-    toks = _tokens(text, field)
-    i = 0
-    depth = 0
-
-    def enter() -> None:
-        nonlocal depth
-        depth += 1
-        if depth > MAX_EXPRESSION_DEPTH:
-            raise InputError(field, text, f"nested more than {MAX_EXPRESSION_DEPTH} levels deep (limit)")
-
-    def leave() -> None:
-        nonlocal depth
-        depth -= 1
-
-    def folded(node: sp.Expr) -> sp.Expr:
-        """Check what SymPy made of an operation: folded constants, merged exponents, the expanded size."""
-        parts = node.args if isinstance(node, (sp.Mul, sp.Add)) else (node,)
-        for a in parts:
-            if a.is_Number:
-                _check_constant(a, field, text)
-            elif isinstance(a, sp.Pow) and a.exp.is_Rational and abs(a.exp) > MAX_EXPONENT:
-                raise InputError(field, text, f"a combined exponent of {a.exp} is beyond the limit "
-                                 f"({MAX_EXPONENT} in magnitude)")
-        if _terms(node, MAX_EXPANDED_TERMS) > MAX_EXPANDED_TERMS:
-            raise InputError(field, text, f"would expand to more than {MAX_EXPANDED_TERMS} terms (limit)")
-        return node
-
-    def peek() -> tuple[str, str]:
-        return toks[i]
-
-    def take(kind: str | None = None, value: str | None = None) -> tuple[str, str]:
-        nonlocal i
-        tok = toks[i]
-        if (kind and tok[0] != kind) or (value and tok[1] != value):
-            want = value or kind
-            raise InputError(field, text, f"expected {want!r} but found {tok[1] or 'end of input'!r}")
-        i += 1
-        return tok
-
-    def expr() -> sp.Expr:
-        terms = [term()]
-        while peek() in (("op", "+"), ("op", "-")):
-            op = take()[1]
-            rhs = term()
-            terms.append(rhs if op == "+" else -rhs)
-        return terms[0] if len(terms) == 1 else folded(sp.Add(*terms))  # one Add: linear, not quadratic
-
-    def term() -> sp.Expr:
-        node = unary()
-        while peek() in (("op", "*"), ("op", "/")):
-            op = take()[1]
-            rhs = unary()
-            if op == "/" and rhs == 0:
-                raise InputError(field, text, "divides by zero")
-            node = folded(node * rhs if op == "*" else node / rhs)
-        return node
-
-    def unary() -> sp.Expr:
-        if peek() in (("op", "+"), ("op", "-")):
-            op = take()[1]
-            enter()
-            val = unary()
-            leave()
-            return val if op == "+" else -val
-        return power()
-
-    def power() -> sp.Expr:
-        base = atom()
-        if peek() in (("op", "^"), ("op", "**")):
-            take()
-            enter()
-            ex = unary()
-            leave()
-            return raise_to(base, ex)
-        return base
-
-    def raise_to(base: sp.Expr, ex: sp.Expr) -> sp.Expr:
-        if not ex.is_Rational:
-            raise InputError(field, text, "an exponent must be a number (a symbolic power is not linear in the "
-                             "parameters)")
-        if abs(ex) > MAX_EXPONENT:
-            shown = ex if isinstance(ex, sp.Integer) else f"{float(ex):g}"
-            raise InputError(field, text, f"an exponent of {shown} is beyond the limit ({MAX_EXPONENT} in magnitude)")
-        if base == 0 and ex < 0:
-            raise InputError(field, text, "divides by zero (0 to a negative power)")
-        if base.is_Rational and base != 0 and abs(_log10_abs(base) * float(ex)) > _LOG_MAX + 1:
-            raise InputError(field, text, f"a power of about 1e{_log10_abs(base) * float(ex):.0f} is beyond the "
-                             f"limit ({MAX_CONSTANT:g} in magnitude, and its reciprocal)")
-        return folded(base**ex)  # SymPy merges (x^a)^b into x^(ab): folded() checks the merged exponent
-
-    def atom() -> sp.Expr:
-        kind, val = peek()
-        if kind == "num":
-            take()
-            return _literal(val, field, text)
-        if kind == "name":
-            take()
-            if val in _FUNCS and peek() == ("op", "("):
-                take("op", "(")
-                enter()
-                arg = expr()
-                leave()
-                take("op", ")")
-                if val == "sqrt" and arg.is_number and arg.is_negative:
-                    raise InputError(field, text, "takes the square root of a negative number")
-                return folded(_FUNCS[val](arg))
-            if val not in symbols:
-                allowed = ", ".join(sorted(symbols)) or "none"
-                raise InputError(field, text, f"unknown name {val!r} (allowed: {allowed})")
-            return symbols[val]
-        if (kind, val) == ("op", "("):
-            take()
-            enter()
-            node = expr()
-            leave()
-            take("op", ")")
-            return node
-        raise InputError(field, text, f"unexpected {val or 'end of input'!r}")
-
-    result = expr()
-    take("end")
+    parser = _Parser(text, symbols, field)
+    result = parser.expr()
+    parser.take("end")
     if result.has(sp.I, sp.zoo, sp.nan, sp.oo, -sp.oo) or result.is_real is False:
         raise InputError(field, text, "is not a finite real expression (e.g. a square root of a negative "
                          "quantity, or a division by zero)")
     return result
+
+
+class _Parser:
+    """Recursive descent over the tokens of one expression (grammar in the module docstring), checking the limits
+    as it builds: nesting depth, exponents, constants, the expanded size."""
+
+    def __init__(self, text: str, symbols: dict[str, sp.Symbol], field: str):
+        self.text, self.symbols, self.field = text, symbols, field
+        self.toks = _tokens(text, field)
+        self.i = 0
+        self.depth = 0
+
+    def enter(self) -> None:
+        self.depth += 1
+        if self.depth > MAX_EXPRESSION_DEPTH:
+            raise InputError(self.field, self.text, f"nested more than {MAX_EXPRESSION_DEPTH} levels deep (limit)")
+
+    def leave(self) -> None:
+        self.depth -= 1
+
+    def folded(self, node: sp.Expr) -> sp.Expr:
+        """Check what SymPy made of an operation: folded constants, merged exponents, the expanded size."""
+        parts = node.args if isinstance(node, (sp.Mul, sp.Add)) else (node,)
+        for a in parts:
+            if a.is_Number:
+                _check_constant(a, self.field, self.text)
+            elif isinstance(a, sp.Pow) and a.exp.is_Rational and abs(a.exp) > MAX_EXPONENT:
+                raise InputError(self.field, self.text, f"a combined exponent of {a.exp} is beyond the limit "
+                                 f"({MAX_EXPONENT} in magnitude)")
+        if _terms(node, MAX_EXPANDED_TERMS) > MAX_EXPANDED_TERMS:
+            raise InputError(self.field, self.text, f"would expand to more than {MAX_EXPANDED_TERMS} terms (limit)")
+        return node
+
+    def peek(self) -> tuple[str, str]:
+        return self.toks[self.i]
+
+    def take(self, kind: str | None = None, value: str | None = None) -> tuple[str, str]:
+        tok = self.toks[self.i]
+        if (kind and tok[0] != kind) or (value and tok[1] != value):
+            want = value or kind
+            raise InputError(self.field, self.text, f"expected {want!r} but found {tok[1] or 'end of input'!r}")
+        self.i += 1
+        return tok
+
+    def expr(self) -> sp.Expr:
+        terms = [self.term()]
+        while self.peek() in (("op", "+"), ("op", "-")):
+            op = self.take()[1]
+            rhs = self.term()
+            terms.append(rhs if op == "+" else -rhs)
+        return terms[0] if len(terms) == 1 else self.folded(sp.Add(*terms))  # one Add: linear, not quadratic
+
+    def term(self) -> sp.Expr:
+        node = self.unary()
+        while self.peek() in (("op", "*"), ("op", "/")):
+            op = self.take()[1]
+            rhs = self.unary()
+            if op == "/" and rhs == 0:
+                raise InputError(self.field, self.text, "divides by zero")
+            node = self.folded(node * rhs if op == "*" else node / rhs)
+        return node
+
+    def unary(self) -> sp.Expr:
+        if self.peek() in (("op", "+"), ("op", "-")):
+            op = self.take()[1]
+            self.enter()
+            val = self.unary()
+            self.leave()
+            return val if op == "+" else -val
+        return self.power()
+
+    def power(self) -> sp.Expr:
+        base = self.atom()
+        if self.peek() in (("op", "^"), ("op", "**")):
+            self.take()
+            self.enter()
+            ex = self.unary()
+            self.leave()
+            return self.raise_to(base, ex)
+        return base
+
+    def raise_to(self, base: sp.Expr, ex: sp.Expr) -> sp.Expr:
+        if not ex.is_Rational:
+            raise InputError(self.field, self.text, "an exponent must be a number (a symbolic power is not linear in the "
+                             "parameters)")
+        if abs(ex) > MAX_EXPONENT:
+            shown = ex if isinstance(ex, sp.Integer) else f"{float(ex):g}"
+            raise InputError(self.field, self.text, f"an exponent of {shown} is beyond the limit ({MAX_EXPONENT} in magnitude)")
+        if base == 0 and ex < 0:
+            raise InputError(self.field, self.text, "divides by zero (0 to a negative power)")
+        if base.is_Rational and base != 0 and abs(_log10_abs(base) * float(ex)) > _LOG_MAX + 1:
+            raise InputError(self.field, self.text, f"a power of about 1e{_log10_abs(base) * float(ex):.0f} is beyond the "
+                             f"limit ({MAX_CONSTANT:g} in magnitude, and its reciprocal)")
+        return self.folded(base**ex)  # SymPy merges (x^a)^b into x^(ab): folded() checks the merged exponent
+
+    def atom(self) -> sp.Expr:
+        kind, val = self.peek()
+        if kind == "num":
+            self.take()
+            return _literal(val, self.field, self.text)
+        if kind == "name":
+            self.take()
+            if val in _FUNCS and self.peek() == ("op", "("):
+                self.take("op", "(")
+                self.enter()
+                arg = self.expr()
+                self.leave()
+                self.take("op", ")")
+                if val == "sqrt" and arg.is_number and arg.is_negative:
+                    raise InputError(self.field, self.text, "takes the square root of a negative number")
+                return self.folded(_FUNCS[val](arg))
+            if val not in self.symbols:
+                allowed = ", ".join(sorted(self.symbols)) or "none"
+                raise InputError(self.field, self.text, f"unknown name {val!r} (allowed: {allowed})")
+            return self.symbols[val]
+        if (kind, val) == ("op", "("):
+            self.take()
+            self.enter()
+            node = self.expr()
+            self.leave()
+            self.take("op", ")")
+            return node
+        raise InputError(self.field, self.text, f"unexpected {val or 'end of input'!r}")
