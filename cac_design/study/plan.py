@@ -255,24 +255,9 @@ def make_plan(spec: BatchSpec) -> Plan:
     base_dir = Path(spec.base_dir) if spec.base_dir else None
     base = resolve(spec.scenario, base_dir=base_dir)
     sc0 = spec.scenario
-    H = sc0.horizon
     models = base.models
-    dv, pv, fv = spec.delays, spec.parameters, spec.force
-    boxes = None
-    traces: list[tuple[np.ndarray, np.ndarray, str]] = []
-    if dv is not None and dv.kind != "scenario":
-        (hm, dm), (hs, ds) = (default_bounds(b) for b in base.bounds)
-        try:
-            boxes = (DelayBox(h=dv.h_m if dv.h_m is not None else hm, d=dv.d_m if dv.d_m is not None else dm,
-                              floor=dv.floor),
-                     DelayBox(h=dv.h_s if dv.h_s is not None else hs, d=dv.d_s if dv.d_s is not None else ds,
-                              floor=dv.floor))
-        except InputError as e:
-            raise InputError(f"delays.{e.field}", e.value, e.reason) from None
-        if dv.kind == "recorded":
-            traces = [_read_trace(p, base_dir) for p in dv.traces]
-            if len(traces) == 1:
-                traces = traces * 2
+    dv, pv = spec.delays, spec.parameters
+    boxes, traces = _delay_boxes(dv, base, base_dir)
     samplers: dict[str, ThetaSampler] = {}
     if pv is not None:
         for key, mf in zip(("master", "slave"), models):
@@ -289,63 +274,7 @@ def make_plan(spec: BatchSpec) -> Plan:
         else:
             point_lmi.append(_lmi(x, h_m=boxes[0].h, h_s=boxes[1].h, d_m=boxes[0].d, d_s=boxes[1].d))
     # the samples (drawn once, shared by every grid point)
-    samples = []
-    for i in range(spec.runs):
-        repl: dict[str, Any] = {}
-        tr: dict[str, tuple[tuple[float, ...], tuple[float, ...]]] = {}
-        info: dict[str, Any] = {}
-        bounds = list(base.bounds)
-        if boxes is not None and dv is not None:
-            for k, ((key, tag), box) in enumerate(zip(CHANNELS, boxes)):
-                rng = np.random.default_rng([spec.seed, i, k])
-                if dv.kind == "smooth":
-                    prof = random_smooth_delay(rng, box, H, harmonics=dv.harmonics, band=dv.band)
-                    repl[key] = DelaySpec(kind="sinusoids", offset=prof.offset, amplitudes=prof.amplitudes,
-                                          frequencies=prof.frequencies, phases=prof.phases) \
-                        if prof.amplitudes else DelaySpec(kind="constant", value=prof.offset)
-                    bounds[k] = prof.bounds(H)
-                else:
-                    t, v, src = traces[k]
-                    rs = resample_trace(rng, t, v, box, H, source=src)
-                    tr[key] = (rs.profile.times, rs.profile.values)
-                    repl[key] = DelaySpec(kind="recorded", file=trace_file(key))
-                    bounds[k] = rs.profile.bounds(H)
-                    info[f"trace_start_{tag}"] = rs.start
-                    info[f"trace_scale_{tag}"] = rs.scale
-        for (_, tag), b in zip(CHANNELS, bounds):
-            info[f"h_{tag}_run"] = float(b.h)
-            info[f"d_{tag}_run"] = float(b.d)
-            info[f"T_min_{tag}_run"] = float(b.t_min)
-        if samplers:
-            rng = np.random.default_rng([spec.seed, i, ASPECT_PARAMS])
-            plant = {}
-            for key, smp in samplers.items():
-                th, f = smp.sample(rng)
-                tag = key[0]
-                plant[f"theta_{key}"] = tuple(float(x) for x in th)
-                for name, fac in zip(smp.names, f):
-                    info[f"factor_{tag}_{name}"] = float(fac)
-                for j, x in enumerate(th):
-                    info[f"theta_{tag}_{j + 1}"] = float(x)
-            repl["plant"] = PlantSpec(**plant)
-        if fv is not None:
-            rng = np.random.default_rng([spec.seed, i, ASPECT_FORCE])
-            op = sc0.operator
-            kind = fv.kind or op.kind
-            if kind not in ("pulse", "step", "ramp", "sine"):
-                raise InputError("force.kind", kind, "the scenario's force is not a pulse, step, ramp or sine: "
-                                 "give the kind to draw")
-            vals: dict[str, Any] = {name: draw(rng, getattr(fv, name), getattr(op, name))
-                    for name in ("amplitude", "onset", "duration", "frequency", "phase", "rise_time")}
-            try:
-                repl["operator"] = OperatorSpec(kind=kind, direction=op.direction, **vals)
-            except InputError as e:
-                raise InputError(f"force.{e.field}", e.value, e.reason) from None
-            used = {"pulse": ("amplitude", "onset", "duration"), "step": ("amplitude", "onset"),
-                    "ramp": ("amplitude", "onset", "rise_time"), "sine": ("amplitude", "onset", "frequency", "phase")}
-            for name in used[kind]:
-                info[f"force_{name}"] = vals[name]
-        samples.append((repl, tr, info, bounds))
+    samples = [_draw_sample(spec, i, base, boxes, traces, samplers) for i in range(spec.runs)]
     recipes = []
     for g, (pt, scg, x) in enumerate(zip(points, point_scenarios, lmi_base)):
         for i, (repl, tr, info, bounds) in enumerate(samples):
@@ -362,6 +291,100 @@ def make_plan(spec: BatchSpec) -> Plan:
             recipes.append(RunRecipe(run=run, point=g, sample=i, scenario=sc, traces=tr, info=row))
     return Plan(spec=spec, recipes=tuple(recipes), points=tuple(points), boxes=boxes, point_lmi=tuple(point_lmi),
                 base_bounds=tuple(base.bounds), samplers=samplers)
+
+
+def _delay_boxes(dv: Any, base: Any, base_dir: Path | None
+                 ) -> tuple[tuple[DelayBox, DelayBox] | None, list[tuple[np.ndarray, np.ndarray, str]]]:
+    """The delay boxes (h_i, d_i) the draws stay in (the scenario's bounds where not given) and the traces read."""
+    if dv is None or dv.kind == "scenario":
+        return None, []
+    (hm, dm), (hs, ds) = (default_bounds(b) for b in base.bounds)
+    try:
+        boxes = (DelayBox(h=dv.h_m if dv.h_m is not None else hm, d=dv.d_m if dv.d_m is not None else dm,
+                          floor=dv.floor),
+                 DelayBox(h=dv.h_s if dv.h_s is not None else hs, d=dv.d_s if dv.d_s is not None else ds,
+                          floor=dv.floor))
+    except InputError as e:
+        raise InputError(f"delays.{e.field}", e.value, e.reason) from None
+    traces: list[tuple[np.ndarray, np.ndarray, str]] = []
+    if dv.kind == "recorded":
+        traces = [_read_trace(p, base_dir) for p in dv.traces]
+        if len(traces) == 1:
+            traces = traces * 2
+    return boxes, traces
+
+
+def _draw_sample(spec: BatchSpec, i: int, base: Any, boxes: Any, traces: list, samplers: dict[str, ThetaSampler]
+                 ) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any], list[Any]]:
+    """Sample ``i``: its scenario replacements, recorded traces, row columns and the delays' bounds."""
+    repl: dict[str, Any] = {}
+    tr: dict[str, tuple[tuple[float, ...], tuple[float, ...]]] = {}
+    info: dict[str, Any] = {}
+    bounds = list(base.bounds)
+    dv, H = spec.delays, spec.scenario.horizon
+    if boxes is not None and dv is not None:
+        for k, ((key, tag), box) in enumerate(zip(CHANNELS, boxes)):
+            rng = np.random.default_rng([spec.seed, i, k])
+            if dv.kind == "smooth":
+                prof = random_smooth_delay(rng, box, H, harmonics=dv.harmonics, band=dv.band)
+                repl[key] = DelaySpec(kind="sinusoids", offset=prof.offset, amplitudes=prof.amplitudes,
+                                      frequencies=prof.frequencies, phases=prof.phases) \
+                    if prof.amplitudes else DelaySpec(kind="constant", value=prof.offset)
+                bounds[k] = prof.bounds(H)
+            else:
+                t, v, src = traces[k]
+                rs = resample_trace(rng, t, v, box, H, source=src)
+                tr[key] = (rs.profile.times, rs.profile.values)
+                repl[key] = DelaySpec(kind="recorded", file=trace_file(key))
+                bounds[k] = rs.profile.bounds(H)
+                info[f"trace_start_{tag}"] = rs.start
+                info[f"trace_scale_{tag}"] = rs.scale
+    for (_, tag), b in zip(CHANNELS, bounds):
+        info[f"h_{tag}_run"] = float(b.h)
+        info[f"d_{tag}_run"] = float(b.d)
+        info[f"T_min_{tag}_run"] = float(b.t_min)
+    if samplers:
+        _draw_plant(np.random.default_rng([spec.seed, i, ASPECT_PARAMS]), samplers, repl, info)
+    if spec.force is not None:
+        _draw_force(np.random.default_rng([spec.seed, i, ASPECT_FORCE]), spec.force, spec.scenario, repl, info)
+    return repl, tr, info, bounds
+
+
+def _draw_plant(rng: np.random.Generator, samplers: dict[str, ThetaSampler], repl: dict[str, Any],
+                info: dict[str, Any]) -> None:
+    """The plant's θ of each varied side, drawn from its sampler (the factors and θ into the row)."""
+    plant = {}
+    for key, smp in samplers.items():
+        th, f = smp.sample(rng)
+        tag = key[0]
+        plant[f"theta_{key}"] = tuple(float(x) for x in th)
+        for name, fac in zip(smp.names, f):
+            info[f"factor_{tag}_{name}"] = float(fac)
+        for j, x in enumerate(th):
+            info[f"theta_{tag}_{j + 1}"] = float(x)
+    repl["plant"] = PlantSpec(**plant)
+
+
+#: the operator-force fields each kind uses (the row records those)
+_FORCE_FIELDS = {"pulse": ("amplitude", "onset", "duration"), "step": ("amplitude", "onset"),
+                 "ramp": ("amplitude", "onset", "rise_time"), "sine": ("amplitude", "onset", "frequency", "phase")}
+
+
+def _draw_force(rng: np.random.Generator, fv: Any, sc0: Scenario, repl: dict[str, Any], info: dict[str, Any]) -> None:
+    """The operator force of one sample: the scenario's, with the varied fields drawn."""
+    op = sc0.operator
+    kind = fv.kind or op.kind
+    if kind not in _FORCE_FIELDS:
+        raise InputError("force.kind", kind, "the scenario's force is not a pulse, step, ramp or sine: "
+                         "give the kind to draw")
+    vals: dict[str, Any] = {name: draw(rng, getattr(fv, name), getattr(op, name))
+                            for name in ("amplitude", "onset", "duration", "frequency", "phase", "rise_time")}
+    try:
+        repl["operator"] = OperatorSpec(kind=kind, direction=op.direction, **vals)
+    except InputError as e:
+        raise InputError(f"force.{e.field}", e.value, e.reason) from None
+    for name in _FORCE_FIELDS[kind]:
+        info[f"force_{name}"] = vals[name]
 
 
 __all__ = ["Plan", "RunRecipe", "ThetaSampler", "apply_gains", "make_plan", "spatial_sampler", "theta_sampler",
