@@ -203,38 +203,13 @@ def stability_map(scenario: Scenario, axes: list[tuple[str, tuple[float, ...]]] 
     t0 = time.perf_counter()
     st = settings or MAP_SETTINGS
     cr = criteria or ObservedCriteria()
-    axes = tuple((str(n), tuple(float(v) for v in vals)) for n, vals in axes)
-    if not 1 <= len(axes) <= 2:
-        raise InputError("axis", [n for n, _ in axes], "a map has one or two axes")
-    seen: dict[str, str] = {}
-    for name, vals in axes:
-        if name not in MAP_AXES:
-            raise InputError("axis", name, f"unknown axis (allowed: {', '.join(MAP_AXES)})")
-        if not vals:
-            raise InputError("axis", name, "has no values")
-        for f_ in MAP_AXES[name]:
-            if f_ in seen:
-                raise InputError("axis", name, f"sets {f_}, already set by '{seen[f_]}'")
-            seen[f_] = name
+    axes = _check_axes(axes)
     bdir = Path(base_dir) if base_dir else None
     base = resolve(scenario, base_dir=bdir)
     (hm, dm), (hs, ds) = (default_bounds(b) for b in base.bounds)
     fixed = {"h_m": hm, "h_s": hs, "d_m": dm, "d_s": ds}
     shape = tuple(len(v) for _, v in axes)
-    from ..limits import MAX_RUNS
-
-    per_point = st.restarts + st.local_starts * st.local
-    if math.prod(shape) * per_point > MAX_RUNS:  # Python integers, before any grid is allocated
-        raise InputError("axis", list(shape), f"{math.prod(shape)} points x {per_point} runs each is beyond the "
-                         f"limit of {MAX_RUNS} runs")
-    mesh = np.meshgrid(*[np.asarray(v) for _, v in axes], indexing="ij")
-    boxes_vals = []
-    for k in range(int(np.prod(shape))):
-        vals = dict(fixed)
-        for (name, _), m in zip(axes, mesh):
-            for f_ in MAP_AXES[name]:
-                vals[f_] = float(m.ravel()[k])
-        boxes_vals.append(vals)
+    boxes_vals = _grid(axes, shape, fixed, st.restarts + st.local_starts * st.local)
     require_quiet_window(base.scenario, max(max(v["h_m"], v["h_s"]) for v in boxes_vals), base.force)
     designs = []
     for k, v in enumerate(boxes_vals):
@@ -253,21 +228,61 @@ def stability_map(scenario: Scenario, axes: list[tuple[str, tuple[float, ...]]] 
     for v in boxes_vals:
         res = check_lmi(dataclasses.replace(x0, **v), "closed-form")
         lmis.append((res.status.value == "feasible", float(res.margin)))
-    ex = executor or SerialExecutor()
-    opened = isinstance(ex, DaskExecutor) and ex._client is None
-    if opened:
-        ex.__enter__()
-    try:
-        found = ex.map(search_point, [(d, ctx, st, k) for k, d in enumerate(designs)], progress=progress)
-        desc = ex.describe()
-    finally:
-        if opened:
-            ex.__exit__(None, None, None)
+    found, desc = _search(executor, [(d, ctx, st, k) for k, d in enumerate(designs)], progress)
     points = _propagate(axes, shape, boxes_vals, lmis, found)
     meta = {"timing_s": {"total": time.perf_counter() - t0}, **desc,
             "evaluations": int(sum(p["evaluations"] for p in points)), "fixed": fixed, "floor": floor}
     return StabilityMap(scenario=scenario, axes=axes, shape=shape, points=tuple(points), settings=st, criteria=cr,
                         lmi_inputs=x0, meta=meta)
+
+
+def _check_axes(axes: Any) -> tuple[tuple[str, tuple[float, ...]], ...]:
+    """One or two known axes with values, no field set by two of them."""
+    axes = tuple((str(n), tuple(float(v) for v in vals)) for n, vals in axes)
+    if not 1 <= len(axes) <= 2:
+        raise InputError("axis", [n for n, _ in axes], "a map has one or two axes")
+    seen: dict[str, str] = {}
+    for name, vals in axes:
+        if name not in MAP_AXES:
+            raise InputError("axis", name, f"unknown axis (allowed: {', '.join(MAP_AXES)})")
+        if not vals:
+            raise InputError("axis", name, "has no values")
+        for f_ in MAP_AXES[name]:
+            if f_ in seen:
+                raise InputError("axis", name, f"sets {f_}, already set by '{seen[f_]}'")
+            seen[f_] = name
+    return axes
+
+
+def _grid(axes: Any, shape: tuple[int, ...], fixed: dict[str, float], per_point: int) -> list[dict[str, float]]:
+    """The (h_m, h_s, d_m, d_s) of every grid point, row-major; refused beyond the run limit before allocation."""
+    from ..limits import MAX_RUNS
+
+    if math.prod(shape) * per_point > MAX_RUNS:  # Python integers, before any grid is allocated
+        raise InputError("axis", list(shape), f"{math.prod(shape)} points x {per_point} runs each is beyond the "
+                         f"limit of {MAX_RUNS} runs")
+    mesh = np.meshgrid(*[np.asarray(v) for _, v in axes], indexing="ij")
+    boxes_vals = []
+    for k in range(int(np.prod(shape))):
+        vals = dict(fixed)
+        for (name, _), m in zip(axes, mesh):
+            for f_ in MAP_AXES[name]:
+                vals[f_] = float(m.ravel()[k])
+        boxes_vals.append(vals)
+    return boxes_vals
+
+
+def _search(executor: Any, tasks: list, progress: Any) -> tuple[list, dict[str, Any]]:
+    """The worst-case search at every point on the executor (a Dask one opened here if it is not yet)."""
+    ex = executor or SerialExecutor()
+    opened = isinstance(ex, DaskExecutor) and ex._client is None
+    if opened:
+        ex.__enter__()
+    try:
+        return ex.map(search_point, tasks, progress=progress), ex.describe()
+    finally:
+        if opened:
+            ex.__exit__(None, None, None)
 
 
 def _propagate(axes, shape, boxes_vals, lmis, found) -> list[dict[str, Any]]:
