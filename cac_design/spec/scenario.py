@@ -496,11 +496,11 @@ def _convert_union(tp, v, key):
     for alt in typing.get_args(tp):
         try:
             return _convert(alt, v, key)
-        except InputError as e:
-            errs.append((alt, e))
-    for alt, e in errs:  # the alternative of the value's own kind says best what is wrong (a list: its entry)
+        except InputError as exc:
+            errs.append((alt, exc))
+    for alt, err in errs:  # the alternative of the value's own kind says best what is wrong (a list: its entry)
         if isinstance(v, (list, tuple)) and typing.get_origin(alt) is tuple:
-            raise e
+            raise err
     raise errs[-1][1]
 
 
@@ -569,7 +569,7 @@ def from_dict(cls, d: dict, prefix: str = ""):
 
 def to_dict(obj) -> dict:
     """Plain dict of a scenario (tuples as lists), the inverse of :func:`from_dict`."""
-    out = {}
+    out: dict[str, Any] = {}
     for f in dataclasses.fields(obj):
         v = getattr(obj, f.name)
         if isinstance(v, RobotSpec):  # inline robot: its own TOML form
