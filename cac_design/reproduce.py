@@ -215,8 +215,14 @@ def _jsonable(obj):
 #: the cases whose Δ_J is analysed in full (truncations, trapezoid on finer grids) and shown: (run, measure, joint,
 #: label); every other run gets integrability, singularities and the weighted measures
 DELTA_J_CASES = (("A-cac", "position", 0, "A, proposed, Delta_p^1"), ("A-cac", "position", 1, "A, proposed, Delta_p^2"),
-                 ("A-baseline", "position", 0, "A, baseline, Delta_p^1"), ("B-cac", "force", 0, "B, proposed, Delta_f^1"),
-                 ("B-cac", "force", 1, "B, proposed, Delta_f^2"))
+                 ("A-baseline", "position", 0, "A, baseline, Delta_p^1"),
+                 ("A-baseline", "position", 1, "A, baseline, Delta_p^2"),
+                 ("B-cac", "position", 0, "B, proposed, Delta_p^1"), ("B-cac", "position", 1, "B, proposed, Delta_p^2"),
+                 ("B-baseline-10Fh", "position", 0, "B, baseline 10 F_h, Delta_p^1"),
+                 ("B-baseline-10Fh", "position", 1, "B, baseline 10 F_h, Delta_p^2"),
+                 ("B-cac", "force", 0, "B, proposed, Delta_f^1"), ("B-cac", "force", 1, "B, proposed, Delta_f^2"),
+                 ("B-baseline-10Fh", "force", 0, "B, baseline 10 F_h, Delta_f^1"),
+                 ("B-baseline-10Fh", "force", 1, "B, baseline 10 F_h, Delta_f^2"))
 
 #: integrator statistics carried into the results (no wall times or cache paths: results are reproducible)
 _INTEGRATOR_KEYS = ("method", "rtol", "atol", "hmax", "steps", "rejected", "step_calls", "backend")
@@ -251,13 +257,16 @@ def _run_metrics(result, run: Run, ev: dict) -> tuple[dict, dict]:
                     "quadrature": dj.get("quadrature"), "forces": dj.get("forces")},
         "robust": ev["robust"],
         **{k: ev[k] for k in ("t_sync", "sync_error_final", "t_conv", "theta_err_final", "theta_err_min",
-                              "theta_err_mean", "max_y_slave", "wall", "first_contact", "release")},
+                              "theta_err_mean", "max_y_slave", "wall", "first_contact", "release", "grid",
+                              "travel_after_contact")},
         "excitation": exc,
         "lambda_min_P_final": {k: v["lambda_min_P_final"] for k, v in exc.items()},
         "final_q_error": s.get("final", {}).get("q_error"),
         "integrator": {k: s.get("integrator", {}).get(k) for k in _INTEGRATOR_KEYS},
         "dir": f"runs/{run.id}",
     }
+    if run.scenario == "B":
+        metrics["wall_force_L2"] = _wall_force_l2(result, run)
     it = metrics["integrator"]
     metrics["integrator_summary"] = f"{it.get('method', '?')} rtol {it.get('rtol', '?')}, {it.get('steps', '?')} steps"
     f_y = result.columns_like("Fm")
@@ -267,6 +276,30 @@ def _run_metrics(result, run: Run, ev: dict) -> tuple[dict, dict]:
         if name[:2] in ("qm", "qs", "th") or name.startswith(("lminP", "gram", "decay", "bias")):
             traj[name] = result.column(name)
     return metrics, traj
+
+
+#: the tails over which the F_e in L2 check of the Proposition integrates F_e^2 (from these times to the end, s)
+FE_TAILS = (8.0, 10.0, 15.0)
+
+
+def _wall_force_l2(result, run: Run) -> dict:
+    """The Proposition's hypothesis F_e in L2, checked on the run: int F_e^2 dt over the run and over its tails, the
+    last time in contact and F_e at the end (F_e = k (y - c) while the tip is beyond the wall; 5 ms output grid)."""
+    from .reproduction.runs import scenario_for
+
+    k = scenario_for(run).environment.stiffness
+    t = result.t
+    fe = k * np.maximum(result.column("wall_gap"), 0.0)
+    sq = fe ** 2
+    on = np.nonzero(fe > 0)[0]
+
+    def integral(t0: float) -> float:
+        m = t >= t0
+        return float(np.trapezoid(sq[m], t[m])) if m.sum() > 1 else 0.0
+
+    return {"int_Fe2": integral(0.0), "tails": {f"{t0:g}": integral(t0) for t0 in FE_TAILS},
+            "last_contact": float(t[on[-1]]) if on.size else None, "Fe_final": float(fe[-1]),
+            "Fe_max": float(fe.max()), "grid": "5 ms output grid, trapezoid"}
 
 
 def _models():
@@ -388,10 +421,10 @@ def _table(runs: dict, analyses: dict) -> dict:
         "cac_exact": {"A": cells("A-cac-exact", "cac", "A"), "B": cells("B-cac-exact", "cac", "B")},
         "baseline": {"A": cells("A-baseline", "baseline", "A"), "B": cells("B-baseline-10Fh", "baseline", "B")},
         "baseline_Fh": {"B": cells("B-baseline", "baseline", "B")},
-        "method": ("'ours': the paper's Delta_J by the composite trapezoidal rule on a uniform 1 ms grid of the dense "
+        "method": ("'1 ms grid': the paper's Delta_J by the composite trapezoidal rule on a uniform 1 ms grid of the dense "
                    "output (a grid-dependent number where Delta_J is not integrable); 'integrable': whether the "
                    "integral exists (event-located quadrature, see the convergence table); R: the weighted measure "
-                   "int_{den != 0} |num| dt / int |den| dt; forces: joint torques F_m = J_m^T F_h, F_s = J_s^T F_e."),
+                   "int |num| dt (where den is not 0) / int |den| dt; forces: joint torques F_m = J_m^T F_h, F_s = J_s^T F_e."),
     }
 
 
@@ -418,7 +451,8 @@ def _method_notes(runs: dict) -> tuple[str, str]:
               "the evidence has.")
     defs = (f"Sync time: first t after which max_i |q_m^i(t) - q_s^i(t)| < {SYNC_TOL} rad for good. "
             f"Convergence time: first t after which ||theta~(t)|| / ||theta|| < {CONV_TOL} for good ('never': not by "
-            "the end). Weighted measures: R_p^i = int_{q_m != 0} |q_m^i(t - T_m) - q_s^i| dt / int |q_m^i(t - T_m)| dt "
+            "the end). Weighted measures: R_p^i = int |q_m^i(t - T_m) - q_s^i| dt (where q_m^i(t - T_m) is not 0) / "
+            "int |q_m^i(t - T_m)| dt "
             "and R_f^i likewise with F_m^i + F_s^i(t - T_s) over F_s^i(t - T_s): the |den|-weighted time averages of "
             "Delta_p and Delta_f (force reflection), finite where the paper's Delta_J is not. lambda_min(P) ends at "
             "kappa_0 on both sides: there mu = 0 and forgetting stops - it is not a measure of excitation; the Gram "
@@ -426,17 +460,21 @@ def _method_notes(runs: dict) -> tuple[str, str]:
     return method, defs
 
 
+def _yes(flag) -> str:
+    return "yes" if flag else "no"
+
+
 def _lmi_claim(results: dict) -> dict:
     lmi = results["lmi"]
     th, pr = lmi["theorem"]["result"], lmi["proposition"]["result"]
     ok = bool(th["feasible"] and pr["feasible"])
-    return {"id": "lmi", "claim": "The LMIs are feasible at the paper's settings (K = 100 I, lambda = 0.5, delays of "
+    return {"kind": "claim", "chosen_from": [], "id": "lmi", "claim": "The LMIs are feasible at the paper's settings (K = 100 I, lambda = 0.5, delays of "
             "Section 5)", "quote": "with K_m = K_s = 100 I, lambda_m = lambda_s = 0.5 (5.2)",
             "criterion": "Pi < 0 and Xi < 0 for some R_m, R_s > 0 (closed form and SDP with a verified certificate)",
             "verdict": "reproduced" if ok else "not reproduced",
             "evidence": f"Theorem margin t* = {th['margin']:.6g}, Proposition t* = {pr['margin']:.6g} (closed form; SDP "
                         f"{th['margin_sdp']:.4g} / {pr['margin_sdp']:.4g} to its tolerance {th['tolerance']:g}, "
-                        f"certificates verified: {th['certificate']['verified']} / {pr['certificate']['verified']})",
+                        f"certificates verified: {_yes(th['certificate']['verified'])} / {_yes(pr['certificate']['verified'])})",
             "sensitivity": "independent of the open settings (Gamma_i, mu_i0, the filter pole and the force do not "
                            "enter Pi or Xi)", "robust": True, "depends_on": []}
 
@@ -452,10 +490,11 @@ def _claims(results: dict, evidence: dict) -> list[dict]:
         cl = sens.get(c.id)
         out.append({"id": c.id, "claim": c.text, "quote": c.quote, "criterion": c.criterion, "verdict": v.value,
                     "evidence": txt, "sensitivity": cl["summary"] if cl else "not studied",
-                    "robust": cl["robust"] if cl else None, "depends_on": cl["depends_on"] if cl else []})
+                    "robust": cl["robust"] if cl else None, "depends_on": cl["depends_on"] if cl else [],
+                    "kind": c.kind, "chosen_from": list(c.chosen_from)})
     tab = results["paper_table"]
     pa, pb = tab["cac"]["B"]["dp2"], tab["baseline"]["B"]["dp2"]
-    out.append({"id": "table_self", "claim": "(the paper's own Table) proposed Delta_p^2 < baseline Delta_p^2 in "
+    out.append({"kind": "claim", "chosen_from": [], "id": "table_self", "claim": "(the paper's own Table) proposed Delta_p^2 < baseline Delta_p^2 in "
                 "Scenario B", "quote": "our method still has advantage (5.3)",
                 "criterion": "the printed numbers themselves", "verdict": "contradicted by the paper's own numbers"
                 if pa > pb else "consistent", "evidence": f"the Table prints {pa} (proposed) against {pb} (baseline, "
@@ -503,7 +542,17 @@ def _diagnostics(results: dict, evidence: dict) -> dict:
 def _settings() -> dict:
     """Every open setting: the scenario defaults, overridden where the reproduction chooses its own."""
     from .reproduction.evidence import CONV_TOL, EVIDENCE_DT, SYNC_TOL
-    from .reproduction.sensitivity import FILTER_POLES, FORCE_AMPLITUDES, FORCE_DURATIONS, GAMMAS, MU0S
+    from .reproduction.sensitivity import (
+        DELTAS,
+        FILTER_POLES,
+        FORCE_AMPLITUDES,
+        FORCE_DURATIONS,
+        GAMMAS,
+        HORIZONS,
+        KAPPA0S,
+        MU0S,
+        P0S,
+    )
     from .sim.measure import MEASURE_STEP
     from .spec.scenario import open_choices
 
@@ -524,6 +573,10 @@ def _settings() -> dict:
         put(f"cac.{side}.Gamma", n.gamma, REASONS["cac.Gamma"], rng(GAMMAS) + ", both sides alike")
         put(f"cac.{side}.mu0", n.mu0, REASONS["cac.mu0"], rng(MU0S, "1/s") + ", both sides alike")
         put(f"baseline.{side}.Gamma", n.gamma_baseline, REASONS["baseline.Gamma"], rng(GAMMAS) + ", both sides alike")
+        put(f"cac.{side}.delta", n.delta, REASONS["cac.delta"], rng(DELTAS) + ", both sides alike")
+        put(f"cac.{side}.kappa0", n.kappa0, REASONS["cac.kappa0"], rng(KAPPA0S) + " with P0, both sides alike")
+        put(f"cac.{side}.P0", n.p0, REASONS["cac.P0"], rng(P0S) + " with kappa0, both sides alike")
+    put("horizon", n.horizon, REASONS["horizon"], rng(HORIZONS, "s"))
     put("cac.filter_pole", n.filter_pole, REASONS["cac.filter_pole"], rng(FILTER_POLES, "1/s"))
     put("integrator.rtol", REPRO_RTOL, "the reproduction's tolerance (atol = rtol/100), tighter than the simulator's "
         "default; every run is repeated at rtol/10 and the evidence's change is reported (the tolerance check)")
@@ -555,8 +608,90 @@ PAPER_TEXT_ERRATA: tuple[tuple[str, str], ...] = (
 )
 
 
+#: how each erratum of the analysis and simulator lists (cac_design.analysis.ERRATA, cac_design.sim.ERRATA) is
+#: classed: (a phrase that identifies it, "error" of the paper or "note" of this reproduction, replacement text or
+#: None).  An erratum that matches no phrase is a note (and a test lists the unmatched).
+ERRATA_CLASSES: tuple[tuple[str, str, str | None], ...] = (
+    ("eq. (dotV)", "error", None),
+    ("reuses the label eq:LMI_PI", "error",
+     "Proposition: a label clash in the paper's source - the LMI Xi carries the label eq:LMI_PI of the Theorem's Pi "
+     "(here it is called eq. (LMI_XI)); Xi itself is consistent: it is Pi with the nu-terms doubled (2 nu_m, 2 nu_s), "
+     "as V_bar = 2 V_1 + V_2 + V_3 + 2 V_4 (eq. (barV)) gives."),
+    ("called positive definite matrices", "error", None),
+    ("depends on K_i only through", "note", None),
+    ("splits into two", "note", None),
+    ("Jensen step", "error", None),
+    ("reuses the symbol of the adaptive", "error", None),
+    ("integrating eq. (dbarV)", "error", None),
+    ("z(0) = 0 with P(0) = P0", "error", None),
+    ("the matrix norm in mu", "error", None),
+    ("has no upper bound", "note",
+     "With mu = 0 (lambda_min(P) at kappa_0) forgetting stops, and P grows without bound in the excited directions "
+     "(lambda_max(P) reaches 1e3 or more in 20 s): the composite term makes the adaptation stiff."),
+    ("is not a measure of excitation", "note", None),
+    ("stop at the bias", "note", None),
+    ("lies outside the Theorem's hypotheses", "note", None),
+    ("the second branch should read", "error", None),
+    ("Delta_f is not integrable either", "error", None),
+    ("Delta_f mixes joint indices", "error", None),
+    ("is not differentiable at", "note", None),
+    ("reuses the symbol alpha", "error", None),
+    ("is not restated in the paper", "note", None),
+)
+
+
+def _classed(text: str) -> tuple[str, str]:
+    for phrase, kind, repl in ERRATA_CLASSES:
+        if phrase in text:
+            return kind, repl or text
+    return "note", text
+
+
+#: errata of the paper not in the lists above (found by re-reading its definitions and proofs)
+MISSED_ERRATA: tuple[tuple[str, str], ...] = (
+    ("Section 4, delayed Delta_p", "the delayed Delta_p^i = |q_m^i(t - T_m) - q_s^i| / q_m^i(t - T_m) has no "
+     "absolute value in its denominator (the undelayed one and Delta_f have one): as printed Delta_p is negative "
+     "wherever q_m^i(t - T_m) < 0 (Delta_J integrates |Delta_p|, so the Table is unaffected; the measures here use "
+     "|q_m^i(t - T_m)|)"),
+    ("proof of the Theorem, Claim 1", "the step 'theta~_i_dot in L_inf' needs P_i bounded above (theta~_i_dot "
+     "contains (xi_i + delta_i) P_i theta~_i), which the law does not ensure: P_i has no upper bound once mu_i = 0 "
+     "(see the note on lambda_max(P))"),
+    ("eqs. (predictionerror_m)-(predictionerror_s)", "e_io = y_i - Y_io theta_hat_i needs y_i = tau_i + F_i, i.e. "
+     "the measured operator and environment forces, and Y_io needs the acceleration q_ddot_i: the paper never says "
+     "they are measured. This reproduction uses them from the model ('ideal', the scenario's cac.prediction), and "
+     "the Remark's filtered law (which needs no q_ddot) beside it"),
+    ("Proposition", "it assumes F_h, F_e in L_2 and L_inf, while the wall force F_e = k (y - 0.6) depends on the "
+     "state, so the hypothesis cannot be checked before the run; checked on Scenario B's run below"),
+    ("Section 5.3, the baseline in Scenario B", "the claim that the baseline with F_h cannot drive the slave to the "
+     "wall at y = 0.6 m (Scenario B) cites the figure captioned 'Scenario A: ... by using the method in [Sarras]' "
+     "(fig. noparaconverge_pos_y_free)"),
+    ("the Remark, e_iw", "delta is both the adaptation gain delta_i of eq. (updatelaw_m) and the pole of the filter "
+     "e_iw = alpha int_0^t exp(-delta (t - v)) e_io(v) dv"),
+    ("after eq. (update_lambda)", "kappa_i0 is called 'the lower bound of the norm of P_i': it is a lower bound of "
+     "lambda_min(P_i) (P_i >= kappa_i0 I), not of a norm"),
+    ("simulation setup, the wall", "the interaction force 10,000 (y - 0.6) N has no sign or direction: the wall is "
+     "taken to push the slave back, F_e = -10,000 (y - 0.6) e_y for y > 0.6 m"),
+)
+
+
+def _fe_check(results: dict) -> str | None:
+    w = (results.get("runs", {}).get("B-cac") or {}).get("wall_force_L2")
+    if not w:
+        return None
+    tails = ", ".join(f"from {k} s {v:.3g}" for k, v in w["tails"].items())
+    last = "never in contact" if w["last_contact"] is None else f"last in contact at {w['last_contact']:.3g} s"
+    return (f"Scenario B, proposed controller: int F_e^2 dt over the 20 s run = {w['int_Fe2']:.4g} N^2 s, its tails "
+            f"{tails} N^2 s; {last}, F_e = {w['Fe_final']:.3g} N at the end (largest {w['Fe_max']:.4g} N). "
+            + ("The slave leaves the wall after the release: F_e vanishes for good, so F_e is in L_2." if
+               w["Fe_final"] == 0.0 else
+               "The slave still presses on the wall at the end: F_e decays and its tail integrals fall, as F_e in "
+               "L_2 needs, but a finite run cannot show that the integral over [0, inf) is finite."))
+
+
 def _errata(results: dict) -> list[dict]:
-    """All errata: the derivation's (printed model), the LMI section's, the text's, the simulator's, the report's."""
+    """All errata with their class ("error" of the paper or "note"): the derivation's (printed model; the printed
+    regression identity merged into the theta_2 entry it follows from), the LMI section's, the text's, the
+    simulator's, the ones found on re-reading, and the report's."""
     from .analysis import ERRATA as LMI_ERRATA
     from .sim import ERRATA as SIM_ERRATA
 
@@ -567,18 +702,34 @@ def _errata(results: dict) -> list[dict]:
             if e["item"] in seen:
                 continue
             seen.add(e["item"])
-            out.append({"item": f"model: {e['item']}", "text": f"printed {e['printed']}; derived {e['corrected']} ({e['note']})"})
+            if e["item"].endswith("(printed)"):  # the consequence of the theta_2 erratum: merged into it
+                continue
+            kind = "note" if e["printed"] == "not printed" else "error"
+            out.append({"item": f"model: {e['item']}", "class": kind,
+                        "text": f"printed {e['printed']}; derived {e['corrected']} ({e['note']})"})
     for text in LMI_ERRATA:
-        out.append({"item": "stability analysis", "text": text})
+        kind, text = _classed(text)
+        out.append({"item": "stability analysis", "class": kind, "text": text})
     for item, text in PAPER_TEXT_ERRATA:
-        out.append({"item": item, "text": text})
+        out.append({"item": item, "class": "error", "text": text})
     for text in SIM_ERRATA:
-        out.append({"item": "controller / measures", "text": text})
-    out += [{"item": "delay bounds", "text": "the paper gives T_m, T_s but not h_i, d_i; from the profiles: h_m = 0.6, "
-             "h_s = 1.2 (sup over t), d_m = 0.9, d_s = 0.95 (max |dT/dt|, at t = 0)"},
-            {"item": "Table, Scenario B", "text": "the printed Delta_p^2 (80.34 proposed vs 31.75 baseline) contradicts the "
-             "text's claim that the proposed method tracks better, and the baseline in B is driven with 10 F_h"},
-            {"item": "not given", "text": "force amplitude, onset and duration; Gamma_i, delta_i, alpha_i, mu_i0, kappa_i0, "
-             "P_i0; the filter pole; g; the horizon; the history before t = 0; the integrator and step (see the "
-             "settings table and the sensitivity study)"}]
+        kind, text = _classed(text)
+        out.append({"item": "controller / measures", "class": kind, "text": text})
+    for item, text in MISSED_ERRATA:
+        if item == "Proposition":
+            text += ": " + (_fe_check(results) or "not checked (no Scenario B run)")
+        out.append({"item": item, "class": "error", "text": text})
+    dm, ds = results["delays"]["master"], results["delays"]["slave"]
+    out += [{"item": "delay bounds", "class": "note", "text": (
+                f"the paper gives T_m, T_s but not h_i, d_i. h_m = {dm['h_global_bound']:.3g} s and h_s = "
+                f"{ds['h_global_bound']:.3g} s are bounds (the sums of the amplitudes); the suprema of the printed "
+                f"T_m, T_s are {dm['h']:.4g} s and {ds['h']:.4g} s (both are periodic, with periods 2 pi s and 4 pi s "
+                f"inside the 20 s run, so their maxima over the run are their suprema); d_m = {dm['d']:.3g}, d_s = "
+                f"{ds['d']:.3g} (max |dT/dt|, at t = 0). The LMIs use the bounds")},
+            {"item": "Table, Scenario B", "class": "error", "text": "the printed Delta_p^2 (80.34 proposed vs 31.75 "
+             "baseline) contradicts the text's claim that the proposed method tracks better, and the baseline in B "
+             "is driven with 10 F_h"},
+            {"item": "not given", "class": "note", "text": "force amplitude, onset and duration; Gamma_i, delta_i, "
+             "alpha_i, mu_i0, kappa_i0, P_i0; the filter pole; g; the horizon; the history before t = 0; the "
+             "integrator and step (see the settings table and the sensitivity study)"}]
     return out

@@ -184,7 +184,7 @@ def test_committed_sensitivity_classification_follows_from_its_points(committed)
 def evidence(committed):
     """The nominal evidence by run id, as the committed results carry it."""
     keys = ("status", "t_sync", "sync_error_final", "t_conv", "theta_err_final", "theta_err_mean", "max_y_slave",
-            "first_contact", "release", "robust", "wall")
+            "first_contact", "release", "robust", "wall", "grid", "travel_after_contact")
     return {rid: {k: copy.deepcopy(r.get(k)) for k in keys} for rid, r in committed["runs"].items()}
 
 
@@ -201,11 +201,12 @@ FLIPS = {
     "master_A": [("A-cac", ("t_conv", "m"), 2.01, 4.2), ("A-cac", ("t_conv", "m"), 3.9, 1.5)],
     "master_B": [("B-cac", ("t_conv", "m"), 2.5, 5.0)],
     "slave_A": [("A-cac", ("t_conv", "s"), 14.0, None), ("A-cac", ("t_conv", "s"), 3.0, 16.0)],
-    "filtered": [("A-cac-filtered", ("t_conv", "m"), 10.0, None)],
+    "filtered": [("A-cac-exact-filtered", ("t_conv", "m"), 10.0, None)],
     "baseline_no_conv": [("A-baseline", ("t_conv", "m"), None, 12.0), ("A-baseline", ("t_conv", "s"), None, 3.0)],
     "baseline_no_wall": [("B-baseline", ("max_y_slave",), 0.59, 0.61)],
     "baseline_10_wall": [("B-baseline-10Fh", ("first_contact",), 4.0, None)],
     "contact_release": [("B-cac", ("first_contact",), 7.9, 8.1), ("B-cac", ("sync_error_final",), 0.005, 0.02)],
+    "theorem": [("A-cac", ("t_conv", "s"), 14.0, None)],
     "slave_better": [("A-cac", ("theta_err_mean", "s"), 0.1, 0.5), ("B-cac", ("theta_err_mean", "s"), 0.1, 5.0)],
 }
 
@@ -219,13 +220,63 @@ def test_each_verdict_flips_when_its_evidence_does(evidence, claim_id):
             _set(ev, "B-cac", ("release",), 8.0)
             _set(ev, "B-cac", ("first_contact",), 6.5)
             _set(ev, "B-cac", ("sync_error_final",), 0.001)
+        if claim_id == "contact_release":
+            _set(ev, "B-cac", ("travel_after_contact",), {"m": 0.005, "s": 0.001})
+        if claim_id == "theorem":
+            _set(ev, "A-cac", ("t_conv", "m"), 2.0)
         if claim_id == "slave_better":
             for r, v in (("A-cac", 0.1), ("A-baseline", 0.2), ("B-cac", 0.1), ("B-baseline-10Fh", 0.2)):
                 _set(ev, r, ("theta_err_mean", "s"), v)
         _set(ev, rid, path, good)
         assert claim.judge(ev)[0] is cl.Verdict.REPRODUCED, (rid, path, good)
         _set(ev, rid, path, bad)
-        assert claim.judge(ev)[0] is cl.Verdict.NOT_REPRODUCED, (rid, path, bad)
+        partial = claim_id == "theorem"  # one side converged: partial
+        assert claim.judge(ev)[0] is (cl.Verdict.PARTIAL if partial else cl.Verdict.NOT_REPRODUCED), (rid, path, bad)
+
+
+def test_stop_moving_and_one_sided_convergence_make_a_verdict_partial(evidence):
+    """'stop moving' is part of criterion 8: contact and convergence without the stop is partial, not reproduced;
+    the Theorem with neither side converged is not reproduced."""
+    ev = copy.deepcopy(evidence)
+    for path, v in ((("release",), 8.0), (("first_contact",), 6.5), (("sync_error_final",), 0.001)):
+        _set(ev, "B-cac", path, v)
+    _set(ev, "B-cac", ("travel_after_contact",), {"m": 0.005, "s": 0.001})
+    assert cl.judge_contact_then_release(ev)[0] is cl.Verdict.REPRODUCED
+    _set(ev, "B-cac", ("travel_after_contact",), {"m": cl.STOP_TOL * 1.5, "s": 0.001})
+    assert cl.judge_contact_then_release(ev)[0] is cl.Verdict.PARTIAL
+    _set(ev, "B-cac", ("sync_error_final",), 0.02)
+    assert cl.judge_contact_then_release(ev)[0] is cl.Verdict.NOT_REPRODUCED
+    _set(ev, "A-cac", ("t_conv",), {"m": None, "s": None})
+    assert cl.judge_theorem(ev)[0] is cl.Verdict.NOT_REPRODUCED
+    _set(ev, "A-cac", ("t_conv",), {"m": 2.0, "s": 3.0})
+    assert cl.judge_theorem(ev)[0] is cl.Verdict.REPRODUCED
+
+
+@pytest.mark.parametrize("claim_id,scen,base,keys", [("table_A_grid", "A", "A-baseline", ("position",)),
+                                                     ("table_B_grid", "B", "B-baseline-10Fh", ("position", "force"))])
+def test_grid_table_verdicts_flip_with_each_grid_value(evidence, claim_id, scen, base, keys):
+    claim = next(c for c in cl.CLAIMS if c.id == claim_id)
+    ev = copy.deepcopy(evidence)
+    for k in keys:
+        ev[f"{scen}-cac"]["grid"][k] = [1.0, 1.0]
+        ev[base]["grid"][k] = [2.0, 2.0]
+    assert claim.judge(ev)[0] is cl.Verdict.REPRODUCED
+    for k in keys:
+        for j in (0, 1):
+            worse = copy.deepcopy(ev)
+            worse[f"{scen}-cac"]["grid"][k][j] = 3.0
+            assert claim.judge(worse)[0] is cl.Verdict.NOT_REPRODUCED, (k, j)
+
+
+def test_committed_verdicts_flag_settings_chosen_from_their_sentence(committed):
+    """The 2 s onset, the 6 s duration and the 100 N amplitude were read from the sentences they judge: those
+    verdicts carry the flag, the Remark is marked as not a claim, and both Table-B verdicts are present."""
+    by = {c["id"]: c for c in committed["claims"]}
+    assert "the 2 s onset" in by["master_A"]["chosen_from"] and "the 2 s onset" in by["master_B"]["chosen_from"]
+    assert {"the 6 s duration", "the 100 N amplitude"} <= set(by["contact_release"]["chosen_from"])
+    assert by["filtered"]["kind"] == "remark" and by["table_B"]["verdict"] != by["table_B_grid"]["verdict"]
+    md = (COMMITTED / "report.md").read_text()
+    assert "not a claim (observed:" in md and "circular:" in md
 
 
 @pytest.mark.parametrize("claim_id,scen,base,keys", [("table_A", "A", "A-baseline", ("position",)),
@@ -255,7 +306,7 @@ def test_a_failed_run_is_not_evaluated(evidence):
 
 
 def test_every_claim_with_runs_has_a_flip_test():
-    assert {c.id for c in cl.CLAIMS} == set(FLIPS) | {"table_A", "table_B"}
+    assert {c.id for c in cl.CLAIMS} == set(FLIPS) | {"table_A", "table_B", "table_A_grid", "table_B_grid"}
 
 
 # ------------------------------------------------------------------------------------------------

@@ -66,7 +66,7 @@ def plot_excitation(ax, t, curves: list[tuple[np.ndarray, str, str, str]], *, fl
         ax.semilogy(t, np.maximum(y, 1e-16), color=color, ls=ls, label=label)
     if floor is not None:
         ax.axhline(floor, color=COLORS["true_value"], ls=":", lw=0.9, label=rf"$\kappa_0 = {floor:g}$")
-    ax.set_ylabel(axis_label(r"$\lambda_{\min}(P)$", "SI"))
+    ax.set_ylabel(r"$\lambda_{\min}(P)$ (entries in $\mathrm{1/s^3}$ to $\mathrm{m^2/s^3}$)")
     ax.set_xlabel(_T_LABEL)
     ax.legend(loc="best", fontsize=6.5)
 

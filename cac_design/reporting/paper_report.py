@@ -58,7 +58,7 @@ def _run_short(r: dict) -> str:
     if r["controller"] == "baseline":
         return "baseline" + (f", {r['force_scale']:g} F_h" if r["force_scale"] != 1 else "")
     s = f"proposed, law {r['variant']}"
-    return s + (", filtered e_o" if r.get("prediction") == "filtered" else "")
+    return s + (", filtered prediction error" if r.get("prediction") == "filtered" else "")
 
 
 # ----------------------------------------------------------------------------- captions
@@ -74,8 +74,9 @@ def _cac_phrase(results: dict) -> str:
     g = {k: _setting(results, f"cac.master.{k}") for k in ("K", "lam", "Gamma", "delta", "alpha", "mu0", "kappa0", "P0")}
     if g["K"] is None:
         return "gains of the scenario"
-    return (f"K = {g['K']:g} I, λ = {g['lam']:g}, Γ = {g['Gamma']:g} I, δ = {g['delta']:g}, α = {g['alpha']:g}, "
-            f"μ_0 = {g['mu0']:g} 1/s, κ_0 = {g['kappa0']:g}, P_0 = {g['P0']:g} I")
+    return (f"K = {g['K']:g} I N m s/rad, λ = {g['lam']:g} 1/s, μ_0 = {g['mu0']:g} 1/s; Γ = {g['Gamma']:g} I, "
+            f"δ = {g['delta']:g}, α = {g['alpha']:g}, κ_0 = {g['kappa0']:g}, P_0 = {g['P0']:g} I, numbers in the SI "
+            "units that θ's mixed units (kg m², kg m) give them through eqs. (updatelaw_m)-(update_lambda)")
 
 
 def _scenario_phrase(results: dict, scen: str) -> str:
@@ -89,11 +90,18 @@ def _controller_phrase(results: dict, rid: str) -> str:
     r = results["runs"][rid]
     if r["controller"] == "baseline":
         scale = f", driven with {r['force_scale']:g} F_h" if r["force_scale"] != 1 else ""
-        return f"the baseline (reconstruction of Sarras et al., K = {_setting(results, 'baseline.master.K', 100):g} I, " \
-               f"λ = {_setting(results, 'baseline.master.lam', 0.5):g}, Γ = {_setting(results, 'baseline.master.Gamma', 1):g} I{scale})"
-    law = {"printed": "law as printed", "exact": "exact variant of the z-law"}.get(r["variant"], r["variant"])
-    pred = ", filtered prediction error of the Remark" if r.get("prediction") == "filtered" else ""
-    return f"the proposed controller (eqs. (taum)-(update_lambda), {law}{pred}; {_cac_phrase(results)})"
+        return f"the baseline{scale}"
+    law = {"printed": "law as printed", "exact": "exact variant"}.get(r["variant"], r["variant"])
+    pred = ", filtered prediction error" if r.get("prediction") == "filtered" else ""
+    return f"the proposed controller ({law}{pred})"
+
+
+def gains_text(results: dict) -> str:
+    """The controllers' gains, said once for every figure (the captions name only the controller and its law)."""
+    return (f"Gains of every figure: the proposed controller (eqs. (taum)-(update_lambda)) with {_cac_phrase(results)}; "
+            f"the baseline (a reconstruction of Sarras et al.) with K = {_setting(results, 'baseline.master.K', 100):g} "
+            f"I N m s/rad, λ = {_setting(results, 'baseline.master.lam', 0.5):g} 1/s, Γ = "
+            f"{_setting(results, 'baseline.master.Gamma', 1):g} I; delays T_m, T_s of Section 5.")
 
 
 def captions(results: dict) -> dict[str, str]:
@@ -127,7 +135,7 @@ def captions(results: dict) -> dict[str, str]:
                                    + (" and the filtered prediction error (dash-dotted)" if scen == "A" else "")
                                    + f"; dotted: κ_0 = {_setting(results, 'cac.master.kappa0', 0.1):g}. Both sides settle "
                                    "at κ_0, where μ = 0 and forgetting stops: λ_min(P) is not a measure of excitation "
-                                   "(the Gram matrix is: Fig. A_diagnostics).")
+                                   "(the Gram matrix is: see the section on excitation).")
     if "B-baseline" in results["runs"]:
         c["B_baseline_Fh_endeffector"] = (f"{_scenario_phrase(results, 'B')}: end-effector positions under "
                                           f"{_controller_phrase(results, 'B-baseline')} with the same {op} as the "
@@ -259,8 +267,10 @@ def _theta_figure(traj, runs, rids, side, theta):
         tr = traj[rid]
         plot_estimates(ax, tr["t"], _stack(tr, f"th{side}"), theta, side=side, legend=(k == 0))
         ax.set_title(f"({chr(97 + k)}) {to_mathtext_short(_run_short(runs[rid]))}", fontsize=8)
-        if k < n - ncols:
+        if k + ncols < n:  # a panel below shows the time axis
             ax.set_xlabel("")
+        else:  # the lowest panel of its column: its own tick labels, even where the panel below is empty
+            ax.tick_params(labelbottom=True)
     for ax in flat[n:]:
         ax.set_visible(False)
     return fig
@@ -426,12 +436,50 @@ def _figures(doc: Doc, results: dict) -> None:
              r"Animations of both scenarios: \texttt{animations/A.gif} and \texttt{animations/B.gif}.",
              "Each caption names the scenario, the controller and its settings. Animations of both scenarios: "
              "[animations/A.gif](animations/A.gif), [animations/B.gif](animations/B.gif).")
+    doc.text(gains_text(results))
     for n in names:
         rel = figs[n]
         base = rel[:-4] if rel.endswith(".png") else rel
         width = "column" if n.endswith("excitation") else "page"
         doc.figure(base, caps.get(n) or n.replace("_", " "), width=width, label=f"fig:{n}")
     doc.raw(r"\clearpage" + "\n", "")
+
+
+#: the paper's simulation figures (label, caption, what it plots) and the figures of this report that show the same
+#: signals on the same axes; the paper's figure files are empty, so its axes are read from its captions
+PAPER_FIGURES: tuple[tuple[str, str, str, tuple[str, ...]], ...] = (
+    ("fhy_free", "The rectangle human input force", "F_hy against t", ("force_delays",)),
+    ("pos_link_free", "Scenario A: the master and slave robots joint positions", "q_m^i, q_s^i against t, one panel "
+     "per joint", ("A_joints",)),
+    ("pos_link_contact", "Scenario B: the master and slave robots joint positions", "q_m^i, q_s^i against t, one "
+     "panel per joint", ("B_joints",)),
+    ("pos_xy_contact", "Scenario B: the master and slave robots end-effector positions", "x and y of both tips "
+     "against t, panels (a) x, (b) y", ("B_endeffector",)),
+    ("noparaconverge_pos_y_free", "Scenario A: end-effector positions by using the method in [Sarras]", "tip "
+     "positions against t (cited in the text for Scenario B)", ("A_baseline_endeffector", "B_baseline_Fh_endeffector")),
+    ("theta_m_free_CAC / _17", "Scenario A: theta_m and theta_hat_m", "theta_hat_mk with theta_mk, (a) proposed, "
+     "(b) baseline", ("A_theta_m",)),
+    ("theta_s_free_CAC / _17", "Scenario A: theta_s and theta_hat_s", "theta_hat_sk with theta_sk, (a) proposed, "
+     "(b) baseline", ("A_theta_s",)),
+    ("theta_m_contact_CAC / _17", "Scenario B: theta_m and theta_hat_m", "as for Scenario A", ("B_theta_m",)),
+    ("theta_s_contact_CAC / _17", "Scenario B: theta_s and theta_hat_s", "as for Scenario A", ("B_theta_s",)),
+)
+
+
+def _figure_map(doc: Doc, results: dict) -> None:
+    figs = results.get("figures", {})
+    rows = []
+    for label, cap, axes, ours in PAPER_FIGURES:
+        have = [n for n in ours if n in figs]
+        rows.append([(code_latex(label), f"`{label}`"), cap, axes,
+                     (", ".join(rf"Fig.~\ref{{fig:{n}}}" for n in have) or "none",
+                      ", ".join(f"`{n}`" for n in have) or "none")])
+    doc.table(["the paper's figure", "its caption", "signals and axes", "this report"], rows,
+              caption="The paper's simulation figures and the figures of this report that show the same signals on "
+              "the same axes (time in s on every x axis). The estimates are drawn relative to the true values, "
+              "theta_hat_k/theta_k, so that the five parameters of different scale share one axis; the paper's "
+              "panels (a) proposed, (b) baseline are our panels (a) and the last one.",
+              align="L{3.2cm}L{4.2cm}L{4.0cm}L{3.3cm}", size="footnotesize")
 
 
 def _model_erratum(e: dict) -> tuple[str, str]:
@@ -477,22 +525,33 @@ def _model_erratum(e: dict) -> tuple[str, str]:
             f"{to_unicode(e['corrected'], markdown=True)} ({note_u}).")
 
 
-def _errata(doc: Doc, results: dict) -> None:
-    doc.text("What the paper gets wrong or leaves open, as found by this reproduction:")
-    seen, tex, md = set(), [], []
+def _errata(doc: Doc, results: dict, only: str = "error") -> None:
+    model = {}
     for robot in ("paper-master", "paper-slave"):
         for e in results["derivations"][robot]["errata"]:
-            if e["item"] in seen:
-                continue
-            seen.add(e["item"])
-            lx, mk = _model_erratum(e)
-            tex.append(lx)
-            md.append(mk)
+            model.setdefault(e["item"], e)
+    merged = next((e for k, e in model.items() if k.endswith("(printed)")), None)
+    lists: dict[str, tuple[list[str], list[str]]] = {"error": ([], []), "note": ([], [])}
     for e in results["errata"]:
-        if e["item"].startswith("model: ") and e["item"][7:] in seen:
-            continue
-        tex.append(rf"\textbf{{{to_latex(e['item'])}}} --- {to_latex(e['text'])}")
-        md.append(f"**{to_unicode(e['item'], markdown=True)}** — {to_unicode(e['text'], markdown=True)}")
+        tex, md = lists[e.get("class", "error")]
+        if e["item"].startswith("model: ") and e["item"][7:] in model:
+            lx, mk = _model_erratum(model[e["item"][7:]])
+            if merged is not None and e["item"] == "model: theta_2":
+                lx += " " + to_latex(f"Hence the printed regression identity Y_o theta = M q_ddot + C q_dot + G "
+                                     f"fails ({merged['note']}).")
+                mk += " " + to_unicode(f"Hence the printed regression identity Y_o theta = M q_ddot + C q_dot + G "
+                                       f"fails ({merged['note']}).", markdown=True)
+        else:
+            lx = rf"\textbf{{{to_latex(e['item'])}}} --- {to_latex(e['text'])}"
+            mk = f"**{to_unicode(e['item'], markdown=True)}** — {to_unicode(e['text'], markdown=True)}"
+        tex.append(lx)
+        md.append(mk)
+    n_err, n_note = len(lists["error"][0]), len(lists["note"][0])
+    if only == "error":
+        doc.text(f"{n_err} errors of the paper (its equations, proofs, notation and Table) follow; {n_note} notes "
+                 "(choices, observations and implementation details of this reproduction, and what the paper leaves "
+                 "open) are in the appendix.")
+    tex, md = lists[only]
     doc.raw(r"\begin{enumerate}" + "\n" + "\n".join(rf"\item {x}" for x in tex) + "\n" + r"\end{enumerate}" + "\n",
             "\n".join(f"{k}. {x}" for k, x in enumerate(md, 1)) + "\n")
 
@@ -503,18 +562,44 @@ _SETTING_UNITS = {"horizon": "s", "amplitude": "N", "onset": "s", "duration": "s
                   "dt": "s", "metrics_dt": "s"}
 
 
+def _merged_settings(settings: dict) -> list[tuple[str, dict]]:
+    """The settings with a master and a slave row of equal value and reason merged into one (``cac.{master,slave}.K``)."""
+    out, done = [], set()
+    for k, v in settings.items():
+        if k in done:
+            continue
+        parts = k.split(".")
+        if len(parts) == 3 and parts[1] == "master":
+            twin = f"{parts[0]}.slave.{parts[2]}"
+            if settings.get(twin) == v:
+                done.add(twin)
+                out.append((f"{parts[0]}.{{master,slave}}.{parts[2]}", v))
+                continue
+        out.append((k, v))
+    return out
+
+
+#: units of the adaptation settings: numbers in SI units fixed by θ's mixed units through the laws
+_ADAPTATION_UNIT = "SI units set by theta's through eqs. (updatelaw_m)-(update_lambda)"
+
+
 def _settings(doc: Doc, results: dict) -> None:
     rows = []
-    for k, v in results["settings"].items():
+    for k, v in _merged_settings(results["settings"]):
         val = v["value"]
         val_s = ", ".join(fmt(x) for x in val) if isinstance(val, list) else fmt(val)
-        unit = _SETTING_UNITS.get(k.rsplit(".", 1)[-1])
+        last = k.rsplit(".", 1)[-1]
+        unit = _SETTING_UNITS.get(last)
         if unit and isinstance(val, (int, float)) and not isinstance(val, bool):
             val_s = f"{val_s} {unit}"
-        rows.append([(code_latex(k), f"`{k}`"), val_s, v["reason"]])
+        reason = v["reason"]
+        if last in ("Gamma", "delta", "alpha", "kappa0", "P0") and k.startswith("cac."):
+            reason += f" [unit: {_ADAPTATION_UNIT}]"
+        rows.append([(code_latex(k), f"`{k}`"), val_s, reason])
     doc.table(["setting", "value", "reason"], rows, caption="Every setting the paper leaves open, with its reason "
-              "(cac_design/spec/scenario.py; the reproduction's own choices in cac_design/reproduction/runs.py).",
-              align="L{3.4cm}L{1.7cm}L{9.9cm}", long=True)
+              "(cac_design/spec/scenario.py; the reproduction's own choices in cac_design/reproduction/runs.py); a "
+              "master and a slave setting of equal value share a row.",
+              align="L{3.6cm}L{1.7cm}L{9.7cm}", long=True, size="footnotesize")
 
 
 def _judgement_figure(doc: Doc, results: dict, name: str, width: str = "page") -> None:
@@ -526,14 +611,18 @@ def _judgement_figure(doc: Doc, results: dict, name: str, width: str = "page") -
 
 
 def document(results: dict) -> Doc:
-    """The report as a :class:`~.doc.Doc` (rendered to LaTeX and Markdown by :func:`write`)."""
+    """The report as a :class:`~.doc.Doc` (rendered to LaTeX and Markdown by :func:`write`): the verdicts, their
+    sensitivity, the Table and the errors of the paper first; the details (criteria, models, LMIs, the analysis of
+    Δ_J, the runs and their figures, the notes and every setting) in the appendix."""
     from . import verdict_report as vr
 
     doc = Doc(title="Reproduction: composite adaptive control for bilateral teleoperation with time-varying delays")
     doc.text(f"Generated by `cac-design reproduce` (cac-design {__version__}) from the paper by Li, Yin, Zhang, Dong and "
              "Johansson, Composite adaptive control for bilateral teleoperation systems without persistency of excitation "
              "(J. Franklin Inst.). Every number below is in results.json; derivation documents are in derivations/, each "
-             "simulation's trajectory and summary in runs/<id>/. Symbols and equation labels are the paper's.")
+             "simulation's trajectory and summary in runs/<id>/. Symbols are the paper's; equation and figure numbers "
+             "are the paper's, counted in its source.")
+    vr.summary(doc, results)
     vr.lacks(doc, results)
     doc.section("The paper's claims")
     vr.claims(doc, results)
@@ -542,27 +631,35 @@ def document(results: dict) -> Doc:
     doc.section("Sensitivity of the verdicts to the open settings")
     vr.sensitivity(doc, results)
     _judgement_figure(doc, results, "verdicts_force")
+    doc.section("Δ_J: the paper's Table against this reproduction")
+    vr.delta_j(doc, results)
+    doc.section("Excitation and the convergence of the estimates")
+    vr.diagnostics(doc, results)
+    _judgement_figure(doc, results, "A_diagnostics")
+    doc.section("Errata")
+    _errata(doc, results, "error")
+    doc.raw(r"\clearpage" + "\n" + r"\appendix" + "\n", "# Appendix\n")
+    doc.section("The criteria")
+    vr.criteria(doc, results)
     _judgement_figure(doc, results, "verdicts_gains")
+    _judgement_figure(doc, results, "gain_sensitivity")
+    doc.section("Notes")
+    _errata(doc, results, "note")
     doc.section("Models")
     doc.text("Derived from the Lagrangian (derivations/); θ in the paper's order.")
     _model_table(doc, results)
     doc.section("Stability conditions (LMIs)")
     _lmi_tables(doc, results)
-    doc.section("Δ_J: the paper's Table against this reproduction")
-    vr.delta_j(doc, results)
+    doc.section("Convergence of Δ_J on finer grids")
+    vr.delta_j_convergence(doc, results)
     _judgement_figure(doc, results, "delta_j_convergence")
-    doc.section("Excitation and the convergence of the estimates")
-    vr.diagnostics(doc, results)
-    _judgement_figure(doc, results, "A_diagnostics")
-    _judgement_figure(doc, results, "gain_sensitivity")
     doc.section("Simulations")
     doc.text(results.get("sim_method", ""))
     vr.tolerance(doc, results)
     _run_tables(doc, results)
     doc.section("Figures")
+    _figure_map(doc, results)
     _figures(doc, results)
-    doc.section("Errata")
-    _errata(doc, results)
     doc.section("Settings chosen where the paper is silent")
     _settings(doc, results)
     return doc

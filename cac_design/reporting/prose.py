@@ -27,6 +27,7 @@ import unicodedata
 from dataclasses import dataclass
 
 from .notation import PAPER_LABELS, SUB, SUP, column_symbol, unicode_sub, unicode_sup
+from .paper_numbers import cite_numbers
 
 GREEK = {
     "alpha": "α", "beta": "β", "gamma": "γ", "Gamma": "Γ", "delta": "δ", "Delta": "Δ", "epsilon": "ε", "eps": "ε",
@@ -733,7 +734,7 @@ def _match_close(run: list[_Tok], k: int) -> int:
 
 def _text_latex(toks: list[_Tok], state: dict) -> str:
     out = []
-    for t in toks:
+    for k, t in enumerate(toks):
         if t.kind == "code":
             out.append(code_latex(t.text))
         elif t.kind == "ref":
@@ -747,8 +748,8 @@ def _text_latex(toks: list[_Tok], state: dict) -> str:
             else:
                 prev = state.get("prev", " ")
                 out.append("`" if (prev[-1:].isspace() or prev[-1:] in "([") else "'")
-        elif t.kind == "ws":
-            out.append(" ")
+        elif t.kind == "ws":  # a number and its unit stay on one line
+            out.append("~" if k + 1 < len(toks) and toks[k + 1].kind == "unit" else " ")
         elif t.kind == "dash":
             out.append("--")
         else:
@@ -820,13 +821,18 @@ def to_latex(text: object) -> str:
     >>> to_latex("||theta~_m||/||theta_m|| = 0.0083 at t = 20 s")
     '$\\\\|\\\\tilde{\\\\theta}_{m}\\\\|/\\\\|\\\\theta_{m}\\\\| = 0.0083$ at $t = 20$ s'
     """
-    toks = _tokenize(str(text))
+    toks = _tokenize(cite_numbers(str(text)))
     state: dict = {}
     parts = []
-    for kind, run in _spans(toks):
+    spans = _spans(toks)
+    for k, (kind, run) in enumerate(spans):
         if kind == "math":
             parts.append("$" + _math_latex(run) + "$")
             state["prev"] = "x"
+        elif (len(run) == 1 and run[0].kind == "ws" and k + 1 < len(spans) and spans[k + 1][1]
+              and spans[k + 1][1][0].kind == "unit"):
+            parts.append("~")  # a number and its unit stay on one line
+            state["prev"] = " "
         else:
             parts.append(_text_latex(run, state))
     return _merge_math("".join(parts))
@@ -842,7 +848,7 @@ def to_latex_math(text: object) -> str:
 
     Words that are not symbols become ``\\text{…}``.
     """
-    toks = _tokenize(str(text))
+    toks = _tokenize(cite_numbers(str(text)))
     out = []
     for t in toks:
         if t.kind in ("word", "code", "unit", "ref", "quote", "other"):
@@ -859,7 +865,7 @@ def to_unicode(text: object, *, markdown: bool = False) -> str:
 
     With ``markdown=True`` code becomes ``code spans`` and ``*``/``_`` left in prose are escaped.
     """
-    toks = _tokenize(str(text))
+    toks = _tokenize(cite_numbers(str(text)))
     parts = []
     for kind, run in _spans(toks):
         if kind == "math":
@@ -899,7 +905,7 @@ def to_mathtext(text: object) -> str:
     Formulas become ``$…$``; characters that the Computer Modern text font of matplotlib cannot draw
     (``<``, ``|``, ``_``, dashes, accents) are replaced by their mathtext forms or plain ASCII.
     """
-    toks = _tokenize(str(text))
+    toks = _tokenize(cite_numbers(str(text)))
     parts = []
     for kind, run in _spans(toks):
         if kind == "math":

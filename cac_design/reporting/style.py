@@ -174,9 +174,9 @@ def new_figure(width: str | float = "column", *, nrows: int = 1, ncols: int = 1,
 def axis_label(quantity: str, unit: str) -> str:
     """An axis label with its unit: ``axis_label(r"$q_{m1}$", "rad")`` → ``$q_{m1}$ (rad)``.
 
-    ``unit=""`` marks a dimensionless quantity with the SI unit one: ``(1)``.
+    ``unit=""`` marks a dimensionless quantity: ``(dimensionless)``.
     """
-    return f"{quantity} ({unit_mathtext(unit) if unit else '1'})"
+    return f"{quantity} ({unit_mathtext(unit) if unit else 'dimensionless'})"
 
 
 def unit_mathtext(unit: str) -> str:

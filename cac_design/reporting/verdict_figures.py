@@ -8,7 +8,8 @@ import numpy as np
 from .style import COLORS, VARIANT_LINESTYLES, axis_label, new_figure
 
 #: colour of each verdict in a map (Okabe–Ito: colour-blind safe)
-VERDICT_COLORS = {"reproduced": "#009E73", "not reproduced": "#D55E00", "not evaluated": "#BBBBBB"}
+VERDICT_COLORS = {"reproduced": "#009E73", "partial": "#E69F00", "not reproduced": "#D55E00",
+                  "not evaluated": "#BBBBBB"}
 #: short panel titles of the claims
 SHORT = {
     "sync_10s": "A: sync around 10 s", "master_A": "A: master converges after 2 s", "slave_A": "A: slave converges",
@@ -16,7 +17,8 @@ SHORT = {
     "slave_better": "slave estimates better than baseline", "contact_release": "B: contact while pushing, release",
     "master_B": "B: master converges quickly", "baseline_no_wall": "B: baseline (F_h) misses the wall",
     "baseline_10_wall": "B: baseline (10 F_h) reaches the wall", "table_A": "Table A: position tracking better",
-    "table_B": "Table B: position and force better",
+    "table_B": "Table B: position and force better (R)", "theorem": "Theorem 1: both sides converge",
+    "table_A_grid": "Table A, 1 ms grid", "table_B_grid": "Table B, 1 ms grid",
 }
 _T = axis_label("$t$", "s")
 
@@ -51,7 +53,7 @@ def verdict_map(axis: dict, rows: list[dict], claim_ids: list[str], *, descripti
         ax.add_patch(Rectangle((xs.index(nx) - 0.5, ys.index(ny) - 0.5), 1, 1, fill=False, lw=1.2, ec="black"))
         if description is not None:
             pts = [(xs.index(x), ys.index(y)) for (y, x), r in at.items()
-                   if r["verdicts"].get(description) == "reproduced"]
+                   if r["verdicts"].get(description) in ("reproduced", "partial")]
             if pts:
                 ax.plot([p[0] for p in pts], [p[1] for p in pts], ".", color="black", ms=2.0)
         ax.set_title(_mathtext(SHORT.get(cid, cid)), fontsize=6.5)
@@ -83,15 +85,17 @@ def delta_j_convergence(analyses: dict, cases: list[tuple[str, str, int, str]]):
     """
     fig, axes = new_figure("page", ncols=2)
     a, b = axes[0, 0], axes[0, 1]
-    colors = ("#332288", "#44AA99", "#CC6677", "#DDCC77", "#88CCEE", "#117733")
-    for (rid, key, j, label), c in zip(cases, colors):
+    colors = ("#332288", "#44AA99", "#CC6677", "#DDCC77", "#88CCEE", "#117733", "#AA4499", "#882255")
+    for k, (rid, key, j, label) in enumerate(cases):
+        c = colors[k % len(colors)]
+        ls = "--" if "baseline" in rid else "-"
         m = analyses[rid][key][j]
         h = [x[0] for x in m["trapezoid"]]
         v = [x[1] for x in m["trapezoid"]]
-        a.semilogx(np.array(h) * 1e3, v, "o-", color=c, label=_mathtext(label))
+        a.loglog(np.array(h) * 1e3, v, marker="o", ls=ls, ms=3, color=c, label=_mathtext(label))
         e = [x[0] for x in m["truncated"]]
         w = [x[1] for x in m["truncated"]]
-        b.semilogx(e, w, "s-", color=c, label=_mathtext(label))
+        b.loglog(e, w, marker="s", ls=ls, ms=3, color=c, label=_mathtext(label))
     a.invert_xaxis()
     a.set_xlabel(axis_label("grid step $h$", "ms"))
     a.set_ylabel(axis_label(r"trapezoid $\Delta_J$", "s"))
@@ -100,7 +104,7 @@ def delta_j_convergence(analyses: dict, cases: list[tuple[str, str, int, str]]):
     b.set_xlabel(axis_label(r"truncation $\varepsilon$", "unit of the denominator"))
     b.set_ylabel(axis_label(r"$\int_{|den| \geq \varepsilon} \Delta\,dt$", "s"))
     b.set_title(r"(b) converged integrals over $|den| \geq \varepsilon$", fontsize=7)
-    a.legend(loc="best", fontsize=6)
+    fig.legend(*a.get_legend_handles_labels(), loc="outside lower center", ncol=3, fontsize=5.5)
     return fig
 
 
@@ -117,7 +121,7 @@ def excitation_diagnostics(printed: dict, exact: dict, kappa0: float):
         for k in range(g.shape[1]):
             ax.semilogy(t, np.maximum(g[:, k], 1e-12), color=COLORS[who], lw=0.8, alpha=0.45 + 0.55 * (k == 0))
         ax.set_ylim(1e-4, None)
-        ax.set_ylabel(axis_label(r"eig $\int_0^t Y_o^T Y_o\,d\tau$", "SI"))
+        ax.set_ylabel(r"eig $\int_0^t Y_o^T Y_o\,d\tau$ (entries in $\mathrm{1/s^3}$ to $\mathrm{m^2/s^3}$)")
         ax.set_title(f"({'a' if tag == 'm' else 'b'}) {who}: Gram eigenvalues (smallest opaque)", fontsize=7)
     ax = axes[1, 0]
     for tag, who in (("m", "master"), ("s", "slave")):
@@ -126,7 +130,7 @@ def excitation_diagnostics(printed: dict, exact: dict, kappa0: float):
                     label=rf"$\lambda_{{\min}}(P_{{d,{tag}}})$")
     ax.axhline(kappa0, color=COLORS["true_value"], ls=":", lw=0.9, label=rf"$\kappa_0 = {kappa0:g}$")
     ax.set_ylim(1e-6, None)
-    ax.set_ylabel(axis_label(r"$\lambda_{\min}$", "SI"))
+    ax.set_ylabel(r"$\lambda_{\min}$ (entries in $\mathrm{1/s^3}$ to $\mathrm{m^2/s^3}$)")
     ax.set_xlabel(_T)
     ax.set_title("(c) law as printed: P and its data part $P_d$", fontsize=7)
     ax.legend(loc="lower right", fontsize=5.5, ncol=2)

@@ -51,14 +51,17 @@ def judgement_captions(results: dict) -> dict[str, str]:
             f"Scenarios A and B: the verdict of every claim over the operator force: amplitude "
             f"{amps[0]:g}-{amps[-1]:g} N (rows) and duration {durs[0]:g}-{durs[-1]:g} s of the rectangle from t = 2 s "
             "(columns); all other settings nominal. Outlined: the reproduction's setting (100 N, 6 s). Dots: the "
-            "settings at which Scenario B shows what the paper describes (contact while the operator pushes, then "
-            "release and the master converging to the slave). Grey: not evaluated (e.g. no contact, so no force "
-            "measure).")
+            "settings at which Scenario B shows contact while the operator pushes, then release and the master "
+            "converging to the slave. Grey: not evaluated (e.g. no contact, so no force measure). Only the claims "
+            "whose verdict changes over the map are drawn; the others have one verdict at every point"
+            + (_constant_claims(results, "force") or "") + ".")
     if "gains" in axes:
-        c["verdicts_gains"] = ("Scenarios A and B: the verdict of the claims that the proposed controller's gains can "
+        c["verdicts_gains"] = ("Scenarios A and B: the verdict of the claims that the proposed controller's gains "
                                "change, over "
                                "Gamma_i = gamma I (rows) and mu_i0 (columns), both sides alike, at the nominal force; "
-                               "outlined: the reproduction's setting (gamma = 1, mu_i0 = 1 1/s).")
+                               "outlined: the reproduction's setting (gamma = 1, mu_i0 = 1 1/s). Only the claims whose "
+                               "verdict changes are drawn; one verdict at every point"
+                               + (_constant_claims(results, "gains") or ": none") + ".")
     if results.get("delta_j"):
         c["delta_j_convergence"] = ("Scenarios A and B, nominal settings: the paper's Delta_J is not integrable. "
                                     "(a) The composite trapezoidal rule on "
@@ -87,6 +90,21 @@ def judgement_captions(results: dict) -> dict[str, str]:
     return c
 
 
+def varying_claims(rows: list[dict]) -> list[str]:
+    """The claims whose verdict changes over an axis' points (a map of a constant verdict shows nothing)."""
+    ids = list(rows[0]["verdicts"])
+    return [i for i in ids if len({r["verdicts"][i] for r in rows}) > 1]
+
+
+def _constant_claims(results: dict, key: str) -> str:
+    rows = ((results.get("sensitivity") or {}).get("points") or {}).get(key) or []
+    if not rows:
+        return ""
+    const = [i for i in rows[0]["verdicts"] if i not in varying_claims(rows)]
+    names = {c["id"]: c["claim"] for c in results.get("claims", [])}
+    return ("; " + "; ".join(f"{names.get(i, i)}: {rows[0]['verdicts'][i]}" for i in const)) if const else ""
+
+
 def judgement_figures(results: dict, traj: dict):
     """(name, figure) of the judgement figures whose data the results hold (call inside ``figure_style``)."""
     from . import verdict_figures as vf
@@ -97,8 +115,9 @@ def judgement_figures(results: dict, traj: dict):
     for key, desc in (("force", "contact_release"), ("gains", None)):
         if key in axes:
             rows = sens["points"][key]
-            ids = list(rows[0]["verdicts"])
-            out.append((f"verdicts_{key}", vf.verdict_map(axes[key], rows, ids, description=desc)))
+            ids = varying_claims(rows)
+            if ids:
+                out.append((f"verdicts_{key}", vf.verdict_map(axes[key], rows, ids, description=desc)))
     an = results.get("delta_j") or {}
     cases = [c for c in _cases(results) if c[0] in an and an[c[0]].get(c[1])]
     if cases:
@@ -122,13 +141,103 @@ def lacks(doc: Doc, results: dict) -> None:
         doc.items(items)
 
 
+def verdict_cell(c: dict) -> str:
+    """The verdict as the report shows it: a remark is 'not a claim' (with what was observed), and a verdict whose
+    setting was chosen from the very sentence it judges says so."""
+    v = c["verdict"]
+    if c.get("kind") == "remark":
+        v = f"not a claim (observed: {v})"
+    if c.get("chosen_from"):
+        v += " [circular: " + " and ".join(c["chosen_from"]) + " chosen from this sentence]"
+    return v
+
+
+def _claim(results: dict, cid: str) -> dict:
+    return next((c for c in results.get("claims", []) if c["id"] == cid), {})
+
+
+def summary(doc: Doc, results: dict) -> None:
+    """The verdicts in ten lines, before any detail."""
+    cl = [c for c in results.get("claims", []) if c.get("kind", "claim") == "claim" and c["id"] != "table_self"]
+    counts = {v: sum(c["verdict"] == v for c in cl) for v in ("reproduced", "partial", "not reproduced")}
+    runs, d = results.get("runs", {}), results.get("diagnostics") or {}
+    a, b = runs.get("A-cac", {}), runs.get("B-cac", {})
+    ax, af, axf = runs.get("A-cac-exact", {}), runs.get("A-cac-filtered", {}), runs.get("A-cac-exact-filtered", {})
+    dg = d.get("A-cac") or {}
+    lines = [f"Of {len(cl)} claims judged, {counts['reproduced']} are reproduced, {counts['partial']} partly and "
+             f"{counts['not reproduced']} not, at the settings below; the sensitivity study gives each over the "
+             "settings the paper leaves open."]
+    th = _claim(results, "theorem")
+    if th and a:
+        lines.append(f"Title claim and Theorem 1 (theta~ -> 0 without PE): {th['verdict']}. The master's estimates "
+                     f"converge ({a['theta_err_final']['m']:.2g} at 20 s), the slave's do not "
+                     f"({a['theta_err_final']['s']:.3g} with the law as printed, "
+                     f"{ax.get('theta_err_final', {}).get('s', float('nan')):.3g} with the exact variant).")
+    if dg:
+        lines.append(f"Both causes act on the slave: the z(0) = 0 bias of the printed law (its error "
+                     f"{dg['theta_err_final']['s']:.3g} equals the bias {dg['bias_final_s']:.3g}) and weak "
+                     f"excitation (the exact variant, without bias, ends at "
+                     f"{ax.get('theta_err_final', {}).get('s', float('nan')):.3g}; smallest Gram eigenvalue "
+                     f"{dg['gram_eigenvalues_final_s'][0]:.3g} against {dg['gram_eigenvalues_final_m'][0]:.3g} on the "
+                     "master); the proof's z = P theta~ with P >= kappa_0 I holds for neither law.")
+    lmi = _claim(results, "lmi")
+    if lmi:
+        lines.append(f"The LMIs of the Theorem and the Proposition at K = 100 I, lambda = 0.5: {lmi['verdict']}.")
+    sy = _claim(results, "sync_10s")
+    if sy and a.get("t_sync") is not None:
+        lines.append(f"Synchronisation around t = 10 s (Scenario A): {sy['verdict']} ({a['t_sync']:.3g} s); the "
+                     "master's estimates converge after the force onset in A and B: "
+                     f"{_claim(results, 'master_A').get('verdict', '-')} (the 2 s onset was read from that sentence).")
+    cr = _claim(results, "contact_release")
+    tr = (b.get("travel_after_contact") or {})
+    if cr:
+        lines.append(f"Scenario B, 'stop moving when the slave contacts the wall ... gradually converge': "
+                     f"{cr['verdict']} - contact while pushing and convergence hold, but the master's tip moves "
+                     f"{tr.get('m', float('nan')):.2g} m between contact and release.")
+    ta, tag = _claim(results, "table_A"), _claim(results, "table_A_grid")
+    tb, tbg = _claim(results, "table_B"), _claim(results, "table_B_grid")
+    if tb and tbg:
+        lines.append(f"The Table: Scenario A {tag.get('verdict')} under the paper's Delta_J on the 1 ms grid and "
+                     f"{ta.get('verdict')} under the weighted measure R; Scenario B {tbg['verdict']} under the paper's Delta_J on the grid, "
+                     f"{tb['verdict']} under R (force reflection, F_m + F_s): the B verdict depends on the measure.")
+    pt = results.get("paper_table", {})
+    if pt and b.get("delta_J", {}).get("dp"):
+        lines.append(f"The paper's Delta_p^2 = {pt['cac']['B']['dp2']:.2f} (Scenario B, proposed) is not reproduced "
+                     f"(1 ms grid: {b['delta_J']['dp'][1]:.3g}); it contradicts the paper's own claim of better "
+                     "tracking.")
+    if af and axf:
+        lines.append(f"The Remark's filtered law is not a claim ('could be used'): with it the master does not "
+                     f"converge in 20 s, law as printed ({af['theta_err_final']['m']:.3g}) or exact "
+                     f"({axf['theta_err_final']['m']:.3g}).")
+    er = results.get("errata", [])
+    if er:
+        ne = sum(e.get("class") == "error" for e in er)
+        lines.append(f"Errata: {ne} errors of the paper and {len(er) - ne} notes (the last section).")
+    doc.section("Summary")
+    doc.items(lines)
+
+
 def claims(doc: Doc, results: dict) -> None:
-    rows = [[c["claim"], c["verdict"], c.get("sensitivity", ""), c["evidence"]] for c in results["claims"]]
+    rows = [[c["claim"], verdict_cell(c), c.get("sensitivity", ""), c["evidence"]] for c in results["claims"]]
 
     doc.table(["claim", "verdict", "over the open settings", "evidence"], rows,
               caption="Each claim of the paper with this reproduction's verdict at its settings, how the verdict "
-              "behaves over the settings the paper leaves open (the sensitivity study), and the numbers it rests on.",
+              "behaves over the settings the paper leaves open (the sensitivity study), and the numbers it rests on. "
+              "'Circular': a setting of the run was chosen from the sentence the verdict judges.",
               align="L{3.1cm}L{1.8cm}L{2.8cm}L{6.8cm}", long=True, size="footnotesize")
+    doc.text("The paper's words and the criterion of every verdict are in the appendix (The criteria).")
+    tb, tbg = _claim(results, "table_B"), _claim(results, "table_B_grid")
+    if tb and tbg:
+        doc.text("The Table's Scenario B verdict depends on the measure and on the sign convention. With the paper's "
+                 f"own Delta_J on the 1 ms grid (its sign, |F_m - F_s|) it is {tbg['verdict']}; with the weighted "
+                 f"measure R and force reflection (|F_m + F_s|) it is {tb['verdict']}: "
+                 f"{tb['evidence']}. With F_m - F_s the weighted R_f favours the baseline on both joints, on the "
+                 "grid the proposed controller. Delta_J is not integrable in these runs (see the Delta_J section), so "
+                 "no measure is the paper's number; the grid values move with the grid (the appendix's "
+                 "grid-convergence table gives both controllers).")
+
+
+def criteria(doc: Doc, results: dict) -> None:
     rows = [[c["claim"], c.get("quote", ""), c.get("criterion", "")] for c in results["claims"]]
     doc.table(["claim", "the paper's words (section)", "criterion"], rows,
               caption="The criteria: each window or threshold is read from the paper's text (its figures are not "
@@ -163,6 +272,10 @@ def _axis_summary(ax: dict) -> str:
     return "; ".join(rng(i) for i in range(len(ax["params"])))
 
 
+#: verdicts in a few letters, for the cells of the robustness table
+_SHORT_V = {"reproduced": "yes", "not reproduced": "no", "partial": "partial", "not evaluated": "n/e"}
+
+
 def sensitivity(doc: Doc, results: dict) -> None:
     sens = results.get("sensitivity")
     if not sens:
@@ -176,7 +289,11 @@ def sensitivity(doc: Doc, results: dict) -> None:
              "the same at every point.")
     doc.items([f"{a['label']}: {_axis_summary(a)} (runs {', '.join(a['runs'])})" for a in axes])
     keys = [a["key"] for a in axes]
-    heads = ["claim"] + [a["label"] for a in axes]
+    force = sens["points"].get("force") or []
+    ok = [p for p in force if p["verdicts"].get("contact_release") in ("reproduced", "partial")]
+    variant = sens.get("variant") or {}
+    heads = (["claim"] + [a["label"] for a in axes] + ([f"at the {len(ok)} B-consistent force settings"] if ok else [])
+             + (["with the exact variant for the law as printed"] if variant else []))
     rows = []
     for c in results["claims"]:
         cl = sens["claims"].get(c["id"])
@@ -185,37 +302,23 @@ def sensitivity(doc: Doc, results: dict) -> None:
         cells = []
         for k in keys:
             x = cl["axes"].get(k)
-            cells.append("–" if x is None else (f"robust: {x['verdict']}" if x["robust"] else x["summary"]))
+            cells.append("–" if x is None else (f"all {_SHORT_V.get(x['verdict'], x['verdict'])}" if x["robust"] else
+                                                 f"{len(x['holds_at'])} of {sum(x['counts'].values())}"))
+        if ok:
+            vs = [p["verdicts"].get(c["id"]) for p in ok]
+            cells.append("–" if c["id"] == "contact_release" or None in vs else
+                         f"{vs.count('reproduced')} yes" + (f", {vs.count('partial')} partial"
+                                                             if vs.count("partial") else ""))
+        if variant:
+            cells.append(_SHORT_V.get(variant.get(c["id"], "–"), variant.get(c["id"], "–")))
         rows.append([c["claim"]] + cells)
-    doc.table(heads, rows, caption="Robustness of each verdict over each axis of the study ('–': the claim's runs do "
-              "not depend on that setting).", align="L{3.4cm}" + "L{2.6cm}" * len(keys), long=True, size="footnotesize")
-    force = sens["points"].get("force")
-    if force:
-        ok = [p for p in force if p["verdicts"].get("contact_release") == "reproduced"]
-        doc.text(f"Settings consistent with the paper's description of Scenario B (contact while the operator pushes, "
-                 f"then release and convergence of the master to the slave): {len(ok)} of {len(force)} force settings "
-                 "(dots in the force map). Within them:")
-        items = []
-        for c in results["claims"]:
-            if c["id"] in ("contact_release", "lmi", "table_self") or c["id"] not in force[0]["verdicts"]:
-                continue
-            vs = [p["verdicts"][c["id"]] for p in ok]
-            items.append(f"{c['claim']}: {vs.count('reproduced')} of {len(vs)} reproduced")
-        doc.items(items)
-    for key in ("filter_pole", "baseline_gamma"):
-        pts = sens["points"].get(key)
-        ax = next((a for a in axes if a["key"] == key), None)
-        if not pts or ax is None:
-            continue
-        ids = list(pts[0]["verdicts"])
-        names = {c["id"]: c["claim"] for c in results["claims"]}
-        mark = {"reproduced": "yes", "not reproduced": "no", "not evaluated": "–"}
-        rows = [[names[i]] + [mark.get(p["verdicts"][i], p["verdicts"][i]) for p in pts] for i in ids]
-        unit = ax["units"][0]
-        doc.table(["claim"] + [f"{p['values'][0]:g}" for p in pts], rows,
-                  caption=f"Verdicts over the {ax['label']} (columns: {ax['params'][0].replace('_', ' ')}"
-                  f"{(' in ' + unit) if unit else ''}; yes: reproduced, no: not reproduced, –: not evaluated).",
-                  align="L{6.5cm}" + "c" * len(pts), size="footnotesize")
+    doc.table(heads, rows, caption="Robustness of each verdict over each axis of the study: 'all yes' (reproduced at "
+              "every point), 'all no', 'all partial', or 'k of n' points reproduced; n/e: not evaluated; '–': the "
+              "claim's runs do not depend on that setting. B-consistent: the force settings at which Scenario B shows contact while "
+              "the operator pushes and the master converging to the slave after the release (the dots of the force "
+              "map; the 'stop moving' of the same sentence aside). Exact variant: each claim judged with the exact "
+              "variant's runs in place of the law as printed, nominal settings.",
+              align="L{2.6cm}" + "L{1.2cm}" * (len(heads) - 1), long=True, size="scriptsize")
 
 
 def delta_j(doc: Doc, results: dict) -> None:
@@ -224,14 +327,15 @@ def delta_j(doc: Doc, results: dict) -> None:
     nd = _digits(results)
     doc.text("The paper's Delta_J, the integral of |Delta(t)| over the run (Section 4), is an integral of a ratio "
              "whose denominator, q_m^i(t - T_m) or F_s^i(t - T_s), has zeros at which the numerator does not vanish: "
-             "there Delta grows like |t - t0|^{-p} with p >= 1, and the integral is infinite. This happens in every "
+             "there Delta grows like an inverse power p >= 1 of |t - t0|, and the integral is infinite. This happens in every "
              "run: q_m(t - T_m) "
              "leaves 0 from rest where t - T_m(t) = 0 (p = 2, while the slave has already moved), it changes sign "
              "(p = 1), and the contact force F_s(t - T_s) leaves 0 while the operator still pushes (p = 1). A grid "
              "gives a finite number that depends on the grid; the event-located quadrature instead shows the "
-             "divergence (below), so no ratio to the paper's Table is quoted, and the verdicts rest on the weighted "
-             "measures R = int |num| dt / int |den| dt (the first integral where den != 0), the |den|-weighted time "
-             "averages of Delta, which are finite.")
+             "divergence (below), so no ratio to the paper's Table is quoted. The Table's claims are judged twice: "
+             "with the paper's own Delta_J on the 1 ms grid (the number a grid gives, as the paper's Table must "
+             "have been computed) and with the weighted measures R = int |num| dt / int |den| dt (the first "
+             "integral where den is not 0), the |den|-weighted time averages of Delta, which are finite.")
     labels = (("dp1", "Delta_p^1"), ("dp2", "Delta_p^2"), ("df1", "Delta_f^1"), ("df2", "Delta_f^2"),
               ("dfr1", "Delta_f^1, reflection"), ("dfr2", "Delta_f^2, reflection"))
 
@@ -257,7 +361,22 @@ def delta_j(doc: Doc, results: dict) -> None:
                   "there); the verdicts use it.", align="lrrlrrrlr",
                   groups=[("", 1), (cols[0][1], 4), (cols[1][1], 4)], size="footnotesize")
     doc.text(t["method"])
-    # the convergence tables
+    pt, b = results.get("paper_table", {}), results.get("runs", {}).get("B-cac", {})
+    an_b = ((an.get("B-cac") or {}).get("position") or [None, None])[1]
+    if pt and b.get("delta_J", {}).get("dp"):
+        grid = ", ".join(_f(v, 3) for _, v in an_b["trapezoid"]) if an_b else "-"
+        doc.text(f"The paper's Delta_p^2 = {pt['cac']['B']['dp2']:g} for the proposed controller in Scenario B is "
+                 f"{pt['cac']['B']['dp2'] / b['delta_J']['dp'][1]:.0f} times our 1 ms grid value "
+                 f"({b['delta_J']['dp'][1]:.4g}; on grids of 1 ms to 0.0625 ms: {grid}) and 2.5 times the paper's own "
+                 f"baseline ({pt['baseline']['B']['dp2']:g}), against the text's claim. Delta_p^2 is not integrable, "
+                 "so a grid node close to a zero of q_m^2(t - T_m) can give a large number; whether 80.34 is such a "
+                 "number, another horizon or a misprint cannot be told from the paper. It is not reproduced.")
+
+
+def delta_j_convergence(doc: Doc, results: dict) -> None:
+    """The grid and truncation convergence of Δ_J for both controllers, and where the denominators vanish."""
+    an = results.get("delta_j") or {}
+    nd = _digits(results)
     rows = []
     cases = _cases(results)
     for rid, key, j, lab in cases:
@@ -332,8 +451,9 @@ def diagnostics(doc: Doc, results: dict) -> None:
              f"10 1/s) the printed law's final slave error stays between {lo:.3g} and {hi:.3g}; wherever the "
              "adaptation is fast enough to settle within the run (Gamma_i >= I) it matches the bias to "
              f"{d.get('printed_bias_mismatch', 0):.1e} relative (at Gamma_i < I it is still approaching it: "
-             f"{d.get('printed_bias_mismatch_all', 0):.1e}). No gain removes it: the cause is the z(0) = 0 bias, not "
-             "a lack of excitation. The exact variant (z = P_d theta~) has no bias; it converges at a rate set by "
+             f"{d.get('printed_bias_mismatch_all', 0):.1e}). No gain removes it. Both causes act: the z(0) = 0 bias, "
+             "and weak excitation - the exact variant, which has no bias, also fails at the nominal settings ("
+             + (f"{e['theta_err_final']['s']:.3g}" if e else "-") + " at 20 s). The exact variant (z = P_d theta~) has no bias; it converges at a rate set by "
              "Gamma delta lambda_min(P_d), small on the slave, and its slave converges where Gamma is large enough"
              + (f" ({conv_txt})." if conv_txt else " (not within the studied gains)."))
     doc.text("The exact variant lies outside the Theorem's hypotheses: the proof bounds V_dot by -delta kappa_0 "

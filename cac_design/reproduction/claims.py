@@ -21,6 +21,7 @@ class Verdict(enum.StrEnum):
     REPRODUCED = "reproduced"
     NOT_REPRODUCED = "not reproduced"
     NOT_EVALUATED = "not evaluated"
+    PARTIAL = "partial"
     CONTRADICTED = "contradicted by the paper's own numbers"
     CONSISTENT = "consistent"
 
@@ -55,6 +56,10 @@ SLAVE_WINDOW = Window(lo=None, hi=15.0, reading="no time given: settled by t = 1
                       "last quarter of the 20 s run")
 #: the Remark: the law "with filtered torques and filtered regressor could be used" (no time given)
 FILTERED_WINDOW = Window(lo=None, hi=15.0, reading="the master's estimates still converge (settled by t = 15 s)")
+#: "stop moving when the slave contact the wall" (Section 5.2): between the first contact and the operator's release
+#: each tip stays within this distance (m) of where it was at contact - a centimetre, a few line widths on the
+#: paper's 0-1 m position axes
+STOP_TOL = 0.01
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -74,6 +79,12 @@ class Claim:
     settings
         The open settings the evidence can depend on (keys of the sensitivity study's axes); empty when the
         claim does not depend on any setting the paper leaves open.
+    kind
+        ``"claim"`` (the paper asserts it) or ``"remark"`` (the paper says only that something "could be used":
+        judged as an observation, not a claim).
+    chosen_from
+        The reproduction's settings that were chosen from this very sentence (the verdict is then partly circular,
+        and the report says so beside it).
     """
 
     id: str
@@ -83,6 +94,8 @@ class Claim:
     criterion: str
     judge: Callable[[dict], tuple[Verdict, str]]
     settings: tuple[str, ...]
+    kind: str = "claim"
+    chosen_from: tuple[str, ...] = ()
 
 
 def _t(x: float | None) -> str:
@@ -102,8 +115,9 @@ def judge_sync(ev: dict) -> tuple[Verdict, str]:
     if not _ok(ev, "A-cac"):
         return Verdict.NOT_EVALUATED, "run A-cac failed or missing"
     ts = ev["A-cac"]["t_sync"]
-    return _v(SYNC_WINDOW.contains(ts)), (f"max_i |q_m^i - q_s^i| stays below {SYNC_TOL:g} rad from {_t(ts)}; "
-                                          f"window {SYNC_WINDOW.text()}")
+    return _v(SYNC_WINDOW.contains(ts)), ((f"max_i |q_m^i - q_s^i| stays below {SYNC_TOL:g} rad from {_t(ts)}"
+                                           if ts is not None else f"max_i |q_m^i - q_s^i| never stays below "
+                                           f"{SYNC_TOL:g} rad") + f"; window {SYNC_WINDOW.text()}")
 
 
 def _conv(ev: dict, rid: str, side: str, window: Window) -> tuple[Verdict, str]:
@@ -112,8 +126,34 @@ def _conv(ev: dict, rid: str, side: str, window: Window) -> tuple[Verdict, str]:
         return Verdict.NOT_EVALUATED, f"run {rid} failed or missing"
     e = ev[rid]
     tc = e["t_conv"][side]
-    return _v(window.contains(tc)), (f"||theta~_{side}||/||theta_{side}|| stays below {CONV_TOL:g} from {_t(tc)} "
+    return _v(window.contains(tc)), (f"||theta~_{side}||/||theta_{side}|| {_since(tc)} "
                                      f"(window {window.text()}; {e['theta_err_final'][side]:.3g} at the end)")
+
+
+def judge_theorem(ev: dict) -> tuple[Verdict, str]:
+    """The title claim and the Theorem: theta~_m and theta~_s converge to zero without persistent excitation.
+
+    Scenario A is in free motion after the release (the Theorem's setting); the law as printed is the paper's.
+    Both sides converged by the end: reproduced; one side: partial; neither: not reproduced."""
+    if not _ok(ev, "A-cac"):
+        return Verdict.NOT_EVALUATED, "run A-cac failed or missing"
+    e = ev["A-cac"]
+    done = {side: e["t_conv"][side] is not None for side in ("m", "s")}
+    v = (Verdict.REPRODUCED if all(done.values()) else Verdict.PARTIAL if any(done.values())
+         else Verdict.NOT_REPRODUCED)
+    parts = [f"law as printed: ||theta~||/||theta|| at 20 s {e['theta_err_final']['m']:.3g} (master, "
+             f"{_since(e['t_conv']['m'])}), {e['theta_err_final']['s']:.3g} (slave, {_since(e['t_conv']['s'])})"]
+    x = ev.get("A-cac-exact")
+    if x and x.get("status") == "ok":
+        parts.append(f"exact variant: {x['theta_err_final']['m']:.3g} (master), {x['theta_err_final']['s']:.3g} "
+                     "(slave)")
+    exc = (e.get("excitation") or {}).get("s") or {}
+    if "lambda_min_P_final" in exc:
+        parts.append(f"slave lambda_min(P) = {exc['lambda_min_P_final']:.3g} = kappa_0 and lambda_min(P_d) = "
+                     f"{exc['lambda_min_Pd_final']:.3g} at 20 s")
+    parts.append("the proof's z = P theta~ with P >= kappa_0 I holds for neither law (errata on eq. (updatelaw_z), "
+                 "the bias and the exact variant)")
+    return v, "; ".join(parts)
 
 
 def judge_master_A(ev):
@@ -132,8 +172,23 @@ def judge_slave_A(ev):
 
 
 def judge_filtered(ev):
-    """The Remark: with the filtered prediction error e_w the master still converges."""
-    return _conv(ev, "A-cac-filtered", "m", FILTERED_WINDOW)
+    """The Remark (an observation, not a claim): with the filtered prediction error e_w the master still converges.
+
+    Judged on the exact variant with the filter (``A-cac-exact-filtered``), which carries no z(0) = 0 bias, so
+    that the filter's own effect is seen; the law as printed with the filter is shown beside it."""
+    if not _ok(ev, "A-cac-exact-filtered"):
+        return Verdict.NOT_EVALUATED, "run A-cac-exact-filtered failed or missing"
+    v, txt = _conv(ev, "A-cac-exact-filtered", "m", FILTERED_WINDOW)
+    extra = ""
+    if _ok(ev, "A-cac-filtered"):
+        p = ev["A-cac-filtered"]
+        extra = (f"; law as printed with the filter: {_since(p['t_conv']['m'])}, "
+                 f"{p['theta_err_final']['m']:.3g} at the end")
+    return v, "exact variant with the filter: " + txt + extra
+
+
+def _since(tc: float | None) -> str:
+    return "never below 0.05 for good" if tc is None else f"below {CONV_TOL:g} from t = {tc:.3g} s"
 
 
 def judge_baseline_no_conv(ev: dict) -> tuple[Verdict, str]:
@@ -143,8 +198,8 @@ def judge_baseline_no_conv(ev: dict) -> tuple[Verdict, str]:
     e = ev["A-baseline"]
     none = e["t_conv"]["m"] is None and e["t_conv"]["s"] is None
     return _v(none), (f"baseline: ||theta~||/||theta|| at the end {e['theta_err_final']['m']:.3g} (master), "
-                      f"{e['theta_err_final']['s']:.3g} (slave); below {CONV_TOL:g} for good from "
-                      f"{_t(e['t_conv']['m'])} / {_t(e['t_conv']['s'])}")
+                      f"{e['theta_err_final']['s']:.3g} (slave); master {_since(e['t_conv']['m'])}, slave "
+                      f"{_since(e['t_conv']['s'])}")
 
 
 def judge_slave_better(ev: dict) -> tuple[Verdict, str]:
@@ -186,9 +241,16 @@ def judge_contact_then_release(ev: dict) -> tuple[Verdict, str]:
     tc, rel = e["first_contact"], e["release"]
     pushing = tc is not None and rel is not None and tc < rel
     settled = e["sync_error_final"] < SYNC_TOL
-    return _v(pushing and settled), (f"first contact {_t(tc)}, operator lets go at {_t(rel)}; at the end "
-                                     f"max_i |q_m^i - q_s^i| = {e['sync_error_final']:.3g} rad (< {SYNC_TOL:g}: "
-                                     f"{'yes' if settled else 'no'})")
+    travel = e.get("travel_after_contact") or {}
+    moved = {k: v for k, v in travel.items() if v is not None}
+    stopped = bool(moved) and all(v < STOP_TOL for v in moved.values())
+    v = (Verdict.REPRODUCED if pushing and settled and stopped else
+         Verdict.PARTIAL if pushing and settled else Verdict.NOT_REPRODUCED)
+    stop_txt = ("tip travel between contact and release: " + ", ".join(f"{'master' if k == 'm' else 'slave'} "
+                f"{x:.3g} m" for k, x in sorted(moved.items())) + f" (stop: below {STOP_TOL:g} m: "
+                f"{'yes' if stopped else 'no'})") if moved else "tip travel after contact not measured (no contact)"
+    return v, (f"first contact {_t(tc)}, operator lets go at {_t(rel)}; {stop_txt}; at the end "
+               f"max_i |q_m^i - q_s^i| = {e['sync_error_final']:.3g} rad (< {SYNC_TOL:g}: {'yes' if settled else 'no'})")
 
 
 def _robust_cells(ev: dict, a: str, b: str, key: str) -> list[tuple[int, float | None, float | None]]:
@@ -218,7 +280,7 @@ def _table(ev: dict, scen: str, base: str, keys: tuple[str, ...]) -> tuple[Verdi
     integrable = all(all(ev[r]["robust"][k]["integrable"]) for r in (a, base) for k in keys
                      if ev[r]["robust"][k] is not None)
     note = ("the paper's Delta_J is integrable" if integrable else
-            "the paper's Delta_J is not integrable here (infinite), so the weighted measures decide")
+            "the paper's Delta_J is not integrable here (infinite): its 1 ms grid value is judged in its own row")
     if missing:
         return Verdict.NOT_EVALUATED, "; ".join(parts) + f"; {note}"
     return _v(ok), "proposed vs baseline: " + "; ".join(parts) + f"; {note}"
@@ -228,14 +290,51 @@ def _sym(key: str) -> str:
     return {"position": "p", "force": "f", "force_reflection": "f"}[key]
 
 
+def _grid_table(ev: dict, scen: str, base: str, keys: tuple[str, ...]) -> tuple[Verdict, str]:
+    """The paper's Delta_J by the trapezoidal rule on the 1 ms grid (its own measure, a grid-dependent number where
+    it is not integrable): proposed smaller than the baseline for every joint and measure in ``keys``."""
+    a = f"{scen}-cac"
+    if not _ok(ev, a, base):
+        return Verdict.NOT_EVALUATED, "a run failed or is missing"
+    if any(ev[r].get("grid") is None for r in (a, base)):
+        return Verdict.NOT_EVALUATED, "the 1 ms grid values are missing"
+    parts, ok = [], True
+    for key in keys:
+        ga, gb = ev[a]["grid"].get(key), ev[base]["grid"].get(key)
+        if ga is None or gb is None:
+            return Verdict.NOT_EVALUATED, f"Delta_{_sym(key)}: not defined (no contact)"
+        for i, (x, y) in enumerate(zip(ga, gb)):
+            ok &= x < y
+            parts.append(f"Delta_{_sym(key)}^{i + 1}: {x:.3g} vs {y:.3g}")
+    return _v(ok), "proposed vs baseline, 1 ms grid: " + "; ".join(parts)
+
+
+def judge_table_A_grid(ev):
+    """The Table, Scenario A, with the paper's own Delta_p on the 1 ms grid."""
+    return _grid_table(ev, "A", "A-baseline", ("position",))
+
+
+def judge_table_B_grid(ev):
+    """The Table, Scenario B, with the paper's own Delta_p and Delta_f (as printed, F_m - F_s) on the 1 ms grid."""
+    return _grid_table(ev, "B", "B-baseline-10Fh", ("position", "force"))
+
+
 def judge_table_A(ev):
     """The Table, Scenario A: the weighted position measure R_p of both joints is smaller than the baseline's."""
     return _table(ev, "A", "A-baseline", ("position",))
 
 
 def judge_table_B(ev):
-    """The Table, Scenario B: R_p and R_f (force reflection) of both joints smaller than the 10 F_h baseline's."""
-    return _table(ev, "B", "B-baseline-10Fh", ("position", "force_reflection"))
+    """The Table, Scenario B: R_p and R_f (force reflection) of both joints smaller than the 10 F_h baseline's.
+
+    The evidence text adds R_f with the printed sign (F_m - F_s), which the verdict does not use: the verdict's
+    dependence on the sign convention is then visible beside it."""
+    v, txt = _table(ev, "B", "B-baseline-10Fh", ("position", "force_reflection"))
+    cells = _robust_cells(ev, "B-cac", "B-baseline-10Fh", "force") if _ok(ev, "B-cac", "B-baseline-10Fh") else []
+    if cells and all(x is not None and y is not None for _i, x, y in cells):
+        txt += "; with the printed sign F_m - F_s: " + "; ".join(f"R_f^{i + 1}: {x:.3g} vs {y:.3g}"
+                                                                  for i, x, y in cells)
+    return v, txt
 
 
 FORCE = ("force",)
@@ -245,6 +344,12 @@ POLE = ("filter_pole",)
 
 #: the paper's claims about its simulations, in the order of its text
 CLAIMS: tuple[Claim, ...] = (
+    Claim(id="theorem", text="Title claim and Theorem 1: the estimation errors theta~_m, theta~_s converge to zero "
+          "without persistent excitation", quote="guarantee parameter convergence without PE condition (abstract); "
+          "lim theta~_m = lim theta~_s = 0 (Theorem 1, free motion)", runs=("A-cac", "A-cac-exact"),
+          criterion=f"both sides' ||theta~||/||theta|| below {CONV_TOL:g} for good by the end of Scenario A (free "
+          "motion after the release), law as printed; partial: one side only; the exact variant shown beside",
+          judge=judge_theorem, settings=FORCE + GAINS),
     Claim(id="sync_10s", text="Scenario A: master and slave synchronise around t = 10 s",
           quote="The master and the slave achieve synchronization around the time t = 10 s (5.2)",
           runs=("A-cac",), criterion=f"sync time in {SYNC_WINDOW.text()} ({SYNC_WINDOW.reading}); synchronised: "
@@ -254,7 +359,7 @@ CLAIMS: tuple[Claim, ...] = (
           "force starts to be exerted (5.2)",
           runs=("A-cac",),
           criterion=f"the master's convergence time in {MASTER_WINDOW.text()} ({MASTER_WINDOW.reading})",
-          judge=judge_master_A, settings=FORCE + GAINS),
+          judge=judge_master_A, settings=FORCE + GAINS, chosen_from=("the 2 s onset",)),
     Claim(id="slave_A", text="Scenario A: the slave's estimates converge to the true values",
           quote="Similarly, Figure ... reveals the convergence of the slave's dynamic parameters to their true "
           "values (5.2)", runs=("A-cac",),
@@ -262,9 +367,10 @@ CLAIMS: tuple[Claim, ...] = (
           judge=judge_slave_A, settings=FORCE + GAINS),
     Claim(id="filtered", text="Remark: the filtered prediction error can replace e_o (master still converges)",
           quote="the adaptive law ... with filtered torques and filtered regressor Y_iw could be used (the Remark "
-          "after eq. update_lambda)", runs=("A-cac-filtered",),
-          criterion=f"the master's convergence time in {FILTERED_WINDOW.text()} with the filtered e_w",
-          judge=judge_filtered, settings=FORCE + GAINS + POLE),
+          "after eq. update_lambda)", runs=("A-cac-filtered", "A-cac-exact-filtered"),
+          criterion=f"an observation, not a claim: the master's convergence time in {FILTERED_WINDOW.text()} with "
+          "the filtered e_w, exact variant (no z(0) = 0 bias); the law as printed with the filter beside it",
+          judge=judge_filtered, settings=FORCE + GAINS + POLE, kind="remark"),
     Claim(id="baseline_no_conv", text="Scenario A: the baseline's estimates do not converge",
           quote="the estimates in [Sarras] diverge from the true values almost all the time (5.3)",
           runs=("A-baseline",), criterion=f"neither side's ||theta~||/||theta|| stays below {CONV_TOL:g}",
@@ -278,13 +384,15 @@ CLAIMS: tuple[Claim, ...] = (
           "converges to the slave", quote="move forward when the external human force takes action and stop moving "
           "when the slave contact the wall. The master's positions gradually converge to the slave's positions when "
           "the human operator stops exerting forces (5.2)", runs=("B-cac",),
-          criterion=f"first contact before the operator lets go, and max_i |q_m^i - q_s^i| < {SYNC_TOL:g} rad at "
-          "the end (this description fixed the force profile; checked over the whole map)",
-          judge=judge_contact_then_release, settings=FORCE + GAINS),
+          criterion=f"first contact before the operator lets go; 'stop moving': each tip within {STOP_TOL:g} m of "
+          f"its contact position until the release; max_i |q_m^i - q_s^i| < {SYNC_TOL:g} rad at the end. Partial: "
+          "contact and convergence without the stop",
+          judge=judge_contact_then_release, settings=FORCE + GAINS,
+          chosen_from=("the 6 s duration", "the 100 N amplitude")),
     Claim(id="master_B", text="Scenario B: the master's estimates converge very quickly too",
           quote="the master's parameter estimates ... converge to the true values very quickly in both Scenarios (5.3)",
           runs=("B-cac",), criterion=f"the master's convergence time in {MASTER_WINDOW.text()}", judge=judge_master_B,
-          settings=FORCE + GAINS),
+          settings=FORCE + GAINS, chosen_from=("the 2 s onset",)),
     Claim(id="baseline_no_wall", text="Scenario B: the baseline driven with F_h does not reach the wall",
           quote="the controller proposed in [Sarras] with the human input ... cannot drive the slave's end effector "
           "moving to the position y = 0.6 m (5.3)", runs=("B-baseline",),
@@ -298,11 +406,22 @@ CLAIMS: tuple[Claim, ...] = (
           "int|q_m^i(t-T_m)| dt smaller for both joints (the paper's Delta_J is not integrable: see the Delta_J "
           "section)",
           judge=judge_table_A, settings=FORCE + GAINS + BASE),
+    Claim(id="table_A_grid", text="Table, Scenario A, the paper's Delta_p on the 1 ms grid: the proposed method "
+          "tracks position better", quote="in Scenario A ... the position tracking performance under our proposed "
+          "method is better (5.3)", runs=("A-cac", "A-baseline"),
+          criterion="the paper's Delta_p^i by the trapezoidal rule on a 1 ms grid smaller for both joints (a "
+          "grid-dependent number: Delta_p is not integrable)", judge=judge_table_A_grid, settings=FORCE + GAINS + BASE),
     Claim(id="table_B", text="Table, Scenario B: the proposed method tracks position and force better",
           quote="in Scenario B ... our method still has advantage over [Sarras] (5.3)",
           runs=("B-cac", "B-baseline-10Fh"), criterion="weighted measures R_p^i and R_f^i (force reflection, "
           "|F_m + F_s(t-T_s)|) smaller for both joints, baseline with 10 F_h as in the paper",
           judge=judge_table_B, settings=FORCE + GAINS + BASE),
+    Claim(id="table_B_grid", text="Table, Scenario B, the paper's Delta_J on the 1 ms grid: the proposed method "
+          "tracks position and force better", quote="in Scenario B ... our method still has advantage over [Sarras] "
+          "(5.3)", runs=("B-cac", "B-baseline-10Fh"),
+          criterion="the paper's Delta_p^i and Delta_f^i (printed sign, |F_m - F_s(t - T_s)|) by the trapezoidal rule "
+          "on a 1 ms grid smaller for both joints, baseline with 10 F_h (grid-dependent numbers: see the grid "
+          "convergence table)", judge=judge_table_B_grid, settings=FORCE + GAINS + BASE),
 )
 
 

@@ -31,6 +31,35 @@ def settle_time(t: np.ndarray, err: np.ndarray, tol: float) -> float | None:
     return float(t[bad[-1] + 1])
 
 
+#: step of the uniform grid on which the paper's Δ_J is evaluated by the trapezoidal rule, as in its Table (s)
+GRID_DT = 1e-3
+
+
+def grid_delta_j(sig: LoopSignals, t_end: float) -> dict:
+    """The paper's Δ_J by the composite trapezoidal rule on the uniform :data:`GRID_DT` grid, per joint:
+    ``position`` (Δ_p), ``force`` (Δ_f as printed, |F_m − F_s(t − T_s)|) and ``force_reflection``
+    (|F_m + F_s(t − T_s)|); the force entries are None without a wall.  A grid-dependent number where Δ_J is
+    not integrable (the report's grid-convergence table shows by how much)."""
+    tf = np.arange(0.0, t_end + 1e-12, GRID_DT)
+    u, qs = sig.positions(tf)
+    out: dict = {"position": [float(x) for x in metrics.trapezoid(tf, metrics.delta_p(u, qs))],
+                 "force": None, "force_reflection": None}
+    if sig.wall:
+        fm, fs = sig.forces(tf)
+        out["force"] = [float(x) for x in metrics.trapezoid(tf, metrics.delta_f(fm, fs))]
+        out["force_reflection"] = [float(x) for x in metrics.trapezoid(tf, metrics.ratio(fm + fs, fs))]
+    return out
+
+
+def _travel(t: np.ndarray, tips: dict, contact: float | None, release: float | None) -> dict | None:
+    """Per side, the largest distance (m) of the tip from its position at the first contact, up to the release."""
+    if contact is None or release is None or contact >= release:
+        return None
+    k0 = int(np.searchsorted(t, contact))
+    k1 = int(np.searchsorted(t, release, side="right"))
+    return {side: float(np.linalg.norm(p[k0:k1] - p[k0], axis=1).max()) for side, p in tips.items()}
+
+
 def run_evidence(built, sol, *, excitation_final: bool = True, diagnostics: bool = False, refine: bool = True) -> dict:
     """The numbers a claim can rest on, for one integrated run (``built`` from :func:`~cac_design.sim.run.build`).
 
@@ -67,6 +96,7 @@ def run_evidence(built, sol, *, excitation_final: bool = True, diagnostics: bool
     contacts = [float(tc) for tc, _b, on in sol.events if on]
     sig = LoopSignals(built, sol)
     tm = tracking_measures(sig, full=False, refine=refine)
+    tip_m = np.asarray(r.models[0].fk.map(t.size)(qm.T), float).reshape(-1, t.size).T
 
     def robust(key):
         if tm[key] is None:
@@ -89,6 +119,9 @@ def run_evidence(built, sol, *, excitation_final: bool = True, diagnostics: bool
         "release": max(force_jumps) if force_jumps else None,
         "robust": {"position": robust("position"), "force": robust("force"),
                    "force_reflection": robust("force_reflection")},
+        "grid": grid_delta_j(sig, t_end),
+        "travel_after_contact": _travel(t, {"m": tip_m, "s": tip}, contacts[0] if contacts else None,
+                                        max(force_jumps) if force_jumps else None),
     }
     if r.controller.kind == "cac" and (excitation_final or diagnostics):
         exc = excitation(built, sol, t, series=diagnostics, check_grid=diagnostics)

@@ -35,6 +35,8 @@ RUNS: tuple[Run, ...] = (
         label="proposed (exact variant), Scenario A"),
     Run(id="A-cac-filtered", scenario="A", controller="cac", prediction="filtered",
         label="proposed (law as printed, filtered prediction error of the Remark), Scenario A"),
+    Run(id="A-cac-exact-filtered", scenario="A", controller="cac", variant="exact", prediction="filtered",
+        label="proposed (exact variant, filtered prediction error of the Remark), Scenario A"),
     Run(id="A-baseline", scenario="A", controller="baseline", label="baseline (reconstruction), Scenario A"),
     Run(id="B-cac", scenario="B", controller="cac", label="proposed (law as printed), Scenario B"),
     Run(id="B-cac-exact", scenario="B", controller="cac", variant="exact",
@@ -61,6 +63,10 @@ class Settings:
     mu0: float = 1.0  # 1/s
     filter_pole: float = 20.0  # 1/s, W(s) = a/(s + a) of the Remark
     gamma_baseline: float = 1.0
+    delta: float = 1.0  # δ_i of eq. (updatelaw_m)
+    kappa0: float = 0.1  # κ_i0 of eq. (update_lambda)
+    p0: float = 1.0  # P_i(0) = p0 I
+    horizon: float = 20.0  # s
 
     @property
     def release(self) -> float:
@@ -89,6 +95,10 @@ REASONS = {
     "cac.filter_pole": "not given; W(s) = a/(s + a) with a = 20 1/s: faster than the motion (< 1 Hz), slower than "
                        "the closed loop's stiff modes",
     "baseline.Gamma": "not given; Gamma_i = I like the proposed controller",
+    "cac.delta": "not given; delta_i = 1",
+    "cac.kappa0": "not given; kappa_i0 = 0.1 <= lambda_min(P_i0) so that mu >= 0",
+    "cac.P0": "not given; P_i0 = I",
+    "horizon": "not given; 20 s shows the paper's synchronisation 'around t = 10 s' and the decay",
 }
 
 
@@ -99,11 +109,11 @@ def scenario_for(run: Run, settings: Settings = NOMINAL, *, rtol: float = REPRO_
     sc = get_scenario(run.scenario)
     op = dataclasses.replace(sc.operator, kind="pulse", amplitude=settings.amplitude, onset=settings.onset,
                              duration=settings.duration)
-    cg = CacGains(Gamma=settings.gamma, mu0=settings.mu0)
+    cg = CacGains(Gamma=settings.gamma, mu0=settings.mu0, delta=settings.delta, kappa0=settings.kappa0, P0=settings.p0)
     bg = BaselineGains(Gamma=settings.gamma_baseline)
     cac = dataclasses.replace(sc.cac, variant=run.variant, prediction=run.prediction, filter_pole=settings.filter_pole,
                               master=cg, slave=cg)
     base = dataclasses.replace(sc.baseline, master=bg, slave=bg)
-    return dataclasses.replace(sc, operator=op, cac=cac, baseline=base, controller=run.controller,
+    return dataclasses.replace(sc, horizon=settings.horizon, operator=op, cac=cac, baseline=base, controller=run.controller,
                                force_scale=run.force_scale,
                                integrator=IntegratorSpec(rtol=rtol, atol=rtol * 1e-2))

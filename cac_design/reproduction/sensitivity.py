@@ -33,6 +33,15 @@ GAMMAS = (0.1, 0.3, 1.0, 3.0, 10.0, 30.0, 100.0)
 MU0S = (0.1, 0.3, 1.0, 3.0, 10.0)
 #: the Remark's filter pole a (1/s): from a quarter to four times the nominal 20 1/s
 FILTER_POLES = (5.0, 10.0, 20.0, 40.0, 80.0)
+#: κ_i0 and P_i0 = p0 I (both sides alike): the printed law's bias scales with P_0/κ_0 (λ_min(P_0) >= κ_0 throughout)
+KAPPA0S = (0.01, 0.1, 0.5)
+P0S = (0.5, 1.0, 10.0)
+#: δ_i of eq. (updatelaw_m), two decades around the nominal 1
+DELTAS = (0.1, 0.3, 1.0, 3.0, 10.0)
+#: the horizon (s): half and twice the nominal 20 s
+HORIZONS = (10.0, 20.0, 40.0)
+#: the runs of the law as printed and the exact variant that stands in for each (the "variant" column)
+EXACT_FOR = {"A-cac": "A-cac-exact", "B-cac": "B-cac-exact", "A-cac-filtered": "A-cac-exact-filtered"}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -60,13 +69,21 @@ class Axis:
 AXES: tuple[Axis, ...] = (
     Axis(key="force", label="operator force: amplitude × duration", params=("amplitude", "duration"), units=("N", "s"),
          grid=tuple(itertools.product(FORCE_AMPLITUDES, FORCE_DURATIONS)),
-         runs=("A-cac", "A-cac-filtered", "A-baseline", "B-cac", "B-baseline", "B-baseline-10Fh")),
+         runs=("A-cac", "A-cac-filtered", "A-cac-exact-filtered", "A-baseline", "B-cac", "B-baseline",
+               "B-baseline-10Fh")),
     Axis(key="gains", label="proposed controller: Gamma_i × mu_i0", params=("gamma", "mu0"), units=("", "1/s"),
-         grid=tuple(itertools.product(GAMMAS, MU0S)), runs=("A-cac", "A-cac-exact", "A-cac-filtered", "B-cac")),
+         grid=tuple(itertools.product(GAMMAS, MU0S)),
+         runs=("A-cac", "A-cac-exact", "A-cac-filtered", "A-cac-exact-filtered", "B-cac")),
     Axis(key="filter_pole", label="filter pole a of the Remark", params=("filter_pole",), units=("1/s",),
-         grid=tuple((a,) for a in FILTER_POLES), runs=("A-cac-filtered",)),
+         grid=tuple((a,) for a in FILTER_POLES), runs=("A-cac-filtered", "A-cac-exact-filtered")),
     Axis(key="baseline_gamma", label="baseline: Gamma_i", params=("gamma_baseline",), units=("",),
          grid=tuple((g,) for g in GAMMAS), runs=("A-baseline", "B-baseline", "B-baseline-10Fh")),
+    Axis(key="kappa0_p0", label="proposed controller: kappa_i0 × P_i0", params=("kappa0", "p0"), units=("", ""),
+         grid=tuple(itertools.product(KAPPA0S, P0S)), runs=("A-cac", "A-cac-exact")),
+    Axis(key="delta", label="proposed controller: delta_i", params=("delta",), units=("",),
+         grid=tuple((d,) for d in DELTAS), runs=("A-cac", "A-cac-exact")),
+    Axis(key="horizon", label="horizon", params=("horizon",), units=("s",), grid=tuple((h,) for h in HORIZONS),
+         runs=("A-cac", "A-cac-exact", "A-baseline", "B-cac", "B-baseline-10Fh")),
 )
 AXES_BY_KEY = {a.key: a for a in AXES}
 
@@ -129,7 +146,7 @@ def _map(tasks: list[tuple[str, Settings, bool]], workers: int) -> list[dict]:
 
 #: evidence kept per run and point in results.json (the rest is recomputable)
 _COMPACT = ("status", "t_sync", "t_conv", "theta_err_final", "theta_err_mean", "max_y_slave", "first_contact",
-            "release", "sync_error_final")
+            "release", "sync_error_final", "grid", "travel_after_contact")
 
 
 def _compact(ev: dict) -> dict:
@@ -171,7 +188,16 @@ def run_study(nominal: dict[str, dict], *, axes: tuple[Axis, ...] = AXES, worker
             rows.append({"values": list(values), "verdicts": verdicts,
                          "evidence": {rid: _compact(ev[rid]) for rid in ax.runs}})
         points[ax.key] = rows
-    return {"axes": [a.as_dict() for a in axes], "points": points, "claims": classify(points, axes)}
+    return {"axes": [a.as_dict() for a in axes], "points": points, "claims": classify(points, axes),
+            "variant": variant_verdicts(nominal)}
+
+
+def variant_verdicts(nominal: dict[str, dict]) -> dict[str, str]:
+    """Every claim judged with the exact variant's runs standing in for the law as printed (:data:`EXACT_FOR`,
+    nominal settings): which verdicts the z(0) = 0 erratum decides."""
+    ev = dict(nominal)
+    ev.update({printed: nominal[exact] for printed, exact in EXACT_FOR.items() if exact in nominal})
+    return {c.id: c.judge(ev)[0].value for c in CLAIMS}
 
 
 def _fmt_values(ax: Axis, values) -> str:

@@ -15,27 +15,97 @@ import sympy as sp
 EXPRESSION_KEYS = ("M", "C", "G", "J", "fk", "J6", "fk_links", "Yo", "Y", "Y_Mdq", "Y_CtG")
 
 
-#: coefficients of the numerical grouping are printed to this relative precision (≈ √ε: the QR's noise,
-#: e.g. 0.999999999998289 or 2.5e-11·Iyy2, lies below it); smaller coefficients are dropped
-COEF_REL = 1e-8
+#: noise floor of the numerical grouping's coefficients (absolute): the QR at random states leaves errors of a
+#: few 1e-12 (0.0303992000015281, 0.999999999998289, 1.4e-11*Iyy3).  A coefficient is snapped to the shortest
+#: decimal within this distance of it - so data's own decimals survive (0.0184552225 stays 0.0184552225) while the
+#: noise digits go - and a coefficient smaller than it is dropped.  The snapped θ is checked against the regressor
+#: identity at random states (:func:`snap_check`).
+COEF_ABS = 5e-11
+#: kept for callers of the previous name (relative precision is no longer used)
+COEF_REL = COEF_ABS
 
 
-def at_precision(expr, rel: float = COEF_REL):
-    """``expr`` with each float coefficient rounded to the digits ``rel`` supports, those below ``rel`` dropped.
+def _shortest(v: float, tol: float) -> tuple[float, int]:
+    """The decimal with the fewest significant digits within ``tol`` of ``v``, and its digit count."""
+    for k in range(1, 18):
+        r = float(f"{v:.{k}g}")
+        if abs(r - v) <= tol:
+            return r, k
+    return v, 17
+
+
+def at_precision(expr, tol: float = COEF_ABS):
+    """``expr`` with each float coefficient snapped to the shortest decimal within ``tol``, those below dropped.
 
     Examples
     --------
     >>> m, I = sp.symbols("m I")
     >>> at_precision(9.6039999999e-5 * m + 2.5e-11 * I + 0.999999999998289 * I)
     I + 9.604e-5*m
+    >>> at_precision(0.0184552225 * m)
+    0.0184552225*m
     """
-    digits = max(1, int(round(-np.log10(rel))))
     reps = {}
     for f in expr.atoms(sp.Float):
         v = float(f)
-        r = float(f"{v:.{digits}g}")
-        reps[f] = sp.Integer(0) if abs(v) < rel else sp.Integer(int(r)) if r == int(r) else sp.Float(r, digits)
+        r, k = _shortest(v, tol)
+        reps[f] = sp.Integer(0) if abs(v) < tol else sp.Integer(int(r)) if r == int(r) else sp.Float(r, k)
     return expr.xreplace(reps) if reps else expr
+
+
+#: random states of the snapped θ's check, and the relative residual it must stay below
+SNAP_STATES = 200
+SNAP_RTOL = 1e-9
+
+
+def snap_check(model, snapped, *, states: int = SNAP_STATES, seed: int = 11) -> dict:
+    """The snapped θ expressions ``snapped`` evaluated at the robot's parameters, and the regressor identity
+    Y_o θ = M q̈ + C q̇ + G + D at ``states`` random states with them: its largest relative residual and the largest
+    relative change of a θ value (a numerical check, not a certificate)."""
+    subs = dict(zip(model.params, model.param_values))
+    th = np.array([float(e.xreplace(subs)) for e in snapped])
+    ref = np.asarray(model.theta_vector, float)
+    rng = np.random.default_rng(seed)
+    R = model.joint_ranges()
+    n = model.dof
+    Q = rng.uniform(R[:, 0], R[:, 1], (states, n))
+    DQ, DDQ = rng.normal(size=(states, n)), rng.normal(size=(states, n))
+    bt = model.batch(Q, DQ, DDQ)
+    C = model.coriolis_batch(Q, DQ)
+    tau = (np.einsum("nij,nj->ni", bt["M"], DDQ) + np.einsum("nij,nj->ni", C, DQ) + bt["G"]
+           + model.friction_batch(DQ))
+    res = float(np.abs(bt["Yo"] @ th - tau).max() / max(np.abs(tau).max(), 1e-300))
+    scale = max(float(np.abs(ref).max()), 1e-300)
+    return {"identity_residual": res, "theta_abs_change": float(np.abs(th - ref).max()),
+            "theta_rel_change_of_largest": float(np.abs(th - ref).max() / scale), "states": states,
+            "rtol": SNAP_RTOL, "holds": res <= SNAP_RTOL,
+            "method": f"numerical check at {states} random states (not a certificate): Y_o theta_snapped against "
+                      "CRBA M, Newton-Euler C q_dot and G, friction"}
+
+
+def _latex_name(name: str) -> str:
+    """θ's and the physical parameters' names as LaTeX (theta3 -> θ_3, Iyy2 -> I_{yy,2}, mx1 -> m x_1 ...)."""
+    import re
+
+    m = re.fullmatch(r"([A-Za-z]+?)(\d+)", name)
+    if not m:
+        return name
+    head, k = m.groups()
+    table = {"theta": r"\theta", "m": "m", "mx": r"m_{x", "my": r"m_{y", "mz": r"m_{z", "Fv": r"F_{v", "Fc": r"F_{c",
+             "Ia": r"I_{a"}
+    if head.startswith("I") and len(head) == 3:
+        return rf"I_{{{head[1:]},{k}}}"
+    if head in ("mx", "my", "mz", "Fv", "Fc", "Ia"):
+        return rf"{table[head]},{k}}}"
+    if head in table:
+        return rf"{table[head]}_{{{k}}}"
+    return rf"\mathrm{{{head}}}_{{{k}}}"
+
+
+def expression_latex(expr) -> str:
+    """A θ or base-parameter expression as LaTeX, the physical parameters named as in the Parameters table."""
+    names = {x: _latex_name(x.name) for x in expr.free_symbols}
+    return sp.latex(expr, symbol_names=names)
 
 
 def _rows(m: sp.Matrix) -> list:
@@ -58,6 +128,7 @@ def spatial_payload(model, cert, *, expressions: bool = False) -> dict:
     n = model.dof
     syms = tuple(model.params)
     base = model.base
+    theta_snapped = [at_precision(t) for t in model.theta]
     joints = []
     for b in spec.bodies:
         j = b.joint
@@ -88,13 +159,17 @@ def spatial_payload(model, cert, *, expressions: bool = False) -> dict:
                       "grouping verified at fresh states",
             "names": list(base.beta_names()),
             "expressions": [str(at_precision(e)) for e in base.beta_expressions(syms)],
-            "coefficient_precision": COEF_REL,
+            "coefficient_tolerance": COEF_ABS,
             "kept": [model.param_names[k] for k in base.kept],
             "dropped": [model.param_names[k] for k in base.dependent],
             "dropped_directions": [str(e) for e in base.dropped_expressions(syms)],
             "grouping_residual": base.grouping_residual,
         },
-        "theta": {"names": list(model.theta_names), "expressions": [str(at_precision(t)) for t in model.theta],
+        "theta": {"names": list(model.theta_names), "expressions": [str(t) for t in theta_snapped],
+                  "expressions_latex": [expression_latex(t) for t in theta_snapped],
+                  "names_latex": [_latex_name(nm) for nm in model.theta_names],
+                  "snap": {"tolerance": COEF_ABS, "rule": "each coefficient snapped to the shortest decimal within "
+                           "the tolerance, smaller coefficients dropped", **snap_check(model, theta_snapped)},
                   "values": model.theta_values, "parameterization": model.parameterization,
                   "beta_from_theta": np.asarray(model.A).tolist() if model.parameterization == "user" else None},
         "bounds": {"rho_min": cert.rho_min.value, "rho_max": cert.rho_max.value, "c": cert.c.value,
@@ -113,4 +188,5 @@ def spatial_payload(model, cert, *, expressions: bool = False) -> dict:
     return out
 
 
-__all__ = ["COEF_REL", "EXPRESSION_KEYS", "at_precision", "spatial_payload"]
+__all__ = ["COEF_ABS", "COEF_REL", "EXPRESSION_KEYS", "at_precision", "expression_latex", "snap_check",
+           "spatial_payload"]
