@@ -208,12 +208,13 @@ def test_grouping_coefficients_and_theta_at_their_precision():
     import sympy as sp
 
     from cac_design.cli.derive import _theta_lines
-    from cac_design.symbolic.describe import at_precision
+    from cac_design.symbolic.describe import at_precision, coef_str
 
     m4, m5, Iyy2 = sp.symbols("m4 m5 Iyy2")
     e = at_precision(9.604e-5 * m4 + 9.6039999999e-5 * m5 - 2.54e-11 * Iyy2 + 0.999999999998289 * Iyy2)
-    assert str(e) == "Iyy2 + 9.604e-5*m4 + 9.604e-5*m5"
-    assert str(at_precision(0.0184552225 * m4)) == "0.0184552225*m4"  # the data's own decimals are kept
+    assert coef_str(e) == "Iyy2 + 9.604e-5*m4 + 9.604e-5*m5"
+    assert coef_str(at_precision(0.0184552225 * m4)) == "0.0184552225*m4"  # the data's own decimals are kept
+    assert float(at_precision(0.0182778 * m4).coeff(m4)) == 0.0182778  # snapped values are exact doubles
     text = "\n".join(_theta_lines([f"theta{k}" for k in range(1, 37)], [0.5] * 30 + [-1.0842e-19] + [0.25] * 5))
     assert "theta31 = 0," in text and "e-19" not in text
     assert all(len(line) <= 110 for line in text.splitlines()) and text.count("theta") == 37

@@ -39,10 +39,11 @@ def _snap_text(p: dict) -> str:
     sn = p["theta"].get("snap")
     if not sn:
         return ""
-    return (f"Coefficients: {sn['rule']} ({sn['tolerance']:g}, the noise floor of the numerical grouping). Check of "
-            f"the snapped theta ({sn['method']}): relative residual {sn['identity_residual']:.2g} "
-            f"(required <= {sn['rtol']:g}: {'yes' if sn['holds'] else 'NO'}); largest change of a theta value "
-            f"{sn['theta_abs_change']:.2g}.")
+    raw = sn.get("unsnapped") or {}
+    return (f"Coefficients: {sn['rule']} (the numerical grouping's noise reaches 1e-9). Check of the snapped theta, "
+            f"{sn['method']}: relative residual {sn['identity_residual']:.2g} (required <= {sn['rtol']:g}: "
+            f"{'yes' if sn['holds'] else 'NO'}; unsnapped {raw.get('identity_residual', float('nan')):.2g}); "
+            f"largest change of a theta value {sn['theta_abs_change']:.2g}.")
 
 
 def structure_markdown(p: dict, command: str) -> str:
@@ -106,12 +107,12 @@ def structure_latex(p: dict, command: str) -> str:
                  rf"({', '.join(f'{v:g}' for v in j['axis'])}) & {e(lim)} \\")
     L += [r"\bottomrule", r"\end{longtable}}", "", r"\subsection*{Bodies}",
           "Merged rigid links; body frame = joint frame after the joint motion.", "",
-          r"{\small\begin{longtable}{L{2.6cm}rL{3.4cm}L{5.2cm}L{2.4cm}}", r"\toprule",
+          r"{\small\begin{longtable}{L{2.4cm}rL{3.2cm}L{4.4cm}L{3.0cm}}", r"\toprule",
           r"body & mass [kg] & centre of mass [m] & inertia about the COM ($xx, xy, xz, yy, yz, zz$) [kg\,m$^2$] & "
           r"links \\", r"\midrule"]
     for b in p["bodies"]:
         L.append(rf"{e(b['name'])} & {b['mass']:.6g} & ({', '.join(f'{v:.6g}' for v in b['com'])}) & "
-                 rf"({', '.join(f'{v:.4g}' for v in b['inertia_about_com'])}) & {e(', '.join(b['merged_links']))} \\")
+                 rf"({', '.join(f'{v:.4g}' for v in b['inertia_about_com'])}) & {_breakable(e(', '.join(b['merged_links'])))} \\")
     L += [r"\bottomrule", r"\end{longtable}}", "", r"\subsection*{Base parameters}",
           e(p["base_parameters"]["method"] + "."), "", r"\begin{longtable}{lL{11.5cm}r}", r"\toprule",
           r"$\theta$ & expression in the physical parameters & value \\", r"\midrule"]
@@ -137,6 +138,11 @@ def structure_latex(p: dict, command: str) -> str:
         L.append(rf"{to_latex(c['name'])} & {'yes' if c['holds'] else 'NO'} & {check_kind(c)} & {to_latex(text)} \\")
     L += [r"\bottomrule", r"\end{longtable}", ""]
     return document("\n".join(L))
+
+
+def _breakable(tex: str) -> str:
+    """Long identifiers may break after their underscores."""
+    return tex.replace(r"\_", r"\_\allowbreak{}")
 
 
 def _tex_num(v: float) -> str:

@@ -11,18 +11,21 @@ from __future__ import annotations
 
 import numpy as np
 import sympy as sp
+from sympy.printing.latex import LatexPrinter
+from sympy.printing.str import StrPrinter
 
 EXPRESSION_KEYS = ("M", "C", "G", "J", "fk", "J6", "fk_links", "Yo", "Y", "Y_Mdq", "Y_CtG")
 
 
-#: noise floor of the numerical grouping's coefficients (absolute): the QR at random states leaves errors of a
-#: few 1e-12 (0.0303992000015281, 0.999999999998289, 1.4e-11*Iyy3).  A coefficient is snapped to the shortest
-#: decimal within this distance of it - so data's own decimals survive (0.0184552225 stays 0.0184552225) while the
-#: noise digits go - and a coefficient smaller than it is dropped.  The snapped θ is checked against the regressor
-#: identity at random states (:func:`snap_check`).
-COEF_ABS = 5e-11
-#: kept for callers of the previous name (relative precision is no longer used)
-COEF_REL = COEF_ABS
+#: coefficients of the numerical grouping: the QR at random states leaves noise of up to ~1e-9 in a coefficient
+#: (1.4e-11*Iyy3, 1.3e-9*mz5, 0.0303992000015281, 0.999999999998289).  A coefficient below COEF_DROP is dropped;
+#: every other is snapped to the shortest decimal within max(COEF_REL |c|, COEF_ABS) of it - so the data's own
+#: decimals survive (0.0184552225 stays 0.0184552225) while noise digits go (0.0303992000015281 -> 0.0303992,
+#: 3.6732209e-6 and 3.6732223e-6 -> 3.67322e-6).  :func:`snap_check` verifies the snapped θ on the regressor
+#: identity at random states (a numerical check, not a certificate).
+COEF_DROP = 1e-8
+COEF_REL = 1e-8
+COEF_ABS = 1e-11
 
 
 def _shortest(v: float, tol: float) -> tuple[float, int]:
@@ -34,23 +37,55 @@ def _shortest(v: float, tol: float) -> tuple[float, int]:
     return v, 17
 
 
-def at_precision(expr, tol: float = COEF_ABS):
-    """``expr`` with each float coefficient snapped to the shortest decimal within ``tol``, those below dropped.
+def at_precision(expr, drop: float = COEF_DROP, rel: float = COEF_REL, tol: float = COEF_ABS):
+    """``expr`` with coefficients below ``drop`` dropped and every other snapped to the shortest decimal within
+    max(``rel`` |c|, ``tol``) of it.
 
     Examples
     --------
     >>> m, I = sp.symbols("m I")
-    >>> at_precision(9.6039999999e-5 * m + 2.5e-11 * I + 0.999999999998289 * I)
-    I + 9.604e-5*m
-    >>> at_precision(0.0184552225 * m)
-    0.0184552225*m
+    >>> coef_str(at_precision(9.6039999999e-5 * m + 2.5e-11 * I + 0.999999999998289 * I))
+    'I + 9.604e-5*m'
+    >>> coef_str(at_precision(0.0184552225 * m + 3.6732209e-6 * I))
+    '3.67322e-6*I + 0.0184552225*m'
     """
     reps = {}
     for f in expr.atoms(sp.Float):
         v = float(f)
-        r, k = _shortest(v, tol)
-        reps[f] = sp.Integer(0) if abs(v) < tol else sp.Integer(int(r)) if r == int(r) else sp.Float(r, k)
+        r, k = _shortest(v, max(rel * abs(v), tol))
+        reps[f] = sp.Integer(0) if abs(v) < drop else sp.Integer(int(r)) if r == int(r) else sp.Float(r, 17)
     return expr.xreplace(reps) if reps else expr
+
+
+def _short_float(v: float) -> tuple[str, str | None]:
+    """The shortest repr of ``v`` as (mantissa, exponent or None): 0.0182778 -> ('0.0182778', None)."""
+    s = repr(float(v))
+    if "e" in s:
+        m, e = s.split("e")
+        return m, str(int(e))
+    return s, None
+
+
+class _ShortStr(StrPrinter):
+    def _print_Float(self, expr):
+        m, e = _short_float(float(expr))
+        return m if e is None else f"{m}e{e}"
+
+
+class _ShortLatex(LatexPrinter):
+    def _print_Float(self, expr):
+        m, e = _short_float(float(expr))
+        return m if e is None else rf"{m} \cdot 10^{{{e}}}"
+
+
+def coef_str(expr) -> str:
+    """``expr`` as a SymPy-parseable string, each float coefficient in its shortest decimal (no padding digits).
+
+    >>> m = sp.Symbol("m")
+    >>> coef_str(at_precision(0.0303992000015281 * m))
+    '0.0303992*m'
+    """
+    return _ShortStr().doprint(expr)
 
 
 #: random states of the snapped θ's check, and the relative residual it must stay below
@@ -105,7 +140,7 @@ def _latex_name(name: str) -> str:
 def expression_latex(expr) -> str:
     """A θ or base-parameter expression as LaTeX, the physical parameters named as in the Parameters table."""
     names = {x: _latex_name(x.name) for x in expr.free_symbols}
-    return sp.latex(expr, symbol_names=names)
+    return _ShortLatex({"symbol_names": names}).doprint(expr)
 
 
 def _rows(m: sp.Matrix) -> list:
@@ -158,18 +193,20 @@ def spatial_payload(model, cert, *, expressions: bool = False) -> dict:
             "method": "QR with column pivoting of the regressor at random states (rank), kept columns in a fixed order, "
                       "grouping verified at fresh states",
             "names": list(base.beta_names()),
-            "expressions": [str(at_precision(e)) for e in base.beta_expressions(syms)],
-            "coefficient_tolerance": COEF_ABS,
+            "expressions": [coef_str(at_precision(e)) for e in base.beta_expressions(syms)],
+            "coefficient_rule": {"drop": COEF_DROP, "rel": COEF_REL, "abs": COEF_ABS},
             "kept": [model.param_names[k] for k in base.kept],
             "dropped": [model.param_names[k] for k in base.dependent],
             "dropped_directions": [str(e) for e in base.dropped_expressions(syms)],
             "grouping_residual": base.grouping_residual,
         },
-        "theta": {"names": list(model.theta_names), "expressions": [str(t) for t in theta_snapped],
+        "theta": {"names": list(model.theta_names), "expressions": [coef_str(t) for t in theta_snapped],
                   "expressions_latex": [expression_latex(t) for t in theta_snapped],
                   "names_latex": [_latex_name(nm) for nm in model.theta_names],
-                  "snap": {"tolerance": COEF_ABS, "rule": "each coefficient snapped to the shortest decimal within "
-                           "the tolerance, smaller coefficients dropped", **snap_check(model, theta_snapped)},
+                  "snap": {"drop": COEF_DROP, "rel": COEF_REL, "abs": COEF_ABS,
+                           "rule": f"coefficients below {COEF_DROP:g} dropped, every other snapped to the shortest "
+                                   f"decimal within max({COEF_REL:g} |c|, {COEF_ABS:g}) of it",
+                           "unsnapped": snap_check(model, list(model.theta)), **snap_check(model, theta_snapped)},
                   "values": model.theta_values, "parameterization": model.parameterization,
                   "beta_from_theta": np.asarray(model.A).tolist() if model.parameterization == "user" else None},
         "bounds": {"rho_min": cert.rho_min.value, "rho_max": cert.rho_max.value, "c": cert.c.value,
@@ -188,5 +225,5 @@ def spatial_payload(model, cert, *, expressions: bool = False) -> dict:
     return out
 
 
-__all__ = ["COEF_ABS", "COEF_REL", "EXPRESSION_KEYS", "at_precision", "expression_latex", "snap_check",
+__all__ = ["COEF_ABS", "COEF_DROP", "COEF_REL", "EXPRESSION_KEYS", "at_precision", "coef_str", "expression_latex", "snap_check",
            "spatial_payload"]
