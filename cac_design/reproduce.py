@@ -192,7 +192,7 @@ def _lacks(pdf: str) -> list[str]:
             "read from its text",
             "the baseline is a reconstruction of Sarras et al. (2014), not its authors' code",
             "the paper's Delta_J is not a finite number for these runs (not integrable): no ratio to the paper's "
-            "Table can be quoted; the verdicts rest on the weighted measures"]
+            "Table can be quoted; the Table's claims are judged on its 1 ms grid value and on the weighted measures"]
     return out
 def _jsonable(obj):
     if isinstance(obj, dict):

@@ -45,6 +45,59 @@ def stand_ins(text: str, *, allow: tuple[str, ...] = ()) -> list[str]:
     return found
 
 
+#: defects of the text a reader sees (patterns on pdftotext output): Python's booleans, a raw caret or ``!=``,
+#: "from never", equations or figures cited by the labels of the paper's source instead of its numbers
+def _label_pattern() -> str:
+    from cac_design.reporting.paper_numbers import EQUATIONS, FIGURES
+
+    labels = sorted((k for k in (*EQUATIONS, *FIGURES) if "_" in k), key=len, reverse=True)
+    return r"\beqs?\.\s*\(?[A-Za-z]+(?:_[A-Za-z]+)*\)?(?=[\s,;.)–-])(?<!\d\))|\b(?:" + "|".join(labels) + r")\b"
+
+
+TEXT_DEFECTS = {
+    "True/False": r"\b(?:True|False)\b", "raw caret": r"[\^ˆ]\{", "!=": r"!=", "from never": r"\bfrom never\b",
+}
+
+
+def text_defects(text: str) -> list[str]:
+    """The defects of :data:`TEXT_DEFECTS` and paper labels cited as text, with a little context."""
+    text = CODE.sub("<code>", text)
+    found = []
+    pats = dict(TEXT_DEFECTS, **{"LaTeX label": _label_pattern()})
+    for name, pat in pats.items():
+        for m in re.finditer(pat, text):
+            if name == "LaTeX label" and re.fullmatch(r"eqs?\.\s*\(?\d", m.group(0)[:8]):
+                continue
+            found.append(f"{name}: …{text[max(0, m.start() - 30):m.end() + 30]!r}…")
+    return found
+
+
+#: the bottom margin of the documents' text block (mm; geometry bottom=28mm) and how far below the block the
+#: footer's page number sits
+BOTTOM_MM = 28.0
+
+
+def words_below_text_block(pdf: Path, *, slack_mm: float = 1.0) -> list[str]:
+    """Words (other than the page number) printed below the text block: a caption or a table run into the footer,
+    over the page number.  Reads the word boxes of ``pdftotext -bbox``."""
+    out = subprocess.run(["pdftotext", "-bbox", str(pdf), "-"], capture_output=True, text=True, check=True,
+                         timeout=60).stdout
+    problems = []
+    for k, page in enumerate(re.findall(r"<page [^>]*>(.*?)</page>", out, flags=re.S), 1):
+        h = float(re.search(r'height="([\d.]+)"', out.split("<page ")[k]).group(1))
+        limit = h * (1.0 - (BOTTOM_MM - slack_mm) / PAPER_MM[1])
+        for y_max, word in re.findall(r'<word [^>]*yMax="([\d.]+)"[^>]*>([^<]*)</word>', page):
+            if float(y_max) > limit and not word.strip().isdigit():
+                problems.append(f"page {k}: {word!r} below the text block")
+    return problems
+
+
+def figure_defects(pdf: Path) -> list[str]:
+    """Axis units a reader cannot read in a figure: ``(1)`` and ``(SI)``."""
+    text = pdf_text(pdf)
+    return [f"{pdf.name}: {u}" for u in ("(1)", "(SI)") if u in text]
+
+
 def ink_outside_text_block(pdf: Path, *, dpi: int = 40, slack_mm: float = 2.0) -> list[str]:
     """Pages with ink left or right of the text block (beyond ``slack_mm``): something ran off the text.
 
@@ -93,6 +146,10 @@ def check_document(tex: Path, *, allow: tuple[str, ...] = ()) -> Path:
     text = pdf_text(res.pdf)
     found = stand_ins(text, allow=allow)
     assert not found, f"{tex.name}: ASCII stand-ins in the compiled text: {found[:5]}"
+    bad = text_defects(text)
+    assert not bad, f"{tex.name}: {bad[:5]}"
+    below = words_below_text_block(res.pdf)
+    assert not below, f"{tex.name}: {below[:5]}"
     assert r"\left[\begin{bmatrix}" not in tex.read_text(), f"{tex.name}: doubled matrix brackets"
     raw = res.pdf.read_bytes()
     assert b"PTEX.FileName" not in raw and str(tex.parent).encode() not in raw, f"{tex.name}: file paths in the PDF"

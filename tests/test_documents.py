@@ -14,7 +14,7 @@ import shutil
 from pathlib import Path
 
 import pytest
-from doccheck import STAND_INS, check_document, stand_ins
+from doccheck import STAND_INS, check_document, figure_defects, stand_ins, text_defects
 
 ROOT = Path(__file__).resolve().parent.parent
 COMMITTED_TEX = sorted(p for d in ("derivations", "reports") for p in (ROOT / d).rglob("*.tex") if "runs" not in p.parts)
@@ -110,3 +110,51 @@ def test_derivation_of_a_larger_arm_breaks_long_entries_and_omits_huge_ones(tmp_
     (tmp_path / "arm3-short.tex").write_text(short)
     check_document(tmp_path / "arm3-short.tex")
     assert "Sparsity" in markdown(model, cert, [], "x", expressions=False)
+
+
+def test_text_defect_patterns_catch_what_the_referee_listed():
+    bad = ("certificates verified: True / True", "stays below 0.05 from never", "like |t - t0|ˆ{-p} with", "den != 0",
+           "eqs. (taum)-(update_lambda) and", "the paper's Fig. fhy_free leaves", "the Remark after eq. update_lambda.")
+    for text in bad:
+        assert text_defects(text), text
+    assert not text_defects("eqs. (15)–(21) and eq. (35), the unnumbered display after eq. (37); Fig. 1 shows")
+
+
+def test_committed_report_figures_have_readable_units():
+    figs = sorted((ROOT / "reports" / "paper" / "figures").glob("*.pdf"))
+    if shutil.which("pdftotext") is None:
+        pytest.skip("pdftotext missing")
+    assert figs
+    bad = [d for f in figs for d in figure_defects(f)]
+    assert not bad, bad
+
+
+def _axes_without_time_ticks(fig) -> list[str]:
+    """Visible axes with no visible axes below them in their column whose x tick labels are hidden."""
+    fig.canvas.draw()
+    axes = [a for a in fig.axes if a.get_visible() and a.get_subplotspec() is not None]
+    out = []
+    for a in axes:
+        ss = a.get_subplotspec()
+        below = [b for b in axes if b is not a and b.get_subplotspec().colspan.start == ss.colspan.start
+                 and b.get_subplotspec().rowspan.start > ss.rowspan.start]
+        shown = [t for t in a.get_xticklabels() if t.get_visible() and t.get_text()]
+        if not below and not shown:
+            out.append(a.get_title())
+    return out
+
+
+def test_panels_of_the_estimate_figures_each_show_their_time_axis():
+    """Three runs on a 2 x 2 grid: the top-right panel has nothing below it and must carry its own tick labels."""
+    import numpy as np
+
+    from cac_design.reporting.paper_report import _theta_figure
+    from cac_design.reporting.style import figure_style
+
+    t = np.linspace(0.0, 20.0, 201)
+    tr = {"t": t, **{f"thm{k}": np.ones_like(t) for k in range(1, 6)}}
+    runs = {r: {"controller": "cac", "variant": "printed", "prediction": "ideal", "force_scale": 1.0}
+            for r in ("a", "b", "c")}
+    with figure_style():
+        fig = _theta_figure(dict.fromkeys(runs, tr), runs, list(runs), "m", np.ones(5))
+        assert not _axes_without_time_ticks(fig)

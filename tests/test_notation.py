@@ -61,7 +61,7 @@ def test_unicode_scripts_fall_back_where_none_exists():
 @pytest.mark.parametrize("text, latex", [
     ("||theta~_m||/||theta_m|| = 0.00827 at the end",
      r"$\|\tilde{\theta}_{m}\|/\|\theta_{m}\| = 0.00827$ at the end"),
-    ("max_i |q_m^i - q_s^i| stays below 0.01 rad", r"$\max_{i} |q_{m}^{i} - q_{s}^{i}|$ stays below 0.01 rad"),
+    ("max_i |q_m^i - q_s^i| stays below 0.01 rad", r"$\max_{i} |q_{m}^{i} - q_{s}^{i}|$ stays below 0.01~rad"),
     ("proposed Delta_p^2 < baseline", r"proposed $\Delta_{p}^{2}$ \textless{} baseline"),
     ("(K = 100 I, lambda = 0.5, delays of Section 5)", r"($K = 100 I$, $\lambda = 0.5$, delays of Section 5)"),
     ("mu = mu0 (1 - kappa0 ||P^-1||)", r"$\mu = \mu_{0} (1 - \kappa_{0} \|P^{-1}\|)$"),
@@ -69,19 +69,19 @@ def test_unicode_scripts_fall_back_where_none_exists():
     ("joint torques J^T F are used", r"joint torques $J^{T} F$ are used"),
     ("sqrt(x^2 + eps^2) - eps with eps = 1e-10",
      r"$\sqrt{x^{2} + \varepsilon^{2}} - \varepsilon$ with $\varepsilon = 10^{-10}$"),
-    ("the label eq:LMI_PI, here eq. (LMI_XI)", r"the label \texttt{eq:LMI\_\allowbreak{}PI}, here eq.~(\texttt{LMI\_XI})"),
-    ("eqs. (taum)-(update_lambda)", r"eqs.~(\texttt{taum})--(\texttt{update\_lambda})"),
+    ("the label eq:LMI_PI, here eq. (LMI_XI)", r"the label \texttt{eq:LMI\_\allowbreak{}PI}, here eq.~(36)"),
+    ("eqs. (taum)-(update_lambda)", r"eqs.~(15)--(21)"),  # the paper's numbers, not its labels
     ("see cac_design.analysis.closed_form",
      r"see \texttt{cac\_\allowbreak{}design.\allowbreak{}analysis.\allowbreak{}closed\_\allowbreak{}form}"),
-    ("with 10 F_h 0.6181 m", r"with $10 F_{h}$ 0.6181 m"),
+    ("with 10 F_h 0.6181 m", r"with $10 F_{h}$ 0.6181~m"),
     ("Scenario A dp1: 3.9 vs 152", r"Scenario A $\Delta_p^{1}$: 3.9 vs 152"),
-    ("a robust measure in a 20 s run", "a robust measure in a 20 s run"),
+    ("a robust measure in a 20 s run", "a robust measure in a 20~s run"),
     ("R_i ⪰ εI", r"$R_{i} \succeq \varepsilon I$"),
     ("ξᵀΠξ and (h_m + h_s)² < α_m α_s", r"$\xi^{T}\Pi\xi$ and $(h_{m} + h_{s})^{2} < \alpha_{m} \alpha_{s}$"),
     ("t* = -0.104", r"$t^{*} = -0.104$"),
     ("Nuño, 50% & $x#", r"Nu\~{n}o, 50\% \& \$$x$\#"),
     ("B-baseline-10Fh", "B-baseline-10Fh"),
-    ("inertia (kg m²), 2 N m", r"inertia (kg\,m\textsuperscript{2}), 2 N\,m"),
+    ("inertia (kg m²), 2 N m", r"inertia (kg\,m\textsuperscript{2}), 2~N\,m"),
 ])
 def test_running_text_to_latex(text, latex):
     assert to_latex(text) == latex
@@ -92,7 +92,7 @@ def test_running_text_to_latex(text, latex):
     ("max_i |q_m^i - q_s^i|", "maxᵢ |qₘⁱ − qₛⁱ|"),
     ("Delta_p^2 and lambda_min(P0) >= kappa0", "Δₚ² and λₘᵢₙ(P₀) ≥ κ₀"),
     ("Yo*theta = M ddq + C dq + G", "Yₒθ = M q̈ + C q̇ + G"),
-    ("z = P_d theta~ (eq. (updatelaw_z))", "z = P_d θ̃ (eq. (updatelaw_z))"),
+    ("z = P_d theta~ (eq. (updatelaw_z))", "z = P_d θ̃ (eq. (19))"),
     ("rates ~1e4 1/s", "rates ~10⁴ 1/s"),
 ])
 def test_running_text_to_unicode(text, uni):

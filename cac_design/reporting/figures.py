@@ -60,6 +60,20 @@ def plot_estimates(ax, t, theta_hat: np.ndarray, theta: np.ndarray, *, side: str
         ax.legend(loc="best", ncol=min(3, theta_hat.shape[1]), fontsize=6.5)
 
 
+def plot_estimates_absolute(ax, t, theta_hat: np.ndarray, theta: np.ndarray, *, side: str, legend: bool = True) -> None:
+    """θ̂_k (solid) with θ_k (dotted, same colour) in θ's own units, as the paper's figures of θ and θ̂ draw them."""
+    theta = np.asarray(theta, dtype=float)
+    for k in range(theta_hat.shape[1]):
+        color = PARAMETER_COLORS[k % len(PARAMETER_COLORS)]
+        ax.plot(t, theta_hat[:, k], color=color, label=rf"$\hat\theta_{{{side}{k + 1}}}$")
+        ax.axhline(theta[k], color=color, ls=":", lw=0.9)
+    ax.set_ylabel(rf"$\hat\theta_{{{side}k}}$, $\theta_{{{side}k}}$ ($\mathrm{{kg\,m^2}}$; $\theta_{{{side}4}}, "
+                  rf"\theta_{{{side}5}}$: $\mathrm{{kg\,m}}$)")
+    ax.set_xlabel(_T_LABEL)
+    if legend:
+        ax.legend(loc="best", ncol=min(3, theta_hat.shape[1]), fontsize=6.5)
+
+
 def plot_excitation(ax, t, curves: list[tuple[np.ndarray, str, str, str]], *, floor: float | None = None) -> None:
     """λ_min(P) (log scale): ``curves`` of (values, label, colour, line style); the κ₀ floor dotted."""
     for y, label, color, ls in curves:

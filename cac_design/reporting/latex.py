@@ -73,7 +73,7 @@ def figure(path: str, caption: str, *, label: str = "", width: str = "page", pla
                r"\ifdim\wd0>\linewidth\resizebox{\linewidth}{!}{\usebox0}\else\usebox0\fi")
     else:
         w = {"column": f"{COLUMN_WIDTH}in", "page": r"\linewidth"}[width]
-        inc = rf"\includegraphics[width={w}]{{{path}}}"
+        inc = rf"\includegraphics[width={w},height=0.6\textheight,keepaspectratio]{{{path}}}"  # room for the caption
     lines = [rf"\begin{{figure}}[{placement}]", r"\centering", inc,
              rf"\caption{{{caption}}}"]
     if label:

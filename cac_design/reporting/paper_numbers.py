@@ -19,7 +19,7 @@ EQUATIONS: dict[str, str] = {
     "V3": "32", "V4": "33", "e": "34", "dotV": "35", "LMI_XI": "36", "barV": "37",
 }
 #: labels of unnumbered displays: how to find them
-UNNUMBERED = {"dbarV": "the unnumbered display after (37)"}
+UNNUMBERED = {"dbarV": "the unnumbered display after eq. (37)"}
 #: figure label (without ``fig:``) -> the paper's figure number (with the panel of a subfigure)
 FIGURES: dict[str, str] = {
     "fhy_free": "1", "pos_link_free": "2", "pos_link1_free": "2(a)", "pos_link_contact": "3", "pos_xy_contact": "4",
@@ -48,7 +48,7 @@ def cite_numbers(text: str) -> str:
     def eq(m: re.Match) -> str:
         word, a, b = m.group(1), m.group(2), m.group(3)
         if a in UNNUMBERED and b is None:
-            return f"{word}. ({UNNUMBERED[a]})"
+            return UNNUMBERED[a]
         na = _eq_number(a)
         if na is None or (b is not None and _eq_number(b) is None):
             return m.group(0)

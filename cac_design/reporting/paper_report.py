@@ -20,7 +20,8 @@ import numpy as np
 from .. import __version__
 from ..io import atomic_write_bytes, atomic_write_text
 from .doc import Doc
-from .figures import plot_delays, plot_endeffector, plot_estimates, plot_excitation, plot_force, plot_joints
+from .figures import (plot_delays, plot_endeffector, plot_estimates, plot_estimates_absolute, plot_excitation,
+                      plot_force, plot_joints)
 from .prose import code_latex, to_latex, to_unicode
 from .style import COLORS, VARIANT_LINESTYLES, figure_style, new_figure, save_figure
 from .tables import fmt
@@ -130,6 +131,12 @@ def captions(results: dict) -> dict[str, str]:
                 f"{sp}: the {who}'s parameter estimates relative to the true values, θ̂_{side}k/θ_{side}k (1 = converged), "
                 f"one panel per run: " + "; ".join(f"({chr(97 + k)}) {_controller_phrase(results, r)}"
                                                    for k, r in enumerate(side_rids)) + f"; {op}.")
+            base = f"{scen}-baseline-10Fh" if scen == "B" else f"{scen}-baseline"
+            if f"{scen}-cac" in results["runs"] and base in results["runs"]:
+                c[f"{scen}_theta_{side}_paper"] = (
+                    f"{sp}: the {who}'s parameter estimates θ̂_{side}k (solid) and the true values θ_{side}k (dotted, "
+                    f"same colour), as the paper's figure of θ_{side} draws them: (a) "
+                    f"{_controller_phrase(results, f'{scen}-cac')}, (b) {_controller_phrase(results, base)}; {op}.")
         c[f"{scen}_excitation"] = (f"{sp}: λ_min(P_m) (master) and λ_min(P_s) (slave) of eq. (update_P), for the law "
                                    "as printed (solid), the exact variant (dashed)"
                                    + (" and the filtered prediction error (dash-dotted)" if scen == "A" else "")
@@ -211,6 +218,10 @@ def figures(out: Path, results: dict, traj: dict[str, dict[str, np.ndarray]], *,
             for side in ("m", "s"):
                 if rids:
                     save(_theta_figure(traj, runs, rids, side, theta[side]), f"{scen}_theta_{side}")
+                pair = [r for r in (f"{scen}-cac", base) if r in traj]
+                if len(pair) == 2:
+                    save(_theta_figure(traj, runs, pair, side, theta[side], absolute=True),
+                         f"{scen}_theta_{side}_paper")
             cac = [r for r in rids if runs[r]["controller"] == "cac"]
             if cac:
                 fig, axes = new_figure("column", aspect=0.7)
@@ -257,7 +268,7 @@ def _endeffector_figure(tr: dict, scen: str, results: dict):
     return fig
 
 
-def _theta_figure(traj, runs, rids, side, theta):
+def _theta_figure(traj, runs, rids, side, theta, *, absolute: bool = False):
     n = len(rids)
     ncols = 2 if n > 1 else 1
     nrows = (n + 1) // 2
@@ -265,7 +276,8 @@ def _theta_figure(traj, runs, rids, side, theta):
     flat = list(axes.ravel())
     for k, (ax, rid) in enumerate(zip(flat, rids)):
         tr = traj[rid]
-        plot_estimates(ax, tr["t"], _stack(tr, f"th{side}"), theta, side=side, legend=(k == 0))
+        draw = plot_estimates_absolute if absolute else plot_estimates
+        draw(ax, tr["t"], _stack(tr, f"th{side}"), theta, side=side, legend=(k == 0))
         ax.set_title(f"({chr(97 + k)}) {to_mathtext_short(_run_short(runs[rid]))}", fontsize=8)
         if k + ncols < n:  # a panel below shows the time axis
             ax.set_xlabel("")
@@ -403,7 +415,13 @@ def _lmi_tables(doc: Doc, results: dict) -> None:
 
 def _run_tables(doc: Doc, results: dict) -> None:
     runs = results["runs"]
-    rows = [[(code_latex(rid), f"`{rid}`"), r["label"], r["status"], r["integrator_summary"]]
+    def what(rid: str, r: dict) -> str:
+        if rid == "B-baseline" and r.get("first_contact") is None and "A-baseline" in runs:
+            return (r["label"] + "; its slave never reaches the wall, so this run is A-baseline's and its rows below "
+                    "repeat A-baseline's")
+        return r["label"]
+
+    rows = [[(code_latex(rid), f"`{rid}`"), what(rid, r), r["status"], r["integrator_summary"]]
             for rid, r in runs.items()]
     doc.table(["run", "what", "status", "integrator"], rows, caption="The simulations of the reproduction.",
               align="lL{7.2cm}lL{3.6cm}")
@@ -425,9 +443,9 @@ def _run_tables(doc: Doc, results: dict) -> None:
 
 def _figures(doc: Doc, results: dict) -> None:
     caps = captions(results)
-    order = ["force_delays", "A_joints", "A_endeffector", "A_baseline_endeffector", "A_theta_m", "A_theta_s",
-             "A_excitation", "B_joints", "B_endeffector", "B_snapshot", "B_snapshot_release", "B_baseline_Fh_endeffector", "B_theta_m",
-             "B_theta_s", "B_excitation"]
+    order = ["force_delays", "A_joints", "A_endeffector", "A_baseline_endeffector", "A_theta_m_paper", "A_theta_s_paper",
+             "A_theta_m", "A_theta_s", "A_excitation", "B_joints", "B_endeffector", "B_snapshot", "B_snapshot_release",
+             "B_baseline_Fh_endeffector", "B_theta_m_paper", "B_theta_s_paper", "B_theta_m", "B_theta_s", "B_excitation"]
     judgement = ("verdicts_force", "verdicts_gains", "delta_j_convergence", "A_diagnostics", "gain_sensitivity")
     figs = results.get("figures", {})
     names = [n for n in order if n in figs] + [n for n in figs if n not in order and n not in judgement]
@@ -458,12 +476,21 @@ PAPER_FIGURES: tuple[tuple[str, str, str, tuple[str, ...]], ...] = (
     ("noparaconverge_pos_y_free", "Scenario A: end-effector positions by using the method in [Sarras]", "tip "
      "positions against t (cited in the text for Scenario B)", ("A_baseline_endeffector", "B_baseline_Fh_endeffector")),
     ("theta_m_free_CAC / _17", "Scenario A: theta_m and theta_hat_m", "theta_hat_mk with theta_mk, (a) proposed, "
-     "(b) baseline", ("A_theta_m",)),
+     "(b) baseline", ("A_theta_m_paper", "A_theta_m")),
     ("theta_s_free_CAC / _17", "Scenario A: theta_s and theta_hat_s", "theta_hat_sk with theta_sk, (a) proposed, "
-     "(b) baseline", ("A_theta_s",)),
-    ("theta_m_contact_CAC / _17", "Scenario B: theta_m and theta_hat_m", "as for Scenario A", ("B_theta_m",)),
-    ("theta_s_contact_CAC / _17", "Scenario B: theta_s and theta_hat_s", "as for Scenario A", ("B_theta_s",)),
+     "(b) baseline", ("A_theta_s_paper", "A_theta_s")),
+    ("theta_m_contact_CAC / _17", "Scenario B: theta_m and theta_hat_m", "as for Scenario A", ("B_theta_m_paper", "B_theta_m")),
+    ("theta_s_contact_CAC / _17", "Scenario B: theta_s and theta_hat_s", "as for Scenario A", ("B_theta_s_paper", "B_theta_s")),
 )
+
+
+def _paper_figure_numbers() -> dict[str, str]:
+    from .paper_numbers import FIGURES
+
+    return {k: v.split("(")[0] for k, v in FIGURES.items()}
+
+
+PAPER_FIGURES_NUMBERS = _paper_figure_numbers()
 
 
 def _figure_map(doc: Doc, results: dict) -> None:
@@ -471,14 +498,17 @@ def _figure_map(doc: Doc, results: dict) -> None:
     rows = []
     for label, cap, axes, ours in PAPER_FIGURES:
         have = [n for n in ours if n in figs]
-        rows.append([(code_latex(label), f"`{label}`"), cap, axes,
+        first = label.split(" ")[0]
+        num = PAPER_FIGURES_NUMBERS.get(first, first)
+        rows.append([f"Fig. {num}", cap, axes,
                      (", ".join(rf"Fig.~\ref{{fig:{n}}}" for n in have) or "none",
                       ", ".join(f"`{n}`" for n in have) or "none")])
-    doc.table(["the paper's figure", "its caption", "signals and axes", "this report"], rows,
+    doc.table(["the paper's figure", "its caption (Scenario as printed)", "signals and axes", "this report"], rows,
               caption="The paper's simulation figures and the figures of this report that show the same signals on "
-              "the same axes (time in s on every x axis). The estimates are drawn relative to the true values, "
-              "theta_hat_k/theta_k, so that the five parameters of different scale share one axis; the paper's "
-              "panels (a) proposed, (b) baseline are our panels (a) and the last one.",
+              "the same axes (time in s on every x axis). The first figure named for the paper's figures of theta "
+              "draws them as the paper does (theta_hat_k and theta_k, (a) proposed, (b) baseline); the second adds "
+              "the exact variant and the filtered law, relative to the true values theta_hat_k/theta_k so that "
+              "parameters of different scale share one axis.",
               align="L{3.2cm}L{4.2cm}L{4.0cm}L{3.3cm}", size="footnotesize")
 
 
@@ -563,7 +593,7 @@ _SETTING_UNITS = {"horizon": "s", "amplitude": "N", "onset": "s", "duration": "s
 
 
 def _merged_settings(settings: dict) -> list[tuple[str, dict]]:
-    """The settings with a master and a slave row of equal value and reason merged into one (``cac.{master,slave}.K``)."""
+    """The settings with a master and a slave row of equal value and reason merged into one row naming both."""
     out, done = [], set()
     for k, v in settings.items():
         if k in done:
@@ -573,7 +603,7 @@ def _merged_settings(settings: dict) -> list[tuple[str, dict]]:
             twin = f"{parts[0]}.slave.{parts[2]}"
             if settings.get(twin) == v:
                 done.add(twin)
-                out.append((f"{parts[0]}.{{master,slave}}.{parts[2]}", v))
+                out.append((f"{k}, {twin}", v))
                 continue
         out.append((k, v))
     return out

@@ -819,7 +819,7 @@ def to_latex(text: object) -> str:
     Examples
     --------
     >>> to_latex("||theta~_m||/||theta_m|| = 0.0083 at t = 20 s")
-    '$\\\\|\\\\tilde{\\\\theta}_{m}\\\\|/\\\\|\\\\theta_{m}\\\\| = 0.0083$ at $t = 20$ s'
+    '$\\\\|\\\\tilde{\\\\theta}_{m}\\\\|/\\\\|\\\\theta_{m}\\\\| = 0.0083$ at $t = 20$~s'
     """
     toks = _tokenize(cite_numbers(str(text)))
     state: dict = {}
@@ -835,7 +835,7 @@ def to_latex(text: object) -> str:
             state["prev"] = " "
         else:
             parts.append(_text_latex(run, state))
-    return _merge_math("".join(parts))
+    return re.sub(r"\b(eqs?|Eqs?|Figs?)\. (?=[(\d])", r"\1.~", _merge_math("".join(parts)))  # eq.~(15), Fig.~1
 
 
 def _merge_math(s: str) -> str:

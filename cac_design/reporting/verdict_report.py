@@ -212,7 +212,7 @@ def summary(doc: Doc, results: dict) -> None:
     er = results.get("errata", [])
     if er:
         ne = sum(e.get("class") == "error" for e in er)
-        lines.append(f"Errata: {ne} errors of the paper and {len(er) - ne} notes (the last section).")
+        lines.append(f"Errata: {ne} errors of the paper (section Errata) and {len(er) - ne} notes (appendix).")
     doc.section("Summary")
     doc.items(lines)
 
