@@ -664,7 +664,7 @@ MISSED_ERRATA: tuple[tuple[str, str], ...] = (
      "state, so the hypothesis cannot be checked before the run; checked on Scenario B's run below"),
     ("Section 5.3, the baseline in Scenario B", "the claim that the baseline with F_h cannot drive the slave to the "
      "wall at y = 0.6 m (Scenario B) cites the figure captioned 'Scenario A: ... by using the method in [Sarras]' "
-     "(fig. noparaconverge_pos_y_free)"),
+     "(the paper's Fig. noparaconverge_pos_y_free)"),
     ("the Remark, e_iw", "delta is both the adaptation gain delta_i of eq. (updatelaw_m) and the pole of the filter "
      "e_iw = alpha int_0^t exp(-delta (t - v)) e_io(v) dv"),
     ("after eq. (update_lambda)", "kappa_i0 is called 'the lower bound of the norm of P_i': it is a lower bound of "

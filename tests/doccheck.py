@@ -77,9 +77,10 @@ def text_defects(text: str) -> list[str]:
 BOTTOM_MM = 28.0
 
 
-def words_below_text_block(pdf: Path, *, slack_mm: float = 1.0) -> list[str]:
+def words_below_text_block(pdf: Path, *, slack_mm: float = 3.0) -> list[str]:
     """Words (other than the page number) printed below the text block: a caption or a table run into the footer,
-    over the page number.  Reads the word boxes of ``pdftotext -bbox``."""
+    over the page number.  Reads the word boxes of ``pdftotext -bbox``; ``slack_mm`` lets the descenders and
+    subscripts of a last line pass (the footer's page number sits some 10 mm below the text block)."""
     out = subprocess.run(["pdftotext", "-bbox", str(pdf), "-"], capture_output=True, text=True, check=True,
                          timeout=60).stdout
     problems = []

@@ -72,9 +72,9 @@ def test_reports_say_how_numbers_were_obtained(tmp_path):
     single, swd = _reports(tmp_path)
     md = (single / "report.md").read_text()
     assert "CLARABEL" in md and "numpy eigvalsh" in md and "closed form" in md and "Errata" in md
-    assert "(hₘ + hₛ)² = 3.24" in md and "eq. (BoundofDelay)" in md and "N m s/rad" in md
+    assert "(hₘ + hₛ)² = 3.24" in md and "eq. (4)" in md and "BoundofDelay" not in md and "N m s/rad" in md
     tex = (single / "report.tex").read_text()
-    assert r"$(h_{m} + h_{s})^{2} = 3.24$" in tex and r"eq.~(\texttt{LMI\_PI})" in tex
+    assert r"$(h_{m} + h_{s})^{2} = 3.24$" in tex and r"eq.~(27)" in tex
     smd = (swd / "report.md").read_text()
     assert "closed form (exact, vectorised)" in smd and "map.png" in smd
     assert r"\includegraphics" in (swd / "report.tex").read_text()

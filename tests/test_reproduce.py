@@ -117,10 +117,11 @@ def committed():
 
 def test_committed_report_carries_every_section(committed):
     md = (COMMITTED / "report.md").read_text()
-    for heading in ("## The paper's claims", "## Settings that follow the paper's text", "## Sensitivity of the verdicts",
-                    "## Δ_J", "## Excitation and the convergence", "## Stability conditions", "## Errata",
-                    "## Settings chosen"):
+    for heading in ("## Summary", "## The paper's claims", "## Settings that follow the paper's text",
+                    "## Sensitivity of the verdicts", "## Δ_J", "## Excitation and the convergence", "## Errata",
+                    "# Appendix", "## The criteria", "## Notes", "## Stability conditions", "## Settings chosen"):
         assert heading in md
+    assert md.index("## Errata") < md.index("# Appendix") < md.index("## Notes")
     assert set(committed["runs"]) == {r.id for r in rep.RUNS}
     for fig in committed["figures"].values():
         assert (COMMITTED / fig).is_file()
@@ -130,6 +131,29 @@ def test_committed_report_carries_every_section(committed):
     for c in committed["claims"]:
         assert c["verdict"] in allowed
     assert {c["id"] for c in committed["claims"]} >= {c.id for c in cl.CLAIMS}
+
+
+def test_committed_errata_are_split_merged_and_reworded(committed):
+    """Errors of the paper apart from notes; the printed regression identity merged into the theta_2 erratum it
+    follows from; the label clash, the mu = 0 growth of P and the delay bound worded as they are; the missed errata
+    present, the F_e in L2 hypothesis checked on Scenario B's run."""
+    er = committed["errata"]
+    assert {e["class"] for e in er} == {"error", "note"}
+    items = [e["item"] for e in er]
+    assert "model: Yo*theta (printed)" not in items and "model: theta_2" in items
+    text = {e["text"] for e in er}
+    assert any("label clash" in t and "consistent" in t for t in text)
+    assert any("forgetting stops, and P grows without bound" in t for t in text)
+    assert any("are bounds" in t and "suprema of the printed" in t and "0.5926" in t for t in text)
+    missed = [e for e in er if e["item"] in {i for i, _ in rep.MISSED_ERRATA}]
+    assert len(missed) >= len(rep.MISSED_ERRATA) and all(e["class"] == "error" for e in missed)
+    fe = committed["runs"]["B-cac"]["wall_force_L2"]
+    assert fe["int_Fe2"] > fe["tails"]["8"] > fe["tails"]["10"] > fe["tails"]["15"] >= 0
+    assert any(f"{fe['int_Fe2']:.4g}" in t for t in text)
+    unmatched = [t for t in (*__import__("cac_design.analysis", fromlist=["ERRATA"]).ERRATA,
+                             *__import__("cac_design.sim", fromlist=["ERRATA"]).ERRATA)
+                 if not any(p in t for p, _k, _r in rep.ERRATA_CLASSES)]
+    assert not unmatched, unmatched  # every erratum of the lists is classed on purpose
 
 
 def test_committed_files_claimed_identical_carry_no_wall_times(committed):

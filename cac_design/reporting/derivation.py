@@ -255,7 +255,7 @@ def _document(model: DerivedModel, cert: Certification, errata: list[Erratum], c
         doc.math(matrix_display(r"Y_{C^{T}G}", model.Y_CtG, names, entry=r"Y_{C^{T}G}"))
     else:
         doc.text(f"Expressions of Y_o, Y, Y_Mdq and Y_CtG: in {s.name}.json (SymPy strings), or in this document "
-                 "when it is written with expressions=True.")
+                 "when it is written with its expressions (derive --expressions).")
 
     # --- certificates and bounds
     doc.section("Certificates")
@@ -300,9 +300,9 @@ def _unit_cell(unit: str) -> tuple[str, str]:
 
 def _structure(doc: Doc, model: DerivedModel, expressions: bool | None) -> None:
     size = expression_size(model)
-    why = ("by request (expressions=False)" if expressions is False else
+    why = ("by request (written without expressions)" if expressions is False else
            f"because they are large ({size:,} LaTeX characters, more than the {EXPRESSION_LIMIT:,} that a document "
-           "shows unless asked with expressions=True)")
+           "shows unless asked for them)")
     doc.text(f"The expressions of M, C, G, p_ee, J and the regressors are left out {why}; {model.spec.name}.json carries "
              "all of them as SymPy strings. Their structure:")
     rows = []

@@ -424,7 +424,7 @@ def _run_tables(doc: Doc, results: dict) -> None:
     rows = [[(code_latex(rid), f"`{rid}`"), what(rid, r), r["status"], r["integrator_summary"]]
             for rid, r in runs.items()]
     doc.table(["run", "what", "status", "integrator"], rows, caption="The simulations of the reproduction.",
-              align="lL{7.2cm}lL{3.6cm}")
+              align="lL{6.6cm}lL{3.6cm}")
     nd = int((results.get("tolerance") or {}).get("digits_robust", 3))
     rows = []
     for rid, r in runs.items():
@@ -567,10 +567,10 @@ def _errata(doc: Doc, results: dict, only: str = "error") -> None:
         if e["item"].startswith("model: ") and e["item"][7:] in model:
             lx, mk = _model_erratum(model[e["item"][7:]])
             if merged is not None and e["item"] == "model: theta_2":
-                lx += " " + to_latex(f"Hence the printed regression identity Y_o theta = M q_ddot + C q_dot + G "
-                                     f"fails ({merged['note']}).")
-                mk += " " + to_unicode(f"Hence the printed regression identity Y_o theta = M q_ddot + C q_dot + G "
-                                       f"fails ({merged['note']}).", markdown=True)
+                extra = ("Hence the printed regression identity Y_o theta = M q_ddot + C q_dot + G (P4) fails; with "
+                         "theta_2 = l1 l2 m2 it holds.")
+                lx += " " + to_latex(extra)
+                mk += " " + to_unicode(extra, markdown=True)
         else:
             lx = rf"\textbf{{{to_latex(e['item'])}}} --- {to_latex(e['text'])}"
             mk = f"**{to_unicode(e['item'], markdown=True)}** — {to_unicode(e['text'], markdown=True)}"
@@ -629,7 +629,7 @@ def _settings(doc: Doc, results: dict) -> None:
     doc.table(["setting", "value", "reason"], rows, caption="Every setting the paper leaves open, with its reason "
               "(cac_design/spec/scenario.py; the reproduction's own choices in cac_design/reproduction/runs.py); a "
               "master and a slave setting of equal value share a row.",
-              align="L{3.6cm}L{1.7cm}L{9.7cm}", long=True, size="footnotesize")
+              align="L{3.6cm}L{2.1cm}L{9.3cm}", long=True, size="footnotesize")
 
 
 def _judgement_figure(doc: Doc, results: dict, name: str, width: str = "page") -> None:

@@ -62,8 +62,9 @@ def verdict_map(axis: dict, rows: list[dict], claim_ids: list[str], *, descripti
         ax.grid(False)
         if k % ncols == 0:
             ax.set_ylabel(axis_label(_param_label(p_y), axis["units"][0]), fontsize=6.5)
-        if k >= len(claim_ids) - ncols:
+        if k >= len(claim_ids) - ncols:  # nothing below: this panel carries the axis, ticks included
             ax.set_xlabel(axis_label(_param_label(p_x), axis["units"][1]), fontsize=6.5)
+            ax.tick_params(labelbottom=True)
     for ax in flat[len(claim_ids):]:
         ax.set_visible(False)
     handles = [Patch(color=VERDICT_COLORS[k], label=k) for k in order]

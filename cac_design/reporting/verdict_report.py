@@ -276,6 +276,17 @@ def _axis_summary(ax: dict) -> str:
 _SHORT_V = {"reproduced": "yes", "not reproduced": "no", "partial": "partial", "not evaluated": "n/e"}
 
 
+#: the axes' names in a table header
+_AXIS_SHORT = {"force": "force", "gains": "Gamma_i, mu_i0", "filter_pole": "filter pole", "baseline_gamma":
+               "baseline Gamma_i", "kappa0_p0": "kappa_i0, P_i0", "delta": "delta_i", "horizon": "horizon"}
+
+
+def _counts(counts: dict[str, int]) -> str:
+    """'22 yes, 26 no' (the verdicts of an axis' points, most frequent first)."""
+    order = ("reproduced", "partial", "not reproduced", "not evaluated")
+    return ", ".join(f"{counts[v]} {_SHORT_V[v]}" for v in order if counts.get(v))
+
+
 def sensitivity(doc: Doc, results: dict) -> None:
     sens = results.get("sensitivity")
     if not sens:
@@ -292,8 +303,8 @@ def sensitivity(doc: Doc, results: dict) -> None:
     force = sens["points"].get("force") or []
     ok = [p for p in force if p["verdicts"].get("contact_release") in ("reproduced", "partial")]
     variant = sens.get("variant") or {}
-    heads = (["claim"] + [a["label"] for a in axes] + ([f"at the {len(ok)} B-consistent force settings"] if ok else [])
-             + (["with the exact variant for the law as printed"] if variant else []))
+    heads = (["claim"] + [_AXIS_SHORT.get(a["key"], a["label"]) for a in axes]
+             + ([f"{len(ok)} forces consistent with B"] if ok else []) + (["exact variant"] if variant else []))
     rows = []
     for c in results["claims"]:
         cl = sens["claims"].get(c["id"])
@@ -303,7 +314,7 @@ def sensitivity(doc: Doc, results: dict) -> None:
         for k in keys:
             x = cl["axes"].get(k)
             cells.append("–" if x is None else (f"all {_SHORT_V.get(x['verdict'], x['verdict'])}" if x["robust"] else
-                                                 f"{len(x['holds_at'])} of {sum(x['counts'].values())}"))
+                                                 _counts(x["counts"])))
         if ok:
             vs = [p["verdicts"].get(c["id"]) for p in ok]
             cells.append("–" if c["id"] == "contact_release" or None in vs else
@@ -313,12 +324,12 @@ def sensitivity(doc: Doc, results: dict) -> None:
             cells.append(_SHORT_V.get(variant.get(c["id"], "–"), variant.get(c["id"], "–")))
         rows.append([c["claim"]] + cells)
     doc.table(heads, rows, caption="Robustness of each verdict over each axis of the study: 'all yes' (reproduced at "
-              "every point), 'all no', 'all partial', or 'k of n' points reproduced; n/e: not evaluated; '–': the "
-              "claim's runs do not depend on that setting. B-consistent: the force settings at which Scenario B shows contact while "
+              "every point), 'all no', 'all partial', or how many points give each verdict (yes: reproduced, no: not "
+              "reproduced, n/e: not evaluated); '–': the claim's runs do not depend on that setting. B-consistent: the force settings at which Scenario B shows contact while "
               "the operator pushes and the master converging to the slave after the release (the dots of the force "
               "map; the 'stop moving' of the same sentence aside). Exact variant: each claim judged with the exact "
               "variant's runs in place of the law as printed, nominal settings.",
-              align="L{2.6cm}" + "L{1.2cm}" * (len(heads) - 1), long=True, size="scriptsize")
+              align="L{2.4cm}" + "L{1.05cm}" * (len(heads) - 1), long=True, size="scriptsize")
 
 
 def delta_j(doc: Doc, results: dict) -> None:
