@@ -215,13 +215,7 @@ def figures(out: Path, results: dict, traj: dict[str, dict[str, np.ndarray]], *,
         for scen in ("A", "B"):
             base = f"{scen}-baseline-10Fh" if scen == "B" else f"{scen}-baseline"
             rids = [r for r in (f"{scen}-cac", f"{scen}-cac-exact", f"{scen}-cac-filtered", base) if r in traj]
-            for side in ("m", "s"):
-                if rids:
-                    save(_theta_figure(traj, runs, rids, side, theta[side]), f"{scen}_theta_{side}")
-                pair = [r for r in (f"{scen}-cac", base) if r in traj]
-                if len(pair) == 2:
-                    save(_theta_figure(traj, runs, pair, side, theta[side], absolute=True),
-                         f"{scen}_theta_{side}_paper")
+            _theta_figures(save, traj, runs, theta, scen, rids, base)
             cac = [r for r in rids if runs[r]["controller"] == "cac"]
             if cac:
                 fig, axes = new_figure("column", aspect=0.7)
@@ -266,6 +260,17 @@ def _endeffector_figure(tr: dict, scen: str, results: dict):
     wall = (1, float(_setting(results, "environment.position", 0.6))) if scen == "B" else None
     plot_endeffector(list(axes[0]), tr["t"], pm, ps, wall=wall)
     return fig
+
+
+def _theta_figures(save, traj, runs, theta, scen, rids, base) -> None:
+    """The estimates of each side: all runs relative to the true values, and as the paper draws them (θ̂ and θ,
+    proposed beside baseline)."""
+    for side in ("m", "s"):
+        if rids:
+            save(_theta_figure(traj, runs, rids, side, theta[side]), f"{scen}_theta_{side}")
+        pair = [r for r in (f"{scen}-cac", base) if r in traj]
+        if len(pair) == 2:
+            save(_theta_figure(traj, runs, pair, side, theta[side], absolute=True), f"{scen}_theta_{side}_paper")
 
 
 def _theta_figure(traj, runs, rids, side, theta, *, absolute: bool = False):
@@ -556,7 +561,7 @@ def _model_erratum(e: dict) -> tuple[str, str]:
 
 
 def _errata(doc: Doc, results: dict, only: str = "error") -> None:
-    model = {}
+    model: dict[str, dict] = {}
     for robot in ("paper-master", "paper-slave"):
         for e in results["derivations"][robot]["errata"]:
             model.setdefault(e["item"], e)
