@@ -164,9 +164,9 @@ def summary(doc: Doc, results: dict) -> None:
     a, b = runs.get("A-cac", {}), runs.get("B-cac", {})
     ax, af, axf = runs.get("A-cac-exact", {}), runs.get("A-cac-filtered", {}), runs.get("A-cac-exact-filtered", {})
     dg = d.get("A-cac") or {}
-    lines = [f"Of {len(cl)} claims judged, {counts['reproduced']} are reproduced, {counts['partial']} partly and "
-             f"{counts['not reproduced']} not, at the settings below; the sensitivity study gives each over the "
-             "settings the paper leaves open."]
+    lines = [f"Of {len(cl)} claims judged (the Table's two under two measures each), {counts['reproduced']} are "
+             f"reproduced, {counts['partial']} partly and {counts['not reproduced']} not, at the settings below; the "
+             "sensitivity study gives each over the settings the paper leaves open."]
     th = _claim(results, "theorem")
     if th and a:
         lines.append(f"Title claim and Theorem 1 (theta~ -> 0 without PE): {th['verdict']}. The master's estimates "
@@ -206,9 +206,13 @@ def summary(doc: Doc, results: dict) -> None:
                      f"(1 ms grid: {b['delta_J']['dp'][1]:.3g}); it contradicts the paper's own claim of better "
                      "tracking.")
     if af and axf:
+        fc = ((results.get("sensitivity") or {}).get("claims") or {}).get("filtered", {}).get("axes", {})
+        where = "; ".join(f"{x['counts'].get('reproduced', 0)} of {sum(x['counts'].values())} points of "
+                          f"{_AXIS_SHORT.get(k, k)}" for k, x in fc.items() if x["counts"].get("reproduced"))
         lines.append(f"The Remark's filtered law is not a claim ('could be used'): with it the master does not "
-                     f"converge in 20 s, law as printed ({af['theta_err_final']['m']:.3g}) or exact "
-                     f"({axf['theta_err_final']['m']:.3g}).")
+                     f"converge in 20 s at the nominal settings, law as printed ({af['theta_err_final']['m']:.3g}) or "
+                     f"exact ({axf['theta_err_final']['m']:.3g})" + (f"; the exact variant with the filter converges "
+                                                                     f"at {where}." if where else "."))
     er = results.get("errata", [])
     if er:
         ne = sum(e.get("class") == "error" for e in er)
