@@ -86,17 +86,20 @@ def delta_j_convergence(analyses: dict, cases: list[tuple[str, str, int, str]]):
     """
     fig, axes = new_figure("page", ncols=2)
     a, b = axes[0, 0], axes[0, 1]
-    colors = ("#332288", "#44AA99", "#CC6677", "#DDCC77", "#88CCEE", "#117733", "#AA4499", "#882255")
+    # one colour per case (Tol's muted and bright sets), line style by controller, marker by measure
+    colors = ("#332288", "#44AA99", "#CC6677", "#DDCC77", "#88CCEE", "#117733", "#AA4499", "#882255", "#999933",
+              "#000000", "#EE7733", "#0077BB")
     for k, (rid, key, j, label) in enumerate(cases):
         c = colors[k % len(colors)]
         ls = "--" if "baseline" in rid else "-"
+        mk = "o" if key == "position" else "s"
         m = analyses[rid][key][j]
         h = [x[0] for x in m["trapezoid"]]
         v = [x[1] for x in m["trapezoid"]]
-        a.loglog(np.array(h) * 1e3, v, marker="o", ls=ls, ms=3, color=c, label=_mathtext(label))
+        a.loglog(np.array(h) * 1e3, v, marker=mk, ls=ls, ms=3, color=c, label=_mathtext(label))
         e = [x[0] for x in m["truncated"]]
         w = [x[1] for x in m["truncated"]]
-        b.loglog(e, w, marker="s", ls=ls, ms=3, color=c, label=_mathtext(label))
+        b.loglog(e, w, marker=mk, ls=ls, ms=3, color=c, label=_mathtext(label))
     a.invert_xaxis()
     a.set_xlabel(axis_label("grid step $h$", "ms"))
     a.set_ylabel(axis_label(r"trapezoid $\Delta_J$", "s"))

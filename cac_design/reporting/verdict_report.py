@@ -90,17 +90,23 @@ def judgement_captions(results: dict) -> dict[str, str]:
     return c
 
 
-def varying_claims(rows: list[dict]) -> list[str]:
-    """The claims whose verdict changes over an axis' points (a map of a constant verdict shows nothing)."""
-    ids = list(rows[0]["verdicts"])
-    return [i for i in ids if len({r["verdicts"][i] for r in rows}) > 1]
+def _claim_order(results: dict, rows: list[dict]) -> list[str]:
+    """The claims an axis' points judge, in the order of the report's claims (not of a dict, whose order
+    results.json does not keep)."""
+    return [c["id"] for c in results.get("claims", []) if c["id"] in rows[0]["verdicts"]]
+
+
+def varying_claims(rows: list[dict], order: list[str]) -> list[str]:
+    """The claims of ``order`` whose verdict changes over an axis' points (a constant map shows nothing)."""
+    return [i for i in order if len({r["verdicts"][i] for r in rows}) > 1]
 
 
 def _constant_claims(results: dict, key: str) -> str:
     rows = ((results.get("sensitivity") or {}).get("points") or {}).get(key) or []
     if not rows:
         return ""
-    const = [i for i in rows[0]["verdicts"] if i not in varying_claims(rows)]
+    order = _claim_order(results, rows)
+    const = [i for i in order if i not in varying_claims(rows, order)]
     names = {c["id"]: c["claim"] for c in results.get("claims", [])}
     return ("; " + "; ".join(f"{names.get(i, i)}: {rows[0]['verdicts'][i]}" for i in const)) if const else ""
 
@@ -115,7 +121,7 @@ def judgement_figures(results: dict, traj: dict):
     for key, desc in (("force", "contact_release"), ("gains", None)):
         if key in axes:
             rows = sens["points"][key]
-            ids = varying_claims(rows)
+            ids = varying_claims(rows, _claim_order(results, rows))
             if ids:
                 out.append((f"verdicts_{key}", vf.verdict_map(axes[key], rows, ids, description=desc)))
     an = results.get("delta_j") or {}
