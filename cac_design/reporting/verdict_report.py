@@ -167,12 +167,26 @@ def summary(doc: Doc, results: dict) -> None:
     cl = [c for c in results.get("claims", []) if c.get("kind", "claim") == "claim" and c["id"] != "table_self"]
     counts = {v: sum(c["verdict"] == v for c in cl) for v in ("reproduced", "partial", "not reproduced")}
     runs, d = results.get("runs", {}), results.get("diagnostics") or {}
-    a, b = runs.get("A-cac", {}), runs.get("B-cac", {})
-    ax, af, axf = runs.get("A-cac-exact", {}), runs.get("A-cac-filtered", {}), runs.get("A-cac-exact-filtered", {})
-    dg = d.get("A-cac") or {}
+    ctx = {"a": runs.get("A-cac", {}), "b": runs.get("B-cac", {}), "ax": runs.get("A-cac-exact", {}),
+           "af": runs.get("A-cac-filtered", {}), "axf": runs.get("A-cac-exact-filtered", {}),
+           "dg": d.get("A-cac") or {}}
     lines = [f"Of {len(cl)} claims judged (the Table's two under two measures each), {counts['reproduced']} are "
              f"reproduced, {counts['partial']} partly and {counts['not reproduced']} not, at the settings below; the "
              "sensitivity study gives each over the settings the paper leaves open."]
+    for part in (_summary_estimates, _summary_behaviour, _summary_table, _summary_remark):
+        lines += part(results, ctx)
+    er = results.get("errata", [])
+    if er:
+        ne = sum(e.get("class") == "error" for e in er)
+        lines.append(f"Errata: {ne} errors of the paper (section Errata) and {len(er) - ne} notes (appendix).")
+    doc.section("Summary")
+    doc.items(lines)
+
+
+def _summary_estimates(results: dict, ctx: dict) -> list[str]:
+    """The title claim (Theorem 1) and the slave's cause, as measured."""
+    a, ax, dg = ctx["a"], ctx["ax"], ctx["dg"]
+    lines = []
     th = _claim(results, "theorem")
     if th and a:
         lines.append(f"Title claim and Theorem 1 (theta~ -> 0 without PE): {th['verdict']}. The master's estimates "
@@ -186,6 +200,13 @@ def summary(doc: Doc, results: dict) -> None:
                      f"{ax.get('theta_err_final', {}).get('s', float('nan')):.3g}; smallest Gram eigenvalue "
                      f"{dg['gram_eigenvalues_final_s'][0]:.3g} against {dg['gram_eigenvalues_final_m'][0]:.3g} on the "
                      "master); the proof's z = P theta~ with P >= kappa_0 I holds for neither law.")
+    return lines
+
+
+def _summary_behaviour(results: dict, ctx: dict) -> list[str]:
+    """The LMIs, synchronisation and the master's convergence, Scenario B's contact."""
+    a, b = ctx["a"], ctx["b"]
+    lines = []
     lmi = _claim(results, "lmi")
     if lmi:
         lines.append(f"The LMIs of the Theorem and the Proposition at K = 100 I, lambda = 0.5: {lmi['verdict']}.")
@@ -200,6 +221,13 @@ def summary(doc: Doc, results: dict) -> None:
         lines.append(f"Scenario B, 'stop moving when the slave contacts the wall ... gradually converge': "
                      f"{cr['verdict']} - contact while pushing and convergence hold, but the master's tip moves "
                      f"{tr.get('m', float('nan')):.2g} m between contact and release.")
+    return lines
+
+
+def _summary_table(results: dict, ctx: dict) -> list[str]:
+    """The Table's verdicts under both measures, and the paper's own Δ_p² in B."""
+    b = ctx["b"]
+    lines = []
     ta, tag = _claim(results, "table_A"), _claim(results, "table_A_grid")
     tb, tbg = _claim(results, "table_B"), _claim(results, "table_B_grid")
     if tb and tbg:
@@ -211,20 +239,21 @@ def summary(doc: Doc, results: dict) -> None:
         lines.append(f"The paper's Delta_p^2 = {pt['cac']['B']['dp2']:.2f} (Scenario B, proposed) is not reproduced "
                      f"(1 ms grid: {b['delta_J']['dp'][1]:.3g}); it contradicts the paper's own claim of better "
                      "tracking.")
-    if af and axf:
-        fc = ((results.get("sensitivity") or {}).get("claims") or {}).get("filtered", {}).get("axes", {})
-        where = "; ".join(f"{x['counts'].get('reproduced', 0)} of {sum(x['counts'].values())} points of "
-                          f"{_AXIS_SHORT.get(k, k)}" for k, x in fc.items() if x["counts"].get("reproduced"))
-        lines.append(f"The Remark's filtered law is not a claim ('could be used'): with it the master does not "
-                     f"converge in 20 s at the nominal settings, law as printed ({af['theta_err_final']['m']:.3g}) or "
-                     f"exact ({axf['theta_err_final']['m']:.3g})" + (f"; the exact variant with the filter converges "
-                                                                     f"at {where}." if where else "."))
-    er = results.get("errata", [])
-    if er:
-        ne = sum(e.get("class") == "error" for e in er)
-        lines.append(f"Errata: {ne} errors of the paper (section Errata) and {len(er) - ne} notes (appendix).")
-    doc.section("Summary")
-    doc.items(lines)
+    return lines
+
+
+def _summary_remark(results: dict, ctx: dict) -> list[str]:
+    """The Remark's filtered law: not a claim; where its exact variant converges."""
+    af, axf = ctx["af"], ctx["axf"]
+    if not (af and axf):
+        return []
+    fc = ((results.get("sensitivity") or {}).get("claims") or {}).get("filtered", {}).get("axes", {})
+    where = "; ".join(f"{x['counts'].get('reproduced', 0)} of {sum(x['counts'].values())} points of "
+                      f"{_AXIS_SHORT.get(k, k)}" for k, x in fc.items() if x["counts"].get("reproduced"))
+    return [f"The Remark's filtered law is not a claim ('could be used'): with it the master does not "
+            f"converge in 20 s at the nominal settings, law as printed ({af['theta_err_final']['m']:.3g}) or "
+            f"exact ({axf['theta_err_final']['m']:.3g})" + (f"; the exact variant with the filter converges "
+                                                            f"at {where}." if where else ".")]
 
 
 def claims(doc: Doc, results: dict) -> None:
