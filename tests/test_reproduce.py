@@ -433,4 +433,8 @@ def test_readme_reproduction_section_quotes_the_committed_numbers(committed):
     assert not missing, missing
     verdicts = {c["id"]: c["verdict"] for c in committed["claims"]}
     assert verdicts["slave_A"] == "not reproduced" and "the slave's do not with the law as printed" in sec
-    assert verdicts["table_B"] == "not reproduced" and "but not position and force in B" in sec
+    assert verdicts["table_B"] == "not reproduced" and "but not on the weighted force measure" in sec
+    assert verdicts["table_B_grid"] == "reproduced" and "better on\nthe paper's Δ_J on the 1 ms grid" in sec
+    assert verdicts["theorem"] == "partial" and "Theorem 1 are partial" in sec
+    ne = sum(e.get("class") == "error" for e in committed["errata"])
+    assert f"{ne} errors of the paper and {len(committed['errata']) - ne} notes" in sec
