@@ -127,6 +127,8 @@ class BlockStructure:
     slices: dict = field(default_factory=dict)
     params: ParamLayout = field(default_factory=lambda: ParamLayout(names=(), sizes=()))
     u_names: tuple[str, ...] = ()
+    #: ``kin(q) → (fk, J)`` of the block's robot, dense (the measures evaluate it at many samples, compiled)
+    kin: ca.Function | None = None
 
     @property
     def nx(self) -> int:
@@ -187,6 +189,8 @@ def kernels(bs: BlockStructure) -> tuple[dict[str, ca.Function], dict]:
         "event": ca.Function("event", [x, p], [bs.event if bs.event is not None else ca.SX(0)], ["x", "p"], ["g"]),
         "out": ca.Function("out", ins, [bs.outputs if bs.outputs is not None else ca.SX(0, 1)], names, ["y"]),
     }
+    if bs.kin is not None:
+        funs["kin"] = bs.kin
 
     def ccs(m: ca.SX):
         col, row = m.sparsity().get_ccs()
@@ -203,6 +207,7 @@ def kernels(bs: BlockStructure) -> tuple[dict[str, ca.Function], dict]:
         "slices": {k: [v.start, v.stop] for k, v in bs.slices.items()},
         "params": {"names": list(bs.params.names), "sizes": list(bs.params.sizes)},
         "u_names": list(bs.u_names),
+        "has_kin": bs.kin is not None,
     }
     return funs, meta
 
@@ -255,10 +260,11 @@ def library_key(structure_key: tuple, compiled: bool) -> str:
 
 def _generate_c(funs: dict[str, ca.Function], where: Path) -> list:
     """Two translation units, compiled in parallel and linked into one library: the right-hand side, events and
-    outputs (``kernels.c``, at :data:`~cac_design.codegen.compiler.OPT_GENERATED`), and the Jacobian
-    (``kernels_jac.c``, nine tenths of the code, at :data:`~cac_design.codegen.compiler.OPT_JACOBIAN`)."""
+    outputs and the robot's kinematics (``kernels.c``, at :data:`~cac_design.codegen.compiler.OPT_GENERATED`), and the
+    Jacobian (``kernels_jac.c``, nine tenths of the code, at :data:`~cac_design.codegen.compiler.OPT_JACOBIAN`)."""
     out = []
-    for file, names, opt in (("kernels.c", ("rhs", "event", "out"), compiler.OPT_GENERATED),
+    for file, names, opt in (("kernels.c", tuple(k for k in ("rhs", "event", "out", "kin") if k in funs),
+                              compiler.OPT_GENERATED),
                              ("kernels_jac.c", ("jac",), compiler.OPT_JACOBIAN)):
         cg = ca.CodeGenerator(file, {"with_header": False, "casadi_int": CASADI_INT, "casadi_real": "double"})
         for name in names:
@@ -343,12 +349,17 @@ def build_libraries(items: list[tuple[tuple, callable, str]], *, compiled: bool,
 _LOADED: dict[tuple[str, str], BlockLibrary] = {}
 
 
+def _python_side(meta: dict) -> tuple[str, ...]:
+    """The kernels evaluated from Python (the engine calls the others through their C symbols)."""
+    return ("rhs", "event", "out") + (("kin",) if meta.get("has_kin") else ())
+
+
 def _load(path: Path, key: str, compiled: bool) -> BlockLibrary:
     meta = json.loads((path / "block.json").read_text())
     if compiled:
         so = path / meta["library"]
         lib = ctypes.CDLL(str(so))
-        funs = {name: ca.external(name, str(so)) for name in ("rhs", "event", "out")}
+        funs = {name: ca.external(name, str(so)) for name in _python_side(meta)}
         return BlockLibrary(key=key, meta=meta, functions=funs, lib=lib, path=path)
-    funs = {name: ca.Function.load(str(path / f"{name}.casadi")) for name in ("rhs", "jac", "event", "out", "jfull")}
+    funs = {name: ca.Function.load(str(path / f"{name}.casadi")) for name in ("jac", "jfull", *_python_side(meta))}
     return BlockLibrary(key=key, meta=meta, functions=funs, path=path)

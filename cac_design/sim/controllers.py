@@ -140,6 +140,12 @@ def _side(mf: ModelFunctions, tag: str, parts: list[tuple[str, int]]):
     return syms, u, uu, pb, plant
 
 
+def kinematics(mf: ModelFunctions) -> ca.Function:
+    """``kin(q) → (fk(q), J(q))``, both dense: the tip and its Jacobian in one kernel (the measures' forces)."""
+    q = ca.SX.sym("q", mf.dof)
+    return ca.Function("kin", [q], [ca.densify(mf.fk(q)), ca.densify(mf.J(q))], ["q"], ["fk", "J"])
+
+
 def _layout(parts, tag):
     """Slices and state names of a side's parts, in order."""
     slices, names, off = {}, [], 0
@@ -278,7 +284,7 @@ class ProposedController(Controller):
         return BlockStructure(key=self.structure(mf), x=x, u=u, p=pb.vector(), aux=mu, xdot=xdot, ny=ny,
                               gram=Yo, gram_pairs=tuple(tri_indices(p)) + ((-1, -1),), aux_layout=aux, event=gap,
                               outputs=outs, output_names=onames, state_names=tuple(names), slices=slices,
-                              params=lay, u_names=U_NAMES)
+                              params=lay, u_names=U_NAMES, kin=kinematics(mf))
 
     def parameters(self, g, mf):
         n, p = mf.dof, mf.n_params
@@ -329,7 +335,7 @@ class BaselineController(Controller):
         return BlockStructure(key=self.structure(mf), x=x, u=u, p=pb.vector(), aux=ca.SX(0, 1),
                               xdot=ca.vertcat(dq, ddq, thdot), ny=x.numel(), event=gap, outputs=outs,
                               output_names=onames, state_names=tuple(names), slices=slices, params=pb.layout(),
-                              u_names=U_NAMES)
+                              u_names=U_NAMES, kin=kinematics(mf))
 
     def parameters(self, g, mf):
         return {"K": _diag(g.K, mf.dof), "lambda": g.lam, "Gamma": _diag(g.Gamma, mf.n_params)}

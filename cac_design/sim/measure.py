@@ -102,6 +102,61 @@ def _gap(built, b: int, X: np.ndarray) -> np.ndarray:
     return _full(_mapped(f, X.shape[0])(X[:, :f.size1_in(0)].T, blk.par)).ravel()
 
 
+def _kin(block, mf) -> ca.Function:
+    """``kin(q) → (fk, J)`` of a block's robot: its compiled kernel, or one made from the model's Functions."""
+    kin = block.lib.functions.get("kin")
+    if kin is not None:
+        return kin
+    from .controllers import kinematics
+
+    return kinematics(mf)
+
+
+class RowKernel:
+    """A Function evaluated at every row of an array at once: ``fun.map(size)`` with zero-copy buffers.
+
+    ``size`` is the row count rounded up to a power of two (a few maps per run, one per size; each row is
+    evaluated alone, so the padding never changes a value); longer calls go in chunks of :data:`MAP_CHUNK` rows.
+    The arrays are handed to CasADi as buffers: no numpy ↔ DM conversion, which cost more than a compiled
+    kernel's evaluation.  Output ``i`` of row ``k`` is ``out[i][k]``, the transpose of the Function's matrix
+    (CasADi stores column-major), e.g. Jᵀ (n × w) for J (w × n).
+    """
+
+    def __init__(self, fun: ca.Function):
+        if fun.n_in() != 1:
+            raise ValueError(f"{fun.name()}: RowKernel takes one-argument Functions")
+        for i in range(fun.n_out()):
+            if fun.nnz_out(i) != fun.numel_out(i):
+                raise ValueError(f"{fun.name()}: output {i} is sparse (densify it)")
+        self.fun = fun
+        self.n_in = int(fun.numel_in(0))
+        self.shapes = [(int(fun.size2_out(i)), int(fun.size1_out(i))) for i in range(fun.n_out())]
+        self._maps: dict = {}
+
+    def __call__(self, X: np.ndarray) -> list[np.ndarray]:
+        X = np.asarray(X, float).reshape(-1, self.n_in)
+        n = X.shape[0]
+        if n == 0:
+            return [np.empty((0, *sh)) for sh in self.shapes]
+        if n > MAP_CHUNK:
+            parts = [self(X[a:a + MAP_CHUNK]) for a in range(0, n, MAP_CHUNK)]
+            return [np.concatenate([p[i] for p in parts]) for i in range(len(self.shapes))]
+        size = 1 << (n - 1).bit_length()
+        hit = self._maps.get(size)
+        if hit is None:
+            hit = self._maps[size] = self.fun.map(size).buffer()
+        buf, run = hit
+        Xp = np.empty((size, self.n_in))
+        Xp[:n] = X
+        Xp[n:] = X[-1]
+        outs = [np.empty((size, *sh)) for sh in self.shapes]
+        buf.set_arg(0, memoryview(Xp))
+        for i, o in enumerate(outs):
+            buf.set_res(i, memoryview(o))
+        run()
+        return [o[:n] for o in outs]
+
+
 class LoopSignals:
     """The signals of the paper's measures at any times, read from a run's dense histories (vectorised).
 
@@ -127,37 +182,19 @@ class LoopSignals:
         self.wall_position, self.stiffness = env.position, env.stiffness
         self.t_end = sol.t_final
         self.breaks = tuple(float(b) for b in built.system.breakpoints)
-        self._maps: dict = {}  # this instance's Function maps (kept out of the module-wide cache)
-
-    def _call(self, fun, X: np.ndarray) -> np.ndarray:
-        """``fun`` at every row of X through ``fun.map(N)``, N rounded up to a power of two (a few maps per run, one per
-        size; each row is evaluated alone, so the padding never changes a value)."""
-        n = X.shape[0]
-        if n > MAP_CHUNK:  # long calls in chunks of MAP_CHUNK rows: the padding stays below one chunk
-            parts = [self._call(fun, X[a:a + MAP_CHUNK]) for a in range(0, n, MAP_CHUNK)]
-            return np.concatenate(parts, axis=1)
-        size = 1 << (n - 1).bit_length()  # padding small calls to 64 rows cost more than the maps do
-        m = self._maps.get((id(fun), size))
-        if m is None:
-            m = self._maps[(id(fun), size)] = (fun, fun.map(size))
-        Xp = np.concatenate([X, np.repeat(X[-1:], size - n, axis=0)]) if size > n else X
-        out = m[1](Xp.T).full()  # DM.full(): one copy (numpy's __array__ reads the DM element by element)
-        return out.reshape(out.shape[0], size, -1)[:, :n, :] if out.shape[1] != size else out[:, :n]
+        self.kin = tuple(RowKernel(_kin(b, mf)) for b, mf in zip(built.system.blocks, r.models))
 
     def positions(self, t):
         t = np.asarray(t, float)
         idx = np.arange(self.n)
         return (self.hist[0].evaluate(t - self.Tm.value(t), idx), self.hist[1].evaluate(t, idx))
 
-    def _jacobian_t(self, mf, q):
-        J = self._call(mf.J, q)  # (w, N, n)
-        return J.transpose(1, 0, 2)  # (N, w, n)
-
     def master_force(self, t):
         t = np.asarray(t, float)
         q = self.hist[0].evaluate(t, np.arange(self.n))
         f = np.asarray(self.force.scalar(t), float)
-        return np.einsum("kwi,w->ki", self._jacobian_t(self.models[0], q), self.direction) * f[:, None]
+        _, Jt = self.kin[0](q)  # (N, n, w): J_mᵀ per row
+        return (Jt @ self.direction) * f[:, None]
 
     def slave_force(self, tau):
         """F_s = J_sᵀF_e at the times ``tau`` (zero before t = 0 and out of contact)."""
@@ -166,13 +203,12 @@ class LoopSignals:
         if not self.wall or self.stiffness == 0.0:
             return out
         q = self.hist[1].evaluate(np.maximum(tau, 0.0), np.arange(self.n))
-        mf = self.models[1]
-        tip = self._call(mf.fk, q).T  # (N, w)
-        gap = tip @ self.normal - self.wall_position
+        tip, Jt = self.kin[1](q)  # (N, 1, w), (N, n, w)
+        gap = tip[:, 0, :] @ self.normal - self.wall_position
         on = (gap > 0) & (tau > 0)
         if on.any():
             fe = -(self.stiffness * gap[on])[:, None] * self.normal[None, :]
-            out[on] = np.einsum("kwi,kw->ki", self._jacobian_t(mf, q[on]), fe)
+            out[on] = np.einsum("kiw,kw->ki", Jt[on], fe)
         return out
 
     def forces(self, t):
