@@ -188,6 +188,34 @@ def test_history_uses_current_step_when_delay_shorter_than_step():
     assert v[0, 0] == pytest.approx(0.16)
 
 
+@pytest.mark.parametrize("idx", [None, [2], [0, 1, 2, 3], list(range(3, 17)), [5, 1, 9], list(range(20))])
+def test_history_gathers_every_component_set_alike(idx):
+    """Every way of gathering coefficients (all, a few copied once, a contiguous range, any set) gives each
+    component the value and rate of its own step's polynomial, bit for bit, and the rest state before t = 0."""
+    rng = np.random.default_rng(3)
+    nx, n = 20, 50
+    rest = rng.standard_normal(nx)
+    hist = DenseHistory(rest, capacity=4)
+    t0 = np.r_[0.0, np.cumsum(rng.uniform(0.01, 0.05, n - 1))]
+    h = np.r_[np.diff(t0), 0.03]
+    coef = rng.standard_normal((n, 4, nx))
+    for k in range(n):
+        hist.append(t0[k], h[k], coef[k])
+    tau = np.r_[rng.uniform(0.0, t0[-1] + h[-1], 400), t0[7], t0[-1] + 2 * h[-1]]
+    cols = np.arange(nx) if idx is None else np.asarray(idx)
+    k = np.clip(np.searchsorted(t0, tau, side="right") - 1, 0, n - 1)
+    s = ((tau - t0[k]) / h[k])[:, None]
+    c = coef[k][:, :, cols]
+    want = dense_eval(c[:, 0], c[:, 1], c[:, 2], c[:, 3], s)
+    for _ in range(2):  # the second query reads the copied coefficients
+        v, d = hist.query(tau, idx)
+        assert np.array_equal(v, want)
+        assert np.array_equal(d, (-c[:, 0] + c[:, 1] + (1 - 2 * s) * c[:, 2] + (2 * s - 3 * s * s) * c[:, 3])
+                              / h[k][:, None])
+    v = hist.evaluate(np.r_[-0.2, 0.0, tau[:3]], idx)
+    assert np.array_equal(v[:2], np.tile(rest[cols], (2, 1))) and np.array_equal(v[2:], want[:3])
+
+
 def test_paper_delay_bounds():
     bm = delays.paper_master().check(20.0, "delay_master")
     bs = delays.paper_slave().check(20.0, "delay_slave")

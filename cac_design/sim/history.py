@@ -33,6 +33,7 @@ class DenseHistory:
         self.coef = np.empty((capacity, 4, self.nx))
         self.n = 0
         self.prov = None  # (t0, h, coef (4, nx)) of the step being computed
+        self._subs: dict = {}  # (n, components) -> their coefficients, (4, n, len) (queries of a few components)
 
     @classmethod
     def from_arrays(cls, x_rest, t, h, coef) -> DenseHistory:
@@ -65,6 +66,8 @@ class DenseHistory:
         tau = np.asarray(tau, float).ravel()
         full = idx is None
         idx = np.arange(self.nx) if full else np.asarray(idx, int)
+        if self.prov is None and self.n and tau.size and tau.min() > 0.0:  # all inside or after the steps
+            return self._accepted(tau, idx, full, deriv)
         val = np.empty((tau.size, idx.size))
         der = np.zeros((tau.size, idx.size)) if deriv else None
         pre = tau <= 0.0
@@ -83,12 +86,10 @@ class DenseHistory:
                 k = np.clip(np.searchsorted(self.t[: self.n], tq, side="right") - 1, 0, self.n - 1)
                 h = self.h[k][:, None]
                 s = (tq - self.t[k])[:, None] / h
-                # one gather of the needed coefficients (no full (m, 4, nx) intermediate for a few components)
-                c = self.coef[k] if full else \
-                    self.coef[k[:, None, None], np.arange(4)[None, :, None], idx[None, None, :]]
-                vi[acc] = dense_eval(c[:, 0], c[:, 1], c[:, 2], c[:, 3], s)
+                c0, c1, c2, c3 = self._coefficients(k, idx, full)
+                vi[acc] = dense_eval(c0, c1, c2, c3, s)
                 if deriv:
-                    di[acc] = dense_deriv(c[:, 0], c[:, 1], c[:, 2], c[:, 3], s, h)
+                    di[acc] = dense_deriv(c0, c1, c2, c3, s, h)
             if ins.any():
                 t0, h, c = self.prov
                 s = ((tp[ins] - t0) / h)[:, None]
@@ -100,6 +101,39 @@ class DenseHistory:
             if deriv:
                 der[post] = di
         return (val, der) if deriv else (val, None)
+
+    def _accepted(self, tq: np.ndarray, idx: np.ndarray, full: bool, deriv: bool):
+        """:meth:`query` at times after t = 0 with no provisional step (the same arithmetic, no masks)."""
+        k = np.clip(np.searchsorted(self.t[: self.n], tq, side="right") - 1, 0, self.n - 1)
+        h = self.h[k][:, None]
+        s = (tq - self.t[k])[:, None] / h
+        c0, c1, c2, c3 = self._coefficients(k, idx, full)
+        val = dense_eval(c0, c1, c2, c3, s)
+        return val, (dense_deriv(c0, c1, c2, c3, s, h) if deriv else None)
+
+    def _coefficients(self, k: np.ndarray, idx: np.ndarray, full: bool):
+        """The four coefficient rows of the steps ``k`` for the components ``idx``, each (len(k), len(idx)).
+
+        A few components (up to a quarter of the state): their coefficients over all steps are copied once
+        (kept while the history does not grow) and gathered row-wise; a contiguous range: gathered as slices;
+        else the whole rows.  The values are the same whatever the path (the same numbers, only gathered).
+        """
+        n = self.n
+        key = (n, idx.tobytes())
+        sub = self._subs.get(key)
+        if sub is None and not full and 4 * idx.size <= self.nx and 8 * k.size >= n:  # the copy pays for itself
+            if len(self._subs) > 32:
+                self._subs.clear()
+            sub = self._subs[key] = np.ascontiguousarray(np.moveaxis(self.coef[:n][:, :, idx], 1, 0))
+        if sub is not None:
+            return tuple(np.take(sub[j], k, axis=0) for j in range(4))
+        if full:
+            c = np.take(self.coef[:n], k, axis=0)
+        elif idx.size and idx[-1] - idx[0] + 1 == idx.size and np.all(np.diff(idx) == 1):
+            c = self.coef[k, :, int(idx[0]):int(idx[-1]) + 1]
+        else:
+            c = np.take(self.coef[:n], k, axis=0)[:, :, idx]
+        return c[:, 0], c[:, 1], c[:, 2], c[:, 3]
 
     def evaluate(self, tgrid, idx=None) -> np.ndarray:
         """States (components ``idx``, all if None) on a grid; t < 0 gives the rest state."""
