@@ -46,6 +46,8 @@ Baseline (a reconstruction of Sarras, Nuño, Basañez 2014, see DESIGN.md)::
 
 from __future__ import annotations
 
+import functools
+
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
@@ -82,11 +84,15 @@ def unpack_sym(v, p: int):
 
 def unpack_sym_np(v: np.ndarray, p: int) -> np.ndarray:
     """Numeric unpacking; ``v`` may carry leading batch dimensions."""
-    v = np.asarray(v, float)
-    out = np.zeros(v.shape[:-1] + (p, p))
+    return np.asarray(v, float)[..., _unpack_map(p)]
+
+
+@functools.lru_cache(maxsize=16)
+def _unpack_map(p: int) -> np.ndarray:
+    """(p, p) indices into the packed upper triangle: M[i, j] = M[j, i] = k of (i, j) in :func:`tri_indices`."""
+    out = np.empty((p, p), dtype=np.intp)
     for k, (i, j) in enumerate(tri_indices(p)):
-        out[..., i, j] = v[..., k]
-        out[..., j, i] = v[..., k]
+        out[i, j] = out[j, i] = k
     return out
 
 

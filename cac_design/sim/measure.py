@@ -95,6 +95,12 @@ def _outputs(built, b: int, X: np.ndarray, U: np.ndarray) -> np.ndarray:
     return _full(_mapped(f, X.shape[0])(Xc.T, U.T, blk.par, aux)).T.reshape(X.shape[0], -1)
 
 
+def _core(built, sol: Solution, b: int, t: np.ndarray) -> np.ndarray:
+    """Block ``b``'s core states (what :func:`_outputs` and :func:`_gap` read) at the times ``t``: the tail's
+    p(p + 1)/2 entries per sample are never read, so they are not evaluated (nor held)."""
+    return sol.histories[b].evaluate(t, np.arange(int(built.system.blocks[b].lib.meta["ny"])))
+
+
 def _gap(built, b: int, X: np.ndarray) -> np.ndarray:
     blk = built.system.blocks[b]
     meta = blk.lib.meta
@@ -263,24 +269,25 @@ def tracking_measures(signals: LoopSignals, *, full: bool = True, h: float = MEA
 EXCITATION_CHUNK = 1024
 
 
-def _chunked_states(states, t: np.ndarray, kept: np.ndarray):
+def _chunked_states(states, t: np.ndarray, kept: np.ndarray, p: int):
     """λ(P), μ and s on all of ``t``; P_d, P and the Gram matrix only at the rows ``kept`` (ascending).
 
     The grid is taken in chunks of :data:`EXCITATION_CHUNK`; the cumulative trapezoid of μ P_d
-    (:func:`~cac_design.analysis.metrics.gram_matrix`) carries its running sum into each chunk's first term,
-    so the sums are the whole grid's, term by term.
+    (:func:`~cac_design.analysis.metrics.gram_matrix`) runs on P_d's packed upper triangle (the same sums, entry
+    by entry, as on the full matrices) and carries its running sum into each chunk's first term, so the sums are
+    the whole grid's, term by term; the Gram matrix is unpacked at the kept rows only.
     """
     N = t.size
     ws, mus, ss, Pds, Ps, Gs = [], [], [], [], [], []
-    acc = None  # ∫ μ P_d up to the previous chunk's last sample
+    acc = None  # ∫ μ P_d up to the previous chunk's last sample (packed)
     f_prev = None
     for a in range(0, N, EXCITATION_CHUNK):
         b = min(N, a + EXCITATION_CHUNK)
-        Pd, P, s, w, mu = states(t[a:b])
-        f = mu[:, None, None] * Pd
+        pd, Pd, P, s, w, mu = states(t[a:b])
+        f = mu[:, None] * pd
         inc = np.zeros_like(f)  # inc[k]: the trapezoid from t[k-1] to t[k] (0 at t[0])
         if b - a > 1:
-            inc[1:] = 0.5 * (f[1:] + f[:-1]) * np.diff(t[a:b])[:, None, None]
+            inc[1:] = 0.5 * (f[1:] + f[:-1]) * np.diff(t[a:b])[:, None]
         if a > 0:
             inc[0] = acc + 0.5 * (f[0] + f_prev) * (t[a] - t[a - 1])
         cum = np.cumsum(inc, axis=0)
@@ -291,7 +298,7 @@ def _chunked_states(states, t: np.ndarray, kept: np.ndarray):
         ss.append(s)
         Pds.append(Pd[sel])
         Ps.append(P[sel])
-        Gs.append(Pd[sel] + cum[sel])
+        Gs.append(Pd[sel] + unpack_sym_np(cum[sel], p))
     return (np.concatenate(ws), np.concatenate(mus), np.concatenate(ss), np.concatenate(Pds), np.concatenate(Ps),
             np.concatenate(Gs))
 
@@ -334,18 +341,18 @@ def excitation(built, sol: Solution, t: np.ndarray, *, check_grid: bool = False,
                 mu = g.mu0 * (1 - g.kappa0 / w[:, 0])
             else:
                 mu = g.mu0 * (1 - g.kappa0 * np.linalg.norm(np.linalg.inv(P), axis=(1, 2)))
-            return Pd, P, s, w, mu
+            return pd, Pd, P, s, w, mu
 
         keep: slice | np.ndarray = slice(None) if series else slice(-1, None)
         if rows is not None:
             keep = np.asarray(rows)
         kept = np.arange(t.size)[keep]
-        w, mu, s, Pd, P, G = _chunked_states(states, t, kept)
+        w, mu, s, Pd, P, G = _chunked_states(states, t, kept, p)
         gev = np.linalg.eigvalsh(G)
         rel = None
         if check_grid and t.size > 2:
             t2 = np.union1d(t, 0.5 * (t[1:] + t[:-1]))
-            Pd2, _, _, _, mu2 = states(t2)
+            _, Pd2, _, _, _, mu2 = states(t2)
             g2 = np.linalg.eigvalsh(metrics.gram_matrix(t2, Pd2, mu2)[-1])
             rel = float(np.max(np.abs(g2 - gev[-1]) / np.abs(g2)))
         Pk, sk = P, s[kept]
@@ -490,10 +497,10 @@ def measure(built, sol: Solution, *, setup_s: float = 0.0, t_start: float | None
     qs_f = sol.histories[1].evaluate(tf, qm_idx)
     dp = metrics.delta_p(qm_del, qs_f)
     if wall:  # forces on the metrics grid (only the wall makes Delta_f defined)
-        Xm_f = sol.histories[0].evaluate(tf)
+        Xm_f = _core(built, sol, 0, tf)
         Fm_f = _outputs(built, 0, Xm_f, inputs.at(0, tf, modes=[np.zeros(tf.size), None])[0])[:, n:2 * n]
         tau_s = tf - Ts.value(tf)
-        Xd = sol.histories[1].evaluate(tau_s)
+        Xd = _core(built, sol, 1, tau_s)
         cd = (_gap(built, 1, Xd) > 0).astype(float)
         Ud = inputs.at(1, np.maximum(tau_s, 0.0), modes=[None, cd])[0]
         Fs_del = _outputs(built, 1, Xd, Ud)[:, n:2 * n]
