@@ -287,3 +287,10 @@ def test_excitation_in_chunks_is_the_whole_grids(monkeypatch):
     pd = sol.histories[0].evaluate(t, np.arange(sl["Pd_m"].start, sl["Pd_m"].stop) - offs[0])
     G = metrics.gram_matrix(t, unpack_sym_np(pd, p), whole["m"]["mu"])
     assert np.array_equal(np.linalg.eigvalsh(G[rows]), whole["m"]["gram"])
+    # the grid check (spacing halved, chunked too) is the one pass on the halved grid
+    t2 = np.union1d(t, 0.5 * (t[1:] + t[:-1]))
+    pd2 = sol.histories[0].evaluate(t2, np.arange(sl["Pd_m"].start, sl["Pd_m"].stop) - offs[0])
+    g2 = np.linalg.eigvalsh(metrics.gram_matrix(t2, unpack_sym_np(pd2, p),
+                                                measure.excitation(built, sol, t2, series=False)["m"]["mu"])[-1])
+    checked = measure.excitation(built, sol, t, rows=rows, check_grid=True)["m"]
+    assert checked["gram_rel_error"] == float(np.max(np.abs(g2 - whole["m"]["gram"][-1]) / np.abs(g2))) > 0

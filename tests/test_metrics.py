@@ -150,3 +150,19 @@ def test_gram_matrix_of_a_run_equals_a_direct_quadrature_of_Yo_T_Yo():
     direct = quadrature.integrate(yty, np.append(h.t[:h.n], h.t_end)).reshape(mf.n_params, mf.n_params)
     np.testing.assert_allclose(exc["gram"][-1], np.linalg.eigvalsh(direct), rtol=5e-4)
     assert exc["gram_rel_error"] < 5e-4  # halving the 1 ms grid
+
+
+def test_quadrature_in_chunks_is_one_call(monkeypatch):
+    """The integrand evaluated in chunks of nodes gives the very sums of one call (and a 1/sqrt integral)."""
+    from cac_design.analysis import quadrature as qd
+
+    def f(t):
+        return np.stack([np.sqrt(np.abs(t - 0.3)), np.sin(7 * t), np.where(t > 0.5, 1.0, 0.0)], axis=1)
+
+    edges = qd.panels(0.0, 1.0, 1e-2, [0.3, 0.5, *qd.graded([0.3], 1e-2, 0.0, 1.0)])
+    whole = qd.integrate(f, edges)
+    monkeypatch.setattr(qd, "NODE_CHUNK", 7)
+    chunked = qd.integrate(f, edges)
+    assert np.array_equal(whole, chunked)
+    exact = [(0.3 ** 1.5 + 0.7 ** 1.5) * 2 / 3, (1 - np.cos(7.0)) / 7, 0.5]
+    np.testing.assert_allclose(whole, exact, rtol=1e-9)

@@ -131,6 +131,10 @@ def test_sinusoid_signal_is_the_closed_form():
     np.testing.assert_allclose(d.value(t), 0.3 + 0.2 * np.sin(2 * t) + 0.1 * np.sin(5 * t), rtol=0, atol=1e-15)
     np.testing.assert_allclose(d.rate(t), 0.4 * np.cos(2 * t) + 0.5 * np.cos(5 * t), rtol=0, atol=1e-14)
     np.testing.assert_allclose(d.rate2(t), -0.8 * np.sin(2 * t) - 2.5 * np.sin(5 * t), rtol=0, atol=1e-14)
+    # the value alone is the same arithmetic as the value of (s, ṡ, s̈), on several pieces with sinusoids too
+    sig = forces.SineForce(amplitude=3.0, frequency=0.5, phase=0.2, onset=1.0).signal()
+    for sg in (d.signal(), sig):
+        assert np.array_equal(sg.value(t), sg.eval(t)[0]) and np.array_equal(sg.value(t, ref=t), sg.eval(t, t)[0])
 
 
 def test_force_pieces_follow_the_step_midpoint():

@@ -54,14 +54,32 @@ def graded(points: Iterable[float] | np.ndarray, h: float, t0: float, t1: float,
     return out[(out > t0) & (out < t1)]
 
 
+#: nodes per call of a signal in :func:`integrate`: the signal's intermediates are bounded by the chunk, not by the
+#: number of panels (a 20 s run's force measures have 700,000 nodes)
+NODE_CHUNK = 65536
+
+
+def evaluate_chunked(fun: Signal, t: np.ndarray, chunk: int | None = None) -> np.ndarray:
+    """``fun(t)`` as (len(t), k), evaluated ``chunk`` (default :data:`NODE_CHUNK`) times at a time (a vectorised
+    signal is row by row, so the values are those of one call)."""
+    chunk = NODE_CHUNK if chunk is None else chunk
+    if t.size <= chunk:
+        return np.asarray(fun(t), float).reshape(t.size, -1)
+    first = np.asarray(fun(t[:chunk]), float).reshape(chunk, -1)
+    out = np.empty((t.size, first.shape[1]))
+    out[:chunk] = first
+    for a in range(chunk, t.size, chunk):
+        out[a:a + chunk] = np.asarray(fun(t[a:a + chunk]), float).reshape(-1, first.shape[1])
+    return out
+
+
 def integrate(fun: Signal, edges: np.ndarray, order: int = GAUSS_NODES) -> np.ndarray:
     """∫ fun dt over the panels ``edges`` (composite Gauss–Legendre); ``fun(t) -> (len(t), k)``."""
     x, w = gauss_rule(order)
     a = edges[:-1]
     L = np.diff(edges)
     nodes = (a[:, None] + L[:, None] * x[None, :]).ravel()
-    vals = np.asarray(fun(nodes), float)
-    vals = vals.reshape(a.size, order, -1)
+    vals = evaluate_chunked(fun, nodes).reshape(a.size, order, -1)
     return np.einsum("pnk,pn->k", vals, L[:, None] * w[None, :])
 
 

@@ -47,7 +47,6 @@ Baseline (a reconstruction of Sarras, Nuño, Basañez 2014, see DESIGN.md)::
 from __future__ import annotations
 
 import functools
-
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 

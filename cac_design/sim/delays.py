@@ -51,7 +51,7 @@ class DelayProfile:
         return self._signal.eval(t)
 
     def value(self, t):
-        return self._signal.eval(t)[0]
+        return self._signal.value(t)
 
     def rate(self, t):
         return self._signal.eval(t)[1]

@@ -40,7 +40,7 @@ class ForceProfile:
         raise NotImplementedError
 
     def scalar(self, t, ref=None):
-        return self.signal().eval(t, ref)[0]
+        return self.signal().value(t, ref)
 
     def scalar_rate(self, t, ref=None):
         return self.signal().eval(t, ref)[1]

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import threading
 import time
 
 import casadi as ca
@@ -43,28 +45,7 @@ class LoopHistory:
         return self.query(tgrid, idx)[0]
 
 
-_MAPS: dict = {}
-
-
-def _mapped(fun, n):
-    """``fun.map(n)``, built once per Function and length (building a map of a large kernel costs ~0.1 s)."""
-    if n <= 1:
-        return fun
-    key = (id(fun), n)
-    hit = _MAPS.get(key)
-    if hit is None or hit[0] is not fun:
-        if len(_MAPS) > 64:
-            _MAPS.clear()
-        hit = _MAPS[key] = (fun, fun.map(n))
-    return hit[1]
-
-
 _CORE: dict = {}
-
-
-def _full(v) -> np.ndarray:
-    """A CasADi result as a float array in one copy (``DM.full()``; ``numpy.asarray`` reads it element by element)."""
-    return v.full() if isinstance(v, ca.DM) else np.asarray(v, float)
 
 
 def _on_core(fun, nx: int, ny: int):
@@ -90,9 +71,8 @@ def _outputs(built, b: int, X: np.ndarray, U: np.ndarray) -> np.ndarray:
     blk = built.system.blocks[b]
     meta = blk.lib.meta
     f = _on_core(blk.lib.functions["out"], int(meta["nx"]), int(meta["ny"]))
-    aux = np.zeros((meta["naux"], X.shape[0]))
-    Xc = X[:, :f.size1_in(0)]
-    return _full(_mapped(f, X.shape[0])(Xc.T, U.T, blk.par, aux)).T.reshape(X.shape[0], -1)
+    kern = _row_kernel(f, {2: blk.par, 3: np.zeros(int(meta["naux"]))})
+    return kern(X[:, :f.size1_in(0)], U)[0][:, 0, :]
 
 
 def _core(built, sol: Solution, b: int, t: np.ndarray) -> np.ndarray:
@@ -105,7 +85,21 @@ def _gap(built, b: int, X: np.ndarray) -> np.ndarray:
     blk = built.system.blocks[b]
     meta = blk.lib.meta
     f = _on_core(blk.lib.functions["event"], int(meta["nx"]), int(meta["ny"]))
-    return _full(_mapped(f, X.shape[0])(X[:, :f.size1_in(0)].T, blk.par)).ravel()
+    return _row_kernel(f, {1: blk.par})(X[:, :f.size1_in(0)])[0].ravel()
+
+
+_ROWS: dict = {}
+
+
+def _row_kernel(fun: ca.Function, consts: dict) -> RowKernel:
+    """A :class:`RowKernel` of ``fun`` with the inputs ``consts`` held, kept per Function and held values."""
+    key = (id(fun), tuple((i, np.asarray(v, float).tobytes()) for i, v in sorted(consts.items())))
+    hit = _ROWS.get(key)
+    if hit is None or hit[0] is not fun:
+        if len(_ROWS) > 16:
+            _ROWS.clear()
+        hit = _ROWS[key] = (fun, RowKernel(fun, consts))
+    return hit[1]
 
 
 def _kin(block, mf) -> ca.Function:
@@ -119,44 +113,57 @@ def _kin(block, mf) -> ca.Function:
 
 
 class RowKernel:
-    """A Function evaluated at every row of an array at once: ``fun.map(size)`` with zero-copy buffers.
+    """A Function evaluated at every row of its arrays at once: ``fun.map(size)`` with zero-copy buffers.
 
-    ``size`` is the row count rounded up to a power of two (a few maps per run, one per size; each row is
-    evaluated alone, so the padding never changes a value); longer calls go in chunks of :data:`MAP_CHUNK` rows.
-    The arrays are handed to CasADi as buffers: no numpy ↔ DM conversion, which cost more than a compiled
-    kernel's evaluation.  Output ``i`` of row ``k`` is ``out[i][k]``, the transpose of the Function's matrix
-    (CasADi stores column-major), e.g. Jᵀ (n × w) for J (w × n).
+    The inputs in ``consts`` are held at the given values (not repeated by the map); each of the others is an
+    array with one row per evaluation.  ``size`` is the row count rounded up to a power of two (a few maps per
+    run, one per size; each row is evaluated alone, so the padding never changes a value); longer calls go in
+    chunks of :data:`MAP_CHUNK` rows.  The arrays are handed to CasADi as buffers: no numpy ↔ DM conversion,
+    which cost more than a compiled kernel's evaluation.  Output ``i`` of row ``k`` is ``out[i][k]``, the
+    transpose of the Function's matrix (CasADi stores column-major), e.g. Jᵀ (n × w) for J (w × n).
     """
 
-    def __init__(self, fun: ca.Function):
-        if fun.n_in() != 1:
-            raise ValueError(f"{fun.name()}: RowKernel takes one-argument Functions")
+    def __init__(self, fun: ca.Function, consts: dict | None = None):
+        self.fun = fun
+        self.consts = {int(i): np.ascontiguousarray(v, float).ravel() for i, v in (consts or {}).items()}
+        self.rows = [i for i in range(fun.n_in()) if i not in self.consts]
+        for i in range(fun.n_in()):
+            if fun.nnz_in(i) != fun.numel_in(i):
+                raise ValueError(f"{fun.name()}: input {i} is sparse")
         for i in range(fun.n_out()):
             if fun.nnz_out(i) != fun.numel_out(i):
                 raise ValueError(f"{fun.name()}: output {i} is sparse (densify it)")
-        self.fun = fun
-        self.n_in = int(fun.numel_in(0))
+        self.widths = [int(fun.numel_in(i)) for i in self.rows]
         self.shapes = [(int(fun.size2_out(i)), int(fun.size1_out(i))) for i in range(fun.n_out())]
         self._maps: dict = {}
 
-    def __call__(self, X: np.ndarray) -> list[np.ndarray]:
-        X = np.asarray(X, float).reshape(-1, self.n_in)
-        n = X.shape[0]
+    def _map(self, size: int):
+        hit = self._maps.get(size)
+        if hit is None:
+            m = self.fun.map(f"{self.fun.name()}_rows", "serial", size, sorted(self.consts), [])
+            hit = self._maps[size] = m.buffer()
+        return hit
+
+    def __call__(self, *X: np.ndarray) -> list[np.ndarray]:
+        X = [np.asarray(x, float).reshape(-1, w) for x, w in zip(X, self.widths, strict=True)]
+        n = X[0].shape[0]
         if n == 0:
             return [np.empty((0, *sh)) for sh in self.shapes]
         if n > MAP_CHUNK:
-            parts = [self(X[a:a + MAP_CHUNK]) for a in range(0, n, MAP_CHUNK)]
+            parts = [self(*(x[a:a + MAP_CHUNK] for x in X)) for a in range(0, n, MAP_CHUNK)]
             return [np.concatenate([p[i] for p in parts]) for i in range(len(self.shapes))]
         size = 1 << (n - 1).bit_length()
-        hit = self._maps.get(size)
-        if hit is None:
-            hit = self._maps[size] = self.fun.map(size).buffer()
-        buf, run = hit
-        Xp = np.empty((size, self.n_in))
-        Xp[:n] = X
-        Xp[n:] = X[-1]
+        buf, run = self._map(size)
+        ins = []
+        for i, x in zip(self.rows, X):
+            xp = np.empty((size, x.shape[1]))
+            xp[:n] = x
+            xp[n:] = x[-1]
+            ins.append(xp)
+            buf.set_arg(i, memoryview(xp))
+        for i, v in self.consts.items():
+            buf.set_arg(i, memoryview(v))
         outs = [np.empty((size, *sh)) for sh in self.shapes]
-        buf.set_arg(0, memoryview(Xp))
         for i, o in enumerate(outs):
             buf.set_res(i, memoryview(o))
         run()
@@ -269,16 +276,17 @@ def tracking_measures(signals: LoopSignals, *, full: bool = True, h: float = MEA
 EXCITATION_CHUNK = 1024
 
 
-def _chunked_states(states, t: np.ndarray, kept: np.ndarray, p: int):
-    """λ(P), μ and s on all of ``t``; P_d, P and the Gram matrix only at the rows ``kept`` (ascending).
+def _chunked_states(states, t: np.ndarray, kept: np.ndarray, p: int, at_kept):
+    """λ(P), μ and s on all of ``t``, and ``at_kept(P_d, P, G, s)`` at the rows ``kept`` (ascending), chunk by chunk.
 
     The grid is taken in chunks of :data:`EXCITATION_CHUNK`; the cumulative trapezoid of μ P_d
     (:func:`~cac_design.analysis.metrics.gram_matrix`) runs on P_d's packed upper triangle (the same sums, entry
     by entry, as on the full matrices) and carries its running sum into each chunk's first term, so the sums are
-    the whole grid's, term by term; the Gram matrix is unpacked at the kept rows only.
+    the whole grid's, term by term.  P_d, P and the Gram matrix G exist only for one chunk at a time: what is
+    kept of them is what ``at_kept`` returns (a tuple of arrays, one row per kept row; concatenated).
     """
     N = t.size
-    ws, mus, ss, Pds, Ps, Gs = [], [], [], [], [], []
+    ws, mus, ss, kepts = [], [], [], []
     acc = None  # ∫ μ P_d up to the previous chunk's last sample (packed)
     f_prev = None
     for a in range(0, N, EXCITATION_CHUNK):
@@ -296,11 +304,12 @@ def _chunked_states(states, t: np.ndarray, kept: np.ndarray, p: int):
         ws.append(w)
         mus.append(mu)
         ss.append(s)
-        Pds.append(Pd[sel])
-        Ps.append(P[sel])
-        Gs.append(Pd[sel] + unpack_sym_np(cum[sel], p))
-    return (np.concatenate(ws), np.concatenate(mus), np.concatenate(ss), np.concatenate(Pds), np.concatenate(Ps),
-            np.concatenate(Gs))
+        if sel.size:
+            kepts.append(at_kept(Pd[sel], P[sel], Pd[sel] + unpack_sym_np(cum[sel], p), s[sel]))
+    if not kepts:  # no kept row: the reductions' empty shapes
+        kepts.append(at_kept(Pd[:0], P[:0], Pd[:0], s[:0]))
+    rest = tuple(np.concatenate(parts) for parts in zip(*kepts))
+    return (np.concatenate(ws), np.concatenate(mus), np.concatenate(ss)) + rest
 
 
 def excitation(built, sol: Solution, t: np.ndarray, *, check_grid: bool = False, series: bool = True,
@@ -347,19 +356,23 @@ def excitation(built, sol: Solution, t: np.ndarray, *, check_grid: bool = False,
         if rows is not None:
             keep = np.asarray(rows)
         kept = np.arange(t.size)[keep]
-        w, mu, s, Pd, P, G = _chunked_states(states, t, kept, p)
-        gev = np.linalg.eigvalsh(G)
+        rhs = P0 @ (theta - th0)
+
+        def at_kept(Pd, P, G, sk, rhs=rhs, theta=theta):
+            """λ_min(P_d), the Gram eigenvalues and the printed law's bias at the kept rows."""
+            x = np.linalg.solve(P, np.broadcast_to(rhs[None, :, None], (P.shape[0], rhs.size, 1)))[..., 0]
+            return (np.linalg.eigvalsh(Pd)[:, 0], np.linalg.eigvalsh(G),
+                    np.linalg.norm(sk[:, None] * x, axis=1) / np.linalg.norm(theta))
+
+        w, mu, s, lmin_pd, gev, bias = _chunked_states(states, t, kept, p, at_kept)
         rel = None
         if check_grid and t.size > 2:
             t2 = np.union1d(t, 0.5 * (t[1:] + t[:-1]))
-            _, Pd2, _, _, _, mu2 = states(t2)
-            g2 = np.linalg.eigvalsh(metrics.gram_matrix(t2, Pd2, mu2)[-1])
+            g2 = _chunked_states(states, t2, np.array([t2.size - 1]), p,
+                                 lambda Pd, P, G, sk: (np.linalg.eigvalsh(G),))[3][-1]
             rel = float(np.max(np.abs(g2 - gev[-1]) / np.abs(g2)))
-        Pk, sk = P, s[kept]
-        rhs = np.broadcast_to((P0 @ (theta - th0))[None, :, None], (Pk.shape[0], p, 1))
-        bias = np.linalg.norm(sk[:, None] * np.linalg.solve(Pk, rhs)[..., 0], axis=1) / np.linalg.norm(theta)
         out[tag] = {"lambda_min_P": w[:, 0], "lambda_max_P": w[:, -1], "mu": mu,
-                    "lambda_min_Pd": np.linalg.eigvalsh(Pd)[:, 0], "decay": s, "gram": gev, "bias": bias,
+                    "lambda_min_Pd": lmin_pd, "decay": s, "gram": gev, "bias": bias,
                     "gram_rel_error": rel}
     return out
 
@@ -441,6 +454,48 @@ def actuator_report(built, t: np.ndarray, tau_cmd: tuple[np.ndarray, np.ndarray]
     return out
 
 
+class Concurrent:
+    """``fun(*args, **kw)`` on a second thread when this process may use two cores, else when asked for.
+
+    The excitation diagnostics (eigenvalue problems and large array arithmetic, which release the GIL) run
+    beside the robust measures (many small evaluations): on two cores the stage takes the longer of the two
+    instead of their sum.  Each is computed exactly as alone, so the numbers do not depend on it.
+    """
+
+    def __init__(self, fun, *args, **kw):
+        self._call = (fun, args, kw)
+        self._out: list = []
+        self._thread = None
+        if _cores() >= 2:
+            self._thread = threading.Thread(target=self._run, name=f"cac-{fun.__name__}", daemon=True)
+            self._thread.start()
+
+    def _run(self):
+        fun, args, kw = self._call
+        try:
+            self._out.append((True, fun(*args, **kw)))
+        except BaseException as exc:  # handed to the caller by result()
+            self._out.append((False, exc))
+
+    def result(self):
+        if self._thread is None:
+            self._run()
+        else:
+            self._thread.join()
+        ok, val = self._out[0]
+        if not ok:
+            raise val
+        return val
+
+
+def _cores() -> int:
+    """The cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
 def measure(built, sol: Solution, *, setup_s: float = 0.0, t_start: float | None = None):
     """Trajectories, measures and summary of an integrated run (a :class:`~.run.SimResult`)."""
     from .run import SimResult, failure_message
@@ -475,23 +530,10 @@ def measure(built, sol: Solution, *, setup_s: float = 0.0, t_start: float | None
     tf = np.arange(0.0, t_final + 1e-12, sc.output.metrics_dt)
     if tf.size < 2:
         tf = np.array([0.0, max(t_final, 1e-12)])
-    exc = {}
     if ctl.kind == "cac":
         tu = np.union1d(tf, tg)
         at_g = np.searchsorted(tu, tg)
-        exc = excitation(built, sol, tu, rows=at_g)
-        for b, (tag, p) in enumerate((("m", pm), ("s", ps))):
-            e = exc[tag]
-            extra_names += [f"lminP{tag}", f"lmaxP{tag}", f"mu{tag}", f"xi{tag}", f"lminPd{tag}", f"decay{tag}",
-                            f"bias{tag}"] + [f"gram{tag}{k + 1}" for k in range(p)]
-            extra += [e["lambda_min_P"][at_g, None], e["lambda_max_P"][at_g, None], e["mu"][at_g, None],
-                      Yb[b][:, 2 * n + 1][:, None], e["lambda_min_Pd"][:, None], e["decay"][at_g, None],
-                      e["bias"][:, None], e["gram"]]
-    data = np.hstack(blocks + extra)
-    columns = tuple(cols + extra_names)
-    tf = np.arange(0.0, t_final + 1e-12, sc.output.metrics_dt)
-    if tf.size < 2:
-        tf = np.array([0.0, max(t_final, 1e-12)])
+        exc_job = Concurrent(excitation, built, sol, tu, rows=at_g)
     qm_idx = np.arange(n)  # q_m are the master block's first n states, q_s the slave's
     qm_del = sol.histories[0].evaluate(tf - Tm.value(tf), qm_idx)
     qs_f = sol.histories[1].evaluate(tf, qm_idx)
@@ -511,6 +553,18 @@ def measure(built, sol: Solution, *, setup_s: float = 0.0, t_start: float | None
     df = metrics.delta_f(Fm_f, Fs_del)
     dfr = metrics.ratio(Fm_f + Fs_del, Fs_del)
     tm = tracking_measures(LoopSignals(built, sol), full=False)
+    exc = {}
+    if ctl.kind == "cac":
+        exc = exc_job.result()
+        for b, (tag, p) in enumerate((("m", pm), ("s", ps))):
+            e = exc[tag]
+            extra_names += [f"lminP{tag}", f"lmaxP{tag}", f"mu{tag}", f"xi{tag}", f"lminPd{tag}", f"decay{tag}",
+                            f"bias{tag}"] + [f"gram{tag}{k + 1}" for k in range(p)]
+            extra += [e["lambda_min_P"][at_g, None], e["lambda_max_P"][at_g, None], e["mu"][at_g, None],
+                      Yb[b][:, 2 * n + 1][:, None], e["lambda_min_Pd"][:, None], e["decay"][at_g, None],
+                      e["bias"][:, None], e["gram"]]
+    data = np.hstack(blocks + extra)
+    columns = tuple(cols + extra_names)
 
     def _w(key):
         return None if tm[key] is None else [m.weighted for m in tm[key]]

@@ -64,8 +64,9 @@ class PiecewiseSignal:
         """Index k with breaks[k] <= r < breaks[k+1]."""
         return np.searchsorted(self.breaks, np.asarray(r, float), side="right") - 1
 
-    def eval(self, t, ref=None):
-        """(s, ṡ, s̈) at the times ``t`` (array); ``ref`` chooses the piece when ``use_ref``."""
+    def eval(self, t, ref=None, *, derivatives: bool = True):
+        """(s, ṡ, s̈) at the times ``t`` (array); ``ref`` chooses the piece when ``use_ref``.  With
+        ``derivatives=False`` only s is computed (the same arithmetic; ṡ and s̈ are None)."""
         t0 = np.asarray(t, float)
         t = np.atleast_1d(t0)
         r = t if (ref is None or not self.use_ref) else np.broadcast_to(np.asarray(ref, float), t.shape)
@@ -73,6 +74,8 @@ class PiecewiseSignal:
         tau = t - self.tref[k]
         c = self.poly[k]
         v = c[..., 0] + tau * (c[..., 1] + tau * (c[..., 2] + tau * c[..., 3]))
+        if not derivatives:
+            return self._sines_value(v, k, tau).reshape(t0.shape), None, None
         d1 = c[..., 1] + tau * (2.0 * c[..., 2] + 3.0 * c[..., 3] * tau)
         d2 = 2.0 * c[..., 2] + 6.0 * c[..., 3] * tau
         if self.sa.size:
@@ -89,8 +92,19 @@ class PiecewiseSignal:
                 d2[m] -= sn @ (a * w * w)
         return v.reshape(t0.shape), d1.reshape(t0.shape), d2.reshape(t0.shape)
 
+    def _sines_value(self, v: np.ndarray, k: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """v plus each piece's sinusoids (as :meth:`eval` adds them)."""
+        if self.sa.size:
+            for kk in np.unique(k):
+                j = slice(int(self.soff[kk]), int(self.soff[kk + 1]))
+                if j.start == j.stop:
+                    continue
+                m = k == kk
+                v[m] += np.sin(np.multiply.outer(tau[m], self.sw[j]) + self.sp[j]) @ self.sa[j]
+        return v
+
     def value(self, t, ref=None):
-        return self.eval(t, ref)[0]
+        return self.eval(t, ref, derivatives=False)[0]
 
     def rate(self, t, ref=None):
         return self.eval(t, ref)[1]
