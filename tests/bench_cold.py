@@ -2,10 +2,12 @@
 
 Every command runs as its own process with ``CAC_DESIGN_CACHE`` pointing at a fresh, empty directory, so each
 figure includes deriving and compiling what the command needs (and nothing a previous run left).  Printed per
-case: the median, minimum and maximum wall time over ``--runs`` runs (default 3), and the floor the project sets.
+case: the median, minimum and maximum wall time over ``--runs`` runs (default 3), and the floor the project sets;
+with ``--second``, also the same command run again on the cache the first run filled (what the second run pays).
 
     python tests/bench_cold.py                 # every case
     python tests/bench_cold.py ur5 --runs 5    # cases whose name contains 'ur5'
+    python tests/bench_cold.py --second        # the first run and the second, each case
     python tests/bench_cold.py --caps          # also: derive with --bound-seconds S stops within S + 10 %
 
 The UR5 of the first case is the URDF of example-robot-data (``ur5_robot.urdf``, not the built-in copy), so its
@@ -56,16 +58,19 @@ def cases() -> list[tuple[str, list[str], float]]:
     return out
 
 
-def time_once(argv: list[str]) -> float:
+def time_once(argv: list[str], second: bool = False) -> tuple[float, float | None]:
+    """Wall seconds of ``argv`` on an empty cache, and (``second``) of the same again on the cache it filled."""
     with tempfile.TemporaryDirectory() as cache, tempfile.TemporaryDirectory() as work:
         env = {**os.environ, "CAC_DESIGN_CACHE": cache}
-        argv = [a.replace("{out}", str(Path(work) / "out")) for a in argv]
-        t = time.perf_counter()
-        r = subprocess.run(argv, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-        dt = time.perf_counter() - t
-        if r.returncode not in (0, 3):
-            raise SystemExit(f"{' '.join(argv)}: exit {r.returncode}\n{r.stderr[-2000:]}")
-        return dt
+        out = []
+        for k in range(2 if second else 1):
+            args = [a.replace("{out}", str(Path(work) / f"out{k}")) for a in argv]
+            t = time.perf_counter()
+            r = subprocess.run(args, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+            out.append(time.perf_counter() - t)
+            if r.returncode not in (0, 3):
+                raise SystemExit(f"{' '.join(args)}: exit {r.returncode}\n{r.stderr[-2000:]}")
+        return out[0], (out[1] if second else None)
 
 
 def caps(seconds: float) -> None:
@@ -91,16 +96,22 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("only", nargs="*", help="run the cases whose names contain one of these")
     ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("--second", action="store_true", help="also time a second run on the cache the first filled")
     ap.add_argument("--caps", type=float, default=None, metavar="S", help="also measure --bound-seconds S")
     args = ap.parse_args(argv)
     print(f"cold paths, empty cache each run, {args.runs} runs; load average {os.getloadavg()[0]:.1f}")
     for name, cmd, floor in cases():
         if args.only and not any(o in name for o in args.only):
             continue
-        ts = [time_once(cmd) for _ in range(args.runs)]
+        runs = [time_once(cmd, args.second) for _ in range(args.runs)]
+        ts = [a for a, _ in runs]
         med = statistics.median(ts)
-        print(f"  {name:<48} median {med:7.2f} s  (min {min(ts):.2f}, max {max(ts):.2f})  floor {floor:g} s "
-              f"{'ok' if med <= floor else 'OVER'}", flush=True)
+        line = (f"  {name:<48} median {med:7.2f} s  (min {min(ts):.2f}, max {max(ts):.2f})  floor {floor:g} s "
+                f"{'ok' if med <= floor else 'OVER'}")
+        if args.second:
+            t2 = [b for _, b in runs if b is not None]
+            line += f";  second run median {statistics.median(t2):.2f} s (min {min(t2):.2f}, max {max(t2):.2f})"
+        print(line, f"load {os.getloadavg()[0]:.1f}", flush=True)
     if args.caps is not None:
         caps(args.caps)
     return 0

@@ -258,20 +258,110 @@ def library_key(structure_key: tuple, compiled: bool) -> str:
     return cc.entry_key("block", compiled, *parts)
 
 
+#: the compiler's cost of a generated instruction at OPT_GENERATED against OPT_JACOBIAN (measured: the UR5's
+#: right-hand side, events and outputs, 19,500 instructions, compile in 3.4 s at -O1; its Jacobian, 240,000, in
+#: 12.9 s at -O0), to balance the translation units over two cores
+OPT_COST_RATIO = 3.2
+
+
+def _split_jacobian(jac: ca.Function, weight_other: float) -> tuple[list[ca.Function], list[int]]:
+    """The Jacobian kernel as two Functions of its inputs whose outputs, concatenated, are the nonzeros of all its
+    outputs in order (``offsets``: where each output starts), cut so that the first part costs the compiler as much
+    as the second part and ``weight_other`` (instructions at OPT_JACOBIAN's cost) together.
+
+    Each part evaluates the same expressions as the whole, so the values are the same; shared subexpressions on
+    both sides of the cut are computed twice (a few per cent more code in all).
+    """
+    ins = jac.sx_in()
+    outs = jac.call(ins)
+    vec = ca.vertcat(*[o.nz[:] if o.nnz() else ca.SX(0, 1) for o in outs])
+    offsets = [0]
+    for o in outs:
+        offsets.append(offsets[-1] + int(o.nnz()))
+    n = offsets[-1]
+
+    def parts(c):
+        return ca.Function("jacobian_part0", ins, [vec[:c]]), ca.Function("jacobian_part1", ins, [vec[c:]])
+
+    lo, hi = 1, max(1, n - 1)
+    while hi - lo > 16:  # bisection on the cut: the first part's instructions against the rest's
+        mid = (lo + hi) // 2
+        a, b = parts(mid)
+        if a.n_instructions() < b.n_instructions() + weight_other:
+            lo = mid
+        else:
+            hi = mid
+    return list(parts(lo)), offsets
+
+
+def _jacobian_wrapper(offsets: list[int]) -> str:
+    """C of ``jacobian_parts`` (and its work sizes) from the two parts: each part writes its slice of the
+    concatenated nonzeros into the work vector, then they are copied to the outputs."""
+    n_out = len(offsets) - 1
+    offs = ", ".join(str(v) for v in offsets)
+    return f"""
+/* jacobian_parts assembled from its two parts (kernels_jac0.c, kernels_jac1.c, compiled in parallel) */
+int jacobian_part0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int jacobian_part1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int jacobian_part0_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int jacobian_part1_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+static const casadi_int jac_offsets[{n_out + 1}] = {{{offs}}};
+
+static casadi_int jac_part_w(void) {{
+  casadi_int a, r, i, w0, w1;
+  jacobian_part0_work(&a, &r, &i, &w0);
+  jacobian_part1_work(&a, &r, &i, &w1);
+  return w0 > w1 ? w0 : w1;
+}}
+
+int jacobian_parts_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {{
+  casadi_int a[2], r[2], i[2], w[2];
+  jacobian_part0_work(a, r, i, w);
+  jacobian_part1_work(a + 1, r + 1, i + 1, w + 1);
+  *sz_arg = a[0] > a[1] ? a[0] : a[1];
+  *sz_res = {n_out};
+  *sz_iw = i[0] > i[1] ? i[0] : i[1];
+  *sz_w = (w[0] > w[1] ? w[0] : w[1]) + jac_offsets[{n_out}];
+  return 0;
+}}
+
+int jacobian_parts(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {{
+  casadi_real *v = w + jac_part_w(), *r[8] = {{0}}; /* a part has one output (an SX Function: sz_res 1) */
+  r[0] = v;
+  if (jacobian_part0(arg, r, iw, w, mem)) return 1;
+  r[0] = v + JAC_CUT;
+  if (jacobian_part1(arg, r, iw, w, mem)) return 1;
+  for (int k = 0; k < {n_out}; ++k)
+    if (res[k]) for (casadi_int j = jac_offsets[k]; j < jac_offsets[k + 1]; ++j) res[k][j - jac_offsets[k]] = v[j];
+  return 0;
+}}
+"""
+
+
 def _generate_c(funs: dict[str, ca.Function], where: Path) -> list:
-    """Two translation units, compiled in parallel and linked into one library: the right-hand side, events and
-    outputs and the robot's kinematics (``kernels.c``, at :data:`~cac_design.codegen.compiler.OPT_GENERATED`), and the
-    Jacobian (``kernels_jac.c``, nine tenths of the code, at :data:`~cac_design.codegen.compiler.OPT_JACOBIAN`)."""
+    """Three translation units, compiled in parallel and linked into one library: the right-hand side, events,
+    outputs, the robot's kinematics and the assembly of the Jacobian (``kernels.c``, at
+    :data:`~cac_design.codegen.compiler.OPT_GENERATED`), and the Jacobian (nine tenths of the code) in two parts
+    (``kernels_jac0.c``, ``kernels_jac1.c``, at :data:`~cac_design.codegen.compiler.OPT_JACOBIAN`), cut so that
+    on two cores the compilations end together.  Listed largest first (the compiler runs them in that order)."""
+    names = tuple(k for k in ("rhs", "event", "out", "kin") if k in funs)
+    other = OPT_COST_RATIO * sum(funs[k].n_instructions() for k in names)
+    parts, offsets = _split_jacobian(funs["jac"], other)
+    cut = int(parts[0].nnz_out(0))
+    if any(p.sz_res() > 8 for p in parts):  # pragma: no cover - SX Functions use one result pointer per output
+        raise ValueError("a Jacobian part needs more result pointers than the assembly gives it")
+    units = [(f"kernels_jac{k}.c", [part], compiler.OPT_JACOBIAN, "") for k, part in enumerate(parts)]
+    units.insert(1, ("kernels.c", [funs[k] for k in names], compiler.OPT_GENERATED,
+                     f"#define JAC_CUT {cut}\n" + _jacobian_wrapper(offsets)))
     out = []
-    for file, names, opt in (("kernels.c", tuple(k for k in ("rhs", "event", "out", "kin") if k in funs),
-                              compiler.OPT_GENERATED),
-                             ("kernels_jac.c", ("jac",), compiler.OPT_JACOBIAN)):
+    for file, fs, opt, tail in units:
         cg = ca.CodeGenerator(file, {"with_header": False, "casadi_int": CASADI_INT, "casadi_real": "double"})
-        for name in names:
-            cg.add(funs[name])  # C symbols: rhs, event, out; jacobian_parts
+        for f in fs:
+            cg.add(f)  # C symbols: rhs, event, out, kin; jacobian_part0, jacobian_part1
         cg.generate(str(where) + "/")
         src = where / file
-        src.write_text("/* Generated by cac-design from a CasADi Function graph; do not edit. */\n" + src.read_text())
+        src.write_text("/* Generated by cac-design from a CasADi Function graph; do not edit. */\n" + src.read_text()
+                       + tail)
         out.append((src, opt))
     return out
 
@@ -322,7 +412,8 @@ def build_libraries(items: list[tuple[tuple, callable, str]], *, compiled: bool,
                     if not compiled:  # the Python engine's Jacobian (AD of the whole right-hand side)
                         funs = {**funs, "jfull": full_jacobian(bs)}
                     for name, f in funs.items():
-                        f.save(str(tmp / f"{name}.casadi"))
+                        if not (compiled and name == "jac"):  # the compiled engine calls its C (20 MB serialised)
+                            f.save(str(tmp / f"{name}.casadi"))
                     (tmp / "block.json").write_text(json.dumps(meta, sort_keys=True))
                     if compiled:
                         jobs.append((_generate_c(funs, tmp), tmp / meta["library"], compiler.OPT_GENERATED))
