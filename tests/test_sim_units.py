@@ -131,6 +131,10 @@ def test_sinusoid_signal_is_the_closed_form():
     np.testing.assert_allclose(d.value(t), 0.3 + 0.2 * np.sin(2 * t) + 0.1 * np.sin(5 * t), rtol=0, atol=1e-15)
     np.testing.assert_allclose(d.rate(t), 0.4 * np.cos(2 * t) + 0.5 * np.cos(5 * t), rtol=0, atol=1e-14)
     np.testing.assert_allclose(d.rate2(t), -0.8 * np.sin(2 * t) - 2.5 * np.sin(5 * t), rtol=0, atol=1e-14)
+    # the value alone is the same arithmetic as the value of (s, ṡ, s̈), on several pieces with sinusoids too
+    sig = forces.SineForce(amplitude=3.0, frequency=0.5, phase=0.2, onset=1.0).signal()
+    for sg in (d.signal(), sig):
+        assert np.array_equal(sg.value(t), sg.eval(t)[0]) and np.array_equal(sg.value(t, ref=t), sg.eval(t, t)[0])
 
 
 def test_force_pieces_follow_the_step_midpoint():
@@ -186,6 +190,34 @@ def test_history_uses_current_step_when_delay_shorter_than_step():
     hist.prov = None  # without it: extrapolation of the last accepted step
     v, _ = hist.query(np.array([0.16]), np.array([0]))
     assert v[0, 0] == pytest.approx(0.16)
+
+
+@pytest.mark.parametrize("idx", [None, [2], [0, 1, 2, 3], list(range(3, 17)), [5, 1, 9], list(range(20))])
+def test_history_gathers_every_component_set_alike(idx):
+    """Every way of gathering coefficients (all, a few copied once, a contiguous range, any set) gives each
+    component the value and rate of its own step's polynomial, bit for bit, and the rest state before t = 0."""
+    rng = np.random.default_rng(3)
+    nx, n = 20, 50
+    rest = rng.standard_normal(nx)
+    hist = DenseHistory(rest, capacity=4)
+    t0 = np.r_[0.0, np.cumsum(rng.uniform(0.01, 0.05, n - 1))]
+    h = np.r_[np.diff(t0), 0.03]
+    coef = rng.standard_normal((n, 4, nx))
+    for k in range(n):
+        hist.append(t0[k], h[k], coef[k])
+    tau = np.r_[rng.uniform(0.0, t0[-1] + h[-1], 400), t0[7], t0[-1] + 2 * h[-1]]
+    cols = np.arange(nx) if idx is None else np.asarray(idx)
+    k = np.clip(np.searchsorted(t0, tau, side="right") - 1, 0, n - 1)
+    s = ((tau - t0[k]) / h[k])[:, None]
+    c = coef[k][:, :, cols]
+    want = dense_eval(c[:, 0], c[:, 1], c[:, 2], c[:, 3], s)
+    for _ in range(2):  # the second query reads the copied coefficients
+        v, d = hist.query(tau, idx)
+        assert np.array_equal(v, want)
+        assert np.array_equal(d, (-c[:, 0] + c[:, 1] + (1 - 2 * s) * c[:, 2] + (2 * s - 3 * s * s) * c[:, 3])
+                              / h[k][:, None])
+    v = hist.evaluate(np.r_[-0.2, 0.0, tau[:3]], idx)
+    assert np.array_equal(v[:2], np.tile(rest[cols], (2, 1))) and np.array_equal(v[2:], want[:3])
 
 
 def test_paper_delay_bounds():

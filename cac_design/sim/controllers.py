@@ -46,6 +46,7 @@ Baseline (a reconstruction of Sarras, Nuño, Basañez 2014, see DESIGN.md)::
 
 from __future__ import annotations
 
+import functools
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
@@ -82,11 +83,15 @@ def unpack_sym(v, p: int):
 
 def unpack_sym_np(v: np.ndarray, p: int) -> np.ndarray:
     """Numeric unpacking; ``v`` may carry leading batch dimensions."""
-    v = np.asarray(v, float)
-    out = np.zeros(v.shape[:-1] + (p, p))
+    return np.asarray(v, float)[..., _unpack_map(p)]
+
+
+@functools.lru_cache(maxsize=16)
+def _unpack_map(p: int) -> np.ndarray:
+    """(p, p) indices into the packed upper triangle: M[i, j] = M[j, i] = k of (i, j) in :func:`tri_indices`."""
+    out = np.empty((p, p), dtype=np.intp)
     for k, (i, j) in enumerate(tri_indices(p)):
-        out[..., i, j] = v[..., k]
-        out[..., j, i] = v[..., k]
+        out[i, j] = out[j, i] = k
     return out
 
 
@@ -138,6 +143,12 @@ def _side(mf: ModelFunctions, tag: str, parts: list[tuple[str, int]]):
     pb = ParamBuilder(tag)
     plant = _plant_and_force(mf, pb, syms["q"], syms["dq"], uu)
     return syms, u, uu, pb, plant
+
+
+def kinematics(mf: ModelFunctions) -> ca.Function:
+    """``kin(q) → (fk(q), J(q))``, both dense: the tip and its Jacobian in one kernel (the measures' forces)."""
+    q = ca.SX.sym("q", mf.dof)
+    return ca.Function("kin", [q], [ca.densify(mf.fk(q)), ca.densify(mf.J(q))], ["q"], ["fk", "J"])
 
 
 def _layout(parts, tag):
@@ -278,7 +289,7 @@ class ProposedController(Controller):
         return BlockStructure(key=self.structure(mf), x=x, u=u, p=pb.vector(), aux=mu, xdot=xdot, ny=ny,
                               gram=Yo, gram_pairs=tuple(tri_indices(p)) + ((-1, -1),), aux_layout=aux, event=gap,
                               outputs=outs, output_names=onames, state_names=tuple(names), slices=slices,
-                              params=lay, u_names=U_NAMES)
+                              params=lay, u_names=U_NAMES, kin=kinematics(mf))
 
     def parameters(self, g, mf):
         n, p = mf.dof, mf.n_params
@@ -329,7 +340,7 @@ class BaselineController(Controller):
         return BlockStructure(key=self.structure(mf), x=x, u=u, p=pb.vector(), aux=ca.SX(0, 1),
                               xdot=ca.vertcat(dq, ddq, thdot), ny=x.numel(), event=gap, outputs=outs,
                               output_names=onames, state_names=tuple(names), slices=slices, params=pb.layout(),
-                              u_names=U_NAMES)
+                              u_names=U_NAMES, kin=kinematics(mf))
 
     def parameters(self, g, mf):
         return {"K": _diag(g.K, mf.dof), "lambda": g.lam, "Gamma": _diag(g.Gamma, mf.n_params)}
