@@ -295,3 +295,26 @@ def test_excitation_in_chunks_is_the_whole_grids(monkeypatch):
                                                 measure.excitation(built, sol, t2, series=False)["m"]["mu"])[-1])
     checked = measure.excitation(built, sol, t, rows=rows, check_grid=True)["m"]
     assert checked["gram_rel_error"] == float(np.max(np.abs(g2 - whole["m"]["gram"][-1]) / np.abs(g2))) > 0
+
+
+def test_estimate_figure_of_an_arm_with_zero_base_parameters_warns_nothing():
+    """θ̂_k/θ_k is drawn only where θ_k ≠ 0 (the UR5 has 19 zero base parameters): no divide-by-zero warning."""
+    import warnings
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from cac_design.reporting.figures import plot_estimates
+
+    t = np.linspace(0.0, 1.0, 11)
+    theta = np.array([0.5, 0.0, 2.0, 0.0])
+    th = np.outer(1.0 + 0.1 * t, theta) + 0.01
+    fig, ax = plt.subplots()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        plot_estimates(ax, t, th, theta, side="s")
+    assert len(ax.lines) == 2 + 1                       # the two nonzero ratios and the true value
+    assert any("2 parameters with θ_k = 0 not drawn" in x.get_text() for x in ax.texts)
+    plt.close(fig)

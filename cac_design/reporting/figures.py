@@ -48,11 +48,21 @@ def plot_endeffector(axes, t, pm: np.ndarray, ps: np.ndarray, *, wall: tuple[int
 
 
 def plot_estimates(ax, t, theta_hat: np.ndarray, theta: np.ndarray, *, side: str, legend: bool = True) -> None:
-    """θ̂_k/θ_k for every parameter (true value: 1, dotted), dimensionless so all entries share one axis."""
+    """θ̂_k/θ_k for every parameter (true value: 1, dotted), dimensionless so all entries share one axis.
+
+    A base parameter whose true value is zero (``|θ_k| ≤ 1e-12 ‖θ‖``, e.g. 19 of the UR5's 36) has no ratio: it is
+    not drawn, and a note on the axes says how many were left out (their θ̂_k are in ``trajectory.csv``).
+    """
     theta = np.asarray(theta, dtype=float)
+    zero = np.abs(theta) <= 1e-12 * max(float(np.linalg.norm(theta)), 1e-300)
     for k in range(theta_hat.shape[1]):
+        if zero[k]:
+            continue
         color = PARAMETER_COLORS[k % len(PARAMETER_COLORS)]
         ax.plot(t, theta_hat[:, k] / theta[k], color=color, label=rf"$\hat\theta_{{{side}{k + 1}}}/\theta_{{{side}{k + 1}}}$")
+    if zero.any():
+        ax.text(0.01, 0.02, f"{int(zero.sum())} parameters with θ_k = 0 not drawn", transform=ax.transAxes,
+                fontsize=6, va="bottom")
     ax.axhline(1.0, color=COLORS["true_value"], ls=":", lw=0.9)
     ax.set_ylabel(axis_label(rf"$\hat\theta_{{{side}k}}/\theta_{{{side}k}}$", ""))
     ax.set_xlabel(_T_LABEL)
