@@ -35,7 +35,7 @@ def shipped_record(name: str, bounds: dict, seconds: dict) -> dict:
             "command": f"python tests/regen_bounds.py {name}",
             "bounds": {q: {"value": b.value, "exact": b.exact, "method": b.method, "attained": b.attained,
                            "guaranteed": b.guaranteed, "version": __version__, "effort": "default effort",
-                           "seconds": round(seconds[q], 1)} for q, b in bounds.items()}}
+                           "seconds": round(seconds[q], 1), "proof": b.proof} for q, b in bounds.items()}}
 
 
 def search(name: str) -> tuple[dict, dict]:

@@ -20,6 +20,7 @@ attained, not a bound, in well under a second), ``"none"`` (nothing computed; th
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import hashlib
 import json
@@ -37,6 +38,9 @@ from . import cache as cc
 
 QUANTITIES = ("rho_min", "rho_max", "c")
 MODES = ("guaranteed", "sampled", "none")
+RECHECKS = ("spot", "full")
+#: leaves of a shipped partition whose box test a spot re-check runs again (:func:`verify_shipped`)
+SPOT_LEAVES = 48
 _FORMAT = 1  # bump when a bound entry's layout or meaning changes
 
 #: package sources a bound depends on beyond its model (the search, its enclosures and its settings)
@@ -47,7 +51,8 @@ BOUND_SOURCES = ("symbolic/certify.py", "symbolic/spatial_certify.py", "symbolic
 SAMPLED_STATES = 4_000
 SAMPLED_SEED = 3
 
-__all__ = ["MODES", "QUANTITIES", "bound_key", "certify_bounds", "shipped_bounds", "spec_digest"]
+__all__ = ["MODES", "QUANTITIES", "RECHECKS", "bound_key", "certify_bounds", "shipped_bounds", "spec_digest",
+           "verify_shipped"]
 
 
 def spec_digest(canonical: dict) -> str:
@@ -83,7 +88,7 @@ def _check(which: Iterable[str] | str | None, mode: str, budget, time_limit, wor
 def certify_bounds(mf, which: Iterable[str] | str | None = None, *, mode: str = "guaranteed", budget: int | None = None,
                    time_limit: float | None = None, workers: int | None = None, derived=None,
                    cache_dir: str | os.PathLike | None = None, use_cache: bool = True,
-                   search: bool = True) -> dict[str, Bound]:
+                   search: bool = True, recheck: str = "spot") -> dict[str, Bound]:
     """The bounds ``which`` (default all of :data:`QUANTITIES`) of the built model ``mf``.
 
     Parameters
@@ -109,6 +114,11 @@ def certify_bounds(mf, which: Iterable[str] | str | None = None, *, mode: str = 
         ``False``: only what is at hand (computed in this process, in the cache, shipped, or a planar chain's bound,
         which takes a second); a spatial bound that would need its search is returned as not computed (nan) and
         not remembered, so a later request with ``search=True`` runs it.
+    recheck
+        How a shipped certificate is verified before it is used (:func:`verify_shipped`): ``"spot"`` (default: the
+        leaves of its partition cover the ranges, its value follows from them, and the :data:`SPOT_LEAVES` leaves
+        nearest to failing pass their box tests again), ``"full"`` (every leaf's test again: a proof, once per
+        machine; the verdict is cached).  A cached full verdict serves a spot request.
 
     Returns
     -------
@@ -123,6 +133,8 @@ def certify_bounds(mf, which: Iterable[str] | str | None = None, *, mode: str = 
     (0.894192, True)
     """
     which = _check(which, mode, budget, time_limit, workers)
+    if recheck not in RECHECKS:
+        raise InputError("recheck", recheck, f"must be one of {', '.join(RECHECKS)}")
     out: dict[str, Bound] = {}
     for q in which:
         memo = (q, mode, budget, time_limit)
@@ -130,7 +142,7 @@ def certify_bounds(mf, which: Iterable[str] | str | None = None, *, mode: str = 
         if hit is None and mode == "guaranteed" and budget is None:
             hit = mf.bound_memo.get((q, mode, None, None))  # an uncapped bound serves a capped request
         if hit is None:
-            hit = _one(mf, q, mode, budget, time_limit, derived, cache_dir, use_cache, workers, search)
+            hit = _one(mf, q, mode, budget, time_limit, derived, cache_dir, use_cache, workers, search, recheck)
             if hit is None:  # not at hand and no search asked for
                 out[q] = Bound(value=float("nan"), exact=False, guaranteed=False,
                                method=f"not computed yet (its search runs on request: cac-design derive {mf.name}, "
@@ -142,13 +154,15 @@ def certify_bounds(mf, which: Iterable[str] | str | None = None, *, mode: str = 
 
 
 def _one(mf, q: str, mode: str, budget, time_limit, derived, cache_dir, use_cache: bool,
-         workers: int | None = None, search: bool = True) -> Bound | None:
+         workers: int | None = None, search: bool = True, recheck: str = "spot") -> Bound | None:
     if mode == "none":
         return Bound(value=float("nan"), exact=False, guaranteed=False, method="not computed (bounds: none)")
     if mode == "sampled":
         return sampled_bound(mf, q)
     shipped = shipped_bounds(mf.meta.get("spec")) if budget is None else None
-    if shipped is not None and q in shipped and _consistent(mf, q, shipped[q]):
+    if shipped is not None and q in shipped and _consistent(mf, q, shipped[q]) and verify_shipped(
+            mf, q, shipped[q], recheck=recheck, derived=derived, cache_dir=cache_dir, use_cache=use_cache,
+            workers=workers):
         return shipped[q]
     if mf.spec is None:
         raise InputError("model", mf.name, "has no robot spec to certify its bounds from")
@@ -218,7 +232,7 @@ def _to_json(b: Bound, q: str) -> dict:
 def _from_json(d: dict) -> Bound:
     return Bound(value=float(d["value"]), exact=bool(d["exact"]), method=str(d["method"]),
                  attained=None if d.get("attained") is None else float(d["attained"]),
-                 guaranteed=bool(d["guaranteed"]))
+                 guaranteed=bool(d["guaranteed"]), proof=d.get("proof"))
 
 
 def _ranges(mf) -> np.ndarray:
@@ -307,3 +321,50 @@ def _shipped_bound(d: dict) -> Bound:
     b = _from_json(d)
     how = f"shipped certificate, computed by cac-design {d.get('version')} with the {d.get('effort', 'default effort')}"
     return dataclasses.replace(b, method=f"{b.method} [{how}]")
+
+
+def _recheck_key(mf, q: str, b: Bound) -> str:
+    """Cache key of the full re-check of one shipped certificate: the spec, the quantity, the record itself and the
+    source of the box tests."""
+    record = hashlib.sha256(json.dumps({"value": b.value, "proof": b.proof}, sort_keys=True).encode()).hexdigest()
+    return cc.entry_key("recheck", spec_digest(mf.meta.get("spec") or {}), q, record, _FORMAT,
+                        cc.source_hash(*BOUND_SOURCES, "symbolic/spatial_recheck.py", "symbolic/partition.py"))
+
+
+def verify_shipped(mf, q: str, b: Bound, *, recheck: str = "spot", derived=None, cache_dir=None, use_cache: bool = True,
+                   workers: int | None = None) -> bool:
+    """Whether the shipped certificate ``b`` of ``q`` is proven by its own partition (:mod:`..symbolic.spatial_recheck`).
+
+    ``"full"`` tests every leaf again and caches the verdict (under :func:`_recheck_key`); ``"spot"`` takes a cached
+    full verdict when there is one, and otherwise checks the cover and the value and tests the :data:`SPOT_LEAVES`
+    leaves nearest to failing.  A certificate that fails is not used (a warning says why; the search runs instead).
+    A certificate without a partition is not used either, unless it is a planar chain's (closed-form bounds)."""
+    if b.proof is None:
+        return mf.meta.get("kind") != "spatial"
+    from ..symbolic.spatial_recheck import Recheck, recheck as run_recheck
+
+    key = _recheck_key(mf, q, b)
+    where = cc.cache_root(cache_dir) / "bounds" / key
+    verdict: Recheck | None = None
+    if use_cache and cc.verify(where, key=key):
+        with contextlib.suppress(OSError, ValueError, KeyError, TypeError):
+            verdict = Recheck(**json.loads((where / "recheck.json").read_text(encoding="utf-8")))
+    if verdict is None and recheck == "full":
+        def build(tmp: Path) -> None:
+            v = run_recheck(_derived(mf, derived), q, b.value, b.proof, workers=workers)
+            (tmp / "recheck.json").write_text(json.dumps(dataclasses.asdict(v)) + "\n", encoding="utf-8")
+
+        def load(path: Path) -> Recheck:
+            return Recheck(**json.loads((path / "recheck.json").read_text(encoding="utf-8")))
+
+        verdict, _, _ = cc.get_or_load("bounds", key, build, load,
+                                       what=f"the full re-check of the shipped {q} of {mf.name}",
+                                       cache_dir=cache_dir, use_cache=use_cache)
+    if verdict is None:
+        verdict = run_recheck(_derived(mf, derived), q, b.value, b.proof, only=SPOT_LEAVES)
+    if not verdict.ok:
+        import logging
+
+        logging.getLogger("cac_design").warning("the shipped certificate %s = %.6g of %s is rejected: %s; searching "
+                                                "instead", q, b.value, mf.name, verdict.message)
+    return verdict.ok

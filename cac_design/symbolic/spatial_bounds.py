@@ -58,13 +58,13 @@ a lower bound of the tight constant.
 
 from __future__ import annotations
 
-import itertools
+import dataclasses
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
-from . import newton_euler as ne
+from . import newton_euler as ne, partition
 from .arc_hull import ArcHull, on_curve
 from .box_pool import BoxPool, check_workers
 from .dual import Dual, dual_ops
@@ -92,6 +92,8 @@ class BoundResult:
     boxes: int
     seconds: float
     method: str
+    #: the partition that proves the value (:func:`.partition.proof_record`), for a later re-check (None: none)
+    proof: dict | None = dataclasses.field(default=None, repr=False, compare=False)
 
     @property
     def tightness(self) -> float:
@@ -526,24 +528,23 @@ def _initial_boxes(ranges: np.ndarray, dims: list[int], target: int = 256, width
             if int(np.prod(pers)) // pers[k] * (pers[k] + 1) > cap:
                 break
             pers[k] += 1
-    edges = [np.linspace(ranges[d, 0], ranges[d, 1], per + 1) for d, per in zip(dims, pers)]
-    lo_list, hi_list = [], []
-    for cell in itertools.product(*[range(per) for per in pers]):
-        lo, hi = ranges[:, 0].copy(), ranges[:, 1].copy()
-        for e, d, c in zip(edges, dims, cell):
-            lo[d], hi[d] = e[c], e[c + 1]
-        lo_list.append(lo)
-        hi_list.append(hi)
-    return np.array(lo_list), np.array(hi_list)
+    codes = partition.grid_codes(pers)
+    lo, hi = partition.boxes(codes, ranges, dims, pers)
+    return lo, hi, codes, pers
 
 
-def _split(lo, hi, k):
+def _split(lo, hi, k, codes=None, dims=None):
+    """The boxes bisected along the joints ``k`` (one per box), lower halves first; with ``codes`` (and ``dims``, the
+    searched joints) also the children's dyadic codes (:mod:`.partition`)."""
     ar = np.arange(len(k))
     mid = 0.5 * (lo[ar, k] + hi[ar, k])
     lo1, hi1, lo2, hi2 = lo.copy(), hi.copy(), lo.copy(), hi.copy()
     hi1[ar, k] = mid
     lo2[ar, k] = mid
-    return np.concatenate([lo1, lo2]), np.concatenate([hi1, hi2])
+    if codes is None:
+        return np.concatenate([lo1, lo2]), np.concatenate([hi1, hi2])
+    pos = np.searchsorted(np.asarray(dims), k)
+    return np.concatenate([lo1, lo2]), np.concatenate([hi1, hi2]), partition.split_codes(codes, pos)
 
 
 #: The Coriolis bound takes the triangle vertices up to this many angles (3^d unfolding norms per box), s and v
@@ -604,16 +605,17 @@ def _within(lo: np.ndarray, hi: np.ndarray, dims: list[int], hull: ArcHull | Non
     return np.all(0.5 * (hi - lo)[:, dims] < hull.max_width()[None, :] * (1 - 1e-9), axis=1)
 
 
-def _fit_widths(lo: np.ndarray, hi: np.ndarray, dims: list[int], limit: np.ndarray):
-    """The boxes bisected until every angle's half-width is within the hull's ``limit``."""
+def _fit_widths(lo: np.ndarray, hi: np.ndarray, dims: list[int], limit: np.ndarray, codes: np.ndarray):
+    """The boxes (and their codes) bisected until every angle's half-width is within the hull's ``limit``."""
     while True:
         over = 0.5 * (hi - lo)[:, dims] >= limit[None, :] * (1 - 1e-9)
         if not over.any():
-            return lo, hi
+            return lo, hi, codes
         split = over.any(axis=1)
         k = np.array(dims)[np.argmax(over[split], axis=1)]
-        clo, chi = _split(lo[split], hi[split], k)
+        clo, chi, ccd = _split(lo[split], hi[split], k, codes[split], dims)
         lo, hi = np.concatenate([lo[~split], clo]), np.concatenate([hi[~split], chi])
+        codes = np.concatenate([codes[~split], ccd])
 
 
 def _hull_chunks(hull: ArcHull, n: int, N: int, elems: int = 8_000_000):
@@ -693,17 +695,18 @@ def _eigenvalue_bound(model, side: str, *, pool: BoxPool, budget: int | None = N
     hull = _mass_hull(tp) if use_hull and dims else None
     if budget is None:
         budget = _default_budget(EIGEN_BUDGET, EIGEN_WORK, lay, len(tp.Bs), hull)
-    lo, hi = _initial_boxes(ranges, dims)
+    lo, hi, cd, pers = _initial_boxes(ranges, dims)
     if hull is not None:
-        lo, hi = _fit_widths(lo, hi, dims, hull.max_width())
+        lo, hi, cd = _fit_widths(lo, hi, dims, hull.max_width(), cd)
     weakest = min if side == "min" else max  # of two targets, the one a bound proven at both holds at
     pool.bind({"local": _box_test, "hull": _hull_box_test}, {"local": (tp, lay), "hull": (tp, lay, hull)})
     deadline = None if time_limit is None else t0 + time_limit
     evaluated, stopped, hulled = 0, False, 0
 
-    def refine(lo, hi, level: float, cap: float):
+    def refine(lo, hi, cd, level: float, cap: float):
         """Test the boxes at t = level × the sampled extreme and split those that fail, while the evaluations stay
-        within ``cap``: the boxes passed, the boxes still open, and the weakest target any box passed at."""
+        within ``cap``: the boxes passed (lo, hi, codes, the target each passed at), the boxes still open (lo, hi,
+        codes), and the weakest target any box passed at."""
         nonlocal attained, evaluated, stopped, hulled
         done, used = [], None
         while lo.shape[0]:
@@ -723,31 +726,33 @@ def _eigenvalue_bound(model, side: str, *, pool: BoxPool, budget: int | None = N
             lam = np.linalg.eigvalsh(ev.point(0.5 * (lo + hi)))
             attained = float(min(attained, lam[:, 0].min())) if side == "min" else float(max(attained, lam[:, -1].max()))
             if passes.any():
-                done.append((lo[passes], hi[passes]))
+                done.append((lo[passes], hi[passes], cd[passes], np.full(int(passes.sum()), tgt)))
                 used = tgt if used is None else weakest(used, tgt)
-            lo, hi, scores = lo[~passes], hi[~passes], scores[~passes]
+            lo, hi, cd, scores = lo[~passes], hi[~passes], cd[~passes], scores[~passes]
             stopped = _timed_out(t0, time_limit)
             if not lo.shape[0] or stopped or not dims or evaluated + 2 * lo.shape[0] > cap:
                 break
             k = np.array(dims)[np.argmax(scores + 1e-12 * (hi - lo)[:, dims], axis=1)]
-            lo, hi = _split(lo, hi, k)
-        passed = (np.concatenate([d[0] for d in done]), np.concatenate([d[1] for d in done])) if done else (lo[:0], hi[:0])
-        return passed, (lo, hi), used
+            lo, hi, cd = _split(lo, hi, k, cd, dims)
+        passed = tuple(np.concatenate([d[i] for d in done]) for i in range(4)) if done else (lo[:0], hi[:0], cd[:0],
+                                                                                           np.zeros(0))
+        return passed, (lo, hi, cd), used
 
     below = [lv for lv in LEVELS if lv < goal]
     floor = next((lv for lv in below if lv <= FLOOR_LEVEL), None) if goal > FLOOR_LEVEL else None
     level = goal
-    _, (lo, hi), value = refine(lo, hi, goal, (GOAL_SHARE if floor is not None else 1.0) * budget)
+    first, (lo, hi, cd), value = refine(lo, hi, cd, goal, (GOAL_SHARE if floor is not None else 1.0) * budget)
+    parts = [first]  # the passed boxes of the final partition
     if lo.shape[0] and floor is not None and not stopped:
         # the goal is beyond the budget's share: close the open boxes at the floor, then raise the floor's part
         # level by level for as long as a whole raise closes (a raise that does not leaves the floor standing)
-        kept, (lo, hi), at_floor = refine(lo, hi, floor, budget)
+        kept, (lo, hi, cd), at_floor = refine(lo, hi, cd, floor, budget)
         if not lo.shape[0]:
             level = floor
             for lv in [lv for lv in below if lv > floor][::-1] + [goal]:
                 if stopped or evaluated + kept[0].shape[0] > budget:  # no room to test the floor's part again
                     break
-                raised, (rlo, rhi), at_lv = refine(kept[0], kept[1], lv, budget)
+                raised, (rlo, _, _), at_lv = refine(kept[0], kept[1], kept[2], lv, budget)
                 if rlo.shape[0]:
                     break
                 kept, at_floor, level = raised, at_lv, lv
@@ -756,11 +761,13 @@ def _eigenvalue_bound(model, side: str, *, pool: BoxPool, budget: int | None = N
             level = floor
             if at_floor is not None:
                 value = at_floor if value is None else weakest(value, at_floor)
+        parts.append(kept)
     for lv in [lv for lv in below if lv < level]:  # the budget is spent: retries of the open boxes at lower levels
         if not lo.shape[0] or stopped or evaluated + lo.shape[0] > RETRY_SHARE * budget:
             break
         level = lv
-        _, (lo, hi), at_lv = refine(lo, hi, lv, -1.0)
+        again, (lo, hi, cd), at_lv = refine(lo, hi, cd, lv, -1.0)
+        parts.append(again)
         if at_lv is not None:
             value = at_lv if value is None else weakest(value, at_lv)
     seconds = time.perf_counter() - t0
@@ -769,10 +776,12 @@ def _eigenvalue_bound(model, side: str, *, pool: BoxPool, budget: int | None = N
                            method=(f"NOT guaranteed: branch and bound over the joint ranges left {lo.shape[0]} boxes open at "
                                    f"{level:g} of the sampled {what}(M) = {attained:.6g} within {evaluated} boxes"
                                    f"{_stopped_note(stopped)}"))
+    leaves = partition.proof_record(pers, np.concatenate([p[2] for p in parts]), targets=np.concatenate([p[3] for p in parts]),
+                                    hull=np.array([int(hull is not None)]))
     return BoundResult(value=float(value), attained=float(attained), guaranteed=True, boxes=evaluated, seconds=seconds,
                        method=("guaranteed: branch and bound over the joint ranges on the exact trigonometric expansion of M "
                                + _eigen_tests(hulled, evaluated, level)
-                               + f"; {what} sampled {attained:.6g}{_stopped_note(stopped)}"))
+                               + f"; {what} sampled {attained:.6g}{_stopped_note(stopped)}"), proof=leaves)
 
 
 def _eigen_tests(hulled: int, evaluated: int, level: float) -> str:
@@ -1204,6 +1213,7 @@ def _coriolis_bound(model, *, pool: BoxPool, budget: int | None = None, time_lim
         cand = cand[np.argsort(-bound[cand])][:SOS_PER_ROUND]
         if qn is None or not cand.size:
             return 0
+        inherited = lid[cand].copy()
         for i in cand:
             if _timed_out(t0, time_limit):  # the boxes without their own multiplier keep the bounds they have
                 cand = cand[:np.flatnonzero(cand == i)[0]]
@@ -1216,20 +1226,21 @@ def _coriolis_bound(model, *, pool: BoxPool, budget: int | None = None, time_lim
             nbank += 1
         sdps += cand.size
         res = run(state[0][cand], state[1][cand], lid[cand], state[9][cand]) if cand.size else None
-        if res is None:  # stopped: these boxes keep their bounds (valid without the multiplier), not re-evaluated
-            lid[cand], own[cand] = -1, False
+        if res is None:  # stopped: these boxes keep their bounds (and the multipliers those were computed with)
+            lid[cand], own[cand] = inherited[:cand.size], False
             return cand.size
         for k in range(5):
             state[2 + k][cand] = res[k]
+        state[11][cand] = state[9][cand]  # the ratio this evaluation was given
         state[9][cand] = res[5]
         return cand.size
 
     if hull is not None and not lay.joint:  # a coarse grid within the hull's widths (the split vertices are its
         # fallback only; the hull needs no narrow start)
-        lo, hi = _initial_boxes(ranges, dims)
-        lo, hi = _fit_widths(lo, hi, dims, hull.max_width())
+        lo, hi, cd, pers = _initial_boxes(ranges, dims)
+        lo, hi, cd = _fit_widths(lo, hi, dims, hull.max_width(), cd)
     else:
-        lo, hi = _initial_boxes(ranges, dims, width=C_INITIAL_WIDTH, cap=budget // 2)
+        lo, hi, cd, pers = _initial_boxes(ranges, dims, width=C_INITIAL_WIDTH, cap=budget // 2)
     lid = np.full(lo.shape[0], -1)
     res = run(lo, hi, lid, np.full(lo.shape[0], HULL_PRIOR))
     if res is None:  # the cap ended the initial grid: no partition is bounded, so nothing is proven
@@ -1237,7 +1248,8 @@ def _coriolis_bound(model, *, pool: BoxPool, budget: int | None = None, time_lim
                            method=(f"NOT guaranteed: the time limit of {time_limit:g} s ended the initial grid of "
                                    f"{lo.shape[0]} boxes; tight constant sampled {tight:.6g}"))
     # per box: lo, hi, bound, value at the centre, scores, centre tensor, rest, multiplier, own, hull/local ratio
-    state = [lo, hi, *res[:5], lid, np.zeros(lo.shape[0], dtype=bool), res[5]]
+    # and the dyadic codes, the ratio given to the box's last evaluation
+    state = [lo, hi, *res[:5], lid, np.zeros(lo.shape[0], dtype=bool), res[5], cd, np.full(lo.shape[0], HULL_PRIOR)]
     evaluated = lo.shape[0]
     evaluated += refine(state, np.arange(lo.shape[0]))
     stopped = False
@@ -1255,15 +1267,16 @@ def _coriolis_bound(model, *, pool: BoxPool, budget: int | None = None, time_lim
         keep = np.ones(len(bound), dtype=bool)
         keep[take] = False
         k = np.array(dims)[np.argmax(scores[take], axis=1)]
-        clo, chi = _split(lo[take], hi[take], k)
+        clo, chi, ccd = _split(lo[take], hi[take], k, state[10][take], dims)
         clid = np.concatenate([state[7][take], state[7][take]])  # children inherit the parent's multiplier
         # and its ratio, drifted towards the local expansion (whose remainder shrinks faster with the width),
         # so that a few splits on both are measured again
-        res = run(clo, chi, clid, np.concatenate([state[9][take], state[9][take]]) * HULL_DRIFT)
+        cratio = np.concatenate([state[9][take], state[9][take]]) * HULL_DRIFT
+        res = run(clo, chi, clid, cratio)
         if res is None:  # stopped within the round: the parents stand (their bounds hold), the children are dropped
             stopped = True
             break
-        child = [clo, chi, *res[:5], clid, np.zeros(len(clid), dtype=bool), res[5]]
+        child = [clo, chi, *res[:5], clid, np.zeros(len(clid), dtype=bool), res[5], ccd, cratio]
         evaluated += clo.shape[0]
         state = [np.concatenate([a[keep], b]) for a, b in zip(state, child)]
         evaluated += refine(state, np.arange(int(keep.sum()), len(state[0])))
@@ -1275,7 +1288,13 @@ def _coriolis_bound(model, *, pool: BoxPool, budget: int | None = None, time_lim
     tight = max(tight, float(_tight_at(_christoffel_from(Db, Dbr)[0], rng).max()))
     seconds = time.perf_counter() - t0
     upper = float(bound.max())
-    return BoundResult(value=upper, attained=tight, guaranteed=True, boxes=evaluated, seconds=seconds,
+    used, lids = np.unique(state[7], return_inverse=True)  # the multipliers the leaves use, renumbered
+    keep = used >= 0
+    lids = np.where(state[7] >= 0, np.cumsum(keep)[lids.ravel()] - 1, -1)
+    proof = partition.proof_record(pers, state[10], lid=lids, ratio=state[11], bound=bound,
+                                   multipliers=bank[used[keep]].reshape(int(keep.sum()), P * P), thr=np.array([thr]),
+                                   hull=np.array([int(hull is not None)]))
+    return BoundResult(value=upper, attained=tight, guaranteed=True, boxes=evaluated, seconds=seconds, proof=proof,
                        method=(f"guaranteed: max over q of the Christoffel tensor's norm, branch and bound on its exact "
                                f"trigonometric expansion ({evaluated} boxes): "
                                + (_c_hull_text(hull, lay) if hull is not None else "")

@@ -82,7 +82,8 @@ def structural_certificates(model, *, states: int = STATES, seed: int = 5) -> li
 
 def _bound(res, what: str) -> Bound:
     if res.guaranteed:
-        return Bound(value=float(res.value), exact=False, method=res.method, attained=float(res.attained), guaranteed=True)
+        return Bound(value=float(res.value), exact=False, method=res.method, attained=float(res.attained), guaranteed=True,
+                     proof=res.proof)
     return Bound(value=float(res.attained), exact=False, method=res.method, attained=float(res.attained), guaranteed=False)
 
 
