@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -38,15 +39,21 @@ def shipped_record(name: str, bounds: dict, seconds: dict) -> dict:
                            "seconds": round(seconds[q], 1), "proof": b.proof} for q, b in bounds.items()}}
 
 
-def search(name: str) -> tuple[dict, dict]:
+def cpu_seconds() -> float:
+    """CPU seconds of this process and its finished children (the box workers)."""
+    t = os.times()
+    return t.user + t.system + t.children_user + t.children_system
+
+
+def search(name: str, workers: int | None = None) -> tuple[dict, dict]:
     model = derive(name)
     bounds, seconds = {}, {}
     for q in QUANTITIES:
-        t = time.perf_counter()
-        bounds[q] = spatial_bound(model, q)
+        t, c = time.perf_counter(), cpu_seconds()
+        bounds[q] = spatial_bound(model, q, workers=workers)
         seconds[q] = time.perf_counter() - t
         print(f"{name} {q} = {bounds[q].value:.6g} ({'guaranteed' if bounds[q].guaranteed else 'NOT guaranteed'}) "
-              f"in {seconds[q]:.1f} s", flush=True)
+              f"in {seconds[q]:.1f} s wall, {cpu_seconds() - c:.1f} s CPU", flush=True)
     return bounds, seconds
 
 
@@ -54,10 +61,11 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("robots", nargs="*", default=list(ROBOTS))
     ap.add_argument("--check", action="store_true", help="compare with the committed files instead of writing")
+    ap.add_argument("--workers", type=int, default=None, help="processes for the boxes (the same numbers as serial)")
     args = ap.parse_args(argv)
     bad = 0
     for name in args.robots:
-        rec = shipped_record(name, *search(name))
+        rec = shipped_record(name, *search(name, args.workers))
         path = OUT / f"{name}.json"
         if args.check:
             old = json.loads(path.read_text(encoding="utf-8"))

@@ -156,6 +156,7 @@ def test_boxes_on_two_worker_processes_give_the_serial_numbers_bit_for_bit():
         serial, parallel = run(None), run(2)
         assert serial.guaranteed and serial.boxes > 100
         assert repr(dataclasses.replace(serial, seconds=0)) == repr(dataclasses.replace(parallel, seconds=0))
+        assert json.dumps(serial.proof, sort_keys=True) == json.dumps(parallel.proof, sort_keys=True)
 
 
 def test_a_time_limit_during_the_first_grid_gives_no_guaranteed_coriolis_bound():

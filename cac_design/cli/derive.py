@@ -38,6 +38,10 @@ def add_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("--workers", type=int, default=None, metavar="N",
                    help="spatial arms: processes that evaluate the boxes of the bounds' branch and bound (default: one; "
                         "the numbers are the same)")
+    p.add_argument("--recheck", action="store_true",
+                   help="built-in arms: verify each shipped certificate by testing every leaf of its partition again "
+                        "(a proof; its verdict is cached), instead of the cover, the value and the leaves nearest to "
+                        "failing (the default, about a second)")
     p.add_argument("--bound-budget", type=int, default=None, metavar="BOXES",
                    help="spatial arms: the effort of each guaranteed bound in boxes (default: the search's own)")
     p.add_argument("--codegen", choices=("none", "sx", "compiled"), default="none",
@@ -120,7 +124,8 @@ def _bounds(args: argparse.Namespace, mf, model, spatial: bool):
             elif args.bounds == "guaranteed":
                 log.info("bounds of %s: %s ...", mf.name, q)
             bounds[q] = certify_bounds(mf, q, mode=args.bounds, budget=args.bound_budget, time_limit=args.bound_seconds,
-                                       workers=args.workers, derived=model, cache_dir=args.cache_dir)[q]
+                                       workers=args.workers, derived=model, cache_dir=args.cache_dir,
+                                       recheck="full" if args.recheck else "spot")[q]
             if bar is not None:
                 bar.update(1)
             elif args.bounds == "guaranteed":

@@ -341,7 +341,9 @@ def verify_shipped(mf, q: str, b: Bound, *, recheck: str = "spot", derived=None,
     A certificate without a partition is not used either, unless it is a planar chain's (closed-form bounds)."""
     if b.proof is None:
         return mf.meta.get("kind") != "spatial"
-    from ..symbolic.spatial_recheck import Recheck, recheck as run_recheck
+    from ..symbolic.spatial_recheck import Recheck, mass_model, recheck as run_recheck
+
+    model = derived if derived is not None else mass_model(mf.spec)
 
     key = _recheck_key(mf, q, b)
     where = cc.cache_root(cache_dir) / "bounds" / key
@@ -351,7 +353,7 @@ def verify_shipped(mf, q: str, b: Bound, *, recheck: str = "spot", derived=None,
             verdict = Recheck(**json.loads((where / "recheck.json").read_text(encoding="utf-8")))
     if verdict is None and recheck == "full":
         def build(tmp: Path) -> None:
-            v = run_recheck(_derived(mf, derived), q, b.value, b.proof, workers=workers)
+            v = run_recheck(model, q, b.value, b.proof, workers=workers)
             (tmp / "recheck.json").write_text(json.dumps(dataclasses.asdict(v)) + "\n", encoding="utf-8")
 
         def load(path: Path) -> Recheck:
@@ -361,7 +363,7 @@ def verify_shipped(mf, q: str, b: Bound, *, recheck: str = "spot", derived=None,
                                        what=f"the full re-check of the shipped {q} of {mf.name}",
                                        cache_dir=cache_dir, use_cache=use_cache)
     if verdict is None:
-        verdict = run_recheck(_derived(mf, derived), q, b.value, b.proof, only=SPOT_LEAVES)
+        verdict = run_recheck(model, q, b.value, b.proof, only=SPOT_LEAVES)
     if not verdict.ok:
         import logging
 

@@ -6,6 +6,11 @@ data is set before the workers fork (:class:`BoxPool`), so they inherit it inste
 chunks are the serial run's, evaluated in order of submission and gathered in order, so the results are those of
 the serial run, bit for bit (tested).  Chunks go out in waves of one per worker, and the time limit is checked
 between waves, so a cap holds within one chunk's time.
+
+The boxes are evaluated with one BLAS thread per process (:func:`one_blas_thread`; the parallelism is the
+workers'): a box's products are small (5 × 5 times 5 × 47,250 for a UR5 hull box), and on them a threaded BLAS
+spends its time waking and parking threads — on the 2-core machine, loaded, the UR5's hull contraction took 95 ms
+per 8 boxes with OpenBLAS's two threads against 4.5 ms with one, and the power-trace norms 7.0 against 1.9 ms a box.
 """
 
 from __future__ import annotations
@@ -25,6 +30,23 @@ def _call(name: str, args: tuple) -> Any:
     return _SHARED["functions"][name](*_SHARED["constants"][name], *args)
 
 
+def one_blas_thread():
+    """A context that limits the BLAS (and OpenMP) pools of this process to one thread (a no-op without
+    threadpoolctl); per box the results are the same either way (OpenBLAS splits a product over its output
+    blocks, each summed in one thread's kernel)."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # pragma: no cover - threadpoolctl is a dependency
+        import contextlib
+
+        return contextlib.nullcontext()
+    return threadpool_limits(limits=1)
+
+
+def _init_worker() -> None:
+    one_blas_thread()  # kept for the worker's life (the call sets the limit; its context is never exited)
+
+
 class BoxPool:
     """Evaluate chunks of boxes serially (``workers`` None or 1) or on ``workers`` forked processes.
 
@@ -37,6 +59,7 @@ class BoxPool:
         self.functions: dict[str, Callable] = {}
         self.constants: dict[str, tuple] = {}
         self._ex: ProcessPoolExecutor | None = None
+        self._blas: Any = None
 
     def bind(self, functions: dict[str, Callable], constants: dict[str, tuple]) -> BoxPool:
         self.close()
@@ -44,10 +67,15 @@ class BoxPool:
         return self
 
     def __enter__(self) -> BoxPool:
+        self._blas = one_blas_thread()
+        self._blas.__enter__()
         return self
 
     def __exit__(self, *exc) -> None:
         self.close()
+        if self._blas is not None:
+            self._blas.__exit__(None, None, None)
+            self._blas = None
 
     def close(self) -> None:
         if self._ex is not None:
@@ -59,7 +87,8 @@ class BoxPool:
         if self._ex is None and self.workers > 1 and "fork" in multiprocessing.get_all_start_methods():
             _SHARED.clear()
             _SHARED.update(functions=self.functions, constants=self.constants)
-            self._ex = ProcessPoolExecutor(max_workers=self.workers, mp_context=multiprocessing.get_context("fork"))
+            self._ex = ProcessPoolExecutor(max_workers=self.workers, mp_context=multiprocessing.get_context("fork"),
+                                           initializer=_init_worker)
         return self._ex
 
     def spans(self, spans: list[tuple[int, int]]) -> list[tuple[int, int]]:
@@ -102,4 +131,4 @@ def check_workers(workers: int | None) -> int | None:
     return workers
 
 
-__all__ = ["BoxPool", "check_workers"]
+__all__ = ["BoxPool", "check_workers", "one_blas_thread"]

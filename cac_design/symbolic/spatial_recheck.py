@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import partition
+from . import newton_euler as ne, partition
 from .box_pool import BoxPool
 from .spatial_bounds import (
     JOINT_C_MAX_DIMS,
@@ -40,6 +40,31 @@ from .spatial_bounds import (
 )
 from .tensor_norm import QuarticNorm
 from .trig_poly import TrigPolyM
+
+
+@dataclass(frozen=True)
+class MassModel:
+    """What the box tests read of a spatial arm — its spec, chain data, parameter flags and values — without the
+    rest of :func:`.spatial_model.derive_spatial` (the base parameters, SymPy): a re-check at load needs no more."""
+
+    spec: object
+    data: object
+    flags: tuple
+    param_values: tuple
+
+    @property
+    def dof(self) -> int:
+        return int(self.spec.dof)  # type: ignore[attr-defined]
+
+    def joint_ranges(self) -> np.ndarray:
+        """(n, 2): the intervals of q the bounds cover (as :meth:`.spatial_model.SpatialModel.joint_ranges`)."""
+        return np.array([b.joint.range for b in self.spec.bodies], dtype=float)  # type: ignore[attr-defined]
+
+
+def mass_model(spec) -> MassModel:
+    """The :class:`MassModel` of a spatial spec."""
+    return MassModel(spec=spec, data=ne.chain_data(spec), flags=tuple(ne.joint_parameter_flags(spec)),
+                     param_values=tuple(ne.parameter_values(spec)))
 
 
 @dataclass(frozen=True)
@@ -186,4 +211,4 @@ def _recheck_c(gp, lo, hi, extra, value: float, sel: np.ndarray, pool: BoxPool) 
                            f"(largest {float(bound.max(initial=0.0)):.6g})")
 
 
-__all__ = ["Recheck", "recheck"]
+__all__ = ["MassModel", "Recheck", "mass_model", "recheck"]
