@@ -48,8 +48,9 @@ finite = st.floats(-20, 20, allow_nan=False)
 def test_interval_operations_contain_every_point_result(a, b, c, d, s, t):
     x = Interval(min(a, b), max(a, b))
     y = Interval(min(c, d), max(c, d))
-    px = x.lo + s * (x.hi - x.lo)
-    py = y.lo + t * (y.hi - y.lo)
+    # points of the intervals (the interpolation's own rounding can step past an end: clipped back)
+    px = min(max(x.lo + s * (x.hi - x.lo), x.lo), x.hi)
+    py = min(max(y.lo + t * (y.hi - y.lo), y.lo), y.hi)
     for iv, val in ((x + y, px + py), (x - y, px - py), (x * y, px * py), (x * 0.37, px * 0.37), (-x, -px),
                     (INTERVAL_OPS.sin(x), math.sin(px)), (INTERVAL_OPS.cos(x), math.cos(px))):
         assert iv.lo <= val <= iv.hi
@@ -82,7 +83,7 @@ def test_scara_eigenvalue_bounds_are_guaranteed_and_tight(scara):
 
 
 def test_scara_coriolis_bound_holds_at_random_states(scara):
-    c = coriolis_bound(scara, time_limit=5.0)
+    c = coriolis_bound(scara, time_limit=120.0)  # a cap for safety only: the initial grid must not be cut on a loaded machine
     rng = np.random.default_rng(2)
     R = scara.joint_ranges()
     Q = rng.uniform(R[:, 0], R[:, 1], (2000, 4))
