@@ -19,6 +19,7 @@ machine's, so quote them with its load.
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 import statistics
 import time
@@ -70,11 +71,9 @@ def bench_search(args) -> None:
             for w in args.workers:
                 workers = None if w == 1 else w
                 if what == "c":
-                    def fn():
-                        return coriolis_bound(model, use_hull=not args.no_hull, workers=workers, **kw)
+                    fn = functools.partial(coriolis_bound, model, use_hull=not args.no_hull, workers=workers, **kw)
                 else:
-                    def fn():
-                        return eigenvalue_bound(model, what, use_hull=not args.no_hull, workers=workers, **kw)
+                    fn = functools.partial(eigenvalue_bound, model, what, use_hull=not args.no_hull, workers=workers, **kw)
                 r, wall, cpu, runs = timed(fn, args.repeat, args.long)
                 label = {"min": "rho_m", "max": "rho_M", "c": "c"}[what]
                 print(f"| {name} | {label} | {w} | {r.value:.6g} | {r.attained:.6g} | {r.tightness:.3f} | "
@@ -99,10 +98,10 @@ def bench_recheck(args) -> None:
             if b.proof is None:
                 print(f"| {name} | {q} | (no partition) | | | | | |")
                 continue
-            spot, sw, sc, _ = timed(lambda: recheck(model, q, b.value, b.proof, only=bd.SPOT_LEAVES), args.repeat,
-                                    args.long)
+            spot, sw, sc, _ = timed(functools.partial(recheck, model, q, b.value, b.proof, only=bd.SPOT_LEAVES),
+                                    args.repeat, args.long)
             w = None if max(args.workers) == 1 else max(args.workers)
-            full, fw, fc, _ = timed(lambda: recheck(model, q, b.value, b.proof, workers=w), 1, 0)
+            full, fw, fc, _ = timed(functools.partial(recheck, model, q, b.value, b.proof, workers=w), 1, 0)
             print(f"| {name} | {q} | {full.leaves} | {sw:.2f} | {sc:.2f} | {fw:.1f} | {fc:.1f} | "
                   f"{'ok' if spot.ok and full.ok else 'REJECTED: ' + (full.message if not full.ok else spot.message)} |",
                   flush=True)

@@ -35,7 +35,7 @@ def one_blas_thread():
     threadpoolctl); per box the results are the same either way (OpenBLAS splits a product over its output
     blocks, each summed in one thread's kernel)."""
     try:
-        from threadpoolctl import threadpool_limits
+        from threadpoolctl import threadpool_limits  # type: ignore[import-untyped]
     except ImportError:  # pragma: no cover - threadpoolctl is a dependency
         import contextlib
 
