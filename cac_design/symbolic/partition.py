@@ -79,7 +79,11 @@ def check_cover(codes: np.ndarray, pers: list[int]) -> str | None:
     flat = np.ravel_multi_index(tuple(c.T), tuple(pers)) if d else np.zeros(len(codes), dtype=np.int64)
     order = np.argsort(flat, kind="stable")
     bounds = np.searchsorted(flat[order], np.arange(int(np.prod(pers)) + 1))
-    for cell in range(int(np.prod(pers))):
+    count = np.diff(bounds)
+    whole = np.zeros(len(count), dtype=bool)  # cells that are one leaf, never split
+    one = np.flatnonzero(count == 1)
+    whole[one] = np.all(depth[order[bounds[one]]] == 0, axis=1)
+    for cell in np.flatnonzero(~whole):
         sel = order[bounds[cell]:bounds[cell + 1]]
         msg = _tiles(depth[sel], index[sel], np.zeros(d, dtype=np.int64), np.zeros(d, dtype=np.int64))
         if msg is not None:

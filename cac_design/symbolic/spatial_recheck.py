@@ -32,6 +32,7 @@ from .spatial_bounds import (
     _c_boxes,
     _christoffel_hull,
     _chunks,
+    _Evaluator,
     _hull_box_test,
     _hull_chunks,
     _Layout,
@@ -108,14 +109,14 @@ def _setup(model, quantity: str, proof: dict | None):
     return tp, lo, hi, extra
 
 
-def _binding(tp, lo, hi, extra, quantity: str, k: int) -> np.ndarray:
+def _binding(model, lo, hi, extra, quantity: str, k: int) -> np.ndarray:
     """The ``k`` leaves nearest to failing, by the record: c, the largest recorded bounds; ρ^m, ρ^M, among the
     leaves at the weakest target those whose centre's extreme eigenvalue lies closest to it."""
     if quantity == "c":
         b = extra.get("bound", np.zeros(lo.shape[0]))
         return np.sort(np.argsort(-b, kind="stable")[:k])
     tg = extra.get("targets", np.zeros(lo.shape[0]))
-    lam = np.linalg.eigvalsh(tp.evaluate(0.5 * (lo + hi)))
+    lam = np.linalg.eigvalsh(_Evaluator(model).point(0.5 * (lo + hi)))  # M by the recursions, at every centre
     gap = (lam[:, 0] - tg) if quantity == "rho_min" else (tg - lam[:, -1])
     return np.sort(np.argsort(gap / np.maximum(np.abs(tg), 1e-300), kind="stable")[:k])
 
@@ -133,7 +134,7 @@ def recheck(model, quantity: str, value: float, proof: dict | None, *, only: int
     if only is None:
         sel = np.arange(L)
     elif isinstance(only, int | np.integer):
-        sel = _binding(tp, lo, hi, extra, quantity, int(only))
+        sel = _binding(model, lo, hi, extra, quantity, int(only))
     else:
         sel = np.unique(np.asarray(only, dtype=int))
     with BoxPool(workers) as pool:
@@ -190,7 +191,10 @@ def _recheck_c(gp, lo, hi, extra, value: float, sel: np.ndarray, pool: BoxPool) 
     bank = extra["multipliers"].reshape(-1, P, P)
     if lid.max(initial=-1) >= len(bank) or lid.min(initial=0) < -1:
         return _fail("a leaf names a multiplier the record does not hold", L)
-    rbank = np.array([qn.residual(M) for M in bank]) if qn is not None else np.zeros(len(bank))
+    rbank = np.zeros(len(bank))
+    if qn is not None:  # the residuals of the multipliers the tested leaves use
+        for j in np.unique(lid[sel][lid[sel] >= 0]):
+            rbank[j] = qn.residual(bank[j])
     bank, rbank = np.concatenate([bank, np.zeros((1, P, P))]), np.concatenate([rbank, [0.0]])
     pool.bind({"c": _c_boxes}, {"c": (gp, lay)})
     spans = pool.spans(_chunks(gp, lay, sel.size))
