@@ -107,3 +107,20 @@ def test_a_shipped_certificate_is_verified_at_load_and_a_tampered_one_is_refused
         assert not bd.verify_shipped(mf, "rho_min", tampered, cache_dir=tmp_path)
     assert "is rejected: the value" in caplog.text
     assert not bd.verify_shipped(mf, "rho_min", dataclasses.replace(b, proof=None), cache_dir=tmp_path)
+
+
+@pytest.mark.parametrize("name", ["scara", "so101", "ur5", "panda"])
+def test_every_shipped_certificate_carries_a_partition_that_covers_and_proves_it(name):
+    """Every leaf is tested again for the small arms (a proof, a few seconds); for the UR5 and the Panda the cover,
+    the value and the leaves nearest to failing (their full re-check: ``cac-design derive ROBOT --recheck``)."""
+    from cac_design.spec.robot import load_robot
+    from cac_design.symbolic.spatial_recheck import mass_model
+
+    spec = load_robot(name)
+    shipped = bd.shipped_bounds(spec.canonical())
+    if shipped is None:
+        pytest.skip(f"no shipped certificate for {name} (python tests/regen_bounds.py {name})")
+    model = mass_model(spec)
+    for q, b in shipped.items():
+        v = recheck(model, q, b.value, b.proof, only=None if name in ("scara", "so101") else bd.SPOT_LEAVES)
+        assert v.ok and v.tested in (v.leaves, bd.SPOT_LEAVES), (q, v.message)
