@@ -133,7 +133,8 @@ def test_a_shipped_certificate_that_fails_at_a_sampled_state_is_not_used(tmp_pat
     searched = dataclasses.replace(real["rho_max"], method="searched")
     monkeypatch.setattr(bd, "_search", lambda *a, **k: searched)
     assert bd._one(mf, "rho_max", "guaranteed", None, None, None, tmp_path, False) == searched
-    assert bd._one(mf, "rho_min", "guaranteed", None, None, None, tmp_path, False) == real["rho_min"]
+    kept = bd._one(mf, "rho_min", "guaranteed", None, None, None, tmp_path, False)
+    assert kept.value == real["rho_min"].value and kept.guaranteed and "verified at load" in kept.method
 
 
 @pytest.mark.slow

@@ -160,10 +160,11 @@ def _one(mf, q: str, mode: str, budget, time_limit, derived, cache_dir, use_cach
     if mode == "sampled":
         return sampled_bound(mf, q)
     shipped = shipped_bounds(mf.meta.get("spec")) if budget is None else None
-    if shipped is not None and q in shipped and _consistent(mf, q, shipped[q]) and verify_shipped(
-            mf, q, shipped[q], recheck=recheck, derived=derived, cache_dir=cache_dir, use_cache=use_cache,
-            workers=workers):
-        return shipped[q]
+    if shipped is not None and q in shipped and _consistent(mf, q, shipped[q]):
+        how = _verify(mf, q, shipped[q], recheck=recheck, derived=derived, cache_dir=cache_dir, use_cache=use_cache,
+                      workers=workers)
+        if how is not None:
+            return dataclasses.replace(shipped[q], method=f"{shipped[q].method}; verified at load: {how}")
     if mf.spec is None:
         raise InputError("model", mf.name, "has no robot spec to certify its bounds from")
     from .build import cache_key
@@ -339,8 +340,14 @@ def verify_shipped(mf, q: str, b: Bound, *, recheck: str = "spot", derived=None,
     full verdict when there is one, and otherwise checks the cover and the value and tests the :data:`SPOT_LEAVES`
     leaves nearest to failing.  A certificate that fails is not used (a warning says why; the search runs instead).
     A certificate without a partition is not used either, unless it is a planar chain's (closed-form bounds)."""
+    return _verify(mf, q, b, recheck=recheck, derived=derived, cache_dir=cache_dir, use_cache=use_cache,
+                   workers=workers) is not None
+
+
+def _verify(mf, q: str, b: Bound, *, recheck: str, derived, cache_dir, use_cache: bool, workers: int | None) -> str | None:
+    """:func:`verify_shipped`: what was verified, or None when the certificate is refused."""
     if b.proof is None:
-        return mf.meta.get("kind") != "spatial"
+        return None if mf.meta.get("kind") == "spatial" else "closed form"
     from ..symbolic.spatial_recheck import Recheck, mass_model, recheck as run_recheck
 
     model = derived if derived is not None else mass_model(mf.spec)
@@ -369,4 +376,5 @@ def verify_shipped(mf, q: str, b: Bound, *, recheck: str = "spot", derived=None,
 
         logging.getLogger("cac_design").warning("the shipped certificate %s = %.6g of %s is rejected: %s; searching "
                                                 "instead", q, b.value, mf.name, verdict.message)
-    return verdict.ok
+        return None
+    return ("partition re-checked in full, " if verdict.tested == verdict.leaves else "spot re-check, ") + verdict.message
