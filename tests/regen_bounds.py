@@ -7,7 +7,10 @@ the seconds each took.  The box counts (in each method text) are deterministic, 
 from the committed one only in its seconds unless the search or the robot changed; ``--check`` compares the
 values and methods with the committed files instead of writing them (exit 1 on a difference).
 
-The Panda takes more than an hour (ρ^m and c about 35 minutes each); the others a few minutes together.
+Each bound's record carries the partition that proved it (:mod:`cac_design.symbolic.partition`), which the
+package re-checks at load instead of searching (:func:`cac_design.codegen.bounds.verify_shipped`).  ``--workers N``
+evaluates the boxes on N processes (the same numbers).  Measured with ``--workers 2`` on the shared 2-core machine
+(load 6–8): the UR5's three bounds 215 s CPU (ρ^m 20 s, ρ^M 5 s, c 190 s); the Panda's ρ^m 550 s CPU, ρ^M 57 s.
 """
 
 from __future__ import annotations
