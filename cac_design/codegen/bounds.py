@@ -137,9 +137,9 @@ def certify_bounds(mf, which: Iterable[str] | str | None = None, *, mode: str = 
         raise InputError("recheck", recheck, f"must be one of {', '.join(RECHECKS)}")
     out: dict[str, Bound] = {}
     for q in which:
-        memo = (q, mode, budget, time_limit)
+        memo = (q, mode, budget, time_limit) + (("recheck-full",) if recheck == "full" else ())
         hit = mf.bound_memo.get(memo)
-        if hit is None and mode == "guaranteed" and budget is None:
+        if hit is None and mode == "guaranteed" and budget is None and recheck != "full":
             hit = mf.bound_memo.get((q, mode, None, None))  # an uncapped bound serves a capped request
         if hit is None:
             hit = _one(mf, q, mode, budget, time_limit, derived, cache_dir, use_cache, workers, search, recheck)
