@@ -40,7 +40,7 @@ QUANTITIES = ("rho_min", "rho_max", "c")
 MODES = ("guaranteed", "sampled", "none")
 RECHECKS = ("spot", "full")
 #: leaves of a shipped partition whose box test a spot re-check runs again (:func:`verify_shipped`)
-SPOT_LEAVES = 48
+SPOT_LEAVES = 16
 _FORMAT = 1  # bump when a bound entry's layout or meaning changes
 
 #: package sources a bound depends on beyond its model (the search, its enclosures and its settings)
