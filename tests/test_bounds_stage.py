@@ -133,7 +133,8 @@ def test_a_shipped_certificate_that_fails_at_a_sampled_state_is_not_used(tmp_pat
     searched = dataclasses.replace(real["rho_max"], method="searched")
     monkeypatch.setattr(bd, "_search", lambda *a, **k: searched)
     assert bd._one(mf, "rho_max", "guaranteed", None, None, None, tmp_path, False) == searched
-    assert bd._one(mf, "rho_min", "guaranteed", None, None, None, tmp_path, False) == real["rho_min"]
+    kept = bd._one(mf, "rho_min", "guaranteed", None, None, None, tmp_path, False)
+    assert kept.value == real["rho_min"].value and kept.guaranteed and "verified at load" in kept.method
 
 
 @pytest.mark.slow
@@ -156,6 +157,7 @@ def test_boxes_on_two_worker_processes_give_the_serial_numbers_bit_for_bit():
         serial, parallel = run(None), run(2)
         assert serial.guaranteed and serial.boxes > 100
         assert repr(dataclasses.replace(serial, seconds=0)) == repr(dataclasses.replace(parallel, seconds=0))
+        assert json.dumps(serial.proof, sort_keys=True) == json.dumps(parallel.proof, sort_keys=True)
 
 
 def test_a_time_limit_during_the_first_grid_gives_no_guaranteed_coriolis_bound():
