@@ -78,29 +78,28 @@ class PiecewiseSignal:
             return self._sines_value(v, k, tau).reshape(t0.shape), None, None
         d1 = c[..., 1] + tau * (2.0 * c[..., 2] + 3.0 * c[..., 3] * tau)
         d2 = 2.0 * c[..., 2] + 6.0 * c[..., 3] * tau
-        if self.sa.size:
-            for kk in np.unique(k):
-                j = slice(int(self.soff[kk]), int(self.soff[kk + 1]))
-                if j.start == j.stop:
-                    continue
-                m = k == kk
-                arg = np.multiply.outer(tau[m], self.sw[j]) + self.sp[j]
-                sn, cs = np.sin(arg), np.cos(arg)
-                a, w = self.sa[j], self.sw[j]
-                v[m] += sn @ a
-                d1[m] += cs @ (a * w)
-                d2[m] -= sn @ (a * w * w)
+        for m, j in self._sine_pieces(k):
+            arg = np.multiply.outer(tau[m], self.sw[j]) + self.sp[j]
+            sn, cs = np.sin(arg), np.cos(arg)
+            a, w = self.sa[j], self.sw[j]
+            v[m] += sn @ a
+            d1[m] += cs @ (a * w)
+            d2[m] -= sn @ (a * w * w)
         return v.reshape(t0.shape), d1.reshape(t0.shape), d2.reshape(t0.shape)
+
+    def _sine_pieces(self, k: np.ndarray):
+        """``(rows, sinusoid slice)`` of every piece among ``k`` that carries sinusoids."""
+        if not self.sa.size:
+            return
+        for kk in np.unique(k):
+            j = slice(int(self.soff[kk]), int(self.soff[kk + 1]))
+            if j.start != j.stop:
+                yield k == kk, j
 
     def _sines_value(self, v: np.ndarray, k: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """v plus each piece's sinusoids (as :meth:`eval` adds them)."""
-        if self.sa.size:
-            for kk in np.unique(k):
-                j = slice(int(self.soff[kk]), int(self.soff[kk + 1]))
-                if j.start == j.stop:
-                    continue
-                m = k == kk
-                v[m] += np.sin(np.multiply.outer(tau[m], self.sw[j]) + self.sp[j]) @ self.sa[j]
+        for m, j in self._sine_pieces(k):
+            v[m] += np.sin(np.multiply.outer(tau[m], self.sw[j]) + self.sp[j]) @ self.sa[j]
         return v
 
     def value(self, t, ref=None):
