@@ -78,7 +78,7 @@ def _derivations(out: Path, progress: Progress) -> dict:
 
 
 def _delays(horizon: float) -> dict:
-    from .sim import delays
+    from .spec import delays
 
     out = {}
     for key, prof in (("master", delays.paper_master()), ("slave", delays.paper_slave())):

@@ -77,8 +77,6 @@ KNOWN: dict[tuple[str, str], str] = {
     ("study.worstcase", "reporting"): "the worst-case search writes its report",
     # the Dask executor lives in study; it belongs below analysis
     ("analysis.sweep", "study"): "the LMI sweep runs on study's Dask executor",
-    # the scenario validates delay and force expressions with the simulator's parsers; they belong in spec
-    ("spec.scenario", "sim"): "delay and force expressions parsed by sim's parsers",
     # SymPy where the numeric layers should meet the model only through ModelFunctions
     ("study.plan", "sympy"): "the planar --params path re-derives the model",
     ("reporting.derivation", "sympy"): "typesets symbolic expressions",

@@ -124,8 +124,8 @@ def test_recorded_profiles_through_the_cli(tmp_path):
 @pytest.mark.parametrize("kind", ["force", "delay"])
 def test_recorded_traces_reject_non_finite_and_unordered_rows(kind):
     from cac_design.errors import InputError
-    from cac_design.sim.delays import RecordedDelay
-    from cac_design.sim.forces import RecordedForce
+    from cac_design.spec.delays import RecordedDelay
+    from cac_design.spec.forces import RecordedForce
 
     cls, field = (RecordedForce, "operator.file") if kind == "force" else (RecordedDelay, "delays.file")
     for times, values in (((0.0, 1.0, 2.0), (0.1, float("nan"), 0.2)), ((0.0, 2.0, 1.0), (0.1, 0.2, 0.3)),

@@ -135,7 +135,7 @@ def test_baseline_energy_balance_true_parameters(models):
     assert r.status is SimStatus.OK
     t = r.t
     hist = r.history
-    from cac_design.sim import delays
+    from cac_design.spec import delays
 
     Tm, Ts = delays.paper_master(), delays.paper_slave()
     for tag, mf, T in (("m", mm, Ts), ("s", ms, Tm)):

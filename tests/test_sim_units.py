@@ -9,12 +9,12 @@ from scipy.interpolate import PchipInterpolator
 from cac_design.codegen import build_model
 from cac_design.codegen.compiler import have_compiler
 from cac_design.errors import InputError
-from cac_design.sim import delays, forces
 from cac_design.sim.blocks import AuxLayout, BlockStructure, ParamBuilder, build_libraries, kernels
 from cac_design.sim.controllers import ProposedController, pack_sym_np, tri_indices, unpack_sym_np
 from cac_design.sim.engine_py import forgetting_factor
 from cac_design.sim.history import DenseHistory, dense_eval
 from cac_design.sim.system import BlockInstance, DelaySystem
+from cac_design.spec import delays, forces
 
 needs_cc = pytest.mark.skipif(not have_compiler(), reason="no C compiler")
 

@@ -8,9 +8,9 @@ import sympy as sp
 from scipy.integrate import solve_ivp
 
 from cac_design.codegen.compiler import have_compiler
-from cac_design.sim.signals import PiecewiseSignal
 from cac_design.sim.solver import Rosenbrock, SimStatus, ode_system
 from cac_design.sim.system import SLOT_DELAYED, SLOT_SIGNAL, Channel, Slot
+from cac_design.spec.signals import PiecewiseSignal
 
 BACKENDS = ["python"] + (["compiled"] if have_compiler() else [])
 

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from cac_design.errors import InputError
-from cac_design.sim.delays import RecordedDelay
+from cac_design.spec.delays import RecordedDelay
 from cac_design.study.profiles import (
     DelayBox,
     HarmonicFamily,
@@ -126,7 +126,7 @@ def test_fit_trace_scales_only_the_variation():
 
 
 def test_default_bounds_are_the_papers_for_scenario_a():
-    from cac_design.sim.delays import paper_master, paper_slave
+    from cac_design.spec.delays import paper_master, paper_slave
 
     assert default_bounds(paper_master().bounds(H)) == pytest.approx((0.6, 0.9), rel=1e-12)
     assert default_bounds(paper_slave().bounds(H)) == pytest.approx((1.2, 0.95), rel=1e-12)

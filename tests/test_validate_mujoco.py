@@ -11,7 +11,7 @@ import pytest
 mujoco = pytest.importorskip("mujoco")
 
 import cac_design as cd  # noqa: E402
-from cac_design.sim.delays import SinusoidDelay  # noqa: E402
+from cac_design.spec.delays import SinusoidDelay  # noqa: E402
 from cac_design.spec.robot import load_robot  # noqa: E402
 from cac_design.spec.spatial import planar_as_spatial  # noqa: E402
 from cac_design.validate.channel import DelayChannel  # noqa: E402

@@ -9,7 +9,7 @@ came from (``h_m``, ``scenario.delay_master``, ``scenario.cac.master.K``, ``mast
 
 Delay bounds.  The Theorem and the Proposition assume 0 ≤ T_i(t) ≤ h_i and |Ṫ_i(t)| ≤ d_i < 1 for *all* t ≥ 0
 (Assumption 1, eqs. (BoundofDelay), (BoundofDelaysderivative)).  The default ``delay_bounds="global"`` takes the
-profile's bounds valid for all t (:attr:`~cac_design.sim.delays.DelayBounds.h_global`, ``d_global``): for a
+profile's bounds valid for all t (:attr:`~cac_design.spec.delays.DelayBounds.h_global`, ``d_global``): for a
 sum of sinusoids h = offset + Σ|a_k| and d = Σ|a_k ω_k| (the triangle inequality), for a recorded trace the
 exact maxima of its PCHIP interpolant (which holds its end values outside the record).  They are never below
 the maxima measured on [0, horizon], and the LMI condition is monotone in every h_i and d_i (the closed form:
@@ -77,7 +77,7 @@ class ResolvedLmiInputs:
         without a scenario).
     delay_bounds
         Without a scenario ``None``; else ``{"choice", "note", "master", "slave"}`` with each channel's
-        :meth:`~cac_design.sim.delays.DelayBounds.as_dict`.
+        :meth:`~cac_design.spec.delays.DelayBounds.as_dict`.
     notes
         Caveats, e.g. that the LMI is informative only for the baseline's gains.
     ratio

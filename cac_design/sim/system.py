@@ -6,8 +6,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..spec.signals import PiecewiseSignal
 from .blocks import BlockLibrary
-from .signals import PiecewiseSignal
 
 SLOT_DELAYED, SLOT_DELAY_RATE, SLOT_SIGNAL, SLOT_MODE = 0, 1, 2, 3
 AUX_KINDS = {"none": 0, "spectral": 1, "frobenius": 2}

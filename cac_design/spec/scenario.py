@@ -99,8 +99,8 @@ class DelaySpec:
             raise InputError("file", self.file, "a recorded delay needs a CSV file of (t, T)")
 
     def profile(self, base_dir: Path | None = None):
-        """The :class:`~cac_design.sim.delays.DelayProfile` this spec describes."""
-        from ..sim import delays
+        """The :class:`~cac_design.spec.delays.DelayProfile` this spec describes."""
+        from . import delays
 
         if self.kind == "constant":
             return delays.SinusoidDelay(offset=self.value)
@@ -151,7 +151,7 @@ class OperatorSpec:
             raise InputError("file", self.file, "a recorded force needs a CSV file of (t, F)")
 
     def profile(self, base_dir: Path | None = None):
-        from ..sim import forces
+        from . import forces
 
         if self.kind == "pulse":
             return forces.PulseForce(amplitude=self.amplitude, onset=self.onset, duration=self.duration)

@@ -5,8 +5,8 @@ Every profile returned here satisfies Assumption 1 inside a given box on the hor
     floor ≤ T(t) ≤ h,   |Ṫ(t)| ≤ d < 1,        eqs. (BoundofDelay), (BoundofDelaysderivative)
 
 *by construction and by measurement*: a raw shape is drawn, its exact bounds on [0, H] are measured
-(:meth:`~cac_design.sim.delays.SinusoidDelay.bounds`: dense grid and Newton refinement of every extremum;
-:meth:`~cac_design.sim.delays.RecordedDelay.bounds`: exact per PCHIP interval), and an affine map
+(:meth:`~cac_design.spec.delays.SinusoidDelay.bounds`: dense grid and Newton refinement of every extremum;
+:meth:`~cac_design.spec.delays.RecordedDelay.bounds`: exact per PCHIP interval), and an affine map
 T = c + s·g fits it into the box.  Both measurements are affine-equivariant, so the fitted profile's
 bounds are the raw ones mapped (up to rounding, which :data:`SAFETY` absorbs), and the fitted profile is
 measured once more before it is returned.
@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
-from ..sim.delays import DelayBounds, RecordedDelay, SinusoidDelay
+from ..spec.delays import DelayBounds, RecordedDelay, SinusoidDelay
 
 #: relative margin kept inside the box, so that rounding in the affine fit never crosses h or d
 SAFETY = 1e-9
@@ -82,7 +82,7 @@ def default_bounds(b: DelayBounds) -> tuple[float, float]:
 
     Examples
     --------
-    >>> from cac_design.sim.delays import paper_slave
+    >>> from cac_design.spec.delays import paper_slave
     >>> [round(v, 12) for v in default_bounds(paper_slave().bounds(20.0))]
     [1.2, 0.95]
     """

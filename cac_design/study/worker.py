@@ -55,8 +55,8 @@ def _placeholder(sc: Any) -> Any:
 
 def resolve_recipe(recipe: RunRecipe, ctx: RunContext) -> Any:
     """The :class:`~cac_design.sim.resolve.ResolvedRun` of a recipe (its traces in memory, as files would give)."""
-    from ..sim.delays import RecordedDelay
     from ..sim.resolve import resolve
+    from ..spec.delays import RecordedDelay
 
     sc = recipe.scenario
     base = Path(ctx.base_dir) if ctx.base_dir else None

@@ -52,9 +52,9 @@ class WorstCaseResult:
     best
         The evaluation of the best profile (its measures, ``score``, ``behaviour``, point ``z``).
     profiles
-        The best (T_m, T_s) as :class:`~cac_design.sim.delays.SinusoidDelay` (exact, parametric).
+        The best (T_m, T_s) as :class:`~cac_design.spec.delays.SinusoidDelay` (exact, parametric).
     recorded
-        The same profiles as recorded traces (:class:`~cac_design.sim.delays.RecordedDelay`), in the box.
+        The same profiles as recorded traces (:class:`~cac_design.spec.delays.RecordedDelay`), in the box.
     recorded_scenario
         The scenario with ``delay_master.csv``/``delay_slave.csv`` as its delays: what :meth:`write` saves.
     replay

@@ -2,7 +2,7 @@
 
 MuJoCo delays an actuator by one constant; a time-varying network channel is ours.  A packet
 ``(t_send, q, q̇)`` sent at t_send is deliverable at every t with t − T(t) ≥ t_send, T the channel's
-delay profile (:mod:`cac_design.sim.delays`: sinusoids, constants, recorded traces), which is the
+delay profile (:mod:`cac_design.spec.delays`: sinusoids, constants, recorded traces), which is the
 continuous-time simulator's x(t − T(t)) sampled at the sender's instants.  Under Assumption 1
 (|Ṫ| < 1) t − T(t) increases, so packets arrive in the order sent and a queue suffices; the receiver
 holds the newest packet delivered (:meth:`DelayChannel.receive`).
@@ -23,7 +23,7 @@ class DelayChannel:
     Examples
     --------
     >>> import numpy as np
-    >>> from cac_design.sim.delays import SinusoidDelay
+    >>> from cac_design.spec.delays import SinusoidDelay
     >>> ch = DelayChannel(SinusoidDelay(offset=0.25))
     >>> ch.send(0.0, np.zeros(2), np.zeros(2)); ch.send(0.1, np.ones(2), np.ones(2))
     >>> ch.receive(0.2) is None, ch.receive(0.3)[0], ch.receive(0.35)[0]

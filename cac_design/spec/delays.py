@@ -38,7 +38,7 @@ class DelayBounds:
 
 class DelayProfile:
     """Base class: a delay T(t) ≥ 0 with derivatives, vectorised in t, evaluated through its
-    :class:`~cac_design.sim.signals.PiecewiseSignal` (the same numbers the compiled engine uses)."""
+    :class:`~cac_design.spec.signals.PiecewiseSignal` (the same numbers the compiled engine uses)."""
 
     kind: str = ""
 

@@ -19,7 +19,7 @@ from .signals import PiecewiseSignal
 
 class ForceProfile:
     """Base class: F_h(t) = direction · f(t), vectorised in t, evaluated through its
-    :class:`~cac_design.sim.signals.PiecewiseSignal` (the same numbers the compiled engine uses).
+    :class:`~cac_design.spec.signals.PiecewiseSignal` (the same numbers the compiled engine uses).
 
     ``scalar(t, ref)`` evaluates the scalar profile on the smooth piece that contains ``ref``
     (the midpoint of the current step), so a step ending exactly on a jump uses the left limit;
