@@ -49,6 +49,6 @@ def write_run(result, out: str | os.PathLike, *, force: bool = False, figures: b
     ...     sorted(p.name for p in cd.write_run(run, d, figures=False))
     ['summary.json', 'trajectory.csv', 'trajectory.npz']
     """
-    from .sim.output import write_outputs
+    from .reporting.run_files import write_outputs
 
     return write_outputs(result, out, force, figures=figures)

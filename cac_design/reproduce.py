@@ -121,7 +121,7 @@ def reproduce(out_dir: str | Path, *, progress: Progress | None = None, runs: tu
     --------
     >>> from cac_design.reproduce import RUNS
     >>> [r.id for r in RUNS][:4]
-    ['A-cac', 'A-cac-exact', 'A-cac-filtered', 'A-baseline']
+    ['A-cac', 'A-cac-exact', 'A-cac-filtered', 'A-cac-exact-filtered']
     """
     from .reporting import paper_report
     from .reporting.latex import have_pdflatex
@@ -311,10 +311,10 @@ def _models():
 def _simulations(out: Path, runs, say) -> tuple[dict, dict, dict, dict, dict]:
     """The runs at the nominal settings: their outputs under ``runs/<id>/``, metrics, plot arrays, evidence,
     the full Δ_J analysis, and their wall times."""
+    from .reporting.run_files import write_outputs
     from .reproduction.runs import scenario_for
     from .reproduction.sensitivity import simulate_evidence
     from .sim.measure import LoopSignals, measure, tracking_measures
-    from .sim.output import write_outputs
 
     res, trajs, evidence, analyses, timing = {}, {}, {}, {}, {}
     for k, run in enumerate(runs, 1):

@@ -70,9 +70,8 @@ class Violation:
 
 #: upward imports still present, keyed by (importer, imported top-level unit) with the reason; shrink only
 KNOWN: dict[tuple[str, str], str] = {
-    # layers that write their own documents; the writing belongs to the caller (cli)
+    # layers that write their own documents; the writing belongs to the caller (cli, the face)
     ("design.run", "reporting"): "the design run writes its report",
-    ("sim.output", "reporting"): "the simulation output writes its figures",
     ("study.stabmap", "reporting"): "the stability map writes its report",
     ("study.worstcase", "reporting"): "the worst-case search writes its report",
     # the Dask executor lives in study; it belongs below analysis

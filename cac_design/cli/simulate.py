@@ -83,8 +83,8 @@ def run(args) -> int:
 
     from ..errors import InputError
     from ..io import OutputSet
+    from ..reporting.run_files import output_names, write_files
     from ..sim import SimStatus
-    from ..sim.output import output_names, write_files
     from ..spec.scenario import get_scenario, load_scenario
 
     base = None

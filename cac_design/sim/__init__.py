@@ -1,7 +1,7 @@
 """The delayed master–slave loop: delays, operator and wall, the two controllers, the RODAS4 engine.
 
-Public API: :func:`simulate` (scenario → :class:`SimResult`), :func:`write_outputs`,
-:class:`SimStatus`.  This package never imports SymPy: it consumes
+Public API: :func:`simulate` (scenario → :class:`SimResult`), :class:`SimStatus`; a run's files are written by
+:func:`cac_design.write_run` (:mod:`cac_design.reporting.run_files`).  This package never imports SymPy: it consumes
 :class:`~cac_design.codegen.ModelFunctions`.
 """
 
@@ -9,7 +9,7 @@ from .._lazy import attach as _attach
 
 # lazy: importing a sub-module must not build the whole simulator
 __getattr__, __dir__, __all__ = _attach(__name__, {
-    "simulate": ".run", "SimResult": ".run", "SimStatus": ".solver", "write_outputs": ".output",
+    "simulate": ".run", "SimResult": ".run", "SimStatus": ".solver",
 }, extra=("ERRATA",))
 del _attach
 

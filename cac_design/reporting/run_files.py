@@ -19,7 +19,7 @@ def output_names(figures: bool) -> list[str]:
     """Every file :func:`write_outputs` writes (checked for collisions before a run starts)."""
     if not figures:
         return list(OUTPUT_NAMES)
-    from ..reporting.figures import FIGURE_NAMES
+    from .figures import FIGURE_NAMES
 
     return list(OUTPUT_NAMES) + list(FIGURE_NAMES)
 
@@ -59,7 +59,7 @@ def write_files(result, out: Path, *, figures: bool = True,
     written.append(atomic_write_json(out / "summary.json", summ.to_dict() if hasattr(summ, "to_dict") else summ))
     if figures:
         if draw is None:
-            from ..reporting.figures import make_figures
+            from .figures import make_figures
 
             written += make_figures(result, out, quick=True)
         else:
