@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import csv
 import errno
+import hashlib
 import json
 import os
 import shutil
@@ -679,3 +680,27 @@ def check_trace(times: Any, values: Any, field: str, source: str,
     if np.abs(t).max() > MAX_MAGNITUDE or np.abs(v).max() > MAX_MAGNITUDE:
         raise InputError(field, source, f"times and {what} must lie within ±{MAX_MAGNITUDE:g}")
     return t, v
+
+
+_PKG = Path(__file__).resolve().parent
+_SRC_MEMO: dict[tuple[str, ...], str] = {}
+
+
+def source_hash(*parts: str) -> str:
+    """SHA-256 of package source files, given relative to the package (``"sim/controllers.py"``) or as
+    directories (``"symbolic"``: every ``.py`` below it); memoised per process.
+
+    What a cache key names as its generating source, and what a Dask worker's package is compared by.
+    """
+    key = tuple(parts)
+    if key not in _SRC_MEMO:
+        h = hashlib.sha256()
+        for part in parts:
+            p = _PKG / part
+            files = sorted(p.rglob("*.py")) + sorted(p.rglob("*.c")) if p.is_dir() else [p]
+            for f in files:
+                h.update(str(f.relative_to(_PKG)).encode())
+                h.update(b"\0")
+                h.update(f.read_bytes())
+        _SRC_MEMO[key] = h.hexdigest()
+    return _SRC_MEMO[key]

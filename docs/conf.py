@@ -67,8 +67,8 @@ nitpick_ignore_regex = [(r"py:.*", r"(?!cac_design\b).*")]
 # other broken reference inside the project fails the build
 nitpick_ignore = [("py:" + kind, name) for kind, names in {
     "class": ["cac_design.analysis.certificate.Certificate", "cac_design.codegen.ModelFunctions",
-              "cac_design.spec.spatial.SpatialRobotSpec", "cac_design.study.executors.DaskExecutor",
-              "cac_design.study.executors.SerialExecutor", "cac_design.study.search.SearchSettings",
+              "cac_design.spec.spatial.SpatialRobotSpec", "cac_design.executors.DaskExecutor",
+              "cac_design.executors.SerialExecutor", "cac_design.study.search.SearchSettings",
               "cac_design.study.spec.BatchSpec", "cac_design.study.spec.ParameterVariation",
               "cac_design.symbolic.certify.Bound", "cac_design.symbolic.spatial_model.SpatialModel",
               "cac_design.spec.delays.RecordedDelay", "cac_design.spec.delays.SinusoidDelay"],

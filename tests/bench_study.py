@@ -74,7 +74,7 @@ def burn(seconds: float) -> int:
 def calibrate(workers: list[int]) -> dict[int, float]:
     """Wall time of 8 tasks of 0.5 s CPU on each number of workers: what the machine gives right now (a quiet
     2-core machine: 4 s on one worker, 2 s on two)."""
-    from cac_design.study.executors import DaskExecutor
+    from cac_design.executors import DaskExecutor
 
     out = {}
     for w in workers:

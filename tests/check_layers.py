@@ -2,7 +2,7 @@
 
 The order (DESIGN.md, "Third stage"), lowest first::
 
-    errors/limits → io/progress → spec → symbolic → codegen → analysis → sim → study/reproduction
+    errors/limits → io/progress/executors → spec → symbolic → codegen → analysis → sim → study/reproduction
     → design → deploy → validate → reporting → cli/reproduce → the package face (__init__, api)
 
 A module may import from its own layer or below; SymPy only in spec, symbolic and codegen. The scan reads every
@@ -31,7 +31,7 @@ ROOT = Path(__file__).resolve().parents[1] / "cac_design"
 #: layer rank of each top-level module or sub-package of ``cac_design`` (higher may import lower)
 RANK: dict[str, int] = {
     "errors": 0, "limits": 0, "_lazy": 0, "_version": 0,
-    "io": 1, "progress": 1,
+    "io": 1, "progress": 1, "executors": 1,
     "spec": 2,
     "symbolic": 3,
     "codegen": 4,
@@ -74,8 +74,6 @@ KNOWN: dict[tuple[str, str], str] = {
     ("design.run", "reporting"): "the design run writes its report",
     ("study.stabmap", "reporting"): "the stability map writes its report",
     ("study.worstcase", "reporting"): "the worst-case search writes its report",
-    # the Dask executor lives in study; it belongs below analysis
-    ("analysis.sweep", "study"): "the LMI sweep runs on study's Dask executor",
     # SymPy where the numeric layers should meet the model only through ModelFunctions
     ("study.plan", "sympy"): "the planar --params path re-derives the model",
     ("reporting.derivation", "sympy"): "typesets symbolic expressions",

@@ -178,7 +178,7 @@ def test_examples_of_the_design_modules():
 
 @pytest.mark.slow
 def test_dask_and_serial_give_the_same_design(small_design):
-    from cac_design.study.executors import DaskExecutor
+    from cac_design.executors import DaskExecutor
 
     with DaskExecutor(workers=2) as ex:
         res = design_gains(cd.scenario("A", **SHORT), free=["K", "lam"], max_torque=(80.0, 40.0), budget=TINY,

@@ -220,7 +220,7 @@ def _run_sdp(cols: dict[str, np.ndarray], dof: int, form: str, jobs: int,
             if progress:
                 progress(k)
     else:
-        from ..study.executors import DaskExecutor
+        from ..executors import DaskExecutor
 
         with DaskExecutor(workers=jobs, scheduler=scheduler) as ex:
             for _, out in ex.map(_sdp_rows, tasks, weights=[len(t[0]) for t in tasks], progress=progress):

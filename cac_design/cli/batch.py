@@ -229,7 +229,7 @@ def _box(args: argparse.Namespace) -> dict[str, Any]:
 
 def _executor(args: argparse.Namespace) -> Any:
     from ..errors import InputError
-    from ..study.executors import make_executor
+    from ..executors import make_executor
 
     if args.serial and (args.workers is not None or args.scheduler):
         raise InputError("--serial", True, "computes in this process: give no --workers or --scheduler")

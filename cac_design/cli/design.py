@@ -124,8 +124,8 @@ def _print_fronts(fronts) -> None:
 
 def run(args) -> int:
     from ..design import Budget, design_gains
+    from ..executors import make_executor
     from ..spec.scenario import as_scenario as load
-    from ..study.executors import make_executor
 
     sc = load(args.scenario or args.config)
     pairs = None

@@ -37,6 +37,7 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import TypeVar
 
+from ..io import source_hash  # noqa: F401  (re-exported: the keys' generating source, cc.source_hash)
 from ..progress import (
     NOTICE_AFTER_S,  # noqa: F401  (re-exported)
     ensure_default_handler as _ensure_default_handler,
@@ -49,8 +50,6 @@ MANIFEST = "manifest.json"
 # a build that takes longer than NOTICE_AFTER_S says so (what is being built, then how long it took);
 # ``$CAC_DESIGN_NOTICE_AFTER`` (seconds) overrides it, e.g. 0 to log every build (see cac_design.progress)
 
-_PKG = Path(__file__).resolve().parent.parent
-
 
 def cache_root(cache_dir: str | os.PathLike | None = None) -> Path:
     """The cache root directory (see the module docstring); not created here."""
@@ -61,26 +60,6 @@ def cache_root(cache_dir: str | os.PathLike | None = None) -> Path:
         return Path(env)
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
     return Path(base) / "cac-design"
-
-
-_SRC_MEMO: dict[tuple[str, ...], str] = {}
-
-
-def source_hash(*parts: str) -> str:
-    """SHA-256 of package source files, given relative to the package (``"sim/controllers.py"``) or as
-    directories (``"symbolic"``: every ``.py`` below it); memoised per process."""
-    key = tuple(parts)
-    if key not in _SRC_MEMO:
-        h = hashlib.sha256()
-        for part in parts:
-            p = _PKG / part
-            files = sorted(p.rglob("*.py")) + sorted(p.rglob("*.c")) if p.is_dir() else [p]
-            for f in files:
-                h.update(str(f.relative_to(_PKG)).encode())
-                h.update(b"\0")
-                h.update(f.read_bytes())
-        _SRC_MEMO[key] = h.hexdigest()
-    return _SRC_MEMO[key]
 
 
 @functools.cache

@@ -20,8 +20,8 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
+from ..executors import DaskExecutor, SerialExecutor, chunks
 from ..spec.scenario import ActuatorSpec, Scenario
-from ..study.executors import DaskExecutor, SerialExecutor, chunks
 from ..study.profiles import DelayBox
 from ..study.search import SearchSettings, delay_spec
 from ..study.worker import RunContext

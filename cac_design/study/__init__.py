@@ -26,7 +26,8 @@ _LAZY = {
     "export_run": "batch",
     "worst_case_delays": "worstcase", "WorstCaseResult": "worstcase",
     "stability_map": "stabmap", "StabilityMap": "stabmap",
-    "SerialExecutor": "executors", "DaskExecutor": "executors", "make_executor": "executors",
+    # the executors live below analysis (cac_design.executors), which runs its SDP sweeps on them
+    "SerialExecutor": ".executors", "DaskExecutor": ".executors", "make_executor": ".executors",
     "Behaviour": "measures", "ObservedCriteria": "measures",
     "DelayBox": "profiles", "HarmonicFamily": "profiles", "random_smooth_delay": "profiles",
     "resample_trace": "profiles", "harmonic_delay": "profiles",

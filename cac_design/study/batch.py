@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
-from .executors import DaskExecutor, SerialExecutor, chunks
+from ..executors import DaskExecutor, SerialExecutor, chunks
 from .measures import Behaviour
 from .plan import Plan, RunRecipe, make_plan
 from .spec import BatchSpec
@@ -148,8 +148,8 @@ def run_batch(spec: BatchSpec | Any = None, *, executor: SerialExecutor | DaskEx
         A :class:`~cac_design.study.spec.BatchSpec`, or a scenario (then ``fields`` are the spec's other
         fields: ``runs=256, parameters=ParameterVariation(), ...``).
     executor
-        :class:`~cac_design.study.executors.SerialExecutor` (default), or a
-        :class:`~cac_design.study.executors.DaskExecutor` (opened here if it is not open yet).
+        :class:`~cac_design.executors.SerialExecutor` (default), or a
+        :class:`~cac_design.executors.DaskExecutor` (opened here if it is not open yet).
     progress
         Optional callable, called with the number of runs just finished.
 

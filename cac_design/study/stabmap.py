@@ -25,8 +25,8 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
+from ..executors import DaskExecutor, SerialExecutor
 from ..spec.scenario import Scenario
-from .executors import DaskExecutor, SerialExecutor
 from .measures import Behaviour, ObservedCriteria, require_quiet_window
 from .profiles import DelayBox, default_bounds
 from .search import Design, SearchSettings, best_of, built_for, search_sequential, worst_behaviour

@@ -18,8 +18,8 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
+from ..executors import DaskExecutor, SerialExecutor, chunks
 from ..spec.scenario import DelaySpec, Scenario
-from .executors import DaskExecutor, SerialExecutor, chunks
 from .measures import ObservedCriteria, require_quiet_window
 from .plan import RunRecipe, trace_file
 from .profiles import DelayBox, default_bounds, fit_trace
@@ -166,7 +166,7 @@ def worst_case_delays(scenario: Scenario, *, h_m: float | None = None, h_s: floa
     criteria
         Thresholds of the observed behaviour.
     executor
-        Where the evaluations run (default :class:`~cac_design.study.executors.SerialExecutor`): the
+        Where the evaluations run (default :class:`~cac_design.executors.SerialExecutor`): the
         restarts in parallel, then the local searches in parallel.
     progress
         Called with the number of evaluations just finished.

@@ -28,7 +28,7 @@ import uuid
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from ..errors import InputError
+from .errors import InputError
 
 log = logging.getLogger("cac_design")
 
@@ -49,8 +49,8 @@ def package_fingerprint() -> str:
 
 def _fingerprint() -> str:
     # what a worker reports (module-level, so that Dask sends it by reference and the worker's own package answers)
-    from .._version import __version__
-    from ..codegen.cache import source_hash
+    from ._version import __version__
+    from .io import source_hash
 
     return f"{__version__}:{source_hash('.')}"
 
@@ -116,7 +116,7 @@ class DaskExecutor:
                  timeout: float = 20.0):
         if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
             raise InputError("workers", workers, "must be an integer >= 1")
-        from ..limits import MAX_WORKERS
+        from .limits import MAX_WORKERS
 
         if workers is not None and workers > MAX_WORKERS:
             raise InputError("workers", workers, f"too many worker processes (limit {MAX_WORKERS})")
