@@ -4,11 +4,12 @@ Prints, per scenario: wall time of ``design_gains`` at the default budget (seria
 q_s(t) − q_m(t − T_m(t)) at the paper's delays with the paper's gains (K = 100 I, λ = 0.5) and with the designed
 ones, the robust force-reflection measure (B), the peak torques, the LMI margins and the SDP's verdict.
 
-    PYTHONPATH=. python tests/bench_design.py [A B] [--so101]
+    PYTHONPATH=. python tests/bench_design.py [A B] [--so101] [--so101-default]
 
 ``--force-weight`` adds Scenario B with the force term weighted 4 (the default weights trade the force measure
-for tracking).  ``--so101`` runs the SO-101 pair (its URDF effort limits) at a small budget: its first model build certifies
-bounds for minutes until bounds become their own stage.
+for tracking).  ``--so101`` runs the SO-101 pair (its URDF effort limits) at a small budget, ``--so101-default`` at
+the default budget on a two-worker Dask cluster (the 20-minute floor; ``cac-design design --scenario so101 --jobs 2``
+is the same run).
 """
 
 from __future__ import annotations
@@ -21,9 +22,13 @@ import cac_design as cd
 from cac_design.design import Budget, Weights, design_gains
 
 
-def floor(name: str, budget: Budget | None = None, max_torque=(80.0, 40.0), weights: Weights | None = None) -> None:
+def floor(name: str, budget: Budget | None = None, max_torque=(80.0, 40.0), weights: Weights | None = None,
+          jobs: int | None = None) -> None:
+    from cac_design.executors import make_executor
+
     t0 = time.perf_counter()
-    res = design_gains(cd.scenario(name), max_torque=max_torque, budget=budget, weights=weights)
+    with make_executor(workers=jobs, serial=jobs is None) as ex:
+        res = design_gains(cd.scenario(name), max_torque=max_torque, budget=budget, weights=weights, executor=ex)
     dt = time.perf_counter() - t0
     b, a = res.before, res.after
     nb = next(r for r in b["runs"] if r["member"] == "nominal")
@@ -53,3 +58,5 @@ if __name__ == "__main__":
         floor("B", weights=Weights(force=4.0))
     if "--so101" in sys.argv:
         floor("so101", budget=Budget(popsize=4, generations=3), max_torque=None)
+    if "--so101-default" in sys.argv:  # the floor: the SO-101 pair at the default budget on two workers
+        floor("so101", max_torque=None, jobs=2)
