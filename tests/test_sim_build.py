@@ -102,7 +102,9 @@ def test_corrupt_kernel_library_is_rebuilt(tmp_path, count_builds):
 def test_model_key_includes_the_package_source(monkeypatch):
     spec = ROBOTS["paper-master"]
     k1 = build.cache_key(spec, "sx")
-    monkeypatch.setitem(cache._SRC_MEMO, build.MODEL_SOURCES, "another source")
+    from cac_design import io as cio
+
+    monkeypatch.setitem(cio._SRC_MEMO, build.MODEL_SOURCES, "another source")
     assert build.cache_key(spec, "sx") != k1
 
 
