@@ -88,7 +88,7 @@ def test_a_scheduler_address_reuses_a_running_cluster(cluster, scenario):
 
 
 def test_workers_of_another_build_are_refused(cluster, monkeypatch):
-    from cac_design.study import executors
+    from cac_design import executors
 
     monkeypatch.setattr(executors, "package_fingerprint", lambda: "0.0.0:" + "0" * 64)
     with pytest.raises(InputError) as e, DaskExecutor(scheduler=cluster._cluster.scheduler_address):

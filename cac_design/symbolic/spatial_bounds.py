@@ -904,29 +904,6 @@ def _power_norm(U: np.ndarray) -> np.ndarray:
     return np.sqrt(lam + g_x * tr * (1 + 4 * _EPS)) * (1 + 4 * _EPS) + 1e-300
 
 
-def _vertex_norms(U: np.ndarray) -> np.ndarray:
-    """Proven upper bounds of ‖U_v‖₂ for the vertex matrices U (M, V, r, X) of M boxes, whose largest per box is the
-    largest of :func:`_power_norm` over all of them.
-
-    ‖U‖₂ ≤ ‖U‖_F, so the Frobenius norm, rounded up by a factor 1 + 10⁻⁹ (its rounding is below X ε), bounds every
-    vertex; the power-trace bound is computed only where that exceeds the power-trace bound of the box's vertex of
-    largest Frobenius norm — the others cannot hold the box's maximum (the power-trace bound is the Schatten
-    16-norm, at most the Frobenius one; its rounding is far below 10⁻⁹).  On the UR5's hull boxes about a third of
-    the vertices remain; the rest keep their Frobenius bound, so every entry stays a proven bound."""
-    M, V = U.shape[:2]
-    fro = np.sqrt((U * U).sum(axis=(-2, -1))) * (1 + 1e-9) + 1e-300
-    ar = np.arange(M)
-    top = np.argmax(fro, axis=1)
-    vals = fro.copy()
-    vals[ar, top] = _power_norm(U[ar, top])
-    cand = fro > vals[ar, top][:, None]
-    cand[ar, top] = False
-    mi, vi = np.nonzero(cand)
-    if mi.size:
-        vals[mi, vi] = _power_norm(U[mi, vi])
-    return vals
-
-
 #: The Coriolis bound takes a box's head from the arc hull (:mod:`.arc_hull`) when its widest half-width
 #: passes this (and the hull's vertices stay affordable); narrower boxes keep the local expansion (with joint
 #: vertices; with split ones the hull takes every box within its widths).
@@ -1007,11 +984,11 @@ def _c_hull_bound(gp: TrigPolyM, hull: ArcHull, lo: np.ndarray, hi: np.ndarray,
     for a in range(0, N, per):  # in slices of a few megabytes
         F, err = hull.vertices(C[a:a + per], W[a:a + per])
         e = hull.frobenius(err)
-        vals = _vertex_norms(F.reshape(F.shape[0], F.shape[1], n, -1))
+        vals = _power_norm(F.reshape(F.shape[0], F.shape[1], n, -1))
         b = vals.max(axis=1) * (1 + 1e-12) + e
         more = np.ones(len(b), dtype=bool) if thr is None else (b > thr) & (b <= HULL_V_REACH * thr)
         if more.any():
-            vv = _vertex_norms(F[more][:, :, vidx] / div) * (1 + 4 * n * _EPS)  # fl(F/s): ε/2 per entry
+            vv = _power_norm(F[more][:, :, vidx] / div) * (1 + 4 * n * _EPS)  # fl(F/s): ε/2 per entry
             bv = vv.max(axis=1) * (1 + 1e-12) + e[more]
             smaller = np.flatnonzero(more)[bv < b[more]]
             vals[smaller] = vv[bv < b[more]]
