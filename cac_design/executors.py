@@ -77,8 +77,14 @@ class SerialExecutor:
     def describe(self) -> dict[str, Any]:
         return {"executor": "serial", "workers": 1}
 
-    def map(self, fn: Callable[..., Any], tasks: Sequence[tuple], *, weights: Sequence[int] | None = None,
-            progress: Progress = None) -> list[Any]:
+    def map(
+        self,
+        fn: Callable[..., Any],
+        tasks: Sequence[tuple],
+        *,
+        weights: Sequence[int] | None = None,
+        progress: Progress = None,
+    ) -> list[Any]:
         out = []
         for k, args in enumerate(tasks):
             out.append(fn(*args))
@@ -112,8 +118,13 @@ class DaskExecutor:
 
     name = "dask"
 
-    def __init__(self, workers: int | None = None, scheduler: str | None = None, threads_per_worker: int = 1,
-                 timeout: float = 20.0):
+    def __init__(
+        self,
+        workers: int | None = None,
+        scheduler: str | None = None,
+        threads_per_worker: int = 1,
+        timeout: float = 20.0,
+    ):
         if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
             raise InputError("workers", workers, "must be an integer >= 1")
         from .limits import MAX_WORKERS
@@ -136,8 +147,13 @@ class DaskExecutor:
         except ImportError:  # pragma: no cover - a core dependency
             raise InputError("executor", "dask", "needs the 'distributed' package (pip install distributed)") from None
         if self.scheduler is None:
-            self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=self.threads_per_worker,
-                                         processes=True, dashboard_address=None, silence_logs=logging.ERROR)
+            self._cluster = LocalCluster(
+                n_workers=self.workers,
+                threads_per_worker=self.threads_per_worker,
+                processes=True,
+                dashboard_address=None,
+                silence_logs=logging.ERROR,
+            )
             self._client = Client(self._cluster)
         else:
             try:
@@ -162,9 +178,12 @@ class DaskExecutor:
         bad = {w: fp for w, fp in theirs.items() if fp != mine}
         if bad:
             w, fp = next(iter(bad.items()))
-            raise InputError("scheduler" if self.scheduler else "workers", self.scheduler or self.workers,
-                             f"worker {w} runs cac-design {fp[:24]}..., this process {mine[:24]}...: install the "
-                             "same version everywhere")
+            raise InputError(
+                "scheduler" if self.scheduler else "workers",
+                self.scheduler or self.workers,
+                f"worker {w} runs cac-design {fp[:24]}..., this process {mine[:24]}...: install the "
+                "same version everywhere",
+            )
 
     def close(self) -> None:
         if self._client is not None:
@@ -178,20 +197,31 @@ class DaskExecutor:
         self.close()
 
     def describe(self) -> dict[str, Any]:
-        return {"executor": "dask", "workers": self.workers, "scheduler": self.scheduler or "LocalCluster",
-                "threads_per_worker": self.threads_per_worker if self.scheduler is None else None}
+        return {
+            "executor": "dask",
+            "workers": self.workers,
+            "scheduler": self.scheduler or "LocalCluster",
+            "threads_per_worker": self.threads_per_worker if self.scheduler is None else None,
+        }
 
     # -- work --------------------------------------------------------------------------------
-    def map(self, fn: Callable[..., Any], tasks: Sequence[tuple], *, weights: Sequence[int] | None = None,
-            progress: Progress = None) -> list[Any]:
+    def map(
+        self,
+        fn: Callable[..., Any],
+        tasks: Sequence[tuple],
+        *,
+        weights: Sequence[int] | None = None,
+        progress: Progress = None,
+    ) -> list[Any]:
         if self._client is None:
             raise RuntimeError("DaskExecutor.map outside its 'with' block")
         from distributed import as_completed
 
         token = uuid.uuid4().hex[:12]
         name = getattr(fn, "__name__", "task")
-        futures = [self._client.submit(fn, *args, pure=False, key=f"cac-{name}-{token}-{k}")
-                   for k, args in enumerate(tasks)]
+        futures = [
+            self._client.submit(fn, *args, pure=False, key=f"cac-{name}-{token}-{k}") for k, args in enumerate(tasks)
+        ]
         where = {f.key: k for k, f in enumerate(futures)}
         out: list[Any] = [None] * len(futures)
         try:
@@ -206,8 +236,9 @@ class DaskExecutor:
         return out
 
 
-def make_executor(workers: int | None = None, scheduler: str | None = None,
-                  serial: bool = False) -> SerialExecutor | DaskExecutor:
+def make_executor(
+    workers: int | None = None, scheduler: str | None = None, serial: bool = False
+) -> SerialExecutor | DaskExecutor:
     """The executor the command line asks for: serial, a LocalCluster of ``workers``, or a scheduler.
 
     Examples

@@ -219,7 +219,7 @@ def _pid_alive(pid: int) -> bool:
 
 def _owner(name: str, prefix: str) -> tuple[str, int] | None:
     """(host, pid) encoded in a staging or build directory's name (``PREFIX…-HOST-PID-RANDOM``), if any."""
-    parts = name[len(prefix):].split("-")  # RANDOM (from mkdtemp) and HOST (sanitised) contain no '-'
+    parts = name[len(prefix) :].split("-")  # RANDOM (from mkdtemp) and HOST (sanitised) contain no '-'
     if len(parts) < 3:
         return None
     try:
@@ -268,7 +268,7 @@ def owner_is_dead(path: Path, prefix: str) -> bool:
 
 def _stale_tmp(p: Path) -> bool:
     """A ``.NAME.PID-XXXX.tmp`` of :func:`atomic_write_bytes` whose writer is gone (or an old one without PID)."""
-    stem = p.name[:-len(".tmp")]
+    stem = p.name[: -len(".tmp")]
     tag = stem.rsplit(".", 1)[-1]
     pid = tag.split("-", 1)[0]
     if pid.isdigit() and "-" in tag:
@@ -417,8 +417,7 @@ class OutputSet:
     ['a.txt', 'b.txt']
     """
 
-    def __init__(self, path: str | os.PathLike[str], names: Sequence[str], force: bool = False, *,
-                 field: str = "out"):
+    def __init__(self, path: str | os.PathLike[str], names: Sequence[str], force: bool = False, *, field: str = "out"):
         self.out = Path(path)
         self.names = tuple(names)
         self.force = bool(force)
@@ -436,8 +435,7 @@ class OutputSet:
             with self._locked():  # cleaning and creating the stage under one lock: no cleaner sees it unowned
                 clean_output_dir(self.out)
                 self._check_collisions(self.names)
-                self._stage = Path(tempfile.mkdtemp(prefix=f"{STAGING_PREFIX}{_host()}-{os.getpid()}-",
-                                                    dir=self.out))
+                self._stage = Path(tempfile.mkdtemp(prefix=f"{STAGING_PREFIX}{_host()}-{os.getpid()}-", dir=self.out))
                 self._stage_fd = hold_owner_lock(self._stage)  # held while this process lives: the stage is ours
         except InputError:
             self._remove_created()
@@ -550,8 +548,9 @@ class OutputSet:
         self.discard()
 
 
-def write_output_set(path: str | os.PathLike[str], names: Sequence[str], force: bool,
-                     write: Callable[[Path], T], *, field: str = "out") -> T:
+def write_output_set(
+    path: str | os.PathLike[str], names: Sequence[str], force: bool, write: Callable[[Path], T], *, field: str = "out"
+) -> T:
     """:class:`OutputSet` in one call, for work that is already done: check, write, commit.
 
     A list of paths that ``write`` returns (inside the staging directory) comes back as the committed paths.
@@ -560,8 +559,9 @@ def write_output_set(path: str | os.PathLike[str], names: Sequence[str], force: 
         return oset.commit(write)
 
 
-def read_text_input(path: str | os.PathLike[str], field: str, *, what: str = "file",
-                    max_bytes: int = MAX_INPUT_BYTES) -> str:
+def read_text_input(
+    path: str | os.PathLike[str], field: str, *, what: str = "file", max_bytes: int = MAX_INPUT_BYTES
+) -> str:
     r"""The UTF-8 text of a user's file, or an :class:`InputError` naming ``field`` (never an ``OSError``).
 
     Refused: a missing file, a directory or other non-regular file, more than ``max_bytes`` bytes, bytes
@@ -602,8 +602,9 @@ def read_text_input(path: str | os.PathLike[str], field: str, *, what: str = "fi
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise InputError(field, str(path), f"is not UTF-8 text (byte 0x{data[exc.start]:02x} at offset "
-                         f"{exc.start})") from None
+        raise InputError(
+            field, str(path), f"is not UTF-8 text (byte 0x{data[exc.start]:02x} at offset {exc.start})"
+        ) from None
 
 
 def load_toml(path: str | os.PathLike[str], field: str, *, what: str = "file") -> dict[str, Any]:
@@ -657,8 +658,9 @@ def read_two_column_csv(path: str | os.PathLike[str], field: str) -> tuple[tuple
     return tuple(ts), tuple(vs)
 
 
-def check_trace(times: Any, values: Any, field: str, source: str,
-                what: str = "values") -> tuple[np.ndarray, np.ndarray]:
+def check_trace(
+    times: Any, values: Any, field: str, source: str, what: str = "values"
+) -> tuple[np.ndarray, np.ndarray]:
     """Validate a recorded trace (≥ 2 rows, strictly increasing finite times, finite values).
 
     Returns ``(t, v)`` as float arrays; raises :class:`InputError` naming ``field`` otherwise.

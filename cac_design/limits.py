@@ -152,8 +152,15 @@ def check_count(field: str, value: Any, limit: int, what: str = "entries", *, mi
     return value
 
 
-def check_number(field: str, value: Any, *, positive: bool = False, nonneg: bool = False,
-                 limit: float = MAX_MAGNITUDE, smallest: float = MIN_POSITIVE) -> float:
+def check_number(
+    field: str,
+    value: Any,
+    *,
+    positive: bool = False,
+    nonneg: bool = False,
+    limit: float = MAX_MAGNITUDE,
+    smallest: float = MIN_POSITIVE,
+) -> float:
     """A finite real ``value`` with |value| <= ``limit`` (and >= ``smallest`` when ``positive``), as a float.
 
     Examples
@@ -198,8 +205,11 @@ def check_samples(field: str, value: Any, span: float, dt: float, what: str = "s
     n = samples(span, dt)
     if n > MAX_SAMPLES:
         shown = str(n) if n < 10**9 else f"{n:.3g}"  # exact near the limit: 1000001 is not "1e+06"
-        raise InputError(field, value, f"gives {shown} {what} over {span:g} s (limit {MAX_SAMPLES}); "
-                         "use a coarser step or a shorter horizon")
+        raise InputError(
+            field,
+            value,
+            f"gives {shown} {what} over {span:g} s (limit {MAX_SAMPLES}); use a coarser step or a shorter horizon",
+        )
     return n
 
 

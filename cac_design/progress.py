@@ -36,6 +36,7 @@ def ensure_default_handler() -> None:
     if log.level == logging.NOTSET:
         log.setLevel(logging.INFO)
 
+
 #: work that takes longer than this (seconds) says so; ``$CAC_DESIGN_NOTICE_AFTER`` overrides it
 NOTICE_AFTER_S = 1.0
 

@@ -65,23 +65,45 @@ numpydoc_validation_checks: set[str] = set()
 nitpick_ignore_regex = [(r"py:.*", r"(?!cac_design\b).*")]
 # internal names the docstrings refer to that the reference does not (yet) document on a page of their own; any
 # other broken reference inside the project fails the build
-nitpick_ignore = [("py:" + kind, name) for kind, names in {
-    "class": ["cac_design.analysis.certificate.Certificate", "cac_design.codegen.ModelFunctions",
-              "cac_design.spec.spatial.SpatialRobotSpec", "cac_design.executors.DaskExecutor",
-              "cac_design.executors.SerialExecutor", "cac_design.study.search.SearchSettings",
-              "cac_design.study.spec.BatchSpec", "cac_design.study.spec.ParameterVariation",
-              "cac_design.symbolic.certify.Bound", "cac_design.symbolic.spatial_model.SpatialModel",
-              "cac_design.spec.delays.RecordedDelay", "cac_design.spec.delays.SinusoidDelay"],
-    "func": ["cac_design.analysis.closed_form.delay_margin_closed_form", "cac_design.codegen.build_model",
-             "cac_design.codegen.certify_bounds", "cac_design.analysis.margin.delay_margin",
-             "cac_design.sim.measure.measure", "cac_design.study.profiles.default_bounds",
-             "cac_design.study.profiles.random_smooth_delay", "cac_design.study.profiles.resample_trace"],
-    "meth": ["cac_design.analysis.resolve.ResolvedLmiInputs.provenance", "cac_design.spec.delays.DelayBounds.as_dict"],
-    "mod": ["cac_design.analysis.closed_form", "cac_design.spec.urdf"],
-    "obj": ["cac_design.analysis.resolve.lmi_inputs_for"],
-    "data": ["cac_design.reporting.style.PAGE_WIDTH", "cac_design.analysis.lmi_inputs.PAPER_RHO_MAX"],
-}.items() for name in names]
+nitpick_ignore = [
+    ("py:" + kind, name)
+    for kind, names in {
+        "class": [
+            "cac_design.analysis.certificate.Certificate",
+            "cac_design.codegen.ModelFunctions",
+            "cac_design.spec.spatial.SpatialRobotSpec",
+            "cac_design.executors.DaskExecutor",
+            "cac_design.executors.SerialExecutor",
+            "cac_design.study.search.SearchSettings",
+            "cac_design.study.spec.BatchSpec",
+            "cac_design.study.spec.ParameterVariation",
+            "cac_design.symbolic.certify.Bound",
+            "cac_design.symbolic.spatial_model.SpatialModel",
+            "cac_design.spec.delays.RecordedDelay",
+            "cac_design.spec.delays.SinusoidDelay",
+        ],
+        "func": [
+            "cac_design.analysis.closed_form.delay_margin_closed_form",
+            "cac_design.codegen.build_model",
+            "cac_design.codegen.certify_bounds",
+            "cac_design.analysis.margin.delay_margin",
+            "cac_design.sim.measure.measure",
+            "cac_design.study.profiles.default_bounds",
+            "cac_design.study.profiles.random_smooth_delay",
+            "cac_design.study.profiles.resample_trace",
+        ],
+        "meth": [
+            "cac_design.analysis.resolve.ResolvedLmiInputs.provenance",
+            "cac_design.spec.delays.DelayBounds.as_dict",
+        ],
+        "mod": ["cac_design.analysis.closed_form", "cac_design.spec.urdf"],
+        "obj": ["cac_design.analysis.resolve.lmi_inputs_for"],
+        "data": ["cac_design.reporting.style.PAGE_WIDTH", "cac_design.analysis.lmi_inputs.PAPER_RHO_MAX"],
+    }.items()
+    for name in names
+]
 
 # |dT/dt| and the like in help texts and docstrings are absolute values, not reST substitutions
-rst_prolog = "\n".join(f".. |{s}| replace:: \\|{s}\\|" for s in ("dT/dt", "dT_m/dt", "dT_s/dt", "Ṫ_i", "Ṫ", "t*",
-                                                                         "value"))
+rst_prolog = "\n".join(
+    f".. |{s}| replace:: \\|{s}\\|" for s in ("dT/dt", "dT_m/dt", "dT_s/dt", "Ṫ_i", "Ṫ", "t*", "value")
+)

@@ -13,10 +13,14 @@ import cac_design as cd
 def main(out: Path) -> dict:
     # 1. Two robots described in code: a light master and a 1.5x heavier slave of the same kinematics.
     def arm(name, scale):
-        return cd.RobotSpec(name=name, links=(
-            cd.LinkSpec(length=0.40, mass=1.2 * scale, com=0.20, inertia=0.016 * scale),
-            cd.LinkSpec(length=0.30, mass=0.8 * scale, com=0.15, inertia=0.006 * scale),
-            cd.LinkSpec(length=0.20, mass=0.5 * scale, com=0.10, inertia=0.002 * scale)))
+        return cd.RobotSpec(
+            name=name,
+            links=(
+                cd.LinkSpec(length=0.40, mass=1.2 * scale, com=0.20, inertia=0.016 * scale),
+                cd.LinkSpec(length=0.30, mass=0.8 * scale, com=0.15, inertia=0.006 * scale),
+                cd.LinkSpec(length=0.20, mass=0.5 * scale, com=0.10, inertia=0.002 * scale),
+            ),
+        )
 
     master, slave = arm("arm3-master", 1.0), arm("arm3-slave", 1.5)
     mm = cd.build_model(master)  # derived once (SymPy), then cached: M, C, G, J, regressors, certified bounds
@@ -29,14 +33,18 @@ def main(out: Path) -> dict:
     x = cd.lmi_inputs(sc)
     lmi = cd.check_lmi(x)
     margin = cd.delay_margin(x, ratio=x.h_s / x.h_m)
-    print(f"LMI {x.form.matrix} at h = ({x.h_m:.2f}, {x.h_s:.2f}) s: {lmi.status.value}, margin {lmi.margin:.4f}; "
-          f"largest h_m at this ratio: {margin.h_max:.3f} s")
+    print(
+        f"LMI {x.form.matrix} at h = ({x.h_m:.2f}, {x.h_s:.2f}) s: {lmi.status.value}, margin {lmi.margin:.4f}; "
+        f"largest h_m at this ratio: {margin.h_max:.3f} s"
+    )
 
     # 4. Simulate the delayed loop and look at it.
     run = cd.simulate(sc)
     s = run.summary
-    print(f"simulation: {s['status']}, {s['integrator']['steps']} steps in {s['timing']['integration_s']:.2f} s; "
-          f"final max |q_m - q_s| = {max(abs(v) for v in s['final']['q_error']):.2e} rad")
+    print(
+        f"simulation: {s['status']}, {s['integrator']['steps']} steps in {s['timing']['integration_s']:.2f} s; "
+        f"final max |q_m - q_s| = {max(abs(v) for v in s['final']['q_error']):.2e} rad"
+    )
 
     import matplotlib
 

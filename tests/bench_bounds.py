@@ -32,8 +32,10 @@ from cac_design.symbolic.spatial_model import derive_spatial
 
 
 def planar(n: int) -> RobotSpec:
-    return RobotSpec(name=f"arm{n}", links=tuple(LinkSpec(length=0.4 - 0.05 * k, mass=1.2 - 0.15 * k, com=0.15,
-                                                          inertia=0.01) for k in range(n)))
+    return RobotSpec(
+        name=f"arm{n}",
+        links=tuple(LinkSpec(length=0.4 - 0.05 * k, mass=1.2 - 0.15 * k, com=0.15, inertia=0.01) for k in range(n)),
+    )
 
 
 def model_of(name: str):
@@ -73,11 +75,16 @@ def bench_search(args) -> None:
                 if what == "c":
                     fn = functools.partial(coriolis_bound, model, use_hull=not args.no_hull, workers=workers, **kw)
                 else:
-                    fn = functools.partial(eigenvalue_bound, model, what, use_hull=not args.no_hull, workers=workers, **kw)
+                    fn = functools.partial(
+                        eigenvalue_bound, model, what, use_hull=not args.no_hull, workers=workers, **kw
+                    )
                 r, wall, cpu, runs = timed(fn, args.repeat, args.long)
                 label = {"min": "rho_m", "max": "rho_M", "c": "c"}[what]
-                print(f"| {name} | {label} | {w} | {r.value:.6g} | {r.attained:.6g} | {r.tightness:.3f} | "
-                      f"{'yes' if r.guaranteed else 'NO'} | {r.boxes} | {wall:.1f} | {cpu:.1f} | {runs} |", flush=True)
+                print(
+                    f"| {name} | {label} | {w} | {r.value:.6g} | {r.attained:.6g} | {r.tightness:.3f} | "
+                    f"{'yes' if r.guaranteed else 'NO'} | {r.boxes} | {wall:.1f} | {cpu:.1f} | {runs} |",
+                    flush=True,
+                )
 
 
 def bench_recheck(args) -> None:
@@ -98,13 +105,16 @@ def bench_recheck(args) -> None:
             if b.proof is None:
                 print(f"| {name} | {q} | (no partition) | | | | | |")
                 continue
-            spot, sw, sc, _ = timed(functools.partial(recheck, model, q, b.value, b.proof, only=bd.SPOT_LEAVES),
-                                    args.repeat, args.long)
+            spot, sw, sc, _ = timed(
+                functools.partial(recheck, model, q, b.value, b.proof, only=bd.SPOT_LEAVES), args.repeat, args.long
+            )
             w = None if max(args.workers) == 1 else max(args.workers)
             full, fw, fc, _ = timed(functools.partial(recheck, model, q, b.value, b.proof, workers=w), 1, 0)
-            print(f"| {name} | {q} | {full.leaves} | {sw:.2f} | {sc:.2f} | {fw:.1f} | {fc:.1f} | "
-                  f"{'ok' if spot.ok and full.ok else 'REJECTED: ' + (full.message if not full.ok else spot.message)} |",
-                  flush=True)
+            print(
+                f"| {name} | {q} | {full.leaves} | {sw:.2f} | {sc:.2f} | {fw:.1f} | {fc:.1f} | "
+                f"{'ok' if spot.ok and full.ok else 'REJECTED: ' + (full.message if not full.ok else spot.message)} |",
+                flush=True,
+            )
 
 
 def main(argv=None) -> int:
@@ -118,8 +128,10 @@ def main(argv=None) -> int:
     ap.add_argument("--no-hull", action="store_true", help="the local expansion alone (no arc hull)")
     ap.add_argument("--recheck", action="store_true", help="time the re-checks of the shipped certificates instead")
     args = ap.parse_args(argv)
-    print(f"# {time.strftime('%Y-%m-%d %H:%M')}, {os.cpu_count()} CPUs, load average "
-          f"{', '.join(f'{x:.1f}' for x in os.getloadavg())}")
+    print(
+        f"# {time.strftime('%Y-%m-%d %H:%M')}, {os.cpu_count()} CPUs, load average "
+        f"{', '.join(f'{x:.1f}' for x in os.getloadavg())}"
+    )
     (bench_recheck if args.recheck else bench_search)(args)
     return 0
 

@@ -43,8 +43,13 @@ def cases() -> list[tuple[str, list[str], float]]:
     ur5 = _erd("ur_description/urdf/ur5_robot.urdf")
     out = []
     if ur5:
-        out.append(("build_model(ur5 URDF of example-robot-data)",
-                    [PY, "-c", f"import cac_design as cd; cd.build_model({ur5!r}, tip='tool0')"], 30.0))
+        out.append(
+            (
+                "build_model(ur5 URDF of example-robot-data)",
+                [PY, "-c", f"import cac_design as cd; cd.build_model({ur5!r}, tip='tool0')"],
+                30.0,
+            )
+        )
     out += [
         ("build_model('ur5')", [PY, "-c", "import cac_design as cd; cd.build_model('ur5')"], 30.0),
         ("simulate --scenario ur5", _cli("simulate", "--scenario", "ur5", "--out", "{out}"), 60.0),
@@ -79,17 +84,21 @@ def caps(seconds: float) -> None:
         with tempfile.TemporaryDirectory() as cache:
             env = {**os.environ, "CAC_DESIGN_CACHE": cache, "CAC_DESIGN_NOTICE_AFTER": "0"}
             # a copy of the built-in spec under another name, so that the shipped certificates do not apply
-            code = (f"import dataclasses, time, cac_design as cd\n"
-                    f"spec = dataclasses.replace(cd.load_robot({robot!r}), name={robot + '_copy'!r})\n"
-                    f"mf = cd.build_model(spec)\n"
-                    f"for q in ('rho_min', 'rho_max', 'c'):\n"
-                    f"    t = time.perf_counter(); b = mf.bound(q, time_limit={seconds})\n"
-                    f"    print(q, round(time.perf_counter() - t, 1), b.guaranteed, b.value)\n")
+            code = (
+                f"import dataclasses, time, cac_design as cd\n"
+                f"spec = dataclasses.replace(cd.load_robot({robot!r}), name={robot + '_copy'!r})\n"
+                f"mf = cd.build_model(spec)\n"
+                f"for q in ('rho_min', 'rho_max', 'c'):\n"
+                f"    t = time.perf_counter(); b = mf.bound(q, time_limit={seconds})\n"
+                f"    print(q, round(time.perf_counter() - t, 1), b.guaranteed, b.value)\n"
+            )
             r = subprocess.run([PY, "-c", code], env=env, capture_output=True, text=True)
             for line in r.stdout.splitlines():
                 q, dt, g, v = line.split()
-                print(f"  {robot} {q}: {dt} s with a cap of {seconds:g} s (limit {1.1 * seconds:.1f} s), "
-                      f"{'guaranteed' if g == 'True' else 'not guaranteed'}, {v}")
+                print(
+                    f"  {robot} {q}: {dt} s with a cap of {seconds:g} s (limit {1.1 * seconds:.1f} s), "
+                    f"{'guaranteed' if g == 'True' else 'not guaranteed'}, {v}"
+                )
 
 
 def main(argv=None) -> int:
@@ -106,8 +115,10 @@ def main(argv=None) -> int:
         runs = [time_once(cmd, args.second) for _ in range(args.runs)]
         ts = [a for a, _ in runs]
         med = statistics.median(ts)
-        line = (f"  {name:<48} median {med:7.2f} s  (min {min(ts):.2f}, max {max(ts):.2f})  floor {floor:g} s "
-                f"{'ok' if med <= floor else 'OVER'}")
+        line = (
+            f"  {name:<48} median {med:7.2f} s  (min {min(ts):.2f}, max {max(ts):.2f})  floor {floor:g} s "
+            f"{'ok' if med <= floor else 'OVER'}"
+        )
         if args.second:
             t2 = [b for _, b in runs if b is not None]
             line += f";  second run median {statistics.median(t2):.2f} s (min {min(t2):.2f}, max {max(t2):.2f})"

@@ -28,9 +28,10 @@ from cac_design.symbolic.model import derive
 
 
 def six_link() -> RobotSpec:
-    return RobotSpec(name="arm6",
-                     links=tuple(LinkSpec(length=0.3 + 0.05 * k, mass=1.0 + 0.2 * k, com=0.15, inertia=0.01)
-                                              for k in range(6)))
+    return RobotSpec(
+        name="arm6",
+        links=tuple(LinkSpec(length=0.3 + 0.05 * k, mass=1.0 + 0.2 * k, com=0.15, inertia=0.01) for k in range(6)),
+    )
 
 
 def one_run_spatial(spec) -> dict[str, float]:

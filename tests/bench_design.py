@@ -22,8 +22,13 @@ import cac_design as cd
 from cac_design.design import Budget, Weights, design_gains
 
 
-def floor(name: str, budget: Budget | None = None, max_torque=(80.0, 40.0), weights: Weights | None = None,
-          jobs: int | None = None) -> None:
+def floor(
+    name: str,
+    budget: Budget | None = None,
+    max_torque=(80.0, 40.0),
+    weights: Weights | None = None,
+    jobs: int | None = None,
+) -> None:
     from cac_design.executors import make_executor
 
     t0 = time.perf_counter()
@@ -33,18 +38,26 @@ def floor(name: str, budget: Budget | None = None, max_torque=(80.0, 40.0), weig
     b, a = res.before, res.after
     nb = next(r for r in b["runs"] if r["member"] == "nominal")
     na = next(r for r in a["runs"] if r["member"] == "nominal")
-    print(f"scenario {name} (weights {res.problem.weights.as_dict()}): {dt:.1f} s wall, {len(res.evaluations)} evaluations, load {os.getloadavg()[0]:.1f}")
+    print(
+        f"scenario {name} (weights {res.problem.weights.as_dict()}): {dt:.1f} s wall, {len(res.evaluations)} evaluations, load {os.getloadavg()[0]:.1f}"
+    )
     print(f"  gains  {b['gains']}\n      -> {a['gains']}")
-    print(f"  robust tracking at the paper's delays: {nb['position']:.4f} -> {na['position']:.4f}; master motion "
-          f"RMS |q_m| {nb['motion']:.4f} -> {na['motion']:.4f} rad")
+    print(
+        f"  robust tracking at the paper's delays: {nb['position']:.4f} -> {na['position']:.4f}; master motion "
+        f"RMS |q_m| {nb['motion']:.4f} -> {na['motion']:.4f} rad"
+    )
     red = 1 - na["rms_tracking"] / nb["rms_tracking"]
-    print(f"  RMS q_s - q_m(t - T_m) at the paper's delays: {nb['rms_tracking']:.5f} -> {na['rms_tracking']:.5f} rad "
-          f"({100 * red:.1f} % lower)")
+    print(
+        f"  RMS q_s - q_m(t - T_m) at the paper's delays: {nb['rms_tracking']:.5f} -> {na['rms_tracking']:.5f} rad "
+        f"({100 * red:.1f} % lower)"
+    )
     if res.problem.wall:
         redf = 1 - na["force"] / nb["force"]
         print(f"  force reflection (robust): {nb['force']:.4f} -> {na['force']:.4f} ({100 * redf:.1f} % lower)")
-    print(f"  ensemble mean RMS {b['terms']['rms_tracking']:.5f} -> {a['terms']['rms_tracking']:.5f}; worst case at the "
-          f"design {res.worst_case['measures']['rms_tracking'] if res.worst_case else float('nan'):.5f}")
+    print(
+        f"  ensemble mean RMS {b['terms']['rms_tracking']:.5f} -> {a['terms']['rms_tracking']:.5f}; worst case at the "
+        f"design {res.worst_case['measures']['rms_tracking'] if res.worst_case else float('nan'):.5f}"
+    )
     print(f"  peak |tau| master {b['peak_torque']['master']} -> {a['peak_torque']['master']}")
     print(f"  peak |tau| slave  {b['peak_torque']['slave']} -> {a['peak_torque']['slave']}")
     print(f"  LMI margin {b['lmi_margin']:.4f} -> {a['lmi_margin']:.4f}; SDP {res.certificate['status']}")

@@ -76,15 +76,34 @@ def _stats(xs: list[float]) -> tuple[float, float]:
 def _c_step_us(d: Path, prefix: str, repeats: int, opt: str = "-O2") -> dict:
     """Wall-clock and process-CPU time of one step (µs: median, min over the runs) and the QL steps of a run."""
     src = d / "bench_step.c"
-    src.write_text(BENCH_C.replace("@P@", prefix).replace("@U@", prefix.upper()).replace(
-        "#include <time.h>", "#include <time.h>\n#include <math.h>"))
+    src.write_text(
+        BENCH_C.replace("@P@", prefix)
+        .replace("@U@", prefix.upper())
+        .replace("#include <time.h>", "#include <time.h>\n#include <math.h>")
+    )
     exe = d / "bench_step"
-    subprocess.run(["gcc", "-std=c99", opt, "-o", str(exe), str(src), str(d / f"{prefix}.c"),
-                    str(d / f"{prefix}_kernels.c"), "-lm"], check=True)
-    runs = [subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout.split()
-            for _ in range(repeats)]
-    return {"wall": _stats([float(r[0]) for r in runs]), "cpu": _stats([float(r[1]) for r in runs]),
-            "ql": int(float(runs[0][3]))}
+    subprocess.run(
+        [
+            "gcc",
+            "-std=c99",
+            opt,
+            "-o",
+            str(exe),
+            str(src),
+            str(d / f"{prefix}.c"),
+            str(d / f"{prefix}_kernels.c"),
+            "-lm",
+        ],
+        check=True,
+    )
+    runs = [
+        subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout.split() for _ in range(repeats)
+    ]
+    return {
+        "wall": _stats([float(r[0]) for r in runs]),
+        "cpu": _stats([float(r[1]) for r in runs]),
+        "ql": int(float(runs[0][3])),
+    }
 
 
 def _inputs(n: int, steps: int = 20000) -> list[tuple]:
@@ -93,8 +112,14 @@ def _inputs(n: int, steps: int = 20000) -> list[tuple]:
     i = np.arange(n)
     for k in range(steps):
         t = 1e-3 * k
-        out.append((t, 0.3 * np.sin(t + i), 0.3 * np.cos(t + i),
-                    (t - 0.3, 0.3 * np.sin(t - 0.3 + i), 0.3 * np.cos(t - 0.3 + i))))
+        out.append(
+            (
+                t,
+                0.3 * np.sin(t + i),
+                0.3 * np.cos(t + i),
+                (t - 0.3, 0.3 * np.sin(t - 0.3 + i), 0.3 * np.cos(t - 0.3 + i)),
+            )
+        )
     return out
 
 
@@ -124,10 +149,14 @@ def step(args) -> None:
 
     if args.repeats < 5:
         raise SystemExit("--repeats: at least 5 (the table gives medians)")
-    print(f"load average (1, 5, 15 min) before: {_load()}; {os.cpu_count()} cores; C built with gcc {args.opt}; "
-          f"median (min) of {args.repeats} runs of 20,000 steps")
-    print("| scenario | side | n | p | C step, wall (µs) | C step, CPU (µs) | binding, wall (µs) | binding, CPU (µs) "
-          "| QL steps (C, binding) | load |")
+    print(
+        f"load average (1, 5, 15 min) before: {_load()}; {os.cpu_count()} cores; C built with gcc {args.opt}; "
+        f"median (min) of {args.repeats} runs of 20,000 steps"
+    )
+    print(
+        "| scenario | side | n | p | C step, wall (µs) | C step, CPU (µs) | binding, wall (µs) | binding, CPU (µs) "
+        "| QL steps (C, binding) | load |"
+    )
     print("|---|---|---|---|---|---|---|---|---|---|")
     for name in args.scenarios:
         with tempfile.TemporaryDirectory() as tmp:
@@ -137,8 +166,11 @@ def step(args) -> None:
                 c = _c_step_us(d, f"cac_{side}", args.repeats, args.opt)
                 py = _py_step_us(d, args.repeats)
                 cells = [f"{v[0]:.2f} ({v[1]:.2f})" for v in (c["wall"], c["cpu"], py["wall"], py["cpu"])]
-                print(f"| {name} | {side} | {ctl.n} | {ctl.p} | {' | '.join(cells)} | {c['ql']}, {py['ql']} | "
-                      f"{_load()} |", flush=True)
+                print(
+                    f"| {name} | {side} | {ctl.n} | {ctl.p} | {' | '.join(cells)} | {c['ql']}, {py['ql']} | "
+                    f"{_load()} |",
+                    flush=True,
+                )
     print(f"load average after: {_load()}")
 
 
@@ -159,8 +191,10 @@ def rates(args) -> None:
                 ok = res.t[-1] >= sc.horizon - 1e-9
                 pre = max_deviation(res, sim, t_max=min(2.0, res.t[-1]))
                 full = max_deviation(res, sim) if ok else float("nan")
-                print(f"| {name} | {rate:g} | {pre:.3g} | {full:.3g} | {'yes' if ok else f'no (t = {res.t[-1]:.3f} s)'} |",
-                      flush=True)
+                print(
+                    f"| {name} | {rate:g} | {pre:.3g} | {full:.3g} | {'yes' if ok else f'no (t = {res.t[-1]:.3f} s)'} |",
+                    flush=True,
+                )
 
 
 def main() -> None:

@@ -22,8 +22,9 @@ from cac_design.analysis.lmi import check_lmi
 from cac_design.analysis.lmi_inputs import LmiInputs
 from cac_design.analysis.sweep import parse_axis, run_sweep
 
-X = LmiInputs(h_m=0.6, h_s=1.2, d_m=0.9, d_s=0.95, lam_m=0.5, lam_s=0.5, K_m=100.0, K_s=100.0,
-              rho_m=0.89419233, rho_s=1.6694597)
+X = LmiInputs(
+    h_m=0.6, h_s=1.2, d_m=0.9, d_s=0.95, lam_m=0.5, lam_s=0.5, K_m=100.0, K_s=100.0, rho_m=0.89419233, rho_s=1.6694597
+)
 
 
 def median_time(fn, runs: int) -> tuple[float, list[float]]:
@@ -53,8 +54,10 @@ def main() -> None:
     med, ts = median_time(lambda: run_sweep(X, axes, method="both", jobs=2), runs)
     n = n_side * n_side
     sw = run_sweep(X, axes, method="both", jobs=2) if a.quick else None
-    print(f"{n}-point sweep, closed form + SDP certification, 2 processes: median {med:7.2f} s over {runs} run(s) "
-          f"({n / med:,.0f} points/s; runs {', '.join(f'{t:.2f}' for t in ts)} s)  (floor 60 s for 10^4)")
+    print(
+        f"{n}-point sweep, closed form + SDP certification, 2 processes: median {med:7.2f} s over {runs} run(s) "
+        f"({n / med:,.0f} points/s; runs {', '.join(f'{t:.2f}' for t in ts)} s)  (floor 60 s for 10^4)"
+    )
     if sw is not None:
         print(f"   statuses: {sw.counts()}")
 
@@ -66,8 +69,10 @@ def main() -> None:
     print(f"closed form, formula on 10^6 random points: median {med * 1e3:7.1f} ms  ({N / med:,.0f} points/s)")
     axes = [parse_axis("hm=0.05:2.5:1000"), parse_axis("dm=0:0.99:1000")]
     med, _ = median_time(lambda: run_sweep(X, axes, method="closed-form"), 5)
-    print(f"closed form, run_sweep on a 1000x1000 grid:  median {med * 1e3:7.1f} ms  ({N / med:,.0f} points/s)"
-          "  (floor 10^6 points/s)")
+    print(
+        f"closed form, run_sweep on a 1000x1000 grid:  median {med * 1e3:7.1f} ms  ({N / med:,.0f} points/s)"
+        "  (floor 10^6 points/s)"
+    )
 
 
 if __name__ == "__main__":

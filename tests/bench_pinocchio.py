@@ -114,10 +114,29 @@ def _cpp_binary(where: Path) -> Path | None:
     src = where / "pin_bench.cpp"
     src.write_text(CPP_HARNESS)
     exe = where / "pin_bench"
-    defs = ["-DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", "-DBOOST_MPL_LIMIT_LIST_SIZE=30", "-DBOOST_MPL_LIMIT_VECTOR_SIZE=30",
-            "-DBOOST_FUSION_INVOKE_MAX_ARITY=12"]
-    cmd = ["g++", "-O3", "-DNDEBUG", "-std=c++17", "-march=native", *defs, f"-I{prefix / 'include'}", f"-I{eigen}", str(src),
-           "-o", str(exe), f"-L{prefix / 'lib'}", "-lpinocchio_default", "-lboost_serialization", f"-Wl,-rpath,{prefix / 'lib'}"]
+    defs = [
+        "-DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS",
+        "-DBOOST_MPL_LIMIT_LIST_SIZE=30",
+        "-DBOOST_MPL_LIMIT_VECTOR_SIZE=30",
+        "-DBOOST_FUSION_INVOKE_MAX_ARITY=12",
+    ]
+    cmd = [
+        "g++",
+        "-O3",
+        "-DNDEBUG",
+        "-std=c++17",
+        "-march=native",
+        *defs,
+        f"-I{prefix / 'include'}",
+        f"-I{eigen}",
+        str(src),
+        "-o",
+        str(exe),
+        f"-L{prefix / 'lib'}",
+        "-lpinocchio_default",
+        "-lboost_serialization",
+        f"-Wl,-rpath,{prefix / 'lib'}",
+    ]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     return exe if proc.returncode == 0 else None
 
@@ -153,7 +172,9 @@ def main() -> None:
     ap.add_argument("--calls", type=int, default=500_000, help="calls per C timing loop")
     ap.add_argument("--batch", type=int, default=10_000, help="states per CasADi map call")
     ap.add_argument("--repeat", type=int, default=5)
-    ap.add_argument("--no-cpp", action="store_true", help="skip the Pinocchio C++ harness (its compilation takes minutes)")
+    ap.add_argument(
+        "--no-cpp", action="store_true", help="skip the Pinocchio C++ harness (its compilation takes minutes)"
+    )
     args = ap.parse_args()
     import pinocchio as pin
 
@@ -171,8 +192,11 @@ def main() -> None:
             harness = tmp / f"h_{robot}.c"
             harness.write_text(C_HARNESS.replace("GEN", str(tmp / f"lib{robot}.c")).replace("NDOF", str(n)))
             exe = tmp / f"h_{robot}"
-            subprocess.run([compiler(), "-O3", "-march=native", f"-DNDOF={n}", str(harness), "-o", str(exe), "-lm"], check=True,
-                           capture_output=True)
+            subprocess.run(
+                [compiler(), "-O3", "-march=native", f"-DNDOF={n}", str(harness), "-o", str(exe), "-lm"],
+                check=True,
+                capture_output=True,
+            )
             ours_M, ours_ID = _run([str(exe), str(args.calls)], args.repeat)
             pm = _pin_model(robot, spec)
             pin_M = pin_ID = float("nan")
@@ -185,21 +209,30 @@ def main() -> None:
             q, dq, ddq = rng.uniform(-1, 1, n), rng.normal(size=n), rng.normal(size=n)
             qp = pin.integrate(pm, pin.neutral(pm), q)
             extM, extID = ca.external("M", str(so)), ca.external("ID", str(so))
-            rows.append({
-                "robot": f"{robot} ({n})",
-                "C: ours M": ours_M, "C++: pin crba": pin_M, "C: ours ID": ours_ID, "C++: pin rnea": pin_ID,
-                "py: pin crba": _per_call_py(lambda: pin.crba(pm, pd, qp), args.repeat),
-                "py: pin rnea": _per_call_py(lambda: pin.rnea(pm, pd, qp, dq, ddq), args.repeat),
-                "py: ours ID (1 call)": _per_call_py(lambda: extID(q, dq, ddq), args.repeat),
-                "map: ours ID compiled": _per_state_map(extID, (q, dq, ddq), args.batch, args.repeat),
-                "map: ID, numpy in+out": _per_state_map(extID, (q, dq, ddq), args.batch, args.repeat, dm=False),
-                "map: ours M compiled": _per_state_map(extM, (q,), args.batch, args.repeat),
-                "map: ours ID sx": _per_state_map(funcs["ID"], (q, dq, ddq), args.batch, args.repeat),
-                "map: ours Yo compiled": _per_state_map(ca.external("Yo", str(so)), (q, dq, ddq), args.batch, args.repeat),
-            })
+            rows.append(
+                {
+                    "robot": f"{robot} ({n})",
+                    "C: ours M": ours_M,
+                    "C++: pin crba": pin_M,
+                    "C: ours ID": ours_ID,
+                    "C++: pin rnea": pin_ID,
+                    "py: pin crba": _per_call_py(lambda: pin.crba(pm, pd, qp), args.repeat),
+                    "py: pin rnea": _per_call_py(lambda: pin.rnea(pm, pd, qp, dq, ddq), args.repeat),
+                    "py: ours ID (1 call)": _per_call_py(lambda: extID(q, dq, ddq), args.repeat),
+                    "map: ours ID compiled": _per_state_map(extID, (q, dq, ddq), args.batch, args.repeat),
+                    "map: ID, numpy in+out": _per_state_map(extID, (q, dq, ddq), args.batch, args.repeat, dm=False),
+                    "map: ours M compiled": _per_state_map(extM, (q,), args.batch, args.repeat),
+                    "map: ours ID sx": _per_state_map(funcs["ID"], (q, dq, ddq), args.batch, args.repeat),
+                    "map: ours Yo compiled": _per_state_map(
+                        ca.external("Yo", str(so)), (q, dq, ddq), args.batch, args.repeat
+                    ),
+                }
+            )
     keys = list(rows[0])
-    print(f"time per call or per state [ns] on {os.cpu_count()} cores (median of {args.repeat}); "
-          "C/C++ = compiled loops, py = one call from Python, map = CasADi map over states")
+    print(
+        f"time per call or per state [ns] on {os.cpu_count()} cores (median of {args.repeat}); "
+        "C/C++ = compiled loops, py = one call from Python, map = CasADi map over states"
+    )
     print("  ".join(f"{k:>22s}" for k in keys))
     for r in rows:
         print("  ".join(f"{r[k]:>22s}" if isinstance(r[k], str) else f"{r[k]:>22.0f}" for k in keys))

@@ -62,7 +62,9 @@ def planar_pair(n: int, where: Path) -> Path:
         ini = cd.Scenario().initial
         import dataclasses
 
-        ini = dataclasses.replace(ini, theta_hat_m=tuple(THETA_HAT_FACTOR * tm), theta_hat_s=tuple(THETA_HAT_FACTOR * ts))
+        ini = dataclasses.replace(
+            ini, theta_hat_m=tuple(THETA_HAT_FACTOR * tm), theta_hat_s=tuple(THETA_HAT_FACTOR * ts)
+        )
         sc = cd.scenario("A", name=f"planar{n}", master=m, slave=s, initial=ini, output=OutputSpec(figures=False))
     path = where / f"pair{n}.toml"
     path.write_text(scenario_to_toml(sc))
@@ -89,8 +91,9 @@ print(json.dumps({"wall": time.perf_counter() - t0, "peak_mb": peak / 1024.0}))
 
 def _child(mode: str, scen: Path, cache: Path) -> dict:
     env = dict(os.environ, CAC_DESIGN_CACHE=str(cache))
-    p = subprocess.run([sys.executable, "-c", _CHILD, mode, str(scen)], capture_output=True, text=True, env=env,
-                       timeout=3600)
+    p = subprocess.run(
+        [sys.executable, "-c", _CHILD, mode, str(scen)], capture_output=True, text=True, env=env, timeout=3600
+    )
     if p.returncode:
         raise RuntimeError(p.stderr[-2000:])
     return json.loads(p.stdout.strip().splitlines()[-1])
@@ -122,25 +125,39 @@ def table(ns) -> None:
                 r = simulate(sc, base_dir=scen.parent)
                 warm.append(time.perf_counter() - t0)
                 integ.append(r.summary["timing"]["integration_s"])
-            ref = simulate(dataclasses.replace(sc, integrator=IntegratorSpec(rtol=1e-10, atol=1e-12)),
-                           base_dir=scen.parent)
+            ref = simulate(
+                dataclasses.replace(sc, integrator=IntegratorSpec(rtol=1e-10, atol=1e-12)), base_dir=scen.parent
+            )
             nx = r.states.shape[1]
-            row = dict(n=n, p=r.summary["models"]["master"]["theta"].__len__(), states=nx, derive=der["wall"],
-                       build=cold["wall"] - statistics.median(warm), peak_mb=cold["peak_mb"],
-                       warm=statistics.median(warm), integrate=statistics.median(integ),
-                       steps=r.summary["integrator"]["steps"], qerr=_qerr(r, ref), jit=None)
+            row = dict(
+                n=n,
+                p=r.summary["models"]["master"]["theta"].__len__(),
+                states=nx,
+                derive=der["wall"],
+                build=cold["wall"] - statistics.median(warm),
+                peak_mb=cold["peak_mb"],
+                warm=statistics.median(warm),
+                integrate=statistics.median(integ),
+                steps=r.summary["integrator"]["steps"],
+                qerr=_qerr(r, ref),
+                jit=None,
+            )
             if ns.jitcdde:
                 row["jit"] = _jitcdde_row(n, scen, ref)
             rows.append(row)
             del os.environ["CAC_DESIGN_CACHE"]
     print("Scenario A settings, 20 s; default rtol; medians of", ns.repeats, "warm runs")
-    print(f"{'n':>2} {'p':>3} {'states':>6} {'derive s':>9} {'build s':>8} {'peak MB':>8} {'warm s':>7} "
-          f"{'integ s':>8} {'x real':>7} {'steps':>6} {'q err':>9} {'jitcdde':>28}")
+    print(
+        f"{'n':>2} {'p':>3} {'states':>6} {'derive s':>9} {'build s':>8} {'peak MB':>8} {'warm s':>7} "
+        f"{'integ s':>8} {'x real':>7} {'steps':>6} {'q err':>9} {'jitcdde':>28}"
+    )
     for r in rows:
         jit = "" if r["jit"] is None else r["jit"]
-        print(f"{r['n']:>2} {r['p']:>3} {r['states']:>6} {r['derive']:>9.1f} {r['build']:>8.1f} {r['peak_mb']:>8.0f} "
-              f"{r['warm']:>7.2f} {r['integrate']:>8.3f} {20.0 / r['integrate']:>7.1f} {r['steps']:>6} "
-              f"{r['qerr']:>9.1e} {jit:>28}")
+        print(
+            f"{r['n']:>2} {r['p']:>3} {r['states']:>6} {r['derive']:>9.1f} {r['build']:>8.1f} {r['peak_mb']:>8.0f} "
+            f"{r['warm']:>7.2f} {r['integrate']:>8.3f} {20.0 / r['integrate']:>7.1f} {r['steps']:>6} "
+            f"{r['qerr']:>9.1e} {jit:>28}"
+        )
 
 
 def _jitcdde_row(n, scen, ref, rtol=1e-6) -> str:
@@ -165,19 +182,25 @@ def accuracy(ns) -> None:
     from cac_design.spec.scenario import PRESETS, IntegratorSpec
 
     print("max |q - q_ref| on the 5 ms grid and max relative Delta_p error against rtol 1e-10 (atol = rtol/100)")
-    print(f"{'scenario':>8} {'controller':>10} {'rtol':>7} {'steps':>6} {'integ s':>8} {'q err':>9} "
-          f"{'Delta_p err':>11}")
+    print(
+        f"{'scenario':>8} {'controller':>10} {'rtol':>7} {'steps':>6} {'integ s':>8} {'q err':>9} {'Delta_p err':>11}"
+    )
     for scen in ("A", "B"):
         for ctl in ("cac", "baseline"):
             base = PRESETS[scen]
             ref = simulate(dataclasses.replace(base, integrator=IntegratorSpec(rtol=1e-10, atol=1e-12)), controller=ctl)
             for rtol in (1e-2, 1e-3, 3e-4, 1e-4, 1e-5, 1e-6):
-                r = simulate(dataclasses.replace(base, integrator=IntegratorSpec(rtol=rtol, atol=rtol * 1e-2)),
-                             controller=ctl)
-                dp = np.max(np.abs(np.array(r.summary["Delta_J"]["Delta_p"]) - ref.summary["Delta_J"]["Delta_p"])
-                            / np.abs(ref.summary["Delta_J"]["Delta_p"]))
-                print(f"{scen:>8} {ctl:>10} {rtol:>7.0e} {r.summary['integrator']['steps']:>6} "
-                      f"{r.summary['timing']['integration_s']:>8.4f} {_qerr(r, ref):>9.1e} {dp:>11.1e}")
+                r = simulate(
+                    dataclasses.replace(base, integrator=IntegratorSpec(rtol=rtol, atol=rtol * 1e-2)), controller=ctl
+                )
+                dp = np.max(
+                    np.abs(np.array(r.summary["Delta_J"]["Delta_p"]) - ref.summary["Delta_J"]["Delta_p"])
+                    / np.abs(ref.summary["Delta_J"]["Delta_p"])
+                )
+                print(
+                    f"{scen:>8} {ctl:>10} {rtol:>7.0e} {r.summary['integrator']['steps']:>6} "
+                    f"{r.summary['timing']['integration_s']:>8.4f} {_qerr(r, ref):>9.1e} {dp:>11.1e}"
+                )
 
 
 def paper(ns) -> None:
@@ -217,10 +240,13 @@ def paper(ns) -> None:
             for row in jitcdde_loop.benchmark(rtols=(1e-4, 1e-6, 1e-8), repeats=max(1, ns.repeats // 2), scenario=A):
                 err = jitcdde_loop.max_q_error(row["t"], row["q"], ref.t, qref)
                 rows.append(("jitcdde, jumps stepped onto", row["rtol"], row["integrate_s"], row["whole_s"], -1, err))
-    print("Scenario A, 20 s, proposed controller; q error against the compiled engine at rtol 1e-10 "
-          f"({ref.summary['integrator']['steps']} steps); 'whole' = simulate() (or jitcdde's build + run)")
-    print(f"{'method':30s} {'rtol':>6s} {'integrate s':>12s} {'whole s':>8s} {'x real':>7s} {'steps':>7s} "
-          f"{'q err':>9s}")
+    print(
+        "Scenario A, 20 s, proposed controller; q error against the compiled engine at rtol 1e-10 "
+        f"({ref.summary['integrator']['steps']} steps); 'whole' = simulate() (or jitcdde's build + run)"
+    )
+    print(
+        f"{'method':30s} {'rtol':>6s} {'integrate s':>12s} {'whole s':>8s} {'x real':>7s} {'steps':>7s} {'q err':>9s}"
+    )
     for name, rtol, ti, tt, steps, e in rows:
         print(f"{name:30s} {rtol:6.0e} {ti:12.4f} {tt:8.3f} {20.0 / ti:7.0f} {steps:7d} {e:9.1e}")
 
@@ -242,8 +268,10 @@ def robots(ns) -> None:
         ref = simulate(dataclasses.replace(sc, integrator=IntegratorSpec(rtol=1e-10, atol=1e-12)))
         ti = statistics.median(integ)
         n = len(r.summary["final"]["qm"])
-        print(f"{name:>9} {n:>2} {len(r.summary['models']['master']['theta']):>3} {r.states.shape[1]:>6} "
-              f"{ti:>8.3f} {20.0 / ti:>7.1f} {r.summary['integrator']['steps']:>6} {_qerr(r, ref):>9.1e}")
+        print(
+            f"{name:>9} {n:>2} {len(r.summary['models']['master']['theta']):>3} {r.states.shape[1]:>6} "
+            f"{ti:>8.3f} {20.0 / ti:>7.1f} {r.summary['integrator']['steps']:>6} {_qerr(r, ref):>9.1e}"
+        )
 
 
 def command(ns) -> None:
@@ -254,8 +282,13 @@ def command(ns) -> None:
     def run(cache: Path, out: Path, *extra: str) -> float:
         env = dict(os.environ, CAC_DESIGN_CACHE=str(cache))
         t0 = time.perf_counter()
-        p = subprocess.run([*argv, "simulate", "--scenario", "A", "--out", str(out), "--force", *extra],
-                           capture_output=True, text=True, env=env, timeout=1800)
+        p = subprocess.run(
+            [*argv, "simulate", "--scenario", "A", "--out", str(out), "--force", *extra],
+            capture_output=True,
+            text=True,
+            env=env,
+            timeout=1800,
+        )
         wall = time.perf_counter() - t0
         if p.returncode:
             raise RuntimeError(p.stderr[-2000:])

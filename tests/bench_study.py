@@ -45,8 +45,21 @@ def run_cli(args: list[str], cache: str) -> tuple[float, dict]:
 
 def batch_args(runs: int, out: str, workers: int | None) -> list[str]:
     ex = ["--serial"] if workers is None else ["--workers", str(workers)]
-    return ["batch", "runs", "--scenario", "A", "--runs", str(runs), "--params", "0.2", "--no-figures", "--out", out,
-            "--force", *ex]
+    return [
+        "batch",
+        "runs",
+        "--scenario",
+        "A",
+        "--runs",
+        str(runs),
+        "--params",
+        "0.2",
+        "--no-figures",
+        "--out",
+        out,
+        "--force",
+        *ex,
+    ]
 
 
 def bench_batch(a: argparse.Namespace) -> None:
@@ -56,11 +69,16 @@ def bench_batch(a: argparse.Namespace) -> None:
             wall, summary = run_cli(batch_args(a.runs, out, a.workers), cache)
             meta = json.loads((Path(out) / "batch.json").read_text())["meta"]
         walls.append(wall)
-        print(f"  {wall:7.2f} s wall (plan {meta['timing_s']['plan']:.2f} s, build {meta['timing_s']['build']:.2f} s, "
-              f"cluster start {meta['timing_s']['executor_start']:.2f} s, runs {meta['timing_s']['runs']:.2f} s); "
-              f"{summary['behaviour']}", flush=True)
-    print(f"batch: {a.runs} runs of Scenario A, random delays + ±20 % masses, {a.workers} workers, empty cache: "
-          f"median {statistics.median(walls):.2f} s wall over {len(walls)} (goal <= 30 s)")
+        print(
+            f"  {wall:7.2f} s wall (plan {meta['timing_s']['plan']:.2f} s, build {meta['timing_s']['build']:.2f} s, "
+            f"cluster start {meta['timing_s']['executor_start']:.2f} s, runs {meta['timing_s']['runs']:.2f} s); "
+            f"{summary['behaviour']}",
+            flush=True,
+        )
+    print(
+        f"batch: {a.runs} runs of Scenario A, random delays + ±20 % masses, {a.workers} workers, empty cache: "
+        f"median {statistics.median(walls):.2f} s wall over {len(walls)} (goal <= 30 s)"
+    )
 
 
 def burn(seconds: float) -> int:
@@ -88,8 +106,10 @@ def calibrate(workers: list[int]) -> dict[int, float]:
 
 def bench_scaling(a: argparse.Namespace) -> None:
     cal = calibrate(list(a.workers))
-    print("calibration (8 tasks x 0.5 s CPU): " + ", ".join(f"{w} worker(s) {t:.2f} s" for w, t in cal.items()),
-          flush=True)
+    print(
+        "calibration (8 tasks x 0.5 s CPU): " + ", ".join(f"{w} worker(s) {t:.2f} s" for w, t in cal.items()),
+        flush=True,
+    )
     with tempfile.TemporaryDirectory() as cache:
         with tempfile.TemporaryDirectory() as out:  # warm the cache once
             run_cli(batch_args(4, out, None), cache)
@@ -116,11 +136,27 @@ def bench_map(a: argparse.Namespace) -> None:
         with tempfile.TemporaryDirectory() as out:  # warm the cache once
             run_cli(batch_args(2, out, None), cache)
         with tempfile.TemporaryDirectory() as out:
-            args = ["batch", "map", "--scenario", "A", "--sweep", f"h=0.1:3:{a.n}", "--sweep", f"d=0:0.95:{a.n}",
-                    "--workers", str(a.workers), "--no-figures", "--out", out, "--force"]
+            args = [
+                "batch",
+                "map",
+                "--scenario",
+                "A",
+                "--sweep",
+                f"h=0.1:3:{a.n}",
+                "--sweep",
+                f"d=0:0.95:{a.n}",
+                "--workers",
+                str(a.workers),
+                "--no-figures",
+                "--out",
+                out,
+                "--force",
+            ]
             wall, summary = run_cli(args, cache)
-    print(f"map: {a.n} x {a.n} certified-versus-observed map of the paper pair, {a.workers} workers: {wall:.1f} s wall "
-          f"({summary['evaluations']} simulations; goal for 20 x 20 <= 600 s)")
+    print(
+        f"map: {a.n} x {a.n} certified-versus-observed map of the paper pair, {a.workers} workers: {wall:.1f} s wall "
+        f"({summary['evaluations']} simulations; goal for 20 x 20 <= 600 s)"
+    )
     print(json.dumps(summary["counts"], indent=1))
 
 

@@ -32,19 +32,25 @@ def main() -> None:
         walls, cpus = [], []
         for i in range(a.repeat):
             t0 = time.perf_counter()
-            res = cd.validate_mujoco(a.scenario, rate=a.rate, horizon=a.horizon, controllers=a.controllers,
-                                     export_dir=exp)
+            res = cd.validate_mujoco(
+                a.scenario, rate=a.rate, horizon=a.horizon, controllers=a.controllers, export_dir=exp
+            )
             m = res.summary["mujoco_run"]
             walls.append(m["real_time_factor"])
             cpus.append(m["real_time_factor_cpu"])
-            print(f"run {i + 1}: {a.scenario}, {a.horizon:g} s at {a.rate:g} Hz ({a.controllers}): MuJoCo loop "
-                  f"{m['wall_s']:.2f} s wall, {m['cpu_s']:.2f} s CPU (real-time factor {m['real_time_factor']:.2f} "
-                  f"wall, {m['real_time_factor_cpu']:.2f} CPU); simulated to {m['t_final']:.4g} s, failure: "
-                  f"{m['failure'] or 'none'}; tracking RMS {m['tracking_rms']:.3g} rad; "
-                  f"K dt/lambda_min(M) = {res.summary['sampled_stability']['slave']['K_dt_over_lambda_min_M']:.3g} "
-                  f"(stable below 2); whole call {time.perf_counter() - t0:.1f} s", flush=True)
-        print(f"median real-time factor over {a.repeat} run(s): {statistics.median(walls):.2f} wall, "
-              f"{statistics.median(cpus):.2f} CPU")
+            print(
+                f"run {i + 1}: {a.scenario}, {a.horizon:g} s at {a.rate:g} Hz ({a.controllers}): MuJoCo loop "
+                f"{m['wall_s']:.2f} s wall, {m['cpu_s']:.2f} s CPU (real-time factor {m['real_time_factor']:.2f} "
+                f"wall, {m['real_time_factor_cpu']:.2f} CPU); simulated to {m['t_final']:.4g} s, failure: "
+                f"{m['failure'] or 'none'}; tracking RMS {m['tracking_rms']:.3g} rad; "
+                f"K dt/lambda_min(M) = {res.summary['sampled_stability']['slave']['K_dt_over_lambda_min_M']:.3g} "
+                f"(stable below 2); whole call {time.perf_counter() - t0:.1f} s",
+                flush=True,
+            )
+        print(
+            f"median real-time factor over {a.repeat} run(s): {statistics.median(walls):.2f} wall, "
+            f"{statistics.median(cpus):.2f} CPU"
+        )
 
 
 if __name__ == "__main__":

@@ -30,8 +30,10 @@ ROOT = Path(__file__).resolve().parents[1]
 
 #: block name -> (page, command run from the repository root)
 BLOCKS: dict[str, tuple[str, list[str]]] = {
-    "export-step": ("docs/howto/export.md",
-                    [sys.executable, "tests/bench_export.py", "step", "--scenarios", "A", "so101", "ur5"]),
+    "export-step": (
+        "docs/howto/export.md",
+        [sys.executable, "tests/bench_export.py", "step", "--scenarios", "A", "so101", "ur5"],
+    ),
     "cold-A": ("docs/benchmarks.md", [sys.executable, "tests/bench_cold.py", "--runs", "7", "--second", "scenario A"]),
 }
 

@@ -51,8 +51,10 @@ def _docstring_lines(text: str) -> dict[int, int]:
     for node in ast.walk(ast.parse(text)):
         if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and node.body:
             first = node.body[0]
-            if isinstance(first, ast.Expr) and isinstance(first.value, ast.Constant) and isinstance(
-                first.value.value, str
+            if (
+                isinstance(first, ast.Expr)
+                and isinstance(first.value, ast.Constant)
+                and isinstance(first.value.value, str)
             ):
                 line = node.decorator_list[0].lineno if node.decorator_list else node.lineno
                 out[node.lineno] = out[line] = (first.end_lineno or first.lineno) - first.lineno + 1

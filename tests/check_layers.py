@@ -30,20 +30,28 @@ ROOT = Path(__file__).resolve().parents[1] / "cac_design"
 
 #: layer rank of each top-level module or sub-package of ``cac_design`` (higher may import lower)
 RANK: dict[str, int] = {
-    "errors": 0, "limits": 0, "_lazy": 0, "_version": 0,
-    "io": 1, "progress": 1, "executors": 1,
+    "errors": 0,
+    "limits": 0,
+    "_lazy": 0,
+    "_version": 0,
+    "io": 1,
+    "progress": 1,
+    "executors": 1,
     "spec": 2,
     "symbolic": 3,
     "codegen": 4,
     "analysis": 5,
     "sim": 6,
-    "study": 7, "reproduction": 7,
+    "study": 7,
+    "reproduction": 7,
     "design": 8,
     "deploy": 9,
     "validate": 10,
     "reporting": 11,
-    "cli": 12, "reproduce": 12,
-    "__init__": 13, "api": 13,
+    "cli": 12,
+    "reproduce": 12,
+    "__init__": 13,
+    "api": 13,
 }
 
 #: the layers allowed to import SymPy
@@ -100,7 +108,7 @@ def _resolve(module: str, is_package: bool, node: ast.ImportFrom) -> str | None:
         if name == "cac_design":
             return "__init__"
         if name.startswith("cac_design."):
-            return name[len("cac_design."):]
+            return name[len("cac_design.") :]
         return None
     base = module.split(".")
     if not is_package:
@@ -122,7 +130,7 @@ def _targets(module: str, is_package: bool, node: ast.AST) -> list[str]:
             if alias.name == "cac_design":
                 out.append("__init__")
             elif alias.name.startswith("cac_design."):
-                out.append(alias.name[len("cac_design."):])
+                out.append(alias.name[len("cac_design.") :])
     elif isinstance(node, ast.ImportFrom):
         full = _resolve(module, is_package, node)
         if full is None:

@@ -14,16 +14,30 @@ from cac_design.reporting.latex import PAPER_MM, TEXT_WIDTH_IN, compile_latex, l
 
 #: ASCII stand-ins for mathematics that must not reach a reader (patterns on pdftotext output)
 STAND_INS = {
-    "theta~": r"theta~", "theta_": r"\btheta_", "_m^i": r"_m\^i", "Delta_": r"Delta_", "||": r"\|\|",
-    "dq_": r"\bdq_", "ddq_": r"\bddq_", "lambda =": r"\blambda\s*=", "lambda_": r"\blambda_", "kappa": r"\bkappa",
-    "^-1": r"\^-1", "**": r"\*\*", "F_h": r"\bF_h\b", "rho^": r"\brho\^", "mu0": r"\bmu0\b", "(dq": r"\(dq\b",
+    "theta~": r"theta~",
+    "theta_": r"\btheta_",
+    "_m^i": r"_m\^i",
+    "Delta_": r"Delta_",
+    "||": r"\|\|",
+    "dq_": r"\bdq_",
+    "ddq_": r"\bddq_",
+    "lambda =": r"\blambda\s*=",
+    "lambda_": r"\blambda_",
+    "kappa": r"\bkappa",
+    "^-1": r"\^-1",
+    "**": r"\*\*",
+    "F_h": r"\bF_h\b",
+    "rho^": r"\brho\^",
+    "mu0": r"\bmu0\b",
+    "(dq": r"\(dq\b",
 }
 
 
 def pdf_text(pdf: Path) -> str:
     """The text of ``pdf`` as pdftotext extracts it (raw order)."""
-    return subprocess.run(["pdftotext", "-enc", "UTF-8", str(pdf), "-"], capture_output=True, text=True,
-                          check=True, timeout=60).stdout
+    return subprocess.run(
+        ["pdftotext", "-enc", "UTF-8", str(pdf), "-"], capture_output=True, text=True, check=True, timeout=60
+    ).stdout
 
 
 #: code a document shows as code (dotted configuration keys, module paths, file names): not mathematics
@@ -41,7 +55,7 @@ def stand_ins(text: str, *, allow: tuple[str, ...] = ()) -> list[str]:
         if name in allow:
             continue
         for m in re.finditer(pat, text):
-            found.append(f"{name!r} in …{text[max(0, m.start() - 30):m.end() + 30]!r}…")
+            found.append(f"{name!r} in …{text[max(0, m.start() - 30) : m.end() + 30]!r}…")
     return found
 
 
@@ -55,7 +69,10 @@ def _label_pattern() -> str:
 
 
 TEXT_DEFECTS = {
-    "True/False": r"\b(?:True|False)\b", "raw caret": r"[\^ˆ]\{", "!=": r"!=", "from never": r"\bfrom never\b",
+    "True/False": r"\b(?:True|False)\b",
+    "raw caret": r"[\^ˆ]\{",
+    "!=": r"!=",
+    "from never": r"\bfrom never\b",
 }
 
 
@@ -68,7 +85,7 @@ def text_defects(text: str) -> list[str]:
         for m in re.finditer(pat, text):
             if name == "LaTeX label" and re.fullmatch(r"eqs?\.\s*\(?\d", m.group(0)[:8]):
                 continue
-            found.append(f"{name}: …{text[max(0, m.start() - 30):m.end() + 30]!r}…")
+            found.append(f"{name}: …{text[max(0, m.start() - 30) : m.end() + 30]!r}…")
     return found
 
 
@@ -81,8 +98,9 @@ def words_below_text_block(pdf: Path, *, slack_mm: float = 3.0) -> list[str]:
     """Words (other than the page number) printed below the text block: a caption or a table run into the footer,
     over the page number.  Reads the word boxes of ``pdftotext -bbox``; ``slack_mm`` lets the descenders and
     subscripts of a last line pass (the footer's page number sits some 10 mm below the text block)."""
-    out = subprocess.run(["pdftotext", "-bbox", str(pdf), "-"], capture_output=True, text=True, check=True,
-                         timeout=60).stdout
+    out = subprocess.run(
+        ["pdftotext", "-bbox", str(pdf), "-"], capture_output=True, text=True, check=True, timeout=60
+    ).stdout
     problems = []
     for k, page in enumerate(re.findall(r"<page [^>]*>(.*?)</page>", out, flags=re.S), 1):
         h = float(re.search(r'height="([\d.]+)"', out.split("<page ")[k]).group(1))

@@ -48,27 +48,85 @@ CASE_SECONDS = 60.0
 
 #: numbers as text, weighted towards the edges: limits, overflow, underflow, non-finite, not numbers
 NUMBER_TEXT = st.one_of(
-    st.sampled_from(["0", "-0", "1", "-1", "0.5", "2", "100", "1e12", "1.0000001e12", "1e-12", "9.9e-13",
-                     "1e308", "-1e308", "1e-300", "5e-324", "1e400", "nan", "inf", "-inf", "NaN", "0.9999999999999999",
-                     "1.0", "0.95", "1e10", "1e160", "1e-160", "x", "", "1e", "--1", "0x10", "1_000", "١"]),
+    st.sampled_from(
+        [
+            "0",
+            "-0",
+            "1",
+            "-1",
+            "0.5",
+            "2",
+            "100",
+            "1e12",
+            "1.0000001e12",
+            "1e-12",
+            "9.9e-13",
+            "1e308",
+            "-1e308",
+            "1e-300",
+            "5e-324",
+            "1e400",
+            "nan",
+            "inf",
+            "-inf",
+            "NaN",
+            "0.9999999999999999",
+            "1.0",
+            "0.95",
+            "1e10",
+            "1e160",
+            "1e-160",
+            "x",
+            "",
+            "1e",
+            "--1",
+            "0x10",
+            "1_000",
+            "١",
+        ]
+    ),
     st.floats(allow_nan=True, allow_infinity=True).map(repr),
-    st.integers(min_value=-10**25, max_value=10**25).map(str),
+    st.integers(min_value=-(10**25), max_value=10**25).map(str),
     st.text(max_size=6),
 )
 
 #: numbers as values (for TOML), the same edges
 NUMBERS = st.one_of(
-    st.sampled_from([0.0, -0.0, 1.0, -1.0, 0.5, 2.0, 100.0, 1e12, 1.0000001e12, 1e-12, 9.9e-13, 1e308, -1e308,
-                     1e-300, 5e-324, float("nan"), float("inf"), float("-inf"), 0.9999999999999999, 1e10, 1e160]),
+    st.sampled_from(
+        [
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            0.5,
+            2.0,
+            100.0,
+            1e12,
+            1.0000001e12,
+            1e-12,
+            9.9e-13,
+            1e308,
+            -1e308,
+            1e-300,
+            5e-324,
+            float("nan"),
+            float("inf"),
+            float("-inf"),
+            0.9999999999999999,
+            1e10,
+            1e160,
+        ]
+    ),
     st.floats(allow_nan=True, allow_infinity=True),
-    st.integers(min_value=-10**20, max_value=10**20),
+    st.integers(min_value=-(10**20), max_value=10**20),
 )
 
 #: any TOML value: numbers, strings, booleans, short lists, small tables
 TOML_VALUES = st.recursive(
     st.one_of(NUMBERS, st.text(max_size=12), st.booleans()),
-    lambda inner: st.one_of(st.lists(inner, max_size=5), st.dictionaries(st.text("abcxyz_", min_size=1,
-                                                                                  max_size=4), inner, max_size=3)),
+    lambda inner: st.one_of(
+        st.lists(inner, max_size=5), st.dictionaries(st.text("abcxyz_", min_size=1, max_size=4), inner, max_size=3)
+    ),
     max_leaves=8,
 )
 
@@ -80,6 +138,7 @@ def _toml(doc: dict) -> str:
 
 
 # ------------------------------------------------------------------------------------------------ cases
+
 
 @dataclasses.dataclass
 class Case:
@@ -132,8 +191,11 @@ def _leftovers(root: Path) -> list[str]:
     bad = []
     for p in root.rglob("*"):
         n = p.name
-        if n.startswith(".cac-design-partial-") or (n.startswith(".") and n.endswith(".tmp")) or \
-                n.startswith(".build-"):
+        if (
+            n.startswith(".cac-design-partial-")
+            or (n.startswith(".") and n.endswith(".tmp"))
+            or n.startswith(".build-")
+        ):
             bad.append(str(p.relative_to(root)))
     return bad
 
@@ -260,8 +322,23 @@ def _with_out(case: Case, kind: str, names: tuple[str, ...], force: bool) -> Cas
 
 # ------------------------------------------------------------------------------------------------ class: lmi flags
 
-LMI_FLOATS = ("--h", "--hm", "--hs", "--d", "--dm", "--ds", "--lam", "--lam-m", "--lam-s", "--k", "--km", "--ks",
-              "--rho-m", "--rho-s", "--ratio")
+LMI_FLOATS = (
+    "--h",
+    "--hm",
+    "--hs",
+    "--d",
+    "--dm",
+    "--ds",
+    "--lam",
+    "--lam-m",
+    "--lam-s",
+    "--k",
+    "--km",
+    "--ks",
+    "--rho-m",
+    "--rho-s",
+    "--ratio",
+)
 SWEEP_NAMES = ("h", "hm", "hs", "d", "dm", "ds", "k", "km", "ks", "lam", "lam_m", "lam_s", "rho_m", "rho_s", "x", "")
 
 
@@ -269,8 +346,11 @@ SWEEP_NAMES = ("h", "hm", "hs", "d", "dm", "ds", "k", "km", "ks", "lam", "lam_m"
 def sweep_specs(draw: Any) -> str:
     name = draw(st.sampled_from(SWEEP_NAMES))
     if draw(st.booleans()):
-        num = draw(st.one_of(st.integers(1, 6), st.sampled_from(["0", "-3", "1000001", "65536", "1e3", "x",
-                                                                 "99999999999999999999"])))
+        num = draw(
+            st.one_of(
+                st.integers(1, 6), st.sampled_from(["0", "-3", "1000001", "65536", "1e3", "x", "99999999999999999999"])
+            )
+        )
         return f"{name}={draw(NUMBER_TEXT)}:{draw(NUMBER_TEXT)}:{num}"
     vals = draw(st.lists(NUMBER_TEXT, min_size=0, max_size=4))
     return f"{name}=" + ",".join(vals)
@@ -299,8 +379,9 @@ def lmi_cases(draw: Any) -> Case:
     for flag in ("--check", "--json", "--max-delay"):
         if draw(st.booleans()):
             argv.append(flag)
-    names = ("sweep.csv", "sweep.json", "report.md", "report.tex") if sweeps else ("report.md", "report.tex",
-                                                                                     "result.json")
+    names = (
+        ("sweep.csv", "sweep.json", "report.md", "report.tex") if sweeps else ("report.md", "report.tex", "result.json")
+    )
     case = Case(cls="lmi", argv=argv)
     kind = draw(OUT_KINDS) if draw(st.integers(0, 2)) == 0 else "none"
     return _with_out(case, kind, names, draw(st.booleans()))
@@ -322,7 +403,8 @@ def _expression_tree(depth: int) -> st.SearchStrategy[str]:
     return st.one_of(
         EXPR_ATOMS,
         st.tuples(sub, st.sampled_from(["+", "-", "*", "/", "^", "**", "", " ", "%", "//"]), sub).map(
-            lambda t: f"{t[0]}{t[1]}{t[2]}"),
+            lambda t: f"{t[0]}{t[1]}{t[2]}"
+        ),
         sub.map(lambda s: f"({s})"),
         st.tuples(st.sampled_from(["sin", "cos", "sqrt", "exp", "abs", ""]), sub).map(lambda t: f"{t[0]}({t[1]})"),
         sub.map(lambda s: f"-{s}"),
@@ -330,31 +412,67 @@ def _expression_tree(depth: int) -> st.SearchStrategy[str]:
 
 
 #: θ₁ of the paper's parameterization times a constant: still a base, so the derivation goes through
-SCALED_THETA1 = st.one_of(st.sampled_from(["2", "1e99", "1e-99", "sqrt(2)", "sin(1)", "(1+1)", "-1", "0", "1/3",
-                                           "2^16", "2^17", "cos(0)^16", "sqrt(sqrt(2))", "1e100", "1e101"]),
-                          NUMBER_TEXT).map(lambda k: f"{k}*(l2^2*m2 + l1^2*(m1 + m2))")
+SCALED_THETA1 = st.one_of(
+    st.sampled_from(
+        [
+            "2",
+            "1e99",
+            "1e-99",
+            "sqrt(2)",
+            "sin(1)",
+            "(1+1)",
+            "-1",
+            "0",
+            "1/3",
+            "2^16",
+            "2^17",
+            "cos(0)^16",
+            "sqrt(sqrt(2))",
+            "1e100",
+            "1e101",
+        ]
+    ),
+    NUMBER_TEXT,
+).map(lambda k: f"{k}*(l2^2*m2 + l1^2*(m1 + m2))")
 
 EXPRESSIONS = st.one_of(
     _expression_tree(3),
     SCALED_THETA1,
     st.text(max_size=40),
-    st.sampled_from(["9^9^9^9", "m1**99999999", "(" * 3000 + "m1" + ")" * 3000, "sqrt(-1)*m1", "m1/0", "0^(-1)",
-                     "+".join(["m1"] * 5000), "*".join(["(m1+l1+m2+l2)"] * 40), "((m1+l1)^16)^16", "m1^m2",
-                     "l2^2*m2 + l1^2*(m1 + m2)", "sin(1e99)*m1", "1" * 5000, "m1 " * 4000]),
+    st.sampled_from(
+        [
+            "9^9^9^9",
+            "m1**99999999",
+            "(" * 3000 + "m1" + ")" * 3000,
+            "sqrt(-1)*m1",
+            "m1/0",
+            "0^(-1)",
+            "+".join(["m1"] * 5000),
+            "*".join(["(m1+l1+m2+l2)"] * 40),
+            "((m1+l1)^16)^16",
+            "m1^m2",
+            "l2^2*m2 + l1^2*(m1 + m2)",
+            "sin(1e99)*m1",
+            "1" * 5000,
+            "m1 " * 4000,
+        ]
+    ),
     st.integers(1, 12).map(lambda n: "(" * (n * 8) + "m1" + ")" * (n * 8)),
 )
 
 #: the paper's master with its five θ; the fuzzed expression replaces θ₁
-PAPER_ROBOT = ('name = "pm"\n[[links]]\nlength = 0.5\nmass = 1.5\n[[links]]\nlength = 0.3\nmass = 0.75\n'
-               "[parameterization]\n")
+PAPER_ROBOT = (
+    'name = "pm"\n[[links]]\nlength = 0.5\nmass = 1.5\n[[links]]\nlength = 0.3\nmass = 0.75\n[parameterization]\n'
+)
 PAPER_THETA = {"theta2": "l1*l2*m2", "theta3": "l2^2*m2", "theta4": "l2*m2", "theta5": "l1*(m1 + m2)"}
 
 
 @st.composite
 def expression_cases(draw: Any) -> Case:
     expr = draw(EXPRESSIONS)
-    body = PAPER_ROBOT + "theta1 = " + json.dumps(expr) + "\n" + "".join(f'{k} = "{v}"\n'
-                                                                        for k, v in PAPER_THETA.items())
+    body = (
+        PAPER_ROBOT + "theta1 = " + json.dumps(expr) + "\n" + "".join(f'{k} = "{v}"\n' for k, v in PAPER_THETA.items())
+    )
     return Case(cls="expressions", argv=["derive", "{d}/r.toml"], files={"r.toml": body.encode("utf-8")})
 
 
@@ -423,8 +541,12 @@ def robot_docs(draw: Any) -> bytes:
     """A valid planar arm of one or two links with zero to two hostile mutations (or, rarely, raw garbage)."""
     mode = draw(st.integers(0, 14))
     if mode == 0:  # raw bytes: not UTF-8, not TOML, truncated, nested too deeply
-        return draw(st.one_of(st.binary(max_size=64), st.sampled_from([b"\xff\xfe\x00", b'name = "a', b"[[links]]\n",
-                                                                       b"a = [[[[[[[[[[[[" * 300])))
+        return draw(
+            st.one_of(
+                st.binary(max_size=64),
+                st.sampled_from([b"\xff\xfe\x00", b'name = "a', b"[[links]]\n", b"a = [[[[[[[[[[[[" * 300]),
+            )
+        )
     n = draw(st.sampled_from([1, 2, 2]))
     doc: dict[str, Any] = {"name": "arm", "links": []}
     for _ in range(n):
@@ -435,13 +557,22 @@ def robot_docs(draw: Any) -> bytes:
         doc["links"].append(link)
     if draw(st.integers(0, 3)) == 0:
         doc["gravity"] = draw(st.one_of(st.just(0.0), PLAUSIBLE))
-    paths: list[tuple[str, ...]] = [("name",), ("kind",), ("gravity",), ("gravity_direction",), ("links",),
-                                    ("description",)]
+    paths: list[tuple[str, ...]] = [
+        ("name",),
+        ("kind",),
+        ("gravity",),
+        ("gravity_direction",),
+        ("links",),
+        ("description",),
+    ]
     for i in range(n):
         paths += [("links", str(i), k) for k in LINK_KEYS]
-    hostile = st.one_of(NUMBERS, TOML_VALUES, st.sampled_from(["x" * 101, "", "..", "a b", "dh", "urdf", "planar"]),
-                        st.lists(st.fixed_dictionaries({"length": NUMBERS, "mass": NUMBERS}), min_size=13,
-                                 max_size=14))
+    hostile = st.one_of(
+        NUMBERS,
+        TOML_VALUES,
+        st.sampled_from(["x" * 101, "", "..", "a b", "dh", "urdf", "planar"]),
+        st.lists(st.fixed_dictionaries({"length": NUMBERS, "mass": NUMBERS}), min_size=13, max_size=14),
+    )
     for _ in range(draw(st.sampled_from([0, 1, 1, 2]))):
         _mutate(draw, doc, paths, hostile)
     if draw(st.integers(0, 3)) == 0:
@@ -467,20 +598,36 @@ def robot_cases(draw: Any) -> Case:
 
 # ------------------------------------------------------------------------------------------------ class: CSV traces
 
+
 @st.composite
 def csv_traces(draw: Any) -> bytes:
     mode = draw(st.integers(0, 9))
     if mode == 0:
         return draw(st.binary(max_size=80))
     if mode == 1:
-        return draw(st.sampled_from([b"0,0.1\n1,0.2\n\xff\xfe\n", b"t,T\n", b"", b"0,0.1\n", b"0," + b"1" * 5000 + b"\n",
-                                     b'"0,0.1\n1,0.2\n', b"0,0.1,9\n1,0.2,9\n", b"# only a comment\n"]))
+        return draw(
+            st.sampled_from(
+                [
+                    b"0,0.1\n1,0.2\n\xff\xfe\n",
+                    b"t,T\n",
+                    b"",
+                    b"0,0.1\n",
+                    b"0," + b"1" * 5000 + b"\n",
+                    b'"0,0.1\n1,0.2\n',
+                    b"0,0.1,9\n1,0.2,9\n",
+                    b"# only a comment\n",
+                ]
+            )
+        )
     n = draw(st.integers(2, 40))
     rows = []
     t = 0.0
     for _ in range(n):
-        t += draw(st.sampled_from([0.5, 1.0, 0.01, 0.25, 0.1])) if mode > 3 else draw(st.sampled_from(
-            [0.5, 1.0, 0.01, 0.0, -1.0]))
+        t += (
+            draw(st.sampled_from([0.5, 1.0, 0.01, 0.25, 0.1]))
+            if mode > 3
+            else draw(st.sampled_from([0.5, 1.0, 0.01, 0.0, -1.0]))
+        )
         v = draw(st.floats(0.0, 0.6)) if mode > 3 else draw(st.one_of(st.floats(0.0, 0.6), NUMBERS))
         rows.append(f"{t!r},{v!r}" if draw(st.integers(0, 60)) else f"{draw(NUMBER_TEXT)},{draw(NUMBER_TEXT)}")
     head = draw(st.sampled_from(["", "t,T\n", "# recorded\n", "time, value\n"]))
@@ -492,8 +639,9 @@ def csv_cases(draw: Any) -> Case:
     trace = draw(csv_traces())
     where = draw(st.sampled_from(["delay_master", "delay_slave", "operator"]))
     body = f'horizon = 2.0\n[{where}]\nkind = "recorded"\nfile = "trace.csv"\n'
-    return Case(cls="csv", argv=["scenario", "validate", "{d}/s.toml"], files={"s.toml": body.encode(),
-                                                                               "trace.csv": trace})
+    return Case(
+        cls="csv", argv=["scenario", "validate", "{d}/s.toml"], files={"s.toml": body.encode(), "trace.csv": trace}
+    )
 
 
 # ------------------------------------------------------------------------------------------------ class: scenarios
@@ -516,9 +664,32 @@ SECTIONS = {
 SCENARIO_VALUES = st.one_of(
     NUMBERS,
     st.lists(NUMBERS, min_size=0, max_size=6),
-    st.sampled_from(["sinusoids", "constant", "recorded", "pulse", "sine", "none", "wall", "free", "x", "y", "z",
-                     "cac", "baseline", "exact", "filtered", "rodas4", "scipy-bdf", "paper-master", "paper-slave",
-                     "missing.toml", "rest", ""]),
+    st.sampled_from(
+        [
+            "sinusoids",
+            "constant",
+            "recorded",
+            "pulse",
+            "sine",
+            "none",
+            "wall",
+            "free",
+            "x",
+            "y",
+            "z",
+            "cac",
+            "baseline",
+            "exact",
+            "filtered",
+            "rodas4",
+            "scipy-bdf",
+            "paper-master",
+            "paper-slave",
+            "missing.toml",
+            "rest",
+            "",
+        ]
+    ),
     st.booleans(),
     TOML_VALUES,
 )
@@ -526,17 +697,29 @@ SCENARIO_VALUES = st.one_of(
 
 #: plausible scenario values by key (the scenario stays valid, at an unusual point)
 PLAUSIBLE_SCENARIO: dict[str, st.SearchStrategy[Any]] = {
-    "horizon": st.floats(0.1, 5.0), "force_scale": st.floats(0.0, 10.0), "offset": st.floats(0.0, 1.0),
+    "horizon": st.floats(0.1, 5.0),
+    "force_scale": st.floats(0.0, 10.0),
+    "offset": st.floats(0.0, 1.0),
     "amplitudes": st.lists(st.floats(-0.2, 0.2), min_size=2, max_size=2),
-    "frequencies": st.lists(st.floats(0.0, 10.0), min_size=2, max_size=2), "value": st.floats(0.0, 1.0),
-    "amplitude": st.floats(-200.0, 200.0), "onset": st.floats(0.0, 3.0), "duration": st.floats(0.01, 3.0),
-    "position": st.floats(-1.0, 1.0), "stiffness": st.floats(0.0, 1e5), "qm": st.lists(st.floats(-3, 3), min_size=2,
-                                                                                          max_size=2),
-    "qs": st.lists(st.floats(-3, 3), min_size=2, max_size=2), "theta_hat_factor": st.floats(-1.0, 2.0),
+    "frequencies": st.lists(st.floats(0.0, 10.0), min_size=2, max_size=2),
+    "value": st.floats(0.0, 1.0),
+    "amplitude": st.floats(-200.0, 200.0),
+    "onset": st.floats(0.0, 3.0),
+    "duration": st.floats(0.01, 3.0),
+    "position": st.floats(-1.0, 1.0),
+    "stiffness": st.floats(0.0, 1e5),
+    "qm": st.lists(st.floats(-3, 3), min_size=2, max_size=2),
+    "qs": st.lists(st.floats(-3, 3), min_size=2, max_size=2),
+    "theta_hat_factor": st.floats(-1.0, 2.0),
     "K": st.one_of(st.floats(1.0, 500.0), st.lists(st.floats(1.0, 500.0), min_size=2, max_size=2)),
-    "lam": st.floats(0.01, 5.0), "Gamma": st.floats(0.0, 10.0), "P0": st.floats(0.1, 10.0),
-    "kappa0": st.floats(0.001, 0.1), "mu0": st.floats(0.0, 5.0), "filter_pole": st.floats(1.0, 100.0),
-    "rtol": st.sampled_from([1e-3, 1e-4, 1e-6]), "dt": st.sampled_from([0.01, 0.005, 0.1]),
+    "lam": st.floats(0.01, 5.0),
+    "Gamma": st.floats(0.0, 10.0),
+    "P0": st.floats(0.1, 10.0),
+    "kappa0": st.floats(0.001, 0.1),
+    "mu0": st.floats(0.0, 5.0),
+    "filter_pole": st.floats(1.0, 100.0),
+    "rtol": st.sampled_from([1e-3, 1e-4, 1e-6]),
+    "dt": st.sampled_from([0.01, 0.005, 0.1]),
 }
 
 
@@ -548,8 +731,11 @@ def scenario_docs(draw: Any) -> tuple[dict[str, Any], bool]:
     for _ in range(draw(st.integers(1, 3))):
         section = draw(st.sampled_from(sorted(SECTIONS)))
         key = draw(st.sampled_from(SECTIONS[section]))
-        value = draw(PLAUSIBLE_SCENARIO[key]) if key in PLAUSIBLE_SCENARIO and draw(st.integers(0, 2)) else \
-            draw(SCENARIO_VALUES)
+        value = (
+            draw(PLAUSIBLE_SCENARIO[key])
+            if key in PLAUSIBLE_SCENARIO and draw(st.integers(0, 2))
+            else draw(SCENARIO_VALUES)
+        )
         tab = doc
         for part in [p for p in section.split(".") if p]:
             sub = tab.get(part)
@@ -558,8 +744,13 @@ def scenario_docs(draw: Any) -> tuple[dict[str, Any], bool]:
             tab = sub
         tab[key] = value
     if draw(st.integers(0, 6)) == 0:  # an inline robot
-        doc["master"] = {"name": "inl", "links": [{"length": draw(st.one_of(st.just(0.5), NUMBERS)), "mass": 1.5},
-                                                  {"length": 0.3, "mass": draw(st.one_of(st.just(0.75), NUMBERS))}]}
+        doc["master"] = {
+            "name": "inl",
+            "links": [
+                {"length": draw(st.one_of(st.just(0.5), NUMBERS)), "mass": 1.5},
+                {"length": 0.3, "mass": draw(st.one_of(st.just(0.75), NUMBERS))},
+            ],
+        }
     simulate = draw(st.integers(0, 3)) == 0
     if simulate:  # a run that goes ahead stays short: one second, no step or grid settings that make it long
         doc.pop("integrator", None)
@@ -581,15 +772,23 @@ def scenario_cases(draw: Any) -> Case:
         body = draw(st.sampled_from([b"horizon = 2.0\n\xff", b"[[[", b"horizon = ", b"a = " + b"[" * 2000]))
     files = {"s.toml": body, "missing.toml": b"x = 1\n"}
     if simulate:
-        case = Case(cls="scenario", argv=["simulate", "--config", "{d}/s.toml", "--no-figures"], files=files,
-                    allow_exit_1=True)
-        return _with_out(case, draw(st.sampled_from(["fresh", "collide", "below-file"])),
-                         ("summary.json", "trajectory.csv", "trajectory.npz"), draw(st.booleans()))
-    command = draw(st.sampled_from([["scenario", "validate", "{d}/s.toml"]] * 3 + [["lmi", "--scenario", "{d}/s.toml"]]))
+        case = Case(
+            cls="scenario", argv=["simulate", "--config", "{d}/s.toml", "--no-figures"], files=files, allow_exit_1=True
+        )
+        return _with_out(
+            case,
+            draw(st.sampled_from(["fresh", "collide", "below-file"])),
+            ("summary.json", "trajectory.csv", "trajectory.npz"),
+            draw(st.booleans()),
+        )
+    command = draw(
+        st.sampled_from([["scenario", "validate", "{d}/s.toml"]] * 3 + [["lmi", "--scenario", "{d}/s.toml"]])
+    )
     return Case(cls="scenario", argv=command, files=files)
 
 
 # ------------------------------------------------------------------------------------------------ class: other flags
+
 
 @st.composite
 def flag_cases(draw: Any) -> Case:
@@ -597,8 +796,9 @@ def flag_cases(draw: Any) -> Case:
     which = draw(st.sampled_from(["simulate", "batch", "derive", "scenario", "top"]))
     if which == "simulate":
         argv = ["simulate", "--scenario", draw(st.sampled_from(["A", "B", "C", ""])), "--no-figures"]
-        for flag in draw(st.lists(st.sampled_from(["--rtol", "--force-scale", "--fps", "--duration"]), max_size=2,
-                                  unique=True)):
+        for flag in draw(
+            st.lists(st.sampled_from(["--rtol", "--force-scale", "--fps", "--duration"]), max_size=2, unique=True)
+        ):
             argv += [flag, draw(NUMBER_TEXT)]
         if draw(st.booleans()):
             argv += ["--animate", draw(st.sampled_from(["a.gif", "a.png", "../a.gif", "x/a.gif", "a.mp4"]))]
@@ -607,8 +807,12 @@ def flag_cases(draw: Any) -> Case:
                 argv += [flag, draw(st.sampled_from(choices))]
         case = Case(cls="flags", argv=argv, allow_exit_1=True)
         # every refused case is refused before the run; a run that goes ahead is the full 20 s scenario
-        return _with_out(case, draw(st.sampled_from(["fresh", "collide", "file", "below-file", "proc"])),
-                         ("summary.json", "trajectory.csv"), draw(st.booleans()))
+        return _with_out(
+            case,
+            draw(st.sampled_from(["fresh", "collide", "file", "below-file", "proc"])),
+            ("summary.json", "trajectory.csv"),
+            draw(st.booleans()),
+        )
     if which == "batch":
         sub = draw(st.sampled_from(["runs", "worst-case", "map", "replay", "x"]))
         argv = ["batch", sub]
@@ -616,10 +820,31 @@ def flag_cases(draw: Any) -> Case:
             argv += ["{d}", "--run", draw(st.sampled_from(["0", "-1", "x", "99999999999"]))]
         else:
             argv += ["--scenario", draw(st.sampled_from(["A", "B", "Z"])), "--serial", "--no-figures"]
-            for flag in draw(st.lists(st.sampled_from(["--runs", "--horizon", "--h", "--d", "--floor", "--harmonics",
-                                                       "--restarts", "--local", "--workers", "--params",
-                                                       "--force-amplitude", "--band", "--trace-dt", "--seed"]),
-                                      min_size=1, max_size=3, unique=True)):
+            for flag in draw(
+                st.lists(
+                    st.sampled_from(
+                        [
+                            "--runs",
+                            "--horizon",
+                            "--h",
+                            "--d",
+                            "--floor",
+                            "--harmonics",
+                            "--restarts",
+                            "--local",
+                            "--workers",
+                            "--params",
+                            "--force-amplitude",
+                            "--band",
+                            "--trace-dt",
+                            "--seed",
+                        ]
+                    ),
+                    min_size=1,
+                    max_size=3,
+                    unique=True,
+                )
+            ):
                 argv += [flag, draw(NUMBER_TEXT)]
             if sub == "map":
                 argv += ["--sweep", draw(sweep_specs())]
@@ -630,10 +855,14 @@ def flag_cases(draw: Any) -> Case:
             if sub == "map" and "--restarts" not in argv:
                 argv += ["--restarts", draw(st.sampled_from(["0", "x"]))]
             argv += ["--seed", "-1"]  # always refused before any run: batches are tested by their own tests
-        files = {"batch.json": draw(st.sampled_from([b"{}", b"[]", b"\xff", b"{\"spec\": 1}", b"nul"]))}
+        files = {"batch.json": draw(st.sampled_from([b"{}", b"[]", b"\xff", b'{"spec": 1}', b"nul"]))}
         case = Case(cls="flags", argv=argv, files=files)
-        return _with_out(case, draw(st.sampled_from(["fresh", "collide", "file", "below-file", "proc"])),
-                         ("batch.json",), draw(st.booleans()))
+        return _with_out(
+            case,
+            draw(st.sampled_from(["fresh", "collide", "file", "below-file", "proc"])),
+            ("batch.json",),
+            draw(st.booleans()),
+        )
     if which == "derive":
         robot = draw(st.sampled_from(["paper-master", "paper-slave", "nope", "{d}", "{d}/x.urdf", "{d}/x.toml", ""]))
         argv = ["derive", robot]
@@ -641,17 +870,28 @@ def flag_cases(draw: Any) -> Case:
             argv += [draw(st.sampled_from(["--base", "--tip"])), draw(st.text(max_size=5))]
         if draw(st.booleans()):
             argv += ["--codegen", draw(st.sampled_from(["none", "sx", "x"]))]
-        files = {"x.urdf": draw(st.sampled_from([b"<robot name='r'/>", b"<robot>", b"\xff", b"<a/>",
-                                                 b"<!DOCTYPE x><robot/>"])), "x.toml": b"name = 1\n"}
+        files = {
+            "x.urdf": draw(
+                st.sampled_from([b"<robot name='r'/>", b"<robot>", b"\xff", b"<a/>", b"<!DOCTYPE x><robot/>"])
+            ),
+            "x.toml": b"name = 1\n",
+        }
         case = Case(cls="flags", argv=argv, files=files)
-        return _with_out(case, draw(OUT_KINDS), ("paper-master.md",) if robot == "paper-master" else (),
-                         draw(st.booleans()))
+        return _with_out(
+            case, draw(OUT_KINDS), ("paper-master.md",) if robot == "paper-master" else (), draw(st.booleans())
+        )
     if which == "scenario":
         argv = ["scenario", draw(st.sampled_from(["show", "validate", "list", "x"]))]
         argv += draw(st.lists(st.sampled_from(["A", "B", "{d}", "{d}/none.toml", "ur5", "-x"]), max_size=2))
         return Case(cls="flags", argv=argv)
-    argv = draw(st.lists(st.one_of(st.sampled_from(["lmi", "derive", "--help", "--version", "-h", "x", "--", "-"]),
-                                   st.text(max_size=6)), max_size=3))
+    argv = draw(
+        st.lists(
+            st.one_of(
+                st.sampled_from(["lmi", "derive", "--help", "--version", "-h", "x", "--", "-"]), st.text(max_size=6)
+            ),
+            max_size=3,
+        )
+    )
     return Case(cls="flags", argv=argv)
 
 
@@ -659,8 +899,12 @@ def flag_cases(draw: Any) -> Case:
 
 #: class name -> the strategy of its cases
 CLASSES: dict[str, st.SearchStrategy[Case]] = {
-    "lmi": lmi_cases(), "expressions": expression_cases(), "robots": robot_cases(), "scenario": scenario_cases(),
-    "csv": csv_cases(), "flags": flag_cases(),
+    "lmi": lmi_cases(),
+    "expressions": expression_cases(),
+    "robots": robot_cases(),
+    "scenario": scenario_cases(),
+    "csv": csv_cases(),
+    "flags": flag_cases(),
 }
 
 
@@ -678,8 +922,11 @@ def warm_cache() -> None:
     """Build the paper robots' models and Scenario A's kernels once, so that cases time their own work."""
     from cac_design.cli import main
 
-    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()), \
-            tempfile.TemporaryDirectory() as d:
+    with (
+        contextlib.redirect_stdout(io.StringIO()),
+        contextlib.redirect_stderr(io.StringIO()),
+        tempfile.TemporaryDirectory() as d,
+    ):
         main(["simulate", "--scenario", "A", "--no-figures", "--out", str(Path(d) / "w")])
 
 
@@ -697,25 +944,35 @@ def run_profile(cases: int, classes: list[str], seed: int | None, report: Callab
         one = _profile_case(name, per, seed, root, counts, examples)
         one()
         c = counts[name]
-        report(f"{name:12s} cases {c['cases']:6d}  exit 0 {c['exit 0']:6d}  exit 1 {c['exit 1']:5d}  "
-               f"exit 2 {c['exit 2']:6d}  exit 3 {c['exit 3']:5d}  failures {c['failures']:4d}  "
-               f"({time.perf_counter() - tc:.0f} s, {c['seconds'] / max(1, c['cases']):.2f} s per case)")
+        report(
+            f"{name:12s} cases {c['cases']:6d}  exit 0 {c['exit 0']:6d}  exit 1 {c['exit 1']:5d}  "
+            f"exit 2 {c['exit 2']:6d}  exit 3 {c['exit 3']:5d}  failures {c['failures']:4d}  "
+            f"({time.perf_counter() - tc:.0f} s, {c['seconds'] / max(1, c['cases']):.2f} s per case)"
+        )
     total = sum((counts[c] for c in classes), Counter())
-    report(f"{'total':12s} cases {total['cases']:6d}  exit 0 {total['exit 0']:6d}  exit 1 {total['exit 1']:5d}  "
-           f"exit 2 {total['exit 2']:6d}  exit 3 {total['exit 3']:5d}  failures {total['failures']:4d}  "
-           f"({time.perf_counter() - t0:.0f} s)")
+    report(
+        f"{'total':12s} cases {total['cases']:6d}  exit 0 {total['exit 0']:6d}  exit 1 {total['exit 1']:5d}  "
+        f"exit 2 {total['exit 2']:6d}  exit 3 {total['exit 3']:5d}  failures {total['failures']:4d}  "
+        f"({time.perf_counter() - t0:.0f} s)"
+    )
     for e in examples:
         report("  " + e)
     shutil.rmtree(root, ignore_errors=True)
     return total["failures"]
 
 
-def _profile_case(name: str, per: int, seed: int | None, root: Path, counts: dict[str, Counter],
-                  examples: list[str]) -> Callable[[], None]:
+def _profile_case(
+    name: str, per: int, seed: int | None, root: Path, counts: dict[str, Counter], examples: list[str]
+) -> Callable[[], None]:
     """The hypothesis test of one class for the long profile: records outcomes instead of failing."""
 
-    @settings(max_examples=per, deadline=None, database=None, derandomize=seed is None,
-              suppress_health_check=list(HealthCheck))
+    @settings(
+        max_examples=per,
+        deadline=None,
+        database=None,
+        derandomize=seed is None,
+        suppress_health_check=list(HealthCheck),
+    )
     @given(CLASSES[name])
     def one(case: Case) -> None:
         res = contract(case, root)

@@ -32,19 +32,31 @@ ERRATA = {"theta_2": "printed as theta_1; l1*l2*m2", "G_1": "second term multipl
 def printed() -> dict[str, sp.Matrix]:
     """The paper's M, C, G, J, Y_o and θ exactly as printed (θ₂ = θ₁, G₁ without g in its second term)."""
     c2, s2 = sp.cos(q2), sp.sin(q2)
-    M = sp.Matrix([[l2**2 * m2 + l1**2 * (m1 + m2) + 2 * l1 * l2 * m2 * c2, l2**2 * m2 + l1 * l2 * m2 * c2],
-                   [l2**2 * m2 + l1 * l2 * m2 * c2, l2**2 * m2]])
-    C = sp.Matrix([[-l1 * l2 * m2 * s2 * dq2, -l1 * l2 * m2 * s2 * (dq1 + dq2)],
-                   [l1 * l2 * m2 * s2 * dq1, 0]])
-    G = sp.Matrix([sp.Rational(1) / l2 * g * l2**2 * m2 * sp.cos(q1 + q2)
-                   + sp.Rational(1) / l1 * (l2**2 * m2 + l1**2 * (m1 + m2) - l2**2 * m2) * sp.cos(q1),
-                   sp.Rational(1) / l2 * g * l2**2 * m2 * sp.cos(q1 + q2)])
-    J = sp.Matrix([[-l1 * sp.sin(q1) - l2 * sp.sin(q1 + q2), -l2 * sp.sin(q1 + q2)],
-                   [l1 * sp.cos(q1) + l2 * sp.cos(q1 + q2), l2 * sp.cos(q1 + q2)]])
+    M = sp.Matrix(
+        [
+            [l2**2 * m2 + l1**2 * (m1 + m2) + 2 * l1 * l2 * m2 * c2, l2**2 * m2 + l1 * l2 * m2 * c2],
+            [l2**2 * m2 + l1 * l2 * m2 * c2, l2**2 * m2],
+        ]
+    )
+    C = sp.Matrix([[-l1 * l2 * m2 * s2 * dq2, -l1 * l2 * m2 * s2 * (dq1 + dq2)], [l1 * l2 * m2 * s2 * dq1, 0]])
+    G = sp.Matrix(
+        [
+            sp.Rational(1) / l2 * g * l2**2 * m2 * sp.cos(q1 + q2)
+            + sp.Rational(1) / l1 * (l2**2 * m2 + l1**2 * (m1 + m2) - l2**2 * m2) * sp.cos(q1),
+            sp.Rational(1) / l2 * g * l2**2 * m2 * sp.cos(q1 + q2),
+        ]
+    )
+    J = sp.Matrix(
+        [
+            [-l1 * sp.sin(q1) - l2 * sp.sin(q1 + q2), -l2 * sp.sin(q1 + q2)],
+            [l1 * sp.cos(q1) + l2 * sp.cos(q1 + q2), l2 * sp.cos(q1 + q2)],
+        ]
+    )
     Y12 = 2 * c2 * ddq1 + c2 * ddq2 - 2 * s2 * dq1 * dq2 - s2 * dq2**2
     Y22 = c2 * ddq1 + s2 * dq1**2
-    Yo = sp.Matrix([[ddq1, Y12, ddq2, g * sp.cos(q1 + q2), g * sp.cos(q1)],
-                    [0, Y22, ddq1 + ddq2, g * sp.cos(q1 + q2), 0]])
+    Yo = sp.Matrix(
+        [[ddq1, Y12, ddq2, g * sp.cos(q1 + q2), g * sp.cos(q1)], [0, Y22, ddq1 + ddq2, g * sp.cos(q1 + q2), 0]]
+    )
     th1 = l2**2 * m2 + l1**2 * (m1 + m2)
     theta = sp.Matrix([th1, th1, l2**2 * m2, l2 * m2, l1 * (m1 + m2)])
     return {"M": M, "C": C, "G": G, "J": J, "Yo": Yo, "theta": theta}
@@ -54,8 +66,9 @@ def corrected() -> dict[str, sp.Matrix]:
     """:func:`printed` with the two :data:`ERRATA` applied."""
     out = {k: v.copy() for k, v in printed().items()}
     out["theta"][1] = l1 * l2 * m2
-    out["G"][0] = (g * l2 * m2 * sp.cos(q1 + q2)
-                   + g * sp.Rational(1) / l1 * (l2**2 * m2 + l1**2 * (m1 + m2) - l2**2 * m2) * sp.cos(q1))
+    out["G"][0] = g * l2 * m2 * sp.cos(q1 + q2) + g * sp.Rational(1) / l1 * (
+        l2**2 * m2 + l1**2 * (m1 + m2) - l2**2 * m2
+    ) * sp.cos(q1)
     return out
 
 
@@ -68,5 +81,11 @@ def expected(robot_values: dict | None = None) -> dict[str, sp.Matrix]:
     m = corrected()
     M, C, G, J = m["M"], m["C"], m["G"], m["J"]
     a, b, dq = sp.Matrix([a1, a2]), sp.Matrix([b1, b2]), sp.Matrix([dq1, dq2])
-    return {**m, "Y*theta": M * a + C * b - G, "Y_Mdq*theta": M * dq, "Y_CtG*theta": C.T * dq - G,
-            "dfk/dq": J, "fk(0)": sp.Matrix([l1 + l2, 0])}
+    return {
+        **m,
+        "Y*theta": M * a + C * b - G,
+        "Y_Mdq*theta": M * dq,
+        "Y_CtG*theta": C.T * dq - G,
+        "dfk/dq": J,
+        "fk(0)": sp.Matrix([l1 + l2, 0]),
+    }

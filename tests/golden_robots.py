@@ -11,7 +11,10 @@ ROBOTS = {
     "paper-slave": PRESETS["paper-slave"],
     "arm3-distributed": RobotSpec(
         name="arm3-distributed",
-        links=(LinkSpec(length=0.4, mass=1.2, com=0.2, inertia=0.01), LinkSpec(length=0.3, mass=0.8),
-               LinkSpec(length=0.2, mass=0.3, com=0.1, inertia=0.001)),
+        links=(
+            LinkSpec(length=0.4, mass=1.2, com=0.2, inertia=0.01),
+            LinkSpec(length=0.3, mass=0.8),
+            LinkSpec(length=0.2, mass=0.3, com=0.1, inertia=0.001),
+        ),
     ),
 }

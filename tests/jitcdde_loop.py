@@ -75,6 +75,7 @@ THETA_HAT_FACTOR = 0.8
 # ----------------------------------------------------------------------------------------------
 # robots
 
+
 def planar_pair(n: int):
     """(master, slave) robot specs with n links: the paper's pair for n = 2, else distributed links.
 
@@ -89,9 +90,13 @@ def planar_pair(n: int):
         return PRESETS["paper-master"], PRESETS["paper-slave"]
 
     def arm(name, scale):
-        return RobotSpec(name=name, links=tuple(
-            LinkSpec(length=0.3 + 0.05 * k, mass=scale * (1.0 + 0.2 * k), com=(0.3 + 0.05 * k) / 2, inertia=0.01)
-            for k in range(n)))
+        return RobotSpec(
+            name=name,
+            links=tuple(
+                LinkSpec(length=0.3 + 0.05 * k, mass=scale * (1.0 + 0.2 * k), com=(0.3 + 0.05 * k) / 2, inertia=0.01)
+                for k in range(n)
+            ),
+        )
 
     return arm(f"arm{n}-master", 1.0), arm(f"arm{n}-slave", 1.6)
 
@@ -129,13 +134,25 @@ def robot_expressions(model) -> RobotExpressions:
 
     syms = {role: tuple(se.Symbol(str(s)) for s in getattr(model, role)) for role in ("q", "dq", "ddq", "a", "b")}
     Yo, Y = conv(model.Yo), conv(model.Y)
-    return RobotExpressions(name=model.spec.name, n=model.dof, p=len(model.theta), w=sp.Matrix(model.J).shape[0],
-                            theta=np.asarray(model.theta_values, float), M=conv(model.M), C=conv(model.C),
-                            G=[r[0] for r in conv(model.G)], J=conv(model.J), Y=Y, Yo=Yo, symbols=syms)
+    return RobotExpressions(
+        name=model.spec.name,
+        n=model.dof,
+        p=len(model.theta),
+        w=sp.Matrix(model.J).shape[0],
+        theta=np.asarray(model.theta_values, float),
+        M=conv(model.M),
+        C=conv(model.C),
+        G=[r[0] for r in conv(model.G)],
+        J=conv(model.J),
+        Y=Y,
+        Yo=Yo,
+        symbols=syms,
+    )
 
 
 # ----------------------------------------------------------------------------------------------
 # the loop in SymEngine
+
 
 class _Helpers:
     """jitcdde helpers in creation (= dependency) order; atoms and numbers are returned as they are."""
@@ -278,8 +295,10 @@ def _side(rb: RobotExpressions, gains, variant, off, roff, delay, force, H):
     xi = H(float(gains.alpha) * (se.sqrt(sum((v * v for v in Yte), 0) + NORM_EPS**2) - NORM_EPS) / kap)
     thdot = [H(Gam[k] * (Yte[k] + (xi + float(gains.delta)) * z[k])) for k in range(p)]
     Ps = P if variant == "printed" else Pd
-    zdot = [-mu * z[k] + sum((Yo[i][k] * eo[i] for i in range(n)), 0) - sum((Ps[k][l] * thdot[l] for l in range(p)), 0)
-            for k in range(p)]
+    zdot = [
+        -mu * z[k] + sum((Yo[i][k] * eo[i] for i in range(n)), 0) - sum((Ps[k][l] * thdot[l] for l in range(p)), 0)
+        for k in range(p)
+    ]
     pddot = [-mu * pd[k] + sum((Yo[r][i] * Yo[r][j] for r in range(n)), 0) for k, (i, j) in enumerate(_tri(p))]
     return list(dq) + list(ddq) + thdot + zdot + pddot + [-mu * s]
 
@@ -317,8 +336,16 @@ class LoopEquations:
     names: tuple[str, ...]
 
 
-def loop_equations(master: RobotExpressions, slave: RobotExpressions, scenario, *, theta_hat_m=None,
-                   theta_hat_s=None, q0_m=None, q0_s=None) -> LoopEquations:
+def loop_equations(
+    master: RobotExpressions,
+    slave: RobotExpressions,
+    scenario,
+    *,
+    theta_hat_m=None,
+    theta_hat_s=None,
+    q0_m=None,
+    q0_s=None,
+) -> LoopEquations:
     """The closed loop of ``scenario`` (its gains, delays, operator, CacSpec) in SymEngine.
 
     ``theta_hat_*`` default to the scenario's ``initial.theta_hat_*`` when their size fits, else
@@ -368,20 +395,33 @@ def loop_equations(master: RobotExpressions, slave: RobotExpressions, scenario, 
     f += _side(slave, sc.cac.slave, sc.cac.variant, nm, 0, Tm, free, H)
     x0 = np.zeros(nm + ns)
     for off, lay, q0, th0 in ((0, lay_m, qm0, th_m), (nm, lay_s, qs0, th_s)):
-        x0[off + lay["q"][0]: off + lay["q"][0] + n] = q0
-        x0[off + lay["th"][0]: off + lay["th"][0] + th0.size] = th0
+        x0[off + lay["q"][0] : off + lay["q"][0] + n] = q0
+        x0[off + lay["th"][0] : off + lay["th"][0] + th0.size] = th0
         x0[off + lay["s"][0]] = 1.0
     names = []
     for tag, lay in (("m", lay_m), ("s", lay_s)):
         for k, (_o, m) in lay.items():
             names += [f"{k}{tag}{i + 1}" for i in range(m)]
     qi = np.concatenate([np.arange(n) + lay_m["q"][0], nm + np.arange(n) + lay_s["q"][0]])
-    return LoopEquations(f=f, helpers=H.items, force_par=fpar, delays=[Tm, Ts], max_delay=max(hm, hs), x0=x0,
-                         n=n, p_m=master.p, p_s=slave.p, offsets=(0, nm), q_index=qi, names=tuple(names))
+    return LoopEquations(
+        f=f,
+        helpers=H.items,
+        force_par=fpar,
+        delays=[Tm, Ts],
+        max_delay=max(hm, hs),
+        x0=x0,
+        n=n,
+        p_m=master.p,
+        p_s=slave.p,
+        offsets=(0, nm),
+        q_index=qi,
+        names=tuple(names),
+    )
 
 
 # ----------------------------------------------------------------------------------------------
 # build and run
+
 
 @dataclass(kw_only=True, eq=False)
 class JitcddeLoop:
@@ -405,8 +445,9 @@ class JitcddeLoop:
         return len(self.eq.helpers)
 
 
-def build(master=None, slave=None, scenario=None, *, chunk_size: int = 100, models=None, presorted: bool = False,
-          **initial) -> JitcddeLoop:
+def build(
+    master=None, slave=None, scenario=None, *, chunk_size: int = 100, models=None, presorted: bool = False, **initial
+) -> JitcddeLoop:
     """Derive (SymPy), translate (SymEngine), hand to jitcdde and compile (C, gcc) the loop.
 
     Parameters
@@ -449,8 +490,15 @@ def build(master=None, slave=None, scenario=None, *, chunk_size: int = 100, mode
     if presorted:
         jitcdde_module.sort_helpers = list
     try:
-        dde = jitcdde(eq.f, helpers=eq.helpers, control_pars=[eq.force_par], delays=eq.delays,
-                      max_delay=eq.max_delay, automatic_anchor_helpers=True, verbose=False)
+        dde = jitcdde(
+            eq.f,
+            helpers=eq.helpers,
+            control_pars=[eq.force_par],
+            delays=eq.delays,
+            max_delay=eq.max_delay,
+            automatic_anchor_helpers=True,
+            verbose=False,
+        )
     finally:
         jitcdde_module.sort_helpers = plain_sort
     tm["jitcdde_init_s"] = time.perf_counter() - t0
@@ -523,9 +571,19 @@ def _land_truncate(dde, target):
     dde.reset_integrator()
 
 
-def integrate(loop: JitcddeLoop, *, rtol: float, atol: float | None = None, jumps: str = "truncate",
-              propagated: bool = False, first_step: float | None = None, max_step: float | None = None,
-              dt: float | None = None, horizon: float | None = None, count_steps: bool = False) -> JitcddeRun:
+def integrate(
+    loop: JitcddeLoop,
+    *,
+    rtol: float,
+    atol: float | None = None,
+    jumps: str = "truncate",
+    propagated: bool = False,
+    first_step: float | None = None,
+    max_step: float | None = None,
+    dt: float | None = None,
+    horizon: float | None = None,
+    count_steps: bool = False,
+) -> JitcddeRun:
     """Integrate the loop from the rest history and return q_m, q_s on the output grid.
 
     Parameters
@@ -611,14 +669,25 @@ def integrate(loop: JitcddeLoop, *, rtol: float, atol: float | None = None, jump
     if count_steps:
         del dde.try_single_step
     msgs = tuple(sorted({str(w.message).split(".")[0] for w in caught}))
-    return JitcddeRun(t=grid, q=out, x_final=np.array(x_final, float), integrate_s=t_int, rtol=rtol, atol=atol,
-                      jumps=jumps,
-                      landings=tuple(b for b, _ in stops), switch_times=tuple(switched), warnings=msgs,
-                      steps=stats[True] if count_steps else None, rejected=stats[False] if count_steps else None)
+    return JitcddeRun(
+        t=grid,
+        q=out,
+        x_final=np.array(x_final, float),
+        integrate_s=t_int,
+        rtol=rtol,
+        atol=atol,
+        jumps=jumps,
+        landings=tuple(b for b, _ in stops),
+        switch_times=tuple(switched),
+        warnings=msgs,
+        steps=stats[True] if count_steps else None,
+        rejected=stats[False] if count_steps else None,
+    )
 
 
-def benchmark(master=None, slave=None, *, rtols=(1e-6,), repeats: int = 3, scenario=None,
-              jumps: str = "truncate") -> list[dict]:
+def benchmark(
+    master=None, slave=None, *, rtols=(1e-6,), repeats: int = 3, scenario=None, jumps: str = "truncate"
+) -> list[dict]:
     """One cold :func:`build`, then per rtol the median integration time of ``repeats`` runs.
 
     Returns one dict per rtol: ``rtol``, ``build_s`` (cold: derivation, SymEngine, jitcdde, C and
@@ -630,13 +699,24 @@ def benchmark(master=None, slave=None, *, rtols=(1e-6,), repeats: int = 3, scena
     for rtol in rtols:
         runs = [integrate(loop, rtol=rtol, jumps=jumps) for _ in range(max(1, repeats))]
         ti = statistics.median(r.integrate_s for r in runs)
-        rows.append({"rtol": rtol, "build_s": loop.build_s, "integrate_s": ti, "whole_s": loop.build_s + ti,
-                     "states": loop.nx, "helpers": loop.n_helpers, "t": runs[-1].t, "q": runs[-1].q})
+        rows.append(
+            {
+                "rtol": rtol,
+                "build_s": loop.build_s,
+                "integrate_s": ti,
+                "whole_s": loop.build_s + ti,
+                "states": loop.nx,
+                "helpers": loop.n_helpers,
+                "t": runs[-1].t,
+                "q": runs[-1].q,
+            }
+        )
     return rows
 
 
 # ----------------------------------------------------------------------------------------------
 # references and errors
+
 
 def max_q_error(t, q, ref_t, ref_q) -> float:
     """max over the reference grid and over the columns of |q(t) − q_ref(t)| (q linearly
@@ -698,8 +778,9 @@ def engine_scenario(scenario, master_model, slave_model, *, rtol=1e-10, atol=1e-
             repl[key] = tuple(THETA_HAT_FACTOR * np.asarray(mdl.theta_values, float))
     if repl:
         sc = dataclasses.replace(sc, initial=dataclasses.replace(ini, **repl))
-    return dataclasses.replace(sc, master=master_model.spec.name, slave=slave_model.spec.name,
-                               integrator=IntegratorSpec(rtol=rtol, atol=atol))
+    return dataclasses.replace(
+        sc, master=master_model.spec.name, slave=slave_model.spec.name, integrator=IntegratorSpec(rtol=rtol, atol=atol)
+    )
 
 
 def engine_reference(scenario, master_model, slave_model, *, rtol=1e-10, atol=1e-12, cache_dir=None):
@@ -721,6 +802,7 @@ def engine_reference(scenario, master_model, slave_model, *, rtol=1e-10, atol=1e
 # ----------------------------------------------------------------------------------------------
 # command line
 
+
 def _peak_mb() -> float:
     import resource
 
@@ -728,32 +810,54 @@ def _peak_mb() -> float:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description="jitcdde peer of the simulator benchmark: Scenario A, proposed "
-                                             "controller, planar n-link pairs (see the module docstring)")
+    ap = argparse.ArgumentParser(
+        description="jitcdde peer of the simulator benchmark: Scenario A, proposed "
+        "controller, planar n-link pairs (see the module docstring)"
+    )
     ap.add_argument("--n", type=int, nargs="+", default=[2], help="numbers of links (2 = the paper's pair)")
-    ap.add_argument("--rtol", type=float, nargs="+", default=[1e-4, 1e-5, 1e-6, 1e-7, 1e-8],
-                    help="jitcdde relative tolerances (atol = rtol·1e-2)")
+    ap.add_argument(
+        "--rtol",
+        type=float,
+        nargs="+",
+        default=[1e-4, 1e-5, 1e-6, 1e-7, 1e-8],
+        help="jitcdde relative tolerances (atol = rtol·1e-2)",
+    )
     ap.add_argument("--repeats", type=int, default=3, help="integrations per rtol (the median is printed)")
     ap.add_argument("--builds", type=int, default=1, help="cold builds per n (the median is printed)")
     ap.add_argument("--ref-rtol", type=float, default=1e-10, help="rtol of the jitcdde reference (0: none)")
-    ap.add_argument("--engine-ref", action="store_true",
-                    help="also the project's engine at rtol 1e-10 as reference for n > 2 (always for n = 2)")
-    ap.add_argument("--jumps", choices=("truncate", "step", "late"), default="truncate",
-                    help="how the force jumps are put at their exact times (module docstring)")
+    ap.add_argument(
+        "--engine-ref",
+        action="store_true",
+        help="also the project's engine at rtol 1e-10 as reference for n > 2 (always for n = 2)",
+    )
+    ap.add_argument(
+        "--jumps",
+        choices=("truncate", "step", "late"),
+        default="truncate",
+        help="how the force jumps are put at their exact times (module docstring)",
+    )
     ap.add_argument("--propagated", action="store_true", help="with --jumps step: also land on propagated jumps")
     ap.add_argument("--chunk-size", type=int, default=100, help="jitcdde compile_C chunk_size")
-    ap.add_argument("--count-steps", action="store_true",
-                    help="one extra, untimed run per rtol that counts accepted and rejected steps")
-    ap.add_argument("--presorted-helpers", action="store_true",
-                    help="skip jitcdde's O(N^2) helper sort (same generated code; build time then excludes it)")
+    ap.add_argument(
+        "--count-steps",
+        action="store_true",
+        help="one extra, untimed run per rtol that counts accepted and rejected steps",
+    )
+    ap.add_argument(
+        "--presorted-helpers",
+        action="store_true",
+        help="skip jitcdde's O(N^2) helper sort (same generated code; build time then excludes it)",
+    )
     ap.add_argument("--cache-dir", default=None, help="project code cache for the engine reference")
     a = ap.parse_args(argv)
     from cac_design.spec.scenario import PRESETS
     from cac_design.symbolic.model import derive
 
     sc = PRESETS["A"]
-    print(f"Scenario A, {sc.horizon:g} s, proposed controller ({sc.cac.variant}, ideal prediction, spectral norm); "
-          f"jitcdde, force jumps: {a.jumps}{' + propagated' if a.propagated else ''}; atol = rtol·1e-2")
+    print(
+        f"Scenario A, {sc.horizon:g} s, proposed controller ({sc.cac.variant}, ideal prediction, spectral norm); "
+        f"jitcdde, force jumps: {a.jumps}{' + propagated' if a.propagated else ''}; atol = rtol·1e-2"
+    )
     for n in a.n:
         ms, ss = planar_pair(n)
         t0 = time.perf_counter()
@@ -767,13 +871,17 @@ def main(argv=None) -> int:
         loop = builds[-1]
         tb = {k: statistics.median(b.timings[k] for b in builds) for k in loop.timings}
         b_s = sum(tb.values())
-        print(f"\nn = {n}: {models[0].spec.name} / {models[1].spec.name}, p = {loop.eq.p_m}/{loop.eq.p_s}, "
-              f"states {loop.nx}, helpers {loop.n_helpers}, theta_hat: "
-              f"{'presets' if n == 2 else f'{THETA_HAT_FACTOR:g}·theta_true'}")
+        print(
+            f"\nn = {n}: {models[0].spec.name} / {models[1].spec.name}, p = {loop.eq.p_m}/{loop.eq.p_s}, "
+            f"states {loop.nx}, helpers {loop.n_helpers}, theta_hat: "
+            f"{'presets' if n == 2 else f'{THETA_HAT_FACTOR:g}·theta_true'}"
+        )
         skipped = ", jitcdde's helper sort skipped" if a.presorted_helpers else ""
-        print(f"  build (cold, median of {len(builds)}{skipped}): "
-              + ", ".join(f"{k[:-2]} {v:.2f} s" for k, v in tb.items())
-              + f"; total {b_s:.2f} s; peak RSS of this process so far {_peak_mb():.0f} MB (the compiler apart)")
+        print(
+            f"  build (cold, median of {len(builds)}{skipped}): "
+            + ", ".join(f"{k[:-2]} {v:.2f} s" for k, v in tb.items())
+            + f"; total {b_s:.2f} s; peak RSS of this process so far {_peak_mb():.0f} MB (the compiler apart)"
+        )
         refs = {}
         if a.ref_rtol > 0:
             exact = "truncate" if a.jumps == "late" else a.jumps  # the reference always switches on time
@@ -782,9 +890,11 @@ def main(argv=None) -> int:
             print(f"  reference jitcdde rtol {a.ref_rtol:g}: {r.integrate_s:.1f} s")
             for tag, P in final_P(r, loop).items():
                 lm = np.linalg.eigvalsh(P)
-                print(f"  P_{tag}(end): eigenvalues {lm[0]:.3g} … {lm[-1]:.3g}; λ_min by {JACOBI_SWEEPS} "
-                      "Jacobi sweeps "
-                      f"off LAPACK by {abs(jacobi_lambda_min_np(P) - lm[0]) / lm[0]:.1e} (relative)")
+                print(
+                    f"  P_{tag}(end): eigenvalues {lm[0]:.3g} … {lm[-1]:.3g}; λ_min by {JACOBI_SWEEPS} "
+                    "Jacobi sweeps "
+                    f"off LAPACK by {abs(jacobi_lambda_min_np(P) - lm[0]) / lm[0]:.1e} (relative)"
+                )
         if n == 2 or a.engine_ref:
             et, eq_, es = engine_reference(sc, *models, cache_dir=a.cache_dir)
             refs["engine 1e-10"] = (et, eq_)
@@ -797,8 +907,9 @@ def main(argv=None) -> int:
         head += "".join(f" {'err ' + k:>18s}" for k in refs)
         print(head)
         for rtol in a.rtol:
-            runs = [integrate(loop, rtol=rtol, jumps=a.jumps, propagated=a.propagated)
-                    for _ in range(max(1, a.repeats))]
+            runs = [
+                integrate(loop, rtol=rtol, jumps=a.jumps, propagated=a.propagated) for _ in range(max(1, a.repeats))
+            ]
             ti = statistics.median(r.integrate_s for r in runs)
             errs = [max_q_error(runs[-1].t, runs[-1].q, *ref) for ref in refs.values()]
             line = f"  {rtol:6.0e} {b_s:8.2f} {ti:10.3f} {b_s + ti:8.2f} {sc.horizon / ti:7.1f} {loop.nx:6d}"
@@ -814,8 +925,10 @@ def main(argv=None) -> int:
                 print("    force switched late by " + ", ".join(f"{1e3 * d:.2f} ms" for d in late))
             for w in r.warnings:
                 print(f"    jitcdde warning: {w}")
-    print("\nintegration: median of --repeats runs on the compiled loop (past reset, x0, adjust_diff, "
-          "integrate to the horizon on the output grid); whole = build + integration")
+    print(
+        "\nintegration: median of --repeats runs on the compiled loop (past reset, x0, adjust_diff, "
+        "integrate to the horizon on the output grid); whole = build + integration"
+    )
     return 0
 
 

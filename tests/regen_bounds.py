@@ -35,11 +35,26 @@ ROBOTS = ("scara", "so101", "ur5", "panda")
 def shipped_record(name: str, bounds: dict, seconds: dict) -> dict:
     """The JSON object of one shipped file (what :func:`cac_design.codegen.bounds.shipped_bounds` reads)."""
     spec = load_robot(name)
-    return {"robot": name, "spec_sha256": spec_digest(spec.canonical()), "version": __version__,
-            "command": f"python tests/regen_bounds.py {name}",
-            "bounds": {q: {"value": b.value, "exact": b.exact, "method": b.method, "attained": b.attained,
-                           "guaranteed": b.guaranteed, "version": __version__, "effort": "default effort",
-                           "seconds": round(seconds[q], 1), "proof": b.proof} for q, b in bounds.items()}}
+    return {
+        "robot": name,
+        "spec_sha256": spec_digest(spec.canonical()),
+        "version": __version__,
+        "command": f"python tests/regen_bounds.py {name}",
+        "bounds": {
+            q: {
+                "value": b.value,
+                "exact": b.exact,
+                "method": b.method,
+                "attained": b.attained,
+                "guaranteed": b.guaranteed,
+                "version": __version__,
+                "effort": "default effort",
+                "seconds": round(seconds[q], 1),
+                "proof": b.proof,
+            }
+            for q, b in bounds.items()
+        },
+    }
 
 
 def cpu_seconds() -> float:
@@ -55,8 +70,11 @@ def search(name: str, workers: int | None = None) -> tuple[dict, dict]:
         t, c = time.perf_counter(), cpu_seconds()
         bounds[q] = spatial_bound(model, q, workers=workers)
         seconds[q] = time.perf_counter() - t
-        print(f"{name} {q} = {bounds[q].value:.6g} ({'guaranteed' if bounds[q].guaranteed else 'NOT guaranteed'}) "
-              f"in {seconds[q]:.1f} s wall, {cpu_seconds() - c:.1f} s CPU", flush=True)
+        print(
+            f"{name} {q} = {bounds[q].value:.6g} ({'guaranteed' if bounds[q].guaranteed else 'NOT guaranteed'}) "
+            f"in {seconds[q]:.1f} s wall, {cpu_seconds() - c:.1f} s CPU",
+            flush=True,
+        )
     return bounds, seconds
 
 

@@ -28,7 +28,7 @@ class FakeResult:
         return self.data[:, self.columns.index(name)]
 
     def columns_like(self, prefix):
-        idx = [i for i, c in enumerate(self.columns) if c.startswith(prefix) and c[len(prefix):].isdigit()]
+        idx = [i for i, c in enumerate(self.columns) if c.startswith(prefix) and c[len(prefix) :].isdigit()]
         return self.data[:, idx]
 
 
@@ -48,13 +48,22 @@ def fake_run(*, wall: bool = True, horizon: float = 4.0, dt: float = 0.01) -> Fa
     Ts = 0.8 + 0.3 * np.sin(1.5 * t)
     cols = ["t", "qm1", "qm2", "qs1", "qs2", "Fm1", "Fm2", "Fs1", "Fs2", "Tm", "Ts", "wall_gap", "contact"]
     data = np.column_stack([t, qm, qs, Fm, Fs, Tm, Ts, gap, (gap > 0).astype(float)])
-    summary = {"controller": "cac", "scenario": {
-        "name": "B" if wall else "A", "master": "paper-master", "slave": "paper-slave", "force_scale": 1.0,
-        "operator": {"kind": "pulse", "direction": [0.0, 1.0]},
-        "environment": {"kind": "wall" if wall else "free", "axis": "y", "position": 0.6, "stiffness": 1e4},
-        "cac": {"variant": "printed", "prediction": "ideal", "master": {"kappa0": 0.1}}},
-        "models": {"master": {"theta": [0.63, 0.1125, 0.0675, 0.225, 1.125]},
-                   "slave": {"theta": [1.135, 0.225, 0.135, 0.45, 2.0]}}}
+    summary = {
+        "controller": "cac",
+        "scenario": {
+            "name": "B" if wall else "A",
+            "master": "paper-master",
+            "slave": "paper-slave",
+            "force_scale": 1.0,
+            "operator": {"kind": "pulse", "direction": [0.0, 1.0]},
+            "environment": {"kind": "wall" if wall else "free", "axis": "y", "position": 0.6, "stiffness": 1e4},
+            "cac": {"variant": "printed", "prediction": "ideal", "master": {"kappa0": 0.1}},
+        },
+        "models": {
+            "master": {"theta": [0.63, 0.1125, 0.0675, 0.225, 1.125]},
+            "slave": {"theta": [1.135, 0.225, 0.135, 0.45, 2.0]},
+        },
+    }
     return FakeResult(t=t, columns=tuple(cols), data=data, summary=summary), fh, fe
 
 
@@ -122,7 +131,7 @@ def test_gif_of_a_few_frames_is_written_atomically_and_reproducibly(tmp_path):
 
 
 def _has_colour(px: np.ndarray, hexcol: str, tol: int = 40) -> bool:
-    rgb = np.array([int(hexcol[i:i + 2], 16) for i in (1, 3, 5)])
+    rgb = np.array([int(hexcol[i : i + 2], 16) for i in (1, 3, 5)])
     return bool(np.any(np.all(np.abs(px.astype(int) - rgb) < tol, axis=2)))
 
 
@@ -137,8 +146,11 @@ def test_mp4_where_ffmpeg_exists(tmp_path):
 def test_bad_requests_name_their_field(tmp_path):
     run, _, _ = fake_run()
     scene = an.scene_from_result(run, fps=5)
-    for kw, field in (({"path": tmp_path / "a.avi"}, "path"), ({"path": tmp_path / "a.gif", "layout": "grid"}, "layout"),
-                      ({"path": tmp_path / "a.gif", "fps": -2}, "fps")):
+    for kw, field in (
+        ({"path": tmp_path / "a.avi"}, "path"),
+        ({"path": tmp_path / "a.gif", "layout": "grid"}, "layout"),
+        ({"path": tmp_path / "a.gif", "fps": -2}, "fps"),
+    ):
         with pytest.raises(InputError) as ei:
             an.render_animation(scene, frames=[0], **kw)
         assert ei.value.field == field
@@ -166,8 +178,9 @@ def test_still_frame_and_spatial_view(tmp_path):
     q = np.stack([np.sin(t), 0.5 * t], axis=1)
     f = np.zeros((t.size, 3))
     f[:, 2] = 5.0
-    scene = an.scene_from_trajectory(t, q, q, master=fk3, slave=fk3, Tm=0.2 + 0 * t, Ts=0.3 + 0 * t, force_h=f,
-                                     wall=(2, 0.5), title="spatial", fps=5)
+    scene = an.scene_from_trajectory(
+        t, q, q, master=fk3, slave=fk3, Tm=0.2 + 0 * t, Ts=0.3 + 0 * t, force_h=f, wall=(2, 0.5), title="spatial", fps=5
+    )
     assert scene.spatial and scene.reference.shape == (11, 3, 3)
     g = an.render_animation(scene, tmp_path / "s.gif", frames=[0, 5], dpi=50)
     assert g.stat().st_size > 1000
@@ -178,8 +191,12 @@ def test_simulate_figures_in_the_shared_style(tmp_path):
 
     run, _, _ = fake_run()
     run.data = np.column_stack([run.data] + [np.ones((run.t.size, 10)), np.full((run.t.size, 2), 0.1)])
-    run.columns = run.columns + tuple(f"thm{k}" for k in range(1, 6)) + tuple(f"ths{k}" for k in range(1, 6)) \
+    run.columns = (
+        run.columns
+        + tuple(f"thm{k}" for k in range(1, 6))
+        + tuple(f"ths{k}" for k in range(1, 6))
         + ("lminPm", "lminPs")
+    )
     paths = make_figures(run, tmp_path, formats=("png", "pdf"))
     assert {p.name for p in paths} == set(FIGURE_NAMES) | {n.replace(".png", ".pdf") for n in FIGURE_NAMES}
     from PIL import Image

@@ -16,8 +16,10 @@ PUBLIC = [n for n in cd.__all__ if not n.startswith("__")]
 
 
 def test_import_is_light():
-    code = ("import sys, cac_design as cd; heavy = [m for m in ('sympy', 'cvxpy', 'matplotlib', 'casadi', 'scipy') "
-            "if m in sys.modules]; print(heavy)")
+    code = (
+        "import sys, cac_design as cd; heavy = [m for m in ('sympy', 'cvxpy', 'matplotlib', 'casadi', 'scipy') "
+        "if m in sys.modules]; print(heavy)"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
     assert out == "[]"
 
@@ -43,8 +45,12 @@ def test_unknown_name_is_an_attribute_error():
 
 @pytest.mark.slow
 def test_example_script_runs(tmp_path):
-    p = subprocess.run([sys.executable, str(ROOT / "examples" / "three_link_teleoperator.py"), str(tmp_path)],
-                       capture_output=True, text=True, timeout=900)
+    p = subprocess.run(
+        [sys.executable, str(ROOT / "examples" / "three_link_teleoperator.py"), str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
     assert p.returncode == 0, p.stderr[-2000:]
     assert "LMI Ξ" in p.stdout and "simulation: ok" in p.stdout
     assert (tmp_path / "three_link.png").stat().st_size > 10_000

@@ -18,7 +18,7 @@ from cac_design.symbolic.trig_poly import TrigPolyM, _harmonics
 
 
 def _bernstein(j: int, deg: int, u):
-    return math.comb(deg, j) * u ** j * (1 - u) ** (deg - j)
+    return math.comb(deg, j) * u**j * (1 - u) ** (deg - j)
 
 
 def test_bernstein_coefficients_reproduce_the_powers():
@@ -33,7 +33,7 @@ def test_bernstein_coefficients_reproduce_the_powers():
 def test_numerators_are_the_harmonics_times_the_rational_weight():
     d = np.linspace(-1.4, 1.4, 29)
     t = np.tan(d / 2)
-    num = _NUM @ np.stack([t ** k for k in range(5)])
+    num = _NUM @ np.stack([t**k for k in range(5)])
     h = _harmonics(d, False).T
     assert np.allclose(num / (1 + t * t) ** 2, h, atol=1e-14)
 
@@ -72,8 +72,7 @@ def _in_hull_up_to(V: np.ndarray, x: np.ndarray, radius: np.ndarray) -> bool:
     r = V.shape[0]
     A = np.vstack([V.T, -V.T])
     b = np.concatenate([x + radius, radius - x])
-    res = linprog(np.zeros(r), A_ub=A, b_ub=b, A_eq=np.ones((1, r)), b_eq=[1.0], bounds=[(0, None)] * r,
-                  method="highs")
+    res = linprog(np.zeros(r), A_ub=A, b_ub=b, A_eq=np.ones((1, r)), b_eq=[1.0], bounds=[(0, None)] * r, method="highs")
     return res.status == 0
 
 
@@ -122,7 +121,7 @@ def test_bezier_control_points_are_within_their_rounding_bound_of_the_exact_ones
     V, phi = axis_points("bezier", c, w)
     E = [[Fraction(0)] * 5 for _ in range(5)]
     for k in range(5):  # exact Bernstein coefficients of (2u − 1)^k
-        a = [Fraction(math.comb(k, m) * 2 ** m * (-1) ** (k - m)) for m in range(k + 1)] + [Fraction(0)] * (4 - k)
+        a = [Fraction(math.comb(k, m) * 2**m * (-1) ** (k - m)) for m in range(k + 1)] + [Fraction(0)] * (4 - k)
         for j in range(5):
             E[k][j] = sum(Fraction(math.comb(j, m), math.comb(4, m)) * a[m] for m in range(j + 1))
     assert np.allclose(_E4, np.array([[float(x) for x in r] for r in E]), rtol=0, atol=1e-16)
@@ -137,8 +136,12 @@ def test_bezier_control_points_are_within_their_rounding_bound_of_the_exact_ones
             R[3, 3], R[3, 4] = mpmath.cos(2 * cb), -mpmath.sin(2 * cb)
             R[4, 3], R[4, 4] = mpmath.sin(2 * cb), mpmath.cos(2 * cb)
             for j in range(5):
-                bj = [sum(int(_NUM[h, k]) * tau ** k * mpmath.mpf(E[k][j].numerator) / E[k][j].denominator
-                          for k in range(5)) for h in range(5)]
+                bj = [
+                    sum(
+                        int(_NUM[h, k]) * tau**k * mpmath.mpf(E[k][j].numerator) / E[k][j].denominator for k in range(5)
+                    )
+                    for h in range(5)
+                ]
                 P = mpmath.matrix([x / bj[0] for x in bj])
                 exact = R * P
                 for a in range(5):
@@ -156,15 +159,22 @@ def test_vertex_tensors_enclose_the_expansion_over_the_box():
     C = rng.uniform(R[:, 0], R[:, 1], (6, model.dof))
     W = np.minimum(0.5, 0.5 * (R[:, 1] - R[:, 0]))[None, :] * rng.uniform(0.2, 1.0, (6, 1))
     F, err = hull.vertices(C, W)
-    assert F.shape == (6, 27, model.dof ** 3) and np.all(err >= gp.error.reshape(-1))
+    assert F.shape == (6, 27, model.dof**3) and np.all(err >= gp.error.reshape(-1))
     for b in range(6):
         Q = C[b] + rng.uniform(-1, 1, (8, model.dof)) * W[b]
         for Fq in gp.evaluate(Q).reshape(8, -1):
             # Σ μ_v F_v − F(q) within err: variables μ (27) and slack-free bounds as inequalities
             A = np.vstack([F[b].T, -F[b].T])
             ub = np.concatenate([Fq + err[b] + 1e-15, -(Fq - err[b] - 1e-15)])
-            res = linprog(np.zeros(27), A_ub=A, b_ub=ub, A_eq=np.ones((1, 27)), b_eq=[1.0], bounds=[(0, None)] * 27,
-                          method="highs")
+            res = linprog(
+                np.zeros(27),
+                A_ub=A,
+                b_ub=ub,
+                A_eq=np.ones((1, 27)),
+                b_eq=[1.0],
+                bounds=[(0, None)] * 27,
+                method="highs",
+            )
             assert res.status == 0
         # and the hull is not trivially large: far states are outside it
         far = gp.evaluate(np.where(np.arange(model.dof) == 1, R[:, 1], C[b] + 2.5 * W[b])[None])[0].reshape(-1)

@@ -28,6 +28,7 @@ def arm():
 # ------------------------------------------------------------------------------------------------
 # batch --params on a spatial arm: physical draws from the model's own numbers
 
+
 def test_spatial_sampler_nominal_and_linear_in_the_masses(arm):
     smp = spatial_sampler("master", arm, ParameterVariation(spread=0.2))
     nominal = dict(zip(smp.names, smp.values))
@@ -73,6 +74,7 @@ def test_batch_params_plan_on_a_spatial_arm():
 # ------------------------------------------------------------------------------------------------
 # the LMI's largest delay along the scenario's own ratio
 
+
 def test_lmi_margin_along_the_scenarios_ratio(capsys):
     assert main(["lmi", "--scenario", "A", "--max-delay", "--json"]) == 0
     own = json.loads(capsys.readouterr().out)
@@ -88,6 +90,7 @@ def test_lmi_margin_along_the_scenarios_ratio(capsys):
 
 # ------------------------------------------------------------------------------------------------
 # Ctrl-C: "interrupted", never "done", and exit code 130
+
 
 def test_interrupted_stage_says_so(monkeypatch, caplog, capsys):
     import logging
@@ -120,6 +123,7 @@ def test_interrupted_stage_says_so(monkeypatch, caplog, capsys):
 # ------------------------------------------------------------------------------------------------
 # divergences named in the paper's symbols, with a hint
 
+
 def test_packed_entries_match_the_controllers_layout():
     from cac_design.sim.controllers import tri_indices
     from cac_design.sim.names import describe_state
@@ -138,13 +142,19 @@ def test_blow_up_message_speaks_the_papers_symbols():
     msg = res.message
     assert msg.startswith("blow-up: |") and "hint: " in msg and "cac-design lmi" in msg
     head = msg.split("|")[1]
-    internal = head[head.index("[", head.index(")")) + 1:-1]  # the internal name, kept in brackets at the end
+    internal = head[head.index("[", head.index(")")) + 1 : -1]  # the internal name, kept in brackets at the end
     assert head.startswith(("P_m[", "q_m", "q̇_m", "θ̂_m", "z_m")) and internal.rstrip("0123456789") in (
-        "Pdm", "qm", "dqm", "thm", "zm")
+        "Pdm",
+        "qm",
+        "dqm",
+        "thm",
+        "zm",
+    )
 
 
 # ------------------------------------------------------------------------------------------------
 # scenario files: errors name the file and suggest the nearest key or robot
+
 
 def test_scenario_file_errors_name_the_file_and_suggest(tmp_path, capsys):
     bad = tmp_path / "pair.toml"
@@ -166,6 +176,7 @@ def test_scenario_file_errors_name_the_file_and_suggest(tmp_path, capsys):
 # ------------------------------------------------------------------------------------------------
 # preset descriptions say what the settings do
 
+
 def test_preset_descriptions_follow_their_settings():
     from cac_design.spec.scenario import PRESETS
 
@@ -182,6 +193,7 @@ def test_preset_descriptions_follow_their_settings():
 # ------------------------------------------------------------------------------------------------
 # one version, single-sourced
 
+
 def test_the_version_has_one_source():
     import tomllib
     from pathlib import Path
@@ -196,13 +208,15 @@ def test_the_version_has_one_source():
         warnings.simplefilter("ignore")
         conf = setuptools_config.read_configuration(root / "pyproject.toml")
     assert conf["project"]["version"] == cd.__version__
-    out = subprocess.run([sys.executable, "-m", "cac_design.cli", "--version"], capture_output=True, text=True,
-                         cwd=root)
+    out = subprocess.run(
+        [sys.executable, "-m", "cac_design.cli", "--version"], capture_output=True, text=True, cwd=root
+    )
     assert out.stdout.strip() == f"cac-design {cd.__version__}"
 
 
 # ------------------------------------------------------------------------------------------------
 # derive prints θ and the grouping at the precision the numerical grouping supports
+
 
 def test_grouping_coefficients_and_theta_at_their_precision():
     import sympy as sp
@@ -223,13 +237,16 @@ def test_grouping_coefficients_and_theta_at_their_precision():
 # ------------------------------------------------------------------------------------------------
 # report figures: alt text is the caption's first sentence, Markdown has no LaTeX
 
+
 def test_figure_alt_text_and_markdown_without_latex():
     from cac_design.reporting.doc import Doc
 
-    cap = ("Scenario B (slave against a wall at y = 0.6 m of stiffness 10000 N/m): λ_min(P_m) of eq. (update_P); "
-           "dotted: κ_0 = 0.1. Both sides settle at κ_0 (the Gram matrix is: Fig. A_diagnostics).")
+    cap = (
+        "Scenario B (slave against a wall at y = 0.6 m of stiffness 10000 N/m): λ_min(P_m) of eq. (update_P); "
+        "dotted: κ_0 = 0.1. Both sides settle at κ_0 (the Gram matrix is: Fig. A_diagnostics)."
+    )
     md = Doc("t").figure("B_excitation", cap).render_markdown()
-    alt = md[md.index("![") + 2:md.index("](")]
+    alt = md[md.index("![") + 2 : md.index("](")]
     assert alt.startswith("Scenario B (slave against a wall at y = 0.6 m of stiffness 10000 N/m)")
     assert alt.endswith("κ₀ = 0.1") and "Both sides" not in alt
     assert "\\_{" not in md and "$" not in md and "`A_diagnostics`" in md
@@ -237,6 +254,7 @@ def test_figure_alt_text_and_markdown_without_latex():
 
 # ------------------------------------------------------------------------------------------------
 # measures read only the core of the state (not the p(p + 1)/2 entries of P_d per sample)
+
 
 def test_outputs_do_not_read_the_tail_of_the_state():
     from cac_design.sim.measure import _on_core
@@ -291,8 +309,9 @@ def test_excitation_in_chunks_is_the_whole_grids(monkeypatch):
     # the grid check (spacing halved, chunked too) is the one pass on the halved grid
     t2 = np.union1d(t, 0.5 * (t[1:] + t[:-1]))
     pd2 = sol.histories[0].evaluate(t2, np.arange(sl["Pd_m"].start, sl["Pd_m"].stop) - offs[0])
-    g2 = np.linalg.eigvalsh(metrics.gram_matrix(t2, unpack_sym_np(pd2, p),
-                                                measure.excitation(built, sol, t2, series=False)["m"]["mu"])[-1])
+    g2 = np.linalg.eigvalsh(
+        metrics.gram_matrix(t2, unpack_sym_np(pd2, p), measure.excitation(built, sol, t2, series=False)["m"]["mu"])[-1]
+    )
     checked = measure.excitation(built, sol, t, rows=rows, check_grid=True)["m"]
     assert checked["gram_rel_error"] == float(np.max(np.abs(g2 - whole["m"]["gram"][-1]) / np.abs(g2))) > 0
 
@@ -315,6 +334,6 @@ def test_estimate_figure_of_an_arm_with_zero_base_parameters_warns_nothing():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         plot_estimates(ax, t, th, theta, side="s")
-    assert len(ax.lines) == 2 + 1                       # the two nonzero ratios and the true value
+    assert len(ax.lines) == 2 + 1  # the two nonzero ratios and the true value
     assert any("2 parameters with θ_k = 0 not drawn" in x.get_text() for x in ax.texts)
     plt.close(fig)

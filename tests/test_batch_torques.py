@@ -22,9 +22,9 @@ def test_peak_torque_columns_match_simulate():
     n = bat.joints()
     for c in ("peak_tau_m", "peak_tau_s", "peak_tau_m_1", "peak_tau_s_2"):
         assert c in bat.columns
-    assert not any(c.startswith("sat_frac") for c in bat.columns)   # no saturation: no time at the limit
+    assert not any(c.startswith("sat_frac") for c in bat.columns)  # no saturation: no time at the limit
     for k, row in enumerate(bat.rows):
-        sim = cd.simulate(bat.scenario_of(k))      # the same run, integrated and measured again
+        sim = cd.simulate(bat.scenario_of(k))  # the same run, integrated and measured again
         for tag in ("m", "s"):
             peak = np.max(np.abs(_tau(sim, tag, n)), axis=0)
             got = np.array([row[f"peak_tau_{tag}_{j + 1}"] for j in range(n)])
@@ -38,8 +38,9 @@ def test_peak_torque_columns_match_simulate():
 
 def test_saturation_fraction_matches_simulate():
     base = cd.scenario("A")
-    sc = dataclasses.replace(base, actuators=ActuatorSpec(saturate=True, effort_master=(40.0, 15.0),
-                                                          effort_slave=(15.0, 4.0)))
+    sc = dataclasses.replace(
+        base, actuators=ActuatorSpec(saturate=True, effort_master=(40.0, 15.0), effort_slave=(15.0, 4.0))
+    )
     bat = run_batch(sc, runs=1, seed=3)
     row = bat.rows[0]
     n = bat.joints()
@@ -48,7 +49,7 @@ def test_saturation_fraction_matches_simulate():
     H = t[-1] - t[0]
     dt = t[1] - t[0]
     for tag, lim in (("m", (40.0, 15.0)), ("s", (15.0, 4.0))):
-        tau = _tau(sim, tag, n)                        # applied: the command clipped at the limits
+        tau = _tau(sim, tag, n)  # applied: the command clipped at the limits
         assert np.all(np.abs(tau) <= np.asarray(lim) * (1 + 1e-12))
         at = np.abs(tau) >= np.asarray(lim) * (1 - 1e-12)
         for j in range(n):
@@ -62,4 +63,4 @@ def test_saturation_fraction_matches_simulate():
         switches = int(np.sum(anyj[1:] != anyj[:-1])) + 1
         assert row[f"sat_frac_{tag}"] == pytest.approx(anyj.mean(), abs=switches * dt / H)
         assert row[f"sat_frac_{tag}"] >= max(row[f"sat_frac_{tag}_{j + 1}"] for j in range(n)) - 1e-12
-    assert row["sat_frac_m"] > 0.0 and row["sat_frac_s"] > 0.0     # the limits bite: the test is not vacuous
+    assert row["sat_frac_m"] > 0.0 and row["sat_frac_s"] > 0.0  # the limits bite: the test is not vacuous

@@ -14,7 +14,7 @@ def test_every_block_has_its_markers_on_its_page(name):
     text = (ROOT / page).read_text(encoding="utf-8")
     start, end = f"<!-- bench:{name} -->", f"<!-- /bench:{name} -->"
     assert text.count(start) == 1 and text.count(end) == 1 and text.index(start) < text.index(end)
-    assert (ROOT / command[1]).is_file()          # the benchmark script it runs exists
+    assert (ROOT / command[1]).is_file()  # the benchmark script it runs exists
 
 
 def test_replace_block_rewrites_only_its_block_and_refuses_a_missing_one():

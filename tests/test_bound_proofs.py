@@ -18,8 +18,10 @@ from cac_design.symbolic.spatial_recheck import recheck
 
 
 @settings(max_examples=60, deadline=None, derandomize=True)
-@given(st.lists(st.integers(1, 3), min_size=1, max_size=3), st.lists(st.tuples(st.integers(0, 10 ** 6),
-                                                                             st.integers(0, 2)), max_size=40))
+@given(
+    st.lists(st.integers(1, 3), min_size=1, max_size=3),
+    st.lists(st.tuples(st.integers(0, 10**6), st.integers(0, 2)), max_size=40),
+)
 def test_codes_give_the_searchs_boxes_bit_for_bit_and_tile_the_grid(pers, splits):
     """Random bisections, as the search makes them (:func:`_split`): the codes rebuild the very same floats, the
     leaves tile the grid, and a leaf left out or given twice is refused."""
@@ -31,7 +33,7 @@ def test_codes_give_the_searchs_boxes_bit_for_bit_and_tile_the_grid(pers, splits
     for pick, axis in splits:
         i = pick % len(lo)
         k = np.array([dims[axis % d]])
-        clo, chi, ccd = _split(lo[i:i + 1], hi[i:i + 1], k, codes[i:i + 1], dims)
+        clo, chi, ccd = _split(lo[i : i + 1], hi[i : i + 1], k, codes[i : i + 1], dims)
         keep = np.arange(len(lo)) != i
         lo, hi, codes = (np.concatenate([a[keep], b]) for a, b in ((lo, clo), (hi, chi), (codes, ccd)))
     rlo, rhi = pt.boxes(codes, ranges, dims, pers)
@@ -98,8 +100,10 @@ def test_a_shipped_certificate_is_verified_at_load_and_a_tampered_one_is_refused
     assert bd.verify_shipped(mf, "rho_min", b, cache_dir=tmp_path)
     assert bd.verify_shipped(mf, "rho_min", b, recheck="full", cache_dir=tmp_path)
     # the full verdict is cached: a second full request runs no test
-    monkeypatch.setattr("cac_design.symbolic.spatial_recheck.recheck",
-                        lambda *a, **k: (_ for _ in ()).throw(AssertionError("re-checked again")))
+    monkeypatch.setattr(
+        "cac_design.symbolic.spatial_recheck.recheck",
+        lambda *a, **k: (_ for _ in ()).throw(AssertionError("re-checked again")),
+    )
     assert bd.verify_shipped(mf, "rho_min", b, recheck="full", cache_dir=tmp_path)
     monkeypatch.undo()
     tampered = dataclasses.replace(b, value=1.1 * b.value)

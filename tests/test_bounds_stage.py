@@ -89,8 +89,15 @@ def test_none_mode_computes_nothing(monkeypatch):
     assert all(np.isnan(x.value) and not x.guaranteed and "not computed" in x.method for x in b.values())
 
 
-@pytest.mark.parametrize("kw, field", [({"which": "rho"}, "which"), ({"mode": "exact"}, "bounds"),
-                                       ({"budget": 0}, "budget"), ({"time_limit": -1.0}, "time_limit")])
+@pytest.mark.parametrize(
+    "kw, field",
+    [
+        ({"which": "rho"}, "which"),
+        ({"mode": "exact"}, "bounds"),
+        ({"budget": 0}, "budget"),
+        ({"time_limit": -1.0}, "time_limit"),
+    ],
+)
 def test_bad_requests_name_their_field(kw, field):
     mf = build_model("paper-master")
     with pytest.raises(InputError) as e:
@@ -117,8 +124,9 @@ def test_a_built_in_arm_uses_its_shipped_certificate_and_an_edited_one_searches(
     assert all(x.guaranteed and "shipped certificate" in x.method for x in b.values())
     assert not (tmp_path / "bounds").exists()
     spec = load_robot("scara")
-    body = dataclasses.replace(spec.bodies[1], inertial=dataclasses.replace(spec.bodies[1].inertial,
-                                                                           mass=spec.bodies[1].inertial.mass * 1.1))
+    body = dataclasses.replace(
+        spec.bodies[1], inertial=dataclasses.replace(spec.bodies[1].inertial, mass=spec.bodies[1].inertial.mass * 1.1)
+    )
     edited = dataclasses.replace(spec, bodies=(spec.bodies[0], body, *spec.bodies[2:]))
     assert bd.shipped_bounds(edited.canonical()) is None
     with pytest.raises(AssertionError, match="searched"):
@@ -192,15 +200,22 @@ def test_a_plain_python_session_sees_long_work_on_stderr_unless_logging_is_confi
     import subprocess
     import sys
 
-    code = ("import time\nfrom cac_design.progress import Stages\n"
-            "with Stages('a long job') as st:\n    st.stage('first')\n    time.sleep(0.3)\n")
+    code = (
+        "import time\nfrom cac_design.progress import Stages\n"
+        "with Stages('a long job') as st:\n    st.stage('first')\n    time.sleep(0.3)\n"
+    )
     env = {**os.environ, "CAC_DESIGN_NOTICE_AFTER": "0.1"}
     env.pop("CAC_DESIGN_LOG", None)
     plain = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
     assert "cac_design: a long job: first ..." in plain.stderr and "done in" in plain.stderr
-    off = subprocess.run([sys.executable, "-c", code], env={**env, "CAC_DESIGN_LOG": "off"}, capture_output=True,
-                         text=True)
+    off = subprocess.run(
+        [sys.executable, "-c", code], env={**env, "CAC_DESIGN_LOG": "off"}, capture_output=True, text=True
+    )
     assert off.stderr == ""
-    configured = subprocess.run([sys.executable, "-c", "import logging; logging.basicConfig(level=logging.WARNING)\n"
-                                 + code], env=env, capture_output=True, text=True)
+    configured = subprocess.run(
+        [sys.executable, "-c", "import logging; logging.basicConfig(level=logging.WARNING)\n" + code],
+        env=env,
+        capture_output=True,
+        text=True,
+    )
     assert configured.stderr == ""

@@ -22,8 +22,11 @@ def test_json_contract(capsys):
     assert code == 0
     d = json.loads(out)
     assert d["dof"] == 2
-    assert (d["symbols"]["q"] == ["q1", "q2"] and d["symbols"]["dq"] == ["dq1", "dq2"]
-            and d["symbols"]["ddq"] == ["ddq1", "ddq2"])
+    assert (
+        d["symbols"]["q"] == ["q1", "q2"]
+        and d["symbols"]["dq"] == ["dq1", "dq2"]
+        and d["symbols"]["ddq"] == ["ddq1", "ddq2"]
+    )
     assert len(d["M"]) == 2 and len(d["M"][0]) == 2 and len(d["C"]) == 2 and len(d["G"]) == 2
     assert len(d["J"]) == 2 and len(d["Yo"]) == 2 and len(d["Yo"][0]) == 5
     assert d["theta"]["names"] == ["theta1", "theta2", "theta3", "theta4", "theta5"]
@@ -40,14 +43,23 @@ def test_json_contract(capsys):
     C = [[parse_expr(e, local_dict=env) for e in row] for row in d["C"]]
     G = [parse_expr(e, local_dict=env) for e in d["G"]]
     assert all(s.name in names for row in Yo + M + C for e in row for s in e.free_symbols)
-    point = {names["q1"]: 0.3, names["q2"]: -1.1, names["dq1"]: 0.7,
-             names["dq2"]: 0.2, names["ddq1"]: -0.4, names["ddq2"]: 1.3}
+    point = {
+        names["q1"]: 0.3,
+        names["q2"]: -1.1,
+        names["dq1"]: 0.7,
+        names["dq2"]: 0.2,
+        names["ddq1"]: -0.4,
+        names["ddq2"]: 1.3,
+    }
     ev = lambda e: float(e.subs(point))  # noqa: E731
     th = np.array(d["theta"]["values"])
     ddq, dq = np.array([-0.4, 1.3]), np.array([0.7, 0.2])
     lhs = np.array([[ev(e) for e in row] for row in Yo]) @ th
-    rhs = (np.array([[ev(e) for e in row] for row in M]) @ ddq + np.array([[ev(e) for e in row] for row in C]) @ dq
-           + np.array([ev(e) for e in G]))
+    rhs = (
+        np.array([[ev(e) for e in row] for row in M]) @ ddq
+        + np.array([[ev(e) for e in row] for row in C]) @ dq
+        + np.array([ev(e) for e in G])
+    )
     np.testing.assert_allclose(lhs, rhs, rtol=1e-12)
 
 
@@ -86,8 +98,10 @@ def test_bad_spec_files_exit_2_with_one_line_naming_the_field(capsys, tmp_path, 
 
 def test_user_spec_file_derives(capsys, tmp_path):
     path = tmp_path / "arm.toml"
-    path.write_text('name = "arm"\n[[links]]\nlength = 0.4\nmass = 1.0\ncom = 0.2\ninertia = 0.01\n'
-                    '[[links]]\nlength = 0.3\nmass = 0.5\n')
+    path.write_text(
+        'name = "arm"\n[[links]]\nlength = 0.4\nmass = 1.0\ncom = 0.2\ninertia = 0.01\n'
+        "[[links]]\nlength = 0.3\nmass = 0.5\n"
+    )
     code, out, _ = _run(capsys, "derive", str(path), "--json")
     d = json.loads(out)
     assert code == 0 and d["theta"]["parameterization"] == "automatic" and d["dof"] == 2

@@ -54,7 +54,9 @@ def test_json_carries_structure_parameters_bounds_and_expressions(scara_json):
     G = np.array([ev(e) for e in d["G"]])
     dq = np.array([point[names[f"dq{k}"]] for k in range(1, 5)])
     ddq = np.array([point[names[f"ddq{k}"]] for k in range(1, 5)])
-    fric = np.array([j["viscous"] * v + j["coulomb"] * np.tanh(v / d["friction"]["eps"]) for j, v in zip(d["joints"], dq)])
+    fric = np.array(
+        [j["viscous"] * v + j["coulomb"] * np.tanh(v / d["friction"]["eps"]) for j, v in zip(d["joints"], dq)]
+    )
     np.testing.assert_allclose(Yo @ np.array(d["theta"]["values"]), M @ ddq + C @ dq + G + fric, rtol=1e-10, atol=1e-12)
 
 
@@ -86,10 +88,13 @@ def test_unproven_positive_definiteness_is_not_reported_as_all_hold(capsys, tmp_
     assert code == 1 and "FAILED" in out and "all hold" not in out
 
 
-@pytest.mark.parametrize("args, field", [
-    (["derive", "ur5", "--tip", "no_such_link"], "tip"),
-    (["derive", "paper-master", "--base", "x"], "base"),
-])
+@pytest.mark.parametrize(
+    "args, field",
+    [
+        (["derive", "ur5", "--tip", "no_such_link"], "tip"),
+        (["derive", "paper-master", "--base", "x"], "base"),
+    ],
+)
 def test_bad_chain_selection_exits_2_with_one_line(capsys, args, field):
     code, _, err = _run(capsys, *args)
     assert code == 2 and err.count("\n") == 1 and field in err
@@ -97,9 +102,11 @@ def test_bad_chain_selection_exits_2_with_one_line(capsys, args, field):
 
 def test_bad_urdf_file_exits_2_and_writes_nothing(capsys, tmp_path):
     path = tmp_path / "loop.urdf"
-    path.write_text('<robot name="x"><link name="a"/><link name="b"/>'
-                    '<joint name="j1" type="continuous"><parent link="a"/><child link="b"/></joint>'
-                    '<joint name="j2" type="continuous"><parent link="a"/><child link="b"/></joint></robot>')
+    path.write_text(
+        '<robot name="x"><link name="a"/><link name="b"/>'
+        '<joint name="j1" type="continuous"><parent link="a"/><child link="b"/></joint>'
+        '<joint name="j2" type="continuous"><parent link="a"/><child link="b"/></joint></robot>'
+    )
     out_dir = tmp_path / "out"
     code, _, err = _run(capsys, "derive", str(path), "--out", str(out_dir))
     assert code == 2 and "joints.j2.child" in err and err.count("\n") == 1 and not out_dir.exists()
@@ -107,9 +114,11 @@ def test_bad_urdf_file_exits_2_and_writes_nothing(capsys, tmp_path):
 
 def test_dh_spec_file_derives(capsys, tmp_path):
     path = tmp_path / "rr.toml"
-    path.write_text('name = "rr"\nkind = "dh"\ngravity = [0.0, 0.0, 0.0]\n'
-                    '[[links]]\na = 0.4\nmass = 1.0\ncom = [-0.2, 0.0, 0.0]\ninertia = { xx = 0.001, yy = 0.01, zz = 0.01 }\n'
-                    '[[links]]\na = 0.3\nmass = 0.5\ncom = [-0.15, 0.0, 0.0]\ninertia = { xx = 0.0005, yy = 0.004, zz = 0.004 }\n')
+    path.write_text(
+        'name = "rr"\nkind = "dh"\ngravity = [0.0, 0.0, 0.0]\n'
+        "[[links]]\na = 0.4\nmass = 1.0\ncom = [-0.2, 0.0, 0.0]\ninertia = { xx = 0.001, yy = 0.01, zz = 0.01 }\n"
+        "[[links]]\na = 0.3\nmass = 0.5\ncom = [-0.15, 0.0, 0.0]\ninertia = { xx = 0.0005, yy = 0.004, zz = 0.004 }\n"
+    )
     code, out, _ = _run(capsys, "derive", str(path), "--json")
     d = json.loads(out)
     assert code == 0 and d["kind"] == "dh" and d["dh"][0]["a"] == 0.4 and d["all_hold"]

@@ -13,15 +13,22 @@ from cac_design.codegen import build_model, cache_key
 from cac_design.codegen.generate import compiler
 from cac_design.spec import PRESETS, LinkSpec, RobotSpec
 
-ARM3 = RobotSpec(name="arm3", links=(LinkSpec(length=0.4, mass=1.2, com=0.2, inertia=0.01),
-                                     LinkSpec(length=0.3, mass=0.8),
-                                         LinkSpec(length=0.2, mass=0.3, com=0.1, inertia=0.001)))
+ARM3 = RobotSpec(
+    name="arm3",
+    links=(
+        LinkSpec(length=0.4, mass=1.2, com=0.2, inertia=0.01),
+        LinkSpec(length=0.3, mass=0.8),
+        LinkSpec(length=0.2, mass=0.3, com=0.1, inertia=0.001),
+    ),
+)
 
 
 def _sympy_reference(model):
     args = model.q + model.dq + model.ddq + model.a + model.b
-    return {name: sp.lambdify(args, model.numeric(getattr(model, name)), "numpy")
-            for name in ("M", "C", "G", "fk", "J", "Yo", "Y", "Y_Mdq", "Y_CtG")}
+    return {
+        name: sp.lambdify(args, model.numeric(getattr(model, name)), "numpy")
+        for name in ("M", "C", "G", "fk", "J", "Yo", "Y", "Y_Mdq", "Y_CtG")
+    }
 
 
 def _call(mf, name, q, dq, ddq, a, b):
@@ -69,8 +76,9 @@ def test_cache_key_follows_content():
     m = PRESETS["paper-master"]
     assert cache_key(m, "sx") == cache_key(RobotSpec(**{f: getattr(m, f) for f in m.__dataclass_fields__}), "sx")
     assert cache_key(m, "sx") != cache_key(m, "compiled")
-    heavier = RobotSpec(name=m.name, links=(LinkSpec(length=0.5, mass=1.6), m.links[1]),
-                        parameterization=m.parameterization)
+    heavier = RobotSpec(
+        name=m.name, links=(LinkSpec(length=0.5, mass=1.6), m.links[1]), parameterization=m.parameterization
+    )
     assert cache_key(m, "sx") != cache_key(heavier, "sx")
 
 
@@ -154,10 +162,14 @@ def test_spatial_compiled_code_equals_the_sx_graphs(tmp_path):
 def test_spatial_cache_entry_round_trip(tmp_path):
     mf = build_model("scara", cache_dir=tmp_path)
     again = build_model("scara", cache_dir=tmp_path)
-    assert mf.cache_key == again.cache_key and again.J6 is not None and again.fk_links is not None and again.ID is not None
+    assert (
+        mf.cache_key == again.cache_key and again.J6 is not None and again.fk_links is not None and again.ID is not None
+    )
     assert again.joint_names == ("shoulder", "elbow", "quill", "roll") and again.task_dim == 3
     assert np.isinf(again.joint_limits[3]).all() and again.joint_limits[2].tolist() == [0.0, 0.2]
     assert again.meta["kind"] == "spatial" and again.meta["identities_hold"]
     q, dq, ddq = np.array([0.1, -0.4, 0.05, 2.0]), np.array([0.3, 0.1, -0.2, 1.0]), np.array([1.0, -1.0, 0.5, 0.2])
-    np.testing.assert_allclose(np.array(again.Yo(q, dq, ddq)) @ again.theta, np.array(again.ID(q, dq, ddq)).ravel(), rtol=1e-12)
+    np.testing.assert_allclose(
+        np.array(again.Yo(q, dq, ddq)) @ again.theta, np.array(again.ID(q, dq, ddq)).ravel(), rtol=1e-12
+    )
     assert np.array(again.fk_links(q)).shape == (3, 5) and np.array(again.J6(q)).shape == (6, 4)

@@ -44,8 +44,18 @@ def test_export_writes_the_contract_files(exported):
     for side, d in exported[2000].items():
         names = {p.name for p in d.iterdir()}
         pre = f"cac_{side}"
-        assert {f"{pre}.h", f"{pre}.c", f"{pre}_params.h", f"{pre}_kernels.c", f"{pre}_kernels.h", "CMakeLists.txt",
-                "build.sh", "example_loop.c", f"lib{pre}.so", f"{pre}.json"} <= names
+        assert {
+            f"{pre}.h",
+            f"{pre}.c",
+            f"{pre}_params.h",
+            f"{pre}_kernels.c",
+            f"{pre}_kernels.h",
+            "CMakeLists.txt",
+            "build.sh",
+            "example_loop.c",
+            f"lib{pre}.so",
+            f"{pre}.json",
+        } <= names
 
 
 def test_export_refuses_to_clobber_and_bad_input(tmp_path):
@@ -72,18 +82,24 @@ def test_sources_compile_strictly_and_link_together(exported, tmp_path, cc):
             if src.name == "example_loop.c":
                 continue
             obj = tmp_path / f"{d.name}-{src.stem}.o"
-            r = subprocess.run([cc, *STRICT_FLAGS, "-O2", "-c", str(src), "-o", str(obj)], capture_output=True,
-                               text=True)
+            r = subprocess.run(
+                [cc, *STRICT_FLAGS, "-O2", "-c", str(src), "-o", str(obj)], capture_output=True, text=True
+            )
             assert r.returncode == 0 and r.stderr == "", r.stderr
             objs.append(str(obj))
     # both sides in one program: no symbol clashes
     main = tmp_path / "both.c"
-    main.write_text('#include "cac_master.h"\n#include "cac_slave.h"\nint main(void) {\n'
-                    "    cac_master_params pm; cac_slave_params ps; cac_master_state sm; cac_slave_state ss;\n"
-                    "    cac_master_default_params(&pm); cac_slave_default_params(&ps);\n"
-                    "    return cac_master_init(&sm, &pm) | cac_slave_init(&ss, &ps);\n}\n")
-    r = subprocess.run([cc, *STRICT_FLAGS, f"-I{dm}", f"-I{ds}", str(main), *objs, "-o", str(tmp_path / "both"),
-                        "-lm"], capture_output=True, text=True)
+    main.write_text(
+        '#include "cac_master.h"\n#include "cac_slave.h"\nint main(void) {\n'
+        "    cac_master_params pm; cac_slave_params ps; cac_master_state sm; cac_slave_state ss;\n"
+        "    cac_master_default_params(&pm); cac_slave_default_params(&ps);\n"
+        "    return cac_master_init(&sm, &pm) | cac_slave_init(&ss, &ps);\n}\n"
+    )
+    r = subprocess.run(
+        [cc, *STRICT_FLAGS, f"-I{dm}", f"-I{ds}", str(main), *objs, "-o", str(tmp_path / "both"), "-lm"],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0 and r.stderr == "", r.stderr
     assert subprocess.run([str(tmp_path / "both")]).returncode == 0
 
@@ -165,7 +181,7 @@ def test_step_into_a_given_array_gives_the_same_torque(exported):
         tb, sb = b.step(t, q, q, (t - 0.1, q + 0.01, q), out=out)
         assert tb is out and sa == sb
         np.testing.assert_array_equal(ta, tb)
-    assert ta is not a.step(0.01, q, q)[0]      # without out: a new array every call (the caller may keep it)
+    assert ta is not a.step(0.01, q, q)[0]  # without out: a new array every call (the caller may keep it)
 
 
 def test_set_params_validates_and_reset_restores(exported):
@@ -304,7 +320,7 @@ def test_clustered_smallest_eigenvalues_keep_the_fast_path(exported):
             exact = np.linalg.eigvalsh(ctl.estimates()["P"])[0]
             worst = max(worst, abs(ctl.diagnostics()["lambda_min_P"] - exact) / exact)
     assert worst < 1e-6
-    assert ctl.diagnostics()["full_eig_count"] <= 3000 / 1000 + 5   # the refreshes and a few more
+    assert ctl.diagnostics()["full_eig_count"] <= 3000 / 1000 + 5  # the refreshes and a few more
 
 
 def test_sampling_rate_floor_separates_stable_from_unstable_rates(tmp_path):
@@ -342,6 +358,8 @@ def test_other_laws_follow_the_simulation_at_first_order(tmp_path, variant, pred
     in the asymptotic range for the exact variant: 2.2e-4, 1.45e-4, 8.4e-5, 4.5e-5 from 2 to 16 kHz)."""
     sc = cd.scenario("A", horizon=3.0, cac=dataclasses.replace(SHORT_A.cac, variant=variant, prediction=prediction))
     sim = cd.simulate(sc)
-    dev = {rate: max_deviation(sampled_loop(sc, export_controller(sc, rate=rate, out=tmp_path / str(rate))), sim)
-           for rate in (4000.0, 8000.0)}
+    dev = {
+        rate: max_deviation(sampled_loop(sc, export_controller(sc, rate=rate, out=tmp_path / str(rate))), sim)
+        for rate in (4000.0, 8000.0)
+    }
     assert dev[4000.0] < 2e-4 and 1.6 < dev[4000.0] / dev[8000.0] < 2.4, dev

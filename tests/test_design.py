@@ -43,12 +43,25 @@ def test_one_gain_monotone_objective_lands_on_the_lmi_boundary():
         t = prob.lmi.value(sc)
         v = prob.lmi.violation(t)
         lam = sc.cac.slave.lam
-        return {"u": list(u), "gains": {"lam_s": lam}, "lmi_margin": t, "feasible": v == 0,
-                "f": -lam if v == 0 else PENALTY + v}
+        return {
+            "u": list(u),
+            "gains": {"lam_s": lam},
+            "lmi_margin": t,
+            "feasible": v == 0,
+            "f": -lam if v == 0 else PENALTY + v,
+        }
 
-    res = design_gains(cd.scenario("A"), free=["lam_s"], bounds={"lam": (0.05, 2.0)}, max_torque=(80.0, 40.0),
-                       budget=Budget(popsize=6, generations=25, seed=1), worst_case=None, random_profiles=0,
-                       margin=0.0, objective=objective)
+    res = design_gains(
+        cd.scenario("A"),
+        free=["lam_s"],
+        bounds={"lam": (0.05, 2.0)},
+        max_torque=(80.0, 40.0),
+        budget=Budget(popsize=6, generations=25, seed=1),
+        worst_case=None,
+        random_profiles=0,
+        margin=0.0,
+        objective=objective,
+    )
     lam = res.scenario.cac.slave.lam
     exact = _lmi_boundary(res.problem.lmi, 0.5, 100.0, 100.0)
     assert res.problem.lmi.value(res.scenario) <= 0.0
@@ -59,8 +72,7 @@ def test_one_gain_monotone_objective_lands_on_the_lmi_boundary():
 @pytest.fixture(scope="module")
 def small_design():
     sc = cd.scenario("A", **SHORT)
-    return design_gains(sc, free=["K", "lam"], max_torque=(80.0, 40.0), budget=TINY, random_profiles=1,
-                        worst_case=WC)
+    return design_gains(sc, free=["K", "lam"], max_torque=(80.0, 40.0), budget=TINY, random_profiles=1, worst_case=WC)
 
 
 def test_design_never_violates_a_constraint_in_its_ensemble(small_design):
@@ -82,8 +94,14 @@ def test_design_never_violates_a_constraint_in_its_ensemble(small_design):
 
 
 def test_two_runs_with_one_seed_give_one_design(small_design):
-    again = design_gains(cd.scenario("A", **SHORT), free=["K", "lam"], max_torque=(80.0, 40.0), budget=TINY,
-                         random_profiles=1, worst_case=WC)
+    again = design_gains(
+        cd.scenario("A", **SHORT),
+        free=["K", "lam"],
+        max_torque=(80.0, 40.0),
+        budget=TINY,
+        random_profiles=1,
+        worst_case=WC,
+    )
     assert again.after["u"] == small_design.after["u"]
     assert [r["f"] for r in again.evaluations] == [r["f"] for r in small_design.evaluations]
 
@@ -107,7 +125,7 @@ def test_the_designed_scenario_replays_to_the_reported_numbers(small_design, tmp
 
 
 def test_resume_reuses_the_recorded_generations(small_design):
-    first = list(small_design.evaluations)[:TINY.popsize]  # the first generation only
+    first = list(small_design.evaluations)[: TINY.popsize]  # the first generation only
     calls = []
 
     def counting(prob, u):
@@ -116,8 +134,16 @@ def test_resume_reuses_the_recorded_generations(small_design):
         calls.append(u)
         return evaluate(prob, u)
 
-    res = design_gains(cd.scenario("A", **SHORT), free=["K", "lam"], max_torque=(80.0, 40.0), budget=TINY,
-                       random_profiles=1, worst_case=WC, resume=first, objective=counting)
+    res = design_gains(
+        cd.scenario("A", **SHORT),
+        free=["K", "lam"],
+        max_torque=(80.0, 40.0),
+        budget=TINY,
+        random_profiles=1,
+        worst_case=WC,
+        resume=first,
+        objective=counting,
+    )
     assert len(calls) == 1 + TINY.popsize  # the initial gains, then the second generation only
     assert [r["f"] for r in res.evaluations] == [r["f"] for r in small_design.evaluations]
 
@@ -137,7 +163,7 @@ def test_saturation_clips_the_applied_torque_and_reports_time_beyond():
     # limits above every peak: the clip never acts and the run is the unsaturated one
     high = ActuatorSpec(saturate=True, effort_master=(1000.0,), effort_slave=(1000.0,))
     same = cd.simulate(dataclasses.replace(sc, actuators=high))
-    assert np.allclose(same.data[:, :free.data.shape[1]], free.data, rtol=0, atol=1e-12)
+    assert np.allclose(same.data[:, : free.data.shape[1]], free.data, rtol=0, atol=1e-12)
     assert same.summary["actuators"]["saturated_time"]["slave"] == [0.0, 0.0]
 
 
@@ -146,8 +172,15 @@ def test_saturation_without_limits_is_refused():
         cd.simulate(cd.scenario("A", horizon=1.0, actuators=ActuatorSpec(saturate=True)))
 
 
-@pytest.mark.parametrize("args, flag", [(["--max-torque", "abc"], "--max-torque"), (["--free", "K_x"], "--free"),
-                                        (["--bound", "K=5"], "--bound"), (["--popsize", "1"], "--popsize")])
+@pytest.mark.parametrize(
+    "args, flag",
+    [
+        (["--max-torque", "abc"], "--max-torque"),
+        (["--free", "K_x"], "--free"),
+        (["--bound", "K=5"], "--bound"),
+        (["--popsize", "1"], "--popsize"),
+    ],
+)
 def test_cli_bad_input_names_the_flag(tmp_path, capsys, args, flag):
     from cac_design.cli import main
 
@@ -181,8 +214,15 @@ def test_dask_and_serial_give_the_same_design(small_design):
     from cac_design.executors import DaskExecutor
 
     with DaskExecutor(workers=2) as ex:
-        res = design_gains(cd.scenario("A", **SHORT), free=["K", "lam"], max_torque=(80.0, 40.0), budget=TINY,
-                           random_profiles=1, worst_case=WC, executor=ex)
+        res = design_gains(
+            cd.scenario("A", **SHORT),
+            free=["K", "lam"],
+            max_torque=(80.0, 40.0),
+            budget=TINY,
+            random_profiles=1,
+            worst_case=WC,
+            executor=ex,
+        )
     assert [r["f"] for r in res.evaluations] == [r["f"] for r in small_design.evaluations]
     assert res.after["u"] == small_design.after["u"]
 
@@ -199,8 +239,9 @@ def test_default_bounds_are_relative_to_the_initial_gains():
 
 def test_h_target_maximises_the_certified_delay_bound_within_the_tracking_budget():
     sc = cd.scenario("A", **SHORT)
-    res = design_gains(sc, free=["K", "lam"], max_torque=(80.0, 40.0), budget=TINY, random_profiles=0,
-                       worst_case=None, h_target=0.5)
+    res = design_gains(
+        sc, free=["K", "lam"], max_torque=(80.0, 40.0), budget=TINY, random_profiles=0, worst_case=None, h_target=0.5
+    )
     lmi = res.problem.lmi
     a = res.after
     assert a["feasible"] and a["terms"]["position"] <= 0.5

@@ -20,8 +20,19 @@ UNIT_INERTIA = {"xx": 0.01, "yy": 0.012, "zz": 0.008, "xy": 0.0005, "xz": -0.000
 
 
 def _links(rows, joint="revolute"):
-    return [{"joint": joint, "a": a, "alpha": al, "d": d, "theta": th, "mass": 1.0, "com": [0.01, 0.02, 0.03],
-             "inertia": dict(UNIT_INERTIA)} for a, al, d, th in rows]
+    return [
+        {
+            "joint": joint,
+            "a": a,
+            "alpha": al,
+            "d": d,
+            "theta": th,
+            "mass": 1.0,
+            "com": [0.01, 0.02, 0.03],
+            "inertia": dict(UNIT_INERTIA),
+        }
+        for a, al, d, th in rows
+    ]
 
 
 def _fk(spec, Q):
@@ -31,8 +42,14 @@ def _fk(spec, Q):
 
 def test_ur5_standard_dh_matches_the_urdf_flange():
     """Universal Robots' published DH table of the UR5 against ur5.urdf's tool0 in its DH-conform 'base' frame."""
-    rows = [(0, HALF_PI, 0.089159, 0), (-0.425, 0, 0, 0), (-0.39225, 0, 0, 0), (0, HALF_PI, 0.10915, 0),
-            (0, -HALF_PI, 0.09465, 0), (0, 0, 0.0823, 0)]
+    rows = [
+        (0, HALF_PI, 0.089159, 0),
+        (-0.425, 0, 0, 0),
+        (-0.39225, 0, 0, 0),
+        (0, HALF_PI, 0.10915, 0),
+        (0, -HALF_PI, 0.09465, 0),
+        (0, 0, 0.0823, 0),
+    ]
     spec = spec_from_dh_dict({"name": "ur5-dh", "kind": "dh", "links": _links(rows)})
     model = pin.buildModelFromUrdf(str(builtin_urdf_path("ur5")))
     data = model.createData()
@@ -46,10 +63,23 @@ def test_ur5_standard_dh_matches_the_urdf_flange():
 
 def test_panda_modified_dh_matches_the_urdf_flange():
     """Franka's published (Craig) table of the Panda against panda.urdf's link8 (the flange)."""
-    rows = [(0, 0, 0.333, 0), (0, -HALF_PI, 0, 0), (0, HALF_PI, 0.316, 0), (0.0825, HALF_PI, 0, 0),
-            (-0.0825, -HALF_PI, 0.384, 0), (0, HALF_PI, 0, 0), (0.088, HALF_PI, 0, 0)]
-    spec = spec_from_dh_dict({"name": "panda-dh", "kind": "dh-modified", "links": _links(rows),
-                              "tool": {"xyz": [0, 0, 0.107], "rpy": [0, 0, 0]}})
+    rows = [
+        (0, 0, 0.333, 0),
+        (0, -HALF_PI, 0, 0),
+        (0, HALF_PI, 0.316, 0),
+        (0.0825, HALF_PI, 0, 0),
+        (-0.0825, -HALF_PI, 0.384, 0),
+        (0, HALF_PI, 0, 0),
+        (0.088, HALF_PI, 0, 0),
+    ]
+    spec = spec_from_dh_dict(
+        {
+            "name": "panda-dh",
+            "kind": "dh-modified",
+            "links": _links(rows),
+            "tool": {"xyz": [0, 0, 0.107], "rpy": [0, 0, 0]},
+        }
+    )
     model = pin.buildModelFromUrdf(str(builtin_urdf_path("panda")))
     data = model.createData()
     Q = np.random.default_rng(2).uniform(-2.5, 2.5, (200, 7))
@@ -67,30 +97,41 @@ def _urdf_of_dh(rows, types, modified, inertials, tool=(0.0, 0.0, 0.0)):
     prev = "L0"
 
     def fixed(name, parent, child, xyz, rpy):
-        out.append(f'<joint name="{name}" type="fixed"><parent link="{parent}"/><child link="{child}"/>'
-                   f'<origin xyz="{xyz[0]!r} {xyz[1]!r} {xyz[2]!r}" rpy="{rpy[0]!r} {rpy[1]!r} {rpy[2]!r}"/></joint>')
+        out.append(
+            f'<joint name="{name}" type="fixed"><parent link="{parent}"/><child link="{child}"/>'
+            f'<origin xyz="{xyz[0]!r} {xyz[1]!r} {xyz[2]!r}" rpy="{rpy[0]!r} {rpy[1]!r} {rpy[2]!r}"/></joint>'
+        )
 
     def inertial(k):
         m, c, I = inertials[k]
-        return (f'<inertial><mass value="{m!r}"/><origin xyz="{c[0]!r} {c[1]!r} {c[2]!r}"/><inertia ixx="{I["xx"]!r}" '
-                f'ixy="{I["xy"]!r}" ixz="{I["xz"]!r}" iyy="{I["yy"]!r}" iyz="{I["yz"]!r}" izz="{I["zz"]!r}"/></inertial>')
+        return (
+            f'<inertial><mass value="{m!r}"/><origin xyz="{c[0]!r} {c[1]!r} {c[2]!r}"/><inertia ixx="{I["xx"]!r}" '
+            f'ixy="{I["xy"]!r}" ixz="{I["xz"]!r}" iyy="{I["yy"]!r}" iyz="{I["yz"]!r}" izz="{I["zz"]!r}"/></inertial>'
+        )
 
     for k, ((a, al, d, th), jt) in enumerate(zip(rows, types)):
-        lim = ('<limit lower="-0.5" upper="0.5" effort="1" velocity="1"/>' if jt == "prismatic"
-               else '<limit lower="-3.2" upper="3.2" effort="1" velocity="1"/>')
+        lim = (
+            '<limit lower="-0.5" upper="0.5" effort="1" velocity="1"/>'
+            if jt == "prismatic"
+            else '<limit lower="-3.2" upper="3.2" effort="1" velocity="1"/>'
+        )
         if modified:  # Rx(α) Tx(a), then Rz(θ) Tz(d), then the joint; link k's frame is after the joint
             out.append(f'<link name="A{k}"/>')
             fixed(f"fa{k}", prev, f"A{k}", (a, 0.0, 0.0), (al, 0.0, 0.0))
             out.append(f'<link name="B{k}"/>')
             fixed(f"fb{k}", f"A{k}", f"B{k}", (0.0, 0.0, d), (0.0, 0.0, th))
             out.append(f'<link name="F{k}">{inertial(k)}</link>')
-            out.append(f'<joint name="joint{k + 1}" type="{jt}"><parent link="B{k}"/><child link="F{k}"/>'
-                       f'<axis xyz="0 0 1"/>{lim}</joint>')
+            out.append(
+                f'<joint name="joint{k + 1}" type="{jt}"><parent link="B{k}"/><child link="F{k}"/>'
+                f'<axis xyz="0 0 1"/>{lim}</joint>'
+            )
             prev = f"F{k}"
         else:  # the joint about/along z, then Rz(θ) Tz(d) Tx(a) Rx(α) to frame k (where link k's inertial is given)
             out.append(f'<link name="M{k}"/>')
-            out.append(f'<joint name="joint{k + 1}" type="{jt}"><parent link="{prev}"/><child link="M{k}"/>'
-                       f'<axis xyz="0 0 1"/>{lim}</joint>')
+            out.append(
+                f'<joint name="joint{k + 1}" type="{jt}"><parent link="{prev}"/><child link="M{k}"/>'
+                f'<axis xyz="0 0 1"/>{lim}</joint>'
+            )
             out.append(f'<link name="F{k}">{inertial(k)}</link>')
             fixed(f"f{k}", f"M{k}", f"F{k}", (a * math.cos(th), a * math.sin(th), d), (al, 0.0, th))
             prev = f"F{k}"
@@ -118,8 +159,15 @@ def test_dh_dynamics_equal_pinocchio_on_an_independent_urdf(modified, tmp_path):
         else:
             row["limits"] = [-3.2, 3.2]
         links.append(row)
-    spec = spec_from_dh_dict({"name": "dh4", "kind": "dh-modified" if modified else "dh", "links": links,
-                              "gravity": [0.0, -3.0, -9.0], "tool": {"xyz": [0.0, 0.0, 0.12]}})
+    spec = spec_from_dh_dict(
+        {
+            "name": "dh4",
+            "kind": "dh-modified" if modified else "dh",
+            "links": links,
+            "gravity": [0.0, -3.0, -9.0],
+            "tool": {"xyz": [0.0, 0.0, 0.12]},
+        }
+    )
     urdf = tmp_path / "dh.urdf"
     urdf.write_text(_urdf_of_dh(rows, types, modified, inertials, tool=(0.0, 0.0, 0.12)))
     pm = pin.buildModelFromUrdf(str(urdf))
@@ -137,15 +185,18 @@ def test_dh_dynamics_equal_pinocchio_on_an_independent_urdf(modified, tmp_path):
         np.testing.assert_allclose(np.array(funcs["fk"](q)).ravel(), pd.oMf[fid].translation, atol=1e-12)
 
 
-@pytest.mark.parametrize("link, field", [
-    ({"joint": "prismatic", "mass": 1.0}, "links[0].limits"),
-    ({"joint": "helical", "mass": 1.0}, "links[0].joint"),
-    ({"mass": 1.0, "colour": 3}, "links[0].colour"),
-    ({"mass": 1.0, "inertia": {"xx": 1.0, "qq": 2.0}}, "links[0].inertia.qq"),
-    ({"mass": -1.0}, "links[0].mass"),
-    ({"a": 0.1}, "links[0].mass"),
-    ({"mass": 1.0, "com": [0, 0]}, "links[0].com"),
-])
+@pytest.mark.parametrize(
+    "link, field",
+    [
+        ({"joint": "prismatic", "mass": 1.0}, "links[0].limits"),
+        ({"joint": "helical", "mass": 1.0}, "links[0].joint"),
+        ({"mass": 1.0, "colour": 3}, "links[0].colour"),
+        ({"mass": 1.0, "inertia": {"xx": 1.0, "qq": 2.0}}, "links[0].inertia.qq"),
+        ({"mass": -1.0}, "links[0].mass"),
+        ({"a": 0.1}, "links[0].mass"),
+        ({"mass": 1.0, "com": [0, 0]}, "links[0].com"),
+    ],
+)
 def test_bad_dh_rows_name_the_field(link, field):
     with pytest.raises(InputError) as exc:
         spec_from_dh_dict({"name": "bad", "kind": "dh", "links": [link]})

@@ -7,9 +7,17 @@ import importlib
 
 import pytest
 
-MODULES = ["cac_design.analysis.lmi_inputs", "cac_design.analysis.resolve", "cac_design.analysis.lmi",
-           "cac_design.analysis.certificate", "cac_design.analysis.margin", "cac_design.analysis.closed_form",
-           "cac_design.analysis.sweep", "cac_design.io", "cac_design.errors"]
+MODULES = [
+    "cac_design.analysis.lmi_inputs",
+    "cac_design.analysis.resolve",
+    "cac_design.analysis.lmi",
+    "cac_design.analysis.certificate",
+    "cac_design.analysis.margin",
+    "cac_design.analysis.closed_form",
+    "cac_design.analysis.sweep",
+    "cac_design.io",
+    "cac_design.errors",
+]
 
 
 @pytest.mark.parametrize("name", MODULES)

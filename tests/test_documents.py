@@ -17,11 +17,15 @@ import pytest
 from doccheck import STAND_INS, check_document, figure_defects, stand_ins, text_defects
 
 ROOT = Path(__file__).resolve().parent.parent
-COMMITTED_TEX = sorted(p for d in ("derivations", "reports") for p in (ROOT / d).rglob("*.tex") if "runs" not in p.parts)
+COMMITTED_TEX = sorted(
+    p for d in ("derivations", "reports") for p in (ROOT / d).rglob("*.tex") if "runs" not in p.parts
+)
 COMMITTED_MD = sorted(p for d in ("derivations", "reports") for p in (ROOT / d).rglob("*.md") if "runs" not in p.parts)
 
-needs_tools = pytest.mark.skipif(shutil.which("pdflatex") is None or shutil.which("pdftotext") is None,
-                                 reason="pdflatex or pdftotext missing (texlive-latex-base/-recommended, poppler-utils)")
+needs_tools = pytest.mark.skipif(
+    shutil.which("pdflatex") is None or shutil.which("pdftotext") is None,
+    reason="pdflatex or pdftotext missing (texlive-latex-base/-recommended, poppler-utils)",
+)
 
 
 def test_documents_are_committed():
@@ -97,9 +101,14 @@ def test_derivation_of_a_larger_arm_breaks_long_entries_and_omits_huge_ones(tmp_
     from cac_design.symbolic.certify import certify
     from cac_design.symbolic.model import derive
 
-    arm3 = RobotSpec(name="arm3", links=(LinkSpec(length=0.4, mass=1.2, com=0.2, inertia=0.01),
-                                         LinkSpec(length=0.3, mass=0.8), LinkSpec(length=0.2, mass=0.3, com=0.1,
-                                                                                    inertia=0.001)))
+    arm3 = RobotSpec(
+        name="arm3",
+        links=(
+            LinkSpec(length=0.4, mass=1.2, com=0.2, inertia=0.01),
+            LinkSpec(length=0.3, mass=0.8),
+            LinkSpec(length=0.2, mass=0.3, com=0.1, inertia=0.001),
+        ),
+    )
     model = derive(arm3)
     cert = certify(model)
     assert expression_size(model) <= EXPRESSION_LIMIT
@@ -115,8 +124,15 @@ def test_derivation_of_a_larger_arm_breaks_long_entries_and_omits_huge_ones(tmp_
 
 
 def test_text_defect_patterns_catch_what_the_referee_listed():
-    bad = ("certificates verified: True / True", "stays below 0.05 from never", "like |t - t0|ˆ{-p} with", "den != 0",
-           "eqs. (taum)-(update_lambda) and", "the paper's Fig. fhy_free leaves", "the Remark after eq. update_lambda.")
+    bad = (
+        "certificates verified: True / True",
+        "stays below 0.05 from never",
+        "like |t - t0|ˆ{-p} with",
+        "den != 0",
+        "eqs. (taum)-(update_lambda) and",
+        "the paper's Fig. fhy_free leaves",
+        "the Remark after eq. update_lambda.",
+    )
     for text in bad:
         assert text_defects(text), text
     assert not text_defects("eqs. (15)–(21) and eq. (35), the unnumbered display after eq. (37); Fig. 1 shows")
@@ -138,8 +154,13 @@ def _axes_without_time_ticks(fig) -> list[str]:
     out = []
     for a in axes:
         ss = a.get_subplotspec()
-        below = [b for b in axes if b is not a and b.get_subplotspec().colspan.start == ss.colspan.start
-                 and b.get_subplotspec().rowspan.start > ss.rowspan.start]
+        below = [
+            b
+            for b in axes
+            if b is not a
+            and b.get_subplotspec().colspan.start == ss.colspan.start
+            and b.get_subplotspec().rowspan.start > ss.rowspan.start
+        ]
         shown = [t for t in a.get_xticklabels() if t.get_visible() and t.get_text()]
         if not below and not shown:
             out.append(a.get_title())
@@ -155,8 +176,10 @@ def test_panels_of_the_estimate_figures_each_show_their_time_axis():
 
     t = np.linspace(0.0, 20.0, 201)
     tr = {"t": t, **{f"thm{k}": np.ones_like(t) for k in range(1, 6)}}
-    runs = {r: {"controller": "cac", "variant": "printed", "prediction": "ideal", "force_scale": 1.0}
-            for r in ("a", "b", "c")}
+    runs = {
+        r: {"controller": "cac", "variant": "printed", "prediction": "ideal", "force_scale": 1.0}
+        for r in ("a", "b", "c")
+    }
     with figure_style():
         fig = _theta_figure(dict.fromkeys(runs, tr), runs, list(runs), "m", np.ones(5))
         assert not _axes_without_time_ticks(fig)

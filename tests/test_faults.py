@@ -28,7 +28,7 @@ import pytest
 from cac_design.codegen import cache as cc
 
 NAMES = ("summary.json", "trajectory.csv", "trajectory.npz")
-SCENARIO_A = 'horizon = 1.0\n[output]\nfigures = false\n'
+SCENARIO_A = "horizon = 1.0\n[output]\nfigures = false\n"
 SCENARIO_B = 'horizon = 1.0\ncontroller = "baseline"\n[output]\nfigures = false\n'  # another result, same files
 KINDS = ("models", "blocks", "engine")
 TIMEOUT = 120.0
@@ -38,6 +38,7 @@ CMD = [str(_EXE)] if _EXE.exists() else [sys.executable, "-m", "cac_design.cli"]
 
 
 # ------------------------------------------------------------------------------------------------ helpers
+
 
 def _env(cache: Path, **hooks: str) -> dict[str, str]:
     env = {k: v for k, v in os.environ.items() if not k.startswith("CAC_DESIGN_TEST_")}
@@ -50,13 +51,20 @@ def _argv(config: Path, out: Path, *flags: str) -> list[str]:
 
 
 def _run(config: Path, out: Path, cache: Path, *flags: str, preexec_fn=None, **hooks: str):
-    return subprocess.run(_argv(config, out, *flags), env=_env(cache, **hooks), capture_output=True, text=True,
-                          timeout=TIMEOUT, preexec_fn=preexec_fn)
+    return subprocess.run(
+        _argv(config, out, *flags),
+        env=_env(cache, **hooks),
+        capture_output=True,
+        text=True,
+        timeout=TIMEOUT,
+        preexec_fn=preexec_fn,
+    )
 
 
 def _start(config: Path, out: Path, cache: Path, *flags: str, **hooks: str) -> subprocess.Popen:
-    return subprocess.Popen(_argv(config, out, *flags), env=_env(cache, **hooks), stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen(
+        _argv(config, out, *flags), env=_env(cache, **hooks), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
 
 
 def _finish(proc: subprocess.Popen) -> tuple[int, str]:
@@ -111,10 +119,12 @@ def _result(out: Path) -> dict:
     """What a run wrote, in the form in which runs are compared."""
     with np.load(out / "trajectory.npz") as z:
         npz = {k: z[k].tolist() for k in sorted(z.files)}
-    return {"listing": sorted(p.name for p in out.iterdir()),
-            "trajectory.csv": (out / "trajectory.csv").read_bytes(),
-            "trajectory.npz": npz,
-            "summary.json": _strip(json.loads((out / "summary.json").read_text()))}
+    return {
+        "listing": sorted(p.name for p in out.iterdir()),
+        "trajectory.csv": (out / "trajectory.csv").read_bytes(),
+        "trajectory.npz": npz,
+        "summary.json": _strip(json.loads((out / "summary.json").read_text())),
+    }
 
 
 def _same(out: Path, ref: dict, *, staging: int = 0) -> None:
@@ -133,14 +143,20 @@ def _ok(p) -> None:
 
 
 def _leftovers(root: Path) -> list[str]:
-    return sorted(str(p.relative_to(root)) for p in root.rglob("*")
-                  if p.name.startswith((".build-", ".trash-", ".cac-design-partial-"))
-                  or (p.name.startswith(".") and p.name.endswith(".tmp")))
+    return sorted(
+        str(p.relative_to(root))
+        for p in root.rglob("*")
+        if p.name.startswith((".build-", ".trash-", ".cac-design-partial-"))
+        or (p.name.startswith(".") and p.name.endswith(".tmp"))
+    )
 
 
 def _entries(cache: Path) -> dict[str, list[str]]:
-    return {k: sorted(p.name for p in (cache / k).iterdir() if not p.name.startswith("."))
-            for k in KINDS if (cache / k).is_dir()}
+    return {
+        k: sorted(p.name for p in (cache / k).iterdir() if not p.name.startswith("."))
+        for k in KINDS
+        if (cache / k).is_dir()
+    }
 
 
 def _all_verify(cache: Path) -> None:
@@ -150,6 +166,7 @@ def _all_verify(cache: Path) -> None:
 
 
 # ------------------------------------------------------------------------------------------------ fixtures
+
 
 @pytest.fixture(scope="module")
 def work(tmp_path_factory):
@@ -184,6 +201,7 @@ def gate(tmp_path):
 
 # ------------------------------------------------------------------------------------------------ killed runs
 
+
 def test_run_killed_before_its_commit_leaves_only_staging_and_the_rerun_cleans_up(work, tmp_path, gate):
     out = tmp_path / "out"
     go, _ = gate
@@ -206,8 +224,7 @@ def test_run_killed_during_its_commit_is_completed_by_the_next_command(work, tmp
     out = tmp_path / "out"
     go, _ = gate
     proc = _start(work["A"], out, work["cache"], CAC_DESIGN_TEST_COMMIT_PAUSE=go)
-    moved = _wait_for("the first file to move into place",
-                      lambda: [n for n in NAMES if (out / n).exists()], proc)
+    moved = _wait_for("the first file to move into place", lambda: [n for n in NAMES if (out / n).exists()], proc)
     _kill(proc)
     assert 1 <= len(moved) < len(NAMES)  # killed between two moves of its commit
     assert len(_stages(out)) == 1 and (_stages(out)[0] / ".commit").is_file()
@@ -247,6 +264,7 @@ def test_build_killed_in_the_cache_leaves_its_directory_and_the_next_run_removes
 
 
 # ------------------------------------------------------------------------------------------------ corrupt entries
+
 
 def _entry(cache: Path, kind: str) -> Path:
     """The entry of ``kind`` to corrupt (of the two models, the master's)."""
@@ -374,15 +392,29 @@ CORRUPTIONS = [
 
 
 #: one corruption of each kind of entry and of each check runs in the quick suite, the others with the slow tests
-QUICK_CORRUPTIONS = {("blocks", "kernels-*.so", "size"), ("engine", "engine-*.so", "load"),
-                     ("models", "manifest.json", "key"), ("blocks", "manifest.json", "manifest"),
-                     ("models", "M.casadi", "hash")}
+QUICK_CORRUPTIONS = {
+    ("blocks", "kernels-*.so", "size"),
+    ("engine", "engine-*.so", "load"),
+    ("models", "manifest.json", "key"),
+    ("blocks", "manifest.json", "manifest"),
+    ("models", "M.casadi", "hash"),
+}
 
 
-@pytest.mark.parametrize("kind,pattern,corrupt,check", [
-    pytest.param(k, p, c, ch, id=f"{k}-{p.split('-')[0].split('.')[0]}-{c.__name__.strip('_')}",
-                 marks=() if (k, p, ch) in QUICK_CORRUPTIONS else pytest.mark.slow)
-    for k, p, c, ch in CORRUPTIONS])
+@pytest.mark.parametrize(
+    "kind,pattern,corrupt,check",
+    [
+        pytest.param(
+            k,
+            p,
+            c,
+            ch,
+            id=f"{k}-{p.split('-')[0].split('.')[0]}-{c.__name__.strip('_')}",
+            marks=() if (k, p, ch) in QUICK_CORRUPTIONS else pytest.mark.slow,
+        )
+        for k, p, c, ch in CORRUPTIONS
+    ],
+)
 def test_a_corrupt_cache_entry_is_detected_and_rebuilt(work, tmp_path, kind, pattern, corrupt, check):
     cache = tmp_path / "cache"
     for k, keys in work["entries_A"].items():  # the entries of Scenario A's run: one of each kind but models
@@ -412,19 +444,30 @@ def test_a_corrupt_cache_entry_is_detected_and_rebuilt(work, tmp_path, kind, pat
 
 # ------------------------------------------------------------------------------------------------ concurrent runs
 
+
 @pytest.mark.slow
 def test_two_runs_into_one_empty_cache(work, tmp_path):
     cache = tmp_path / "cache"
     env = {"CAC_DESIGN_NOTICE_AFTER": "0"}  # every build says so: shows that both runs built
-    procs = [subprocess.Popen(_argv(work["A"], tmp_path / f"out{i}"), env={**_env(cache), **env},
-                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for i in range(2)]
+    procs = [
+        subprocess.Popen(
+            _argv(work["A"], tmp_path / f"out{i}"),
+            env={**_env(cache), **env},
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for i in range(2)
+    ]
     results = [_finish(p) for p in procs]
     for rc, err in results:
         assert rc == 0, err[-3000:]
     for i in range(2):
         _same(tmp_path / f"out{i}", work["refs"]["A"])
-    built = [{line.split(" built ", 1)[1].rsplit(" in ", 1)[0] for line in err.splitlines() if " built " in line}
-             for _, err in results]
+    built = [
+        {line.split(" built ", 1)[1].rsplit(" in ", 1)[0] for line in err.splitlines() if " built " in line}
+        for _, err in results
+    ]
     assert built[0] & built[1], built  # the runs raced: at least one entry was built by both
     assert _entries(cache) == work["entries_A"]  # one entry per key
     assert _leftovers(cache) == []
@@ -484,6 +527,7 @@ def test_two_forced_runs_into_one_out_leave_one_complete_set(work, tmp_path, gat
 
 
 # ------------------------------------------------------------------------------------------------ unusable caches
+
 
 def _drop_dac_override() -> None:  # pragma: no cover - runs in the child between fork and exec
     """As root: drop the capabilities that let root write into a read-only directory (PR_CAPBSET_DROP)."""

@@ -131,8 +131,13 @@ def test_the_command_writes_the_same_figures_with_and_without_workers(tmp_path):
     sets = {}
     for n in ("0", "2"):
         out = tmp_path / f"w{n}"
-        p = subprocess.run(exe + ["--out", str(out)], capture_output=True, text=True, timeout=300,
-                           env={**os.environ, fw.WORKERS_ENV: n})
+        p = subprocess.run(
+            exe + ["--out", str(out)],
+            capture_output=True,
+            text=True,
+            timeout=300,
+            env={**os.environ, fw.WORKERS_ENV: n},
+        )
         assert p.returncode == 0, p.stderr
         said = [line for line in p.stderr.splitlines() if "measuring the run" not in line]  # a slow stage says so
         assert not said or "Building" in p.stderr or "built" in p.stderr, p.stderr

@@ -18,10 +18,17 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 
 EXAMPLES = int(os.environ.get("CAC_DESIGN_FUZZ_EXAMPLES", "25"))
-settings.register_profile("fuzz-ci", max_examples=EXAMPLES, deadline=None, derandomize=True, database=None,
-                          suppress_health_check=list(HealthCheck))
-settings.register_profile("fuzz-long", max_examples=2000, deadline=None, database=None,
-                          suppress_health_check=list(HealthCheck))
+settings.register_profile(
+    "fuzz-ci",
+    max_examples=EXAMPLES,
+    deadline=None,
+    derandomize=True,
+    database=None,
+    suppress_health_check=list(HealthCheck),
+)
+settings.register_profile(
+    "fuzz-long", max_examples=2000, deadline=None, database=None, suppress_health_check=list(HealthCheck)
+)
 PROFILE = settings.get_profile(os.environ.get("CAC_DESIGN_FUZZ_PROFILE", "fuzz-ci"))
 
 
@@ -40,8 +47,9 @@ def _check(case, root):
 SLOW_CLASSES = {"robots", "flags"}
 
 
-@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n in SLOW_CLASSES else n
-                                  for n in sorted(fuzz.CLASSES)])
+@pytest.mark.parametrize(
+    "name", [pytest.param(n, marks=pytest.mark.slow) if n in SLOW_CLASSES else n for n in sorted(fuzz.CLASSES)]
+)
 def test_fuzz_class(name, root):
     @PROFILE
     @given(fuzz.CLASSES[name])
@@ -58,8 +66,11 @@ def test_fuzz_parser_alone(expr):
 
 
 HOSTILE = [
-    (["derive", "{d}/pow.toml"], {"pow.toml": b'name = "a"\n[[links]]\nlength = 0.5\nmass = 1.0\n'
-                                               b'[parameterization]\ntheta1 = "9^9^9^9"\n'}, "parameterization.theta1"),
+    (
+        ["derive", "{d}/pow.toml"],
+        {"pow.toml": b'name = "a"\n[[links]]\nlength = 0.5\nmass = 1.0\n[parameterization]\ntheta1 = "9^9^9^9"\n'},
+        "parameterization.theta1",
+    ),
     (["lmi", "--h", "1e308"], {}, "--h"),
     (["lmi", "--sweep", "h=0.1:1:1000000000", "--method", "closed-form"], {}, "--sweep"),
     (["simulate", "--config", "{d}/u.toml", "--out", "{d}/o"], {"u.toml": b"horizon = 2.0\n# \xff\xfe\n"}, "--config"),
@@ -75,8 +86,13 @@ def test_hostile_inputs_at_the_real_entry_point(tmp_path, argv, files, field):
         (tmp_path / name).write_bytes(data)
     exe = Path(sys.executable).parent / "cac-design"
     cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "cac_design.cli"]
-    p = subprocess.run(cmd + [a.replace("{d}", str(tmp_path)) for a in argv], capture_output=True, text=True,
-                       timeout=120, env={**os.environ, "CAC_DESIGN_NOTICE_AFTER": "1000"})
+    p = subprocess.run(
+        cmd + [a.replace("{d}", str(tmp_path)) for a in argv],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env={**os.environ, "CAC_DESIGN_NOTICE_AFTER": "1000"},
+    )
     lines = p.stderr.strip().splitlines()
     assert p.returncode == 2 and len(lines) == 1 and "Traceback" not in p.stderr, p.stderr
     assert f"error: {field}: " in lines[0], lines[0]

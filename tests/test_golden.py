@@ -42,8 +42,9 @@ def test_golden_quantities_match(pair):
         f_old, f_new = sp.lambdify(syms, old, "numpy"), sp.lambdify(syms, new, "numpy")
         for _ in range(3):
             x = rng.uniform(0.1, 2.0, len(syms))
-            np.testing.assert_allclose(np.array(f_new(*x), dtype=float), np.array(f_old(*x), dtype=float),
-                                       rtol=1e-12, atol=1e-12)
+            np.testing.assert_allclose(
+                np.array(f_new(*x), dtype=float), np.array(f_old(*x), dtype=float), rtol=1e-12, atol=1e-12
+            )
 
 
 # ------------------------------------------------------------------------------------------------
@@ -70,10 +71,15 @@ def paper_mismatches(stored: dict) -> dict[str, list[int]]:
     ex = golden_paper.expected()
     th = g["theta"]
     checks = {k: (g[k], ex[k]) for k in ("M", "C", "G", "J", "Yo", "theta")}
-    checks.update({"Y": (g["Y"] * th, ex["Y*theta"]), "Y_Mdq": (g["Y_Mdq"] * th, ex["Y_Mdq*theta"]),
-                   "Y_CtG": (g["Y_CtG"] * th, ex["Y_CtG*theta"]),
-                   "fk": (g["fk"].jacobian([golden_paper.q1, golden_paper.q2]), ex["dfk/dq"]),
-                   "fk(0)": (g["fk"].subs({golden_paper.q1: 0, golden_paper.q2: 0}), ex["fk(0)"])})
+    checks.update(
+        {
+            "Y": (g["Y"] * th, ex["Y*theta"]),
+            "Y_Mdq": (g["Y_Mdq"] * th, ex["Y_Mdq*theta"]),
+            "Y_CtG": (g["Y_CtG"] * th, ex["Y_CtG*theta"]),
+            "fk": (g["fk"].jacobian([golden_paper.q1, golden_paper.q2]), ex["dfk/dq"]),
+            "fk(0)": (g["fk"].subs({golden_paper.q1: 0, golden_paper.q2: 0}), ex["fk(0)"]),
+        }
+    )
     return {k: bad for k, (a, b) in checks.items() if (bad := _same(a, b))}
 
 

@@ -44,8 +44,12 @@ def test_new_files_and_directories_get_the_plain_open_mode(tmp_path, umask, mask
     ref_dir = tmp_path / "ref-dir"
     ref_dir.mkdir()
     out = prepare_out_dir(tmp_path / "a" / "b", ["x.json"], force=False)
-    written = [atomic_write_text(out / "x.txt", "x"), atomic_write_bytes(out / "x.bin", b"x"),
-               atomic_write_json(out / "x.json", {"a": 1}), atomic_write_text(tmp_path / "new" / "y.txt", "y")]
+    written = [
+        atomic_write_text(out / "x.txt", "x"),
+        atomic_write_bytes(out / "x.bin", b"x"),
+        atomic_write_json(out / "x.json", {"a": 1}),
+        atomic_write_text(tmp_path / "new" / "y.txt", "y"),
+    ]
     for p in written:
         assert _mode(p) == _mode(ref) == 0o666 & ~mask, p
     for d in (tmp_path / "a", out, tmp_path / "new"):
@@ -91,5 +95,9 @@ def test_cli_maps_out_for_every_command(tmp_path, capsys):
 
 def test_input_error_survives_pickling():
     e = pickle.loads(pickle.dumps(InputError("sweep axis hm", -1.0, "must be > 0")))
-    assert (e.field, e.value, e.reason, str(e)) == ("sweep axis hm", -1.0, "must be > 0",
-                                                    "sweep axis hm: must be > 0 (got -1.0)")
+    assert (e.field, e.value, e.reason, str(e)) == (
+        "sweep axis hm",
+        -1.0,
+        "must be > 0",
+        "sweep axis hm: must be > 0 (got -1.0)",
+    )

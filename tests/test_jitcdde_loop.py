@@ -56,9 +56,14 @@ class _Loop:
             vals = ctl.parameters(gains, mf)
             w = mf.task_dim
             direction = np.asarray(sc.operator.direction or [0.0, 1.0], float) * sc.force_scale
-            vals.update(theta=mf.theta, force_dir=direction if tag == "m" else np.zeros(w),
-                        wall_normal=np.eye(w)[1], wall_position=0.6, wall_stiffness=0.0,
-                        filter_pole=sc.cac.filter_pole)
+            vals.update(
+                theta=mf.theta,
+                force_dir=direction if tag == "m" else np.zeros(w),
+                wall_normal=np.eye(w)[1],
+                wall_position=0.6,
+                wall_stiffness=0.0,
+                filter_pole=sc.cac.filter_pole,
+            )
             self.sides.append((funs, meta, bs.params.pack(vals), off, bs.nx))
             names += list(bs.state_names)
             slices.update({f"{k}_{tag}": slice(v.start + off, v.stop + off) for k, v in bs.slices.items()})
@@ -74,7 +79,7 @@ class _Loop:
     def rhs(self, x, delayed, dT, prof):
         out = []
         for (funs, meta, par, off, nx, _), tag in zip(self.sides, ("m", "s")):
-            xb = x[off:off + nx]
+            xb = x[off : off + nx]
             remote = delayed["s"] if tag == "m" else delayed["m"]
             u = np.concatenate([remote, [dT["s" if tag == "m" else "m"], prof if tag == "m" else 0.0, 0.0]])
             mu, _ = forgetting_factor(xb, par, meta["aux_layout"], self.norm)

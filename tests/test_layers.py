@@ -21,13 +21,15 @@ def test_the_scan_sees_function_level_relative_and_sympy_imports(tmp_path):
     (pkg / "__init__.py").write_text("")
     (pkg / "spec" / "__init__.py").write_text("")
     (pkg / "sim" / "__init__.py").write_text("from ..spec import x\n")  # downward: allowed
-    (pkg / "spec" / "scenario.py").write_text(textwrap.dedent("""
+    (pkg / "spec" / "scenario.py").write_text(
+        textwrap.dedent("""
         import numpy
         def f():
             from ..sim import delays
         def g():
             import cac_design.reporting.figures
-    """))
+    """)
+    )
     (pkg / "sim" / "run.py").write_text("import sympy as sp\n")
     found = sorted((v.module, v.target, v.line) for v in check_layers.scan(pkg))
     assert found == [("sim.run", "sympy", 1), ("spec.scenario", "reporting", 6), ("spec.scenario", "sim", 4)]
@@ -46,7 +48,9 @@ def test_the_size_check_sees_a_long_and_a_branchy_function(tmp_path):
 
     pkg = tmp_path / "cac_design"
     pkg.mkdir()
-    branchy = "def branchy(x):\n" + "".join(f"    if x == {i}:\n        return {i}\n" for i in range(30)) + "    return -1\n"
+    branchy = (
+        "def branchy(x):\n" + "".join(f"    if x == {i}:\n        return {i}\n" for i in range(30)) + "    return -1\n"
+    )
     long = "def long():\n" + "".join(f"    a{i} = {i}\n" for i in range(85)) + "    return 0\n"
     small = "class K:\n    def small(self):\n        return 1\n"
     (pkg / "m.py").write_text(branchy + "\n\n" + long + "\n\n" + small)

@@ -24,6 +24,7 @@ PAGE = DOCS / "reference" / "limits.md"
 
 # ------------------------------------------------------------------------------------------ documented table
 
+
 def _readme_rows() -> list[tuple[str, str, str]]:
     """The rows of the limits table as the documentation shows it (rendered from LIMITS when the docs are built)."""
     import sys
@@ -59,7 +60,9 @@ def test_every_limit_is_in_the_readme_table_with_its_value():
         assert _value(shown) == value, (name, shown, value)
         assert isinstance(value, float) or float(value).is_integer()
         assert described == what, (name, described, what)
-    assert set(table) == {name for name, _, _ in limits.LIMITS}, "the documentation lists a limit the code does not have"
+    assert set(table) == {name for name, _, _ in limits.LIMITS}, (
+        "the documentation lists a limit the code does not have"
+    )
 
 
 def test_limits_table_lists_every_module_level_limit():
@@ -70,6 +73,7 @@ def test_limits_table_lists_every_module_level_limit():
 
 
 # ------------------------------------------------------------------------------------------------ CLI
+
 
 def _cli(capsys, argv: list[str]) -> tuple[int, list[str]]:
     capsys.readouterr()
@@ -125,8 +129,9 @@ def test_expression_limits(capsys, tmp_path, what, over, at, limit):
 def test_dof_limit(capsys):
     line = _refused(capsys, ["lmi", "--dof", str(limits.MAX_DOF + 1)], "--dof", limits.MAX_DOF)
     assert "--rho" not in line  # the limit is named before what that n would need
-    rc, lines = _cli(capsys, ["lmi", "--dof", str(limits.MAX_DOF), "--rho-m", "1", "--rho-s", "1",
-                              "--method", "closed-form"])
+    rc, lines = _cli(
+        capsys, ["lmi", "--dof", str(limits.MAX_DOF), "--rho-m", "1", "--rho-s", "1", "--method", "closed-form"]
+    )
     assert rc == 0 and lines == []
 
 
@@ -145,8 +150,22 @@ def test_sweep_point_limits(capsys):
     _refused(capsys, SWEEP + ["--sweep", "hm=0.1:1:1001", "--sweep", "hs=0.1:1:1000"], "--sweep", n)
     _refused(capsys, SWEEP + ["--sweep", f"hm=0.1:1:{limits.MAX_AXIS_POINTS + 1}"], "--sweep", limits.MAX_AXIS_POINTS)
     # four axes of 65536 points: 2**64 points, which overflows a 64-bit count; refused, and counted exactly
-    line = _refused(capsys, SWEEP + ["--sweep", "hm=0.1:1:65536", "--sweep", "hs=0.1:1:65536",
-                                     "--sweep", "dm=0:0.9:65536", "--sweep", "ds=0:0.9:65536"], "--sweep", n)
+    line = _refused(
+        capsys,
+        SWEEP
+        + [
+            "--sweep",
+            "hm=0.1:1:65536",
+            "--sweep",
+            "hs=0.1:1:65536",
+            "--sweep",
+            "dm=0:0.9:65536",
+            "--sweep",
+            "ds=0:0.9:65536",
+        ],
+        "--sweep",
+        n,
+    )
     assert str(2**64) in line
     rc, lines = _cli(capsys, SWEEP + ["--sweep", "hm=0.1:1:1000", "--sweep", "hs=0.1:1:1000"])  # exactly the limit
     assert rc == 0 and lines == []
@@ -174,8 +193,13 @@ def test_horizon_sample_limits(capsys, tmp_path):
     # no complaint; progress lines of building and certifying the robots appear when no earlier test has cached them
     assert rc == 0 and [line for line in lines if "error" in line or "warning" in line] == [], lines
     constant = '[delay_{0}]\nkind = "constant"\nvalue = 0.5\n'  # (the sinusoids' delay-bound grid has its limit)
-    longest = _scenario(tmp_path, f"horizon = {limits.MAX_HORIZON}\n[output]\ndt = 0.2\nmetrics_dt = 0.2\n"
-                        + constant.format("master") + constant.format("slave"), "longest.toml")
+    longest = _scenario(
+        tmp_path,
+        f"horizon = {limits.MAX_HORIZON}\n[output]\ndt = 0.2\nmetrics_dt = 0.2\n"
+        + constant.format("master")
+        + constant.format("slave"),
+        "longest.toml",
+    )
     rc, lines = _cli(capsys, ["scenario", "validate", longest])
     assert rc == 0 and lines == []
 
@@ -191,8 +215,12 @@ def _delay_csv(tmp_path: Path, rows: int) -> str:
 def test_csv_row_limit(capsys, tmp_path):
     sc = _delay_csv(tmp_path, limits.MAX_CSV_ROWS + 1)
     _refused(capsys, ["scenario", "validate", sc], f"{sc}: delay_master: file", limits.MAX_CSV_ROWS)
-    _refused(capsys, ["simulate", "--config", sc, "--out", str(tmp_path / "o")], f"{sc}: delay_master: file",
-             limits.MAX_CSV_ROWS)
+    _refused(
+        capsys,
+        ["simulate", "--config", sc, "--out", str(tmp_path / "o")],
+        f"{sc}: delay_master: file",
+        limits.MAX_CSV_ROWS,
+    )
     assert not (tmp_path / "o").exists()
 
 

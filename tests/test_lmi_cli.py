@@ -37,11 +37,20 @@ def test_h_max_only_when_asked(capsys):
 
 
 def test_flags_set_channels(capsys):
-    _, d = run_json(capsys, "--h", "0.3", "--hs", "0.4", "--d", "0.5", "--lam", "0.7",
-                    "--k", "50", "--method", "closed-form")
+    _, d = run_json(
+        capsys, "--h", "0.3", "--hs", "0.4", "--d", "0.5", "--lam", "0.7", "--k", "50", "--method", "closed-form"
+    )
     x = d["inputs"]
-    assert ((x["h_m"], x["h_s"], x["d_m"], x["d_s"], x["lam_m"], x["lam_s"], x["k_m"], x["k_s"])
-            == (0.3, 0.4, 0.5, 0.5, 0.7, 0.7, 50, 50))
+    assert (x["h_m"], x["h_s"], x["d_m"], x["d_s"], x["lam_m"], x["lam_s"], x["k_m"], x["k_s"]) == (
+        0.3,
+        0.4,
+        0.5,
+        0.5,
+        0.7,
+        0.7,
+        50,
+        50,
+    )
     _, d = run_json(capsys, "--form", "proposition", "--ratio", "2", "--max-delay", "--method", "closed-form")
     assert d["inputs"]["form"] == "proposition" and d["h_max_detail"]["ratio"] == 2.0
 
@@ -55,13 +64,28 @@ def test_infeasible_is_a_result_unless_check(capsys):
     assert main(["lmi", *RHO, "--check"]) == 0
 
 
-@pytest.mark.parametrize("argv,flag", [
-    (["--h", "-1"], "--h"), (["--hm", "0"], "--hm"), (["--dm", "1.2"], "--dm"), (["--d", "1"], "--d"),
-    (["--lam-s", "0"], "--lam-s"), (["--k", "-5"], "--k"), (["--ks", "0"], "--ks"), (["--rho-m", "0"], "--rho-m"),
-    (["--h", "abc"], "--h"), (["--hs", "nan"], "--hs"), (["--ratio", "0", "--max-delay"], "--ratio"),
-    (["--sweep", "hm=1:2"], "--sweep"), (["--sweep", "zz=1,2"], "--sweep"), (["--sweep", "dm=0:1.5:3"], "--sweep dm"),
-    (["--sweep", "hm=0.1,x"], "--sweep"), (["--form", "lemma"], "--form"), (["--jobs", "0"], "--jobs"),
-])
+@pytest.mark.parametrize(
+    "argv,flag",
+    [
+        (["--h", "-1"], "--h"),
+        (["--hm", "0"], "--hm"),
+        (["--dm", "1.2"], "--dm"),
+        (["--d", "1"], "--d"),
+        (["--lam-s", "0"], "--lam-s"),
+        (["--k", "-5"], "--k"),
+        (["--ks", "0"], "--ks"),
+        (["--rho-m", "0"], "--rho-m"),
+        (["--h", "abc"], "--h"),
+        (["--hs", "nan"], "--hs"),
+        (["--ratio", "0", "--max-delay"], "--ratio"),
+        (["--sweep", "hm=1:2"], "--sweep"),
+        (["--sweep", "zz=1,2"], "--sweep"),
+        (["--sweep", "dm=0:1.5:3"], "--sweep dm"),
+        (["--sweep", "hm=0.1,x"], "--sweep"),
+        (["--form", "lemma"], "--form"),
+        (["--jobs", "0"], "--jobs"),
+    ],
+)
 def test_bad_input_exit_2_one_line_naming_the_flag(capsys, tmp_path, argv, flag):
     out = tmp_path / "out"
     code = main(["lmi", *RHO, *argv, "--out", str(out)])
@@ -90,7 +114,8 @@ def test_sweep_writes_all_files(capsys, tmp_path):
     assert code == 0
     assert capsys.readouterr().err == ""  # no progress bar when stderr is not a terminal
     assert sorted(p.name for p in out.iterdir()) == sorted(
-        ["sweep.csv", "sweep.json", "map.png", "map.pdf", "report.md", "report.tex"])
+        ["sweep.csv", "sweep.json", "map.png", "map.pdf", "report.md", "report.tex"]
+    )
     d = json.loads((out / "sweep.json").read_text())
     assert d["n_points"] == 15 and d["method"] == "both"
     assert set(d["columns"]["status"]) <= {"feasible", "infeasible"}
@@ -132,8 +157,22 @@ def test_one_axis_sweep_and_map_axes(capsys, tmp_path):
     d = json.loads(capsys.readouterr().out)
     assert d["n_points"] == 12 and (out / "map.png").stat().st_size > 1000
     out2 = tmp_path / "two"
-    argv = ["lmi", *RHO, "--sweep", "hm=0.1:2:4", "--sweep", "lam=0.2,0.5", "--sweep", "ds=0,0.9",
-            "--map-axes", "lam,hm", "--method", "closed-form", "--out", str(out2)]
+    argv = [
+        "lmi",
+        *RHO,
+        "--sweep",
+        "hm=0.1:2:4",
+        "--sweep",
+        "lam=0.2,0.5",
+        "--sweep",
+        "ds=0,0.9",
+        "--map-axes",
+        "lam,hm",
+        "--method",
+        "closed-form",
+        "--out",
+        str(out2),
+    ]
     assert main(argv) == 0 and (out2 / "map.pdf").exists()
     assert main([*argv[:-2], "--map-axes", "hm,zz"]) == 2
     assert "--map-axes" in capsys.readouterr().err

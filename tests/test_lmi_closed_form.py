@@ -34,8 +34,13 @@ def numpy_margin_scalar(x: LmiInputs) -> float:
         r = EPS_R + np.exp(np.clip(z, -60.0, 60.0))  # r ≥ ε, as in the SDP
         return np.linalg.eigvalsh(build_pi(x, r[0] * eye, r[1] * eye))[-1]
 
-    best = min((minimize(f, np.log(s), method="Nelder-Mead", options={"xatol": 1e-12, "fatol": 1e-14, "maxiter": 4000})
-                for s in ([1.0, 1.0], [0.1, 3.0], [3.0, 0.1])), key=lambda r: r.fun)
+    best = min(
+        (
+            minimize(f, np.log(s), method="Nelder-Mead", options={"xatol": 1e-12, "fatol": 1e-14, "maxiter": 4000})
+            for s in ([1.0, 1.0], [0.1, 3.0], [3.0, 0.1])
+        ),
+        key=lambda r: r.fun,
+    )
     return float(best.fun)
 
 
@@ -54,13 +59,17 @@ def test_pi_layout_matches_the_paper():
     P = build_pi(x, Rm, Rs)
     n = 3
     assert P.shape == (12, 12) and np.allclose(P, P.T)
-    blk = lambda i, j: P[i * n:(i + 1) * n, j * n:(j + 1) * n]  # noqa: E731
+    blk = lambda i, j: P[i * n : (i + 1) * n, j * n : (j + 1) * n]  # noqa: E731
     assert np.allclose(blk(0, 0), -np.eye(n) / 0.5 + 0.6 * Rm + x.nu_m * np.eye(n))
     assert np.allclose(blk(1, 1), -np.eye(n) / 0.5 + 1.2 * Rs + x.nu_s * np.eye(n))
     assert np.allclose(blk(2, 2), -Rm / 0.6) and np.allclose(blk(3, 3), -Rs / 1.2)
     assert np.allclose(blk(0, 3), -np.eye(n)) and np.allclose(blk(1, 2), -np.eye(n))
-    assert (np.allclose(blk(0, 1), 0) and np.allclose(blk(0, 2), 0)
-            and np.allclose(blk(1, 3), 0) and np.allclose(blk(2, 3), 0))
+    assert (
+        np.allclose(blk(0, 1), 0)
+        and np.allclose(blk(0, 2), 0)
+        and np.allclose(blk(1, 3), 0)
+        and np.allclose(blk(2, 3), 0)
+    )
 
 
 def test_block_eigs_are_the_eigenvalues_of_pi():
@@ -71,10 +80,18 @@ def test_block_eigs_are_the_eigenvalues_of_pi():
         assert max(la, lb) == pytest.approx(ev[-1], abs=1e-13)
 
 
-@pytest.mark.parametrize("kw", [
-    {}, {"h_m": 1.5, "h_s": 1.5}, {"h_m": 0.05, "h_s": 0.1}, {"d_m": 0.99, "K_s": 5.0},
-    {"lam_m": 3.0, "h_m": 0.2, "h_s": 0.2}, {"h_m": 3.0, "h_s": 2.5}, {"lam_s": 0.05, "h_m": 2.0},
-])
+@pytest.mark.parametrize(
+    "kw",
+    [
+        {},
+        {"h_m": 1.5, "h_s": 1.5},
+        {"h_m": 0.05, "h_s": 0.1},
+        {"d_m": 0.99, "K_s": 5.0},
+        {"lam_m": 3.0, "h_m": 0.2, "h_s": 0.2},
+        {"h_m": 3.0, "h_s": 2.5},
+        {"lam_s": 0.05, "h_m": 2.0},
+    ],
+)
 def test_closed_form_margin_equals_numerical_minimum(kw):
     x = paper(**kw)
     t, r_m, r_s, face = margin_closed_form(x.h_m, x.h_s, x.alpha_m, x.alpha_s)
@@ -132,11 +149,20 @@ def test_vectorised_path_is_fast():
     assert t.shape == (n,) and np.all(np.isfinite(t))
 
 
-@pytest.mark.parametrize("field,value,reason", [
-    ("h_m", 0.0, "> 0"), ("h_s", -1.0, "> 0"), ("d_m", 1.0, "[0, 1)"), ("d_s", -0.1, "[0, 1)"),
-    ("lam_m", 0.0, "> 0"), ("rho_s", float("nan"), "finite"), ("K_m", [[1.0, 2.0], [0.0, 1.0]], "symmetric"),
-    ("K_s", [[1.0, 0.0], [0.0, -1.0]], "positive definite"), ("K_m", 0.0, "positive definite"),
-])
+@pytest.mark.parametrize(
+    "field,value,reason",
+    [
+        ("h_m", 0.0, "> 0"),
+        ("h_s", -1.0, "> 0"),
+        ("d_m", 1.0, "[0, 1)"),
+        ("d_s", -0.1, "[0, 1)"),
+        ("lam_m", 0.0, "> 0"),
+        ("rho_s", float("nan"), "finite"),
+        ("K_m", [[1.0, 2.0], [0.0, 1.0]], "symmetric"),
+        ("K_s", [[1.0, 0.0], [0.0, -1.0]], "positive definite"),
+        ("K_m", 0.0, "positive definite"),
+    ],
+)
 def test_input_validation_names_the_field(field, value, reason):
     with pytest.raises(InputError) as ei:
         paper(**{field: value})

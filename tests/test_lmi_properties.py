@@ -18,9 +18,19 @@ lam = st.floats(min_value=0.05, max_value=2.0, allow_nan=False)
 
 @st.composite
 def points(draw):
-    return LmiInputs(h_m=draw(pos), h_s=draw(pos), d_m=draw(rate), d_s=draw(rate), lam_m=draw(lam), lam_s=draw(lam),
-                     K_m=draw(gain), K_s=draw(gain), rho_m=draw(st.floats(0.1, 3.0)), rho_s=draw(st.floats(0.1, 3.0)),
-                     form=draw(st.sampled_from(["theorem", "proposition"])))
+    return LmiInputs(
+        h_m=draw(pos),
+        h_s=draw(pos),
+        d_m=draw(rate),
+        d_s=draw(rate),
+        lam_m=draw(lam),
+        lam_s=draw(lam),
+        K_m=draw(gain),
+        K_s=draw(gain),
+        rho_m=draw(st.floats(0.1, 3.0)),
+        rho_s=draw(st.floats(0.1, 3.0)),
+        form=draw(st.sampled_from(["theorem", "proposition"])),
+    )
 
 
 FAST = settings(derandomize=True, max_examples=300, deadline=None)

@@ -16,8 +16,9 @@ from cac_design.errors import InputError
 from cac_design.reporting.lmi_report import write_lmi_report, write_sweep_report
 from cac_design.reporting.tables import booktabs_table, compile_pdf, latex_escape, markdown_table
 
-X = LmiInputs(h_m=0.6, h_s=1.2, d_m=0.9, d_s=0.95, lam_m=0.5, lam_s=0.5, K_m=100.0, K_s=100.0,
-              rho_m=0.89419233, rho_s=1.6694597)
+X = LmiInputs(
+    h_m=0.6, h_s=1.2, d_m=0.9, d_s=0.95, lam_m=0.5, lam_s=0.5, K_m=100.0, K_s=100.0, rho_m=0.89419233, rho_s=1.6694597
+)
 
 
 def test_parse_axis():

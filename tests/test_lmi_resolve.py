@@ -108,9 +108,11 @@ def test_explicit_values_override_the_scenario():
 
 def test_baseline_gains_and_diagonal_K():
     sc = dataclasses.replace(
-        PRESETS["A"], controller="baseline",
+        PRESETS["A"],
+        controller="baseline",
         cac=CacSpec(master=CacGains(K=(120.0, 80.0), lam=0.4)),
-        baseline=BaselineSpec(master=BaselineGains(K=(60.0,), lam=0.3), slave=BaselineGains(K=70.0, lam=0.2)))
+        baseline=BaselineSpec(master=BaselineGains(K=(60.0,), lam=0.3), slave=BaselineGains(K=70.0, lam=0.2)),
+    )
     r = resolve_lmi_inputs(sc)
     x = r.inputs
     assert (x.lam_m, x.lam_s, x.k_m, x.k_s) == (0.3, 0.2, 60.0, 70.0)
@@ -153,17 +155,24 @@ def test_without_robots_n_other_than_2_needs_rho():
     assert resolve_lmi_inputs(K_m=np.eye(3) * 50, K_s=50.0, rho_m=1.0, rho_s=1.0).inputs.dof == 3
 
 
-@pytest.mark.parametrize("toml,field,reason", [
-    ("[delay_master]\nkind = 'sinusoids'\noffset = 0.7\namplitudes = [0.3, 0.3]\nfrequencies = [2.0, 2.0]\n"
-     "phases = [0.0, 3.141592653589793]\n", "scenario.delay_master", "delay-rate bound d must lie in [0, 1)"),
-    ("[delay_slave]\nkind = 'constant'\nvalue = 0.0\n", "scenario.delay_slave", "delay bound h must be > 0"),
-    ("[cac.master]\nK = [100.0, 50.0, 20.0]\n", "scenario.cac.master.K", "needs 1 or 2 diagonal entries"),
-    ("[cac.master]\nlam = 0.0\n", "scenario.cac.master.lam", "must be > 0"),
-    ("horizon = 'long'\n", "scenario.horizon", "must be a number"),
-    ("master = 'no-such-robot.toml'\n", "scenario.master", "nor a spec file"),
-    ("[delay_master]\nkind = 'recorded'\nfile = 'missing.csv'\n", "scenario.delay_master.file", "not found"),
-    ("x = = 1\n", "scenario", "not valid TOML"),
-])
+@pytest.mark.parametrize(
+    "toml,field,reason",
+    [
+        (
+            "[delay_master]\nkind = 'sinusoids'\noffset = 0.7\namplitudes = [0.3, 0.3]\nfrequencies = [2.0, 2.0]\n"
+            "phases = [0.0, 3.141592653589793]\n",
+            "scenario.delay_master",
+            "delay-rate bound d must lie in [0, 1)",
+        ),
+        ("[delay_slave]\nkind = 'constant'\nvalue = 0.0\n", "scenario.delay_slave", "delay bound h must be > 0"),
+        ("[cac.master]\nK = [100.0, 50.0, 20.0]\n", "scenario.cac.master.K", "needs 1 or 2 diagonal entries"),
+        ("[cac.master]\nlam = 0.0\n", "scenario.cac.master.lam", "must be > 0"),
+        ("horizon = 'long'\n", "scenario.horizon", "must be a number"),
+        ("master = 'no-such-robot.toml'\n", "scenario.master", "nor a spec file"),
+        ("[delay_master]\nkind = 'recorded'\nfile = 'missing.csv'\n", "scenario.delay_master.file", "not found"),
+        ("x = = 1\n", "scenario", "not valid TOML"),
+    ],
+)
 def test_scenario_errors_name_the_scenario_field(tmp_path, toml, field, reason):
     f = tmp_path / "s.toml"
     f.write_text(toml)
@@ -172,12 +181,21 @@ def test_scenario_errors_name_the_scenario_field(tmp_path, toml, field, reason):
     assert ei.value.field == field and reason in ei.value.reason
 
 
-@pytest.mark.parametrize("kwargs,field", [
-    ({"scenario": "Z"}, "scenario"), ({"master": "nope"}, "master"), ({"slave": "nope.toml"}, "slave"),
-    ({"controller": "cac"}, "controller"), ({"scenario": "A", "controller": "pid"}, "controller"),
-    ({"scenario": "A", "delay_bounds": "sometimes"}, "delay_bounds"), ({"h_s": -1.0}, "h_s"),
-    ({"scenario": "A", "K_m": [[1.0, 2.0], [0.0, 1.0]]}, "K_m"), ({"dof": 0}, "dof"), ({"form": "lemma"}, "form"),
-])
+@pytest.mark.parametrize(
+    "kwargs,field",
+    [
+        ({"scenario": "Z"}, "scenario"),
+        ({"master": "nope"}, "master"),
+        ({"slave": "nope.toml"}, "slave"),
+        ({"controller": "cac"}, "controller"),
+        ({"scenario": "A", "controller": "pid"}, "controller"),
+        ({"scenario": "A", "delay_bounds": "sometimes"}, "delay_bounds"),
+        ({"h_s": -1.0}, "h_s"),
+        ({"scenario": "A", "K_m": [[1.0, 2.0], [0.0, 1.0]]}, "K_m"),
+        ({"dof": 0}, "dof"),
+        ({"form": "lemma"}, "form"),
+    ],
+)
 def test_library_errors_name_library_fields(kwargs, field):
     with pytest.raises(InputError) as ei:
         resolve_lmi_inputs(**kwargs)
@@ -221,12 +239,14 @@ def test_cli_scenario_json(capsys):
         assert key in d
     assert d["matrix"] == "Ξ" and d["equation"] == "LMI_XI" and d["inputs"]["form"] == "proposition"
     assert d["scenario"] == "B" and d["robots"] == {"master": "paper-master", "slave": "paper-slave"}
-    assert (d["delay_bounds"]["choice"] == "global"
-            and d["delay_bounds"]["master"]["h_global_bound"] == d["inputs"]["h_m"])
+    assert (
+        d["delay_bounds"]["choice"] == "global" and d["delay_bounds"]["master"]["h_global_bound"] == d["inputs"]["h_m"]
+    )
     x = resolve_lmi_inputs("B").inputs
     assert d["margin"] == check_lmi(x, "closed-form").margin
-    code, d = _json(capsys, "--scenario", "B", "--hm", "0.2", "--k", "50",
-                    "--form", "theorem", "--method", "closed-form")
+    code, d = _json(
+        capsys, "--scenario", "B", "--hm", "0.2", "--k", "50", "--form", "theorem", "--method", "closed-form"
+    )
     assert d["inputs"]["h_m"] == 0.2 and d["inputs"]["k_s"] == 50.0 and d["matrix"] == "Π"
     assert d["sources"]["h_m"] == "--hm" and d["sources"]["k_s"] == "--k" and d["sources"]["form"] == "--form"
 
@@ -246,11 +266,17 @@ def test_cli_master_slave(capsys, tmp_path):
     assert "--dof: the robots have n = 3" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("argv,where", [
-    (["--scenario", "Z"], "--scenario"), (["--master", "nope"], "--master"), (["--controller", "cac"], "--controller"),
-    (["--dof", "3"], "--rho-m"), (["--scenario", "A", "--lam", "-1"], "--lam"),
-    (["--sweep", "hm=0.1,0.2", "--sweep", "h=1,2"], "--sweep h"),
-])
+@pytest.mark.parametrize(
+    "argv,where",
+    [
+        (["--scenario", "Z"], "--scenario"),
+        (["--master", "nope"], "--master"),
+        (["--controller", "cac"], "--controller"),
+        (["--dof", "3"], "--rho-m"),
+        (["--scenario", "A", "--lam", "-1"], "--lam"),
+        (["--sweep", "hm=0.1,0.2", "--sweep", "h=1,2"], "--sweep h"),
+    ],
+)
 def test_cli_errors_name_flags(capsys, argv, where):
     assert main(["lmi", *argv]) == 2
     err = capsys.readouterr().err.strip()
@@ -282,7 +308,10 @@ def test_cli_lmi_imports_no_sympy(tmp_path):
         print(sorted(m for m in ("sympy", "casadi") if m in sys.modules))
     """)
     base = ["lmi", "--json", "--method", "closed-form"]
-    for extra, expect in (([], "[]"), (["--master", "paper-master", "--slave", "paper-slave"], "['casadi']"),
-                          (["--scenario", "A"], "['casadi']")):
+    for extra, expect in (
+        ([], "[]"),
+        (["--master", "paper-master", "--slave", "paper-slave"], "['casadi']"),
+        (["--scenario", "A"], "['casadi']"),
+    ):
         p = subprocess.run([sys.executable, "-c", code, *base, *extra], capture_output=True, text=True, check=True)
         assert p.stdout.strip().splitlines()[-1] == expect, (extra, p.stderr)

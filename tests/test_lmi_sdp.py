@@ -26,9 +26,18 @@ def _grid():
     rng = np.random.default_rng(11)
     pts = []
     for _ in range(40):
-        pts.append(paper(h_m=rng.uniform(0.05, 2.5), h_s=rng.uniform(0.05, 2.5), d_m=rng.uniform(0, 0.99),
-                         d_s=rng.uniform(0, 0.99), lam_m=rng.uniform(0.1, 2.0), lam_s=rng.uniform(0.1, 2.0),
-                         K_m=rng.uniform(2.0, 200.0), K_s=rng.uniform(2.0, 200.0)))
+        pts.append(
+            paper(
+                h_m=rng.uniform(0.05, 2.5),
+                h_s=rng.uniform(0.05, 2.5),
+                d_m=rng.uniform(0, 0.99),
+                d_s=rng.uniform(0, 0.99),
+                lam_m=rng.uniform(0.1, 2.0),
+                lam_s=rng.uniform(0.1, 2.0),
+                K_m=rng.uniform(2.0, 200.0),
+                K_s=rng.uniform(2.0, 200.0),
+            )
+        )
     return pts
 
 
@@ -113,8 +122,9 @@ def test_delay_margin_is_the_boundary(ratio):
     for h, ok in ((dm.h_max - 1e-6, True), (dm.h_max + 1e-6, False)):
         res = check_lmi(dataclasses.replace(x, h_m=h, h_s=r * h), "sdp")
         assert (res.margin < 0) is ok
-        assert res.margin == pytest.approx(check_lmi(dataclasses.replace(x, h_m=h, h_s=r * h), "closed-form").margin,
-                                           abs=1e-7)
+        assert res.margin == pytest.approx(
+            check_lmi(dataclasses.replace(x, h_m=h, h_s=r * h), "closed-form").margin, abs=1e-7
+        )
 
 
 def test_delay_margin_zero_when_gains_too_low():
@@ -136,17 +146,22 @@ class _FakeSdp:
         return self.sol
 
 
-@pytest.mark.parametrize("sol,status", [
-    # the solver claims feasible, but this R does not make Π negative definite: numpy must refuse it
-    ({"status": "optimal", "t": -0.1, "R_m": 10 * np.eye(2), "R_s": np.eye(2)}, LmiStatus.CHECK_FAILED),
-    # the solver claims infeasible without a dual certificate
-    ({"status": "optimal", "t": 0.3, "R_m": np.eye(2), "R_s": np.eye(2)}, LmiStatus.CHECK_FAILED),
-    # an inaccurate solve whose R numpy does not confirm: no verdict
-    ({"status": "optimal_inaccurate", "t": -0.104315763, "R_m": 10 * np.eye(2), "R_s": np.eye(2)},
-     LmiStatus.INACCURATE),
-    ({"status": "infeasible", "t": None, "R_m": None, "R_s": None}, LmiStatus.SOLVER_FAILED),
-    ({"status": "solver_error: boom", "t": None, "R_m": None, "R_s": None}, LmiStatus.SOLVER_FAILED),
-])
+@pytest.mark.parametrize(
+    "sol,status",
+    [
+        # the solver claims feasible, but this R does not make Π negative definite: numpy must refuse it
+        ({"status": "optimal", "t": -0.1, "R_m": 10 * np.eye(2), "R_s": np.eye(2)}, LmiStatus.CHECK_FAILED),
+        # the solver claims infeasible without a dual certificate
+        ({"status": "optimal", "t": 0.3, "R_m": np.eye(2), "R_s": np.eye(2)}, LmiStatus.CHECK_FAILED),
+        # an inaccurate solve whose R numpy does not confirm: no verdict
+        (
+            {"status": "optimal_inaccurate", "t": -0.104315763, "R_m": 10 * np.eye(2), "R_s": np.eye(2)},
+            LmiStatus.INACCURATE,
+        ),
+        ({"status": "infeasible", "t": None, "R_m": None, "R_s": None}, LmiStatus.SOLVER_FAILED),
+        ({"status": "solver_error: boom", "t": None, "R_m": None, "R_s": None}, LmiStatus.SOLVER_FAILED),
+    ],
+)
 def test_untrustworthy_solves_are_never_feasible(monkeypatch, sol, status):
     import cac_design.analysis.sdp as sdp_mod
 
@@ -162,16 +177,29 @@ def test_an_inaccurate_solve_with_a_checked_certificate_is_a_verdict(monkeypatch
     """optimal_inaccurate (Clarabel at n = 12, say) with an R that numpy confirms: the certificate proves it."""
     import cac_design.analysis.sdp as sdp_mod
 
-    monkeypatch.setattr(sdp_mod, "get_sdp", lambda dof, eps=None: _FakeSdp(
-        status="optimal_inaccurate", t=-0.104315763, R_m=1.0943 * np.eye(2), R_s=1.0945 * np.eye(2)))
+    monkeypatch.setattr(
+        sdp_mod,
+        "get_sdp",
+        lambda dof, eps=None: _FakeSdp(
+            status="optimal_inaccurate", t=-0.104315763, R_m=1.0943 * np.eye(2), R_s=1.0945 * np.eye(2)
+        ),
+    )
     for method in ("sdp", "both"):
         res = check_lmi(paper(), method)
         assert res.status is LmiStatus.FEASIBLE and res.feasible and res.certificate.verified
-        assert res.certificate.max_eig < 0 and "optimal_inaccurate" in res.detail and res.solver_status == \
-            "optimal_inaccurate"
+        assert (
+            res.certificate.max_eig < 0
+            and "optimal_inaccurate" in res.detail
+            and res.solver_status == "optimal_inaccurate"
+        )
     # the same solve with an R that is not a certificate is no verdict
-    monkeypatch.setattr(sdp_mod, "get_sdp", lambda dof, eps=None: _FakeSdp(
-        status="optimal_inaccurate", t=-0.104315763, R_m=-1.0943 * np.eye(2), R_s=1.0945 * np.eye(2)))
+    monkeypatch.setattr(
+        sdp_mod,
+        "get_sdp",
+        lambda dof, eps=None: _FakeSdp(
+            status="optimal_inaccurate", t=-0.104315763, R_m=-1.0943 * np.eye(2), R_s=1.0945 * np.eye(2)
+        ),
+    )
     assert check_lmi(paper(), "sdp").status is LmiStatus.INACCURATE
 
 
@@ -181,12 +209,14 @@ def test_cli_exit_1_when_no_verdict(monkeypatch, capsys):
     import cac_design.analysis.sdp as sdp_mod
     from cac_design.cli import main
 
-    monkeypatch.setattr(sdp_mod, "get_sdp", lambda dof, eps=None: _FakeSdp(
-        status="optimal", t=-0.1, R_m=10 * np.eye(2), R_s=np.eye(2)))
+    monkeypatch.setattr(
+        sdp_mod, "get_sdp", lambda dof, eps=None: _FakeSdp(status="optimal", t=-0.1, R_m=10 * np.eye(2), R_s=np.eye(2))
+    )
     code = main(["lmi", "--rho-m", "0.89419233", "--rho-s", "1.6694597", "--json", "--method", "sdp"])
     d = json.loads(capsys.readouterr().out)
-    assert (code == 1 and d["feasible"] is False and d["status"] == "check_failed"
-            and d["certificate"]["verified"] is False)
+    assert (
+        code == 1 and d["feasible"] is False and d["status"] == "check_failed" and d["certificate"]["verified"] is False
+    )
 
 
 def test_package_import_is_light():

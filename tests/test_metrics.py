@@ -41,7 +41,7 @@ def test_robust_measure_finite_where_delta_p_blows_up():
 
 def test_convergence_time():
     t = np.linspace(0, 10, 11)
-    e = np.array([1, .5, .04, .06, .04, .03, .02, .01, .01, .01, .01])
+    e = np.array([1, 0.5, 0.04, 0.06, 0.04, 0.03, 0.02, 0.01, 0.01, 0.01, 0.01])
     assert metrics.convergence_time(t, e, 0.05) == 4.0
     assert metrics.convergence_time(t, np.ones(11), 0.05) is None
 
@@ -102,8 +102,9 @@ def test_onset_from_an_identically_zero_stretch_diverges_like_eps_to_the_minus_h
 def test_locate_finds_crossings_onsets_offsets_and_touches():
     def g(t):
         t = np.asarray(t)
-        return np.stack([np.sin(2 * np.pi * t), np.where((t > 0.25) & (t < 0.75), t - 0.25, 0.0),
-                         (t - 0.5) ** 2], axis=1)
+        return np.stack(
+            [np.sin(2 * np.pi * t), np.where((t > 0.25) & (t < 0.75), t - 0.25, 0.0), (t - 0.5) ** 2], axis=1
+        )
 
     roots = quadrature.locate(g, np.linspace(0.0, 1.0, 101))
     kinds = {(r.column, r.kind): r.t for r in roots}
@@ -147,7 +148,7 @@ def test_gram_matrix_of_a_run_equals_a_direct_quadrature_of_Yo_T_Yo():
         Yo = Yo.reshape(mf.dof, tt.size, -1).transpose(1, 0, 2)
         return np.einsum("kip,kiq->kpq", Yo, Yo).reshape(tt.size, -1)
 
-    direct = quadrature.integrate(yty, np.append(h.t[:h.n], h.t_end)).reshape(mf.n_params, mf.n_params)
+    direct = quadrature.integrate(yty, np.append(h.t[: h.n], h.t_end)).reshape(mf.n_params, mf.n_params)
     np.testing.assert_allclose(exc["gram"][-1], np.linalg.eigvalsh(direct), rtol=5e-4)
     assert exc["gram_rel_error"] < 5e-4  # halving the 1 ms grid
 
@@ -164,5 +165,5 @@ def test_quadrature_in_chunks_is_one_call(monkeypatch):
     monkeypatch.setattr(qd, "NODE_CHUNK", 7)
     chunked = qd.integrate(f, edges)
     assert np.array_equal(whole, chunked)
-    exact = [(0.3 ** 1.5 + 0.7 ** 1.5) * 2 / 3, (1 - np.cos(7.0)) / 7, 0.5]
+    exact = [(0.3**1.5 + 0.7**1.5) * 2 / 3, (1 - np.cos(7.0)) / 7, 0.5]
     np.testing.assert_allclose(whole, exact, rtol=1e-9)

@@ -13,18 +13,21 @@ from cac_design.reporting.prose import to_latex, to_latex_math, to_mathtext, to_
 STAND_INS = re.compile(r"theta~|_m\^i|Delta_|\|\||dq_|ddq_|lambda =|lambda_|kappa0|\bmu0\b|\^-1")
 
 
-@pytest.mark.parametrize("name, latex, uni, unit", [
-    ("qm1", "q_{m1}", "qₘ₁", "rad"),
-    ("dqs2", r"\dot q_{s2}", "q̇ₛ₂", "rad/s"),
-    ("ddqm1", r"\ddot q_{m1}", "q̈ₘ₁", "rad/s²"),
-    ("thm3", r"\hat\theta_{m3}", "θ̂ₘ₃", "mixed"),
-    ("taus2", r"\tau_{s2}", "τₛ₂", "N m"),
-    ("Fm1", "F_{m1}", "Fₘ₁", "N m"),
-    ("Tm", "T_m", "Tₘ", "s"),
-    ("lminPs", r"\lambda_{\min}(P_s)", "λₘᵢₙ(Pₛ)", "mixed"),
-    ("dp2", r"\Delta_p^{2}", "Δₚ²", ""),
-    ("df1", r"\Delta_f^{1}", "Δ_f¹", ""),
-])
+@pytest.mark.parametrize(
+    "name, latex, uni, unit",
+    [
+        ("qm1", "q_{m1}", "qₘ₁", "rad"),
+        ("dqs2", r"\dot q_{s2}", "q̇ₛ₂", "rad/s"),
+        ("ddqm1", r"\ddot q_{m1}", "q̈ₘ₁", "rad/s²"),
+        ("thm3", r"\hat\theta_{m3}", "θ̂ₘ₃", "mixed"),
+        ("taus2", r"\tau_{s2}", "τₛ₂", "N m"),
+        ("Fm1", "F_{m1}", "Fₘ₁", "N m"),
+        ("Tm", "T_m", "Tₘ", "s"),
+        ("lminPs", r"\lambda_{\min}(P_s)", "λₘᵢₙ(Pₛ)", "mixed"),
+        ("dp2", r"\Delta_p^{2}", "Δₚ²", ""),
+        ("df1", r"\Delta_f^{1}", "Δ_f¹", ""),
+    ],
+)
 def test_trajectory_columns_print_in_the_papers_notation(name, latex, uni, unit):
     assert nt.column_symbol(name) == (latex, uni, unit)
     assert nt.is_column(name)
@@ -58,43 +61,55 @@ def test_unicode_scripts_fall_back_where_none_exists():
     assert nt.unicode_sub("J") == "_J" and nt.unicode_sub("Jp") == "_{Jp}"
 
 
-@pytest.mark.parametrize("text, latex", [
-    ("||theta~_m||/||theta_m|| = 0.00827 at the end",
-     r"$\|\tilde{\theta}_{m}\|/\|\theta_{m}\| = 0.00827$ at the end"),
-    ("max_i |q_m^i - q_s^i| stays below 0.01 rad", r"$\max_{i} |q_{m}^{i} - q_{s}^{i}|$ stays below 0.01~rad"),
-    ("proposed Delta_p^2 < baseline", r"proposed $\Delta_{p}^{2}$ \textless{} baseline"),
-    ("(K = 100 I, lambda = 0.5, delays of Section 5)", r"($K = 100 I$, $\lambda = 0.5$, delays of Section 5)"),
-    ("mu = mu0 (1 - kappa0 ||P^-1||)", r"$\mu = \mu_{0} (1 - \kappa_{0} \|P^{-1}\|)$"),
-    ("the delay derivative (1 - dT/dt)", r"the delay derivative $(1 - \dot{T})$"),
-    ("joint torques J^T F are used", r"joint torques $J^{T} F$ are used"),
-    ("sqrt(x^2 + eps^2) - eps with eps = 1e-10",
-     r"$\sqrt{x^{2} + \varepsilon^{2}} - \varepsilon$ with $\varepsilon = 10^{-10}$"),
-    ("the label eq:LMI_PI, here eq. (LMI_XI)", r"the label \texttt{eq:LMI\_\allowbreak{}PI}, here eq.~(36)"),
-    ("eqs. (taum)-(update_lambda)", r"eqs.~(15)--(21)"),  # the paper's numbers, not its labels
-    ("see cac_design.analysis.closed_form",
-     r"see \texttt{cac\_\allowbreak{}design.\allowbreak{}analysis.\allowbreak{}closed\_\allowbreak{}form}"),
-    ("with 10 F_h 0.6181 m", r"with $10 F_{h}$ 0.6181~m"),
-    ("Scenario A dp1: 3.9 vs 152", r"Scenario A $\Delta_p^{1}$: 3.9 vs 152"),
-    ("a robust measure in a 20 s run", "a robust measure in a 20~s run"),
-    ("R_i ⪰ εI", r"$R_{i} \succeq \varepsilon I$"),
-    ("ξᵀΠξ and (h_m + h_s)² < α_m α_s", r"$\xi^{T}\Pi\xi$ and $(h_{m} + h_{s})^{2} < \alpha_{m} \alpha_{s}$"),
-    ("t* = -0.104", r"$t^{*} = -0.104$"),
-    ("Nuño, 50% & $x#", r"Nu\~{n}o, 50\% \& \$$x$\#"),
-    ("B-baseline-10Fh", "B-baseline-10Fh"),
-    ("inertia (kg m²), 2 N m", r"inertia (kg\,m\textsuperscript{2}), 2~N\,m"),
-])
+@pytest.mark.parametrize(
+    "text, latex",
+    [
+        (
+            "||theta~_m||/||theta_m|| = 0.00827 at the end",
+            r"$\|\tilde{\theta}_{m}\|/\|\theta_{m}\| = 0.00827$ at the end",
+        ),
+        ("max_i |q_m^i - q_s^i| stays below 0.01 rad", r"$\max_{i} |q_{m}^{i} - q_{s}^{i}|$ stays below 0.01~rad"),
+        ("proposed Delta_p^2 < baseline", r"proposed $\Delta_{p}^{2}$ \textless{} baseline"),
+        ("(K = 100 I, lambda = 0.5, delays of Section 5)", r"($K = 100 I$, $\lambda = 0.5$, delays of Section 5)"),
+        ("mu = mu0 (1 - kappa0 ||P^-1||)", r"$\mu = \mu_{0} (1 - \kappa_{0} \|P^{-1}\|)$"),
+        ("the delay derivative (1 - dT/dt)", r"the delay derivative $(1 - \dot{T})$"),
+        ("joint torques J^T F are used", r"joint torques $J^{T} F$ are used"),
+        (
+            "sqrt(x^2 + eps^2) - eps with eps = 1e-10",
+            r"$\sqrt{x^{2} + \varepsilon^{2}} - \varepsilon$ with $\varepsilon = 10^{-10}$",
+        ),
+        ("the label eq:LMI_PI, here eq. (LMI_XI)", r"the label \texttt{eq:LMI\_\allowbreak{}PI}, here eq.~(36)"),
+        ("eqs. (taum)-(update_lambda)", r"eqs.~(15)--(21)"),  # the paper's numbers, not its labels
+        (
+            "see cac_design.analysis.closed_form",
+            r"see \texttt{cac\_\allowbreak{}design.\allowbreak{}analysis.\allowbreak{}closed\_\allowbreak{}form}",
+        ),
+        ("with 10 F_h 0.6181 m", r"with $10 F_{h}$ 0.6181~m"),
+        ("Scenario A dp1: 3.9 vs 152", r"Scenario A $\Delta_p^{1}$: 3.9 vs 152"),
+        ("a robust measure in a 20 s run", "a robust measure in a 20~s run"),
+        ("R_i ⪰ εI", r"$R_{i} \succeq \varepsilon I$"),
+        ("ξᵀΠξ and (h_m + h_s)² < α_m α_s", r"$\xi^{T}\Pi\xi$ and $(h_{m} + h_{s})^{2} < \alpha_{m} \alpha_{s}$"),
+        ("t* = -0.104", r"$t^{*} = -0.104$"),
+        ("Nuño, 50% & $x#", r"Nu\~{n}o, 50\% \& \$$x$\#"),
+        ("B-baseline-10Fh", "B-baseline-10Fh"),
+        ("inertia (kg m²), 2 N m", r"inertia (kg\,m\textsuperscript{2}), 2~N\,m"),
+    ],
+)
 def test_running_text_to_latex(text, latex):
     assert to_latex(text) == latex
 
 
-@pytest.mark.parametrize("text, uni", [
-    ("||theta~_m||/||theta_m|| = 0.00827", "‖θ̃ₘ‖/‖θₘ‖ = 0.00827"),
-    ("max_i |q_m^i - q_s^i|", "maxᵢ |qₘⁱ − qₛⁱ|"),
-    ("Delta_p^2 and lambda_min(P0) >= kappa0", "Δₚ² and λₘᵢₙ(P₀) ≥ κ₀"),
-    ("Yo*theta = M ddq + C dq + G", "Yₒθ = M q̈ + C q̇ + G"),
-    ("z = P_d theta~ (eq. (updatelaw_z))", "z = P_d θ̃ (eq. (19))"),
-    ("rates ~1e4 1/s", "rates ~10⁴ 1/s"),
-])
+@pytest.mark.parametrize(
+    "text, uni",
+    [
+        ("||theta~_m||/||theta_m|| = 0.00827", "‖θ̃ₘ‖/‖θₘ‖ = 0.00827"),
+        ("max_i |q_m^i - q_s^i|", "maxᵢ |qₘⁱ − qₛⁱ|"),
+        ("Delta_p^2 and lambda_min(P0) >= kappa0", "Δₚ² and λₘᵢₙ(P₀) ≥ κ₀"),
+        ("Yo*theta = M ddq + C dq + G", "Yₒθ = M q̈ + C q̇ + G"),
+        ("z = P_d theta~ (eq. (updatelaw_z))", "z = P_d θ̃ (eq. (19))"),
+        ("rates ~1e4 1/s", "rates ~10⁴ 1/s"),
+    ],
+)
 def test_running_text_to_unicode(text, uni):
     assert to_unicode(text) == uni
 

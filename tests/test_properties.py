@@ -68,18 +68,22 @@ def test_inertia_bounds_hold_at_random_states(spec, seed):
     assert lo.guaranteed and lo.value > 0 and floor > 0
     M = sp.lambdify(model.q, model.numeric(model.M), "numpy")
     rng = np.random.default_rng(seed)
-    ev = np.array([np.linalg.eigvalsh(np.array(M(*rng.uniform(-np.pi, np.pi, spec.dof)), dtype=float))
-                   for _ in range(300)])
+    ev = np.array(
+        [np.linalg.eigvalsh(np.array(M(*rng.uniform(-np.pi, np.pi, spec.dof)), dtype=float)) for _ in range(300)]
+    )
     assert floor <= ev[:, 0].min() * (1 + 1e-12)
     assert lo.value <= ev[:, 0].min() * (1 + 1e-12)
     assert ev[:, -1].max() <= hi.value * (1 + 1e-12)
     # ρ^M is attained (exact): at one of the stretched/folded poses
-    folds = [np.linalg.eigvalsh(np.array(M(0.0, *np.array(bits) * np.pi), dtype=float))[-1]
-             for bits in np.ndindex(*(2,) * (spec.dof - 1))]
+    folds = [
+        np.linalg.eigvalsh(np.array(M(0.0, *np.array(bits) * np.pi), dtype=float))[-1]
+        for bits in np.ndindex(*(2,) * (spec.dof - 1))
+    ]
     assert max(folds) == __import__("pytest").approx(hi.value, rel=1e-12)
 
 
 # ----------------------------------------------------------------------------- spatial chains
+
 
 @st.composite
 def dh_chains(draw):
@@ -93,15 +97,25 @@ def dh_chains(draw):
         lo, hi = (-0.3, 0.3) if prismatic else (-3.0, 3.0)
         mass = draw(st.floats(0.2, 3.0))
         a, b, c = (draw(st.floats(0.005, 0.05)) for _ in range(3))
-        links.append({"joint": "prismatic" if prismatic else "revolute", "a": draw(st.floats(-0.4, 0.4)),
-                      "alpha": draw(st.sampled_from([0.0, 1.5707963267948966, -1.5707963267948966, 0.4])),
-                      "d": draw(st.floats(-0.3, 0.3)), "theta": draw(st.floats(-1, 1)), "limits": [lo, hi], "mass": mass,
-                      "com": [draw(st.floats(-0.1, 0.1)) for _ in range(3)],
-                      "inertia": {"xx": b + c, "yy": a + c, "zz": a + b, "xy": 0.1 * a, "xz": 0.0, "yz": -0.1 * b},
-                      "viscous": draw(st.sampled_from([0.0, 0.3])), "coulomb": draw(st.sampled_from([0.0, 0.2]))})
+        links.append(
+            {
+                "joint": "prismatic" if prismatic else "revolute",
+                "a": draw(st.floats(-0.4, 0.4)),
+                "alpha": draw(st.sampled_from([0.0, 1.5707963267948966, -1.5707963267948966, 0.4])),
+                "d": draw(st.floats(-0.3, 0.3)),
+                "theta": draw(st.floats(-1, 1)),
+                "limits": [lo, hi],
+                "mass": mass,
+                "com": [draw(st.floats(-0.1, 0.1)) for _ in range(3)],
+                "inertia": {"xx": b + c, "yy": a + c, "zz": a + b, "xy": 0.1 * a, "xz": 0.0, "yz": -0.1 * b},
+                "viscous": draw(st.sampled_from([0.0, 0.3])),
+                "coulomb": draw(st.sampled_from([0.0, 0.2])),
+            }
+        )
     g = draw(st.sampled_from([[0.0, 0.0, -9.81], [0.0, 0.0, 0.0], [1.0, -2.0, -9.0]]))
-    return spec_from_dh_dict({"name": "random-dh", "kind": draw(st.sampled_from(["dh", "dh-modified"])), "links": links,
-                              "gravity": g})
+    return spec_from_dh_dict(
+        {"name": "random-dh", "kind": draw(st.sampled_from(["dh", "dh-modified"])), "links": links, "gravity": g}
+    )
 
 
 @SETTINGS
@@ -124,5 +138,9 @@ def test_spatial_identities_and_codegen_agree(spec, seed):
         np.testing.assert_allclose(np.array(funcs["C"](Q[s], DQ[s])), C[s], rtol=1e-12, atol=1e-13)
         np.testing.assert_allclose(np.array(funcs["Yo"](Q[s], DQ[s], DDQ[s])), bt["Yo"][s], rtol=1e-12, atol=1e-13)
         tau = np.array(funcs["ID"](Q[s], DQ[s], DDQ[s])).ravel()
-        np.testing.assert_allclose(np.array(funcs["Yo"](Q[s], DQ[s], DDQ[s])) @ model.theta_vector, tau, rtol=1e-10,
-                                   atol=1e-11 * max(1, np.abs(tau).max()))
+        np.testing.assert_allclose(
+            np.array(funcs["Yo"](Q[s], DQ[s], DDQ[s])) @ model.theta_vector,
+            tau,
+            rtol=1e-10,
+            atol=1e-11 * max(1, np.abs(tau).max()),
+        )

@@ -24,7 +24,7 @@ def _section(text: str, title: str) -> str:
     """From the heading ``title`` to the next heading of the same or a higher level (or the end); lines inside
     fenced code blocks (TOML or shell comments) are not headings."""
     level = len(title) - len(title.lstrip("#"))
-    lines = text[text.index(title):].splitlines()
+    lines = text[text.index(title) :].splitlines()
     fenced = False
     for k, line in enumerate(lines[1:], 1):
         fenced ^= line.startswith("```")
@@ -35,13 +35,14 @@ def _section(text: str, title: str) -> str:
 
 
 def _fields(text: str, first: str, last: str) -> set[str]:
-    part = text[text.index(first):text.index(last, text.index(first)) + len(last)]
+    part = text[text.index(first) : text.index(last, text.index(first)) + len(last)]
     return set(re.findall(r"`([A-Za-z_]+)`", part))
 
 
 def test_derive_example_robot_is_a_three_link_arm():
-    block = re.search(r"```toml\n(.*?)```", _section(_page("howto/derive.md"), "# `cac-design derive ROBOT`"),
-                      re.S).group(1)
+    block = re.search(
+        r"```toml\n(.*?)```", _section(_page("howto/derive.md"), "# `cac-design derive ROBOT`"), re.S
+    ).group(1)
     spec = spec_from_dict(tomllib.loads(block), source="docs/howto/derive.md")
     assert spec.name == "arm3" and spec.dof == 3
 
@@ -49,8 +50,11 @@ def test_derive_example_robot_is_a_three_link_arm():
 def test_derive_json_fields_are_the_printed_ones(capsys):
     assert main(["derive", "paper-master", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
-    listed = _fields(_section(_page("howto/derive.md"), "# `cac-design derive ROBOT`"),
-                     "`--json` prints the derivation", "`--codegen`)")
+    listed = _fields(
+        _section(_page("howto/derive.md"), "# `cac-design derive ROBOT`"),
+        "`--json` prints the derivation",
+        "`--codegen`)",
+    )
     printed = set(d) | set(d["symbols"]) | set(d["theta"]) | set(d["bounds"]) | {"codegen"}
     assert listed == printed
 
@@ -58,8 +62,9 @@ def test_derive_json_fields_are_the_printed_ones(capsys):
 def test_lmi_json_fields_are_the_printed_ones(capsys):
     assert main(["lmi", "--json", "--max-delay", "--method", "closed-form"]) == 0
     d = json.loads(capsys.readouterr().out)
-    listed = _fields(_section(_page("howto/lmi.md"), "# `cac-design lmi`"), "The readable output always shows",
-                     "and `errata`.")
+    listed = _fields(
+        _section(_page("howto/lmi.md"), "# `cac-design lmi`"), "The readable output always shows", "and `errata`."
+    )
     assert listed == set(d) | set(d["certificate"])
     assert main(["lmi", "--json", "--method", "closed-form"]) == 0  # and h_max only with --max-delay, as it says
     assert "h_max" not in json.loads(capsys.readouterr().out)
@@ -94,7 +99,9 @@ def test_readme_command_line_session_parses():
 
 def test_readme_set_up_commands_are_the_ci_ones():
     ci = (ROOT / ".ci" / "run").read_text(encoding="utf-8")
-    test_cmd = 'python3 -m venv .venv && .venv/bin/pip install -e \'.[test]\' && .venv/bin/python -m pytest -m "not slow"'
+    test_cmd = (
+        "python3 -m venv .venv && .venv/bin/pip install -e '.[test]' && .venv/bin/python -m pytest -m \"not slow\""
+    )
     assert test_cmd in README and test_cmd in ci
     docs_cmd = re.search(r"## Documentation.*?```bash\n(.*?)\n```", README, re.S).group(1)
     assert docs_cmd in ci

@@ -32,9 +32,14 @@ def test_automatic_base_of_the_paper_arm_has_five_parameters():
 
 
 def test_distributed_links_base_set_is_minimal_and_certified():
-    spec = RobotSpec(name="arm3", links=(LinkSpec(length=0.4, mass=1.2, com=0.2, inertia=0.01),
-                                         LinkSpec(length=0.3, mass=0.8, com=0.1, inertia=0.004),
-                                         LinkSpec(length=0.2, mass=0.3, com=0.1, inertia=0.001)))
+    spec = RobotSpec(
+        name="arm3",
+        links=(
+            LinkSpec(length=0.4, mass=1.2, com=0.2, inertia=0.01),
+            LinkSpec(length=0.3, mass=0.8, com=0.1, inertia=0.004),
+            LinkSpec(length=0.2, mass=0.3, com=0.1, inertia=0.001),
+        ),
+    )
     model = derive(spec)
     p = len(model.theta)
     assert p == 9  # 2 + 3 + 4: each link adds I + m c², m c and one coupling per link below it
@@ -66,8 +71,13 @@ def test_user_theta_with_a_parameter_that_does_not_act_is_not_a_base():
 
 
 def test_user_theta_may_be_any_invertible_recombination():
-    pairs = [("a", "l1^2*(m1+m2) + l2^2*m2 + l1*l2*m2"), ("b", "l1*l2*m2"), ("c", "l2^2*m2"),
-             ("d", "l2*m2 - l1*(m1+m2)"), ("e", "l1*(m1+m2)")]
+    pairs = [
+        ("a", "l1^2*(m1+m2) + l2^2*m2 + l1*l2*m2"),
+        ("b", "l1*l2*m2"),
+        ("c", "l2^2*m2"),
+        ("d", "l2*m2 - l1*(m1+m2)"),
+        ("e", "l1*(m1+m2)"),
+    ]
     model = derive(_with_theta(pairs))
     residual = (model.Yo * sp.Matrix(model.theta) - model.tau).applyfunc(sp.expand)
     assert all(e == 0 for e in residual)

@@ -84,8 +84,10 @@ def _same_numbers_in_text(a: str, b: str, rel: float) -> bool:
     num = r"-?\d+\.?\d*(?:[eE][-+]?\d+)?"
     if re.sub(num, "#", a) != re.sub(num, "#", b):
         return False
-    return all(np.isclose(float(x), float(y), rtol=max(rel, 5e-3), atol=1e-12)  # text carries rounded numbers
-               for x, y in zip(re.findall(num, a), re.findall(num, b)))
+    return all(
+        np.isclose(float(x), float(y), rtol=max(rel, 5e-3), atol=1e-12)  # text carries rounded numbers
+        for x, y in zip(re.findall(num, a), re.findall(num, b))
+    )
 
 
 def _check_sdp(lmi: dict) -> list[str]:
@@ -117,9 +119,20 @@ def committed():
 
 def test_committed_report_carries_every_section(committed):
     md = (COMMITTED / "report.md").read_text()
-    for heading in ("## Summary", "## The paper's claims", "## Settings that follow the paper's text",
-                    "## Sensitivity of the verdicts", "## Δ_J", "## Excitation and the convergence", "## Errata",
-                    "# Appendix", "## The criteria", "## Notes", "## Stability conditions", "## Settings chosen"):
+    for heading in (
+        "## Summary",
+        "## The paper's claims",
+        "## Settings that follow the paper's text",
+        "## Sensitivity of the verdicts",
+        "## Δ_J",
+        "## Excitation and the convergence",
+        "## Errata",
+        "# Appendix",
+        "## The criteria",
+        "## Notes",
+        "## Stability conditions",
+        "## Settings chosen",
+    ):
         assert heading in md
     assert md.index("## Errata") < md.index("# Appendix") < md.index("## Notes")
     assert set(committed["runs"]) == {r.id for r in rep.RUNS}
@@ -150,9 +163,14 @@ def test_committed_errata_are_split_merged_and_reworded(committed):
     fe = committed["runs"]["B-cac"]["wall_force_L2"]
     assert fe["int_Fe2"] > fe["tails"]["8"] > fe["tails"]["10"] > fe["tails"]["15"] >= 0
     assert any(f"{fe['int_Fe2']:.4g}" in t for t in text)
-    unmatched = [t for t in (*__import__("cac_design.analysis", fromlist=["ERRATA"]).ERRATA,
-                             *__import__("cac_design.sim", fromlist=["ERRATA"]).ERRATA)
-                 if not any(p in t for p, _k, _r in rep.ERRATA_CLASSES)]
+    unmatched = [
+        t
+        for t in (
+            *__import__("cac_design.analysis", fromlist=["ERRATA"]).ERRATA,
+            *__import__("cac_design.sim", fromlist=["ERRATA"]).ERRATA,
+        )
+        if not any(p in t for p, _k, _r in rep.ERRATA_CLASSES)
+    ]
     assert not unmatched, unmatched  # every erratum of the lists is classed on purpose
 
 
@@ -204,11 +222,25 @@ def test_committed_sensitivity_classification_follows_from_its_points(committed)
 # ------------------------------------------------------------------------------------------------
 # every verdict flips when its evidence crosses the criterion
 
+
 @pytest.fixture()
 def evidence(committed):
     """The nominal evidence by run id, as the committed results carry it."""
-    keys = ("status", "t_sync", "sync_error_final", "t_conv", "theta_err_final", "theta_err_mean", "max_y_slave",
-            "first_contact", "release", "robust", "wall", "grid", "travel_after_contact")
+    keys = (
+        "status",
+        "t_sync",
+        "sync_error_final",
+        "t_conv",
+        "theta_err_final",
+        "theta_err_mean",
+        "max_y_slave",
+        "first_contact",
+        "release",
+        "robust",
+        "wall",
+        "grid",
+        "travel_after_contact",
+    )
     return {rid: {k: copy.deepcopy(r.get(k)) for k in keys} for rid, r in committed["runs"].items()}
 
 
@@ -221,7 +253,11 @@ def _set(ev, rid, path, value):
 
 #: claim id -> (run, evidence path, a value on the 'reproduced' side, a value on the other side)
 FLIPS = {
-    "sync_10s": [("A-cac", ("t_sync",), 10.0, 12.5), ("A-cac", ("t_sync",), 8.0, 7.9), ("A-cac", ("t_sync",), 9.0, None)],
+    "sync_10s": [
+        ("A-cac", ("t_sync",), 10.0, 12.5),
+        ("A-cac", ("t_sync",), 8.0, 7.9),
+        ("A-cac", ("t_sync",), 9.0, None),
+    ],
     "master_A": [("A-cac", ("t_conv", "m"), 2.01, 4.2), ("A-cac", ("t_conv", "m"), 3.9, 1.5)],
     "master_B": [("B-cac", ("t_conv", "m"), 2.5, 5.0)],
     "slave_A": [("A-cac", ("t_conv", "s"), 14.0, None), ("A-cac", ("t_conv", "s"), 3.0, 16.0)],
@@ -276,8 +312,13 @@ def test_stop_moving_and_one_sided_convergence_make_a_verdict_partial(evidence):
     assert cl.judge_theorem(ev)[0] is cl.Verdict.REPRODUCED
 
 
-@pytest.mark.parametrize("claim_id,scen,base,keys", [("table_A_grid", "A", "A-baseline", ("position",)),
-                                                     ("table_B_grid", "B", "B-baseline-10Fh", ("position", "force"))])
+@pytest.mark.parametrize(
+    "claim_id,scen,base,keys",
+    [
+        ("table_A_grid", "A", "A-baseline", ("position",)),
+        ("table_B_grid", "B", "B-baseline-10Fh", ("position", "force")),
+    ],
+)
 def test_grid_table_verdicts_flip_with_each_grid_value(evidence, claim_id, scen, base, keys):
     claim = next(c for c in cl.CLAIMS if c.id == claim_id)
     ev = copy.deepcopy(evidence)
@@ -303,8 +344,13 @@ def test_committed_verdicts_flag_settings_chosen_from_their_sentence(committed):
     assert "not a claim (observed:" in md and "circular:" in md
 
 
-@pytest.mark.parametrize("claim_id,scen,base,keys", [("table_A", "A", "A-baseline", ("position",)),
-                                                     ("table_B", "B", "B-baseline-10Fh", ("position", "force_reflection"))])
+@pytest.mark.parametrize(
+    "claim_id,scen,base,keys",
+    [
+        ("table_A", "A", "A-baseline", ("position",)),
+        ("table_B", "B", "B-baseline-10Fh", ("position", "force_reflection")),
+    ],
+)
 def test_table_verdicts_flip_with_each_weighted_measure(evidence, claim_id, scen, base, keys):
     claim = next(c for c in cl.CLAIMS if c.id == claim_id)
     ev = copy.deepcopy(evidence)
@@ -336,16 +382,25 @@ def test_every_claim_with_runs_has_a_flip_test():
 # ------------------------------------------------------------------------------------------------
 # the study's mechanics
 
+
 def test_windows_are_closed_intervals():
     assert cl.SYNC_WINDOW.contains(8.0) and cl.SYNC_WINDOW.contains(12.0) and not cl.SYNC_WINDOW.contains(12.01)
     assert not cl.SYNC_WINDOW.contains(None) and cl.SLAVE_WINDOW.contains(0.0)
 
 
 def test_classify_reports_robust_and_dependent_claims():
-    ax = sens.Axis(key="filter_pole", label="pole", params=("filter_pole",), units=("1/s",), grid=((5.0,), (20.0,)),
-                   runs=("A-cac-filtered",))
-    rows = [{"values": [5.0], "verdicts": {"filtered": "reproduced"}},
-            {"values": [20.0], "verdicts": {"filtered": "not reproduced"}}]
+    ax = sens.Axis(
+        key="filter_pole",
+        label="pole",
+        params=("filter_pole",),
+        units=("1/s",),
+        grid=((5.0,), (20.0,)),
+        runs=("A-cac-filtered",),
+    )
+    rows = [
+        {"values": [5.0], "verdicts": {"filtered": "reproduced"}},
+        {"values": [20.0], "verdicts": {"filtered": "not reproduced"}},
+    ]
     out = sens.classify({"filter_pole": rows}, (ax,))
     assert out["filtered"]["robust"] is False and out["filtered"]["depends_on"] == ["filter_pole"]
     assert out["filtered"]["axes"]["filter_pole"]["holds_at"] == [[5.0]]
@@ -358,8 +413,14 @@ def test_study_on_a_process_pool_equals_the_serial_study(committed):
     """Two points of one axis, serially and on two processes: identical results."""
     from cac_design.reproduction.runs import NOMINAL, RUNS_BY_ID
 
-    ax = sens.Axis(key="filter_pole", label="pole", params=("filter_pole",), units=("1/s",),
-                   grid=((10.0,), (20.0,), (40.0,)), runs=("A-cac-filtered",))
+    ax = sens.Axis(
+        key="filter_pole",
+        label="pole",
+        params=("filter_pole",),
+        units=("1/s",),
+        grid=((10.0,), (20.0,), (40.0,)),
+        runs=("A-cac-filtered",),
+    )
     nominal = {rid: sens.simulate_evidence(rid, NOMINAL) for rid in RUNS_BY_ID}
     serial = sens.run_study(nominal, axes=(ax,), workers=1)
     pooled = sens.run_study(nominal, axes=(ax,), workers=2)
@@ -418,14 +479,18 @@ def test_full_reproduction_regenerates_the_committed_numbers(committed, tmp_path
 def test_readme_reproduction_section_quotes_the_committed_numbers(committed):
     """The documentation's summary of the reproduction states what results.json holds (not last version's numbers)."""
     page = (Path(__file__).resolve().parent.parent / "docs" / "howto" / "reproduce.md").read_text(encoding="utf-8")
-    sec = page[page.index("# `cac-design reproduce --out DIR`"):page.index("**About the baseline.**")]
+    sec = page[page.index("# `cac-design reproduce --out DIR`") : page.index("**About the baseline.**")]
     runs, diag = committed["runs"], committed["diagnostics"]
     a = diag["A-cac"]
     lo, hi = diag["printed_slave_error_range"]
-    expect = [f"{runs['B-cac']['first_contact']:.3g} s", f"{runs['A-cac']['t_sync']:.2g} s",
-              f"{a['gram_eigenvalues_final_s'][0]:.2g} against {a['gram_eigenvalues_final_m'][0]:.2g}",
-              f"{lo:.2f}–{hi:.2f}", f"{100 * diag['printed_bias_mismatch']:.1f} %",
-              f"{a['decay_final_s']:.1f} once"]
+    expect = [
+        f"{runs['B-cac']['first_contact']:.3g} s",
+        f"{runs['A-cac']['t_sync']:.2g} s",
+        f"{a['gram_eigenvalues_final_s'][0]:.2g} against {a['gram_eigenvalues_final_m'][0]:.2g}",
+        f"{lo:.2f}–{hi:.2f}",
+        f"{100 * diag['printed_bias_mismatch']:.1f} %",
+        f"{a['decay_final_s']:.1f} once",
+    ]
     g100 = [x for x in diag["exact_slave_converges_at"] if x[0] == 100.0 and x[1] == 1.0]
     if g100:
         expect.append(f"{g100[0][3]:.2g} from {g100[0][2]:.2g} s")

@@ -46,7 +46,7 @@ def _rel(ours, ref):
     """max over states of ‖Δ‖ / ‖ref‖ (with a floor at 1e-3 of the median size against cancellation)."""
     axes = tuple(range(1, ours.ndim))
     d = np.sqrt(((ours - ref) ** 2).sum(axis=axes))
-    r = np.sqrt((ref ** 2).sum(axis=axes))
+    r = np.sqrt((ref**2).sum(axis=axes))
     return float((d / np.maximum(r, 1e-3 * np.median(r) + 1e-300)).max())
 
 
@@ -87,9 +87,16 @@ def case(request):
         rows, cols = funcs[name].size_out(0)
         return out.reshape(rows, STATES, cols).transpose(1, 0, 2)  # map concatenates outputs horizontally
 
-    ours = {"M": batch("M", Q), "C": batch("C", Q, DQ), "G": batch("G", Q)[:, :, 0], "fk": batch("fk", Q)[:, :, 0],
-            "J6": batch("J6", Q), "J": batch("J", Q), "tau": batch("ID", Q, DQ, DDQ)[:, :, 0],
-            "Yo": batch("Yo", Q, DQ, DDQ)}
+    ours = {
+        "M": batch("M", Q),
+        "C": batch("C", Q, DQ),
+        "G": batch("G", Q)[:, :, 0],
+        "fk": batch("fk", Q)[:, :, 0],
+        "J6": batch("J6", Q),
+        "J": batch("J", Q),
+        "tau": batch("ID", Q, DQ, DDQ)[:, :, 0],
+        "Yo": batch("Yo", Q, DQ, DDQ),
+    }
     return request.param, spec, model, ours, ref, pm, pd, (Q, DQ, DDQ)
 
 
@@ -128,8 +135,10 @@ def test_regressor_times_theta_and_inverse_dynamics(case):
 
 def test_base_parameter_count_is_the_rank_of_pinocchios_regressor(case):
     _, spec, model, _ours, _ref, pm, pd, (Q, DQ, DDQ) = case
-    rows = [pin.computeJointTorqueRegressor(pm, pd, pin.integrate(pm, pin.neutral(pm), q), dq, ddq).copy()
-            for q, dq, ddq in zip(Q[:150], DQ[:150], DDQ[:150])]
+    rows = [
+        pin.computeJointTorqueRegressor(pm, pd, pin.integrate(pm, pin.neutral(pm), q), dq, ddq).copy()
+        for q, dq, ddq in zip(Q[:150], DQ[:150], DDQ[:150])
+    ]
     W = np.vstack(rows)
     norms = np.linalg.norm(W, axis=0)
     W = W[:, norms > 1e-12 * norms.max()] / norms[norms > 1e-12 * norms.max()]

@@ -56,8 +56,23 @@ def test_template_posture_force_and_wall_from_the_robots(arm):
 
 
 def test_direction_the_arm_cannot_follow_is_refused(tmp_path):
-    assert main(["scenario", "new", "--master", "paper-master", "--slave", "paper-slave", "--direction", "1,0,0",
-                 "--out", str(tmp_path / "s.toml")]) == 2
+    assert (
+        main(
+            [
+                "scenario",
+                "new",
+                "--master",
+                "paper-master",
+                "--slave",
+                "paper-slave",
+                "--direction",
+                "1,0,0",
+                "--out",
+                str(tmp_path / "s.toml"),
+            ]
+        )
+        == 2
+    )
 
 
 def test_start_outside_the_limits_is_an_error_unless_allowed(arm, tmp_path, capsys):
@@ -94,8 +109,23 @@ def test_a_run_leaving_the_ranges_says_when_and_which_joint(arm):
 
 def test_new_validate_and_simulate_a_template(tmp_path, capsys):
     out = tmp_path / "pair.toml"
-    assert main(["scenario", "new", "--master", "paper-master", "--slave", "paper-slave", "--horizon", "3",
-                 "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "scenario",
+                "new",
+                "--master",
+                "paper-master",
+                "--slave",
+                "paper-slave",
+                "--horizon",
+                "3",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     text = out.read_text()
     assert text.startswith("# cac-design scenario") and "# start posture:" in text and "# wall:" in text
     assert main(["scenario", "new", "--master", "paper-master", "--slave", "paper-slave", "--out", str(out)]) == 2

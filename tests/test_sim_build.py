@@ -51,8 +51,10 @@ def test_gain_and_parameter_sweep_builds_once(tmp_path, count_builds):
         gains = CacSpec(master=CacGains(K=float(k)), slave=CacGains(K=float(k), Gamma=2.0))
         results.append(simulate(dataclasses.replace(A, cac=gains), models=(mm, ms), cache_dir=tmp_path))
     for _ in range(10):
-        plant = PlantSpec(theta_master=tuple(mm.theta * rng.uniform(0.8, 1.2, 5)),
-                          theta_slave=tuple(ms.theta * rng.uniform(0.8, 1.2, 5)))
+        plant = PlantSpec(
+            theta_master=tuple(mm.theta * rng.uniform(0.8, 1.2, 5)),
+            theta_slave=tuple(ms.theta * rng.uniform(0.8, 1.2, 5)),
+        )
         results.append(simulate(dataclasses.replace(A, plant=plant), models=(mm, ms), cache_dir=tmp_path))
     assert all(r.status is SimStatus.OK for r in results)
     # master and slave share one structure (same kinematics, different masses): one kernel library in all
@@ -63,8 +65,9 @@ def test_gain_and_parameter_sweep_builds_once(tmp_path, count_builds):
     assert len(finals) == len(results)
     # a heavier robot (new derivation, other masses) still uses the same kernels
     base = ROBOTS["paper-master"]
-    heavy = dataclasses.replace(base, name="heavy-master",
-                                links=tuple(dataclasses.replace(li, mass=li.mass * 1.3) for li in base.links))
+    heavy = dataclasses.replace(
+        base, name="heavy-master", links=tuple(dataclasses.replace(li, mass=li.mass * 1.3) for li in base.links)
+    )
     r = simulate(A, models=(build_model(heavy), ms), cache_dir=tmp_path)
     assert r.status is SimStatus.OK and count_builds["kernels"] == 1
 
@@ -151,19 +154,19 @@ def test_three_link_pair_sized_from_its_robots(tmp_path):
 
 def test_wrong_sizes_are_input_errors_at_validate(tmp_path, capsys):
     sc = tmp_path / "bad.toml"
-    sc.write_text('[initial]\nqm = [0.0, 0.0, 0.0]\n')
+    sc.write_text("[initial]\nqm = [0.0, 0.0, 0.0]\n")
     assert main(["scenario", "validate", str(sc)]) == 2
     err = capsys.readouterr().err
     assert "initial.qm" in err and "needs 2 entries" in err and err.count("\n") == 1
-    sc.write_text('[cac.master]\nK = [100.0, 100.0, 100.0]\n')
+    sc.write_text("[cac.master]\nK = [100.0, 100.0, 100.0]\n")
     assert main(["scenario", "validate", str(sc)]) == 2
     assert "cac.master.K" in capsys.readouterr().err
-    sc.write_text('[operator]\ndirection = [0.0, 1.0, 0.0]\n')
+    sc.write_text("[operator]\ndirection = [0.0, 1.0, 0.0]\n")
     with pytest.raises(InputError, match="operator.direction"):
         from cac_design.spec.scenario import load_scenario
 
         resolve(load_scenario(sc))
-    sc.write_text('[plant]\ntheta_master = [1.0]\n')
+    sc.write_text("[plant]\ntheta_master = [1.0]\n")
     assert main(["scenario", "validate", str(sc)]) == 2
     assert "plant.theta_master" in capsys.readouterr().err
 
@@ -173,16 +176,47 @@ def test_wrong_sizes_are_input_errors_at_validate(tmp_path, capsys):
 def test_a_long_build_says_so_on_a_non_terminal_stderr(tmp_path):
     # the notice threshold is 1 s; 0 here so that the test does not depend on how fast this machine compiles
     env = dict(os.environ, CAC_DESIGN_CACHE=str(tmp_path / "cache"), CAC_DESIGN_NOTICE_AFTER="0")
-    p = subprocess.run([sys.executable, "-m", "cac_design.cli", "simulate", "--scenario", "A", "--out",
-                        str(tmp_path / "o"), "--no-figures"], capture_output=True, text=True, env=env, timeout=600)
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "cac_design.cli",
+            "simulate",
+            "--scenario",
+            "A",
+            "--out",
+            str(tmp_path / "o"),
+            "--no-figures",
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=600,
+    )
     assert p.returncode == 0, p.stderr
     lines = p.stderr.splitlines()
     assert any(line.startswith("cac-design simulate: building simulator kernels") for line in lines)
-    assert any(line.startswith("cac-design simulate: built simulator kernels") and line.endswith(" s")
-               for line in lines)
-    p2 = subprocess.run([sys.executable, "-m", "cac_design.cli", "simulate", "--scenario", "A", "--out",
-                         str(tmp_path / "o"), "--no-figures", "--force"], capture_output=True, text=True, env=env,
-                        timeout=600)
+    assert any(
+        line.startswith("cac-design simulate: built simulator kernels") and line.endswith(" s") for line in lines
+    )
+    p2 = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "cac_design.cli",
+            "simulate",
+            "--scenario",
+            "A",
+            "--out",
+            str(tmp_path / "o"),
+            "--no-figures",
+            "--force",
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=600,
+    )
     # warm: nothing is built, so nothing is said of building (the measuring stage, a second or so, may say so)
     assert p2.returncode == 0 and all("measuring the run of A" in line for line in p2.stderr.splitlines()), p2.stderr
 
@@ -198,5 +232,9 @@ def test_so101_pair_end_to_end(tmp_path, capsys):
     assert s["status"] == "ok" and s["lmi"]["feasible"] and s["lmi"]["matrix"] == "Ξ"
     (t_contact, what), *_ = s["contact_events"]
     assert what == "contact" and 2.0 < t_contact < 6.0  # while the operator pushes (2 s to 6 s)
-    assert len(s["scenario"]["operator"]["direction"]) == 3 and s["scenario"]["environment"]["normal"] == [0.0, 1.0, 0.0]
+    assert len(s["scenario"]["operator"]["direction"]) == 3 and s["scenario"]["environment"]["normal"] == [
+        0.0,
+        1.0,
+        0.0,
+    ]
     assert len(s["scenario"]["initial"]["theta_hat_m"]) == len(s["models"]["master"]["theta"]) == 31

@@ -73,13 +73,19 @@ def test_second_method_scipy_bdf_agrees(models):
 
 
 @needs_cc
-@pytest.mark.parametrize("ctl,kw", [("cac", {}), ("cac", {"variant": "exact", "prediction": "filtered"}),
-                                    ("baseline", {})])
+@pytest.mark.parametrize(
+    "ctl,kw", [("cac", {}), ("cac", {"variant": "exact", "prediction": "filtered"}), ("baseline", {})]
+)
 def test_compiled_engine_matches_python_engine(models, ctl, kw):
     # same scenario, same tolerance: the structured C linear algebra (Schur complement, Gram assembly,
     # Sherman-Morrison for mu) against dense AD Jacobians and LAPACK in the Python engine
-    sc = _sc("B", horizon=3.0, controller=ctl, environment=EnvironmentSpec(kind="wall", position=0.01),
-             integrator=IntegratorSpec(rtol=1e-7, atol=1e-9))
+    sc = _sc(
+        "B",
+        horizon=3.0,
+        controller=ctl,
+        environment=EnvironmentSpec(kind="wall", position=0.01),
+        integrator=IntegratorSpec(rtol=1e-7, atol=1e-9),
+    )
     rc = simulate(sc, models=models, compile=True, **kw)
     rp = simulate(sc, models=models, compile=False, **kw)
     assert rc.summary["integrator"]["engine"] == "compiled" and rp.summary["integrator"]["engine"] == "python"
@@ -126,11 +132,15 @@ def test_baseline_energy_balance_true_parameters(models):
     # theta_hat = theta, Gamma = 0: M eps' + C eps + K eps = F, hence d/dt(1/2 eps^T M eps) = -eps^T K eps + eps^T F
     mm, ms = models
     g = BaselineGains(Gamma=0.0)
-    sc = _sc(horizon=4.0, controller="baseline", baseline=BaselineSpec(master=g, slave=g),
-             initial=dataclasses.replace(PRESETS["A"].initial, theta_hat_m=tuple(mm.theta),
-                                         theta_hat_s=tuple(ms.theta)),
-             operator=dataclasses.replace(PRESETS["A"].operator, kind="sine", amplitude=10.0, frequency=0.5),
-             integrator=IntegratorSpec(rtol=1e-9, atol=1e-11), output=OutputSpec(dt=2e-4))
+    sc = _sc(
+        horizon=4.0,
+        controller="baseline",
+        baseline=BaselineSpec(master=g, slave=g),
+        initial=dataclasses.replace(PRESETS["A"].initial, theta_hat_m=tuple(mm.theta), theta_hat_s=tuple(ms.theta)),
+        operator=dataclasses.replace(PRESETS["A"].operator, kind="sine", amplitude=10.0, frequency=0.5),
+        integrator=IntegratorSpec(rtol=1e-9, atol=1e-11),
+        output=OutputSpec(dt=2e-4),
+    )
     r = simulate(sc, models=models)
     assert r.status is SimStatus.OK
     t = r.t
@@ -155,8 +165,13 @@ def test_baseline_energy_balance_true_parameters(models):
 
 
 def test_wall_contact_is_located(models):
-    sc = _sc("B", horizon=6.0, controller="baseline", force_scale=1.0,
-             environment=EnvironmentSpec(kind="wall", position=0.05))
+    sc = _sc(
+        "B",
+        horizon=6.0,
+        controller="baseline",
+        force_scale=1.0,
+        environment=EnvironmentSpec(kind="wall", position=0.05),
+    )
     r = simulate(sc, models=models)
     assert r.status is SimStatus.OK
     ev = r.summary["contact_events"]
@@ -170,8 +185,12 @@ def test_wall_contact_is_located(models):
 
 def test_divergence_is_reported(models, tmp_path):
     g = BaselineGains(Gamma=1e9)
-    sc = _sc(horizon=2.0, controller="baseline", baseline=BaselineSpec(master=g, slave=g),
-             integrator=IntegratorSpec(max_steps=300))
+    sc = _sc(
+        horizon=2.0,
+        controller="baseline",
+        baseline=BaselineSpec(master=g, slave=g),
+        integrator=IntegratorSpec(max_steps=300),
+    )
     r = simulate(sc, models=models)
     assert r.status is SimStatus.FAILED
     assert "t = " in r.message and "'" in r.message  # names the time and the signal
@@ -191,11 +210,20 @@ def test_cli_columns_exit_codes_and_no_clobber(tmp_path, capsys):
     assert main(["simulate", "--config", str(f), "--out", str(out)]) == 0
     header = (out / "trajectory.csv").read_text().splitlines()[0].split(",")
     n, p = 2, 5
-    design = (["t"] + [f"qm{i}" for i in range(1, n + 1)] + [f"dqm{i}" for i in range(1, n + 1)]
-              + [f"qs{i}" for i in range(1, n + 1)] + [f"dqs{i}" for i in range(1, n + 1)]
-              + [f"taum{i}" for i in range(1, n + 1)] + [f"taus{i}" for i in range(1, n + 1)]
-              + [f"Fm{i}" for i in range(1, n + 1)] + [f"Fs{i}" for i in range(1, n + 1)]
-              + [f"thm{i}" for i in range(1, p + 1)] + [f"ths{i}" for i in range(1, p + 1)] + ["Tm", "Ts"])
+    design = (
+        ["t"]
+        + [f"qm{i}" for i in range(1, n + 1)]
+        + [f"dqm{i}" for i in range(1, n + 1)]
+        + [f"qs{i}" for i in range(1, n + 1)]
+        + [f"dqs{i}" for i in range(1, n + 1)]
+        + [f"taum{i}" for i in range(1, n + 1)]
+        + [f"taus{i}" for i in range(1, n + 1)]
+        + [f"Fm{i}" for i in range(1, n + 1)]
+        + [f"Fs{i}" for i in range(1, n + 1)]
+        + [f"thm{i}" for i in range(1, p + 1)]
+        + [f"ths{i}" for i in range(1, p + 1)]
+        + ["Tm", "Ts"]
+    )
     assert header[: len(design)] == design
     data = np.load(out / "trajectory.npz")
     assert list(data["columns"]) == header
@@ -215,8 +243,9 @@ def test_wall_event_location_agrees_with_switching_bdf(models):
     # RODAS4 steps onto y = wall (located event); SciPy BDF switches the wall force inside the RHS.
     sc = _sc("B", horizon=6.0, controller="baseline", environment=EnvironmentSpec(kind="wall", position=0.05))
     ra = simulate(dataclasses.replace(sc, integrator=IntegratorSpec(rtol=1e-9, atol=1e-11)), models=models)
-    rb = simulate(dataclasses.replace(sc, integrator=IntegratorSpec(method="scipy-bdf", rtol=1e-8, atol=1e-10)),
-                  models=models)
+    rb = simulate(
+        dataclasses.replace(sc, integrator=IntegratorSpec(method="scipy-bdf", rtol=1e-8, atol=1e-10)), models=models
+    )
     assert ra.summary["contact_events"] and ra.status is SimStatus.OK and rb.status is SimStatus.OK
     for c in ("qm1", "qm2", "qs1", "qs2"):
         assert np.abs(ra.column(c) - rb.column(c)).max() < 1e-7
@@ -225,8 +254,11 @@ def test_wall_event_location_agrees_with_switching_bdf(models):
 def test_filtered_regressor_identity_along_a_run(models):
     # The Remark: W[tau + F] = (a Y_Mdq - a W[Y_Mdq] - W[Y_CtG]) theta = (a Y_Mdq - V) theta with the true theta,
     # V = W[a Y_Mdq + Y_CtG]: the filtered prediction error evaluated with theta (not theta_hat) must vanish.
-    sc = _sc(horizon=4.0, integrator=IntegratorSpec(rtol=1e-9, atol=1e-11),
-             cac=dataclasses.replace(PRESETS["A"].cac, prediction="filtered"))
+    sc = _sc(
+        horizon=4.0,
+        integrator=IntegratorSpec(rtol=1e-9, atol=1e-11),
+        cac=dataclasses.replace(PRESETS["A"].cac, prediction="filtered"),
+    )
     r = simulate(sc, models=models)
     assert r.status is SimStatus.OK
     a = sc.cac.filter_pole

@@ -29,20 +29,38 @@ def _aux_block(p: int, compiled: bool):
     mu = ca.SX.sym("mu")
     x = ca.vertcat(y, w)
     lay = pb.layout()
-    bs = BlockStructure(key=("aux-test", p), x=x, u=ca.SX(0, 1), p=pb.vector(), aux=mu,
-                        xdot=ca.vertcat(-y + 0 * (mu0 + kap + ca.sum1(P0)), -mu * w), ny=1,
-                        aux_layout=AuxLayout(p=p, pd_offset=1, s_index=1 + nt, par_mu0=lay.index("mu0"),
-                                             par_kappa0=lay.index("kappa0"), par_P0=lay.index("P0")),
-                        params=lay, state_names=tuple(f"x{i}" for i in range(x.numel())))
+    bs = BlockStructure(
+        key=("aux-test", p),
+        x=x,
+        u=ca.SX(0, 1),
+        p=pb.vector(),
+        aux=mu,
+        xdot=ca.vertcat(-y + 0 * (mu0 + kap + ca.sum1(P0)), -mu * w),
+        ny=1,
+        aux_layout=AuxLayout(
+            p=p,
+            pd_offset=1,
+            s_index=1 + nt,
+            par_mu0=lay.index("mu0"),
+            par_kappa0=lay.index("kappa0"),
+            par_P0=lay.index("P0"),
+        ),
+        params=lay,
+        state_names=tuple(f"x{i}" for i in range(x.numel())),
+    )
     (lib,) = build_libraries([(bs.key, lambda: bs, "aux test")], compiled=compiled)
     return lib, lay
 
 
 def _spd(rng, p, kind):
     b = rng.uniform(0.1, 2)
-    ev = {"equal": np.full(p, b), "diagonal": rng.uniform(0.1, 3, p), "spread": 10 ** rng.uniform(-1, 4, p),
-          "triple": np.r_[b, b, b, 10 ** rng.uniform(0, 4, p - 3)],
-          "near-double": np.r_[b, b * (1 + 1e-6), 10 ** rng.uniform(0, 4, p - 2)]}[kind]
+    ev = {
+        "equal": np.full(p, b),
+        "diagonal": rng.uniform(0.1, 3, p),
+        "spread": 10 ** rng.uniform(-1, 4, p),
+        "triple": np.r_[b, b, b, 10 ** rng.uniform(0, 4, p - 3)],
+        "near-double": np.r_[b, b * (1 + 1e-6), 10 ** rng.uniform(0, 4, p - 2)],
+    }[kind]
     Q = np.eye(p) if kind == "diagonal" else np.linalg.qr(rng.normal(size=(p, p)))[0]
     M = (Q * ev) @ Q.T
     return (M + M.T) / 2
@@ -62,10 +80,25 @@ def test_engine_forgetting_factor_against_lapack(p, kind, norm):
     par = lay.pack({"mu0": 1.3, "kappa0": 0.1, "P0": P0})
     nx = 1 + p * (p + 1) // 2 + 1
     blk = BlockInstance(name="t", lib=lib, par=par, x0=np.zeros(nx), slots=(), aux_kind=norm)
-    eng = CEngine(DelaySystem(blocks=(blk,)), RODAS4, StepControl(), rtol=1e-6, atol=1e-8, h0=1e-3, hmax=1.0,
-                  t_end=1.0, max_steps=10)
-    layout = {"p": p, "pd_offset": 1, "s_index": nx - 1, "par_mu0": lay.index("mu0"),
-              "par_kappa0": lay.index("kappa0"), "par_P0": lay.index("P0")}
+    eng = CEngine(
+        DelaySystem(blocks=(blk,)),
+        RODAS4,
+        StepControl(),
+        rtol=1e-6,
+        atol=1e-8,
+        h0=1e-3,
+        hmax=1.0,
+        t_end=1.0,
+        max_steps=10,
+    )
+    layout = {
+        "p": p,
+        "pd_offset": 1,
+        "s_index": nx - 1,
+        "par_mu0": lay.index("mu0"),
+        "par_kappa0": lay.index("kappa0"),
+        "par_P0": lay.index("P0"),
+    }
     eps = np.finfo(float).eps
     for _ in range(8):
         M = _spd(rng, p, kind)
@@ -117,7 +150,7 @@ def test_gram_tail_is_what_the_engine_assumes():
             Jwy = np.zeros((nx - ny, ny))
             for c in range(ny):
                 dGc = np.zeros(meta["ng"] * meta["pg"])
-                dGc[row[col[c]:col[c + 1]]] = dGv[col[c]:col[c + 1]]
+                dGc[row[col[c] : col[c + 1]]] = dGv[col[c] : col[c + 1]]
                 H = G.T @ dGc.reshape(meta["pg"], meta["ng"]).T
                 Jwy[:-1, c] = [H[a, b] + H[b, a] for a, b in tri_indices(p)]
             np.testing.assert_allclose(Jwy, J[ny:, :ny], rtol=1e-12, atol=1e-12 * np.abs(J).max())
@@ -214,8 +247,9 @@ def test_history_gathers_every_component_set_alike(idx):
     for _ in range(2):  # the second query reads the copied coefficients
         v, d = hist.query(tau, idx)
         assert np.array_equal(v, want)
-        assert np.array_equal(d, (-c[:, 0] + c[:, 1] + (1 - 2 * s) * c[:, 2] + (2 * s - 3 * s * s) * c[:, 3])
-                              / h[k][:, None])
+        assert np.array_equal(
+            d, (-c[:, 0] + c[:, 1] + (1 - 2 * s) * c[:, 2] + (2 * s - 3 * s * s) * c[:, 3]) / h[k][:, None]
+        )
     v = hist.evaluate(np.r_[-0.2, 0.0, tau[:3]], idx)
     assert np.array_equal(v[:2], np.tile(rest[cols], (2, 1))) and np.array_equal(v[2:], want[:3])
 

@@ -61,9 +61,16 @@ def test_van_der_pol_mu_1000_against_radau():
     f = ca.vertcat(y[1], mu * (1 - y[0] ** 2) * y[1] - y[0])
     system = ode_system(y, f, [2.0, 0.0], name="vdp")
     ts = np.array([100.0, 500.0, 1200.0, 2000.0])
-    ref = solve_ivp(lambda t, v: [v[1], mu * (1 - v[0] ** 2) * v[1] - v[0]], (0, 2000), [2, 0], method="Radau",
-                    rtol=1e-12, atol=1e-12, t_eval=ts,
-                    jac=lambda t, v: [[0, 1], [-2 * mu * v[0] * v[1] - 1, mu * (1 - v[0] ** 2)]]).y.T
+    ref = solve_ivp(
+        lambda t, v: [v[1], mu * (1 - v[0] ** 2) * v[1] - v[0]],
+        (0, 2000),
+        [2, 0],
+        method="Radau",
+        rtol=1e-12,
+        atol=1e-12,
+        t_eval=ts,
+        jac=lambda t, v: [[0, 1], [-2 * mu * v[0] * v[1] - 1, mu * (1 - v[0] ** 2)]],
+    ).y.T
     sol = Rosenbrock(rtol=1e-9, atol=1e-11).integrate(system, 2000.0)
     assert sol.status is SimStatus.OK
     got = sol.evaluate(ts)
@@ -88,9 +95,17 @@ def _delay_exact(t_end: int):
 def test_linear_delay_equation_solved_exactly_by_the_method_of_steps(backend):
     x = ca.SX.sym("x", 1)
     u = ca.SX.sym("u", 1)
-    system = ode_system(x, -u, [1.0], name="dde", u=u, compiled=backend == "compiled",
-                        channels=(Channel(src=0, comps=np.array([0]), delay=0),),
-                        signals=(PiecewiseSignal.constant(1.0),), slots=(Slot(kind=SLOT_DELAYED, arg=0, offset=0),))
+    system = ode_system(
+        x,
+        -u,
+        [1.0],
+        name="dde",
+        u=u,
+        compiled=backend == "compiled",
+        channels=(Channel(src=0, comps=np.array([0]), delay=0),),
+        signals=(PiecewiseSignal.constant(1.0),),
+        slots=(Slot(kind=SLOT_DELAYED, arg=0, offset=0),),
+    )
     from dataclasses import replace
 
     system = replace(system, breakpoints=(1.0, 2.0, 3.0, 4.0))  # derivative jumps propagate to the integers
@@ -107,8 +122,16 @@ def _pendulum(backend):
     x = ca.SX.sym("x", 2)
     u = ca.SX.sym("u", 1)
     sig = PiecewiseSignal.build([(-np.inf, 0.0, (0.0,), [(0.3, 1.0, np.pi / 2)])], use_ref=True)
-    return ode_system(x, ca.vertcat(x[1], -ca.sin(x[0]) + u[0]), [1.0, 0.0], name="pend", u=u,
-                      compiled=backend == "compiled", signals=(sig,), slots=(Slot(kind=SLOT_SIGNAL, arg=0, offset=0),))
+    return ode_system(
+        x,
+        ca.vertcat(x[1], -ca.sin(x[0]) + u[0]),
+        [1.0, 0.0],
+        name="pend",
+        u=u,
+        compiled=backend == "compiled",
+        signals=(sig,),
+        slots=(Slot(kind=SLOT_SIGNAL, arg=0, offset=0),),
+    )
 
 
 @pytest.mark.parametrize("backend", BACKENDS)

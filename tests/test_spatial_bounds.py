@@ -51,8 +51,15 @@ def test_interval_operations_contain_every_point_result(a, b, c, d, s, t):
     # points of the intervals (the interpolation's own rounding can step past an end: clipped back)
     px = min(max(x.lo + s * (x.hi - x.lo), x.lo), x.hi)
     py = min(max(y.lo + t * (y.hi - y.lo), y.lo), y.hi)
-    for iv, val in ((x + y, px + py), (x - y, px - py), (x * y, px * py), (x * 0.37, px * 0.37), (-x, -px),
-                    (INTERVAL_OPS.sin(x), math.sin(px)), (INTERVAL_OPS.cos(x), math.cos(px))):
+    for iv, val in (
+        (x + y, px + py),
+        (x - y, px - py),
+        (x * y, px * py),
+        (x * 0.37, px * 0.37),
+        (-x, -px),
+        (INTERVAL_OPS.sin(x), math.sin(px)),
+        (INTERVAL_OPS.cos(x), math.cos(px)),
+    ):
         assert iv.lo <= val <= iv.hi
 
 
@@ -83,13 +90,17 @@ def test_scara_eigenvalue_bounds_are_guaranteed_and_tight(scara):
 
 
 def test_scara_coriolis_bound_holds_at_random_states(scara):
-    c = coriolis_bound(scara, time_limit=120.0)  # a cap for safety only: the initial grid must not be cut on a loaded machine
+    c = coriolis_bound(
+        scara, time_limit=120.0
+    )  # a cap for safety only: the initial grid must not be cut on a loaded machine
     rng = np.random.default_rng(2)
     R = scara.joint_ranges()
     Q = rng.uniform(R[:, 0], R[:, 1], (2000, 4))
     X, Y = rng.normal(size=(2000, 4)), rng.normal(size=(2000, 4))
     C = scara.coriolis_batch(Q, X)
-    ratio = np.linalg.norm(np.einsum("nij,nj->ni", C, Y), axis=1) / (np.linalg.norm(X, axis=1) * np.linalg.norm(Y, axis=1))
+    ratio = np.linalg.norm(np.einsum("nij,nj->ni", C, Y), axis=1) / (
+        np.linalg.norm(X, axis=1) * np.linalg.norm(Y, axis=1)
+    )
     assert c.guaranteed and ratio.max() <= c.value and c.attained <= c.value
 
 
@@ -114,7 +125,9 @@ def test_a_link_with_neither_mass_offset_nor_inertia_is_not_certified():
     model = derive(spec_from_urdf_text(SINGULAR))
     cert = certify_spatial(model, time_limit=2.0)
     assert not cert.all_hold and not cert.rho_min.guaranteed
-    planar = RobotSpec(name="p", links=(LinkSpec(length=0.5, mass=1.0), LinkSpec(length=0.3, mass=0.5, com=0.0, inertia=0.0)))
+    planar = RobotSpec(
+        name="p", links=(LinkSpec(length=0.5, mass=1.0), LinkSpec(length=0.3, mass=0.5, com=0.0, inertia=0.0))
+    )
     assert not certify(derive(planar)).all_hold
 
 
@@ -122,8 +135,12 @@ def test_planar_three_link_rho_min_is_now_tight():
     model = derive(ROBOTS["arm3-distributed"])
     lo, _ = inertia_bounds(model)
     assert lo.guaranteed and lo.value >= 0.9 * lo.attained
-    ev = np.array([np.linalg.eigvalsh(np.array(model.numeric(model.M).subs(dict(zip(model.q, q))), dtype=float))[0]
-                   for q in np.random.default_rng(3).uniform(-np.pi, np.pi, (200, 3))])
+    ev = np.array(
+        [
+            np.linalg.eigvalsh(np.array(model.numeric(model.M).subs(dict(zip(model.q, q))), dtype=float))[0]
+            for q in np.random.default_rng(3).uniform(-np.pi, np.pi, (200, 3))
+        ]
+    )
     assert lo.value <= ev.min()
 
 
@@ -151,8 +168,9 @@ def _box_samples(model, lo, hi, per, seed):
     out = []
     for a, b in zip(lo, hi):
         pts = rng.uniform(a, b, (per, len(a)))
-        corners = np.array([[(b if bit else a)[i] for i, bit in enumerate(bits)]
-                            for bits in itertools.product((0, 1), repeat=len(a))])[: per // 2]
+        corners = np.array(
+            [[(b if bit else a)[i] for i, bit in enumerate(bits)] for bits in itertools.product((0, 1), repeat=len(a))]
+        )[: per // 2]
         out.append(np.concatenate([pts, corners]))
     return np.array(out)
 
@@ -181,8 +199,9 @@ def test_a_box_certificate_is_never_contradicted_by_a_state_in_the_box(robot, si
     passed = {}
     for f in (0.9, 0.99, 1.0005, 1.05):
         t = ext * f if side == "min" else ext / f
-        ok, _ = (_box_test(tp, lay, lo, hi, t, side) if method == "local"
-                 else _hull_box_test(tp, lay, hull, lo, hi, t, side))
+        ok, _ = (
+            _box_test(tp, lay, lo, hi, t, side) if method == "local" else _hull_box_test(tp, lay, hull, lo, hi, t, side)
+        )
         passed[f] = ok
         if f > 1:
             assert not ok.any(), f"a box passed at a target beyond a value attained in it ({f})"
@@ -197,7 +216,9 @@ def test_a_box_certificate_is_never_contradicted_by_a_state_in_the_box(robot, si
             assert passed[0.9][wide].sum() >= 0.4 * wide.sum() > 4 * local[wide].sum()
 
 
-@pytest.mark.parametrize("robot", ["so101", "ur5", "scara"])  # Bézier axes; the UR5's and the SCARA's arcs, a prismatic axis
+@pytest.mark.parametrize(
+    "robot", ["so101", "ur5", "scara"]
+)  # Bézier axes; the UR5's and the SCARA's arcs, a prismatic axis
 @pytest.mark.parametrize("side", ["min", "max"])
 def test_a_hull_box_is_split_along_the_axis_whose_relaxation_fails(robot, side):
     # boxes narrow on every axis but one: where the vertex matrices fail while M itself clears the target in
@@ -381,8 +402,12 @@ def test_a_budget_short_of_the_goal_still_gives_a_guaranteed_bound_at_the_floor_
 
 @pytest.mark.slow
 def test_planar_four_link_rho_min_uses_the_spatial_bound():
-    model = derive(RobotSpec(name="arm4", links=tuple(LinkSpec(length=0.4 - 0.05 * k, mass=1.2 - 0.15 * k, com=0.15,
-                                                                inertia=0.01) for k in range(4))))
+    model = derive(
+        RobotSpec(
+            name="arm4",
+            links=tuple(LinkSpec(length=0.4 - 0.05 * k, mass=1.2 - 0.15 * k, com=0.15, inertia=0.01) for k in range(4)),
+        )
+    )
     lo, _ = inertia_bounds(model)
     assert lo.guaranteed and lo.value >= 0.9 * lo.attained
     assert lo.value <= _sampled_planar(model).min()
@@ -390,15 +415,22 @@ def test_planar_four_link_rho_min_uses_the_spatial_bound():
 
 def _sampled_planar(model, N=300):
     Q = np.random.default_rng(3).uniform(-np.pi, np.pi, (N, model.dof))
-    return np.array([np.linalg.eigvalsh(np.array(model.numeric(model.M).subs(dict(zip(model.q, q))), dtype=float))[0]
-                     for q in Q])
+    return np.array(
+        [np.linalg.eigvalsh(np.array(model.numeric(model.M).subs(dict(zip(model.q, q))), dtype=float))[0] for q in Q]
+    )
 
 
 def test_a_one_joint_arm_has_exact_bounds():
-    one = SINGULAR.replace('<link name="c"><inertial><mass value="0.5"/><origin xyz="0 0 0.1"/><inertia ixx="0" iyy="0" '
-                           'izz="0" ixy="0" ixz="0" iyz="0"/></inertial></link>', "")
-    one = one.replace('<joint name="j2" type="continuous"><parent link="b"/><child link="c"/><origin xyz="0.5 0 0"/>'
-                      '<axis xyz="0 0 1"/></joint>', "")
+    one = SINGULAR.replace(
+        '<link name="c"><inertial><mass value="0.5"/><origin xyz="0 0 0.1"/><inertia ixx="0" iyy="0" '
+        'izz="0" ixy="0" ixz="0" iyz="0"/></inertial></link>',
+        "",
+    )
+    one = one.replace(
+        '<joint name="j2" type="continuous"><parent link="b"/><child link="c"/><origin xyz="0.5 0 0"/>'
+        '<axis xyz="0 0 1"/></joint>',
+        "",
+    )
     model = derive(spec_from_urdf_text(one))
     assert model.dof == 1
     cert = certify_spatial(model)

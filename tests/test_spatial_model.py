@@ -87,7 +87,10 @@ def test_planar_chain_through_the_spatial_recursion_equals_the_lagrangian():
     planar, spatial = derive(spec), derive(planar_as_spatial(spec))
     rng = np.random.default_rng(4)
     Q, DQ, DDQ = (rng.uniform(-3, 3, (40, 3)) for _ in range(3))
-    f = {k: sp.lambdify(planar.q + planar.dq + planar.ddq, planar.numeric(getattr(planar, k)), "numpy") for k in ("M", "C", "G")}
+    f = {
+        k: sp.lambdify(planar.q + planar.dq + planar.ddq, planar.numeric(getattr(planar, k)), "numpy")
+        for k in ("M", "C", "G")
+    }
     bt = spatial.batch(Q, DQ, DDQ)
     C = spatial.coriolis_batch(Q, DQ)
     for s in range(40):

@@ -68,8 +68,14 @@ def test_toml_errors_name_the_key():
 
 
 def test_toml_round_trip(tmp_path):
-    spec = RobotSpec(name="arm3", links=(LinkSpec(length=0.4, mass=1.0, com=0.2, inertia=0.01),
-                                          LinkSpec(length=0.3, mass=0.5), LinkSpec(length=0.2, mass=0.2, com=0.1)))
+    spec = RobotSpec(
+        name="arm3",
+        links=(
+            LinkSpec(length=0.4, mass=1.0, com=0.2, inertia=0.01),
+            LinkSpec(length=0.3, mass=0.5),
+            LinkSpec(length=0.2, mass=0.2, com=0.1),
+        ),
+    )
     path = tmp_path / "arm3.toml"
     path.write_text(spec_to_toml(spec))
     assert load_robot(str(path)) == spec

@@ -28,8 +28,14 @@ def scenario():
 
 @pytest.fixture(scope="module")
 def batch(scenario):
-    return run_batch(scenario, runs=5, seed=11, parameters=ParameterVariation(spread=0.2),
-                     force=ForceVariation(amplitude=(60.0, 140.0), onset=(1.0, 2.0)), gains=(parse_grid("k=60,100"),))
+    return run_batch(
+        scenario,
+        runs=5,
+        seed=11,
+        parameters=ParameterVariation(spread=0.2),
+        force=ForceVariation(amplitude=(60.0, 140.0), onset=(1.0, 2.0)),
+        gains=(parse_grid("k=60,100"),),
+    )
 
 
 def test_every_run_is_drawn_inside_its_box_and_ranges(batch):
@@ -52,8 +58,10 @@ def test_model_error_perturbs_masses_and_keeps_theta_physical(batch):
     # the paper robots are point masses: θ = [l1²(m1+m2) + l2² m2, l1 l2 m2, l2² m2, l2 m2, l1 (m1+m2)],
     # lengths fixed (they are compiled into the kinematics), masses × factor
     for side, (l1, l2, m1, m2) in (("m", (0.5, 0.3, 1.5, 0.75)), ("s", (0.5, 0.3, 2.5, 1.5))):
-        assert {c for c in batch.columns if c.startswith(f"factor_{side}_")} == {f"factor_{side}_m1",
-                                                                               f"factor_{side}_m2"}
+        assert {c for c in batch.columns if c.startswith(f"factor_{side}_")} == {
+            f"factor_{side}_m1",
+            f"factor_{side}_m2",
+        }
         a, b = m1 * batch.column(f"factor_{side}_m1"), m2 * batch.column(f"factor_{side}_m2")
         want = np.stack([l1**2 * (a + b) + l2**2 * b, l1 * l2 * b, l2**2 * b, l2 * b, l1 * (a + b)], axis=1)
         got = np.stack([batch.column(f"theta_{side}_{j}") for j in range(1, 6)], axis=1)
@@ -112,8 +120,9 @@ def test_recorded_traces_are_resampled_and_replayed(scenario, tmp_path):
     t = np.linspace(0.0, 4.0, 81)
     v = 0.25 + 0.15 * np.sin(2 * t)
     (tmp_path / "net.csv").write_text("t,T\n" + "".join(f"{float(a)!r},{float(b)!r}\n" for a, b in zip(t, v)))
-    res = run_batch(scenario, runs=3, seed=2, delays=DelayVariation(kind="recorded", traces=("net.csv",)),
-                    base_dir=str(tmp_path))
+    res = run_batch(
+        scenario, runs=3, seed=2, delays=DelayVariation(kind="recorded", traces=("net.csv",)), base_dir=str(tmp_path)
+    )
     assert set(res.column("status")) == {"ok"}
     assert np.all(res.column("trace_scale_m") == 1.0)  # inside the default box (0.6, 0.9)
     assert len(set(res.column("trace_start_m"))) > 1
@@ -130,8 +139,9 @@ def test_failures_and_divergences_are_outcomes(scenario, monkeypatch):
 
     base = BatchSpec(scenario=scenario, runs=3, seed=1, delays=None)
     plan = make_plan(base)
-    bad = dataclasses.replace(plan.recipes[1].scenario, plant=scenario.plant.__class__(
-        theta_master=(-0.63, 0.1125, 0.0675, 0.225, 1.125)))
+    bad = dataclasses.replace(
+        plan.recipes[1].scenario, plant=scenario.plant.__class__(theta_master=(-0.63, 0.1125, 0.0675, 0.225, 1.125))
+    )
     recipes = [plan.recipes[0], dataclasses.replace(plan.recipes[1], scenario=bad), plan.recipes[2]]
     rows = worker.simulate_chunk(recipes, worker.RunContext())
     assert [r["status"] for r in rows] == ["ok", "failed", "ok"]
@@ -178,10 +188,16 @@ def test_the_spec_round_trips_through_its_json(batch):
     assert spec_from_dict(json.loads(json.dumps(d))) == batch.spec
 
 
-@pytest.mark.parametrize("kw, field", [
-    (dict(runs=0), "runs"), (dict(seed=-1), "seed"), (dict(delays=DelayVariation(d_m=0.999)), None),
-    (dict(gains=(("k", (50.0,)), ("km", (60.0,)))), "grid"), (dict(measures="heavy"), "measures"),
-])
+@pytest.mark.parametrize(
+    "kw, field",
+    [
+        (dict(runs=0), "runs"),
+        (dict(seed=-1), "seed"),
+        (dict(delays=DelayVariation(d_m=0.999)), None),
+        (dict(gains=(("k", (50.0,)), ("km", (60.0,)))), "grid"),
+        (dict(measures="heavy"), "measures"),
+    ],
+)
 def test_bad_specs_name_their_field(scenario, kw, field):
     if field is None:  # the box check is at planning: 0.999 is fine, a box value >= 1 is not
         with pytest.raises(InputError) as e:
@@ -194,20 +210,24 @@ def test_bad_specs_name_their_field(scenario, kw, field):
 
 
 def test_bad_variations_name_their_field(scenario):
-    cases = [(lambda: ParameterVariation(spread=1.5), "parameters.spread"),
-             (lambda: ParameterVariation(mode="mass"), "parameters.mode"),
-             (lambda: ForceVariation(duration=(2.0, 1.0)), "force.duration"),
-             (lambda: ForceVariation(kind="chirp"), "force.kind"),
-             (lambda: DelayVariation(kind="recorded"), "delays.traces"),
-             (lambda: parse_grid("k=1:2"), "grid"),
-             (lambda: parse_grid("k=" + ",".join(["1"] * 1_000_001)), "grid"),  # a list beyond MAX_AXIS_POINTS
-             (lambda: parse_grid("k=1:2:x"), "grid"),
-             (lambda: BatchSpec(scenario=cd.scenario("A", controller="baseline"), gains=(parse_grid("mu0=1,2"),)),
-              "grid"),
-             (lambda: make_plan(BatchSpec(scenario=scenario, delays=DelayVariation(kind="recorded",
-                                                                                   traces=("missing.csv",)))),
-              "delays.traces"),
-             (lambda: make_plan(BatchSpec(scenario=scenario, gains=(parse_grid("kappa0=5"),))), "grid")]
+    cases = [
+        (lambda: ParameterVariation(spread=1.5), "parameters.spread"),
+        (lambda: ParameterVariation(mode="mass"), "parameters.mode"),
+        (lambda: ForceVariation(duration=(2.0, 1.0)), "force.duration"),
+        (lambda: ForceVariation(kind="chirp"), "force.kind"),
+        (lambda: DelayVariation(kind="recorded"), "delays.traces"),
+        (lambda: parse_grid("k=1:2"), "grid"),
+        (lambda: parse_grid("k=" + ",".join(["1"] * 1_000_001)), "grid"),  # a list beyond MAX_AXIS_POINTS
+        (lambda: parse_grid("k=1:2:x"), "grid"),
+        (lambda: BatchSpec(scenario=cd.scenario("A", controller="baseline"), gains=(parse_grid("mu0=1,2"),)), "grid"),
+        (
+            lambda: make_plan(
+                BatchSpec(scenario=scenario, delays=DelayVariation(kind="recorded", traces=("missing.csv",)))
+            ),
+            "delays.traces",
+        ),
+        (lambda: make_plan(BatchSpec(scenario=scenario, gains=(parse_grid("kappa0=5"),))), "grid"),
+    ]
     for make, field in cases:
         with pytest.raises(InputError) as e:
             make()

@@ -15,9 +15,11 @@ from cac_design.cli import main
 def config(tmp_path):
     """Scenario A with the operator's pulse on [1, 3] s (an 8 s horizon leaves a quiet window)."""
     p = tmp_path / "short.toml"
-    p.write_text('name = "short"\nhorizon = 8.0\n[operator]\nonset = 1.0\nduration = 2.0\n'
-                 "[initial]\nqm = [0.0, 0.0]\nqs = [0.0, 0.0]\ntheta_hat_m = [0.4, 0.1, 0.2, 0.32, 0.7]\n"
-                 "theta_hat_s = [0.7, 0.2, 0.3, 0.5, 1.7]\n")
+    p.write_text(
+        'name = "short"\nhorizon = 8.0\n[operator]\nonset = 1.0\nduration = 2.0\n'
+        "[initial]\nqm = [0.0, 0.0]\nqs = [0.0, 0.0]\ntheta_hat_m = [0.4, 0.1, 0.2, 0.32, 0.7]\n"
+        "theta_hat_s = [0.7, 0.2, 0.3, 0.5, 1.7]\n"
+    )
     return p
 
 
@@ -28,14 +30,42 @@ def rows(path):
 
 def test_batch_runs_writes_its_table_report_and_figures(tmp_path, config, capsys):
     out = tmp_path / "b"
-    code = main(["batch", "runs", "--config", str(config), "--serial", "--runs", "3", "--params", "--grid", "k=80,100",
-                 "--force-amplitude", "80,120", "--out", str(out), "--json", "--export", "4"])
+    code = main(
+        [
+            "batch",
+            "runs",
+            "--config",
+            str(config),
+            "--serial",
+            "--runs",
+            "3",
+            "--params",
+            "--grid",
+            "k=80,100",
+            "--force-amplitude",
+            "80,120",
+            "--out",
+            str(out),
+            "--json",
+            "--export",
+            "4",
+        ]
+    )
     assert code == 0
     summary = json.loads(capsys.readouterr().out)
     assert summary["runs"] == 6 and summary["points"] == 2 and summary["executor"] == "serial"
     names = sorted(p.name for p in out.iterdir())
-    assert names == ["batch.json", "grid.pdf", "grid.png", "measures.pdf", "measures.png", "report.md", "report.tex",
-                     "runs", "runs.csv"]
+    assert names == [
+        "batch.json",
+        "grid.pdf",
+        "grid.png",
+        "measures.pdf",
+        "measures.png",
+        "report.md",
+        "report.tex",
+        "runs",
+        "runs.csv",
+    ]
     table = rows(out / "runs.csv")
     assert [int(r["run"]) for r in table] == list(range(6))
     assert all(r["status"] == "ok" for r in table) and {r["k"] for r in table} == {"80.0", "100.0"}
@@ -43,21 +73,50 @@ def test_batch_runs_writes_its_table_report_and_figures(tmp_path, config, capsys
     report = (out / "report.md").read_text()
     assert "Monte-Carlo batch" in report and "±20 %" in report
     # the exported run replays to the table's numbers
-    assert main(["simulate", "--config", str(out / "runs" / "00004" / "scenario.toml"), "--out", str(tmp_path / "s"),
-                 "--no-figures"]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                "--config",
+                str(out / "runs" / "00004" / "scenario.toml"),
+                "--out",
+                str(tmp_path / "s"),
+                "--no-figures",
+            ]
+        )
+        == 0
+    )
     s = json.loads((tmp_path / "s" / "summary.json").read_text())
     assert s["Delta_J"]["Delta_p"][0] == float(table[4]["Delta_p_1"])
 
 
 def test_batch_replay_draws_the_run_again(tmp_path, config, capsys):
     out = tmp_path / "b"
-    assert main(["batch", "runs", "--config", str(config), "--serial", "--runs", "3", "--params", "0.1",
-                 "--out", str(out), "--no-figures"]) == 0
+    assert (
+        main(
+            [
+                "batch",
+                "runs",
+                "--config",
+                str(config),
+                "--serial",
+                "--runs",
+                "3",
+                "--params",
+                "0.1",
+                "--out",
+                str(out),
+                "--no-figures",
+            ]
+        )
+        == 0
+    )
     assert main(["batch", "replay", str(out), "--run", "2", "--out", str(tmp_path / "r")]) == 0
     sim = cd.simulate(tmp_path / "r" / "scenario.toml")
     # the same quadrature as the table's; simulate() adds its error estimate (panel halving)
-    assert sim.summary["Delta_J"]["robust_position"][1] == pytest.approx(float(rows(out / "runs.csv")[2]["robust_2"]),
-                                                                        rel=1e-8)
+    assert sim.summary["Delta_J"]["robust_position"][1] == pytest.approx(
+        float(rows(out / "runs.csv")[2]["robust_2"]), rel=1e-8
+    )
     assert main(["batch", "replay", str(out), "--run", "2", "--out", str(tmp_path / "r")]) == 2  # not clobbered
     assert "--out" in capsys.readouterr().err
 
@@ -76,12 +135,21 @@ def test_existing_results_are_not_clobbered(tmp_path, config, capsys):
     assert (out / "runs.csv").read_text() != before
 
 
-@pytest.mark.parametrize("extra, flag", [
-    (["--runs", "0"], "--runs"), (["--dm", "1.0"], "--dm"), (["--h", "1", "--hm", "1"], "--h"),
-    (["--grid", "k=1:2"], "--grid"), (["--params", "1.5"], "--params"), (["--workers", "2", "--serial"], "--serial"),
-    (["--force-duration", "3,1"], "--force-duration"), (["--delays", "recorded"], "--trace"),
-    (["--workers", "0"], "--workers"), (["--export", "99"], "--export"),
-])
+@pytest.mark.parametrize(
+    "extra, flag",
+    [
+        (["--runs", "0"], "--runs"),
+        (["--dm", "1.0"], "--dm"),
+        (["--h", "1", "--hm", "1"], "--h"),
+        (["--grid", "k=1:2"], "--grid"),
+        (["--params", "1.5"], "--params"),
+        (["--workers", "2", "--serial"], "--serial"),
+        (["--force-duration", "3,1"], "--force-duration"),
+        (["--delays", "recorded"], "--trace"),
+        (["--workers", "0"], "--workers"),
+        (["--export", "99"], "--export"),
+    ],
+)
 def test_bad_input_is_one_line_naming_the_flag(tmp_path, extra, flag, capsys):
     args = ["batch", "runs", "--scenario", "A", "--out", str(tmp_path / "x")]
     if "--serial" not in extra and "--workers" not in extra:
@@ -102,12 +170,43 @@ def test_a_bad_scenario_file_names_the_file_and_key(tmp_path, capsys):
 
 def test_worst_case_writes_a_trace_that_simulate_replays(tmp_path, config, capsys):
     out = tmp_path / "w"
-    assert main(["batch", "worst-case", "--config", str(config), "--serial", "--restarts", "3", "--local", "2",
-                 "--local-starts", "1", "--objective", "tracking", "--out", str(out), "--json"]) == 0
+    assert (
+        main(
+            [
+                "batch",
+                "worst-case",
+                "--config",
+                str(config),
+                "--serial",
+                "--restarts",
+                "3",
+                "--local",
+                "2",
+                "--local-starts",
+                "1",
+                "--objective",
+                "tracking",
+                "--out",
+                str(out),
+                "--json",
+            ]
+        )
+        == 0
+    )
     summary = json.loads(capsys.readouterr().out)
     assert summary["evaluations"] == 5 and summary["objective"] == "tracking"
-    assert {"delay_master.csv", "delay_slave.csv", "scenario.toml", "scenario_harmonic.toml", "evaluations.csv",
-            "worst.json", "report.md", "report.tex", "worst.png", "worst.pdf"} <= {p.name for p in out.iterdir()}
+    assert {
+        "delay_master.csv",
+        "delay_slave.csv",
+        "scenario.toml",
+        "scenario_harmonic.toml",
+        "evaluations.csv",
+        "worst.json",
+        "report.md",
+        "report.tex",
+        "worst.png",
+        "worst.pdf",
+    } <= {p.name for p in out.iterdir()}
     assert main(["simulate", "--config", str(out / "scenario.toml"), "--out", str(tmp_path / "s"), "--no-figures"]) == 0
     s = json.loads((tmp_path / "s" / "summary.json").read_text())
     w = json.loads((out / "worst.json").read_text())
@@ -117,8 +216,26 @@ def test_worst_case_writes_a_trace_that_simulate_replays(tmp_path, config, capsy
 
 def test_map_writes_the_verdicts(tmp_path, config, capsys):
     out = tmp_path / "m"
-    assert main(["batch", "map", "--config", str(config), "--serial", "--sweep", "h=0.5,2", "--restarts", "2",
-                 "--local", "1", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "batch",
+                "map",
+                "--config",
+                str(config),
+                "--serial",
+                "--sweep",
+                "h=0.5,2",
+                "--restarts",
+                "2",
+                "--local",
+                "1",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     line = capsys.readouterr().out
     assert "2 points" in line
     table = rows(out / "map.csv")

@@ -66,8 +66,9 @@ def test_lmi_sweeps_on_a_scheduler_match_the_serial_sweep(cluster):
     from cac_design.analysis import LmiInputs
     from cac_design.analysis.sweep import parse_axis, run_sweep
 
-    base = LmiInputs(h_m=0.6, h_s=1.2, d_m=0.9, d_s=0.95, lam_m=0.5, lam_s=0.5, rho_m=0.8941923316101117,
-                     rho_s=1.6694596963407133)
+    base = LmiInputs(
+        h_m=0.6, h_s=1.2, d_m=0.9, d_s=0.95, lam_m=0.5, lam_s=0.5, rho_m=0.8941923316101117, rho_s=1.6694596963407133
+    )
     axes = [parse_axis("h=0.1:2:40"), parse_axis("d=0,0.9")]
     serial = run_sweep(base, axes, method="both", jobs=1)
     remote = run_sweep(base, axes, method="both", jobs=2, scheduler=cluster._cluster.scheduler_address)

@@ -7,10 +7,20 @@ import importlib
 
 import pytest
 
-MODULES = ["cac_design.study.profiles", "cac_design.study.measures", "cac_design.study.spec", "cac_design.study.plan",
-           "cac_design.study.batch", "cac_design.executors", "cac_design.study.search",
-           "cac_design.study.worstcase", "cac_design.study.stabmap", "cac_design.reporting.batch_report",
-           "cac_design.reporting.worstcase_report", "cac_design.reporting.stabmap_report"]
+MODULES = [
+    "cac_design.study.profiles",
+    "cac_design.study.measures",
+    "cac_design.study.spec",
+    "cac_design.study.plan",
+    "cac_design.study.batch",
+    "cac_design.executors",
+    "cac_design.study.search",
+    "cac_design.study.worstcase",
+    "cac_design.study.stabmap",
+    "cac_design.reporting.batch_report",
+    "cac_design.reporting.worstcase_report",
+    "cac_design.reporting.stabmap_report",
+]
 
 
 @pytest.mark.parametrize("name", MODULES)

@@ -12,8 +12,11 @@ from cac_design.spec.scenario import OperatorSpec
 from cac_design.study import ParameterVariation, parse_grid, run_batch, stability_map, worst_case_delays
 from cac_design.study.search import SearchSettings
 
-pytestmark = [pytest.mark.needs_latex, pytest.mark.slow,
-              pytest.mark.skipif(shutil.which("pdflatex") is None, reason="pdflatex not on PATH")]
+pytestmark = [
+    pytest.mark.needs_latex,
+    pytest.mark.slow,
+    pytest.mark.skipif(shutil.which("pdflatex") is None, reason="pdflatex not on PATH"),
+]
 
 
 @pytest.fixture(scope="module")
@@ -45,8 +48,9 @@ def test_worst_case_report_compiles(tmp_path, scenario):
 
 
 def test_map_report_compiles(tmp_path, scenario):
-    m = stability_map(scenario, [("h", (0.4, 1.2, 2.4)), ("d", (0.2, 0.9))],
-                      settings=SearchSettings(restarts=1, local=0, harmonics=1))
+    m = stability_map(
+        scenario, [("h", (0.4, 1.2, 2.4)), ("d", (0.2, 0.9))], settings=SearchSettings(restarts=1, local=0, harmonics=1)
+    )
     m.write(tmp_path)
     md = check(tmp_path)
     assert "Conservatism" in md

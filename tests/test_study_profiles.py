@@ -35,8 +35,12 @@ def assert_inside(T, box: DelayBox) -> None:
     assert rate <= box.d + 1e-12, (rate, box)
 
 
-boxes = st.builds(lambda h, d, f: DelayBox(h=h, d=d, floor=f * h), st.floats(0.01, 5.0), st.floats(0.0, 0.99),
-                  st.sampled_from([0.0, 0.0, 0.3, 0.9]))
+boxes = st.builds(
+    lambda h, d, f: DelayBox(h=h, d=d, floor=f * h),
+    st.floats(0.01, 5.0),
+    st.floats(0.0, 0.99),
+    st.sampled_from([0.0, 0.0, 0.3, 0.9]),
+)
 
 
 @settings(max_examples=40, deadline=None, derandomize=True)
@@ -90,7 +94,7 @@ def test_a_window_inside_the_box_is_the_recorded_data_unchanged():
         k = int(round(rs.start / 0.1))
         assert 0 <= k < t.size - 1 and rs.start == pytest.approx(t[k], abs=1e-9)  # a knot of the recording
         n = len(rs.profile.values)
-        np.testing.assert_array_equal(rs.profile.values, tiled[k:k + n])
+        np.testing.assert_array_equal(rs.profile.values, tiled[k : k + n])
         assert rs.profile.times[0] == 0.0 and rs.profile.times[-1] >= H
         starts.add(k)
     assert len(starts) > 6 and max(starts) > 300  # starts spread over the whole recording, windows reflected
@@ -132,8 +136,15 @@ def test_default_bounds_are_the_papers_for_scenario_a():
     assert default_bounds(paper_slave().bounds(H)) == pytest.approx((1.2, 0.95), rel=1e-12)
 
 
-@pytest.mark.parametrize("kw, field", [(dict(h=0.0, d=0.5), "h"), (dict(h=1.0, d=1.0), "d"),
-                                       (dict(h=1.0, d=0.5, floor=1.0), "floor"), (dict(h=float("nan"), d=0.1), "h")])
+@pytest.mark.parametrize(
+    "kw, field",
+    [
+        (dict(h=0.0, d=0.5), "h"),
+        (dict(h=1.0, d=1.0), "d"),
+        (dict(h=1.0, d=0.5, floor=1.0), "floor"),
+        (dict(h=float("nan"), d=0.1), "h"),
+    ],
+)
 def test_bad_boxes_name_their_field(kw, field):
     with pytest.raises(InputError) as e:
         DelayBox(**kw)

@@ -98,8 +98,14 @@ def test_map_verdicts_and_witness_propagation(monkeypatch):
         bm = design.boxes[0]
         beh = "growing" if (bm.h, bm.d) == (2.0, 0.5) else ("settled" if bm.h < 1.5 else "bounded")
         best = {"score": 0.0, "behaviour": beh, "z": []}
-        return {"own_behaviour": beh, "evaluations": 1, "best": best, "witness_profile": best if beh == "growing"
-                else None, "failed_evaluations": 0, "wall_s": 0.0}
+        return {
+            "own_behaviour": beh,
+            "evaluations": 1,
+            "best": best,
+            "witness_profile": best if beh == "growing" else None,
+            "failed_evaluations": 0,
+            "wall_s": 0.0,
+        }
 
     monkeypatch.setattr(sm, "search_point", fake_search)
     m = stability_map(short_pulse(), [("h", (0.5, 1.0, 2.0, 3.0)), ("d", (0.1, 0.5, 0.9))])
@@ -120,8 +126,11 @@ def test_map_verdicts_and_witness_propagation(monkeypatch):
 
 
 def test_a_small_map_end_to_end(tmp_path):
-    m = stability_map(short_pulse(), [parse_map_axis("h=0.4,2.5")],
-                      settings=SearchSettings(restarts=2, local=1, local_starts=1, harmonics=1))
+    m = stability_map(
+        short_pulse(),
+        [parse_map_axis("h=0.4,2.5")],
+        settings=SearchSettings(restarts=2, local=1, local_starts=1, harmonics=1),
+    )
     assert [p["lmi_feasible"] for p in m.points] == [True, False]
     assert all(Behaviour(p["behaviour"]).decided for p in m.points)
     assert all(p["evaluations"] == 3 for p in m.points)
@@ -151,14 +160,18 @@ def test_category_table():
     assert category(True, "failed") == "failed"
 
 
-@pytest.mark.parametrize("make, field", [
-    (lambda: SearchSettings(objective="energy"), "objective"), (lambda: SearchSettings(restarts=0), "restarts"),
-    (lambda: parse_map_axis("k=1,2"), "axis"),
-    (lambda: stability_map(cd.scenario("A"), [("h", (0.5,)), ("hm", (0.5,))]), "axis"),
-    (lambda: stability_map(cd.scenario("A"), [("d", (0.5, 1.0))]), "axis"),
-    (lambda: worst_case_delays(cd.scenario("A"), d_m=1.0), "d_m"),
-    (lambda: worst_case_delays(cd.scenario("A", horizon=10.0)), "scenario.horizon"),  # force + echo end at 9.2 s
-])
+@pytest.mark.parametrize(
+    "make, field",
+    [
+        (lambda: SearchSettings(objective="energy"), "objective"),
+        (lambda: SearchSettings(restarts=0), "restarts"),
+        (lambda: parse_map_axis("k=1,2"), "axis"),
+        (lambda: stability_map(cd.scenario("A"), [("h", (0.5,)), ("hm", (0.5,))]), "axis"),
+        (lambda: stability_map(cd.scenario("A"), [("d", (0.5, 1.0))]), "axis"),
+        (lambda: worst_case_delays(cd.scenario("A"), d_m=1.0), "d_m"),
+        (lambda: worst_case_delays(cd.scenario("A", horizon=10.0)), "scenario.horizon"),  # force + echo end at 9.2 s
+    ],
+)
 def test_bad_search_input_names_its_field(make, field):
     with pytest.raises(InputError) as e:
         make()

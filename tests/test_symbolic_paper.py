@@ -32,8 +32,10 @@ def test_printed_M_C_J_agree_and_theta_values(paper_models, robot):
     for key in ("M", "C", "J"):
         assert all(_zero(a - b) for a, b in zip(getattr(model, key), printed[key])), key
     np.testing.assert_allclose(model.theta_values, TRUE_THETA[robot], rtol=0, atol=1e-15)
-    assert _zero(model.theta[1] - sp.Symbol("l1", positive=True) * sp.Symbol("l2", positive=True)
-                 * sp.Symbol("m2", positive=True))
+    assert _zero(
+        model.theta[1]
+        - sp.Symbol("l1", positive=True) * sp.Symbol("l2", positive=True) * sp.Symbol("m2", positive=True)
+    )
 
 
 def test_errata_list_the_papers_mistakes(paper_models):

@@ -33,8 +33,14 @@ def test_booktabs_fit_wraps_only_the_tabular():
 def test_booktabs_groups_units_and_cells_typeset_already():
     from cac_design.reporting.tables import booktabs_table
 
-    t = booktabs_table(["x", "paper", "ours"], [["Δ_p^1", 3.0677, ("$3.9$", "3.9")]], caption="Δ_J (s)",
-                       groups=[("", 1), ("Scenario A", 2)], placement="here", notes="ratio = ours / paper")
+    t = booktabs_table(
+        ["x", "paper", "ours"],
+        [["Δ_p^1", 3.0677, ("$3.9$", "3.9")]],
+        caption="Δ_J (s)",
+        groups=[("", 1), ("Scenario A", 2)],
+        placement="here",
+        notes="ratio = ours / paper",
+    )
     assert r"\multicolumn{2}{c}{Scenario A}" in t and r"\cmidrule(lr){2-3}" in t
     assert r"$\Delta_{p}^{1}$ & 3.0677 & $3.9$ \\" in t and r"\captionof{table}{$\Delta_{J}$ (s)}" in t
     assert "table}[" not in t and "ratio = ours / paper" in t

@@ -65,7 +65,7 @@ def test_the_multiplier_space_is_exactly_the_forms_that_vanish():
     x = rng.normal(size=(50, n))
     m = x[:, qn.iu[0]] * x[:, qn.iu[1]]
     form = np.einsum("na,ab,nb->n", m, L, m)
-    assert np.abs(form).max() <= 1e-12 * np.abs(L).max() * (x ** 2).sum(axis=1).max() ** 2
+    assert np.abs(form).max() <= 1e-12 * np.abs(L).max() * (x**2).sum(axis=1).max() ** 2
     assert qn.residual(L) < 1e-12 * np.abs(L).max()
     assert qn.residual(np.eye(qn.P)) >= 1.0  # a matrix outside the space is seen as such
 
@@ -78,8 +78,13 @@ def test_a_poor_or_wrong_multiplier_costs_tightness_never_soundness():
     low2 = _lower(F, rng) ** 2
     Q, dQ = qn.gram(F)
     best = qn.multiplier(Q)
-    tries = [np.zeros_like(best), best, best + qn.assemble(rng.normal(size=len(qn.free))),
-             best + 1e-3 * rng.normal(size=best.shape), -best]
+    tries = [
+        np.zeros_like(best),
+        best,
+        best + qn.assemble(rng.normal(size=len(qn.free))),
+        best + 1e-3 * rng.normal(size=best.shape),
+        -best,
+    ]
     for L in tries:
         L = 0.5 * (L + L.T)
         t = float(qn.bound_sq(Q, dQ, L, qn.residual(L)))

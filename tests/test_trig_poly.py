@@ -13,8 +13,10 @@ from cac_design.symbolic.spatial_bounds import _Evaluator, _Layout
 from cac_design.symbolic.spatial_model import derive_spatial
 from cac_design.symbolic.trig_poly import TrigPolyM
 
-ARM4 = RobotSpec(name="arm4", links=tuple(LinkSpec(length=0.4 - 0.05 * k, mass=1.2 - 0.15 * k, com=0.15, inertia=0.01)
-                                          for k in range(4)))
+ARM4 = RobotSpec(
+    name="arm4",
+    links=tuple(LinkSpec(length=0.4 - 0.05 * k, mass=1.2 - 0.15 * k, com=0.15, inertia=0.01) for k in range(4)),
+)
 
 
 @pytest.fixture(scope="module", params=["so101", "ur5", "scara", "arm4"])

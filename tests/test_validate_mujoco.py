@@ -21,9 +21,10 @@ from cac_design.validate.mjcf import full_mass_matrix, load_pair, pair_xml  # no
 def _geared():
     """The paper's master as a spatial chain with armature and viscous damping on both joints."""
     s = planar_as_spatial(load_robot("paper-master"))
-    bodies = tuple(dataclasses.replace(b, joint=dataclasses.replace(b.joint, armature=0.05 * (i + 1),
-                                                                     viscous=0.3 * (i + 1)))
-                   for i, b in enumerate(s.bodies))
+    bodies = tuple(
+        dataclasses.replace(b, joint=dataclasses.replace(b.joint, armature=0.05 * (i + 1), viscous=0.3 * (i + 1)))
+        for i, b in enumerate(s.bodies)
+    )
     return dataclasses.replace(s, bodies=bodies, name="paper-master-geared")
 
 
@@ -112,8 +113,9 @@ def test_free_motion_on_mujoco_follows_the_continuous_simulation(tmp_path):
         assert res.summary["complete"] and res.summary["free_motion"]["first_contact_s"] is None
         rec = res.mujoco
         X = run.history.evaluate(rec.t)
-        gaps[pre] = max(float(np.abs(rec.qm - X[:, run.slices["q_m"]]).max()),
-                        float(np.abs(rec.qs - X[:, run.slices["q_s"]]).max()))
+        gaps[pre] = max(
+            float(np.abs(rec.qm - X[:, run.slices["q_m"]]).max()), float(np.abs(rec.qs - X[:, run.slices["q_s"]]).max())
+        )
         assert float(np.abs(rec.qm - rec.qm[0]).max()) > 0.1  # the arms did move
     assert gaps["rest"] <= 1e-3 < gaps["none"], gaps
 
@@ -123,8 +125,23 @@ def test_cli_writes_the_report(tmp_path):
     from cac_design.cli import main
 
     out = tmp_path / "v"
-    rc = main(["validate", "--engine", "mujoco", "--scenario", "B", "--rate", "4000", "--horizon", "0.2",
-               "--controllers", "reference", "--out", str(out)])
+    rc = main(
+        [
+            "validate",
+            "--engine",
+            "mujoco",
+            "--scenario",
+            "B",
+            "--rate",
+            "4000",
+            "--horizon",
+            "0.2",
+            "--controllers",
+            "reference",
+            "--out",
+            str(out),
+        ]
+    )
     assert rc == 0
     s = json.loads((out / "summary.json").read_text())
     assert s["controllers"]["stand_in"] and s["mujoco"]["contact"]["stiffness"] > 0
@@ -226,8 +243,9 @@ def test_matched_contact_is_the_wall_stiffness_in_any_pose(q):
     position = float(normal @ np.asarray(mf.fk(q), float).ravel())  # the tip just touches the wall at q
     probe = load_pair(pair_xml(spec, spec, wall=None, timestep=5e-4))
     contact = matched_contact(k_wall, contact_inverse_weight(probe))
-    model = load_pair(pair_xml(spec, spec, wall=WallGeom(normal=(0.0, 1.0, 0.0), position=position, contact=contact),
-                               timestep=5e-4))
+    model = load_pair(
+        pair_xml(spec, spec, wall=WallGeom(normal=(0.0, 1.0, 0.0), position=position, contact=contact), timestep=5e-4)
+    )
     data = mujoco.MjData(model)
     n = mf.dof
     data.qpos[:] = np.r_[q, q]

@@ -32,16 +32,30 @@ def step(capsys):
 
     yield run
     with capsys.disabled():
-        print("\nwalk-through: " + ", ".join(f"{n} {t:.1f} s" for n, t in times)
-              + f"; total {sum(t for _, t in times):.1f} s")
+        print(
+            "\nwalk-through: "
+            + ", ".join(f"{n} {t:.1f} s" for n, t in times)
+            + f"; total {sum(t for _, t in times):.1f} s"
+        )
 
 
 def test_from_a_urdf_to_a_studied_pair(tmp_path, step):
     urdf = tmp_path / "arm3.urdf"
     shutil.copy(ARM, urdf)
     pair = tmp_path / "pair.toml"
-    rc, out, _ = step("scenario new", "scenario", "new", "--master", str(urdf), "--slave", str(urdf),
-                      "--horizon", "4", "--out", str(pair))
+    rc, out, _ = step(
+        "scenario new",
+        "scenario",
+        "new",
+        "--master",
+        str(urdf),
+        "--slave",
+        str(urdf),
+        "--horizon",
+        "4",
+        "--out",
+        str(pair),
+    )
     assert rc == 0 and pair.is_file() and out.startswith("wrote ")
     text = pair.read_text()
     assert 'master = "arm3.urdf"' in text and "# start posture:" in text and "# operator:" in text
@@ -58,16 +72,47 @@ def test_from_a_urdf_to_a_studied_pair(tmp_path, step):
 
     rc, out, _ = step("lmi", "lmi", "--scenario", str(pair), "--json", "--max-delay")
     lmi = json.loads(out)
-    assert rc == 0 and lmi["feasible"] and lmi["h_max_detail"]["ratio"] == pytest.approx(
-        lmi["inputs"]["h_s"] / lmi["inputs"]["h_m"])
+    assert (
+        rc == 0
+        and lmi["feasible"]
+        and lmi["h_max_detail"]["ratio"] == pytest.approx(lmi["inputs"]["h_s"] / lmi["inputs"]["h_m"])
+    )
 
-    rc, out, _ = step("batch runs", "batch", "runs", "--config", str(pair), "--runs", "4", "--params", "0.2",
-                      "--serial", "--no-figures", "--json", "--out", str(tmp_path / "batch"))
+    rc, out, _ = step(
+        "batch runs",
+        "batch",
+        "runs",
+        "--config",
+        str(pair),
+        "--runs",
+        "4",
+        "--params",
+        "0.2",
+        "--serial",
+        "--no-figures",
+        "--json",
+        "--out",
+        str(tmp_path / "batch"),
+    )
     batch = json.loads(out)
     assert rc == 0 and batch["status"] == {"ok": 4} and batch["behaviour"]["diverged"] == 0
 
-    rc, out, _ = step("worst-case", "batch", "worst-case", "--config", str(pair), "--restarts", "2", "--local", "4",
-                      "--serial", "--no-figures", "--json", "--out", str(tmp_path / "worst"))
+    rc, out, _ = step(
+        "worst-case",
+        "batch",
+        "worst-case",
+        "--config",
+        str(pair),
+        "--restarts",
+        "2",
+        "--local",
+        "4",
+        "--serial",
+        "--no-figures",
+        "--json",
+        "--out",
+        str(tmp_path / "worst"),
+    )
     worst = json.loads(out)
     assert rc == 0 and worst["lmi_certified"] and worst["replay"]["behaviour"] not in ("diverged", "failed")
     assert (tmp_path / "worst").is_dir()

@@ -22,15 +22,30 @@ from __future__ import annotations
 from .._lazy import attach as _attach
 
 _LAZY = {
-    "LmiInputs": "lmi_inputs", "Form": "lmi_inputs", "ERRATA": "lmi_inputs", "PAPER_POINT": "lmi_inputs",
-    "PAPER_RHO_MAX": "lmi_inputs", "build_pi": "lmi_inputs",
-    "lmi_inputs_for": "resolve", "resolve_lmi_inputs": "resolve", "ResolvedLmiInputs": "resolve",
-    "check_lmi": "lmi", "LmiResult": "lmi", "LmiStatus": "lmi", "Method": "lmi", "lmi_record": "lmi",
-    "Certificate": "certificate", "certify_lmi": "certificate",
-    "margin_closed_form": "closed_form", "feasible_closed_form": "closed_form",
+    "LmiInputs": "lmi_inputs",
+    "Form": "lmi_inputs",
+    "ERRATA": "lmi_inputs",
+    "PAPER_POINT": "lmi_inputs",
+    "PAPER_RHO_MAX": "lmi_inputs",
+    "build_pi": "lmi_inputs",
+    "lmi_inputs_for": "resolve",
+    "resolve_lmi_inputs": "resolve",
+    "ResolvedLmiInputs": "resolve",
+    "check_lmi": "lmi",
+    "LmiResult": "lmi",
+    "LmiStatus": "lmi",
+    "Method": "lmi",
+    "lmi_record": "lmi",
+    "Certificate": "certificate",
+    "certify_lmi": "certificate",
+    "margin_closed_form": "closed_form",
+    "feasible_closed_form": "closed_form",
     "delay_margin_closed_form": "closed_form",
-    "delay_margin": "margin", "DelayMargin": "margin",
-    "run_sweep": "sweep", "parse_axis": "sweep", "SweepResult": "sweep",
+    "delay_margin": "margin",
+    "DelayMargin": "margin",
+    "run_sweep": "sweep",
+    "parse_axis": "sweep",
+    "SweepResult": "sweep",
 }
 
 __getattr__, __dir__, __all__ = _attach(__name__, {name: f".{mod}" for name, mod in _LAZY.items()})

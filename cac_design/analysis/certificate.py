@@ -55,11 +55,19 @@ class Certificate:
         if db is not None and not np.isfinite(db):  # JSON has no infinity
             basis += "; some α_i ≤ 0, so Π₁ or Π₂ ⪰ 0 for every R ≻ 0 (dual bound +∞)" if db > 0 else ""
             db = None
+
         def num(x: float) -> float | None:
             return float(x) if np.isfinite(x) else None
 
-        return {"max_eig": num(self.max_eig), "verified": self.verified, "min_eig_R": num(self.min_eig_R),
-                "dual_bound": db, "basis": basis, "kind": self.kind, "proves": self.proves}
+        return {
+            "max_eig": num(self.max_eig),
+            "verified": self.verified,
+            "min_eig_R": num(self.min_eig_R),
+            "dual_bound": db,
+            "basis": basis,
+            "kind": self.kind,
+            "proves": self.proves,
+        }
 
 
 def primal_check(inputs: LmiInputs, R_m: Any, R_s: Any) -> tuple[float, float]:
@@ -116,5 +124,10 @@ def certify_lmi(inputs: LmiInputs, R_m: Any, R_s: Any) -> Certificate:
     False
     """
     max_eig, min_r = primal_check(inputs, R_m, R_s)
-    return Certificate(max_eig=max_eig, min_eig_R=min_r, verified=bool(max_eig < 0.0 and min_r > 0.0),
-                       basis=f"numpy λ_max({inputs.form.matrix}(R)) < 0 and R_i ≻ 0 for the given R", kind="primal")
+    return Certificate(
+        max_eig=max_eig,
+        min_eig_R=min_r,
+        verified=bool(max_eig < 0.0 and min_r > 0.0),
+        basis=f"numpy λ_max({inputs.form.matrix}(R)) < 0 and R_i ≻ 0 for the given R",
+        kind="primal",
+    )

@@ -70,8 +70,9 @@ def lam2(a: ArrayLike, c: ArrayLike) -> np.ndarray:
     return 0.5 * (a + c) + np.hypot(0.5 * (a - c), 1.0)
 
 
-def block_eigs(h_m: ArrayLike, h_s: ArrayLike, alpha_m: ArrayLike, alpha_s: ArrayLike, r_m: ArrayLike,
-               r_s: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+def block_eigs(
+    h_m: ArrayLike, h_s: ArrayLike, alpha_m: ArrayLike, alpha_s: ArrayLike, r_m: ArrayLike, r_s: ArrayLike
+) -> tuple[np.ndarray, np.ndarray]:
     """λ_max of the two 2×2 blocks A (q̇_m, L_s) and B (q̇_s, L_m) of Π at R_i = r_i I."""
     h_m, h_s, alpha_m, alpha_s, r_m, r_s = (np.asarray(x, dtype=float) for x in (h_m, h_s, alpha_m, alpha_s, r_m, r_s))
     lam_a = lam2(h_m * r_m - alpha_m, -r_s / h_s)
@@ -90,12 +91,14 @@ def feasible_closed_form(h_m: ArrayLike, h_s: ArrayLike, alpha_m: ArrayLike, alp
     array([ True, False])
     """
     h_m, h_s, alpha_m, alpha_s = np.broadcast_arrays(
-        *(np.asarray(x, dtype=float) for x in (h_m, h_s, alpha_m, alpha_s)))
+        *(np.asarray(x, dtype=float) for x in (h_m, h_s, alpha_m, alpha_s))
+    )
     return (alpha_m > 0) & (alpha_s > 0) & ((h_m + h_s) ** 2 < alpha_m * alpha_s)
 
 
-def _unconstrained(h_m: np.ndarray, h_s: np.ndarray, alpha_m: np.ndarray,
-                   alpha_s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _unconstrained(
+    h_m: np.ndarray, h_s: np.ndarray, alpha_m: np.ndarray, alpha_s: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     a1, a2, H = 1.0 + h_m**2, 1.0 + h_s**2, h_m + h_s
     b = alpha_m * a2 + alpha_s * a1
     c = alpha_m * alpha_s - H**2
@@ -107,8 +110,9 @@ def _unconstrained(h_m: np.ndarray, h_s: np.ndarray, alpha_m: np.ndarray,
     return t, (alpha_m + t * g) / H, (alpha_s + t * g) / H
 
 
-def _face(h_m: np.ndarray, h_s: np.ndarray, alpha_m: np.ndarray, alpha_s: np.ndarray, eps: float, fixed: str,
-          t_lo: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _face(
+    h_m: np.ndarray, h_s: np.ndarray, alpha_m: np.ndarray, alpha_s: np.ndarray, eps: float, fixed: str, t_lo: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Minimum of max(λ_A, λ_B) on the face r_fixed = ε (the other r ≥ ε), exactly.
 
     On the face r_m = ε both blocks are active at the optimum: (t − a)(t − c_A) = 1 and (t − b)(t − c_B) = 1 with
@@ -142,8 +146,9 @@ def _face(h_m: np.ndarray, h_s: np.ndarray, alpha_m: np.ndarray, alpha_s: np.nda
     return t, r_m, r_s
 
 
-def margin_closed_form(h_m: ArrayLike, h_s: ArrayLike, alpha_m: ArrayLike, alpha_s: ArrayLike,
-                       eps: float = EPS_R) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def margin_closed_form(
+    h_m: ArrayLike, h_s: ArrayLike, alpha_m: ArrayLike, alpha_s: ArrayLike, eps: float = EPS_R
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Exact optimal margin t* = min over R_i ⪰ εI of λ_max(Π) and its minimiser R_i = r_i I (vectorised).
 
     Parameters
@@ -174,7 +179,8 @@ def margin_closed_form(h_m: ArrayLike, h_s: ArrayLike, alpha_m: ArrayLike, alpha
     (array([-0.8     ,  0.163934]), False)
     """
     h_m, h_s, alpha_m, alpha_s = np.broadcast_arrays(
-        *(np.atleast_1d(np.asarray(x, dtype=float)) for x in (h_m, h_s, alpha_m, alpha_s)))
+        *(np.atleast_1d(np.asarray(x, dtype=float)) for x in (h_m, h_s, alpha_m, alpha_s))
+    )
     t, r_m, r_s = _unconstrained(h_m, h_s, alpha_m, alpha_s)
     on_face = (r_m < eps) | (r_s < eps)
     if np.any(on_face):

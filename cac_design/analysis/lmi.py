@@ -36,10 +36,10 @@ class Method(enum.Enum):
 class LmiStatus(enum.Enum):
     """Outcome of a check; only ``FEASIBLE`` means the LMI is (certified) strictly feasible."""
 
-    FEASIBLE = "feasible"          #: margin < −tolerance and the numpy certificate confirms it
-    INFEASIBLE = "infeasible"      #: margin > tolerance (certified by the dual, or exact closed form)
-    BOUNDARY = "boundary"          #: |margin| ≤ tolerance: not decidable at this accuracy
-    INACCURATE = "inaccurate"      #: solver returned optimal_inaccurate and no checked certificate settles it
+    FEASIBLE = "feasible"  #: margin < −tolerance and the numpy certificate confirms it
+    INFEASIBLE = "infeasible"  #: margin > tolerance (certified by the dual, or exact closed form)
+    BOUNDARY = "boundary"  #: |margin| ≤ tolerance: not decidable at this accuracy
+    INACCURATE = "inaccurate"  #: solver returned optimal_inaccurate and no checked certificate settles it
     SOLVER_FAILED = "solver_failed"  #: solver error or status other than optimal; no verdict
     CHECK_FAILED = "check_failed"  #: the numpy check (or the other path) contradicts the solver; no verdict
 
@@ -95,6 +95,7 @@ class LmiResult:
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready dict with the contract fields of ``cac-design lmi --json`` (plus ``matrix``, ``equation``)."""
+
         def mat(R: np.ndarray | None) -> list[list[float]] | None:
             return None if R is None else [[float(x) for x in row] for row in np.asarray(R)]
 
@@ -102,14 +103,23 @@ class LmiResult:
             return None if x is None or not math.isfinite(x) else x
 
         return {
-            "feasible": self.feasible, "status": self.status.value, "margin": num(self.margin),
-            "matrix": self.inputs.form.matrix, "equation": self.inputs.form.label,
-            "R_m": mat(self.R_m), "R_s": mat(self.R_s),
+            "feasible": self.feasible,
+            "status": self.status.value,
+            "margin": num(self.margin),
+            "matrix": self.inputs.form.matrix,
+            "equation": self.inputs.form.label,
+            "R_m": mat(self.R_m),
+            "R_s": mat(self.R_s),
             "certificate": None if self.certificate is None else self.certificate.as_dict(),
-            "inputs": self.inputs.as_dict(), "method": self.method.value, "solver": self.solver,
-            "solver_status": self.solver_status, "tolerance": self.tolerance,
-            "margin_sdp": num(self.margin_sdp), "margin_closed_form": num(self.margin_closed_form),
-            "eps_R": EPS_R, "detail": self.detail,
+            "inputs": self.inputs.as_dict(),
+            "method": self.method.value,
+            "solver": self.solver,
+            "solver_status": self.solver_status,
+            "tolerance": self.tolerance,
+            "margin_sdp": num(self.margin_sdp),
+            "margin_closed_form": num(self.margin_closed_form),
+            "eps_R": EPS_R,
+            "detail": self.detail,
         }
 
 
@@ -172,8 +182,10 @@ def _closed_form(inputs: LmiInputs) -> LmiResult:
     elif status is LmiStatus.INFEASIBLE:
         verified = agrees or by_condition is not None
         if agrees:
-            basis = (f"numpy λ_max({X}(r* I)) reproduces the closed-form margin t* > 0; "
-                     "optimality by the closed-form theorem")
+            basis = (
+                f"numpy λ_max({X}(r* I)) reproduces the closed-form margin t* > 0; "
+                "optimality by the closed-form theorem"
+            )
         else:
             basis = f"{by_condition}; numpy cannot reproduce the margin at this scale"
         kind = "closed-form"
@@ -184,22 +196,46 @@ def _closed_form(inputs: LmiInputs) -> LmiResult:
     if not verified:
         status, detail = LmiStatus.CHECK_FAILED, f"numpy λ_max({X}) = {max_eig:.3e} vs closed form {t:.3e}"
     cert = Certificate(max_eig=max_eig, min_eig_R=min_r, verified=verified, basis=basis, kind=kind)
-    return LmiResult(status=status, margin=t, R_m=R_m, R_s=R_s, certificate=cert, inputs=inputs,
-                     method=Method.CLOSED_FORM, solver=None, solver_status=None, tolerance=CF_TOL,
-                     margin_closed_form=t, detail=detail)
+    return LmiResult(
+        status=status,
+        margin=t,
+        R_m=R_m,
+        R_s=R_s,
+        certificate=cert,
+        inputs=inputs,
+        method=Method.CLOSED_FORM,
+        solver=None,
+        solver_status=None,
+        tolerance=CF_TOL,
+        margin_closed_form=t,
+        detail=detail,
+    )
 
 
 def _sdp(inputs: LmiInputs) -> LmiResult:
     from .sdp import SDP_TOL, SOLVER_NAME, get_sdp
 
     sol = get_sdp(inputs.dof).solve(inputs)
-    common: dict[str, Any] = dict(inputs=inputs, method=Method.SDP, solver=SOLVER_NAME, solver_status=sol.status,
-                                  tolerance=SDP_TOL, solve_time=sol.solve_time)
+    common: dict[str, Any] = dict(
+        inputs=inputs,
+        method=Method.SDP,
+        solver=SOLVER_NAME,
+        solver_status=sol.status,
+        tolerance=SDP_TOL,
+        solve_time=sol.solve_time,
+    )
     if sol.t is None or sol.R_m is None or sol.R_s is None or sol.status not in ("optimal", "optimal_inaccurate"):
         if inputs.alpha_m <= 0.0 or inputs.alpha_s <= 0.0:  # infeasible without any solve: a verdict at any scale
             return _elementary_infeasible(inputs, common, f"solver status {sol.status}")
-        return LmiResult(status=LmiStatus.SOLVER_FAILED, margin=None, R_m=None, R_s=None, certificate=None,
-                         detail=f"solver status {sol.status}", **common)
+        return LmiResult(
+            status=LmiStatus.SOLVER_FAILED,
+            margin=None,
+            R_m=None,
+            R_s=None,
+            certificate=None,
+            detail=f"solver status {sol.status}",
+            **common,
+        )
     max_eig, min_r = primal_check(inputs, sol.R_m, sol.R_s)
     claim = _verdict(sol.t, SDP_TOL)
     X = inputs.form.matrix
@@ -226,37 +262,65 @@ def _sdp(inputs: LmiInputs) -> LmiResult:
         if claim in (LmiStatus.FEASIBLE, LmiStatus.INFEASIBLE) and verified and robust:
             # the certificate is checked with numpy and proves the verdict whatever the solver's accuracy
             # (typically a large n): the verdict stands, its margin is the inaccurate solver's
-            detail = (f"solver status optimal_inaccurate; the verdict rests on the numpy-checked {kind} certificate; "
-                      "the margin is the solver's, inaccurate")
+            detail = (
+                f"solver status optimal_inaccurate; the verdict rests on the numpy-checked {kind} certificate; "
+                "the margin is the solver's, inaccurate"
+            )
             proof = True  # a proof of the verdict; the solver's t need not be attained by this R
         else:
             status, detail = LmiStatus.INACCURATE, "solver status optimal_inaccurate"
     elif claim is not LmiStatus.BOUNDARY and not (verified and primal_ok):
         status = LmiStatus.CHECK_FAILED
-        detail = (f"numpy check does not confirm '{claim.value}': λ_max(Π(R)) = {max_eig:.6e}, "
-                  f"solver t = {sol.t:.6e}, min eig R = {min_r:.3e}, dual bound = {db}")
-    if status in (LmiStatus.CHECK_FAILED, LmiStatus.INACCURATE) and claim is not LmiStatus.FEASIBLE and (
-            inputs.alpha_m <= 0.0 or inputs.alpha_s <= 0.0):
+        detail = (
+            f"numpy check does not confirm '{claim.value}': λ_max(Π(R)) = {max_eig:.6e}, "
+            f"solver t = {sol.t:.6e}, min eig R = {min_r:.3e}, dual bound = {db}"
+        )
+    if (
+        status in (LmiStatus.CHECK_FAILED, LmiStatus.INACCURATE)
+        and claim is not LmiStatus.FEASIBLE
+        and (inputs.alpha_m <= 0.0 or inputs.alpha_s <= 0.0)
+    ):
         return _elementary_infeasible(inputs, common, detail, margin=sol.t)
-    cert = Certificate(max_eig=max_eig, min_eig_R=min_r, verified=proof, dual_bound=db,
-                       basis=basis, kind=kind)
-    return LmiResult(status=status, margin=sol.t, R_m=sol.R_m, R_s=sol.R_s, certificate=cert,
-                     margin_sdp=sol.t, detail=detail, **common)
+    cert = Certificate(max_eig=max_eig, min_eig_R=min_r, verified=proof, dual_bound=db, basis=basis, kind=kind)
+    return LmiResult(
+        status=status,
+        margin=sol.t,
+        R_m=sol.R_m,
+        R_s=sol.R_s,
+        certificate=cert,
+        margin_sdp=sol.t,
+        detail=detail,
+        **common,
+    )
 
 
-def _elementary_infeasible(inputs: LmiInputs, common: dict[str, Any], trouble: str,
-                           margin: float | None = None) -> LmiResult:
+def _elementary_infeasible(
+    inputs: LmiInputs, common: dict[str, Any], trouble: str, margin: float | None = None
+) -> LmiResult:
     """Infeasible because some α_i ≤ 0 (the diagonal block h_i R_i − α_i I ⪰ 0 for every R_i ≻ 0): no solver needed.
 
     The SDP path's verdict when the solver itself cannot cope with the scale (``trouble`` says how it failed).
     """
     X = inputs.form.matrix
     which = "α_m" if inputs.alpha_m <= 0.0 else "α_s"
-    cert = Certificate(max_eig=math.nan, min_eig_R=math.nan, verified=True, dual_bound=math.inf,
-                       basis=f"{which} ≤ 0: {X}'s diagonal block h_i R_i − α_i I ⪰ 0 for every R_i ≻ 0", kind="dual")
-    return LmiResult(status=LmiStatus.INFEASIBLE, margin=margin, R_m=None, R_s=None, certificate=cert,
-                     detail=f"infeasible by {which} ≤ 0 (the SDP solve did not settle it: {trouble})",
-                     margin_sdp=margin, **common)
+    cert = Certificate(
+        max_eig=math.nan,
+        min_eig_R=math.nan,
+        verified=True,
+        dual_bound=math.inf,
+        basis=f"{which} ≤ 0: {X}'s diagonal block h_i R_i − α_i I ⪰ 0 for every R_i ≻ 0",
+        kind="dual",
+    )
+    return LmiResult(
+        status=LmiStatus.INFEASIBLE,
+        margin=margin,
+        R_m=None,
+        R_s=None,
+        certificate=cert,
+        detail=f"infeasible by {which} ≤ 0 (the SDP solve did not settle it: {trouble})",
+        margin_sdp=margin,
+        **common,
+    )
 
 
 def check_lmi(inputs: LmiInputs, method: Method | str = Method.BOTH) -> LmiResult:
@@ -311,14 +375,20 @@ def check_lmi(inputs: LmiInputs, method: Method | str = Method.BOTH) -> LmiResul
     if cf.status in certified and sdp.status in certified and sdp.status is not cf.status:
         status = LmiStatus.CHECK_FAILED  # two certified verdicts that contradict each other
         detail = f"SDP says {sdp.status.value}, the closed form {cf.status.value}"
-    elif cf.status is LmiStatus.INFEASIBLE and cf.certificate is not None and cf.certificate.verified and \
-            sdp.status in (LmiStatus.SOLVER_FAILED, LmiStatus.INACCURATE, LmiStatus.CHECK_FAILED):
+    elif (
+        cf.status is LmiStatus.INFEASIBLE
+        and cf.certificate is not None
+        and cf.certificate.verified
+        and sdp.status in (LmiStatus.SOLVER_FAILED, LmiStatus.INACCURATE, LmiStatus.CHECK_FAILED)
+    ):
         # an infeasible point is a verdict at any scale: the SDP could not settle it (a failed, inaccurate or
         # unconfirmed solve, typically at an extreme scale) and does not contradict the exact closed form, whose
         # certificate gives the verdict.  Feasibility still needs the SDP's own primal certificate.
         status, cert, R_m, R_s = cf.status, cf.certificate, cf.R_m, cf.R_s
-        detail = (f"{cf.status.value} by the closed form (its certificate checked with numpy); the SDP did not "
-                  f"settle it: {sdp.detail or sdp.status.value}")
+        detail = (
+            f"{cf.status.value} by the closed form (its certificate checked with numpy); the SDP did not "
+            f"settle it: {sdp.detail or sdp.status.value}"
+        )
     elif disagree:
         if status in certified and status is cf.status:  # the same certified verdict, margins apart at this scale
             detail = f"SDP margin {sdp.margin:.9e} differs from the closed form {cf.margin:.9e}; verdicts agree"
@@ -327,15 +397,32 @@ def check_lmi(inputs: LmiInputs, method: Method | str = Method.BOTH) -> LmiResul
             detail = f"SDP margin {sdp.margin:.9e} disagrees with the closed form {cf.margin:.9e}"
     elif status is LmiStatus.BOUNDARY and cf.status is not LmiStatus.BOUNDARY:
         detail = f"SDP cannot decide (|t| ≤ {sdp.tolerance:g}); closed form says {cf.status.value}"
-    return LmiResult(status=status, margin=cf.margin, R_m=R_m, R_s=R_s, certificate=cert,
-                     inputs=inputs, method=Method.BOTH, solver=sdp.solver, solver_status=sdp.solver_status,
-                     tolerance=sdp.tolerance, margin_sdp=sdp.margin, margin_closed_form=cf.margin,
-                     solve_time=sdp.solve_time, detail=detail)
+    return LmiResult(
+        status=status,
+        margin=cf.margin,
+        R_m=R_m,
+        R_s=R_s,
+        certificate=cert,
+        inputs=inputs,
+        method=Method.BOTH,
+        solver=sdp.solver,
+        solver_status=sdp.solver_status,
+        tolerance=sdp.tolerance,
+        margin_sdp=sdp.margin,
+        margin_closed_form=cf.margin,
+        solve_time=sdp.solve_time,
+        detail=detail,
+    )
 
 
-def lmi_record(inputs: LmiInputs, method: Method | str = Method.BOTH, ratio: float | None = None,
-               max_delay: bool = True, sources: Mapping[str, str] | None = None,
-               provenance: Mapping[str, Any] | None = None) -> dict[str, Any]:
+def lmi_record(
+    inputs: LmiInputs,
+    method: Method | str = Method.BOTH,
+    ratio: float | None = None,
+    max_delay: bool = True,
+    sources: Mapping[str, str] | None = None,
+    provenance: Mapping[str, Any] | None = None,
+) -> dict[str, Any]:
     """One check as the JSON-ready record of ``cac-design lmi --json`` (and ``result.json``).
 
     Keys: ``feasible``, ``status``, ``margin``, ``matrix`` (Π or Ξ), ``equation``, ``R_m``, ``R_s``,

@@ -231,12 +231,24 @@ class LmiInputs:
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready description, with the derived k_i, ν_i, α_i."""
         return {
-            "h_m": self.h_m, "h_s": self.h_s, "d_m": self.d_m, "d_s": self.d_s,
-            "lam_m": self.lam_m, "lam_s": self.lam_s,
-            "K_m": [list(r) for r in self.K_m], "K_s": [list(r) for r in self.K_s],
-            "k_m": self.k_m, "k_s": self.k_s, "rho_m": self.rho_m, "rho_s": self.rho_s,
-            "form": self.form.value, "dof": self.dof,
-            "nu_m": self.nu_m, "nu_s": self.nu_s, "alpha_m": self.alpha_m, "alpha_s": self.alpha_s,
+            "h_m": self.h_m,
+            "h_s": self.h_s,
+            "d_m": self.d_m,
+            "d_s": self.d_s,
+            "lam_m": self.lam_m,
+            "lam_s": self.lam_s,
+            "K_m": [list(r) for r in self.K_m],
+            "K_s": [list(r) for r in self.K_s],
+            "k_m": self.k_m,
+            "k_s": self.k_s,
+            "rho_m": self.rho_m,
+            "rho_s": self.rho_s,
+            "form": self.form.value,
+            "dof": self.dof,
+            "nu_m": self.nu_m,
+            "nu_s": self.nu_s,
+            "alpha_m": self.alpha_m,
+            "alpha_s": self.alpha_s,
         }
 
 
@@ -265,9 +277,11 @@ def build_pi(inputs: LmiInputs, R_m: Any, R_s: Any) -> np.ndarray:
     eye, zero = np.eye(n), np.zeros((n, n))
     pi1 = inputs.h_m * R_m - inputs.alpha_m * eye
     pi2 = inputs.h_s * R_s - inputs.alpha_s * eye
-    return np.block([
-        [pi1, zero, zero, -eye],
-        [zero, pi2, -eye, zero],
-        [zero, -eye, -R_m / inputs.h_m, zero],
-        [-eye, zero, zero, -R_s / inputs.h_s],
-    ])
+    return np.block(
+        [
+            [pi1, zero, zero, -eye],
+            [zero, pi2, -eye, zero],
+            [zero, -eye, -R_m / inputs.h_m, zero],
+            [-eye, zero, zero, -R_s / inputs.h_s],
+        ]
+    )

@@ -10,13 +10,54 @@ from ..io import atomic_write_bytes
 from .sweep import SweepResult
 
 #: the paper's value on each axis (None: the two channels differ there, nothing to mark)
-PAPER_AXIS_VALUE = {"hm": 0.6, "hs": 1.2, "dm": 0.9, "ds": 0.95, "k": 100.0, "km": 100.0, "ks": 100.0,
-                    "lam": 0.5, "lam_m": 0.5, "lam_s": 0.5, "h": None, "d": None, "rho_m": None, "rho_s": None}
-_COLUMN_OF = {"h": "h_m", "hm": "h_m", "hs": "h_s", "d": "d_m", "dm": "d_m", "ds": "d_s", "k": "k_m", "km": "k_m",
-              "ks": "k_s", "lam": "lam_m", "lam_m": "lam_m", "lam_s": "lam_s", "rho_m": "rho_m", "rho_s": "rho_s"}
-AXIS_LABEL = {"h": r"$h_m = h_s$", "hm": r"$h_m$", "hs": r"$h_s$", "d": r"$d_m = d_s$", "dm": r"$d_m$",
-              "ds": r"$d_s$", "k": r"$k_m = k_s$", "km": r"$k_m$", "ks": r"$k_s$", "lam": r"$\lambda_m = \lambda_s$",
-              "lam_m": r"$\lambda_m$", "lam_s": r"$\lambda_s$", "rho_m": r"$\rho_m^M$", "rho_s": r"$\rho_s^M$"}
+PAPER_AXIS_VALUE = {
+    "hm": 0.6,
+    "hs": 1.2,
+    "dm": 0.9,
+    "ds": 0.95,
+    "k": 100.0,
+    "km": 100.0,
+    "ks": 100.0,
+    "lam": 0.5,
+    "lam_m": 0.5,
+    "lam_s": 0.5,
+    "h": None,
+    "d": None,
+    "rho_m": None,
+    "rho_s": None,
+}
+_COLUMN_OF = {
+    "h": "h_m",
+    "hm": "h_m",
+    "hs": "h_s",
+    "d": "d_m",
+    "dm": "d_m",
+    "ds": "d_s",
+    "k": "k_m",
+    "km": "k_m",
+    "ks": "k_s",
+    "lam": "lam_m",
+    "lam_m": "lam_m",
+    "lam_s": "lam_s",
+    "rho_m": "rho_m",
+    "rho_s": "rho_s",
+}
+AXIS_LABEL = {
+    "h": r"$h_m = h_s$",
+    "hm": r"$h_m$",
+    "hs": r"$h_s$",
+    "d": r"$d_m = d_s$",
+    "dm": r"$d_m$",
+    "ds": r"$d_s$",
+    "k": r"$k_m = k_s$",
+    "km": r"$k_m$",
+    "ks": r"$k_s$",
+    "lam": r"$\lambda_m = \lambda_s$",
+    "lam_m": r"$\lambda_m$",
+    "lam_s": r"$\lambda_s$",
+    "rho_m": r"$\rho_m^M$",
+    "rho_s": r"$\rho_s^M$",
+}
 
 
 def map_field(result: SweepResult, x_axis: str, y_axis: str | None) -> tuple[np.ndarray, list[str]]:
@@ -33,8 +74,9 @@ def map_field(result: SweepResult, x_axis: str, y_axis: str | None) -> tuple[np.
     return field, [n for i, n in enumerate(names) if i in others]
 
 
-def plot_map(result: SweepResult, out_base: str | Path, x_axis: str | None = None, y_axis: str | None = None,
-             title: str = "") -> list[Path]:
+def plot_map(
+    result: SweepResult, out_base: str | Path, x_axis: str | None = None, y_axis: str | None = None, title: str = ""
+) -> list[Path]:
     """Write ``out_base``.png and .pdf: filled contours of the margin, the margin = 0 curve, the paper point.
 
     With one swept axis the figure is the margin against it.  Returns the written paths.
@@ -51,8 +93,9 @@ def plot_map(result: SweepResult, out_base: str | Path, x_axis: str | None = Non
     if y_axis is None and len(names) > 1:
         y_axis = next(n for n in names if n != x_axis)
     field, reduced = map_field(result, x_axis, y_axis)
-    src = {"closed-form": "closed form", "sdp": "SDP (Clarabel)",
-           "both": "closed form, SDP-certified at every point"}[result.method]
+    src = {"closed-form": "closed form", "sdp": "SDP (Clarabel)", "both": "closed form, SDP-certified at every point"}[
+        result.method
+    ]
     fig, ax = plt.subplots(figsize=(6.0, 4.4), constrained_layout=True)
 
     def inside(axis: str, v: float | None) -> bool:

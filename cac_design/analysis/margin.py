@@ -49,10 +49,18 @@ class DelayMargin:
         return self.ratio * self.h_max
 
     def as_dict(self) -> dict:
-        return {"h_m": self.h_max, "h_s": self.h_s_max, "ratio": self.ratio, "method": self.method,
-                "tolerance": self.tolerance, "closed_form": self.closed_form, "sdp": self.sdp,
-                "sdp_bracket": None if self.sdp_bracket is None else list(self.sdp_bracket),
-                "n_solves": self.n_solves, "detail": self.detail}
+        return {
+            "h_m": self.h_max,
+            "h_s": self.h_s_max,
+            "ratio": self.ratio,
+            "method": self.method,
+            "tolerance": self.tolerance,
+            "closed_form": self.closed_form,
+            "sdp": self.sdp,
+            "sdp_bracket": None if self.sdp_bracket is None else list(self.sdp_bracket),
+            "n_solves": self.n_solves,
+            "detail": self.detail,
+        }
 
 
 def _sdp_feasible(inputs: LmiInputs, h: float, ratio: float) -> bool | None:
@@ -116,8 +124,9 @@ def _bisect_sdp(inputs: LmiInputs, ratio: float, tol: float) -> tuple[float, flo
                 break
             probes = [0.5 * (lo + hi)]
         else:  # shrink (lo, u_lo) and (u_hi, hi): the bracket ends as tight as the SDP's accuracy allows
-            probes = [p for p, w in ((0.5 * (lo + band[0]), band[0] - lo), (0.5 * (band[1] + hi), hi - band[1]))
-                      if w > tol]
+            probes = [
+                p for p, w in ((0.5 * (lo + band[0]), band[0] - lo), (0.5 * (band[1] + hi), hi - band[1])) if w > tol
+            ]
             if not probes:
                 break
         for h in probes:
@@ -138,8 +147,9 @@ def _bisect_sdp(inputs: LmiInputs, ratio: float, tol: float) -> tuple[float, flo
     return lo, hi, n
 
 
-def delay_margin(inputs: LmiInputs, ratio: float | None = None, method: str = "both",
-                 tol: float = BISECT_TOL) -> DelayMargin:
+def delay_margin(
+    inputs: LmiInputs, ratio: float | None = None, method: str = "both", tol: float = BISECT_TOL
+) -> DelayMargin:
     """Largest delay bound keeping the LMI of ``inputs.form`` strictly feasible (the h_i of ``inputs`` are ignored).
 
     Parameters
@@ -189,25 +199,47 @@ def delay_margin(inputs: LmiInputs, ratio: float | None = None, method: str = "b
         raise InputError("method", method, "must be 'sdp', 'closed-form' or 'both'")
     if method != "closed-form" and (inputs.alpha_m <= 0.0 or inputs.alpha_s <= 0.0):
         # infeasible at every delay bound (the diagonal block h_i R_i − α_i I ⪰ 0): no bisection needed
-        return DelayMargin(h_max=0.0, ratio=r, method=method, tolerance=0.0, closed_form=0.0 if method == "both"
-                           else None, sdp=0.0, sdp_bracket=(0.0, 0.0),
-                           detail="α_m or α_s ≤ 0: infeasible for every delay bound")
+        return DelayMargin(
+            h_max=0.0,
+            ratio=r,
+            method=method,
+            tolerance=0.0,
+            closed_form=0.0 if method == "both" else None,
+            sdp=0.0,
+            sdp_bracket=(0.0, 0.0),
+            detail="α_m or α_s ≤ 0: infeasible for every delay bound",
+        )
     if method == "sdp":
         lo, hi, n = _bisect_sdp(inputs, r, tol)
         mid = 0.5 * (lo + hi)
-        return DelayMargin(h_max=mid, ratio=r, method="sdp", tolerance=hi - lo, sdp=mid, sdp_bracket=(lo, hi),
-                           n_solves=n)
+        return DelayMargin(
+            h_max=mid, ratio=r, method="sdp", tolerance=hi - lo, sdp=mid, sdp_bracket=(lo, hi), n_solves=n
+        )
     cf = float(delay_margin_closed_form(inputs.alpha_m, inputs.alpha_s, r))
     if method == "closed-form":
         return DelayMargin(h_max=cf, ratio=r, method="closed-form", tolerance=1e-12 * max(1.0, cf), closed_form=cf)
     try:
         lo, hi, n = _bisect_sdp(inputs, r, tol)
     except SolverError as exc:  # the SDP cannot cope with this scale; the exact value stands, said so
-        return DelayMargin(h_max=cf, ratio=r, method="both", tolerance=1e-12 * max(1.0, cf), closed_form=cf,
-                           detail=f"SDP cross-check not carried out: {exc}")
+        return DelayMargin(
+            h_max=cf,
+            ratio=r,
+            method="both",
+            tolerance=1e-12 * max(1.0, cf),
+            closed_form=cf,
+            detail=f"SDP cross-check not carried out: {exc}",
+        )
     mid = 0.5 * (lo + hi)
     slack = 10.0 * tol
     if not (lo - slack <= cf <= hi + slack):
         raise SolverError(f"SDP delay-margin bracket [{lo:.9g}, {hi:.9g}] excludes the closed form {cf:.9g}")
-    return DelayMargin(h_max=cf, ratio=r, method="both", tolerance=1e-12 * max(1.0, cf), closed_form=cf,
-                       sdp=mid, sdp_bracket=(lo, hi), n_solves=n)
+    return DelayMargin(
+        h_max=cf,
+        ratio=r,
+        method="both",
+        tolerance=1e-12 * max(1.0, cf),
+        closed_form=cf,
+        sdp=mid,
+        sdp_bracket=(lo, hi),
+        n_solves=n,
+    )

@@ -113,8 +113,13 @@ class Singularity:
     divergent: bool
 
     def as_dict(self) -> dict:
-        return {"t": self.t, "kind": self.kind, "numerator": self.numerator, "order": self.order,
-                "divergent": self.divergent}
+        return {
+            "t": self.t,
+            "kind": self.kind,
+            "numerator": self.numerator,
+            "order": self.order,
+            "divergent": self.divergent,
+        }
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -147,10 +152,16 @@ class RatioMeasures:
     weighted_error: float | None
 
     def as_dict(self) -> dict:
-        return {"integrable": self.integrable, "value": self.value, "error": self.error,
-                "singularities": [s.as_dict() for s in self.singularities],
-                "truncated": [list(x) for x in self.truncated], "trapezoid": [list(x) for x in self.trapezoid],
-                "weighted": self.weighted, "weighted_error": self.weighted_error}
+        return {
+            "integrable": self.integrable,
+            "value": self.value,
+            "error": self.error,
+            "singularities": [s.as_dict() for s in self.singularities],
+            "truncated": [list(x) for x in self.truncated],
+            "trapezoid": [list(x) for x in self.trapezoid],
+            "weighted": self.weighted,
+            "weighted_error": self.weighted_error,
+        }
 
 
 def _local_order(den_fun: Callable[[np.ndarray], np.ndarray], t0: float, kind: str, h: float, col: int) -> float:
@@ -163,10 +174,19 @@ def _local_order(den_fun: Callable[[np.ndarray], np.ndarray], t0: float, kind: s
     return float(np.log2(v[1] / v[0]))
 
 
-def ratio_measures(pair: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], t0: float, t1: float, *,
-                   h: float = 1e-3, breaks: Iterable[float] = (), eps: Iterable[float] = TRUNCATIONS,
-                   num_tol: float = 1e-6, trapezoid_steps: Iterable[float] = (), weighted_only: bool = False,
-                   refine: bool = True) -> list[RatioMeasures]:
+def ratio_measures(
+    pair: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
+    t0: float,
+    t1: float,
+    *,
+    h: float = 1e-3,
+    breaks: Iterable[float] = (),
+    eps: Iterable[float] = TRUNCATIONS,
+    num_tol: float = 1e-6,
+    trapezoid_steps: Iterable[float] = (),
+    weighted_only: bool = False,
+    refine: bool = True,
+) -> list[RatioMeasures]:
     """Δ_J = ∫|num|/|den| dt per column of ``pair(t) -> (num, den)``, by event-located quadrature.
 
     The zeros of ``den`` and ``num`` and the cuts |den| = ε are located on the grid of step ``h`` (split at
@@ -215,8 +235,14 @@ def ratio_measures(pair: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], 
     den_roots = [Root(t=r.t, column=r.column - k, kind=r.kind) for r in roots if k <= r.column < 2 * k]
     cut_pts = [r.t for r in roots if r.column >= 2 * k]
     zero_pts = [r.t for r in den_roots]
-    pts = np.concatenate([np.asarray(zero_pts + cut_pts, float), graded(zero_pts + cut_pts, h, t0, t1),
-                          np.asarray([r.t for r in num_roots], float), np.asarray(list(breaks), float)])
+    pts = np.concatenate(
+        [
+            np.asarray(zero_pts + cut_pts, float),
+            graded(zero_pts + cut_pts, h, t0, t1),
+            np.asarray([r.t for r in num_roots], float),
+            np.asarray(list(breaks), float),
+        ]
+    )
     edges = panels(t0, t1, h, pts)
     levels = [0.0, *cuts]
 
@@ -246,8 +272,9 @@ def ratio_measures(pair: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], 
     return [_column_measures(c, val, err, sing[c], levels, traps, weighted_only, refine) for c in range(k)]
 
 
-def _singularities(pair: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], den_roots: list[Root], k: int,
-                   h: float, num_tol: float) -> dict[int, list[Singularity]]:
+def _singularities(
+    pair: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], den_roots: list[Root], k: int, h: float, num_tol: float
+) -> dict[int, list[Singularity]]:
     """Per column, the zeros of den with the numerator there, divergent where it exceeds ``num_tol``."""
 
     def den_f(t: np.ndarray) -> np.ndarray:
@@ -262,8 +289,16 @@ def _singularities(pair: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], 
     return sing
 
 
-def _column_measures(c: int, val: np.ndarray, err: np.ndarray, sing: list[Singularity], levels: list[float],
-                     traps: list, weighted_only: bool, refine: bool) -> RatioMeasures:
+def _column_measures(
+    c: int,
+    val: np.ndarray,
+    err: np.ndarray,
+    sing: list[Singularity],
+    levels: list[float],
+    traps: list,
+    weighted_only: bool,
+    refine: bool,
+) -> RatioMeasures:
     """Column ``c``'s measures from the integrals ``val`` (rows: ∫|num|, ∫|den|, Δ_J, Δ_J(ε) …) and their errors."""
     integrable = not any(s.divergent for s in sing)
     den_int = val[1, c]
@@ -278,10 +313,13 @@ def _column_measures(c: int, val: np.ndarray, err: np.ndarray, sing: list[Singul
         value=float(val[2, c]) if full else None,
         error=float(err[2, c]) if (full and refine) else None,
         singularities=tuple(sing),
-        truncated=tuple((float(e), float(val[3 + j, c]), float(err[3 + j, c]) if refine else None)
-                        for j, e in enumerate(levels[1:])),
+        truncated=tuple(
+            (float(e), float(val[3 + j, c]), float(err[3 + j, c]) if refine else None) for j, e in enumerate(levels[1:])
+        ),
         trapezoid=tuple((float(hs), float(v[c])) for hs, v in traps),
-        weighted=weighted, weighted_error=w_err)
+        weighted=weighted,
+        weighted_error=w_err,
+    )
 
 
 def gram_matrix(t: np.ndarray, Pd: np.ndarray, mu: np.ndarray) -> np.ndarray:

@@ -42,8 +42,9 @@ def panels(t0: float, t1: float, h: float, points: Iterable[float] | np.ndarray 
     return edges[keep]
 
 
-def graded(points: Iterable[float] | np.ndarray, h: float, t0: float, t1: float,
-           levels: int = GRADING_LEVELS) -> np.ndarray:
+def graded(
+    points: Iterable[float] | np.ndarray, h: float, t0: float, t1: float, levels: int = GRADING_LEVELS
+) -> np.ndarray:
     """Breakpoints p ± h·2⁻ʲ (j = 1 … ``levels``) around each point: panels that shrink geometrically
     towards p, so that an integrand like 1/|t − p| is resolved to the last panel."""
     pts = np.asarray(list(points), float).ravel()
@@ -69,7 +70,7 @@ def evaluate_chunked(fun: Signal, t: np.ndarray, chunk: int | None = None) -> np
     out = np.empty((t.size, first.shape[1]))
     out[:chunk] = first
     for a in range(chunk, t.size, chunk):
-        out[a:a + chunk] = np.asarray(fun(t[a:a + chunk]), float).reshape(-1, first.shape[1])
+        out[a : a + chunk] = np.asarray(fun(t[a : a + chunk]), float).reshape(-1, first.shape[1])
     return out
 
 
@@ -144,7 +145,7 @@ def locate(fun: Signal, grid: np.ndarray, *, steps: int = BISECTION_STEPS) -> li
     for c, tt, k, gi in roots:
         prev = out[-1] if out else None
         # g exactly zero at one grid point only: an offset then an onset at that point is one crossing (or touch)
-        if (prev is not None and prev.column == c and prev.kind == "offset" and k == "onset" and tt == prev.t):
+        if prev is not None and prev.column == c and prev.kind == "offset" and k == "onset" and tt == prev.t:
             out[-1] = Root(t=tt, column=c, kind="crossing" if s[gi - 1, c] * s[gi + 1, c] < 0 else "touch")
             continue
         out.append(Root(t=float(tt), column=int(c), kind=str(k)))

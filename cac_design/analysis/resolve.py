@@ -40,9 +40,9 @@ DelayBoundsChoice = Literal["global", "horizon"]
 #: What each choice of delay bounds means (carried by every resolved record).
 DELAY_BOUNDS_NOTE: dict[str, str] = {
     "global": "bounds of the delay profiles valid for all t ≥ 0, as Assumption 1 requires (sinusoids: "
-              "h = offset + Σ|a_k|, d = Σ|a_k ω_k|; recorded traces: exact maxima of the PCHIP interpolant, end "
-              "values held); never below the maxima on [0, horizon], and the LMI is monotone in h_i, d_i, so a "
-              "feasible verdict holds at the true bounds",
+    "h = offset + Σ|a_k|, d = Σ|a_k ω_k|; recorded traces: exact maxima of the PCHIP interpolant, end "
+    "values held); never below the maxima on [0, horizon], and the LMI is monotone in h_i, d_i, so a "
+    "feasible verdict holds at the true bounds",
     "horizon": "maxima of T and |dT/dt| measured on [0, horizon]: valid for a run of that length only",
 }
 BASELINE_NOTE = "the LMI was derived for the proposed controller; with the baseline's gains it is informative only"
@@ -97,9 +97,13 @@ class ResolvedLmiInputs:
 
     def provenance(self) -> dict[str, Any]:
         """JSON-ready ``robots``, ``scenario``, ``controller``, ``delay_bounds`` and ``notes``."""
-        return {"robots": None if self.robots is None else {"master": self.robots[0], "slave": self.robots[1]},
-                "scenario": self.scenario, "controller": self.controller, "delay_bounds": self.delay_bounds,
-                "notes": list(self.notes)}
+        return {
+            "robots": None if self.robots is None else {"master": self.robots[0], "slave": self.robots[1]},
+            "scenario": self.scenario,
+            "controller": self.controller,
+            "delay_bounds": self.delay_bounds,
+            "notes": list(self.notes),
+        }
 
 
 def _scoped(exc: InputError, prefix: str) -> InputError:
@@ -111,8 +115,9 @@ def _scoped(exc: InputError, prefix: str) -> InputError:
     return exc.with_field(f"{prefix}.{'file' if exc.field == 'delays.file' else exc.field}")
 
 
-def _load_scenario(scenario: Scenario | str | os.PathLike[str],
-                   base_dir: str | os.PathLike[str] | None) -> tuple[Scenario, Path | None, str]:
+def _load_scenario(
+    scenario: Scenario | str | os.PathLike[str], base_dir: str | os.PathLike[str] | None
+) -> tuple[Scenario, Path | None, str]:
     """(scenario, directory for its relative file names, label: its name, or the file as given)."""
     from ..spec.scenario import PRESETS, Scenario, load_scenario
 
@@ -248,9 +253,22 @@ def resolve_lmi_inputs(
     ('global', 0.5926)
     """
     _check_arguments(delay_bounds, controller, dof, models, master, slave)
-    given: dict[str, Any] = {k: v for k, v in (("h_m", h_m), ("h_s", h_s), ("d_m", d_m), ("d_s", d_s),
-                                               ("lam_m", lam_m), ("lam_s", lam_s), ("K_m", K_m), ("K_s", K_s),
-                                               ("rho_m", rho_m), ("rho_s", rho_s)) if v is not None}
+    given: dict[str, Any] = {
+        k: v
+        for k, v in (
+            ("h_m", h_m),
+            ("h_s", h_s),
+            ("d_m", d_m),
+            ("d_s", d_s),
+            ("lam_m", lam_m),
+            ("lam_s", lam_s),
+            ("K_m", K_m),
+            ("K_s", K_s),
+            ("rho_m", rho_m),
+            ("rho_s", rho_s),
+        )
+        if v is not None
+    }
     acc = _Record()
     sc, base, label = (None, None, None) if scenario is None else _load_scenario(scenario, base_dir)
     if controller is not None and sc is None:
@@ -271,8 +289,16 @@ def resolve_lmi_inputs(
         where, what = acc.blame.get(exc.field, (exc.field, ""))
         raise InputError(where, exc.value, f"{what} {exc.reason}" if what else exc.reason) from None
     ratio = x.h_s / x.h_m if sc is not None and x.h_m > 0 and x.h_s > 0 else None
-    return ResolvedLmiInputs(inputs=x, sources=acc.src, robots=robots, scenario=label,
-                             controller=ctl, delay_bounds=bounds_rec, notes=tuple(acc.notes), ratio=ratio)
+    return ResolvedLmiInputs(
+        inputs=x,
+        sources=acc.src,
+        robots=robots,
+        scenario=label,
+        controller=ctl,
+        delay_bounds=bounds_rec,
+        notes=tuple(acc.notes),
+        ratio=ratio,
+    )
 
 
 @dataclass
@@ -297,8 +323,9 @@ def _check_arguments(delay_bounds: Any, controller: Any, dof: Any, models: Any, 
         raise InputError("models", "models and master/slave", "give built models or robots, not both")
 
 
-def _from_scenario(sc: Scenario, tag: str, base: Path | None, ctl: str, delay_bounds: str,
-                   acc: _Record) -> tuple[dict[str, Any], dict[str, tuple[Any, str]]]:
+def _from_scenario(
+    sc: Scenario, tag: str, base: Path | None, ctl: str, delay_bounds: str, acc: _Record
+) -> tuple[dict[str, Any], dict[str, tuple[Any, str]]]:
     """The scenario's gains λ_i (K_i kept for later, once n is known) and delay bounds h_i, d_i."""
     group = "cac" if ctl == "cac" else "baseline"
     gains = sc.cac if ctl == "cac" else sc.baseline
@@ -327,8 +354,9 @@ def _from_scenario(sc: Scenario, tag: str, base: Path | None, ctl: str, delay_bo
     return bounds_rec, scenario_K
 
 
-def _robots(models: Any, master: Any, slave: Any, sc: Scenario | None, base: Path | None
-            ) -> tuple[tuple[InertiaBounded, InertiaBounded] | None, tuple[str, str] | None, tuple[str, str]]:
+def _robots(
+    models: Any, master: Any, slave: Any, sc: Scenario | None, base: Path | None
+) -> tuple[tuple[InertiaBounded, InertiaBounded] | None, tuple[str, str] | None, tuple[str, str]]:
     """``(built, names, fields)``: the models, or the named robots (keywords first, then the scenario's), or none."""
     robot_field = ("models[0]", "models[1]")
     if models is not None:
@@ -349,22 +377,32 @@ def _robots(models: Any, master: Any, slave: Any, sc: Scenario | None, base: Pat
     return built, (_robot_name(built[0]), _robot_name(built[1])), robot_field
 
 
-def _dof_and_inertia(built: tuple[InertiaBounded, InertiaBounded] | None, robots: tuple[str, str] | None,
-                     robot_field: tuple[str, str], named: bool, given: dict[str, Any], dof: int | None,
-                     acc: _Record) -> int:
+def _dof_and_inertia(
+    built: tuple[InertiaBounded, InertiaBounded] | None,
+    robots: tuple[str, str] | None,
+    robot_field: tuple[str, str],
+    named: bool,
+    given: dict[str, Any],
+    dof: int | None,
+    acc: _Record,
+) -> int:
     """n and ρ_i^M (property P1): from the models, else from the given values or the paper robots' table."""
     if built is not None:
         n_m, n_s = int(built[0].dof), int(built[1].dof)
         if n_m != n_s:
-            raise InputError(robot_field[1], robots[1] if robots else None, f"has {n_s} DOF and the master {n_m}: "
-                             "the LMI couples q̇_m with L_s, so both robots need the same n")
+            raise InputError(
+                robot_field[1],
+                robots[1] if robots else None,
+                f"has {n_s} DOF and the master {n_m}: the LMI couples q̇_m with L_s, so both robots need the same n",
+            )
         if dof is not None and dof != n_m:
             raise InputError("dof", dof, f"the robots have n = {n_m}")
         acc.src["dof"] = f"robots {robots[0]}, {robots[1]}: dof" if robots else "models: dof"
         for i, (s, _) in enumerate(_SIDES):
             acc.vals[f"rho_{s}"] = float(built[i].rho_max)
-            acc.src[f"rho_{s}"] = (f"robot {robots[i]}: build_model().rho_max" if named and robots
-                                   else f"models[{i}].rho_max")
+            acc.src[f"rho_{s}"] = (
+                f"robot {robots[i]}: build_model().rho_max" if named and robots else f"models[{i}].rho_max"
+            )
             acc.blame[f"rho_{s}"] = (robot_field[i], "its inertia bound rho_max")
         return n_m
     n_K = next((np.shape(given[k])[0] for k in ("K_m", "K_s") if k in given and np.ndim(given[k]) == 2), None)
@@ -374,16 +412,25 @@ def _dof_and_inertia(built: tuple[InertiaBounded, InertiaBounded] | None, robots
         if f"rho_{s}" in given:
             continue
         if n != PAPER_DOF:
-            raise InputError(f"rho_{s}", None, f"needed: no robot model gives ρ^M for n = {n}; "
-                             "name the robots or give both inertia bounds")
+            raise InputError(
+                f"rho_{s}",
+                None,
+                f"needed: no robot model gives ρ^M for n = {n}; name the robots or give both inertia bounds",
+            )
         name = f"paper-{side}"
         acc.vals[f"rho_{s}"] = PAPER_RHO_MAX[name]
         acc.src[f"rho_{s}"] = f"paper robot {name}: ρ^M = λ_max(M) at q2 = 0 (tabulated)"
     return int(n)
 
 
-def _gains(sc: Scenario | None, given: dict[str, Any], n: int, scenario_K: dict[str, tuple[Any, str]],
-           have_models: bool, acc: _Record) -> None:
+def _gains(
+    sc: Scenario | None,
+    given: dict[str, Any],
+    n: int,
+    scenario_K: dict[str, tuple[Any, str]],
+    have_models: bool,
+    acc: _Record,
+) -> None:
     """The paper's operating point (no scenario) or the scenario's K_i, then the explicitly given values."""
     if sc is None:  # the paper's operating point for whatever is not given
         for k in ("h_m", "h_s", "d_m", "d_s", "lam_m", "lam_s"):
@@ -422,8 +469,11 @@ def _form(form: Any, sc: Scenario | None, label: str | None, acc: _Record) -> Fo
         why.append(f"wall at {sc.environment.axis} = {sc.environment.position:g} m")
     if sc.operator.kind != "none" and sc.force_scale != 0.0:
         why.append(f"operator force ({sc.operator.kind})")
-    acc.src["form"] = (f"scenario {label}: {' and '.join(why)} ⇒ Proposition (Ξ)" if why
-                       else f"scenario {label}: free motion, no operator force ⇒ Theorem (Π)")
+    acc.src["form"] = (
+        f"scenario {label}: {' and '.join(why)} ⇒ Proposition (Ξ)"
+        if why
+        else f"scenario {label}: free motion, no operator force ⇒ Theorem (Π)"
+    )
     return Form.PROPOSITION if why else Form.THEOREM
 
 
@@ -454,5 +504,11 @@ def sources_as(sources: Mapping[str, str], given: Mapping[str, str]) -> dict[str
     return {k: given.get(k, v) if v == "given" else v for k, v in sources.items()}
 
 
-__all__ = ["DELAY_BOUNDS_NOTE", "InertiaBounded", "ResolvedLmiInputs", "lmi_inputs_for", "resolve_lmi_inputs",
-           "sources_as"]
+__all__ = [
+    "DELAY_BOUNDS_NOTE",
+    "InertiaBounded",
+    "ResolvedLmiInputs",
+    "lmi_inputs_for",
+    "resolve_lmi_inputs",
+    "sources_as",
+]

@@ -70,9 +70,17 @@ class LmiSdp:
 
         self.dof = n = int(dof)
         self.eps = eps
-        self._p = {k: cp.Parameter(name=k, **kw) for k, kw in (
-            ("h_m", {"pos": True}), ("h_s", {"pos": True}), ("inv_h_m", {"pos": True}),
-            ("inv_h_s", {"pos": True}), ("alpha_m", {}), ("alpha_s", {}))}
+        self._p = {
+            k: cp.Parameter(name=k, **kw)
+            for k, kw in (
+                ("h_m", {"pos": True}),
+                ("h_s", {"pos": True}),
+                ("inv_h_m", {"pos": True}),
+                ("inv_h_s", {"pos": True}),
+                ("alpha_m", {}),
+                ("alpha_s", {}),
+            )
+        }
         p = self._p
         self.R_m = cp.Variable((n, n), symmetric=True, name="R_m")
         self.R_s = cp.Variable((n, n), symmetric=True, name="R_s")
@@ -97,8 +105,14 @@ class LmiSdp:
 
         if inputs.dof != self.dof:
             raise ValueError(f"problem built for dof={self.dof}, inputs have dof={inputs.dof}")
-        vals = {"h_m": inputs.h_m, "h_s": inputs.h_s, "inv_h_m": 1.0 / inputs.h_m, "inv_h_s": 1.0 / inputs.h_s,
-                "alpha_m": inputs.alpha_m, "alpha_s": inputs.alpha_s}
+        vals = {
+            "h_m": inputs.h_m,
+            "h_s": inputs.h_s,
+            "inv_h_m": 1.0 / inputs.h_m,
+            "inv_h_s": 1.0 / inputs.h_s,
+            "alpha_m": inputs.alpha_m,
+            "alpha_s": inputs.alpha_s,
+        }
         for k, v in vals.items():
             self._p[k].value = v
         t0 = time.perf_counter()
@@ -108,8 +122,14 @@ class LmiSdp:
             try:
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")  # cvxpy warns on optimal_inaccurate; the status says it
-                    self.problem.solve(solver=SOLVER_NAME, tol_gap_abs=SOLVER_TOL, tol_gap_rel=SOLVER_TOL,
-                                       tol_feas=SOLVER_TOL, max_iter=200, **opts)
+                    self.problem.solve(
+                        solver=SOLVER_NAME,
+                        tol_gap_abs=SOLVER_TOL,
+                        tol_gap_rel=SOLVER_TOL,
+                        tol_feas=SOLVER_TOL,
+                        max_iter=200,
+                        **opts,
+                    )
                 status = str(self.problem.status)
             except cp.error.SolverError as exc:
                 status = f"solver_error: {exc}".splitlines()[0]
@@ -118,8 +138,15 @@ class LmiSdp:
         dt = time.perf_counter() - t0
         if self.t.value is None or self.R_m.value is None:
             return SdpSolution(status=status, t=None, R_m=None, R_s=None, Z=None, solve_time=dt, attempts=attempts)
-        return SdpSolution(status=status, t=float(self.t.value), R_m=np.array(self.R_m.value),
-                           R_s=np.array(self.R_s.value), Z=self._dual_full(), solve_time=dt, attempts=attempts)
+        return SdpSolution(
+            status=status,
+            t=float(self.t.value),
+            R_m=np.array(self.R_m.value),
+            R_s=np.array(self.R_s.value),
+            Z=self._dual_full(),
+            solve_time=dt,
+            attempts=attempts,
+        )
 
     def _dual_full(self) -> np.ndarray | None:
         za, zb = self._con_a.dual_value, self._con_b.dual_value
@@ -128,7 +155,7 @@ class LmiSdp:
         n = self.dof
         Z = np.zeros((4 * n, 4 * n))
         for zblk, (i, j) in ((np.asarray(za), (0, 3)), (np.asarray(zb), (1, 2))):
-            idx = np.r_[i * n:(i + 1) * n, j * n:(j + 1) * n]
+            idx = np.r_[i * n : (i + 1) * n, j * n : (j + 1) * n]
             Z[np.ix_(idx, idx)] = zblk
         return Z
 

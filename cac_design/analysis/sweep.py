@@ -16,11 +16,20 @@ from .lmi_inputs import Form, LmiInputs, nu_term
 
 #: sweep axis name → the input columns it sets (``h`` sets both channels, like ``--h``).
 AXES: dict[str, tuple[str, ...]] = {
-    "h": ("h_m", "h_s"), "hm": ("h_m",), "hs": ("h_s",),
-    "d": ("d_m", "d_s"), "dm": ("d_m",), "ds": ("d_s",),
-    "k": ("k_m", "k_s"), "km": ("k_m",), "ks": ("k_s",),
-    "lam": ("lam_m", "lam_s"), "lam_m": ("lam_m",), "lam_s": ("lam_s",),
-    "rho_m": ("rho_m",), "rho_s": ("rho_s",),
+    "h": ("h_m", "h_s"),
+    "hm": ("h_m",),
+    "hs": ("h_s",),
+    "d": ("d_m", "d_s"),
+    "dm": ("d_m",),
+    "ds": ("d_s",),
+    "k": ("k_m", "k_s"),
+    "km": ("k_m",),
+    "ks": ("k_s",),
+    "lam": ("lam_m", "lam_s"),
+    "lam_m": ("lam_m",),
+    "lam_s": ("lam_s",),
+    "rho_m": ("rho_m",),
+    "rho_s": ("rho_s",),
 }
 _ALIASES = {"lam-m": "lam_m", "lamm": "lam_m", "lam-s": "lam_s", "lams": "lam_s", "rho-m": "rho_m", "rho-s": "rho_s"}
 #: the columns that define a point, in CSV order
@@ -94,8 +103,9 @@ def parse_axis(spec: str) -> tuple[str, np.ndarray]:
     name, sep, grid = spec.partition("=")
     name = _ALIASES.get(name.strip().lower(), name.strip().lower())
     if not sep or name not in AXES:
-        raise InputError("sweep", spec,
-                         f"expected NAME=start:stop:num or NAME=v1,v2,... with NAME in {', '.join(AXES)}")
+        raise InputError(
+            "sweep", spec, f"expected NAME=start:stop:num or NAME=v1,v2,... with NAME in {', '.join(AXES)}"
+        )
     values = parse_values(grid, spec)
     return name, values
 
@@ -142,8 +152,9 @@ class SweepResult:
         return {str(v): int(c) for v, c in zip(vals, cnt)}
 
 
-def _grid(base: LmiInputs, axes: Sequence[tuple[str, np.ndarray]], limit: int = MAX_SWEEP_POINTS,
-          what: str = "") -> tuple[dict[str, np.ndarray], tuple[int, ...]]:
+def _grid(
+    base: LmiInputs, axes: Sequence[tuple[str, np.ndarray]], limit: int = MAX_SWEEP_POINTS, what: str = ""
+) -> tuple[dict[str, np.ndarray], tuple[int, ...]]:
     seen: dict[str, str] = {}
     for name, values in axes:
         if name not in AXES:
@@ -158,8 +169,18 @@ def _grid(base: LmiInputs, axes: Sequence[tuple[str, np.ndarray]], limit: int = 
     if n > limit:
         raise InputError("sweep", n, f"too many points (limit {limit}{what})")
     mesh = np.meshgrid(*[v for _, v in axes], indexing="ij") if axes else []
-    scalars = {"h_m": base.h_m, "h_s": base.h_s, "d_m": base.d_m, "d_s": base.d_s, "lam_m": base.lam_m,
-               "lam_s": base.lam_s, "k_m": base.k_m, "k_s": base.k_s, "rho_m": base.rho_m, "rho_s": base.rho_s}
+    scalars = {
+        "h_m": base.h_m,
+        "h_s": base.h_s,
+        "d_m": base.d_m,
+        "d_s": base.d_s,
+        "lam_m": base.lam_m,
+        "lam_s": base.lam_s,
+        "k_m": base.k_m,
+        "k_s": base.k_s,
+        "rho_m": base.rho_m,
+        "rho_s": base.rho_s,
+    }
     cols = {c: np.full(n, v, dtype=float) for c, v in scalars.items()}
     for (name, _), m in zip(axes, mesh):
         for col in AXES[name]:
@@ -199,18 +220,30 @@ def _sdp_rows(rows: np.ndarray, dof: int, form: str) -> tuple[int, list[tuple[An
         kw["K_m"], kw["K_s"] = kw.pop("k_m"), kw.pop("k_s")  # K_i = k_i I
         res = check_lmi(LmiInputs(**kw, form=Form(form), dof=dof), "sdp")
         c = res.certificate
-        out.append((res.status.value, np.nan if res.margin is None else res.margin,
-                    np.nan if c is None else c.max_eig, bool(c is not None and c.verified),
-                    np.nan if c is None or c.dual_bound is None else c.dual_bound))
+        out.append(
+            (
+                res.status.value,
+                np.nan if res.margin is None else res.margin,
+                np.nan if c is None else c.max_eig,
+                bool(c is not None and c.verified),
+                np.nan if c is None or c.dual_bound is None else c.dual_bound,
+            )
+        )
     return len(rows), out
 
 
-def _run_sdp(cols: dict[str, np.ndarray], dof: int, form: str, jobs: int,
-             progress: Callable[[int], None] | None, scheduler: str | None = None) -> dict[str, np.ndarray]:
+def _run_sdp(
+    cols: dict[str, np.ndarray],
+    dof: int,
+    form: str,
+    jobs: int,
+    progress: Callable[[int], None] | None,
+    scheduler: str | None = None,
+) -> dict[str, np.ndarray]:
     n = len(cols["h_m"])
     table = np.column_stack([cols[c] for c in POINT_COLUMNS])
     chunk = _chunk_size(n)
-    tasks = [(table[i:i + chunk], dof, form) for i in range(0, n, chunk)]
+    tasks = [(table[i : i + chunk], dof, form) for i in range(0, n, chunk)]
     results: list = []
     parallel = scheduler is not None or (jobs > 1 and n >= PARALLEL_MIN_POINTS)
     if not parallel:
@@ -226,13 +259,23 @@ def _run_sdp(cols: dict[str, np.ndarray], dof: int, form: str, jobs: int,
             for _, out in ex.map(_sdp_rows, tasks, weights=[len(t[0]) for t in tasks], progress=progress):
                 results.extend(out)
     status, margin, max_eig, verified, dual = zip(*results) if results else ((),) * 5
-    return {"status_sdp": np.array(status, dtype=object), "margin_sdp": np.array(margin, dtype=float),
-            "max_eig": np.array(max_eig, dtype=float), "verified": np.array(verified, dtype=bool),
-            "dual_bound": np.array(dual, dtype=float)}
+    return {
+        "status_sdp": np.array(status, dtype=object),
+        "margin_sdp": np.array(margin, dtype=float),
+        "max_eig": np.array(max_eig, dtype=float),
+        "verified": np.array(verified, dtype=bool),
+        "dual_bound": np.array(dual, dtype=float),
+    }
 
 
-def run_sweep(base: LmiInputs, axes: Sequence[tuple[str, np.ndarray]], method: str = "both", jobs: int = 2,
-              progress: Callable[[int], None] | None = None, scheduler: str | None = None) -> SweepResult:
+def run_sweep(
+    base: LmiInputs,
+    axes: Sequence[tuple[str, np.ndarray]],
+    method: str = "both",
+    jobs: int = 2,
+    progress: Callable[[int], None] | None = None,
+    scheduler: str | None = None,
+) -> SweepResult:
     """Evaluate the margin of Π (or Ξ, by ``base.form``) over the Cartesian product of ``axes``.
 
     Parameters
@@ -283,8 +326,9 @@ def run_sweep(base: LmiInputs, axes: Sequence[tuple[str, np.ndarray]], method: s
     if method == "closed-form":
         cols, shape = _grid(base, axes)
     else:
-        cols, shape = _grid(base, axes, MAX_SDP_SWEEP_POINTS, " with the SDP; the closed form takes up to "
-                            f"{MAX_SWEEP_POINTS}")
+        cols, shape = _grid(
+            base, axes, MAX_SDP_SWEEP_POINTS, f" with the SDP; the closed form takes up to {MAX_SWEEP_POINTS}"
+        )
     c = base.form.nu_factor
     cols["nu_m"] = nu_term(cols["lam_s"], cols["rho_s"], cols["d_m"], cols["k_s"], c)
     cols["nu_s"] = nu_term(cols["lam_m"], cols["rho_m"], cols["d_s"], cols["k_m"], c)
@@ -293,10 +337,18 @@ def run_sweep(base: LmiInputs, axes: Sequence[tuple[str, np.ndarray]], method: s
     meta: dict = {"eps_R": None}
     if method in ("closed-form", "both"):
         t, r_m, r_s, face = margin_closed_form(cols["h_m"], cols["h_s"], cols["alpha_m"], cols["alpha_s"])
-        cols.update(margin_closed_form=t, r_m=r_m, r_s=r_s, on_eps_face=face,
-                    h_max_equal=delay_margin_closed_form(cols["alpha_m"], cols["alpha_s"], 1.0))
-        st = np.where(t < -CF_TOL, LmiStatus.FEASIBLE.value,
-                      np.where(t > CF_TOL, LmiStatus.INFEASIBLE.value, LmiStatus.BOUNDARY.value))
+        cols.update(
+            margin_closed_form=t,
+            r_m=r_m,
+            r_s=r_s,
+            on_eps_face=face,
+            h_max_equal=delay_margin_closed_form(cols["alpha_m"], cols["alpha_s"], 1.0),
+        )
+        st = np.where(
+            t < -CF_TOL,
+            LmiStatus.FEASIBLE.value,
+            np.where(t > CF_TOL, LmiStatus.INFEASIBLE.value, LmiStatus.BOUNDARY.value),
+        )
         st = np.where(_condition_infeasible(cols), LmiStatus.INFEASIBLE.value, st)  # robust at any scale
         cols["status_closed_form"] = st.astype(object)
         if method == "closed-form" and progress:
@@ -313,8 +365,9 @@ def run_sweep(base: LmiInputs, axes: Sequence[tuple[str, np.ndarray]], method: s
             tol = SDP_TOL * (1.0 + np.abs(cols["margin_closed_form"]))
             bad = ~(np.abs(cols["margin_sdp"] - cols["margin_closed_form"]) <= tol)
             cf_inf = cols["status_closed_form"] == LmiStatus.INFEASIBLE.value
-            trouble = np.isin(status, [LmiStatus.SOLVER_FAILED.value, LmiStatus.INACCURATE.value,
-                                       LmiStatus.CHECK_FAILED.value])
+            trouble = np.isin(
+                status, [LmiStatus.SOLVER_FAILED.value, LmiStatus.INACCURATE.value, LmiStatus.CHECK_FAILED.value]
+            )
             both_inf = cf_inf & (status == LmiStatus.INFEASIBLE.value)
             status[bad & ~both_inf] = LmiStatus.CHECK_FAILED.value
             status[cf_inf & trouble] = LmiStatus.INFEASIBLE.value
@@ -325,8 +378,15 @@ def run_sweep(base: LmiInputs, axes: Sequence[tuple[str, np.ndarray]], method: s
 
     meta.update(eps_R=EPS_R, cf_tol=CF_TOL)
     cols["feasible"] = cols["status"] == LmiStatus.FEASIBLE.value
-    return SweepResult(axes=tuple((n, np.asarray(v)) for n, v in axes), shape=shape, method=method,
-                       form=base.form.value, columns=cols, base=base.as_dict(), meta=meta)
+    return SweepResult(
+        axes=tuple((n, np.asarray(v)) for n, v in axes),
+        shape=shape,
+        method=method,
+        form=base.form.value,
+        columns=cols,
+        base=base.as_dict(),
+        meta=meta,
+    )
 
 
 def _condition_infeasible(cols: dict[str, np.ndarray]) -> np.ndarray:

@@ -55,12 +55,14 @@ class _Parser(argparse.ArgumentParser):
 def _usage_message(message: str) -> str:
     """argparse's usage errors with the offending argument first, like every other error (``FIELD: reason``)."""
     message = " ".join(message.splitlines())
-    for head, reason in (("unrecognized arguments: ", "not an argument of this command"),
-                         ("the following arguments are required: ", "required")):
+    for head, reason in (
+        ("unrecognized arguments: ", "not an argument of this command"),
+        ("the following arguments are required: ", "required"),
+    ):
         if message.startswith(head):
-            return f"{message[len(head):]}: {reason}"
+            return f"{message[len(head) :]}: {reason}"
     if message.startswith("one of the arguments ") and message.endswith(" is required"):
-        return f"{message[len('one of the arguments '):-len(' is required')]}: one of them is required"
+        return f"{message[len('one of the arguments ') : -len(' is required')]}: one of them is required"
     return message
 
 
@@ -79,8 +81,11 @@ def as_cli_error(ns: argparse.Namespace, exc: InputError) -> InputError:
 
 
 def build_parser(only: str | None = None) -> argparse.ArgumentParser:
-    parser = _Parser(prog="cac-design", description="Design and verify composite adaptive bilateral teleoperation "
-                     "controllers over networks with time-varying delays.")
+    parser = _Parser(
+        prog="cac-design",
+        description="Design and verify composite adaptive bilateral teleoperation "
+        "controllers over networks with time-varying delays.",
+    )
     parser.add_argument("--version", action="version", version=f"cac-design {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name, (modname, help_) in COMMANDS.items():
@@ -161,8 +166,10 @@ def main(args: Sequence[str] | None = None) -> int:
     except Exception as exc:  # pragma: no cover - an import of the package itself failed
         return _internal(command or "", exc)
     if getattr(ns, "_run", None) is None:
-        print(f"cac-design: error: COMMAND: required, one of {', '.join(COMMANDS)} (cac-design --help describes "
-              "them)", file=sys.stderr)
+        print(
+            f"cac-design: error: COMMAND: required, one of {', '.join(COMMANDS)} (cac-design --help describes them)",
+            file=sys.stderr,
+        )
         return 2
     handler = _log_to_stderr(ns.command)
     try:
@@ -187,8 +194,11 @@ def main(args: Sequence[str] | None = None) -> int:
             pass
         return 141
     except MemoryError:
-        print(f"cac-design {ns.command}: error: out of memory (the input asks for more than this machine has; "
-              "see the README's limits)", file=sys.stderr)
+        print(
+            f"cac-design {ns.command}: error: out of memory (the input asks for more than this machine has; "
+            "see the README's limits)",
+            file=sys.stderr,
+        )
         return 1
     except OSError as exc:  # a file operation no check anticipated (e.g. a disk that filled up)
         where = f" ({exc.filename})" if getattr(exc, "filename", None) else ""
@@ -205,8 +215,11 @@ def main(args: Sequence[str] | None = None) -> int:
 def _internal(command: str, exc: BaseException) -> int:
     """One line for an exception nothing anticipated (exit 1); the traceback only with ``CAC_DESIGN_DEBUG=1``."""
     prog = f"cac-design {command}".rstrip()
-    print(f"{prog}: internal error: {type(exc).__name__}: {_one_line(exc, 300)} (please report it; "
-          "CAC_DESIGN_DEBUG=1 shows the traceback)", file=sys.stderr)
+    print(
+        f"{prog}: internal error: {type(exc).__name__}: {_one_line(exc, 300)} (please report it; "
+        "CAC_DESIGN_DEBUG=1 shows the traceback)",
+        file=sys.stderr,
+    )
     if debug():
         traceback.print_exception(exc)
     return 1

@@ -13,40 +13,76 @@ from ..io import OutputSet, atomic_write_json, atomic_write_text
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:
-    p.add_argument("robot", metavar="ROBOT",
-                   help="built-in robot (paper-master, paper-slave, ur5, panda, so101, scara), a URDF file, or a robot "
-                        "spec TOML file (planar links, a DH table with kind = \"dh\"/\"dh-modified\", or kind = \"urdf\")")
+    p.add_argument(
+        "robot",
+        metavar="ROBOT",
+        help="built-in robot (paper-master, paper-slave, ur5, panda, so101, scara), a URDF file, or a robot "
+        'spec TOML file (planar links, a DH table with kind = "dh"/"dh-modified", or kind = "urdf")',
+    )
     p.add_argument("--base", metavar="LINK", help="URDF robots: the base link of the chain (default: the root link)")
-    p.add_argument("--tip", metavar="LINK",
-                   help="URDF robots: the tip link where the end-effector force acts (default: end of the longest chain)")
+    p.add_argument(
+        "--tip",
+        metavar="LINK",
+        help="URDF robots: the tip link where the end-effector force acts (default: end of the longest chain)",
+    )
     p.add_argument("--out", metavar="DIR", help="write ROBOT.md, ROBOT.tex and ROBOT.json into DIR")
-    p.add_argument("--check", action="store_true",
-                   help="exit 3 unless every certificate holds and every bound is guaranteed")
+    p.add_argument(
+        "--check", action="store_true", help="exit 3 unless every certificate holds and every bound is guaranteed"
+    )
     p.add_argument("--json", action="store_true", help="print the derivation as JSON on stdout")
-    p.add_argument("--expressions", action="store_true",
-                   help="spatial arms: include M, C, G, J, fk, J6, fk_links, Yo, Y, Y_Mdq, Y_CtG as SymPy strings in the "
-                        "JSON (off by default: for 6-7 joints they run to megabytes and take a while; planar robots always "
-                        "include them)")
-    p.add_argument("--bounds", choices=("guaranteed", "sampled", "none"), default="guaranteed",
-                   help="how the bounds rho_min, rho_max, c are obtained: guaranteed (branch and bound, cached beside the "
-                        "model; built-in arms ship theirs), sampled (extremes over random states: fast, NOT guaranteed) "
-                        "or none (default: guaranteed)")
-    p.add_argument("--bound-seconds", type=float, default=None, metavar="S",
-                   help="spatial arms: a wall-clock cap on each guaranteed bound's branch and bound (default: none; the "
-                        "effort is a count of boxes, so that a bound is the same number on every machine); a bound "
-                        "stopped by the cap says so, one that does not close is reported as sampled, not guaranteed")
-    p.add_argument("--workers", type=int, default=None, metavar="N",
-                   help="spatial arms: processes that evaluate the boxes of the bounds' branch and bound (default: one; "
-                        "the numbers are the same)")
-    p.add_argument("--recheck", action="store_true",
-                   help="built-in arms: verify each shipped certificate by testing every leaf of its partition again "
-                        "(a proof; its verdict is cached), instead of the cover, the value and the leaves nearest to "
-                        "failing (the default, about a second)")
-    p.add_argument("--bound-budget", type=int, default=None, metavar="BOXES",
-                   help="spatial arms: the effort of each guaranteed bound in boxes (default: the search's own)")
-    p.add_argument("--codegen", choices=("none", "sx", "compiled"), default="none",
-                   help="also build the compiled C (compiled) into the cache; the CasADi Functions (sx) are always "
-                        "built or read from the cache that build_model uses")
+    p.add_argument(
+        "--expressions",
+        action="store_true",
+        help="spatial arms: include M, C, G, J, fk, J6, fk_links, Yo, Y, Y_Mdq, Y_CtG as SymPy strings in the "
+        "JSON (off by default: for 6-7 joints they run to megabytes and take a while; planar robots always "
+        "include them)",
+    )
+    p.add_argument(
+        "--bounds",
+        choices=("guaranteed", "sampled", "none"),
+        default="guaranteed",
+        help="how the bounds rho_min, rho_max, c are obtained: guaranteed (branch and bound, cached beside the "
+        "model; built-in arms ship theirs), sampled (extremes over random states: fast, NOT guaranteed) "
+        "or none (default: guaranteed)",
+    )
+    p.add_argument(
+        "--bound-seconds",
+        type=float,
+        default=None,
+        metavar="S",
+        help="spatial arms: a wall-clock cap on each guaranteed bound's branch and bound (default: none; the "
+        "effort is a count of boxes, so that a bound is the same number on every machine); a bound "
+        "stopped by the cap says so, one that does not close is reported as sampled, not guaranteed",
+    )
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        metavar="N",
+        help="spatial arms: processes that evaluate the boxes of the bounds' branch and bound (default: one; "
+        "the numbers are the same)",
+    )
+    p.add_argument(
+        "--recheck",
+        action="store_true",
+        help="built-in arms: verify each shipped certificate by testing every leaf of its partition again "
+        "(a proof; its verdict is cached), instead of the cover, the value and the leaves nearest to "
+        "failing (the default, about a second)",
+    )
+    p.add_argument(
+        "--bound-budget",
+        type=int,
+        default=None,
+        metavar="BOXES",
+        help="spatial arms: the effort of each guaranteed bound in boxes (default: the search's own)",
+    )
+    p.add_argument(
+        "--codegen",
+        choices=("none", "sx", "compiled"),
+        default="none",
+        help="also build the compiled C (compiled) into the cache; the CasADi Functions (sx) are always "
+        "built or read from the cache that build_model uses",
+    )
     p.add_argument("--cache-dir", metavar="DIR", help="code cache (default: $CAC_DESIGN_CACHE or the user cache dir)")
     p.add_argument("--force", action="store_true", help="overwrite existing files in --out")
 
@@ -54,7 +90,11 @@ def add_parser(p: argparse.ArgumentParser) -> None:
 def _verdict(cert, mode: str = "guaranteed") -> str:
     if mode != "guaranteed":
         failed = [c.name for c in cert.certificates if not c.holds]
-        return ("FAILED: " + ", ".join(failed)) if failed else f"identities hold; bounds {mode} (--bounds {mode}), not guaranteed"
+        return (
+            ("FAILED: " + ", ".join(failed))
+            if failed
+            else f"identities hold; bounds {mode} (--bounds {mode}), not guaranteed"
+        )
     if cert.all_hold:
         return "all hold"
     failed = [c.name for c in cert.certificates if not c.holds and "not proven" not in (c.detail or "")]
@@ -74,8 +114,9 @@ def _theta_lines(names, values) -> list[str]:
 
     scale = max((abs(v) for v in values), default=0.0)
     items = [f"{n}\0=\0{0.0 if abs(v) <= THETA_ZERO_REL * scale else v:.6g}" for n, v in zip(names, values)]
-    lines = textwrap.wrap(", ".join(items), width=110, initial_indent="  theta = ", subsequent_indent="          ",
-                          break_on_hyphens=False)
+    lines = textwrap.wrap(
+        ", ".join(items), width=110, initial_indent="  theta = ", subsequent_indent="          ", break_on_hyphens=False
+    )
     return [line.replace("\0", " ") for line in lines]
 
 
@@ -123,9 +164,17 @@ def _bounds(args: argparse.Namespace, mf, model, spatial: bool):
                 bar.set_postfix_str(q)
             elif args.bounds == "guaranteed":
                 log.info("bounds of %s: %s ...", mf.name, q)
-            bounds[q] = certify_bounds(mf, q, mode=args.bounds, budget=args.bound_budget, time_limit=args.bound_seconds,
-                                       workers=args.workers, derived=model, cache_dir=args.cache_dir,
-                                       recheck="full" if args.recheck else "spot")[q]
+            bounds[q] = certify_bounds(
+                mf,
+                q,
+                mode=args.bounds,
+                budget=args.bound_budget,
+                time_limit=args.bound_seconds,
+                workers=args.workers,
+                derived=model,
+                cache_dir=args.cache_dir,
+                recheck="full" if args.recheck else "spot",
+            )[q]
             if bar is not None:
                 bar.update(1)
             elif args.bounds == "guaranteed":
@@ -169,7 +218,11 @@ def _derive(args: argparse.Namespace, spec, spatial: bool, names: list[str], out
         t1 = time.perf_counter()
         mfc = build_model(spec, backend=args.codegen, cache_dir=args.cache_dir, derived=model)
         payload["codegen"] = {"backend": mfc.backend, "cache_key": mfc.cache_key, "seconds": time.perf_counter() - t1}
-    command = f"cac-design derive {spec.name}" if not spatial or args.robot == spec.name else f"cac-design derive {args.robot}"
+    command = (
+        f"cac-design derive {spec.name}"
+        if not spatial or args.robot == spec.name
+        else f"cac-design derive {args.robot}"
+    )
     if oset is not None:
         if spatial:
             from ..reporting.structure import structure_latex, structure_markdown
@@ -189,30 +242,43 @@ def _derive(args: argparse.Namespace, spec, spatial: bool, names: list[str], out
     if args.json:
         print(json.dumps(payload, indent=2))
     else:
+
         def b(x):
             return f"{x.value:.6g}" + ("" if x.guaranteed else " (sampled, NOT guaranteed)")
 
         lines = [f"{spec.name}: {spec.dof} DOF,{chain} {len(model.theta)} parameters ({model.parameterization})"]
         if spatial:
             lines.append(f"  joints: {', '.join(f'{j.name} ({j.type})' for j in (bb.joint for bb in spec.bodies))}")
-            lines.append(f"  {len(model.param_names)} physical parameters, {len(model.base.dependent)} dropped directions")
+            lines.append(
+                f"  {len(model.param_names)} physical parameters, {len(model.base.dependent)} dropped directions"
+            )
             lines += _theta_lines(model.theta_names, model.theta_values)
         else:
-            lines.append("  theta = " + ", ".join(f"{n} = {e} = {v:.6g}" for n, e, v in
-                                                  zip(model.theta_names, model.theta, model.theta_values)))
-        lines += [f"  rho_min = {b(cert.rho_min)}, rho_max = {b(cert.rho_max)}, c = {b(cert.c)}",
-                  f"  certificates: {_verdict(cert, args.bounds)}",
-                  f"  errata against the paper: {len(errata)}",
-                  f"  derived in {t_derive:.2f} s, certified in {t_cert:.2f} s" + (f"; written to {out}" if out else "")]
+            lines.append(
+                "  theta = "
+                + ", ".join(
+                    f"{n} = {e} = {v:.6g}" for n, e, v in zip(model.theta_names, model.theta, model.theta_values)
+                )
+            )
+        lines += [
+            f"  rho_min = {b(cert.rho_min)}, rho_max = {b(cert.rho_max)}, c = {b(cert.c)}",
+            f"  certificates: {_verdict(cert, args.bounds)}",
+            f"  errata against the paper: {len(errata)}",
+            f"  derived in {t_derive:.2f} s, certified in {t_cert:.2f} s" + (f"; written to {out}" if out else ""),
+        ]
         print("\n".join(lines))
     if not cert.all_hold:
-        if args.bounds != "guaranteed" and all(c.holds for c in cert.certificates if "not proven" not in (c.detail or "")):
+        if args.bounds != "guaranteed" and all(
+            c.holds for c in cert.certificates if "not proven" not in (c.detail or "")
+        ):
             return 3 if args.check else 0
         failed = [c.name for c in cert.certificates if not c.holds and "not proven" not in (c.detail or "")]
         if failed:  # an identity the theory needs is false for this model: the derivation itself is wrong
             print(f"cac-design derive: certificate failed for {spec.name}: {', '.join(failed)}", file=sys.stderr)
             return 1
-        print(f"cac-design derive: warning: rho_min > 0 is not proven for {spec.name} (sampled value reported)",
-              file=sys.stderr)
+        print(
+            f"cac-design derive: warning: rho_min > 0 is not proven for {spec.name} (sampled value reported)",
+            file=sys.stderr,
+        )
         return 3 if args.check else 0
     return 0

@@ -9,19 +9,37 @@ import time
 from ..io import OutputSet
 
 #: what a reproduction writes at the top of its directory (each checked before the work starts)
-NAMES = ("results.json", "timings.json", "report.md", "report.tex", "report.pdf", "report-page1.png", "figures",
-         "animations", "derivations", "runs")
+NAMES = (
+    "results.json",
+    "timings.json",
+    "report.md",
+    "report.tex",
+    "report.pdf",
+    "report-page1.png",
+    "figures",
+    "animations",
+    "derivations",
+    "runs",
+)
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--out", metavar="DIR", required=True,
-                   help="output directory (report.md, report.tex/.pdf, results.json, "
-                   "figures/, derivations/, runs/)")
+    p.add_argument(
+        "--out",
+        metavar="DIR",
+        required=True,
+        help="output directory (report.md, report.tex/.pdf, results.json, figures/, derivations/, runs/)",
+    )
     p.add_argument("--force", action="store_true", help="overwrite an existing reproduction in DIR")
     p.add_argument("--no-pdf", action="store_true", help="do not compile report.tex even where pdflatex is available")
     p.add_argument("--quiet", action="store_true", help="no progress messages on stderr")
-    p.add_argument("--workers", type=int, default=None, metavar="N",
-                   help="processes of the sensitivity study (default: min(2, CPUs)); the results do not depend on it")
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        metavar="N",
+        help="processes of the sensitivity study (default: min(2, CPUs)); the results do not depend on it",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -46,11 +64,16 @@ def run(args: argparse.Namespace) -> int:
         results = oset.commit(lambda d: reproduce(d, progress=progress, compile_pdf=not args.no_pdf, workers=workers))
     pdf = results.get("report", {}).get("pdf")
     if pdf == "pdflatex not found":
-        print("cac-design reproduce: pdflatex not found: report.pdf not written (report.tex, report.md and the "
-              "report's own note say so)", file=sys.stderr)
+        print(
+            "cac-design reproduce: pdflatex not found: report.pdf not written (report.tex, report.md and the "
+            "report's own note say so)",
+            file=sys.stderr,
+        )
     verdicts = [c["verdict"] for c in results["claims"]]
-    print(f"reproduction written to {out}: {verdicts.count('reproduced')} of {len(verdicts)} claims reproduced "
-          f"({time.perf_counter() - t0:.0f} s)")
+    print(
+        f"reproduction written to {out}: {verdicts.count('reproduced')} of {len(verdicts)} claims reproduced "
+        f"({time.perf_counter() - t0:.0f} s)"
+    )
     failed = [r for r, v in results["runs"].items() if v["status"] != "ok"]
     if failed:
         print(f"cac-design reproduce: simulation(s) failed: {', '.join(failed)}", file=sys.stderr)

@@ -11,24 +11,51 @@ def add_parser(p):
     sub = p.add_subparsers(dest="action", metavar="ACTION")
     s = sub.add_parser("show", help="print a preset (A, B) as TOML that --config accepts back")
     s.add_argument("name", help="preset name (A or B)")
-    v = sub.add_parser("validate", help="check a scenario TOML file against its robots (everything 'simulate' would "
-                       "reject: sizes, recorded traces, Assumption 1) and print it fully resolved")
+    v = sub.add_parser(
+        "validate",
+        help="check a scenario TOML file against its robots (everything 'simulate' would "
+        "reject: sizes, recorded traces, Assumption 1) and print it fully resolved",
+    )
     v.add_argument("file", help="scenario TOML file")
-    v.add_argument("--allow-outside-limits", "--allow", action="store_true", dest="allow_outside_limits",
-                   help="accept a start posture outside the joint limits (a warning instead of an error)")
+    v.add_argument(
+        "--allow-outside-limits",
+        "--allow",
+        action="store_true",
+        dest="allow_outside_limits",
+        help="accept a start posture outside the joint limits (a warning instead of an error)",
+    )
     v.add_argument("--quiet", action="store_true", help="print the verdict line only, not the resolved TOML")
     sub.add_parser("list", help="list the presets")
-    n = sub.add_parser("new", help="write a complete, commented scenario for two robots (start posture, force, "
-                       "wall and gains sized from the robots; the paper's delays) that 'simulate' runs as it is")
-    n.add_argument("--master", required=True, metavar="URDF|NAME", help="the master: a built-in robot or a robot "
-                   "file (URDF, TOML)")
+    n = sub.add_parser(
+        "new",
+        help="write a complete, commented scenario for two robots (start posture, force, "
+        "wall and gains sized from the robots; the paper's delays) that 'simulate' runs as it is",
+    )
+    n.add_argument(
+        "--master", required=True, metavar="URDF|NAME", help="the master: a built-in robot or a robot file (URDF, TOML)"
+    )
     n.add_argument("--slave", required=True, metavar="URDF|NAME", help="the slave: a built-in robot or a robot file")
-    n.add_argument("--wall-ahead", type=float, default=0.05, metavar="M", help="distance of the wall beyond the "
-                   "slave's start tip along the force direction (m, default 0.05; 0: free motion)")
-    n.add_argument("--direction", default=None, metavar="X,Y[,Z]", help="the operator force's direction in the "
-                   "task space (default: y, the paper's)")
-    n.add_argument("--horizon", type=float, default=20.0, metavar="S", help="simulated time (s, default 20; the "
-                   "push lasts from 10 %% to 40 %% of it)")
+    n.add_argument(
+        "--wall-ahead",
+        type=float,
+        default=0.05,
+        metavar="M",
+        help="distance of the wall beyond the "
+        "slave's start tip along the force direction (m, default 0.05; 0: free motion)",
+    )
+    n.add_argument(
+        "--direction",
+        default=None,
+        metavar="X,Y[,Z]",
+        help="the operator force's direction in the task space (default: y, the paper's)",
+    )
+    n.add_argument(
+        "--horizon",
+        type=float,
+        default=20.0,
+        metavar="S",
+        help="simulated time (s, default 20; the push lasts from 10 %% to 40 %% of it)",
+    )
     n.add_argument("--name", default="", help="scenario name (default MASTER-SLAVE)")
     n.add_argument("--out", required=True, metavar="FILE", help="the scenario TOML file to write")
     n.add_argument("--force", action="store_true", help="overwrite an existing --out")
@@ -38,7 +65,7 @@ def flag_for(ns, field: str) -> str | None:
     if field == "scenario":
         return getattr(ns, "file", None) or getattr(ns, "name", None) or "scenario"
     if field.startswith("scenario.") and getattr(ns, "file", None):
-        return f"{ns.file}: {field[len('scenario.'):]}"
+        return f"{ns.file}: {field[len('scenario.') :]}"
     return None
 
 
@@ -49,10 +76,12 @@ def verdict_line(file: str, r) -> str:
     sc = r.scenario
     mm, ms = r.models
     bm, bs = r.bounds
-    return (f"valid: {file}: master {mm.name}, slave {ms.name} ({mm.dof} joints), {sc.horizon:g} s, delays "
-            f"h_m = {bm.h:.3g} s, h_s = {bs.h:.3g} s, d_m = {bm.d:.3g}, d_s = {bs.d:.3g}; operator "
-            f"{operator_phrase(sc.operator)}; {environment_phrase(sc.environment)}; 'cac-design simulate --config "
-            f"{file}' runs it")
+    return (
+        f"valid: {file}: master {mm.name}, slave {ms.name} ({mm.dof} joints), {sc.horizon:g} s, delays "
+        f"h_m = {bm.h:.3g} s, h_s = {bs.h:.3g} s, d_m = {bm.d:.3g}, d_s = {bs.d:.3g}; operator "
+        f"{operator_phrase(sc.operator)}; {environment_phrase(sc.environment)}; 'cac-design simulate --config "
+        f"{file}' runs it"
+    )
 
 
 def _new(args) -> int:
@@ -76,19 +105,32 @@ def _new(args) -> int:
             ref = os.path.relpath(p.resolve(), out.resolve().parent)
         refs.append(ref)
     try:
-        sc, ch = template(args.master, args.slave, wall_ahead=args.wall_ahead, direction=direction,
-                          horizon=args.horizon, name=args.name)
+        sc, ch = template(
+            args.master,
+            args.slave,
+            wall_ahead=args.wall_ahead,
+            direction=direction,
+            horizon=args.horizon,
+            name=args.name,
+        )
     except InputError as e:
-        field = {"direction": "--direction", "wall_ahead": "--wall-ahead", "horizon": "--horizon",
-                 "slave": "--slave", "ROBOT": "--master"}.get(e.field, e.field)
+        field = {
+            "direction": "--direction",
+            "wall_ahead": "--wall-ahead",
+            "horizon": "--horizon",
+            "slave": "--slave",
+            "ROBOT": "--master",
+        }.get(e.field, e.field)
         raise e.with_field(field) from None
     import dataclasses
 
     sc = dataclasses.replace(sc, master=refs[0], slave=refs[1])
     out.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_text(out, template_toml(sc, ch))
-    print(f"wrote {out}: {sc.master} -> {sc.slave}, K = {ch.k[0]:g}/{ch.k[1]:g}, {sc.operator.amplitude:g} N, "
-          + (f"wall at {sc.environment.position:g} m" if sc.environment.kind == "wall" else "free motion"))
+    print(
+        f"wrote {out}: {sc.master} -> {sc.slave}, K = {ch.k[0]:g}/{ch.k[1]:g}, {sc.operator.amplitude:g} N, "
+        + (f"wall at {sc.environment.position:g} m" if sc.environment.kind == "wall" else "free motion")
+    )
     return 0
 
 

@@ -44,15 +44,30 @@ SPOT_LEAVES = 16
 _FORMAT = 1  # bump when a bound entry's layout or meaning changes
 
 #: package sources a bound depends on beyond its model (the search, its enclosures and its settings)
-BOUND_SOURCES = ("symbolic/certify.py", "symbolic/spatial_certify.py", "symbolic/spatial_bounds.py",
-                 "symbolic/arc_hull.py", "symbolic/trig_poly.py", "symbolic/tensor_norm.py", "symbolic/intervals.py",
-                 "codegen/bounds.py")
+BOUND_SOURCES = (
+    "symbolic/certify.py",
+    "symbolic/spatial_certify.py",
+    "symbolic/spatial_bounds.py",
+    "symbolic/arc_hull.py",
+    "symbolic/trig_poly.py",
+    "symbolic/tensor_norm.py",
+    "symbolic/intervals.py",
+    "codegen/bounds.py",
+)
 #: random states of the sampled mode (and its seed): the extremes of λ(M) and of ‖C(q, x)‖ over them
 SAMPLED_STATES = 4_000
 SAMPLED_SEED = 3
 
-__all__ = ["MODES", "QUANTITIES", "RECHECKS", "bound_key", "certify_bounds", "shipped_bounds", "spec_digest",
-           "verify_shipped"]
+__all__ = [
+    "MODES",
+    "QUANTITIES",
+    "RECHECKS",
+    "bound_key",
+    "certify_bounds",
+    "shipped_bounds",
+    "spec_digest",
+    "verify_shipped",
+]
 
 
 def spec_digest(canonical: dict) -> str:
@@ -78,17 +93,29 @@ def _check(which: Iterable[str] | str | None, mode: str, budget, time_limit, wor
         raise InputError("bounds", mode, f"must be one of {', '.join(MODES)}")
     if budget is not None and (not isinstance(budget, int) or isinstance(budget, bool) or budget < 1):
         raise InputError("budget", budget, "must be a positive whole number of boxes")
-    if time_limit is not None and not (isinstance(time_limit, int | float) and math.isfinite(time_limit) and time_limit > 0):
+    if time_limit is not None and not (
+        isinstance(time_limit, int | float) and math.isfinite(time_limit) and time_limit > 0
+    ):
         raise InputError("time_limit", time_limit, "must be a positive number of seconds")
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= 256):
         raise InputError("workers", workers, "must be a whole number of processes from 1 to 256")
     return which
 
 
-def certify_bounds(mf, which: Iterable[str] | str | None = None, *, mode: str = "guaranteed", budget: int | None = None,
-                   time_limit: float | None = None, workers: int | None = None, derived=None,
-                   cache_dir: str | os.PathLike | None = None, use_cache: bool = True,
-                   search: bool = True, recheck: str = "spot") -> dict[str, Bound]:
+def certify_bounds(
+    mf,
+    which: Iterable[str] | str | None = None,
+    *,
+    mode: str = "guaranteed",
+    budget: int | None = None,
+    time_limit: float | None = None,
+    workers: int | None = None,
+    derived=None,
+    cache_dir: str | os.PathLike | None = None,
+    use_cache: bool = True,
+    search: bool = True,
+    recheck: str = "spot",
+) -> dict[str, Bound]:
     """The bounds ``which`` (default all of :data:`QUANTITIES`) of the built model ``mf``.
 
     Parameters
@@ -144,25 +171,48 @@ def certify_bounds(mf, which: Iterable[str] | str | None = None, *, mode: str = 
         if hit is None:
             hit = _one(mf, q, mode, budget, time_limit, derived, cache_dir, use_cache, workers, search, recheck)
             if hit is None:  # not at hand and no search asked for
-                out[q] = Bound(value=float("nan"), exact=False, guaranteed=False,
-                               method=f"not computed yet (its search runs on request: cac-design derive {mf.name}, "
-                                      "cac-design lmi, or ModelFunctions.bound)")
+                out[q] = Bound(
+                    value=float("nan"),
+                    exact=False,
+                    guaranteed=False,
+                    method=f"not computed yet (its search runs on request: cac-design derive {mf.name}, "
+                    "cac-design lmi, or ModelFunctions.bound)",
+                )
                 continue
             mf.bound_memo[memo] = hit
         out[q] = hit
     return out
 
 
-def _one(mf, q: str, mode: str, budget, time_limit, derived, cache_dir, use_cache: bool,
-         workers: int | None = None, search: bool = True, recheck: str = "spot") -> Bound | None:
+def _one(
+    mf,
+    q: str,
+    mode: str,
+    budget,
+    time_limit,
+    derived,
+    cache_dir,
+    use_cache: bool,
+    workers: int | None = None,
+    search: bool = True,
+    recheck: str = "spot",
+) -> Bound | None:
     if mode == "none":
         return Bound(value=float("nan"), exact=False, guaranteed=False, method="not computed (bounds: none)")
     if mode == "sampled":
         return sampled_bound(mf, q)
     shipped = shipped_bounds(mf.meta.get("spec")) if budget is None else None
     if shipped is not None and q in shipped and _consistent(mf, q, shipped[q]):
-        how = _verify(mf, q, shipped[q], recheck=recheck, derived=derived, cache_dir=cache_dir, use_cache=use_cache,
-                      workers=workers)
+        how = _verify(
+            mf,
+            q,
+            shipped[q],
+            recheck=recheck,
+            derived=derived,
+            cache_dir=cache_dir,
+            use_cache=use_cache,
+            workers=workers,
+        )
         if how is not None:
             return dataclasses.replace(shipped[q], method=f"{shipped[q].method}; verified at load: {how}")
     if mf.spec is None:
@@ -170,8 +220,11 @@ def _one(mf, q: str, mode: str, budget, time_limit, derived, cache_dir, use_cach
     from .build import cache_key
 
     key = bound_key(cache_key(mf.spec, "sx"), q, mode, budget, time_limit)
-    if not search and mf.meta.get("kind") == "spatial" and not (
-            use_cache and cc.verify(cc.cache_root(cache_dir) / "bounds" / key, key=key)):
+    if (
+        not search
+        and mf.meta.get("kind") == "spatial"
+        and not (use_cache and cc.verify(cc.cache_root(cache_dir) / "bounds" / key, key=key))
+    ):
         return None
     holder: dict[str, Bound] = {}
 
@@ -181,10 +234,19 @@ def _one(mf, q: str, mode: str, budget, time_limit, derived, cache_dir, use_cach
         (tmp / "bound.json").write_text(json.dumps(_to_json(b, q), indent=1, sort_keys=True) + "\n", encoding="utf-8")
 
     def load(path: Path) -> Bound:
-        return holder["b"] if "b" in holder else _from_json(json.loads((path / "bound.json").read_text(encoding="utf-8")))
+        return (
+            holder["b"] if "b" in holder else _from_json(json.loads((path / "bound.json").read_text(encoding="utf-8")))
+        )
 
-    b, _, _ = cc.get_or_load("bounds", key, build, load, what=f"the bound {q} of {mf.name} ({mf.dof} joints)",
-                             cache_dir=cache_dir, use_cache=use_cache)
+    b, _, _ = cc.get_or_load(
+        "bounds",
+        key,
+        build,
+        load,
+        what=f"the bound {q} of {mf.name} ({mf.dof} joints)",
+        cache_dir=cache_dir,
+        use_cache=use_cache,
+    )
     return b
 
 
@@ -219,8 +281,9 @@ def _search(mf, q: str, budget, time_limit, derived, workers: int | None = None)
     if q == "c":
         return coriolis_bound(model)
     lo, hi = inertia_bounds(model)
-    mf.bound_memo[("rho_max" if q == "rho_min" else "rho_min", "guaranteed", budget, time_limit)] = \
-        hi if q == "rho_min" else lo  # one search gives both
+    mf.bound_memo[("rho_max" if q == "rho_min" else "rho_min", "guaranteed", budget, time_limit)] = (
+        hi if q == "rho_min" else lo
+    )  # one search gives both
     return lo if q == "rho_min" else hi
 
 
@@ -231,9 +294,14 @@ def _to_json(b: Bound, q: str) -> dict:
 
 
 def _from_json(d: dict) -> Bound:
-    return Bound(value=float(d["value"]), exact=bool(d["exact"]), method=str(d["method"]),
-                 attained=None if d.get("attained") is None else float(d["attained"]),
-                 guaranteed=bool(d["guaranteed"]), proof=d.get("proof"))
+    return Bound(
+        value=float(d["value"]),
+        exact=bool(d["exact"]),
+        method=str(d["method"]),
+        attained=None if d.get("attained") is None else float(d["attained"]),
+        guaranteed=bool(d["guaranteed"]),
+        proof=d.get("proof"),
+    )
 
 
 def _ranges(mf) -> np.ndarray:
@@ -258,13 +326,25 @@ def sampled_bound(mf, q: str, *, states: int = SAMPLED_STATES, seed: int = SAMPL
         lam = np.linalg.eigvalsh(0.5 * (Ms + Ms.transpose(0, 2, 1)))
         v = float(lam[:, 0].min()) if q == "rho_min" else float(lam[:, -1].max())
         what = "lambda_min" if q == "rho_min" else "lambda_max"
-        return Bound(value=v, exact=False, guaranteed=False, attained=v,
-                     method=f"sampled, NOT guaranteed: extreme {what}(M(q)) over {states} random states of the joint "
-                            f"ranges (seed {seed})")
+        return Bound(
+            value=v,
+            exact=False,
+            guaranteed=False,
+            attained=v,
+            method=f"sampled, NOT guaranteed: extreme {what}(M(q)) over {states} random states of the joint "
+            f"ranges (seed {seed})",
+        )
     cmap = mf.C.map(states)
     # C(q, x) is linear in x: T[s, i] = C(q_s, e_i), so C(q_s, x) y = Σ_i x_i T[s, i] y
-    T = np.stack([np.asarray(cmap(Q.T, np.tile(np.eye(n)[i], (states, 1)).T)).reshape(n, n, states, order="F")
-                  .transpose(2, 0, 1) for i in range(n)], axis=1)
+    T = np.stack(
+        [
+            np.asarray(cmap(Q.T, np.tile(np.eye(n)[i], (states, 1)).T))
+            .reshape(n, n, states, order="F")
+            .transpose(2, 0, 1)
+            for i in range(n)
+        ],
+        axis=1,
+    )
     X = rng.normal(size=(states, n))
     X /= np.linalg.norm(X, axis=1, keepdims=True)
     best = np.zeros(states)
@@ -275,9 +355,14 @@ def sampled_bound(mf, q: str, *, states: int = SAMPLED_STATES, seed: int = SAMPL
         X = vt2[:, 0, :]
         best = np.maximum(best, np.maximum(s[:, 0], s2[:, 0]))
     v = float(best.max())
-    return Bound(value=v, exact=False, guaranteed=False, attained=v,
-                 method=f"sampled, NOT guaranteed: largest ||C(q, x) y|| over unit x, y at {states} random states of the "
-                        f"joint ranges (alternating singular vectors, seed {seed})")
+    return Bound(
+        value=v,
+        exact=False,
+        guaranteed=False,
+        attained=v,
+        method=f"sampled, NOT guaranteed: largest ||C(q, x) y|| over unit x, y at {states} random states of the "
+        f"joint ranges (alternating singular vectors, seed {seed})",
+    )
 
 
 def _shipped_dir():
@@ -313,8 +398,13 @@ def _consistent(mf, q: str, b: Bound) -> bool:
     if not ok:
         import logging
 
-        logging.getLogger("cac_design").warning("the shipped bound %s = %.6g of %s fails at a sampled state (%.6g); "
-                                                "searching instead", q, b.value, mf.name, s.value)
+        logging.getLogger("cac_design").warning(
+            "the shipped bound %s = %.6g of %s fails at a sampled state (%.6g); searching instead",
+            q,
+            b.value,
+            mf.name,
+            s.value,
+        )
     return ok
 
 
@@ -328,23 +418,42 @@ def _recheck_key(mf, q: str, b: Bound) -> str:
     """Cache key of the full re-check of one shipped certificate: the spec, the quantity, the record itself and the
     source of the box tests."""
     record = hashlib.sha256(json.dumps({"value": b.value, "proof": b.proof}, sort_keys=True).encode()).hexdigest()
-    return cc.entry_key("recheck", spec_digest(mf.meta.get("spec") or {}), q, record, _FORMAT,
-                        cc.source_hash(*BOUND_SOURCES, "symbolic/spatial_recheck.py", "symbolic/partition.py"))
+    return cc.entry_key(
+        "recheck",
+        spec_digest(mf.meta.get("spec") or {}),
+        q,
+        record,
+        _FORMAT,
+        cc.source_hash(*BOUND_SOURCES, "symbolic/spatial_recheck.py", "symbolic/partition.py"),
+    )
 
 
-def verify_shipped(mf, q: str, b: Bound, *, recheck: str = "spot", derived=None, cache_dir=None, use_cache: bool = True,
-                   workers: int | None = None) -> bool:
+def verify_shipped(
+    mf,
+    q: str,
+    b: Bound,
+    *,
+    recheck: str = "spot",
+    derived=None,
+    cache_dir=None,
+    use_cache: bool = True,
+    workers: int | None = None,
+) -> bool:
     """Whether the shipped certificate ``b`` of ``q`` is proven by its own partition (:mod:`..symbolic.spatial_recheck`).
 
     ``"full"`` tests every leaf again and caches the verdict (under :func:`_recheck_key`); ``"spot"`` takes a cached
     full verdict when there is one, and otherwise checks the cover and the value and tests the :data:`SPOT_LEAVES`
     leaves nearest to failing.  A certificate that fails is not used (a warning says why; the search runs instead).
     A certificate without a partition is not used either, unless it is a planar chain's (closed-form bounds)."""
-    return _verify(mf, q, b, recheck=recheck, derived=derived, cache_dir=cache_dir, use_cache=use_cache,
-                   workers=workers) is not None
+    return (
+        _verify(mf, q, b, recheck=recheck, derived=derived, cache_dir=cache_dir, use_cache=use_cache, workers=workers)
+        is not None
+    )
 
 
-def _verify(mf, q: str, b: Bound, *, recheck: str, derived, cache_dir, use_cache: bool, workers: int | None) -> str | None:
+def _verify(
+    mf, q: str, b: Bound, *, recheck: str, derived, cache_dir, use_cache: bool, workers: int | None
+) -> str | None:
     """:func:`verify_shipped`: what was verified, or None when the certificate is refused."""
     if b.proof is None:
         return None if mf.meta.get("kind") == "spatial" else "closed form"
@@ -359,6 +468,7 @@ def _verify(mf, q: str, b: Bound, *, recheck: str, derived, cache_dir, use_cache
         with contextlib.suppress(OSError, ValueError, KeyError, TypeError):
             verdict = Recheck(**json.loads((where / "recheck.json").read_text(encoding="utf-8")))
     if verdict is None and recheck == "full":
+
         def build(tmp: Path) -> None:
             v = run_recheck(model, q, b.value, b.proof, workers=workers)
             (tmp / "recheck.json").write_text(json.dumps(dataclasses.asdict(v)) + "\n", encoding="utf-8")
@@ -366,15 +476,28 @@ def _verify(mf, q: str, b: Bound, *, recheck: str, derived, cache_dir, use_cache
         def load(path: Path) -> Recheck:
             return Recheck(**json.loads((path / "recheck.json").read_text(encoding="utf-8")))
 
-        verdict, _, _ = cc.get_or_load("bounds", key, build, load,
-                                       what=f"the full re-check of the shipped {q} of {mf.name}",
-                                       cache_dir=cache_dir, use_cache=use_cache)
+        verdict, _, _ = cc.get_or_load(
+            "bounds",
+            key,
+            build,
+            load,
+            what=f"the full re-check of the shipped {q} of {mf.name}",
+            cache_dir=cache_dir,
+            use_cache=use_cache,
+        )
     if verdict is None:
         verdict = run_recheck(model, q, b.value, b.proof, only=SPOT_LEAVES)
     if not verdict.ok:
         import logging
 
-        logging.getLogger("cac_design").warning("the shipped certificate %s = %.6g of %s is rejected: %s; searching "
-                                                "instead", q, b.value, mf.name, verdict.message)
+        logging.getLogger("cac_design").warning(
+            "the shipped certificate %s = %.6g of %s is rejected: %s; searching instead",
+            q,
+            b.value,
+            mf.name,
+            verdict.message,
+        )
         return None
-    return ("partition re-checked in full, " if verdict.tested == verdict.leaves else "spot re-check, ") + verdict.message
+    return (
+        "partition re-checked in full, " if verdict.tested == verdict.leaves else "spot re-check, "
+    ) + verdict.message

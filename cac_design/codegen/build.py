@@ -27,8 +27,14 @@ from .functions import ModelFunctions
 _FORMAT = 4  # bump when the cache layout or the generated functions change meaning
 
 #: package sources a model entry depends on (part of its key)
-MODEL_SOURCES = ("spec/robot.py", "symbolic", "codegen/generate.py", "codegen/translate.py", "codegen/functions.py",
-                 "codegen/build.py")
+MODEL_SOURCES = (
+    "spec/robot.py",
+    "symbolic",
+    "codegen/generate.py",
+    "codegen/translate.py",
+    "codegen/functions.py",
+    "codegen/build.py",
+)
 
 __all__ = ["build_model", "cache_key", "cache_root", "structural_certificates"]
 
@@ -45,8 +51,14 @@ def _version(pkg: str) -> str:  # importlib.metadata scans every installed distr
 
 def cache_key(spec: RobotSpec, backend: str) -> str:
     """The cache key of a robot's model Functions (content, backend, generating source, versions)."""
-    parts = [json.dumps(spec.canonical(), sort_keys=True), backend, _FORMAT, cc.source_hash(*MODEL_SOURCES),
-             "sympy", _version("sympy")]
+    parts = [
+        json.dumps(spec.canonical(), sort_keys=True),
+        backend,
+        _FORMAT,
+        cc.source_hash(*MODEL_SOURCES),
+        "sympy",
+        _version("sympy"),
+    ]
     if backend == "compiled":
         from .compiler import compiler_id
 
@@ -106,10 +118,15 @@ def build_model(
     memo = (key, str(cache_root(cache_dir)))
     if use_cache and memo in _MEMO:
         return _MEMO[memo]
-    mf, _, _ = cc.get_or_load("models", key, lambda tmp: _write_entry(spec, tmp, key, backend, derived),
-                              lambda path: _load_entry(path, key, spec),
-                              what=f"the model of {spec.name} ({spec.dof} joints)", cache_dir=cache_dir,
-                              use_cache=use_cache)
+    mf, _, _ = cc.get_or_load(
+        "models",
+        key,
+        lambda tmp: _write_entry(spec, tmp, key, backend, derived),
+        lambda path: _load_entry(path, key, spec),
+        what=f"the model of {spec.name} ({spec.dof} joints)",
+        cache_dir=cache_dir,
+        use_cache=use_cache,
+    )
     if use_cache:
         _MEMO[memo] = mf
     return mf
@@ -173,8 +190,11 @@ def _structure_meta(model) -> dict:
         "gravity": list(model.spec.gravity),
         "friction_width": model.spec.friction_width,
         "physical_parameters": {"names": list(model.param_names), "values": list(model.param_values)},
-        "base_parameters": {"kept": [model.param_names[k] for k in base.kept],
-                            "T": base.T.tolist(), "dropped": [model.param_names[k] for k in base.dependent]},
+        "base_parameters": {
+            "kept": [model.param_names[k] for k in base.kept],
+            "T": base.T.tolist(),
+            "dropped": [model.param_names[k] for k in base.dependent],
+        },
         "theta_map": model.A.tolist(),
     }
 
@@ -182,8 +202,9 @@ def _structure_meta(model) -> dict:
 def _load_entry(where: Path, key: str, spec=None) -> ModelFunctions:
     meta = json.loads((where / "model.json").read_text(encoding="utf-8"))
     backend = meta["backend"]
-    names = list(ModelFunctions.FUNCTION_NAMES) + [n for n in ModelFunctions.EXTRA_FUNCTION_NAMES
-                                                   if n in meta.get("functions", ())]
+    names = list(ModelFunctions.FUNCTION_NAMES) + [
+        n for n in ModelFunctions.EXTRA_FUNCTION_NAMES if n in meta.get("functions", ())
+    ]
     funcs = {}
     for name in names:
         if backend == "compiled":

@@ -176,8 +176,9 @@ def warn_unusable(root: Path, reason: object) -> None:
     log.warning("cache %s is not usable (%s); working uncached", root, reason)
 
 
-def begin(kind: str, key: str, *, cache_dir: str | os.PathLike | None = None,
-          use_cache: bool = True) -> tuple[Path, bool]:
+def begin(
+    kind: str, key: str, *, cache_dir: str | os.PathLike | None = None, use_cache: bool = True
+) -> tuple[Path, bool]:
     """A fresh directory to build entry ``kind/key`` in: ``(path, cached)``.
 
     ``cached`` is False when the cache is not used (``use_cache=False``) or not usable (a read-only or
@@ -232,8 +233,16 @@ def _release(tmp: Path) -> None:
             pass
 
 
-def commit(tmp: Path, kind: str, key: str, *, cached: bool, cache_dir: str | os.PathLike | None = None,
-           meta: dict | None = None, replace: bool = False) -> Path:
+def commit(
+    tmp: Path,
+    kind: str,
+    key: str,
+    *,
+    cached: bool,
+    cache_dir: str | os.PathLike | None = None,
+    meta: dict | None = None,
+    replace: bool = False,
+) -> Path:
     """Write the manifest of a built entry and rename it into place (swapping out a corrupt one).
 
     ``replace``: the entry in place is known to be bad (it verified but did not load): swap it out even
@@ -281,8 +290,15 @@ def abort(tmp: Path) -> None:
     shutil.rmtree(tmp, ignore_errors=True)
 
 
-def get_or_build(kind: str, key: str, build: Callable[[Path], dict | None], *, what: str,
-                 cache_dir: str | os.PathLike | None = None, use_cache: bool = True) -> tuple[Path, bool]:
+def get_or_build(
+    kind: str,
+    key: str,
+    build: Callable[[Path], dict | None],
+    *,
+    what: str,
+    cache_dir: str | os.PathLike | None = None,
+    use_cache: bool = True,
+) -> tuple[Path, bool]:
     """The directory of cache entry ``kind/key``, built by ``build(tmpdir)`` if missing or corrupt.
 
     Returns ``(path, built)``.  ``build`` writes the entry's files into the directory it is given and
@@ -294,8 +310,16 @@ def get_or_build(kind: str, key: str, build: Callable[[Path], dict | None], *, w
     return _build(kind, key, build, what=what, cache_dir=cache_dir, use_cache=use_cache), True
 
 
-def _build(kind: str, key: str, build: Callable[[Path], dict | None], *, what: str,
-           cache_dir: str | os.PathLike | None, use_cache: bool, replace: bool = False) -> Path:
+def _build(
+    kind: str,
+    key: str,
+    build: Callable[[Path], dict | None],
+    *,
+    what: str,
+    cache_dir: str | os.PathLike | None,
+    use_cache: bool,
+    replace: bool = False,
+) -> Path:
     with Notice(what):
         tmp, cached = begin(kind, key, cache_dir=cache_dir, use_cache=use_cache)
         try:
@@ -309,8 +333,16 @@ def _build(kind: str, key: str, build: Callable[[Path], dict | None], *, what: s
 T = TypeVar("T")
 
 
-def get_or_load(kind: str, key: str, build: Callable[[Path], dict | None], load: Callable[[Path], T], *,
-                what: str, cache_dir: str | os.PathLike | None = None, use_cache: bool = True) -> tuple[T, Path, bool]:
+def get_or_load(
+    kind: str,
+    key: str,
+    build: Callable[[Path], dict | None],
+    load: Callable[[Path], T],
+    *,
+    what: str,
+    cache_dir: str | os.PathLike | None = None,
+    use_cache: bool = True,
+) -> tuple[T, Path, bool]:
     """:func:`get_or_build`, then ``load(path)``; an entry that verifies but does not load is rebuilt once.
 
     Returns ``(loaded, path, built)``.  A load that fails again after the rebuild raises
@@ -322,8 +354,13 @@ def get_or_load(kind: str, key: str, build: Callable[[Path], dict | None], load:
     except Exception as exc:
         if built:
             raise load_error(kind, key, exc) from None
-        log.warning("cache entry %s/%s does not load (%s: %s); rebuilding it", kind, key, type(exc).__name__,
-                    " ".join(str(exc).split())[:200])
+        log.warning(
+            "cache entry %s/%s does not load (%s: %s); rebuilding it",
+            kind,
+            key,
+            type(exc).__name__,
+            " ".join(str(exc).split())[:200],
+        )
     path = _build(kind, key, build, what=what, cache_dir=cache_dir, use_cache=use_cache, replace=True)
     try:
         return load(path), path, True
@@ -334,8 +371,10 @@ def get_or_load(kind: str, key: str, build: Callable[[Path], dict | None], load:
 def load_error(kind: str, key: str, exc: Exception) -> Exception:
     from ..errors import CacError
 
-    return CacError(f"cache entry {kind}/{key} does not load even when freshly built ({type(exc).__name__}: "
-                    f"{' '.join(str(exc).split())[:200]})")
+    return CacError(
+        f"cache entry {kind}/{key} does not load even when freshly built ({type(exc).__name__}: "
+        f"{' '.join(str(exc).split())[:200]})"
+    )
 
 
 _TEMP_DIRS: list[Path] = []

@@ -87,8 +87,21 @@ def compile_shared(jobs: list[tuple[list[Source], Path, str]]) -> None:
         for src, flag in items:
             obj = Path(src).with_suffix(".o")
             objs.append(str(obj))
-            compile_cmds.append(([cc, flag, "-c", *[f for f in COMMON_FLAGS if f != "-shared"], *extra_flags(), str(src),
-                                  "-o", str(obj)], obj))
+            compile_cmds.append(
+                (
+                    [
+                        cc,
+                        flag,
+                        "-c",
+                        *[f for f in COMMON_FLAGS if f != "-shared"],
+                        *extra_flags(),
+                        str(src),
+                        "-o",
+                        str(obj),
+                    ],
+                    obj,
+                )
+            )
         links.append(([cc, *COMMON_FLAGS, *extra_flags(), *objs, "-o", str(out), "-lm"], out))
     _run_parallel(compile_cmds)
     _run_parallel(links)

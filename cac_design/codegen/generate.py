@@ -13,9 +13,20 @@ from ..errors import CacError
 from .translate import Translator
 
 _OUT_NAMES = {"fk": "p", "Y_Mdq": "Y", "Y_CtG": "Y", "fk_links": "p", "J6": "J", "ID": "tau"}
-_IN_NAMES = {"M": ("q",), "C": ("q", "dq"), "G": ("q",), "fk": ("q",), "J": ("q",), "Yo": ("q", "dq", "ddq"),
-             "Y": ("q", "dq", "a", "b"), "Y_Mdq": ("q", "dq"), "Y_CtG": ("q", "dq"), "J6": ("q",), "fk_links": ("q",),
-             "ID": ("q", "dq", "ddq")}
+_IN_NAMES = {
+    "M": ("q",),
+    "C": ("q", "dq"),
+    "G": ("q",),
+    "fk": ("q",),
+    "J": ("q",),
+    "Yo": ("q", "dq", "ddq"),
+    "Y": ("q", "dq", "a", "b"),
+    "Y_Mdq": ("q", "dq"),
+    "Y_CtG": ("q", "dq"),
+    "J6": ("q",),
+    "fk_links": ("q",),
+    "ID": ("q", "dq", "ddq"),
+}
 
 
 def casadi_functions(model) -> dict[str, ca.Function]:
@@ -123,12 +134,18 @@ def spatial_functions(model) -> dict[str, ca.Function]:
     eT = _vec(ne.kinetic_energy_row(kin, dqs, fl))
     dT = ca.jacobian(eT, q).T
     exprs = {
-        "M": ([q], M), "C": ([q, dq], C), "G": ([q], G), "fk": ([q], fk), "J": ([q], J6[:3, :]),
+        "M": ([q], M),
+        "C": ([q, dq], C),
+        "G": ([q], G),
+        "fk": ([q], fk),
+        "J": ([q], J6[:3, :]),
         "Yo": ([q, dq, ddq], proj(Yfull)),
         "Y": ([q, dq, a, b], proj(reg(zero, as_, False) + YCb - YG - YD)),
         "Y_Mdq": ([q, dq], proj(reg(zero, dqs, False))),
         "Y_CtG": ([q, dq], proj(dT - YG - YD)),
-        "J6": ([q], J6), "fk_links": ([q], links), "ID": ([q, dq, ddq], tau),
+        "J6": ([q], J6),
+        "fk_links": ([q], links),
+        "ID": ([q, dq, ddq], tau),
     }
     out = {}
     for name, (args, expr) in exprs.items():

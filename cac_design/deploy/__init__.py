@@ -8,8 +8,15 @@ plant and delays), :data:`STATUS_BITS`.
 from .._lazy import attach as _attach
 
 # lazy: importing the package must not load CasADi
-__getattr__, __dir__, __all__ = _attach(__name__, {
-    "export_controller": ".export", "STATUS_BITS": ".export", "load": ".binding", "Controller": ".binding",
-    "sampled_loop": ".sampled", "SampledResult": ".sampled",
-})
+__getattr__, __dir__, __all__ = _attach(
+    __name__,
+    {
+        "export_controller": ".export",
+        "STATUS_BITS": ".export",
+        "load": ".binding",
+        "Controller": ".binding",
+        "sampled_loop": ".sampled",
+        "SampledResult": ".sampled",
+    },
+)
 del _attach

@@ -42,11 +42,16 @@ class Controller:
         self._lib = C.CDLL(str(d / self.meta["library"]))
         self._fn = {}
         vp = C.c_void_p
-        for name, args, res in (("step", [vp, C.c_double, vp, vp, vp, vp, vp, vp], C.c_int),
-                                ("init", [vp, vp], C.c_int), ("set_params", [vp, vp], C.c_int),
-                                ("reset", [vp], None), ("default_params", [vp], None),
-                                ("estimates", [vp, vp, vp, vp], None), ("get_diagnostics", [vp, vp], None),
-                                ("sizes", [C.POINTER(C.c_int)] * 4, C.c_int)):
+        for name, args, res in (
+            ("step", [vp, C.c_double, vp, vp, vp, vp, vp, vp], C.c_int),
+            ("init", [vp, vp], C.c_int),
+            ("set_params", [vp, vp], C.c_int),
+            ("reset", [vp], None),
+            ("default_params", [vp], None),
+            ("estimates", [vp, vp, vp, vp], None),
+            ("get_diagnostics", [vp, vp], None),
+            ("sizes", [C.POINTER(C.c_int)] * 4, C.c_int),
+        ):
             f = getattr(self._lib, f"{self.prefix}_{name}")
             f.argtypes, f.restype = args, res
             self._fn[name] = f
@@ -66,8 +71,9 @@ class Controller:
         self._tau = np.zeros(self.n)
         self._diag = np.zeros(len(_DIAG_FIELDS))
         self._q, self._dq, self._fe, self._dd = (np.zeros(self.n) for _ in range(4))
-        self._addr = {k: getattr(self, k).ctypes.data for k in ("_state", "_pkt", "_tau", "_diag", "_q", "_dq", "_fe",
-                                                                 "_dd")}
+        self._addr = {
+            k: getattr(self, k).ctypes.data for k in ("_state", "_pkt", "_tau", "_diag", "_q", "_dq", "_fe", "_dd")
+        }
         self._step = self._fn["step"]
         for k, v in self.meta["status_bits"].items():
             setattr(self, k, int(v))
@@ -90,8 +96,8 @@ class Controller:
             n = self.n
             buf = self._pkt
             buf[0] = packet[0]
-            buf[1:1 + n] = packet[1]
-            buf[1 + n:] = packet[2]
+            buf[1 : 1 + n] = packet[1]
+            buf[1 + n :] = packet[2]
             pk = a["_pkt"]
         if f_ext is not None:
             self._fe[:] = f_ext
@@ -114,7 +120,7 @@ class Controller:
         """The current parameters by name (arrays for vector fields)."""
         out, off = {}, 0
         for name, m in self._layout:
-            v = self._par[off:off + m].copy()
+            v = self._par[off : off + m].copy()
             out[name] = v if m > 1 or name in ("K", "Gamma", "P0", "theta_hat0", "effort") else float(v[0])
             off += m
         return out
@@ -130,12 +136,15 @@ class Controller:
             if a.size not in (1, sizes[name]):
                 raise InputError(name, list(a), f"needs 1 or {sizes[name]} entries")
             off = sum(m for k, m in self._layout[: [k for k, _ in self._layout].index(name)])
-            par[off:off + sizes[name]] = np.broadcast_to(a, (sizes[name],))
+            par[off : off + sizes[name]] = np.broadcast_to(a, (sizes[name],))
         rc = self._fn["set_params"](self._addr["_state"], par.ctypes.data)
         if rc:
             bad = ", ".join(f"{k}={v}" for k, v in values.items())
-            raise InputError("params", bad, "rejected by the controller (a gain <= 0, lambda_min(P0) < kappa0, "
-                             "a non-finite value, ...)")
+            raise InputError(
+                "params",
+                bad,
+                "rejected by the controller (a gain <= 0, lambda_min(P0) < kappa0, a non-finite value, ...)",
+            )
         self._par[:] = par
 
     # -- reading -------------------------------------------------------------------------------

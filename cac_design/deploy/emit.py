@@ -69,8 +69,9 @@ class SideSource:
 def _void_params(text: str) -> str:
     """Mark every parameter of every generated function definition as used (CasADi's code leaves some unused,
     which -Wextra -Werror rejects) and make its non-static helpers static (two sides link into one program)."""
-    head = re.compile(r"^((?:CASADI_SYMBOL_EXPORT |static )?[A-Za-z_][\w ]*[\s\*]+(\w+)\(([^;{}]*)\)\s*\{)",
-                      re.MULTILINE)
+    head = re.compile(
+        r"^((?:CASADI_SYMBOL_EXPORT |static )?[A-Za-z_][\w ]*[\s\*]+(\w+)\(([^;{}]*)\)\s*\{)", re.MULTILINE
+    )
 
     def fix(m: re.Match) -> str:
         names = []
@@ -106,23 +107,56 @@ def _params_header(law: LawFunctions, prefix: str, values: dict, sizes: dict) ->
     n, p = law.n, law.p
     U = prefix.upper()
     fields = param_fields(n, p)
-    lines = [HEADER_NOTE.rstrip(), f"/* {prefix}_params.h -- dimensions, the parameter struct and the exported values */",
-             f"#ifndef {U}_PARAMS_H", f"#define {U}_PARAMS_H", "", "#include <math.h>", ""]
+    lines = [
+        HEADER_NOTE.rstrip(),
+        f"/* {prefix}_params.h -- dimensions, the parameter struct and the exported values */",
+        f"#ifndef {U}_PARAMS_H",
+        f"#define {U}_PARAMS_H",
+        "",
+        "#include <math.h>",
+        "",
+    ]
     na = 2 * p + law.nt + 1 + n + n * p
-    defs = {"N": n, "P": p, "NT": law.nt, "NA": na, "NKPAR": law.params.size,
-            "FILTERED": int(law.prediction == "filtered"), "EXACT": int(law.variant == "exact"),
-            "SZ_ARG": sizes["arg"], "SZ_RES": sizes["res"], "SZ_IW": sizes["iw"], "SZ_W": sizes["w"]}
-    notes = {"N": "joints", "P": "parameters (theta)", "NT": "packed upper triangle of P", "NA": "adaptation states",
-             "NKPAR": "kernel parameters", "FILTERED": "1: the Remark's filtered prediction error; 0: measured "
-             "acceleration", "EXACT": "1: the exact z variant (z = P_d theta~); 0: the law as printed",
-             "SZ_ARG": "kernel workspace", "SZ_RES": "", "SZ_IW": "(+1: never zero-sized)", "SZ_W": ""}
+    defs = {
+        "N": n,
+        "P": p,
+        "NT": law.nt,
+        "NA": na,
+        "NKPAR": law.params.size,
+        "FILTERED": int(law.prediction == "filtered"),
+        "EXACT": int(law.variant == "exact"),
+        "SZ_ARG": sizes["arg"],
+        "SZ_RES": sizes["res"],
+        "SZ_IW": sizes["iw"],
+        "SZ_W": sizes["w"],
+    }
+    notes = {
+        "N": "joints",
+        "P": "parameters (theta)",
+        "NT": "packed upper triangle of P",
+        "NA": "adaptation states",
+        "NKPAR": "kernel parameters",
+        "FILTERED": "1: the Remark's filtered prediction error; 0: measured acceleration",
+        "EXACT": "1: the exact z variant (z = P_d theta~); 0: the law as printed",
+        "SZ_ARG": "kernel workspace",
+        "SZ_RES": "",
+        "SZ_IW": "(+1: never zero-sized)",
+        "SZ_W": "",
+    }
     for k, v in defs.items():
         lines.append(f"#define {U}_{k} {v}" + (f"  /* {notes[k]} */" if notes[k] else ""))
-    lines += [f"#define {U}_CINT {KERNEL_INT}", f"#define {U}_RATE_HZ {_c_number(values['rate'])}", "",
-              "typedef struct {"]
+    lines += [
+        f"#define {U}_CINT {KERNEL_INT}",
+        f"#define {U}_RATE_HZ {_c_number(values['rate'])}",
+        "",
+        "typedef struct {",
+    ]
     for name, m, what in fields:
-        decl = f"double {name}[{m}];" if m > 1 or name in ("K", "Gamma", "P0", "theta_hat0", "effort") else \
-            f"double {name};"
+        decl = (
+            f"double {name}[{m}];"
+            if m > 1 or name in ("K", "Gamma", "P0", "theta_hat0", "effort")
+            else f"double {name};"
+        )
         lines.append(f"    {decl:<28}/* {what} */")
     lines += [f"}} {prefix}_params;", "", "/* the exported design */", f"#define {U}_DEFAULT_PARAMS {{ \\"]
     inits = []
@@ -132,8 +166,9 @@ def _params_header(law: LawFunctions, prefix: str, values: dict, sizes: dict) ->
         if len(vals) != m:
             raise ValueError(f"{name}: {len(vals)} values for {m} entries")
         text = ", ".join(_c_number(x) for x in vals)
-        inits.append(f"    {{{text}}}" if (m > 1 or name in ("K", "Gamma", "P0", "theta_hat0", "effort")) else
-                     f"    {text}")
+        inits.append(
+            f"    {{{text}}}" if (m > 1 or name in ("K", "Gamma", "P0", "theta_hat0", "effort")) else f"    {text}"
+        )
     lines.append(", \\\n".join(inits) + " \\")
     lines += ["}", "", "#endif", ""]
     return "\n".join(lines)
@@ -148,14 +183,20 @@ def emit_side(law: LawFunctions, *, prefix: str, values: dict, where: Path) -> S
     """Write one side's sources into ``where`` (which exists); ``values``: the defaults of every parameter field
     and ``rate`` (Hz)."""
     kc, kh = _kernels(law, prefix, where)
-    sizes = {"arg": max(law.torque.sz_arg(), law.rates.sz_arg()), "res": max(law.torque.sz_res(), law.rates.sz_res()),
-             "iw": max(law.torque.sz_iw(), law.rates.sz_iw()) + 1, "w": max(law.torque.sz_w(), law.rates.sz_w()) + 1}
-    files = {f"{prefix}_params.h": _params_header(law, prefix, values, sizes),
-             f"{prefix}.h": _template("controller.h.in", prefix),
-             f"{prefix}.c": _template("controller.c.in", prefix),
-             "example_loop.c": _template("example_loop.c.in", prefix),
-             "CMakeLists.txt": _template("CMakeLists.txt.in", prefix),
-             "build.sh": _template("build.sh.in", prefix)}
+    sizes = {
+        "arg": max(law.torque.sz_arg(), law.rates.sz_arg()),
+        "res": max(law.torque.sz_res(), law.rates.sz_res()),
+        "iw": max(law.torque.sz_iw(), law.rates.sz_iw()) + 1,
+        "w": max(law.torque.sz_w(), law.rates.sz_w()) + 1,
+    }
+    files = {
+        f"{prefix}_params.h": _params_header(law, prefix, values, sizes),
+        f"{prefix}.h": _template("controller.h.in", prefix),
+        f"{prefix}.c": _template("controller.c.in", prefix),
+        "example_loop.c": _template("example_loop.c.in", prefix),
+        "CMakeLists.txt": _template("CMakeLists.txt.in", prefix),
+        "build.sh": _template("build.sh.in", prefix),
+    }
     out = [kc, kh]
     for name, text in files.items():
         path = where / name

@@ -27,8 +27,16 @@ log = logging.getLogger("cac_design")
 SIDES = ("master", "slave")
 
 #: the exported controller's status bits (the same numbers as in ``<prefix>.h``)
-STATUS_BITS = {"NO_PACKET": 1, "DELAY_HIGH": 2, "RATE_HIGH": 4, "FALLBACK": 8, "TORQUE_LIMIT": 16, "TIMING": 32,
-               "NONFINITE": 64, "P_FLOOR": 128}
+STATUS_BITS = {
+    "NO_PACKET": 1,
+    "DELAY_HIGH": 2,
+    "RATE_HIGH": 4,
+    "FALLBACK": 8,
+    "TORQUE_LIMIT": 16,
+    "TIMING": 32,
+    "NONFINITE": 64,
+    "P_FLOOR": 128,
+}
 
 #: the guard's defaults (documented in the header): release below 90 % of the bounds after 0.2 s inside them;
 #: the delay rate is the slope t_send against arrival time, filtered with a 20 ms time constant
@@ -80,12 +88,27 @@ def side_values(r: ResolvedRun, side: str, rate: float, integrator: str = DEFAUL
     def vec(v, m):
         return [float(v)] * m if not isinstance(v, tuple) else [float(x) for x in v] * (m if len(v) == 1 else 1)
 
-    return {"K": vec(g.K, n), "lambda": g.lam, "Gamma": vec(g.Gamma, p), "delta": g.delta, "alpha": g.alpha,
-            "mu0": g.mu0, "kappa0": g.kappa0, "P0": vec(g.P0, p), "filter_pole": r.scenario.cac.filter_pole,
-            "theta_hat0": list(ini.theta_hat_m if i == 0 else ini.theta_hat_s),
-            "h": float(b.h_global), "d": float(b.d_global), "h_tolerance": 1.0 / rate, **GUARD_DEFAULTS,
-            "dt_nominal": 1.0 / rate, "dt_max": 10.0 / rate, "integrator": INTEGRATORS[integrator],
-            "effort": _efforts(mf), "rate": rate}
+    return {
+        "K": vec(g.K, n),
+        "lambda": g.lam,
+        "Gamma": vec(g.Gamma, p),
+        "delta": g.delta,
+        "alpha": g.alpha,
+        "mu0": g.mu0,
+        "kappa0": g.kappa0,
+        "P0": vec(g.P0, p),
+        "filter_pole": r.scenario.cac.filter_pole,
+        "theta_hat0": list(ini.theta_hat_m if i == 0 else ini.theta_hat_s),
+        "h": float(b.h_global),
+        "d": float(b.d_global),
+        "h_tolerance": 1.0 / rate,
+        **GUARD_DEFAULTS,
+        "dt_nominal": 1.0 / rate,
+        "dt_max": 10.0 / rate,
+        "integrator": INTEGRATORS[integrator],
+        "effort": _efforts(mf),
+        "rate": rate,
+    }
 
 
 def sampling_rate_floor(mf, K, q0) -> float:
@@ -120,24 +143,50 @@ def _export_side(r: ResolvedRun, side: str, rate: float, where: Path, integrator
     ini = r.scenario.initial
     floor = sampling_rate_floor(mf, values["K"], ini.qm if i == 0 else ini.qs)
     if rate < floor:
-        log.warning("%s: %g Hz is below %.4g Hz, where the held damping torque -K dq alone destabilises the sampled "
-                    "loop at q(0) (K / lambda_min(M)); raise the rate or lower K", side, rate, floor)
-    meta = {"prefix": prefix, "side": side, "n": mf.dof, "p": mf.n_params, "rate": rate,
-            "variant": cac.variant, "prediction": cac.prediction, "norm": cac.norm,
-            "robot": mf.name, "theta_names": list(mf.theta_names), "joint_names": list(mf.joint_names),
-            "params": [[name, m] for name, m, _ in param_fields(mf.dof, mf.n_params)],
-            "defaults": dict(values), "status_bits": STATUS_BITS,
-            "integrators": INTEGRATORS, "library": so.name, "strict_flags": list(STRICT_FLAGS),
-            "scenario": r.scenario.name, "sampling_rate_floor_hz": floor,
-            "sampling_rate_floor": "lambda_max(M(q0)^-1 K) / 2: below it the held damping torque alone is unstable",
-            "bounds_source": f"the {'slave' if i == 0 else 'master'} channel's delay profile "
-                             f"(h_global, d_global over all t)"}
+        log.warning(
+            "%s: %g Hz is below %.4g Hz, where the held damping torque -K dq alone destabilises the sampled "
+            "loop at q(0) (K / lambda_min(M)); raise the rate or lower K",
+            side,
+            rate,
+            floor,
+        )
+    meta = {
+        "prefix": prefix,
+        "side": side,
+        "n": mf.dof,
+        "p": mf.n_params,
+        "rate": rate,
+        "variant": cac.variant,
+        "prediction": cac.prediction,
+        "norm": cac.norm,
+        "robot": mf.name,
+        "theta_names": list(mf.theta_names),
+        "joint_names": list(mf.joint_names),
+        "params": [[name, m] for name, m, _ in param_fields(mf.dof, mf.n_params)],
+        "defaults": dict(values),
+        "status_bits": STATUS_BITS,
+        "integrators": INTEGRATORS,
+        "library": so.name,
+        "strict_flags": list(STRICT_FLAGS),
+        "scenario": r.scenario.name,
+        "sampling_rate_floor_hz": floor,
+        "sampling_rate_floor": "lambda_max(M(q0)^-1 K) / 2: below it the held damping torque alone is unstable",
+        "bounds_source": f"the {'slave' if i == 0 else 'master'} channel's delay profile "
+        f"(h_global, d_global over all t)",
+    }
     (where / f"{prefix}.json").write_text(json.dumps(meta, indent=2) + "\n")
     return where
 
 
-def export_controller(scenario, *, side: str = "both", rate: float = 1000.0, out: str | os.PathLike = "export",
-                      force: bool = False, integrator: str = DEFAULT_INTEGRATOR) -> dict[str, Path]:
+def export_controller(
+    scenario,
+    *,
+    side: str = "both",
+    rate: float = 1000.0,
+    out: str | os.PathLike = "export",
+    force: bool = False,
+    integrator: str = DEFAULT_INTEGRATOR,
+) -> dict[str, Path]:
     """Export the scenario's proposed controller as C99 sources and a shared library, per side.
 
     Parameters
@@ -174,17 +223,22 @@ def export_controller(scenario, *, side: str = "both", rate: float = 1000.0, out
         raise InputError("integrator", integrator, f"must be one of {', '.join(INTEGRATORS)}")
     r = _resolved(scenario)
     if r.scenario.controller != "cac":
-        raise InputError("scenario.controller", r.scenario.controller, "only the proposed controller ('cac') is "
-                         "exported")
+        raise InputError(
+            "scenario.controller", r.scenario.controller, "only the proposed controller ('cac') is exported"
+        )
     if r.scenario.cac.norm != "spectral":
-        raise InputError("scenario.cac.norm", r.scenario.cac.norm, "the exported controller implements the spectral "
-                         "norm of eq. (update_lambda) only")
+        raise InputError(
+            "scenario.cac.norm",
+            r.scenario.cac.norm,
+            "the exported controller implements the spectral norm of eq. (update_lambda) only",
+        )
     from ..codegen.compiler import have_compiler
 
     if not have_compiler():
         raise InputError("compiler", None, "no C compiler found (set CC or install gcc)")
     sides = SIDES if side == "both" else (side,)
     with OutputSet(out, list(sides), force) as oset:
+
         def write(stage: Path) -> list[Path]:
             return [_export_side(r, s, float(rate), stage / s, integrator) for s in sides]
 

@@ -57,19 +57,27 @@ def law_functions(mf: ModelFunctions, *, variant: str, prediction: str, name: st
     P0 = pb.add("P0", p)
     a = pb.add("filter_pole")
     par = pb.vector()
-    q, dq, ddq, qr, dqr, th, z = (ca.SX.sym(k, m) for k, m in
-                                  (("q", n), ("dq", n), ("ddq", n), ("q_r", n), ("dq_r", n), ("th", p), ("z", p)))
+    q, dq, ddq, qr, dqr, th, z = (
+        ca.SX.sym(k, m) for k, m in (("q", n), ("dq", n), ("ddq", n), ("q_r", n), ("dq_r", n), ("th", p), ("z", p))
+    )
     c = ca.SX.sym("c")
     e, ev = c * (q - qr), c * (dq - dqr)
     eta = dq + lam * e
     Y = mf.Y(q, dq, lam * ev, lam * e)
     tau = -ca.mtimes(Y, th) - K * eta
     yte_out = ca.mtimes(Y.T, eta)
-    torque = ca.Function(f"{name}_torque", [q, dq, qr, dqr, c, th, par], [tau, yte_out],
-                         ["q", "dq", "q_r", "dq_r", "c", "th", "par"], ["tau", "Yte"], {"cse": True})
-    pd, s, yw, V, tau_y, fext, yte, mu = (ca.SX.sym(k, m) for k, m in
-                                          (("pd", nt), ("s", 1), ("yw", n), ("V", n * p), ("tau_y", n),
-                                           ("f_ext", n), ("Yte", p), ("mu", 1)))
+    torque = ca.Function(
+        f"{name}_torque",
+        [q, dq, qr, dqr, c, th, par],
+        [tau, yte_out],
+        ["q", "dq", "q_r", "dq_r", "c", "th", "par"],
+        ["tau", "Yte"],
+        {"cse": True},
+    )
+    pd, s, yw, V, tau_y, fext, yte, mu = (
+        ca.SX.sym(k, m)
+        for k, m in (("pd", nt), ("s", 1), ("yw", n), ("V", n * p), ("tau_y", n), ("f_ext", n), ("Yte", p), ("mu", 1))
+    )
     if prediction == "filtered":
         Vm = ca.reshape(V, n, p)
         Ymdq = mf.Y_Mdq(q, dq)
@@ -89,9 +97,14 @@ def law_functions(mf: ModelFunctions, *, variant: str, prediction: str, name: st
     zdot = -mu * z + ca.mtimes(Yo.T, eo) - ca.mtimes(Psharp, thdot)
     YtY = ca.mtimes(Yo.T, Yo)
     pddot = -mu * pd + ca.vertcat(*[YtY[i, j] for (i, j) in tri_indices(p)])
-    rates = ca.Function(f"{name}_rates", [q, dq, ddq, th, z, pd, s, yw, V, tau_y, fext, yte, mu, par],
-                        [thdot, zdot, pddot, ywdot, Vdot, xi],
-                        ["q", "dq", "ddq", "th", "z", "pd", "s", "yw", "V", "tau_y", "f_ext", "Yte", "mu", "par"],
-                        ["thdot", "zdot", "pddot", "ywdot", "Vdot", "xi"], {"cse": True})
-    return LawFunctions(torque=torque, rates=rates, params=pb.layout(), n=n, p=p, variant=variant,
-                        prediction=prediction)
+    rates = ca.Function(
+        f"{name}_rates",
+        [q, dq, ddq, th, z, pd, s, yw, V, tau_y, fext, yte, mu, par],
+        [thdot, zdot, pddot, ywdot, Vdot, xi],
+        ["q", "dq", "ddq", "th", "z", "pd", "s", "yw", "V", "tau_y", "f_ext", "Yte", "mu", "par"],
+        ["thdot", "zdot", "pddot", "ywdot", "Vdot", "xi"],
+        {"cse": True},
+    )
+    return LawFunctions(
+        torque=torque, rates=rates, params=pb.layout(), n=n, p=p, variant=variant, prediction=prediction
+    )

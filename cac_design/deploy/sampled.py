@@ -40,8 +40,8 @@ class SampledResult:
     tau: tuple[np.ndarray, ...]
     status: tuple[np.ndarray, ...]  # (K,) ints
     theta_hat: tuple[np.ndarray, ...]
-    mu: tuple[np.ndarray, ...]              # (K,) the forgetting factor of eq. (update_lambda)
-    lambda_min: tuple[np.ndarray, ...]      # (K,) lambda_min(P) as the controller computed it
+    mu: tuple[np.ndarray, ...]  # (K,) the forgetting factor of eq. (update_lambda)
+    lambda_min: tuple[np.ndarray, ...]  # (K,) lambda_min(P) as the controller computed it
     rate: float
 
 
@@ -50,7 +50,11 @@ def _plant(mf):
     n, w = mf.dof, mf.task_dim
     x, tau = ca.SX.sym("x", 2 * n), ca.SX.sym("tau", n)
     par = ca.SX.sym("par", mf.n_params + 2 * w + 2)
-    theta, fdir, normal = par[:mf.n_params], par[mf.n_params:mf.n_params + w], par[mf.n_params + w:mf.n_params + 2 * w]
+    theta, fdir, normal = (
+        par[: mf.n_params],
+        par[mf.n_params : mf.n_params + w],
+        par[mf.n_params + w : mf.n_params + 2 * w],
+    )
     wpos, wk = par[-2], par[-1]
 
     def rhs(xx, f):
@@ -134,8 +138,9 @@ def _controllers(controllers):
     if isinstance(controllers, dict):
         from .binding import load
 
-        return tuple(c if not isinstance(c, (str, Path)) else load(c) for c in (controllers["master"],
-                                                                              controllers["slave"]))
+        return tuple(
+            c if not isinstance(c, (str, Path)) else load(c) for c in (controllers["master"], controllers["slave"])
+        )
     return tuple(controllers)
 
 
@@ -152,9 +157,9 @@ class _Schedule:
     tk: np.ndarray
     nsub: int
     hs: float
-    fs: np.ndarray      # (K nsub, 3): the operator force at each sub-step's RK4 nodes
-    fk: np.ndarray      # (K,): the force at the samples
-    ksend: tuple        # per side: index of the newest packet received at each sample (negative: rest history)
+    fs: np.ndarray  # (K nsub, 3): the operator force at each sub-step's RK4 nodes
+    fk: np.ndarray  # (K,): the force at the samples
+    ksend: tuple  # per side: index of the newest packet received at each sample (negative: rest history)
 
 
 def _schedule(r: ResolvedRun, rate: float, K: int, substep: float) -> _Schedule:
@@ -188,8 +193,9 @@ def _hold(rk4, x, tau, sch: _Schedule, k: int, par, master: bool) -> np.ndarray:
     return x.copy()
 
 
-def sampled_loop(scenario, controllers, *, horizon: float | None = None, substep: float = PLANT_SUBSTEP,
-                 reset: bool = True) -> SampledResult:
+def sampled_loop(
+    scenario, controllers, *, horizon: float | None = None, substep: float = PLANT_SUBSTEP, reset: bool = True
+) -> SampledResult:
     """Run the exported ``controllers`` (``(master, slave)`` :class:`~.binding.Controller`, or the directory of
     :func:`~.export.export_controller`) in the sampled-data loop of ``scenario`` at their export rate.
 
@@ -225,8 +231,12 @@ def sampled_loop(scenario, controllers, *, horizon: float | None = None, substep
             c.reset()
     hist: list[list[np.ndarray]] = [[], []]
     rec = {k: [np.zeros((K, m)) for m in (n, n)] for k in ("q", "dq", "tau")}
-    rec.update(status=[np.zeros(K, int), np.zeros(K, int)],
-               th=[np.zeros((K, c.p)) for c in ctl], mu=[np.zeros(K), np.zeros(K)], lam=[np.zeros(K), np.zeros(K)])
+    rec.update(
+        status=[np.zeros(K, int), np.zeros(K, int)],
+        th=[np.zeros((K, c.p)) for c in ctl],
+        mu=[np.zeros(K), np.zeros(K)],
+        lam=[np.zeros(K), np.zeros(K)],
+    )
     tau_prev = [np.zeros(n), np.zeros(n)]
     for k in range(K):
         for i in (0, 1):
@@ -236,8 +246,15 @@ def sampled_loop(scenario, controllers, *, horizon: float | None = None, substep
             pkt = _packet(hist[1 - i], int(sch.ksend[i][k]), dt, n)
             tau, st = ctl[i].step(sch.tk[k], x[i][:n], x[i][n:], pkt, F, ddq)
             dg = ctl[i].diagnostics()
-            for key, v in (("q", x[i][:n]), ("dq", x[i][n:]), ("tau", tau), ("status", st), ("mu", dg["mu"]),
-                           ("th", ctl[i].estimates()["theta_hat"]), ("lam", dg["lambda_min_P"])):
+            for key, v in (
+                ("q", x[i][:n]),
+                ("dq", x[i][n:]),
+                ("tau", tau),
+                ("status", st),
+                ("mu", dg["mu"]),
+                ("th", ctl[i].estimates()["theta_hat"]),
+                ("lam", dg["lambda_min_P"]),
+            ):
                 rec[key][i][k] = v
             tau_prev[i] = tau
         if k == K - 1:
@@ -246,9 +263,22 @@ def sampled_loop(scenario, controllers, *, horizon: float | None = None, substep
         if not all(np.all(np.isfinite(xi)) and np.max(np.abs(xi)) <= 1e8 for xi in x):
             K = k + 1
             break
-    return SampledResult(t=sch.tk[:K], **{name: tuple(a[:K] for a in rec[key]) for name, key in
-                                          (("q", "q"), ("dq", "dq"), ("tau", "tau"), ("status", "status"),
-                                           ("theta_hat", "th"), ("mu", "mu"), ("lambda_min", "lam"))}, rate=rate)
+    return SampledResult(
+        t=sch.tk[:K],
+        **{
+            name: tuple(a[:K] for a in rec[key])
+            for name, key in (
+                ("q", "q"),
+                ("dq", "dq"),
+                ("tau", "tau"),
+                ("status", "status"),
+                ("theta_hat", "th"),
+                ("mu", "mu"),
+                ("lambda_min", "lam"),
+            )
+        },
+        rate=rate,
+    )
 
 
 def max_deviation(res: SampledResult, sim, *, t_max: float | None = None) -> float:

@@ -42,8 +42,9 @@ class LmiConstraint:
         def k(v: Any) -> Any:
             return float(v) if not isinstance(v, tuple) else np.diag(np.broadcast_to(np.asarray(v, float), (n,)))
 
-        return dataclasses.replace(self.base, lam_m=sc.cac.master.lam, lam_s=sc.cac.slave.lam,
-                                   K_m=k(sc.cac.master.K), K_s=k(sc.cac.slave.K))
+        return dataclasses.replace(
+            self.base, lam_m=sc.cac.master.lam, lam_s=sc.cac.slave.lam, K_m=k(sc.cac.master.K), K_s=k(sc.cac.slave.K)
+        )
 
     def value(self, sc: Scenario) -> float:
         """The exact margin t* (negative: strictly feasible)."""
@@ -66,14 +67,24 @@ class LmiConstraint:
 
     def as_dict(self) -> dict[str, Any]:
         b = self.base
-        return {"form": b.form.value, "matrix": b.form.matrix, "margin": self.margin, "h_m": b.h_m, "h_s": b.h_s,
-                "d_m": b.d_m, "d_s": b.d_s, "rho_m": b.rho_m, "rho_s": b.rho_s,
-                "condition": "t* = min_R lambda_max <= -margin (closed form), i.e. (h_m + h_s)^2 < alpha_m alpha_s "
-                             "with room"}
+        return {
+            "form": b.form.value,
+            "matrix": b.form.matrix,
+            "margin": self.margin,
+            "h_m": b.h_m,
+            "h_s": b.h_s,
+            "d_m": b.d_m,
+            "d_s": b.d_s,
+            "rho_m": b.rho_m,
+            "rho_s": b.rho_s,
+            "condition": "t* = min_R lambda_max <= -margin (closed form), i.e. (h_m + h_s)^2 < alpha_m alpha_s "
+            "with room",
+        }
 
 
-def lmi_constraint(scenario: Scenario, models: Any, boxes: Any, margin: float = LMI_MARGIN,
-                   base_dir: Any = None) -> LmiConstraint:
+def lmi_constraint(
+    scenario: Scenario, models: Any, boxes: Any, margin: float = LMI_MARGIN, base_dir: Any = None
+) -> LmiConstraint:
     """The LMI constraint of a scenario's form and robots at the delay boxes' bounds."""
     from ..analysis.resolve import lmi_inputs_for
 
@@ -93,8 +104,11 @@ def effort_limits(given: Any, robot: tuple[np.ndarray | None, np.ndarray | None]
         if g is None:
             lim = robot[k]
             if lim is None:
-                raise InputError(f"max_torque_{side}", None, "no effort limit known for this robot: give one "
-                                 "(--max-torque, or the scenario's [actuators])")
+                raise InputError(
+                    f"max_torque_{side}",
+                    None,
+                    "no effort limit known for this robot: give one (--max-torque, or the scenario's [actuators])",
+                )
         else:
             lim = np.broadcast_to(np.asarray(g, float), (n,)) if np.size(g) in (1, n) else None
             if lim is None or not np.all(np.isfinite(lim)) or np.any(lim <= 0):

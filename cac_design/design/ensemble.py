@@ -38,9 +38,17 @@ class Member:
         return dataclasses.replace(sc, **repl)
 
 
-def make_ensemble(sc: Scenario, boxes: tuple[DelayBox, DelayBox], *, random: int = 2, seed: int = 0,
-                  worst: Member | None = None, params: Any = None, models: Any = None,
-                  base_dir: str | None = None) -> tuple[Member, ...]:
+def make_ensemble(
+    sc: Scenario,
+    boxes: tuple[DelayBox, DelayBox],
+    *,
+    random: int = 2,
+    seed: int = 0,
+    worst: Member | None = None,
+    params: Any = None,
+    models: Any = None,
+    base_dir: str | None = None,
+) -> tuple[Member, ...]:
     """nominal, constant at the bounds, ``random`` random smooth profiles (seeded), and ``worst`` if given.
 
     ``params`` (a :class:`~cac_design.study.spec.ParameterVariation`): each random member's true robots are
@@ -48,18 +56,21 @@ def make_ensemble(sc: Scenario, boxes: tuple[DelayBox, DelayBox], *, random: int
     """
     rng = np.random.default_rng([seed, 24])
     samplers = _samplers(sc, params, models, base_dir)
-    out = [Member(name="nominal", delay_master=sc.delay_master, delay_slave=sc.delay_slave),
-           Member(name="constant", delay_master=DelaySpec(kind="constant", value=boxes[0].h),
-                  delay_slave=DelaySpec(kind="constant", value=boxes[1].h))]
+    out = [
+        Member(name="nominal", delay_master=sc.delay_master, delay_slave=sc.delay_slave),
+        Member(
+            name="constant",
+            delay_master=DelaySpec(kind="constant", value=boxes[0].h),
+            delay_slave=DelaySpec(kind="constant", value=boxes[1].h),
+        ),
+    ]
     for k in range(random):
         Tm, Ts = (random_smooth_delay(rng, b, sc.horizon) for b in boxes)
         plant = None
         if samplers is not None:
-            th = [s.sample(rng)[0] if s is not None else np.asarray(mf.theta, float)
-                  for s, mf in zip(samplers, models)]
+            th = [s.sample(rng)[0] if s is not None else np.asarray(mf.theta, float) for s, mf in zip(samplers, models)]
             plant = PlantSpec(theta_master=tuple(map(float, th[0])), theta_slave=tuple(map(float, th[1])))
-        out.append(Member(name=f"random {k + 1}", delay_master=delay_spec(Tm), delay_slave=delay_spec(Ts),
-                          plant=plant))
+        out.append(Member(name=f"random {k + 1}", delay_master=delay_spec(Tm), delay_slave=delay_spec(Ts), plant=plant))
     if worst is not None:
         out.append(worst)
     return tuple(out)
@@ -74,8 +85,10 @@ def _samplers(sc: Scenario, params: Any, models: Any, base_dir: str | None) -> t
     from ..study.plan import theta_sampler
 
     base = Path(base_dir) if base_dir else None
-    return tuple(theta_sampler(sc, key, mf, params, base) if params.sides in ("both", key) else None
-                 for key, mf in zip(("master", "slave"), models))
+    return tuple(
+        theta_sampler(sc, key, mf, params, base) if params.sides in ("both", key) else None
+        for key, mf in zip(("master", "slave"), models)
+    )
 
 
 def member_measures(sc: Scenario, ctx: RunContext) -> dict[str, Any]:
@@ -97,8 +110,9 @@ def member_measures(sc: Scenario, ctx: RunContext) -> dict[str, Any]:
     built = build_recipe(r, ctx)
     sol = integrate(built, cache_dir=ctx.cache_dir)
     row = run_measures(built, sol, ctx.criteria, torques=False)  # its own actuator report below
-    out: dict[str, Any] = {k: row[k] for k in ("status", "behaviour", "message", "rms_tracking", "theta_err_m",
-                                               "theta_err_s")}
+    out: dict[str, Any] = {
+        k: row[k] for k in ("status", "behaviour", "message", "rms_tracking", "theta_err_m", "theta_err_s")
+    }
     ok = row["status"] == "ok"
     tg, Xb, Yb = output_grid(built, sol)
     taus = (commanded_torques(built, Yb[0]), commanded_torques(built, Yb[1]))
@@ -128,7 +142,7 @@ def _parameter_error(built: Any, tg: np.ndarray, Xb: list[np.ndarray]) -> float:
     errs = []
     for k, tag in enumerate(("m", "s")):
         s = sl[f"th_{tag}"]
-        th = Xb[k][:, s.start - offs[k]:s.stop - offs[k]]
+        th = Xb[k][:, s.start - offs[k] : s.stop - offs[k]]
         true = built.resolved.plant_theta[k]
         errs.append(metrics.parameter_error(th, true) / np.linalg.norm(true))
     e = 0.5 * (errs[0] + errs[1])

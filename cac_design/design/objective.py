@@ -87,11 +87,13 @@ class Problem:
 
 def terms_of(runs: list[dict[str, Any]], wall: bool) -> dict[str, float]:
     """The ensemble means of the terms (``force`` only with a wall)."""
-    out = {"position": float(np.mean([r["position"] for r in runs])),
-           "rms_tracking": float(np.mean([r["rms_tracking"] for r in runs])),
-           "motion": float(np.mean([r["motion"] for r in runs])),
-           "parameter": float(np.mean([r["parameter"] for r in runs])),
-           "effort": float(np.mean([r["effort"] for r in runs]))}
+    out = {
+        "position": float(np.mean([r["position"] for r in runs])),
+        "rms_tracking": float(np.mean([r["rms_tracking"] for r in runs])),
+        "motion": float(np.mean([r["motion"] for r in runs])),
+        "parameter": float(np.mean([r["parameter"] for r in runs])),
+        "effort": float(np.mean([r["effort"] for r in runs])),
+    }
     forces = [r["force"] for r in runs if math.isfinite(float(r["force"]))]
     out["force"] = float(np.mean(forces)) if (wall and forces) else math.nan
     return out
@@ -111,8 +113,9 @@ def total(terms: dict[str, float], weights: Weights, reference: dict[str, float]
 
 def peaks_over(runs: list[dict[str, Any]]) -> dict[str, list[float]]:
     """The largest peak torque per joint over the members."""
-    return {side: [float(v) for v in np.max([r["peak_torque"][side] for r in runs], axis=0)]
-            for side in ("master", "slave")}
+    return {
+        side: [float(v) for v in np.max([r["peak_torque"][side] for r in runs], axis=0)] for side in ("master", "slave")
+    }
 
 
 def evaluate(problem: Problem, u: Sequence[float]) -> dict[str, Any]:
@@ -126,16 +129,19 @@ def evaluate(problem: Problem, u: Sequence[float]) -> dict[str, Any]:
     if v_lmi > 0:  # not simulated: the certificate fails already
         rec.update(feasible=False, violation={"lmi": v_lmi}, f=PENALTY * (2.0 + v_lmi), runs=[], terms={})
         return rec
-    runs: list[dict[str, Any]] = [dict(member_measures(m.on(sc), problem.ctx), member=m.name)
-                                  for m in problem.members]
+    runs: list[dict[str, Any]] = [dict(member_measures(m.on(sc), problem.ctx), member=m.name) for m in problem.members]
     failed = sum(1 for r in runs if r["status"] != "ok" or not math.isfinite(float(r["rms_tracking"])))
     rec["runs"] = runs
     if failed:
-        rec.update(feasible=False, violation={"failed_runs": failed}, f=PENALTY * (1.0 + FAILED_VIOLATION * failed),
-                   terms={})
+        rec.update(
+            feasible=False, violation={"failed_runs": failed}, f=PENALTY * (1.0 + FAILED_VIOLATION * failed), terms={}
+        )
         return rec
-    lost = sum(1 for r in runs if not math.isfinite(float(r["force"])) and r["member"] in
-               (problem.contact_members or ())) if problem.wall else 0
+    lost = (
+        sum(1 for r in runs if not math.isfinite(float(r["force"])) and r["member"] in (problem.contact_members or ()))
+        if problem.wall
+        else 0
+    )
     if lost:  # the slave never reached the wall where the initial gains did: the force measure is undefined
         rec.update(feasible=False, violation={"no_contact": lost}, f=PENALTY * (1.0 + lost), terms={})
         return rec
@@ -162,5 +168,15 @@ def evaluate_many(problem: Problem, us: list[Sequence[float]]) -> list[dict[str,
     return [evaluate(problem, u) for u in us]
 
 
-__all__ = ["FAILED_VIOLATION", "PENALTY", "Problem", "TERMS", "Weights", "evaluate", "evaluate_many", "peaks_over",
-           "terms_of", "total"]
+__all__ = [
+    "FAILED_VIOLATION",
+    "PENALTY",
+    "Problem",
+    "TERMS",
+    "Weights",
+    "evaluate",
+    "evaluate_many",
+    "peaks_over",
+    "terms_of",
+    "total",
+]

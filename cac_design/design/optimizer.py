@@ -45,9 +45,15 @@ class Budget:
         return self.popsize * self.generations
 
 
-def cma_minimise(batch: Callable[[list[list[float]]], list[dict[str, Any]]], x0: Sequence[float], budget: Budget,
-                 *, resume: Sequence[dict[str, Any]] = (), progress: Callable[[int], None] | None = None,
-                 on_generation: Callable[[list[dict[str, Any]]], None] | None = None) -> list[dict[str, Any]]:
+def cma_minimise(
+    batch: Callable[[list[list[float]]], list[dict[str, Any]]],
+    x0: Sequence[float],
+    budget: Budget,
+    *,
+    resume: Sequence[dict[str, Any]] = (),
+    progress: Callable[[int], None] | None = None,
+    on_generation: Callable[[list[dict[str, Any]]], None] | None = None,
+) -> list[dict[str, Any]]:
     """Minimise ``f`` (each record's ``"f"``) over [0, 1]^d with CMA-ES; returns every record, in order.
 
     ``batch`` evaluates a population (a list of points) and returns one record per point, each with ``"u"``
@@ -60,8 +66,16 @@ def cma_minimise(batch: Callable[[list[list[float]]], list[dict[str, Any]]], x0:
     x0 = [min(max(float(v), 0.0), 1.0) for v in x0]
     if d == 1:  # cma needs d >= 2: a dummy coordinate that the objective ignores
         x0 = x0 + [0.5]
-    opts = {"seed": budget.seed + 1, "popsize": budget.popsize, "bounds": [0.0, 1.0], "verbose": -9,
-            "maxiter": budget.generations, "tolfun": 0.0, "tolx": 1e-9, "tolflatfitness": budget.generations}
+    opts = {
+        "seed": budget.seed + 1,
+        "popsize": budget.popsize,
+        "bounds": [0.0, 1.0],
+        "verbose": -9,
+        "maxiter": budget.generations,
+        "tolfun": 0.0,
+        "tolx": 1e-9,
+        "tolflatfitness": budget.generations,
+    }
     es = cma.CMAEvolutionStrategy(x0, budget.sigma0, opts)
     records: list[dict[str, Any]] = []
     old = list(resume)
@@ -70,9 +84,9 @@ def cma_minimise(batch: Callable[[list[list[float]]], list[dict[str, Any]]], x0:
             break
         pop = [list(map(float, p)) for p in es.ask()]
         pts = [p[:d] for p in pop]
-        got = old[:len(pts)]
+        got = old[: len(pts)]
         if len(got) == len(pts) and all(np.allclose(g["u"], p, rtol=0, atol=1e-12) for g, p in zip(got, pts)):
-            recs, old = got, old[len(pts):]
+            recs, old = got, old[len(pts) :]
         else:
             old = []
             recs = batch(pts)

@@ -113,20 +113,29 @@ class ParetoFront:
     senses: dict[str, str] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, Any]:
-        return {"axes": list(self.axes), "senses": self.senses,
-                "definitions": {a: AXES[a][1] for a in self.axes}, "counts": self.counts,
-                "dominance": "b dominates a when b is no worse on every axis and better on one; feasible "
-                             "evaluations only (LMI margin, effort limits, no failed run)",
-                "points": list(self.points)}
+        return {
+            "axes": list(self.axes),
+            "senses": self.senses,
+            "definitions": {a: AXES[a][1] for a in self.axes},
+            "counts": self.counts,
+            "dominance": "b dominates a when b is no worse on every axis and better on one; feasible "
+            "evaluations only (LMI margin, effort limits, no failed run)",
+            "points": list(self.points),
+        }
 
     def table(self) -> tuple[list[str], list[list[Any]]]:
         """The front as a table: header and rows (gains as columns)."""
         gains = list(self.points[0]["gains"]) if self.points else []
-        extra = [c for c in ("lmi_margin", "delay_scale", "h_m", "h_s", "sdp_status", "sdp_margin")
-                 if c not in self.axes and (not self.points or c in self.points[0])]
+        extra = [
+            c
+            for c in ("lmi_margin", "delay_scale", "h_m", "h_s", "sdp_status", "sdp_margin")
+            if c not in self.axes and (not self.points or c in self.points[0])
+        ]
         head = ["evaluation", "generation", *self.axes, *extra, *gains]
-        rows = [[p.get(c) for c in ("evaluation", "generation", *self.axes, *extra)] + [p["gains"][g] for g in gains]
-                for p in self.points]
+        rows = [
+            [p.get(c) for c in ("evaluation", "generation", *self.axes, *extra)] + [p["gains"][g] for g in gains]
+            for p in self.points
+        ]
         return head, rows
 
 
@@ -180,19 +189,29 @@ def pareto_front(result: Any, axes: Sequence[str] = DEFAULT_PAIRS[0], *, verify:
     for (idx, rec, s), vrow, k in zip(rows, V, keep):
         if not k:
             continue
-        p: dict[str, Any] = {"evaluation": idx, "generation": rec.get("generation", -1),
-                             **{a: float(x) for a, x in zip(axes, vrow)},
-                             "lmi_margin": float(rec["lmi_margin"]), "delay_scale": s,
-                             "h_m": s * float(base.h_m), "h_s": s * float(base.h_s),
-                             "gains": {g: (float(x) if np.ndim(x) == 0 else [float(y) for y in np.ravel(x)])
-                                       for g, x in rec["gains"].items()}}
+        p: dict[str, Any] = {
+            "evaluation": idx,
+            "generation": rec.get("generation", -1),
+            **{a: float(x) for a, x in zip(axes, vrow)},
+            "lmi_margin": float(rec["lmi_margin"]),
+            "delay_scale": s,
+            "h_m": s * float(base.h_m),
+            "h_s": s * float(base.h_s),
+            "gains": {
+                g: (float(x) if np.ndim(x) == 0 else [float(y) for y in np.ravel(x)]) for g, x in rec["gains"].items()
+            },
+        }
         if verify:
             p.update(_sdp(prob, prob.candidate(rec["u"])))
         pts.append(p)
     pts.sort(key=lambda p: (p[axes[0]] * AXES[axes[0]][0], p["evaluation"]))
-    return ParetoFront(axes=axes, points=tuple(pts), evaluated=V,
-                       counts={"records": len(recs), "feasible": len(vals), "front": len(pts)},
-                       senses={a: "min" if AXES[a][0] > 0 else "max" for a in axes})
+    return ParetoFront(
+        axes=axes,
+        points=tuple(pts),
+        evaluated=V,
+        counts={"records": len(recs), "feasible": len(vals), "front": len(pts)},
+        senses={a: "min" if AXES[a][0] > 0 else "max" for a in axes},
+    )
 
 
 def _sdp(prob: Any, sc: Any) -> dict[str, Any]:

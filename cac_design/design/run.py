@@ -90,17 +90,31 @@ def _boxes(base: Any, h_m: float | None, h_s: float | None, d_m: float | None, d
     return boxes_for(base.scenario, base.bounds, h_m=h_m, h_s=h_s, d_m=d_m, d_s=d_s)
 
 
-def _worst_member(sc: Scenario, boxes: tuple[DelayBox, DelayBox], settings: SearchSettings, ctx: RunContext,
-                  executor: Any) -> tuple[Member, dict[str, Any]]:
+def _worst_member(
+    sc: Scenario, boxes: tuple[DelayBox, DelayBox], settings: SearchSettings, ctx: RunContext, executor: Any
+) -> tuple[Member, dict[str, Any]]:
     from ..study.worstcase import worst_case_delays
 
     b = boxes
-    wc = worst_case_delays(sc, h_m=b[0].h, h_s=b[1].h, d_m=b[0].d, d_s=b[1].d, settings=settings,
-                           criteria=ctx.criteria, executor=executor, base_dir=ctx.base_dir, compile=ctx.compile,
-                           cache_dir=ctx.cache_dir)
+    wc = worst_case_delays(
+        sc,
+        h_m=b[0].h,
+        h_s=b[1].h,
+        d_m=b[0].d,
+        d_s=b[1].d,
+        settings=settings,
+        criteria=ctx.criteria,
+        executor=executor,
+        base_dir=ctx.base_dir,
+        compile=ctx.compile,
+        cache_dir=ctx.cache_dir,
+    )
     Tm, Ts = wc.profiles
-    info = {"rms_tracking": wc.harmonic.get("rms_tracking"), "behaviour": wc.behaviour,
-            "evaluations": len(wc.evaluations)}
+    info = {
+        "rms_tracking": wc.harmonic.get("rms_tracking"),
+        "behaviour": wc.behaviour,
+        "evaluations": len(wc.evaluations),
+    }
     return Member(name="worst", delay_master=delay_spec(Tm), delay_slave=delay_spec(Ts)), info
 
 
@@ -111,18 +125,32 @@ def fingerprint(problem: Problem, budget: Budget) -> str:
 
     from ..spec.scenario import scenario_to_toml
 
-    text = json.dumps([scenario_to_toml(problem.scenario), problem.space.as_dict(), problem.lmi.as_dict(),
-                       [dataclasses.asdict(m) for m in problem.members], [list(map(float, v)) for v in problem.limits],
-                       problem.weights.as_dict(), dataclasses.asdict(budget), problem.tracking_budget],
-                      sort_keys=True, default=str)
+    text = json.dumps(
+        [
+            scenario_to_toml(problem.scenario),
+            problem.space.as_dict(),
+            problem.lmi.as_dict(),
+            [dataclasses.asdict(m) for m in problem.members],
+            [list(map(float, v)) for v in problem.limits],
+            problem.weights.as_dict(),
+            dataclasses.asdict(budget),
+            problem.tracking_budget,
+        ],
+        sort_keys=True,
+        default=str,
+    )
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 def _matching(resume: Sequence[dict[str, Any]], fp: str) -> list[dict[str, Any]]:
     recs = [r for r in resume if r.get("problem", fp) == fp]
     if resume and not recs:
-        raise InputError("resume", f"{len(resume)} records", "were written for another design problem (scenario, "
-                         "free gains, limits, ensemble, weights or budget differ)")
+        raise InputError(
+            "resume",
+            f"{len(resume)} records",
+            "were written for another design problem (scenario, "
+            "free gains, limits, ensemble, weights or budget differ)",
+        )
     return recs
 
 
@@ -132,28 +160,51 @@ def _certificate(problem: Problem, sc: Scenario) -> dict[str, Any]:
     x = problem.lmi.inputs(sc)
     res = check_lmi(x, "both")
     cert = getattr(res, "certificate", None)
-    return {"status": res.status.value, "feasible": res.status.value == "feasible",
-            "margin": None if res.margin is None else float(res.margin),
-            "closed_form_margin": problem.lmi.value(sc),
-            "R_m": None if res.R_m is None else np.asarray(res.R_m).tolist(),
-            "R_s": None if res.R_s is None else np.asarray(res.R_s).tolist(),
-            "certificate": None if cert is None else {k: (float(v) if isinstance(v, (float, np.floating)) else v)
-                                                      for k, v in dataclasses.asdict(cert).items()
-                                                      if not isinstance(v, np.ndarray)},
-            "inputs": x.as_dict()}
+    return {
+        "status": res.status.value,
+        "feasible": res.status.value == "feasible",
+        "margin": None if res.margin is None else float(res.margin),
+        "closed_form_margin": problem.lmi.value(sc),
+        "R_m": None if res.R_m is None else np.asarray(res.R_m).tolist(),
+        "R_s": None if res.R_s is None else np.asarray(res.R_s).tolist(),
+        "certificate": None
+        if cert is None
+        else {
+            k: (float(v) if isinstance(v, (float, np.floating)) else v)
+            for k, v in dataclasses.asdict(cert).items()
+            if not isinstance(v, np.ndarray)
+        },
+        "inputs": x.as_dict(),
+    }
 
 
-def design_gains(scenario: Scenario, *, free: Sequence[str] = DEFAULT_FREE, per_joint: bool = False,
-                 bounds: dict[str, tuple[float, float]] | None = None, max_torque: Any = None,
-                 weights: Weights | None = None, budget: Budget | None = None, random_profiles: int = 2,
-                 worst_case: SearchSettings | None = WORST_CASE,
-                 params: Any = None, h_target: float | None = None, margin: float = LMI_MARGIN, h_m: float | None = None, h_s: float | None = None,
-                 d_m: float | None = None, d_s: float | None = None,
-                 executor: SerialExecutor | DaskExecutor | None = None, resume: Sequence[dict[str, Any]] = (),
-                 progress: Callable[[int], None] | None = None,
-                 on_generation: Callable[[list[dict[str, Any]]], None] | None = None,
-                 base_dir: str | None = None, compile: bool | None = None, cache_dir: str | None = None,
-                 objective: Callable[[Problem, Sequence[float]], dict[str, Any]] | None = None) -> DesignResult:
+def design_gains(
+    scenario: Scenario,
+    *,
+    free: Sequence[str] = DEFAULT_FREE,
+    per_joint: bool = False,
+    bounds: dict[str, tuple[float, float]] | None = None,
+    max_torque: Any = None,
+    weights: Weights | None = None,
+    budget: Budget | None = None,
+    random_profiles: int = 2,
+    worst_case: SearchSettings | None = WORST_CASE,
+    params: Any = None,
+    h_target: float | None = None,
+    margin: float = LMI_MARGIN,
+    h_m: float | None = None,
+    h_s: float | None = None,
+    d_m: float | None = None,
+    d_s: float | None = None,
+    executor: SerialExecutor | DaskExecutor | None = None,
+    resume: Sequence[dict[str, Any]] = (),
+    progress: Callable[[int], None] | None = None,
+    on_generation: Callable[[list[dict[str, Any]]], None] | None = None,
+    base_dir: str | None = None,
+    compile: bool | None = None,
+    cache_dir: str | None = None,
+    objective: Callable[[Problem, Sequence[float]], dict[str, Any]] | None = None,
+) -> DesignResult:
     """Choose the proposed controller's gains by CMA-ES through the delayed loop, certified and within limits.
 
     Parameters
@@ -213,8 +264,12 @@ def design_gains(scenario: Scenario, *, free: Sequence[str] = DEFAULT_FREE, per_
     boxes = _boxes(base, h_m, h_s, d_m, d_s)
     limits = effort_limits(max_torque, base.effort, n)  # base.effort: the scenario's [actuators], else the robots'
 
-    sc0 = dataclasses.replace(scenario, actuators=ActuatorSpec(
-        saturate=False, effort_master=tuple(map(float, limits[0])), effort_slave=tuple(map(float, limits[1]))))
+    sc0 = dataclasses.replace(
+        scenario,
+        actuators=ActuatorSpec(
+            saturate=False, effort_master=tuple(map(float, limits[0])), effort_slave=tuple(map(float, limits[1]))
+        ),
+    )
     space = GainSpace.of(free, dof=n, per_joint=per_joint, bounds=bounds, initial=sc0)
     ctx = RunContext(base_dir=base_dir, compile=compile, cache_dir=cache_dir)
     lmi = lmi_constraint(sc0, base.models, boxes, margin, base_dir)
@@ -224,10 +279,27 @@ def design_gains(scenario: Scenario, *, free: Sequence[str] = DEFAULT_FREE, per_
         ex.__enter__()
     try:
         worst, wc_info = (None, None) if worst_case is None else _worst_member(sc0, boxes, worst_case, ctx, ex)
-        members = make_ensemble(sc0, boxes, random=random_profiles, seed=bud.seed, worst=worst, params=params,
-                                models=base.models, base_dir=base_dir)
-        prob = Problem(scenario=sc0, space=space, members=members, lmi=lmi, limits=(limits[0], limits[1]),
-                       weights=weights or Weights(), ctx=ctx, wall=base.wall, tracking_budget=h_target)
+        members = make_ensemble(
+            sc0,
+            boxes,
+            random=random_profiles,
+            seed=bud.seed,
+            worst=worst,
+            params=params,
+            models=base.models,
+            base_dir=base_dir,
+        )
+        prob = Problem(
+            scenario=sc0,
+            space=space,
+            members=members,
+            lmi=lmi,
+            limits=(limits[0], limits[1]),
+            weights=weights or Weights(),
+            ctx=ctx,
+            wall=base.wall,
+            tracking_budget=h_target,
+        )
         fp = fingerprint(prob, bud)
         resume = _matching(resume, fp)
         u0 = [float(v) for v in space.unit(space.read(sc0))]
@@ -247,10 +319,21 @@ def design_gains(scenario: Scenario, *, free: Sequence[str] = DEFAULT_FREE, per_
     finally:
         if opened:
             ex.__exit__(None, None, None)
-    result.meta.update(timing_s=time.perf_counter() - t0, budget=dataclasses.asdict(bud), executor=ex.describe(),
-                       boxes=[dataclasses.asdict(b) for b in boxes], worst_case_initial=wc_info,
-                       members=[{"name": m.name, "delay_master": dataclasses.asdict(m.delay_master),
-                                 "delay_slave": dataclasses.asdict(m.delay_slave)} for m in members])
+    result.meta.update(
+        timing_s=time.perf_counter() - t0,
+        budget=dataclasses.asdict(bud),
+        executor=ex.describe(),
+        boxes=[dataclasses.asdict(b) for b in boxes],
+        worst_case_initial=wc_info,
+        members=[
+            {
+                "name": m.name,
+                "delay_master": dataclasses.asdict(m.delay_master),
+                "delay_slave": dataclasses.asdict(m.delay_slave),
+            }
+            for m in members
+        ],
+    )
     return result
 
 
@@ -260,8 +343,11 @@ def _initial(prob: Problem, u0: list[float], fn: Callable[[Problem, Sequence[flo
     before = fn(prob, u0)
     if before.get("terms"):
         touched = tuple(r["member"] for r in before["runs"] if math.isfinite(float(r["force"])))
-        prob = dataclasses.replace(prob, reference={k: v for k, v in before["terms"].items() if math.isfinite(v)},
-                                   contact_members=touched if prob.wall else None)
+        prob = dataclasses.replace(
+            prob,
+            reference={k: v for k, v in before["terms"].items() if math.isfinite(v)},
+            contact_members=touched if prob.wall else None,
+        )
         if prob.tracking_budget is None:
             before["objective"] = total(before["terms"], prob.weights, prob.reference)
             if before.get("feasible"):
@@ -269,34 +355,66 @@ def _initial(prob: Problem, u0: list[float], fn: Callable[[Problem, Sequence[flo
     return prob, before
 
 
-def _finish(prob: Problem, sc0: Scenario, before: dict[str, Any], records: list[dict[str, Any]],
-            worst_case: SearchSettings | None, boxes: tuple[DelayBox, DelayBox], ctx: RunContext, ex: Any,
-            simulate: bool) -> DesignResult:
+def _finish(
+    prob: Problem,
+    sc0: Scenario,
+    before: dict[str, Any],
+    records: list[dict[str, Any]],
+    worst_case: SearchSettings | None,
+    boxes: tuple[DelayBox, DelayBox],
+    ctx: RunContext,
+    ex: Any,
+    simulate: bool,
+) -> DesignResult:
     """The best feasible record (the initial gains if none beats them), its worst case and its certificate."""
     feas = [r for r in records if r.get("feasible")]
     best = min(feas, key=lambda r: r["f"]) if feas else None
     if best is None or (before.get("feasible") and before["f"] <= best["f"]):
         best = before if before.get("feasible") else best
     if best is None:
-        return DesignResult(success=False, message="no feasible candidate (see the evaluations' violations)",
-                            scenario=sc0, initial=sc0, space=prob.space, problem=prob, before=before, after={},
-                            worst_case=None, certificate={}, evaluations=tuple(records))
+        return DesignResult(
+            success=False,
+            message="no feasible candidate (see the evaluations' violations)",
+            scenario=sc0,
+            initial=sc0,
+            space=prob.space,
+            problem=prob,
+            before=before,
+            after={},
+            worst_case=None,
+            certificate={},
+            evaluations=tuple(records),
+        )
     sc = prob.candidate(best["u"])
     wc = None
     if simulate and worst_case is not None:
         member, info = _worst_member(sc, boxes, worst_case, ctx, ex)
         from .ensemble import member_measures
 
-        wc = {**info, "measures": member_measures(member.on(sc), ctx),
-              "delay_master": dataclasses.asdict(member.delay_master),
-              "delay_slave": dataclasses.asdict(member.delay_slave)}
+        wc = {
+            **info,
+            "measures": member_measures(member.on(sc), ctx),
+            "delay_master": dataclasses.asdict(member.delay_master),
+            "delay_slave": dataclasses.asdict(member.delay_slave),
+        }
     cert = _certificate(prob, sc)
     ok = bool(cert["feasible"])
     msg = "" if ok else f"the SDP does not confirm the closed-form certificate ({cert['status']})"
     if best is before:
         msg = msg or "no candidate improved on the initial gains"
-    return DesignResult(success=ok, message=msg, scenario=sc, initial=sc0, space=prob.space, problem=prob,
-                        before=before, after=best, worst_case=wc, certificate=cert, evaluations=tuple(records))
+    return DesignResult(
+        success=ok,
+        message=msg,
+        scenario=sc,
+        initial=sc0,
+        space=prob.space,
+        problem=prob,
+        before=before,
+        after=best,
+        worst_case=wc,
+        certificate=cert,
+        evaluations=tuple(records),
+    )
 
 
 __all__ = ["DesignResult", "design_gains"]

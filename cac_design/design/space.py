@@ -22,8 +22,12 @@ from ..spec.scenario import Scenario
 #: default bounds of each gain as factors of its initial value (both sides): K a decade each way, λ from 1/25 to
 #: 4 times (0.02 to 2 around the paper's 0.5: beyond 2 the LMI fails at any K for the paper's delay bounds, whose
 #: sum 1.8 must stay below 1/λ), γ two decades each way, μ0 from 1/20 to 20 times
-DEFAULT_RANGE: dict[str, tuple[float, float]] = {"K": (0.1, 10.0), "lam": (0.04, 4.0), "gamma": (0.01, 100.0),
-                                                 "mu0": (0.05, 20.0)}
+DEFAULT_RANGE: dict[str, tuple[float, float]] = {
+    "K": (0.1, 10.0),
+    "lam": (0.04, 4.0),
+    "gamma": (0.01, 100.0),
+    "mu0": (0.05, 20.0),
+}
 #: the initial values the ranges apply to when none are given (the paper's gains, DESIGN.md's Γ and μ0)
 PAPER_GAINS = {"K": 100.0, "lam": 0.5, "gamma": 1.0, "mu0": 1.0}
 #: the gains free by default (each on both sides)
@@ -92,9 +96,15 @@ class GainSpace:
     gains: tuple[FreeGain, ...]
 
     @classmethod
-    def of(cls, free: Sequence[str] = DEFAULT_FREE, *, dof: int, per_joint: bool = False,
-           bounds: Mapping[str, tuple[float, float]] | None = None,
-           initial: Scenario | None = None) -> GainSpace:
+    def of(
+        cls,
+        free: Sequence[str] = DEFAULT_FREE,
+        *,
+        dof: int,
+        per_joint: bool = False,
+        bounds: Mapping[str, tuple[float, float]] | None = None,
+        initial: Scenario | None = None,
+    ) -> GainSpace:
         """Free gains from names: a gain (``K``, ``lam``, ``gamma``, ``mu0``: both sides) or ``gain_side``
         (``K_m``, ``lam_s``); K per joint (``K_m1``…) with ``per_joint``.  ``bounds`` by gain or by name
         (absolute); the others are :data:`DEFAULT_RANGE` times the ``initial`` scenario's value of the gain (the
@@ -107,7 +117,7 @@ class GainSpace:
                 raise InputError("free", item, f"unknown gain (allowed: {', '.join(DEFAULT_RANGE)}, with _m or _s)")
             if side not in ("", "m", "s"):
                 raise InputError("free", item, "the side must be _m (master) or _s (slave)")
-            for s in ((side,) if side else ("m", "s")):
+            for s in (side,) if side else ("m", "s"):
                 joints: Sequence[int | None] = range(1, dof + 1) if (gain == "K" and per_joint) else (None,)
                 for j in joints:
                     name = f"{gain}_{s}" + (str(j) if j is not None else "")

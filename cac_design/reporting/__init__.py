@@ -15,11 +15,25 @@ from __future__ import annotations
 from .._lazy import attach as _attach
 
 _LAZY = {
-    "animate": "animation", "scene_from_result": "animation", "scene_from_trajectory": "animation",
-    "render_frame": "animation", "render_animation": "animation", "ArmScene": "animation",
-    "figure_style": "style", "new_figure": "style", "save_figure": "style", "axis_label": "style", "COLORS": "style",
-    "RC": "style", "to_latex": "prose", "to_unicode": "prose", "to_mathtext": "prose", "column_symbol": "notation",
-    "SYMBOLS": "notation", "compile_latex": "latex", "layout_problems": "latex",
+    "animate": "animation",
+    "scene_from_result": "animation",
+    "scene_from_trajectory": "animation",
+    "render_frame": "animation",
+    "render_animation": "animation",
+    "ArmScene": "animation",
+    "figure_style": "style",
+    "new_figure": "style",
+    "save_figure": "style",
+    "axis_label": "style",
+    "COLORS": "style",
+    "RC": "style",
+    "to_latex": "prose",
+    "to_unicode": "prose",
+    "to_mathtext": "prose",
+    "column_symbol": "notation",
+    "SYMBOLS": "notation",
+    "compile_latex": "latex",
+    "layout_problems": "latex",
 }
 
 __getattr__, __dir__, __all__ = _attach(__name__, {name: f".{mod}" for name, mod in _LAZY.items()})

@@ -112,8 +112,11 @@ def frame_times(t0: float, t1: float, *, fps: float = FPS, duration: float | Non
     video = (t1 - t0) if duration is None else float(duration)
     frames = video * fps
     if not frames <= MAX_FRAMES:
-        raise InputError("duration" if duration is not None else "fps", duration if duration is not None else fps,
-                         f"gives {frames:.3g} frames (limit {MAX_FRAMES})")
+        raise InputError(
+            "duration" if duration is not None else "fps",
+            duration if duration is not None else fps,
+            f"gives {frames:.3g} frames (limit {MAX_FRAMES})",
+        )
     n = max(2, int(round(frames)) + 1)
     return np.linspace(t0, t1, n)
 
@@ -122,11 +125,23 @@ def _interp_columns(t_new: np.ndarray, t: np.ndarray, data: np.ndarray) -> np.nd
     return np.stack([np.interp(t_new, t, data[:, k]) for k in range(data.shape[1])], axis=1)
 
 
-def scene_from_trajectory(t: np.ndarray, qm: np.ndarray, qs: np.ndarray, *, master: LinkPositions,
-                          slave: LinkPositions, Tm: np.ndarray | None = None, Ts: np.ndarray | None = None,
-                          force_h: np.ndarray | None = None, force_e: np.ndarray | None = None,
-                          wall: tuple[int, float] | None = None, title: str = "", fps: float = FPS,
-                          duration: float | None = None, t_range: tuple[float, float] | None = None) -> ArmScene:
+def scene_from_trajectory(
+    t: np.ndarray,
+    qm: np.ndarray,
+    qs: np.ndarray,
+    *,
+    master: LinkPositions,
+    slave: LinkPositions,
+    Tm: np.ndarray | None = None,
+    Ts: np.ndarray | None = None,
+    force_h: np.ndarray | None = None,
+    force_e: np.ndarray | None = None,
+    wall: tuple[int, float] | None = None,
+    title: str = "",
+    fps: float = FPS,
+    duration: float | None = None,
+    t_range: tuple[float, float] | None = None,
+) -> ArmScene:
     """An :class:`ArmScene` from trajectories on a time grid ``t``.
 
     ``qm``, ``qs`` (N, n) joint positions; ``master``, ``slave`` map joint positions (F, n) to link
@@ -150,17 +165,31 @@ def scene_from_trajectory(t: np.ndarray, qm: np.ndarray, qs: np.ndarray, *, mast
         delays = np.stack([tm_f, ts_f], axis=1)
     fh = _interp_columns(tf, t, np.asarray(force_h, dtype=float)) if force_h is not None else None
     fe = _interp_columns(tf, t, np.asarray(force_e, dtype=float)) if force_e is not None else None
-    return ArmScene(t=tf, master=master(qm_f), slave=slave(qs_f), reference=ref, force_h=fh, force_e=fe, wall=wall,
-                    delays=delays, title=title)
+    return ArmScene(
+        t=tf,
+        master=master(qm_f),
+        slave=slave(qs_f),
+        reference=ref,
+        force_h=fh,
+        force_e=fe,
+        wall=wall,
+        delays=delays,
+        title=title,
+    )
 
 
 def _columns(result, prefix: str) -> np.ndarray:
     return result.columns_like(prefix)
 
 
-def scene_from_result(result, *, fps: float = FPS, duration: float | None = None,
-                      t_range: tuple[float, float] | None = None,
-                      link_positions: tuple[LinkPositions, LinkPositions] | None = None) -> ArmScene:
+def scene_from_result(
+    result,
+    *,
+    fps: float = FPS,
+    duration: float | None = None,
+    t_range: tuple[float, float] | None = None,
+    link_positions: tuple[LinkPositions, LinkPositions] | None = None,
+) -> ArmScene:
     """The :class:`ArmScene` of a :class:`~cac_design.sim.run.SimResult`.
 
     Robots, wall, operator direction and labels come from ``result.summary["scenario"]``; the
@@ -214,9 +243,22 @@ def scene_from_result(result, *, fps: float = FPS, duration: float | None = None
             f = tip_force_scalar(js, e, _columns(result, "Fs"))
             force_e = f[:, None] * e[None, :]
     title = run_title(s)
-    return scene_from_trajectory(t, qm, qs, master=fm_pos, slave=fs_pos, Tm=result.column("Tm"), Ts=result.column("Ts"),
-                                 force_h=force_h, force_e=force_e, wall=wall, title=title, fps=fps, duration=duration,
-                                 t_range=t_range)
+    return scene_from_trajectory(
+        t,
+        qm,
+        qs,
+        master=fm_pos,
+        slave=fs_pos,
+        Tm=result.column("Tm"),
+        Ts=result.column("Ts"),
+        force_h=force_h,
+        force_e=force_e,
+        wall=wall,
+        title=title,
+        fps=fps,
+        duration=duration,
+        t_range=t_range,
+    )
 
 
 def run_title(summary: dict) -> str:
@@ -237,12 +279,16 @@ def run_title(summary: dict) -> str:
     if scale not in (None, 1, 1.0):
         what += f", {scale:g} F_h"
     env = sc.get("environment", {})
-    where = f"wall at {'xyz'[{'x': 0, 'y': 1, 'z': 2}[env.get('axis', 'y')]]} = {env.get('position'):g} m" \
-        if env.get("kind") == "wall" else "free motion"
+    where = (
+        f"wall at {'xyz'[{'x': 0, 'y': 1, 'z': 2}[env.get('axis', 'y')]]} = {env.get('position'):g} m"
+        if env.get("kind") == "wall"
+        else "free motion"
+    )
     return f"Scenario {name} ({where}): {what}".replace("Scenario  (", "(")
 
 
 # ----------------------------------------------------------------------------- drawing
+
 
 class _View:
     """Draws arms, ghosts, forces and a wall on one axes (planar or 3D); ``update`` moves them."""
@@ -269,15 +315,25 @@ class _View:
             ax.set_xlabel(r"$x$ (m)")
             ax.set_ylabel(r"$y$ (m)")
 
-    def arm(self, data: np.ndarray, *, color: str, ls: str = "-", alpha: float = 1.0, lw: float = 2.2,
-            label: str = "", joints: bool = True):
+    def arm(
+        self,
+        data: np.ndarray,
+        *,
+        color: str,
+        ls: str = "-",
+        alpha: float = 1.0,
+        lw: float = 2.2,
+        label: str = "",
+        joints: bool = True,
+    ):
         pos = data[0]
         kw = dict(color=color, ls=ls, alpha=alpha, lw=lw, label=label, solid_capstyle="round", animated=True)
-        line, = self.ax.plot(*pos, **kw)
+        (line,) = self.ax.plot(*pos, **kw)
         dots = None
         if joints:
-            dots, = self.ax.plot(*pos[:, :-1], "o", ms=3.2, mfc="white", mec=color, alpha=alpha, mew=1.0, ls="none",
-                                 animated=True)
+            (dots,) = self.ax.plot(
+                *pos[:, :-1], "o", ms=3.2, mfc="white", mec=color, alpha=alpha, mew=1.0, ls="none", animated=True
+            )
         self.items.append(("arm", data, line, dots))
 
     def base(self, pos: np.ndarray):
@@ -290,9 +346,23 @@ class _View:
         if self.spatial:
             q = self.ax.quiver(*tips[0], *(forces[0] * self.scale), color=color, lw=1.5, label=label, animated=True)
         else:
-            q = self.ax.quiver([tips[0, 0]], [tips[0, 1]], [forces[0, 0] * self.scale], [forces[0, 1] * self.scale],
-                               color=color, angles="xy", scale_units="xy", scale=1.0, width=0.008, headwidth=3.5,
-                               headlength=4.0, headaxislength=3.5, label=label, zorder=5, animated=True)
+            q = self.ax.quiver(
+                [tips[0, 0]],
+                [tips[0, 1]],
+                [forces[0, 0] * self.scale],
+                [forces[0, 1] * self.scale],
+                color=color,
+                angles="xy",
+                scale_units="xy",
+                scale=1.0,
+                width=0.008,
+                headwidth=3.5,
+                headlength=4.0,
+                headaxislength=3.5,
+                label=label,
+                zorder=5,
+                animated=True,
+            )
         self.items.append(("force", (tips, forces), q, None))
 
     def artists(self) -> list:
@@ -306,8 +376,11 @@ class _View:
     def wall(self, axis: int, position: float):
         if self.spatial:
             (x0, x1), (y0, y1), (z0, z1) = self.lim
-            grids = {0: ([position, position], [y0, y1], [z0, z1]), 1: ([x0, x1], [position, position], [z0, z1]),
-                     2: ([x0, x1], [y0, y1], [position, position])}[axis]
+            grids = {
+                0: ([position, position], [y0, y1], [z0, z1]),
+                1: ([x0, x1], [position, position], [z0, z1]),
+                2: ([x0, x1], [y0, y1], [position, position]),
+            }[axis]
             a, b = np.meshgrid(grids[(axis + 1) % 3], grids[(axis + 2) % 3])
             xyz = [None, None, None]
             xyz[axis] = np.full_like(a, position)
@@ -389,8 +462,13 @@ class _Drawing:
         self.scene = scene
         panels = 2 if layout == "side-by-side" else 1
         height = 3.1 if panels == 2 else 3.6
-        fig, grid = plt.subplots(1, panels, figsize=(width if panels == 2 else width * 0.62, height), squeeze=False,
-                                 subplot_kw={"projection": "3d"} if scene.spatial else None)
+        fig, grid = plt.subplots(
+            1,
+            panels,
+            figsize=(width if panels == 2 else width * 0.62, height),
+            squeeze=False,
+            subplot_kw={"projection": "3d"} if scene.spatial else None,
+        )
         self.fig = fig
         axes = list(grid[0])
         lim = _limits(scene)
@@ -402,8 +480,15 @@ class _Drawing:
         for v in views:
             v.base(scene.master[0, :, 0] if v is vm else scene.slave[0, :, 0])
         if scene.reference is not None:
-            vs.arm(scene.reference, color=COLORS["reference"], ls=LINESTYLES["reference"], alpha=0.9, lw=1.6,
-                   label=r"master at $t - T_m$ (slave's reference)", joints=False)
+            vs.arm(
+                scene.reference,
+                color=COLORS["reference"],
+                ls=LINESTYLES["reference"],
+                alpha=0.9,
+                lw=1.6,
+                label=r"master at $t - T_m$ (slave's reference)",
+                joints=False,
+            )
         vm.arm(scene.master, color=COLORS["master"], label="master")
         vs.arm(scene.slave, color=COLORS["slave"], ls="-", label="slave")
         if scene.force_h is not None and scale > 0:
@@ -419,12 +504,26 @@ class _Drawing:
             handles += h
             labels += lb
         if handles:
-            fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.935), ncol=len(handles),
-                       fontsize=7, handlelength=1.8, columnspacing=1.2)
+            fig.legend(
+                handles,
+                labels,
+                loc="upper center",
+                bbox_to_anchor=(0.5, 0.935),
+                ncol=len(handles),
+                fontsize=7,
+                handlelength=1.8,
+                columnspacing=1.2,
+            )
         if scale > 0:
             unit_len = 0.1  # m of arrow
-            fig.text(0.99, 0.005, f"arrows: {unit_len / scale:.3g} N per {unit_len:g} m", ha="right", va="bottom",
-                     fontsize=6.5)
+            fig.text(
+                0.99,
+                0.005,
+                f"arrows: {unit_len / scale:.3g} N per {unit_len:g} m",
+                ha="right",
+                va="bottom",
+                fontsize=6.5,
+            )
         fig.suptitle(to_mathtext(scene.title), fontsize=8, y=0.995)
         self.stamp = fig.text(0.01, 0.005, "", ha="left", va="bottom", fontsize=7.5, animated=True)
         self.views = views
@@ -457,8 +556,9 @@ class _Frames:
 
         self._ctx = figure_style()
         self._ctx.__enter__()
-        self._rc = matplotlib.rc_context({"figure.constrained_layout.use": False, "axes.grid": False,
-                                          "figure.dpi": dpi, "savefig.dpi": dpi})
+        self._rc = matplotlib.rc_context(
+            {"figure.constrained_layout.use": False, "axes.grid": False, "figure.dpi": dpi, "savefig.dpi": dpi}
+        )
         self._rc.__enter__()
         try:
             self.d = _Drawing(scene, layout)
@@ -492,8 +592,15 @@ class _Frames:
         self._ctx.__exit__(None, None, None)
 
 
-def render_animation(scene: ArmScene, path: str | Path, *, layout: str = "side-by-side", fps: float = FPS,
-                     dpi: float = 100, frames: slice | list[int] | None = None) -> Path:
+def render_animation(
+    scene: ArmScene,
+    path: str | Path,
+    *,
+    layout: str = "side-by-side",
+    fps: float = FPS,
+    dpi: float = 100,
+    frames: slice | list[int] | None = None,
+) -> Path:
     """Write ``scene`` to ``path`` (``.gif`` with Pillow, ``.mp4`` with ffmpeg/H.264), atomically.
 
     ``fps`` is the playback rate (the scene's frame times fix what is shown); ``frames`` restricts
@@ -542,8 +649,16 @@ def _write_gif(fr: _Frames, idx: list[int], tmp: str, fps: float) -> None:
 
     first = fr.image(idx[0]).quantize(colors=128, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
     rest = [fr.image(k).quantize(palette=first, dither=Image.Dither.NONE) for k in idx[1:]]
-    first.save(tmp, format="GIF", save_all=True, append_images=rest, duration=int(round(1000 / fps)), loop=0,
-               optimize=False, disposal=1)
+    first.save(
+        tmp,
+        format="GIF",
+        save_all=True,
+        append_images=rest,
+        duration=int(round(1000 / fps)),
+        loop=0,
+        optimize=False,
+        disposal=1,
+    )
 
 
 def _write_mp4(fr: _Frames, idx: list[int], tmp: str, fps: float) -> None:
@@ -554,9 +669,36 @@ def _write_mp4(fr: _Frames, idx: list[int], tmp: str, fps: float) -> None:
     ffmpeg = shutil.which("ffmpeg")
     if ffmpeg is None:  # render_animation checked have_ffmpeg(); PATH changed since
         raise CacError("ffmpeg not found on PATH: cannot write MP4 (write a .gif instead)")
-    cmd = [ffmpeg, "-loglevel", "error", "-y", "-f", "rawvideo", "-pix_fmt", "rgb24", "-s", f"{w}x{h}",
-           "-r", f"{fps:g}", "-i", "-", "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2:color=white", "-c:v", "libx264",
-           "-pix_fmt", "yuv420p", "-threads", "1", "-bitexact", "-map_metadata", "-1", "-f", "mp4", tmp]
+    cmd = [
+        ffmpeg,
+        "-loglevel",
+        "error",
+        "-y",
+        "-f",
+        "rawvideo",
+        "-pix_fmt",
+        "rgb24",
+        "-s",
+        f"{w}x{h}",
+        "-r",
+        f"{fps:g}",
+        "-i",
+        "-",
+        "-vf",
+        "pad=ceil(iw/2)*2:ceil(ih/2)*2:color=white",
+        "-c:v",
+        "libx264",
+        "-pix_fmt",
+        "yuv420p",
+        "-threads",
+        "1",
+        "-bitexact",
+        "-map_metadata",
+        "-1",
+        "-f",
+        "mp4",
+        tmp,
+    ]
     proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stderr=subprocess.PIPE)
     try:
         assert proc.stdin is not None and proc.stderr is not None  # both opened as pipes
@@ -566,14 +708,17 @@ def _write_mp4(fr: _Frames, idx: list[int], tmp: str, fps: float) -> None:
         proc.stdin.close()
         err = proc.stderr.read().decode("utf-8", "replace")
         if proc.wait(timeout=600) != 0:
-            raise CacError(f"ffmpeg failed writing {Path(tmp).name}: {err.strip().splitlines()[-1] if err.strip() else proc.returncode}")
+            raise CacError(
+                f"ffmpeg failed writing {Path(tmp).name}: {err.strip().splitlines()[-1] if err.strip() else proc.returncode}"
+            )
     finally:
         if proc.poll() is None:
             proc.kill()
 
 
-def render_frame(scene: ArmScene, path: str | Path, *, t: float | None = None, layout: str = "side-by-side",
-                 dpi: float = 150) -> Path:
+def render_frame(
+    scene: ArmScene, path: str | Path, *, t: float | None = None, layout: str = "side-by-side", dpi: float = 150
+) -> Path:
     """A still of the animation at time ``t`` (default: the middle), as PNG or PDF (atomic)."""
     import io
 
@@ -600,9 +745,17 @@ def render_frame(scene: ArmScene, path: str | Path, *, t: float | None = None, l
     return atomic_write_bytes(path, buf.getvalue())
 
 
-def animate(result, path: str | Path, *, fps: float = FPS, duration: float | None = None,
-            layout: str = "side-by-side", dpi: float = 100, t_range: tuple[float, float] | None = None,
-            link_positions: tuple[LinkPositions, LinkPositions] | None = None) -> Path:
+def animate(
+    result,
+    path: str | Path,
+    *,
+    fps: float = FPS,
+    duration: float | None = None,
+    layout: str = "side-by-side",
+    dpi: float = 100,
+    t_range: tuple[float, float] | None = None,
+    link_positions: tuple[LinkPositions, LinkPositions] | None = None,
+) -> Path:
     """Write an animation of a simulated run (GIF, or MP4 where ffmpeg exists) and return its path.
 
     Parameters

@@ -58,8 +58,9 @@ def plot_front(front: Any, result: Any, base: Path) -> list[Path]:
             pt = [p for p in front.points if p["evaluation"] == _index(result, rec)]
             if pt:
                 x.plot([pt[0][a]], [pt[0][b]], m, ms=9, mfc="none", color="k", label=f"{lab} (on the front)")
-        x.set_xlabel(f"{a} ({AXES[a][1].split(' (')[0]}, {'lower' if AXES[a][0] > 0 else 'higher'} is better)",
-                     fontsize=7)
+        x.set_xlabel(
+            f"{a} ({AXES[a][1].split(' (')[0]}, {'lower' if AXES[a][0] > 0 else 'higher'} is better)", fontsize=7
+        )
         x.set_ylabel(f"{b} ({'lower' if AXES[b][0] > 0 else 'higher'} is better)", fontsize=7)
         x.legend(fontsize=6)
         return save_figure(fig, base)
@@ -85,8 +86,9 @@ def pareto_files(outp: Path, result: Any, fronts: Sequence[Any], *, figures: boo
     return paths
 
 
-def write_pareto(out: str | Path, result: Any, fronts: Sequence[Any], *, force: bool = False,
-                 figures: bool = True) -> list[Path]:
+def write_pareto(
+    out: str | Path, result: Any, fronts: Sequence[Any], *, force: bool = False, figures: bool = True
+) -> list[Path]:
     """Write the fronts' tables and figures into ``out`` (refuses to overwrite them unless ``force``)."""
     names = pareto_names([f.axes for f in fronts], figures)
     return write_output_set(out, names, force, lambda d: pareto_files(d, result, fronts, figures=figures))

@@ -48,8 +48,10 @@ def _skip_group(spec: str, i: int) -> int:
 
 
 #: a sentence ends at a full stop followed by a capital (or the end), not after an abbreviation or inside a number
-_SENTENCE_END = re.compile(r"(?<!\bFig)(?<!\bFigs)(?<!\beq)(?<!\beqs)(?<!\be\.g)(?<!\bi\.e)(?<!\bcf)(?<!\bvs)"
-                           r"(?<!\bet al)\.(?=\s+[A-Z(]|\s*$)")
+_SENTENCE_END = re.compile(
+    r"(?<!\bFig)(?<!\bFigs)(?<!\beq)(?<!\beqs)(?<!\be\.g)(?<!\bi\.e)(?<!\bcf)(?<!\bvs)"
+    r"(?<!\bet al)\.(?=\s+[A-Z(]|\s*$)"
+)
 
 
 def alt_text(caption: str) -> str:
@@ -63,7 +65,7 @@ def alt_text(caption: str) -> str:
     "Inputs (the paper's Fig. fhy_free leaves them open)"
     """
     m = _SENTENCE_END.search(caption)
-    first = caption[:m.start()] if m else caption.rstrip(".")
+    first = caption[: m.start()] if m else caption.rstrip(".")
     return first.replace("[", "\\[").replace("]", "\\]").strip()
 
 
@@ -102,10 +104,22 @@ class Doc:
         md = [(f"{k}. " if numbered else "- ") + to_unicode(e, markdown=True) for k, e in enumerate(entries, 1)]
         return self.raw("\n".join(tex) + "\n", "\n".join(md) + "\n")
 
-    def table(self, headers: Sequence[str], rows: Sequence[Sequence[object]], *, caption: str, align: str,
-              md_align: str | None = None, groups: Sequence[tuple[str, int]] | None = None, size: str = "small",
-              notes: str = "", long: bool = False, label: str = "", md_headers: Sequence[str] | None = None,
-              placement: str = "here") -> Doc:
+    def table(
+        self,
+        headers: Sequence[str],
+        rows: Sequence[Sequence[object]],
+        *,
+        caption: str,
+        align: str,
+        md_align: str | None = None,
+        groups: Sequence[tuple[str, int]] | None = None,
+        size: str = "small",
+        notes: str = "",
+        long: bool = False,
+        label: str = "",
+        md_headers: Sequence[str] | None = None,
+        placement: str = "here",
+    ) -> Doc:
         """A table: booktabs in LaTeX (caption above, ``notes`` below), GitHub Markdown otherwise.
 
         ``align`` is the ``tabular`` specification; ``md_align`` (``l``/``r``/``c`` per column)
@@ -113,8 +127,18 @@ class Doc:
         ``(latex, unicode)`` pairs typeset already.  ``placement="here"`` (default) keeps the table
         where it stands; a float placement (``"tbp"``) lets LaTeX move it.
         """
-        tex = booktabs_table(headers, rows, caption=caption, label=label, align=align, groups=groups, size=size,
-                             notes=notes, long=long, placement=placement)
+        tex = booktabs_table(
+            headers,
+            rows,
+            caption=caption,
+            label=label,
+            align=align,
+            groups=groups,
+            size=size,
+            notes=notes,
+            long=long,
+            placement=placement,
+        )
         if md_align is None:
             md_align = "".join("r" if c == "r" else "c" if c == "c" else "l" for c in column_kinds(align))
         heads = list(md_headers or headers)

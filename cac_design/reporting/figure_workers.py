@@ -32,8 +32,15 @@ from .figures import FIGURE_NAMES, FIGURE_STEMS
 #: ``$CAC_DESIGN_FIGURE_WORKERS``: number of worker processes (0: draw in this process; default 2)
 WORKERS_ENV = "CAC_DESIGN_FIGURE_WORKERS"
 #: relative drawing cost of each preview figure (measured on Scenario B; only the split between workers uses it)
-COST = {"joints": 0.094, "endeffector": 0.176, "theta_m": 0.126, "theta_s": 0.112, "forces": 0.093, "delays": 0.06,
-        "excitation": 0.092}
+COST = {
+    "joints": 0.094,
+    "endeffector": 0.176,
+    "theta_m": 0.126,
+    "theta_s": 0.112,
+    "forces": 0.093,
+    "delays": 0.06,
+    "excitation": 0.092,
+}
 #: seconds a worker may take for its share before this process draws it itself
 TIMEOUT_S = 120.0
 #: seconds an idle worker has to exit once the pipes are closed (a refused run closes them at once)
@@ -165,8 +172,7 @@ class FigureWorkers:
         for w, share in sent:
             try:
                 msg = w[2].recv() if w[2].poll(TIMEOUT_S) else None
-                ok = (isinstance(msg, tuple) and msg[0] == "ok"
-                      and all((out / f"{s}.png").is_file() for s in share))
+                ok = isinstance(msg, tuple) and msg[0] == "ok" and all((out / f"{s}.png").is_file() for s in share)
             except (EOFError, OSError, pickle.UnpicklingError, ValueError):
                 ok = False
             if not ok:  # stopped for good before its share is drawn here, so that nothing writes it twice

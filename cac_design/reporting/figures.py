@@ -16,8 +16,15 @@ import numpy as np
 from .notation import column_symbol
 from .style import COLORS, LINESTYLES, PARAMETER_COLORS, axis_label, figure_style, new_figure, save_figure
 
-FIGURE_NAMES = ("joints.png", "endeffector.png", "theta_m.png", "theta_s.png", "forces.png", "delays.png",
-                "excitation.png")
+FIGURE_NAMES = (
+    "joints.png",
+    "endeffector.png",
+    "theta_m.png",
+    "theta_s.png",
+    "forces.png",
+    "delays.png",
+    "excitation.png",
+)
 #: the figures by stem, in the order :func:`make_figures` draws them
 FIGURE_STEMS = tuple(n.rsplit(".", 1)[0] for n in FIGURE_NAMES)
 
@@ -59,10 +66,21 @@ def plot_estimates(ax, t, theta_hat: np.ndarray, theta: np.ndarray, *, side: str
         if zero[k]:
             continue
         color = PARAMETER_COLORS[k % len(PARAMETER_COLORS)]
-        ax.plot(t, theta_hat[:, k] / theta[k], color=color, label=rf"$\hat\theta_{{{side}{k + 1}}}/\theta_{{{side}{k + 1}}}$")
+        ax.plot(
+            t,
+            theta_hat[:, k] / theta[k],
+            color=color,
+            label=rf"$\hat\theta_{{{side}{k + 1}}}/\theta_{{{side}{k + 1}}}$",
+        )
     if zero.any():
-        ax.text(0.01, 0.02, f"{int(zero.sum())} parameters with θ_k = 0 not drawn", transform=ax.transAxes,
-                fontsize=6, va="bottom")
+        ax.text(
+            0.01,
+            0.02,
+            f"{int(zero.sum())} parameters with θ_k = 0 not drawn",
+            transform=ax.transAxes,
+            fontsize=6,
+            va="bottom",
+        )
     ax.axhline(1.0, color=COLORS["true_value"], ls=":", lw=0.9)
     ax.set_ylabel(axis_label(rf"$\hat\theta_{{{side}k}}/\theta_{{{side}k}}$", ""))
     ax.set_xlabel(_T_LABEL)
@@ -77,8 +95,10 @@ def plot_estimates_absolute(ax, t, theta_hat: np.ndarray, theta: np.ndarray, *, 
         color = PARAMETER_COLORS[k % len(PARAMETER_COLORS)]
         ax.plot(t, theta_hat[:, k], color=color, label=rf"$\hat\theta_{{{side}{k + 1}}}$")
         ax.axhline(theta[k], color=color, ls=":", lw=0.9)
-    ax.set_ylabel(rf"$\hat\theta_{{{side}k}}$, $\theta_{{{side}k}}$ ($\mathrm{{kg\,m^2}}$; $\theta_{{{side}4}}, "
-                  rf"\theta_{{{side}5}}$: $\mathrm{{kg\,m}}$)")
+    ax.set_ylabel(
+        rf"$\hat\theta_{{{side}k}}$, $\theta_{{{side}k}}$ ($\mathrm{{kg\,m^2}}$; $\theta_{{{side}4}}, "
+        rf"\theta_{{{side}5}}$: $\mathrm{{kg\,m}}$)"
+    )
     ax.set_xlabel(_T_LABEL)
     if legend:
         ax.legend(loc="best", ncol=min(3, theta_hat.shape[1]), fontsize=6.5)
@@ -124,8 +144,9 @@ def _grid(n: int, width: str = "page"):
     return fig, flat[:n]
 
 
-def make_figures(result, out: Path, *, formats: tuple[str, ...] = ("png",), quick: bool = False,
-                 only: Collection[str] | None = None) -> list[Path]:
+def make_figures(
+    result, out: Path, *, formats: tuple[str, ...] = ("png",), quick: bool = False, only: Collection[str] | None = None
+) -> list[Path]:
     """Write the figures of ``result`` into ``out`` (``FIGURE_NAMES``; ``formats`` png and/or pdf).
 
     ``quick``: previews (fixed margins, screen resolution; see :data:`~.style.QUICK_RC`), as ``cac-design
@@ -157,8 +178,11 @@ def make_figures(result, out: Path, *, formats: tuple[str, ...] = ("png",), quic
 
         if "endeffector" in want:
             env = sc.get("environment", {})
-            wall = (({"x": 0, "y": 1, "z": 2}[env.get("axis", "y")], float(env["position"]))
-                    if env.get("kind") == "wall" else None)
+            wall = (
+                ({"x": 0, "y": 1, "z": 2}[env.get("axis", "y")], float(env["position"]))
+                if env.get("kind") == "wall"
+                else None
+            )
             pm: np.ndarray | None  # tip positions of master and slave, both or neither
             ps: np.ndarray | None
             try:
@@ -186,8 +210,12 @@ def make_figures(result, out: Path, *, formats: tuple[str, ...] = ("png",), quic
             for ax, pre, who in zip(axes[0], ("Fm", "Fs"), ("master: $J_m^T F_h$", "slave: $J_s^T F_e$")):
                 F = result.columns_like(pre)
                 for j in range(F.shape[1]):
-                    ax.plot(t, F[:, j], color=PARAMETER_COLORS[j % len(PARAMETER_COLORS)],
-                            label=f"${column_symbol(f'{pre}{j + 1}')[0]}$")
+                    ax.plot(
+                        t,
+                        F[:, j],
+                        color=PARAMETER_COLORS[j % len(PARAMETER_COLORS)],
+                        label=f"${column_symbol(f'{pre}{j + 1}')[0]}$",
+                    )
                 ax.set_ylabel(axis_label("external torque", "N m"))
                 ax.set_xlabel(_T_LABEL)
                 ax.set_title(who, fontsize=8)
@@ -203,8 +231,10 @@ def make_figures(result, out: Path, *, formats: tuple[str, ...] = ("png",), quic
             fig, axes = new_figure("column")
             ax = axes[0, 0]
             if "lminPm" in result.columns:
-                curves = [(result.column(f"lminP{tag}"), f"{who}", COLORS[who], LINESTYLES[who])
-                          for tag, who in (("m", "master"), ("s", "slave"))]
+                curves = [
+                    (result.column(f"lminP{tag}"), f"{who}", COLORS[who], LINESTYLES[who])
+                    for tag, who in (("m", "master"), ("s", "slave"))
+                ]
                 kappa = sc.get("cac", {}).get("master", {}).get("kappa0")
                 plot_excitation(ax, t, curves, floor=kappa)
             else:

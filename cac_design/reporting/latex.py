@@ -69,13 +69,14 @@ def figure(path: str, caption: str, *, label: str = "", width: str = "page", pla
     ``caption`` is LaTeX.
     """
     if width == "natural":  # as drawn, scaled down only if wider than the text
-        inc = (rf"\sbox0{{\includegraphics{{{path}}}}}"
-               r"\ifdim\wd0>\linewidth\resizebox{\linewidth}{!}{\usebox0}\else\usebox0\fi")
+        inc = (
+            rf"\sbox0{{\includegraphics{{{path}}}}}"
+            r"\ifdim\wd0>\linewidth\resizebox{\linewidth}{!}{\usebox0}\else\usebox0\fi"
+        )
     else:
         w = {"column": f"{COLUMN_WIDTH}in", "page": r"\linewidth"}[width]
         inc = rf"\includegraphics[width={w},height=0.6\textheight,keepaspectratio]{{{path}}}"  # room for the caption
-    lines = [rf"\begin{{figure}}[{placement}]", r"\centering", inc,
-             rf"\caption{{{caption}}}"]
+    lines = [rf"\begin{{figure}}[{placement}]", r"\centering", inc, rf"\caption{{{caption}}}"]
     if label:
         lines.append(rf"\label{{{label}}}")
     lines.append(r"\end{figure}")
@@ -94,8 +95,9 @@ class Compiled:
     log: str
 
 
-def compile_latex(tex_path: str | Path, *, timeout: float = 120.0, out_dir: str | Path | None = None,
-                  passes: int = 2) -> Compiled:
+def compile_latex(
+    tex_path: str | Path, *, timeout: float = 120.0, out_dir: str | Path | None = None, passes: int = 2
+) -> Compiled:
     """Compile ``tex_path`` with pdflatex (``passes`` times, -halt-on-error) in a temporary directory.
 
     Files next to the .tex (figures) are found through TEXINPUTS.  The PDF is written atomically to
@@ -109,14 +111,24 @@ def compile_latex(tex_path: str | Path, *, timeout: float = 120.0, out_dir: str 
     if exe is None:
         raise CacError("pdflatex not found on PATH")
     dest = Path(out_dir) if out_dir else tex_path.parent
-    env = {"TEXINPUTS": f"{tex_path.parent}//:", "PATH": str(Path(exe).parent) + ":/usr/bin:/bin",
-           "HOME": tempfile.gettempdir(), "SOURCE_DATE_EPOCH": "0", "FORCE_SOURCE_DATE": "1"}
+    env = {
+        "TEXINPUTS": f"{tex_path.parent}//:",
+        "PATH": str(Path(exe).parent) + ":/usr/bin:/bin",
+        "HOME": tempfile.gettempdir(),
+        "SOURCE_DATE_EPOCH": "0",
+        "FORCE_SOURCE_DATE": "1",
+    }
     with tempfile.TemporaryDirectory(prefix="cac-latex-") as tmp:
         log = ""
         for _ in range(passes):
             try:
-                proc = subprocess.run([exe, "-halt-on-error", "-interaction=nonstopmode", f"-output-directory={tmp}",
-                                       str(tex_path)], cwd=tmp, env=env, capture_output=True, timeout=timeout)
+                proc = subprocess.run(
+                    [exe, "-halt-on-error", "-interaction=nonstopmode", f"-output-directory={tmp}", str(tex_path)],
+                    cwd=tmp,
+                    env=env,
+                    capture_output=True,
+                    timeout=timeout,
+                )
             except subprocess.TimeoutExpired:
                 raise CacError(f"pdflatex timed out after {timeout:g} s on {tex_path.name}") from None
             logf = Path(tmp) / (tex_path.stem + ".log")
@@ -150,12 +162,14 @@ def layout_problems(log: str, *, tolerance_pt: float = OVERFULL_TOLERANCE_PT) ->
     for m in _OVERFULL.finditer(text):
         if float(m["pt"]) > tolerance_pt:
             out.append(f"overfull box, {m['pt']} pt{m['where'].rstrip()}")
-    for pat, what in ((r"LaTeX Warning: Reference `([^']+)' on page \d+ undefined", "undefined reference"),
-                      (r"LaTeX Warning: Citation `([^']+)' on page \d+ undefined", "undefined citation"),
-                      (r"LaTeX Warning: There were undefined references", "undefined references"),
-                      (r"LaTeX Warning: Label\(s\) may have changed", "labels changed: needs another pass"),
-                      (r"LaTeX Warning: File `([^']+)' not found", "missing file"),
-                      (r"! LaTeX Error: File `([^']+)' not found", "missing file")):
+    for pat, what in (
+        (r"LaTeX Warning: Reference `([^']+)' on page \d+ undefined", "undefined reference"),
+        (r"LaTeX Warning: Citation `([^']+)' on page \d+ undefined", "undefined citation"),
+        (r"LaTeX Warning: There were undefined references", "undefined references"),
+        (r"LaTeX Warning: Label\(s\) may have changed", "labels changed: needs another pass"),
+        (r"LaTeX Warning: File `([^']+)' not found", "missing file"),
+        (r"! LaTeX Error: File `([^']+)' not found", "missing file"),
+    ):
         for m in re.finditer(pat, text):
             out.append(f"{what}: {m.group(1)}" if m.groups() else what)
     return out

@@ -117,7 +117,7 @@ def _break_term(term_tex: str, expr, names, limit: float, rest: float) -> list[s
     if t[:2] in ("- ", "+ "):
         sign, t = t[:2], t[2:]
     # find the sympy term again: cheap, the expression is the one being broken
-    for cand in (expr.as_ordered_terms() if isinstance(expr, sp.Add) else [expr]):
+    for cand in expr.as_ordered_terms() if isinstance(expr, sp.Add) else [expr]:
         c = -cand if cand.could_extract_minus_sign() else cand
         if _tex(c, names) == t or r"\left(" + _tex(c, names) + r"\right)" == t:
             term = c
@@ -148,8 +148,9 @@ def _entry_lines(lhs: str, expr, names) -> list[str]:
     return rows
 
 
-def matrix_display(lhs: str, mat, names, *, entry: str, symmetric: bool = False, vector: bool = False,
-                   note: str = "") -> Display:
+def matrix_display(
+    lhs: str, mat, names, *, entry: str, symmetric: bool = False, vector: bool = False, note: str = ""
+) -> Display:
     """``lhs = mat`` as a ``bmatrix`` if it fits :data:`LINE_UNITS`, else listed entry by entry.
 
     Parameters
@@ -210,7 +211,7 @@ def _indexed(entry: str, idx: str) -> str:
     """``M`` → ``M_{12}``; ``Y_{o}`` → ``Y_{o,12}``; ``Y_{M\\dot{q}}`` → ``Y_{M\\dot{q},12}``."""
     k = entry.find("_")
     if k > 0:
-        head, sub = entry[:k], entry[k + 1:]
+        head, sub = entry[:k], entry[k + 1 :]
         if sub.startswith("{") and _closing(sub) == len(sub) - 1:
             return f"{head}_{{{sub[1:-1]},{idx}}}"
         if len(sub) == 1:

@@ -22,12 +22,40 @@ from dataclasses import dataclass
 
 #: The paper's equation labels (``\\label{eq:…}`` in the paper, without the ``eq:`` prefix), and the
 #: toolkit's own name for the Proposition's LMI, which the paper labels like the Theorem's.
-PAPER_LABELS: frozenset[str] = frozenset({
-    "master", "slave", "regeressor", "BoundofDelay", "BoundofDelaysderivative", "dem", "des", "eta_m", "eta_s",
-    "linearparametrization", "taum", "taus", "closeddynamics", "updatelaw_m", "updatelaw_z", "update_P",
-    "update_lambda", "predictionerror_m", "predictionerror_s", "LMI_PI", "LMI_XI", "V", "V1", "V2", "V3", "V4",
-    "e", "dotV", "barV", "dbarV",
-})
+PAPER_LABELS: frozenset[str] = frozenset(
+    {
+        "master",
+        "slave",
+        "regeressor",
+        "BoundofDelay",
+        "BoundofDelaysderivative",
+        "dem",
+        "des",
+        "eta_m",
+        "eta_s",
+        "linearparametrization",
+        "taum",
+        "taus",
+        "closeddynamics",
+        "updatelaw_m",
+        "updatelaw_z",
+        "update_P",
+        "update_lambda",
+        "predictionerror_m",
+        "predictionerror_s",
+        "LMI_PI",
+        "LMI_XI",
+        "V",
+        "V1",
+        "V2",
+        "V3",
+        "V4",
+        "e",
+        "dotV",
+        "barV",
+        "dbarV",
+    }
+)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -68,63 +96,67 @@ def _sym(name, latex, uni, meaning, unit="", label=None) -> Symbol:
 
 
 #: The paper's quantities by the toolkit's name.
-SYMBOLS: dict[str, Symbol] = {s.name: s for s in (
-    _sym("q", "q", "q", "joint positions", "rad", "master"),
-    _sym("dq", r"\dot q", "q̇", "joint velocities", "rad/s", "master"),
-    _sym("ddq", r"\ddot q", "q̈", "joint accelerations", "rad/s²", "master"),
-    _sym("tau", r"\tau", "τ", "control torques", "N m", "taum"),
-    _sym("F", "F", "F", "external joint torques (J_mᵀF_h on the master, J_sᵀF_e on the slave)", "N m", "master"),
-    _sym("F_h", "F_h", "Fₕ", "operator force at the master's end effector", "N"),
-    _sym("F_e", "F_e", "Fₑ", "environment (wall) force at the slave's end effector", "N"),
-    _sym("M", "M", "M", "inertia matrix", "kg m²", "master"),
-    _sym("C", "C", "C", "Coriolis and centrifugal matrix (Christoffel)", "kg m²/s", "master"),
-    _sym("G", "G", "G", "gravity torques", "N m", "master"),
-    _sym("J", "J", "J", "end-effector position Jacobian", "m"),
-    _sym("e", "e", "e", "position error", "rad"),
-    _sym("e_v", "e_v", "eᵥ", "velocity error", "rad/s"),
-    _sym("eta", r"\eta", "η", "auxiliary (sliding) variable", "rad/s", "eta_m"),
-    _sym("theta", r"\theta", "θ", "dynamic parameters", "mixed", "regeressor"),
-    _sym("theta_hat", r"\hat\theta", "θ̂", "parameter estimate", "mixed", "updatelaw_m"),
-    _sym("theta_tilde", r"\tilde\theta", "θ̃", "parameter error θ − θ̂", "mixed", "closeddynamics"),
-    _sym("Yo", "Y_o", "Yₒ", "regressor of the dynamics", "mixed", "regeressor"),
-    _sym("Y", "Y", "Y", "control regressor", "mixed", "linearparametrization"),
-    _sym("e_o", "e_o", "eₒ", "prediction error", "N m", "predictionerror_m"),
-    _sym("P", "P", "P", "excitation matrix of the composite law", "mixed", "update_P"),
-    _sym("P0", "P_0", "P₀", "initial value of P", "mixed", "update_P"),
-    _sym("z", "z", "z", "auxiliary variable z = Pθ̃ of the composite law", "mixed", "updatelaw_z"),
-    _sym("mu", r"\mu", "μ", "forgetting rate", "1/s", "update_lambda"),
-    _sym("mu0", r"\mu_0", "μ₀", "maximum forgetting rate", "1/s", "update_lambda"),
-    _sym("kappa0", r"\kappa_0", "κ₀", "lower bound of P", "mixed", "update_lambda"),
-    _sym("xi", r"\xi", "ξ", "adaptive coefficient ξ = α‖Yᵀη‖/κ₀", "mixed"),
-    _sym("Gamma", r"\Gamma", "Γ", "adaptation gain", "mixed", "updatelaw_m"),
-    _sym("delta", r"\delta", "δ", "gain of the composite term", "", "updatelaw_m"),
-    _sym("alpha", r"\alpha", "α", "gain of ξ", ""),
-    _sym("lam", r"\lambda", "λ", "error gain", "1/s", "eta_m"),
-    _sym("K", "K", "K", "damping gain", "N m s/rad", "taum"),
-    _sym("k", "k", "k", "λ_min(K)", "N m s/rad"),
-    _sym("T", "T", "T", "communication delay", "s", "BoundofDelay"),
-    _sym("h", "h", "h", "delay bound", "s", "BoundofDelay"),
-    _sym("d", "d", "d", "delay-rate bound", "", "BoundofDelaysderivative"),
-    _sym("rho_min", r"\rho^m", "ρᵐ", "lower inertia bound λ_min(M) ≥ ρᵐ (P1)", "kg m²"),
-    _sym("rho_max", r"\rho^M", "ρᴹ", "upper inertia bound λ_max(M) ≤ ρᴹ (P1)", "kg m²"),
-    _sym("c", "c", "c", "Coriolis bound ‖C(q, x)y‖ ≤ c‖x‖‖y‖ (P3)", "kg m²"),
-    _sym("nu", r"\nu", "ν", "delay-rate term of the LMI", "", "LMI_PI"),
-    _sym("alpha_lmi", r"\alpha", "α", "1/λ − ν (closed form of the LMI)", "s"),
-    _sym("R", "R", "R", "LMI variable", "", "LMI_PI"),
-    _sym("Pi", r"\Pi", "Π", "LMI of the Theorem", "", "LMI_PI"),
-    _sym("Xi", r"\Xi", "Ξ", "LMI of the Proposition", "", "LMI_XI"),
-    _sym("margin", r"t^\star", "t*", "LMI margin min_R λ_max(Π) (negative: strictly feasible)", ""),
-    _sym("Delta_p", r"\Delta_p", "Δₚ", "position tracking measure (Section 4)", ""),
-    _sym("Delta_f", r"\Delta_f", "Δ_f", "force tracking measure (Section 4)", ""),
-    _sym("Delta_J", r"\Delta_J", "Δ_J", "integrated tracking measure (Section 4)", "s"),
-    _sym("lambda_min_P", r"\lambda_{\min}(P)", "λₘᵢₙ(P)", "excitation: smallest eigenvalue of P", "mixed", "update_P"),
-    _sym("lambda_max_P", r"\lambda_{\max}(P)", "λₘₐₓ(P)", "largest eigenvalue of P", "mixed", "update_P"),
-)}
+SYMBOLS: dict[str, Symbol] = {
+    s.name: s
+    for s in (
+        _sym("q", "q", "q", "joint positions", "rad", "master"),
+        _sym("dq", r"\dot q", "q̇", "joint velocities", "rad/s", "master"),
+        _sym("ddq", r"\ddot q", "q̈", "joint accelerations", "rad/s²", "master"),
+        _sym("tau", r"\tau", "τ", "control torques", "N m", "taum"),
+        _sym("F", "F", "F", "external joint torques (J_mᵀF_h on the master, J_sᵀF_e on the slave)", "N m", "master"),
+        _sym("F_h", "F_h", "Fₕ", "operator force at the master's end effector", "N"),
+        _sym("F_e", "F_e", "Fₑ", "environment (wall) force at the slave's end effector", "N"),
+        _sym("M", "M", "M", "inertia matrix", "kg m²", "master"),
+        _sym("C", "C", "C", "Coriolis and centrifugal matrix (Christoffel)", "kg m²/s", "master"),
+        _sym("G", "G", "G", "gravity torques", "N m", "master"),
+        _sym("J", "J", "J", "end-effector position Jacobian", "m"),
+        _sym("e", "e", "e", "position error", "rad"),
+        _sym("e_v", "e_v", "eᵥ", "velocity error", "rad/s"),
+        _sym("eta", r"\eta", "η", "auxiliary (sliding) variable", "rad/s", "eta_m"),
+        _sym("theta", r"\theta", "θ", "dynamic parameters", "mixed", "regeressor"),
+        _sym("theta_hat", r"\hat\theta", "θ̂", "parameter estimate", "mixed", "updatelaw_m"),
+        _sym("theta_tilde", r"\tilde\theta", "θ̃", "parameter error θ − θ̂", "mixed", "closeddynamics"),
+        _sym("Yo", "Y_o", "Yₒ", "regressor of the dynamics", "mixed", "regeressor"),
+        _sym("Y", "Y", "Y", "control regressor", "mixed", "linearparametrization"),
+        _sym("e_o", "e_o", "eₒ", "prediction error", "N m", "predictionerror_m"),
+        _sym("P", "P", "P", "excitation matrix of the composite law", "mixed", "update_P"),
+        _sym("P0", "P_0", "P₀", "initial value of P", "mixed", "update_P"),
+        _sym("z", "z", "z", "auxiliary variable z = Pθ̃ of the composite law", "mixed", "updatelaw_z"),
+        _sym("mu", r"\mu", "μ", "forgetting rate", "1/s", "update_lambda"),
+        _sym("mu0", r"\mu_0", "μ₀", "maximum forgetting rate", "1/s", "update_lambda"),
+        _sym("kappa0", r"\kappa_0", "κ₀", "lower bound of P", "mixed", "update_lambda"),
+        _sym("xi", r"\xi", "ξ", "adaptive coefficient ξ = α‖Yᵀη‖/κ₀", "mixed"),
+        _sym("Gamma", r"\Gamma", "Γ", "adaptation gain", "mixed", "updatelaw_m"),
+        _sym("delta", r"\delta", "δ", "gain of the composite term", "", "updatelaw_m"),
+        _sym("alpha", r"\alpha", "α", "gain of ξ", ""),
+        _sym("lam", r"\lambda", "λ", "error gain", "1/s", "eta_m"),
+        _sym("K", "K", "K", "damping gain", "N m s/rad", "taum"),
+        _sym("k", "k", "k", "λ_min(K)", "N m s/rad"),
+        _sym("T", "T", "T", "communication delay", "s", "BoundofDelay"),
+        _sym("h", "h", "h", "delay bound", "s", "BoundofDelay"),
+        _sym("d", "d", "d", "delay-rate bound", "", "BoundofDelaysderivative"),
+        _sym("rho_min", r"\rho^m", "ρᵐ", "lower inertia bound λ_min(M) ≥ ρᵐ (P1)", "kg m²"),
+        _sym("rho_max", r"\rho^M", "ρᴹ", "upper inertia bound λ_max(M) ≤ ρᴹ (P1)", "kg m²"),
+        _sym("c", "c", "c", "Coriolis bound ‖C(q, x)y‖ ≤ c‖x‖‖y‖ (P3)", "kg m²"),
+        _sym("nu", r"\nu", "ν", "delay-rate term of the LMI", "", "LMI_PI"),
+        _sym("alpha_lmi", r"\alpha", "α", "1/λ − ν (closed form of the LMI)", "s"),
+        _sym("R", "R", "R", "LMI variable", "", "LMI_PI"),
+        _sym("Pi", r"\Pi", "Π", "LMI of the Theorem", "", "LMI_PI"),
+        _sym("Xi", r"\Xi", "Ξ", "LMI of the Proposition", "", "LMI_XI"),
+        _sym("margin", r"t^\star", "t*", "LMI margin min_R λ_max(Π) (negative: strictly feasible)", ""),
+        _sym("Delta_p", r"\Delta_p", "Δₚ", "position tracking measure (Section 4)", ""),
+        _sym("Delta_f", r"\Delta_f", "Δ_f", "force tracking measure (Section 4)", ""),
+        _sym("Delta_J", r"\Delta_J", "Δ_J", "integrated tracking measure (Section 4)", "s"),
+        _sym(
+            "lambda_min_P", r"\lambda_{\min}(P)", "λₘᵢₙ(P)", "excitation: smallest eigenvalue of P", "mixed", "update_P"
+        ),
+        _sym("lambda_max_P", r"\lambda_{\max}(P)", "λₘₐₓ(P)", "largest eigenvalue of P", "mixed", "update_P"),
+    )
+}
 
 #: Unicode subscripts and superscripts (characters that have one)
 SUB = dict(zip("0123456789+-=()aehijklmnoprstuvx", "₀₁₂₃₄₅₆₇₈₉₊₋₌₍₎ₐₑₕᵢⱼₖₗₘₙₒₚᵣₛₜᵤᵥₓ"))
-SUP = dict(zip("0123456789+-=()TMabcdeghijklmnoprstuvwxyz*",
-               "⁰¹²³⁴⁵⁶⁷⁸⁹⁺⁻⁼⁽⁾ᵀᴹᵃᵇᶜᵈᵉᵍʰⁱʲᵏˡᵐⁿᵒᵖʳˢᵗᵘᵛʷˣʸᶻ*"))
+SUP = dict(zip("0123456789+-=()TMabcdeghijklmnoprstuvwxyz*", "⁰¹²³⁴⁵⁶⁷⁸⁹⁺⁻⁼⁽⁾ᵀᴹᵃᵇᶜᵈᵉᵍʰⁱʲᵏˡᵐⁿᵒᵖʳˢᵗᵘᵛʷˣʸᶻ*"))
 
 
 _SUB_CHARS = frozenset(SUB.values())
@@ -167,14 +199,27 @@ def _attach_unicode(uni: str, sub: str) -> str:
 # ----------------------------------------------------------------------------- trajectory columns
 
 _COLUMN = re.compile(r"(?P<kind>ddq|dq|q|tau|th|F)(?P<side>[ms])(?P<idx>\d+)")
-_KIND = {"q": ("q", "q", "rad"), "dq": (r"\dot q", "q̇", "rad/s"), "ddq": (r"\ddot q", "q̈", "rad/s²"),
-         "tau": (r"\tau", "τ", "N m"), "th": (r"\hat\theta", "θ̂", "mixed"), "F": ("F", "F", "N m")}
+_KIND = {
+    "q": ("q", "q", "rad"),
+    "dq": (r"\dot q", "q̇", "rad/s"),
+    "ddq": (r"\ddot q", "q̈", "rad/s²"),
+    "tau": (r"\tau", "τ", "N m"),
+    "th": (r"\hat\theta", "θ̂", "mixed"),
+    "F": ("F", "F", "N m"),
+}
 _SCALAR_COLUMNS = {
-    "t": ("t", "t", "s"), "Tm": ("T_m", "Tₘ", "s"), "Ts": ("T_s", "Tₛ", "s"),
-    "lminPm": (r"\lambda_{\min}(P_m)", "λₘᵢₙ(Pₘ)", "mixed"), "lminPs": (r"\lambda_{\min}(P_s)", "λₘᵢₙ(Pₛ)", "mixed"),
-    "lmaxPm": (r"\lambda_{\max}(P_m)", "λₘₐₓ(Pₘ)", "mixed"), "lmaxPs": (r"\lambda_{\max}(P_s)", "λₘₐₓ(Pₛ)", "mixed"),
-    "mum": (r"\mu_m", "μₘ", "1/s"), "mus": (r"\mu_s", "μₛ", "1/s"), "xim": (r"\xi_m", "ξₘ", "mixed"),
-    "xis": (r"\xi_s", "ξₛ", "mixed"), "wall_gap": (r"y_s - y_w", "yₛ − y_w", "m"),
+    "t": ("t", "t", "s"),
+    "Tm": ("T_m", "Tₘ", "s"),
+    "Ts": ("T_s", "Tₛ", "s"),
+    "lminPm": (r"\lambda_{\min}(P_m)", "λₘᵢₙ(Pₘ)", "mixed"),
+    "lminPs": (r"\lambda_{\min}(P_s)", "λₘᵢₙ(Pₛ)", "mixed"),
+    "lmaxPm": (r"\lambda_{\max}(P_m)", "λₘₐₓ(Pₘ)", "mixed"),
+    "lmaxPs": (r"\lambda_{\max}(P_s)", "λₘₐₓ(Pₛ)", "mixed"),
+    "mum": (r"\mu_m", "μₘ", "1/s"),
+    "mus": (r"\mu_s", "μₛ", "1/s"),
+    "xim": (r"\xi_m", "ξₘ", "mixed"),
+    "xis": (r"\xi_s", "ξₛ", "mixed"),
+    "wall_gap": (r"y_s - y_w", "yₛ − y_w", "m"),
     "contact": (r"\mathrm{contact}", "contact", ""),
 }
 #: keys of the tracking measures in results and summaries (the paper's Table rows)

@@ -12,21 +12,58 @@ import re
 
 #: label (without ``eq:``) -> the paper's equation number
 EQUATIONS: dict[str, str] = {
-    "master": "1", "slave": "2", "regeressor": "3", "BoundofDelay": "4", "BoundofDelaysderivative": "5", "dem": "10",
-    "des": "11", "eta_m": "12", "eta_s": "13", "linearparametrization": "14", "taum": "15", "taus": "16",
-    "closeddynamics": "17", "updatelaw_m": "18", "updatelaw_z": "19", "update_P": "20", "update_lambda": "21",
-    "predictionerror_m": "22", "predictionerror_s": "23", "LMI_PI": "27", "V": "29", "V1": "30", "V2": "31",
-    "V3": "32", "V4": "33", "e": "34", "dotV": "35", "LMI_XI": "36", "barV": "37",
+    "master": "1",
+    "slave": "2",
+    "regeressor": "3",
+    "BoundofDelay": "4",
+    "BoundofDelaysderivative": "5",
+    "dem": "10",
+    "des": "11",
+    "eta_m": "12",
+    "eta_s": "13",
+    "linearparametrization": "14",
+    "taum": "15",
+    "taus": "16",
+    "closeddynamics": "17",
+    "updatelaw_m": "18",
+    "updatelaw_z": "19",
+    "update_P": "20",
+    "update_lambda": "21",
+    "predictionerror_m": "22",
+    "predictionerror_s": "23",
+    "LMI_PI": "27",
+    "V": "29",
+    "V1": "30",
+    "V2": "31",
+    "V3": "32",
+    "V4": "33",
+    "e": "34",
+    "dotV": "35",
+    "LMI_XI": "36",
+    "barV": "37",
 }
 #: labels of unnumbered displays: how to find them
 UNNUMBERED = {"dbarV": "the unnumbered display after eq. (37)"}
 #: figure label (without ``fig:``) -> the paper's figure number (with the panel of a subfigure)
 FIGURES: dict[str, str] = {
-    "fhy_free": "1", "pos_link_free": "2", "pos_link1_free": "2(a)", "pos_link_contact": "3", "pos_xy_contact": "4",
-    "noparaconverge_pos_y_free": "5", "theta_m_free": "6", "theta_m_free_CAC": "6(a)", "theta_m_free_17": "6(b)",
-    "theta_s_free": "7", "theta_s_free_CAC": "7(a)", "theta_s_free_17": "7(b)", "theta_m_contact": "8",
-    "theta_m_contact_CAC": "8(a)", "theta_m_contact_17": "8(b)", "theta_s_contact": "9",
-    "theta_s_contact_CAC": "9(a)", "theta_s_contact_17": "9(b)",
+    "fhy_free": "1",
+    "pos_link_free": "2",
+    "pos_link1_free": "2(a)",
+    "pos_link_contact": "3",
+    "pos_xy_contact": "4",
+    "noparaconverge_pos_y_free": "5",
+    "theta_m_free": "6",
+    "theta_m_free_CAC": "6(a)",
+    "theta_m_free_17": "6(b)",
+    "theta_s_free": "7",
+    "theta_s_free_CAC": "7(a)",
+    "theta_s_free_17": "7(b)",
+    "theta_m_contact": "8",
+    "theta_m_contact_CAC": "8(a)",
+    "theta_m_contact_17": "8(b)",
+    "theta_s_contact": "9",
+    "theta_s_contact_CAC": "9(a)",
+    "theta_s_contact_17": "9(b)",
 }
 
 _EQ = re.compile(r"\b(eqs?|Eqs?)\.\s*\(?([A-Za-z_]\w*)\)?(?:\s*[-–]\s*\(([A-Za-z_]\w*)\))?")
@@ -45,6 +82,7 @@ def cite_numbers(text: str) -> str:
     >>> cite_numbers("eqs. (taum)-(update_lambda) and eq. (dotV); Fig. fhy_free")
     'eqs. (15)–(21) and eq. (35); Fig. 1'
     """
+
     def eq(m: re.Match) -> str:
         word, a, b = m.group(1), m.group(2), m.group(3)
         if a in UNNUMBERED and b is None:

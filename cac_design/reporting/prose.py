@@ -30,30 +30,82 @@ from .notation import PAPER_LABELS, SUB, SUP, column_symbol, unicode_sub, unicod
 from .paper_numbers import cite_numbers
 
 GREEK = {
-    "alpha": "α", "beta": "β", "gamma": "γ", "Gamma": "Γ", "delta": "δ", "Delta": "Δ", "epsilon": "ε", "eps": "ε",
-    "varepsilon": "ε", "zeta": "ζ", "eta": "η", "theta": "θ", "Theta": "Θ", "kappa": "κ", "lambda": "λ",
-    "Lambda": "Λ", "mu": "μ", "nu": "ν", "xi": "ξ", "Xi": "Ξ", "pi": "π", "Pi": "Π", "rho": "ρ", "sigma": "σ",
-    "Sigma": "Σ", "tau": "τ", "phi": "φ", "Phi": "Φ", "psi": "ψ", "Psi": "Ψ", "omega": "ω", "Omega": "Ω",
+    "alpha": "α",
+    "beta": "β",
+    "gamma": "γ",
+    "Gamma": "Γ",
+    "delta": "δ",
+    "Delta": "Δ",
+    "epsilon": "ε",
+    "eps": "ε",
+    "varepsilon": "ε",
+    "zeta": "ζ",
+    "eta": "η",
+    "theta": "θ",
+    "Theta": "Θ",
+    "kappa": "κ",
+    "lambda": "λ",
+    "Lambda": "Λ",
+    "mu": "μ",
+    "nu": "ν",
+    "xi": "ξ",
+    "Xi": "Ξ",
+    "pi": "π",
+    "Pi": "Π",
+    "rho": "ρ",
+    "sigma": "σ",
+    "Sigma": "Σ",
+    "tau": "τ",
+    "phi": "φ",
+    "Phi": "Φ",
+    "psi": "ψ",
+    "Psi": "Ψ",
+    "omega": "ω",
+    "Omega": "Ω",
 }
 _GREEK_LATEX = {v: k for k, v in GREEK.items() if k not in ("eps", "varepsilon")}
 _GREEK_LATEX.update({"ε": "varepsilon", "ϵ": "epsilon", "ϑ": "vartheta", "ϕ": "phi"})
 _GREEK_CHARS = "".join(sorted(set(_GREEK_LATEX)))
 
 #: function names: math only next to an argument or a subscript
-FUNCS = {"exp": r"\exp", "cos": r"\cos", "sin": r"\sin", "tan": r"\tan", "log": r"\log", "ln": r"\ln",
-         "max": r"\max", "min": r"\min", "sup": r"\sup", "inf": r"\inf", "det": r"\det", "int": r"\int",
-         "sqrt": r"\sqrt", "sum": r"\sum", "col": r"\operatorname{col}", "diag": r"\operatorname{diag}", "tr": r"\operatorname{tr}"}
+FUNCS = {
+    "exp": r"\exp",
+    "cos": r"\cos",
+    "sin": r"\sin",
+    "tan": r"\tan",
+    "log": r"\log",
+    "ln": r"\ln",
+    "max": r"\max",
+    "min": r"\min",
+    "sup": r"\sup",
+    "inf": r"\inf",
+    "det": r"\det",
+    "int": r"\int",
+    "sqrt": r"\sqrt",
+    "sum": r"\sum",
+    "col": r"\operatorname{col}",
+    "diag": r"\operatorname{diag}",
+    "tr": r"\operatorname{tr}",
+}
 _FUNC_UNICODE = {"int": "∫", "sqrt": "√", "sum": "Σ"}
 #: multi-letter toolkit names that print as symbols in running text
-_TEXT_NAMES = {"Yo": ("Y_o", "Yₒ"), "dq": (r"\dot{q}", "q̇"), "ddq": (r"\ddot{q}", "q̈"), "dt": (r"\,dt", "dt"),
-               "ds": (r"\,ds", "ds"), "Mdot": (r"\dot{M}", "Ṁ")}
+_TEXT_NAMES = {
+    "Yo": ("Y_o", "Yₒ"),
+    "dq": (r"\dot{q}", "q̇"),
+    "ddq": (r"\ddot{q}", "q̈"),
+    "dt": (r"\,dt", "dt"),
+    "ds": (r"\,ds", "ds"),
+    "Mdot": (r"\dot{M}", "Ṁ"),
+}
 #: single lowercase letters that are mathematics even when they stand alone
 _BARE_LOWER = set("tqxyzhkncgpfr")
 _BARE_UPPER_TEXT = {"A", "B"}  # scenario names
 _ACCENTS = {"\u0307": "dot", "\u0308": "ddot", "\u0303": "tilde", "\u0302": "hat", "\u0304": "bar"}
 _ACCENT_SUBS = {"hat": "hat", "tilde": "tilde", "dot": "dot", "ddot": "ddot", "bar": "bar"}
-_UNIT = (r"1/s|rad/s²|rad/s\^2|rad/s|m/s²|m/s\^2|N\s?m/rad|N\s?m|N/m|kg\s?m²|kg\s?m\^2|kg\s?m|kg|rad|Hz|ms|"
-         r"s|m|N|%")
+_UNIT = (
+    r"1/s|rad/s²|rad/s\^2|rad/s|m/s²|m/s\^2|N\s?m/rad|N\s?m|N/m|kg\s?m²|kg\s?m\^2|kg\s?m|kg|rad|Hz|ms|"
+    r"s|m|N|%"
+)
 _UNIT_RX = re.compile(rf"(?:{_UNIT})(?![\w/^²])")
 _UNIT_AFTER_BRACKET = re.compile(r"(?:N\s?m|N|rad|kg|Hz)(?![\w/^²])")
 _UNIT_AFTER_INTERVAL = re.compile(r"(?:N\s?m|N|rad|kg|Hz|s|m)(?![\w/^²])")
@@ -61,33 +113,134 @@ _SUP_UNI = {v: k for k, v in SUP.items() if v != "*"} | {"¹": "1", "²": "2", "
 _SUB_UNI = {v: k for k, v in SUB.items()}
 
 _OPS_LATEX = {
-    "=": "=", "<": "<", ">": ">", "<=": r"\le", "≤": r"\le", ">=": r"\ge", "≥": r"\ge", "!=": r"\ne", "≠": r"\ne",
-    "≈": r"\approx", "~": r"\sim", "->": r"\to", "→": r"\to", "=>": r"\Rightarrow", "⇒": r"\Rightarrow",
-    "<=>": r"\Leftrightarrow", "⇔": r"\Leftrightarrow", "+": "+", "-": "-", "−": "-", "±": r"\pm", "·": r"\cdot",
-    "×": r"\times", "/": "/", "|": "|", "||": r"\|", "‖": r"\|", "∫": r"\int", "^": "^", "⪯": r"\preceq",
-    "⪰": r"\succeq", "≺": r"\prec", "≻": r"\succ", "∈": r"\in", "…": r"\dots", "..": r"\dots", "...": r"\dots", "∞": r"\infty",
-    "√": r"\sqrt", "∑": r"\sum", "Σ": r"\Sigma", "*": "*", "**": "**", "≡": r"\equiv", "∂": r"\partial",
-    "∇": r"\nabla", "⊂": r"\subset", "∉": r"\notin", "≪": r"\ll", "≫": r"\gg", "∝": r"\propto",
+    "=": "=",
+    "<": "<",
+    ">": ">",
+    "<=": r"\le",
+    "≤": r"\le",
+    ">=": r"\ge",
+    "≥": r"\ge",
+    "!=": r"\ne",
+    "≠": r"\ne",
+    "≈": r"\approx",
+    "~": r"\sim",
+    "->": r"\to",
+    "→": r"\to",
+    "=>": r"\Rightarrow",
+    "⇒": r"\Rightarrow",
+    "<=>": r"\Leftrightarrow",
+    "⇔": r"\Leftrightarrow",
+    "+": "+",
+    "-": "-",
+    "−": "-",
+    "±": r"\pm",
+    "·": r"\cdot",
+    "×": r"\times",
+    "/": "/",
+    "|": "|",
+    "||": r"\|",
+    "‖": r"\|",
+    "∫": r"\int",
+    "^": "^",
+    "⪯": r"\preceq",
+    "⪰": r"\succeq",
+    "≺": r"\prec",
+    "≻": r"\succ",
+    "∈": r"\in",
+    "…": r"\dots",
+    "..": r"\dots",
+    "...": r"\dots",
+    "∞": r"\infty",
+    "√": r"\sqrt",
+    "∑": r"\sum",
+    "Σ": r"\Sigma",
+    "*": "*",
+    "**": "**",
+    "≡": r"\equiv",
+    "∂": r"\partial",
+    "∇": r"\nabla",
+    "⊂": r"\subset",
+    "∉": r"\notin",
+    "≪": r"\ll",
+    "≫": r"\gg",
+    "∝": r"\propto",
 }
 _OPS_UNICODE = {
-    "-": "−", "<=": "≤", ">=": "≥", "!=": "≠", "~": "~", "->": "→", "=>": "⇒", "<=>": "⇔", "||": "‖",
-    "..": "…", "...": "…", "**": "**",
+    "-": "−",
+    "<=": "≤",
+    ">=": "≥",
+    "!=": "≠",
+    "~": "~",
+    "->": "→",
+    "=>": "⇒",
+    "<=>": "⇔",
+    "||": "‖",
+    "..": "…",
+    "...": "…",
+    "**": "**",
 }
 _TEXT_UNICODE_LATEX = {
-    "–": "--", "—": "---", "“": "``", "”": "''", "‘": "`", "’": "'", "…": r"\ldots{}", "°": r"\ensuremath{^\circ}",
-    "\u00a0": "~", "×": r"\ensuremath{\times}", "±": r"\ensuremath{\pm}", "≈": r"\ensuremath{\approx}",
-    "→": r"\ensuremath{\to}", "⇒": r"\ensuremath{\Rightarrow}", "⇔": r"\ensuremath{\Leftrightarrow}",
-    "≤": r"\ensuremath{\le}", "≥": r"\ensuremath{\ge}", "·": r"\ensuremath{\cdot}", "−": r"\ensuremath{-}",
-    "√": r"\ensuremath{\surd}", "∞": r"\ensuremath{\infty}", "✓": "yes", "✗": "no", "≡": r"\ensuremath{\equiv}",
-    "∂": r"\ensuremath{\partial}", "∈": r"\ensuremath{\in}", "≠": r"\ensuremath{\ne}", "⪰": r"\ensuremath{\succeq}",
-    "⪯": r"\ensuremath{\preceq}", "≺": r"\ensuremath{\prec}", "≻": r"\ensuremath{\succ}", "‖": r"\ensuremath{\|}",
-    "∫": r"\ensuremath{\int}", "²": r"\textsuperscript{2}",
+    "–": "--",
+    "—": "---",
+    "“": "``",
+    "”": "''",
+    "‘": "`",
+    "’": "'",
+    "…": r"\ldots{}",
+    "°": r"\ensuremath{^\circ}",
+    "\u00a0": "~",
+    "×": r"\ensuremath{\times}",
+    "±": r"\ensuremath{\pm}",
+    "≈": r"\ensuremath{\approx}",
+    "→": r"\ensuremath{\to}",
+    "⇒": r"\ensuremath{\Rightarrow}",
+    "⇔": r"\ensuremath{\Leftrightarrow}",
+    "≤": r"\ensuremath{\le}",
+    "≥": r"\ensuremath{\ge}",
+    "·": r"\ensuremath{\cdot}",
+    "−": r"\ensuremath{-}",
+    "√": r"\ensuremath{\surd}",
+    "∞": r"\ensuremath{\infty}",
+    "✓": "yes",
+    "✗": "no",
+    "≡": r"\ensuremath{\equiv}",
+    "∂": r"\ensuremath{\partial}",
+    "∈": r"\ensuremath{\in}",
+    "≠": r"\ensuremath{\ne}",
+    "⪰": r"\ensuremath{\succeq}",
+    "⪯": r"\ensuremath{\preceq}",
+    "≺": r"\ensuremath{\prec}",
+    "≻": r"\ensuremath{\succ}",
+    "‖": r"\ensuremath{\|}",
+    "∫": r"\ensuremath{\int}",
+    "²": r"\textsuperscript{2}",
 }
-_TEXT_SPECIAL = {"\\": r"\textbackslash{}", "&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#", "_": r"\_", "{": r"\{",
-                 "}": r"\}", "~": r"\textasciitilde{}", "^": r"\textasciicircum{}", "<": r"\textless{}",
-                 ">": r"\textgreater{}", "|": r"\textbar{}"}
-_TEXT_ACCENTS = {"\u0301": "'", "\u0300": "`", "\u0302": "^", "\u0308": '"', "\u0303": "~", "\u0304": "=",
-                 "\u0327": "c", "\u030c": "v", "\u0307": "."}
+_TEXT_SPECIAL = {
+    "\\": r"\textbackslash{}",
+    "&": r"\&",
+    "%": r"\%",
+    "$": r"\$",
+    "#": r"\#",
+    "_": r"\_",
+    "{": r"\{",
+    "}": r"\}",
+    "~": r"\textasciitilde{}",
+    "^": r"\textasciicircum{}",
+    "<": r"\textless{}",
+    ">": r"\textgreater{}",
+    "|": r"\textbar{}",
+}
+_TEXT_ACCENTS = {
+    "\u0301": "'",
+    "\u0300": "`",
+    "\u0302": "^",
+    "\u0308": '"',
+    "\u0303": "~",
+    "\u0304": "=",
+    "\u0327": "c",
+    "\u030c": "v",
+    "\u0307": ".",
+}
 
 
 @dataclass(frozen=True)
@@ -104,13 +257,19 @@ _LETTERS = "A-Za-z" + _GREEK_CHARS
 _IDENT = re.compile(
     rf"(?P<base>[A-Za-z]+|[{_GREEK_CHARS}])(?P<acc>[\u0300-\u036f]*)(?P<digits>\d*)"
     r"(?P<suf>(?:~|_\{[^{}]*\}|_[A-Za-z0-9]+|\^\{[^{}]*\}|\^-?[A-Za-z0-9]+|\^\*|"
-    r"[ᵀᴹᵐⁱ⁻¹²³⁰⁴⁵⁶⁷⁸⁹]+|[₀₁₂₃₄₅₆₇₈₉ₘₛᵢₚₕₒₑ]+)*)")
+    r"[ᵀᴹᵐⁱ⁻¹²³⁰⁴⁵⁶⁷⁸⁹]+|[₀₁₂₃₄₅₆₇₈₉ₘₛᵢₚₕₒₑ]+)*)"
+)
 _WORD = re.compile(r"[A-Za-z][A-Za-z\u0300-\u036f]*(?:'[a-z]+)?(?:-[A-Za-z0-9][A-Za-z0-9\u0300-\u036f]*)*")
 _NUMBER = re.compile(r"\d{1,3}(?:,\d{3})+(?![\d.])|\d+(?:\.\d+)?(?:[eE][-+]?\d+)?|\.\d+")
 _SPECIAL = [
     ("codespan", re.compile(r"`(?P<code>[^`\n]+)`")),
-    ("ref", re.compile(r"(?i:eqs?)\.\s*\((?P<l1>[A-Za-z][A-Za-z0-9_]*)\)(?P<more>(?:\s*(?:-|–|,|and)\s*"
-                       r"\([A-Za-z][A-Za-z0-9_]*\))*)")),
+    (
+        "ref",
+        re.compile(
+            r"(?i:eqs?)\.\s*\((?P<l1>[A-Za-z][A-Za-z0-9_]*)\)(?P<more>(?:\s*(?:-|–|,|and)\s*"
+            r"\([A-Za-z][A-Za-z0-9_]*\))*)"
+        ),
+    ),
     ("ref", re.compile(r"(?i:eqs?)\.\s+(?P<l1>[A-Za-z][A-Za-z0-9_]*)(?P<more>)")),
     ("code", re.compile(r"eq:[A-Za-z_][A-Za-z0-9_]*")),
     ("figref", re.compile(r"Figs?\.\s+(?P<l1>[A-Za-z][A-Za-z0-9]*_[a-z][a-z0-9_]+)")),
@@ -121,19 +280,82 @@ _SPECIAL = [
     ("text", re.compile(r"P[1-4](?![\w])")),
     ("text", re.compile(r"[A-Z]\.(?=\s[A-Z][a-z])")),  # an initial: "J. Franklin Inst."
     ("code", re.compile(r"--[a-z][a-z0-9-]*")),
-    ("code", re.compile(r"(?:[A-Za-z_][\w.-]*/)+[\w.<>-]*\.(?:py|json|csv|md|tex|toml|npz|png|pdf|gif|mp4)(?![\w])"
-                        r"|(?:[A-Za-z_][\w.<>-]*/)+(?:<[\w-]+>/?)(?:[\w/<>-]|\.(?=\w))*"
-                        r"|(?:[A-Za-z_][\w-]*/)+(?=[\s),;:]|\.(?!\w)|$)")),
+    (
+        "code",
+        re.compile(
+            r"(?:[A-Za-z_][\w.-]*/)+[\w.<>-]*\.(?:py|json|csv|md|tex|toml|npz|png|pdf|gif|mp4)(?![\w])"
+            r"|(?:[A-Za-z_][\w.<>-]*/)+(?:<[\w-]+>/?)(?:[\w/<>-]|\.(?=\w))*"
+            r"|(?:[A-Za-z_][\w-]*/)+(?=[\s),;:]|\.(?!\w)|$)"
+        ),
+    ),
     ("code", re.compile(r"[A-Za-z_][\w-]*\.(?:py|json|csv|md|tex|toml|npz|png|pdf|gif|mp4)(?![\w])")),
     ("code", re.compile(r"[a-z_][a-z0-9_]+(?:\.[a-z_][a-z0-9_]+)+(?![\w(])")),
     ("mult", re.compile(r"(?P<n>\d+)x(?![\w])")),
     ("unitparen", re.compile(r"\((?P<u>s|m|N|rad|rad/s|rad/s²|kg|Hz|ms|1/s|N m|N/m|kg m²|%|–)\)(?![\w(])")),
-    ("unit", re.compile(r"(?:kg\s?m(?:²|\^2)?|kg|rad/s(?:²|\^2)?|m/s(?:²|\^2)?|N\s?m\s?s/rad|N\s?m(?:/rad)?|N/m|1/s)"
-                        r"(?![\w/^²])")),
+    (
+        "unit",
+        re.compile(
+            r"(?:kg\s?m(?:²|\^2)?|kg|rad/s(?:²|\^2)?|m/s(?:²|\^2)?|N\s?m\s?s/rad|N\s?m(?:/rad)?|N/m|1/s)"
+            r"(?![\w/^²])"
+        ),
+    ),
 ]
-_OPS = sorted(["...", "||", "<=>", "<=", ">=", "!=", "->", "=>", "..", "**", "=", "<", ">", "+", "-", "−", "*", "/", "|",
-               "‖", "·", "×", "±", "≤", "≥", "≈", "≠", "⇔", "⇒", "→", "∈", "⪯", "⪰", "≺", "≻", "∫", "√", "∑",
-               "^", "~", "…", "∞", "≡", "∂", "∇", "⊂", "∉", "≪", "≫", "∝"], key=len, reverse=True)
+_OPS = sorted(
+    [
+        "...",
+        "||",
+        "<=>",
+        "<=",
+        ">=",
+        "!=",
+        "->",
+        "=>",
+        "..",
+        "**",
+        "=",
+        "<",
+        ">",
+        "+",
+        "-",
+        "−",
+        "*",
+        "/",
+        "|",
+        "‖",
+        "·",
+        "×",
+        "±",
+        "≤",
+        "≥",
+        "≈",
+        "≠",
+        "⇔",
+        "⇒",
+        "→",
+        "∈",
+        "⪯",
+        "⪰",
+        "≺",
+        "≻",
+        "∫",
+        "√",
+        "∑",
+        "^",
+        "~",
+        "…",
+        "∞",
+        "≡",
+        "∂",
+        "∇",
+        "⊂",
+        "∉",
+        "≪",
+        "≫",
+        "∝",
+    ],
+    key=len,
+    reverse=True,
+)
 
 
 def _ident_match(text: str) -> re.Match[str]:
@@ -308,7 +530,14 @@ def _special(kind: str, m: re.Match) -> list[_Tok]:
         y = _Tok("ident", m["y"])
         return [_Tok("atom", g, rf"\partial {m['x']}/\partial {_ident_latex(y)}", f"∂{m['x']}/∂{_ident_unicode(y)}")]
     if kind == "mult":
-        return [_Tok("atom", g, m["n"] + r"\times", m["n"] + "×", )]
+        return [
+            _Tok(
+                "atom",
+                g,
+                m["n"] + r"\times",
+                m["n"] + "×",
+            )
+        ]
     if kind == "text":
         return [_Tok("word", g)]
     if kind == "unit":
@@ -365,10 +594,17 @@ def _process(run: list[_Tok], out: list) -> None:
         return
     # trim: leading whitespace, commas, closing brackets, binary operators other than a unary minus
     lead = []
-    while run and (run[0].kind in ("ws", "punct", "close") or
-                   (_is_binary_op(run[0]) and not (run[0].text in ("-", "−", "~", "√", "∫") and len(run) > 1
-                                                   and run[1].kind in ("num", "ident", "func", "open", "atom", "op"))
-                    )):
+    while run and (
+        run[0].kind in ("ws", "punct", "close")
+        or (
+            _is_binary_op(run[0])
+            and not (
+                run[0].text in ("-", "−", "~", "√", "∫")
+                and len(run) > 1
+                and run[1].kind in ("num", "ident", "func", "open", "atom", "op")
+            )
+        )
+    ):
         lead.append(run.pop(0))
     tail: list[_Tok] = []
     while run and (run[-1].kind in ("ws", "punct", "open") or _is_binary_op(run[-1])):
@@ -390,14 +626,14 @@ def _balanced(run: list[_Tok], out: list) -> None:
             if not stack:
                 _process(run[:k], out)
                 out.append(("text", [t]))
-                _process(run[k + 1:], out)
+                _process(run[k + 1 :], out)
                 return
             stack.pop()
     if stack:
         k = stack[0]
         _process(run[:k], out)
         out.append(("text", [run[k]]))
-        _process(run[k + 1:], out)
+        _process(run[k + 1 :], out)
         return
     # top-level commas separate formulas
     depth = 0
@@ -406,7 +642,7 @@ def _balanced(run: list[_Tok], out: list) -> None:
         if t.kind == "punct" and depth == 0:
             _process(run[:k], out)
             out.append(("text", [t]))
-            _process(run[k + 1:], out)
+            _process(run[k + 1 :], out)
             return
     _emit(run, out)
 
@@ -440,12 +676,24 @@ def _emit_numbers(run: list[_Tok], out: list) -> None:
     while k < n:
         t = run[k]
         nxt = run[k + 1] if k + 1 < n else None
-        if t.kind == "op" and t.text in ("-", "−", "~", "≈") and nxt is not None and nxt.kind == "num" \
-                and not (k > 0 and run[k - 1].kind == "num"):
+        if (
+            t.kind == "op"
+            and t.text in ("-", "−", "~", "≈")
+            and nxt is not None
+            and nxt.kind == "num"
+            and not (k > 0 and run[k - 1].kind == "num")
+        ):
             out.append(("math", [t, nxt]))
             k += 2
             continue
-        if t.kind == "op" and t.text == "-" and k > 0 and run[k - 1].kind == "num" and nxt is not None and nxt.kind == "num":
+        if (
+            t.kind == "op"
+            and t.text == "-"
+            and k > 0
+            and run[k - 1].kind == "num"
+            and nxt is not None
+            and nxt.kind == "num"
+        ):
             out.append(("text", [_Tok("dash", "-")]))
         elif t.kind == "num" and re.search(r"[eE]", t.text) or t.kind in ("sup", "sub") and k > 0:
             out.append(("math", [t]))
@@ -466,11 +714,15 @@ def _math_alone(t: _Tok) -> bool:
 
 # ----------------------------------------------------------------------------- rendering
 
+
 def _split_suffix(suf: str) -> list[tuple[str, str]]:
     """``_m^i~`` → [('sub', 'm'), ('sup', 'i'), ('acc', 'tilde')]."""
     parts = []
-    for m in re.finditer(r"~|_\{([^{}]*)\}|_([A-Za-z0-9]+)|\^\{([^{}]*)\}|\^(-?[A-Za-z0-9]+|\*)|([ᵀᴹᵐⁱ⁻¹²³⁰⁴⁵⁶⁷⁸⁹]+)|"
-                         r"([₀₁₂₃₄₅₆₇₈₉ₘₛᵢₚₕₒₑ]+)", suf):
+    for m in re.finditer(
+        r"~|_\{([^{}]*)\}|_([A-Za-z0-9]+)|\^\{([^{}]*)\}|\^(-?[A-Za-z0-9]+|\*)|([ᵀᴹᵐⁱ⁻¹²³⁰⁴⁵⁶⁷⁸⁹]+)|"
+        r"([₀₁₂₃₄₅₆₇₈₉ₘₛᵢₚₕₒₑ]+)",
+        suf,
+    ):
         if m.group(0) == "~":
             parts.append(("acc", "tilde"))
         elif m.group(1) is not None or m.group(2) is not None:
@@ -518,8 +770,13 @@ def _ident_parts(t: _Tok) -> tuple[str, str, list[str], list[str]]:
         return lx, un, subs, sups
     try:
         lx, un, _unit = column_symbol(t.text)
-        if t.kind == "ident" and not _ident_match(t.text)["suf"] and len(_ident_match(t.text)["base"]) > 1 \
-                and t.text not in GREEK and _ident_match(t.text)["base"] not in ("dq", "ddq"):
+        if (
+            t.kind == "ident"
+            and not _ident_match(t.text)["suf"]
+            and len(_ident_match(t.text)["base"]) > 1
+            and t.text not in GREEK
+            and _ident_match(t.text)["base"] not in ("dq", "ddq")
+        ):
             return lx, un, [], []
     except KeyError:
         pass
@@ -579,7 +836,7 @@ def _number_latex(s: str) -> str:
     m = re.fullmatch(r"(\d+(?:\.\d+)?)[eE]([-+]?\d+)", s)
     if m:
         mant, ex = m.group(1), int(m.group(2))
-        return (f"10^{{{ex}}}" if float(mant) == 1.0 else rf"{mant}\times 10^{{{ex}}}")
+        return f"10^{{{ex}}}" if float(mant) == 1.0 else rf"{mant}\times 10^{{{ex}}}"
     return s.replace(",", "{,}")
 
 
@@ -618,7 +875,7 @@ def _math_latex(run: list[_Tok]) -> str:
             base = m["base"]
             if base == "sqrt" and nxt is not None and nxt.kind == "open":
                 end = _match_close(run, k + 1)
-                out.append(r"\sqrt{" + _math_latex(run[k + 2:end]) + "}")
+                out.append(r"\sqrt{" + _math_latex(run[k + 2 : end]) + "}")
                 k = end + 1
                 continue
             s = FUNCS[base]
@@ -639,11 +896,15 @@ def _math_latex(run: list[_Tok]) -> str:
         elif t.kind == "op":
             if t.text == "√" and nxt is not None and nxt.kind == "open":
                 end = _match_close(run, k + 1)
-                out.append(r"\sqrt{" + _math_latex(run[k + 2:end]) + "}")
+                out.append(r"\sqrt{" + _math_latex(run[k + 2 : end]) + "}")
                 k = end + 1
                 continue
             if t.text == "*":
-                if prev is not None and prev.kind in ("ident", "close") and (nxt is None or nxt.kind in ("ws", "op", "close", "punct")):
+                if (
+                    prev is not None
+                    and prev.kind in ("ident", "close")
+                    and (nxt is None or nxt.kind in ("ws", "op", "close", "punct"))
+                ):
                     out.append("^{*}")
                 elif prev is not None and prev.kind == "num" and nxt is not None and nxt.kind == "num":
                     out.append(r"\cdot ")
@@ -654,7 +915,13 @@ def _math_latex(run: list[_Tok]) -> str:
                     out.append("^{" + (_number_latex(nxt.text) if nxt.kind == "num" else _ident_latex(nxt)) + "}")
                     k += 2
                     continue
-                if nxt is not None and nxt.kind == "op" and nxt.text in ("-", "−") and k + 2 < n and run[k + 2].kind == "num":
+                if (
+                    nxt is not None
+                    and nxt.kind == "op"
+                    and nxt.text in ("-", "−")
+                    and k + 2 < n
+                    and run[k + 2].kind == "num"
+                ):
                     out.append("^{-" + run[k + 2].text + "}")
                     k += 3
                     continue
@@ -703,9 +970,20 @@ def _math_unicode(run: list[_Tok]) -> str:
             out.append(t.text)
         elif t.kind == "op":
             if t.text == "*":
-                if prev is not None and prev.kind in ("ident", "close") and (nxt is None or nxt.kind in ("ws", "op", "close", "punct")):
+                if (
+                    prev is not None
+                    and prev.kind in ("ident", "close")
+                    and (nxt is None or nxt.kind in ("ws", "op", "close", "punct"))
+                ):
                     out.append("*")
-                elif prev is not None and prev.kind == "num" and nxt is not None and nxt.kind == "num" or nxt is not None and nxt.kind in ("open", "num", "func"):
+                elif (
+                    prev is not None
+                    and prev.kind == "num"
+                    and nxt is not None
+                    and nxt.kind == "num"
+                    or nxt is not None
+                    and nxt.kind in ("open", "num", "func")
+                ):
                     out.append("·")
             elif t.text in ("**", "^") and nxt is not None and nxt.kind in ("num", "ident"):
                 out.append(unicode_sup(nxt.text) if nxt.kind == "num" else "^" + _ident_unicode(nxt))
@@ -813,6 +1091,7 @@ def escape_text(text: str) -> str:
 
 # ----------------------------------------------------------------------------- public API
 
+
 def to_latex(text: object) -> str:
     """Running text → LaTeX (text mode), every formula in ``$…$`` and in the paper's notation.
 
@@ -829,8 +1108,13 @@ def to_latex(text: object) -> str:
         if kind == "math":
             parts.append("$" + _math_latex(run) + "$")
             state["prev"] = "x"
-        elif (len(run) == 1 and run[0].kind == "ws" and k + 1 < len(spans) and spans[k + 1][1]
-              and spans[k + 1][1][0].kind == "unit"):
+        elif (
+            len(run) == 1
+            and run[0].kind == "ws"
+            and k + 1 < len(spans)
+            and spans[k + 1][1]
+            and spans[k + 1][1][0].kind == "unit"
+        ):
             parts.append("~")  # a number and its unit stay on one line
             state["prev"] = " "
         else:
@@ -856,8 +1140,11 @@ def to_latex_math(text: object) -> str:
         else:
             out.append(_math_latex([t]) if t.kind != "ws" else " ")
     # re-render runs of math tokens together so that operators such as ** and sqrt( see their operands
-    return _math_latex(toks) if all(t.kind not in ("word", "code", "unit", "ref", "quote", "other") for t in toks) \
+    return (
+        _math_latex(toks)
+        if all(t.kind not in ("word", "code", "unit", "ref", "quote", "other") for t in toks)
         else "".join(out)
+    )
 
 
 def to_unicode(text: object, *, markdown: bool = False) -> str:
@@ -877,10 +1164,34 @@ def to_unicode(text: object, *, markdown: bool = False) -> str:
 
 
 #: characters that matplotlib's cmr10 (OT1 layout) does not draw as themselves, in mathtext
-_MATHTEXT_TEXT = {"$": r"\$", "<": "$<$", ">": "$>$", "|": "$|$", '"': "''", "{": r"$\{$", "}": r"$\}$",
-                  "_": r"$\_$", "\\": r"$\backslash$", "~": r"$\sim$", "^": r"$\hat{}$", "–": "-", "—": "-",
-                  "…": "...", "×": r"$\times$", "·": r"$\cdot$", "≈": r"$\approx$", "≤": r"$\leq$", "≥": r"$\geq$",
-                  "−": "$-$", "±": r"$\pm$", "→": r"$\rightarrow$", "“": "``", "”": "''", "’": "'", "‘": "`"}
+_MATHTEXT_TEXT = {
+    "$": r"\$",
+    "<": "$<$",
+    ">": "$>$",
+    "|": "$|$",
+    '"': "''",
+    "{": r"$\{$",
+    "}": r"$\}$",
+    "_": r"$\_$",
+    "\\": r"$\backslash$",
+    "~": r"$\sim$",
+    "^": r"$\hat{}$",
+    "–": "-",
+    "—": "-",
+    "…": "...",
+    "×": r"$\times$",
+    "·": r"$\cdot$",
+    "≈": r"$\approx$",
+    "≤": r"$\leq$",
+    "≥": r"$\geq$",
+    "−": "$-$",
+    "±": r"$\pm$",
+    "→": r"$\rightarrow$",
+    "“": "``",
+    "”": "''",
+    "’": "'",
+    "‘": "`",
+}
 
 
 def _escape_mathtext(text: str) -> str:

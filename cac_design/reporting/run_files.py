@@ -34,8 +34,9 @@ def write_outputs(result, out_dir, force: bool = False, *, figures: bool = True)
     return write_output_set(out_dir, output_names(figures), force, lambda d: write_files(result, d, figures=figures))
 
 
-def write_files(result, out: Path, *, figures: bool = True,
-                draw: Callable[[Any, Path], list[Path]] | None = None) -> list[Path]:
+def write_files(
+    result, out: Path, *, figures: bool = True, draw: Callable[[Any, Path], list[Path]] | None = None
+) -> list[Path]:
     """Write the run's files into the (staging) directory ``out``, without any collision check.
 
     ``draw(result, out)`` draws the preview figures (default: ``make_figures(..., quick=True)`` in this

@@ -22,12 +22,32 @@ from .batch_report import _cell, _clean
 from .tables import fmt
 
 FILES = ("map.csv", "map.json", "map.png", "map.pdf", "report.md", "report.tex")
-CSV_COLUMNS = ("index", "h_m", "h_s", "d_m", "d_s", "lmi_feasible", "lmi_margin", "own_behaviour", "behaviour",
-               "witness", "category", "best_score", "evaluations", "failed_evaluations")
+CSV_COLUMNS = (
+    "index",
+    "h_m",
+    "h_s",
+    "d_m",
+    "d_s",
+    "lmi_feasible",
+    "lmi_margin",
+    "own_behaviour",
+    "behaviour",
+    "witness",
+    "category",
+    "best_score",
+    "evaluations",
+    "failed_evaluations",
+)
 #: marker and colour per observed behaviour
-MARKERS = {"settled": ("o", "#009E73"), "decaying": ("D", "#56B4E9"), "bounded": ("s", "#7F7F7F"),
-           "growing": ("^", "#E69F00"), "diverged": ("X", "#D55E00"), "failed": ("P", "#000000"),
-           "undecided": ("P", "#000000")}
+MARKERS = {
+    "settled": ("o", "#009E73"),
+    "decaying": ("D", "#56B4E9"),
+    "bounded": ("s", "#7F7F7F"),
+    "growing": ("^", "#E69F00"),
+    "diverged": ("X", "#D55E00"),
+    "failed": ("P", "#000000"),
+    "undecided": ("P", "#000000"),
+}
 _AXIS_TEXT = {"h": "h_m = h_s", "hm": "h_m", "hs": "h_s", "d": "d_m = d_s", "dm": "d_m", "ds": "d_s"}
 _AXIS_UNIT = {"h": "s", "hm": "s", "hs": "s", "d": "", "dm": "", "ds": ""}
 
@@ -43,10 +63,22 @@ def map_csv(m) -> str:
 
 
 def map_json(m) -> dict[str, Any]:
-    return _clean({"version": __version__, "scenario": m.scenario.name, "axes": {n: list(v) for n, v in m.axes},
-                   "shape": list(m.shape), "fixed": m.meta.get("fixed"), "settings": dataclasses.asdict(m.settings),
-                   "criteria": m.criteria.as_dict(), "lmi_inputs": m.lmi_inputs.as_dict(), "counts": m.counts(),
-                   "conservatism": m.conservatism(), "points": list(m.points), "meta": m.meta})
+    return _clean(
+        {
+            "version": __version__,
+            "scenario": m.scenario.name,
+            "axes": {n: list(v) for n, v in m.axes},
+            "shape": list(m.shape),
+            "fixed": m.meta.get("fixed"),
+            "settings": dataclasses.asdict(m.settings),
+            "criteria": m.criteria.as_dict(),
+            "lmi_inputs": m.lmi_inputs.as_dict(),
+            "counts": m.counts(),
+            "conservatism": m.conservatism(),
+            "points": list(m.points),
+            "meta": m.meta,
+        }
+    )
 
 
 def _fine_margin(m, n: int = 201) -> tuple[list[np.ndarray], np.ndarray]:
@@ -87,9 +119,16 @@ def plot_map(m, base: str | Path) -> list[Path]:
                 for inherited in (False, True):
                     sel = (beh == b) & ((own != beh) if inherited else (own == beh))
                     if np.any(sel):
-                        ax.scatter(xs[sel], ys[sel], marker=mk, s=14, linewidths=0.8,
-                                   facecolors="none" if inherited else col, edgecolors=col,
-                                   label=b + (" (inherited)" if inherited else ""))
+                        ax.scatter(
+                            xs[sel],
+                            ys[sel],
+                            marker=mk,
+                            s=14,
+                            linewidths=0.8,
+                            facecolors="none" if inherited else col,
+                            edgecolors=col,
+                            label=b + (" (inherited)" if inherited else ""),
+                        )
             for setlim, v in ((ax.set_xlim, m.axes[0][1]), (ax.set_ylim, m.axes[1][1])):
                 lo, hi = min(v), max(v)
                 pad = 0.04 * (hi - lo) if hi > lo else 0.05 * max(abs(lo), 1.0)
@@ -111,8 +150,9 @@ def plot_map(m, base: str | Path) -> list[Path]:
             for b, (mk, col) in MARKERS.items():
                 sel = beh == b
                 if np.any(sel):
-                    ax.scatter(xs[sel], np.where(np.isfinite(sc[sel]), sc[sel], np.nan), marker=mk, color=col, s=14,
-                               label=b)
+                    ax.scatter(
+                        xs[sel], np.where(np.isfinite(sc[sel]), sc[sel], np.nan), marker=mk, color=col, s=14, label=b
+                    )
             ax.set_ylabel(axis_label("worst score", ""))
             ax.set_xlabel(axis_label(to_mathtext(_AXIS_TEXT[names[0]]), _AXIS_UNIT[names[0]]))
             ax.legend(loc="best", fontsize=6)
@@ -127,54 +167,89 @@ def map_doc(m, figures: bool = True):
     names = [n for n, _ in m.axes]
     fixed = m.meta.get("fixed", {})
     doc = Doc(title=f"Certified versus observed: scenario {m.scenario.name}")
-    swept = {f for n in names for f in {"h": ("h_m", "h_s"), "hm": ("h_m",), "hs": ("h_s",), "d": ("d_m", "d_s"),
-                                          "dm": ("d_m",), "ds": ("d_s",)}[n]}
+    swept = {
+        f
+        for n in names
+        for f in {
+            "h": ("h_m", "h_s"),
+            "hm": ("h_m",),
+            "hs": ("h_s",),
+            "d": ("d_m", "d_s"),
+            "dm": ("d_m",),
+            "ds": ("d_s",),
+        }[n]
+    }
     fixed_txt = ", ".join(f"{k} = {fmt(v, 4)}" for k, v in fixed.items() if k not in swept) or "none"
     x = m.lmi_inputs
-    doc.text(f"Generated by cac-design batch map (cac-design {__version__}). Grid: "
-             + "; ".join(f"{_AXIS_TEXT[n]} from {fmt(min(v), 4)} to {fmt(max(v), 4)} ({len(v)} values)"
-                         for n, v in m.axes)
-             + f"; fixed: {fixed_txt}. Gains λ_m = {fmt(x.lam_m, 4)}, λ_s = {fmt(x.lam_s, 4)}, k_m = {fmt(x.k_m, 4)}, "
-               f"k_s = {fmt(x.k_s, 4)}; ρ_m^M = {fmt(x.rho_m, 4)}, ρ_s^M = {fmt(x.rho_s, 4)} "
-               f"({'Proposition, Ξ' if x.form.value == 'proposition' else 'Theorem, Π'}).")
-    doc.text(f"At every point the LMI was checked in closed form (exact) and the admissible delays of the box were "
-             f"searched for the worst behaviour: the constant delays T_i = h_i, {st.restarts - 1} random sums of "
-             f"{st.harmonics} sinusoid(s) per channel (frequencies in [{st.band[0]:g}, {st.band[1]:g}] rad/s), then "
-             f"{st.local_starts} local search(es) of {st.local} steps maximising the {st.objective}; a search stops "
-             f"at the first instability. {m.meta.get('evaluations')} simulations in all. An instability found in a "
-             "box is inherited by every larger box of the grid (its profile is admissible there).")
+    doc.text(
+        f"Generated by cac-design batch map (cac-design {__version__}). Grid: "
+        + "; ".join(f"{_AXIS_TEXT[n]} from {fmt(min(v), 4)} to {fmt(max(v), 4)} ({len(v)} values)" for n, v in m.axes)
+        + f"; fixed: {fixed_txt}. Gains λ_m = {fmt(x.lam_m, 4)}, λ_s = {fmt(x.lam_s, 4)}, k_m = {fmt(x.k_m, 4)}, "
+        f"k_s = {fmt(x.k_s, 4)}; ρ_m^M = {fmt(x.rho_m, 4)}, ρ_s^M = {fmt(x.rho_s, 4)} "
+        f"({'Proposition, Ξ' if x.form.value == 'proposition' else 'Theorem, Π'})."
+    )
+    doc.text(
+        f"At every point the LMI was checked in closed form (exact) and the admissible delays of the box were "
+        f"searched for the worst behaviour: the constant delays T_i = h_i, {st.restarts - 1} random sums of "
+        f"{st.harmonics} sinusoid(s) per channel (frequencies in [{st.band[0]:g}, {st.band[1]:g}] rad/s), then "
+        f"{st.local_starts} local search(es) of {st.local} steps maximising the {st.objective}; a search stops "
+        f"at the first instability. {m.meta.get('evaluations')} simulations in all. An instability found in a "
+        "box is inherited by every larger box of the grid (its profile is admissible there)."
+    )
     doc.section("Verdicts")
     counts = m.counts()
     n = len(m.points)
-    doc.table(["category", "points", "%"], [[c, k, fmt(100.0 * k / n, 4)] for c, k in counts.items()],
-              caption="Points by the LMI's verdict and the observed behaviour.", align="lrr",
-              notes="stable = settled by the horizon (|q_m − q_s| and |dq| below their tolerances) or decaying "
-                    "(the envelopes falling by the growth factor); bounded = still moving, neither decaying nor "
-                    "growing; unstable = growing or diverged. A counterexample (certified, yet unstable) would "
-                    "contradict the Theorem.")
+    doc.table(
+        ["category", "points", "%"],
+        [[c, k, fmt(100.0 * k / n, 4)] for c, k in counts.items()],
+        caption="Points by the LMI's verdict and the observed behaviour.",
+        align="lrr",
+        notes="stable = settled by the horizon (|q_m − q_s| and |dq| below their tolerances) or decaying "
+        "(the envelopes falling by the growth factor); bounded = still moving, neither decaying nor "
+        "growing; unstable = growing or diverged. A counterexample (certified, yet unstable) would "
+        "contradict the Theorem.",
+    )
     cons = m.conservatism()
     if cons:
         other = [nm for nm, _ in m.axes[1:]]
-        heads = [_AXIS_TEXT[o] for o in other] + [f"largest certified {_AXIS_TEXT[names[0]]}",
-                                                  "stable up to", "settled up to", "first unstable"]
-        rows = [[c[o] for o in other] + [c["certified_up_to"], c["stable_up_to"], c["settled_up_to"],
-                                         c["first_unstable"]] for c in cons]
-        doc.table(heads, rows, caption=f"Conservatism along {_AXIS_TEXT[names[0]]}: the certificate against the "
-                                       "observed behaviour.", align="r" * len(heads),
-                  notes="— : none on the grid. 'stable up to' ('settled up to') is the largest value up to which "
-                        "every point of the line was observed stable (settled).")
+        heads = [_AXIS_TEXT[o] for o in other] + [
+            f"largest certified {_AXIS_TEXT[names[0]]}",
+            "stable up to",
+            "settled up to",
+            "first unstable",
+        ]
+        rows = [
+            [c[o] for o in other] + [c["certified_up_to"], c["stable_up_to"], c["settled_up_to"], c["first_unstable"]]
+            for c in cons
+        ]
+        doc.table(
+            heads,
+            rows,
+            caption=f"Conservatism along {_AXIS_TEXT[names[0]]}: the certificate against the observed behaviour.",
+            align="r" * len(heads),
+            notes="— : none on the grid. 'stable up to' ('settled up to') is the largest value up to which "
+            "every point of the line was observed stable (settled).",
+        )
     if figures:
-        doc.figure("map", "The LMI's certified region (shaded, boundary: margin = 0) and the behaviour observed "
-                          "under the worst delays found at every grid point (open markers: inherited from a smaller "
-                          "box).", width="natural")
+        doc.figure(
+            "map",
+            "The LMI's certified region (shaded, boundary: margin = 0) and the behaviour observed "
+            "under the worst delays found at every grid point (open markers: inherited from a smaller "
+            "box).",
+            width="natural",
+        )
     cr = m.criteria
     doc.section("Criteria")
-    doc.items([f"settled: |q_m − q_s| ≤ {cr.settle_q:g} rad and |dq| ≤ {cr.settle_v:g} rad/s in the second half of "
-               "the quiet window (after the operator's force and its echo)",
-               f"growing: the envelope of |q_m − q_s| or |dq| rises by a factor > {cr.growth:g} from the first half "
-               "of the quiet window to the second; decaying: both fall by more than that factor",
-               "diverged: the integrator stopped on a blow-up or a non-finite state; failed: it stopped for a "
-               "numerical reason (no verdict)"])
+    doc.items(
+        [
+            f"settled: |q_m − q_s| ≤ {cr.settle_q:g} rad and |dq| ≤ {cr.settle_v:g} rad/s in the second half of "
+            "the quiet window (after the operator's force and its echo)",
+            f"growing: the envelope of |q_m − q_s| or |dq| rises by a factor > {cr.growth:g} from the first half "
+            "of the quiet window to the second; decaying: both fall by more than that factor",
+            "diverged: the integrator stopped on a blow-up or a non-finite state; failed: it stopped for a "
+            "numerical reason (no verdict)",
+        ]
+    )
     return doc
 
 
@@ -201,8 +276,10 @@ def stability_map_files(outp: Path, m, *, figures: bool = True) -> list[Path]:
     if figures:
         paths += plot_map(m, outp / "map")
     doc = map_doc(m, figures=figures)
-    paths += [atomic_write_text(outp / "report.md", doc.render_markdown()),
-              atomic_write_text(outp / "report.tex", doc.render_latex())]
+    paths += [
+        atomic_write_text(outp / "report.md", doc.render_markdown()),
+        atomic_write_text(outp / "report.tex", doc.render_latex()),
+    ]
     return paths
 
 

@@ -39,14 +39,14 @@ FONT_SIZE = 8
 
 #: one colour per role, the same in every figure and animation (Okabe–Ito, colour-blind safe)
 COLORS: dict[str, str] = {
-    "master": "#0072B2",      # blue
-    "slave": "#D55E00",       # vermillion
-    "reference": "#7F7F7F",   # the slave's delayed reference q_m(t - T_m), ghosted
-    "proposed": "#009E73",    # bluish green
-    "baseline": "#E69F00",    # orange
+    "master": "#0072B2",  # blue
+    "slave": "#D55E00",  # vermillion
+    "reference": "#7F7F7F",  # the slave's delayed reference q_m(t - T_m), ghosted
+    "proposed": "#009E73",  # bluish green
+    "baseline": "#E69F00",  # orange
     "wall": "#4D4D4D",
     "operator_force": "#CC79A7",  # F_h, reddish purple
-    "contact_force": "#000000",   # F_e, black
+    "contact_force": "#000000",  # F_e, black
     "true_value": "#000000",
 }
 #: line style per side (master solid, slave dashed, delayed reference dotted)
@@ -54,8 +54,17 @@ LINESTYLES: dict[str, str] = {"master": "-", "slave": "--", "reference": ":"}
 #: line style per variant of the composite law (the colour stays the proposed controller's)
 VARIANT_LINESTYLES: dict[str, str] = {"printed": "-", "exact": "--", "filtered": "-."}
 #: colours of the entries of a parameter vector θ₁, θ₂, … (Tol's muted scheme)
-PARAMETER_COLORS: tuple[str, ...] = ("#332288", "#44AA99", "#CC6677", "#DDCC77", "#88CCEE", "#117733",
-                                     "#882255", "#999933", "#AA4499")
+PARAMETER_COLORS: tuple[str, ...] = (
+    "#332288",
+    "#44AA99",
+    "#CC6677",
+    "#DDCC77",
+    "#88CCEE",
+    "#117733",
+    "#882255",
+    "#999933",
+    "#AA4499",
+)
 
 #: the rcParams of :func:`figure_style`
 RC: dict[str, object] = {
@@ -98,8 +107,11 @@ RC: dict[str, object] = {
 #: the quick variant for previews (``cac-design simulate``'s PNGs): the same look, fixed margins instead of the
 #: constrained-layout solver (which measures every text several times: ~0.5 s for a run's seven figures), a
 #: screen resolution, and tick labels as plain text (mathtext parses each one: ~0.3 s for seven figures)
-QUICK_RC: dict[str, object] = {"figure.constrained_layout.use": False, "savefig.dpi": 110,
-                              "axes.formatter.use_mathtext": False}
+QUICK_RC: dict[str, object] = {
+    "figure.constrained_layout.use": False,
+    "savefig.dpi": 110,
+    "axes.formatter.use_mathtext": False,
+}
 
 
 def _fixed_margins(fig) -> None:
@@ -107,8 +119,14 @@ def _fixed_margins(fig) -> None:
     w, h = fig.get_size_inches()
     titled = any(ax.get_title() for ax in fig.axes if ax.get_visible())
     top = (0.3 if fig._suptitle is not None else 0.1) + (0.18 if titled else 0.0)
-    fig.subplots_adjust(left=min(0.4, 0.62 / w), right=1 - 0.08 / w, bottom=min(0.4, 0.42 / h),
-                        top=max(0.55, 1 - top / h), wspace=0.5, hspace=0.55)
+    fig.subplots_adjust(
+        left=min(0.4, 0.62 / w),
+        right=1 - 0.08 / w,
+        bottom=min(0.4, 0.42 / h),
+        top=max(0.55, 1 - top / h),
+        wspace=0.5,
+        hspace=0.55,
+    )
 
 
 @contextlib.contextmanager
@@ -140,8 +158,9 @@ def figure_style(quick: bool = False) -> Iterator[None]:
         ft.setLevel(level)
 
 
-def figure_size(width: str | float = "column", *, rows: int = 1, aspect: float = ASPECT,
-                height: float | None = None) -> tuple[float, float]:
+def figure_size(
+    width: str | float = "column", *, rows: int = 1, aspect: float = ASPECT, height: float | None = None
+) -> tuple[float, float]:
     """(width, height) in inches: ``"column"``, ``"page"`` or a number; ``rows`` panels of ``aspect``.
 
     For a ``"page"`` figure the aspect refers to half the width (a panel beside another), so that
@@ -160,8 +179,15 @@ def figure_size(width: str | float = "column", *, rows: int = 1, aspect: float =
     return w, h
 
 
-def new_figure(width: str | float = "column", *, nrows: int = 1, ncols: int = 1, aspect: float = ASPECT,
-               height: float | None = None, **kw):
+def new_figure(
+    width: str | float = "column",
+    *,
+    nrows: int = 1,
+    ncols: int = 1,
+    aspect: float = ASPECT,
+    height: float | None = None,
+    **kw,
+):
     """``plt.subplots`` at a two-column size (call inside :func:`figure_style`); returns (fig, axes)."""
     import matplotlib.pyplot as plt
 
@@ -192,8 +218,11 @@ def save_figure(fig, base: str | Path, formats: Sequence[str] = ("png", "pdf")) 
 
     from ..io import atomic_write_bytes
 
-    meta = {"png": {"Software": None}, "pdf": {"Creator": None, "Producer": None, "CreationDate": None},
-            "svg": {"Date": None, "Creator": None}}
+    meta = {
+        "png": {"Software": None},
+        "pdf": {"Creator": None, "Producer": None, "CreationDate": None},
+        "svg": {"Date": None, "Creator": None},
+    }
     if getattr(fig, "_cac_quick", False):
         _fixed_margins(fig)
     paths = []

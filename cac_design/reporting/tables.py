@@ -34,8 +34,9 @@ def fmt(x: object, digits: int = 6) -> str:
     return str(x)
 
 
-def markdown_table(headers: Sequence[str], rows: Sequence[Sequence[object]], align: str | None = None, *,
-                   notation: bool = True) -> str:
+def markdown_table(
+    headers: Sequence[str], rows: Sequence[Sequence[object]], align: str | None = None, *, notation: bool = True
+) -> str:
     """A GitHub-flavoured Markdown table; ``align`` is a string of ``l``/``r``/``c`` per column.
 
     With ``notation`` (default) cells and headers are typeset by :func:`~.prose.to_unicode`.
@@ -50,16 +51,26 @@ def markdown_table(headers: Sequence[str], rows: Sequence[Sequence[object]], ali
             s = to_unicode(fmt(s), markdown=True) if notation else fmt(s)
         return s.replace("|", r"\|").replace("\n", " ")
 
-    lines = ["| " + " | ".join(esc(h) for h in headers) + " |",
-             "| " + " | ".join(rule[a] for a in align) + " |"]
+    lines = ["| " + " | ".join(esc(h) for h in headers) + " |", "| " + " | ".join(rule[a] for a in align) + " |"]
     lines += ["| " + " | ".join(esc(c) for c in row) + " |" for row in rows]
     return "\n".join(lines) + "\n"
 
 
-def booktabs_table(headers: Sequence[str], rows: Sequence[Sequence[object]], caption: str = "", label: str = "",
-                   align: str | None = None, escape: bool = True, fit: bool = False, *,
-                   groups: Sequence[tuple[str, int]] | None = None, size: str = "", notes: str = "",
-                   long: bool = False, placement: str = "tbp") -> str:
+def booktabs_table(
+    headers: Sequence[str],
+    rows: Sequence[Sequence[object]],
+    caption: str = "",
+    label: str = "",
+    align: str | None = None,
+    escape: bool = True,
+    fit: bool = False,
+    *,
+    groups: Sequence[tuple[str, int]] | None = None,
+    size: str = "",
+    notes: str = "",
+    long: bool = False,
+    placement: str = "tbp",
+) -> str:
     """A booktabs table (``table`` + ``tabular``, or a page-breaking ``longtable``).
 
     Parameters
@@ -90,6 +101,7 @@ def booktabs_table(headers: Sequence[str], rows: Sequence[Sequence[object]], cap
     """
     align = align or "l" * len(headers)
     tx = to_latex if escape else str
+
     def cell(c):
         if isinstance(c, tuple):
             return c[0]
@@ -111,24 +123,47 @@ def booktabs_table(headers: Sequence[str], rows: Sequence[Sequence[object]], cap
         out = [rf"{{\{size}" if size else "{", rf"\begin{{longtable}}{{{align}}}"]
         if cap:
             out.append(rf"\caption{{{cap}}}" + (rf"\label{{{label}}}" if label else "") + r"\\")
-        out += [r"\toprule", *group_lines, head, r"\midrule", r"\endfirsthead",
-                r"\toprule", *group_lines, head, r"\midrule", r"\endhead", r"\bottomrule", r"\endlastfoot"]
+        out += [
+            r"\toprule",
+            *group_lines,
+            head,
+            r"\midrule",
+            r"\endfirsthead",
+            r"\toprule",
+            *group_lines,
+            head,
+            r"\midrule",
+            r"\endhead",
+            r"\bottomrule",
+            r"\endlastfoot",
+        ]
         out += body_rows + [r"\end{longtable}"]
         if notes:
             out.append(r"\vspace{-1ex}{\footnotesize " + tx(notes) + r"\par}")
         out.append("}")
         return "\n".join(out) + "\n"
     here = placement == "here"
-    out = ([r"\par\medskip\noindent\begin{minipage}{\linewidth}", r"\centering"] if here else
-           [rf"\begin{{table}}[{placement}]", r"\centering"])
+    out = (
+        [r"\par\medskip\noindent\begin{minipage}{\linewidth}", r"\centering"]
+        if here
+        else [rf"\begin{{table}}[{placement}]", r"\centering"]
+    )
     if size:
         out.append("\\" + size)
     if cap:
         out.append((r"\captionof{table}{" if here else r"\caption{") + cap + "}")
     if label:
         out.append(rf"\label{{{label}}}")
-    out += [(r"\resizebox{\linewidth}{!}{" if fit else "") + rf"\begin{{tabular}}{{{align}}}", r"\toprule",
-            *group_lines, head, r"\midrule", *body_rows, r"\bottomrule", r"\end{tabular}" + ("}" if fit else "")]
+    out += [
+        (r"\resizebox{\linewidth}{!}{" if fit else "") + rf"\begin{{tabular}}{{{align}}}",
+        r"\toprule",
+        *group_lines,
+        head,
+        r"\midrule",
+        *body_rows,
+        r"\bottomrule",
+        r"\end{tabular}" + ("}" if fit else ""),
+    ]
     if notes:
         out.append(r"\par\smallskip\parbox{\linewidth}{\footnotesize " + tx(notes) + "}")
     out.append(r"\end{minipage}\par\medskip" if here else r"\end{table}")

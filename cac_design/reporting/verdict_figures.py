@@ -8,17 +8,29 @@ import numpy as np
 from .style import COLORS, VARIANT_LINESTYLES, axis_label, new_figure
 
 #: colour of each verdict in a map (Okabe–Ito: colour-blind safe)
-VERDICT_COLORS = {"reproduced": "#009E73", "partial": "#E69F00", "not reproduced": "#D55E00",
-                  "not evaluated": "#BBBBBB"}
+VERDICT_COLORS = {
+    "reproduced": "#009E73",
+    "partial": "#E69F00",
+    "not reproduced": "#D55E00",
+    "not evaluated": "#BBBBBB",
+}
 #: short panel titles of the claims
 SHORT = {
-    "sync_10s": "A: sync around 10 s", "master_A": "A: master converges after 2 s", "slave_A": "A: slave converges",
-    "filtered": "A: filtered e_w, master converges", "baseline_no_conv": "A: baseline does not converge",
-    "slave_better": "slave estimates better than baseline", "contact_release": "B: contact while pushing, release",
-    "master_B": "B: master converges quickly", "baseline_no_wall": "B: baseline (F_h) misses the wall",
-    "baseline_10_wall": "B: baseline (10 F_h) reaches the wall", "table_A": "Table A: position tracking better",
-    "table_B": "Table B: position and force better (R)", "theorem": "Theorem 1: both sides converge",
-    "table_A_grid": "Table A, 1 ms grid", "table_B_grid": "Table B, 1 ms grid",
+    "sync_10s": "A: sync around 10 s",
+    "master_A": "A: master converges after 2 s",
+    "slave_A": "A: slave converges",
+    "filtered": "A: filtered e_w, master converges",
+    "baseline_no_conv": "A: baseline does not converge",
+    "slave_better": "slave estimates better than baseline",
+    "contact_release": "B: contact while pushing, release",
+    "master_B": "B: master converges quickly",
+    "baseline_no_wall": "B: baseline (F_h) misses the wall",
+    "baseline_10_wall": "B: baseline (10 F_h) reaches the wall",
+    "table_A": "Table A: position tracking better",
+    "table_B": "Table B: position and force better (R)",
+    "theorem": "Theorem 1: both sides converge",
+    "table_A_grid": "Table A, 1 ms grid",
+    "table_B_grid": "Table B, 1 ms grid",
 }
 _T = axis_label("$t$", "s")
 
@@ -52,8 +64,11 @@ def verdict_map(axis: dict, rows: list[dict], claim_ids: list[str], *, descripti
         ax.imshow(grid, cmap=cmap, vmin=-0.5, vmax=len(order) - 0.5, origin="lower", aspect="auto")
         ax.add_patch(Rectangle((xs.index(nx) - 0.5, ys.index(ny) - 0.5), 1, 1, fill=False, lw=1.2, ec="black"))
         if description is not None:
-            pts = [(xs.index(x), ys.index(y)) for (y, x), r in at.items()
-                   if r["verdicts"].get(description) in ("reproduced", "partial")]
+            pts = [
+                (xs.index(x), ys.index(y))
+                for (y, x), r in at.items()
+                if r["verdicts"].get(description) in ("reproduced", "partial")
+            ]
             if pts:
                 ax.plot([p[0] for p in pts], [p[1] for p in pts], ".", color="black", ms=2.0)
         ax.set_title(_mathtext(SHORT.get(cid, cid)), fontsize=6.5)
@@ -65,7 +80,7 @@ def verdict_map(axis: dict, rows: list[dict], claim_ids: list[str], *, descripti
         if k >= len(claim_ids) - ncols:  # nothing below: this panel carries the axis, ticks included
             ax.set_xlabel(axis_label(_param_label(p_x), axis["units"][1]), fontsize=6.5)
             ax.tick_params(labelbottom=True)
-    for ax in flat[len(claim_ids):]:
+    for ax in flat[len(claim_ids) :]:
         ax.set_visible(False)
     handles = [Patch(color=VERDICT_COLORS[k], label=k) for k in order]
     fig.legend(handles=handles, loc="outside lower center", ncol=3, fontsize=6.5)
@@ -73,9 +88,14 @@ def verdict_map(axis: dict, rows: list[dict], claim_ids: list[str], *, descripti
 
 
 def _param_label(p: str) -> str:
-    return {"amplitude": "amplitude of $F_h$", "duration": "duration of $F_h$",
-            "gamma": r"$\Gamma_i = \gamma I$: $\gamma$",
-            "mu0": r"$\mu_{i0}$", "filter_pole": "filter pole $a$", "gamma_baseline": r"baseline $\gamma$"}.get(p, p)
+    return {
+        "amplitude": "amplitude of $F_h$",
+        "duration": "duration of $F_h$",
+        "gamma": r"$\Gamma_i = \gamma I$: $\gamma$",
+        "mu0": r"$\mu_{i0}$",
+        "filter_pole": "filter pole $a$",
+        "gamma_baseline": r"baseline $\gamma$",
+    }.get(p, p)
 
 
 def delta_j_convergence(analyses: dict, cases: list[tuple[str, str, int, str]]):
@@ -87,8 +107,20 @@ def delta_j_convergence(analyses: dict, cases: list[tuple[str, str, int, str]]):
     fig, axes = new_figure("page", ncols=2)
     a, b = axes[0, 0], axes[0, 1]
     # one colour per case (Tol's muted and bright sets), line style by controller, marker by measure
-    colors = ("#332288", "#44AA99", "#CC6677", "#DDCC77", "#88CCEE", "#117733", "#AA4499", "#882255", "#999933",
-              "#000000", "#EE7733", "#0077BB")
+    colors = (
+        "#332288",
+        "#44AA99",
+        "#CC6677",
+        "#DDCC77",
+        "#88CCEE",
+        "#117733",
+        "#AA4499",
+        "#882255",
+        "#999933",
+        "#000000",
+        "#EE7733",
+        "#0077BB",
+    )
     for k, (rid, key, j, label) in enumerate(cases):
         c = colors[k % len(colors)]
         ls = "--" if "baseline" in rid else "-"
@@ -130,8 +162,13 @@ def excitation_diagnostics(printed: dict, exact: dict, kappa0: float):
     ax = axes[1, 0]
     for tag, who in (("m", "master"), ("s", "slave")):
         ax.semilogy(t, printed[tag]["lambda_min_P"], color=COLORS[who], ls="-", label=rf"$\lambda_{{\min}}(P_{tag})$")
-        ax.semilogy(t, np.maximum(printed[tag]["lambda_min_Pd"], 1e-12), color=COLORS[who], ls="--",
-                    label=rf"$\lambda_{{\min}}(P_{{d,{tag}}})$")
+        ax.semilogy(
+            t,
+            np.maximum(printed[tag]["lambda_min_Pd"], 1e-12),
+            color=COLORS[who],
+            ls="--",
+            label=rf"$\lambda_{{\min}}(P_{{d,{tag}}})$",
+        )
     ax.axhline(kappa0, color=COLORS["true_value"], ls=":", lw=0.9, label=rf"$\kappa_0 = {kappa0:g}$")
     ax.set_ylim(1e-6, None)
     ax.set_ylabel(r"$\lambda_{\min}$ (entries in $\mathrm{1/s^3}$ to $\mathrm{m^2/s^3}$)")
@@ -140,10 +177,16 @@ def excitation_diagnostics(printed: dict, exact: dict, kappa0: float):
     ax.legend(loc="lower right", fontsize=5.5, ncol=2)
     ax = axes[1, 1]
     for tag, who in (("m", "master"), ("s", "slave")):
-        ax.semilogy(t, printed["theta_err"][tag], color=COLORS[who], ls=VARIANT_LINESTYLES["printed"],
-                    label=f"{who}, as printed")
-        ax.semilogy(t, exact["theta_err"][tag], color=COLORS[who], ls=VARIANT_LINESTYLES["exact"],
-                    label=f"{who}, exact")
+        ax.semilogy(
+            t,
+            printed["theta_err"][tag],
+            color=COLORS[who],
+            ls=VARIANT_LINESTYLES["printed"],
+            label=f"{who}, as printed",
+        )
+        ax.semilogy(
+            t, exact["theta_err"][tag], color=COLORS[who], ls=VARIANT_LINESTYLES["exact"], label=f"{who}, exact"
+        )
         ax.semilogy(t, printed[tag]["bias"], color=COLORS[who], ls=":", lw=1.4, label=f"{who}, bias of the printed law")
     ax.set_ylim(1e-6, 10)
     ax.set_ylabel(axis_label(r"$\|\tilde\theta\|/\|\theta\|$", ""))
@@ -163,14 +206,20 @@ def gain_sensitivity(rows: list[dict], mu0s=(0.3, 1.0, 3.0)):
             sel = sorted((r for r in rows if r["mu0"] == mu0), key=lambda r: r["gamma"])
             g = [r["gamma"] for r in sel]
             ax.loglog(g, [r["printed"][f"err_{tag}"] for r in sel], "-", color=c, label=rf"printed, $\mu_0 = {mu0:g}$")
-            ax.loglog(g, [max(r["exact"][f"err_{tag}"], 1e-12) for r in sel], "--", color=c,
-                      label=rf"exact, $\mu_0 = {mu0:g}$")
+            ax.loglog(
+                g,
+                [max(r["exact"][f"err_{tag}"], 1e-12) for r in sel],
+                "--",
+                color=c,
+                label=rf"exact, $\mu_0 = {mu0:g}$",
+            )
             if tag == "s":
                 ax.loglog(g, [r["printed"]["bias_s"] for r in sel], "x", color=c, ms=3)
         ax.axhline(0.05, color=COLORS["true_value"], ls=":", lw=0.9)
         ax.set_xlabel(axis_label(r"$\gamma$ ($\Gamma_i = \gamma I$)", ""))
         ax.set_ylabel(axis_label(rf"final $\|\tilde\theta_{tag}\|/\|\theta_{tag}\|$", ""))
-        ax.set_title(f"({'a' if tag == 's' else 'b'}) {who}, Scenario A" + (" (x: bias)" if tag == "s" else ""),
-                     fontsize=7)
+        ax.set_title(
+            f"({'a' if tag == 's' else 'b'}) {who}, Scenario A" + (" (x: bias)" if tag == "s" else ""), fontsize=7
+        )
     axes[0, 0].legend(loc="lower left", fontsize=5.5, ncol=2)
     return fig

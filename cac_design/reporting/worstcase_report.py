@@ -25,11 +25,37 @@ from ..io import atomic_write_json, atomic_write_text, write_output_set
 from .batch_report import _cell, _clean
 from .tables import fmt
 
-FILES = ("delay_master.csv", "delay_slave.csv", "scenario.toml", "scenario_harmonic.toml", "evaluations.csv",
-         "worst.json", "report.md", "report.tex", "worst.png", "worst.pdf")
-EVAL_COLUMNS = ("phase", "score", "behaviour", "status", "growth", "rms_tracking", "max_sync_error",
-                "final_sync_error", "final_velocity", "h_m_run", "d_m_run", "T_min_m_run", "h_s_run", "d_s_run",
-                "T_min_s_run", "steps", "message")
+FILES = (
+    "delay_master.csv",
+    "delay_slave.csv",
+    "scenario.toml",
+    "scenario_harmonic.toml",
+    "evaluations.csv",
+    "worst.json",
+    "report.md",
+    "report.tex",
+    "worst.png",
+    "worst.pdf",
+)
+EVAL_COLUMNS = (
+    "phase",
+    "score",
+    "behaviour",
+    "status",
+    "growth",
+    "rms_tracking",
+    "max_sync_error",
+    "final_sync_error",
+    "final_velocity",
+    "h_m_run",
+    "d_m_run",
+    "T_min_m_run",
+    "h_s_run",
+    "d_s_run",
+    "T_min_s_run",
+    "steps",
+    "message",
+)
 
 
 def evaluations_csv(result) -> str:
@@ -44,26 +70,48 @@ def evaluations_csv(result) -> str:
 
 
 def _profile_dict(T: Any) -> dict[str, Any]:
-    return {"offset": T.offset, "amplitudes": list(T.amplitudes), "frequencies": list(T.frequencies),
-            "phases": list(T.phases)}
+    return {
+        "offset": T.offset,
+        "amplitudes": list(T.amplitudes),
+        "frequencies": list(T.frequencies),
+        "phases": list(T.phases),
+    }
 
 
 def worst_json(result) -> dict[str, Any]:
     counts: dict[str, int] = {}
     for r in result.evaluations:
         counts[r["behaviour"]] = counts.get(r["behaviour"], 0) + 1
-    return _clean({
-        "version": __version__, "scenario": result.scenario.name,
-        "boxes": {tag: dataclasses.asdict(b) for tag, b in zip(("master", "slave"), result.boxes)},
-        "settings": dataclasses.asdict(result.settings), "criteria": result.criteria.as_dict(), "lmi": result.lmi,
-        "behaviour": result.behaviour, "behaviour_counts": counts,
-        "best": dict(result.best),
-        "profile": {"master": _profile_dict(result.profiles[0]), "slave": _profile_dict(result.profiles[1]),
-                    "form": "T(t) = offset + sum_k a_k sin(w_k t + phi_k)"},
-        "recorded": {"files": ["delay_master.csv", "delay_slave.csv"], "trace_dt": result.meta.get("trace_dt"),
-                     "bounds": {tag: T.bounds(result.scenario.horizon).as_dict()
-                                for tag, T in zip(("master", "slave"), result.recorded)}},
-        "replay": result.replay, "harmonic": result.harmonic, "nominal": result.nominal, "meta": result.meta})
+    return _clean(
+        {
+            "version": __version__,
+            "scenario": result.scenario.name,
+            "boxes": {tag: dataclasses.asdict(b) for tag, b in zip(("master", "slave"), result.boxes)},
+            "settings": dataclasses.asdict(result.settings),
+            "criteria": result.criteria.as_dict(),
+            "lmi": result.lmi,
+            "behaviour": result.behaviour,
+            "behaviour_counts": counts,
+            "best": dict(result.best),
+            "profile": {
+                "master": _profile_dict(result.profiles[0]),
+                "slave": _profile_dict(result.profiles[1]),
+                "form": "T(t) = offset + sum_k a_k sin(w_k t + phi_k)",
+            },
+            "recorded": {
+                "files": ["delay_master.csv", "delay_slave.csv"],
+                "trace_dt": result.meta.get("trace_dt"),
+                "bounds": {
+                    tag: T.bounds(result.scenario.horizon).as_dict()
+                    for tag, T in zip(("master", "slave"), result.recorded)
+                },
+            },
+            "replay": result.replay,
+            "harmonic": result.harmonic,
+            "nominal": result.nominal,
+            "meta": result.meta,
+        }
+    )
 
 
 def plot_worst(result, base: str | Path, worst_run: Any, nominal_run: Any) -> list[Path]:
@@ -85,8 +133,10 @@ def plot_worst(result, base: str | Path, worst_run: Any, nominal_run: Any) -> li
         ax.legend(loc="upper right", ncol=2)
         ax = axes[1, 0]
         low = np.inf
-        for run, color, label in ((worst_run, COLORS["baseline"], "worst delays"),
-                                  (nominal_run, COLORS["proposed"], "scenario's delays")):
+        for run, color, label in (
+            (worst_run, COLORS["baseline"], "worst delays"),
+            (nominal_run, COLORS["proposed"], "scenario's delays"),
+        ):
             e = np.max(np.abs(run.columns_like("qm") - run.columns_like("qs")), axis=1)
             ax.semilogy(run.t, np.maximum(e, 1e-12), color=color, label=label)
             late = e[(run.t > 1.0) & (e > 0)]
@@ -104,25 +154,42 @@ def worst_doc(result, figures: bool = True):
     from .doc import Doc
 
     st, (bm, bs) = result.settings, result.boxes
-    obj = {"growth": "the growth of the loop (log of the envelope ratio of the quiet window's halves; +∞ when it "
-                     "diverges)", "tracking": "the RMS tracking error ‖q_m(t − T_m) − q_s(t)‖ over the horizon"}
+    obj = {
+        "growth": "the growth of the loop (log of the envelope ratio of the quiet window's halves; +∞ when it "
+        "diverges)",
+        "tracking": "the RMS tracking error ‖q_m(t − T_m) − q_s(t)‖ over the horizon",
+    }
     doc = Doc(title=f"Worst-case delays: scenario {result.scenario.name}")
-    doc.text(f"Generated by cac-design batch worst-case (cac-design {__version__}). The search maximised "
-             f"{obj[st.objective]} over delay profiles admissible in the box T_m ≤ {bm.h:g} s, |Ṫ_m| ≤ {bm.d:g}, "
-             f"T_s ≤ {bs.h:g} s, |Ṫ_s| ≤ {bs.d:g} (floor {bm.floor:g} s): sums of {st.harmonics} sinusoid(s) per "
-             f"channel with frequencies in [{st.band[0]:g}, {st.band[1]:g}] rad/s, {st.restarts} random restarts "
-             f"(the constant delays T_i = h_i among them), then {st.local_starts} local search(es) of {st.local} "
-             f"steps ((1+1) evolution strategy), seed {st.seed}; {len(result.evaluations)} evaluations in all.")
+    doc.text(
+        f"Generated by cac-design batch worst-case (cac-design {__version__}). The search maximised "
+        f"{obj[st.objective]} over delay profiles admissible in the box T_m ≤ {bm.h:g} s, |Ṫ_m| ≤ {bm.d:g}, "
+        f"T_s ≤ {bs.h:g} s, |Ṫ_s| ≤ {bs.d:g} (floor {bm.floor:g} s): sums of {st.harmonics} sinusoid(s) per "
+        f"channel with frequencies in [{st.band[0]:g}, {st.band[1]:g}] rad/s, {st.restarts} random restarts "
+        f"(the constant delays T_i = h_i among them), then {st.local_starts} local search(es) of {st.local} "
+        f"steps ((1+1) evolution strategy), seed {st.seed}; {len(result.evaluations)} evaluations in all."
+    )
     lmi = result.lmi
-    doc.text(f"The LMI of the {'Proposition' if lmi['form'] == 'proposition' else 'Theorem'} for this box at the "
-             f"design's gains: {'certified' if lmi['feasible'] else 'not certified'} (closed form, margin "
-             f"{fmt(lmi['margin'], 4)}). Worst behaviour observed: {result.behaviour}.")
+    doc.text(
+        f"The LMI of the {'Proposition' if lmi['form'] == 'proposition' else 'Theorem'} for this box at the "
+        f"design's gains: {'certified' if lmi['feasible'] else 'not certified'} (closed form, margin "
+        f"{fmt(lmi['margin'], 4)}). Worst behaviour observed: {result.behaviour}."
+    )
     doc.section("Result")
-    keys = [("behaviour", "behaviour", ""), ("score", "objective", ""), ("growth", "growth", ""),
-            ("rms_tracking", "e_rms", "rad"), ("max_sync_error", "max |q_m − q_s|", "rad"),
-            ("final_sync_error", "|q_m − q_s| at the end", "rad"), ("final_velocity", "|dq| at the end", "rad/s"),
-            ("t_sync", "t_sync", "s"), ("h_m_run", "max T_m", "s"), ("d_m_run", "max |Ṫ_m|", ""),
-            ("h_s_run", "max T_s", "s"), ("d_s_run", "max |Ṫ_s|", ""), ("steps", "integrator steps", "")]
+    keys = [
+        ("behaviour", "behaviour", ""),
+        ("score", "objective", ""),
+        ("growth", "growth", ""),
+        ("rms_tracking", "e_rms", "rad"),
+        ("max_sync_error", "max |q_m − q_s|", "rad"),
+        ("final_sync_error", "|q_m − q_s| at the end", "rad"),
+        ("final_velocity", "|dq| at the end", "rad/s"),
+        ("t_sync", "t_sync", "s"),
+        ("h_m_run", "max T_m", "s"),
+        ("d_m_run", "max |Ṫ_m|", ""),
+        ("h_s_run", "max T_s", "s"),
+        ("d_s_run", "max |Ṫ_s|", ""),
+        ("steps", "integrator steps", ""),
+    ]
     from ..study.search import score
 
     rows = []
@@ -132,27 +199,46 @@ def worst_doc(result, figures: bool = True):
             v = score(r, st.objective) if k == "score" else r.get(k)
             vals.append(v)
         rows.append([label, unit or "–", *vals])
-    doc.table(["quantity", "unit", "scenario's delays", "worst (sinusoids)", "worst (recorded trace)"], rows,
-              caption="The scenario's own delays beside the worst profile found, in its exact form and as the saved "
-                      "trace.", align="llrrr",
-              notes="The last column is what cac-design simulate --config scenario.toml reproduces (the trace "
-                    "sampled every " + fmt(result.meta.get("trace_dt"), 3) + " s, PCHIP-interpolated, fitted into the "
-                    "box by its exact bounds).")
+    doc.table(
+        ["quantity", "unit", "scenario's delays", "worst (sinusoids)", "worst (recorded trace)"],
+        rows,
+        caption="The scenario's own delays beside the worst profile found, in its exact form and as the saved trace.",
+        align="llrrr",
+        notes="The last column is what cac-design simulate --config scenario.toml reproduces (the trace "
+        "sampled every " + fmt(result.meta.get("trace_dt"), 3) + " s, PCHIP-interpolated, fitted into the "
+        "box by its exact bounds).",
+    )
     prow = []
     for side, T in zip(("master → slave", "slave → master"), result.profiles):
-        terms = ", ".join(f"{fmt(a, 4)} sin({fmt(w, 4)} t + {fmt(p, 4)})" for a, w, p in
-                          zip(T.amplitudes, T.frequencies, T.phases)) or "none"
+        terms = (
+            ", ".join(
+                f"{fmt(a, 4)} sin({fmt(w, 4)} t + {fmt(p, 4)})"
+                for a, w, p in zip(T.amplitudes, T.frequencies, T.phases)
+            )
+            or "none"
+        )
         prow.append([side, fmt(T.offset, 6), terms])
-    doc.table(["channel", "offset (s)", "terms a sin(ω t + φ)"], prow, caption="The worst profile in closed form "
-              "(scenario_harmonic.toml).", align="llL{9cm}")
+    doc.table(
+        ["channel", "offset (s)", "terms a sin(ω t + φ)"],
+        prow,
+        caption="The worst profile in closed form (scenario_harmonic.toml).",
+        align="llL{9cm}",
+    )
     counts: dict[str, int] = {}
     for r in result.evaluations:
         counts[r["behaviour"]] = counts.get(r["behaviour"], 0) + 1
-    doc.table(["behaviour", "evaluations"], sorted(counts.items()), caption="Behaviour over all evaluations "
-              "(evaluations.csv).", align="lr")
+    doc.table(
+        ["behaviour", "evaluations"],
+        sorted(counts.items()),
+        caption="Behaviour over all evaluations (evaluations.csv).",
+        align="lr",
+    )
     if figures:
-        doc.figure("worst", "Top: the worst delays found (solid) and the scenario's (dashed) with the bounds h_i "
-                            "(dotted). Bottom: the synchronisation error under both.")
+        doc.figure(
+            "worst",
+            "Top: the worst delays found (solid) and the scenario's (dashed) with the bounds h_i "
+            "(dotted). Bottom: the synchronisation error under both.",
+        )
     return doc
 
 
@@ -193,8 +279,10 @@ def worst_case_files(outp: Path, result, *, figures: bool = True) -> list[Path]:
         nominal_run = simulate(result.scenario, base_dir=result.base_dir)
         paths += plot_worst(result, outp / "worst", worst_run, nominal_run)
     doc = worst_doc(result, figures=figures)
-    paths += [atomic_write_text(outp / "report.md", doc.render_markdown()),
-              atomic_write_text(outp / "report.tex", doc.render_latex())]
+    paths += [
+        atomic_write_text(outp / "report.md", doc.render_markdown()),
+        atomic_write_text(outp / "report.tex", doc.render_latex()),
+    ]
     return paths
 
 

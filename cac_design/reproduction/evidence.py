@@ -42,8 +42,11 @@ def grid_delta_j(sig: LoopSignals, t_end: float) -> dict:
     not integrable (the report's grid-convergence table shows by how much)."""
     tf = np.arange(0.0, t_end + 1e-12, GRID_DT)
     u, qs = sig.positions(tf)
-    out: dict = {"position": [float(x) for x in metrics.trapezoid(tf, metrics.delta_p(u, qs))],
-                 "force": None, "force_reflection": None}
+    out: dict = {
+        "position": [float(x) for x in metrics.trapezoid(tf, metrics.delta_p(u, qs))],
+        "force": None,
+        "force_reflection": None,
+    }
     if sig.wall:
         fm, fs = sig.forces(tf)
         out["force"] = [float(x) for x in metrics.trapezoid(tf, metrics.delta_f(fm, fs))]
@@ -101,8 +104,11 @@ def run_evidence(built, sol, *, excitation_final: bool = True, diagnostics: bool
     def robust(key):
         if tm[key] is None:
             return None
-        return {"value": [m.weighted for m in tm[key]], "error": [m.weighted_error for m in tm[key]],
-                "integrable": [m.integrable for m in tm[key]]}
+        return {
+            "value": [m.weighted for m in tm[key]],
+            "error": [m.weighted_error for m in tm[key]],
+            "integrable": [m.integrable for m in tm[key]],
+        }
 
     ev = {
         "status": sol.status.value,
@@ -117,20 +123,29 @@ def run_evidence(built, sol, *, excitation_final: bool = True, diagnostics: bool
         "wall": float(sc.environment.position) if r.wall else None,
         "first_contact": contacts[0] if contacts else None,
         "release": max(force_jumps) if force_jumps else None,
-        "robust": {"position": robust("position"), "force": robust("force"),
-                   "force_reflection": robust("force_reflection")},
+        "robust": {
+            "position": robust("position"),
+            "force": robust("force"),
+            "force_reflection": robust("force_reflection"),
+        },
         "grid": grid_delta_j(sig, t_end),
-        "travel_after_contact": _travel(t, {"m": tip_m, "s": tip}, contacts[0] if contacts else None,
-                                        max(force_jumps) if force_jumps else None),
+        "travel_after_contact": _travel(
+            t, {"m": tip_m, "s": tip}, contacts[0] if contacts else None, max(force_jumps) if force_jumps else None
+        ),
     }
     if r.controller.kind == "cac" and (excitation_final or diagnostics):
         exc = excitation(built, sol, t, series=diagnostics, check_grid=diagnostics)
-        ev["excitation"] = {tag: {"lambda_min_P_final": float(e["lambda_min_P"][-1]),
-                                  "lambda_min_Pd_final": float(e["lambda_min_Pd"][-1]),
-                                  "gram_eigenvalues_final": [float(x) for x in e["gram"][-1]],
-                                  "decay_final": float(e["decay"][-1]), "bias_final": float(e["bias"][-1]),
-                                  "gram_rel_error": e["gram_rel_error"]}
-                            for tag, e in exc.items()}
+        ev["excitation"] = {
+            tag: {
+                "lambda_min_P_final": float(e["lambda_min_P"][-1]),
+                "lambda_min_Pd_final": float(e["lambda_min_Pd"][-1]),
+                "gram_eigenvalues_final": [float(x) for x in e["gram"][-1]],
+                "decay_final": float(e["decay"][-1]),
+                "bias_final": float(e["bias"][-1]),
+                "gram_rel_error": e["gram_rel_error"],
+            }
+            for tag, e in exc.items()
+        }
         if diagnostics:
             ev["series"] = {"t": t, "theta_err": {"m": em, "s": es}, **exc}
     return ev

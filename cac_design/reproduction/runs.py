@@ -31,20 +31,42 @@ class Run:
 
 RUNS: tuple[Run, ...] = (
     Run(id="A-cac", scenario="A", controller="cac", label="proposed (law as printed), Scenario A"),
-    Run(id="A-cac-exact", scenario="A", controller="cac", variant="exact",
-        label="proposed (exact variant), Scenario A"),
-    Run(id="A-cac-filtered", scenario="A", controller="cac", prediction="filtered",
-        label="proposed (law as printed, filtered prediction error of the Remark), Scenario A"),
-    Run(id="A-cac-exact-filtered", scenario="A", controller="cac", variant="exact", prediction="filtered",
-        label="proposed (exact variant, filtered prediction error of the Remark), Scenario A"),
+    Run(
+        id="A-cac-exact", scenario="A", controller="cac", variant="exact", label="proposed (exact variant), Scenario A"
+    ),
+    Run(
+        id="A-cac-filtered",
+        scenario="A",
+        controller="cac",
+        prediction="filtered",
+        label="proposed (law as printed, filtered prediction error of the Remark), Scenario A",
+    ),
+    Run(
+        id="A-cac-exact-filtered",
+        scenario="A",
+        controller="cac",
+        variant="exact",
+        prediction="filtered",
+        label="proposed (exact variant, filtered prediction error of the Remark), Scenario A",
+    ),
     Run(id="A-baseline", scenario="A", controller="baseline", label="baseline (reconstruction), Scenario A"),
     Run(id="B-cac", scenario="B", controller="cac", label="proposed (law as printed), Scenario B"),
-    Run(id="B-cac-exact", scenario="B", controller="cac", variant="exact",
-        label="proposed (exact variant), Scenario B"),
-    Run(id="B-baseline-10Fh", scenario="B", controller="baseline", force_scale=10.0,
-        label="baseline (reconstruction), Scenario B, 10 F_h as in the paper"),
-    Run(id="B-baseline", scenario="B", controller="baseline",
-        label="baseline (reconstruction), Scenario B, F_h (like for like)"),
+    Run(
+        id="B-cac-exact", scenario="B", controller="cac", variant="exact", label="proposed (exact variant), Scenario B"
+    ),
+    Run(
+        id="B-baseline-10Fh",
+        scenario="B",
+        controller="baseline",
+        force_scale=10.0,
+        label="baseline (reconstruction), Scenario B, 10 F_h as in the paper",
+    ),
+    Run(
+        id="B-baseline",
+        scenario="B",
+        controller="baseline",
+        label="baseline (reconstruction), Scenario B, F_h (like for like)",
+    ),
 )
 RUNS_BY_ID = {r.id: r for r in RUNS}
 
@@ -80,20 +102,20 @@ NOMINAL = Settings()
 REASONS = {
     "operator.onset": "the paper: the estimates converge 'after t = 2 s, when the external human force starts'",
     "operator.duration": "Scenario B as the paper describes it (5.2): the robots 'move forward when the human force "
-                         "takes action and stop moving when the slave contact the wall', and 'the master's positions "
-                         "gradually converge to the slave's positions when the human operator stops exerting forces' "
-                         "- contact while the operator pushes, then release. A 6 s rectangle (2 s to 8 s) brings the "
-                         "proposed controller's slave to the wall before the release, keeps it pushed against it for a "
-                         "while, and leaves 12 s of the 20 s run after the release; the 4 s of the first reproduction "
-                         "released the operator before contact. The same F_h drives Scenario A (the paper has one "
-                         "force figure, fhy_free, for both)",
+    "takes action and stop moving when the slave contact the wall', and 'the master's positions "
+    "gradually converge to the slave's positions when the human operator stops exerting forces' "
+    "- contact while the operator pushes, then release. A 6 s rectangle (2 s to 8 s) brings the "
+    "proposed controller's slave to the wall before the release, keeps it pushed against it for a "
+    "while, and leaves 12 s of the 20 s run after the release; the 4 s of the first reproduction "
+    "released the operator before contact. The same F_h drives Scenario A (the paper has one "
+    "force figure, fhy_free, for both)",
     "operator.amplitude": "not given. 100 N, kept from the first reproduction, where it was picked as the smallest "
-                          "round amplitude at which the proposed slave reaches the wall in a 4 s push - a choice "
-                          "made with the outcome in view, so every verdict that depends on it is reported as such",
+    "round amplitude at which the proposed slave reaches the wall in a 4 s push - a choice "
+    "made with the outcome in view, so every verdict that depends on it is reported as such",
     "cac.Gamma": "not given; Gamma_i = I on both sides",
     "cac.mu0": "not given; mu_i0 = 1 1/s, a memory of about 1 s",
     "cac.filter_pole": "not given; W(s) = a/(s + a) with a = 20 1/s: faster than the motion (< 1 Hz), slower than "
-                       "the closed loop's stiff modes",
+    "the closed loop's stiff modes",
     "baseline.Gamma": "not given; Gamma_i = I like the proposed controller",
     "cac.delta": "not given; delta_i = 1",
     "cac.kappa0": "not given; kappa_i0 = 0.1 <= lambda_min(P_i0) so that mu >= 0",
@@ -107,13 +129,22 @@ def scenario_for(run: Run, settings: Settings = NOMINAL, *, rtol: float = REPRO_
     from ..spec.scenario import BaselineGains, CacGains, IntegratorSpec, get_scenario
 
     sc = get_scenario(run.scenario)
-    op = dataclasses.replace(sc.operator, kind="pulse", amplitude=settings.amplitude, onset=settings.onset,
-                             duration=settings.duration)
+    op = dataclasses.replace(
+        sc.operator, kind="pulse", amplitude=settings.amplitude, onset=settings.onset, duration=settings.duration
+    )
     cg = CacGains(Gamma=settings.gamma, mu0=settings.mu0, delta=settings.delta, kappa0=settings.kappa0, P0=settings.p0)
     bg = BaselineGains(Gamma=settings.gamma_baseline)
-    cac = dataclasses.replace(sc.cac, variant=run.variant, prediction=run.prediction, filter_pole=settings.filter_pole,
-                              master=cg, slave=cg)
+    cac = dataclasses.replace(
+        sc.cac, variant=run.variant, prediction=run.prediction, filter_pole=settings.filter_pole, master=cg, slave=cg
+    )
     base = dataclasses.replace(sc.baseline, master=bg, slave=bg)
-    return dataclasses.replace(sc, horizon=settings.horizon, operator=op, cac=cac, baseline=base, controller=run.controller,
-                               force_scale=run.force_scale,
-                               integrator=IntegratorSpec(rtol=rtol, atol=rtol * 1e-2))
+    return dataclasses.replace(
+        sc,
+        horizon=settings.horizon,
+        operator=op,
+        cac=cac,
+        baseline=base,
+        controller=run.controller,
+        force_scale=run.force_scale,
+        integrator=IntegratorSpec(rtol=rtol, atol=rtol * 1e-2),
+    )

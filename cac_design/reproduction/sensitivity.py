@@ -62,28 +62,82 @@ class Axis:
         return tuple(getattr(NOMINAL, p) for p in self.params)
 
     def as_dict(self) -> dict:
-        return {"key": self.key, "label": self.label, "params": list(self.params), "units": list(self.units),
-                "grid": [list(v) for v in self.grid], "runs": list(self.runs), "nominal": list(self.nominal())}
+        return {
+            "key": self.key,
+            "label": self.label,
+            "params": list(self.params),
+            "units": list(self.units),
+            "grid": [list(v) for v in self.grid],
+            "runs": list(self.runs),
+            "nominal": list(self.nominal()),
+        }
 
 
 AXES: tuple[Axis, ...] = (
-    Axis(key="force", label="operator force: amplitude × duration", params=("amplitude", "duration"), units=("N", "s"),
-         grid=tuple(itertools.product(FORCE_AMPLITUDES, FORCE_DURATIONS)),
-         runs=("A-cac", "A-cac-filtered", "A-cac-exact-filtered", "A-baseline", "B-cac", "B-baseline",
-               "B-baseline-10Fh")),
-    Axis(key="gains", label="proposed controller: Gamma_i × mu_i0", params=("gamma", "mu0"), units=("", "1/s"),
-         grid=tuple(itertools.product(GAMMAS, MU0S)),
-         runs=("A-cac", "A-cac-exact", "A-cac-filtered", "A-cac-exact-filtered", "B-cac")),
-    Axis(key="filter_pole", label="filter pole a of the Remark", params=("filter_pole",), units=("1/s",),
-         grid=tuple((a,) for a in FILTER_POLES), runs=("A-cac-filtered", "A-cac-exact-filtered")),
-    Axis(key="baseline_gamma", label="baseline: Gamma_i", params=("gamma_baseline",), units=("",),
-         grid=tuple((g,) for g in GAMMAS), runs=("A-baseline", "B-baseline", "B-baseline-10Fh")),
-    Axis(key="kappa0_p0", label="proposed controller: kappa_i0 × P_i0", params=("kappa0", "p0"), units=("", ""),
-         grid=tuple(itertools.product(KAPPA0S, P0S)), runs=("A-cac", "A-cac-exact")),
-    Axis(key="delta", label="proposed controller: delta_i", params=("delta",), units=("",),
-         grid=tuple((d,) for d in DELTAS), runs=("A-cac", "A-cac-exact")),
-    Axis(key="horizon", label="horizon", params=("horizon",), units=("s",), grid=tuple((h,) for h in HORIZONS),
-         runs=("A-cac", "A-cac-exact", "A-baseline", "B-cac", "B-baseline-10Fh")),
+    Axis(
+        key="force",
+        label="operator force: amplitude × duration",
+        params=("amplitude", "duration"),
+        units=("N", "s"),
+        grid=tuple(itertools.product(FORCE_AMPLITUDES, FORCE_DURATIONS)),
+        runs=(
+            "A-cac",
+            "A-cac-filtered",
+            "A-cac-exact-filtered",
+            "A-baseline",
+            "B-cac",
+            "B-baseline",
+            "B-baseline-10Fh",
+        ),
+    ),
+    Axis(
+        key="gains",
+        label="proposed controller: Gamma_i × mu_i0",
+        params=("gamma", "mu0"),
+        units=("", "1/s"),
+        grid=tuple(itertools.product(GAMMAS, MU0S)),
+        runs=("A-cac", "A-cac-exact", "A-cac-filtered", "A-cac-exact-filtered", "B-cac"),
+    ),
+    Axis(
+        key="filter_pole",
+        label="filter pole a of the Remark",
+        params=("filter_pole",),
+        units=("1/s",),
+        grid=tuple((a,) for a in FILTER_POLES),
+        runs=("A-cac-filtered", "A-cac-exact-filtered"),
+    ),
+    Axis(
+        key="baseline_gamma",
+        label="baseline: Gamma_i",
+        params=("gamma_baseline",),
+        units=("",),
+        grid=tuple((g,) for g in GAMMAS),
+        runs=("A-baseline", "B-baseline", "B-baseline-10Fh"),
+    ),
+    Axis(
+        key="kappa0_p0",
+        label="proposed controller: kappa_i0 × P_i0",
+        params=("kappa0", "p0"),
+        units=("", ""),
+        grid=tuple(itertools.product(KAPPA0S, P0S)),
+        runs=("A-cac", "A-cac-exact"),
+    ),
+    Axis(
+        key="delta",
+        label="proposed controller: delta_i",
+        params=("delta",),
+        units=("",),
+        grid=tuple((d,) for d in DELTAS),
+        runs=("A-cac", "A-cac-exact"),
+    ),
+    Axis(
+        key="horizon",
+        label="horizon",
+        params=("horizon",),
+        units=("s",),
+        grid=tuple((h,) for h in HORIZONS),
+        runs=("A-cac", "A-cac-exact", "A-baseline", "B-cac", "B-baseline-10Fh"),
+    ),
 )
 AXES_BY_KEY = {a.key: a for a in AXES}
 
@@ -145,8 +199,19 @@ def _map(tasks: list[tuple[str, Settings, bool]], workers: int) -> list[dict]:
 # ---------------------------------------------------------------------------------------------- the study
 
 #: evidence kept per run and point in results.json (the rest is recomputable)
-_COMPACT = ("status", "t_sync", "t_conv", "theta_err_final", "theta_err_mean", "max_y_slave", "first_contact",
-            "release", "sync_error_final", "grid", "travel_after_contact")
+_COMPACT = (
+    "status",
+    "t_sync",
+    "t_conv",
+    "theta_err_final",
+    "theta_err_mean",
+    "max_y_slave",
+    "first_contact",
+    "release",
+    "sync_error_final",
+    "grid",
+    "travel_after_contact",
+)
 
 
 def _compact(ev: dict) -> dict:
@@ -185,11 +250,16 @@ def run_study(nominal: dict[str, dict], *, axes: tuple[Axis, ...] = AXES, worker
             if values != ax.nominal():
                 ev.update({rid: found[(ax.key, values, rid)] for rid in ax.runs})
             verdicts = {c.id: c.judge(ev)[0].value for c in CLAIMS if c.id and set(c.runs) & set(ax.runs)}
-            rows.append({"values": list(values), "verdicts": verdicts,
-                         "evidence": {rid: _compact(ev[rid]) for rid in ax.runs}})
+            rows.append(
+                {"values": list(values), "verdicts": verdicts, "evidence": {rid: _compact(ev[rid]) for rid in ax.runs}}
+            )
         points[ax.key] = rows
-    return {"axes": [a.as_dict() for a in axes], "points": points, "claims": classify(points, axes),
-            "variant": variant_verdicts(nominal)}
+    return {
+        "axes": [a.as_dict() for a in axes],
+        "points": points,
+        "claims": classify(points, axes),
+        "variant": variant_verdicts(nominal),
+    }
 
 
 def variant_verdicts(nominal: dict[str, dict]) -> dict[str, str]:
@@ -201,8 +271,9 @@ def variant_verdicts(nominal: dict[str, dict]) -> dict[str, str]:
 
 
 def _fmt_values(ax: Axis, values) -> str:
-    return ", ".join(f"{p.replace('_', ' ')} {v:g}{(' ' + u) if u else ''}"
-                     for p, v, u in zip(ax.params, values, ax.units))
+    return ", ".join(
+        f"{p.replace('_', ' ')} {v:g}{(' ' + u) if u else ''}" for p, v, u in zip(ax.params, values, ax.units)
+    )
 
 
 def classify(points: dict, axes: tuple[Axis, ...] = AXES) -> dict:
@@ -222,15 +293,26 @@ def classify(points: dict, axes: tuple[Axis, ...] = AXES) -> dict:
                 "verdict": distinct[0] if len(distinct) == 1 else None,
                 "counts": {v: verdicts.count(v) for v in distinct},
                 "holds_at": holds,
-                "summary": (f"{distinct[0]} at all {len(rows)} points" if len(distinct) == 1 else
-                            f"reproduced at {len(holds)} of {len(rows)} points"
-                            + (f" ({'; '.join(_fmt_values(ax, v) for v in holds)})" if 0 < len(holds) <= 4 else "")),
+                "summary": (
+                    f"{distinct[0]} at all {len(rows)} points"
+                    if len(distinct) == 1
+                    else f"reproduced at {len(holds)} of {len(rows)} points"
+                    + (f" ({'; '.join(_fmt_values(ax, v) for v in holds)})" if 0 < len(holds) <= 4 else "")
+                ),
             }
         robust = all(v["robust"] for v in per_axis.values())
         depends = [k for k, v in per_axis.items() if not v["robust"]]
-        out[c.id] = {"robust": robust, "depends_on": depends, "axes": per_axis,
-                     "summary": f"robust: {per_axis[next(iter(per_axis))]['verdict']} over every studied setting"
-                                if robust and per_axis else "depends on " + "; ".join(
-                                    f"{AXES_BY_KEY[k].label} (reproduced at {len(per_axis[k]['holds_at'])} of "
-                                    f"{sum(per_axis[k]['counts'].values())} points)" for k in depends)}
+        out[c.id] = {
+            "robust": robust,
+            "depends_on": depends,
+            "axes": per_axis,
+            "summary": f"robust: {per_axis[next(iter(per_axis))]['verdict']} over every studied setting"
+            if robust and per_axis
+            else "depends on "
+            + "; ".join(
+                f"{AXES_BY_KEY[k].label} (reproduced at {len(per_axis[k]['holds_at'])} of "
+                f"{sum(per_axis[k]['counts'].values())} points)"
+                for k in depends
+            ),
+        }
     return out

@@ -8,9 +8,15 @@ Public API: :func:`simulate` (scenario → :class:`SimResult`), :class:`SimStatu
 from .._lazy import attach as _attach
 
 # lazy: importing a sub-module must not build the whole simulator
-__getattr__, __dir__, __all__ = _attach(__name__, {
-    "simulate": ".run", "SimResult": ".run", "SimStatus": ".solver",
-}, extra=("ERRATA",))
+__getattr__, __dir__, __all__ = _attach(
+    __name__,
+    {
+        "simulate": ".run",
+        "SimResult": ".run",
+        "SimStatus": ".solver",
+    },
+    extra=("ERRATA",),
+)
 del _attach
 
 #: What the paper's controller and measures leave open or get wrong (carried by every report).

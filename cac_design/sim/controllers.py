@@ -130,7 +130,7 @@ class _Side:
 
 def _inputs(n: int, tag: str) -> tuple[ca.SX, dict]:
     u = ca.SX.sym(f"u_{tag}", 2 * n + 3)
-    return u, {"qr": u[0:n], "dqr": u[n:2 * n], "Tdot": u[2 * n], "fsig": u[2 * n + 1], "contact": u[2 * n + 2]}
+    return u, {"qr": u[0:n], "dqr": u[n : 2 * n], "Tdot": u[2 * n], "fsig": u[2 * n + 1], "contact": u[2 * n + 2]}
 
 
 U_NAMES = ("q_remote", "dq_remote", "Tdot_remote", "force_signal", "contact")
@@ -223,8 +223,9 @@ class ProposedController(Controller):
     kind = "cac"
     label = "proposed composite adaptive controller (eqs. taum-update_lambda)"
 
-    def __init__(self, *, variant: str = "printed", prediction: str = "ideal", norm: str = "spectral",
-                 saturate: bool = False):
+    def __init__(
+        self, *, variant: str = "printed", prediction: str = "ideal", norm: str = "spectral", saturate: bool = False
+    ):
         self.variant, self.prediction, self.norm = variant, prediction, norm
         self.aux_kind = norm
         self.saturate = saturate
@@ -281,20 +282,54 @@ class ProposedController(Controller):
         slices, names = _layout(parts, tag)
         ny = sum(m for _, m in core)
         lay = pb.layout()
-        aux = AuxLayout(p=p, pd_offset=slices["Pd"].start, s_index=slices["s"].start, par_mu0=lay.index("mu0"),
-                        par_kappa0=lay.index("kappa0"), par_P0=lay.index("P0"))
+        aux = AuxLayout(
+            p=p,
+            pd_offset=slices["Pd"].start,
+            s_index=slices["s"].start,
+            par_mu0=lay.index("mu0"),
+            par_kappa0=lay.index("kappa0"),
+            par_P0=lay.index("P0"),
+        )
         outs = ca.vertcat(tau, F, gap, xi, *sat_out)
-        onames = tuple([f"tau{i + 1}" for i in range(n)] + [f"F{i + 1}" for i in range(n)] + ["gap", "xi"]
-                       + [f"tau_cmd{i + 1}" for i in range(n) if sat_out])
-        return BlockStructure(key=self.structure(mf), x=x, u=u, p=pb.vector(), aux=mu, xdot=xdot, ny=ny,
-                              gram=Yo, gram_pairs=tuple(tri_indices(p)) + ((-1, -1),), aux_layout=aux, event=gap,
-                              outputs=outs, output_names=onames, state_names=tuple(names), slices=slices,
-                              params=lay, u_names=U_NAMES, kin=kinematics(mf))
+        onames = tuple(
+            [f"tau{i + 1}" for i in range(n)]
+            + [f"F{i + 1}" for i in range(n)]
+            + ["gap", "xi"]
+            + [f"tau_cmd{i + 1}" for i in range(n) if sat_out]
+        )
+        return BlockStructure(
+            key=self.structure(mf),
+            x=x,
+            u=u,
+            p=pb.vector(),
+            aux=mu,
+            xdot=xdot,
+            ny=ny,
+            gram=Yo,
+            gram_pairs=tuple(tri_indices(p)) + ((-1, -1),),
+            aux_layout=aux,
+            event=gap,
+            outputs=outs,
+            output_names=onames,
+            state_names=tuple(names),
+            slices=slices,
+            params=lay,
+            u_names=U_NAMES,
+            kin=kinematics(mf),
+        )
 
     def parameters(self, g, mf):
         n, p = mf.dof, mf.n_params
-        return {"K": _diag(g.K, n), "lambda": g.lam, "Gamma": _diag(g.Gamma, p), "delta": g.delta,
-                "alpha": g.alpha, "mu0": g.mu0, "kappa0": g.kappa0, "P0": _diag(g.P0, p)}
+        return {
+            "K": _diag(g.K, n),
+            "lambda": g.lam,
+            "Gamma": _diag(g.Gamma, p),
+            "delta": g.delta,
+            "alpha": g.alpha,
+            "mu0": g.mu0,
+            "kappa0": g.kappa0,
+            "P0": _diag(g.P0, p),
+        }
 
     def initial_state(self, meta, q0, theta_hat0):
         x0 = np.zeros(meta["nx"])
@@ -335,12 +370,29 @@ class BaselineController(Controller):
         x = ca.vertcat(q, dq, th)
         slices, names = _layout(parts, tag)
         outs = ca.vertcat(tau, F, gap, *sat_out)
-        onames = tuple([f"tau{i + 1}" for i in range(n)] + [f"F{i + 1}" for i in range(n)] + ["gap"]
-                       + [f"tau_cmd{i + 1}" for i in range(n) if sat_out])
-        return BlockStructure(key=self.structure(mf), x=x, u=u, p=pb.vector(), aux=ca.SX(0, 1),
-                              xdot=ca.vertcat(dq, ddq, thdot), ny=x.numel(), event=gap, outputs=outs,
-                              output_names=onames, state_names=tuple(names), slices=slices, params=pb.layout(),
-                              u_names=U_NAMES, kin=kinematics(mf))
+        onames = tuple(
+            [f"tau{i + 1}" for i in range(n)]
+            + [f"F{i + 1}" for i in range(n)]
+            + ["gap"]
+            + [f"tau_cmd{i + 1}" for i in range(n) if sat_out]
+        )
+        return BlockStructure(
+            key=self.structure(mf),
+            x=x,
+            u=u,
+            p=pb.vector(),
+            aux=ca.SX(0, 1),
+            xdot=ca.vertcat(dq, ddq, thdot),
+            ny=x.numel(),
+            event=gap,
+            outputs=outs,
+            output_names=onames,
+            state_names=tuple(names),
+            slices=slices,
+            params=pb.layout(),
+            u_names=U_NAMES,
+            kin=kinematics(mf),
+        )
 
     def parameters(self, g, mf):
         return {"K": _diag(g.K, mf.dof), "lambda": g.lam, "Gamma": _diag(g.Gamma, mf.n_params)}
@@ -357,8 +409,9 @@ def make_controller(kind: str, cac_spec=None, *, saturate: bool = False) -> Cont
     """The controller of a scenario: ``"cac"`` (with the variant, prediction and norm of ``cac_spec``) or
     ``"baseline"``; ``saturate`` clips the applied torque at the parameter ``tau_max``."""
     if kind == "cac":
-        return ProposedController(variant=cac_spec.variant, prediction=cac_spec.prediction, norm=cac_spec.norm,
-                                  saturate=saturate)
+        return ProposedController(
+            variant=cac_spec.variant, prediction=cac_spec.prediction, norm=cac_spec.norm, saturate=saturate
+        )
     if kind == "baseline":
         return BaselineController(saturate=saturate)
     raise ValueError(kind)

@@ -23,8 +23,17 @@ _cp = C.POINTER(C.c_longlong)
 
 
 class SigDesc(C.Structure):
-    _fields_ = [("npieces", C.c_int), ("use_ref", C.c_int), ("breaks", _dp), ("tref", _dp), ("poly", _dp),
-                ("soff", _ip), ("sa", _dp), ("sw", _dp), ("sp", _dp)]
+    _fields_ = [
+        ("npieces", C.c_int),
+        ("use_ref", C.c_int),
+        ("breaks", _dp),
+        ("tref", _dp),
+        ("poly", _dp),
+        ("soff", _ip),
+        ("sa", _dp),
+        ("sw", _dp),
+        ("sp", _dp),
+    ]
 
 
 class ChanDesc(C.Structure):
@@ -32,44 +41,116 @@ class ChanDesc(C.Structure):
 
 
 class BlockDesc(C.Structure):
-    _fields_ = [("nx", C.c_int), ("ny", C.c_int), ("nu", C.c_int), ("npar", C.c_int), ("aux_kind", C.c_int),
-                ("rhs", C.c_void_p), ("jac", C.c_void_p), ("event", C.c_void_p),
-                ("rhs_work", C.c_void_p), ("jac_work", C.c_void_p), ("event_work", C.c_void_p),
-                ("par", _dp), ("x0", _dp),
-                ("jyy_col", _cp), ("jyy_row", _cp), ("jyw_col", _cp), ("jyw_row", _cp),
-                ("ng", C.c_int), ("pg", C.c_int), ("dg_col", _cp), ("dg_row", _cp),
-                ("gram_a", _ip), ("gram_b", _ip),
-                ("aux_p", C.c_int), ("pd_off", C.c_int), ("s_idx", C.c_int), ("par_mu0", C.c_int),
-                ("par_kappa0", C.c_int), ("par_P0", C.c_int),
-                ("nslots", C.c_int), ("slot_kind", _ip), ("slot_arg", _ip), ("slot_off", _ip),
-                ("events", C.c_int)]
+    _fields_ = [
+        ("nx", C.c_int),
+        ("ny", C.c_int),
+        ("nu", C.c_int),
+        ("npar", C.c_int),
+        ("aux_kind", C.c_int),
+        ("rhs", C.c_void_p),
+        ("jac", C.c_void_p),
+        ("event", C.c_void_p),
+        ("rhs_work", C.c_void_p),
+        ("jac_work", C.c_void_p),
+        ("event_work", C.c_void_p),
+        ("par", _dp),
+        ("x0", _dp),
+        ("jyy_col", _cp),
+        ("jyy_row", _cp),
+        ("jyw_col", _cp),
+        ("jyw_row", _cp),
+        ("ng", C.c_int),
+        ("pg", C.c_int),
+        ("dg_col", _cp),
+        ("dg_row", _cp),
+        ("gram_a", _ip),
+        ("gram_b", _ip),
+        ("aux_p", C.c_int),
+        ("pd_off", C.c_int),
+        ("s_idx", C.c_int),
+        ("par_mu0", C.c_int),
+        ("par_kappa0", C.c_int),
+        ("par_P0", C.c_int),
+        ("nslots", C.c_int),
+        ("slot_kind", _ip),
+        ("slot_arg", _ip),
+        ("slot_off", _ip),
+        ("events", C.c_int),
+    ]
 
 
 class Tableau(C.Structure):
-    _fields_ = [("stages", C.c_int), ("nodes", C.c_int), ("A", _dp), ("CC", _dp), ("D", _dp), ("node", _ip),
-                ("c", _dp), ("M", _dp), ("E", _dp), ("d3", _dp), ("d4", _dp), ("gamma", C.c_double),
-                ("err_order", C.c_int)]
+    _fields_ = [
+        ("stages", C.c_int),
+        ("nodes", C.c_int),
+        ("A", _dp),
+        ("CC", _dp),
+        ("D", _dp),
+        ("node", _ip),
+        ("c", _dp),
+        ("M", _dp),
+        ("E", _dp),
+        ("d3", _dp),
+        ("d4", _dp),
+        ("gamma", C.c_double),
+        ("err_order", C.c_int),
+    ]
 
 
 class Options(C.Structure):
-    _fields_ = [("rtol", C.c_double), ("atol", C.c_double), ("h0", C.c_double), ("hmax", C.c_double),
-                ("t_end", C.c_double), ("max_steps", C.c_int), ("fixed_step", C.c_int),
-                ("safety", C.c_double), ("fac_min", C.c_double), ("fac_max", C.c_double),
-                ("err_floor", C.c_double), ("errold_floor", C.c_double), ("delay_iter_tol", C.c_double),
-                ("nonfinite_shrink", C.c_double), ("delay_fail_shrink", C.c_double), ("hmin_rel", C.c_double),
-                ("blowup", C.c_double), ("bp_tol", C.c_double), ("event_xtol", C.c_double),
-                ("max_delay_iters", C.c_int)]
+    _fields_ = [
+        ("rtol", C.c_double),
+        ("atol", C.c_double),
+        ("h0", C.c_double),
+        ("hmax", C.c_double),
+        ("t_end", C.c_double),
+        ("max_steps", C.c_int),
+        ("fixed_step", C.c_int),
+        ("safety", C.c_double),
+        ("fac_min", C.c_double),
+        ("fac_max", C.c_double),
+        ("err_floor", C.c_double),
+        ("errold_floor", C.c_double),
+        ("delay_iter_tol", C.c_double),
+        ("nonfinite_shrink", C.c_double),
+        ("delay_fail_shrink", C.c_double),
+        ("hmin_rel", C.c_double),
+        ("blowup", C.c_double),
+        ("bp_tol", C.c_double),
+        ("event_xtol", C.c_double),
+        ("max_delay_iters", C.c_int),
+    ]
 
 
 class Report(C.Structure):
-    _fields_ = [("t", C.c_double), ("h", C.c_double), ("fail_t", C.c_double), ("fail_h", C.c_double),
-                ("steps", C.c_long), ("rejected", C.c_long), ("step_calls", C.c_long),
-                ("delay_iterations", C.c_long), ("nonfinite_rejections", C.c_long), ("aux_failures", C.c_long),
-                ("status", C.c_int), ("fail_index", C.c_int), ("nev", C.c_int)]
+    _fields_ = [
+        ("t", C.c_double),
+        ("h", C.c_double),
+        ("fail_t", C.c_double),
+        ("fail_h", C.c_double),
+        ("steps", C.c_long),
+        ("rejected", C.c_long),
+        ("step_calls", C.c_long),
+        ("delay_iterations", C.c_long),
+        ("nonfinite_rejections", C.c_long),
+        ("aux_failures", C.c_long),
+        ("status", C.c_int),
+        ("fail_index", C.c_int),
+        ("nev", C.c_int),
+    ]
 
 
-STATUS = {0: "running", 1: "done", 2: "max_steps", 3: "delay_iteration", 4: "nonfinite", 5: "underflow",
-          6: "blowup", 7: "kernel", 8: "memory"}
+STATUS = {
+    0: "running",
+    1: "done",
+    2: "max_steps",
+    3: "delay_iteration",
+    4: "nonfinite",
+    5: "underflow",
+    6: "blowup",
+    7: "kernel",
+    8: "memory",
+}
 
 _LIB: C.CDLL | None = None
 _BUILDING: dict = {}
@@ -107,8 +188,9 @@ def _build_engine(tmp: Path):
 
 
 def _engine_path(cache_dir=None) -> Path:
-    path, _ = cc.get_or_build("engine", _engine_key(), _build_engine, what="the integration engine",
-                              cache_dir=cache_dir)
+    path, _ = cc.get_or_build(
+        "engine", _engine_key(), _build_engine, what="the integration engine", cache_dir=cache_dir
+    )
     return path
 
 
@@ -131,11 +213,22 @@ def engine_library(cache_dir=None) -> C.CDLL:
     if th is not None:
         th.join()
     _BUILDING.pop("error", None)  # a failed background build is retried (and raises) here
-    lib, _, _ = cc.get_or_load("engine", _engine_key(), _build_engine, _load_engine, what="the integration engine",
-                               cache_dir=cache_dir)
+    lib, _, _ = cc.get_or_load(
+        "engine", _engine_key(), _build_engine, _load_engine, what="the integration engine", cache_dir=cache_dir
+    )
     lib.cac_engine_new.restype = C.c_void_p
-    lib.cac_engine_new.argtypes = [C.c_int, C.POINTER(BlockDesc), C.c_int, C.POINTER(ChanDesc), C.c_int,
-                                   C.POINTER(SigDesc), C.c_int, _dp, C.POINTER(Tableau), C.POINTER(Options)]
+    lib.cac_engine_new.argtypes = [
+        C.c_int,
+        C.POINTER(BlockDesc),
+        C.c_int,
+        C.POINTER(ChanDesc),
+        C.c_int,
+        C.POINTER(SigDesc),
+        C.c_int,
+        _dp,
+        C.POINTER(Tableau),
+        C.POINTER(Options),
+    ]
     lib.cac_engine_free.argtypes = [C.c_void_p]
     lib.cac_engine_run.restype = C.c_int
     lib.cac_engine_run.argtypes = [C.c_void_p, C.c_double]
@@ -176,8 +269,21 @@ class _Keep:
 class CEngine:
     """One integration of a :class:`~.system.DelaySystem` by the compiled engine."""
 
-    def __init__(self, system: DelaySystem, tab: RosenbrockTableau, ctl: StepControl, *, rtol: float, atol: float,
-                 h0: float, hmax: float, t_end: float, max_steps: int, fixed_step: bool = False, cache_dir=None):
+    def __init__(
+        self,
+        system: DelaySystem,
+        tab: RosenbrockTableau,
+        ctl: StepControl,
+        *,
+        rtol: float,
+        atol: float,
+        h0: float,
+        hmax: float,
+        t_end: float,
+        max_steps: int,
+        fixed_step: bool = False,
+        cache_dir=None,
+    ):
         self.lib = engine_library(cache_dir)
         self.system = system
         k = _Keep()
@@ -223,15 +329,43 @@ class CEngine:
             sd[i].breaks, sd[i].tref, sd[i].poly = k.d(s.breaks), k.d(s.tref), k.d(s.poly)
             sd[i].soff, sd[i].sa, sd[i].sw, sd[i].sp = k.i(s.soff), k.d(s.sa), k.d(s.sw), k.d(s.sp)
         bps = sorted(b for b in system.breakpoints if 0 < b < t_end) + [t_end]
-        tb = Tableau(stages=tab.stages, nodes=tab.c.size, A=k.d(tab.A), CC=k.d(tab.CC), D=k.d(tab.D),
-                     node=k.i(tab.node), c=k.d(tab.c), M=k.d(tab.M), E=k.d(tab.E), d3=k.d(tab.d3), d4=k.d(tab.d4),
-                     gamma=tab.gamma, err_order=tab.err_order)
-        op = Options(rtol=rtol, atol=atol, h0=h0, hmax=hmax, t_end=t_end, max_steps=max_steps,
-                     fixed_step=int(fixed_step), safety=ctl.safety, fac_min=ctl.fac_min, fac_max=ctl.fac_max,
-                     err_floor=ctl.err_floor, errold_floor=ctl.errold_floor, delay_iter_tol=ctl.delay_iter_tol,
-                     nonfinite_shrink=ctl.nonfinite_shrink, delay_fail_shrink=ctl.delay_fail_shrink,
-                     hmin_rel=ctl.hmin_rel, blowup=ctl.blowup, bp_tol=ctl.bp_tol, event_xtol=ctl.event_xtol,
-                     max_delay_iters=ctl.max_delay_iters)
+        tb = Tableau(
+            stages=tab.stages,
+            nodes=tab.c.size,
+            A=k.d(tab.A),
+            CC=k.d(tab.CC),
+            D=k.d(tab.D),
+            node=k.i(tab.node),
+            c=k.d(tab.c),
+            M=k.d(tab.M),
+            E=k.d(tab.E),
+            d3=k.d(tab.d3),
+            d4=k.d(tab.d4),
+            gamma=tab.gamma,
+            err_order=tab.err_order,
+        )
+        op = Options(
+            rtol=rtol,
+            atol=atol,
+            h0=h0,
+            hmax=hmax,
+            t_end=t_end,
+            max_steps=max_steps,
+            fixed_step=int(fixed_step),
+            safety=ctl.safety,
+            fac_min=ctl.fac_min,
+            fac_max=ctl.fac_max,
+            err_floor=ctl.err_floor,
+            errold_floor=ctl.errold_floor,
+            delay_iter_tol=ctl.delay_iter_tol,
+            nonfinite_shrink=ctl.nonfinite_shrink,
+            delay_fail_shrink=ctl.delay_fail_shrink,
+            hmin_rel=ctl.hmin_rel,
+            blowup=ctl.blowup,
+            bp_tol=ctl.bp_tol,
+            event_xtol=ctl.event_xtol,
+            max_delay_iters=ctl.max_delay_iters,
+        )
         self.ptr = self.lib.cac_engine_new(nb, bd, nc, cd, ns, sd, len(bps), k.d(bps), C.byref(tb), C.byref(op))
         if not self.ptr:
             raise MemoryError("the integration engine could not be set up (kernel work sizes or memory)")
@@ -252,8 +386,11 @@ class CEngine:
         nx = self.system.blocks[i].nx
         if n == 0:
             return np.zeros(0), np.zeros(0), np.zeros((0, 4, nx))
-        return (np.ctypeslib.as_array(t, (n,)).copy(), np.ctypeslib.as_array(h, (n,)).copy(),
-                np.ctypeslib.as_array(c, (n * 4 * nx,)).reshape(n, 4, nx).copy())
+        return (
+            np.ctypeslib.as_array(t, (n,)).copy(),
+            np.ctypeslib.as_array(h, (n,)).copy(),
+            np.ctypeslib.as_array(c, (n * 4 * nx,)).reshape(n, 4, nx).copy(),
+        )
 
     def events(self, n: int):
         t = np.zeros(max(n, 1))

@@ -21,8 +21,7 @@ from .tableau import RosenbrockTableau, StepControl
 ST_RUNNING, ST_DONE, ST_MAX_STEPS, ST_DELAY_ITER, ST_NONFINITE, ST_UNDERFLOW, ST_BLOWUP = 0, 1, 2, 3, 4, 5, 6
 
 
-def forgetting_factor(x: np.ndarray, par: np.ndarray, layout: dict, kind: str, grad: bool = False,
-                      strict: bool = True):
+def forgetting_factor(x: np.ndarray, par: np.ndarray, layout: dict, kind: str, grad: bool = False, strict: bool = True):
     """μ = μ₀(1 − κ₀‖P⁻¹‖) of eq. (update_lambda) at the block state x, and ∂μ/∂x (if ``grad``).
 
     P = unpack(P_d) + s·diag(P₀); ``kind`` "spectral" (‖P⁻¹‖ = 1/λ_min(P)) or "frobenius".  A P that
@@ -31,11 +30,11 @@ def forgetting_factor(x: np.ndarray, par: np.ndarray, layout: dict, kind: str, g
     """
     p = layout["p"]
     iu = np.triu_indices(p)
-    pd = x[layout["pd_offset"]:layout["pd_offset"] + p * (p + 1) // 2]
+    pd = x[layout["pd_offset"] : layout["pd_offset"] + p * (p + 1) // 2]
     P = np.zeros((p, p))
     P[iu] = pd
     P = P + np.triu(P, 1).T
-    P0 = par[layout["par_P0"]:layout["par_P0"] + p]
+    P0 = par[layout["par_P0"] : layout["par_P0"] + p]
     s = x[layout["s_index"]]
     P[np.diag_indices(p)] += s * P0
     mu0, kap = par[layout["par_mu0"]], par[layout["par_kappa0"]]
@@ -50,7 +49,7 @@ def forgetting_factor(x: np.ndarray, par: np.ndarray, layout: dict, kind: str, g
             return mu, None
         g = np.zeros(x.size)
         c = mu0 * kap / lam**2
-        g[layout["pd_offset"]:layout["pd_offset"] + pd.size] = c * w2 * np.outer(v, v)[iu]
+        g[layout["pd_offset"] : layout["pd_offset"] + pd.size] = c * w2 * np.outer(v, v)[iu]
         g[layout["s_index"]] = c * float(P0 @ (v * v))
         return mu, g
     Pinv = np.linalg.inv(P)
@@ -61,7 +60,7 @@ def forgetting_factor(x: np.ndarray, par: np.ndarray, layout: dict, kind: str, g
     P3 = Pinv @ Pinv @ Pinv
     g = np.zeros(x.size)
     c = mu0 * kap / N
-    g[layout["pd_offset"]:layout["pd_offset"] + pd.size] = c * w2 * P3[iu]
+    g[layout["pd_offset"] : layout["pd_offset"] + pd.size] = c * w2 * P3[iu]
     g[layout["s_index"]] = c * float(P0 @ np.diag(P3))
     return mu, g
 
@@ -69,8 +68,20 @@ def forgetting_factor(x: np.ndarray, par: np.ndarray, layout: dict, kind: str, g
 class PyEngine:
     """One integration of a :class:`~.system.DelaySystem` (interface of :class:`~.engine_c.CEngine`)."""
 
-    def __init__(self, system: DelaySystem, tab: RosenbrockTableau, ctl: StepControl, *, rtol, atol, h0, hmax,
-                 t_end, max_steps, fixed_step=False):
+    def __init__(
+        self,
+        system: DelaySystem,
+        tab: RosenbrockTableau,
+        ctl: StepControl,
+        *,
+        rtol,
+        atol,
+        h0,
+        hmax,
+        t_end,
+        max_steps,
+        fixed_step=False,
+    ):
         self.sys, self.tab, self.ctl = system, tab, ctl
         self.o = dict(rtol=rtol, atol=atol, h0=h0, hmax=hmax, t_end=t_end, max_steps=max_steps, fixed_step=fixed_step)
         self.off = system.offsets()
@@ -85,8 +96,7 @@ class PyEngine:
         self.bps = sorted(b for b in system.breakpoints if 0 < b < t_end) + [t_end]
         self.ib = 0
         self.status, self.fail_index, self.fail_t, self.fail_h = ST_RUNNING, -1, 0.0, 0.0
-        self.stats = dict(steps=0, rejected=0, step_calls=0, delay_iterations=0, nonfinite_rejections=0,
-                          aux_failures=0)
+        self.stats = dict(steps=0, rejected=0, step_calls=0, delay_iterations=0, nonfinite_rejections=0, aux_failures=0)
         self.ev = []
         self.modes = [0] * len(system.blocks)
         self.gap_prev = [-1.0] * len(system.blocks)
@@ -251,8 +261,10 @@ class PyEngine:
                 g1[i] = self._gap(i, x1[sl])
                 crossing = (self.modes[i] == 0 and g1[i] > 0.0) or (self.modes[i] == 1 and g1[i] < 0.0)
                 if crossing and h > 1e-12:
+
                     def gs(sv, sl=sl, i=i, x1=x1, c3=c3, c4=c4):
                         return self._gap(i, dense_eval(self.x[sl], x1[sl], c3[sl], c4[sl], sv))
+
                     g0 = gs(0.0)
                     if g0 * g1[i] < 0:
                         from scipy.optimize import brentq
@@ -274,8 +286,9 @@ class PyEngine:
             for i in g1:
                 g = g1[i]
                 m = self.modes[i]
-                if (m == 0 and g > -1e-9 and self.gap_prev[i] <= 0.0 and g >= self.gap_prev[i]) or \
-                   (m == 1 and g < 1e-9 and self.gap_prev[i] >= 0.0 and g <= self.gap_prev[i]):
+                if (m == 0 and g > -1e-9 and self.gap_prev[i] <= 0.0 and g >= self.gap_prev[i]) or (
+                    m == 1 and g < 1e-9 and self.gap_prev[i] >= 0.0 and g <= self.gap_prev[i]
+                ):
                     self.modes[i] = 1 - m
                     self.ev.append((t_new, i, self.modes[i]))
                 self.gap_prev[i] = g
@@ -311,8 +324,16 @@ class PyEngine:
         return self.x.copy()
 
     def report_dict(self):
-        return dict(t=self.t, h=self.h, fail_t=self.fail_t, fail_h=self.fail_h, status=self.status,
-                    fail_index=self.fail_index, nev=len(self.ev), **self.stats)
+        return dict(
+            t=self.t,
+            h=self.h,
+            fail_t=self.fail_t,
+            fail_h=self.fail_h,
+            status=self.status,
+            fail_index=self.fail_index,
+            nev=len(self.ev),
+            **self.stats,
+        )
 
     def events(self, n=None):
         return list(self.ev)

@@ -130,7 +130,7 @@ class DenseHistory:
         if full:
             c = np.take(self.coef[:n], k, axis=0)
         elif idx.size and idx[-1] - idx[0] + 1 == idx.size and np.all(np.diff(idx) == 1):
-            c = self.coef[k, :, int(idx[0]):int(idx[-1]) + 1]
+            c = self.coef[k, :, int(idx[0]) : int(idx[-1]) + 1]
         else:
             c = np.take(self.coef[:n], k, axis=0)[:, :, idx]
         return c[:, 0], c[:, 1], c[:, 2], c[:, 3]

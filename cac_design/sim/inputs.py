@@ -35,9 +35,9 @@ class InputAssembler:
                 T, Td, _ = self.system.signals[ch.delay].eval(ts)
                 tau = ts - T
                 v, d = self.hist[ch.src].query(tau, ch.comps, deriv=rates)
-                U[:, o:o + len(ch.comps)] = v
+                U[:, o : o + len(ch.comps)] = v
                 if rates:
-                    ud[o:o + len(ch.comps)] = d[0] * (1.0 - Td[0])
+                    ud[o : o + len(ch.comps)] = d[0] * (1.0 - Td[0])
                 if t0 is not None and tau.max() > t0:
                     inside = True
             elif sl.kind == SLOT_DELAY_RATE:

@@ -45,11 +45,16 @@ def check_start(key: str, q: tuple[float, ...], mf, *, allow: bool = False) -> N
         return
     names = mf.joint_names
     k = int(bad[0])
-    what = (f"joint {k + 1} ({names[k]}) = {q[k]:.6g} lies outside its limits [{lim[k, 0]:.6g}, {lim[k, 1]:.6g}]"
-            + (f" ({bad.size} joints outside)" if bad.size > 1 else ""))
+    what = f"joint {k + 1} ({names[k]}) = {q[k]:.6g} lies outside its limits [{lim[k, 0]:.6g}, {lim[k, 1]:.6g}]" + (
+        f" ({bad.size} joints outside)" if bad.size > 1 else ""
+    )
     if not allow:
-        raise InputError(key, list(q), f"{what}; the bounds are certified inside the limits (move the start "
-                         "posture, or allow it with --allow-outside-limits)")
+        raise InputError(
+            key,
+            list(q),
+            f"{what}; the bounds are certified inside the limits (move the start "
+            "posture, or allow it with --allow-outside-limits)",
+        )
     warnings.warn(f"{key}: {what}; the certified bounds do not cover it", JointRangeWarning, stacklevel=3)
 
 
@@ -68,8 +73,17 @@ def excursions(t: np.ndarray, Q: np.ndarray, mf, side: str) -> list[dict]:
             continue
         idx = np.flatnonzero(mask)
         dev = np.where(Q[idx, k] < lo, lo - Q[idx, k], Q[idx, k] - hi)
-        out.append({"side": side, "joint": k + 1, "name": mf.joint_names[k], "limits": [float(lo), float(hi)],
-                    "t_first": float(t[idx[0]]), "t_last": float(t[idx[-1]]), "worst": float(Q[idx[np.argmax(dev)], k])})
+        out.append(
+            {
+                "side": side,
+                "joint": k + 1,
+                "name": mf.joint_names[k],
+                "limits": [float(lo), float(hi)],
+                "t_first": float(t[idx[0]]),
+                "t_last": float(t[idx[-1]]),
+                "worst": float(Q[idx[np.argmax(dev)], k]),
+            }
+        )
     return out
 
 
@@ -77,15 +91,23 @@ def range_report(t: np.ndarray, Qm: np.ndarray, Qs: np.ndarray, models) -> dict:
     """The summary's ``joint_ranges`` entry; warns (:class:`JointRangeWarning`) once per joint that left its range."""
     left = excursions(t, Qm, models[0], "master") + excursions(t, Qs, models[1], "slave")
     for e in left:
-        warnings.warn(f"the {e['side']}'s joint {e['joint']} ({e['name']}) leaves its certified range "
-                      f"[{e['limits'][0]:.6g}, {e['limits'][1]:.6g}] at t = {e['t_first']:.4g} s (farthest "
-                      f"q = {e['worst']:.6g}); the bounds, and the LMI's verdict, hold only inside it",
-                      JointRangeWarning, stacklevel=3)
+        warnings.warn(
+            f"the {e['side']}'s joint {e['joint']} ({e['name']}) leaves its certified range "
+            f"[{e['limits'][0]:.6g}, {e['limits'][1]:.6g}] at t = {e['t_first']:.4g} s (farthest "
+            f"q = {e['worst']:.6g}); the bounds, and the LMI's verdict, hold only inside it",
+            JointRangeWarning,
+            stacklevel=3,
+        )
+
     def limits(mf) -> list[list[float | None]]:  # JSON has no inf: None where a joint has no limit
         return [[float(v) if np.isfinite(v) else None for v in row] for row in np.asarray(mf.joint_limits, float)]
 
-    return {"checked": "on the output grid", "limits": {"master": limits(models[0]), "slave": limits(models[1])},
-            "inside": not left, "left": left}
+    return {
+        "checked": "on the output grid",
+        "limits": {"master": limits(models[0]), "slave": limits(models[1])},
+        "inside": not left,
+        "left": left,
+    }
 
 
 __all__ = ["JointRangeWarning", "LIMIT_TOL", "check_start", "excursions", "range_report"]

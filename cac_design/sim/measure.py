@@ -72,7 +72,7 @@ def _outputs(built, b: int, X: np.ndarray, U: np.ndarray) -> np.ndarray:
     meta = blk.lib.meta
     f = _on_core(blk.lib.functions["out"], int(meta["nx"]), int(meta["ny"]))
     kern = _row_kernel(f, {2: blk.par, 3: np.zeros(int(meta["naux"]))})
-    return kern(X[:, :f.size1_in(0)], U)[0][:, 0, :]
+    return kern(X[:, : f.size1_in(0)], U)[0][:, 0, :]
 
 
 def _core(built, sol: Solution, b: int, t: np.ndarray) -> np.ndarray:
@@ -85,7 +85,7 @@ def _gap(built, b: int, X: np.ndarray) -> np.ndarray:
     blk = built.system.blocks[b]
     meta = blk.lib.meta
     f = _on_core(blk.lib.functions["event"], int(meta["nx"]), int(meta["ny"]))
-    return _row_kernel(f, {1: blk.par})(X[:, :f.size1_in(0)])[0].ravel()
+    return _row_kernel(f, {1: blk.par})(X[:, : f.size1_in(0)])[0].ravel()
 
 
 _ROWS: dict = {}
@@ -150,7 +150,7 @@ class RowKernel:
         if n == 0:
             return [np.empty((0, *sh)) for sh in self.shapes]
         if n > MAP_CHUNK:
-            parts = [self(*(x[a:a + MAP_CHUNK] for x in X)) for a in range(0, n, MAP_CHUNK)]
+            parts = [self(*(x[a : a + MAP_CHUNK] for x in X)) for a in range(0, n, MAP_CHUNK)]
             return [np.concatenate([p[i] for p in parts]) for i in range(len(self.shapes))]
         size = 1 << (n - 1).bit_length()
         buf, run = self._map(size)
@@ -250,15 +250,23 @@ def tracking_measures(signals: LoopSignals, *, full: bool = True, h: float = MEA
     estimate (panel halving): what a sensitivity study needs.
     """
     t0, t1 = 0.0, signals.t_end
-    kw = dict(h=h, breaks=signals.breaks, weighted_only=not full, refine=refine,
-              trapezoid_steps=TRAPEZOID_STEPS if full else ())
+    kw = dict(
+        h=h,
+        breaks=signals.breaks,
+        weighted_only=not full,
+        refine=refine,
+        trapezoid_steps=TRAPEZOID_STEPS if full else (),
+    )
 
     def pos(t):
         u, qs = signals.positions(t)
         return u - qs, u
 
-    out = {"position": metrics.ratio_measures(pos, t0, t1, num_tol=NUM_TOL["position"], **kw),
-           "force": None, "force_reflection": None}
+    out = {
+        "position": metrics.ratio_measures(pos, t0, t1, num_tol=NUM_TOL["position"], **kw),
+        "force": None,
+        "force_reflection": None,
+    }
     if signals.wall:
         n = signals.n
 
@@ -312,8 +320,15 @@ def _chunked_states(states, t: np.ndarray, kept: np.ndarray, p: int, at_kept):
     return (np.concatenate(ws), np.concatenate(mus), np.concatenate(ss)) + rest
 
 
-def excitation(built, sol: Solution, t: np.ndarray, *, check_grid: bool = False, series: bool = True,
-               rows: np.ndarray | None = None) -> dict:
+def excitation(
+    built,
+    sol: Solution,
+    t: np.ndarray,
+    *,
+    check_grid: bool = False,
+    series: bool = True,
+    rows: np.ndarray | None = None,
+) -> dict:
     """Excitation diagnostics of the composite law on the grid ``t`` (proposed controller only).
 
     Per side ``"m"``/``"s"``: λ_min(P), λ_max(P) and μ of eqs. (update_P), (update_lambda); λ_min(P_d) of the
@@ -361,19 +376,30 @@ def excitation(built, sol: Solution, t: np.ndarray, *, check_grid: bool = False,
         def at_kept(Pd, P, G, sk, rhs=rhs, theta=theta):
             """λ_min(P_d), the Gram eigenvalues and the printed law's bias at the kept rows."""
             x = np.linalg.solve(P, np.broadcast_to(rhs[None, :, None], (P.shape[0], rhs.size, 1)))[..., 0]
-            return (np.linalg.eigvalsh(Pd)[:, 0], np.linalg.eigvalsh(G),
-                    np.linalg.norm(sk[:, None] * x, axis=1) / np.linalg.norm(theta))
+            return (
+                np.linalg.eigvalsh(Pd)[:, 0],
+                np.linalg.eigvalsh(G),
+                np.linalg.norm(sk[:, None] * x, axis=1) / np.linalg.norm(theta),
+            )
 
         w, mu, s, lmin_pd, gev, bias = _chunked_states(states, t, kept, p, at_kept)
         rel = None
         if check_grid and t.size > 2:
             t2 = np.union1d(t, 0.5 * (t[1:] + t[:-1]))
-            g2 = _chunked_states(states, t2, np.array([t2.size - 1]), p,
-                                 lambda Pd, P, G, sk: (np.linalg.eigvalsh(G),))[3][-1]
+            g2 = _chunked_states(states, t2, np.array([t2.size - 1]), p, lambda Pd, P, G, sk: (np.linalg.eigvalsh(G),))[
+                3
+            ][-1]
             rel = float(np.max(np.abs(g2 - gev[-1]) / np.abs(g2)))
-        out[tag] = {"lambda_min_P": w[:, 0], "lambda_max_P": w[:, -1], "mu": mu,
-                    "lambda_min_Pd": lmin_pd, "decay": s, "gram": gev, "bias": bias,
-                    "gram_rel_error": rel}
+        out[tag] = {
+            "lambda_min_P": w[:, 0],
+            "lambda_max_P": w[:, -1],
+            "mu": mu,
+            "lambda_min_Pd": lmin_pd,
+            "decay": s,
+            "gram": gev,
+            "bias": bias,
+            "gram_rel_error": rel,
+        }
     return out
 
 
@@ -386,16 +412,30 @@ def _lmi_check(built, bounds) -> dict:
         # a simulation asks for no bound: the check runs where rho^M is at hand (shipped, cached, planar)
         missing = [mf.name for mf in r.models if not np.isfinite(mf.bound("rho_max", search=False).value)]
         if missing:
-            return {"status": "not-checked", "error": f"rho^M of {', '.join(missing)} not computed yet (cac-design lmi "
-                                                       "--scenario ... computes and caches it)"}
-        rl = resolve_lmi_inputs(r.scenario, models=r.models, controller=r.controller.kind, delay_bounds="horizon",
-                                base_dir=r.base_dir)
+            return {
+                "status": "not-checked",
+                "error": f"rho^M of {', '.join(missing)} not computed yet (cac-design lmi "
+                "--scenario ... computes and caches it)",
+            }
+        rl = resolve_lmi_inputs(
+            r.scenario, models=r.models, controller=r.controller.kind, delay_bounds="horizon", base_dir=r.base_dir
+        )
         x = rl.inputs
         res = check_lmi(x, method="closed-form")
-        out = {"form": x.form.value, "matrix": x.form.matrix, "status": res.status.value,
-               "feasible": res.status.value == "feasible", "margin": res.margin,
-               "h_m": x.h_m, "h_s": x.h_s, "d_m": x.d_m, "d_s": x.d_s, "rho_m": x.rho_m, "rho_s": x.rho_s,
-               "delay_bounds": "maxima measured on [0, horizon] (this run's delays)"}
+        out = {
+            "form": x.form.value,
+            "matrix": x.form.matrix,
+            "status": res.status.value,
+            "feasible": res.status.value == "feasible",
+            "margin": res.margin,
+            "h_m": x.h_m,
+            "h_s": x.h_s,
+            "d_m": x.d_m,
+            "d_s": x.d_s,
+            "rho_m": x.rho_m,
+            "rho_s": x.rho_s,
+            "delay_bounds": "maxima measured on [0, horizon] (this run's delays)",
+        }
         if r.controller.kind == "baseline":
             out["note"] = "the LMI was derived for the proposed controller; for the baseline it is informative only"
         if r.scenario.plant.theta_master or r.scenario.plant.theta_slave:
@@ -434,13 +474,21 @@ def actuator_report(built, t: np.ndarray, tau_cmd: tuple[np.ndarray, np.ndarray]
     """
     r = built.resolved
     sat = r.scenario.actuators.saturate
-    out: dict = {"saturate": sat, "grid_s": float(t[1] - t[0]) if t.size > 1 else 0.0,
-                 "definition": "peak |tau| of the commanded torque on the output grid; saturated_time: time with "
-                               "|tau_ij| > effort_ij (trapezoid rule on the same grid)",
-                 "limits": {}, "peak_torque": {}, "saturated_time": {}, "within_limits": True}
+    out: dict = {
+        "saturate": sat,
+        "grid_s": float(t[1] - t[0]) if t.size > 1 else 0.0,
+        "definition": "peak |tau| of the commanded torque on the output grid; saturated_time: time with "
+        "|tau_ij| > effort_ij (trapezoid rule on the same grid)",
+        "limits": {},
+        "peak_torque": {},
+        "saturated_time": {},
+        "within_limits": True,
+    }
     if sat:
-        out["note"] = ("the applied torque is the command clipped at the effort limits: the Theorem (and its LMI "
-                       "certificate) does not cover a saturated loop")
+        out["note"] = (
+            "the applied torque is the command clipped at the effort limits: the Theorem (and its LMI "
+            "certificate) does not cover a saturated loop"
+        )
     for side, tau, lim in zip(("master", "slave"), tau_cmd, r.effort):
         peak = np.max(np.abs(tau), axis=0) if tau.size else np.zeros(tau.shape[1])
         out["peak_torque"][side] = [float(v) for v in peak]
@@ -517,13 +565,35 @@ def measure(built, sol: Solution, *, setup_s: float = 0.0, t_start: float | None
     tg, Xb, Yb = output_grid(built, sol, inputs)
     X = np.hstack(Xb)
     contact = (_gap(built, 1, Xb[1]) > 0).astype(float) if wall else np.zeros(tg.size)
-    cols = (["t"] + [f"qm{i+1}" for i in range(n)] + [f"dqm{i+1}" for i in range(n)] + [f"qs{i+1}" for i in range(n)]
-            + [f"dqs{i+1}" for i in range(n)] + [f"taum{i+1}" for i in range(n)] + [f"taus{i+1}" for i in range(n)]
-            + [f"Fm{i+1}" for i in range(n)] + [f"Fs{i+1}" for i in range(n)] + [f"thm{i+1}" for i in range(pm)]
-            + [f"ths{i+1}" for i in range(ps)] + ["Tm", "Ts"])
-    blocks = [tg[:, None], X[:, sl["q_m"]], X[:, sl["dq_m"]], X[:, sl["q_s"]], X[:, sl["dq_s"]],
-              Yb[0][:, 0:n], Yb[1][:, 0:n], Yb[0][:, n:2 * n], Yb[1][:, n:2 * n],
-              X[:, sl["th_m"]], X[:, sl["th_s"]], Tm.value(tg)[:, None], Ts.value(tg)[:, None]]
+    cols = (
+        ["t"]
+        + [f"qm{i + 1}" for i in range(n)]
+        + [f"dqm{i + 1}" for i in range(n)]
+        + [f"qs{i + 1}" for i in range(n)]
+        + [f"dqs{i + 1}" for i in range(n)]
+        + [f"taum{i + 1}" for i in range(n)]
+        + [f"taus{i + 1}" for i in range(n)]
+        + [f"Fm{i + 1}" for i in range(n)]
+        + [f"Fs{i + 1}" for i in range(n)]
+        + [f"thm{i + 1}" for i in range(pm)]
+        + [f"ths{i + 1}" for i in range(ps)]
+        + ["Tm", "Ts"]
+    )
+    blocks = [
+        tg[:, None],
+        X[:, sl["q_m"]],
+        X[:, sl["dq_m"]],
+        X[:, sl["q_s"]],
+        X[:, sl["dq_s"]],
+        Yb[0][:, 0:n],
+        Yb[1][:, 0:n],
+        Yb[0][:, n : 2 * n],
+        Yb[1][:, n : 2 * n],
+        X[:, sl["th_m"]],
+        X[:, sl["th_s"]],
+        Tm.value(tg)[:, None],
+        Ts.value(tg)[:, None],
+    ]
     extra_names = ["wall_gap", "contact"]
     extra = [Yb[1][:, 2 * n][:, None], contact[:, None]]
     # ---- measures on a fine grid
@@ -540,12 +610,12 @@ def measure(built, sol: Solution, *, setup_s: float = 0.0, t_start: float | None
     dp = metrics.delta_p(qm_del, qs_f)
     if wall:  # forces on the metrics grid (only the wall makes Delta_f defined)
         Xm_f = _core(built, sol, 0, tf)
-        Fm_f = _outputs(built, 0, Xm_f, inputs.at(0, tf, modes=[np.zeros(tf.size), None])[0])[:, n:2 * n]
+        Fm_f = _outputs(built, 0, Xm_f, inputs.at(0, tf, modes=[np.zeros(tf.size), None])[0])[:, n : 2 * n]
         tau_s = tf - Ts.value(tf)
         Xd = _core(built, sol, 1, tau_s)
         cd = (_gap(built, 1, Xd) > 0).astype(float)
         Ud = inputs.at(1, np.maximum(tau_s, 0.0), modes=[None, cd])[0]
-        Fs_del = _outputs(built, 1, Xd, Ud)[:, n:2 * n]
+        Fs_del = _outputs(built, 1, Xd, Ud)[:, n : 2 * n]
         Fs_del[tau_s <= 0] = 0.0
     else:
         Fm_f = np.zeros((tf.size, n))
@@ -558,11 +628,25 @@ def measure(built, sol: Solution, *, setup_s: float = 0.0, t_start: float | None
         exc = exc_job.result()
         for b, (tag, p) in enumerate((("m", pm), ("s", ps))):
             e = exc[tag]
-            extra_names += [f"lminP{tag}", f"lmaxP{tag}", f"mu{tag}", f"xi{tag}", f"lminPd{tag}", f"decay{tag}",
-                            f"bias{tag}"] + [f"gram{tag}{k + 1}" for k in range(p)]
-            extra += [e["lambda_min_P"][at_g, None], e["lambda_max_P"][at_g, None], e["mu"][at_g, None],
-                      Yb[b][:, 2 * n + 1][:, None], e["lambda_min_Pd"][:, None], e["decay"][at_g, None],
-                      e["bias"][:, None], e["gram"]]
+            extra_names += [
+                f"lminP{tag}",
+                f"lmaxP{tag}",
+                f"mu{tag}",
+                f"xi{tag}",
+                f"lminPd{tag}",
+                f"decay{tag}",
+                f"bias{tag}",
+            ] + [f"gram{tag}{k + 1}" for k in range(p)]
+            extra += [
+                e["lambda_min_P"][at_g, None],
+                e["lambda_max_P"][at_g, None],
+                e["mu"][at_g, None],
+                Yb[b][:, 2 * n + 1][:, None],
+                e["lambda_min_Pd"][:, None],
+                e["decay"][at_g, None],
+                e["bias"][:, None],
+                e["gram"],
+            ]
     data = np.hstack(blocks + extra)
     columns = tuple(cols + extra_names)
 
@@ -571,6 +655,7 @@ def measure(built, sol: Solution, *, setup_s: float = 0.0, t_start: float | None
 
     def _we(key):
         return None if tm[key] is None else [m.weighted_error for m in tm[key]]
+
     thm_true, ths_true = r.plant_theta
     thf_m = sol.histories[0].evaluate(tf, np.arange(sl["th_m"].start, sl["th_m"].stop))
     thf_s = sol.histories[1].evaluate(tf, np.arange(sl["th_s"].start - offs[1], sl["th_s"].stop - offs[1]))
@@ -582,9 +667,13 @@ def measure(built, sol: Solution, *, setup_s: float = 0.0, t_start: float | None
     message = failure_message(built, sol)
     it = sc.integrator
     stats = dict(sol.stats)
-    stats.update(rhs_evaluations=6 * stats["step_calls"], jacobian_evaluations=stats["step_calls"],
-                 lu_factorizations=stats["step_calls"], newton_iterations=0,
-                 note="RODAS4 is linearly implicit: one LU and six solves per step call, no Newton iteration")
+    stats.update(
+        rhs_evaluations=6 * stats["step_calls"],
+        jacobian_evaluations=stats["step_calls"],
+        lu_factorizations=stats["step_calls"],
+        newton_iterations=0,
+        note="RODAS4 is linearly implicit: one LU and six solves per step call, no Newton iteration",
+    )
     bm, bs = r.bounds
     t_int = sol.wall_time
     summary = SimSummary(
@@ -596,13 +685,26 @@ def measure(built, sol: Solution, *, setup_s: float = 0.0, t_start: float | None
         scenario=to_dict(sc),
         derived=dict(r.derived),
         open_choices=open_choices(),
-        models={"master": {"name": mm.name, "theta": list(map(float, thm_true)), "theta_names": list(mm.theta_names),
-                           "backend": mm.backend},
-                "slave": {"name": ms.name, "theta": list(map(float, ths_true)), "theta_names": list(ms.theta_names),
-                          "backend": ms.backend}},
-        delays={"master": bm.as_dict(), "slave": bs.as_dict(),
-                "interpolation": "recorded traces: monotone cubic (PCHIP)",
-                "history_before_t0": "robots at rest at q(0), dq = 0"},
+        models={
+            "master": {
+                "name": mm.name,
+                "theta": list(map(float, thm_true)),
+                "theta_names": list(mm.theta_names),
+                "backend": mm.backend,
+            },
+            "slave": {
+                "name": ms.name,
+                "theta": list(map(float, ths_true)),
+                "theta_names": list(ms.theta_names),
+                "backend": ms.backend,
+            },
+        },
+        delays={
+            "master": bm.as_dict(),
+            "slave": bs.as_dict(),
+            "interpolation": "recorded traces: monotone cubic (PCHIP)",
+            "history_before_t0": "robots at rest at q(0), dq = 0",
+        },
         t_final=float(t_final),
         horizon=sc.horizon,
         Delta_J=TrackingMeasures(
@@ -611,60 +713,109 @@ def measure(built, sol: Solution, *, setup_s: float = 0.0, t_start: float | None
             Delta_f_reflection=list(map(float, metrics.trapezoid(tf, dfr))) if wall else None,
             robust_position=_w("position"),
             quadrature=f"composite trapezoid on a uniform {sc.output.metrics_dt:g} s grid of the dense output "
-                       "(grid-dependent where the measure is not integrable: see 'integrable')",
+            "(grid-dependent where the measure is not integrable: see 'integrable')",
             forces="joint torques F_m = J_m^T F_h, F_s = J_s^T F_e",
-            notes=["Delta_p = 0 where q_m(t - T_m) = 0 (the paper's second branch misprints '!= 0')",
-                   "Delta_p, Delta_f are not integrable where their denominator has a zero at which the numerator "
-                   "does not vanish (Delta ~ 1/|t - t0|): 'integrable' and 'singularities' say where",
-                   "robust_* = int_{den != 0} |num| dt / int |den| dt (the |den|-weighted time average of Delta), "
-                   "by event-located composite Gauss-Legendre quadrature; robust_errors from halving every panel",
-                   "Delta_f_reflection uses |F_m + F_s(t-T_s)|: with both forces acting on the robots, "
-                   "ideal force reflection is F_m = -F_s"],
+            notes=[
+                "Delta_p = 0 where q_m(t - T_m) = 0 (the paper's second branch misprints '!= 0')",
+                "Delta_p, Delta_f are not integrable where their denominator has a zero at which the numerator "
+                "does not vanish (Delta ~ 1/|t - t0|): 'integrable' and 'singularities' say where",
+                "robust_* = int_{den != 0} |num| dt / int |den| dt (the |den|-weighted time average of Delta), "
+                "by event-located composite Gauss-Legendre quadrature; robust_errors from halving every panel",
+                "Delta_f_reflection uses |F_m + F_s(t-T_s)|: with both forces acting on the robots, "
+                "ideal force reflection is F_m = -F_s",
+            ],
             robust_force=_w("force"),
             robust_force_reflection=_w("force_reflection"),
-            robust_errors={"position": _we("position"), "force": _we("force"),
-                           "force_reflection": _we("force_reflection")},
+            robust_errors={
+                "position": _we("position"),
+                "force": _we("force"),
+                "force_reflection": _we("force_reflection"),
+            },
             integrable={k: None if v is None else [m.integrable for m in v] for k, v in tm.items()},
-            singularities={k: None if v is None else [[x.as_dict() for x in m.singularities] for m in v]
-                           for k, v in tm.items()},
+            singularities={
+                k: None if v is None else [[x.as_dict() for x in m.singularities] for m in v] for k, v in tm.items()
+            },
             robust_quadrature=f"{GAUSS_NODES}-point Gauss-Legendre on panels of {MEASURE_STEP:g} s split at the "
-                              "located zeros of numerator and denominator and at the force jumps"),
-        final=FinalState(q_error=list(map(float, xfin[sl["q_m"]] - xfin[sl["q_s"]])),
-                         qm=list(map(float, xfin[sl["q_m"]])), qs=list(map(float, xfin[sl["q_s"]])),
-                         theta_hat_m=list(map(float, xfin[sl["th_m"]])), theta_hat_s=list(map(float, xfin[sl["th_s"]])),
-                         theta_rel_error_m=float(em[-1]), theta_rel_error_s=float(es[-1])),
-        convergence=Convergence(threshold=thr,
-                                definition="first t after which ||theta~||/||theta|| stays below threshold",
-                                t_master=metrics.convergence_time(tf, em, thr),
-                                t_slave=metrics.convergence_time(tf, es, thr)),
-        excitation=({tag: {"lambda_min_P_final": float(e["lambda_min_P"][-1]),
-                           "lambda_max_P_final": float(e["lambda_max_P"][-1]),
-                           "lambda_min_P_min": float(e["lambda_min_P"].min()),
-                           "lambda_max_P_max": float(e["lambda_max_P"].max()),
-                           "lambda_min_Pd_final": float(e["lambda_min_Pd"][-1]),
-                           "decay_final": float(e["decay"][-1]),
-                           "bias_final": float(e["bias"][-1]),
-                           "gram_eigenvalues_final": list(map(float, e["gram"][-1])),
-                           "gram_rel_error": e["gram_rel_error"]}
-                     for tag, e in exc.items()} if exc else None),
+            "located zeros of numerator and denominator and at the force jumps",
+        ),
+        final=FinalState(
+            q_error=list(map(float, xfin[sl["q_m"]] - xfin[sl["q_s"]])),
+            qm=list(map(float, xfin[sl["q_m"]])),
+            qs=list(map(float, xfin[sl["q_s"]])),
+            theta_hat_m=list(map(float, xfin[sl["th_m"]])),
+            theta_hat_s=list(map(float, xfin[sl["th_s"]])),
+            theta_rel_error_m=float(em[-1]),
+            theta_rel_error_s=float(es[-1]),
+        ),
+        convergence=Convergence(
+            threshold=thr,
+            definition="first t after which ||theta~||/||theta|| stays below threshold",
+            t_master=metrics.convergence_time(tf, em, thr),
+            t_slave=metrics.convergence_time(tf, es, thr),
+        ),
+        excitation=(
+            {
+                tag: {
+                    "lambda_min_P_final": float(e["lambda_min_P"][-1]),
+                    "lambda_max_P_final": float(e["lambda_max_P"][-1]),
+                    "lambda_min_P_min": float(e["lambda_min_P"].min()),
+                    "lambda_max_P_max": float(e["lambda_max_P"].max()),
+                    "lambda_min_Pd_final": float(e["lambda_min_Pd"][-1]),
+                    "decay_final": float(e["decay"][-1]),
+                    "bias_final": float(e["bias"][-1]),
+                    "gram_eigenvalues_final": list(map(float, e["gram"][-1])),
+                    "gram_rel_error": e["gram_rel_error"],
+                }
+                for tag, e in exc.items()
+            }
+            if exc
+            else None
+        ),
         contact_events=[[float(t), "contact" if m else "release"] for t, b, m in sol.events],
-        integrator={"method": it.method, "rtol": it.rtol, "atol": it.atol, "hmax": it.hmax, **stats, **built.info,
-                    "engine": sol.backend, "breakpoints": list(system.breakpoints),
-                    "delay_in_step": "fixed-point iteration on the step's own dense output",
-                    "history": "each accepted step's RODAS4 continuous extension (order 3)",
-                    "norm_Y_eta": f"sqrt(|Y^T eta|^2 + eps^2) - eps, eps = {NORM_EPS:g}",
-                    "lambda_min_P": "in the engine: Householder tridiagonalisation + implicit QL (values), cyclic "
-                                    "Jacobi (vector, p <= 12) or LAPACK dsyevr; derivative v v^T (analytic)",
-                    "linear_algebra": "per side: Schur complement onto the core (q, dq, theta_hat, z), the P_d/s tail "
-                                      "eliminated exactly, the forgetting factor's rank-one term by Sherman-Morrison",
-                    "wall": "contact located as an event on the dense output (the step is retaken to end on it)"},
+        integrator={
+            "method": it.method,
+            "rtol": it.rtol,
+            "atol": it.atol,
+            "hmax": it.hmax,
+            **stats,
+            **built.info,
+            "engine": sol.backend,
+            "breakpoints": list(system.breakpoints),
+            "delay_in_step": "fixed-point iteration on the step's own dense output",
+            "history": "each accepted step's RODAS4 continuous extension (order 3)",
+            "norm_Y_eta": f"sqrt(|Y^T eta|^2 + eps^2) - eps, eps = {NORM_EPS:g}",
+            "lambda_min_P": "in the engine: Householder tridiagonalisation + implicit QL (values), cyclic "
+            "Jacobi (vector, p <= 12) or LAPACK dsyevr; derivative v v^T (analytic)",
+            "linear_algebra": "per side: Schur complement onto the core (q, dq, theta_hat, z), the P_d/s tail "
+            "eliminated exactly, the forgetting factor's rank-one term by Sherman-Morrison",
+            "wall": "contact located as an event on the dense output (the step is retaken to end on it)",
+        },
         actuators=actuator_report(built, tg, (commanded_torques(built, Yb[0]), commanded_torques(built, Yb[1]))),
-        timing=Timing(integration_s=t_int, setup_s=setup_s,
-                      total_s=(time.perf_counter() - t_start) if t_start is not None else t_int,
-                      real_time_factor=(t_final / t_int) if t_int > 0 else None),
+        timing=Timing(
+            integration_s=t_int,
+            setup_s=setup_s,
+            total_s=(time.perf_counter() - t_start) if t_start is not None else t_int,
+            real_time_factor=(t_final / t_int) if t_int > 0 else None,
+        ),
         joint_ranges=range_report(tg, X[:, sl["q_m"]], X[:, sl["q_s"]], (mm, ms)),
     )
-    return SimResult(status=status, message=message, t=tg, columns=columns, data=data, summary=summary,
-                     loop_meta={"controller": ctl.kind, **({"variant": sc.cac.variant, "prediction": sc.cac.prediction,
-                                                             "norm": sc.cac.norm} if ctl.kind == "cac" else {})},
-                     states=X, state_names=built.state_names, history=hist, slices=dict(sl))
+    return SimResult(
+        status=status,
+        message=message,
+        t=tg,
+        columns=columns,
+        data=data,
+        summary=summary,
+        loop_meta={
+            "controller": ctl.kind,
+            **(
+                {"variant": sc.cac.variant, "prediction": sc.cac.prediction, "norm": sc.cac.norm}
+                if ctl.kind == "cac"
+                else {}
+            ),
+        },
+        states=X,
+        state_names=built.state_names,
+        history=hist,
+        slices=dict(sl),
+    )

@@ -27,14 +27,19 @@ _PARTS = {
     "z": ("z_{t}[{k}]", "the {side}'s composite term, eq. (updatelaw_z)", "lower δ or α"),
     "yw": ("W[τ_{t}+F_{t}][{k}]", "the {side}'s filtered torque", "lower the filter pole"),
     "V": ("V_{t}[{k}]", "the {side}'s filtered regressor", "lower the filter pole"),
-    "Pd": ("P_{t}[{ij}]", "the {side}'s excitation matrix, eq. (update_P)",
-           "P integrates Y_oᵀY_o, so it is the first to grow when the motion does; raise μ₀"),
+    "Pd": (
+        "P_{t}[{ij}]",
+        "the {side}'s excitation matrix, eq. (update_P)",
+        "P integrates Y_oᵀY_o, so it is the first to grow when the motion does; raise μ₀",
+    ),
     "s": ("s_{t}", "the {side}'s forgetting factor of P₀, eq. (update_P)", "keep λ_min(P₀) ≥ κ₀ so that μ ≥ 0"),
 }
 
 #: the first thing to check whatever state diverged
-LOOP_HINT = ("check the gains and delays with `cac-design lmi --scenario FILE` (lower K or λ, shorter delays), "
-             "and that the plant is a physical robot (θ of a batch's --params draw, a hand-set plant.theta)")
+LOOP_HINT = (
+    "check the gains and delays with `cac-design lmi --scenario FILE` (lower K or λ, shorter delays), "
+    "and that the plant is a physical robot (θ of a batch's --params draw, a hand-set plant.theta)"
+)
 
 
 def _unpack(k: int, p: int) -> tuple[int, int]:

@@ -43,8 +43,9 @@ class _ScipyHistory:
         return val, (np.zeros_like(val) if deriv else None)
 
 
-def integrate_scipy(system: DelaySystem, *, t_end: float, rtol: float, atol: float, method: str = "BDF",
-                    max_step: float = np.inf) -> Solution:
+def integrate_scipy(
+    system: DelaySystem, *, t_end: float, rtol: float, atol: float, method: str = "BDF", max_step: float = np.inf
+) -> Solution:
     """Integrate with SciPy (status, histories on SciPy's own steps re-sampled as dense steps)."""
     blocks = system.blocks
     offs = system.offsets()
@@ -57,7 +58,7 @@ def integrate_scipy(system: DelaySystem, *, t_end: float, rtol: float, atol: flo
         modes = []
         for b, off in zip(blocks, offs):
             if b.events and b.lib.meta["has_event"]:
-                modes.append(1.0 if float(b.lib.functions["event"](x[off:off + b.nx], b.par)) > 0 else 0.0)
+                modes.append(1.0 if float(b.lib.functions["event"](x[off : off + b.nx], b.par)) > 0 else 0.0)
             else:
                 modes.append(0.0)
         return modes
@@ -77,7 +78,7 @@ def integrate_scipy(system: DelaySystem, *, t_end: float, rtol: float, atol: flo
         out = []
         for i, (b, off) in enumerate(zip(blocks, offs)):
             U, _, _ = inputs.at(i, np.array([t]), modes=md)
-            xb = x[off:off + b.nx]
+            xb = x[off : off + b.nx]
             out.append(np.asarray(b.lib.functions["rhs"](xb, U[0], b.par, mu(b, xb, False)[0])).ravel())
         return np.concatenate(out)
 
@@ -87,13 +88,13 @@ def integrate_scipy(system: DelaySystem, *, t_end: float, rtol: float, atol: flo
         J = np.zeros((x.size, x.size))
         for i, (b, off) in enumerate(zip(blocks, offs)):
             U, _, _ = inputs.at(i, np.array([t]), modes=md)
-            xb = x[off:off + b.nx]
+            xb = x[off : off + b.nx]
             m, g = mu(b, xb, True)
             _, _, Jb, Ja = b.lib.functions["jfull"](xb, U[0], b.par, m, np.zeros(b.nu))
             Jb = np.asarray(Jb)
             if g is not None:
                 Jb = Jb + np.asarray(Ja).reshape(b.nx, -1) @ g[None, :]
-            J[off:off + b.nx, off:off + b.nx] = Jb
+            J[off : off + b.nx, off : off + b.nx] = Jb
         return J
 
     cls = {"BDF": BDF, "Radau": Radau}[method]
@@ -119,8 +120,8 @@ def integrate_scipy(system: DelaySystem, *, t_end: float, rtol: float, atol: flo
         for sol in shared["sols"]:
             ta, tb = sol.t_old, sol.t
             h = tb - ta
-            xa, xb = sol(ta)[off:off + b.nx], sol(tb)[off:off + b.nx]
-            x13, x23 = sol(ta + h / 3)[off:off + b.nx], sol(ta + 2 * h / 3)[off:off + b.nx]
+            xa, xb = sol(ta)[off : off + b.nx], sol(tb)[off : off + b.nx]
+            x13, x23 = sol(ta + h / 3)[off : off + b.nx], sol(ta + 2 * h / 3)[off : off + b.nx]
             # x(s) = xa(1-s) + s(xb + (1-s)(c3 + s c4)): solve for c3, c4 at s = 1/3, 2/3
             r1 = (x13 - xa * (2 / 3) - xb / 3) / (1 / 3 * 2 / 3)
             r2 = (x23 - xa / 3 - xb * (2 / 3)) / (2 / 3 * 1 / 3)
@@ -128,8 +129,22 @@ def integrate_scipy(system: DelaySystem, *, t_end: float, rtol: float, atol: flo
             c3 = r1 - c4 / 3.0
             hist.append(ta, h, np.stack([xa, xb, c3, c4]))
         out.append(hist)
-    return Solution(status=SimStatus.OK if failure is None else SimStatus.FAILED, failure=failure, t_final=t_final,
-                    histories=tuple(out), events=(), stats={"steps": steps, "rejected": 0, "step_calls": steps,
-                                                            "delay_iterations": 0, "nonfinite_rejections": 0,
-                                                            "aux_failures": 0, "rhs_evals": nf[0], "jac_evals": nf[1]},
-                    wall_time=wall, backend=f"scipy-{method.lower()}")
+    return Solution(
+        status=SimStatus.OK if failure is None else SimStatus.FAILED,
+        failure=failure,
+        t_final=t_final,
+        histories=tuple(out),
+        events=(),
+        stats={
+            "steps": steps,
+            "rejected": 0,
+            "step_calls": steps,
+            "delay_iterations": 0,
+            "nonfinite_rejections": 0,
+            "aux_failures": 0,
+            "rhs_evals": nf[0],
+            "jac_evals": nf[1],
+        },
+        wall_time=wall,
+        backend=f"scipy-{method.lower()}",
+    )

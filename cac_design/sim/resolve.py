@@ -38,9 +38,13 @@ def check_grid_memory(sc: Scenario, n: int, pm: int, ps: int) -> None:
     for key, dt in (("output.dt", sc.output.dt), ("output.metrics_dt", sc.output.metrics_dt)):
         values = samples(sc.horizon, dt) * width
         if values > MAX_GRID_VALUES:
-            raise InputError(f"scenario.{key}", dt, f"gives {values:.3g} values of the {width}-wide loop state over "
-                             f"the horizon {sc.horizon:g} s (limit {MAX_GRID_VALUES:.3g}); use a coarser grid or "
-                             "a shorter horizon")
+            raise InputError(
+                f"scenario.{key}",
+                dt,
+                f"gives {values:.3g} values of the {width}-wide loop state over "
+                f"the horizon {sc.horizon:g} s (limit {MAX_GRID_VALUES:.3g}); use a coarser grid or "
+                "a shorter horizon",
+            )
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -147,8 +151,11 @@ def _efforts(sc: Scenario, n: int, base: Path | None, derived: dict) -> tuple:
         else:
             out.append(None)
         if sc.actuators.saturate and out[-1] is None:
-            raise InputError(f"scenario.actuators.{key}", [], "saturation needs effort limits: give them here or "
-                             "in the robot description (effort)")
+            raise InputError(
+                f"scenario.actuators.{key}",
+                [],
+                "saturation needs effort limits: give them here or in the robot description (effort)",
+            )
     return tuple(out)
 
 
@@ -175,9 +182,17 @@ def _q0(mf) -> tuple[float, ...]:
     return tuple(float(v) for v in q)
 
 
-def resolve(scenario: Scenario, *, controller: str | None = None, variant: str | None = None,
-            prediction: str | None = None, force_scale: float | None = None, models=None,
-            base_dir: str | Path | None = None, allow_outside_limits: bool = False) -> ResolvedRun:
+def resolve(
+    scenario: Scenario,
+    *,
+    controller: str | None = None,
+    variant: str | None = None,
+    prediction: str | None = None,
+    force_scale: float | None = None,
+    models=None,
+    base_dir: str | Path | None = None,
+    allow_outside_limits: bool = False,
+) -> ResolvedRun:
     """Resolve ``scenario`` (with optional overrides) against its robots; raises InputError for bad input.
 
     Parameters
@@ -224,18 +239,27 @@ def resolve(scenario: Scenario, *, controller: str | None = None, variant: str |
         raise InputError(f"scenario.{e.field}", e.value, e.reason) from None
     mm, ms = _models(sc, models, base)
     if mm.dof != ms.dof:
-        raise InputError("scenario.slave", sc.slave, f"has {ms.dof} joints, the master {mm.dof}: a teleoperator pairs "
-                         "robots with the same number of joints")
+        raise InputError(
+            "scenario.slave",
+            sc.slave,
+            f"has {ms.dof} joints, the master {mm.dof}: a teleoperator pairs robots with the same number of joints",
+        )
     if mm.task_dim != ms.task_dim:
-        raise InputError("scenario.slave", sc.slave, f"task space of dimension {ms.task_dim}, the master's "
-                         f"{mm.task_dim}")
+        raise InputError(
+            "scenario.slave", sc.slave, f"task space of dimension {ms.task_dim}, the master's {mm.task_dim}"
+        )
     n, pm, ps, w = mm.dof, mm.n_params, ms.n_params, mm.task_dim
     check_grid_memory(sc, n, pm, ps)
     ini, derived = sc.initial, {}
 
-    what = {"qm": "the master's joints", "qs": "the slave's joints", "dqm": "the master's joints",
-            "dqs": "the slave's joints", "theta_hat_m": "the master's parameters",
-            "theta_hat_s": "the slave's parameters"}
+    what = {
+        "qm": "the master's joints",
+        "qs": "the slave's joints",
+        "dqm": "the master's joints",
+        "dqs": "the slave's joints",
+        "theta_hat_m": "the master's parameters",
+        "theta_hat_s": "the slave's parameters",
+    }
 
     def fill(key, v, m, default, why):
         if len(v) == 0:
@@ -281,10 +305,18 @@ def resolve(scenario: Scenario, *, controller: str | None = None, variant: str |
         derived["environment.normal"] = f"the {env.axis} axis"
     env = dataclasses.replace(env, normal=normal)
     plant = sc.plant
-    tm = np.asarray(_vector("scenario.plant.theta_master", plant.theta_master, pm, "the master's parameters")
-                    if plant.theta_master else mm.theta, float)
-    ts = np.asarray(_vector("scenario.plant.theta_slave", plant.theta_slave, ps, "the slave's parameters")
-                    if plant.theta_slave else ms.theta, float)
+    tm = np.asarray(
+        _vector("scenario.plant.theta_master", plant.theta_master, pm, "the master's parameters")
+        if plant.theta_master
+        else mm.theta,
+        float,
+    )
+    ts = np.asarray(
+        _vector("scenario.plant.theta_slave", plant.theta_slave, ps, "the slave's parameters")
+        if plant.theta_slave
+        else ms.theta,
+        float,
+    )
     # channels and the operator (recorded traces loaded and checked here)
     profiles, bounds = [], []
     for key in ("delay_master", "delay_slave"):
@@ -292,8 +324,9 @@ def resolve(scenario: Scenario, *, controller: str | None = None, variant: str |
             prof = getattr(sc, key).profile(base)
             bounds.append(prof.check(sc.horizon, key))
         except InputError as e:
-            raise InputError(f"scenario.{key}", e.value, e.reason if e.field == key else f"{e.field}: {e.reason}") \
-                from None
+            raise InputError(
+                f"scenario.{key}", e.value, e.reason if e.field == key else f"{e.field}: {e.reason}"
+            ) from None
         profiles.append(prof)
     try:
         force = op.profile(base)
@@ -302,5 +335,15 @@ def resolve(scenario: Scenario, *, controller: str | None = None, variant: str |
     sc = dataclasses.replace(sc, initial=initial, operator=op, environment=env)
     effort = _efforts(sc, n, base, derived)
     ctl = make_controller(sc.controller, sc.cac, saturate=sc.actuators.saturate)
-    return ResolvedRun(scenario=sc, models=(mm, ms), controller=ctl, delays=tuple(profiles), bounds=tuple(bounds),
-                       force=force, plant_theta=(tm, ts), derived=derived, base_dir=base, effort=effort)
+    return ResolvedRun(
+        scenario=sc,
+        models=(mm, ms),
+        controller=ctl,
+        delays=tuple(profiles),
+        bounds=tuple(bounds),
+        force=force,
+        plant_theta=(tm, ts),
+        derived=derived,
+        base_dir=base,
+        effort=effort,
+    )

@@ -78,12 +78,13 @@ class SimResult:
         return self.data[:, self.columns.index(name)]
 
     def columns_like(self, prefix: str) -> np.ndarray:
-        idx = [i for i, c in enumerate(self.columns) if c.startswith(prefix) and c[len(prefix):].isdigit()]
+        idx = [i for i, c in enumerate(self.columns) if c.startswith(prefix) and c[len(prefix) :].isdigit()]
         return self.data[:, idx]
 
 
 # ------------------------------------------------------------------------------------------------
 # build
+
 
 @dataclass(frozen=True, kw_only=True, eq=False)
 class BuiltRun:
@@ -106,9 +107,11 @@ def propagated_breakpoints(base, Tm, Ts, t_end) -> list[float]:
     out = {float(b) for b in base if 0 < b < t_end}
     for b in list(out):
         for T in (Tm, Ts):
+
             def g(t, T=T, b=b):
                 v, d, _ = T.eval3(np.array([t]))
                 return float(t - v[0] - b), float(1.0 - d[0])
+
             lo, hi = b, b + 2.0 + float(T.value(np.array([b]))[0]) * 4
             if not (g(lo)[0] < 0 < g(hi)[0]):
                 continue
@@ -141,8 +144,13 @@ def _want_compiled(sc: Scenario, compile: bool | None) -> bool:
     return bool(want) and have_compiler()
 
 
-def build(resolved: ResolvedRun, *, compile: bool | None = None, cache_dir=None,
-          libraries: tuple[BlockLibrary, BlockLibrary] | None = None) -> BuiltRun:
+def build(
+    resolved: ResolvedRun,
+    *,
+    compile: bool | None = None,
+    cache_dir=None,
+    libraries: tuple[BlockLibrary, BlockLibrary] | None = None,
+) -> BuiltRun:
     """Load (or generate and compile, once per structure) the two sides' kernels and set the system's numbers.
 
     The kernels depend on the robots' kinematics and the controller's form only; gains, θ, the wall,
@@ -163,8 +171,10 @@ def build(resolved: ResolvedRun, *, compile: bool | None = None, cache_dir=None,
             from .engine_c import prebuild
 
             prebuild(cache_dir)  # the engine compiles (once per machine) while the kernels are generated
-        items = [(ctl.structure(mf), (lambda mf=mf, tag=tag: ctl.build_side(mf, tag)), f"{mf.name} {ctl.kind}")
-                 for mf, tag in ((mm, "m"), (ms, "s"))]
+        items = [
+            (ctl.structure(mf), (lambda mf=mf, tag=tag: ctl.build_side(mf, tag)), f"{mf.name} {ctl.kind}")
+            for mf, tag in ((mm, "m"), (ms, "s"))
+        ]
         libs = tuple(build_libraries(items, compiled=compiled, cache_dir=cache_dir))
     env, op = sc.environment, sc.operator
     gains = sc.cac if ctl.kind == "cac" else sc.baseline
@@ -176,10 +186,13 @@ def build(resolved: ResolvedRun, *, compile: bool | None = None, cache_dir=None,
 
         lay = ParamLayout(names=tuple(lib.meta["params"]["names"]), sizes=tuple(lib.meta["params"]["sizes"]))
         vals = ctl.parameters(getattr(gains, side), mf)
-        vals.update(theta=r.plant_theta[i],
-                    force_dir=np.asarray(op.direction, float) * sc.force_scale if i == 0 else np.zeros(w),
-                    wall_normal=np.asarray(env.normal, float), wall_position=env.position,
-                    wall_stiffness=env.stiffness if (i == 1 and r.wall) else 0.0)
+        vals.update(
+            theta=r.plant_theta[i],
+            force_dir=np.asarray(op.direction, float) * sc.force_scale if i == 0 else np.zeros(w),
+            wall_normal=np.asarray(env.normal, float),
+            wall_position=env.position,
+            wall_stiffness=env.stiffness if (i == 1 and r.wall) else 0.0,
+        )
         if "filter_pole" in lay.names:
             vals["filter_pole"] = sc.cac.filter_pole
         if "tau_max" in lay.names:  # the actuators' limits (resolve refuses saturation without them)
@@ -187,30 +200,50 @@ def build(resolved: ResolvedRun, *, compile: bool | None = None, cache_dir=None,
         ini = sc.initial
         x0 = ctl.initial_state(lib.meta, ini.qm if i == 0 else ini.qs, ini.theta_hat_m if i == 0 else ini.theta_hat_s)
         ch = 0 if i == 0 else 1  # the master receives the slave's signals through channel 0, and vice versa
-        slots = (Slot(kind=SLOT_DELAYED, arg=ch, offset=0), Slot(kind=SLOT_DELAY_RATE, arg=ch, offset=2 * n),
-                 Slot(kind=SLOT_SIGNAL, arg=2 if i == 0 else -1, offset=2 * n + 1),
-                 Slot(kind=SLOT_MODE, arg=0, offset=2 * n + 2))
-        blocks.append(BlockInstance(name=side, lib=lib, par=lay.pack(vals), x0=x0, slots=slots,
-                                    events=(i == 1 and r.wall), aux_kind=getattr(ctl, "aux_kind", "none")))
+        slots = (
+            Slot(kind=SLOT_DELAYED, arg=ch, offset=0),
+            Slot(kind=SLOT_DELAY_RATE, arg=ch, offset=2 * n),
+            Slot(kind=SLOT_SIGNAL, arg=2 if i == 0 else -1, offset=2 * n + 1),
+            Slot(kind=SLOT_MODE, arg=0, offset=2 * n + 2),
+        )
+        blocks.append(
+            BlockInstance(
+                name=side,
+                lib=lib,
+                par=lay.pack(vals),
+                x0=x0,
+                slots=slots,
+                events=(i == 1 and r.wall),
+                aux_kind=getattr(ctl, "aux_kind", "none"),
+            )
+        )
     sl = [{k: slice(*v) for k, v in lib.meta["slices"].items()} for lib in libs]
     tx = [np.r_[np.arange(s["q"].start, s["q"].stop), np.arange(s["dq"].start, s["dq"].stop)] for s in sl]
     Tm, Ts = r.delays
-    system = DelaySystem(blocks=tuple(blocks),
-                         channels=(Channel(src=1, comps=tx[1], delay=1), Channel(src=0, comps=tx[0], delay=0)),
-                         signals=(Tm.signal(), Ts.signal(), r.force.signal()),
-                         breakpoints=tuple(propagated_breakpoints(r.force.breakpoints(), Tm, Ts, sc.horizon)))
+    system = DelaySystem(
+        blocks=tuple(blocks),
+        channels=(Channel(src=1, comps=tx[1], delay=1), Channel(src=0, comps=tx[0], delay=0)),
+        signals=(Tm.signal(), Ts.signal(), r.force.signal()),
+        breakpoints=tuple(propagated_breakpoints(r.force.breakpoints(), Tm, Ts, sc.horizon)),
+    )
     nxm = blocks[0].nx
     slices = {f"{k}_m": v for k, v in sl[0].items()}
     slices.update({f"{k}_s": slice(v.start + nxm, v.stop + nxm) for k, v in sl[1].items()})
     names = tuple(libs[0].meta["state_names"]) + tuple(libs[1].meta["state_names"])
-    info = {"backend": "compiled-c" if compiled else "casadi-sx", "kernels": [lib.key for lib in libs],
-            "shared_kernels": libs[0].key == libs[1].key, "build_s": time.perf_counter() - t0}
-    return BuiltRun(resolved=r, libraries=libs, system=system, compiled=compiled, info=info, slices=slices,
-                    state_names=names)
+    info = {
+        "backend": "compiled-c" if compiled else "casadi-sx",
+        "kernels": [lib.key for lib in libs],
+        "shared_kernels": libs[0].key == libs[1].key,
+        "build_s": time.perf_counter() - t0,
+    }
+    return BuiltRun(
+        resolved=r, libraries=libs, system=system, compiled=compiled, info=info, slices=slices, state_names=names
+    )
 
 
 # ------------------------------------------------------------------------------------------------
 # integrate
+
 
 def integrate(built: BuiltRun, *, progress=None, cache_dir=None) -> Solution:
     """Integrate the built loop over the scenario's horizon (never raises for a numerical failure)."""
@@ -219,10 +252,22 @@ def integrate(built: BuiltRun, *, progress=None, cache_dir=None) -> Solution:
     if it.method in ("scipy-bdf", "scipy-radau"):
         from .reference import integrate_scipy
 
-        return integrate_scipy(built.system, t_end=sc.horizon, rtol=it.rtol, atol=it.atol,
-                               method="BDF" if it.method == "scipy-bdf" else "Radau", max_step=it.hmax)
-    solver = Rosenbrock(rtol=it.rtol, atol=it.atol, h0=it.h0, hmax=it.hmax, max_steps=it.max_steps,
-                        backend="compiled" if built.compiled else "python")
+        return integrate_scipy(
+            built.system,
+            t_end=sc.horizon,
+            rtol=it.rtol,
+            atol=it.atol,
+            method="BDF" if it.method == "scipy-bdf" else "Radau",
+            max_step=it.hmax,
+        )
+    solver = Rosenbrock(
+        rtol=it.rtol,
+        atol=it.atol,
+        h0=it.h0,
+        hmax=it.hmax,
+        max_steps=it.max_steps,
+        backend="compiled" if built.compiled else "python",
+    )
     return solver.integrate(built.system, sc.horizon, progress=progress, cache_dir=cache_dir)
 
 
@@ -248,11 +293,15 @@ def failure_message(built: BuiltRun, sol: Solution) -> str:
     name = _readable_state(built, raw)
     it = built.resolved.scenario.integrator
     if kind == "max_steps":
-        return (f"too many steps ({it.max_steps}) before t = {t:.6g} s (integrator.max_steps); fastest-changing "
-                f"signal '{name}' (h = {h:.3g} s)")
+        return (
+            f"too many steps ({it.max_steps}) before t = {t:.6g} s (integrator.max_steps); fastest-changing "
+            f"signal '{name}' (h = {h:.3g} s)"
+        )
     if kind == "delay_iteration":
-        return (f"delayed-input iteration did not converge at t = {t:.9g} s (delay shorter than the step; "
-                "step size underflow)")
+        return (
+            f"delayed-input iteration did not converge at t = {t:.9g} s (delay shorter than the step; "
+            "step size underflow)"
+        )
     if kind == "nonfinite":
         return f"non-finite value of '{name or 'error estimate'}' at t = {t:.9g} s (step size underflow)"
     if kind == "underflow":
@@ -268,10 +317,21 @@ def failure_message(built: BuiltRun, sol: Solution) -> str:
 # ------------------------------------------------------------------------------------------------
 # the whole call
 
-def simulate(scenario: Scenario | str | os.PathLike, *, controller: str | None = None, variant: str | None = None,
-             prediction: str | None = None, force_scale: float | None = None, models=None,
-             compile: bool | None = None, cache_dir=None, progress=None, base_dir=None,
-             allow_outside_limits: bool = False) -> SimResult:
+
+def simulate(
+    scenario: Scenario | str | os.PathLike,
+    *,
+    controller: str | None = None,
+    variant: str | None = None,
+    prediction: str | None = None,
+    force_scale: float | None = None,
+    models=None,
+    compile: bool | None = None,
+    cache_dir=None,
+    progress=None,
+    base_dir=None,
+    allow_outside_limits: bool = False,
+) -> SimResult:
     """Simulate the delayed teleoperation loop of ``scenario``.
 
     Parameters
@@ -322,8 +382,16 @@ def simulate(scenario: Scenario | str | os.PathLike, *, controller: str | None =
         if base_dir is None and path.is_file():
             base_dir = path.resolve().parent
         scenario = _scenario(scenario)
-    res = resolve(scenario, controller=controller, variant=variant, prediction=prediction, force_scale=force_scale,
-                  models=models, base_dir=base_dir, allow_outside_limits=allow_outside_limits)
+    res = resolve(
+        scenario,
+        controller=controller,
+        variant=variant,
+        prediction=prediction,
+        force_scale=force_scale,
+        models=models,
+        base_dir=base_dir,
+        allow_outside_limits=allow_outside_limits,
+    )
     built = build(res, compile=compile, cache_dir=cache_dir)
     setup = time.perf_counter() - t0
     sol = integrate(built, progress=progress, cache_dir=cache_dir)

@@ -104,8 +104,15 @@ class Rosenbrock:
     control: StepControl = field(default_factory=StepControl)
 
     def engine(self, system: DelaySystem, t_end: float, cache_dir=None):
-        kw = dict(rtol=self.rtol, atol=self.atol, h0=self.h0, hmax=min(self.hmax, 1e300), t_end=t_end,
-                  max_steps=self.max_steps, fixed_step=self.fixed_step)
+        kw = dict(
+            rtol=self.rtol,
+            atol=self.atol,
+            h0=self.h0,
+            hmax=min(self.hmax, 1e300),
+            t_end=t_end,
+            max_steps=self.max_steps,
+            fixed_step=self.fixed_step,
+        )
         if self.backend == "compiled":
             from .engine_c import CEngine
 
@@ -116,8 +123,15 @@ class Rosenbrock:
             return PyEngine(system, self.tableau, self.control, **kw)
         raise ValueError(f"backend: must be 'compiled' or 'python' (got {self.backend!r})")
 
-    def integrate(self, system: DelaySystem, t_end: float, *, progress: Callable[[float], None] | None = None,
-                  progress_interval: float | None = None, cache_dir=None) -> Solution:
+    def integrate(
+        self,
+        system: DelaySystem,
+        t_end: float,
+        *,
+        progress: Callable[[float], None] | None = None,
+        progress_interval: float | None = None,
+        cache_dir=None,
+    ) -> Solution:
         """Integrate ``system`` from its rest state at t = 0 to ``t_end``.
 
         ``progress(t)`` is called every ``progress_interval`` of simulated time (default t_end/100);
@@ -151,15 +165,35 @@ class Rosenbrock:
         failure = None
         if rep["status"] != 1:
             failure = (FAILURES.get(rep["status"], "unknown"), rep["fail_t"], rep["fail_h"], rep["fail_index"])
-        stats = {k: int(rep[k]) for k in ("steps", "rejected", "step_calls", "delay_iterations",
-                                          "nonfinite_rejections", "aux_failures")}
-        return Solution(status=SimStatus.OK if failure is None else SimStatus.FAILED, failure=failure,
-                        t_final=float(rep["t"]), histories=tuple(hist), events=events, stats=stats, wall_time=wall,
-                        backend=self.backend)
+        stats = {
+            k: int(rep[k])
+            for k in ("steps", "rejected", "step_calls", "delay_iterations", "nonfinite_rejections", "aux_failures")
+        }
+        return Solution(
+            status=SimStatus.OK if failure is None else SimStatus.FAILED,
+            failure=failure,
+            t_final=float(rep["t"]),
+            histories=tuple(hist),
+            events=events,
+            stats=stats,
+            wall_time=wall,
+            backend=self.backend,
+        )
 
 
-def ode_system(x, xdot, x0, *, name: str = "ode", compiled: bool | None = None, cache_dir=None, u=None,
-               channels=(), signals=(), slots=()) -> DelaySystem:
+def ode_system(
+    x,
+    xdot,
+    x0,
+    *,
+    name: str = "ode",
+    compiled: bool | None = None,
+    cache_dir=None,
+    u=None,
+    channels=(),
+    signals=(),
+    slots=(),
+) -> DelaySystem:
     """A one-block system from a CasADi SX right-hand side (for tests and small studies).
 
     ``u`` (optional SX inputs) with ``slots``/``channels``/``signals`` as in :mod:`.system` give delayed
@@ -175,9 +209,16 @@ def ode_system(x, xdot, x0, *, name: str = "ode", compiled: bool | None = None, 
     if compiled is None:
         compiled = have_compiler()
     u = ca.SX(0, 1) if u is None else u
-    bs = BlockStructure(key=("ode", name, str(xdot), str(x), str(u)), x=x, u=u, p=ca.SX(0, 1), aux=ca.SX(0, 1),
-                        xdot=xdot, ny=int(x.numel()),
-                        state_names=tuple(f"{name}{i + 1}" for i in range(int(x.numel()))))
+    bs = BlockStructure(
+        key=("ode", name, str(xdot), str(x), str(u)),
+        x=x,
+        u=u,
+        p=ca.SX(0, 1),
+        aux=ca.SX(0, 1),
+        xdot=xdot,
+        ny=int(x.numel()),
+        state_names=tuple(f"{name}{i + 1}" for i in range(int(x.numel()))),
+    )
     (lib,) = build_libraries([(bs.key, lambda: bs, name)], compiled=compiled, cache_dir=cache_dir)
     blk = BlockInstance(name=name, lib=lib, par=np.zeros(0), x0=np.asarray(x0, float), slots=tuple(slots))
     return DelaySystem(blocks=(blk,), channels=tuple(channels), signals=tuple(signals))

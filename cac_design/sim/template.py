@@ -125,7 +125,7 @@ def _efforts(mf: Any) -> np.ndarray:
     """Each joint's effort limit (inf where the robot gives none)."""
     bodies = ((mf.meta or {}).get("spec") or {}).get("bodies") or []
     out = np.full(mf.dof, np.inf)
-    for k, b in enumerate(bodies[:mf.dof]):
+    for k, b in enumerate(bodies[: mf.dof]):
         e = (b.get("joint") or {}).get("effort")
         if e:
             out[k] = float(e)
@@ -139,8 +139,12 @@ def _direction(given: tuple[float, ...], Js: np.ndarray, Jm: np.ndarray) -> np.n
     if given:
         d = np.asarray(given, float) / np.linalg.norm(given)
         if min(np.linalg.norm(J.T @ d) for J in (Js, Jm)) < MOBILITY * min(np.linalg.norm(J, 2) for J in (Js, Jm)):
-            raise InputError("direction", list(given), "the tips barely move along it at the start posture "
-                             "(J^T d ~ 0): choose a direction the arms can follow")
+            raise InputError(
+                "direction",
+                list(given),
+                "the tips barely move along it at the start posture "
+                "(J^T d ~ 0): choose a direction the arms can follow",
+            )
         return d
     axes = np.eye(w)
     mob = [min(np.linalg.norm(J.T @ e) for J in (Js, Jm)) for e in axes]
@@ -148,12 +152,17 @@ def _direction(given: tuple[float, ...], Js: np.ndarray, Jm: np.ndarray) -> np.n
     return axes[1] if mob[1] >= MOBILITY * scale else axes[int(np.argmax(mob))]
 
 
-def choose(mm: Any, ms: Any, *, direction: tuple[float, ...] = (), wall_ahead: float = 0.05,
-           horizon: float = 20.0) -> TemplateChoices:
+def choose(
+    mm: Any, ms: Any, *, direction: tuple[float, ...] = (), wall_ahead: float = 0.05, horizon: float = 20.0
+) -> TemplateChoices:
     """The sized settings of a pair (module docstring); raises InputError for robots that cannot pair."""
     if mm.dof != ms.dof or mm.task_dim != ms.task_dim:
-        raise InputError("slave", ms.name, f"{ms.dof} joints in a {ms.task_dim}-D task space, the master "
-                         f"{mm.dof} in {mm.task_dim}-D: a teleoperator pairs robots of the same size")
+        raise InputError(
+            "slave",
+            ms.name,
+            f"{ms.dof} joints in a {ms.task_dim}-D task space, the master "
+            f"{mm.dof} in {mm.task_dim}-D: a teleoperator pairs robots of the same size",
+        )
     w = mm.task_dim
     if direction and (len(direction) != w or not np.all(np.isfinite(direction)) or np.linalg.norm(direction) == 0):
         raise InputError("direction", list(direction), f"must be a nonzero vector of {w} entries")
@@ -165,8 +174,10 @@ def choose(mm: Any, ms: Any, *, direction: tuple[float, ...] = (), wall_ahead: f
     gain2 = max(float(np.sum((Js.T @ d) ** 2)), 1e-12)  # ‖J_sᵀ d‖²
     v = wall_ahead / (REACH_FRACTION * 0.3 * horizon)
     amp = 2.0 * k[1] * v / gain2
-    note = (f"would move the slave's tip at {v:.3g} m/s through the damping K, reaching the wall a third into "
-            "the push (an estimate: gravity and the delays slow it)")
+    note = (
+        f"would move the slave's tip at {v:.3g} m/s through the damping K, reaching the wall a third into "
+        "the push (an estimate: gravity and the delays slow it)"
+    )
     tau = np.abs(Jm.T @ d)
     eff = _efforts(mm)
     cap = float(np.min(np.where(tau > 0, EFFORT_FRACTION * eff / np.maximum(tau, 1e-300), np.inf)))
@@ -174,15 +185,30 @@ def choose(mm: Any, ms: Any, *, direction: tuple[float, ...] = (), wall_ahead: f
         amp, note = cap, f"capped at half the master's effort limits (the speed sizing gave {_sig2(amp):g} N)"
     amp = _sig2(amp)
     tip = np.asarray(ms.fk(qs), float).ravel()
-    return TemplateChoices(q0=(tuple(map(float, qm)), tuple(map(float, qs))), sigma_min=sigma, k=k, lam_max=lam,
-                           direction=tuple(map(float, d)), amplitude=amp, amplitude_note=note,
-                           wall_position=float(d @ tip) + wall_ahead, wall_stiffness=_sig2(amp / WALL_PRESS),
-                           tip=tuple(map(float, tip)))
+    return TemplateChoices(
+        q0=(tuple(map(float, qm)), tuple(map(float, qs))),
+        sigma_min=sigma,
+        k=k,
+        lam_max=lam,
+        direction=tuple(map(float, d)),
+        amplitude=amp,
+        amplitude_note=note,
+        wall_position=float(d @ tip) + wall_ahead,
+        wall_stiffness=_sig2(amp / WALL_PRESS),
+        tip=tuple(map(float, tip)),
+    )
 
 
-def scenario_from_robots(master: str | os.PathLike, slave: str | os.PathLike, *, wall_ahead: float = 0.05,
-                         direction: tuple[float, ...] = (), horizon: float = 20.0, name: str = "",
-                         models: tuple[Any, Any] | None = None) -> Scenario:
+def scenario_from_robots(
+    master: str | os.PathLike,
+    slave: str | os.PathLike,
+    *,
+    wall_ahead: float = 0.05,
+    direction: tuple[float, ...] = (),
+    horizon: float = 20.0,
+    name: str = "",
+    models: tuple[Any, Any] | None = None,
+) -> Scenario:
     """A complete scenario for ``master`` and ``slave`` that ``cac-design simulate`` runs as it is.
 
     Parameters
@@ -212,13 +238,21 @@ def scenario_from_robots(master: str | os.PathLike, slave: str | os.PathLike, *,
     >>> sc.environment.kind, sc.initial.qm == sc.initial.qs, sc.cac.master.K > 0
     ('wall', False, True)
     """
-    return template(master, slave, wall_ahead=wall_ahead, direction=direction, horizon=horizon, name=name,
-                    models=models)[0]
+    return template(
+        master, slave, wall_ahead=wall_ahead, direction=direction, horizon=horizon, name=name, models=models
+    )[0]
 
 
-def template(master: str | os.PathLike, slave: str | os.PathLike, *, wall_ahead: float = 0.05,
-             direction: tuple[float, ...] = (), horizon: float = 20.0, name: str = "",
-             models: tuple[Any, Any] | None = None) -> tuple[Scenario, TemplateChoices]:
+def template(
+    master: str | os.PathLike,
+    slave: str | os.PathLike,
+    *,
+    wall_ahead: float = 0.05,
+    direction: tuple[float, ...] = (),
+    horizon: float = 20.0,
+    name: str = "",
+    models: tuple[Any, Any] | None = None,
+) -> tuple[Scenario, TemplateChoices]:
     """:func:`scenario_from_robots` with the choices made (for :func:`template_toml`'s comments)."""
     from ..codegen import build_model
 
@@ -228,23 +262,47 @@ def template(master: str | os.PathLike, slave: str | os.PathLike, *, wall_ahead:
         raise InputError("horizon", horizon, "must be > 0")
     mm, ms = models if models is not None else (build_model(master), build_model(slave))
     ch = choose(mm, ms, direction=direction, wall_ahead=wall_ahead if wall_ahead > 0 else 0.05, horizon=horizon)
-    sc = _scenario(master, slave, ch, wall_ahead=wall_ahead, horizon=horizon,
-                   name=name or f"{Path(str(master)).stem}-{Path(str(slave)).stem}")
+    sc = _scenario(
+        master,
+        slave,
+        ch,
+        wall_ahead=wall_ahead,
+        horizon=horizon,
+        name=name or f"{Path(str(master)).stem}-{Path(str(slave)).stem}",
+    )
     return sc, ch
 
 
 def _scenario(master, slave, ch: TemplateChoices, *, wall_ahead: float, horizon: float, name: str) -> Scenario:
-    op = OperatorSpec(kind="pulse", amplitude=ch.amplitude, onset=_sig2(0.1 * horizon),
-                      duration=_sig2(0.3 * horizon), direction=ch.direction)
-    env = EnvironmentSpec(kind="wall", position=round(ch.wall_position, 6), stiffness=ch.wall_stiffness,
-                          normal=ch.direction) if wall_ahead > 0 else EnvironmentSpec()
+    op = OperatorSpec(
+        kind="pulse",
+        amplitude=ch.amplitude,
+        onset=_sig2(0.1 * horizon),
+        duration=_sig2(0.3 * horizon),
+        direction=ch.direction,
+    )
+    env = (
+        EnvironmentSpec(
+            kind="wall", position=round(ch.wall_position, 6), stiffness=ch.wall_stiffness, normal=ch.direction
+        )
+        if wall_ahead > 0
+        else EnvironmentSpec()
+    )
     km, ks = ch.k
-    return Scenario(name=name, description=f"{name}: template from the robots (cac-design scenario new)",
-                    master=str(master), slave=str(slave), horizon=float(horizon), operator=op, environment=env,
-                    initial=InitialSpec(qm=tuple(round(v, 6) for v in ch.q0[0]),
-                                        qs=tuple(round(v, 6) for v in ch.q0[1]), theta_hat_factor=0.8),
-                    cac=CacSpec(master=CacGains(K=km), slave=CacGains(K=ks)),
-                    baseline=BaselineSpec(master=BaselineGains(K=km), slave=BaselineGains(K=ks)))
+    return Scenario(
+        name=name,
+        description=f"{name}: template from the robots (cac-design scenario new)",
+        master=str(master),
+        slave=str(slave),
+        horizon=float(horizon),
+        operator=op,
+        environment=env,
+        initial=InitialSpec(
+            qm=tuple(round(v, 6) for v in ch.q0[0]), qs=tuple(round(v, 6) for v in ch.q0[1]), theta_hat_factor=0.8
+        ),
+        cac=CacSpec(master=CacGains(K=km), slave=CacGains(K=ks)),
+        baseline=BaselineSpec(master=BaselineGains(K=km), slave=BaselineGains(K=ks)),
+    )
 
 
 def template_toml(sc: Scenario, ch: TemplateChoices) -> str:
@@ -264,9 +322,11 @@ def template_toml(sc: Scenario, ch: TemplateChoices) -> str:
         f"{ch.amplitude_note}",
     ]
     if sc.environment.kind == "wall":
-        head.append(f"# wall: the plane n.p = {sc.environment.position:g} m with n = the force direction, "
-                    f"beyond the slave's tip at q0 ({', '.join(f'{v:.4g}' for v in ch.tip)}); stiffness "
-                    f"{sc.environment.stiffness:g} N/m lets the force press it {WALL_PRESS * 100:g} cm")
+        head.append(
+            f"# wall: the plane n.p = {sc.environment.position:g} m with n = the force direction, "
+            f"beyond the slave's tip at q0 ({', '.join(f'{v:.4g}' for v in ch.tip)}); stiffness "
+            f"{sc.environment.stiffness:g} N/m lets the force press it {WALL_PRESS * 100:g} cm"
+        )
     else:
         head.append("# environment: free motion")
     head += ["# delays: the paper's (Section 5: h_m = 0.6 s, h_s = 1.2 s, d_m = 0.9, d_s = 0.95)", ""]

@@ -32,8 +32,14 @@ class DelayBounds:
     method: str
 
     def as_dict(self) -> dict:
-        return {"h": self.h, "d": self.d, "T_min": self.t_min, "h_global_bound": self.h_global,
-                "d_global_bound": self.d_global, "method": self.method}
+        return {
+            "h": self.h,
+            "d": self.d,
+            "T_min": self.t_min,
+            "h_global_bound": self.h_global,
+            "d_global_bound": self.d_global,
+            "method": self.method,
+        }
 
 
 class DelayProfile:
@@ -95,8 +101,11 @@ class SinusoidDelay(DelayProfile):
 
     def __post_init__(self):
         if not (len(self.amplitudes) == len(self.frequencies) == len(self.phases)):
-            raise InputError("delays.amplitudes", (len(self.amplitudes), len(self.frequencies), len(self.phases)),
-                             "amplitudes, frequencies and phases must have the same length")
+            raise InputError(
+                "delays.amplitudes",
+                (len(self.amplitudes), len(self.frequencies), len(self.phases)),
+                "amplitudes, frequencies and phases must have the same length",
+            )
         object.__setattr__(self, "_a", np.asarray(self.amplitudes, float))
         object.__setattr__(self, "_w", np.asarray(self.frequencies, float))
         object.__setattr__(self, "_p", np.asarray(self.phases, float))
@@ -116,8 +125,13 @@ class SinusoidDelay(DelayProfile):
     def to_dict(self) -> dict:
         if not self.amplitudes:
             return {"kind": "constant", "value": self.offset}
-        return {"kind": "sinusoids", "offset": self.offset, "amplitudes": list(self.amplitudes),
-                "frequencies": list(self.frequencies), "phases": list(self.phases)}
+        return {
+            "kind": "sinusoids",
+            "offset": self.offset,
+            "amplitudes": list(self.amplitudes),
+            "frequencies": list(self.frequencies),
+            "phases": list(self.phases),
+        }
 
 
 @functools.lru_cache(maxsize=256)
@@ -146,8 +160,14 @@ def _sinusoid_bounds(d: SinusoidDelay, horizon: float) -> DelayBounds:
             best = max(best, float((sign * d._deriv(t, k)).max()))
         return sign * best
 
-    return DelayBounds(h=extreme(0, 1.0), d=max(extreme(1, 1.0), -extreme(1, -1.0)), t_min=extreme(0, -1.0),
-                       h_global=h_glob, d_global=d_glob, method="dense grid + Newton refinement of every extremum")
+    return DelayBounds(
+        h=extreme(0, 1.0),
+        d=max(extreme(1, 1.0), -extreme(1, -1.0)),
+        t_min=extreme(0, -1.0),
+        h_global=h_glob,
+        d_global=d_glob,
+        method="dense grid + Newton refinement of every extremum",
+    )
 
 
 def paper_master() -> SinusoidDelay:

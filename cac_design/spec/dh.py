@@ -55,8 +55,23 @@ from .spatial import (
     rotation_rpy,
 )
 
-_LINK_KEYS = {"joint", "name", "a", "alpha", "d", "theta", "limits", "mass", "com", "inertia", "armature", "viscous",
-              "coulomb", "velocity", "effort"}
+_LINK_KEYS = {
+    "joint",
+    "name",
+    "a",
+    "alpha",
+    "d",
+    "theta",
+    "limits",
+    "mass",
+    "com",
+    "inertia",
+    "armature",
+    "viscous",
+    "coulomb",
+    "velocity",
+    "effort",
+}
 _TOP_KEYS = {"name", "kind", "gravity", "friction_width", "links", "tool", "parameterization", "description"}
 _INERTIA_KEYS = ("xx", "xy", "xz", "yy", "yz", "zz")
 
@@ -115,7 +130,9 @@ def spec_from_dh_dict(data: dict, *, source: str = "spec") -> SpatialRobotSpec:
     """Build a :class:`SpatialRobotSpec` from a parsed DH TOML mapping (module docstring)."""
     unknown = sorted(set(data) - _TOP_KEYS)
     if unknown:
-        raise InputError(unknown[0], data[unknown[0]], f"unknown key in {source} (allowed: {', '.join(sorted(_TOP_KEYS))})")
+        raise InputError(
+            unknown[0], data[unknown[0]], f"unknown key in {source} (allowed: {', '.join(sorted(_TOP_KEYS))})"
+        )
     kind = data.get("kind")
     modified = kind == "dh-modified"
     for key in ("name", "links"):
@@ -138,7 +155,9 @@ def spec_from_dh_dict(data: dict, *, source: str = "spec") -> SpatialRobotSpec:
     tool = data.get("tool", {})
     if not isinstance(tool, dict) or set(tool) - {"xyz", "rpy"}:
         raise InputError("tool", tool, "must be a table with xyz and rpy")
-    T_tool = _T(rotation_rpy(_vec("tool.rpy", tool.get("rpy", [0, 0, 0]), 3)), _vec("tool.xyz", tool.get("xyz", [0, 0, 0]), 3))
+    T_tool = _T(
+        rotation_rpy(_vec("tool.rpy", tool.get("rpy", [0, 0, 0]), 3)), _vec("tool.xyz", tool.get("xyz", [0, 0, 0]), 3)
+    )
     bodies = [_dh_body(i, jd, fixed, modified) for i, jd in enumerate(joints)]
     T_tip = (np.eye(4) if modified else fixed[len(rows) - 1]) @ T_tool
     T_tip = _trig_clean(T_tip)
@@ -148,11 +167,20 @@ def spec_from_dh_dict(data: dict, *, source: str = "spec") -> SpatialRobotSpec:
         if k in data and not isinstance(data[k], str):
             raise InputError(k, data[k], "must be a string")
     return SpatialRobotSpec(
-        name=name, bodies=tuple(bodies), tip_xyz=tuple(map(float, T_tip[:3, 3])),
-        tip_rotation=tuple(map(float, T_tip[:3, :3].ravel())), gravity=_vec("gravity", g, 3),
-        friction_width=data.get("friction_width", DEFAULT_FRICTION_WIDTH), kind="dh-modified" if modified else "dh",
-        source=source, base_link="base", tip_link="tool", dh=tuple(tables),
-        parameterization=_parameterization(data.get("parameterization")), description=data.get("description", ""))
+        name=name,
+        bodies=tuple(bodies),
+        tip_xyz=tuple(map(float, T_tip[:3, 3])),
+        tip_rotation=tuple(map(float, T_tip[:3, :3].ravel())),
+        gravity=_vec("gravity", g, 3),
+        friction_width=data.get("friction_width", DEFAULT_FRICTION_WIDTH),
+        kind="dh-modified" if modified else "dh",
+        source=source,
+        base_link="base",
+        tip_link="tool",
+        dh=tuple(tables),
+        parameterization=_parameterization(data.get("parameterization")),
+        description=data.get("description", ""),
+    )
 
 
 def _dh_row(i: int, raw: Any, modified: bool) -> tuple[DHRow, np.ndarray, dict]:
@@ -182,14 +210,24 @@ def _dh_row(i: int, raw: Any, modified: bool) -> tuple[DHRow, np.ndarray, dict]:
     if not isinstance(name, str) or not name:
         raise InputError(f"{where}.name", name, "must be a non-empty string")
     T = dh_transform(vals["a"], vals["alpha"], vals["d"], vals["theta"], modified=modified)
-    inert = Inertial(mass=_num(f"{where}.mass", raw["mass"], nonneg=True),
-                     com=_vec(f"{where}.com", raw.get("com", [0.0, 0.0, 0.0]), 3),
-                     inertia=_inertia(f"{where}.inertia", raw.get("inertia")))
+    inert = Inertial(
+        mass=_num(f"{where}.mass", raw["mass"], nonneg=True),
+        com=_vec(f"{where}.com", raw.get("com", [0.0, 0.0, 0.0]), 3),
+        inertia=_inertia(f"{where}.inertia", raw.get("inertia")),
+    )
     inert.validate(where)
-    joint = dict(name=name, type=("prismatic" if jt == "prismatic" else "revolute" if lo is not None else "continuous"),
-                 lower=lo, upper=hi, inertial=inert,
-                 **{k: _num(f"{where}.{k}", raw.get(k, 0.0), nonneg=True) for k in ("armature", "viscous", "coulomb")},
-                 **{k: (None if raw.get(k) is None else _num(f"{where}.{k}", raw[k], nonneg=True)) for k in ("velocity", "effort")})
+    joint = dict(
+        name=name,
+        type=("prismatic" if jt == "prismatic" else "revolute" if lo is not None else "continuous"),
+        lower=lo,
+        upper=hi,
+        inertial=inert,
+        **{k: _num(f"{where}.{k}", raw.get(k, 0.0), nonneg=True) for k in ("armature", "viscous", "coulomb")},
+        **{
+            k: (None if raw.get(k) is None else _num(f"{where}.{k}", raw[k], nonneg=True))
+            for k in ("velocity", "effort")
+        },
+    )
     return DHRow(joint=jt, **vals), T, joint
 
 
@@ -205,8 +243,12 @@ def _dh_body(i: int, jd: dict, fixed: list[np.ndarray], modified: bool) -> BodyS
     inert = jd.pop("inertial")
     R, p = to_body[:3, :3], to_body[:3, 3]
     body_inert = combine_inertials([(R, p, inert)]) if not np.allclose(to_body, np.eye(4)) else inert
-    joint = JointSpec(origin_xyz=tuple(map(float, origin[:3, 3])), origin_rotation=tuple(map(float, origin[:3, :3].ravel())),
-                      axis=(0.0, 0.0, 1.0), **jd)
+    joint = JointSpec(
+        origin_xyz=tuple(map(float, origin[:3, 3])),
+        origin_rotation=tuple(map(float, origin[:3, :3].ravel())),
+        axis=(0.0, 0.0, 1.0),
+        **jd,
+    )
     return BodySpec(name=f"link{i + 1}", joint=joint, inertial=body_inert)
 
 
@@ -215,7 +257,7 @@ def _parameterization(par: Any) -> tuple | None:
     if par is None:
         return None
     if not isinstance(par, dict):
-        raise InputError("parameterization", par, "must be a table of name = \"expression\"")
+        raise InputError("parameterization", par, 'must be a table of name = "expression"')
     for k, v in par.items():
         if not isinstance(v, str):
             raise InputError(f"parameterization.{k}", v, "must be a string expression")

@@ -65,8 +65,14 @@ class PulseForce(ForceProfile):
             raise InputError("operator.onset", self.onset, "must be >= 0")
 
     def _build_signal(self):
-        return PiecewiseSignal.build([(-np.inf, 0.0, (0.0,), []), (self.onset, self.onset, (self.amplitude,), []),
-                                      (self.onset + self.duration, 0.0, (0.0,), [])], use_ref=True)
+        return PiecewiseSignal.build(
+            [
+                (-np.inf, 0.0, (0.0,), []),
+                (self.onset, self.onset, (self.amplitude,), []),
+                (self.onset + self.duration, 0.0, (0.0,), []),
+            ],
+            use_ref=True,
+        )
 
     def breakpoints(self):
         return (self.onset, self.onset + self.duration)
@@ -81,8 +87,9 @@ class StepForce(ForceProfile):
     kind: str = field(default="step", init=False)
 
     def _build_signal(self):
-        return PiecewiseSignal.build([(-np.inf, 0.0, (0.0,), []), (self.onset, self.onset, (self.amplitude,), [])],
-                                     use_ref=True)
+        return PiecewiseSignal.build(
+            [(-np.inf, 0.0, (0.0,), []), (self.onset, self.onset, (self.amplitude,), [])], use_ref=True
+        )
 
     def breakpoints(self):
         return (self.onset,)
@@ -102,9 +109,14 @@ class RampForce(ForceProfile):
             raise InputError("operator.rise_time", self.rise_time, "must be > 0")
 
     def _build_signal(self):
-        return PiecewiseSignal.build([(-np.inf, 0.0, (0.0,), []),
-                                      (self.onset, self.onset, (0.0, self.amplitude / self.rise_time), []),
-                                      (self.onset + self.rise_time, 0.0, (self.amplitude,), [])], use_ref=True)
+        return PiecewiseSignal.build(
+            [
+                (-np.inf, 0.0, (0.0,), []),
+                (self.onset, self.onset, (0.0, self.amplitude / self.rise_time), []),
+                (self.onset + self.rise_time, 0.0, (self.amplitude,), []),
+            ],
+            use_ref=True,
+        )
 
     def breakpoints(self):
         return (self.onset, self.onset + self.rise_time)
@@ -122,9 +134,10 @@ class SineForce(ForceProfile):
 
     def _build_signal(self):
         w = 2 * np.pi * self.frequency
-        return PiecewiseSignal.build([(-np.inf, 0.0, (0.0,), []),
-                                      (self.onset, self.onset, (0.0,), [(self.amplitude, w, self.phase)])],
-                                     use_ref=True)
+        return PiecewiseSignal.build(
+            [(-np.inf, 0.0, (0.0,), []), (self.onset, self.onset, (0.0,), [(self.amplitude, w, self.phase)])],
+            use_ref=True,
+        )
 
     def breakpoints(self):
         return (self.onset,) if self.onset > 0 or self.phase != 0 else ()

@@ -51,8 +51,7 @@ def environment_phrase(env: Any) -> str:
     if env.kind != "wall":
         return "free motion"
     axis = env.axis if not env.normal else direction_phrase(env.normal)
-    plane = f"{axis} = {env.position:g} m" if axis in ("x", "y", "z") else \
-        f"nᵀp = {env.position:g} m with n = {axis}"
+    plane = f"{axis} = {env.position:g} m" if axis in ("x", "y", "z") else f"nᵀp = {env.position:g} m with n = {axis}"
     return f"a wall at {plane} ({env.stiffness:g} N/m)"
 
 

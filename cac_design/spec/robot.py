@@ -224,12 +224,16 @@ def _paper_arm(name: str, m1: float, m2: float, description: str) -> RobotSpec:
 
 PRESETS: dict[str, RobotSpec] = {
     "paper-master": _paper_arm(
-        "paper-master", 1.5, 0.75,
-        "The paper's master: 2-link planar arm, point masses m1=1.5, m2=0.75 kg, l1=0.5, l2=0.3 m"
+        "paper-master",
+        1.5,
+        0.75,
+        "The paper's master: 2-link planar arm, point masses m1=1.5, m2=0.75 kg, l1=0.5, l2=0.3 m",
     ),
     "paper-slave": _paper_arm(
-        "paper-slave", 2.5, 1.5,
-        "The paper's slave: 2-link planar arm, point masses m1=2.5, m2=1.5 kg, l1=0.5, l2=0.3 m"
+        "paper-slave",
+        2.5,
+        1.5,
+        "The paper's slave: 2-link planar arm, point masses m1=2.5, m2=1.5 kg, l1=0.5, l2=0.3 m",
     ),
 }
 
@@ -259,8 +263,9 @@ def spec_from_dict(data: dict, *, source: str = "spec") -> RobotSpec:
         raise InputError(source, data, "must be a table")
     unknown = sorted(set(data) - _TOP_KEYS)
     if unknown:
-        raise InputError(unknown[0], data[unknown[0]],
-                         f"unknown key in {source} (allowed: {', '.join(sorted(_TOP_KEYS))})")
+        raise InputError(
+            unknown[0], data[unknown[0]], f"unknown key in {source} (allowed: {', '.join(sorted(_TOP_KEYS))})"
+        )
     for key in ("name", "links"):
         if key not in data:
             raise InputError(key, None, f"missing in {source}")
@@ -274,8 +279,9 @@ def spec_from_dict(data: dict, *, source: str = "spec") -> RobotSpec:
             raise InputError(f"links[{i}]", raw, "must be a table")
         bad = sorted(set(raw) - _LINK_KEYS)
         if bad:
-            raise InputError(f"links[{i}].{bad[0]}", raw[bad[0]],
-                             f"unknown key (allowed: {', '.join(sorted(_LINK_KEYS))})")
+            raise InputError(
+                f"links[{i}].{bad[0]}", raw[bad[0]], f"unknown key (allowed: {', '.join(sorted(_LINK_KEYS))})"
+            )
         for key in ("length", "mass"):
             if key not in raw:
                 raise InputError(f"links[{i}].{key}", None, "missing")
@@ -292,7 +298,7 @@ def spec_from_dict(data: dict, *, source: str = "spec") -> RobotSpec:
     if "parameterization" in data:
         par = data["parameterization"]
         if not isinstance(par, dict):
-            raise InputError("parameterization", par, "must be a table of name = \"expression\"")
+            raise InputError("parameterization", par, 'must be a table of name = "expression"')
         for k, v in par.items():
             if not isinstance(v, str):
                 raise InputError(f"parameterization.{k}", v, "must be a string expression")
@@ -302,14 +308,38 @@ def spec_from_dict(data: dict, *, source: str = "spec") -> RobotSpec:
 
 #: Built-in spatial arms: URDF package data (``cac_design/data/robots``) and their default chain.
 BUILTIN_URDF: dict[str, tuple[str, dict]] = {
-    "ur5": ("ur5.urdf", {"base": "base_link", "tip": "tool0",
-                         "description": "Universal Robots UR5 (ur_description), base_link to the tool0 flange"}),
-    "panda": ("panda.urdf", {"base": "panda_link0", "tip": "panda_hand_tcp",
-                             "description": "Franka Emika Panda (franka_description), link0 to the hand's TCP; fingers locked at 0"}),
-    "so101": ("so101.urdf", {"base": "base_link", "tip": "gripper_frame_link",
-                             "description": "SO-101 arm (SO-ARM100): its five arm joints, gripper jaw locked at 0"}),
-    "scara": ("scara.urdf", {"base": "base", "tip": "tool",
-                             "description": "A SCARA arm (RRPR) with a prismatic quill, written for cac-design"}),
+    "ur5": (
+        "ur5.urdf",
+        {
+            "base": "base_link",
+            "tip": "tool0",
+            "description": "Universal Robots UR5 (ur_description), base_link to the tool0 flange",
+        },
+    ),
+    "panda": (
+        "panda.urdf",
+        {
+            "base": "panda_link0",
+            "tip": "panda_hand_tcp",
+            "description": "Franka Emika Panda (franka_description), link0 to the hand's TCP; fingers locked at 0",
+        },
+    ),
+    "so101": (
+        "so101.urdf",
+        {
+            "base": "base_link",
+            "tip": "gripper_frame_link",
+            "description": "SO-101 arm (SO-ARM100): its five arm joints, gripper jaw locked at 0",
+        },
+    ),
+    "scara": (
+        "scara.urdf",
+        {
+            "base": "base",
+            "tip": "tool",
+            "description": "A SCARA arm (RRPR) with a prismatic quill, written for cac-design",
+        },
+    ),
 }
 
 
@@ -340,8 +370,18 @@ def _builtin(builtin: str, *, base=None, tip=None, **extra):
     return load_urdf(builtin_urdf_path(builtin), source=f"{fname} (built-in {builtin})", **kw)
 
 
-_URDF_TOML_KEYS = {"name", "kind", "urdf", "base", "tip", "gravity", "friction_width", "joints", "parameterization",
-                   "description"}
+_URDF_TOML_KEYS = {
+    "name",
+    "kind",
+    "urdf",
+    "base",
+    "tip",
+    "gravity",
+    "friction_width",
+    "joints",
+    "parameterization",
+    "description",
+}
 
 
 def _spec_from_urdf_toml(data: dict, where: Path):
@@ -392,14 +432,16 @@ def _spec_from_urdf_toml(data: dict, where: Path):
     if "parameterization" in data:
         par = data["parameterization"]
         if not isinstance(par, dict) or not all(isinstance(v, str) for v in par.values()):
-            raise InputError("parameterization", par, "must be a table of name = \"expression\"")
+            raise InputError("parameterization", par, 'must be a table of name = "expression"')
         kw["parameterization"] = tuple(par.items())
     ref = data["urdf"]
     if ref in BUILTIN_URDF:
         return _builtin(ref, **kw)
     path = (where.parent / ref) if not Path(ref).is_absolute() else Path(ref)
     if not path.is_file():
-        raise InputError("urdf", ref, f"neither a built-in robot ({', '.join(BUILTIN_URDF)}) nor a file next to {where.name}")
+        raise InputError(
+            "urdf", ref, f"neither a built-in robot ({', '.join(BUILTIN_URDF)}) nor a file next to {where.name}"
+        )
     return load_urdf(path, **kw)
 
 
@@ -441,8 +483,11 @@ def load_robot(robot, *, base: str | None = None, tip: str | None = None):
     if path.is_dir():
         raise InputError("ROBOT", key, "is a directory, not a robot spec file")
     if not path.is_file():
-        raise InputError("ROBOT", key, f"neither a built-in robot ({', '.join(robot_names())}) nor a spec file"
-                         + did_you_mean(key, robot_names()))
+        raise InputError(
+            "ROBOT",
+            key,
+            f"neither a built-in robot ({', '.join(robot_names())}) nor a spec file" + did_you_mean(key, robot_names()),
+        )
     if path.suffix.lower() == ".urdf":
         from .urdf import load_urdf
 
@@ -481,8 +526,12 @@ def spec_to_toml(spec: RobotSpec) -> str:
     """The spec as TOML that :func:`load_robot` reads back."""
     import tomli_w
 
-    d: dict[str, Any] = {"name": spec.name, "kind": spec.kind, "gravity": float(spec.gravity),
-                         "gravity_direction": list(spec.gravity_direction)}
+    d: dict[str, Any] = {
+        "name": spec.name,
+        "kind": spec.kind,
+        "gravity": float(spec.gravity),
+        "gravity_direction": list(spec.gravity_direction),
+    }
     if spec.description:
         d["description"] = spec.description
     links = []
@@ -499,5 +548,15 @@ def spec_to_toml(spec: RobotSpec) -> str:
     return tomli_w.dumps(d)
 
 
-__all__ = ["BUILTIN_URDF", "LinkSpec", "RobotSpec", "PRESETS", "PAPER_PARAMETERIZATION", "builtin_urdf_path", "load_robot",
-           "robot_names", "spec_from_dict", "spec_to_toml"]
+__all__ = [
+    "BUILTIN_URDF",
+    "LinkSpec",
+    "RobotSpec",
+    "PRESETS",
+    "PAPER_PARAMETERIZATION",
+    "builtin_urdf_path",
+    "load_robot",
+    "robot_names",
+    "spec_from_dict",
+    "spec_to_toml",
+]

@@ -63,8 +63,7 @@ def _numbers(obj) -> None:
             if not math.isfinite(x):
                 raise InputError(f.name, list(v) if isinstance(v, tuple) else v, "must be finite")
             if abs(x) > MAX_MAGNITUDE:
-                raise InputError(f.name, list(v) if isinstance(v, tuple) else v,
-                                 f"must lie within ±{MAX_MAGNITUDE:g}")
+                raise InputError(f.name, list(v) if isinstance(v, tuple) else v, f"must lie within ±{MAX_MAGNITUDE:g}")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -106,8 +105,9 @@ class DelaySpec:
             return delays.SinusoidDelay(offset=self.value)
         if self.kind == "sinusoids":
             ph = self.phases or (0.0,) * len(self.amplitudes)
-            return delays.SinusoidDelay(offset=self.offset, amplitudes=self.amplitudes,
-                                        frequencies=self.frequencies, phases=ph)
+            return delays.SinusoidDelay(
+                offset=self.offset, amplitudes=self.amplitudes, frequencies=self.frequencies, phases=ph
+            )
         path = Path(self.file)
         if not path.is_absolute() and base_dir is not None:
             path = base_dir / path
@@ -119,16 +119,25 @@ class OperatorSpec:
     """The human force F_h = direction · f(t) at the master end effector (N)."""
 
     kind: str = _why("pulse", "the paper's Fig. fhy_free: a rectangle pulse in y")
-    amplitude: float = _why(100.0, "not given by the paper, which uses one F_h (Fig. fhy_free) in both scenarios; "
-                            "100 N was picked as the smallest round amplitude at which the proposed controller's "
-                            "slave reaches the wall y = 0.6 m in Scenario B - a choice made with the outcome in "
-                            "view; the reproduction reports every verdict over a range of amplitudes")
+    amplitude: float = _why(
+        100.0,
+        "not given by the paper, which uses one F_h (Fig. fhy_free) in both scenarios; "
+        "100 N was picked as the smallest round amplitude at which the proposed controller's "
+        "slave reaches the wall y = 0.6 m in Scenario B - a choice made with the outcome in "
+        "view; the reproduction reports every verdict over a range of amplitudes",
+    )
     onset: float = _why(2.0, "the paper: estimates converge 'after t = 2 s, when the human force starts'")
-    duration: float = _why(6.0, "not given; Scenario B as the paper describes it (5.2): contact while the operator "
-                           "pushes, then release - a 6 s push (2-8 s) brings the slave to the wall before the "
-                           "release and leaves 12 s of a 20 s run after it")
-    direction: tuple[float, ...] = _why((), "the paper: F_h = [0, 1]ᵀ F_hy, along y; empty = the y axis of the "
-                                        "master's task space ([0, 1] planar, [0, 1, 0] spatial)")
+    duration: float = _why(
+        6.0,
+        "not given; Scenario B as the paper describes it (5.2): contact while the operator "
+        "pushes, then release - a 6 s push (2-8 s) brings the slave to the wall before the "
+        "release and leaves 12 s of a 20 s run after it",
+    )
+    direction: tuple[float, ...] = _why(
+        (),
+        "the paper: F_h = [0, 1]ᵀ F_hy, along y; empty = the y axis of the "
+        "master's task space ([0, 1] planar, [0, 1, 0] spatial)",
+    )
     frequency: float = 0.5
     phase: float = 0.0
     rise_time: float = 1.0
@@ -160,8 +169,9 @@ class OperatorSpec:
         if self.kind == "ramp":
             return forces.RampForce(amplitude=self.amplitude, onset=self.onset, rise_time=self.rise_time)
         if self.kind == "sine":
-            return forces.SineForce(amplitude=self.amplitude, frequency=self.frequency, phase=self.phase,
-                                    onset=self.onset)
+            return forces.SineForce(
+                amplitude=self.amplitude, frequency=self.frequency, phase=self.phase, onset=self.onset
+            )
         if self.kind == "none":
             return forces.StepForce(amplitude=0.0, onset=0.0)
         path = Path(self.file)
@@ -238,13 +248,22 @@ class InitialSpec:
             raise InputError("theta_hat_factor", self.theta_hat_factor, "must be finite")
         for k in ("dqm", "dqs"):
             if any(v != 0.0 for v in getattr(self, k)):
-                raise InputError(k, list(getattr(self, k)), "must be zero: the 'rest' history and the filtered "
-                                 "regressor of the Remark assume dq(0) = 0")
+                raise InputError(
+                    k,
+                    list(getattr(self, k)),
+                    "must be zero: the 'rest' history and the filtered regressor of the Remark assume dq(0) = 0",
+                )
 
 
 #: the paper's initial conditions (Section Simulations): zero states, its initial estimates
-PAPER_INITIAL = InitialSpec(qm=(0.0, 0.0), dqm=(0.0, 0.0), qs=(0.0, 0.0), dqs=(0.0, 0.0),
-                            theta_hat_m=(0.4, 0.1, 0.2, 0.32, 0.7), theta_hat_s=(0.7, 0.2, 0.3, 0.5, 1.7))
+PAPER_INITIAL = InitialSpec(
+    qm=(0.0, 0.0),
+    dqm=(0.0, 0.0),
+    qs=(0.0, 0.0),
+    dqs=(0.0, 0.0),
+    theta_hat_m=(0.4, 0.1, 0.2, 0.32, 0.7),
+    theta_hat_s=(0.7, 0.2, 0.3, 0.5, 1.7),
+)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -274,8 +293,9 @@ class ActuatorSpec:
     certificate) does not cover a saturated loop.
     """
 
-    saturate: bool = _why(False, "the paper's controllers act unsaturated (its Theorem assumes the commanded "
-                          "torque is applied)")
+    saturate: bool = _why(
+        False, "the paper's controllers act unsaturated (its Theorem assumes the commanded torque is applied)"
+    )
     effort_master: tuple[float, ...] = ()
     effort_slave: tuple[float, ...] = ()
 
@@ -306,8 +326,12 @@ class CacGains:
         _pos("Gamma", self.Gamma, strict=False)
         p0 = min(self.P0) if isinstance(self.P0, tuple) else self.P0
         if p0 < self.kappa0:
-            raise InputError("P0", self.P0, f"lambda_min(P0) = {p0} < kappa0 = {self.kappa0}: eq. (update_lambda) "
-                             "would give mu < 0 and P >= kappa0 I fails")
+            raise InputError(
+                "P0",
+                self.P0,
+                f"lambda_min(P0) = {p0} < kappa0 = {self.kappa0}: eq. (update_lambda) "
+                "would give mu < 0 and P >= kappa0 I fails",
+            )
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -329,13 +353,18 @@ class BaselineGains:
 class CacSpec:
     """Options of the proposed controller and its two sides."""
 
-    variant: str = _why("printed", "the paper as printed: z(0) = 0 with P(0) = P0 (see docs: 'exact' restores "
-                        "z = P_d theta~)")
+    variant: str = _why(
+        "printed", "the paper as printed: z(0) = 0 with P(0) = P0 (see docs: 'exact' restores z = P_d theta~)"
+    )
     prediction: str = _why("ideal", "the paper's eq. (predictionerror_m): y = tau + F with the model's acceleration")
-    norm: str = _why("spectral", "||P^-1|| in eq. (update_lambda): induced 2-norm = 1/lambda_min(P), the natural "
-                     "reading")
-    filter_pole: float = _why(20.0, "not given; W(s) = a/(s + a) with a = 20 1/s: faster than the motion (< 1 Hz), "
-                              "slower than the closed loop's stiff modes")
+    norm: str = _why(
+        "spectral", "||P^-1|| in eq. (update_lambda): induced 2-norm = 1/lambda_min(P), the natural reading"
+    )
+    filter_pole: float = _why(
+        20.0,
+        "not given; W(s) = a/(s + a) with a = 20 1/s: faster than the motion (< 1 Hz), "
+        "slower than the closed loop's stiff modes",
+    )
     master: CacGains = field(default_factory=CacGains)
     slave: CacGains = field(default_factory=CacGains)
 
@@ -360,14 +389,19 @@ class BaselineSpec:
 class IntegratorSpec:
     """The integrator: RODAS4 (Rosenbrock, order 4(3), L-stable) with each step's dense output as history."""
 
-    method: str = _why("rodas4", "stiff loop (rates ~1e4 1/s): L-stable linearly implicit, exact Jacobian, no "
-                       "Newton loop")
-    rtol: float = _why(1e-4, "the loosest tolerance with max |q - q_ref| <= 1e-6 against rtol 1e-10 on Scenarios A "
-                       "and B with margin for both controllers (measured by tests/bench_sim.py accuracy: proposed "
-                       "1.9e-7, baseline 5.7e-7 at 1e-4; 1e-3 gives 5.3e-7 and 1.8e-6). Delta_p converges more "
-                       "slowly (baseline 1.8e-3 relative at 1e-4): the reproduction integrates at 1e-6")
-    atol: float = _why(1e-6, "rtol * 1e-2: states are O(1e-3..1e4); the absolute floor stays below the q accuracy "
-                       "target")
+    method: str = _why(
+        "rodas4", "stiff loop (rates ~1e4 1/s): L-stable linearly implicit, exact Jacobian, no Newton loop"
+    )
+    rtol: float = _why(
+        1e-4,
+        "the loosest tolerance with max |q - q_ref| <= 1e-6 against rtol 1e-10 on Scenarios A "
+        "and B with margin for both controllers (measured by tests/bench_sim.py accuracy: proposed "
+        "1.9e-7, baseline 5.7e-7 at 1e-4; 1e-3 gives 5.3e-7 and 1.8e-6). Delta_p converges more "
+        "slowly (baseline 1.8e-3 relative at 1e-4): the reproduction integrates at 1e-6",
+    )
+    atol: float = _why(
+        1e-6, "rtol * 1e-2: states are O(1e-3..1e4); the absolute floor stays below the q accuracy target"
+    )
     h0: float = 1e-4
     hmax: float = _why(0.05, "resolves the fastest delay harmonic (5 rad/s) and the 1 ms output grid interpolation")
     max_steps: int = 500000
@@ -426,10 +460,16 @@ class Scenario:
     horizon: float = _why(20.0, "not given; 20 s shows the paper's synchronisation 'around t = 10 s' and the decay")
     controller: str = "cac"
     force_scale: float = _why(1.0, "the paper drives its baseline in Scenario B with 10 F_h (use --force-scale 10)")
-    delay_master: DelaySpec = field(default_factory=lambda: DelaySpec(
-        kind="sinusoids", offset=0.3, amplitudes=(0.2, 0.1), frequencies=(2.0, 5.0), phases=(0.0, 0.0)))
-    delay_slave: DelaySpec = field(default_factory=lambda: DelaySpec(
-        kind="sinusoids", offset=0.8, amplitudes=(0.3, 0.1), frequencies=(1.5, 5.0), phases=(0.0, 0.0)))
+    delay_master: DelaySpec = field(
+        default_factory=lambda: DelaySpec(
+            kind="sinusoids", offset=0.3, amplitudes=(0.2, 0.1), frequencies=(2.0, 5.0), phases=(0.0, 0.0)
+        )
+    )
+    delay_slave: DelaySpec = field(
+        default_factory=lambda: DelaySpec(
+            kind="sinusoids", offset=0.8, amplitudes=(0.3, 0.1), frequencies=(1.5, 5.0), phases=(0.0, 0.0)
+        )
+    )
     operator: OperatorSpec = field(default_factory=OperatorSpec)
     environment: EnvironmentSpec = field(default_factory=EnvironmentSpec)
     initial: InitialSpec = field(default_factory=InitialSpec)
@@ -456,8 +496,13 @@ class Scenario:
             if spec.kind == "sinusoids" and spec.frequencies:
                 wmax = max(abs(w) for w in spec.frequencies)
                 if wmax > 0:  # the delay bounds are measured on a grid of 40 points per shortest period
-                    check_samples(f"{key}.frequencies", list(spec.frequencies), self.horizon,
-                                  2 * math.pi / (40 * wmax), "delay-bound grid points")
+                    check_samples(
+                        f"{key}.frequencies",
+                        list(spec.frequencies),
+                        self.horizon,
+                        2 * math.pi / (40 * wmax),
+                        "delay-bound grid points",
+                    )
         for key in ("delay_master", "delay_slave"):  # Assumption 1 (recorded traces: checked when loaded)
             spec = getattr(self, key)
             if spec.kind != "recorded":
@@ -469,6 +514,7 @@ class Scenario:
 
 # ----------------------------------------------------------------------------------------------
 # dict / TOML conversion with key-naming validation
+
 
 def _convert(tp, v, key):
     """``v`` (a TOML value) as type ``tp`` of a scenario field, or an :class:`InputError` naming ``key``."""
@@ -557,7 +603,9 @@ def from_dict(cls, d: dict, prefix: str = ""):
     for k, v in d.items():
         key = f"{prefix}.{k}" if prefix else k
         if k not in names:
-            raise InputError(key, v, f"unknown key{did_you_mean(k, sorted(names))} (allowed: {', '.join(sorted(names))})")
+            raise InputError(
+                key, v, f"unknown key{did_you_mean(k, sorted(names))} (allowed: {', '.join(sorted(names))})"
+            )
         kwargs[k] = _convert(hints[k], v, key)
     try:
         return cls(**kwargs)
@@ -641,8 +689,10 @@ def open_choices() -> dict[str, Any]:
         for f in dataclasses.fields(cls):
             key = f"{prefix}{f.name}"
             if "reason" in f.metadata:
-                out[key] = {"value": f.default if not isinstance(f.default, tuple) else list(f.default),
-                            "reason": f.metadata["reason"]}
+                out[key] = {
+                    "value": f.default if not isinstance(f.default, tuple) else list(f.default),
+                    "reason": f.metadata["reason"],
+                }
             if f.default_factory is not dataclasses.MISSING:
                 sub = f.default_factory()
                 if dataclasses.is_dataclass(sub):
@@ -652,35 +702,48 @@ def open_choices() -> dict[str, Any]:
     return out
 
 
-SCENARIO_A = Scenario(name="A", description="Scenario A: slave in free motion (Section Simulations)",
-                      initial=PAPER_INITIAL)
+SCENARIO_A = Scenario(
+    name="A", description="Scenario A: slave in free motion (Section Simulations)", initial=PAPER_INITIAL
+)
 _WALL_B = EnvironmentSpec(kind="wall")
-SCENARIO_B = Scenario(name="B", description=f"Scenario B: {environment_phrase(_WALL_B)} on the slave side",
-                      environment=_WALL_B, initial=PAPER_INITIAL)
+SCENARIO_B = Scenario(
+    name="B",
+    description=f"Scenario B: {environment_phrase(_WALL_B)} on the slave side",
+    environment=_WALL_B,
+    initial=PAPER_INITIAL,
+)
 
 #: the UR5 in its home pose (shoulder lifted, elbow bent, wrist down): away from singularities and joint limits
 UR5_HOME = (0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, 0.0)
 _OP_UR5 = OperatorSpec(amplitude=20.0)
 _WALL_UR5 = EnvironmentSpec(kind="wall", axis="y", position=0.16, stiffness=1.0e4)
 SCENARIO_UR5 = Scenario(
-    name="ur5", master="ur5", slave="ur5",
+    name="ur5",
+    master="ur5",
+    slave="ur5",
     description=f"UR5 leader/follower pair (Scenario B in 3D): {operator_phrase(_OP_UR5)} at the leader's tip, "
-                f"{environment_phrase(_WALL_UR5)} 5 cm ahead of the follower's tip, the paper's delays and gains, "
-                "initial estimates 80 % of the true parameters; contact comes at 5.6 s, while the operator pushes",
-    operator=_OP_UR5, environment=_WALL_UR5,
-    initial=InitialSpec(qm=UR5_HOME, qs=UR5_HOME, theta_hat_factor=0.8))
+    f"{environment_phrase(_WALL_UR5)} 5 cm ahead of the follower's tip, the paper's delays and gains, "
+    "initial estimates 80 % of the true parameters; contact comes at 5.6 s, while the operator pushes",
+    operator=_OP_UR5,
+    environment=_WALL_UR5,
+    initial=InitialSpec(qm=UR5_HOME, qs=UR5_HOME, theta_hat_factor=0.8),
+)
 _OP_SO101 = OperatorSpec(amplitude=1.0)
 _WALL_SO101 = EnvironmentSpec(kind="wall", axis="y", position=0.03, stiffness=2.0e3)
 SCENARIO_SO101 = Scenario(
-    name="so101", master="so101", slave="so101",
+    name="so101",
+    master="so101",
+    slave="so101",
     description=f"SO-101 leader/follower pair (its five arm joints, gripper fixed; Scenario B in 3D): "
-                f"{operator_phrase(_OP_SO101)} at the leader's tip, {environment_phrase(_WALL_SO101)} 3 cm beside "
-                "the follower's tip, K = 2 I (the arm's inertia is ~1e-4 to 2e-2 kg m^2), initial estimates 80 % of "
-                "the true parameters; contact comes at 4.2 s, while the operator pushes",
-    operator=_OP_SO101, environment=_WALL_SO101,
+    f"{operator_phrase(_OP_SO101)} at the leader's tip, {environment_phrase(_WALL_SO101)} 3 cm beside "
+    "the follower's tip, K = 2 I (the arm's inertia is ~1e-4 to 2e-2 kg m^2), initial estimates 80 % of "
+    "the true parameters; contact comes at 4.2 s, while the operator pushes",
+    operator=_OP_SO101,
+    environment=_WALL_SO101,
     cac=CacSpec(master=CacGains(K=2.0), slave=CacGains(K=2.0)),
     baseline=BaselineSpec(master=BaselineGains(K=2.0), slave=BaselineGains(K=2.0)),
-    initial=InitialSpec(theta_hat_factor=0.8))
+    initial=InitialSpec(theta_hat_factor=0.8),
+)
 
 #: built-in presets by name
 PRESETS: dict[str, Scenario] = {"A": SCENARIO_A, "B": SCENARIO_B, "ur5": SCENARIO_UR5, "so101": SCENARIO_SO101}
@@ -690,8 +753,9 @@ def get_scenario(name: str) -> Scenario:
     try:
         return PRESETS[name]
     except KeyError:
-        raise InputError("scenario", name, f"unknown preset{did_you_mean(name, PRESETS)} "
-                         f"(available: {', '.join(PRESETS)})") from None
+        raise InputError(
+            "scenario", name, f"unknown preset{did_you_mean(name, PRESETS)} (available: {', '.join(PRESETS)})"
+        ) from None
 
 
 def as_scenario(source: str | os.PathLike | Scenario = "A", **changes) -> Scenario:

@@ -31,8 +31,9 @@ class PiecewiseSignal:
     use_ref: bool = False
 
     @staticmethod
-    def build(pieces: list[tuple[float, float, tuple[float, ...], list[tuple[float, float, float]]]],
-              use_ref: bool = False) -> PiecewiseSignal:
+    def build(
+        pieces: list[tuple[float, float, tuple[float, ...], list[tuple[float, float, float]]]], use_ref: bool = False
+    ) -> PiecewiseSignal:
         """From ``[(start, tref, (c0, c1, c2, c3), [(a, ω, φ), ...]), ...]`` sorted by start; the first
         piece extends to −∞ whatever its start."""
         n = len(pieces)
@@ -52,9 +53,16 @@ class PiecewiseSignal:
                 sw.append(w)
                 sp.append(p)
             soff[k + 1] = len(sa)
-        return PiecewiseSignal(breaks=breaks, tref=np.array([p[1] for p in pieces], float), poly=poly, soff=soff,
-                               sa=np.array(sa, float), sw=np.array(sw, float), sp=np.array(sp, float),
-                               use_ref=use_ref)
+        return PiecewiseSignal(
+            breaks=breaks,
+            tref=np.array([p[1] for p in pieces], float),
+            poly=poly,
+            soff=soff,
+            sa=np.array(sa, float),
+            sw=np.array(sw, float),
+            sp=np.array(sp, float),
+            use_ref=use_ref,
+        )
 
     @staticmethod
     def constant(value: float = 0.0) -> PiecewiseSignal:

@@ -57,11 +57,13 @@ def rotation_rpy(rpy) -> np.ndarray:
     """R = Rz(yaw) Ry(pitch) Rx(roll), the URDF convention (fixed axes x, y, z)."""
     r, p, y = (float(v) for v in rpy)
     cr, sr, cp, sp_, cy, sy = _cs(r) + _cs(p) + _cs(y)
-    return np.array([
-        [cy * cp, cy * sp_ * sr - sy * cr, cy * sp_ * cr + sy * sr],
-        [sy * cp, sy * sp_ * sr + cy * cr, sy * sp_ * cr - cy * sr],
-        [-sp_, cp * sr, cp * cr],
-    ])
+    return np.array(
+        [
+            [cy * cp, cy * sp_ * sr - sy * cr, cy * sp_ * cr + sy * sr],
+            [sy * cp, sy * sp_ * sr + cy * cr, sy * sp_ * cr - cy * sr],
+            [-sp_, cp * sr, cp * cr],
+        ]
+    )
 
 
 #: Angles within this distance of a multiple of π/2 are taken as that multiple (URDF files
@@ -129,11 +131,18 @@ class Inertial:
         ev = np.linalg.eigvalsh(I)
         scale = max(float(np.abs(ev).max()), 1e-300)
         if ev[0] < -_INERTIA_RTOL * scale:
-            raise InputError(f"{where}.inertia", self.inertia, "is not positive semi-definite (principal moments "
-                             f"{', '.join(f'{e:.6g}' for e in ev)})")
+            raise InputError(
+                f"{where}.inertia",
+                self.inertia,
+                f"is not positive semi-definite (principal moments {', '.join(f'{e:.6g}' for e in ev)})",
+            )
         if ev[0] + ev[1] < ev[2] - _INERTIA_RTOL * scale:
-            raise InputError(f"{where}.inertia", self.inertia, "violates the triangle inequality of principal moments "
-                             f"({ev[0]:.6g} + {ev[1]:.6g} < {ev[2]:.6g}): no rigid body has it")
+            raise InputError(
+                f"{where}.inertia",
+                self.inertia,
+                "violates the triangle inequality of principal moments "
+                f"({ev[0]:.6g} + {ev[1]:.6g} < {ev[2]:.6g}): no rigid body has it",
+            )
 
     @property
     def is_void(self) -> bool:
@@ -150,8 +159,16 @@ class Inertial:
         c = np.array(self.com, dtype=float)
         IO = inertia_matrix(self.inertia) + m * (float(c @ c) * np.eye(3) - np.outer(c, c))
         h = m * c
-        return (m, *map(float, h), float(IO[0, 0]), float(IO[0, 1]), float(IO[0, 2]),
-                float(IO[1, 1]), float(IO[1, 2]), float(IO[2, 2]))
+        return (
+            m,
+            *map(float, h),
+            float(IO[0, 0]),
+            float(IO[0, 1]),
+            float(IO[0, 2]),
+            float(IO[1, 1]),
+            float(IO[1, 2]),
+            float(IO[2, 2]),
+        )
 
 
 def inertia_matrix(v) -> np.ndarray:
@@ -174,9 +191,11 @@ def combine_inertials(parts) -> Inertial:
     com = h_tot / m_tot if m_tot > 0 else np.zeros(3)
     Ic = IO_tot - m_tot * (float(com @ com) * np.eye(3) - np.outer(com, com))
     Ic = 0.5 * (Ic + Ic.T)
-    return Inertial(mass=m_tot, com=tuple(float(v) for v in com),
-                    inertia=(float(Ic[0, 0]), float(Ic[0, 1]), float(Ic[0, 2]), float(Ic[1, 1]), float(Ic[1, 2]),
-                             float(Ic[2, 2])))
+    return Inertial(
+        mass=m_tot,
+        com=tuple(float(v) for v in com),
+        inertia=(float(Ic[0, 0]), float(Ic[0, 1]), float(Ic[0, 2]), float(Ic[1, 1]), float(Ic[1, 2]), float(Ic[2, 2])),
+    )
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -231,8 +250,11 @@ class JointSpec:
                 raise InputError(f"{where}.lower", self.lower, "a continuous joint has no limits")
         else:
             if self.lower is None or self.upper is None:
-                raise InputError(f"{where}.lower" if self.lower is None else f"{where}.upper", None,
-                                 f"a {self.type} joint needs lower and upper limits")
+                raise InputError(
+                    f"{where}.lower" if self.lower is None else f"{where}.upper",
+                    None,
+                    f"a {self.type} joint needs lower and upper limits",
+                )
             lo, hi = _num(f"{where}.lower", self.lower), _num(f"{where}.upper", self.upper)
             if hi < lo:
                 raise InputError(f"{where}.upper", self.upper, f"must be >= lower ({self.lower})")
@@ -367,8 +389,11 @@ class SpatialRobotSpec:
                 break
         if void_from is not None:
             b = self.bodies[void_from]
-            raise InputError(f"links.{b.name}.inertial", b.inertial.mass,
-                             f"no mass or inertia beyond joint {b.joint.name}: M would be singular (give the link an <inertial>)")
+            raise InputError(
+                f"links.{b.name}.inertial",
+                b.inertial.mass,
+                f"no mass or inertia beyond joint {b.joint.name}: M would be singular (give the link an <inertial>)",
+            )
         if self.parameterization is not None:
             object.__setattr__(self, "parameterization", check_parameterization(self.parameterization))
 
@@ -382,18 +407,44 @@ class SpatialRobotSpec:
 
     def canonical(self) -> dict:
         """A plain, order-preserving dict of the spec (for hashing and documents)."""
+
         def joint(j: JointSpec) -> dict:
-            return {"name": j.name, "type": j.type, "origin_xyz": list(j.origin_xyz),
-                    "origin_rotation": list(j.origin_rotation), "axis": list(j.axis), "lower": j.lower,
-                    "upper": j.upper, "velocity": j.velocity, "effort": j.effort, "armature": j.armature,
-                    "viscous": j.viscous, "coulomb": j.coulomb}
+            return {
+                "name": j.name,
+                "type": j.type,
+                "origin_xyz": list(j.origin_xyz),
+                "origin_rotation": list(j.origin_rotation),
+                "axis": list(j.axis),
+                "lower": j.lower,
+                "upper": j.upper,
+                "velocity": j.velocity,
+                "effort": j.effort,
+                "armature": j.armature,
+                "viscous": j.viscous,
+                "coulomb": j.coulomb,
+            }
 
         return {
-            "name": self.name, "kind": self.kind, "source": self.source, "base_link": self.base_link,
-            "tip_link": self.tip_link, "gravity": list(self.gravity), "friction_width": self.friction_width,
-            "tip_xyz": list(self.tip_xyz), "tip_rotation": list(self.tip_rotation),
-            "bodies": [{"name": b.name, "joint": joint(b.joint), "mass": b.inertial.mass, "com": list(b.inertial.com),
-                        "inertia": list(b.inertial.inertia), "merged": list(b.merged)} for b in self.bodies],
+            "name": self.name,
+            "kind": self.kind,
+            "source": self.source,
+            "base_link": self.base_link,
+            "tip_link": self.tip_link,
+            "gravity": list(self.gravity),
+            "friction_width": self.friction_width,
+            "tip_xyz": list(self.tip_xyz),
+            "tip_rotation": list(self.tip_rotation),
+            "bodies": [
+                {
+                    "name": b.name,
+                    "joint": joint(b.joint),
+                    "mass": b.inertial.mass,
+                    "com": list(b.inertial.com),
+                    "inertia": list(b.inertial.inertia),
+                    "merged": list(b.merged),
+                }
+                for b in self.bodies
+            ],
             "locked": [list(x) for x in self.locked],
             "dh": None if self.dh is None else [[r.joint, r.a, r.alpha, r.d, r.theta] for r in self.dh],
             "parameterization": None if self.parameterization is None else [list(p) for p in self.parameterization],
@@ -414,15 +465,40 @@ def planar_as_spatial(spec) -> SpatialRobotSpec:
         c = float(link.length if link.com is None else link.com)
         I = float(link.inertia)
         joint = JointSpec(name=f"q{k + 1}", type="continuous", origin_xyz=(prev_len, 0.0, 0.0), axis=(0.0, 0.0, 1.0))
-        bodies.append(BodySpec(name=f"link{k + 1}", joint=joint,
-                               inertial=Inertial(mass=float(link.mass), com=(c, 0.0, 0.0), inertia=(I / 2, 0.0, 0.0, I / 2, 0.0, I))))
+        bodies.append(
+            BodySpec(
+                name=f"link{k + 1}",
+                joint=joint,
+                inertial=Inertial(mass=float(link.mass), com=(c, 0.0, 0.0), inertia=(I / 2, 0.0, 0.0, I / 2, 0.0, I)),
+            )
+        )
         prev_len = float(link.length)
     g = float(spec.gravity)
     gd = spec.gravity_direction
-    return SpatialRobotSpec(name=spec.name, bodies=tuple(bodies), tip_xyz=(prev_len, 0.0, 0.0),
-                            gravity=(g * gd[0], g * gd[1], 0.0), kind="urdf", source=f"planar spec {spec.name}",
-                            base_link="base", tip_link="tip", description=spec.description)
+    return SpatialRobotSpec(
+        name=spec.name,
+        bodies=tuple(bodies),
+        tip_xyz=(prev_len, 0.0, 0.0),
+        gravity=(g * gd[0], g * gd[1], 0.0),
+        kind="urdf",
+        source=f"planar spec {spec.name}",
+        base_link="base",
+        tip_link="tip",
+        description=spec.description,
+    )
 
 
-__all__ = ["BodySpec", "DHRow", "Inertial", "JointSpec", "SpatialRobotSpec", "combine_inertials", "inertia_matrix", "planar_as_spatial",
-           "rotation_axis_angle", "rotation_rpy", "JOINT_TYPES", "DEFAULT_FRICTION_WIDTH"]
+__all__ = [
+    "BodySpec",
+    "DHRow",
+    "Inertial",
+    "JointSpec",
+    "SpatialRobotSpec",
+    "combine_inertials",
+    "inertia_matrix",
+    "planar_as_spatial",
+    "rotation_axis_angle",
+    "rotation_rpy",
+    "JOINT_TYPES",
+    "DEFAULT_FRICTION_WIDTH",
+]

@@ -126,8 +126,7 @@ def parse_urdf_text(text: str, *, source: str = "URDF") -> tuple[str, dict[str, 
         raise InputError(source, root.tag, "the root element must be <robot>")
     from ..limits import MAX_URDF_ELEMENTS, check_count
 
-    check_count(source, len(root.findall("link")) + len(root.findall("joint")), MAX_URDF_ELEMENTS,
-                "links and joints")
+    check_count(source, len(root.findall("link")) + len(root.findall("joint")), MAX_URDF_ELEMENTS, "links and joints")
     links: dict[str, _Link] = {}
     for el in root.findall("link"):
         link = _parse_link(el, links)
@@ -199,9 +198,21 @@ def _parse_joint(el: ET.Element, links: dict[str, _Link], joints: dict[str, _Joi
             raise InputError(f"{where}.dynamics.{key}", v, "must be >= 0")
     mim = el.find("mimic")
     return _Joint(
-        name=name, type=jtype, parent=parent, child=child, R=R, p=p, axis=axis, lower=lower,
-        upper=upper, velocity=_scalar(lim, "velocity", f"{where}.limit"), effort=_scalar(lim, "effort", f"{where}.limit"),
-        damping=damping, friction=friction, mimic=None if mim is None else mim.get("joint"))
+        name=name,
+        type=jtype,
+        parent=parent,
+        child=child,
+        R=R,
+        p=p,
+        axis=axis,
+        lower=lower,
+        upper=upper,
+        velocity=_scalar(lim, "velocity", f"{where}.limit"),
+        effort=_scalar(lim, "effort", f"{where}.limit"),
+        damping=damping,
+        friction=friction,
+        mimic=None if mim is None else mim.get("joint"),
+    )
 
 
 def _joint_limits(lim: ET.Element | None, jtype: str, where: str) -> tuple[float | None, float | None]:
@@ -222,8 +233,11 @@ def _tree(links, joints):
     children: dict[str, list[_Joint]] = {n: [] for n in links}
     for j in joints.values():
         if j.child in parent_joint:
-            raise InputError(f"joints.{j.name}.child", j.child,
-                             f"already the child of joint {parent_joint[j.child].name}: a closed loop, which a serial chain cannot have")
+            raise InputError(
+                f"joints.{j.name}.child",
+                j.child,
+                f"already the child of joint {parent_joint[j.child].name}: a closed loop, which a serial chain cannot have",
+            )
         parent_joint[j.child] = j
         children[j.parent].append(j)
     roots = [n for n in links if n not in parent_joint]
@@ -267,9 +281,19 @@ def _joint_motion(j: _Joint, q: float) -> np.ndarray:
     return _T(np.eye(3) + math.sin(q) * K + (1 - math.cos(q)) * (K @ K), np.zeros(3))
 
 
-def spec_from_urdf_text(text: str, *, name: str | None = None, base: str | None = None, tip: str | None = None,
-                        source: str = "URDF", gravity=(0.0, 0.0, -9.81), joint_overrides: dict | None = None,
-                        parameterization=None, description: str = "", friction_width: float | None = None) -> SpatialRobotSpec:
+def spec_from_urdf_text(
+    text: str,
+    *,
+    name: str | None = None,
+    base: str | None = None,
+    tip: str | None = None,
+    source: str = "URDF",
+    gravity=(0.0, 0.0, -9.81),
+    joint_overrides: dict | None = None,
+    parameterization=None,
+    description: str = "",
+    friction_width: float | None = None,
+) -> SpatialRobotSpec:
     """Parse a URDF document and select the serial chain ``base`` → ``tip`` (module docstring).
 
     Parameters
@@ -294,10 +318,20 @@ def spec_from_urdf_text(text: str, *, name: str | None = None, base: str | None 
     # T_tip is the fixed transform from the last body to the tip link
     tipR, tipp = _clean(T_tip[:3, :3]), T_tip[:3, 3]
     return SpatialRobotSpec(
-        name=name or _valid_name(robot_name), bodies=tuple(bodies), tip_xyz=tuple(map(float, tipp)),
-        tip_rotation=tuple(map(float, tipR.ravel())), gravity=tuple(gravity), kind="urdf", source=source,
-        base_link=base, tip_link=tip, locked=tuple(locked), parameterization=parameterization,
-        description=description, friction_width=DEFAULT_FRICTION_WIDTH if friction_width is None else friction_width)
+        name=name or _valid_name(robot_name),
+        bodies=tuple(bodies),
+        tip_xyz=tuple(map(float, tipp)),
+        tip_rotation=tuple(map(float, tipR.ravel())),
+        gravity=tuple(gravity),
+        kind="urdf",
+        source=source,
+        base_link=base,
+        tip_link=tip,
+        locked=tuple(locked),
+        parameterization=parameterization,
+        description=description,
+        friction_width=DEFAULT_FRICTION_WIDTH if friction_width is None else friction_width,
+    )
 
 
 def _choose_tip(robot_name: str, links: dict, parent_joint: dict, children: dict, base: str, tip: str | None) -> str:
@@ -311,7 +345,9 @@ def _choose_tip(robot_name: str, links: dict, parent_joint: dict, children: dict
             raise InputError("base", base, "has no moving joint below it")
         ends = sorted({parent_joint[n].child for n in depth if depth[n] == best and parent_joint[n].type in _MOVING})
         if len(ends) != 1:
-            raise InputError("tip", None, f"several longest chains below {base} end at {', '.join(ends)}: name the tip link")
+            raise InputError(
+                "tip", None, f"several longest chains below {base} end at {', '.join(ends)}: name the tip link"
+            )
         tip = ends[0]
     if tip not in links:
         raise InputError("tip", tip, f"names no link of {robot_name} (links: {', '.join(links)})")
@@ -331,9 +367,13 @@ def _chain_path(parent_joint: dict, base: str, tip: str) -> list[_Joint]:
     path.reverse()
     for j in path:
         if j.type in ("floating", "planar"):
-            raise InputError(f"joints.{j.name}.type", j.type, "floating and planar joints are not supported in a serial arm")
+            raise InputError(
+                f"joints.{j.name}.type", j.type, "floating and planar joints are not supported in a serial arm"
+            )
         if j.type in _MOVING and j.mimic:
-            raise InputError(f"joints.{j.name}.mimic", j.mimic, "a mimic joint on the chain is not an independent coordinate")
+            raise InputError(
+                f"joints.{j.name}.mimic", j.mimic, "a mimic joint on the chain is not an independent coordinate"
+            )
     if not any(j.type in _MOVING for j in path):
         raise InputError("tip", tip, f"no moving joint between {base} and {tip}")
     return path
@@ -358,7 +398,9 @@ class _ChainBodies:
             if j.name in self.on_path:
                 continue
             if j.type in ("floating", "planar"):
-                raise InputError(f"joints.{j.name}.type", j.type, "floating and planar joints are not supported in a serial arm")
+                raise InputError(
+                    f"joints.{j.name}.type", j.type, "floating and planar joints are not supported in a serial arm"
+                )
             Tj = T_body @ _T(j.R, j.p)
             if j.type in _MOVING:
                 qlock = 0.0 if j.lower is None else min(max(0.0, j.lower), j.upper)
@@ -374,12 +416,20 @@ class _ChainBodies:
         ax = _clean(j.axis)
         lower, upper = (None, None) if j.type == "continuous" else (j.lower, j.upper)
         R, p = origin
-        joint = JointSpec(name=j.name, type=j.type, origin_xyz=tuple(map(float, p)),
-                          origin_rotation=tuple(map(float, _clean(R).ravel())),
-                          axis=(float(ax[0]), float(ax[1]), float(ax[2])),
-                          lower=lower, upper=upper, velocity=j.velocity, effort=j.effort,
-                          armature=float(ov.get("armature", 0.0)), viscous=float(ov.get("viscous", j.damping)),
-                          coulomb=float(ov.get("coulomb", j.friction)))
+        joint = JointSpec(
+            name=j.name,
+            type=j.type,
+            origin_xyz=tuple(map(float, p)),
+            origin_rotation=tuple(map(float, _clean(R).ravel())),
+            axis=(float(ax[0]), float(ax[1]), float(ax[2])),
+            lower=lower,
+            upper=upper,
+            velocity=j.velocity,
+            effort=j.effort,
+            armature=float(ov.get("armature", 0.0)),
+            viscous=float(ov.get("viscous", j.damping)),
+            coulomb=float(ov.get("coulomb", j.friction)),
+        )
         inertial = combine_inertials(parts) if parts else Inertial(mass=0.0)
         self.bodies.append(BodySpec(name=link, joint=joint, inertial=inertial, merged=tuple(merged)))
 

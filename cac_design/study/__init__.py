@@ -21,16 +21,30 @@ from __future__ import annotations
 from .._lazy import attach as _attach
 
 _LAZY = {
-    "run_batch": "batch", "BatchSpec": "spec", "BatchResult": "batch", "DelayVariation": "spec",
-    "ParameterVariation": "spec", "ForceVariation": "spec", "parse_grid": "spec", "run_scenario": "batch",
+    "run_batch": "batch",
+    "BatchSpec": "spec",
+    "BatchResult": "batch",
+    "DelayVariation": "spec",
+    "ParameterVariation": "spec",
+    "ForceVariation": "spec",
+    "parse_grid": "spec",
+    "run_scenario": "batch",
     "export_run": "batch",
-    "worst_case_delays": "worstcase", "WorstCaseResult": "worstcase",
-    "stability_map": "stabmap", "StabilityMap": "stabmap",
+    "worst_case_delays": "worstcase",
+    "WorstCaseResult": "worstcase",
+    "stability_map": "stabmap",
+    "StabilityMap": "stabmap",
     # the executors live below analysis (cac_design.executors), which runs its SDP sweeps on them
-    "SerialExecutor": ".executors", "DaskExecutor": ".executors", "make_executor": ".executors",
-    "Behaviour": "measures", "ObservedCriteria": "measures",
-    "DelayBox": "profiles", "HarmonicFamily": "profiles", "random_smooth_delay": "profiles",
-    "resample_trace": "profiles", "harmonic_delay": "profiles",
+    "SerialExecutor": ".executors",
+    "DaskExecutor": ".executors",
+    "make_executor": ".executors",
+    "Behaviour": "measures",
+    "ObservedCriteria": "measures",
+    "DelayBox": "profiles",
+    "HarmonicFamily": "profiles",
+    "random_smooth_delay": "profiles",
+    "resample_trace": "profiles",
+    "harmonic_delay": "profiles",
 }
 
 __getattr__, __dir__, __all__ = _attach(__name__, {name: f".{mod}" for name, mod in _LAZY.items()})

@@ -30,9 +30,24 @@ from .spec import BatchSpec
 from .worker import RunContext, simulate_chunk
 
 #: the measures summarised by :meth:`BatchResult.statistics` (per joint ones get their joint index appended)
-STAT_MEASURES = ("Delta_p", "robust", "rms_tracking", "max_sync_error", "t_sync", "t_conv_m", "t_conv_s",
-                 "theta_err_m", "theta_err_s", "lmin_Pd_m", "lmin_Pd_s", "growth", "peak_tau_m", "peak_tau_s",
-                 "sat_frac_m", "sat_frac_s")
+STAT_MEASURES = (
+    "Delta_p",
+    "robust",
+    "rms_tracking",
+    "max_sync_error",
+    "t_sync",
+    "t_conv_m",
+    "t_conv_s",
+    "theta_err_m",
+    "theta_err_s",
+    "lmin_Pd_m",
+    "lmin_Pd_s",
+    "growth",
+    "peak_tau_m",
+    "peak_tau_s",
+    "sat_frac_m",
+    "sat_frac_s",
+)
 QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
 
 
@@ -87,19 +102,28 @@ class BatchResult:
             counts = {b.value: int(np.sum(m & (beh == b.value))) for b in Behaviour}
             stats: dict[str, Any] = {}
             for base in STAT_MEASURES:
-                names = [c for c in self.columns
-                         if c == base or (c.startswith(base + "_") and c[len(base) + 1:].isdigit())]
+                names = [
+                    c for c in self.columns if c == base or (c.startswith(base + "_") and c[len(base) + 1 :].isdigit())
+                ]
                 for name in names:
                     x = self.column(name)[ok]
                     x = x[np.isfinite(x)]
                     stats[name] = _describe(x, int(ok.sum()))
-            out.append({"point": g, "gains": dict(gains), "runs": n, "ok": int(ok.sum()),
-                        "status": {s: int(np.sum(m & (status == s))) for s in sorted(set(status[m]))},
-                        "behaviour": counts,
-                        "fraction_stable": (counts["settled"] + counts["decaying"]) / n if n else math.nan,
-                        "fraction_settled": counts["settled"] / n if n else math.nan,
-                        "fraction_unstable": (counts["growing"] + counts["diverged"]) / n if n else math.nan,
-                        "lmi_box": self.plan.point_lmi[g], "measures": stats})
+            out.append(
+                {
+                    "point": g,
+                    "gains": dict(gains),
+                    "runs": n,
+                    "ok": int(ok.sum()),
+                    "status": {s: int(np.sum(m & (status == s))) for s in sorted(set(status[m]))},
+                    "behaviour": counts,
+                    "fraction_stable": (counts["settled"] + counts["decaying"]) / n if n else math.nan,
+                    "fraction_settled": counts["settled"] / n if n else math.nan,
+                    "fraction_unstable": (counts["growing"] + counts["diverged"]) / n if n else math.nan,
+                    "lmi_box": self.plan.point_lmi[g],
+                    "measures": stats,
+                }
+            )
         return out
 
     def scenario_of(self, run: int):
@@ -113,8 +137,15 @@ class BatchResult:
 
 def _describe(x: np.ndarray, n_ok: int) -> dict[str, Any]:
     if x.size == 0:
-        return {"n": 0, "of": n_ok, "mean": None, "min": None, "max": None,
-                **{f"q{int(round(q * 100)):02d}": None for q in QUANTILES}, "median": None}
+        return {
+            "n": 0,
+            "of": n_ok,
+            "mean": None,
+            "min": None,
+            "max": None,
+            **{f"q{int(round(q * 100)):02d}": None for q in QUANTILES},
+            "median": None,
+        }
     qs = np.quantile(x, QUANTILES)
     d = {"n": int(x.size), "of": n_ok, "mean": float(np.mean(x)), "min": float(np.min(x)), "max": float(np.max(x))}
     d.update({f"q{int(round(q * 100)):02d}": float(v) for q, v in zip(QUANTILES, qs)})
@@ -138,8 +169,9 @@ def _columns(rows: list[dict[str, Any]]) -> tuple[str, ...]:
     return tuple(cols)
 
 
-def run_batch(spec: BatchSpec | Any = None, *, executor: SerialExecutor | DaskExecutor | None = None,
-              progress=None, **fields: Any) -> BatchResult:
+def run_batch(
+    spec: BatchSpec | Any = None, *, executor: SerialExecutor | DaskExecutor | None = None, progress=None, **fields: Any
+) -> BatchResult:
     """Compute a Monte-Carlo batch.
 
     Parameters
@@ -180,8 +212,13 @@ def run_batch(spec: BatchSpec | Any = None, *, executor: SerialExecutor | DaskEx
     t0 = time.perf_counter()
     plan = make_plan(spec)
     t_plan = time.perf_counter() - t0
-    ctx = RunContext(base_dir=spec.base_dir, compile=spec.compile, cache_dir=spec.cache_dir, criteria=spec.criteria,
-                     measures=spec.measures)
+    ctx = RunContext(
+        base_dir=spec.base_dir,
+        compile=spec.compile,
+        cache_dir=spec.cache_dir,
+        criteria=spec.criteria,
+        measures=spec.measures,
+    )
     ex = executor or SerialExecutor()
     t1 = time.perf_counter()
     prepare(plan.recipes[0], ctx)  # build (or load) the kernels here once, before any worker needs them
@@ -202,9 +239,18 @@ def run_batch(spec: BatchSpec | Any = None, *, executor: SerialExecutor | DaskEx
         if opened:
             ex.__exit__(None, None, None)
     rows = [row for part in results for row in part]
-    meta = {"timing_s": {"plan": t_plan, "build": t_build, "executor_start": t_start, "runs": t_runs,
-                         "total": time.perf_counter() - t0},
-            **desc, "chunks": len(parts), "note": "timings vary from run to run; the table does not"}
+    meta = {
+        "timing_s": {
+            "plan": t_plan,
+            "build": t_build,
+            "executor_start": t_start,
+            "runs": t_runs,
+            "total": time.perf_counter() - t0,
+        },
+        **desc,
+        "chunks": len(parts),
+        "note": "timings vary from run to run; the table does not",
+    }
     return BatchResult(spec=spec, plan=plan, rows=tuple(rows), columns=_columns(rows), meta=meta)
 
 
@@ -228,6 +274,7 @@ def prepare(recipe: RunRecipe, ctx: RunContext) -> dict[str, Any]:
 
 # ------------------------------------------------------------------------------------------------
 # replay
+
 
 def run_scenario(spec: BatchSpec, run: int):
     """The complete scenario of run ``run`` of ``spec`` (drawn again: the same for the same spec and seed).
@@ -298,5 +345,14 @@ def export_files(recipe: Any, outp: Path, *, base_dir: str | None = None) -> lis
     return paths
 
 
-__all__ = ["BatchResult", "QUANTILES", "STAT_MEASURES", "export_files", "export_names", "export_run", "prepare", "run_batch",
-           "run_scenario"]
+__all__ = [
+    "BatchResult",
+    "QUANTILES",
+    "STAT_MEASURES",
+    "export_files",
+    "export_names",
+    "export_run",
+    "prepare",
+    "run_batch",
+    "run_scenario",
+]

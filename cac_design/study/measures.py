@@ -76,8 +76,9 @@ class Behaviour(enum.Enum):
     @property
     def severity(self) -> int:
         """Order for "the worst behaviour observed": settled < decaying < bounded < growing < diverged."""
-        return {"failed": -1, "undecided": -1, "settled": 0, "decaying": 1, "bounded": 2, "growing": 3,
-                "diverged": 4}[self.value]
+        return {"failed": -1, "undecided": -1, "settled": 0, "decaying": 1, "bounded": 2, "growing": 3, "diverged": 4}[
+            self.value
+        ]
 
 
 def _why(default: Any, reason: str) -> Any:
@@ -95,14 +96,20 @@ class ObservedCriteria:
     """
 
     sync_tol: float = _why(1e-2, "synchronised when |q_m - q_s| <= 0.01 rad (0.57 deg) on every joint, and staying so")
-    settle_q: float = _why(1e-3, "settled: |q_m - q_s| <= 1e-3 rad at the end, two orders below the motion "
-                           "(~0.1-1 rad)")
+    settle_q: float = _why(
+        1e-3, "settled: |q_m - q_s| <= 1e-3 rad at the end, two orders below the motion (~0.1-1 rad)"
+    )
     settle_v: float = _why(1e-3, "settled: |dq| <= 1e-3 rad/s at the end")
-    growth: float = _why(1.5, "growing: the envelope rises by > 50 % from one half of the quiet window to the next "
-                         "(decaying: it falls by more than this factor); a steady oscillation stays within, an "
-                         "exponential instability rises above within a few periods")
-    floor: float = _why(1e-6, "envelopes are compared as (B + floor)/(A + floor): below the integrator's atol "
-                        "(1e-6) differences are noise")
+    growth: float = _why(
+        1.5,
+        "growing: the envelope rises by > 50 % from one half of the quiet window to the next "
+        "(decaying: it falls by more than this factor); a steady oscillation stays within, an "
+        "exponential instability rises above within a few periods",
+    )
+    floor: float = _why(
+        1e-6,
+        "envelopes are compared as (B + floor)/(A + floor): below the integrator's atol (1e-6) differences are noise",
+    )
 
     def __post_init__(self) -> None:
         from ..errors import InputError
@@ -117,8 +124,10 @@ class ObservedCriteria:
     def as_dict(self) -> dict:
         import dataclasses
 
-        return {f.name: {"value": getattr(self, f.name), "reason": f.metadata.get("reason", "")}
-                for f in dataclasses.fields(self)}
+        return {
+            f.name: {"value": getattr(self, f.name), "reason": f.metadata.get("reason", "")}
+            for f in dataclasses.fields(self)
+        }
 
 
 #: integrator failures that mean the loop's states ran away (the others are numerical)
@@ -185,9 +194,12 @@ def require_quiet_window(scenario, h_max: float, force=None) -> None:
 
         end = force_end(scenario, force) or 0.0
         need = (end + h_max) / (1.0 - QUIET_FRACTION)
-        raise InputError("scenario.horizon", scenario.horizon,
-                         f"leaves no quiet window to judge the loop: the operator's force ends at {end:g} s and its "
-                         f"echo arrives by {end + h_max:g} s, so the horizon must be at least {need:.4g} s")
+        raise InputError(
+            "scenario.horizon",
+            scenario.horizon,
+            f"leaves no quiet window to judge the loop: the operator's force ends at {end:g} s and its "
+            f"echo arrives by {end + h_max:g} s, so the horizon must be at least {need:.4g} s",
+        )
 
 
 def _envelope(tf: np.ndarray, y: np.ndarray, lo: float, hi: float) -> float:
@@ -195,9 +207,17 @@ def _envelope(tf: np.ndarray, y: np.ndarray, lo: float, hi: float) -> float:
     return float(np.max(y[m])) if m.any() else math.nan
 
 
-def classify(t: np.ndarray, esync: np.ndarray, vel: np.ndarray, t_quiet: float | None, horizon: float,
-             criteria: ObservedCriteria, *, ok: bool = True,
-             failure: str | None = None) -> tuple[Behaviour, float, float, float]:
+def classify(
+    t: np.ndarray,
+    esync: np.ndarray,
+    vel: np.ndarray,
+    t_quiet: float | None,
+    horizon: float,
+    criteria: ObservedCriteria,
+    *,
+    ok: bool = True,
+    failure: str | None = None,
+) -> tuple[Behaviour, float, float, float]:
     """The observed behaviour from the synchronisation error ‖q_m − q_s‖∞ and the speed max_i ‖q̇_i‖∞ on ``t``.
 
     Returns (behaviour, growth, B_e, B_v): B_x is the envelope (maximum) of x over the second half of the quiet
@@ -321,8 +341,9 @@ def torque_columns(built, sol) -> dict[str, float]:
     return out
 
 
-def run_measures(built, sol, criteria: ObservedCriteria | None = None, *, dt: float | None = None,
-                 torques: bool = True) -> dict[str, Any]:
+def run_measures(
+    built, sol, criteria: ObservedCriteria | None = None, *, dt: float | None = None, torques: bool = True
+) -> dict[str, Any]:
     """The measures of an integrated run (a flat dict: one table row) and its :class:`Behaviour`.
 
     Columns: ``status``, ``behaviour``, ``message``, ``t_final``, ``steps``; per joint ``Delta_p_i`` (the
@@ -383,6 +404,7 @@ def run_measures(built, sol, criteria: ObservedCriteria | None = None, *, dt: fl
     dp = metrics.trapezoid(tf, metrics.delta_p(qm_del, qs_f))
     if ok:  # the simulator's robust measure (event-located Gauss-Legendre), without its error estimate
         from ..sim.measure import LoopSignals, tracking_measures
+
         rob = [m.weighted for m in tracking_measures(LoopSignals(built, sol), full=False, refine=False)["position"]]
     else:
         rob = [math.nan] * n
@@ -400,8 +422,12 @@ def run_measures(built, sol, criteria: ObservedCriteria | None = None, *, dt: fl
     esync = np.max(np.abs(qdm[:, :n] - qds[:, :n]), axis=1)
     vel = np.maximum(np.max(np.abs(qdm[:, n:]), axis=1), np.max(np.abs(qds[:, n:]), axis=1))
     thr = sc.output.convergence_threshold
-    row: dict[str, Any] = {"status": sol.status.value, "message": failure_message(built, sol), "t_final": t_final,
-                           "steps": int(sol.stats["steps"])}
+    row: dict[str, Any] = {
+        "status": sol.status.value,
+        "message": failure_message(built, sol),
+        "t_final": t_final,
+        "steps": int(sol.stats["steps"]),
+    }
     for tag, b in zip(("m", "s"), r.bounds):  # the delays' bounds measured on the horizon
         row[f"h_{tag}_run"], row[f"d_{tag}_run"], row[f"T_min_{tag}_run"] = float(b.h), float(b.d), float(b.t_min)
     nan = math.nan
@@ -441,10 +467,20 @@ def _lmin_pd(built, sol, t_final: float) -> tuple[float, float]:
     xs = history_values(h1, np.array([t_final]), np.arange(h1.nx))[0]
     pm, ps = r.models[0].n_params, r.models[1].n_params
     lm = float(np.linalg.eigvalsh(unpack_sym_np(xm[sl["Pd_m"]][None, :], pm)[0])[0])
-    xs_pd = xs[sl["Pd_s"].start - offs[1]:sl["Pd_s"].stop - offs[1]]
+    xs_pd = xs[sl["Pd_s"].start - offs[1] : sl["Pd_s"].stop - offs[1]]
     return lm, float(np.linalg.eigvalsh(unpack_sym_np(xs_pd[None, :], ps)[0])[0])
 
 
-__all__ = ["Behaviour", "DIVERGENCE_KINDS", "ObservedCriteria", "QUIET_FRACTION", "classify", "force_end",
-           "history_values",
-           "quiet_time", "require_quiet_window", "run_measures", "torque_columns"]
+__all__ = [
+    "Behaviour",
+    "DIVERGENCE_KINDS",
+    "ObservedCriteria",
+    "QUIET_FRACTION",
+    "classify",
+    "force_end",
+    "history_values",
+    "quiet_time",
+    "require_quiet_window",
+    "run_measures",
+    "torque_columns",
+]

@@ -58,8 +58,9 @@ def apply_gains(sc: Scenario, point: dict[str, float]) -> Scenario:
         for side in on:
             sides[side][fld] = value
     try:
-        new = dataclasses.replace(spec, **{side: dataclasses.replace(getattr(spec, side), **vals)
-                                           for side, vals in sides.items() if vals})
+        new = dataclasses.replace(
+            spec, **{side: dataclasses.replace(getattr(spec, side), **vals) for side, vals in sides.items() if vals}
+        )
     except InputError as e:
         raise InputError("grid", point, f"{e.field}: {e.reason}") from None
     return dataclasses.replace(sc, **{which: new})
@@ -67,6 +68,7 @@ def apply_gains(sc: Scenario, point: dict[str, float]) -> Scenario:
 
 # ------------------------------------------------------------------------------------------------
 # model error
+
 
 @dataclass(frozen=True, kw_only=True, eq=False)
 class ThetaSampler:
@@ -101,8 +103,9 @@ def theta_sampler(sc: Scenario, key: str, model: Any, var: ParameterVariation, b
     """The sampler of one side (``key`` = ``"master"`` or ``"slave"``); physical mode derives the robot once."""
     nominal = np.asarray(model.theta, float)
     if var.mode == "theta":
-        return ThetaSampler(mode="theta", spread=var.spread, nominal=nominal, names=tuple(model.theta_names),
-                            values=nominal)
+        return ThetaSampler(
+            mode="theta", spread=var.spread, nominal=nominal, names=tuple(model.theta_names), values=nominal
+        )
     if getattr(model, "meta", {}).get("kind") == "spatial":
         return spatial_sampler(key, model, var)
     import sympy as sp
@@ -112,14 +115,21 @@ def theta_sampler(sc: Scenario, key: str, model: Any, var: ParameterVariation, b
     try:
         dm = derive(_robot_ref(sc, key, base_dir))
     except Exception as exc:  # a robot without a symbolic description of its physical parameters
-        raise InputError("parameters.mode", "physical", f"the {key}'s physical parameters are not available "
-                         f"({type(exc).__name__}: {exc}); use mode 'theta'") from None
+        raise InputError(
+            "parameters.mode",
+            "physical",
+            f"the {key}'s physical parameters are not available ({type(exc).__name__}: {exc}); use mode 'theta'",
+        ) from None
     kin = set().union(*(e.free_symbols for e in (dm.fk, dm.J)))
     params = list(dm.params)
     free = [p for p in params if p not in kin]
     if not free:
-        raise InputError("parameters.mode", "physical", f"every physical parameter of the {key} enters its "
-                         "kinematics (compiled into the simulator); use mode 'theta'")
+        raise InputError(
+            "parameters.mode",
+            "physical",
+            f"every physical parameter of the {key} enters its "
+            "kinematics (compiled into the simulator); use mode 'theta'",
+        )
     fn = sp.lambdify(params, [sp.sympify(t).subs(dm.g, dm.values[dm.g]) for t in dm.theta], "math")
 
     def theta_fn(**kw: float) -> list[float]:
@@ -129,10 +139,21 @@ def theta_sampler(sc: Scenario, key: str, model: Any, var: ParameterVariation, b
     vals = np.array([float(dm.values[p]) for p in free])
     th0 = np.asarray(theta_fn(**fixed, **{p.name: float(v) for p, v in zip(free, vals)}), float)
     if th0.shape != nominal.shape or not np.allclose(th0, nominal, rtol=1e-9, atol=1e-12):
-        raise InputError("parameters.mode", "physical", f"the {key}'s θ re-evaluated from its physical parameters "
-                         f"({th0.tolist()}) differs from its model's ({nominal.tolist()}); use mode 'theta'")
-    return ThetaSampler(mode="physical", spread=var.spread, nominal=nominal, names=tuple(p.name for p in free),
-                        values=vals, fixed=fixed, theta_fn=theta_fn)
+        raise InputError(
+            "parameters.mode",
+            "physical",
+            f"the {key}'s θ re-evaluated from its physical parameters "
+            f"({th0.tolist()}) differs from its model's ({nominal.tolist()}); use mode 'theta'",
+        )
+    return ThetaSampler(
+        mode="physical",
+        spread=var.spread,
+        nominal=nominal,
+        names=tuple(p.name for p in free),
+        values=vals,
+        fixed=fixed,
+        theta_fn=theta_fn,
+    )
 
 
 #: one body's inertial parameters in the model's order (about the body origin, tensor entries)
@@ -170,8 +191,11 @@ def spatial_sampler(key: str, model: Any, var: ParameterVariation) -> ThetaSampl
         T = np.asarray(meta["base_parameters"]["T"], float)
         A = np.asarray(meta["theta_map"], float)
     except (KeyError, TypeError):
-        raise InputError("parameters.mode", "physical", f"the {key}'s model carries no physical parameters "
-                         "(a cache entry of an older version); use mode 'theta'") from None
+        raise InputError(
+            "parameters.mode",
+            "physical",
+            f"the {key}'s model carries no physical parameters (a cache entry of an older version); use mode 'theta'",
+        ) from None
     index = {n: k for k, n in enumerate(names)}
     bodies = sorted({int(n[1:]) for n in names if n.startswith("m") and n[1:].isdigit()})
     pert: list[tuple[str, float]] = []
@@ -195,14 +219,24 @@ def spatial_sampler(key: str, model: Any, var: ParameterVariation) -> ThetaSampl
     vals = np.array([v for _, v in pert])
     th0 = np.asarray(theta_fn(**dict(pert)), float)
     if th0.shape != np.shape(model.theta) or not np.allclose(th0, model.theta, rtol=1e-9, atol=1e-12):
-        raise InputError("parameters.mode", "physical", f"the {key}'s θ re-evaluated from its physical parameters "
-                         "differs from its model's; use mode 'theta'")
-    return ThetaSampler(mode="physical", spread=var.spread, nominal=np.asarray(model.theta, float),
-                        names=tuple(n for n, _ in pert), values=vals, theta_fn=theta_fn)
+        raise InputError(
+            "parameters.mode",
+            "physical",
+            f"the {key}'s θ re-evaluated from its physical parameters differs from its model's; use mode 'theta'",
+        )
+    return ThetaSampler(
+        mode="physical",
+        spread=var.spread,
+        nominal=np.asarray(model.theta, float),
+        names=tuple(n for n, _ in pert),
+        values=vals,
+        theta_fn=theta_fn,
+    )
 
 
 # ------------------------------------------------------------------------------------------------
 # the plan
+
 
 @dataclass(frozen=True, kw_only=True, eq=False)
 class Plan:
@@ -280,8 +314,11 @@ def make_plan(spec: BatchSpec) -> Plan:
         for i, (repl, tr, info, bounds) in enumerate(samples):
             run = g * spec.runs + i
             try:
-                sc = dataclasses.replace(scg, **repl, name=f"{sc0.name}-run{run:05d}") if repl else \
-                    dataclasses.replace(scg, name=f"{sc0.name}-run{run:05d}")
+                sc = (
+                    dataclasses.replace(scg, **repl, name=f"{sc0.name}-run{run:05d}")
+                    if repl
+                    else dataclasses.replace(scg, name=f"{sc0.name}-run{run:05d}")
+                )
             except InputError as e:  # pragma: no cover - every drawn profile is admissible by construction
                 raise InputError(f"run {run}.{e.field}", e.value, e.reason) from None
             row = {"run": run, "point": g, "sample": i, **pt, **info}
@@ -289,21 +326,29 @@ def make_plan(spec: BatchSpec) -> Plan:
             hm, hs = max(bm.h, 1e-12), max(bs.h, 1e-12)  # the LMI needs h_i > 0
             row.update(_lmi(x, h_m=hm, h_s=hs, d_m=bm.d, d_s=bs.d))
             recipes.append(RunRecipe(run=run, point=g, sample=i, scenario=sc, traces=tr, info=row))
-    return Plan(spec=spec, recipes=tuple(recipes), points=tuple(points), boxes=boxes, point_lmi=tuple(point_lmi),
-                base_bounds=tuple(base.bounds), samplers=samplers)
+    return Plan(
+        spec=spec,
+        recipes=tuple(recipes),
+        points=tuple(points),
+        boxes=boxes,
+        point_lmi=tuple(point_lmi),
+        base_bounds=tuple(base.bounds),
+        samplers=samplers,
+    )
 
 
-def _delay_boxes(dv: Any, base: Any, base_dir: Path | None
-                 ) -> tuple[tuple[DelayBox, DelayBox] | None, list[tuple[np.ndarray, np.ndarray, str]]]:
+def _delay_boxes(
+    dv: Any, base: Any, base_dir: Path | None
+) -> tuple[tuple[DelayBox, DelayBox] | None, list[tuple[np.ndarray, np.ndarray, str]]]:
     """The delay boxes (h_i, d_i) the draws stay in (the scenario's bounds where not given) and the traces read."""
     if dv is None or dv.kind == "scenario":
         return None, []
     (hm, dm), (hs, ds) = (default_bounds(b) for b in base.bounds)
     try:
-        boxes = (DelayBox(h=dv.h_m if dv.h_m is not None else hm, d=dv.d_m if dv.d_m is not None else dm,
-                          floor=dv.floor),
-                 DelayBox(h=dv.h_s if dv.h_s is not None else hs, d=dv.d_s if dv.d_s is not None else ds,
-                          floor=dv.floor))
+        boxes = (
+            DelayBox(h=dv.h_m if dv.h_m is not None else hm, d=dv.d_m if dv.d_m is not None else dm, floor=dv.floor),
+            DelayBox(h=dv.h_s if dv.h_s is not None else hs, d=dv.d_s if dv.d_s is not None else ds, floor=dv.floor),
+        )
     except InputError as e:
         raise InputError(f"delays.{e.field}", e.value, e.reason) from None
     traces: list[tuple[np.ndarray, np.ndarray, str]] = []
@@ -314,8 +359,9 @@ def _delay_boxes(dv: Any, base: Any, base_dir: Path | None
     return boxes, traces
 
 
-def _draw_sample(spec: BatchSpec, i: int, base: Any, boxes: Any, traces: list, samplers: dict[str, ThetaSampler]
-                 ) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any], list[Any]]:
+def _draw_sample(
+    spec: BatchSpec, i: int, base: Any, boxes: Any, traces: list, samplers: dict[str, ThetaSampler]
+) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any], list[Any]]:
     """Sample ``i``: its scenario replacements, recorded traces, row columns and the delays' bounds."""
     repl: dict[str, Any] = {}
     tr: dict[str, tuple[tuple[float, ...], tuple[float, ...]]] = {}
@@ -327,9 +373,17 @@ def _draw_sample(spec: BatchSpec, i: int, base: Any, boxes: Any, traces: list, s
             rng = np.random.default_rng([spec.seed, i, k])
             if dv.kind == "smooth":
                 prof = random_smooth_delay(rng, box, H, harmonics=dv.harmonics, band=dv.band)
-                repl[key] = DelaySpec(kind="sinusoids", offset=prof.offset, amplitudes=prof.amplitudes,
-                                      frequencies=prof.frequencies, phases=prof.phases) \
-                    if prof.amplitudes else DelaySpec(kind="constant", value=prof.offset)
+                repl[key] = (
+                    DelaySpec(
+                        kind="sinusoids",
+                        offset=prof.offset,
+                        amplitudes=prof.amplitudes,
+                        frequencies=prof.frequencies,
+                        phases=prof.phases,
+                    )
+                    if prof.amplitudes
+                    else DelaySpec(kind="constant", value=prof.offset)
+                )
                 bounds[k] = prof.bounds(H)
             else:
                 t, v, src = traces[k]
@@ -350,8 +404,9 @@ def _draw_sample(spec: BatchSpec, i: int, base: Any, boxes: Any, traces: list, s
     return repl, tr, info, bounds
 
 
-def _draw_plant(rng: np.random.Generator, samplers: dict[str, ThetaSampler], repl: dict[str, Any],
-                info: dict[str, Any]) -> None:
+def _draw_plant(
+    rng: np.random.Generator, samplers: dict[str, ThetaSampler], repl: dict[str, Any], info: dict[str, Any]
+) -> None:
     """The plant's θ of each varied side, drawn from its sampler (the factors and θ into the row)."""
     plant = {}
     for key, smp in samplers.items():
@@ -366,8 +421,12 @@ def _draw_plant(rng: np.random.Generator, samplers: dict[str, ThetaSampler], rep
 
 
 #: the operator-force fields each kind uses (the row records those)
-_FORCE_FIELDS = {"pulse": ("amplitude", "onset", "duration"), "step": ("amplitude", "onset"),
-                 "ramp": ("amplitude", "onset", "rise_time"), "sine": ("amplitude", "onset", "frequency", "phase")}
+_FORCE_FIELDS = {
+    "pulse": ("amplitude", "onset", "duration"),
+    "step": ("amplitude", "onset"),
+    "ramp": ("amplitude", "onset", "rise_time"),
+    "sine": ("amplitude", "onset", "frequency", "phase"),
+}
 
 
 def _draw_force(rng: np.random.Generator, fv: Any, sc0: Scenario, repl: dict[str, Any], info: dict[str, Any]) -> None:
@@ -375,10 +434,13 @@ def _draw_force(rng: np.random.Generator, fv: Any, sc0: Scenario, repl: dict[str
     op = sc0.operator
     kind = fv.kind or op.kind
     if kind not in _FORCE_FIELDS:
-        raise InputError("force.kind", kind, "the scenario's force is not a pulse, step, ramp or sine: "
-                         "give the kind to draw")
-    vals: dict[str, Any] = {name: draw(rng, getattr(fv, name), getattr(op, name))
-                            for name in ("amplitude", "onset", "duration", "frequency", "phase", "rise_time")}
+        raise InputError(
+            "force.kind", kind, "the scenario's force is not a pulse, step, ramp or sine: give the kind to draw"
+        )
+    vals: dict[str, Any] = {
+        name: draw(rng, getattr(fv, name), getattr(op, name))
+        for name in ("amplitude", "onset", "duration", "frequency", "phase", "rise_time")
+    }
     try:
         repl["operator"] = OperatorSpec(kind=kind, direction=op.direction, **vals)
     except InputError as e:
@@ -387,5 +449,13 @@ def _draw_force(rng: np.random.Generator, fv: Any, sc0: Scenario, repl: dict[str
         info[f"force_{name}"] = vals[name]
 
 
-__all__ = ["Plan", "RunRecipe", "ThetaSampler", "apply_gains", "make_plan", "spatial_sampler", "theta_sampler",
-           "trace_file"]
+__all__ = [
+    "Plan",
+    "RunRecipe",
+    "ThetaSampler",
+    "apply_gains",
+    "make_plan",
+    "spatial_sampler",
+    "theta_sampler",
+    "trace_file",
+]

@@ -96,8 +96,9 @@ def _inner(box: DelayBox) -> tuple[float, float]:
     return box.floor + m, box.h - m
 
 
-def _fit(shape_lo: float, shape_hi: float, shape_rate: float, box: DelayBox, fill: float,
-         level: float) -> tuple[float, float]:
+def _fit(
+    shape_lo: float, shape_hi: float, shape_rate: float, box: DelayBox, fill: float, level: float
+) -> tuple[float, float]:
     """Scale s and offset c of T = c + s·g: s = fill × the largest scale the box allows, c at ``level`` in its range."""
     bot, top = _inner(box)
     span = shape_hi - shape_lo
@@ -113,8 +114,9 @@ def _fit(shape_lo: float, shape_hi: float, shape_rate: float, box: DelayBox, fil
     return s, c
 
 
-def harmonic_delay(box: DelayBox, horizon: float, *, frequencies, phases, weights, fill: float = 1.0,
-                   level: float = 0.5) -> SinusoidDelay:
+def harmonic_delay(
+    box: DelayBox, horizon: float, *, frequencies, phases, weights, fill: float = 1.0, level: float = 0.5
+) -> SinusoidDelay:
     """The admissible profile T = c + s Σ_k w_k sin(ω_k t + φ_k) of a shape, fitted into ``box`` on [0, horizon].
 
     Parameters
@@ -172,8 +174,14 @@ def _check_inside(b: DelayBounds, box: DelayBox, what: str) -> None:
         raise AssertionError(f"{what} left its box: T in [{b.t_min!r}, {b.h!r}], |dT/dt| <= {b.d!r} vs {box}")
 
 
-def random_smooth_delay(rng: np.random.Generator, box: DelayBox, horizon: float, *, harmonics: int = 3,
-                        band: tuple[float, float] = OMEGA_BAND) -> SinusoidDelay:
+def random_smooth_delay(
+    rng: np.random.Generator,
+    box: DelayBox,
+    horizon: float,
+    *,
+    harmonics: int = 3,
+    band: tuple[float, float] = OMEGA_BAND,
+) -> SinusoidDelay:
     """A random smooth admissible delay: ``harmonics`` sinusoids, frequencies log-uniform in ``band``.
 
     Phases are uniform in [0, 2π), weights uniform in [0, 1], the fill (amplitude as a fraction of the
@@ -195,12 +203,14 @@ def random_smooth_delay(rng: np.random.Generator, box: DelayBox, horizon: float,
     ph = rng.uniform(0.0, 2 * math.pi, harmonics)
     w = rng.uniform(0.0, 1.0, harmonics)
     fill, level = rng.uniform(0.0, 1.0, 2)
-    return harmonic_delay(box, horizon, frequencies=tuple(om), phases=tuple(ph), weights=tuple(w),
-                          fill=float(fill), level=float(level))
+    return harmonic_delay(
+        box, horizon, frequencies=tuple(om), phases=tuple(ph), weights=tuple(w), fill=float(fill), level=float(level)
+    )
 
 
 # ------------------------------------------------------------------------------------------------
 # recorded traces
+
 
 @dataclass(frozen=True, kw_only=True)
 class Resampled:
@@ -230,8 +240,9 @@ def _mirror_tile(t: np.ndarray, v: np.ndarray, length: float) -> tuple[np.ndarra
     return np.concatenate(tt), np.concatenate(vv)
 
 
-def resample_trace(rng: np.random.Generator, times, values, box: DelayBox, horizon: float, *,
-                   source: str = "") -> Resampled:
+def resample_trace(
+    rng: np.random.Generator, times, values, box: DelayBox, horizon: float, *, source: str = ""
+) -> Resampled:
     """A random window of length ``horizon`` of a recorded delay trace, fitted into ``box`` where needed.
 
     The window starts at a knot of the recording drawn uniformly (any but the last); where the recording
@@ -258,7 +269,7 @@ def resample_trace(rng: np.random.Generator, times, values, box: DelayBox, horiz
     j = min(int(np.searchsorted(tt, tt[k] + horizon, side="left")), tt.size - 1)
     while j < tt.size - 1 and tt[j] - tt[k] < horizon:  # the shifted window covers [0, horizon] despite rounding
         j += 1
-    wt, wv = tt[k:j + 1] - tt[k], vv[k:j + 1].copy()
+    wt, wv = tt[k : j + 1] - tt[k], vv[k : j + 1].copy()
     prof, scale, shift = fit_trace(wt, wv, box, horizon, source=source)
     return Resampled(profile=prof, start=float(tt[k]), scale=scale, shift=shift)
 
@@ -302,6 +313,7 @@ def fit_trace(times, values, box: DelayBox, horizon: float, *, source: str = "")
 
 # ------------------------------------------------------------------------------------------------
 # the worst-case search's parameterisation
+
 
 @dataclass(frozen=True, kw_only=True)
 class HarmonicFamily:
@@ -348,13 +360,20 @@ class HarmonicFamily:
         lo, hi = math.log(self.band[0]), math.log(self.band[1])
         om = tuple(float(math.exp(lo + (hi - lo) * z[2 + 2 * k])) for k in range(K))
         ph = tuple(float(2 * math.pi * z[3 + 2 * k]) for k in range(K))
-        w = (1.0,) + tuple(float(x) for x in z[2 + 2 * K:])
+        w = (1.0,) + tuple(float(x) for x in z[2 + 2 * K :])
         return {"level": float(z[0]), "fill": float(z[1]), "frequencies": om, "phases": ph, "weights": w}
 
     def profile(self, z) -> SinusoidDelay:
         p = self.decode(z)
-        return harmonic_delay(self.box, self.horizon, frequencies=p["frequencies"], phases=p["phases"],
-                              weights=p["weights"], fill=p["fill"], level=p["level"])
+        return harmonic_delay(
+            self.box,
+            self.horizon,
+            frequencies=p["frequencies"],
+            phases=p["phases"],
+            weights=p["weights"],
+            fill=p["fill"],
+            level=p["level"],
+        )
 
     def constant_top(self) -> np.ndarray:
         """The point of the constant delay T ≡ h (level 1, fill 0)."""
@@ -363,5 +382,15 @@ class HarmonicFamily:
         return z
 
 
-__all__ = ["DelayBox", "default_bounds", "HarmonicFamily", "OMEGA_BAND", "Resampled", "SAFETY", "harmonic_delay",
-           "fit_trace", "random_smooth_delay", "resample_trace"]
+__all__ = [
+    "DelayBox",
+    "default_bounds",
+    "HarmonicFamily",
+    "OMEGA_BAND",
+    "Resampled",
+    "SAFETY",
+    "harmonic_delay",
+    "fit_trace",
+    "random_smooth_delay",
+    "resample_trace",
+]

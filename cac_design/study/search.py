@@ -92,8 +92,12 @@ class SearchSettings:
         for name in ("restarts", "local", "local_starts"):
             check_count(name, getattr(self, name), MAX_RUNS, "runs")
         if self.restarts + self.local_starts * self.local > MAX_RUNS:
-            raise InputError("restarts", self.restarts, f"restarts + local_starts x local = "
-                             f"{self.restarts + self.local_starts * self.local} runs (limit {MAX_RUNS})")
+            raise InputError(
+                "restarts",
+                self.restarts,
+                f"restarts + local_starts x local = "
+                f"{self.restarts + self.local_starts * self.local} runs (limit {MAX_RUNS})",
+            )
         lo_b, hi_b = self.band
         if not (0 < lo_b <= hi_b and math.isfinite(hi_b)):
             raise InputError("band", list(self.band), "must be 0 < low <= high (rad/s)")
@@ -114,8 +118,10 @@ class Design:
     @property
     def families(self) -> tuple[HarmonicFamily, HarmonicFamily]:
         H = self.scenario.horizon
-        return tuple(HarmonicFamily(box=b, horizon=H, harmonics=self.harmonics, band=self.band)  # type: ignore
-                     for b in self.boxes)
+        return tuple(
+            HarmonicFamily(box=b, horizon=H, harmonics=self.harmonics, band=self.band)  # type: ignore
+            for b in self.boxes
+        )
 
     @property
     def dim(self) -> int:
@@ -124,14 +130,15 @@ class Design:
     def profiles(self, z) -> tuple[Any, Any]:
         fm, fs = self.families
         z = np.asarray(z, float)
-        return fm.profile(z[:fm.dim]), fs.profile(z[fm.dim:])
+        return fm.profile(z[: fm.dim]), fs.profile(z[fm.dim :])
 
     def key(self, ctx: RunContext) -> str:
         """Identifies the built system a worker may reuse (the scenario without its delays, and the context)."""
         from ..spec.scenario import scenario_to_toml
 
-        sc = dataclasses.replace(self.scenario, delay_master=DelaySpec(kind="constant"),
-                                 delay_slave=DelaySpec(kind="constant"))
+        sc = dataclasses.replace(
+            self.scenario, delay_master=DelaySpec(kind="constant"), delay_slave=DelaySpec(kind="constant")
+        )
         text = scenario_to_toml(sc) + repr((ctx.base_dir, ctx.compile, ctx.cache_dir))
         return hashlib.sha256(text.encode()).hexdigest()
 
@@ -140,8 +147,13 @@ def delay_spec(prof: Any) -> DelaySpec:
     """The scenario entry that replays a harmonic profile exactly."""
     if not prof.amplitudes:
         return DelaySpec(kind="constant", value=prof.offset)
-    return DelaySpec(kind="sinusoids", offset=prof.offset, amplitudes=prof.amplitudes, frequencies=prof.frequencies,
-                     phases=prof.phases)
+    return DelaySpec(
+        kind="sinusoids",
+        offset=prof.offset,
+        amplitudes=prof.amplitudes,
+        frequencies=prof.frequencies,
+        phases=prof.phases,
+    )
 
 
 def with_delays(sc: Scenario, Tm: Any, Ts: Any) -> Scenario:
@@ -161,8 +173,9 @@ def built_for(design: Design, ctx: RunContext) -> Any:
 
         if len(_BUILT) > 32:
             _BUILT.clear()
-        hit = _BUILT[key] = build_recipe(resolve_recipe(RunRecipe(run=0, point=0, sample=0,
-                                                                  scenario=design.scenario), ctx), ctx)
+        hit = _BUILT[key] = build_recipe(
+            resolve_recipe(RunRecipe(run=0, point=0, sample=0, scenario=design.scenario), ctx), ctx
+        )
     return hit
 
 
@@ -176,10 +189,17 @@ def rebind(built: Any, Tm: Any, Ts: Any) -> Any:
 
     r = built.resolved
     H = r.scenario.horizon
-    res = dataclasses.replace(r, scenario=with_delays(r.scenario, Tm, Ts), delays=(Tm, Ts),
-                              bounds=(Tm.check(H, "delay_master"), Ts.check(H, "delay_slave")))
-    system = dataclasses.replace(built.system, signals=(Tm.signal(), Ts.signal(), r.force.signal()),
-                                 breakpoints=tuple(propagated_breakpoints(r.force.breakpoints(), Tm, Ts, H)))
+    res = dataclasses.replace(
+        r,
+        scenario=with_delays(r.scenario, Tm, Ts),
+        delays=(Tm, Ts),
+        bounds=(Tm.check(H, "delay_master"), Ts.check(H, "delay_slave")),
+    )
+    system = dataclasses.replace(
+        built.system,
+        signals=(Tm.signal(), Ts.signal(), r.force.signal()),
+        breakpoints=tuple(propagated_breakpoints(r.force.breakpoints(), Tm, Ts, H)),
+    )
     return dataclasses.replace(built, resolved=res, system=system)
 
 
@@ -203,8 +223,15 @@ def evaluate(design: Design, ctx: RunContext, z) -> dict[str, Any]:
     try:
         b = rebind(built_for(design, ctx), Tm, Ts)
         sol = integrate(b, cache_dir=ctx.cache_dir)
-        row.update(run_measures(b, sol, design.criteria,
-                                dt=design.dt if design.dt is not None else design.scenario.output.dt, torques=False))
+        row.update(
+            run_measures(
+                b,
+                sol,
+                design.criteria,
+                dt=design.dt if design.dt is not None else design.scenario.output.dt,
+                torques=False,
+            )
+        )
     except Exception as exc:  # an evaluation is an outcome, never the search's end
         row.update(status="error", behaviour=Behaviour.FAILED.value, message=f"{type(exc).__name__}: {exc}")
     row["score"] = score(row, design.objective)
@@ -230,8 +257,9 @@ def restart_points(design: Design, settings: SearchSettings, stream: int) -> lis
     return pts
 
 
-def local_search(design: Design, ctx: RunContext, start: dict[str, Any], budget: int, seed: list[int],
-                 stop_on_unstable: bool = True) -> list[dict[str, Any]]:
+def local_search(
+    design: Design, ctx: RunContext, start: dict[str, Any], budget: int, seed: list[int], stop_on_unstable: bool = True
+) -> list[dict[str, Any]]:
     """A (1+1)-ES from ``start`` (an evaluated row): ``budget`` evaluations, returned in order."""
     rng = np.random.default_rng(seed)
     x = np.asarray(start["z"], float)
@@ -275,8 +303,9 @@ def search_sequential(design: Design, ctx: RunContext, settings: SearchSettings,
             return rows
     starts = distinct_best(rows, settings.local_starts)
     for j, k in enumerate(starts):
-        rows += local_search(design, ctx, rows[k], settings.local, [settings.seed, stream, 1, j],
-                             settings.stop_on_unstable)
+        rows += local_search(
+            design, ctx, rows[k], settings.local, [settings.seed, stream, 1, j], settings.stop_on_unstable
+        )
         if settings.stop_on_unstable and is_unstable(rows[-1]):
             break
     return rows
@@ -298,6 +327,20 @@ def distinct_best(rows: list[dict[str, Any]], m: int) -> list[int]:
     return out
 
 
-__all__ = ["Design", "OBJECTIVES", "SearchSettings", "best_of", "built_for", "delay_spec", "evaluate",
-           "evaluate_many", "local_search", "rebind", "restart_points", "score", "search_sequential",
-           "with_delays", "worst_behaviour"]
+__all__ = [
+    "Design",
+    "OBJECTIVES",
+    "SearchSettings",
+    "best_of",
+    "built_for",
+    "delay_spec",
+    "evaluate",
+    "evaluate_many",
+    "local_search",
+    "rebind",
+    "restart_points",
+    "score",
+    "search_sequential",
+    "with_delays",
+    "worst_behaviour",
+]

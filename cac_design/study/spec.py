@@ -193,8 +193,15 @@ class ForceVariation:
 
 #: grid axis → (gain field, sides); ``k`` is K_i = k I (both sides), ``km`` the master's only, …
 GAIN_AXES: dict[str, tuple[str, tuple[str, ...]]] = {}
-for _name, _field in (("k", "K"), ("lam", "lam"), ("gamma", "Gamma"), ("delta", "delta"), ("alpha", "alpha"),
-                      ("mu0", "mu0"), ("kappa0", "kappa0")):
+for _name, _field in (
+    ("k", "K"),
+    ("lam", "lam"),
+    ("gamma", "Gamma"),
+    ("delta", "delta"),
+    ("alpha", "alpha"),
+    ("mu0", "mu0"),
+    ("kappa0", "kappa0"),
+):
     GAIN_AXES[_name] = (_field, ("master", "slave"))
     GAIN_AXES[f"{_name}_m"] = (_field, ("master",))
     GAIN_AXES[f"{_name}_s"] = (_field, ("slave",))
@@ -219,8 +226,9 @@ def parse_grid(spec: str) -> tuple[str, tuple[float, ...]]:
     name, sep, grid = spec.partition("=")
     name = name.strip().lower().replace("-", "_")
     if not sep or name not in GAIN_AXES:
-        raise InputError("grid", spec, f"expected NAME=start:stop:num or NAME=v1,v2,... with NAME in "
-                         f"{', '.join(GAIN_AXES)}")
+        raise InputError(
+            "grid", spec, f"expected NAME=start:stop:num or NAME=v1,v2,... with NAME in {', '.join(GAIN_AXES)}"
+        )
     from ..analysis.sweep import parse_values
 
     values = tuple(float(x) for x in parse_values(grid, spec, "grid"))
@@ -307,8 +315,9 @@ class BatchSpec:
                     raise InputError("grid", name, f"sets the {side}'s {fld}, already on another axis")
                 seen.add((fld, side))
             if self.scenario.controller == "baseline" and fld not in BASELINE_GAINS:
-                raise InputError("grid", name, f"the baseline controller has no gain {fld} "
-                                 f"(it has {', '.join(BASELINE_GAINS)})")
+                raise InputError(
+                    "grid", name, f"the baseline controller has no gain {fld} (it has {', '.join(BASELINE_GAINS)})"
+                )
             gains.append((name, tuple(float(v) for v in values)))
         object.__setattr__(self, "gains", tuple(gains))
         from ..limits import MAX_RUNS
@@ -333,14 +342,25 @@ class BatchSpec:
         def var(v: Any) -> Any:
             if v is None:
                 return None
-            return {f.name: (list(x) if isinstance(x := getattr(v, f.name), tuple) else x)
-                    for f in dataclasses.fields(v)}
+            return {
+                f.name: (list(x) if isinstance(x := getattr(v, f.name), tuple) else x) for f in dataclasses.fields(v)
+            }
 
-        return {"scenario": to_dict(self.scenario), "runs": self.runs, "seed": self.seed,
-                "delays": var(self.delays), "parameters": var(self.parameters), "force": var(self.force),
-                "gains": [[n, list(v)] for n, v in self.gains], "criteria": self.criteria.as_dict(),
-                "measures": self.measures, "n_points": self.n_points, "n_runs": self.n_runs,
-                "base_dir": self.base_dir, "compile": self.compile}
+        return {
+            "scenario": to_dict(self.scenario),
+            "runs": self.runs,
+            "seed": self.seed,
+            "delays": var(self.delays),
+            "parameters": var(self.parameters),
+            "force": var(self.force),
+            "gains": [[n, list(v)] for n, v in self.gains],
+            "criteria": self.criteria.as_dict(),
+            "measures": self.measures,
+            "n_points": self.n_points,
+            "n_runs": self.n_runs,
+            "base_dir": self.base_dir,
+            "compile": self.compile,
+        }
 
 
 def spec_from_dict(d: dict[str, Any], *, cache_dir: str | None = None) -> BatchSpec:
@@ -366,18 +386,36 @@ def spec_from_dict(d: dict[str, Any], *, cache_dir: str | None = None) -> BatchS
         raise InputError("batch.json", type(d).__name__, "not a batch specification (not a table)")
     try:
         crit = ObservedCriteria(**{k: v["value"] for k, v in d.get("criteria", {}).items()})
-        return BatchSpec(scenario=from_dict(Scenario, d["scenario"]), runs=d["runs"], seed=d["seed"],
-                         delays=var(DelayVariation, d.get("delays")), parameters=var(ParameterVariation,
-                                                                                     d.get("parameters")),
-                         force=var(ForceVariation, d.get("force")),
-                         gains=tuple((n, tuple(v)) for n, v in d.get("gains", [])), criteria=crit,
-                         measures=d.get("measures", "light"), base_dir=d.get("base_dir"), compile=d.get("compile"),
-                         cache_dir=cache_dir)
+        return BatchSpec(
+            scenario=from_dict(Scenario, d["scenario"]),
+            runs=d["runs"],
+            seed=d["seed"],
+            delays=var(DelayVariation, d.get("delays")),
+            parameters=var(ParameterVariation, d.get("parameters")),
+            force=var(ForceVariation, d.get("force")),
+            gains=tuple((n, tuple(v)) for n, v in d.get("gains", [])),
+            criteria=crit,
+            measures=d.get("measures", "light"),
+            base_dir=d.get("base_dir"),
+            compile=d.get("compile"),
+            cache_dir=cache_dir,
+        )
     except (KeyError, TypeError, AttributeError, ValueError) as exc:
         if isinstance(exc, InputError):
             raise
         raise InputError("batch.json", type(exc).__name__, f"not a batch specification ({exc})") from None
 
 
-__all__ = ["BASELINE_GAINS", "BatchSpec", "DelayVariation", "ForceVariation", "GAIN_AXES", "ParameterVariation",
-           "Range", "draw", "grid_points", "parse_grid", "spec_from_dict"]
+__all__ = [
+    "BASELINE_GAINS",
+    "BatchSpec",
+    "DelayVariation",
+    "ForceVariation",
+    "GAIN_AXES",
+    "ParameterVariation",
+    "Range",
+    "draw",
+    "grid_points",
+    "parse_grid",
+    "spec_from_dict",
+]

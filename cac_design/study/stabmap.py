@@ -33,13 +33,26 @@ from .search import Design, SearchSettings, best_of, built_for, search_sequentia
 from .worker import RunContext
 
 #: map axis → the box fields it sets (``h`` sets both channels' h, like ``lmi --sweep h=...``)
-MAP_AXES: dict[str, tuple[str, ...]] = {"h": ("h_m", "h_s"), "hm": ("h_m",), "hs": ("h_s",),
-                                        "d": ("d_m", "d_s"), "dm": ("d_m",), "ds": ("d_s",)}
+MAP_AXES: dict[str, tuple[str, ...]] = {
+    "h": ("h_m", "h_s"),
+    "hm": ("h_m",),
+    "hs": ("h_s",),
+    "d": ("d_m", "d_s"),
+    "dm": ("d_m",),
+    "ds": ("d_s",),
+}
 #: the map's default search: fewer restarts and local steps than one worst-case search (a grid has many points)
 MAP_SETTINGS = SearchSettings(restarts=8, local=24, local_starts=1, harmonics=1)
 #: verdict of a point, from the LMI and the observed behaviour
-CATEGORIES = ("certified, stable", "certified, bounded", "counterexample", "stable beyond the certificate",
-              "bounded, not certified", "unstable, not certified", "failed")
+CATEGORIES = (
+    "certified, stable",
+    "certified, bounded",
+    "counterexample",
+    "stable beyond the certificate",
+    "bounded, not certified",
+    "unstable, not certified",
+    "failed",
+)
 
 
 def parse_map_axis(spec: str) -> tuple[str, tuple[float, ...]]:
@@ -54,8 +67,9 @@ def parse_map_axis(spec: str) -> tuple[str, tuple[float, ...]]:
 
     name, sep, _ = spec.partition("=")
     if name.strip().lower() not in MAP_AXES:
-        raise InputError("axis", spec, f"expected NAME=start:stop:num or NAME=v1,v2,... with NAME in "
-                         f"{', '.join(MAP_AXES)}")
+        raise InputError(
+            "axis", spec, f"expected NAME=start:stop:num or NAME=v1,v2,... with NAME in {', '.join(MAP_AXES)}"
+        )
     try:
         name, values = parse_axis(spec)
     except InputError as e:
@@ -123,6 +137,7 @@ class StabilityMap:
         for idx in np.ndindex(*self.shape[1:]):
             line = [self.points[int(k)] for k in grid[(slice(None),) + idx]]
             cert = [v for v, p in zip(a0, line) if p["lmi_feasible"]]
+
             def up_to(ok, line=line) -> float | None:
                 last = None
                 for v, p in zip(a0, line):
@@ -130,12 +145,15 @@ class StabilityMap:
                         break
                     last = float(v)
                 return last
+
             unstable = [v for v, p in zip(a0, line) if Behaviour(p["behaviour"]).unstable]
             rec: dict[str, Any] = {name: float(vals[i]) for (name, vals), i in zip(self.axes[1:], idx)}
-            rec.update(certified_up_to=max(cert) if cert else None,
-                       stable_up_to=up_to(lambda b: b.stable),
-                       settled_up_to=up_to(lambda b: b is Behaviour.SETTLED),
-                       first_unstable=min(unstable) if unstable else None)
+            rec.update(
+                certified_up_to=max(cert) if cert else None,
+                stable_up_to=up_to(lambda b: b.stable),
+                settled_up_to=up_to(lambda b: b is Behaviour.SETTLED),
+                first_unstable=min(unstable) if unstable else None,
+            )
             out.append(rec)
         return out
 
@@ -154,19 +172,44 @@ def search_point(design: Design, ctx: RunContext, settings: SearchSettings, stre
     best = rows[best_of(rows)]
     beh = worst_behaviour(rows)
     first_bad = next((r for r in rows if Behaviour(r["behaviour"]).unstable), None)
-    keep = ("score", "behaviour", "status", "growth", "rms_tracking", "final_sync_error", "final_velocity",
-            "h_m_run", "d_m_run", "h_s_run", "d_s_run", "z", "message")
-    return {"own_behaviour": beh, "evaluations": len(rows), "best": {k: best.get(k) for k in keep},
-            "witness_profile": None if first_bad is None else {k: first_bad.get(k) for k in keep},
-            "failed_evaluations": sum(r["behaviour"] == Behaviour.FAILED.value for r in rows),
-            "wall_s": time.perf_counter() - t0}
+    keep = (
+        "score",
+        "behaviour",
+        "status",
+        "growth",
+        "rms_tracking",
+        "final_sync_error",
+        "final_velocity",
+        "h_m_run",
+        "d_m_run",
+        "h_s_run",
+        "d_s_run",
+        "z",
+        "message",
+    )
+    return {
+        "own_behaviour": beh,
+        "evaluations": len(rows),
+        "best": {k: best.get(k) for k in keep},
+        "witness_profile": None if first_bad is None else {k: first_bad.get(k) for k in keep},
+        "failed_evaluations": sum(r["behaviour"] == Behaviour.FAILED.value for r in rows),
+        "wall_s": time.perf_counter() - t0,
+    }
 
 
-def stability_map(scenario: Scenario, axes: list[tuple[str, tuple[float, ...]]] | tuple, *,
-                  settings: SearchSettings | None = None, criteria: ObservedCriteria | None = None,
-                  executor: SerialExecutor | DaskExecutor | None = None, progress=None, floor: float = 0.0,
-                  base_dir: str | None = None, compile: bool | None = None,
-                  cache_dir: str | None = None) -> StabilityMap:
+def stability_map(
+    scenario: Scenario,
+    axes: list[tuple[str, tuple[float, ...]]] | tuple,
+    *,
+    settings: SearchSettings | None = None,
+    criteria: ObservedCriteria | None = None,
+    executor: SerialExecutor | DaskExecutor | None = None,
+    progress=None,
+    floor: float = 0.0,
+    base_dir: str | None = None,
+    compile: bool | None = None,
+    cache_dir: str | None = None,
+) -> StabilityMap:
     """The certified-versus-observed map of a design over an (h, d) grid.
 
     Parameters
@@ -217,8 +260,16 @@ def stability_map(scenario: Scenario, axes: list[tuple[str, tuple[float, ...]]] 
             boxes = (DelayBox(h=v["h_m"], d=v["d_m"], floor=floor), DelayBox(h=v["h_s"], d=v["d_s"], floor=floor))
         except InputError as e:
             raise InputError("axis", v, f"grid point {k}: {e.field}: {e.reason}") from None
-        designs.append(Design(scenario=scenario, boxes=boxes, harmonics=st.harmonics, band=st.band,
-                              objective=st.objective, criteria=cr))
+        designs.append(
+            Design(
+                scenario=scenario,
+                boxes=boxes,
+                harmonics=st.harmonics,
+                band=st.band,
+                objective=st.objective,
+                criteria=cr,
+            )
+        )
     ctx = RunContext(base_dir=base_dir, compile=compile, cache_dir=cache_dir, criteria=cr)
     built_for(designs[0], ctx)  # build here once, before any worker needs the kernels
     x0 = lmi_inputs_for(scenario, models=base.models, base_dir=bdir)
@@ -230,10 +281,23 @@ def stability_map(scenario: Scenario, axes: list[tuple[str, tuple[float, ...]]] 
         lmis.append((res.status.value == "feasible", float(res.margin)))
     found, desc = _search(executor, [(d, ctx, st, k) for k, d in enumerate(designs)], progress)
     points = _propagate(axes, shape, boxes_vals, lmis, found)
-    meta = {"timing_s": {"total": time.perf_counter() - t0}, **desc,
-            "evaluations": int(sum(p["evaluations"] for p in points)), "fixed": fixed, "floor": floor}
-    return StabilityMap(scenario=scenario, axes=axes, shape=shape, points=tuple(points), settings=st, criteria=cr,
-                        lmi_inputs=x0, meta=meta)
+    meta = {
+        "timing_s": {"total": time.perf_counter() - t0},
+        **desc,
+        "evaluations": int(sum(p["evaluations"] for p in points)),
+        "fixed": fixed,
+        "floor": floor,
+    }
+    return StabilityMap(
+        scenario=scenario,
+        axes=axes,
+        shape=shape,
+        points=tuple(points),
+        settings=st,
+        criteria=cr,
+        lmi_inputs=x0,
+        meta=meta,
+    )
 
 
 def _check_axes(axes: Any) -> tuple[tuple[str, tuple[float, ...]], ...]:
@@ -259,8 +323,11 @@ def _grid(axes: Any, shape: tuple[int, ...], fixed: dict[str, float], per_point:
     from ..limits import MAX_RUNS
 
     if math.prod(shape) * per_point > MAX_RUNS:  # Python integers, before any grid is allocated
-        raise InputError("axis", list(shape), f"{math.prod(shape)} points x {per_point} runs each is beyond the "
-                         f"limit of {MAX_RUNS} runs")
+        raise InputError(
+            "axis",
+            list(shape),
+            f"{math.prod(shape)} points x {per_point} runs each is beyond the limit of {MAX_RUNS} runs",
+        )
     mesh = np.meshgrid(*[np.asarray(v) for _, v in axes], indexing="ij")
     boxes_vals = []
     for k in range(int(np.prod(shape))):
@@ -300,15 +367,33 @@ def _propagate(axes, shape, boxes_vals, lmis, found) -> list[dict[str, Any]]:
                 witness = w
         beh = found[witness]["own_behaviour"]
         feas, margin = lmis[k]
-        rec = {"index": k, **{f"i_{name}": int(i) for (name, _), i in zip(axes, idx[k])}, **boxes_vals[k],
-               "lmi_feasible": feas, "lmi_margin": margin, "own_behaviour": found[k]["own_behaviour"],
-               "behaviour": beh, "witness": witness, "category": category(feas, beh),
-               "best_score": found[k]["best"]["score"], "evaluations": found[k]["evaluations"],
-               "failed_evaluations": found[k]["failed_evaluations"], "best": found[k]["best"],
-               "witness_profile": found[witness]["witness_profile"]}
+        rec = {
+            "index": k,
+            **{f"i_{name}": int(i) for (name, _), i in zip(axes, idx[k])},
+            **boxes_vals[k],
+            "lmi_feasible": feas,
+            "lmi_margin": margin,
+            "own_behaviour": found[k]["own_behaviour"],
+            "behaviour": beh,
+            "witness": witness,
+            "category": category(feas, beh),
+            "best_score": found[k]["best"]["score"],
+            "evaluations": found[k]["evaluations"],
+            "failed_evaluations": found[k]["failed_evaluations"],
+            "best": found[k]["best"],
+            "witness_profile": found[witness]["witness_profile"],
+        }
         points.append(rec)
     return points
 
 
-__all__ = ["CATEGORIES", "MAP_AXES", "MAP_SETTINGS", "StabilityMap", "category", "parse_map_axis", "search_point",
-           "stability_map"]
+__all__ = [
+    "CATEGORIES",
+    "MAP_AXES",
+    "MAP_SETTINGS",
+    "StabilityMap",
+    "category",
+    "parse_map_axis",
+    "search_point",
+    "stability_map",
+]

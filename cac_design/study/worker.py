@@ -79,8 +79,14 @@ def build_recipe(resolved: Any, ctx: RunContext) -> Any:
     from ..sim.run import build
 
     sc, (mm, ms), ctl = resolved.scenario, resolved.models, resolved.controller
-    key = (ctl.structure(mm), ctl.structure(ms), ctx.compile, ctx.cache_dir, sc.integrator.method,
-           sc.integrator.compile)
+    key = (
+        ctl.structure(mm),
+        ctl.structure(ms),
+        ctx.compile,
+        ctx.cache_dir,
+        sc.integrator.method,
+        sc.integrator.compile,
+    )
     built = build(resolved, compile=ctx.compile, cache_dir=ctx.cache_dir, libraries=_LIBRARIES.get(key))
     _LIBRARIES.setdefault(key, built.libraries)
     return built
@@ -103,8 +109,11 @@ def simulate_recipe(recipe: RunRecipe, ctx: RunContext) -> dict[str, Any]:
                 for i, v in enumerate(dj[name] or ()):
                     row[f"{name}_{i + 1}"] = float(v) if row["status"] == "ok" else float("nan")
     except Exception as exc:  # recorded as the run's outcome: a batch never dies of one run
-        row.update(status="error", behaviour="failed",
-                   message=f"{type(exc).__name__}: {exc} ({traceback.extract_tb(exc.__traceback__)[-1].name})")
+        row.update(
+            status="error",
+            behaviour="failed",
+            message=f"{type(exc).__name__}: {exc} ({traceback.extract_tb(exc.__traceback__)[-1].name})",
+        )
     return row
 
 

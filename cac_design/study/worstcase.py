@@ -114,8 +114,16 @@ class WorstCaseResult:
         return write_worst_case(out, self, force=force, figures=figures)
 
 
-def boxes_for(scenario: Scenario, base_bounds: tuple[Any, Any], *, h_m: float | None, h_s: float | None,
-              d_m: float | None, d_s: float | None, floor: float = 0.0) -> tuple[DelayBox, DelayBox]:
+def boxes_for(
+    scenario: Scenario,
+    base_bounds: tuple[Any, Any],
+    *,
+    h_m: float | None,
+    h_s: float | None,
+    d_m: float | None,
+    d_s: float | None,
+    floor: float = 0.0,
+) -> tuple[DelayBox, DelayBox]:
     """The channels' boxes: given values, else the scenario's delays' bounds (:func:`~.profiles.default_bounds`)."""
     out = []
     for tag, b, h, d in (("m", base_bounds[0], h_m, d_m), ("s", base_bounds[1], h_s, d_s)):
@@ -127,16 +135,22 @@ def boxes_for(scenario: Scenario, base_bounds: tuple[Any, Any], *, h_m: float | 
     return out[0], out[1]
 
 
-def lmi_for_boxes(scenario: Scenario, models: Any, boxes: tuple[DelayBox, DelayBox], base_dir: Any = None,
-                  inputs: Any = None) -> dict[str, Any]:
+def lmi_for_boxes(
+    scenario: Scenario, models: Any, boxes: tuple[DelayBox, DelayBox], base_dir: Any = None, inputs: Any = None
+) -> dict[str, Any]:
     """The closed-form LMI verdict for delays in the boxes at the scenario's gains."""
     from ..analysis import check_lmi, lmi_inputs_for
 
     x = inputs if inputs is not None else lmi_inputs_for(scenario, models=models, base_dir=base_dir)
     x = dataclasses.replace(x, h_m=boxes[0].h, h_s=boxes[1].h, d_m=boxes[0].d, d_s=boxes[1].d)
     res = check_lmi(x, "closed-form")
-    return {"status": res.status.value, "feasible": res.status.value == "feasible", "margin": float(res.margin),
-            "form": x.form.value, "matrix": x.form.matrix}
+    return {
+        "status": res.status.value,
+        "feasible": res.status.value == "feasible",
+        "margin": float(res.margin),
+        "form": x.form.value,
+        "matrix": x.form.matrix,
+    }
 
 
 def sample_profile(T: Any, box: DelayBox, horizon: float, dt: float = TRACE_DT, source: str = "") -> Any:
@@ -147,12 +161,23 @@ def sample_profile(T: Any, box: DelayBox, horizon: float, dt: float = TRACE_DT, 
     return prof
 
 
-def worst_case_delays(scenario: Scenario, *, h_m: float | None = None, h_s: float | None = None,
-                      d_m: float | None = None, d_s: float | None = None, floor: float = 0.0,
-                      settings: SearchSettings | None = None, criteria: ObservedCriteria | None = None,
-                      executor: SerialExecutor | DaskExecutor | None = None, progress=None,
-                      base_dir: str | None = None, compile: bool | None = None, cache_dir: str | None = None,
-                      trace_dt: float = TRACE_DT) -> WorstCaseResult:
+def worst_case_delays(
+    scenario: Scenario,
+    *,
+    h_m: float | None = None,
+    h_s: float | None = None,
+    d_m: float | None = None,
+    d_s: float | None = None,
+    floor: float = 0.0,
+    settings: SearchSettings | None = None,
+    criteria: ObservedCriteria | None = None,
+    executor: SerialExecutor | DaskExecutor | None = None,
+    progress=None,
+    base_dir: str | None = None,
+    compile: bool | None = None,
+    cache_dir: str | None = None,
+    trace_dt: float = TRACE_DT,
+) -> WorstCaseResult:
     """Search the admissible delays of a design for the one that maximises the objective.
 
     Parameters
@@ -203,8 +228,9 @@ def worst_case_delays(scenario: Scenario, *, h_m: float | None = None, h_s: floa
     boxes = boxes_for(scenario, base.bounds, h_m=h_m, h_s=h_s, d_m=d_m, d_s=d_s, floor=floor)
     require_quiet_window(base.scenario, max(b.h for b in boxes), base.force)
     ctx = RunContext(base_dir=base_dir, compile=compile, cache_dir=cache_dir, criteria=cr)
-    design = Design(scenario=scenario, boxes=boxes, harmonics=st.harmonics, band=st.band, objective=st.objective,
-                    criteria=cr)
+    design = Design(
+        scenario=scenario, boxes=boxes, harmonics=st.harmonics, band=st.band, objective=st.objective, criteria=cr
+    )
     built_for(design, ctx)  # build here once, before any worker needs the kernels
     lmi = lmi_for_boxes(scenario, base.models, boxes, base_dir)
     ex = executor or SerialExecutor()
@@ -214,14 +240,24 @@ def worst_case_delays(scenario: Scenario, *, h_m: float | None = None, h_s: floa
     try:
         zs = restart_points(design, st, 0)
         parts = chunks(len(zs), ex.workers, per_worker=2, largest=8)
-        res = ex.map(evaluate_many, [(design, ctx, [zs[i] for i in c]) for c in parts],
-                     weights=[len(c) for c in parts], progress=progress)
+        res = ex.map(
+            evaluate_many,
+            [(design, ctx, [zs[i] for i in c]) for c in parts],
+            weights=[len(c) for c in parts],
+            progress=progress,
+        )
         rows = [dict(r, phase="restart") for part in res for r in part]
         if not (st.stop_on_unstable and any(is_unstable(r) for r in rows)) and st.local > 0 and st.local_starts > 0:
             starts = distinct_best(rows, st.local_starts)
-            res = ex.map(local_search, [(design, ctx, rows[k], st.local, [st.seed, 0, 1, j], st.stop_on_unstable)
-                                        for j, k in enumerate(starts)],
-                         weights=[st.local] * len(starts), progress=progress)
+            res = ex.map(
+                local_search,
+                [
+                    (design, ctx, rows[k], st.local, [st.seed, 0, 1, j], st.stop_on_unstable)
+                    for j, k in enumerate(starts)
+                ],
+                weights=[st.local] * len(starts),
+                progress=progress,
+            )
             rows += [dict(r, phase=f"local {j + 1}") for j, part in enumerate(res) for r in part]
         desc = ex.describe()
     finally:
@@ -230,18 +266,37 @@ def worst_case_delays(scenario: Scenario, *, h_m: float | None = None, h_s: floa
     best = rows[best_of(rows)]
     Tm, Ts = design.profiles(best["z"])
     H = scenario.horizon
-    rec = (sample_profile(Tm, boxes[0], H, trace_dt, trace_file("delay_master")),
-           sample_profile(Ts, boxes[1], H, trace_dt, trace_file("delay_slave")))
-    rec_sc = dataclasses.replace(scenario, delay_master=DelaySpec(kind="recorded", file=trace_file("delay_master")),
-                                 delay_slave=DelaySpec(kind="recorded", file=trace_file("delay_slave")))
+    rec = (
+        sample_profile(Tm, boxes[0], H, trace_dt, trace_file("delay_master")),
+        sample_profile(Ts, boxes[1], H, trace_dt, trace_file("delay_slave")),
+    )
+    rec_sc = dataclasses.replace(
+        scenario,
+        delay_master=DelaySpec(kind="recorded", file=trace_file("delay_master")),
+        delay_slave=DelaySpec(kind="recorded", file=trace_file("delay_slave")),
+    )
     traces = {key: (T.times, T.values) for key, T in zip(("delay_master", "delay_slave"), rec)}
     replay = simulate_recipe(RunRecipe(run=0, point=0, sample=0, scenario=rec_sc, traces=traces), ctx)
     harmonic = simulate_recipe(RunRecipe(run=0, point=0, sample=0, scenario=with_delays(scenario, Tm, Ts)), ctx)
     nominal = simulate_recipe(RunRecipe(run=0, point=0, sample=0, scenario=scenario), ctx)
     meta = {"timing_s": {"total": time.perf_counter() - t0}, **desc, "evaluations": len(rows), "trace_dt": trace_dt}
-    return WorstCaseResult(scenario=scenario, boxes=boxes, settings=st, criteria=cr, best=best, profiles=(Tm, Ts),
-                           recorded=rec, recorded_scenario=rec_sc, replay=replay, harmonic=harmonic, nominal=nominal,
-                           evaluations=tuple(rows), lmi=lmi, meta=meta, base_dir=base_dir)
+    return WorstCaseResult(
+        scenario=scenario,
+        boxes=boxes,
+        settings=st,
+        criteria=cr,
+        best=best,
+        profiles=(Tm, Ts),
+        recorded=rec,
+        recorded_scenario=rec_sc,
+        replay=replay,
+        harmonic=harmonic,
+        nominal=nominal,
+        evaluations=tuple(rows),
+        lmi=lmi,
+        meta=meta,
+        base_dir=base_dir,
+    )
 
 
 __all__ = ["TRACE_DT", "WorstCaseResult", "boxes_for", "lmi_for_boxes", "sample_profile", "worst_case_delays"]

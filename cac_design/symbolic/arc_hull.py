@@ -59,7 +59,7 @@ def _bernstein_of_powers(deg: int) -> np.ndarray:
     """E[k, j]: the j-th Bernstein coefficient (degree ``deg``, u ∈ [0, 1]) of (2u − 1)^k, exact rationals rounded."""
     E = np.zeros((deg + 1, deg + 1))
     for k in range(deg + 1):
-        a = [Fraction(comb(k, m) * 2 ** m * (-1) ** (k - m)) for m in range(k + 1)] + [Fraction(0)] * (deg - k)
+        a = [Fraction(comb(k, m) * 2**m * (-1) ** (k - m)) for m in range(k + 1)] + [Fraction(0)] * (deg - k)
         for j in range(deg + 1):
             E[k, j] = float(sum(Fraction(comb(j, m), comb(deg, m)) * a[m] for m in range(j + 1)))
     return E
@@ -92,9 +92,14 @@ def axis_points(kind: str, c: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np
     N = len(c)
     if kind == "prismatic":  # (1, c + δ, c² + 2cδ + δ²): Bernstein coefficients on δ ∈ [−w, w] (degree 2)
         one = np.ones_like(c)
-        V = np.stack([np.stack([one, c - w, c * c - 2 * c * w + w * w], -1),
-                      np.stack([one, c, c * c - w * w], -1),
-                      np.stack([one, c + w, c * c + 2 * c * w + w * w], -1)], axis=1)
+        V = np.stack(
+            [
+                np.stack([one, c - w, c * c - 2 * c * w + w * w], -1),
+                np.stack([one, c, c * c - w * w], -1),
+                np.stack([one, c + w, c * c + 2 * c * w + w * w], -1),
+            ],
+            axis=1,
+        )
         big = np.abs(c) + w
         phi = 8 * _EPS * np.stack([np.zeros_like(c), big, big * big + w * w], -1)
         return V, np.nextafter(phi, np.inf)
@@ -130,7 +135,7 @@ def axis_points(kind: str, c: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np
         phiH[:, :, 0] = 0.0
     else:
         tau = np.nextafter(np.tan(0.5 * w) * (1 + 4 * _EPS), np.inf)
-        pw = np.stack([tau ** e for e in range(5)], axis=-1)  # (N, 5): τ^k, each within k ulps
+        pw = np.stack([tau**e for e in range(5)], axis=-1)  # (N, 5): τ^k, each within k ulps
         b = np.einsum("hk,nk,kj->njh", _NUM, pw, _E4)  # (N, control j, harmonic h)
         babs = np.einsum("hk,nk,kj->njh", np.abs(_NUM), pw, np.abs(_E4))
         e = 16 * _EPS * babs  # |b̂ − b|: 5 terms, τ^k and E rounded
@@ -159,8 +164,13 @@ class ArcHull:
     instead (three points, an error box that grows with the width).
     """
 
-    def __init__(self, tp: TrigPolyM, cols: np.ndarray | None = None, scale: np.ndarray | None = None,
-                 reduce: tuple[int, ...] = ()):
+    def __init__(
+        self,
+        tp: TrigPolyM,
+        cols: np.ndarray | None = None,
+        scale: np.ndarray | None = None,
+        reduce: tuple[int, ...] = (),
+    ):
         self.tp = tp
         Bf = tp.Bs.reshape(len(tp.Bs), -1)
         self.cols = np.arange(Bf.shape[1]) if cols is None else np.asarray(cols)
@@ -172,8 +182,9 @@ class ArcHull:
         self.kinds = []
         for k, pri in enumerate(tp.prismatic):
             used = set(np.unique(tp.alpha[:, k]).tolist()) if len(tp.alpha) else set()
-            self.kinds.append("prismatic" if pri else "arc" if used <= {0, 1, 2} else "arc2" if used <= {0, 3, 4}
-                              else "bezier")
+            self.kinds.append(
+                "prismatic" if pri else "arc" if used <= {0, 1, 2} else "arc2" if used <= {0, 3, 4} else "bezier"
+            )
         for k in reduce:
             if self.kinds[k] != "bezier":
                 raise ValueError(f"axis {k} is of the {self.kinds[k]} kind; only a Bezier axis is reduced")
@@ -187,14 +198,16 @@ class ArcHull:
         keys = tp.alpha
         for m in range(d, 0, -1):
             if m > 1:
-                uniq, parent = np.unique(keys[:, :m - 1], axis=0, return_inverse=True)
+                uniq, parent = np.unique(keys[:, : m - 1], axis=0, return_inverse=True)
             else:
                 uniq, parent = np.zeros((1, 0), dtype=int), np.zeros(len(keys), dtype=int)
             parent = np.asarray(parent).ravel()
             self._plan.append((parent, keys[:, m - 1].copy(), len(uniq)))
             # a step whose keys fill every (parent, index) slot in order needs no scatter (the widest ones)
             slots = parent * tp.sizes[m - 1] + keys[:, m - 1]
-            self._dense.append(len(slots) == len(uniq) * tp.sizes[m - 1] and np.array_equal(slots, np.arange(len(slots))))
+            self._dense.append(
+                len(slots) == len(uniq) * tp.sizes[m - 1] and np.array_equal(slots, np.arange(len(slots)))
+            )
             keys = uniq
         # rounding of the contraction: per axis a sum of p products (and the products along the axes), doubled,
         # and the scaling of the coefficients

@@ -91,8 +91,10 @@ class BaseParameterSet:
 
     def dropped_expressions(self, symbols) -> tuple[sp.Expr, ...]:
         """The dropped directions as linear forms δπ ↦ (change that leaves every torque unchanged)."""
-        return tuple(sp.Add(*[_coef(self.null[c, d]) * symbols[c] for c in range(self.null.shape[0]) if self.null[c, d] != 0])
-                     for d in range(self.null.shape[1]))
+        return tuple(
+            sp.Add(*[_coef(self.null[c, d]) * symbols[c] for c in range(self.null.shape[0]) if self.null[c, d] != 0])
+            for d in range(self.null.shape[1])
+        )
 
 
 def _coef(x: float):
@@ -118,13 +120,26 @@ def _decimal(x: float, rtol: float = 5e-12, digits: int = 12) -> float:
 
 def _preference(names: tuple[str, ...]) -> list[int]:
     """The fixed scan order of step 3: by body; inertia, first moments, mass, then joint terms."""
-    rank_in_body = {"Ixx": 0, "Ixy": 1, "Ixz": 2, "Iyy": 3, "Iyz": 4, "Izz": 5, "mx": 6, "my": 7, "mz": 8, "m": 9,
-                    "Ia": 10, "Fv": 11, "Fc": 12}
+    rank_in_body = {
+        "Ixx": 0,
+        "Ixy": 1,
+        "Ixz": 2,
+        "Iyy": 3,
+        "Iyz": 4,
+        "Izz": 5,
+        "mx": 6,
+        "my": 7,
+        "mz": 8,
+        "m": 9,
+        "Ia": 10,
+        "Fv": 11,
+        "Fc": 12,
+    }
 
     def key(i):
         nm = names[i]
         stem = nm.rstrip("0123456789")
-        body = int(nm[len(stem):])
+        body = int(nm[len(stem) :])
         return (body, rank_in_body[stem])
 
     return sorted(range(len(names)), key=key)
@@ -168,7 +183,9 @@ def find_base_parameters(sample, names: tuple[str, ...], *, seed: int = 20260101
             basis = np.column_stack([basis, w / r])
             kept.append(j)
     if len(kept) != rank:
-        raise SolverError(f"base parameters: the greedy selection kept {len(kept)} columns but the numerical rank is {rank}")
+        raise SolverError(
+            f"base parameters: the greedy selection kept {len(kept)} columns but the numerical rank is {rank}"
+        )
     kept.sort()
     dependent = [j for j in range(P) if j not in kept]
     Wk = W[:, kept]
@@ -199,9 +216,20 @@ def find_base_parameters(sample, names: tuple[str, ...], *, seed: int = 20260101
     scale2 = np.linalg.norm(W2, axis=0).max()
     resid = float(np.abs(W2 @ null).max() / scale2) if dependent else 0.0
     if resid > GROUPING_RTOL:
-        raise SolverError(f"base parameters: the grouping does not hold at fresh states (relative residual {resid:.3g})")
-    return BaseParameterSet(names=tuple(names), kept=tuple(kept), dependent=tuple(dependent), K=K, T=T, null=null,
-                            rank=rank, samples=n_states, grouping_residual=resid)
+        raise SolverError(
+            f"base parameters: the grouping does not hold at fresh states (relative residual {resid:.3g})"
+        )
+    return BaseParameterSet(
+        names=tuple(names),
+        kept=tuple(kept),
+        dependent=tuple(dependent),
+        K=K,
+        T=T,
+        null=null,
+        rank=rank,
+        samples=n_states,
+        grouping_residual=resid,
+    )
 
 
 __all__ = ["BaseParameterSet", "find_base_parameters"]

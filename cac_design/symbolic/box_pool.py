@@ -87,8 +87,9 @@ class BoxPool:
         if self._ex is None and self.workers > 1 and "fork" in multiprocessing.get_all_start_methods():
             _SHARED.clear()
             _SHARED.update(functions=self.functions, constants=self.constants)
-            self._ex = ProcessPoolExecutor(max_workers=self.workers, mp_context=multiprocessing.get_context("fork"),
-                                           initializer=_init_worker)
+            self._ex = ProcessPoolExecutor(
+                max_workers=self.workers, mp_context=multiprocessing.get_context("fork"), initializer=_init_worker
+            )
         return self._ex
 
     def spans(self, spans: list[tuple[int, int]]) -> list[tuple[int, int]]:
@@ -117,7 +118,7 @@ class BoxPool:
         for k in range(0, len(chunks), self.workers):
             if deadline is not None and time.perf_counter() > deadline:
                 break
-            futs = [ex.submit(_call, name, args) for args in chunks[k:k + self.workers]]
+            futs = [ex.submit(_call, name, args) for args in chunks[k : k + self.workers]]
             out.extend(f.result() for f in futs)
         return out
 

@@ -77,12 +77,21 @@ def structural_certificates(model: DerivedModel) -> list[Certificate]:
     th = sp.Matrix(model.theta)
     checks = [
         ("Yo theta = M ddq + C dq + G (P4)", model.Yo * th - model.tau),
-        ("Y theta = M a + C b - G (eq. linearparametrization)", model.Y * th - (model.M * sp.Matrix(model.a) + C * sp.Matrix(model.b) - model.G)),
+        (
+            "Y theta = M a + C b - G (eq. linearparametrization)",
+            model.Y * th - (model.M * sp.Matrix(model.a) + C * sp.Matrix(model.b) - model.G),
+        ),
         ("Y_Mdq theta = M dq", model.Y_Mdq * th - M * sp.Matrix(dq)),
         ("Y_CtG theta = C^T dq - G", model.Y_CtG * th - (C.T * sp.Matrix(dq) - model.G)),
     ]
     for name, diff in checks:
-        out.append(Certificate(name=name, holds=_is_zero_matrix(diff), method="exact: difference expands to 0 in the physical parameters"))
+        out.append(
+            Certificate(
+                name=name,
+                holds=_is_zero_matrix(diff),
+                method="exact: difference expands to 0 in the physical parameters",
+            )
+        )
     ncols = model.Yo.shape[1]
     out.append(
         Certificate(
@@ -126,15 +135,18 @@ def _affine_single_cos(Mnum: sp.Matrix, angles) -> bool:
     return all(sp.degree(sp.expand(e), x) <= 1 for e in sub if e.has(x))
 
 
-def inertia_bounds(model: DerivedModel, *, grid: int | None = None, rel_tol: float = 1e-3,
-                   max_evals: int = 400_000) -> tuple[Bound, Bound]:
+def inertia_bounds(
+    model: DerivedModel, *, grid: int | None = None, rel_tol: float = 1e-3, max_evals: int = 400_000
+) -> tuple[Bound, Bound]:
     """ρ^m, ρ^M of property P1 for the spec's numbers (module docstring)."""
     Mnum = model.numeric(model.M)
     angles = _angles(model, Mnum)
     if not angles:
         ev = np.linalg.eigvalsh(np.array(Mnum, dtype=float))
-        return (Bound(value=float(ev[0]), exact=True, method="constant M"),
-                Bound(value=float(ev[-1]), exact=True, method="constant M"))
+        return (
+            Bound(value=float(ev[0]), exact=True, method="constant M"),
+            Bound(value=float(ev[-1]), exact=True, method="constant M"),
+        )
     if _affine_single_cos(Mnum, angles):
         lows, highs = [], []
         for cval in (1, -1):
@@ -142,8 +154,10 @@ def inertia_bounds(model: DerivedModel, *, grid: int | None = None, rel_tol: flo
             lows.append(ev[0])
             highs.append(ev[-1])
         method = f"exact: M affine in cos({angles[0]}), extremes at cos = ±1 (convexity of lambda_max)"
-        return (Bound(value=float(min(lows)), exact=True, method=method, attained=float(min(lows))),
-                Bound(value=float(max(highs)), exact=True, method=method, attained=float(max(highs))))
+        return (
+            Bound(value=float(min(lows)), exact=True, method=method, attained=float(min(lows))),
+            Bound(value=float(max(highs)), exact=True, method=method, attained=float(max(highs))),
+        )
     ev = _matrix_evaluator(Mnum, angles)
     # ρ^M exactly: for a planar chain with centres of mass on the link axes,
     # q̇ᵀM(q)q̇ = Σ_k m_k |Σ_a r_a φ̇_a e⊥(φ_a)|² + Σ_k I_k φ̇_k² ≤ Σ_k m_k (Σ_a r_a |φ̇_a|)² + Σ_k I_k φ̇_k²,
@@ -152,28 +166,57 @@ def inertia_bounds(model: DerivedModel, *, grid: int | None = None, rel_tol: flo
     # poses with q_2, …, q_n ∈ {0, π}.
     folds = np.array(list(itertools.product((0.0, np.pi), repeat=len(angles))))
     rho_max = float(np.linalg.eigvalsh(ev(folds))[:, -1].max())
-    hi = Bound(value=rho_max, exact=True, method=f"exact: max over the {len(folds)} stretched/folded poses "
-               "(q_k in {0, pi}), where the kinetic energy bound |sum r_a phidot_a e(phi_a)| <= sum r_a |phidot_a| is attained")
+    hi = Bound(
+        value=rho_max,
+        exact=True,
+        method=f"exact: max over the {len(folds)} stretched/folded poses "
+        "(q_k in {0, pi}), where the kinetic energy bound |sum r_a phidot_a e(phi_a)| <= sum r_a |phidot_a| is attained",
+    )
     lips = np.array([np.sqrt(sum(_abs_coeff_sum(sp.expand(e)) ** 2 for e in Mnum.diff(ang))) for ang in angles])
     val, attained, boxes, evals = _branch_and_bound(ev, lips, "min", grid=grid, rel_tol=rel_tol, max_evals=max_evals)
     names = ", ".join(map(str, angles))
     floor, floor_method = chain_inertia_floor(model)
     spatial = _spatial_floor(model) if len(angles) <= SPATIAL_BB_MAX_ANGLES else None
     if spatial is not None and spatial.guaranteed and spatial.value >= max(val, floor):
-        lo = Bound(value=float(spatial.value), exact=False, guaranteed=True, attained=float(min(attained, spatial.attained)),
-                   method=spatial.method + " (the planar chain as a spatial one, joints about z)")
+        lo = Bound(
+            value=float(spatial.value),
+            exact=False,
+            guaranteed=True,
+            attained=float(min(attained, spatial.attained)),
+            method=spatial.method + " (the planar chain as a spatial one, joints about z)",
+        )
     elif val > 0 and val >= floor:
-        lo = Bound(value=float(val), exact=False, guaranteed=True, attained=float(attained),
-                   method=(f"guaranteed: branch and bound over {names} with the Lipschitz margin of Weyl's inequality "
-                           f"({boxes} boxes, gap {abs(attained - val):.2g} to the smallest value attained)"))
+        lo = Bound(
+            value=float(val),
+            exact=False,
+            guaranteed=True,
+            attained=float(attained),
+            method=(
+                f"guaranteed: branch and bound over {names} with the Lipschitz margin of Weyl's inequality "
+                f"({boxes} boxes, gap {abs(attained - val):.2g} to the smallest value attained)"
+            ),
+        )
     elif floor > 1e-12:
-        lo = Bound(value=floor, exact=False, guaranteed=True, attained=float(attained),
-                   method=(f"guaranteed, configuration-free: {floor_method} "
-                           f"(smallest value attained over {names}: {attained:.6g})"))
+        lo = Bound(
+            value=floor,
+            exact=False,
+            guaranteed=True,
+            attained=float(attained),
+            method=(
+                f"guaranteed, configuration-free: {floor_method} (smallest value attained over {names}: {attained:.6g})"
+            ),
+        )
     else:
-        lo = Bound(value=float(attained), exact=False, guaranteed=False, attained=float(attained),
-                   method=(f"NOT guaranteed: smallest value attained by branch and bound over {names} "
-                           f"({evals} evaluations) - the Lipschitz margin was too wide to certify a positive bound"))
+        lo = Bound(
+            value=float(attained),
+            exact=False,
+            guaranteed=False,
+            attained=float(attained),
+            method=(
+                f"NOT guaranteed: smallest value attained by branch and bound over {names} "
+                f"({evals} evaluations) - the Lipschitz margin was too wide to certify a positive bound"
+            ),
+        )
     return lo, hi
 
 
@@ -225,8 +268,9 @@ def chain_inertia_floor(model: DerivedModel) -> tuple[float, str]:
     return kinetic, "lambda_min(L_c^T diag(m) L_c + diag(I/l^2)) * lambda_min(S^T diag(l^2) S) (chain_inertia_floor)"
 
 
-def _branch_and_bound(ev, lips: np.ndarray, side: str, *, grid: int | None, rel_tol: float,
-                      max_evals: int = 3_000_000) -> tuple[float, float, int, int]:
+def _branch_and_bound(
+    ev, lips: np.ndarray, side: str, *, grid: int | None, rel_tol: float, max_evals: int = 3_000_000
+) -> tuple[float, float, int, int]:
     """Certified min of λ_min (or max of λ_max) of M over the torus of the relative angles.
 
     A cube of half-width w centred at c satisfies |λ(M(q)) − λ(M(c))| ≤ w Σ_k L_k, so the
@@ -281,7 +325,9 @@ def _abs_coeff_sum(e: sp.Expr) -> float:
 def coriolis_bound(model: DerivedModel, *, samples: int = 4000, seed: int = 7) -> Bound:
     """Property P3: c with ‖C(q, x)y‖ ≤ c‖x‖‖y‖ for all q (module docstring)."""
     n = model.dof
-    gam = sp.Matrix(n * n * n, 1, [model.numeric(model.christoffel[i][j][k]) for k in range(n) for j in range(n) for i in range(n)])
+    gam = sp.Matrix(
+        n * n * n, 1, [model.numeric(model.christoffel[i][j][k]) for k in range(n) for j in range(n) for i in range(n)]
+    )
     angles = _angles(model, gam) if any(e != 0 for e in gam) else []
     fro2 = sp.expand(sum(e**2 for e in gam))
     if not angles:
@@ -313,7 +359,12 @@ def coriolis_bound(model: DerivedModel, *, samples: int = 4000, seed: int = 7) -
         crit = [float(r) for r in sp.solve(sp.diff(fro2, ang), ang) if r.is_real]
         cand = [0.0, np.pi / 2, np.pi, -np.pi / 2] + crit
         val = float(np.sqrt(max(float(fnum(c)) for c in cand)))
-        return Bound(value=val, exact=False, method=f"max over {ang} of the Christoffel tensor's Frobenius norm (exact critical points); tight constant sampled {best_tight:.6g}", attained=best_tight)
+        return Bound(
+            value=val,
+            exact=False,
+            method=f"max over {ang} of the Christoffel tensor's Frobenius norm (exact critical points); tight constant sampled {best_tight:.6g}",
+            attained=best_tight,
+        )
     bound = float(np.sqrt(sum(_abs_coeff_sum(sp.expand(e)) ** 2 for e in gam)))
     if len(angles) <= SPATIAL_C_MAX_ANGLES:
         from ..spec.spatial import planar_as_spatial
@@ -322,9 +373,18 @@ def coriolis_bound(model: DerivedModel, *, samples: int = 4000, seed: int = 7) -
 
         sc = spatial_coriolis_bound(derive_spatial(planar_as_spatial(model.spec)))
         if sc.guaranteed and sc.value < bound:
-            return Bound(value=float(sc.value), exact=False, attained=float(max(best_tight, sc.attained)),
-                         method=sc.method + " (the planar chain as a spatial one, joints about z)")
-    return Bound(value=bound, exact=False, method=f"Frobenius norm with |sin|,|cos| <= 1 termwise; tight constant sampled {best_tight:.6g}", attained=best_tight)
+            return Bound(
+                value=float(sc.value),
+                exact=False,
+                attained=float(max(best_tight, sc.attained)),
+                method=sc.method + " (the planar chain as a spatial one, joints about z)",
+            )
+    return Bound(
+        value=bound,
+        exact=False,
+        method=f"Frobenius norm with |sin|,|cos| <= 1 termwise; tight constant sampled {best_tight:.6g}",
+        attained=best_tight,
+    )
 
 
 def certify(model, *, time_limit: float | None = None) -> Certification:

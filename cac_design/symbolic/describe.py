@@ -107,15 +107,19 @@ def snap_check(model, snapped, *, states: int = SNAP_STATES, seed: int = 11) -> 
     DQ, DDQ = rng.normal(size=(states, n)), rng.normal(size=(states, n))
     bt = model.batch(Q, DQ, DDQ)
     C = model.coriolis_batch(Q, DQ)
-    tau = (np.einsum("nij,nj->ni", bt["M"], DDQ) + np.einsum("nij,nj->ni", C, DQ) + bt["G"]
-           + model.friction_batch(DQ))
+    tau = np.einsum("nij,nj->ni", bt["M"], DDQ) + np.einsum("nij,nj->ni", C, DQ) + bt["G"] + model.friction_batch(DQ)
     res = float(np.abs(bt["Yo"] @ th - tau).max() / max(np.abs(tau).max(), 1e-300))
     scale = max(float(np.abs(ref).max()), 1e-300)
-    return {"identity_residual": res, "theta_abs_change": float(np.abs(th - ref).max()),
-            "theta_rel_change_of_largest": float(np.abs(th - ref).max() / scale), "states": states,
-            "rtol": SNAP_RTOL, "holds": res <= SNAP_RTOL,
-            "method": f"numerical check at {states} random states (not a certificate): Y_o theta_snapped against "
-                      "CRBA M, Newton-Euler C q_dot and G, friction"}
+    return {
+        "identity_residual": res,
+        "theta_abs_change": float(np.abs(th - ref).max()),
+        "theta_rel_change_of_largest": float(np.abs(th - ref).max() / scale),
+        "states": states,
+        "rtol": SNAP_RTOL,
+        "holds": res <= SNAP_RTOL,
+        "method": f"numerical check at {states} random states (not a certificate): Y_o theta_snapped against "
+        "CRBA M, Newton-Euler C q_dot and G, friction",
+    }
 
 
 def _latex_name(name: str) -> str:
@@ -126,8 +130,16 @@ def _latex_name(name: str) -> str:
     if not m:
         return name
     head, k = m.groups()
-    table = {"theta": r"\theta", "m": "m", "mx": r"m_{x", "my": r"m_{y", "mz": r"m_{z", "Fv": r"F_{v", "Fc": r"F_{c",
-             "Ia": r"I_{a"}
+    table = {
+        "theta": r"\theta",
+        "m": "m",
+        "mx": r"m_{x",
+        "my": r"m_{y",
+        "mz": r"m_{z",
+        "Fv": r"F_{v",
+        "Fc": r"F_{c",
+        "Ia": r"I_{a",
+    }
     if head.startswith("I") and len(head) == 3:
         return rf"I_{{{head[1:]},{k}}}"
     if head in ("mx", "my", "mz", "Fv", "Fc", "Ia"):
@@ -167,31 +179,67 @@ def spatial_payload(model, cert, *, expressions: bool = False) -> dict:
     joints = []
     for b in spec.bodies:
         j = b.joint
-        joints.append({"name": j.name, "type": j.type, "parent_frame_to_joint": {"xyz": list(j.origin_xyz),
-                       "rotation": list(j.origin_rotation)}, "axis": list(j.axis), "lower": j.lower, "upper": j.upper,
-                       "velocity": j.velocity, "effort": j.effort, "armature": j.armature, "viscous": j.viscous,
-                       "coulomb": j.coulomb})
-    bodies = [{"name": b.name, "mass": b.inertial.mass, "com": list(b.inertial.com), "inertia_about_com": list(b.inertial.inertia),
-               "merged_links": list(b.merged)} for b in spec.bodies]
+        joints.append(
+            {
+                "name": j.name,
+                "type": j.type,
+                "parent_frame_to_joint": {"xyz": list(j.origin_xyz), "rotation": list(j.origin_rotation)},
+                "axis": list(j.axis),
+                "lower": j.lower,
+                "upper": j.upper,
+                "velocity": j.velocity,
+                "effort": j.effort,
+                "armature": j.armature,
+                "viscous": j.viscous,
+                "coulomb": j.coulomb,
+            }
+        )
+    bodies = [
+        {
+            "name": b.name,
+            "mass": b.inertial.mass,
+            "com": list(b.inertial.com),
+            "inertia_about_com": list(b.inertial.inertia),
+            "merged_links": list(b.merged),
+        }
+        for b in spec.bodies
+    ]
     out = {
         "robot": spec.name,
         "dof": n,
         "kind": spec.kind,
         "source": spec.source,
-        "chain": {"base": spec.base_link, "tip": spec.tip_link, "locked_joints": [list(x) for x in spec.locked],
-                  "tip_in_last_body": {"xyz": list(spec.tip_xyz), "rotation": list(spec.tip_rotation)}},
-        "dh": None if spec.dh is None else [{"joint": r.joint, "a": r.a, "alpha": r.alpha, "d": r.d, "theta": r.theta} for r in spec.dh],
-        "symbols": {"q": [str(s) for s in model.q], "dq": [str(s) for s in model.dq], "ddq": [str(s) for s in model.ddq],
-                    "a": [str(s) for s in model.a], "b": [str(s) for s in model.b]},
+        "chain": {
+            "base": spec.base_link,
+            "tip": spec.tip_link,
+            "locked_joints": [list(x) for x in spec.locked],
+            "tip_in_last_body": {"xyz": list(spec.tip_xyz), "rotation": list(spec.tip_rotation)},
+        },
+        "dh": None
+        if spec.dh is None
+        else [{"joint": r.joint, "a": r.a, "alpha": r.alpha, "d": r.d, "theta": r.theta} for r in spec.dh],
+        "symbols": {
+            "q": [str(s) for s in model.q],
+            "dq": [str(s) for s in model.dq],
+            "ddq": [str(s) for s in model.ddq],
+            "a": [str(s) for s in model.a],
+            "b": [str(s) for s in model.b],
+        },
         "joints": joints,
         "bodies": bodies,
         "gravity": list(spec.gravity),
-        "friction": {"model": "D_k(dq) = Fv_k*dq_k + Fc_k*tanh(dq_k/eps)", "eps": spec.friction_width,
-                     "note": "a friction or armature term is part of the model when its coefficient is nonzero"},
-        "physical_parameters": {nm: {"value": float(v), "meaning": model.meaning[nm]} for nm, v in zip(model.param_names, model.param_values)},
+        "friction": {
+            "model": "D_k(dq) = Fv_k*dq_k + Fc_k*tanh(dq_k/eps)",
+            "eps": spec.friction_width,
+            "note": "a friction or armature term is part of the model when its coefficient is nonzero",
+        },
+        "physical_parameters": {
+            nm: {"value": float(v), "meaning": model.meaning[nm]}
+            for nm, v in zip(model.param_names, model.param_values)
+        },
         "base_parameters": {
             "method": "QR with column pivoting of the regressor at random states (rank), kept columns in a fixed order, "
-                      "grouping verified at fresh states",
+            "grouping verified at fresh states",
             "names": list(base.beta_names()),
             "expressions": [coef_str(at_precision(e)) for e in base.beta_expressions(syms)],
             "coefficient_rule": {"drop": COEF_DROP, "rel": COEF_REL, "abs": COEF_ABS},
@@ -200,21 +248,40 @@ def spatial_payload(model, cert, *, expressions: bool = False) -> dict:
             "dropped_directions": [str(e) for e in base.dropped_expressions(syms)],
             "grouping_residual": base.grouping_residual,
         },
-        "theta": {"names": list(model.theta_names), "expressions": [coef_str(t) for t in theta_snapped],
-                  "expressions_latex": [expression_latex(t) for t in theta_snapped],
-                  "names_latex": [_latex_name(nm) for nm in model.theta_names],
-                  "snap": {"drop": COEF_DROP, "rel": COEF_REL, "abs": COEF_ABS,
-                           "rule": f"coefficients below {COEF_DROP:g} dropped, every other snapped to the shortest "
-                                   f"decimal within max({COEF_REL:g} |c|, {COEF_ABS:g}) of it",
-                           "unsnapped": snap_check(model, list(model.theta)), **snap_check(model, theta_snapped)},
-                  "values": model.theta_values, "parameterization": model.parameterization,
-                  "beta_from_theta": np.asarray(model.A).tolist() if model.parameterization == "user" else None},
-        "bounds": {"rho_min": cert.rho_min.value, "rho_max": cert.rho_max.value, "c": cert.c.value,
-                   "detail": {"rho_min": _bound(cert.rho_min), "rho_max": _bound(cert.rho_max), "c": _bound(cert.c)},
-                   "methods": {"rho_min": cert.rho_min.method, "rho_max": cert.rho_max.method, "c": cert.c.method},
-                   "guaranteed": {"rho_min": cert.rho_min.guaranteed, "rho_max": cert.rho_max.guaranteed, "c": cert.c.guaranteed},
-                   "ranges": model.joint_ranges().tolist()},
-        "certificates": [{"name": c.name, "holds": c.holds, "method": c.method, "detail": c.detail} for c in cert.certificates],
+        "theta": {
+            "names": list(model.theta_names),
+            "expressions": [coef_str(t) for t in theta_snapped],
+            "expressions_latex": [expression_latex(t) for t in theta_snapped],
+            "names_latex": [_latex_name(nm) for nm in model.theta_names],
+            "snap": {
+                "drop": COEF_DROP,
+                "rel": COEF_REL,
+                "abs": COEF_ABS,
+                "rule": f"coefficients below {COEF_DROP:g} dropped, every other snapped to the shortest "
+                f"decimal within max({COEF_REL:g} |c|, {COEF_ABS:g}) of it",
+                "unsnapped": snap_check(model, list(model.theta)),
+                **snap_check(model, theta_snapped),
+            },
+            "values": model.theta_values,
+            "parameterization": model.parameterization,
+            "beta_from_theta": np.asarray(model.A).tolist() if model.parameterization == "user" else None,
+        },
+        "bounds": {
+            "rho_min": cert.rho_min.value,
+            "rho_max": cert.rho_max.value,
+            "c": cert.c.value,
+            "detail": {"rho_min": _bound(cert.rho_min), "rho_max": _bound(cert.rho_max), "c": _bound(cert.c)},
+            "methods": {"rho_min": cert.rho_min.method, "rho_max": cert.rho_max.method, "c": cert.c.method},
+            "guaranteed": {
+                "rho_min": cert.rho_min.guaranteed,
+                "rho_max": cert.rho_max.guaranteed,
+                "c": cert.c.guaranteed,
+            },
+            "ranges": model.joint_ranges().tolist(),
+        },
+        "certificates": [
+            {"name": c.name, "holds": c.holds, "method": c.method, "detail": c.detail} for c in cert.certificates
+        ],
         "all_hold": cert.all_hold,
         "errata": [],
         "expressions_included": bool(expressions),
@@ -225,5 +292,14 @@ def spatial_payload(model, cert, *, expressions: bool = False) -> dict:
     return out
 
 
-__all__ = ["COEF_ABS", "COEF_DROP", "COEF_REL", "EXPRESSION_KEYS", "at_precision", "coef_str", "expression_latex", "snap_check",
-           "spatial_payload"]
+__all__ = [
+    "COEF_ABS",
+    "COEF_DROP",
+    "COEF_REL",
+    "EXPRESSION_KEYS",
+    "at_precision",
+    "coef_str",
+    "expression_latex",
+    "snap_check",
+    "spatial_payload",
+]

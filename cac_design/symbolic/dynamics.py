@@ -31,10 +31,7 @@ def christoffel(M: sp.Matrix, q) -> tuple:
     n = len(q)
     dM = [M.diff(qi) for qi in q]  # dM[i][a, b] = ∂M_ab/∂q_i
     return tuple(
-        tuple(
-            tuple(sp.expand((dM[i][k, j] + dM[j][k, i] - dM[k][i, j]) / 2) for k in range(n))
-            for j in range(n)
-        )
+        tuple(tuple(sp.expand((dM[i][k, j] + dM[j][k, i] - dM[k][i, j]) / 2) for k in range(n)) for j in range(n))
         for i in range(n)
     )
 

@@ -69,8 +69,10 @@ class Interval:
                 return Interval(_down(self.lo * c), _up(self.hi * c))
             return Interval(_down(self.hi * c), _up(self.lo * c))
         p = (self.lo * o.lo, self.lo * o.hi, self.hi * o.lo, self.hi * o.hi)
-        return Interval(_down(np.minimum(np.minimum(p[0], p[1]), np.minimum(p[2], p[3]))),
-                        _up(np.maximum(np.maximum(p[0], p[1]), np.maximum(p[2], p[3]))))
+        return Interval(
+            _down(np.minimum(np.minimum(p[0], p[1]), np.minimum(p[2], p[3]))),
+            _up(np.maximum(np.maximum(p[0], p[1]), np.maximum(p[2], p[3]))),
+        )
 
     __rmul__ = __mul__
 
@@ -165,7 +167,9 @@ def positive_definite(A: np.ndarray, shift: np.ndarray) -> np.ndarray:
         r = np.sqrt(np.where(d > 0, d, 1.0))
         L[..., j, j] = r
         if j + 1 < n:
-            L[..., j + 1:, j] = (B[..., j + 1:, j] - np.einsum("...ik,...k->...i", L[..., j + 1:, :j], L[..., j, :j])) / r[..., None]
+            L[..., j + 1 :, j] = (
+                B[..., j + 1 :, j] - np.einsum("...ik,...k->...i", L[..., j + 1 :, :j], L[..., j, :j])
+            ) / r[..., None]
     return ok
 
 
@@ -182,10 +186,10 @@ def positive_definite_packed(P: np.ndarray, n: int, shift: np.ndarray, *, chunk:
     K = P.shape[0]
     ok = np.ones(K, dtype=bool)
     for a in range(0, K, chunk):
-        B = P[a:a + chunk]
-        c = shift[a:a + chunk] + 2 * gamma * sum(np.abs(B[:, at[j, j]]) for j in range(n)) + 1e-290
+        B = P[a : a + chunk]
+        c = shift[a : a + chunk] + 2 * gamma * sum(np.abs(B[:, at[j, j]]) for j in range(n)) + 1e-290
         L: dict[tuple[int, int], np.ndarray] = {}
-        good = ok[a:a + chunk]
+        good = ok[a : a + chunk]
         for j in range(n):
             d = B[:, at[j, j]] - c
             for k in range(j):

@@ -115,8 +115,9 @@ def _derive_planar(spec, st) -> DerivedModel:
     user_theta: tuple = ()
     if spec.parameterization is not None:  # parsed first: a bad expression costs no derivation
         symtab = {p.name: p for p in s.params}
-        user_theta = tuple(parse_expression(expr, symtab, field=f"parameterization.{name}")
-                           for name, expr in spec.parameterization)
+        user_theta = tuple(
+            parse_expression(expr, symtab, field=f"parameterization.{name}") for name, expr in spec.parameterization
+        )
     dyn = derive_dynamics(chain)
     if spec.gravity == 0:  # a horizontal arm: no gravity terms, so no gravity-only parameter columns
         dyn = dataclasses.replace(dyn, G=sp.zeros(*dyn.G.shape))
@@ -158,8 +159,30 @@ def _derive_planar(spec, st) -> DerivedModel:
     Y_CtG = (base.project(E_CtG, "C^T dq - G") * A).applyfunc(sp.expand)
     timings["regressors"] = time.perf_counter() - t0
     return DerivedModel(
-        spec=spec, q=s.q, dq=s.dq, ddq=s.ddq, a=a, b=b, g=s.g, params=s.params, values=s.values, meaning=s.meaning,
-        M=dyn.M, C=dyn.C, G=dyn.G, fk=dyn.fk, J=dyn.J, christoffel=dyn.christoffel,
-        theta_names=names, theta=theta, Yo=Yo, Y=Y, Y_Mdq=Y_Mdq, Y_CtG=Y_CtG, base=base, A=A,
-        parameterization=kind, timings=timings,
+        spec=spec,
+        q=s.q,
+        dq=s.dq,
+        ddq=s.ddq,
+        a=a,
+        b=b,
+        g=s.g,
+        params=s.params,
+        values=s.values,
+        meaning=s.meaning,
+        M=dyn.M,
+        C=dyn.C,
+        G=dyn.G,
+        fk=dyn.fk,
+        J=dyn.J,
+        christoffel=dyn.christoffel,
+        theta_names=names,
+        theta=theta,
+        Yo=Yo,
+        Y=Y,
+        Y_Mdq=Y_Mdq,
+        Y_CtG=Y_CtG,
+        base=base,
+        A=A,
+        parameterization=kind,
+        timings=timings,
     )

@@ -56,6 +56,7 @@ NUMPY_OPS = Ops(np.sin, np.cos, np.tanh)
 
 # ----------------------------------------------------------------------------- scalar helpers
 
+
 def _const(x) -> bool:
     return isinstance(x, (int, float)) and not isinstance(x, bool)
 
@@ -114,8 +115,11 @@ def dot(u, v):
 
 
 def cross(u, v):
-    return (sub(mul(u[1], v[2]), mul(u[2], v[1])), sub(mul(u[2], v[0]), mul(u[0], v[2])),
-            sub(mul(u[0], v[1]), mul(u[1], v[0])))
+    return (
+        sub(mul(u[1], v[2]), mul(u[2], v[1])),
+        sub(mul(u[2], v[0]), mul(u[0], v[2])),
+        sub(mul(u[0], v[1]), mul(u[1], v[0])),
+    )
 
 
 def vadd(u, v):
@@ -157,12 +161,15 @@ def _axis_rotation(a, c, s):
     def off(i, j, k, sign):
         return add(mul(a[i] * a[j], one_c), mul(sign * a[k], s))
 
-    return ((diag(0), off(0, 1, 2, -1.0), off(0, 2, 1, 1.0)),
-            (off(1, 0, 2, 1.0), diag(1), off(1, 2, 0, -1.0)),
-            (off(2, 0, 1, -1.0), off(2, 1, 0, 1.0), diag(2)))
+    return (
+        (diag(0), off(0, 1, 2, -1.0), off(0, 2, 1, 1.0)),
+        (off(1, 0, 2, 1.0), diag(1), off(1, 2, 0, -1.0)),
+        (off(2, 0, 1, -1.0), off(2, 1, 0, 1.0), diag(2)),
+    )
 
 
 # ----------------------------------------------------------------------------- structure
+
 
 @dataclass(frozen=True)
 class ChainData:
@@ -184,6 +191,7 @@ class ChainData:
 
 def chain_data(spec) -> ChainData:
     """:class:`ChainData` of a :class:`~cac_design.spec.spatial.SpatialRobotSpec`."""
+
     def mat(rowmajor):
         return tuple(tuple(float(rowmajor[3 * i + j]) for j in range(3)) for i in range(3))
 
@@ -192,8 +200,11 @@ def chain_data(spec) -> ChainData:
         p0=tuple(tuple(float(v) for v in b.joint.origin_xyz) for b in spec.bodies),
         axis=tuple(tuple(float(v) for v in b.joint.axis) for b in spec.bodies),
         prismatic=tuple(b.joint.type == "prismatic" for b in spec.bodies),
-        R_tip=mat(spec.tip_rotation), p_tip=tuple(float(v) for v in spec.tip_xyz),
-        gravity=tuple(float(v) for v in spec.gravity), friction_width=float(spec.friction_width))
+        R_tip=mat(spec.tip_rotation),
+        p_tip=tuple(float(v) for v in spec.tip_xyz),
+        gravity=tuple(float(v) for v in spec.gravity),
+        friction_width=float(spec.friction_width),
+    )
 
 
 def joint_parameter_flags(spec) -> tuple[tuple[bool, bool, bool], ...]:
@@ -220,6 +231,7 @@ def parameter_values(spec) -> tuple[float, ...]:
 
 
 # ----------------------------------------------------------------------------- kinematics
+
 
 @dataclass
 class Kinematics:
@@ -298,6 +310,7 @@ def link_points(kin: Kinematics) -> list[list]:
 
 # ----------------------------------------------------------------------------- dynamics
 
+
 def accelerations(kin: Kinematics, dq, ddq, *, gravity: bool = True):
     """Body velocities and accelerations: lists of (v, ω, ω̇, α) per body (module docstring)."""
     d = kin.data
@@ -328,8 +341,14 @@ def accelerations(kin: Kinematics, dq, ddq, *, gravity: bool = True):
 
 def _L_T(w, z):
     """L(w)ᵀ z with I w = L(w) (Ixx, Ixy, Ixz, Iyy, Iyz, Izz)."""
-    return (mul(w[0], z[0]), add(mul(w[1], z[0]), mul(w[0], z[1])), add(mul(w[2], z[0]), mul(w[0], z[2])),
-            mul(w[1], z[1]), add(mul(w[2], z[1]), mul(w[1], z[2])), mul(w[2], z[2]))
+    return (
+        mul(w[0], z[0]),
+        add(mul(w[1], z[0]), mul(w[0], z[1])),
+        add(mul(w[2], z[0]), mul(w[0], z[2])),
+        mul(w[1], z[1]),
+        add(mul(w[2], z[1]), mul(w[1], z[2])),
+        mul(w[2], z[2]),
+    )
 
 
 def _body_row(tw, body) -> list:
@@ -381,8 +400,14 @@ def kinetic_energy_row(kin: Kinematics, dq, flags) -> list:
     for k, (v, w, _wd, _a) in enumerate(bodies):
         row.append(mul(0.5, dot(v, v)))
         row += list(cross(v, w))
-        row += [mul(0.5, mul(w[0], w[0])), mul(w[0], w[1]), mul(w[0], w[2]), mul(0.5, mul(w[1], w[1])), mul(w[1], w[2]),
-                mul(0.5, mul(w[2], w[2]))]
+        row += [
+            mul(0.5, mul(w[0], w[0])),
+            mul(w[0], w[1]),
+            mul(w[0], w[2]),
+            mul(0.5, mul(w[1], w[1])),
+            mul(w[1], w[2]),
+            mul(0.5, mul(w[2], w[2])),
+        ]
         ia, fv, fc = flags[k]
         if ia:
             row.append(mul(0.5, mul(dq[k], dq[k])))
@@ -399,7 +424,7 @@ def split_parameters(values: Sequence[Any], flags) -> tuple[list, list]:
     """π → (per body 10-tuples, per joint (Ia, Fv, Fc) with 0 where not modelled)."""
     bodies, joints, i = [], [], 0
     for fl in flags:
-        bodies.append(tuple(values[i:i + 10]))
+        bodies.append(tuple(values[i : i + 10]))
         i += 10
         extra = []
         for on in fl:
@@ -412,8 +437,9 @@ def split_parameters(values: Sequence[Any], flags) -> tuple[list, list]:
     return bodies, joints
 
 
-def inverse_dynamics(kin: Kinematics, dq, ddq, values, flags, ops: Ops, *, gravity: bool = True,
-                     friction: bool = True) -> list:
+def inverse_dynamics(
+    kin: Kinematics, dq, ddq, values, flags, ops: Ops, *, gravity: bool = True, friction: bool = True
+) -> list:
     """τ = M q̈ + C q̇ + G + D(q̇) by the recursive Newton–Euler algorithm, parameters ``values``."""
     d = kin.data
     bodies_pi, joints_pi = split_parameters(values, flags)
@@ -497,7 +523,27 @@ def mass_matrix(kin: Kinematics, values, flags) -> list[list]:
     return M
 
 
-__all__ = ["ChainData", "INERTIAL_NAMES", "JOINT_PARAM_NAMES", "Kinematics", "NUMPY_OPS", "Ops", "accelerations",
-           "chain_data", "geometric_jacobian", "inverse_dynamics", "joint_parameter_flags", "kinematics",
-           "kinetic_energy_row", "link_points", "mass_matrix", "parameter_names", "parameter_values", "regressor",
-           "smooth_sign", "split_parameters", "tip_position", "tip_rotation"]
+__all__ = [
+    "ChainData",
+    "INERTIAL_NAMES",
+    "JOINT_PARAM_NAMES",
+    "Kinematics",
+    "NUMPY_OPS",
+    "Ops",
+    "accelerations",
+    "chain_data",
+    "geometric_jacobian",
+    "inverse_dynamics",
+    "joint_parameter_flags",
+    "kinematics",
+    "kinetic_energy_row",
+    "link_points",
+    "mass_matrix",
+    "parameter_names",
+    "parameter_values",
+    "regressor",
+    "smooth_sign",
+    "split_parameters",
+    "tip_position",
+    "tip_rotation",
+]

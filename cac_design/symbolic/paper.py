@@ -35,20 +35,30 @@ def printed_model(model: DerivedModel) -> dict[str, sp.Matrix]:
     p = {s.name: s for s in model.params}
     m1, m2, l1, l2 = p["m1"], p["m2"], p["l1"], p["l2"]
     c2, s2 = sp.cos(q2), sp.sin(q2)
-    M = sp.Matrix([[l2**2 * m2 + l1**2 * (m1 + m2) + 2 * l1 * l2 * m2 * c2, l2**2 * m2 + l1 * l2 * m2 * c2],
-                   [l2**2 * m2 + l1 * l2 * m2 * c2, l2**2 * m2]])
-    C = sp.Matrix([[-l1 * l2 * m2 * s2 * dq2, -l1 * l2 * m2 * s2 * (dq1 + dq2)],
-                   [l1 * l2 * m2 * s2 * dq1, 0]])
-    G = sp.Matrix([
-        g * l2**2 * m2 * sp.cos(q1 + q2) / l2 + (l2**2 * m2 + l1**2 * (m1 + m2) - l2**2 * m2) * sp.cos(q1) / l1,
-        g * l2**2 * m2 * sp.cos(q1 + q2) / l2,
-    ])
-    J = sp.Matrix([[-l1 * sp.sin(q1) - l2 * sp.sin(q1 + q2), -l2 * sp.sin(q1 + q2)],
-                   [l1 * sp.cos(q1) + l2 * sp.cos(q1 + q2), l2 * sp.cos(q1 + q2)]])
+    M = sp.Matrix(
+        [
+            [l2**2 * m2 + l1**2 * (m1 + m2) + 2 * l1 * l2 * m2 * c2, l2**2 * m2 + l1 * l2 * m2 * c2],
+            [l2**2 * m2 + l1 * l2 * m2 * c2, l2**2 * m2],
+        ]
+    )
+    C = sp.Matrix([[-l1 * l2 * m2 * s2 * dq2, -l1 * l2 * m2 * s2 * (dq1 + dq2)], [l1 * l2 * m2 * s2 * dq1, 0]])
+    G = sp.Matrix(
+        [
+            g * l2**2 * m2 * sp.cos(q1 + q2) / l2 + (l2**2 * m2 + l1**2 * (m1 + m2) - l2**2 * m2) * sp.cos(q1) / l1,
+            g * l2**2 * m2 * sp.cos(q1 + q2) / l2,
+        ]
+    )
+    J = sp.Matrix(
+        [
+            [-l1 * sp.sin(q1) - l2 * sp.sin(q1 + q2), -l2 * sp.sin(q1 + q2)],
+            [l1 * sp.cos(q1) + l2 * sp.cos(q1 + q2), l2 * sp.cos(q1 + q2)],
+        ]
+    )
     Y12 = 2 * c2 * ddq1 + c2 * ddq2 - 2 * s2 * dq1 * dq2 - s2 * dq2**2
     Y22 = c2 * ddq1 + s2 * dq1**2
-    Yo = sp.Matrix([[ddq1, Y12, ddq2, g * sp.cos(q1 + q2), g * sp.cos(q1)],
-                    [0, Y22, ddq1 + ddq2, g * sp.cos(q1 + q2), 0]])
+    Yo = sp.Matrix(
+        [[ddq1, Y12, ddq2, g * sp.cos(q1 + q2), g * sp.cos(q1)], [0, Y22, ddq1 + ddq2, g * sp.cos(q1 + q2), 0]]
+    )
     theta1 = l2**2 * m2 + l1**2 * (m1 + m2)
     theta = sp.Matrix([theta1, theta1, l2**2 * m2, l2 * m2, l1 * (m1 + m2)])  # θ₂ printed as a copy of θ₁
     return {"M": M, "C": C, "G": G, "J": J, "Yo": Yo, "theta": theta}
@@ -76,34 +86,60 @@ def paper_errata(model: DerivedModel) -> list[Erratum]:
                 note = f"printed {key} disagrees with the Lagrangian derivation"
                 if _same(pr[key][idx].subs(model.g, 1), mat[idx].subs(model.g, 1)):
                     note += "; a term lacks the factor g"
-                out.append(Erratum(item=label, printed=str(sp.simplify(pr[key][idx])),
-                                   corrected=str(sp.factor(mat[idx])),
-                                   note=note))
+                out.append(
+                    Erratum(
+                        item=label,
+                        printed=str(sp.simplify(pr[key][idx])),
+                        corrected=str(sp.factor(mat[idx])),
+                        note=note,
+                    )
+                )
     # θ: compare entry by entry with the derived θ (same order as the paper when the preset
     # carries the paper's parameterization).
     names = list(model.theta_names)
     for k in range(min(len(names), pr["theta"].rows)):
         if not _same(pr["theta"][k], model.theta[k]):
-            out.append(Erratum(item=f"theta_{k + 1}", printed=str(pr["theta"][k]), corrected=str(model.theta[k]),
-                               note="the printed M and C need this entry; the paper prints it as a copy of theta_1"
-                               if k == 1 else "printed parameter disagrees with the derivation"))
+            out.append(
+                Erratum(
+                    item=f"theta_{k + 1}",
+                    printed=str(pr["theta"][k]),
+                    corrected=str(model.theta[k]),
+                    note="the printed M and C need this entry; the paper prints it as a copy of theta_1"
+                    if k == 1
+                    else "printed parameter disagrees with the derivation",
+                )
+            )
     # Y_o: the printed regressor against the derived one (same θ order).
     if model.Yo.shape == pr["Yo"].shape:
         for idx in range(len(model.Yo)):
             if not _same(pr["Yo"][idx], model.Yo[idx]):
                 i, j = divmod(idx, model.Yo.cols)
-                out.append(Erratum(item=f"Yo_{i + 1}{j + 1}", printed=str(pr["Yo"][idx]), corrected=str(model.Yo[idx]),
-                                   note="printed regressor disagrees with the derivation"))
+                out.append(
+                    Erratum(
+                        item=f"Yo_{i + 1}{j + 1}",
+                        printed=str(pr["Yo"][idx]),
+                        corrected=str(model.Yo[idx]),
+                        note="printed regressor disagrees with the derivation",
+                    )
+                )
     # The printed Y_o with the printed θ does not reproduce the printed (and derived) dynamics.
     resid = (pr["Yo"] * pr["theta"] - model.tau).applyfunc(lambda e: sp.simplify(sp.expand(e)))
     if any(e != 0 for e in resid):
-        out.append(Erratum(item="Yo*theta (printed)", printed="Yo*theta = M ddq + C dq + G",
-                           corrected=f"residual {[str(sp.factor(e)) for e in resid]}",
-                           note="with the printed theta the regression identity (P4) fails; "
-                                "with theta_2 = l1*l2*m2 it holds"))
-    out.append(Erratum(item="Y (eq. linearparametrization)", printed="not printed",
-                       corrected=f"Y = {[[str(e) for e in row] for row in model.Y.tolist()]} "
-                                 "with a = lambda*e_v, b = lambda*e",
-                       note="derived: Y theta = M a + C(q, dq) b - G; e_v needs the remote velocity, "
-                            "so velocities travel through the channel"))
+        out.append(
+            Erratum(
+                item="Yo*theta (printed)",
+                printed="Yo*theta = M ddq + C dq + G",
+                corrected=f"residual {[str(sp.factor(e)) for e in resid]}",
+                note="with the printed theta the regression identity (P4) fails; with theta_2 = l1*l2*m2 it holds",
+            )
+        )
+    out.append(
+        Erratum(
+            item="Y (eq. linearparametrization)",
+            printed="not printed",
+            corrected=f"Y = {[[str(e) for e in row] for row in model.Y.tolist()]} with a = lambda*e_v, b = lambda*e",
+            note="derived: Y theta = M a + C(q, dq) b - G; e_v needs the remote velocity, "
+            "so velocities travel through the channel",
+        )
+    )
     return out

@@ -66,8 +66,12 @@ def _check_constant(c: sp.Expr, field: str, text: str) -> None:
     if isinstance(c, sp.Rational) and c != 0:
         lg = _log10_abs(c)
         if abs(lg) > _LOG_MAX + 1:
-            raise InputError(field, text, f"a constant of about 1e{lg:.0f} is beyond the limit ({MAX_CONSTANT:g} "
-                             "in magnitude, and its reciprocal)")
+            raise InputError(
+                field,
+                text,
+                f"a constant of about 1e{lg:.0f} is beyond the limit ({MAX_CONSTANT:g} "
+                "in magnitude, and its reciprocal)",
+            )
 
 
 def _literal(val: str, field: str, text: str) -> sp.Rational:
@@ -77,8 +81,9 @@ def _literal(val: str, field: str, text: str) -> sp.Rational:
     mantissa = re.split("[eE]", val)[0]
     nonzero = any(ch in "123456789" for ch in mantissa)
     if not math.isfinite(v) or (nonzero and (v == 0.0 or abs(v) > MAX_CONSTANT or abs(v) < 1.0 / MAX_CONSTANT)):
-        raise InputError(field, text, f"the number {val} is beyond the limit ({MAX_CONSTANT:g} in magnitude, "
-                         "and its reciprocal)")
+        raise InputError(
+            field, text, f"the number {val} is beyond the limit ({MAX_CONSTANT:g} in magnitude, and its reciprocal)"
+        )
     return sp.Rational(Fraction(val))
 
 
@@ -131,8 +136,11 @@ def parse_expression(text: str, symbols: dict[str, sp.Symbol], *, field: str = "
     result = parser.expr()
     parser.take("end")
     if result.has(sp.I, sp.zoo, sp.nan, sp.oo, -sp.oo) or result.is_real is False:
-        raise InputError(field, text, "is not a finite real expression (e.g. a square root of a negative "
-                         "quantity, or a division by zero)")
+        raise InputError(
+            field,
+            text,
+            "is not a finite real expression (e.g. a square root of a negative quantity, or a division by zero)",
+        )
     return result
 
 
@@ -161,8 +169,11 @@ class _Parser:
             if a.is_Number:
                 _check_constant(a, self.field, self.text)
             elif isinstance(a, sp.Pow) and a.exp.is_Rational and abs(a.exp) > MAX_EXPONENT:
-                raise InputError(self.field, self.text, f"a combined exponent of {a.exp} is beyond the limit "
-                                 f"({MAX_EXPONENT} in magnitude)")
+                raise InputError(
+                    self.field,
+                    self.text,
+                    f"a combined exponent of {a.exp} is beyond the limit ({MAX_EXPONENT} in magnitude)",
+                )
         if _terms(node, MAX_EXPANDED_TERMS) > MAX_EXPANDED_TERMS:
             raise InputError(self.field, self.text, f"would expand to more than {MAX_EXPANDED_TERMS} terms (limit)")
         return node
@@ -217,16 +228,23 @@ class _Parser:
 
     def raise_to(self, base: sp.Expr, ex: sp.Expr) -> sp.Expr:
         if not ex.is_Rational:
-            raise InputError(self.field, self.text, "an exponent must be a number (a symbolic power is not linear in the "
-                             "parameters)")
+            raise InputError(
+                self.field, self.text, "an exponent must be a number (a symbolic power is not linear in the parameters)"
+            )
         if abs(ex) > MAX_EXPONENT:
             shown = ex if isinstance(ex, sp.Integer) else f"{float(ex):g}"
-            raise InputError(self.field, self.text, f"an exponent of {shown} is beyond the limit ({MAX_EXPONENT} in magnitude)")
+            raise InputError(
+                self.field, self.text, f"an exponent of {shown} is beyond the limit ({MAX_EXPONENT} in magnitude)"
+            )
         if base == 0 and ex < 0:
             raise InputError(self.field, self.text, "divides by zero (0 to a negative power)")
         if base.is_Rational and base != 0 and abs(_log10_abs(base) * float(ex)) > _LOG_MAX + 1:
-            raise InputError(self.field, self.text, f"a power of about 1e{_log10_abs(base) * float(ex):.0f} is beyond the "
-                             f"limit ({MAX_CONSTANT:g} in magnitude, and its reciprocal)")
+            raise InputError(
+                self.field,
+                self.text,
+                f"a power of about 1e{_log10_abs(base) * float(ex):.0f} is beyond the "
+                f"limit ({MAX_CONSTANT:g} in magnitude, and its reciprocal)",
+            )
         return self.folded(base**ex)  # SymPy merges (x^a)^b into x^(ab): folded() checks the merged exponent
 
     def atom(self) -> sp.Expr:

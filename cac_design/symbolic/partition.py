@@ -73,8 +73,14 @@ def check_cover(codes: np.ndarray, pers: list[int]) -> str | None:
     if codes.shape[0] == 0:
         return "no leaves"
     c, depth, index = codes[:, :, CELL], codes[:, :, DEPTH], codes[:, :, INDEX]
-    if (np.any(c < 0) or np.any(c >= np.array(pers)[None]) or np.any(depth < 0) or np.any(depth > 60)
-            or np.any(index < 0) or np.any(index >= (np.int64(1) << depth))):
+    if (
+        np.any(c < 0)
+        or np.any(c >= np.array(pers)[None])
+        or np.any(depth < 0)
+        or np.any(depth > 60)
+        or np.any(index < 0)
+        or np.any(index >= (np.int64(1) << depth))
+    ):
         return "a leaf code lies outside the grid"
     flat = np.ravel_multi_index(tuple(c.T), tuple(pers)) if d else np.zeros(len(codes), dtype=np.int64)
     order = np.argsort(flat, kind="stable")
@@ -84,7 +90,7 @@ def check_cover(codes: np.ndarray, pers: list[int]) -> str | None:
     one = np.flatnonzero(count == 1)
     whole[one] = np.all(depth[order[bounds[one]]] == 0, axis=1)
     for cell in np.flatnonzero(~whole):
-        sel = order[bounds[cell]:bounds[cell + 1]]
+        sel = order[bounds[cell] : bounds[cell + 1]]
         msg = _tiles(depth[sel], index[sel], np.zeros(d, dtype=np.int64), np.zeros(d, dtype=np.int64))
         if msg is not None:
             return f"grid cell {[int(i) for i in np.unravel_index(cell, tuple(pers))]}: {msg}"
@@ -117,7 +123,11 @@ def _tiles(depth: np.ndarray, index: np.ndarray, at_depth: np.ndarray, at_index:
 def encode(a: np.ndarray, dtype: str) -> dict:
     """An integer or float array as JSON: its shape, dtype and the base64 of its zlib-compressed bytes."""
     b = np.ascontiguousarray(a, dtype=dtype)
-    return {"shape": list(b.shape), "dtype": dtype, "zlib_base64": base64.b64encode(zlib.compress(b.tobytes(), 9)).decode()}
+    return {
+        "shape": list(b.shape),
+        "dtype": dtype,
+        "zlib_base64": base64.b64encode(zlib.compress(b.tobytes(), 9)).decode(),
+    }
 
 
 def proof_record(pers: list[int], codes: np.ndarray, **arrays: np.ndarray) -> dict:

@@ -88,14 +88,16 @@ class BaseParameters:
         for m, col in zip(order, cols):
             if m not in index:
                 raise DerivationError(
-                    f"{what} contains the parameter monomial {m}, which the equations of motion do not")
+                    f"{what} contains the parameter monomial {m}, which the equations of motion do not"
+                )
             full[index[m]] = col
         for d, combo in self.combos:
             for row in range(n):
                 diff = sp.expand(full[d][row] - sum(a * full[k][row] for k, a in combo))
                 if diff != 0:
                     raise DerivationError(
-                        f"{what} does not depend on the base parameters only (column {self.monomials[d]})")
+                        f"{what} does not depend on the base parameters only (column {self.monomials[d]})"
+                    )
         Y = sp.Matrix(n, len(self.kept), lambda r, c: full[self.kept[c]][r])
         return Y
 

@@ -148,7 +148,7 @@ class _Layout:
         self.bits = product_grid([2] * d)
         #: triangle vertices over (s, v) on every axis when affordable (3^d of them), else s and v apart
         if mode is None:
-            mode = "joint" if 3 ** d * len(tp.Bs) <= JOINT_VERTEX_WORK else "split"
+            mode = "joint" if 3**d * len(tp.Bs) <= JOINT_VERTEX_WORK else "split"
         self.mode = mode
         self.joint = mode == "joint"
         # the rest's terms of order 3 and 4 (s = δ: 1, v = δ²: 2, sv: 3, v²: 4), kept exactly
@@ -181,7 +181,11 @@ class _Layout:
                 apex = np.where(narrow, -vb / np.cos(np.minimum(w, np.pi / 3)), -vb)
                 sb = np.where(narrow, sb, 2 * sb)
             up = 1 + 16 * _EPS
-            sb, vb, apex = np.nextafter(sb * up, np.inf), np.nextafter(vb * up, np.inf), np.nextafter(apex * up, -np.inf)
+            sb, vb, apex = (
+                np.nextafter(sb * up, np.inf),
+                np.nextafter(vb * up, np.inf),
+                np.nextafter(apex * up, -np.inf),
+            )
             V = np.zeros((len(w), 3, 2))
             V[:, 0, 1] = apex
             V[:, 1, 0], V[:, 1, 1] = sb, vb
@@ -216,7 +220,7 @@ class _Layout:
             T = np.moveaxis(T, 1 + k, -1)
             T = T @ np.swapaxes(Vmap, 1, 2).reshape((M,) + (1,) * (T.ndim - 3) + (3, 3))
             T = np.moveaxis(T, -1, 1 + k)
-        return T.reshape(M, 3 ** d, Kf.shape[-1])
+        return T.reshape(M, 3**d, Kf.shape[-1])
 
     def vertex_vectors(self, gb: list[np.ndarray], which: int, signed: bool) -> list[np.ndarray]:
         """Per axis (N, V, p): the local vectors e₀ + x e_which at every vertex of the box.
@@ -227,7 +231,11 @@ class _Layout:
         for k, (g, p) in enumerate(zip(gb, self.sizes)):
             N = g.shape[0]
             bit = self.bits[:, k]
-            x = (2.0 * bit - 1.0)[None, :] * g[:, which:which + 1] if signed else bit[None, :] * g[:, which:which + 1]
+            x = (
+                (2.0 * bit - 1.0)[None, :] * g[:, which : which + 1]
+                if signed
+                else bit[None, :] * g[:, which : which + 1]
+            )
             vec = np.zeros((N, len(bit), p))
             vec[:, :, 0] = 1.0
             vec[:, :, which] = x
@@ -411,8 +419,16 @@ def _centre(tp: TrigPolyM, lay: _Layout, lo: np.ndarray, hi: np.ndarray, t: np.n
         return None
     X = np.linalg.inv(np.linalg.cholesky(A0[idx]))
     K = sgn * np.einsum("nab,sbc,ndc->nsad", X, tp.Bs, X, optimize=True)  # (M, S, n, n)
-    return _Centre(idx=idx, W=W[idx], mp=[(A[idx], Aa[idx]) for A, Aa in mp], gb=[g[idx] for g in gb], w0=w0[idx],
-                   A0=A0[idx], X=X, Kf=K.reshape(len(idx), len(tp.Bs), n * n))
+    return _Centre(
+        idx=idx,
+        W=W[idx],
+        mp=[(A[idx], Aa[idx]) for A, Aa in mp],
+        gb=[g[idx] for g in gb],
+        w0=w0[idx],
+        A0=A0[idx],
+        X=X,
+        Kf=K.reshape(len(idx), len(tp.Bs), n * n),
+    )
 
 
 def _hull_box_test(tp: TrigPolyM, lay: _Layout, hull: ArcHull, lo: np.ndarray, hi: np.ndarray, t, side: str):
@@ -489,7 +505,9 @@ def _hull_scores(hull: ArcHull, ok_v: np.ndarray, local: np.ndarray) -> np.ndarr
     return out
 
 
-def _sample_extreme(ev: _Evaluator, ranges: np.ndarray, side: str, *, samples: int, seed: int) -> tuple[float, np.ndarray]:
+def _sample_extreme(
+    ev: _Evaluator, ranges: np.ndarray, side: str, *, samples: int, seed: int
+) -> tuple[float, np.ndarray]:
     from scipy.optimize import minimize
 
     rng = np.random.default_rng(seed)
@@ -519,7 +537,9 @@ def _initial_boxes(ranges: np.ndarray, dims: list[int], target: int = 256, width
     pers = [per0] * len(dims)
     if width is not None:
         span = [ranges[d, 1] - ranges[d, 0] for d in dims]
-        want = [per0 if r / (2 * per0) <= 1.5 * width else max(per0, int(np.ceil(r / (2 * width) - 1e-9))) for r in span]
+        want = [
+            per0 if r / (2 * per0) <= 1.5 * width else max(per0, int(np.ceil(r / (2 * width) - 1e-9))) for r in span
+        ]
         while True:
             grow = [k for k in range(len(dims)) if pers[k] < want[k]]
             if not grow:
@@ -555,7 +575,7 @@ JOINT_VERTEX_WORK = 200_000
 
 
 def _chunks(tp: TrigPolyM, lay: _Layout, N: int, elems: int = 4_000_000):
-    verts = 3 ** lay.d if lay.joint else 2 ** lay.d
+    verts = 3**lay.d if lay.joint else 2**lay.d
     per = max(1, elems // max(1, len(tp.Bs) * max(tp.n * tp.n * 2, verts, len(lay.explicit))))
     return [(a, min(N, a + per)) for a in range(0, N, per)]
 
@@ -590,9 +610,10 @@ CORIOLIS_WORK = 7.0e8
 C_HULL_WORK_SHARE = 16.0
 
 
-def _default_budget(boxes: int, work: float, lay: _Layout, support: int, hull: ArcHull | None = None,
-                    share: float = HULL_WORK_SHARE) -> int:
-    verts = 3 ** lay.d if lay.joint else 2 * 2 ** lay.d
+def _default_budget(
+    boxes: int, work: float, lay: _Layout, support: int, hull: ArcHull | None = None, share: float = HULL_WORK_SHARE
+) -> int:
+    verts = 3**lay.d if lay.joint else 2 * 2**lay.d
     if hull is not None:  # the arc hull's vertex matrices instead (UR5: 1,875 × 15 entries, Panda 15,625 × 28)
         return max(256, min(boxes, int(work * share // max(1, hull.nvert * len(hull.cols)))))
     return max(256, min(boxes, int(work // max(1, verts * support))))
@@ -653,8 +674,18 @@ def eigenvalue_bound(model, side: str, *, workers: int | None = None, **kw) -> B
         return _eigenvalue_bound(model, side, pool=pool, **kw)
 
 
-def _eigenvalue_bound(model, side: str, *, pool: BoxPool, budget: int | None = None, time_limit: float | None = None,
-                      goal: float = 0.97, seed: int = 11, samples: int = 20_000, use_hull: bool = True) -> BoundResult:
+def _eigenvalue_bound(
+    model,
+    side: str,
+    *,
+    pool: BoxPool,
+    budget: int | None = None,
+    time_limit: float | None = None,
+    goal: float = 0.97,
+    seed: int = 11,
+    samples: int = 20_000,
+    use_hull: bool = True,
+) -> BoundResult:
     """Guaranteed min_q λ_min(M(q)) (``side="min"``) or max_q λ_max(M(q)) (``"max"``) over the ranges.
 
     ``budget`` counts box evaluations (default: :data:`EIGEN_BUDGET`, capped by :data:`EIGEN_WORK`).
@@ -679,16 +710,29 @@ def _eigenvalue_bound(model, side: str, *, pool: BoxPool, budget: int | None = N
     if side == "min":
         top = float(np.linalg.eigvalsh(ev.point(q_at[None, :]))[0, -1])
         if attained <= 1e-12 * top:
-            return BoundResult(value=float("nan"), attained=float(attained), guaranteed=False, boxes=0,
-                               seconds=time.perf_counter() - t0,
-                               method=(f"NOT guaranteed: M is singular (lambda_min = {attained:.3g} at q = "
-                                       f"{np.round(q_at, 4).tolist()}): a joint moves neither mass offset nor inertia"))
+            return BoundResult(
+                value=float("nan"),
+                attained=float(attained),
+                guaranteed=False,
+                boxes=0,
+                seconds=time.perf_counter() - t0,
+                method=(
+                    f"NOT guaranteed: M is singular (lambda_min = {attained:.3g} at q = "
+                    f"{np.round(q_at, 4).tolist()}): a joint moves neither mass offset nor inertia"
+                ),
+            )
     what = "lambda_min" if side == "min" else "lambda_max"
     if model.dof == 1:  # M never depends on q1: a constant, whose eigenvalue is exact up to rounding
         lam = np.linalg.eigvalsh(ev.point(q_at[None, :]))[0]
         value = lam[0] * (1 - 1e-12) if side == "min" else lam[-1] * (1 + 1e-12)
-        return BoundResult(value=float(value), attained=float(attained), guaranteed=True, boxes=0,
-                           seconds=time.perf_counter() - t0, method=f"exact: M is constant (one joint); {what} up to rounding")
+        return BoundResult(
+            value=float(value),
+            attained=float(attained),
+            guaranteed=True,
+            boxes=0,
+            seconds=time.perf_counter() - t0,
+            method=f"exact: M is constant (one joint); {what} up to rounding",
+        )
     tp = TrigPolyM(model)
     lay = _Layout(tp)
     dims = tp.dims
@@ -718,13 +762,18 @@ def _eigenvalue_bound(model, side: str, *, pool: BoxPool, budget: int | None = N
             for sel, test in ((np.flatnonzero(~inside), None), (np.flatnonzero(inside), hull)):
                 spans = pool.spans(_chunks(tp, lay, sel.size) if test is None else _hull_chunks(test, tp.n, sel.size))
                 # past the deadline the rest of the round stays open: the cap holds within a chunk
-                res = pool.run("local" if test is None else "hull",
-                               [(lo[sel[a:b]], hi[sel[a:b]], tgt, side) for a, b in spans], deadline)
+                res = pool.run(
+                    "local" if test is None else "hull",
+                    [(lo[sel[a:b]], hi[sel[a:b]], tgt, side) for a, b in spans],
+                    deadline,
+                )
                 for (a, b), (ok, sc) in zip(spans, res):
                     passes[sel[a:b]], scores[sel[a:b]] = ok, sc
             evaluated += lo.shape[0]
             lam = np.linalg.eigvalsh(ev.point(0.5 * (lo + hi)))
-            attained = float(min(attained, lam[:, 0].min())) if side == "min" else float(max(attained, lam[:, -1].max()))
+            attained = (
+                float(min(attained, lam[:, 0].min())) if side == "min" else float(max(attained, lam[:, -1].max()))
+            )
             if passes.any():
                 done.append((lo[passes], hi[passes], cd[passes], np.full(int(passes.sum()), tgt)))
                 used = tgt if used is None else weakest(used, tgt)
@@ -734,8 +783,11 @@ def _eigenvalue_bound(model, side: str, *, pool: BoxPool, budget: int | None = N
                 break
             k = np.array(dims)[np.argmax(scores + 1e-12 * (hi - lo)[:, dims], axis=1)]
             lo, hi, cd = _split(lo, hi, k, cd, dims)
-        passed = tuple(np.concatenate([d[i] for d in done]) for i in range(4)) if done else (lo[:0], hi[:0], cd[:0],
-                                                                                           np.zeros(0))
+        passed = (
+            tuple(np.concatenate([d[i] for d in done]) for i in range(4))
+            if done
+            else (lo[:0], hi[:0], cd[:0], np.zeros(0))
+        )
         return passed, (lo, hi, cd), used
 
     below = [lv for lv in LEVELS if lv < goal]
@@ -772,16 +824,37 @@ def _eigenvalue_bound(model, side: str, *, pool: BoxPool, budget: int | None = N
             value = at_lv if value is None else weakest(value, at_lv)
     seconds = time.perf_counter() - t0
     if lo.shape[0]:
-        return BoundResult(value=float("nan"), attained=float(attained), guaranteed=False, boxes=evaluated, seconds=seconds,
-                           method=(f"NOT guaranteed: branch and bound over the joint ranges left {lo.shape[0]} boxes open at "
-                                   f"{level:g} of the sampled {what}(M) = {attained:.6g} within {evaluated} boxes"
-                                   f"{_stopped_note(stopped)}"))
-    leaves = partition.proof_record(pers, np.concatenate([p[2] for p in parts]), targets=np.concatenate([p[3] for p in parts]),
-                                    hull=np.array([int(hull is not None)]))
-    return BoundResult(value=float(value), attained=float(attained), guaranteed=True, boxes=evaluated, seconds=seconds,
-                       method=("guaranteed: branch and bound over the joint ranges on the exact trigonometric expansion of M "
-                               + _eigen_tests(hulled, evaluated, level)
-                               + f"; {what} sampled {attained:.6g}{_stopped_note(stopped)}"), proof=leaves)
+        return BoundResult(
+            value=float("nan"),
+            attained=float(attained),
+            guaranteed=False,
+            boxes=evaluated,
+            seconds=seconds,
+            method=(
+                f"NOT guaranteed: branch and bound over the joint ranges left {lo.shape[0]} boxes open at "
+                f"{level:g} of the sampled {what}(M) = {attained:.6g} within {evaluated} boxes"
+                f"{_stopped_note(stopped)}"
+            ),
+        )
+    leaves = partition.proof_record(
+        pers,
+        np.concatenate([p[2] for p in parts]),
+        targets=np.concatenate([p[3] for p in parts]),
+        hull=np.array([int(hull is not None)]),
+    )
+    return BoundResult(
+        value=float(value),
+        attained=float(attained),
+        guaranteed=True,
+        boxes=evaluated,
+        seconds=seconds,
+        method=(
+            "guaranteed: branch and bound over the joint ranges on the exact trigonometric expansion of M "
+            + _eigen_tests(hulled, evaluated, level)
+            + f"; {what} sampled {attained:.6g}{_stopped_note(stopped)}"
+        ),
+        proof=leaves,
+    )
 
 
 def _eigen_tests(hulled: int, evaluated: int, level: float) -> str:
@@ -824,7 +897,7 @@ def kinetic_energy_ceiling(model) -> tuple[float, str]:
             if spec.bodies[j].joint.type == "prismatic":
                 d[j] = 1.0
             else:
-                d[j] = sum(reach[j + 1:k + 1]) + ck
+                d[j] = sum(reach[j + 1 : k + 1]) + ck
                 e[j] = 1.0
         from ..spec.spatial import inertia_matrix
 
@@ -832,8 +905,10 @@ def kinetic_energy_ceiling(model) -> tuple[float, str]:
         B += m * np.outer(d, d) + lam_I * np.outer(e, e)
         B[k, k] += float(b.joint.armature)
     value = float(np.linalg.eigvalsh(B)[-1]) * (1 + 1e-12)
-    return value, ("guaranteed, configuration-free: lambda_max(B) with B_jl = sum_k m_k D_jk D_lk + lambda_max(I_ck) "
-                   "(kinetic-energy ceiling by the triangle inequality along the chain)")
+    return value, (
+        "guaranteed, configuration-free: lambda_max(B) with B_jl = sum_k m_k D_jk D_lk + lambda_max(I_ck) "
+        "(kinetic-energy ceiling by the triangle inequality along the chain)"
+    )
 
 
 def _christoffel_from(Dm, Dr):
@@ -875,9 +950,11 @@ def _unfold_norms(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     GV = np.einsum("...kij,...kaj->...ia", F, F, optimize=True)
     # the Gram matrices' rounding (n² terms per entry, ‖|U|‖ ≤ √n ‖U‖: n³ε relative in λ) and eigvalsh's, doubled
     n = F.shape[-1]
-    up = 1 + max(1024, 2 * n ** 3 + 64) * _EPS
-    return (np.sqrt(np.maximum(np.linalg.eigvalsh(GU)[..., -1], 0.0)) * up + 1e-300,
-            np.sqrt(np.maximum(np.linalg.eigvalsh(GV)[..., -1], 0.0)) * up + 1e-300)
+    up = 1 + max(1024, 2 * n**3 + 64) * _EPS
+    return (
+        np.sqrt(np.maximum(np.linalg.eigvalsh(GU)[..., -1], 0.0)) * up + 1e-300,
+        np.sqrt(np.maximum(np.linalg.eigvalsh(GV)[..., -1], 0.0)) * up + 1e-300,
+    )
 
 
 def _power_norm(U: np.ndarray) -> np.ndarray:
@@ -899,8 +976,8 @@ def _power_norm(U: np.ndarray) -> np.ndarray:
     for _ in range(3):
         A = A @ A
     g_r = r * _EPS / (1 - r * _EPS)
-    top = np.sqrt((A * A).sum(axis=(-2, -1))) * (1 + 2 * r * r * _EPS) + 7.1 * g_r * f ** 8 * (1 + 1e-10)
-    lam = s * top ** 0.125 * (1 + 8 * _EPS)
+    top = np.sqrt((A * A).sum(axis=(-2, -1))) * (1 + 2 * r * r * _EPS) + 7.1 * g_r * f**8 * (1 + 1e-10)
+    lam = s * top**0.125 * (1 + 8 * _EPS)
     return np.sqrt(lam + g_x * tr * (1 + 4 * _EPS)) * (1 + 4 * _EPS) + 1e-300
 
 
@@ -930,10 +1007,14 @@ def _christoffel_hull(gp: TrigPolyM, reduce: tuple[int, ...] | None = None):
     # an off-diagonal entry stands for two: scaled by fl(√2) ≥ √2, the unfolding's norms bound the full tensor's
     scale = np.tile(np.where(iu == ju, 1.0, np.nextafter(np.sqrt(2.0), np.inf)), n)
     hull = ArcHull(gp, cols, scale, reduce=reduce or ())
-    if reduce is None and hull.nvert > HULL_MAX_VERTICES:  # the weakest Bézier axes on three points, while that is needed and allowed
+    if (
+        reduce is None and hull.nvert > HULL_MAX_VERTICES
+    ):  # the weakest Bézier axes on three points, while that is needed and allowed
         B = np.abs(hull.Bs).sum(axis=1)
-        share = [float(B[gp.alpha[:, k] != 0].sum() / B.sum()) if kd == "bezier" else np.inf
-                 for k, kd in enumerate(hull.kinds)]
+        share = [
+            float(B[gp.alpha[:, k] != 0].sum() / B.sum()) if kd == "bezier" else np.inf
+            for k, kd in enumerate(hull.kinds)
+        ]
         weak: list[int] = []
         for k in np.argsort(share, kind="stable"):
             if hull.nvert <= HULL_MAX_VERTICES or share[k] > HULL_WEAK_SHARE:
@@ -958,8 +1039,9 @@ def _v_unfolding(n: int) -> tuple[np.ndarray, np.ndarray]:
     return (k * len(iu) + pos[i, j]).reshape(n, n * n), (i != j).reshape(n, n * n)
 
 
-def _c_hull_bound(gp: TrigPolyM, hull: ArcHull, lo: np.ndarray, hi: np.ndarray,
-                  thr: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+def _c_hull_bound(
+    gp: TrigPolyM, hull: ArcHull, lo: np.ndarray, hi: np.ndarray, thr: float | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """A guaranteed bound per box of max_q ‖Γ(q)(x, y)‖ (unit x, y) from the arc hull, and splitting scores.
 
     The bound is the largest power-trace bound of an unfolding over the vertex tensors, plus the Frobenius norm
@@ -982,7 +1064,7 @@ def _c_hull_bound(gp: TrigPolyM, hull: ArcHull, lo: np.ndarray, hi: np.ndarray,
     div = np.where(voff, hull.scale[vidx], 1.0)
     per = max(1, HULL_ENTRIES // (hull.nvert * len(hull.cols)))
     for a in range(0, N, per):  # in slices of a few megabytes
-        F, err = hull.vertices(C[a:a + per], W[a:a + per])
+        F, err = hull.vertices(C[a : a + per], W[a : a + per])
         e = hull.frobenius(err)
         vals = _power_norm(F.reshape(F.shape[0], F.shape[1], n, -1))
         b = vals.max(axis=1) * (1 + 1e-12) + e
@@ -993,13 +1075,15 @@ def _c_hull_bound(gp: TrigPolyM, hull: ArcHull, lo: np.ndarray, hi: np.ndarray,
             smaller = np.flatnonzero(more)[bv < b[more]]
             vals[smaller] = vv[bv < b[more]]
             b[more] = np.minimum(b[more], bv)
-        bound[a:a + per] = b
+        bound[a : a + per] = b
         if thr is not None and np.isinf(thr):  # the joint layout: no second unfolding, and its own scores
             continue
         grid = vals.reshape((len(b),) + tuple(hull.counts))
         top = vals.max(axis=1)
         for k, kind in enumerate(hull.kinds):
-            scores[a:a + per, k] = top - np.take(grid, list(on_curve(kind)), axis=1 + k).reshape(len(b), -1).max(axis=1)
+            scores[a : a + per, k] = top - np.take(grid, list(on_curve(kind)), axis=1 + k).reshape(len(b), -1).max(
+                axis=1
+            )
     return bound, scores
 
 
@@ -1012,8 +1096,16 @@ HULL_DRIFT = 1.2
 HULL_PRIOR = 0.7
 
 
-def _c_boxes(gp: TrigPolyM, lay: _Layout, lo: np.ndarray, hi: np.ndarray, sos=None, hull: ArcHull | None = None,
-             ratio: np.ndarray | None = None, thr: float | None = None):
+def _c_boxes(
+    gp: TrigPolyM,
+    lay: _Layout,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    sos=None,
+    hull: ArcHull | None = None,
+    ratio: np.ndarray | None = None,
+    thr: float | None = None,
+):
     """Per box, as :func:`_c_local_boxes`, and the ratio of the hull's bound to the local one (where only one of
     them was computed, the parent's ``ratio`` carried over).
 
@@ -1118,7 +1210,7 @@ def _c_local_boxes(gp: TrigPolyM, lay: _Layout, lo: np.ndarray, hi: np.ndarray, 
         qn, L, rho, use, thr = sos
         idx = np.flatnonzero(use & ((head + hv) * (1 + 1e-12) + extra > thr))
         for s0 in range(0, idx.size, 32):  # in batches of 32 boxes (each 3^d Gram matrices)
-            a = idx[s0:s0 + 32]
+            a = idx[s0 : s0 + 32]
             Q, dQ = qn.gram(Fs[a])
             t = qn.bound_sq(Q, dQ, L[a][:, None], rho[a][:, None]).max(axis=1)
             head[a] = np.minimum(head[a], np.sqrt(t) * (1 + 4 * _EPS))
@@ -1131,13 +1223,21 @@ def _c_local_boxes(gp: TrigPolyM, lay: _Layout, lo: np.ndarray, hi: np.ndarray, 
 
 def _c_hull_text(hull: ArcHull, lay: _Layout) -> str:
     if lay.joint:
-        return (f"boxes wider than {HULL_MIN_WIDTH} rad bounded at the vertex tensors of their arc hull "
-                f"(rational Bezier control points, power-trace norms), the others ")
+        return (
+            f"boxes wider than {HULL_MIN_WIDTH} rad bounded at the vertex tensors of their arc hull "
+            f"(rational Bezier control points, power-trace norms), the others "
+        )
     reduced = sum(kd == "arc_affine" for kd in hull.kinds)
-    points = (f"rational Bezier control points, {reduced} weak angle{'s' if reduced > 1 else ''} on three points "
-              f"and an error box" if reduced else "rational Bezier control points")
-    return (f"boxes within the hull's widths bounded at the {hull.nvert} vertex tensors of their arc hull ({points}; "
-            f"power-trace norms of two unfoldings, split where the relaxation costs most), the others ")
+    points = (
+        f"rational Bezier control points, {reduced} weak angle{'s' if reduced > 1 else ''} on three points "
+        f"and an error box"
+        if reduced
+        else "rational Bezier control points"
+    )
+    return (
+        f"boxes within the hull's widths bounded at the {hull.nvert} vertex tensors of their arc hull ({points}; "
+        f"power-trace norms of two unfoldings, split where the relaxation costs most), the others "
+    )
 
 
 def coriolis_bound(model, *, workers: int | None = None, **kw) -> BoundResult:
@@ -1152,8 +1252,18 @@ def _c_chunk(gp, lay, qn, hull, thr, lo, hi, sos, ratio):
     return _c_boxes(gp, lay, lo, hi, None if sos is None else (qn, *sos, thr), hull, ratio, thr)
 
 
-def _coriolis_bound(model, *, pool: BoxPool, budget: int | None = None, time_limit: float | None = None, seed: int = 13,
-                    samples: int = 4_000, goal: float = 0.9, plateau: float = 1.01, use_hull: bool = True) -> BoundResult:
+def _coriolis_bound(
+    model,
+    *,
+    pool: BoxPool,
+    budget: int | None = None,
+    time_limit: float | None = None,
+    seed: int = 13,
+    samples: int = 4_000,
+    goal: float = 0.9,
+    plateau: float = 1.01,
+    use_hull: bool = True,
+) -> BoundResult:
     """Guaranteed c of property P3 over the ranges (:func:`_c_boxes`), with the sampled tight constant.
 
     Best-first: the boxes with the largest bounds are split (along the axis with the largest
@@ -1174,16 +1284,23 @@ def _coriolis_bound(model, *, pool: BoxPool, budget: int | None = None, time_lim
     Dm, Dr = ev.derivatives(Q, Q)
     tight = float(_tight_at(_christoffel_from(Dm, Dr)[0], rng).max())
     if n == 1:  # M is constant: the Christoffel symbols vanish
-        return BoundResult(value=0.0, attained=0.0, guaranteed=True, boxes=0, seconds=time.perf_counter() - t0,
-                           method="exact: M is constant (one joint), so C = 0")
+        return BoundResult(
+            value=0.0,
+            attained=0.0,
+            guaranteed=True,
+            boxes=0,
+            seconds=time.perf_counter() - t0,
+            method="exact: M is constant (one joint), so C = 0",
+        )
     gp = TrigPolyM(model).christoffel()
     lay = _Layout(gp, "joint" if len(gp.dims) <= JOINT_C_MAX_DIMS else "split")
     qn = QuarticNorm(n) if lay.joint else None
     hull = _christoffel_hull(gp) if use_hull else None
     dims = gp.dims
     if budget is None:
-        budget = _default_budget(CORIOLIS_BUDGET, CORIOLIS_WORK, lay, len(gp.Bs), None if lay.joint else hull,
-                                 C_HULL_WORK_SHARE)
+        budget = _default_budget(
+            CORIOLIS_BUDGET, CORIOLIS_WORK, lay, len(gp.Bs), None if lay.joint else hull, C_HULL_WORK_SHARE
+        )
     thr = tight / goal
     P = qn.P if qn is not None else 1
     bank = np.zeros((16, P, P))  # the multipliers, bank[lid]; their residuals in rbank
@@ -1198,8 +1315,14 @@ def _coriolis_bound(model, *, pool: BoxPool, budget: int | None = None, time_lim
         """The six per-box outputs of :func:`_c_boxes`, or None when the time limit ends the evaluation first."""
         L, rho = bank[np.maximum(lid, 0)], rbank[np.maximum(lid, 0)]
         spans = pool.spans(_chunks(gp, lay, lo.shape[0]))
-        out = pool.run("c", [(lo[a:b], hi[a:b], None if qn is None else (L[a:b], rho[a:b], lid[a:b] >= 0), ratio[a:b])
-                             for a, b in spans], deadline)
+        out = pool.run(
+            "c",
+            [
+                (lo[a:b], hi[a:b], None if qn is None else (L[a:b], rho[a:b], lid[a:b] >= 0), ratio[a:b])
+                for a, b in spans
+            ],
+            deadline,
+        )
         if len(out) < len(spans):
             return None
         return [np.concatenate([o[i] for o in out]) for i in range(6)]
@@ -1216,7 +1339,7 @@ def _coriolis_bound(model, *, pool: BoxPool, budget: int | None = None, time_lim
         inherited = lid[cand].copy()
         for i in cand:
             if _timed_out(t0, time_limit):  # the boxes without their own multiplier keep the bounds they have
-                cand = cand[:np.flatnonzero(cand == i)[0]]
+                cand = cand[: np.flatnonzero(cand == i)[0]]
                 break
             L = qn.multiplier(qn.gram(Fc[i])[0])
             if nbank == len(bank):
@@ -1227,7 +1350,7 @@ def _coriolis_bound(model, *, pool: BoxPool, budget: int | None = None, time_lim
         sdps += cand.size
         res = run(state[0][cand], state[1][cand], lid[cand], state[9][cand]) if cand.size else None
         if res is None:  # stopped: these boxes keep their bounds (and the multipliers those were computed with)
-            lid[cand], own[cand] = inherited[:cand.size], False
+            lid[cand], own[cand] = inherited[: cand.size], False
             return cand.size
         for k in range(5):
             state[2 + k][cand] = res[k]
@@ -1244,9 +1367,17 @@ def _coriolis_bound(model, *, pool: BoxPool, budget: int | None = None, time_lim
     lid = np.full(lo.shape[0], -1)
     res = run(lo, hi, lid, np.full(lo.shape[0], HULL_PRIOR))
     if res is None:  # the cap ended the initial grid: no partition is bounded, so nothing is proven
-        return BoundResult(value=float("nan"), attained=tight, guaranteed=False, boxes=0, seconds=time.perf_counter() - t0,
-                           method=(f"NOT guaranteed: the time limit of {time_limit:g} s ended the initial grid of "
-                                   f"{lo.shape[0]} boxes; tight constant sampled {tight:.6g}"))
+        return BoundResult(
+            value=float("nan"),
+            attained=tight,
+            guaranteed=False,
+            boxes=0,
+            seconds=time.perf_counter() - t0,
+            method=(
+                f"NOT guaranteed: the time limit of {time_limit:g} s ended the initial grid of "
+                f"{lo.shape[0]} boxes; tight constant sampled {tight:.6g}"
+            ),
+        )
     # per box: lo, hi, bound, value at the centre, scores, centre tensor, rest, multiplier, own, hull/local ratio
     # and the dyadic codes, the ratio given to the box's last evaluation
     state = [lo, hi, *res[:5], lid, np.zeros(lo.shape[0], dtype=bool), res[5], cd, np.full(lo.shape[0], HULL_PRIOR)]
@@ -1291,18 +1422,34 @@ def _coriolis_bound(model, *, pool: BoxPool, budget: int | None = None, time_lim
     used, lids = np.unique(state[7], return_inverse=True)  # the multipliers the leaves use, renumbered
     keep = used >= 0
     lids = np.where(state[7] >= 0, np.cumsum(keep)[lids.ravel()] - 1, -1)
-    proof = partition.proof_record(pers, state[10], lid=lids, ratio=state[11], bound=bound,
-                                   multipliers=bank[used[keep]].reshape(int(keep.sum()), P * P), thr=np.array([thr]),
-                                   hull=np.array([int(hull is not None)]))
-    return BoundResult(value=upper, attained=tight, guaranteed=True, boxes=evaluated, seconds=seconds, proof=proof,
-                       method=(f"guaranteed: max over q of the Christoffel tensor's norm, branch and bound on its exact "
-                               f"trigonometric expansion ({evaluated} boxes): "
-                               + (_c_hull_text(hull, lay) if hull is not None else "")
-                               + "by vertex enumeration with unfolding norms"
-                               + (f" and a sums-of-squares certificate ({sdps} solved multipliers)" if qn is not None else "")
-                               + f"; the largest figure at a box centre is {float(centre.max()):.6g}; tight constant "
-                               f"sampled {tight:.6g}"
-                               f"{_stopped_note(stopped)}"))
+    proof = partition.proof_record(
+        pers,
+        state[10],
+        lid=lids,
+        ratio=state[11],
+        bound=bound,
+        multipliers=bank[used[keep]].reshape(int(keep.sum()), P * P),
+        thr=np.array([thr]),
+        hull=np.array([int(hull is not None)]),
+    )
+    return BoundResult(
+        value=upper,
+        attained=tight,
+        guaranteed=True,
+        boxes=evaluated,
+        seconds=seconds,
+        proof=proof,
+        method=(
+            f"guaranteed: max over q of the Christoffel tensor's norm, branch and bound on its exact "
+            f"trigonometric expansion ({evaluated} boxes): "
+            + (_c_hull_text(hull, lay) if hull is not None else "")
+            + "by vertex enumeration with unfolding norms"
+            + (f" and a sums-of-squares certificate ({sdps} solved multipliers)" if qn is not None else "")
+            + f"; the largest figure at a box centre is {float(centre.max()):.6g}; tight constant "
+            f"sampled {tight:.6g}"
+            f"{_stopped_note(stopped)}"
+        ),
+    )
 
 
 __all__ = ["BoundResult", "coriolis_bound", "eigenvalue_bound"]

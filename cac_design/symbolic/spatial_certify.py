@@ -49,14 +49,25 @@ def structural_certificates(model, *, states: int = STATES, seed: int = 5) -> li
     out = []
     sym = float(np.abs(M - np.swapaxes(M, 1, 2)).max())
     lam = np.linalg.eigvalsh(M)[:, 0]
-    out.append(Certificate(name="M symmetric positive definite at sampled states", holds=sym == 0.0 and bool(lam.min() > 0),
-                           method=f"composite-rigid-body M at {states} random states",
-                           detail=f"smallest eigenvalue {lam.min():.6g}"))
+    out.append(
+        Certificate(
+            name="M symmetric positive definite at sampled states",
+            holds=sym == 0.0 and bool(lam.min() > 0),
+            method=f"composite-rigid-body M at {states} random states",
+            detail=f"smallest eigenvalue {lam.min():.6g}",
+        )
+    )
     Nm = model.mdot_batch(Q, DQ) - 2 * C
     skew = _rel(Nm, -np.swapaxes(Nm, 1, 2)) if np.abs(Nm).max() > 0 else 0.0
-    out.append(Certificate(name="Mdot - 2C skew-symmetric (P2)", holds=skew <= RTOL,
-                           method=f"numerical at {states} random states: Mdot by dual numbers through the CRBA, C by polarisation "
-                                  "of the Newton-Euler velocity products", detail=f"relative residual {skew:.2g}"))
+    out.append(
+        Certificate(
+            name="Mdot - 2C skew-symmetric (P2)",
+            holds=skew <= RTOL,
+            method=f"numerical at {states} random states: Mdot by dual numbers through the CRBA, C by polarisation "
+            "of the Newton-Euler velocity products",
+            detail=f"relative residual {skew:.2g}",
+        )
+    )
     tau = mv(M, DDQ) + mv(C, DQ) + G + D
     checks = [
         ("Yo theta = M ddq + C dq + G + D (P4)", bt["Yo"] @ th, tau),
@@ -66,29 +77,49 @@ def structural_certificates(model, *, states: int = STATES, seed: int = 5) -> li
     ]
     for name, lhs, rhs in checks:
         r = _rel(lhs, rhs)
-        out.append(Certificate(name=name, holds=r <= RTOL, method=f"numerical at {states} random states: regressor recursion "
-                               "against CRBA, RNEA and friction", detail=f"relative residual {r:.2g}"))
+        out.append(
+            Certificate(
+                name=name,
+                holds=r <= RTOL,
+                method=f"numerical at {states} random states: regressor recursion against CRBA, RNEA and friction",
+                detail=f"relative residual {r:.2g}",
+            )
+        )
     rng2 = np.random.default_rng(seed + 1)
     Q2 = rng2.uniform(R[:, 0], R[:, 1], (max(40, 2 * model.n_params), n))
     Yo2 = model.batch(Q2, rng2.normal(size=Q2.shape), rng2.normal(size=Q2.shape))["Yo"].reshape(-1, model.n_params)
     sv = np.linalg.svd(Yo2 / np.linalg.norm(Yo2, axis=0), compute_uv=False)
     rank = int(np.sum(sv > 1e-9 * sv[0]))
-    out.append(Certificate(name="theta minimal (no zero or dependent regressor column)", holds=rank == model.n_params,
-                           method="numerical rank of Yo at fresh random states (QR-based base set, grouping verified)",
-                           detail=f"{model.n_params} parameters, rank {rank}, {len(model.param_names)} physical parameters, "
-                                  f"{len(model.base.dependent)} dropped directions"))
+    out.append(
+        Certificate(
+            name="theta minimal (no zero or dependent regressor column)",
+            holds=rank == model.n_params,
+            method="numerical rank of Yo at fresh random states (QR-based base set, grouping verified)",
+            detail=f"{model.n_params} parameters, rank {rank}, {len(model.param_names)} physical parameters, "
+            f"{len(model.base.dependent)} dropped directions",
+        )
+    )
     return out
 
 
 def _bound(res, what: str) -> Bound:
     if res.guaranteed:
-        return Bound(value=float(res.value), exact=False, method=res.method, attained=float(res.attained), guaranteed=True,
-                     proof=res.proof)
-    return Bound(value=float(res.attained), exact=False, method=res.method, attained=float(res.attained), guaranteed=False)
+        return Bound(
+            value=float(res.value),
+            exact=False,
+            method=res.method,
+            attained=float(res.attained),
+            guaranteed=True,
+            proof=res.proof,
+        )
+    return Bound(
+        value=float(res.attained), exact=False, method=res.method, attained=float(res.attained), guaranteed=False
+    )
 
 
-def spatial_bound(model, quantity: str, *, budget: int | None = None, time_limit: float | None = None,
-                  workers: int | None = None) -> Bound:
+def spatial_bound(
+    model, quantity: str, *, budget: int | None = None, time_limit: float | None = None, workers: int | None = None
+) -> Bound:
     """One guaranteed bound of a spatial arm: ``"rho_min"``, ``"rho_max"`` or ``"c"`` (:mod:`.spatial_bounds`).
 
     ρ^M falls back to the configuration-free kinetic-energy ceiling when its branch and bound does not close (or
@@ -106,16 +137,23 @@ def spatial_bound(model, quantity: str, *, budget: int | None = None, time_limit
     ceiling, how = kinetic_energy_ceiling(model)
     if rmax_bb.guaranteed and rmax_bb.value <= ceiling:
         return _bound(rmax_bb, "rho_max")
-    return Bound(value=ceiling, exact=False, attained=float(rmax_bb.attained), guaranteed=True,
-                 method=f"{how}; sampled {rmax_bb.attained:.6g} (branch and bound: {rmax_bb.method})")
+    return Bound(
+        value=ceiling,
+        exact=False,
+        attained=float(rmax_bb.attained),
+        guaranteed=True,
+        method=f"{how}; sampled {rmax_bb.attained:.6g} (branch and bound: {rmax_bb.method})",
+    )
 
 
 def positive_definite_certificate(rmin: Bound) -> Certificate:
     """P1's "M ≻ 0 over the joint ranges" from a lower bound ρ^m (proven only when the bound is guaranteed)."""
-    return Certificate(name="M positive definite for all q in the joint ranges (P1)",
-                       holds=rmin.guaranteed and rmin.value > 0,
-                       method="guaranteed lower bound rho_min > 0 by branch and bound",
-                       detail=f"rho_min = {rmin.value:.6g}" + ("" if rmin.guaranteed else " (sampled only, not proven)"))
+    return Certificate(
+        name="M positive definite for all q in the joint ranges (P1)",
+        holds=rmin.guaranteed and rmin.value > 0,
+        method="guaranteed lower bound rho_min > 0 by branch and bound",
+        detail=f"rho_min = {rmin.value:.6g}" + ("" if rmin.guaranteed else " (sampled only, not proven)"),
+    )
 
 
 def certify_spatial(model, *, budget: int | None = None, time_limit: float | None = None) -> Certification:

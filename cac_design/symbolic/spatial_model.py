@@ -38,13 +38,21 @@ from .dual import Dual, dual_ops
 from .parse import parse_expression
 
 SYMPY_OPS = ne.Ops(sp.sin, sp.cos, sp.tanh)
-_MEANING = {"m": "mass of body {k} [kg]", "mx": "first moment m*c_x of body {k} [kg m]",
-            "my": "first moment m*c_y of body {k} [kg m]", "mz": "first moment m*c_z of body {k} [kg m]",
-            "Ixx": "inertia of body {k} about its frame origin, xx [kg m^2]", "Ixy": "inertia of body {k} about its origin, xy",
-            "Ixz": "inertia of body {k} about its origin, xz", "Iyy": "inertia of body {k} about its origin, yy",
-            "Iyz": "inertia of body {k} about its origin, yz", "Izz": "inertia of body {k} about its origin, zz",
-            "Ia": "armature (rotor inertia) of joint {k}", "Fv": "viscous friction of joint {k}",
-            "Fc": "Coulomb friction of joint {k} (smooth sign tanh(dq/eps))"}
+_MEANING = {
+    "m": "mass of body {k} [kg]",
+    "mx": "first moment m*c_x of body {k} [kg m]",
+    "my": "first moment m*c_y of body {k} [kg m]",
+    "mz": "first moment m*c_z of body {k} [kg m]",
+    "Ixx": "inertia of body {k} about its frame origin, xx [kg m^2]",
+    "Ixy": "inertia of body {k} about its origin, xy",
+    "Ixz": "inertia of body {k} about its origin, xz",
+    "Iyy": "inertia of body {k} about its origin, yy",
+    "Iyz": "inertia of body {k} about its origin, yz",
+    "Izz": "inertia of body {k} about its origin, zz",
+    "Ia": "armature (rotor inertia) of joint {k}",
+    "Fv": "viscous friction of joint {k}",
+    "Fc": "Coulomb friction of joint {k} (smooth sign tanh(dq/eps))",
+}
 
 
 def _arr(x, N):
@@ -113,7 +121,7 @@ class SpatialModel:
         out = {}
         for nm in self.param_names:
             stem = nm.rstrip("0123456789")
-            out[nm] = _MEANING[stem].format(k=nm[len(stem):])
+            out[nm] = _MEANING[stem].format(k=nm[len(stem) :])
         return out
 
     @property
@@ -143,7 +151,9 @@ class SpatialModel:
         DDQ = np.zeros_like(Q) if DDQ is None else np.atleast_2d(DDQ)
         kin = ne.kinematics(self.data, list(Q.T), ne.NUMPY_OPS)
         M = _stack(ne.mass_matrix(kin, self.param_values, self.flags), N)
-        G = _stack([ne.inverse_dynamics(kin, [0.0] * n, [0.0] * n, self.param_values, self.flags, ne.NUMPY_OPS)], N)[:, 0]
+        G = _stack([ne.inverse_dynamics(kin, [0.0] * n, [0.0] * n, self.param_values, self.flags, ne.NUMPY_OPS)], N)[
+            :, 0
+        ]
         Yf = _stack(ne.regressor(kin, list(DQ.T), list(DDQ.T), self.flags, ne.NUMPY_OPS), N)
         return {"M": M, "G": G, "Yfull": Yf, "Yo": Yf @ self.S, "kin": kin}
 
@@ -155,8 +165,14 @@ class SpatialModel:
         zero = [0.0] * n
 
         def h(V):
-            return _stack([ne.inverse_dynamics(kin, list(V.T), zero, self.param_values, self.flags, ne.NUMPY_OPS,
-                                               gravity=False, friction=False)], N)[:, 0]
+            return _stack(
+                [
+                    ne.inverse_dynamics(
+                        kin, list(V.T), zero, self.param_values, self.flags, ne.NUMPY_OPS, gravity=False, friction=False
+                    )
+                ],
+                N,
+            )[:, 0]
 
         C = np.empty((N, n, n))
         for k in range(n):
@@ -182,8 +198,18 @@ class SpatialModel:
         fl = self.flags
 
         def reg(V, Acc, gravity, friction=False):
-            return _stack(ne.regressor(kin, list(V.T) if V is not None else zero, list(Acc.T) if Acc is not None else zero,
-                                       fl, ne.NUMPY_OPS, gravity=gravity, friction=friction), N)
+            return _stack(
+                ne.regressor(
+                    kin,
+                    list(V.T) if V is not None else zero,
+                    list(Acc.T) if Acc is not None else zero,
+                    fl,
+                    ne.NUMPY_OPS,
+                    gravity=gravity,
+                    friction=friction,
+                ),
+                N,
+            )
 
         Ya = reg(None, A, False)
         Yh = lambda V: reg(V, None, False)  # noqa: E731
@@ -213,8 +239,11 @@ class SpatialModel:
         Q = np.atleast_2d(Q)
         N = Q.shape[0]
         kin = ne.kinematics(self.data, list(Q.T), ne.NUMPY_OPS)
-        return {"fk": _stack([[x] for x in ne.tip_position(kin)], N)[:, :, 0],
-                "J6": _stack(ne.geometric_jacobian(kin), N), "links": _stack(ne.link_points(kin), N)}
+        return {
+            "fk": _stack([[x] for x in ne.tip_position(kin)], N)[:, :, 0],
+            "J6": _stack(ne.geometric_jacobian(kin), N),
+            "links": _stack(ne.link_points(kin), N),
+        }
 
     # --- SymPy expressions (on request; large for long chains)
     @cached_property
@@ -242,9 +271,19 @@ class SpatialModel:
         dT = eT.jacobian(sp.Matrix(self.q)).T
         fk = sp.Matrix(ne.tip_position(kin))
         J6 = sp.Matrix(ne.geometric_jacobian(kin))
-        return {"M": M, "C": C, "G": G, "fk": fk, "J": J6[:3, :], "J6": J6, "fk_links": sp.Matrix(ne.link_points(kin)),
-                "Yo": Yfull * S, "Y": (reg(zero, self.a, False) + YCb - YG - YD) * S, "Y_Mdq": reg(zero, self.dq, False) * S,
-                "Y_CtG": (dT - YG - YD) * S}
+        return {
+            "M": M,
+            "C": C,
+            "G": G,
+            "fk": fk,
+            "J": J6[:3, :],
+            "J6": J6,
+            "fk_links": sp.Matrix(ne.link_points(kin)),
+            "Yo": Yfull * S,
+            "Y": (reg(zero, self.a, False) + YCb - YG - YD) * S,
+            "Y_Mdq": reg(zero, self.dq, False) * S,
+            "Y_CtG": (dT - YG - YD) * S,
+        }
 
     def expression(self, name: str) -> sp.Matrix:
         """One quantity as a SymPy matrix in q, dq, ddq, a, b with the spec's numbers substituted."""
@@ -266,11 +305,16 @@ def _linear_rows(exprs, symbols, names, where_prefix: str) -> np.ndarray:
         try:
             poly = sp.Poly(sp.expand(e), *symbols)
         except sp.PolynomialError:
-            raise InputError(f"{where_prefix}.{name}", str(e), "must be linear in the inertial and joint parameters") from None
+            raise InputError(
+                f"{where_prefix}.{name}", str(e), "must be linear in the inertial and joint parameters"
+            ) from None
         for monom, coef in zip(poly.monoms(), poly.coeffs()):
             if sum(monom) != 1:
-                raise InputError(f"{where_prefix}.{name}", str(e),
-                                 "must be linear in the inertial and joint parameters (a constant or product term was found)")
+                raise InputError(
+                    f"{where_prefix}.{name}",
+                    str(e),
+                    "must be linear in the inertial and joint parameters (a constant or product term was found)",
+                )
             out[i, monom.index(1)] = float(coef)
     return out
 
@@ -294,13 +338,22 @@ def _user_theta(base: BaseParameterSet, symbols, spec, theta=None) -> tuple[tupl
     bad = [i for i in range(r) if resid[i] > 1e-9 * max(1.0, np.abs(base.T[i]).max())]
     if bad:
         beta = base.beta_expressions(symbols)
-        raise InputError("parameterization", list(names), "θ does not span the dynamics: the base parameter(s) "
-                         + ", ".join(str(beta[i]) for i in bad[:3]) + (" …" if len(bad) > 3 else "") + " cannot be formed from θ")
+        raise InputError(
+            "parameterization",
+            list(names),
+            "θ does not span the dynamics: the base parameter(s) "
+            + ", ".join(str(beta[i]) for i in bad[:3])
+            + (" …" if len(bad) > 3 else "")
+            + " cannot be formed from θ",
+        )
     if s != r or np.linalg.matrix_rank(A) < s:
         unused = [names[j] for j in range(s) if np.abs(A[:, j]).max() < 1e-12]
         detail = f" ({', '.join(unused)} do(es) not affect the dynamics)" if unused else ""
-        raise InputError("parameterization", list(names),
-                         f"not a base: θ has {s} entries but the dynamics identify {r} combinations" + detail)
+        raise InputError(
+            "parameterization",
+            list(names),
+            f"not a base: θ has {s} entries but the dynamics identify {r} combinations" + detail,
+        )
     return names, theta, A
 
 
@@ -344,9 +397,21 @@ def derive_spatial(spec: SpatialRobotSpec, *, seed: int = 20260101) -> SpatialMo
     else:
         theta_names, theta, A = _user_theta(base, symbols, spec, user_theta)
         kind = "user"
-    return SpatialModel(spec=spec, data=data, flags=flags, param_names=names, params=symbols, param_values=values,
-                        base=base, theta_names=theta_names, theta=tuple(theta), A=A, S=E @ A, parameterization=kind,
-                        timings={"base_parameters": t1 - t0, "parameterization": time.perf_counter() - t1})
+    return SpatialModel(
+        spec=spec,
+        data=data,
+        flags=flags,
+        param_names=names,
+        params=symbols,
+        param_values=values,
+        base=base,
+        theta_names=theta_names,
+        theta=tuple(theta),
+        A=A,
+        S=E @ A,
+        parameterization=kind,
+        timings={"base_parameters": t1 - t0, "parameterization": time.perf_counter() - t1},
+    )
 
 
 __all__ = ["SpatialModel", "derive_spatial"]

@@ -64,8 +64,12 @@ class MassModel:
 
 def mass_model(spec) -> MassModel:
     """The :class:`MassModel` of a spatial spec."""
-    return MassModel(spec=spec, data=ne.chain_data(spec), flags=tuple(ne.joint_parameter_flags(spec)),
-                     param_values=tuple(ne.parameter_values(spec)))
+    return MassModel(
+        spec=spec,
+        data=ne.chain_data(spec),
+        flags=tuple(ne.joint_parameter_flags(spec)),
+        param_values=tuple(ne.parameter_values(spec)),
+    )
 
 
 @dataclass(frozen=True)
@@ -121,8 +125,15 @@ def _binding(model, lo, hi, extra, quantity: str, k: int) -> np.ndarray:
     return np.sort(np.argsort(gap / np.maximum(np.abs(tg), 1e-300), kind="stable")[:k])
 
 
-def recheck(model, quantity: str, value: float, proof: dict | None, *, only: int | np.ndarray | None = None,
-            workers: int | None = None) -> Recheck:
+def recheck(
+    model,
+    quantity: str,
+    value: float,
+    proof: dict | None,
+    *,
+    only: int | np.ndarray | None = None,
+    workers: int | None = None,
+) -> Recheck:
     """Verify that the leaves of ``proof`` prove ``value`` for ``quantity`` (``"rho_min"``, ``"rho_max"``, ``"c"``)
     of ``model`` (module docstring).  ``only``: the leaves whose test is run again (default: all; a count k: the k
     leaves the record puts nearest to failing, a spot check — steps 1 and 2 are always whole)."""
@@ -160,18 +171,27 @@ def _recheck_eigen(tp, lo, hi, extra, quantity: str, value: float, sel: np.ndarr
     for part, test in ((np.flatnonzero(~inside), None), (np.flatnonzero(inside), hull)):
         idx = sel[part]
         spans = pool.spans(_chunks(tp, lay, idx.size) if test is None else _hull_chunks(test, tp.n, idx.size))
-        res = pool.run("local" if test is None else "hull",
-                       [(lo[idx[a:b]], hi[idx[a:b]], tg[idx[a:b]], side) for a, b in spans])
+        res = pool.run(
+            "local" if test is None else "hull", [(lo[idx[a:b]], hi[idx[a:b]], tg[idx[a:b]], side) for a, b in spans]
+        )
         for (a, b), (ok, _) in zip(spans, res):
             passes[part[a:b]] = ok
     if not passes.all():
         bad = sel[~passes]
-        return Recheck(ok=False, tested=len(sel), leaves=L,
-                       message=f"{bad.size} of the {len(sel)} leaves tested fail their test (the first: leaf {int(bad[0])}, "
-                               f"box {np.round(lo[bad[0]], 6).tolist()} .. {np.round(hi[bad[0]], 6).tolist()})")
-    return Recheck(ok=True, tested=len(sel), leaves=L,
-                   message=f"{L} leaves cover the ranges; {len(sel)} passed their test again at their targets "
-                           f"(weakest {weakest:.6g})")
+        return Recheck(
+            ok=False,
+            tested=len(sel),
+            leaves=L,
+            message=f"{bad.size} of the {len(sel)} leaves tested fail their test (the first: leaf {int(bad[0])}, "
+            f"box {np.round(lo[bad[0]], 6).tolist()} .. {np.round(hi[bad[0]], 6).tolist()})",
+        )
+    return Recheck(
+        ok=True,
+        tested=len(sel),
+        leaves=L,
+        message=f"{L} leaves cover the ranges; {len(sel)} passed their test again at their targets "
+        f"(weakest {weakest:.6g})",
+    )
 
 
 def _recheck_c(gp, lo, hi, extra, value: float, sel: np.ndarray, pool: BoxPool) -> Recheck:
@@ -207,12 +227,20 @@ def _recheck_c(gp, lo, hi, extra, value: float, sel: np.ndarray, pool: BoxPool) 
     over = bound > value
     if over.any():
         k = sel[np.flatnonzero(over)[0]]
-        return Recheck(ok=False, tested=len(sel), leaves=L,
-                       message=f"{int(over.sum())} of the {len(sel)} leaves tested bound c above the value {value!r} "
-                               f"(the first: leaf {int(k)}, {float(bound[np.flatnonzero(over)[0]])!r})")
-    return Recheck(ok=True, tested=len(sel), leaves=L,
-                   message=f"{L} leaves cover the ranges; {len(sel)} bounded c by at most {value:.6g} again "
-                           f"(largest {float(bound.max(initial=0.0)):.6g})")
+        return Recheck(
+            ok=False,
+            tested=len(sel),
+            leaves=L,
+            message=f"{int(over.sum())} of the {len(sel)} leaves tested bound c above the value {value!r} "
+            f"(the first: leaf {int(k)}, {float(bound[np.flatnonzero(over)[0]])!r})",
+        )
+    return Recheck(
+        ok=True,
+        tested=len(sel),
+        leaves=L,
+        message=f"{L} leaves cover the ranges; {len(sel)} bounded c by at most {value:.6g} again "
+        f"(largest {float(bound.max(initial=0.0)):.6g})",
+    )
 
 
 __all__ = ["MassModel", "Recheck", "mass_model", "recheck"]

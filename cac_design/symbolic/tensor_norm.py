@@ -130,8 +130,9 @@ class QuarticNorm:
         q[0] = 1.0
         settings = clarabel.DefaultSettings()
         settings.verbose = False
-        solver = clarabel.DefaultSolver(sparse.csc_matrix((A.shape[1], A.shape[1])), q, A, b,
-                                        [clarabel.PSDTriangleConeT(P)], settings)
+        solver = clarabel.DefaultSolver(
+            sparse.csc_matrix((A.shape[1], A.shape[1])), q, A, b, [clarabel.PSDTriangleConeT(P)], settings
+        )
         sol = solver.solve()
         if str(sol.status) not in ("Solved", "AlmostSolved"):
             return np.zeros((P, P))

@@ -104,7 +104,11 @@ class TrigPolyM:
                 x = 2 * np.pi * np.arange(5) / 5
             V = _harmonics(x, pri)  # V[j, α] = h_α(x_j)
             Vi = np.linalg.inv(V)  # coefficients = Vi @ values
-            hmax = np.array([1.0, *(max(abs(ranges[i, 0]), abs(ranges[i, 1])) ** e for e in (1, 2))]) if pri else np.ones(5)
+            hmax = (
+                np.array([1.0, *(max(abs(ranges[i, 0]), abs(ranges[i, 1])) ** e for e in (1, 2))])
+                if pri
+                else np.ones(5)
+            )
             lam.append(float((hmax[:, None] * np.abs(Vi)).sum()) * (1 + 1e-10))
             nodes.append(x)
             vinv.append(Vi)
@@ -159,7 +163,7 @@ class TrigPolyM:
 
     def _compress(self, rel: float = 1e-13) -> None:
         """Keep the support α of the coefficients (the rest, rounding noise of the fit, joins ``error``)."""
-        tail = self.B.shape[len(self.dims):]
+        tail = self.B.shape[len(self.dims) :]
         flat = self.B.reshape((-1,) + tail)
         size = np.abs(flat).reshape(flat.shape[0], -1).max(axis=1)
         keep = size > rel * max(size.max(), 1e-300)
@@ -183,8 +187,10 @@ class TrigPolyM:
         dev = np.abs(self.evaluate(Q) - mid) - rad
         scale = np.abs(mid).max()
         if np.any(dev > self.error + 1e-9 * scale):
-            raise ArithmeticError("M(q) is not the trigonometric polynomial of degree 2 per joint the bounds assume "
-                                  f"(deviation {dev.max():.3g})")
+            raise ArithmeticError(
+                "M(q) is not the trigonometric polynomial of degree 2 per joint the bounds assume "
+                f"(deviation {dev.max():.3g})"
+            )
 
     def evaluate(self, Q: np.ndarray) -> np.ndarray:
         """P(q) at points Q (N, n) → (N, n, n) (floating point; within ``error`` of M plus rounding)."""
@@ -215,7 +221,9 @@ class TrigPolyM:
             out.append((A, np.nextafter(Aabs * (1 + 8 * _EPS), np.inf)))
         return out
 
-    def weights(self, maps: list[tuple[np.ndarray, np.ndarray]], vecs: list[np.ndarray], *, absolute: bool = False) -> np.ndarray:
+    def weights(
+        self, maps: list[tuple[np.ndarray, np.ndarray]], vecs: list[np.ndarray], *, absolute: bool = False
+    ) -> np.ndarray:
         """Π_i (A_i g_i)[α_i] for local-basis vectors g_i (N, V, p) per axis: (N, V, S) over the support α.
 
         With ``absolute`` the maps are |A_i| (and the vectors should be nonnegative): a majorant.
@@ -223,7 +231,9 @@ class TrigPolyM:
         out = None
         for (A, Aabs), g, E in zip(maps, vecs, self._select):
             h = np.einsum("nap,nvp->nva", Aabs if absolute else A, g)
-            h = (h.reshape(-1, h.shape[-1]) @ E).reshape(h.shape[:2] + (E.shape[1],))  # h[..., α_i] by a one-hot product
+            h = (h.reshape(-1, h.shape[-1]) @ E).reshape(
+                h.shape[:2] + (E.shape[1],)
+            )  # h[..., α_i] by a one-hot product
             out = h if out is None else out * h
         if out is None:
             return np.ones((vecs[0].shape[0] if vecs else 1, 1, len(self.Bs)))
@@ -253,7 +263,7 @@ class TrigPolyM:
         n = self.n
         D = [np.zeros_like(self.B)] + [self._derivative_coefficients(k) for k in range(len(self.dims))]
         E = [np.zeros((n, n))] + [self.derivative_error[k] for k in range(len(self.dims))]
-        G = np.empty(self.B.shape[:len(self.dims)] + (n, n, n))
+        G = np.empty(self.B.shape[: len(self.dims)] + (n, n, n))
         err = np.empty((n, n, n))
         for k in range(n):
             for i in range(n):
@@ -282,5 +292,6 @@ class TrigPolyM:
     def _derivative_coefficients(self, k: int) -> np.ndarray:
         """The dense coefficients of ∂P/∂q along axis k (exact: the map multiplies by 0, ±1, ±2)."""
         return mode(self.B[None], _DH_PRI if self.prismatic[k] else _DH_REV, k)[0]
+
 
 __all__ = ["TrigPolyM", "harmonic_rotation", "mode", "product_grid"]

@@ -59,7 +59,7 @@ def _tick_function(bs, n: int, substeps: int):
     for _ in range(substeps):
         xdot, out = f(ca.vertcat(q, dq, xa), u, p, mu)
         out0 = out if out0 is None else out0
-        xa = xa + (h / substeps) * xdot[2 * n:]
+        xa = xa + (h / substeps) * xdot[2 * n :]
     return ca.Function("tick", [q, dq, xa0, u, p, mu, h], [out0[:n], xa, out0]).expand()
 
 
@@ -90,8 +90,13 @@ class ReferenceController:
         self.bs = bs = ctl.build_side(mf, side[0])
         self._tick = _tick_function(bs, mf.dof, substeps)
         vals = ctl.parameters(getattr(sc.cac, side), mf)
-        vals.update(theta=resolved.plant_theta[i], force_dir=np.zeros(mf.task_dim),
-                    wall_normal=np.asarray(sc.environment.normal, float), wall_position=0.0, wall_stiffness=0.0)
+        vals.update(
+            theta=resolved.plant_theta[i],
+            force_dir=np.zeros(mf.task_dim),
+            wall_normal=np.asarray(sc.environment.normal, float),
+            wall_position=0.0,
+            wall_stiffness=0.0,
+        )
         if "filter_pole" in bs.params.names:
             vals["filter_pole"] = sc.cac.filter_pole
         self._par = np.asarray(bs.params.pack(vals), float)
@@ -111,7 +116,7 @@ class ReferenceController:
         self.reset()
 
     def reset(self) -> None:
-        self._xa = self._x0[2 * self.n:].copy()
+        self._xa = self._x0[2 * self.n :].copy()
         self._diag: dict = {"mu": 0.0, "T": float("nan"), "lambda_min_P": float("nan")}
 
     def _mu(self, x: np.ndarray) -> float:
@@ -120,8 +125,8 @@ class ReferenceController:
             return 0.0
         p = a["p"]
         P = np.zeros((p, p))
-        P[self._iu] = x[a["pd_offset"]:a["pd_offset"] + self._iu[0].size]
-        P = P + np.triu(P, 1).T + np.diag(x[a["s_index"]] * self._par[a["par_P0"]:a["par_P0"] + p])
+        P[self._iu] = x[a["pd_offset"] : a["pd_offset"] + self._iu[0].size]
+        P = P + np.triu(P, 1).T + np.diag(x[a["s_index"]] * self._par[a["par_P0"] : a["par_P0"] + p])
         mu0, kap = self._par[a["par_mu0"]], self._par[a["par_kappa0"]]
         if self._norm == "spectral":  # eq. (update_lambda), as the simulator's engine evaluates it
             return float(mu0 * (1 - kap / np.linalg.eigvalsh(P)[0]))
@@ -148,7 +153,7 @@ class ReferenceController:
 
     def estimates(self) -> np.ndarray:
         sl = self.bs.slices["th"]
-        return self._xa[sl.start - 2 * self.n:sl.stop - 2 * self.n].copy()
+        return self._xa[sl.start - 2 * self.n : sl.stop - 2 * self.n].copy()
 
     def diagnostics(self) -> dict:
         return dict(self._diag)

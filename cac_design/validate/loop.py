@@ -56,8 +56,19 @@ def _theta(ctl) -> np.ndarray:
     return np.asarray(est["theta_hat"] if isinstance(est, dict) else est, float)
 
 
-def run_loop(plant, master, slave, delays, force, *, rate: float, horizon: float, q0: tuple, progress=None,
-             prehistory: str = "none") -> LoopRecord:
+def run_loop(
+    plant,
+    master,
+    slave,
+    delays,
+    force,
+    *,
+    rate: float,
+    horizon: float,
+    q0: tuple,
+    progress=None,
+    prehistory: str = "none",
+) -> LoopRecord:
     """Run the loop for ``horizon`` seconds; ``force(t)`` the operator's Cartesian force, ``delays`` (T_m, T_s)."""
     dt = 1.0 / float(rate)
     steps = int(round(horizon * rate))
@@ -70,8 +81,30 @@ def run_loop(plant, master, slave, delays, force, *, rate: float, horizon: float
     master.reset()
     slave.reset()
     n = len(q0[0])
-    rows: dict[str, list] = {k: [] for k in ("t", "qm", "dqm", "qs", "dqs", "taum", "taus", "fh", "fe", "Fm", "Fs",
-                                             "depth", "gap", "status_m", "status_s", "thm", "ths", "Tm", "Ts")}
+    rows: dict[str, list] = {
+        k: []
+        for k in (
+            "t",
+            "qm",
+            "dqm",
+            "qs",
+            "dqs",
+            "taum",
+            "taus",
+            "fh",
+            "fe",
+            "Fm",
+            "Fs",
+            "depth",
+            "gap",
+            "status_m",
+            "status_s",
+            "thm",
+            "ths",
+            "Tm",
+            "Ts",
+        )
+    }
     grid = np.arange(steps + 1) * dt
     sent_by_m = grid - np.asarray(delays[0].value(grid), float)  # t - T_m(t): what the slave may have received
     sent_by_s = grid - np.asarray(delays[1].value(grid), float)
@@ -89,10 +122,27 @@ def run_loop(plant, master, slave, delays, force, *, rate: float, horizon: float
         tau_m, st_m = master.step(t, qm, dqm, pm, ext_m)
         tau_s, st_s = slave.step(t, qs, dqs, ps, ext_s)
         ctl_s += time.perf_counter() - c0
-        for key, v in (("t", t), ("qm", qm), ("dqm", dqm), ("qs", qs), ("dqs", dqs), ("taum", tau_m),
-                       ("taus", tau_s), ("fh", fh), ("fe", fe), ("Fm", ext_m), ("Fs", ext_s), ("depth", depth), ("gap", gap), ("status_m", st_m),
-                       ("status_s", st_s), ("thm", _theta(master)), ("ths", _theta(slave)),
-                       ("Tm", np.nan if ps is None else t - ps[0]), ("Ts", np.nan if pm is None else t - pm[0])):
+        for key, v in (
+            ("t", t),
+            ("qm", qm),
+            ("dqm", dqm),
+            ("qs", qs),
+            ("dqs", dqs),
+            ("taum", tau_m),
+            ("taus", tau_s),
+            ("fh", fh),
+            ("fe", fe),
+            ("Fm", ext_m),
+            ("Fs", ext_s),
+            ("depth", depth),
+            ("gap", gap),
+            ("status_m", st_m),
+            ("status_s", st_s),
+            ("thm", _theta(master)),
+            ("ths", _theta(slave)),
+            ("Tm", np.nan if ps is None else t - ps[0]),
+            ("Ts", np.nan if pm is None else t - pm[0]),
+        ):
             rows[key].append(v)
         if k < steps:
             if not np.isfinite(np.sum(tau_m) + np.sum(tau_s) + np.sum(qs)):  # one test: a nan or inf anywhere
@@ -104,8 +154,15 @@ def run_loop(plant, master, slave, delays, force, *, rate: float, horizon: float
             progress(t)
     wall, cpu = time.perf_counter() - t0, time.process_time() - cpu0
     arr: dict[str, Any] = {k: np.asarray(v, float) for k, v in rows.items()}
-    info = {"wall_s": wall, "cpu_s": cpu, "controller_s": ctl_s, "steps": len(arr["t"]), "rate_hz": float(rate),
-            "real_time_factor": (arr["t"][-1] / wall) if wall > 0 else float("inf"),
-            "real_time_factor_cpu": (arr["t"][-1] / cpu) if cpu > 0 else float("inf"), "n": n,
-            "failure": plant.failed or ("" if len(arr["t"]) == steps + 1 else f"non-finite at t = {arr['t'][-1]:.6g} s")}
+    info = {
+        "wall_s": wall,
+        "cpu_s": cpu,
+        "controller_s": ctl_s,
+        "steps": len(arr["t"]),
+        "rate_hz": float(rate),
+        "real_time_factor": (arr["t"][-1] / wall) if wall > 0 else float("inf"),
+        "real_time_factor_cpu": (arr["t"][-1] / cpu) if cpu > 0 else float("inf"),
+        "n": n,
+        "failure": plant.failed or ("" if len(arr["t"]) == steps + 1 else f"non-finite at t = {arr['t'][-1]:.6g} s"),
+    }
     return LoopRecord(plant=plant.name, info=info, **arr)

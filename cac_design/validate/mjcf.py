@@ -69,8 +69,9 @@ class ContactParams:
         return f"{d:.17g} {d:.17g} {self.width:.17g} 0.5 2"
 
 
-def matched_contact(k_wall: float, inverse_weight: float, *, impedance: float = 0.95, damping_ratio: float = 1.0
-                    ) -> ContactParams:
+def matched_contact(
+    k_wall: float, inverse_weight: float, *, impedance: float = 0.95, damping_ratio: float = 1.0
+) -> ContactParams:
     """Contact parameters whose static spring is the scenario's wall stiffness ``k_wall``, in every pose.
 
     MuJoCo regularises a soft contact by R = w (1 − d)/d with w its approximate inverse inertia of
@@ -87,9 +88,13 @@ def matched_contact(k_wall: float, inverse_weight: float, *, impedance: float = 
         raise InputError("contact.inverse_weight", inverse_weight, "must be a finite number > 0")
     k = k_wall * (1.0 - impedance) * inverse_weight
     b = 2.0 * damping_ratio * np.sqrt(k / impedance) if k > 0 else 0.0
-    return ContactParams(stiffness=float(k), damping=float(b), impedance=impedance,
-                         source=f"matched: static k_eff = {k_wall:g} N/m (MuJoCo's inverse weight of the contact "
-                                f"{inverse_weight:.6g} 1/kg), impedance {impedance:g}, damping ratio {damping_ratio:g}")
+    return ContactParams(
+        stiffness=float(k),
+        damping=float(b),
+        impedance=impedance,
+        source=f"matched: static k_eff = {k_wall:g} N/m (MuJoCo's inverse weight of the contact "
+        f"{inverse_weight:.6g} 1/kg), impedance {impedance:g}, damping ratio {damping_ratio:g}",
+    )
 
 
 def contact_inverse_weight(model) -> float:
@@ -184,8 +189,11 @@ def _geom_size(g) -> str | None:
     if g.tag in ("cylinder", "capsule"):
         r, ln = float(g.get("radius", "nan")), float(g.get("length", "nan"))
         if not (r > 0 and ln >= 0):
-            raise InputError(f"collision.{g.tag}", f"radius={g.get('radius')} length={g.get('length')}",
-                             "needs radius > 0 and length >= 0")
+            raise InputError(
+                f"collision.{g.tag}",
+                f"radius={g.get('radius')} length={g.get('length')}",
+                "needs radius > 0 and length >= 0",
+            )
         return f'type="{g.tag}" size="{r:.17g} {ln / 2:.17g}"'
     return None
 
@@ -224,12 +232,20 @@ def collision_geoms(urdf_text: str, spec: SpatialRobotSpec, prefix: str) -> Coll
             T = T @ _origin_T(col)
             geoms.setdefault(k, []).append(
                 f'<geom name="{prefix}c_{name}_{i}" {shape} pos="{_f(T[:3, 3])}" '
-                f'xyaxes="{_f(T[:3, 0])} {_f(T[:3, 1])}" contype="0" conaffinity="0" rgba="0.5 0.6 0.7 1"/>')
+                f'xyaxes="{_f(T[:3, 0])} {_f(T[:3, 1])}" contype="0" conaffinity="0" rgba="0.5 0.6 0.7 1"/>'
+            )
     return Collisions(geoms={k: tuple(v) for k, v in geoms.items()}, skipped=tuple(skipped))
 
 
-def _body_xml(spec: SpatialRobotSpec, k: int, prefix: str, radius: float, tip: str, size: float,
-              collisions: Collisions | None = None) -> str:
+def _body_xml(
+    spec: SpatialRobotSpec,
+    k: int,
+    prefix: str,
+    radius: float,
+    tip: str,
+    size: float,
+    collisions: Collisions | None = None,
+) -> str:
     b = spec.bodies[k]
     j = b.joint
     R = np.array(j.origin_rotation, float).reshape(3, 3)
@@ -245,37 +261,61 @@ def _body_xml(spec: SpatialRobotSpec, k: int, prefix: str, radius: float, tip: s
     if collisions is not None and k in collisions.geoms:
         geom = "".join(collisions.geoms[k])
     elif np.linalg.norm(nxt) > 1e-9:
-        geom = (f'<geom name="{prefix}g{k + 1}" type="capsule" size="{radius:.6g}" fromto="0 0 0 {_f(nxt)}" '
-                f'contype="0" conaffinity="0" rgba="{"0.3 0.5 0.8 1" if prefix == "m_" else "0.8 0.5 0.3 1"}"/>')
+        geom = (
+            f'<geom name="{prefix}g{k + 1}" type="capsule" size="{radius:.6g}" fromto="0 0 0 {_f(nxt)}" '
+            f'contype="0" conaffinity="0" rgba="{"0.3 0.5 0.8 1" if prefix == "m_" else "0.8 0.5 0.3 1"}"/>'
+        )
     else:
-        geom = (f'<geom name="{prefix}g{k + 1}" type="sphere" size="{1.2 * radius:.6g}" contype="0" '
-                f'conaffinity="0" rgba="0.5 0.5 0.5 1"/>')
+        geom = (
+            f'<geom name="{prefix}g{k + 1}" type="sphere" size="{1.2 * radius:.6g}" contype="0" '
+            f'conaffinity="0" rgba="0.5 0.5 0.5 1"/>'
+        )
     inner = _body_xml(spec, k + 1, prefix, radius, tip, size, collisions) if k + 1 < spec.dof else tip
-    return (f'<body name="{prefix}b{k + 1}" pos="{_f(j.origin_xyz)}" xyaxes="{_f(R[:, 0])} {_f(R[:, 1])}">'
-            f'<joint name="{prefix}j{k + 1}" type="{jtype}" axis="{_f(j.axis)}" armature="{j.armature:.17g}" '
-            f'damping="{j.viscous:.17g}"{fl} limited="false"/>'
-            f'<inertial pos="{_f(ine.com)}" mass="{ine.mass:.17g}" fullinertia="{_f(full)}"/>'
-            f"{geom}{inner}</body>")
+    return (
+        f'<body name="{prefix}b{k + 1}" pos="{_f(j.origin_xyz)}" xyaxes="{_f(R[:, 0])} {_f(R[:, 1])}">'
+        f'<joint name="{prefix}j{k + 1}" type="{jtype}" axis="{_f(j.axis)}" armature="{j.armature:.17g}" '
+        f'damping="{j.viscous:.17g}"{fl} limited="false"/>'
+        f'<inertial pos="{_f(ine.com)}" mass="{ine.mass:.17g}" fullinertia="{_f(full)}"/>'
+        f"{geom}{inner}</body>"
+    )
 
 
 def _tip_xml(spec: SpatialRobotSpec, prefix: str, radius: float, collide: bool) -> str:
     R = np.array(spec.tip_rotation, float).reshape(3, 3)
     ct = 'contype="1" conaffinity="0"' if collide else 'contype="0" conaffinity="0"'
-    return (f'<site name="{prefix}tip" pos="{_f(spec.tip_xyz)}" xyaxes="{_f(R[:, 0])} {_f(R[:, 1])}"/>'
-            f'<geom name="{prefix}tipgeom" type="sphere" size="{radius:.6g}" pos="{_f(spec.tip_xyz)}" {ct} '
-            f'condim="{3 if collide else 1}" rgba="0.9 0.2 0.2 1"/>')
+    return (
+        f'<site name="{prefix}tip" pos="{_f(spec.tip_xyz)}" xyaxes="{_f(R[:, 0])} {_f(R[:, 1])}"/>'
+        f'<geom name="{prefix}tipgeom" type="sphere" size="{radius:.6g}" pos="{_f(spec.tip_xyz)}" {ct} '
+        f'condim="{3 if collide else 1}" rgba="0.9 0.2 0.2 1"/>'
+    )
 
 
-def _arm_xml(spec: SpatialRobotSpec, prefix: str, base: np.ndarray, radius: float, tip_radius: float,
-             collide: bool, size: float, collisions: Collisions | None = None) -> str:
+def _arm_xml(
+    spec: SpatialRobotSpec,
+    prefix: str,
+    base: np.ndarray,
+    radius: float,
+    tip_radius: float,
+    collide: bool,
+    size: float,
+    collisions: Collisions | None = None,
+) -> str:
     tip = _tip_xml(spec, prefix, tip_radius, collide)
     body = _body_xml(spec, 0, prefix, radius, tip, size, collisions)
     return f'<body name="{prefix}base" pos="{_f(base)}">{body}</body>'
 
 
-def pair_xml(master, slave, *, wall: WallGeom | None, timestep: float, integrator: str = "RK4",
-             tip_radius: float | None = None, separation: float | None = None,
-             collisions: tuple[Collisions | None, Collisions | None] = (None, None)) -> str:
+def pair_xml(
+    master,
+    slave,
+    *,
+    wall: WallGeom | None,
+    timestep: float,
+    integrator: str = "RK4",
+    tip_radius: float | None = None,
+    separation: float | None = None,
+    collisions: tuple[Collisions | None, Collisions | None] = (None, None),
+) -> str:
     """MJCF text of the master (joints ``m_j1…``) and slave (``s_j1…``) arms, with the slave's wall.
 
     Parameters
@@ -295,29 +335,38 @@ def pair_xml(master, slave, *, wall: WallGeom | None, timestep: float, integrato
     """
     ms, ss = as_spatial(master), as_spatial(slave)
     if np.abs(np.subtract(ms.gravity, ss.gravity)).max() > 0:
-        raise InputError("slave.gravity", list(ss.gravity), f"differs from the master's {list(ms.gravity)}: one "
-                         "MuJoCo model has one gravity vector")
+        raise InputError(
+            "slave.gravity",
+            list(ss.gravity),
+            f"differs from the master's {list(ms.gravity)}: one MuJoCo model has one gravity vector",
+        )
     size = max(reach(ms), reach(ss), 1e-3)
     r_tip = 0.02 * size if tip_radius is None else float(tip_radius)
     sep = 2.5 * size if separation is None else float(separation)
     bm, bs = np.array([-sep / 2, 0.0, 0.0]), np.array([sep / 2, 0.0, 0.0])
-    parts = [_arm_xml(ms, "m_", bm, 0.03 * size, r_tip, False, size, collisions[0]),
-             _arm_xml(ss, "s_", bs, 0.03 * size, r_tip, True, size, collisions[1])]
+    parts = [
+        _arm_xml(ms, "m_", bm, 0.03 * size, r_tip, False, size, collisions[0]),
+        _arm_xml(ss, "s_", bs, 0.03 * size, r_tip, True, size, collisions[1]),
+    ]
     if wall is not None:
         n = np.asarray(wall.normal, float)
         point = bs + (wall.position + r_tip) * n
         c = wall.contact
-        parts.append(f'<geom name="wall" type="plane" size="{size:.6g} {size:.6g} 0.01" pos="{_f(point)}" '
-                     f'zaxis="{_f(-n)}" contype="0" conaffinity="1" condim="{3 if c.friction > 0 else 1}" '
-                     f'friction="{max(c.friction, 0.0):.17g} 0.005 0.0001" solref="{c.solref()}" '
-                     f'solimp="{c.solimp()}" rgba="0.6 0.6 0.6 0.5"/>')
+        parts.append(
+            f'<geom name="wall" type="plane" size="{size:.6g} {size:.6g} 0.01" pos="{_f(point)}" '
+            f'zaxis="{_f(-n)}" contype="0" conaffinity="1" condim="{3 if c.friction > 0 else 1}" '
+            f'friction="{max(c.friction, 0.0):.17g} 0.005 0.0001" solref="{c.solref()}" '
+            f'solimp="{c.solimp()}" rgba="0.6 0.6 0.6 0.5"/>'
+        )
     cam = f'<camera name="overview" pos="0 {-3.2 * size:.6g} {1.2 * size:.6g}" xyaxes="1 0 0 0 0.35 1"/>'
-    return (f'<mujoco model="cac-validate-{ms.name}-{ss.name}">'
-            '<compiler angle="radian" inertiafromgeom="false" autolimits="true"/>'
-            f'<option timestep="{timestep:.17g}" integrator="{integrator}" gravity="{_f(ms.gravity)}"/>'
-            f'<visual><global offwidth="640" offheight="480"/></visual>'
-            f'<worldbody><light pos="0 0 {4 * size:.6g}" dir="0 0 -1"/>{cam}{"".join(parts)}</worldbody>'
-            "</mujoco>")
+    return (
+        f'<mujoco model="cac-validate-{ms.name}-{ss.name}">'
+        '<compiler angle="radian" inertiafromgeom="false" autolimits="true"/>'
+        f'<option timestep="{timestep:.17g}" integrator="{integrator}" gravity="{_f(ms.gravity)}"/>'
+        f'<visual><global offwidth="640" offheight="480"/></visual>'
+        f'<worldbody><light pos="0 0 {4 * size:.6g}" dir="0 0 -1"/>{cam}{"".join(parts)}</worldbody>'
+        "</mujoco>"
+    )
 
 
 def load_pair(xml: str):
@@ -327,8 +376,9 @@ def load_pair(xml: str):
     try:
         return mujoco.MjModel.from_xml_string(xml)
     except ValueError as e:  # the MJCF compiler's message names the element
-        raise InputError("mujoco.model", str(e).splitlines()[0] if str(e) else "", "MuJoCo rejected the model") \
-            from None
+        raise InputError(
+            "mujoco.model", str(e).splitlines()[0] if str(e) else "", "MuJoCo rejected the model"
+        ) from None
 
 
 def full_mass_matrix(model, data) -> np.ndarray:

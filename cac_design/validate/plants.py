@@ -73,7 +73,7 @@ class MujocoPlant:
         fe, depth, gap = self.contact()
         jm = self._jac_tip_master(current=True).copy()
         self._mj.mj_jacSite(self.model, self.data, self._jacp, None, self._site_s)
-        js = self._jacp[: self.w, self.n:]
+        js = self._jacp[: self.w, self.n :]
         return jm.T @ fh, js.T @ fe, fe, depth, gap
 
     def contact(self) -> tuple[np.ndarray, float, float]:
@@ -135,8 +135,7 @@ class ModelPlant:
     name = "model"
     failed = ""
 
-    def __init__(self, mm, ms, *, h: float, substeps: int, wall_normal, wall_position: float,
-                 wall_stiffness: float):
+    def __init__(self, mm, ms, *, h: float, substeps: int, wall_normal, wall_position: float, wall_stiffness: float):
         self.mm, self.ms, self.h, self.substeps = mm, ms, float(h), substeps
         self.n, self.w = mm.dof, mm.task_dim
         self._step_m = _rk4_function(mm, substeps)
@@ -155,8 +154,10 @@ class ModelPlant:
         qm, dqm, qs, dqs = self._x
         fh = np.column_stack([force(t + j * self.h) for j in range(self.substeps)])
         qm, dqm = (np.asarray(v, float).ravel() for v in self._step_m(qm, dqm, tau_m, fh, self._n, 0.0, 0.0, self.h))
-        qs, dqs = (np.asarray(v, float).ravel() for v in self._step_s(qs, dqs, tau_s, self._zero, self._n, self._c,
-                                                                       self._k, self.h))
+        qs, dqs = (
+            np.asarray(v, float).ravel()
+            for v in self._step_s(qs, dqs, tau_s, self._zero, self._n, self._c, self._k, self.h)
+        )
         self._x = [qm, dqm, qs, dqs]
 
     def external(self, fh) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, float]:

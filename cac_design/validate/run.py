@@ -137,9 +137,20 @@ def _force_table(sc, profile: Any, h: float, sub: int):
     return force
 
 
-def validate_mujoco(scenario, *, rate: float = 1000.0, timestep: float | None = None, controllers: str = "exported",
-                    export_dir=None, horizon: float | None = None, integrator: str = "RK4", impedance: float = 0.95,
-                    base_dir=None, progress=None, prehistory: str = "none") -> ValidationResult:
+def validate_mujoco(
+    scenario,
+    *,
+    rate: float = 1000.0,
+    timestep: float | None = None,
+    controllers: str = "exported",
+    export_dir=None,
+    horizon: float | None = None,
+    integrator: str = "RK4",
+    impedance: float = 0.95,
+    base_dir=None,
+    progress=None,
+    prehistory: str = "none",
+) -> ValidationResult:
     """Run ``scenario``'s controllers against MuJoCo arms and against our model, through the delayed channel.
 
     Parameters
@@ -201,34 +212,71 @@ def validate_mujoco(scenario, *, rate: float = 1000.0, timestep: float | None = 
     m_eff = effective_mass(ms, np.asarray(sc.initial.qs, float), env.normal)
     xml, model, contact, cols = _pair_model(r, base_dir, h, integrator, impedance)
     force = _force_table(sc, r.force, h, sub)
-    plants = (MujocoPlant(model, mm.dof, w, sub, wall_normal=env.normal, wall_position=env.position),
-              ModelPlant(mm, ms, h=h, substeps=sub, wall_normal=env.normal, wall_position=env.position,
-                         wall_stiffness=env.stiffness if r.wall else 0.0))
+    plants = (
+        MujocoPlant(model, mm.dof, w, sub, wall_normal=env.normal, wall_position=env.position),
+        ModelPlant(
+            mm,
+            ms,
+            h=h,
+            substeps=sub,
+            wall_normal=env.normal,
+            wall_position=env.position,
+            wall_stiffness=env.stiffness if r.wall else 0.0,
+        ),
+    )
     q0 = (np.asarray(sc.initial.qm, float), np.asarray(sc.initial.qs, float))
     with tempfile.TemporaryDirectory(prefix="cac-validate-") as tmp:  # the export, unless export_dir is given
         cm, cs, kind = _controllers(r, controllers, rate, export_dir if export_dir is not None else tmp)
-        recs = [run_loop(p, cm, cs, r.delays, force, rate=rate, horizon=sc.horizon, q0=q0, progress=progress,
-                         prehistory=prehistory)
-                for p in plants]
+        recs = [
+            run_loop(
+                p,
+                cm,
+                cs,
+                r.delays,
+                force,
+                rate=rate,
+                horizon=sc.horizon,
+                q0=q0,
+                progress=progress,
+                prehistory=prehistory,
+            )
+            for p in plants
+        ]
     from .compare import compare
 
     iw = contact_inverse_weight(model)
     c_mj = contact.damping / (iw * (1.0 - contact.impedance)) if contact is not None else 0.0
     summary = compare(recs[0], recs[1], r, period=period, c_mujoco=c_mj)
-    summary.update(controllers={"kind": kind, "master": cm.label, "slave": cs.label,
-                                "stand_in": kind == "reference"},
-                   mujoco={"version": _mujoco_version(), "timestep": h, "integrator": integrator,
-                           "substeps_per_period": sub,
-                           "contact": None if contact is None else dataclasses.asdict(contact),
-                           "m_eff_initial": m_eff, "contact_inverse_weight": iw,
-                           "contact_damping_at_rest": c_mj,
-                           "geometry": {side: ("URDF collision primitives" if c is not None else
-                                               "capsules between joint origins")
-                                        for side, c in zip(("master", "slave"), cols)}},
-                   rate_hz=rate, scenario=sc.name, horizon=sc.horizon,
-                   sampled_stability=_sampled_stability(r, period))
-    return ValidationResult(mujoco=recs[0], model=recs[1], summary=summary, xml=xml, controllers=kind, scenario=sc,
-                            info={"export_dir": str(export_dir) if export_dir is not None else ""})
+    summary.update(
+        controllers={"kind": kind, "master": cm.label, "slave": cs.label, "stand_in": kind == "reference"},
+        mujoco={
+            "version": _mujoco_version(),
+            "timestep": h,
+            "integrator": integrator,
+            "substeps_per_period": sub,
+            "contact": None if contact is None else dataclasses.asdict(contact),
+            "m_eff_initial": m_eff,
+            "contact_inverse_weight": iw,
+            "contact_damping_at_rest": c_mj,
+            "geometry": {
+                side: ("URDF collision primitives" if c is not None else "capsules between joint origins")
+                for side, c in zip(("master", "slave"), cols)
+            },
+        },
+        rate_hz=rate,
+        scenario=sc.name,
+        horizon=sc.horizon,
+        sampled_stability=_sampled_stability(r, period),
+    )
+    return ValidationResult(
+        mujoco=recs[0],
+        model=recs[1],
+        summary=summary,
+        xml=xml,
+        controllers=kind,
+        scenario=sc,
+        info={"export_dir": str(export_dir) if export_dir is not None else ""},
+    )
 
 
 def _mujoco_version() -> str:
@@ -240,10 +288,13 @@ def _mujoco_version() -> str:
 def _sampled_stability(r, period: float) -> dict:
     """K Δ / λ_min(M(q0)) of each side: the held damping torque −K q̇ is stable only below 2."""
     out = {}
-    for side, mf, q0 in (("master", r.models[0], r.scenario.initial.qm), ("slave", r.models[1],
-                                                                         r.scenario.initial.qs)):
+    for side, mf, q0 in (("master", r.models[0], r.scenario.initial.qm), ("slave", r.models[1], r.scenario.initial.qs)):
         K = np.max(np.atleast_1d(np.asarray(getattr(r.scenario.cac, side).K, float)))
         lam = float(np.linalg.eigvalsh(np.asarray(mf.M(np.asarray(q0, float)), float))[0])
-        out[side] = {"K_dt_over_lambda_min_M": float(K * period / lam), "lambda_min_M": lam,
-                     "limit": 2.0, "note": "zero-order hold of -K dq on the lightest mode: stable below 2"}
+        out[side] = {
+            "K_dt_over_lambda_min_M": float(K * period / lam),
+            "lambda_min_M": lam,
+            "limit": 2.0,
+            "note": "zero-order hold of -K dq on the lightest mode: stable below 2",
+        }
     return out

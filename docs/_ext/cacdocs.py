@@ -19,27 +19,72 @@ from pathlib import Path
 #: the unit of every scenario field ("–" for a name, a flag or a dimensionless number), keyed by the field's
 #: name inside its section (``cac.master.K`` and ``cac.slave.K`` share ``cac.*.K``)
 UNITS: dict[str, str] = {
-    "name": "–", "description": "–", "master": "–", "slave": "–", "horizon": "s", "controller": "–",
+    "name": "–",
+    "description": "–",
+    "master": "–",
+    "slave": "–",
+    "horizon": "s",
+    "controller": "–",
     "force_scale": "–",
-    "delay_*.kind": "–", "delay_*.offset": "s", "delay_*.amplitudes": "s", "delay_*.frequencies": "rad/s",
-    "delay_*.phases": "rad", "delay_*.value": "s", "delay_*.file": "path",
-    "operator.kind": "–", "operator.amplitude": "N", "operator.onset": "s", "operator.duration": "s",
-    "operator.direction": "– (unit vector in task space)", "operator.frequency": "rad/s", "operator.phase": "rad",
-    "operator.rise_time": "s", "operator.file": "path",
-    "environment.kind": "–", "environment.position": "m", "environment.stiffness": "N/m", "environment.axis": "–",
+    "delay_*.kind": "–",
+    "delay_*.offset": "s",
+    "delay_*.amplitudes": "s",
+    "delay_*.frequencies": "rad/s",
+    "delay_*.phases": "rad",
+    "delay_*.value": "s",
+    "delay_*.file": "path",
+    "operator.kind": "–",
+    "operator.amplitude": "N",
+    "operator.onset": "s",
+    "operator.duration": "s",
+    "operator.direction": "– (unit vector in task space)",
+    "operator.frequency": "rad/s",
+    "operator.phase": "rad",
+    "operator.rise_time": "s",
+    "operator.file": "path",
+    "environment.kind": "–",
+    "environment.position": "m",
+    "environment.stiffness": "N/m",
+    "environment.axis": "–",
     "environment.normal": "– (vector in task space)",
-    "initial.qm": "rad (m for a prismatic joint)", "initial.dqm": "rad/s", "initial.qs": "rad (m for a prismatic joint)",
-    "initial.dqs": "rad/s", "initial.theta_hat_m": "units of θ", "initial.theta_hat_s": "units of θ",
-    "initial.theta_hat_factor": "–", "initial.history": "–",
-    "plant.theta_master": "units of θ", "plant.theta_slave": "units of θ",
-    "cac.variant": "–", "cac.prediction": "–", "cac.norm": "–", "cac.filter_pole": "1/s",
-    "cac.*.K": "N m s/rad", "cac.*.lam": "1/s", "cac.*.Gamma": "–", "cac.*.delta": "–", "cac.*.alpha": "–",
-    "cac.*.mu0": "1/s", "cac.*.kappa0": "–", "cac.*.P0": "–",
-    "baseline.*.K": "N m s/rad", "baseline.*.lam": "1/s", "baseline.*.Gamma": "–",
-    "integrator.method": "–", "integrator.rtol": "–", "integrator.atol": "state units", "integrator.h0": "s",
-    "integrator.hmax": "s", "integrator.max_steps": "steps", "integrator.compile": "–",
-    "output.dt": "s", "output.metrics_dt": "s", "output.convergence_threshold": "–", "output.figures": "–",
-    "actuators.saturate": "–", "actuators.effort_master": "N m (N for a prismatic joint)",
+    "initial.qm": "rad (m for a prismatic joint)",
+    "initial.dqm": "rad/s",
+    "initial.qs": "rad (m for a prismatic joint)",
+    "initial.dqs": "rad/s",
+    "initial.theta_hat_m": "units of θ",
+    "initial.theta_hat_s": "units of θ",
+    "initial.theta_hat_factor": "–",
+    "initial.history": "–",
+    "plant.theta_master": "units of θ",
+    "plant.theta_slave": "units of θ",
+    "cac.variant": "–",
+    "cac.prediction": "–",
+    "cac.norm": "–",
+    "cac.filter_pole": "1/s",
+    "cac.*.K": "N m s/rad",
+    "cac.*.lam": "1/s",
+    "cac.*.Gamma": "–",
+    "cac.*.delta": "–",
+    "cac.*.alpha": "–",
+    "cac.*.mu0": "1/s",
+    "cac.*.kappa0": "–",
+    "cac.*.P0": "–",
+    "baseline.*.K": "N m s/rad",
+    "baseline.*.lam": "1/s",
+    "baseline.*.Gamma": "–",
+    "integrator.method": "–",
+    "integrator.rtol": "–",
+    "integrator.atol": "state units",
+    "integrator.h0": "s",
+    "integrator.hmax": "s",
+    "integrator.max_steps": "steps",
+    "integrator.compile": "–",
+    "output.dt": "s",
+    "output.metrics_dt": "s",
+    "output.convergence_threshold": "–",
+    "output.figures": "–",
+    "actuators.saturate": "–",
+    "actuators.effort_master": "N m (N for a prismatic joint)",
     "actuators.effort_slave": "N m (N for a prismatic joint)",
 }
 
@@ -49,7 +94,7 @@ MEANING: dict[str, str] = {
     "name": "the scenario's name in reports and summaries",
     "description": "free text shown in reports",
     "master": "a built-in robot, a robot file (relative to the scenario file) or the robot inline as a table; "
-              "default: the paper's master",
+    "default: the paper's master",
     "slave": "as `master`; default: the paper's slave",
     "controller": "`cac` (the proposed controller) or `baseline` (the comparison's reconstruction)",
     "delay_*.kind": "`sinusoids` T = offset + Σ a sin(ω t + φ), `constant` T = value, `recorded` a CSV of (t, T)",
@@ -106,8 +151,16 @@ def scenario_fields() -> list[dict]:
                 walk(value, key + ".")
                 continue
             pat = _pattern(key)
-            rows.append({"key": key, "pattern": pat, "default": value, "unit": UNITS.get(pat),
-                         "reason": f.metadata.get("reason") or MEANING.get(pat), "open": "reason" in f.metadata})
+            rows.append(
+                {
+                    "key": key,
+                    "pattern": pat,
+                    "default": value,
+                    "unit": UNITS.get(pat),
+                    "reason": f.metadata.get("reason") or MEANING.get(pat),
+                    "open": "reason" in f.metadata,
+                }
+            )
 
     walk(Scenario(), "")
     return rows
@@ -189,10 +242,13 @@ def api_page() -> str:
     face = [getattr(cac_design, n) for n in cac_design.__all__ if not n.startswith("__")]
     for modname in API_MODULES:
         mod = importlib.import_module(modname)
-        public = getattr(mod, "__all__", None) or [n for n, v in vars(mod).items() if not n.startswith("_")
-                                                   and getattr(v, "__module__", None) == modname]
+        public = getattr(mod, "__all__", None) or [
+            n for n, v in vars(mod).items() if not n.startswith("_") and getattr(v, "__module__", None) == modname
+        ]
         names = [n for n in public if not (modname == "cac_design.limits" and n.isupper())]
-        names = [n for n in names if not any(getattr(mod, n) is f for f in face)]  # documented once, on the package face
+        names = [
+            n for n in names if not any(getattr(mod, n) is f for f in face)
+        ]  # documented once, on the package face
         head = f"``{modname}``"
         out += [head, "-" * len(head), "", (mod.__doc__ or "").strip().split("\n\n")[0], ""]
         out += _autodoc_entries(mod, names)
@@ -203,8 +259,11 @@ def write_generated(srcdir: Path) -> list[str]:
     """Write the generated pages under ``srcdir/_generated``; return the problems found."""
     out = srcdir / "_generated"
     out.mkdir(exist_ok=True)
-    for name, text in (("limits.md", limits_table()), ("scenario-fields.md", scenario_fields_table()),
-                       ("api.rst", api_page())):
+    for name, text in (
+        ("limits.md", limits_table()),
+        ("scenario-fields.md", scenario_fields_table()),
+        ("api.rst", api_page()),
+    ):
         path = out / name
         if not path.exists() or path.read_text(encoding="utf-8") != text:  # unchanged files keep their mtime
             path.write_text(text, encoding="utf-8")
@@ -222,7 +281,7 @@ def _literal_tables(app, what, name, obj, options, lines) -> None:
     if not borders:
         return
     first, last = borders[0], borders[-1]
-    lines[first:last + 1] = ["::", ""] + ["    " + ln for ln in lines[first:last + 1]] + [""]
+    lines[first : last + 1] = ["::", ""] + ["    " + ln for ln in lines[first : last + 1]] + [""]
 
 
 #: docstrings whose simple table does not parse (a cell wider than its column): shown preformatted
