@@ -238,3 +238,21 @@ def test_so101_pair_end_to_end(tmp_path, capsys):
         0.0,
     ]
     assert len(s["scenario"]["initial"]["theta_hat_m"]) == len(s["models"]["master"]["theta"]) == 31
+
+
+@pytest.mark.slow
+@needs_cc
+def test_ur5_wrist_roll_sees_no_torque_and_no_rounding_zeros(tmp_path):
+    # the ur5 preset pushes along y through the tool axis: the last joint (wrist 3, about that axis) sees no torque
+    # from the operator's or the wall's force.  Its Jᵀf is rounding noise (±1e-17, a sign change at every step),
+    # which was read as ~1,800 zeros of den, 95 % of the measures' quadrature and a robust measure with error 0.016.
+    # Now: den ≡ 0 on that joint (the Δ = 0 branch, no weighted measure), a few located zeros elsewhere, and every
+    # other joint's measure converged.
+    assert main(["simulate", "--scenario", "ur5", "--out", str(tmp_path / "r"), "--no-figures"]) == 0
+    import json
+
+    d = json.loads((tmp_path / "r" / "summary.json").read_text())["Delta_J"]
+    assert d["robust_force"][5] is None and d["Delta_f"][5] == 0.0 and d["singularities"]["force"][5] == []
+    assert all(len(s) <= 5 for s in d["singularities"]["force"])
+    assert all(v is not None and v > 0.1 for v in d["robust_force"][:5])
+    assert all(e < 1e-6 for e in d["robust_errors"]["force"][:5])

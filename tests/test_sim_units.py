@@ -263,3 +263,30 @@ def test_paper_delay_bounds():
     t = np.linspace(0, 20, 400001)
     assert bs.h == pytest.approx(delays.paper_slave().value(t).max(), abs=1e-9)
     assert bs.h >= delays.paper_slave().value(t).max() - 1e-15  # refined, never below the dense sample
+
+
+def test_torque_of_a_force_through_the_joint_axis_is_an_exact_zero():
+    # τ = Jᵀf, J's column i = a_i × (p_tip − p_i) for a revolute joint: with the tip on joint 0's axis the column is
+    # zero exactly, but rounding leaves ±1e-17 that changes sign at random; the measures must read it as 0 (the
+    # Δ = 0 branch), while a 1 mm lever arm at 1 N (1e-3 N m) and a generic column are kept bit for bit.
+    from cac_design.sim.measure import TORQUE_ROUNDING, _exact_zeros
+
+    rng = np.random.default_rng(3)
+    Js, fs = [], []
+    for _ in range(200):
+        a = rng.normal(size=3)
+        a /= np.linalg.norm(a)
+        p, d = rng.normal(size=3), 0.3 + rng.random()
+        lever = np.cross(rng.normal(size=3), a)
+        lever *= 1e-3 / np.linalg.norm(lever)
+        Js.append(np.stack([np.cross(a, (p + d * a) - p), np.cross(a, d * a + lever), rng.normal(size=3)], axis=1))
+        arm = np.cross(a, lever)
+        fs.append(arm / np.linalg.norm(arm) + 0.1 * rng.normal(size=3))  # ≈ 1 N, with a torque on the lever
+    Jt, f = np.transpose(np.array(Js), (0, 2, 1)), np.array(fs)  # (N, n, w), (N, w)
+    tau = np.einsum("kiw,kw->ki", Jt, f)
+    assert (tau[:, 0] != 0).mean() > 0.5 and np.abs(tau[:, 0]).max() < 1e-15  # the noise the floor is for
+    out = _exact_zeros(tau, Jt, np.linalg.norm(f, axis=1))
+    assert (out[:, 0] == 0.0).all()
+    assert np.array_equal(out[:, 1:], tau[:, 1:]) and (np.abs(out[:, 1]) > 5e-4).all()
+    assert _exact_zeros(tau[:0], Jt[:0], np.ones(0)).shape == (0, 3)
+    assert TORQUE_ROUNDING < 1e-13

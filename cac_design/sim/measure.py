@@ -170,6 +170,32 @@ class RowKernel:
         return [o[:n] for o in outs]
 
 
+#: a joint torque Jᵀf below this multiple of ‖J‖_max‖f‖ (the row's largest Jacobian entry times the force's norm)
+#: is the rounding of an exact zero — a force whose line passes through the joint's axis, as the UR5's and the
+#: Kinova's last wrist joint see the operator's and the wall's forces — and is set to 0: the paper's Δ = 0 branch
+#: for den = 0 then applies, where the rounding noise (≈ 1e-17 N m, changing sign at every step) would otherwise
+#: be read as thousands of zeros of den and its |num|/|den| as a measure.  64 ulps leaves every torque of a
+#: genuine lever arm untouched (a 1 mm arm at 1 N is 1e-3 N m; the floor is ≈ 1.4e-14 ‖J‖_max‖f‖).
+TORQUE_ROUNDING = 64 * np.finfo(float).eps
+
+
+def _torque_floor(Jt: np.ndarray, fnorm: np.ndarray) -> np.ndarray:
+    """:data:`TORQUE_ROUNDING` ‖Jᵀ_k‖_max ‖f_k‖ per row k of ``Jt`` (N, n, w): the rounding level of Jᵀf."""
+    if Jt.shape[0] == 0:
+        return np.zeros(0)
+    return TORQUE_ROUNDING * np.abs(Jt).max(axis=(1, 2)) * fnorm
+
+
+def _zero_below(tau: np.ndarray, floor: np.ndarray) -> np.ndarray:
+    """``tau`` (N, n) with the entries at or below row k's ``floor[k]`` set to 0."""
+    return np.where(np.abs(tau) <= floor[:, None], 0.0, tau)
+
+
+def _exact_zeros(tau: np.ndarray, Jt: np.ndarray, fnorm: np.ndarray) -> np.ndarray:
+    """``tau`` (N, n) with the entries below :data:`TORQUE_ROUNDING` ‖Jᵀ_k‖_max ‖f_k‖ set to 0 (row k's scale)."""
+    return tau if tau.size == 0 else _zero_below(tau, _torque_floor(Jt, fnorm))
+
+
 class LoopSignals:
     """The signals of the paper's measures at any times, read from a run's dense histories (vectorised).
 
@@ -207,7 +233,8 @@ class LoopSignals:
         q = self.hist[0].evaluate(t, np.arange(self.n))
         f = np.asarray(self.force.scalar(t), float)
         _, Jt = self.kin[0](q)  # (N, n, w): J_mᵀ per row
-        return (Jt @ self.direction) * f[:, None]
+        tau = (Jt @ self.direction) * f[:, None]
+        return _exact_zeros(tau, Jt, np.linalg.norm(self.direction) * np.abs(f))
 
     def slave_force(self, tau):
         """F_s = J_sᵀF_e at the times ``tau`` (zero before t = 0 and out of contact)."""
@@ -221,12 +248,25 @@ class LoopSignals:
         on = (gap > 0) & (tau > 0)
         if on.any():
             fe = -(self.stiffness * gap[on])[:, None] * self.normal[None, :]
-            out[on] = np.einsum("kiw,kw->ki", Jt[on], fe)
+            out[on] = _exact_zeros(np.einsum("kiw,kw->ki", Jt[on], fe), Jt[on], self.stiffness * np.abs(gap[on]))
         return out
 
     def forces(self, t):
         t = np.asarray(t, float)
         return self.master_force(t), self.slave_force(t - self.Ts.value(t))
+
+    def torque_floors(self, t, tau):
+        """The rounding levels (:func:`_torque_floor`) of F_m(t) and F_s(τ) per row, for torques computed
+        elsewhere (the plant's outputs on the metrics grid); 0 where the force is."""
+        t, tau = np.asarray(t, float), np.asarray(tau, float)
+        _, Jm = self.kin[0](self.hist[0].evaluate(t, np.arange(self.n)))
+        fm = _torque_floor(Jm, np.linalg.norm(self.direction) * np.abs(np.asarray(self.force.scalar(t), float)))
+        fs = np.zeros(tau.size)
+        if self.wall and self.stiffness != 0.0:
+            tip, Js = self.kin[1](self.hist[1].evaluate(np.maximum(tau, 0.0), np.arange(self.n)))
+            gap = tip[:, 0, :] @ self.normal - self.wall_position
+            fs = _torque_floor(Js, self.stiffness * np.abs(gap)) * ((gap > 0) & (tau > 0))
+        return fm, fs
 
 
 #: grid step of the event location and of the panels of the Δ_J quadrature (s)
@@ -544,27 +584,13 @@ def _cores() -> int:
         return os.cpu_count() or 1
 
 
-def measure(built, sol: Solution, *, setup_s: float = 0.0, t_start: float | None = None):
-    """Trajectories, measures and summary of an integrated run (a :class:`~.run.SimResult`)."""
-    from .run import SimResult, failure_message
-
+def _trajectory_columns(built, tg: np.ndarray, X: np.ndarray, Yb) -> tuple[list[str], list[np.ndarray]]:
+    """The names and blocks of ``trajectory.csv``'s first columns: t, q, q̇ of both robots, τ, F, θ̂ and the delays."""
     r = built.resolved
-    sc = r.scenario
     mm, ms = r.models
     n, pm, ps = mm.dof, mm.n_params, ms.n_params
-    ctl = r.controller
-    system = built.system
-    offs = system.offsets()
-    hist = LoopHistory(sol.histories, offs)
     sl = built.slices
-    inputs = InputAssembler(system, list(sol.histories))
     Tm, Ts = r.delays
-    wall = r.wall
-    t_final = sol.t_final
-    # ---- outputs on a uniform grid from the dense history
-    tg, Xb, Yb = output_grid(built, sol, inputs)
-    X = np.hstack(Xb)
-    contact = (_gap(built, 1, Xb[1]) > 0).astype(float) if wall else np.zeros(tg.size)
     cols = (
         ["t"]
         + [f"qm{i + 1}" for i in range(n)]
@@ -594,61 +620,54 @@ def measure(built, sol: Solution, *, setup_s: float = 0.0, t_start: float | None
         Tm.value(tg)[:, None],
         Ts.value(tg)[:, None],
     ]
-    extra_names = ["wall_gap", "contact"]
-    extra = [Yb[1][:, 2 * n][:, None], contact[:, None]]
-    # ---- measures on a fine grid
-    tf = np.arange(0.0, t_final + 1e-12, sc.output.metrics_dt)
-    if tf.size < 2:
-        tf = np.array([0.0, max(t_final, 1e-12)])
-    if ctl.kind == "cac":
-        tu = np.union1d(tf, tg)
-        at_g = np.searchsorted(tu, tg)
-        exc_job = Concurrent(excitation, built, sol, tu, rows=at_g)
-    qm_idx = np.arange(n)  # q_m are the master block's first n states, q_s the slave's
-    qm_del = sol.histories[0].evaluate(tf - Tm.value(tf), qm_idx)
-    qs_f = sol.histories[1].evaluate(tf, qm_idx)
-    dp = metrics.delta_p(qm_del, qs_f)
-    if wall:  # forces on the metrics grid (only the wall makes Delta_f defined)
-        Xm_f = _core(built, sol, 0, tf)
-        Fm_f = _outputs(built, 0, Xm_f, inputs.at(0, tf, modes=[np.zeros(tf.size), None])[0])[:, n : 2 * n]
-        tau_s = tf - Ts.value(tf)
-        Xd = _core(built, sol, 1, tau_s)
-        cd = (_gap(built, 1, Xd) > 0).astype(float)
-        Ud = inputs.at(1, np.maximum(tau_s, 0.0), modes=[None, cd])[0]
-        Fs_del = _outputs(built, 1, Xd, Ud)[:, n : 2 * n]
-        Fs_del[tau_s <= 0] = 0.0
-    else:
-        Fm_f = np.zeros((tf.size, n))
-        Fs_del = np.zeros((tf.size, n))
-    df = metrics.delta_f(Fm_f, Fs_del)
-    dfr = metrics.ratio(Fm_f + Fs_del, Fs_del)
-    tm = tracking_measures(LoopSignals(built, sol), full=False)
-    exc = {}
-    if ctl.kind == "cac":
-        exc = exc_job.result()
-        for b, (tag, p) in enumerate((("m", pm), ("s", ps))):
-            e = exc[tag]
-            extra_names += [
-                f"lminP{tag}",
-                f"lmaxP{tag}",
-                f"mu{tag}",
-                f"xi{tag}",
-                f"lminPd{tag}",
-                f"decay{tag}",
-                f"bias{tag}",
-            ] + [f"gram{tag}{k + 1}" for k in range(p)]
-            extra += [
-                e["lambda_min_P"][at_g, None],
-                e["lambda_max_P"][at_g, None],
-                e["mu"][at_g, None],
-                Yb[b][:, 2 * n + 1][:, None],
-                e["lambda_min_Pd"][:, None],
-                e["decay"][at_g, None],
-                e["bias"][:, None],
-                e["gram"],
-            ]
-    data = np.hstack(blocks + extra)
-    columns = tuple(cols + extra_names)
+    return cols, blocks
+
+
+def _metric_forces(built, sol: Solution, inputs: InputAssembler, signals: LoopSignals, tf: np.ndarray):
+    """(F_m(t), F_s(t − T_s(t))) on the metrics grid ``tf``, the plant's outputs (zeros without a wall), with the
+    torques at the rounding level of Jᵀf set to exact zeros (:data:`TORQUE_ROUNDING`) as in the quadrature's."""
+    n = built.resolved.models[0].dof
+    if not built.resolved.wall:  # only the wall makes Delta_f defined
+        return np.zeros((tf.size, n)), np.zeros((tf.size, n))
+    Xm_f = _core(built, sol, 0, tf)
+    Fm_f = _outputs(built, 0, Xm_f, inputs.at(0, tf, modes=[np.zeros(tf.size), None])[0])[:, n : 2 * n]
+    tau_s = tf - built.resolved.delays[1].value(tf)
+    Xd = _core(built, sol, 1, tau_s)
+    cd = (_gap(built, 1, Xd) > 0).astype(float)
+    Ud = inputs.at(1, np.maximum(tau_s, 0.0), modes=[None, cd])[0]
+    Fs_del = _outputs(built, 1, Xd, Ud)[:, n : 2 * n]
+    Fs_del[tau_s <= 0] = 0.0
+    floor_m, floor_s = signals.torque_floors(tf, tau_s)
+    return _zero_below(Fm_f, floor_m), _zero_below(Fs_del, floor_s)
+
+
+def _excitation_columns(built, exc: dict, at_g: np.ndarray, Yb) -> tuple[list[str], list[np.ndarray]]:
+    """The excitation diagnostics' columns of ``trajectory.csv`` (proposed controller; empty otherwise)."""
+    r = built.resolved
+    n = r.models[0].dof
+    names: list[str] = []
+    cols: list[np.ndarray] = []
+    for b, (tag, p) in enumerate((("m", r.models[0].n_params), ("s", r.models[1].n_params))):
+        if tag not in exc:
+            continue
+        e = exc[tag]
+        names += [f"lminP{tag}", f"lmaxP{tag}", f"mu{tag}", f"xi{tag}", f"lminPd{tag}", f"decay{tag}", f"bias{tag}"]
+        names += [f"gram{tag}{k + 1}" for k in range(p)]
+        cols += [
+            e["lambda_min_P"][at_g, None],
+            e["lambda_max_P"][at_g, None],
+            e["mu"][at_g, None],
+            Yb[b][:, 2 * n + 1][:, None],
+            e["lambda_min_Pd"][:, None],
+            e["decay"][at_g, None],
+            e["bias"][:, None],
+            e["gram"],
+        ]
+    return names, cols
+
+
+def _tracking_summary(sc, tf: np.ndarray, dp, df, dfr, wall: bool, tm: dict) -> TrackingMeasures:
+    """The summary's Δ_J section: the printed measures on the metrics grid and the robust ones beside them."""
 
     def _w(key):
         return None if tm[key] is None else [m.weighted for m in tm[key]]
@@ -656,6 +675,112 @@ def measure(built, sol: Solution, *, setup_s: float = 0.0, t_start: float | None
     def _we(key):
         return None if tm[key] is None else [m.weighted_error for m in tm[key]]
 
+    return TrackingMeasures(
+        Delta_p=list(map(float, metrics.trapezoid(tf, dp))),
+        Delta_f=list(map(float, metrics.trapezoid(tf, df))) if wall else None,
+        Delta_f_reflection=list(map(float, metrics.trapezoid(tf, dfr))) if wall else None,
+        robust_position=_w("position"),
+        quadrature=f"composite trapezoid on a uniform {sc.output.metrics_dt:g} s grid of the dense output "
+        "(grid-dependent where the measure is not integrable: see 'integrable')",
+        forces="joint torques F_m = J_m^T F_h, F_s = J_s^T F_e",
+        notes=[
+            "Delta_p = 0 where q_m(t - T_m) = 0 (the paper's second branch misprints '!= 0')",
+            "Delta_p, Delta_f are not integrable where their denominator has a zero at which the numerator "
+            "does not vanish (Delta ~ 1/|t - t0|): 'integrable' and 'singularities' say where",
+            "robust_* = int_{den != 0} |num| dt / int |den| dt (the |den|-weighted time average of Delta), "
+            "by event-located composite Gauss-Legendre quadrature; robust_errors from halving every panel",
+            "Delta_f_reflection uses |F_m + F_s(t-T_s)|: with both forces acting on the robots, "
+            "ideal force reflection is F_m = -F_s",
+        ],
+        robust_force=_w("force"),
+        robust_force_reflection=_w("force_reflection"),
+        robust_errors={
+            "position": _we("position"),
+            "force": _we("force"),
+            "force_reflection": _we("force_reflection"),
+        },
+        integrable={k: None if v is None else [m.integrable for m in v] for k, v in tm.items()},
+        singularities={
+            k: None if v is None else [[x.as_dict() for x in m.singularities] for m in v] for k, v in tm.items()
+        },
+        robust_quadrature=f"{GAUSS_NODES}-point Gauss-Legendre on panels of {MEASURE_STEP:g} s split at the "
+        "located zeros of numerator and denominator and at the force jumps",
+    )
+
+
+def _excitation_summary(exc: dict) -> dict | None:
+    """The summary's excitation section: the final and extreme values of the diagnostics per side."""
+    if not exc:
+        return None
+    return {
+        tag: {
+            "lambda_min_P_final": float(e["lambda_min_P"][-1]),
+            "lambda_max_P_final": float(e["lambda_max_P"][-1]),
+            "lambda_min_P_min": float(e["lambda_min_P"].min()),
+            "lambda_max_P_max": float(e["lambda_max_P"].max()),
+            "lambda_min_Pd_final": float(e["lambda_min_Pd"][-1]),
+            "decay_final": float(e["decay"][-1]),
+            "bias_final": float(e["bias"][-1]),
+            "gram_eigenvalues_final": list(map(float, e["gram"][-1])),
+            "gram_rel_error": e["gram_rel_error"],
+        }
+        for tag, e in exc.items()
+    }
+
+
+def _integrator_summary(built, sol: Solution) -> dict:
+    """The summary's integrator section: settings, the engine's counts and how the loop was integrated."""
+    it = built.resolved.scenario.integrator
+    stats = dict(sol.stats)
+    stats.update(
+        rhs_evaluations=6 * stats["step_calls"],
+        jacobian_evaluations=stats["step_calls"],
+        lu_factorizations=stats["step_calls"],
+        newton_iterations=0,
+        note="RODAS4 is linearly implicit: one LU and six solves per step call, no Newton iteration",
+    )
+    return {
+        "method": it.method,
+        "rtol": it.rtol,
+        "atol": it.atol,
+        "hmax": it.hmax,
+        **stats,
+        **built.info,
+        "engine": sol.backend,
+        "breakpoints": list(built.system.breakpoints),
+        "delay_in_step": "fixed-point iteration on the step's own dense output",
+        "history": "each accepted step's RODAS4 continuous extension (order 3)",
+        "norm_Y_eta": f"sqrt(|Y^T eta|^2 + eps^2) - eps, eps = {NORM_EPS:g}",
+        "lambda_min_P": "in the engine: Householder tridiagonalisation + implicit QL (values), cyclic "
+        "Jacobi (vector, p <= 12) or LAPACK dsyevr; derivative v v^T (analytic)",
+        "linear_algebra": "per side: Schur complement onto the core (q, dq, theta_hat, z), the P_d/s tail "
+        "eliminated exactly, the forgetting factor's rank-one term by Sherman-Morrison",
+        "wall": "contact located as an event on the dense output (the step is retaken to end on it)",
+    }
+
+
+def _models_summary(r) -> dict:
+    """The summary's models section: name, true θ, θ's names and backend of each robot."""
+    return {
+        side: {"name": m.name, "theta": list(map(float, th)), "theta_names": list(m.theta_names), "backend": m.backend}
+        for side, m, th in zip(("master", "slave"), r.models, r.plant_theta)
+    }
+
+
+def _run_summary(built, sol: Solution, grids, X: np.ndarray, Yb, parts, *, setup_s: float, t_start: float | None):
+    """The run's :class:`SimSummary` from its grids (output ``tg``, metrics ``tf``), final states and measures
+    (``parts``: the printed Δ_p, Δ_f, Δ_f reflection integrands, the robust measures and the excitation)."""
+    from .run import failure_message
+
+    tg, tf = grids
+    dp, df, dfr, tm, exc = parts
+    r = built.resolved
+    sc = r.scenario
+    sl = built.slices
+    offs = built.system.offsets()
+    ctl = r.controller
+    wall = r.wall
+    t_final = sol.t_final
     thm_true, ths_true = r.plant_theta
     thf_m = sol.histories[0].evaluate(tf, np.arange(sl["th_m"].start, sl["th_m"].stop))
     thf_s = sol.histories[1].evaluate(tf, np.arange(sl["th_s"].start - offs[1], sl["th_s"].stop - offs[1]))
@@ -665,18 +790,9 @@ def measure(built, sol: Solution, *, setup_s: float = 0.0, t_start: float | None
     xfin = X[-1]
     status = sol.status
     message = failure_message(built, sol)
-    it = sc.integrator
-    stats = dict(sol.stats)
-    stats.update(
-        rhs_evaluations=6 * stats["step_calls"],
-        jacobian_evaluations=stats["step_calls"],
-        lu_factorizations=stats["step_calls"],
-        newton_iterations=0,
-        note="RODAS4 is linearly implicit: one LU and six solves per step call, no Newton iteration",
-    )
     bm, bs = r.bounds
     t_int = sol.wall_time
-    summary = SimSummary(
+    return SimSummary(
         lmi=_lmi_check(built, r.bounds),
         status=status.value,
         message=message,
@@ -685,20 +801,7 @@ def measure(built, sol: Solution, *, setup_s: float = 0.0, t_start: float | None
         scenario=to_dict(sc),
         derived=dict(r.derived),
         open_choices=open_choices(),
-        models={
-            "master": {
-                "name": mm.name,
-                "theta": list(map(float, thm_true)),
-                "theta_names": list(mm.theta_names),
-                "backend": mm.backend,
-            },
-            "slave": {
-                "name": ms.name,
-                "theta": list(map(float, ths_true)),
-                "theta_names": list(ms.theta_names),
-                "backend": ms.backend,
-            },
-        },
+        models=_models_summary(r),
         delays={
             "master": bm.as_dict(),
             "slave": bs.as_dict(),
@@ -707,37 +810,7 @@ def measure(built, sol: Solution, *, setup_s: float = 0.0, t_start: float | None
         },
         t_final=float(t_final),
         horizon=sc.horizon,
-        Delta_J=TrackingMeasures(
-            Delta_p=list(map(float, metrics.trapezoid(tf, dp))),
-            Delta_f=list(map(float, metrics.trapezoid(tf, df))) if wall else None,
-            Delta_f_reflection=list(map(float, metrics.trapezoid(tf, dfr))) if wall else None,
-            robust_position=_w("position"),
-            quadrature=f"composite trapezoid on a uniform {sc.output.metrics_dt:g} s grid of the dense output "
-            "(grid-dependent where the measure is not integrable: see 'integrable')",
-            forces="joint torques F_m = J_m^T F_h, F_s = J_s^T F_e",
-            notes=[
-                "Delta_p = 0 where q_m(t - T_m) = 0 (the paper's second branch misprints '!= 0')",
-                "Delta_p, Delta_f are not integrable where their denominator has a zero at which the numerator "
-                "does not vanish (Delta ~ 1/|t - t0|): 'integrable' and 'singularities' say where",
-                "robust_* = int_{den != 0} |num| dt / int |den| dt (the |den|-weighted time average of Delta), "
-                "by event-located composite Gauss-Legendre quadrature; robust_errors from halving every panel",
-                "Delta_f_reflection uses |F_m + F_s(t-T_s)|: with both forces acting on the robots, "
-                "ideal force reflection is F_m = -F_s",
-            ],
-            robust_force=_w("force"),
-            robust_force_reflection=_w("force_reflection"),
-            robust_errors={
-                "position": _we("position"),
-                "force": _we("force"),
-                "force_reflection": _we("force_reflection"),
-            },
-            integrable={k: None if v is None else [m.integrable for m in v] for k, v in tm.items()},
-            singularities={
-                k: None if v is None else [[x.as_dict() for x in m.singularities] for m in v] for k, v in tm.items()
-            },
-            robust_quadrature=f"{GAUSS_NODES}-point Gauss-Legendre on panels of {MEASURE_STEP:g} s split at the "
-            "located zeros of numerator and denominator and at the force jumps",
-        ),
+        Delta_J=_tracking_summary(sc, tf, dp, df, dfr, wall, tm),
         final=FinalState(
             q_error=list(map(float, xfin[sl["q_m"]] - xfin[sl["q_s"]])),
             qm=list(map(float, xfin[sl["q_m"]])),
@@ -753,43 +826,9 @@ def measure(built, sol: Solution, *, setup_s: float = 0.0, t_start: float | None
             t_master=metrics.convergence_time(tf, em, thr),
             t_slave=metrics.convergence_time(tf, es, thr),
         ),
-        excitation=(
-            {
-                tag: {
-                    "lambda_min_P_final": float(e["lambda_min_P"][-1]),
-                    "lambda_max_P_final": float(e["lambda_max_P"][-1]),
-                    "lambda_min_P_min": float(e["lambda_min_P"].min()),
-                    "lambda_max_P_max": float(e["lambda_max_P"].max()),
-                    "lambda_min_Pd_final": float(e["lambda_min_Pd"][-1]),
-                    "decay_final": float(e["decay"][-1]),
-                    "bias_final": float(e["bias"][-1]),
-                    "gram_eigenvalues_final": list(map(float, e["gram"][-1])),
-                    "gram_rel_error": e["gram_rel_error"],
-                }
-                for tag, e in exc.items()
-            }
-            if exc
-            else None
-        ),
+        excitation=_excitation_summary(exc),
         contact_events=[[float(t), "contact" if m else "release"] for t, b, m in sol.events],
-        integrator={
-            "method": it.method,
-            "rtol": it.rtol,
-            "atol": it.atol,
-            "hmax": it.hmax,
-            **stats,
-            **built.info,
-            "engine": sol.backend,
-            "breakpoints": list(system.breakpoints),
-            "delay_in_step": "fixed-point iteration on the step's own dense output",
-            "history": "each accepted step's RODAS4 continuous extension (order 3)",
-            "norm_Y_eta": f"sqrt(|Y^T eta|^2 + eps^2) - eps, eps = {NORM_EPS:g}",
-            "lambda_min_P": "in the engine: Householder tridiagonalisation + implicit QL (values), cyclic "
-            "Jacobi (vector, p <= 12) or LAPACK dsyevr; derivative v v^T (analytic)",
-            "linear_algebra": "per side: Schur complement onto the core (q, dq, theta_hat, z), the P_d/s tail "
-            "eliminated exactly, the forgetting factor's rank-one term by Sherman-Morrison",
-            "wall": "contact located as an event on the dense output (the step is retaken to end on it)",
-        },
+        integrator=_integrator_summary(built, sol),
         actuators=actuator_report(built, tg, (commanded_torques(built, Yb[0]), commanded_torques(built, Yb[1]))),
         timing=Timing(
             integration_s=t_int,
@@ -797,11 +836,52 @@ def measure(built, sol: Solution, *, setup_s: float = 0.0, t_start: float | None
             total_s=(time.perf_counter() - t_start) if t_start is not None else t_int,
             real_time_factor=(t_final / t_int) if t_int > 0 else None,
         ),
-        joint_ranges=range_report(tg, X[:, sl["q_m"]], X[:, sl["q_s"]], (mm, ms)),
+        joint_ranges=range_report(tg, X[:, sl["q_m"]], X[:, sl["q_s"]], r.models),
     )
+
+
+def measure(built, sol: Solution, *, setup_s: float = 0.0, t_start: float | None = None):
+    """Trajectories, measures and summary of an integrated run (a :class:`~.run.SimResult`)."""
+    from .run import SimResult
+
+    r = built.resolved
+    sc = r.scenario
+    n = r.models[0].dof
+    ctl = r.controller
+    system = built.system
+    offs = system.offsets()
+    sl = built.slices
+    inputs = InputAssembler(system, list(sol.histories))
+    Tm = r.delays[0]
+    wall = r.wall
+    t_final = sol.t_final
+    # ---- outputs on a uniform grid from the dense history
+    tg, Xb, Yb = output_grid(built, sol, inputs)
+    X = np.hstack(Xb)
+    contact = (_gap(built, 1, Xb[1]) > 0).astype(float) if wall else np.zeros(tg.size)
+    cols, blocks = _trajectory_columns(built, tg, X, Yb)
+    # ---- measures on a fine grid
+    tf = np.arange(0.0, t_final + 1e-12, sc.output.metrics_dt)
+    if tf.size < 2:
+        tf = np.array([0.0, max(t_final, 1e-12)])
+    tu = np.union1d(tf, tg)
+    at_g = np.searchsorted(tu, tg)
+    exc_job = Concurrent(excitation, built, sol, tu, rows=at_g) if ctl.kind == "cac" else None
+    qm_idx = np.arange(n)  # q_m are the master block's first n states, q_s the slave's
+    dp = metrics.delta_p(sol.histories[0].evaluate(tf - Tm.value(tf), qm_idx), sol.histories[1].evaluate(tf, qm_idx))
+    signals = LoopSignals(built, sol)
+    Fm_f, Fs_del = _metric_forces(built, sol, inputs, signals, tf)
+    df = metrics.delta_f(Fm_f, Fs_del)
+    dfr = metrics.ratio(Fm_f + Fs_del, Fs_del)
+    tm = tracking_measures(signals, full=False)
+    exc = exc_job.result() if exc_job is not None else {}
+    extra_names, extra = _excitation_columns(built, exc, at_g, Yb)
+    data = np.hstack([*blocks, Yb[1][:, 2 * n][:, None], contact[:, None], *extra])
+    columns = (*cols, "wall_gap", "contact", *extra_names)
+    summary = _run_summary(built, sol, (tg, tf), X, Yb, (dp, df, dfr, tm, exc), setup_s=setup_s, t_start=t_start)
     return SimResult(
-        status=status,
-        message=message,
+        status=sol.status,
+        message=summary.message,
         t=tg,
         columns=columns,
         data=data,
@@ -816,6 +896,6 @@ def measure(built, sol: Solution, *, setup_s: float = 0.0, t_start: float | None
         },
         states=X,
         state_names=built.state_names,
-        history=hist,
+        history=LoopHistory(sol.histories, offs),
         slices=dict(sl),
     )
