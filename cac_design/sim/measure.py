@@ -368,6 +368,7 @@ def excitation(
     check_grid: bool = False,
     series: bool = True,
     rows: np.ndarray | None = None,
+    sides: tuple[str, ...] = ("m", "s"),
 ) -> dict:
     """Excitation diagnostics of the composite law on the grid ``t`` (proposed controller only).
 
@@ -379,7 +380,8 @@ def excitation(
     eq. (updatelaw_z)).  ``gram_rel_error``: change of the final Gram eigenvalues when ``t``'s spacing is halved
     (with ``check_grid``).  ``series=False`` keeps only the last row of λ_min(P_d), the Gram eigenvalues and the
     bias (their eigenvalue problems are the cost); ``rows`` (indices into ``t``) keeps those rows of them instead
-    (the output grid inside the finer grid that the Gram integral needs).
+    (the output grid inside the finer grid that the Gram integral needs); ``sides`` the sides computed (each
+    side's numbers are the same computed alone or with the other).
     """
     r = built.resolved
     sc = r.scenario
@@ -389,6 +391,8 @@ def excitation(
     offs = built.system.offsets()
     out = {}
     for b, tag in enumerate(("m", "s")):
+        if tag not in sides:
+            continue
         g = getattr(sc.cac, "master" if tag == "m" else "slave")
         p = r.models[b].n_params
         P0 = np.diag(np.broadcast_to(np.asarray(g.P0, float), (p,)))
@@ -866,7 +870,10 @@ def measure(built, sol: Solution, *, setup_s: float = 0.0, t_start: float | None
         tf = np.array([0.0, max(t_final, 1e-12)])
     tu = np.union1d(tf, tg)
     at_g = np.searchsorted(tu, tg)
-    exc_job = Concurrent(excitation, built, sol, tu, rows=at_g) if ctl.kind == "cac" else None
+    # the two sides' excitation on threads of their own, beside the robust measures (see Concurrent)
+    exc_jobs = (
+        [Concurrent(excitation, built, sol, tu, rows=at_g, sides=(tag,)) for tag in "ms"] if ctl.kind == "cac" else []
+    )
     qm_idx = np.arange(n)  # q_m are the master block's first n states, q_s the slave's
     dp = metrics.delta_p(sol.histories[0].evaluate(tf - Tm.value(tf), qm_idx), sol.histories[1].evaluate(tf, qm_idx))
     signals = LoopSignals(built, sol)
@@ -874,7 +881,7 @@ def measure(built, sol: Solution, *, setup_s: float = 0.0, t_start: float | None
     df = metrics.delta_f(Fm_f, Fs_del)
     dfr = metrics.ratio(Fm_f + Fs_del, Fs_del)
     tm = tracking_measures(signals, full=False)
-    exc = exc_job.result() if exc_job is not None else {}
+    exc = {tag: e for job in exc_jobs for tag, e in job.result().items()}
     extra_names, extra = _excitation_columns(built, exc, at_g, Yb)
     data = np.hstack([*blocks, Yb[1][:, 2 * n][:, None], contact[:, None], *extra])
     columns = (*cols, "wall_gap", "contact", *extra_names)
