@@ -27,6 +27,7 @@ import numpy as np
 import sympy as sp
 
 from ..errors import InputError
+from .numeric import numpy_function
 
 
 class DerivationError(InputError):
@@ -106,7 +107,7 @@ def _sample_columns(cols, state_syms, fixed: dict, n_points: int, rng) -> np.nda
     """Stack the columns evaluated at random states: (n_points*n) × len(cols)."""
     n = len(cols[0])
     exprs = [c for col in cols for c in col]
-    f = sp.lambdify(state_syms, [sp.sympify(e).subs(fixed) for e in exprs], modules="numpy")
+    f = numpy_function(state_syms, [sp.sympify(e).subs(fixed) for e in exprs])
     out = np.empty((n_points * n, len(cols)))
     for p in range(n_points):
         x = rng.uniform(-np.pi, np.pi, len(state_syms))
