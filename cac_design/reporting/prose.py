@@ -392,108 +392,118 @@ def _classify_ident(m: re.Match[str]) -> _Tok:
     return _Tok("word", text)
 
 
+#: a scanner reads one token (or a few) at ``text[i]`` after the tokens so far: (new tokens, end) or None
+_Scan = tuple[list[_Tok], int] | None
+
+
+def _scan_ws(text: str, i: int, toks: list[_Tok]) -> _Scan:
+    j = i
+    while j < len(text) and text[j].isspace():
+        j += 1
+    return ([_Tok("ws", text[i:j])], j) if j > i else None
+
+
+def _special_allowed(kind: str, text: str, i: int) -> bool:
+    if kind == "unitparen":  # "(s)" after a word is a unit; "W(s)" is a function of s
+        return i > 0 and text[i - 1] == " "
+    if kind in ("code", "text", "mult", "figref", "codespan", "unit"):
+        return i == 0 or not (text[i - 1].isalnum() or text[i - 1] == "_")
+    return True
+
+
+def _scan_special(text: str, i: int, toks: list[_Tok]) -> _Scan:
+    for kind, rx in _SPECIAL:
+        m = rx.match(text, i)
+        if m is not None and _special_allowed(kind, text, i):
+            return _special(kind, m), m.end()
+    return None
+
+
+def _scan_unit(text: str, i: int, toks: list[_Tok]) -> _Scan:
+    """A unit after a number (``0.6 m``, ``5 %``) or after a closing bracket (``(...) N``, ``[0, 1] s``)."""
+    rx = None
+    if _prev_is_number(toks) or (toks and toks[-1].kind == "num" and text[i] == "%"):
+        rx = _UNIT_RX
+    elif len(toks) > 1 and toks[-1].kind == "ws" and toks[-2].kind == "close":
+        rx = _UNIT_AFTER_INTERVAL if toks[-2].text == "]" else _UNIT_AFTER_BRACKET
+    m = rx.match(text, i) if rx is not None else None  # (the two cases exclude each other)
+    return ([_Tok("unit", m.group(0))], m.end()) if m else None
+
+
+def _scan_number(text: str, i: int, toks: list[_Tok]) -> _Scan:
+    m = _NUMBER.match(text, i)
+    if m and not (i > 0 and (text[i - 1].isalpha() or text[i - 1] == "_")):
+        return [_Tok("num", m.group(0))], m.end()
+    return None
+
+
+def _scan_letters(text: str, i: int, toks: list[_Tok]) -> _Scan:
+    """An identifier of the notation, or a word (hyphenated and possessive words stay prose)."""
+    ch = text[i]
+    if not (ch.isalpha() and ch.isascii() or ch in _GREEK_LATEX):
+        return None
+    w = _WORD.match(text, i) if ch.isascii() else None
+    m = _IDENT.match(text, i)
+    assert m is not None  # ch is an ASCII letter or a Greek letter, which _IDENT's base matches
+    tok = _classify_ident(m)
+    if w and tok.kind == "word" and w.end() >= m.end():
+        return [_Tok("word", w.group(0))], w.end()
+    return [tok], m.end()
+
+
+def _scan_char(text: str, i: int, toks: list[_Tok]) -> _Scan:
+    kind = _CHAR_KINDS.get(text[i])
+    return ([_Tok(kind, text[i])], i + 1) if kind else None
+
+
+def _scan_scripts(text: str, i: int, toks: list[_Tok]) -> _Scan:
+    """A run of Unicode super- or subscript characters, read back to ASCII."""
+    for kind, table in (("sup", _SUP_UNI), ("sub", _SUB_UNI)):
+        if text[i] in table:
+            j = i
+            while j < len(text) and text[j] in table:
+                j += 1
+            return [_Tok(kind, "".join(table[c] for c in text[i:j]))], j
+    return None
+
+
+def _scan_quote(text: str, i: int, toks: list[_Tok]) -> _Scan:
+    return ([_Tok("quote", text[i])], i + 1) if text[i] in "'\"" else None
+
+
+def _scan_op(text: str, i: int, toks: list[_Tok]) -> _Scan:
+    op = next((o for o in _OPS if text.startswith(o, i)), None)
+    return ([_Tok("op", op)], i + len(op)) if op is not None else None
+
+
+def _scan_punct(text: str, i: int, toks: list[_Tok]) -> _Scan:
+    return ([_Tok("punct", text[i])], i + 1) if text[i] in ",;:.!?" else None
+
+
+_CHAR_KINDS = {"(": "open", "[": "open", ")": "close", "]": "close"}
+#: the scanners in the order they are tried; the first that reads something wins
+_SCANNERS = (
+    _scan_ws,
+    _scan_special,
+    _scan_unit,
+    _scan_number,
+    _scan_letters,
+    _scan_char,
+    _scan_scripts,
+    _scan_quote,
+    _scan_op,
+    _scan_punct,
+)
+
+
 def _tokenize(text: str) -> list[_Tok]:
     text = unicodedata.normalize("NFD", str(text))
     toks: list[_Tok] = []
     i, n = 0, len(text)
     while i < n:
-        ch = text[i]
-        if ch.isspace():
-            j = i
-            while j < n and text[j].isspace():
-                j += 1
-            toks.append(_Tok("ws", text[i:j]))
-            i = j
-            continue
-        hit = None
-        for kind, rx in _SPECIAL:
-            m = rx.match(text, i)
-            if m is None:
-                continue
-            if kind == "unitparen":  # "(s)" after a word is a unit; "W(s)" is a function of s
-                ok = i > 0 and text[i - 1] == " "
-            elif kind in ("code", "text", "mult", "figref", "codespan", "unit"):
-                ok = i == 0 or not (text[i - 1].isalnum() or text[i - 1] == "_")
-            else:
-                ok = True
-            if ok:
-                hit = (kind, m)
-                break
-        if hit:
-            kind, m = hit
-            toks.extend(_special(kind, m))
-            i = m.end()
-            continue
-        if _prev_is_number(toks) or (toks and toks[-1].kind == "num" and ch == "%"):
-            m = _UNIT_RX.match(text, i)
-            if m:
-                toks.append(_Tok("unit", m.group(0)))
-                i = m.end()
-                continue
-        if len(toks) > 1 and toks[-1].kind == "ws" and toks[-2].kind == "close":
-            m = (_UNIT_AFTER_INTERVAL if toks[-2].text == "]" else _UNIT_AFTER_BRACKET).match(text, i)
-            if m:
-                toks.append(_Tok("unit", m.group(0)))
-                i = m.end()
-                continue
-        m = _NUMBER.match(text, i)
-        if m and not (i > 0 and (text[i - 1].isalpha() or text[i - 1] == "_")):
-            toks.append(_Tok("num", m.group(0)))
-            i = m.end()
-            continue
-        if ch.isalpha() and ch.isascii() or ch in _GREEK_LATEX:
-            w = _WORD.match(text, i) if ch.isascii() else None
-            m = _IDENT.match(text, i)
-            assert m is not None  # ch is an ASCII letter or a Greek letter, which _IDENT's base matches
-            tok = _classify_ident(m)
-            if w and tok.kind == "word" and w.end() > m.end():  # hyphenated or possessive word: prose
-                toks.append(_Tok("word", w.group(0)))
-                i = w.end()
-                continue
-            if tok.kind == "word" and w is not None and w.end() >= m.end():
-                toks.append(_Tok("word", w.group(0)))
-                i = w.end()
-                continue
-            toks.append(tok)
-            i = m.end()
-            continue
-        if ch in "([":
-            toks.append(_Tok("open", ch))
-            i += 1
-            continue
-        if ch in ")]":
-            toks.append(_Tok("close", ch))
-            i += 1
-            continue
-        if ch in _SUP_UNI:
-            j = i
-            while j < n and text[j] in _SUP_UNI:
-                j += 1
-            toks.append(_Tok("sup", "".join(_SUP_UNI[c] for c in text[i:j])))
-            i = j
-            continue
-        if ch in _SUB_UNI:
-            j = i
-            while j < n and text[j] in _SUB_UNI:
-                j += 1
-            toks.append(_Tok("sub", "".join(_SUB_UNI[c] for c in text[i:j])))
-            i = j
-            continue
-        if ch in "'\"":
-            toks.append(_Tok("quote", ch))
-            i += 1
-            continue
-        op = next((o for o in _OPS if text.startswith(o, i)), None)
-        if op is not None:
-            toks.append(_Tok("op", op))
-            i += len(op)
-            continue
-        if ch in ",;:.!?":
-            toks.append(_Tok("punct", ch))
-            i += 1
-            continue
-        toks.append(_Tok("other", ch))
-        i += 1
+        hit = next((r for r in (scan(text, i, toks) for scan in _SCANNERS) if r is not None), None)
+        new, i = hit if hit is not None else ([_Tok("other", text[i])], i + 1)
+        toks.extend(new)
     return toks
 
 
@@ -757,57 +767,62 @@ def _script_latex(s: str) -> str:
     return s
 
 
+def _text_name_parts(m: re.Match[str]) -> tuple[str, str, list[str], list[str]]:
+    """A toolkit name of :data:`_TEXT_NAMES` (``Yo``, ``dq``, ``Mdot``) with its scripts."""
+    lx, un = _TEXT_NAMES[m["base"] + m["digits"]]
+    suffix = _split_suffix(m["suf"])
+    subs = [v for kind, v in suffix if kind == "sub"]
+    sups = [v for kind, v in suffix if kind == "sup"]
+    if subs and "_" in lx:  # Y_o with index 12 -> Y_{o,12}
+        head, inner = lx.split("_", 1)
+        return head, un[:1], [inner + "," + ",".join(subs)], sups
+    return lx, un, subs, sups
+
+
+def _column_parts(t: _Tok) -> tuple[str, str, list[str], list[str]] | None:
+    """A column or measure name (``qm1``, ``dp2``, ``lminPm``) as its symbol; None for anything else."""
+    try:
+        lx, un, _unit = column_symbol(t.text)
+    except KeyError:
+        return None
+    if t.kind != "ident" or t.text in GREEK:
+        return None
+    m = _ident_match(t.text)
+    if m["suf"] or len(m["base"]) == 1 or m["base"] in ("dq", "ddq"):
+        return None
+    return lx, un, [], []
+
+
+def _base_symbol(base: str) -> tuple[str, str]:
+    """(LaTeX, Unicode) of an identifier's base letter or name."""
+    if base in GREEK:
+        return "\\" + ("varepsilon" if base in ("eps", "epsilon") else base), GREEK[base]
+    if base in _GREEK_LATEX:
+        return "\\" + _GREEK_LATEX[base], base
+    return {"dq": (r"\dot{q}", "q̇"), "ddq": (r"\ddot{q}", "q̈")}.get(base, (base, base))
+
+
+_COMBINING = {"dot": "\u0307", "ddot": "\u0308", "tilde": "\u0303", "hat": "\u0302", "bar": "\u0304"}
+
+
 def _ident_parts(t: _Tok) -> tuple[str, str, list[str], list[str]]:
     """(LaTeX base, Unicode base, subscripts, superscripts) with accents applied."""
     m0 = _IDENT.fullmatch(t.text)
     if m0 is not None and (m0["base"] + m0["digits"]) in _TEXT_NAMES:
-        lx, un = _TEXT_NAMES[m0["base"] + m0["digits"]]
-        subs = [v for kind, v in _split_suffix(m0["suf"]) if kind == "sub"]
-        sups = [v for kind, v in _split_suffix(m0["suf"]) if kind == "sup"]
-        if subs and "_" in lx:  # Y_o with index 12 -> Y_{o,12}
-            head, inner = lx.split("_", 1)
-            return head, un[:1], [inner + "," + ",".join(subs)], sups
-        return lx, un, subs, sups
-    try:
-        lx, un, _unit = column_symbol(t.text)
-        if (
-            t.kind == "ident"
-            and not _ident_match(t.text)["suf"]
-            and len(_ident_match(t.text)["base"]) > 1
-            and t.text not in GREEK
-            and _ident_match(t.text)["base"] not in ("dq", "ddq")
-        ):
-            return lx, un, [], []
-    except KeyError:
-        pass
+        return _text_name_parts(m0)
+    column = _column_parts(t)
+    if column is not None:
+        return column
     m = _ident_match(t.text)
-    base = m["base"]
-    if base in GREEK:
-        name = "varepsilon" if base in ("eps", "epsilon") else base
-        lx, un = "\\" + name, GREEK[base]
-    elif base in _GREEK_LATEX:
-        lx, un = "\\" + _GREEK_LATEX[base], base
-    elif base == "dq":
-        lx, un = r"\dot{q}", "q̇"
-    elif base == "ddq":
-        lx, un = r"\ddot{q}", "q̈"
-    else:
-        lx, un = base, base
+    lx, un = _base_symbol(m["base"])
     accents = [_ACCENTS[c] for c in m["acc"] if c in _ACCENTS]
-    subs = [m["digits"]] if m["digits"] else []
-    sups = []
+    scripts: dict[str, list[str]] = {"acc": accents, "sub": [m["digits"]] if m["digits"] else [], "sup": []}
     for kind, val in _split_suffix(m["suf"]):
-        if kind == "acc":
-            accents.append(val)
-        elif kind == "sub":
-            subs.append(val)
-        else:
-            sups.append(val)
-    comb = {"dot": "\u0307", "ddot": "\u0308", "tilde": "\u0303", "hat": "\u0302", "bar": "\u0304"}
+        scripts[kind].append(val)
     for a in accents:
         lx = rf"\{a}{{{lx}}}"
-        un = un + comb[a]
-    return lx, un, subs, sups
+        un = un + _COMBINING[a]
+    return lx, un, scripts["sub"], scripts["sup"]
 
 
 def _ident_latex(t: _Tok) -> str:
@@ -858,146 +873,164 @@ class _Out(list):
         super().append(piece)
 
 
+def _sqrt_latex(run: list[_Tok], k: int, out: list[str]) -> int:
+    """``sqrt(…)``/``√(…)`` at ``run[k]``: the bracket's contents under ``\\sqrt{…}``; the index after it."""
+    end = _match_close(run, k + 1)
+    out.append(r"\sqrt{" + _math_latex(run[k + 2 : end]) + "}")
+    return end + 1
+
+
+def _func_latex(run: list[_Tok], k: int, out: list[str]) -> int:
+    m = _ident_match(run[k].text)
+    base = m["base"]
+    if base == "sqrt" and k + 1 < len(run) and run[k + 1].kind == "open":
+        return _sqrt_latex(run, k, out)
+    s = FUNCS[base]
+    subs = [v for kind, v in _split_suffix(m["suf"]) if kind == "sub"]
+    if subs:
+        s += "_{" + _script_latex(subs[0]) + "}"
+    out.append(s + " ")
+    return k + 1
+
+
+def _star_role(run: list[_Tok], k: int) -> str:
+    """What ``*`` means at ``run[k]``: 'ast' (``x^*``), 'times' (between two numbers) or 'juxt' (a product)."""
+    prev = run[k - 1] if k > 0 else None
+    nxt = run[k + 1] if k + 1 < len(run) else None
+    if (
+        prev is not None
+        and prev.kind in ("ident", "close")
+        and (nxt is None or nxt.kind in ("ws", "op", "close", "punct"))
+    ):
+        return "ast"
+    if prev is not None and prev.kind == "num" and nxt is not None and nxt.kind == "num":
+        return "times"
+    return "juxt"
+
+
+def _power_operand(run: list[_Tok], k: int) -> tuple[str, list[_Tok]]:
+    """The exponent after ``^``/``**`` at ``run[k]``: ('tok', [token]), ('neg', [number]) or ('', [])."""
+    nxt = run[k + 1] if k + 1 < len(run) else None
+    if nxt is not None and nxt.kind in ("num", "ident"):
+        return "tok", [nxt]
+    if (
+        nxt is not None
+        and nxt.kind == "op"
+        and nxt.text in ("-", "−")
+        and k + 2 < len(run)
+        and run[k + 2].kind == "num"
+    ):
+        return "neg", [run[k + 2]]
+    return "", []
+
+
+def _op_latex(run: list[_Tok], k: int, out: list[str]) -> int:
+    t = run[k]
+    if t.text == "√" and k + 1 < len(run) and run[k + 1].kind == "open":
+        return _sqrt_latex(run, k, out)
+    if t.text == "*":
+        out.append({"ast": "^{*}", "times": r"\cdot ", "juxt": r"\, "}[_star_role(run, k)])
+        return k + 1
+    if t.text in ("**", "^"):
+        how, arg = _power_operand(run, k)
+        if how == "tok":
+            out.append("^{" + (_number_latex(arg[0].text) if arg[0].kind == "num" else _ident_latex(arg[0])) + "}")
+            return k + 2
+        if how == "neg":
+            out.append("^{-" + arg[0].text + "}")
+            return k + 3
+        out.append("^")
+        return k + 1
+    s = _OPS_LATEX.get(t.text, t.text)
+    out.append(s + (" " if s.startswith("\\") and s[-1].isalpha() else ""))
+    return k + 1
+
+
+def _one(render):  # a token rendered on its own: the handler appends it and moves on by one
+    def handler(run: list[_Tok], k: int, out: list[str]) -> int:
+        out.append(render(run[k]))
+        return k + 1
+
+    return handler
+
+
+#: LaTeX of a math token by kind: handler(run, k, out) appends the pieces and returns the next index
+_LATEX_BY_KIND = {
+    "ws": _one(lambda t: " "),
+    "ident": _one(_ident_latex),
+    "func": _func_latex,
+    "num": _one(lambda t: _number_latex(t.text)),
+    "atom": _one(lambda t: t.latex),
+    "sup": _one(lambda t: "^{" + t.text + "}"),
+    "sub": _one(lambda t: "_{" + t.text + "}"),
+    "open": _one(lambda t: t.text),
+    "close": _one(lambda t: t.text),
+    "punct": _one(lambda t: t.text + (r"\," if t.text == "," else "")),
+    "op": _op_latex,
+}
+_LATEX_OTHER = _one(lambda t: _tt(t.text))
+
+
 def _math_latex(run: list[_Tok]) -> str:
     out: list[str] = _Out()
     k = 0
-    n = len(run)
-    while k < n:
-        t = run[k]
-        nxt = run[k + 1] if k + 1 < n else None
-        prev = run[k - 1] if k > 0 else None
-        if t.kind == "ws":
-            out.append(" ")
-        elif t.kind == "ident":
-            out.append(_ident_latex(t))
-        elif t.kind == "func":
-            m = _ident_match(t.text)
-            base = m["base"]
-            if base == "sqrt" and nxt is not None and nxt.kind == "open":
-                end = _match_close(run, k + 1)
-                out.append(r"\sqrt{" + _math_latex(run[k + 2 : end]) + "}")
-                k = end + 1
-                continue
-            s = FUNCS[base]
-            subs = [v for kind, v in _split_suffix(m["suf"]) if kind == "sub"]
-            if subs:
-                s += "_{" + _script_latex(subs[0]) + "}"
-            out.append(s + " ")
-        elif t.kind == "num":
-            out.append(_number_latex(t.text))
-        elif t.kind == "atom":
-            out.append(t.latex)
-        elif t.kind in ("sup", "sub"):
-            out.append(("^{" if t.kind == "sup" else "_{") + t.text + "}")
-        elif t.kind in ("open", "close"):
-            out.append(t.text)
-        elif t.kind == "punct":
-            out.append(t.text + (r"\," if t.text == "," else ""))
-        elif t.kind == "op":
-            if t.text == "√" and nxt is not None and nxt.kind == "open":
-                end = _match_close(run, k + 1)
-                out.append(r"\sqrt{" + _math_latex(run[k + 2 : end]) + "}")
-                k = end + 1
-                continue
-            if t.text == "*":
-                if (
-                    prev is not None
-                    and prev.kind in ("ident", "close")
-                    and (nxt is None or nxt.kind in ("ws", "op", "close", "punct"))
-                ):
-                    out.append("^{*}")
-                elif prev is not None and prev.kind == "num" and nxt is not None and nxt.kind == "num":
-                    out.append(r"\cdot ")
-                else:
-                    out.append(r"\, ")
-            elif t.text == "**" or t.text == "^":
-                if nxt is not None and nxt.kind in ("num", "ident"):
-                    out.append("^{" + (_number_latex(nxt.text) if nxt.kind == "num" else _ident_latex(nxt)) + "}")
-                    k += 2
-                    continue
-                if (
-                    nxt is not None
-                    and nxt.kind == "op"
-                    and nxt.text in ("-", "−")
-                    and k + 2 < n
-                    and run[k + 2].kind == "num"
-                ):
-                    out.append("^{-" + run[k + 2].text + "}")
-                    k += 3
-                    continue
-                out.append("^")
-            elif t.text == "|" and prev is not None and prev.kind == "op" and prev.text == "|":
-                out.append("|")
-            else:
-                s = _OPS_LATEX.get(t.text, t.text)
-                out.append(s + (" " if s.startswith("\\") and s[-1].isalpha() else ""))
-        else:
-            out.append(_tt(t.text))
-        k += 1
-    s = "".join(out)
-    s = re.sub(r" {2,}", " ", s).strip()
-    return s
+    while k < len(run):
+        k = _LATEX_BY_KIND.get(run[k].kind, _LATEX_OTHER)(run, k, out)
+    return re.sub(r" {2,}", " ", "".join(out)).strip()
+
+
+def _func_unicode(t: _Tok) -> str:
+    m = _ident_match(t.text)
+    s = _FUNC_UNICODE.get(m["base"], m["base"])
+    subs = [v for kind, v in _split_suffix(m["suf"]) if kind == "sub"]
+    return s + unicode_sub(subs[0]) if subs else s
+
+
+def _star_unicode(run: list[_Tok], k: int) -> str:
+    role = _star_role(run, k)
+    nxt = run[k + 1] if k + 1 < len(run) else None
+    if role == "ast":
+        return "*"
+    if role == "times" or nxt is not None and nxt.kind in ("open", "num", "func"):
+        return "·"
+    return ""  # a product of symbols: juxtaposition
+
+
+def _op_unicode(run: list[_Tok], k: int, out: list[str]) -> int:
+    t = run[k]
+    nxt = run[k + 1] if k + 1 < len(run) else None
+    if t.text == "*":
+        out.append(_star_unicode(run, k))
+    elif t.text in ("**", "^") and nxt is not None and nxt.kind in ("num", "ident"):
+        out.append(unicode_sup(nxt.text) if nxt.kind == "num" else "^" + _ident_unicode(nxt))
+        return k + 2
+    elif t.text in ("**", "^") and nxt is not None and nxt.text in ("-", "−") and k + 2 < len(run):
+        out.append(unicode_sup("-" + run[k + 2].text))
+        return k + 3
+    else:
+        out.append(_OPS_UNICODE.get(t.text, t.text))
+    return k + 1
+
+
+#: Unicode of a math token by kind, as :data:`_LATEX_BY_KIND`
+_UNICODE_BY_KIND = {
+    "ws": _one(lambda t: " "),
+    "ident": _one(_ident_unicode),
+    "func": _one(_func_unicode),
+    "num": _one(lambda t: _number_unicode(t.text)),
+    "atom": _one(lambda t: t.uni),
+    "sup": _one(lambda t: unicode_sup(t.text)),
+    "sub": _one(lambda t: unicode_sub(t.text)),
+    "op": _op_unicode,
+}
+_UNICODE_OTHER = _one(lambda t: t.text)
 
 
 def _math_unicode(run: list[_Tok]) -> str:
     out: list[str] = []
-    k, n = 0, len(run)
-    while k < n:
-        t = run[k]
-        nxt = run[k + 1] if k + 1 < n else None
-        prev = run[k - 1] if k > 0 else None
-        if t.kind == "ws":
-            out.append(" ")
-        elif t.kind == "ident":
-            out.append(_ident_unicode(t))
-        elif t.kind == "func":
-            m = _ident_match(t.text)
-            base = m["base"]
-            s = _FUNC_UNICODE.get(base, base)
-            subs = [v for kind, v in _split_suffix(m["suf"]) if kind == "sub"]
-            if subs:
-                s += unicode_sub(subs[0])
-            out.append(s)
-        elif t.kind == "num":
-            out.append(_number_unicode(t.text))
-        elif t.kind == "atom":
-            out.append(t.uni)
-        elif t.kind == "sup":
-            out.append(unicode_sup(t.text))
-        elif t.kind == "sub":
-            out.append(unicode_sub(t.text))
-        elif t.kind in ("open", "close", "punct"):
-            out.append(t.text)
-        elif t.kind == "op":
-            if t.text == "*":
-                if (
-                    prev is not None
-                    and prev.kind in ("ident", "close")
-                    and (nxt is None or nxt.kind in ("ws", "op", "close", "punct"))
-                ):
-                    out.append("*")
-                elif (
-                    prev is not None
-                    and prev.kind == "num"
-                    and nxt is not None
-                    and nxt.kind == "num"
-                    or nxt is not None
-                    and nxt.kind in ("open", "num", "func")
-                ):
-                    out.append("·")
-            elif t.text in ("**", "^") and nxt is not None and nxt.kind in ("num", "ident"):
-                out.append(unicode_sup(nxt.text) if nxt.kind == "num" else "^" + _ident_unicode(nxt))
-                k += 2
-                continue
-            elif t.text in ("**", "^") and nxt is not None and nxt.text in ("-", "−") and k + 2 < n:
-                out.append(unicode_sup("-" + run[k + 2].text))
-                k += 3
-                continue
-            else:
-                out.append(_OPS_UNICODE.get(t.text, t.text))
-        else:
-            out.append(t.text)
-        k += 1
+    k = 0
+    while k < len(run):
+        k = _UNICODE_BY_KIND.get(run[k].kind, _UNICODE_OTHER)(run, k, out)
     return re.sub(r" {2,}", " ", "".join(out)).strip()
 
 
