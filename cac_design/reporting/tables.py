@@ -7,6 +7,7 @@ or in Unicode print as mathematics in LaTeX (``$\\lambda_m$``) and as Unicode in
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 from .latex import compile_pdf, document, have_pdflatex  # noqa: F401  (re-exported: the reports' entry points)
 from .prose import to_latex, to_unicode
@@ -107,41 +108,54 @@ def booktabs_table(
             return c[0]
         return to_latex(fmt(c)) if escape else fmt(c)
 
-    head = " & ".join(tx(h) for h in headers) + r" \\"
-    group_lines = []
-    if groups:
-        spans, rules, col = [], [], 1
-        for title, span in groups:
-            spans.append(rf"\multicolumn{{{span}}}{{c}}{{{tx(title)}}}" if span > 1 else tx(title))
-            if title:
-                rules.append(rf"\cmidrule(lr){{{col}-{col + span - 1}}}")
-            col += span
-        group_lines = [" & ".join(spans) + r" \\", "".join(rules)]
-    body_rows = [" & ".join(cell(c) for c in row) + r" \\" for row in rows]
-    cap = tx(caption) if caption else ""
+    parts = _Parts(
+        head=" & ".join(tx(h) for h in headers) + r" \\",
+        groups=_group_lines(groups, tx) if groups else [],
+        body=[" & ".join(cell(c) for c in row) + r" \\" for row in rows],
+        caption=tx(caption) if caption else "",
+        notes=tx(notes) if notes else "",
+    )
     if long:
-        out = [rf"{{\{size}" if size else "{", rf"\begin{{longtable}}{{{align}}}"]
-        if cap:
-            out.append(rf"\caption{{{cap}}}" + (rf"\label{{{label}}}" if label else "") + r"\\")
-        out += [
-            r"\toprule",
-            *group_lines,
-            head,
-            r"\midrule",
-            r"\endfirsthead",
-            r"\toprule",
-            *group_lines,
-            head,
-            r"\midrule",
-            r"\endhead",
-            r"\bottomrule",
-            r"\endlastfoot",
-        ]
-        out += body_rows + [r"\end{longtable}"]
-        if notes:
-            out.append(r"\vspace{-1ex}{\footnotesize " + tx(notes) + r"\par}")
-        out.append("}")
-        return "\n".join(out) + "\n"
+        return _longtable(parts, align, label, size)
+    return _float_table(parts, align, label, size, fit, placement)
+
+
+@dataclass(frozen=True)
+class _Parts:
+    """A table's typeset pieces: header row, group rows, body rows, caption and notes (LaTeX)."""
+
+    head: str
+    groups: list[str]
+    body: list[str]
+    caption: str
+    notes: str
+
+
+def _group_lines(groups: Sequence[tuple[str, int]], tx) -> list[str]:
+    """The group header row (``\\multicolumn`` titles) and its ``\\cmidrule`` rules."""
+    spans, rules, col = [], [], 1
+    for title, span in groups:
+        spans.append(rf"\multicolumn{{{span}}}{{c}}{{{tx(title)}}}" if span > 1 else tx(title))
+        if title:
+            rules.append(rf"\cmidrule(lr){{{col}-{col + span - 1}}}")
+        col += span
+    return [" & ".join(spans) + r" \\", "".join(rules)]
+
+
+def _longtable(p: _Parts, align: str, label: str, size: str) -> str:
+    out = [rf"{{\{size}" if size else "{", rf"\begin{{longtable}}{{{align}}}"]
+    if p.caption:
+        out.append(rf"\caption{{{p.caption}}}" + (rf"\label{{{label}}}" if label else "") + r"\\")
+    head = [r"\toprule", *p.groups, p.head, r"\midrule"]
+    out += [*head, r"\endfirsthead", *head, r"\endhead", r"\bottomrule", r"\endlastfoot"]
+    out += p.body + [r"\end{longtable}"]
+    if p.notes:
+        out.append(r"\vspace{-1ex}{\footnotesize " + p.notes + r"\par}")
+    out.append("}")
+    return "\n".join(out) + "\n"
+
+
+def _float_table(p: _Parts, align: str, label: str, size: str, fit: bool, placement: str) -> str:
     here = placement == "here"
     out = (
         [r"\par\medskip\noindent\begin{minipage}{\linewidth}", r"\centering"]
@@ -150,22 +164,22 @@ def booktabs_table(
     )
     if size:
         out.append("\\" + size)
-    if cap:
-        out.append((r"\captionof{table}{" if here else r"\caption{") + cap + "}")
+    if p.caption:
+        out.append((r"\captionof{table}{" if here else r"\caption{") + p.caption + "}")
     if label:
         out.append(rf"\label{{{label}}}")
     out += [
         (r"\resizebox{\linewidth}{!}{" if fit else "") + rf"\begin{{tabular}}{{{align}}}",
         r"\toprule",
-        *group_lines,
-        head,
+        *p.groups,
+        p.head,
         r"\midrule",
-        *body_rows,
+        *p.body,
         r"\bottomrule",
         r"\end{tabular}" + ("}" if fit else ""),
     ]
-    if notes:
-        out.append(r"\par\smallskip\parbox{\linewidth}{\footnotesize " + tx(notes) + "}")
+    if p.notes:
+        out.append(r"\par\smallskip\parbox{\linewidth}{\footnotesize " + p.notes + "}")
     out.append(r"\end{minipage}\par\medskip" if here else r"\end{table}")
     return "\n".join(out) + "\n"
 
