@@ -274,78 +274,14 @@ def batch_doc(result, figures: bool = True):
     )
     doc.section("Variations")
     doc.table(["aspect", "how"], _variation_rows(result), caption="What varies from run to run.", align="lL{11cm}")
-    doc.section("Outcomes")
-    heads = [
-        "point",
-        "gains",
-        "runs",
-        "settled",
-        "decaying",
-        "bounded",
-        "growing",
-        "diverged",
-        "no verdict",
-        "stable",
-        "LMI",
-    ]
-    rows = []
-    for s in stats:
-        b = s["behaviour"]
-        gains = ", ".join(f"{k} = {fmt(v, 4)}" for k, v in s["gains"].items()) or "scenario"
-        lmi = s["lmi_box"]
-        rows.append(
-            [
-                s["point"],
-                gains,
-                s["runs"],
-                b["settled"],
-                b["decaying"],
-                b["bounded"],
-                b["growing"],
-                b["diverged"],
-                b["failed"] + b["undecided"],
-                f"{100 * s['fraction_stable']:.1f} %",
-                f"{'yes' if lmi['lmi_feasible'] else 'no'} ({fmt(lmi['lmi_margin'], 3)})",
-            ]
-        )
-    doc.table(
-        heads,
-        rows,
-        caption="Observed behaviour of the runs per grid point.",
-        align="rlrrrrrrrrl",
-        groups=[("", 3), ("observed behaviour (runs)", 6), ("", 2)],
-        size="footnotesize",
-        notes="stable = the fraction that settled or was decaying; no verdict = failed numerically, raised an "
-        "error, or undecided (no quiet window after the force); LMI = certified for every delay in the "
-        "box (h_i, d_i) at the point's gains (closed form; its margin t* in brackets).",
-    )
+    _outcomes(doc, stats)
     doc.section("Measures")
     for s in stats:
         if len(stats) > 1:
             doc.section(
                 f"Grid point {s['point']}: " + (", ".join(f"{k} = {fmt(v, 4)}" for k, v in s["gains"].items())), level=2
             )
-        mrows = []
-        for name, d in s["measures"].items():
-            base = (
-                name.rsplit("_", 1)[0]
-                if name.rsplit("_", 1)[-1].isdigit() and name.rsplit("_", 1)[0] in MEASURES
-                else name
-            )
-            label, unit, _ = MEASURES.get(base, (name, "", ""))
-            if base != name:
-                label = f"{label}, joint {name.rsplit('_', 1)[1]}"
-            mrows.append(
-                [label, unit or "–", f"{d['n']}/{d['of']}", d["median"], d["q05"], d["q95"], d["min"], d["max"]]
-            )
-        doc.table(
-            ["measure", "unit", "n", "median", "5 %", "95 %", "min", "max"],
-            mrows,
-            caption=f"Distribution of the measures over the runs that reached the horizon (point {s['point']}).",
-            align="llrrrrrr",
-            notes="n counts the runs with a finite value (a time is missing when the "
-            "threshold is never reached for good).",
-        )
+        _measures_table(doc, s)
     doc.section("Definitions")
     doc.items([f"{label} ({unit or 'dimensionless'}): {what}." for label, unit, what in MEASURES.values()])
     if figures:
@@ -361,6 +297,77 @@ def batch_doc(result, figures: bool = True):
                 "The RMS tracking error e_rms per grid point (box: quartiles; whiskers: 1.5 inter-quartile ranges).",
             )
     return doc
+
+
+#: the outcome table's columns: grid point and its runs, the behaviours observed, the fraction stable, the LMI
+_OUTCOME_HEADS = [
+    "point",
+    "gains",
+    "runs",
+    "settled",
+    "decaying",
+    "bounded",
+    "growing",
+    "diverged",
+    "no verdict",
+    "stable",
+    "LMI",
+]
+
+
+def _outcome_row(s: dict) -> list[Any]:
+    b = s["behaviour"]
+    gains = ", ".join(f"{k} = {fmt(v, 4)}" for k, v in s["gains"].items()) or "scenario"
+    lmi = s["lmi_box"]
+    return [
+        s["point"],
+        gains,
+        s["runs"],
+        b["settled"],
+        b["decaying"],
+        b["bounded"],
+        b["growing"],
+        b["diverged"],
+        b["failed"] + b["undecided"],
+        f"{100 * s['fraction_stable']:.1f} %",
+        f"{'yes' if lmi['lmi_feasible'] else 'no'} ({fmt(lmi['lmi_margin'], 3)})",
+    ]
+
+
+def _outcomes(doc, stats: list[dict]) -> None:
+    """The section of the observed behaviour per grid point."""
+    doc.section("Outcomes")
+    doc.table(
+        _OUTCOME_HEADS,
+        [_outcome_row(s) for s in stats],
+        caption="Observed behaviour of the runs per grid point.",
+        align="rlrrrrrrrrl",
+        groups=[("", 3), ("observed behaviour (runs)", 6), ("", 2)],
+        size="footnotesize",
+        notes="stable = the fraction that settled or was decaying; no verdict = failed numerically, raised an "
+        "error, or undecided (no quiet window after the force); LMI = certified for every delay in the "
+        "box (h_i, d_i) at the point's gains (closed form; its margin t* in brackets).",
+    )
+
+
+def _measures_table(doc, s: dict) -> None:
+    """The distribution of each measure at one grid point (a measure per joint is labelled with its joint)."""
+    mrows = []
+    for name, d in s["measures"].items():
+        base = (
+            name.rsplit("_", 1)[0] if name.rsplit("_", 1)[-1].isdigit() and name.rsplit("_", 1)[0] in MEASURES else name
+        )
+        label, unit, _ = MEASURES.get(base, (name, "", ""))
+        if base != name:
+            label = f"{label}, joint {name.rsplit('_', 1)[1]}"
+        mrows.append([label, unit or "–", f"{d['n']}/{d['of']}", d["median"], d["q05"], d["q95"], d["min"], d["max"]])
+    doc.table(
+        ["measure", "unit", "n", "median", "5 %", "95 %", "min", "max"],
+        mrows,
+        caption=f"Distribution of the measures over the runs that reached the horizon (point {s['point']}).",
+        align="llrrrrrr",
+        notes="n counts the runs with a finite value (a time is missing when the threshold is never reached for good).",
+    )
 
 
 def write_batch(out: str | Path, result, *, force: bool = False, figures: bool = True) -> list[Path]:

@@ -9,7 +9,9 @@ master's colour, slave dashed in the slave's, units on every axis (:mod:`.style`
 from __future__ import annotations
 
 from collections.abc import Collection
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -158,87 +160,119 @@ def make_figures(
     if unknown:
         raise ValueError(f"unknown figures {sorted(unknown)} (known: {', '.join(FIGURE_STEMS)})")
     from .animation import run_title
-    from .kinematics import link_positions_function
     from .prose import to_mathtext
 
     out = Path(out)
-    t = result.t
     s = result.summary
-    sc = s.get("scenario", {})
-    title = to_mathtext(run_title(s))
     qm, qs = result.columns_like("qm"), result.columns_like("qs")
-    n = qm.shape[1]
+    run = _Run(result, result.t, s, s.get("scenario", {}), to_mathtext(run_title(s)), qm, qs)
     written: list[Path] = []
     with figure_style(quick=quick):
-        if "joints" in want:
-            fig, axes = _grid(n)
-            plot_joints(axes, t, qm, qs)
-            fig.suptitle(title)
-            written += save_figure(fig, out / "joints", formats)
-
-        if "endeffector" in want:
-            env = sc.get("environment", {})
-            wall = (
-                ({"x": 0, "y": 1, "z": 2}[env.get("axis", "y")], float(env["position"]))
-                if env.get("kind") == "wall"
-                else None
-            )
-            pm: np.ndarray | None  # tip positions of master and slave, both or neither
-            ps: np.ndarray | None
-            try:
-                pm = link_positions_function(sc.get("master", "paper-master"))(qm)[:, :, -1]
-                ps = link_positions_function(sc.get("slave", "paper-slave"))(qs)[:, :, -1]
-            except Exception:  # a robot without planar link lengths: no end-effector figure from joint data
-                pm = ps = None
-            fig, axes = new_figure("page", ncols=2)
-            if pm is not None and ps is not None:
-                plot_endeffector(list(axes[0]), t, pm, ps, wall=wall)
-            fig.suptitle(title)
-            written += save_figure(fig, out / "endeffector", formats)
-
-        for tag, key in (("m", "master"), ("s", "slave")):
-            if f"theta_{tag}" not in want:
-                continue
-            th = result.columns_like(f"th{tag}")
-            fig, axes = new_figure("column")
-            plot_estimates(axes[0, 0], t, th, s["models"][key]["theta"], side=tag)
-            axes[0, 0].set_title(f"{key}: estimates relative to the true parameters", fontsize=8)
-            written += save_figure(fig, out / f"theta_{tag}", formats)
-
-        if "forces" in want:
-            fig, axes = new_figure("page", ncols=2)
-            for ax, pre, who in zip(axes[0], ("Fm", "Fs"), ("master: $J_m^T F_h$", "slave: $J_s^T F_e$")):
-                F = result.columns_like(pre)
-                for j in range(F.shape[1]):
-                    ax.plot(
-                        t,
-                        F[:, j],
-                        color=PARAMETER_COLORS[j % len(PARAMETER_COLORS)],
-                        label=f"${column_symbol(f'{pre}{j + 1}')[0]}$",
-                    )
-                ax.set_ylabel(axis_label("external torque", "N m"))
-                ax.set_xlabel(_T_LABEL)
-                ax.set_title(who, fontsize=8)
-                ax.legend(loc="best")
-            written += save_figure(fig, out / "forces", formats)
-
-        if "delays" in want:
-            fig, axes = new_figure("column")
-            plot_delays(axes[0, 0], t, result.column("Tm"), result.column("Ts"))
-            written += save_figure(fig, out / "delays", formats)
-
-        if "excitation" in want:
-            fig, axes = new_figure("column")
-            ax = axes[0, 0]
-            if "lminPm" in result.columns:
-                curves = [
-                    (result.column(f"lminP{tag}"), f"{who}", COLORS[who], LINESTYLES[who])
-                    for tag, who in (("m", "master"), ("s", "slave"))
-                ]
-                kappa = sc.get("cac", {}).get("master", {}).get("kappa0")
-                plot_excitation(ax, t, curves, floor=kappa)
-            else:
-                ax.text(0.5, 0.5, "no P (baseline controller)", ha="center", transform=ax.transAxes)
-                ax.set_xlabel(_T_LABEL)
-            written += save_figure(fig, out / "excitation", formats)
+        for stem in FIGURE_STEMS:
+            if stem in want:
+                written += save_figure(_DRAW[stem](run), out / stem, formats)
     return written
+
+
+@dataclass(frozen=True)
+class _Run:
+    """What the figures of one simulation read: the result, its time grid, summary, scenario and title."""
+
+    result: Any
+    t: np.ndarray
+    summary: dict
+    scenario: dict
+    title: str
+    qm: np.ndarray
+    qs: np.ndarray
+
+
+def _joints_figure(run: _Run):
+    fig, axes = _grid(run.qm.shape[1])
+    plot_joints(axes, run.t, run.qm, run.qs)
+    fig.suptitle(run.title)
+    return fig
+
+
+def _endeffector_figure(run: _Run):
+    """Tip positions from the joint data (planar robots; an empty figure for a robot without link lengths)."""
+    from .kinematics import link_positions_function
+
+    sc = run.scenario
+    env = sc.get("environment", {})
+    wall = (
+        ({"x": 0, "y": 1, "z": 2}[env.get("axis", "y")], float(env["position"])) if env.get("kind") == "wall" else None
+    )
+    pm: np.ndarray | None  # tip positions of master and slave, both or neither
+    ps: np.ndarray | None
+    try:
+        pm = link_positions_function(sc.get("master", "paper-master"))(run.qm)[:, :, -1]
+        ps = link_positions_function(sc.get("slave", "paper-slave"))(run.qs)[:, :, -1]
+    except Exception:  # a robot without planar link lengths: no end-effector figure from joint data
+        pm = ps = None
+    fig, axes = new_figure("page", ncols=2)
+    if pm is not None and ps is not None:
+        plot_endeffector(list(axes[0]), run.t, pm, ps, wall=wall)
+    fig.suptitle(run.title)
+    return fig
+
+
+def _theta_figure(run: _Run, tag: str, key: str):
+    th = run.result.columns_like(f"th{tag}")
+    fig, axes = new_figure("column")
+    plot_estimates(axes[0, 0], run.t, th, run.summary["models"][key]["theta"], side=tag)
+    axes[0, 0].set_title(f"{key}: estimates relative to the true parameters", fontsize=8)
+    return fig
+
+
+def _forces_figure(run: _Run):
+    fig, axes = new_figure("page", ncols=2)
+    for ax, pre, who in zip(axes[0], ("Fm", "Fs"), ("master: $J_m^T F_h$", "slave: $J_s^T F_e$")):
+        F = run.result.columns_like(pre)
+        for j in range(F.shape[1]):
+            ax.plot(
+                run.t,
+                F[:, j],
+                color=PARAMETER_COLORS[j % len(PARAMETER_COLORS)],
+                label=f"${column_symbol(f'{pre}{j + 1}')[0]}$",
+            )
+        ax.set_ylabel(axis_label("external torque", "N m"))
+        ax.set_xlabel(_T_LABEL)
+        ax.set_title(who, fontsize=8)
+        ax.legend(loc="best")
+    return fig
+
+
+def _delays_figure(run: _Run):
+    fig, axes = new_figure("column")
+    plot_delays(axes[0, 0], run.t, run.result.column("Tm"), run.result.column("Ts"))
+    return fig
+
+
+def _excitation_figure(run: _Run):
+    fig, axes = new_figure("column")
+    ax = axes[0, 0]
+    result = run.result
+    if "lminPm" in result.columns:
+        curves = [
+            (result.column(f"lminP{tag}"), f"{who}", COLORS[who], LINESTYLES[who])
+            for tag, who in (("m", "master"), ("s", "slave"))
+        ]
+        kappa = run.scenario.get("cac", {}).get("master", {}).get("kappa0")
+        plot_excitation(ax, run.t, curves, floor=kappa)
+    else:
+        ax.text(0.5, 0.5, "no P (baseline controller)", ha="center", transform=ax.transAxes)
+        ax.set_xlabel(_T_LABEL)
+    return fig
+
+
+#: the drawer of each figure, by stem (drawn in the order of :data:`FIGURE_STEMS`)
+_DRAW = {
+    "joints": _joints_figure,
+    "endeffector": _endeffector_figure,
+    "theta_m": lambda run: _theta_figure(run, "m", "master"),
+    "theta_s": lambda run: _theta_figure(run, "s", "slave"),
+    "forces": _forces_figure,
+    "delays": _delays_figure,
+    "excitation": _excitation_figure,
+}

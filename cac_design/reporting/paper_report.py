@@ -122,7 +122,6 @@ def gains_text(results: dict) -> str:
 def captions(results: dict) -> dict[str, str]:
     """Figure name → caption (running text): what is shown, scenario, controller, settings."""
     op = _op_phrase(results)
-    delays = "delays T_m, T_s of Section 5"
     c = {
         "force_delays": f"Inputs of both scenarios. Left: the {op} (the paper's Fig. fhy_free leaves amplitude and "
         f"timing open). Right: the communication delays T_m (master to slave) and T_s (slave to master) "
@@ -130,49 +129,66 @@ def captions(results: dict) -> dict[str, str]:
         "B_snapshot": "",
     }
     for scen in ("A", "B"):
-        sp = _scenario_phrase(results, scen)
-        rid = f"{scen}-cac"
-        if rid in results["runs"]:
-            ctl = _controller_phrase(results, rid)
-            c[f"{scen}_joints"] = (
-                f"{sp}: joint positions of the master, q_m (solid), and of the slave, q_s (dashed), "
-                f"under {ctl}; {op}; {delays}."
-            )
-            c[f"{scen}_endeffector"] = (
-                f"{sp}: end-effector positions x and y of the master (solid) and the slave (dashed) under {ctl}; {op}."
-            )
-        side_rids = [
-            r
-            for r in (
-                f"{scen}-cac",
-                f"{scen}-cac-exact",
-                f"{scen}-cac-filtered",
-                f"{scen}-baseline-10Fh" if scen == "B" else f"{scen}-baseline",
-            )
-            if r in results["runs"]
-        ]
-        for side, who in (("m", "master"), ("s", "slave")):
-            c[f"{scen}_theta_{side}"] = (
-                f"{sp}: the {who}'s parameter estimates relative to the true values, θ̂_{side}k/θ_{side}k (1 = converged), "
-                f"one panel per run: "
-                + "; ".join(f"({chr(97 + k)}) {_controller_phrase(results, r)}" for k, r in enumerate(side_rids))
-                + f"; {op}."
-            )
-            base = f"{scen}-baseline-10Fh" if scen == "B" else f"{scen}-baseline"
-            if f"{scen}-cac" in results["runs"] and base in results["runs"]:
-                c[f"{scen}_theta_{side}_paper"] = (
-                    f"{sp}: the {who}'s parameter estimates θ̂_{side}k (solid) and the true values θ_{side}k (dotted, "
-                    f"same colour), as the paper's figure of θ_{side} draws them: (a) "
-                    f"{_controller_phrase(results, f'{scen}-cac')}, (b) {_controller_phrase(results, base)}; {op}."
-                )
-        c[f"{scen}_excitation"] = (
-            f"{sp}: λ_min(P_m) (master) and λ_min(P_s) (slave) of eq. (update_P), for the law "
-            "as printed (solid), the exact variant (dashed)"
-            + (" and the filtered prediction error (dash-dotted)" if scen == "A" else "")
-            + f"; dotted: κ_0 = {_setting(results, 'cac.master.kappa0', 0.1):g}. Both sides settle "
-            "at κ_0, where μ = 0 and forgetting stops: λ_min(P) is not a measure of excitation "
-            "(the Gram matrix is: see the section on excitation)."
+        c.update(_scenario_captions(results, scen, op))
+    c.update(_baseline_captions(results, op))
+    if "B-cac" in results["runs"]:
+        c.update(_snapshot_captions(results))
+    from .verdict_report import judgement_captions
+
+    c.update(judgement_captions(results))
+    return c
+
+
+def _scenario_captions(results: dict, scen: str, op: str) -> dict[str, str]:
+    """The captions of one scenario's figures: joints, end effector, estimates, excitation."""
+    sp = _scenario_phrase(results, scen)
+    rid = f"{scen}-cac"
+    c = {}
+    if rid in results["runs"]:
+        ctl = _controller_phrase(results, rid)
+        c[f"{scen}_joints"] = (
+            f"{sp}: joint positions of the master, q_m (solid), and of the slave, q_s (dashed), "
+            f"under {ctl}; {op}; delays T_m, T_s of Section 5."
         )
+        c[f"{scen}_endeffector"] = (
+            f"{sp}: end-effector positions x and y of the master (solid) and the slave (dashed) under {ctl}; {op}."
+        )
+    c.update(_theta_captions(results, scen, sp, op))
+    c[f"{scen}_excitation"] = (
+        f"{sp}: λ_min(P_m) (master) and λ_min(P_s) (slave) of eq. (update_P), for the law "
+        "as printed (solid), the exact variant (dashed)"
+        + (" and the filtered prediction error (dash-dotted)" if scen == "A" else "")
+        + f"; dotted: κ_0 = {_setting(results, 'cac.master.kappa0', 0.1):g}. Both sides settle "
+        "at κ_0, where μ = 0 and forgetting stops: λ_min(P) is not a measure of excitation "
+        "(the Gram matrix is: see the section on excitation)."
+    )
+    return c
+
+
+def _theta_captions(results: dict, scen: str, sp: str, op: str) -> dict[str, str]:
+    """The captions of the estimate figures of one scenario, relative and (where both runs exist) as the paper."""
+    base = f"{scen}-baseline-10Fh" if scen == "B" else f"{scen}-baseline"
+    candidates = (f"{scen}-cac", f"{scen}-cac-exact", f"{scen}-cac-filtered", base)
+    side_rids = [r for r in candidates if r in results["runs"]]
+    c = {}
+    for side, who in (("m", "master"), ("s", "slave")):
+        c[f"{scen}_theta_{side}"] = (
+            f"{sp}: the {who}'s parameter estimates relative to the true values, θ̂_{side}k/θ_{side}k (1 = converged), "
+            f"one panel per run: "
+            + "; ".join(f"({chr(97 + k)}) {_controller_phrase(results, r)}" for k, r in enumerate(side_rids))
+            + f"; {op}."
+        )
+        if f"{scen}-cac" in results["runs"] and base in results["runs"]:
+            c[f"{scen}_theta_{side}_paper"] = (
+                f"{sp}: the {who}'s parameter estimates θ̂_{side}k (solid) and the true values θ_{side}k (dotted, "
+                f"same colour), as the paper's figure of θ_{side} draws them: (a) "
+                f"{_controller_phrase(results, f'{scen}-cac')}, (b) {_controller_phrase(results, base)}; {op}."
+            )
+    return c
+
+
+def _baseline_captions(results: dict, op: str) -> dict[str, str]:
+    c = {}
     if "B-baseline" in results["runs"]:
         c["B_baseline_Fh_endeffector"] = (
             f"{_scenario_phrase(results, 'B')}: end-effector positions under "
@@ -185,22 +201,24 @@ def captions(results: dict) -> dict[str, str]:
             f"{_scenario_phrase(results, 'A')}: end-effector positions under "
             f"{_controller_phrase(results, 'A-baseline')}; {op}."
         )
-    if "B-cac" in results["runs"]:
-        ts = _snapshot_times(results)
-        c["B_snapshot"] = (
+    return c
+
+
+def _snapshot_captions(results: dict) -> dict[str, str]:
+    """The two stills of Scenario B (during the push, after the release)."""
+    ts = _snapshot_times(results)
+    return {
+        "B_snapshot": (
             f"{_scenario_phrase(results, 'B')}, proposed controller (law as printed), at "
             f"t = {ts['B_snapshot']:g} s, while the operator pushes: master (left) with the operator force "
             "F_h, slave (right) and, dotted, the master's configuration at t − T_m(t) that the slave "
             "receives as its reference. A frame of animations/B.gif."
-        )
-        c["B_snapshot_release"] = (
+        ),
+        "B_snapshot_release": (
             f"As the previous figure, at t = {ts['B_snapshot_release']:g} s, one second after the "
             "operator lets go: the slave at the wall with the wall force F_e."
-        )
-    from .verdict_report import judgement_captions
-
-    c.update(judgement_captions(results))
-    return c
+        ),
+    }
 
 
 def _snapshot_times(results: dict) -> dict[str, float]:
@@ -233,50 +251,15 @@ def figures(
         made[name] = f"figures/{name}.png"
 
     with figure_style():
-        first = traj.get("A-cac") or next(iter(traj.values()), None)
-        if first is not None:
-            fig, axes = new_figure("page", ncols=2)
-            if "F_h_y" in first:
-                plot_force(axes[0, 0], np.linspace(0.0, first["t"][-1], first["F_h_y"].size), first["F_h_y"])
-            plot_delays(axes[0, 1], first["t"], first["Tm"], first["Ts"])
-            save(fig, "force_delays")
-
-        for scen in ("A", "B"):
-            rid = f"{scen}-cac"
-            if rid in traj:
-                tr = traj[rid]
-                fig, axes = new_figure("page", ncols=2)
-                plot_joints(list(axes[0]), tr["t"], _stack(tr, "qm"), _stack(tr, "qs"))
-                save(fig, f"{scen}_joints")
-                save(_endeffector_figure(tr, scen, results), f"{scen}_endeffector")
-        for rid, name in (("B-baseline", "B_baseline_Fh_endeffector"), ("A-baseline", "A_baseline_endeffector")):
-            if rid in traj:
-                save(_endeffector_figure(traj[rid], runs[rid]["scenario"], results), name)
-
+        _input_figure(save, traj)
+        _motion_figures(save, traj, results)
         for scen in ("A", "B"):
             base = f"{scen}-baseline-10Fh" if scen == "B" else f"{scen}-baseline"
             rids = [r for r in (f"{scen}-cac", f"{scen}-cac-exact", f"{scen}-cac-filtered", base) if r in traj]
             _theta_figures(save, traj, runs, theta, scen, rids, base)
             cac = [r for r in rids if runs[r]["controller"] == "cac"]
             if cac:
-                fig, axes = new_figure("column", aspect=0.7)
-                curves = []
-                for r in cac:
-                    ls = VARIANT_LINESTYLES[
-                        "filtered" if runs[r].get("prediction") == "filtered" else runs[r]["variant"]
-                    ]
-                    for side, who in (("m", "master"), ("s", "slave")):
-                        if f"lminP{side}" in traj[r]:
-                            curves.append(
-                                (
-                                    traj[r][f"lminP{side}"],
-                                    f"{who}, {_run_short(runs[r]).split(', ', 1)[1]}",
-                                    COLORS[who],
-                                    ls,
-                                )
-                            )
-                plot_excitation(axes[0, 0], traj[cac[0]]["t"], curves, floor=_setting(results, "cac.master.kappa0"))
-                save(fig, f"{scen}_excitation")
+                save(_excitation_figure(traj, results, cac), f"{scen}_excitation")
 
         from .verdict_report import judgement_figures
 
@@ -285,25 +268,80 @@ def figures(
 
     scene_b = _scene(traj, runs, "B-cac", results) if "B-cac" in traj else None
     if scene_b is not None:
-        from .animation import render_frame
-
-        for name, when in _snapshot_times(results).items():
-            still = out / "figures" / name
-            for ext in ("png", "pdf"):
-                render_frame(scene_b, f"{still}.{ext}", t=when, dpi=200)
-            made[name] = f"figures/{name}.png"
+        made.update(_stills(out, results, scene_b))
     if animations:
-        from .animation import render_animation
-
-        for rid, rel in ANIMATIONS.items():
-            sc = (
-                scene_b
-                if rid == "B-cac" and scene_b is not None
-                else (_scene(traj, runs, rid, results) if rid in traj else None)
-            )
-            if sc is not None:
-                render_animation(sc, out / rel, fps=ANIMATION_FPS, dpi=ANIMATION_DPI)
+        _animations(out, traj, results, scene_b)
     return made
+
+
+def _input_figure(save, traj: dict) -> None:
+    """The operator force and the two delays (of the first run; they are the same in every run)."""
+    first = traj.get("A-cac") or next(iter(traj.values()), None)
+    if first is not None:
+        fig, axes = new_figure("page", ncols=2)
+        if "F_h_y" in first:
+            plot_force(axes[0, 0], np.linspace(0.0, first["t"][-1], first["F_h_y"].size), first["F_h_y"])
+        plot_delays(axes[0, 1], first["t"], first["Tm"], first["Ts"])
+        save(fig, "force_delays")
+
+
+def _motion_figures(save, traj: dict, results: dict) -> None:
+    """Joint and end-effector positions of the proposed controller in each scenario, then of the baselines."""
+    for scen in ("A", "B"):
+        rid = f"{scen}-cac"
+        if rid in traj:
+            tr = traj[rid]
+            fig, axes = new_figure("page", ncols=2)
+            plot_joints(list(axes[0]), tr["t"], _stack(tr, "qm"), _stack(tr, "qs"))
+            save(fig, f"{scen}_joints")
+            save(_endeffector_figure(tr, scen, results), f"{scen}_endeffector")
+    for rid, name in (("B-baseline", "B_baseline_Fh_endeffector"), ("A-baseline", "A_baseline_endeffector")):
+        if rid in traj:
+            save(_endeffector_figure(traj[rid], results["runs"][rid]["scenario"], results), name)
+
+
+def _excitation_figure(traj: dict, results: dict, cac: list[str]):
+    """λ_min(P_m), λ_min(P_s) of the proposed controller's runs ``cac`` of one scenario, and the floor κ_0."""
+    runs = results["runs"]
+    fig, axes = new_figure("column", aspect=0.7)
+    curves = []
+    for r in cac:
+        ls = VARIANT_LINESTYLES["filtered" if runs[r].get("prediction") == "filtered" else runs[r]["variant"]]
+        for side, who in (("m", "master"), ("s", "slave")):
+            if f"lminP{side}" in traj[r]:
+                curves.append(
+                    (traj[r][f"lminP{side}"], f"{who}, {_run_short(runs[r]).split(', ', 1)[1]}", COLORS[who], ls)
+                )
+    plot_excitation(axes[0, 0], traj[cac[0]]["t"], curves, floor=_setting(results, "cac.master.kappa0"))
+    return fig
+
+
+def _stills(out: Path, results: dict, scene_b) -> dict[str, str]:
+    """The stills of Scenario B (PNG and PDF); name → PNG path."""
+    from .animation import render_frame
+
+    made = {}
+    for name, when in _snapshot_times(results).items():
+        still = out / "figures" / name
+        for ext in ("png", "pdf"):
+            render_frame(scene_b, f"{still}.{ext}", t=when, dpi=200)
+        made[name] = f"figures/{name}.png"
+    return made
+
+
+def _animations(out: Path, traj: dict, results: dict, scene_b) -> None:
+    """The animations of :data:`ANIMATIONS` (Scenario B's scene drawn once for its still and its animation)."""
+    from .animation import render_animation
+
+    runs = results["runs"]
+    for rid, rel in ANIMATIONS.items():
+        sc = (
+            scene_b
+            if rid == "B-cac" and scene_b is not None
+            else (_scene(traj, runs, rid, results) if rid in traj else None)
+        )
+        if sc is not None:
+            render_animation(sc, out / rel, fps=ANIMATION_FPS, dpi=ANIMATION_DPI)
 
 
 def _endeffector_figure(tr: dict, scen: str, results: dict):

@@ -143,20 +143,34 @@ def report_doc(s: dict, *, figure: str, render_note: str) -> Doc:
         f"by the same method: max |q_MuJoCo - q_model| = {fm['max_abs_dq']:.3g} rad over both arms."
     )
     doc.section("Both runs")
-    keys = [
-        ("tracking_rms", "tracking RMS ‖q_s − q_m(t − T_m)‖ (rad)"),
-        ("tracking_max", "tracking max (rad)"),
-        ("transparency_weighted", "weighted force transparency"),
-        ("first_contact_s", "first contact (s)"),
-        ("max_gap_m", "largest tip gap (m)"),
-        ("max_depth_m", "plant's penetration depth (m)"),
-        ("peak_normal_force", "peak normal force (N)"),
-        ("mean_normal_force_in_contact", "mean normal force (N)"),
-        ("effective_stiffness", "force / gap (N/m)"),
-        ("real_time_factor", "simulated s per wall s"),
-    ]
-    rows = [[lab, _fmt(s["model_run"][k]), _fmt(s["mujoco_run"][k])] for k, lab in keys]
+    rows = [[lab, _fmt(s["model_run"][k]), _fmt(s["mujoco_run"][k])] for k, lab in _RUN_MEASURES]
     doc.table(["measure", "model", "MuJoCo"], rows, caption="Measures of both runs.", align="lrr")
+    _contact(doc, s)
+    _guard(doc, s)
+    doc.figure(
+        figure, "Joint 1, contact force, penetration and the guard's status: our model (solid) and MuJoCo (dashed)."
+    )
+    doc.text(f"Rendering: {render_note or 'scene.gif (MuJoCo offscreen).'}")
+    return doc
+
+
+#: the measures of both runs: (key of a run's summary, label)
+_RUN_MEASURES = [
+    ("tracking_rms", "tracking RMS ‖q_s − q_m(t − T_m)‖ (rad)"),
+    ("tracking_max", "tracking max (rad)"),
+    ("transparency_weighted", "weighted force transparency"),
+    ("first_contact_s", "first contact (s)"),
+    ("max_gap_m", "largest tip gap (m)"),
+    ("max_depth_m", "plant's penetration depth (m)"),
+    ("peak_normal_force", "peak normal force (N)"),
+    ("mean_normal_force_in_contact", "mean normal force (N)"),
+    ("effective_stiffness", "force / gap (N/m)"),
+    ("real_time_factor", "simulated s per wall s"),
+]
+
+
+def _contact(doc: Doc, s: dict) -> None:
+    """How MuJoCo's contact differs from our spring wall, and the contact phase measured in both runs."""
     ct = s["mujoco"]["contact"]
     doc.section("Contact: the differences")
     if ct is None:
@@ -175,34 +189,42 @@ def report_doc(s: dict, *, figure: str, render_note: str) -> Doc:
         )
     cp = s.get("contact_phase")
     if cp is not None:
-        rows = [
-            ["mean normal force (N)", _fmt(cp["mean_force_model"]), _fmt(cp["mean_force_mujoco"])],
-            ["mean gap (m)", _fmt(cp["mean_gap_model"]), _fmt(cp["mean_gap_mujoco"])],
+        _contact_phase(doc, cp)
+
+
+def _contact_phase(doc: Doc, cp: dict) -> None:
+    rows = [
+        ["mean normal force (N)", _fmt(cp["mean_force_model"]), _fmt(cp["mean_force_mujoco"])],
+        ["mean gap (m)", _fmt(cp["mean_gap_model"]), _fmt(cp["mean_gap_mujoco"])],
+    ]
+    if "steady_force_model" in cp:
+        rows += [
+            ["quasi-static force (N)", _fmt(cp["steady_force_model"]), _fmt(cp["steady_force_mujoco"])],
+            ["quasi-static gap (m)", _fmt(cp["steady_gap_model"]), _fmt(cp["steady_gap_mujoco"])],
         ]
-        if "steady_force_model" in cp:
-            rows += [
-                ["quasi-static force (N)", _fmt(cp["steady_force_model"]), _fmt(cp["steady_force_mujoco"])],
-                ["quasi-static gap (m)", _fmt(cp["steady_gap_model"]), _fmt(cp["steady_gap_mujoco"])],
-            ]
-        doc.table(
-            ["while both tips are in the wall", "model", "MuJoCo"],
-            rows,
-            caption=f"Contact phase, {cp['from_s']:.4g}–{cp['to_s']:.4g} s ({cp['samples']} samples, "
-            f"{cp['steady_samples']} quasi-static).",
-            align="lrr",
-        )
+    doc.table(
+        ["while both tips are in the wall", "model", "MuJoCo"],
+        rows,
+        caption=f"Contact phase, {cp['from_s']:.4g}–{cp['to_s']:.4g} s ({cp['samples']} samples, "
+        f"{cp['steady_samples']} quasi-static).",
+        align="lrr",
+    )
+    doc.text(
+        f"Force difference MuJoCo − model: RMS {cp['rms_force_difference']:.3g} N, max "
+        f"{cp['max_force_difference']:.3g} N; joint angles differ by up to {cp['max_abs_dq']:.3g} rad "
+        "in contact."
+    )
+    if "mujoco_minus_spring_rms" in cp:
         doc.text(
-            f"Force difference MuJoCo − model: RMS {cp['rms_force_difference']:.3g} N, max "
-            f"{cp['max_force_difference']:.3g} N; joint angles differ by up to {cp['max_abs_dq']:.3g} rad "
-            "in contact."
+            f"Quasi-static samples: MuJoCo's force less the spring k·gap, RMS "
+            f"{cp['mujoco_minus_spring_rms']:.3g} N; less its contact damping at rest too (c = "
+            f"damping/(w(1 − d)) = {cp['c_mujoco']:.4g} N s/m times d gap/dt), RMS "
+            f"{cp['mujoco_minus_spring_damper_rms']:.3g} N."
         )
-        if "mujoco_minus_spring_rms" in cp:
-            doc.text(
-                f"Quasi-static samples: MuJoCo's force less the spring k·gap, RMS "
-                f"{cp['mujoco_minus_spring_rms']:.3g} N; less its contact damping at rest too (c = "
-                f"damping/(w(1 − d)) = {cp['c_mujoco']:.4g} N s/m times d gap/dt), RMS "
-                f"{cp['mujoco_minus_spring_damper_rms']:.3g} N."
-            )
+
+
+def _guard(doc: Doc, s: dict) -> None:
+    """The controllers' status bits, and the sampled-data damping condition on the lightest mode."""
     doc.section("Guard")
     rows = [
         [
@@ -235,11 +257,6 @@ def report_doc(s: dict, *, figure: str, render_note: str) -> Doc:
             "this necessary condition whatever the plant (torques then ride their limits, the guard's "
             "TORQUE_LIMIT bit); the export's sampling-rate floor says which rate is needed."
         )
-    doc.figure(
-        figure, "Joint 1, contact force, penetration and the guard's status: our model (solid) and MuJoCo (dashed)."
-    )
-    doc.text(f"Rendering: {render_note or 'scene.gif (MuJoCo offscreen).'}")
-    return doc
 
 
 def write_validation(res, out: str | os.PathLike, *, render: bool = True) -> list[Path]:
