@@ -18,6 +18,16 @@ What counts as mathematics is decided token by token, conservatively:
 Everything else is prose: words, code (file names, dotted module paths, CLI flags, identifiers
 with underscores), units after numbers (``0.6 m``, ``20 1/s``), equation references
 (``eq. (update_P)``, rendered as the paper's label).
+
+The tokenizer is a table of scanners tried in order (:data:`_SCANNERS`), and each renderer a table of
+handlers by token kind (:data:`_LATEX_BY_KIND`, :data:`_UNICODE_BY_KIND`).  Why the text is not written
+as LaTeX and rendered to Unicode by a library (pylatexenc's ``LatexNodes2Text``): the text is written
+in the modules that compute what it says (the reproduction, its claims, the scenarios, the errata of the
+paper, the measures), and much of it is also stored in ``results.json``, so a LaTeX source form would
+change that document or need a second copy; and ``LatexNodes2Text`` keeps scripts as ASCII
+(``\\theta_{m}`` → ``θ_m``, ``10^{-3}`` → ``10^-3``) and drops ``\\|``, so its output would still need the
+script, number and Markdown handling here, which is most of this module beside the detection of
+formulas in prose.
 """
 
 from __future__ import annotations
