@@ -323,17 +323,21 @@ def test_estimate_figure_of_an_arm_with_zero_base_parameters_warns_nothing():
     import matplotlib
 
     matplotlib.use("Agg")
+    import io
+
     import matplotlib.pyplot as plt
 
     from cac_design.reporting.figures import plot_estimates
+    from cac_design.reporting.style import figure_style
 
     t = np.linspace(0.0, 1.0, 11)
     theta = np.array([0.5, 0.0, 2.0, 0.0])
     th = np.outer(1.0 + 0.1 * t, theta) + 0.01
-    fig, ax = plt.subplots()
-    with warnings.catch_warnings():
+    with figure_style(), warnings.catch_warnings():  # the shared style's fonts: a glyph they lack warns at draw
         warnings.simplefilter("error")
+        fig, ax = plt.subplots()
         plot_estimates(ax, t, th, theta, side="s")
+        fig.savefig(io.BytesIO(), format="png")
     assert len(ax.lines) == 2 + 1  # the two nonzero ratios and the true value
-    assert any("2 parameters with θ_k = 0 not drawn" in x.get_text() for x in ax.texts)
+    assert any(r"2 parameters with $\theta_k = 0$ not drawn" in x.get_text() for x in ax.texts)
     plt.close(fig)

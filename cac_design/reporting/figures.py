@@ -78,7 +78,7 @@ def plot_estimates(ax, t, theta_hat: np.ndarray, theta: np.ndarray, *, side: str
         ax.text(
             0.01,
             0.02,
-            f"{int(zero.sum())} parameters with θ_k = 0 not drawn",
+            rf"{int(zero.sum())} parameters with $\theta_k = 0$ not drawn",
             transform=ax.transAxes,
             fontsize=6,
             va="bottom",
