@@ -158,32 +158,6 @@ COMMIT_MARKER = ".commit"
 OWNER_FILE = ".owner"
 #: leftovers whose owner cannot be asked (another host, an old temporary file) are removed after this long
 STALE_AFTER_S = 24 * 3600.0
-#: test hook (:func:`fault_pause`): a pause after each move of a commit (lets tests kill a run mid-commit)
-_COMMIT_PAUSE_ENV = "CAC_DESIGN_TEST_COMMIT_PAUSE"
-#: test hook (:func:`fault_pause`): a pause once the staging directory is written, before the commit takes the lock
-_STAGED_PAUSE_ENV = "CAC_DESIGN_TEST_STAGED_PAUSE"
-
-
-def fault_pause(env: str) -> float:
-    """Fault-injection hook, inert unless ``$env`` is set: a number of seconds is slept; any other text is a
-    path, and the call waits (at most ten minutes) until that file exists.  Returns the seconds waited.
-
-    tests/test_faults.py sets it to hold a run at a known point (and kill it there, or release it by creating
-    the file); unset or empty, it returns at once.
-    """
-    value = os.environ.get(env, "")
-    if not value:
-        return 0.0
-    t0 = time.monotonic()
-    try:
-        seconds = float(value)
-    except ValueError:
-        while not os.path.exists(value) and time.monotonic() - t0 < 600.0:
-            time.sleep(0.01)
-        return time.monotonic() - t0
-    if 0.0 < seconds < 1e6:  # nan, inf and negatives: no pause
-        time.sleep(seconds)
-    return time.monotonic() - t0
 
 
 class OutputError(CacError):
@@ -279,7 +253,7 @@ def _stale_tmp(p: Path) -> bool:
         return False
 
 
-def _move_into(src_root: Path, rel: Sequence[str], dst_root: Path, pause: bool = False) -> None:
+def _move_into(src_root: Path, rel: Sequence[str], dst_root: Path) -> None:
     for name in rel:
         src, dst = src_root / name, dst_root / name
         if not src.exists():  # already moved (a commit that is being completed)
@@ -290,8 +264,6 @@ def _move_into(src_root: Path, rel: Sequence[str], dst_root: Path, pause: bool =
         except OSError:
             pass
         os.replace(src, dst)
-        if pause:
-            fault_pause(_COMMIT_PAUSE_ENV)
 
 
 def hold_owner_lock(directory: Path) -> int | None:
@@ -498,13 +470,12 @@ class OutputSet:
             self.discard()
             raise OutputError(f"{self.field}: cannot write into {self.out} ({exc.strerror or exc})") from None
         files = _files_below(stage)
-        fault_pause(_STAGED_PAUSE_ENV)
         try:
             with self._locked():
                 clean_output_dir(self.out)
                 self._check_collisions(files, during=" (written by another run while this one worked)")
                 (stage / COMMIT_MARKER).write_text(json.dumps({"files": files}), encoding="utf-8")
-                _move_into(stage, files, self.out, pause=True)
+                _move_into(stage, files, self.out)
                 self.committed = True
                 self._close_stage()
         except OSError as exc:

@@ -3,11 +3,11 @@
 Every test runs the real command line in subprocesses (``cac-design simulate`` on a one-second Scenario A
 without figures: about half a second with a warm cache) and compares what it wrote with an undisturbed run:
 ``trajectory.csv`` byte for byte, ``trajectory.npz`` array for array, ``summary.json`` without its wall-clock
-keys (``timing`` and ``integrator.build_s``).  Runs are held at known points by the fault-injection hooks of
-:func:`cac_design.io.fault_pause` (``CAC_DESIGN_TEST_STAGED_PAUSE``: staging directory written, commit not
-begun; ``CAC_DESIGN_TEST_COMMIT_PAUSE``: after each move of a commit; ``CAC_DESIGN_TEST_BUILD_PAUSE``: a cache
-build directory exists), set to a file name that the test creates to release the run; the test waits for
-the state it wants by polling with a timeout, then kills (SIGKILL) or releases the run.
+keys (``timing`` and ``integrator.build_s``).  Runs are held at known points by ``tests/fault_runner.py``, which
+starts the command line with one library function wrapped (``staged``: staging directory written, commit not
+begun; ``commit``: after each move of a commit; ``build``: a cache build directory exists) so that the run waits
+until a file that the test creates exists; the test waits for the state it wants by polling with a timeout, then
+kills (SIGKILL) or releases the run.  The library carries no test hook.
 """
 
 from __future__ import annotations
@@ -35,25 +35,27 @@ TIMEOUT = 120.0
 
 _EXE = Path(sys.executable).parent / "cac-design"
 CMD = [str(_EXE)] if _EXE.exists() else [sys.executable, "-m", "cac_design.cli"]
+#: the command line with a run held at a point until a file exists: [*HELD, POINT, GATE, ARGS...]
+HELD = [sys.executable, str(Path(__file__).with_name("fault_runner.py"))]
 
 
 # ------------------------------------------------------------------------------------------------ helpers
 
 
-def _env(cache: Path, **hooks: str) -> dict[str, str]:
-    env = {k: v for k, v in os.environ.items() if not k.startswith("CAC_DESIGN_TEST_")}
-    env.update(CAC_DESIGN_CACHE=str(cache), CAC_DESIGN_NOTICE_AFTER="1000", **hooks)
-    return env
+def _env(cache: Path) -> dict[str, str]:
+    return {**os.environ, "CAC_DESIGN_CACHE": str(cache), "CAC_DESIGN_NOTICE_AFTER": "1000"}
 
 
-def _argv(config: Path, out: Path, *flags: str) -> list[str]:
-    return [*CMD, "simulate", "--config", str(config), "--out", str(out), *flags]
+def _argv(config: Path, out: Path, *flags: str, hold: tuple[str, str] | None = None) -> list[str]:
+    """The command line of a run; ``hold=(POINT, GATE)``: held at POINT until the file GATE exists."""
+    cmd = CMD if hold is None else [*HELD, *hold]
+    return [*cmd, "simulate", "--config", str(config), "--out", str(out), *flags]
 
 
-def _run(config: Path, out: Path, cache: Path, *flags: str, preexec_fn=None, **hooks: str):
+def _run(config: Path, out: Path, cache: Path, *flags: str, preexec_fn=None):
     return subprocess.run(
         _argv(config, out, *flags),
-        env=_env(cache, **hooks),
+        env=_env(cache),
         capture_output=True,
         text=True,
         timeout=TIMEOUT,
@@ -61,9 +63,13 @@ def _run(config: Path, out: Path, cache: Path, *flags: str, preexec_fn=None, **h
     )
 
 
-def _start(config: Path, out: Path, cache: Path, *flags: str, **hooks: str) -> subprocess.Popen:
+def _start(config: Path, out: Path, cache: Path, *flags: str, hold: tuple[str, str] | None = None) -> subprocess.Popen:
     return subprocess.Popen(
-        _argv(config, out, *flags), env=_env(cache, **hooks), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        _argv(config, out, *flags, hold=hold),
+        env=_env(cache),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
     )
 
 
@@ -190,7 +196,7 @@ def work(tmp_path_factory):
 
 @pytest.fixture
 def gate(tmp_path):
-    """A file name for a hook to wait on, and the function that releases it."""
+    """A file name for a held run to wait on, and the function that releases it."""
     path = tmp_path / "go"
 
     def release() -> None:
@@ -205,7 +211,7 @@ def gate(tmp_path):
 def test_run_killed_before_its_commit_leaves_only_staging_and_the_rerun_cleans_up(work, tmp_path, gate):
     out = tmp_path / "out"
     go, _ = gate
-    proc = _start(work["A"], out, work["cache"], CAC_DESIGN_TEST_STAGED_PAUSE=go)
+    proc = _start(work["A"], out, work["cache"], hold=("staged", go))
     _wait_for("the staging directory to hold the whole set", lambda: _staged(out), proc)
     _kill(proc)
     # what an atomic write killed outside a staging directory leaves (the writer's PID is dead now)
@@ -223,7 +229,7 @@ def test_run_killed_before_its_commit_leaves_only_staging_and_the_rerun_cleans_u
 def test_run_killed_during_its_commit_is_completed_by_the_next_command(work, tmp_path, gate):
     out = tmp_path / "out"
     go, _ = gate
-    proc = _start(work["A"], out, work["cache"], CAC_DESIGN_TEST_COMMIT_PAUSE=go)
+    proc = _start(work["A"], out, work["cache"], hold=("commit", go))
     moved = _wait_for("the first file to move into place", lambda: [n for n in NAMES if (out / n).exists()], proc)
     _kill(proc)
     assert 1 <= len(moved) < len(NAMES)  # killed between two moves of its commit
@@ -244,7 +250,7 @@ def test_run_killed_during_its_commit_is_completed_by_the_next_command(work, tmp
 def test_build_killed_in_the_cache_leaves_its_directory_and_the_next_run_removes_it(work, tmp_path, gate):
     cache = tmp_path / "cache"
     go, _ = gate
-    proc = _start(work["A"], tmp_path / "killed", cache, CAC_DESIGN_TEST_BUILD_PAUSE=go)
+    proc = _start(work["A"], tmp_path / "killed", cache, hold=("build", go))
     builds = _wait_for("a build directory", lambda: sorted(cache.glob("*/.build-*")), proc)
     _kill(proc)
     assert all(b.is_dir() for b in builds) and _leftovers(cache)
@@ -495,7 +501,7 @@ def test_a_run_that_finds_its_files_written_meanwhile_writes_nothing(work, tmp_p
     """Both runs pass the check before the work; the second to commit is refused at its commit."""
     out = tmp_path / "out"
     go, release = gate
-    held = _start(work["A"], out, work["cache"], CAC_DESIGN_TEST_STAGED_PAUSE=go)
+    held = _start(work["A"], out, work["cache"], hold=("staged", go))
     _wait_for("the held run's staging directory", lambda: _staged(out), held)
     _ok(_run(work["B"], out, work["cache"]))  # the other run starts, works and commits meanwhile
     release()
@@ -510,7 +516,7 @@ def test_two_forced_runs_into_one_out_leave_one_complete_set(work, tmp_path, gat
     out = tmp_path / "out"
     _ok(_run(work["B"], out, work["cache"]))  # an old result, replaced below
     go, release = gate
-    held = _start(work["A"], out, work["cache"], "--force", CAC_DESIGN_TEST_STAGED_PAUSE=go)
+    held = _start(work["A"], out, work["cache"], "--force", hold=("staged", go))
     _wait_for("the held run's staging directory", lambda: _staged(out), held)
     _ok(_run(work["B"], out, work["cache"], "--force"))
     _same(out, work["refs"]["B"], staging=1)  # the held run's staging directory is left alone

@@ -195,14 +195,13 @@ def begin(
                 raise NotADirectoryError(errno.ENOTDIR, "not a directory", str(root))
             parent.mkdir(parents=True, exist_ok=True)
             clean_stale(parent)
-            from ..io import current_umask, fault_pause, hold_owner_lock, host_tag
+            from ..io import current_umask, hold_owner_lock, host_tag
 
             tmp = Path(tempfile.mkdtemp(prefix=f".build-{key}-{host_tag()}-{os.getpid()}-", dir=parent))
             fd = hold_owner_lock(tmp)
             if fd is not None:
                 _OWNER_FDS[str(tmp)] = fd
             os.chmod(tmp, 0o777 & ~current_umask())  # a shared cache stays readable (mkdtemp gives 0700)
-            fault_pause(_BUILD_PAUSE_ENV)
             return tmp, True
         except OSError as exc:
             warn_unusable(root, exc.strerror or exc)
@@ -210,9 +209,6 @@ def begin(
     _TEMP_DIRS.append(tmp)
     return tmp, False
 
-
-#: test hook (:func:`cac_design.io.fault_pause`): seconds to sleep once a build directory exists (kill a build)
-_BUILD_PAUSE_ENV = "CAC_DESIGN_TEST_BUILD_PAUSE"
 
 #: lock files held by this process's build directories (released when the entry is committed or aborted)
 _OWNER_FDS: dict[str, int] = {}
