@@ -154,7 +154,7 @@ def reproduce(
 
     out = Path(out_dir)
     say = progress or (lambda _msg: None)
-    clock: dict[str, float] = {}
+    clock: dict[str, float | dict] = {}  # seconds per stage; "runs": the seconds of each run
     t_start = time.perf_counter()
 
     def lap(name: str, since: float) -> float:
@@ -423,6 +423,11 @@ def _rel(a, b) -> float | None:
     return float(np.max(np.abs(a - b) / np.maximum(np.abs(b), 1e-300)))
 
 
+def _worst(w: float, v: float | None) -> float:
+    """The larger of ``w`` and ``v``; a missing ``v`` (both runs without the value) does not count."""
+    return w if v is None else max(w, v)
+
+
 def _tolerance_check(runs, evidence: dict, say) -> dict:
     """How much the evidence moves when the integrator's tolerance is tightened 10×: its converged digits."""
     from .reproduction.sensitivity import simulate_evidence
@@ -432,21 +437,25 @@ def _tolerance_check(runs, evidence: dict, say) -> dict:
     for run in runs:
         fine = simulate_evidence(run.id, NOMINAL, rtol=REPRO_RTOL / TOLERANCE_FACTOR, excitation_final=False)
         ev = evidence[run.id]
-        d = {}
+        d: dict[str, float | None] = {}
         for key in ("position", "force", "force_reflection"):
             a, b = ev["robust"][key], fine["robust"][key]
             if a is not None and b is not None and None not in a["value"] and None not in b["value"]:
-                d[f"robust_{key}"] = _rel(a["value"], b["value"])
-                worst["robust"] = max(worst["robust"], d[f"robust_{key}"])
-        d["theta_err_final"] = max(_rel(ev["theta_err_final"][s], fine["theta_err_final"][s]) for s in ("m", "s"))
-        d["max_y_slave"] = _rel(ev["max_y_slave"], fine["max_y_slave"])
+                rel = _rel(a["value"], b["value"])
+                d[f"robust_{key}"] = rel
+                worst["robust"] = _worst(worst["robust"], rel)
+        theta_m, theta_s = (_rel(ev["theta_err_final"][s], fine["theta_err_final"][s]) for s in ("m", "s"))
+        theta = None if theta_m is None or theta_s is None else max(theta_m, theta_s)
+        y_slave = _rel(ev["max_y_slave"], fine["max_y_slave"])
+        d["theta_err_final"], d["max_y_slave"] = theta, y_slave
         for key, get in (("t_sync_s", lambda e: e["t_sync"]), ("t_conv_s", lambda e: e["t_conv"]["m"])):
             a, b = get(ev), get(fine)
-            d[key] = None if (a is None or b is None) else abs(a - b)
-            if d[key] is not None:
-                worst[key] = max(worst[key], d[key])
-        worst["theta_err_final"] = max(worst["theta_err_final"], d["theta_err_final"])
-        worst["max_y_slave"] = max(worst["max_y_slave"], d["max_y_slave"])
+            diff = None if (a is None or b is None) else abs(a - b)
+            d[key] = diff
+            if diff is not None:
+                worst[key] = max(worst[key], diff)
+        worst["theta_err_final"] = _worst(worst["theta_err_final"], theta)
+        worst["max_y_slave"] = _worst(worst["max_y_slave"], y_slave)
         per_run[run.id] = d
     return {
         "rtol": REPRO_RTOL,

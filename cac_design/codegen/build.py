@@ -15,6 +15,7 @@ import json
 import os
 from importlib import metadata
 from pathlib import Path
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -205,7 +206,7 @@ def _load_entry(where: Path, key: str, spec=None) -> ModelFunctions:
     names = list(ModelFunctions.FUNCTION_NAMES) + [
         n for n in ModelFunctions.EXTRA_FUNCTION_NAMES if n in meta.get("functions", ())
     ]
-    funcs = {}
+    funcs: dict[str, Any] = {}  # CasADi Functions by name (casadi has no type information)
     for name in names:
         if backend == "compiled":
             funcs[name] = ca.external(name, str(where / f"lib{key}.so"))

@@ -22,8 +22,10 @@ import ctypes
 import json
 import logging
 import os
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -268,7 +270,10 @@ class BlockLibrary:
 
     def symbol(self, name: str) -> int:
         """Address of a generated C function (for the engine)."""
-        return ctypes.cast(getattr(self.lib, name), ctypes.c_void_p).value
+        address = ctypes.cast(getattr(self.lib, name), ctypes.c_void_p).value
+        if address is None:  # pragma: no cover - a loaded library's symbol has an address
+            raise RuntimeError(f"{self.path}: symbol {name} has no address")
+        return address
 
 
 def library_key(structure_key: tuple, compiled: bool) -> str:
@@ -395,7 +400,7 @@ def _generate_c(funs: dict[str, ca.Function], where: Path) -> list:
 
 
 def build_libraries(
-    items: list[tuple[tuple, callable, str]], *, compiled: bool, cache_dir=None, use_cache: bool = True
+    items: list[tuple[tuple, Callable[..., Any], str]], *, compiled: bool, cache_dir=None, use_cache: bool = True
 ) -> list[BlockLibrary]:
     """Load or build the kernels of several block structures; their compilations run in parallel.
 

@@ -257,17 +257,7 @@ class ProposedController(Controller):
         tau_cmd = -ca.mtimes(Y, th) - K * eta
         tau, sat_out = _saturated(pb, tau_cmd, n, self.saturate)
         ddq = ca.solve(M, tau + F - hh)
-        if not filt:
-            Yo = mf.Yo(q, dq, ddq)
-            yv = tau + F
-            fdot = []
-        else:
-            a = fpole
-            yw, V = syms["yw"], ca.reshape(syms["V"], n, p)
-            Ymdq = mf.Y_Mdq(q, dq)
-            Yo = a * Ymdq - V
-            yv = yw
-            fdot = [a * (tau + F - yw), ca.vec(a * (a * Ymdq + mf.Y_CtG(q, dq) - V))]
+        Yo, yv, fdot = self._prediction(mf, syms, ddq, tau, F, fpole)
         eo = yv - ca.mtimes(Yo, th)
         P = unpack_sym(pd, p) + s * ca.diag(P0)
         Yte = ca.mtimes(Y.T, eta)
@@ -291,11 +281,12 @@ class ProposedController(Controller):
             par_P0=lay.index("P0"),
         )
         outs = ca.vertcat(tau, F, gap, xi, *sat_out)
-        onames = tuple(
-            [f"tau{i + 1}" for i in range(n)]
-            + [f"F{i + 1}" for i in range(n)]
-            + ["gap", "xi"]
-            + [f"tau_cmd{i + 1}" for i in range(n) if sat_out]
+        onames = (
+            *(f"tau{i + 1}" for i in range(n)),
+            *(f"F{i + 1}" for i in range(n)),
+            "gap",
+            "xi",
+            *(f"tau_cmd{i + 1}" for i in range(n) if sat_out),
         )
         return BlockStructure(
             key=self.structure(mf),
@@ -330,6 +321,21 @@ class ProposedController(Controller):
             "kappa0": g.kappa0,
             "P0": _diag(g.P0, p),
         }
+
+    def _prediction(
+        self, mf: ModelFunctions, syms: dict, ddq: ca.SX, tau: ca.SX, F: ca.SX, fpole: ca.SX
+    ) -> tuple[ca.SX, ca.SX, list[ca.SX]]:
+        """The prediction error's regressor and measurement ``(Y_o, y, filter state derivatives)``: from the
+        accelerations (ideal: Y_o(q, q̇, q̈) θ = τ + F), or the Remark's filtered regressor (a first-order filter
+        of pole ``fpole`` on τ + F and on the regressor, its states ``yw`` and ``V``)."""
+        q, dq = syms["q"], syms["dq"]
+        if self.prediction != "filtered":
+            return mf.Yo(q, dq, ddq), tau + F, []
+        a = fpole
+        yw, V = syms["yw"], ca.reshape(syms["V"], mf.dof, mf.n_params)
+        Ymdq = mf.Y_Mdq(q, dq)
+        Yo = a * Ymdq - V
+        return Yo, yw, [a * (tau + F - yw), ca.vec(a * (a * Ymdq + mf.Y_CtG(q, dq) - V))]
 
     def initial_state(self, meta, q0, theta_hat0):
         x0 = np.zeros(meta["nx"])

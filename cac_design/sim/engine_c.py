@@ -287,84 +287,12 @@ class CEngine:
         self.lib = engine_library(cache_dir)
         self.system = system
         k = _Keep()
-        nb = len(system.blocks)
-        if nb > 64:
-            raise ValueError("at most 64 blocks")
-        bd = (BlockDesc * nb)()
-        for i, b in enumerate(system.blocks):
-            m, lib = b.lib.meta, b.lib
-            if not lib.compiled:
-                raise ValueError("the compiled engine needs compiled kernels")
-            d = bd[i]
-            d.nx, d.ny, d.nu, d.npar = m["nx"], m["ny"], m["nu"], m["np"]
-            d.aux_kind = AUX_KINDS[b.aux_kind] if m["naux"] else 0
-            d.rhs, d.jac, d.event = lib.symbol("rhs"), lib.symbol("jacobian_parts"), lib.symbol("event")
-            d.rhs_work, d.jac_work = lib.symbol("rhs_work"), lib.symbol("jacobian_parts_work")
-            d.event_work = lib.symbol("event_work")
-            d.par, d.x0 = k.d(b.par), k.d(b.x0)
-            d.jyy_col, d.jyy_row = k.c(m["jyy"][0]), k.c(m["jyy"][1])
-            d.jyw_col, d.jyw_row = k.c(m["jyw"][0]), k.c(m["jyw"][1])
-            d.ng, d.pg = m["ng"], m["pg"]
-            d.dg_col, d.dg_row = k.c(m["dg"][0]), k.c(m["dg"][1])
-            gp = np.array(m["gram_pairs"], np.int32).reshape(-1, 2)
-            d.gram_a, d.gram_b = k.i(gp[:, 0]), k.i(gp[:, 1])
-            al = m["aux_layout"]
-            if al and d.aux_kind:
-                d.aux_p, d.pd_off, d.s_idx = al["p"], al["pd_offset"], al["s_index"]
-                d.par_mu0, d.par_kappa0, d.par_P0 = al["par_mu0"], al["par_kappa0"], al["par_P0"]
-            d.nslots = len(b.slots)
-            d.slot_kind = k.i([s.kind for s in b.slots])
-            d.slot_arg = k.i([s.arg for s in b.slots])
-            d.slot_off = k.i([s.offset for s in b.slots])
-            d.events = int(b.events and m["has_event"])
-        nc = len(system.channels)
-        cd = (ChanDesc * max(nc, 1))()
-        for i, ch in enumerate(system.channels):
-            cd[i].src_block, cd[i].ncomp, cd[i].delay_signal = ch.src, len(ch.comps), ch.delay
-            cd[i].comps = k.i(ch.comps)
-        ns = len(system.signals)
-        sd = (SigDesc * max(ns, 1))()
-        for i, s in enumerate(system.signals):
-            sd[i].npieces, sd[i].use_ref = s.tref.size, int(s.use_ref)
-            sd[i].breaks, sd[i].tref, sd[i].poly = k.d(s.breaks), k.d(s.tref), k.d(s.poly)
-            sd[i].soff, sd[i].sa, sd[i].sw, sd[i].sp = k.i(s.soff), k.d(s.sa), k.d(s.sw), k.d(s.sp)
+        nb, nc, ns = len(system.blocks), len(system.channels), len(system.signals)
+        bd, cd, sd = _block_descs(system, k), _channel_descs(system, k), _signal_descs(system, k)
         bps = sorted(b for b in system.breakpoints if 0 < b < t_end) + [t_end]
-        tb = Tableau(
-            stages=tab.stages,
-            nodes=tab.c.size,
-            A=k.d(tab.A),
-            CC=k.d(tab.CC),
-            D=k.d(tab.D),
-            node=k.i(tab.node),
-            c=k.d(tab.c),
-            M=k.d(tab.M),
-            E=k.d(tab.E),
-            d3=k.d(tab.d3),
-            d4=k.d(tab.d4),
-            gamma=tab.gamma,
-            err_order=tab.err_order,
-        )
-        op = Options(
-            rtol=rtol,
-            atol=atol,
-            h0=h0,
-            hmax=hmax,
-            t_end=t_end,
-            max_steps=max_steps,
-            fixed_step=int(fixed_step),
-            safety=ctl.safety,
-            fac_min=ctl.fac_min,
-            fac_max=ctl.fac_max,
-            err_floor=ctl.err_floor,
-            errold_floor=ctl.errold_floor,
-            delay_iter_tol=ctl.delay_iter_tol,
-            nonfinite_shrink=ctl.nonfinite_shrink,
-            delay_fail_shrink=ctl.delay_fail_shrink,
-            hmin_rel=ctl.hmin_rel,
-            blowup=ctl.blowup,
-            bp_tol=ctl.bp_tol,
-            event_xtol=ctl.event_xtol,
-            max_delay_iters=ctl.max_delay_iters,
+        tb = _tableau(tab, k)
+        op = _options(
+            ctl, rtol=rtol, atol=atol, h0=h0, hmax=hmax, t_end=t_end, max_steps=max_steps, fixed_step=fixed_step
         )
         self.ptr = self.lib.cac_engine_new(nb, bd, nc, cd, ns, sd, len(bps), k.d(bps), C.byref(tb), C.byref(op))
         if not self.ptr:
@@ -421,3 +349,114 @@ class CEngine:
 
     def __del__(self):
         self.close()
+
+
+def _block_descs(system: DelaySystem, k: _Keep) -> C.Array[BlockDesc]:
+    """The engine's description of each block: sizes, kernel addresses, numbers, sparsity and input slots."""
+    nb = len(system.blocks)
+    if nb > 64:
+        raise ValueError("at most 64 blocks")
+    bd = (BlockDesc * nb)()
+    for i, b in enumerate(system.blocks):
+        m, lib = b.lib.meta, b.lib
+        if not lib.compiled:
+            raise ValueError("the compiled engine needs compiled kernels")
+        d = bd[i]
+        d.nx, d.ny, d.nu, d.npar = m["nx"], m["ny"], m["nu"], m["np"]
+        d.aux_kind = AUX_KINDS[b.aux_kind] if m["naux"] else 0
+        d.rhs, d.jac, d.event = lib.symbol("rhs"), lib.symbol("jacobian_parts"), lib.symbol("event")
+        d.rhs_work, d.jac_work = lib.symbol("rhs_work"), lib.symbol("jacobian_parts_work")
+        d.event_work = lib.symbol("event_work")
+        d.par, d.x0 = k.d(b.par), k.d(b.x0)
+        d.jyy_col, d.jyy_row = k.c(m["jyy"][0]), k.c(m["jyy"][1])
+        d.jyw_col, d.jyw_row = k.c(m["jyw"][0]), k.c(m["jyw"][1])
+        d.ng, d.pg = m["ng"], m["pg"]
+        d.dg_col, d.dg_row = k.c(m["dg"][0]), k.c(m["dg"][1])
+        gp = np.array(m["gram_pairs"], np.int32).reshape(-1, 2)
+        d.gram_a, d.gram_b = k.i(gp[:, 0]), k.i(gp[:, 1])
+        al = m["aux_layout"]
+        if al and d.aux_kind:
+            d.aux_p, d.pd_off, d.s_idx = al["p"], al["pd_offset"], al["s_index"]
+            d.par_mu0, d.par_kappa0, d.par_P0 = al["par_mu0"], al["par_kappa0"], al["par_P0"]
+        d.nslots = len(b.slots)
+        d.slot_kind = k.i([s.kind for s in b.slots])
+        d.slot_arg = k.i([s.arg for s in b.slots])
+        d.slot_off = k.i([s.offset for s in b.slots])
+        d.events = int(b.events and m["has_event"])
+    return bd
+
+
+def _channel_descs(system: DelaySystem, k: _Keep) -> C.Array[ChanDesc]:
+    """The engine's description of each delayed channel (at least one entry, for a valid pointer)."""
+    nc = len(system.channels)
+    cd = (ChanDesc * max(nc, 1))()
+    for i, ch in enumerate(system.channels):
+        cd[i].src_block, cd[i].ncomp, cd[i].delay_signal = ch.src, len(ch.comps), ch.delay
+        cd[i].comps = k.i(ch.comps)
+    return cd
+
+
+def _signal_descs(system: DelaySystem, k: _Keep) -> C.Array[SigDesc]:
+    """The engine's description of each piecewise signal (at least one entry, for a valid pointer)."""
+    ns = len(system.signals)
+    sd = (SigDesc * max(ns, 1))()
+    for i, s in enumerate(system.signals):
+        sd[i].npieces, sd[i].use_ref = s.tref.size, int(s.use_ref)
+        sd[i].breaks, sd[i].tref, sd[i].poly = k.d(s.breaks), k.d(s.tref), k.d(s.poly)
+        sd[i].soff, sd[i].sa, sd[i].sw, sd[i].sp = k.i(s.soff), k.d(s.sa), k.d(s.sw), k.d(s.sp)
+    return sd
+
+
+def _tableau(tab: RosenbrockTableau, k: _Keep) -> Tableau:
+    """The Rosenbrock method's coefficients as the engine's struct."""
+    return Tableau(
+        stages=tab.stages,
+        nodes=tab.c.size,
+        A=k.d(tab.A),
+        CC=k.d(tab.CC),
+        D=k.d(tab.D),
+        node=k.i(tab.node),
+        c=k.d(tab.c),
+        M=k.d(tab.M),
+        E=k.d(tab.E),
+        d3=k.d(tab.d3),
+        d4=k.d(tab.d4),
+        gamma=tab.gamma,
+        err_order=tab.err_order,
+    )
+
+
+def _options(
+    ctl: StepControl,
+    *,
+    rtol: float,
+    atol: float,
+    h0: float,
+    hmax: float,
+    t_end: float,
+    max_steps: int,
+    fixed_step: bool,
+) -> Options:
+    """The tolerances, limits and step-size control as the engine's struct."""
+    return Options(
+        rtol=rtol,
+        atol=atol,
+        h0=h0,
+        hmax=hmax,
+        t_end=t_end,
+        max_steps=max_steps,
+        fixed_step=int(fixed_step),
+        safety=ctl.safety,
+        fac_min=ctl.fac_min,
+        fac_max=ctl.fac_max,
+        err_floor=ctl.err_floor,
+        errold_floor=ctl.errold_floor,
+        delay_iter_tol=ctl.delay_iter_tol,
+        nonfinite_shrink=ctl.nonfinite_shrink,
+        delay_fail_shrink=ctl.delay_fail_shrink,
+        hmin_rel=ctl.hmin_rel,
+        blowup=ctl.blowup,
+        bp_tol=ctl.bp_tol,
+        event_xtol=ctl.event_xtol,
+        max_delay_iters=ctl.max_delay_iters,
+    )

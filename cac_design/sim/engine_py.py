@@ -10,6 +10,8 @@ and the independent check of the compiled engine (tests compare the two).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from scipy.linalg import lu_factor, lu_solve
 
@@ -19,6 +21,8 @@ from .system import DelaySystem
 from .tableau import RosenbrockTableau, StepControl
 
 ST_RUNNING, ST_DONE, ST_MAX_STEPS, ST_DELAY_ITER, ST_NONFINITE, ST_UNDERFLOW, ST_BLOWUP = 0, 1, 2, 3, 4, 5, 6
+#: a stage's verdict: the step was rejected and is retried (with the smaller step it set); no status
+_AGAIN = -1
 
 
 def forgetting_factor(x: np.ndarray, par: np.ndarray, layout: dict, kind: str, grad: bool = False, strict: bool = True):
@@ -97,7 +101,7 @@ class PyEngine:
         self.ib = 0
         self.status, self.fail_index, self.fail_t, self.fail_h = ST_RUNNING, -1, 0.0, 0.0
         self.stats = dict(steps=0, rejected=0, step_calls=0, delay_iterations=0, nonfinite_rejections=0, aux_failures=0)
-        self.ev = []
+        self.ev: list[tuple[float, int, int]] = []  # (time, block, new mode) of each event
         self.modes = [0] * len(system.blocks)
         self.gap_prev = [-1.0] * len(system.blocks)
         for i, b in enumerate(system.blocks):
@@ -184,136 +188,210 @@ class PyEngine:
         return status
 
     def run(self, t_stop: float) -> int:
-        o, c, tab = self.o, self.ctl, self.tab
-        expo = 1.0 / (tab.err_order + 1)
+        """Integrate until ``t_stop`` is passed (status ST_RUNNING), the end is reached or a failure: the status.
+
+        Each step: land on the next breakpoint (:meth:`_plan`), take the step with the delayed inputs iterated
+        inside it (:meth:`_attempt`), reject a non-finite or too inaccurate step (:meth:`_check`), retake it to
+        end on an event (:meth:`_event_retake`), then accept it (:meth:`_accept`).
+        """
+        o = self.o
         if self.status != ST_RUNNING:
             return self.status
-        names_rel = lambda x, xr: np.abs(x - xr) / (o["atol"] + o["rtol"] * np.abs(x))  # noqa: E731
         while self.t < o["t_end"]:
-            t, h = self.t, self.h
+            t = self.t
             if self.stats["steps"] >= o["max_steps"]:
-                return self._fail(ST_MAX_STEPS, int(np.argmax(names_rel(self.x, self.xprev))))
-            while self.ib < len(self.bps) and self.bps[self.ib] <= t + c.bp_tol:
-                self.ib += 1
-            tbp = self.bps[self.ib] if self.ib < len(self.bps) else o["t_end"]
-            h = min(h, o["hmax"])
-            land = t + h >= tbp - 1e-12
-            if land:
-                h = tbp - t
-            self.h = h
-            ref = t + 0.5 * h
-            self._set_prov(t, h, None, None, None)
-            Us, uds, inside = self._inputs(t, h, ref)
-            out = self._step(h, Us, uds)
-            self.stats["step_calls"] += 1
-            err = np.sqrt(out[3] / self.nx) if out is not None else np.nan
-            if inside and np.isfinite(err):
-                ok = False
-                x1, c3, c4 = out[0], out[1], out[2]
-                for _ in range(c.max_delay_iters):
-                    self._set_prov(t, h, x1, c3, c4)
-                    Us, uds, _ = self._inputs(t, h, ref)
-                    out = self._step(h, Us, uds)
-                    self.stats["step_calls"] += 1
-                    self.stats["delay_iterations"] += 1
-                    err = np.sqrt(out[3] / self.nx) if out is not None else np.nan
-                    if not np.isfinite(err):
-                        break
-                    chg = float(np.max(np.abs(out[0] - x1) / (o["atol"] + o["rtol"] * np.abs(out[0]))))
-                    x1, c3, c4 = out[0], out[1], out[2]
-                    if chg < c.delay_iter_tol:
-                        ok = True
-                        break
-                self._set_prov(t, h, None, None, None)
-                if not ok and np.isfinite(err):
-                    self.stats["rejected"] += 1
-                    self.h = h * c.delay_fail_shrink
-                    self.reject = True
-                    if self.h < c.hmin_rel * max(1.0, t):
-                        return self._fail(ST_DELAY_ITER, -1)
-                    continue
-            finite = np.isfinite(err) and out is not None and np.all(np.isfinite(out[0]))
-            if not finite:
-                bad = np.where(~np.isfinite(out[0]))[0] if out is not None else np.array([], int)
-                self.stats["nonfinite_rejections"] += 1
-                self.stats["rejected"] += 1
-                self.h = h * c.nonfinite_shrink
-                self.reject = True
-                if o["fixed_step"] or self.h < c.hmin_rel * max(1.0, t):
-                    return self._fail(ST_NONFINITE, int(bad[0]) if bad.size else -1)
+                return self._fail(ST_MAX_STEPS, int(np.argmax(self._rel_change(self.x, self.xprev))))
+            h, tbp, land = self._plan(t)
+            out, err, verdict = self._attempt(t, h)
+            if verdict is None:
+                verdict = self._check(t, h, out, err)
+            if verdict == _AGAIN:
                 continue
+            if verdict is not None:
+                return verdict
             x1, c3, c4 = out[0], out[1], out[2]
-            if not o["fixed_step"] and err > 1.0:
-                self.stats["rejected"] += 1
-                fac = max(c.fac_min, min(c.fac_max, err**expo / c.safety))
-                self.h = h / fac
-                self.reject = True
-                if self.h < c.hmin_rel * max(1.0, t):
-                    return self._fail(ST_UNDERFLOW, int(np.argmax(np.abs(x1) / (np.abs(x1) + 1))))
+            g1, retake = self._event_retake(h, x1, c3, c4)
+            if retake is not None:
+                self.h = retake * h
                 continue
-            # events: retake the step so that it ends on the earliest sign change
-            g1 = {}
-            smin, retake = 2.0, False
-            for i, b in enumerate(self.sys.blocks):
-                if not self._events(i):
-                    continue
-                sl = slice(self.off[i], self.off[i] + b.nx)
-                g1[i] = self._gap(i, x1[sl])
-                crossing = (self.modes[i] == 0 and g1[i] > 0.0) or (self.modes[i] == 1 and g1[i] < 0.0)
-                if crossing and h > 1e-12:
-
-                    def gs(sv, sl=sl, i=i, x1=x1, c3=c3, c4=c4):
-                        return self._gap(i, dense_eval(self.x[sl], x1[sl], c3[sl], c4[sl], sv))
-
-                    g0 = gs(0.0)
-                    if g0 * g1[i] < 0:
-                        from scipy.optimize import brentq
-
-                        ss = brentq(gs, 0.0, 1.0, xtol=c.event_xtol)
-                        if ss * h > 1e-11 and ss < 1 - 1e-9 and ss < smin:
-                            smin, retake = ss, True
-            if retake:
-                self.h = smin * h
-                continue
-            for i, b in enumerate(self.sys.blocks):
-                sl = slice(self.off[i], self.off[i] + b.nx)
-                self.hist[i].append(t, h, np.stack([self.x[sl], x1[sl], c3[sl], c4[sl]]))
-            t_new = tbp if land else t + h
-            self.stats["steps"] += 1
-            if np.any(np.abs(x1) > c.blowup):
-                self.xprev, self.x, self.t = self.x, x1, t_new
-                return self._fail(ST_BLOWUP, int(np.argmax(np.abs(x1))))
-            for i in g1:
-                g = g1[i]
-                m = self.modes[i]
-                if (m == 0 and g > -1e-9 and self.gap_prev[i] <= 0.0 and g >= self.gap_prev[i]) or (
-                    m == 1 and g < 1e-9 and self.gap_prev[i] >= 0.0 and g <= self.gap_prev[i]
-                ):
-                    self.modes[i] = 1 - m
-                    self.ev.append((t_new, i, self.modes[i]))
-                self.gap_prev[i] = g
-            hnew = h
-            if not o["fixed_step"]:
-                ef = max(err, c.err_floor)
-                fac = max(c.fac_min, min(c.fac_max, ef**expo / c.safety))
-                hnew = h / fac
-                if not self.first:
-                    facp = (self.hold / h) * (ef * ef / self.errold) ** expo / c.safety
-                    facp = max(c.fac_min, min(c.fac_max, facp))
-                    hnew = h / max(fac, facp)
-                self.first = False
-                self.hold, self.errold = h, max(c.errold_floor, err)
-                if self.reject:
-                    hnew = min(hnew, h)
-            self.reject = False
-            self.xprev, self.x, self.t = self.x, x1, t_new
-            if land and self.ib < len(self.bps) - 1:
-                self.ib += 1
-            self.h = o["h0"] if o["fixed_step"] else hnew
+            verdict = self._accept(t, h, tbp if land else t + h, land, (x1, c3, c4), g1, err)
+            if verdict is not None:
+                return verdict
             if self.t >= t_stop:
                 return ST_RUNNING
         self.status = ST_DONE
         return ST_DONE
+
+    def _rel_change(self, x: np.ndarray, xr: np.ndarray) -> np.ndarray:
+        o = self.o
+        return np.abs(x - xr) / (o["atol"] + o["rtol"] * np.abs(x))
+
+    def _plan(self, t: float) -> tuple[float, float, bool]:
+        """The step from ``t``: ``(h, next breakpoint, lands on it)``; h limited by hmax and the breakpoint."""
+        o, c = self.o, self.ctl
+        while self.ib < len(self.bps) and self.bps[self.ib] <= t + c.bp_tol:
+            self.ib += 1
+        tbp = self.bps[self.ib] if self.ib < len(self.bps) else o["t_end"]
+        h = min(self.h, o["hmax"])
+        land = t + h >= tbp - 1e-12
+        if land:
+            h = tbp - t
+        self.h = h
+        return h, tbp, land
+
+    def _attempt(self, t: float, h: float) -> tuple[Any, float, int | None]:
+        """The step ``(out, err, verdict)``: delayed times inside it are iterated on the step's own dense output.
+
+        ``verdict``: None (go on to the checks), :data:`_AGAIN` (the iteration did not settle: retried smaller)
+        or the failure status.
+        """
+        c = self.ctl
+        ref = t + 0.5 * h
+        self._set_prov(t, h, None, None, None)
+        Us, uds, inside = self._inputs(t, h, ref)
+        out = self._step(h, Us, uds)
+        self.stats["step_calls"] += 1
+        err = np.sqrt(out[3] / self.nx) if out is not None else np.nan
+        if not (inside and np.isfinite(err)):
+            return out, err, None
+        ok = False
+        x1, c3, c4 = out[0], out[1], out[2]
+        for _ in range(c.max_delay_iters):
+            self._set_prov(t, h, x1, c3, c4)
+            Us, uds, _ = self._inputs(t, h, ref)
+            out = self._step(h, Us, uds)
+            self.stats["step_calls"] += 1
+            self.stats["delay_iterations"] += 1
+            err = np.sqrt(out[3] / self.nx) if out is not None else np.nan
+            if not np.isfinite(err):
+                break
+            chg = float(np.max(self._rel_change(out[0], x1)))
+            x1, c3, c4 = out[0], out[1], out[2]
+            if chg < c.delay_iter_tol:
+                ok = True
+                break
+        self._set_prov(t, h, None, None, None)
+        if not ok and np.isfinite(err):
+            self.stats["rejected"] += 1
+            self.h = h * c.delay_fail_shrink
+            self.reject = True
+            if self.h < c.hmin_rel * max(1.0, t):
+                return out, err, self._fail(ST_DELAY_ITER, -1)
+            return out, err, _AGAIN
+        return out, err, None
+
+    def _check(self, t: float, h: float, out: Any, err: float) -> int | None:
+        """Reject a non-finite step or one above the tolerance: :data:`_AGAIN` (retried smaller), a failure status,
+        or None (accepted so far)."""
+        o, c = self.o, self.ctl
+        finite = np.isfinite(err) and out is not None and np.all(np.isfinite(out[0]))
+        if not finite:
+            bad = np.where(~np.isfinite(out[0]))[0] if out is not None else np.array([], int)
+            self.stats["nonfinite_rejections"] += 1
+            self.stats["rejected"] += 1
+            self.h = h * c.nonfinite_shrink
+            self.reject = True
+            if o["fixed_step"] or self.h < c.hmin_rel * max(1.0, t):
+                return self._fail(ST_NONFINITE, int(bad[0]) if bad.size else -1)
+            return _AGAIN
+        x1 = out[0]
+        if not o["fixed_step"] and err > 1.0:
+            self.stats["rejected"] += 1
+            fac = max(c.fac_min, min(c.fac_max, err ** (1.0 / (self.tab.err_order + 1)) / c.safety))
+            self.h = h / fac
+            self.reject = True
+            if self.h < c.hmin_rel * max(1.0, t):
+                return self._fail(ST_UNDERFLOW, int(np.argmax(np.abs(x1) / (np.abs(x1) + 1))))
+            return _AGAIN
+        return None
+
+    def _event_retake(
+        self, h: float, x1: np.ndarray, c3: np.ndarray, c4: np.ndarray
+    ) -> tuple[dict[int, float], float | None]:
+        """The event gaps at the step's end, and the fraction of the step to retake it with so that it ends on the
+        earliest sign change inside it (None: no event inside)."""
+        c = self.ctl
+        g1 = {}
+        smin, retake = 2.0, False
+        for i, b in enumerate(self.sys.blocks):
+            if not self._events(i):
+                continue
+            sl = slice(self.off[i], self.off[i] + b.nx)
+            g1[i] = self._gap(i, x1[sl])
+            crossing = (self.modes[i] == 0 and g1[i] > 0.0) or (self.modes[i] == 1 and g1[i] < 0.0)
+            if crossing and h > 1e-12:
+
+                def gs(sv, sl=sl, i=i, x1=x1, c3=c3, c4=c4):
+                    return self._gap(i, dense_eval(self.x[sl], x1[sl], c3[sl], c4[sl], sv))
+
+                g0 = gs(0.0)
+                if g0 * g1[i] < 0:
+                    from scipy.optimize import brentq
+
+                    ss = brentq(gs, 0.0, 1.0, xtol=c.event_xtol)
+                    if ss * h > 1e-11 and ss < 1 - 1e-9 and ss < smin:
+                        smin, retake = ss, True
+        return g1, (smin if retake else None)
+
+    def _accept(
+        self,
+        t: float,
+        h: float,
+        t_new: float,
+        land: bool,
+        step: tuple[np.ndarray, np.ndarray, np.ndarray],
+        g1: dict[int, float],
+        err: float,
+    ) -> int | None:
+        """Accept the step: histories, blow-up check, event modes, the next step size; a failure status or None."""
+        o, c = self.o, self.ctl
+        x1, c3, c4 = step
+        for i, b in enumerate(self.sys.blocks):
+            sl = slice(self.off[i], self.off[i] + b.nx)
+            self.hist[i].append(t, h, np.stack([self.x[sl], x1[sl], c3[sl], c4[sl]]))
+        self.stats["steps"] += 1
+        if np.any(np.abs(x1) > c.blowup):
+            self.xprev, self.x, self.t = self.x, x1, t_new
+            return self._fail(ST_BLOWUP, int(np.argmax(np.abs(x1))))
+        self._switch_modes(g1, t_new)
+        hnew = self._next_h(h, err)
+        self.reject = False
+        self.xprev, self.x, self.t = self.x, x1, t_new
+        if land and self.ib < len(self.bps) - 1:
+            self.ib += 1
+        self.h = o["h0"] if o["fixed_step"] else hnew
+        return None
+
+    def _switch_modes(self, g1: dict[int, float], t_new: float) -> None:
+        """Flip the mode of each block whose gap changed sign over the accepted step (an event at ``t_new``)."""
+        for i in g1:
+            g = g1[i]
+            m = self.modes[i]
+            if (m == 0 and g > -1e-9 and self.gap_prev[i] <= 0.0 and g >= self.gap_prev[i]) or (
+                m == 1 and g < 1e-9 and self.gap_prev[i] >= 0.0 and g <= self.gap_prev[i]
+            ):
+                self.modes[i] = 1 - m
+                self.ev.append((t_new, i, self.modes[i]))
+            self.gap_prev[i] = g
+
+    def _next_h(self, h: float, err: float) -> float:
+        """The next step size from the accepted one's error (Gustafsson's predictive control; h itself when fixed)."""
+        o, c = self.o, self.ctl
+        expo = 1.0 / (self.tab.err_order + 1)
+        hnew = h
+        if not o["fixed_step"]:
+            ef = max(err, c.err_floor)
+            fac = max(c.fac_min, min(c.fac_max, ef**expo / c.safety))
+            hnew = h / fac
+            if not self.first:
+                facp = (self.hold / h) * (ef * ef / self.errold) ** expo / c.safety
+                facp = max(c.fac_min, min(c.fac_max, facp))
+                hnew = h / max(fac, facp)
+            self.first = False
+            self.hold, self.errold = h, max(c.errold_floor, err)
+            if self.reject:
+                hnew = min(hnew, h)
+        return hnew
 
     # --- the CEngine read-out interface
     def history(self, i):

@@ -32,7 +32,7 @@ class DenseHistory:
         self.h = np.empty(capacity)
         self.coef = np.empty((capacity, 4, self.nx))
         self.n = 0
-        self.prov = None  # (t0, h, coef (4, nx)) of the step being computed
+        self.prov: tuple[float, float, np.ndarray] | None = None  # (t0, h, coef (4, nx)) of the step being computed
         self._subs: dict = {}  # (n, components) -> their coefficients, (4, n, len) (queries of a few components)
 
     @classmethod
@@ -88,17 +88,17 @@ class DenseHistory:
                 s = (tq - self.t[k])[:, None] / h
                 c0, c1, c2, c3 = self._coefficients(k, idx, full)
                 vi[acc] = dense_eval(c0, c1, c2, c3, s)
-                if deriv:
+                if di is not None:
                     di[acc] = dense_deriv(c0, c1, c2, c3, s, h)
-            if ins.any():
+            if self.prov is not None and ins.any():
                 t0, h, c = self.prov
                 s = ((tp[ins] - t0) / h)[:, None]
                 ci = c[:, idx]
                 vi[ins] = dense_eval(ci[0], ci[1], ci[2], ci[3], s)
-                if deriv:
+                if di is not None:
                     di[ins] = dense_deriv(ci[0], ci[1], ci[2], ci[3], s, h)
             val[post] = vi
-            if deriv:
+            if der is not None:
                 der[post] = di
         return (val, der) if deriv else (val, None)
 

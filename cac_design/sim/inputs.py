@@ -36,20 +36,20 @@ class InputAssembler:
                 tau = ts - T
                 v, d = self.hist[ch.src].query(tau, ch.comps, deriv=rates)
                 U[:, o : o + len(ch.comps)] = v
-                if rates:
+                if ud is not None:
                     ud[o : o + len(ch.comps)] = d[0] * (1.0 - Td[0])
                 if t0 is not None and tau.max() > t0:
                     inside = True
             elif sl.kind == SLOT_DELAY_RATE:
                 _, Td, Tdd = self.system.signals[self.system.channels[sl.arg].delay].eval(ts)
                 U[:, o] = Td
-                if rates:
+                if ud is not None:
                     ud[o] = Tdd[0]
             elif sl.kind == SLOT_SIGNAL:
                 if sl.arg >= 0:
                     v, d, _ = self.system.signals[sl.arg].eval(ts, ref)
                     U[:, o] = v
-                    if rates:
+                    if ud is not None:
                         ud[o] = d[0]
             elif sl.kind == SLOT_MODE:
                 m = None if modes is None else modes[b]

@@ -10,6 +10,7 @@ right-hand side (contact ⇔ gap > 0): no event location, so this method is only
 from __future__ import annotations
 
 import time
+from typing import Any
 
 import numpy as np
 from scipy.integrate import BDF, Radau
@@ -18,7 +19,7 @@ from .engine_py import forgetting_factor
 from .history import DenseHistory
 from .inputs import InputAssembler
 from .solver import SimStatus, Solution
-from .system import DelaySystem
+from .system import BlockInstance, DelaySystem
 
 
 class _ScipyHistory:
@@ -43,27 +44,27 @@ class _ScipyHistory:
         return val, (np.zeros_like(val) if deriv else None)
 
 
-def integrate_scipy(
-    system: DelaySystem, *, t_end: float, rtol: float, atol: float, method: str = "BDF", max_step: float = np.inf
-) -> Solution:
-    """Integrate with SciPy (status, histories on SciPy's own steps re-sampled as dense steps)."""
-    blocks = system.blocks
-    offs = system.offsets()
-    shared = {"sols": [], "t0s": []}
-    hists = [_ScipyHistory(shared, off, b.x0) for b, off in zip(blocks, offs)]
-    inputs = InputAssembler(system, hists)
-    nf = [0, 0]
+class _ScipyProblem:
+    """The delayed loop as SciPy's ODE right-hand side and Jacobian (delayed inputs from SciPy's dense outputs)."""
 
-    def modes_at(x):
+    def __init__(self, system: DelaySystem, shared: dict[str, list]):
+        self.blocks = system.blocks
+        self.offs = system.offsets()
+        hists = [_ScipyHistory(shared, off, b.x0) for b, off in zip(self.blocks, self.offs)]
+        self.inputs = InputAssembler(system, hists)
+        self.nf = [0, 0]  # right-hand side and Jacobian evaluations
+
+    def modes_at(self, x: np.ndarray) -> list[float]:
         modes = []
-        for b, off in zip(blocks, offs):
+        for b, off in zip(self.blocks, self.offs):
             if b.events and b.lib.meta["has_event"]:
                 modes.append(1.0 if float(b.lib.functions["event"](x[off : off + b.nx], b.par)) > 0 else 0.0)
             else:
                 modes.append(0.0)
         return modes
 
-    def mu(b, xb, grad):
+    @staticmethod
+    def mu(b: BlockInstance, xb: np.ndarray, grad: bool) -> tuple[Any, Any]:
         if not b.lib.meta["naux"] or b.aux_kind == "none":
             return 0.0, None
         with np.errstate(all="ignore"):
@@ -72,24 +73,24 @@ def integrate_scipy(
             except np.linalg.LinAlgError:
                 return np.nan, (np.full(xb.size, np.nan) if grad else None)
 
-    def rhs(t, x):
-        nf[0] += 1
-        md = modes_at(x)
+    def rhs(self, t: float, x: np.ndarray) -> np.ndarray:
+        self.nf[0] += 1
+        md = self.modes_at(x)
         out = []
-        for i, (b, off) in enumerate(zip(blocks, offs)):
-            U, _, _ = inputs.at(i, np.array([t]), modes=md)
+        for i, (b, off) in enumerate(zip(self.blocks, self.offs)):
+            U, _, _ = self.inputs.at(i, np.array([t]), modes=md)
             xb = x[off : off + b.nx]
-            out.append(np.asarray(b.lib.functions["rhs"](xb, U[0], b.par, mu(b, xb, False)[0])).ravel())
+            out.append(np.asarray(b.lib.functions["rhs"](xb, U[0], b.par, self.mu(b, xb, False)[0])).ravel())
         return np.concatenate(out)
 
-    def jac(t, x):
-        nf[1] += 1
-        md = modes_at(x)
+    def jac(self, t: float, x: np.ndarray) -> np.ndarray:
+        self.nf[1] += 1
+        md = self.modes_at(x)
         J = np.zeros((x.size, x.size))
-        for i, (b, off) in enumerate(zip(blocks, offs)):
-            U, _, _ = inputs.at(i, np.array([t]), modes=md)
+        for i, (b, off) in enumerate(zip(self.blocks, self.offs)):
+            U, _, _ = self.inputs.at(i, np.array([t]), modes=md)
             xb = x[off : off + b.nx]
-            m, g = mu(b, xb, True)
+            m, g = self.mu(b, xb, True)
             _, _, Jb, Ja = b.lib.functions["jfull"](xb, U[0], b.par, m, np.zeros(b.nu))
             Jb = np.asarray(Jb)
             if g is not None:
@@ -97,10 +98,39 @@ def integrate_scipy(
             J[off : off + b.nx, off : off + b.nx] = Jb
         return J
 
+
+def _resampled(system: DelaySystem, sols: list) -> list[DenseHistory]:
+    """Each block's history re-sampled as dense steps (cubic Hermite through SciPy's dense output at 4 points
+    per step)."""
+    out = []
+    for b, off in zip(system.blocks, system.offsets()):
+        hist = DenseHistory(b.x0)
+        for sol in sols:
+            ta, tb = sol.t_old, sol.t
+            h = tb - ta
+            xa, xb = sol(ta)[off : off + b.nx], sol(tb)[off : off + b.nx]
+            x13, x23 = sol(ta + h / 3)[off : off + b.nx], sol(ta + 2 * h / 3)[off : off + b.nx]
+            # x(s) = xa(1-s) + s(xb + (1-s)(c3 + s c4)): solve for c3, c4 at s = 1/3, 2/3
+            r1 = (x13 - xa * (2 / 3) - xb / 3) / (1 / 3 * 2 / 3)
+            r2 = (x23 - xa / 3 - xb * (2 / 3)) / (2 / 3 * 1 / 3)
+            c4 = (r2 - r1) * 3.0
+            c3 = r1 - c4 / 3.0
+            hist.append(ta, h, np.stack([xa, xb, c3, c4]))
+        out.append(hist)
+    return out
+
+
+def integrate_scipy(
+    system: DelaySystem, *, t_end: float, rtol: float, atol: float, method: str = "BDF", max_step: float = np.inf
+) -> Solution:
+    """Integrate with SciPy (status, histories on SciPy's own steps re-sampled as dense steps)."""
+    shared: dict[str, list] = {"sols": [], "t0s": []}  # SciPy's accepted steps and their start times
+    prob = _ScipyProblem(system, shared)
+    nf = prob.nf
     cls = {"BDF": BDF, "Radau": Radau}[method]
-    x0 = np.concatenate([b.x0 for b in blocks])
+    x0 = np.concatenate([b.x0 for b in system.blocks])
     t0 = time.perf_counter()
-    solver = cls(rhs, 0.0, x0, t_end, rtol=rtol, atol=atol, jac=jac, max_step=max_step)
+    solver = cls(prob.rhs, 0.0, x0, t_end, rtol=rtol, atol=atol, jac=prob.jac, max_step=max_step)
     steps, failure = 0, None
     while solver.status == "running":
         solver.step()
@@ -113,22 +143,7 @@ def integrate_scipy(
         steps += 1
     wall = time.perf_counter() - t0
     t_final = float(shared["sols"][-1].t) if shared["sols"] else 0.0
-    # re-sample as dense histories (cubic Hermite through SciPy's dense output at 4 points per step)
-    out = []
-    for b, off in zip(blocks, offs):
-        hist = DenseHistory(b.x0)
-        for sol in shared["sols"]:
-            ta, tb = sol.t_old, sol.t
-            h = tb - ta
-            xa, xb = sol(ta)[off : off + b.nx], sol(tb)[off : off + b.nx]
-            x13, x23 = sol(ta + h / 3)[off : off + b.nx], sol(ta + 2 * h / 3)[off : off + b.nx]
-            # x(s) = xa(1-s) + s(xb + (1-s)(c3 + s c4)): solve for c3, c4 at s = 1/3, 2/3
-            r1 = (x13 - xa * (2 / 3) - xb / 3) / (1 / 3 * 2 / 3)
-            r2 = (x23 - xa / 3 - xb * (2 / 3)) / (2 / 3 * 1 / 3)
-            c4 = (r2 - r1) * 3.0
-            c3 = r1 - c4 / 3.0
-            hist.append(ta, h, np.stack([xa, xb, c3, c4]))
-        out.append(hist)
+    out = _resampled(system, shared["sols"])
     return Solution(
         status=SimStatus.OK if failure is None else SimStatus.FAILED,
         failure=failure,

@@ -15,13 +15,19 @@ import functools
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ..errors import InputError
-from ..spec.scenario import Scenario
+from ..spec.scenario import EnvironmentSpec, InitialSpec, OperatorSpec, Scenario
 from .controllers import Controller, make_controller
 from .joint_ranges import check_start
+
+if TYPE_CHECKING:
+    from ..codegen import ModelFunctions
+    from ..spec.delays import DelayBounds, DelayProfile
+    from ..spec.forces import ForceProfile
 
 
 def state_width(n: int, p: int) -> int:
@@ -71,11 +77,11 @@ class ResolvedRun:
     """
 
     scenario: Scenario
-    models: tuple
+    models: tuple[ModelFunctions, ModelFunctions]
     controller: Controller
-    delays: tuple
-    bounds: tuple
-    force: object
+    delays: tuple[DelayProfile, ...]  # (master -> slave, slave -> master)
+    bounds: tuple  # their DelayBounds (left unparametrised: study.plan hands tuple(bounds) on as a pair)
+    force: ForceProfile
     plant_theta: tuple[np.ndarray, np.ndarray]
     derived: dict = field(default_factory=dict)
     base_dir: Path | None = None
@@ -132,12 +138,12 @@ def _effort_of_spec(spec) -> tuple[float, ...] | None:
     if not bodies:
         return None
     eff = [getattr(getattr(b, "joint", None), "effort", None) for b in bodies]
-    return None if any(e is None or not e > 0 for e in eff) else tuple(float(e) for e in eff)
+    return None if any(e is None or not e > 0 for e in eff) else tuple(float(e) for e in eff if e is not None)
 
 
 def _efforts(sc: Scenario, n: int, base: Path | None, derived: dict) -> tuple:
     """The effort limits of both sides: the scenario's ``actuators`` entries, else the robots' own."""
-    out = []
+    out: list[np.ndarray | None] = []
     for side, key in (("master", "effort_master"), ("slave", "effort_slave")):
         given = getattr(sc.actuators, key)
         if given:
@@ -217,9 +223,50 @@ def resolve(
     >>> r.models[0].dof, r.scenario.initial.theta_hat_m, round(r.bounds[0].d, 6)
     (2, (0.4, 0.1, 0.2, 0.32, 0.7), 0.9)
     """
-    sc = scenario
     base = Path(base_dir) if base_dir is not None else None
-    repl, cac_repl = {}, {}
+    sc = _overridden(scenario, controller, variant, prediction, force_scale)
+    mm, ms = _models(sc, models, base)
+    _check_pair(sc, mm, ms)
+    n, pm, ps, w = mm.dof, mm.n_params, ms.n_params, mm.task_dim
+    check_grid_memory(sc, n, pm, ps)
+    derived: dict = {}
+    initial = _initial(sc, mm, ms, derived, allow_outside_limits)
+    _check_gains(sc, mm, ms)
+    op = _operator(sc, w, derived)
+    env = _environment(sc, w, derived)
+    tm, ts = _plant_theta(sc, mm, ms)
+    profiles, bounds = _channels(sc, base)
+    try:
+        force = op.profile(base)
+    except InputError as e:
+        raise InputError("scenario.operator", e.value, f"{e.field}: {e.reason}") from None
+    sc = dataclasses.replace(sc, initial=initial, operator=op, environment=env)
+    effort = _efforts(sc, n, base, derived)
+    ctl = make_controller(sc.controller, sc.cac, saturate=sc.actuators.saturate)
+    return ResolvedRun(
+        scenario=sc,
+        models=(mm, ms),
+        controller=ctl,
+        delays=profiles,
+        bounds=bounds,
+        force=force,
+        plant_theta=(tm, ts),
+        derived=derived,
+        base_dir=base,
+        effort=effort,
+    )
+
+
+# ------------------------------------------------------------------------------------------------
+# the stages of resolve, in its order (the first bad entry is the one reported)
+
+
+def _overridden(
+    sc: Scenario, controller: str | None, variant: str | None, prediction: str | None, force_scale: float | None
+) -> Scenario:
+    """``sc`` with the command line's overrides applied (an error names the scenario field)."""
+    repl: dict[str, Any] = {}
+    cac_repl: dict[str, Any] = {}
     if controller is not None:
         repl["controller"] = controller
     if force_scale is not None:
@@ -237,7 +284,11 @@ def resolve(
             sc = dataclasses.replace(sc, **repl)
     except InputError as e:
         raise InputError(f"scenario.{e.field}", e.value, e.reason) from None
-    mm, ms = _models(sc, models, base)
+    return sc
+
+
+def _check_pair(sc: Scenario, mm: ModelFunctions, ms: ModelFunctions) -> None:
+    """Master and slave pair up: the same number of joints and the same task space."""
     if mm.dof != ms.dof:
         raise InputError(
             "scenario.slave",
@@ -248,24 +299,30 @@ def resolve(
         raise InputError(
             "scenario.slave", sc.slave, f"task space of dimension {ms.task_dim}, the master's {mm.task_dim}"
         )
-    n, pm, ps, w = mm.dof, mm.n_params, ms.n_params, mm.task_dim
-    check_grid_memory(sc, n, pm, ps)
-    ini, derived = sc.initial, {}
 
-    what = {
-        "qm": "the master's joints",
-        "qs": "the slave's joints",
-        "dqm": "the master's joints",
-        "dqs": "the slave's joints",
-        "theta_hat_m": "the master's parameters",
-        "theta_hat_s": "the slave's parameters",
-    }
 
-    def fill(key, v, m, default, why):
+#: what the entries of ``initial`` are sized by (for the error messages)
+_INITIAL_WHAT = {
+    "qm": "the master's joints",
+    "qs": "the slave's joints",
+    "dqm": "the master's joints",
+    "dqs": "the slave's joints",
+    "theta_hat_m": "the master's parameters",
+    "theta_hat_s": "the slave's parameters",
+}
+
+
+def _initial(
+    sc: Scenario, mm: ModelFunctions, ms: ModelFunctions, derived: dict, allow_outside_limits: bool
+) -> InitialSpec:
+    """The initial state sized for the robots, the empty entries derived (and said so in ``derived``)."""
+    ini, n = sc.initial, mm.dof
+
+    def fill(key: str, v: tuple, m: int, default: tuple, why: str) -> tuple[float, ...]:
         if len(v) == 0:
             derived[f"initial.{key}"] = why
             return tuple(default)
-        return _vector(f"scenario.initial.{key}", v, m, what[key])
+        return _vector(f"scenario.initial.{key}", v, m, _INITIAL_WHAT[key])
 
     qm = fill("qm", ini.qm, n, _q0(mm), "q_m(0) = 0 (inside the joint limits)")
     qs = fill("qs", ini.qs, n, _q0(ms), "q_s(0) = 0 (inside the joint limits)")
@@ -275,10 +332,13 @@ def resolve(
     dqs = fill("dqs", ini.dqs, n, (0.0,) * n, "dq_s(0) = 0 (the rest history)")
     fac = ini.theta_hat_factor
     why = "0 (no prior knowledge)" if fac == 0 else f"{fac:g} theta of the model"
-    thm = fill("theta_hat_m", ini.theta_hat_m, pm, tuple(fac * mm.theta), f"theta_hat_m(0) = {why}")
-    ths = fill("theta_hat_s", ini.theta_hat_s, ps, tuple(fac * ms.theta), f"theta_hat_s(0) = {why}")
-    initial = dataclasses.replace(ini, qm=qm, qs=qs, dqm=dqm, dqs=dqs, theta_hat_m=thm, theta_hat_s=ths)
-    # gains sized for the robots
+    thm = fill("theta_hat_m", ini.theta_hat_m, mm.n_params, tuple(fac * mm.theta), f"theta_hat_m(0) = {why}")
+    ths = fill("theta_hat_s", ini.theta_hat_s, ms.n_params, tuple(fac * ms.theta), f"theta_hat_s(0) = {why}")
+    return dataclasses.replace(ini, qm=qm, qs=qs, dqm=dqm, dqs=dqs, theta_hat_m=thm, theta_hat_s=ths)
+
+
+def _check_gains(sc: Scenario, mm: ModelFunctions, ms: ModelFunctions) -> None:
+    """Every gain of both controllers has 1 entry or one per joint (per parameter)."""
     for side, mf in (("master", mm), ("slave", ms)):
         g = getattr(sc.cac, side)
         _gain(f"scenario.cac.{side}.K", g.K, mf.dof, "the joints")
@@ -287,6 +347,10 @@ def resolve(
         b = getattr(sc.baseline, side)
         _gain(f"scenario.baseline.{side}.K", b.K, mf.dof, "the joints")
         _gain(f"scenario.baseline.{side}.Gamma", b.Gamma, mf.n_params, "the parameters")
+
+
+def _operator(sc: Scenario, w: int, derived: dict) -> OperatorSpec:
+    """The operator with its force direction sized for the task space (default: the y axis)."""
     op = sc.operator
     if op.direction:
         direction = _vector("scenario.operator.direction", op.direction, w, "the master's task space")
@@ -295,7 +359,11 @@ def resolve(
     else:
         direction = tuple(1.0 if i == 1 else 0.0 for i in range(w))
         derived["operator.direction"] = "the y axis of the task space (the paper's F_h = [0, 1]^T F_hy)"
-    op = dataclasses.replace(op, direction=direction)
+    return dataclasses.replace(op, direction=direction)
+
+
+def _environment(sc: Scenario, w: int, derived: dict) -> EnvironmentSpec:
+    """The environment with its wall normal sized for the task space."""
     env = sc.environment
     try:
         normal = env.normal_vector(w)
@@ -303,21 +371,31 @@ def resolve(
         raise InputError(f"scenario.environment.{e.field}", e.value, e.reason) from None
     if not env.normal:
         derived["environment.normal"] = f"the {env.axis} axis"
-    env = dataclasses.replace(env, normal=normal)
+    return dataclasses.replace(env, normal=normal)
+
+
+def _plant_theta(sc: Scenario, mm: ModelFunctions, ms: ModelFunctions) -> tuple[np.ndarray, np.ndarray]:
+    """The true robots' parameters: the scenario's ``plant`` entries, else the models' θ."""
     plant = sc.plant
     tm = np.asarray(
-        _vector("scenario.plant.theta_master", plant.theta_master, pm, "the master's parameters")
+        _vector("scenario.plant.theta_master", plant.theta_master, mm.n_params, "the master's parameters")
         if plant.theta_master
         else mm.theta,
         float,
     )
     ts = np.asarray(
-        _vector("scenario.plant.theta_slave", plant.theta_slave, ps, "the slave's parameters")
+        _vector("scenario.plant.theta_slave", plant.theta_slave, ms.n_params, "the slave's parameters")
         if plant.theta_slave
         else ms.theta,
         float,
     )
-    # channels and the operator (recorded traces loaded and checked here)
+    return tm, ts
+
+
+def _channels(
+    sc: Scenario, base: Path | None
+) -> tuple[tuple[DelayProfile, DelayProfile], tuple[DelayBounds, DelayBounds]]:
+    """Both channels' delay profiles (recorded traces loaded) and their bounds, Assumption 1 checked."""
     profiles, bounds = [], []
     for key in ("delay_master", "delay_slave"):
         try:
@@ -328,22 +406,4 @@ def resolve(
                 f"scenario.{key}", e.value, e.reason if e.field == key else f"{e.field}: {e.reason}"
             ) from None
         profiles.append(prof)
-    try:
-        force = op.profile(base)
-    except InputError as e:
-        raise InputError("scenario.operator", e.value, f"{e.field}: {e.reason}") from None
-    sc = dataclasses.replace(sc, initial=initial, operator=op, environment=env)
-    effort = _efforts(sc, n, base, derived)
-    ctl = make_controller(sc.controller, sc.cac, saturate=sc.actuators.saturate)
-    return ResolvedRun(
-        scenario=sc,
-        models=(mm, ms),
-        controller=ctl,
-        delays=tuple(profiles),
-        bounds=tuple(bounds),
-        force=force,
-        plant_theta=(tm, ts),
-        derived=derived,
-        base_dir=base,
-        effort=effort,
-    )
+    return (profiles[0], profiles[1]), (bounds[0], bounds[1])

@@ -15,15 +15,19 @@ import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..spec.scenario import Scenario
-from .blocks import BlockLibrary, build_libraries
+from .blocks import BlockLibrary, ParamLayout, build_libraries
 from .names import describe_state, state_hint
 from .resolve import ResolvedRun, resolve
 from .solver import Rosenbrock, SimStatus, Solution
 from .system import SLOT_DELAY_RATE, SLOT_DELAYED, SLOT_MODE, SLOT_SIGNAL, BlockInstance, Channel, DelaySystem, Slot
+
+if TYPE_CHECKING:
+    from ..codegen import ModelFunctions
 
 __all__ = ["simulate", "resolve", "build", "integrate", "SimResult", "BuiltRun", "SimStatus"]
 
@@ -159,72 +163,21 @@ def build(
     without looking them up again.
     """
     t0 = time.perf_counter()
-    r, sc = resolved, resolved.scenario
+    r = resolved
     mm, ms = r.models
-    ctl = r.controller
-    if libraries is not None:
-        libs = tuple(libraries)
-        compiled = all(lib.compiled for lib in libs)
-    else:
-        compiled = _want_compiled(sc, compile)
-        if compiled:
-            from .engine_c import prebuild
-
-            prebuild(cache_dir)  # the engine compiles (once per machine) while the kernels are generated
-        items = [
-            (ctl.structure(mf), (lambda mf=mf, tag=tag: ctl.build_side(mf, tag)), f"{mf.name} {ctl.kind}")
-            for mf, tag in ((mm, "m"), (ms, "s"))
-        ]
-        libs = tuple(build_libraries(items, compiled=compiled, cache_dir=cache_dir))
-    env, op = sc.environment, sc.operator
-    gains = sc.cac if ctl.kind == "cac" else sc.baseline
-    w = mm.task_dim
-    blocks = []
-    n = mm.dof
-    for i, (mf, lib, side) in enumerate(((mm, libs[0], "master"), (ms, libs[1], "slave"))):
-        from .blocks import ParamLayout
-
-        lay = ParamLayout(names=tuple(lib.meta["params"]["names"]), sizes=tuple(lib.meta["params"]["sizes"]))
-        vals = ctl.parameters(getattr(gains, side), mf)
-        vals.update(
-            theta=r.plant_theta[i],
-            force_dir=np.asarray(op.direction, float) * sc.force_scale if i == 0 else np.zeros(w),
-            wall_normal=np.asarray(env.normal, float),
-            wall_position=env.position,
-            wall_stiffness=env.stiffness if (i == 1 and r.wall) else 0.0,
-        )
-        if "filter_pole" in lay.names:
-            vals["filter_pole"] = sc.cac.filter_pole
-        if "tau_max" in lay.names:  # the actuators' limits (resolve refuses saturation without them)
-            vals["tau_max"] = r.effort[i]
-        ini = sc.initial
-        x0 = ctl.initial_state(lib.meta, ini.qm if i == 0 else ini.qs, ini.theta_hat_m if i == 0 else ini.theta_hat_s)
-        ch = 0 if i == 0 else 1  # the master receives the slave's signals through channel 0, and vice versa
-        slots = (
-            Slot(kind=SLOT_DELAYED, arg=ch, offset=0),
-            Slot(kind=SLOT_DELAY_RATE, arg=ch, offset=2 * n),
-            Slot(kind=SLOT_SIGNAL, arg=2 if i == 0 else -1, offset=2 * n + 1),
-            Slot(kind=SLOT_MODE, arg=0, offset=2 * n + 2),
-        )
-        blocks.append(
-            BlockInstance(
-                name=side,
-                lib=lib,
-                par=lay.pack(vals),
-                x0=x0,
-                slots=slots,
-                events=(i == 1 and r.wall),
-                aux_kind=getattr(ctl, "aux_kind", "none"),
-            )
-        )
+    libs, compiled = _libraries(r, compile, cache_dir, libraries)
+    blocks = tuple(
+        _block(r, i, mf, lib, side)
+        for i, (mf, lib, side) in enumerate(((mm, libs[0], "master"), (ms, libs[1], "slave")))
+    )
     sl = [{k: slice(*v) for k, v in lib.meta["slices"].items()} for lib in libs]
     tx = [np.r_[np.arange(s["q"].start, s["q"].stop), np.arange(s["dq"].start, s["dq"].stop)] for s in sl]
     Tm, Ts = r.delays
     system = DelaySystem(
-        blocks=tuple(blocks),
+        blocks=blocks,
         channels=(Channel(src=1, comps=tx[1], delay=1), Channel(src=0, comps=tx[0], delay=0)),
         signals=(Tm.signal(), Ts.signal(), r.force.signal()),
-        breakpoints=tuple(propagated_breakpoints(r.force.breakpoints(), Tm, Ts, sc.horizon)),
+        breakpoints=tuple(propagated_breakpoints(r.force.breakpoints(), Tm, Ts, r.scenario.horizon)),
     )
     nxm = blocks[0].nx
     slices = {f"{k}_m": v for k, v in sl[0].items()}
@@ -238,6 +191,70 @@ def build(
     }
     return BuiltRun(
         resolved=r, libraries=libs, system=system, compiled=compiled, info=info, slices=slices, state_names=names
+    )
+
+
+def _libraries(
+    r: ResolvedRun,
+    compile: bool | None,
+    cache_dir: str | os.PathLike | None,
+    libraries: tuple[BlockLibrary, BlockLibrary] | None,
+) -> tuple[tuple[BlockLibrary, BlockLibrary], bool]:
+    """The two sides' kernels (given, or loaded or built: compiled where wanted and possible) and if compiled."""
+    if libraries is not None:
+        libs = (libraries[0], libraries[1])
+        return libs, all(lib.compiled for lib in libs)
+    mm, ms = r.models
+    ctl = r.controller
+    compiled = _want_compiled(r.scenario, compile)
+    if compiled:
+        from .engine_c import prebuild
+
+        prebuild(cache_dir)  # the engine compiles (once per machine) while the kernels are generated
+    items = [
+        (ctl.structure(mf), (lambda mf=mf, tag=tag: ctl.build_side(mf, tag)), f"{mf.name} {ctl.kind}")
+        for mf, tag in ((mm, "m"), (ms, "s"))
+    ]
+    lib_m, lib_s = build_libraries(items, compiled=compiled, cache_dir=cache_dir)
+    return (lib_m, lib_s), compiled
+
+
+def _block(r: ResolvedRun, i: int, mf: ModelFunctions, lib: BlockLibrary, side: str) -> BlockInstance:
+    """Side ``i`` (0: master, 1: slave) as a block of the delayed system: its kernels, numbers, state and inputs."""
+    sc, ctl = r.scenario, r.controller
+    env, op = sc.environment, sc.operator
+    gains = sc.cac if ctl.kind == "cac" else sc.baseline
+    n, w = r.models[0].dof, r.models[0].task_dim  # the pair's (resolve checked that both sides agree)
+    lay = ParamLayout(names=tuple(lib.meta["params"]["names"]), sizes=tuple(lib.meta["params"]["sizes"]))
+    vals = ctl.parameters(getattr(gains, side), mf)
+    vals.update(
+        theta=r.plant_theta[i],
+        force_dir=np.asarray(op.direction, float) * sc.force_scale if i == 0 else np.zeros(w),
+        wall_normal=np.asarray(env.normal, float),
+        wall_position=env.position,
+        wall_stiffness=env.stiffness if (i == 1 and r.wall) else 0.0,
+    )
+    if "filter_pole" in lay.names:
+        vals["filter_pole"] = sc.cac.filter_pole
+    if "tau_max" in lay.names:  # the actuators' limits (resolve refuses saturation without them)
+        vals["tau_max"] = r.effort[i]
+    ini = sc.initial
+    x0 = ctl.initial_state(lib.meta, ini.qm if i == 0 else ini.qs, ini.theta_hat_m if i == 0 else ini.theta_hat_s)
+    ch = 0 if i == 0 else 1  # the master receives the slave's signals through channel 0, and vice versa
+    slots = (
+        Slot(kind=SLOT_DELAYED, arg=ch, offset=0),
+        Slot(kind=SLOT_DELAY_RATE, arg=ch, offset=2 * n),
+        Slot(kind=SLOT_SIGNAL, arg=2 if i == 0 else -1, offset=2 * n + 1),
+        Slot(kind=SLOT_MODE, arg=0, offset=2 * n + 2),
+    )
+    return BlockInstance(
+        name=side,
+        lib=lib,
+        par=lay.pack(vals),
+        x0=x0,
+        slots=slots,
+        events=(i == 1 and r.wall),
+        aux_kind=getattr(ctl, "aux_kind", "none"),
     )
 
 

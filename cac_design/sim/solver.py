@@ -12,6 +12,7 @@ import enum
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -104,7 +105,7 @@ class Rosenbrock:
     control: StepControl = field(default_factory=StepControl)
 
     def engine(self, system: DelaySystem, t_end: float, cache_dir=None):
-        kw = dict(
+        kw: dict[str, Any] = dict(
             rtol=self.rtol,
             atol=self.atol,
             h0=self.h0,

@@ -87,7 +87,10 @@ class SimSummary:
         """The JSON-ready summary (``summary.json``)."""
         if "d" not in self._cache:
             d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if not f.name.startswith("_")}
-            self._cache["d"] = {k: dataclasses.asdict(v) if dataclasses.is_dataclass(v) else v for k, v in d.items()}
+            self._cache["d"] = {
+                k: dataclasses.asdict(v) if dataclasses.is_dataclass(v) and not isinstance(v, type) else v
+                for k, v in d.items()
+            }
         return self._cache["d"]
 
     def __getitem__(self, key: str) -> Any:

@@ -168,7 +168,8 @@ def choose(
         raise InputError("direction", list(direction), f"must be a nonzero vector of {w} entries")
     qm, qs, sigma = start_posture(mm, ms)
     d = _direction(direction, np.asarray(ms.J(qs), float), np.asarray(mm.J(qm), float))
-    lam = tuple(float(np.linalg.eigvalsh(np.asarray(mf.M(q), float)).max()) for mf, q in ((mm, qm), (ms, qs)))
+    lam_m, lam_s = (float(np.linalg.eigvalsh(np.asarray(mf.M(q), float)).max()) for mf, q in ((mm, qm), (ms, qs)))
+    lam = (lam_m, lam_s)
     k = (_sig2(K_PER_INERTIA * lam[0]), _sig2(K_PER_INERTIA * lam[1]))
     Jm, Js = np.asarray(mm.J(qm), float), np.asarray(ms.J(qs), float)
     gain2 = max(float(np.sum((Js.T @ d) ** 2)), 1e-12)  # ‖J_sᵀ d‖²

@@ -8,6 +8,7 @@ from __future__ import annotations
 import functools
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -47,10 +48,12 @@ class DelayProfile:
     :class:`~cac_design.spec.signals.PiecewiseSignal` (the same numbers the compiled engine uses)."""
 
     kind: str = ""
+    #: set by each profile's ``__post_init__`` (declared on this plain class: no dataclass field)
+    _signal: PiecewiseSignal
 
     def signal(self) -> PiecewiseSignal:
         """T(t) as a piecewise signal (chosen by t itself, no reference time)."""
-        return self._signal  # type: ignore[attr-defined]
+        return self._signal
 
     def eval3(self, t):
         """(T, Ṫ, T̈) at t."""
@@ -85,8 +88,16 @@ class DelayProfile:
         return b
 
 
+class _SinusoidArrays:
+    """The arrays :class:`SinusoidDelay` derives from its fields (declared on a plain class: no dataclass fields)."""
+
+    _a: np.ndarray  # amplitudes
+    _w: np.ndarray  # frequencies
+    _p: np.ndarray  # phases
+
+
 @dataclass(frozen=True, kw_only=True)
-class SinusoidDelay(DelayProfile):
+class SinusoidDelay(DelayProfile, _SinusoidArrays):
     """T(t) = offset + Σ_k a_k sin(ω_k t + φ_k); with no terms, a constant delay.
 
     The paper's profiles are ``paper_master()`` (T_m = 0.3 + 0.2 sin 2t + 0.1 sin 5t) and
@@ -180,8 +191,15 @@ def paper_slave() -> SinusoidDelay:
     return SinusoidDelay(offset=0.8, amplitudes=(0.3, 0.1), frequencies=(1.5, 5.0), phases=(0.0, 0.0))
 
 
+class _RecordedTrace:
+    """What :class:`RecordedDelay` derives from its samples (declared on a plain class: no dataclass fields)."""
+
+    _pp: Any  # the PCHIP interpolant (scipy.interpolate.PchipInterpolator)
+    _t: np.ndarray  # the sample times, checked
+
+
 @dataclass(frozen=True, kw_only=True)
-class RecordedDelay(DelayProfile):
+class RecordedDelay(DelayProfile, _RecordedTrace):
     """A recorded delay trace (CSV with columns t, T) interpolated by a monotone cubic (PCHIP).
 
     PCHIP is C¹, never overshoots the data (so 0 ≤ T ≤ max data holds for the interpolant) and
