@@ -166,7 +166,7 @@ def _schedule(r: ResolvedRun, rate: float, K: int, substep: float) -> _Schedule:
     dt = 1.0 / rate
     nsub = max(1, int(math.ceil(dt / substep - 1e-9)))
     hs = dt / nsub
-    sig = r.force.signal()  # type: ignore[attr-defined]
+    sig = r.force.signal()
     tk = np.arange(K) * dt
     tsub = (np.arange(K * nsub)[:, None] * hs + np.array([0.0, hs / 2, hs])[None, :]).ravel()
     # forces on each sub-step, each piece chosen at the sub-step's midpoint (the simulator's left limit at jumps)
@@ -230,7 +230,7 @@ def sampled_loop(
         for c in ctl:
             c.reset()
     hist: list[list[np.ndarray]] = [[], []]
-    rec = {k: [np.zeros((K, m)) for m in (n, n)] for k in ("q", "dq", "tau")}
+    rec: dict[str, list[np.ndarray]] = {k: [np.zeros((K, m)) for m in (n, n)] for k in ("q", "dq", "tau")}
     rec.update(
         status=[np.zeros(K, int), np.zeros(K, int)],
         th=[np.zeros((K, c.p)) for c in ctl],
