@@ -4,11 +4,15 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from .spec.scenario import Scenario, as_scenario
 
+if TYPE_CHECKING:
+    from .sim.run import SimResult
 
-def scenario(source: str | os.PathLike | Scenario = "A", **changes) -> Scenario:
+
+def scenario(source: str | os.PathLike | Scenario = "A", **changes: Any) -> Scenario:
     """A scenario: a preset name (``"A"``, ``"B"``), a scenario TOML file, or a :class:`Scenario` — with changes.
 
     Parameters
@@ -35,7 +39,7 @@ def scenario(source: str | os.PathLike | Scenario = "A", **changes) -> Scenario:
     return as_scenario(source, **changes)
 
 
-def write_run(result, out: str | os.PathLike, *, force: bool = False, figures: bool = True) -> list[Path]:
+def write_run(result: SimResult, out: str | os.PathLike, *, force: bool = False, figures: bool = True) -> list[Path]:
     """Write a simulated run as ``cac-design simulate`` does: trajectory.csv/.npz, summary.json, figures.
 
     Refuses (:class:`~cac_design.errors.InputError` naming ``out``) to overwrite existing results unless

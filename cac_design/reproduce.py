@@ -23,13 +23,18 @@ from __future__ import annotations
 import dataclasses
 import json
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .io import atomic_write_json, atomic_write_text
 from .reproduction.runs import NOMINAL, REASONS, REPRO_RTOL, RUNS, Run
+
+if TYPE_CHECKING:
+    from .codegen import ModelFunctions
 
 __all__ = ["reproduce", "RUNS", "Run", "REPRO_RTOL", "PAPER_TABLE", "PAPER_GAINS"]
 
@@ -228,7 +233,7 @@ def _lacks(pdf: str) -> list[str]:
     return out
 
 
-def _jsonable(obj):
+def _jsonable(obj: Any) -> Any:
     if isinstance(obj, dict):
         return {str(k): _jsonable(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
@@ -377,13 +382,13 @@ def _wall_force_l2(result, run: Run) -> dict:
     }
 
 
-def _models():
+def _models() -> tuple[ModelFunctions, ModelFunctions]:
     from .reproduction.sensitivity import _models as models
 
     return models()
 
 
-def _simulations(out: Path, runs, say) -> tuple[dict, dict, dict, dict, dict]:
+def _simulations(out: Path, runs: Sequence[Run], say: Callable[[str], None]) -> tuple[dict, dict, dict, dict, dict]:
     """The runs at the nominal settings: their outputs under ``runs/<id>/``, metrics, plot arrays, evidence,
     the full Δ_J analysis, and their wall times."""
     from .reporting.run_files import write_outputs
@@ -416,7 +421,7 @@ def _simulations(out: Path, runs, say) -> tuple[dict, dict, dict, dict, dict]:
 TOLERANCE_FACTOR = 10.0
 
 
-def _rel(a, b) -> float | None:
+def _rel(a: ArrayLike | None, b: ArrayLike | None) -> float | None:
     if a is None or b is None:
         return None if (a is None) == (b is None) else float("inf")
     a, b = np.asarray(a, float), np.asarray(b, float)
@@ -428,7 +433,7 @@ def _worst(w: float, v: float | None) -> float:
     return w if v is None else max(w, v)
 
 
-def _tolerance_check(runs, evidence: dict, say) -> dict:
+def _tolerance_check(runs: Sequence[Run], evidence: dict, say: Callable[[str], None]) -> dict:
     """How much the evidence moves when the integrator's tolerance is tightened 10×: its converged digits."""
     from .reproduction.sensitivity import simulate_evidence
 
@@ -485,7 +490,7 @@ def _table(runs: dict, analyses: dict) -> dict:
     """The paper's Table beside ours: the 1 ms trapezoid (what a grid gives), whether Δ_J is integrable at all,
     and the weighted measure R; a ratio to the paper only where Δ_J is integrable."""
 
-    def cells(run_id, ctrl, scen):
+    def cells(run_id: str, ctrl: str, scen: str) -> dict:
         r = runs.get(run_id)
         an = analyses.get(run_id, {})
         out = {}
@@ -563,7 +568,7 @@ def _method_notes(runs: dict) -> tuple[str, str]:
     return method, defs
 
 
-def _yes(flag) -> str:
+def _yes(flag: object) -> str:
     return "yes" if flag else "no"
 
 
@@ -712,10 +717,10 @@ def _settings() -> dict:
     out = {k: v for k, v in open_choices().items() if not k.startswith("actuators.")}
     n = NOMINAL
 
-    def rng(vals, unit=""):
+    def rng(vals: Sequence[float], unit: str = "") -> str:
         return f"studied over {min(vals):g}-{max(vals):g}{(' ' + unit) if unit else ''}"
 
-    def put(key, value, reason, studied=None):
+    def put(key: str, value: object, reason: str, studied: str | None = None) -> None:
         out[key] = {"value": value, "reason": reason + (f" ({studied})" if studied else "")}
 
     put("operator.amplitude", n.amplitude, REASONS["operator.amplitude"], rng(FORCE_AMPLITUDES, "N"))

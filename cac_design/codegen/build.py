@@ -15,7 +15,7 @@ import json
 import os
 from importlib import metadata
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 import numpy as np
@@ -24,6 +24,9 @@ from ..spec.robot import RobotSpec, load_robot
 from . import cache as cc
 from .cache import cache_root
 from .functions import ModelFunctions
+
+if TYPE_CHECKING:
+    from ..symbolic.model import DerivedModel
 
 _FORMAT = 4  # bump when the cache layout or the generated functions change meaning
 
@@ -75,7 +78,7 @@ def build_model(
     backend: str = "sx",
     cache_dir: str | os.PathLike | None = None,
     use_cache: bool = True,
-    derived=None,
+    derived: DerivedModel | None = None,
 ) -> ModelFunctions:
     """The :class:`ModelFunctions` of ``robot``, derived once and cached on disk.
 
@@ -133,7 +136,7 @@ def build_model(
     return mf
 
 
-def structural_certificates(model) -> list:
+def structural_certificates(model: DerivedModel) -> list:
     """The identities a model must satisfy (P2, P4, the regressor pieces, θ minimal): symbolic for planar chains,
     at random states for spatial arms — cheap, unlike the bounds."""
     from ..symbolic.spatial_model import SpatialModel
@@ -147,7 +150,7 @@ def structural_certificates(model) -> list:
     return planar(model)
 
 
-def _write_entry(spec, where: Path, key: str, backend: str, derived=None) -> None:
+def _write_entry(spec: RobotSpec, where: Path, key: str, backend: str, derived: DerivedModel | None = None) -> None:
     from ..symbolic.model import derive
     from .generate import casadi_functions, compile_library
 
@@ -176,7 +179,7 @@ def _write_entry(spec, where: Path, key: str, backend: str, derived=None) -> Non
     (where / "model.json").write_text(json.dumps(meta, indent=2, sort_keys=True) + "\n", encoding="utf-8")
 
 
-def _structure_meta(model) -> dict:
+def _structure_meta(model: DerivedModel) -> dict:
     """Joint names and limits, and for spatial arms the physical and base parameters."""
     from ..symbolic.spatial_model import SpatialModel
 
@@ -200,7 +203,7 @@ def _structure_meta(model) -> dict:
     }
 
 
-def _load_entry(where: Path, key: str, spec=None) -> ModelFunctions:
+def _load_entry(where: Path, key: str, spec: RobotSpec | None = None) -> ModelFunctions:
     meta = json.loads((where / "model.json").read_text(encoding="utf-8"))
     backend = meta["backend"]
     names = list(ModelFunctions.FUNCTION_NAMES) + [

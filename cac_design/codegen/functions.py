@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -96,14 +98,14 @@ class ModelFunctions:
     def n_params(self) -> int:
         return int(self.theta.shape[0])
 
-    def bounds(self, which=None, **kw) -> dict:
+    def bounds(self, which: str | Sequence[str] | None = None, **kw: Any) -> dict:
         """The bounds ``which`` (default ρ^m, ρ^M, c) as :class:`~cac_design.symbolic.certify.Bound`, computed on
         first request and cached (:func:`cac_design.codegen.certify_bounds`, whose keywords ``kw`` are)."""
         from .bounds import certify_bounds
 
         return certify_bounds(self, which, **kw)
 
-    def bound(self, quantity: str, **kw):
+    def bound(self, quantity: str, **kw: Any) -> Any:
         """One bound: ``"rho_min"``, ``"rho_max"`` or ``"c"`` (:meth:`bounds`)."""
         return self.bounds(quantity, **kw)[quantity]
 

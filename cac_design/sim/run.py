@@ -13,9 +13,10 @@ from __future__ import annotations
 
 import os
 import time
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -28,6 +29,7 @@ from .system import SLOT_DELAY_RATE, SLOT_DELAYED, SLOT_MODE, SLOT_SIGNAL, Block
 
 if TYPE_CHECKING:
     from ..codegen import ModelFunctions
+    from ..spec.delays import DelayProfile
 
 __all__ = ["simulate", "resolve", "build", "integrate", "SimResult", "BuiltRun", "SimStatus"]
 
@@ -103,7 +105,7 @@ class BuiltRun:
     state_names: tuple[str, ...]
 
 
-def propagated_breakpoints(base, Tm, Ts, t_end) -> list[float]:
+def propagated_breakpoints(base: Iterable[float], Tm: DelayProfile, Ts: DelayProfile, t_end: float) -> list[float]:
     """Jumps of F_h at b, and where they reach the other robot (t − T(t) = b, first propagation level).
 
     t − T(t) is strictly increasing (|Ṫ| < 1, Assumption 1), so the arrival time is found by bisection.
@@ -112,7 +114,7 @@ def propagated_breakpoints(base, Tm, Ts, t_end) -> list[float]:
     for b in list(out):
         for T in (Tm, Ts):
 
-            def g(t, T=T, b=b):
+            def g(t: float, T: DelayProfile = T, b: float = b) -> tuple[float, float]:
                 v, d, _ = T.eval3(np.array([t]))
                 return float(t - v[0] - b), float(1.0 - d[0])
 
@@ -152,7 +154,7 @@ def build(
     resolved: ResolvedRun,
     *,
     compile: bool | None = None,
-    cache_dir=None,
+    cache_dir: str | os.PathLike | None = None,
     libraries: tuple[BlockLibrary, BlockLibrary] | None = None,
 ) -> BuiltRun:
     """Load (or generate and compile, once per structure) the two sides' kernels and set the system's numbers.
@@ -262,7 +264,9 @@ def _block(r: ResolvedRun, i: int, mf: ModelFunctions, lib: BlockLibrary, side: 
 # integrate
 
 
-def integrate(built: BuiltRun, *, progress=None, cache_dir=None) -> Solution:
+def integrate(
+    built: BuiltRun, *, progress: Callable[[float], None] | None = None, cache_dir: str | os.PathLike | None = None
+) -> Solution:
     """Integrate the built loop over the scenario's horizon (never raises for a numerical failure)."""
     sc = built.resolved.scenario
     it = sc.integrator
@@ -342,11 +346,11 @@ def simulate(
     variant: str | None = None,
     prediction: str | None = None,
     force_scale: float | None = None,
-    models=None,
+    models: tuple[ModelFunctions, ModelFunctions] | None = None,
     compile: bool | None = None,
-    cache_dir=None,
-    progress=None,
-    base_dir=None,
+    cache_dir: str | os.PathLike | None = None,
+    progress: Callable[[float], None] | None = None,
+    base_dir: str | Path | None = None,
     allow_outside_limits: bool = False,
 ) -> SimResult:
     """Simulate the delayed teleoperation loop of ``scenario``.
@@ -419,7 +423,7 @@ def simulate(
         return measure(built, sol, setup_s=setup, t_start=t0)
 
 
-def __getattr__(name):
+def __getattr__(name: str) -> Any:
     if name == "measure":
         from .measure import measure
 

@@ -9,15 +9,23 @@ algorithm and are tested against each other.
 from __future__ import annotations
 
 import enum
+import os
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .history import DenseHistory
 from .system import DelaySystem
+
+if TYPE_CHECKING:
+    import casadi as ca
+
+    from ..spec.signals import PiecewiseSignal
+    from .system import Channel, Slot
 from .tableau import RODAS4, RosenbrockTableau, StepControl
 
 
@@ -56,7 +64,7 @@ class Solution:
     wall_time: float
     backend: str
 
-    def evaluate(self, t, block: int = 0, idx=None) -> np.ndarray:
+    def evaluate(self, t: ArrayLike, block: int = 0, idx: ArrayLike | None = None) -> np.ndarray:
         """States of a block on the times ``t`` from its dense history."""
         return self.histories[block].evaluate(t, idx)
 
@@ -104,7 +112,9 @@ class Rosenbrock:
     tableau: RosenbrockTableau = field(default=RODAS4)
     control: StepControl = field(default_factory=StepControl)
 
-    def engine(self, system: DelaySystem, t_end: float, cache_dir=None):
+    def engine(
+        self, system: DelaySystem, t_end: float, cache_dir: str | os.PathLike | None = None
+    ) -> Any:  # a CEngine or a PyEngine (one run/history interface)
         kw: dict[str, Any] = dict(
             rtol=self.rtol,
             atol=self.atol,
@@ -131,7 +141,7 @@ class Rosenbrock:
         *,
         progress: Callable[[float], None] | None = None,
         progress_interval: float | None = None,
-        cache_dir=None,
+        cache_dir: str | os.PathLike | None = None,
     ) -> Solution:
         """Integrate ``system`` from its rest state at t = 0 to ``t_end``.
 
@@ -183,17 +193,17 @@ class Rosenbrock:
 
 
 def ode_system(
-    x,
-    xdot,
-    x0,
+    x: ca.SX,
+    xdot: ca.SX,
+    x0: ArrayLike,
     *,
     name: str = "ode",
     compiled: bool | None = None,
-    cache_dir=None,
-    u=None,
-    channels=(),
-    signals=(),
-    slots=(),
+    cache_dir: str | os.PathLike | None = None,
+    u: ca.SX | None = None,
+    channels: Sequence[Channel] = (),
+    signals: Sequence[PiecewiseSignal] = (),
+    slots: Sequence[Slot] = (),
 ) -> DelaySystem:
     """A one-block system from a CasADi SX right-hand side (for tests and small studies).
 

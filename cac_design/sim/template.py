@@ -274,7 +274,15 @@ def template(
     return sc, ch
 
 
-def _scenario(master, slave, ch: TemplateChoices, *, wall_ahead: float, horizon: float, name: str) -> Scenario:
+def _scenario(
+    master: str | os.PathLike,
+    slave: str | os.PathLike,
+    ch: TemplateChoices,
+    *,
+    wall_ahead: float,
+    horizon: float,
+    name: str,
+) -> Scenario:
     op = OperatorSpec(
         kind="pulse",
         amplitude=ch.amplitude,
