@@ -30,6 +30,7 @@ from .system import SLOT_DELAY_RATE, SLOT_DELAYED, SLOT_MODE, SLOT_SIGNAL, Block
 if TYPE_CHECKING:
     from ..codegen import ModelFunctions
     from ..spec.delays import DelayProfile
+    from .measure import LoopHistory
 
 __all__ = ["simulate", "resolve", "build", "integrate", "SimResult", "BuiltRun", "SimStatus"]
 
@@ -77,7 +78,7 @@ class SimResult:
     loop_meta: dict = field(default_factory=dict)
     states: np.ndarray | None = None
     state_names: tuple[str, ...] = ()
-    history: object = None
+    history: LoopHistory | None = None  # the dense history of the whole loop state (None: not kept)
     slices: dict = field(default_factory=dict)
 
     def column(self, name: str) -> np.ndarray:
