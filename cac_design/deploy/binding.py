@@ -5,9 +5,11 @@ from __future__ import annotations
 import ctypes as C
 import json
 import os
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import InputError
 
@@ -79,7 +81,17 @@ class Controller:
             setattr(self, k, int(v))
 
     # -- the loop ------------------------------------------------------------------------------
-    def step(self, t: float, q, dq, packet=None, f_ext=None, ddq=None, *, out=None) -> tuple[np.ndarray, int]:
+    def step(
+        self,
+        t: float,
+        q: ArrayLike,
+        dq: ArrayLike,
+        packet: tuple[float, ArrayLike, ArrayLike] | None = None,
+        f_ext: ArrayLike | None = None,
+        ddq: ArrayLike | None = None,
+        *,
+        out: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, int]:
         """One control step at time ``t``: ``(tau, status)``.
 
         ``packet``: ``None`` (nothing new) or ``(t_send, q_remote, dq_remote)``; ``f_ext``: the measured external
@@ -91,7 +103,9 @@ class Controller:
         a = self._addr
         self._q[:] = q
         self._dq[:] = dq
-        pk = fe = dd = None
+        pk: int | None = None  # the buffers' addresses handed to the library (None: NULL)
+        fe: int | None = None
+        dd: int | None = None
         if packet is not None:
             n = self.n
             buf = self._pkt
@@ -125,7 +139,7 @@ class Controller:
             off += m
         return out
 
-    def set_params(self, **values) -> None:
+    def set_params(self, **values: float | Sequence[float] | np.ndarray) -> None:
         """Change parameters at run time (the state is kept; ``reset()`` applies a new ``theta_hat0``)."""
         par = self._par.copy()
         sizes = dict(self._layout)

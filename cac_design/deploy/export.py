@@ -11,9 +11,12 @@ import json
 import logging
 import math
 import os
+from collections.abc import Iterable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import InputError
 from ..io import OutputSet
@@ -21,6 +24,9 @@ from ..sim.resolve import ResolvedRun, resolve
 from ..spec.scenario import Scenario
 from .emit import INTEGRATORS, STRICT_FLAGS, emit_side, param_fields
 from .law import law_functions
+
+if TYPE_CHECKING:
+    from ..codegen import ModelFunctions
 
 log = logging.getLogger("cac_design")
 
@@ -49,7 +55,7 @@ DEFAULT_INTEGRATOR = "implicit"
 MIN_RATE, MAX_RATE = 1.0, 1.0e5
 
 
-def _resolved(scenario) -> ResolvedRun:
+def _resolved(scenario: Scenario | ResolvedRun | str | os.PathLike) -> ResolvedRun:
     if isinstance(scenario, ResolvedRun):
         return scenario
     if not isinstance(scenario, Scenario):
@@ -64,7 +70,7 @@ def _resolved(scenario) -> ResolvedRun:
     return resolve(scenario)
 
 
-def _efforts(mf) -> list[float]:
+def _efforts(mf: ModelFunctions) -> list[float]:
     """The joints' effort limits of the robot description (infinite where none is given)."""
     bodies = ((mf.meta or {}).get("spec") or {}).get("bodies") or []
     out = [math.inf] * mf.dof
@@ -85,7 +91,7 @@ def side_values(r: ResolvedRun, side: str, rate: float, integrator: str = DEFAUL
     b = r.bounds[1 - i]
     n, p = mf.dof, mf.n_params
 
-    def vec(v, m):
+    def vec(v: float | tuple[float, ...], m: int) -> list[float]:
         return [float(v)] * m if not isinstance(v, tuple) else [float(x) for x in v] * (m if len(v) == 1 else 1)
 
     return {
@@ -111,7 +117,7 @@ def side_values(r: ResolvedRun, side: str, rate: float, integrator: str = DEFAUL
     }
 
 
-def sampling_rate_floor(mf, K, q0) -> float:
+def sampling_rate_floor(mf: ModelFunctions, K: ArrayLike, q0: ArrayLike) -> float:
     """The rate (Hz) below which the held damping torque −K q̇ alone destabilises the sampled loop at q(0).
 
     With τ = −K q̇ held over a period Δt, q̇ is multiplied by I − Δt M(q)⁻¹K per period: stable only if
@@ -123,7 +129,7 @@ def sampling_rate_floor(mf, K, q0) -> float:
     return float(np.max(np.linalg.eigvals(np.linalg.solve(M, Kd)).real) / 2.0)
 
 
-def _build_shared(sources, so: Path) -> None:
+def _build_shared(sources: Iterable[Path], so: Path) -> None:
     from ..codegen.compiler import compile_shared
 
     compile_shared([(list(sources), so, "-O2")])
@@ -179,7 +185,7 @@ def _export_side(r: ResolvedRun, side: str, rate: float, where: Path, integrator
 
 
 def export_controller(
-    scenario,
+    scenario: Scenario | ResolvedRun | str | os.PathLike,
     *,
     side: str = "both",
     rate: float = 1000.0,

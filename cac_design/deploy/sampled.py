@@ -13,17 +13,30 @@ from __future__ import annotations
 
 import ctypes as C
 import math
+import os
 import shutil
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Union
 
 import casadi as ca
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import InputError
 from ..sim.resolve import ResolvedRun
 from .export import _resolved
+
+if TYPE_CHECKING:
+    from ..codegen import ModelFunctions
+    from ..sim.run import SimResult
+    from ..spec.scenario import Scenario
+    from .binding import Controller
+
+#: the controllers of a sampled loop: (master, slave), {"master": .., "slave": ..} (each a Controller or the
+#: directory of one exported side), or the directory of export_controller
+_Controllers = Union["tuple[Controller, Controller]", "dict[str, Controller | str | Path]", str, Path]
 
 #: longest RK4 sub-step of the plant between two samples (s): the plant alone (torque held) is not stiff; at
 #: 2.5e-4 s its RK4 error is far below the sampling error (checked by halving it in tests/test_deploy.py)
@@ -45,7 +58,7 @@ class SampledResult:
     rate: float
 
 
-def _plant(mf):
+def _plant(mf: ModelFunctions) -> tuple[ca.Function, ca.Function]:
     """``acc(x, tau, fsig, par) → (ddq, F)`` and ``rk4(x, tau, f0, f1, f2, par, h) → x⁺`` of one robot."""
     n, w = mf.dof, mf.task_dim
     x, tau = ca.SX.sym("x", 2 * n), ca.SX.sym("tau", n)
@@ -57,7 +70,7 @@ def _plant(mf):
     )
     wpos, wk = par[-2], par[-1]
 
-    def rhs(xx, f):
+    def rhs(xx: ca.SX, f: ca.SX) -> tuple[ca.SX, ca.SX]:
         q, dq = xx[:n], xx[n:]
         a, zero = ca.SX.sym("a", n), ca.SX.zeros(n)
         M = ca.substitute(ca.jacobian(ca.mtimes(mf.Yo(q, zero, a), theta), a), a, zero)
@@ -91,7 +104,7 @@ class _Compiled:
         self._w = np.zeros(f.sz_w() + 1)
         self._args = (self._arg, self._res, C.c_void_p(self._iw.ctypes.data), C.c_void_p(self._w.ctypes.data), 0)
 
-    def __call__(self, *args):
+    def __call__(self, *args: ArrayLike) -> list[np.ndarray]:
         for buf, a in zip(self.ins, args):
             buf[:] = a
         if self.fn(*self._args):
@@ -102,7 +115,7 @@ class _Compiled:
 _PLANTS: dict[str, tuple] = {}
 
 
-def _compiled_plant(mf):
+def _compiled_plant(mf: ModelFunctions) -> tuple[_Compiled, _Compiled]:
     """The plant Functions of ``mf`` compiled once per process and model structure."""
     from ..codegen.compiler import compile_shared
     from ..sim.controllers import model_fingerprint
@@ -130,7 +143,7 @@ def _plant_params(r: ResolvedRun, i: int) -> np.ndarray:
     return np.r_[r.plant_theta[i], fdir, np.asarray(sc.environment.normal, float), sc.environment.position, wk]
 
 
-def _controllers(controllers):
+def _controllers(controllers: _Controllers) -> tuple[Controller, ...]:
     if isinstance(controllers, (str, Path)):
         from .binding import load
 
@@ -144,7 +157,7 @@ def _controllers(controllers):
     return tuple(controllers)
 
 
-def _packet(hist: list, k_send: int, dt: float, n: int):
+def _packet(hist: list, k_send: int, dt: float, n: int) -> tuple[float, np.ndarray, np.ndarray]:
     """The packet sent at sample ``k_send`` (before 0: the rest history x(0))."""
     x = hist[max(k_send, 0)]
     return (k_send * dt, x[:n], x[n:])
@@ -176,7 +189,7 @@ def _schedule(r: ResolvedRun, rate: float, K: int, substep: float) -> _Schedule:
     return _Schedule(tk=tk, nsub=nsub, hs=hs, fs=fs, fk=sig.value(tk), ksend=ksend)
 
 
-def _check(cm, cs, substep) -> float:
+def _check(cm: Controller, cs: Controller, substep: float) -> float:
     rate = float(cm.meta["rate"])
     if float(cs.meta["rate"]) != rate:
         raise InputError("controllers", [rate, cs.meta["rate"]], "the two sides were exported at different rates")
@@ -185,7 +198,9 @@ def _check(cm, cs, substep) -> float:
     return rate
 
 
-def _hold(rk4, x, tau, sch: _Schedule, k: int, par, master: bool) -> np.ndarray:
+def _hold(
+    rk4: _Compiled, x: np.ndarray, tau: np.ndarray, sch: _Schedule, k: int, par: np.ndarray, master: bool
+) -> np.ndarray:
     """The plant over one period with the torque held (RK4 sub-steps)."""
     for j in range(sch.nsub):
         f = sch.fs[k * sch.nsub + j] if master else (0.0, 0.0, 0.0)
@@ -194,7 +209,12 @@ def _hold(rk4, x, tau, sch: _Schedule, k: int, par, master: bool) -> np.ndarray:
 
 
 def sampled_loop(
-    scenario, controllers, *, horizon: float | None = None, substep: float = PLANT_SUBSTEP, reset: bool = True
+    scenario: Scenario | ResolvedRun | str | os.PathLike,
+    controllers: _Controllers,
+    *,
+    horizon: float | None = None,
+    substep: float = PLANT_SUBSTEP,
+    reset: bool = True,
 ) -> SampledResult:
     """Run the exported ``controllers`` (``(master, slave)`` :class:`~.binding.Controller`, or the directory of
     :func:`~.export.export_controller`) in the sampled-data loop of ``scenario`` at their export rate.
@@ -281,9 +301,11 @@ def sampled_loop(
     )
 
 
-def max_deviation(res: SampledResult, sim, *, t_max: float | None = None) -> float:
+def max_deviation(res: SampledResult, sim: SimResult, *, t_max: float | None = None) -> float:
     """max over both sides, all joints and the samples t ≤ ``t_max`` of |q_sampled − q_continuous|, the continuous
     q from a :class:`~cac_design.sim.run.SimResult`'s dense history."""
+    if sim.history is None:
+        raise InputError("sim", sim.status.name, "holds no dense history to compare with")
     t = res.t if t_max is None else res.t[res.t <= t_max + 1e-12]
     X = sim.history.evaluate(t)
     dev = 0.0
