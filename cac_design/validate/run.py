@@ -9,15 +9,30 @@ model, which the summary measures: penetration, contact force, tracking and forc
 
 from __future__ import annotations
 
+import os
 import tempfile
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, TypeAlias
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import InputError
 from .loop import LoopRecord, run_loop
+
+if TYPE_CHECKING:
+    from ..codegen import ModelFunctions
+    from ..sim.resolve import ResolvedRun
+    from ..spec.robot import RobotSpec
+    from ..spec.scenario import Scenario
+    from ..spec.spatial import SpatialRobotSpec
+    from .controller import StepController
+    from .mjcf import Collisions, ContactParams
+
+#: a robot as a scenario names it: a preset or built-in name, a file, or a spec
+RobotRef: TypeAlias = "str | os.PathLike | RobotSpec | SpatialRobotSpec"
 
 #: MuJoCo's step unless given: 0.5 ms, or the control period if that is shorter
 DEFAULT_TIMESTEP = 5e-4
@@ -36,7 +51,7 @@ class ValidationResult:
     info: dict = field(default_factory=dict)
 
 
-def _spec(ref, base_dir):
+def _spec(ref: RobotRef, base_dir: str | os.PathLike | None) -> RobotSpec | SpatialRobotSpec:
     from ..spec.robot import load_robot
 
     if isinstance(ref, str) and base_dir is not None and (Path(base_dir) / ref).is_file():
@@ -44,7 +59,7 @@ def _spec(ref, base_dir):
     return load_robot(ref)
 
 
-def urdf_text(ref, base_dir=None) -> str | None:
+def urdf_text(ref: RobotRef, base_dir: str | os.PathLike | None = None) -> str | None:
     """The URDF document behind a robot reference (a ``*.urdf`` file, a built-in URDF arm, or a TOML wrapper)."""
     from ..io import load_toml, read_text_input
     from ..spec.robot import BUILTIN_URDF, builtin_urdf_path
@@ -65,7 +80,9 @@ def urdf_text(ref, base_dir=None) -> str | None:
     return None
 
 
-def _arm_collisions(ref, spec, prefix: str, base_dir):
+def _arm_collisions(
+    ref: RobotRef, spec: RobotSpec | SpatialRobotSpec, prefix: str, base_dir: str | os.PathLike | None
+) -> Collisions | None:
     """The URDF collision primitives of one arm, or ``None`` (no URDF, or none in it: capsules)."""
     from .mjcf import as_spatial, collision_geoms
 
@@ -76,7 +93,7 @@ def _arm_collisions(ref, spec, prefix: str, base_dir):
     return col if col.geoms else None
 
 
-def effective_mass(mf, q, normal) -> float:
+def effective_mass(mf: ModelFunctions, q: np.ndarray, normal: ArrayLike) -> float:
     """m_eff = 1/(nᵀ J M⁻¹ Jᵀ n): the arm's inertia felt at its tip along n."""
     J = np.asarray(mf.J(q), float)
     M = np.asarray(mf.M(q), float)
@@ -84,7 +101,9 @@ def effective_mass(mf, q, normal) -> float:
     return float(1.0 / (n @ J @ np.linalg.solve(M, J.T) @ n))
 
 
-def _controllers(r, kind: str, rate: float, export_dir):
+def _controllers(
+    r: ResolvedRun, kind: str, rate: float, export_dir: str | os.PathLike[str]
+) -> tuple[StepController, StepController, str]:
     """(master, slave, label) of ``kind`` "exported" (exported here or loaded from ``export_dir``) or "reference"."""
     from .controller import ExportedController, ReferenceController
 
@@ -101,7 +120,9 @@ def _controllers(r, kind: str, rate: float, export_dir):
     return ExportedController(d / "master"), ExportedController(d / "slave"), "exported"
 
 
-def _pair_model(r, base_dir, h: float, integrator: str, impedance: float):
+def _pair_model(
+    r: ResolvedRun, base_dir: str | os.PathLike | None, h: float, integrator: str, impedance: float
+) -> tuple[str, Any, ContactParams | None, tuple[Collisions | None, Collisions | None]]:
     """(MJCF text, MjModel, contact parameters or None, collision primitives) of the resolved run's pair."""
     from .mjcf import WallGeom, contact_inverse_weight, load_pair, matched_contact, pair_xml
 
@@ -121,7 +142,7 @@ def _pair_model(r, base_dir, h: float, integrator: str, impedance: float):
     return xml, model, contact, cols
 
 
-def _force_table(sc, profile: Any, h: float, sub: int):
+def _force_table(sc: Scenario, profile: Any, h: float, sub: int) -> Callable[[float], np.ndarray]:
     """The operator's force F(t) (task space), tabulated on the integration grid (one evaluation per step would
     dominate the loop); off-grid times are evaluated directly."""
     direction = np.asarray(sc.operator.direction, float) * sc.force_scale
@@ -138,17 +159,17 @@ def _force_table(sc, profile: Any, h: float, sub: int):
 
 
 def validate_mujoco(
-    scenario,
+    scenario: str | os.PathLike | Scenario,
     *,
     rate: float = 1000.0,
     timestep: float | None = None,
     controllers: str = "exported",
-    export_dir=None,
+    export_dir: str | os.PathLike | None = None,
     horizon: float | None = None,
     integrator: str = "RK4",
     impedance: float = 0.95,
-    base_dir=None,
-    progress=None,
+    base_dir: str | Path | None = None,
+    progress: Callable[[float], None] | None = None,
     prehistory: str = "none",
 ) -> ValidationResult:
     """Run ``scenario``'s controllers against MuJoCo arms and against our model, through the delayed channel.
@@ -285,7 +306,7 @@ def _mujoco_version() -> str:
     return str(mujoco.__version__)
 
 
-def _sampled_stability(r, period: float) -> dict:
+def _sampled_stability(r: ResolvedRun, period: float) -> dict:
     """K Δ / λ_min(M(q0)) of each side: the held damping torque −K q̇ is stable only below 2."""
     out = {}
     for side, mf, q0 in (("master", r.models[0], r.scenario.initial.qm), ("slave", r.models[1], r.scenario.initial.qs)):
