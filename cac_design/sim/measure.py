@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import threading
 import time
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -37,7 +38,7 @@ class LoopHistory:
             if m.any():
                 v, d = h.query(tau, idx[m] - off, deriv=deriv)
                 val[:, m] = v
-                if deriv:
+                if der is not None:
                     der[:, m] = d
         return val, der
 
@@ -145,27 +146,27 @@ class RowKernel:
         return hit
 
     def __call__(self, *X: np.ndarray) -> list[np.ndarray]:
-        X = [np.asarray(x, float).reshape(-1, w) for x, w in zip(X, self.widths, strict=True)]
-        n = X[0].shape[0]
+        rows = [np.asarray(x, float).reshape(-1, w) for x, w in zip(X, self.widths, strict=True)]
+        n = rows[0].shape[0]
         if n == 0:
             return [np.empty((0, *sh)) for sh in self.shapes]
         if n > MAP_CHUNK:
-            parts = [self(*(x[a : a + MAP_CHUNK] for x in X)) for a in range(0, n, MAP_CHUNK)]
+            parts = [self(*(x[a : a + MAP_CHUNK] for x in rows)) for a in range(0, n, MAP_CHUNK)]
             return [np.concatenate([p[i] for p in parts]) for i in range(len(self.shapes))]
         size = 1 << (n - 1).bit_length()
         buf, run = self._map(size)
         ins = []
-        for i, x in zip(self.rows, X):
+        for i, x in zip(self.rows, rows):
             xp = np.empty((size, x.shape[1]))
             xp[:n] = x
             xp[n:] = x[-1]
             ins.append(xp)
-            buf.set_arg(i, memoryview(xp))
+            buf.set_arg(i, xp.data)
         for i, v in self.consts.items():
-            buf.set_arg(i, memoryview(v))
+            buf.set_arg(i, v.data)
         outs = [np.empty((size, *sh)) for sh in self.shapes]
         for i, o in enumerate(outs):
-            buf.set_res(i, memoryview(o))
+            buf.set_res(i, o.data)
         run()
         return [o[:n] for o in outs]
 
@@ -290,7 +291,7 @@ def tracking_measures(signals: LoopSignals, *, full: bool = True, h: float = MEA
     estimate (panel halving): what a sensitivity study needs.
     """
     t0, t1 = 0.0, signals.t_end
-    kw = dict(
+    kw: dict[str, Any] = dict(
         h=h,
         breaks=signals.breaks,
         weighted_only=not full,
