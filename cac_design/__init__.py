@@ -30,6 +30,11 @@ from __future__ import annotations
 from ._lazy import attach as _attach
 from ._version import __version__ as __version__
 
+# the document writers of the results (DesignResult.write, WorstCaseResult.write, StabilityMap.write): the
+# reporting layer registers them with cac_design.study.writers on this import, so that the lower layers write
+# through them without importing reporting (registration is light: the writers' modules load on first use)
+from .reporting import writers as _writers
+
 #: public name -> (module, attribute)
 _FACE = {
     "build_model": ("cac_design.codegen", "build_model"),
@@ -74,4 +79,4 @@ __getattr__, __dir__, __all__ = _attach(
     # the exported controllers: cd.deploy.export_controller, cd.deploy.load, cd.deploy.sampled_loop
     submodules=("deploy",),
 )
-del _attach
+del _attach, _writers

@@ -78,10 +78,6 @@ class Violation:
 
 #: upward imports still present, keyed by (importer, imported top-level unit) with the reason; shrink only
 KNOWN: dict[tuple[str, str], str] = {
-    # layers that write their own documents; the writing belongs to the caller (cli, the face)
-    ("design.run", "reporting"): "the design run writes its report",
-    ("study.stabmap", "reporting"): "the stability map writes its report",
-    ("study.worstcase", "reporting"): "the worst-case search writes its report",
     # SymPy where the numeric layers should meet the model only through ModelFunctions
     ("study.plan", "sympy"): "the planar --params path re-derives the model",
     ("reporting.derivation", "sympy"): "typesets symbolic expressions",

@@ -56,3 +56,57 @@ def test_the_size_check_sees_a_long_and_a_branchy_function(tmp_path):
     (pkg / "m.py").write_text(branchy + "\n\n" + long + "\n\n" + small)
     found = check_complexity.measure(pkg)
     assert found == {"cac_design/m.py:branchy": (31, 62), "cac_design/m.py:long": (1, 87)}
+
+
+def test_results_write_through_the_writers_the_reporting_layer_registers():
+    """``DesignResult.write`` & co. find their writer in ``study.writers``, filled by ``reporting.writers``.
+
+    In a fresh interpreter: a lower-layer module imported on its own has the writers (the package face ran
+    first and loaded the registration), the registry names exactly the reporting functions, and importing the
+    package stays light (registration loads neither matplotlib nor the report modules).
+    """
+    import subprocess
+    import sys
+
+    code = textwrap.dedent("""
+        import sys
+        from cac_design.study import writers
+        print(sorted(writers._WRITERS))
+        print([m for m in ("matplotlib", "sympy", "cac_design.reporting.design_report") if m in sys.modules])
+        from cac_design.reporting.design_report import write_design
+        from cac_design.reporting.stabmap_report import write_stability_map
+        from cac_design.reporting.worstcase_report import write_worst_case
+        calls = []
+        for mod, name in ((sys.modules["cac_design.reporting.design_report"], "write_design"),
+                          (sys.modules["cac_design.reporting.stabmap_report"], "write_stability_map"),
+                          (sys.modules["cac_design.reporting.worstcase_report"], "write_worst_case")):
+            setattr(mod, name, lambda out, res, _n=name, **kw: calls.append((_n, out, res, kw)) or [])
+        writers.write_result("design", "d", 1, force=True, figures=False)
+        writers.write_result("stability_map", "m", 2, force=False, figures=True)
+        writers.write_result("worst_case", "w", 3, force=False, figures=False)
+        print(calls)
+    """)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.splitlines()
+    assert out[0] == "['design', 'stability_map', 'worst_case']"
+    assert out[1] == "[]"
+    assert out[2] == (
+        "[('write_design', 'd', 1, {'force': True, 'figures': False}), "
+        "('write_stability_map', 'm', 2, {'force': False, 'figures': True}), "
+        "('write_worst_case', 'w', 3, {'force': False, 'figures': False})]"
+    )
+
+
+def test_an_unregistered_writer_is_a_clear_error():
+    import pytest
+
+    from cac_design.study import writers
+
+    saved = dict(writers._WRITERS)
+    try:
+        writers._WRITERS.clear()
+        with pytest.raises(LookupError, match="no document writer registered for 'worst_case'"):
+            writers.write_result("worst_case", "out", object())
+        with pytest.raises(ValueError, match="unknown result kind"):
+            writers.register_writer("nope", print)
+    finally:
+        writers._WRITERS.update(saved)

@@ -25,6 +25,7 @@ from ..spec.scenario import ActuatorSpec, Scenario
 from ..study.profiles import DelayBox
 from ..study.search import SearchSettings, delay_spec
 from ..study.worker import RunContext
+from ..study.writers import write_result
 from .constraints import LMI_MARGIN, effort_limits, lmi_constraint
 from .ensemble import Member, make_ensemble
 from .objective import Problem, Weights, evaluate, evaluate_many, total
@@ -70,11 +71,13 @@ class DesignResult:
     meta: dict = field(default_factory=dict)
 
     def write(self, out: str | Path, *, force: bool = False, figures: bool = True) -> list[Path]:
-        """scenario.toml, design.json, evaluations.jsonl, report.md/.tex and figures (see
-        :func:`cac_design.reporting.design_report.write_design`)."""
-        from ..reporting.design_report import write_design
+        """scenario.toml, design.json, evaluations.jsonl, report.md/.tex and figures.
 
-        return write_design(out, self, force=force, figures=figures)
+        The writing is the reporting layer's (``cac_design.reporting.design_report.write_design``), found through
+        the registry of :mod:`cac_design.study.writers` that the reporting layer fills on import (the package
+        face loads it); this module knows nothing of reporting.
+        """
+        return write_result("design", out, self, force=force, figures=figures)
 
     def pareto(self, axes: Sequence[str] = ("position", "effort"), *, verify: bool = False):
         """The non-dominated feasible evaluations over ``axes`` (:func:`~.pareto.pareto_front`), e.g.

@@ -31,6 +31,7 @@ from .measures import Behaviour, ObservedCriteria, require_quiet_window
 from .profiles import DelayBox, default_bounds
 from .search import Design, SearchSettings, best_of, built_for, search_sequential, worst_behaviour
 from .worker import RunContext
+from .writers import write_result
 
 #: map axis → the box fields it sets (``h`` sets both channels' h, like ``lmi --sweep h=...``)
 MAP_AXES: dict[str, tuple[str, ...]] = {
@@ -158,11 +159,13 @@ class StabilityMap:
         return out
 
     def write(self, out: str | Path, *, force: bool = False, figures: bool = True) -> list[Path]:
-        """Write ``map.csv``, ``map.json``, the figure and the report (see
-        :func:`cac_design.reporting.stabmap_report.write_stability_map`)."""
-        from ..reporting.stabmap_report import write_stability_map
+        """Write ``map.csv``, ``map.json``, the figure and the report.
 
-        return write_stability_map(out, self, force=force, figures=figures)
+        The writing is the reporting layer's (``cac_design.reporting.stabmap_report.write_stability_map``), found
+        through the registry of :mod:`.writers` that the reporting layer fills on import (the package face loads
+        it); this module knows nothing of reporting.
+        """
+        return write_result("stability_map", out, self, force=force, figures=figures)
 
 
 def search_point(design: Design, ctx: RunContext, settings: SearchSettings, stream: int) -> dict[str, Any]:

@@ -37,6 +37,7 @@ from .search import (
     worst_behaviour,
 )
 from .worker import RunContext, simulate_recipe
+from .writers import write_result
 
 #: sampling step of the saved trace (s): PCHIP of the profile sampled every 2 ms reproduces its measures to
 #: ~1e-6 relative (the rate at the samples is the profile's own to O(dt²); the trace is fitted into the box)
@@ -107,11 +108,13 @@ class WorstCaseResult:
         return {key: (T.times, T.values) for key, T in zip(("delay_master", "delay_slave"), self.recorded)}
 
     def write(self, out: str | Path, *, force: bool = False, figures: bool = True) -> list[Path]:
-        """Write the traces, the scenarios, the evaluations, the report and figures (see
-        :func:`cac_design.reporting.worstcase_report.write_worst_case`)."""
-        from ..reporting.worstcase_report import write_worst_case
+        """Write the traces, the scenarios, the evaluations, the report and figures.
 
-        return write_worst_case(out, self, force=force, figures=figures)
+        The writing is the reporting layer's (``cac_design.reporting.worstcase_report.write_worst_case``), found
+        through the registry of :mod:`.writers` that the reporting layer fills on import (the package face loads
+        it); this module knows nothing of reporting.
+        """
+        return write_result("worst_case", out, self, force=force, figures=figures)
 
 
 def boxes_for(
