@@ -176,11 +176,18 @@ def _write_entry(spec, where: Path, key: str, backend: str, derived=None) -> Non
 
 
 def _structure_meta(model) -> dict:
-    """Joint names and limits, and for spatial arms the physical and base parameters."""
+    """Joint names and limits, and the physical parameters (for spatial arms with the base parameters)."""
     from ..symbolic.spatial_model import SpatialModel
 
     if not isinstance(model, SpatialModel):
-        return {"kind": "planar", "joint_names": [f"q{k + 1}" for k in range(model.dof)], "joint_limits": None}
+        from ..symbolic.physical import physical_parameter_map
+
+        return {
+            "kind": "planar",
+            "joint_names": [f"q{k + 1}" for k in range(model.dof)],
+            "joint_limits": None,
+            "physical_parameters": physical_parameter_map(model),
+        }
     base = model.base
     return {
         "kind": "spatial",
