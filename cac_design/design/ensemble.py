@@ -80,13 +80,10 @@ def _samplers(sc: Scenario, params: Any, models: Any, base_dir: str | None) -> t
     """The θ samplers of both sides (None where a side is not perturbed), or None without model error."""
     if params is None or params.spread == 0:
         return None
-    from pathlib import Path
-
     from ..study.plan import theta_sampler
 
-    base = Path(base_dir) if base_dir else None
     return tuple(
-        theta_sampler(sc, key, mf, params, base) if params.sides in ("both", key) else None
+        theta_sampler(key, mf, params) if params.sides in ("both", key) else None
         for key, mf in zip(("master", "slave"), models)
     )
 

@@ -92,15 +92,9 @@ class ThetaSampler:
         return np.asarray(self.theta_fn(**vals), float).ravel(), f
 
 
-def _robot_ref(sc: Scenario, key: str, base_dir: Path | None) -> Any:
-    ref = getattr(sc, key)
-    if isinstance(ref, str) and base_dir is not None and not Path(ref).is_absolute() and (base_dir / ref).is_file():
-        return str(base_dir / ref)
-    return ref
-
-
-def theta_sampler(sc: Scenario, key: str, model: Any, var: ParameterVariation, base_dir: Path | None) -> ThetaSampler:
-    """The sampler of one side (``key`` = ``"master"`` or ``"slave"``); physical mode derives the robot once."""
+def theta_sampler(key: str, model: Any, var: ParameterVariation) -> ThetaSampler:
+    """The sampler of one side (``key`` = ``"master"`` or ``"slave"``), from the side's model alone (physical
+    mode: the physical-parameter map the model carries, :func:`planar_sampler` or :func:`spatial_sampler`)."""
     nominal = np.asarray(model.theta, float)
     if var.mode == "theta":
         return ThetaSampler(
@@ -108,20 +102,47 @@ def theta_sampler(sc: Scenario, key: str, model: Any, var: ParameterVariation, b
         )
     if getattr(model, "meta", {}).get("kind") == "spatial":
         return spatial_sampler(key, model, var)
-    import sympy as sp
+    return planar_sampler(key, model, var, nominal)
 
-    from ..symbolic.model import derive
 
-    try:
-        dm = derive(_robot_ref(sc, key, base_dir))
-    except Exception as exc:  # a robot without a symbolic description of its physical parameters
+#: the float operation of each binary node of a θ tree (:mod:`cac_design.symbolic.physical`)
+_TREE_OPS = {
+    "+": lambda a, b: a + b,
+    "-": lambda a, b: a - b,
+    "*": lambda a, b: a * b,
+    "/": lambda a, b: a / b,
+    "**": lambda a, b: a**b,
+}
+
+
+def evaluate_tree(tree: Any, values: dict[str, float]) -> float:
+    """The value of a θ tree (``meta['physical_parameters']['theta']`` of a planar model) at ``values``.
+
+    The tree is the Python code SymPy's ``lambdify`` prints for the θ entry, as plain lists (see
+    :mod:`cac_design.symbolic.physical`); the same float operations in the same order give its values bit for bit.
+    """
+    if isinstance(tree, str):
+        return values[tree]
+    if not isinstance(tree, list):
+        return tree
+    if tree[0] == "neg":
+        return -evaluate_tree(tree[1], values)
+    return _TREE_OPS[tree[0]](evaluate_tree(tree[1], values), evaluate_tree(tree[2], values))
+
+
+def planar_sampler(key: str, model: Any, var: ParameterVariation, nominal: np.ndarray) -> ThetaSampler:
+    """The physical sampler of a planar robot, from the physical-parameter map its model carries
+    (``meta['physical_parameters']``: names, values, the kinematic ones, θ as trees; no symbolic layer)."""
+    phys = getattr(model, "meta", {}).get("physical_parameters")
+    if not phys:
         raise InputError(
             "parameters.mode",
             "physical",
-            f"the {key}'s physical parameters are not available ({type(exc).__name__}: {exc}); use mode 'theta'",
-        ) from None
-    kin = set().union(*(e.free_symbols for e in (dm.fk, dm.J)))
-    params = list(dm.params)
+            f"the {key}'s model carries no map from its physical parameters to θ; use mode 'theta'",
+        )
+    params = list(phys["names"])
+    value = dict(zip(params, (float(v) for v in phys["values"])))
+    kin = set(phys["kinematic"])
     free = [p for p in params if p not in kin]
     if not free:
         raise InputError(
@@ -130,14 +151,14 @@ def theta_sampler(sc: Scenario, key: str, model: Any, var: ParameterVariation, b
             f"every physical parameter of the {key} enters its "
             "kinematics (compiled into the simulator); use mode 'theta'",
         )
-    fn = sp.lambdify(params, [sp.sympify(t).subs(dm.g, dm.values[dm.g]) for t in dm.theta], "math")
+    trees = phys["theta"]
 
     def theta_fn(**kw: float) -> list[float]:
-        return fn(*[kw[p.name] for p in params])
+        return [evaluate_tree(t, kw) for t in trees]
 
-    fixed = {p.name: float(dm.values[p]) for p in params if p in kin}
-    vals = np.array([float(dm.values[p]) for p in free])
-    th0 = np.asarray(theta_fn(**fixed, **{p.name: float(v) for p, v in zip(free, vals)}), float)
+    fixed = {p: value[p] for p in params if p in kin}
+    vals = np.array([value[p] for p in free])
+    th0 = np.asarray(theta_fn(**fixed, **{p: float(v) for p, v in zip(free, vals)}), float)
     if th0.shape != nominal.shape or not np.allclose(th0, nominal, rtol=1e-9, atol=1e-12):
         raise InputError(
             "parameters.mode",
@@ -149,7 +170,7 @@ def theta_sampler(sc: Scenario, key: str, model: Any, var: ParameterVariation, b
         mode="physical",
         spread=var.spread,
         nominal=nominal,
-        names=tuple(p.name for p in free),
+        names=tuple(free),
         values=vals,
         fixed=fixed,
         theta_fn=theta_fn,
@@ -296,7 +317,7 @@ def make_plan(spec: BatchSpec) -> Plan:
     if pv is not None:
         for key, mf in zip(("master", "slave"), models):
             if pv.sides in ("both", key):
-                samplers[key] = theta_sampler(sc0, key, mf, pv, base_dir)
+                samplers[key] = theta_sampler(key, mf, pv)
     points = grid_points(spec.gains)
     point_scenarios = [apply_gains(sc0, pt) for pt in points]
     lmi_base = [lmi_inputs_for(s, models=models, base_dir=base_dir) for s in point_scenarios]
