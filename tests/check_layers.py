@@ -77,13 +77,7 @@ class Violation:
 
 
 #: upward imports still present, keyed by (importer, imported top-level unit) with the reason; shrink only
-KNOWN: dict[tuple[str, str], str] = {
-    # SymPy where the numeric layers should meet the model only through ModelFunctions
-    ("study.plan", "sympy"): "the planar --params path re-derives the model",
-    ("reporting.derivation", "sympy"): "typesets symbolic expressions",
-    ("reporting.mathlayout", "sympy"): "typesets symbolic expressions",
-    ("reporting.paper_report", "sympy"): "typesets symbolic expressions",
-}
+KNOWN: dict[tuple[str, str], str] = {}
 
 
 def _module_name(path: Path, root: Path = ROOT) -> str:

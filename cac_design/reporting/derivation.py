@@ -3,7 +3,9 @@
 The documents give the robot, the equations of motion (eq. (master)), θ with its units, the
 regressors Y_o (eq. (regeressor)), Y (eq. (linearparametrization)) and the Remark's
 acceleration-free pieces, the certificates, the bounds ρ^m, ρ^M, c (P1, P3) and the paper's errata,
-in the paper's notation (q̇, q̈, θ_k).  Matrices print whole when they fit the page and entry by
+in the paper's notation (q̇, q̈, θ_k).  The expressions arrive printed from the symbolic layer
+(:mod:`cac_design.symbolic.printing`: LaTeX strings and the trees of their terms; the JSON payload from
+:func:`cac_design.symbolic.describe.planar_payload`), so this module never touches SymPy.  Matrices print whole when they fit the page and entry by
 entry, broken across lines, when they do not (:mod:`.mathlayout`).  For large robots the
 expressions are left out unless asked for (``expressions=True``): the document then gives the
 structure (sizes and sparsity), the parameters and the bounds, and the JSON file carries every
@@ -12,14 +14,13 @@ expression.
 
 from __future__ import annotations
 
-import ast
 import re
 from importlib import metadata
 
-import sympy as sp
-
 from .._version import __version__
+from ..symbolic import printing
 from ..symbolic.certify import Certification
+from ..symbolic.describe import planar_payload
 from ..symbolic.model import DerivedModel
 from ..symbolic.paper import Erratum
 from .doc import Doc
@@ -35,77 +36,10 @@ EXPRESSION_LIMIT = 30_000
 _QUANTITIES = ("M", "C", "G", "fk", "J", "Yo", "Y", "Y_Mdq", "Y_CtG")
 
 
-def _exact_values(model: DerivedModel) -> dict:
-    """Physical parameters and g as exact rationals (so strings are exact and parseable)."""
-    return {s: sp.nsimplify(v, rational=True) for s, v in model.values.items()}
-
-
-def _num(model: DerivedModel, expr):
-    vals = _exact_values(model)
-    return (
-        sp.expand(sp.sympify(expr).subs(vals))
-        if not isinstance(expr, sp.MatrixBase)
-        else expr.subs(vals).applyfunc(sp.expand)
-    )
-
-
 def json_payload(model: DerivedModel, cert: Certification, errata: list[Erratum]) -> dict:
-    """The ``cac-design derive --json`` object (DESIGN.md contract, plus extra fields)."""
-
-    def rows(mat):
-        m = _num(model, mat)
-        return [[str(m[i, j]) for j in range(m.cols)] for i in range(m.rows)]
-
-    def vec(mat):
-        m = _num(model, mat)
-        return [str(e) for e in m]
-
-    return {
-        "robot": model.spec.name,
-        "dof": model.dof,
-        "symbols": {
-            "q": [str(s) for s in model.q],
-            "dq": [str(s) for s in model.dq],
-            "ddq": [str(s) for s in model.ddq],
-            "a": [str(s) for s in model.a],
-            "b": [str(s) for s in model.b],
-        },
-        "M": rows(model.M),
-        "C": rows(model.C),
-        "G": vec(model.G),
-        "J": rows(model.J),
-        "fk": vec(model.fk),
-        "Yo": rows(model.Yo),
-        "Y": rows(model.Y),
-        "Y_Mdq": rows(model.Y_Mdq),
-        "Y_CtG": rows(model.Y_CtG),
-        "theta": {
-            "names": list(model.theta_names),
-            "expressions": [str(t) for t in model.theta],
-            "values": model.theta_values,
-            "parameterization": model.parameterization,
-        },
-        "physical_parameters": {
-            str(s): {"value": float(model.values[s]), "meaning": model.meaning[str(s)]} for s in model.params
-        },
-        "gravity": float(model.values[model.g]),
-        "bounds": {
-            "rho_min": cert.rho_min.value,
-            "rho_max": cert.rho_max.value,
-            "c": cert.c.value,
-            "methods": {"rho_min": cert.rho_min.method, "rho_max": cert.rho_max.method, "c": cert.c.method},
-            "exact": {"rho_min": cert.rho_min.exact, "rho_max": cert.rho_max.exact, "c": cert.c.exact},
-            "guaranteed": {
-                "rho_min": cert.rho_min.guaranteed,
-                "rho_max": cert.rho_max.guaranteed,
-                "c": cert.c.guaranteed,
-            },
-        },
-        "certificates": [
-            {"name": c.name, "holds": c.holds, "method": c.method, "detail": c.detail} for c in cert.certificates
-        ],
-        "errata": [e.as_dict() for e in errata],
-    }
+    """The ``cac-design derive --json`` object (DESIGN.md contract, plus extra fields): computed by the symbolic
+    layer (:func:`cac_design.symbolic.describe.planar_payload`)."""
+    return planar_payload(model, cert, errata)
 
 
 def _provenance() -> str:
@@ -120,20 +54,12 @@ def _provenance() -> str:
 
 
 def _names(model: DerivedModel) -> dict:
-    return sympy_symbol_names(
-        tuple(model.q)
-        + tuple(model.dq)
-        + tuple(model.ddq)
-        + tuple(model.a)
-        + tuple(model.b)
-        + tuple(model.params)
-        + (model.g,)
-    )
+    return sympy_symbol_names(_symbols(model))
 
 
 def expression_size(model: DerivedModel) -> int:
     """LaTeX characters of M, C, G, p_ee, J and the regressors (what :data:`EXPRESSION_LIMIT` bounds)."""
-    return sum(len(sp.latex(e)) for k in _QUANTITIES for e in getattr(model, k))
+    return printing.latex_size(e for k in _QUANTITIES for e in getattr(model, k))
 
 
 def _show(model: DerivedModel, expressions: bool | None) -> bool:
@@ -157,25 +83,7 @@ def theta_unit(model: DerivedModel, expr) -> str:
 
     ``"mixed"`` if ``expr`` is not dimensionally homogeneous (or has a parameter of unknown unit).
     """
-    dims = _dims(model)
-    expr = sp.expand(sp.sympify(expr))
-    syms = list(expr.free_symbols)
-    if any(s not in dims for s in syms):
-        return "mixed"
-    if not syms:
-        return ""
-    poly = sp.Poly(expr, *syms)
-    seen = set()
-    for mono in poly.monoms():
-        seen.add(tuple(sum(e * dims[s][k] for e, s in zip(mono, syms)) for k in (0, 1)))
-    if len(seen) != 1:
-        return "mixed"
-    a, b = seen.pop()
-    parts = []
-    for sym, e in (("kg", a), ("m", b)):
-        if e:
-            parts.append(sym + ({1: "", 2: "²", 3: "³"}.get(e, f"^{e}")))
-    return " ".join(parts)
+    return printing.theta_unit(expr, _dims(model))
 
 
 def _param_unit(meaning: str) -> tuple[str, str]:
@@ -185,34 +93,16 @@ def _param_unit(meaning: str) -> tuple[str, str]:
     return meaning[: m.start()], m.group(1).replace("^2", "²")
 
 
-def _pattern(mat) -> list[str]:
-    """Sparsity pattern rows of ``mat``: ``×`` non-zero, ``·`` zero."""
-    return ["".join("×" if mat[i, j] != 0 else "·" for j in range(mat.cols)) for i in range(mat.rows)]
-
-
-def _erratum_expr(text: str, model: DerivedModel):
-    """A printed/corrected string of an erratum as SymPy (expression, list or matrix), else None."""
-    local = {
-        s.name: s
-        for s in tuple(model.q)
+def _symbols(model: DerivedModel) -> tuple:
+    return (
+        tuple(model.q)
         + tuple(model.dq)
         + tuple(model.ddq)
         + tuple(model.a)
         + tuple(model.b)
         + tuple(model.params)
         + (model.g,)
-    }
-    try:
-        if text.strip().startswith("["):
-            data = ast.literal_eval(text.strip())
-            return (
-                sp.Matrix([[sp.sympify(c, locals=local) for c in row] for row in data])
-                if isinstance(data[0], list)
-                else sp.Matrix([sp.sympify(c, locals=local) for c in data])
-            )
-        return sp.sympify(text, locals=local)
-    except (SyntaxError, TypeError, ValueError, sp.SympifyError, IndexError, AttributeError):
-        return None
+    )
 
 
 # ----------------------------------------------------------------------------- the document
@@ -260,11 +150,15 @@ def _document(
         "skew-symmetric, property P2), G = ∂V/∂q."
     )
     if show:
-        doc.math(matrix_display("M(q)", model.M, names, entry="M", symmetric=True))
-        doc.math(matrix_display(r"C(q, \dot{q})", model.C, names, entry="C"))
-        doc.math(matrix_display("G(q)", model.G, names, entry="G", vector=True))
-        doc.math(matrix_display(r"p_{\mathrm{ee}}(q)", model.fk, names, entry=r"p_{\mathrm{ee}}", vector=True))
-        doc.math(matrix_display("J(q)", model.J, names, entry="J"))
+        doc.math(matrix_display("M(q)", printing.tex_matrix(model.M, names), entry="M", symmetric=True))
+        doc.math(matrix_display(r"C(q, \dot{q})", printing.tex_matrix(model.C, names), entry="C"))
+        doc.math(matrix_display("G(q)", printing.tex_matrix(model.G, names), entry="G", vector=True))
+        doc.math(
+            matrix_display(
+                r"p_{\mathrm{ee}}(q)", printing.tex_matrix(model.fk, names), entry=r"p_{\mathrm{ee}}", vector=True
+            )
+        )
+        doc.math(matrix_display("J(q)", printing.tex_matrix(model.J, names), entry="J"))
     else:
         _structure(doc, model, expressions)
 
@@ -284,7 +178,7 @@ def _document(
         trows.append(
             [
                 _raw_math(symbol_latex(name), _uni_name(name)),
-                _raw_math(sp.latex(expr, symbol_names=names), to_unicode(str(expr).replace("**", "^"))),
+                _raw_math(printing.latex(expr, names, fold=False), to_unicode(printing.text(expr).replace("**", "^"))),
                 val,
                 _unit_cell(theta_unit(model, expr)),
             ]
@@ -314,21 +208,21 @@ def _document(
     doc.section("Regressors")
     doc.text("Eq. (regeressor), property P4: Y_o(q, dq, ddq) θ ≡ M ddq + C dq + G.")
     if show:
-        doc.math(matrix_display("Y_o", model.Yo, names, entry="Y_{o}"))
+        doc.math(matrix_display("Y_o", printing.tex_matrix(model.Yo, names), entry="Y_{o}"))
     doc.text(
         "Eq. (linearparametrization), with a = λ e_v and b = λ e: Y(q, dq, a, b) θ ≡ M a + C(q, dq) b − G "
         "(the paper never prints Y)."
     )
     if show:
-        doc.math(matrix_display("Y", model.Y, names, entry="Y"))
+        doc.math(matrix_display("Y", printing.tex_matrix(model.Y, names), entry="Y"))
     doc.text(
         "Acceleration-free pieces for the filtered prediction error of the Remark: Y_Mdq θ ≡ M dq and "
         "Y_CtG θ ≡ C^T dq − G, so that with W(s) = α/(s + α) the filtered torque is "
         "W[τ + F] = (α Y_Mdq − α W[Y_Mdq] − W[Y_CtG]) θ (zero initial velocity)."
     )
     if show:
-        doc.math(matrix_display(r"Y_{M\dot{q}}", model.Y_Mdq, names, entry=r"Y_{M\dot{q}}"))
-        doc.math(matrix_display(r"Y_{C^{T}G}", model.Y_CtG, names, entry=r"Y_{C^{T}G}"))
+        doc.math(matrix_display(r"Y_{M\dot{q}}", printing.tex_matrix(model.Y_Mdq, names), entry=r"Y_{M\dot{q}}"))
+        doc.math(matrix_display(r"Y_{C^{T}G}", printing.tex_matrix(model.Y_CtG, names), entry=r"Y_{C^{T}G}"))
     else:
         doc.text(
             f"Expressions of Y_o, Y, Y_Mdq and Y_CtG: in {s.name}.json (SymPy strings), or in this document "
@@ -419,17 +313,15 @@ def _structure(doc: Doc, model: DerivedModel, expressions: bool | None) -> None:
         ("Y_Mdq", "Y_Mdq"),
         ("Y_CtG", "Y_CtG"),
     ):
-        mat = sp.Matrix(getattr(model, key))
-        nz = sum(1 for e in mat if e != 0)
-        chars = sum(len(sp.latex(e)) for e in mat)
-        rows.append([label, f"{mat.rows} × {mat.cols}", nz, f"{chars:,}"])
+        n_rows, n_cols, nz, chars = printing.matrix_stats(getattr(model, key))
+        rows.append([label, f"{n_rows} × {n_cols}", nz, f"{chars:,}"])
     doc.table(
         ["quantity", "size", "non-zero entries", "LaTeX characters"],
         rows,
         caption="Size and sparsity of the derived quantities.",
         align="llrr",
     )
-    pat = _pattern(model.Yo)
+    pat = printing.sparsity(model.Yo)
     chunk = 40
     lines_tex, lines_md = [], []
     for start in range(0, model.Yo.cols, chunk):
@@ -460,25 +352,29 @@ def _erratum(doc: Doc, k: int, e: Erratum, model: DerivedModel, names: dict) -> 
 def _erratum_side(doc: Doc, tag: str, text: str, model: DerivedModel, names: dict) -> None:
     m = re.fullmatch(r"residual (\[.*\])", text, flags=re.S)
     if m:
-        val = _erratum_expr(m.group(1), model)
-        if val is not None:
+        val = printing.parse_erratum(m.group(1), _symbols(model), names)
+        if isinstance(val, printing.TexMatrix):
             doc.text(f"{tag.capitalize()}: the residual Y_o θ − (M ddq + C dq + G) with the printed θ is")
-            doc.math(matrix_display(r"r", val, names, entry="r", vector=True))
+            doc.math(matrix_display(r"r", val, entry="r", vector=True))
             return
     m = re.fullmatch(r"(\w+) = (\[.*\])( with .*)?", text, flags=re.S)
     if m:
-        val = _erratum_expr(m.group(2), model)
-        if val is not None:
+        val = printing.parse_erratum(m.group(2), _symbols(model), names)
+        if isinstance(val, printing.TexMatrix):
             doc.text(f"{tag.capitalize()}" + (f" ({m.group(3).strip()})" if m.group(3) else "") + ":")
             lhs = to_latex_math_name(m.group(1))
-            doc.math(matrix_display(lhs, val, names, entry=lhs))
+            doc.math(matrix_display(lhs, val, entry=lhs))
             return
-    val = _erratum_expr(text, model) if re.search(r"[*()]|\b[a-z]\d", text) and "=" not in text else None
-    if val is not None and not isinstance(val, sp.MatrixBase):
+    expr = (
+        printing.parse_erratum(text, _symbols(model), names)
+        if re.search(r"[*()]|\b[a-z]\d", text) and "=" not in text
+        else None
+    )
+    if isinstance(expr, printing.TexExpr):
         doc.both(rf"\noindent {tag.capitalize()}:", f"{tag.capitalize()}:")
-        tex = sp.latex(val, symbol_names=names, fold_func_brackets=True)
+        tex = expr.tex
         if width(tex) > 60:
-            doc.math(equation_display("", val, names))
+            doc.math(equation_display("", expr.tree))
         else:
             doc.raw(rf"\[ {tex} \]" + "\n", f"$$ {tex} $$\n")
         return

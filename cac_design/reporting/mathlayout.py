@@ -6,6 +6,10 @@ symmetric matrix, zeros left out) in an ``align*`` whose long entries are broken
 sums (``multline``-style continuation lines, ``\\Bigl(``…``\\Bigr)`` for a long factor).  Widths are
 estimated from the LaTeX source (characters as printed, scripts at 70 %); :data:`LINE_UNITS` is
 calibrated so that nothing exceeds the text width of :mod:`.latex` documents.
+
+The expressions arrive printed: the symbolic layer (:mod:`cac_design.symbolic.printing`) turns SymPy
+expressions into LaTeX strings and the tree of their terms (:class:`~cac_design.symbolic.printing.TexSum`,
+:class:`~cac_design.symbolic.printing.TexMatrix`); this module lays those strings out and never sees SymPy.
 """
 
 from __future__ import annotations
@@ -13,7 +17,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
-import sympy as sp
+from ..symbolic.printing import TexMatrix, TexSum
 
 #: printed width of a display line, in the units of :func:`width` (≈ 5.5 pt at 10 pt)
 LINE_UNITS = 78.0
@@ -69,24 +73,12 @@ class Display:
     markdown: str
 
 
-def _tex(expr, names) -> str:
-    return sp.latex(expr, symbol_names=names, fold_func_brackets=True)
-
-
-def _signed_terms(expr, names) -> list[str]:
+def _signed_terms(expr: TexSum) -> list[str]:
     """The top-level terms of a sum with their signs: ``['a', '+ b', '- c']``."""
-    terms = expr.as_ordered_terms() if isinstance(expr, sp.Add) else [expr]
-    out = []
-    for k, t in enumerate(terms):
-        neg = t.could_extract_minus_sign()
-        body = _tex(-t if neg else t, names)
-        if isinstance(-t if neg else t, sp.Add):
-            body = r"\left(" + body + r"\right)"
-        out.append(("- " if neg else ("+ " if k else "")) + body)
-    return out
+    return [("- " if t.neg else ("+ " if k else "")) + t.body for k, t in enumerate(expr.terms)]
 
 
-def break_expression(expr, names, first: float, rest: float) -> list[str]:
+def break_expression(expr: TexSum, first: float, rest: float) -> list[str]:
     """Lines of ``expr`` no wider than ``first`` (the first line) and ``rest`` units (the others).
 
     Sums break between terms; a term too long for a line that is a product with one sum factor
@@ -95,13 +87,13 @@ def break_expression(expr, names, first: float, rest: float) -> list[str]:
     lines: list[str] = []
     cur = ""
     limit = first
-    for term in _signed_terms(sp.sympify(expr), names):
+    for term in _signed_terms(expr):
         w = width(term)
         if cur and width(cur) + w > limit:
             lines.append(cur)
             cur, limit = "", rest
         if not cur and w > limit:
-            lines.extend(_break_term(term, expr, names, limit, rest))
+            lines.extend(_break_term(term, expr, limit, rest))
             limit = rest
             continue
         cur = (cur + " " + term) if cur else term
@@ -110,46 +102,41 @@ def break_expression(expr, names, first: float, rest: float) -> list[str]:
     return lines or ["0"]
 
 
-def _break_term(term_tex: str, expr, names, limit: float, rest: float) -> list[str]:
+def _break_term(term_tex: str, expr: TexSum, limit: float, rest: float) -> list[str]:
     """Break one long product term ``sign coeff (sum)`` inside its sum factor."""
     sign = ""
     t = term_tex
     if t[:2] in ("- ", "+ "):
         sign, t = t[:2], t[2:]
-    # find the sympy term again: cheap, the expression is the one being broken
-    for cand in expr.as_ordered_terms() if isinstance(expr, sp.Add) else [expr]:
-        c = -cand if cand.could_extract_minus_sign() else cand
-        if _tex(c, names) == t or r"\left(" + _tex(c, names) + r"\right)" == t:
-            term = c
+    # the first term of the sum printed as this one (its tree says what may open inside it)
+    for cand in expr.terms:
+        if cand.tex == t or r"\left(" + cand.tex + r"\right)" == t:
+            term = cand
             break
     else:
         return [term_tex]
-    if isinstance(term, sp.Add):
-        inner = break_expression(term, names, limit - 4, rest - 4)
+    if term.inner is not None:
+        inner = break_expression(term.inner, limit - 4, rest - 4)
         return [sign + r"\Bigl(" + inner[0]] + inner[1:-1] + [inner[-1] + r"\Bigr)"] if len(inner) > 1 else [term_tex]
-    if not isinstance(term, sp.Mul):
+    if term.factor is None:
         return [term_tex]
-    sums = [f for f in term.args if isinstance(f, sp.Add)]
-    if len(sums) != 1:
-        return [term_tex]
-    coeff = sp.Mul(*[f for f in term.args if f is not sums[0]])
-    head = sign + ("" if coeff == 1 else _tex(coeff, names) + " ") + r"\Bigl("
-    inner = break_expression(sums[0], names, limit - width(head), rest - 4)
+    head = sign + ("" if term.coeff is None else term.coeff + " ") + r"\Bigl("
+    inner = break_expression(term.factor, limit - width(head), rest - 4)
     if len(inner) == 1:
         return [term_tex]
     return [head + inner[0]] + inner[1:-1] + [inner[-1] + r"\Bigr)"]
 
 
-def _entry_lines(lhs: str, expr, names) -> list[str]:
+def _entry_lines(lhs: str, expr: TexSum) -> list[str]:
     """align* rows of ``lhs = expr`` (``lhs &= …`` then ``&\\quad …`` continuation rows)."""
     lw = width(lhs) + 3
-    parts = break_expression(expr, names, LINE_UNITS - lw, LINE_UNITS - lw - 3)
+    parts = break_expression(expr, LINE_UNITS - lw, LINE_UNITS - lw - 3)
     rows = [f"{lhs} &= {parts[0]}"] + [rf"&\quad {p}" for p in parts[1:]]
     return rows
 
 
 def matrix_display(
-    lhs: str, mat, names, *, entry: str, symmetric: bool = False, vector: bool = False, note: str = ""
+    lhs: str, mat: TexMatrix, *, entry: str, symmetric: bool = False, vector: bool = False, note: str = ""
 ) -> Display:
     """``lhs = mat`` as a ``bmatrix`` if it fits :data:`LINE_UNITS`, else listed entry by entry.
 
@@ -158,9 +145,8 @@ def matrix_display(
     lhs
         LaTeX of the left-hand side (``M(q)``).
     mat
-        A SymPy matrix.
-    names
-        ``symbol_names`` for :func:`sympy.latex` (see :func:`~.notation.sympy_symbol_names`).
+        The matrix printed (:func:`cac_design.symbolic.printing.tex_matrix`, with the symbol names of
+        :func:`~.notation.sympy_symbol_names`).
     entry
         LaTeX of the entry symbol: ``M`` gives ``M_{12}``; ``Y_{o}`` gives ``Y_{o,12}``.
     symmetric
@@ -168,8 +154,7 @@ def matrix_display(
     vector
         Index entries by one number (``G_{1}``).
     """
-    mat = sp.Matrix(mat)
-    cells = [[_tex(mat[i, j], names) for j in range(mat.cols)] for i in range(mat.rows)]
+    cells = mat.cells
     col_w = [max(width(cells[i][j]) for i in range(mat.rows)) for j in range(mat.cols)]
     total = width(lhs) + 4 + sum(col_w) + 3 * (mat.cols - 1) + 3
     if total <= LINE_UNITS:
@@ -182,13 +167,13 @@ def matrix_display(
         for j in range(mat.cols):
             if symmetric and j < i:
                 continue
-            e = mat[i, j]
-            if e == 0:
+            tree = mat.trees[i][j]
+            if mat.zero[i][j] or tree is None:
                 zeros += 1
                 continue
             idx = f"{i + 1}" if vector else f"{i + 1}{j + 1}"
             name = _indexed(entry, idx)
-            rows += _entry_lines(name, e, names)
+            rows += _entry_lines(name, tree)
     said = []
     if symmetric:
         said.append(rf"${entry}$ is symmetric: ${_indexed(entry, 'ji')} = {_indexed(entry, 'ij')}$")
@@ -228,9 +213,10 @@ def _closing(s: str) -> int:
     return -1
 
 
-def equation_display(lhs: str, expr, names) -> Display:
-    """``lhs = expr``, broken over lines (``align*``) when it is wider than the text."""
-    rows = _entry_lines(lhs, expr, names)
+def equation_display(lhs: str, expr: TexSum) -> Display:
+    """``lhs = expr``, broken over lines (``align*``) when it is wider than the text (``expr``: the printed
+    expression, :func:`cac_design.symbolic.printing.tex_sum`)."""
+    rows = _entry_lines(lhs, expr)
     if len(rows) == 1:
         body = rows[0].replace("&=", "=")
         return Display(latex=rf"\[ {body} \]" + "\n", markdown=f"$$ {body} $$\n")

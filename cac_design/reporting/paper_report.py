@@ -446,34 +446,11 @@ def _model_table(doc: Doc, results: dict) -> None:
 
 
 def _theta_unit(expr: str) -> str:
-    """SI unit of a θ entry from its expression in m_i (kg), l_i, c_i (m) and I_i (kg m²)."""
-    import sympy as sp
+    """SI unit of a θ entry from its expression in m_i (kg), l_i, c_i (m) and I_i (kg m²) (the symbolic
+    layer reads the expression: :func:`cac_design.symbolic.printing.theta_unit_by_name`)."""
+    from ..symbolic.printing import theta_unit_by_name
 
-    try:
-        e = sp.expand(sp.sympify(expr))
-    except (sp.SympifyError, SyntaxError, TypeError):
-        return "mixed"
-    dims: dict = {}
-    for x in e.free_symbols:
-        m = re.match(r"[A-Za-z]+", x.name)
-        unit = {"m": (1, 0), "l": (0, 1), "c": (0, 1), "I": (1, 2)}.get(m.group(0)) if m else None
-        if unit is None:
-            return "mixed"
-        dims[x] = unit
-    if not dims:
-        return "mixed"
-    syms = list(dims)
-    seen = {
-        tuple(sum(k * dims[x][j] for k, x in zip(mono, syms)) for j in (0, 1)) for mono in sp.Poly(e, *syms).monoms()
-    }
-    if len(seen) != 1:
-        return "mixed"
-    a, b = seen.pop()
-    parts = [
-        ("kg" + ("" if a == 1 else f"^{a}")) if a else "",
-        ("m" + {1: "", 2: "²", 3: "³"}.get(b, f"^{b}")) if b else "",
-    ]
-    return " ".join(p for p in parts if p) or "1"
+    return theta_unit_by_name(expr)
 
 
 def _lmi_tables(doc: Doc, results: dict) -> None:
@@ -710,25 +687,16 @@ def _figure_map(doc: Doc, results: dict) -> None:
 
 
 def _model_erratum(e: dict) -> tuple[str, str]:
-    """(LaTeX, Markdown) of a model erratum, its expressions typeset from their SymPy strings."""
-    import sympy as sp
-
+    """(LaTeX, Markdown) of a model erratum, its expressions typeset from their SymPy strings (printed by the
+    symbolic layer, :func:`cac_design.symbolic.printing.erratum_strings`)."""
+    from ..symbolic.printing import erratum_strings
     from .notation import symbol_latex, symbol_unicode
 
     def ex(s: str) -> tuple[str, str] | None:
-        try:
-            if s.startswith("["):
-                return None
-            e_ = sp.sympify(s)
-        except (sp.SympifyError, SyntaxError, TypeError):
+        printed = erratum_strings(s, symbol_latex, symbol_unicode)
+        if printed is None:
             return None
-        if not isinstance(e_, sp.Expr) or not e_.free_symbols:
-            return None
-        names = {x: symbol_latex(x.name) for x in e_.free_symbols}
-        un = str(e_)
-        for x in sorted(e_.free_symbols, key=lambda y: -len(y.name)):
-            un = re.sub(rf"\b{x.name}\b", symbol_unicode(x.name), un)
-        return "$" + sp.latex(e_, symbol_names=names, fold_func_brackets=True) + "$", to_unicode(un.replace("**", "^"))
+        return "$" + printed[0] + "$", to_unicode(printed[1].replace("**", "^"))
 
     p, c = ex(e["printed"]), ex(e["corrected"])
     head_l, head_u = to_latex(f"model: {e['item']}"), to_unicode(f"model: {e['item']}", markdown=True)

@@ -169,6 +169,84 @@ def _bound(b) -> dict:
     return d
 
 
+def _exact_values(model) -> dict:
+    """Physical parameters and g as exact rationals (so strings are exact and parseable)."""
+    return {s: sp.nsimplify(v, rational=True) for s, v in model.values.items()}
+
+
+def _num(model, expr):
+    vals = _exact_values(model)
+    return (
+        sp.expand(sp.sympify(expr).subs(vals))
+        if not isinstance(expr, sp.MatrixBase)
+        else expr.subs(vals).applyfunc(sp.expand)
+    )
+
+
+def planar_payload(model, cert, errata) -> dict:
+    """The ``cac-design derive --json`` object of a planar robot (DESIGN.md contract, plus extra fields).
+
+    ``model``: the :class:`~cac_design.symbolic.model.DerivedModel`; ``cert``: its
+    :class:`~cac_design.symbolic.certify.Certification`; ``errata``: the paper's :class:`~.paper.Erratum` s.
+    Every expression with the physical parameters at their values, as exact SymPy strings.
+    """
+
+    def rows(mat):
+        m = _num(model, mat)
+        return [[str(m[i, j]) for j in range(m.cols)] for i in range(m.rows)]
+
+    def vec(mat):
+        m = _num(model, mat)
+        return [str(e) for e in m]
+
+    return {
+        "robot": model.spec.name,
+        "dof": model.dof,
+        "symbols": {
+            "q": [str(s) for s in model.q],
+            "dq": [str(s) for s in model.dq],
+            "ddq": [str(s) for s in model.ddq],
+            "a": [str(s) for s in model.a],
+            "b": [str(s) for s in model.b],
+        },
+        "M": rows(model.M),
+        "C": rows(model.C),
+        "G": vec(model.G),
+        "J": rows(model.J),
+        "fk": vec(model.fk),
+        "Yo": rows(model.Yo),
+        "Y": rows(model.Y),
+        "Y_Mdq": rows(model.Y_Mdq),
+        "Y_CtG": rows(model.Y_CtG),
+        "theta": {
+            "names": list(model.theta_names),
+            "expressions": [str(t) for t in model.theta],
+            "values": model.theta_values,
+            "parameterization": model.parameterization,
+        },
+        "physical_parameters": {
+            str(s): {"value": float(model.values[s]), "meaning": model.meaning[str(s)]} for s in model.params
+        },
+        "gravity": float(model.values[model.g]),
+        "bounds": {
+            "rho_min": cert.rho_min.value,
+            "rho_max": cert.rho_max.value,
+            "c": cert.c.value,
+            "methods": {"rho_min": cert.rho_min.method, "rho_max": cert.rho_max.method, "c": cert.c.method},
+            "exact": {"rho_min": cert.rho_min.exact, "rho_max": cert.rho_max.exact, "c": cert.c.exact},
+            "guaranteed": {
+                "rho_min": cert.rho_min.guaranteed,
+                "rho_max": cert.rho_max.guaranteed,
+                "c": cert.c.guaranteed,
+            },
+        },
+        "certificates": [
+            {"name": c.name, "holds": c.holds, "method": c.method, "detail": c.detail} for c in cert.certificates
+        ],
+        "errata": [e.as_dict() for e in errata],
+    }
+
+
 def spatial_payload(model, cert, *, expressions: bool = False) -> dict:
     """The JSON object of one spatial arm (module docstring)."""
     spec = model.spec
@@ -298,6 +376,7 @@ __all__ = [
     "COEF_REL",
     "EXPRESSION_KEYS",
     "at_precision",
+    "planar_payload",
     "coef_str",
     "expression_latex",
     "snap_check",
