@@ -184,6 +184,12 @@ def _search_flags(p: argparse.ArgumentParser, *, restarts: int, local: int, loca
 def add_parser(p: argparse.ArgumentParser) -> None:
     sub = p.add_subparsers(dest="batch_command", metavar="SUBCOMMAND", parser_class=type(p))
     sub.required = True
+    for build in (_runs_parser, _worst_case_parser, _map_parser, _replay_parser):
+        build(sub)
+
+
+def _runs_parser(sub: Any) -> None:
+    """``batch runs``: the scenario, the runs, the variations (delays, delay box, model error, force), gains."""
     r = sub.add_parser(
         "runs",
         help="Monte-Carlo batch: N variations of a scenario",
@@ -193,58 +199,10 @@ def add_parser(p: argparse.ArgumentParser) -> None:
     _common(r)
     r.add_argument("--runs", type=int, default=64, help="random variations per grid point (default 64)")
     r.add_argument("--seed", type=int, default=0, help="seed: run i draws from default_rng([seed, i, ...]) (default 0)")
-    d = r.add_argument_group("delays")
-    d.add_argument(
-        "--delays",
-        choices=("smooth", "recorded", "scenario"),
-        default="smooth",
-        help="random smooth profiles (default), random windows of recorded traces (--trace), or the "
-        "scenario's own delays",
-    )
-    d.add_argument(
-        "--trace",
-        action="append",
-        default=[],
-        metavar="CSV",
-        help="recorded delay trace (t, T): once for both channels, or twice (master, slave)",
-    )
-    d.add_argument("--harmonics", type=int, default=3, help="sinusoids per smooth profile (default 3)")
-    d.add_argument("--band", type=_band, default=None, metavar="LO,HI", help="their frequency band, rad/s (0.2,10)")
+    _delay_variation_flags(r)
     _box_flags(r, "every run's delays stay inside")
-    m = r.add_argument_group("model error")
-    m.add_argument(
-        "--params",
-        type=float,
-        nargs="?",
-        const=0.2,
-        default=None,
-        metavar="SPREAD",
-        help="perturb the true robots by ±SPREAD (default 0.2 when given without a value)",
-    )
-    m.add_argument(
-        "--params-mode",
-        choices=("physical", "theta"),
-        default="physical",
-        help="perturb the physical parameters (masses, centres of mass, inertias; default) or theta",
-    )
-    m.add_argument(
-        "--params-sides",
-        choices=("both", "master", "slave"),
-        default="both",
-        help="which robots are perturbed (default both)",
-    )
-    f = r.add_argument_group("operator force (each V or LO,HI: fixed or uniform)")
-    f.add_argument(
-        "--force-kind",
-        choices=("pulse", "step", "ramp", "sine"),
-        default=None,
-        help="the force's shape (default: the scenario's)",
-    )
-    for name in ("amplitude", "onset", "duration", "frequency", "phase", "rise-time"):
-        unit = {"amplitude": "N", "onset": "s", "duration": "s", "frequency": "Hz", "phase": "rad", "rise-time": "s"}[
-            name
-        ]
-        f.add_argument(f"--force-{name}", type=_range, default=None, metavar="V|LO,HI", help=f"{name} ({unit})")
+    _model_error_flags(r)
+    _force_flags(r)
     r.add_argument(
         "--grid",
         action="append",
@@ -267,6 +225,69 @@ def add_parser(p: argparse.ArgumentParser) -> None:
         metavar="RUN",
         help="also write run RUN as runs/RUN/scenario.toml (replayable by cac-design simulate)",
     )
+
+
+def _delay_variation_flags(r: argparse.ArgumentParser) -> None:
+    d = r.add_argument_group("delays")
+    d.add_argument(
+        "--delays",
+        choices=("smooth", "recorded", "scenario"),
+        default="smooth",
+        help="random smooth profiles (default), random windows of recorded traces (--trace), or the "
+        "scenario's own delays",
+    )
+    d.add_argument(
+        "--trace",
+        action="append",
+        default=[],
+        metavar="CSV",
+        help="recorded delay trace (t, T): once for both channels, or twice (master, slave)",
+    )
+    d.add_argument("--harmonics", type=int, default=3, help="sinusoids per smooth profile (default 3)")
+    d.add_argument("--band", type=_band, default=None, metavar="LO,HI", help="their frequency band, rad/s (0.2,10)")
+
+
+def _model_error_flags(r: argparse.ArgumentParser) -> None:
+    m = r.add_argument_group("model error")
+    m.add_argument(
+        "--params",
+        type=float,
+        nargs="?",
+        const=0.2,
+        default=None,
+        metavar="SPREAD",
+        help="perturb the true robots by ±SPREAD (default 0.2 when given without a value)",
+    )
+    m.add_argument(
+        "--params-mode",
+        choices=("physical", "theta"),
+        default="physical",
+        help="perturb the physical parameters (masses, centres of mass, inertias; default) or theta",
+    )
+    m.add_argument(
+        "--params-sides",
+        choices=("both", "master", "slave"),
+        default="both",
+        help="which robots are perturbed (default both)",
+    )
+
+
+def _force_flags(r: argparse.ArgumentParser) -> None:
+    f = r.add_argument_group("operator force (each V or LO,HI: fixed or uniform)")
+    f.add_argument(
+        "--force-kind",
+        choices=("pulse", "step", "ramp", "sine"),
+        default=None,
+        help="the force's shape (default: the scenario's)",
+    )
+    for name in ("amplitude", "onset", "duration", "frequency", "phase", "rise-time"):
+        unit = {"amplitude": "N", "onset": "s", "duration": "s", "frequency": "Hz", "phase": "rad", "rise-time": "s"}[
+            name
+        ]
+        f.add_argument(f"--force-{name}", type=_range, default=None, metavar="V|LO,HI", help=f"{name} ({unit})")
+
+
+def _worst_case_parser(sub: Any) -> None:
     w = sub.add_parser(
         "worst-case",
         help="the admissible delays that maximise the tracking error or the growth",
@@ -279,6 +300,9 @@ def add_parser(p: argparse.ArgumentParser) -> None:
     w.add_argument(
         "--trace-dt", type=float, default=None, metavar="S", help="sampling step of the saved traces (default 0.002 s)"
     )
+
+
+def _map_parser(sub: Any) -> None:
     mp = sub.add_parser(
         "map",
         help="certified versus observed over an (h, d) grid",
@@ -296,6 +320,9 @@ def add_parser(p: argparse.ArgumentParser) -> None:
     )
     mp.add_argument("--floor", type=float, default=0.0, help="smallest delay of both channels (s; default 0)")
     _search_flags(mp, restarts=8, local=24, local_starts=1, harmonics=1)
+
+
+def _replay_parser(sub: Any) -> None:
     rp = sub.add_parser(
         "replay",
         help="write one run of a batch as a scenario that cac-design simulate replays",
@@ -383,13 +410,10 @@ def run(args: argparse.Namespace) -> int:
     )
 
 
-def _run_batch(args: argparse.Namespace) -> int:
-    from ..io import OutputSet
-    from ..reporting.batch_report import FILES, batch_files
-    from ..study.batch import export_files, run_batch
-    from ..study.spec import BatchSpec, DelayVariation, ForceVariation, ParameterVariation, parse_grid
+def _batch_variations(args: argparse.Namespace) -> tuple[Any, Any, Any]:
+    """The delay, parameter and force variations of ``batch runs`` from its flags (None where not varied)."""
+    from ..study.spec import DelayVariation, ForceVariation, ParameterVariation
 
-    sc, base = _scenario(args)
     box = _box(args)
     delays = (
         None
@@ -416,6 +440,15 @@ def _run_batch(args: argparse.Namespace) -> int:
         if (args.force_kind or any(v is not None for v in fkw.values()))
         else None
     )
+    return delays, params, force
+
+
+def _batch_spec(args: argparse.Namespace) -> tuple[Any, Any]:
+    """``(BatchSpec, base directory)`` of ``batch runs``; an ``--export`` outside the runs is refused."""
+    from ..study.spec import BatchSpec, parse_grid
+
+    sc, base = _scenario(args)
+    delays, params, force = _batch_variations(args)
     spec = BatchSpec(
         scenario=sc,
         runs=args.runs,
@@ -434,22 +467,11 @@ def _run_batch(args: argparse.Namespace) -> int:
             from ..errors import InputError
 
             raise InputError("--export", k, f"must lie in [0, {spec.n_runs - 1}]")
-    names = list(FILES) + [f"runs/{k:05d}" for k in args.export]
-    with OutputSet(args.out, names, args.force) as oset:  # refuse early, before computing
-        ex = _executor(args)
-        bar, progress = _progress(spec.n_runs, "runs")
-        try:
-            res = run_batch(spec, executor=ex, progress=progress)
-        finally:
-            if bar is not None:
-                bar.close()
+    return spec, base
 
-        def write(d: Path) -> None:
-            batch_files(d, res, figures=not args.no_figures)
-            for k in args.export:
-                export_files(res.plan.recipes[k], d / "runs" / f"{k:05d}", base_dir=base)
 
-        oset.commit(write)
+def _print_batch_summary(args: argparse.Namespace, spec: Any, res: Any) -> None:
+    """The one-line (or ``--json``) summary of a finished batch on stdout."""
     stats = res.statistics()
     summary = {
         "runs": spec.n_runs,
@@ -470,6 +492,31 @@ def _run_batch(args: argparse.Namespace) -> int:
             f"{spec.n_runs} runs ({beh}) in {summary['seconds']:.1f} s on {summary['executor']} "
             f"({summary['workers']} worker(s)); wrote {args.out}"
         )
+
+
+def _run_batch(args: argparse.Namespace) -> int:
+    from ..io import OutputSet
+    from ..reporting.batch_report import FILES, batch_files
+    from ..study.batch import export_files, run_batch
+
+    spec, base = _batch_spec(args)
+    names = list(FILES) + [f"runs/{k:05d}" for k in args.export]
+    with OutputSet(args.out, names, args.force) as oset:  # refuse early, before computing
+        ex = _executor(args)
+        bar, progress = _progress(spec.n_runs, "runs")
+        try:
+            res = run_batch(spec, executor=ex, progress=progress)
+        finally:
+            if bar is not None:
+                bar.close()
+
+        def write(d: Path) -> None:
+            batch_files(d, res, figures=not args.no_figures)
+            for k in args.export:
+                export_files(res.plan.recipes[k], d / "runs" / f"{k:05d}", base_dir=base)
+
+        oset.commit(write)
+    _print_batch_summary(args, spec, res)
     return 0
 
 

@@ -199,39 +199,14 @@ def _derive(args: argparse.Namespace, spec, spatial: bool, names: list[str], out
     t_derive = time.perf_counter() - t0
     cert = _bounds(args, mf, model, spatial)
     t_cert = time.perf_counter() - t0 - t_derive
-    chain = ""
-    if spatial:
-        from ..symbolic.describe import spatial_payload
-
-        payload = spatial_payload(model, cert, expressions=args.expressions)
-        errata: list = []
-        chain = f" {spec.base_link} -> {spec.tip_link},"
-    else:
-        from ..reporting.derivation import json_payload
-        from ..symbolic.paper import paper_errata
-
-        errata = paper_errata(model)
-        payload = json_payload(model, cert, errata)
-        payload["all_hold"] = cert.all_hold
-    payload["bounds"]["mode"] = args.bounds
-    if args.codegen != "none":
-        t1 = time.perf_counter()
-        mfc = build_model(spec, backend=args.codegen, cache_dir=args.cache_dir, derived=model)
-        payload["codegen"] = {"backend": mfc.backend, "cache_key": mfc.cache_key, "seconds": time.perf_counter() - t1}
+    payload, errata = _payload(args, spec, model, cert, spatial)
     command = (
         f"cac-design derive {spec.name}"
         if not spatial or args.robot == spec.name
         else f"cac-design derive {args.robot}"
     )
     if oset is not None:
-        if spatial:
-            from ..reporting.structure import structure_latex, structure_markdown
-
-            md, tex = structure_markdown(payload, command), structure_latex(payload, command)
-        else:
-            from ..reporting.derivation import latex, markdown
-
-            md, tex = markdown(model, cert, errata, command), latex(model, cert, errata, command)
+        md, tex = _documents(spatial, payload, model, cert, errata, command)
 
         def write(d: Path) -> None:
             atomic_write_text(d / names[0], md)
@@ -242,31 +217,72 @@ def _derive(args: argparse.Namespace, spec, spatial: bool, names: list[str], out
     if args.json:
         print(json.dumps(payload, indent=2))
     else:
+        timing = f"  derived in {t_derive:.2f} s, certified in {t_cert:.2f} s" + (f"; written to {out}" if out else "")
+        print("\n".join(_summary_lines(args, spec, model, cert, spatial, len(errata)) + [timing]))
+    return _exit_code(args, spec, cert)
 
-        def b(x):
-            return f"{x.value:.6g}" + ("" if x.guaranteed else " (sampled, NOT guaranteed)")
 
-        lines = [f"{spec.name}: {spec.dof} DOF,{chain} {len(model.theta)} parameters ({model.parameterization})"]
-        if spatial:
-            lines.append(f"  joints: {', '.join(f'{j.name} ({j.type})' for j in (bb.joint for bb in spec.bodies))}")
-            lines.append(
-                f"  {len(model.param_names)} physical parameters, {len(model.base.dependent)} dropped directions"
-            )
-            lines += _theta_lines(model.theta_names, model.theta_values)
-        else:
-            lines.append(
-                "  theta = "
-                + ", ".join(
-                    f"{n} = {e} = {v:.6g}" for n, e, v in zip(model.theta_names, model.theta, model.theta_values)
-                )
-            )
-        lines += [
-            f"  rho_min = {b(cert.rho_min)}, rho_max = {b(cert.rho_max)}, c = {b(cert.c)}",
-            f"  certificates: {_verdict(cert, args.bounds)}",
-            f"  errata against the paper: {len(errata)}",
-            f"  derived in {t_derive:.2f} s, certified in {t_cert:.2f} s" + (f"; written to {out}" if out else ""),
-        ]
-        print("\n".join(lines))
+def _payload(args: argparse.Namespace, spec, model, cert, spatial: bool) -> tuple[dict, list]:
+    """The ``--json`` payload of the derivation (with the bound mode and the code generated) and the errata."""
+    from ..codegen import build_model
+
+    if spatial:
+        from ..symbolic.describe import spatial_payload
+
+        payload = spatial_payload(model, cert, expressions=args.expressions)
+        errata: list = []
+    else:
+        from ..symbolic.describe import planar_payload
+        from ..symbolic.paper import paper_errata
+
+        errata = paper_errata(model)
+        payload = planar_payload(model, cert, errata)
+        payload["all_hold"] = cert.all_hold
+    payload["bounds"]["mode"] = args.bounds
+    if args.codegen != "none":
+        t1 = time.perf_counter()
+        mfc = build_model(spec, backend=args.codegen, cache_dir=args.cache_dir, derived=model)
+        payload["codegen"] = {"backend": mfc.backend, "cache_key": mfc.cache_key, "seconds": time.perf_counter() - t1}
+    return payload, errata
+
+
+def _documents(spatial: bool, payload: dict, model, cert, errata: list, command: str) -> tuple[str, str]:
+    """``(Markdown, LaTeX)`` of the derivation: the structure document of a spatial arm, else the full one."""
+    if spatial:
+        from ..reporting.structure import structure_latex, structure_markdown
+
+        return structure_markdown(payload, command), structure_latex(payload, command)
+    from ..reporting.derivation import latex, markdown
+
+    return markdown(model, cert, errata, command), latex(model, cert, errata, command)
+
+
+def _summary_lines(args: argparse.Namespace, spec, model, cert, spatial: bool, n_errata: int) -> list[str]:
+    """The text summary of a derivation on stdout (without its timing line)."""
+
+    def b(x):
+        return f"{x.value:.6g}" + ("" if x.guaranteed else " (sampled, NOT guaranteed)")
+
+    chain = f" {spec.base_link} -> {spec.tip_link}," if spatial else ""
+    lines = [f"{spec.name}: {spec.dof} DOF,{chain} {len(model.theta)} parameters ({model.parameterization})"]
+    if spatial:
+        lines.append(f"  joints: {', '.join(f'{j.name} ({j.type})' for j in (bb.joint for bb in spec.bodies))}")
+        lines.append(f"  {len(model.param_names)} physical parameters, {len(model.base.dependent)} dropped directions")
+        lines += _theta_lines(model.theta_names, model.theta_values)
+    else:
+        lines.append(
+            "  theta = "
+            + ", ".join(f"{n} = {e} = {v:.6g}" for n, e, v in zip(model.theta_names, model.theta, model.theta_values))
+        )
+    return lines + [
+        f"  rho_min = {b(cert.rho_min)}, rho_max = {b(cert.rho_max)}, c = {b(cert.c)}",
+        f"  certificates: {_verdict(cert, args.bounds)}",
+        f"  errata against the paper: {n_errata}",
+    ]
+
+
+def _exit_code(args: argparse.Namespace, spec, cert) -> int:
+    """0 done; 3 for ``--check`` when a bound is only sampled; 1 when an identity the theory needs is false."""
     if not cert.all_hold:
         if args.bounds != "guaranteed" and all(
             c.holds for c in cert.certificates if "not proven" not in (c.detail or "")

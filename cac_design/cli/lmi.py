@@ -62,6 +62,32 @@ def _num(text: str) -> float:
 
 def add_parser(p: argparse.ArgumentParser) -> None:
     """Options of ``cac-design lmi`` (contract: the README's tour)."""
+    _robot_flags(p)
+    _point_flags(p)
+    _analysis_flags(p)
+    _output_flags(p)
+
+
+#: the numeric flags of the point: (flag, dest or None, help)
+_POINT_FLAGS: tuple[tuple[str, str | None, str], ...] = (
+    ("--h", None, "delay bound h for both channels (per-channel flags override)"),
+    ("--hm", None, "master-to-slave delay bound h_m, eq. (BoundofDelay)"),
+    ("--hs", None, "slave-to-master delay bound h_s"),
+    ("--d", None, "delay-rate bound d for both channels, |dT/dt| <= d < 1"),
+    ("--dm", None, "delay-rate bound d_m"),
+    ("--ds", None, "delay-rate bound d_s"),
+    ("--lam", None, "λ for both robots (eqs. eta_m, eta_s)"),
+    ("--lam-m", "lam_m", "λ_m"),
+    ("--lam-s", "lam_s", "λ_s"),
+    ("--k", None, "K = k I for both robots"),
+    ("--km", None, "K_m = k_m I"),
+    ("--ks", None, "K_s = k_s I"),
+    ("--rho-m", "rho_m", "ρ_m^M (default: the master model's bound)"),
+    ("--rho-s", "rho_s", "ρ_s^M (default: the slave model's bound)"),
+)
+
+
+def _robot_flags(p: argparse.ArgumentParser) -> None:
     r = p.add_argument_group("robots and scenario (default: the paper's robots and operating point)")
     r.add_argument(
         "--master", metavar="ROBOT", help="master robot (built-in name or robot spec file): gives ρ_m^M and n"
@@ -87,24 +113,15 @@ def add_parser(p: argparse.ArgumentParser) -> None:
         help="delay bounds from --scenario: valid for all t >= 0 (global, default, as the Theorem needs) "
         "or measured on the scenario's horizon",
     )
+
+
+def _point_flags(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group(
         "point (explicit flags override robots and scenario; paper defaults: h_m=0.6, h_s=1.2, "
         "d_m=0.9, d_s=0.95, λ=0.5, K=100 I)"
     )
-    g.add_argument("--h", type=_num, help="delay bound h for both channels (per-channel flags override)")
-    g.add_argument("--hm", type=_num, help="master-to-slave delay bound h_m, eq. (BoundofDelay)")
-    g.add_argument("--hs", type=_num, help="slave-to-master delay bound h_s")
-    g.add_argument("--d", type=_num, help="delay-rate bound d for both channels, |dT/dt| <= d < 1")
-    g.add_argument("--dm", type=_num, help="delay-rate bound d_m")
-    g.add_argument("--ds", type=_num, help="delay-rate bound d_s")
-    g.add_argument("--lam", type=_num, help="λ for both robots (eqs. eta_m, eta_s)")
-    g.add_argument("--lam-m", dest="lam_m", type=_num, help="λ_m")
-    g.add_argument("--lam-s", dest="lam_s", type=_num, help="λ_s")
-    g.add_argument("--k", type=_num, help="K = k I for both robots")
-    g.add_argument("--km", type=_num, help="K_m = k_m I")
-    g.add_argument("--ks", type=_num, help="K_s = k_s I")
-    g.add_argument("--rho-m", dest="rho_m", type=_num, help="ρ_m^M (default: the master model's bound)")
-    g.add_argument("--rho-s", dest="rho_s", type=_num, help="ρ_s^M (default: the slave model's bound)")
+    for flag, dest, text in _POINT_FLAGS:
+        g.add_argument(flag, **({"dest": dest} if dest else {}), type=_num, help=text)
     g.add_argument(
         "--dof",
         type=int,
@@ -119,6 +136,9 @@ def add_parser(p: argparse.ArgumentParser) -> None:
         help="Π of the Theorem (free motion) or Ξ of the Proposition (external forces); default: from "
         "--scenario, else theorem",
     )
+
+
+def _analysis_flags(p: argparse.ArgumentParser) -> None:
     a = p.add_argument_group("analysis")
     a.add_argument(
         "--method",
@@ -159,6 +179,9 @@ def add_parser(p: argparse.ArgumentParser) -> None:
         metavar="ADDR",
         help="address of a running Dask scheduler (tcp://host:8786) for the SDP path of sweeps",
     )
+
+
+def _output_flags(p: argparse.ArgumentParser) -> None:
     o = p.add_argument_group("output")
     o.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
     o.add_argument("--check", action="store_true", help="exit 3 unless the LMI is certified feasible (every point)")
