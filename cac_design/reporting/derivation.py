@@ -123,6 +123,22 @@ def _document(
     if s.description:
         doc.text(s.description + ".")
 
+    _robot_section(doc, s)
+    _motion_section(doc, model, names, show, expressions)
+    _parameter_section(doc, model, names)
+    _regressor_section(doc, model, names, show)
+    _certificate_sections(doc, cert)
+    # --- errata
+    doc.section("Errata: the paper's printed model against this derivation")
+    if not errata:
+        doc.text("None: this robot is not the paper's model, or it agrees with it.")
+    for k, e in enumerate(errata, 1):
+        _erratum(doc, k, e, model, names)
+    return doc
+
+
+def _robot_section(doc: Doc, s) -> None:
+    """The links and gravity of the robot ``s`` (its spec)."""
     # --- robot
     doc.section("Robot")
     rows = []
@@ -140,6 +156,9 @@ def _document(
         "from the x axis, each relative to the previous link; the end effector p_ee is the tip of the last link."
     )
 
+
+def _motion_section(doc: Doc, model: DerivedModel, names: dict, show: bool, expressions: bool | None) -> None:
+    """Eq. (master): M, C, G, p_ee and J (or their structure when the expressions are left out)."""
     # --- equations of motion
     doc.section("Equations of motion")
     eom = r"M(q)\ddot{q} + C(q, \dot{q})\dot{q} + G(q) = \tau + F"
@@ -162,6 +181,10 @@ def _document(
     else:
         _structure(doc, model, expressions)
 
+
+def _parameter_section(doc: Doc, model: DerivedModel, names: dict) -> None:
+    """θ with its expressions and units, and the physical parameters."""
+    s = model.spec
     # --- parameters
     doc.section("Parameters")
     how = (
@@ -204,6 +227,10 @@ def _document(
         long=len(prow) > 24,
     )
 
+
+def _regressor_section(doc: Doc, model: DerivedModel, names: dict, show: bool) -> None:
+    """Eqs. (regeressor), (linearparametrization) and the Remark's acceleration-free regressors."""
+    s = model.spec
     # --- regressors
     doc.section("Regressors")
     doc.text("Eq. (regeressor), property P4: Y_o(q, dq, ddq) θ ≡ M ddq + C dq + G.")
@@ -229,6 +256,9 @@ def _document(
             "when it is written with its expressions (derive --expressions)."
         )
 
+
+def _certificate_sections(doc: Doc, cert: Certification) -> None:
+    """The structural certificates and the bounds of P1 and P3."""
     # --- certificates and bounds
     doc.section("Certificates")
     crow = [
@@ -263,14 +293,6 @@ def _document(
         caption="Inertia and Coriolis bounds of properties P1 and P3 (the LMI uses ρ^M).",
         align="L{3.3cm}rlL{1.5cm}L{6.0cm}",
     )
-
-    # --- errata
-    doc.section("Errata: the paper's printed model against this derivation")
-    if not errata:
-        doc.text("None: this robot is not the paper's model, or it agrees with it.")
-    for k, e in enumerate(errata, 1):
-        _erratum(doc, k, e, model, names)
-    return doc
 
 
 def _uni_name(name: str) -> str:
