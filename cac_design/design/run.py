@@ -256,23 +256,11 @@ def design_gains(
 
     t0 = time.perf_counter()
     bud = budget or Budget()
-    if h_target is not None and not (isinstance(h_target, (int, float)) and 0 < h_target < math.inf):
-        raise InputError("h_target", h_target, "must be a positive number (a budget of the robust tracking measure)")
-    if params is not None and not hasattr(params, "spread"):
-        from ..study.spec import ParameterVariation
-
-        params = ParameterVariation(spread=params)
+    params = _checked(h_target, params)
     base = resolve(scenario, base_dir=Path(base_dir) if base_dir else None)
     n = base.models[0].dof
     boxes = _boxes(base, h_m, h_s, d_m, d_s)
-    limits = effort_limits(max_torque, base.effort, n)  # base.effort: the scenario's [actuators], else the robots'
-
-    sc0 = dataclasses.replace(
-        scenario,
-        actuators=ActuatorSpec(
-            saturate=False, effort_master=tuple(map(float, limits[0])), effort_slave=tuple(map(float, limits[1]))
-        ),
-    )
+    sc0, limits = _within_limits(scenario, max_torque, base.effort, n)
     space = GainSpace.of(free, dof=n, per_joint=per_joint, bounds=bounds, initial=sc0)
     ctx = RunContext(base_dir=base_dir, compile=compile, cache_dir=cache_dir)
     lmi = lmi_constraint(sc0, base.models, boxes, margin, base_dir)
@@ -303,26 +291,18 @@ def design_gains(
             wall=base.wall,
             tracking_budget=h_target,
         )
-        fp = fingerprint(prob, bud)
-        resume = _matching(resume, fp)
-        u0 = [float(v) for v in space.unit(space.read(sc0))]
-        prob, before = _initial(prob, u0, objective or evaluate)
-
-        def batch(pts: list[list[float]]) -> list[dict[str, Any]]:
-            if objective is not None:
-                return [objective(prob, p) for p in pts]
-            parts = chunks(len(pts), ex.workers, per_worker=1, largest=8)
-            res = ex.map(evaluate_many, [(prob, [pts[i] for i in c]) for c in parts])
-            return [r for part in res for r in part]
-
-        records = cma_minimise(batch, u0, bud, resume=resume, progress=progress, on_generation=on_generation)
-        for r in records:
-            r["problem"] = fp
+        prob, before, records = _optimise(prob, bud, ex, objective, resume, progress, on_generation)
         result = _finish(prob, sc0, before, records, worst_case, boxes, ctx, ex, objective is None)
     finally:
         if opened:
             ex.__exit__(None, None, None)
-    result.meta.update(
+    result.meta.update(_run_meta(t0, bud, ex, boxes, wc_info, members))
+    return result
+
+
+def _run_meta(t0: float, bud: Budget, ex: Any, boxes: Any, wc_info: Any, members: Any) -> dict[str, Any]:
+    """The design's ``meta``: timing, budget, executor, delay boxes, the initial worst case, the members."""
+    return dict(
         timing_s=time.perf_counter() - t0,
         budget=dataclasses.asdict(bud),
         executor=ex.describe(),
@@ -337,7 +317,57 @@ def design_gains(
             for m in members
         ],
     )
-    return result
+
+
+def _checked(h_target: float | None, params: Any) -> Any:
+    """``params`` as a :class:`~cac_design.study.spec.ParameterVariation` (or None); a bad ``h_target`` refused."""
+    if h_target is not None and not (isinstance(h_target, (int, float)) and 0 < h_target < math.inf):
+        raise InputError("h_target", h_target, "must be a positive number (a budget of the robust tracking measure)")
+    if params is not None and not hasattr(params, "spread"):
+        from ..study.spec import ParameterVariation
+
+        params = ParameterVariation(spread=params)
+    return params
+
+
+def _within_limits(scenario: Scenario, max_torque: Any, effort: Any, n: int) -> tuple[Scenario, Any]:
+    """The scenario with the effort limits as (unsaturated) actuators, and the limits (master, slave)."""
+    limits = effort_limits(max_torque, effort, n)  # effort: the scenario's [actuators], else the robots'
+    sc0 = dataclasses.replace(
+        scenario,
+        actuators=ActuatorSpec(
+            saturate=False, effort_master=tuple(map(float, limits[0])), effort_slave=tuple(map(float, limits[1]))
+        ),
+    )
+    return sc0, limits
+
+
+def _optimise(
+    prob: Problem,
+    bud: Budget,
+    ex: Any,
+    objective: Callable[[Problem, Sequence[float]], dict[str, Any]] | None,
+    resume: Sequence[dict[str, Any]],
+    progress: Callable[[int], None] | None,
+    on_generation: Callable[[list[dict[str, Any]]], None] | None,
+) -> tuple[Problem, dict[str, Any], list[dict[str, Any]]]:
+    """CMA-ES from the initial gains: ``(problem with its reference, the initial evaluation, every record)``."""
+    fp = fingerprint(prob, bud)
+    resume = _matching(resume, fp)
+    u0 = [float(v) for v in prob.space.unit(prob.space.read(prob.scenario))]
+    prob, before = _initial(prob, u0, objective or evaluate)
+
+    def batch(pts: list[list[float]]) -> list[dict[str, Any]]:
+        if objective is not None:
+            return [objective(prob, p) for p in pts]
+        parts = chunks(len(pts), ex.workers, per_worker=1, largest=8)
+        res = ex.map(evaluate_many, [(prob, [pts[i] for i in c]) for c in parts])
+        return [r for part in res for r in part]
+
+    records = cma_minimise(batch, u0, bud, resume=resume, progress=progress, on_generation=on_generation)
+    for r in records:
+        r["problem"] = fp
+    return prob, before, records
 
 
 def _initial(prob: Problem, u0: list[float], fn: Callable[[Problem, Sequence[float]], dict[str, Any]]):
