@@ -379,11 +379,7 @@ def run_measures(
     cr = criteria or ObservedCriteria()
     r = built.resolved
     sc = r.scenario
-    mm, ms = r.models
-    n = mm.dof
-    sl = built.slices
-    offs = built.system.offsets()
-    Tm, _ = r.delays
+    n = r.models[0].dof
     t_final = float(sol.t_final)
     H = sc.horizon
     ok = sol.status.value == "ok"
@@ -392,35 +388,8 @@ def run_measures(
     tf = np.arange(0.0, t_final + 1e-12, sc.output.metrics_dt if dt is None else dt)
     if tf.size < 2:
         tf = np.array([0.0, max(t_final, 1e-12)])
-    qi = np.arange(n)
-    h0, h1 = sol.histories
-    th = np.arange(sl["th_m"].start, sl["th_m"].stop)
-    ths = np.arange(sl["th_s"].start - offs[1], sl["th_s"].stop - offs[1])
-    # the measures' grid: q_m(t − T_m), q_s and the estimates (Δ_p, R_p, convergence times as simulate computes them)
-    qm_del = history_values(h0, tf - Tm.value(tf), qi)
-    Xs = history_values(h1, tf, np.r_[qi, ths])
-    thm = history_values(h0, tf, th)
-    qs_f = Xs[:, :n]
-    dp = metrics.trapezoid(tf, metrics.delta_p(qm_del, qs_f))
-    if ok:  # the simulator's robust measure (event-located Gauss-Legendre), without its error estimate
-        from ..sim.measure import LoopSignals, tracking_measures
-
-        rob = [m.weighted for m in tracking_measures(LoopSignals(built, sol), full=False, refine=False)["position"]]
-    else:
-        rob = [math.nan] * n
-    track = float(np.sqrt(metrics.trapezoid(tf, np.sum((qm_del - qs_f) ** 2, axis=1)) / max(tf[-1], 1e-300)))
-    thm_true, ths_true = r.plant_theta
-    em = metrics.parameter_error(thm, thm_true) / np.linalg.norm(thm_true)
-    es = metrics.parameter_error(Xs[:, n:], ths_true) / np.linalg.norm(ths_true)
-    del Xs, thm
-    # synchronisation and speed on the output grid (both blocks start with q, dq)
-    tc = np.arange(0.0, t_final + 1e-12, max(sc.output.dt, tf[1] - tf[0]))
-    if tc.size < 2:
-        tc = tf
-    qdm = history_values(h0, tc, np.arange(2 * n))
-    qds = history_values(h1, tc, np.arange(2 * n))
-    esync = np.max(np.abs(qdm[:, :n] - qds[:, :n]), axis=1)
-    vel = np.maximum(np.max(np.abs(qdm[:, n:]), axis=1), np.max(np.abs(qds[:, n:]), axis=1))
+    dp, rob, track, em, es = _tracking_measures(built, sol, tf, ok)
+    tc, esync, vel = _sync_signals(built, sol, tf, t_final)
     thr = sc.output.convergence_threshold
     row: dict[str, Any] = {
         "status": sol.status.value,
@@ -455,6 +424,52 @@ def run_measures(
     if torques:
         row.update(torque_columns(built, sol))
     return row
+
+
+def _tracking_measures(built, sol, tf: np.ndarray, ok: bool) -> tuple[Any, list[float], float, Any, Any]:
+    """On the measures' grid ``tf``: Δ_p per joint, the robust measure per joint, the RMS tracking error and the
+    relative parameter errors of both sides (as simulate computes them)."""
+    r = built.resolved
+    n = r.models[0].dof
+    sl = built.slices
+    offs = built.system.offsets()
+    Tm, _ = r.delays
+    qi = np.arange(n)
+    h0, h1 = sol.histories
+    th = np.arange(sl["th_m"].start, sl["th_m"].stop)
+    ths = np.arange(sl["th_s"].start - offs[1], sl["th_s"].stop - offs[1])
+    # the measures' grid: q_m(t − T_m), q_s and the estimates (Δ_p, R_p, convergence times as simulate computes them)
+    qm_del = history_values(h0, tf - Tm.value(tf), qi)
+    Xs = history_values(h1, tf, np.r_[qi, ths])
+    thm = history_values(h0, tf, th)
+    qs_f = Xs[:, :n]
+    dp = metrics.trapezoid(tf, metrics.delta_p(qm_del, qs_f))
+    if ok:  # the simulator's robust measure (event-located Gauss-Legendre), without its error estimate
+        from ..sim.measure import LoopSignals, tracking_measures
+
+        rob = [m.weighted for m in tracking_measures(LoopSignals(built, sol), full=False, refine=False)["position"]]
+    else:
+        rob = [math.nan] * n
+    track = float(np.sqrt(metrics.trapezoid(tf, np.sum((qm_del - qs_f) ** 2, axis=1)) / max(tf[-1], 1e-300)))
+    thm_true, ths_true = r.plant_theta
+    em = metrics.parameter_error(thm, thm_true) / np.linalg.norm(thm_true)
+    es = metrics.parameter_error(Xs[:, n:], ths_true) / np.linalg.norm(ths_true)
+    return dp, rob, track, em, es
+
+
+def _sync_signals(built, sol, tf: np.ndarray, t_final: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Synchronisation error and speed on the output grid (both blocks start with q, dq): ``(t, |e|, |dq|)``."""
+    sc = built.resolved.scenario
+    n = built.resolved.models[0].dof
+    h0, h1 = sol.histories
+    tc = np.arange(0.0, t_final + 1e-12, max(sc.output.dt, tf[1] - tf[0]))
+    if tc.size < 2:
+        tc = tf
+    qdm = history_values(h0, tc, np.arange(2 * n))
+    qds = history_values(h1, tc, np.arange(2 * n))
+    esync = np.max(np.abs(qdm[:, :n] - qds[:, :n]), axis=1)
+    vel = np.maximum(np.max(np.abs(qdm[:, n:]), axis=1), np.max(np.abs(qds[:, n:]), axis=1))
+    return tc, esync, vel
 
 
 def _lmin_pd(built, sol, t_final: float) -> tuple[float, float]:
