@@ -241,45 +241,14 @@ def worst_case_delays(
     if opened:
         ex.__enter__()
     try:
-        zs = restart_points(design, st, 0)
-        parts = chunks(len(zs), ex.workers, per_worker=2, largest=8)
-        res = ex.map(
-            evaluate_many,
-            [(design, ctx, [zs[i] for i in c]) for c in parts],
-            weights=[len(c) for c in parts],
-            progress=progress,
-        )
-        rows = [dict(r, phase="restart") for part in res for r in part]
-        if not (st.stop_on_unstable and any(is_unstable(r) for r in rows)) and st.local > 0 and st.local_starts > 0:
-            starts = distinct_best(rows, st.local_starts)
-            res = ex.map(
-                local_search,
-                [
-                    (design, ctx, rows[k], st.local, [st.seed, 0, 1, j], st.stop_on_unstable)
-                    for j, k in enumerate(starts)
-                ],
-                weights=[st.local] * len(starts),
-                progress=progress,
-            )
-            rows += [dict(r, phase=f"local {j + 1}") for j, part in enumerate(res) for r in part]
+        rows = _search(design, ctx, st, ex, progress)
         desc = ex.describe()
     finally:
         if opened:
             ex.__exit__(None, None, None)
     best = rows[best_of(rows)]
     Tm, Ts = design.profiles(best["z"])
-    H = scenario.horizon
-    rec = (
-        sample_profile(Tm, boxes[0], H, trace_dt, trace_file("delay_master")),
-        sample_profile(Ts, boxes[1], H, trace_dt, trace_file("delay_slave")),
-    )
-    rec_sc = dataclasses.replace(
-        scenario,
-        delay_master=DelaySpec(kind="recorded", file=trace_file("delay_master")),
-        delay_slave=DelaySpec(kind="recorded", file=trace_file("delay_slave")),
-    )
-    traces = {key: (T.times, T.values) for key, T in zip(("delay_master", "delay_slave"), rec)}
-    replay = simulate_recipe(RunRecipe(run=0, point=0, sample=0, scenario=rec_sc, traces=traces), ctx)
+    rec, rec_sc, replay = _recorded(scenario, boxes, Tm, Ts, trace_dt, ctx)
     harmonic = simulate_recipe(RunRecipe(run=0, point=0, sample=0, scenario=with_delays(scenario, Tm, Ts)), ctx)
     nominal = simulate_recipe(RunRecipe(run=0, point=0, sample=0, scenario=scenario), ctx)
     meta = {"timing_s": {"total": time.perf_counter() - t0}, **desc, "evaluations": len(rows), "trace_dt": trace_dt}
@@ -300,6 +269,47 @@ def worst_case_delays(
         meta=meta,
         base_dir=base_dir,
     )
+
+
+def _search(design: Design, ctx: RunContext, st: SearchSettings, ex: Any, progress: Any) -> list[dict[str, Any]]:
+    """Every evaluation of the search: the random restarts, then (unless one is already unstable and the search
+    stops there) the local searches from the distinct best ones."""
+    zs = restart_points(design, st, 0)
+    parts = chunks(len(zs), ex.workers, per_worker=2, largest=8)
+    res = ex.map(
+        evaluate_many,
+        [(design, ctx, [zs[i] for i in c]) for c in parts],
+        weights=[len(c) for c in parts],
+        progress=progress,
+    )
+    rows = [dict(r, phase="restart") for part in res for r in part]
+    if not (st.stop_on_unstable and any(is_unstable(r) for r in rows)) and st.local > 0 and st.local_starts > 0:
+        starts = distinct_best(rows, st.local_starts)
+        res = ex.map(
+            local_search,
+            [(design, ctx, rows[k], st.local, [st.seed, 0, 1, j], st.stop_on_unstable) for j, k in enumerate(starts)],
+            weights=[st.local] * len(starts),
+            progress=progress,
+        )
+        rows += [dict(r, phase=f"local {j + 1}") for j, part in enumerate(res) for r in part]
+    return rows
+
+
+def _recorded(scenario: Scenario, boxes: Any, Tm: Any, Ts: Any, trace_dt: float, ctx: RunContext) -> tuple:
+    """The worst profiles sampled as recorded traces, the scenario that replays them, and its replay."""
+    H = scenario.horizon
+    rec = (
+        sample_profile(Tm, boxes[0], H, trace_dt, trace_file("delay_master")),
+        sample_profile(Ts, boxes[1], H, trace_dt, trace_file("delay_slave")),
+    )
+    rec_sc = dataclasses.replace(
+        scenario,
+        delay_master=DelaySpec(kind="recorded", file=trace_file("delay_master")),
+        delay_slave=DelaySpec(kind="recorded", file=trace_file("delay_slave")),
+    )
+    traces = {key: (T.times, T.values) for key, T in zip(("delay_master", "delay_slave"), rec)}
+    replay = simulate_recipe(RunRecipe(run=0, point=0, sample=0, scenario=rec_sc, traces=traces), ctx)
+    return rec, rec_sc, replay
 
 
 __all__ = ["TRACE_DT", "WorstCaseResult", "boxes_for", "lmi_for_boxes", "sample_profile", "worst_case_delays"]
