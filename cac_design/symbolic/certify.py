@@ -159,11 +159,20 @@ def inertia_bounds(
             Bound(value=float(max(highs)), exact=True, method=method, attained=float(max(highs))),
         )
     ev = _matrix_evaluator(Mnum, angles)
-    # ρ^M exactly: for a planar chain with centres of mass on the link axes,
-    # q̇ᵀM(q)q̇ = Σ_k m_k |Σ_a r_a φ̇_a e⊥(φ_a)|² + Σ_k I_k φ̇_k² ≤ Σ_k m_k (Σ_a r_a |φ̇_a|)² + Σ_k I_k φ̇_k²,
-    # and the right side is q̇ᵀM(q_s)q̇ at the stretched/folded pose with absolute angles
-    # φ_a ∈ {0, π} matching sign(φ̇_a); so max_q λ_max(M) is attained at one of the 2^(n-1)
-    # poses with q_2, …, q_n ∈ {0, π}.
+    hi = _rho_max_folded(ev, angles)
+    lo = _rho_min_bound(model, Mnum, angles, ev, grid=grid, rel_tol=rel_tol, max_evals=max_evals)
+    return lo, hi
+
+
+def _rho_max_folded(ev, angles) -> Bound:
+    """ρ^M of a planar chain, exactly: the largest λ_max(M) over the stretched/folded poses.
+
+    For a planar chain with centres of mass on the link axes,
+    q̇ᵀM(q)q̇ = Σ_k m_k |Σ_a r_a φ̇_a e⊥(φ_a)|² + Σ_k I_k φ̇_k² ≤ Σ_k m_k (Σ_a r_a |φ̇_a|)² + Σ_k I_k φ̇_k²,
+    and the right side is q̇ᵀM(q_s)q̇ at the stretched/folded pose with absolute angles
+    φ_a ∈ {0, π} matching sign(φ̇_a); so max_q λ_max(M) is attained at one of the 2^(n-1)
+    poses with q_2, …, q_n ∈ {0, π}.
+    """
     folds = np.array(list(itertools.product((0.0, np.pi), repeat=len(angles))))
     rho_max = float(np.linalg.eigvalsh(ev(folds))[:, -1].max())
     hi = Bound(
@@ -172,6 +181,12 @@ def inertia_bounds(
         method=f"exact: max over the {len(folds)} stretched/folded poses "
         "(q_k in {0, pi}), where the kinetic energy bound |sum r_a phidot_a e(phi_a)| <= sum r_a |phidot_a| is attained",
     )
+    return hi
+
+
+def _rho_min_bound(model: DerivedModel, Mnum, angles, ev, *, grid: int | None, rel_tol: float, max_evals: int) -> Bound:
+    """ρ^m: the best guaranteed one of branch and bound (Lipschitz margin of Weyl's inequality), the spatial
+    branch and bound (few angles) and the configuration-free floor; else the smallest value found, NOT guaranteed."""
     lips = np.array([np.sqrt(sum(_abs_coeff_sum(sp.expand(e)) ** 2 for e in Mnum.diff(ang))) for ang in angles])
     val, attained, boxes, evals = _branch_and_bound(ev, lips, "min", grid=grid, rel_tol=rel_tol, max_evals=max_evals)
     names = ", ".join(map(str, angles))
@@ -217,7 +232,7 @@ def inertia_bounds(
                 f"({evals} evaluations) - the Lipschitz margin was too wide to certify a positive bound"
             ),
         )
-    return lo, hi
+    return lo
 
 
 #: Planar chains whose M depends on at most this many angles also get the spatial branch and
