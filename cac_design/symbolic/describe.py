@@ -247,13 +247,8 @@ def planar_payload(model, cert, errata) -> dict:
     }
 
 
-def spatial_payload(model, cert, *, expressions: bool = False) -> dict:
-    """The JSON object of one spatial arm (module docstring)."""
-    spec = model.spec
-    n = model.dof
-    syms = tuple(model.params)
-    base = model.base
-    theta_snapped = [at_precision(t) for t in model.theta]
+def _joints(spec) -> list[dict]:
+    """The joints of a spatial arm's spec (origin, axis, limits, armature, friction)."""
     joints = []
     for b in spec.bodies:
         j = b.joint
@@ -272,7 +267,12 @@ def spatial_payload(model, cert, *, expressions: bool = False) -> dict:
                 "coulomb": j.coulomb,
             }
         )
-    bodies = [
+    return joints
+
+
+def _bodies(spec) -> list[dict]:
+    """The bodies of a spatial arm's spec (mass, centre of mass, inertia, the links merged into each)."""
+    return [
         {
             "name": b.name,
             "mass": b.inertial.mass,
@@ -282,6 +282,69 @@ def spatial_payload(model, cert, *, expressions: bool = False) -> dict:
         }
         for b in spec.bodies
     ]
+
+
+def _base_parameters(model) -> dict:
+    """The base parameters of a spatial arm: how they were found, their expressions, kept and dropped columns."""
+    syms = tuple(model.params)
+    base = model.base
+    return {
+        "method": "QR with column pivoting of the regressor at random states (rank), kept columns in a fixed order, "
+        "grouping verified at fresh states",
+        "names": list(base.beta_names()),
+        "expressions": [coef_str(at_precision(e)) for e in base.beta_expressions(syms)],
+        "coefficient_rule": {"drop": COEF_DROP, "rel": COEF_REL, "abs": COEF_ABS},
+        "kept": [model.param_names[k] for k in base.kept],
+        "dropped": [model.param_names[k] for k in base.dependent],
+        "dropped_directions": [str(e) for e in base.dropped_expressions(syms)],
+        "grouping_residual": base.grouping_residual,
+    }
+
+
+def _theta(model) -> dict:
+    """θ of a spatial arm: names, snapped expressions (string, LaTeX) with the snap check, values."""
+    theta_snapped = [at_precision(t) for t in model.theta]
+    return {
+        "names": list(model.theta_names),
+        "expressions": [coef_str(t) for t in theta_snapped],
+        "expressions_latex": [expression_latex(t) for t in theta_snapped],
+        "names_latex": [_latex_name(nm) for nm in model.theta_names],
+        "snap": {
+            "drop": COEF_DROP,
+            "rel": COEF_REL,
+            "abs": COEF_ABS,
+            "rule": f"coefficients below {COEF_DROP:g} dropped, every other snapped to the shortest "
+            f"decimal within max({COEF_REL:g} |c|, {COEF_ABS:g}) of it",
+            "unsnapped": snap_check(model, list(model.theta)),
+            **snap_check(model, theta_snapped),
+        },
+        "values": model.theta_values,
+        "parameterization": model.parameterization,
+        "beta_from_theta": np.asarray(model.A).tolist() if model.parameterization == "user" else None,
+    }
+
+
+def _bounds(model, cert) -> dict:
+    """The bounds ρ^m, ρ^M, c of a spatial arm with how each was obtained, and the joint ranges."""
+    return {
+        "rho_min": cert.rho_min.value,
+        "rho_max": cert.rho_max.value,
+        "c": cert.c.value,
+        "detail": {"rho_min": _bound(cert.rho_min), "rho_max": _bound(cert.rho_max), "c": _bound(cert.c)},
+        "methods": {"rho_min": cert.rho_min.method, "rho_max": cert.rho_max.method, "c": cert.c.method},
+        "guaranteed": {
+            "rho_min": cert.rho_min.guaranteed,
+            "rho_max": cert.rho_max.guaranteed,
+            "c": cert.c.guaranteed,
+        },
+        "ranges": model.joint_ranges().tolist(),
+    }
+
+
+def spatial_payload(model, cert, *, expressions: bool = False) -> dict:
+    """The JSON object of one spatial arm (module docstring)."""
+    spec = model.spec
+    n = model.dof
     out = {
         "robot": spec.name,
         "dof": n,
@@ -303,8 +366,8 @@ def spatial_payload(model, cert, *, expressions: bool = False) -> dict:
             "a": [str(s) for s in model.a],
             "b": [str(s) for s in model.b],
         },
-        "joints": joints,
-        "bodies": bodies,
+        "joints": _joints(spec),
+        "bodies": _bodies(spec),
         "gravity": list(spec.gravity),
         "friction": {
             "model": "D_k(dq) = Fv_k*dq_k + Fc_k*tanh(dq_k/eps)",
@@ -315,48 +378,9 @@ def spatial_payload(model, cert, *, expressions: bool = False) -> dict:
             nm: {"value": float(v), "meaning": model.meaning[nm]}
             for nm, v in zip(model.param_names, model.param_values)
         },
-        "base_parameters": {
-            "method": "QR with column pivoting of the regressor at random states (rank), kept columns in a fixed order, "
-            "grouping verified at fresh states",
-            "names": list(base.beta_names()),
-            "expressions": [coef_str(at_precision(e)) for e in base.beta_expressions(syms)],
-            "coefficient_rule": {"drop": COEF_DROP, "rel": COEF_REL, "abs": COEF_ABS},
-            "kept": [model.param_names[k] for k in base.kept],
-            "dropped": [model.param_names[k] for k in base.dependent],
-            "dropped_directions": [str(e) for e in base.dropped_expressions(syms)],
-            "grouping_residual": base.grouping_residual,
-        },
-        "theta": {
-            "names": list(model.theta_names),
-            "expressions": [coef_str(t) for t in theta_snapped],
-            "expressions_latex": [expression_latex(t) for t in theta_snapped],
-            "names_latex": [_latex_name(nm) for nm in model.theta_names],
-            "snap": {
-                "drop": COEF_DROP,
-                "rel": COEF_REL,
-                "abs": COEF_ABS,
-                "rule": f"coefficients below {COEF_DROP:g} dropped, every other snapped to the shortest "
-                f"decimal within max({COEF_REL:g} |c|, {COEF_ABS:g}) of it",
-                "unsnapped": snap_check(model, list(model.theta)),
-                **snap_check(model, theta_snapped),
-            },
-            "values": model.theta_values,
-            "parameterization": model.parameterization,
-            "beta_from_theta": np.asarray(model.A).tolist() if model.parameterization == "user" else None,
-        },
-        "bounds": {
-            "rho_min": cert.rho_min.value,
-            "rho_max": cert.rho_max.value,
-            "c": cert.c.value,
-            "detail": {"rho_min": _bound(cert.rho_min), "rho_max": _bound(cert.rho_max), "c": _bound(cert.c)},
-            "methods": {"rho_min": cert.rho_min.method, "rho_max": cert.rho_max.method, "c": cert.c.method},
-            "guaranteed": {
-                "rho_min": cert.rho_min.guaranteed,
-                "rho_max": cert.rho_max.guaranteed,
-                "c": cert.c.guaranteed,
-            },
-            "ranges": model.joint_ranges().tolist(),
-        },
+        "base_parameters": _base_parameters(model),
+        "theta": _theta(model),
+        "bounds": _bounds(model, cert),
         "certificates": [
             {"name": c.name, "holds": c.holds, "method": c.method, "detail": c.detail} for c in cert.certificates
         ],
