@@ -56,6 +56,30 @@ def _theta(ctl) -> np.ndarray:
     return np.asarray(est["theta_hat"] if isinstance(est, dict) else est, float)
 
 
+#: the recorded signals of the loop, one row per control step, in :class:`LoopRecord`'s order
+_COLUMNS = (
+    "t",
+    "qm",
+    "dqm",
+    "qs",
+    "dqs",
+    "taum",
+    "taus",
+    "fh",
+    "fe",
+    "Fm",
+    "Fs",
+    "depth",
+    "gap",
+    "status_m",
+    "status_s",
+    "thm",
+    "ths",
+    "Tm",
+    "Ts",
+)
+
+
 def run_loop(
     plant,
     master,
@@ -81,30 +105,7 @@ def run_loop(
     master.reset()
     slave.reset()
     n = len(q0[0])
-    rows: dict[str, list] = {
-        k: []
-        for k in (
-            "t",
-            "qm",
-            "dqm",
-            "qs",
-            "dqs",
-            "taum",
-            "taus",
-            "fh",
-            "fe",
-            "Fm",
-            "Fs",
-            "depth",
-            "gap",
-            "status_m",
-            "status_s",
-            "thm",
-            "ths",
-            "Tm",
-            "Ts",
-        )
-    }
+    rows: dict[str, list] = {k: [] for k in _COLUMNS}
     grid = np.arange(steps + 1) * dt
     sent_by_m = grid - np.asarray(delays[0].value(grid), float)  # t - T_m(t): what the slave may have received
     sent_by_s = grid - np.asarray(delays[1].value(grid), float)
@@ -122,28 +123,13 @@ def run_loop(
         tau_m, st_m = master.step(t, qm, dqm, pm, ext_m)
         tau_s, st_s = slave.step(t, qs, dqs, ps, ext_s)
         ctl_s += time.perf_counter() - c0
-        for key, v in (
-            ("t", t),
-            ("qm", qm),
-            ("dqm", dqm),
-            ("qs", qs),
-            ("dqs", dqs),
-            ("taum", tau_m),
-            ("taus", tau_s),
-            ("fh", fh),
-            ("fe", fe),
-            ("Fm", ext_m),
-            ("Fs", ext_s),
-            ("depth", depth),
-            ("gap", gap),
-            ("status_m", st_m),
-            ("status_s", st_s),
-            ("thm", _theta(master)),
-            ("ths", _theta(slave)),
-            ("Tm", np.nan if ps is None else t - ps[0]),
-            ("Ts", np.nan if pm is None else t - pm[0]),
-        ):
+        values = (t, qm, dqm, qs, dqs, tau_m, tau_s, fh, fe, ext_m, ext_s, depth, gap, st_m, st_s)
+        for key, v in zip(_COLUMNS, values):
             rows[key].append(v)
+        rows["thm"].append(_theta(master))
+        rows["ths"].append(_theta(slave))
+        rows["Tm"].append(np.nan if ps is None else t - ps[0])
+        rows["Ts"].append(np.nan if pm is None else t - pm[0])
         if k < steps:
             if not np.isfinite(np.sum(tau_m) + np.sum(tau_s) + np.sum(qs)):  # one test: a nan or inf anywhere
                 break
@@ -154,15 +140,20 @@ def run_loop(
             progress(t)
     wall, cpu = time.perf_counter() - t0, time.process_time() - cpu0
     arr: dict[str, Any] = {k: np.asarray(v, float) for k, v in rows.items()}
-    info = {
+    info = _info(arr["t"], wall, cpu, ctl_s, rate, n, steps, plant.failed)
+    return LoopRecord(plant=plant.name, info=info, **arr)
+
+
+def _info(t: np.ndarray, wall: float, cpu: float, ctl_s: float, rate: float, n: int, steps: int, failed: str) -> dict:
+    """The loop's timing (wall, CPU, the controllers' share, real-time factors) and how it ended."""
+    return {
         "wall_s": wall,
         "cpu_s": cpu,
         "controller_s": ctl_s,
-        "steps": len(arr["t"]),
+        "steps": len(t),
         "rate_hz": float(rate),
-        "real_time_factor": (arr["t"][-1] / wall) if wall > 0 else float("inf"),
-        "real_time_factor_cpu": (arr["t"][-1] / cpu) if cpu > 0 else float("inf"),
+        "real_time_factor": (t[-1] / wall) if wall > 0 else float("inf"),
+        "real_time_factor_cpu": (t[-1] / cpu) if cpu > 0 else float("inf"),
         "n": n,
-        "failure": plant.failed or ("" if len(arr["t"]) == steps + 1 else f"non-finite at t = {arr['t'][-1]:.6g} s"),
+        "failure": failed or ("" if len(t) == steps + 1 else f"non-finite at t = {t[-1]:.6g} s"),
     }
-    return LoopRecord(plant=plant.name, info=info, **arr)
