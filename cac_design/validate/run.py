@@ -137,6 +137,48 @@ def _force_table(sc, profile: Any, h: float, sub: int):
     return force
 
 
+def _plants(r: Any, model: Any, h: float, sub: int) -> tuple:
+    """The two plants of the loop: the MuJoCo arms and the toolkit's own model, at the same steps and wall."""
+    from .plants import ModelPlant, MujocoPlant
+
+    mm, ms = r.models
+    env = r.scenario.environment
+    return (
+        MujocoPlant(model, mm.dof, mm.task_dim, sub, wall_normal=env.normal, wall_position=env.position),
+        ModelPlant(
+            mm,
+            ms,
+            h=h,
+            substeps=sub,
+            wall_normal=env.normal,
+            wall_position=env.position,
+            wall_stiffness=env.stiffness if r.wall else 0.0,
+        ),
+    )
+
+
+def _mujoco_summary(
+    h: float, integrator: str, sub: int, contact: Any, m_eff: Any, iw: Any, c_mj: float, cols: Any
+) -> dict[str, Any]:
+    """The ``mujoco`` part of the validation's summary: the engine's settings, the contact and the geometry."""
+    import dataclasses
+
+    return {
+        "version": _mujoco_version(),
+        "timestep": h,
+        "integrator": integrator,
+        "substeps_per_period": sub,
+        "contact": None if contact is None else dataclasses.asdict(contact),
+        "m_eff_initial": m_eff,
+        "contact_inverse_weight": iw,
+        "contact_damping_at_rest": c_mj,
+        "geometry": {
+            side: ("URDF collision primitives" if c is not None else "capsules between joint origins")
+            for side, c in zip(("master", "slave"), cols)
+        },
+    }
+
+
 def validate_mujoco(
     scenario,
     *,
@@ -193,7 +235,6 @@ def validate_mujoco(
     from ..sim.resolve import resolve
     from ..spec.scenario import as_scenario as _scenario
     from .mjcf import contact_inverse_weight
-    from .plants import ModelPlant, MujocoPlant
 
     if not (np.isfinite(rate) and 1.0 <= rate <= 1e5):
         raise InputError("rate", rate, "must be a control rate in [1, 100000] Hz")
@@ -208,22 +249,10 @@ def validate_mujoco(
     sub = int(round(period / h))
     if not (h > 0 and sub >= 1 and abs(sub * h - period) <= 1e-9 * period):
         raise InputError("timestep", timestep, f"must divide the control period {period:g} s")
-    env, w = sc.environment, mm.task_dim
-    m_eff = effective_mass(ms, np.asarray(sc.initial.qs, float), env.normal)
+    m_eff = effective_mass(ms, np.asarray(sc.initial.qs, float), sc.environment.normal)
     xml, model, contact, cols = _pair_model(r, base_dir, h, integrator, impedance)
     force = _force_table(sc, r.force, h, sub)
-    plants = (
-        MujocoPlant(model, mm.dof, w, sub, wall_normal=env.normal, wall_position=env.position),
-        ModelPlant(
-            mm,
-            ms,
-            h=h,
-            substeps=sub,
-            wall_normal=env.normal,
-            wall_position=env.position,
-            wall_stiffness=env.stiffness if r.wall else 0.0,
-        ),
-    )
+    plants = _plants(r, model, h, sub)
     q0 = (np.asarray(sc.initial.qm, float), np.asarray(sc.initial.qs, float))
     with tempfile.TemporaryDirectory(prefix="cac-validate-") as tmp:  # the export, unless export_dir is given
         cm, cs, kind = _controllers(r, controllers, rate, export_dir if export_dir is not None else tmp)
@@ -249,20 +278,7 @@ def validate_mujoco(
     summary = compare(recs[0], recs[1], r, period=period, c_mujoco=c_mj)
     summary.update(
         controllers={"kind": kind, "master": cm.label, "slave": cs.label, "stand_in": kind == "reference"},
-        mujoco={
-            "version": _mujoco_version(),
-            "timestep": h,
-            "integrator": integrator,
-            "substeps_per_period": sub,
-            "contact": None if contact is None else dataclasses.asdict(contact),
-            "m_eff_initial": m_eff,
-            "contact_inverse_weight": iw,
-            "contact_damping_at_rest": c_mj,
-            "geometry": {
-                side: ("URDF collision primitives" if c is not None else "capsules between joint origins")
-                for side, c in zip(("master", "slave"), cols)
-            },
-        },
+        mujoco=_mujoco_summary(h, integrator, sub, contact, m_eff, iw, c_mj, cols),
         rate_hz=rate,
         scenario=sc.name,
         horizon=sc.horizon,
