@@ -121,7 +121,8 @@ def _point_flags(p: argparse.ArgumentParser) -> None:
         "d_m=0.9, d_s=0.95, λ=0.5, K=100 I)"
     )
     for flag, dest, text in _POINT_FLAGS:
-        g.add_argument(flag, **({"dest": dest} if dest else {}), type=_num, help=text)
+        extra: dict[str, Any] = {"dest": dest} if dest else {}
+        g.add_argument(flag, type=_num, help=text, **extra)
     g.add_argument(
         "--dof",
         type=int,

@@ -131,7 +131,10 @@ def _unit_of_monomials(expr: Any, dims: Mapping[Any, tuple[int, int]]) -> tuple[
     seen = {
         tuple(sum(k * dims[x][j] for k, x in zip(mono, syms)) for j in (0, 1)) for mono in sp.Poly(expr, *syms).monoms()
     }
-    return seen.pop() if len(seen) == 1 else None
+    if len(seen) != 1:
+        return None
+    kg, m = seen.pop()
+    return int(kg), int(m)
 
 
 def theta_unit(expr: Any, dims: Mapping[Any, tuple[int, int]]) -> str:
