@@ -57,3 +57,34 @@ def test_tree_shapes_and_what_is_refused():
     with pytest.raises(ValueError, match="not a polynomial"):
         expression_tree(sp.sin(a))
     assert math.isclose(evaluate_tree(expression_tree(a / 3 + 0.25), {"a": 1.5}), 0.75)
+
+
+def test_a_model_without_the_map_is_refused_in_physical_mode_and_theta_mode_needs_none():
+    from types import SimpleNamespace
+
+    from cac_design.errors import InputError
+    from cac_design.study.plan import theta_sampler
+    from cac_design.study.spec import ParameterVariation
+
+    mf = SimpleNamespace(theta=[1.0, 2.0], theta_names=("theta1", "theta2"), meta={"kind": "planar"})
+    with pytest.raises(InputError, match="carries no map from its physical parameters"):
+        theta_sampler("master", mf, ParameterVariation(spread=0.2))
+    s = theta_sampler("master", mf, ParameterVariation(spread=0.2, mode="theta"))
+    th, f = s.sample(np.random.default_rng(0))
+    assert np.allclose(th, np.array([1.0, 2.0]) * f)
+
+
+def test_the_built_planar_model_carries_the_map_and_the_sampler_reproduces_its_theta(tmp_path):
+    """Through ModelFunctions only: the nominal parameters give the model's own θ."""
+    import cac_design as cd
+    from cac_design.study.plan import theta_sampler
+    from cac_design.study.spec import ParameterVariation
+
+    mf = cd.build_model("paper-master", cache_dir=tmp_path)
+    phys = mf.meta["physical_parameters"]
+    assert phys["names"] == ["m1", "l1", "m2", "l2"] and phys["kinematic"] == ["l1", "l2"]
+    s = theta_sampler("master", mf, ParameterVariation(spread=0.2))
+    assert s.names == ("m1", "m2")
+    vals = dict(s.fixed) | dict(zip(s.names, s.values))
+    # the model's θ is evaluated exactly (rationals), the sampler's in floats: equal to rounding
+    assert np.allclose(s.theta_fn(**vals), mf.theta, rtol=1e-14, atol=0)
