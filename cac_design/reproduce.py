@@ -35,6 +35,7 @@ from .reproduction.runs import NOMINAL, REASONS, REPRO_RTOL, RUNS, Run
 
 if TYPE_CHECKING:
     from .codegen import ModelFunctions
+    from .sim.run import SimResult
 
 __all__ = ["reproduce", "RUNS", "Run", "REPRO_RTOL", "PAPER_TABLE", "PAPER_GAINS"]
 
@@ -59,13 +60,14 @@ Progress = Callable[[str], None]
 def _derivations(out: Path, progress: Progress) -> dict:
     from .reporting.derivation import json_payload, latex, markdown
     from .symbolic.certify import certify
+    from .spec.robot import PRESETS
     from .symbolic.model import derive
     from .symbolic.paper import paper_errata
 
     res = {}
     for robot in ("paper-master", "paper-slave"):
         progress(f"deriving {robot}")
-        model = derive(robot)
+        model = derive(PRESETS[robot])  # the planar preset itself (what load_robot returns for its name)
         cert = certify(model)
         errata = paper_errata(model)
         payload = json_payload(model, cert, errata)
@@ -272,16 +274,17 @@ _INTEGRATOR_KEYS = ("method", "rtol", "atol", "hmax", "steps", "rejected", "step
 _WALL_TIME_KEYS = ("timing",)
 
 
-def _deterministic(result):
-    """The run with its summary stripped of wall times (``timing``, ``integrator.build_s``)."""
+def _deterministic(result: SimResult) -> SimResult:
+    """The run with its summary's JSON form stripped of wall times (``timing``, ``integrator.build_s``)."""
     d = json.loads(json.dumps(result.summary.to_dict()))
     for k in _WALL_TIME_KEYS:
         d.pop(k, None)
     d.get("integrator", {}).pop("build_s", None)
-    return dataclasses.replace(result, summary=d)
+    # the summary's JSON form (what summary.json holds, what summary["key"] reads) is its cached to_dict()
+    return dataclasses.replace(result, summary=dataclasses.replace(result.summary, _cache={"d": d}))
 
 
-def _run_metrics(result, run: Run, ev: dict) -> tuple[dict, dict]:
+def _run_metrics(result: SimResult, run: Run, ev: dict) -> tuple[dict, dict]:
     """Per-run numbers for the report (the evidence, Δ_J on the 1 ms grid, statistics) and plot arrays."""
     master, slave = _models()
     t = result.t
@@ -357,7 +360,7 @@ def _run_metrics(result, run: Run, ev: dict) -> tuple[dict, dict]:
 FE_TAILS = (8.0, 10.0, 15.0)
 
 
-def _wall_force_l2(result, run: Run) -> dict:
+def _wall_force_l2(result: SimResult, run: Run) -> dict:
     """The Proposition's hypothesis F_e in L2, checked on the run: int F_e^2 dt over the run and over its tails, the
     last time in contact and F_e at the end (F_e = k (y - c) while the tip is beyond the wall; 5 ms output grid)."""
     from .reproduction.runs import scenario_for

@@ -47,10 +47,10 @@ def planar_jacobian(lengths: Sequence[float], q: np.ndarray) -> np.ndarray:
 
 def robot_lengths(robot) -> tuple[float, ...]:
     """Link lengths of a planar robot (a preset name, spec file or :class:`~cac_design.spec.RobotSpec`)."""
-    from ..spec.robot import load_robot
+    from ..spec.robot import RobotSpec, load_robot
 
     spec = load_robot(robot)
-    if getattr(spec, "kind", "planar") != "planar":
+    if not isinstance(spec, RobotSpec):  # a spatial arm (URDF, DH): RobotSpec is the planar chain
         raise InputError("robot", spec.name, "is not a planar chain: pass link_positions= (a function q -> positions)")
     return tuple(float(link.length) for link in spec.links)
 

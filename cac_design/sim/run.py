@@ -31,6 +31,7 @@ if TYPE_CHECKING:
     from ..codegen import ModelFunctions
     from ..spec.delays import DelayProfile
     from .measure import LoopHistory
+    from .summary import SimSummary
 
 __all__ = ["simulate", "resolve", "build", "integrate", "SimResult", "BuiltRun", "SimStatus"]
 
@@ -74,7 +75,7 @@ class SimResult:
     t: np.ndarray
     columns: tuple[str, ...]
     data: np.ndarray
-    summary: object
+    summary: SimSummary
     loop_meta: dict = field(default_factory=dict)
     states: np.ndarray | None = None
     state_names: tuple[str, ...] = ()

@@ -16,12 +16,16 @@ the field and the value (:class:`cac_design.errors.InputError`).
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, overload
 
 from ..errors import InputError, did_you_mean
 from ..limits import MAX_DOF, MAX_NAME_LENGTH, MAX_THETA, check_count, check_number
+
+if TYPE_CHECKING:
+    from .spatial import SpatialRobotSpec
 
 _NAME_OK = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-.")
 
@@ -355,7 +359,7 @@ def robot_names() -> list[str]:
     return list(PRESETS) + list(BUILTIN_URDF)
 
 
-def _builtin(builtin: str, *, base=None, tip=None, **extra):
+def _builtin(builtin: str, *, base: str | None = None, tip: str | None = None, **extra: Any) -> SpatialRobotSpec:
     from .urdf import load_urdf
 
     name = builtin
@@ -384,7 +388,7 @@ _URDF_TOML_KEYS = {
 }
 
 
-def _spec_from_urdf_toml(data: dict, where: Path):
+def _spec_from_urdf_toml(data: dict[str, Any], where: Path) -> SpatialRobotSpec:
     """A TOML wrapper around a URDF file: chain ends, gravity, armature and friction (``kind = "urdf"``).
 
     ::
@@ -445,7 +449,19 @@ def _spec_from_urdf_toml(data: dict, where: Path):
     return load_urdf(path, **kw)
 
 
-def load_robot(robot, *, base: str | None = None, tip: str | None = None):
+@overload
+def load_robot(robot: RobotSpec, *, base: str | None = None, tip: str | None = None) -> RobotSpec: ...
+@overload
+def load_robot(robot: SpatialRobotSpec, *, base: str | None = None, tip: str | None = None) -> SpatialRobotSpec: ...
+@overload
+def load_robot(
+    robot: str | os.PathLike[str], *, base: str | None = None, tip: str | None = None
+) -> RobotSpec | SpatialRobotSpec: ...
+
+
+def load_robot(
+    robot: str | os.PathLike[str] | RobotSpec | SpatialRobotSpec, *, base: str | None = None, tip: str | None = None
+) -> RobotSpec | SpatialRobotSpec:
     """A robot spec from a name, a file, or a spec.
 
     Parameters
@@ -501,7 +517,7 @@ def _no_chain_choice(base: str | None, tip: str | None, why: str) -> None:
         raise InputError("base" if base is not None else "tip", base or tip, why)
 
 
-def _load_robot_toml(path: Path, base: str | None, tip: str | None):
+def _load_robot_toml(path: Path, base: str | None, tip: str | None) -> RobotSpec | SpatialRobotSpec:
     """A robot spec file: planar, a DH table (``kind = "dh"``/``"dh-modified"``) or a URDF wrapper."""
     from ..io import load_toml
 

@@ -16,7 +16,8 @@ import types
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import tomli_w
 
@@ -34,12 +35,22 @@ from ..limits import (
 from .prose import environment_phrase, operator_phrase
 from .robot import RobotSpec, spec_from_dict, spec_to_toml
 
+if TYPE_CHECKING:
+    from _typeshed import DataclassInstance
 
-def _why(default, reason: str):
+    from .delays import DelayProfile
+    from .forces import ForceProfile
+
+_T = TypeVar("_T")
+#: a scenario section's dataclass
+_D = TypeVar("_D", bound="DataclassInstance")
+
+
+def _why(default: _T, reason: str) -> _T:
     return field(default=default, metadata={"reason": reason})
 
 
-def _pos(name, v, strict=True):
+def _pos(name: str, v: float | tuple[float, ...], strict: bool = True) -> None:
     vals = v if isinstance(v, tuple) else (v,)
     for x in vals:
         if not math.isfinite(x) or (x <= 0 if strict else x < 0):
@@ -48,7 +59,7 @@ def _pos(name, v, strict=True):
             raise InputError(name, v, f"must be >= {MIN_POSITIVE:g}")
 
 
-def _numbers(obj) -> None:
+def _numbers(obj: DataclassInstance) -> None:
     """Every number of a scenario dataclass (scalars and vectors) finite and within ±MAX_MAGNITUDE.
 
     One check for every field, so that no NaN or infinity reaches the integrator from any section of a
@@ -79,7 +90,7 @@ class DelaySpec:
     value: float = 0.0
     file: str = ""
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         _numbers(self)
         if self.kind not in ("sinusoids", "constant", "recorded"):
             raise InputError("kind", self.kind, "must be 'sinusoids', 'constant' or 'recorded'")
@@ -97,7 +108,7 @@ class DelaySpec:
         if self.kind == "recorded" and not self.file:
             raise InputError("file", self.file, "a recorded delay needs a CSV file of (t, T)")
 
-    def profile(self, base_dir: Path | None = None):
+    def profile(self, base_dir: Path | None = None) -> DelayProfile:
         """The :class:`~cac_design.spec.delays.DelayProfile` this spec describes."""
         from . import delays
 
@@ -143,7 +154,7 @@ class OperatorSpec:
     rise_time: float = 1.0
     file: str = ""
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         _numbers(self)
         if abs(self.frequency) > MAX_FREQUENCY:
             raise InputError("frequency", self.frequency, f"must lie within ±{MAX_FREQUENCY:g}")
@@ -159,7 +170,7 @@ class OperatorSpec:
         if self.kind == "recorded" and not self.file:
             raise InputError("file", self.file, "a recorded force needs a CSV file of (t, F)")
 
-    def profile(self, base_dir: Path | None = None):
+    def profile(self, base_dir: Path | None = None) -> ForceProfile:
         from . import forces
 
         if self.kind == "pulse":
@@ -194,7 +205,7 @@ class EnvironmentSpec:
     axis: str = "y"
     normal: tuple[float, ...] = ()
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         _numbers(self)
         if self.kind not in ("free", "wall"):
             raise InputError("kind", self.kind, "must be 'free' or 'wall'")
@@ -237,7 +248,7 @@ class InitialSpec:
     theta_hat_factor: float = 0.0
     history: str = _why("rest", "the paper: zero initial conditions; before t = 0 the robots rest at q(0), dq = 0")
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         _numbers(self)
         if self.history != "rest":
             raise InputError("history", self.history, "only 'rest' (x(t) = x(0), dq = 0 for t < 0) is supported")
@@ -276,7 +287,7 @@ class PlantSpec:
     theta_master: tuple[float, ...] = ()
     theta_slave: tuple[float, ...] = ()
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         _numbers(self)
         for k in ("theta_master", "theta_slave"):
             if not all(math.isfinite(v) for v in getattr(self, k)):
@@ -299,7 +310,7 @@ class ActuatorSpec:
     effort_master: tuple[float, ...] = ()
     effort_slave: tuple[float, ...] = ()
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         _numbers(self)
         for k in ("effort_master", "effort_slave"):
             if getattr(self, k):
@@ -319,7 +330,7 @@ class CacGains:
     kappa0: float = _why(0.1, "not given; kappa0 = 0.1 <= lambda_min(P0) so that mu >= 0")
     P0: tuple[float, ...] | float = _why(1.0, "not given; P0 = I (lambda_min(P0) = 1 >= kappa0)")
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         _numbers(self)
         for k in ("K", "lam", "delta", "alpha", "mu0", "kappa0", "P0"):
             _pos(k, getattr(self, k))
@@ -342,7 +353,7 @@ class BaselineGains:
     lam: float = _why(0.5, "same as the proposed controller")
     Gamma: tuple[float, ...] | float = _why(1.0, "not given; Gamma = I like the proposed controller")
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         _numbers(self)
         _pos("K", self.K)
         _pos("lam", self.lam)
@@ -368,7 +379,7 @@ class CacSpec:
     master: CacGains = field(default_factory=CacGains)
     slave: CacGains = field(default_factory=CacGains)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         _numbers(self)
         if self.variant not in ("printed", "exact"):
             raise InputError("variant", self.variant, "must be 'printed' or 'exact'")
@@ -407,7 +418,7 @@ class IntegratorSpec:
     max_steps: int = 500000
     compile: bool = _why(True, "generated C compiled with gcc (cached by content hash); falls back to CasADi SX")
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if self.method not in ("rodas4", "scipy-bdf", "scipy-radau"):
             raise InputError("method", self.method, "must be 'rodas4', 'scipy-bdf' or 'scipy-radau'")
         _numbers(self)
@@ -425,7 +436,7 @@ class OutputSpec:
     convergence_threshold: float = _why(0.05, "||theta~||/||theta|| below 5 % (and staying there) counts as converged")
     figures: bool = True
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         _numbers(self)
         for k in ("dt", "metrics_dt", "convergence_threshold"):
             _pos(k, getattr(self, k))
@@ -480,7 +491,7 @@ class Scenario:
     output: OutputSpec = field(default_factory=OutputSpec)
     actuators: ActuatorSpec = field(default_factory=ActuatorSpec)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         _numbers(self)
         _pos("horizon", self.horizon)
         if self.horizon > MAX_HORIZON:
@@ -516,14 +527,14 @@ class Scenario:
 # dict / TOML conversion with key-naming validation
 
 
-def _convert(tp, v, key):
+def _convert(tp: Any, v: object, key: str) -> Any:
     """``v`` (a TOML value) as type ``tp`` of a scenario field, or an :class:`InputError` naming ``key``."""
     origin = typing.get_origin(tp)
     if origin in (typing.Union, types.UnionType):
         return _convert_union(tp, v, key)
     if tp is RobotSpec:
         return _convert_robot(v, key)
-    if dataclasses.is_dataclass(tp):
+    if isinstance(tp, type) and dataclasses.is_dataclass(tp):
         if not isinstance(v, dict):
             raise InputError(key, v, "must be a table")
         return from_dict(tp, v, key)
@@ -537,8 +548,8 @@ def _convert(tp, v, key):
     raise TypeError(tp)  # pragma: no cover
 
 
-def _convert_union(tp, v, key):
-    errs = []
+def _convert_union(tp: Any, v: object, key: str) -> Any:
+    errs: list[tuple[Any, InputError]] = []
     for alt in typing.get_args(tp):
         try:
             return _convert(alt, v, key)
@@ -550,7 +561,7 @@ def _convert_union(tp, v, key):
     raise errs[-1][1]
 
 
-def _convert_robot(v, key):
+def _convert_robot(v: object, key: str) -> RobotSpec:
     if isinstance(v, RobotSpec):
         return v
     if not isinstance(v, dict):
@@ -561,7 +572,7 @@ def _convert_robot(v, key):
         raise InputError(f"{key}.{e.field}", e.value, e.reason) from None
 
 
-def _to_float(v, key) -> float:
+def _to_float(v: object, key: str) -> float:
     if isinstance(v, bool) or not isinstance(v, (int, float)):
         raise InputError(key, v, "must be a number")
     if not math.isfinite(v):  # TOML has nan and inf literals
@@ -571,7 +582,7 @@ def _to_float(v, key) -> float:
     return float(v)
 
 
-def _to_int(v, key) -> int:
+def _to_int(v: object, key: str) -> int:
     if isinstance(v, bool) or not isinstance(v, int):
         raise InputError(key, v, "must be an integer")
     if abs(v) > MAX_MAGNITUDE:
@@ -579,27 +590,27 @@ def _to_int(v, key) -> int:
     return v
 
 
-def _to_bool(v, key) -> bool:
+def _to_bool(v: object, key: str) -> bool:
     if not isinstance(v, bool):
         raise InputError(key, v, "must be true or false")
     return v
 
 
-def _to_str(v, key) -> str:
+def _to_str(v: object, key: str) -> str:
     if not isinstance(v, str):
         raise InputError(key, v, "must be a string")
     return v
 
 
 #: the scalar field types of a scenario and their checked conversions
-_SCALARS: dict[type, Any] = {float: _to_float, int: _to_int, bool: _to_bool, str: _to_str}
+_SCALARS: dict[type, Callable[[object, str], object]] = {float: _to_float, int: _to_int, bool: _to_bool, str: _to_str}
 
 
-def from_dict(cls, d: dict, prefix: str = ""):
+def from_dict(cls: type[_D], d: dict[str, Any], prefix: str = "") -> _D:
     """Build dataclass ``cls`` from a (TOML) dict; unknown keys, wrong types and bad values name their key."""
     hints = typing.get_type_hints(cls)
     names = {f.name for f in dataclasses.fields(cls) if f.init}
-    kwargs = {}
+    kwargs: dict[str, Any] = {}
     for k, v in d.items():
         key = f"{prefix}.{k}" if prefix else k
         if k not in names:
@@ -615,14 +626,14 @@ def from_dict(cls, d: dict, prefix: str = ""):
         raise
 
 
-def to_dict(obj) -> dict:
+def to_dict(obj: DataclassInstance) -> dict[str, Any]:
     """Plain dict of a scenario (tuples as lists), the inverse of :func:`from_dict`."""
     out: dict[str, Any] = {}
     for f in dataclasses.fields(obj):
         v = getattr(obj, f.name)
         if isinstance(v, RobotSpec):  # inline robot: its own TOML form
             out[f.name] = tomllib.loads(spec_to_toml(v))
-        elif dataclasses.is_dataclass(v):
+        elif dataclasses.is_dataclass(v) and not isinstance(v, type):
             out[f.name] = to_dict(v)
         elif isinstance(v, tuple):
             out[f.name] = list(v)
@@ -685,7 +696,7 @@ def open_choices() -> dict[str, Any]:
     """Every setting the paper leaves open: ``{key: {"value": default, "reason": why}}``."""
     out: dict[str, Any] = {}
 
-    def walk(cls, prefix):
+    def walk(cls: type[DataclassInstance], prefix: str) -> None:
         for f in dataclasses.fields(cls):
             key = f"{prefix}{f.name}"
             if "reason" in f.metadata:
@@ -695,7 +706,7 @@ def open_choices() -> dict[str, Any]:
                 }
             if f.default_factory is not dataclasses.MISSING:
                 sub = f.default_factory()
-                if dataclasses.is_dataclass(sub):
+                if dataclasses.is_dataclass(sub) and not isinstance(sub, type):
                     walk(type(sub), key + ".")
 
     walk(Scenario, "")
@@ -758,7 +769,7 @@ def get_scenario(name: str) -> Scenario:
         ) from None
 
 
-def as_scenario(source: str | os.PathLike | Scenario = "A", **changes) -> Scenario:
+def as_scenario(source: str | os.PathLike[str] | Scenario = "A", **changes: Any) -> Scenario:
     """A preset name, a scenario file or a :class:`Scenario`, with ``changes`` applied (``cd.scenario``'s body).
 
     A name that is a preset wins over a file of that name; a path ending in ``.toml`` or naming an existing file is

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import dataclasses
+import os
 import time
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, TypeVar, overload
 
 import sympy as sp
 
@@ -13,6 +15,14 @@ from .chain import make_chain
 from .dynamics import derive_dynamics
 from .parse import parse_expression
 from .regressor import BaseParameters, base_parameters, reparameterization
+
+if TYPE_CHECKING:
+    from ..progress import Stages
+    from ..spec.spatial import SpatialRobotSpec
+    from .spatial_model import SpatialModel
+
+#: a SymPy expression or matrix (what :meth:`DerivedModel.numeric` substitutes into)
+_Sym = TypeVar("_Sym", sp.Basic, sp.MatrixBase)
 
 
 @dataclass(frozen=True, eq=False)
@@ -64,7 +74,7 @@ class DerivedModel:
     def theta_values(self) -> list[float]:
         return [float(t.subs(self.values)) for t in self.theta]
 
-    def numeric(self, expr):
+    def numeric(self, expr: _Sym) -> _Sym:
         """``expr`` with the physical parameters and g replaced by the spec's numbers."""
         return expr.subs(self.values)
 
@@ -73,7 +83,15 @@ class DerivedModel:
         return self.M * sp.Matrix(self.ddq) + self.C * sp.Matrix(self.dq) + self.G
 
 
-def derive(robot):
+@overload
+def derive(robot: RobotSpec) -> DerivedModel: ...
+@overload
+def derive(robot: SpatialRobotSpec) -> SpatialModel: ...
+@overload
+def derive(robot: str | os.PathLike[str]) -> DerivedModel | SpatialModel: ...
+
+
+def derive(robot: str | os.PathLike[str] | RobotSpec | SpatialRobotSpec) -> DerivedModel | SpatialModel:
     """Derive M, C, G, J, the base parameters and all regressors of ``robot``.
 
     Parameters
@@ -106,7 +124,7 @@ def derive(robot):
         return _derive_planar(spec, st)
 
 
-def _derive_planar(spec, st) -> DerivedModel:
+def _derive_planar(spec: RobotSpec, st: Stages) -> DerivedModel:
     st.stage("dynamics")
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
