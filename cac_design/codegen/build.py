@@ -26,7 +26,9 @@ from .cache import cache_root
 from .functions import ModelFunctions
 
 if TYPE_CHECKING:
+    from ..spec.spatial import SpatialRobotSpec
     from ..symbolic.model import DerivedModel
+    from ..symbolic.spatial_model import SpatialModel
 
 _FORMAT = 4  # bump when the cache layout or the generated functions change meaning
 
@@ -53,7 +55,7 @@ def _version(pkg: str) -> str:  # importlib.metadata scans every installed distr
         return "unknown"
 
 
-def cache_key(spec: RobotSpec, backend: str) -> str:
+def cache_key(spec: RobotSpec | SpatialRobotSpec, backend: str) -> str:
     """The cache key of a robot's model Functions (content, backend, generating source, versions)."""
     parts = [
         json.dumps(spec.canonical(), sort_keys=True),
@@ -78,7 +80,7 @@ def build_model(
     backend: str = "sx",
     cache_dir: str | os.PathLike | None = None,
     use_cache: bool = True,
-    derived: DerivedModel | None = None,
+    derived: DerivedModel | SpatialModel | None = None,
 ) -> ModelFunctions:
     """The :class:`ModelFunctions` of ``robot``, derived once and cached on disk.
 
@@ -136,7 +138,7 @@ def build_model(
     return mf
 
 
-def structural_certificates(model: DerivedModel) -> list:
+def structural_certificates(model: DerivedModel | SpatialModel) -> list:
     """The identities a model must satisfy (P2, P4, the regressor pieces, θ minimal): symbolic for planar chains,
     at random states for spatial arms — cheap, unlike the bounds."""
     from ..symbolic.spatial_model import SpatialModel
@@ -150,7 +152,13 @@ def structural_certificates(model: DerivedModel) -> list:
     return planar(model)
 
 
-def _write_entry(spec: RobotSpec, where: Path, key: str, backend: str, derived: DerivedModel | None = None) -> None:
+def _write_entry(
+    spec: RobotSpec | SpatialRobotSpec,
+    where: Path,
+    key: str,
+    backend: str,
+    derived: DerivedModel | SpatialModel | None = None,
+) -> None:
     from ..symbolic.model import derive
     from .generate import casadi_functions, compile_library
 
@@ -179,7 +187,7 @@ def _write_entry(spec: RobotSpec, where: Path, key: str, backend: str, derived: 
     (where / "model.json").write_text(json.dumps(meta, indent=2, sort_keys=True) + "\n", encoding="utf-8")
 
 
-def _structure_meta(model: DerivedModel) -> dict:
+def _structure_meta(model: DerivedModel | SpatialModel) -> dict:
     """Joint names and limits, and the physical parameters (for spatial arms with the base parameters)."""
     from ..symbolic.spatial_model import SpatialModel
 
@@ -210,7 +218,7 @@ def _structure_meta(model: DerivedModel) -> dict:
     }
 
 
-def _load_entry(where: Path, key: str, spec: RobotSpec | None = None) -> ModelFunctions:
+def _load_entry(where: Path, key: str, spec: RobotSpec | SpatialRobotSpec | None = None) -> ModelFunctions:
     meta = json.loads((where / "model.json").read_text(encoding="utf-8"))
     backend = meta["backend"]
     names = list(ModelFunctions.FUNCTION_NAMES) + [

@@ -234,7 +234,7 @@ def plot_design(result, base: Path) -> list[Path]:
                 ax[0, 0].plot(t, run.column(f"qs{i + 1}") - qmd, ls, lw=0.8, label=f"{lab} joint {i + 1}")
                 ax[1, 0].plot(t, run.column(f"taum{i + 1}"), ls, lw=0.8)
                 ax[1, 0].plot(t, run.column(f"taus{i + 1}"), ls, lw=0.8)
-            models: dict[str, Any] = run.summary.to_dict()["models"]  # type: ignore[attr-defined]
+            models: dict[str, Any] = run.summary.to_dict()["models"]
             th = [
                 np.linalg.norm(run.columns_like(f"th{s}") - np.asarray(models[k]["theta"]), axis=1)
                 / np.linalg.norm(models[k]["theta"])
