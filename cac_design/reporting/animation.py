@@ -18,9 +18,10 @@ from __future__ import annotations
 import os
 import shutil
 import tempfile
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, cast
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
@@ -37,6 +38,10 @@ from .style import COLORS, LINESTYLES, PAGE_WIDTH, figure_style
 
 if TYPE_CHECKING:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from PIL.Image import Image as PILImage
+
+    from ..sim.run import SimResult
+    from ..sim.summary import SimSummary
 
 #: frames per second of animations unless asked otherwise
 FPS = 20
@@ -78,7 +83,7 @@ class ArmScene:
     title: str = ""
     extra: dict = field(default_factory=dict)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         f = len(self.t)
         for name in ("master", "slave", "reference"):
             a = getattr(self, name)
@@ -178,12 +183,12 @@ def scene_from_trajectory(
     )
 
 
-def _columns(result, prefix: str) -> np.ndarray:
+def _columns(result: SimResult, prefix: str) -> np.ndarray:
     return result.columns_like(prefix)
 
 
 def scene_from_result(
-    result,
+    result: SimResult,
     *,
     fps: float = FPS,
     duration: float | None = None,
@@ -261,7 +266,7 @@ def scene_from_result(
     )
 
 
-def run_title(summary: dict) -> str:
+def run_title(summary: SimSummary | Mapping[str, Any]) -> str:
     """What a run is, in words: scenario, controller, law, force scale (running text)."""
     sc = summary.get("scenario", {})
     name = sc.get("name", "")
@@ -293,7 +298,8 @@ def run_title(summary: dict) -> str:
 class _View:
     """Draws arms, ghosts, forces and a wall on one axes (planar or 3D); ``update`` moves them."""
 
-    def __init__(self, ax, scene: ArmScene, lim, *, arrows_scale: float):
+    def __init__(self, ax: Any, scene: ArmScene, lim: list[tuple[float, float]], *, arrows_scale: float) -> None:
+        # ax: a 2D Axes or an Axes3D (projection="3d"), by scene.spatial; the drawing calls differ between them
         self.ax = ax
         self.scene = scene
         self.spatial = scene.spatial
@@ -325,7 +331,7 @@ class _View:
         lw: float = 2.2,
         label: str = "",
         joints: bool = True,
-    ):
+    ) -> None:
         pos = data[0]
         kw = dict(color=color, ls=ls, alpha=alpha, lw=lw, label=label, solid_capstyle="round", animated=True)
         (line,) = self.ax.plot(*pos, **kw)
@@ -336,13 +342,13 @@ class _View:
             )
         self.items.append(("arm", data, line, dots))
 
-    def base(self, pos: np.ndarray):
+    def base(self, pos: np.ndarray) -> None:
         if self.spatial:
             self.ax.plot([pos[0]], [pos[1]], [pos[2]], "s", color="k", ms=5)
         else:
             self.ax.plot([pos[0]], [pos[1]], marker=(3, 0, 0), color="k", ms=9, ls="none")
 
-    def force(self, tips: np.ndarray, forces: np.ndarray, *, color: str, label: str):
+    def force(self, tips: np.ndarray, forces: np.ndarray, *, color: str, label: str) -> None:
         if self.spatial:
             q = self.ax.quiver(*tips[0], *(forces[0] * self.scale), color=color, lw=1.5, label=label, animated=True)
         else:
@@ -373,7 +379,7 @@ class _View:
                 out.append(dots)
         return out
 
-    def wall(self, axis: int, position: float):
+    def wall(self, axis: int, position: float) -> None:
         if self.spatial:
             (x0, x1), (y0, y1), (z0, z1) = self.lim
             grids = {
@@ -382,7 +388,7 @@ class _View:
                 2: ([x0, x1], [y0, y1], [position, position]),
             }[axis]
             a, b = np.meshgrid(grids[(axis + 1) % 3], grids[(axis + 2) % 3])
-            xyz = [None, None, None]
+            xyz: list[np.ndarray | None] = [None, None, None]
             xyz[axis] = np.full_like(a, position)
             xyz[(axis + 1) % 3], xyz[(axis + 2) % 3] = a, b
             self.ax.plot_surface(*xyz, color=COLORS["wall"], alpha=0.15)
@@ -395,7 +401,7 @@ class _View:
             self.ax.axvspan(position, x1 + 10, color=COLORS["wall"], alpha=0.12, lw=0)
             self.ax.axvline(position, color=COLORS["wall"], lw=1.2)
 
-    def update(self, k: int):
+    def update(self, k: int) -> None:
         for kind, data, art, dots in self.items:
             if kind == "arm":
                 pos = data[k]
@@ -571,7 +577,7 @@ class _Frames:
             self._ctx.__exit__(None, None, None)
             raise
 
-    def image(self, k: int):
+    def image(self, k: int) -> PILImage:
         """Frame ``k`` as an RGB :class:`PIL.Image.Image`."""
         from PIL import Image
 
@@ -746,7 +752,7 @@ def render_frame(
 
 
 def animate(
-    result,
+    result: SimResult,
     path: str | Path,
     *,
     fps: float = FPS,
