@@ -59,8 +59,8 @@ Progress = Callable[[str], None]
 
 def _derivations(out: Path, progress: Progress) -> dict:
     from .reporting.derivation import json_payload, latex, markdown
-    from .symbolic.certify import certify
     from .spec.robot import PRESETS
+    from .symbolic.certify import certify
     from .symbolic.model import derive
     from .symbolic.paper import paper_errata
 
