@@ -15,7 +15,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -31,6 +31,10 @@ from .ensemble import Member, make_ensemble
 from .objective import Problem, Weights, evaluate, evaluate_many, total
 from .optimizer import Budget, cma_minimise
 from .space import DEFAULT_FREE, GainSpace
+
+if TYPE_CHECKING:
+    from ..sim.resolve import ResolvedRun
+    from .pareto import ParetoFront
 
 #: the worst-case search of the design (before the optimisation and again at its result): tracking, 8 restarts,
 #: one local search of 8 steps (the study's default of 16 + 2 x 32 costs more than the whole optimisation)
@@ -79,7 +83,7 @@ class DesignResult:
         """
         return write_result("design", out, self, force=force, figures=figures)
 
-    def pareto(self, axes: Sequence[str] = ("position", "effort"), *, verify: bool = False):
+    def pareto(self, axes: Sequence[str] = ("position", "effort"), *, verify: bool = False) -> ParetoFront:
         """The non-dominated feasible evaluations over ``axes`` (:func:`~.pareto.pareto_front`), e.g.
         ``("position", "effort")`` or ``("position", "delay_scale")``."""
         from .pareto import pareto_front
@@ -87,7 +91,9 @@ class DesignResult:
         return pareto_front(self, axes, verify=verify)
 
 
-def _boxes(base: Any, h_m: float | None, h_s: float | None, d_m: float | None, d_s: float | None):
+def _boxes(
+    base: ResolvedRun, h_m: float | None, h_s: float | None, d_m: float | None, d_s: float | None
+) -> tuple[DelayBox, DelayBox]:
     from ..study.worstcase import boxes_for
 
     return boxes_for(base.scenario, base.bounds, h_m=h_m, h_s=h_s, d_m=d_m, d_s=d_s)
@@ -370,7 +376,9 @@ def _optimise(
     return prob, before, records
 
 
-def _initial(prob: Problem, u0: list[float], fn: Callable[[Problem, Sequence[float]], dict[str, Any]]):
+def _initial(
+    prob: Problem, u0: list[float], fn: Callable[[Problem, Sequence[float]], dict[str, Any]]
+) -> tuple[Problem, dict[str, Any]]:
     """The initial gains evaluated; the problem with their terms as the reference (J(u0) = Σ w_k) and the members
     in which they touch the wall."""
     before = fn(prob, u0)

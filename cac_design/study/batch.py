@@ -23,7 +23,8 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
-from ..executors import DaskExecutor, SerialExecutor, chunks
+from ..executors import DaskExecutor, Progress, SerialExecutor, chunks
+from ..spec.scenario import Scenario
 from .measures import Behaviour
 from .plan import Plan, RunRecipe, make_plan
 from .spec import BatchSpec
@@ -126,7 +127,7 @@ class BatchResult:
             )
         return out
 
-    def scenario_of(self, run: int):
+    def scenario_of(self, run: int) -> Scenario:
         """The scenario of run ``run`` (its recorded channels name ``delay_master.csv``/``delay_slave.csv``)."""
         return self.plan.recipes[run].scenario
 
@@ -170,7 +171,11 @@ def _columns(rows: list[dict[str, Any]]) -> tuple[str, ...]:
 
 
 def run_batch(
-    spec: BatchSpec | Any = None, *, executor: SerialExecutor | DaskExecutor | None = None, progress=None, **fields: Any
+    spec: BatchSpec | Any = None,
+    *,
+    executor: SerialExecutor | DaskExecutor | None = None,
+    progress: Progress = None,
+    **fields: Any,
 ) -> BatchResult:
     """Compute a Monte-Carlo batch.
 
@@ -276,7 +281,7 @@ def prepare(recipe: RunRecipe, ctx: RunContext) -> dict[str, Any]:
 # replay
 
 
-def run_scenario(spec: BatchSpec, run: int):
+def run_scenario(spec: BatchSpec, run: int) -> Scenario:
     """The complete scenario of run ``run`` of ``spec`` (drawn again: the same for the same spec and seed).
 
     Examples

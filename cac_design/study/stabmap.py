@@ -18,6 +18,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -25,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
-from ..executors import DaskExecutor, SerialExecutor
+from ..executors import DaskExecutor, Progress, SerialExecutor
 from ..spec.scenario import Scenario
 from .measures import Behaviour, ObservedCriteria, require_quiet_window
 from .profiles import DelayBox, default_bounds
@@ -139,7 +140,7 @@ class StabilityMap:
             line = [self.points[int(k)] for k in grid[(slice(None),) + idx]]
             cert = [v for v, p in zip(a0, line) if p["lmi_feasible"]]
 
-            def up_to(ok, line=line) -> float | None:
+            def up_to(ok: Callable[[Behaviour], bool], line: list[dict[str, Any]] = line) -> float | None:
                 last = None
                 for v, p in zip(a0, line):
                     if not ok(Behaviour(p["behaviour"])):
@@ -207,7 +208,7 @@ def stability_map(
     settings: SearchSettings | None = None,
     criteria: ObservedCriteria | None = None,
     executor: SerialExecutor | DaskExecutor | None = None,
-    progress=None,
+    progress: Progress = None,
     floor: float = 0.0,
     base_dir: str | None = None,
     compile: bool | None = None,
@@ -342,7 +343,7 @@ def _grid(axes: Any, shape: tuple[int, ...], fixed: dict[str, float], per_point:
     return boxes_vals
 
 
-def _search(executor: Any, tasks: list, progress: Any) -> tuple[list, dict[str, Any]]:
+def _search(executor: Any, tasks: list, progress: Progress) -> tuple[list, dict[str, Any]]:
     """The worst-case search at every point on the executor (a Dask one opened here if it is not yet)."""
     ex = executor or SerialExecutor()
     opened = isinstance(ex, DaskExecutor) and ex._client is None
@@ -355,7 +356,13 @@ def _search(executor: Any, tasks: list, progress: Any) -> tuple[list, dict[str, 
             ex.__exit__(None, None, None)
 
 
-def _propagate(axes, shape, boxes_vals, lmis, found) -> list[dict[str, Any]]:
+def _propagate(
+    axes: tuple[tuple[str, tuple[float, ...]], ...],
+    shape: tuple[int, ...],
+    boxes_vals: list[dict[str, float]],
+    lmis: list[tuple[bool, float]],
+    found: list[dict[str, Any]],
+) -> list[dict[str, Any]]:
     """Each point's observed behaviour: the worst found at it or at any point it dominates."""
     n = len(boxes_vals)
     idx = np.array(list(np.ndindex(*shape))).reshape(n, len(shape))

@@ -13,13 +13,16 @@ import dataclasses
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ..errors import InputError
-from ..executors import DaskExecutor, SerialExecutor, chunks
+from ..executors import DaskExecutor, Progress, SerialExecutor, chunks
 from ..spec.scenario import DelaySpec, Scenario
+
+if TYPE_CHECKING:
+    from ..spec.delays import DelayBounds
 from .measures import ObservedCriteria, require_quiet_window
 from .plan import RunRecipe, trace_file
 from .profiles import DelayBox, default_bounds, fit_trace
@@ -119,7 +122,7 @@ class WorstCaseResult:
 
 def boxes_for(
     scenario: Scenario,
-    base_bounds: tuple[Any, Any],
+    base_bounds: tuple[DelayBounds, DelayBounds],
     *,
     h_m: float | None,
     h_s: float | None,
@@ -175,7 +178,7 @@ def worst_case_delays(
     settings: SearchSettings | None = None,
     criteria: ObservedCriteria | None = None,
     executor: SerialExecutor | DaskExecutor | None = None,
-    progress=None,
+    progress: Progress = None,
     base_dir: str | None = None,
     compile: bool | None = None,
     cache_dir: str | None = None,
@@ -271,7 +274,7 @@ def worst_case_delays(
     )
 
 
-def _search(design: Design, ctx: RunContext, st: SearchSettings, ex: Any, progress: Any) -> list[dict[str, Any]]:
+def _search(design: Design, ctx: RunContext, st: SearchSettings, ex: Any, progress: Progress) -> list[dict[str, Any]]:
     """Every evaluation of the search: the random restarts, then (unless one is already unstable and the search
     stops there) the local searches from the distinct best ones."""
     zs = restart_points(design, st, 0)
