@@ -80,7 +80,7 @@ class ResolvedRun:
     models: tuple[ModelFunctions, ModelFunctions]
     controller: Controller
     delays: tuple[DelayProfile, ...]  # (master -> slave, slave -> master)
-    bounds: tuple  # their DelayBounds (left unparametrised: study.plan hands tuple(bounds) on as a pair)
+    bounds: tuple[DelayBounds, DelayBounds]  # their measured bounds (same order)
     force: ForceProfile
     plant_theta: tuple[np.ndarray, np.ndarray]
     derived: dict = field(default_factory=dict)

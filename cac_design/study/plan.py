@@ -353,7 +353,7 @@ def make_plan(spec: BatchSpec) -> Plan:
         points=tuple(points),
         boxes=boxes,
         point_lmi=tuple(point_lmi),
-        base_bounds=tuple(base.bounds),
+        base_bounds=base.bounds,
         samplers=samplers,
     )
 

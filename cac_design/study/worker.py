@@ -71,7 +71,7 @@ def resolve_recipe(recipe: RunRecipe, ctx: RunContext) -> Any:
             bounds[k] = prof.check(sc.horizon, key)
             profiles[k] = prof
     scen = dataclasses.replace(r.scenario, delay_master=sc.delay_master, delay_slave=sc.delay_slave)
-    return dataclasses.replace(r, scenario=scen, delays=tuple(profiles), bounds=tuple(bounds))
+    return dataclasses.replace(r, scenario=scen, delays=tuple(profiles), bounds=(bounds[0], bounds[1]))
 
 
 def build_recipe(resolved: Any, ctx: RunContext) -> Any:
