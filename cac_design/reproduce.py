@@ -280,8 +280,7 @@ def _deterministic(result: SimResult) -> SimResult:
     for k in _WALL_TIME_KEYS:
         d.pop(k, None)
     d.get("integrator", {}).pop("build_s", None)
-    # the summary's JSON form (what summary.json holds, what summary["key"] reads) is its cached to_dict()
-    return dataclasses.replace(result, summary=dataclasses.replace(result.summary, _cache={"d": d}))
+    return dataclasses.replace(result, summary=result.summary.with_record(d))
 
 
 def _run_metrics(result: SimResult, run: Run, ev: dict) -> tuple[dict, dict]:

@@ -93,6 +93,12 @@ class SimSummary:
             }
         return self._cache["d"]
 
+    def with_record(self, record: dict[str, Any]) -> SimSummary:
+        """This summary with ``record`` as its JSON form (what :meth:`to_dict`, ``summary["key"]`` and
+        ``summary.json`` give): a record edited after the run, e.g. the reproduction's without its wall times.
+        The fields keep the run's values."""
+        return dataclasses.replace(self, _cache={"d": record})
+
     def __getitem__(self, key: str) -> Any:
         return self.to_dict()[key]
 
