@@ -405,6 +405,10 @@ def simulate(
         if base_dir is None and path.is_file():
             base_dir = path.resolve().parent
         scenario = _scenario(scenario)
+    if models is None and _want_compiled(scenario, compile):
+        from .engine_c import prebuild
+
+        prebuild(cache_dir)  # model-independent: on a first run it compiles while the models are derived
     res = resolve(
         scenario,
         controller=controller,
