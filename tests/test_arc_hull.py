@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 from scipy.optimize import linprog
 
-from cac_design.symbolic.arc_hull import _E4, _NUM, ArcHull, _bernstein_of_powers, axis_points
+from cac_design.symbolic.arc_hull import BERNSTEIN4, HARMONIC_NUMERATORS, ArcHull, axis_points, bernstein_of_powers
 from cac_design.symbolic.model import derive
-from cac_design.symbolic.spatial_bounds import _christoffel_hull, _power_norm
+from cac_design.symbolic.spatial_bounds.hull import christoffel_hull, power_norm
 from cac_design.symbolic.trig_poly import TrigPolyM, _harmonics
 
 
@@ -24,7 +24,7 @@ def _bernstein(j: int, deg: int, u):
 def test_bernstein_coefficients_reproduce_the_powers():
     u = np.linspace(0, 1, 11)
     for deg in (2, 4):
-        E = _bernstein_of_powers(deg)
+        E = bernstein_of_powers(deg)
         for k in range(deg + 1):
             val = sum(E[k, j] * _bernstein(j, deg, u) for j in range(deg + 1))
             assert np.allclose(val, (2 * u - 1) ** k, atol=1e-14)
@@ -33,7 +33,7 @@ def test_bernstein_coefficients_reproduce_the_powers():
 def test_numerators_are_the_harmonics_times_the_rational_weight():
     d = np.linspace(-1.4, 1.4, 29)
     t = np.tan(d / 2)
-    num = _NUM @ np.stack([t**k for k in range(5)])
+    num = HARMONIC_NUMERATORS @ np.stack([t**k for k in range(5)])
     h = _harmonics(d, False).T
     assert np.allclose(num / (1 + t * t) ** 2, h, atol=1e-14)
 
@@ -124,7 +124,7 @@ def test_bezier_control_points_are_within_their_rounding_bound_of_the_exact_ones
         a = [Fraction(math.comb(k, m) * 2**m * (-1) ** (k - m)) for m in range(k + 1)] + [Fraction(0)] * (4 - k)
         for j in range(5):
             E[k][j] = sum(Fraction(math.comb(j, m), math.comb(4, m)) * a[m] for m in range(j + 1))
-    assert np.allclose(_E4, np.array([[float(x) for x in r] for r in E]), rtol=0, atol=1e-16)
+    assert np.allclose(BERNSTEIN4, np.array([[float(x) for x in r] for r in E]), rtol=0, atol=1e-16)
     with mpmath.workdps(50):
         for b in range(6):
             tau = mpmath.mpf(float(np.nextafter(np.tan(0.5 * w[b]) * (1 + 4 * np.finfo(float).eps), np.inf)))
@@ -138,7 +138,8 @@ def test_bezier_control_points_are_within_their_rounding_bound_of_the_exact_ones
             for j in range(5):
                 bj = [
                     sum(
-                        int(_NUM[h, k]) * tau**k * mpmath.mpf(E[k][j].numerator) / E[k][j].denominator for k in range(5)
+                        int(HARMONIC_NUMERATORS[h, k]) * tau**k * mpmath.mpf(E[k][j].numerator) / E[k][j].denominator
+                        for k in range(5)
                     )
                     for h in range(5)
                 ]
@@ -184,7 +185,7 @@ def test_vertex_tensors_enclose_the_expansion_over_the_box():
 def test_ur5_hull_is_sparse_contraction_of_the_dense_one():
     model = derive("ur5")
     gp = TrigPolyM(model).christoffel()
-    hull = _christoffel_hull(gp)
+    hull = christoffel_hull(gp)
     assert hull is not None and hull.kinds == ["bezier"] * 4 + ["arc2"] and hull.nvert == 1875
     rng = np.random.default_rng(4)
     C, W = rng.uniform(-3, 3, (2, 6)), np.full((2, 6), 0.4)
@@ -206,7 +207,7 @@ def test_power_norm_bounds_the_spectral_norm_from_above_and_closely():
     U = rng.normal(size=(500, 6, 21)) * rng.uniform(1e-3, 1e3, (500, 1, 1))
     U[:100] = rng.normal(size=(100, 6, 1)) * rng.normal(size=(100, 1, 21))  # rank one
     exact = np.linalg.norm(U, ord=2, axis=(1, 2))
-    bound = _power_norm(U)
+    bound = power_norm(U)
     assert np.all(bound >= exact)
     assert np.all(bound <= exact * 6 ** (1 / 32) * (1 + 1e-9))
     assert np.all(bound[:100] <= exact[:100] * (1 + 1e-9))  # exact up to rounding for rank one
@@ -218,7 +219,7 @@ def test_the_panda_hull_takes_its_weak_last_axis_on_three_points_and_still_enclo
     and Γ(q) at states in a box is a convex combination of them up to the error bound (an LP per state)."""
     model = derive("panda")
     gp = TrigPolyM(model).christoffel()
-    hull = _christoffel_hull(gp)
+    hull = christoffel_hull(gp)
     assert hull is not None and hull.kinds == ["bezier"] * 5 + ["arc_affine"] and hull.nvert == 9375
     rng = np.random.default_rng(14)
     R = model.joint_ranges()

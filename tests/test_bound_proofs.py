@@ -13,7 +13,8 @@ from hypothesis import given, settings, strategies as st
 from cac_design.codegen import bounds as bd, build_model
 from cac_design.symbolic import partition as pt
 from cac_design.symbolic.model import derive
-from cac_design.symbolic.spatial_bounds import _split, coriolis_bound, eigenvalue_bound
+from cac_design.symbolic.spatial_bounds import coriolis_bound, eigenvalue_bound
+from cac_design.symbolic.spatial_bounds.search import split
 from cac_design.symbolic.spatial_recheck import recheck
 
 
@@ -23,7 +24,7 @@ from cac_design.symbolic.spatial_recheck import recheck
     st.lists(st.tuples(st.integers(0, 10**6), st.integers(0, 2)), max_size=40),
 )
 def test_codes_give_the_searchs_boxes_bit_for_bit_and_tile_the_grid(pers, splits):
-    """Random bisections, as the search makes them (:func:`_split`): the codes rebuild the very same floats, the
+    """Random bisections, as the search makes them (:func:`cac_design.symbolic.spatial_bounds.search.split`): the codes rebuild the very same floats, the
     leaves tile the grid, and a leaf left out or given twice is refused."""
     d = len(pers)
     dims = list(range(1, d + 1))
@@ -33,7 +34,7 @@ def test_codes_give_the_searchs_boxes_bit_for_bit_and_tile_the_grid(pers, splits
     for pick, axis in splits:
         i = pick % len(lo)
         k = np.array([dims[axis % d]])
-        clo, chi, ccd = _split(lo[i : i + 1], hi[i : i + 1], k, codes[i : i + 1], dims)
+        clo, chi, ccd = split(lo[i : i + 1], hi[i : i + 1], k, codes[i : i + 1], dims)
         keep = np.arange(len(lo)) != i
         lo, hi, codes = (np.concatenate([a[keep], b]) for a, b in ((lo, clo), (hi, chi), (codes, ccd)))
     rlo, rhi = pt.boxes(codes, ranges, dims, pers)

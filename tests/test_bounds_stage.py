@@ -27,7 +27,7 @@ def _no_search(monkeypatch):
     def fail(*a, **k):
         raise AssertionError("a bound was searched for")
 
-    monkeypatch.setattr(bd, "_search", fail)
+    monkeypatch.setattr(bd, "search_bound", fail)
 
 
 def test_build_model_certifies_no_bound(arm3, tmp_path, monkeypatch):
@@ -107,7 +107,7 @@ def test_bad_requests_name_their_field(kw, field):
 
 @pytest.mark.parametrize("name", ["scara", "so101", "ur5", "panda"])
 def test_shipped_certificates_hold_for_todays_built_in_specs(name):
-    path = bd._shipped_dir() / f"{name}.json"
+    path = bd.shipped_dir() / f"{name}.json"
     if not path.is_file():
         pytest.skip(f"no shipped certificate for {name} (python tests/regen_bounds.py {name})")
     data = json.loads(path.read_text())
@@ -139,10 +139,12 @@ def test_a_shipped_certificate_that_fails_at_a_sampled_state_is_not_used(tmp_pat
     wrong = {**real, "rho_max": dataclasses.replace(real["rho_max"], value=0.5 * real["rho_max"].value)}
     monkeypatch.setattr(bd, "shipped_bounds", lambda canonical: wrong)
     searched = dataclasses.replace(real["rho_max"], method="searched")
-    monkeypatch.setattr(bd, "_search", lambda *a, **k: searched)
-    assert bd._one(mf, "rho_max", "guaranteed", None, None, None, tmp_path, False) == searched
-    kept = bd._one(mf, "rho_min", "guaranteed", None, None, None, tmp_path, False)
+    monkeypatch.setattr(bd, "search_bound", lambda *a, **k: searched)
+    mf.bound_memo.clear()  # (the model may be this process's built one, with bounds at hand)
+    assert certify_bounds(mf, "rho_max", cache_dir=tmp_path, use_cache=False)["rho_max"] == searched
+    kept = certify_bounds(mf, "rho_min", cache_dir=tmp_path, use_cache=False)["rho_min"]
     assert kept.value == real["rho_min"].value and kept.guaranteed and "verified at load" in kept.method
+    mf.bound_memo.clear()  # the wrong certificate's outcome is not this model's bound
 
 
 @pytest.mark.slow
@@ -180,11 +182,11 @@ def test_a_request_without_search_takes_only_what_is_at_hand(tmp_path, monkeypat
 
     urdf = Path(__file__).resolve().parent / "data" / "arm3_vertical.urdf"
     mf = build_model(urdf, cache_dir=tmp_path)
-    real_search = bd._search
+    real_search = bd.search_bound
     _no_search(monkeypatch)
     b = mf.bound("rho_max", search=False, cache_dir=tmp_path)
     assert np.isnan(b.value) and not b.guaranteed and "not computed" in b.method and not mf.bound_memo
-    monkeypatch.setattr(bd, "_search", real_search)
+    monkeypatch.setattr(bd, "search_bound", real_search)
     searched = mf.bound("rho_max", cache_dir=tmp_path)
     assert searched.guaranteed
     bld._MEMO.clear()

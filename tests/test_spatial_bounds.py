@@ -16,23 +16,19 @@ from cac_design.spec.urdf import spec_from_urdf_text
 from cac_design.symbolic.certify import certify, inertia_bounds
 from cac_design.symbolic.intervals import INTERVAL_OPS, Interval, positive_definite, positive_definite_packed
 from cac_design.symbolic.model import derive
-from cac_design.symbolic.spatial_bounds import (
-    _box_test,
-    _c_boxes,
-    _c_hull_bound,
-    _christoffel_from,
-    _christoffel_hull,
-    _Evaluator,
-    _hull_box_test,
-    _hull_scores,
-    _Layout,
-    _mass_hull,
-    _tight_at,
-    _v_unfolding,
-    coriolis_bound,
-    eigenvalue_bound,
-    kinetic_energy_ceiling,
+from cac_design.symbolic.spatial_bounds import SETTINGS, coriolis_bound, eigenvalue_bound, kinetic_energy_ceiling
+from cac_design.symbolic.spatial_bounds.coriolis import c_boxes, christoffel_from, tight_at
+from cac_design.symbolic.spatial_bounds.eigen import box_test
+from cac_design.symbolic.spatial_bounds.hull import (
+    c_hull_bound,
+    christoffel_hull,
+    hull_box_test,
+    hull_scores,
+    mass_hull,
+    v_unfolding,
 )
+from cac_design.symbolic.spatial_bounds.layout import Layout
+from cac_design.symbolic.spatial_bounds.search import Evaluator
 from cac_design.symbolic.spatial_certify import certify_spatial
 from cac_design.symbolic.tensor_norm import QuarticNorm
 from cac_design.symbolic.trig_poly import TrigPolyM
@@ -183,10 +179,10 @@ def test_a_box_certificate_is_never_contradicted_by_a_state_in_the_box(robot, si
     # sampled extreme; a pass claims lambda(M(q)) beyond t for every q in the box
     model = derive(robot)
     tp = TrigPolyM(model)
-    lay = _Layout(tp)
-    hull = _mass_hull(tp)
+    lay = Layout(tp)
+    hull = mass_hull(tp)
     assert hull is not None
-    ev = _Evaluator(model)
+    ev = Evaluator(model)
     rng = np.random.default_rng(21)
     R = model.joint_ranges()
     C = rng.uniform(R[:, 0], R[:, 1], (120, model.dof))
@@ -200,7 +196,7 @@ def test_a_box_certificate_is_never_contradicted_by_a_state_in_the_box(robot, si
     for f in (0.9, 0.99, 1.0005, 1.05):
         t = ext * f if side == "min" else ext / f
         ok, _ = (
-            _box_test(tp, lay, lo, hi, t, side) if method == "local" else _hull_box_test(tp, lay, hull, lo, hi, t, side)
+            box_test(tp, lay, lo, hi, t, side) if method == "local" else hull_box_test(tp, lay, hull, lo, hi, t, side)
         )
         passed[f] = ok
         if f > 1:
@@ -210,7 +206,7 @@ def test_a_box_certificate_is_never_contradicted_by_a_state_in_the_box(robot, si
     assert passed_below > 20  # and the test is not vacuous: most narrow boxes pass
     if method == "hull":  # no remainder: on the widest boxes it passes where the local expansion does not
         wide = W[:, 0] == 0.6
-        local, _ = _box_test(tp, lay, lo, hi, ext * 0.9 if side == "min" else ext / 0.9, side)
+        local, _ = box_test(tp, lay, lo, hi, ext * 0.9 if side == "min" else ext / 0.9, side)
         assert passed[0.9][wide].sum() >= local[wide].sum()
         if robot == "so101":  # (the SCARA's boxes all pass both)
             assert passed[0.9][wide].sum() >= 0.4 * wide.sum() > 4 * local[wide].sum()
@@ -225,15 +221,15 @@ def test_a_hull_box_is_split_along_the_axis_whose_relaxation_fails(robot, side):
     # the box, only the wide axis' control points are off the curve, so the split must be along it
     model = derive(robot)
     tp = TrigPolyM(model)
-    hull = _mass_hull(tp)
-    ev = _Evaluator(model)
+    hull = mass_hull(tp)
+    ev = Evaluator(model)
     dims = np.array(tp.dims)
     lo, hi, wide = _one_wide_axis(model, dims, hull, 60, 0.02, 41)
     S = _box_samples(model, lo, hi, 48, 43)
     lam = np.linalg.eigvalsh(ev.point(S.reshape(-1, model.dof))).reshape(S.shape[0], S.shape[1], -1)
     ext = lam[:, :, 0].min(axis=1) if side == "min" else lam[:, :, -1].max(axis=1)
     t = 0.995 * ext if side == "min" else ext / 0.995
-    ok, scores = _hull_box_test(tp, _Layout(tp), hull, lo, hi, t, side)
+    ok, scores = hull_box_test(tp, Layout(tp), hull, lo, hi, t, side)
     relaxed = ~ok & (scores.max(axis=1) > 0)
     assert relaxed.sum() >= 10  # the case arises
     assert np.array_equal(dims[np.argmax(scores[relaxed], axis=1)], wide[relaxed])
@@ -247,7 +243,7 @@ def test_the_v_unfolding_is_gathered_from_the_hulls_packed_entries():
     iu, ju = np.triu_indices(n)
     scale = np.tile(np.where(iu == ju, 1.0, np.nextafter(np.sqrt(2.0), np.inf)), n)
     packed = G[:, iu, ju].reshape(-1) * scale
-    vidx, voff = _v_unfolding(n)
+    vidx, voff = v_unfolding(n)
     div = np.where(voff, scale[vidx], 1.0)
     V = G.transpose(1, 0, 2).reshape(n, n * n)  # rows i, columns (k, j)
     assert np.allclose(packed[vidx] / div, V, rtol=4e-16, atol=0)
@@ -261,28 +257,28 @@ def test_a_coriolis_hull_box_is_split_along_its_one_wide_axis(robot):
     """Boxes narrow on every axis but one: the hull's head drops most when that axis keeps its faces only."""
     model = derive(robot)
     gp = TrigPolyM(model).christoffel()
-    hull = _christoffel_hull(gp)
+    hull = christoffel_hull(gp)
     dims = np.array(gp.dims)
     lo, hi, wide = _one_wide_axis(model, dims, hull, 40, 0.01, 42)
-    bound, scores = _c_hull_bound(gp, hull, lo, hi)
+    bound, scores = c_hull_bound(gp, hull, lo, hi)
     signal = scores.max(axis=1) > 1e-9 * bound
     assert signal.sum() >= len(lo) // 2  # the head sits off the box's faces on most of them
     assert np.array_equal(dims[np.argmax(scores[signal], axis=1)], wide[signal])
-    U_only = _c_hull_bound(gp, hull, lo, hi, thr=np.inf)[0]  # the second unfolding never computed
+    U_only = c_hull_bound(gp, hull, lo, hi, thr=np.inf)[0]  # the second unfolding never computed
     assert np.all(bound <= U_only) and np.any(bound < 0.99 * U_only)
 
 
 def test_hull_split_scores_fall_back_to_the_local_ones_without_a_signal():
-    hull = _mass_hull(TrigPolyM(derive("so101")))
+    hull = mass_hull(TrigPolyM(derive("so101")))
     counts = tuple(hull.counts)
     local = np.arange(2 * len(counts), dtype=float).reshape(2, -1)
     fail = np.zeros((2,) + counts, dtype=bool)
     fail[0] = True  # every vertex fails: no axis stands out
     fail[1][(slice(None),) * 2 + (0,)] = True  # failures at an end point of the third axis only (M fails at a face)
-    assert np.array_equal(_hull_scores(hull, ~fail.reshape(2, -1), local), local)
+    assert np.array_equal(hull_scores(hull, ~fail.reshape(2, -1), local), local)
     fail[1] = False
     fail[1][(slice(None),) + (2,)] = True  # the second axis' middle control point
-    out = _hull_scores(hull, ~fail.reshape(2, -1), local)
+    out = hull_scores(hull, ~fail.reshape(2, -1), local)
     assert np.argmax(out[1]) == 1 and np.array_equal(out[0], local[0])
 
 
@@ -312,36 +308,36 @@ def test_the_packed_cholesky_proves_what_the_generic_one_does(n):
 def test_coriolis_box_bounds_hold_at_states_in_the_box(mode):
     model = derive("so101")
     gp = TrigPolyM(model).christoffel()
-    lay = _Layout(gp, "joint" if mode in ("sos", "hull") else "split" if mode == "reduced" else mode)
+    lay = Layout(gp, "joint" if mode in ("sos", "hull") else "split" if mode == "reduced" else mode)
     rng = np.random.default_rng(31)
     R = model.joint_ranges()
     C = rng.uniform(R[:, 0], R[:, 1], (40, model.dof))
     W = rng.choice([0.05, 0.2, 0.5], (40, 1)) * np.ones((1, model.dof))
     lo, hi = np.maximum(C - W, R[:, 0]), np.minimum(C + W, R[:, 1])
-    bound, centre, _, Fc, _, _ = _c_boxes(gp, lay, lo, hi)
+    bound, centre, _, Fc, _, _ = c_boxes(gp, lay, lo, hi)
     bound_local = bound
     if mode == "sos":  # the sum-of-squares head, a multiplier per box solved at its centre
         qn = QuarticNorm(model.dof)
         L = np.array([qn.multiplier(qn.gram(F)[0]) for F in Fc])
         rho = np.array([qn.residual(x) for x in L])
         unfolding = bound
-        bound, centre = _c_boxes(gp, lay, lo, hi, (qn, L, rho, np.ones(len(lo), dtype=bool), 0.0))[:2]
+        bound, centre = c_boxes(gp, lay, lo, hi, (qn, L, rho, np.ones(len(lo), dtype=bool), 0.0))[:2]
         assert np.all(bound <= unfolding) and np.any(bound < 0.95 * unfolding)
     if mode == "hull":  # the wide boxes' head from the arc hull, far below the local expansion's there
         local = bound
-        bound, centre = _c_boxes(gp, lay, lo, hi, hull=_christoffel_hull(gp))[:2]
+        bound, centre = c_boxes(gp, lay, lo, hi, hull=christoffel_hull(gp))[:2]
         wide = W[:, 0] == 0.5
         narrow = W[:, 0] == 0.05
         assert np.all(bound[narrow] == local[narrow]) and np.median(bound[wide] / local[wide]) < 0.7
     if mode == "reduced":  # split vertices: the hull takes every box, its weak wrist roll on three points
-        full = _c_boxes(gp, lay, lo, hi, hull=_christoffel_hull(gp))[0]
-        hull = _christoffel_hull(gp, reduce=(3,))
+        full = c_boxes(gp, lay, lo, hi, hull=christoffel_hull(gp))[0]
+        hull = christoffel_hull(gp, reduce=(3,))
         assert hull.kinds == ["bezier"] * 3 + ["arc_affine"] and hull.nvert == 375
-        bound, centre = _c_boxes(gp, lay, lo, hi, hull=hull)[:2]
+        bound, centre = c_boxes(gp, lay, lo, hi, hull=hull)[:2]
         assert np.median(bound / bound_local) < 0.9 and np.median(bound / full) < 1.02
     S = _box_samples(model, lo, hi, 24, 32)
-    Dm, Dr = _Evaluator(model).derivatives(S.reshape(-1, model.dof), S.reshape(-1, model.dof))
-    tight = _tight_at(_christoffel_from(Dm, Dr)[0], rng).reshape(S.shape[0], -1).max(axis=1)
+    Dm, Dr = Evaluator(model).derivatives(S.reshape(-1, model.dof), S.reshape(-1, model.dof))
+    tight = tight_at(christoffel_from(Dm, Dr)[0], rng).reshape(S.shape[0], -1).max(axis=1)
     assert np.all(tight <= bound) and np.all(centre <= bound)
     assert np.median(tight / bound) > {"sos": 0.8, "hull": 0.7, "reduced": 0.7}.get(mode, 0.5)  # not vacuous
     if mode == "sos":  # narrow boxes: the bound is close to the value attained in them
@@ -360,25 +356,24 @@ def test_so101_bounds_are_guaranteed_tight_and_hold():
 
 
 @pytest.mark.slow
-def test_with_split_vertices_the_coriolis_hull_takes_every_box_and_the_bound_holds(monkeypatch):
+def test_with_split_vertices_the_coriolis_hull_takes_every_box_and_the_bound_holds():
     """The Panda's path (more angles than the joint vertices take) on the SO-101: its four angles as if they were too
     many, so the hull takes every box, its weak wrist roll on three points (the vertex cap lowered to force it)."""
-    import cac_design.symbolic.spatial_bounds as sb
-
-    monkeypatch.setattr(sb, "JOINT_C_MAX_DIMS", 3)
-    monkeypatch.setattr(sb, "HULL_MAX_VERTICES", 400)
+    forced = SETTINGS.replace(joint_c_max_dims=3, hull_max_vertices=400)
     model = derive("so101")
-    c = coriolis_bound(model, budget=1200)
+    c = coriolis_bound(model, budget=1200, settings=forced)
     assert c.guaranteed and c.boxes <= 1200 + 2
     assert "the 375 vertex tensors of their arc hull" in c.method and "1 weak angle on three points" in c.method
     assert "sums-of-squares" not in c.method
-    local = coriolis_bound(model, budget=1200, use_hull=False)  # the local expansion alone (split vertices)
+    local = coriolis_bound(
+        model, budget=1200, use_hull=False, settings=forced
+    )  # the local expansion alone (split vertices)
     assert c.value < 0.85 * local.value  # the hull's bound is the better one here (0.0234 against 0.0296)
     rng = np.random.default_rng(77)
     R = model.joint_ranges()
     Q = rng.uniform(R[:, 0], R[:, 1], (3000, model.dof))
-    Dm, Dr = _Evaluator(model).derivatives(Q, Q)
-    sampled = float(_tight_at(_christoffel_from(Dm, Dr)[0], rng).max())
+    Dm, Dr = Evaluator(model).derivatives(Q, Q)
+    sampled = float(tight_at(christoffel_from(Dm, Dr)[0], rng).max())
     assert sampled <= c.value and c.tightness >= 0.8
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cac_design.symbolic.spatial_bounds import _tight_at, _unfold_norms
+from cac_design.symbolic.spatial_bounds.coriolis import tight_at, unfold_norms
 from cac_design.symbolic.tensor_norm import QuarticNorm
 
 
@@ -16,7 +16,7 @@ def _random_tensor(rng, n):
 
 def _lower(F, rng, starts=20):
     """max ‖Γ(x, x)‖ over unit x by alternating maximisation from many starts: a value attained."""
-    return float(max(_tight_at(F[None], rng)[0] for _ in range(starts // 3 + 1)))
+    return float(max(tight_at(F[None], rng)[0] for _ in range(starts // 3 + 1)))
 
 
 @pytest.mark.parametrize("n", [2, 3, 4, 6])
@@ -27,7 +27,7 @@ def test_the_bound_lies_between_an_attained_value_and_the_unfolding_norms(n):
         F = _random_tensor(rng, n)
         b = qn.norm(F)
         low = _lower(F, rng)
-        u, v = _unfold_norms(F)
+        u, v = unfold_norms(F)
         assert low <= b <= min(float(u), float(v)) * (1 + 1e-9)
         # t‖x‖⁴ − p(x) ≥ 0 is a nonnegative binary or ternary quartic, a sum of squares (Hilbert): exact there
         assert b <= low * (1 + 1e-6) or n >= 4

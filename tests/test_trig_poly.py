@@ -9,7 +9,8 @@ from cac_design.spec import LinkSpec, RobotSpec
 from cac_design.spec.spatial import planar_as_spatial
 from cac_design.symbolic.intervals import positive_definite as _positive_definite
 from cac_design.symbolic.model import derive
-from cac_design.symbolic.spatial_bounds import _Evaluator, _Layout
+from cac_design.symbolic.spatial_bounds.layout import Layout
+from cac_design.symbolic.spatial_bounds.search import Evaluator
 from cac_design.symbolic.spatial_model import derive_spatial
 from cac_design.symbolic.trig_poly import TrigPolyM
 
@@ -47,7 +48,7 @@ def _local(tp, C, D):
 def test_the_expansion_is_M_everywhere_within_its_stated_error(poly):
     model, tp = poly
     Q = _states(model, 400, 1)
-    M = _Evaluator(model).point(Q)
+    M = Evaluator(model).point(Q)
     dev = np.abs(tp.evaluate(Q) - M)
     assert np.all(dev <= tp.error + 1e-13 * np.abs(M).max())
     assert tp.error.max() <= 1e-8 * np.abs(M).max()  # and the error bound is small, not vacuous
@@ -59,14 +60,14 @@ def test_local_expansion_about_box_centres_reproduces_M(poly):
     D = np.random.default_rng(3).uniform(-0.4, 0.4, C.shape)
     D[:, 0] = 0.0
     P = np.einsum("nvs,sab->nvab", tp.weights(tp.maps(C), _local(tp, C, D)), tp.Bs)[:, 0]
-    M = _Evaluator(model).point(C + D)
+    M = Evaluator(model).point(C + D)
     assert np.abs(P - M).max() <= 1e-12 * np.abs(M).max() + tp.error.max()
 
 
 def test_derivatives_and_christoffel_symbols_match_dual_numbers(poly):
     model, tp = poly
     Q = _states(model, 50, 4)
-    Dm, _ = _Evaluator(model).derivatives(Q, Q)
+    Dm, _ = Evaluator(model).derivatives(Q, Q)
     scale = np.abs(Dm).max()
     for j in tp.dims:
         assert np.abs(tp.derivative(j).evaluate(Q) - Dm[j]).max() <= 1e-12 * scale
@@ -80,7 +81,7 @@ def test_derivatives_and_christoffel_symbols_match_dual_numbers(poly):
 def test_joint_vertex_values_are_the_multi_affine_part_at_the_triangle_vertices():
     model = derive("so101")
     tp = TrigPolyM(model)
-    lay = _Layout(tp)
+    lay = Layout(tp)
     assert lay.joint
     C = _states(model, 5, 5)
     W = np.full_like(C, 0.3)
@@ -101,7 +102,7 @@ def test_joint_vertex_values_are_the_multi_affine_part_at_the_triangle_vertices(
 def test_the_triangles_contain_the_arcs_they_stand_for():
     model = derive("scara")  # revolute and prismatic axes
     tp = TrigPolyM(model)
-    lay = _Layout(tp)
+    lay = Layout(tp)
     for w in (0.01, 0.3, 1.0, 1.2, 3.0):
         tri = lay.triangle(tp, np.full((1, model.dof), w))
         for V, pri in zip(tri, tp.prismatic):

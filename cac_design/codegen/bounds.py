@@ -43,11 +43,12 @@ RECHECKS = ("spot", "full")
 SPOT_LEAVES = 16
 _FORMAT = 1  # bump when a bound entry's layout or meaning changes
 
-#: package sources a bound depends on beyond its model (the search, its enclosures and its settings)
+#: package sources a bound depends on beyond its model (the search, its enclosures and its settings: the package
+#: ``symbolic/spatial_bounds`` holds ``settings.py``, so a changed default changes every key)
 BOUND_SOURCES = (
     "symbolic/certify.py",
     "symbolic/spatial_certify.py",
-    "symbolic/spatial_bounds.py",
+    "symbolic/spatial_bounds",
     "symbolic/arc_hull.py",
     "symbolic/trig_poly.py",
     "symbolic/tensor_norm.py",
@@ -64,7 +65,9 @@ __all__ = [
     "RECHECKS",
     "bound_key",
     "certify_bounds",
+    "search_bound",
     "shipped_bounds",
+    "shipped_dir",
     "spec_digest",
     "verify_shipped",
 ]
@@ -128,8 +131,10 @@ def certify_bounds(
     mode
         ``"guaranteed"``, ``"sampled"`` or ``"none"`` (module docstring).
     budget, time_limit
-        Effort of a guaranteed bound of a spatial arm: boxes (default: the search's own) and a wall-clock cap in
-        seconds per bound (a bound it stops is the best guaranteed value so far, or sampled and not guaranteed).
+        Effort of a guaranteed bound of a spatial arm: boxes (default: the search's own, ``eigen_budget`` and
+        ``coriolis_budget`` of ``cac_design.symbolic.spatial_bounds.SETTINGS`` capped by their work counts) and a
+        wall-clock cap in seconds per bound (a bound it stops is the best guaranteed value so far, or sampled and not
+        guaranteed).
     workers
         Processes that evaluate a spatial search's boxes (default: serial); the numbers are the same either way, so
         the cache does not key on it.
@@ -229,7 +234,7 @@ def _one(
     holder: dict[str, Bound] = {}
 
     def build(tmp: Path) -> None:
-        b = _search(mf, q, budget, time_limit, derived, workers)
+        b = search_bound(mf, q, budget, time_limit, derived, workers)
         holder["b"] = b
         (tmp / "bound.json").write_text(json.dumps(_to_json(b, q), indent=1, sort_keys=True) + "\n", encoding="utf-8")
 
@@ -266,9 +271,11 @@ def _derived(mf, derived):
     return model
 
 
-def _search(mf, q: str, budget, time_limit, derived, workers: int | None = None) -> Bound:
-    """The guaranteed bound ``q`` by the search of the symbolic layer (planar: :mod:`.certify`, spatial: the
-    branch and bound of :mod:`.spatial_bounds`)."""
+def search_bound(mf, q: str, budget=None, time_limit=None, derived=None, workers: int | None = None) -> Bound:
+    """The guaranteed bound ``q`` of the built model ``mf`` by the search of the symbolic layer, with no cache and
+    no shipped certificate (planar: ``cac_design.symbolic.certify``, spatial: the branch and bound of
+    ``cac_design.symbolic.spatial_bounds`` with its default settings); what :func:`certify_bounds` runs, and caches,
+    when nothing is at hand."""
     from ..symbolic.spatial_model import SpatialModel
 
     model = _derived(mf, derived)
@@ -365,7 +372,8 @@ def sampled_bound(mf, q: str, *, states: int = SAMPLED_STATES, seed: int = SAMPL
     )
 
 
-def _shipped_dir():
+def shipped_dir():
+    """The directory of the certificates shipped with the package (``data/bounds``, one ``ROBOT.json`` each)."""
     return resources.files("cac_design") / "data" / "bounds"
 
 
@@ -382,7 +390,7 @@ def shipped_bounds(canonical: dict | None) -> dict[str, Bound] | None:
         return None
     name = str(canonical.get("name", ""))
     if name not in _SHIPPED:
-        f = _shipped_dir() / f"{name}.json"
+        f = shipped_dir() / f"{name}.json"
         _SHIPPED[name] = json.loads(f.read_text(encoding="utf-8")) if f.is_file() else None
     data = _SHIPPED[name]
     if data is None or data.get("spec_sha256") != spec_digest(canonical):

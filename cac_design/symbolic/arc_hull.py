@@ -48,14 +48,16 @@ from .trig_poly import TrigPolyM, harmonic_rotation
 
 _EPS = np.finfo(float).eps
 
-# (1 + t²)² (1, cos δ, sin δ, cos 2δ, sin 2δ) as polynomials in t = tan(δ/2), coefficients of t⁰ … t⁴
-_NUM = np.array([[1, 0, 2, 0, 1], [1, 0, 0, 0, -1], [0, 2, 0, 2, 0], [1, 0, -6, 0, 1], [0, 4, 0, -4, 0]], dtype=float)
+#: (1 + t²)² (1, cos δ, sin δ, cos 2δ, sin 2δ) as polynomials in t = tan(δ/2), coefficients of t⁰ … t⁴
+HARMONIC_NUMERATORS = np.array(
+    [[1, 0, 2, 0, 1], [1, 0, 0, 0, -1], [0, 2, 0, 2, 0], [1, 0, -6, 0, 1], [0, 4, 0, -4, 0]], dtype=float
+)
 
 #: widest half-width (rad) an axis may have for the hull (the end tangents must meet well inside)
 MAX_HALF_WIDTH = 1.2
 
 
-def _bernstein_of_powers(deg: int) -> np.ndarray:
+def bernstein_of_powers(deg: int) -> np.ndarray:
     """E[k, j]: the j-th Bernstein coefficient (degree ``deg``, u ∈ [0, 1]) of (2u − 1)^k, exact rationals rounded."""
     E = np.zeros((deg + 1, deg + 1))
     for k in range(deg + 1):
@@ -65,7 +67,8 @@ def _bernstein_of_powers(deg: int) -> np.ndarray:
     return E
 
 
-_E4 = _bernstein_of_powers(4)
+#: the Bernstein coefficients of the powers of 2u − 1 at degree 4 (:func:`bernstein_of_powers`)
+BERNSTEIN4 = bernstein_of_powers(4)
 
 
 #: the kinds of axis :func:`axis_points` knows, and their number of points
@@ -136,8 +139,8 @@ def axis_points(kind: str, c: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np
     else:
         tau = np.nextafter(np.tan(0.5 * w) * (1 + 4 * _EPS), np.inf)
         pw = np.stack([tau**e for e in range(5)], axis=-1)  # (N, 5): τ^k, each within k ulps
-        b = np.einsum("hk,nk,kj->njh", _NUM, pw, _E4)  # (N, control j, harmonic h)
-        babs = np.einsum("hk,nk,kj->njh", np.abs(_NUM), pw, np.abs(_E4))
+        b = np.einsum("hk,nk,kj->njh", HARMONIC_NUMERATORS, pw, BERNSTEIN4)  # (N, control j, harmonic h)
+        babs = np.einsum("hk,nk,kj->njh", np.abs(HARMONIC_NUMERATORS), pw, np.abs(BERNSTEIN4))
         e = 16 * _EPS * babs  # |b̂ − b|: 5 terms, τ^k and E rounded
         den = b[:, :, 0] - e[:, :, 0]
         if np.any(den <= 0):
@@ -280,4 +283,14 @@ class ArcHull:
         return np.sqrt((E * E).sum(axis=-1)) * (1 + 4 * len(self.cols) * _EPS) + 1e-300
 
 
-__all__ = ["MAX_HALF_WIDTH", "POINTS", "ArcHull", "axis_points", "max_width", "on_curve"]
+__all__ = [
+    "BERNSTEIN4",
+    "HARMONIC_NUMERATORS",
+    "MAX_HALF_WIDTH",
+    "POINTS",
+    "ArcHull",
+    "axis_points",
+    "bernstein_of_powers",
+    "max_width",
+    "on_curve",
+]

@@ -35,7 +35,7 @@ def grid_codes(pers: list[int]) -> np.ndarray:
 
 def split_codes(codes: np.ndarray, axis: np.ndarray) -> np.ndarray:
     """The codes of the children of boxes bisected along ``axis`` (positions among the searched axes, one per box):
-    the lower halves first, then the upper ones (as :func:`.spatial_bounds._split` orders them)."""
+    the lower halves first, then the upper ones (as :func:`.spatial_bounds.search.split` orders them)."""
     ar = np.arange(len(axis))
     lo, hi = codes.copy(), codes.copy()
     for c in (lo, hi):

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from .certify import Bound, Certificate, Certification
-from .spatial_bounds import coriolis_bound, eigenvalue_bound, kinetic_energy_ceiling
+from .spatial_bounds import BoundSettings, coriolis_bound, eigenvalue_bound, kinetic_energy_ceiling
 
 STATES = 200
 RTOL = 1e-9
@@ -118,15 +118,24 @@ def _bound(res, what: str) -> Bound:
 
 
 def spatial_bound(
-    model, quantity: str, *, budget: int | None = None, time_limit: float | None = None, workers: int | None = None
+    model,
+    quantity: str,
+    *,
+    budget: int | None = None,
+    time_limit: float | None = None,
+    workers: int | None = None,
+    settings: BoundSettings | None = None,
 ) -> Bound:
     """One guaranteed bound of a spatial arm: ``"rho_min"``, ``"rho_max"`` or ``"c"`` (:mod:`.spatial_bounds`).
 
     ρ^M falls back to the configuration-free kinetic-energy ceiling when its branch and bound does not close (or
     closes above the ceiling); a ρ^m or c that does not close is reported sampled, not guaranteed.  ``workers``:
-    processes that evaluate the boxes (the same numbers as serial).
+    processes that evaluate the boxes (the same numbers as serial).  ``budget`` (boxes) and ``settings`` (the
+    search's tuning, :class:`.spatial_bounds.BoundSettings`) default to :data:`.spatial_bounds.SETTINGS`.
     """
-    kw: dict[str, Any] = {"workers": workers} if budget is None else {"budget": budget, "workers": workers}
+    kw: dict[str, Any] = {"workers": workers, "settings": settings}
+    if budget is not None:
+        kw["budget"] = budget
     if time_limit is not None:
         kw["time_limit"] = time_limit
     if quantity == "rho_min":

@@ -26,19 +26,12 @@ import numpy as np
 
 from . import newton_euler as ne, partition
 from .box_pool import BoxPool
-from .spatial_bounds import (
-    JOINT_C_MAX_DIMS,
-    _box_test,
-    _c_boxes,
-    _christoffel_hull,
-    _chunks,
-    _Evaluator,
-    _hull_box_test,
-    _hull_chunks,
-    _Layout,
-    _mass_hull,
-    _within,
-)
+from .spatial_bounds import SETTINGS
+from .spatial_bounds.coriolis import c_boxes
+from .spatial_bounds.eigen import box_test
+from .spatial_bounds.hull import christoffel_hull, hull_box_test, mass_hull
+from .spatial_bounds.layout import Layout
+from .spatial_bounds.search import Evaluator, chunks, hull_chunks, within
 from .tensor_norm import QuarticNorm
 from .trig_poly import TrigPolyM
 
@@ -120,7 +113,7 @@ def _binding(model, lo, hi, extra, quantity: str, k: int) -> np.ndarray:
         b = extra.get("bound", np.zeros(lo.shape[0]))
         return np.sort(np.argsort(-b, kind="stable")[:k])
     tg = extra.get("targets", np.zeros(lo.shape[0]))
-    lam = np.linalg.eigvalsh(_Evaluator(model).point(0.5 * (lo + hi)))  # M by the recursions, at every centre
+    lam = np.linalg.eigvalsh(Evaluator(model).point(0.5 * (lo + hi)))  # M by the recursions, at every centre
     gap = (lam[:, 0] - tg) if quantity == "rho_min" else (tg - lam[:, -1])
     return np.sort(np.argsort(gap / np.maximum(np.abs(tg), 1e-300), kind="stable")[:k])
 
@@ -163,14 +156,14 @@ def _recheck_eigen(tp, lo, hi, extra, quantity: str, value: float, sel: np.ndarr
     weakest = float(tg.min() if side == "min" else tg.max())
     if (value > weakest) if side == "min" else (value < weakest):
         return _fail(f"the value {value!r} is beyond what its leaves prove ({weakest!r}, the weakest target)", L)
-    lay = _Layout(tp)
-    hull = _mass_hull(tp) if int(extra.get("hull", np.array([1]))[0]) else None
-    pool.bind({"local": _box_test, "hull": _hull_box_test}, {"local": (tp, lay), "hull": (tp, lay, hull)})
-    inside = _within(lo[sel], hi[sel], tp.dims, hull)
+    lay = Layout(tp)
+    hull = mass_hull(tp) if int(extra.get("hull", np.array([1]))[0]) else None
+    pool.bind({"local": box_test, "hull": hull_box_test}, {"local": (tp, lay), "hull": (tp, lay, hull)})
+    inside = within(lo[sel], hi[sel], tp.dims, hull)
     passes = np.zeros(len(sel), dtype=bool)
     for part, test in ((np.flatnonzero(~inside), None), (np.flatnonzero(inside), hull)):
         idx = sel[part]
-        spans = pool.spans(_chunks(tp, lay, idx.size) if test is None else _hull_chunks(test, tp.n, idx.size))
+        spans = pool.spans(chunks(tp, lay, idx.size) if test is None else hull_chunks(test, tp.n, idx.size))
         res = pool.run(
             "local" if test is None else "hull", [(lo[idx[a:b]], hi[idx[a:b]], tg[idx[a:b]], side) for a, b in spans]
         )
@@ -202,9 +195,9 @@ def _recheck_c(gp, lo, hi, extra, value: float, sel: np.ndarray, pool: BoxPool) 
     recorded = extra["bound"]
     if float(recorded.max()) > value:
         return _fail(f"the value {value!r} is below a leaf's recorded bound {float(recorded.max())!r}", L)
-    lay = _Layout(gp, "joint" if len(gp.dims) <= JOINT_C_MAX_DIMS else "split")
+    lay = Layout(gp, "joint" if len(gp.dims) <= SETTINGS.joint_c_max_dims else "split")
     qn = QuarticNorm(gp.n) if lay.joint else None
-    hull = _christoffel_hull(gp) if int(extra["hull"][0]) else None
+    hull = christoffel_hull(gp) if int(extra["hull"][0]) else None
     thr = float(extra["thr"][0])
     lid = extra["lid"]
     P = qn.P if qn is not None else 1
@@ -216,8 +209,8 @@ def _recheck_c(gp, lo, hi, extra, value: float, sel: np.ndarray, pool: BoxPool) 
         for j in np.unique(lid[sel][lid[sel] >= 0]):
             rbank[j] = qn.residual(bank[j])
     bank, rbank = np.concatenate([bank, np.zeros((1, P, P))]), np.concatenate([rbank, [0.0]])
-    pool.bind({"c": _c_boxes}, {"c": (gp, lay)})
-    spans = pool.spans(_chunks(gp, lay, sel.size))
+    pool.bind({"c": c_boxes}, {"c": (gp, lay)})
+    spans = pool.spans(chunks(gp, lay, sel.size))
     args = []
     for a, b in spans:
         i = sel[a:b]

@@ -30,7 +30,7 @@ added to t.  An inaccurate or failed solve therefore costs tightness, never soun
 The map Γ ↦ λ_max(D₀^{-1/2}(Q(Γ) + L)D₀^{-1/2}) is convex for a fixed L (Q(Γ) is a sum of
 squares of linear maps of Γ, convex in the Loewner order), so over a polytope of tensors its
 maximum is at a vertex: one multiplier serves a whole box of configurations
-(:func:`.spatial_bounds._c_boxes`).
+(:func:`.spatial_bounds.coriolis.c_boxes`).
 """
 
 from __future__ import annotations
