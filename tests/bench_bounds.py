@@ -3,22 +3,26 @@
 For each robot, quantity and worker count: the certified value, the extreme found by sampling beside it, the
 tightness (the ratio, ≤ 1), the boxes the branch and bound evaluated, and the wall and CPU seconds (the CPU of the
 box workers included) — medians over ``--repeat`` runs where a run takes under ``--long`` seconds, one run
-otherwise; with the default effort (:data:`~cac_design.symbolic.spatial_bounds.EIGEN_BUDGET`,
-:data:`~cac_design.symbolic.spatial_bounds.CORIOLIS_BUDGET`) unless ``--budget`` is given.  ``--recheck`` times
-instead what a built-in's shipped certificate costs at load: the spot re-check (the default at load) and the full
-one (every leaf).  Box counts and values are deterministic (the same serial and parallel); the seconds are this
-machine's, so quote them with its load.
+otherwise; with the default effort (``eigen_budget``, ``coriolis_budget`` and the work caps of
+:class:`cac_design.symbolic.spatial_bounds.BoundSettings`) unless ``--budget`` is given, and with any field of those
+settings changed by ``--setting NAME=VALUE`` (repeatable: the effect of one tuning constant, measured).
+``--recheck`` times instead what a built-in's shipped certificate costs at load: the spot re-check (the default at
+load) and the full one (every leaf).  Box counts and values are deterministic (the same serial and parallel); the seconds are this
+machine's, so quote them with its load.  The figures of the default settings, and the measurements behind their
+values, are in ``docs/explanation/bounds.md`` ("Measurements").
 
     python tests/bench_bounds.py                              # so101 ur5 panda scara arm3 arm4, serial and 2 workers
     python tests/bench_bounds.py ur5 --workers 2 --only c
     python tests/bench_bounds.py ur5 --budget 200000
     python tests/bench_bounds.py ur5 --no-hull                # without the arc hulls, for comparison
+    python tests/bench_bounds.py so101 --only c --setting hull_margin=0.9 --setting hull_drift=1.5
     python tests/bench_bounds.py scara so101 ur5 --recheck    # load: spot and full re-check of the shipped files
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import functools
 import os
 import statistics
@@ -27,7 +31,7 @@ import time
 from cac_design.spec import LinkSpec, RobotSpec
 from cac_design.spec.spatial import planar_as_spatial
 from cac_design.symbolic.model import derive
-from cac_design.symbolic.spatial_bounds import coriolis_bound, eigenvalue_bound
+from cac_design.symbolic.spatial_bounds import SETTINGS, BoundSettings, coriolis_bound, eigenvalue_bound
 from cac_design.symbolic.spatial_model import derive_spatial
 
 
@@ -63,8 +67,25 @@ def timed(fn, repeat: int, long: float):
     return out, statistics.median(walls), statistics.median(cpus), len(walls)
 
 
+def settings_of(pairs: list[str]) -> BoundSettings:
+    """:data:`SETTINGS` with the ``NAME=VALUE`` changes (each value converted to the field's type)."""
+    changes = {}
+    fields = {f.name: f for f in dataclasses.fields(BoundSettings)}
+    for pair in pairs:
+        name, sep, text = pair.partition("=")
+        if not sep or name not in fields:
+            raise SystemExit(
+                f"--setting: {pair!r} is not NAME=VALUE for a field of BoundSettings ({', '.join(fields)})"
+            )
+        old = getattr(SETTINGS, name)
+        changes[name] = tuple(float(x) for x in text.split(",")) if isinstance(old, tuple) else type(old)(float(text))
+    return SETTINGS.replace(**changes)
+
+
 def bench_search(args) -> None:
-    kw = {} if args.budget is None else {"budget": args.budget}
+    kw = {"settings": settings_of(args.setting)}
+    if args.budget is not None:
+        kw["budget"] = args.budget
     print("| robot | bound | workers | certified | sampled | tightness | guaranteed | boxes | wall s | CPU s | runs |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     for name in args.robots:
@@ -126,12 +147,17 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=3, help="runs per figure whose first run is short (median)")
     ap.add_argument("--long", type=float, default=60.0, help="a first run this long (s) is not repeated")
     ap.add_argument("--no-hull", action="store_true", help="the local expansion alone (no arc hull)")
+    ap.add_argument(
+        "--setting", action="append", default=[], metavar="NAME=VALUE", help="a field of BoundSettings changed"
+    )
     ap.add_argument("--recheck", action="store_true", help="time the re-checks of the shipped certificates instead")
     args = ap.parse_args(argv)
     print(
         f"# {time.strftime('%Y-%m-%d %H:%M')}, {os.cpu_count()} CPUs, load average "
         f"{', '.join(f'{x:.1f}' for x in os.getloadavg())}"
     )
+    if args.setting:
+        print(f"# settings changed: {', '.join(args.setting)}")
     (bench_recheck if args.recheck else bench_search)(args)
     return 0
 

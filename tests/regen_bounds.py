@@ -1,7 +1,8 @@
 """Regenerate the certificates shipped for the built-in arms: ``python tests/regen_bounds.py [ROBOT ...]``.
 
 For each robot (default: scara, so101, ur5, panda) the three guaranteed bounds are searched afresh with the
-default effort (:func:`cac_design.symbolic.spatial_certify.spatial_bound`, no cache, no time cap) and written to
+default effort and settings (:func:`cac_design.symbolic.spatial_certify.spatial_bound` with
+:data:`cac_design.symbolic.spatial_bounds.SETTINGS`, no cache, no time cap) and written to
 ``cac_design/data/bounds/ROBOT.json`` with the SHA-256 of the canonical spec they hold for, the package version and
 the seconds each took.  The box counts (in each method text) are deterministic, so a regenerated file differs
 from the committed one only in its seconds unless the search or the robot changed; ``--check`` compares the

@@ -9,8 +9,7 @@ between waves, so a cap holds within one chunk's time.
 
 The boxes are evaluated with one BLAS thread per process (:func:`one_blas_thread`; the parallelism is the
 workers'): a box's products are small (5 × 5 times 5 × 47,250 for a UR5 hull box), and on them a threaded BLAS
-spends its time waking and parking threads — on the 2-core machine, loaded, the UR5's hull contraction took 95 ms
-per 8 boxes with OpenBLAS's two threads against 4.5 ms with one, and the power-trace norms 7.0 against 1.9 ms a box.
+spends its time waking and parking threads (measured: ``docs/explanation/bounds.md``).
 """
 
 from __future__ import annotations
