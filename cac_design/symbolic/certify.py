@@ -135,6 +135,22 @@ def _affine_single_cos(Mnum: sp.Matrix, angles) -> bool:
     return all(sp.degree(sp.expand(e), x) <= 1 for e in sub if e.has(x))
 
 
+def _folded_rho_max(ev, n_angles: int) -> Bound:
+    """ρ^M exactly: for a planar chain with centres of mass on the link axes,
+    q̇ᵀM(q)q̇ = Σ_k m_k |Σ_a r_a φ̇_a e⊥(φ_a)|² + Σ_k I_k φ̇_k² ≤ Σ_k m_k (Σ_a r_a |φ̇_a|)² + Σ_k I_k φ̇_k²,
+    and the right side is q̇ᵀM(q_s)q̇ at the stretched/folded pose with absolute angles
+    φ_a ∈ {0, π} matching sign(φ̇_a); so max_q λ_max(M) is attained at one of the 2^(n-1)
+    poses with q_2, …, q_n ∈ {0, π}."""
+    folds = np.array(list(itertools.product((0.0, np.pi), repeat=n_angles)))
+    rho_max = float(np.linalg.eigvalsh(ev(folds))[:, -1].max())
+    return Bound(
+        value=rho_max,
+        exact=True,
+        method=f"exact: max over the {len(folds)} stretched/folded poses "
+        "(q_k in {0, pi}), where the kinetic energy bound |sum r_a phidot_a e(phi_a)| <= sum r_a |phidot_a| is attained",
+    )
+
+
 def inertia_bounds(
     model: DerivedModel, *, grid: int | None = None, rel_tol: float = 1e-3, max_evals: int = 400_000
 ) -> tuple[Bound, Bound]:
@@ -159,19 +175,7 @@ def inertia_bounds(
             Bound(value=float(max(highs)), exact=True, method=method, attained=float(max(highs))),
         )
     ev = _matrix_evaluator(Mnum, angles)
-    # ρ^M exactly: for a planar chain with centres of mass on the link axes,
-    # q̇ᵀM(q)q̇ = Σ_k m_k |Σ_a r_a φ̇_a e⊥(φ_a)|² + Σ_k I_k φ̇_k² ≤ Σ_k m_k (Σ_a r_a |φ̇_a|)² + Σ_k I_k φ̇_k²,
-    # and the right side is q̇ᵀM(q_s)q̇ at the stretched/folded pose with absolute angles
-    # φ_a ∈ {0, π} matching sign(φ̇_a); so max_q λ_max(M) is attained at one of the 2^(n-1)
-    # poses with q_2, …, q_n ∈ {0, π}.
-    folds = np.array(list(itertools.product((0.0, np.pi), repeat=len(angles))))
-    rho_max = float(np.linalg.eigvalsh(ev(folds))[:, -1].max())
-    hi = Bound(
-        value=rho_max,
-        exact=True,
-        method=f"exact: max over the {len(folds)} stretched/folded poses "
-        "(q_k in {0, pi}), where the kinetic energy bound |sum r_a phidot_a e(phi_a)| <= sum r_a |phidot_a| is attained",
-    )
+    hi = _folded_rho_max(ev, len(angles))
     lips = np.array([np.sqrt(sum(_abs_coeff_sum(sp.expand(e)) ** 2 for e in Mnum.diff(ang))) for ang in angles])
     val, attained, boxes, evals = _branch_and_bound(ev, lips, "min", grid=grid, rel_tol=rel_tol, max_evals=max_evals)
     names = ", ".join(map(str, angles))
