@@ -61,15 +61,19 @@ class BoundSettings:
     floor_level: float = 0.8
     #: the eigenvalue bounds' goal [1]: the target as a fraction of the sampled extreme (ρ^M: its inverse)
     eigen_goal: float = 0.97
-    #: random states sampled for the extreme eigenvalue before local minimisation [states], and their seed
+    #: random states sampled for the extreme eigenvalue before local minimisation [states]: 20,000 find the extreme
+    #: within a few per cent on every example robot, and the four best are then polished by L-BFGS-B
     eigen_samples: int = 20_000
+    #: the seed of those states [1] (fixed, so that the target and with it the bound are reproducible)
     eigen_seed: int = 11
     #: the Coriolis search stops once the bound is within this fraction of the sampled tight constant [1]
     coriolis_goal: float = 0.9
     #: ... or within this factor of the largest figure at a box centre [1], which no splitting can pass
     plateau: float = 1.01
-    #: random states sampled for the tight Coriolis constant [states], and their seed
+    #: random states sampled for the tight Coriolis constant [states] (a lower bound of it, raised at the end by the
+    #: 64 best box centres)
     coriolis_samples: int = 4_000
+    #: the seed of those states and of the alternating maximisation [1] (fixed: reproducible)
     coriolis_seed: int = 13
 
     # --- box layout and search ---------------------------------------------------------------------------------------
