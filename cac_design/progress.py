@@ -39,6 +39,9 @@ def ensure_default_handler() -> None:
 
 #: work that takes longer than this (seconds) says so; ``$CAC_DESIGN_NOTICE_AFTER`` overrides it
 NOTICE_AFTER_S = 1.0
+#: the name prefix of the package's own helper threads (notice timers, the engine's background build): they hold no
+#: lock a forked child could need, so a fork may leave them behind (:class:`cac_design.sim.measure.Forked`)
+HELPER_THREAD_PREFIX = "cac-design-"
 
 
 def notice_after() -> float:
@@ -81,6 +84,7 @@ class Stages:
         else:
             self._timer = threading.Timer(self.after - elapsed, self._say, args=(name,))
             self._timer.daemon = True
+            self._timer.name = HELPER_THREAD_PREFIX + "notice"
             self._timer.start()
 
     def _cancel(self) -> None:

@@ -290,3 +290,39 @@ def test_torque_of_a_force_through_the_joint_axis_is_an_exact_zero():
     assert np.array_equal(out[:, 1:], tau[:, 1:]) and (np.abs(out[:, 1]) > 5e-4).all()
     assert _exact_zeros(tau[:0], Jt[:0], np.ones(0)).shape == (0, 3)
     assert TORQUE_ROUNDING < 1e-13
+
+
+def test_forked_excitation_helper_gives_the_same_numbers_and_falls_back():
+    # the excitation diagnostics run in forked children (NumPy's eigvalsh holds the GIL); a child computes exactly
+    # what this process would, a failed child is recomputed here, and another Python thread disables the fork
+    import os
+    import threading
+
+    from cac_design.sim.measure import Forked
+
+    rng = np.random.default_rng(5)
+    A = rng.normal(size=(500, 12, 12))
+    A = A + np.transpose(A, (0, 2, 1))
+    job = Forked(np.linalg.eigvalsh, A)
+    forked = job._proc is not None
+    assert np.array_equal(job.result(), np.linalg.eigvalsh(A))
+    if (len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1) >= 2:
+        assert forked  # two cores and only the test's thread: the work left the process
+
+    parent = os.getpid()
+
+    def fails_in_child(x):
+        if os.getpid() != parent:
+            raise RuntimeError("child")
+        return 2 * x
+
+    assert Forked(fails_in_child, 21).result() == 42
+    stop = threading.Event()
+    other = threading.Thread(target=stop.wait, name="someone-else")
+    other.start()
+    try:
+        job = Forked(np.linalg.eigvalsh, A)
+        assert job._proc is None and np.array_equal(job.result(), np.linalg.eigvalsh(A))
+    finally:
+        stop.set()
+        other.join()

@@ -39,6 +39,7 @@ from typing import TypeVar
 
 from ..io import source_hash  # noqa: F401  (re-exported: the keys' generating source, cc.source_hash)
 from ..progress import (
+    HELPER_THREAD_PREFIX,
     NOTICE_AFTER_S,  # noqa: F401  (re-exported)
     ensure_default_handler as _ensure_default_handler,
     notice_after as _notice_after,
@@ -142,6 +143,7 @@ class Notice:
         self.after = _notice_after()
         self.timer = threading.Timer(self.after, self._say)
         self.timer.daemon = True
+        self.timer.name = HELPER_THREAD_PREFIX + "build-notice"
 
     def _say(self):
         _ensure_default_handler()

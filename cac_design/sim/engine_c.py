@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from ..codegen import cache as cc, compiler
+from ..progress import HELPER_THREAD_PREFIX
 from .system import AUX_KINDS, DelaySystem
 from .tableau import RosenbrockTableau, StepControl
 
@@ -169,7 +170,7 @@ def prebuild(cache_dir=None) -> None:
         except Exception as exc:  # reported by engine_library
             _BUILDING["error"] = exc
 
-    t = threading.Thread(target=work, daemon=True)
+    t = threading.Thread(target=work, daemon=True, name=HELPER_THREAD_PREFIX + "engine-build")
     _BUILDING["thread"] = t
     t.start()
 

@@ -12,6 +12,7 @@ import numpy as np
 
 from ..analysis import metrics
 from ..analysis.quadrature import GAUSS_NODES
+from ..progress import HELPER_THREAD_PREFIX
 from ..spec.scenario import open_choices, to_dict
 from .controllers import NORM_EPS, unpack_sym_np
 from .inputs import InputAssembler
@@ -547,38 +548,66 @@ def actuator_report(built, t: np.ndarray, tau_cmd: tuple[np.ndarray, np.ndarray]
     return out
 
 
-class Concurrent:
-    """``fun(*args, **kw)`` on a second thread when this process may use two cores, else when asked for.
+class Forked:
+    """``fun(*args, **kw)`` in a forked child process, when that can run beside this one; else here, at
+    :meth:`result`.
 
-    The excitation diagnostics (eigenvalue problems and large array arithmetic, which release the GIL) run
-    beside the robust measures (many small evaluations): on two cores the stage takes the longer of the two
-    instead of their sum.  Each is computed exactly as alone, so the numbers do not depend on it.
+    The excitation diagnostics are thousands of small symmetric eigenvalue problems, and NumPy's ``eigvalsh`` holds
+    the GIL: a thread gains nothing, a second process halves the stage on two cores.  The child is a ``fork`` of
+    this process — the same code and data, so the same numbers — and sends back only the result.  It is used
+    only where forking is safe and useful: two cores, the ``fork`` start method, called from the main thread, and
+    no other Python thread than the package's own helpers (a thread holding a lock at the fork would leave the
+    child deadlocked: a Dask worker's threads, a notebook's).
+    A child that fails or dies is not an error: the call is made again here.
     """
 
     def __init__(self, fun, *args, **kw):
-        self._call = (fun, args, kw)
-        self._out: list = []
-        self._thread = None
-        if _cores() >= 2:
-            self._thread = threading.Thread(target=self._run, name=f"cac-{fun.__name__}", daemon=True)
-            self._thread.start()
+        import multiprocessing as mp
 
-    def _run(self):
-        fun, args, kw = self._call
-        try:
-            self._out.append((True, fun(*args, **kw)))
-        except BaseException as exc:  # handed to the caller by result()
-            self._out.append((False, exc))
+        self._call = (fun, args, kw)
+        self._proc = None
+        if _cores() >= 2 and _only_helper_threads() and "fork" in mp.get_all_start_methods():
+            import sys
+
+            for stream in (sys.stdout, sys.stderr):  # nothing buffered may be written twice
+                stream.flush()
+            ctx = mp.get_context("fork")
+            self._conn, child = ctx.Pipe(duplex=False)
+            self._proc = ctx.Process(target=_forked_call, args=(child, fun, args, kw), daemon=True)
+            self._proc.start()
+            child.close()
 
     def result(self):
-        if self._thread is None:
-            self._run()
-        else:
-            self._thread.join()
-        ok, val = self._out[0]
-        if not ok:
-            raise val
-        return val
+        if self._proc is not None:
+            try:
+                ok, val = self._conn.recv()
+            except (EOFError, OSError):
+                ok, val = False, None
+            finally:
+                self._conn.close()
+                self._proc.join()
+            if ok:
+                return val
+        fun, args, kw = self._call
+        return fun(*args, **kw)
+
+
+def _only_helper_threads() -> bool:
+    """Whether every Python thread but this one is one of the package's own helpers (:data:`HELPER_THREAD_PREFIX`)."""
+    me = threading.current_thread()
+    return me is threading.main_thread() and all(
+        t is me or t.name.startswith(HELPER_THREAD_PREFIX) for t in threading.enumerate()
+    )
+
+
+def _forked_call(conn, fun, args, kw) -> None:
+    """The child of :class:`Forked`: ``(True, result)`` or ``(False, None)`` on the pipe."""
+    try:
+        conn.send((True, fun(*args, **kw)))
+    except BaseException:  # the parent computes it again and reports any error itself
+        conn.send((False, None))
+    finally:
+        conn.close()
 
 
 def _cores() -> int:
@@ -871,9 +900,9 @@ def measure(built, sol: Solution, *, setup_s: float = 0.0, t_start: float | None
         tf = np.array([0.0, max(t_final, 1e-12)])
     tu = np.union1d(tf, tg)
     at_g = np.searchsorted(tu, tg)
-    # the two sides' excitation on threads of their own, beside the robust measures (see Concurrent)
+    # each side's excitation in a process of its own (see Forked), beside the robust measures computed here
     exc_jobs = (
-        [Concurrent(excitation, built, sol, tu, rows=at_g, sides=(tag,)) for tag in "ms"] if ctl.kind == "cac" else []
+        [Forked(excitation, built, sol, tu, rows=at_g, sides=(tag,)) for tag in "ms"] if ctl.kind == "cac" else []
     )
     qm_idx = np.arange(n)  # q_m are the master block's first n states, q_s the slave's
     dp = metrics.delta_p(sol.histories[0].evaluate(tf - Tm.value(tf), qm_idx), sol.histories[1].evaluate(tf, qm_idx))
