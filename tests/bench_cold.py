@@ -109,20 +109,23 @@ def main(argv=None) -> int:
     ap.add_argument("--caps", type=float, default=None, metavar="S", help="also measure --bound-seconds S")
     args = ap.parse_args(argv)
     print(f"cold paths, empty cache each run, {args.runs} runs; load average {os.getloadavg()[0]:.1f}")
+    print("| command | floor | first run: median (min–max) | verdict | second run: median (min–max) | load after |")
+    print("|---|---|---|---|---|---|")
     for name, cmd, floor in cases():
         if args.only and not any(o in name for o in args.only):
             continue
         runs = [time_once(cmd, args.second) for _ in range(args.runs)]
         ts = [a for a, _ in runs]
         med = statistics.median(ts)
-        line = (
-            f"  {name:<48} median {med:7.2f} s  (min {min(ts):.2f}, max {max(ts):.2f})  floor {floor:g} s "
-            f"{'ok' if med <= floor else 'OVER'}"
-        )
+        second = "–"
         if args.second:
             t2 = [b for _, b in runs if b is not None]
-            line += f";  second run median {statistics.median(t2):.2f} s (min {min(t2):.2f}, max {max(t2):.2f})"
-        print(line, f"load {os.getloadavg()[0]:.1f}", flush=True)
+            second = f"{statistics.median(t2):.2f} s ({min(t2):.2f}–{max(t2):.2f})"
+        print(
+            f"| `{name}` | {floor:g} s | {med:.2f} s ({min(ts):.2f}–{max(ts):.2f}) | {'ok' if med <= floor else 'OVER'} "
+            f"| {second} | {os.getloadavg()[0]:.1f} |",
+            flush=True,
+        )
     if args.caps is not None:
         caps(args.caps)
     return 0

@@ -91,12 +91,21 @@ def main() -> None:
 
     jobs = [] if args.no_planar else [(one_run, PRESETS["paper-master"]), (one_run, six_link())]
     jobs += [(one_run_spatial, load_robot(r)) for r in args.spatial]
+    tables: dict[tuple[str, ...], list[tuple[str, dict[str, float]]]] = {}
     for fn, spec in jobs:
         runs = [fn(spec) for _ in range(args.runs)]
         med = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
-        print(f"{spec.name} ({spec.dof} DOF), median of {args.runs} runs:")
-        for k, v in med.items():
-            print(f"  {k:18s} {v:8.2f} s")
+        tables.setdefault(tuple(med), []).append((f"{spec.name} ({spec.dof} DOF)", med))
+    print(
+        f"seconds, medians of {args.runs} runs, no cache; spatial: certify+bounds capped at 10 s a bound, not in total"
+    )
+    for keys, rows in tables.items():
+        print()
+        print("| robot | " + " | ".join(k for k in keys) + " |")
+        print("|---" * (len(keys) + 1) + "|")
+        for name, med in rows:
+            cells = [("yes" if v else "no") if k == "(all_hold)" else f"{v:.2f}" for k, v in med.items()]
+            print(f"| {name} | " + " | ".join(cells) + " |")
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
 """Benchmark of the gain design's floors: the paper pair on Scenarios A and B (limits 80 N m master, 40 N m slave).
 
-Prints, per scenario: wall time of ``design_gains`` at the default budget (serial), the RMS of
+Prints a Markdown table, a row per scenario: wall time of ``design_gains`` at the default budget (serial), the RMS of
 q_s(t) − q_m(t − T_m(t)) at the paper's delays with the paper's gains (K = 100 I, λ = 0.5) and with the designed
 ones, the robust force-reflection measure (B), the peak torques, the LMI margins and the SDP's verdict.
 
@@ -38,33 +38,32 @@ def floor(
     b, a = res.before, res.after
     nb = next(r for r in b["runs"] if r["member"] == "nominal")
     na = next(r for r in a["runs"] if r["member"] == "nominal")
-    print(
-        f"scenario {name} (weights {res.problem.weights.as_dict()}): {dt:.1f} s wall, {len(res.evaluations)} evaluations, load {os.getloadavg()[0]:.1f}"
-    )
-    print(f"  gains  {b['gains']}\n      -> {a['gains']}")
-    print(
-        f"  robust tracking at the paper's delays: {nb['position']:.4f} -> {na['position']:.4f}; master motion "
-        f"RMS |q_m| {nb['motion']:.4f} -> {na['motion']:.4f} rad"
-    )
     red = 1 - na["rms_tracking"] / nb["rms_tracking"]
-    print(
-        f"  RMS q_s - q_m(t - T_m) at the paper's delays: {nb['rms_tracking']:.5f} -> {na['rms_tracking']:.5f} rad "
-        f"({100 * red:.1f} % lower)"
+    force = f"{nb['force']:.3f} → {na['force']:.3f}" if res.problem.wall else "–"
+    peak = " → ".join(
+        " / ".join(", ".join(f"{v:.1f}" for v in side["peak_torque"][k]) for k in ("master", "slave"))
+        for side in (b, a)
     )
-    if res.problem.wall:
-        redf = 1 - na["force"] / nb["force"]
-        print(f"  force reflection (robust): {nb['force']:.4f} -> {na['force']:.4f} ({100 * redf:.1f} % lower)")
+    weights = ", ".join(f"{k} {v:g}" for k, v in res.problem.weights.as_dict().items())
     print(
-        f"  ensemble mean RMS {b['terms']['rms_tracking']:.5f} -> {a['terms']['rms_tracking']:.5f}; worst case at the "
-        f"design {res.worst_case['measures']['rms_tracking'] if res.worst_case else float('nan'):.5f}"
+        f"| {name} ({weights}) | {dt:.0f} | {len(res.evaluations)} | {nb['position']:.3f} → {na['position']:.3f} "
+        f"| {nb['rms_tracking']:.3f} → {na['rms_tracking']:.3f} rad ({-100 * red:+.1f} %) | {force} | {peak} "
+        f"| {b['lmi_margin']:.3f} → {a['lmi_margin']:.3f} ({res.certificate['status']}) | {os.getloadavg()[0]:.1f} |",
+        flush=True,
     )
-    print(f"  peak |tau| master {b['peak_torque']['master']} -> {a['peak_torque']['master']}")
-    print(f"  peak |tau| slave  {b['peak_torque']['slave']} -> {a['peak_torque']['slave']}")
-    print(f"  LMI margin {b['lmi_margin']:.4f} -> {a['lmi_margin']:.4f}; SDP {res.certificate['status']}")
+    print(f"{name}: gains {b['gains']} -> {a['gains']}", file=sys.stderr)
 
+
+HEADER = (
+    "| scenario (weights) | wall (s) | evaluations | robust tracking | RMS q_s(t) − q_m(t − T_m(t)) "
+    "| force reflection | peak torque master / slave (N m) | LMI t* (SDP) | load |\n"
+    "|---|---|---|---|---|---|---|---|---|"
+)
 
 if __name__ == "__main__":
     names = [a for a in sys.argv[1:] if not a.startswith("--")] or ["A", "B"]
+    print("paper gains → designed; default budget unless said; serial unless --so101-default (2 workers)")
+    print(HEADER)
     for n in names:
         floor(n)
     if "--force-weight" in sys.argv:  # Scenario B with the force term weighted 4x (see the README)

@@ -20,6 +20,7 @@ paper pair ≤ 2 µs, SO-101 ≤ 15 µs, UR5 ≤ 20 µs per step in C; ≤ 30 µ
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import statistics
 import subprocess
@@ -179,10 +180,15 @@ def rates(args) -> None:
     from cac_design.deploy import export_controller, sampled_loop
     from cac_design.deploy.sampled import max_deviation
 
+    label = "" if args.k is None else f" (K = {args.k:g})"
+    print(f"sampled loop against the simulator, 0–{args.horizon:g} s, integrator {args.integrator}")
     print("| scenario | rate (Hz) | max dev, t < 2 s (rad) | max dev, to the horizon (rad) | bounded |")
     print("|---|---|---|---|---|")
     for name in args.scenarios:
         sc = cd.scenario(name, horizon=args.horizon)
+        if args.k is not None:  # both sides' K (the rate a design needs scales with it)
+            gains = {side: dataclasses.replace(getattr(sc.cac, side), K=args.k) for side in ("master", "slave")}
+            sc = cd.scenario(sc, cac=dataclasses.replace(sc.cac, **gains))
         sim = cd.simulate(sc)
         for rate in args.rates:
             with tempfile.TemporaryDirectory() as tmp:
@@ -192,7 +198,7 @@ def rates(args) -> None:
                 pre = max_deviation(res, sim, t_max=min(2.0, res.t[-1]))
                 full = max_deviation(res, sim) if ok else float("nan")
                 print(
-                    f"| {name} | {rate:g} | {pre:.3g} | {full:.3g} | {'yes' if ok else f'no (t = {res.t[-1]:.3f} s)'} |",
+                    f"| {name}{label} | {rate:g} | {pre:.3g} | {full:.3g} | {'yes' if ok else f'no (t = {res.t[-1]:.3f} s)'} |",
                     flush=True,
                 )
 
@@ -210,6 +216,7 @@ def main() -> None:
     r.add_argument("--rates", nargs="+", type=float, default=[250, 500, 1000, 2000, 4000])
     r.add_argument("--horizon", type=float, default=4.0)
     r.add_argument("--integrator", default="implicit")
+    r.add_argument("--k", type=float, default=None, help="K of both sides (default: the scenario's)")
     args = ap.parse_args()
     {"step": step, "rates": rates}[args.cmd](args)
 

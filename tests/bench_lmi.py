@@ -42,11 +42,13 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="one SDP sweep run of 2,000 points")
     a = ap.parse_args()
     print(f"cores available: {os.cpu_count()}")
+    print("| what | median | goal |")
+    print("|---|---|---|")
 
     for m in ("sdp", "both", "closed-form"):
         check_lmi(X, m)  # warm-up: builds and compiles the problem
         med, _ = median_time(lambda m=m: check_lmi(X, m), 200)
-        print(f"single check at the paper point, method={m:12s}: median {med * 1e3:8.3f} ms  (floor 50 ms)")
+        print(f"| single check at the paper point, method={m} | {med * 1e3:.3f} ms | < 50 ms |")
 
     n_side = 45 if a.quick else 100
     axes = [parse_axis(f"hm=0.05:2.5:{n_side}"), parse_axis(f"dm=0:0.99:{n_side}")]
@@ -55,24 +57,23 @@ def main() -> None:
     n = n_side * n_side
     sw = run_sweep(X, axes, method="both", jobs=2) if a.quick else None
     print(
-        f"{n}-point sweep, closed form + SDP certification, 2 processes: median {med:7.2f} s over {runs} run(s) "
-        f"({n / med:,.0f} points/s; runs {', '.join(f'{t:.2f}' for t in ts)} s)  (floor 60 s for 10^4)"
+        f"| {n:,}-point sweep, closed form + SDP certification, 2 workers (cluster start included), {runs} run(s) "
+        f"| {med:.2f} s ({n / med:,.0f} points/s; runs {', '.join(f'{t:.2f}' for t in ts)} s) | < 60 s for 10^4 |"
     )
-    if sw is not None:
-        print(f"   statuses: {sw.counts()}")
 
     rng = np.random.default_rng(0)
     N = 1_000_000
     args = [rng.uniform(0.05, 2.0, N), rng.uniform(0.05, 2.0, N), rng.uniform(0.2, 3.0, N), rng.uniform(0.2, 3.0, N)]
     margin_closed_form(*args)
     med, _ = median_time(lambda: margin_closed_form(*args), 7)
-    print(f"closed form, formula on 10^6 random points: median {med * 1e3:7.1f} ms  ({N / med:,.0f} points/s)")
+    print(f"| closed form, formula on 10^6 random points | {med * 1e3:.1f} ms ({N / med:,.0f} points/s) | |")
     axes = [parse_axis("hm=0.05:2.5:1000"), parse_axis("dm=0:0.99:1000")]
     med, _ = median_time(lambda: run_sweep(X, axes, method="closed-form"), 5)
     print(
-        f"closed form, run_sweep on a 1000x1000 grid:  median {med * 1e3:7.1f} ms  ({N / med:,.0f} points/s)"
-        "  (floor 10^6 points/s)"
+        f"| closed form, run_sweep on a 1000 × 1000 grid | {med * 1e3:.1f} ms ({N / med:,.0f} points/s) | ≥ 10^6 points/s |"
     )
+    if sw is not None:
+        print(f"statuses of the sweep: {sw.counts()}")
 
 
 if __name__ == "__main__":

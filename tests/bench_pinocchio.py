@@ -233,9 +233,10 @@ def main() -> None:
         f"time per call or per state [ns] on {os.cpu_count()} cores (median of {args.repeat}); "
         "C/C++ = compiled loops, py = one call from Python, map = CasADi map over states"
     )
-    print("  ".join(f"{k:>22s}" for k in keys))
+    print("| " + " | ".join(keys) + " |")
+    print("|---" * len(keys) + "|")
     for r in rows:
-        print("  ".join(f"{r[k]:>22s}" if isinstance(r[k], str) else f"{r[k]:>22.0f}" for k in keys))
+        print("| " + " | ".join(r[k] if isinstance(r[k], str) else f"{r[k]:.0f}" for k in keys) + " |")
 
 
 if __name__ == "__main__":

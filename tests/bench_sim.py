@@ -147,16 +147,17 @@ def table(ns) -> None:
             rows.append(row)
             del os.environ["CAC_DESIGN_CACHE"]
     print("Scenario A settings, 20 s; default rtol; medians of", ns.repeats, "warm runs")
+    jit = ns.jitcdde
     print(
-        f"{'n':>2} {'p':>3} {'states':>6} {'derive s':>9} {'build s':>8} {'peak MB':>8} {'warm s':>7} "
-        f"{'integ s':>8} {'x real':>7} {'steps':>6} {'q err':>9} {'jitcdde':>28}"
+        "| n | base parameters a side | states | derive (s) | build (s) | peak (MB) | warm `simulate()` (s) "
+        "| integrate (s) | × real time | steps | max \\|q error\\| |" + (" jitcdde |" if jit else "")
     )
+    print("|---" * (12 if jit else 11) + "|")
     for r in rows:
-        jit = "" if r["jit"] is None else r["jit"]
         print(
-            f"{r['n']:>2} {r['p']:>3} {r['states']:>6} {r['derive']:>9.1f} {r['build']:>8.1f} {r['peak_mb']:>8.0f} "
-            f"{r['warm']:>7.2f} {r['integrate']:>8.3f} {20.0 / r['integrate']:>7.1f} {r['steps']:>6} "
-            f"{r['qerr']:>9.1e} {jit:>28}"
+            f"| {r['n']} | {r['p']} | {r['states']} | {r['derive']:.1f} | {r['build']:.1f} | {r['peak_mb']:.0f} "
+            f"| {r['warm']:.2f} | {r['integrate']:.3f} | {20.0 / r['integrate']:.0f} | {r['steps']} "
+            f"| {r['qerr']:.1e} |" + (f" {r['jit']} |" if jit else "")
         )
 
 
@@ -182,9 +183,8 @@ def accuracy(ns) -> None:
     from cac_design.spec.scenario import PRESETS, IntegratorSpec
 
     print("max |q - q_ref| on the 5 ms grid and max relative Delta_p error against rtol 1e-10 (atol = rtol/100)")
-    print(
-        f"{'scenario':>8} {'controller':>10} {'rtol':>7} {'steps':>6} {'integ s':>8} {'q err':>9} {'Delta_p err':>11}"
-    )
+    print("| scenario | controller | rtol | steps | integrate (s) | max \\|q error\\| | max relative Δ_p error |")
+    print("|---|---|---|---|---|---|---|")
     for scen in ("A", "B"):
         for ctl in ("cac", "baseline"):
             base = PRESETS[scen]
@@ -198,8 +198,8 @@ def accuracy(ns) -> None:
                     / np.abs(ref.summary["Delta_J"]["Delta_p"])
                 )
                 print(
-                    f"{scen:>8} {ctl:>10} {rtol:>7.0e} {r.summary['integrator']['steps']:>6} "
-                    f"{r.summary['timing']['integration_s']:>8.4f} {_qerr(r, ref):>9.1e} {dp:>11.1e}"
+                    f"| {scen} | {ctl} | {rtol:.0e} | {r.summary['integrator']['steps']} "
+                    f"| {r.summary['timing']['integration_s']:.4f} | {_qerr(r, ref):.1e} | {dp:.1e} |"
                 )
 
 
@@ -244,11 +244,11 @@ def paper(ns) -> None:
         "Scenario A, 20 s, proposed controller; q error against the compiled engine at rtol 1e-10 "
         f"({ref.summary['integrator']['steps']} steps); 'whole' = simulate() (or jitcdde's build + run)"
     )
-    print(
-        f"{'method':30s} {'rtol':>6s} {'integrate s':>12s} {'whole s':>8s} {'x real':>7s} {'steps':>7s} {'q err':>9s}"
-    )
+    print("| method | rtol | integration (s) | whole (s) | × real time | steps | max \\|q error\\| |")
+    print("|---|---|---|---|---|---|---|")
     for name, rtol, ti, tt, steps, e in rows:
-        print(f"{name:30s} {rtol:6.0e} {ti:12.4f} {tt:8.3f} {20.0 / ti:7.0f} {steps:7d} {e:9.1e}")
+        shown = "–" if steps < 0 else str(steps)
+        print(f"| {name} | {rtol:.0e} | {ti:.4f} | {tt:.3f} | {20.0 / ti:.0f} | {shown} | {e:.1e} |")
 
 
 def robots(ns) -> None:
@@ -257,7 +257,10 @@ def robots(ns) -> None:
     from cac_design.spec.scenario import PRESETS, IntegratorSpec
 
     print("built-in robot pairs, 20 s; default rtol; medians of", ns.repeats, "runs; q error against rtol 1e-10")
-    print(f"{'scenario':>9} {'n':>2} {'p':>3} {'states':>6} {'integ s':>8} {'x real':>7} {'steps':>6} {'q err':>9}")
+    print(
+        "| scenario | n | base parameters a side | states | integrate (s) | × real time | steps | max \\|q error\\| |"
+    )
+    print("|---|---|---|---|---|---|---|---|")
     for name in ns.scenarios:
         sc = PRESETS[name]
         r = simulate(sc)
@@ -269,8 +272,8 @@ def robots(ns) -> None:
         ti = statistics.median(integ)
         n = len(r.summary["final"]["qm"])
         print(
-            f"{name:>9} {n:>2} {len(r.summary['models']['master']['theta']):>3} {r.states.shape[1]:>6} "
-            f"{ti:>8.3f} {20.0 / ti:>7.1f} {r.summary['integrator']['steps']:>6} {_qerr(r, ref):>9.1e}"
+            f"| {name} | {n} | {len(r.summary['models']['master']['theta'])} | {r.states.shape[1]} "
+            f"| {ti:.3f} | {20.0 / ti:.1f} | {r.summary['integrator']['steps']} | {_qerr(r, ref):.1e} |"
         )
 
 
@@ -302,10 +305,16 @@ def command(ns) -> None:
         warm = [run(warm_cache, d / "out", "--no-figures") for _ in range(ns.repeats)]
         figs = [run(warm_cache, d / "out") for _ in range(ns.repeats)]
     med = statistics.median
-    print(f"cac-design simulate --scenario A --out DIR, medians of {ns.repeats} (min-max):")
-    for what, xs in (("empty cache, --no-figures", cold), ("warm, --no-figures", warm), ("warm, with figures", figs)):
-        print(f"  {what:28s} {med(xs):6.2f} s  ({min(xs):.2f}-{max(xs):.2f})")
-    print(f"  figures add {med(figs) - med(warm):.2f} s")
+    print(f"cac-design simulate --scenario A --out DIR, wall clock of the process, medians of {ns.repeats} (min–max):")
+    print("| `simulate --scenario A` | wall (s) | goal |")
+    print("|---|---|---|")
+    for what, xs, goal in (
+        ("empty cache, `--no-figures`", cold, "≤ 3 s"),
+        ("warm, `--no-figures`", warm, "≤ 0.7 s"),
+        ("warm, with figures", figs, ""),
+    ):
+        print(f"| {what} | {med(xs):.2f} ({min(xs):.2f}–{max(xs):.2f}) | {goal} |")
+    print(f"| the figures add | {med(figs) - med(warm):.2f} | ≤ 1 s |")
 
 
 def main():

@@ -64,21 +64,22 @@ def batch_args(runs: int, out: str, workers: int | None) -> list[str]:
 
 def bench_batch(a: argparse.Namespace) -> None:
     walls = []
-    for _ in range(a.repeats):
+    print(f"batch: {a.runs} runs of Scenario A, random delays + ±20 % masses, {a.workers} workers, empty cache")
+    print("| run | wall (s) | plan (s) | build (s) | cluster start (s) | runs (s) | behaviour |")
+    print("|---|---|---|---|---|---|---|")
+    for k in range(a.repeats):
         with tempfile.TemporaryDirectory() as cache, tempfile.TemporaryDirectory() as out:
             wall, summary = run_cli(batch_args(a.runs, out, a.workers), cache)
             meta = json.loads((Path(out) / "batch.json").read_text())["meta"]
         walls.append(wall)
+        ts = meta["timing_s"]
+        behaviour = ", ".join(f"{key} {v}" for key, v in summary["behaviour"].items())
         print(
-            f"  {wall:7.2f} s wall (plan {meta['timing_s']['plan']:.2f} s, build {meta['timing_s']['build']:.2f} s, "
-            f"cluster start {meta['timing_s']['executor_start']:.2f} s, runs {meta['timing_s']['runs']:.2f} s); "
-            f"{summary['behaviour']}",
+            f"| {k + 1} | {wall:.2f} | {ts['plan']:.2f} | {ts['build']:.2f} | {ts['executor_start']:.2f} "
+            f"| {ts['runs']:.2f} | {behaviour} |",
             flush=True,
         )
-    print(
-        f"batch: {a.runs} runs of Scenario A, random delays + ±20 % masses, {a.workers} workers, empty cache: "
-        f"median {statistics.median(walls):.2f} s wall over {len(walls)} (goal <= 30 s)"
-    )
+    print(f"| **median** | **{statistics.median(walls):.2f}** (goal ≤ 30 s) | | | | | |")
 
 
 def burn(seconds: float) -> int:
@@ -104,12 +105,17 @@ def calibrate(workers: list[int]) -> dict[int, float]:
     return out
 
 
+def _executor_name(workers: int | None) -> str:
+    return "serial, in process" if workers is None else f"Dask, {workers} worker{'s' if workers > 1 else ''}"
+
+
 def bench_scaling(a: argparse.Namespace) -> None:
     cal = calibrate(list(a.workers))
     print(
         "calibration (8 tasks x 0.5 s CPU): " + ", ".join(f"{w} worker(s) {t:.2f} s" for w, t in cal.items()),
         flush=True,
     )
+    print(f"scaling: {a.runs} runs of Scenario A (random delays, ±20 % masses), warm cache, medians of {a.repeats}")
     with tempfile.TemporaryDirectory() as cache:
         with tempfile.TemporaryDirectory() as out:  # warm the cache once
             run_cli(batch_args(4, out, None), cache)
@@ -122,13 +128,12 @@ def bench_scaling(a: argparse.Namespace) -> None:
                     meta = json.loads((Path(out) / "batch.json").read_text())["meta"]
                 walls.append(wall)
                 runs.append(meta["timing_s"]["runs"])
-            rows.append(("serial" if w is None else f"dask x{w}", statistics.median(walls), statistics.median(runs)))
-            print(f"  {rows[-1][0]:>9}: {rows[-1][1]:.2f} s wall, runs {rows[-1][2]:.2f} s", flush=True)
-    one = next((r for r in rows if r[0] == "dask x1"), rows[0])
-    print(f"\nscaling: {a.runs} runs of Scenario A (random delays, ±20 % masses), warm cache, medians of {a.repeats}")
-    print(f"{'executor':>10} {'wall s':>8} {'runs s':>8} {'runs/s':>8} {'speed-up':>9}")
+            rows.append((_executor_name(w), statistics.median(walls), statistics.median(runs)))
+    one = next((r for r in rows if r[0] == "Dask, 1 worker"), rows[0])
+    print("| executor | wall (s) | runs (s) | runs/s | speed-up over one worker |")
+    print("|---|---|---|---|---|")
     for name, wall, r in rows:
-        print(f"{name:>10} {wall:8.2f} {r:8.2f} {a.runs / r:8.1f} {one[2] / r:9.2f}")
+        print(f"| {name} | {wall:.2f} | {r:.2f} | {a.runs / r:.1f} | {one[2] / r:.2f} |")
 
 
 def bench_map(a: argparse.Namespace) -> None:
@@ -153,11 +158,13 @@ def bench_map(a: argparse.Namespace) -> None:
                 "--force",
             ]
             wall, summary = run_cli(args, cache)
+    counts = ", ".join(f"{k} {v}" for k, v in summary["counts"].items())
+    print("| map | workers | wall (s) | simulations | points | goal |")
+    print("|---|---|---|---|---|---|")
     print(
-        f"map: {a.n} x {a.n} certified-versus-observed map of the paper pair, {a.workers} workers: {wall:.1f} s wall "
-        f"({summary['evaluations']} simulations; goal for 20 x 20 <= 600 s)"
+        f"| {a.n} × {a.n}, h = 0.1…3, d = 0…0.95 | {a.workers} | {wall:.1f} | {summary['evaluations']} | {counts} "
+        "| ≤ 600 s for 20 × 20 |"
     )
-    print(json.dumps(summary["counts"], indent=1))
 
 
 def main() -> None:
