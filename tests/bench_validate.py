@@ -32,10 +32,10 @@ def main() -> None:
         f"medians of {a.repeat} run(s); real-time factor = simulated s per wall or CPU s"
     )
     print(
-        "| control rate | MuJoCo loop, wall (s) | MuJoCo loop, CPU (s) | real-time factor, CPU | real-time factor, wall "
+        "| control rate | MuJoCo step (ms) | MuJoCo loop, wall (s) | MuJoCo loop, CPU (s) | real-time factor, CPU | real-time factor, wall "
         "| K Δt/λ_min(M) (stable below 2) | tracking RMS (rad) | simulated to (s) | failure |"
     )
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     with tempfile.TemporaryDirectory(prefix="bench-validate-") as tmp:
         for rate in a.rate:
             runs = []
@@ -50,7 +50,7 @@ def main() -> None:
             last = runs[-1].summary
             kdt = last["sampled_stability"]["slave"]["K_dt_over_lambda_min_M"]
             print(
-                f"| {rate:g} Hz | {med(m['wall_s'] for m in ms):.2f} | {med(m['cpu_s'] for m in ms):.2f} "
+                f"| {rate:g} Hz | {1e3 * last['mujoco']['timestep']:g} | {med(m['wall_s'] for m in ms):.2f} | {med(m['cpu_s'] for m in ms):.2f} "
                 f"| {med(m['real_time_factor_cpu'] for m in ms):.2f} | {med(m['real_time_factor'] for m in ms):.2f} "
                 f"| {kdt:.3g} | {ms[-1]['tracking_rms']:.3g} | {ms[-1]['t_final']:.4g} | {ms[-1]['failure'] or 'none'} |",
                 flush=True,
