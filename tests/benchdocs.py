@@ -120,10 +120,19 @@ def _markers(name: str) -> tuple[str, str]:
     return f"<!-- bench:{name} -->", f"<!-- /bench:{name} -->"
 
 
-def render(name: str, command: list[str], output: str, when: str, load: str, full: list[str] | None = None) -> str:
+def render(
+    name: str,
+    command: list[str],
+    output: str,
+    when: str,
+    load: str,
+    full: list[str] | None = None,
+    load_after: str | None = None,
+) -> str:
     """The block's Markdown: provenance, then the output in order — its tables as tables, its other lines as notes.
 
-    ``full``: the block's full command when ``command`` is its lighter variant (the provenance names both).
+    ``full``: the block's full command when ``command`` is its lighter variant (the provenance names both);
+    ``load_after``: the load average when it finished (other work on the machine inflates the seconds).
     """
     if full is None:
         head = f"*Written by `python tests/benchdocs.py {name}`: `{shown(command)}`"
@@ -132,7 +141,8 @@ def render(name: str, command: list[str], output: str, when: str, load: str, ful
             f"*Written by `python tests/benchdocs.py {name} --light`: `{shown(command)}`, a lighter variant of "
             f"`{shown(full)}` (which `python tests/benchdocs.py {name}` runs)"
         )
-    parts = [f"{head}, {when}, load average {load} before the run.*", ""]
+    after = "" if load_after is None else f", {load_after} after"
+    parts = [f"{head}, {when}, load average (1, 5, 15 min) {load} before the run{after}.*", ""]
     lines = [ln.rstrip() for ln in output.splitlines() if ln.strip()]
     k = 0
     while k < len(lines):
@@ -174,7 +184,8 @@ def update(name: str, light: bool = False) -> None:
     run = subprocess.run(command, cwd=ROOT, env=env, capture_output=True, text=True)
     if run.returncode:
         raise SystemExit(f"benchdocs: {shown(command)}: exit {run.returncode}\n{run.stderr[-3000:]}")
-    body = render(name, command, run.stdout, when, load, full=block.command if light else None)
+    after = " ".join(f"{x:.2f}" for x in os.getloadavg())
+    body = render(name, command, run.stdout, when, load, full=block.command if light else None, load_after=after)
     write_page(path, replace_block(path.read_text(encoding="utf-8"), name, body))
     print(f"{block.page}: block {name} rewritten", flush=True)
 

@@ -97,12 +97,16 @@ def test_render_keeps_the_output_in_order_tables_as_tables_other_lines_as_notes(
     body = benchdocs.render("x", ["python", "tests/bench_x.py"], out, "2026-01-01", "0.50 0.40 0.30")
     assert body.index("```text\nload 0.5\n```") < body.index("| a | b |\n|---|---|\n| 1 | 2 |\n")
     assert body.index("| 1 | 2 |") < body.index("```text\nwarning: slow\n```") < body.index("| c |\n|---|\n| 3 |")
-    assert "load average 0.50 0.40 0.30" in body and "`python tests/benchdocs.py x`" in body
+    assert (
+        "load average (1, 5, 15 min) 0.50 0.40 0.30 before the run." in body and "`python tests/benchdocs.py x`" in body
+    )
 
 
 def test_render_of_a_lighter_variant_names_both_commands():
     py = benchdocs.sys.executable
-    body = benchdocs.render("x", [py, "tests/bench_x.py", "--n", "2"], "| a |\n|---|\n", "d", "1", full=[py, "b.py"])
+    body = benchdocs.render(
+        "x", [py, "tests/bench_x.py", "--n", "2"], "| a |\n|---|\n", "d", "1", full=[py, "b.py"], load_after="2"
+    )
     head = body.splitlines()[0]
     assert "`python tests/benchdocs.py x --light`" in head and "`python tests/bench_x.py --n 2`" in head
-    assert "lighter variant of `python b.py`" in head
+    assert "lighter variant of `python b.py`" in head and head.endswith("1 before the run, 2 after.*")
