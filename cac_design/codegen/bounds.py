@@ -256,6 +256,18 @@ def _one(
 
 
 _DERIVED: dict[str, object] = {}
+#: derived models kept in a process for the bound searches: a pair's two (a derived spatial model holds large
+#: recursions, so not more)
+DERIVED_KEPT = 2
+
+
+def remember_derived(key: str, model: object) -> None:
+    """Keep ``model``, the derivation of the model entry ``key``, for this process's bound searches: what
+    :func:`~.build.build_model` just derived is not derived again when a bound is first asked for."""
+    _DERIVED.pop(key, None)
+    _DERIVED[key] = model
+    while len(_DERIVED) > DERIVED_KEPT:
+        _DERIVED.pop(next(iter(_DERIVED)))
 
 
 def _derived(mf, derived):
@@ -266,8 +278,7 @@ def _derived(mf, derived):
         from ..symbolic.model import derive
 
         model = derive(mf.spec)
-        _DERIVED.clear()  # keep one: a derived spatial model holds large recursions
-        _DERIVED[mf.cache_key] = model
+        remember_derived(mf.cache_key, model)
     return model
 
 

@@ -160,9 +160,11 @@ def _write_entry(
     derived: DerivedModel | SpatialModel | None = None,
 ) -> None:
     from ..symbolic.model import derive
+    from .bounds import remember_derived
     from .generate import casadi_functions, compile_library
 
     model = derived if derived is not None else derive(spec)
+    remember_derived(key, model)  # a first run's bounds (the LMI's ρ^M) then need no second derivation
     certs = structural_certificates(model)
     funcs = casadi_functions(model)
     for name, f in funcs.items():

@@ -31,7 +31,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 import sympy as sp
 
 from ..errors import InputError, SolverError
@@ -166,6 +165,8 @@ def find_base_parameters(sample, names: tuple[str, ...], *, seed: int = 20260101
         raise InputError("robot", names, "the regressor vanishes: nothing in the chain has mass or inertia")
     live = norms > 1e-12 * scale
     Wn = np.where(live, W / np.where(live, norms, 1.0), 0.0)
+    import scipy.linalg  # here, not at import: a planar model's first build imports this module and needs no QR
+
     _q, R, _piv = scipy.linalg.qr(Wn[:, live], mode="economic", pivoting=True)
     d = np.abs(np.diag(R))
     rank = int(np.sum(d > RANK_RTOL * d[0])) if d.size else 0
