@@ -592,6 +592,22 @@ class Forked:
         return fun(*args, **kw)
 
 
+#: the excitation work (grid points × p³) from which a side's diagnostics go to a forked child: the UR5's
+#: 20,001 × 36³ ≈ 9e8 take 2 s; the paper pair's 20,001 × 5³ take milliseconds, less than a fork
+FORK_WORK = 1e8
+
+
+class _Here:
+    """:class:`Forked`'s interface for a call made here, at :meth:`result`."""
+
+    def __init__(self, fun, *args, **kw):
+        self._call = (fun, args, kw)
+
+    def result(self):
+        fun, args, kw = self._call
+        return fun(*args, **kw)
+
+
 def _only_helper_threads() -> bool:
     """Whether every Python thread but this one is one of the package's own helpers (:data:`HELPER_THREAD_PREFIX`)."""
     me = threading.current_thread()
@@ -901,9 +917,14 @@ def measure(built, sol: Solution, *, setup_s: float = 0.0, t_start: float | None
     tu = np.union1d(tf, tg)
     at_g = np.searchsorted(tu, tg)
     # each side's excitation in a process of its own (see Forked), beside the robust measures computed here
-    exc_jobs = (
-        [Forked(excitation, built, sol, tu, rows=at_g, sides=(tag,)) for tag in "ms"] if ctl.kind == "cac" else []
-    )
+    exc_jobs: list[Forked | _Here] = []
+    if ctl.kind == "cac":  # a small side's diagnostics take less than a fork
+        exc_jobs = [
+            (Forked if tu.size * mf.n_params**3 >= FORK_WORK else _Here)(
+                excitation, built, sol, tu, rows=at_g, sides=(tag,)
+            )
+            for mf, tag in zip(r.models, "ms")
+        ]
     qm_idx = np.arange(n)  # q_m are the master block's first n states, q_s the slave's
     dp = metrics.delta_p(sol.histories[0].evaluate(tf - Tm.value(tf), qm_idx), sol.histories[1].evaluate(tf, qm_idx))
     signals = LoopSignals(built, sol)
