@@ -29,12 +29,22 @@ import os
 from collections.abc import Iterable
 from importlib import resources
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import InputError
 from ..symbolic.bound import Bound
 from . import cache as cc
+
+if TYPE_CHECKING:
+    from importlib.resources.abc import Traversable
+
+    from ..symbolic.model import DerivedModel
+    from ..symbolic.spatial_model import SpatialModel
+    from .functions import ModelFunctions
+
+    Derived = DerivedModel | SpatialModel
 
 QUANTITIES = ("rho_min", "rho_max", "c")
 MODES = ("guaranteed", "sampled", "none")
@@ -83,7 +93,13 @@ def bound_key(model_key: str, quantity: str, mode: str, budget: int | None, time
     return cc.entry_key("bound", model_key, quantity, mode, budget, time_limit, _FORMAT, cc.source_hash(*BOUND_SOURCES))
 
 
-def _check(which: Iterable[str] | str | None, mode: str, budget, time_limit, workers=None) -> tuple[str, ...]:
+def _check(
+    which: Iterable[str] | str | None,
+    mode: str,
+    budget: int | None,
+    time_limit: float | None,
+    workers: int | None = None,
+) -> tuple[str, ...]:
     if which is None:
         which = QUANTITIES
     elif isinstance(which, str):
@@ -106,14 +122,14 @@ def _check(which: Iterable[str] | str | None, mode: str, budget, time_limit, wor
 
 
 def certify_bounds(
-    mf,
+    mf: ModelFunctions,
     which: Iterable[str] | str | None = None,
     *,
     mode: str = "guaranteed",
     budget: int | None = None,
     time_limit: float | None = None,
     workers: int | None = None,
-    derived=None,
+    derived: Derived | None = None,
     cache_dir: str | os.PathLike | None = None,
     use_cache: bool = True,
     search: bool = True,
@@ -190,13 +206,13 @@ def certify_bounds(
 
 
 def _one(
-    mf,
+    mf: ModelFunctions,
     q: str,
     mode: str,
-    budget,
-    time_limit,
-    derived,
-    cache_dir,
+    budget: int | None,
+    time_limit: float | None,
+    derived: Derived | None,
+    cache_dir: str | os.PathLike | None,
     use_cache: bool,
     workers: int | None = None,
     search: bool = True,
@@ -255,13 +271,13 @@ def _one(
     return b
 
 
-_DERIVED: dict[str, object] = {}
+_DERIVED: dict[str, Derived] = {}
 #: derived models kept in a process for the bound searches: a pair's two (a derived spatial model holds large
 #: recursions, so not more)
 DERIVED_KEPT = 2
 
 
-def remember_derived(key: str, model: object) -> None:
+def remember_derived(key: str, model: Derived) -> None:
     """Keep ``model``, the derivation of the model entry ``key``, for this process's bound searches: what
     :func:`~.build.build_model` just derived is not derived again when a bound is first asked for."""
     _DERIVED.pop(key, None)
@@ -270,19 +286,28 @@ def remember_derived(key: str, model: object) -> None:
         _DERIVED.pop(next(iter(_DERIVED)))
 
 
-def _derived(mf, derived):
+def _derived(mf: ModelFunctions, derived: Derived | None) -> Derived:
     if derived is not None:
         return derived
     model = _DERIVED.get(mf.cache_key)
     if model is None:
         from ..symbolic.model import derive
 
+        if mf.spec is None:
+            raise InputError("model", mf.name, "has no robot spec to derive its bounds from")
         model = derive(mf.spec)
         remember_derived(mf.cache_key, model)
     return model
 
 
-def search_bound(mf, q: str, budget=None, time_limit=None, derived=None, workers: int | None = None) -> Bound:
+def search_bound(
+    mf: ModelFunctions,
+    q: str,
+    budget: int | None = None,
+    time_limit: float | None = None,
+    derived: Derived | None = None,
+    workers: int | None = None,
+) -> Bound:
     """The guaranteed bound ``q`` of the built model ``mf`` by the search of the symbolic layer, with no cache and
     no shipped certificate (planar: ``cac_design.symbolic.certify``, spatial: the branch and bound of
     ``cac_design.symbolic.spatial_bounds`` with its default settings); what :func:`certify_bounds` runs, and caches,
@@ -322,14 +347,14 @@ def _from_json(d: dict) -> Bound:
     )
 
 
-def _ranges(mf) -> np.ndarray:
+def _ranges(mf: ModelFunctions) -> np.ndarray:
     lim = np.array(mf.joint_limits, dtype=float)
     lo = np.where(np.isfinite(lim[:, 0]), lim[:, 0], -np.pi)
     hi = np.where(np.isfinite(lim[:, 1]), lim[:, 1], np.pi)
     return np.stack([lo, np.maximum(hi, lo)], axis=1)
 
 
-def sampled_bound(mf, q: str, *, states: int = SAMPLED_STATES, seed: int = SAMPLED_SEED) -> Bound:
+def sampled_bound(mf: ModelFunctions, q: str, *, states: int = SAMPLED_STATES, seed: int = SAMPLED_SEED) -> Bound:
     """The extreme of ``q`` over random states of the joint ranges: a value attained, *not* a guaranteed bound.
 
     ρ^m, ρ^M: the extreme eigenvalues of M(q); c: the largest σ_max(C(q, x)) over unit x (a few power steps from
@@ -383,7 +408,7 @@ def sampled_bound(mf, q: str, *, states: int = SAMPLED_STATES, seed: int = SAMPL
     )
 
 
-def shipped_dir():
+def shipped_dir() -> Traversable:
     """The directory of the certificates shipped with the package (``data/bounds``, one ``ROBOT.json`` each)."""
     return resources.files("cac_design") / "data" / "bounds"
 
@@ -409,7 +434,7 @@ def shipped_bounds(canonical: dict | None) -> dict[str, Bound] | None:
     return {q: _shipped_bound(d) for q, d in data["bounds"].items()}
 
 
-def _consistent(mf, q: str, b: Bound) -> bool:
+def _consistent(mf: ModelFunctions, q: str, b: Bound) -> bool:
     """A shipped bound must hold at the sampled states (a check at load, not a proof: that is the search's, run
     again by ``python tests/regen_bounds.py --check``); one that does not is not used, and the search runs."""
     s = sampled_bound(mf, q, states=500)
@@ -433,7 +458,7 @@ def _shipped_bound(d: dict) -> Bound:
     return dataclasses.replace(b, method=f"{b.method} [{how}]")
 
 
-def _recheck_key(mf, q: str, b: Bound) -> str:
+def _recheck_key(mf: ModelFunctions, q: str, b: Bound) -> str:
     """Cache key of the full re-check of one shipped certificate: the spec, the quantity, the record itself and the
     source of the box tests."""
     record = hashlib.sha256(json.dumps({"value": b.value, "proof": b.proof}, sort_keys=True).encode()).hexdigest()
@@ -448,13 +473,13 @@ def _recheck_key(mf, q: str, b: Bound) -> str:
 
 
 def verify_shipped(
-    mf,
+    mf: ModelFunctions,
     q: str,
     b: Bound,
     *,
     recheck: str = "spot",
-    derived=None,
-    cache_dir=None,
+    derived: Derived | None = None,
+    cache_dir: str | os.PathLike | None = None,
     use_cache: bool = True,
     workers: int | None = None,
 ) -> bool:
@@ -471,7 +496,15 @@ def verify_shipped(
 
 
 def _verify(
-    mf, q: str, b: Bound, *, recheck: str, derived, cache_dir, use_cache: bool, workers: int | None
+    mf: ModelFunctions,
+    q: str,
+    b: Bound,
+    *,
+    recheck: str,
+    derived: Derived | None,
+    cache_dir: str | os.PathLike | None,
+    use_cache: bool,
+    workers: int | None,
 ) -> str | None:
     """:func:`verify_shipped`: what was verified, or None when the certificate is refused."""
     if b.proof is None:

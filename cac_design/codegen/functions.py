@@ -4,10 +4,14 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 import numpy as np
+
+if TYPE_CHECKING:
+    from ..spec.robot import RobotSpec
+    from ..spec.spatial import SpatialRobotSpec
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -90,7 +94,7 @@ class ModelFunctions:
     cache_key: str = ""
     meta: dict = field(default_factory=dict)
     #: the robot spec the model was built from (what its bounds are certified from)
-    spec: object | None = field(default=None, repr=False)
+    spec: RobotSpec | SpatialRobotSpec | None = field(default=None, repr=False)
     #: bounds computed so far, by (quantity, mode, budget, time limit) (:func:`.bounds.certify_bounds`)
     bound_memo: dict = field(default_factory=dict, repr=False)
 
