@@ -15,6 +15,8 @@ NOT_BENCHMARKS = {
     ("howto/batch.md", "| behaviour | meaning |"),  # the behaviour classes of a batch's rows: definitions
     # one validation run's comparison of two plants (the command above it, cac-design validate), not a timing
     ("howto/validate.md", "| measure | our model (spring wall) | MuJoCo |"),
+    # the bound settings' provenance: the measurements (from the runs that chose each value) behind the settings
+    ("explanation/bounds.md", "| setting | value | measured |"),
 }
 
 _BLOCK = re.compile(r"<!-- bench:([\w-]+) -->\n(.*?)<!-- /bench:\1 -->", re.S)

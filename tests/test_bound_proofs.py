@@ -129,3 +129,20 @@ def test_every_shipped_certificate_carries_a_partition_that_covers_and_proves_it
     for q, b in shipped.items():
         v = recheck(model, q, b.value, b.proof, only=None if name in ("scara", "so101") else bd.SPOT_LEAVES)
         assert v.ok and v.tested in (v.leaves, bd.SPOT_LEAVES), (q, v.message)
+
+
+def test_a_recheck_allows_another_machines_rounding_and_no_more():
+    # the same leaves evaluated under another NumPy/BLAS build round differently in their last digits (a shipped
+    # SO-101 c leaf: 3e-13 relative above its value under NumPy 2.2 with OpenBLAS's Haswell kernels): the re-check
+    # allows RECHECK_RTOL for that, and a value lowered by ten times as much is refused
+    from cac_design.codegen.bounds import shipped_bounds
+    from cac_design.spec.robot import load_robot
+    from cac_design.symbolic.spatial_recheck import RECHECK_RTOL, mass_model, recheck
+
+    spec = load_robot("so101")
+    b = (shipped_bounds(spec.canonical()) or {})["c"]
+    model = mass_model(spec)
+    assert 1e-12 < RECHECK_RTOL <= 1e-9
+    v = recheck(model, "c", b.value, b.proof)
+    assert v.ok, v.message
+    assert not recheck(model, "c", b.value * (1 - 10 * RECHECK_RTOL), b.proof).ok

@@ -10,7 +10,14 @@ coordinates (:mod:`.partition`) with what each test took (its target; its multip
 2. the value follows from the leaves' data (ρ^m at most every leaf's target, ρ^M at least; c at least every leaf's
    recorded bound);
 3. every leaf (or the ``only`` ones: a spot check) passes its test again on the box its codes give, bit for bit the
-   box the search tested — a ρ^m leaf at its target, a c leaf with a bound at most the value.
+   box the search tested — a ρ^m leaf at its target, a c leaf with a bound at most the value — to within
+   :data:`RECHECK_RTOL` relative.
+
+The slack is for another machine's floating point: the same enclosure evaluated with another NumPy, BLAS or CPU
+rounds differently in its last digits (a shipped SO-101 c leaf gives 0.020577170002221618 under NumPy 2.2 with
+OpenBLAS's Haswell kernels against the value 0.020577170002214686 it proved where it was searched, 3e-13 relative).
+Both are sound bounds of that leaf; what the re-check elsewhere proves is the value times 1 ± ``RECHECK_RTOL``,
+and the verdict's message gives the largest excess it met.
 
 Each test is a proof by itself (sound enclosures, directed rounding margins), so 1–3 prove the value whatever
 produced the record: a record edited by hand fails one of them, it cannot pass one wrongly.  The first two take
@@ -34,6 +41,10 @@ from .spatial_bounds.layout import Layout
 from .spatial_bounds.search import Evaluator, chunks, hull_chunks, within
 from .tensor_norm import QuarticNorm
 from .trig_poly import TrigPolyM
+
+#: relative slack of a re-check for another machine's rounding of the same enclosures (module docstring): four
+#: orders above the 3e-13 measured between two NumPy/BLAS builds, far below any digit the documents print
+RECHECK_RTOL = 1e-9
 
 
 @dataclass(frozen=True)
@@ -164,8 +175,9 @@ def _recheck_eigen(tp, lo, hi, extra, quantity: str, value: float, sel: np.ndarr
     for part, test in ((np.flatnonzero(~inside), None), (np.flatnonzero(inside), hull)):
         idx = sel[part]
         spans = pool.spans(chunks(tp, lay, idx.size) if test is None else hull_chunks(test, tp.n, idx.size))
+        at = tg[idx] - np.abs(tg[idx]) * RECHECK_RTOL * (1.0 if side == "min" else -1.0)  # the slack
         res = pool.run(
-            "local" if test is None else "hull", [(lo[idx[a:b]], hi[idx[a:b]], tg[idx[a:b]], side) for a, b in spans]
+            "local" if test is None else "hull", [(lo[idx[a:b]], hi[idx[a:b]], at[a:b], side) for a, b in spans]
         )
         for (a, b), (ok, _) in zip(spans, res):
             passes[part[a:b]] = ok
@@ -217,7 +229,7 @@ def _recheck_c(gp, lo, hi, extra, value: float, sel: np.ndarray, pool: BoxPool) 
         sos = None if qn is None else (qn, bank[lid[i]], rbank[lid[i]], lid[i] >= 0, thr)
         args.append((lo[i], hi[i], sos, hull, extra["ratio"][i], thr))
     bound = np.concatenate([r[0] for r in pool.run("c", args)]) if args else np.zeros(0)
-    over = bound > value
+    over = bound > value * (1.0 + RECHECK_RTOL)
     if over.any():
         k = sel[np.flatnonzero(over)[0]]
         return Recheck(
@@ -232,8 +244,10 @@ def _recheck_c(gp, lo, hi, extra, value: float, sel: np.ndarray, pool: BoxPool) 
         tested=len(sel),
         leaves=L,
         message=f"{L} leaves cover the ranges; {len(sel)} bounded c by at most {value:.6g} again "
-        f"(largest {float(bound.max(initial=0.0)):.6g})",
+        f"(largest {float(bound.max(initial=0.0)):.6g}"
+        + (f", {float(bound.max()) / value - 1.0:.1e} above it: rounding" if bound.size and bound.max() > value else "")
+        + ")",
     )
 
 
-__all__ = ["MassModel", "Recheck", "mass_model", "recheck"]
+__all__ = ["RECHECK_RTOL", "MassModel", "Recheck", "mass_model", "recheck"]
