@@ -300,7 +300,10 @@ def test_cli_lmi_imports_no_sympy(tmp_path):
     """No robot named: neither SymPy nor CasADi; robots named and cached: no SymPy."""
     from cac_design.codegen import build_model
 
-    build_model("paper-master"), build_model("paper-slave")  # warm the (session) cache the child inherits
+    # warm the (session) cache the child inherits: the models and the bound the LMI reads, ρ^M (a bound is a stage
+    # of its own, cached under its own key; without this the test passed only after another test had computed it)
+    for name in ("paper-master", "paper-slave"):
+        assert build_model(name).rho_max > 0
     code = textwrap.dedent("""
         import sys
         from cac_design.cli import main
