@@ -548,7 +548,18 @@ def actuator_report(built, t: np.ndarray, tau_cmd: tuple[np.ndarray, np.ndarray]
     return out
 
 
-class Forked:
+class _Here:
+    """``fun(*args, **kw)`` made here, at :meth:`result` (what :class:`Forked` falls back to)."""
+
+    def __init__(self, fun, *args, **kw):
+        self._call = (fun, args, kw)
+
+    def result(self):
+        fun, args, kw = self._call
+        return fun(*args, **kw)
+
+
+class Forked(_Here):
     """``fun(*args, **kw)`` in a forked child process, when that can run beside this one; else here, at
     :meth:`result`.
 
@@ -564,7 +575,7 @@ class Forked:
     def __init__(self, fun, *args, **kw):
         import multiprocessing as mp
 
-        self._call = (fun, args, kw)
+        super().__init__(fun, *args, **kw)
         self._proc = None
         if _cores() >= 2 and _only_helper_threads() and "fork" in mp.get_all_start_methods():
             import sys
@@ -588,24 +599,12 @@ class Forked:
                 self._proc.join()
             if ok:
                 return val
-        fun, args, kw = self._call
-        return fun(*args, **kw)
+        return super().result()
 
 
 #: the excitation work (grid points × p³) from which a side's diagnostics go to a forked child: the UR5's
 #: 20,001 × 36³ ≈ 9e8 take 2 s; the paper pair's 20,001 × 5³ take milliseconds, less than a fork
 FORK_WORK = 1e8
-
-
-class _Here:
-    """:class:`Forked`'s interface for a call made here, at :meth:`result`."""
-
-    def __init__(self, fun, *args, **kw):
-        self._call = (fun, args, kw)
-
-    def result(self):
-        fun, args, kw = self._call
-        return fun(*args, **kw)
 
 
 def _only_helper_threads() -> bool:
