@@ -98,14 +98,21 @@ def test_a_shipped_certificate_is_verified_at_load_and_a_tampered_one_is_refused
     if real["rho_min"].proof is None:
         pytest.skip("the shipped so101 certificate has no partition (python tests/regen_bounds.py so101)")
     b = real["rho_min"]
-    assert bd.verify_shipped(mf, "rho_min", b, cache_dir=tmp_path)
+    spot_cache = tmp_path / "spot"
+    assert bd.verify_shipped(mf, "rho_min", b, cache_dir=spot_cache)
     assert bd.verify_shipped(mf, "rho_min", b, recheck="full", cache_dir=tmp_path)
-    # the full verdict is cached: a second full request runs no test
+    # both verdicts are cached: a second request of either runs no test, and a full verdict serves a spot request
     monkeypatch.setattr(
         "cac_design.symbolic.spatial_recheck.recheck",
         lambda *a, **k: (_ for _ in ()).throw(AssertionError("re-checked again")),
     )
     assert bd.verify_shipped(mf, "rho_min", b, recheck="full", cache_dir=tmp_path)
+    assert bd.verify_shipped(mf, "rho_min", b, cache_dir=tmp_path)
+    assert bd.verify_shipped(mf, "rho_min", b, cache_dir=spot_cache)
+    with pytest.raises(AssertionError, match="re-checked again"):  # a spot verdict does not serve a full request
+        bd.verify_shipped(mf, "rho_min", b, recheck="full", cache_dir=spot_cache)
+    with pytest.raises(AssertionError, match="re-checked again"):  # nor is any verdict used without the cache
+        bd.verify_shipped(mf, "rho_min", b, cache_dir=tmp_path, use_cache=False)
     monkeypatch.undo()
     tampered = dataclasses.replace(b, value=1.1 * b.value)
     with caplog.at_level("WARNING", logger="cac_design"):

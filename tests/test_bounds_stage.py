@@ -122,7 +122,10 @@ def test_a_built_in_arm_uses_its_shipped_certificate_and_an_edited_one_searches(
     mf = build_model("scara", cache_dir=tmp_path)
     b = mf.bounds(cache_dir=tmp_path)
     assert all(x.guaranteed and "shipped certificate" in x.method for x in b.values())
-    assert not (tmp_path / "bounds").exists()
+    # the bounds cache holds the three re-check verdicts and no bound of its own
+    entries = sorted((tmp_path / "bounds").iterdir())
+    assert len(entries) == 3
+    assert all((e / "recheck.json").is_file() and not (e / "bound.json").exists() for e in entries)
     spec = load_robot("scara")
     body = dataclasses.replace(
         spec.bodies[1], inertial=dataclasses.replace(spec.bodies[1].inertial, mass=spec.bodies[1].inertial.mass * 1.1)

@@ -165,8 +165,8 @@ def certify_bounds(
     recheck
         How a shipped certificate is verified before it is used (:func:`verify_shipped`): ``"spot"`` (default: the
         leaves of its partition cover the ranges, its value follows from them, and the :data:`SPOT_LEAVES` leaves
-        nearest to failing pass their box tests again), ``"full"`` (every leaf's test again: a proof, once per
-        machine; the verdict is cached).  A cached full verdict serves a spot request.
+        nearest to failing pass their box tests again), ``"full"`` (every leaf's test again: a proof).  Both
+        verdicts are cached (once per machine); a cached full verdict serves a spot request.
 
     Returns
     -------
@@ -458,18 +458,13 @@ def _shipped_bound(d: dict) -> Bound:
     return dataclasses.replace(b, method=f"{b.method} [{how}]")
 
 
-def _recheck_key(mf: ModelFunctions, q: str, b: Bound) -> str:
-    """Cache key of the full re-check of one shipped certificate: the spec, the quantity, the record itself and the
-    source of the box tests."""
+def _recheck_key(mf: ModelFunctions, q: str, b: Bound, level: str = "full") -> str:
+    """Cache key of a re-check (``level`` ``"full"`` or ``"spot"``) of one shipped certificate: the spec, the
+    quantity, the record itself and the source of the box tests."""
     record = hashlib.sha256(json.dumps({"value": b.value, "proof": b.proof}, sort_keys=True).encode()).hexdigest()
-    return cc.entry_key(
-        "recheck",
-        spec_digest(mf.meta.get("spec") or {}),
-        q,
-        record,
-        _FORMAT,
-        cc.source_hash(*BOUND_SOURCES, "symbolic/spatial_recheck.py", "symbolic/partition.py"),
-    )
+    parts = ("recheck", spec_digest(mf.meta.get("spec") or {}), q, record, _FORMAT)
+    source = cc.source_hash(*BOUND_SOURCES, "symbolic/spatial_recheck.py", "symbolic/partition.py")
+    return cc.entry_key(*parts, source) if level == "full" else cc.entry_key(*parts, level, str(SPOT_LEAVES), source)
 
 
 def verify_shipped(
@@ -485,9 +480,9 @@ def verify_shipped(
 ) -> bool:
     """Whether the shipped certificate ``b`` of ``q`` is proven by its own partition (:mod:`..symbolic.spatial_recheck`).
 
-    ``"full"`` tests every leaf again and caches the verdict (under :func:`_recheck_key`); ``"spot"`` takes a cached
-    full verdict when there is one, and otherwise checks the cover and the value and tests the :data:`SPOT_LEAVES`
-    leaves nearest to failing.  A certificate that fails is not used (a warning says why; the search runs instead).
+    ``"full"`` tests every leaf again; ``"spot"`` takes a cached full verdict when there is one, and otherwise
+    checks the cover and the value and tests the :data:`SPOT_LEAVES` leaves nearest to failing.  Either verdict is
+    cached (under :func:`_recheck_key`).  A certificate that fails is not used (a warning says why; the search runs instead).
     A certificate without a partition is not used either, unless it is a planar chain's (closed-form bounds)."""
     return (
         _verify(mf, q, b, recheck=recheck, derived=derived, cache_dir=cache_dir, use_cache=use_cache, workers=workers)
@@ -506,40 +501,18 @@ def _verify(
     use_cache: bool,
     workers: int | None,
 ) -> str | None:
-    """:func:`verify_shipped`: what was verified, or None when the certificate is refused."""
+    """:func:`verify_shipped`: what was verified, or None when the certificate is refused.
+
+    Both verdicts are cached: a re-check is a deterministic function of the certificate, the source of its box
+    tests and this machine's arithmetic (all in the key), so a cached verdict is the verdict the re-check would
+    give again.  A cached full verdict serves a spot request; a spot verdict is cached on its own key."""
     if b.proof is None:
         return None if mf.meta.get("kind") == "spatial" else "closed form"
-    from ..symbolic.spatial_recheck import Recheck, mass_model, recheck as run_recheck
-
-    model = derived if derived is not None else mass_model(mf.spec)
-
-    key = _recheck_key(mf, q, b)
-    where = cc.cache_root(cache_dir) / "bounds" / key
-    verdict: Recheck | None = None
-    if use_cache and cc.verify(where, key=key):
-        with contextlib.suppress(OSError, ValueError, KeyError, TypeError):
-            verdict = Recheck(**json.loads((where / "recheck.json").read_text(encoding="utf-8")))
-    if verdict is None and recheck == "full":
-
-        def build(tmp: Path) -> None:
-            v = run_recheck(model, q, b.value, b.proof, workers=workers)
-            (tmp / "recheck.json").write_text(json.dumps(dataclasses.asdict(v)) + "\n", encoding="utf-8")
-
-        def load(path: Path) -> Recheck:
-            return Recheck(**json.loads((path / "recheck.json").read_text(encoding="utf-8")))
-
-        verdict, _, _ = cc.get_or_load(
-            "bounds",
-            key,
-            build,
-            load,
-            what=f"the full re-check of the shipped {q} of {mf.name}",
-            cache_dir=cache_dir,
-            use_cache=use_cache,
-        )
+    levels = ("full",) if recheck == "full" else ("full", "spot")
+    verdict = _cached_verdict(mf, q, b, levels, cache_dir) if use_cache else None
     if verdict is None:
-        verdict = run_recheck(model, q, b.value, b.proof, only=SPOT_LEAVES)
-    if not verdict.ok:
+        verdict = _recheck_now(mf, q, b, recheck, derived, cache_dir, use_cache, workers)
+    if not verdict["ok"]:
         import logging
 
         logging.getLogger("cac_design").warning(
@@ -547,9 +520,61 @@ def _verify(
             q,
             b.value,
             mf.name,
-            verdict.message,
+            verdict["message"],
         )
         return None
-    return (
-        "partition re-checked in full, " if verdict.tested == verdict.leaves else "spot re-check, "
-    ) + verdict.message
+    full = verdict["tested"] == verdict["leaves"]
+    return ("partition re-checked in full, " if full else "spot re-check, ") + str(verdict["message"])
+
+
+def _read_verdict(path: Path) -> dict:
+    v = json.loads((path / "recheck.json").read_text(encoding="utf-8"))
+    if not isinstance(v, dict) or set(v) != {"ok", "message", "tested", "leaves"}:
+        raise ValueError("not a re-check verdict")
+    return v
+
+
+def _cached_verdict(
+    mf: ModelFunctions, q: str, b: Bound, levels: tuple[str, ...], cache_dir: str | os.PathLike | None
+) -> dict | None:
+    """The first re-check verdict of ``levels`` in the cache (a damaged entry counts as none)."""
+    for level in levels:
+        key = _recheck_key(mf, q, b, level)
+        where = cc.cache_root(cache_dir) / "bounds" / key
+        if cc.verify(where, key=key):
+            with contextlib.suppress(OSError, ValueError, KeyError, TypeError):
+                return _read_verdict(where)
+    return None
+
+
+def _recheck_now(
+    mf: ModelFunctions,
+    q: str,
+    b: Bound,
+    recheck: str,
+    derived: Derived | None,
+    cache_dir: str | os.PathLike | None,
+    use_cache: bool,
+    workers: int | None,
+) -> dict:
+    """Run the re-check ``recheck`` of the certificate ``b`` (full: on ``workers``; spot: the :data:`SPOT_LEAVES`
+    leaves nearest to failing) and cache its verdict."""
+    from ..symbolic.spatial_recheck import mass_model, recheck as run_recheck
+
+    model = derived if derived is not None else mass_model(mf.spec)
+    only = None if recheck == "full" else SPOT_LEAVES
+
+    def build(tmp: Path) -> None:
+        v = run_recheck(model, q, b.value, b.proof, workers=workers if only is None else None, only=only)
+        (tmp / "recheck.json").write_text(json.dumps(dataclasses.asdict(v)) + "\n", encoding="utf-8")
+
+    verdict, _, _ = cc.get_or_load(
+        "bounds",
+        _recheck_key(mf, q, b, recheck),
+        build,
+        _read_verdict,
+        what=f"the {recheck} re-check of the shipped {q} of {mf.name}",
+        cache_dir=cache_dir,
+        use_cache=use_cache,
+    )
+    return verdict
