@@ -491,13 +491,17 @@ def _lmi_check(built, bounds) -> dict:
         return {"status": "not-checked", "error": f"{type(exc).__name__}: {exc}"}
 
 
-def output_grid(built, sol: Solution, inputs: InputAssembler | None = None):
-    """The output grid (step ``output.dt``, ending at t_final), each block's states and its outputs on it."""
-    sc = built.resolved.scenario
-    t_final = sol.t_final
-    tg = np.arange(0.0, t_final + 1e-12, sc.output.dt)
+def output_times(built, t_final: float) -> np.ndarray:
+    """The output grid: step ``output.dt`` from 0, ending at ``t_final``."""
+    tg = np.arange(0.0, t_final + 1e-12, built.resolved.scenario.output.dt)
     if tg.size == 0 or tg[-1] < t_final - 1e-9:
         tg = np.append(tg, t_final)
+    return tg
+
+
+def output_grid(built, sol: Solution, inputs: InputAssembler | None = None, tg: np.ndarray | None = None):
+    """The output grid (:func:`output_times`, or ``tg``), each block's states and its outputs on it."""
+    tg = output_times(built, sol.t_final) if tg is None else tg
     inputs = inputs if inputs is not None else InputAssembler(built.system, list(sol.histories))
     Xb = [h.evaluate(tg) for h in sol.histories]
     contact = (_gap(built, 1, Xb[1]) > 0).astype(float) if built.resolved.wall else np.zeros(tg.size)
@@ -904,18 +908,13 @@ def measure(built, sol: Solution, *, setup_s: float = 0.0, t_start: float | None
     Tm = r.delays[0]
     wall = r.wall
     t_final = sol.t_final
-    # ---- outputs on a uniform grid from the dense history
-    tg, Xb, Yb = output_grid(built, sol, inputs)
-    X = np.hstack(Xb)
-    contact = (_gap(built, 1, Xb[1]) > 0).astype(float) if wall else np.zeros(tg.size)
-    cols, blocks = _trajectory_columns(built, tg, X, Yb)
-    # ---- measures on a fine grid
+    tg = output_times(built, t_final)  # the output grid, and the measures' fine grid
     tf = np.arange(0.0, t_final + 1e-12, sc.output.metrics_dt)
     if tf.size < 2:
         tf = np.array([0.0, max(t_final, 1e-12)])
     tu = np.union1d(tf, tg)
     at_g = np.searchsorted(tu, tg)
-    # each side's excitation in a process of its own (see Forked), beside the robust measures computed here
+    # each side's excitation in a process of its own (see Forked), beside everything else computed here
     exc_jobs: list[Forked | _Here] = []
     if ctl.kind == "cac":  # a small side's diagnostics take less than a fork
         exc_jobs = [
@@ -924,6 +923,12 @@ def measure(built, sol: Solution, *, setup_s: float = 0.0, t_start: float | None
             )
             for mf, tag in zip(r.models, "ms")
         ]
+    # ---- outputs on the output grid from the dense history
+    tg, Xb, Yb = output_grid(built, sol, inputs, tg)
+    X = np.hstack(Xb)
+    contact = (_gap(built, 1, Xb[1]) > 0).astype(float) if wall else np.zeros(tg.size)
+    cols, blocks = _trajectory_columns(built, tg, X, Yb)
+    # ---- measures on the fine grid
     qm_idx = np.arange(n)  # q_m are the master block's first n states, q_s the slave's
     dp = metrics.delta_p(sol.histories[0].evaluate(tf - Tm.value(tf), qm_idx), sol.histories[1].evaluate(tf, qm_idx))
     signals = LoopSignals(built, sol)
