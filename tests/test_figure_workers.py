@@ -59,7 +59,8 @@ def test_shares_cover_every_figure_once():
 def test_workers_write_the_serial_files(run, serial, tmp_path, n):
     before = _children()
     with fw.FigureWorkers(n) as w:
-        assert len(w.workers) == (n if fw.can_fork() else 0)
+        assert len(w.workers) == (1 if n and fw.can_fork() else 0)  # one worker, which draws on n processes
+        assert w.processes == (n if fw.can_fork() else 0)
         paths = w.draw(run, tmp_path)
         assert w.drawn_here == ([] if w.workers else list(FIGURE_STEMS))
     assert [p.name for p in paths] == list(FIGURE_NAMES)
@@ -76,7 +77,7 @@ def test_a_dead_worker_is_replaced_by_drawing_here(run, serial, tmp_path):
         os.kill(w.workers[0][0], signal.SIGKILL)
         os.waitpid(w.workers[0][0], 0)
         w.draw(run, tmp_path)
-        assert w.drawn_here == fw.split(FIGURE_STEMS, 2)[0]  # the dead worker's share, and only it
+        assert w.drawn_here == list(FIGURE_STEMS)  # the dead worker's figures: all of them
     assert _files(tmp_path) == serial
 
 
@@ -98,6 +99,32 @@ def test_a_failing_worker_is_replaced_by_drawing_here(run, serial, tmp_path, mon
         w.draw(run, tmp_path)
         assert w.drawn_here == list(FIGURE_STEMS)  # every worker reported its error: all drawn here
     assert _files(tmp_path) == serial
+
+
+def test_a_failing_drawing_process_is_replaced_by_the_worker(run, serial, tmp_path, monkeypatch):
+    import cac_design.reporting.figures as figs
+
+    parent = os.getpid()
+    real = figs.make_figures
+    failed = tmp_path / "failed"
+    failed.mkdir()
+    out = tmp_path / "out"
+    out.mkdir()
+
+    def broken_in_drawers(*a, **k):  # fails in the processes the worker forks (their parent is the worker)
+        if os.getpid() != parent and os.getppid() != parent:
+            (failed / str(os.getpid())).touch()
+            raise RuntimeError("no figures here")
+        return real(*a, **k)
+
+    monkeypatch.setattr(figs, "make_figures", broken_in_drawers)
+    with fw.FigureWorkers(3) as w:
+        if not w.workers:
+            pytest.skip("no workers here (one CPU, or other threads in this process)")
+        w.draw(run, out)
+        assert w.drawn_here == []  # every share drawn by the worker, none here
+    assert len(list(failed.iterdir())) == 2  # both drawing processes it forked failed
+    assert _files(out) == serial
 
 
 def test_no_fork_while_another_thread_runs():
