@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import signal
 import subprocess
 import sys
 
@@ -69,15 +68,35 @@ def test_workers_write_the_serial_files(run, serial, tmp_path, n):
     assert not [p for p in tmp_path.iterdir() if p.name not in FIGURE_NAMES]  # no temporary files left
 
 
+_DEAD_WORKER = """
+import os, signal, sys
+from pathlib import Path
+import cac_design as cd
+from cac_design.reporting import figure_workers as fw
+from cac_design.reporting.figures import FIGURE_STEMS
+with fw.FigureWorkers(2) as w:  # forked first, as the command does
+    assert w.workers, "no worker forked"
+    run = cd.simulate(cd.scenario("B", horizon=3.0))
+    os.kill(w.workers[0][0], signal.SIGKILL)
+    os.waitpid(w.workers[0][0], 0)
+    w.draw(run, Path(sys.argv[1]))
+    assert w.drawn_here == list(FIGURE_STEMS), w.drawn_here  # the dead worker's figures: all of them
+"""
+
+
 @pytest.mark.slow
-def test_a_dead_worker_is_replaced_by_drawing_here(run, serial, tmp_path):
-    with fw.FigureWorkers(2) as w:
-        if not w.workers:
-            pytest.skip("no workers here (one CPU, or other threads in this process)")
-        os.kill(w.workers[0][0], signal.SIGKILL)
-        os.waitpid(w.workers[0][0], 0)
-        w.draw(run, tmp_path)
-        assert w.drawn_here == list(FIGURE_STEMS)  # the dead worker's figures: all of them
+def test_a_dead_worker_is_replaced_by_drawing_here(serial, tmp_path):
+    # in a process of its own: one with other threads (a Dask test's IO loop, earlier in the suite) forks no worker
+    if (os.cpu_count() or 1) < 2:
+        pytest.skip("one CPU: no workers")
+    p = subprocess.run(
+        [sys.executable, "-c", _DEAD_WORKER, str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env={k: v for k, v in os.environ.items() if k != fw.WORKERS_ENV},
+    )
+    assert p.returncode == 0, p.stderr[-2000:]
     assert _files(tmp_path) == serial
 
 
