@@ -77,6 +77,17 @@ def test_documents_are_written_and_not_clobbered(capsys, tmp_path):
     assert code == 0
 
 
+def test_the_reproduction_writes_the_documents_derive_writes(capsys, tmp_path):
+    from cac_design.reproduce import _derivations
+
+    code, _, _ = _run(capsys, "derive", "paper-slave", "--out", str(tmp_path / "derive"))
+    assert code == 0
+    _derivations(tmp_path / "reproduce", lambda *a, **k: None)
+    for ext in ("json", "md", "tex"):
+        name = f"paper-slave.{ext}"
+        assert (tmp_path / "reproduce" / "derivations" / name).read_bytes() == (tmp_path / "derive" / name).read_bytes()
+
+
 @pytest.mark.parametrize(
     "content, field",
     [

@@ -236,8 +236,7 @@ def _payload(args: argparse.Namespace, spec, model, cert, spatial: bool) -> tupl
         from ..symbolic.paper import paper_errata
 
         errata = paper_errata(model)
-        payload = planar_payload(model, cert, errata)
-        payload["all_hold"] = cert.all_hold
+        payload = planar_payload(model, cert, errata, args.bounds)
     payload["bounds"]["mode"] = args.bounds
     if args.codegen != "none":
         t1 = time.perf_counter()

@@ -183,11 +183,12 @@ def _num(model, expr):
     )
 
 
-def planar_payload(model, cert, errata) -> dict:
+def planar_payload(model, cert, errata, bounds_mode: str = "guaranteed") -> dict:
     """The ``cac-design derive --json`` object of a planar robot (DESIGN.md contract, plus extra fields).
 
     ``model``: the :class:`~cac_design.symbolic.model.DerivedModel`; ``cert``: its
-    :class:`~cac_design.symbolic.certify.Certification`; ``errata``: the paper's :class:`~.paper.Erratum` s.
+    :class:`~cac_design.symbolic.certify.Certification`; ``errata``: the paper's :class:`~.paper.Erratum` s;
+    ``bounds_mode``: how the bounds were asked for (``derive --bounds``).
     Every expression with the physical parameters at their values, as exact SymPy strings.
     """
 
@@ -239,11 +240,13 @@ def planar_payload(model, cert, errata) -> dict:
                 "rho_max": cert.rho_max.guaranteed,
                 "c": cert.c.guaranteed,
             },
+            "mode": bounds_mode,
         },
         "certificates": [
             {"name": c.name, "holds": c.holds, "method": c.method, "detail": c.detail} for c in cert.certificates
         ],
         "errata": [e.as_dict() for e in errata],
+        "all_hold": cert.all_hold,
     }
 
 
