@@ -326,3 +326,16 @@ def test_forked_excitation_helper_gives_the_same_numbers_and_falls_back():
     finally:
         stop.set()
         other.join()
+
+
+def test_dense_eval_in_place_gives_the_formula_bit_for_bit():
+    from cac_design.sim.history import dense_eval
+
+    rng = np.random.default_rng(7)
+    for shape, s_shape in [((5,), ()), ((40, 7), (40, 1)), ((3, 4, 6), (3, 4, 1)), ((6,), (9, 1))]:
+        x0, x1, c3, c4 = (rng.normal(size=shape) for _ in range(4))
+        s = rng.uniform(size=s_shape)
+        s1 = 1.0 - s
+        want = x0 * s1 + s * (x1 + s1 * (c3 + s * c4))
+        got = dense_eval(x0, x1, c3, c4, s)
+        assert got.shape == want.shape and np.array_equal(got.view(np.int64), want.view(np.int64))
