@@ -339,3 +339,19 @@ def test_dense_eval_in_place_gives_the_formula_bit_for_bit():
         want = x0 * s1 + s * (x1 + s1 * (c3 + s * c4))
         got = dense_eval(x0, x1, c3, c4, s)
         assert got.shape == want.shape and np.array_equal(got.view(np.int64), want.view(np.int64))
+
+
+def test_the_excitation_adds_a_diagonal_P0_with_the_full_sums_bits():
+    from cac_design.sim.measure import _plus_diagonal
+
+    rng = np.random.default_rng(3)
+    Pd = rng.normal(size=(50, 6, 6))
+    Pd[:, 1, 4] = -0.0  # a signed zero off the diagonal and on it
+    Pd[:, 2, 2] = -0.0
+    s = rng.uniform(size=50)
+    s[0] = 0.0
+    P0 = np.diag(rng.uniform(1.0, 2.0, 6))
+    for s_, P0_ in [(s, P0), (np.where(np.arange(50) == 3, np.nan, s), P0), (s, P0 + 0.1)]:  # fast path, fallbacks
+        want = Pd + s_[:, None, None] * P0_
+        got = _plus_diagonal(Pd, s_, P0_)
+        assert np.array_equal(got.view(np.int64), want.view(np.int64))

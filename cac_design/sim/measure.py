@@ -326,6 +326,18 @@ def tracking_measures(signals: LoopSignals, *, full: bool = True, h: float = MEA
 EXCITATION_CHUNK = 1024
 
 
+def _plus_diagonal(Pd: np.ndarray, s: np.ndarray, P0: np.ndarray) -> np.ndarray:
+    """P = P_d + s P₀ for the diagonal P₀ (rows of P_d, one s each): the same bits as the full sum, without forming
+    s P₀'s zeros (with s finite and ≥ 0, s·0 = +0 and x + (+0) is x + 0.0 entry by entry)."""
+    d = np.diagonal(P0)
+    if not (np.count_nonzero(P0) == np.count_nonzero(d) and np.all(np.isfinite(s)) and np.all(s >= 0)):
+        return Pd + s[:, None, None] * P0
+    P = Pd + 0.0
+    i = np.arange(d.size)
+    P[:, i, i] = Pd[:, i, i] + s[:, None] * d
+    return P
+
+
 def _chunked_states(states, t: np.ndarray, kept: np.ndarray, p: int, at_kept):
     """λ(P), μ and s on all of ``t``, and ``at_kept(P_d, P, G, s)`` at the rows ``kept`` (ascending), chunk by chunk.
 
@@ -405,7 +417,7 @@ def excitation(
             pd = sol.histories[b].evaluate(tt, np.arange(sl[f"Pd_{tag}"].start, sl[f"Pd_{tag}"].stop) - offs[b])
             s = sol.histories[b].evaluate(tt, [sl[f"s_{tag}"].start - offs[b]])[:, 0]
             Pd = unpack_sym_np(pd, p)
-            P = Pd + s[:, None, None] * P0
+            P = _plus_diagonal(Pd, s, P0)
             w = np.linalg.eigvalsh(P)
             if sc.cac.norm == "spectral":
                 mu = g.mu0 * (1 - g.kappa0 / w[:, 0])
