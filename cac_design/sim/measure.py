@@ -355,13 +355,17 @@ def _chunked_states(states, t: np.ndarray, kept: np.ndarray, p: int, at_kept):
         b = min(N, a + EXCITATION_CHUNK)
         pd, Pd, P, s, w, mu = states(t[a:b])
         f = mu[:, None] * pd
-        inc = np.zeros_like(f)  # inc[k]: the trapezoid from t[k-1] to t[k] (0 at t[0])
+        inc = np.empty_like(f)  # inc[k]: the trapezoid from t[k-1] to t[k] (0 at t[0]); 0.5 (f_k + f_k-1) Δt in place
+        inc[0] = 0.0
         if b - a > 1:
-            inc[1:] = 0.5 * (f[1:] + f[:-1]) * np.diff(t[a:b])[:, None]
+            body = inc[1:]
+            np.add(f[1:], f[:-1], out=body)
+            body *= 0.5
+            body *= np.diff(t[a:b])[:, None]
         if a > 0:
             inc[0] = acc + 0.5 * (f[0] + f_prev) * (t[a] - t[a - 1])
-        cum = np.cumsum(inc, axis=0)
-        acc, f_prev = cum[-1], f[-1]
+        cum = np.cumsum(inc, axis=0, out=inc)
+        acc, f_prev = cum[-1].copy(), f[-1]
         sel = kept[(kept >= a) & (kept < b)] - a
         ws.append(w)
         mus.append(mu)
