@@ -13,7 +13,7 @@ from scipy.optimize import linprog
 
 from cac_design.symbolic.arc_hull import BERNSTEIN4, HARMONIC_NUMERATORS, ArcHull, axis_points, bernstein_of_powers
 from cac_design.symbolic.model import derive
-from cac_design.symbolic.spatial_bounds.hull import christoffel_hull, power_norm
+from cac_design.symbolic.spatial_bounds.hull import christoffel_hull, power_norm, power_norm_max
 from cac_design.symbolic.trig_poly import TrigPolyM, _harmonics
 
 
@@ -211,6 +211,22 @@ def test_power_norm_bounds_the_spectral_norm_from_above_and_closely():
     assert np.all(bound >= exact)
     assert np.all(bound <= exact * 6 ** (1 / 32) * (1 + 1e-9))
     assert np.all(bound[:100] <= exact[:100] * (1 + 1e-9))  # exact up to rounding for rank one
+
+
+def test_the_largest_power_norm_is_found_bit_for_bit_without_the_power_trace_everywhere():
+    """power_norm_max skips the matrices whose cap is below a value found: its maxima are power_norm's, exactly
+    (vertices of very different sizes, rank one, all zero, a NaN, traces too small to skip)."""
+    rng = np.random.default_rng(7)
+    U = rng.normal(size=(30, 150, 6, 21)) * rng.uniform(1e-2, 1.0, (30, 150, 1, 1)) ** 3
+    U[:5] = rng.normal(size=(5, 150, 6, 1)) * rng.normal(size=(5, 150, 1, 21))  # rank one
+    U[5] = 0.0
+    U[6, 3, 2, 7] = np.nan
+    U[7] *= 1e-160  # traces below 1e-290: every matrix taken
+    U[8, :, :, :] = U[8, :1]  # all equal: ties
+    want = power_norm(U).max(axis=1)
+    got = power_norm_max(U)
+    assert np.array_equal(got, want, equal_nan=True)
+    assert np.isnan(got[6]) and got[5] == 1e-300
 
 
 @pytest.mark.slow

@@ -17,7 +17,7 @@ from cac_design.symbolic.certify import certify, inertia_bounds
 from cac_design.symbolic.intervals import INTERVAL_OPS, Interval, positive_definite, positive_definite_packed
 from cac_design.symbolic.model import derive
 from cac_design.symbolic.spatial_bounds import SETTINGS, coriolis_bound, eigenvalue_bound, kinetic_energy_ceiling
-from cac_design.symbolic.spatial_bounds.coriolis import c_boxes, christoffel_from, tight_at
+from cac_design.symbolic.spatial_bounds.coriolis import c_boxes, christoffel_from, tight_at, unfold_max, unfold_norms
 from cac_design.symbolic.spatial_bounds.eigen import box_test
 from cac_design.symbolic.spatial_bounds.hull import (
     c_hull_bound,
@@ -31,7 +31,7 @@ from cac_design.symbolic.spatial_bounds.layout import Layout
 from cac_design.symbolic.spatial_bounds.search import Evaluator
 from cac_design.symbolic.spatial_certify import certify_spatial
 from cac_design.symbolic.tensor_norm import QuarticNorm
-from cac_design.symbolic.trig_poly import TrigPolyM
+from cac_design.symbolic.trig_poly import TrigPolyM, product_grid
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from golden_robots import ROBOTS  # noqa: E402
@@ -444,3 +444,49 @@ def test_a_prismatic_joint_locked_by_equal_limits_is_bounded():
     model = derive(dataclasses.replace(spec, bodies=tuple(bodies)))
     cert = certify_spatial(model)
     assert cert.all_hold and cert.rho_min.value <= _sampled(model, 500)[:, 0].min()
+
+
+def test_the_largest_unfolding_norms_are_found_bit_for_bit_with_fewer_eigenvalues():
+    """unfold_max skips the tensors whose Frobenius cap is below an eigenvalue found: its maxima are those of
+    unfold_norms, exactly (sizes over six decades, rank one, all zero, ties)."""
+    rng = np.random.default_rng(8)
+    F = rng.normal(size=(20, 81, 5, 5, 5)) * rng.uniform(1e-2, 1.0, (20, 81, 1, 1, 1)) ** 3
+    F[:4] = np.einsum("nvk,nvi,nvj->nvkij", *(rng.normal(size=(3, 4, 81, 5))))  # rank one
+    F[4] = 0.0
+    F[6] = F[6, :1]
+    u, v = unfold_norms(F)
+    um, vm = unfold_max(F)
+    assert np.array_equal(um, u.max(axis=1))
+    assert np.array_equal(vm, v.max(axis=1))
+
+
+@pytest.mark.parametrize("shared", [True, False])
+def test_the_triangle_vertex_tensors_are_the_weighted_sums_of_the_coefficients(shared):
+    """joint_vertices against the definition: the weights of 1, s, v on every axis (TrigPolyM.weights of one-hot
+    vectors), their sums with the coefficients (shared, or one set per box), mapped to each triangle vertex by
+    (1, s_q, v_q) axis by axis."""
+    model = derive("so101")
+    gp = TrigPolyM(model)
+    lay = Layout(gp, "joint")
+    rng = np.random.default_rng(9)
+    R = model.joint_ranges()
+    N, d, n = 7, lay.d, gp.n
+    C = rng.uniform(R[:, 0], R[:, 1], (N, n))
+    W = rng.uniform(0.01, 0.5, (N, n))
+    mp, tri = gp.maps(C), lay.triangle(gp, W)
+    Kf = gp.Bs.reshape(len(gp.Bs), -1)
+    if not shared:
+        Kf = Kf[None] * rng.uniform(0.5, 2.0, (N, 1, Kf.shape[1]))
+    trits = product_grid([3] * d)
+    vecs = [np.broadcast_to(np.eye(p)[trits[:, k]][:, :p], (N, len(trits), p)) for k, p in enumerate(lay.sizes)]
+    Wt = gp.weights(mp, vecs)
+    T = (Wt @ Kf).reshape((N,) + (3,) * d + (-1,))
+    for k, V in enumerate(tri):
+        Vmap = np.concatenate([np.ones((N, 3, 1)), V], axis=2)
+        T = np.einsum("nqc,nc...->nq...", Vmap, np.moveaxis(T, 1 + k, 1))
+        T = np.moveaxis(T, 1, 1 + k)
+    want = T.reshape(N, 3**d, -1)
+    got = lay.joint_vertices(gp, mp, tri, Kf)
+    assert got.shape == want.shape
+    scale = np.abs(want).max()
+    assert np.allclose(got, want, rtol=1e-13, atol=1e-14 * scale)

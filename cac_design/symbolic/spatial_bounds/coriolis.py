@@ -83,6 +83,37 @@ def unfold_norms(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     )
 
 
+def _largest_eigenvalues(G: np.ndarray) -> np.ndarray:
+    """max over axis 1 of the largest computed eigenvalue (``eigvalsh``) of the symmetric G (N, V, r, r), bit for
+    bit, with the eigenvalues computed only where they can reach that maximum.
+
+    A computed λ_max is within O(rε)‖G‖ of the exact one (a backward-stable solver), so it stays below
+    ``cap`` = ‖G‖_F (1 + 10⁻⁶): the eigenvalues are computed at the matrix of the largest cap per row, and then
+    only where the cap is not below the value found there (NaN included).  Sound whatever the solver's error:
+    a matrix left out has λ_max(G) ≤ ‖G‖_F below a computed value that the bound takes instead."""
+    N, V = G.shape[:2]
+    cap = np.sqrt((G * G).sum(axis=(-2, -1))) * (1 + 1e-6)
+    cap[~np.isfinite(cap)] = np.inf
+    best = np.linalg.eigvalsh(G[np.arange(N), np.argmax(cap, axis=1)])[..., -1]
+    take = ~(cap < best[:, None])
+    lam = np.full((N, V), -np.inf)
+    lam[take] = np.linalg.eigvalsh(G[take])[..., -1]
+    return lam.max(axis=1)
+
+
+def unfold_max(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`unfold_norms` of F (N, V, k, i, j), each maximised over the V tensors: (N,) twice, bit for bit
+    those maxima (the rounding up is nondecreasing in λ), with fewer eigenvalues (:func:`_largest_eigenvalues`)."""
+    GU = np.einsum("...kij,...lij->...kl", F, F, optimize=True)
+    GV = np.einsum("...kij,...kaj->...ia", F, F, optimize=True)
+    n = F.shape[-1]
+    up = 1 + max(1024, 2 * n**3 + 64) * _EPS
+    return (
+        np.sqrt(np.maximum(_largest_eigenvalues(GU), 0.0)) * up + 1e-300,
+        np.sqrt(np.maximum(_largest_eigenvalues(GV), 0.0)) * up + 1e-300,
+    )
+
+
 def c_boxes(
     gp: TrigPolyM,
     lay: Layout,
@@ -172,16 +203,13 @@ def c_local_boxes(gp: TrigPolyM, lay: Layout, lo: np.ndarray, hi: np.ndarray, so
     tri = lay.triangle(gp, W) if lay.joint else None
     if tri is not None:  # the terms of 1, s, v at the triangle vertices (see :func:`.eigen.box_test`)
         Fs = lay.joint_vertices(gp, mp, tri, Bf).reshape(N, -1, n, n, n)
-        u, v = unfold_norms(Fs)
-        head = np.minimum(u.max(axis=1), v.max(axis=1))
+        head = np.minimum(*unfold_max(Fs))
     else:
         Fs = (gp.weights(mp, lay.vertex_vectors(gb, 1, True)) @ Bf).reshape(N, -1, n, n, n)
-        u, v = unfold_norms(Fs)
         # the terms of v alone at their own vertices v_i ∈ {0, 1 − cos w_i}
         Fv = ((gp.weights(mp, lay.vertex_vectors(gb, 2, False)) - w0) @ Bf).reshape(N, -1, n, n, n)
-        uv, vv = unfold_norms(Fv)
-        head = np.minimum(u.max(axis=1), v.max(axis=1))
-        head_v = np.minimum(uv.max(axis=1), vv.max(axis=1))
+        head = np.minimum(*unfold_max(Fs))
+        head_v = np.minimum(*unfold_max(Fv))
     hv = head_v if tri is None else 0.0
     uc, vc = unfold_norms(centre)
     at_centre = np.minimum(uc, vc)
@@ -513,5 +541,6 @@ __all__ = [
     "christoffel_from",
     "coriolis_bound",
     "tight_at",
+    "unfold_max",
     "unfold_norms",
 ]

@@ -111,10 +111,21 @@ def power_norm(U: np.ndarray) -> np.ndarray:
     errors bounded by f⁸ with f = ‖A‖_F (each squaring at most γ_r times its factors' Frobenius norms,
     so 7.1 γ_r f⁸ in all).
     """
-    X, r = U.shape[-1], U.shape[-2]
     G = U @ np.swapaxes(U, -1, -2)
+    return _power_from_gram(G, U.shape[-1])
+
+
+def _gram_trace(G: np.ndarray, X: int) -> np.ndarray:
+    """tr G raised past its rounding (≥ ‖U‖_F², a sum of r·X squares) for the Gram matrices G = U Uᵀ."""
     g_x = X * _EPS / (1 - X * _EPS)
-    tr = np.trace(G, axis1=-2, axis2=-1) * (1 + 2 * g_x)  # ≥ ‖U‖_F²: a sum of r·X squares, rounded
+    return np.trace(G, axis1=-2, axis2=-1) * (1 + 2 * g_x)
+
+
+def _power_from_gram(G: np.ndarray, X: int) -> np.ndarray:
+    """:func:`power_norm` from the computed Gram matrices G = fl(U Uᵀ) (…, r, r) of U (…, r, X)."""
+    r = G.shape[-1]
+    g_x = X * _EPS / (1 - X * _EPS)
+    tr = _gram_trace(G, X)
     s = np.exp2(np.ceil(np.log2(np.maximum(tr, 1e-300))))  # a power of two ≥ tr G: A = G/s exact, |A| ≤ 1
     A = G / s[..., None, None]
     f = np.sqrt((A * A).sum(axis=(-2, -1)))
@@ -124,6 +135,33 @@ def power_norm(U: np.ndarray) -> np.ndarray:
     top = np.sqrt((A * A).sum(axis=(-2, -1))) * (1 + 2 * r * r * _EPS) + 7.1 * g_r * f**8 * (1 + 1e-10)
     lam = s * top**0.125 * (1 + 8 * _EPS)
     return np.sqrt(lam + g_x * tr * (1 + 4 * _EPS)) * (1 + 4 * _EPS) + 1e-300
+
+
+def power_norm_max(U: np.ndarray) -> np.ndarray:
+    """max over axis 1 of :func:`power_norm` of U (N, V, r, X), bit for bit, with the power trace taken only
+    where it can reach that maximum.
+
+    The computed value of :func:`power_norm` at one U is at most ``cap`` = √(φ(1 + 10⁻⁹) + γ_X tr(1 + 10⁻⁹))
+    (1 + 10⁻⁹) + 10⁻³⁰⁰, φ the computed ‖G‖_F of the same fl(U Uᵀ): with A = G/s (exact) each computed squaring
+    has ‖fl(B B)‖_F ≤ (1 + γ_r)‖B‖_F², so ‖fl(A⁸)‖_F ≤ (1 + γ_r)⁷ (φ/s)⁸ and the computed λ is at most
+    φ(1 + 100ε) (each Frobenius sum, power and product a few ε more; φ/s ≥ 1/(4r), so no underflow counts).  The
+    power trace is taken at the matrix of the largest cap per row, and then only where the cap is not below the
+    value found there (NaN included; everywhere for traces below 10⁻²⁹⁰): no matrix left out can be the largest.
+    """
+    N, V, r, X = U.shape
+    G = U @ np.swapaxes(U, -1, -2)
+    g_x = X * _EPS / (1 - X * _EPS)
+    tr = _gram_trace(G, X)
+    phi = np.sqrt((G * G).sum(axis=(-2, -1)))
+    cap = np.sqrt(phi * (1 + 1e-9) + g_x * tr * (1 + 1e-9)) * (1 + 1e-9) + 1e-300
+    cap[~(tr >= 1e-290)] = np.inf
+    rows = np.arange(N)
+    first = np.argmax(cap, axis=1)
+    best = _power_from_gram(G[rows, first], X)
+    take = ~(cap < best[:, None])
+    vals = np.full((N, V), -np.inf)
+    vals[take] = _power_from_gram(G[take], X)
+    return vals.max(axis=1)
 
 
 def christoffel_hull(gp: TrigPolyM, reduce: tuple[int, ...] | None = None, settings: BoundSettings = SETTINGS):
@@ -196,7 +234,11 @@ def c_hull_bound(
     for a in range(0, N, per):  # in slices of a few megabytes
         F, err = hull.vertices(C[a : a + per], W[a : a + per])
         e = hull.frobenius(err)
-        vals = power_norm(F.reshape(F.shape[0], F.shape[1], n, -1))
+        U = F.reshape(F.shape[0], F.shape[1], n, -1)
+        if thr is not None and np.isinf(thr):  # the joint layout: the largest vertex value alone (no V, no scores)
+            bound[a : a + per] = power_norm_max(U) * (1 + 1e-12) + e
+            continue
+        vals = power_norm(U)
         b = vals.max(axis=1) * (1 + 1e-12) + e
         more = np.ones(len(b), dtype=bool) if thr is None else (b > thr) & (b <= settings.hull_v_reach * thr)
         if more.any():
@@ -206,8 +248,6 @@ def c_hull_bound(
             vals[smaller] = vv[bv < b[more]]
             b[more] = np.minimum(b[more], bv)
         bound[a : a + per] = b
-        if thr is not None and np.isinf(thr):  # the joint layout: no second unfolding, and its own scores
-            continue
         grid = vals.reshape((len(b),) + tuple(hull.counts))
         top = vals.max(axis=1)
         for k, kind in enumerate(hull.kinds):
@@ -224,5 +264,6 @@ __all__ = [
     "hull_scores",
     "mass_hull",
     "power_norm",
+    "power_norm_max",
     "v_unfolding",
 ]

@@ -97,25 +97,20 @@ class Layout:
         the vertex values follow by the per-axis map (1, s, v) of :meth:`triangle` (C order, the
         first axis slowest).  ``Kf``: the coefficients per box (M, S, X), or shared by all boxes (S, X).
         """
-        d = self.d
+        d, S = self.d, len(tp.Bs)
         M = tri[0].shape[0] if tri else 1
-        trits = product_grid([3] * d)
-        vecs = []
-        for k, p in enumerate(self.sizes):
-            vec = np.zeros((M, len(trits), p))
-            for c in range(3):
-                vec[:, trits[:, k] == c, c] = 1.0
-            vecs.append(vec)
-        Wt = tp.weights(mp, vecs)
-        if Kf.ndim == 2:  # coefficients shared by all boxes: one product
-            T = (Wt.reshape(-1, Wt.shape[-1]) @ Kf).reshape((M,) + (3,) * d + (Kf.shape[-1],))
-        else:
-            T = (Wt @ Kf).reshape((M,) + (3,) * d + (Kf.shape[-1],))
+        # the weights Π_i A_i[α_i, c_i] at every trit tuple c (C order): the one-hot products of
+        # :meth:`.TrigPolyM.weights`, multiplied in the same order, by broadcasting
+        Wt = np.ones((M, 1, S))
+        for k, ((A, _), col) in enumerate(zip(mp, tp.alpha.T)):
+            f = np.swapaxes(A[:, col, :3], 1, 2)  # (M, 3, S)
+            Wt = f if k == 0 else (Wt[:, :, None, :] * f[:, None, :, :]).reshape(M, 3 ** (k + 1), S)
+        T = (Wt.reshape(-1, S) @ Kf) if Kf.ndim == 2 else Wt @ Kf  # shared coefficients: one product
+        # the per-axis maps (1, s, v) → vertex, applied on the leading trit axes (each sum the product's)
+        T = T.reshape(M, -1)
         for k, V in enumerate(tri):
             Vmap = np.concatenate([np.ones((M, 3, 1)), V], axis=2)  # rows: vertex q → (1, s_q, v_q)
-            T = np.moveaxis(T, 1 + k, -1)
-            T = T @ np.swapaxes(Vmap, 1, 2).reshape((M,) + (1,) * (T.ndim - 3) + (3, 3))
-            T = np.moveaxis(T, -1, 1 + k)
+            T = np.matmul(Vmap[:, None], T.reshape(M, 3**k, 3, -1))
         return T.reshape(M, 3**d, Kf.shape[-1])
 
     def vertex_vectors(self, gb: list[np.ndarray], which: int, signed: bool) -> list[np.ndarray]:
