@@ -202,6 +202,27 @@ def test_ur5_hull_is_sparse_contraction_of_the_dense_one():
     assert np.allclose(F, ref, rtol=1e-12, atol=1e-14 * np.abs(ref).max())
 
 
+def test_the_contraction_gives_the_same_tensors_whatever_was_contracted_before():
+    """The kept work arrays (their empty slots zero) leave no trace: contractions of different sizes, coefficients
+    and widths, in turn, equal those of a fresh hull bit for bit, and a pickled hull starts with none."""
+    import pickle
+
+    model = derive("so101")
+    gp = TrigPolyM(model).christoffel()
+    hull = christoffel_hull(gp)
+    rng = np.random.default_rng(11)
+    R = model.joint_ranges()
+    for N, width in [(3, 0.3), (5, 0.05), (3, 0.6), (1, 0.2), (5, 0.3)]:
+        C = rng.uniform(R[:, 0], R[:, 1], (N, model.dof))
+        W = np.full((N, model.dof), width)
+        F, err = hull.vertices(C, W)
+        fresh = pickle.loads(pickle.dumps(hull))
+        assert len(fresh._scratch) == 0
+        F0, err0 = fresh.vertices(C, W)
+        assert np.array_equal(F, F0) and np.array_equal(err, err0)
+    assert len(hull._scratch) > 0
+
+
 def test_power_norm_bounds_the_spectral_norm_from_above_and_closely():
     rng = np.random.default_rng(6)
     U = rng.normal(size=(500, 6, 21)) * rng.uniform(1e-3, 1e3, (500, 1, 1))

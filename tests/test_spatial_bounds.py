@@ -486,6 +486,8 @@ def test_the_triangle_vertex_tensors_are_the_weighted_sums_of_the_coefficients(s
         T = np.einsum("nqc,nc...->nq...", Vmap, np.moveaxis(T, 1 + k, 1))
         T = np.moveaxis(T, 1, 1 + k)
     want = T.reshape(N, 3**d, -1)
+    other = (gp.maps(C[::-1]), lay.triangle(gp, W[::-1] * 0.5))  # before: another chunk of the same size
+    lay.joint_vertices(gp, *other, Kf if shared else Kf[::-1])
     got = lay.joint_vertices(gp, mp, tri, Kf)
     assert got.shape == want.shape
     scale = np.abs(want).max()

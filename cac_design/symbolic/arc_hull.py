@@ -44,6 +44,7 @@ from math import comb
 
 import numpy as np
 
+from .scratch import Scratch
 from .trig_poly import TrigPolyM, harmonic_rotation
 
 _EPS = np.finfo(float).eps
@@ -215,6 +216,7 @@ class ArcHull:
         # rounding of the contraction: per axis a sum of p products (and the products along the axes), doubled,
         # and the scaling of the coefficients
         self.kappa = 4.0 * (sum(tp.sizes) + d + 5) * _EPS
+        self._scratch = Scratch()  # the contraction's intermediate arrays, kept between calls
 
     def max_width(self) -> np.ndarray:
         """The widest half-width per axis the hull accepts (:func:`max_width`)."""
@@ -231,29 +233,34 @@ class ArcHull:
     def contract(self, Vs: list[np.ndarray], B: np.ndarray | None = None) -> np.ndarray:
         """Σ_α B_α Π_i V_i[j_i, α_i] for all vertex index tuples j (C order, the first axis slowest): (N, Π r_i, X).
 
-        ``Vs``: per axis (N, r_i, p_i); ``B``: the coefficients over the support (S, X), default this hull's."""
+        ``Vs``: per axis (N, r_i, p_i); ``B``: the coefficients over the support (S, X), default this hull's.
+        The intermediate arrays are kept between calls of the same shapes (:class:`.scratch.Scratch`): the products are the
+        same, without a fresh allocation (and its page faults) per step."""
         T = self.Bs if B is None else B
         N = Vs[0].shape[0] if Vs else 1
         if not Vs:
             return np.broadcast_to(T.sum(axis=0), (N, 1, T.shape[-1])).copy()
         R = T.shape[-1]
-        shared = True
+        last = len(self._plan) - 1
         for step, (parent, a, K) in enumerate(self._plan):
-            k = len(self._plan) - 1 - step
+            k = last - step
             V = Vs[k]
             p, nv = self.tp.sizes[k], V.shape[1]
-            if shared:
-                D = np.zeros((K, p, R))
+            if step == 0:  # the coefficients, shared by all boxes: one product
+                D = self._scratch.get(("D0", R), (K, p, R), zero=True)
                 D[parent, a] = T
-                out = (V.reshape(N * nv, p) @ D.transpose(1, 0, 2).reshape(p, K * R)).reshape(N, nv, K, R)
-                T = out.transpose(0, 2, 1, 3).reshape(N, K, nv * R)
-                shared = False
-            elif self._dense[step]:  # every slot filled, in order: the keys are the slots
-                T = np.matmul(V[:, None], T.reshape(N, K, p, R)).reshape(N, K, nv * R)
-            else:  # the keys into their (parent, index) slots, by one flat index; the empty slots stay zero
-                D = np.zeros((N, K * p, R))
-                D[:, parent * p + a] = T
-                T = np.matmul(V[:, None], D.reshape(N, K, p, R)).reshape(N, K, nv * R)
+                out = np.matmul(V.reshape(N * nv, p), D.transpose(1, 0, 2).reshape(p, K * R))
+                T = self._scratch.get(("T", step, N, nv, R), (N, K, nv, R)) if step < last else np.empty((N, K, nv, R))
+                T[...] = out.reshape(N, nv, K, R).transpose(0, 2, 1, 3)
+                T = T.reshape(N, K, nv * R)
+            else:
+                if self._dense[step]:  # every slot filled, in order: the keys are the slots
+                    D = T
+                else:  # the keys into their (parent, index) slots, by one flat index; the empty slots stay zero
+                    D = self._scratch.get(("D", step, N, R), (N, K * p, R), zero=True)
+                    D[:, parent * p + a] = T
+                dest = self._scratch.get(("T", step, N, nv, R), (N, K, nv, R)) if step < last else None
+                T = np.matmul(V[:, None], D.reshape(N, K, p, R), out=dest).reshape(N, K, nv * R)
             R = nv * R
         return T.reshape(N, -1, self.Bs.shape[1] if B is None else B.shape[1])
 

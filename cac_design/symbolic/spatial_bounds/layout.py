@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..scratch import Scratch
 from ..trig_poly import TrigPolyM, product_grid
 from .settings import SETTINGS, BoundSettings
 
@@ -38,6 +39,7 @@ class Layout:
         self, tp: TrigPolyM, mode: str | None = None, explicit_order: int = 4, settings: BoundSettings = SETTINGS
     ):
         self.settings = settings
+        self._scratch = Scratch()  # the vertex tensors' temporaries (:meth:`joint_vertices`)
         d = len(tp.dims)
         self.d = d
         self.sizes = tp.sizes
@@ -101,17 +103,26 @@ class Layout:
         M = tri[0].shape[0] if tri else 1
         # the weights Π_i A_i[α_i, c_i] at every trit tuple c (C order): the one-hot products of
         # :meth:`.TrigPolyM.weights`, multiplied in the same order, by broadcasting
+        X, keep = Kf.shape[-1], self._scratch.get  # the temporaries kept between chunks of the same size
         Wt = np.ones((M, 1, S))
         for k, ((A, _), col) in enumerate(zip(mp, tp.alpha.T)):
             f = np.swapaxes(A[:, col, :3], 1, 2)  # (M, 3, S)
-            Wt = f if k == 0 else (Wt[:, :, None, :] * f[:, None, :, :]).reshape(M, 3 ** (k + 1), S)
-        T = (Wt.reshape(-1, S) @ Kf) if Kf.ndim == 2 else Wt @ Kf  # shared coefficients: one product
+            if k:
+                out = keep(("W", k, M, S), (M, 3**k, 3, S))
+                Wt = np.multiply(Wt[:, :, None, :], f[:, None, :, :], out=out).reshape(M, 3 ** (k + 1), S)
+            else:
+                Wt = f
+        T = keep(("T", -1, M, X), (M, 3**d, X)) if d else None
+        if Kf.ndim == 2:  # coefficients shared by all boxes: one product
+            T = np.matmul(Wt.reshape(-1, S), Kf, out=None if T is None else T.reshape(-1, X))
+        else:
+            T = np.matmul(Wt, Kf, out=T)
         # the per-axis maps (1, s, v) → vertex, applied on the leading trit axes (each sum the product's)
-        T = T.reshape(M, -1)
         for k, V in enumerate(tri):
             Vmap = np.concatenate([np.ones((M, 3, 1)), V], axis=2)  # rows: vertex q → (1, s_q, v_q)
-            T = np.matmul(Vmap[:, None], T.reshape(M, 3**k, 3, -1))
-        return T.reshape(M, 3**d, Kf.shape[-1])
+            out = keep(("T", k, M, X), (M, 3**k, 3, 3 ** (d - 1 - k) * X)) if k < d - 1 else None
+            T = np.matmul(Vmap[:, None], T.reshape(M, 3**k, 3, -1), out=out)
+        return T.reshape(M, 3**d, X)
 
     def vertex_vectors(self, gb: list[np.ndarray], which: int, signed: bool) -> list[np.ndarray]:
         """Per axis (N, V, p): the local vectors e₀ + x e_which at every vertex of the box.
