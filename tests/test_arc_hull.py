@@ -202,6 +202,22 @@ def test_ur5_hull_is_sparse_contraction_of_the_dense_one():
     assert np.allclose(F, ref, rtol=1e-12, atol=1e-14 * np.abs(ref).max())
 
 
+def test_scratch_arrays_grow_to_the_largest_shape_and_keep_their_entries():
+    from cac_design.symbolic.scratch import Scratch
+
+    sc = Scratch(limit=2)
+    a = sc.get(("a",), (2, 3), zero=True)
+    assert a.shape == (2, 3) and a.flags.c_contiguous and not a.any()
+    a[:, 1] = 7.0
+    b = sc.get(("a",), (1, 3), zero=True)  # smaller: the same memory, what the last caller left
+    assert np.shares_memory(a, b) and b[0, 1] == 7.0 and b[0, 0] == 0.0
+    c = sc.get(("a",), (4, 3), zero=True)  # larger: grown, zeros
+    assert c.shape == (4, 3) and not c.any() and not np.shares_memory(a, c)
+    sc.get(("b",), (5,))
+    sc.get(("c",), (5,))  # beyond the limit: the oldest key dropped
+    assert len(sc) == 2 and sc.nbytes() == 80
+
+
 def test_the_contraction_gives_the_same_tensors_whatever_was_contracted_before():
     """The kept work arrays (their empty slots zero) leave no trace: contractions of different sizes, coefficients
     and widths, in turn, equal those of a fresh hull bit for bit, and a pickled hull starts with none."""

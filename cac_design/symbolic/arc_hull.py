@@ -250,16 +250,16 @@ class ArcHull:
                 D = self._scratch.get(("D0", R), (K, p, R), zero=True)
                 D[parent, a] = T
                 out = np.matmul(V.reshape(N * nv, p), D.transpose(1, 0, 2).reshape(p, K * R))
-                T = self._scratch.get(("T", step, N, nv, R), (N, K, nv, R)) if step < last else np.empty((N, K, nv, R))
+                T = self._scratch.get(("T", step, nv, R), (N, K, nv, R)) if step < last else np.empty((N, K, nv, R))
                 T[...] = out.reshape(N, nv, K, R).transpose(0, 2, 1, 3)
                 T = T.reshape(N, K, nv * R)
             else:
                 if self._dense[step]:  # every slot filled, in order: the keys are the slots
                     D = T
                 else:  # the keys into their (parent, index) slots, by one flat index; the empty slots stay zero
-                    D = self._scratch.get(("D", step, N, R), (N, K * p, R), zero=True)
+                    D = self._scratch.get(("D", step, R), (N, K * p, R), zero=True)
                     D[:, parent * p + a] = T
-                dest = self._scratch.get(("T", step, N, nv, R), (N, K, nv, R)) if step < last else None
+                dest = self._scratch.get(("T", step, nv, R), (N, K, nv, R)) if step < last else None
                 T = np.matmul(V[:, None], D.reshape(N, K, p, R), out=dest).reshape(N, K, nv * R)
             R = nv * R
         return T.reshape(N, -1, self.Bs.shape[1] if B is None else B.shape[1])

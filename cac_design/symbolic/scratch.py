@@ -8,31 +8,38 @@ place.  The values computed are the same either way: the arrays only hold them.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
 class Scratch:
-    """Arrays by key, made on first use (zeros with ``zero``) and kept while their shape is asked for again; at
-    most ``limit`` of them (the oldest dropped).  A copy (pickle, deepcopy) starts empty."""
+    """Flat float64 arrays by key, each as large as the largest shape asked for under that key; at most ``limit``
+    keys (the oldest dropped).  A copy (pickle, deepcopy) starts empty."""
 
-    def __init__(self, limit: int = 48):
+    def __init__(self, limit: int = 32):
         self.limit = limit
         self._arrays: dict[tuple, np.ndarray] = {}
 
     def get(self, key: tuple, shape: tuple, zero: bool = False) -> np.ndarray:
-        """The array kept for ``key`` with this shape (float64), or a new one.  With ``zero`` a new array is zeros,
-        and a kept one holds what its caller left: for callers that write the same entries every time (so that
-        the others stay zero)."""
+        """A C-contiguous array of this shape held under ``key`` (its contents what the last caller left), grown
+        when too small.  With ``zero`` a grown array is zeros: for callers that ask for the same trailing shape and
+        write the same entries of every leading row each time, so that the others stay zero."""
+        size = math.prod(shape)
         arr = self._arrays.get(key)
-        if arr is None or arr.shape != shape:
+        if arr is None or arr.size < size:
             self._arrays.pop(key, None)
             if len(self._arrays) >= self.limit:
                 self._arrays.pop(next(iter(self._arrays)))
-            arr = self._arrays[key] = np.zeros(shape) if zero else np.empty(shape)
-        return arr
+            arr = self._arrays[key] = np.zeros(size) if zero else np.empty(size)
+        return arr[:size].reshape(shape)
 
     def __len__(self) -> int:
         return len(self._arrays)
+
+    def nbytes(self) -> int:
+        """The bytes held."""
+        return sum(a.nbytes for a in self._arrays.values())
 
     def __getstate__(self) -> dict:
         return {"limit": self.limit, "_arrays": {}}

@@ -70,10 +70,20 @@ def tight_at(G: np.ndarray, rng, iters: int = 40) -> np.ndarray:
     return best
 
 
+def _grams(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The Gram matrices of the two unfoldings of Γ (…, k, i, j): U Uᵀ (…, k, l) and V Vᵀ (…, i, a), V (rows i,
+    columns (k, j)) gathered once and multiplied by its own transpose."""
+    n = F.shape[-1]
+    B = F.reshape(-1, n, n * n)
+    GU = np.matmul(B, np.swapaxes(B, 1, 2))
+    V = np.ascontiguousarray(F.reshape(-1, n, n, n).transpose(0, 2, 1, 3)).reshape(-1, n, n * n)
+    GV = np.matmul(V, np.swapaxes(V, 1, 2))
+    return GU.reshape(F.shape[:-3] + (n, n)), GV.reshape(F.shape[:-3] + (n, n))
+
+
 def unfold_norms(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Spectral norms of the two unfoldings of Γ (…, k, i, j), rounded up: U (rows k), V (rows (k, j))."""
-    GU = np.einsum("...kij,...lij->...kl", F, F, optimize=True)
-    GV = np.einsum("...kij,...kaj->...ia", F, F, optimize=True)
+    GU, GV = _grams(F)
     # the Gram matrices' rounding (n² terms per entry, ‖|U|‖ ≤ √n ‖U‖: n³ε relative in λ) and eigvalsh's, doubled
     n = F.shape[-1]
     up = 1 + max(1024, 2 * n**3 + 64) * _EPS
@@ -104,8 +114,7 @@ def _largest_eigenvalues(G: np.ndarray) -> np.ndarray:
 def unfold_max(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """:func:`unfold_norms` of F (N, V, k, i, j), each maximised over the V tensors: (N,) twice, bit for bit
     those maxima (the rounding up is nondecreasing in λ), with fewer eigenvalues (:func:`_largest_eigenvalues`)."""
-    GU = np.einsum("...kij,...lij->...kl", F, F, optimize=True)
-    GV = np.einsum("...kij,...kaj->...ia", F, F, optimize=True)
+    GU, GV = _grams(F)
     n = F.shape[-1]
     up = 1 + max(1024, 2 * n**3 + 64) * _EPS
     return (
@@ -341,6 +350,13 @@ def _c_chunk(gp, lay, qn, hull, thr, lo, hi, sos, ratio):
     return c_boxes(gp, lay, lo, hi, None if sos is None else (qn, *sos, thr), hull, ratio, thr)
 
 
+def _own_multiplier(qn: QuarticNorm, F: np.ndarray) -> tuple[np.ndarray, float]:
+    """The multiplier of the sum-of-squares head at the tensor F (n, n, n) of a box centre, and its residual (a
+    worker's call: the same solve wherever it runs)."""
+    L = qn.multiplier(qn.gram(F)[0])
+    return L, qn.residual(L)
+
+
 class _CoriolisSearch:
     """The state of one Coriolis search: the Christoffel expansion, its layout, hull and quartic norm, the bank of
     multipliers and the counts.  Its boxes are a list of per-box arrays (:meth:`start`): lo, hi, bound, value at the
@@ -373,7 +389,7 @@ class _CoriolisSearch:
         self.rbank = np.zeros(16)
         self.nbank = 0
         self.sdps = 0
-        pool.bind({"c": _c_chunk}, {"c": (gp, lay, qn, hull, self.thr)})
+        pool.bind({"c": _c_chunk, "sdp": _own_multiplier}, {"c": (gp, lay, qn, hull, self.thr), "sdp": (qn,)})
         self.deadline = None if time_limit is None else t0 + time_limit
         self.evaluated, self.stopped, self.initial = 0, False, 0
 
@@ -427,15 +443,14 @@ class _CoriolisSearch:
         if qn is None or not cand.size:
             return 0
         inherited = lid[cand].copy()
-        for i in cand:
-            if timed_out(self.t0, self.time_limit):  # the boxes without their own multiplier keep their bounds
-                cand = cand[: np.flatnonzero(cand == i)[0]]
-                break
-            L = qn.multiplier(qn.gram(Fc[i])[0])
+        # one SDP per box, on the workers; those the time limit stops keep their bounds (and inherited multipliers)
+        solved = self.pool.run("sdp", [(Fc[i],) for i in cand], self.deadline)
+        cand = cand[: len(solved)]
+        for i, (L, rho) in zip(cand, solved):
             if self.nbank == len(self.bank):
                 self.bank = np.concatenate([self.bank, np.zeros_like(self.bank)])
                 self.rbank = np.concatenate([self.rbank, np.zeros_like(self.rbank)])
-            self.bank[self.nbank], self.rbank[self.nbank] = L, qn.residual(L)
+            self.bank[self.nbank], self.rbank[self.nbank] = L, rho
             lid[i], own[i] = self.nbank, True
             self.nbank += 1
         self.sdps += cand.size

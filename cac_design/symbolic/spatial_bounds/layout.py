@@ -103,16 +103,16 @@ class Layout:
         M = tri[0].shape[0] if tri else 1
         # the weights Π_i A_i[α_i, c_i] at every trit tuple c (C order): the one-hot products of
         # :meth:`.TrigPolyM.weights`, multiplied in the same order, by broadcasting
-        X, keep = Kf.shape[-1], self._scratch.get  # the temporaries kept between chunks of the same size
+        X, keep = Kf.shape[-1], self._scratch.get  # two of each kind of temporary, in turn, kept between chunks
         Wt = np.ones((M, 1, S))
         for k, ((A, _), col) in enumerate(zip(mp, tp.alpha.T)):
             f = np.swapaxes(A[:, col, :3], 1, 2)  # (M, 3, S)
             if k:
-                out = keep(("W", k, M, S), (M, 3**k, 3, S))
+                out = keep(("W", k % 2), (M, 3**k, 3, S))
                 Wt = np.multiply(Wt[:, :, None, :], f[:, None, :, :], out=out).reshape(M, 3 ** (k + 1), S)
             else:
                 Wt = f
-        T = keep(("T", -1, M, X), (M, 3**d, X)) if d else None
+        T = keep(("T", 0), (M, 3**d, X)) if d else None
         if Kf.ndim == 2:  # coefficients shared by all boxes: one product
             T = np.matmul(Wt.reshape(-1, S), Kf, out=None if T is None else T.reshape(-1, X))
         else:
@@ -120,7 +120,7 @@ class Layout:
         # the per-axis maps (1, s, v) → vertex, applied on the leading trit axes (each sum the product's)
         for k, V in enumerate(tri):
             Vmap = np.concatenate([np.ones((M, 3, 1)), V], axis=2)  # rows: vertex q → (1, s_q, v_q)
-            out = keep(("T", k, M, X), (M, 3**k, 3, 3 ** (d - 1 - k) * X)) if k < d - 1 else None
+            out = keep(("T", (k + 1) % 2), (M, 3**k, 3, 3 ** (d - 1 - k) * X)) if k < d - 1 else None
             T = np.matmul(Vmap[:, None], T.reshape(M, 3**k, 3, -1), out=out)
         return T.reshape(M, 3**d, X)
 
