@@ -120,8 +120,8 @@ class Layout:
         # the per-axis maps (1, s, v) → vertex, applied on the leading trit axes (each sum the product's)
         for k, V in enumerate(tri):
             Vmap = np.concatenate([np.ones((M, 3, 1)), V], axis=2)  # rows: vertex q → (1, s_q, v_q)
-            out = keep(("T", (k + 1) % 2), (M, 3**k, 3, 3 ** (d - 1 - k) * X)) if k < d - 1 else None
-            T = np.matmul(Vmap[:, None], T.reshape(M, 3**k, 3, -1), out=out)
+            dest = keep(("T", (k + 1) % 2), (M, 3**k, 3, 3 ** (d - 1 - k) * X)) if k < d - 1 else None
+            T = np.matmul(Vmap[:, None], T.reshape(M, 3**k, 3, -1), out=dest)
         return T.reshape(M, 3**d, X)
 
     def vertex_vectors(self, gb: list[np.ndarray], which: int, signed: bool) -> list[np.ndarray]:
