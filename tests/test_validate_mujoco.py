@@ -264,3 +264,19 @@ def test_matched_contact_is_the_wall_stiffness_in_any_pose(q):
     buf = np.zeros(6)
     mujoco.mj_contactForce(model, data, 0, buf)
     assert buf[0] == pytest.approx(F, rel=1e-6)
+
+
+def test_mujoco_blow_up_is_reported_and_writes_no_log_file(tmp_path, monkeypatch):
+    """A state MuJoCo rejects (bad qacc) ends the plant with its message, and MuJoCo's default handler (which
+    appends to MUJOCO_LOG.TXT in the working directory) is not used; the handler in place before is restored."""
+    from cac_design.validate.plants import MujocoPlant
+
+    monkeypatch.chdir(tmp_path)
+    spec = load_robot("paper-master")
+    model = load_pair(pair_xml(spec, spec, wall=None, timestep=1e-3))
+    plant = MujocoPlant(model, 2, 2, substeps=4)
+    plant.set_state(np.zeros(2), np.zeros(2))
+    plant.advance(0.0, np.full(2, 1e300), np.zeros(2), lambda t: np.zeros(2))
+    assert plant.failed.startswith("MuJoCo: unstable (bad qacc) at t = 0 s (") and "QACC" in plant.failed
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
+    assert mujoco.get_mju_user_warning() is None

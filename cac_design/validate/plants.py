@@ -57,16 +57,25 @@ class MujocoPlant:
 
     def advance(self, t: float, tau_m, tau_s, force) -> None:
         """One control period from t: ``force(t)`` is the operator's Cartesian force (w) at the master's tip."""
-        d, n = self.data, self.n
-        for k in range(self.substeps):
-            fh = force(t + k * self.h)
-            d.qfrc_applied[:n] = tau_m + self._jac_tip_master(current=k == 0).T @ fh
-            d.qfrc_applied[n:] = tau_s
-            self._mj.mj_step(self.model, d)
-            if d.warning[self._mj.mjtWarning.mjWARN_BADQACC].number > 0:  # MuJoCo resets such a state: stop
-                self.failed = f"MuJoCo: unstable (bad qacc) at t = {t + k * self.h:.6g} s"
-                return
-        self._mj.mj_forward(self.model, d)
+        d, n, mj = self.data, self.n, self._mj
+        said: list[str] = []
+        previous = mj.get_mju_user_warning()
+        # MuJoCo's own warnings come here instead of its default handler, which prints them and appends them to
+        # MUJOCO_LOG.TXT in the working directory: the run's report says what went wrong, the user's folder stays
+        mj.set_mju_user_warning(said.append)
+        try:
+            for k in range(self.substeps):
+                fh = force(t + k * self.h)
+                d.qfrc_applied[:n] = tau_m + self._jac_tip_master(current=k == 0).T @ fh
+                d.qfrc_applied[n:] = tau_s
+                mj.mj_step(self.model, d)
+                if d.warning[mj.mjtWarning.mjWARN_BADQACC].number > 0:  # MuJoCo resets such a state: stop
+                    detail = f" ({said[-1].strip()})" if said else ""
+                    self.failed = f"MuJoCo: unstable (bad qacc) at t = {t + k * self.h:.6g} s{detail}"
+                    return
+            mj.mj_forward(self.model, d)
+        finally:
+            mj.set_mju_user_warning(previous)
 
     def external(self, fh) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, float]:
         """(J_mᵀF_h, J_sᵀF_e, F_e, depth, gap) at the current state, with MuJoCo's own tip Jacobians."""
