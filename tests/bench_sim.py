@@ -7,6 +7,7 @@ Run (each prints a table; medians over ``--repeats`` runs; quiet machine recomme
     python tests/bench_sim.py paper [--repeats 5] [--jitcdde]
     python tests/bench_sim.py robots [--scenarios so101 ur5]
     python tests/bench_sim.py command [--repeats 5]
+    python tests/bench_sim.py warm [--scenarios ur5 kinova] [--repeats 5]
 
 ``table``: planar master/slave pairs with distributed links (n = 2 is the paper's pair), Scenario A's settings.
 "derive" is the models' symbolic derivation from an empty cache, "build" the simulator's (kernels and engine:
@@ -18,6 +19,11 @@ controllers — the study behind the default ``integrator.rtol``.
 ``paper``: the paper pair at several tolerances: the compiled engine, SciPy BDF on the same system, jitcdde.
 ``command``: the whole ``cac-design simulate --scenario A`` process, wall clock: from an empty cache (models,
 kernels, engine), warm with ``--no-figures``, warm with figures.
+``warm``: the whole ``cac-design simulate --no-figures`` process of 6-DOF pairs with everything cached, against the
+integration it contains (``timing.integration_s`` of its summary.json) and its peak resident memory (the largest
+of the process and its children, as ``wait4`` reports it); ``kinova`` is the pair that ``cac-design scenario new``
+makes of example-robot-data's Kinova j2s6s200 (``kinova_description/robots/kinova.urdf``), a URDF that is not
+built in. Goals: ≤ 3× the integration, ≤ 1 GB.
 """
 
 from __future__ import annotations
@@ -317,6 +323,74 @@ def command(ns) -> None:
     print(f"| the figures add | {med(figs) - med(warm):.2f} | ≤ 1 s |")
 
 
+def _erd_urdf(rel: str) -> Path:
+    import sysconfig
+
+    p = Path(sysconfig.get_paths()["purelib"]) / "cmeel.prefix" / "share" / "example-robot-data" / "robots" / rel
+    if not p.is_file():
+        raise SystemExit(f"bench_sim warm: {rel} of example-robot-data not installed (pip install example-robot-data)")
+    return p
+
+
+def _cli_argv() -> list[str]:
+    exe = Path(sys.executable).with_name("cac-design")
+    return [str(exe)] if exe.exists() else [sys.executable, "-m", "cac_design.cli"]
+
+
+def _run_measured(argv: list[str], env: dict) -> tuple[float, float]:
+    """(wall seconds, peak resident MiB of the process and its waited-for children) of one command (``wait4``)."""
+    with tempfile.TemporaryFile("w+") as err:
+        t0 = time.perf_counter()
+        p = subprocess.Popen(argv, env=env, stdout=subprocess.DEVNULL, stderr=err)
+        _, status, usage = os.wait4(p.pid, 0)
+        wall = time.perf_counter() - t0
+        p.returncode = os.waitstatus_to_exitcode(status)
+        if p.returncode:
+            err.seek(0)
+            raise RuntimeError(f"{' '.join(argv)}: exit {p.returncode}: {err.read()[-2000:]}")
+    return wall, usage.ru_maxrss / 1024.0
+
+
+def warm(ns) -> None:
+    """Warm ``simulate --no-figures`` of 6-DOF pairs: the whole process against its integration, and its peak."""
+    argv = _cli_argv()
+    med = statistics.median
+    print(f"cac-design simulate --no-figures, everything cached; medians of {ns.repeats} runs (min–max)")
+    print("| pair | wall (s) | integration (s) | wall / integration | peak (MiB) | goal |")
+    print("|---|---|---|---|---|---|")
+    with tempfile.TemporaryDirectory() as d:
+        d = Path(d)
+        env = dict(os.environ, CAC_DESIGN_CACHE=str(d / "cache"))
+        for name in ns.scenarios:
+            if name == "kinova":
+                urdf = str(_erd_urdf("kinova_description/robots/kinova.urdf"))
+                scen = d / "kinova_pair.toml"
+                subprocess.run(
+                    [*argv, "scenario", "new", "--master", urdf, "--slave", urdf, "--out", str(scen)],
+                    env=env,
+                    check=True,
+                    capture_output=True,
+                )
+                source = ["--config", str(scen)]
+            else:
+                source = ["--scenario", name]
+            out = d / f"out-{name}"
+            cmd = [*argv, "simulate", *source, "--no-figures", "--force", "--out", str(out)]
+            subprocess.run(cmd, env=env, check=True, capture_output=True)  # fills the cache (the cold run)
+            subprocess.run(cmd, env=env, check=True, capture_output=True)  # byte-code and page cache warm
+            walls, integ, peaks = [], [], []
+            for _ in range(ns.repeats):
+                w, peak = _run_measured(cmd, env)
+                walls.append(w)
+                peaks.append(peak)
+                integ.append(json.loads((out / "summary.json").read_text())["timing"]["integration_s"])
+            ratios = [w / i for w, i in zip(walls, integ)]
+            print(
+                f"| {name} | {med(walls):.2f} ({min(walls):.2f}–{max(walls):.2f}) | {med(integ):.2f} "
+                f"| {med(ratios):.2f} ({min(ratios):.2f}–{max(ratios):.2f}) | {med(peaks):.0f} | ≤ 3×, ≤ 1024 MiB |"
+            )
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="what", required=True)
@@ -333,8 +407,12 @@ def main():
     p.add_argument("--jitcdde", action="store_true")
     c = sub.add_parser("command")
     c.add_argument("--repeats", type=int, default=5)
+    w = sub.add_parser("warm")
+    w.add_argument("--scenarios", nargs="+", default=["ur5", "kinova"])
+    w.add_argument("--repeats", type=int, default=5)
     ns = ap.parse_args()
-    {"table": table, "accuracy": accuracy, "paper": paper, "robots": robots, "command": command}[ns.what](ns)
+    run = {"table": table, "accuracy": accuracy, "paper": paper, "robots": robots, "command": command, "warm": warm}
+    run[ns.what](ns)
 
 
 if __name__ == "__main__":

@@ -76,6 +76,7 @@ BLOCKS: dict[str, Block] = {
     "sim-accuracy": Block(_B, _bench("bench_sim.py", "accuracy")),
     "sim-paper": Block(_B, _bench("bench_sim.py", "paper", "--repeats", "5", "--jitcdde")),
     "sim-command": Block(_B, _bench("bench_sim.py", "command", "--repeats", "5")),
+    "sim-warm": Block(_B, _bench("bench_sim.py", "warm", "--repeats", "5")),
     "cold": Block(
         _B, _bench("bench_cold.py", "--runs", "3", "--second"), _bench("bench_cold.py", "--runs", "1", "--second")
     ),
