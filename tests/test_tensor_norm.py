@@ -90,3 +90,48 @@ def test_a_poor_or_wrong_multiplier_costs_tightness_never_soundness():
         t = float(qn.bound_sq(Q, dQ, L, qn.residual(L)))
         assert t >= low2
     assert float(qn.bound_sq(Q, dQ, best, qn.residual(best))) <= low2 * (1 + 1e-5)
+
+
+_FORK_AFTER_SOLVE = r"""
+import os, signal, sys
+import numpy as np
+from cac_design.symbolic.tensor_norm import QuarticNorm
+
+qn = QuarticNorm(6)  # the UR5's size: large enough for the LDL factorisation to go parallel when it may
+Q = qn.gram(np.random.default_rng(3).standard_normal((6, 6, 6)))[0]
+L0 = qn.multiplier(Q)  # the parent solves first, as a serial search or an LMI check does
+pid = os.fork()
+if pid == 0:
+    signal.alarm(60)  # a hung child ends with SIGALRM instead of hanging the test
+    os._exit(0 if np.array_equal(qn.multiplier(Q), L0) else 5)
+_, status = os.waitpid(pid, 0)
+sys.exit(os.waitstatus_to_exitcode(status))
+"""
+
+
+@pytest.mark.skipif(not hasattr(__import__("os"), "fork"), reason="needs os.fork")
+def test_a_multiplier_solved_in_a_forked_worker_after_one_in_the_parent_finishes_with_the_same_bits():
+    """The box workers are forked; Clarabel's threaded factorisation waited for ever in a child forked after the
+    parent had solved one program (rayon's pool is not copied by fork)."""
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-c", _FORK_AFTER_SOLVE], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, (r.returncode, r.stderr[-2000:])
+
+
+def test_the_single_threaded_multiplier_has_the_bits_of_the_threaded_solve(monkeypatch):
+    """One thread is a choice of fork-safety, not of numbers: Clarabel's automatic thread count gives the same
+    multipliers, so a search gives the same partition either way (the shipped ones were searched threaded)."""
+    from cac_design.symbolic import tensor_norm
+
+    rng = np.random.default_rng(11)
+    for n in (5, 6, 7):
+        qn = QuarticNorm(n)
+        Qs = [qn.gram(rng.standard_normal((n, n, n)))[0] for _ in range(4)]
+        single = [qn.multiplier(Q) for Q in Qs]
+        monkeypatch.setattr(tensor_norm, "SDP_THREADS", 0)
+        threaded = [qn.multiplier(Q) for Q in Qs]
+        monkeypatch.setattr(tensor_norm, "SDP_THREADS", 1)
+        assert all(np.abs(a).max() > 0 for a in single)  # solved, not the zero of a failed solve
+        assert all(np.array_equal(a, b) for a, b in zip(single, threaded))

@@ -44,6 +44,14 @@ from .intervals import positive_definite
 _EPS = np.finfo(float).eps
 
 
+#: Clarabel's thread count for the multiplier programs.  One: the solves run in forked box workers
+#: (``symbolic/box_pool.py``), and with Clarabel's default (0, automatic) its LDL factorisation (faer) waits on rayon's
+#: thread pool, which a fork does not copy, so a worker forked after the parent had solved one such program waited
+#: for ever.  One thread gives the bits of the threaded solve (tests/test_tensor_norm.py) and is no slower at these
+#: sizes (21 × 21 cones for 6 joints: 19 against 22 ms a solve).
+SDP_THREADS = 1
+
+
 class QuarticNorm:
     """The certificate of the module docstring for n × n × n tensors (fixed structure, any Γ)."""
 
@@ -130,6 +138,7 @@ class QuarticNorm:
         q[0] = 1.0
         settings = clarabel.DefaultSettings()
         settings.verbose = False
+        settings.max_threads = SDP_THREADS
         solver = clarabel.DefaultSolver(
             sparse.csc_matrix((A.shape[1], A.shape[1])), q, A, b, [clarabel.PSDTriangleConeT(P)], settings
         )
