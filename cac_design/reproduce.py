@@ -199,9 +199,13 @@ def reproduce(
     results["figures"] = paper_report.figures(out, results, trajs)
     t = lap("figures_s", t)
     say("report")
-    paper_report.write(out, results, compile_pdf=compile_pdf and pdf == "compiled")
+    # the report is rendered from what results.json holds (key-sorted JSON), not from the dicts in their insertion
+    # order: rendering again from results.json then gives the same bytes (tests/test_report_render.py), and a table
+    # that lists a dict's entries lists them in the same order either way
+    record = json.loads(json.dumps(_jsonable(results), sort_keys=True))
+    paper_report.write(out, record, compile_pdf=compile_pdf and pdf == "compiled")
     lap("report_s", t)
-    atomic_write_json(out / "results.json", _jsonable(results))
+    atomic_write_json(out / "results.json", record)
     clock["total_s"] = time.perf_counter() - t_start
     atomic_write_json(
         out / "timings.json",
