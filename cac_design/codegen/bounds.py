@@ -508,8 +508,8 @@ def _verify(
     give again.  A cached full verdict serves a spot request; a spot verdict is cached on its own key."""
     if b.proof is None:
         return None if mf.meta.get("kind") == "spatial" else "closed form"
-    levels = ("full",) if recheck == "full" else ("full", "spot")
-    verdict = _cached_verdict(mf, q, b, levels, cache_dir) if use_cache else None
+    # a cached full verdict also serves a spot request; the requested level's own entry is _recheck_now's look-up
+    verdict = _cached_full_verdict(mf, q, b, cache_dir) if use_cache and recheck == "spot" else None
     if verdict is None:
         verdict = _recheck_now(mf, q, b, recheck, derived, cache_dir, use_cache, workers)
     if not verdict["ok"]:
@@ -534,16 +534,13 @@ def _read_verdict(path: Path) -> dict:
     return v
 
 
-def _cached_verdict(
-    mf: ModelFunctions, q: str, b: Bound, levels: tuple[str, ...], cache_dir: str | os.PathLike | None
-) -> dict | None:
-    """The first re-check verdict of ``levels`` in the cache (a damaged entry counts as none)."""
-    for level in levels:
-        key = _recheck_key(mf, q, b, level)
-        where = cc.cache_root(cache_dir) / "bounds" / key
-        if cc.verify(where, key=key):
-            with contextlib.suppress(OSError, ValueError, KeyError, TypeError):
-                return _read_verdict(where)
+def _cached_full_verdict(mf: ModelFunctions, q: str, b: Bound, cache_dir: str | os.PathLike | None) -> dict | None:
+    """The cached verdict of the full re-check, if there is one (a damaged entry counts as none)."""
+    key = _recheck_key(mf, q, b, "full")
+    where = cc.cache_root(cache_dir) / "bounds" / key
+    if cc.verify(where, key=key):
+        with contextlib.suppress(OSError, ValueError, KeyError, TypeError):
+            return _read_verdict(where)
     return None
 
 
@@ -557,8 +554,9 @@ def _recheck_now(
     use_cache: bool,
     workers: int | None,
 ) -> dict:
-    """Run the re-check ``recheck`` of the certificate ``b`` (full: on ``workers``; spot: the :data:`SPOT_LEAVES`
-    leaves nearest to failing) and cache its verdict."""
+    """The verdict of the re-check ``recheck`` of the certificate ``b`` (full: on ``workers``; spot: the
+    :data:`SPOT_LEAVES` leaves nearest to failing): read from its cache entry, or run and cached (an entry that does
+    not load is run again)."""
     from ..symbolic.spatial_recheck import mass_model, recheck as run_recheck
 
     model = derived if derived is not None else mass_model(mf.spec)
