@@ -283,10 +283,15 @@ def robots(ns) -> None:
         )
 
 
+def _cli_argv() -> list[str]:
+    """The installed ``cac-design`` script beside this interpreter, else ``python -m cac_design.cli``."""
+    exe = Path(sys.executable).with_name("cac-design")
+    return [str(exe)] if exe.exists() else [sys.executable, "-m", "cac_design.cli"]
+
+
 def command(ns) -> None:
     """Wall clock of the whole CLI process (interpreter start, imports, build or cache look-up, run, outputs)."""
-    exe = Path(sys.executable).with_name("cac-design")
-    argv = [str(exe)] if exe.exists() else [sys.executable, "-m", "cac_design.cli"]
+    argv = _cli_argv()
 
     def run(cache: Path, out: Path, *extra: str) -> float:
         env = dict(os.environ, CAC_DESIGN_CACHE=str(cache))
@@ -323,20 +328,6 @@ def command(ns) -> None:
     print(f"| the figures add | {med(figs) - med(warm):.2f} | ≤ 1 s |")
 
 
-def _erd_urdf(rel: str) -> Path:
-    import sysconfig
-
-    p = Path(sysconfig.get_paths()["purelib"]) / "cmeel.prefix" / "share" / "example-robot-data" / "robots" / rel
-    if not p.is_file():
-        raise SystemExit(f"bench_sim warm: {rel} of example-robot-data not installed (pip install example-robot-data)")
-    return p
-
-
-def _cli_argv() -> list[str]:
-    exe = Path(sys.executable).with_name("cac-design")
-    return [str(exe)] if exe.exists() else [sys.executable, "-m", "cac_design.cli"]
-
-
 def _run_measured(argv: list[str], env: dict) -> tuple[float, float]:
     """(wall seconds, peak resident MiB of the process and its waited-for children) of one command (``wait4``)."""
     with tempfile.TemporaryFile("w+") as err:
@@ -363,7 +354,11 @@ def warm(ns) -> None:
         env = dict(os.environ, CAC_DESIGN_CACHE=str(d / "cache"))
         for name in ns.scenarios:
             if name == "kinova":
-                urdf = str(_erd_urdf("kinova_description/robots/kinova.urdf"))
+                from bench_cold import _erd  # example-robot-data's file, or None when not installed
+
+                urdf = _erd("kinova_description/robots/kinova.urdf")
+                if urdf is None:
+                    raise SystemExit("bench_sim warm: example-robot-data's kinova.urdf is not installed")
                 scen = d / "kinova_pair.toml"
                 subprocess.run(
                     [*argv, "scenario", "new", "--master", urdf, "--slave", urdf, "--out", str(scen)],
