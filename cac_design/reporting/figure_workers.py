@@ -195,9 +195,6 @@ class FigureWorkers:
         if pid == 0:  # pragma: no cover - the child
             job_w.close()
             reply_r.close()
-            for _pid, j, r in self.workers:  # the siblings' pipes are not ours
-                j.close()
-                r.close()
             _worker(job_r, reply_w, self.processes)
         job_r.close()
         reply_w.close()
