@@ -81,16 +81,18 @@ def _grams(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return GU.reshape(F.shape[:-3] + (n, n)), GV.reshape(F.shape[:-3] + (n, n))
 
 
+def _norm_up(lam: np.ndarray, n: int) -> np.ndarray:
+    """The spectral norm √λ_max of an unfolding from its Gram matrix's computed largest eigenvalue, rounded up."""
+    # the Gram matrices' rounding (n² terms per entry, ‖|U|‖ ≤ √n ‖U‖: n³ε relative in λ) and eigvalsh's, doubled
+    up = 1 + max(1024, 2 * n**3 + 64) * _EPS
+    return np.sqrt(np.maximum(lam, 0.0)) * up + 1e-300
+
+
 def unfold_norms(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Spectral norms of the two unfoldings of Γ (…, k, i, j), rounded up: U (rows k), V (rows (k, j))."""
     GU, GV = _grams(F)
-    # the Gram matrices' rounding (n² terms per entry, ‖|U|‖ ≤ √n ‖U‖: n³ε relative in λ) and eigvalsh's, doubled
     n = F.shape[-1]
-    up = 1 + max(1024, 2 * n**3 + 64) * _EPS
-    return (
-        np.sqrt(np.maximum(np.linalg.eigvalsh(GU)[..., -1], 0.0)) * up + 1e-300,
-        np.sqrt(np.maximum(np.linalg.eigvalsh(GV)[..., -1], 0.0)) * up + 1e-300,
-    )
+    return _norm_up(np.linalg.eigvalsh(GU)[..., -1], n), _norm_up(np.linalg.eigvalsh(GV)[..., -1], n)
 
 
 def _largest_eigenvalues(G: np.ndarray) -> np.ndarray:
@@ -116,11 +118,7 @@ def unfold_max(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     those maxima (the rounding up is nondecreasing in λ), with fewer eigenvalues (:func:`_largest_eigenvalues`)."""
     GU, GV = _grams(F)
     n = F.shape[-1]
-    up = 1 + max(1024, 2 * n**3 + 64) * _EPS
-    return (
-        np.sqrt(np.maximum(_largest_eigenvalues(GU), 0.0)) * up + 1e-300,
-        np.sqrt(np.maximum(_largest_eigenvalues(GV), 0.0)) * up + 1e-300,
-    )
+    return _norm_up(_largest_eigenvalues(GU), n), _norm_up(_largest_eigenvalues(GV), n)
 
 
 def c_boxes(
